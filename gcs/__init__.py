@@ -1,0 +1,1 @@
+"""The Elaia GCS application: CLI, execution controller, monitor, journal, console."""

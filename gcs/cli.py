@@ -1,0 +1,56 @@
+"""The `gcs` command line: each subcommand lives in `gcs.commands.<name>` and is imported lazily."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+import gcs.commands
+from missions.errors import ElaiaError, MissionFileError, PlanningError
+
+EXIT_OK, EXIT_FAIL, EXIT_INVALID, EXIT_INFEASIBLE = 0, 1, 2, 3
+
+
+def _command_names() -> list[str]:
+    return sorted(m.name for m in pkgutil.iter_modules(gcs.commands.__path__) if not m.name.startswith("_"))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="gcs", description="Elaia GCS: plan, execute and repair team missions over MAVLink.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in _command_names():
+        module = importlib.import_module(f"gcs.commands.{name}")
+        p = sub.add_parser(name.replace("_", "-"), help=module.__doc__.strip().splitlines()[0] if module.__doc__ else None,
+                           description=module.__doc__)
+        module.add_arguments(p)
+        p.set_defaults(_module=module)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `gcs` console script; returns the process exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "_module", None):
+        parser.print_help()
+        return EXIT_INVALID
+    try:
+        return int(args._module.run(args) or 0)
+    except MissionFileError as e:
+        print(f"gcs: {e.title}:\n{e}", file=sys.stderr)
+        return EXIT_INVALID
+    except PlanningError as e:
+        print(f"gcs: {e.title}: {e}", file=sys.stderr)
+        return EXIT_INFEASIBLE if e.status == "infeasible" else EXIT_FAIL
+    except ElaiaError as e:
+        print(f"gcs: {e.title}: {e}", file=sys.stderr)
+        return EXIT_FAIL
+    except KeyboardInterrupt:
+        print("gcs: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

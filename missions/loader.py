@@ -1,0 +1,514 @@
+"""Load and validate `mission.yaml`: every mistake reported at once, with its key path and line."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import networkx as nx
+import yaml
+
+from missions.errors import MissionFileError, Problem
+from missions.model import (
+    Colour,
+    Event,
+    Goal,
+    Map,
+    Mission,
+    Origin,
+    Recipe,
+    Road,
+    Task,
+    Vehicle,
+    Weights,
+    Window,
+)
+
+KINDS = ("copter", "rover")
+EVENT_KINDS = ("predicted", "identified", "unidentified")
+TOP_KEYS = {"mission", "origin", "weights", "map", "vehicles", "goals", "tasks", "events", "reactions", "commands"}
+VEHICLE_KEYS = {"kind", "sysid", "link", "start", "speed", "services", "colours", "consumables", "payloads"}
+TASK_KEYS = {"at", "after", "max_latency", "window", "optional", "recipes"}
+RECIPE_KEYS = {"name", "needs", "duration", "reward", "cost", "consumes"}
+LINK_SCHEMES = ("udpin://", "udpout://", "udp://", "tcp://", "tcpin://", "serial://")
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Read, validate and build a mission from a YAML file; raises MissionFileError."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise MissionFileError(str(path), [Problem(path="", message=f"cannot read file: {e.strerror}")]) from e
+    return parse_mission(text, source=str(path))
+
+
+def parse_mission(text: str, *, source: str = "<mission>") -> Mission:
+    """Validate YAML text and build the Mission; raises MissionFileError listing every problem."""
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        line = mark.line + 1 if mark is not None else None
+        msg = f"not valid YAML: {getattr(e, 'problem', None) or e}"
+        raise MissionFileError(source, [Problem(path="", message=msg, line=line)]) from e
+    if node is None:
+        raise MissionFileError(source, [Problem(path="", message="the file is empty; expected a mapping with 'mission', 'vehicles', 'tasks'")])
+    lines: dict[str, int] = {}
+    try:
+        data = _to_python(node, "", lines)
+    except _DuplicateKey as e:
+        raise MissionFileError(source, [Problem(path=e.path, message="key given twice", line=e.line)]) from e
+    v = _Validator(lines)
+    mission = v.mission(data, source)
+    if v.problems:
+        raise MissionFileError(source, v.problems)
+    assert mission is not None
+    return mission
+
+
+class _DuplicateKey(Exception):
+    def __init__(self, path: str, line: int) -> None:
+        self.path, self.line = path, line
+
+
+def _join(path: str, key: Any) -> str:
+    if isinstance(key, int):
+        return f"{path}[{key}]"
+    return f"{path}.{key}" if path else str(key)
+
+
+def _to_python(node: yaml.Node, path: str, lines: dict[str, int]) -> Any:
+    """Construct plain Python from a composed node, remembering each key path's line."""
+    lines[path] = node.start_mark.line + 1
+    if isinstance(node, yaml.MappingNode):
+        out: dict[Any, Any] = {}
+        for knode, vnode in node.value:
+            key = _scalar(knode)
+            sub = _join(path, key)
+            if key in out:
+                raise _DuplicateKey(sub, knode.start_mark.line + 1)
+            out[key] = _to_python(vnode, sub, lines)
+            lines[sub] = knode.start_mark.line + 1
+        return out
+    if isinstance(node, yaml.SequenceNode):
+        return [_to_python(n, _join(path, i), lines) for i, n in enumerate(node.value)]
+    return _scalar(node)
+
+
+def _scalar(node: yaml.Node) -> Any:
+    if not isinstance(node, yaml.ScalarNode):
+        return repr(node)  # a mapping used as a key: kept as text so the validator can name it
+    loader = yaml.SafeLoader("")
+    try:
+        return loader.construct_object(node, deep=True)
+    finally:
+        loader.dispose()
+
+
+def _type_name(x: Any) -> str:
+    return {dict: "a mapping", list: "a list", str: "text", bool: "true/false", int: "a number",
+            float: "a number", type(None): "nothing"}.get(type(x), type(x).__name__)
+
+
+def _close(word: str, options: set[str] | list[str]) -> str:
+    import difflib
+
+    near = difflib.get_close_matches(str(word), list(options), n=1)
+    return f" (did you mean '{near[0]}'?)" if near else ""
+
+
+class _Validator:
+    """Walks the raw data, collecting problems; builds model values where the data allows."""
+
+    def __init__(self, lines: dict[str, int]) -> None:
+        self.lines = lines
+        self.problems: list[Problem] = []
+
+    def err(self, path: str, message: str) -> None:
+        line = self.lines.get(path)
+        probe = path
+        while line is None and probe:
+            probe = probe.rsplit(".", 1)[0] if "." in probe else ""
+            line = self.lines.get(probe)
+        self.problems.append(Problem(path=path, message=message, line=line))
+
+    # --- small typed readers -------------------------------------------------------------
+    def mapping(self, x: Any, path: str, what: str = "a mapping") -> dict[str, Any]:
+        if x is None:
+            return {}
+        if not isinstance(x, dict):
+            self.err(path, f"expected {what}, got {_type_name(x)}")
+            return {}
+        return x
+
+    def keys(self, x: dict[str, Any], allowed: set[str], path: str) -> None:
+        for k in x:
+            if k not in allowed:
+                self.err(_join(path, k), f"unknown key '{k}'{_close(k, allowed)}; expected one of {', '.join(sorted(allowed))}")
+
+    def number(self, x: Any, path: str, *, minimum: float | None = None, integer: bool = False,
+               positive: bool = False) -> float | None:
+        if isinstance(x, bool) or not isinstance(x, int | float) or (isinstance(x, float) and not math.isfinite(x)):
+            self.err(path, f"expected {'a whole number' if integer else 'a number'}, got {_type_name(x)} {x!r}")
+            return None
+        if integer and not float(x).is_integer():
+            self.err(path, f"expected a whole number, got {x!r}")
+            return None
+        if positive and x <= 0:
+            self.err(path, f"must be greater than 0, got {x!r}")
+            return None
+        if minimum is not None and x < minimum:
+            self.err(path, f"must be at least {minimum:g}, got {x!r}")
+            return None
+        return int(x) if integer else float(x)
+
+    def text(self, x: Any, path: str) -> str | None:
+        if not isinstance(x, str) or not x:
+            self.err(path, f"expected a name, got {_type_name(x)} {x!r}")
+            return None
+        return x
+
+    def name_list(self, x: Any, path: str) -> list[str]:
+        if x is None:
+            return []
+        if isinstance(x, str):
+            x = [x]
+        if not isinstance(x, list):
+            self.err(path, f"expected a list of names, got {_type_name(x)}")
+            return []
+        out = []
+        for i, item in enumerate(x):
+            s = self.text(item, _join(path, i))
+            if s is not None:
+                out.append(s)
+        return out
+
+    def interval(self, x: Any, path: str) -> tuple[float, float] | None:
+        if isinstance(x, int | float) and not isinstance(x, bool):
+            v = self.number(x, path, minimum=0)
+            return None if v is None else (v, v)
+        if not isinstance(x, list) or len(x) != 2:
+            self.err(path, f"expected [min, max], got {_type_name(x)} {x!r}")
+            return None
+        lo = self.number(x[0], _join(path, 0), minimum=0)
+        hi = self.number(x[1], _join(path, 1), minimum=0)
+        if lo is None or hi is None:
+            return None
+        if lo > hi:
+            self.err(path, f"min {lo:g} is greater than max {hi:g}")
+            return None
+        return (lo, hi)
+
+    def units(self, x: Any, path: str, *, integer: bool, allow_zero: bool = False) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, n in self.mapping(x, path, "a mapping of name -> amount").items():
+            v = self.number(n, _join(path, k), integer=integer, minimum=0 if allow_zero else None,
+                            positive=not allow_zero)
+            if v is not None:
+                out[str(k)] = v
+        return out
+
+    # --- sections ------------------------------------------------------------------------
+    def mission(self, raw: Any, source: str) -> Mission | None:
+        data = self.mapping(raw, "", "a mapping with 'mission', 'vehicles', 'tasks'")
+        self.keys(data, TOP_KEYS, "")
+        for required in ("mission", "vehicles", "tasks"):
+            if required not in data and isinstance(raw, dict):
+                self.err("", f"missing required key '{required}'")
+        name = self.text(data.get("mission", "mission"), "mission") or "mission"
+        origin = self.origin(data.get("origin"))
+        weights = self.weights(data.get("weights"))
+        mmap = self.map(data.get("map"))
+        vehicles = self.vehicles(data.get("vehicles"), mmap)
+        tasks = self.tasks(data.get("tasks"), mmap, vehicles)
+        goals = self.goals(data.get("goals"), tasks)
+        events = self.events(data.get("events"), tasks, vehicles)
+        reactions = self.reactions(data.get("reactions"))
+        self.check_precedence_cycles(tasks)
+        self.check_goal_cycles(goals)
+        if self.problems:
+            return None
+        return Mission(name=name, origin=origin, weights=weights, map=mmap, vehicles=vehicles,
+                       tasks=tasks, goals=goals, events=events, reactions=reactions, source=source)
+
+    def origin(self, raw: Any) -> Origin:
+        d = self.mapping(raw, "origin")
+        self.keys(d, {"lat", "lon", "alt"}, "origin")
+        lat = self.number(d.get("lat", 0.0), "origin.lat") or 0.0
+        lon = self.number(d.get("lon", 0.0), "origin.lon") or 0.0
+        if not -90 <= lat <= 90:
+            self.err("origin.lat", f"latitude must be within [-90, 90], got {lat:g}")
+        if not -180 <= lon <= 180:
+            self.err("origin.lon", f"longitude must be within [-180, 180], got {lon:g}")
+        alt = self.number(d.get("alt", 0.0), "origin.alt") or 0.0
+        return Origin(lat=lat, lon=lon, alt=alt)
+
+    def weights(self, raw: Any) -> Weights:
+        d = self.mapping(raw, "weights")
+        self.keys(d, {"time", "reward", "cost"}, "weights")
+        vals = {k: self.number(d[k], f"weights.{k}", minimum=0) for k in ("time", "reward", "cost") if k in d}
+        return Weights(**{k: v for k, v in vals.items() if v is not None})
+
+    def map(self, raw: Any) -> Map:
+        d = self.mapping(raw, "map")
+        self.keys(d, {"points", "roads", "blocked"}, "map")
+        points: dict[str, tuple[float, float]] = {}
+        for k, xy in self.mapping(d.get("points"), "map.points").items():
+            p = f"map.points.{k}"
+            if not isinstance(xy, list) or len(xy) != 2:
+                self.err(p, f"expected [east, north] in metres, got {_type_name(xy)} {xy!r}")
+                continue
+            x, y = self.number(xy[0], _join(p, 0)), self.number(xy[1], _join(p, 1))
+            if x is not None and y is not None:
+                points[str(k)] = (x, y)
+        roads = []
+        raw_roads = d.get("roads") or []
+        if not isinstance(raw_roads, list):
+            self.err("map.roads", f"expected a list of [point, point] or [point, point, length], got {_type_name(raw_roads)}")
+            raw_roads = []
+        for i, r in enumerate(raw_roads):
+            p = f"map.roads[{i}]"
+            if not isinstance(r, list) or len(r) not in (2, 3):
+                self.err(p, f"expected [point, point] or [point, point, length], got {r!r}")
+                continue
+            a, b = self.point_ref(r[0], _join(p, 0), points), self.point_ref(r[1], _join(p, 1), points)
+            length = self.number(r[2], _join(p, 2), positive=True) if len(r) == 3 else None
+            if a and b:
+                roads.append(Road(a=a, b=b, length=length))
+        blocked = []
+        raw_blocked = d.get("blocked") or []
+        if not isinstance(raw_blocked, list):
+            self.err("map.blocked", f"expected a list of [point, point], got {_type_name(raw_blocked)}")
+            raw_blocked = []
+        road_pairs = {frozenset((r.a, r.b)) for r in roads}
+        for i, r in enumerate(raw_blocked):
+            p = f"map.blocked[{i}]"
+            if not isinstance(r, list) or len(r) != 2:
+                self.err(p, f"expected [point, point], got {r!r}")
+                continue
+            a, b = self.point_ref(r[0], _join(p, 0), points), self.point_ref(r[1], _join(p, 1), points)
+            if a and b:
+                if frozenset((a, b)) not in road_pairs:
+                    self.err(p, f"no road between '{a}' and '{b}' to block")
+                blocked.append((a, b))
+        return Map(points=points, roads=tuple(roads), blocked=tuple(blocked))
+
+    def point_ref(self, x: Any, path: str, points: dict[str, Any]) -> str | None:
+        name = self.text(x, path)
+        if name is not None and name not in points:
+            self.err(path, f"unknown point '{name}'{_close(name, set(points))}; map.points has {', '.join(points) or 'none'}")
+            return None
+        return name
+
+    def vehicles(self, raw: Any, mmap: Map) -> dict[str, Vehicle]:
+        out: dict[str, Vehicle] = {}
+        d = self.mapping(raw, "vehicles")
+        if isinstance(raw, dict) and not d:
+            self.err("vehicles", "at least one vehicle is needed")
+        seen_sysid: dict[tuple[str, int], str] = {}
+        for name, vraw in d.items():
+            p = f"vehicles.{name}"
+            v = self.mapping(vraw, p)
+            self.keys(v, VEHICLE_KEYS, p)
+            kind = v.get("kind")
+            if kind not in KINDS:
+                self.err(f"{p}.kind", f"expected one of {', '.join(KINDS)}, got {kind!r}{_close(str(kind), KINDS)}")
+            sysid = self.number(v.get("sysid"), f"{p}.sysid", integer=True)
+            if sysid is not None and not 1 <= sysid <= 254:
+                self.err(f"{p}.sysid", f"a MAVLink system id is within 1..254, got {sysid}")
+            link = v.get("link", "udpin://127.0.0.1:14550")
+            if not isinstance(link, str) or not link.startswith(LINK_SCHEMES):
+                self.err(f"{p}.link", f"expected a link URL ({', '.join(s + '…' for s in LINK_SCHEMES)}), got {link!r}")
+            elif sysid is not None:
+                other = seen_sysid.get((link, int(sysid)))
+                if other:
+                    self.err(f"{p}.sysid", f"sysid {sysid} is already used by vehicle '{other}' on link {link}")
+                seen_sysid[(link, int(sysid))] = str(name)
+            start = self.point_ref(v.get("start"), f"{p}.start", mmap.points) if "start" in v else None
+            if "start" not in v:
+                self.err(p, "missing required key 'start' (a point of map.points)")
+            speed = self.number(v.get("speed", 5.0), f"{p}.speed", positive=True)
+            services = self.units(v.get("services"), f"{p}.services", integer=True)
+            if not services:
+                self.err(f"{p}.services", "a vehicle needs at least one service, e.g. {fly: 1}")
+            colours = []
+            for cname, craw in self.mapping(v.get("colours"), f"{p}.colours").items():
+                cp = f"{p}.colours.{cname}"
+                c = self.mapping(craw, cp)
+                self.keys(c, {"capacity", "uses"}, cp)
+                cap = self.number(c.get("capacity"), f"{cp}.capacity", integer=True, minimum=0)
+                uses_raw = c.get("uses", "all")
+                uses: tuple[str, ...] | None = None
+                if uses_raw != "all":
+                    uses = tuple(self.name_list(uses_raw, f"{cp}.uses"))
+                    for i, s in enumerate(uses):
+                        if s not in services:
+                            self.err(f"{cp}.uses[{i}]", f"'{s}' is not one of this vehicle's services ({', '.join(services)})")
+                if cap is not None:
+                    colours.append(Colour(name=str(cname), capacity=int(cap), uses=uses))
+            consumables = self.units(v.get("consumables"), f"{p}.consumables", integer=False, allow_zero=True)
+            if kind in KINDS and sysid is not None and isinstance(link, str) and start and speed:
+                out[str(name)] = Vehicle(name=str(name), kind=kind, sysid=int(sysid), link=link, start=start,
+                                         speed=speed, services=services, colours=tuple(colours),
+                                         consumables=consumables)
+        return out
+
+    def tasks(self, raw: Any, mmap: Map, vehicles: dict[str, Vehicle]) -> dict[str, Task]:
+        out: dict[str, Task] = {}
+        d = self.mapping(raw, "tasks")
+        if isinstance(raw, dict) and not d:
+            self.err("tasks", "at least one task is needed")
+        offered = {s for v in vehicles.values() for s in v.services}
+        for name, traw in d.items():
+            p = f"tasks.{name}"
+            t = self.mapping(traw, p)
+            self.keys(t, TASK_KEYS, p)
+            at = self.point_ref(t["at"], f"{p}.at", mmap.points) if t.get("at") is not None else None
+            after = self.name_list(t.get("after"), f"{p}.after")
+            for i, a in enumerate(after):
+                if a not in d:
+                    self.err(f"{p}.after[{i}]", f"unknown task '{a}'{_close(a, set(d))}")
+                elif a == name:
+                    self.err(f"{p}.after[{i}]", "a task cannot come after itself")
+            lat = self.number(t["max_latency"], f"{p}.max_latency", minimum=0) if t.get("max_latency") is not None else None
+            window = self.window(t.get("window"), f"{p}.window")
+            optional = t.get("optional", False)
+            if not isinstance(optional, bool):
+                self.err(f"{p}.optional", f"expected true or false, got {optional!r}")
+                optional = False
+            recipes = self.recipes(t.get("recipes"), f"{p}.recipes", offered)
+            if at is not None or "at" not in t or t.get("at") is None:
+                out[str(name)] = Task(name=str(name), recipes=tuple(recipes), at=at, after=tuple(after),
+                                      max_latency=lat, window=window, optional=bool(optional))
+        return out
+
+    def window(self, raw: Any, path: str) -> Window:
+        d = self.mapping(raw, path)
+        self.keys(d, {"start", "end"}, path)
+        start = self.interval(d["start"], f"{path}.start") if d.get("start") is not None else None
+        end = self.interval(d["end"], f"{path}.end") if d.get("end") is not None else None
+        if start and end and end[1] < start[0]:
+            self.err(path, f"the latest end {end[1]:g} is before the earliest start {start[0]:g}")
+        return Window(start=start, end=end)
+
+    def recipes(self, raw: Any, path: str, offered: set[str]) -> list[Recipe]:
+        if not isinstance(raw, list) or not raw:
+            self.err(path, "expected a non-empty list of recipes, each {name, needs, duration}"
+                     if raw in (None, []) else f"expected a list of recipes, got {_type_name(raw)}")
+            return []
+        out, names = [], set()
+        for i, rraw in enumerate(raw):
+            p = f"{path}[{i}]"
+            r = self.mapping(rraw, p)
+            self.keys(r, RECIPE_KEYS, p)
+            name = self.text(r.get("name"), f"{p}.name")
+            if name in names:
+                self.err(f"{p}.name", f"recipe name '{name}' is used twice in this task")
+            names.add(name)
+            needs = self.units(r.get("needs"), f"{p}.needs", integer=True)
+            if not needs and "needs" in r:
+                self.err(f"{p}.needs", "a recipe needs at least one service unit")
+            elif "needs" not in r:
+                self.err(p, "missing required key 'needs' (service -> units)")
+            for s in needs:
+                if s not in offered:
+                    self.err(f"{p}.needs.{s}", f"no vehicle offers service '{s}'{_close(s, offered)}")
+            duration = self.interval(r.get("duration"), f"{p}.duration") if "duration" in r else None
+            if "duration" not in r:
+                self.err(p, "missing required key 'duration' ([min, max] seconds)")
+            reward = self.number(r.get("reward", 0), f"{p}.reward", minimum=0)
+            cost = self.number(r.get("cost", 0), f"{p}.cost", minimum=0)
+            consumes = self.units(r.get("consumes"), f"{p}.consumes", integer=False, allow_zero=True)
+            if name and needs and duration and reward is not None and cost is not None:
+                out.append(Recipe(name=name, needs=needs, duration=duration, reward=reward, cost=cost,
+                                  consumes=consumes))
+        return out
+
+    def goals(self, raw: Any, tasks: dict[str, Task]) -> dict[str, Goal]:
+        out: dict[str, Goal] = {}
+        d = self.mapping(raw, "goals")
+        for name, graw in d.items():
+            p = f"goals.{name}"
+            g = self.mapping(graw, p, "{all: [...]} or {any: [...]}")
+            ops = [k for k in g if k in ("all", "any")]
+            self.keys(g, {"all", "any"}, p)
+            if len(ops) != 1:
+                if g:
+                    self.err(p, "expected exactly one of 'all' or 'any'")
+                continue
+            op = ops[0]
+            children = self.name_list(g[op], f"{p}.{op}")
+            if not children:
+                self.err(f"{p}.{op}", "a goal needs at least one child (a goal or a task)")
+            for i, c in enumerate(children):
+                if c not in tasks and c not in d:
+                    self.err(f"{p}.{op}[{i}]", f"unknown task or goal '{c}'{_close(c, set(tasks) | set(d))}")
+            out[str(name)] = Goal(name=str(name), op=op, children=tuple(children))
+        return out
+
+    def events(self, raw: Any, tasks: dict[str, Task], vehicles: dict[str, Vehicle]) -> tuple[Event, ...]:
+        if raw is None:
+            return ()
+        if not isinstance(raw, list):
+            self.err("events", f"expected a list of events, got {_type_name(raw)}")
+            return ()
+        out = []
+        offered = {s for v in vehicles.values() for s in v.services}
+        for i, eraw in enumerate(raw):
+            p = f"events[{i}]"
+            e = self.mapping(eraw, p)
+            self.keys(e, {"name", "kind", "affects", "task", "alternative"}, p)
+            name = self.text(e.get("name"), f"{p}.name")
+            kind = e.get("kind")
+            if kind not in EVENT_KINDS:
+                self.err(f"{p}.kind", f"expected one of {', '.join(EVENT_KINDS)}, got {kind!r}")
+            aff = self.mapping(e.get("affects"), f"{p}.affects")
+            self.keys(aff, {"service", "vehicle"}, f"{p}.affects")
+            service, vehicle = aff.get("service"), aff.get("vehicle")
+            if service is not None and service not in offered:
+                self.err(f"{p}.affects.service", f"no vehicle offers service '{service}'")
+            if vehicle is not None and vehicle not in vehicles:
+                self.err(f"{p}.affects.vehicle", f"unknown vehicle '{vehicle}'{_close(str(vehicle), set(vehicles))}")
+            task = e.get("task")
+            if task is not None and task not in tasks:
+                self.err(f"{p}.task", f"unknown task '{task}'{_close(str(task), set(tasks))}")
+            alternative = self.name_list(e.get("alternative"), f"{p}.alternative")
+            for j, a in enumerate(alternative):
+                if a not in tasks:
+                    self.err(f"{p}.alternative[{j}]", f"unknown task '{a}'")
+            if kind == "predicted" and task is None:
+                self.err(p, "a predicted event names the 'task' whose outcome is uncertain")
+            if name and kind in EVENT_KINDS:
+                out.append(Event(name=name, kind=kind, affects_service=service, affects_vehicle=vehicle,
+                                 task=task, alternative=tuple(alternative)))
+        return tuple(out)
+
+    def reactions(self, raw: Any) -> dict[str, str]:
+        d = self.mapping(raw, "reactions")
+        self.keys(d, set(KINDS), "reactions")
+        out = {"copter": "BRAKE", "rover": "HOLD"}
+        for k, mode in d.items():
+            if self.text(mode, f"reactions.{k}"):
+                out[str(k)] = str(mode).upper()
+        return out
+
+    def check_precedence_cycles(self, tasks: dict[str, Task]) -> None:
+        g = nx.DiGraph((a, t.name) for t in tasks.values() for a in t.after if a in tasks)
+        try:
+            cycle = nx.find_cycle(g)
+        except nx.NetworkXNoCycle:
+            return
+        names = [u for u, _ in cycle] + [cycle[0][0]]
+        self.err(f"tasks.{cycle[0][1]}.after", f"precedence cycle: {' -> '.join(names)}")
+
+    def check_goal_cycles(self, goals: dict[str, Goal]) -> None:
+        g = nx.DiGraph((name, c) for name, goal in goals.items() for c in goal.children if c in goals)
+        try:
+            cycle = nx.find_cycle(g)
+        except nx.NetworkXNoCycle:
+            return
+        names = [u for u, _ in cycle] + [cycle[0][0]]
+        self.err(f"goals.{cycle[0][0]}", f"goal cycle: {' -> '.join(names)}")
+

@@ -1,0 +1,141 @@
+"""The mission model: frozen values loaded from `mission.yaml` (see `missions.loader`)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+Kind = Literal["copter", "rover"]
+EventKind = Literal["predicted", "identified", "unidentified"]
+GoalOp = Literal["all", "any"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Origin:
+    lat: float
+    lon: float
+    alt: float = 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class Weights:
+    """Objective factors: time (makespan), reward (achieved goals), cost (recipes)."""
+
+    time: float = 1.0
+    reward: float = 1.0
+    cost: float = 1.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class Road:
+    a: str
+    b: str
+    length: float | None = None  # None: the straight distance between the two points
+
+
+@dataclass(frozen=True, kw_only=True)
+class Map:
+    points: dict[str, tuple[float, float]] = field(default_factory=dict)
+    roads: tuple[Road, ...] = ()
+    blocked: tuple[tuple[str, str], ...] = ()
+
+    def distance(self, a: str, b: str) -> float:
+        (xa, ya), (xb, yb) = self.points[a], self.points[b]
+        return math.hypot(xb - xa, yb - ya)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Colour:
+    """An internal usage constraint: at most `capacity` units in use at once among `uses`."""
+
+    name: str
+    capacity: int
+    uses: tuple[str, ...] | None  # None means every service of the vehicle ("all")
+
+    def covers(self, service: str) -> bool:
+        return self.uses is None or service in self.uses
+
+
+@dataclass(frozen=True, kw_only=True)
+class Vehicle:
+    name: str
+    kind: Kind
+    sysid: int
+    link: str
+    start: str
+    speed: float
+    services: dict[str, int]
+    colours: tuple[Colour, ...] = ()
+    consumables: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Recipe:
+    name: str
+    needs: dict[str, int]
+    duration: tuple[float, float]
+    reward: float = 0.0
+    cost: float = 0.0
+    consumes: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Window:
+    start: tuple[float, float] | None = None  # earliest/latest start
+    end: tuple[float, float] | None = None  # earliest/latest end
+
+
+@dataclass(frozen=True, kw_only=True)
+class Task:
+    name: str
+    recipes: tuple[Recipe, ...]
+    at: str | None = None
+    after: tuple[str, ...] = ()
+    max_latency: float | None = None
+    window: Window = Window()
+    optional: bool = False
+
+    def recipe(self, name: str) -> Recipe:
+        for r in self.recipes:
+            if r.name == name:
+                return r
+        raise KeyError(f"task {self.name} has no recipe {name}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Goal:
+    name: str
+    op: GoalOp
+    children: tuple[str, ...]  # goal names or task names
+
+
+@dataclass(frozen=True, kw_only=True)
+class Event:
+    """An event foreseen at mission preparation (paper: predicted / identified)."""
+
+    name: str
+    kind: EventKind
+    affects_service: str | None = None
+    affects_vehicle: str | None = None
+    task: str | None = None  # predicted: the task whose outcome is uncertain
+    alternative: tuple[str, ...] = ()  # predicted: the tasks of the alternative course
+
+
+@dataclass(frozen=True, kw_only=True)
+class Mission:
+    name: str
+    origin: Origin
+    weights: Weights
+    map: Map
+    vehicles: dict[str, Vehicle]
+    tasks: dict[str, Task]
+    goals: dict[str, Goal] = field(default_factory=dict)
+    events: tuple[Event, ...] = ()
+    reactions: dict[str, str] = field(default_factory=dict)
+    source: str = "<mission>"
+
+    def root_goals(self) -> tuple[str, ...]:
+        """Goals that are no other goal's child: the mission's objectives."""
+        children = {c for g in self.goals.values() for c in g.children}
+        return tuple(g for g in self.goals if g not in children)

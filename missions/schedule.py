@@ -1,0 +1,95 @@
+"""The planner's output: an immutable schedule with service allocation, and its plan JSON."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+Status = Literal["optimal", "feasible", "infeasible", "unknown"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScheduledTask:
+    task: str
+    recipe: str
+    start: float
+    end: float
+    agents: dict[str, dict[str, int]]  # vehicle -> service units it provides
+    at: str | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class TravelLeg:
+    agent: str
+    origin: str
+    to: str
+    start: float
+    end: float
+    path: tuple[str, ...]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Schedule:
+    mission: str
+    status: Status
+    objective: float
+    makespan: float
+    solve_seconds: float
+    tasks: tuple[ScheduledTask, ...]
+    dropped: tuple[str, ...] = ()
+    travel: tuple[TravelLeg, ...] = ()
+    stats: dict[str, Any] = field(default_factory=dict)  # solver figures (bound, first solution time)
+
+    def task(self, name: str) -> ScheduledTask:
+        for t in self.tasks:
+            if t.task == name:
+                return t
+        raise KeyError(name)
+
+    def agents(self) -> tuple[str, ...]:
+        """Every vehicle that takes part in a task or travels, sorted."""
+        names = {a for t in self.tasks for a in t.agents} | {leg.agent for leg in self.travel}
+        return tuple(sorted(names))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "mission": self.mission,
+            "status": self.status,
+            "objective": round(self.objective, 6),
+            "makespan": self.makespan,
+            "solve_seconds": round(self.solve_seconds, 3),
+            "tasks": [
+                {"task": t.task, "recipe": t.recipe, "start": t.start, "end": t.end,
+                 "agents": {a: dict(u) for a, u in t.agents.items()}, "at": t.at}
+                for t in self.tasks
+            ],
+            "dropped": list(self.dropped),
+            "travel": [
+                {"agent": leg.agent, "from": leg.origin, "to": leg.to, "start": leg.start,
+                 "end": leg.end, "path": list(leg.path)}
+                for leg in self.travel
+            ],
+        }
+
+    def to_json(self, **kw: Any) -> str:
+        return json.dumps(self.to_dict(), **kw)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Schedule:
+        return cls(
+            mission=d["mission"], status=d["status"], objective=float(d["objective"]),
+            makespan=float(d["makespan"]), solve_seconds=float(d.get("solve_seconds", 0.0)),
+            tasks=tuple(
+                ScheduledTask(task=t["task"], recipe=t["recipe"], start=float(t["start"]),
+                              end=float(t["end"]), at=t.get("at"),
+                              agents={a: {s: int(n) for s, n in u.items()} for a, u in t["agents"].items()})
+                for t in d["tasks"]
+            ),
+            dropped=tuple(d.get("dropped", ())),
+            travel=tuple(
+                TravelLeg(agent=leg["agent"], origin=leg["from"], to=leg["to"],
+                          start=float(leg["start"]), end=float(leg["end"]), path=tuple(leg["path"]))
+                for leg in d.get("travel", ())
+            ),
+        )

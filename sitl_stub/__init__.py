@@ -1,0 +1,1 @@
+"""A pure-Python MAVLink vehicle simulator (imports none of gcs, missions, vehicles)."""

@@ -1,0 +1,1 @@
+"""Vehicle kinds, MAVLink mission items, mission files, and the MAVLink link."""
