@@ -2,7 +2,20 @@
 
 from missions.errors import ElaiaError, MissionFileError, NetError, PlanningError, Problem
 from missions.loader import load_mission, parse_mission
-from missions.model import Colour, Event, Goal, Map, Mission, Origin, Recipe, Road, Task, Vehicle, Weights, Window
+from missions.model import (
+    Colour,
+    Event,
+    Goal,
+    Map,
+    Mission,
+    Origin,
+    Recipe,
+    Road,
+    Task,
+    Vehicle,
+    Weights,
+    Window,
+)
 from missions.schedule import Schedule, ScheduledTask, TravelLeg
 
 __all__ = [

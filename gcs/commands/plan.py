@@ -1,0 +1,47 @@
+"""Solve a mission and print its schedule (a table, or the plan JSON with --json)."""
+
+from __future__ import annotations
+
+import argparse
+
+from gcs.planning import add_solver_arguments, solve_file
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", help="mission.yaml")
+    p.add_argument("--json", action="store_true", help="print the plan JSON (DESIGN.md contract)")
+    add_solver_arguments(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    _, schedule = solve_file(args)
+    if args.json:
+        print(schedule.to_json(indent=2))
+    else:
+        print(format_schedule(schedule))
+    return 0
+
+
+def format_schedule(s) -> str:
+    """The schedule as an operator reads it: one row per task, then travel and dropped tasks."""
+    rows = [("task", "recipe", "vehicles (services)", "at", "start", "end")]
+    for t in s.tasks:
+        who = "; ".join(f"{v} ({', '.join(f'{k}×{n}' if n > 1 else k for k, n in u.items())})"
+                        for v, u in sorted(t.agents.items()))
+        rows.append((t.task, t.recipe, who, t.at or "-", f"{t.start:g}", f"{t.end:g}"))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines = [f"mission {s.mission}: {s.status}, objective {s.objective:g}, makespan {s.makespan:g} s, "
+             f"solved in {s.solve_seconds:.2f} s", ""]
+    for j, r in enumerate(rows):
+        lines.append("  ".join(c.ljust(w) if i < 4 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True))).rstrip())
+        if j == 0:
+            lines.append("  ".join("-" * w for w in widths))
+    if s.travel:
+        lines += ["", "travel:"]
+        for leg in s.travel:
+            lines.append(f"  {leg.agent}: {' -> '.join(leg.path)}  {leg.start:g}-{leg.end:g} s")
+    if s.dropped:
+        lines += ["", "dropped (optional, reward lost): " + ", ".join(s.dropped)]
+    return "\n".join(lines)
+
+

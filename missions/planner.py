@@ -1,0 +1,521 @@
+"""The CP-SAT team planner: build a model from a Mission, solve it, extract an immutable Schedule.
+
+Times are whole seconds (travel rounded up). One optional interval per (task, recipe) shares the
+task's start and end; service units are integer allocations per vehicle; vehicles' units, colours
+and consumables are cumulative / linear constraints; moving between points is a pairwise
+disjunction with the vehicle's travel time, which is exact because travel times are metric.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+
+from ortools.sat.python import cp_model as cp
+
+from missions.errors import PlanningError
+from missions.model import Mission, Task
+from missions.schedule import Schedule, ScheduledTask, Status, TravelLeg
+from missions.travel import TravelModel
+
+SCALE = 1000  # objective coefficients are weights × values on a 1/1000 grid
+CONSUMABLE_SCALE = 100
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlannerConfig:
+    """Solver settings; tests pin `workers` and `seed`."""
+
+    time_limit: float = 10.0
+    workers: int = 2
+    seed: int = 0
+    redundant: bool = True  # per-service and fleet-wide cumulatives (they matter on MSPSP)
+    explain: bool = True  # on infeasibility, find which constraints conflict
+    on_solution: Callable[[float, float], None] | None = None  # (seconds, objective) per improvement
+
+
+@dataclass(frozen=True, kw_only=True)
+class Boundary:
+    """What repair fixes: tasks already decided, and when and where each vehicle becomes free."""
+
+    fixed: tuple[ScheduledTask, ...] = ()
+    not_before: float = 0.0  # no unfixed task starts earlier
+    vehicle_at: dict[str, tuple[str | None, float]] = field(default_factory=dict)  # name -> (point, time)
+
+
+@dataclass
+class _TaskVars:
+    task: Task
+    present: cp.IntVar
+    start: cp.IntVar
+    end: cp.IntVar
+    recipe_on: list[cp.IntVar]
+    intervals: list[cp.IntervalVar]
+    durations: list[cp.IntVar]
+    units: dict[tuple[int, str, str], cp.IntVar]  # (recipe index, vehicle, service) -> units
+    takes_part: dict[tuple[int, str], cp.IntVar]  # (recipe index, vehicle) -> bool
+    in_task: dict[str, cp.IntVar] = field(default_factory=dict)  # vehicle -> bool, any recipe
+
+
+class _Model:
+    """One CP-SAT model of a mission; `guards` maps assumption literals to plain-words constraints."""
+
+    def __init__(self, mission: Mission, config: PlannerConfig, boundary: Boundary | None,
+                 hint: Schedule | None, explain: bool) -> None:
+        self.mission, self.config = mission, config
+        self.boundary = boundary or Boundary()
+        self.travel = TravelModel(mission)
+        self.m = cp.CpModel()
+        self.explain = explain
+        self.guards: dict[int, str] = {}  # literal index -> the constraint it enforces, in words
+        self.guard_lits: list[cp.IntVar] = []
+        self.unreachable: dict[str, list[str]] = {}
+        self.horizon = self._horizon()
+        self.tv: dict[str, _TaskVars] = {}
+        self._build()
+        if hint is not None:
+            self._hint(hint)
+
+    # --- helpers -------------------------------------------------------------------------
+    def guard(self, words: str) -> list[cp.IntVar]:
+        """An enforcement literal when explaining infeasibility, else nothing (always enforced)."""
+        if not self.explain:
+            return []
+        lit = self.m.new_bool_var(f"guard[{len(self.guards)}]")
+        self.guards[lit.index] = words
+        self.guard_lits.append(lit)
+        return [lit]
+
+    def _start_of(self, name: str) -> tuple[str | None, float]:
+        v = self.mission.vehicles[name]
+        return self.boundary.vehicle_at.get(name, (v.start, 0.0))
+
+    def _horizon(self) -> int:
+        total = 0.0
+        for t in self.mission.tasks.values():
+            total += max(r.duration[1] for r in t.recipes)
+        longest = 0.0
+        for v in self.mission.vehicles.values():
+            for a in self.mission.map.points:
+                for b in self.mission.map.points:
+                    s = self.travel.seconds(v, a, b)
+                    if s is not None:
+                        longest = max(longest, s)
+        located = sum(1 for t in self.mission.tasks.values() if t.at)
+        windows = [w for t in self.mission.tasks.values() for w in (t.window.start, t.window.end) if w]
+        latest_window = max((w[1] for w in windows), default=0.0)
+        fixed_end = max((f.end for f in self.boundary.fixed), default=0.0)
+        ready = max((tm for _, tm in self.boundary.vehicle_at.values()), default=0.0)
+        base = max(latest_window, fixed_end, ready, self.boundary.not_before)
+        return math.ceil(base + total + longest * (located + 1)) + 1
+
+    # --- the model -----------------------------------------------------------------------
+    def _build(self) -> None:
+        m, mission = self.m, self.mission
+        fixed = {f.task: f for f in self.boundary.fixed}
+        for name, task in mission.tasks.items():
+            self.tv[name] = self._task(task, fixed.get(name))
+        self._vehicle_capacities()
+        self._travel()
+        self._precedence()
+        self._goals()
+        makespan = m.new_int_var(0, self.horizon, "makespan")
+        for v in self.tv.values():
+            m.add(makespan >= v.end).only_enforce_if(v.present)
+        self.makespan = makespan
+        w = mission.weights
+        terms = [round(w.time * SCALE) * makespan]
+        for v in self.tv.values():
+            for i, r in enumerate(v.task.recipes):
+                coef = round((w.cost * r.cost - w.reward * r.reward) * SCALE)
+                if coef:
+                    terms.append(coef * v.recipe_on[i])
+        m.minimize(sum(terms))
+
+    def _task(self, task: Task, fixed: ScheduledTask | None) -> _TaskVars:
+        m, H = self.m, self.horizon
+        name = task.name
+        present = m.new_bool_var(f"present[{name}]")
+        lo = 0 if fixed else math.ceil(self.boundary.not_before)
+        start = m.new_int_var(lo, H, f"start[{name}]")
+        end = m.new_int_var(lo, H, f"end[{name}]")
+        tv = _TaskVars(task=task, present=present, start=start, end=end, recipe_on=[], intervals=[],
+                       durations=[], units={}, takes_part={})
+        if fixed:
+            m.add(present == 1)
+            m.add(start == round(fixed.start))
+            m.add(end == round(fixed.end))
+        elif not task.optional:
+            m.add(present == 1).only_enforce_if(self.guard(f"task '{name}' is mandatory (optional: false)"))
+        for i, r in enumerate(task.recipes):
+            on = m.new_bool_var(f"recipe[{name},{r.name}]")
+            dlo, dhi = round(r.duration[0]), max(round(r.duration[0]), round(r.duration[1]))
+            if fixed:
+                dlo = dhi = round(fixed.end) - round(fixed.start)
+                if r.name != fixed.recipe:
+                    m.add(on == 0)
+            dur = m.new_int_var(dlo, dhi, f"dur[{name},{r.name}]")
+            iv = m.new_optional_interval_var(start, dur, end, on, f"iv[{name},{r.name}]")
+            tv.recipe_on.append(on)
+            tv.durations.append(dur)
+            tv.intervals.append(iv)
+            self._allocate(tv, i, fixed if fixed and r.name == fixed.recipe else None)
+        m.add(sum(tv.recipe_on) == present)
+        # vehicle in the task through whichever recipe is chosen
+        by_vehicle: dict[str, list[cp.IntVar]] = {}
+        for (_, v), z in tv.takes_part.items():
+            by_vehicle.setdefault(v, []).append(z)
+        for v, zs in by_vehicle.items():
+            x = m.new_bool_var(f"in[{name},{v}]")
+            m.add(x == sum(zs))
+            tv.in_task[v] = x
+        self._windows(tv)
+        return tv
+
+    def _allocate(self, tv: _TaskVars, i: int, fixed: ScheduledTask | None) -> None:
+        """Service units of recipe i drawn from the vehicles that offer them and can get there."""
+        m, task = self.m, tv.task
+        r = task.recipes[i]
+        on = tv.recipe_on[i]
+        vehicles_used: dict[str, list[cp.IntVar]] = {}
+        for service, need in r.needs.items():
+            supply = []
+            for vname, v in self.mission.vehicles.items():
+                have = v.services.get(service, 0)
+                if have <= 0:
+                    continue
+                if task.at is not None:
+                    where, _ = self._start_of(vname)
+                    if where is not None and self.travel.seconds(v, where, task.at) is None:
+                        self.unreachable.setdefault(task.name, []).append(vname)
+                        continue
+                cap = min(need, have)
+                u = self.m.new_int_var(0, cap, f"u[{task.name},{r.name},{vname},{service}]")
+                if fixed is not None:
+                    m.add(u == fixed.agents.get(vname, {}).get(service, 0))
+                tv.units[(i, vname, service)] = u
+                supply.append(u)
+                vehicles_used.setdefault(vname, []).append(u)
+            if sum(_ub(u) for u in supply) < need:
+                m.add(on == 0)
+            m.add(sum(supply) == need * on)
+        for vname, us in vehicles_used.items():
+            z = m.new_bool_var(f"z[{task.name},{r.name},{vname}]")
+            for u in us:
+                m.add(u <= _ub(u) * z)
+            m.add(sum(us) >= z)
+            tv.takes_part[(i, vname)] = z
+
+    def _windows(self, tv: _TaskVars) -> None:
+        w, name = tv.task.window, tv.task.name
+        if w.start:
+            g = self.guard(f"task '{name}' window.start [{w.start[0]:g}, {w.start[1]:g}]")
+            self.m.add(tv.start >= round(w.start[0])).only_enforce_if([tv.present, *g])
+            self.m.add(tv.start <= round(w.start[1])).only_enforce_if([tv.present, *g])
+        if w.end:
+            g = self.guard(f"task '{name}' window.end [{w.end[0]:g}, {w.end[1]:g}]")
+            self.m.add(tv.end >= round(w.end[0])).only_enforce_if([tv.present, *g])
+            self.m.add(tv.end <= round(w.end[1])).only_enforce_if([tv.present, *g])
+
+    def _vehicle_capacities(self) -> None:
+        m = self.m
+        for vname, v in self.mission.vehicles.items():
+            # (interval, {service: units var}) for every recipe this vehicle may serve
+            uses: list[tuple[cp.IntervalVar, dict[str, cp.IntVar], dict[str, float], cp.IntVar]] = []
+            for tv in self.tv.values():
+                for i, r in enumerate(tv.task.recipes):
+                    units = {s: u for (j, vn, s), u in tv.units.items() if j == i and vn == vname}
+                    if units:
+                        uses.append((tv.intervals[i], units, r.consumes, tv.takes_part[(i, vname)]))
+            for service, have in v.services.items():
+                items = [(iv, us[service]) for iv, us, _, _ in uses if service in us]
+                if sum(_ub(u) for _, u in items) > have:
+                    m.add_cumulative([iv for iv, _ in items], [u for _, u in items], have)
+            for colour in v.colours:
+                ivs, demands = [], []
+                for iv, us, _, _ in uses:
+                    covered = [u for s, u in us.items() if colour.covers(s)]
+                    if not covered:
+                        continue
+                    if len(covered) == 1:
+                        d = covered[0]
+                    else:
+                        d = m.new_int_var(0, sum(_ub(u) for u in covered), f"c[{vname},{colour.name}]")
+                        m.add(d == sum(covered))
+                    ivs.append(iv)
+                    demands.append(d)
+                if sum(_ub(d) for d in demands) > colour.capacity:
+                    m.add_cumulative(ivs, demands, colour.capacity)
+            for res, amount in v.consumables.items():
+                terms = [round(c[res] * CONSUMABLE_SCALE) * z for _, _, c, z in uses if c.get(res)]
+                if terms:
+                    g = self.guard(f"vehicle '{vname}' has {amount:g} {res}")
+                    m.add(sum(terms) <= math.floor(amount * CONSUMABLE_SCALE + 1e-9)).only_enforce_if(g)
+        if self.config.redundant:
+            self._redundant()
+
+    def _redundant(self) -> None:
+        """Fleet-wide cumulatives on constant demands: implied, but they prune much harder."""
+        m = self.m
+        services = {s for v in self.mission.vehicles.values() for s in v.services}
+        for service in sorted(services):
+            cap = sum(v.services.get(service, 0) for v in self.mission.vehicles.values())
+            ivs, ds = [], []
+            for tv in self.tv.values():
+                for i, r in enumerate(tv.task.recipes):
+                    if r.needs.get(service):
+                        ivs.append(tv.intervals[i])
+                        ds.append(r.needs[service])
+            if sum(ds) > cap and len(ivs) > 1:
+                m.add_cumulative(ivs, ds, cap)
+        supply = 0
+        for v in self.mission.vehicles.values():
+            at_once = sum(v.services.values())
+            for c in v.colours:
+                if c.uses is None:
+                    at_once = min(at_once, c.capacity)
+            supply += at_once
+        ivs, ds = [], []
+        for tv in self.tv.values():
+            for i, r in enumerate(tv.task.recipes):
+                ivs.append(tv.intervals[i])
+                ds.append(sum(r.needs.values()))
+        if sum(ds) > supply and len(ivs) > 1:
+            m.add_cumulative(ivs, ds, supply)
+
+    def _travel(self) -> None:
+        """Get there first; tasks at different points are done one after the other with travel."""
+        m = self.m
+        located = [tv for tv in self.tv.values() if tv.task.at is not None]
+        for tv in located:
+            for vname, x in tv.in_task.items():
+                v = self.mission.vehicles[vname]
+                where, ready = self._start_of(vname)
+                tt = 0 if where is None else self.travel.whole_seconds(v, where, tv.task.at)
+                if tt is None:
+                    m.add(x == 0)
+                    continue
+                earliest = math.ceil(ready) + tt
+                if earliest > 0:
+                    m.add(tv.start >= earliest).only_enforce_if(x)
+        for a_i, a in enumerate(located):
+            for b in located[a_i + 1:]:
+                if a.task.at == b.task.at:
+                    continue
+                shared = sorted(set(a.in_task) & set(b.in_task))
+                if not shared:
+                    continue
+                a_first = m.new_bool_var(f"order[{a.task.name},{b.task.name}]")
+                for vname in shared:
+                    v = self.mission.vehicles[vname]
+                    ab = self.travel.whole_seconds(v, a.task.at, b.task.at)
+                    ba = self.travel.whole_seconds(v, b.task.at, a.task.at)
+                    both = [a.in_task[vname], b.in_task[vname]]
+                    if ab is None or ba is None:
+                        m.add_bool_or([x.Not() for x in both])
+                        continue
+                    m.add(a.end + ab <= b.start).only_enforce_if([a_first, *both])
+                    m.add(b.end + ba <= a.start).only_enforce_if([a_first.Not(), *both])
+
+    def _precedence(self) -> None:
+        m = self.m
+        for tv in self.tv.values():
+            for pred in tv.task.after:
+                p = self.tv[pred]
+                g = self.guard(f"task '{tv.task.name}' after '{pred}'")
+                m.add(tv.start >= p.end).only_enforce_if([p.present, tv.present, *g])
+                if p.task.max_latency is not None:
+                    g = self.guard(f"max_latency {p.task.max_latency:g} s of '{pred}' before '{tv.task.name}'")
+                    m.add(tv.start - p.end <= round(p.task.max_latency)).only_enforce_if([p.present, tv.present, *g])
+
+    def _goals(self) -> None:
+        m, goals = self.m, self.mission.goals
+        achieved: dict[str, cp.IntVar] = {name: tv.present for name, tv in self.tv.items()}
+
+        def lit(name: str) -> cp.IntVar:
+            if name in achieved:
+                return achieved[name]
+            g = goals[name]
+            kids = [lit(c) for c in g.children]
+            a = m.new_bool_var(f"goal[{name}]")
+            if g.op == "all":
+                m.add_min_equality(a, kids)
+            else:
+                m.add_max_equality(a, kids)
+            achieved[name] = a
+            return a
+
+        for root in self.mission.root_goals():
+            m.add(lit(root) == 1).only_enforce_if(self.guard(f"goal '{root}' ({goals[root].op} of {', '.join(goals[root].children)})"))
+
+    def _hint(self, hint: Schedule) -> None:
+        """Warm start from a previous plan (repair): same recipes, times and vehicles where possible."""
+        m = self.m
+        chosen = {t.task: t for t in hint.tasks}
+        for name, tv in self.tv.items():
+            st = chosen.get(name)
+            m.add_hint(tv.present, st is not None)
+            if st is None:
+                continue
+            m.add_hint(tv.start, round(st.start))
+            m.add_hint(tv.end, round(st.end))
+            for i, r in enumerate(tv.task.recipes):
+                m.add_hint(tv.recipe_on[i], r.name == st.recipe)
+            for (i, vname, service), u in tv.units.items():
+                on = tv.task.recipes[i].name == st.recipe
+                m.add_hint(u, st.agents.get(vname, {}).get(service, 0) if on else 0)
+
+
+class _Progress(cp.CpSolverSolutionCallback):
+    def __init__(self, started: float, report: Callable[[float, float], None] | None) -> None:
+        super().__init__()
+        self.started, self.report = started, report
+        self.first: float | None = None
+
+    def on_solution_callback(self) -> None:
+        now = time.perf_counter() - self.started
+        if self.first is None:
+            self.first = now
+        if self.report:
+            self.report(now, self.objective_value / SCALE)
+
+
+def _ub(var: cp.IntVar) -> int:
+    # the proto's repeated field does not support negative indexing
+    dom = var.proto.domain
+    return dom[len(dom) - 1]
+
+
+def plan(mission: Mission, config: PlannerConfig | None = None, *, boundary: Boundary | None = None,
+         hint: Schedule | None = None) -> Schedule:
+    """Solve the mission into a Schedule; raises PlanningError when infeasible or out of time."""
+    config = config or PlannerConfig()
+    started = time.perf_counter()
+    model = _Model(mission, config, boundary, hint, explain=False)
+    solver = _solver(config)
+    progress = _Progress(started, config.on_solution)
+    status = solver.solve(model.m, progress)
+    seconds = time.perf_counter() - started
+    if status in (cp.OPTIMAL, cp.FEASIBLE):
+        return _extract(model, solver, "optimal" if status == cp.OPTIMAL else "feasible", seconds,
+                        first=progress.first)
+    if status == cp.INFEASIBLE:
+        conflicts = explain_infeasibility(mission, config, boundary) if config.explain else ()
+        raise PlanningError(f"mission '{mission.name}' is infeasible", status="infeasible", conflicts=conflicts)
+    raise PlanningError(
+        f"no plan found for mission '{mission.name}' within {config.time_limit:g} s "
+        f"(solver status {solver.status_name(status)}); try a longer --time-limit", status="unknown")
+
+
+def explain_infeasibility(mission: Mission, config: PlannerConfig,
+                          boundary: Boundary | None = None) -> tuple[str, ...]:
+    """Name a set of constraints that cannot hold together, in the operator's words."""
+    static = _static_conflicts(mission)
+    if static:
+        return static
+    model = _Model(mission, config, boundary, None, explain=True)
+    model.m.add_assumptions(model.guard_lits)
+    solver = _solver(PlannerConfig(time_limit=max(5.0, config.time_limit), workers=1, seed=config.seed))
+    status = solver.solve(model.m)
+    if status != cp.INFEASIBLE:
+        return ("the constraints conflict only in combination; no smaller explanation was found in time",)
+    core = solver.sufficient_assumptions_for_infeasibility()
+    words = [model.guards[i] for i in core if i in model.guards]
+    if not words:
+        return ("vehicle capacities (service units and colours) cannot hold every mandatory task at once",)
+    return tuple(words)
+
+
+def _static_conflicts(mission: Mission) -> tuple[str, ...]:
+    """Conflicts visible without solving: a mandatory task no recipe of which the fleet can staff."""
+    travel = TravelModel(mission)
+    out = []
+    for t in mission.tasks.values():
+        if t.optional:
+            continue
+        reasons = []
+        for r in t.recipes:
+            short = []
+            for s, need in r.needs.items():
+                have = sum(v.services.get(s, 0) for v in mission.vehicles.values()
+                           if t.at is None or travel.seconds(v, v.start, t.at) is not None)
+                if have < need:
+                    short.append(f"{s} {need} needed, {have} can get there")
+            if not short:
+                break
+            reasons.append(f"recipe '{r.name}': " + "; ".join(short))
+        else:
+            out.append(f"task '{t.name}' cannot be staffed: " + " | ".join(reasons))
+    return tuple(out)
+
+
+def _solver(config: PlannerConfig) -> cp.CpSolver:
+    s = cp.CpSolver()
+    s.parameters.max_time_in_seconds = config.time_limit
+    s.parameters.num_workers = config.workers
+    s.parameters.random_seed = config.seed
+    return s
+
+
+def _extract(model: _Model, solver: cp.CpSolver, status: Status, seconds: float, *,
+             first: float | None) -> Schedule:
+    mission = model.mission
+    tasks: list[ScheduledTask] = []
+    dropped: list[str] = []
+    for name, tv in model.tv.items():
+        if not solver.boolean_value(tv.present):
+            dropped.append(name)
+            continue
+        i = next(i for i, on in enumerate(tv.recipe_on) if solver.boolean_value(on))
+        agents: dict[str, dict[str, int]] = {}
+        for (j, vname, service), u in tv.units.items():
+            n = solver.value(u)
+            if j == i and n:
+                agents.setdefault(vname, {})[service] = n
+        tasks.append(ScheduledTask(task=name, recipe=tv.task.recipes[i].name, start=float(solver.value(tv.start)),
+                                   end=float(solver.value(tv.end)), agents=agents, at=tv.task.at))
+    tasks.sort(key=lambda t: (t.start, t.end, t.task))
+    travel = _legs(model, tasks)
+    makespan = max((t.end for t in tasks), default=0.0)
+    return Schedule(
+        mission=mission.name, status=status, objective=objective_value(mission, tasks, makespan),
+        makespan=makespan, solve_seconds=seconds, tasks=tuple(tasks), dropped=tuple(sorted(dropped)),
+        travel=travel,
+        stats={"best_bound": solver.best_objective_bound / SCALE, "first_solution_seconds": first,
+               "conflicts": solver.num_conflicts, "branches": solver.num_branches},
+    )
+
+
+def objective_value(mission: Mission, tasks: Iterable[ScheduledTask], makespan: float) -> float:
+    """DESIGN.md's objective: time × makespan + cost × Σ cost − reward × Σ reward."""
+    w = mission.weights
+    cost = reward = 0.0
+    for st in tasks:
+        r = mission.tasks[st.task].recipe(st.recipe)
+        cost += r.cost
+        reward += r.reward
+    return w.time * makespan + w.cost * cost - w.reward * reward
+
+
+def _legs(model: _Model, tasks: list[ScheduledTask]) -> tuple[TravelLeg, ...]:
+    """Chain each vehicle from where it starts through the points of its located tasks."""
+    legs = []
+    for vname, v in model.mission.vehicles.items():
+        mine = [t for t in tasks if vname in t.agents and t.at is not None]
+        where, free_at = model._start_of(vname)
+        for t in mine:  # already sorted by start
+            if where is None:
+                where = t.at
+            if t.at != where:
+                route = model.travel.route(v, where, t.at)
+                assert route is not None  # the model only lets a vehicle go where it can
+                secs = model.travel.seconds(v, where, t.at) or 0.0
+                legs.append(TravelLeg(agent=vname, origin=where, to=t.at, start=free_at,
+                                      end=round(free_at + secs, 3), path=route.path))
+                where = t.at
+            free_at = max(free_at, t.end) if t.at == where else t.end
+        # tasks without a point do not move the vehicle
+    legs.sort(key=lambda leg: (leg.start, leg.agent))
+    return tuple(legs)

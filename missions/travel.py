@@ -1,0 +1,68 @@
+"""Travel times and paths: copters fly straight lines, rovers drive the shortest open road path."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import networkx as nx
+
+from missions.model import Mission, Vehicle
+
+
+@dataclass(frozen=True)
+class Route:
+    path: tuple[str, ...]
+    length: float  # metres
+
+
+class TravelModel:
+    """Answers 'how long and which way' for a vehicle between two named points."""
+
+    def __init__(self, mission: Mission) -> None:
+        self.mission = mission
+
+    @cached_property
+    def roads(self) -> nx.Graph:
+        """The undirected road graph without blocked roads, weighted by length."""
+        m = self.mission.map
+        closed = {frozenset(b) for b in m.blocked}
+        g = nx.Graph()
+        g.add_nodes_from(m.points)
+        for r in m.roads:
+            if frozenset((r.a, r.b)) in closed:
+                continue
+            length = r.length if r.length is not None else m.distance(r.a, r.b)
+            if not g.has_edge(r.a, r.b) or g[r.a][r.b]["length"] > length:
+                g.add_edge(r.a, r.b, length=length)
+        return g
+
+    @cached_property
+    def _road_lengths(self) -> dict[str, dict[str, float]]:
+        return dict(nx.all_pairs_dijkstra_path_length(self.roads, weight="length"))
+
+    def route(self, vehicle: Vehicle, a: str, b: str) -> Route | None:
+        """The way from a to b for this vehicle, or None when it cannot get there."""
+        if a == b:
+            return Route(path=(a,), length=0.0)
+        if vehicle.kind == "copter":
+            return Route(path=(a, b), length=self.mission.map.distance(a, b))
+        if b not in self._road_lengths.get(a, {}):
+            return None
+        path = nx.dijkstra_path(self.roads, a, b, weight="length")
+        return Route(path=tuple(path), length=self._road_lengths[a][b])
+
+    def seconds(self, vehicle: Vehicle, a: str, b: str) -> float | None:
+        """Travel time in seconds at the vehicle's speed, or None when unreachable."""
+        if a == b:
+            return 0.0
+        if vehicle.kind == "copter":
+            return self.mission.map.distance(a, b) / vehicle.speed
+        length = self._road_lengths.get(a, {}).get(b)
+        return None if length is None else length / vehicle.speed
+
+    def whole_seconds(self, vehicle: Vehicle, a: str, b: str) -> int | None:
+        """Travel time rounded up to the planner's one-second grid."""
+        s = self.seconds(vehicle, a, b)
+        return None if s is None else math.ceil(s - 1e-9)
