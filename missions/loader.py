@@ -221,6 +221,8 @@ class _Validator:
         origin = self.origin(data.get("origin"))
         weights = self.weights(data.get("weights"))
         mmap = self.map(data.get("map"))
+        self.raw_vehicles = data.get("vehicles") if isinstance(data.get("vehicles"), dict) else {}
+        self.raw_tasks = data.get("tasks") if isinstance(data.get("tasks"), dict) else {}
         vehicles = self.vehicles(data.get("vehicles"), mmap)
         tasks = self.tasks(data.get("tasks"), mmap, vehicles)
         goals = self.goals(data.get("goals"), tasks)
@@ -360,7 +362,9 @@ class _Validator:
         d = self.mapping(raw, "tasks")
         if isinstance(raw, dict) and not d:
             self.err("tasks", "at least one task is needed")
-        offered = {s for v in vehicles.values() for s in v.services}
+        # from the raw file, so that one bad vehicle does not make every recipe look wrong
+        offered = {str(s) for v in self.raw_vehicles.values() if isinstance(v, dict)
+                   for s in (v.get("services") or {} if isinstance(v.get("services"), dict) else {})}
         for name, traw in d.items():
             p = f"tasks.{name}"
             t = self.mapping(traw, p)
@@ -379,7 +383,7 @@ class _Validator:
                 self.err(f"{p}.optional", f"expected true or false, got {optional!r}")
                 optional = False
             recipes = self.recipes(t.get("recipes"), f"{p}.recipes", offered)
-            if at is not None or "at" not in t or t.get("at") is None:
+            if at is not None or t.get("at") is None:
                 out[str(name)] = Task(name=str(name), recipes=tuple(recipes), at=at, after=tuple(after),
                                       max_latency=lat, window=window, optional=bool(optional))
         return out
@@ -443,8 +447,8 @@ class _Validator:
             if not children:
                 self.err(f"{p}.{op}", "a goal needs at least one child (a goal or a task)")
             for i, c in enumerate(children):
-                if c not in tasks and c not in d:
-                    self.err(f"{p}.{op}[{i}]", f"unknown task or goal '{c}'{_close(c, set(tasks) | set(d))}")
+                if c not in self.raw_tasks and c not in d:
+                    self.err(f"{p}.{op}[{i}]", f"unknown task or goal '{c}'{_close(c, set(self.raw_tasks) | set(d))}")
             out[str(name)] = Goal(name=str(name), op=op, children=tuple(children))
         return out
 
@@ -455,7 +459,8 @@ class _Validator:
             self.err("events", f"expected a list of events, got {_type_name(raw)}")
             return ()
         out = []
-        offered = {s for v in vehicles.values() for s in v.services}
+        offered = {s for v in self.raw_vehicles.values() if isinstance(v, dict)
+                   for s in (v.get("services") if isinstance(v.get("services"), dict) else {})}
         for i, eraw in enumerate(raw):
             p = f"events[{i}]"
             e = self.mapping(eraw, p)
@@ -469,14 +474,14 @@ class _Validator:
             service, vehicle = aff.get("service"), aff.get("vehicle")
             if service is not None and service not in offered:
                 self.err(f"{p}.affects.service", f"no vehicle offers service '{service}'")
-            if vehicle is not None and vehicle not in vehicles:
+            if vehicle is not None and vehicle not in self.raw_vehicles:
                 self.err(f"{p}.affects.vehicle", f"unknown vehicle '{vehicle}'{_close(str(vehicle), set(vehicles))}")
             task = e.get("task")
-            if task is not None and task not in tasks:
+            if task is not None and task not in self.raw_tasks:
                 self.err(f"{p}.task", f"unknown task '{task}'{_close(str(task), set(tasks))}")
             alternative = self.name_list(e.get("alternative"), f"{p}.alternative")
             for j, a in enumerate(alternative):
-                if a not in tasks:
+                if a not in self.raw_tasks:
                     self.err(f"{p}.alternative[{j}]", f"unknown task '{a}'")
             if kind == "predicted" and task is None:
                 self.err(p, "a predicted event names the 'task' whose outcome is uncertain")
