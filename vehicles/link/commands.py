@@ -1,0 +1,273 @@
+"""Commands to a vehicle as sans-IO operations: COMMAND_LONG with retries, arming, modes, current item."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from vehicles.link.protocol import (
+    DEFAULT_TIMEOUTS,
+    NOTHING,
+    Done,
+    Failed,
+    ProtocolTimeouts,
+    Retrier,
+    Step,
+    Target,
+    enum_name,
+)
+
+_REASON_PREFIXES = ("Arm", "PreArm", "Disarm", "Mode", "Flight mode")
+_ARM_FORCE_MAGIC = 21196  # ArduPilot's "force" value for param2 of COMPONENT_ARM_DISARM
+
+
+def _reason(msg) -> str | None:
+    """The text of a STATUSTEXT that explains a refusal (ArduPilot's "Arm: ..." and friends)."""
+    if msg.get_type() != "STATUSTEXT":
+        return None
+    text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("utf-8", "replace")
+    text = text.rstrip("\x00").strip()
+    return text if text.startswith(_REASON_PREFIXES) else None
+
+
+class Command:
+    """One COMMAND_LONG, resent with a rising `confirmation` until its COMMAND_ACK comes."""
+
+    def __init__(self, command: int, params: Sequence[float] = (), *, target: Target,
+                 timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS, name: str | None = None) -> None:
+        if len(params) > 7:
+            raise ValueError("COMMAND_LONG has 7 params")
+        self.command = command
+        self.params = tuple(float(p) for p in params) + (0.0,) * (7 - len(params))
+        self.target, self.timeouts = target, timeouts
+        self.name = name or enum_name("MAV_CMD", command)
+        self.finished = False
+        self.reason: str | None = None
+        self._confirmation = 0
+        self._retry = Retrier(retries=timeouts.retries)
+
+    def _msg(self):
+        return mavlink.MAVLink_command_long_message(self.target.system, self.target.component,
+                                                    self.command, self._confirmation, *self.params)
+
+    def start(self, now: float) -> Step:
+        self._retry.arm(now, self.timeouts.ack_timeout)
+        return Step(send=(self._msg(),))
+
+    def receive(self, msg, now: float) -> Step:
+        if self.finished:
+            return NOTHING
+        reason = _reason(msg)
+        if reason:
+            self.reason = reason
+            return NOTHING
+        if msg.get_type() != "COMMAND_ACK" or msg.command != self.command:
+            return NOTHING
+        if msg.result == mavlink.MAV_RESULT_IN_PROGRESS:
+            self._retry.arm(now, self.timeouts.ack_timeout * (self.timeouts.retries + 1))
+            return NOTHING
+        self.finished = True
+        name = enum_name("MAV_RESULT", msg.result)
+        if msg.result == mavlink.MAV_RESULT_ACCEPTED:
+            return Step(events=(Done(op=self.name, value=name),))
+        why = f" ({self.reason})" if self.reason else ""
+        return Step(events=(Failed(op=self.name, kind="rejected", result=name, reason=self.reason,
+                                   message=f"vehicle {self.target.system} refused {self.name}: {name}{why}"),))
+
+    def tick(self, now: float) -> Step:
+        if self.finished or not self._retry.expired(now):
+            return NOTHING
+        if not self._retry.spend():
+            self.finished = True
+            return Step(events=(Failed(op=self.name, kind="timeout",
+                                       message=f"vehicle {self.target.system}: no COMMAND_ACK to "
+                                               f"{self.name} ({self._retry.retries} retries)"),))
+        self._confirmation = min(self._confirmation + 1, 255)
+        self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
+        return Step(send=(self._msg(),))
+
+
+class Arm:
+    """Arm or disarm; a refusal is retried until `arm_timeout`, then reported with its reason."""
+
+    _RETRYABLE = frozenset(enum_name("MAV_RESULT", r) for r in (
+        mavlink.MAV_RESULT_FAILED, mavlink.MAV_RESULT_TEMPORARILY_REJECTED, mavlink.MAV_RESULT_DENIED))
+
+    def __init__(self, arm: bool = True, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
+                 force: bool = False) -> None:
+        self.arm, self.target, self.timeouts = arm, target, timeouts
+        self.name = "arm" if arm else "disarm"
+        self._params = (1.0 if arm else 0.0, float(_ARM_FORCE_MAGIC) if force else 0.0)
+        self.finished = False
+        self.attempts = 0
+        self.reason: str | None = None
+        self._inner: Command | None = None
+        self._give_up = 0.0
+        self._next_attempt: float | None = None
+
+    def _attempt(self, now: float) -> Step:
+        self.attempts += 1
+        self._next_attempt = None
+        self._inner = Command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, self._params, target=self.target,
+                              timeouts=self.timeouts, name=self.name)
+        self._inner.reason = self.reason
+        return self._inner.start(now)
+
+    def start(self, now: float) -> Step:
+        self._give_up = now + self.timeouts.arm_timeout
+        return self._attempt(now)
+
+    def _filter(self, step: Step, now: float) -> Step:
+        out = []
+        for ev in step.events:
+            retryable = isinstance(ev, Failed) and ev.kind == "rejected" and ev.result in self._RETRYABLE
+            if retryable and now + self.timeouts.arm_retry_interval < self._give_up:
+                self._next_attempt = now + self.timeouts.arm_retry_interval
+                continue
+            if isinstance(ev, Failed) and ev.kind == "rejected":
+                ev = Failed(op=self.name, kind=ev.kind, result=ev.result, reason=self.reason,
+                            message=f"vehicle {self.target.system} refused to {self.name} after "
+                                    f"{self.attempts} attempts: {ev.result}"
+                                    + (f" ({self.reason})" if self.reason else ""))
+            self.finished = True
+            out.append(ev)
+        return Step(send=step.send, events=tuple(out))
+
+    def receive(self, msg, now: float) -> Step:
+        if self.finished:
+            return NOTHING
+        reason = _reason(msg)
+        if reason:
+            self.reason = reason
+        if self._inner is None or self._inner.finished:
+            return NOTHING
+        return self._filter(self._inner.receive(msg, now), now)
+
+    def tick(self, now: float) -> Step:
+        if self.finished:
+            return NOTHING
+        if self._next_attempt is not None:
+            return self._attempt(now) if now >= self._next_attempt else NOTHING
+        assert self._inner is not None
+        return self._filter(self._inner.tick(now), now)
+
+
+class SetMode:
+    """Change the flight mode: SET_MODE (never acked on ArduPilot) plus MAV_CMD_DO_SET_MODE;
+    done when the vehicle's heartbeat shows the new custom_mode."""
+
+    name = "set_mode"
+
+    def __init__(self, custom_mode: int, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
+                 label: str | None = None) -> None:
+        self.custom_mode, self.target, self.timeouts = custom_mode, target, timeouts
+        self.label = label or str(custom_mode)
+        self.finished = False
+        self.reason: str | None = None
+        self.seen_mode: int | None = None
+        self._retry = Retrier(retries=timeouts.retries)
+
+    def _msgs(self) -> tuple:
+        flag = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        t = self.target
+        return (mavlink.MAVLink_set_mode_message(t.system, flag, self.custom_mode),
+                mavlink.MAVLink_command_long_message(t.system, t.component, mavlink.MAV_CMD_DO_SET_MODE, 0,
+                                                     flag, self.custom_mode, 0, 0, 0, 0, 0))
+
+    def start(self, now: float) -> Step:
+        self._retry.arm(now, self.timeouts.ack_timeout)
+        return Step(send=self._msgs())
+
+    def receive(self, msg, now: float) -> Step:
+        if self.finished:
+            return NOTHING
+        reason = _reason(msg)
+        if reason:
+            self.reason = reason
+        kind = msg.get_type()
+        if kind == "HEARTBEAT" and msg.get_srcComponent() == self.target.component:
+            self.seen_mode = msg.custom_mode
+            if msg.custom_mode == self.custom_mode:
+                self.finished = True
+                return Step(events=(Done(op=self.name, value=self.label),))
+        elif (kind == "COMMAND_ACK" and msg.command == mavlink.MAV_CMD_DO_SET_MODE
+              and msg.result in (mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_FAILED)):
+            self.finished = True
+            name = enum_name("MAV_RESULT", msg.result)
+            why = f" ({self.reason})" if self.reason else ""
+            return Step(events=(Failed(op=self.name, kind="rejected", result=name, reason=self.reason,
+                                       message=f"vehicle {self.target.system} refused mode {self.label}: "
+                                               f"{name}{why}"),))
+        return NOTHING
+
+    def tick(self, now: float) -> Step:
+        if self.finished or not self._retry.expired(now):
+            return NOTHING
+        if not self._retry.spend():
+            self.finished = True
+            still = f" (still in mode {self.seen_mode})" if self.seen_mode is not None else ""
+            return Step(events=(Failed(op=self.name, kind="timeout", reason=self.reason,
+                                       message=f"vehicle {self.target.system} did not switch to mode "
+                                               f"{self.label}{still}"),))
+        self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
+        return Step(send=self._msgs())
+
+
+class SetCurrent:
+    """Make `seq` the current item: MAV_CMD_DO_SET_MISSION_CURRENT, falling back to MISSION_SET_CURRENT
+    when the command is unsupported or unanswered; done when MISSION_CURRENT shows `seq`."""
+
+    name = "set_current"
+
+    def __init__(self, seq: int, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS) -> None:
+        self.seq, self.target, self.timeouts = seq, target, timeouts
+        self.finished = False
+        self.legacy = False
+        self._retry = Retrier(retries=timeouts.retries)
+
+    def _command(self):
+        t = self.target
+        return mavlink.MAVLink_command_long_message(t.system, t.component, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT,
+                                                    0, self.seq, 0, 0, 0, 0, 0, 0)
+
+    def _legacy(self):
+        return mavlink.MAVLink_mission_set_current_message(self.target.system, self.target.component, self.seq)
+
+    def start(self, now: float) -> Step:
+        self._retry.arm(now, self.timeouts.ack_timeout)
+        return Step(send=(self._command(),))
+
+    def receive(self, msg, now: float) -> Step:
+        if self.finished:
+            return NOTHING
+        kind = msg.get_type()
+        if kind == "MISSION_CURRENT" and msg.seq == self.seq:
+            self.finished = True
+            return Step(events=(Done(op=self.name, value=self.seq),))
+        if kind == "COMMAND_ACK" and msg.command == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
+            if msg.result == mavlink.MAV_RESULT_UNSUPPORTED and not self.legacy:
+                self.legacy = True
+                self._retry.arm(now, self.timeouts.ack_timeout)
+                return Step(send=(self._legacy(),))
+            if msg.result in (mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_FAILED):
+                self.finished = True
+                name = enum_name("MAV_RESULT", msg.result)
+                return Step(events=(Failed(op=self.name, kind="rejected", result=name,
+                                           message=f"vehicle {self.target.system} refused current item "
+                                                   f"{self.seq}: {name}"),))
+        return NOTHING
+
+    def tick(self, now: float) -> Step:
+        if self.finished or not self._retry.expired(now):
+            return NOTHING
+        if not self._retry.spend():
+            self.finished = True
+            return Step(events=(Failed(op=self.name, kind="timeout",
+                                       message=f"vehicle {self.target.system}: MISSION_CURRENT never "
+                                               f"showed item {self.seq}"),))
+        self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
+        if not self.legacy:
+            # No answer to the command: an older autopilot may only know the legacy message.
+            self.legacy = True
+        return Step(send=(self._legacy(),))

@@ -1,0 +1,390 @@
+"""The `Link` facade: one transport, the GCS identity, the vehicle registry and protocol operations.
+
+    async with open_link("udpin://127.0.0.1:14550") as link:
+        await link.wait_vehicle(1, timeout=10)
+        await link.upload(1, items, progress=print)
+        await link.verify(1, items)
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import time
+from collections.abc import AsyncIterator, Callable, Hashable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from vehicles.items import MissionItem, equal_on_wire, wire_differences
+from vehicles.link import commands as cmd
+from vehicles.link import mission as proto
+from vehicles.link.codec import GCS_COMPID, GCS_SYSID, Decoder, Encoder
+from vehicles.link.errors import (
+    CommandRejected,
+    LinkClosed,
+    LinkError,
+    MissionRejected,
+    TransferTimeout,
+    VehicleNotFound,
+    VerifyFailed,
+)
+from vehicles.link.protocol import Done, Failed, Operation, Progress, ProtocolTimeouts, Step, Target
+from vehicles.link.registry import Registry, VehicleState, mode_number
+from vehicles.link.signing import SigningKey
+from vehicles.link.tlog import TlogWriter
+from vehicles.link.transport import Transport, open_transport
+
+ProgressCallback = Callable[[Progress], None]
+_TICK = 0.02  # seconds between timeout checks: well under the 250 ms item timeout
+
+
+@dataclass(frozen=True, kw_only=True)
+class Received:
+    """A message from a vehicle, as the link's subscribers see it."""
+
+    sysid: int
+    compid: int
+    msg: Any
+    time: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class OperationEvent:
+    """Progress or the outcome of an operation on one vehicle."""
+
+    sysid: int
+    event: Progress | Done | Failed
+
+
+def _raise_for(failure: Failed, sysid: int) -> None:
+    kw = {"origin": failure.op, "sysid": sysid, "result": failure.result}
+    if failure.kind == "timeout":
+        raise TransferTimeout(failure.message, **kw)
+    if failure.op in ("upload", "download", "clear"):
+        raise MissionRejected(failure.message, **kw)
+    raise CommandRejected(failure.message, reason=failure.reason, **kw)
+
+
+class _Running:
+    def __init__(self, sysid: int, op: Operation, future: asyncio.Future, progress: ProgressCallback | None):
+        self.sysid, self.op, self.future, self.progress = sysid, op, future, progress
+
+
+class Link:
+    """A MAVLink link to any number of vehicles, routed by sysid; see `open_link`."""
+
+    def __init__(self, transport_factory: Callable[..., Any], *, timeouts: ProtocolTimeouts | None = None,
+                 signing_key: SigningKey | None = None, allow_unsigned: bool = False,
+                 tlog: str | None = None, sysid: int = GCS_SYSID, compid: int = GCS_COMPID,
+                 heartbeat_interval: float | None = 1.0, wall_clock: Callable[[], float] = time.time) -> None:
+        self._transport_factory = transport_factory
+        self.timeouts = timeouts or ProtocolTimeouts()
+        self.sysid, self.compid = sysid, compid
+        self._key, self._allow_unsigned = signing_key, allow_unsigned
+        self._wall = wall_clock
+        self._encoder = Encoder(sysid=sysid, compid=compid, key=signing_key, wall_time=wall_clock())
+        self._decoders: dict[Hashable, Decoder] = {}
+        self._peer_of: dict[int, Hashable] = {}
+        self.registry = Registry(own_sysid=sysid)
+        self._tlog_path = tlog
+        self._tlog: TlogWriter | None = None
+        self._heartbeat_interval = heartbeat_interval
+        self._running: list[_Running] = []
+        self._locks: dict[tuple[int, str], asyncio.Lock] = {}
+        self._subscribers: set[asyncio.Queue] = set()
+        self._tasks: list[asyncio.Task] = []
+        self._changed = asyncio.Event()
+        self.transport: Transport | None = None
+
+    def __repr__(self) -> str:
+        url = self.transport.url if self.transport else "?"
+        return f"Link({url}, signing={'on' if self._key else 'off'}, vehicles={len(self.registry.vehicles())})"
+
+    # -- life cycle -------------------------------------------------------------------------
+
+    async def open(self) -> Link:
+        self._loop = asyncio.get_running_loop()
+        self.transport = await self._transport_factory(self._on_bytes)
+        if self._tlog_path:
+            self._tlog = TlogWriter(self._tlog_path)
+        self._tasks.append(self._loop.create_task(self._ticker()))
+        if self._heartbeat_interval:
+            self._tasks.append(self._loop.create_task(self._heartbeats()))
+        return self
+
+    async def close(self) -> None:
+        for task in self._tasks:
+            task.cancel()
+        for task in self._tasks:
+            with contextlib.suppress(asyncio.CancelledError):
+                await task
+        self._tasks.clear()
+        for run in list(self._running):
+            if not run.future.done():
+                run.future.set_exception(LinkClosed("the link was closed", origin=run.op.name, sysid=run.sysid))
+        if self.transport is not None:
+            self.transport.close()
+        if self._tlog is not None:
+            self._tlog.close()
+
+    async def __aenter__(self) -> Link:
+        return await self.open()
+
+    async def __aexit__(self, *exc) -> None:
+        await self.close()
+
+    def now(self) -> float:
+        return self._loop.time()
+
+    # -- bytes in and out -------------------------------------------------------------------
+
+    def send(self, msg, sysid: int | None = None) -> None:
+        """Send one message to a vehicle's peer (every peer when sysid is None or unknown)."""
+        frame = self._encoder.encode(msg)
+        if self._tlog is not None:
+            self._tlog.write(frame, self._wall())
+        if self.transport is not None:
+            self.transport.send(frame, self._peer_of.get(sysid) if sysid is not None else None)
+
+    def _for_us(self, msg) -> bool:
+        ts = getattr(msg, "target_system", 0)
+        tc = getattr(msg, "target_component", 0)
+        return ts in (0, self.sysid) and tc in (0, self.compid)
+
+    def _on_bytes(self, data: bytes, peer: Hashable) -> None:
+        decoder = self._decoders.get(peer)
+        if decoder is None:
+            decoder = self._decoders[peer] = Decoder(key=self._key, allow_unsigned=self._allow_unsigned,
+                                                     wall_time=self._wall())
+        now = self.now()
+        for msg in decoder.feed(data):
+            self._receive(msg, peer, now)
+
+    def _receive(self, msg, peer: Hashable, now: float) -> None:
+        if self._tlog is not None:
+            self._tlog.write(bytes(msg.get_msgbuf()), self._wall())
+        sysid = msg.get_srcSystem()
+        if sysid == self.sysid or not self._for_us(msg):
+            return
+        self._peer_of[sysid] = peer
+        events = self.registry.receive(msg, now)
+        if events or msg.get_type() == "HEARTBEAT":
+            self._changed.set()
+        self._publish(Received(sysid=sysid, compid=msg.get_srcComponent(), msg=msg, time=now))
+        for ev in events:
+            self._publish(ev)
+        state = self.registry.get(sysid)
+        for run in list(self._running):
+            if run.sysid == sysid and (state is None or msg.get_srcComponent() == state.compid):
+                self._apply(run, run.op.receive(msg, now))
+
+    def bad_frames(self) -> int:
+        """How many frames the decoders have thrown away (bad CRC, garbage, bad signature)."""
+        return sum(d.stats.bad for d in self._decoders.values())
+
+    # -- subscribers ------------------------------------------------------------------------
+
+    def _publish(self, item) -> None:
+        for queue in self._subscribers:
+            if queue.qsize() < queue.maxsize or queue.maxsize == 0:
+                queue.put_nowait(item)
+
+    async def events(self, maxsize: int = 10000) -> AsyncIterator[Any]:
+        """Every Received message, registry event and OperationEvent from now on (for the monitor)."""
+        queue: asyncio.Queue = asyncio.Queue(maxsize)
+        self._subscribers.add(queue)
+        try:
+            while True:
+                yield await queue.get()
+        finally:
+            self._subscribers.discard(queue)
+
+    # -- operations -------------------------------------------------------------------------
+
+    def _apply(self, run: _Running, step: Step) -> None:
+        for msg in step.send:
+            self.send(msg, run.sysid)
+        for ev in step.events:
+            self._publish(OperationEvent(sysid=run.sysid, event=ev))
+            if isinstance(ev, Progress) and run.progress is not None:
+                run.progress(ev)
+            elif isinstance(ev, Done) and not run.future.done():
+                run.future.set_result(ev.value)
+            elif isinstance(ev, Failed) and not run.future.done():
+                run.future.set_result(ev)  # raised by run() as the matching LinkError
+
+    async def _ticker(self) -> None:
+        while True:
+            await asyncio.sleep(_TICK)
+            now = self.now()
+            for run in list(self._running):
+                self._apply(run, run.op.tick(now))
+
+    async def _heartbeats(self) -> None:
+        msg = mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID,
+                                                0, 0, mavlink.MAV_STATE_ACTIVE, 3)
+        while True:
+            self.send(msg)
+            await asyncio.sleep(self._heartbeat_interval)
+
+    def target(self, sysid: int) -> Target:
+        """The autopilot component of a vehicle that has sent a heartbeat; VehicleNotFound otherwise."""
+        state = self.registry.get(sysid)
+        if state is None:
+            raise VehicleNotFound(f"no heartbeat from vehicle {sysid} on {self.transport.url}",
+                                  origin="target", sysid=sysid)
+        return Target(system=sysid, component=state.compid)
+
+    async def run(self, sysid: int, op: Operation, *, progress: ProgressCallback | None = None,
+                  lock: str = "mission") -> Any:
+        """Run one operation to its end; mission operations on one vehicle run one at a time."""
+        key = (sysid, lock)
+        async with self._locks.setdefault(key, asyncio.Lock()):
+            if self.transport is None or self.transport.closed:
+                raise LinkClosed(f"link {self.transport.url if self.transport else ''} is closed",
+                                 origin=op.name, sysid=sysid)
+            run = _Running(sysid, op, self._loop.create_future(), progress)
+            self._running.append(run)
+            try:
+                self._apply(run, op.start(self.now()))
+                result = await run.future
+            finally:
+                self._running.remove(run)
+        if isinstance(result, Failed):
+            _raise_for(result, sysid)
+        return result
+
+    async def wait_vehicle(self, sysid: int, timeout: float = 10.0) -> VehicleState:
+        """Wait for a vehicle's heartbeat; VehicleNotFound after `timeout` seconds."""
+        deadline = self.now() + timeout
+        while (state := self.registry.get(sysid)) is None:
+            left = deadline - self.now()
+            if left <= 0:
+                raise VehicleNotFound(f"no heartbeat from vehicle {sysid} on {self.transport.url} "
+                                      f"within {timeout:g} s", origin="wait_vehicle", sysid=sysid)
+            self._changed.clear()
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._changed.wait(), left)
+        return state
+
+    async def upload(self, sysid: int, items: Sequence[MissionItem], *, progress: ProgressCallback | None = None,
+                     mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> proto.TransferStats:
+        """Upload a whole mission (items numbered from 0)."""
+        op = self._mission_op(lambda t: proto.Upload(items, target=t, timeouts=self.timeouts,
+                                                     mission_type=mission_type), sysid, "upload")
+        return await self.run(sysid, op, progress=progress)
+
+    async def write_partial(self, sysid: int, items: Sequence[MissionItem], *,
+                            progress: ProgressCallback | None = None,
+                            mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> proto.TransferStats:
+        """Replace items first..last of the vehicle's mission (MISSION_WRITE_PARTIAL_LIST)."""
+        op = self._mission_op(lambda t: proto.Upload(items, target=t, timeouts=self.timeouts,
+                                                     mission_type=mission_type, partial=True), sysid, "upload")
+        return await self.run(sysid, op, progress=progress)
+
+    def _mission_op(self, build, sysid: int, origin: str):
+        try:
+            return build(self.target(sysid))
+        except ValueError as e:
+            raise LinkError(f"vehicle {sysid}: cannot {origin}: {e}", origin=origin, sysid=sysid) from None
+
+    async def download(self, sysid: int, *, progress: ProgressCallback | None = None,
+                       mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> tuple[MissionItem, ...]:
+        """Read the vehicle's mission back."""
+        op = proto.Download(target=self.target(sysid), timeouts=self.timeouts, mission_type=mission_type)
+        return await self.run(sysid, op, progress=progress)
+
+    async def verify(self, sysid: int, items: Sequence[MissionItem], *, skip_home: bool | None = None,
+                     progress: ProgressCallback | None = None) -> tuple[MissionItem, ...]:
+        """Download and compare with `items` at wire precision; VerifyFailed on any difference.
+
+        ArduPilot replaces item 0 by its home position, so item 0 is not compared there
+        (`skip_home=None` decides from the heartbeat's autopilot).
+        """
+        mission_type = items[0].mission_type if items else mavlink.MAV_MISSION_TYPE_MISSION
+        got = await self.download(sysid, progress=progress, mission_type=mission_type)
+        if skip_home is None:
+            state = self.registry.get(sysid)
+            skip_home = bool(state and state.is_ardupilot) and mission_type == mavlink.MAV_MISSION_TYPE_MISSION
+        if len(got) != len(items):
+            raise VerifyFailed(f"vehicle {sysid} holds {len(got)} items, {len(items)} were uploaded",
+                               origin="verify", sysid=sysid)
+        for want, have in zip(items, got, strict=True):
+            if skip_home and want.seq == 0:
+                continue
+            if not equal_on_wire(want, have):
+                diff = ", ".join(wire_differences(want, have))
+                raise VerifyFailed(f"vehicle {sysid} item {want.seq} differs ({diff}): uploaded "
+                                   f"{want.command_name}, read back {have.command_name}", origin="verify",
+                                   sysid=sysid)
+        return got
+
+    async def clear(self, sysid: int, *, mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> None:
+        """Delete the vehicle's mission (MISSION_CLEAR_ALL)."""
+        await self.run(sysid, proto.Clear(target=self.target(sysid), timeouts=self.timeouts,
+                                          mission_type=mission_type))
+
+    async def command(self, sysid: int, command: int, *params: float) -> str:
+        """Send a COMMAND_LONG and wait for its ACCEPTED ack; CommandRejected/TransferTimeout otherwise."""
+        return await self.run(sysid, cmd.Command(command, params, target=self.target(sysid),
+                                                 timeouts=self.timeouts), lock="command")
+
+    async def set_current(self, sysid: int, seq: int) -> None:
+        """Make `seq` the current mission item, confirmed by MISSION_CURRENT."""
+        await self.run(sysid, cmd.SetCurrent(seq, target=self.target(sysid), timeouts=self.timeouts),
+                       lock="command")
+
+    async def start_mission(self, sysid: int, first: int = 0, last: int = 0) -> None:
+        """MAV_CMD_MISSION_START (the vehicle must be armed, in AUTO for ArduPilot)."""
+        await self.command(sysid, mavlink.MAV_CMD_MISSION_START, first, last)
+
+    async def pause(self, sysid: int) -> None:
+        """Hold the vehicle where it is (MAV_CMD_DO_PAUSE_CONTINUE 0)."""
+        await self.command(sysid, mavlink.MAV_CMD_DO_PAUSE_CONTINUE, 0)
+
+    async def resume(self, sysid: int) -> None:
+        """Continue the mission after a pause (MAV_CMD_DO_PAUSE_CONTINUE 1)."""
+        await self.command(sysid, mavlink.MAV_CMD_DO_PAUSE_CONTINUE, 1)
+
+    async def arm(self, sysid: int, *, force: bool = False) -> int:
+        """Arm, retrying refusals up to `timeouts.arm_timeout`; returns the attempts it took."""
+        op = cmd.Arm(True, target=self.target(sysid), timeouts=self.timeouts, force=force)
+        await self.run(sysid, op, lock="command")
+        return op.attempts
+
+    async def disarm(self, sysid: int, *, force: bool = False) -> int:
+        """Disarm (same retry rules as `arm`)."""
+        op = cmd.Arm(False, target=self.target(sysid), timeouts=self.timeouts, force=force)
+        await self.run(sysid, op, lock="command")
+        return op.attempts
+
+    async def set_mode(self, sysid: int, mode: str | int) -> None:
+        """Switch to an ArduPilot mode by name (or custom_mode number), confirmed by heartbeat."""
+        state = self.registry.get(sysid)
+        target = self.target(sysid)
+        if isinstance(mode, int):
+            number, label = mode, str(mode)
+        else:
+            number, label = mode_number(state.kind, mode), mode.upper()
+            if number is None:
+                raise CommandRejected(f"vehicle {sysid} ({state.kind}, {state.autopilot_name}) has no mode {mode!r}",
+                                      origin="set_mode", sysid=sysid)
+        await self.run(sysid, cmd.SetMode(number, target=target, timeouts=self.timeouts, label=label),
+                       lock="command")
+
+
+@contextlib.asynccontextmanager
+async def open_link(url: str, *, timeouts: ProtocolTimeouts | None = None, signing_key: SigningKey | None = None,
+                    allow_unsigned: bool = False, tlog: str | None = None, sysid: int = GCS_SYSID,
+                    compid: int = GCS_COMPID, heartbeat_interval: float | None = 1.0) -> AsyncIterator[Link]:
+    """Open a link on a URL (udpin://, udpout://, tcp://, serial://) and close it on exit."""
+    link = Link(lambda receiver: open_transport(url, receiver), timeouts=timeouts, signing_key=signing_key,
+                allow_unsigned=allow_unsigned, tlog=tlog, sysid=sysid, compid=compid,
+                heartbeat_interval=heartbeat_interval)
+    await link.open()
+    try:
+        yield link
+    finally:
+        await link.close()

@@ -1,0 +1,261 @@
+"""The MAVLink mission protocol, GCS side, as sans-IO state machines (upload, download, clear).
+
+Each operation is fed decoded messages from its vehicle and the current time, and returns a
+`Step` of messages to send and events; `tick(now)` drives the timeouts and retries. Every
+message carries `mission_type`, so missions, fences and rally points never get mixed up.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from vehicles.items import MissionItem
+from vehicles.link.protocol import (
+    DEFAULT_TIMEOUTS,
+    NOTHING,
+    Done,
+    Failed,
+    Progress,
+    ProtocolTimeouts,
+    Retrier,
+    Step,
+    Target,
+    enum_name,
+)
+
+ACCEPTED = mavlink.MAV_MISSION_ACCEPTED
+_REQUESTS = frozenset({"MISSION_REQUEST_INT", "MISSION_REQUEST"})
+
+
+@dataclass(frozen=True, kw_only=True)
+class TransferStats:
+    """How an upload or download went: items moved, messages resent, seconds taken."""
+
+    items: int
+    resent: int
+    seconds: float
+
+
+def _mission_type(msg) -> int:
+    # MAVLink 1 frames and old senders leave the extension out: it then means the mission.
+    return getattr(msg, "mission_type", 0) or 0
+
+
+def check_numbering(items: Sequence[MissionItem], first: int = 0) -> None:
+    """Raise ValueError unless items are numbered first, first+1, ... of one mission type."""
+    for i, item in enumerate(items):
+        if item.seq != first + i:
+            raise ValueError(f"item {i} has seq {item.seq}, expected {first + i}")
+    if len({it.mission_type for it in items}) > 1:
+        raise ValueError("items of several mission types in one transfer")
+
+
+class Upload:
+    """Send items to a vehicle: MISSION_COUNT (or WRITE_PARTIAL_LIST), answer requests, await ACK."""
+
+    name = "upload"
+
+    def __init__(self, items: Sequence[MissionItem], *, target: Target,
+                 timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
+                 mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION, partial: bool = False) -> None:
+        self.first = items[0].seq if (partial and items) else 0
+        check_numbering(items, self.first)
+        if partial and not items:
+            raise ValueError("a partial write needs at least one item")
+        self.target, self.timeouts, self.mission_type, self.partial = target, timeouts, mission_type, partial
+        # Built once: answering a request is then a dict lookup, whatever the mission size.
+        self._wire = {it.seq: it.to_wire(target.system, target.component) for it in items}
+        for msg in self._wire.values():
+            msg.mission_type = mission_type
+        self.count = len(items)
+        self.last = self.first + self.count - 1
+        self.finished = False
+        self._asked: set[int] = set()
+        self._last_sent: int | None = None
+        self._retry = Retrier(retries=timeouts.retries)
+        self._started = 0.0
+
+    def _opening(self):
+        t = self.target
+        if self.partial:
+            return mavlink.MAVLink_mission_write_partial_list_message(
+                t.system, t.component, self.first, self.last, self.mission_type)
+        return mavlink.MAVLink_mission_count_message(t.system, t.component, self.count, self.mission_type)
+
+    def start(self, now: float) -> Step:
+        self._started = now
+        self._retry.arm(now, self.timeouts.ack_timeout)
+        return Step(send=(self._opening(),))
+
+    def _finish(self, now: float) -> Step:
+        self.finished = True
+        stats = TransferStats(items=self.count, resent=self._retry.total_used, seconds=now - self._started)
+        return Step(events=(Done(op=self.name, value=stats),))
+
+    def _fail(self, kind: str, message: str, result: str | None = None) -> Step:
+        self.finished = True
+        return Step(events=(Failed(op=self.name, kind=kind, message=message, result=result),))
+
+    def receive(self, msg, now: float) -> Step:
+        if self.finished or _mission_type(msg) != self.mission_type:
+            return NOTHING
+        kind = msg.get_type()
+        if kind in _REQUESTS:
+            item = self._wire.get(msg.seq)
+            if item is None:
+                return NOTHING  # a stale request from an earlier transfer
+            self._last_sent = msg.seq
+            # After the last item the vehicle stores the mission before acking: allow it the ack time.
+            wait = self.timeouts.ack_timeout if msg.seq == self.last else self.timeouts.item_timeout
+            self._retry.arm(now, wait)
+            events = ()
+            if msg.seq not in self._asked:
+                self._asked.add(msg.seq)
+                events = (Progress(op=self.name, done=len(self._asked), total=self.count),)
+            return Step(send=(item,), events=events)
+        if kind == "MISSION_ACK":
+            if msg.type == ACCEPTED:
+                # An ACCEPTED before the last item went out is a leftover of an earlier exchange.
+                if self.count == 0 or self.last in self._asked:
+                    return self._finish(now)
+                return NOTHING
+            name = enum_name("MAV_MISSION_RESULT", msg.type)
+            return self._fail("rejected", f"vehicle {self.target.system} rejected the mission: {name}", name)
+        return NOTHING
+
+    def tick(self, now: float) -> Step:
+        if self.finished or not self._retry.expired(now):
+            return NOTHING
+        if not self._retry.spend():
+            if self._last_sent is None:
+                what = "no MISSION_REQUEST after MISSION_COUNT"
+            elif self._last_sent == self.last:
+                what = "no MISSION_ACK after the last item"
+            else:
+                what = f"stopped requesting items after item {self._last_sent} of {self.count}"
+            return self._fail("timeout", f"vehicle {self.target.system}: {what} ({self._retry.retries} retries)")
+        if self._last_sent is None:
+            self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
+            return Step(send=(self._opening(),))
+        # Re-sending the last item makes the vehicle repeat its request (or its ACK, if that was lost).
+        wait = self.timeouts.ack_timeout if self._last_sent == self.last else self.timeouts.item_timeout
+        self._retry.arm(now, wait, progress=False)
+        return Step(send=(self._wire[self._last_sent],))
+
+
+class Download:
+    """Read a vehicle's items: MISSION_REQUEST_LIST, COUNT, REQUEST_INT for each, then ACK."""
+
+    name = "download"
+
+    def __init__(self, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
+                 mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> None:
+        self.target, self.timeouts, self.mission_type = target, timeouts, mission_type
+        self.finished = False
+        self.count: int | None = None
+        self.items: list[MissionItem] = []
+        self._retry = Retrier(retries=timeouts.retries)
+        self._started = 0.0
+
+    def _request(self):
+        t = self.target
+        if self.count is None:
+            return mavlink.MAVLink_mission_request_list_message(t.system, t.component, self.mission_type)
+        return mavlink.MAVLink_mission_request_int_message(t.system, t.component, len(self.items),
+                                                           self.mission_type)
+
+    def _ack(self):
+        t = self.target
+        return mavlink.MAVLink_mission_ack_message(t.system, t.component, ACCEPTED, self.mission_type)
+
+    def start(self, now: float) -> Step:
+        self._started = now
+        self._retry.arm(now, self.timeouts.ack_timeout)
+        return Step(send=(self._request(),))
+
+    def _finish(self) -> Step:
+        self.finished = True
+        return Step(send=(self._ack(),), events=(Done(op=self.name, value=tuple(self.items)),))
+
+    def receive(self, msg, now: float) -> Step:
+        if self.finished or _mission_type(msg) != self.mission_type:
+            return NOTHING
+        kind = msg.get_type()
+        if kind == "MISSION_COUNT" and self.count is None:
+            self.count = msg.count
+            if self.count == 0:
+                return self._finish()
+            self._retry.arm(now, self.timeouts.item_timeout)
+            return Step(send=(self._request(),))
+        if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.count is not None:
+            if msg.seq != len(self.items):
+                return NOTHING  # a duplicate or a late answer to an earlier request
+            self.items.append(MissionItem.from_wire(msg))
+            progress = Progress(op=self.name, done=len(self.items), total=self.count)
+            if len(self.items) == self.count:
+                return self._finish() + Step(events=(progress,))
+            self._retry.arm(now, self.timeouts.item_timeout)
+            return Step(send=(self._request(),), events=(progress,))
+        if kind == "MISSION_ACK" and msg.type != ACCEPTED:
+            name = enum_name("MAV_MISSION_RESULT", msg.type)
+            self.finished = True
+            return Step(events=(Failed(op=self.name, kind="rejected", result=name,
+                                       message=f"vehicle {self.target.system} refused the download: {name}"),))
+        return NOTHING
+
+    def tick(self, now: float) -> Step:
+        if self.finished or not self._retry.expired(now):
+            return NOTHING
+        if not self._retry.spend():
+            self.finished = True
+            what = ("no MISSION_COUNT after MISSION_REQUEST_LIST" if self.count is None
+                    else f"item {len(self.items)} of {self.count} never came")
+            return Step(events=(Failed(op=self.name, kind="timeout",
+                                       message=f"vehicle {self.target.system}: {what} "
+                                               f"({self._retry.retries} retries)"),))
+        wait = self.timeouts.ack_timeout if self.count is None else self.timeouts.item_timeout
+        self._retry.arm(now, wait, progress=False)
+        return Step(send=(self._request(),))
+
+
+class Clear:
+    """MISSION_CLEAR_ALL, answered by a MISSION_ACK."""
+
+    name = "clear"
+
+    def __init__(self, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
+                 mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> None:
+        self.target, self.timeouts, self.mission_type = target, timeouts, mission_type
+        self.finished = False
+        self._retry = Retrier(retries=timeouts.retries)
+
+    def _msg(self):
+        return mavlink.MAVLink_mission_clear_all_message(self.target.system, self.target.component,
+                                                         self.mission_type)
+
+    def start(self, now: float) -> Step:
+        self._retry.arm(now, self.timeouts.ack_timeout)
+        return Step(send=(self._msg(),))
+
+    def receive(self, msg, now: float) -> Step:
+        if self.finished or msg.get_type() != "MISSION_ACK" or _mission_type(msg) != self.mission_type:
+            return NOTHING
+        self.finished = True
+        if msg.type == ACCEPTED:
+            return Step(events=(Done(op=self.name),))
+        name = enum_name("MAV_MISSION_RESULT", msg.type)
+        return Step(events=(Failed(op=self.name, kind="rejected", result=name,
+                                   message=f"vehicle {self.target.system} refused to clear: {name}"),))
+
+    def tick(self, now: float) -> Step:
+        if self.finished or not self._retry.expired(now):
+            return NOTHING
+        if not self._retry.spend():
+            self.finished = True
+            return Step(events=(Failed(op=self.name, kind="timeout",
+                                       message=f"vehicle {self.target.system}: no MISSION_ACK to MISSION_CLEAR_ALL"),))
+        self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
+        return Step(send=(self._msg(),))

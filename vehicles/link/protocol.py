@@ -1,0 +1,125 @@
+"""What every sans-IO protocol operation shares: its timeouts, its target, its steps and events."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProtocolTimeouts:
+    """Timeouts (seconds) and retries; the defaults are the MAVLink mission protocol's."""
+
+    ack_timeout: float = 1.5
+    item_timeout: float = 0.25
+    retries: int = 5
+    arm_timeout: float = 60.0  # ArduPilot refuses arming for tens of seconds after boot
+    arm_retry_interval: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.ack_timeout <= 0 or self.item_timeout <= 0 or self.retries < 0:
+            raise ValueError("timeouts must be positive and retries non-negative")
+
+
+DEFAULT_TIMEOUTS = ProtocolTimeouts()
+
+
+@dataclass(frozen=True, kw_only=True)
+class Target:
+    """The vehicle component an operation talks to."""
+
+    system: int
+    component: int = mavlink.MAV_COMP_ID_AUTOPILOT1
+
+
+@dataclass(frozen=True, kw_only=True)
+class Progress:
+    """`done` of `total` units (items) of an operation are through."""
+
+    op: str
+    done: int
+    total: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class Done:
+    """The operation finished; `value` is its result (items read back, stats, MAV_RESULT name)."""
+
+    op: str
+    value: Any = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class Failed:
+    """The operation gave up: `kind` is "timeout" or "rejected"; `result` the MAVLink result name."""
+
+    op: str
+    kind: str
+    message: str
+    result: str | None = None
+    reason: str | None = None  # e.g. the vehicle's STATUSTEXT "Arm: ..." explaining a refusal
+
+
+Event = Progress | Done | Failed
+
+
+@dataclass(frozen=True, kw_only=True)
+class Step:
+    """What an operation wants after one input: messages to send, events to report."""
+
+    send: tuple = ()
+    events: tuple[Event, ...] = ()
+
+    def __add__(self, other: Step) -> Step:
+        return Step(send=self.send + other.send, events=self.events + other.events)
+
+
+NOTHING = Step()
+
+
+class Operation(Protocol):
+    """A sans-IO protocol exchange with one vehicle component."""
+
+    name: str
+    finished: bool
+
+    def start(self, now: float) -> Step: ...
+
+    def receive(self, msg: Any, now: float) -> Step: ...
+
+    def tick(self, now: float) -> Step: ...
+
+
+def enum_name(enum: str, value: int) -> str:
+    """The dialect's name for an enum value (e.g. MAV_MISSION_RESULT 13 → MAV_MISSION_OPERATION_CANCELLED)."""
+    entry = mavlink.enums.get(enum, {}).get(value)
+    return entry.name if entry is not None else f"{enum}({value})"
+
+
+@dataclass(kw_only=True)
+class Retrier:
+    """A deadline and a retry count: the bookkeeping every operation repeats."""
+
+    retries: int
+    deadline: float = 0.0
+    used: int = 0
+    total_used: int = field(default=0)
+
+    def arm(self, now: float, timeout: float, *, progress: bool = True) -> None:
+        """Set the next deadline; progress (a fresh answer) resets the retry count."""
+        self.deadline = now + timeout
+        if progress:
+            self.used = 0
+
+    def expired(self, now: float) -> bool:
+        return now >= self.deadline
+
+    def spend(self) -> bool:
+        """Use one retry; False when none is left."""
+        if self.used >= self.retries:
+            return False
+        self.used += 1
+        self.total_used += 1
+        return True

@@ -1,0 +1,223 @@
+"""The vehicles a link can see, built from heartbeats and telemetry (sans-IO: fed messages and `now`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from vehicles.link.protocol import enum_name
+
+_COPTER_TYPES = frozenset({
+    mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_TYPE_COAXIAL, mavlink.MAV_TYPE_HELICOPTER,
+    mavlink.MAV_TYPE_HEXAROTOR, mavlink.MAV_TYPE_OCTOROTOR, mavlink.MAV_TYPE_TRICOPTER,
+    mavlink.MAV_TYPE_DODECAROTOR, mavlink.MAV_TYPE_DECAROTOR,
+})
+_ROVER_TYPES = frozenset({mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT})
+_PLANE_TYPES = frozenset({mavlink.MAV_TYPE_FIXED_WING})
+
+# ArduPilot custom_mode numbers, per firmware (ArduCopter mode.h, Rover mode.h).
+MODES: dict[str, dict[int, str]] = {
+    "copter": {0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL",
+               7: "CIRCLE", 9: "LAND", 11: "DRIFT", 13: "SPORT", 14: "FLIP", 15: "AUTOTUNE",
+               16: "POSHOLD", 17: "BRAKE", 18: "THROW", 19: "AVOID_ADSB", 20: "GUIDED_NOGPS",
+               21: "SMART_RTL", 22: "FLOWHOLD", 23: "FOLLOW", 24: "ZIGZAG", 25: "SYSTEMID",
+               26: "AUTOROTATE", 27: "AUTO_RTL"},
+    "rover": {0: "MANUAL", 1: "ACRO", 3: "STEERING", 4: "HOLD", 5: "LOITER", 6: "FOLLOW", 7: "SIMPLE",
+              8: "DOCK", 9: "CIRCLE", 10: "AUTO", 11: "RTL", 12: "SMART_RTL", 15: "GUIDED",
+              16: "INITIALISING"},
+}
+
+
+def kind_of(mav_type: int) -> str:
+    """copter, rover, plane or unknown, from a HEARTBEAT's MAV_TYPE."""
+    if mav_type in _COPTER_TYPES:
+        return "copter"
+    if mav_type in _ROVER_TYPES:
+        return "rover"
+    if mav_type in _PLANE_TYPES:
+        return "plane"
+    return "unknown"
+
+
+def mode_name(kind: str, autopilot: int, custom_mode: int) -> str:
+    """ArduPilot's name for a mode number; other autopilots get "MODE(n)"."""
+    if autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA and custom_mode in MODES.get(kind, {}):
+        return MODES[kind][custom_mode]
+    return f"MODE({custom_mode})"
+
+
+def mode_number(kind: str, name: str) -> int | None:
+    """The custom_mode for an ArduPilot mode name of this kind (case-insensitive), or None."""
+    wanted = name.strip().upper()
+    for number, label in MODES.get(kind, {}).items():
+        if label == wanted:
+            return number
+    return None
+
+
+@dataclass(frozen=True, kw_only=True)
+class Position:
+    """From GLOBAL_POSITION_INT: degrees, metres above mean sea level and above home."""
+
+    lat: float
+    lon: float
+    alt: float
+    relative_alt: float
+    heading: float | None
+    time: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class Battery:
+    """From SYS_STATUS; `None` where the vehicle reports "unknown"."""
+
+    voltage: float | None
+    current: float | None
+    remaining: int | None
+    time: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class Component:
+    """Another component of a vehicle (camera, gimbal, companion) seen by its own heartbeat."""
+
+    compid: int
+    mav_type: int
+    system_status: int
+    last_heartbeat: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleState:
+    """One vehicle as the link last saw it."""
+
+    sysid: int
+    compid: int
+    kind: str
+    mav_type: int
+    autopilot: int
+    custom_mode: int
+    mode: str
+    armed: bool
+    system_status: int
+    last_heartbeat: float
+    first_seen: float
+    position: Position | None = None
+    battery: Battery | None = None
+    sensors_healthy: bool | None = None
+    current_seq: int | None = None
+    mission_total: int | None = None
+    reached_seq: int | None = None
+    components: tuple[Component, ...] = ()
+
+    @property
+    def autopilot_name(self) -> str:
+        return enum_name("MAV_AUTOPILOT", self.autopilot).removeprefix("MAV_AUTOPILOT_")
+
+    @property
+    def is_ardupilot(self) -> bool:
+        return self.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+
+    def heartbeat_age(self, now: float) -> float:
+        return now - self.last_heartbeat
+
+    def component(self, compid: int) -> Component | None:
+        return next((c for c in self.components if c.compid == compid), None)
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleAppeared:
+    """The first heartbeat of a vehicle."""
+
+    state: VehicleState
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleChanged:
+    """A heartbeat changed a vehicle's mode or arming."""
+
+    before: VehicleState
+    state: VehicleState
+
+
+class Registry:
+    """Vehicle states keyed by sysid; messages from sysids without a heartbeat are ignored."""
+
+    def __init__(self, *, own_sysid: int = 255) -> None:
+        self._own = own_sysid
+        self._states: dict[int, VehicleState] = {}
+
+    def get(self, sysid: int) -> VehicleState | None:
+        return self._states.get(sysid)
+
+    def vehicles(self) -> tuple[VehicleState, ...]:
+        return tuple(self._states[s] for s in sorted(self._states))
+
+    def receive(self, msg, now: float) -> list:
+        """Update from one message; returns VehicleAppeared/VehicleChanged events."""
+        sysid = msg.get_srcSystem()
+        if sysid == self._own or sysid == 0:
+            return []
+        kind = msg.get_type()
+        if kind == "HEARTBEAT":
+            return self._heartbeat(msg, sysid, now)
+        state = self._states.get(sysid)
+        if state is None or msg.get_srcComponent() != state.compid:
+            return []
+        new = self._telemetry(state, msg, kind, now)
+        if new is not state:
+            self._states[sysid] = new
+        return []
+
+    def _heartbeat(self, msg, sysid: int, now: float) -> list:
+        if msg.type == mavlink.MAV_TYPE_GCS:
+            return []
+        compid = msg.get_srcComponent()
+        state = self._states.get(sysid)
+        is_autopilot = msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID
+        if state is not None and compid != state.compid:
+            comp = Component(compid=compid, mav_type=msg.type, system_status=msg.system_status,
+                             last_heartbeat=now)
+            others = tuple(c for c in state.components if c.compid != compid)
+            self._states[sysid] = replace(state, components=tuple(sorted((*others, comp), key=lambda c: c.compid)))
+            return []
+        if state is None and not is_autopilot:
+            return []  # a payload speaking before its autopilot: wait for the autopilot
+        k = kind_of(msg.type)
+        new = VehicleState(
+            sysid=sysid, compid=compid, kind=k, mav_type=msg.type, autopilot=msg.autopilot,
+            custom_mode=msg.custom_mode, mode=mode_name(k, msg.autopilot, msg.custom_mode),
+            armed=bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED), system_status=msg.system_status,
+            last_heartbeat=now, first_seen=now if state is None else state.first_seen)
+        if state is not None:
+            new = replace(state, kind=new.kind, mav_type=new.mav_type, autopilot=new.autopilot,
+                          custom_mode=new.custom_mode, mode=new.mode, armed=new.armed,
+                          system_status=new.system_status, last_heartbeat=now)
+        self._states[sysid] = new
+        if state is None:
+            return [VehicleAppeared(state=new)]
+        if (state.mode, state.armed) != (new.mode, new.armed):
+            return [VehicleChanged(before=state, state=new)]
+        return []
+
+    @staticmethod
+    def _telemetry(state: VehicleState, msg, kind: str, now: float) -> VehicleState:
+        if kind == "GLOBAL_POSITION_INT":
+            heading = None if msg.hdg == 65535 else msg.hdg / 100.0
+            pos = Position(lat=msg.lat / 1e7, lon=msg.lon / 1e7, alt=msg.alt / 1000.0,
+                           relative_alt=msg.relative_alt / 1000.0, heading=heading, time=now)
+            return replace(state, position=pos)
+        if kind == "SYS_STATUS":
+            battery = Battery(
+                voltage=None if msg.voltage_battery == 65535 else msg.voltage_battery / 1000.0,
+                current=None if msg.current_battery == -1 else msg.current_battery / 100.0,
+                remaining=None if msg.battery_remaining == -1 else msg.battery_remaining, time=now)
+            enabled = msg.onboard_control_sensors_enabled & msg.onboard_control_sensors_present
+            healthy = (enabled & ~msg.onboard_control_sensors_health) == 0
+            return replace(state, battery=battery, sensors_healthy=healthy)
+        if kind == "MISSION_CURRENT":
+            return replace(state, current_seq=msg.seq, mission_total=msg.total if msg.total != 65535 else None)
+        if kind == "MISSION_ITEM_REACHED":
+            return replace(state, reached_seq=msg.seq)
+        return state

@@ -1,0 +1,295 @@
+"""The one module that owns sockets and serial ports: byte transports for MAVLink link URLs.
+
+A transport delivers `(data, peer)` to a callback and sends bytes to one peer or to every peer
+it knows. `udpin` listens and learns its peers from what it receives; `udpout`, `tcp` and
+`serial` have exactly one peer.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import os
+import termios
+import tty
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass
+from urllib.parse import urlsplit
+
+from vehicles.link.errors import BadLinkURL, LinkClosed, LinkError
+
+Receiver = Callable[[bytes, Hashable], None]
+SCHEMES = ("udpin", "udpout", "tcp", "serial")
+
+
+@dataclass(frozen=True, kw_only=True)
+class LinkURL:
+    """A parsed link URL: udpin://HOST:PORT, udpout://HOST:PORT, tcp://HOST:PORT, serial://DEVICE:BAUD."""
+
+    scheme: str
+    host: str = ""
+    port: int = 0
+    device: str = ""
+    baud: int = 0
+
+    def __str__(self) -> str:
+        if self.scheme == "serial":
+            return f"serial://{self.device}:{self.baud}"
+        host = f"[{self.host}]" if ":" in self.host else self.host
+        return f"{self.scheme}://{host}:{self.port}"
+
+
+def parse_url(url: str) -> LinkURL:
+    """Parse a link URL, raising BadLinkURL with what was expected."""
+    scheme, sep, rest = url.partition("://")
+    if not sep or scheme not in SCHEMES:
+        raise BadLinkURL(f"{url!r}: expected one of {', '.join(s + '://' for s in SCHEMES)}", origin="open")
+    if scheme == "serial":
+        device, _, baud = rest.rpartition(":")
+        if not device or not baud.isdigit() or int(baud) <= 0:
+            raise BadLinkURL(f"{url!r}: expected serial://DEVICE:BAUD, e.g. serial:///dev/ttyUSB0:57600",
+                             origin="open")
+        return LinkURL(scheme=scheme, device=device, baud=int(baud))
+    try:
+        parts = urlsplit(f"x://{rest}")
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host = port = None
+    if not host or port is None or (parts.path not in ("", "/")):
+        raise BadLinkURL(f"{url!r}: expected {scheme}://HOST:PORT", origin="open")
+    return LinkURL(scheme=scheme, host=host, port=port)
+
+
+class Transport:
+    """Bytes in and out; subclasses own one socket or device."""
+
+    url: LinkURL
+
+    def __init__(self, url: LinkURL, receiver: Receiver) -> None:
+        self.url, self._receiver = url, receiver
+        self.closed = False
+        self.error: str | None = None
+
+    @property
+    def peers(self) -> tuple[Hashable, ...]:
+        raise NotImplementedError
+
+    def send(self, data: bytes, peer: Hashable | None = None) -> None:
+        """Send to one peer, or to every known peer when `peer` is None."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        self.closed = True
+
+    @property
+    def local_address(self) -> tuple | None:
+        return None
+
+
+class _Datagrams(asyncio.DatagramProtocol):
+    def __init__(self, owner: UdpTransport) -> None:
+        self.owner = owner
+
+    def datagram_received(self, data: bytes, addr) -> None:
+        self.owner._received(data, addr)
+
+    def error_received(self, exc: Exception) -> None:
+        # ICMP port unreachable when the peer is not up yet: harmless for MAVLink, keep listening.
+        self.owner.error = str(exc)
+
+
+class UdpTransport(Transport):
+    """udpin: listen, reply to whoever spoke; udpout: send to one address, accept its replies."""
+
+    def __init__(self, url: LinkURL, receiver: Receiver) -> None:
+        super().__init__(url, receiver)
+        self._udp: asyncio.DatagramTransport | None = None
+        self._peers: dict[Hashable, None] = {}
+        if url.scheme == "udpout":
+            self._peers[(url.host, url.port)] = None
+
+    async def open(self) -> None:
+        loop = asyncio.get_running_loop()
+        try:
+            if self.url.scheme == "udpin":
+                self._udp, _ = await loop.create_datagram_endpoint(
+                    lambda: _Datagrams(self), local_addr=(self.url.host, self.url.port))
+            else:
+                self._udp, _ = await loop.create_datagram_endpoint(
+                    lambda: _Datagrams(self), remote_addr=(self.url.host, self.url.port))
+        except OSError as e:
+            raise LinkError(f"cannot open {self.url}: {e.strerror or e}", origin="open") from None
+
+    @property
+    def local_address(self) -> tuple | None:
+        return self._udp.get_extra_info("sockname") if self._udp else None
+
+    @property
+    def peers(self) -> tuple[Hashable, ...]:
+        return tuple(self._peers)
+
+    def _received(self, data: bytes, addr) -> None:
+        peer = (addr[0], addr[1])
+        if self.url.scheme == "udpin":
+            self._peers.setdefault(peer, None)
+        self._receiver(data, peer)
+
+    def send(self, data: bytes, peer: Hashable | None = None) -> None:
+        if self._udp is None or self.closed:
+            return
+        targets = self.peers if peer is None else (peer,)
+        for addr in targets:
+            if self.url.scheme == "udpout":
+                self._udp.sendto(data)
+            else:
+                self._udp.sendto(data, addr)
+
+    def close(self) -> None:
+        super().close()
+        if self._udp is not None:
+            self._udp.close()
+
+
+class TcpTransport(Transport):
+    """tcp://HOST:PORT as a client (ArduPilot SITL listens on 5760)."""
+
+    PEER = "tcp"
+
+    def __init__(self, url: LinkURL, receiver: Receiver) -> None:
+        super().__init__(url, receiver)
+        self._writer: asyncio.StreamWriter | None = None
+        self._reader_task: asyncio.Task | None = None
+
+    async def open(self) -> None:
+        try:
+            reader, self._writer = await asyncio.open_connection(self.url.host, self.url.port)
+        except OSError as e:
+            raise LinkError(f"cannot connect to {self.url}: {e.strerror or e}", origin="open") from None
+        self._reader_task = asyncio.get_running_loop().create_task(self._read(reader))
+
+    async def _read(self, reader: asyncio.StreamReader) -> None:
+        try:
+            while data := await reader.read(65536):
+                self._receiver(data, self.PEER)
+        except OSError as e:
+            self.error = str(e)
+        self.closed = True
+
+    @property
+    def peers(self) -> tuple[Hashable, ...]:
+        return (self.PEER,)
+
+    def send(self, data: bytes, peer: Hashable | None = None) -> None:
+        if self._writer is not None and not self.closed:
+            self._writer.write(data)
+
+    def close(self) -> None:
+        super().close()
+        if self._reader_task is not None:
+            self._reader_task.cancel()
+        if self._writer is not None:
+            self._writer.close()
+
+
+_BAUDS = {b: getattr(termios, f"B{b}") for b in (
+    9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 921600, 1000000, 1500000, 2000000)
+    if hasattr(termios, f"B{b}")}
+
+
+class SerialTransport(Transport):
+    """serial://DEVICE:BAUD on a raw, non-blocking file descriptor watched by the event loop."""
+
+    PEER = "serial"
+
+    def __init__(self, url: LinkURL, receiver: Receiver) -> None:
+        super().__init__(url, receiver)
+        self._fd: int | None = None
+        self._pending = bytearray()
+
+    async def open(self) -> None:
+        if self.url.baud not in _BAUDS:
+            raise BadLinkURL(f"{self.url}: unsupported baud rate (one of {', '.join(map(str, _BAUDS))})",
+                             origin="open")
+        try:
+            fd = os.open(self.url.device, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+        except OSError as e:
+            raise LinkError(f"cannot open {self.url.device}: {e.strerror}", origin="open") from None
+        try:
+            tty.setraw(fd)
+            attrs = termios.tcgetattr(fd)
+            attrs[4] = attrs[5] = _BAUDS[self.url.baud]  # ispeed, ospeed
+            termios.tcsetattr(fd, termios.TCSANOW, attrs)
+        except termios.error as e:
+            os.close(fd)
+            raise LinkError(f"{self.url.device} is not a serial port: {e}", origin="open") from None
+        self._fd = fd
+        asyncio.get_running_loop().add_reader(fd, self._readable)
+
+    def _readable(self) -> None:
+        try:
+            data = os.read(self._fd, 65536)
+        except BlockingIOError:
+            return
+        except OSError as e:
+            self.error = e.strerror
+            data = b""
+        if not data:
+            self._detach()
+            return
+        self._receiver(data, self.PEER)
+
+    def _writable(self) -> None:
+        self._flush()
+
+    def _flush(self) -> None:
+        loop = asyncio.get_running_loop()
+        try:
+            while self._pending:
+                n = os.write(self._fd, self._pending)
+                del self._pending[:n]
+        except BlockingIOError:
+            loop.add_writer(self._fd, self._writable)
+            return
+        except OSError as e:
+            self.error = e.strerror
+            self._detach()
+            return
+        loop.remove_writer(self._fd)
+
+    def _detach(self) -> None:
+        if self._fd is None:
+            return
+        loop = asyncio.get_running_loop()
+        loop.remove_reader(self._fd)
+        loop.remove_writer(self._fd)
+        with contextlib.suppress(OSError):
+            os.close(self._fd)
+        self._fd = None
+        self.closed = True
+
+    @property
+    def peers(self) -> tuple[Hashable, ...]:
+        return (self.PEER,)
+
+    def send(self, data: bytes, peer: Hashable | None = None) -> None:
+        if self._fd is None:
+            return
+        self._pending += data
+        self._flush()
+
+    def close(self) -> None:
+        self._detach()
+        super().close()
+
+
+async def open_transport(url: str | LinkURL, receiver: Receiver) -> Transport:
+    """Open the transport for a link URL; raises BadLinkURL or LinkError."""
+    parsed = parse_url(url) if isinstance(url, str) else url
+    cls = {"udpin": UdpTransport, "udpout": UdpTransport, "tcp": TcpTransport,
+           "serial": SerialTransport}[parsed.scheme]
+    transport = cls(parsed, receiver)
+    await transport.open()
+    return transport
+
+
+__all__ = ["LinkClosed", "LinkURL", "Transport", "open_transport", "parse_url"]
