@@ -343,3 +343,20 @@ def test_paper_example_plans_and_checks(paper_mission):
     # the rovers go round by the bridge: the ford-ridge road is blocked
     rover_legs = [leg for leg in s.travel if leg.agent in ("c", "d") and leg.to == "ridge"]
     assert rover_legs and all("bridge" in leg.path for leg in rover_legs)
+
+
+def test_figure_2_agent_respects_its_colours():
+    from missions import load_mission
+    from tests.conftest import EXAMPLES
+
+    mission = load_mission(EXAMPLES / "colours.yaml")
+    s = plan(mission, CFG)
+    assert check(mission, s) == []
+    x1 = [t for t in s.tasks if "x1" in t.agents]
+    eta = [t for t in x1 if "eta" in t.agents["x1"]]
+    assert eta, "the relay-video recipe puts eta on x1"
+    # eta (emit video) runs alone on x1: no other x1 task overlaps it
+    for e in eta:
+        for t in x1:
+            if t is not e:
+                assert t.end <= e.start or t.start >= e.end, (e, t)
