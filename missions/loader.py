@@ -19,6 +19,7 @@ from missions.model import (
     Origin,
     Recipe,
     Road,
+    ServiceCommand,
     Task,
     Vehicle,
     Weights,
@@ -28,7 +29,7 @@ from missions.model import (
 KINDS = ("copter", "rover")
 EVENT_KINDS = ("predicted", "identified", "unidentified")
 TOP_KEYS = {"mission", "origin", "weights", "map", "vehicles", "goals", "tasks", "events", "reactions", "commands"}
-VEHICLE_KEYS = {"kind", "sysid", "link", "start", "speed", "services", "colours", "consumables", "payloads"}
+VEHICLE_KEYS = {"kind", "sysid", "link", "start", "speed", "services", "colours", "consumables", "payloads", "altitude"}
 TASK_KEYS = {"at", "after", "max_latency", "window", "optional", "recipes"}
 RECIPE_KEYS = {"name", "needs", "duration", "reward", "cost", "consumes"}
 LINK_SCHEMES = ("udpin://", "udpout://", "udp://", "tcp://", "tcpin://", "serial://")
@@ -228,12 +229,14 @@ class _Validator:
         goals = self.goals(data.get("goals"), tasks)
         events = self.events(data.get("events"), tasks, vehicles)
         reactions = self.reactions(data.get("reactions"))
+        commands = self.commands(data.get("commands"))
         self.check_precedence_cycles(tasks)
         self.check_goal_cycles(goals)
         if self.problems:
             return None
         return Mission(name=name, origin=origin, weights=weights, map=mmap, vehicles=vehicles,
-                       tasks=tasks, goals=goals, events=events, reactions=reactions, source=source)
+                       tasks=tasks, goals=goals, events=events, reactions=reactions, commands=commands,
+                       source=source)
 
     def origin(self, raw: Any) -> Origin:
         d = self.mapping(raw, "origin")
@@ -351,10 +354,11 @@ class _Validator:
                 if cap is not None:
                     colours.append(Colour(name=str(cname), capacity=int(cap), uses=uses))
             consumables = self.units(v.get("consumables"), f"{p}.consumables", integer=False, allow_zero=True)
+            altitude = self.number(v["altitude"], f"{p}.altitude", positive=True) if v.get("altitude") is not None else None
             if kind in KINDS and sysid is not None and isinstance(link, str) and start and speed:
                 out[str(name)] = Vehicle(name=str(name), kind=kind, sysid=int(sysid), link=link, start=start,
                                          speed=speed, services=services, colours=tuple(colours),
-                                         consumables=consumables)
+                                         consumables=consumables, altitude=altitude)
         return out
 
     def tasks(self, raw: Any, mmap: Map, vehicles: dict[str, Vehicle]) -> dict[str, Task]:
@@ -498,6 +502,27 @@ class _Validator:
             if self.text(mode, f"reactions.{k}"):
                 out[str(k)] = str(mode).upper()
         return out
+
+    def commands(self, raw: Any) -> dict[str, ServiceCommand]:
+        out = {}
+        for service, craw in self.mapping(raw, "commands", "a mapping of service -> {command, params}").items():
+            p = f"commands.{service}"
+            c = self.mapping(craw, p)
+            self.keys(c, {"command", "params", "end_params"}, p)
+            name = self.text(c.get("command"), f"{p}.command")
+            params = self._params(c.get("params"), f"{p}.params")
+            end = self._params(c["end_params"], f"{p}.end_params") if c.get("end_params") is not None else None
+            if name:
+                out[str(service)] = ServiceCommand(service=str(service), command=name, params=params, end_params=end)
+        return out
+
+    def _params(self, raw: Any, path: str) -> tuple[float | None, ...]:
+        if raw is None:
+            return ()
+        if not isinstance(raw, list) or len(raw) > 4:
+            self.err(path, f"expected a list of up to 4 numbers (null for unset), got {raw!r}")
+            return ()
+        return tuple(None if x is None else self.number(x, _join(path, i)) for i, x in enumerate(raw))
 
     def check_precedence_cycles(self, tasks: dict[str, Task]) -> None:
         g = nx.DiGraph((a, t.name) for t in tasks.values() for a in t.after if a in tasks)

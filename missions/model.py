@@ -68,6 +68,17 @@ class Vehicle:
     services: dict[str, int]
     colours: tuple[Colour, ...] = ()
     consumables: dict[str, float] = field(default_factory=dict)
+    altitude: float | None = None  # cruise altitude above home (m); None: the kind's default
+
+
+@dataclass(frozen=True, kw_only=True)
+class ServiceCommand:
+    """A mission file's mapping of a service to the MAVLink command that performs it (by MAV_CMD name)."""
+
+    service: str
+    command: str
+    params: tuple[float | None, ...] = ()
+    end_params: tuple[float | None, ...] | None = None  # sent when the task ends (e.g. relay off)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -133,6 +144,7 @@ class Mission:
     goals: dict[str, Goal] = field(default_factory=dict)
     events: tuple[Event, ...] = ()
     reactions: dict[str, str] = field(default_factory=dict)
+    commands: dict[str, ServiceCommand] = field(default_factory=dict)
     source: str = "<mission>"
 
     def root_goals(self) -> tuple[str, ...]:
