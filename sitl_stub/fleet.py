@@ -1,0 +1,325 @@
+"""A fleet of stub vehicles on their links, on one asyncio loop (or in a background thread).
+
+    fleet = StubFleet.from_mission_file("missions/examples/paper.yaml", speedup=20)
+    async with fleet:
+        ...  # a GCS talks to the vehicles
+        fleet.state(1).mode_name
+
+    fleet = StubFleet([VehicleSpec(kind="copter", sysid=1, lat=43.565, lon=1.474)],
+                      link="udpout://127.0.0.1:0").run_in_thread()
+    host, port = fleet.address()   # where the stub listens
+    fleet.close()
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import random
+import threading
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import replace
+from pathlib import Path
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from sitl_stub import faults as F
+from sitl_stub.missionfile import load_vehicles
+from sitl_stub.transport import Encoder, Endpoint, LinkUrl, make_endpoint, parse_link
+from sitl_stub.vehicle import Out, SimVehicle, VehicleSpec, VehicleState
+
+log = logging.getLogger("sitl_stub")
+
+TICK_S = 0.02  # wall-clock period of the simulation loop
+
+
+def parse_signing_key(value: bytes | str | Path | None) -> bytes | None:
+    """A 32-byte key from bytes, 64 hex digits, or a file holding either."""
+    if value is None:
+        return None
+    if isinstance(value, bytes):
+        if len(value) != 32:
+            raise F.StubConfigError("signing key must be 32 bytes")
+        return value
+    text = str(value).strip()
+    p = Path(text)
+    if len(text) != 64 and p.is_file():
+        raw = p.read_bytes()
+        if len(raw) == 32:
+            return raw
+        text = raw.decode("ascii", errors="replace").strip()
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        key = b""
+    if len(key) != 32:
+        # Never echo the value: it may be (most of) a secret.
+        raise F.StubConfigError("signing key must be 64 hex digits, or a file holding 64 hex digits or 32 bytes")
+    return key
+
+
+class StubFleet:
+    """Stub vehicles, their endpoints, the simulation loop and fault injection."""
+
+    def __init__(
+        self,
+        vehicles: Iterable[VehicleSpec],
+        *,
+        link: str | None = None,
+        speedup: float = 1.0,
+        faults: Iterable[F.ScheduledFault] = (),
+        signing_key: bytes | str | Path | None = None,
+        ardupilot_legacy: bool = False,
+        ready_after: float = 3.0,
+        seed: int = 0,
+    ) -> None:
+        specs = list(vehicles)
+        if not specs:
+            raise F.StubConfigError("a fleet needs at least one vehicle")
+        if not speedup > 0:
+            raise F.StubConfigError(f"speedup must be > 0, got {speedup!r}")
+        self.speedup = float(speedup)
+        self._key = parse_signing_key(signing_key)
+        self._links: dict[str, LinkUrl] = {}
+        self._members: dict[str, list[SimVehicle]] = {}
+        self.vehicles: dict[int, SimVehicle] = {}
+        self._names: dict[str, int] = {}
+        for spec in specs:
+            url = spec.link or link
+            if url is None:
+                raise F.StubConfigError(f"vehicle sysid {spec.sysid}: no link (give link= or spec.link)")
+            parsed = parse_link(url)
+            if spec.sysid in self.vehicles:
+                raise F.StubConfigError(f"two vehicles with sysid {spec.sysid}")
+            v = SimVehicle(spec, speedup=self.speedup, ready_after=ready_after,
+                           legacy_requests=ardupilot_legacy)
+            self.vehicles[spec.sysid] = v
+            if spec.name:
+                self._names[spec.name] = spec.sysid
+            self._links.setdefault(url, parsed)
+            self._members.setdefault(url, []).append(v)
+        self._schedule = sorted(faults, key=lambda s: s.at)
+        for s in self._schedule:
+            self._resolve(s.vehicle)
+        self._rng = random.Random(seed)
+        self._encoders: dict[tuple[int, int], Encoder] = {}
+        self._endpoints: dict[str, Endpoint] = {}
+        self._vehicle_url = {v.sysid: url for url, vs in self._members.items() for v in vs}
+        self._task: asyncio.Task | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._thread: threading.Thread | None = None
+        self.sim_time = 0.0
+        self.stats = {"sent": 0, "received": 0, "dropped_out": 0, "dropped_in": 0, "duplicated": 0}
+
+    @classmethod
+    def from_mission_file(cls, path: str | Path, *, link: str | None = None, **kwargs) -> StubFleet:
+        """Vehicles of a mission file on their links; `link` overrides every vehicle's link."""
+        specs = load_vehicles(path)
+        if link is not None:
+            specs = tuple(replace(s, link=None) for s in specs)
+        return cls(specs, link=link, **kwargs)
+
+    # -- lifecycle ---------------------------------------------------------------------
+
+    async def start(self) -> None:
+        """Open every link and start simulating."""
+        if self._task is not None:
+            return
+        self._loop = asyncio.get_running_loop()
+        try:
+            for url, parsed in self._links.items():
+                ep = make_endpoint(parsed, self._on_message, self._key)
+                await ep.open()
+                self._endpoints[url] = ep
+        except OSError as exc:
+            self._close_endpoints()
+            raise F.StubConfigError(f"cannot open link {parsed.url}: {exc.strerror or exc}") from None
+        self._task = asyncio.create_task(self._run(), name="sitl-stub")
+
+    async def stop(self) -> None:
+        """Stop simulating and close every link."""
+        task, self._task = self._task, None
+        if task is not None:
+            task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await task
+        self._close_endpoints()
+
+    def _close_endpoints(self) -> None:
+        for ep in self._endpoints.values():
+            ep.close()
+        self._endpoints.clear()
+
+    async def __aenter__(self) -> StubFleet:
+        await self.start()
+        return self
+
+    async def __aexit__(self, *exc) -> None:
+        await self.stop()
+
+    def run_in_thread(self, timeout: float = 10.0) -> StubFleet:
+        """Run the fleet on its own event loop in a daemon thread; `close()` ends it."""
+        started = threading.Event()
+        error: list[BaseException] = []
+
+        def main() -> None:
+            loop = asyncio.new_event_loop()
+            self._loop = loop
+            try:
+                loop.run_until_complete(self.start())
+            except BaseException as exc:  # handed to the caller's thread below
+                error.append(exc)
+                started.set()
+                loop.close()
+                return
+            started.set()
+            try:
+                loop.run_forever()
+            finally:
+                loop.run_until_complete(self.stop())
+                loop.close()
+
+        self._thread = threading.Thread(target=main, name="sitl-stub", daemon=True)
+        self._thread.start()
+        if not started.wait(timeout):
+            raise TimeoutError("stub fleet did not start")
+        if error:
+            self._thread.join()
+            self._thread = None
+            raise error[0]
+        return self
+
+    def close(self) -> None:
+        """Stop a fleet started with `run_in_thread()`."""
+        if self._thread is None or self._loop is None:
+            return
+        self._loop.call_soon_threadsafe(self._loop.stop)
+        self._thread.join(10.0)
+        self._thread = None
+
+    def __enter__(self) -> StubFleet:
+        return self.run_in_thread()
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- access --------------------------------------------------------------------------
+
+    def address(self, url: str | None = None) -> tuple[str, int]:
+        """Local (host, port) of the stub's socket for `url` (the only link if omitted)."""
+        if url is None:
+            if len(self._endpoints) != 1:
+                raise ValueError(f"fleet has {len(self._endpoints)} links; name one of {list(self._endpoints)}")
+            url = next(iter(self._endpoints))
+        return self._endpoints[url].local_address
+
+    def state(self, sysid: int) -> VehicleState:
+        """A snapshot of one vehicle (safe from another thread)."""
+        return self._in_loop(lambda: self.vehicles[sysid].snapshot())
+
+    def states(self) -> dict[int, VehicleState]:
+        """Snapshots of every vehicle by sysid."""
+        return self._in_loop(lambda: {s: v.snapshot() for s, v in self.vehicles.items()})
+
+    def inject(self, sysid: int | str | None, fault: F.Fault) -> None:
+        """Apply `fault` now to one vehicle (sysid or name) or to all (None)."""
+        targets = self._resolve(sysid)
+
+        def apply() -> None:
+            for s in targets:
+                self._emit(self.vehicles[s], self.vehicles[s].apply(fault))
+
+        self._in_loop(apply)
+
+    async def wait_until(self, predicate: Callable[[StubFleet], bool], timeout: float = 20.0,
+                         interval: float = 0.05) -> None:
+        """Poll `predicate(self)` until true; TimeoutError after `timeout` wall seconds."""
+        deadline = time.monotonic() + timeout
+        while not predicate(self):
+            if time.monotonic() > deadline:
+                raise TimeoutError("condition not met in time")
+            await asyncio.sleep(interval)
+
+    def _in_loop(self, fn):
+        loop = self._loop
+        if self._thread is None or loop is None or threading.current_thread() is self._thread:
+            return fn()
+
+        async def call():
+            return fn()
+
+        return asyncio.run_coroutine_threadsafe(call(), loop).result(10.0)
+
+    def _resolve(self, who: int | str | None) -> list[int]:
+        if who is None:
+            return list(self.vehicles)
+        if isinstance(who, str):
+            if who not in self._names:
+                raise F.StubConfigError(f"no vehicle named {who!r} (have {', '.join(self._names) or 'none'})")
+            return [self._names[who]]
+        if who not in self.vehicles:
+            raise F.StubConfigError(f"no vehicle with sysid {who!r}")
+        return [who]
+
+    # -- the loop -----------------------------------------------------------------------
+
+    async def _run(self) -> None:
+        loop = asyncio.get_running_loop()
+        last = loop.time()
+        pending = list(self._schedule)
+        while True:
+            await asyncio.sleep(TICK_S)
+            now = loop.time()
+            dt = (now - last) * self.speedup
+            last = now
+            self.sim_time += dt
+            while pending and pending[0].at <= self.sim_time:
+                s = pending.pop(0)
+                log.info("fault at %.1fs: %s on %s", s.at, s.fault, s.vehicle or "all")
+                for sysid in self._resolve(s.vehicle):
+                    self._emit(self.vehicles[sysid], self.vehicles[sysid].apply(s.fault))
+            for v in self.vehicles.values():
+                self._emit(v, v.advance(dt, now))
+
+    def _on_message(self, ep: Endpoint, msg: mavlink.MAVLink_message) -> None:
+        loop_now = asyncio.get_running_loop().time()
+        members = self._members[ep.link.url]
+        src = msg.get_srcSystem()
+        if any(v.sysid == src for v in members):
+            return  # our own traffic echoed back by a router
+        target = getattr(msg, "target_system", 0)
+        self.stats["received"] += 1
+        for v in members:
+            if target not in (0, v.sysid) or not v.link_up():
+                continue
+            if self._rng.random() < v.faults.loss:
+                self.stats["dropped_in"] += 1
+                continue
+            copies = 2 if self._rng.random() < v.faults.duplication else 1
+            for _ in range(copies):
+                self._emit(v, v.handle(msg, loop_now))
+
+    def _emit(self, v: SimVehicle, outs: list[Out]) -> None:
+        if not outs:
+            return
+        ep = self._endpoints.get(self._vehicle_url[v.sysid])
+        if ep is None:
+            return
+        for compid, msg in outs:
+            if not v.link_up():
+                self.stats["dropped_out"] += 1
+                continue
+            if self._rng.random() < v.faults.loss:
+                self.stats["dropped_out"] += 1
+                continue
+            enc = self._encoders.get((v.sysid, compid))
+            if enc is None:
+                enc = self._encoders[(v.sysid, compid)] = Encoder(v.sysid, compid, self._key)
+            data = enc.encode(msg)
+            ep.send(data)
+            self.stats["sent"] += 1
+            if self._rng.random() < v.faults.duplication:
+                ep.send(data)
+                self.stats["duplicated"] += 1
