@@ -78,12 +78,13 @@ class Link:
     def __init__(self, transport_factory: Callable[..., Any], *, timeouts: ProtocolTimeouts | None = None,
                  signing_key: SigningKey | None = None, allow_unsigned: bool = False,
                  tlog: str | None = None, sysid: int = GCS_SYSID, compid: int = GCS_COMPID,
-                 heartbeat_interval: float | None = 1.0, wall_clock: Callable[[], float] = time.time) -> None:
+                 heartbeat_interval: float | None = 1.0, wall_clock: Callable[[], float] = time.time,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         self._transport_factory = transport_factory
         self.timeouts = timeouts or ProtocolTimeouts()
         self.sysid, self.compid = sysid, compid
         self._key, self._allow_unsigned = signing_key, allow_unsigned
-        self._wall = wall_clock
+        self._wall, self._clock = wall_clock, clock  # wall time for tlog/signing stamps, monotonic for timeouts
         self._encoder = Encoder(sysid=sysid, compid=compid, key=signing_key, wall_time=wall_clock())
         self._decoders: dict[Hashable, Decoder] = {}
         self._peer_of: dict[int, Hashable] = {}
@@ -136,7 +137,7 @@ class Link:
         await self.close()
 
     def now(self) -> float:
-        return self._loop.time()
+        return self._clock()
 
     # -- bytes in and out -------------------------------------------------------------------
 

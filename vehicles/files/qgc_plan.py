@@ -1,0 +1,173 @@
+"""QGroundControl `.plan` files (JSON, fileType "Plan", mission version 2).
+
+QGC keeps home out of the item list, as `plannedHomePosition`, and numbers items from 1
+(`doJumpId`); on an ArduPilot vehicle home is item 0, so `PlanFile.mission_items()` puts it back.
+Params that MAVLink would carry as NaN are `null`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from vehicles.files.errors import ItemsFileError
+from vehicles.items import GLOBAL_FRAMES, MissionItem
+
+# QGC's AltitudeMode values for the frames it knows (QGroundControlQmlGlobal::AltMode).
+_ALT_MODE = {
+    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT: 1, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: 1,
+    mavlink.MAV_FRAME_GLOBAL: 2, mavlink.MAV_FRAME_GLOBAL_INT: 2,
+    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT: 4, mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: 4,
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanFile:
+    """What a `.plan` file holds for one vehicle: home and the items after it."""
+
+    items: tuple[MissionItem, ...]  # numbered from 1 (QGC's doJumpId); home is not among them
+    home: tuple[float, float, float] | None  # lat, lon, alt (AMSL m)
+    vehicle_type: int = mavlink.MAV_TYPE_QUADROTOR
+    firmware_type: int = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+    cruise_speed: float | None = None
+    hover_speed: float | None = None
+
+    @classmethod
+    def from_mission_items(cls, items: Sequence[MissionItem], **kw) -> PlanFile:
+        """Split ArduPilot-style items (home at seq 0) into home and the rest."""
+        if not items:
+            return cls(items=(), home=None, **kw)
+        home, rest = items[0], items[1:]
+        return cls(items=tuple(rest), home=(home.x, home.y, home.z), **kw)
+
+    def mission_items(self) -> tuple[MissionItem, ...]:
+        """Items as uploaded to ArduPilot: home at seq 0 (global frame), then the rest."""
+        lat, lon, alt = self.home if self.home is not None else (0.0, 0.0, 0.0)
+        home = MissionItem(seq=0, command=mavlink.MAV_CMD_NAV_WAYPOINT, frame=mavlink.MAV_FRAME_GLOBAL,
+                           param1=0.0, param2=0.0, param3=0.0, param4=0.0, x=lat, y=lon, z=alt)
+        return (home, *(it.with_seq(i) for i, it in enumerate(self.items, start=1)))
+
+
+def _json_number(value: float | None) -> float | None:
+    return None if value is None or (isinstance(value, float) and math.isnan(value)) else value
+
+
+def _item_json(it: MissionItem, jump_id: int) -> dict[str, Any]:
+    out: dict[str, Any] = {
+        "autoContinue": bool(it.autocontinue),
+        "command": it.command,
+        "doJumpId": jump_id,
+        "frame": it.frame,
+        "params": [_json_number(p) for p in (it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z)],
+        "type": "SimpleItem",
+    }
+    if it.frame in GLOBAL_FRAMES:
+        out.update({"AMSLAltAboveTerrain": None, "Altitude": it.z, "AltitudeMode": _ALT_MODE.get(it.frame, 1)})
+    return out
+
+
+def dumps_plan(plan: PlanFile) -> str:
+    """The JSON text of a `.plan` file."""
+    items = [_item_json(it, i) for i, it in enumerate(plan.items, start=1)]
+    mission: dict[str, Any] = {
+        "cruiseSpeed": plan.cruise_speed if plan.cruise_speed is not None else 15,
+        "firmwareType": plan.firmware_type,
+        "globalPlanAltitudeMode": 1,
+        "hoverSpeed": plan.hover_speed if plan.hover_speed is not None else 5,
+        "items": items,
+        "plannedHomePosition": list(plan.home) if plan.home is not None else [0, 0, 0],
+        "vehicleType": plan.vehicle_type,
+        "version": 2,
+    }
+    doc = {
+        "fileType": "Plan",
+        "geoFence": {"circles": [], "polygons": [], "version": 2},
+        "groundStation": "QGroundControl",
+        "mission": mission,
+        "rallyPoints": {"points": [], "version": 2},
+        "version": 1,
+    }
+    return json.dumps(doc, indent=4, allow_nan=False) + "\n"
+
+
+def _need(obj: Any, key: str, kind: type | tuple[type, ...], source: str, where: str) -> Any:
+    if not isinstance(obj, dict) or key not in obj:
+        raise ItemsFileError(source, f"{where}: missing key {key!r}")
+    value = obj[key]
+    if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+        raise ItemsFileError(source, f"{where}.{key}: expected {getattr(kind, '__name__', 'a number')}, "
+                                     f"got {type(value).__name__}")
+    return value
+
+
+def _param(value: Any, source: str, where: str) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ItemsFileError(source, f"{where}: expected a number or null, got {value!r}")
+    return float(value)
+
+
+def loads_plan(text: str, source: str = "<plan>") -> PlanFile:
+    """A PlanFile from `.plan` JSON; ItemsFileError names the key that is wrong."""
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ItemsFileError(source, f"not JSON: {e.msg}", e.lineno) from None
+    if not isinstance(doc, dict) or doc.get("fileType") != "Plan":
+        raise ItemsFileError(source, 'expected a QGroundControl plan ("fileType": "Plan")')
+    mission = _need(doc, "mission", dict, source, "plan")
+    raw_items = _need(mission, "items", list, source, "mission")
+    home_raw = mission.get("plannedHomePosition")
+    home = None
+    if home_raw is not None:
+        if not (isinstance(home_raw, list) and len(home_raw) == 3):
+            raise ItemsFileError(source, "mission.plannedHomePosition: expected [lat, lon, alt]")
+        h = [_param(v, source, "mission.plannedHomePosition") for v in home_raw]
+        home = tuple(0.0 if v is None else v for v in h)
+    items = []
+    for i, raw in enumerate(raw_items):
+        where = f"mission.items[{i}]"
+        kind = _need(raw, "type", str, source, where)
+        if kind != "SimpleItem":
+            raise ItemsFileError(source, f"{where}: only SimpleItem is supported, got {kind!r} "
+                                         "(flatten survey/structure scans in QGroundControl first)")
+        params = _need(raw, "params", list, source, where)
+        if len(params) != 7:
+            raise ItemsFileError(source, f"{where}.params: expected 7 values, got {len(params)}")
+        p = [_param(v, source, f"{where}.params[{j}]") for j, v in enumerate(params)]
+        items.append(MissionItem(
+            seq=i + 1, command=_need(raw, "command", int, source, where), frame=_need(raw, "frame", int, source, where),
+            autocontinue=int(bool(raw.get("autoContinue", True))), param1=p[0], param2=p[1], param3=p[2],
+            param4=p[3], x=p[4] or 0.0, y=p[5] or 0.0, z=p[6] or 0.0))
+    return PlanFile(items=tuple(items), home=home,
+                    vehicle_type=int(mission.get("vehicleType", mavlink.MAV_TYPE_QUADROTOR)),
+                    firmware_type=int(mission.get("firmwareType", mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA)),
+                    cruise_speed=mission.get("cruiseSpeed"), hover_speed=mission.get("hoverSpeed"))
+
+
+def write_plan(path: str | os.PathLike, plan: PlanFile) -> Path:
+    """Write a `.plan` file; returns its path."""
+    p = Path(path)
+    try:
+        p.write_text(dumps_plan(plan), encoding="utf-8")
+    except OSError as e:
+        raise ItemsFileError(str(p), f"cannot write: {e.strerror}") from None
+    return p
+
+
+def read_plan(path: str | os.PathLike) -> PlanFile:
+    """Read a `.plan` file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise ItemsFileError(str(p), f"cannot read: {getattr(e, 'strerror', None) or e}") from None
+    return loads_plan(text, str(p))

@@ -1,0 +1,108 @@
+"""QGC WPL 110 `.waypoints` files, as Mission Planner and MAVProxy read and write them.
+
+One tab-separated line per item: seq, current, frame, command, param1-4, x (lat), y (lon),
+z (alt), autocontinue. Unset params are written `nan` (as pymavlink's `mavwp` does); lat/lon get
+8 decimals so that nothing is lost against MISSION_ITEM_INT's 1e-7 degrees.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from vehicles.files.errors import ItemsFileError
+from vehicles.items import MissionItem
+
+HEADER = "QGC WPL 110"
+
+
+def _num(value: float | None, digits: int = 8) -> str:
+    if value is None or math.isnan(value):
+        return "nan"
+    return f"{value:.{digits}f}"
+
+
+def dumps_wpl(items: Sequence[MissionItem]) -> str:
+    """The text of a `.waypoints` file for items (seq 0 is home on ArduPilot)."""
+    lines = [HEADER]
+    for it in items:
+        lines.append("\t".join([
+            str(it.seq), str(it.current), str(it.frame), str(it.command),
+            _num(it.param1), _num(it.param2), _num(it.param3), _num(it.param4),
+            _num(it.x), _num(it.y), _num(it.z, 6), str(it.autocontinue)]))
+    return "\n".join(lines) + "\n"
+
+
+def _int(text: str, source: str, line: int, what: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise ItemsFileError(source, f"{what} must be an integer, got {text!r}", line) from None
+
+
+def _float(text: str, source: str, line: int, what: str) -> float | None:
+    try:
+        value = float(text)
+    except ValueError:
+        raise ItemsFileError(source, f"{what} must be a number, got {text!r}", line) from None
+    return None if math.isnan(value) else value
+
+
+_PARAM_NAMES = ("param1", "param2", "param3", "param4")
+
+
+def loads_wpl(text: str, source: str = "<waypoints>") -> tuple[MissionItem, ...]:
+    """Items from the text of a `.waypoints` file; ItemsFileError names the line that is wrong."""
+    lines = text.splitlines()
+    if not lines or lines[0].strip() != HEADER:
+        first = lines[0].strip()[:40] if lines else ""
+        raise ItemsFileError(source, f"expected the header {HEADER!r}, got {first!r}", 1)
+    items: list[MissionItem] = []
+    for number, raw in enumerate(lines[1:], start=2):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        f = line.split()
+        if len(f) != 12:
+            raise ItemsFileError(source, f"expected 12 tab-separated values, got {len(f)}", number)
+        seq = _int(f[0], source, number, "seq")
+        if seq != len(items):
+            raise ItemsFileError(source, f"items must be numbered from 0 in order: expected {len(items)}, got {seq}",
+                                 number)
+        command = _int(f[3], source, number, "command")
+        if seq == 0 and command == 0:
+            command = mavlink.MAV_CMD_NAV_WAYPOINT  # Mission Planner's home line (mavwp does the same)
+        params = [_float(v, source, number, n) for v, n in zip(f[4:8], _PARAM_NAMES, strict=True)]
+        coords = []
+        for v, n in zip(f[8:11], ("x (latitude)", "y (longitude)", "z (altitude)"), strict=True):
+            c = _float(v, source, number, n)
+            coords.append(0.0 if c is None else c)
+        items.append(MissionItem(
+            seq=seq, current=_int(f[1], source, number, "current"), frame=_int(f[2], source, number, "frame"),
+            command=command, param1=params[0], param2=params[1], param3=params[2], param4=params[3],
+            x=coords[0], y=coords[1], z=coords[2], autocontinue=_int(f[11], source, number, "autocontinue")))
+    return tuple(items)
+
+
+def write_wpl(path: str | os.PathLike, items: Sequence[MissionItem]) -> Path:
+    """Write a `.waypoints` file; returns its path."""
+    p = Path(path)
+    try:
+        p.write_text(dumps_wpl(items), encoding="utf-8")
+    except OSError as e:
+        raise ItemsFileError(str(p), f"cannot write: {e.strerror}") from None
+    return p
+
+
+def read_wpl(path: str | os.PathLike) -> tuple[MissionItem, ...]:
+    """Read a `.waypoints` file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise ItemsFileError(str(p), f"cannot read: {getattr(e, 'strerror', None) or e}") from None
+    return loads_wpl(text, str(p))
