@@ -1,0 +1,310 @@
+"""Schedule → PlanNet: recipe executions and per-vehicle transits as places, fused synchronisation points
+as transitions, one coloured token per vehicle.
+
+Each vehicle's token goes `p:start:v` → (transits and tasks) → `p:end:v`. A transition groups every
+vehicle change that happens together: the vehicles leaving a task at its end and those joining the
+next task at its start are one synchronisation point when the schedule makes them coincide. A vehicle
+doing several tasks at once keeps its token in one of them and is a *side* participant of the others.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from missions.errors import NetError
+from missions.model import Mission
+from missions.net.petri import PlaceInfo, PlanNet, TransitionInfo, make_net
+from missions.schedule import Schedule, ScheduledTask
+
+EPS = 1e-6
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Seg:
+    """One stretch of a vehicle's timeline: the place its token sits in."""
+
+    pid: str
+    info: PlaceInfo
+
+
+def build_net(schedule: Schedule, mission: Mission | None = None, *,
+              branches: Mapping[str, Schedule] | None = None) -> PlanNet:
+    """The plan net of a schedule; `branches` maps a predicted event to the schedule of its alternative.
+
+    An alternative schedule shares the executed prefix with `schedule` up to the end of the event's
+    task; the vehicles whose course differs afterwards get a second branch from their place at that
+    moment (the choice places), tagged with the event's name.
+    """
+    vehicles = _vehicles(schedule, mission, branches)
+    primary = _primaries(schedule)
+    main = {v: _timeline(schedule, v, primary, mission, branch=None) for v in vehicles}
+    places: dict[str, PlaceInfo] = {}
+    for steps in main.values():
+        for step in steps:
+            for s in step:
+                places[s.pid] = s.info
+    changes = [(v, a, b) for v, steps in main.items() for a, b in itertools.pairwise(steps)]
+    transitions: dict[str, TransitionInfo] = {}
+    arcs: list[tuple[str, str, frozenset[str]]] = []
+    _fuse(changes, None, transitions, arcs)
+    choices: dict[str, tuple[str, ...]] = {}
+    for event, alt in (branches or {}).items():
+        choices[event] = _add_branch(event, alt, schedule, mission, vehicles, main, places, transitions, arcs)
+    initial = {main[v][0][0].pid: frozenset({v}) for v in vehicles}
+    return make_net(places=places, transitions=transitions, arcs=arcs, initial=initial,
+                    mission=schedule.mission, choices=choices)
+
+
+def _vehicles(schedule: Schedule, mission: Mission | None, branches: Mapping[str, Schedule] | None) -> tuple[str, ...]:
+    names = set(schedule.agents())
+    for alt in (branches or {}).values():
+        names |= set(alt.agents())
+    if mission is not None:
+        unknown = names - set(mission.vehicles)
+        if unknown:
+            raise NetError(f"the schedule uses vehicles the mission does not list: {sorted(unknown)}")
+        names |= set(mission.vehicles)
+    return tuple(sorted(names))
+
+
+def _primaries(schedule: Schedule) -> dict[str, frozenset[str]]:
+    """task -> vehicles whose token goes into it.
+
+    A vehicle's token steps through its tasks in time order; tasks it does over the very same span
+    form a bundle its token forks into and joins from; a task overlapping otherwise gets it as a
+    side participant.
+    """
+    order = sorted(schedule.tasks, key=lambda t: (t.start, -len(t.agents), t.end, t.task))
+    by_vehicle: dict[str, list[ScheduledTask]] = {}
+    for t in order:
+        for v in t.agents:
+            mine = by_vehicle.setdefault(v, [])
+            if not mine or t.start >= mine[-1].end - EPS or _same_span(t, mine[-1]):
+                mine.append(t)
+    prim = {t.task: {v for v, ts in by_vehicle.items() if t in ts} for t in schedule.tasks}
+    # a task all of whose vehicles were busy elsewhere: one of them moves its token here instead,
+    # provided the tasks it leaves keep a token of someone else
+    for t in order:
+        if prim[t.task]:
+            continue
+        for v in sorted(t.agents):
+            clash = [u for u in by_vehicle.get(v, []) if u.start < t.end - EPS and t.start < u.end - EPS]
+            if all(len(prim[u.task]) > 1 for u in clash):
+                for u in clash:
+                    prim[u.task].discard(v)
+                    by_vehicle[v].remove(u)
+                by_vehicle[v].append(t)
+                prim[t.task].add(v)
+                break
+        else:
+            raise NetError(f"task {t.task}: every vehicle of it is busy with another task all along; "
+                           "the net cannot give it a token")
+    return {k: frozenset(v) for k, v in prim.items()}
+
+
+def _same_span(a: ScheduledTask, b: ScheduledTask) -> bool:
+    return abs(a.start - b.start) < EPS and abs(a.end - b.end) < EPS and (a.at == b.at or None in (a.at, b.at))
+
+
+Step = list[_Seg]  # the places a vehicle's token is in at once: one, or a bundle of same-span tasks
+
+
+def _timeline(schedule: Schedule, v: str, primary: Mapping[str, frozenset[str]], mission: Mission | None,
+              *, branch: str | None) -> list[Step]:
+    """The places of vehicle v's token in time order, gap-free from its start to its end."""
+    suffix = f"@{branch}" if branch else ""
+    tasks = sorted((t for t in schedule.tasks if v in primary.get(t.task, ())), key=lambda t: (t.start, t.end, t.task))
+    bundles: list[list[ScheduledTask]] = []
+    for t in tasks:
+        if bundles and _same_span(t, bundles[-1][0]):
+            bundles[-1].append(t)
+        else:
+            bundles.append([t])
+    legs = sorted((leg for leg in schedule.travel if leg.agent == v), key=lambda leg: leg.start)
+    where = mission.vehicles[v].start if mission is not None and v in mission.vehicles else None
+    steps: list[Step] = []
+    k = 0
+    first = bundles[0][0] if bundles else None
+    first_leg = next((leg for leg in legs if first is None or leg.end <= first.start + EPS), None)
+    depart = first_leg.start if first_leg else (first.start if first else 0.0)
+    steps.append([_Seg(pid=f"p:start:{v}", info=PlaceInfo(
+        kind="start", agents=frozenset({v}), start=0.0, end=depart, at=where, label=f"{v} at start"))])
+    cursor = depart
+    for bundle in bundles:
+        t0 = bundle[0]
+        gap = [leg for leg in legs if leg.start >= cursor - EPS and leg.end <= t0.start + EPS]
+        if gap or t0.start > cursor + EPS:
+            k += 1
+            path = _join_paths(gap)
+            to = t0.at or (path[-1] if path else where)
+            steps.append([_Seg(pid=f"p:transit:{v}:{k}{suffix}", info=PlaceInfo(
+                kind="transit", agents=frozenset({v}), start=cursor, end=t0.start, at=to, path=path,
+                branch=branch, label=f"{v} → {to}" if path else f"{v} waits at {to or 'its place'}"))])
+        cursor = max(cursor, t0.end)
+        where = t0.at or where
+        steps.append([_Seg(pid=f"p:{t.task}{suffix}", info=PlaceInfo(
+            kind="task", agents=frozenset(t.agents), side=frozenset(t.agents) - primary[t.task],
+            start=t.start, end=t.end, task=t.task, recipe=t.recipe, at=t.at, branch=branch,
+            label=f"{t.task} ({t.recipe})")) for t in bundle])
+    tail = [leg for leg in legs if leg.start >= cursor - EPS]
+    path = _join_paths(tail)
+    if path:
+        where = path[-1]
+    end = max([schedule.makespan, cursor, *(leg.end for leg in tail)])
+    steps.append([_Seg(pid=f"p:end:{v}", info=PlaceInfo(
+        kind="end", agents=frozenset({v}), start=cursor, end=end, at=where, path=path,
+        label=f"{v} done"))])
+    return steps
+
+
+def _join_paths(legs) -> tuple[str, ...]:
+    path: list[str] = []
+    for leg in legs:
+        pts = list(leg.path) or [leg.origin, leg.to]
+        path += pts[1:] if path and path[-1] == pts[0] else pts
+    return tuple(path)
+
+
+class _Union:
+    def __init__(self) -> None:
+        self.parent: dict[tuple, tuple] = {}
+
+    def find(self, x: tuple) -> tuple:
+        self.parent.setdefault(x, x)
+        while self.parent[x] != x:
+            self.parent[x] = self.parent[self.parent[x]]
+            x = self.parent[x]
+        return x
+
+    def union(self, a: tuple, b: tuple) -> None:
+        self.parent[self.find(a)] = self.find(b)
+
+
+Change = tuple[str, Step, Step]  # vehicle v leaves the places of one step for those of the next
+
+
+def _fuse(changes: list[Change], branch: str | None,
+          transitions: dict[str, TransitionInfo], arcs: list[tuple[str, str, frozenset[str]]]) -> None:
+    """Group vehicle changes into synchronisation transitions: those sharing a task's start or end."""
+    uf = _Union()
+    for _v, a, b in changes:
+        keys = [("end", s.pid, branch) for s in a] + [("start", s.pid, branch) for s in b]
+        for key in keys[1:]:
+            uf.union(keys[0], key)
+    groups: dict[tuple, list[Change]] = {}
+    for ch in changes:
+        groups.setdefault(uf.find(("end", ch[1][0].pid, branch)), []).append(ch)
+
+    def when(g: list[Change]) -> float:
+        return max(s.info.end for _, a, _ in g for s in a)
+
+    ordered = sorted(groups.values(), key=lambda g: (when(g), sorted(s.pid for _, a, _ in g for s in a)))
+    n = len(transitions)
+    for group in ordered:
+        n += 1
+        tid = f"t:{n}"
+        ins: dict[str, set[str]] = {}
+        outs: dict[str, set[str]] = {}
+        for v, a, b in group:
+            for s in a:
+                ins.setdefault(s.pid, set()).add(v)
+            for s in b:
+                outs.setdefault(s.pid, set()).add(v)
+        transitions[tid] = TransitionInfo(agents=frozenset(v for v, _, _ in group), time=when(group), branch=branch)
+        arcs += [(p, tid, frozenset(cs)) for p, cs in sorted(ins.items())]
+        arcs += [(tid, p, frozenset(cs)) for p, cs in sorted(outs.items())]
+
+
+def _same(a: Step, b: Step) -> bool:
+    if len(a) != len(b):
+        return False
+    for x, y in zip(sorted(a, key=lambda s: s.pid), sorted(b, key=lambda s: s.pid), strict=True):
+        p, q = x.info, y.info
+        if not (x.pid == y.pid and abs(p.start - q.start) < EPS and abs(p.end - q.end) < EPS
+                and p.agents == q.agents and p.recipe == q.recipe):
+            return False
+    return True
+
+
+def _step_end(s: Step) -> float:
+    return max(x.info.end for x in s)
+
+
+def _step_start(s: Step) -> float:
+    return min(x.info.start for x in s)
+
+
+def _add_branch(event: str, alt: Schedule, schedule: Schedule, mission: Mission | None,
+                vehicles: tuple[str, ...], main: Mapping[str, list[Step]], places: dict[str, PlaceInfo],
+                transitions: dict[str, TransitionInfo], arcs: list[tuple[str, str, frozenset[str]]]) -> tuple[str, ...]:
+    """Add the alternative course of a predicted event; returns its choice places."""
+    if mission is None:
+        raise NetError("branches need the mission, to find each predicted event's task")
+    ev = next((e for e in mission.events if e.name == event), None)
+    if ev is None or ev.kind != "predicted" or not ev.task:
+        raise NetError(f"{event!r} is not a predicted event with a task in mission {mission.name}")
+    try:
+        uncertain = schedule.task(ev.task)
+    except KeyError:
+        raise NetError(f"event {event}: its task {ev.task} is not scheduled in the main plan") from None
+    tau = uncertain.end
+    alt_primary = _primaries(alt)
+    alt_main = {v: _timeline(alt, v, alt_primary, mission, branch=None) for v in vehicles}
+
+    def diverges(v: str) -> bool:
+        m, a = main[v], alt_main[v]
+        return len(m) != len(a) or not all(_same(x, y) for x, y in zip(m, a, strict=True))
+
+    div = set(uncertain.agents) | {v for v in vehicles if diverges(v)}
+    # a vehicle sharing a later task with a diverging one has to follow the same branch
+    grow = True
+    while grow:
+        grow = False
+        for s in (schedule, alt):
+            for t in s.tasks:
+                if t.end > tau + EPS and set(t.agents) & div and not set(t.agents) <= div:
+                    div |= set(t.agents)
+                    grow = True
+    choice_places: list[str] = []
+    changes: list[Change] = []
+    for v in sorted(div):
+        m, a = main[v], alt_main[v]
+        # the choice place holds v when the event's outcome is known: the place containing that
+        # moment, or the last shared one if v changes activity right then
+        j = 0
+        while j < min(len(m), len(a)) and _step_end(m[j]) <= tau + EPS and _same(m[j], a[j]):
+            j += 1
+        if j < len(m) and _step_start(m[j]) < tau - EPS:
+            if j >= len(a) or [x.pid for x in m[j]] != [x.pid for x in a[j]] \
+                    or abs(_step_start(m[j]) - _step_start(a[j])) > EPS:
+                raise NetError(f"event {event}: the alternative does not share {v}'s executed prefix "
+                               f"(it changes {m[j][0].pid}, begun at {_step_start(m[j]):g} before the event)")
+            here, rest = m[j], a[j + 1:]
+        elif j == 0:
+            raise NetError(f"event {event}: {v} diverges before it starts")
+        else:
+            here, rest = m[j - 1], a[j:]
+        choice_places += [x.pid for x in here]
+        copied = [[_Seg(pid=_branch_id(x.pid, event), info=_retag(x.info, event)) for x in step] for step in rest]
+        for step in copied:
+            for x in step:
+                places.setdefault(x.pid, x.info)
+        chain = [here, *copied]
+        changes += [(v, x, y) for x, y in itertools.pairwise(chain)]
+    _fuse(changes, event, transitions, arcs)
+    return tuple(dict.fromkeys(choice_places))
+
+
+def _branch_id(pid: str, event: str) -> str:
+    # end places are shared: both courses finish a vehicle in the same place
+    return pid if pid.startswith("p:end:") else f"{pid}@{event}"
+
+
+def _retag(info: PlaceInfo, event: str) -> PlaceInfo:
+    if info.kind == "end":
+        return info
+    return PlaceInfo(kind=info.kind, agents=info.agents, start=info.start, end=info.end, task=info.task,
+                     recipe=info.recipe, at=info.at, path=info.path, side=info.side, branch=event,
+                     label=info.label)

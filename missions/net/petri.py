@@ -1,0 +1,417 @@
+"""The coloured, timed plan net: an immutable value over a networkx graph, its firing rule and analysis.
+
+Places and transitions are nodes of one bipartite `nx.DiGraph` (frozen); each node carries an
+`info` attribute (`PlaceInfo` or `TransitionInfo`), each arc a `colours` attribute: the set of
+vehicles whose tokens flow along it. Colours are vehicles; a marking maps each place to the
+colours of the tokens in it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Literal
+
+import networkx as nx
+import numpy as np
+
+from missions.errors import NetError
+
+PlaceKind = Literal["task", "transit", "start", "end", "reduced"]
+Marking = Mapping[str, frozenset[str]]  # place id -> colours present (places absent or empty: no token)
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlaceInfo:
+    """What a place stands for: a recipe execution, a vehicle's transit/idle, its start or end."""
+
+    kind: PlaceKind
+    agents: frozenset[str]  # every vehicle involved, including side participants
+    start: float
+    end: float
+    task: str | None = None
+    recipe: str | None = None
+    at: str | None = None  # the point where it happens (the destination for a transit)
+    path: tuple[str, ...] = ()  # transit: the points travelled through
+    side: frozenset[str] = frozenset()  # vehicles taking part while their token sits in another place
+    branch: str | None = None  # predicted event whose alternative course this place belongs to
+    label: str = ""
+
+    @property
+    def tokens(self) -> frozenset[str]:
+        """The colours whose token flows through this place."""
+        return self.agents - self.side
+
+
+@dataclass(frozen=True, kw_only=True)
+class TransitionInfo:
+    """A synchronisation point: the guard (vehicles that must all be present) and its earliest firing time."""
+
+    agents: frozenset[str]
+    time: float
+    branch: str | None = None  # None: the main course; else the predicted event's alternative
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanNet:
+    """A coloured, timed plan net with its initial marking (each vehicle's token in its start place)."""
+
+    graph: nx.DiGraph
+    colours: tuple[str, ...]
+    initial: Mapping[str, frozenset[str]]
+    mission: str = ""
+    choices: Mapping[str, tuple[str, ...]] = field(default_factory=dict)  # event -> its choice places
+
+    def place(self, pid: str) -> PlaceInfo:
+        info = self._info(pid)
+        if not isinstance(info, PlaceInfo):
+            raise NetError(f"{pid} is not a place")
+        return info
+
+    def transition(self, tid: str) -> TransitionInfo:
+        info = self._info(tid)
+        if not isinstance(info, TransitionInfo):
+            raise NetError(f"{tid} is not a transition")
+        return info
+
+    def _info(self, node: str) -> PlaceInfo | TransitionInfo:
+        try:
+            return self.graph.nodes[node]["info"]
+        except KeyError:
+            raise NetError(f"no node {node!r} in the net") from None
+
+    @property
+    def places(self) -> tuple[str, ...]:
+        """Place ids, ordered by start time then id (the order of the incidence matrix rows)."""
+        ps = [n for n, d in self.graph.nodes(data=True) if isinstance(d["info"], PlaceInfo)]
+        return tuple(sorted(ps, key=lambda p: (self.place(p).start, p)))
+
+    @property
+    def transitions(self) -> tuple[str, ...]:
+        """Transition ids in firing-time order (the order of the incidence matrix columns)."""
+        ts = [n for n, d in self.graph.nodes(data=True) if isinstance(d["info"], TransitionInfo)]
+        return tuple(sorted(ts, key=lambda t: (self.transition(t).time, _natural(t))))
+
+    @property
+    def transitions_topological(self) -> tuple[str, ...]:
+        """Transitions in an order where each comes after every transition feeding its input places."""
+        order = nx.lexicographical_topological_sort(self.graph, key=_natural)
+        return tuple(n for n in order if isinstance(self.graph.nodes[n]["info"], TransitionInfo))
+
+    def pre(self, tid: str) -> dict[str, frozenset[str]]:
+        """Input places of a transition with the colours each arc takes."""
+        return {p: self.graph.edges[p, tid]["colours"] for p in self.graph.predecessors(tid)}
+
+    def post(self, tid: str) -> dict[str, frozenset[str]]:
+        """Output places of a transition with the colours each arc puts."""
+        return {p: self.graph.edges[tid, p]["colours"] for p in self.graph.successors(tid)}
+
+
+def _natural(node_id: str) -> tuple:
+    """Sort key so that t:2 comes before t:10."""
+    return tuple(int(part) if part.isdigit() else part for part in node_id.split(":"))
+
+
+def make_net(*, places: Mapping[str, PlaceInfo], transitions: Mapping[str, TransitionInfo],
+             arcs: Iterable[tuple[str, str, frozenset[str]]], initial: Mapping[str, frozenset[str]],
+             mission: str = "", choices: Mapping[str, tuple[str, ...]] | None = None) -> PlanNet:
+    """Assemble and freeze a net; arcs are (source, target, colours) between a place and a transition."""
+    g = nx.DiGraph()
+    for pid, info in places.items():
+        g.add_node(pid, info=info)
+    for tid, info in transitions.items():
+        if tid in places:
+            raise NetError(f"id {tid!r} names both a place and a transition")
+        g.add_node(tid, info=info)
+    for src, dst, colours in arcs:
+        if src not in g or dst not in g:
+            raise NetError(f"arc {src} -> {dst} between unknown nodes")
+        if (src in places) == (dst in places):
+            raise NetError(f"arc {src} -> {dst} must join a place and a transition")
+        g.add_edge(src, dst, colours=frozenset(colours))
+    colours = tuple(sorted({c for cs in initial.values() for c in cs}))
+    return PlanNet(graph=nx.freeze(g), colours=colours, initial=dict(initial), mission=mission,
+                   choices=dict(choices or {}))
+
+
+# --- firing rule ------------------------------------------------------------------------------
+
+
+def enabled(net: PlanNet, marking: Marking, tid: str, now: float | None = None) -> bool:
+    """Whether every input arc finds its colours (the guard) and, if `now` is given, the time has come."""
+    if now is not None and now < net.transition(tid).time:
+        return False
+    return all(cs <= marking.get(p, frozenset()) for p, cs in net.pre(tid).items())
+
+
+def fire(net: PlanNet, marking: Marking, tid: str, now: float | None = None) -> dict[str, frozenset[str]]:
+    """The marking after firing `tid`; raises NetError if it is not enabled."""
+    if not enabled(net, marking, tid, now):
+        missing = {p: sorted(cs - marking.get(p, frozenset())) for p, cs in net.pre(tid).items()
+                   if not cs <= marking.get(p, frozenset())}
+        why = f"missing {missing}" if missing else f"earliest firing time {net.transition(tid).time:g}"
+        raise NetError(f"transition {tid} is not enabled: {why}")
+    new = {p: cs for p, cs in marking.items() if cs}
+    for p, cs in net.pre(tid).items():
+        new[p] = new[p] - cs
+    for p, cs in net.post(tid).items():
+        clash = new.get(p, frozenset()) & cs
+        if clash:
+            raise NetError(f"firing {tid} would put a second token of {sorted(clash)} in {p}")
+        new[p] = new.get(p, frozenset()) | cs
+    return {p: cs for p, cs in new.items() if cs}
+
+
+def enabled_transitions(net: PlanNet, marking: Marking, now: float | None = None) -> tuple[str, ...]:
+    return tuple(t for t in net.transitions if enabled(net, marking, t, now))
+
+
+# --- incidence matrix and state equation ------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class Incidence:
+    """Pre/Post per colour (colour × place × transition) and C = Post − Pre."""
+
+    places: tuple[str, ...]
+    transitions: tuple[str, ...]
+    colours: tuple[str, ...]
+    pre: np.ndarray
+    post: np.ndarray
+
+    @property
+    def C(self) -> np.ndarray:
+        return self.post - self.pre
+
+    def total(self) -> np.ndarray:
+        """The uncoloured (P/T) incidence matrix: colours summed."""
+        return self.C.sum(axis=0)
+
+    def vector(self, marking: Marking) -> np.ndarray:
+        """A marking as a colour × place 0/1 array."""
+        m = np.zeros((len(self.colours), len(self.places)), dtype=np.int64)
+        pi = {p: i for i, p in enumerate(self.places)}
+        ci = {c: i for i, c in enumerate(self.colours)}
+        for p, cs in marking.items():
+            for c in cs:
+                m[ci[c], pi[p]] += 1
+        return m
+
+
+def incidence(net: PlanNet) -> Incidence:
+    """The incidence matrices of the net, rows in `net.places` order, columns in `net.transitions`."""
+    places, transitions, colours = net.places, net.transitions, net.colours
+    pi = {p: i for i, p in enumerate(places)}
+    ci = {c: i for i, c in enumerate(colours)}
+    pre = np.zeros((len(colours), len(places), len(transitions)), dtype=np.int64)
+    post = np.zeros_like(pre)
+    for j, t in enumerate(transitions):
+        for p, cs in net.pre(t).items():
+            for c in cs:
+                pre[ci[c], pi[p], j] += 1
+        for p, cs in net.post(t).items():
+            for c in cs:
+                post[ci[c], pi[p], j] += 1
+    return Incidence(places=places, transitions=transitions, colours=colours, pre=pre, post=post)
+
+
+def state_equation(net: PlanNet, marking: Marking, counts: Mapping[str, int]) -> dict[str, frozenset[str]]:
+    """M' = M + C·σ for a firing-count vector σ; raises NetError if M' is not a 0/1 marking."""
+    inc = incidence(net)
+    sigma = np.array([counts.get(t, 0) for t in inc.transitions], dtype=np.int64)
+    m = inc.vector(marking) + np.einsum("cpt,t->cp", inc.C, sigma)
+    if (m < 0).any() or (m > 1).any():
+        raise NetError("the firing counts lead to no safe marking (state equation gives counts outside 0..1)")
+    return {p: frozenset(c for ci, c in enumerate(inc.colours) if m[ci, pi])
+            for pi, p in enumerate(inc.places) if m[:, pi].any()}
+
+
+# --- invariants ---------------------------------------------------------------------------------
+
+
+def p_invariant(net: PlanNet, colour: str) -> dict[str, Fraction]:
+    """The token weight of `colour` per place: 1 along its path, 1/k in each of k places it forks into.
+
+    A vector y with yᵀ·C_colour = 0 and yᵀ·M0 = 1 whenever the colour's token is conserved;
+    `check_invariants` verifies both. Raises NetError when two ways into a place disagree.
+    """
+    y: dict[str, Fraction] = {p: Fraction(1) for p, cs in net.initial.items() if colour in cs}
+    for t in net.transitions_topological:
+        ins = [p for p, cs in net.pre(t).items() if colour in cs]
+        outs = [p for p, cs in net.post(t).items() if colour in cs]
+        if not outs:
+            continue
+        w = sum((y.get(p, Fraction(0)) for p in ins), Fraction(0))
+        for p in outs:
+            share = w / len(outs)
+            if p in y and y[p] != share:
+                raise NetError(f"colour {colour}: {p} gets weight {y[p]} one way and {share} through {t}")
+            y[p] = share
+    return y
+
+
+def check_invariants(net: PlanNet, *, explore_limit: int = 20000) -> tuple[str, ...]:
+    """Problems found (empty when sound): P-invariant and safety per colour, planned team changes."""
+    problems: list[str] = []
+    inc = incidence(net)
+    m0 = inc.vector(net.initial)
+    weights: dict[str, dict[str, Fraction]] = {}
+    for ci, c in enumerate(inc.colours):
+        if int(m0[ci].sum()) != 1:
+            problems.append(f"colour {c}: {int(m0[ci].sum())} tokens initially, expected 1")
+        try:
+            y = p_invariant(net, c)
+        except NetError as e:
+            problems.append(str(e))
+            continue
+        weights[c] = y
+        # yᵀ·C = 0 in integers: scale the weights by their common denominator
+        den = math.lcm(*(w.denominator for w in y.values())) if y else 1
+        vec = np.array([int(y.get(p, 0) * den) for p in inc.places], dtype=np.int64)
+        leak = vec @ inc.C[ci]
+        for j in np.nonzero(leak)[0]:
+            problems.append(f"colour {c}: transition {inc.transitions[j]} does not conserve its token "
+                            f"(weighted change {Fraction(int(leak[j]), den)})")
+    for t in net.transitions:
+        info = net.transition(t)
+        ins = {c for cs in net.pre(t).values() for c in cs}
+        outs = {c for cs in net.post(t).values() for c in cs}
+        if ins != info.agents:
+            problems.append(f"{t}: guard {sorted(info.agents)} differs from the colours taken {sorted(ins)}")
+        if ins != outs:
+            problems.append(f"{t}: takes {sorted(ins)} but gives {sorted(outs)}")
+    for p in net.places:
+        tokens = net.place(p).tokens
+        for t in net.graph.successors(p):
+            cs = net.graph.edges[p, t]["colours"]
+            if cs != tokens:
+                problems.append(f"{p}: {sorted(tokens - cs)} would be left behind or {sorted(cs - tokens)} "
+                                f"would leave it at {t}, which the plan does not say")
+        for t in net.graph.predecessors(p):
+            cs = net.graph.edges[t, p]["colours"]
+            if cs != tokens:
+                problems.append(f"{p}: {t} brings {sorted(cs)}, the plan says {sorted(tokens)}")
+    problems += _explore(net, weights, explore_limit)
+    return tuple(problems)
+
+
+def _explore(net: PlanNet, weights: Mapping[str, Mapping[str, Fraction]], limit: int) -> list[str]:
+    """Untimed reachability, bounded: safe per colour and every colour's weighted token sum stays 1."""
+    start = {p: cs for p, cs in net.initial.items() if cs}
+    seen = {_key(start)}
+    todo = [start]
+    while todo and len(seen) <= limit:
+        m = todo.pop()
+        for c, y in weights.items():
+            total = sum((y.get(p, Fraction(0)) for p, cs in m.items() if c in cs), Fraction(0))
+            if total != 1:
+                return [f"colour {c}: weighted token count {total} at a reachable marking {sorted(m)}"]
+        for t in enabled_transitions(net, m):
+            try:
+                m2 = fire(net, m, t)
+            except NetError as e:
+                return [f"not safe per colour: {e}"]
+            k = _key(m2)
+            if k not in seen:
+                seen.add(k)
+                todo.append(m2)
+    return []
+
+
+def _key(m: Marking) -> frozenset:
+    return frozenset((p, cs) for p, cs in m.items() if cs)
+
+
+# --- replay -------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReplayStep:
+    """One firing in a replay: what fired, when, and the team's organisation after it."""
+
+    time: float
+    transition: str | None  # None for the initial marking
+    marking: Mapping[str, frozenset[str]]
+    organisation: tuple[tuple[str, frozenset[str]], ...]  # (place, vehicles working there), by place
+
+
+def organisation(net: PlanNet, marking: Marking) -> tuple[tuple[str, frozenset[str]], ...]:
+    """Who works with whom at a marking: each marked place with every vehicle it involves."""
+    out = []
+    for p in sorted(marking):
+        if marking[p]:
+            info = net.place(p)
+            out.append((p, marking[p] | info.side))
+    return tuple(out)
+
+
+def replay(net: PlanNet, *, branch: str | None = None) -> tuple[ReplayStep, ...]:
+    """Fire transitions in time order from the initial marking, taking `branch` at its choices.
+
+    Transitions of other branches are never fired. Raises NetError if the net deadlocks before
+    every token reaches an end place.
+    """
+    allowed = [t for t in net.transitions if net.transition(t).branch in (None, branch)]
+    if branch is not None:
+        # at a choice, the alternative's transitions win over the main course's
+        choice_places = set(net.choices.get(branch, ()))
+        if branch not in net.choices:
+            raise NetError(f"no branch {branch!r} in the net (known: {sorted(net.choices)})")
+        allowed = [t for t in allowed if net.transition(t).branch == branch
+                   or not (set(net.pre(t)) & choice_places)]
+    marking: dict[str, frozenset[str]] = {p: cs for p, cs in net.initial.items() if cs}
+    steps = [ReplayStep(time=0.0, transition=None, marking=marking, organisation=organisation(net, marking))]
+    remaining = list(allowed)
+    while remaining:
+        ready = [t for t in remaining if enabled(net, marking, t)]
+        if not ready:
+            break
+        t = min(ready, key=lambda x: (net.transition(x).time, _natural(x)))
+        marking = fire(net, marking, t)
+        remaining.remove(t)
+        steps.append(ReplayStep(time=net.transition(t).time, transition=t, marking=marking,
+                                organisation=organisation(net, marking)))
+    stuck = {c for p, cs in marking.items() if net.place(p).kind != "end" for c in cs}
+    if stuck:
+        raise NetError(f"replay deadlocked with {sorted(stuck)} short of their end places")
+    return tuple(steps)
+
+
+# --- per-vehicle routes -------------------------------------------------------------------------
+
+
+def route(net: PlanNet, vehicle: str, *, branch: str | None = None) -> tuple[str, ...]:
+    """The places and transitions a vehicle's token goes through, in time order: p, t, p, …, p:end.
+
+    Consecutive places are a bundle the vehicle does at once (tasks over the same span). At a
+    choice the main course is taken unless `branch` names the predicted event to follow.
+    """
+    here = [p for p, cs in net.initial.items() if vehicle in cs]
+    if not here:
+        raise NetError(f"no vehicle {vehicle!r} in the net")
+    out = list(here)
+    while True:
+        nexts = {t for p in here for t in net.graph.successors(p) if vehicle in net.graph.edges[p, t]["colours"]}
+        if not nexts:
+            return tuple(out)
+        pick = [t for t in nexts if net.transition(t).branch == branch] or \
+               [t for t in nexts if net.transition(t).branch is None]
+        if not pick:
+            raise NetError(f"{vehicle} has no way out of {here} on branch {branch!r}")
+        t = min(pick, key=_natural)
+        here = sorted((p for p, cs in net.post(t).items() if vehicle in cs), key=lambda p: (net.place(p).start, p))
+        if not here:
+            raise NetError(f"{t} takes {vehicle} nowhere")
+        out += [t, *here]
+
+
+def routes(net: PlanNet, *, branch: str | None = None) -> dict[str, tuple[str, ...]]:
+    """`route` for every vehicle of the net."""
+    return {v: route(net, v, branch=branch) for v in net.colours}
+
+
+def side_places(net: PlanNet, vehicle: str) -> tuple[str, ...]:
+    """Task places a vehicle takes part in while its token sits elsewhere (concurrent tasks)."""
+    return tuple(p for p in net.places if vehicle in net.place(p).side)

@@ -1,0 +1,320 @@
+"""The six reduction rules of the paper, iterated until the plan net is one place.
+
+Each rule finds its activity pattern and abbreviates it as one place; the log of reductions is
+what the hierarchical team plan unfolds (`missions.net.hierarchy`). Rules, tried in this order:
+
+- sequential (`seq`): p → t → q, t taking only p and giving only q, q fed only by t;
+- parallel (`par`): places with the same input and the same output transitions;
+- choice (`alt`): two or more courses p → t → r → t' → Q leaving the same places and joining the same places;
+- arrival (`arr`): a place nothing feeds (an agent on its own so far) joining a team's activity;
+- withdrawal (`wdr`): a place nothing follows (an agent done) leaving a team's activity;
+- agent transfer (`xfer`): the smallest region between one transition and another in which an agent
+  leaves one subteam for another (a place fed by a split and feeding a join).
+
+What none of them reduces is abbreviated as a named `block` and reported.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from missions.errors import NetError
+from missions.net.names import Leaf, Name, Op, format_name
+from missions.net.petri import PlanNet
+
+TOP, BOTTOM = "⊤", "⊥"  # virtual transitions before every source and after every sink
+
+
+@dataclass(frozen=True, kw_only=True)
+class Reduction:
+    """One rule application: `children` (places) and `absorbed` (transitions) became place `place`."""
+
+    step: int
+    rule: str
+    place: str
+    children: tuple[str, ...]
+    absorbed: tuple[str, ...]
+    created: tuple[str, ...] = ()  # transitions the rule introduced (choice: the fused entry and exit)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReductionResult:
+    """The reductions applied, in order, and the place the net reduced to."""
+
+    steps: tuple[Reduction, ...]
+    root: str
+    blocks: tuple[str, ...]  # reduced places that are irreducible blocks
+    names: dict[str, str]  # reduced place id -> its algebraic name
+
+    @property
+    def irreducible(self) -> bool:
+        return bool(self.blocks)
+
+    def by_place(self) -> dict[str, Reduction]:
+        return {r.place: r for r in self.steps}
+
+
+class _Work:
+    """The net being reduced: adjacency only (mutable, private to `reduce_net`)."""
+
+    def __init__(self, net: PlanNet) -> None:
+        self.places = set(net.places)
+        self.pre = {t: set(net.pre(t)) for t in net.transitions}
+        self.post = {t: set(net.post(t)) for t in net.transitions}
+        self.agents = {p: net.place(p).agents for p in net.places}
+        self.start = {p: net.place(p).start for p in net.places}
+        self.exprs: dict[str, Name] = {p: Leaf(id=p) for p in net.places}
+        self.rules: dict[str, str] = {}
+        self.counter = 0
+
+        self._index: tuple[dict[str, set[str]], dict[str, set[str]]] | None = None
+
+    def touch(self) -> None:
+        self._index = None
+
+    def _idx(self) -> tuple[dict[str, set[str]], dict[str, set[str]]]:
+        if self._index is None:
+            pin: dict[str, set[str]] = {p: set() for p in self.places}
+            pout: dict[str, set[str]] = {p: set() for p in self.places}
+            for t, ps in self.post.items():
+                for p in ps:
+                    pin[p].add(t)
+            for t, ps in self.pre.items():
+                for p in ps:
+                    pout[p].add(t)
+            self._index = (pin, pout)
+        return self._index
+
+    def pin(self, p: str) -> set[str]:
+        return self._idx()[0][p]
+
+    def pout(self, p: str) -> set[str]:
+        return self._idx()[1][p]
+
+    def abbreviate(self, rule: str, children: list[str], pin: set[str], pout: set[str],
+                   absorbed: set[str]) -> str:
+        self.counter += 1
+        self.touch()
+        rid = f"r:{self.counter}"
+        for t in absorbed:
+            del self.pre[t], self.post[t]
+        for p in children:
+            self.places.discard(p)
+            for ps in (*self.pre.values(), *self.post.values()):
+                ps.discard(p)
+        self.places.add(rid)
+        for t in pin:
+            self.post[t].add(rid)
+        for t in pout:
+            self.pre[t].add(rid)
+        self.agents[rid] = frozenset().union(*(self.agents[c] for c in children))
+        self.start[rid] = min(self.start[c] for c in children)
+        flat: list[Name] = []
+        for c in children:
+            e = self.exprs[c]
+            # associative rules flatten: seq(seq(a,b),c) is seq(a,b,c)
+            if rule in ("seq", "par", "alt") and isinstance(e, Op) and e.rule == rule:
+                flat += e.children
+            else:
+                flat.append(e)
+        self.exprs[rid] = Op(rule=rule, children=tuple(flat))  # type: ignore[arg-type]
+        self.rules[rid] = rule
+        return rid
+
+
+def reduce_net(net: PlanNet) -> ReductionResult:
+    """Reduce the net to one place; every plan net reduces (irreducible parts become blocks)."""
+    if not net.places:
+        raise NetError("an empty net has nothing to reduce")
+    w = _Work(net)
+    steps: list[Reduction] = []
+    rules = (_sequential, _parallel, _choice, _arrival, _withdrawal, _region)
+    guard = 4 * (len(w.places) + len(w.pre)) + 10
+    while len(w.places) > 1:
+        guard -= 1
+        if guard < 0:
+            raise NetError("reduction does not terminate (a bug): the net keeps changing")
+        for rule in rules:
+            step = rule(w, len(steps) + 1)
+            if step is not None:
+                steps.append(step)
+                break
+        else:
+            steps.append(_block_all(w, len(steps) + 1))
+    root = next(iter(w.places))
+    names = {r.place: format_name(w.exprs[r.place]) for r in steps}
+    return ReductionResult(steps=tuple(steps), root=root, names=names,
+                           blocks=tuple(r.place for r in steps if r.rule == "block"))
+
+
+def _key(w: _Work, p: str) -> tuple:
+    return (w.start[p], p)
+
+
+def _sequential(w: _Work, n: int) -> Reduction | None:
+    for p in sorted(w.places, key=lambda p: _key(w, p)):
+        outs = w.pout(p)
+        if len(outs) != 1:
+            continue
+        (t,) = outs
+        if w.pre[t] != {p} or len(w.post[t]) != 1:
+            continue
+        (q,) = w.post[t]
+        if q == p or w.pin(q) != {t}:
+            continue
+        pin, pout = w.pin(p), w.pout(q)
+        rid = w.abbreviate("seq", [p, q], pin, pout, {t})
+        return Reduction(step=n, rule="seq", place=rid, children=(p, q), absorbed=(t,))
+    return None
+
+
+def _parallel(w: _Work, n: int) -> Reduction | None:
+    groups: dict[tuple[frozenset, frozenset], list[str]] = {}
+    for p in w.places:
+        groups.setdefault((frozenset(w.pin(p)), frozenset(w.pout(p))), []).append(p)
+    found = sorted((sorted(g, key=lambda p: _key(w, p)) for g in groups.values() if len(g) > 1),
+                   key=lambda g: _key(w, g[0]))
+    if not found:
+        return None
+    g = found[0]
+    rid = w.abbreviate("par", g, w.pin(g[0]), w.pout(g[0]), set())
+    return Reduction(step=n, rule="par", place=rid, children=tuple(g), absorbed=())
+
+
+def _choice(w: _Work, n: int) -> Reduction | None:
+    courses: dict[tuple[frozenset, frozenset], list[tuple[str, str, str]]] = {}
+    for r in w.places:
+        ins, outs = w.pin(r), w.pout(r)
+        if len(ins) != 1 or len(outs) != 1:
+            continue
+        (t1,), (t2,) = ins, outs
+        if w.post[t1] != {r} or w.pre[t2] != {r} or not w.pre[t1]:
+            continue
+        courses.setdefault((frozenset(w.pre[t1]), frozenset(w.post[t2])), []).append((t1, r, t2))
+    found = sorted((sorted(c, key=lambda x: _key(w, x[1])) for c in courses.values() if len(c) > 1),
+                   key=lambda c: _key(w, c[0][1]))
+    if not found:
+        return None
+    c = found[0]
+    before, after = set(w.pre[c[0][0]]), set(w.post[c[0][2]])
+    absorbed = {t for t1, _, t2 in c for t in (t1, t2)}
+    rid = w.abbreviate("alt", [r for _, r, _ in c], set(), set(), absorbed)
+    tin, tout = f"t:{rid}:in", f"t:{rid}:out"
+    w.pre[tin], w.post[tin] = before, {rid}
+    w.pre[tout], w.post[tout] = {rid}, after
+    w.touch()
+    return Reduction(step=n, rule="alt", place=rid, children=tuple(r for _, r, _ in c),
+                     absorbed=tuple(sorted(absorbed)), created=(tin, tout))
+
+
+def _team(w: _Work, candidates: list[str]) -> str:
+    return sorted(candidates, key=lambda p: (-len(w.agents[p]), _key(w, p)))[0]
+
+
+def _arrival(w: _Work, n: int) -> Reduction | None:
+    for t in sorted(w.pre):
+        ins = w.pre[t]
+        loners = sorted((p for p in ins if not w.pin(p) and w.pout(p) == {t}), key=lambda p: _key(w, p))
+        teams = [p for p in ins if w.pin(p)]
+        if loners and teams:
+            team = _team(w, teams)
+            rid = w.abbreviate("arr", [team, *loners], w.pin(team), w.pout(team), set())
+            return Reduction(step=n, rule="arr", place=rid, children=(team, *loners), absorbed=())
+    return None
+
+
+def _withdrawal(w: _Work, n: int) -> Reduction | None:
+    for t in sorted(w.post):
+        outs = w.post[t]
+        done = sorted((p for p in outs if not w.pout(p) and w.pin(p) == {t}), key=lambda p: _key(w, p))
+        teams = [p for p in outs if w.pout(p)]
+        if done and teams:
+            team = _team(w, teams)
+            rid = w.abbreviate("wdr", [team, *done], w.pin(team), w.pout(team), set())
+            return Reduction(step=n, rule="wdr", place=rid, children=(team, *done), absorbed=())
+    return None
+
+
+def _closed_region(w: _Work, tin: str, tout: str) -> tuple[set[str], set[str]] | None:
+    """Places and inner transitions strictly between tin and tout, if nothing else enters or leaves."""
+    seeds = {p for p in w.places if not w.pin(p)} if tin == TOP else set(w.post[tin])
+    places, inner, todo = set(), set(), list(seeds)
+    while todo:
+        p = todo.pop()
+        if p in places:
+            continue
+        places.add(p)
+        for t in w.pout(p):
+            if t == tout or t in inner:
+                continue
+            if t == tin:
+                return None
+            inner.add(t)
+            todo += list(w.post[t])
+    if len(places) < 2:
+        return None
+    for t in inner:
+        if not w.pre[t] <= places:
+            return None
+    for p in places:
+        ins = w.pin(p)
+        if not ins <= inner | ({tin} if tin != TOP else set()):
+            return None
+        outs = w.pout(p)
+        if tout == BOTTOM:
+            if not outs <= inner:
+                return None
+        elif not outs <= inner | {tout}:
+            return None
+    if tout != BOTTOM and not (w.pre[tout] and w.pre[tout] <= places):
+        return None
+    if tout == BOTTOM and not any(not w.pout(p) for p in places):
+        return None
+    return places, inner
+
+
+def _region(w: _Work, n: int) -> Reduction | None:
+    """The smallest closed region with inner transitions: a transfer if an agent changes subteam in it."""
+    best: tuple[tuple[bool, int], str, str, set[str], set[str]] | None = None
+    for tin in [TOP, *sorted(w.pre)]:
+        for tout in [*sorted(w.pre), BOTTOM]:
+            if tin == tout:
+                continue
+            found = _closed_region(w, tin, tout)
+            if found is None or not found[1]:
+                continue
+            if tin == TOP and tout == BOTTOM and len(found[0]) == len(w.places) \
+                    and not _transfer(w, *found):
+                continue  # the whole net with no transfer in it: left to the block fallback
+            rank = (not _transfer(w, *found), len(found[0]))
+            if best is None or rank < best[0]:
+                best = (rank, tin, tout, *found)
+    if best is None:
+        return None
+    _, tin, tout, places, inner = best
+    rule = "xfer" if _transfer(w, places, inner) else "block"
+    children = sorted(places, key=lambda p: _key(w, p))
+    pin = set() if tin == TOP else {tin}
+    pout = set() if tout == BOTTOM else {tout}
+    rid = w.abbreviate(rule, children, pin, pout, inner)
+    return Reduction(step=n, rule=rule, place=rid, children=tuple(children), absorbed=tuple(sorted(inner)))
+
+
+def _transfer(w: _Work, places: set[str], inner: set[str]) -> bool:
+    """Some place is fed by a split and feeds a join inside the region, and nothing in it is a choice."""
+    if any(len(w.pout(p)) > 1 for p in places):
+        return False
+    for p in places:
+        ins, outs = w.pin(p) & inner, w.pout(p) & inner
+        if len(ins) == 1 and len(outs) == 1:
+            (a,), (b,) = ins, outs
+            if len(w.post[a]) > 1 and len(w.pre[b]) > 1:
+                return True
+    return False
+
+
+def _block_all(w: _Work, n: int) -> Reduction:
+    children = sorted(w.places, key=lambda p: _key(w, p))
+    inner = set(w.pre)
+    rid = w.abbreviate("block", children, set(), set(), inner)
+    return Reduction(step=n, rule="block", place=rid, children=tuple(children), absorbed=tuple(sorted(inner)))
