@@ -35,7 +35,7 @@ class Frame:
 
 def build_items(kind: ArduKind, steps: Iterable[Step], frame: Frame, *,
                 services: Mapping[str, ServiceAction] | None = None, end: str = "land") -> tuple[MissionItem, ...]:
-    """Seq 0 home, a copter's takeoff, the steps, then a copter's landing (`end`: land | rtl | none)."""
+    """Seq 0 home, a copter's takeoff, the steps, then the end: a copter lands (`end`: land | rtl | stay)."""
     table = {**kind.services, **(services or {})}
     out: list[MissionItem] = []
     here = frame.home
@@ -74,6 +74,9 @@ def build_items(kind: ArduKind, steps: Iterable[Step], frame: Frame, *,
         add(mavlink.MAV_CMD_NAV_LAND, ref="land", at=here, params=(0.0, 0.0, 0.0, None), alt=0.0)
     elif end == "rtl":
         add(mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, ref="rtl")
+    else:
+        # a last item where the vehicle already is, so that releasing the final hold has somewhere to go
+        add(mavlink.MAV_CMD_NAV_WAYPOINT, ref="end", at=here, params=(0.0, 0.0, 0.0, None))
     check_items(kind, out)
     return tuple(out)
 

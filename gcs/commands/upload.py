@@ -1,0 +1,65 @@
+"""Plan, project and upload every vehicle's mission items, then read them back to verify."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+
+from gcs.fleetplan import prepare
+from gcs.itemtable import format_items
+from gcs.planning import add_solver_arguments, solve_file
+from gcs.upload import ProgressBars, upload_fleet
+from vehicles.link import ProtocolTimeouts, load_signing_key
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", help="mission.yaml")
+    p.add_argument("--dry-run", action="store_true", help="print each vehicle's items; open no link")
+    p.add_argument("--vehicle", action="append", metavar="NAME", help="only this vehicle (repeatable)")
+    p.add_argument("--wait", type=float, default=10.0, metavar="S", help="seconds to wait for each heartbeat (default 10)")
+    p.add_argument("--ack-timeout", type=float, default=None, metavar="S", help="protocol ack timeout (default 1.5 s)")
+    p.add_argument("--retries", type=int, default=None, help="protocol retries (default 5)")
+    p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key file (else $ELAIA_SIGNING_KEY)")
+    p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR")
+    add_solver_arguments(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    mission, schedule = solve_file(args)
+    fleet = prepare(mission, schedule)
+    names = args.vehicle or list(mission.vehicles)
+    for n in names:
+        if n not in mission.vehicles:
+            print(f"gcs: no vehicle {n!r} in {args.file}; it has {', '.join(mission.vehicles)}")
+            return 2
+    if args.dry_run:
+        for n in names:
+            print(f"# {n} (sysid {mission.vehicles[n].sysid}, {mission.vehicles[n].kind}, {mission.vehicles[n].link})")
+            print(format_items(fleet.items[n]))
+            print()
+        return 0
+    kw = {}
+    if args.ack_timeout is not None:
+        kw["ack_timeout"] = args.ack_timeout
+    if args.retries is not None:
+        kw["retries"] = args.retries
+    timeouts = ProtocolTimeouts(**kw) if kw else None
+    results = asyncio.run(upload_fleet(mission, fleet.items, vehicles=names, wait=args.wait, timeouts=timeouts,
+                                       signing_key=load_signing_key(args.signing_key), tlog_dir=args.tlog,
+                                       progress=ProgressBars(names)))
+    print(format_results(results))
+    return 0 if all(r.ok for r in results) else 1
+
+
+def format_results(results) -> str:
+    rows = [("vehicle", "sysid", "items", "time", "verified")]
+    for r in results:
+        rows.append((r.vehicle, str(r.sysid), str(r.items), f"{r.seconds:.2f} s" if r.seconds is not None else "-",
+                     "yes" if r.verified else "NO"))
+    widths = [max(len(row[i]) for row in rows) for i in range(5)]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)).rstrip() for row in rows]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    for r in results:
+        if r.error:
+            lines.append(f"{r.vehicle}: {r.error}")
+    return "\n".join(lines)

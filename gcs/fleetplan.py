@@ -1,0 +1,29 @@
+"""From a solved schedule to what goes on the wire: the plan net and every vehicle's mission items."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from missions.model import Mission
+from missions.net.build import build_net
+from missions.net.petri import PlanNet
+from missions.schedule import Schedule
+from vehicles.from_plan import fleet_items
+from vehicles.items import MissionItem
+
+
+@dataclass(frozen=True, kw_only=True)
+class FleetPlan:
+    """A plan ready to fly: schedule, its net, and the items of each vehicle (by name)."""
+
+    mission: Mission
+    schedule: Schedule
+    net: PlanNet
+    items: Mapping[str, tuple[MissionItem, ...]]
+
+
+def prepare(mission: Mission, schedule: Schedule) -> FleetPlan:
+    """Build the plan net and project it onto each vehicle's MAVLink items."""
+    net = build_net(schedule, mission)
+    return FleetPlan(mission=mission, schedule=schedule, net=net, items=fleet_items(net, mission, schedule))

@@ -1,0 +1,113 @@
+"""Upload every vehicle's items at once, grouped by link, verify by download; one result per vehicle."""
+
+from __future__ import annotations
+
+import asyncio
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+from missions.model import Mission
+from vehicles.items import MissionItem
+from vehicles.link import LinkError, ProtocolTimeouts, SigningKey, open_link
+
+
+@dataclass(frozen=True, kw_only=True)
+class UploadResult:
+    vehicle: str
+    sysid: int
+    link: str
+    items: int
+    seconds: float | None = None
+    verified: bool = False
+    error: str | None = None  # the operator's words, e.g. "vehicle stopped answering: …"
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None and self.verified
+
+
+ProgressFn = Callable[[str, str, int, int], None]  # vehicle, phase (wait/upload/verify), done, total
+
+
+async def upload_fleet(mission: Mission, items: Mapping[str, Sequence[MissionItem]], *,
+                       vehicles: Sequence[str] | None = None, wait: float = 10.0,
+                       timeouts: ProtocolTimeouts | None = None, signing_key: SigningKey | None = None,
+                       tlog_dir: str | None = None, progress: ProgressFn | None = None) -> list[UploadResult]:
+    """Upload to the named vehicles (default all) concurrently; a failure never stops the others."""
+    names = list(vehicles) if vehicles is not None else list(items)
+    by_link: dict[str, list[str]] = {}
+    for name in names:
+        by_link.setdefault(mission.vehicles[name].link, []).append(name)
+    groups = [_upload_link(url, group, mission, items, wait=wait, timeouts=timeouts, signing_key=signing_key,
+                           tlog_dir=tlog_dir, progress=progress) for url, group in by_link.items()]
+    results = [r for rs in await asyncio.gather(*groups) for r in rs]
+    order = {n: i for i, n in enumerate(names)}
+    return sorted(results, key=lambda r: order[r.vehicle])
+
+
+async def _upload_link(url: str, names: list[str], mission: Mission, items: Mapping[str, Sequence[MissionItem]], *,
+                       wait: float, timeouts: ProtocolTimeouts | None, signing_key: SigningKey | None,
+                       tlog_dir: str | None, progress: ProgressFn | None) -> list[UploadResult]:
+    tlog = None
+    if tlog_dir:
+        safe = url.replace("://", "_").replace(":", "_").replace("/", "_")
+        tlog = f"{tlog_dir.rstrip('/')}/{safe}.tlog"
+    try:
+        async with open_link(url, timeouts=timeouts, signing_key=signing_key, tlog=tlog) as link:
+            return list(await asyncio.gather(*(
+                _upload_one(link, name, mission.vehicles[name].sysid, url, items[name], wait, progress)
+                for name in names)))
+    except LinkError as e:
+        return [UploadResult(vehicle=n, sysid=mission.vehicles[n].sysid, link=url, items=len(items[n]),
+                             error=f"{e.title}: {e}") for n in names]
+
+
+async def _upload_one(link, name: str, sysid: int, url: str, items: Sequence[MissionItem], wait: float,
+                      progress: ProgressFn | None) -> UploadResult:
+    def report(phase: str):
+        return (lambda ev: progress(name, phase, ev.done, ev.total)) if progress else None
+
+    started = time.perf_counter()
+    try:
+        if progress:
+            progress(name, "wait", 0, len(items))
+        await link.wait_vehicle(sysid, timeout=wait)
+        await link.upload(sysid, items, progress=report("upload"))
+        await link.verify(sysid, items, progress=report("verify"))
+    except LinkError as e:
+        return UploadResult(vehicle=name, sysid=sysid, link=url, items=len(items),
+                            seconds=time.perf_counter() - started, error=f"{e.title}: {e}")
+    return UploadResult(vehicle=name, sysid=sysid, link=url, items=len(items),
+                        seconds=time.perf_counter() - started, verified=True)
+
+
+class ProgressBars:
+    """One progress bar per vehicle on a terminal (redrawn in place), or a line per phase otherwise."""
+
+    def __init__(self, names: Sequence[str], stream=sys.stderr, width: int = 24) -> None:
+        self.names, self.stream, self.width = list(names), stream, width
+        self.state: dict[str, tuple[str, int, int]] = {n: ("wait", 0, 0) for n in names}
+        self.tty = bool(getattr(stream, "isatty", lambda: False)())
+        self.drawn = False
+        self.last_phase: dict[str, str] = {}
+
+    def __call__(self, vehicle: str, phase: str, done: int, total: int) -> None:
+        self.state[vehicle] = (phase, done, total)
+        if self.tty:
+            self._draw()
+        elif self.last_phase.get(vehicle) != phase:
+            self.last_phase[vehicle] = phase
+            print(f"  {vehicle}: {phase}…", file=self.stream, flush=True)
+
+    def _draw(self) -> None:
+        if self.drawn:
+            self.stream.write(f"\x1b[{len(self.names)}F")
+        for n in self.names:
+            phase, done, total = self.state[n]
+            frac = done / total if total else 0.0
+            bar = "#" * int(frac * self.width)
+            self.stream.write(f"\x1b[2K  {n:<10} {phase:<7} [{bar:<{self.width}}] {done}/{total}\n")
+        self.stream.flush()
+        self.drawn = True

@@ -1,0 +1,80 @@
+"""A vehicle's steps and mission items from the plan net: walk its token from start to end.
+
+At every synchronisation transition the vehicle takes part in, it holds (NAV_LOITER_UNLIM) until
+the GCS fires the transition; a transit place is a drive or flight along the planned path; a task
+place is its service actions and a wait for the task's duration. A task the vehicle serves
+while its token sits in another place at the same point (camera and radio at once) adds its
+services to that place's work.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from missions.model import Mission
+from missions.net.petri import PlanNet
+from missions.schedule import Schedule
+from vehicles.builder import Frame, build_items, service_action
+from vehicles.items import MissionItem
+from vehicles.kinds import ServiceAction, kind_of
+from vehicles.steps import Goto, Hold, Step, Waypoint, Work
+
+
+def _waypoint(mission: Mission, name: str) -> Waypoint:
+    east, north = mission.map.points[name]
+    return Waypoint(name=name, east=east, north=north)
+
+
+def steps_for(net: PlanNet, mission: Mission, schedule: Schedule, vehicle: str) -> list[Step]:
+    """The vehicle's steps in time order, each naming the net place or transition it serves."""
+    g = net.graph
+    here = [p for p, cs in net.initial.items() if vehicle in cs]
+    units = {t.task: t.agents.get(vehicle, {}) for t in schedule.tasks if vehicle in t.agents}
+    side = [p for p in net.places if net.place(p).kind == "task" and vehicle in net.place(p).side]
+    steps: list[Step] = []
+    seen: set[str] = set()
+    while True:
+        ts = {t for p in here for t in g.successors(p) if vehicle in g.edges[p, t]["colours"]}
+        ts -= seen
+        if not ts:
+            return steps
+        tid = min(ts, key=lambda t: (net.transition(t).time, t))
+        seen.add(tid)
+        steps.append(Hold(ref=tid))
+        here = sorted(p for p in g.successors(tid) if vehicle in g.edges[tid, p]["colours"])
+        works = []
+        for pid in here:
+            info = net.place(pid)
+            if len(info.path) > 1:
+                steps.append(Goto(ref=pid, way=tuple(_waypoint(mission, n) for n in info.path[1:])))
+            if info.kind == "task":
+                works.append(pid)
+        if works:
+            first = net.place(works[0])
+            services: dict[str, int] = {}
+            start, end = min(net.place(p).start for p in works), max(net.place(p).end for p in works)
+            for pid in works + [p for p in side if net.place(p).at == first.at
+                                and net.place(p).start < end and net.place(p).end > start]:
+                for s, n in units.get(net.place(pid).task or "", {}).items():
+                    services[s] = max(services.get(s, 0), n)
+            label = ", ".join(net.place(p).task or p for p in works)
+            steps.append(Work(ref=works[0], services=services, duration=end - start, label=label))
+
+
+def _service_table(mission: Mission) -> dict[str, ServiceAction]:
+    return {s: service_action(c.command, list(c.params), list(c.end_params) if c.end_params is not None else None)
+            for s, c in mission.commands.items()}
+
+
+def items_for(net: PlanNet, mission: Mission, schedule: Schedule, vehicle: str) -> tuple[MissionItem, ...]:
+    """The vehicle's MAVLink mission items, seq 0 home, checked against what its kind executes."""
+    v = mission.vehicles[vehicle]
+    kind = kind_of(v.kind)
+    frame = Frame(origin_lat=mission.origin.lat, origin_lon=mission.origin.lon, home=_waypoint(mission, v.start),
+                  altitude=v.altitude if v.altitude is not None else kind.cruise_altitude)
+    return build_items(kind, steps_for(net, mission, schedule, vehicle), frame, services=_service_table(mission))
+
+
+def fleet_items(net: PlanNet, mission: Mission, schedule: Schedule) -> Mapping[str, tuple[MissionItem, ...]]:
+    """Items for every vehicle of the mission (a vehicle with no task still gets home and its holds)."""
+    return {name: items_for(net, mission, schedule, name) for name in mission.vehicles}
