@@ -215,6 +215,10 @@ class StubFleet:
             url = next(iter(self._endpoints))
         return self._endpoints[url].local_address
 
+    def link_of(self, sysid: int) -> str:
+        """The link URL a vehicle is on."""
+        return self._vehicle_url[sysid]
+
     def state(self, sysid: int) -> VehicleState:
         """A snapshot of one vehicle (safe from another thread)."""
         return self._in_loop(lambda: self.vehicles[sysid].snapshot())

@@ -114,6 +114,8 @@ class MissionServer:
         self.legacy_requests = legacy_requests
         # Home is seq 0 of the mission list; the vehicle keeps it up to date.
         self.home = Item(seq=0, frame=mavlink.MAV_FRAME_GLOBAL, command=mavlink.MAV_CMD_NAV_WAYPOINT)
+        # The vehicle's current nav index: ArduPilot marks that item current=1 on download.
+        self.current = 0
         self._lists: dict[int, list[Item]] = {t: [] for t in LIST_TYPES}
         self._upload: _Upload | None = None
         self._recent: tuple[tuple[int, int], int, int, float] | None = None  # peer, type, last seq, when
@@ -124,9 +126,10 @@ class MissionServer:
     def items(self, mission_type: int = MISSION) -> tuple[Item, ...]:
         """The stored list; for the mission type, seq 0 is the current home."""
         stored = self._lists[mission_type]
-        if mission_type == MISSION and stored:
-            return (replace(self.home, seq=0), *stored[1:])
-        return tuple(stored)
+        if mission_type != MISSION or not stored:
+            return tuple(stored)
+        items = (replace(self.home, seq=0), *stored[1:])
+        return tuple(replace(it, current=int(it.seq == self.current)) for it in items)
 
     def count(self, mission_type: int = MISSION) -> int:
         """Number of items including home (what MISSION_COUNT reports)."""

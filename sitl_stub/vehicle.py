@@ -180,6 +180,9 @@ class SimVehicle:
             for s, c in spec.component_map().items()
         ]
         self.protocol = MissionServer(sysid=spec.sysid, compid=1, legacy_requests=legacy_requests)
+        # ArduPilot reports home as seq 0: a plain waypoint in the absolute frame.
+        self.protocol.home = Item(seq=0, frame=C.MAV_FRAME_GLOBAL, command=C.MAV_CMD_NAV_WAYPOINT,
+                                  x=round(spec.lat * 1e7), y=round(spec.lon * 1e7), z=spec.alt)
         self.sim_t = 0.0
         self.boot_count = 0
         self.statustexts: list[str] = []
@@ -227,6 +230,15 @@ class SimVehicle:
         self.blocked_said: set[int] = set()
 
     # -- queries ------------------------------------------------------------------------
+
+    @property
+    def current_seq(self) -> int:
+        """The current mission item (what MISSION_CURRENT reports)."""
+        return self.protocol.current
+
+    @current_seq.setter
+    def current_seq(self, seq: int) -> None:
+        self.protocol.current = seq
 
     @property
     def ready(self) -> bool:

@@ -1,0 +1,256 @@
+"""A stub vehicle without sockets: commands, modes, mission execution and faults as
+ArduPilot behaves, driven with messages through real bytes and a fake clock."""
+
+from __future__ import annotations
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from sitl_stub import faults as F
+from sitl_stub.kinematics import Position, horizontal_distance, offset
+from sitl_stub.vehicle import COPTER_MODES, ROVER_MODES, SimVehicle, VehicleSpec, payload_map
+from tests.unit.test_stub_mission_protocol import wire
+
+M = mavlink
+LAT, LON = 43.5650, 1.4740
+
+
+class Harness:
+    """Feeds a SimVehicle messages and simulated time; keeps what it sent, with compids."""
+
+    def __init__(self, kind: str = "copter", *, ready_after: float = 0.0, **spec) -> None:
+        self.v = SimVehicle(VehicleSpec(kind=kind, sysid=1, lat=LAT, lon=LON, alt=100.0, **spec),
+                            ready_after=ready_after)
+        self.now = 0.0
+        self.out: list[tuple[int, mavlink.MAVLink_message]] = []
+
+    def send(self, msg) -> list:
+        got = self.v.handle(wire(msg), self.now)
+        self.out += got
+        return got
+
+    def cmd(self, command: int, *p: float, comp: int = 1) -> int:
+        params = [*p, *[0.0] * (7 - len(p))]
+        got = self.send(M.MAVLink_command_long_message(1, comp, command, 0, *params))
+        acks = [m for _, m in got if m.get_type() == "COMMAND_ACK"]
+        assert len(acks) == 1 and acks[0].command == command
+        return acks[0].result
+
+    def run(self, seconds: float, until=None) -> None:
+        t = 0.0
+        while t < seconds:
+            self.now += 0.02
+            self.out += self.v.advance(0.5, self.now)
+            t += 0.5
+            if until is not None and until(self.v):
+                return
+
+    def msgs(self, kind: str, compid: int | None = None) -> list:
+        return [m for c, m in self.out if m.get_type() == kind and (compid is None or c == compid)]
+
+    def texts(self) -> list[str]:
+        return [m.text for m in self.msgs("STATUSTEXT")]
+
+    def upload(self, items: list[tuple]) -> None:
+        """Upload (command, x_m_east, y_m_north, z, p1, p2) tuples after a home item."""
+        msgs = [M.MAVLink_mission_item_int_message(1, 1, 0, 0, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0)]
+        for i, (cmd, east, north, z, *p) in enumerate(items, start=1):
+            p = [*p, 0.0, 0.0][:2]
+            if east is None:
+                x = y = 0
+            else:
+                lat, lon = offset(LAT, LON, east, north)
+                x, y = round(lat * 1e7), round(lon * 1e7)
+            msgs.append(M.MAVLink_mission_item_int_message(
+                1, 1, i, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, cmd, 0, 1, p[0], p[1], 0, 0, x, y, z, 0))
+        self.send(M.MAVLink_mission_count_message(1, 1, len(msgs), 0))
+        for m in msgs:
+            self.send(m)
+        assert self.msgs("MISSION_ACK")[-1].type == M.MAV_MISSION_ACCEPTED
+
+
+def at(h: Harness, east: float, north: float) -> float:
+    lat, lon = offset(LAT, LON, east, north)
+    return horizontal_distance(h.v.pos, Position(lat=lat, lon=lon))
+
+
+def start(h: Harness) -> None:
+    assert h.cmd(M.MAV_CMD_DO_SET_MODE, 1, h.v.modes["GUIDED"]) == M.MAV_RESULT_ACCEPTED
+    assert h.cmd(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
+    assert h.cmd(M.MAV_CMD_MISSION_START) == M.MAV_RESULT_ACCEPTED
+
+
+def test_heartbeat_identifies_an_ardupilot_copter_and_rover():
+    for kind, mav_type in (("copter", M.MAV_TYPE_QUADROTOR), ("rover", M.MAV_TYPE_GROUND_ROVER)):
+        h = Harness(kind)
+        h.run(1.0)
+        hb = h.msgs("HEARTBEAT", 1)[0]
+        assert (hb.type, hb.autopilot) == (mav_type, M.MAV_AUTOPILOT_ARDUPILOTMEGA)
+        assert hb.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    assert (COPTER_MODES["AUTO"], COPTER_MODES["BRAKE"], ROVER_MODES["AUTO"], ROVER_MODES["GUIDED"]) == (3, 17, 10, 15)
+
+
+def test_set_mode_is_not_acked_but_shows_in_the_next_heartbeat():
+    h = Harness()
+    got = h.send(M.MAVLink_set_mode_message(1, 1, COPTER_MODES["LOITER"]))
+    assert [m for _, m in got if m.get_type() == "COMMAND_ACK"] == []
+    h.run(1.0)
+    assert h.msgs("HEARTBEAT", 1)[-1].custom_mode == COPTER_MODES["LOITER"]
+
+
+def test_every_command_is_acked_even_unknown_ones():
+    h = Harness()
+    assert h.cmd(31000) == M.MAV_RESULT_UNSUPPORTED
+    assert h.cmd(M.MAV_CMD_DO_SET_MODE, 1, 99) == M.MAV_RESULT_FAILED
+    assert h.cmd(M.MAV_CMD_REQUEST_MESSAGE, 9999) == M.MAV_RESULT_UNSUPPORTED
+
+
+def test_arming_is_refused_with_a_reason_until_ready():
+    h = Harness(ready_after=5.0)
+    assert h.cmd(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_FAILED
+    assert any(t.startswith("Arm: ") for t in h.texts())
+    h.run(5.0)
+    assert h.cmd(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED and h.v.armed
+
+
+def test_autopilot_version_advertises_mission_int():
+    h = Harness()
+    for cmd, p in ((M.MAV_CMD_REQUEST_MESSAGE, (M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,)),
+                   (M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, (1,))):
+        assert h.cmd(cmd, *p) == M.MAV_RESULT_ACCEPTED
+    versions = h.msgs("AUTOPILOT_VERSION")
+    assert len(versions) == 2 and versions[0].capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+
+
+def test_copter_flies_takeoff_waypoint_land_and_reports_progress():
+    h = Harness()
+    h.upload([(M.MAV_CMD_NAV_TAKEOFF, None, None, 20.0), (M.MAV_CMD_NAV_WAYPOINT, 100.0, 0.0, 20.0),
+              (M.MAV_CMD_NAV_LAND, None, None, 0.0)])
+    cur = h.msgs("MISSION_CURRENT")[-1]
+    assert cur.total == 3 and cur.mission_state == M.MISSION_STATE_NOT_STARTED  # total excludes home
+    start(h)
+    h.run(120.0, until=lambda v: v.complete)
+    assert [m.seq for m in h.msgs("MISSION_ITEM_REACHED")] == [1, 2, 3]
+    assert not h.v.armed and h.v.landed and at(h, 100.0, 0.0) < 0.5
+    assert h.msgs("MISSION_CURRENT")[-1].mission_state == M.MISSION_STATE_COMPLETE
+    # 100 m at 10 m/s plus 20 m up at 2.5 m/s and down at 1 m/s: about 38 simulated seconds
+    assert 30.0 <= h.v.sim_t <= 45.0
+
+
+def test_copter_on_ground_refuses_auto_without_takeoff_first():
+    h = Harness()
+    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 50.0, 0.0, 20.0)])
+    h.cmd(M.MAV_CMD_DO_SET_MODE, 1, COPTER_MODES["GUIDED"])
+    h.cmd(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    assert h.cmd(M.MAV_CMD_MISSION_START) == M.MAV_RESULT_FAILED
+    assert "Auto: Missing Takeoff Cmd" in h.texts()
+
+
+def test_rover_skips_takeoff_and_land_and_holds_at_the_end():
+    h = Harness("rover")
+    h.upload([(M.MAV_CMD_NAV_TAKEOFF, None, None, 10.0), (M.MAV_CMD_NAV_WAYPOINT, 0.0, 40.0, 0.0),
+              (M.MAV_CMD_NAV_LAND, None, None, 0.0)])
+    start(h)
+    h.run(60.0, until=lambda v: v.complete)
+    assert "Skipping invalid cmd #1" in h.texts() and "Skipping invalid cmd #3" in h.texts()
+    assert [m.seq for m in h.msgs("MISSION_ITEM_REACHED")] == [2]
+    assert h.v.mode == ROVER_MODES["HOLD"] and at(h, 0.0, 40.0) < 0.5 and h.v.pos.alt == 0.0
+
+
+def test_loiter_unlimited_holds_until_set_current_moves_it_on():
+    h = Harness("rover")
+    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 10.0, 0.0, 0.0), (M.MAV_CMD_NAV_LOITER_UNLIM, 20.0, 0.0, 0.0),
+              (M.MAV_CMD_NAV_WAYPOINT, 30.0, 0.0, 0.0)])
+    start(h)
+    h.run(60.0)
+    assert h.v.current_seq == 2 and at(h, 20.0, 0.0) < 0.5 and not h.v.complete
+    h.send(M.MAVLink_mission_set_current_message(1, 1, 3))
+    assert h.msgs("MISSION_CURRENT")[-1].seq == 3  # confirmed by MISSION_CURRENT
+    h.run(30.0, until=lambda v: v.complete)
+    assert h.v.complete and at(h, 30.0, 0.0) < 0.5
+
+
+def test_do_set_mission_current_command_is_acked_and_confirmed():
+    h = Harness("rover")
+    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 10.0, 0.0, 0.0), (M.MAV_CMD_NAV_WAYPOINT, 20.0, 0.0, 0.0)])
+    assert h.cmd(M.MAV_CMD_DO_SET_MISSION_CURRENT, 2) == M.MAV_RESULT_ACCEPTED
+    assert h.msgs("MISSION_CURRENT")[-1].seq == 2
+    assert h.cmd(M.MAV_CMD_DO_SET_MISSION_CURRENT, 7) == M.MAV_RESULT_DENIED
+
+
+def test_do_jump_change_speed_delays_relay_and_camera():
+    h = Harness("rover", services=("cam_ir", "marker"))
+    h.upload([
+        (M.MAV_CMD_DO_CHANGE_SPEED, None, None, 0.0, 1.0, 2.0),  # 1: 2 m/s
+        (M.MAV_CMD_NAV_WAYPOINT, 10.0, 0.0, 0.0),                 # 2
+        (M.MAV_CMD_DO_DIGICAM_CONTROL, None, None, 0.0),          # 3: runs while going to 4
+        (M.MAV_CMD_NAV_DELAY, None, None, 0.0, 5.0),              # 4: wait 5 s
+        (M.MAV_CMD_CONDITION_DELAY, None, None, 0.0, 3.0),        # 5: delays the relay below
+        (M.MAV_CMD_DO_SET_RELAY, None, None, 0.0, 0.0, 1.0),      # 6
+        (M.MAV_CMD_NAV_WAYPOINT, 0.0, 0.0, 0.0),                  # 7
+        (M.MAV_CMD_DO_JUMP, None, None, 0.0, 2.0, 1.0),           # 8: back to 2, once
+    ])
+    start(h)
+    h.run(200.0, until=lambda v: v.complete)
+    assert h.v.speed == 2.0
+    reached = [m.seq for m in h.msgs("MISSION_ITEM_REACHED")]
+    assert reached == [2, 4, 7, 2, 4, 7]
+    caps = h.msgs("CAMERA_IMAGE_CAPTURED", compid=M.MAV_COMP_ID_CAMERA)
+    assert len(caps) == 2 and caps[0].capture_result == 1 and h.v.images == 2
+    assert h.v.relays == {0: True}
+    # 4 legs of 10 m at 2 m/s, twice 5 s of NAV_DELAY
+    assert 28.0 <= h.v.sim_t <= 35.0
+
+
+def test_condition_delay_holds_back_the_do_commands_after_it():
+    h = Harness("rover")
+    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 40.0, 0.0, 0.0), (M.MAV_CMD_CONDITION_DELAY, None, None, 0.0, 5.0),
+              (M.MAV_CMD_DO_SET_RELAY, None, None, 0.0, 3.0, 1.0), (M.MAV_CMD_NAV_WAYPOINT, 80.0, 0.0, 0.0)])
+    start(h)
+    h.run(4.0)
+    assert h.v.relays == {}
+    h.run(2.0)
+    assert h.v.relays == {3: True} and h.v.current_seq == 1
+
+
+def test_payload_components_heartbeat_and_fail_on_the_wire():
+    assert payload_map({"fly": 1, "cam_ir": 1, "cam_eo": 1, "marker": 1, "radio": 1}) == \
+        {"cam_ir": 100, "cam_eo": 101, "marker": 25}
+    h = Harness(services=("cam_ir", "marker"))
+    h.run(2.0)
+    assert {m.system_status for m in h.msgs("HEARTBEAT", 100)} == {M.MAV_STATE_ACTIVE}
+    assert h.msgs("HEARTBEAT", 100)[0].type == M.MAV_TYPE_CAMERA
+    h.v.apply(F.PayloadFailure(service="cam_ir", mode="critical"))
+    h.v.apply(F.PayloadFailure(service="marker", mode="silent"))
+    h.out.clear()
+    h.run(3.0)
+    assert {m.system_status for m in h.msgs("HEARTBEAT", 100)} == {M.MAV_STATE_CRITICAL}
+    assert h.msgs("HEARTBEAT", 25) == []
+    with pytest.raises(F.StubConfigError):
+        h.v.apply(F.PayloadFailure(service="lidar"))
+
+
+def test_blocked_way_stops_short_and_says_so():
+    h = Harness("rover")
+    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 0.0, 50.0, 0.0)])
+    h.v.apply(F.BlockedWay(seq=1, short_m=15.0))
+    start(h)
+    h.run(60.0)
+    assert not h.v.complete and at(h, 0.0, 50.0) == pytest.approx(15.0, abs=0.5)
+    assert any(t.startswith("Way blocked") and "#1" in t for t in h.texts())
+
+
+def test_slow_vehicle_and_battery_drain_and_reboot():
+    h = Harness("rover")
+    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 0.0, 400.0, 0.0)])
+    h.v.apply(F.Slow(factor=0.5))
+    start(h)
+    h.run(10.0)
+    assert at(h, 0.0, 0.0) == pytest.approx(20.0, abs=0.5)  # 4 m/s × 0.5 × 10 s
+    h.v.apply(F.BatteryDrain(rate=10.0))
+    h.run(9.0)
+    assert h.v.battery < 15.0 and "Battery 1 is low" in h.texts()
+    h.v.apply(F.Reboot(silent_s=2.0))
+    assert not h.v.armed and h.v.protocol.count() == 0 and h.v.boot_count == 2 and not h.v.link_up()
+    h.run(2.0)
+    assert h.v.link_up()
