@@ -1,0 +1,27 @@
+"""Run a benchmark (`gcs bench planner`, …): figures printed, and written as JSON with --json."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+
+import gcs.bench
+
+
+def _names() -> list[str]:
+    return sorted(m.name for m in pkgutil.iter_modules(gcs.bench.__path__) if not m.name.startswith("_"))
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    sub = p.add_subparsers(dest="bench", metavar="NAME", required=True)
+    for name in _names():
+        module = importlib.import_module(f"gcs.bench.{name}")
+        doc = (module.__doc__ or "").strip()
+        q = sub.add_parser(name.replace("_", "-"), help=doc.splitlines()[0] if doc else None, description=doc)
+        module.add_arguments(q)
+        q.set_defaults(_bench=module)
+
+
+def run(args: argparse.Namespace) -> int:
+    return int(args._bench.run(args) or 0)
