@@ -1,0 +1,78 @@
+"""Write the plan net and the team plan as files for other tools: PNML (PIPE2 and other Petri-net tools), DOT (Graphviz).
+
+Add a format by adding a writer to FORMATS.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from gcs.commands.hierarchy import add_plan_arguments, load_plan
+from missions.errors import ElaiaError
+from missions.model import Mission
+from missions.net.build import build_net
+from missions.net.dot import hierarchy_dot, net_dot
+from missions.net.hierarchy import TeamPlan, team_plan
+from missions.net.petri import PlanNet
+from missions.net.pnml import to_pnml
+from missions.schedule import Schedule
+
+
+class ExportError(ElaiaError):
+    title = "export failed"
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExportInput:
+    """Everything a writer may need; `stem` is the file name stem (the mission name, made file-safe)."""
+
+    mission: Mission
+    schedule: Schedule
+    net: PlanNet
+    plan: TeamPlan
+    stem: str
+
+
+Writer = Callable[[ExportInput, Path], list[Path]]  # writes into the directory, returns the files written
+
+
+def write_pnml(x: ExportInput, out: Path) -> list[Path]:
+    path = out / f"{x.stem}.pnml"
+    path.write_text(to_pnml(x.net), encoding="utf-8")
+    return [path]
+
+
+def write_dot(x: ExportInput, out: Path) -> list[Path]:
+    net_path, tree_path = out / f"{x.stem}.net.dot", out / f"{x.stem}.hierarchy.dot"
+    net_path.write_text(net_dot(x.net), encoding="utf-8")
+    tree_path.write_text(hierarchy_dot(x.plan), encoding="utf-8")
+    return [net_path, tree_path]
+
+
+FORMATS: dict[str, Writer] = {"pnml": write_pnml, "dot": write_dot}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_plan_arguments(p)
+    p.add_argument("--format", required=True, choices=sorted(FORMATS), help="file format")
+    p.add_argument("--out", required=True, metavar="DIR", help="directory to write into (created if missing)")
+
+
+def run(args: argparse.Namespace) -> int:
+    mission, schedule = load_plan(args)
+    net = build_net(schedule, mission)
+    x = ExportInput(mission=mission, schedule=schedule, net=net, plan=team_plan(net),
+                    stem=re.sub(r"[^A-Za-z0-9_.-]+", "_", mission.name) or "mission")
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        written = FORMATS[args.format](x, out)
+    except OSError as e:
+        raise ExportError(f"{out}: {e.strerror or e}") from None
+    for path in written:
+        print(path)
+    return 0

@@ -1,0 +1,115 @@
+"""Show the hierarchical team plan of a mission: subteams, levels, time spans and the organisation over time.
+
+The mission is solved (or its saved plan JSON read with --plan), turned into the plan net,
+reduced with the paper's six rules, and unfolded into the tree of subnets.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from gcs.planning import add_solver_arguments, solve_file
+from missions.errors import ElaiaError
+from missions.loader import load_mission
+from missions.model import Mission
+from missions.net.build import build_net
+from missions.net.hierarchy import (
+    TeamPlan,
+    format_team_plan,
+    hierarchy_text,
+    organisations,
+    team_plan,
+    to_dict,
+)
+from missions.net.petri import check_invariants
+from missions.schedule import Schedule
+
+
+class PlanFileError(ElaiaError):
+    """A saved plan JSON (from `gcs plan --json`) that cannot be read."""
+
+    title = "unreadable plan file"
+
+
+def add_plan_arguments(p: argparse.ArgumentParser) -> None:
+    """FILE, the solver flags and --plan, shared by hierarchy, project and export."""
+    p.add_argument("file", help="mission.yaml")
+    p.add_argument("--plan", metavar="PLAN.json", help="use this saved plan (gcs plan --json) instead of solving")
+    add_solver_arguments(p)
+
+
+def load_plan(args: argparse.Namespace) -> tuple[Mission, Schedule]:
+    """The mission and its schedule: read from --plan, or solved."""
+    if not getattr(args, "plan", None):
+        return solve_file(args)
+    mission = load_mission(args.file)
+    try:
+        schedule = Schedule.from_dict(json.loads(Path(args.plan).read_text(encoding="utf-8")))
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise PlanFileError(f"{args.plan}: {e}") from None
+    return mission, schedule
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_plan_arguments(p)
+    p.add_argument("--json", action="store_true", help="print the team plan as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    mission, schedule = load_plan(args)
+    net = build_net(schedule, mission)
+    plan = team_plan(net)
+    problems = check_invariants(net)
+    if args.json:
+        print(json.dumps(report(plan, problems), indent=2))
+    else:
+        print(format_report(plan, problems))
+    return 1 if problems else 0
+
+
+def report(plan: TeamPlan, problems: tuple[str, ...] = ()) -> dict[str, Any]:
+    """The JSON document of `gcs hierarchy --json`."""
+    changes = []
+    last = None
+    for o in organisations(plan):
+        text = hierarchy_text(o.hierarchy)
+        if text != last:
+            changes.append({"time": o.time, "transition": o.transition, "hierarchy": text,
+                            "edges": sorted([a, b] for a, b in o.hierarchy.edges())})
+            last = text
+    return {
+        "mission": plan.net.mission,
+        "net": {"places": len(plan.net.places), "transitions": len(plan.net.transitions)},
+        "subteams": {k: sorted(v) for k, v in sorted(plan.subteams.items())},
+        "blocks": [plan.reduction.names[b] for b in plan.reduction.blocks],
+        "invariant_problems": list(problems),
+        "tree": to_dict(plan),
+        "organisation": changes,
+    }
+
+
+def format_report(plan: TeamPlan, problems: tuple[str, ...] = ()) -> str:
+    """The text of `gcs hierarchy`: the tree, the subteams and the organisation whenever it changes."""
+    red = plan.reduction
+    lines = [f"hierarchical team plan of {plan.net.mission}: {len(plan.net.places)} places, "
+             f"{len(plan.net.transitions)} transitions, {len(red.steps)} reductions, {len(plan.levels())} levels", ""]
+    lines.append(format_team_plan(plan))
+    lines += ["", "subteams (composite agents):"]
+    for name, members in sorted(plan.subteams.items(), key=lambda kv: (len(kv[0]), kv[0])):
+        lines.append(f"  {name:<5} {{{', '.join(sorted(members))}}}")
+    lines += ["", "organisation (agenticity hierarchy) when it changes:"]
+    last = None
+    for o in organisations(plan):
+        text = hierarchy_text(o.hierarchy)
+        if text != last:
+            lines.append(f"  {o.time:>8g} s  {o.transition or 'start':<6} {text}")
+            last = text
+    if red.blocks:
+        lines += ["", "irreducible parts (abbreviated as blocks):"]
+        lines += [f"  {b} = {red.names[b]}" for b in red.blocks]
+    if problems:
+        lines += ["", "INVARIANT PROBLEMS:"] + [f"  {p}" for p in problems]
+    return "\n".join(lines)

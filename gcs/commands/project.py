@@ -1,0 +1,33 @@
+"""Show one agent's projected plan, level by level: a vehicle (e.g. `a`) or a subteam (e.g. `AA`).
+
+At each level of the hierarchical team plan, the places where the agent or one of its ancestors
+takes part, with the subteams it runs alongside and the composite agent through which it does.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from gcs.commands.hierarchy import add_plan_arguments, load_plan
+from missions.model import Mission
+from missions.net.build import build_net
+from missions.net.hierarchy import TeamPlan, team_plan
+from missions.net.projection import AgentPlan, format_agent_plan, project
+from missions.schedule import Schedule
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_plan_arguments(p)
+    p.add_argument("--agent", required=True, metavar="NAME", help="a vehicle or a subteam name (A, AA, AB, …)")
+
+
+def run(args: argparse.Namespace) -> int:
+    mission, schedule = load_plan(args)
+    plan = team_plan(build_net(schedule, mission))
+    print("\n\n".join(sections(mission, schedule, plan, project(plan, args.agent))))
+    return 0
+
+
+def sections(mission: Mission, schedule: Schedule, plan: TeamPlan, agent_plan: AgentPlan) -> list[str]:
+    """The blocks of text `gcs project` prints, in order; append one to print more (e.g. MAVLink items)."""
+    return [format_agent_plan(agent_plan)]
