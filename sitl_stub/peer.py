@@ -99,6 +99,26 @@ class MavPeer(asyncio.DatagramProtocol):
             with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(self._arrived.wait(), min(left, 0.5))
 
+    async def upload(self, target: int, items: list[mavlink.MAVLink_message], *,
+                     mission_type: int = 0, timeout: float = 20.0) -> int:
+        """Upload MISSION_ITEM_INT messages (answering either request kind); the ACK's result."""
+        since = len(self.received)
+        self.send(mavlink.MAVLink_mission_count_message(target, 1, len(items), mission_type))
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self._arrived.clear()
+            for m in self.received[since:]:
+                if m.get_srcSystem() != target:
+                    continue
+                if m.get_type() in ("MISSION_REQUEST_INT", "MISSION_REQUEST") and m.seq < len(items):
+                    self.send(items[m.seq])
+                elif m.get_type() == "MISSION_ACK":
+                    return m.type
+            since = len(self.received)
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._arrived.wait(), 0.5)
+        raise TimeoutError("upload did not finish")
+
     def close(self) -> None:
         """Close the socket."""
         if self._transport is not None:

@@ -394,9 +394,10 @@ class SimVehicle:
             m = step_towards(self.pos, replace(self.pos, alt=0.0), dt=h, speed=0.0,
                              climb_rate=CLIMB_RATE, sink_rate=LAND_RATE)
             self.pos, self.vel = m.position, (0.0, 0.0, m.vd)
-        if self.pos.alt <= 0.0 and self.armed:
+        if self.landed and self.armed:
             # ArduPilot disarms on its own once a landing completes.
             self.armed = False
+            self.pos = replace(self.pos, alt=0.0)
             out.append(self._text(C.MAV_SEVERITY_INFO, "Disarming motors"))
         return moved
 

@@ -1,0 +1,115 @@
+"""mavsdk (MAVSDK C++ through its ctypes binding), an independent MAVLink GCS, against
+stub vehicles over real UDP on 127.0.0.1: upload, download identical, start, progress."""
+
+from __future__ import annotations
+
+import asyncio
+
+import pytest
+from mavsdk import ComponentType, Configuration
+from mavsdk.asyncio import Mavsdk
+from mavsdk.asyncio.plugins.action import ActionAsync
+from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+from mavsdk.plugins.mission_raw import MissionItem
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from sitl_stub import StubFleet, VehicleSpec
+from sitl_stub.kinematics import offset
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
+
+M = mavlink
+LAT, LON, ALT = 43.5650, 1.4740, 150.0
+
+
+def mission(sysid_home: tuple[float, float, float]) -> list[MissionItem]:
+    """Home (as the vehicle reports it), takeoff, two waypoints, land."""
+    lat, lon, alt = sysid_home
+    wp1, wp2 = offset(lat, lon, 60.0, 0.0), offset(lat, lon, 60.0, 60.0)
+
+    def it(seq, frame, cmd, x=0, y=0, z=0.0, current=0, p1=0.0):
+        return MissionItem(seq=seq, frame=frame, command=cmd, current=current, autocontinue=1,
+                           param1=p1, param2=0.0, param3=0.0, param4=0.0, x=x, y=y, z=z, mission_type=0)
+
+    rel = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+    return [
+        it(0, M.MAV_FRAME_GLOBAL, M.MAV_CMD_NAV_WAYPOINT, round(lat * 1e7), round(lon * 1e7), alt, current=1),
+        it(1, rel, M.MAV_CMD_NAV_TAKEOFF, z=15.0),
+        it(2, rel, M.MAV_CMD_NAV_WAYPOINT, round(wp1[0] * 1e7), round(wp1[1] * 1e7), 15.0, p1=2.0),
+        it(3, rel, M.MAV_CMD_NAV_WAYPOINT, round(wp2[0] * 1e7), round(wp2[1] * 1e7), 15.0),
+        it(4, rel, M.MAV_CMD_NAV_LAND),
+    ]
+
+
+def fields(items) -> list[tuple]:
+    return [(i.seq, i.frame, i.command, i.current, i.autocontinue, i.param1, i.param2, i.param3,
+             i.param4, i.x, i.y, round(i.z, 3), i.mission_type) for i in items]
+
+
+async def gcs(port: int) -> Mavsdk:
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    # The stub binds the port; mavsdk sends to it (GCS-side udpout) from a free port.
+    await sdk.add_any_connection(f"udpout://127.0.0.1:{port}")
+    return sdk
+
+
+async def test_mavsdk_uploads_downloads_identical_starts_and_sees_progress():
+    fleet = StubFleet([VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON, alt=ALT)],
+                      link="udpout://127.0.0.1:0", speedup=20.0, ready_after=1.0)
+    async with fleet:
+        sdk = await gcs(fleet.address()[1])
+        try:
+            system = await sdk.first_autopilot(timeout_s=20.0)
+            assert system is not None and await system.get_system_id() == 1
+            raw = MissionRawAsync(system)
+            items = mission((LAT, LON, ALT))
+            await raw.upload_mission(items)
+            assert len(fleet.state(1).mission) == 5
+            back = await raw.download_mission()
+            assert fields(back) == fields(items)
+
+            await fleet.wait_until(lambda f: f.state(1).ready)
+            await ActionAsync(system).arm()
+            await raw.start_mission()
+            seen = []
+            progress = raw.subscribe_mission_progress()
+
+            async def follow():
+                async for p in progress:
+                    seen.append(p.current)
+                    if p.current == p.total:
+                        return
+
+            await asyncio.wait_for(follow(), 40.0)
+            await progress.aclose()
+            assert seen == sorted(seen) and seen[-1] == 5 and len(set(seen)) >= 3
+            await fleet.wait_until(lambda f: f.state(1).mission_state == M.MISSION_STATE_COMPLETE)
+            s = fleet.state(1)
+            assert s.reached == (1, 2, 3, 4) and not s.armed and s.mode_name == "AUTO"
+        finally:
+            sdk.destroy()
+
+
+async def test_mavsdk_sees_several_vehicles_on_one_port_and_routes_by_sysid():
+    specs = [VehicleSpec(kind=k, sysid=s, lat=LAT, lon=LON + 1e-4 * s, alt=ALT)
+             for k, s in (("copter", 1), ("copter", 2), ("rover", 3))]
+    fleet = StubFleet(specs, link="udpout://127.0.0.1:0", speedup=5.0, ready_after=0.0)
+    async with fleet:
+        sdk = await gcs(fleet.address()[1])
+        try:
+            for _ in range(200):
+                systems = await sdk.get_systems()
+                ids = {await s.get_system_id() for s in systems if await s.has_autopilot()}
+                if ids == {1, 2, 3}:
+                    break
+                await asyncio.sleep(0.1)
+            assert ids == {1, 2, 3}
+            second = [s for s in systems if await s.get_system_id() == 2][0]
+            await MissionRawAsync(second).upload_mission(mission((LAT, LON + 2e-4, ALT)))
+            states = fleet.states()
+            assert len(states[2].mission) == 5
+            assert states[1].mission == () and states[3].mission == ()
+            back = await MissionRawAsync(second).download_mission()
+            assert back[0].y == round((LON + 2e-4) * 1e7)  # vehicle 2's own home
+        finally:
+            sdk.destroy()
