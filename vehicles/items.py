@@ -67,6 +67,11 @@ class MissionItem:
         entry = mavlink.enums["MAV_CMD"].get(self.command)
         return entry.name if entry else str(self.command)
 
+    @property
+    def xy_scale(self) -> float:
+        """What x and y are multiplied by in MISSION_ITEM_INT (1e7 for lat/lon)."""
+        return _xy_scale(self.frame)
+
     def wire_xy(self) -> tuple[int, int]:
         """x and y as the int32 MISSION_ITEM_INT carries; out-of-range values raise ValueError."""
         scale = _xy_scale(self.frame)

@@ -1,14 +1,16 @@
 """QGC WPL 110 `.waypoints` files, as Mission Planner and MAVProxy read and write them.
 
 One tab-separated line per item: seq, current, frame, command, param1-4, x (lat), y (lon),
-z (alt), autocontinue. Unset params are written `nan` (as pymavlink's `mavwp` does); lat/lon get
-8 decimals so that nothing is lost against MISSION_ITEM_INT's 1e-7 degrees.
+z (alt), autocontinue. Unset params are written `nan` (as pymavlink's `mavwp` does); lat/lon are
+written as the wire's 1e-7 degrees with 8 decimals and params/alt so that their float32 survives,
+so a file read back is equal on the wire to what was written.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import struct
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -20,20 +22,28 @@ from vehicles.items import MissionItem
 HEADER = "QGC WPL 110"
 
 
-def _num(value: float | None, digits: int = 8) -> str:
+def _f32(value: float) -> float:
+    return struct.unpack("<f", struct.pack("<f", value))[0]
+
+
+def _num(value: float | None) -> str:
+    """Mission Planner's fixed 6 decimals when that keeps the float32 the wire carries, else 9 digits."""
     if value is None or math.isnan(value):
         return "nan"
-    return f"{value:.{digits}f}"
+    text = f"{value:.6f}"
+    return text if _f32(float(text)) == _f32(value) else f"{value:.9g}"
 
 
 def dumps_wpl(items: Sequence[MissionItem]) -> str:
     """The text of a `.waypoints` file for items (seq 0 is home on ArduPilot)."""
     lines = [HEADER]
     for it in items:
+        # x/y as the wire will carry them (1e-7 degrees), so that reading back gives the same ints.
+        x, y = (v / it.xy_scale for v in it.wire_xy())
         lines.append("\t".join([
             str(it.seq), str(it.current), str(it.frame), str(it.command),
             _num(it.param1), _num(it.param2), _num(it.param3), _num(it.param4),
-            _num(it.x), _num(it.y), _num(it.z, 6), str(it.autocontinue)]))
+            f"{x:.8f}", f"{y:.8f}", _num(it.z), str(it.autocontinue)]))
     return "\n".join(lines) + "\n"
 
 

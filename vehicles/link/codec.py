@@ -80,25 +80,37 @@ class Decoder:
         _setup_signing(self._mav, key, sign=False, allow_unsigned=allow_unsigned, wall_time=wall_time, link_id=0)
         self.stats = DecodeStats()
 
-    def feed(self, data: bytes) -> list:
-        """Every valid message in `data` (frames may span calls)."""
+    def feed(self, data: bytes, *, datagram: bool = False) -> list:
+        """Every valid message in `data`; frames may span calls unless `datagram` (UDP: whole frames)."""
         out = []
+        if datagram and self._mav.buf_len():
+            # A frame cut short in the previous datagram never continues in this one.
+            self._count("truncated frame")
+            self._reset()
         try:
             msgs = self._mav.parse_buffer(data) or []
         except (mavlink.MAVError, struct.error, ValueError, IndexError, TypeError, UnicodeDecodeError) as e:
             # pymavlink can raise on some malformed frames even in robust mode: drop its buffer and go on.
             self._count(type(e).__name__)
-            self._mav.buf = bytearray()
-            self._mav.buf_index = 0
-            self._mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+            self._reset()
             return out
         for msg in msgs:
             if msg.get_type() == "BAD_DATA":
-                self._count(getattr(msg, "reason", "bad data").split(":")[0][:40])
+                words = str(getattr(msg, "reason", "bad data")).split()[:3]
+                self._count(" ".join(w for w in words if not w[:1].isdigit()))
+                continue
+            if isinstance(msg, mavlink.MAVLink_unknown):
+                # An id outside the dialect has no CRC_EXTRA, so its checksum proves nothing: noise, often.
+                self._count("unknown message id")
                 continue
             self.stats.frames += 1
             out.append(msg)
         return out
+
+    def _reset(self) -> None:
+        self._mav.buf = bytearray()
+        self._mav.buf_index = 0
+        self._mav.expected_length = mavlink.HEADER_LEN_V1 + 2
 
     def _count(self, why: str) -> None:
         self.stats.bad += 1

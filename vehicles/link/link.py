@@ -160,7 +160,8 @@ class Link:
             decoder = self._decoders[peer] = Decoder(key=self._key, allow_unsigned=self._allow_unsigned,
                                                      wall_time=self._wall())
         now = self.now()
-        for msg in decoder.feed(data):
+        datagram = self.transport.datagram if self.transport is not None else False
+        for msg in decoder.feed(data, datagram=datagram):
             self._receive(msg, peer, now)
 
     def _receive(self, msg, peer: Hashable, now: float) -> None:

@@ -64,6 +64,7 @@ class Transport:
     """Bytes in and out; subclasses own one socket or device."""
 
     url: LinkURL
+    datagram = False  # True when every read holds whole frames (UDP)
 
     def __init__(self, url: LinkURL, receiver: Receiver) -> None:
         self.url, self._receiver = url, receiver
@@ -100,6 +101,8 @@ class _Datagrams(asyncio.DatagramProtocol):
 
 class UdpTransport(Transport):
     """udpin: listen, reply to whoever spoke; udpout: send to one address, accept its replies."""
+
+    datagram = True
 
     def __init__(self, url: LinkURL, receiver: Receiver) -> None:
         super().__init__(url, receiver)
