@@ -104,7 +104,8 @@ async def test_mavsdk_sees_several_vehicles_on_one_port_and_routes_by_sysid():
                     break
                 await asyncio.sleep(0.1)
             assert ids == {1, 2, 3}
-            second = [s for s in systems if await s.get_system_id() == 2][0]
+            by_id = {await s.get_system_id(): s for s in systems}
+            second = by_id[2]
             await MissionRawAsync(second).upload_mission(mission((LAT, LON + 2e-4, ALT)))
             states = fleet.states()
             assert len(states[2].mission) == 5
