@@ -1,0 +1,309 @@
+"""The operator console: a thin Textual app that shows ConsoleState snapshots and calls a ConsoleBackend."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Awaitable, Callable, Iterable
+from typing import Any, ClassVar
+
+from textual.app import App, ComposeResult, SystemCommand
+from textual.binding import Binding
+from textual.reactive import reactive
+from textual.screen import Screen
+from textual.widgets import Footer, TabbedContent, TabPane
+
+from gcs.console.event_log import EventLog
+from gcs.console.fault_screen import FaultScreen
+from gcs.console.fleet_table import FleetTable
+from gcs.console.help_screen import HelpScreen
+from gcs.console.items_view import ItemsView
+from gcs.console.map_view import MapView
+from gcs.console.model import ConsoleBackend, ConsoleState, EventRow, Severity
+from gcs.console.plan_tree import TreeNode, from_schedule, from_team_plan
+from gcs.console.proposal_card import ProposalCard
+from gcs.console.status_bar import StatusBar
+from gcs.console.team_plan import TeamPlanView
+from gcs.console.timeline import Timeline
+from gcs.console.upload_panel import UploadPanel
+from missions.errors import ElaiaError
+
+TABS = (("tab-timeline", "Timeline"), ("tab-map", "Map"), ("tab-team", "Team plan"), ("tab-items", "Items"),
+        ("tab-events", "Events"))
+
+# (key, action, footer word or "" to keep it out of the footer, description); the help screen and
+# the command palette use the same table
+ACTIONS: tuple[tuple[str, str, str, str], ...] = (
+    ("p", "plan", "Plan", "Plan the mission"),
+    ("u", "upload", "Upload", "Upload every vehicle's items"),
+    ("s", "start", "Start", "Start the mission"),
+    ("z", "pause", "", "Pause the mission"),
+    ("r", "resume", "", "Resume the mission"),
+    ("h", "hold", "", "Hold the selected vehicle"),
+    ("H", "hold_all", "", "Hold every vehicle"),
+    ("t", "rtl", "", "RTL the selected vehicle"),
+    ("T", "rtl_all", "", "RTL every vehicle"),
+    ("n", "replan", "", "Replan the remaining mission"),
+    ("a", "approve", "", "Approve the oldest pending repair"),
+    ("x", "reject", "", "Reject the oldest pending repair"),
+    ("m", "toggle_auto", "", "Toggle automatic repair"),
+    ("f", "fault", "", "Inject a fault (simulated fleet)"),
+    ("question_mark", "help", "Help", "Help: the keys"),
+    ("q", "quit", "Quit", "Quit"),
+)
+
+
+def _key_label(key: str) -> str:
+    return {"question_mark": "?"}.get(key, key)
+
+
+class ConsoleApp(App[None]):
+    """Routes: backend → `state` → widgets (attributes down); widget messages → backend actions (up)."""
+
+    CSS_PATH = "app.tcss"
+    TITLE = "Elaia GCS"
+    BINDINGS: ClassVar = [
+        *(Binding(k, a, short or desc, show=bool(short)) for k, a, short, desc in ACTIONS),
+        *(Binding(str(i + 1), f"tab('{tid}')", name, show=False) for i, (tid, name) in enumerate(TABS)),
+    ]
+
+    state: reactive[ConsoleState | None] = reactive(None, always_update=True)
+    selected: reactive[str | None] = reactive(None)
+
+    def __init__(self, backend: ConsoleBackend, *, plan_on_start: bool = False) -> None:
+        super().__init__()
+        self.backend = backend
+        self.plan_on_start = plan_on_start
+        self._notes: list[tuple[int, EventRow]] = []  # the app's own lines, after that many backend events
+        self._tree_key: tuple[Any, ...] | None = None
+        self._tree: TreeNode | None = None
+        self._loop_thread = threading.get_ident()
+
+    # --- layout -----------------------------------------------------------------------------------
+
+    def compose(self) -> ComposeResult:
+        yield FleetTable(id="fleet")
+        with TabbedContent(initial="tab-timeline", id="tabs"):
+            with TabPane("Timeline", id="tab-timeline"):
+                yield Timeline(id="timeline")
+            with TabPane("Map", id="tab-map"):
+                yield MapView(id="map")
+            with TabPane("Team plan", id="tab-team"):
+                yield TeamPlanView(id="team")
+            with TabPane("Items", id="tab-items"):
+                yield ItemsView(id="items")
+            with TabPane("Events", id="tab-events"):
+                yield EventLog(id="log")
+        yield UploadPanel(id="upload")
+        yield StatusBar(id="status")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        self._loop_thread = threading.get_ident()
+        first = self.backend.connect(self._publish)
+        self.query_one(ItemsView).origin = first.mission.origin
+        self.sub_title = first.mission.name
+        self.state = first
+        if self.plan_on_start:
+            self.action_plan()
+
+    def _publish(self, state: ConsoleState) -> None:
+        """The backend's sink: a new snapshot (accepted from any thread, applied on the loop)."""
+        if threading.get_ident() == self._loop_thread:
+            self.state = state
+        else:
+            self.call_from_thread(setattr, self, "state", state)
+
+    # --- state down -------------------------------------------------------------------------------
+
+    def watch_state(self, old: ConsoleState | None, state: ConsoleState | None) -> None:
+        if state is None:
+            return
+        if self.selected is None or state.vehicle(self.selected) is None:
+            self.selected = state.vehicles[0].name if state.vehicles else None
+        self.query_one(FleetTable).rows_data = state.vehicles
+        self.query_one(Timeline).state = state
+        self.query_one(MapView).state = state
+        team = self.query_one(TeamPlanView)
+        team.team_plan = state.hierarchy
+        team.root = self._team_tree(state)
+        self._show_items()
+        log = self.query_one(EventLog)
+        log.events = self.events()
+        log.proposals = state.proposals
+        self.query_one(StatusBar).state = state
+        before = {p.id for p in old.pending()} if old is not None else set()
+        for p in state.pending():
+            if p.id not in before:
+                self.notify(f"repair {p.id}: {p.summary} — a approve, x reject (Events tab)",
+                            title="repair proposed", timeout=10)
+
+    def _team_tree(self, state: ConsoleState) -> TreeNode | None:
+        key = (id(state.hierarchy), id(state.schedule), state.marking)
+        if key != self._tree_key:
+            self._tree_key = key
+            if state.hierarchy is not None:
+                self._tree = from_team_plan(state.hierarchy, state.marking)
+            elif state.schedule is not None:
+                self._tree = from_schedule(state.mission, state.schedule)
+            else:
+                self._tree = None
+        return self._tree
+
+    def watch_selected(self, name: str | None) -> None:
+        self.query_one(MapView).selected = name
+        self._show_items()
+
+    def _show_items(self) -> None:
+        state, name = self.state, self.selected
+        if state is None:
+            return
+        row = state.vehicle(name) if name else None
+        current = state.current_item.get(name) if name else None
+        if current is None and row is not None:
+            current = row.current_item
+        self.query_one(ItemsView).show(name, state.items.get(name, ()) if name else (), current)
+
+    def events(self) -> tuple[EventRow, ...]:
+        """The backend's events with the app's own notes merged in where they happened."""
+        events = list(self.state.events) if self.state is not None else []
+        for at, row in reversed(self._notes):
+            events.insert(min(at, len(events)), row)
+        return tuple(events)
+
+    def note(self, kind: str, text: str, severity: Severity = "info") -> None:
+        """A line of the app's own in the event log (failed actions, refusals)."""
+        state = self.state
+        self._notes.append((len(state.events) if state else 0,
+                            EventRow(time=state.now if state else None, kind=kind, text=text, severity=severity)))
+        self.query_one(EventLog).events = self.events()
+
+    # --- messages up ------------------------------------------------------------------------------
+
+    def on_fleet_table_vehicle_selected(self, message: FleetTable.VehicleSelected) -> None:
+        self.selected = message.name
+
+    def on_proposal_card_decided(self, message: ProposalCard.Decided) -> None:
+        call = self.backend.approve if message.approve else self.backend.reject
+        self._act("approve" if message.approve else "reject", call, message.proposal)
+
+    # --- actions ----------------------------------------------------------------------------------
+
+    def _act(self, label: str, call: Callable[..., Awaitable[None]], *args: Any) -> None:
+        """Run a backend action in a worker, once at a time per action; failures go to the log."""
+        if any(w.name == label and not w.is_finished for w in self.workers):
+            self.notify(f"{label} is already running", severity="warning")
+            return
+        self.run_worker(self._run(label, call, *args), name=label, group="actions")
+
+    async def _run(self, label: str, call: Callable[..., Awaitable[None]], *args: Any) -> None:
+        try:
+            await call(*args)
+        except ElaiaError as e:
+            self.note(label, f"{e.title}: {e}", "error")
+            self.notify(str(e), title=f"{label}: {e.title}", severity="error")
+
+    def action_plan(self) -> None:
+        self._act("plan", self.backend.plan)
+
+    def action_replan(self) -> None:
+        self._act("replan", self.backend.replan)
+
+    def action_upload(self) -> None:
+        panel = self.query_one(UploadPanel)
+        panel.reset()
+
+        def progress(vehicle: str, done: int, total: int) -> None:
+            if threading.get_ident() == self._loop_thread:
+                panel.progress(vehicle, done, total)
+            else:
+                self.call_from_thread(panel.progress, vehicle, done, total)
+
+        self._act("upload", self.backend.upload, progress)
+
+    def action_start(self) -> None:
+        self._act("start", self.backend.start)
+
+    def action_pause(self) -> None:
+        self._act("pause", self.backend.pause)
+
+    def action_resume(self) -> None:
+        self._act("resume", self.backend.resume)
+
+    def _vehicle_action(self, label: str, call: Callable[[str | None], Awaitable[None]], everyone: bool) -> None:
+        if everyone:
+            self._act(f"{label} all", call, None)
+        elif self.selected is None:
+            self.note(label, "select a vehicle in the fleet table first", "warning")
+        else:
+            self._act(f"{label} {self.selected}", call, self.selected)
+
+    def action_hold(self) -> None:
+        self._vehicle_action("hold", self.backend.hold, False)
+
+    def action_hold_all(self) -> None:
+        self._vehicle_action("hold", self.backend.hold, True)
+
+    def action_rtl(self) -> None:
+        self._vehicle_action("RTL", self.backend.rtl, False)
+
+    def action_rtl_all(self) -> None:
+        self._vehicle_action("RTL", self.backend.rtl, True)
+
+    def _decide(self, approve: bool) -> None:
+        pending = self.state.pending() if self.state is not None else ()
+        label = "approve" if approve else "reject"
+        if not pending:
+            self.note(label, "no repair proposal is waiting", "warning")
+            return
+        self._act(label, self.backend.approve if approve else self.backend.reject, pending[0].id)
+
+    def action_approve(self) -> None:
+        self._decide(True)
+
+    def action_reject(self) -> None:
+        self._decide(False)
+
+    def action_toggle_auto(self) -> None:
+        on = not (self.state.auto_repair if self.state is not None else False)
+        self._act("auto-repair", self.backend.set_auto_repair, on)
+
+    def action_fault(self) -> None:
+        faults = self.backend.faults()
+        if not faults:
+            self.note("fault", "no simulated fleet here: faults are injected in `gcs demo`", "warning")
+            return
+
+        def chosen(name: str | None) -> None:
+            if name:
+                self._act(f"fault {name}", self.backend.inject_fault, name)
+
+        self.push_screen(FaultScreen(faults), chosen)
+
+    def action_help(self) -> None:
+        keys = [(_key_label(k), d) for k, _a, _s, d in ACTIONS]
+        keys += [(str(i + 1), f"Show the {name} tab") for i, (_tid, name) in enumerate(TABS)]
+        self.push_screen(HelpScreen(keys))
+
+    def action_tab(self, tab: str) -> None:
+        self.query_one(TabbedContent).active = tab
+
+    async def action_quit(self) -> None:
+        try:
+            await self.backend.close()
+        except ElaiaError as e:  # the app still quits; say why the backend did not close cleanly
+            self.log.error(f"backend close: {e}")
+        self.exit()
+
+    # --- command palette --------------------------------------------------------------------------
+
+    def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
+        yield from super().get_system_commands(screen)
+        for key, action, _short, desc in ACTIONS:
+            if action in ("help", "quit"):
+                continue
+            yield SystemCommand(desc, f"key {_key_label(key)}", getattr(self, f"action_{action}"))
+        for name in self.backend.faults():
+            yield SystemCommand(f"Inject fault: {name}", "simulated fleet",
+                                lambda n=name: self._act(f"fault {n}", self.backend.inject_fault, n))
+        for tid, name in TABS:
+            yield SystemCommand(f"Show {name}", "tab", lambda t=tid: self.action_tab(t))

@@ -1,0 +1,94 @@
+"""The mission items of the selected vehicle, the current one marked ▶ and under the cursor."""
+
+from __future__ import annotations
+
+from rich.text import Text
+from textual.app import ComposeResult
+from textual.containers import Vertical
+from textual.reactive import reactive
+from textual.widgets import DataTable, Static
+
+from missions.model import Origin
+from vehicles.geo import to_local
+from vehicles.items import GLOBAL_FRAMES, MissionItem
+
+COLUMNS = ("", "seq", "command", "param1", "east", "north", "alt", "serves")
+
+
+def item_cells(item: MissionItem, origin: Origin | None, current: bool) -> tuple[Text | str, ...]:
+    """One item as a row: positions in metres east/north of the mission origin when global."""
+    name = item.command_name.removeprefix("MAV_CMD_").removeprefix("NAV_")
+    east = north = "—"
+    if item.frame in GLOBAL_FRAMES and (item.x or item.y) and origin is not None:
+        e, n = to_local(origin.lat, origin.lon, item.x, item.y)
+        east, north = f"{e:.0f}", f"{n:.0f}"
+    p1 = "—" if item.param1 is None else f"{item.param1:g}"
+    style = "bold reverse" if current else ""
+    return (Text("▶" if current else " ", style=style), Text(str(item.seq), style=style), Text(name, style=style),
+            p1, east, north, f"{item.z:g}", item.ref or "")
+
+
+class ItemsView(Vertical):
+    """Shows `items` of `vehicle`; `current` is the seq the vehicle reports as current."""
+
+    DEFAULT_CSS = """
+    ItemsView { height: 1fr; }
+    ItemsView > #items-title { height: 1; }
+    ItemsView > DataTable { height: 1fr; }
+    """
+
+    vehicle: reactive[str | None] = reactive(None)
+    items: reactive[tuple[MissionItem, ...]] = reactive(())
+    current: reactive[int | None] = reactive(None)
+
+    def __init__(self, *, origin: Origin | None = None, **kw) -> None:
+        super().__init__(**kw)
+        self.origin = origin
+
+    def compose(self) -> ComposeResult:
+        yield Static("", id="items-title")
+        yield DataTable(cursor_type="row", id="items-table")
+
+    def show(self, vehicle: str | None, items: tuple[MissionItem, ...], current: int | None) -> None:
+        """Set all three at once, redrawing once."""
+        with self.app.batch_update():
+            self.set_reactive(ItemsView.vehicle, vehicle)
+            self.set_reactive(ItemsView.items, items)
+            self.set_reactive(ItemsView.current, current)
+            self._redraw()
+
+    def watch_vehicle(self) -> None:
+        self._redraw()
+
+    def watch_items(self) -> None:
+        self._redraw()
+
+    def watch_current(self) -> None:
+        self._redraw()
+
+    def _redraw(self) -> None:
+        if not self.is_mounted:
+            return
+        table = self.query_one(DataTable)
+        title = self.query_one("#items-title", Static)
+        if not table.columns:
+            for c in COLUMNS:
+                table.add_column(c, key=c or "mark")
+        table.clear()
+        if self.vehicle is None:
+            title.update("select a vehicle in the fleet table")
+            return
+        if not self.items:
+            title.update(f"{self.vehicle}: no mission items yet (they come with the upload)")
+            return
+        where = f", current {self.current}" if self.current is not None else ""
+        title.update(f"{self.vehicle}: {len(self.items)} items{where}")
+        for it in self.items:
+            table.add_row(*item_cells(it, self.origin, it.seq == self.current), key=str(it.seq))
+        if self.current is not None:
+            seqs = [it.seq for it in self.items]
+            if self.current in seqs:
+                table.move_cursor(row=seqs.index(self.current))
+
+    def on_mount(self) -> None:
+        self._redraw()

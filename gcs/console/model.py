@@ -1,0 +1,221 @@
+"""What the console shows, as one frozen snapshot, and the backend Protocol it drives (no Textual here).
+
+The execution controller owns a `ConsoleState` and publishes a new one whenever something changes;
+the app only displays snapshots and calls `ConsoleBackend` actions. Times in `ConsoleState` are
+mission seconds (the Schedule's clock); heartbeat ages are computed by whoever builds the rows.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal, Protocol, runtime_checkable
+
+from missions.errors import ElaiaError
+from missions.model import Mission
+from missions.schedule import Schedule
+from vehicles.geo import to_local
+from vehicles.items import MissionItem
+from vehicles.link.registry import VehicleState
+
+Severity = Literal["info", "warning", "error"]
+Health = Literal["ok", "late", "lost", "none"]
+
+HEARTBEAT_LATE = 2.0  # s without a heartbeat before a vehicle is shown as late (1 Hz heartbeats)
+HEARTBEAT_LOST = 5.0  # s: issue 6's default heartbeat timeout, after which the link counts as lost
+
+
+class ConsoleActionError(ElaiaError):
+    """A console action that failed or that this backend cannot do."""
+
+    title = "console action"
+
+
+class ActionUnavailable(ConsoleActionError):
+    """The backend does not offer this action (e.g. starting a mission without a live fleet)."""
+
+    title = "not available"
+
+
+def health_of(age: float | None) -> Health:
+    """The heartbeat health for an age in seconds (None: never heard)."""
+    if age is None:
+        return "none"
+    if age < HEARTBEAT_LATE:
+        return "ok"
+    return "late" if age < HEARTBEAT_LOST else "lost"
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleRow:
+    """One fleet-table row: a mission vehicle and what its link last said (None where not heard)."""
+
+    name: str
+    sysid: int
+    kind: str
+    link: str
+    mode: str | None = None
+    armed: bool | None = None
+    battery: int | None = None  # percent remaining
+    heartbeat_age: float | None = None
+    current_item: int | None = None
+    total_items: int | None = None
+    position: tuple[float, float] | None = None  # metres east, north of the mission origin
+    link_up: bool | None = None  # None: no link yet
+
+    @property
+    def health(self) -> Health:
+        return health_of(self.heartbeat_age)
+
+    @classmethod
+    def planned(cls, mission: Mission, name: str) -> VehicleRow:
+        """The row of a vehicle the mission lists but no link has seen."""
+        v = mission.vehicles[name]
+        return cls(name=name, sysid=v.sysid, kind=v.kind, link=v.link)
+
+    @classmethod
+    def from_state(cls, mission: Mission, name: str, state: VehicleState, *, link_now: float,
+                   link_up: bool = True) -> VehicleRow:
+        """The row for a vehicle from the registry's state; `link_now` is the registry's clock."""
+        v = mission.vehicles[name]
+        pos = None
+        if state.position is not None:
+            pos = to_local(mission.origin.lat, mission.origin.lon, state.position.lat, state.position.lon)
+        remaining = state.battery.remaining if state.battery is not None else None
+        return cls(name=name, sysid=state.sysid, kind=state.kind, link=v.link, mode=state.mode,
+                   armed=state.armed, battery=remaining, heartbeat_age=state.heartbeat_age(link_now),
+                   current_item=state.current_seq, total_items=state.mission_total, position=pos,
+                   link_up=link_up)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EventRow:
+    """One line of the event log: an event, a diagnosis, a repair or an operator action."""
+
+    time: float | None  # mission seconds; None before the mission starts
+    kind: str  # e.g. plan, upload, event, diagnosis, repair, action
+    text: str
+    severity: Severity = "info"
+
+
+@dataclass(frozen=True, kw_only=True)
+class RepairProposal:
+    """A repair waiting for the operator: what it changes, and the objective before and after."""
+
+    id: str
+    summary: str
+    tasks_changed: tuple[str, ...] = ()
+    vehicles_changed: tuple[str, ...] = ()
+    objective_before: float | None = None
+    objective_after: float | None = None
+    status: Literal["pending", "approved", "rejected"] = "pending"
+
+
+@dataclass(frozen=True, kw_only=True)
+class UploadProgress:
+    """Items acknowledged by one vehicle during an upload."""
+
+    done: int
+    total: int
+    failed: str | None = None  # why the upload stopped, when it did
+
+
+@dataclass(frozen=True, kw_only=True)
+class ConsoleState:
+    """Everything the console shows at one instant; the backend replaces it, never mutates it."""
+
+    mission: Mission
+    schedule: Schedule | None = None
+    net: Any = None  # missions.net.petri.PlanNet of the schedule
+    hierarchy: Any = None  # missions.net.hierarchy.TeamPlan; None: the console groups tasks by subteam
+    marking: dict[str, frozenset[str]] | None = None  # plan-net place -> vehicles there (highlighted)
+    vehicles: tuple[VehicleRow, ...] = ()
+    items: dict[str, tuple[MissionItem, ...]] = field(default_factory=dict)
+    current_item: dict[str, int] = field(default_factory=dict)  # vehicle -> seq of its current item
+    events: tuple[EventRow, ...] = ()
+    proposals: tuple[RepairProposal, ...] = ()
+    now: float | None = None  # mission time; None before start
+    auto_repair: bool = False
+    late_tasks: frozenset[str] = frozenset()  # tasks the monitor diagnosed late
+    done_tasks: frozenset[str] = frozenset()
+    blocked: tuple[tuple[str, str], ...] = ()  # roads found blocked during execution (beyond the map's)
+    uploads: dict[str, UploadProgress] = field(default_factory=dict)
+    activity: str | None = None  # what the backend is busy with ("solving…"), shown with a progress bar
+
+    def vehicle(self, name: str) -> VehicleRow | None:
+        return next((v for v in self.vehicles if v.name == name), None)
+
+    def pending(self) -> tuple[RepairProposal, ...]:
+        return tuple(p for p in self.proposals if p.status == "pending")
+
+    def log(self, kind: str, text: str, severity: Severity = "info") -> ConsoleState:
+        """A copy with one more event, stamped with the current mission time."""
+        return replace(self, events=(*self.events, EventRow(time=self.now, kind=kind, text=text, severity=severity)))
+
+
+def initial_state(mission: Mission) -> ConsoleState:
+    """The state before anything happened: the mission's vehicles, not yet heard."""
+    return ConsoleState(mission=mission, vehicles=tuple(VehicleRow.planned(mission, n) for n in mission.vehicles))
+
+
+def planned_position(mission: Mission, schedule: Schedule, vehicle: str, t: float) -> tuple[float, float] | None:
+    """Where the schedule has `vehicle` at mission time `t`, east/north metres (travel interpolated)."""
+    v = mission.vehicles.get(vehicle)
+    if v is None or v.start not in mission.map.points:
+        return None
+    here = mission.map.points[v.start]
+    for leg in sorted((lg for lg in schedule.travel if lg.agent == vehicle), key=lambda lg: lg.start):
+        pts = [mission.map.points[p] for p in leg.path if p in mission.map.points]
+        if t < leg.start or not pts:
+            break
+        if t >= leg.end or leg.end <= leg.start:
+            here = pts[-1]
+            continue
+        return _along(pts, (t - leg.start) / (leg.end - leg.start))
+    return here
+
+
+def _along(pts: list[tuple[float, float]], frac: float) -> tuple[float, float]:
+    lengths = [math.dist(a, b) for a, b in itertools.pairwise(pts)]
+    target = frac * sum(lengths)
+    for (a, b), length in zip(itertools.pairwise(pts), lengths, strict=True):
+        if target <= length and length > 0:
+            f = target / length
+            return a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])
+        target -= length
+    return pts[-1]
+
+
+Publish = Callable[[ConsoleState], None]
+UploadCallback = Callable[[str, int, int], None]  # (vehicle, items acknowledged, items total)
+
+
+@runtime_checkable
+class ConsoleBackend(Protocol):
+    """What the console drives. Actions are coroutines run in the app's workers, on its event loop;
+    they report through published states (events, activity) and raise ConsoleActionError
+    (ActionUnavailable for what the backend does not offer) or another ElaiaError on failure."""
+
+    def connect(self, publish: Publish) -> ConsoleState:
+        """Called once by the app: returns the first state; later states go to `publish`, on the loop."""
+        ...
+
+    def faults(self) -> tuple[str, ...]:
+        """Names of the faults `inject_fault` accepts (empty when there is no simulated fleet)."""
+        ...
+
+    async def plan(self) -> None: ...
+    async def upload(self, progress: UploadCallback) -> None: ...
+    async def start(self) -> None: ...
+    async def pause(self) -> None: ...
+    async def resume(self) -> None: ...
+    async def hold(self, vehicle: str | None) -> None: ...  # None: every vehicle
+    async def rtl(self, vehicle: str | None) -> None: ...
+    async def replan(self) -> None: ...
+    async def approve(self, proposal: str) -> None: ...
+    async def reject(self, proposal: str) -> None: ...
+    async def set_auto_repair(self, on: bool) -> None: ...
+    async def inject_fault(self, name: str) -> None: ...
+    async def close(self) -> None: ...

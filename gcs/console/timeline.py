@@ -1,0 +1,97 @@
+"""The plan timeline: a character Gantt chart per vehicle of tasks and travel, with the now-line."""
+
+from __future__ import annotations
+
+from rich.text import Text
+from textual.reactive import reactive
+from textual.widget import Widget
+
+from gcs.console.gantt import gantt_rows, horizon, nice_step
+from gcs.console.model import ConsoleState
+
+LABEL = 6  # columns for the vehicle name
+
+
+def draw_timeline(state: ConsoleState, width: int) -> Text:
+    """The chart as text `width` columns wide; tasks read as [name], travel as ·, late as !name!."""
+    out = Text(no_wrap=True, overflow="crop")
+    schedule = state.schedule
+    if schedule is None:
+        out.append("no plan yet: press p to plan", style="dim")
+        return out
+    cols = max(10, width - LABEL)
+    end = max(horizon(schedule), state.now or 0.0)
+
+    def col(t: float) -> int:
+        return min(cols - 1, max(0, round(t / end * (cols - 1))))
+
+    now_col = col(state.now) if state.now is not None else None
+    out.append_text(_axis(end, cols, col))
+    for row in gantt_rows(schedule, state.mission):
+        for i, lane in enumerate(row.lanes):
+            chars = [" "] * cols
+            styles: list[str] = [""] * cols
+            for bar in lane:
+                a, b = col(bar.start), max(col(bar.start) + 1, col(bar.end))
+                if bar.kind == "travel":
+                    for c in range(a, min(b, cols)):
+                        if chars[c] == " ":
+                            chars[c], styles[c] = "·", "dim"
+                    continue
+                late = bar.task in state.late_tasks
+                done = bar.task in state.done_tasks
+                text = _fit(bar.label, b - a, "!" if late else None)
+                style = "bold white on red" if late else ("reverse dim" if done else "reverse")
+                for k, ch in enumerate(text):
+                    if a + k < cols:
+                        chars[a + k], styles[a + k] = ch, style
+            if now_col is not None:
+                styles[now_col] = "bold yellow"
+                if chars[now_col] in (" ", "·"):
+                    chars[now_col] = "│"
+            out.append("\n" + (row.vehicle if i == 0 else "").ljust(LABEL)[:LABEL], style="bold" if i == 0 else "")
+            for ch, st in zip(chars, styles, strict=True):
+                out.append(ch, style=st or None)
+    legend = "[task]  ··· travel  !late!"
+    if state.now is not None:
+        legend += f"  │ now {state.now:g} s"
+    out.append("\n" + " " * LABEL + legend, style="dim")
+    return out
+
+
+def _axis(end: float, cols: int, col) -> Text:
+    step = nice_step(end, max(1, cols // 10))
+    line = [" "] * cols
+    t = 0.0
+    while t <= end + 1e-9:
+        label = f"{t:g}"
+        c = col(t)
+        if c + len(label) <= cols and all(ch == " " for ch in line[max(0, c - 1):c + len(label)]):
+            line[c:c + len(label)] = label
+        t += step
+    return Text("s".ljust(LABEL) + "".join(line), style="dim")
+
+
+def _fit(name: str, n: int, mark: str | None) -> str:
+    """`name` inside a bar `n` cells wide: [name===], truncated when short; `mark` wraps late tasks."""
+    left, right = (mark, mark) if mark else ("[", "]")
+    if n <= 0:
+        return ""
+    if n == 1:
+        return mark or name[:1]
+    inner = n - 2
+    body = name[:inner].ljust(inner, "=")
+    return left + body + right
+
+
+class Timeline(Widget):
+    """Gantt chart of the current plan; the now-line follows `ConsoleState.now`, not the wall clock."""
+
+    DEFAULT_CSS = "Timeline { height: auto; }"
+
+    state: reactive[ConsoleState | None] = reactive(None, layout=True)
+
+    def render(self) -> Text:
+        if self.state is None:
+            return Text("")
+        return draw_timeline(self.state, self.size.width or 80)
