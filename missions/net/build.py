@@ -222,7 +222,9 @@ def _same(a: Step, b: Step) -> bool:
         return False
     for x, y in zip(sorted(a, key=lambda s: s.pid), sorted(b, key=lambda s: s.pid), strict=True):
         p, q = x.info, y.info
-        if not (x.pid == y.pid and abs(p.start - q.start) < EPS and abs(p.end - q.end) < EPS
+        # an end place lasts until the makespan, which the other course may move: not a difference
+        same_end = abs(p.end - q.end) < EPS or p.kind == q.kind == "end"
+        if not (x.pid == y.pid and abs(p.start - q.start) < EPS and same_end
                 and p.agents == q.agents and p.recipe == q.recipe):
             return False
     return True
@@ -276,6 +278,9 @@ def _add_branch(event: str, alt: Schedule, schedule: Schedule, mission: Mission 
         j = 0
         while j < min(len(m), len(a)) and _step_end(m[j]) <= tau + EPS and _same(m[j], a[j]):
             j += 1
+        if j < len(m) and _step_end(m[j]) <= tau + EPS:
+            raise NetError(f"event {event}: the alternative does not share {v}'s executed prefix "
+                           f"({m[j][0].pid}, done by {_step_end(m[j]):g}, differs)")
         if j < len(m) and _step_start(m[j]) < tau - EPS:
             if j >= len(a) or [x.pid for x in m[j]] != [x.pid for x in a[j]] \
                     or abs(_step_start(m[j]) - _step_start(a[j])) > EPS:

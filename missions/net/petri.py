@@ -111,7 +111,7 @@ class PlanNet:
 
 def _natural(node_id: str) -> tuple:
     """Sort key so that t:2 comes before t:10."""
-    return tuple(int(part) if part.isdigit() else part for part in node_id.split(":"))
+    return tuple((0, int(part), "") if part.isdigit() else (1, 0, part) for part in node_id.split(":"))
 
 
 def make_net(*, places: Mapping[str, PlaceInfo], transitions: Mapping[str, TransitionInfo],

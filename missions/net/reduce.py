@@ -257,14 +257,18 @@ def _closed_region(w: _Work, tin: str, tout: str) -> tuple[set[str], set[str]] |
         if not w.pre[t] <= places:
             return None
     for p in places:
-        ins = w.pin(p)
-        if not ins <= inner | ({tin} if tin != TOP else set()):
+        ins, outs = w.pin(p), w.pout(p)
+        # a region is entered only through tin and left only through tout: no source or sink inside
+        # unless the region starts at the net's beginning (⊤) or runs to its end (⊥)
+        if tin == TOP:
+            if not ins <= inner:
+                return None
+        elif not ins or not ins <= inner | {tin}:
             return None
-        outs = w.pout(p)
         if tout == BOTTOM:
             if not outs <= inner:
                 return None
-        elif not outs <= inner | {tout}:
+        elif not outs or not outs <= inner | {tout}:
             return None
     if tout != BOTTOM and not (w.pre[tout] and w.pre[tout] <= places):
         return None
