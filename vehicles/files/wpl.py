@@ -30,8 +30,10 @@ def _num(value: float | None) -> str:
     """Mission Planner's fixed 6 decimals when that keeps the float32 the wire carries, else 9 digits."""
     if value is None or math.isnan(value):
         return "nan"
-    text = f"{value:.6f}"
-    return text if _f32(float(text)) == _f32(value) else f"{value:.9g}"
+    wire = _f32(value)
+    text = f"{wire:.6f}"
+    # 9 significant digits always give a float32 back exactly.
+    return text if _f32(float(text)) == wire else f"{wire:.9g}"
 
 
 def dumps_wpl(items: Sequence[MissionItem]) -> str:
