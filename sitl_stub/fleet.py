@@ -17,6 +17,7 @@ import asyncio
 import contextlib
 import logging
 import random
+import struct
 import threading
 import time
 from collections.abc import Callable, Iterable
@@ -111,7 +112,8 @@ class StubFleet:
         self._loop: asyncio.AbstractEventLoop | None = None
         self._thread: threading.Thread | None = None
         self.sim_time = 0.0
-        self.stats = {"sent": 0, "received": 0, "dropped_out": 0, "dropped_in": 0, "duplicated": 0}
+        self.stats = {"sent": 0, "received": 0, "dropped_out": 0, "dropped_in": 0, "duplicated": 0,
+                      "malformed": 0}
 
     @classmethod
     def from_mission_file(cls, path: str | Path, *, link: str | None = None, **kwargs) -> StubFleet:
@@ -137,6 +139,7 @@ class StubFleet:
             self._close_endpoints()
             raise F.StubConfigError(f"cannot open link {parsed.url}: {exc.strerror or exc}") from None
         self._task = asyncio.create_task(self._run(), name="sitl-stub")
+        self._task.add_done_callback(_report_crash)
 
     async def stop(self) -> None:
         """Stop simulating and close every link."""
@@ -303,7 +306,14 @@ class StubFleet:
                 continue
             copies = 2 if self._rng.random() < v.faults.duplication else 1
             for _ in range(copies):
-                self._emit(v, v.handle(msg, loop_now))
+                try:
+                    outs = v.handle(msg, loop_now)
+                except (ValueError, TypeError, OverflowError, AttributeError) as exc:
+                    # A well-formed packet with values the simulator cannot use: diagnose, go on.
+                    self.stats["malformed"] += 1
+                    log.warning("vehicle %d ignored %s from %d: %s", v.sysid, msg.get_type(), src, exc)
+                    continue
+                self._emit(v, outs)
 
     def _emit(self, v: SimVehicle, outs: list[Out]) -> None:
         if not outs:
@@ -321,9 +331,19 @@ class StubFleet:
             enc = self._encoders.get((v.sysid, compid))
             if enc is None:
                 enc = self._encoders[(v.sysid, compid)] = Encoder(v.sysid, compid, self._key)
-            data = enc.encode(msg)
+            try:
+                data = enc.encode(msg)
+            except struct.error as exc:  # a field out of range: a simulator bug, never fatal
+                log.error("vehicle %d could not pack %s: %s", v.sysid, msg.get_type(), exc)
+                continue
             ep.send(data)
             self.stats["sent"] += 1
             if self._rng.random() < v.faults.duplication:
                 ep.send(data)
                 self.stats["duplicated"] += 1
+
+
+def _report_crash(task: asyncio.Task) -> None:
+    # A simulation bug must not die silently inside a background task.
+    if not task.cancelled() and task.exception() is not None:
+        log.error("stub simulation stopped", exc_info=task.exception())

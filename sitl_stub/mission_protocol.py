@@ -10,6 +10,7 @@ do not shrink with `--speedup`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -49,7 +50,7 @@ class Item:
         """Build from MISSION_ITEM_INT, or from legacy MISSION_ITEM (float degrees)."""
         x, y = msg.x, msg.y
         if msg.get_type() == "MISSION_ITEM":
-            x, y = round(x * 1e7), round(y * 1e7)
+            x, y = _deg_to_e7(x), _deg_to_e7(y)
         return cls(
             seq=msg.seq, frame=msg.frame, command=msg.command, current=msg.current,
             autocontinue=msg.autocontinue, param1=msg.param1, param2=msg.param2,
@@ -72,6 +73,13 @@ class Item:
             self.current, self.autocontinue, self.param1, self.param2, self.param3,
             self.param4, self.x, self.y, self.z, self.mission_type,
         )
+
+
+def _deg_to_e7(v: float) -> int:
+    """Float degrees to degE7; NaN reads as 0 (unset), huge values stay out of range."""
+    if not math.isfinite(v):
+        return 0
+    return max(-(2**31), min(2**31 - 1, round(v * 1e7)))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -260,9 +268,11 @@ class MissionServer:
             out.send.append(self._request(up, now))
             return
         item = Item.from_message(msg)
-        if item.frame not in _FRAMES_OK:
+        problem = _check_item(item)
+        if problem is not None:
+            # ArduPilot rejects the whole upload on the first bad item, naming the field.
             self._upload = None
-            out.send.append(self._ack(peer, mavlink.MAV_MISSION_UNSUPPORTED_FRAME, mtype))
+            out.send.append(self._ack(peer, problem, mtype))
             return
         up.items.append(replace(item, current=0))
         up.expected += 1
@@ -302,6 +312,25 @@ class MissionServer:
         return mavlink.MAVLink_mission_ack_message(peer[0], peer[1], result, mtype)
 
 
+def _check_item(item: Item) -> int | None:
+    """The MAV_MISSION_RESULT for an item the vehicle cannot store, or None."""
+    if item.frame not in _FRAMES_OK:
+        return mavlink.MAV_MISSION_UNSUPPORTED_FRAME
+    if item.frame in _GLOBAL_FRAMES:
+        if not -900_000_000 <= item.x <= 900_000_000:
+            return mavlink.MAV_MISSION_INVALID_PARAM5_X
+        if not -1_800_000_000 <= item.y <= 1_800_000_000:
+            return mavlink.MAV_MISSION_INVALID_PARAM6_Y
+    if not math.isfinite(item.z) or abs(item.z) > 100_000:
+        return mavlink.MAV_MISSION_INVALID_PARAM7
+    return None
+
+
+_GLOBAL_FRAMES = frozenset({
+    mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT, mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+})
 _FRAMES_OK = frozenset({
     mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
     mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,

@@ -134,10 +134,16 @@ class Endpoint:
         """Close the socket and every connection."""
         raise NotImplementedError
 
-    def _feed(self, peer: object, data: bytes) -> None:
+    def _feed(self, peer: object, data: bytes, *, datagram: bool = False) -> None:
         parser = self._parsers.get(peer)
         if parser is None:
             parser = self._parsers[peer] = make_parser(self._key)
+        elif datagram:
+            # A UDP packet never continues in the next datagram: start each one afresh, so
+            # a junk header cannot swallow the packets after it. Signing state is kept.
+            fresh = make_parser(None)
+            fresh.signing = parser.signing
+            parser = self._parsers[peer] = fresh
         try:
             msgs = parser.parse_buffer(data) or []
         except mavlink.MAVError as exc:
@@ -145,6 +151,8 @@ class Endpoint:
             log.debug("undecodable packet from %s: %s", peer, exc)
             self.rejected += 1
             return
+        if datagram and parser.buf_len() > 0:
+            self.rejected += 1  # a truncated packet at the end of the datagram
         for msg in msgs:
             if isinstance(msg, mavlink.MAVLink_bad_data):
                 self.rejected += 1
@@ -197,7 +205,7 @@ class UdpEndpoint(Endpoint, asyncio.DatagramProtocol):
             self._peers.move_to_end(addr)
             while len(self._peers) > MAX_UDP_PEERS:
                 self._peers.popitem(last=False)
-        self._feed(addr, data)
+        self._feed(addr, data, datagram=True)
 
     def error_received(self, exc: Exception) -> None:
         # ICMP port unreachable while the GCS is not up yet: keep sending, as a radio would.

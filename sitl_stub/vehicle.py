@@ -8,6 +8,7 @@ rates; wall time drives only the mission-protocol timers (see mission_protocol).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
@@ -27,6 +28,7 @@ DEFAULT_SPEED = {"copter": 10.0, "rover": 4.0}
 # Services that are the vehicle itself, not payloads with their own component.
 NON_PAYLOAD_SERVICES = frozenset({"fly", "drive", "radio", "nav", "move"})
 
+MAX_SPEED = 50.0  # m/s; a hostile DO_CHANGE_SPEED cannot send a vehicle to orbit
 SUB_STEP_S = 0.2  # largest simulated step, so fast time does not jump over waypoints
 MIN_WALL_PERIOD_S = 0.05  # stream rates scale with speedup up to 20 Hz wall per stream
 RTL_ALT_M = 15.0
@@ -43,6 +45,26 @@ NAV_WITH_POSITION = frozenset({
 COPTER_ONLY = frozenset({C.MAV_CMD_NAV_TAKEOFF, C.MAV_CMD_NAV_LAND})
 NAV_SUPPORTED = NAV_WITH_POSITION | {C.MAV_CMD_NAV_TAKEOFF, C.MAV_CMD_NAV_RETURN_TO_LAUNCH,
                                      C.MAV_CMD_NAV_DELAY}
+
+
+def _finite(x: float) -> float:
+    return x if math.isfinite(x) else 0.0
+
+
+def _clamp_int(x: float, bits: int = 32) -> int:
+    """Round and clamp to a signed field, so odd input can never break packing."""
+    hi = (1 << (bits - 1)) - 1
+    return max(-hi - 1, min(hi, round(_finite(x))))
+
+
+def _valid_latlon(lat: float, lon: float) -> bool:
+    return -90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0 and (lat, lon) != (0.0, 0.0)
+
+
+def _executable(it: Item) -> Item:
+    """The item with non-finite numbers read as 0, as the executor needs them."""
+    return replace(it, param1=_finite(it.param1), param2=_finite(it.param2),
+                   param3=_finite(it.param3), param4=_finite(it.param4), z=_finite(it.z))
 
 
 def is_nav(command: int) -> bool:
@@ -216,6 +238,7 @@ class SimVehicle:
         self._payload_due = now
 
     def _reset_mission(self) -> None:
+        self._exec_items: tuple[Item, ...] | None = None
         self.current_seq = 0
         self.nav_item: Item | None = None
         self.nav_phase = ""
@@ -404,7 +427,9 @@ class SimVehicle:
     # -- mission execution (ArduPilot's AP_Mission, simplified) -----------------------
 
     def _items(self) -> tuple[Item, ...]:
-        return self.protocol.items(MISSION)
+        if self._exec_items is None:
+            self._exec_items = tuple(_executable(it) for it in self.protocol.items(MISSION))
+        return self._exec_items
 
     def _start_mission(self, out: list[Out]) -> None:
         first = self.current_seq if self.current_seq >= 1 and not self.complete else 1
@@ -542,7 +567,7 @@ class SimVehicle:
         cmd = it.command
         if cmd == C.MAV_CMD_DO_CHANGE_SPEED:
             if it.param2 > 0:
-                self.speed = it.param2
+                self.speed = min(it.param2, MAX_SPEED)
         elif cmd == C.MAV_CMD_DO_SET_RELAY:
             n, v = int(it.param1), it.param2
             self.relays[n] = (not self.relays.get(n, False)) if v == 2 else bool(v)
@@ -562,8 +587,8 @@ class SimVehicle:
         src = cam.compid if cam is not None else 1
         msg = mavlink.MAVLink_camera_image_captured_message(
             self._boot_ms(), 0, 1 if cam is None else cam.compid - C.MAV_COMP_ID_CAMERA + 1,
-            round(self.pos.lat * 1e7), round(self.pos.lon * 1e7),
-            round((self.pos.alt + self.home_amsl) * 1000), round(self.pos.alt * 1000),
+            _clamp_int(self.pos.lat * 1e7), _clamp_int(self.pos.lon * 1e7),
+            _clamp_int((self.pos.alt + self.home_amsl) * 1000), _clamp_int(self.pos.alt * 1000),
             [1.0, 0.0, 0.0, 0.0], self.images, 1 if ok else 0, b"")
         return [(src, msg)]
 
@@ -592,13 +617,15 @@ class SimVehicle:
             out.append((1, mavlink.MAVLink_timesync_message(round(self.sim_t * 1e9), msg.ts1,
                                                               msg.get_srcSystem(), msg.get_srcComponent())))
         elif (kind == "SET_POSITION_TARGET_GLOBAL_INT" and tcomp in (0, 1)
-              and self.mode == self.modes["GUIDED"] and self.armed):
-            self.guided_target = Position(lat=msg.lat_int / 1e7, lon=msg.lon_int / 1e7, alt=msg.alt)
+              and self.mode == self.modes["GUIDED"] and self.armed
+              and _valid_latlon(msg.lat_int / 1e7, msg.lon_int / 1e7)):
+            self.guided_target = Position(lat=msg.lat_int / 1e7, lon=msg.lon_int / 1e7, alt=_finite(msg.alt))
         return out
 
     def _on_list_changed(self, ev, out: list[Out]) -> None:
         if ev.mission_type != MISSION:
             return
+        self._exec_items = None
         if ev.how == "cleared":
             running = self.started and not self.complete
             self._reset_mission()
@@ -691,6 +718,7 @@ class SimVehicle:
             p += [msg.x / 1e7, msg.y / 1e7, msg.z]
         else:
             p += [msg.param5, msg.param6, msg.param7]
+        p = [_finite(x) for x in p]  # NaN means "unset" in MAVLink; never let it reach int()
         after: list[Out] = []
         result = self._autopilot_command(cmd, p, after)
         out.append((1, ACK(cmd, result, 0, 0, src[0], src[1])))
@@ -755,10 +783,10 @@ class SimVehicle:
             return r.MAV_RESULT_ACCEPTED if self._set_mode(self.modes["LAND"], out) else r.MAV_RESULT_FAILED
         if cmd == C.MAV_CMD_DO_CHANGE_SPEED:
             if p[1] > 0:
-                self.speed = p[1]
+                self.speed = min(p[1], MAX_SPEED)
             return r.MAV_RESULT_ACCEPTED
         if cmd == C.MAV_CMD_DO_REPOSITION:
-            if self.mode != self.modes["GUIDED"] or not self.armed:
+            if self.mode != self.modes["GUIDED"] or not self.armed or not _valid_latlon(p[4], p[5]):
                 return r.MAV_RESULT_FAILED
             self.guided_target = Position(lat=p[4], lon=p[5], alt=p[6])
             return r.MAV_RESULT_ACCEPTED
@@ -840,9 +868,10 @@ class SimVehicle:
     def _global_position(self) -> mavlink.MAVLink_message:
         vn, ve, vd = self.vel
         return mavlink.MAVLink_global_position_int_message(
-            self._boot_ms(), round(self.pos.lat * 1e7), round(self.pos.lon * 1e7),
-            round((self.pos.alt + self.home_amsl) * 1000), round(self.pos.alt * 1000),
-            round(vn * 100), round(ve * 100), round(vd * 100), round(self.heading * 100) % 36000)
+            self._boot_ms(), _clamp_int(self.pos.lat * 1e7), _clamp_int(self.pos.lon * 1e7),
+            _clamp_int((self.pos.alt + self.home_amsl) * 1000), _clamp_int(self.pos.alt * 1000),
+            _clamp_int(vn * 100, 16), _clamp_int(ve * 100, 16), _clamp_int(vd * 100, 16),
+            round(_finite(self.heading) * 100) % 36000)
 
     def _home_position(self) -> mavlink.MAVLink_message:
         return mavlink.MAVLink_home_position_message(

@@ -217,3 +217,26 @@ def test_command_line_rejects_bad_input_with_a_message(tmp_path):
         assert "secret-not-hex" not in r.stderr + r.stdout  # a key is never echoed
     assert "vehicles.x.kind" in subprocess.run([sys.executable, "-m", "sitl_stub", str(bad)],
                                                capture_output=True, text=True, env=env).stderr
+
+
+async def test_garbage_and_broken_packets_are_counted_and_the_vehicle_carries_on():
+    import random
+
+    rng = random.Random(3)
+    async with await MavPeer.bind() as gcs:
+        fleet = StubFleet([VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON)],
+                          link=f"udpin://127.0.0.1:{gcs.port}", ready_after=0.0)
+        async with fleet:
+            await gcs.recv("HEARTBEAT", from_(1, 1), since=0)
+            good = Encoder(255, 190).encode(M.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
+            broken = bytearray(good)
+            broken[-1] ^= 0xFF  # bad CRC
+            junk = [bytes(rng.randrange(256) for _ in range(rng.randrange(1, 300))) for _ in range(50)]
+            for data in [*junk, bytes(broken), good[:7], b"\xfd" * 40]:
+                gcs._transport.sendto(data, gcs.remote)
+            ep = fleet._endpoints[fleet.link_of(1)]
+            await fleet.wait_until(lambda f: ep.rejected >= 1)
+            since = len(gcs.received)
+            gcs.command(1, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+            ack = await gcs.recv("COMMAND_ACK", since=since)
+            assert ack.result == M.MAV_RESULT_ACCEPTED and fleet.state(1).armed

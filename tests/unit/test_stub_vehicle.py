@@ -254,3 +254,35 @@ def test_slow_vehicle_and_battery_drain_and_reboot():
     assert not h.v.armed and h.v.protocol.count() == 0 and h.v.boot_count == 2 and not h.v.link_up()
     h.run(2.0)
     assert h.v.link_up()
+
+
+def test_hostile_values_are_refused_or_read_as_unset_and_telemetry_still_packs():
+    from sitl_stub.transport import Encoder
+
+    h = Harness()
+    nan, huge = float("nan"), 1e30
+    for cmd in (M.MAV_CMD_MISSION_START, M.MAV_CMD_DO_SET_MISSION_CURRENT, M.MAV_CMD_REQUEST_MESSAGE,
+                M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAV_CMD_DO_SET_MODE, M.MAV_CMD_DO_REPOSITION):
+        h.cmd(cmd, nan, nan, nan, nan, nan, nan, nan)
+        h.cmd(cmd, huge, -huge, huge, huge, huge, huge, huge)
+    assert h.cmd(M.MAV_CMD_DO_CHANGE_SPEED, 0, huge) == M.MAV_RESULT_ACCEPTED and h.v.speed == 50.0
+    h.send(M.MAVLink_mission_count_message(1, 1, 2, 0))
+    h.send(M.MAVLink_mission_item_int_message(1, 1, 0, 0, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0))
+    h.send(M.MAVLink_mission_item_int_message(1, 1, 1, 6, 16, 0, 1, 0, 0, 0, 0, 2_000_000_000, 0, 10, 0))
+    assert h.msgs("MISSION_ACK")[-1].type == M.MAV_MISSION_INVALID_PARAM5_X
+    h.send(M.MAVLink_mission_count_message(1, 1, 2, 0))
+    h.send(M.MAVLink_mission_item_int_message(1, 1, 0, 0, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0))
+    h.send(M.MAVLink_mission_item_int_message(1, 1, 1, 6, 16, 0, 1, 0, 0, 0, 0, 0, 0, nan, 0))
+    assert h.msgs("MISSION_ACK")[-1].type == M.MAV_MISSION_INVALID_PARAM7
+    # legacy float item with NaN position: read as "here", stored, executed
+    h.send(M.MAVLink_mission_count_message(1, 1, 3, 0))
+    h.send(M.MAVLink_mission_item_message(1, 1, 0, 0, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0))
+    h.send(M.MAVLink_mission_item_message(1, 1, 1, 3, 22, 0, 1, nan, nan, nan, nan, nan, nan, 10, 0))
+    h.send(M.MAVLink_mission_item_message(1, 1, 2, 3, 177, 0, 1, huge, -huge, nan, 0, 0, 0, 0, 0))
+    assert h.msgs("MISSION_ACK")[-1].type == M.MAV_MISSION_ACCEPTED
+    start(h)
+    h.run(30.0, until=lambda v: v.complete)
+    assert h.v.complete and h.v.pos.alt == pytest.approx(10.0)
+    enc = {}
+    for compid, msg in h.out:
+        enc.setdefault(compid, Encoder(1, compid)).encode(msg)  # raises if a field cannot pack
