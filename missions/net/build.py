@@ -76,7 +76,7 @@ def _primaries(schedule: Schedule) -> dict[str, frozenset[str]]:
     form a bundle its token forks into and joins from; a task overlapping otherwise gets it as a
     side participant.
     """
-    order = sorted(schedule.tasks, key=lambda t: (t.start, -len(t.agents), t.end, t.task))
+    order = sorted(schedule.tasks, key=lambda t: (t.start, t.end, -len(t.agents), t.task))
     by_vehicle: dict[str, list[ScheduledTask]] = {}
     for t in order:
         for v in t.agents:

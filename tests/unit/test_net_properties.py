@@ -1,0 +1,85 @@
+"""Properties of the plan net and its reduction on random schedules (hypothesis)."""
+
+from __future__ import annotations
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from lxml import etree
+
+from missions.net.build import build_net
+from missions.net.hierarchy import organisations, team_plan
+from missions.net.names import format_name, leaves, parse_name
+from missions.net.petri import check_invariants, replay, route
+from missions.net.pnml import to_pnml
+from missions.net.projection import project
+from missions.schedule import Schedule, ScheduledTask, TravelLeg
+
+VEHICLES = ("u1", "u2", "g1", "g2")
+
+
+@st.composite
+def schedules(draw) -> Schedule:
+    """Random but consistent schedules: each vehicle's tasks follow one another, some over one span."""
+    fleet = VEHICLES[: draw(st.integers(1, len(VEHICLES)))]
+    ready = dict.fromkeys(fleet, 0.0)
+    tasks: list[ScheduledTask] = []
+    travel: list[TravelLeg] = []
+    for k in range(draw(st.integers(1, 7))):
+        agents = sorted(draw(st.sets(st.sampled_from(fleet), min_size=1)))
+        start = max(ready[v] for v in agents) + draw(st.integers(0, 3))
+        end = start + draw(st.integers(0, 4))
+        for v in agents:
+            if start > ready[v] and draw(st.booleans()):
+                travel.append(TravelLeg(agent=v, origin="p0", to=f"p{k}", start=ready[v], end=start,
+                                        path=("p0", f"p{k}")))
+            ready[v] = end
+        tasks.append(ScheduledTask(task=f"t{k}", recipe="r", start=start, end=end, at=f"p{k}",
+                                   agents={v: {"s": 1} for v in agents}))
+        if draw(st.integers(0, 3)) == 0:  # a second task over the same span by some of them
+            some = agents[: draw(st.integers(1, len(agents)))]
+            tasks.append(ScheduledTask(task=f"t{k}b", recipe="r", start=start, end=end, at=f"p{k}",
+                                       agents={v: {"s": 1} for v in some}))
+    return Schedule(mission="random", status="feasible", objective=0.0, solve_seconds=0.0, tasks=tuple(tasks),
+                    travel=tuple(travel), makespan=max(t.end for t in tasks))
+
+
+SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@SETTINGS
+@given(schedules())
+def test_invariants_hold_and_the_replay_ends_with_every_vehicle_done(s):
+    net = build_net(s)
+    assert check_invariants(net) == ()
+    final = replay(net)[-1].marking
+    assert {c for cs in final.values() for c in cs} == set(net.colours)
+    assert all(net.place(p).kind == "end" for p in final)
+
+
+@SETTINGS
+@given(schedules())
+def test_every_leaf_place_appears_once_and_names_round_trip(s):
+    net = build_net(s)
+    plan = team_plan(net)
+    assert sorted(plan.leaves()) == sorted(net.places)
+    for name in plan.reduction.names.values():
+        assert format_name(parse_name(name)) == name
+    root = parse_name(plan.reduction.names[plan.root]) if plan.root in plan.reduction.names else None
+    if root is not None:
+        assert sorted(leaves(root)) == sorted(net.places)
+    for o in organisations(plan):
+        assert set(net.colours) <= set(o.hierarchy)  # every vehicle is somewhere in the organisation
+
+
+@SETTINGS
+@given(schedules())
+def test_routes_projection_and_pnml_agree_with_the_net(s):
+    net = build_net(s)
+    plan = team_plan(net)
+    for v in net.colours:
+        r = route(net, v)
+        assert {n for n in r if n.startswith("p:")} == {p for p in net.places if v in net.place(p).tokens}
+        times = [net.transition(t).time for t in r if t.startswith("t:")]
+        assert times == sorted(times)
+        assert set(project(plan, v).leaves()) == {p for p in net.places if v in net.place(p).agents}
+    etree.fromstring(to_pnml(net).encode("utf-8"))
