@@ -1,0 +1,496 @@
+"""Local plan repair (paper: "Replanning"): re-solve the smallest subtree of the team plan that holds the failure.
+
+A failure hits tasks (the failed vehicle's, the failed service's, the late or failed task) and,
+for a blocked road, the rovers' transits over it. The repair starts at the lowest node of the
+hierarchical team plan whose subtree contains all of them, re-solves that node's unfinished
+tasks with that node's vehicles (minus the failed vehicle) while everything else keeps its
+entry, and climbs one level whenever that is infeasible or finds nothing in time; the whole team
+comes last. Semantics chosen here:
+
+- tasks in `done` keep their entries; a running task the failure does not hit keeps its entry
+  (it carries on); a running task the failure hits is restarted from `now` (any recipe, any
+  vehicle of the scope): partial work is not credited;
+- a scope vehicle starts from where it is at `now` (the execution state's position, else where
+  the schedule puts it), through a temporary point `@name:now` added to the map when it is
+  between points; a rover on a blocked road can only turn back;
+- consumables: what is left is the declared amount less what was consumed (the state's
+  `consumed`, else the recipes of done and running tasks) less what the fixed tasks still need;
+- `battery_low`: the vehicle takes no further task that consumes anything it tracks;
+- a vehicle whose tasks did not change and whose remaining route is still open keeps its plan
+  exactly, legs included, so it is not re-uploaded; a lost vehicle is never in `changed_vehicles`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+from missions.errors import ElaiaError, PlanningError
+from missions.model import Mission
+from missions.net.hierarchy import TeamPlan
+from missions.planner import PlannerConfig, objective_value
+from missions.planner import plan as solve
+from missions.repair_scope import EPS, SubProblem, Where, add_point, build, locate
+from missions.schedule import Schedule, ScheduledTask, TravelLeg
+
+FailureKind = Literal["vehicle_lost", "service_lost", "late", "road_blocked", "battery_low", "task_failed"]
+KINDS: tuple[str, ...] = ("vehicle_lost", "service_lost", "late", "road_blocked", "battery_low", "task_failed")
+
+
+class RepairError(ElaiaError):
+    """A repair request that does not fit the mission (unknown vehicle, task or road)."""
+
+    title = "bad repair request"
+
+
+@dataclass(frozen=True, kw_only=True)
+class Failure:
+    kind: FailureKind
+    vehicle: str | None = None  # the vehicle in trouble
+    service: str | None = None  # service_lost: the failed service (e.g. "cam_ir")
+    task: str | None = None  # the task impacted directly (late, task_failed, service_lost during it)
+    road: tuple[str, str] | None = None  # road_blocked: the closed road (two point names)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExecutionState:
+    now: float  # mission time, seconds since start
+    done: frozenset[str] = frozenset()
+    running: frozenset[str] = frozenset()
+    positions: Mapping[str, tuple[float, float]] = field(default_factory=dict)  # vehicle -> (east, north) m
+    at_point: Mapping[str, str] = field(default_factory=dict)  # vehicle -> point name when at one
+    consumed: Mapping[str, Mapping[str, float]] = field(default_factory=dict)  # vehicle -> consumable -> used
+
+
+@dataclass(frozen=True, kw_only=True)
+class RepairResult:
+    schedule: Schedule  # the whole new schedule; executed tasks unchanged, times are mission time
+    mission: Mission  # the mission as repaired against (failed service removed, road blocked, ...)
+    level: int  # depth of the team-plan node solved (0 = whole team); -1 from scratch
+    node: str  # team-plan node id repaired ("" from scratch)
+    scope_tasks: tuple[str, ...]
+    scope_vehicles: tuple[str, ...]
+    changed_tasks: tuple[str, ...]  # tasks whose recipe, vehicles or times changed
+    changed_vehicles: tuple[str, ...]  # vehicles whose own plan changed (they are the only ones re-uploaded)
+    dropped: tuple[str, ...]  # optional tasks dropped by the repair
+    seconds: float  # solve time, all attempts
+    attempts: tuple[tuple[str, str, float], ...]  # (node id, status, seconds) climbing the hierarchy
+
+
+# --- the failure on the mission -------------------------------------------------------------------
+
+
+def _validate(mission: Mission, failure: Failure) -> None:
+    if failure.kind not in KINDS:
+        raise RepairError(f"unknown failure kind {failure.kind!r}; expected one of {', '.join(KINDS)}")
+    if failure.vehicle is not None and failure.vehicle not in mission.vehicles:
+        raise RepairError(f"failure names vehicle {failure.vehicle!r}, which mission {mission.name} does not list")
+    if failure.task is not None and failure.task not in mission.tasks:
+        raise RepairError(f"failure names task {failure.task!r}, which mission {mission.name} does not list")
+    needs = {"vehicle_lost": "vehicle", "battery_low": "vehicle", "service_lost": "service", "late": "task",
+             "task_failed": "task", "road_blocked": "road"}
+    if getattr(failure, needs[failure.kind]) is None:
+        raise RepairError(f"a {failure.kind} failure needs its {needs[failure.kind]}")
+    if failure.road is not None:
+        a, b = failure.road
+        if not any({r.a, r.b} == {a, b} for r in mission.map.roads):
+            raise RepairError(f"there is no road {a}-{b} in mission {mission.name}")
+
+
+def apply_failure(mission: Mission, failure: Failure) -> Mission:
+    """The mission as the rest of it has to be planned: a lost vehicle offers nothing, a failed service is gone,
+    a blocked road is closed. The lost vehicle stays listed: executed tasks still name it."""
+    _validate(mission, failure)
+    if failure.kind == "vehicle_lost":
+        v = mission.vehicles[failure.vehicle]
+        return replace(mission, vehicles={**mission.vehicles, v.name: replace(v, services={})})
+    if failure.kind == "service_lost":
+        names = [failure.vehicle] if failure.vehicle else list(mission.vehicles)
+        vehicles = dict(mission.vehicles)
+        for n in names:
+            vehicles[n] = replace(vehicles[n], services={s: u for s, u in vehicles[n].services.items()
+                                                         if s != failure.service})
+        return replace(mission, vehicles=vehicles)
+    if failure.kind == "road_blocked":
+        a, b = failure.road
+        if any({x, y} == {a, b} for x, y in mission.map.blocked):
+            return mission
+        return replace(mission, map=replace(mission.map, blocked=(*mission.map.blocked, (a, b))))
+    return mission
+
+
+# --- what the failure hits -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Context:
+    mission: Mission  # as given
+    repaired: Mission  # apply_failure
+    schedule: Schedule
+    failure: Failure
+    state: ExecutionState
+    entries: Mapping[str, ScheduledTask]
+    hit: frozenset[str]  # unfinished tasks whose entry the failure invalidates
+    blocked_legs: tuple[TravelLeg, ...]  # remaining legs over a blocked road
+    lost: str | None
+
+    @property
+    def fixed_running(self) -> frozenset[str]:
+        return frozenset(self.state.running) - self.hit - frozenset(self.state.done)
+
+    @property
+    def resolvable(self) -> frozenset[str]:
+        """Tasks a repair may re-solve: neither done nor carrying on."""
+        return frozenset(self.mission.tasks) - frozenset(self.state.done) - self.fixed_running
+
+
+def _consumes(mission: Mission, st: ScheduledTask) -> Mapping[str, float]:
+    return mission.tasks[st.task].recipe(st.recipe).consumes
+
+
+def _context(mission: Mission, schedule: Schedule, failure: Failure, state: ExecutionState) -> _Context:
+    repaired = apply_failure(mission, failure)
+    entries = {t.task: t for t in schedule.tasks}
+    unknown = (set(state.done) | set(state.running)) - set(mission.tasks)
+    if unknown:
+        raise RepairError(f"execution state names tasks mission {mission.name} does not list: {sorted(unknown)}")
+    unfinished = [t for t in schedule.tasks if t.task not in state.done]
+    v = failure.vehicle
+    hit: set[str] = set()
+    if failure.kind == "vehicle_lost":
+        hit = {t.task for t in unfinished if v in t.agents}
+    elif failure.kind == "service_lost":
+        hit = {t.task for t in unfinished
+               if any(u.get(failure.service) for name, u in t.agents.items() if v is None or name == v)}
+    elif failure.kind in ("late", "task_failed"):
+        hit = {failure.task} if failure.task in entries and failure.task not in state.done else set()
+    elif failure.kind == "battery_low":
+        tracked = set(mission.vehicles[v].consumables)
+        hit = {t.task for t in unfinished if v in t.agents and tracked & set(_consumes(mission, t))}
+    # a task that should have begun and has not is as good as failed
+    hit |= {t.task for t in unfinished if t.task not in state.running and t.start < state.now - EPS}
+    blocked: list[TravelLeg] = []
+    if failure.kind == "road_blocked":
+        pair = set(failure.road)
+        for leg in schedule.travel:
+            if leg.end > state.now + EPS and repaired.vehicles[leg.agent].kind == "rover" and any(
+                    {a, b} == pair for a, b in zip(leg.path, leg.path[1:], strict=False)):
+                blocked.append(leg)
+    return _Context(mission=mission, repaired=repaired, schedule=schedule, failure=failure, state=state,
+                    entries=entries, hit=frozenset(hit), blocked_legs=tuple(blocked),
+                    lost=v if failure.kind == "vehicle_lost" else None)
+
+
+def _footprint(ctx: _Context, team: TeamPlan) -> list[str] | None:
+    """The team-plan leaves the failure touches; None when one of them is not in the team plan."""
+    leaves: list[str] = []
+    names = set(team.tree.nodes)
+    for task in sorted(ctx.hit):
+        if f"p:{task}" not in names:
+            return None
+        leaves.append(f"p:{task}")
+    for leg in ctx.blocked_legs:
+        transit = [n for n in team.leaves() if (p := team.node(n)).kind == "transit" and leg.agent in p.agents
+                   and p.start <= leg.start + EPS and p.end >= leg.end - EPS]
+        leaves += transit[:1]
+        nxt = sorted((t for t in ctx.schedule.tasks if leg.agent in t.agents and t.start >= leg.end - EPS
+                      and t.task in ctx.resolvable), key=lambda t: t.start)
+        if nxt:
+            if f"p:{nxt[0].task}" not in names:
+                return None
+            leaves.append(f"p:{nxt[0].task}")
+        if not transit and not nxt:
+            return None
+    return leaves
+
+
+def _lowest_common(team: TeamPlan, leaves: list[str]) -> str:
+    chains = [(*team.ancestors(n), n) for n in leaves]
+    common = team.root
+    for level in zip(*chains, strict=False):
+        if len(set(level)) != 1:
+            break
+        common = level[0]
+    return common
+
+
+# --- one attempt -----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Outcome:
+    schedule: Schedule
+    mission: Mission
+    changed_tasks: tuple[str, ...]
+    changed_vehicles: tuple[str, ...]
+    dropped: tuple[str, ...]
+
+
+def _budget(ctx: _Context, v: str, scope: frozenset[str], kept: Mapping[str, ScheduledTask]) -> dict[str, float]:
+    veh = ctx.repaired.vehicles[v]
+    if ctx.failure.kind == "battery_low" and v == ctx.failure.vehicle:
+        return {res: 0.0 for res in veh.consumables}
+    state = ctx.state
+    told = state.consumed.get(v, {})
+    out = {}
+    for res, amount in veh.consumables.items():
+        if res in told:
+            used = float(told[res])
+            ahead = [t for t in kept.values() if t.task not in state.done]
+        else:
+            used = sum(_consumes(ctx.mission, t).get(res, 0.0) for t in ctx.schedule.tasks
+                       if v in t.agents and (t.task in state.done or t.task in state.running))
+            ahead = [t for t in kept.values() if t.task not in state.done and t.task not in state.running]
+        used += sum(_consumes(ctx.mission, t).get(res, 0.0) for t in ahead if v in t.agents and t.task not in scope)
+        out[res] = amount - used
+    return out
+
+
+def _start(ctx: _Context, v: str, where: Where, point: str | None,
+           kept: Mapping[str, ScheduledTask]) -> tuple[str, float]:
+    now = ctx.state.now
+    ready = float(int(now))  # whole seconds: the planner's grid (ceil(now) could lose a second per leg)
+    running = [t for t in kept.values() if v in t.agents and t.task not in ctx.state.done
+               and t.start < now - EPS and t.at is not None]
+    if running:
+        first = min(running, key=lambda t: t.start)
+        return first.at, min(ready, first.start)
+    return (where.point if where.point is not None else point), ready
+
+
+def _attempt(ctx: _Context, scope: frozenset[str], crew: frozenset[str], config: PlannerConfig,
+             use_hint: bool) -> tuple[str, _Outcome | None, float]:
+    kept = {n: t for n, t in ctx.entries.items() if n not in scope}
+    mission = ctx.repaired
+    located: dict[str, tuple[Where, str | None]] = {}
+    for v in sorted(crew):
+        where = locate(ctx.mission, ctx.schedule, v, ctx.state.now, at_point=ctx.state.at_point,
+                       positions=ctx.state.positions)
+        point = None
+        if where.point is None:
+            mission, point = add_point(mission, v, where, ctx.state.now)
+        located[v] = (where, point)
+    start = {v: _start(ctx, v, w, p, kept) for v, (w, p) in located.items()}
+    budget = {v: _budget(ctx, v, scope, kept) for v in crew}
+    services = {v: mission.vehicles[v].services for v in crew}
+    sub: SubProblem | None = build(mission, ctx.schedule, scope_tasks=scope, scope_vehicles=crew, kept=kept,
+                                   done=frozenset(ctx.state.done), now=ctx.state.now, start=start,
+                                   budget=budget, services=services)
+    if sub is None:
+        return "infeasible", None, 0.0
+    started = time.perf_counter()
+    try:
+        solved = solve(sub.mission, config, boundary=sub.boundary, hint=sub.hint if use_hint else None)
+    except PlanningError as e:
+        return e.status, None, time.perf_counter() - started
+    seconds = time.perf_counter() - started
+    return solved.status, _merge(ctx, mission, scope, crew, solved, located, seconds), seconds
+
+
+def _own(tasks: Mapping[str, ScheduledTask], v: str) -> tuple:
+    return tuple(sorted((t.task, t.recipe, t.start, t.end, tuple(sorted(t.agents[v].items())))
+                        for t in tasks.values() if v in t.agents))
+
+
+def _leg_key(legs: list[TravelLeg]) -> tuple:
+    return tuple((leg.origin, leg.to, leg.start, leg.end, leg.path) for leg in legs)
+
+
+def _entry_key(t: ScheduledTask | None) -> tuple | None:
+    if t is None:
+        return None
+    return (t.recipe, t.start, t.end, tuple(sorted((v, tuple(sorted(u.items()))) for v, u in t.agents.items())))
+
+
+def _past_legs(legs: list[TravelLeg], where: Where, point: str | None, now: float) -> list[TravelLeg]:
+    """The legs a vehicle has driven by `now`, the one it is on cut where it is."""
+    started = [leg for leg in legs if leg.start < now - EPS]
+    if where.segment is not None:
+        a, b = where.segment
+        for i in range(len(started) - 1, -1, -1):
+            path = started[i].path
+            for j in range(len(path) - 1):
+                if (path[j], path[j + 1]) == (a, b):
+                    cut = replace(started[i], to=point, end=max(started[i].start, now), path=(*path[:j + 1], point))
+                    return [*started[:i], cut]
+        return [leg for leg in started if leg.end <= now + EPS]
+    out = [leg for leg in started if leg.end <= now + EPS]
+    for leg in started:
+        if leg.end > now + EPS and where.point in leg.path[1:]:
+            j = leg.path.index(where.point, 1)
+            out.append(replace(leg, to=where.point, end=now, path=leg.path[:j + 1]))
+    return out
+
+
+def _merge(ctx: _Context, mission: Mission, scope: frozenset[str], crew: frozenset[str], solved: Schedule,
+           located: Mapping[str, tuple[Where, str | None]], seconds: float) -> _Outcome:
+    old = dict(ctx.entries)
+    new = {n: t for n, t in old.items() if n not in scope}
+    new.update({t.task: t for t in solved.tasks if t.task in scope})
+    closed = {frozenset(x) for x in mission.map.blocked}
+    now = ctx.state.now
+    legs_by: dict[str, list[TravelLeg]] = {}
+    for leg in ctx.schedule.travel:
+        legs_by.setdefault(leg.agent, []).append(leg)
+    travel: list[TravelLeg] = []
+    changed_vehicles = []
+    for v in ctx.repaired.vehicles:
+        mine = sorted(legs_by.get(v, []), key=lambda leg: leg.start)
+        if v == ctx.lost:
+            travel += [leg for leg in mine if leg.start < now - EPS]
+            continue
+        if v not in crew:
+            travel += mine
+            continue
+        open_route = all(frozenset(p) not in closed for leg in mine if leg.end > now + EPS
+                         for p in zip(leg.path, leg.path[1:], strict=False))
+        if _own(old, v) == _own(new, v) and open_route:
+            travel += mine
+            continue
+        where, point = located[v]
+        redone = _past_legs(mine, where, point, now) + [leg for leg in solved.travel if leg.agent == v]
+        travel += redone
+        if _own(old, v) != _own(new, v) or _leg_key(mine) != _leg_key(redone):
+            changed_vehicles.append(v)
+    tasks = sorted(new.values(), key=lambda t: (t.start, t.end, t.task))
+    makespan = max((t.end for t in tasks), default=0.0)
+    dropped = tuple(sorted(set(ctx.mission.tasks) - set(new)))
+    changed_tasks = tuple(sorted(n for n in set(old) | set(new) if _entry_key(old.get(n)) != _entry_key(new.get(n))))
+    schedule = Schedule(
+        mission=ctx.schedule.mission, status=solved.status if scope >= ctx.resolvable else "feasible",
+        objective=objective_value(mission, tasks, makespan), makespan=makespan, solve_seconds=seconds,
+        tasks=tuple(tasks), dropped=dropped, travel=tuple(sorted(travel, key=lambda leg: (leg.start, leg.agent))),
+        stats={"repaired_at": now, "sub_objective": solved.objective})
+    newly = tuple(sorted(set(dropped) - set(ctx.schedule.dropped) - set(ctx.state.done)))
+    return _Outcome(schedule=schedule, mission=mission, changed_tasks=changed_tasks,
+                    changed_vehicles=tuple(sorted(changed_vehicles)), dropped=newly)
+
+
+def _result(outcome: _Outcome, *, level: int, node: str, scope: frozenset[str], crew: frozenset[str],
+            seconds: float, attempts: list[tuple[str, str, float]]) -> RepairResult:
+    schedule = replace(outcome.schedule, solve_seconds=seconds)
+    return RepairResult(schedule=schedule, mission=outcome.mission, level=level, node=node,
+                        scope_tasks=tuple(sorted(scope)), scope_vehicles=tuple(sorted(crew)),
+                        changed_tasks=outcome.changed_tasks, changed_vehicles=outcome.changed_vehicles,
+                        dropped=outcome.dropped, seconds=seconds, attempts=tuple(attempts))
+
+
+def _quiet(config: PlannerConfig | None) -> PlannerConfig:
+    return replace(config or PlannerConfig(), explain=False, on_solution=None)
+
+
+# --- the public entry points -----------------------------------------------------------------------
+
+
+def repair(mission: Mission, schedule: Schedule, plan: TeamPlan, failure: Failure, state: ExecutionState,
+           config: PlannerConfig | None = None) -> RepairResult:
+    """Repair as locally as possible: the lowest team-plan node holding the failure first, then its ancestors.
+
+    Raises PlanningError when even the whole team cannot repair the plan.
+    """
+    team = plan
+    ctx = _context(mission, schedule, failure, state)
+    quiet = _quiet(config)
+    leaves = _footprint(ctx, team)
+    if leaves == [] and not ctx.hit:
+        return _unchanged(ctx, team)
+    lowest = team.root if leaves is None else _lowest_common(team, leaves)
+    chain = [lowest, *reversed(team.ancestors(lowest))]
+    everyone = frozenset(ctx.repaired.vehicles) - {ctx.lost}
+    attempts: list[tuple[str, str, float]] = []
+    tried: set[tuple[frozenset[str], frozenset[str]]] = set()
+    total = 0.0
+    for nid in chain:
+        node = team.node(nid)
+        if nid == team.root:
+            scope, crew = ctx.resolvable, everyone
+        else:
+            under = {team.node(n).task for n in team.walk(nid) if team.node(n).task and n == f"p:{team.node(n).task}"}
+            scope = frozenset(under) & ctx.resolvable
+            crew = frozenset(node.agents) & everyone
+        if (scope, crew) in tried or not crew:
+            continue
+        tried.add((scope, crew))
+        status, outcome, secs = _attempt(ctx, scope, crew, quiet, use_hint=True)
+        total += secs
+        attempts.append((nid, status, round(secs, 4)))
+        if outcome is not None:
+            return _result(outcome, level=node.depth, node=nid, scope=scope, crew=crew, seconds=total,
+                           attempts=attempts)
+    tried_words = ", ".join(f"{n} {s}" for n, s, _ in attempts)
+    raise PlanningError(f"no repair of mission '{mission.name}' for {failure.kind}, even with the whole team "
+                        f"({tried_words})", status=attempts[-1][1] if attempts else "infeasible")
+
+
+def replan_from_scratch(mission: Mission, schedule: Schedule, failure: Failure, state: ExecutionState,
+                        config: PlannerConfig | None = None) -> RepairResult:
+    """The baseline: every unfinished task re-solved with every vehicle, no hint; executed and carrying-on tasks kept."""
+    ctx = _context(mission, schedule, failure, state)
+    scope, crew = ctx.resolvable, frozenset(ctx.repaired.vehicles) - {ctx.lost}
+    status, outcome, secs = _attempt(ctx, scope, crew, _quiet(config), use_hint=False)
+    if outcome is None:
+        raise PlanningError(f"no plan for the rest of mission '{mission.name}' after {failure.kind} "
+                            f"(solver status {status})", status=status)
+    return _result(outcome, level=-1, node="", scope=scope, crew=crew, seconds=secs, attempts=[("", status, secs)])
+
+
+def _unchanged(ctx: _Context, team: TeamPlan) -> RepairResult:
+    """Nothing of the plan is hit: the schedule stands as it is."""
+    v = ctx.failure.vehicle
+    node, level = team.root, 0
+    if v is not None:
+        now = ctx.state.now
+        here = [n for n in team.leaves() if v in (p := team.node(n)).agents and p.start <= now + EPS
+                and now < p.end - EPS]
+        if here:
+            node, level = here[0], team.node(here[0]).depth
+    return RepairResult(schedule=ctx.schedule, mission=ctx.repaired, level=level, node=node, scope_tasks=(),
+                        scope_vehicles=(), changed_tasks=(), changed_vehicles=(), dropped=(), seconds=0.0,
+                        attempts=())
+
+
+def state_at(schedule: Schedule, now: float) -> ExecutionState:
+    """The execution state if everything went to plan until `now` (positions left to the schedule)."""
+    done = frozenset(t.task for t in schedule.tasks if t.end <= now + EPS)
+    running = frozenset(t.task for t in schedule.tasks if t.start <= now + EPS and t.task not in done)
+    return ExecutionState(now=now, done=done, running=running)
+
+
+def contingencies(mission: Mission, schedule: Schedule, plan: TeamPlan,
+                  config: PlannerConfig | None = None) -> Mapping[str, RepairResult]:
+    """A ready-to-instantiate repair per identified event, keyed `event@vehicle` (and `event` for the first hit).
+
+    The event is assumed at the worst moment: the start of the first task it hits, so that every
+    use of the lost service or vehicle from then on is exposed and the hit task restarts. An event
+    that no repair survives has no entry (the controller falls back to the generic reaction).
+    """
+    out: dict[str, RepairResult] = {}
+    for ev in mission.events:
+        if ev.kind != "identified" or (ev.affects_service is None and ev.affects_vehicle is None):
+            continue
+        if ev.affects_service is not None:
+            users = [ev.affects_vehicle] if ev.affects_vehicle else sorted(
+                {v for t in schedule.tasks for v, u in t.agents.items() if u.get(ev.affects_service)})
+        else:
+            users = [ev.affects_vehicle]
+        firsts: list[tuple[float, str]] = []
+        for v in users:
+            if ev.affects_service is not None:
+                failure = Failure(kind="service_lost", vehicle=v, service=ev.affects_service)
+                uses = [t.start for t in schedule.tasks if t.agents.get(v, {}).get(ev.affects_service)]
+            else:
+                failure = Failure(kind="vehicle_lost", vehicle=v)
+                uses = [t.start for t in schedule.tasks if v in t.agents]
+            if not uses:
+                continue
+            moment = min(uses)
+            try:
+                out[f"{ev.name}@{v}"] = repair(mission, schedule, plan, failure, state_at(schedule, moment), config)
+            except PlanningError:
+                continue
+            firsts.append((moment, v))
+        if firsts:
+            out[ev.name] = out[f"{ev.name}@{min(firsts)[1]}"]
+    return out
