@@ -1,0 +1,532 @@
+"""The execution controller (paper, figure 10): execute the plan net; on an event react while diagnosing,
+repair as locally as possible, adjust, execute again. Sans-IO: fed observations and the time, it returns
+actions (release a vehicle, set a mode, upload items, request a repair, records for the journal).
+
+Vehicles are tokens; a vehicle has arrived at a synchronisation transition when it executes the hold
+item (NAV_LOITER_UNLIM) of that transition; the transition fires once every input vehicle has arrived
+and its earliest time has come, and the controller releases them (set current past the hold).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+
+from gcs.execution.active import ActivePlan, activate, first_difference
+from gcs.execution.diagnosis import Diagnosis, diagnose, point_of
+from gcs.execution.monitor import Detection, Monitor, MonitorConfig, Progress
+from gcs.execution.repairing import ExecutionState, Failure
+from gcs.execution.signals import (
+    Action,
+    ActionFailed,
+    BatteryLevel,
+    Finished,
+    ItemReached,
+    MissionCurrent,
+    Observation,
+    Outcome,
+    PauseVehicle,
+    PositionFix,
+    Record,
+    RequestRepair,
+    SetCurrent,
+    SetMode,
+    Upload,
+)
+from gcs.fleetplan import FleetPlan, prepare
+from missions.model import Mission
+from missions.net.hierarchy import TeamPlan, team_plan
+from missions.schedule import Schedule
+
+EPS = 1e-6
+DEFAULT_REACTION = {"copter": "BRAKE", "rover": "HOLD"}
+ABORT_MODE = {"copter": "RTL", "rover": "HOLD"}
+
+
+@dataclass(frozen=True, kw_only=True)
+class ControlConfig:
+    monitor: MonitorConfig = field(default_factory=MonitorConfig)
+    approve: bool = False  # a repair waits for approve() instead of being adopted at once
+
+
+@dataclass
+class _Pending:
+    event: int
+    diagnosis: Diagnosis
+    scratch: bool = False
+    result: object | None = None
+
+
+class Controller:
+    """The plan net as the controller's model, the monitor, diagnosis and the adjustment after a repair."""
+
+    def __init__(self, fleet: FleetPlan, *, config: ControlConfig | None = None, version: int = 1,
+                 contingencies: Mapping[str, object] | None = None,
+                 branches: Mapping[str, Schedule] | None = None, failures: Sequence[Failure] = ()) -> None:
+        self.config = config or ControlConfig()
+        self.plan: ActivePlan = activate(fleet, version)
+        self.progress = Progress()
+        self.monitor = Monitor(self.config.monitor)
+        self.contingencies = dict(contingencies or {})
+        self.branches = dict(branches or {})
+        self.failures: list[Failure] = list(failures)
+        self.phase = "executing"  # executing | repairing | approval | done | aborted
+        self.halted: set[str] = set()  # in their reaction mode, waiting for the repaired plan
+        self.paused: set[str] = set()
+        self.aborted: set[str] = set()
+        self.visited: dict[str, list[tuple[int, int]]] = {}  # wire x/y of the items each vehicle reached
+        self.events = 0
+        self.pending: _Pending | None = None
+        self.queued: list[Detection] = []
+
+    # -- plan views ---------------------------------------------------------------------------
+
+    @property
+    def mission(self) -> Mission:
+        return self.plan.fleet.mission
+
+    @cached_property
+    def _teams(self) -> dict[int, TeamPlan]:
+        return {}
+
+    @property
+    def team(self) -> TeamPlan:
+        """The hierarchical team plan of the current version (built once per version)."""
+        v = self.plan.version
+        if v not in self._teams:
+            self._teams[v] = team_plan(self.plan.net)
+        return self._teams[v]
+
+    def vehicles_of(self, who: str | Iterable[str] | None) -> list[str]:
+        """A vehicle, a subteam of the team plan (A, AA, …), a list of either, or None for all."""
+        if who is None:
+            return sorted(self.mission.vehicles)
+        names = [who] if isinstance(who, str) else list(who)
+        out: list[str] = []
+        for n in names:
+            if n in self.mission.vehicles:
+                out.append(n)
+            elif n in self.team.subteams:
+                out += sorted(self.team.subteams[n])
+            else:
+                raise KeyError(f"no vehicle or subteam {n!r}")
+        return sorted(dict.fromkeys(out))
+
+    def execution_state(self, now: float) -> ExecutionState:
+        """What has been executed, for missions.repair."""
+        at = {}
+        for v, (e, n) in self.progress.positions.items():
+            p = point_of(self.plan, e, n)
+            if p is not None:
+                at[v] = p
+        consumed = {}
+        for v, pct in self.progress.battery.items():
+            cap = self.mission.vehicles[v].consumables.get("battery") if v in self.mission.vehicles else None
+            if cap:
+                consumed[v] = {"battery": round((100.0 - pct) / 100.0 * cap, 1)}
+        return ExecutionState(now=now, done=frozenset(self.progress.done), running=frozenset(self.progress.running),
+                              positions=dict(self.progress.positions), at_point=at, consumed=consumed)
+
+    # -- start ------------------------------------------------------------------------------------
+
+    def start(self, now: float, onboard: Mapping[str, str | None] | None = None) -> list[Action]:
+        """The plan record and the uploads for every vehicle whose onboard digest differs from the plan."""
+        out: list[Action] = [self._plan_record(now, "initial plan")]
+        for v, items in self.plan.items.items():
+            have = (onboard or {}).get(v)
+            if have != self.plan.digests[v]:
+                out.append(Upload(vehicle=v, items=items, partial=False, version=self.plan.version,
+                                  digest=self.plan.digests[v]))
+            else:
+                out.append(Record(kind="upload_skipped", time=now, data={
+                    "vehicle": v, "version": self.plan.version, "digest": have, "why": "items unchanged on board"}))
+        return out
+
+    def restore(self, *, fired: Mapping[str, float], done: Iterable[str], current: Mapping[str, int],
+                lost: Iterable[str] = ()) -> None:
+        """Carry on from a journal: transitions fired, tasks done, each vehicle's current item."""
+        self.progress.fired = {t: w for t, w in fired.items() if t in self.plan.net.graph}
+        self.progress.done = set(done)
+        self.progress.current = dict(current)
+        self.progress.lost = set(lost)
+        self._recompute_running()
+
+    def _plan_record(self, now: float, why: str) -> Record:
+        s = self.plan.fleet.schedule
+        return Record(kind="plan", time=now, data={
+            "version": self.plan.version, "why": why, "objective": s.objective, "makespan": s.makespan,
+            "tasks": {t.task: {"recipe": t.recipe, "start": t.start, "end": t.end, "agents": sorted(t.agents)}
+                      for t in s.tasks},
+            "dropped": list(s.dropped), "digests": dict(self.plan.digests)})
+
+    # -- feeding --------------------------------------------------------------------------------
+
+    def observe(self, obs: Observation, now: float) -> list[Action]:
+        """One observation; returns the actions it calls for."""
+        out: list[Action] = []
+        p = self.progress
+        match obs:
+            case MissionCurrent(vehicle=v, seq=seq):
+                if v in self.plan.items:
+                    p.current[v] = seq
+            case ItemReached(vehicle=v, seq=seq):
+                items = self.plan.items.get(v, ())
+                if 0 <= seq < len(items):
+                    self.visited.setdefault(v, []).append(items[seq].wire_xy())
+                    if seq >= p.current.get(v, 0):
+                        p.current[v] = seq + 1 if seq + 1 < len(items) else seq
+                    if seq == len(items) - 1:
+                        self.visited[v].append((-1, -1))  # marks the vehicle's last item as reached
+            case PositionFix(vehicle=v, east=e, north=n):
+                p.positions[v] = (e, n)
+            case BatteryLevel(vehicle=v, remaining=pct):
+                p.battery[v] = pct
+            case Outcome(event=name):
+                return self._predicted(name, now)
+            case ActionFailed(vehicle=v, action=a, error=err):
+                out.append(Record(kind="action_failed", time=now, data={"vehicle": v, "action": a, "error": err}))
+        for det in self.monitor.observe(obs, self.plan, p):
+            out += self._detected(det, now)
+        out += self._fire_ready(now)
+        out += self._check_finished(now)
+        return out
+
+    def tick(self, now: float, wall: float) -> list[Action]:
+        """Timeouts and windows; fires what the time now allows."""
+        out: list[Action] = []
+        if self.phase in ("done", "aborted"):
+            return out
+        for det in self.monitor.tick(now, wall, self.plan, self.progress):
+            out += self._detected(det, now)
+        out += self._fire_ready(now)
+        out += self._check_finished(now)
+        return out
+
+    # -- the plan net -------------------------------------------------------------------------
+
+    def _arrived(self, v: str, t: str) -> bool:
+        return self.progress.current.get(v) == self.plan.holds.get(v, {}).get(t)
+
+    def _fire_ready(self, now: float) -> list[Action]:
+        if self.phase in ("done", "aborted"):
+            return []
+        out: list[Action] = []
+        net, p = self.plan.net, self.progress
+        for t in net.transitions:
+            if t in p.fired:
+                continue
+            info = net.transition(t)
+            live = [v for v in info.agents if v not in p.lost]
+            if not live or now + EPS < info.time:
+                continue
+            if any(v in self.halted or v in self.paused or v in self.aborted for v in live):
+                continue
+            if not all(self._arrived(v, t) for v in live):
+                continue
+            if not all(self._token_before(v, t) for v in live):
+                continue
+            out += self._fire(t, now, live)
+        return out
+
+    def _token_before(self, v: str, t: str) -> bool:
+        fired = [x for x in self.plan.transitions_of(v) if x in self.progress.fired]
+        return set(p for p, cs in self.plan.net.pre(t).items() if v in cs) <= self.plan.token_places(v, fired)
+
+    def _fire(self, t: str, now: float, live: Sequence[str]) -> list[Action]:
+        net, p = self.plan.net, self.progress
+        p.fired[t] = now
+        finished = sorted(self.plan.tasks_in(net.pre(t)))
+        started = sorted(self.plan.tasks_in(net.post(t)))
+        for task in finished:
+            p.done.add(task)
+            p.running.pop(task, None)
+        for task in started:
+            p.running.setdefault(task, now)
+        out: list[Action] = [Record(kind="firing", time=now, data={
+            "version": self.plan.version, "transition": t, "planned": net.transition(t).time,
+            "vehicles": sorted(net.transition(t).agents), "finished": finished, "started": started})]
+        for v in sorted(live):
+            seq = self.plan.holds[v][t] + 1
+            p.current[v] = seq
+            out.append(SetCurrent(vehicle=v, seq=seq, why=f"release {t}"))
+        return out
+
+    def _recompute_running(self) -> None:
+        p = self.progress
+        p.running = {}
+        for v in self.plan.net.colours:
+            fired = [t for t in self.plan.transitions_of(v) if t in p.fired]
+            for task in self.plan.tasks_in(self.plan.token_places(v, fired)):
+                if task not in p.done:
+                    p.running.setdefault(task, max((p.fired[t] for t in fired), default=0.0))
+
+    def _check_finished(self, now: float) -> list[Action]:
+        if self.phase != "executing":
+            return []
+        for v in self.plan.net.colours:
+            if v in self.progress.lost or v in self.aborted:
+                continue
+            if any(t not in self.progress.fired for t in self.plan.transitions_of(v)):
+                return []
+            if (-1, -1) not in self.visited.get(v, []):
+                return []
+        self.phase = "done"
+        return [Record(kind="finished", time=now, data={"status": "complete", "version": self.plan.version,
+                                                         "done": sorted(self.progress.done)}),
+                Finished(status="complete")]
+
+    # -- events -----------------------------------------------------------------------------
+
+    def _detected(self, det: Detection, now: float) -> list[Action]:
+        p = self.progress
+        if det.kind == "vehicle_back":
+            out: list[Action] = [Record(kind="event", time=now, data={
+                "id": None, "kind": "vehicle_back", "vehicle": det.vehicle, "detail": det.detail})]
+            if det.vehicle in p.lost:
+                # its tasks went to others: it is out of the plan, bring it home
+                kind = self.mission.vehicles[det.vehicle].kind
+                out.append(SetMode(vehicle=det.vehicle, mode=ABORT_MODE[kind], why="back after its tasks were reallocated"))
+                self.aborted.add(det.vehicle)
+            return out
+        if det.kind == "vehicle_lost" and det.vehicle:
+            p.lost.add(det.vehicle)
+        if self.phase in ("repairing", "approval"):
+            self.queued.append(det)
+            return [Record(kind="event", time=now, data={"id": None, "kind": det.kind, "vehicle": det.vehicle,
+                                                          "detail": det.detail, "queued": True})]
+        if self.phase != "executing":
+            return []
+        self.events += 1
+        diag = diagnose(self.plan, p, det)
+        out = [Record(kind="event", time=now, data={
+            "id": self.events, "kind": det.kind, "vehicle": det.vehicle, "service": det.service, "task": det.task,
+            "road": list(det.road) if det.road else None, "detail": det.detail, "class": diag.event_class,
+            "event": diag.event_name})]
+        if diag.event_class == "identified" and diag.event_name in self.contingencies:
+            result = self.contingencies[diag.event_name]
+            stale = self._stale(result, now)
+            if not stale:
+                out.append(Record(kind="diagnosis", time=now, data={"id": self.events, **diag.to_json()}))
+                out.append(Record(kind="contingency", time=now, data={"id": self.events, "event": diag.event_name}))
+                self.failures.append(diag.failure)
+                return out + self._adopt(result.schedule, result.mission, tuple(result.changed_vehicles), now,
+                                         why=f"contingency {diag.event_name}", event=self.events)
+            out.append(Record(kind="contingency_stale", time=now, data={"id": self.events, "event": diag.event_name,
+                                                                        "why": stale}))
+        # unidentified (or no usable contingency): the generic reaction at once, then diagnosis and repair
+        for v in diag.halted:
+            mode = self.mission.reactions.get(self.mission.vehicles[v].kind) or DEFAULT_REACTION[self.mission.vehicles[v].kind]
+            self.halted.add(v)
+            out.append(SetMode(vehicle=v, mode=mode, why=f"reaction to event {self.events}"))
+        out.append(Record(kind="diagnosis", time=now, data={"id": self.events, **diag.to_json()}))
+        self.phase = "repairing"
+        self.pending = _Pending(event=self.events, diagnosis=diag)
+        out.append(RequestRepair(event=self.events, failure=diag.failure, state=self.execution_state(now)))
+        return out
+
+    def _stale(self, result, now: float) -> str:
+        """Why a contingency prepared at planning time no longer fits (empty when it does)."""
+        for st in result.schedule.tasks:
+            if st.task in self.progress.done:
+                try:
+                    old = self.plan.fleet.schedule.task(st.task)
+                except KeyError:
+                    return f"{st.task} was done but is not in the current plan"
+                if old.recipe != st.recipe:
+                    return f"{st.task} was done with {old.recipe}"
+            elif st.task in result.changed_tasks and st.start < now - EPS:
+                return f"{st.task} would have started at {st.start:g} s, it is {now:.0f} s"
+        return ""
+
+    def _predicted(self, name: str, now: float) -> list[Action]:
+        if name not in self.branches:
+            return [Record(kind="event", time=now, data={"id": None, "kind": "outcome", "event": name,
+                                                          "detail": "no branch for this outcome in the plan"})]
+        self.events += 1
+        return [Record(kind="event", time=now, data={"id": self.events, "kind": "outcome", "event": name, "class": "predicted"}), *self._adopt(self.branches.pop(name), self.mission, None, now, why=f"branch {name}", event=self.events)]
+
+    # -- repair ---------------------------------------------------------------------------------
+
+    def repaired(self, event: int, result, now: float) -> list[Action]:
+        """The repair for `event` came back: adopt it (or wait for approval)."""
+        if self.pending is None or self.pending.event != event:
+            return [Record(kind="repair_ignored", time=now, data={"id": event})]
+        out: list[Action] = [Record(kind="repair", time=now, data={
+            "id": event, "scratch": self.pending.scratch, "level": result.level, "node": result.node,
+            "scope_tasks": list(result.scope_tasks), "scope_vehicles": list(result.scope_vehicles),
+            "changed_tasks": list(result.changed_tasks), "changed_vehicles": list(result.changed_vehicles),
+            "dropped": list(result.dropped), "seconds": round(result.seconds, 3),
+            "attempts": [list(a) for a in result.attempts]})]
+        self.pending.result = result
+        if self.config.approve:
+            self.phase = "approval"
+            return [*out, Record(kind="approval_needed", time=now, data={"id": event})]
+        return out + self._accept(now)
+
+    def approve(self, now: float) -> list[Action]:
+        if self.phase != "approval" or self.pending is None:
+            return []
+        return [Record(kind="approved", time=now, data={"id": self.pending.event}), *self._accept(now)]
+
+    def reject(self, now: float) -> list[Action]:
+        """The operator refuses the repair: the halted vehicles stay in their reaction; abort them."""
+        if self.phase != "approval" or self.pending is None:
+            return []
+        event, halted = self.pending.event, sorted(self.halted)
+        self.pending, self.phase = None, "executing"
+        return [Record(kind="rejected", time=now, data={"id": event}), *self.abort(halted, now)]
+
+    def _accept(self, now: float) -> list[Action]:
+        pend = self.pending
+        result = pend.result
+        self.failures.append(pend.diagnosis.failure)
+        return self._adopt(result.schedule, result.mission, tuple(result.changed_vehicles), now,
+                           why=f"repair of event {pend.event}", event=pend.event)
+
+    def repair_failed(self, event: int, error: str, now: float) -> list[Action]:
+        """Local repair failed: ask for a from-scratch replan once; then give up and hold everyone."""
+        if self.pending is None or self.pending.event != event:
+            return []
+        out: list[Action] = [Record(kind="repair_failed", time=now, data={
+            "id": event, "scratch": self.pending.scratch, "error": error})]
+        if not self.pending.scratch:
+            self.pending.scratch = True
+            return [*out, RequestRepair(event=event, failure=self.pending.diagnosis.failure, state=self.execution_state(now))]
+        self.pending = None
+        stop = [a for a in self.abort(None, now)
+                if not isinstance(a, Finished) and not (isinstance(a, Record) and a.kind == "finished")]
+        self.phase = "aborted"
+        return [*out, *stop, Record(kind="finished", time=now, data={"status": "failed", "why": error}),
+                Finished(status="failed", why=error)]
+
+    # -- adjust ------------------------------------------------------------------------------
+
+    def _adopt(self, schedule: Schedule, mission: Mission, declared: tuple[str, ...] | None, now: float, *,
+               why: str, event: int | None) -> list[Action]:
+        """Switch to a new plan: dispatch and upload only the vehicles whose items changed."""
+        old, p = self.plan, self.progress
+        new = activate(prepare(mission, schedule), old.version + 1)
+        out: list[Action] = []
+        uploads, resumed, outside = [], [], []
+        fired_for: dict[str, tuple[str, ...]] = {}
+        releases: list[SetCurrent] = []
+        for v in new.net.colours:
+            if v in p.lost or v in self.aborted:
+                fired_for[v] = new.transitions_of(v)
+                continue
+            seq = p.current.get(v, 0)
+            if new.digests[v] == old.digests.get(v):
+                fired_for[v] = new.passed(v, seq)
+                continue
+            if declared is not None and v not in declared:
+                outside.append(v)
+            resume, fired = self._resume_point(new, v)
+            fired_for[v] = fired
+            items = new.items[v]
+            rng = first_difference(old.items[v], items) if len(items) == len(old.items.get(v, ())) else None
+            if rng is not None:
+                part = tuple(items[rng[0]:rng[1] + 1])
+                out.append(Upload(vehicle=v, items=part, partial=True, version=new.version, digest=new.digests[v]))
+            else:
+                out.append(Upload(vehicle=v, items=items, partial=False, version=new.version, digest=new.digests[v]))
+            uploads.append(v)
+            p.current[v] = resume
+            releases.append(SetCurrent(vehicle=v, seq=resume, why=f"dispatch to version {new.version}"))
+        # a transition is fired in the new plan once any of its vehicles is past it
+        fired_new: dict[str, float] = {}
+        for ts in fired_for.values():
+            for t in ts:
+                fired_new.setdefault(t, min(now, new.net.transition(t).time))
+        for t in fired_new:
+            for v in new.net.transition(t).agents:
+                if v in fired_for and t not in fired_for[v] and v not in p.lost and v not in uploads \
+                        and p.current.get(v) == new.holds.get(v, {}).get(t):
+                    p.current[v] = new.holds[v][t] + 1
+                    releases.append(SetCurrent(vehicle=v, seq=p.current[v], why=f"{t} passed by its partners"))
+        out += releases
+        for v in sorted(self.halted):
+            if v not in p.lost:
+                out.append(SetMode(vehicle=v, mode="AUTO", why=f"resume on version {new.version}"))
+                resumed.append(v)
+        self.plan = new
+        p.fired = fired_new
+        self._recompute_running()
+        self.halted.clear()
+        self.monitor.forget("window")
+        self.pending = None
+        self.phase = "executing"
+        rec = self._plan_record(now, why)
+        rec.data.update({"event": event, "uploaded": uploads, "resumed": resumed,
+                         "untouched": sorted(v for v in new.net.colours if v not in uploads)})
+        out.insert(0, rec)
+        if outside:
+            out.insert(1, Record(kind="warning", time=now, data={
+                "detail": "items changed for vehicles outside the repair's changed_vehicles; uploaded to stay "
+                          "consistent", "vehicles": outside}))
+        queued, self.queued = self.queued, []
+        for det in queued:
+            out += self._detected(det, now)
+        return out
+
+    def _resume_point(self, new: ActivePlan, v: str) -> tuple[int, tuple[str, ...]]:
+        """Where a vehicle whose items changed starts in the new plan, and the transitions behind it.
+
+        Its next unfinished step is the first place holding an unfinished task (or its end); it is
+        dispatched along the transit before it, from the last way point of that transit it has already
+        reached (a rover goes back to the junction rather than across country).
+        """
+        net, done = new.net, self.progress.done
+        r = new.routes[v]
+        steps: list[tuple[str | None, list[str]]] = [(None, [])]
+        for n in r:
+            if n.startswith("t:"):
+                steps.append((n, []))
+            else:
+                steps[-1][1].append(n)
+        k = next((i for i, (_, ps) in enumerate(steps) if i > 0 and any(
+            (net.place(q).kind == "task" and net.place(q).task not in done) or net.place(q).kind == "end"
+            for q in ps)), len(steps) - 1)
+        holds = new.holds[v]
+        ts = [t for t, _ in steps[1:]]
+        prev_t, prev_places = steps[k - 1]
+        transit = [q for q in prev_places if net.place(q).kind == "transit" and len(net.place(q).path) > 1]
+        started = bool(self.visited.get(v)) or self.progress.current.get(v, 0) > min(
+            self.plan.holds.get(v, {}).values(), default=0)
+        if k - 1 >= 1 and transit:
+            first = holds[prev_t] + 1
+            end = holds.get(steps[k][0], len(new.items[v]) - 1)
+            way = [i for i in range(first, end) if new.items[v][i].ref == transit[0]]
+            seen = set(self.visited.get(v, ()))
+            reached = [i for i in way if new.items[v][i].wire_xy() in seen]
+            return (reached[-1] if reached else first), tuple(ts[:k - 1])
+        if k - 1 >= 1 or (k == 1 and started):
+            t = steps[k][0]
+            return holds[t], tuple(ts[:k - 1])
+        return holds[steps[1][0]], ()
+
+    # -- operator ------------------------------------------------------------------------------
+
+    def pause(self, who, now: float) -> list[Action]:
+        vs = self.vehicles_of(who)
+        self.paused |= set(vs)
+        return [Record(kind="pause", time=now, data={"vehicles": vs})] + [PauseVehicle(vehicle=v) for v in vs]
+
+    def resume(self, who, now: float) -> list[Action]:
+        vs = self.vehicles_of(who)
+        self.paused -= set(vs)
+        return [Record(kind="resume", time=now, data={"vehicles": vs})] + \
+            [PauseVehicle(vehicle=v, resume=True) for v in vs] + self._fire_ready(now)
+
+    def abort(self, who, now: float, how: str | None = None) -> list[Action]:
+        """RTL (or `how`, e.g. HOLD) for a vehicle, a subteam or all; the mission ends when all are aborted."""
+        vs = [v for v in self.vehicles_of(who) if v not in self.progress.lost]
+        out: list[Action] = [Record(kind="abort", time=now, data={"vehicles": vs, "mode": how})]
+        for v in vs:
+            out.append(SetMode(vehicle=v, mode=how or ABORT_MODE[self.mission.vehicles[v].kind], why="abort"))
+            self.aborted.add(v)
+        if all(v in self.aborted or v in self.progress.lost for v in self.mission.vehicles) and \
+                self.phase not in ("done", "aborted"):
+            self.phase = "aborted"
+            out += [Record(kind="finished", time=now, data={"status": "aborted"}), Finished(status="aborted")]
+        return out

@@ -1,0 +1,193 @@
+"""The monitor: turns observations and the passing of time into detections (sans-IO, no clock of its own).
+
+What it watches: heartbeats (link lost after `heartbeat_timeout` wall seconds), payload components
+(their heartbeat critical, or silent as long), blocked ways reported by STATUSTEXT, the battery against
+what the rest of the plan consumes, and the plan's windows — a vehicle not arrived at a task's start by
+its latest start, a task not finished by its latest end (or its successor's latency bound) plus `grace`.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from gcs.execution.active import ActivePlan
+from gcs.execution.signals import BatteryLevel, ComponentStatus, Heartbeat, StatusText
+
+BLOCKED = re.compile(r"way blocked.*#(\d+)", re.IGNORECASE)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MonitorConfig:
+    heartbeat_timeout: float = 5.0  # wall seconds without a heartbeat: the link is lost
+    grace: float = 2.0  # mission seconds past a window before it counts as missed
+
+
+@dataclass(frozen=True, kw_only=True)
+class Detection:
+    """Something the plan did not expect: `kind` is a missions.repair FailureKind or `vehicle_back`."""
+
+    kind: str
+    vehicle: str | None = None
+    service: str | None = None
+    task: str | None = None
+    road: tuple[str, str] | None = None
+    detail: str = ""
+
+
+@dataclass
+class Progress:
+    """What the controller knows of the execution, shared with the monitor (mutated by the controller)."""
+
+    current: dict[str, int] = field(default_factory=dict)  # vehicle -> current seq
+    fired: dict[str, float] = field(default_factory=dict)  # transition -> mission time it fired
+    done: set[str] = field(default_factory=set)
+    running: dict[str, float] = field(default_factory=dict)  # task -> time it started
+    lost: set[str] = field(default_factory=set)
+    battery: dict[str, float] = field(default_factory=dict)
+    positions: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+
+class Monitor:
+    """Detections from observations (`observe`) and from time (`tick`); each is reported once."""
+
+    def __init__(self, config: MonitorConfig | None = None) -> None:
+        self.config = config or MonitorConfig()
+        self.heard: dict[str, float] = {}
+        self.components: dict[tuple[str, str], float] = {}
+        self.reported: set[tuple] = set()
+
+    def _once(self, key: tuple, det: Detection) -> list[Detection]:
+        if key in self.reported:
+            return []
+        self.reported.add(key)
+        return [det]
+
+    def forget(self, key_prefix: str) -> None:
+        """Allow a kind of detection to be reported again (e.g. windows after a new plan)."""
+        self.reported = {k for k in self.reported if k[0] != key_prefix}
+
+    def observe(self, obs, plan: ActivePlan, progress: Progress) -> list[Detection]:
+        match obs:
+            case Heartbeat(vehicle=v, wall=w):
+                back = v in progress.lost
+                self.heard[v] = w
+                if back:
+                    self.reported.discard(("lost", v))
+                    return [Detection(kind="vehicle_back", vehicle=v, detail="heartbeat again")]
+            case ComponentStatus(vehicle=v, service=s, ok=ok, wall=w):
+                self.components[(v, s)] = w
+                if not ok:
+                    return self._once(("service", v, s), Detection(
+                        kind="service_lost", vehicle=v, service=s, detail=f"{s} component reports critical"))
+            case StatusText(vehicle=v, text=text):
+                m = BLOCKED.search(text)
+                if m:
+                    seq = int(m.group(1))
+                    road = road_of(plan, v, seq)
+                    return self._once(("blocked", v, seq), Detection(
+                        kind="road_blocked", vehicle=v, road=road, detail=text.strip()))
+            case BatteryLevel(vehicle=v, remaining=pct):
+                need = remaining_consumption(plan, progress, v).get("battery")
+                cap = plan.fleet.mission.vehicles[v].consumables.get("battery") if v in plan.fleet.mission.vehicles else None
+                if need is not None and cap and pct / 100.0 * cap < need:
+                    return self._once(("battery", v), Detection(
+                        kind="battery_low", vehicle=v,
+                        detail=f"{pct:.0f}% left ({pct / 100 * cap:.0f}), the plan needs {need:.0f}"))
+        return []
+
+    def tick(self, now: float, wall: float, plan: ActivePlan, progress: Progress) -> list[Detection]:
+        out: list[Detection] = []
+        timeout = self.config.heartbeat_timeout
+        for v, last in self.heard.items():
+            if wall - last > timeout and v not in progress.lost:
+                out += self._once(("lost", v), Detection(
+                    kind="vehicle_lost", vehicle=v, detail=f"no heartbeat for {wall - last:.1f} s"))
+        for (v, s), last in self.components.items():
+            if wall - last > timeout and v not in progress.lost and wall - self.heard.get(v, wall) <= timeout:
+                out += self._once(("service", v, s), Detection(
+                    kind="service_lost", vehicle=v, service=s, detail=f"{s} component silent {wall - last:.1f} s"))
+        out += self._windows(now, plan, progress)
+        return out
+
+    def _windows(self, now: float, plan: ActivePlan, progress: Progress) -> list[Detection]:
+        out: list[Detection] = []
+        net, mission = plan.net, plan.fleet.mission
+        g = self.config.grace
+        for t in net.transitions:
+            if t in progress.fired:
+                continue
+            starting = plan.tasks_in(net.post(t))
+            ending = plan.tasks_in(net.pre(t))
+            missing = sorted(v for v in net.transition(t).agents
+                             if v not in progress.lost and progress.current.get(v) != plan.holds.get(v, {}).get(t))
+            if not missing:
+                continue
+            for task in sorted(starting):
+                latest = latest_start(plan, progress, task)
+                if latest is not None and now > latest + g:
+                    out += self._once(("window", task, "start"), Detection(
+                        kind="late", vehicle=missing[0], task=task,
+                        detail=f"{', '.join(missing)} not at the start of {task} by {latest:g} s (now {now:.0f} s)"))
+            for task in sorted(ending):
+                w = mission.tasks[task].window.end if task in mission.tasks else None
+                if w is not None and now > w[1] + g:
+                    out += self._once(("window", task, "end"), Detection(
+                        kind="late", vehicle=missing[0], task=task,
+                        detail=f"{task} not finished by {w[1]:g} s (now {now:.0f} s): {', '.join(missing)} not done"))
+        return out
+
+
+def latest_start(plan: ActivePlan, progress: Progress, task: str) -> float | None:
+    """The latest start of a task: its window, and the latency after each finished predecessor."""
+    mission = plan.fleet.mission
+    t = mission.tasks.get(task)
+    if t is None:
+        return None
+    bounds = []
+    if t.window.start is not None:
+        bounds.append(t.window.start[1])
+    for pred in t.after:
+        p = mission.tasks.get(pred)
+        if p is not None and p.max_latency is not None and pred in progress.done:
+            ended = _ended_at(plan, progress, pred)
+            if ended is not None:
+                bounds.append(ended + p.max_latency)
+    return min(bounds) if bounds else None
+
+
+def _ended_at(plan: ActivePlan, progress: Progress, task: str) -> float | None:
+    net = plan.net
+    for t, when in progress.fired.items():
+        if t in net.graph and any(net.place(p).task == task for p in net.pre(t)):
+            return when
+    return None
+
+
+def road_of(plan: ActivePlan, vehicle: str, seq: int) -> tuple[str, str] | None:
+    """The road (two point names) a vehicle drives to reach item `seq` of its transit."""
+    items = plan.items.get(vehicle, ())
+    if not 0 <= seq < len(items) or not items[seq].ref or not items[seq].ref.startswith("p:"):
+        return None
+    ref = items[seq].ref
+    if ref not in plan.net.graph:
+        return None
+    path = plan.net.place(ref).path
+    k = sum(1 for it in items[:seq] if it.ref == ref and it.command == items[seq].command)
+    if k + 1 >= len(path):
+        return None
+    return (path[k], path[k + 1])
+
+
+def remaining_consumption(plan: ActivePlan, progress: Progress, vehicle: str) -> Mapping[str, float]:
+    """Consumables the vehicle's unfinished tasks still use, per the recipes the plan chose."""
+    mission = plan.fleet.mission
+    out: dict[str, float] = {}
+    for st in plan.fleet.schedule.tasks:
+        if vehicle not in st.agents or st.task in progress.done:
+            continue
+        recipe = mission.tasks[st.task].recipe(st.recipe)
+        for k, n in recipe.consumes.items():
+            out[k] = out.get(k, 0.0) + n
+    return out

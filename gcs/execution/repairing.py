@@ -1,0 +1,14 @@
+"""The controller's seam to missions.repair (its contract: Failure, ExecutionState, RepairResult)."""
+
+from __future__ import annotations
+
+from missions.repair import (
+    ExecutionState,
+    Failure,
+    RepairResult,
+    contingencies,
+    repair,
+    replan_from_scratch,
+)
+
+__all__ = ["ExecutionState", "Failure", "RepairResult", "contingencies", "repair", "replan_from_scratch"]

@@ -1,0 +1,168 @@
+"""What the execution controller is fed (observations) and what it asks for (actions): plain values.
+
+Times: `now` is mission time (seconds since the mission started, already scaled by --time-scale);
+`wall` is the monotonic wall clock, used only for link-level timeouts (heartbeats).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from vehicles.items import MissionItem
+
+# -- observations --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class Heartbeat:
+    """The vehicle's autopilot was heard at `wall`."""
+
+    vehicle: str
+    wall: float
+    mode: str | None = None
+    armed: bool | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionCurrent:
+    """MISSION_CURRENT: the item the vehicle is executing (a hold item: it has arrived there)."""
+
+    vehicle: str
+    seq: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class ItemReached:
+    """MISSION_ITEM_REACHED."""
+
+    vehicle: str
+    seq: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class ComponentStatus:
+    """A payload component's own heartbeat (ok False: MAV_STATE_CRITICAL or worse)."""
+
+    vehicle: str
+    service: str
+    ok: bool
+    wall: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class SensorsHealth:
+    """SYS_STATUS: every enabled sensor healthy or not."""
+
+    vehicle: str
+    healthy: bool
+
+
+@dataclass(frozen=True, kw_only=True)
+class StatusText:
+    vehicle: str
+    text: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class BatteryLevel:
+    """SYS_STATUS battery_remaining, percent."""
+
+    vehicle: str
+    remaining: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class PositionFix:
+    """Where the vehicle is, metres east/north of the mission origin."""
+
+    vehicle: str
+    east: float
+    north: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class Outcome:
+    """A predicted event's outcome was observed (the plan holds a choice branch for it)."""
+
+    event: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class ActionFailed:
+    """An action sent to a vehicle failed on the wire (the runner's report)."""
+
+    vehicle: str
+    action: str
+    error: str
+
+
+Observation = (Heartbeat | MissionCurrent | ItemReached | ComponentStatus | SensorsHealth | StatusText
+               | BatteryLevel | PositionFix | Outcome | ActionFailed)
+
+# -- actions --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class SetCurrent:
+    """MISSION_SET_CURRENT: release a held vehicle, or start it from a new item after a repair."""
+
+    vehicle: str
+    seq: int
+    why: str = ""
+
+
+@dataclass(frozen=True, kw_only=True)
+class SetMode:
+    vehicle: str
+    mode: str
+    why: str = ""
+
+
+@dataclass(frozen=True, kw_only=True)
+class PauseVehicle:
+    """MAV_CMD_DO_PAUSE_CONTINUE: pause (resume False) or continue (resume True)."""
+
+    vehicle: str
+    resume: bool = False
+
+
+@dataclass(frozen=True, kw_only=True)
+class Upload:
+    """Write items to a vehicle: the whole mission, or (partial) items[0].seq..items[-1].seq only."""
+
+    vehicle: str
+    items: tuple[MissionItem, ...]
+    partial: bool
+    version: int
+    digest: str  # of the vehicle's whole new mission, for the journal
+
+
+@dataclass(frozen=True, kw_only=True)
+class RequestRepair:
+    """Run missions.repair off the event loop and hand the result to `Controller.repaired`."""
+
+    event: int
+    failure: Any  # missions.repair.Failure
+    state: Any  # missions.repair.ExecutionState
+
+
+@dataclass(frozen=True, kw_only=True)
+class Record:
+    """A line for the journal, stdout and --events: `kind` plus JSON-ready fields."""
+
+    kind: str
+    time: float
+    data: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"type": self.kind, "time": round(self.time, 3), **self.data}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Finished:
+    status: str  # complete | aborted | failed
+    why: str = ""
+
+
+Action = SetCurrent | SetMode | PauseVehicle | Upload | RequestRepair | Record | Finished

@@ -1,0 +1,303 @@
+"""The execution controller as pure logic: fed observations and the time, checked on the actions it returns."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import pytest
+
+from gcs.execution.controller import ControlConfig, Controller
+from gcs.execution.monitor import MonitorConfig
+from gcs.execution.signals import (
+    BatteryLevel,
+    ComponentStatus,
+    Finished,
+    Heartbeat,
+    ItemReached,
+    MissionCurrent,
+    PauseVehicle,
+    Record,
+    RequestRepair,
+    SetCurrent,
+    SetMode,
+    StatusText,
+    Upload,
+)
+from gcs.fleetplan import prepare
+from missions.planner import PlannerConfig, plan
+
+HOLD = 17  # MAV_CMD_NAV_LOITER_UNLIM
+
+
+@pytest.fixture(scope="module")
+def paper_plan(paper_mission):
+    return prepare(paper_mission, plan(paper_mission, PlannerConfig(workers=1, seed=0)))
+
+
+def kinds(actions, cls):
+    return [a for a in actions if isinstance(a, cls)]
+
+
+def records(actions, kind):
+    return [a for a in actions if isinstance(a, Record) and a.kind == kind]
+
+
+class Walker:
+    """Vehicles that obey SetCurrent at once and drive to their next hold instantly (the plan's logic only)."""
+
+    def __init__(self, ctrl: Controller, beats: bool = False) -> None:
+        self.ctrl, self.beats = ctrl, beats
+        self.at = {v: 0 for v in ctrl.plan.items}
+        self.log: list = []
+
+    def apply(self, actions) -> None:
+        self.log += actions
+        for a in actions:
+            if isinstance(a, SetCurrent):
+                self.at[a.vehicle] = a.seq
+
+    def step(self, now: float, skip=()) -> list:
+        """Each vehicle goes on to its next hold (or its last item) and says so."""
+        out = []
+        for v, seq in self.at.items():
+            if v in skip:
+                continue
+            if self.beats:
+                out += self.ctrl.observe(Heartbeat(vehicle=v, wall=now), now)
+            items = self.ctrl.plan.items[v]
+            nxt = next((i for i in range(max(seq, 1), len(items)) if items[i].command == HOLD), None)
+            if nxt is None:
+                out += self.ctrl.observe(ItemReached(vehicle=v, seq=len(items) - 1), now)
+                continue
+            self.at[v] = nxt
+            out += self.ctrl.observe(MissionCurrent(vehicle=v, seq=nxt), now)
+        self.apply(out)
+        return out
+
+    def run(self, until: float, dt: float = 5.0, start: float = 0.0, skip=()) -> float:
+        now = start
+        while now <= until:
+            self.step(now, skip)
+            self.apply(self.ctrl.tick(now, wall=now))
+            if self.ctrl.phase != "executing":
+                break
+            now += dt
+        return now
+
+
+def test_start_uploads_every_vehicle_unless_its_items_are_on_board(paper_plan):
+    ctrl = Controller(paper_plan)
+    ups = kinds(ctrl.start(0.0), Upload)
+    assert sorted(u.vehicle for u in ups) == ["a", "b", "c", "d"]
+    ctrl2 = Controller(paper_plan)
+    out = ctrl2.start(0.0, onboard={"a": ctrl2.plan.digests["a"], "b": "stale"})
+    assert sorted(u.vehicle for u in kinds(out, Upload)) == ["b", "c", "d"]
+    assert records(out, "upload_skipped")[0].data["vehicle"] == "a"
+
+
+def test_a_transition_fires_when_every_vehicle_has_arrived_and_its_time_has_come(paper_plan):
+    ctrl = Controller(paper_plan)
+    net, holds = ctrl.plan.net, ctrl.plan.holds
+    t7 = next(t for t in net.transitions if net.transition(t).agents == {"c", "d"}
+              and any(net.place(p).task == "reach_ridge" for p in net.post(t)))
+    for v in "cd":
+        first = min(holds[v].values())
+        ctrl.observe(MissionCurrent(vehicle=v, seq=first), 0.0)
+    ctrl.tick(0.0, 0.0)  # c and d leave base
+    out = ctrl.observe(MissionCurrent(vehicle="c", seq=holds["c"][t7]), 150.0)
+    assert not kinds(out, SetCurrent), "d has not arrived"
+    out = ctrl.observe(MissionCurrent(vehicle="d", seq=holds["d"][t7]), 100.0)
+    assert not kinds(out, SetCurrent), "too early"
+    out = ctrl.tick(net.transition(t7).time, 0.0)
+    rel = {a.vehicle: a.seq for a in kinds(out, SetCurrent)}
+    assert rel == {"c": holds["c"][t7] + 1, "d": holds["d"][t7] + 1}
+    assert records(out, "firing")[0].data["started"] == ["reach_ridge"]
+    assert "reach_ridge" in ctrl.progress.running
+
+
+def test_the_nominal_mission_runs_to_its_end(paper_plan):
+    ctrl = Controller(paper_plan)
+    w = Walker(ctrl)
+    w.run(400.0)
+    assert ctrl.phase == "done"
+    assert kinds(w.log, Finished)[0].status == "complete"
+    fired = [r.data["transition"] for r in records(w.log, "firing")]
+    assert sorted(fired) == sorted(ctrl.plan.net.transitions)
+    assert ctrl.progress.done == {t.task for t in paper_plan.schedule.tasks}
+
+
+def test_heartbeat_timeout_is_a_lost_vehicle_whose_partners_react(paper_plan):
+    ctrl = Controller(paper_plan, config=ControlConfig(monitor=MonitorConfig(heartbeat_timeout=3.0)))
+    w = Walker(ctrl, beats=True)
+    w.run(155.0)  # a and b are in stereo
+    assert "stereo" in ctrl.progress.running
+    for v in "acd":
+        ctrl.observe(Heartbeat(vehicle=v, wall=158.0), 158.0)
+    assert not kinds(ctrl.tick(158.0, wall=2.0), RequestRepair)
+    out = ctrl.tick(160.0, wall=160.0)
+    ev = records(out, "event")[0].data
+    assert (ev["kind"], ev["vehicle"], ev["class"]) == ("vehicle_lost", "b", "unidentified")
+    diag = records(out, "diagnosis")[0].data
+    assert {"stereo", "rendezvous"} <= set(diag["direct"])  # every unfinished task of b
+    assert {m.vehicle: m.mode for m in kinds(out, SetMode)} == {"a": "BRAKE"}  # b cannot hear; a was with it
+    req = kinds(out, RequestRepair)[0]
+    assert req.failure.kind == "vehicle_lost" and req.failure.vehicle == "b"
+    assert "scout" in req.state.done and ctrl.phase == "repairing"
+
+
+def test_payload_failure_of_an_identified_service_without_contingency_is_repaired(paper_plan):
+    ctrl = Controller(paper_plan)
+    w = Walker(ctrl)
+    w.run(155.0)
+    out = ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0)
+    ev = records(out, "event")[0].data
+    assert (ev["kind"], ev["class"], ev["event"]) == ("service_lost", "identified", "camera-loss")
+    req = kinds(out, RequestRepair)[0]
+    assert (req.failure.kind, req.failure.vehicle, req.failure.service, req.failure.task) == \
+        ("service_lost", "b", "cam_ir", "stereo")
+    assert sorted(m.vehicle for m in kinds(out, SetMode)) == ["a", "b"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class FakeResult:
+    schedule: object
+    mission: object
+    level: int = 3
+    node: str = "r:10"
+    scope_tasks: tuple = ("stereo",)
+    scope_vehicles: tuple = ("a", "b")
+    changed_tasks: tuple = ("stereo",)
+    changed_vehicles: tuple = ("a", "b")
+    dropped: tuple = ()
+    seconds: float = 0.01
+    attempts: tuple = (("r:10", "optimal", 0.01),)
+
+
+def eo_instead(schedule, now):
+    """Stereo (and the relay alongside) from `now` with the EO recipe, the rendezvous later (a fake repair)."""
+    dt = now + 40 - schedule.task("stereo").end
+    tasks = []
+    for t in schedule.tasks:
+        if t.task == "stereo":
+            t = replace(t, recipe="stereo-eo", start=now, end=now + 40,
+                        agents={v: {"cam_eo": 1} for v in t.agents})
+        elif t.task == "relay":
+            t = replace(t, start=now, end=now + 40)
+        elif t.task == "rendezvous":
+            t = replace(t, start=t.start + dt, end=t.end + dt)
+        tasks.append(t)
+    legs = tuple(replace(leg, start=leg.start + dt, end=leg.end + dt) if leg.origin == "ridge" and leg.agent in "ab"
+                 else leg for leg in schedule.travel)
+    return replace(schedule, tasks=tuple(tasks), travel=legs, makespan=schedule.makespan + dt)
+
+
+def test_a_repair_is_adopted_and_only_the_changed_vehicles_are_uploaded(paper_plan):
+    ctrl = Controller(paper_plan)
+    w = Walker(ctrl)
+    w.run(155.0)
+    w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
+    result = FakeResult(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission)
+    out = ctrl.repaired(1, result, 162.0)
+    w.apply(out)
+    assert records(out, "repair")[0].data["level"] == 3
+    ups = kinds(out, Upload)
+    assert sorted(u.vehicle for u in ups) == ["a", "b"], "c and d are not touched"
+    assert {m.vehicle: m.mode for m in kinds(out, SetMode)} == {"a": "AUTO", "b": "AUTO"}
+    plan_rec = records(out, "plan")[0].data
+    assert plan_rec["version"] == 2 and plan_rec["untouched"] == ["c", "d"]
+    # a and b are dispatched to hold for the new stereo start, then the mission carries on to its end
+    for a in kinds(out, SetCurrent):
+        items = ctrl.plan.items[a.vehicle]
+        assert items[a.seq].ref is not None
+    w.run(500.0, start=165.0)
+    assert ctrl.phase == "done"
+    stereo = [r for r in records(w.log, "firing") if "stereo" in r.data["started"]]
+    assert stereo[-1].data["version"] == 2
+
+
+def test_partial_write_when_the_mission_keeps_its_length(paper_plan):
+    ctrl = Controller(paper_plan)
+    w = Walker(ctrl)
+    w.run(155.0)
+    w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
+    # stereo shorter: only the LOITER_TIME of the stereo work changes
+    s = paper_plan.schedule
+    tasks = tuple(replace(t, end=t.end - 5) if t.task == "stereo" else t for t in s.tasks)
+    out = ctrl.repaired(1, FakeResult(schedule=replace(s, tasks=tasks), mission=paper_plan.mission), 162.0)
+    ups = {u.vehicle: u for u in kinds(out, Upload)}
+    assert ups and all(u.partial for u in ups.values())
+    assert all(len(u.items) < len(paper_plan.items[u.vehicle]) for u in ups.values())
+
+
+def test_approval_mode_waits_for_the_operator(paper_plan):
+    ctrl = Controller(paper_plan, config=ControlConfig(approve=True))
+    w = Walker(ctrl)
+    w.run(155.0)
+    w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
+    out = ctrl.repaired(1, FakeResult(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
+    assert records(out, "approval_needed") and not kinds(out, Upload)
+    assert ctrl.phase == "approval"
+    out = ctrl.approve(170.0)
+    assert sorted(u.vehicle for u in kinds(out, Upload)) == ["a", "b"]
+
+
+def test_a_failed_local_repair_asks_for_a_replan_from_scratch_then_holds_everyone(paper_plan):
+    ctrl = Controller(paper_plan)
+    w = Walker(ctrl)
+    w.run(155.0)
+    w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
+    out = ctrl.repair_failed(1, "infeasible", 161.0)
+    assert kinds(out, RequestRepair)
+    out = ctrl.repair_failed(1, "still infeasible", 162.0)
+    assert kinds(out, Finished)[-1].status == "failed"
+    assert {m.mode for m in kinds(out, SetMode)} == {"RTL", "HOLD"}
+
+
+def test_a_blocked_way_names_the_road(paper_plan):
+    ctrl = Controller(paper_plan)
+    w = Walker(ctrl)
+    w.run(10.0)
+    items = ctrl.plan.items["c"]
+    ridge_seq = next(i for i, it in enumerate(items) if it.ref and it.ref.startswith("p:transit:c:1")
+                     and i + 1 < len(items) and items[i + 1].command == HOLD)
+    out = ctrl.observe(StatusText(vehicle="c", text=f"Way blocked: stopped 15m short of #{ridge_seq}"), 60.0)
+    ev = records(out, "event")[0].data
+    assert ev["kind"] == "road_blocked" and ev["road"] == ["bridge", "ridge"]
+    req = kinds(out, RequestRepair)[0]
+    assert req.failure.road == ("bridge", "ridge") and req.failure.vehicle == "c"
+    assert {m.vehicle: m.mode for m in kinds(out, SetMode)} == {"c": "HOLD"}
+
+
+def test_a_vehicle_missing_the_latest_start_is_late(paper_plan):
+    mission = paper_plan.mission
+    tight = replace(mission, tasks={**mission.tasks, "scout": replace(mission.tasks["scout"],
+                                                                      window=replace(mission.tasks["scout"].window, start=(0, 60)))})
+    ctrl = Controller(prepare(tight, paper_plan.schedule))
+    w = Walker(ctrl)
+    w.run(40.0, skip={"a"})  # a never gets to the hill
+    w.apply(ctrl.tick(61.0, 61.0))
+    assert not records(w.log, "event"), "within the grace"
+    out = ctrl.tick(63.0, 63.0)
+    ev = records(out, "event")[0].data
+    assert (ev["kind"], ev["vehicle"], ev["task"]) == ("late", "a", "scout")
+
+
+def test_battery_below_what_the_rest_of_the_plan_needs(paper_plan):
+    ctrl = Controller(paper_plan)
+    assert not records(ctrl.observe(BatteryLevel(vehicle="a", remaining=50.0), 1.0), "event")
+    out = ctrl.observe(BatteryLevel(vehicle="a", remaining=5.0), 2.0)  # 45 of 900 left, the plan needs 95
+    assert records(out, "event")[0].data["kind"] == "battery_low"
+
+
+def test_pause_resume_and_abort_a_subteam(paper_plan):
+    ctrl = Controller(paper_plan)
+    sub = next(n for n, vs in ctrl.team.subteams.items() if vs == {"c", "d"})
+    out = ctrl.pause(sub, 1.0)
+    assert sorted(p.vehicle for p in kinds(out, PauseVehicle)) == ["c", "d"]
+    ctrl.resume("c", 2.0)
+    assert ctrl.paused == {"d"}
+    out = ctrl.abort(None, 3.0)
+    assert {m.vehicle: m.mode for m in kinds(out, SetMode)} == {"a": "RTL", "b": "RTL", "c": "HOLD", "d": "HOLD"}
+    assert kinds(out, Finished)[0].status == "aborted"
+    with pytest.raises(KeyError):
+        ctrl.vehicles_of("nobody")
