@@ -9,7 +9,7 @@ from textual.widgets import DataTable
 
 from gcs.console.model import VehicleRow
 
-COLUMNS = ("vehicle", "sysid", "kind", "mode", "armed", "batt", "heartbeat", "item", "link")
+COLUMNS = ("vehicle", "sys", "kind", "mode", "armed", "batt", "heartbeat", "item", "link")
 _HEALTH = {"ok": ("●", "ok", "green"), "late": ("▲", "late", "yellow"), "lost": ("✗", "LOST", "bold red"),
            "none": ("○", "none", "dim")}
 
@@ -33,7 +33,7 @@ def cells(row: VehicleRow) -> tuple[Text | str, ...]:
 def short_url(url: str) -> str:
     """The link URL without the loopback host, which every local link shares."""
     for host in ("127.0.0.1", "[::1]", "localhost"):
-        url = url.replace(f"//{host}:", "//:")
+        url = url.replace(f"://{host}:", ":")
     return url
 
 

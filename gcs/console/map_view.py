@@ -52,7 +52,7 @@ def draw_map(state: ConsoleState, width: int, height: int, selected: str | None 
     if not xs:
         return Text("the mission has no map", style="dim")
     x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)
-    label_room = max((len(n) for n in m.points), default=0) + 1
+    label_room = max((len(n) for n in m.points), default=0) + 2
     margin = 3  # room west of the westmost point for vehicles gathered there
     usable = max(2, width - label_room - margin)
     # metres per column; a row is two columns tall on a terminal
@@ -78,9 +78,11 @@ def draw_map(state: ConsoleState, width: int, height: int, selected: str | None 
     for name, (e, n) in m.points.items():
         r, c = cell(e, n)
         put(r, c, "o", "bold")
-        for k, ch in enumerate(name):
-            if 0 <= c + 1 + k < width and grid[r][c + 1 + k] in (" ", "·"):
-                put(r, c + 1 + k, ch, "cyan")
+        if grid[r][c + 1:c + 2] == ["·"]:
+            put(r, c + 1, " ")
+        for k, ch in enumerate(name):  # one cell apart, so that a vehicle beside the point leaves it whole
+            if 0 <= c + 2 + k < width and grid[r][c + 2 + k] in (" ", "·", "x"):
+                put(r, c + 2 + k, ch, "cyan")
     taken: set[tuple[int, int]] = set()
     for k in marks:
         r, c = _free(cell(k.east, k.north), taken, rows, width)
@@ -93,11 +95,11 @@ def draw_map(state: ConsoleState, width: int, height: int, selected: str | None 
             out.append(grid[r][c], style=style[r][c] or None)
         out.append("\n")
     named = " ".join(k.symbol if k.symbol.lower() == k.name.lower() else f"{k.symbol}={k.name}" for k in marks)
-    out.append(f"o point  · road  x blocked  vehicles {named} (A live, a planned)"[:width], style="dim")
+    out.append(f"o point  · road  x blocked  A live/a planned: {named}"[:width], style="dim")
     return out
 
 
-_AROUND = ((0, 0), (0, -1), (-1, 0), (1, 0), (0, -2), (-1, -1), (1, -1), (0, -3), (-1, 1), (1, 1))
+_AROUND = ((0, 0), (0, -1), (-1, 0), (1, 0), (0, -2), (-1, -1), (1, -1), (0, 1), (-1, 1), (1, 1))
 
 
 def _free(at: tuple[int, int], taken: set[tuple[int, int]], rows: int, width: int) -> tuple[int, int]:

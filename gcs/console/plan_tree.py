@@ -47,9 +47,13 @@ def from_team_plan(tp: TeamPlan, marking: Mapping[str, frozenset[str]] | None = 
         return TreeNode(id=nid, label=f"{n.subteam} {what}{who}", subteam=n.subteam, agents=n.agents,
                         start=n.start, end=n.end, children=kids,
                         active=nid in marked or any(k.active for k in kids),
-                        detail=f"{nid} = {n.name}" if n.rule else n.name)
+                        detail=f"{nid} = {_clip(n.name, 72)}" if n.rule else n.name)
 
     return build(tp.root)
+
+
+def _clip(text: str, n: int) -> str:
+    return text if len(text) <= n else text[:n - 1] + "…"
 
 
 def from_schedule(mission: Mission, schedule: Schedule) -> TreeNode:

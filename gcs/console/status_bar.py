@@ -16,11 +16,11 @@ def status_text(state: ConsoleState) -> Text:
     t.append(f"{state.mission.name} ", style="bold")
     t.append("t=—" if state.now is None else f"t={state.now:.0f}s")
     s = state.schedule
-    t.append(f"  plan: {s.status} {s.makespan:g}s" if s is not None else "  plan: none")
+    t.append(f"  plan {s.status} {s.makespan:g}s" if s is not None else "  no plan")
+    t.append(f"  repairs: {'AUTO' if state.auto_repair else 'ask'}")
     pending = len(state.pending())
     if pending:
-        t.append(f"  {pending} repair(s) pending: a approve, x reject", style="bold yellow")
-    t.append(f"  auto-repair {'ON' if state.auto_repair else 'off'}")
+        t.append(f"  {pending} repair{'s' if pending > 1 else ''} pending (a/x)", style="bold yellow")
     if state.activity:
         t.append(f"  {state.activity}", style="italic")
     return t

@@ -6,7 +6,7 @@ from typing import Any
 
 from rich.text import Text
 from textual.app import ComposeResult
-from textual.containers import Horizontal, VerticalScroll
+from textual.containers import Horizontal, ScrollableContainer
 from textual.reactive import reactive
 from textual.widgets import Static, Tree
 from textual.widgets.tree import TreeNode as TextualNode
@@ -28,7 +28,8 @@ class TeamPlanView(Horizontal):
     DEFAULT_CSS = """
     TeamPlanView { height: 1fr; }
     TeamPlanView > Tree { width: 1fr; min-width: 30; }
-    TeamPlanView > VerticalScroll { width: 1fr; }
+    TeamPlanView > ScrollableContainer { width: 1fr; }
+    TeamPlanView #projection { width: auto; }
     """
 
     root: reactive[TreeNode | None] = reactive(None)
@@ -42,7 +43,7 @@ class TeamPlanView(Horizontal):
         tree.show_root = True
         tree.guide_depth = 2
         yield tree
-        with VerticalScroll(id="projection-scroll"):
+        with ScrollableContainer(id="projection-scroll"):
             yield Static("select a node to see its projection", id="projection")
 
     def watch_root(self, root: TreeNode | None) -> None:
@@ -81,4 +82,4 @@ class TeamPlanView(Horizontal):
             self._show(event.node.data)
 
     def _show(self, n: TreeNode) -> None:
-        self.query_one("#projection", Static).update(Text(projection_text(self.team_plan, n)))
+        self.query_one("#projection", Static).update(Text(projection_text(self.team_plan, n), no_wrap=True))

@@ -1,0 +1,177 @@
+"""Shared by the console tests: a fixed fleet state, a recording backend, screen text and snapshots."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+from rich.console import Console
+
+from gcs.console.model import (
+    ActionUnavailable,
+    ConsoleState,
+    EventRow,
+    Publish,
+    RepairProposal,
+    UploadCallback,
+    VehicleRow,
+    initial_state,
+)
+from gcs.fleetplan import prepare
+from missions import Mission, Schedule, load_mission
+from missions.net.hierarchy import team_plan
+from vehicles.geo import to_latlon
+from vehicles.link.registry import Battery, Position, VehicleState
+
+HERE = Path(__file__).resolve().parent
+SNAPSHOTS = HERE / "snapshots"
+PAPER = HERE.parent.parent / "missions" / "examples" / "paper.yaml"
+
+
+def paper() -> Mission:
+    return load_mission(PAPER)
+
+
+def fixed_schedule() -> Schedule:
+    """The paper plan as saved once, so that snapshots do not follow the solver's every change."""
+    return Schedule.from_dict(json.loads(SNAPSHOTS.joinpath("paper_schedule.json").read_text()))
+
+
+def _registry_state(mission: Mission, name: str, *, east: float, north: float, mode: str, armed: bool,
+                    battery: int | None, heard: float, seq: int | None, total: int | None) -> VehicleState:
+    v = mission.vehicles[name]
+    lat, lon = to_latlon(mission.origin.lat, mission.origin.lon, east, north)
+    return VehicleState(
+        sysid=v.sysid, compid=1, kind=v.kind, mav_type=2 if v.kind == "copter" else 10, autopilot=3,
+        custom_mode=3, mode=mode, armed=armed, system_status=4, last_heartbeat=heard, first_seen=0.0,
+        position=Position(lat=lat, lon=lon, alt=30.0, relative_alt=30.0, heading=None, time=heard),
+        battery=None if battery is None else Battery(voltage=12.0, current=1.0, remaining=battery, time=heard),
+        current_seq=seq, mission_total=total)
+
+
+def fixed_state() -> ConsoleState:
+    """Mid-mission at t=120 s: a and b flying, c healthy, d's link late; one repair proposed."""
+    mission = paper()
+    schedule = fixed_schedule()
+    fleet = prepare(mission, schedule)
+    link_now = 1000.0
+    rows = (
+        VehicleRow.from_state(mission, "a", _registry_state(mission, "a", east=380, north=300, mode="AUTO", armed=True,
+                                                              battery=81, heard=link_now - 0.4, seq=8, total=17),
+                              link_now=link_now),
+        VehicleRow.from_state(mission, "b", _registry_state(mission, "b", east=420, north=260, mode="AUTO", armed=True,
+                                                              battery=77, heard=link_now - 0.9, seq=3, total=12),
+                              link_now=link_now),
+        VehicleRow.from_state(mission, "c", _registry_state(mission, "c", east=205, north=240, mode="AUTO", armed=True,
+                                                              battery=None, heard=link_now - 1.2, seq=2, total=9),
+                              link_now=link_now),
+        VehicleRow.from_state(mission, "d", _registry_state(mission, "d", east=150, north=190, mode="HOLD", armed=True,
+                                                              battery=64, heard=link_now - 3.5, seq=2, total=9),
+                              link_now=link_now),
+    )
+    events = (
+        EventRow(time=None, kind="plan", text="optimal, objective -19.45, makespan 210 s, 5 tasks, dropped align"),
+        EventRow(time=0.0, kind="start", text="4 vehicles armed, AUTO"),
+        EventRow(time=98.0, kind="event", text="d: heartbeat late (3.5 s)", severity="warning"),
+        EventRow(time=101.0, kind="diagnosis", text="d late for reach_ridge; impacts stereo, rendezvous",
+                 severity="error"),
+        EventRow(time=102.0, kind="repair", text="proposal r1: reach_ridge by c alone (level AB)"),
+    )
+    proposal = RepairProposal(id="r1", summary="reach_ridge done by c alone", tasks_changed=("reach_ridge",),
+                              vehicles_changed=("c", "d"), objective_before=-19.45, objective_after=-12.3)
+    return replace(initial_state(mission), schedule=schedule, net=fleet.net, hierarchy=team_plan(fleet.net),
+                   marking={"p:transit:a:2": frozenset("a"), "p:transit:b:1": frozenset("b"),
+                            "p:transit:c:1": frozenset("c"), "p:transit:d:1": frozenset("d")},
+                   vehicles=rows, items=dict(fleet.items), current_item={"a": 8},
+                   events=events, proposals=(proposal,), now=120.0, late_tasks=frozenset({"reach_ridge"}),
+                   done_tasks=frozenset({"scout"}))
+
+
+class RecordingBackend:
+    """A backend test double: serves a given state and records every call (the live one is not written yet)."""
+
+    def __init__(self, state: ConsoleState, *, faults: tuple[str, ...] = (), fail: frozenset[str] = frozenset()):
+        self.state = state
+        self.calls: list[tuple] = []
+        self._faults = faults
+        self._fail = fail
+        self.publish: Publish | None = None
+        self.closed = False
+
+    def connect(self, publish: Publish) -> ConsoleState:
+        self.publish = publish
+        return self.state
+
+    def faults(self) -> tuple[str, ...]:
+        return self._faults
+
+    async def _record(self, name: str, *args) -> None:
+        self.calls.append((name, *args))
+        if name in self._fail:
+            raise ActionUnavailable(f"{name} refused by the test backend")
+
+    async def plan(self) -> None:
+        await self._record("plan")
+
+    async def upload(self, progress: UploadCallback) -> None:
+        await self._record("upload")
+        progress("a", 3, 10)
+        progress("b", 12, 12)
+
+    async def start(self) -> None:
+        await self._record("start")
+
+    async def pause(self) -> None:
+        await self._record("pause")
+
+    async def resume(self) -> None:
+        await self._record("resume")
+
+    async def hold(self, vehicle: str | None) -> None:
+        await self._record("hold", vehicle)
+
+    async def rtl(self, vehicle: str | None) -> None:
+        await self._record("rtl", vehicle)
+
+    async def replan(self) -> None:
+        await self._record("replan")
+
+    async def approve(self, proposal: str) -> None:
+        await self._record("approve", proposal)
+
+    async def reject(self, proposal: str) -> None:
+        await self._record("reject", proposal)
+
+    async def set_auto_repair(self, on: bool) -> None:
+        await self._record("auto", on)
+
+    async def inject_fault(self, name: str) -> None:
+        await self._record("fault", name)
+
+    async def close(self) -> None:
+        self.closed = True
+
+
+def screen_text(app) -> str:
+    """The whole screen as plain text, as a terminal without colour would show it."""
+    width, height = app.size
+    console = Console(width=width, height=height, file=io.StringIO(), record=True, color_system=None,
+                      legacy_windows=False, force_terminal=False)
+    console.print(app.screen._compositor.render_update(full=True, screen_stack=app._background_screens))
+    return "\n".join(line.rstrip() for line in console.export_text().splitlines()) + "\n"
+
+
+def check_snapshot(name: str, text: str) -> None:
+    """Compare with tests/console/snapshots/NAME.txt; UPDATE_SNAPSHOTS=1 rewrites it."""
+    path = SNAPSHOTS / f"{name}.txt"
+    if os.environ.get("UPDATE_SNAPSHOTS") == "1":
+        path.write_text(text, encoding="utf-8")
+    if not path.exists():
+        path.write_text(text, encoding="utf-8")
+        pytest.fail(f"snapshot {path.name} written: review it, then run again")
+    expected = path.read_text(encoding="utf-8")
+    assert text == expected, f"{name} differs from {path.name} (UPDATE_SNAPSHOTS=1 to accept):\n{text}"
