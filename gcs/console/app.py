@@ -21,12 +21,14 @@ from gcs.console.map_view import MapView
 from gcs.console.model import ConsoleBackend, ConsoleState, EventRow, Severity
 from gcs.console.plan_tree import TreeNode, from_schedule, from_team_plan
 from gcs.console.proposal_card import ProposalCard
+from gcs.console.recent_events import RecentEvents
 from gcs.console.status_bar import StatusBar
 from gcs.console.team_plan import TeamPlanView
 from gcs.console.timeline import Timeline
 from gcs.console.upload_panel import UploadPanel
 from missions.errors import ElaiaError
 
+ROOMY_HEIGHT = 34  # rows from which the recent events stay on screen under the tabs
 TABS = (("tab-timeline", "Timeline"), ("tab-map", "Map"), ("tab-team", "Team plan"), ("tab-items", "Items"),
         ("tab-events", "Events"))
 
@@ -77,6 +79,7 @@ class ConsoleApp(App[None]):
         self._tree_key: tuple[Any, ...] | None = None
         self._tree: TreeNode | None = None
         self._loop_thread = threading.get_ident()
+        self._recent = RecentEvents(id="recent")
 
     # --- layout -----------------------------------------------------------------------------------
 
@@ -93,6 +96,8 @@ class ConsoleApp(App[None]):
                 yield ItemsView(id="items")
             with TabPane("Events", id="tab-events"):
                 yield EventLog(id="log")
+        self._recent = RecentEvents(id="recent")
+        yield self._recent
         yield UploadPanel(id="upload")
         yield StatusBar(id="status")
         yield Footer()
@@ -105,6 +110,10 @@ class ConsoleApp(App[None]):
         self.state = first
         if self.plan_on_start:
             self.action_plan()
+
+    def on_resize(self) -> None:
+        # a tall terminal keeps the latest events in view whatever tab is shown
+        self._recent.display = self.size.height >= ROOMY_HEIGHT
 
     def _publish(self, state: ConsoleState) -> None:
         """The backend's sink: a new snapshot (accepted from any thread, applied on the loop)."""
@@ -128,7 +137,7 @@ class ConsoleApp(App[None]):
         team.root = self._team_tree(state)
         self._show_items()
         log = self.query_one(EventLog)
-        log.events = self.events()
+        log.events = self.query_one(RecentEvents).events = self.events()
         log.proposals = state.proposals
         self.query_one(StatusBar).state = state
         before = {p.id for p in old.pending()} if old is not None else set()
@@ -175,7 +184,7 @@ class ConsoleApp(App[None]):
         state = self.state
         self._notes.append((len(state.events) if state else 0,
                             EventRow(time=state.now if state else None, kind=kind, text=text, severity=severity)))
-        self.query_one(EventLog).events = self.events()
+        self.query_one(EventLog).events = self.query_one(RecentEvents).events = self.events()
 
     # --- messages up ------------------------------------------------------------------------------
 

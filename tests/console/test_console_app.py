@@ -138,6 +138,8 @@ async def test_approve_and_reject_a_proposal_call_the_backend():
     backend = RecordingBackend(fixed_state())
     app = ConsoleApp(backend)
     async with app.run_test(size=(120, 40)) as pilot:
+        await pilot.pause()
+        assert "d: heartbeat late" in screen_text(app)  # a tall terminal keeps recent events in view
         await pilot.press("a")
         await settle(app, pilot)
         await pilot.press("x")
