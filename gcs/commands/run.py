@@ -1,0 +1,83 @@
+"""Headless execution: plan, upload, start, monitor, diagnose and repair until the mission ends; events as JSON lines."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import sys
+from pathlib import Path
+
+from gcs.execution.controller import ControlConfig
+from gcs.execution.journal import Journal
+from gcs.execution.monitor import MonitorConfig
+from gcs.execution.runner import RunConfig, Runner
+from gcs.fleetplan import prepare
+from gcs.planning import add_solver_arguments, config_from, solve_file
+from missions.loader import load_mission
+from vehicles.link import ProtocolTimeouts
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", help="mission.yaml")
+    p.add_argument("--events", metavar="FILE", help="also write the JSON lines to FILE")
+    p.add_argument("--time-scale", type=float, default=1.0, metavar="K",
+                   help="mission seconds per wall second (for a stub fleet run with --speedup K)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--approve", action="store_true", help="ask on stdin before adopting each repair")
+    mode.add_argument("--auto", action="store_true", help="adopt repairs at once (the default)")
+    p.add_argument("--journal", metavar="PATH", help="SQLite journal (default: <mission>.journal.sqlite here)")
+    p.add_argument("--resume", action="store_true", help="carry on from the journal after a GCS crash")
+    p.add_argument("--heartbeat-timeout", type=float, default=5.0, metavar="S",
+                   help="seconds without a heartbeat before a vehicle is lost (default 5)")
+    p.add_argument("--grace", type=float, default=2.0, metavar="S",
+                   help="mission seconds past a window before it counts as missed (default 2)")
+    p.add_argument("--wait", type=float, default=15.0, metavar="S", help="seconds to wait for each heartbeat")
+    p.add_argument("--max-seconds", type=float, default=None, metavar="S",
+                   help="wall seconds after which every vehicle is aborted")
+    p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR")
+    p.add_argument("--no-verify", action="store_true", help="do not read uploads back")
+    add_solver_arguments(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.time_scale <= 0:
+        print("gcs run: --time-scale must be > 0", file=sys.stderr)
+        return 2
+    journal_path = Path(args.journal or f"{Path(args.file).stem}.journal.sqlite")
+    if args.resume and not journal_path.exists():
+        print(f"gcs run: no journal {journal_path} to resume", file=sys.stderr)
+        return 2
+    if args.resume:
+        mission = load_mission(args.file)
+        fleet = None
+    else:
+        mission, schedule = solve_file(args)
+        fleet = prepare(mission, schedule)
+    planner = config_from(args)
+    config = RunConfig(
+        time_scale=args.time_scale, planner=planner, wait=args.wait, tlog_dir=args.tlog,
+        max_seconds=args.max_seconds, verify=not args.no_verify, timeouts=ProtocolTimeouts(),
+        control=ControlConfig(monitor=MonitorConfig(heartbeat_timeout=args.heartbeat_timeout, grace=args.grace),
+                              approve=args.approve))
+    out = open(args.events, "a", encoding="utf-8") if args.events else None  # noqa: SIM115 (closed below)
+
+    def emit(record: dict) -> None:
+        line = json.dumps(record, separators=(",", ":"))
+        print(line, flush=True)
+        if out is not None:
+            out.write(line + "\n")
+            out.flush()
+
+    journal = Journal(journal_path)
+    try:
+        if fleet is None:
+            fleet = prepare(mission, journal.last_plan().schedule)
+        runner = Runner(mission, fleet, config, emit=emit, journal=journal, mission_path=str(args.file))
+        status = asyncio.run(runner.run(resume=args.resume))
+    finally:
+        journal.close()
+        if out is not None:
+            out.close()
+    print(f"gcs run: mission {status}", file=sys.stderr)
+    return 0 if status == "complete" else 1

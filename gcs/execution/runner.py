@@ -1,0 +1,459 @@
+"""The asyncio edge of execution: wires the sans-IO controller to `vehicles.link`, the journal and the output.
+
+    runner = Runner(mission, fleet, RunConfig(time_scale=20), emit=print_json)
+    status = await runner.run()          # plan uploaded, vehicles started, monitored, repaired, to the end
+
+The console calls `pause`, `resume` and `abort` (one vehicle, a subteam or None for all) while it runs.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import sys
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from gcs.execution import repairing
+from gcs.execution.active import digest
+from gcs.execution.controller import ControlConfig, Controller
+from gcs.execution.journal import Journal
+from gcs.execution.signals import (
+    Action,
+    ActionFailed,
+    BatteryLevel,
+    ComponentStatus,
+    Finished,
+    Heartbeat,
+    ItemReached,
+    MissionCurrent,
+    PauseVehicle,
+    PositionFix,
+    Record,
+    RequestRepair,
+    SensorsHealth,
+    SetCurrent,
+    SetMode,
+    StatusText,
+    Upload,
+)
+from gcs.fleetplan import FleetPlan
+from missions.errors import ElaiaError
+from missions.model import Mission
+from missions.planner import PlannerConfig
+from vehicles.geo import to_local
+from vehicles.link import CommandRejected, Link, LinkError, ProtocolTimeouts, Received, open_link
+
+TICK_S = 0.05  # wall seconds between controller ticks
+NON_PAYLOAD = frozenset({"fly", "drive", "radio", "nav", "move"})
+BAD_STATES = frozenset({mavlink.MAV_STATE_CRITICAL, mavlink.MAV_STATE_EMERGENCY})
+
+
+def component_services(services: Mapping[str, int]) -> dict[int, str]:
+    """Component id -> payload service, by the MAVLink convention the stub and ArduPilot cameras follow:
+    cameras MAV_COMP_ID_CAMERA (100), 101, … in declaration order, a gimbal MAV_COMP_ID_GIMBAL, other
+    payloads MAV_COMP_ID_USER1 (25), 26, …."""
+    out: dict[int, str] = {}
+    cam, user = mavlink.MAV_COMP_ID_CAMERA, mavlink.MAV_COMP_ID_USER1
+    for s in services:
+        if s in NON_PAYLOAD:
+            continue
+        if s.startswith("cam"):
+            out[cam], cam = s, cam + 1
+        elif s == "gimbal":
+            out[mavlink.MAV_COMP_ID_GIMBAL] = s
+        else:
+            out[user], user = s, user + 1
+    return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunConfig:
+    time_scale: float = 1.0
+    control: ControlConfig = field(default_factory=ControlConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    wait: float = 15.0  # seconds for every vehicle's first heartbeat
+    timeouts: ProtocolTimeouts | None = None
+    tlog_dir: str | None = None
+    max_seconds: float | None = None  # wall seconds before the run aborts everyone
+    verify: bool = True  # read every upload back
+
+
+class RunError(ElaiaError):
+    title = "run"
+
+
+class Runner:
+    """One mission's execution over its links; `emit` gets every record as a JSON-ready dict."""
+
+    def __init__(self, mission: Mission, fleet: FleetPlan, config: RunConfig, *,
+                 emit: Callable[[dict[str, Any]], None], journal: Journal | None = None,
+                 mission_path: str = "", approve: Callable[[dict[str, Any]], Any] | None = None) -> None:
+        self.mission, self.config, self.emit, self.journal = mission, config, emit, journal
+        self.mission_path = mission_path
+        self.fleet = fleet
+        self.approve_fn = approve
+        self.controller: Controller | None = None
+        self.links: dict[str, Link] = {}
+        self.sysid = {n: v.sysid for n, v in mission.vehicles.items()}
+        self.name_of = {(v.link, v.sysid): n for n, v in mission.vehicles.items()}
+        self.payloads = {n: component_services(v.services) for n, v in mission.vehicles.items()}
+        self.epoch = time.time()
+        self.queues: dict[str, asyncio.Queue] = {}
+        self.finished: asyncio.Future | None = None
+        self.tasks: list[asyncio.Task] = []
+        self.started_wall = time.monotonic()
+        self.live = False  # observations reach the controller once every vehicle is started
+
+    # -- clock ----------------------------------------------------------------------------------
+
+    def now(self) -> float:
+        """Mission time: wall seconds since the mission epoch, times the time scale."""
+        return (time.time() - self.epoch) * self.config.time_scale
+
+    # -- the run -------------------------------------------------------------------------------
+
+    async def run(self, *, resume: bool = False) -> str:
+        """Execute to the end; returns complete, aborted or failed."""
+        loop = asyncio.get_running_loop()
+        self.finished = loop.create_future()
+        async with contextlib.AsyncExitStack() as stack:
+            for url in sorted({v.link for v in self.mission.vehicles.values()}):
+                tlog = None
+                if self.config.tlog_dir:
+                    safe = url.replace("://", "_").replace(":", "_").replace("/", "_")
+                    tlog = f"{self.config.tlog_dir.rstrip('/')}/{safe}.tlog"
+                self.links[url] = await stack.enter_async_context(
+                    open_link(url, timeouts=self.config.timeouts, tlog=tlog))
+            await self._wait_all()
+            if resume:
+                ctrl, onboard = await self._resume()
+            else:
+                ctrl = self._fresh()
+                onboard = None
+            self.controller = ctrl
+            if self.journal and not resume:
+                self.journal.begin(self.mission_path, self.epoch, self.config.time_scale)
+            for v in self.mission.vehicles:
+                self.queues[v] = asyncio.Queue()
+                self.tasks.append(loop.create_task(self._worker(v)))
+            for url, link in self.links.items():
+                self.tasks.append(loop.create_task(self._listen(url, link)))
+            self._dispatch(ctrl.start(self.now(), onboard))
+            await self._drain_uploads()
+            if resume:
+                self._dispatch([Record(kind="resumed", time=self.now(), data={
+                    "version": ctrl.plan.version, "fired": len(ctrl.progress.fired),
+                    "done": sorted(ctrl.progress.done)})])
+            await self._start_vehicles(resume)
+            if not resume:
+                self.epoch = time.time()  # mission time 0: every vehicle is on its way
+                if self.journal:
+                    self.journal.set_epoch(self.epoch)
+            self.live = True
+            self.tasks.append(loop.create_task(self._ticker()))
+            try:
+                status = await self.finished
+            finally:
+                for t in self.tasks:
+                    t.cancel()
+                for t in self.tasks:
+                    with contextlib.suppress(asyncio.CancelledError, Exception):
+                        await t
+        if self.journal:
+            self.journal.finish(status)
+        return status
+
+    def _fresh(self) -> Controller:
+        team = None
+        conts: Mapping[str, Any] = {}
+        if any(e.kind == "identified" for e in self.mission.events):
+            from missions.net.hierarchy import team_plan
+            team = team_plan(self.fleet.net)
+            try:
+                conts = repairing.contingencies(self.mission, self.fleet.schedule, team, self.config.planner)
+            except ElaiaError as e:
+                self.emit(Record(kind="warning", time=0.0, data={"detail": f"no contingencies: {e}"}).to_json())
+        ctrl = Controller(self.fleet, config=self.config.control, contingencies=conts)
+        if conts:
+            self.emit(Record(kind="contingencies", time=0.0, data={"events": sorted(conts)}).to_json())
+        return ctrl
+
+    async def _resume(self) -> tuple[Controller, dict[str, str | None]]:
+        if self.journal is None:
+            raise RunError("--resume needs a journal")
+        info = self.journal.run_info()
+        self.epoch = info["epoch"]
+        last = self.journal.last_plan()
+        mission = self.mission
+        failures = []
+        for f in last.failures:
+            failure = repairing.Failure(**{k: tuple(v) if k == "road" else v for k, v in f.items()})
+            failures.append(failure)
+            mission = repairing_apply(mission, failure)
+        from gcs.fleetplan import prepare
+        fleet = prepare(mission, last.schedule)
+        ctrl = Controller(fleet, config=self.config.control, version=last.version, failures=failures)
+        state = self.journal.state()
+        current: dict[str, int] = {}
+        onboard: dict[str, str | None] = {}
+        for v in mission.vehicles:
+            link = self.links[mission.vehicles[v].link]
+            try:
+                items = await link.download(self.sysid[v])
+                onboard[v] = digest(items) if len(items) == len(fleet.items[v]) else None
+            except LinkError as e:
+                onboard[v] = None
+                self.emit(Record(kind="warning", time=self.now(), data={"vehicle": v, "detail": f"download: {e}"}).to_json())
+            st = link.registry.get(self.sysid[v])
+            current[v] = st.current_seq if st and st.current_seq is not None else state.get("current", {}).get(v, 0)
+        ctrl.restore(fired=state.get("fired", {}), done=state.get("done", ()), current=current,
+                     lost=state.get("lost", ()))
+        ctrl.visited = {v: [tuple(x) for x in xs] for v, xs in state.get("visited", {}).items()}
+        ctrl.events = state.get("events", 0)
+        self.fleet = fleet
+        return ctrl, onboard
+
+    async def _wait_all(self) -> None:
+        async def one(n: str) -> None:
+            link = self.links[self.mission.vehicles[n].link]
+            await link.wait_vehicle(self.sysid[n], timeout=self.config.wait)
+            # MISSION_CURRENT tells where a resumed vehicle is; wait for one briefly
+            deadline = link.now() + 2.0
+            while link.registry.get(self.sysid[n]).current_seq is None and link.now() < deadline:
+                await asyncio.sleep(0.05)
+        results = await asyncio.gather(*(one(n) for n in self.mission.vehicles), return_exceptions=True)
+        missing = [f"{n} ({r})" for n, r in zip(self.mission.vehicles, results, strict=True) if isinstance(r, BaseException)]
+        if missing:
+            raise RunError("vehicles not found: " + "; ".join(missing))
+
+    async def _drain_uploads(self) -> None:
+        await asyncio.gather(*(q.join() for q in self.queues.values()))
+
+    async def _start_vehicles(self, resume: bool) -> None:
+        async def one(n: str) -> None:
+            link = self.links[self.mission.vehicles[n].link]
+            sysid = self.sysid[n]
+            st = link.registry.get(sysid)
+            if resume and st is not None and st.armed and st.mode == "AUTO":
+                return
+            if self.mission.vehicles[n].kind == "copter":
+                await link.set_mode(sysid, "GUIDED")
+            await link.arm(sysid)
+            await link.set_mode(sysid, "AUTO")
+            self._dispatch([Record(kind="started", time=self.now(), data={"vehicle": n})])
+        results = await asyncio.gather(*(one(n) for n in self.mission.vehicles), return_exceptions=True)
+        bad = [f"{n}: {r}" for n, r in zip(self.mission.vehicles, results, strict=True) if isinstance(r, BaseException)]
+        if bad:
+            raise RunError("could not start " + "; ".join(bad))
+
+    # -- observations in ------------------------------------------------------------------------
+
+    async def _listen(self, url: str, link: Link) -> None:
+        async for item in link.events():
+            if not isinstance(item, Received):
+                continue
+            name = self.name_of.get((url, item.sysid))
+            if name is None:
+                continue
+            for obs in self._observations(name, link, item):
+                self._feed(obs)
+
+    def _observations(self, v: str, link: Link, r: Received) -> list:
+        msg, kind = r.msg, r.msg.get_type()
+        state = link.registry.get(r.sysid)
+        if state is None:
+            return []
+        if kind == "HEARTBEAT":
+            if r.compid == state.compid:
+                return [Heartbeat(vehicle=v, wall=r.time, mode=state.mode, armed=state.armed)]
+            service = self.payloads[v].get(r.compid)
+            if service is None:
+                return []
+            return [ComponentStatus(vehicle=v, service=service, ok=msg.system_status not in BAD_STATES, wall=r.time)]
+        if r.compid != state.compid:
+            return []
+        if kind == "MISSION_CURRENT":
+            return [MissionCurrent(vehicle=v, seq=msg.seq)]
+        if kind == "MISSION_ITEM_REACHED":
+            return [ItemReached(vehicle=v, seq=msg.seq)]
+        if kind == "STATUSTEXT":
+            text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("utf-8", "replace")
+            return [StatusText(vehicle=v, text=text.rstrip("\x00"))]
+        if kind == "SYS_STATUS":
+            out: list = [SensorsHealth(vehicle=v, healthy=bool(state.sensors_healthy))]
+            if msg.battery_remaining >= 0:
+                out.append(BatteryLevel(vehicle=v, remaining=float(msg.battery_remaining)))
+            return out
+        if kind == "GLOBAL_POSITION_INT":
+            e, n = to_local(self.mission.origin.lat, self.mission.origin.lon, msg.lat / 1e7, msg.lon / 1e7)
+            return [PositionFix(vehicle=v, east=e, north=n)]
+        return []
+
+    def _feed(self, obs) -> None:
+        if self.controller is None or not (self.live or isinstance(obs, ActionFailed)):
+            return
+        self._dispatch(self.controller.observe(obs, self.now()))
+
+    async def _ticker(self) -> None:
+        while True:
+            await asyncio.sleep(TICK_S)
+            ctrl = self.controller
+            self._dispatch(ctrl.tick(self.now(), time.monotonic()))
+            limit = self.config.max_seconds
+            if limit is not None and time.monotonic() - self.started_wall > limit and ctrl.phase not in ("done", "aborted"):
+                self._dispatch([Record(kind="time_limit", time=self.now(), data={"seconds": limit})])
+                self._dispatch(ctrl.abort(None, self.now()))
+
+    # -- actions out ------------------------------------------------------------------------------
+
+    def _dispatch(self, actions: list[Action]) -> None:
+        changed = False
+        for a in actions:
+            if isinstance(a, Record):
+                self._record(a)
+                changed = changed or a.kind in ("firing", "plan", "event")
+            elif isinstance(a, Finished):
+                if self.finished is not None and not self.finished.done():
+                    self.finished.set_result(a.status)
+            elif isinstance(a, RequestRepair):
+                asyncio.get_running_loop().create_task(self._repair(a))
+            else:
+                self.queues[a.vehicle].put_nowait(a)
+        if changed:
+            self._save_state()
+
+    def _record(self, r: Record) -> None:
+        out = r.to_json()
+        self.emit(out)
+        if self.journal is None:
+            return
+        if r.kind == "firing":
+            self.journal.firing(r.data["version"], r.data["transition"], r.time)
+        elif r.kind == "plan" and self.controller is not None:
+            self._journal_plan(self.controller, r.time, r.data.get("why", ""))
+        self.journal.event(r.time, r.kind, r.data)
+
+    def _journal_plan(self, ctrl: Controller, time_: float = 0.0, why: str = "initial plan") -> None:
+        if self.journal is None:
+            return
+        self.journal.plan(ctrl.plan.version, time_, why, ctrl.plan.fleet.schedule,
+                          [{k: v for k, v in asdict(f).items() if v is not None} for f in ctrl.failures],
+                          dict(ctrl.plan.digests))
+        self._save_state()
+
+    def _save_state(self) -> None:
+        ctrl = self.controller
+        if self.journal is None or ctrl is None:
+            return
+        p = ctrl.progress
+        self.journal.save_state({"version": ctrl.plan.version, "fired": p.fired, "done": sorted(p.done),
+                                 "lost": sorted(p.lost), "current": p.current, "events": ctrl.events,
+                                 "visited": {v: [list(x) for x in xs] for v, xs in ctrl.visited.items()}})
+
+    async def _worker(self, v: str) -> None:
+        q = self.queues[v]
+        while True:
+            action = await q.get()
+            try:
+                await self._execute(action)
+            except LinkError as e:
+                self._feed(ActionFailed(vehicle=v, action=type(action).__name__, error=f"{e.title}: {e}"))
+            finally:
+                q.task_done()
+
+    async def _execute(self, a: Action) -> None:
+        v = a.vehicle
+        link = self.links[self.mission.vehicles[v].link]
+        sysid = self.sysid[v]
+        if v in self.controller.progress.lost and not isinstance(a, SetMode):
+            return
+        if isinstance(a, SetCurrent):
+            await self._set_current(link, sysid, a.seq)
+        elif isinstance(a, SetMode):
+            await link.set_mode(sysid, a.mode)
+        elif isinstance(a, PauseVehicle):
+            await (link.resume(sysid) if a.resume else link.pause(sysid))
+        elif isinstance(a, Upload):
+            started = time.perf_counter()
+            ok, error = True, None
+            try:
+                if a.partial:
+                    await link.write_partial(sysid, a.items)
+                else:
+                    await link.upload(sysid, a.items)
+                if self.config.verify:
+                    await link.verify(sysid, self.controller.plan.items[v] if a.version == self.controller.plan.version
+                                      else a.items)
+            except LinkError as e:
+                ok, error = False, f"{e.title}: {e}"
+                raise
+            finally:
+                self._record(Record(kind="upload", time=self.now(), data={
+                    "vehicle": v, "version": a.version, "partial": a.partial, "items": len(a.items),
+                    "first": a.items[0].seq if a.items else None, "ok": ok, "error": error,
+                    "seconds": round(time.perf_counter() - started, 3)}))
+                if self.journal:
+                    self.journal.upload(time=self.now(), version=a.version, vehicle=v, partial=a.partial,
+                                        items=len(a.items), digest=a.digest, ok=ok, error=error)
+
+    async def _set_current(self, link: Link, sysid: int, seq: int) -> None:
+        """Make `seq` current. Past a hold the next item is often a DO command (camera, relay) that the
+        autopilot runs at once, so MISSION_CURRENT never shows it: ask with MAV_CMD_DO_SET_MISSION_CURRENT
+        (acknowledged), and fall back to MISSION_SET_CURRENT where that command is unsupported."""
+        try:
+            await link.command(sysid, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, seq, 0)
+        except CommandRejected as e:
+            if e.result != "MAV_RESULT_UNSUPPORTED":
+                raise
+            await link.set_current(sysid, seq)
+
+    async def _repair(self, req: RequestRepair) -> None:
+        ctrl = self.controller
+        scratch = ctrl.pending is not None and ctrl.pending.scratch
+        mission, schedule, team = ctrl.mission, ctrl.plan.fleet.schedule, ctrl.team
+        try:
+            if scratch:
+                result = await asyncio.to_thread(repairing.replan_from_scratch, mission, schedule, req.failure,
+                                                 req.state, self.config.planner)
+            else:
+                result = await asyncio.to_thread(repairing.repair, mission, schedule, team, req.failure, req.state,
+                                                 self.config.planner)
+        except ElaiaError as e:
+            self._dispatch(ctrl.repair_failed(req.event, f"{e.title}: {e}", self.now()))
+            return
+        self._dispatch(ctrl.repaired(req.event, result, self.now()))
+        if ctrl.phase == "approval":
+            ok = await self._ask_approval(req.event)
+            self._dispatch(ctrl.approve(self.now()) if ok else ctrl.reject(self.now()))
+
+    async def _ask_approval(self, event: int) -> bool:
+        if self.approve_fn is not None:
+            answer = self.approve_fn({"event": event})
+            if asyncio.iscoroutine(answer):
+                answer = await answer
+            return bool(answer)
+        print(f"repair for event {event} ready: apply it? [y/N] ", end="", file=sys.stderr, flush=True)
+        line = await asyncio.to_thread(sys.stdin.readline)
+        return line.strip().lower() in ("y", "yes")
+
+    # -- operator (the console calls these) --------------------------------------------------------
+
+    def pause(self, who: str | list[str] | None = None) -> None:
+        self._dispatch(self.controller.pause(who, self.now()))
+
+    def resume(self, who: str | list[str] | None = None) -> None:
+        self._dispatch(self.controller.resume(who, self.now()))
+
+    def abort(self, who: str | list[str] | None = None, how: str | None = None) -> None:
+        self._dispatch(self.controller.abort(who, self.now(), how))
+
+
+def repairing_apply(mission: Mission, failure) -> Mission:
+    """The mission as a journaled failure left it (the same function the repair used)."""
+    from missions.repair import apply_failure
+    return apply_failure(mission, failure)
