@@ -11,7 +11,7 @@ from gcs.console.event_log import EventLog
 from gcs.console.fault_screen import FaultScreen
 from gcs.console.help_screen import HelpScreen
 from gcs.console.items_view import ItemsView
-from gcs.console.model import initial_state
+from gcs.console.model import ConsoleBackend, initial_state
 from gcs.console.plan_only import PlanOnlyBackend
 from gcs.console.team_plan import TeamPlanView
 from gcs.console.timeline import Timeline
@@ -34,7 +34,9 @@ async def settle(app: ConsoleApp, pilot) -> None:
 
 @pytest.mark.parametrize("size", [(80, 24), (120, 40)])
 async def test_console_starts_and_shows_every_vehicle(size):
-    app = ConsoleApp(PlanOnlyBackend(paper(), CONFIG))
+    backend = PlanOnlyBackend(paper(), CONFIG)
+    assert isinstance(backend, ConsoleBackend)
+    app = ConsoleApp(backend)
     async with app.run_test(size=size) as pilot:
         await pilot.pause()
         text = screen_text(app)
@@ -167,7 +169,7 @@ async def test_a_decided_proposal_has_no_buttons_and_a_new_one_is_announced():
         backend.publish(replace(backend.state, proposals=(decided, fresh)))
         await pilot.pause()
         assert len(app.query("#approve")) == 1
-        assert any("repair r2" in str(n.message) for n in app._notifications)
+        assert "repair r2: stereo by a and d" in screen_text(app)  # the toast
 
 
 async def test_vehicle_and_fleet_actions_target_the_selection_or_everyone():
