@@ -1,0 +1,183 @@
+"""Seeded missions for the repair benchmark: regional subteams, with a witness plan feasible by construction.
+
+The map has one region per ten tasks or so, each with a depot and a few sites joined by roads,
+and a ring of roads between depots. Each region has its own team (two copters and a rover,
+starting at its depot); every vehicle does one thing at a time (a `busy` colour over all its
+services), so every plan has a plan net. Tasks have alternative recipes, precedence chains inside
+a region, loose deadlines and latencies around the witness, and some are optional.
+
+The witness plan (`witness`) staffs each task with its first recipe from its region's team, one
+task after the other, travelling between sites; it is what a first plan may be warm-started from.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass, replace
+
+from missions.model import (
+    Colour,
+    Goal,
+    Map,
+    Mission,
+    Origin,
+    Recipe,
+    Road,
+    Task,
+    Vehicle,
+    Weights,
+    Window,
+)
+from missions.planner import objective_value
+from missions.schedule import Schedule, ScheduledTask, TravelLeg
+from missions.travel import TravelModel
+
+# kind -> recipes (needs, duration range, cost, reward); the first is the witness's
+_KINDS: dict[str, tuple[tuple[dict[str, int], tuple[int, int], float, float], ...]] = {
+    "photo": (({"cam_eo": 1}, (30, 45), 1.0, 2.0), ({"cam_ir": 1}, (20, 30), 1.5, 3.0)),
+    "stereo": (({"cam_eo": 2}, (40, 60), 2.0, 4.0), ({"cam_eo": 1, "cam_ir": 1}, (40, 70), 2.5, 3.0)),
+    "sample": (({"sampler": 1}, (40, 80), 2.0, 3.0), ({"drive": 1, "cam_eo": 1}, (60, 90), 3.0, 2.0)),
+    "relay": (({"radio": 1}, (30, 60), 0.5, 1.0), ({"cam_eo": 1}, (40, 60), 1.0, 1.0)),
+    "mark": (({"marker": 1}, (20, 40), 1.0, 2.0), ({"drive": 1, "radio": 1}, (40, 60), 2.0, 2.0)),
+}
+_SITES = 4  # sites per region, the depot first
+_RING = 2500.0  # metres from the origin to each region's depot
+_SPREAD = 400.0  # metres from a depot to its sites
+
+
+@dataclass(frozen=True, kw_only=True)
+class RepairCase:
+    mission: Mission
+    witness: Schedule
+
+
+def _regions(n_tasks: int) -> int:
+    return max(2, round(n_tasks / 10))
+
+
+def _map(rng: random.Random, regions: int) -> Map:
+    points: dict[str, tuple[float, float]] = {}
+    roads: list[Road] = []
+    for r in range(regions):
+        ang = 2 * math.pi * r / regions
+        cx, cy = _RING * math.cos(ang), _RING * math.sin(ang)
+        names = [f"r{r}d"] + [f"r{r}s{i}" for i in range(1, _SITES)]
+        points[names[0]] = (round(cx, 1), round(cy, 1))
+        for n in names[1:]:
+            a = rng.uniform(0, 2 * math.pi)
+            d = rng.uniform(0.3, 1.0) * _SPREAD
+            points[n] = (round(cx + d * math.cos(a), 1), round(cy + d * math.sin(a), 1))
+        for i in range(len(names)):  # a ring of roads round the region
+            roads.append(Road(a=names[i], b=names[(i + 1) % len(names)]))
+    for r in range(regions):
+        roads.append(Road(a=f"r{r}d", b=f"r{(r + 1) % regions}d"))
+    return Map(points=points, roads=tuple(roads))
+
+
+def _team(rng: random.Random, r: int) -> dict[str, Vehicle]:
+    busy = (Colour(name="busy", capacity=1, uses=None),)
+    out = {}
+    for i in range(2):
+        services = {"fly": 1, "cam_eo": 1, "radio": 1}
+        if i == 0 or rng.random() < 0.5:
+            services["cam_ir"] = 1
+        out[f"r{r}uav{i + 1}"] = Vehicle(name=f"r{r}uav{i + 1}", kind="copter", sysid=0, link="udpin://127.0.0.1:14550",
+                                         start=f"r{r}d", speed=rng.choice((8.0, 10.0, 12.0)), services=services,
+                                         colours=busy, consumables={"battery": 0.0})
+    out[f"r{r}ugv"] = Vehicle(name=f"r{r}ugv", kind="rover", sysid=0, link="udpin://127.0.0.1:14550", start=f"r{r}d",
+                              speed=rng.choice((3.0, 4.0, 5.0)),
+                              services={"drive": 1, "sampler": 1, "marker": 1, "radio": 1, "cam_eo": 1},
+                              colours=busy)
+    return out
+
+
+def generate(n_tasks: int, seed: int) -> RepairCase:
+    """A feasible mission of `n_tasks` tasks and its witness plan; the same for the same seed."""
+    rng = random.Random(f"repair:{seed}:{n_tasks}")
+    regions = _regions(n_tasks)
+    the_map = _map(rng, regions)
+    vehicles: dict[str, Vehicle] = {}
+    for r in range(regions):
+        vehicles.update(_team(rng, r))
+    for i, name in enumerate(vehicles):  # sysids in order
+        vehicles[name] = replace(vehicles[name], sysid=i + 1)
+    empty = Mission(name=f"repair_t{n_tasks}_s{seed}", origin=Origin(lat=43.56, lon=1.47), weights=Weights(),
+                    map=the_map, vehicles=vehicles, tasks={})
+    travel = TravelModel(empty)
+    free = {v: 0.0 for v in vehicles}
+    pos = {v: vehicles[v].start for v in vehicles}
+    battery = {v: 0.0 for v in vehicles}
+    tasks: dict[str, Task] = {}
+    entries: list[ScheduledTask] = []
+    legs: list[TravelLeg] = []
+    last: dict[int, str] = {}
+    ends: dict[str, float] = {}
+    for k in range(n_tasks):
+        r = k % regions
+        name = f"t{k + 1:03d}"
+        at = rng.choice([f"r{r}d"] + [f"r{r}s{i}" for i in range(1, _SITES)])
+        kind = rng.choice(sorted(_KINDS))
+        options = _KINDS[kind]
+        needs, (dlo, _), _, _ = options[0]
+        team = [v for v in vehicles if v.startswith(f"r{r}")]
+        staff: dict[str, dict[str, int]] = {}
+        ready = 0.0
+        for service, units in needs.items():
+            for _ in range(units):
+                best = None
+                for vn in team:
+                    if vn in staff or not vehicles[vn].services.get(service):
+                        continue
+                    t = free[vn] + (travel.seconds(vehicles[vn], pos[vn], at) or 0.0)
+                    if best is None or t < best[0]:
+                        best = (t, vn)
+                assert best is not None, f"region {r} cannot staff {service}"  # every team has each service twice
+                ready = max(ready, best[0])
+                staff[best[1]] = {service: 1}
+        after: tuple[str, ...] = ()
+        if r in last and rng.random() < 0.5:
+            after = (last[r],)
+            ready = max(ready, ends[last[r]])
+        start = float(math.ceil(ready))
+        end = start + dlo
+        for vn in staff:
+            if pos[vn] != at:
+                route = travel.route(vehicles[vn], pos[vn], at)
+                secs = travel.seconds(vehicles[vn], pos[vn], at)
+                legs.append(TravelLeg(agent=vn, origin=pos[vn], to=at, start=free[vn], end=round(free[vn] + secs, 3),
+                                      path=route.path))
+            free[vn], pos[vn] = end, at
+            if vehicles[vn].kind == "copter":
+                battery[vn] += dlo
+        entries.append(ScheduledTask(task=name, recipe=f"{kind}1", start=start, end=end, agents=staff, at=at))
+        ends[name] = end
+        last[r] = name
+        optional = rng.random() < 0.15
+        window = Window(end=(0.0, float(math.ceil(end * 1.3 + 600)))) if rng.random() < 0.25 else Window()
+        recipes = tuple(Recipe(name=f"{kind}{i + 1}", needs=dict(n), duration=(float(lo), float(hi)), cost=c,
+                               reward=rw * (10.0 if optional else 1.0),
+                               consumes={"battery": float(lo)} if any(s in n for s in ("cam_eo", "cam_ir")) else {})
+                        for i, (n, (lo, hi), c, rw) in enumerate(options))
+        tasks[name] = Task(name=name, recipes=recipes, at=at, after=after, window=window, optional=optional)
+    succ: dict[str, list[str]] = {}
+    for t in tasks.values():
+        for p in t.after:
+            succ.setdefault(p, []).append(t.name)
+    for name, t in list(tasks.items()):
+        if name in succ and rng.random() < 0.3:
+            gap = max(next(e.start for e in entries if e.task == s) for s in succ[name]) - ends[name]
+            tasks[name] = replace(t, max_latency=float(math.ceil(gap + 600)))
+    # budgets: the witness's consumption of its first recipes, with room for the dearest alternative
+    for vn, v in vehicles.items():
+        if v.consumables:
+            vehicles[vn] = replace(v, consumables={"battery": float(math.ceil(battery[vn] * 2 + 200))})
+    goals = {"mission": Goal(name="mission", op="all", children=tuple(n for n, t in tasks.items() if not t.optional))}
+    mission = Mission(name=empty.name, origin=empty.origin, weights=Weights(time=1.0, reward=1.0, cost=1.0),
+                      map=the_map, vehicles=vehicles, tasks=tasks, goals=goals, source=empty.name)
+    entries.sort(key=lambda e: (e.start, e.end, e.task))
+    makespan = max(e.end for e in entries)
+    witness = Schedule(mission=mission.name, status="feasible", objective=objective_value(mission, entries, makespan),
+                       makespan=makespan, solve_seconds=0.0, tasks=tuple(entries),
+                       travel=tuple(sorted(legs, key=lambda leg: (leg.start, leg.agent))))
+    return RepairCase(mission=mission, witness=witness)
