@@ -140,6 +140,9 @@ class ConsoleApp(App[None]):
         log.events = self.query_one(RecentEvents).events = self.events()
         log.proposals = state.proposals
         self.query_one(StatusBar).state = state
+        panel = self.query_one(UploadPanel)
+        for vehicle, up in state.uploads.items():  # uploads the backend starts itself (e.g. after a repair)
+            panel.progress(vehicle, up.done, up.total, up.failed)
         before = {p.id for p in old.pending()} if old is not None else set()
         for p in state.pending():
             if p.id not in before:

@@ -11,7 +11,7 @@ from gcs.console.event_log import EventLog
 from gcs.console.fault_screen import FaultScreen
 from gcs.console.help_screen import HelpScreen
 from gcs.console.items_view import ItemsView
-from gcs.console.model import ConsoleBackend, initial_state
+from gcs.console.model import ConsoleBackend, UploadProgress, initial_state
 from gcs.console.plan_only import PlanOnlyBackend
 from gcs.console.team_plan import TeamPlanView
 from gcs.console.timeline import Timeline
@@ -247,3 +247,16 @@ async def test_quit_is_clean_and_closes_the_backend():
         await pilot.pause()
     assert backend.closed
     assert app.return_code == 0
+
+
+async def test_uploads_in_the_state_show_a_bar_per_vehicle_and_failures():
+    backend = RecordingBackend(fixed_state())
+    app = ConsoleApp(backend)
+    async with app.run_test(size=(100, 30)) as pilot:
+        uploads = {"c": UploadProgress(done=4, total=9), "d": UploadProgress(done=2, total=9, failed="no reply")}
+        backend.publish(replace(backend.state, uploads=uploads))
+        await pilot.pause()
+        text = screen_text(app)
+        assert "upload c" in text and "44%" in text
+        assert "✗ d: no reply" in text
+
