@@ -63,3 +63,11 @@ def test_timeline_chart(state):
     assert any(line.startswith("c ") and "!" in line for line in lines)  # reach_ridge late
     assert "now 120 s" in lines[-1]
     assert all("│" in line or "!" in line or "[" in line for line in lines[1:-1])  # the now-line crosses every lane
+
+
+def test_a_road_found_blocked_during_execution_is_marked(state):
+    from dataclasses import replace
+
+    before = draw_map(state, 60, 16).plain.count("x")
+    after = draw_map(replace(state, blocked=(("goal", "ridge"),)), 60, 16).plain.count("x")
+    assert after > before + 3
