@@ -148,7 +148,10 @@ class StubFleet:
             task.cancel()
             with contextlib.suppress(asyncio.CancelledError):
                 await task
+        endpoints = list(self._endpoints.values())
         self._close_endpoints()
+        for ep in endpoints:
+            await ep.wait_closed()
 
     def _close_endpoints(self) -> None:
         for ep in self._endpoints.values():

@@ -134,6 +134,10 @@ class Endpoint:
         """Close the socket and every connection."""
         raise NotImplementedError
 
+    async def wait_closed(self) -> None:
+        """Wait until every connection has ended (after `close`)."""
+        return
+
     def _feed(self, peer: object, data: bytes, *, datagram: bool = False) -> None:
         parser = self._parsers.get(peer)
         if parser is None:
@@ -270,10 +274,17 @@ class TcpEndpoint(Endpoint):
     def close(self) -> None:
         if self._server is not None:
             self._server.close()
+        # Closing each connection ends its reader loop; cancelling the handler tasks instead
+        # makes asyncio's stream callback log a spurious traceback.
         for w in list(self._writers):
             w.close()
-        for t in list(self._tasks):
-            t.cancel()
+
+    async def wait_closed(self) -> None:
+        tasks = list(self._tasks)
+        if tasks:
+            _, pending = await asyncio.wait(tasks, timeout=2.0)
+            for t in pending:
+                t.cancel()
 
 
 def make_endpoint(link: LinkUrl, receiver: Receiver, key: bytes | None) -> Endpoint:

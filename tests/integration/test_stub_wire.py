@@ -107,7 +107,7 @@ async def test_ardupilot_legacy_option_requests_items_with_mission_request():
             assert len(fleet.state(5).mission) == 3
 
 
-async def test_tcp_link_serves_mavlink_like_sitl_on_5760():
+async def test_tcp_link_serves_mavlink_like_sitl_on_5760(caplog):
     fleet = StubFleet([VehicleSpec(kind="copter", sysid=9, lat=LAT, lon=LON)], link="tcp://127.0.0.1:0")
     async with fleet:
         host, port = fleet.address()
@@ -118,7 +118,10 @@ async def test_tcp_link_serves_mavlink_like_sitl_on_5760():
         while not any(m.get_type() == "HEARTBEAT" for m in got) and time.monotonic() < deadline:
             got += parser.parse_buffer(await asyncio.wait_for(reader.read(4096), 20)) or []
         assert any(m.get_type() == "HEARTBEAT" and m.get_srcSystem() == 9 for m in got)
-        writer.close()
+    # stopped with the client still connected: the connection ends, nothing is logged as an error
+    await asyncio.wait_for(reader.read(), 10)  # EOF: the stub closed the connection
+    writer.close()
+    assert [r for r in caplog.records if r.levelname == "ERROR"] == []
 
 
 async def test_signing_signs_everything_and_ignores_unsigned_or_wrongly_signed():
