@@ -48,7 +48,7 @@ def build_net(schedule: Schedule, mission: Mission | None = None, *,
     changes = [(v, a, b) for v, steps in main.items() for a, b in itertools.pairwise(steps)]
     transitions: dict[str, TransitionInfo] = {}
     arcs: list[tuple[str, str, frozenset[str]]] = []
-    _fuse(changes, None, transitions, arcs)
+    _fuse(changes, None, places, transitions, arcs)
     choices: dict[str, tuple[str, ...]] = {}
     for event, alt in (branches or {}).items():
         choices[event] = _add_branch(event, alt, schedule, mission, vehicles, main, places, transitions, arcs)
@@ -185,17 +185,33 @@ class _Union:
 Change = tuple[str, Step, Step]  # vehicle v leaves the places of one step for those of the next
 
 
-def _fuse(changes: list[Change], branch: str | None,
+def _fuse(changes: list[Change], branch: str | None, places: dict[str, PlaceInfo],
           transitions: dict[str, TransitionInfo], arcs: list[tuple[str, str, frozenset[str]]]) -> None:
     """Group vehicle changes into synchronisation transitions: those sharing a task's start or end."""
-    uf = _Union()
-    for _v, a, b in changes:
-        keys = [("end", s.pid, branch) for s in a] + [("start", s.pid, branch) for s in b]
-        for key in keys[1:]:
-            uf.union(keys[0], key)
-    groups: dict[tuple, list[Change]] = {}
-    for ch in changes:
-        groups.setdefault(uf.find(("end", ch[1][0].pid, branch)), []).append(ch)
+    changes = list(changes)
+    waits = 0
+    while True:
+        groups = _group(changes, branch)
+        tangled = next((g for g in groups.values() if _loops(g)), None)
+        if tangled is None:
+            break
+        # a zero-length task fused its start with its end: vehicles going around it wait a moment
+        # in a place of their own, so that its start and its end become two transitions
+        looped = _loops(tangled)
+        before = waits
+        for ch in tangled:
+            v, a, b = ch
+            if not ({x.pid for x in a} | {x.pid for x in b}) & looped:
+                waits += 1
+                at = _step_end(a)
+                w = [_Seg(pid=f"p:wait:{v}:{waits}" + (f"@{branch}" if branch else ""), info=PlaceInfo(
+                    kind="transit", agents=frozenset({v}), start=at, end=at, at=a[0].info.at, branch=branch,
+                    label=f"{v} waits"))]
+                places[w[0].pid] = w[0].info
+                i = changes.index(ch)
+                changes[i:i + 1] = [(v, a, w), (v, w, b)]
+        if waits == before:
+            raise NetError(f"cannot order the zero-length activities {sorted(looped)} into transitions")
 
     def when(g: list[Change]) -> float:
         return max(s.info.end for _, a, _ in g for s in a)
@@ -215,6 +231,23 @@ def _fuse(changes: list[Change], branch: str | None,
         transitions[tid] = TransitionInfo(agents=frozenset(v for v, _, _ in group), time=when(group), branch=branch)
         arcs += [(p, tid, frozenset(cs)) for p, cs in sorted(ins.items())]
         arcs += [(tid, p, frozenset(cs)) for p, cs in sorted(outs.items())]
+
+
+def _group(changes: list[Change], branch: str | None) -> dict[tuple, list[Change]]:
+    uf = _Union()
+    for _v, a, b in changes:
+        keys = [("end", s.pid, branch) for s in a] + [("start", s.pid, branch) for s in b]
+        for key in keys[1:]:
+            uf.union(keys[0], key)
+    groups: dict[tuple, list[Change]] = {}
+    for ch in changes:
+        groups.setdefault(uf.find(("end", ch[1][0].pid, branch)), []).append(ch)
+    return groups
+
+
+def _loops(group: list[Change]) -> set[str]:
+    """Places a fused transition would both take from and give to."""
+    return {s.pid for _, a, _ in group for s in a} & {s.pid for _, _, b in group for s in b}
 
 
 def _same(a: Step, b: Step) -> bool:
@@ -298,7 +331,7 @@ def _add_branch(event: str, alt: Schedule, schedule: Schedule, mission: Mission 
                 places.setdefault(x.pid, x.info)
         chain = [here, *copied]
         changes += [(v, x, y) for x, y in itertools.pairwise(chain)]
-    _fuse(changes, event, transitions, arcs)
+    _fuse(changes, event, places, transitions, arcs)
     return tuple(dict.fromkeys(choice_places))
 
 

@@ -8,8 +8,8 @@ what the hierarchical team plan unfolds (`missions.net.hierarchy`). Rules, tried
 - choice (`alt`): two or more courses p → t → r → t' → Q leaving the same places and joining the same places;
 - arrival (`arr`): a place nothing feeds (an agent on its own so far) joining a team's activity;
 - withdrawal (`wdr`): a place nothing follows (an agent done) leaving a team's activity;
-- agent transfer (`xfer`): the smallest region between one transition and another in which an agent
-  leaves one subteam for another (a place fed by a split and feeding a join).
+- agent transfer (`xfer`): the smallest closed region between one transition and another in which
+  an agent leaves one subteam for another (a place fed by a split and feeding a join).
 
 What none of them reduces is abbreviated as a named `block` and reported.
 """
@@ -235,8 +235,11 @@ def _withdrawal(w: _Work, n: int) -> Reduction | None:
     return None
 
 
-def _closed_region(w: _Work, tin: str, tout: str) -> tuple[set[str], set[str]] | None:
-    """Places and inner transitions strictly between tin and tout, if nothing else enters or leaves."""
+def _closed_region(w: _Work, tin: str, tout: str, limit: int | None = None) -> tuple[set[str], set[str]] | None:
+    """Places and inner transitions strictly between tin and tout, if nothing else enters or leaves.
+
+    Gives up (None) once the region would hold more than `limit` places.
+    """
     seeds = {p for p in w.places if not w.pin(p)} if tin == TOP else set(w.post[tin])
     places, inner, todo = set(), set(), list(seeds)
     while todo:
@@ -244,6 +247,8 @@ def _closed_region(w: _Work, tin: str, tout: str) -> tuple[set[str], set[str]] |
         if p in places:
             continue
         places.add(p)
+        if limit is not None and len(places) > limit:
+            return None
         for t in w.pout(p):
             if t == tout or t in inner:
                 continue
@@ -279,18 +284,19 @@ def _closed_region(w: _Work, tin: str, tout: str) -> tuple[set[str], set[str]] |
 
 def _region(w: _Work, n: int) -> Reduction | None:
     """The smallest closed region with inner transitions: a transfer if an agent changes subteam in it."""
-    best: tuple[tuple[bool, int], str, str, set[str], set[str]] | None = None
+    best: tuple[tuple[int, bool], str, str, set[str], set[str]] | None = None
     for tin in [TOP, *sorted(w.pre)]:
         for tout in [*sorted(w.pre), BOTTOM]:
             if tin == tout:
                 continue
-            found = _closed_region(w, tin, tout)
+            # a smaller region wins; at equal size a transfer wins over a block
+            found = _closed_region(w, tin, tout, None if best is None else best[0][0])
             if found is None or not found[1]:
                 continue
             if tin == TOP and tout == BOTTOM and len(found[0]) == len(w.places) \
                     and not _transfer(w, *found):
                 continue  # the whole net with no transfer in it: left to the block fallback
-            rank = (not _transfer(w, *found), len(found[0]))
+            rank = (len(found[0]), not _transfer(w, *found))
             if best is None or rank < best[0]:
                 best = (rank, tin, tout, *found)
     if best is None:

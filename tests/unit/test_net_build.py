@@ -170,3 +170,13 @@ def test_invariant_check_finds_a_vehicle_left_behind(net):
     problems = check_invariants(broken)
     assert any("colour d" in p for p in problems)
     assert any("p:rendezvous" in p for p in problems)
+
+
+def test_zero_length_tasks_in_a_row_get_their_own_transitions():
+    # u2 goes from t0 to t2 while u1 does the instantaneous t1 in between: u2 waits a moment
+    s = _sched(_task("t0", 0, 0, "u1", "u2", at="p0"), _task("t1", 0, 0, "u1", at="p1"),
+               _task("t2", 0, 0, "u1", "u2", at="p2"))
+    net = build_net(s)
+    assert check_invariants(net) == ()
+    assert any(p.startswith("p:wait:u2") for p in net.places)
+    assert replay(net)[-1].marking == {"p:end:u1": frozenset({"u1"}), "p:end:u2": frozenset({"u2"})}
