@@ -10,6 +10,7 @@ doing several tasks at once keeps its token in one of them and is a *side* parti
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -37,6 +38,8 @@ def build_net(schedule: Schedule, mission: Mission | None = None, *,
     task; the vehicles whose course differs afterwards get a second branch from their place at that
     moment (the choice places), tagged with the event's name.
     """
+    for sch in (schedule, *(branches or {}).values()):
+        _validate(sch)
     vehicles = _vehicles(schedule, mission, branches)
     primary = _primaries(schedule)
     main = {v: _timeline(schedule, v, primary, mission, branch=None) for v in vehicles}
@@ -55,6 +58,24 @@ def build_net(schedule: Schedule, mission: Mission | None = None, *,
     initial = {main[v][0][0].pid: frozenset({v}) for v in vehicles}
     return make_net(places=places, transitions=transitions, arcs=arcs, initial=initial,
                     mission=schedule.mission, choices=choices)
+
+
+def _validate(schedule: Schedule) -> None:
+    """Refuse schedules no plan net can stand for, naming what is wrong."""
+    seen: set[str] = set()
+    for t in schedule.tasks:
+        if t.task in seen:
+            raise NetError(f"task {t.task} is scheduled twice")
+        seen.add(t.task)
+        if not t.agents:
+            raise NetError(f"task {t.task} has no vehicle")
+        if not (math.isfinite(t.start) and math.isfinite(t.end)) or t.end < t.start or t.start < 0:
+            raise NetError(f"task {t.task}: bad time span {t.start!r}–{t.end!r}")
+    for leg in schedule.travel:
+        if not (math.isfinite(leg.start) and math.isfinite(leg.end)) or leg.end < leg.start:
+            raise NetError(f"travel of {leg.agent}: bad time span {leg.start!r}–{leg.end!r}")
+    if not math.isfinite(schedule.makespan):
+        raise NetError(f"bad makespan {schedule.makespan!r}")
 
 
 def _vehicles(schedule: Schedule, mission: Mission | None, branches: Mapping[str, Schedule] | None) -> tuple[str, ...]:

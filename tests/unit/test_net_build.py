@@ -180,3 +180,14 @@ def test_zero_length_tasks_in_a_row_get_their_own_transitions():
     assert check_invariants(net) == ()
     assert any(p.startswith("p:wait:u2") for p in net.places)
     assert replay(net)[-1].marking == {"p:end:u1": frozenset({"u1"}), "p:end:u2": frozenset({"u2"})}
+
+
+@pytest.mark.parametrize("tasks", [
+    (_task("a", 5, 2, "x"),),
+    (_task("a", float("nan"), 2, "x"),),
+    (_task("a", 0, 1, "x"), _task("a", 2, 3, "x")),
+    (ScheduledTask(task="a", recipe="r", start=0, end=1, agents={}),),
+])
+def test_hostile_schedules_are_refused_clearly(tasks):
+    with pytest.raises(NetError):
+        build_net(_sched(*tasks, makespan=5))
