@@ -32,6 +32,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="seconds without a heartbeat before a vehicle is lost (default 5)")
     p.add_argument("--grace", type=float, default=2.0, metavar="S",
                    help="mission seconds past a window before it counts as missed (default 2)")
+    p.add_argument("--late-after", type=float, default=None, metavar="S",
+                   help="a vehicle not at a task's start S mission seconds after its planned time is late "
+                        "(default: only the mission's windows and latencies)")
     p.add_argument("--wait", type=float, default=15.0, metavar="S", help="seconds to wait for each heartbeat")
     p.add_argument("--max-seconds", type=float, default=None, metavar="S",
                    help="wall seconds after which every vehicle is aborted")
@@ -58,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
     config = RunConfig(
         time_scale=args.time_scale, planner=planner, wait=args.wait, tlog_dir=args.tlog,
         max_seconds=args.max_seconds, verify=not args.no_verify, timeouts=ProtocolTimeouts(),
-        control=ControlConfig(monitor=MonitorConfig(heartbeat_timeout=args.heartbeat_timeout, grace=args.grace),
+        control=ControlConfig(monitor=MonitorConfig(heartbeat_timeout=args.heartbeat_timeout, grace=args.grace,
+                                                    late_after=args.late_after),
                               approve=args.approve))
     out = open(args.events, "a", encoding="utf-8") if args.events else None  # noqa: SIM115 (closed below)
 

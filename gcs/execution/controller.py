@@ -79,6 +79,7 @@ class Controller:
         self.events = 0
         self.pending: _Pending | None = None
         self.queued: list[Detection] = []
+        self.commanded: dict[str, tuple[int, int]] = {}  # vehicle -> (seq made current, seq before), until seen
 
     # -- plan views ---------------------------------------------------------------------------
 
@@ -168,8 +169,11 @@ class Controller:
         p = self.progress
         match obs:
             case MissionCurrent(vehicle=v, seq=seq):
-                if v in self.plan.items:
+                # a report older than our last set-current would move the vehicle back: wait for the new one
+                want, before = self.commanded.get(v, (0, 0))
+                if v in self.plan.items and seq >= want and (want >= before or seq < before):
                     p.current[v] = seq
+                    self.commanded.pop(v, None)
             case ItemReached(vehicle=v, seq=seq):
                 items = self.plan.items.get(v, ())
                 if 0 <= seq < len(items):
@@ -248,6 +252,7 @@ class Controller:
             "vehicles": sorted(net.transition(t).agents), "finished": finished, "started": started})]
         for v in sorted(live):
             seq = self.plan.holds[v][t] + 1
+            self.commanded[v] = (seq, p.current.get(v, 0))
             p.current[v] = seq
             out.append(SetCurrent(vehicle=v, seq=seq, why=f"release {t}"))
         return out
@@ -431,6 +436,7 @@ class Controller:
             else:
                 out.append(Upload(vehicle=v, items=items, partial=False, version=new.version, digest=new.digests[v]))
             uploads.append(v)
+            self.commanded[v] = (resume, p.current.get(v, 0))
             p.current[v] = resume
             releases.append(SetCurrent(vehicle=v, seq=resume, why=f"dispatch to version {new.version}"))
         # a transition is fired in the new plan once any of its vehicles is past it
@@ -442,6 +448,7 @@ class Controller:
             for v in new.net.transition(t).agents:
                 if v in fired_for and t not in fired_for[v] and v not in p.lost and v not in uploads \
                         and p.current.get(v) == new.holds.get(v, {}).get(t):
+                    self.commanded[v] = (new.holds[v][t] + 1, p.current[v])
                     p.current[v] = new.holds[v][t] + 1
                     releases.append(SetCurrent(vehicle=v, seq=p.current[v], why=f"{t} passed by its partners"))
         out += releases

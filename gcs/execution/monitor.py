@@ -2,8 +2,10 @@
 
 What it watches: heartbeats (link lost after `heartbeat_timeout` wall seconds), payload components
 (their heartbeat critical, or silent as long), blocked ways reported by STATUSTEXT, the battery against
-what the rest of the plan consumes, and the plan's windows — a vehicle not arrived at a task's start by
-its latest start, a task not finished by its latest end (or its successor's latency bound) plus `grace`.
+what the rest of the plan consumes, and time-outs (the paper's way to find unidentified events): a
+vehicle not arrived at a task's start by its latest start (its window, or a finished predecessor's end
+plus its max_latency; with `late_after`, also the planned start plus that much), a task not finished by
+its latest end; each plus `grace`.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ BLOCKED = re.compile(r"way blocked.*#(\d+)", re.IGNORECASE)
 class MonitorConfig:
     heartbeat_timeout: float = 5.0  # wall seconds without a heartbeat: the link is lost
     grace: float = 2.0  # mission seconds past a window before it counts as missed
+    late_after: float | None = None  # also late: not at a task's start this long after its planned time
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -126,6 +129,9 @@ class Monitor:
                 continue
             for task in sorted(starting):
                 latest = latest_start(plan, progress, task)
+                if self.config.late_after is not None:
+                    planned = net.transition(t).time + self.config.late_after - g
+                    latest = planned if latest is None else min(latest, planned)
                 if latest is not None and now > latest + g:
                     out += self._once(("window", task, "start"), Detection(
                         kind="late", vehicle=missing[0], task=task,

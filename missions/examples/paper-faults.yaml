@@ -6,7 +6,9 @@
 # - the rovers' road from the ridge to the goal winds (400 m): the copters have slack before the
 #   rendezvous, so a repair can switch the stereo picture to the slower EO recipe locally (case 1);
 # - the alignment at the ford is required, with a latest start: the paper's p7, whose late
-#   theodolite is replaced by the GNSS recipe (case 2).
+#   theodolite is replaced by the GNSS recipe (case 2);
+# - the rendezvous can be met by one copter and both rovers, so that losing a copter leaves a plan
+#   to reallocate its tasks to (case 3).
 mission: stereo-survey-faults
 origin: {lat: 43.5650, lon: 1.4740, alt: 0}
 weights: {time: 1.0, reward: 10.0, cost: 0.1}
@@ -86,7 +88,7 @@ tasks:
   align:
     at: ford
     max_latency: 400
-    window: {start: [0, 100]}
+    window: {start: [0, 130]}
     recipes:
       - {name: theodolite, needs: {theodolite: 1}, duration: [20, 30], reward: 3, cost: 1}
       - {name: gnss-align, needs: {drive: 1, radio: 1}, duration: [60, 90], reward: 3, cost: 5}
@@ -109,6 +111,7 @@ tasks:
     after: [stereo, scout]
     recipes:
       - {name: meet, needs: {fly: 2, drive: 2}, duration: [10, 20], reward: 5, cost: 1, consumes: {battery: 20}}
+      - {name: meet-short, needs: {fly: 1, drive: 2}, duration: [10, 20], reward: 3, cost: 1, consumes: {battery: 20}}
 events:
   - {name: camera-loss, kind: identified, affects: {service: cam_ir}}
 reactions: {copter: BRAKE, rover: HOLD}
