@@ -11,7 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from gcs.commands.hierarchy import add_plan_arguments, load_plan
+from gcs.commands.hierarchy import add_plan_arguments, load_plan, warn_unbranched
 from missions.errors import ElaiaError
 from missions.model import Mission
 from missions.net.build import build_net
@@ -64,6 +64,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     mission, schedule = load_plan(args)
+    warn_unbranched(mission)
     net = build_net(schedule, mission)
     x = ExportInput(mission=mission, schedule=schedule, net=net, plan=team_plan(net),
                     stem=re.sub(r"[^A-Za-z0-9_.-]+", "_", mission.name) or "mission")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +54,14 @@ def load_plan(args: argparse.Namespace) -> tuple[Mission, Schedule]:
     return mission, schedule
 
 
+def warn_unbranched(mission: Mission) -> None:
+    """Say on stderr which predicted events have no alternative course in the net (none is scheduled yet)."""
+    names = [e.name for e in mission.events if e.kind == "predicted"]
+    if names:
+        print(f"gcs: note: predicted events {', '.join(names)} have no scheduled alternative yet; "
+              "the plan net carries the main course only", file=sys.stderr)
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_plan_arguments(p)
     p.add_argument("--json", action="store_true", help="print the team plan as JSON")
@@ -60,6 +69,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     mission, schedule = load_plan(args)
+    warn_unbranched(mission)
     net = build_net(schedule, mission)
     plan = team_plan(net)
     problems = check_invariants(net)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-from gcs.commands.hierarchy import add_plan_arguments, load_plan
+from gcs.commands.hierarchy import add_plan_arguments, load_plan, warn_unbranched
 from missions.model import Mission
 from missions.net.build import build_net
 from missions.net.hierarchy import TeamPlan, team_plan
@@ -23,6 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     mission, schedule = load_plan(args)
+    warn_unbranched(mission)
     plan = team_plan(build_net(schedule, mission))
     print("\n\n".join(sections(mission, schedule, plan, project(plan, args.agent))))
     return 0

@@ -93,6 +93,11 @@ class TeamPlan:
             p = self.parent(p)
         return tuple(reversed(out))
 
+    def tasks_under(self, nid: str) -> tuple[str, ...]:
+        """The tasks among a node's leaves, in time order."""
+        leaves = sorted((n for n in self.walk(nid) if not self.tree.out_degree(n)), key=lambda n: _order(self.node(n)))
+        return tuple(dict.fromkeys(self.node(n).task for n in leaves if self.node(n).task))
+
     def leaf_of(self, place: str) -> str:
         if place not in self.tree or self.tree.out_degree(place):
             raise NetError(f"{place} is not a leaf place of the team plan")

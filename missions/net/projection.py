@@ -38,6 +38,7 @@ class AgentPlan:
     members: frozenset[str]
     composite: bool
     levels: tuple[tuple[ProjectedPlace, ...], ...]
+    tasks: dict[str, tuple[str, ...]]  # reduced place -> the tasks under it, in time order
 
     def leaves(self) -> tuple[str, ...]:
         """The plan-net places of the projection: the activities the agent takes part in."""
@@ -71,7 +72,8 @@ def project(plan: TeamPlan, agent: str) -> AgentPlan:
                                       interactions=_interactions(plan, nid)))
         if row:
             levels.append(tuple(row))
-    return AgentPlan(agent=agent, members=members, composite=composite, levels=tuple(levels))
+    tasks = {p.node.id: plan.tasks_under(p.node.id) for level in levels for p in level if p.node.rule}
+    return AgentPlan(agent=agent, members=members, composite=composite, levels=tuple(levels), tasks=tasks)
 
 
 def _interactions(plan: TeamPlan, nid: str) -> tuple[Interaction, ...]:
@@ -93,7 +95,8 @@ def _interactions(plan: TeamPlan, nid: str) -> tuple[Interaction, ...]:
 def format_agent_plan(ap: AgentPlan) -> str:
     """The projection as text, one block per level."""
     kind = f"subteam {{{', '.join(sorted(ap.members))}}}" if ap.composite else "vehicle"
-    lines = [f"plan of {ap.agent} ({kind}), {len(ap.levels)} levels"]
+    lines = [f"plan of {ap.agent} ({kind}), {len(ap.levels)} levels; * marks its own activities, "
+             "the others are the composite activities above them"]
     for depth, level in enumerate(ap.levels):
         lines.append(f"level {depth}:")
         for p in level:
@@ -104,6 +107,8 @@ def format_agent_plan(ap: AgentPlan) -> str:
             text = f"  {mark} {n.subteam:<4} {what:<28} {span:<14} {n.id if n.rule else n.name}"
             if p.partners:
                 text += f"  with {','.join(p.partners)}"
+            if ap.tasks.get(n.id):
+                text += f"  [{', '.join(ap.tasks[n.id])}]"
             lines.append(text)
             for i in p.interactions:
                 lines.append(f"        alongside {i.subteam} ({plan_label(i.place)}) through {i.via}")

@@ -46,7 +46,7 @@ def test_project_vehicle_and_subteam(plan_json, capsys):
     assert main(["project", PAPER, "--plan", plan_json, "--agent", "d"]) == 0
     out = capsys.readouterr().out
     assert out.startswith("plan of d (vehicle)")
-    assert "reach_ridge" in out and "scout" not in out
+    assert "reach_ridge" in out and "scout (scout-ir)" not in out
     assert main(["project", PAPER, "--plan", plan_json, "--agent", "AA"]) == 0
     assert "subteam {a, b}" in capsys.readouterr().out
 

@@ -33,7 +33,7 @@ def test_rover_d_deals_with_the_copters_through_its_subteam(plan):
     ap = project(plan, "d")
     inter = [(i.subteam, i.via) for level in ap.levels for p in level for i in p.interactions]
     assert ("AA", "AB") in inter  # AB interfaces with AA: d need not know what a and b do
-    assert "scout" not in format_agent_plan(ap)
+    assert "scout (scout-ir)" not in format_agent_plan(ap)
     assert "reach_ridge" in format_agent_plan(ap)
 
 
