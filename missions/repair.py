@@ -22,6 +22,7 @@ comes last. Semantics chosen here:
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -32,7 +33,7 @@ from missions.model import Mission
 from missions.net.hierarchy import TeamPlan
 from missions.planner import PlannerConfig, objective_value
 from missions.planner import plan as solve
-from missions.repair_scope import EPS, SubProblem, Where, add_point, build, locate
+from missions.repair_scope import EPS, SubProblem, Where, add_point, back_off, build, locate
 from missions.schedule import Schedule, ScheduledTask, TravelLeg
 
 FailureKind = Literal["vehicle_lost", "service_lost", "late", "road_blocked", "battery_low", "task_failed"]
@@ -248,10 +249,29 @@ def _budget(ctx: _Context, v: str, scope: frozenset[str], kept: Mapping[str, Sch
     return out
 
 
-def _start(ctx: _Context, v: str, where: Where, point: str | None,
+def _whereabouts(ctx: _Context, v: str) -> tuple[Where, float]:
+    """Where v is and from when the sub-problem may move it, on the planner's whole-second grid.
+
+    The planner starts a vehicle at ceil(ready) and rounds travel up; from a fractional `now` that
+    would lose up to a second per leg, or gain one against the real travel time. So the vehicle
+    starts at the whole second before `now`, from where it was (or would have been) then.
+    """
+    state = ctx.state
+    whole = float(math.floor(state.now))
+    reported = v in state.at_point or v in state.positions
+    where = locate(ctx.mission, ctx.schedule, v, state.now if reported else whole, at_point=state.at_point,
+                   positions=state.positions)
+    if not reported or where.point is not None or state.now == whole:
+        return where, whole
+    if where.segment is None:
+        return where, state.now  # no way back to step along: the planner rounds the start up
+    veh = ctx.mission.vehicles[v]
+    return back_off(ctx.mission, where, (state.now - whole) * veh.speed, veh.kind), whole
+
+
+def _start(ctx: _Context, v: str, where: Where, point: str | None, ready: float,
            kept: Mapping[str, ScheduledTask]) -> tuple[str, float]:
     now = ctx.state.now
-    ready = float(int(now))  # whole seconds: the planner's grid (ceil(now) could lose a second per leg)
     running = [t for t in kept.values() if v in t.agents and t.task not in ctx.state.done
                and t.start < now - EPS and t.at is not None]
     if running:
@@ -265,14 +285,14 @@ def _attempt(ctx: _Context, scope: frozenset[str], crew: frozenset[str], config:
     kept = {n: t for n, t in ctx.entries.items() if n not in scope}
     mission = ctx.repaired
     located: dict[str, tuple[Where, str | None]] = {}
+    ready: dict[str, float] = {}
     for v in sorted(crew):
-        where = locate(ctx.mission, ctx.schedule, v, ctx.state.now, at_point=ctx.state.at_point,
-                       positions=ctx.state.positions)
+        where, ready[v] = _whereabouts(ctx, v)
         point = None
         if where.point is None:
             mission, point = add_point(mission, v, where, ctx.state.now)
         located[v] = (where, point)
-    start = {v: _start(ctx, v, w, p, kept) for v, (w, p) in located.items()}
+    start = {v: _start(ctx, v, w, p, ready[v], kept) for v, (w, p) in located.items()}
     budget = {v: _budget(ctx, v, scope, kept) for v in crew}
     services = {v: mission.vehicles[v].services for v in crew}
     sub: SubProblem | None = build(mission, ctx.schedule, scope_tasks=scope, scope_vehicles=crew, kept=kept,

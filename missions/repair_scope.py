@@ -107,6 +107,17 @@ def _along(mission: Mission, leg: TravelLeg, now: float, kind: str) -> Where:
     return Where(point=path[-1])
 
 
+def back_off(mission: Mission, where: Where, metres: float, kind: str) -> Where:
+    """Where the vehicle was `metres` earlier along its segment (at its start at the most)."""
+    a, b = where.segment
+    length = _segment_length(mission, a, b, kind)
+    f = where.fraction - (metres / length if length > 0 else 1.0)
+    if f <= EPS:
+        return Where(point=a)
+    (xa, ya), (xb, yb) = mission.map.points[a], mission.map.points[b]
+    return Where(xy=(xa + f * (xb - xa), ya + f * (yb - ya)), segment=(a, b), fraction=f)
+
+
 def add_point(mission: Mission, vehicle: str, where: Where, now: float) -> tuple[Mission, str]:
     """A temporary point for a vehicle between points, joined by roads to its segment's ends (rovers).
 
