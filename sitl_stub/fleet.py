@@ -105,7 +105,7 @@ class StubFleet:
         for s in self._schedule:
             self._resolve(s.vehicle)
         self._rng = random.Random(seed)
-        self._encoders: dict[tuple[int, int], Encoder] = {}
+        self._encoders: dict[tuple[int, int, int], Encoder] = {}
         self._endpoints: dict[str, Endpoint] = {}
         self._vehicle_url = {v.sysid: url for url, vs in self._members.items() for v in vs}
         self._task: asyncio.Task | None = None
@@ -331,9 +331,10 @@ class StubFleet:
             if self._rng.random() < v.faults.loss:
                 self.stats["dropped_out"] += 1
                 continue
-            enc = self._encoders.get((v.sysid, compid))
+            key = (v.sysid, compid, v.boot_count)  # a reboot starts sequence numbers afresh
+            enc = self._encoders.get(key)
             if enc is None:
-                enc = self._encoders[(v.sysid, compid)] = Encoder(v.sysid, compid, self._key)
+                enc = self._encoders[key] = Encoder(v.sysid, compid, self._key)
             try:
                 data = enc.encode(msg)
             except struct.error as exc:  # a field out of range: a simulator bug, never fatal

@@ -243,3 +243,14 @@ async def test_garbage_and_broken_packets_are_counted_and_the_vehicle_carries_on
             gcs.command(1, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
             ack = await gcs.recv("COMMAND_ACK", since=since)
             assert ack.result == M.MAV_RESULT_ACCEPTED and fleet.state(1).armed
+
+
+async def test_one_fleet_on_several_links_keeps_each_vehicle_on_its_own():
+    async with await MavPeer.bind() as gcs_a, await MavPeer.bind() as gcs_b:
+        specs = [VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON, link=f"udpin://127.0.0.1:{gcs_a.port}"),
+                 VehicleSpec(kind="rover", sysid=2, lat=LAT, lon=LON, link=f"udpin://127.0.0.1:{gcs_b.port}")]
+        async with StubFleet(specs, speedup=5.0):
+            await gcs_a.recv("HEARTBEAT", from_(1, 1), since=0)
+            await gcs_b.recv("HEARTBEAT", from_(2, 1), since=0)
+            assert {m.get_srcSystem() for m in gcs_a.received} == {1}
+            assert {m.get_srcSystem() for m in gcs_b.received} == {2}

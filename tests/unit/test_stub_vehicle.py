@@ -286,3 +286,15 @@ def test_hostile_values_are_refused_or_read_as_unset_and_telemetry_still_packs()
     enc = {}
     for compid, msg in h.out:
         enc.setdefault(compid, Encoder(1, compid)).encode(msg)  # raises if a field cannot pack
+
+
+def test_reboot_command_acks_first_then_reboots_and_refuses_when_armed():
+    h = Harness()
+    h.upload([(M.MAV_CMD_NAV_TAKEOFF, None, None, 10.0)])
+    h.cmd(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    assert h.cmd(M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1) == M.MAV_RESULT_FAILED
+    h.cmd(M.MAV_CMD_COMPONENT_ARM_DISARM, 0)
+    assert h.cmd(M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1) == M.MAV_RESULT_ACCEPTED
+    assert h.v.boot_count == 1  # the ACK goes out before the reboot
+    h.run(0.5)
+    assert h.v.boot_count == 2 and h.v.protocol.count() == 0
