@@ -49,11 +49,15 @@ class FakeVehicle:
 
     def __init__(self, sysid: int = 1, *, legacy_requests: bool = True, replace_home: bool = True,
                  set_current_command: bool = True, arm_ready_at: float = 0.0, reject_with: int | None = None,
-                 mav_type: int = mavlink.MAV_TYPE_QUADROTOR) -> None:
+                 mav_type: int = mavlink.MAV_TYPE_QUADROTOR, strict: bool = False) -> None:
+        # strict: ArduPilot 4.x exactly (MissionItemProtocol.cpp): a wrong item gets an
+        # INVALID_SEQUENCE ack and no new request, re-requests come every 1 s, a final ACK is never
+        # repeated, and reading is refused while receiving.
         self.sysid, self.compid = sysid, 1
         self.legacy, self.replace_home = legacy_requests, replace_home
         self.set_current_command, self.arm_ready_at, self.reject_with = set_current_command, arm_ready_at, reject_with
-        self.mav_type = mav_type
+        self.mav_type, self.strict = mav_type, strict
+        self.retry_s = 1.0 if strict else 0.25
         self.missions: dict[int, list[MissionItem]] = {0: [], 1: [], 2: []}
         self.current = 0
         self.custom_mode = 0
@@ -110,20 +114,22 @@ class FakeVehicle:
             else:
                 first, end = msg.start_index, msg.end_index
                 count = len(self.missions[mt])
-            self._rx = {"type": mt, "next": first, "end": end, "count": count, "buf": {}, "deadline": now + 0.25,
+            self._rx = {"type": mt, "next": first, "end": end, "count": count, "buf": {}, "deadline": now + self.retry_s,
                         "tries": 0, "partial": kind != "MISSION_COUNT"}
             return [self._request(first, mt)]
         if kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
             rx = self._rx
             if rx is None or rx["type"] != mt:
-                if self._last_done == (mt, msg.seq):
+                if self._last_done == (mt, msg.seq) and not self.strict:
                     return [self._ack(mavlink.MAV_MISSION_ACCEPTED, mt)]  # our ACK was lost: say it again
                 return []
             if msg.seq != rx["next"]:
+                if self.strict:
+                    return [self._ack(mavlink.MAV_MISSION_INVALID_SEQUENCE, mt)]
                 return [self._request(rx["next"], mt)]
             rx["buf"][msg.seq] = MissionItem.from_wire(msg)
             rx["next"] += 1
-            rx["deadline"], rx["tries"] = now + 0.25, 0
+            rx["deadline"], rx["tries"] = now + self.retry_s, 0
             if rx["next"] > rx["end"]:
                 if rx["partial"]:
                     items = list(self.missions[mt])
@@ -136,6 +142,8 @@ class FakeVehicle:
                 self._last_done = (mt, msg.seq)
                 return [self._ack(mavlink.MAV_MISSION_ACCEPTED, mt)]
             return [self._request(rx["next"], mt)]
+        if kind in ("MISSION_REQUEST_LIST", "MISSION_REQUEST_INT", "MISSION_REQUEST") and self._rx and self.strict:
+            return [self._ack(mavlink.MAV_MISSION_DENIED, mt)]
         if kind == "MISSION_REQUEST_LIST":
             return [self._to_gcs(mavlink.MAVLink_mission_count_message(0, 0, len(self.missions[mt]), mt))]
         if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
@@ -188,10 +196,10 @@ class FakeVehicle:
         if not self.alive or rx is None or now < rx["deadline"]:
             return []
         rx["tries"] += 1
-        if rx["tries"] > 5:
+        if rx["tries"] > (8 if self.strict else 5):
             self._rx = None
             return [self._ack(mavlink.MAV_MISSION_OPERATION_CANCELLED, rx["type"])]
-        rx["deadline"] = now + 0.25
+        rx["deadline"] = now + self.retry_s
         return [self._request(rx["next"], rx["type"])]
 
 
@@ -294,6 +302,47 @@ def test_upload_and_verify_complete_under_20_percent_loss_duplicates_and_reorder
     assert all(equal_on_wire(a, b) for a, b in zip(items[1:], got[1:], strict=True))
 
 
+@pytest.mark.parametrize("seed", range(12))
+def test_strict_ardupilot_behaviour_under_loss_still_uploads_and_verifies(seed):
+    vehicle, items, net = FakeVehicle(strict=True), make_items(40), LossyNet(seed + 50, **LOSSY)
+    op = proto.Upload(items, target=TARGET, home_replaced=True)
+    done = outcome(run_pair(op, vehicle, net)[0])
+    assert isinstance(done, Done), done
+    assert all(equal_on_wire(a, b) for a, b in zip(items, vehicle.missions[0], strict=True))
+    events, _ = run_pair(proto.Download(target=TARGET), vehicle, LossyNet(seed + 150, **LOSSY))
+    assert len(outcome(events).value) == 40
+
+
+def test_a_lost_final_ack_that_ardupilot_never_repeats_is_settled_by_reading_back():
+    vehicle, items = FakeVehicle(strict=True), make_items(8)
+    orig = vehicle.receive
+
+    def lose_final_ack(msg, now):
+        out = orig(msg, now)
+        if msg.get_type() == "MISSION_ITEM_INT" and msg.seq == 7:
+            return [m for m in out if m.get_type() != "MISSION_ACK"]
+        return out
+
+    vehicle.receive = lose_final_ack
+    done = outcome(run_pair(proto.Upload(items, target=TARGET, home_replaced=True), vehicle, LossyNet(30))[0])
+    assert isinstance(done, Done) and done.value.confirmed_by_download
+    assert 2.9 < done.value.seconds < 3.5  # two ack timeouts, then a quick read-back
+    # ...and a read-back that shows other items is a failure, not a success.
+    vehicle2 = FakeVehicle(strict=True)
+    orig2 = vehicle2.receive
+
+    def lose_and_garble(msg, now):
+        out = orig2(msg, now)
+        if msg.get_type() == "MISSION_ITEM_INT" and msg.seq == 7:
+            vehicle2.missions[0][3] = MissionItem(seq=3, command=21)
+            return [m for m in out if m.get_type() != "MISSION_ACK"]
+        return out
+
+    vehicle2.receive = lose_and_garble
+    failed = outcome(run_pair(proto.Upload(items, target=TARGET), vehicle2, LossyNet(31))[0])
+    assert isinstance(failed, Failed) and "read back is not the one sent" in failed.message
+
+
 def test_upload_to_a_vehicle_that_vanishes_mid_transfer_times_out_with_where_it_stopped():
     vehicle, items = FakeVehicle(), make_items(50)
     op = proto.Upload(items, target=TARGET)
@@ -309,7 +358,7 @@ def test_upload_to_a_vehicle_that_vanishes_mid_transfer_times_out_with_where_it_
     failed = outcome(events)
     assert isinstance(failed, Failed) and failed.kind == "timeout"
     assert "after item 20 of 50" in failed.message
-    assert t < 5  # 5 retries of 250 ms, not minutes
+    assert 7.0 < t < 9.0  # 30 re-sends 250 ms apart (5 ack timeouts' worth), not minutes
 
 
 def test_upload_rejected_by_the_vehicle_names_the_mav_mission_result():
@@ -461,14 +510,11 @@ class FleetTransport(Transport):
 
 
 @contextlib.asynccontextmanager
-async def fleet_link(vehicles, **net):
-    holder = {}
-
+async def fleet_link(vehicles, timeouts=None, **net):
     async def factory(receiver):
-        holder["t"] = FleetTransport(receiver, vehicles, **net)
-        return holder["t"]
+        return FleetTransport(receiver, vehicles, **net)
 
-    link = Link(factory, heartbeat_interval=None)
+    link = Link(factory, heartbeat_interval=None, timeouts=timeouts)
     await link.open()
     try:
         yield link
@@ -502,7 +548,7 @@ async def test_a_vehicle_that_drops_off_mid_upload_fails_alone():
 
     vehicles[1].receive = dying
     items = make_items(30)
-    async with fleet_link(vehicles) as link:
+    async with fleet_link(vehicles, timeouts=ProtocolTimeouts(ack_timeout=0.5, item_timeout=0.1)) as link:
         for v in vehicles:
             await link.wait_vehicle(v.sysid, timeout=20)
         results = await asyncio.gather(*(link.upload(v.sysid, items) for v in vehicles), return_exceptions=True)

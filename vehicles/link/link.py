@@ -221,8 +221,14 @@ class Link:
         while True:
             await asyncio.sleep(_TICK)
             now = self.now()
+            gone = self.transport is not None and self.transport.closed
             for run in list(self._running):
-                self._apply(run, run.op.tick(now))
+                if gone and not run.future.done():
+                    why = f": {self.transport.error}" if self.transport.error else ""
+                    run.future.set_exception(LinkClosed(f"{self.transport.url} was closed{why}",
+                                                        origin=run.op.name, sysid=run.sysid))
+                elif not gone:
+                    self._apply(run, run.op.tick(now))
 
     async def _heartbeats(self) -> None:
         msg = mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID,
@@ -275,7 +281,9 @@ class Link:
                      mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> proto.TransferStats:
         """Upload a whole mission (items numbered from 0)."""
         op = self._mission_op(lambda t: proto.Upload(items, target=t, timeouts=self.timeouts,
-                                                     mission_type=mission_type), sysid, "upload")
+                                                     mission_type=mission_type,
+                                                     home_replaced=self._home_replaced(sysid, mission_type)),
+                              sysid, "upload")
         return await self.run(sysid, op, progress=progress)
 
     async def write_partial(self, sysid: int, items: Sequence[MissionItem], *,
@@ -283,8 +291,14 @@ class Link:
                             mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> proto.TransferStats:
         """Replace items first..last of the vehicle's mission (MISSION_WRITE_PARTIAL_LIST)."""
         op = self._mission_op(lambda t: proto.Upload(items, target=t, timeouts=self.timeouts,
-                                                     mission_type=mission_type, partial=True), sysid, "upload")
+                                                     mission_type=mission_type, partial=True,
+                                                     home_replaced=self._home_replaced(sysid, mission_type)),
+                              sysid, "upload")
         return await self.run(sysid, op, progress=progress)
+
+    def _home_replaced(self, sysid: int, mission_type: int) -> bool:
+        state = self.registry.get(sysid)
+        return bool(state and state.is_ardupilot) and mission_type == mavlink.MAV_MISSION_TYPE_MISSION
 
     def _mission_op(self, build, sysid: int, origin: str):
         try:
@@ -308,8 +322,7 @@ class Link:
         mission_type = items[0].mission_type if items else mavlink.MAV_MISSION_TYPE_MISSION
         got = await self.download(sysid, progress=progress, mission_type=mission_type)
         if skip_home is None:
-            state = self.registry.get(sysid)
-            skip_home = bool(state and state.is_ardupilot) and mission_type == mavlink.MAV_MISSION_TYPE_MISSION
+            skip_home = self._home_replaced(sysid, mission_type)
         if len(got) != len(items):
             raise VerifyFailed(f"vehicle {sysid} holds {len(got)} items, {len(items)} were uploaded",
                                origin="verify", sysid=sysid)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from vehicles.items import MissionItem
+from vehicles.items import MissionItem, equal_on_wire
 from vehicles.link.protocol import (
     DEFAULT_TIMEOUTS,
     NOTHING,
@@ -37,6 +37,7 @@ class TransferStats:
     items: int
     resent: int
     seconds: float
+    confirmed_by_download: bool = False  # the final ACK never came; a read-back showed the items arrived
 
 
 def _mission_type(msg) -> int:
@@ -54,13 +55,20 @@ def check_numbering(items: Sequence[MissionItem], first: int = 0) -> None:
 
 
 class Upload:
-    """Send items to a vehicle: MISSION_COUNT (or WRITE_PARTIAL_LIST), answer requests, await ACK."""
+    """Send items to a vehicle: MISSION_COUNT (or WRITE_PARTIAL_LIST), answer requests, await ACK.
+
+    ArduPilot never repeats a lost final ACK, so when it does not come the upload reads the
+    mission back and succeeds if the vehicle holds the items (`home_replaced`: item 0 is the
+    vehicle's home and is not compared).
+    """
 
     name = "upload"
+    FINAL_RESENDS = 1  # re-sends of the last item (vehicles that repeat their ACK) before reading back
 
     def __init__(self, items: Sequence[MissionItem], *, target: Target,
                  timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
-                 mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION, partial: bool = False) -> None:
+                 mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION, partial: bool = False,
+                 home_replaced: bool = False) -> None:
         self.first = items[0].seq if (partial and items) else 0
         check_numbering(items, self.first)
         if partial and not items:
@@ -70,9 +78,12 @@ class Upload:
         self._wire = {it.seq: it.to_wire(target.system, target.component) for it in items}
         for msg in self._wire.values():
             msg.mission_type = mission_type
+        self.items = tuple(items)
+        self.home_replaced = home_replaced
         self.count = len(items)
         self.last = self.first + self.count - 1
         self.finished = False
+        self._confirm: Download | None = None
         self._asked: set[int] = set()
         self._last_sent: int | None = None
         self._retry = Retrier(retries=timeouts.retries)
@@ -90,10 +101,34 @@ class Upload:
         self._retry.arm(now, self.timeouts.ack_timeout)
         return Step(send=(self._opening(),))
 
-    def _finish(self, now: float) -> Step:
+    def _finish(self, now: float, *, confirmed: bool = False) -> Step:
         self.finished = True
-        stats = TransferStats(items=self.count, resent=self._retry.total_used, seconds=now - self._started)
+        stats = TransferStats(items=self.count, resent=self._retry.total_used, seconds=now - self._started,
+                              confirmed_by_download=confirmed)
         return Step(events=(Done(op=self.name, value=stats),))
+
+    def holds_items(self, got: Sequence[MissionItem]) -> bool:
+        """Whether a read-back mission holds this upload's items (at wire precision)."""
+        if (len(got) != self.count) if not self.partial else (len(got) <= self.last):
+            return False
+        return all(equal_on_wire(want, got[want.seq]) for want in self.items
+                   if not (self.home_replaced and want.seq == 0))
+
+    def _confirmed(self, step: Step, now: float) -> Step:
+        """Relay the read-back's messages; turn its outcome into ours."""
+        out = Step(send=step.send)
+        for ev in step.events:
+            if isinstance(ev, Done):
+                self._confirm = None
+                if self.holds_items(ev.value):
+                    return out + self._finish(now, confirmed=True)
+                return out + self._fail("timeout", f"vehicle {self.target.system}: no MISSION_ACK after the "
+                                                   "last item, and the mission read back is not the one sent")
+            if isinstance(ev, Failed):
+                self._confirm = None
+                return out + self._fail("timeout", f"vehicle {self.target.system}: no MISSION_ACK after the "
+                                                   f"last item, and reading the mission back failed: {ev.message}")
+        return out
 
     def _fail(self, kind: str, message: str, result: str | None = None) -> Step:
         self.finished = True
@@ -103,6 +138,13 @@ class Upload:
         if self.finished or _mission_type(msg) != self.mission_type:
             return NOTHING
         kind = msg.get_type()
+        if self._confirm is not None:
+            if kind in _REQUESTS and msg.seq in self._wire:
+                self._confirm = None  # still receiving after all: carry on with the upload
+            elif kind == "MISSION_ACK" and msg.type == ACCEPTED:
+                return self._finish(now)
+            else:
+                return self._confirmed(self._confirm.receive(msg, now), now)
         if kind in _REQUESTS:
             item = self._wire.get(msg.seq)
             if item is None:
@@ -122,21 +164,29 @@ class Upload:
                 if self.count == 0 or self.last in self._asked:
                     return self._finish(now)
                 return NOTHING
+            if msg.type == mavlink.MAV_MISSION_INVALID_SEQUENCE:
+                # ArduPilot's answer to a duplicate or out-of-order item: it keeps receiving.
+                return NOTHING
             name = enum_name("MAV_MISSION_RESULT", msg.type)
             return self._fail("rejected", f"vehicle {self.target.system} rejected the mission: {name}", name)
         return NOTHING
 
     def tick(self, now: float) -> Step:
+        if self._confirm is not None and not self.finished:
+            return self._confirmed(self._confirm.tick(now), now)
         if self.finished or not self._retry.expired(now):
             return NOTHING
-        if not self._retry.spend():
+        final = self._last_sent == self.last
+        if final and self._retry.used >= self.FINAL_RESENDS:
+            self._confirm = Download(target=self.target, timeouts=self.timeouts, mission_type=self.mission_type)
+            return self._confirmed(self._confirm.start(now), now)
+        mid = self._last_sent is not None and not final
+        if not self._retry.spend(self.timeouts.item_retries if mid else None):
             if self._last_sent is None:
                 what = "no MISSION_REQUEST after MISSION_COUNT"
-            elif self._last_sent == self.last:
-                what = "no MISSION_ACK after the last item"
             else:
                 what = f"stopped requesting items after item {self._last_sent} of {self.count}"
-            return self._fail("timeout", f"vehicle {self.target.system}: {what} ({self._retry.retries} retries)")
+            return self._fail("timeout", f"vehicle {self.target.system}: {what} ({self._retry.used} retries)")
         if self._last_sent is None:
             self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
             return Step(send=(self._opening(),))
@@ -209,13 +259,13 @@ class Download:
     def tick(self, now: float) -> Step:
         if self.finished or not self._retry.expired(now):
             return NOTHING
-        if not self._retry.spend():
+        if not self._retry.spend(None if self.count is None else self.timeouts.item_retries):
             self.finished = True
             what = ("no MISSION_COUNT after MISSION_REQUEST_LIST" if self.count is None
                     else f"item {len(self.items)} of {self.count} never came")
             return Step(events=(Failed(op=self.name, kind="timeout",
                                        message=f"vehicle {self.target.system}: {what} "
-                                               f"({self._retry.retries} retries)"),))
+                                               f"({self._retry.used} retries)"),))
         wait = self.timeouts.ack_timeout if self.count is None else self.timeouts.item_timeout
         self._retry.arm(now, wait, progress=False)
         return Step(send=(self._request(),))

@@ -22,6 +22,15 @@ class ProtocolTimeouts:
         if self.ack_timeout <= 0 or self.item_timeout <= 0 or self.retries < 0:
             raise ValueError("timeouts must be positive and retries non-negative")
 
+    @property
+    def item_retries(self) -> int:
+        """Re-sends allowed mid-transfer: as many item timeouts as fit in `retries` ack timeouts.
+
+        Under 20% loss each way a round trip fails 36% of the time; five 250 ms tries alone
+        would give a 100-item upload a few percent chance of failing for nothing.
+        """
+        return self.retries * max(1, round(self.ack_timeout / self.item_timeout))
+
 
 DEFAULT_TIMEOUTS = ProtocolTimeouts()
 
@@ -116,9 +125,9 @@ class Retrier:
     def expired(self, now: float) -> bool:
         return now >= self.deadline
 
-    def spend(self) -> bool:
-        """Use one retry; False when none is left."""
-        if self.used >= self.retries:
+    def spend(self, limit: int | None = None) -> bool:
+        """Use one retry; False when none is left (of `limit`, default `retries`)."""
+        if self.used >= (self.retries if limit is None else limit):
             return False
         self.used += 1
         self.total_used += 1
