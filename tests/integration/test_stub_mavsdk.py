@@ -114,3 +114,24 @@ async def test_mavsdk_sees_several_vehicles_on_one_port_and_routes_by_sysid():
             assert back[0].y == round((LON + 2e-4) * 1e7)  # vehicle 2's own home
         finally:
             sdk.destroy()
+
+
+async def test_mavsdk_also_answers_the_legacy_mission_request_of_ardupilot_mode():
+    # Measured with mavsdk 4.1.0: it answers MISSION_REQUEST (msg 40) with MISSION_ITEM_INT.
+    fleet = StubFleet([VehicleSpec(kind="rover", sysid=7, lat=LAT, lon=LON, alt=ALT)],
+                      link="udpout://127.0.0.1:0", ardupilot_legacy=True)
+    sent: list[str] = []
+    server = fleet.vehicles[7].protocol
+    original = server._request
+    server._request = lambda up, now: sent.append(type(r := original(up, now)).__name__) or r
+    async with fleet:
+        sdk = await gcs(fleet.address()[1])
+        try:
+            system = await sdk.first_autopilot(timeout_s=20.0)
+            items = mission((LAT, LON, ALT))
+            await MissionRawAsync(system).upload_mission(items)
+            assert fields(await MissionRawAsync(system).download_mission()) == fields(items)
+        finally:
+            sdk.destroy()
+    assert sent and set(sent) == {"MAVLink_mission_request_message"}
+    assert server.stats["retries"] == 0
