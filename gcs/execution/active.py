@@ -11,6 +11,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.fleetplan import FleetPlan
 from missions.net.petri import PlanNet, route
+from missions.schedule import Schedule, TravelLeg
 from vehicles.items import MissionItem
 
 HOLD = mavlink.MAV_CMD_NAV_LOITER_UNLIM
@@ -92,3 +93,30 @@ def activate(fleet: FleetPlan, version: int) -> ActivePlan:
     routes = {v: route(fleet.net, v) for v in fleet.net.colours}
     return ActivePlan(version=version, fleet=fleet, holds=holds, routes=routes,
                       digests={v: digest(items) for v, items in fleet.items.items()})
+
+
+def without_waypoints_of_the_moment(schedule: Schedule) -> Schedule:
+    """The schedule with the repair's temporary points (`@vehicle:time`, where a vehicle was when the
+    repair began) taken out of the middle of its travel paths.
+
+    Such a point lies on the vehicle's route; flying or driving through it would only turn the vehicle
+    back to where it was when the repair started. The dispatch starts from where the vehicle is instead,
+    and a vehicle whose route did not change keeps items equal to those on board.
+    """
+    def inner(path: tuple[str, ...]) -> tuple[str, ...]:
+        if len(path) <= 2:
+            return path
+        return (path[0], *(p for p in path[1:-1] if not p.startswith("@")), path[-1])
+
+    legs: list[TravelLeg] = []
+    for leg in sorted(schedule.travel, key=lambda leg: (leg.agent, leg.start)):
+        prev = legs[-1] if legs else None
+        if prev is not None and prev.agent == leg.agent and prev.to.startswith("@") and leg.origin == prev.to:
+            legs[-1] = TravelLeg(agent=leg.agent, origin=prev.origin, to=leg.to, start=prev.start, end=leg.end,
+                                 path=inner((*prev.path, *leg.path[1:])))
+        else:
+            legs.append(TravelLeg(agent=leg.agent, origin=leg.origin, to=leg.to, start=leg.start, end=leg.end,
+                                  path=inner(leg.path)))
+    return Schedule(mission=schedule.mission, status=schedule.status, objective=schedule.objective,
+                    makespan=schedule.makespan, solve_seconds=schedule.solve_seconds, tasks=schedule.tasks,
+                    dropped=schedule.dropped, travel=tuple(legs), stats=schedule.stats)

@@ -13,7 +13,12 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
-from gcs.execution.active import ActivePlan, activate, first_difference
+from gcs.execution.active import (
+    ActivePlan,
+    activate,
+    first_difference,
+    without_waypoints_of_the_moment,
+)
 from gcs.execution.diagnosis import Diagnosis, diagnose, point_of
 from gcs.execution.monitor import Detection, Monitor, MonitorConfig, Progress
 from gcs.execution.repairing import ExecutionState, Failure
@@ -21,6 +26,7 @@ from gcs.execution.signals import (
     Action,
     ActionFailed,
     BatteryLevel,
+    CurrentSet,
     Finished,
     ItemReached,
     MissionCurrent,
@@ -174,6 +180,9 @@ class Controller:
                 if v in self.plan.items and seq >= want and (want >= before or seq < before):
                     p.current[v] = seq
                     self.commanded.pop(v, None)
+            case CurrentSet(vehicle=v, seq=seq):
+                if self.commanded.get(v, (None,))[0] == seq:
+                    self.commanded.pop(v)
             case ItemReached(vehicle=v, seq=seq):
                 items = self.plan.items.get(v, ())
                 if 0 <= seq < len(items):
@@ -411,7 +420,7 @@ class Controller:
                why: str, event: int | None) -> list[Action]:
         """Switch to a new plan: dispatch and upload only the vehicles whose items changed."""
         old, p = self.plan, self.progress
-        new = activate(prepare(mission, schedule), old.version + 1)
+        new = activate(prepare(mission, without_waypoints_of_the_moment(schedule)), old.version + 1)
         out: list[Action] = []
         uploads, resumed, outside = [], [], []
         fired_for: dict[str, tuple[str, ...]] = {}

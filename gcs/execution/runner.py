@@ -27,6 +27,7 @@ from gcs.execution.signals import (
     ActionFailed,
     BatteryLevel,
     ComponentStatus,
+    CurrentSet,
     Finished,
     Heartbeat,
     ItemReached,
@@ -151,7 +152,8 @@ class Runner:
                     "done": sorted(ctrl.progress.done)})])
             await self._start_vehicles(resume)
             if not resume:
-                self.epoch = time.time()  # mission time 0: every vehicle is on its way
+                await self._ready_at_start(ctrl)
+                self.epoch = time.time()  # mission time 0: every vehicle waits at its start (copters airborne)
                 if self.journal:
                     self.journal.set_epoch(self.epoch)
             self.live = True
@@ -251,6 +253,23 @@ class Runner:
         if bad:
             raise RunError("could not start " + "; ".join(bad))
 
+    async def _ready_at_start(self, ctrl: Controller, timeout: float = 60.0) -> None:
+        """Wait until every vehicle holds at its first synchronisation (a copter has taken off): the plan's
+        time 0 is the departure, so take-off time does not count against its windows."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            waiting = []
+            for v in self.mission.vehicles:
+                first = min(ctrl.plan.holds.get(v, {}).values(), default=None)
+                st = self.links[self.mission.vehicles[v].link].registry.get(self.sysid[v])
+                if first is not None and (st is None or st.current_seq != first):
+                    waiting.append(v)
+            if not waiting:
+                return
+            await asyncio.sleep(0.02)
+        self._dispatch([Record(kind="warning", time=self.now(), data={
+            "detail": f"not all vehicles at their start after {timeout:g} s; starting the clock anyway"})])
+
     # -- observations in ------------------------------------------------------------------------
 
     async def _listen(self, url: str, link: Link) -> None:
@@ -312,24 +331,30 @@ class Runner:
     # -- actions out ------------------------------------------------------------------------------
 
     def _dispatch(self, actions: list[Action]) -> None:
-        changed = False
+        # journal first, then say it: a crash never loses what stdout showed
+        records = [a for a in actions if isinstance(a, Record)]
+        for r in records:
+            self._journal_record(r)
+        if any(r.kind in ("firing", "plan", "event") for r in records):
+            self._save_state()
+        for r in records:
+            self.emit(r.to_json())
         for a in actions:
             if isinstance(a, Record):
-                self._record(a)
-                changed = changed or a.kind in ("firing", "plan", "event")
-            elif isinstance(a, Finished):
+                continue
+            if isinstance(a, Finished):
                 if self.finished is not None and not self.finished.done():
                     self.finished.set_result(a.status)
             elif isinstance(a, RequestRepair):
                 asyncio.get_running_loop().create_task(self._repair(a))
             else:
                 self.queues[a.vehicle].put_nowait(a)
-        if changed:
-            self._save_state()
 
     def _record(self, r: Record) -> None:
-        out = r.to_json()
-        self.emit(out)
+        self._journal_record(r)
+        self.emit(r.to_json())
+
+    def _journal_record(self, r: Record) -> None:
         if self.journal is None:
             return
         if r.kind == "firing":
@@ -374,6 +399,7 @@ class Runner:
             return
         if isinstance(a, SetCurrent):
             await self._set_current(link, sysid, a.seq)
+            self._feed(CurrentSet(vehicle=v, seq=a.seq))
         elif isinstance(a, SetMode):
             await link.set_mode(sysid, a.mode)
         elif isinstance(a, PauseVehicle):

@@ -97,8 +97,16 @@ class ActionFailed:
     error: str
 
 
+@dataclass(frozen=True, kw_only=True)
+class CurrentSet:
+    """The vehicle acknowledged a set-current: its MISSION_CURRENT reports are fresh from now on."""
+
+    vehicle: str
+    seq: int
+
+
 Observation = (Heartbeat | MissionCurrent | ItemReached | ComponentStatus | SensorsHealth | StatusText
-               | BatteryLevel | PositionFix | Outcome | ActionFailed)
+               | BatteryLevel | PositionFix | Outcome | ActionFailed | CurrentSet)
 
 # -- actions --------------------------------------------------------------------------------------
 

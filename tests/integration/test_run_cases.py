@@ -154,7 +154,7 @@ def test_ir_camera_fails_during_stereo_and_a_local_repair_switches_to_eo(faults_
 def test_a_late_rover_misses_its_window_and_the_alignment_gets_another_recipe(faults_mission, tmp_path):
     with stub(faults_mission) as fleet:
         fleet.inject(SYSID["c"], F.Slow(factor=0.25))
-        gcs = Gcs(faults_mission, tmp_path, "--late-after", "20")
+        gcs = Gcs(faults_mission, tmp_path, "--late-after", "12")
         ev = gcs.wait_for(lambda r: r["type"] == "event" and r.get("kind") == "late")
         fleet.inject(SYSID["c"], F.Slow(factor=1.0))  # the rover gets its speed back
         new = gcs.wait_for(lambda r: r["type"] == "plan" and r["version"] == 2)

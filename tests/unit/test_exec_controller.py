@@ -11,6 +11,7 @@ from gcs.execution.monitor import MonitorConfig
 from gcs.execution.signals import (
     BatteryLevel,
     ComponentStatus,
+    CurrentSet,
     Finished,
     Heartbeat,
     ItemReached,
@@ -55,6 +56,7 @@ class Walker:
         for a in actions:
             if isinstance(a, SetCurrent):
                 self.at[a.vehicle] = a.seq
+                self.log += self.ctrl.observe(CurrentSet(vehicle=a.vehicle, seq=a.seq), 0.0)
 
     def step(self, now: float, skip=()) -> list:
         """Each vehicle goes on to its next hold (or its last item) and says so."""
