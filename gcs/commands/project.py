@@ -31,4 +31,4 @@ def run(args: argparse.Namespace) -> int:
 
 def sections(mission: Mission, schedule: Schedule, plan: TeamPlan, agent_plan: AgentPlan) -> list[str]:
     """The blocks of text `gcs project` prints, in order; append one to print more (e.g. MAVLink items)."""
-    return [format_agent_plan(agent_plan)]
+    return [format_agent_plan(agent_plan, tasks=True)]

@@ -92,11 +92,11 @@ def _interactions(plan: TeamPlan, nid: str) -> tuple[Interaction, ...]:
     return tuple(out)
 
 
-def format_agent_plan(ap: AgentPlan) -> str:
-    """The projection as text, one block per level."""
+def format_agent_plan(ap: AgentPlan, *, tasks: bool = False) -> str:
+    """The projection as text, one block per level; `tasks` lists the tasks under each composite place."""
     kind = f"subteam {{{', '.join(sorted(ap.members))}}}" if ap.composite else "vehicle"
-    lines = [f"plan of {ap.agent} ({kind}), {len(ap.levels)} levels; * marks its own activities, "
-             "the others are the composite activities above them"]
+    # `*` marks the agent's own activities; the others are the composite activities above them
+    lines = [f"plan of {ap.agent} ({kind}), {len(ap.levels)} levels"]
     for depth, level in enumerate(ap.levels):
         lines.append(f"level {depth}:")
         for p in level:
@@ -107,7 +107,7 @@ def format_agent_plan(ap: AgentPlan) -> str:
             text = f"  {mark} {n.subteam:<4} {what:<28} {span:<14} {n.id if n.rule else n.name}"
             if p.partners:
                 text += f"  with {','.join(p.partners)}"
-            if ap.tasks.get(n.id):
+            if tasks and ap.tasks.get(n.id):
                 text += f"  [{', '.join(ap.tasks[n.id])}]"
             lines.append(text)
             for i in p.interactions:
