@@ -17,6 +17,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from sitl_stub import faults as F
 from sitl_stub.kinematics import Position, horizontal_distance, step_towards
 from sitl_stub.mission_protocol import MISSION, Item, MissionServer
+from sitl_stub.params import ParamTable
 
 COPTER_MODES = {"STABILIZE": 0, "ALT_HOLD": 2, "AUTO": 3, "GUIDED": 4, "LOITER": 5,
                 "RTL": 6, "LAND": 9, "POSHOLD": 16, "BRAKE": 17}
@@ -210,6 +211,8 @@ class SimVehicle:
         self.statustexts: list[str] = []
         self.pos = self.home
         self.battery = 100.0
+        self.cruise = spec.speed or DEFAULT_SPEED[self.kind]  # WPNAV_SPEED / WP_SPEED
+        self.params = ParamTable(self.kind, self._param, self._set_param)
         self.reboot_pending = False
         self._boot(0.0)
 
@@ -224,7 +227,7 @@ class SimVehicle:
         self.vel = (0.0, 0.0, 0.0)
         self.heading = 0.0
         self.battery_warned = 100.0
-        self.speed = self.spec.speed or DEFAULT_SPEED[self.kind]
+        self.speed = self.cruise
         self.guided_target: Position | None = None
         self.protocol.clear_all()
         self._reset_mission()
@@ -609,6 +612,8 @@ class SimVehicle:
         if kind == "MISSION_SET_CURRENT" and tcomp in (0, 1):
             if self._set_current(msg.seq, out):
                 out.append((1, self._mission_current()))
+        elif kind.startswith("PARAM_") and tcomp in (0, 1):
+            out += [(1, m) for m in self.params.handle(msg)]
         elif kind == "SET_MODE":
             self._set_mode(msg.custom_mode, out)  # no COMMAND_ACK, as on ArduPilot
         elif kind in ("COMMAND_LONG", "COMMAND_INT"):
@@ -636,6 +641,19 @@ class SimVehicle:
         # While running, ArduPilot keeps flying its cached nav command and reads the
         # following items from the new list: nav_item is that cache.
         out.append((1, self._mission_current()))
+
+    def _param(self, name: str) -> float:
+        return {
+            "SYSID_THISMAV": self.sysid, "FRAME_CLASS": 1, "WPNAV_SPEED": self.cruise * 100,
+            "WPNAV_SPEED_UP": CLIMB_RATE * 100, "WPNAV_SPEED_DN": SINK_RATE * 100,
+            "WPNAV_RADIUS": 200, "RTL_ALT": RTL_ALT_M * 100, "BATT_CAPACITY": 5000,
+            "MIS_TOTAL": self.protocol.count(MISSION), "WP_SPEED": self.cruise, "WP_RADIUS": 2,
+        }[name]
+
+    def _set_param(self, name: str, value: float) -> None:
+        cruise = value / 100 if name == "WPNAV_SPEED" else value
+        if cruise > 0:
+            self.cruise = self.speed = min(cruise, MAX_SPEED)
 
     def _set_current(self, seq: int, out: list[Out]) -> bool:
         n = len(self._items())

@@ -298,3 +298,21 @@ def test_reboot_command_acks_first_then_reboots_and_refuses_when_armed():
     assert h.v.boot_count == 1  # the ACK goes out before the reboot
     h.run(0.5)
     assert h.v.boot_count == 2 and h.v.protocol.count() == 0
+
+
+def test_parameters_list_read_and_set_like_ardupilot():
+    h = Harness()
+    values = [m for _, m in h.send(M.MAVLink_param_request_list_message(1, 1))]
+    names = [m.param_id for m in values]
+    assert "WPNAV_SPEED" in names and "SYSID_THISMAV" in names
+    assert {m.param_count for m in values} == {len(values)} and [m.param_index for m in values] == list(range(len(values)))
+    (speed,) = [m for _, m in h.send(M.MAVLink_param_request_read_message(1, 1, b"WPNAV_SPEED", -1))]
+    assert speed.param_value == 1000.0  # cm/s
+    (echo,) = [m for _, m in h.send(M.MAVLink_param_set_message(1, 1, b"WPNAV_SPEED", 500.0, 9))]
+    assert echo.param_value == 500.0 and h.v.speed == 5.0
+    (kept,) = [m for _, m in h.send(M.MAVLink_param_set_message(1, 1, b"SYSID_THISMAV", 9.0, 4))]
+    assert kept.param_value == 1.0  # read-only here: the value in force comes back
+    assert h.send(M.MAVLink_param_set_message(1, 1, b"NO_SUCH_PARAM", 1.0, 9)) == []
+    rover = Harness("rover")
+    (wp,) = [m for _, m in rover.send(M.MAVLink_param_set_message(1, 1, b"WP_SPEED", 2.5, 9))]
+    assert wp.param_value == 2.5 and rover.v.speed == 2.5
