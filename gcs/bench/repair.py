@@ -1,8 +1,8 @@
 """Repair benchmark: local repair vs from-scratch replanning on generated missions with one injected failure.
 
 Per mission (missions.benchmarks.repair_cases: regional subteams, a witness plan by construction):
-a first plan (the planner warm-started from the witness, or the witness itself when the planner
-finds nothing in time), its team plan, then one failure at a random time (a vehicle or a service
+a first plan (each region solved by the planner on its own, warm-started from the witness, then
+put together), its team plan, then one failure at a random time (a vehicle or a service
 lost, or a vehicle late for its next task). Local repair (`missions.repair.repair`) and the
 baseline (`replan_from_scratch`) solve the same situation; compared: solve time, objective,
 vehicles re-uploaded (MAVLink items that differ on the wire, seq-0 home aside), plan stability
@@ -22,12 +22,12 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from gcs.fleetplan import prepare
-from missions.benchmarks.repair_cases import generate
+from missions.benchmarks.repair_cases import first_plan, generate
 from missions.errors import ElaiaError, PlanningError
 from missions.model import Mission
 from missions.net.build import build_net
 from missions.net.hierarchy import team_plan
-from missions.planner import PlannerConfig, plan
+from missions.planner import PlannerConfig
 from missions.repair import (
     ExecutionState,
     Failure,
@@ -85,8 +85,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seeds", type=int, default=3, metavar="N", help="missions per size (default 3)")
     p.add_argument("--time-limit", type=float, default=10.0, metavar="S",
                    help="solver limit per repair attempt and for the from-scratch replan (default 10)")
-    p.add_argument("--plan-time-limit", type=float, default=10.0, metavar="S",
-                   help="solver limit for the first plan, warm-started from the witness (default 10)")
+    p.add_argument("--plan-time-limit", type=float, default=5.0, metavar="S",
+                   help="solver limit per region for the first plan, warm-started from the witness (default 5)")
     p.add_argument("--workers", type=int, default=2, help="CP-SAT worker threads (default 2)")
     p.add_argument("--json", metavar="FILE", help="also write every figure as JSON to FILE")
 
@@ -150,12 +150,9 @@ def run_case(size: int, seed: int, args: argparse.Namespace) -> Row:
     case = generate(size, seed)
     mission = case.mission
     config = PlannerConfig(time_limit=args.time_limit, workers=args.workers, seed=0, explain=False)
-    try:
-        first = plan(mission, PlannerConfig(time_limit=args.plan_time_limit, workers=args.workers, seed=0,
-                                            explain=False), hint=case.witness)
-        first_status = first.status
-    except PlanningError:
-        first, first_status = case.witness, "witness"
+    first = first_plan(case, PlannerConfig(time_limit=args.plan_time_limit, workers=args.workers, seed=0,
+                                           explain=False))
+    first_status = "witness" if "witness" in first.stats.get("regions", ()) else first.status
     rng = random.Random(f"inject:{seed}:{size}")
     failure, state = inject(mission, first, rng)
     words = f"{failure.kind} {failure.vehicle or ''}{' ' + failure.service if failure.service else ''}" \
@@ -267,7 +264,7 @@ def _summary_table(summary: list[dict[str, object]]) -> str:
 def run(args: argparse.Namespace) -> int:
     sizes = _sizes(args.sizes)
     print(f"gcs bench repair: sizes {','.join(map(str, sizes))}, {args.seeds} seeds, repair/replan limit "
-          f"{args.time_limit:g} s, first plan limit {args.plan_time_limit:g} s, {args.workers} workers "
+          f"{args.time_limit:g} s, first plan limit {args.plan_time_limit:g} s per region, {args.workers} workers "
           "('!' no plan in time; level = repaired depth/deepest; up = vehicles re-uploaded; "
           "chg = tasks changed; out = re-uploaded outside the repaired subtree)", flush=True)
     print(HEAD)

@@ -2,12 +2,14 @@
 
 The map has one region per ten tasks or so, each with a depot and a few sites joined by roads,
 and a ring of roads between depots. Each region has its own team (two copters and a rover,
-starting at its depot); every vehicle does one thing at a time (a `busy` colour over all its
+starting at its depot), which deploys together and regroups at its depot at the end; every vehicle does one thing at a time (a `busy` colour over all its
 services), so every plan has a plan net. Tasks have alternative recipes, precedence chains inside
 a region, loose deadlines and latencies around the witness, and some are optional.
 
 The witness plan (`witness`) staffs each task with its first recipe from its region's team, one
-task after the other, travelling between sites; it is what a first plan may be warm-started from.
+task after the other, travelling between sites. `first_plan` solves each region on its own with
+the planner (warm-started from the witness) and puts the regions together: a good first plan
+that the whole-mission solver would take far longer to find.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import math
 import random
 from dataclasses import dataclass, replace
 
+from missions.errors import PlanningError
 from missions.model import (
     Colour,
     Goal,
@@ -29,7 +32,7 @@ from missions.model import (
     Weights,
     Window,
 )
-from missions.planner import objective_value
+from missions.planner import PlannerConfig, objective_value, plan
 from missions.schedule import Schedule, ScheduledTask, TravelLeg
 from missions.travel import TravelModel
 
@@ -37,9 +40,14 @@ from missions.travel import TravelModel
 _KINDS: dict[str, tuple[tuple[dict[str, int], tuple[int, int], float, float], ...]] = {
     "photo": (({"cam_eo": 1}, (30, 45), 1.0, 2.0), ({"cam_ir": 1}, (20, 30), 1.5, 3.0)),
     "stereo": (({"cam_eo": 2}, (40, 60), 2.0, 4.0), ({"cam_eo": 1, "cam_ir": 1}, (40, 70), 2.5, 3.0)),
-    "sample": (({"sampler": 1}, (40, 80), 2.0, 3.0), ({"drive": 1, "cam_eo": 1}, (60, 90), 3.0, 2.0)),
+    "sample": (({"sampler": 1}, (40, 80), 2.0, 3.0), ({"cam_ir": 1, "radio": 1}, (60, 90), 3.0, 2.0)),
     "relay": (({"radio": 1}, (30, 60), 0.5, 1.0), ({"cam_eo": 1}, (40, 60), 1.0, 1.0)),
-    "mark": (({"marker": 1}, (20, 40), 1.0, 2.0), ({"drive": 1, "radio": 1}, (40, 60), 2.0, 2.0)),
+    "mark": (({"marker": 1}, (20, 40), 1.0, 2.0), ({"cam_eo": 1, "radio": 1}, (40, 60), 2.0, 2.0)),
+}
+# the team's joint tasks at its depot: all three to deploy, any two to regroup
+_JOINT: dict[str, tuple[tuple[dict[str, int], tuple[int, int], float, float], ...]] = {
+    "deploy": (({"radio": 3}, (10, 20), 0.0, 0.0),),
+    "regroup": (({"radio": 2}, (10, 20), 0.0, 0.0),),
 }
 _SITES = 4  # sites per region, the depot first
 _RING = 2500.0  # metres from the origin to each region's depot
@@ -93,7 +101,8 @@ def _team(rng: random.Random, r: int) -> dict[str, Vehicle]:
 
 
 def generate(n_tasks: int, seed: int) -> RepairCase:
-    """A feasible mission of `n_tasks` tasks and its witness plan; the same for the same seed."""
+    """A feasible mission of about `n_tasks` tasks (deploy and regroup included) and its witness plan; the same
+    for the same seed."""
     rng = random.Random(f"repair:{seed}:{n_tasks}")
     regions = _regions(n_tasks)
     the_map = _map(rng, regions)
@@ -113,12 +122,18 @@ def generate(n_tasks: int, seed: int) -> RepairCase:
     legs: list[TravelLeg] = []
     last: dict[int, str] = {}
     ends: dict[str, float] = {}
-    for k in range(n_tasks):
+    # (name, region, point, kind): each team deploys together at its depot, works, then regroups there
+    regular = max(regions, n_tasks - 2 * regions)
+    jobs = [(f"deploy{r}", r, f"r{r}d", "deploy") for r in range(regions)]
+    for k in range(regular):
         r = k % regions
-        name = f"t{k + 1:03d}"
-        at = rng.choice([f"r{r}d"] + [f"r{r}s{i}" for i in range(1, _SITES)])
-        kind = rng.choice(sorted(_KINDS))
-        options = _KINDS[kind]
+        jobs.append((f"t{k + 1:03d}", r, rng.choice([f"r{r}d"] + [f"r{r}s{i}" for i in range(1, _SITES)]),
+                     rng.choice(sorted(_KINDS))))
+    jobs += [(f"regroup{r}", r, f"r{r}d", "regroup") for r in range(regions)]
+    worked: dict[int, list[str]] = {}
+    for name, r, at, kind in jobs:
+        joint = kind in _JOINT
+        options = _JOINT[kind] if joint else _KINDS[kind]
         needs, (dlo, _), _, _ = options[0]
         team = [v for v in vehicles if v.startswith(f"r{r}")]
         staff: dict[str, dict[str, int]] = {}
@@ -135,10 +150,15 @@ def generate(n_tasks: int, seed: int) -> RepairCase:
                 assert best is not None, f"region {r} cannot staff {service}"  # every team has each service twice
                 ready = max(ready, best[0])
                 staff[best[1]] = {service: 1}
-        after: tuple[str, ...] = ()
-        if r in last and rng.random() < 0.5:
+        if kind == "deploy":
+            after: tuple[str, ...] = ()
+        elif kind == "regroup":
+            after = tuple(worked.get(r, ()))
+        elif r in last and rng.random() < 0.5:
             after = (last[r],)
-            ready = max(ready, ends[last[r]])
+        else:
+            after = (f"deploy{r}",)
+        ready = max([ready, *(ends[p] for p in after)])
         start = float(math.ceil(ready))
         end = start + dlo
         for vn in staff:
@@ -152,11 +172,13 @@ def generate(n_tasks: int, seed: int) -> RepairCase:
                 battery[vn] += dlo
         entries.append(ScheduledTask(task=name, recipe=f"{kind}1", start=start, end=end, agents=staff, at=at))
         ends[name] = end
-        last[r] = name
-        optional = rng.random() < 0.15
-        window = Window(end=(0.0, float(math.ceil(end * 1.3 + 600)))) if rng.random() < 0.25 else Window()
+        if not joint:
+            last[r] = name
+            worked.setdefault(r, []).append(name)
+        optional = not joint and rng.random() < 0.15
+        window = Window(end=(0.0, float(math.ceil(end * 1.3 + 600)))) if not joint and rng.random() < 0.25 else Window()
         recipes = tuple(Recipe(name=f"{kind}{i + 1}", needs=dict(n), duration=(float(lo), float(hi)), cost=c,
-                               reward=rw * (10.0 if optional else 1.0),
+                               reward=rw * (3.0 if optional else 1.0),
                                consumes={"battery": float(lo)} if any(s in n for s in ("cam_eo", "cam_ir")) else {})
                         for i, (n, (lo, hi), c, rw) in enumerate(options))
         tasks[name] = Task(name=name, recipes=recipes, at=at, after=after, window=window, optional=optional)
@@ -181,3 +203,34 @@ def generate(n_tasks: int, seed: int) -> RepairCase:
                        makespan=makespan, solve_seconds=0.0, tasks=tuple(entries),
                        travel=tuple(sorted(legs, key=lambda leg: (leg.start, leg.agent))))
     return RepairCase(mission=mission, witness=witness)
+
+
+def first_plan(case: RepairCase, config: PlannerConfig) -> Schedule:
+    """Each region planned alone with its own team (its witness part where the planner finds nothing), merged."""
+    m, witness = case.mission, case.witness
+    regions = sorted({v.start for v in m.vehicles.values()})
+    tasks, legs = [], []
+    statuses = set()
+    for depot in regions:
+        prefix = depot[:-1]  # "r3d" -> "r3"
+        team = {n: v for n, v in m.vehicles.items() if v.start == depot}
+        mine = {n: t for n, t in m.tasks.items() if t.at and t.at.startswith(prefix) and t.at[len(prefix)] in "ds"}
+        part = replace(witness, tasks=tuple(t for t in witness.tasks if t.task in mine),
+                       travel=tuple(leg for leg in witness.travel if leg.agent in team))
+        sub = replace(m, name=f"{m.name} {prefix}", tasks=mine, vehicles=team,
+                      goals={"mission": Goal(name="mission", op="all",
+                                             children=tuple(n for n, t in mine.items() if not t.optional))})
+        try:
+            part = plan(sub, config, hint=part)
+            statuses.add(part.status)
+        except PlanningError:
+            statuses.add("witness")
+        tasks += part.tasks
+        legs += part.travel
+    tasks.sort(key=lambda e: (e.start, e.end, e.task))
+    makespan = max(e.end for e in tasks)
+    status = "optimal" if statuses == {"optimal"} else "feasible"
+    return Schedule(mission=m.name, status=status, objective=objective_value(m, tasks, makespan), makespan=makespan,
+                    solve_seconds=0.0, tasks=tuple(tasks), dropped=tuple(sorted(set(m.tasks) - {t.task for t in tasks})),
+                    travel=tuple(sorted(legs, key=lambda leg: (leg.start, leg.agent))),
+                    stats={"regions": statuses})

@@ -24,7 +24,7 @@ KINDS = ("vehicle_lost", "service_lost", "late", "road_blocked", "battery_low", 
 
 @st.composite
 def situations(draw):
-    case = generate(draw(st.integers(6, 12)), draw(st.integers(1, 10_000)))
+    case = generate(draw(st.integers(8, 14)), draw(st.integers(1, 10_000)))
     m, s = case.mission, case.witness
     if draw(st.booleans()):
         s = plan(m, CONFIG, hint=s)
@@ -107,9 +107,10 @@ def test_repaired_plans_hold_and_outside_vehicles_keep_their_plans(situation):
 
 
 def test_state_at_and_a_vehicle_between_points():
-    case = generate(8, 3)
+    case = generate(12, 3)
     m, s = case.mission, case.witness
-    leg = next(leg for leg in s.travel if leg.end - leg.start > 10)
+    leg = max(s.travel, key=lambda leg: leg.end - leg.start)
+    assert leg.end - leg.start > 10
     mid = (leg.start + leg.end) / 2
     where = locate(m, s, leg.agent, mid, at_point={}, positions={})
     assert where.point is None and where.segment is not None
