@@ -83,17 +83,21 @@ async def test_100_items_to_mission_raw_server_upload_and_verify(tmp_path):
         with vehicles(f"udpout://127.0.0.1:{port}", [1]) as (vehicle,):
             state = await link.wait_vehicle(1, timeout=20)
             assert state.compid == 1
-            started = time.perf_counter()
-            stats = await link.upload(1, mission)
-            upload_s = time.perf_counter() - started
-            await until(lambda: len(vehicle.last_mission()) == 100)
+            times = []
+            for _ in range(9):  # the same upload repeated, for a steadier figure
+                started = time.perf_counter()
+                stats = await link.upload(1, mission)
+                times.append(time.perf_counter() - started)
+            await until(lambda: len(vehicle.missions) == 9 and len(vehicle.last_mission()) == 100)
             got = vehicle.last_mission()
             for ours, theirs in zip(mission, got, strict=True):
                 assert (theirs.seq, theirs.command, theirs.x, theirs.y) == (ours.seq, ours.command, *ours.wire_xy())
             back = await link.verify(1, mission)
             assert len(back) == 100 and all(equal_on_wire(a, b) for a, b in zip(mission, back, strict=True))
     assert isinstance(stats, TransferStats) and stats.items == 100
-    print(f"\n100 items to mavsdk mission_raw_server: {upload_s * 1000:.1f} ms (resent {stats.resent})")
+    times.sort()
+    print(f"\n100 items to mavsdk mission_raw_server over UDP: median {times[4] * 1000:.1f} ms, "
+          f"min {times[0] * 1000:.1f} ms, max {times[-1] * 1000:.1f} ms (9 uploads)")
     # The recording is a tlog pymavlink can replay, with both directions in it.
     reader = mavutil.mavlink_connection(str(tlog))
     kinds: dict[str, int] = {}

@@ -95,6 +95,7 @@ class Link:
         self._running: list[_Running] = []
         self._locks: dict[tuple[int, str], asyncio.Lock] = {}
         self._subscribers: set[asyncio.Queue] = set()
+        self.events_dropped = 0
         self._tasks: list[asyncio.Task] = []
         self._changed = asyncio.Event()
         self.transport: Transport | None = None
@@ -190,11 +191,17 @@ class Link:
 
     def _publish(self, item) -> None:
         for queue in self._subscribers:
-            if queue.qsize() < queue.maxsize or queue.maxsize == 0:
+            if queue.maxsize == 0 or queue.qsize() < queue.maxsize:
                 queue.put_nowait(item)
+            else:
+                self.events_dropped += 1  # a subscriber that stopped reading must not stall the link
 
     async def events(self, maxsize: int = 10000) -> AsyncIterator[Any]:
-        """Every Received message, registry event and OperationEvent from now on (for the monitor)."""
+        """Every Received message, registry event and OperationEvent from now on (for the monitor).
+
+        Use as `async with contextlib.aclosing(link.events()) as stream: async for ev in stream:`
+        so that leaving the loop unsubscribes at once.
+        """
         queue: asyncio.Queue = asyncio.Queue(maxsize)
         self._subscribers.add(queue)
         try:
