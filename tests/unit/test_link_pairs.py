@@ -343,6 +343,23 @@ def test_a_lost_final_ack_that_ardupilot_never_repeats_is_settled_by_reading_bac
     assert isinstance(failed, Failed) and "read back is not the one sent" in failed.message
 
 
+def test_a_lost_last_item_found_while_reading_back_is_sent_again():
+    vehicle, items = FakeVehicle(strict=True), make_items(6)
+    vehicle.retry_s = 60.0  # the vehicle never asks again by itself
+    orig, dropped = vehicle.receive, []
+
+    def lose_last_item_twice(msg, now):
+        if msg.get_type() == "MISSION_ITEM_INT" and msg.seq == 5 and len(dropped) < 2:
+            dropped.append(now)
+            return []
+        return orig(msg, now)
+
+    vehicle.receive = lose_last_item_twice
+    done = outcome(run_pair(proto.Upload(items, target=TARGET, home_replaced=True), vehicle, LossyNet(32))[0])
+    assert isinstance(done, Done) and not done.value.confirmed_by_download  # the real ACK came in the end
+    assert len(dropped) == 2 and len(vehicle.missions[0]) == 6
+
+
 def test_upload_to_a_vehicle_that_vanishes_mid_transfer_times_out_with_where_it_stopped():
     vehicle, items = FakeVehicle(), make_items(50)
     op = proto.Upload(items, target=TARGET)

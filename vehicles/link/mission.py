@@ -143,6 +143,14 @@ class Upload:
                 self._confirm = None  # still receiving after all: carry on with the upload
             elif kind == "MISSION_ACK" and msg.type == ACCEPTED:
                 return self._finish(now)
+            elif kind == "MISSION_ACK" and msg.type == mavlink.MAV_MISSION_DENIED:
+                # ArduPilot refuses reading while it is still receiving: it never got the last item.
+                self._confirm = None
+                if not self._retry.spend():
+                    return self._fail("timeout", f"vehicle {self.target.system}: the last item never "
+                                                 "got through")
+                self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
+                return Step(send=(self._wire[self.last],))
             else:
                 return self._confirmed(self._confirm.receive(msg, now), now)
         if kind in _REQUESTS:
