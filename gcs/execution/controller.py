@@ -69,7 +69,7 @@ class Controller:
 
     def __init__(self, fleet: FleetPlan, *, config: ControlConfig | None = None, version: int = 1,
                  contingencies: Mapping[str, object] | None = None,
-                 branches: Mapping[str, Schedule] | None = None, failures: Sequence[Failure] = ()) -> None:
+                 branches: Mapping[str, tuple[Schedule, Mission]] | None = None, failures: Sequence[Failure] = ()) -> None:
         self.config = config or ControlConfig()
         self.plan: ActivePlan = activate(fleet, version)
         self.progress = Progress()
@@ -317,16 +317,18 @@ class Controller:
             "id": self.events, "kind": det.kind, "vehicle": det.vehicle, "service": det.service, "task": det.task,
             "road": list(det.road) if det.road else None, "detail": det.detail, "class": diag.event_class,
             "event": diag.event_name})]
-        if diag.event_class == "identified" and diag.event_name in self.contingencies:
-            result = self.contingencies[diag.event_name]
+        key = f"{diag.event_name}@{det.vehicle}"  # missions.repair.contingencies: per vehicle, then per event
+        key = key if key in self.contingencies else diag.event_name
+        if diag.event_class == "identified" and key in self.contingencies:
+            result = self.contingencies[key]
             stale = self._stale(result, now)
             if not stale:
                 out.append(Record(kind="diagnosis", time=now, data={"id": self.events, **diag.to_json()}))
-                out.append(Record(kind="contingency", time=now, data={"id": self.events, "event": diag.event_name}))
+                out.append(Record(kind="contingency", time=now, data={"id": self.events, "event": key}))
                 self.failures.append(diag.failure)
                 return out + self._adopt(result.schedule, result.mission, tuple(result.changed_vehicles), now,
                                          why=f"contingency {diag.event_name}", event=self.events)
-            out.append(Record(kind="contingency_stale", time=now, data={"id": self.events, "event": diag.event_name,
+            out.append(Record(kind="contingency_stale", time=now, data={"id": self.events, "event": key,
                                                                         "why": stale}))
         # unidentified (or no usable contingency): the generic reaction at once, then diagnosis and repair
         for v in diag.halted:
@@ -354,11 +356,15 @@ class Controller:
         return ""
 
     def _predicted(self, name: str, now: float) -> list[Action]:
-        if name not in self.branches:
+        """A predicted event happened: take the branch the plan holds for it (no solving, no reaction)."""
+        if name not in self.branches or self.phase != "executing":
             return [Record(kind="event", time=now, data={"id": None, "kind": "outcome", "event": name,
                                                           "detail": "no branch for this outcome in the plan"})]
         self.events += 1
-        return [Record(kind="event", time=now, data={"id": self.events, "kind": "outcome", "event": name, "class": "predicted"}), *self._adopt(self.branches.pop(name), self.mission, None, now, why=f"branch {name}", event=self.events)]
+        schedule, mission = self.branches.pop(name)
+        rec = Record(kind="event", time=now, data={"id": self.events, "kind": "outcome", "event": name,
+                                                    "class": "predicted"})
+        return [rec, *self._adopt(schedule, mission, None, now, why=f"branch {name}", event=self.events)]
 
     # -- repair ---------------------------------------------------------------------------------
 

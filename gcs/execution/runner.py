@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import re
 import sys
 import time
 from collections.abc import Callable, Mapping
@@ -20,6 +21,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.execution import repairing
 from gcs.execution.active import digest
+from gcs.execution.branches import branch_plans
 from gcs.execution.controller import ControlConfig, Controller
 from gcs.execution.journal import Journal
 from gcs.execution.signals import (
@@ -32,6 +34,7 @@ from gcs.execution.signals import (
     Heartbeat,
     ItemReached,
     MissionCurrent,
+    Outcome,
     PauseVehicle,
     PositionFix,
     Record,
@@ -51,6 +54,7 @@ from vehicles.link import CommandRejected, Link, LinkError, ProtocolTimeouts, Re
 
 TICK_S = 0.05  # wall seconds between controller ticks
 NON_PAYLOAD = frozenset({"fly", "drive", "radio", "nav", "move"})
+OUTCOME = re.compile(r"\s*outcome:\s*(\S+)", re.IGNORECASE)
 BAD_STATES = frozenset({mavlink.MAV_STATE_CRITICAL, mavlink.MAV_STATE_EMERGENCY})
 
 
@@ -180,7 +184,12 @@ class Runner:
                 conts = repairing.contingencies(self.mission, self.fleet.schedule, team, self.config.planner)
             except ElaiaError as e:
                 self.emit(Record(kind="warning", time=0.0, data={"detail": f"no contingencies: {e}"}).to_json())
-        ctrl = Controller(self.fleet, config=self.config.control, contingencies=conts)
+        branches, missing = branch_plans(self.mission, self.fleet.schedule, self.config.planner)
+        for name, why in missing.items():
+            self.emit(Record(kind="warning", time=0.0, data={"detail": f"predicted event {name}: no branch: {why}"}).to_json())
+        ctrl = Controller(self.fleet, config=self.config.control, contingencies=conts, branches=branches)
+        if branches:
+            self.emit(Record(kind="branches", time=0.0, data={"events": sorted(branches)}).to_json())
         if conts:
             self.emit(Record(kind="contingencies", time=0.0, data={"events": sorted(conts)}).to_json())
         return ctrl
@@ -302,7 +311,12 @@ class Runner:
             return [ItemReached(vehicle=v, seq=msg.seq)]
         if kind == "STATUSTEXT":
             text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("utf-8", "replace")
-            return [StatusText(vehicle=v, text=text.rstrip("\x00"))]
+            text = text.rstrip("\x00")
+            # a vehicle (or its payload's software) reports a predicted event's outcome as "outcome: NAME"
+            m = OUTCOME.match(text)
+            if m:
+                return [StatusText(vehicle=v, text=text), Outcome(event=m.group(1))]
+            return [StatusText(vehicle=v, text=text)]
         if kind == "SYS_STATUS":
             out: list = [SensorsHealth(vehicle=v, healthy=bool(state.sensors_healthy))]
             if msg.battery_remaining >= 0:
@@ -474,6 +488,10 @@ class Runner:
 
     def resume(self, who: str | list[str] | None = None) -> None:
         self._dispatch(self.controller.resume(who, self.now()))
+
+    def outcome(self, event: str) -> None:
+        """The operator reports a predicted event's outcome."""
+        self._dispatch(self.controller.observe(Outcome(event=event), self.now()))
 
     def abort(self, who: str | list[str] | None = None, how: str | None = None) -> None:
         self._dispatch(self.controller.abort(who, self.now(), how))

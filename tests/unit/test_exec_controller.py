@@ -303,3 +303,73 @@ def test_pause_resume_and_abort_a_subteam(paper_plan):
     assert kinds(out, Finished)[0].status == "aborted"
     with pytest.raises(KeyError):
         ctrl.vehicles_of("nobody")
+
+
+CHOICE = """
+mission: choice
+origin: {lat: 43.5, lon: 1.4, alt: 0}
+map:
+  points: {base: [0, 0], spot: [100, 0]}
+vehicles:
+  x: {kind: copter, sysid: 1, link: "udpin://127.0.0.1:14550", start: base, speed: 10, services: {cam: 1, fly: 1}}
+  y: {kind: copter, sysid: 2, link: "udpin://127.0.0.1:14550", start: base, speed: 10, services: {cam: 1, fly: 1}}
+tasks:
+  look:   {at: spot, recipes: [{name: snap, needs: {cam: 1}, duration: [10, 10]}]}
+  relook: {at: spot, optional: true, recipes: [{name: snap2, needs: {cam: 1}, duration: [10, 10]}]}
+  go:     {after: [look], recipes: [{name: fly, needs: {fly: 1}, duration: [10, 10]}]}
+events:
+  - {name: blurred, kind: predicted, task: look, alternative: [relook]}
+"""
+
+
+def test_a_predicted_event_takes_the_branch_prepared_for_it():
+    from gcs.execution.branches import branch_plans
+    from gcs.execution.signals import Outcome
+    from missions.loader import parse_mission
+
+    mission = parse_mission(CHOICE)
+    cfg = PlannerConfig(workers=1, seed=0)
+    main = plan(mission, cfg)
+    assert "relook" not in {t.task for t in main.tasks}
+    branches, missing = branch_plans(mission, main, cfg)
+    assert not missing and "relook" in {t.task for t in branches["blurred"][0].tasks}
+    ctrl = Controller(prepare(mission, main), branches=branches)
+    w = Walker(ctrl)
+    look_end = main.task("look").end
+    w.run(look_end, dt=1.0)
+    assert "look" in ctrl.progress.done
+    out = ctrl.observe(Outcome(event="blurred"), look_end + 1)
+    w.apply(out)
+    assert records(out, "event")[0].data["class"] == "predicted"
+    assert not kinds(out, RequestRepair) and not kinds(out, SetMode), "no reaction, no solving"
+    new = records(out, "plan")[0].data
+    assert new["version"] == 2 and "relook" in new["tasks"]
+    w.run(200.0, dt=1.0, start=look_end + 2)
+    assert ctrl.phase == "done" and "relook" in ctrl.progress.done
+
+
+def test_an_identified_event_switches_to_its_contingency_when_it_still_fits():
+    from missions.loader import load_mission
+    from missions.net.hierarchy import team_plan
+    from missions.repair import contingencies
+    from tests.conftest import EXAMPLES
+
+    mission = load_mission(EXAMPLES / "paper-faults.yaml")
+    cfg = PlannerConfig(workers=1, seed=0)
+    fleet = prepare(mission, plan(mission, cfg))
+    conts = contingencies(mission, fleet.schedule, team_plan(fleet.net), cfg)
+    start = fleet.schedule.task("stereo").start
+    ctrl = Controller(fleet, contingencies=conts)
+    w = Walker(ctrl)
+    w.run(start - 1, dt=1.0)
+    w.step(start - 1)  # b waits at the stereo start
+    out = ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), start)
+    assert records(out, "contingency")[0].data["event"] == "camera-loss@b"
+    assert not kinds(out, RequestRepair), "prepared at planning time: no solving now"
+    assert records(out, "plan")[0].data["version"] == 2
+    # too late for the prepared plan: the stereo start has passed, so it is repaired instead
+    ctrl2 = Controller(fleet, contingencies=conts)
+    w2 = Walker(ctrl2)
+    w2.run(start + 5, dt=1.0)
+    out = ctrl2.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), start + 6)
+    assert records(out, "contingency_stale") and kinds(out, RequestRepair)
