@@ -63,6 +63,7 @@ class _Work:
         self.post = {t: set(net.post(t)) for t in net.transitions}
         self.agents = {p: net.place(p).agents for p in net.places}
         self.start = {p: net.place(p).start for p in net.places}
+        self.time = {t: net.transition(t).time for t in net.transitions}
         self.exprs: dict[str, Name] = {p: Leaf(id=p) for p in net.places}
         self.rules: dict[str, str] = {}
         self.counter = 0
@@ -200,6 +201,8 @@ def _choice(w: _Work, n: int) -> Reduction | None:
     absorbed = {t for t1, _, t2 in c for t in (t1, t2)}
     rid = w.abbreviate("alt", [r for _, r, _ in c], set(), set(), absorbed)
     tin, tout = f"t:{rid}:in", f"t:{rid}:out"
+    w.time[tin] = min(w.time.get(t1, 0.0) for t1, _, _ in c)
+    w.time[tout] = max(w.time.get(t2, 0.0) for _, _, t2 in c)
     w.pre[tin], w.post[tin] = before, {rid}
     w.pre[tout], w.post[tout] = {rid}, after
     w.touch()
@@ -285,8 +288,11 @@ def _closed_region(w: _Work, tin: str, tout: str, limit: int | None = None) -> t
 def _region(w: _Work, n: int) -> Reduction | None:
     """The smallest closed region with inner transitions: a transfer if an agent changes subteam in it."""
     best: tuple[tuple[int, bool], str, str, set[str], set[str]] | None = None
-    for tin in [TOP, *sorted(w.pre)]:
-        for tout in [*sorted(w.pre), BOTTOM]:
+    # late entries first and near exits first find small regions early, which bound the search
+    by_time = sorted(w.pre, key=lambda t: (w.time.get(t, 0.0), t))
+    for tin in [*reversed(by_time), TOP]:
+        ahead = _reachable(w, tin)
+        for tout in [*(t for t in by_time if t in ahead), BOTTOM]:
             if tin == tout:
                 continue
             # a smaller region wins; at equal size a transfer wins over a block
@@ -308,6 +314,23 @@ def _region(w: _Work, n: int) -> Reduction | None:
     pout = set() if tout == BOTTOM else {tout}
     rid = w.abbreviate(rule, children, pin, pout, inner)
     return Reduction(step=n, rule=rule, place=rid, children=tuple(children), absorbed=tuple(sorted(inner)))
+
+
+def _reachable(w: _Work, tin: str) -> set[str]:
+    """Transitions reachable forward from tin (from the sources for ⊤)."""
+    todo = [p for p in w.places if not w.pin(p)] if tin == TOP else list(w.post[tin])
+    seen_p: set[str] = set()
+    seen_t: set[str] = set()
+    while todo:
+        p = todo.pop()
+        if p in seen_p:
+            continue
+        seen_p.add(p)
+        for t in w.pout(p):
+            if t not in seen_t:
+                seen_t.add(t)
+                todo += w.post[t]
+    return seen_t
 
 
 def _transfer(w: _Work, places: set[str], inner: set[str]) -> bool:

@@ -43,3 +43,11 @@ def test_round_trip(expr):
     text = format_name(expr)
     assert parse_name(text) == expr
     assert format_name(parse_name(text)) == text
+
+
+def test_module_examples():
+    import doctest
+
+    import missions.net.names
+
+    assert doctest.testmod(missions.net.names).failed == 0
