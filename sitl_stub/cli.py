@@ -103,9 +103,11 @@ async def _serve(fleet: StubFleet, duration: float | None) -> None:
         for sysid, v in fleet.vehicles.items():
             url = fleet.link_of(sysid)
             host, port = fleet.address(url)
+            payloads = ", ".join(f"{p.service}={p.compid}" for p in v.payloads)
             print(f"sitl-stub: {v.kind} sysid {sysid}"
                   f"{' (' + v.spec.name + ')' if v.spec.name else ''} on {url}"
-                  f" [stub socket {host}:{port}]", flush=True)
+                  f" [stub socket {host}:{port}]{'; payloads ' + payloads if payloads else ''}",
+                  flush=True)
         print(f"sitl-stub: running at speedup {fleet.speedup:g}; Ctrl-C to stop", flush=True)
         with contextlib.suppress(TimeoutError):
             await asyncio.wait_for(stop.wait(), duration)

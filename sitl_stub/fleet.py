@@ -166,7 +166,12 @@ class StubFleet:
         await self.stop()
 
     def run_in_thread(self, timeout: float = 10.0) -> StubFleet:
-        """Run the fleet on its own event loop in a daemon thread; `close()` ends it."""
+        """Run the fleet on its own event loop in a daemon thread; `close()` ends it.
+
+        Idempotent, so `with StubFleet(...).run_in_thread() as fleet:` works too.
+        """
+        if self._thread is not None:
+            return self
         started = threading.Event()
         error: list[BaseException] = []
 

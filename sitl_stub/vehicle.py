@@ -847,12 +847,14 @@ class SimVehicle:
             self.current_seq, total, self.mission_state(), mission_mode)
 
     def _heartbeat(self) -> mavlink.MAVLink_message:
-        base = C.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | C.MAV_MODE_FLAG_STABILIZE_ENABLED
+        # As ArduPilot fills it: only custom_mode really matters; GUIDED_ENABLED while the
+        # position controller flies, never AUTO_ENABLED, manual input always.
+        base = C.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | C.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        if self.kind == "copter":
+            base |= C.MAV_MODE_FLAG_STABILIZE_ENABLED
         if self.armed:
             base |= C.MAV_MODE_FLAG_SAFETY_ARMED
-        if self.mode == self.modes["AUTO"]:
-            base |= C.MAV_MODE_FLAG_AUTO_ENABLED | C.MAV_MODE_FLAG_GUIDED_ENABLED
-        elif self.mode == self.modes["GUIDED"]:
+        if self.mode in (self.modes["AUTO"], self.modes["GUIDED"], self.modes["RTL"]):
             base |= C.MAV_MODE_FLAG_GUIDED_ENABLED
         status = C.MAV_STATE_ACTIVE if self.armed else C.MAV_STATE_STANDBY
         if self.battery <= 10.0:

@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import asyncio
 import os
+import random
 import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -167,9 +169,11 @@ async def test_mission_file_vehicles_start_at_their_points_on_their_links():
 
 
 def test_run_in_thread_for_synchronous_callers():
+    before = threading.active_count()
     fleet = StubFleet([VehicleSpec(kind="rover", sysid=4, lat=LAT, lon=LON)],
                       link="udpout://127.0.0.1:0", speedup=10.0, ready_after=0.0)
-    with fleet:
+    with fleet.run_in_thread():  # `with fleet:` alone starts it as well
+        assert threading.active_count() == before + 1
         host, port = fleet.address()
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         sock.bind(("127.0.0.1", 0))
@@ -187,7 +191,7 @@ def test_run_in_thread_for_synchronous_callers():
         assert fleet.state(4).armed
         fleet.inject(4, Slow(factor=0.5))
         assert fleet.vehicles[4].faults.speed_factor == 0.5
-    assert fleet._thread is None
+    assert fleet._thread is None and threading.active_count() == before
 
 
 async def test_command_line_runs_vehicles_and_stops_cleanly_on_ctrl_c(tmp_path):
@@ -223,8 +227,6 @@ def test_command_line_rejects_bad_input_with_a_message(tmp_path):
 
 
 async def test_garbage_and_broken_packets_are_counted_and_the_vehicle_carries_on():
-    import random
-
     rng = random.Random(3)
     async with await MavPeer.bind() as gcs:
         fleet = StubFleet([VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON)],
