@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from ortools.sat.python import cp_model as cp
 
 from missions.errors import PlanningError
-from missions.model import Mission, Task
+from missions.model import Colour, Mission, Task
 from missions.schedule import Schedule, ScheduledTask, Status, TravelLeg
 from missions.travel import TravelModel
 
@@ -133,6 +133,9 @@ class _Model:
                 if coef:
                     terms.append(coef * v.recipe_on[i])
         m.minimize(sum(terms))
+        # Branch on the earliest start first (schedule generation order): with the default
+        # search this proved more MSPSP optima in the same time and does not slow PSPLIB.
+        m.add_decision_strategy([v.start for v in self.tv.values()], cp.CHOOSE_LOWEST_MIN, cp.SELECT_MIN_VALUE)
 
     def _task(self, task: Task, fixed: ScheduledTask | None) -> _TaskVars:
         m, H = self.m, self.horizon
@@ -224,16 +227,23 @@ class _Model:
         for vname, v in self.mission.vehicles.items():
             # (interval, {service: units var}) for every recipe this vehicle may serve
             uses: list[tuple[cp.IntervalVar, dict[str, cp.IntVar], dict[str, float], cp.IntVar]] = []
+            empty = False  # some of them may take no time: no-overlap would forbid those inside others, cumulative not
             for tv in self.tv.values():
                 for i, r in enumerate(tv.task.recipes):
                     units = {s: u for (j, vn, s), u in tv.units.items() if j == i and vn == vname}
                     if units:
                         uses.append((tv.intervals[i], units, r.consumes, tv.takes_part[(i, vname)]))
+                        empty = empty or tv.durations[i].proto.domain[0] == 0
             for service, have in v.services.items():
+                if any(c.covers(service) and c.capacity <= have for c in v.colours):
+                    continue  # a colour over this service already keeps its units within `have`
                 items = [(iv, us[service]) for iv, us, _, _ in uses if service in us]
                 if sum(_ub(u) for _, u in items) > have:
                     m.add_cumulative([iv for iv, _ in items], [u for _, u in items], have)
             for colour in v.colours:
+                if colour.capacity == 1 and not empty:
+                    self._unary_colour(vname, colour, uses)
+                    continue
                 ivs, demands = [], []
                 for iv, us, _, _ in uses:
                     covered = [u for s, u in us.items() if colour.covers(s)]
@@ -256,34 +266,61 @@ class _Model:
         if self.config.redundant:
             self._redundant()
 
-    def _redundant(self) -> None:
-        """Fleet-wide cumulatives on constant demands: implied, but they prune much harder."""
+    def _unary_colour(self, vname: str, colour: Colour, uses: list[tuple[cp.IntervalVar, dict[str, cp.IntVar],
+                                                                          dict[str, float], cp.IntVar]]) -> None:
+        """Capacity 1: one optional interval per recipe the colour is used in, and a no-overlap.
+
+        Equivalent to the cumulative with variable demands, but no-overlap propagates much
+        harder (MSPSP: resources doing one thing at a time).
+        """
         m = self.m
-        services = {s for v in self.mission.vehicles.values() for s in v.services}
-        for service in sorted(services):
-            cap = sum(v.services.get(service, 0) for v in self.mission.vehicles.values())
-            ivs, ds = [], []
-            for tv in self.tv.values():
-                for i, r in enumerate(tv.task.recipes):
-                    if r.needs.get(service):
-                        ivs.append(tv.intervals[i])
-                        ds.append(r.needs[service])
-            if sum(ds) > cap and len(ivs) > 1:
-                m.add_cumulative(ivs, ds, cap)
-        supply = 0
+        ivs = []
+        for iv, us, _, z in uses:
+            covered = [u for s, u in us.items() if colour.covers(s)]
+            if not covered:
+                continue
+            m.add(sum(covered) <= 1)  # a single task cannot exceed the colour either
+            if len(covered) == len(us):
+                lit = z  # every unit it lends is under the colour: in the colour iff taking part
+            else:
+                lit = m.new_bool_var(f"col[{vname},{colour.name},{iv.name}]")
+                m.add(sum(covered) == lit)
+            ivs.append(m.new_optional_interval_var(iv.start_expr(), iv.size_expr(), iv.end_expr(), lit,
+                                                   f"{iv.name}@{vname}"))
+        if len(ivs) > 1:
+            m.add_no_overlap(ivs)
+
+    def _redundant(self) -> None:
+        """Fleet-wide cumulatives on constant demands: implied, but they prune much harder.
+
+        One per service and one over all services (MSPSP: with them CP-SAT proves most optima).
+        """
+        services = sorted({s for v in self.mission.vehicles.values() for s in v.services})
+        for s in services:
+            self._group_cumulative((s,))
+        self._group_cumulative(tuple(services))
+
+    def _group_cumulative(self, group: tuple[str, ...]) -> None:
+        """Units of `group` the whole fleet can lend at once; adds the cumulative when it can bind."""
+        cap = 0
         for v in self.mission.vehicles.values():
-            at_once = sum(v.services.values())
-            for c in v.colours:
-                if c.uses is None:
-                    at_once = min(at_once, c.capacity)
-            supply += at_once
-        ivs, ds = [], []
+            mine = sum(v.services.get(s, 0) for s in group)
+            # a colour bounds the units it covers; the others come on top
+            bound = min([mine] + [c.capacity + sum(v.services.get(s, 0) for s in group if not c.covers(s))
+                                  for c in v.colours])
+            cap += bound
+        ivs, ds, peak = [], [], 0
         for tv in self.tv.values():
+            most = 0
             for i, r in enumerate(tv.task.recipes):
-                ivs.append(tv.intervals[i])
-                ds.append(sum(r.needs.values()))
-        if sum(ds) > supply and len(ivs) > 1:
-            m.add_cumulative(ivs, ds, supply)
+                d = sum(r.needs.get(s, 0) for s in group)
+                if d:
+                    ivs.append(tv.intervals[i])
+                    ds.append(d)
+                    most = max(most, d)
+            peak += most  # one recipe per task runs, so this is the most the tasks can ask at once
+        if peak > cap and len(ivs) > 1:
+            self.m.add_cumulative(ivs, ds, cap)
 
     def _travel(self) -> None:
         """Get there first; tasks at different points are done one after the other with travel."""
@@ -300,6 +337,7 @@ class _Model:
                 earliest = math.ceil(ready) + tt
                 if earliest > 0:
                     m.add(tv.start >= earliest).only_enforce_if(x)
+        before = self._precedes()
         for a_i, a in enumerate(located):
             for b in located[a_i + 1:]:
                 if a.task.at == b.task.at:
@@ -307,17 +345,48 @@ class _Model:
                 shared = sorted(set(a.in_task) & set(b.in_task))
                 if not shared:
                     continue
-                a_first = m.new_bool_var(f"order[{a.task.name},{b.task.name}]")
+                # Vehicles with the same travel times between the two points share one literal
+                # "some of them does both" (a clause each) and one pair of constraints: on
+                # generated missions this cuts the travel constraints several-fold.
+                groups: dict[tuple[int, int], list[str]] = {}
                 for vname in shared:
                     v = self.mission.vehicles[vname]
                     ab = self.travel.whole_seconds(v, a.task.at, b.task.at)
                     ba = self.travel.whole_seconds(v, b.task.at, a.task.at)
-                    both = [a.in_task[vname], b.in_task[vname]]
                     if ab is None or ba is None:
-                        m.add_bool_or([x.Not() for x in both])
+                        m.add_bool_or([a.in_task[vname].Not(), b.in_task[vname].Not()])
                         continue
-                    m.add(a.end + ab <= b.start).only_enforce_if([a_first, *both])
-                    m.add(b.end + ba <= a.start).only_enforce_if([a_first.Not(), *both])
+                    groups.setdefault((ab, ba), []).append(vname)
+                if not groups:
+                    continue
+                # a precedence already orders them (when both are done): no order literal needed
+                order = "ab" if b.task.name in before.get(a.task.name, ()) else \
+                        "ba" if a.task.name in before.get(b.task.name, ()) else None
+                a_first = m.new_bool_var(f"order[{a.task.name},{b.task.name}]") if order is None else None
+                for (ab, ba), names in groups.items():
+                    if len(names) == 1:
+                        both = [a.in_task[names[0]], b.in_task[names[0]]]
+                    else:
+                        y = m.new_bool_var(f"share[{a.task.name},{b.task.name},{ab},{ba}]")
+                        for vname in names:
+                            m.add_bool_or([a.in_task[vname].Not(), b.in_task[vname].Not(), y])
+                        both = [y]
+                    if order != "ba":
+                        m.add(a.end + ab <= b.start).only_enforce_if([a_first, *both] if a_first is not None else both)
+                    if order != "ab":
+                        m.add(b.end + ba <= a.start).only_enforce_if([a_first.Not(), *both] if a_first is not None
+                                                                     else both)
+
+    def _precedes(self) -> dict[str, set[str]]:
+        """For each task, the tasks that must follow it whenever both are done (direct `after` only).
+
+        Only direct links count: a dropped task in between lifts a transitive order.
+        """
+        out: dict[str, set[str]] = {}
+        for tv in self.tv.values():
+            for pred in tv.task.after:
+                out.setdefault(pred, set()).add(tv.task.name)
+        return out
 
     def _precedence(self) -> None:
         m = self.m
