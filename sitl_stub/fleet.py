@@ -103,7 +103,7 @@ class StubFleet:
             self._members.setdefault(url, []).append(v)
         self._schedule = sorted(faults, key=lambda s: s.at)
         for s in self._schedule:
-            self._resolve(s.vehicle)
+            self._targets(s.vehicle, s.fault)  # bad names and payloads fail here, not mid-run
         self._rng = random.Random(seed)
         self._encoders: dict[tuple[int, int, int], Encoder] = {}
         self._endpoints: dict[str, Endpoint] = {}
@@ -240,7 +240,7 @@ class StubFleet:
 
     def inject(self, sysid: int | str | None, fault: F.Fault) -> None:
         """Apply `fault` now to one vehicle (sysid or name) or to all (None)."""
-        targets = self._resolve(sysid)
+        targets = self._targets(sysid, fault)
 
         def apply() -> None:
             for s in targets:
@@ -266,6 +266,18 @@ class StubFleet:
             return fn()
 
         return asyncio.run_coroutine_threadsafe(call(), loop).result(10.0)
+
+    def _targets(self, who: int | str | None, fault: F.Fault) -> list[int]:
+        """Vehicles a fault applies to; a payload failure for 'all' hits those that have it."""
+        sysids = self._resolve(who)
+        if isinstance(fault, F.PayloadFailure) and fault.service is not None:
+            having = [s for s in sysids
+                      if any(p.service == fault.service for p in self.vehicles[s].payloads)]
+            if not having or (who is not None and len(having) != len(sysids)):
+                raise F.StubConfigError(f"no payload {fault.service!r} on vehicle(s) "
+                                        f"{', '.join(map(str, sysids))}")
+            return having
+        return sysids
 
     def _resolve(self, who: int | str | None) -> list[int]:
         if who is None:
@@ -293,7 +305,7 @@ class StubFleet:
             while pending and pending[0].at <= self.sim_time:
                 s = pending.pop(0)
                 log.info("fault at %.1fs: %s on %s", s.at, s.fault, s.vehicle or "all")
-                for sysid in self._resolve(s.vehicle):
+                for sysid in self._targets(s.vehicle, s.fault):
                     self._emit(self.vehicles[sysid], self.vehicles[sysid].apply(s.fault))
             for v in self.vehicles.values():
                 self._emit(v, v.advance(dt, now))

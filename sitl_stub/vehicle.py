@@ -329,7 +329,7 @@ class SimVehicle:
                 self.blocked_said.discard(s)
             case F.PayloadFailure(service=svc, mode=mode):
                 hit = [p for p in self.payloads if svc is None or p.service == svc]
-                if not hit:
+                if not hit and svc is not None:
                     raise F.StubConfigError(f"vehicle {self.sysid} has no payload {svc!r}")
                 for p in hit:
                     p.mode = mode

@@ -134,3 +134,18 @@ def test_step_towards_lands_exactly_and_can_stop_short():
     assert m.arrived and (m.position.lat, m.position.lon, m.position.alt) == (b.lat, b.lon, 10.0)
     m = step_towards(a, b, dt=100.0, speed=10.0, climb_rate=2.0, sink_rate=1.0, stop_short_m=5.0)
     assert horizontal_distance(m.position, b) == pytest.approx(5.0, abs=1e-3)
+
+
+def test_payload_failures_are_checked_against_the_vehicles_payloads_up_front():
+    specs = [VehicleSpec(kind="copter", sysid=1, lat=0.0, lon=0.0, services=("cam_ir",)),
+             VehicleSpec(kind="rover", sysid=2, lat=0.0, lon=0.0, services=("marker",))]
+    every = F.ScheduledFault(at=1, vehicle=None, fault=F.PayloadFailure(service="cam_ir"))
+    fleet = StubFleet(specs, link="udpin://127.0.0.1:9", faults=[every])
+    assert fleet._targets(None, every.fault) == [1]  # 'all' means those that have it
+    with pytest.raises(F.StubConfigError, match="no payload 'cam_ir'"):
+        StubFleet(specs, link="udpin://127.0.0.1:9",
+                  faults=[F.ScheduledFault(at=1, vehicle=2, fault=F.PayloadFailure(service="cam_ir"))])
+    with pytest.raises(F.StubConfigError, match="no payload 'lidar'"):
+        fleet.inject(None, F.PayloadFailure(service="lidar"))
+    fleet.inject(None, F.PayloadFailure(mode="silent"))  # every payload of every vehicle
+    assert fleet.state(2).payload_modes == {"marker": "silent"}
