@@ -11,10 +11,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from gcs.commands.hierarchy import add_plan_arguments, load_plan, warn_unbranched
+from gcs.commands.hierarchy import add_plan_arguments, load_plan, plan_net
 from missions.errors import ElaiaError
 from missions.model import Mission
-from missions.net.build import build_net
 from missions.net.dot import hierarchy_dot, net_dot
 from missions.net.hierarchy import TeamPlan, team_plan
 from missions.net.petri import PlanNet
@@ -64,8 +63,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     mission, schedule = load_plan(args)
-    warn_unbranched(mission)
-    net = build_net(schedule, mission)
+    net = plan_net(args, mission, schedule)
     x = ExportInput(mission=mission, schedule=schedule, net=net, plan=team_plan(net),
                     stem=re.sub(r"[^A-Za-z0-9_.-]+", "_", mission.name) or "mission")
     out = Path(args.out)

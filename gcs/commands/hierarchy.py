@@ -9,11 +9,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from gcs.planning import add_solver_arguments, solve_file
-from missions.errors import ElaiaError
+from gcs.execution.branches import branch_plans
+from gcs.planning import add_solver_arguments, config_from, solve_file
+from missions.errors import ElaiaError, NetError
 from missions.loader import load_mission
 from missions.model import Mission
 from missions.net.build import build_net
@@ -25,7 +27,7 @@ from missions.net.hierarchy import (
     team_plan,
     to_dict,
 )
-from missions.net.petri import check_invariants
+from missions.net.petri import PlanNet, check_invariants
 from missions.schedule import Schedule
 
 
@@ -54,12 +56,18 @@ def load_plan(args: argparse.Namespace) -> tuple[Mission, Schedule]:
     return mission, schedule
 
 
-def warn_unbranched(mission: Mission) -> None:
-    """Say on stderr which predicted events have no alternative course in the net (none is scheduled yet)."""
-    names = [e.name for e in mission.events if e.kind == "predicted"]
-    if names:
-        print(f"gcs: note: predicted events {', '.join(names)} have no scheduled alternative yet; "
-              "the plan net carries the main course only", file=sys.stderr)
+def plan_net(args: argparse.Namespace, mission: Mission, schedule: Schedule) -> PlanNet:
+    """The plan net, with a choice branch for each predicted event whose alternative the planner schedules."""
+    if not any(e.kind == "predicted" for e in mission.events):
+        return build_net(schedule, mission)
+    branches, missing = branch_plans(mission, schedule, replace(config_from(args), on_solution=None))
+    for name, why in sorted(missing.items()):
+        print(f"gcs: note: predicted event {name} gets no branch: {why}", file=sys.stderr)
+    try:
+        return build_net(schedule, mission, branches={e: alt for e, (alt, _) in branches.items()})
+    except NetError as e:
+        print(f"gcs: note: the plan net carries the main course only: {e}", file=sys.stderr)
+        return build_net(schedule, mission)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -69,8 +77,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     mission, schedule = load_plan(args)
-    warn_unbranched(mission)
-    net = build_net(schedule, mission)
+    net = plan_net(args, mission, schedule)
     plan = team_plan(net)
     problems = check_invariants(net)
     if args.json:
@@ -95,6 +102,7 @@ def report(plan: TeamPlan, problems: tuple[str, ...] = ()) -> dict[str, Any]:
         "net": {"places": len(plan.net.places), "transitions": len(plan.net.transitions)},
         "subteams": {k: sorted(v) for k, v in sorted(plan.subteams.items())},
         "blocks": [plan.reduction.names[b] for b in plan.reduction.blocks],
+        "choices": {e: list(ps) for e, ps in sorted(plan.net.choices.items())},
         "invariant_problems": list(problems),
         "tree": to_dict(plan),
         "organisation": changes,
@@ -117,6 +125,9 @@ def format_report(plan: TeamPlan, problems: tuple[str, ...] = ()) -> str:
         if text != last:
             lines.append(f"  {o.time:>8g} s  {o.transition or 'start':<6} {text}")
             last = text
+    if plan.net.choices:
+        lines += ["", "predicted events (choice branches, main course replayed above):"]
+        lines += [f"  {e}: chosen at {', '.join(ps)}" for e, ps in sorted(plan.net.choices.items())]
     if red.blocks:
         lines += ["", "irreducible parts (abbreviated as blocks):"]
         lines += [f"  {b} = {red.names[b]}" for b in red.blocks]

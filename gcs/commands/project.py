@@ -8,9 +8,8 @@ from __future__ import annotations
 
 import argparse
 
-from gcs.commands.hierarchy import add_plan_arguments, load_plan, warn_unbranched
+from gcs.commands.hierarchy import add_plan_arguments, load_plan, plan_net
 from missions.model import Mission
-from missions.net.build import build_net
 from missions.net.hierarchy import TeamPlan, team_plan
 from missions.net.projection import AgentPlan, format_agent_plan, project
 from missions.schedule import Schedule
@@ -23,8 +22,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     mission, schedule = load_plan(args)
-    warn_unbranched(mission)
-    plan = team_plan(build_net(schedule, mission))
+    plan = team_plan(plan_net(args, mission, schedule))
     print("\n\n".join(sections(mission, schedule, plan, project(plan, args.agent))))
     return 0
 

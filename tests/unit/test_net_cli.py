@@ -86,3 +86,33 @@ def test_solving_the_paper_mission_gives_the_papers_hierarchy(capsys):
     assert doc["blocks"] == [] and doc["invariant_problems"] == []
     assert doc["subteams"]["A"] == ["a", "b", "c", "d"]
     assert len(doc["subteams"]) >= 2  # the team splits into subteams somewhere
+
+
+CHOICE = """
+mission: choice
+origin: {lat: 43.5, lon: 1.4, alt: 0}
+map:
+  points: {base: [0, 0], spot: [100, 0]}
+vehicles:
+  x: {kind: copter, sysid: 1, link: "udpin://127.0.0.1:14550", start: base, speed: 10, services: {cam: 1, fly: 1}}
+tasks:
+  look:   {at: spot, recipes: [{name: snap, needs: {cam: 1}, duration: [10, 10]}]}
+  relook: {at: spot, optional: true, recipes: [{name: snap2, needs: {cam: 1}, duration: [10, 10]}]}
+  home:   {at: base, after: [look], recipes: [{name: land, needs: {fly: 1}, duration: [5, 5]}]}
+events:
+  - {name: blurred, kind: predicted, task: look, alternative: [relook]}
+"""
+
+
+def test_predicted_events_become_choice_branches(tmp_path, capsys):
+    f = tmp_path / "choice.yaml"
+    f.write_text(CHOICE, encoding="utf-8")
+    assert main(["hierarchy", str(f), "--quiet", "--workers", "1", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["choices"] == {"blurred": ["p:look"]}
+    assert doc["blocks"] == [] and doc["invariant_problems"] == []
+
+    def rules(n):
+        return [n["rule"], *(r for c in n.get("children", []) for r in rules(c))]
+
+    assert "alt" in rules(doc["tree"])
