@@ -21,6 +21,7 @@ def args(tmp_path, **kw) -> argparse.Namespace:
     return ns
 
 
+@pytest.mark.slow
 def test_bench_runs_and_writes_json(tmp_path, capsys):
     assert bench.run(args(tmp_path)) == 0
     out = capsys.readouterr().out
