@@ -124,6 +124,8 @@ class MissionServer:
         self.home = Item(seq=0, frame=mavlink.MAV_FRAME_GLOBAL, command=mavlink.MAV_CMD_NAV_WAYPOINT)
         # The vehicle's current nav index: ArduPilot marks that item current=1 on download.
         self.current = 0
+        # Set by the vehicle while armed and running a mission: ArduPilot refuses to clear then.
+        self.running = False
         self._lists: dict[int, list[Item]] = {t: [] for t in LIST_TYPES}
         self._upload: _Upload | None = None
         self._recent: tuple[tuple[int, int], int, int, float] | None = None  # peer, type, last seq, when
@@ -132,16 +134,17 @@ class MissionServer:
     # -- read access for the vehicle ------------------------------------------------
 
     def items(self, mission_type: int = MISSION) -> tuple[Item, ...]:
-        """The stored list; for the mission type, seq 0 is the current home."""
+        """The list as a download returns it; the mission list always starts with home."""
         stored = self._lists[mission_type]
-        if mission_type != MISSION or not stored:
+        if mission_type != MISSION:
             return tuple(stored)
         items = (replace(self.home, seq=0), *stored[1:])
         return tuple(replace(it, current=int(it.seq == self.current)) for it in items)
 
     def count(self, mission_type: int = MISSION) -> int:
-        """Number of items including home (what MISSION_COUNT reports)."""
-        return len(self._lists[mission_type])
+        """Number of items (what MISSION_COUNT reports): at least 1, home, for the mission."""
+        n = len(self._lists[mission_type])
+        return max(n, 1) if mission_type == MISSION else n
 
     @property
     def busy(self) -> bool:
@@ -209,7 +212,8 @@ class MissionServer:
         return
 
     def _on_mission_clear_all(self, msg, peer, mtype, now, out: Step) -> None:
-        if self._upload is not None and self._upload.peer != peer:
+        busy = self._upload is not None and self._upload.peer != peer
+        if busy or (self.running and mtype in (MISSION, ALL)):
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
             return
         self._upload = None
@@ -289,6 +293,8 @@ class MissionServer:
         self._recent = (up.peer, up.mission_type, up.count - 1, now)
         if up.partial:
             stored = self._lists[up.mission_type]
+            if not stored and up.mission_type == MISSION:
+                stored.append(self.home)  # rewriting seq 0 of a vehicle that holds home only
             for it in up.items:
                 stored[it.seq] = it
             out.events.append(ListChanged(mission_type=up.mission_type, how="partial",

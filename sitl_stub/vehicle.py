@@ -604,6 +604,8 @@ class SimVehicle:
         out: list[Out] = []
         if kind.startswith("MISSION_") and kind != "MISSION_SET_CURRENT":
             if tcomp in (0, 1):
+                self.protocol.running = (self.armed and self.mode == self.modes["AUTO"]
+                                         and self.started and not self.complete)
                 step = self.protocol.handle(msg, wall_now)
                 out += [(1, m) for m in step.send]
                 for ev in step.events:

@@ -154,7 +154,7 @@ async def test_blocked_way_and_reboot_from_a_scenario_file(tmp_path):
             since = len(gcs.received)
             gcs.send(M.MAVLink_mission_request_list_message(3, 1, 0))
             count = await gcs.recv("MISSION_COUNT", from_(3), since=since)
-            assert count.count == 0  # the mission was lost
+            assert count.count == 1  # the mission was lost: home only
             hb = await gcs.recv("HEARTBEAT", from_(3, 1))
             assert not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
         finally:

@@ -109,7 +109,7 @@ async def test_mavsdk_sees_several_vehicles_on_one_port_and_routes_by_sysid():
             await MissionRawAsync(second).upload_mission(mission((LAT, LON + 2e-4, ALT)))
             states = fleet.states()
             assert len(states[2].mission) == 5
-            assert states[1].mission == () and states[3].mission == ()
+            assert len(states[1].mission) == 1 and len(states[3].mission) == 1  # home only
             back = await MissionRawAsync(second).download_mission()
             assert back[0].y == round((LON + 2e-4) * 1e7)  # vehicle 2's own home
         finally:

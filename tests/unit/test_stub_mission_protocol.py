@@ -4,7 +4,7 @@ then whole transfers against a fake link that drops, duplicates and reorders."""
 from __future__ import annotations
 
 import random
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import pytest
 from hypothesis import given, settings
@@ -69,7 +69,7 @@ def test_missing_item_is_requested_again_after_1s_and_cancelled_after_8s_silence
     assert all(t == "MISSION_REQUEST_INT" for t in types(s.tick(102.0 + TIMEOUT_S - 0.1)))
     (ack,) = s.tick(102.0 + TIMEOUT_S).send
     assert ack.get_type() == "MISSION_ACK" and ack.type == M.MAV_MISSION_OPERATION_CANCELLED
-    assert not s.busy and s.count() == 0
+    assert not s.busy and s.count() == 1  # home only, as before the upload
 
 
 def test_out_of_order_item_is_dropped_and_re_requested():
@@ -119,8 +119,11 @@ def test_mission_fence_rally_are_separate_and_clear_all():
     assert s.items(1)[0].x == fence[0].x  # no home in a fence list
     step = s.handle(wire(M.MAVLink_mission_clear_all_message(1, 1, 1)), 0.0)
     assert step.send[0].type == M.MAV_MISSION_ACCEPTED and (s.count(0), s.count(1)) == (2, 0)
+    s.running = True  # armed in AUTO: ArduPilot refuses to clear the mission under the vehicle
+    assert s.handle(wire(M.MAVLink_mission_clear_all_message(1, 1, 0)), 0.0).send[0].type == M.MAV_MISSION_DENIED
+    s.running = False
     s.handle(wire(M.MAVLink_mission_clear_all_message(1, 1, M.MAV_MISSION_TYPE_ALL)), 0.0)
-    assert s.count(0) == 0
+    assert s.count(0) == 1 and s.items(0)[0] == replace(s.home, current=1)  # home is always there
     odd = s.handle(wire(M.MAVLink_mission_request_list_message(1, 1, 7)), 0.0)
     assert odd.send[0].type == M.MAV_MISSION_UNSUPPORTED
 
@@ -249,3 +252,12 @@ def test_upload_over_lossy_link_ends_with_identical_list_or_a_clean_failure(seed
 def test_moderate_loss_still_uploads():
     results = [run_upload(seed, 0.2, 0.2, 15)[0].result for seed in range(20)]
     assert results.count(M.MAV_MISSION_ACCEPTED) >= 18
+
+
+def test_a_fresh_vehicle_holds_home_only_and_a_partial_write_can_replace_it():
+    s = MissionServer(sysid=1)
+    (count,) = s.handle(wire(M.MAVLink_mission_request_list_message(1, 1, 0)), 0.0).send
+    assert count.count == 1  # as ArduPilot: home is seq 0 even with no mission
+    s.handle(wire(M.MAVLink_mission_write_partial_list_message(1, 1, 0, 0, 0)), 0.0)
+    step = s.handle(wire(item(0)), 0.0)
+    assert step.send[0].type == M.MAV_MISSION_ACCEPTED and s.count() == 1

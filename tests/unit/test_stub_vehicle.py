@@ -251,7 +251,7 @@ def test_slow_vehicle_and_battery_drain_and_reboot():
     h.run(9.0)
     assert h.v.battery < 15.0 and "Battery 1 is low" in h.texts()
     h.v.apply(F.Reboot(silent_s=2.0))
-    assert not h.v.armed and h.v.protocol.count() == 0 and h.v.boot_count == 2 and not h.v.link_up()
+    assert not h.v.armed and h.v.protocol.count() == 1 and h.v.boot_count == 2 and not h.v.link_up()
     h.run(2.0)
     assert h.v.link_up()
 
@@ -297,7 +297,7 @@ def test_reboot_command_acks_first_then_reboots_and_refuses_when_armed():
     assert h.cmd(M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1) == M.MAV_RESULT_ACCEPTED
     assert h.v.boot_count == 1  # the ACK goes out before the reboot
     h.run(0.5)
-    assert h.v.boot_count == 2 and h.v.protocol.count() == 0
+    assert h.v.boot_count == 2 and h.v.protocol.count() == 1
 
 
 def test_parameters_list_read_and_set_like_ardupilot():
@@ -316,3 +316,15 @@ def test_parameters_list_read_and_set_like_ardupilot():
     rover = Harness("rover")
     (wp,) = [m for _, m in rover.send(M.MAVLink_param_set_message(1, 1, b"WP_SPEED", 2.5, 9))]
     assert wp.param_value == 2.5 and rover.v.speed == 2.5
+
+
+def test_clearing_the_mission_is_denied_while_it_runs():
+    h = Harness("rover")
+    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 0.0, 100.0, 0.0)])
+    start(h)
+    h.run(2.0)
+    h.send(M.MAVLink_mission_clear_all_message(1, 1, 0))
+    assert h.msgs("MISSION_ACK")[-1].type == M.MAV_MISSION_DENIED and len(h.v.protocol.items()) == 2
+    h.cmd(M.MAV_CMD_DO_SET_MODE, 1, ROVER_MODES["HOLD"])
+    h.send(M.MAVLink_mission_clear_all_message(1, 1, 0))
+    assert h.msgs("MISSION_ACK")[-1].type == M.MAV_MISSION_ACCEPTED and len(h.v.protocol.items()) == 1
