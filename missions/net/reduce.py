@@ -11,6 +11,9 @@ what the hierarchical team plan unfolds (`missions.net.hierarchy`). Rules, tried
 - agent transfer (`xfer`): the smallest closed region between one transition and another in which
   an agent leaves one subteam for another (a place fed by a split and feeding a join).
 
+Choice needs each course to be one place: when a predicted event's courses are wider (several
+vehicles decide together, from several choice places), each course is first reduced on its own
+(with the same rules) and its entries and exits fused, so that the choice rule then applies.
 What none of them reduces is abbreviated as a named `block` and reported.
 """
 
@@ -64,11 +67,30 @@ class _Work:
         self.agents = {p: net.place(p).agents for p in net.places}
         self.start = {p: net.place(p).start for p in net.places}
         self.time = {t: net.transition(t).time for t in net.transitions}
+        self.branch = {t: net.transition(t).branch for t in net.transitions}
+        self.fused: dict[str, set[str]] = {}  # a transition standing for several original ones
         self.exprs: dict[str, Name] = {p: Leaf(id=p) for p in net.places}
         self.rules: dict[str, str] = {}
-        self.counter = 0
-
+        self.ids = [0]
+        self.steps: list[Reduction] = []
         self._index: tuple[dict[str, set[str]], dict[str, set[str]]] | None = None
+
+    def sub(self, places: set[str], transitions: set[str]) -> _Work:
+        """A part of this net (its transitions' arcs cut to those places), sharing names and the log."""
+        w = object.__new__(_Work)
+        w.places = set(places)
+        w.pre = {t: self.pre[t] & places for t in transitions}
+        w.post = {t: self.post[t] & places for t in transitions}
+        for attr in ("agents", "start", "time", "branch", "fused", "exprs", "rules", "ids", "steps"):
+            setattr(w, attr, getattr(self, attr))
+        w._index = None
+        return w
+
+    def originals(self, ts: set[str]) -> set[str]:
+        out: set[str] = set()
+        for t in ts:
+            out |= self.originals(self.fused[t]) if t in self.fused else {t}
+        return out
 
     def touch(self) -> None:
         self._index = None
@@ -94,9 +116,9 @@ class _Work:
 
     def abbreviate(self, rule: str, children: list[str], pin: set[str], pout: set[str],
                    absorbed: set[str]) -> str:
-        self.counter += 1
+        self.ids[0] += 1
         self.touch()
-        rid = f"r:{self.counter}"
+        rid = f"r:{self.ids[0]}"
         for t in absorbed:
             del self.pre[t], self.post[t]
         for p in children:
@@ -128,24 +150,31 @@ def reduce_net(net: PlanNet) -> ReductionResult:
     if not net.places:
         raise NetError("an empty net has nothing to reduce")
     w = _Work(net)
-    steps: list[Reduction] = []
-    rules = (_sequential, _parallel, _choice, _arrival, _withdrawal, _region)
+    root = _run(w)
+    steps = w.steps
+    names = {r.place: format_name(w.exprs[r.place]) for r in steps}
+    return ReductionResult(steps=tuple(steps), root=root, names=names,
+                           blocks=tuple(r.place for r in steps if r.rule == "block"))
+
+
+def _run(w: _Work) -> str:
+    """Apply the rules until one place is left; returns it."""
+    rules = (_sequential, _parallel, _choice, _arrival, _withdrawal, _courses, _region)
     guard = 4 * (len(w.places) + len(w.pre)) + 10
     while len(w.places) > 1:
         guard -= 1
         if guard < 0:
             raise NetError("reduction does not terminate (a bug): the net keeps changing")
         for rule in rules:
-            step = rule(w, len(steps) + 1)
+            step = rule(w, len(w.steps) + 1)
+            if step is True:
+                break  # the rule logged its own steps
             if step is not None:
-                steps.append(step)
+                w.steps.append(step)
                 break
         else:
-            steps.append(_block_all(w, len(steps) + 1))
-    root = next(iter(w.places))
-    names = {r.place: format_name(w.exprs[r.place]) for r in steps}
-    return ReductionResult(steps=tuple(steps), root=root, names=names,
-                           blocks=tuple(r.place for r in steps if r.rule == "block"))
+            w.steps.append(_block_all(w, len(w.steps) + 1))
+    return next(iter(w.places))
 
 
 def _key(w: _Work, p: str) -> tuple:
@@ -199,15 +228,96 @@ def _choice(w: _Work, n: int) -> Reduction | None:
     c = found[0]
     before, after = set(w.pre[c[0][0]]), set(w.post[c[0][2]])
     absorbed = {t for t1, _, t2 in c for t in (t1, t2)}
+    originals = w.originals(absorbed)
     rid = w.abbreviate("alt", [r for _, r, _ in c], set(), set(), absorbed)
     tin, tout = f"t:{rid}:in", f"t:{rid}:out"
     w.time[tin] = min(w.time.get(t1, 0.0) for t1, _, _ in c)
     w.time[tout] = max(w.time.get(t2, 0.0) for _, _, t2 in c)
     w.pre[tin], w.post[tin] = before, {rid}
     w.pre[tout], w.post[tout] = {rid}, after
+    w.branch[tin] = w.branch[tout] = None
     w.touch()
     return Reduction(step=n, rule="alt", place=rid, children=tuple(r for _, r, _ in c),
-                     absorbed=tuple(sorted(absorbed)), created=(tin, tout))
+                     absorbed=tuple(sorted(originals)), created=(tin, tout))
+
+
+def _courses(w: _Work, n: int) -> bool | None:
+    """The two courses of a predicted event, each reduced on its own to one place, so that choice applies.
+
+    The alternative course is what the event's transitions produce; the main course what the main
+    transitions out of the same choice places lead to; both end in the places they share (the
+    vehicles' end places). Each course's entries and exits fuse into one transition.
+    """
+    for event in sorted({b for t, b in w.branch.items() if b is not None and t in w.pre}):
+        alt_ts = {t for t in w.pre if w.branch.get(t) == event}
+        produced = set().union(*(w.post[t] for t in alt_ts))
+        joins = {p for p in produced if any(w.branch.get(t) != event for t in w.pin(p))}
+        alt_places = produced - joins
+        choice = {p for t in alt_ts for p in w.pre[t]} - alt_places
+        if not alt_places or not choice:
+            continue
+        main_entries = {t for p in choice for t in w.pout(p) if w.branch.get(t) is None}
+        main = _course(w, main_entries, joins, branch=None)
+        alt = _course(w, {t for t in alt_ts if w.pre[t] & choice}, joins, branch=event)
+        if main is None or alt is None or main[0] & alt[0]:
+            continue
+        for (places, course_ts, entries, exits), tag in ((main, None), (alt, event)):
+            # transitions that only leave the course are cut off: the places before them end the sub-net
+            # entries taking from the course too (a vehicle that went ahead) keep those arcs inside it
+            inside = course_ts | {t for t in entries if w.pre[t] & places}
+            sub = w.sub(places, {t for t in inside if w.post[t] - joins})
+            one = _run(sub)
+            w.ids[0] += 1
+            tin, tout = f"t:c{w.ids[0]}:in", f"t:c{w.ids[0]}:out"
+            before = set().union(*(w.pre[t] for t in entries)) - places
+            after = set().union(*(w.post[t] & joins for t in exits))
+            for t in course_ts | entries:
+                del w.pre[t], w.post[t]
+            w.places -= places
+            w.places.add(one)
+            for ps in (*w.pre.values(), *w.post.values()):
+                ps -= places
+            w.pre[tin], w.post[tin] = before, {one}
+            w.pre[tout], w.post[tout] = {one}, after
+            w.fused[tin], w.fused[tout] = set(entries), set(exits)
+            w.time[tin] = min(w.time.get(t, 0.0) for t in entries)
+            w.time[tout] = max(w.time.get(t, 0.0) for t in exits)
+            w.branch[tin] = w.branch[tout] = tag
+            w.touch()
+        return True
+    return None
+
+
+def _course(w: _Work, entries: set[str], joins: set[str], *, branch: str | None
+            ) -> tuple[set[str], set[str], set[str], set[str]] | None:
+    """(places, transitions, entries, exits) of the course from `entries` to `joins`, if nothing else
+    enters it; exits are its transitions that put something in a join place."""
+    places: set[str] = set()
+    course_ts: set[str] = set()
+    todo = [p for t in entries for p in w.post[t] if p not in joins]
+    while todo:
+        p = todo.pop()
+        if p in places:
+            continue
+        places.add(p)
+        for t in w.pout(p):
+            if w.branch.get(t) != branch:
+                return None
+            if t in entries:
+                continue  # an entry may also take from the course (a vehicle that went ahead)
+            if t not in course_ts:
+                course_ts.add(t)
+                todo += [q for q in w.post[t] if q not in joins]
+    exits = {t for t in course_ts | entries if w.post[t] & joins}
+    if not exits or not places:
+        return None
+    for t in course_ts:
+        if not w.pre[t] <= places:
+            return None
+    for p in places:
+        if not w.pin(p) <= entries | course_ts:
+            return None
+    return places, course_ts, set(entries), exits
 
 
 def _team(w: _Work, candidates: list[str]) -> str:

@@ -93,8 +93,13 @@ def test_a_shared_later_task_pulls_its_other_vehicles_into_the_branch(mission):
     assert "p:go@blurred" in net.graph
     assert check_invariants(net) == ()
     plan = team_plan(net)
-    # two choice places deciding together are beyond the choice rule: reported as a block
-    assert plan.reduction.blocks
+    # each course is reduced on its own, then the choice rule takes both
+    assert not plan.reduction.blocks
+    alt = next(n for n in plan.walk() if plan.node(n).rule == "alt")
+    courses = plan.children(alt)
+    assert len(courses) == 2
+    assert {"p:go", "p:go@blurred"} <= set(plan.leaves())
+    assert "p:go" in set(plan.walk(courses[0])) | set(plan.walk(courses[1]))
     assert sorted(plan.leaves()) == sorted(net.places)
 
 
