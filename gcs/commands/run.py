@@ -64,7 +64,11 @@ def run(args: argparse.Namespace) -> int:
         control=ControlConfig(monitor=MonitorConfig(heartbeat_timeout=args.heartbeat_timeout, grace=args.grace,
                                                     late_after=args.late_after),
                               approve=args.approve))
-    out = open(args.events, "a", encoding="utf-8") if args.events else None  # noqa: SIM115 (closed below)
+    try:
+        out = open(args.events, "a", encoding="utf-8") if args.events else None  # noqa: SIM115 (closed below)
+    except OSError as e:
+        print(f"gcs run: cannot write events to {args.events}: {e.strerror}", file=sys.stderr)
+        return 2
 
     def emit(record: dict) -> None:
         line = json.dumps(record, separators=(",", ":"))
@@ -74,6 +78,11 @@ def run(args: argparse.Namespace) -> int:
             out.flush()
 
     journal = Journal(journal_path)
+    if args.resume and journal.run_info()["status"] != "running":
+        print(f"gcs run: the run in {journal_path} already ended ({journal.run_info()['status']}); "
+              "nothing to resume", file=sys.stderr)
+        journal.close()
+        return 0
     try:
         if fleet is None:
             fleet = prepare(mission, journal.last_plan().schedule)
