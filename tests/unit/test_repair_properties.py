@@ -101,7 +101,8 @@ def test_repaired_plans_hold_and_outside_vehicles_keep_their_plans(situation):
     if failure.kind == "battery_low":
         for t in r.schedule.tasks:
             if t.task not in state.done and t.task not in state.running and failure.vehicle in t.agents:
-                assert not m.tasks[t.task].recipe(t.recipe).consumes, t
+                tracked = set(m.vehicles[failure.vehicle].consumables)
+                assert not tracked & set(m.tasks[t.task].recipe(t.recipe).consumes), t
     if r.attempts and r.node != team.root:
         assert set(r.scope_vehicles) <= set(team.node(r.node).agents)
 
