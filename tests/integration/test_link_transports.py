@@ -142,6 +142,9 @@ async def test_opening_errors_are_link_errors(tmp_path):
         with pytest.raises(LinkError, match="cannot connect"):
             async with open_link(f"tcp://127.0.0.1:{port}"):
                 pass
+    with pytest.raises(LinkError, match="cannot open tlog"):
+        async with open_link("udpin://127.0.0.1:0", tlog=str(tmp_path / "no-dir" / "x.tlog")):
+            pass
     plain = tmp_path / "plain-file"
     plain.write_text("x")
     with pytest.raises(LinkError, match="not a serial port"):

@@ -100,17 +100,25 @@ class Link:
         self._changed = asyncio.Event()
         self.transport: Transport | None = None
 
+    @property
+    def url(self) -> str:
+        return str(self.transport.url) if self.transport is not None else "(not open)"
+
     def __repr__(self) -> str:
-        url = self.transport.url if self.transport else "?"
-        return f"Link({url}, signing={'on' if self._key else 'off'}, vehicles={len(self.registry.vehicles())})"
+        return f"Link({self.url}, signing={'on' if self._key else 'off'}, vehicles={len(self.registry.vehicles())})"
 
     # -- life cycle -------------------------------------------------------------------------
 
     async def open(self) -> Link:
         self._loop = asyncio.get_running_loop()
-        self.transport = await self._transport_factory(self._on_bytes)
         if self._tlog_path:
-            self._tlog = TlogWriter(self._tlog_path)
+            self._tlog = TlogWriter(self._tlog_path)  # first: a bad tlog path must not leak a socket
+        try:
+            self.transport = await self._transport_factory(self._on_bytes)
+        except BaseException:
+            if self._tlog is not None:
+                self._tlog.close()
+            raise
         self._tasks.append(self._loop.create_task(self._ticker()))
         if self._heartbeat_interval:
             self._tasks.append(self._loop.create_task(self._heartbeats()))
@@ -248,8 +256,7 @@ class Link:
         """The autopilot component of a vehicle that has sent a heartbeat; VehicleNotFound otherwise."""
         state = self.registry.get(sysid)
         if state is None:
-            raise VehicleNotFound(f"no heartbeat from vehicle {sysid} on {self.transport.url}",
-                                  origin="target", sysid=sysid)
+            raise VehicleNotFound(f"no heartbeat from vehicle {sysid} on {self.url}", origin="target", sysid=sysid)
         return Target(system=sysid, component=state.compid)
 
     async def run(self, sysid: int, op: Operation, *, progress: ProgressCallback | None = None,
@@ -258,8 +265,7 @@ class Link:
         key = (sysid, lock)
         async with self._locks.setdefault(key, asyncio.Lock()):
             if self.transport is None or self.transport.closed:
-                raise LinkClosed(f"link {self.transport.url if self.transport else ''} is closed",
-                                 origin=op.name, sysid=sysid)
+                raise LinkClosed(f"link {self.url} is closed", origin=op.name, sysid=sysid)
             run = _Running(sysid, op, self._loop.create_future(), progress)
             self._running.append(run)
             try:
@@ -277,7 +283,7 @@ class Link:
         while (state := self.registry.get(sysid)) is None:
             left = deadline - self.now()
             if left <= 0:
-                raise VehicleNotFound(f"no heartbeat from vehicle {sysid} on {self.transport.url} "
+                raise VehicleNotFound(f"no heartbeat from vehicle {sysid} on {self.url} "
                                       f"within {timeout:g} s", origin="wait_vehicle", sysid=sysid)
             self._changed.clear()
             with contextlib.suppress(TimeoutError):
