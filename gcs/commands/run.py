@@ -33,8 +33,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--grace", type=float, default=2.0, metavar="S",
                    help="mission seconds past a window before it counts as missed (default 2)")
     p.add_argument("--late-after", type=float, default=None, metavar="S",
-                   help="a vehicle not at a task's start S mission seconds after its planned time is late "
-                        "(default: only the mission's windows and latencies)")
+                   help="a vehicle not at a task's start S mission seconds after the initial plan's time is late "
+                        "(default, and after a repair: only the mission's windows and latencies)")
     p.add_argument("--wait", type=float, default=15.0, metavar="S", help="seconds to wait for each heartbeat")
     p.add_argument("--max-seconds", type=float, default=None, metavar="S",
                    help="wall seconds after which every vehicle is aborted")

@@ -64,6 +64,13 @@ class _Pending:
     result: object | None = None
 
 
+def _state_json(state: ExecutionState) -> dict:
+    """The execution state handed to a repair, for the journal (so that a repair can be replayed)."""
+    return {"now": round(state.now, 3), "done": sorted(state.done), "running": sorted(state.running),
+            "positions": {v: [round(e, 1), round(n, 1)] for v, (e, n) in state.positions.items()},
+            "at_point": dict(state.at_point), "consumed": {v: dict(c) for v, c in state.consumed.items()}}
+
+
 class Controller:
     """The plan net as the controller's model, the monitor, diagnosis and the adjustment after a repair."""
 
@@ -338,7 +345,9 @@ class Controller:
         out.append(Record(kind="diagnosis", time=now, data={"id": self.events, **diag.to_json()}))
         self.phase = "repairing"
         self.pending = _Pending(event=self.events, diagnosis=diag)
-        out.append(RequestRepair(event=self.events, failure=diag.failure, state=self.execution_state(now)))
+        state = self.execution_state(now)
+        out.append(Record(kind="repair_request", time=now, data={"id": self.events, **_state_json(state)}))
+        out.append(RequestRepair(event=self.events, failure=diag.failure, state=state))
         return out
 
     def _stale(self, result, now: float) -> str:

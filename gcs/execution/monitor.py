@@ -4,7 +4,7 @@ What it watches: heartbeats (link lost after `heartbeat_timeout` wall seconds), 
 (their heartbeat critical, or silent as long), blocked ways reported by STATUSTEXT, the battery against
 what the rest of the plan consumes, and time-outs (the paper's way to find unidentified events): a
 vehicle not arrived at a task's start by its latest start (its window, or a finished predecessor's end
-plus its max_latency; with `late_after`, also the planned start plus that much), a task not finished by
+plus its max_latency; with `late_after`, also the initial plan's start plus that much), a task not finished by
 its latest end; each plus `grace`.
 """
 
@@ -25,6 +25,7 @@ class MonitorConfig:
     heartbeat_timeout: float = 5.0  # wall seconds without a heartbeat: the link is lost
     grace: float = 2.0  # mission seconds past a window before it counts as missed
     late_after: float | None = None  # also late: not at a task's start this long after its planned time
+    # (on the initial plan only; after a repair, windows and latencies)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -129,7 +130,9 @@ class Monitor:
                 continue
             for task in sorted(starting):
                 latest = latest_start(plan, progress, task)
-                if self.config.late_after is not None:
+                # the soft time-out is on the plan the vehicles set out with: a repaired plan's times start
+                # from where the vehicles were when the repair began, so only hard bounds count after one
+                if self.config.late_after is not None and plan.version == 1:
                     planned = net.transition(t).time + self.config.late_after - g
                     latest = planned if latest is None else min(latest, planned)
                 if latest is not None and now > latest + g:

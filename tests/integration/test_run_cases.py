@@ -132,7 +132,7 @@ def test_ir_camera_fails_during_stereo_and_a_local_repair_switches_to_eo(faults_
         ev = gcs.wait_for(lambda r: r["type"] == "event" and r.get("kind") == "service_lost")
         new = gcs.wait_for(lambda r: r["type"] == "plan" and r["version"] == 2)
         assert gcs.finish() == 0, gcs.stderr()
-        b_mission = fleet.state(SYSID["b"]).mission
+        missions = {v: fleet.state(SYSID[v]).mission for v in "ab"}
     assert (ev["vehicle"], ev["service"], ev["class"]) == ("b", "cam_ir", "identified")
     assert new["tasks"]["stereo"]["recipe"] == "stereo-eo"
     assert new["tasks"]["stereo"]["agents"] == ["a", "b"]
@@ -143,11 +143,14 @@ def test_ir_camera_fails_during_stereo_and_a_local_repair_switches_to_eo(faults_
         assert r["level"] > 0 and set(r["changed_vehicles"]) <= {"a", "b"}, r
     wire = gcs.wire()
     untouched_after_start(wire, "cd")
-    b_writes = wire[SYSID["b"]]["MISSION_COUNT"] + wire[SYSID["b"]]["MISSION_WRITE_PARTIAL_LIST"]
-    assert b_writes == 2, wire[SYSID["b"]]
-    assert wire[SYSID["b"]]["mode 17"] >= 1, "b braked (its generic reaction) while the repair ran"
-    loiters = [it.param1 for it in b_mission if it.command == mavlink.MAV_CMD_NAV_LOITER_TIME]
-    assert 40.0 in loiters, "the EO recipe's 40 s is on board b"
+    # the copter whose token carries the stereo work gets the EO recipe's duration, partially if it can
+    assert new["uploaded"] and set(new["uploaded"]) <= {"a", "b"}, new["uploaded"]
+    for v in new["uploaded"]:
+        assert wire[SYSID[v]]["MISSION_COUNT"] + wire[SYSID[v]]["MISSION_WRITE_PARTIAL_LIST"] == 2, wire[SYSID[v]]
+        loiters = [it.param1 for it in missions[v] if it.command == mavlink.MAV_CMD_NAV_LOITER_TIME]
+        assert 40.0 in loiters, f"the EO recipe's 40 s is on board {v}"
+    for v in "ab":
+        assert wire[SYSID[v]]["mode 17"] >= 1, f"{v} braked (its generic reaction) while the repair ran"
     assert gcs.of("finished")[-1]["status"] == "complete"
 
 
