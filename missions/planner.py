@@ -22,6 +22,7 @@ from missions.travel import TravelModel
 
 SCALE = 1000  # objective coefficients are weights × values on a 1/1000 grid
 CONSUMABLE_SCALE = 100
+LARGE_MODEL = 20_000  # constraints; beyond this presolve is kept light (see plan())
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -75,6 +76,8 @@ class _Model:
         self.horizon = self._horizon()
         self.tv: dict[str, _TaskVars] = {}
         self._build()
+        if hint is None and not self.boundary.fixed and not explain:
+            hint = self._greedy()
         if hint is not None:
             self._hint(hint)
 
@@ -338,23 +341,33 @@ class _Model:
                 if earliest > 0:
                     m.add(tv.start >= earliest).only_enforce_if(x)
         before = self._precedes()
+        # travel times depend on the vehicle only through its kind and speed: cache per class
+        cls = {n: (v.kind, v.speed) for n, v in self.mission.vehicles.items()}
+        times: dict[tuple[tuple[str, float], str, str], int | None] = {}
+
+        def secs(vname: str, p: str, q: str) -> int | None:
+            key = (cls[vname], p, q)
+            if key not in times:
+                times[key] = self.travel.whole_seconds(self.mission.vehicles[vname], p, q)
+            return times[key]
+
+        out = {id(tv): {n: x.Not() for n, x in tv.in_task.items()} for tv in located}
         for a_i, a in enumerate(located):
             for b in located[a_i + 1:]:
                 if a.task.at == b.task.at:
                     continue
-                shared = sorted(set(a.in_task) & set(b.in_task))
+                shared = sorted(a.in_task.keys() & b.in_task.keys())
                 if not shared:
                     continue
                 # Vehicles with the same travel times between the two points share one literal
                 # "some of them does both" (a clause each) and one pair of constraints: on
                 # generated missions this cuts the travel constraints several-fold.
                 groups: dict[tuple[int, int], list[str]] = {}
+                not_a, not_b = out[id(a)], out[id(b)]
                 for vname in shared:
-                    v = self.mission.vehicles[vname]
-                    ab = self.travel.whole_seconds(v, a.task.at, b.task.at)
-                    ba = self.travel.whole_seconds(v, b.task.at, a.task.at)
+                    ab, ba = secs(vname, a.task.at, b.task.at), secs(vname, b.task.at, a.task.at)
                     if ab is None or ba is None:
-                        m.add_bool_or([a.in_task[vname].Not(), b.in_task[vname].Not()])
+                        m.add_bool_or([not_a[vname], not_b[vname]])
                         continue
                     groups.setdefault((ab, ba), []).append(vname)
                 if not groups:
@@ -369,7 +382,7 @@ class _Model:
                     else:
                         y = m.new_bool_var(f"share[{a.task.name},{b.task.name},{ab},{ba}]")
                         for vname in names:
-                            m.add_bool_or([a.in_task[vname].Not(), b.in_task[vname].Not(), y])
+                            m.add_bool_or([not_a[vname], not_b[vname], y])
                         both = [y]
                     if order != "ba":
                         m.add(a.end + ab <= b.start).only_enforce_if([a_first, *both] if a_first is not None else both)
@@ -419,6 +432,78 @@ class _Model:
         for root in self.mission.root_goals():
             m.add(lit(root) == 1).only_enforce_if(self.guard(f"goal '{root}' ({goals[root].op} of {', '.join(goals[root].children)})"))
 
+    def _greedy(self) -> Schedule | None:
+        """A quick list schedule to start the search from (a hint, never a constraint).
+
+        Mandatory tasks in precedence order, each by the first recipe it can staff, every
+        vehicle doing one task at a time and travelling between points. On generated missions
+        of 100+ tasks CP-SAT otherwise spends most of its time looking for a first solution.
+        """
+        mission = self.mission
+        free = {n: self._start_of(n) for n in mission.vehicles}  # name -> (point, time free)
+        used: dict[str, dict[str, float]] = {n: {} for n in mission.vehicles}
+        done: dict[str, ScheduledTask] = {}
+        order = list(_topological(mission))
+        for name in order:
+            task = mission.tasks[name]
+            if task.optional:
+                continue
+            ready = max([done[p].end for p in task.after if p in done] + [self.boundary.not_before])
+            if task.window.start:
+                ready = max(ready, task.window.start[0])
+            best: ScheduledTask | None = None
+            for r in task.recipes:
+                st = self._staff(task, r, ready, free, used)
+                if st is not None and (best is None or st.end < best.end):
+                    best = st
+                    if not task.window.end or st.end <= task.window.end[1]:
+                        break
+            if best is None:
+                return None  # nothing sensible to suggest; let the solver search
+            done[name] = best
+            r = task.recipe(best.recipe)
+            for vname in best.agents:
+                free[vname] = (task.at if task.at is not None else free[vname][0], best.end)
+                for res, q in r.consumes.items():
+                    used[vname][res] = used[vname].get(res, 0.0) + q
+        tasks = tuple(done.values())
+        makespan = max((t.end for t in tasks), default=0.0)
+        return Schedule(mission=mission.name, status="feasible", objective=0.0, makespan=makespan,
+                        solve_seconds=0.0, tasks=tasks)
+
+    def _staff(self, task: Task, r, ready: float, free: dict[str, tuple[str | None, float]],
+               used: dict[str, dict[str, float]]) -> ScheduledTask | None:
+        """Units of recipe r from the vehicles that can start it earliest, or None if it cannot be staffed."""
+        agents: dict[str, dict[str, int]] = {}
+        start = ready
+        for service, need in r.needs.items():
+            for _ in range(need):
+                best: tuple[float, str] | None = None
+                for vname, v in self.mission.vehicles.items():
+                    mine = agents.get(vname, {})
+                    if mine.get(service, 0) >= v.services.get(service, 0):
+                        continue
+                    trial = {**mine, service: mine.get(service, 0) + 1}
+                    if any(sum(n for s, n in trial.items() if c.covers(s)) > c.capacity for c in v.colours):
+                        continue
+                    if any(used[vname].get(res, 0.0) + q > v.consumables[res] + 1e-9
+                           for res, q in r.consumes.items() if res in v.consumables):
+                        continue
+                    where, at = free[vname]
+                    tt = 0 if task.at is None or where is None else self.travel.whole_seconds(v, where, task.at)
+                    if tt is None:
+                        continue
+                    t = math.ceil(at) + tt
+                    if best is None or t < best[0]:
+                        best = (t, vname)
+                if best is None:
+                    return None
+                start = max(start, best[0])
+                agents.setdefault(best[1], {})[service] = agents.get(best[1], {}).get(service, 0) + 1
+        start = math.ceil(start)
+        return ScheduledTask(task=task.name, recipe=r.name, start=float(start),
+                             end=float(start + round(r.duration[0])), agents=agents, at=task.at)
+
     def _hint(self, hint: Schedule) -> None:
         """Warm start from a previous plan (repair): same recipes, times and vehicles where possible."""
         m = self.m
@@ -451,6 +536,24 @@ class _Progress(cp.CpSolverSolutionCallback):
             self.report(now, self.objective_value / SCALE)
 
 
+def _topological(mission: Mission) -> Iterable[str]:
+    """Task names, every task after those it lists in `after` (the loader rejects cycles)."""
+    seen: set[str] = set()
+    out: list[str] = []
+
+    def visit(name: str) -> None:
+        if name in seen:
+            return
+        seen.add(name)
+        for p in mission.tasks[name].after:
+            visit(p)
+        out.append(name)
+
+    for name in mission.tasks:
+        visit(name)
+    return out
+
+
 def _ub(var: cp.IntVar) -> int:
     # the proto's repeated field does not support negative indexing
     dom = var.proto.domain
@@ -464,6 +567,12 @@ def plan(mission: Mission, config: PlannerConfig | None = None, *, boundary: Bou
     started = time.perf_counter()
     model = _Model(mission, config, boundary, hint, explain=False)
     solver = _solver(config)
+    if len(model.m.proto.constraints) > LARGE_MODEL:
+        # Big travel models (generated 100 tasks × 20 vehicles: ~100k constraints) spend most of
+        # the time limit in presolve; a light presolve reaches the greedy start much sooner.
+        solver.parameters.cp_model_probing_level = 0
+        solver.parameters.symmetry_level = 0
+        solver.parameters.max_presolve_iterations = 1
     progress = _Progress(started, config.on_solution)
     status = solver.solve(model.m, progress)
     seconds = time.perf_counter() - started
