@@ -10,7 +10,7 @@ and its earliest time has come, and the controller releases them (set current pa
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 from gcs.execution.active import (
@@ -158,13 +158,51 @@ class Controller:
         return out
 
     def restore(self, *, fired: Mapping[str, float], done: Iterable[str], current: Mapping[str, int],
-                lost: Iterable[str] = ()) -> None:
-        """Carry on from a journal: transitions fired, tasks done, each vehicle's current item."""
-        self.progress.fired = {t: w for t, w in fired.items() if t in self.plan.net.graph}
-        self.progress.done = set(done)
-        self.progress.current = dict(current)
-        self.progress.lost = set(lost)
+                lost: Iterable[str] = (), halted: Iterable[str] = (), pending: Mapping | None = None,
+                now: float = 0.0) -> list[Action]:
+        """Carry on from a journal: transitions fired, tasks done, each vehicle's current item.
+
+        Returns what the crash may have left undone: the release of a vehicle still holding at a
+        transition that had fired, and the repair of an event that was being repaired.
+        """
+        p = self.progress
+        p.fired = {t: w for t, w in fired.items() if t in self.plan.net.graph}
+        p.done = set(done)
+        p.current = dict(current)
+        p.lost = set(lost)
         self._recompute_running()
+        out: list[Action] = []
+        for v, seq in current.items():
+            t = self.plan.hold_at(v, seq)
+            if t is not None and t in p.fired and v not in p.lost:
+                p.current[v] = seq + 1
+                self.commanded[v] = (seq + 1, seq)
+                out.append(SetCurrent(vehicle=v, seq=seq + 1, why=f"release {t} (fired before the crash)"))
+        self.halted = set(halted) - p.lost
+        if pending:
+            failure = Failure(**{k: tuple(x) if k == "road" else x for k, x in pending["failure"].items()})
+            det = Detection(kind=failure.kind, vehicle=failure.vehicle, service=failure.service, task=failure.task,
+                            road=failure.road)
+            diag = diagnose(self.plan, p, det)
+            self.phase = "repairing"
+            self.pending = _Pending(event=pending["event"], diagnosis=replace(diag, failure=failure))
+            state = self.execution_state(now)
+            out.append(Record(kind="repair_request", time=now, data={"id": pending["event"], **_state_json(state)}))
+            out.append(RequestRepair(event=pending["event"], failure=failure, state=state))
+        return out
+
+    def journal_state(self) -> dict:
+        """What `restore` needs after a crash, JSON-ready."""
+        p = self.progress
+        pending = None
+        if self.pending is not None and self.phase in ("repairing", "approval"):
+            f = self.pending.diagnosis.failure
+            pending = {"event": self.pending.event, "failure": {k: (list(x) if isinstance(x, tuple) else x)
+                       for k, x in (("kind", f.kind), ("vehicle", f.vehicle), ("service", f.service),
+                                    ("task", f.task), ("road", f.road)) if x is not None}}
+        return {"version": self.plan.version, "fired": p.fired, "done": sorted(p.done), "lost": sorted(p.lost),
+                "current": p.current, "events": self.events, "halted": sorted(self.halted), "pending": pending,
+                "visited": {v: [list(x) for x in xs] for v, xs in self.visited.items()}}
 
     def _plan_record(self, now: float, why: str) -> Record:
         s = self.plan.fleet.schedule

@@ -113,6 +113,7 @@ class Runner:
         self.tasks: list[asyncio.Task] = []
         self.started_wall = time.monotonic()
         self.live = False  # observations reach the controller once every vehicle is started
+        self.restored: list[Action] = []
 
     # -- clock ----------------------------------------------------------------------------------
 
@@ -154,6 +155,7 @@ class Runner:
                 self._dispatch([Record(kind="resumed", time=self.now(), data={
                     "version": ctrl.plan.version, "fired": len(ctrl.progress.fired),
                     "done": sorted(ctrl.progress.done)})])
+                self._dispatch(self.restored)
             await self._start_vehicles(resume)
             if not resume:
                 await self._ready_at_start(ctrl)
@@ -222,10 +224,11 @@ class Runner:
                 self.emit(Record(kind="warning", time=self.now(), data={"vehicle": v, "detail": f"download: {e}"}).to_json())
             st = link.registry.get(self.sysid[v])
             current[v] = st.current_seq if st and st.current_seq is not None else state.get("current", {}).get(v, 0)
-        ctrl.restore(fired=state.get("fired", {}), done=state.get("done", ()), current=current,
-                     lost=state.get("lost", ()))
         ctrl.visited = {v: [tuple(x) for x in xs] for v, xs in state.get("visited", {}).items()}
         ctrl.events = state.get("events", 0)
+        self.restored = ctrl.restore(fired=state.get("fired", {}), done=state.get("done", ()), current=current,
+                                     lost=state.get("lost", ()), halted=state.get("halted", ()),
+                                     pending=state.get("pending"), now=self.now())
         self.fleet = fleet
         return ctrl, onboard
 
@@ -250,8 +253,11 @@ class Runner:
             link = self.links[self.mission.vehicles[n].link]
             sysid = self.sysid[n]
             st = link.registry.get(sysid)
-            if resume and st is not None and st.armed and st.mode == "AUTO":
-                return
+            if resume and st is not None:
+                first = min(self.controller.plan.holds.get(n, {}).values(), default=0)
+                # armed: it is flying its mission or holding in its reaction; disarmed past its start: done
+                if st.armed or (st.current_seq or 0) > first:
+                    return
             if self.mission.vehicles[n].kind == "copter":
                 await link.set_mode(sysid, "GUIDED")
             await link.arm(sysid)
@@ -349,7 +355,7 @@ class Runner:
         records = [a for a in actions if isinstance(a, Record)]
         for r in records:
             self._journal_record(r)
-        if any(r.kind in ("firing", "plan", "event") for r in records):
+        if any(r.kind in ("firing", "plan", "event", "repair_request", "approval_needed") for r in records):
             self._save_state()
         for r in records:
             self.emit(r.to_json())
@@ -386,13 +392,8 @@ class Runner:
         self._save_state()
 
     def _save_state(self) -> None:
-        ctrl = self.controller
-        if self.journal is None or ctrl is None:
-            return
-        p = ctrl.progress
-        self.journal.save_state({"version": ctrl.plan.version, "fired": p.fired, "done": sorted(p.done),
-                                 "lost": sorted(p.lost), "current": p.current, "events": ctrl.events,
-                                 "visited": {v: [list(x) for x in xs] for v, xs in ctrl.visited.items()}})
+        if self.journal is not None and self.controller is not None:
+            self.journal.save_state(self.controller.journal_state())
 
     async def _worker(self, v: str) -> None:
         q = self.queues[v]

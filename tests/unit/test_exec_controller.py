@@ -373,3 +373,26 @@ def test_an_identified_event_switches_to_its_contingency_when_it_still_fits():
     w2.run(start + 5, dt=1.0)
     out = ctrl2.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), start + 6)
     assert records(out, "contingency_stale") and kinds(out, RequestRepair)
+
+
+def test_restore_after_a_crash_releases_a_vehicle_left_holding_and_retries_a_pending_repair(paper_plan):
+    ctrl = Controller(paper_plan)
+    w = Walker(ctrl)
+    w.run(155.0)
+    w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
+    saved = ctrl.journal_state()
+    assert saved["pending"]["failure"] == {"kind": "service_lost", "vehicle": "b", "service": "cam_ir",
+                                           "task": "stereo"}
+    assert saved["halted"] == ["a", "b"]
+    # the crash came between firing the stereo start and releasing b: b still reports its hold
+    t = next(t for t in ctrl.plan.transitions_of("b") if "stereo" in ctrl.plan.tasks_in(ctrl.plan.net.post(t)))
+    current = {**saved["current"], "b": ctrl.plan.holds["b"][t]}
+    again = Controller(paper_plan)
+    out = again.restore(fired=saved["fired"], done=saved["done"], current=current, halted=saved["halted"],
+                        pending=saved["pending"], now=170.0)
+    assert SetCurrent(vehicle="b", seq=ctrl.plan.holds["b"][t] + 1, why=f"release {t} (fired before the crash)") in out
+    req = kinds(out, RequestRepair)[0]
+    assert req.failure.service == "cam_ir" and again.phase == "repairing" and again.halted == {"a", "b"}
+    out = again.repaired(req.event, FakeResult(schedule=eo_instead(paper_plan.schedule, 172.0),
+                                               mission=paper_plan.mission), 172.0)
+    assert {m.vehicle: m.mode for m in kinds(out, SetMode)} == {"a": "AUTO", "b": "AUTO"}
