@@ -29,7 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--journal", metavar="PATH", help="SQLite journal (default: <mission>.journal.sqlite here)")
     p.add_argument("--resume", action="store_true", help="carry on from the journal after a GCS crash")
     p.add_argument("--heartbeat-timeout", type=float, default=5.0, metavar="S",
-                   help="seconds without a heartbeat before a vehicle is lost (default 5)")
+                   help="wall seconds without a heartbeat before a vehicle is lost (default 5)")
     p.add_argument("--grace", type=float, default=2.0, metavar="S",
                    help="mission seconds past a window before it counts as missed (default 2)")
     p.add_argument("--late-after", type=float, default=None, metavar="S",
