@@ -36,6 +36,7 @@ from gcs.execution.signals import (
     PositionFix,
     Record,
     RequestRepair,
+    SensorsHealth,
     SetCurrent,
     SetMode,
     Upload,
@@ -92,6 +93,7 @@ class Controller:
         self.events = 0
         self.pending: _Pending | None = None
         self.queued: list[Detection] = []
+        self.sensors: dict[str, bool] = {}
         self.commanded: dict[str, tuple[int, int]] = {}  # vehicle -> (seq made current, seq before), until seen
 
     # -- plan views ---------------------------------------------------------------------------
@@ -240,6 +242,14 @@ class Controller:
                 p.positions[v] = (e, n)
             case BatteryLevel(vehicle=v, remaining=pct):
                 p.battery[v] = pct
+            case SensorsHealth(vehicle=v, healthy=ok):
+                # SYS_STATUS health names no service the plan uses: say it, the operator decides
+                if self.sensors.get(v, True) != ok:
+                    out.append(Record(kind="event", time=now, data={
+                        "id": None, "kind": "sensors_healthy" if ok else "sensors_unhealthy", "vehicle": v,
+                        "class": "info", "detail": "SYS_STATUS: every enabled sensor healthy" if ok
+                        else "SYS_STATUS: an enabled sensor is unhealthy"}))
+                self.sensors[v] = ok
             case Outcome(event=name):
                 return self._predicted(name, now)
             case ActionFailed(vehicle=v, action=a, error=err):

@@ -117,3 +117,15 @@ def test_journal_round_trip(tmp_path, active):
     assert last.schedule.tasks == active.fleet.schedule.tasks
     assert j.state() == {"fired": {"t:1": 0.0}}
     assert j.uploads("a")[0]["items"] == 18 and j.firings() == [(1, "t:1", 0.0)]
+
+
+def test_unhealthy_sensors_are_reported_once_per_change_without_a_repair(active):
+    from gcs.execution.controller import Controller
+    from gcs.execution.signals import Record, RequestRepair, SensorsHealth
+
+    ctrl = Controller(active.fleet)
+    assert ctrl.observe(SensorsHealth(vehicle="a", healthy=True), 1.0) == []
+    out = ctrl.observe(SensorsHealth(vehicle="a", healthy=False), 2.0)
+    assert [r.data["kind"] for r in out if isinstance(r, Record)] == ["sensors_unhealthy"]
+    assert not [a for a in out if isinstance(a, RequestRepair)]
+    assert ctrl.observe(SensorsHealth(vehicle="a", healthy=False), 3.0) == []
