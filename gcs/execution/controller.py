@@ -147,13 +147,22 @@ class Controller:
     # -- start ------------------------------------------------------------------------------------
 
     def start(self, now: float, onboard: Mapping[str, str | None] | None = None) -> list[Action]:
-        """The plan record and the uploads for every vehicle whose onboard digest differs from the plan."""
-        out: list[Action] = [self._plan_record(now, "initial plan")]
+        """The plan record and the uploads for every vehicle whose onboard digest differs from the plan.
+
+        After `restore` (a resumed run), such a vehicle is also dispatched to where the plan needs it.
+        """
+        resumed = bool(self.progress.fired)
+        out: list[Action] = [self._plan_record(now, "resumed plan" if resumed else "initial plan")]
         for v, items in self.plan.items.items():
             have = (onboard or {}).get(v)
             if have != self.plan.digests[v]:
                 out.append(Upload(vehicle=v, items=items, partial=False, version=self.plan.version,
                                   digest=self.plan.digests[v]))
+                if resumed and v not in self.progress.lost:
+                    seq, _ = self._resume_point(self.plan, v)
+                    self.commanded[v] = (seq, self.progress.current.get(v, 0))
+                    self.progress.current[v] = seq
+                    out.append(SetCurrent(vehicle=v, seq=seq, why="dispatch after the resumed upload"))
             else:
                 out.append(Record(kind="upload_skipped", time=now, data={
                     "vehicle": v, "version": self.plan.version, "digest": have, "why": "items unchanged on board"}))
