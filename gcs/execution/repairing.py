@@ -6,9 +6,11 @@ from missions.repair import (
     ExecutionState,
     Failure,
     RepairResult,
+    apply_failure,
     contingencies,
     repair,
     replan_from_scratch,
 )
 
-__all__ = ["ExecutionState", "Failure", "RepairResult", "contingencies", "repair", "replan_from_scratch"]
+__all__ = ["ExecutionState", "Failure", "RepairResult", "apply_failure", "contingencies", "repair",
+           "replan_from_scratch"]

@@ -24,6 +24,7 @@ from gcs.execution.active import digest
 from gcs.execution.branches import branch_plans
 from gcs.execution.controller import ControlConfig, Controller
 from gcs.execution.journal import Journal
+from gcs.execution.repairing import apply_failure
 from gcs.execution.signals import (
     Action,
     ActionFailed,
@@ -45,9 +46,10 @@ from gcs.execution.signals import (
     StatusText,
     Upload,
 )
-from gcs.fleetplan import FleetPlan
+from gcs.fleetplan import FleetPlan, prepare
 from missions.errors import ElaiaError
 from missions.model import Mission
+from missions.net.hierarchy import team_plan
 from missions.planner import PlannerConfig
 from vehicles.geo import to_local
 from vehicles.link import CommandRejected, Link, LinkError, ProtocolTimeouts, Received, open_link
@@ -177,10 +179,8 @@ class Runner:
         return status
 
     def _fresh(self) -> Controller:
-        team = None
         conts: Mapping[str, Any] = {}
         if any(e.kind == "identified" for e in self.mission.events):
-            from missions.net.hierarchy import team_plan
             team = team_plan(self.fleet.net)
             try:
                 conts = repairing.contingencies(self.mission, self.fleet.schedule, team, self.config.planner)
@@ -207,8 +207,7 @@ class Runner:
         for f in last.failures:
             failure = repairing.Failure(**{k: tuple(v) if k == "road" else v for k, v in f.items()})
             failures.append(failure)
-            mission = repairing_apply(mission, failure)
-        from gcs.fleetplan import prepare
+            mission = apply_failure(mission, failure)
         fleet = prepare(mission, last.schedule)
         ctrl = Controller(fleet, config=self.config.control, version=last.version, failures=failures)
         state = self.journal.state()
@@ -496,9 +495,3 @@ class Runner:
 
     def abort(self, who: str | list[str] | None = None, how: str | None = None) -> None:
         self._dispatch(self.controller.abort(who, self.now(), how))
-
-
-def repairing_apply(mission: Mission, failure) -> Mission:
-    """The mission as a journaled failure left it (the same function the repair used)."""
-    from missions.repair import apply_failure
-    return apply_failure(mission, failure)
