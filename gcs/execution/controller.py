@@ -303,8 +303,23 @@ class Controller:
                 continue
             if not all(self._token_before(v, t) for v in live):
                 continue
+            if self._waiting_for_predecessors(t):
+                continue
             out += self._fire(t, now, live)
         return out
+
+    def _waiting_for_predecessors(self, t: str) -> bool:
+        """A task starts only once the planned tasks it comes `after` are done: the net links tasks of
+        different vehicles only through the schedule's times, which execution does not keep exactly."""
+        net = self.plan.net
+        ending = self.plan.tasks_in(net.pre(t))
+        planned = {st.task for st in self.plan.fleet.schedule.tasks}
+        for task in self.plan.tasks_in(net.post(t)):
+            spec = self.mission.tasks.get(task)
+            for pred in spec.after if spec else ():
+                if pred in planned and pred not in self.progress.done and pred not in ending:
+                    return True
+        return False
 
     def _token_before(self, v: str, t: str) -> bool:
         fired = [x for x in self.plan.transitions_of(v) if x in self.progress.fired]

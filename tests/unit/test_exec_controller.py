@@ -396,3 +396,18 @@ def test_restore_after_a_crash_releases_a_vehicle_left_holding_and_retries_a_pen
     out = again.repaired(req.event, FakeResult(schedule=eo_instead(paper_plan.schedule, 172.0),
                                                mission=paper_plan.mission), 172.0)
     assert {m.vehicle: m.mode for m in kinds(out, SetMode)} == {"a": "AUTO", "b": "AUTO"}
+
+
+def test_a_task_waits_for_the_tasks_it_comes_after_even_when_its_vehicles_are_there(paper_plan):
+    ctrl = Controller(paper_plan)
+    w = Walker(ctrl)
+    w.run(140.0, skip={"c"})  # c is slow: reach_ridge (before stereo) has not even begun
+    t = next(t for t in ctrl.plan.net.transitions if "stereo" in ctrl.plan.tasks_in(ctrl.plan.net.post(t)))
+    assert all(ctrl.progress.current[v] == ctrl.plan.holds[v][t] for v in ctrl.plan.net.transition(t).agents)
+    w.apply(ctrl.tick(ctrl.plan.net.transition(t).time + 1, 0.0))
+    assert t not in ctrl.progress.fired and "stereo" not in ctrl.progress.running
+    w.run(500.0, start=ctrl.plan.net.transition(t).time + 2)
+    assert ctrl.phase == "done"
+    starts = {r.data["transition"]: r.time for r in records(w.log, "firing")}
+    ends = [r.time for r in records(w.log, "firing") if "reach_ridge" in r.data["finished"]]
+    assert starts[t] >= ends[0]
