@@ -17,10 +17,14 @@ def _command_names() -> list[str]:
     return sorted(m.name for m in pkgutil.iter_modules(gcs.commands.__path__) if not m.name.startswith("_"))
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser; with `only`, just that subcommand's module is imported (start-up stays fast)."""
     parser = argparse.ArgumentParser(prog="gcs", description="Elaia GCS: plan, execute and repair team missions over MAVLink.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in _command_names():
+    names = _command_names()
+    if only is not None and only.replace("-", "_") in names:
+        names = [only.replace("-", "_")]
+    for name in names:
         module = importlib.import_module(f"gcs.commands.{name}")
         p = sub.add_parser(name.replace("_", "-"), help=module.__doc__.strip().splitlines()[0] if module.__doc__ else None,
                            description=module.__doc__)
@@ -31,7 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `gcs` console script; returns the process exit code."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else argv
+    parser = build_parser(argv[0] if argv and not argv[0].startswith("-") else None)
     args = parser.parse_args(argv)
     if not getattr(args, "_module", None):
         parser.print_help()

@@ -1,0 +1,172 @@
+"""Link benchmark: mission uploads to stub vehicles over UDP on 127.0.0.1, ours beside mavsdk's.
+
+Measures one 100-item upload to one vehicle, 50 vehicles uploaded at once, both again under 20 %
+packet loss each way (every upload must complete and verify), and mavsdk's `mission_raw` uploading
+the same 100 items to the same stub vehicle in the same run, for the ratio ours / mavsdk.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import statistics
+import time
+from dataclasses import asdict, dataclass, field
+
+from sitl_stub import faults as F
+from sitl_stub.fleet import StubFleet
+from sitl_stub.vehicle import VehicleSpec
+from vehicles.items import MissionItem
+from vehicles.link import ProtocolTimeouts, open_link
+
+LAT, LON = 43.565, 1.474
+TARGETS = {"one_100_s": 0.5, "ratio_vs_mavsdk": 1.5, "fleet_50_s": 5.0}
+
+
+@dataclass
+class Figures:
+    items: int
+    repeats: int
+    one_100_s: list[float] = field(default_factory=list)
+    mavsdk_100_s: list[float] = field(default_factory=list)
+    fleet_50_s: float | None = None
+    fleet_50_verified: int = 0
+    lossy_one_100_s: float | None = None
+    lossy_one_verified: bool = False
+    lossy_fleet_50_s: float | None = None
+    lossy_fleet_50_verified: int = 0
+    notes: list[str] = field(default_factory=list)
+
+
+def make_items(n: int) -> list[MissionItem]:
+    """Home, then a zigzag of waypoints and timed loiters: what a long survey plan looks like."""
+    out = [MissionItem(seq=0, command=16, frame=0, x=LAT, y=LON, z=0.0)]
+    for i in range(1, n):
+        out.append(MissionItem(seq=i, command=19 if i % 10 == 0 else 16, frame=3,
+                               x=LAT + (i // 10) * 1e-4, y=LON + (i % 10) * 1e-4, z=30.0,
+                               param1=5.0 if i % 10 == 0 else 0.0, param2=0.0, param3=0.0))
+    return out
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--items", type=int, default=100, help="items per upload (default 100)")
+    p.add_argument("--vehicles", type=int, default=50, help="vehicles uploaded at once (default 50)")
+    p.add_argument("--repeats", type=int, default=9, help="single-vehicle uploads timed, median reported (default 9)")
+    p.add_argument("--loss", type=float, default=0.2, help="packet loss rate each way for the lossy runs (default 0.2)")
+    p.add_argument("--no-mavsdk", action="store_true", help="skip the mavsdk side-by-side run")
+    p.add_argument("--json", metavar="FILE", help="also write the figures as JSON to FILE")
+
+
+async def _ours_single(port: int, items: list[MissionItem], repeats: int, timeouts: ProtocolTimeouts | None,
+                       verify: bool) -> tuple[list[float], bool]:
+    times, ok = [], True
+    async with open_link(f"udpout://127.0.0.1:{port}", timeouts=timeouts) as link:
+        await link.wait_vehicle(1, timeout=20)
+        for _ in range(repeats):
+            t = time.perf_counter()
+            await link.upload(1, items)
+            times.append(time.perf_counter() - t)
+            if verify:
+                await link.verify(1, items)
+    return times, ok
+
+
+async def _ours_fleet(port: int, n: int, items: list[MissionItem], timeouts: ProtocolTimeouts | None) -> tuple[float, int]:
+    async with open_link(f"udpout://127.0.0.1:{port}", timeouts=timeouts) as link:
+        await asyncio.gather(*(link.wait_vehicle(s, timeout=30) for s in range(1, n + 1)))
+        t = time.perf_counter()
+        results = await asyncio.gather(*(link.upload(s, items) for s in range(1, n + 1)), return_exceptions=True)
+        seconds = time.perf_counter() - t
+        checks = await asyncio.gather(*(link.verify(s, items) for s in range(1, n + 1)), return_exceptions=True)
+    ok = sum(1 for r, c in zip(results, checks, strict=True) if not isinstance(r, Exception) and not isinstance(c, Exception))
+    return seconds, ok
+
+
+async def _mavsdk_single(port: int, items: list[MissionItem], repeats: int) -> list[float]:
+    from mavsdk import ComponentType, Configuration
+    from mavsdk.asyncio import Mavsdk
+    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+    from mavsdk.plugins.mission_raw import MissionItem as RawItem
+
+    raw_items = []
+    for it in items:
+        x, y = it.wire_xy()
+        # mavsdk insists that exactly one item is current
+        raw_items.append(RawItem(seq=it.seq, frame=it.frame, command=it.command, current=int(it.seq == 0),
+                                 autocontinue=it.autocontinue, param1=it.param1 or 0.0, param2=it.param2 or 0.0,
+                                 param3=it.param3 or 0.0, param4=it.param4 or 0.0, x=x, y=y, z=it.z,
+                                 mission_type=it.mission_type))
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    await sdk.add_any_connection(f"udpout://127.0.0.1:{port}")
+    try:
+        system = await sdk.first_autopilot(timeout_s=20.0)
+        raw = MissionRawAsync(system)
+        times = []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            await raw.upload_mission(raw_items)
+            times.append(time.perf_counter() - t)
+        return times
+    finally:
+        sdk.destroy()
+
+
+def _fleet(n: int) -> StubFleet:
+    specs = [VehicleSpec(kind="copter", sysid=s, lat=LAT, lon=LON) for s in range(1, n + 1)]
+    return StubFleet(specs, link="udpout://127.0.0.1:0", speedup=1.0).run_in_thread()
+
+
+def measure(args: argparse.Namespace) -> Figures:
+    """Run every part of the benchmark; stub vehicles run in their own thread and event loop."""
+    items = make_items(args.items)
+    fig = Figures(items=args.items, repeats=args.repeats)
+    lossy = ProtocolTimeouts(retries=20)
+    with _fleet(1) as one:
+        port = one.address()[1]
+        fig.one_100_s, _ = asyncio.run(_ours_single(port, items, args.repeats, None, verify=True))
+        if not args.no_mavsdk:
+            try:
+                fig.mavsdk_100_s = asyncio.run(_mavsdk_single(port, items, args.repeats))
+            except Exception as e:  # mavsdk is a peer we measure, not part of the GCS: report and go on
+                fig.notes.append(f"mavsdk run failed: {type(e).__name__}: {str(e)[:200]}")
+        one.inject(1, F.PacketLoss(rate=args.loss))
+        times, _ = asyncio.run(_ours_single(port, items, 1, lossy, verify=True))
+        fig.lossy_one_100_s, fig.lossy_one_verified = times[0], True
+    with _fleet(args.vehicles) as many:
+        port = many.address()[1]
+        fig.fleet_50_s, fig.fleet_50_verified = asyncio.run(_ours_fleet(port, args.vehicles, items, None))
+        for s in range(1, args.vehicles + 1):
+            many.inject(s, F.PacketLoss(rate=args.loss))
+        fig.lossy_fleet_50_s, fig.lossy_fleet_50_verified = asyncio.run(_ours_fleet(port, args.vehicles, items, lossy))
+    return fig
+
+
+def report(fig: Figures, args: argparse.Namespace) -> list[str]:
+    ours = statistics.median(fig.one_100_s)
+    lines = [f"gcs bench link: {fig.items} items, UDP on 127.0.0.1, sitl_stub vehicles (speedup 1)",
+             f"  one vehicle, {fig.items} items:        median {ours * 1000:7.1f} ms over {fig.repeats} "
+             f"(min {min(fig.one_100_s) * 1000:.1f}, max {max(fig.one_100_s) * 1000:.1f})  target < {TARGETS['one_100_s']} s"]
+    if fig.mavsdk_100_s:
+        theirs = statistics.median(fig.mavsdk_100_s)
+        lines.append(f"  mavsdk, same items, same vehicle:  median {theirs * 1000:7.1f} ms over {fig.repeats}; "
+                     f"ours/mavsdk = {ours / theirs:.2f}  target <= {TARGETS['ratio_vs_mavsdk']}")
+    lines.append(f"  {args.vehicles} vehicles at once:            {fig.fleet_50_s:7.2f} s, "
+                 f"{fig.fleet_50_verified}/{args.vehicles} verified  target < {TARGETS['fleet_50_s']} s")
+    lines.append(f"  {args.loss:.0%} loss, one vehicle:            {fig.lossy_one_100_s:7.2f} s, "
+                 f"verified {'yes' if fig.lossy_one_verified else 'NO'}")
+    lines.append(f"  {args.loss:.0%} loss, {args.vehicles} vehicles at once:   {fig.lossy_fleet_50_s:7.2f} s, "
+                 f"{fig.lossy_fleet_50_verified}/{args.vehicles} verified")
+    lines += [f"  note: {n}" for n in fig.notes]
+    return lines
+
+
+def run(args: argparse.Namespace) -> int:
+    fig = measure(args)
+    for line in report(fig, args):
+        print(line, flush=True)
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump(asdict(fig), f, indent=2)
+    complete = fig.fleet_50_verified == args.vehicles and fig.lossy_fleet_50_verified == args.vehicles
+    return 0 if complete and fig.lossy_one_verified else 1
