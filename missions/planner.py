@@ -227,6 +227,10 @@ class _Model:
 
     def _vehicle_capacities(self) -> None:
         m = self.m
+        providers: dict[str, int] = {}
+        for v in self.mission.vehicles.values():
+            for service, have in v.services.items():
+                providers[service] = providers.get(service, 0) + (have > 0)
         for vname, v in self.mission.vehicles.items():
             # (interval, {service: units var}) for every recipe this vehicle may serve
             uses: list[tuple[cp.IntervalVar, dict[str, cp.IntVar], dict[str, float], cp.IntVar]] = []
@@ -240,6 +244,10 @@ class _Model:
             for service, have in v.services.items():
                 if any(c.covers(service) and c.capacity <= have for c in v.colours):
                     continue  # a colour over this service already keeps its units within `have`
+                if self.config.redundant and providers[service] == 1:
+                    # the sole provider lends need × chosen: the fleet cumulative (constant
+                    # demands) is this very constraint, and propagates better (PSPLIB plant)
+                    continue
                 items = [(iv, us[service]) for iv, us, _, _ in uses if service in us]
                 if sum(_ub(u) for _, u in items) > have:
                     m.add_cumulative([iv for iv, _ in items], [u for _, u in items], have)
