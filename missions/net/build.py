@@ -320,31 +320,26 @@ def _add_branch(event: str, alt: Schedule, schedule: Schedule, mission: Mission 
         grow = False
         for s in (schedule, alt):
             for t in s.tasks:
-                if t.end > tau + EPS and set(t.agents) & div and not set(t.agents) <= div:
+                # tasks ending right at the decision count too: their vehicles leave them together
+                if t.end > tau - EPS and set(t.agents) & div and not set(t.agents) <= div:
                     div |= set(t.agents)
                     grow = True
     choice_places: list[str] = []
     changes: list[Change] = []
     for v in sorted(div):
         m, a = main[v], alt_main[v]
-        # the choice place holds v when the event's outcome is known: the place containing that
-        # moment, or the last shared one if v changes activity right then
-        j = 0
-        while j < min(len(m), len(a)) and _step_end(m[j]) <= tau + EPS and _same(m[j], a[j]):
-            j += 1
-        if j < len(m) and _step_end(m[j]) <= tau + EPS:
-            raise NetError(f"event {event}: the alternative does not share {v}'s executed prefix "
-                           f"({m[j][0].pid}, done by {_step_end(m[j]):g}, differs)")
-        if j < len(m) and _step_start(m[j]) < tau - EPS:
-            if j >= len(a) or [x.pid for x in m[j]] != [x.pid for x in a[j]] \
-                    or abs(_step_start(m[j]) - _step_start(a[j])) > EPS:
+        # the choice place holds v when the event's outcome is known: its first place lasting until
+        # that moment; everything before it is the shared, executed prefix
+        j = next((i for i, step in enumerate(m) if _step_end(step) >= tau - EPS), len(m) - 1)
+        for i in range(j):
+            if i >= len(a) or not _same(m[i], a[i]):
                 raise NetError(f"event {event}: the alternative does not share {v}'s executed prefix "
-                               f"(it changes {m[j][0].pid}, begun at {_step_start(m[j]):g} before the event)")
-            here, rest = m[j], a[j + 1:]
-        elif j == 0:
-            raise NetError(f"event {event}: {v} diverges before it starts")
-        else:
-            here, rest = m[j - 1], a[j:]
+                               f"({m[i][0].pid}, done by {_step_end(m[i]):g}, differs)")
+        if j >= len(a) or [x.pid for x in m[j]] != [x.pid for x in a[j]] \
+                or abs(_step_start(m[j]) - _step_start(a[j])) > EPS:
+            raise NetError(f"event {event}: the alternative does not share {v}'s executed prefix "
+                           f"(it changes {m[j][0].pid}, begun at {_step_start(m[j]):g} before the event)")
+        here, rest = m[j], a[j + 1:]
         choice_places += [x.pid for x in here]
         copied = [[_Seg(pid=_branch_id(x.pid, event), info=_retag(x.info, event)) for x in step] for step in rest]
         for step in copied:

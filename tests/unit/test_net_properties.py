@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import os
+
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from lxml import etree
 
+from missions.errors import NetError
 from missions.net.build import build_net
 from missions.net.hierarchy import organisations, team_plan
 from missions.net.names import format_name, leaves, parse_name
@@ -43,7 +46,9 @@ def schedules(draw) -> Schedule:
                     travel=tuple(travel), makespan=max(t.end for t in tasks))
 
 
-SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# NET_EXAMPLES=300 for a longer hunt than the default run
+SETTINGS = settings(max_examples=int(os.environ.get("NET_EXAMPLES", "60")), deadline=None,
+                    suppress_health_check=[HealthCheck.too_slow])
 
 
 @SETTINGS
@@ -83,3 +88,52 @@ def test_routes_projection_and_pnml_agree_with_the_net(s):
         assert times == sorted(times)
         assert set(project(plan, v).leaves()) == {p for p in net.places if v in net.place(p).agents}
     etree.fromstring(to_pnml(net).encode("utf-8"))
+
+
+def _mission(fleet: tuple[str, ...], task: str):
+    from missions.model import Event, Map, Mission, Origin, Vehicle, Weights
+
+    vehicles = {v: Vehicle(name=v, kind="copter", sysid=i + 1, link="udpin://127.0.0.1:14550", start="p0",
+                           speed=1.0, services={"s": 1}) for i, v in enumerate(fleet)}
+    return Mission(name="random", origin=Origin(lat=0.0, lon=0.0), weights=Weights(), map=Map(),
+                   vehicles=vehicles, tasks={}, events=(Event(name="e", kind="predicted", task=task),))
+
+
+@st.composite
+def branched(draw):
+    """A schedule, one of its tasks as a predicted event's, and an alternative sharing the prefix."""
+    main = draw(schedules())
+    t = draw(st.sampled_from(main.tasks))
+    tau = t.end
+    extra_len = draw(st.integers(0, 3))
+    delta = extra_len + draw(st.integers(0, 2))
+    kept = [x for x in main.tasks if x.start < tau or (x.end <= tau)]
+    moved = [ScheduledTask(task=x.task, recipe=x.recipe, start=x.start + delta, end=x.end + delta, at=x.at,
+                           agents=x.agents) for x in main.tasks if x not in kept]
+    extra = ScheduledTask(task="extra", recipe="r", start=tau, end=tau + extra_len, at="px", agents=dict(t.agents))
+    tasks = (*kept, extra, *moved)
+    alt = Schedule(mission="random", status="feasible", objective=0.0, solve_seconds=0.0, tasks=tasks,
+                   travel=tuple(leg for leg in main.travel if leg.end <= tau), makespan=max(x.end for x in tasks))
+    fleet = tuple(sorted({v for x in tasks for v in x.agents}))
+    return main, alt, _mission(fleet, t.task)
+
+
+@SETTINGS
+@given(branched())
+def test_choice_branches_keep_the_invariants_and_the_leaves(case):
+    main, alt, mission = case
+    try:
+        net = build_net(main, mission, branches={"e": alt})
+    except NetError as e:
+        # legitimate refusals only: the generator may move a travel leg that had begun
+        assert "executed prefix" in str(e)
+        return
+    assert net.choices["e"]
+    assert check_invariants(net) == ()
+    for branch in (None, "e"):
+        final = replay(net, branch=branch)[-1].marking
+        assert {c for cs in final.values() for c in cs} == set(net.colours)
+    plan = team_plan(net)
+    assert sorted(plan.leaves()) == sorted(net.places)
+    for name in plan.reduction.names.values():
+        assert format_name(parse_name(name)) == name
