@@ -53,8 +53,11 @@ def steps_for(net: PlanNet, mission: Mission, schedule: Schedule, vehicle: str) 
             first = net.place(works[0])
             services: dict[str, int] = {}
             start, end = min(net.place(p).start for p in works), max(net.place(p).end for p in works)
-            for pid in works + [p for p in side if net.place(p).at == first.at
-                                and net.place(p).start < end and net.place(p).end > start]:
+            beside = [p for p in side if net.place(p).at == first.at
+                      and net.place(p).start < end and net.place(p).end > start]
+            # the vehicle stays until the tasks it serves beside its own are over too
+            end = max([end] + [net.place(p).end for p in beside])
+            for pid in works + beside:
                 for s, n in units.get(net.place(pid).task or "", {}).items():
                     services[s] = max(services.get(s, 0), n)
             label = ", ".join(net.place(p).task or p for p in works)

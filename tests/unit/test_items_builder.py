@@ -114,3 +114,24 @@ def test_mission_file_extends_the_service_table(paper_mission):
     relay_vehicle = next(iter(fp.schedule.task("relay").agents))
     servo = [it for it in fp.items[relay_vehicle] if it.command == C.MAV_CMD_DO_SET_SERVO]
     assert [(it.param1, it.param2) for it in servo] == [(9.0, 1900.0), (9.0, 1100.0)]
+
+
+def test_a_vehicle_serving_a_longer_task_beside_its_own_stays_until_it_ends(paper_mission):
+    from missions.net.build import build_net
+    from missions.schedule import Schedule, ScheduledTask, TravelLeg
+    from vehicles.from_plan import items_for
+
+    tasks = (
+        ScheduledTask(task="relay", recipe="radio-relay", start=100.0, end=130.0, agents={"b": {"radio": 1}}, at="ridge"),
+        ScheduledTask(task="stereo", recipe="stereo-eo", start=100.0, end=140.0,
+                      agents={"a": {"cam_eo": 1}, "b": {"cam_eo": 1}}, at="ridge"),
+    )
+    travel = tuple(TravelLeg(agent=v, origin="base", to="ridge", start=0.0, end=50.0, path=("base", "ridge"))
+                   for v in ("a", "b"))
+    s = Schedule(mission="m", status="feasible", objective=0.0, makespan=140.0, solve_seconds=0.0,
+                 tasks=tasks, travel=travel)
+    net = build_net(s)
+    items = items_for(net, paper_mission, s, "b")
+    waits = [it.param1 for it in items if it.command == C.MAV_CMD_NAV_LOITER_TIME]
+    assert waits == [40.0]
+    assert any(it.command == C.MAV_CMD_DO_DIGICAM_CONTROL for it in items)
