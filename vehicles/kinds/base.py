@@ -19,28 +19,17 @@ class ServiceAction:
 
 @dataclass(frozen=True, kw_only=True)
 class ArduKind:
-    """An ArduPilot vehicle kind (copter, rover) and the table of what it executes."""
+    """An ArduPilot vehicle kind (copter, rover) and the table of what it executes.
+
+    Mode names and numbers live with the link (`vehicles.link.registry.MODES`), which reads them off heartbeats.
+    """
 
     name: str
     mav_type: int
-    modes: dict[str, int]
     executes: frozenset[int]
     flies: bool
     cruise_altitude: float
-    reaction: str  # default generic reaction (paper: unidentified events)
     services: dict[str, ServiceAction] = field(default_factory=dict)
-
-    def mode_number(self, mode: str) -> int:
-        try:
-            return self.modes[mode.upper()]
-        except KeyError:
-            raise ValueError(f"{self.name} has no mode {mode!r}; it has {', '.join(self.modes)}") from None
-
-    def mode_name(self, number: int) -> str:
-        for name, n in self.modes.items():
-            if n == number:
-                return name
-        return f"MODE({number})"
 
     def can_execute(self, command: int) -> bool:
         return command in self.executes
@@ -51,7 +40,6 @@ class VehicleKind(Protocol):
     mav_type: int
     flies: bool
 
-    def mode_number(self, mode: str) -> int: ...
     def can_execute(self, command: int) -> bool: ...
 
 
