@@ -130,7 +130,8 @@ def solve(case: Case, config: PlannerConfig) -> Result:
         s = plan(mission, config)
     except PlanningError as e:
         return Result(**common, status=e.status, objective=None, bound=None, first_solution_s=None,
-                      seconds=time.perf_counter() - started, proven_s=None, at_reference=False,
+                      seconds=time.perf_counter() - started, proven_s=None,
+                      at_reference=None if case.reference is None else False,
                       message=str(e).splitlines()[0])
     objective = round(s.objective, 6)
     at_ref = None if case.reference is None else abs(objective - case.reference) < 1e-6
