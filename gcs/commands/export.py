@@ -1,4 +1,5 @@
-"""Write the plan net and the team plan as files for other tools: PNML (PIPE2 and other Petri-net tools), DOT (Graphviz).
+"""Write the plan net and the team plan as files for other tools: PNML (PIPE2 and other Petri-net tools), DOT (Graphviz),
+SVG pictures (the plan timeline and the team plan, for reports and reviews).
 
 Add a format by adding a writer to FORMATS.
 """
@@ -12,6 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from gcs.commands.hierarchy import add_plan_arguments, load_plan, plan_net
+from gcs.console.plan_tree import from_team_plan
+from gcs.pictures import hierarchy_svg, timeline_svg
 from missions.errors import ElaiaError
 from missions.model import Mission
 from missions.net.dot import hierarchy_dot, net_dot
@@ -52,7 +55,14 @@ def write_dot(x: ExportInput, out: Path) -> list[Path]:
     return [net_path, tree_path]
 
 
-FORMATS: dict[str, Writer] = {"pnml": write_pnml, "dot": write_dot}
+def write_svg(x: ExportInput, out: Path) -> list[Path]:
+    timeline, tree = out / f"{x.stem}.timeline.svg", out / f"{x.stem}.hierarchy.svg"
+    timeline.write_text(timeline_svg(x.mission, x.schedule), encoding="utf-8")
+    tree.write_text(hierarchy_svg(from_team_plan(x.plan), title=f"team plan of {x.mission.name}"), encoding="utf-8")
+    return [timeline, tree]
+
+
+FORMATS: dict[str, Writer] = {"pnml": write_pnml, "dot": write_dot, "svg": write_svg}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

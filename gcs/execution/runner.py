@@ -13,7 +13,7 @@ import contextlib
 import re
 import sys
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Awaitable, Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -99,8 +99,17 @@ class Runner:
 
     def __init__(self, mission: Mission, fleet: FleetPlan, config: RunConfig, *,
                  emit: Callable[[dict[str, Any]], None], journal: Journal | None = None,
-                 mission_path: str = "", approve: Callable[[dict[str, Any]], Any] | None = None) -> None:
+                 mission_path: str = "", approve: Callable[[dict[str, Any]], Any] | None = None,
+                 links: Mapping[str, Link] | None = None,
+                 upload_progress: Callable[[str, int, int], None] | None = None,
+                 before_start: Callable[[], Awaitable[None]] | None = None) -> None:
+        """`links`: links already open (by URL) to use instead of opening them (the caller closes them);
+        `upload_progress(vehicle, acknowledged, total)` during every upload; `before_start` is awaited once
+        the first plan is on board, before any vehicle is armed (the console's start key)."""
         self.mission, self.config, self.emit, self.journal = mission, config, emit, journal
+        self.given_links = dict(links or {})
+        self.upload_progress = upload_progress
+        self.before_start = before_start
         self.mission_path = mission_path
         self.fleet = fleet
         self.approve_fn = approve
@@ -131,6 +140,9 @@ class Runner:
         self.finished = loop.create_future()
         async with contextlib.AsyncExitStack() as stack:
             for url in sorted({v.link for v in self.mission.vehicles.values()}):
+                if url in self.given_links:
+                    self.links[url] = self.given_links[url]
+                    continue
                 tlog = None
                 if self.config.tlog_dir:
                     safe = url.replace("://", "_").replace(":", "_").replace("/", "_")
@@ -153,6 +165,8 @@ class Runner:
                 self.tasks.append(loop.create_task(self._listen(url, link)))
             self._dispatch(ctrl.start(self.now(), onboard))
             await self._drain_uploads()
+            if self.before_start is not None and not resume:
+                await self.before_start()
             if resume:
                 self._dispatch([Record(kind="resumed", time=self.now(), data={
                     "version": ctrl.plan.version, "fired": len(ctrl.progress.fired),
@@ -421,11 +435,15 @@ class Runner:
         elif isinstance(a, Upload):
             started = time.perf_counter()
             ok, error = True, None
+            progress = None
+            if self.upload_progress is not None:
+                def progress(ev, v=v, report=self.upload_progress):
+                    report(v, ev.done, ev.total)
             try:
                 if a.partial:
-                    await link.write_partial(sysid, a.items)
+                    await link.write_partial(sysid, a.items, progress=progress)
                 else:
-                    await link.upload(sysid, a.items)
+                    await link.upload(sysid, a.items, progress=progress)
                 if self.config.verify:
                     await link.verify(sysid, self.controller.plan.items[v] if a.version == self.controller.plan.version
                                       else a.items)
@@ -495,3 +513,32 @@ class Runner:
 
     def abort(self, who: str | list[str] | None = None, how: str | None = None) -> None:
         self._dispatch(self.controller.abort(who, self.now(), how))
+
+    async def replan(self, why: str = "operator replan") -> bool:
+        """Re-plan every unfinished task with every vehicle from where the execution is, and adopt it
+        (uploading to the vehicles whose items change). False when a repair is under way instead."""
+        ctrl = self.controller
+        if ctrl is None or ctrl.phase != "executing":
+            return False
+        state = ctrl.execution_state(self.now())
+        # missions.repair re-plans the rest of a mission after a failure; the operator's replan is one
+        # that hits nothing: a task that is done (or, early on, one not yet running) being "late"
+        quiet = sorted(state.done) or sorted(set(ctrl.mission.tasks) - state.running)
+        if not quiet:
+            return False
+        failure = repairing.Failure(kind="late", task=quiet[0])
+        self._record(Record(kind="replan_request", time=self.now(), data={"why": why}))
+        try:
+            result = await asyncio.to_thread(repairing.replan_from_scratch, ctrl.mission, ctrl.plan.fleet.schedule,
+                                             failure, state, self.config.planner)
+        except ElaiaError as e:
+            self._record(Record(kind="replan_failed", time=self.now(), data={"why": why, "error": f"{e.title}: {e}"}))
+            return True
+        if ctrl.phase != "executing":  # an event arrived while solving: its repair wins
+            self._record(Record(kind="replan_failed", time=self.now(), data={
+                "why": why, "error": "an event arrived while re-planning; its repair goes first"}))
+            return True
+        # the controller's adjustment step (dispatch, upload only what changed), as after a repair
+        self._dispatch(ctrl._adopt(result.schedule, result.mission, tuple(result.changed_vehicles), self.now(),
+                                   why=why, event=None))
+        return True

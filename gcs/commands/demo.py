@@ -1,0 +1,275 @@
+"""The main job with nothing to set up: stub vehicles for the bundled paper mission, and the console on them."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import json
+import logging
+import socket
+import sys
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import missions
+from gcs.execution.monitor import MonitorConfig
+from missions.loader import load_mission
+from missions.model import Mission
+from missions.planner import PlannerConfig
+from sitl_stub import faults as F
+from sitl_stub.fleet import StubFleet
+from vehicles.geo import to_local
+
+if TYPE_CHECKING:  # the console package is imported only when the demo runs
+    from gcs.console.live import LiveBackend
+
+DEMO_MISSION = Path(missions.__file__).parent / "examples" / "paper-faults.yaml"
+BUNDLED_LINK = "127.0.0.1:14550"  # every vehicle's link in the bundled file; the demo moves it to a free port
+DEMO_SPEED = 2.5  # mission seconds per wall second: the 273 s plan plays in about two minutes
+LATE_AFTER = 12.0  # mission seconds behind the initial plan before a vehicle is late (the slow rover)
+WAYPOINT = 16  # MAV_CMD_NAV_WAYPOINT
+ROAD = ("ford", "ridge")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--headless", action="store_true",
+                   help="no console: plan, upload, start and run to the end, repairs adopted at once; "
+                        "the runner's records as JSON lines on stdout, the log on stderr (for CI)")
+    p.add_argument("--speed", type=float, default=DEMO_SPEED, metavar="K",
+                   help=f"mission seconds per wall second (default {DEMO_SPEED:g}: about two minutes)")
+    p.add_argument("--fault", action="append", default=[], choices=[f.key for f in FAULTS], metavar="NAME",
+                   help="with --headless: inject this fault at its moment in the paper "
+                        f"({', '.join(f.key for f in FAULTS)}); may be repeated")
+    p.add_argument("--max-seconds", type=float, default=600.0, metavar="S",
+                   help="wall seconds after which every vehicle is aborted (default 600)")
+
+
+# -- the paper's faults, on the stub ------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class DemoFault:
+    key: str  # for --fault
+    label: str  # what the console's fault screen shows
+    when: Callable[[dict[str, Any]], bool]  # headless: the record after which it is injected
+
+
+def _firing_starts(task: str) -> Callable[[dict[str, Any]], bool]:
+    return lambda r: r.get("type") == "firing" and task in r.get("started", ())
+
+
+def _first_start(r: dict[str, Any]) -> bool:
+    return r.get("type") == "started"
+
+
+FAULTS: tuple[DemoFault, ...] = (
+    DemoFault(key="ir-camera", label="IR camera fails on the stereo copter", when=_firing_starts("stereo")),
+    DemoFault(key="slow-rover", label="rover slows to a quarter speed (late at the ford)", when=_first_start),
+    DemoFault(key="lost-link", label="copter loses its radio link", when=_firing_starts("align")),
+    DemoFault(key="blocked-road", label="road ford–ridge blocked in front of a rover", when=_first_start),
+)
+
+
+class DemoFaults:
+    """The paper's faults injected into the stub fleet (a console FaultSource); `scheduled` are injected
+    by themselves at their moment (headless). A slowdown or a blocked way lasts until the GCS notices."""
+
+    def __init__(self, stub: StubFleet, mission: Mission, *, scheduled: Sequence[str] = ()) -> None:
+        self.stub, self.mission = stub, mission
+        self.scheduled = [f for f in FAULTS if f.key in scheduled]
+        self.lift: dict[tuple[str, str], F.Fault] = {}  # (event kind, vehicle) -> what the stub does then
+
+    def names(self) -> tuple[str, ...]:
+        return tuple(f.label for f in FAULTS)
+
+    def inject(self, name: str, state) -> str:
+        key = next((f.key for f in FAULTS if name in (f.key, f.label)), None)
+        if key is None:
+            raise F.StubConfigError(f"no demo fault {name!r}")
+        schedule = state.schedule
+        if key == "ir-camera":
+            v = self._stereo_copter(schedule)
+            self.stub.inject(v, F.PayloadFailure(service="cam_ir"))
+            return f"{v}: IR camera fails (its payload heartbeat goes CRITICAL)"
+        if key == "slow-rover":
+            v = self._aligning_rover(schedule)
+            self.stub.inject(v, F.Slow(factor=0.25))
+            self.lift[("late", v)] = F.Slow(factor=1.0)
+            return f"{v}: drives at a quarter of its speed"
+        if key == "lost-link":
+            v = self._busiest_copter(schedule, state)
+            self.stub.inject(v, F.LinkLoss(duration=10_000))
+            return f"{v}: radio link lost (it flies on, silent)"
+        v, seq = self._rover_on_road(state)
+        self.stub.inject(v, F.BlockedWay(seq=seq, short_m=15))
+        self.lift[("road_blocked", v)] = F.BlockedWay(seq=seq, short_m=0)
+        return f"{v}: the road {ROAD[0]}–{ROAD[1]} is blocked before item {seq}"
+
+    def on_record(self, record: dict[str, Any], state) -> str | None:
+        notes = []
+        if record.get("type") == "event":
+            undo = self.lift.pop((str(record.get("kind")), str(record.get("vehicle"))), None)
+            if undo is not None:
+                self.stub.inject(record["vehicle"], undo)
+                notes.append(f"{record['vehicle']}: the stub lifts its {record['kind']} fault (the GCS has noticed)")
+        for f in list(self.scheduled):
+            if f.when(record):
+                self.scheduled.remove(f)
+                try:
+                    notes.append("injected: " + self.inject(f.key, state))
+                except F.StubConfigError as e:
+                    notes.append(f"{f.key} not injected: {e}")
+        return "; ".join(notes) or None
+
+    # -- who suffers it, from the current plan -------------------------------------------------------
+
+    def _kind(self, v: str) -> str:
+        return self.mission.vehicles[v].kind
+
+    def _stereo_copter(self, schedule) -> str:
+        if schedule is not None:
+            for t in schedule.tasks:
+                if t.task == "stereo":
+                    ir = sorted((v for v, u in t.agents.items() if u.get("cam_ir") and self._kind(v) == "copter"),
+                                reverse=True)
+                    if ir:
+                        return ir[0]
+        raise F.StubConfigError("no copter takes the stereo picture with its IR camera in the current plan")
+
+    def _aligning_rover(self, schedule) -> str:
+        if schedule is not None:
+            for t in schedule.tasks:
+                if t.task == "align":
+                    rovers = sorted(v for v in t.agents if self._kind(v) == "rover")
+                    if rovers:
+                        return rovers[0]
+        return min(v for v in self.mission.vehicles if self._kind(v) == "rover")
+
+    def _busiest_copter(self, schedule, state) -> str:
+        copters = sorted(v for v in self.mission.vehicles if self._kind(v) == "copter")
+        if schedule is None:
+            return copters[-1]
+        count = {v: sum(v in t.agents for t in schedule.tasks if t.task not in state.done_tasks) for v in copters}
+        return max(reversed(copters), key=lambda v: count[v])
+
+    def _rover_on_road(self, state) -> tuple[str, int]:
+        """A rover still to drive the blocked road, and the seq of its way point at the road's far end."""
+        schedule, now = state.schedule, state.now or 0.0
+        if schedule is None:
+            raise F.StubConfigError("plan first: the blocked road needs a rover's route")
+        points = self.mission.map.points
+        for leg in sorted(schedule.travel, key=lambda lg: lg.start):
+            if self._kind(leg.agent) != "rover" or leg.end < now:
+                continue
+            for a, b in zip(leg.path, leg.path[1:], strict=False):
+                if {a, b} != set(ROAD):
+                    continue
+                current = state.current_item.get(leg.agent, 0)
+                for it in state.items.get(leg.agent, ()):
+                    if it.command != WAYPOINT or it.seq <= current or not (it.ref or "").startswith("p:transit"):
+                        continue
+                    east, north = to_local(self.mission.origin.lat, self.mission.origin.lon, it.x, it.y)
+                    if abs(east - points[b][0]) < 2 and abs(north - points[b][1]) < 2:
+                        return leg.agent, it.seq
+        raise F.StubConfigError(f"no rover is still to drive the road {ROAD[0]}–{ROAD[1]}")
+
+
+# -- the command ---------------------------------------------------------------------------------------
+
+
+def free_udp_port() -> int:
+    """A UDP port on 127.0.0.1 that nothing uses now (the kernel's pick)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def demo_mission(folder: Path) -> Path:
+    """A copy of the bundled paper-faults mission whose vehicles talk to the GCS on a free local port."""
+    text = DEMO_MISSION.read_text(encoding="utf-8").replace(BUNDLED_LINK, f"127.0.0.1:{free_udp_port()}")
+    path = folder / DEMO_MISSION.name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+@contextlib.contextmanager
+def demo_backend(speed: float = DEMO_SPEED, *, scheduled: Sequence[str] = (), max_seconds: float | None = 600.0,
+                 on_record: Callable[[dict[str, Any]], None] | None = None,
+                 planner: PlannerConfig | None = None) -> Iterator[LiveBackend]:
+    """A stub fleet in a thread for the demo mission (on a free port) and a LiveBackend on it; both are
+    stopped on exit. The backend's `fault_source` is the DemoFaults (its `stub` the fleet)."""
+    from gcs.console.live import LiveBackend
+
+    with tempfile.TemporaryDirectory(prefix="elaia-demo-") as tmp:
+        path = demo_mission(Path(tmp))
+        mission = load_mission(path)
+        stub = StubFleet.from_mission_file(path, speedup=speed).run_in_thread()
+        backend = None
+        try:
+            backend = LiveBackend(
+                path, mission, time_scale=speed, faults=DemoFaults(stub, mission, scheduled=scheduled),
+                max_seconds=max_seconds, planner_config=planner or PlannerConfig(workers=2, seed=0, time_limit=10),
+                monitor=MonitorConfig(late_after=LATE_AFTER), on_record=on_record)
+            yield backend
+        finally:
+            if backend is not None:
+                backend.shutdown()
+            stub.close()
+
+
+def run(args: argparse.Namespace) -> int:
+    if not args.speed > 0:
+        print("gcs demo: --speed must be > 0", file=sys.stderr)
+        return 2
+    if args.fault and not args.headless:
+        print("gcs demo: --fault is for --headless; in the console press f", file=sys.stderr)
+        return 2
+    # the stub's warnings would scribble over the console; its faults are the demo's own
+    logging.getLogger("sitl_stub").addHandler(logging.NullHandler())
+    logging.getLogger("sitl_stub").propagate = False
+    with demo_backend(args.speed, scheduled=args.fault, max_seconds=args.max_seconds,
+                      on_record=_print_record if args.headless else None) as backend:
+        if args.headless:
+            return asyncio.run(_headless(backend))
+        from gcs.console.app import ConsoleApp
+
+        app = ConsoleApp(backend, plan_on_start=True)
+        app.run()
+        return app.return_code or 0
+
+
+def _print_record(record: dict[str, Any]) -> None:
+    print(json.dumps(record, separators=(",", ":")), flush=True)
+
+
+async def _headless(backend) -> int:
+    from gcs.console.model import ConsoleActionError
+
+    shown = 0
+
+    def show(state) -> None:  # the console's event log, on stderr
+        nonlocal shown
+        for e in state.events[shown:]:
+            t = "" if e.time is None else f"{e.time:6.1f}"
+            print(f"{t:>6} {e.kind:<9} {e.text}", file=sys.stderr, flush=True)
+        shown = len(state.events)
+
+    backend.connect(show)
+    try:
+        await backend.set_auto_repair(True)
+        await backend.plan()
+        if backend.state.schedule is None:
+            return 1
+        await backend.start()
+        status = await backend.wait_finished()
+    except ConsoleActionError as e:
+        print(f"gcs demo: {e}", file=sys.stderr)
+        return 1
+    finally:
+        await backend.close()
+    print(f"gcs demo: mission {status}", file=sys.stderr)
+    return 0 if status == "complete" else 1

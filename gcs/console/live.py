@@ -1,0 +1,662 @@
+"""The console's live backend: plan, upload, start, watch and repair a real fleet through the execution Runner.
+
+Threads: the links, the Runner and a 2 Hz snapshot of the fleet live on an event loop of their own, so
+that contingencies solved before the start and repairs never stall the screen; a publisher thread hands
+the latest ConsoleState to the app (a newer state replaces one not yet shown); console actions, which
+run on the app's loop, reach the runner loop through `run_coroutine_threadsafe`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import concurrent.futures
+import contextlib
+import threading
+from collections.abc import Callable, Coroutine, Mapping
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, Protocol
+
+from gcs.console.model import (
+    ActionUnavailable,
+    ConsoleActionError,
+    ConsoleState,
+    EventRow,
+    Publish,
+    RepairProposal,
+    Severity,
+    UploadCallback,
+    UploadProgress,
+    VehicleRow,
+)
+from gcs.console.plan_only import PlanOnlyBackend
+from gcs.execution.controller import ControlConfig
+from gcs.execution.monitor import MonitorConfig
+from gcs.execution.runner import RunConfig, Runner
+from gcs.fleetplan import FleetPlan
+from missions.errors import ElaiaError
+from missions.model import Mission
+from missions.planner import PlannerConfig
+from missions.schedule import Schedule
+from vehicles.link import Link, LinkError, ProtocolTimeouts, open_link
+
+REFRESH_S = 0.5  # the fleet table, items and marking are read this often (and after every record)
+CLOSE_S = 15.0  # wall seconds the runner loop gets to cancel the run and close its links
+
+
+class FaultSource(Protocol):
+    """Faults a simulated fleet can suffer (`gcs demo`); `inject` may block, it runs in a thread."""
+
+    def names(self) -> tuple[str, ...]: ...
+
+    def inject(self, name: str, state: ConsoleState) -> str:
+        """Apply the fault now; returns what was done, for the log."""
+        ...
+
+    def on_record(self, record: dict[str, Any], state: ConsoleState) -> str | None:
+        """Every runner record (on the runner's thread): a line for the log when it does something."""
+        ...
+
+
+class _Mailbox:
+    """The latest state for the publisher thread; a newer one replaces one not yet taken."""
+
+    def __init__(self) -> None:
+        self._cond = threading.Condition()
+        self._item: ConsoleState | None = None
+        self._closed = False
+
+    def put(self, item: ConsoleState) -> None:
+        with self._cond:
+            if not self._closed:
+                self._item = item
+                self._cond.notify()
+
+    def take(self) -> ConsoleState | None:
+        """The next state, or None once closed."""
+        with self._cond:
+            while self._item is None and not self._closed:
+                self._cond.wait()
+            if self._closed:
+                return None
+            item, self._item = self._item, None
+            return item
+
+    def close(self) -> None:
+        with self._cond:
+            self._closed = True
+            self._cond.notify_all()
+
+
+class LiveBackend(PlanOnlyBackend):
+    """A ConsoleBackend over the mission's links: `plan` (PlanOnlyBackend's solve), `upload` (a Runner
+    that waits with its plan on board), `start` (the same Runner goes on), then repairs for approval."""
+
+    def __init__(self, mission_path: str | Path, mission: Mission, *, time_scale: float = 1.0,
+                 planner_config: PlannerConfig | None = None, monitor: MonitorConfig | None = None,
+                 wait: float = 15.0, timeouts: ProtocolTimeouts | None = None, tlog_dir: str | None = None,
+                 max_seconds: float | None = None, faults: FaultSource | None = None,
+                 on_record: Callable[[dict[str, Any]], None] | None = None) -> None:
+        super().__init__(mission, planner_config)
+        self.mission_path = str(mission_path)
+        self.config = RunConfig(time_scale=time_scale, planner=self._config, wait=wait, tlog_dir=tlog_dir,
+                                timeouts=timeouts or ProtocolTimeouts(), max_seconds=max_seconds,
+                                control=ControlConfig(monitor=monitor or MonitorConfig(), approve=True))
+        self.fault_source = faults
+        self.on_record = on_record
+        self.links: dict[str, Link] = {}
+        self.runner: Runner | None = None
+        self.phase = "idle"  # idle | uploading | on_board | running | finished
+        self._lock = threading.RLock()
+        self._mail = _Mailbox()
+        self._closed = False
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._thread: threading.Thread | None = None
+        self._publisher: threading.Thread | None = None
+        self._stack: contextlib.AsyncExitStack | None = None
+        self._task: asyncio.Task | None = None  # the Runner's run(), on the runner loop
+        self._go: asyncio.Event | None = None
+        self._decisions: dict[str, asyncio.Future] = {}  # proposal id -> the operator's answer (runner loop)
+        self._links_ready = threading.Event()
+
+    # -- state ------------------------------------------------------------------------------------
+
+    def _set(self, state: ConsoleState) -> None:
+        with self._lock:
+            self._state = state
+            self._mail.put(state)
+
+    def _update(self, change: Callable[[ConsoleState], ConsoleState]) -> None:
+        with self._lock:
+            self._set(change(self._state))
+
+    def _log(self, kind: str, text: str, severity: Severity = "info") -> None:
+        self._update(lambda s: s.log(kind, text, severity))
+
+    # -- life cycle ---------------------------------------------------------------------------------
+
+    def connect(self, publish: Publish) -> ConsoleState:
+        m = self._state.mission
+        links = ", ".join(sorted({v.link for v in m.vehicles.values()}))
+        self._state = self._state.log("console", f"mission {m.name}: {len(m.tasks)} tasks, {len(m.vehicles)} "
+                                      f"vehicles on {links}; p plan, u upload, s start, ? keys")
+        self._publisher = threading.Thread(target=self._publish_loop, args=(publish,), name="console-publish",
+                                           daemon=True)
+        self._publisher.start()
+        self._loop = asyncio.new_event_loop()
+        self._thread = threading.Thread(target=self._loop.run_forever, name="console-live", daemon=True)
+        self._thread.start()
+        asyncio.run_coroutine_threadsafe(self._open_links(), self._loop)
+        return self._state
+
+    def _publish_loop(self, publish: Publish) -> None:
+        while (state := self._mail.take()) is not None:
+            try:
+                publish(state)
+            except RuntimeError:  # the app has stopped running: nobody to show it to
+                return
+
+    async def _open_links(self) -> None:
+        self._stack = contextlib.AsyncExitStack()
+        try:
+            for url in sorted({v.link for v in self._state.mission.vehicles.values()}):
+                tlog = None
+                if self.config.tlog_dir:
+                    safe = url.replace("://", "_").replace(":", "_").replace("/", "_")
+                    tlog = f"{self.config.tlog_dir.rstrip('/')}/{safe}.tlog"
+                try:
+                    self.links[url] = await self._stack.enter_async_context(
+                        open_link(url, timeouts=self.config.timeouts, tlog=tlog))
+                except (LinkError, OSError) as e:
+                    self._log("link", f"{url}: cannot open: {e}", "error")
+                else:
+                    self._log("link", f"{url} open, waiting for heartbeats")
+        finally:
+            self._links_ready.set()
+        asyncio.get_running_loop().create_task(self._refresh_forever())
+
+    async def close(self) -> None:
+        await asyncio.to_thread(self.shutdown)
+
+    def shutdown(self) -> None:
+        """Stop the run (vehicles carry on with what they hold), close the links, stop the threads."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+        self._mail.close()
+        loop, thread = self._loop, self._thread
+        if loop is not None and thread is not None and thread.is_alive():
+            with contextlib.suppress(concurrent.futures.TimeoutError, RuntimeError):
+                asyncio.run_coroutine_threadsafe(self._stop_everything(), loop).result(CLOSE_S)
+            loop.call_soon_threadsafe(loop.stop)
+            thread.join(CLOSE_S)
+            if not thread.is_alive():
+                loop.close()
+        if self._publisher is not None:
+            self._publisher.join(2.0)  # a daemon: an app gone mid-publish must not hold the exit
+
+    async def _stop_everything(self) -> None:
+        await self._drop_run()
+        if self._stack is not None:
+            await self._stack.aclose()
+        rest = [t for t in asyncio.all_tasks() if t is not asyncio.current_task()]
+        for task in rest:
+            task.cancel()
+        await asyncio.gather(*rest, return_exceptions=True)
+
+    # -- the runner loop ------------------------------------------------------------------------------
+
+    async def _on_runner(self, coro: Coroutine[Any, Any, Any]) -> Any:
+        """Run `coro` on the runner loop and wait for it here (on the app's loop)."""
+        if self._loop is None or self._closed:
+            coro.close()
+            raise ConsoleActionError("the console is closing")
+        return await asyncio.wrap_future(asyncio.run_coroutine_threadsafe(coro, self._loop))
+
+    async def _refresh_forever(self) -> None:
+        while True:
+            self._refresh()
+            await asyncio.sleep(REFRESH_S)
+
+    def _refresh(self) -> None:
+        """Read the link registries and the controller (on the runner loop, which owns them)."""
+        mission = self._state.mission
+        rows = []
+        for name, v in mission.vehicles.items():
+            link = self.links.get(v.link)
+            st = link.registry.get(v.sysid) if link is not None else None
+            if st is None:
+                rows.append(replace(VehicleRow.planned(mission, name), link_up=None if link is None else True))
+            else:
+                up = link.transport is not None and not link.transport.closed
+                rows.append(VehicleRow.from_state(mission, name, st, link_now=link.now(), link_up=up))
+        changes: dict[str, Any] = {"vehicles": tuple(rows)}
+        runner = self.runner
+        ctrl = runner.controller if runner is not None else None
+        if ctrl is not None:
+            plan, p = ctrl.plan, ctrl.progress
+            marking: dict[str, set[str]] = {}
+            for v in plan.net.colours:
+                for place in plan.token_places(v, tuple(p.fired)):
+                    marking.setdefault(place, set()).add(v)
+            changes.update(current_item=dict(p.current), done_tasks=frozenset(p.done),
+                           marking={k: frozenset(vs) for k, vs in marking.items()},
+                           now=runner.now() if runner.live else None)
+            if self._state.schedule is not plan.fleet.schedule:
+                try:
+                    team = ctrl.team
+                except ElaiaError:
+                    team = None
+                changes.update(schedule=plan.fleet.schedule, net=plan.net, hierarchy=team, items=dict(plan.items))
+        self._update(lambda s: replace(s, **changes))
+
+    def _emit(self, record: dict[str, Any]) -> None:
+        """The Runner's sink (runner thread): a log line, and what the record changes."""
+        if self.on_record is not None:
+            self.on_record(record)
+        live = self.runner is not None and self.runner.live
+        line = record_line(record)
+
+        def change(s: ConsoleState) -> ConsoleState:
+            kind = record.get("type")
+            if kind == "upload" and record.get("vehicle"):
+                n = int(record.get("items") or 0)
+                up = UploadProgress(done=n if record.get("ok") else 0, total=n, failed=record.get("error"))
+                s = replace(s, uploads={**s.uploads, record["vehicle"]: up})
+            elif kind == "event" and record.get("kind") == "late" and record.get("task"):
+                s = replace(s, late_tasks=s.late_tasks | {record["task"]})
+            elif kind == "event" and record.get("kind") == "road_blocked" and record.get("road"):
+                road = tuple(record["road"])
+                if road not in s.blocked:
+                    s = replace(s, blocked=(*s.blocked, road))
+            elif kind in ("approved", "rejected"):
+                pid, status = f"r{record.get('id')}", kind
+                s = replace(s, proposals=tuple(replace(p, status=status) if p.id == pid else p for p in s.proposals))
+            if kind in ("repair_request", "replan_request"):
+                s = replace(s, activity="repairing…" if kind == "repair_request" else "re-planning…")
+            elif kind in ("repair", "repair_failed", "contingency", "plan", "replan_failed", "finished"):
+                s = replace(s, activity=None)
+            if line is not None:
+                t = record.get("time") if live else None
+                s = replace(s, events=(*s.events, EventRow(time=t, kind=line[0], text=line[1], severity=line[2])))
+            return s
+
+        self._update(change)
+        self._refresh()
+        if self.fault_source is not None:
+            note = self.fault_source.on_record(record, self._state)
+            if note:
+                self._log("fault", note, "warning")
+
+    def _upload_progress(self, vehicle: str, done: int, total: int) -> None:
+        self._update(lambda s: replace(s, uploads={**s.uploads, vehicle: UploadProgress(done=done, total=total)}))
+
+    async def _decide(self, info: dict[str, Any]) -> bool:
+        """The Runner asks whether to adopt a repair (runner loop): a proposal the operator answers."""
+        event = info["event"]
+        pid = f"r{event}"
+        ctrl = self.runner.controller
+        result = ctrl.pending.result if ctrl.pending is not None else None
+        before = ctrl.plan.fleet.schedule
+        proposal = RepairProposal(id=pid, summary=f"event {event}: keep the plan", status="pending")
+        if result is not None:
+            proposal = RepairProposal(
+                id=pid, summary=repair_summary(before, result), tasks_changed=tuple(result.changed_tasks),
+                vehicles_changed=tuple(result.changed_vehicles), objective_before=before.objective,
+                objective_after=result.schedule.objective)
+        if self._state.auto_repair:
+            self._update(lambda s: replace(s, proposals=(*s.proposals, replace(proposal, status="approved"))).log(
+                "repair", f"repair {pid} adopted automatically: {proposal.summary}"))
+            return True
+        answer = asyncio.get_running_loop().create_future()
+        self._decisions[pid] = answer
+        self._update(lambda s: replace(s, proposals=(*s.proposals, proposal)).log(
+            "repair", f"repair {pid} proposed: {proposal.summary} (a approve, x reject)", "warning"))
+        return await answer
+
+    async def _answer(self, pid: str | None, ok: bool) -> list[str]:
+        """Answer one waiting proposal (None: all of them); returns the ids answered."""
+        ids = [pid] if pid is not None else list(self._decisions)
+        done = []
+        for i in ids:
+            fut = self._decisions.pop(i, None)
+            if fut is None:
+                raise ConsoleActionError(f"no repair {i} is waiting for a decision")
+            if not fut.done():
+                fut.set_result(ok)
+                done.append(i)
+        return done
+
+    # -- running ---------------------------------------------------------------------------------
+
+    async def _drop_run(self) -> None:
+        """Cancel the current run (one not started, or on quit) and wait until it has let go of the links."""
+        task, self._task = self._task, None
+        if task is not None and not task.done():
+            task.cancel()
+            await asyncio.gather(task, return_exceptions=True)
+        for fut in self._decisions.values():
+            fut.cancel()
+        self._decisions.clear()
+
+    async def _upload_run(self, fleet: FleetPlan) -> None:
+        """A Runner for `fleet`: returns once its plan is on board, where it waits for `_go`."""
+        await self._drop_run()
+        loop = asyncio.get_running_loop()
+        on_board: asyncio.Future = loop.create_future()
+        go = self._go = asyncio.Event()
+
+        async def gate() -> None:
+            if not on_board.done():
+                on_board.set_result(None)
+            await go.wait()
+
+        runner = Runner(fleet.mission, fleet, self.config, emit=self._emit, mission_path=self.mission_path,
+                        approve=self._decide, links=self.links, upload_progress=self._upload_progress,
+                        before_start=gate)
+        self.runner = runner
+        self.phase = "uploading"
+        self._task = task = loop.create_task(self._execute(runner))
+        await asyncio.wait({on_board, task}, return_when=asyncio.FIRST_COMPLETED)
+        if not on_board.done():
+            on_board.cancel()
+            error = task.exception() if not task.cancelled() else None
+            self.phase = "idle"
+            raise ConsoleActionError(f"upload stopped: {error or 'cancelled'}")
+        failed = {v: up.failed for v, up in self._state.uploads.items() if up.failed}
+        if failed:
+            await self._drop_run()
+            self.phase = "idle"
+            raise ConsoleActionError("upload failed for " + "; ".join(f"{v}: {e}" for v, e in sorted(failed.items()))
+                                     + " — press u to try again")
+        self.phase = "on_board"
+
+    async def _execute(self, runner: Runner) -> str:
+        try:
+            status = await runner.run()
+        except ElaiaError as e:
+            text = f"{e.title}: {e}"
+            self._update(lambda s: replace(s, activity=None).log("run", text, "error"))
+            if self.runner is runner:
+                self.phase = "finished" if runner.live else "idle"
+            raise
+        if self.runner is runner:
+            self.phase = "finished"
+        self._log("run", f"mission {status}", "info" if status == "complete" else "error")
+        return status
+
+    async def wait_finished(self, timeout: float | None = None) -> str:
+        """The status the run ended with (complete, aborted, failed); for scripts and `gcs demo --headless`."""
+        task = self._task
+        if task is None:
+            raise ConsoleActionError("no mission has been started")
+
+        async def ended() -> str:
+            return await asyncio.shield(task)
+
+        return await asyncio.wait_for(self._on_runner(ended()), timeout)
+
+    def _fleet(self) -> FleetPlan:
+        s = self._state
+        if s.schedule is None:
+            raise ConsoleActionError("nothing to upload yet: plan first (p)")
+        if s.net is None or not s.items:
+            raise ConsoleActionError("this plan has no items for the vehicles (see the plan's warning); replan (n)")
+        return FleetPlan(mission=s.mission, schedule=s.schedule, net=s.net, items=dict(s.items))
+
+    def _not_running(self, what: str) -> None:
+        if self.phase == "running":
+            raise ConsoleActionError(f"the mission is running: {what}")
+        if self.phase == "uploading":
+            raise ConsoleActionError("an upload is under way; wait for it to finish")
+
+    # -- actions (the app's loop) ----------------------------------------------------------------------
+
+    async def plan(self) -> None:
+        self._not_running("replan (n) re-plans what is left of it")
+        await self._forget_upload()
+        await super().plan()
+
+    async def replan(self) -> None:
+        if self.phase == "running":
+            runner = self.runner
+            if not await self._on_runner(runner.replan()):
+                raise ConsoleActionError("a repair is under way (or nothing is left to re-plan); try again after it")
+            return
+        self._not_running("")
+        await self._forget_upload()
+        await super().replan()
+
+    async def _forget_upload(self) -> None:
+        if self.phase in ("on_board", "finished"):
+            await self._on_runner(self._drop_run())
+            self.runner = None
+            self.phase = "idle"
+            self._update(lambda s: replace(s, uploads={}, proposals=(), late_tasks=frozenset(),
+                                           done_tasks=frozenset(), blocked=(), now=None, current_item={}))
+
+    async def upload(self, progress: UploadCallback) -> None:
+        self._not_running("its vehicles get new items from repairs and replans (n)")
+        fleet = self._fleet()
+        await asyncio.to_thread(self._links_ready.wait, 10.0)
+        if not self.links:
+            raise ConsoleActionError("no link is open (see the log)")
+        self._update(lambda s: replace(s, uploads={}, activity="upload: waiting for every vehicle, "
+                                                                "preparing contingencies…"))
+        try:
+            await self._on_runner(self._upload_run(fleet))
+        finally:
+            self._update(lambda s: replace(s, activity=None))
+        for v, up in sorted(self._state.uploads.items()):
+            progress(v, up.done, up.total)
+        self._log("upload", "every vehicle has its items on board; press s to start")
+
+    async def start(self) -> None:
+        if self.phase == "running":
+            raise ConsoleActionError("the mission is already running")
+        if self.phase != "on_board":
+            await self.upload(lambda _v, _d, _t: None)
+        self.phase = "running"
+        self._log("start", "starting every vehicle (copters take off); the clock starts once all are ready")
+        go = self._go
+        self._loop.call_soon_threadsafe(go.set)
+
+    def _live_runner(self) -> Runner:
+        if self.phase != "running" or self.runner is None or self.runner.controller is None:
+            raise ActionUnavailable("no mission is running (s starts one)")
+        return self.runner
+
+    async def _operator(self, call: Callable[[Runner], None]) -> None:
+        runner = self._live_runner()
+
+        async def on_loop() -> None:
+            try:
+                call(runner)
+            except KeyError as e:
+                raise ConsoleActionError(str(e)) from None
+
+        await self._on_runner(on_loop())
+
+    async def pause(self) -> None:
+        await self._operator(lambda r: r.pause(None))
+
+    async def resume(self) -> None:
+        def carry_on(r: Runner) -> None:
+            paused = sorted(r.controller.paused)
+            if not paused:
+                raise ConsoleActionError("nothing is paused")
+            r.resume(paused)
+
+        await self._operator(carry_on)
+
+    async def hold(self, vehicle: str | None) -> None:
+        await self._operator(lambda r: r.pause(vehicle))
+
+    async def rtl(self, vehicle: str | None) -> None:
+        await self._operator(lambda r: r.abort(vehicle, how="RTL"))
+
+    async def approve(self, proposal: str) -> None:
+        await self._on_runner(self._answer(proposal, True))
+        self._log("repair", f"repair {proposal} approved: adopting it")
+
+    async def reject(self, proposal: str) -> None:
+        await self._on_runner(self._answer(proposal, False))
+        self._log("repair", f"repair {proposal} rejected: the vehicles it halted are aborted", "warning")
+
+    async def set_auto_repair(self, on: bool) -> None:
+        self._update(lambda s: replace(s, auto_repair=on).log(
+            "action", "automatic repair on: repairs are adopted at once" if on
+            else "automatic repair off: each repair waits for a (approve) or x (reject)"))
+        if on and self._loop is not None:
+            for pid in await self._on_runner(self._answer(None, True)):
+                self._log("repair", f"repair {pid} approved (automatic repair)")
+
+    def faults(self) -> tuple[str, ...]:
+        return self.fault_source.names() if self.fault_source is not None else ()
+
+    async def inject_fault(self, name: str) -> None:
+        if self.fault_source is None:
+            raise ActionUnavailable("no simulated fleet here: faults are injected in `gcs demo`")
+        try:
+            text = await asyncio.to_thread(self.fault_source.inject, name, self._state)
+        except ValueError as e:  # the stub's own refusals (StubConfigError)
+            raise ConsoleActionError(f"fault {name}: {e}") from None
+        self._log("fault", text, "warning")
+
+
+# -- words for the log -------------------------------------------------------------------------------
+
+
+def _num(x: Any) -> str:
+    return f"{x:g}" if isinstance(x, int | float) else "?"
+
+
+def _names(xs: Any) -> str:
+    return ", ".join(map(str, xs)) if xs else "none"
+
+
+def record_line(r: Mapping[str, Any]) -> tuple[str, str, Severity] | None:
+    """A runner record as (kind, text, severity) for the event log; None for records only the journal wants."""
+    kind = r.get("type", "?")
+    match kind:
+        case "plan":
+            head = f"plan v{r.get('version')} ({r.get('why')}): objective {_num(r.get('objective'))}, " \
+                   f"makespan {_num(r.get('makespan'))} s"
+            if r.get("dropped"):
+                head += f", dropped {_names(r['dropped'])}"
+            if "uploaded" in r:
+                head += f"; new items for {_names(r['uploaded'])}, untouched {_names(r.get('untouched'))}"
+            return "plan", head, "info"
+        case "upload":
+            what = f"items {r.get('first')}–{r.get('first', 0) + r.get('items', 0) - 1} rewritten" if r.get("partial") \
+                else f"{r.get('items')} items uploaded"
+            if r.get("ok"):
+                return "upload", f"{r.get('vehicle')}: {what} and verified ({r.get('seconds')} s)", "info"
+            return "upload", f"{r.get('vehicle')}: upload failed: {r.get('error')}", "error"
+        case "upload_skipped":
+            return "upload", f"{r.get('vehicle')}: items already on board", "info"
+        case "started":
+            return "start", f"{r.get('vehicle')} started (armed, AUTO)", "info"
+        case "firing":
+            parts = []
+            if r.get("finished"):
+                parts.append(f"done {_names(r['finished'])}")
+            if r.get("started"):
+                parts.append(f"start {_names(r['started'])}")
+            return "firing", f"{r.get('transition')} fired for {_names(r.get('vehicles'))}: " + \
+                ("; ".join(parts) or "synchronised"), "info"
+        case "event":
+            return "event", _event_text(r), "info" if r.get("class") == "info" else "warning"
+        case "diagnosis":
+            f = r.get("failure", {})
+            what = ", ".join(f"{k} {v if not isinstance(v, list) else '–'.join(v)}" for k, v in f.items() if k != "kind")
+            return "diagnosis", (f"event {r.get('id')}: {f.get('kind')} ({what}), {r.get('class')}; "
+                                 f"vehicles {_names(r.get('vehicles'))}, downstream {_names(r.get('downstream'))}"
+                                 + (f"; halted {_names(r['halted'])}" if r.get("halted") else "")), "warning"
+        case "repair_request":
+            return "repair", f"event {r.get('id')}: repairing (running {_names(r.get('running'))}, "\
+                             f"done {_names(r.get('done'))})…", "info"
+        case "repair":
+            level = r.get("level")
+            where = "from scratch" if r.get("scratch") or level == -1 else "with the whole team" if level == 0 \
+                else f"locally at {r.get('node')} (level {level})"
+            return "repair", (f"event {r.get('id')}: repaired {where} in {r.get('seconds')} s; tasks "
+                              f"{_names(r.get('changed_tasks'))}, vehicles {_names(r.get('changed_vehicles'))}"
+                              + (f", dropped {_names(r['dropped'])}" if r.get("dropped") else "")), "info"
+        case "repair_failed":
+            return "repair", f"event {r.get('id')}: repair failed ({r.get('error')})", "error"
+        case "contingency":
+            return "repair", f"event {r.get('id')}: prepared contingency {r.get('event')} adopted", "info"
+        case "contingency_stale":
+            return "repair", f"event {r.get('id')}: contingency {r.get('event')} no longer fits ({r.get('why')})", \
+                "warning"
+        case "approval_needed" | "approved" | "rejected" | "repair_ignored" | "branches":
+            # the backend words the proposal and the operator's answer itself
+            return None
+        case "contingencies":
+            return "plan", f"contingencies prepared for {_names(r.get('events'))}", "info"
+        case "replan_request":
+            return "replan", f"re-planning the rest of the mission ({r.get('why')})…", "info"
+        case "replan_failed":
+            return "replan", f"replan failed: {r.get('error')}", "error"
+        case "pause" | "resume":
+            return "action", f"{kind} {_names(r.get('vehicles'))}", "info"
+        case "abort":
+            return "action", f"abort {_names(r.get('vehicles'))} ({r.get('mode') or 'RTL/HOLD'})", "warning"
+        case "finished":
+            status = r.get("status")
+            return "finished", f"mission {status}" + (f": {r['why']}" if r.get("why") else ""), \
+                "info" if status == "complete" else "error"
+        case "warning":
+            extra = f" ({_names(r['vehicles'])})" if r.get("vehicles") else ""
+            return "warning", f"{r.get('detail')}{extra}", "warning"
+        case "action_failed":
+            return "action", f"{r.get('vehicle')}: {r.get('action')} failed: {r.get('error')}", "error"
+        case "time_limit":
+            return "run", f"time limit of {r.get('seconds')} s reached: aborting", "error"
+    fields = ", ".join(f"{k} {v}" for k, v in r.items() if k not in ("type", "time"))
+    return kind, fields, "info"
+
+
+def _event_text(r: Mapping[str, Any]) -> str:
+    head = f"event {r['id']}: " if r.get("id") is not None else ""
+    who = f"{r.get('vehicle')}: " if r.get("vehicle") else ""
+    what = str(r.get("kind"))
+    for key in ("service", "task"):
+        if r.get(key):
+            what += f" {r[key]}"
+    if r.get("road"):
+        what += " " + "–".join(r["road"])
+    tail = f" — {r['detail']}" if r.get("detail") else ""
+    cls = f" [{r['class']}]" if r.get("class") and r.get("class") != "info" else ""
+    queued = " (queued behind the repair under way)" if r.get("queued") else ""
+    return f"{head}{who}{what}{cls}{tail}{queued}"
+
+
+def repair_summary(before: Schedule, result: Any) -> str:
+    """What a repair changes, in words: recipes and vehicles of the changed tasks, what it drops."""
+    old = {t.task: t for t in before.tasks}
+    new = {t.task: t for t in result.schedule.tasks}
+    parts = []
+    for name in result.changed_tasks:
+        a, b = old.get(name), new.get(name)
+        if b is None:
+            parts.append(f"{name} dropped")
+        elif a is None:
+            parts.append(f"{name} added ({b.recipe} by {_names(sorted(b.agents))})")
+        elif a.recipe != b.recipe or set(a.agents) != set(b.agents):
+            change = []
+            if a.recipe != b.recipe:
+                change.append(f"{a.recipe} → {b.recipe}")
+            if set(a.agents) != set(b.agents):
+                change.append(f"{','.join(sorted(a.agents))} → {','.join(sorted(b.agents))}")
+            parts.append(f"{name}: {', '.join(change)}")
+        else:
+            parts.append(f"{name} retimed {a.start:g}→{b.start:g} s")
+    for name in result.dropped:
+        if name not in result.changed_tasks:
+            parts.append(f"{name} dropped")
+    where = "from scratch" if result.level < 0 else "whole team" if result.level == 0 else \
+        f"local at {result.node}, level {result.level}"
+    return f"{'; '.join(parts) or 'no task changes'} ({where})"
