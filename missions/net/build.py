@@ -14,6 +14,8 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+import networkx as nx
+
 from missions.errors import NetError
 from missions.model import Mission
 from missions.net.petri import PlaceInfo, PlanNet, TransitionInfo, make_net
@@ -213,26 +215,26 @@ def _fuse(changes: list[Change], branch: str | None, places: dict[str, PlaceInfo
     waits = 0
     while True:
         groups = _group(changes, branch)
-        tangled = next((g for g in groups.values() if _loops(g)), None)
-        if tangled is None:
+        looped = _cycle(groups)
+        if not looped:
             break
-        # a zero-length task fused its start with its end: vehicles going around it wait a moment
-        # in a place of their own, so that its start and its end become two transitions
-        looped = _loops(tangled)
+        # zero-length activities fused a start with a later end: the vehicles going around them
+        # wait a moment in a place of their own, so that the transitions follow one another
         before = waits
-        for ch in tangled:
-            v, a, b = ch
-            if not ({x.pid for x in a} | {x.pid for x in b}) & looped:
-                waits += 1
-                at = _step_end(a)
-                w = [_Seg(pid=f"p:wait:{v}:{waits}" + (f"@{branch}" if branch else ""), info=PlaceInfo(
-                    kind="transit", agents=frozenset({v}), start=at, end=at, at=a[0].info.at, branch=branch,
-                    label=f"{v} waits"))]
-                places[w[0].pid] = w[0].info
-                i = changes.index(ch)
-                changes[i:i + 1] = [(v, a, w), (v, w, b)]
+        for key in looped["groups"]:
+            for ch in list(groups[key]):
+                v, a, b = ch
+                if not ({x.pid for x in a} | {x.pid for x in b}) & looped["places"]:
+                    waits += 1
+                    at = _step_end(a)
+                    w = [_Seg(pid=f"p:wait:{v}:{waits}" + (f"@{branch}" if branch else ""), info=PlaceInfo(
+                        kind="transit", agents=frozenset({v}), start=at, end=at, at=a[0].info.at,
+                        branch=branch, label=f"{v} waits"))]
+                    places[w[0].pid] = w[0].info
+                    i = changes.index(ch)
+                    changes[i:i + 1] = [(v, a, w), (v, w, b)]
         if waits == before:
-            raise NetError(f"cannot order the zero-length activities {sorted(looped)} into transitions")
+            raise NetError(f"cannot order the zero-length activities {sorted(looped['places'])} into transitions")
 
     def when(g: list[Change]) -> float:
         return max(s.info.end for _, a, _ in g for s in a)
@@ -266,9 +268,26 @@ def _group(changes: list[Change], branch: str | None) -> dict[tuple, list[Change
     return groups
 
 
-def _loops(group: list[Change]) -> set[str]:
-    """Places a fused transition would both take from and give to."""
-    return {s.pid for _, a, _ in group for s in a} & {s.pid for _, _, b in group for s in b}
+def _cycle(groups: dict[tuple, list[Change]]) -> dict | None:
+    """A cycle among the would-be transitions (zero-length places between them): its groups and places."""
+    g = nx.DiGraph()
+    takes: dict[str, list[tuple]] = {}
+    for key, group in groups.items():
+        g.add_node(key)
+        for _, a, _ in group:
+            for x in a:
+                takes.setdefault(x.pid, []).append(key)
+    for key, group in groups.items():
+        for _, _, b in group:
+            for x in b:
+                for k2 in takes.get(x.pid, ()):
+                    g.add_edge(key, k2, place=x.pid)
+    try:
+        cycle = nx.find_cycle(g)
+    except nx.NetworkXNoCycle:
+        return None
+    return {"groups": list(dict.fromkeys(k for edge in cycle for k in edge[:2])),
+            "places": {g.edges[u, v]["place"] for u, v, *_ in cycle}}
 
 
 def _same(a: Step, b: Step) -> bool:
