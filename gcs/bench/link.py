@@ -9,14 +9,18 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
+import socket
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
-from sitl_stub import faults as F
-from sitl_stub.fleet import StubFleet
-from sitl_stub.vehicle import VehicleSpec
 from vehicles.items import MissionItem
 from vehicles.link import ProtocolTimeouts, open_link
 
@@ -112,39 +116,62 @@ async def _mavsdk_single(port: int, items: list[MissionItem], repeats: int) -> l
         sdk.destroy()
 
 
-def _fleet(n: int) -> StubFleet:
-    specs = [VehicleSpec(kind="copter", sysid=s, lat=LAT, lon=LON) for s in range(1, n + 1)]
-    return StubFleet(specs, link="udpout://127.0.0.1:0", speedup=1.0).run_in_thread()
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@contextlib.contextmanager
+def stub_process(n: int, loss: float = 0.0) -> Iterator[int]:
+    """`sitl-stub` with n copters in its own process (so that it does not share our GIL); yields its port."""
+    port = _free_port()
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-m", "sitl_stub", "--link", f"udpout://127.0.0.1:{port}",
+               "--origin", f"{LAT},{LON}", "--ready-after", "0"]
+        for s in range(1, n + 1):
+            cmd += ["--vehicle", f"copter:{s}"]
+        if loss:
+            scenario = Path(tmp) / "loss.yaml"
+            scenario.write_text(f"faults:\n  - {{at: 0, vehicle: all, kind: packet_loss, rate: {loss}}}\n")
+            cmd += ["--faults", str(scenario)]
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        try:
+            yield port
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
 
 
 def measure(args: argparse.Namespace) -> Figures:
-    """Run every part of the benchmark; stub vehicles run in their own thread and event loop."""
+    """Run every part of the benchmark, each against a fresh stub process."""
     items = make_items(args.items)
     fig = Figures(items=args.items, repeats=args.repeats)
     lossy = ProtocolTimeouts(retries=20)
-    with _fleet(1) as one:
-        port = one.address()[1]
+    with stub_process(1) as port:
         fig.one_100_s, _ = asyncio.run(_ours_single(port, items, args.repeats, None, verify=True))
         if not args.no_mavsdk:
             try:
                 fig.mavsdk_100_s = asyncio.run(_mavsdk_single(port, items, args.repeats))
             except Exception as e:  # mavsdk is a peer we measure, not part of the GCS: report and go on
                 fig.notes.append(f"mavsdk run failed: {type(e).__name__}: {str(e)[:200]}")
-        one.inject(1, F.PacketLoss(rate=args.loss))
+    with stub_process(1, loss=args.loss) as port:
         times, _ = asyncio.run(_ours_single(port, items, 1, lossy, verify=True))
         fig.lossy_one_100_s, fig.lossy_one_verified = times[0], True
-    with _fleet(args.vehicles) as many:
-        port = many.address()[1]
+    with stub_process(args.vehicles) as port:
         fig.fleet_50_s, fig.fleet_50_verified = asyncio.run(_ours_fleet(port, args.vehicles, items, None))
-        for s in range(1, args.vehicles + 1):
-            many.inject(s, F.PacketLoss(rate=args.loss))
+    with stub_process(args.vehicles, loss=args.loss) as port:
         fig.lossy_fleet_50_s, fig.lossy_fleet_50_verified = asyncio.run(_ours_fleet(port, args.vehicles, items, lossy))
     return fig
 
 
 def report(fig: Figures, args: argparse.Namespace) -> list[str]:
     ours = statistics.median(fig.one_100_s)
-    lines = [f"gcs bench link: {fig.items} items, UDP on 127.0.0.1, sitl_stub vehicles (speedup 1)",
+    lines = [f"gcs bench link: {fig.items} items, UDP on 127.0.0.1, sitl-stub vehicles in their own process",
              f"  one vehicle, {fig.items} items:        median {ours * 1000:7.1f} ms over {fig.repeats} "
              f"(min {min(fig.one_100_s) * 1000:.1f}, max {max(fig.one_100_s) * 1000:.1f})  target < {TARGETS['one_100_s']} s"]
     if fig.mavsdk_100_s:
