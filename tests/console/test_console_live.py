@@ -1,0 +1,167 @@
+"""The console on a live fleet: Pilot drives it against stub vehicles over real UDP (plan, upload, start, a
+fault, its diagnosis and the repair approved, to the end); `gcs demo` opens and quits cleanly, and runs
+headless; `gcs export --format svg`."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import threading
+import time
+import xml.etree.ElementTree as ET
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+from textual.widgets import ProgressBar
+
+from gcs.cli import main as gcs_main
+from gcs.commands.demo import FAULTS, DemoFaults, demo_backend
+from gcs.console.app import ConsoleApp
+from gcs.console.fault_screen import FaultScreen
+from gcs.console.live import LiveBackend
+from gcs.console.upload_panel import UploadPanel
+from gcs.execution.monitor import MonitorConfig
+from missions.loader import load_mission
+from missions.planner import PlannerConfig
+from sitl_stub.fleet import StubFleet
+from tests.console.console_helpers import PAPER, screen_text
+from tests.integration.conftest import mission_on_free_port
+
+SCALE = 20
+CONFIG = PlannerConfig(workers=1, seed=0, time_limit=20)
+THREADS = ("console-live", "console-publish", "sitl-stub")
+
+
+def log_text(app: ConsoleApp) -> str:
+    return "\n".join(f"{e.kind}: {e.text}" for e in app.events())
+
+
+async def until(app: ConsoleApp, pilot, pred, what: str, timeout: float = 30.0) -> None:
+    """Let the app run until `pred()` holds; fail with the event log after `timeout` wall seconds."""
+    deadline = time.monotonic() + timeout
+    while not pred():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"{what}: not within {timeout:g} s; log:\n{log_text(app)[-3000:]}")
+        await pilot.pause(0.05)
+
+
+def our_threads() -> list[str]:
+    return [t.name for t in threading.enumerate() if t.name in THREADS and t.is_alive()]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(120)
+async def test_plan_upload_start_then_a_late_rover_is_diagnosed_and_the_approved_repair_carries_on(tmp_path):
+    path, _ = mission_on_free_port(tmp_path, "paper-faults.yaml")
+    mission = load_mission(path)
+    with StubFleet.from_mission_file(path, speedup=SCALE, ready_after=0.5).run_in_thread() as stub:
+        backend = LiveBackend(path, mission, time_scale=SCALE, planner_config=CONFIG,
+                              monitor=MonitorConfig(late_after=12.0), faults=DemoFaults(stub, mission))
+        app = ConsoleApp(backend)
+        try:
+            async with app.run_test(size=(120, 40)) as pilot:
+                await until(app, pilot, lambda: all(r.heartbeat_age is not None for r in app.state.vehicles),
+                            "every vehicle heard")
+                await pilot.press("p")
+                await until(app, pilot, lambda: app.state.schedule is not None, "a plan")
+                await pilot.press("u")
+                await until(app, pilot, lambda: backend.phase == "on_board", "the plan on board")
+                items = app.state.items
+                assert {v: (u.done, u.total) for v, u in app.state.uploads.items()} == \
+                    {v: (len(its), len(its)) for v, its in items.items()}
+                await pilot.pause()
+                bars = list(app.query_one(UploadPanel).query(ProgressBar))
+                assert len(bars) == 4 and all(b.progress == b.total > 1 for b in bars)
+                assert len(stub.state(1).mission) == len(items["a"]), "a holds its items"
+                assert stub.state(1).armed is False, "nothing moves before start"
+
+                await pilot.press("s")
+                hold = min(backend.runner.controller.plan.holds["c"].values())
+                assert app.state.current_item.get("c", 0) <= hold
+                # c, released from its first synchronisation, drives to the ford: its current item advances
+                await until(app, pilot, lambda: app.state.now is not None and app.state.current_item.get("c", 0) > hold
+                            and (app.state.vehicle("c").current_item or 0) > hold, "c's current item advances")
+                row = app.state.vehicle("c")
+                assert row.armed and row.mode == "AUTO" and row.total_items == len(items["c"]) - 1  # home left out
+
+                await pilot.press("f")
+                await pilot.pause()
+                assert isinstance(app.screen, FaultScreen)
+                await pilot.press("down", "enter")  # the second: the slow rover
+                await until(app, pilot, lambda: any(e.kind == "diagnosis" for e in app.state.events), "a diagnosis",
+                            timeout=40)
+                await until(app, pilot, lambda: bool(app.state.pending()), "a repair proposal")
+                proposal = app.state.pending()[0]
+                # what the repair changes depends on where c was when it slowed down: assert its shape
+                assert proposal.tasks_changed and "c" in proposal.vehicles_changed and proposal.summary
+                assert proposal.objective_before is not None and proposal.objective_after is not None
+                late = [e for e in app.state.events if e.kind == "event" and "c: late" in e.text]
+                assert late and app.state.late_tasks, log_text(app)
+                await until(app, pilot, lambda: stub.state(3).mode_name == "HOLD", "c holds (its reaction)")
+                v1 = app.state.schedule
+                await pilot.pause()
+                assert "repair r1" in screen_text(app) or "r1" in log_text(app)
+
+                await pilot.press("a")
+                await until(app, pilot, lambda: app.state.proposals[0].status == "approved", "approved")
+                await until(app, pilot, lambda: app.state.schedule is not v1 and "plan v2" in log_text(app),
+                            "plan v2 shown")
+                assert any(t.task in proposal.tasks_changed for t in app.state.schedule.tasks)
+                await until(app, pilot, lambda: "mission complete" in log_text(app), "the mission goes on to its end",
+                            timeout=60)
+                assert app.state.done_tasks >= {"align", "scout", "reach_ridge", "stereo", "rendezvous"}
+                assert "repair r1 approved" in log_text(app)
+                await pilot.press("q")
+        finally:
+            backend.shutdown()
+        assert stub.state(3).mission_state in (mavlink.MISSION_STATE_COMPLETE, mavlink.MISSION_STATE_ACTIVE)
+    assert not our_threads()
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(60)
+async def test_gcs_demo_console_plans_at_once_offers_the_papers_faults_and_quits_cleanly():
+    with demo_backend(SCALE, planner=CONFIG) as backend:
+        app = ConsoleApp(backend, plan_on_start=True)
+        async with app.run_test(size=(80, 24)) as pilot:
+            await until(app, pilot, lambda: app.state.schedule is not None, "the demo's plan")
+            await until(app, pilot, lambda: all(r.health == "ok" for r in app.state.vehicles), "the stub fleet heard")
+            assert backend.faults() == tuple(f.label for f in FAULTS)
+            assert "optimal" in log_text(app) or "feasible" in log_text(app)
+            await pilot.press("q")
+            await until(app, pilot, lambda: backend._closed and not app.is_running, "quit", timeout=20)
+        stub = backend.fault_source.stub
+    assert stub._thread is None and not our_threads()
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(90)
+def test_gcs_demo_headless_plays_the_ir_camera_case_and_exits_cleanly():
+    proc = subprocess.run([sys.executable, "-m", "gcs.cli", "demo", "--headless", "--speed", str(SCALE),
+                           "--fault", "ir-camera", "--max-seconds", "70"],
+                          capture_output=True, text=True, timeout=85)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "Traceback" not in proc.stderr
+    records = [json.loads(line) for line in proc.stdout.splitlines()]
+    lost = [r for r in records if r["type"] == "event" and r.get("kind") == "service_lost"]
+    assert lost and lost[0]["service"] == "cam_ir" and lost[0]["vehicle"] in ("a", "b")
+    v2 = next(r for r in records if r["type"] == "plan" and r["version"] == 2)
+    assert v2["tasks"]["stereo"]["recipe"] == "stereo-eo" and set(v2["uploaded"]) <= {"a", "b"}
+    assert records[-1]["type"] == "finished" and records[-1]["status"] == "complete"
+    assert "injected:" in proc.stderr and "gcs demo: mission complete" in proc.stderr
+
+
+def test_export_svg_writes_the_timeline_and_the_team_plan(tmp_path, capsys):
+    assert gcs_main(["export", str(PAPER), "--format", "svg", "--out", str(tmp_path), "--workers", "1"]) == 0
+    written = capsys.readouterr().out.split()
+    assert [p.rsplit("/", 1)[-1] for p in written] == ["stereo-survey.timeline.svg", "stereo-survey.hierarchy.svg"]
+    ns = {"s": "http://www.w3.org/2000/svg"}
+    timeline = ET.parse(tmp_path / "stereo-survey.timeline.svg").getroot()
+    tasks = {r.get("data-task") for r in timeline.iterfind(".//s:rect", ns) if r.get("data-task")}
+    assert tasks >= {"scout", "stereo", "rendezvous"}
+    rows = {r.get("data-vehicle") for r in timeline.iterfind(".//s:rect", ns) if r.get("data-vehicle")}
+    assert rows == {"a", "b", "c", "d"}
+    tree = ET.parse(tmp_path / "stereo-survey.hierarchy.svg").getroot()
+    labels = [t.text or "" for t in tree.iterfind(".//s:text", ns)]
+    assert any(label.startswith("A ") for label in labels) and any(label.startswith("AA") for label in labels)
