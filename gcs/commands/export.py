@@ -1,5 +1,6 @@
 """Write the plan net and the team plan as files for other tools: PNML (PIPE2 and other Petri-net tools), DOT (Graphviz),
-SVG pictures (the plan timeline and the team plan, for reports and reviews).
+SVG pictures (the plan timeline and the team plan, for reports and reviews), and each vehicle's MAVLink items
+as `.waypoints` (QGC WPL 110: Mission Planner, MAVProxy) or `.plan` (QGroundControl), one file per vehicle.
 
 Add a format by adding a writer to FORMATS.
 """
@@ -22,6 +23,10 @@ from missions.net.hierarchy import TeamPlan, team_plan
 from missions.net.petri import PlanNet
 from missions.net.pnml import to_pnml
 from missions.schedule import Schedule
+from vehicles.files.qgc_plan import PlanFile, write_plan
+from vehicles.files.wpl import write_wpl as write_wpl_file
+from vehicles.from_plan import fleet_items
+from vehicles.kinds import kind_of
 
 
 class ExportError(ElaiaError):
@@ -62,7 +67,24 @@ def write_svg(x: ExportInput, out: Path) -> list[Path]:
     return [timeline, tree]
 
 
-FORMATS: dict[str, Writer] = {"pnml": write_pnml, "dot": write_dot, "svg": write_svg}
+def write_wpl(x: ExportInput, out: Path) -> list[Path]:
+    """One QGC WPL 110 `.waypoints` file per vehicle (Mission Planner, MAVProxy)."""
+    items = fleet_items(x.net, x.mission, x.schedule)
+    return [write_wpl_file(out / f"{x.stem}.{name}.waypoints", items[name]) for name in x.mission.vehicles]
+
+
+def write_qgc_plan(x: ExportInput, out: Path) -> list[Path]:
+    """One QGroundControl `.plan` file per vehicle, with its planned home and cruise speed."""
+    items = fleet_items(x.net, x.mission, x.schedule)
+    written = []
+    for name, v in x.mission.vehicles.items():
+        plan = PlanFile.from_mission_items(items[name], vehicle_type=kind_of(v.kind).mav_type, cruise_speed=v.speed)
+        written.append(write_plan(out / f"{x.stem}.{name}.plan", plan))
+    return written
+
+
+FORMATS: dict[str, Writer] = {"pnml": write_pnml, "dot": write_dot, "svg": write_svg, "wpl": write_wpl,
+                              "qgc-plan": write_qgc_plan}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

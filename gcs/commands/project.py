@@ -9,10 +9,12 @@ from __future__ import annotations
 import argparse
 
 from gcs.commands.hierarchy import add_plan_arguments, load_plan, plan_net
+from gcs.itemtable import format_items
 from missions.model import Mission
 from missions.net.hierarchy import TeamPlan, team_plan
 from missions.net.projection import AgentPlan, format_agent_plan, project
 from missions.schedule import Schedule
+from vehicles.from_plan import items_for
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -28,5 +30,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def sections(mission: Mission, schedule: Schedule, plan: TeamPlan, agent_plan: AgentPlan) -> list[str]:
-    """The blocks of text `gcs project` prints, in order; append one to print more (e.g. MAVLink items)."""
-    return [format_agent_plan(agent_plan, tasks=True)]
+    """The blocks of text `gcs project` prints, in order: the projection, then a vehicle's MAVLink items."""
+    out = [format_agent_plan(agent_plan, tasks=True)]
+    name = agent_plan.agent
+    if name in mission.vehicles:
+        v = mission.vehicles[name]
+        items = items_for(plan.net, mission, schedule, name)
+        out.append(f"MAVLink mission items of {name} ({v.kind}, sysid {v.sysid}, {len(items)} items):\n"
+                   + format_items(items))
+    return out
