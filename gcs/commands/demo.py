@@ -44,6 +44,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fault", action="append", default=[], choices=[f.key for f in FAULTS], metavar="NAME",
                    help="with --headless: inject this fault at its moment in the paper "
                         f"({', '.join(f.key for f in FAULTS)}); may be repeated")
+    p.add_argument("--ask", action="store_true",
+                   help="the console asks before adopting each repair (default: adopted at once; m toggles). "
+                        "The fleet does not wait: a slow answer can let a window close")
     p.add_argument("--max-seconds", type=float, default=600.0, metavar="S",
                    help="wall seconds after which every vehicle is aborted (default 600)")
 
@@ -199,7 +202,7 @@ def demo_mission(folder: Path) -> Path:
 @contextlib.contextmanager
 def demo_backend(speed: float = DEMO_SPEED, *, scheduled: Sequence[str] = (), max_seconds: float | None = 600.0,
                  on_record: Callable[[dict[str, Any]], None] | None = None,
-                 planner: PlannerConfig | None = None) -> Iterator[LiveBackend]:
+                 planner: PlannerConfig | None = None, auto_repair: bool = True) -> Iterator[LiveBackend]:
     """A stub fleet in a thread for the demo mission (on a free port) and a LiveBackend on it; both are
     stopped on exit. The backend's `fault_source` is the DemoFaults (its `stub` the fleet)."""
     from gcs.console.live import LiveBackend
@@ -213,7 +216,7 @@ def demo_backend(speed: float = DEMO_SPEED, *, scheduled: Sequence[str] = (), ma
             backend = LiveBackend(
                 path, mission, time_scale=speed, faults=DemoFaults(stub, mission, scheduled=scheduled),
                 max_seconds=max_seconds, planner_config=planner or PlannerConfig(workers=2, seed=0, time_limit=10),
-                monitor=MonitorConfig(late_after=LATE_AFTER), on_record=on_record)
+                monitor=MonitorConfig(late_after=LATE_AFTER), on_record=on_record, auto_repair=auto_repair)
             yield backend
         finally:
             if backend is not None:
@@ -232,7 +235,8 @@ def run(args: argparse.Namespace) -> int:
     logging.getLogger("sitl_stub").addHandler(logging.NullHandler())
     logging.getLogger("sitl_stub").propagate = False
     with demo_backend(args.speed, scheduled=args.fault, max_seconds=args.max_seconds,
-                      on_record=_print_record if args.headless else None) as backend:
+                      on_record=_print_record if args.headless else None,
+                      auto_repair=args.headless or not args.ask) as backend:
         if args.headless:
             return asyncio.run(_headless(backend))
         from gcs.console.app import ConsoleApp
@@ -260,7 +264,6 @@ async def _headless(backend) -> int:
 
     backend.connect(show)
     try:
-        await backend.set_auto_repair(True)
         await backend.plan()
         if backend.state.schedule is None:
             return 1

@@ -96,8 +96,9 @@ class LiveBackend(PlanOnlyBackend):
                  planner_config: PlannerConfig | None = None, monitor: MonitorConfig | None = None,
                  wait: float = 15.0, timeouts: ProtocolTimeouts | None = None, tlog_dir: str | None = None,
                  max_seconds: float | None = None, faults: FaultSource | None = None,
-                 on_record: Callable[[dict[str, Any]], None] | None = None) -> None:
+                 on_record: Callable[[dict[str, Any]], None] | None = None, auto_repair: bool = False) -> None:
         super().__init__(mission, planner_config)
+        self._state = replace(self._state, auto_repair=auto_repair)
         self.mission_path = str(mission_path)
         self.config = RunConfig(time_scale=time_scale, planner=self._config, wait=wait, tlog_dir=tlog_dir,
                                 timeouts=timeouts or ProtocolTimeouts(), max_seconds=max_seconds,
@@ -139,7 +140,8 @@ class LiveBackend(PlanOnlyBackend):
         m = self._state.mission
         links = ", ".join(sorted({v.link for v in m.vehicles.values()}))
         self._state = self._state.log("console", f"mission {m.name}: {len(m.tasks)} tasks, {len(m.vehicles)} "
-                                      f"vehicles on {links}; p plan, u upload, s start, ? keys")
+                                      f"vehicles on {links}; p plan, u upload, s start"
+                                      + (", f inject a fault" if self.fault_source is not None else "") + ", ? keys")
         self._publisher = threading.Thread(target=self._publish_loop, args=(publish,), name="console-publish",
                                            daemon=True)
         self._publisher.start()
@@ -584,6 +586,9 @@ def record_line(r: Mapping[str, Any]) -> tuple[str, str, Severity] | None:
             return "repair", (f"event {r.get('id')}: repaired {where} in {r.get('seconds')} s; tasks "
                               f"{_names(r.get('changed_tasks'))}, vehicles {_names(r.get('changed_vehicles'))}"
                               + (f", dropped {_names(r['dropped'])}" if r.get("dropped") else "")), "info"
+        case "repair_resolved":
+            return "repair", f"event {r.get('id')}: approved {r.get('waited')} s after it was proposed: solved again "\
+                             "from where the fleet is now", "info"
         case "repair_failed":
             return "repair", f"event {r.get('id')}: repair failed ({r.get('error')})", "error"
         case "contingency":

@@ -55,6 +55,7 @@ from vehicles.geo import to_local
 from vehicles.link import CommandRejected, Link, LinkError, ProtocolTimeouts, Received, open_link
 
 TICK_S = 0.05  # wall seconds between controller ticks
+STALE_APPROVAL_S = 1.0  # mission seconds an approval may take before the approved repair is solved again
 NON_PAYLOAD = frozenset({"fly", "drive", "radio", "nav", "move"})
 OUTCOME = re.compile(r"\s*outcome:\s*(\S+)", re.IGNORECASE)
 BAD_STATES = frozenset({mavlink.MAV_STATE_CRITICAL, mavlink.MAV_STATE_EMERGENCY})
@@ -470,24 +471,44 @@ class Runner:
                 raise
             await link.set_current(sysid, seq)
 
+    async def _solve_repair(self, ctrl: Controller, failure, state) -> repairing.RepairResult:
+        scratch = ctrl.pending is not None and ctrl.pending.scratch
+        mission, schedule = ctrl.mission, ctrl.plan.fleet.schedule
+        if scratch:
+            return await asyncio.to_thread(repairing.replan_from_scratch, mission, schedule, failure, state,
+                                           self.config.planner)
+        return await asyncio.to_thread(repairing.repair, mission, schedule, ctrl.team, failure, state,
+                                       self.config.planner)
+
     async def _repair(self, req: RequestRepair) -> None:
         ctrl = self.controller
-        scratch = ctrl.pending is not None and ctrl.pending.scratch
-        mission, schedule, team = ctrl.mission, ctrl.plan.fleet.schedule, ctrl.team
         try:
-            if scratch:
-                result = await asyncio.to_thread(repairing.replan_from_scratch, mission, schedule, req.failure,
-                                                 req.state, self.config.planner)
-            else:
-                result = await asyncio.to_thread(repairing.repair, mission, schedule, team, req.failure, req.state,
-                                                 self.config.planner)
+            result = await self._solve_repair(ctrl, req.failure, req.state)
         except ElaiaError as e:
             self._dispatch(ctrl.repair_failed(req.event, f"{e.title}: {e}", self.now()))
             return
         self._dispatch(ctrl.repaired(req.event, result, self.now()))
         if ctrl.phase == "approval":
             ok = await self._ask_approval(req.event)
+            if ok and ctrl.phase == "approval" and self.now() - req.state.now > STALE_APPROVAL_S:
+                await self._resolve_approved(ctrl, req)
             self._dispatch(ctrl.approve(self.now()) if ok else ctrl.reject(self.now()))
+
+    async def _resolve_approved(self, ctrl: Controller, req: RequestRepair) -> None:
+        """The operator took a while: the vehicles that were not halted have moved on, so solve the approved
+        repair again from where the execution is now (the earlier result stands if this one fails)."""
+        waited = self.now() - req.state.now
+        state = ctrl.execution_state(self.now())
+        try:
+            result = await self._solve_repair(ctrl, req.failure, state)
+        except ElaiaError as e:
+            self._record(Record(kind="warning", time=self.now(), data={
+                "detail": f"repair {req.event} not re-solved after the approval ({e.title}: {e}); adopting it as proposed"}))
+            return
+        if ctrl.phase != "approval" or ctrl.pending is None or ctrl.pending.event != req.event:
+            return
+        self._record(Record(kind="repair_resolved", time=self.now(), data={"id": req.event, "waited": round(waited, 1)}))
+        self._dispatch(ctrl.repaired(req.event, result, self.now()))
 
     async def _ask_approval(self, event: int) -> bool:
         if self.approve_fn is not None:

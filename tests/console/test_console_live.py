@@ -52,7 +52,7 @@ def our_threads() -> list[str]:
 
 @pytest.mark.slow
 @pytest.mark.timeout(120)
-async def test_plan_upload_start_then_a_late_rover_is_diagnosed_and_the_approved_repair_carries_on(tmp_path):
+async def test_plan_upload_start_then_a_blocked_road_is_diagnosed_and_the_approved_repair_carries_on(tmp_path):
     path, _ = mission_on_free_port(tmp_path, "paper-faults.yaml")
     mission = load_mission(path)
     with StubFleet.from_mission_file(path, speedup=SCALE, ready_after=0.5).run_in_thread() as stub:
@@ -88,30 +88,32 @@ async def test_plan_upload_start_then_a_late_rover_is_diagnosed_and_the_approved
                 await pilot.press("f")
                 await pilot.pause()
                 assert isinstance(app.screen, FaultScreen)
-                await pilot.press("down", "enter")  # the second: the slow rover
+                await pilot.press("down", "down", "down", "enter")  # the fourth: the blocked road in front of d
                 await until(app, pilot, lambda: any(e.kind == "diagnosis" for e in app.state.events), "a diagnosis",
                             timeout=40)
                 await until(app, pilot, lambda: bool(app.state.pending()), "a repair proposal")
                 proposal = app.state.pending()[0]
-                # what the repair changes depends on where c was when it slowed down: assert its shape
-                assert proposal.tasks_changed and "c" in proposal.vehicles_changed and proposal.summary
+                assert "d" in proposal.vehicles_changed and proposal.tasks_changed and proposal.summary
                 assert proposal.objective_before is not None and proposal.objective_after is not None
-                late = [e for e in app.state.events if e.kind == "event" and "c: late" in e.text]
-                assert late and app.state.late_tasks, log_text(app)
-                await until(app, pilot, lambda: stub.state(3).mode_name == "HOLD", "c holds (its reaction)")
+                assert ("ford", "ridge") in app.state.blocked
+                assert any(e.kind == "event" and "d: road_blocked ford–ridge" in e.text for e in app.state.events)
+                await until(app, pilot, lambda: stub.state(4).mode_name == "HOLD", "d holds (its reaction)")
                 v1 = app.state.schedule
                 await pilot.pause()
-                assert "repair r1" in screen_text(app) or "r1" in log_text(app)
+                assert "repair r1" in screen_text(app) + log_text(app)
 
                 await pilot.press("a")
                 await until(app, pilot, lambda: app.state.proposals[0].status == "approved", "approved")
                 await until(app, pilot, lambda: app.state.schedule is not v1 and "plan v2" in log_text(app),
                             "plan v2 shown")
-                assert any(t.task in proposal.tasks_changed for t in app.state.schedule.tasks)
+                d_legs = [leg for leg in app.state.schedule.travel if leg.agent == "d" and leg.end > app.state.now]
+                assert any("bridge" in leg.path for leg in d_legs), "d goes round by the bridge"
                 await until(app, pilot, lambda: "mission complete" in log_text(app), "the mission goes on to its end",
                             timeout=60)
                 assert app.state.done_tasks >= {"align", "scout", "reach_ridge", "stereo", "rendezvous"}
                 assert "repair r1 approved" in log_text(app)
+                # the fleet moved on while the operator read the proposal: solved again from then
+                assert "event 1: approved" in log_text(app) and "solved again" in log_text(app)
                 await pilot.press("q")
         finally:
             backend.shutdown()
