@@ -19,7 +19,7 @@ from gcs.cli import main as gcs_main
 from gcs.commands.demo import FAULTS, DemoFaults, demo_backend
 from gcs.console.app import ConsoleApp
 from gcs.console.fault_screen import FaultScreen
-from gcs.console.live import LiveBackend
+from gcs.console.live import LiveBackend, record_line
 from gcs.console.upload_panel import UploadPanel
 from gcs.execution.monitor import MonitorConfig
 from missions.loader import load_mission
@@ -167,3 +167,39 @@ def test_export_svg_writes_the_timeline_and_the_team_plan(tmp_path, capsys):
     tree = ET.parse(tmp_path / "stereo-survey.hierarchy.svg").getroot()
     labels = [t.text or "" for t in tree.iterfind(".//s:text", ns)]
     assert any(label.startswith("A ") for label in labels) and any(label.startswith("AA") for label in labels)
+
+
+@pytest.mark.timeout(60)
+async def test_upload_with_no_vehicle_answering_is_a_clear_error_not_a_hang(tmp_path):
+    path, _ = mission_on_free_port(tmp_path, "paper-faults.yaml")
+    backend = LiveBackend(path, load_mission(path), planner_config=CONFIG, wait=1.0)
+    app = ConsoleApp(backend)
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.press("p")
+        await until(app, pilot, lambda: app.state.schedule is not None, "a plan")
+        await pilot.press("u")
+        await until(app, pilot, lambda: "vehicles not found" in log_text(app), "the upload's error", timeout=30)
+        assert backend.phase == "idle" and all(r.heartbeat_age is None for r in app.state.vehicles)
+        await pilot.press("z")
+        await until(app, pilot, lambda: "no mission is running" in log_text(app), "pause refused")
+        await pilot.press("q")
+        await until(app, pilot, lambda: backend._closed, "closed")
+    assert not our_threads()
+
+
+def test_every_runner_record_reads_as_a_log_line_even_with_fields_missing():
+    kinds = ("plan", "upload", "upload_skipped", "started", "firing", "event", "diagnosis", "repair_request",
+             "repair", "repair_resolved", "repair_failed", "contingency", "contingency_stale", "approval_needed",
+             "approved", "rejected", "contingencies", "branches", "replan_request", "replan_failed", "pause",
+             "resume", "abort", "finished", "warning", "action_failed", "time_limit", "resumed", "something_new")
+    for kind in kinds:
+        for record in ({"type": kind, "time": 1.0}, {"type": kind, "time": 1.0, "id": 3, "vehicle": "c",
+                                                      "road": ["ford", "ridge"], "partial": True, "first": 4,
+                                                      "items": 3, "ok": True, "failure": {"kind": "late"}}):
+            line = record_line(record)
+            assert line is None or (len(line) == 3 and all(isinstance(x, str) for x in line)), (kind, line)
+    assert record_line({"type": "upload", "time": 2.0, "vehicle": "d", "partial": True, "first": 4, "items": 3,
+                        "ok": True, "seconds": 0.1})[1] == "d: items 4–6 rewritten and verified (0.1 s)"
+    assert record_line({"type": "event", "time": 2.0, "id": 1, "kind": "road_blocked", "vehicle": "d",
+                        "road": ["ford", "ridge"], "class": "unidentified"})[1] == \
+        "event 1: d: road_blocked ford–ridge [unidentified]"
