@@ -75,6 +75,9 @@ class _Model:
         self.unreachable: dict[str, list[str]] = {}
         self.horizon = self._horizon()
         self.tv: dict[str, _TaskVars] = {}
+        # travel literals, kept so a hint can set them too: (a first?, a, b) and (someone does both, a, b, vehicles)
+        self.orders: list[tuple[cp.IntVar, _TaskVars, _TaskVars]] = []
+        self.shares: list[tuple[cp.IntVar, _TaskVars, _TaskVars, list[str]]] = []
         self._build()
         if hint is None and not self.boundary.fixed and not explain:
             hint = self._greedy()
@@ -383,7 +386,10 @@ class _Model:
                 # a precedence already orders them (when both are done): no order literal needed
                 order = "ab" if b.task.name in before.get(a.task.name, ()) else \
                         "ba" if a.task.name in before.get(b.task.name, ()) else None
-                a_first = m.new_bool_var(f"order[{a.task.name},{b.task.name}]") if order is None else None
+                a_first = None
+                if order is None:
+                    a_first = m.new_bool_var(f"order[{a.task.name},{b.task.name}]")
+                    self.orders.append((a_first, a, b))
                 for (ab, ba), names in groups.items():
                     if len(names) == 1:
                         both = [a.in_task[names[0]], b.in_task[names[0]]]
@@ -391,6 +397,7 @@ class _Model:
                         y = m.new_bool_var(f"share[{a.task.name},{b.task.name},{ab},{ba}]")
                         for vname in names:
                             m.add_bool_or([not_a[vname], not_b[vname], y])
+                        self.shares.append((y, a, b, names))
                         both = [y]
                     if order != "ba":
                         m.add(a.end + ab <= b.start).only_enforce_if([a_first, *both] if a_first is not None else both)
@@ -443,10 +450,36 @@ class _Model:
     def _greedy(self) -> Schedule | None:
         """A quick list schedule to start the search from (a hint, never a constraint).
 
-        Mandatory tasks in precedence order, each by the first recipe it can staff, every
-        vehicle doing one task at a time and travelling between points. On generated missions
-        of 100+ tasks CP-SAT otherwise spends most of its time looking for a first solution.
+        Tasks in precedence order, each by the first recipe it can staff, every vehicle doing
+        one task at a time and travelling between points. Mandatory tasks first; when that
+        breaks a window or a latency, optional ones too where they fit, which keeps successors
+        nearer their predecessors (generated 200 × 40: skipping them broke a latency). On
+        generated missions of 100+ tasks CP-SAT otherwise spends most of its time looking for
+        a first solution.
         """
+        first = self._list_schedule(optional=False)
+        if first is None or self._holds(first):
+            return first
+        second = self._list_schedule(optional=True)
+        return second if second is not None and self._holds(second) else first
+
+    def _holds(self, s: Schedule) -> bool:
+        """Whether a list schedule keeps every window and latency (what it does not build in)."""
+        done = {t.task: t for t in s.tasks}
+        for st in s.tasks:
+            task = self.mission.tasks[st.task]
+            w = task.window
+            if w.start and not w.start[0] <= st.start <= w.start[1]:
+                return False
+            if w.end and not w.end[0] <= st.end <= w.end[1]:
+                return False
+            for pred in task.after:
+                lat = self.mission.tasks[pred].max_latency
+                if pred in done and lat is not None and st.start - done[pred].end > lat:
+                    return False
+        return True
+
+    def _list_schedule(self, *, optional: bool) -> Schedule | None:
         mission = self.mission
         free = {n: self._start_of(n) for n in mission.vehicles}  # name -> (point, time free)
         used: dict[str, dict[str, float]] = {n: {} for n in mission.vehicles}
@@ -454,7 +487,7 @@ class _Model:
         order = list(_topological(mission))
         for name in order:
             task = mission.tasks[name]
-            if task.optional:
+            if task.optional and not optional:
                 continue
             ready = max([done[p].end for p in task.after if p in done] + [self.boundary.not_before])
             if task.window.start:
@@ -466,6 +499,8 @@ class _Model:
                     best = st
                     if not task.window.end or st.end <= task.window.end[1]:
                         break
+            if task.optional and (best is None or (task.window.end and best.end > task.window.end[1])):
+                continue  # skipped, as the solver may
             if best is None:
                 return None  # nothing sensible to suggest; let the solver search
             done[name] = best
@@ -528,6 +563,21 @@ class _Model:
             for (i, vname, service), u in tv.units.items():
                 on = tv.task.recipes[i].name == st.recipe
                 m.add_hint(u, st.agents.get(vname, {}).get(service, 0) if on else 0)
+            for (i, vname), z in tv.takes_part.items():
+                m.add_hint(z, tv.task.recipes[i].name == st.recipe and vname in st.agents)
+            for vname, x in tv.in_task.items():
+                m.add_hint(x, vname in st.agents)
+            for i, r in enumerate(tv.task.recipes):
+                if r.name == st.recipe:
+                    m.add_hint(tv.durations[i], round(st.end) - round(st.start))
+        # the travel literals too: a complete hint is taken as a first solution at once
+        for a_first, a, b in self.orders:
+            sa, sb = chosen.get(a.task.name), chosen.get(b.task.name)
+            m.add_hint(a_first, sa is not None and sb is not None and sa.start <= sb.start)
+        for y, a, b, names in self.shares:
+            sa, sb = chosen.get(a.task.name), chosen.get(b.task.name)
+            m.add_hint(y, sa is not None and sb is not None and any(n in sa.agents and n in sb.agents for n in names))
+        m.add_hint(self.makespan, round(max((t.end for t in hint.tasks), default=0.0)))
 
 
 class _Progress(cp.CpSolverSolutionCallback):
