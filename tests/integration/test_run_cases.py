@@ -143,12 +143,13 @@ def test_ir_camera_fails_during_stereo_and_a_local_repair_switches_to_eo(faults_
         assert r["level"] > 0 and set(r["changed_vehicles"]) <= {"a", "b"}, r
     wire = gcs.wire()
     untouched_after_start(wire, "cd")
-    # the copter whose token carries the stereo work gets the EO recipe's duration, partially if it can
+    # the copters doing the stereo work wait on board for the EO recipe's 40 s at least (a copter
+    # serving the relay beside it waits until both are over), written partially if it can
     assert new["uploaded"] and set(new["uploaded"]) <= {"a", "b"}, new["uploaded"]
     for v in new["uploaded"]:
         assert wire[SYSID[v]]["MISSION_COUNT"] + wire[SYSID[v]]["MISSION_WRITE_PARTIAL_LIST"] == 2, wire[SYSID[v]]
         loiters = [it.param1 for it in missions[v] if it.command == mavlink.MAV_CMD_NAV_LOITER_TIME]
-        assert 40.0 in loiters, f"the EO recipe's 40 s is on board {v}"
+        assert any(t >= 40.0 for t in loiters), f"the EO recipe's 40 s is on board {v}: {loiters}"
     for v in "ab":
         assert wire[SYSID[v]]["mode 17"] >= 1, f"{v} braked (its generic reaction) while the repair ran"
     assert gcs.of("finished")[-1]["status"] == "complete"
