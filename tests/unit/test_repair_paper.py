@@ -28,7 +28,7 @@ from missions.schedule import Schedule
 from tests.conftest import EXAMPLES
 from tests.plan_checker import check
 
-CONFIG = PlannerConfig(workers=1, seed=0, time_limit=10.0)
+CONFIG = PlannerConfig(workers=1, seed=0, time_limit=60.0)  # generous: see test_repair_properties
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,9 @@ from missions.repair_scope import locate
 from tests.plan_checker import check
 from tests.unit.test_repair_paper import own_plan, restored
 
-CONFIG = PlannerConfig(workers=1, seed=0, time_limit=5.0)
+# generous: the cases solve in milliseconds; a wall-clock limit only bites on a starved machine,
+# and then local repair and the baseline could disagree for want of time, not of logic
+CONFIG = PlannerConfig(workers=1, seed=0, time_limit=60.0)
 KINDS = ("vehicle_lost", "service_lost", "late", "road_blocked", "battery_low", "task_failed")
 
 
