@@ -76,9 +76,9 @@ async def test_plan_upload_start_then_a_blocked_road_is_diagnosed_and_the_approv
                 assert len(stub.state(1).mission) == len(items["a"]), "a holds its items"
                 assert stub.state(1).armed is False, "nothing moves before start"
 
-                await pilot.press("s")
                 hold = min(backend.runner.controller.plan.holds["c"].values())
                 assert app.state.current_item.get("c", 0) <= hold
+                await pilot.press("s")
                 # c, released from its first synchronisation, drives to the ford: its current item advances
                 await until(app, pilot, lambda: app.state.now is not None and app.state.current_item.get("c", 0) > hold
                             and (app.state.vehicle("c").current_item or 0) > hold, "c's current item advances")
@@ -123,7 +123,7 @@ async def test_plan_upload_start_then_a_blocked_road_is_diagnosed_and_the_approv
 
 @pytest.mark.slow
 @pytest.mark.timeout(60)
-async def test_gcs_demo_console_plans_at_once_offers_the_papers_faults_and_quits_cleanly():
+async def test_gcs_demo_console_plans_at_once_offers_the_papers_faults_replans_while_running_and_quits_cleanly():
     with demo_backend(SCALE, planner=CONFIG) as backend:
         app = ConsoleApp(backend, plan_on_start=True)
         async with app.run_test(size=(80, 24)) as pilot:
@@ -131,6 +131,11 @@ async def test_gcs_demo_console_plans_at_once_offers_the_papers_faults_and_quits
             await until(app, pilot, lambda: all(r.health == "ok" for r in app.state.vehicles), "the stub fleet heard")
             assert backend.faults() == tuple(f.label for f in FAULTS)
             assert "optimal" in log_text(app) or "feasible" in log_text(app)
+            await pilot.press("s")  # uploads first, then starts
+            await until(app, pilot, lambda: app.state.now is not None and app.state.now > 10, "the demo running")
+            await pilot.press("n")
+            await until(app, pilot, lambda: "plan v2 (operator replan)" in log_text(app), "the rest re-planned")
+            assert "re-planning the rest of the mission" in log_text(app)
             await pilot.press("q")
             await until(app, pilot, lambda: backend._closed and not app.is_running, "quit", timeout=20)
         stub = backend.fault_source.stub
