@@ -662,6 +662,12 @@ def repair_summary(before: Schedule, result: Any) -> str:
     for name in result.dropped:
         if name not in result.changed_tasks:
             parts.append(f"{name} dropped")
+    for v in result.changed_vehicles:  # a new way round (a blocked road) shows in the travel, not the tasks
+        def points(s: Schedule, v: str = v) -> set[str]:
+            return {p for leg in s.travel if leg.agent == v for p in leg.path if not p.startswith("@")}
+        via = sorted(points(result.schedule) - points(before))
+        if via:
+            parts.append(f"{v} goes by {', '.join(via)}")
     where = "from scratch" if result.level < 0 else "whole team" if result.level == 0 else \
         f"local at {result.node}, level {result.level}"
     return f"{'; '.join(parts) or 'no task changes'} ({where})"

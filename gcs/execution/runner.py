@@ -489,15 +489,16 @@ class Runner:
             return
         self._dispatch(ctrl.repaired(req.event, result, self.now()))
         if ctrl.phase == "approval":
+            proposed = self.now()
             ok = await self._ask_approval(req.event)
-            if ok and ctrl.phase == "approval" and self.now() - req.state.now > STALE_APPROVAL_S:
-                await self._resolve_approved(ctrl, req)
+            if ok and ctrl.phase == "approval" and self.now() - proposed > STALE_APPROVAL_S:
+                await self._resolve_approved(ctrl, req, proposed)
             self._dispatch(ctrl.approve(self.now()) if ok else ctrl.reject(self.now()))
 
-    async def _resolve_approved(self, ctrl: Controller, req: RequestRepair) -> None:
+    async def _resolve_approved(self, ctrl: Controller, req: RequestRepair, proposed: float) -> None:
         """The operator took a while: the vehicles that were not halted have moved on, so solve the approved
         repair again from where the execution is now (the earlier result stands if this one fails)."""
-        waited = self.now() - req.state.now
+        waited = self.now() - proposed
         state = ctrl.execution_state(self.now())
         try:
             result = await self._solve_repair(ctrl, req.failure, state)

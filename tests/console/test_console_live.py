@@ -93,7 +93,7 @@ async def test_plan_upload_start_then_a_blocked_road_is_diagnosed_and_the_approv
                             timeout=40)
                 await until(app, pilot, lambda: bool(app.state.pending()), "a repair proposal")
                 proposal = app.state.pending()[0]
-                assert "d" in proposal.vehicles_changed and proposal.tasks_changed and proposal.summary
+                assert "d" in proposal.vehicles_changed and "d goes by bridge" in proposal.summary, proposal.summary
                 assert proposal.objective_before is not None and proposal.objective_after is not None
                 assert ("ford", "ridge") in app.state.blocked
                 assert any(e.kind == "event" and "d: road_blocked ford–ridge" in e.text for e in app.state.events)
