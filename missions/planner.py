@@ -4,6 +4,8 @@ Times are whole seconds (travel rounded up). One optional interval per (task, re
 task's start and end; service units are integer allocations per vehicle; vehicles' units, colours
 and consumables are cumulative / linear constraints; moving between points is a pairwise
 disjunction with the vehicle's travel time, which is exact because travel times are metric.
+On big missions the pairs enter the model lazily: a solution that breaks one is rejected and
+the pairs its vehicles share are added, a few rounds, then all of them (see plan()).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from missions.travel import TravelModel
 SCALE = 1000  # objective coefficients are weights × values on a 1/1000 grid
 CONSUMABLE_SCALE = 100
 LARGE_MODEL = 20_000  # constraints; beyond this presolve is kept light (see plan())
+LAZY_ROUNDS = 2  # rounds of lazily added travel pairs before the rest is added at once (see plan())
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -35,6 +38,7 @@ class PlannerConfig:
     redundant: bool = True  # per-service and fleet-wide cumulatives (they matter on MSPSP)
     explain: bool = True  # on infeasibility, find which constraints conflict
     on_solution: Callable[[float, float], None] | None = None  # (seconds, objective) per improvement
+    lazy_pairs: int = 5_000  # travel pairs beyond which they enter the model only when a solution breaks them
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -351,7 +355,7 @@ class _Model:
                 earliest = math.ceil(ready) + tt
                 if earliest > 0:
                     m.add(tv.start >= earliest).only_enforce_if(x)
-        before = self._precedes()
+        self._before = self._precedes()
         # travel times depend on the vehicle only through its kind and speed: cache per class
         cls = {n: (v.kind, v.speed) for n, v in self.mission.vehicles.items()}
         times: dict[tuple[tuple[str, float], str, str], int | None] = {}
@@ -362,48 +366,107 @@ class _Model:
                 times[key] = self.travel.whole_seconds(self.mission.vehicles[vname], p, q)
             return times[key]
 
-        out = {id(tv): {n: x.Not() for n, x in tv.in_task.items()} for tv in located}
+        self._secs = secs
+        self._out = {tv.task.name: {n: x.Not() for n, x in tv.in_task.items()} for tv in located}
+        # pairs of located tasks at different points some vehicle could share: each needs an order
+        pairs = 0
+        for a_i, a in enumerate(located):
+            for b in located[a_i + 1:]:
+                if a.task.at != b.task.at and not a.in_task.keys().isdisjoint(b.in_task.keys()):
+                    pairs += 1
+        # Beyond LAZY_PAIRS the pairwise model is too big to build and search (generated 200 × 40:
+        # 600k constraints, no solution in 60 s); then plan() adds a pair only once a solution
+        # breaks it, and accepts only solutions that break none, so the plan stays exact.
+        self.lazy = not self.explain and not self.boundary.fixed and pairs > self.config.lazy_pairs
+        self.added: set[tuple[str, str, str]] = set()  # (task, task, vehicle) pairs in the model
+        self._order_of: dict[tuple[str, str], cp.IntVar] = {}
+        self._located = located
+        if not self.lazy:
+            self.add_all_pairs()
+
+    def add_all_pairs(self) -> None:
+        """Every pair not in the model yet: the lazy model becomes the full one."""
+        located = self._located
         for a_i, a in enumerate(located):
             for b in located[a_i + 1:]:
                 if a.task.at == b.task.at:
                     continue
-                shared = sorted(a.in_task.keys() & b.in_task.keys())
-                if not shared:
-                    continue
-                # Vehicles with the same travel times between the two points share one literal
-                # "some of them does both" (a clause each) and one pair of constraints: on
-                # generated missions this cuts the travel constraints several-fold.
-                groups: dict[tuple[int, int], list[str]] = {}
-                not_a, not_b = out[id(a)], out[id(b)]
-                for vname in shared:
-                    ab, ba = secs(vname, a.task.at, b.task.at), secs(vname, b.task.at, a.task.at)
-                    if ab is None or ba is None:
-                        m.add_bool_or([not_a[vname], not_b[vname]])
+                names = [n for n in a.in_task if n in b.in_task and (a.task.name, b.task.name, n) not in self.added]
+                if names:
+                    self.add_pair(a, b, names)
+
+    def add_pair(self, a: _TaskVars, b: _TaskVars, vehicles: Iterable[str] | None = None) -> None:
+        """Tasks a and b at different points: a vehicle doing both (any, or any of `vehicles`) does
+        one, travels, then the other."""
+        m = self.m
+        shared = sorted(a.in_task.keys() & b.in_task.keys())
+        if vehicles is not None:
+            shared = [n for n in shared if n in set(vehicles)]
+        self.added.update((a.task.name, b.task.name, n) for n in shared)
+        if not shared:
+            return
+        # Vehicles with the same travel times between the two points share one literal
+        # "some of them does both" (a clause each) and one pair of constraints: on
+        # generated missions this cuts the travel constraints several-fold.
+        groups: dict[tuple[int, int], list[str]] = {}
+        not_a, not_b = self._out[a.task.name], self._out[b.task.name]
+        for vname in shared:
+            ab, ba = self._secs(vname, a.task.at, b.task.at), self._secs(vname, b.task.at, a.task.at)
+            if ab is None or ba is None:
+                m.add_bool_or([not_a[vname], not_b[vname]])
+                continue
+            groups.setdefault((ab, ba), []).append(vname)
+        if not groups:
+            return
+        # a precedence already orders them (when both are done): no order literal needed
+        before = self._before
+        order = "ab" if b.task.name in before.get(a.task.name, ()) else \
+                "ba" if a.task.name in before.get(b.task.name, ()) else None
+        a_first = self._order_of.get((a.task.name, b.task.name))
+        if order is None and a_first is None:
+            a_first = m.new_bool_var(f"order[{a.task.name},{b.task.name}]")
+            self._order_of[(a.task.name, b.task.name)] = a_first
+            self.orders.append((a_first, a, b))
+        for (ab, ba), names in groups.items():
+            if len(names) == 1:
+                both = [a.in_task[names[0]], b.in_task[names[0]]]
+            else:
+                y = m.new_bool_var(f"share[{a.task.name},{b.task.name},{ab},{ba}]")
+                for vname in names:
+                    m.add_bool_or([not_a[vname], not_b[vname], y])
+                self.shares.append((y, a, b, names))
+                both = [y]
+            if order != "ba":
+                m.add(a.end + ab <= b.start).only_enforce_if([a_first, *both] if a_first is not None else both)
+            if order != "ab":
+                m.add(b.end + ba <= a.start).only_enforce_if([a_first.Not(), *both] if a_first is not None
+                                                             else both)
+
+    def broken_pairs(self, tasks: Iterable[ScheduledTask]) -> list[tuple[str, str, str]]:
+        """When some vehicle does two tasks (sorted by start) without time to travel, the
+        (task, task, vehicle) pairs to add."""
+        index = {name: i for i, name in enumerate(self.tv)}
+        mine: dict[str, list[ScheduledTask]] = {}
+        for st in tasks:
+            if st.at is not None:
+                for vname in st.agents:
+                    mine.setdefault(vname, []).append(st)
+        out: set[tuple[str, str, str]] = set()
+        broken = False
+        for vname, sts in mine.items():
+            for i, a in enumerate(sts):
+                for b in sts[i + 1:]:
+                    if a.at == b.at:
                         continue
-                    groups.setdefault((ab, ba), []).append(vname)
-                if not groups:
-                    continue
-                # a precedence already orders them (when both are done): no order literal needed
-                order = "ab" if b.task.name in before.get(a.task.name, ()) else \
-                        "ba" if a.task.name in before.get(b.task.name, ()) else None
-                a_first = None
-                if order is None:
-                    a_first = m.new_bool_var(f"order[{a.task.name},{b.task.name}]")
-                    self.orders.append((a_first, a, b))
-                for (ab, ba), names in groups.items():
-                    if len(names) == 1:
-                        both = [a.in_task[names[0]], b.in_task[names[0]]]
-                    else:
-                        y = m.new_bool_var(f"share[{a.task.name},{b.task.name},{ab},{ba}]")
-                        for vname in names:
-                            m.add_bool_or([not_a[vname], not_b[vname], y])
-                        self.shares.append((y, a, b, names))
-                        both = [y]
-                    if order != "ba":
-                        m.add(a.end + ab <= b.start).only_enforce_if([a_first, *both] if a_first is not None else both)
-                    if order != "ab":
-                        m.add(b.end + ba <= a.start).only_enforce_if([a_first.Not(), *both] if a_first is not None
-                                                                     else both)
+                    pair = (a.task, b.task, vname) if index[a.task] < index[b.task] else (b.task, a.task, vname)
+                    if pair in self.added:
+                        continue
+                    out.add(pair)
+                    tt = self._secs(vname, a.at, b.at)
+                    broken = broken or tt is None or b.start < a.end + tt  # sorted by start: a first
+        # every pair each vehicle does in a broken solution, not only the broken ones: the
+        # search tends to keep who does what, so this saves rounds (generated 200 × 40)
+        return sorted(out) if broken else []
 
     def _precedes(self) -> dict[str, set[str]]:
         """For each task, the tasks that must follow it whenever both are done (direct `after` only).
@@ -549,8 +612,12 @@ class _Model:
 
     def _hint(self, hint: Schedule) -> None:
         """Warm start from a previous plan (repair): same recipes, times and vehicles where possible."""
+        self.hint_tasks(hint.tasks)
+
+    def hint_tasks(self, tasks: Iterable[ScheduledTask]) -> None:
+        """Hint every variable the scheduled tasks decide (absent tasks: not present)."""
         m = self.m
-        chosen = {t.task: t for t in hint.tasks}
+        chosen = {t.task: t for t in tasks}
         for name, tv in self.tv.items():
             st = chosen.get(name)
             m.add_hint(tv.present, st is not None)
@@ -577,21 +644,38 @@ class _Model:
         for y, a, b, names in self.shares:
             sa, sb = chosen.get(a.task.name), chosen.get(b.task.name)
             m.add_hint(y, sa is not None and sb is not None and any(n in sa.agents and n in sb.agents for n in names))
-        m.add_hint(self.makespan, round(max((t.end for t in hint.tasks), default=0.0)))
+        m.add_hint(self.makespan, round(max((t.end for t in chosen.values()), default=0.0)))
 
 
 class _Progress(cp.CpSolverSolutionCallback):
-    def __init__(self, started: float, report: Callable[[float, float], None] | None) -> None:
+    """Reports improvements; on a lazy travel model it also rejects solutions that break a pair not yet added."""
+
+    def __init__(self, started: float, report: Callable[[float, float], None] | None, model: _Model) -> None:
         super().__init__()
-        self.started, self.report = started, report
+        self.started, self.report, self.model = started, report, model
         self.first: float | None = None
+        self.best: tuple[list[ScheduledTask], list[str]] | None = None  # last solution that breaks nothing
+        self.broken: list[tuple[str, str, str]] = []
+        self.reported: float | None = None
 
     def on_solution_callback(self) -> None:
         now = time.perf_counter() - self.started
+        if self.model.lazy:
+            tasks, dropped = _scheduled(self.model, self.value, self.boolean_value)
+            broken = self.model.broken_pairs(tasks)
+            if broken:
+                # plan() adds these pairs and solves again from the best plan so far (searching on
+                # from a broken incumbent could waste the rest of the time limit)
+                self.broken = broken
+                self.stop_search()
+                return
+            self.best = (tasks, dropped)
         if self.first is None:
             self.first = now
-        if self.report:
-            self.report(now, self.objective_value / SCALE)
+        objective = self.objective_value / SCALE
+        if self.report and (self.reported is None or objective < self.reported):  # a new round repeats its hint
+            self.reported = objective
+            self.report(now, objective)
 
 
 def _topological(mission: Mission) -> Iterable[str]:
@@ -631,9 +715,40 @@ def plan(mission: Mission, config: PlannerConfig | None = None, *, boundary: Bou
         solver.parameters.cp_model_probing_level = 0
         solver.parameters.symmetry_level = 0
         solver.parameters.max_presolve_iterations = 1
-    progress = _Progress(started, config.on_solution)
+    progress = _Progress(started, config.on_solution, model)
+    solving = time.perf_counter()
     status = solver.solve(model.m, progress)
+    rounds = 0
+    while progress.broken:
+        # lazy travel: the solution broke pairs not in the model yet; add them, restart from the best plan
+        by_pair: dict[tuple[str, str], list[str]] = {}
+        for a, b, vname in progress.broken:
+            by_pair.setdefault((a, b), []).append(vname)
+        for (a, b), names in by_pair.items():
+            model.add_pair(model.tv[a], model.tv[b], names)
+        rounds += 1
+        if rounds == LAZY_ROUNDS:
+            # the relaxation stays weak (generated 200 × 40: rejected solutions 20–45 % better than
+            # the plans): after a few rounds, which found a first plan fast, the full model
+            model.add_all_pairs()
+        if progress.best is not None:
+            model.m.clear_hints()
+            model.hint_tasks(progress.best[0])
+        left = config.time_limit - (time.perf_counter() - solving)
+        if left <= 0:
+            break  # progress.broken stays set: the last solve's solution is not a plan
+        progress.broken = []
+        solver.parameters.max_time_in_seconds = left
+        status = solver.solve(model.m, progress)
     seconds = time.perf_counter() - started
+    if model.lazy and status != cp.INFEASIBLE:
+        # only the solutions the callback accepted are plans; optimal when the last solve proved it
+        if progress.best is None:
+            status = cp.UNKNOWN
+        else:
+            proven = status == cp.OPTIMAL and not progress.broken
+            return _extract(model, solver, "optimal" if proven else "feasible", seconds, first=progress.first,
+                            found=progress.best)
     if status in (cp.OPTIMAL, cp.FEASIBLE):
         return _extract(model, solver, "optimal" if status == cp.OPTIMAL else "feasible", seconds,
                         first=progress.first)
@@ -695,24 +810,32 @@ def _solver(config: PlannerConfig) -> cp.CpSolver:
     return s
 
 
-def _extract(model: _Model, solver: cp.CpSolver, status: Status, seconds: float, *,
-             first: float | None) -> Schedule:
-    mission = model.mission
+def _scheduled(model: _Model, value: Callable[[cp.IntVar], int],
+               boolean: Callable[[cp.IntVar], bool]) -> tuple[list[ScheduledTask], list[str]]:
+    """The tasks a solution schedules (by start) and the names of those it drops."""
     tasks: list[ScheduledTask] = []
     dropped: list[str] = []
     for name, tv in model.tv.items():
-        if not solver.boolean_value(tv.present):
+        if not boolean(tv.present):
             dropped.append(name)
             continue
-        i = next(i for i, on in enumerate(tv.recipe_on) if solver.boolean_value(on))
+        i = next(i for i, on in enumerate(tv.recipe_on) if boolean(on))
         agents: dict[str, dict[str, int]] = {}
         for (j, vname, service), u in tv.units.items():
-            n = solver.value(u)
-            if j == i and n:
-                agents.setdefault(vname, {})[service] = n
-        tasks.append(ScheduledTask(task=name, recipe=tv.task.recipes[i].name, start=float(solver.value(tv.start)),
-                                   end=float(solver.value(tv.end)), agents=agents, at=tv.task.at))
+            if j == i:
+                n = value(u)
+                if n:
+                    agents.setdefault(vname, {})[service] = n
+        tasks.append(ScheduledTask(task=name, recipe=tv.task.recipes[i].name, start=float(value(tv.start)),
+                                   end=float(value(tv.end)), agents=agents, at=tv.task.at))
     tasks.sort(key=lambda t: (t.start, t.end, t.task))
+    return tasks, dropped
+
+
+def _extract(model: _Model, solver: cp.CpSolver, status: Status, seconds: float, *,
+             first: float | None, found: tuple[list[ScheduledTask], list[str]] | None = None) -> Schedule:
+    mission = model.mission
+    tasks, dropped = found if found is not None else _scheduled(model, solver.value, solver.boolean_value)
     travel = _legs(model, tasks)
     makespan = max((t.end for t in tasks), default=0.0)
     return Schedule(
