@@ -108,8 +108,7 @@ class DemoFaults:
             self.stub.inject(v, F.LinkLoss(duration=10_000))
             return f"{v}: radio link lost (it flies on, silent)"
         v, seq = self._rover_on_road(state)
-        self.stub.inject(v, F.BlockedWay(seq=seq, short_m=15))
-        self.lift[("road_blocked", v)] = F.BlockedWay(seq=seq, short_m=0)
+        self.stub.inject(v, F.BlockedWay(seq=seq, short_m=15))  # lifted by the rover's next mission
         return f"{v}: the road {ROAD[0]}–{ROAD[1]} is blocked before item {seq}"
 
     def on_record(self, record: dict[str, Any], state) -> str | None:

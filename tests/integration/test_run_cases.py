@@ -202,7 +202,6 @@ def test_a_blocked_road_reroutes_the_rovers(faults_mission, tmp_path):
         fleet.inject(SYSID["d"], F.BlockedWay(seq=3, short_m=15))  # d's way point at the ridge, from the ford
         gcs = Gcs(faults_mission, tmp_path)
         ev = gcs.wait_for(lambda r: r["type"] == "event" and r.get("kind") == "road_blocked")
-        fleet.inject(SYSID["d"], F.BlockedWay(seq=3, short_m=0))  # the stub's block was on item 3 only
         new = gcs.wait_for(lambda r: r["type"] == "plan" and r["version"] == 2)
         assert gcs.finish() == 0, gcs.stderr()
         d_mission = fleet.state(SYSID["d"]).mission

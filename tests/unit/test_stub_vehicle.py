@@ -240,6 +240,18 @@ def test_blocked_way_stops_short_and_says_so():
     assert any(t.startswith("Way blocked") and "#1" in t for t in h.texts())
 
 
+def test_a_new_mission_lifts_a_blocked_way():
+    h = Harness("rover")
+    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 0.0, 50.0, 0.0)])
+    h.v.apply(F.BlockedWay(seq=1, short_m=15.0))
+    start(h)
+    h.run(30.0)
+    assert at(h, 0.0, 50.0) == pytest.approx(15.0, abs=0.5)
+    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 0.0, 50.0, 0.0)])  # the GCS's way round, here the same item
+    h.run(30.0)
+    assert h.v.complete and at(h, 0.0, 50.0) < 1.0
+
+
 def test_slow_vehicle_and_battery_drain_and_reboot():
     h = Harness("rover")
     h.upload([(M.MAV_CMD_NAV_WAYPOINT, 0.0, 400.0, 0.0)])
