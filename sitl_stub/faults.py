@@ -71,8 +71,8 @@ class BatteryDrain:
 
 @dataclass(frozen=True, kw_only=True)
 class BlockedWay:
-    """The way to mission item `seq` is blocked: the vehicle stops `short_m` before it, until a new
-    mission list is uploaded (or cleared): the block was on that mission's route."""
+    """The way to mission item `seq` is blocked: the vehicle stops `short_m` before it, until a mission
+    list is uploaded (or cleared) once it has stopped there: that is the way round."""
 
     seq: int
     short_m: float = 10.0

@@ -633,8 +633,9 @@ class SimVehicle:
         if ev.mission_type != MISSION:
             return
         self._exec_items = None
-        # A blocked way is on an item of the mission it was given for: a new list is a new route.
-        self.faults.blocked.clear()
+        # A block the vehicle has met is on the route it was driving: a new list is the way round.
+        for seq in self.blocked_said:
+            self.faults.blocked.pop(seq, None)
         self.blocked_said.clear()
         if ev.how == "cleared":
             running = self.started and not self.complete

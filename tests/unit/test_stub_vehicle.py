@@ -240,10 +240,10 @@ def test_blocked_way_stops_short_and_says_so():
     assert any(t.startswith("Way blocked") and "#1" in t for t in h.texts())
 
 
-def test_a_new_mission_lifts_a_blocked_way():
+def test_a_new_mission_lifts_a_blocked_way_once_the_vehicle_has_met_it():
     h = Harness("rover")
-    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 0.0, 50.0, 0.0)])
     h.v.apply(F.BlockedWay(seq=1, short_m=15.0))
+    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 0.0, 50.0, 0.0)])  # before it is met: the block stays
     start(h)
     h.run(30.0)
     assert at(h, 0.0, 50.0) == pytest.approx(15.0, abs=0.5)
