@@ -259,6 +259,7 @@ class LiveBackend(PlanOnlyBackend):
             self.on_record(record)
         live = self.runner is not None and self.runner.live
         line = record_line(record)
+        resolved = self._resolved_proposal(record)
 
         def change(s: ConsoleState) -> ConsoleState:
             kind = record.get("type")
@@ -275,6 +276,9 @@ class LiveBackend(PlanOnlyBackend):
             elif kind in ("approved", "rejected"):
                 pid, status = f"r{record.get('id')}", kind
                 s = replace(s, proposals=tuple(replace(p, status=status) if p.id == pid else p for p in s.proposals))
+            if resolved is not None:
+                s = replace(s, proposals=tuple(replace(resolved, status=p.status) if p.id == resolved.id else p
+                                               for p in s.proposals))
             if kind in ("repair_request", "replan_request"):
                 s = replace(s, activity="repairing…" if kind == "repair_request" else "re-planning…")
             elif kind in ("repair", "repair_failed", "contingency", "plan", "replan_failed", "finished"):
@@ -291,6 +295,23 @@ class LiveBackend(PlanOnlyBackend):
             if note:
                 self._log("fault", note, "warning")
 
+    def _resolved_proposal(self, record: dict[str, Any]) -> RepairProposal | None:
+        """A repair solved again after its approval: the proposal as it now stands (runner thread)."""
+        pid = f"r{record.get('id')}"
+        if record.get("type") != "repair" or not any(p.id == pid for p in self._state.proposals):
+            return None
+        ctrl = self.runner.controller if self.runner is not None else None
+        if ctrl is None or ctrl.pending is None or ctrl.pending.result is None:
+            return None
+        return self._proposal(pid, ctrl.plan.fleet.schedule, ctrl.pending.result)
+
+    @staticmethod
+    def _proposal(pid: str, before: Schedule, result: Any) -> RepairProposal:
+        return RepairProposal(
+            id=pid, summary=repair_summary(before, result), tasks_changed=tuple(result.changed_tasks),
+            vehicles_changed=tuple(result.changed_vehicles), objective_before=before.objective,
+            objective_after=result.schedule.objective)
+
     def _upload_progress(self, vehicle: str, done: int, total: int) -> None:
         self._update(lambda s: replace(s, uploads={**s.uploads, vehicle: UploadProgress(done=done, total=total)}))
 
@@ -303,10 +324,7 @@ class LiveBackend(PlanOnlyBackend):
         before = ctrl.plan.fleet.schedule
         proposal = RepairProposal(id=pid, summary=f"event {event}: keep the plan", status="pending")
         if result is not None:
-            proposal = RepairProposal(
-                id=pid, summary=repair_summary(before, result), tasks_changed=tuple(result.changed_tasks),
-                vehicles_changed=tuple(result.changed_vehicles), objective_before=before.objective,
-                objective_after=result.schedule.objective)
+            proposal = self._proposal(pid, before, result)
         if self._state.auto_repair:
             self._update(lambda s: replace(s, proposals=(*s.proposals, replace(proposal, status="approved"))).log(
                 "repair", f"repair {pid} adopted automatically: {proposal.summary}"))

@@ -106,6 +106,7 @@ async def test_plan_upload_start_then_a_blocked_road_is_diagnosed_and_the_approv
                 await until(app, pilot, lambda: app.state.proposals[0].status == "approved", "approved")
                 await until(app, pilot, lambda: app.state.schedule is not v1 and "plan v2" in log_text(app),
                             "plan v2 shown")
+                v2_objective = app.state.schedule.objective
                 d_legs = [leg for leg in app.state.schedule.travel if leg.agent == "d" and leg.end > app.state.now]
                 assert any("bridge" in leg.path for leg in d_legs), "d goes round by the bridge"
                 await until(app, pilot, lambda: "mission complete" in log_text(app), "the mission goes on to its end",
@@ -114,6 +115,8 @@ async def test_plan_upload_start_then_a_blocked_road_is_diagnosed_and_the_approv
                 assert "repair r1 approved" in log_text(app)
                 # the fleet moved on while the operator read the proposal: solved again from then
                 assert "event 1: approved" in log_text(app) and "solved again" in log_text(app)
+                # and the proposal now tells what was adopted, not what was first proposed
+                assert app.state.proposals[0].objective_after == pytest.approx(v2_objective)
                 await pilot.press("q")
         finally:
             backend.shutdown()
