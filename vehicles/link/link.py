@@ -183,13 +183,16 @@ class Link:
         events = self.registry.receive(msg, now)
         if events or msg.get_type() == "HEARTBEAT":
             self._changed.set()
-        self._publish(Received(sysid=sysid, compid=msg.get_srcComponent(), msg=msg, time=now))
-        for ev in events:
-            self._publish(ev)
-        state = self.registry.get(sysid)
-        for run in list(self._running):
-            if run.sysid == sysid and (state is None or msg.get_srcComponent() == state.compid):
-                self._apply(run, run.op.receive(msg, now))
+        compid = msg.get_srcComponent()
+        if self._subscribers:  # no event objects per message when nobody listens (the upload hot path)
+            self._publish(Received(sysid=sysid, compid=compid, msg=msg, time=now))
+            for ev in events:
+                self._publish(ev)
+        if self._running:
+            state = self.registry.get(sysid)
+            for run in list(self._running):
+                if run.sysid == sysid and (state is None or compid == state.compid):
+                    self._apply(run, run.op.receive(msg, now))
 
     def bad_frames(self) -> int:
         """How many frames the decoders have thrown away (bad CRC, garbage, bad signature)."""
@@ -224,7 +227,8 @@ class Link:
         for msg in step.send:
             self.send(msg, run.sysid)
         for ev in step.events:
-            self._publish(OperationEvent(sysid=run.sysid, event=ev))
+            if self._subscribers:
+                self._publish(OperationEvent(sysid=run.sysid, event=ev))
             if isinstance(ev, Progress) and run.progress is not None:
                 run.progress(ev)
             elif isinstance(ev, Done) and not run.future.done():

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from vehicles.items import MissionItem, equal_on_wire
+from vehicles.link.codec import pack_item
 from vehicles.link.protocol import (
     DEFAULT_TIMEOUTS,
     NOTHING,
@@ -74,10 +75,8 @@ class Upload:
         if partial and not items:
             raise ValueError("a partial write needs at least one item")
         self.target, self.timeouts, self.mission_type, self.partial = target, timeouts, mission_type, partial
-        # Built once: answering a request is then a dict lookup, whatever the mission size.
-        self._wire = {it.seq: it.to_wire(target.system, target.component) for it in items}
-        for msg in self._wire.values():
-            msg.mission_type = mission_type
+        # Packed once: answering a request is then a dict lookup and a header, whatever the mission size.
+        self._wire = {it.seq: pack_item(it, target.system, target.component, mission_type) for it in items}
         self.items = tuple(items)
         self.home_replaced = home_replaced
         self.count = len(items)
