@@ -76,8 +76,36 @@ class RepairResult:
     changed_tasks: tuple[str, ...]  # tasks whose recipe, vehicles or times changed
     changed_vehicles: tuple[str, ...]  # vehicles whose own plan changed (they are the only ones re-uploaded)
     dropped: tuple[str, ...]  # optional tasks dropped by the repair
-    seconds: float  # solve time, all attempts
+    seconds: float  # solve time, all attempts (widening included)
     attempts: tuple[tuple[str, str, float], ...]  # (node id, status, seconds) climbing the hierarchy
+    # (node id, status, seconds, objective or None, adopted) for each wider scope tried after a success
+    widened: tuple[tuple[str, str, float, float | None, bool], ...] = ()
+
+
+@dataclass(frozen=True, kw_only=True)
+class RepairPolicy:
+    """When a successful local repair also tries wider scopes (the paper climbs only on failure).
+
+    After the lowest scope succeeds, if its objective is worse than the plan's before the failure by
+    more than `widen_if_worse` (relative), the parent scope is re-solved, warm-started from the
+    repaired plan, within `widen_time_limit` s; the wider plan is adopted only if it beats the
+    adopted one by more than `adopt_if_better` (relative), so that locality wins ties. Up to
+    `widen_levels` levels, and never past the planner's time limit in all. `widen_levels=0` is the
+    paper's policy.
+    """
+
+    widen_levels: int = 2
+    widen_if_worse: float = 0.02
+    adopt_if_better: float = 0.02
+    widen_time_limit: float = 5.0
+
+
+PAPER = RepairPolicy(widen_levels=0)  # climb only when a scope finds no repair
+
+
+def _relative(worse: float, better: float) -> float:
+    """How much worse `worse` is than `better`, relative to |better| (objectives are minimised)."""
+    return (worse - better) / max(1.0, abs(better))
 
 
 # --- the failure on the mission -------------------------------------------------------------------
@@ -281,7 +309,8 @@ def _start(ctx: _Context, v: str, where: Where, point: str | None, ready: float,
 
 
 def _attempt(ctx: _Context, scope: frozenset[str], crew: frozenset[str], config: PlannerConfig,
-             use_hint: bool) -> tuple[str, _Outcome | None, float]:
+             hint: Schedule | None, release: bool = False) -> tuple[str, _Outcome | None, float]:
+    """Re-solve `scope` with `crew`, warm-started from `hint`'s entries for the scope (None: no hint)."""
     kept = {n: t for n, t in ctx.entries.items() if n not in scope}
     mission = ctx.repaired
     located: dict[str, tuple[Where, str | None]] = {}
@@ -295,14 +324,14 @@ def _attempt(ctx: _Context, scope: frozenset[str], crew: frozenset[str], config:
     start = {v: _start(ctx, v, w, p, ready[v], kept) for v, (w, p) in located.items()}
     budget = {v: _budget(ctx, v, scope, kept) for v in crew}
     services = {v: mission.vehicles[v].services for v in crew}
-    sub: SubProblem | None = build(mission, ctx.schedule, scope_tasks=scope, scope_vehicles=crew, kept=kept,
+    sub: SubProblem | None = build(mission, hint or ctx.schedule, scope_tasks=scope, scope_vehicles=crew, kept=kept,
                                    done=frozenset(ctx.state.done), now=ctx.state.now, start=start,
-                                   budget=budget, services=services)
+                                   budget=budget, services=services, release=release)
     if sub is None:
         return "infeasible", None, 0.0
     started = time.perf_counter()
     try:
-        solved = solve(sub.mission, config, boundary=sub.boundary, hint=sub.hint if use_hint else None)
+        solved = solve(sub.mission, config, boundary=sub.boundary, hint=sub.hint if hint is not None else None)
     except PlanningError as e:
         return e.status, None, time.perf_counter() - started
     seconds = time.perf_counter() - started
@@ -389,12 +418,14 @@ def _merge(ctx: _Context, mission: Mission, scope: frozenset[str], crew: frozens
 
 
 def _result(outcome: _Outcome, *, level: int, node: str, scope: frozenset[str], crew: frozenset[str],
-            seconds: float, attempts: list[tuple[str, str, float]]) -> RepairResult:
+            seconds: float, attempts: list[tuple[str, str, float]],
+            widened: list[tuple[str, str, float, float | None, bool]] | None = None) -> RepairResult:
     schedule = replace(outcome.schedule, solve_seconds=seconds)
     return RepairResult(schedule=schedule, mission=outcome.mission, level=level, node=node,
                         scope_tasks=tuple(sorted(scope)), scope_vehicles=tuple(sorted(crew)),
                         changed_tasks=outcome.changed_tasks, changed_vehicles=outcome.changed_vehicles,
-                        dropped=outcome.dropped, seconds=seconds, attempts=tuple(attempts))
+                        dropped=outcome.dropped, seconds=seconds, attempts=tuple(attempts),
+                        widened=tuple(widened or ()))
 
 
 def _quiet(config: PlannerConfig | None) -> PlannerConfig:
@@ -405,12 +436,14 @@ def _quiet(config: PlannerConfig | None) -> PlannerConfig:
 
 
 def repair(mission: Mission, schedule: Schedule, plan: TeamPlan, failure: Failure, state: ExecutionState,
-           config: PlannerConfig | None = None) -> RepairResult:
-    """Repair as locally as possible: the lowest team-plan node holding the failure first, then its ancestors.
+           config: PlannerConfig | None = None, policy: RepairPolicy | None = None) -> RepairResult:
+    """Repair as locally as possible: the lowest team-plan node holding the failure first, then its ancestors;
+    after a success, wider scopes as `policy` says (default RepairPolicy(); PAPER climbs only on failure).
 
     Raises PlanningError when even the whole team cannot repair the plan.
     """
     team = plan
+    policy = policy or RepairPolicy()
     ctx = _context(mission, schedule, failure, state)
     quiet = _quiet(config)
     leaves = _footprint(ctx, team)
@@ -422,26 +455,67 @@ def repair(mission: Mission, schedule: Schedule, plan: TeamPlan, failure: Failur
     attempts: list[tuple[str, str, float]] = []
     tried: set[tuple[frozenset[str], frozenset[str]]] = set()
     total = 0.0
-    for nid in chain:
-        node = team.node(nid)
-        if nid == team.root:
-            scope, crew = ctx.resolvable, everyone
-        else:
-            under = {team.node(n).task for n in team.walk(nid) if team.node(n).task and n == f"p:{team.node(n).task}"}
-            scope = frozenset(under) & ctx.resolvable
-            crew = frozenset(node.agents) & everyone
+    for i, nid in enumerate(chain):
+        scope, crew = _scope(ctx, team, nid, everyone)
         if (scope, crew) in tried or not crew:
             continue
         tried.add((scope, crew))
-        status, outcome, secs = _attempt(ctx, scope, crew, quiet, use_hint=True)
+        status, outcome, secs = _attempt(ctx, scope, crew, quiet, hint=ctx.schedule)
         total += secs
         attempts.append((nid, status, round(secs, 4)))
         if outcome is not None:
-            return _result(outcome, level=node.depth, node=nid, scope=scope, crew=crew, seconds=total,
-                           attempts=attempts)
+            adopted = (nid, scope, crew, outcome)
+            adopted, widened, total = _widen(ctx, team, chain[i + 1:], adopted, tried, everyone, quiet, policy, total)
+            nid, scope, crew, outcome = adopted
+            return _result(outcome, level=team.node(nid).depth, node=nid, scope=scope, crew=crew, seconds=total,
+                           attempts=attempts, widened=widened)
     tried_words = ", ".join(f"{n} {s}" for n, s, _ in attempts)
     raise PlanningError(f"no repair of mission '{mission.name}' for {failure.kind}, even with the whole team "
                         f"({tried_words})", status=attempts[-1][1] if attempts else "infeasible")
+
+
+def _scope(ctx: _Context, team: TeamPlan, nid: str, everyone: frozenset[str]) -> tuple[frozenset[str], frozenset[str]]:
+    """A team-plan node's unfinished tasks and its usable vehicles (the whole team at the root)."""
+    if nid == team.root:
+        return ctx.resolvable, everyone
+    under = {team.node(n).task for n in team.walk(nid) if team.node(n).task and n == f"p:{team.node(n).task}"}
+    return frozenset(under) & ctx.resolvable, frozenset(team.node(nid).agents) & everyone
+
+
+_Adopted = tuple[str, frozenset[str], frozenset[str], _Outcome]
+
+
+def _widen(ctx: _Context, team: TeamPlan, parents: list[str], adopted: _Adopted,
+           tried: set[tuple[frozenset[str], frozenset[str]]], everyone: frozenset[str], config: PlannerConfig,
+           policy: RepairPolicy, total: float) -> tuple[_Adopted, list[tuple[str, str, float, float | None, bool]],
+                                                        float]:
+    """Re-solve the parents of a successful scope, warm-started from its plan, while its result is poor.
+
+    The reference is the plan before the failure: a repair that loses little there cannot gain much
+    from a wider scope, and is not worth the time nor the re-uploads.
+    """
+    widened: list[tuple[str, str, float, float | None, bool]] = []
+    before = objective_value(ctx.mission, ctx.schedule.tasks, ctx.schedule.makespan)
+    levels = 0
+    for nid in parents:
+        current = adopted[3].schedule.objective
+        left = config.time_limit - total
+        if levels >= policy.widen_levels or left <= 0 or _relative(current, before) <= policy.widen_if_worse:
+            break
+        scope, crew = _scope(ctx, team, nid, everyone)
+        if (scope, crew) in tried or not crew:
+            continue
+        tried.add((scope, crew))
+        levels += 1
+        limited = replace(config, time_limit=min(policy.widen_time_limit, left))
+        # released anchors: at the root nothing stays fixed, and the planner keeps its lazy travel pairs
+        status, outcome, secs = _attempt(ctx, scope, crew, limited, hint=adopted[3].schedule, release=True)
+        total += secs
+        better = outcome is not None and _relative(current, outcome.schedule.objective) > policy.adopt_if_better
+        widened.append((nid, status, round(secs, 4), None if outcome is None else outcome.schedule.objective, better))
+        if better:
+            adopted = (nid, scope, crew, outcome)
+    return adopted, widened, total
 
 
 def replan_from_scratch(mission: Mission, schedule: Schedule, failure: Failure, state: ExecutionState,
@@ -449,7 +523,7 @@ def replan_from_scratch(mission: Mission, schedule: Schedule, failure: Failure, 
     """The baseline: every unfinished task re-solved with every vehicle, no hint; executed and carrying-on tasks kept."""
     ctx = _context(mission, schedule, failure, state)
     scope, crew = ctx.resolvable, frozenset(ctx.repaired.vehicles) - {ctx.lost}
-    status, outcome, secs = _attempt(ctx, scope, crew, _quiet(config), use_hint=False)
+    status, outcome, secs = _attempt(ctx, scope, crew, _quiet(config), hint=None, release=True)
     if outcome is None:
         raise PlanningError(f"no plan for the rest of mission '{mission.name}' after {failure.kind} "
                             f"(solver status {status})", status=status)

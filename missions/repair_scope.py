@@ -9,12 +9,13 @@ and the goals with every fixed task replaced by its outcome.
 
 from __future__ import annotations
 
+import heapq
 import itertools
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
 
-from missions.model import Goal, Map, Mission, Recipe, Road, Task, Window
+from missions.model import Goal, Map, Mission, Recipe, Road, Task, Vehicle, Window
 from missions.planner import Boundary
 from missions.schedule import Schedule, ScheduledTask, TravelLeg
 
@@ -194,6 +195,50 @@ def _project_goals(mission: Mission, scope: set[str], scheduled: set[str]) -> di
     return keep
 
 
+def _by_urgency(tasks: Mapping[str, Task]) -> dict[str, Task]:
+    """The tasks predecessors first, the one that must start soonest first among those ready.
+
+    The planner's greedy start takes tasks in the mission's order; in name order it lets early
+    names take the vehicles that tighter deadlines needed (generated 100 × 30 after a lost rover:
+    eleven windows broken, no plan from scratch in 10 s; in this order the start holds).
+    """
+    succ: dict[str, list[str]] = {}
+    for t in tasks.values():
+        for p in t.after:
+            succ.setdefault(p, []).append(t.name)
+    latest: dict[str, float] = {}
+
+    def latest_start(name: str) -> float:
+        if name not in latest:
+            t = tasks[name]
+            shortest = min(r.duration[0] for r in t.recipes)
+            own = [FAR]
+            if t.window.start:
+                own.append(t.window.start[1])
+            if t.window.end:
+                own.append(t.window.end[1] - shortest)
+            latest[name] = min(own + [latest_start(s) - shortest for s in succ.get(name, ())])
+        return latest[name]
+
+    waiting = {n: len(t.after) for n, t in tasks.items()}
+    ready = [(latest_start(n), n) for n, k in waiting.items() if k == 0]
+    heapq.heapify(ready)
+    out: dict[str, Task] = {}
+    while ready:
+        _, n = heapq.heappop(ready)
+        out[n] = tasks[n]
+        for s in succ.get(n, ()):
+            waiting[s] -= 1
+            if waiting[s] == 0:
+                heapq.heappush(ready, (latest_start(s), s))
+    return out
+
+
+def _unary(v: Vehicle) -> bool:
+    """Whether the vehicle does one thing at a time (a colour of capacity 1 over all its services)."""
+    return any(c.capacity == 1 and all(c.covers(s) for s in v.services) for c in v.colours)
+
+
 def _tighten(task: Task, lo_start: float, hi_start: float, lo_end: float, hi_end: float) -> Window:
     w = task.window
     s = (max(lo_start, w.start[0] if w.start else 0.0), min(hi_start, w.start[1] if w.start else FAR))
@@ -204,15 +249,18 @@ def _tighten(task: Task, lo_start: float, hi_start: float, lo_end: float, hi_end
 def build(mission: Mission, schedule: Schedule, *, scope_tasks: Iterable[str], scope_vehicles: Iterable[str],
           kept: Mapping[str, ScheduledTask], done: frozenset[str], now: float,
           start: Mapping[str, tuple[str, float]], budget: Mapping[str, Mapping[str, float]],
-          services: Mapping[str, Mapping[str, int]]) -> SubProblem | None:
+          services: Mapping[str, Mapping[str, int]], release: bool = False) -> SubProblem | None:
     """The sub-problem of re-solving `scope_tasks` with `scope_vehicles`, the `kept` entries fixed around it.
 
     `start` gives each scope vehicle's point and the time it is free there; `budget` what is left of
-    its consumables for the scope; `services` its usable services. None when the fixed part alone
-    already fails a root goal.
+    its consumables for the scope; `services` its usable services. With `release`, a vehicle that does
+    one thing at a time is free where and when its running fixed task ends, instead of being held by an
+    anchor (the same plans, but a sub-problem with no fixed task gets the planner's lazy travel pairs
+    and greedy start). None when the fixed part alone already fails a root goal.
     """
     scope = set(scope_tasks)
     crew = sorted(set(scope_vehicles))
+    start = dict(start)
     goals = _project_goals(mission, scope, set(kept))
     if goals is None:
         return None
@@ -244,6 +292,11 @@ def build(mission: Mission, schedule: Schedule, *, scope_tasks: Iterable[str], s
         if name in done or name in scope:
             continue
         agents = _units_of(st, crew)
+        if release and st.start <= now + EPS:
+            for v in [v for v in agents if _unary(mission.vehicles[v])]:
+                where, free = start[v]
+                start[v] = (st.at if st.at is not None else where, max(free, st.end))
+                del agents[v]
         if not agents:
             continue
         needs: dict[str, int] = {}
@@ -259,7 +312,8 @@ def build(mission: Mission, schedule: Schedule, *, scope_tasks: Iterable[str], s
         veh = mission.vehicles[v]
         vehicles[v] = replace(veh, start=start[v][0], services=dict(services[v]),
                               consumables={k: max(0.0, float(a)) for k, a in budget[v].items()})
-    sub = replace(mission, name=f"{mission.name} (repair)", tasks=tasks, vehicles=vehicles, goals=goals, events=())
+    sub = replace(mission, name=f"{mission.name} (repair)", tasks=_by_urgency(tasks), vehicles=vehicles, goals=goals,
+                  events=())
     hint = replace(schedule, tasks=tuple(replace(t, agents=_units_of(t, crew)) for t in schedule.tasks
                                          if t.task in scope), travel=(), dropped=())
     boundary = Boundary(fixed=tuple(fixed), not_before=now,

@@ -31,6 +31,7 @@ from missions.planner import PlannerConfig
 from missions.repair import (
     ExecutionState,
     Failure,
+    RepairPolicy,
     RepairResult,
     repair,
     replan_from_scratch,
@@ -58,6 +59,9 @@ class Row:
     local_objective: float | None = None
     local_changed_tasks: int | None = None
     local_uploads: int | None = None
+    widened: int = 0  # wider scopes tried after the local success (RepairPolicy)
+    widen_adopted: bool = False
+    widen_s: float = 0.0  # of local_s
     outside_uploads: int | None = None  # re-uploaded vehicles outside the repaired subtree
     scratch_s: float | None = None
     scratch_status: str | None = None
@@ -88,6 +92,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plan-time-limit", type=float, default=5.0, metavar="S",
                    help="solver limit per region for the first plan, warm-started from the witness (default 5)")
     p.add_argument("--workers", type=int, default=2, help="CP-SAT worker threads (default 2)")
+    d = RepairPolicy()
+    p.add_argument("--widen-levels", type=int, default=d.widen_levels, metavar="N",
+                   help=f"levels a poor local repair may widen (0: the paper's policy, climb only on failure; "
+                        f"default {d.widen_levels})")
+    p.add_argument("--widen-if-worse", type=float, default=d.widen_if_worse, metavar="F",
+                   help=f"widen when the repair is worse than the plan before the failure by more than F "
+                        f"(relative, default {d.widen_if_worse:g})")
+    p.add_argument("--adopt-if-better", type=float, default=d.adopt_if_better, metavar="F",
+                   help=f"adopt the wider plan when it is better by more than F (relative, default {d.adopt_if_better:g})")
+    p.add_argument("--widen-time-limit", type=float, default=d.widen_time_limit, metavar="S",
+                   help=f"solver limit per wider scope (default {d.widen_time_limit:g})")
     p.add_argument("--json", metavar="FILE", help="also write every figure as JSON to FILE")
 
 
@@ -146,6 +161,11 @@ def _changed_uploads(r: RepairResult, before: dict, lost: str | None) -> set[str
     return None if up is None else up - {lost}
 
 
+def policy(args: argparse.Namespace) -> RepairPolicy:
+    return RepairPolicy(widen_levels=args.widen_levels, widen_if_worse=args.widen_if_worse,
+                        adopt_if_better=args.adopt_if_better, widen_time_limit=args.widen_time_limit)
+
+
 def run_case(size: int, seed: int, args: argparse.Namespace) -> Row:
     case = generate(size, seed)
     mission = case.mission
@@ -169,9 +189,10 @@ def run_case(size: int, seed: int, args: argparse.Namespace) -> Row:
     messages = []
     started = time.perf_counter()
     try:
-        local = repair(mission, first, team, failure, state, config)
+        local = repair(mission, first, team, failure, state, config, policy(args))
         ups = _changed_uploads(local, before, lost)
-        fields.update(level=local.level, scope_tasks=len(local.scope_tasks), scope_vehicles=len(local.scope_vehicles),
+        fields.update(widened=len(local.widened), widen_adopted=any(w[4] for w in local.widened),
+                      widen_s=round(sum(w[2] for w in local.widened), 3), level=local.level, scope_tasks=len(local.scope_tasks), scope_vehicles=len(local.scope_vehicles),
                       local_s=local.seconds, local_status=local.schedule.status,
                       local_objective=round(local.schedule.objective, 3), local_changed_tasks=len(local.changed_tasks),
                       local_uploads=None if ups is None else len(ups),
@@ -196,14 +217,14 @@ def _f(x: float | None, fmt: str = ".2f") -> str:
     return "-" if x is None else format(x, fmt)
 
 
-ROW = "{:>5} {:>4} {:>4} {:<9} {:<30} {:>7} {:>5} {:>9} {:>8} {:>8} {:>9} {:>7} {:>6} {:>6} {:>5}"
+ROW = "{:>5} {:>4} {:>4} {:<9} {:<30} {:>7} {:>6} {:>9} {:>8} {:>8} {:>9} {:>7} {:>6} {:>6} {:>5}"
 HEAD = ROW.format("tasks", "seed", "veh", "1st plan", "failure", "at s", "level", "scope t/v", "local s", "scratch",
                   "ratio", "gap %", "up l/s", "chg l/s", "out")
 
 
 def _row(r: Row) -> str:
     scope = "-" if r.scope_tasks is None else f"{r.scope_tasks}/{r.scope_vehicles}"
-    level = "-" if r.level is None else f"{r.level}/{r.depth}"
+    level = "-" if r.level is None else f"{r.level}/{r.depth}" + ("+" if r.widen_adopted else "~" if r.widened else "")
     gap = None if r.objective_gap is None else 100 * r.objective_gap
     scratch = _f(r.scratch_s) + ("" if r.scratch_status in ("optimal", "feasible") else "!")
     local = _f(r.local_s) + ("" if r.local_status in ("optimal", "feasible") else "!")
@@ -240,14 +261,15 @@ def summarise(rows: list[Row]) -> list[dict[str, object]]:
             "median_scratch_changed_tasks": _median([r.scratch_changed_tasks for r in rs
                                                      if r.scratch_changed_tasks is not None]),
             "outside_uploads": sum(r.outside_uploads or 0 for r in rs),
+            "widened": sum(r.widened > 0 for r in rs), "widen_adopted": sum(r.widen_adopted for r in rs),
         })
     return out
 
 
 def _summary_table(summary: list[dict[str, object]]) -> str:
-    fmt = "{:>5} {:>3} {:>9} {:>9} {:>9} {:>10} {:>9} {:>9} {:>10} {:>11} {:>8}"
+    fmt = "{:>5} {:>3} {:>9} {:>9} {:>9} {:>10} {:>9} {:>9} {:>10} {:>11} {:>8} {:>9}"
     lines = [fmt.format("tasks", "n", "solved l/s", "local s", "scratch s", "time ×", "gap %", "max gap %",
-                        "uploads l/s", "changed l/s", "outside")]
+                        "uploads l/s", "changed l/s", "outside", "widened")]
     for s in summary:
         def pct(x: object) -> str:
             return "-" if x is None else f"{100 * x:.1f}"
@@ -257,15 +279,17 @@ def _summary_table(summary: list[dict[str, object]]) -> str:
             _f(s["median_scratch_s"]), _f(s["median_time_ratio"], ".1f"), pct(s["median_objective_gap"]),
             pct(s["max_objective_gap"]), f"{_f(s['median_local_uploads'], '.0f')}/{_f(s['median_scratch_uploads'], '.0f')}",
             f"{_f(s['median_local_changed_tasks'], '.0f')}/{_f(s['median_scratch_changed_tasks'], '.0f')}",
-            s["outside_uploads"]))
+            s["outside_uploads"], f"{s['widened']}/{s['widen_adopted']}"))
     return "\n".join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
     sizes = _sizes(args.sizes)
     print(f"gcs bench repair: sizes {','.join(map(str, sizes))}, {args.seeds} seeds, repair/replan limit "
-          f"{args.time_limit:g} s, first plan limit {args.plan_time_limit:g} s per region, {args.workers} workers "
-          "('!' no plan in time; level = repaired depth/deepest; up = vehicles re-uploaded; "
+          f"{args.time_limit:g} s, first plan limit {args.plan_time_limit:g} s per region, {args.workers} workers"
+          f"; widen {args.widen_levels} level(s) when worse than the plan by > {args.widen_if_worse:g}, adopt when "
+          f"better by > {args.adopt_if_better:g}, {args.widen_time_limit:g} s each "
+          "('!' no plan in time; level = repaired depth/deepest, ~ widened, + wider adopted; up = vehicles re-uploaded; "
           "chg = tasks changed; out = re-uploaded outside the repaired subtree)", flush=True)
     print(HEAD)
     rows = []
