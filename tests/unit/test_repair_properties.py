@@ -109,6 +109,22 @@ def test_repaired_plans_hold_and_outside_vehicles_keep_their_plans(situation):
         assert set(r.scope_vehicles) <= set(team.node(r.node).agents)
 
 
+@settings(max_examples=15, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(situations())
+def test_replans_from_scratch_hold_and_keep_what_carries_on(situation):
+    # the baseline frees vehicles at the end of their running tasks instead of anchoring them: still exact
+    m, s, failure, state = situation
+    try:
+        r = replan_from_scratch(m, s, failure, state, CONFIG)
+    except PlanningError:
+        return
+    assert check(restored(r, m), r.schedule) == []
+    lost = failure.vehicle if failure.kind == "vehicle_lost" else None
+    for name in state.done | (state.running - set(r.scope_tasks)):
+        assert r.schedule.task(name) == s.task(name)
+    assert all(lost not in t.agents for t in r.schedule.tasks if t.task not in state.done)
+
+
 def test_state_at_and_a_vehicle_between_points():
     case = generate(12, 3)
     m, s = case.mission, case.witness
