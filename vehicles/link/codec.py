@@ -38,9 +38,12 @@ _CRC = struct.Struct("<H")
 _REV8 = bytes(int(f"{b:08b}"[::-1], 2) for b in range(256))
 
 
+_REV_BYTE = tuple(bytes((_REV8[b],)) for b in range(256))
+
+
 def crc16(data: bytes, crc_extra: int) -> int:
     """The MAVLink (X.25 / MCRF4XX) checksum of `data` followed by the message's CRC_EXTRA byte."""
-    c = binascii.crc_hqx((data + bytes((crc_extra,))).translate(_REV8), 0xFFFF)
+    c = binascii.crc_hqx(_REV_BYTE[crc_extra], binascii.crc_hqx(data.translate(_REV8), 0xFFFF))
     return _REV8[c & 0xFF] << 8 | _REV8[c >> 8]
 
 
@@ -72,7 +75,7 @@ _PLANS: Mapping[int, _Plan] = MappingProxyType(
 _PLAN_OF_CLASS: Mapping[type, _Plan] = MappingProxyType({plan.cls: plan for plan in _PLANS.values()})
 
 
-@dataclass(frozen=True, kw_only=True)
+@dataclass(frozen=True, kw_only=True, slots=True)
 class Prepacked:
     """A message whose payload is packed already: sending it costs a header and a CRC.
 
@@ -102,11 +105,12 @@ def pack_item(item: MissionItem, target_system: int, target_component: int, miss
     Raises ValueError for x/y that do not fit the wire, as `to_wire` does.
     """
     x, y = item.wire_xy()
-    params = (_NAN if p is None else p for p in (item.param1, item.param2, item.param3, item.param4))
+    p1, p2, p3, p4 = item.param1, item.param2, item.param3, item.param4
     try:
-        payload = _ITEM_INT.unpacker.pack(*params, x, y, item.z, item.seq, item.command, target_system,
-                                          target_component, item.frame, item.current, item.autocontinue,
-                                          mission_type)
+        payload = _ITEM_INT.unpacker.pack(
+            _NAN if p1 is None else p1, _NAN if p2 is None else p2, _NAN if p3 is None else p3,
+            _NAN if p4 is None else p4, x, y, item.z, item.seq, item.command, target_system, target_component,
+            item.frame, item.current, item.autocontinue, mission_type)
     except (struct.error, OverflowError) as e:
         raise ValueError(f"item {item.seq} does not fit MISSION_ITEM_INT: {e}") from None
     return Prepacked(msgid=_ITEM_INT.msgid, payload=payload)
@@ -189,6 +193,7 @@ class Decoder:
         self._mav = mavlink.MAVLink(_Capture(), srcSystem=GCS_SYSID, srcComponent=GCS_COMPID)
         self._mav.robust_parsing = True
         _setup_signing(self._mav, key, sign=False, allow_unsigned=allow_unsigned, wall_time=wall_time, link_id=0)
+        self._unsigned = key is None  # with a key every frame's signature is pymavlink's to check
         self.stats = DecodeStats()
 
     def feed(self, data: bytes, *, datagram: bool = False) -> list:
@@ -198,7 +203,7 @@ class Decoder:
             # A frame cut short in the previous datagram never continues in this one.
             self._count("truncated frame")
             self._reset()
-        if not self._mav.buf_len() and self._mav.signing.secret_key is None:
+        if self._unsigned and not self._mav.buf_len():
             out, used = self._fast(data)
             if used == len(data):
                 return out
@@ -237,7 +242,7 @@ class Decoder:
             plan = _PLANS.get(data[pos + 7] | data[pos + 8] << 8 | data[pos + 9] << 16)
             if end > n or plan is None or mlen > plan.unpacker.size:
                 break
-            frame = data[pos:end]
+            frame = data if (pos == 0 and end == n) else data[pos:end]  # one frame a datagram: no copy
             crc = frame[-2] | frame[-1] << 8
             if crc16(frame[1:-2], plan.crc_extra) != crc:
                 break
