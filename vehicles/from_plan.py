@@ -4,7 +4,8 @@ At every synchronisation transition the vehicle takes part in, it holds (NAV_LOI
 the GCS fires the transition; a transit place is a drive or flight along the planned path; a task
 place is its service actions and a wait for the task's duration. A task the vehicle serves
 while its token sits in another place at the same point (camera and radio at once) adds its
-services to that place's work.
+services to that place's work. A vehicle whose token forked over tasks at once with different spans
+serves, between two of its transitions, every task its token is in.
 """
 
 from __future__ import annotations
@@ -33,15 +34,24 @@ def steps_for(net: PlanNet, mission: Mission, schedule: Schedule, vehicle: str) 
     side = [p for p in net.places if net.place(p).kind == "task" and vehicle in net.place(p).side]
     steps: list[Step] = []
     seen: set[str] = set()
+    marked = set(here)
+
+    def nexts() -> set[str]:
+        # a join waits for every lane of the vehicle's forked token
+        ts = {t for p in marked for t in g.successors(p) if vehicle in g.edges[p, t]["colours"]
+              and {q for q in g.predecessors(t) if vehicle in g.edges[q, t]["colours"]} <= marked}
+        return ts - seen
+
     while True:
-        ts = {t for p in here for t in g.successors(p) if vehicle in g.edges[p, t]["colours"]}
-        ts -= seen
+        ts = nexts()
         if not ts:
             return steps
         tid = min(ts, key=lambda t: (net.transition(t).time, t))
         seen.add(tid)
         steps.append(Hold(ref=tid))
         here = sorted(p for p in g.successors(tid) if vehicle in g.edges[tid, p]["colours"])
+        marked -= {q for q in g.predecessors(tid) if vehicle in g.edges[q, tid]["colours"]}
+        marked |= set(here)
         works = []
         for pid in here:
             info = net.place(pid)
@@ -49,6 +59,20 @@ def steps_for(net: PlanNet, mission: Mission, schedule: Schedule, vehicle: str) 
                 steps.append(Goto(ref=pid, way=tuple(_waypoint(mission, n) for n in info.path[1:])))
             if info.kind == "task":
                 works.append(pid)
+        spans = {(net.place(p).start, net.place(p).end) for p in marked}
+        if len(spans) > 1:
+            # lanes: until its next transition the vehicle serves every task its token is in
+            now, ahead = net.transition(tid).time, nexts()
+            works = sorted((p for p in marked if net.place(p).kind == "task"), key=lambda p: (net.place(p).start, p))
+            if works and ahead:
+                until = min(net.transition(t).time for t in ahead)
+                services = {}
+                for pid in works:
+                    for s, n in units.get(net.place(pid).task or "", {}).items():
+                        services[s] = max(services.get(s, 0), n)
+                label = ", ".join(net.place(p).task or p for p in works)
+                steps.append(Work(ref=works[0], services=services, duration=until - now, label=label))
+            continue
         if works:
             first = net.place(works[0])
             services: dict[str, int] = {}

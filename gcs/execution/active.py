@@ -73,10 +73,14 @@ class ActivePlan:
         r = self.routes.get(vehicle, ())
         if not r:
             return frozenset()
-        last = [t for t in self.transitions_of(vehicle) if t in fired]
-        if not last:
-            return frozenset(p for p, cs in self.net.initial.items() if vehicle in cs)
-        return frozenset(p for p, cs in self.net.post(last[-1]).items() if vehicle in cs)
+        course = self.transitions_of(vehicle)
+        last = max((i for i, t in enumerate(course) if t in fired), default=-1)
+        # the route up to its last fired transition, as if every one before it had fired too
+        here = {p for p, cs in self.net.initial.items() if vehicle in cs}
+        for t in course[:last + 1]:
+            here -= {p for p, cs in self.net.pre(t).items() if vehicle in cs}
+            here |= {p for p, cs in self.net.post(t).items() if vehicle in cs}
+        return frozenset(here)
 
     def last_seq(self, vehicle: str) -> int:
         return len(self.items[vehicle]) - 1

@@ -4,7 +4,8 @@ as transitions, one coloured token per vehicle.
 Each vehicle's token goes `p:start:v` → (transits and tasks) → `p:end:v`. A transition groups every
 vehicle change that happens together: the vehicles leaving a task at its end and those joining the
 next task at its start are one synchronisation point when the schedule makes them coincide. A vehicle
-doing several tasks at once keeps its token in one of them and is a *side* participant of the others.
+doing several tasks at once keeps its token in one of them and is a *side* participant of the others;
+when each of those tasks needs its token, it forks into lanes, one per task at a time, and joins again.
 """
 
 from __future__ import annotations
@@ -48,9 +49,9 @@ def build_net(schedule: Schedule, mission: Mission | None = None, *,
     places: dict[str, PlaceInfo] = {}
     for steps in main.values():
         for step in steps:
-            for s in step:
+            for s in _segs(step):
                 places[s.pid] = s.info
-    changes = [(v, a, b) for v, steps in main.items() for a, b in itertools.pairwise(steps)]
+    changes = [ch for v, steps in main.items() for ch in _changes(v, steps)]
     transitions: dict[str, TransitionInfo] = {}
     arcs: list[tuple[str, str, frozenset[str]]] = []
     _fuse(changes, None, places, transitions, arcs)
@@ -122,8 +123,11 @@ def _primaries(schedule: Schedule) -> dict[str, frozenset[str]]:
                 prim[t.task].add(v)
                 break
         else:
-            raise NetError(f"task {t.task}: every vehicle of it is busy with another task all along; "
-                           "the net cannot give it a token")
+            # every vehicle of it holds the only token of a task it overlaps: the first one forks its
+            # token, one lane per task at once (_lanes)
+            v = min(t.agents)
+            by_vehicle[v].append(t)
+            prim[t.task].add(v)
     return {k: frozenset(v) for k, v in prim.items()}
 
 
@@ -131,7 +135,15 @@ def _same_span(a: ScheduledTask, b: ScheduledTask) -> bool:
     return abs(a.start - b.start) < EPS and abs(a.end - b.end) < EPS and (a.at == b.at or None in (a.at, b.at))
 
 
-Step = list[_Seg]  # the places a vehicle's token is in at once: one, or a bundle of same-span tasks
+@dataclass(frozen=True, kw_only=True)
+class Lanes:
+    """A vehicle's token forked over tasks it does at once with different spans: places per lane, in time order."""
+
+    lanes: tuple[tuple[_Seg, ...], ...]
+
+
+# the places a vehicle's token is in at once: one, a bundle of same-span tasks, or lanes
+Step = list[_Seg] | Lanes
 
 
 def _timeline(schedule: Schedule, v: str, primary: Mapping[str, frozenset[str]], mission: Mission | None,
@@ -141,14 +153,14 @@ def _timeline(schedule: Schedule, v: str, primary: Mapping[str, frozenset[str]],
     tasks = sorted((t for t in schedule.tasks if v in primary.get(t.task, ())), key=lambda t: (t.start, t.end, t.task))
     bundles: list[list[ScheduledTask]] = []
     for t in tasks:
-        if bundles and _same_span(t, bundles[-1][0]):
+        if bundles and (_same_span(t, bundles[-1][0]) or t.start < max(u.end for u in bundles[-1]) - EPS):
             bundles[-1].append(t)
         else:
             bundles.append([t])
     legs = sorted((leg for leg in schedule.travel if leg.agent == v), key=lambda leg: leg.start)
     where = mission.vehicles[v].start if mission is not None and v in mission.vehicles else None
     steps: list[Step] = []
-    k = 0
+    k = lanes = 0
     first = bundles[0][0] if bundles else None
     first_leg = next((leg for leg in legs if first is None or leg.end <= first.start + EPS), None)
     depart = first_leg.start if first_leg else (first.start if first else 0.0)
@@ -165,12 +177,17 @@ def _timeline(schedule: Schedule, v: str, primary: Mapping[str, frozenset[str]],
             steps.append([_Seg(pid=f"p:transit:{v}:{k}{suffix}", info=PlaceInfo(
                 kind="transit", agents=frozenset({v}), start=cursor, end=t0.start, at=to, path=path,
                 branch=branch, label=f"{v} → {to}" if path else f"{v} waits at {to or 'its place'}"))])
-        cursor = max(cursor, t0.end)
+        cursor = max([cursor, *(t.end for t in bundle)])
         where = t0.at or where
-        steps.append([_Seg(pid=f"p:{t.task}{suffix}", info=PlaceInfo(
+        segs = {t.task: _Seg(pid=f"p:{t.task}{suffix}", info=PlaceInfo(
             kind="task", agents=frozenset(t.agents), side=frozenset(t.agents) - primary[t.task],
             start=t.start, end=t.end, task=t.task, recipe=t.recipe, at=t.at, branch=branch,
-            label=f"{t.task} ({t.recipe})")) for t in bundle])
+            label=f"{t.task} ({t.recipe})")) for t in bundle}
+        if all(_same_span(t, t0) for t in bundle):
+            steps.append(list(segs.values()))
+        else:
+            lanes += 1
+            steps.append(_lanes(v, bundle, segs, where, f"{lanes}{suffix}", branch))
     tail = [leg for leg in legs if leg.start >= cursor - EPS]
     path = _join_paths(tail)
     if path:
@@ -180,6 +197,64 @@ def _timeline(schedule: Schedule, v: str, primary: Mapping[str, frozenset[str]],
         kind="end", agents=frozenset({v}), start=cursor, end=end, at=where, path=path,
         label=f"{v} done"))])
     return steps
+
+
+def _lanes(v: str, bundle: list[ScheduledTask], segs: Mapping[str, _Seg], at: str | None, tag: str,
+           branch: str | None) -> Lanes:
+    """Tasks a vehicle does at once over partly overlapping spans: its token forks at the first start
+    into one lane per task it does at a time, each lane waiting for its tasks, and joins at the last end."""
+    start, end = min(t.start for t in bundle), max(t.end for t in bundle)
+    tracks: list[list[ScheduledTask]] = []
+    for t in sorted(bundle, key=lambda t: (t.start, t.end, t.task)):
+        free = next((tr for tr in tracks if tr[-1].end <= t.start + EPS), None)
+        if free is None:
+            tracks.append([t])
+        else:
+            free.append(t)
+    out: list[tuple[_Seg, ...]] = []
+    n = 0
+
+    def wait(a: float, b: float) -> _Seg:
+        nonlocal n
+        n += 1
+        return _Seg(pid=f"p:lane:{v}:{tag}:{n}", info=PlaceInfo(
+            kind="transit", agents=frozenset({v}), start=a, end=b, at=at, branch=branch,
+            label=f"{v} waits at {at or 'its place'}"))
+
+    for track in tracks:
+        lane: list[_Seg] = []
+        cursor = start
+        for t in track:
+            if t.start > cursor + EPS:
+                lane.append(wait(cursor, t.start))
+            lane.append(segs[t.task])
+            cursor = t.end
+        if cursor < end - EPS:
+            lane.append(wait(cursor, end))
+        out.append(tuple(lane))
+    return Lanes(lanes=tuple(out))
+
+
+def _segs(step: Step) -> list[_Seg]:
+    return [x for lane in step.lanes for x in lane] if isinstance(step, Lanes) else step
+
+
+def _entry(step: Step) -> list[_Seg]:
+    return [lane[0] for lane in step.lanes] if isinstance(step, Lanes) else step
+
+
+def _exit(step: Step) -> list[_Seg]:
+    return [lane[-1] for lane in step.lanes] if isinstance(step, Lanes) else step
+
+
+def _changes(v: str, steps: list[Step]) -> list[Change]:
+    """The vehicle's token moves along its steps: whole steps, and within each lane of a fork."""
+    out: list[Change] = []
+    for a, b in itertools.pairwise(steps):
+        out.append((v, _exit(a), _entry(b)))
+        if isinstance(b, Lanes):
+            out += [(v, [x], [y]) for lane in b.lanes for x, y in itertools.pairwise(lane)]
+    return out
 
 
 def _join_paths(legs) -> tuple[str, ...]:
@@ -291,6 +366,10 @@ def _cycle(groups: dict[tuple, list[Change]]) -> dict | None:
 
 
 def _same(a: Step, b: Step) -> bool:
+    if isinstance(a, Lanes) or isinstance(b, Lanes):
+        return isinstance(a, Lanes) and isinstance(b, Lanes) and len(a.lanes) == len(b.lanes) and all(
+            len(x) == len(y) and all(_same([p], [q]) for p, q in zip(x, y, strict=True))
+            for x, y in zip(a.lanes, b.lanes, strict=True))
     if len(a) != len(b):
         return False
     for x, y in zip(sorted(a, key=lambda s: s.pid), sorted(b, key=lambda s: s.pid), strict=True):
@@ -304,11 +383,11 @@ def _same(a: Step, b: Step) -> bool:
 
 
 def _step_end(s: Step) -> float:
-    return max(x.info.end for x in s)
+    return max(x.info.end for x in _segs(s))
 
 
 def _step_start(s: Step) -> float:
-    return min(x.info.start for x in s)
+    return min(x.info.start for x in _segs(s))
 
 
 def _add_branch(event: str, alt: Schedule, schedule: Schedule, mission: Mission | None,
@@ -353,21 +432,32 @@ def _add_branch(event: str, alt: Schedule, schedule: Schedule, mission: Mission 
         for i in range(j):
             if i >= len(a) or not _same(m[i], a[i]):
                 raise NetError(f"event {event}: the alternative does not share {v}'s executed prefix "
-                               f"({m[i][0].pid}, done by {_step_end(m[i]):g}, differs)")
-        if j >= len(a) or [x.pid for x in m[j]] != [x.pid for x in a[j]] \
+                               f"({_segs(m[i])[0].pid}, done by {_step_end(m[i]):g}, differs)")
+        if j >= len(a) or [x.pid for x in _segs(m[j])] != [x.pid for x in _segs(a[j])] \
                 or abs(_step_start(m[j]) - _step_start(a[j])) > EPS:
             raise NetError(f"event {event}: the alternative does not share {v}'s executed prefix "
-                           f"(it changes {m[j][0].pid}, begun at {_step_start(m[j]):g} before the event)")
+                           f"(it changes {_segs(m[j])[0].pid}, begun at {_step_start(m[j]):g} before the event)")
         here, rest = m[j], a[j + 1:]
+        if isinstance(here, Lanes):
+            raise NetError(f"event {event}: its outcome is known while {v} does several tasks at once; "
+                           f"a choice needs one place of {v} to branch from")
         choice_places += [x.pid for x in here]
-        copied = [[_Seg(pid=_branch_id(x.pid, event), info=_retag(x.info, event)) for x in step] for step in rest]
+        copied = [_copy(step, event) for step in rest]
         for step in copied:
-            for x in step:
+            for x in _segs(step):
                 places.setdefault(x.pid, x.info)
-        chain = [here, *copied]
-        changes += [(v, x, y) for x, y in itertools.pairwise(chain)]
+        changes += _changes(v, [here, *copied])
     _fuse(changes, event, places, transitions, arcs)
     return tuple(dict.fromkeys(choice_places))
+
+
+def _copy(step: Step, event: str) -> Step:
+    def seg(x: _Seg) -> _Seg:
+        return _Seg(pid=_branch_id(x.pid, event), info=_retag(x.info, event))
+
+    if isinstance(step, Lanes):
+        return Lanes(lanes=tuple(tuple(seg(x) for x in lane) for lane in step.lanes))
+    return [seg(x) for x in step]
 
 
 def _branch_id(pid: str, event: str) -> str:

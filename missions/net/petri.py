@@ -385,26 +385,30 @@ def replay(net: PlanNet, *, branch: str | None = None) -> tuple[ReplayStep, ...]
 def route(net: PlanNet, vehicle: str, *, branch: str | None = None) -> tuple[str, ...]:
     """The places and transitions a vehicle's token goes through, in time order: p, t, p, …, p:end.
 
-    Consecutive places are a bundle the vehicle does at once (tasks over the same span). At a
-    choice the main course is taken unless `branch` names the predicted event to follow.
+    The places after a transition are those it puts the vehicle in: several when its token forks
+    (tasks at once); a vehicle in several places is in each until the transition that takes it
+    from there. At a choice the main course is taken unless `branch` names the predicted event.
     """
-    here = [p for p, cs in net.initial.items() if vehicle in cs]
+    here = {p for p, cs in net.initial.items() if vehicle in cs}
     if not here:
         raise NetError(f"no vehicle {vehicle!r} in the net")
-    out = list(here)
+    out = sorted(here)
     while True:
-        nexts = {t for p in here for t in net.graph.successors(p) if vehicle in net.graph.edges[p, t]["colours"]}
+        # a join waits for every lane of the vehicle's forked token
+        nexts = {t for p in here for t in net.graph.successors(p) if vehicle in net.graph.edges[p, t]["colours"]
+                 and {q for q, cs in net.pre(t).items() if vehicle in cs} <= here}
         if not nexts:
             return tuple(out)
         pick = [t for t in nexts if net.transition(t).branch == branch] or \
                [t for t in nexts if net.transition(t).branch is None]
         if not pick:
-            raise NetError(f"{vehicle} has no way out of {here} on branch {branch!r}")
+            raise NetError(f"{vehicle} has no way out of {sorted(here)} on branch {branch!r}")
         t = min(pick, key=_natural)
-        here = sorted((p for p, cs in net.post(t).items() if vehicle in cs), key=lambda p: (net.place(p).start, p))
-        if not here:
+        entered = sorted((p for p, cs in net.post(t).items() if vehicle in cs), key=lambda p: (net.place(p).start, p))
+        if not entered:
             raise NetError(f"{t} takes {vehicle} nowhere")
-        out += [t, *here]
+        here = (here - {p for p, cs in net.pre(t).items() if vehicle in cs}) | set(entered)
+        out += [t, *entered]
 
 
 def routes(net: PlanNet, *, branch: str | None = None) -> dict[str, tuple[str, ...]]:

@@ -139,10 +139,17 @@ def test_a_task_whose_vehicles_are_all_busy_moves_one_token_there():
     assert check_invariants(net) == ()
 
 
-def test_impossible_overlap_is_refused():
-    s = _sched(_task("one", 0, 10, "x"), _task("two", 2, 6, "x"))
-    with pytest.raises(NetError, match="busy"):
-        build_net(s)
+def test_a_vehicle_alone_in_two_partly_overlapping_tasks_forks_its_token_into_lanes():
+    s = _sched(_task("one", 0, 10, "x"), _task("two", 2, 14, "x"))
+    net = build_net(s)
+    assert net.place("p:one").tokens == net.place("p:two").tokens == frozenset("x")
+    assert check_invariants(net) == ()
+    r = route(net, "x")
+    ts = [n for n in r if n.startswith("t:")]
+    assert [net.transition(t).time for t in ts] == [0, 2, 10, 14]  # fork, two begins, one ends, join
+    marking = [step.marking for step in replay(net)]
+    assert any({"p:one", "p:two"} <= set(m) for m in marking), "x is in both tasks at once"
+    assert all(net.place(p).kind == "end" for p in marking[-1])
 
 
 def test_unused_vehicle_of_the_mission_still_gets_a_token(paper_mission):

@@ -21,8 +21,9 @@ VEHICLES = ("u1", "u2", "g1", "g2")
 
 
 @st.composite
-def schedules(draw) -> Schedule:
-    """Random but consistent schedules: each vehicle's tasks follow one another, some over one span."""
+def schedules(draw, overlaps: bool = True) -> Schedule:
+    """Random but consistent schedules: each vehicle's tasks follow one another, some over one span,
+    and (with `overlaps`) a vehicle's solo task partly overlapping one it does, at the same point."""
     fleet = VEHICLES[: draw(st.integers(1, len(VEHICLES)))]
     ready = dict.fromkeys(fleet, 0.0)
     tasks: list[ScheduledTask] = []
@@ -42,6 +43,12 @@ def schedules(draw) -> Schedule:
             some = agents[: draw(st.integers(1, len(agents)))]
             tasks.append(ScheduledTask(task=f"t{k}b", recipe="r", start=start, end=end, at=f"p{k}",
                                        agents={v: {"s": 1} for v in some}))
+        if overlaps and end > start + 1 and draw(st.integers(0, 2)) == 0:  # the paper's service aggregate
+            v = agents[0]
+            lo = start + draw(st.integers(1, int(end - start) - 1))
+            tasks.append(ScheduledTask(task=f"t{k}c", recipe="r", start=lo, end=end + draw(st.integers(1, 3)),
+                                       at=f"p{k}", agents={v: {"t": 1}}))
+            ready[v] = tasks[-1].end
     return Schedule(mission="random", status="feasible", objective=0.0, solve_seconds=0.0, tasks=tuple(tasks),
                     travel=tuple(travel), makespan=max(t.end for t in tasks))
 
@@ -102,7 +109,7 @@ def _mission(fleet: tuple[str, ...], task: str):
 @st.composite
 def branched(draw):
     """A schedule, one of its tasks as a predicted event's, and an alternative sharing the prefix."""
-    main = draw(schedules())
+    main = draw(schedules(overlaps=False))
     t = draw(st.sampled_from(main.tasks))
     tau = t.end
     extra_len = draw(st.integers(0, 3))
