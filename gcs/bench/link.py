@@ -3,6 +3,11 @@
 Measures one 100-item upload to one vehicle, 50 vehicles uploaded at once, both again under 20 %
 packet loss each way (every upload must complete and verify), and mavsdk's `mission_raw` uploading
 the same 100 items to the same stub vehicle in the same run, for the ratio ours / mavsdk.
+
+The side-by-side runs in rounds, each against a fresh stub process, ours first in one round and
+mavsdk first in the next: on a shared machine the load drifts within seconds, and a stub keeps
+sending to a GCS that has gone (as a UDP vehicle must), which slows whoever comes second. Each
+side has one untimed warm-up upload per round (first-use costs of either library).
 """
 
 from __future__ import annotations
@@ -32,8 +37,10 @@ TARGETS = {"one_100_s": 0.5, "ratio_vs_mavsdk": 1.5, "fleet_50_s": 5.0}
 class Figures:
     items: int
     repeats: int
+    rounds: int = 1
     one_100_s: list[float] = field(default_factory=list)
     mavsdk_100_s: list[float] = field(default_factory=list)
+    round_ratios: list[float] = field(default_factory=list)  # ours / mavsdk, median against median, per round
     fleet_50_s: float | None = None
     fleet_50_verified: int = 0
     lossy_one_100_s: float | None = None
@@ -56,17 +63,23 @@ def make_items(n: int) -> list[MissionItem]:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--items", type=int, default=100, help="items per upload (default 100)")
     p.add_argument("--vehicles", type=int, default=50, help="vehicles uploaded at once (default 50)")
-    p.add_argument("--repeats", type=int, default=9, help="single-vehicle uploads timed, median reported (default 9)")
+    p.add_argument("--repeats", type=int, default=12,
+                   help="single-vehicle uploads timed per side, median reported (default 12)")
+    p.add_argument("--rounds", type=int, default=4,
+                   help="fresh stub processes the single-vehicle uploads are spread over, the order of ours "
+                        "and mavsdk alternating (default 4)")
     p.add_argument("--loss", type=float, default=0.2, help="packet loss rate each way for the lossy runs (default 0.2)")
     p.add_argument("--no-mavsdk", action="store_true", help="skip the mavsdk side-by-side run")
     p.add_argument("--json", metavar="FILE", help="also write the figures as JSON to FILE")
 
 
 async def _ours_single(port: int, items: list[MissionItem], repeats: int, timeouts: ProtocolTimeouts | None,
-                       verify: bool) -> tuple[list[float], bool]:
+                       verify: bool, warm_up: bool = False) -> tuple[list[float], bool]:
     times, ok = [], True
     async with open_link(f"udpout://127.0.0.1:{port}", timeouts=timeouts) as link:
         await link.wait_vehicle(1, timeout=20)
+        if warm_up:
+            await link.upload(1, items)
         for _ in range(repeats):
             t = time.perf_counter()
             await link.upload(1, items)
@@ -87,7 +100,7 @@ async def _ours_fleet(port: int, n: int, items: list[MissionItem], timeouts: Pro
     return seconds, ok
 
 
-async def _mavsdk_single(port: int, items: list[MissionItem], repeats: int) -> list[float]:
+async def _mavsdk_single(port: int, items: list[MissionItem], repeats: int, warm_up: bool = False) -> list[float]:
     from mavsdk import ComponentType, Configuration
     from mavsdk.asyncio import Mavsdk
     from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
@@ -106,6 +119,8 @@ async def _mavsdk_single(port: int, items: list[MissionItem], repeats: int) -> l
     try:
         system = await sdk.first_autopilot(timeout_s=20.0)
         raw = MissionRawAsync(system)
+        if warm_up:
+            await raw.upload_mission(raw_items)
         times = []
         for _ in range(repeats):
             t = time.perf_counter()
@@ -150,15 +165,32 @@ def stub_process(n: int, loss: float = 0.0) -> Iterator[int]:
 def measure(args: argparse.Namespace) -> Figures:
     """Run every part of the benchmark, each against a fresh stub process."""
     items = make_items(args.items)
-    fig = Figures(items=args.items, repeats=args.repeats)
+    rounds = max(1, min(args.rounds, args.repeats))
+    fig = Figures(items=args.items, repeats=args.repeats, rounds=rounds)
     lossy = ProtocolTimeouts(retries=20)
-    with stub_process(1) as port:
-        fig.one_100_s, _ = asyncio.run(_ours_single(port, items, args.repeats, None, verify=True))
-        if not args.no_mavsdk:
-            try:
-                fig.mavsdk_100_s = asyncio.run(_mavsdk_single(port, items, args.repeats))
-            except Exception as e:  # mavsdk is a peer we measure, not part of the GCS: report and go on
-                fig.notes.append(f"mavsdk run failed: {type(e).__name__}: {str(e)[:200]}")
+    mavsdk_ok = not args.no_mavsdk
+    for r in range(rounds):
+        n = args.repeats // rounds + (r < args.repeats % rounds)
+        ours: list[float] = []
+        theirs: list[float] = []
+        with stub_process(1) as port:
+            for side in (("ours", "mavsdk") if r % 2 == 0 else ("mavsdk", "ours")):
+                if side == "ours":
+                    ours, _ = asyncio.run(_ours_single(port, items, n, None, verify=True, warm_up=True))
+                    continue
+                if not mavsdk_ok:
+                    continue
+                try:
+                    theirs = asyncio.run(_mavsdk_single(port, items, n, warm_up=True))
+                except Exception as e:  # mavsdk is a peer we measure, not part of the GCS: report and go on
+                    fig.notes.append(f"mavsdk run failed: {type(e).__name__}: {str(e)[:200]}")
+                    mavsdk_ok = False
+        fig.one_100_s += ours
+        fig.mavsdk_100_s += theirs
+        if ours and theirs:
+            fig.round_ratios.append(statistics.median(ours) / statistics.median(theirs))
+    if not mavsdk_ok:
+        fig.mavsdk_100_s, fig.round_ratios = [], []
     with stub_process(1, loss=args.loss) as port:
         times, _ = asyncio.run(_ours_single(port, items, 1, lossy, verify=True))
         fig.lossy_one_100_s, fig.lossy_one_verified = times[0], True
@@ -176,8 +208,10 @@ def report(fig: Figures, args: argparse.Namespace) -> list[str]:
              f"(min {min(fig.one_100_s) * 1000:.1f}, max {max(fig.one_100_s) * 1000:.1f})  target < {TARGETS['one_100_s']} s"]
     if fig.mavsdk_100_s:
         theirs = statistics.median(fig.mavsdk_100_s)
+        per_round = ", ".join(f"{r:.2f}" for r in fig.round_ratios)
         lines.append(f"  mavsdk, same items, same vehicle:  median {theirs * 1000:7.1f} ms over {fig.repeats}; "
-                     f"ours/mavsdk = {ours / theirs:.2f}  target <= {TARGETS['ratio_vs_mavsdk']}")
+                     f"ours/mavsdk = {ours / theirs:.2f}  target <= {TARGETS['ratio_vs_mavsdk']}"
+                     f"  ({fig.rounds} rounds: {per_round})")
     lines.append(f"  {args.vehicles} vehicles at once:            {fig.fleet_50_s:7.2f} s, "
                  f"{fig.fleet_50_verified}/{args.vehicles} verified  target < {TARGETS['fleet_50_s']} s")
     lines.append(f"  {args.loss:.0%} loss, one vehicle:            {fig.lossy_one_100_s:7.2f} s, "

@@ -20,5 +20,6 @@ def test_bench_link_small_run_measures_everything(tmp_path):
     fig = json.loads(out.read_text())
     assert len(fig["one_100_s"]) == 2 and all(t > 0 for t in fig["one_100_s"])
     assert len(fig["mavsdk_100_s"]) == 2, fig["notes"]
+    assert fig["rounds"] == 2 and len(fig["round_ratios"]) == 2  # one upload a side in each of 2 fresh stubs
     assert fig["fleet_50_verified"] == 3 and fig["lossy_fleet_50_verified"] == 3 and fig["lossy_one_verified"]
     assert "ours/mavsdk" in r.stdout
