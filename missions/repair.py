@@ -5,7 +5,8 @@ for a blocked road, the rovers' transits over it. The repair starts at the lowes
 hierarchical team plan whose subtree contains all of them, re-solves that node's unfinished
 tasks with that node's vehicles (minus the failed vehicle) while everything else keeps its
 entry, and climbs one level whenever that is infeasible or finds nothing in time; the whole team
-comes last. Semantics chosen here:
+comes last. After a success, `RepairPolicy` may also try the parents of a repair that lost much
+against the plan, adopting a wider one only when it is clearly better. Semantics chosen here:
 
 - tasks in `done` keep their entries; a running task the failure does not hit keeps its entry
   (it carries on); a running task the failure hits is restarted from `now` (any recipe, any

@@ -98,11 +98,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         f"default {d.widen_levels})")
     p.add_argument("--widen-if-worse", type=float, default=d.widen_if_worse, metavar="F",
                    help=f"widen when the repair is worse than the plan before the failure by more than F "
-                        f"(relative, default {d.widen_if_worse:g})")
+                        f"(relative; negative: widen every repair; default {d.widen_if_worse:g})")
     p.add_argument("--adopt-if-better", type=float, default=d.adopt_if_better, metavar="F",
                    help=f"adopt the wider plan when it is better by more than F (relative, default {d.adopt_if_better:g})")
     p.add_argument("--widen-time-limit", type=float, default=d.widen_time_limit, metavar="S",
-                   help=f"solver limit per wider scope (default {d.widen_time_limit:g})")
+                   help=f"solver limit per wider scope, model building aside (default {d.widen_time_limit:g})")
     p.add_argument("--json", metavar="FILE", help="also write every figure as JSON to FILE")
 
 
@@ -162,6 +162,9 @@ def _changed_uploads(r: RepairResult, before: dict, lost: str | None) -> set[str
 
 
 def policy(args: argparse.Namespace) -> RepairPolicy:
+    """The repair policy the flags ask for."""
+    if args.widen_levels < 0 or args.widen_time_limit <= 0:
+        raise ElaiaError("--widen-levels must be 0 or more and --widen-time-limit more than 0")
     return RepairPolicy(widen_levels=args.widen_levels, widen_if_worse=args.widen_if_worse,
                         adopt_if_better=args.adopt_if_better, widen_time_limit=args.widen_time_limit)
 
@@ -285,6 +288,7 @@ def _summary_table(summary: list[dict[str, object]]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     sizes = _sizes(args.sizes)
+    policy(args)
     print(f"gcs bench repair: sizes {','.join(map(str, sizes))}, {args.seeds} seeds, repair/replan limit "
           f"{args.time_limit:g} s, first plan limit {args.plan_time_limit:g} s per region, {args.workers} workers"
           f"; widen {args.widen_levels} level(s) when worse than the plan by > {args.widen_if_worse:g}, adopt when "

@@ -32,8 +32,16 @@ def test_bench_runs_and_writes_json(tmp_path, capsys):
         assert row["local_objective"] is not None, row
         assert row["outside_uploads"] == 0
         assert row["local_uploads"] is not None and row["local_uploads"] <= row["scope_vehicles"]
+        assert row["widened"] >= row["widen_adopted"] and row["widen_s"] <= row["local_s"] + 1e-6
 
 
 def test_bad_sizes_are_refused(tmp_path):
     with pytest.raises(ElaiaError, match="--sizes"):
         bench.run(args(tmp_path, sizes="ten"))
+
+
+def test_bad_widening_flags_are_refused(tmp_path):
+    with pytest.raises(ElaiaError, match="--widen-levels"):
+        bench.run(args(tmp_path, widen_levels=-1))
+    with pytest.raises(ElaiaError, match="--widen-time-limit"):
+        bench.run(args(tmp_path, widen_time_limit=0.0))
