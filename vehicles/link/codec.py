@@ -6,9 +6,9 @@ frame back, so the codec never touches a socket.
 pymavlink spends 6-10 µs of pure Python on every frame, which is most of a mission upload's time
 per item on our side. Unsigned MAVLink 2 frames of messages without arrays or strings (the whole
 mission protocol, heartbeats, most telemetry) are therefore packed and parsed here with one
-`struct` call and a C CRC, byte for byte as pymavlink does (tests/unit/test_link_codec.py compares
-both on every such message); everything else, and everything when signing is on, goes through
-pymavlink.
+`struct` call and a C CRC, byte for byte as pymavlink does (tests/unit/test_link_fastcodec.py
+compares both on every such message and on corrupted streams); everything else, and everything
+when signing is on, goes through pymavlink.
 """
 
 from __future__ import annotations
@@ -36,8 +36,6 @@ _CRC = struct.Struct("<H")
 # MAVLink's CRC-16/MCRF4XX is CRC-CCITT with bits reflected: binascii's crc_hqx (C) over
 # bit-reversed bytes, bit-reversed back, is the same checksum without a Python loop per byte.
 _REV8 = bytes(int(f"{b:08b}"[::-1], 2) for b in range(256))
-
-
 _REV_BYTE = tuple(bytes((_REV8[b],)) for b in range(256))
 
 
@@ -102,7 +100,8 @@ _NAN = float("nan")
 def pack_item(item: MissionItem, target_system: int, target_component: int, mission_type: int) -> Prepacked:
     """The MISSION_ITEM_INT carrying `item`, packed (byte-equal to pymavlink packing `item.to_wire()`).
 
-    Raises ValueError for x/y that do not fit the wire, as `to_wire` does.
+    Raises ValueError for values that do not fit the wire (x/y out of range, as `to_wire` says, a
+    param beyond float32, a seq or command beyond 16 bits).
     """
     x, y = item.wire_xy()
     p1, p2, p3, p4 = item.param1, item.param2, item.param3, item.param4
@@ -199,11 +198,13 @@ class Decoder:
     def feed(self, data: bytes, *, datagram: bool = False) -> list:
         """Every valid message in `data`; frames may span calls unless `datagram` (UDP: whole frames)."""
         out = []
-        if datagram and self._mav.buf_len():
+        pending = self._mav.buf_len()
+        if datagram and pending:
             # A frame cut short in the previous datagram never continues in this one.
             self._count("truncated frame")
             self._reset()
-        if self._unsigned and not self._mav.buf_len():
+            pending = 0
+        if self._unsigned and not pending:
             out, used = self._fast(data)
             if used == len(data):
                 return out
@@ -248,7 +249,8 @@ class Decoder:
                 break
             payload = frame[10:-2]
             msg = plan.cls(*plan.fields_from_wire(plan.unpacker.unpack(payload + bytes(plan.unpacker.size - mlen))))
-            msg._header = mavlink.MAVLink_header(plan.msgid, 0, frame[3], mlen, frame[4], frame[5], frame[6])
+            h = msg._header  # the constructor's, with the message id: fill in the rest as decode() would
+            h.compat_flags, h.mlen, h.seq, h.srcSystem, h.srcComponent = frame[3], mlen, frame[4], frame[5], frame[6]
             msg._msgbuf = bytearray(frame)
             msg._payload = payload
             msg._crc = crc

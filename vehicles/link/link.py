@@ -158,17 +158,12 @@ class Link:
         if self.transport is not None:
             self.transport.send(frame, self._peer_of.get(sysid) if sysid is not None else None)
 
-    def _for_us(self, msg) -> bool:
-        ts = getattr(msg, "target_system", 0)
-        tc = getattr(msg, "target_component", 0)
-        return ts in (0, self.sysid) and tc in (0, self.compid)
-
     def _on_bytes(self, data: bytes, peer: Hashable) -> None:
         decoder = self._decoders.get(peer)
         if decoder is None:
             decoder = self._decoders[peer] = Decoder(key=self._key, allow_unsigned=self._allow_unsigned,
                                                      wall_time=self._wall())
-        now = self.now()
+        now = self._clock()
         datagram = self.transport.datagram if self.transport is not None else False
         for msg in decoder.feed(data, datagram=datagram):
             self._receive(msg, peer, now)
@@ -177,7 +172,8 @@ class Link:
         if self._tlog is not None:
             self._tlog.write(bytes(msg.get_msgbuf()), self._wall())
         sysid = msg.get_srcSystem()
-        if sysid == self.sysid or not self._for_us(msg):
+        if sysid == self.sysid or getattr(msg, "target_system", 0) not in (0, self.sysid) \
+                or getattr(msg, "target_component", 0) not in (0, self.compid):
             return
         self._peer_of[sysid] = peer
         events = self.registry.receive(msg, now)

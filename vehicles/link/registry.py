@@ -14,6 +14,7 @@ _COPTER_TYPES = frozenset({
     mavlink.MAV_TYPE_DODECAROTOR, mavlink.MAV_TYPE_DECAROTOR,
 })
 _ROVER_TYPES = frozenset({mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT})
+_TELEMETRY = frozenset({"GLOBAL_POSITION_INT", "SYS_STATUS", "MISSION_CURRENT", "MISSION_ITEM_REACHED"})
 _PLANE_TYPES = frozenset({mavlink.MAV_TYPE_FIXED_WING})
 
 # ArduPilot custom_mode numbers, per firmware (ArduCopter mode.h, Rover mode.h).
@@ -162,6 +163,8 @@ class Registry:
         kind = msg.get_type()
         if kind == "HEARTBEAT":
             return self._heartbeat(msg, sysid, now)
+        if kind not in _TELEMETRY:
+            return []  # the mission protocol's messages, most of all during an upload, change no state
         state = self._states.get(sysid)
         if state is None or msg.get_srcComponent() != state.compid:
             return []

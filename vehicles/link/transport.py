@@ -90,9 +90,7 @@ class Transport:
 class _Datagrams(asyncio.DatagramProtocol):
     def __init__(self, owner: UdpTransport) -> None:
         self.owner = owner
-
-    def datagram_received(self, data: bytes, addr) -> None:
-        self.owner._received(data, addr)
+        self.datagram_received = owner._received  # one call less per datagram: this is the upload's hot path
 
     def error_received(self, exc: Exception) -> None:
         # ICMP port unreachable when the peer is not up yet: harmless for MAVLink, keep listening.
@@ -108,7 +106,8 @@ class UdpTransport(Transport):
         super().__init__(url, receiver)
         self._udp: asyncio.DatagramTransport | None = None
         self._peers: dict[Hashable, None] = {}
-        if url.scheme == "udpout":
+        self._connected = url.scheme == "udpout"  # the socket has its one peer
+        if self._connected:
             self._peers[(url.host, url.port)] = None
 
     async def open(self) -> None:
@@ -133,19 +132,19 @@ class UdpTransport(Transport):
 
     def _received(self, data: bytes, addr) -> None:
         peer = (addr[0], addr[1])
-        if self.url.scheme == "udpin":
+        if not self._connected:
             self._peers.setdefault(peer, None)
         self._receiver(data, peer)
 
     def send(self, data: bytes, peer: Hashable | None = None) -> None:
-        if self._udp is None or self.closed:
+        udp = self._udp
+        if udp is None or self.closed:
             return
-        targets = self.peers if peer is None else (peer,)
-        for addr in targets:
-            if self.url.scheme == "udpout":
-                self._udp.sendto(data)
-            else:
-                self._udp.sendto(data, addr)
+        if self._connected:
+            udp.sendto(data)
+            return
+        for addr in (self.peers if peer is None else (peer,)):
+            udp.sendto(data, addr)
 
     def close(self) -> None:
         super().close()
