@@ -15,6 +15,7 @@ from gcs.execution.runner import RunConfig, Runner
 from gcs.fleetplan import prepare
 from gcs.planning import add_solver_arguments, config_from, solve_file
 from missions.loader import load_mission
+from missions.repair import PAPER, RepairPolicy
 from vehicles.link import ProtocolTimeouts
 
 
@@ -40,6 +41,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="wall seconds after which every vehicle is aborted")
     p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR")
     p.add_argument("--no-verify", action="store_true", help="do not read uploads back")
+    p.add_argument("--repair-policy", choices=("widen", "paper"), default="widen",
+                   help="widen (default): a local repair much worse than the plan also tries up to two wider "
+                        "scopes, adopted only if better; paper: climb the hierarchy only when a scope fails")
     add_solver_arguments(p)
 
 
@@ -61,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
     config = RunConfig(
         time_scale=args.time_scale, planner=planner, wait=args.wait, tlog_dir=args.tlog,
         max_seconds=args.max_seconds, verify=not args.no_verify, timeouts=ProtocolTimeouts(),
+        repair_policy=PAPER if args.repair_policy == "paper" else RepairPolicy(),
         control=ControlConfig(monitor=MonitorConfig(heartbeat_timeout=args.heartbeat_timeout, grace=args.grace,
                                                     late_after=args.late_after),
                               approve=args.approve))

@@ -458,7 +458,8 @@ class Controller:
             "scope_tasks": list(result.scope_tasks), "scope_vehicles": list(result.scope_vehicles),
             "changed_tasks": list(result.changed_tasks), "changed_vehicles": list(result.changed_vehicles),
             "dropped": list(result.dropped), "seconds": round(result.seconds, 3),
-            "attempts": [list(a) for a in result.attempts]})]
+            "attempts": [list(a) for a in result.attempts],
+            "widened": [list(w) for w in result.widened]})]
         self.pending.result = result
         if self.config.approve:
             self.phase = "approval"

@@ -51,6 +51,7 @@ from missions.errors import ElaiaError
 from missions.model import Mission
 from missions.net.hierarchy import team_plan
 from missions.planner import PlannerConfig
+from missions.repair import RepairPolicy
 from vehicles.geo import to_local
 from vehicles.link import CommandRejected, Link, LinkError, ProtocolTimeouts, Received, open_link
 
@@ -89,6 +90,7 @@ class RunConfig:
     tlog_dir: str | None = None
     max_seconds: float | None = None  # wall seconds before the run aborts everyone
     verify: bool = True  # read every upload back
+    repair_policy: RepairPolicy = field(default_factory=RepairPolicy)
 
 
 class RunError(ElaiaError):
@@ -478,7 +480,7 @@ class Runner:
             return await asyncio.to_thread(repairing.replan_from_scratch, mission, schedule, failure, state,
                                            self.config.planner)
         return await asyncio.to_thread(repairing.repair, mission, schedule, ctrl.team, failure, state,
-                                       self.config.planner)
+                                       self.config.planner, policy=self.config.repair_policy)
 
     async def _repair(self, req: RequestRepair) -> None:
         ctrl = self.controller

@@ -141,6 +141,8 @@ def test_ir_camera_fails_during_stereo_and_a_local_repair_switches_to_eo(faults_
     if gcs.of("repair"):
         r = gcs.of("repair")[0]
         assert r["level"] > 0 and set(r["changed_vehicles"]) <= {"a", "b"}, r
+        # the default policy may have tried wider scopes: (node, status, seconds, objective, adopted) each
+        assert all(len(w) == 5 and isinstance(w[4], bool) for w in r["widened"]), r
     wire = gcs.wire()
     untouched_after_start(wire, "cd")
     # the copters doing the stereo work wait on board for the EO recipe's 40 s at least (a copter
@@ -158,7 +160,7 @@ def test_ir_camera_fails_during_stereo_and_a_local_repair_switches_to_eo(faults_
 def test_a_late_rover_misses_its_window_and_the_alignment_gets_another_recipe(faults_mission, tmp_path):
     with stub(faults_mission) as fleet:
         fleet.inject(SYSID["c"], F.Slow(factor=0.25))
-        gcs = Gcs(faults_mission, tmp_path, "--late-after", "12")
+        gcs = Gcs(faults_mission, tmp_path, "--late-after", "12", "--repair-policy", "paper")
         ev = gcs.wait_for(lambda r: r["type"] == "event" and r.get("kind") == "late")
         fleet.inject(SYSID["c"], F.Slow(factor=1.0))  # the rover gets its speed back
         new = gcs.wait_for(lambda r: r["type"] == "plan" and r["version"] == 2)
@@ -167,6 +169,7 @@ def test_a_late_rover_misses_its_window_and_the_alignment_gets_another_recipe(fa
     diag = gcs.of("diagnosis")[0]
     assert diag["halted"] == ["c"]
     assert new["tasks"]["align"]["recipe"] == "gnss-align"
+    assert all(r["widened"] == [] for r in gcs.of("repair")), "the paper's policy never widens a repair"
     first = gcs.of("plan")[0]["tasks"]
     for later in ("stereo", "relay", "scout"):
         assert new["tasks"][later]["recipe"] == first[later]["recipe"]
