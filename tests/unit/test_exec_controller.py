@@ -173,6 +173,7 @@ class FakeResult:
     dropped: tuple = ()
     seconds: float = 0.01
     attempts: tuple = (("r:10", "optimal", 0.01),)
+    widened: tuple = ()
 
 
 def eo_instead(schedule, now):
