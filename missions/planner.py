@@ -715,6 +715,8 @@ def plan(mission: Mission, config: PlannerConfig | None = None, *, boundary: Bou
         solver.parameters.cp_model_probing_level = 0
         solver.parameters.symmetry_level = 0
         solver.parameters.max_presolve_iterations = 1
+    elif config.workers >= 2 and not model.lazy:
+        _portfolio(solver, model)
     progress = _Progress(started, config.on_solution, model)
     solving = time.perf_counter()
     status = solver.solve(model.m, progress)
@@ -800,6 +802,23 @@ def _static_conflicts(mission: Mission) -> tuple[str, ...]:
         else:
             out.append(f"task '{t.name}' cannot be staffed: " + " | ".join(reasons))
     return tuple(out)
+
+
+def _portfolio(solver: cp.CpSolver, model: _Model) -> None:
+    """Two full searches instead of one and the LNS portfolio: the schedule-order strategy alone
+    (`fixed`) next to the default LP search.
+
+    With 2 workers CP-SAT runs one full search and gives the other thread to LNS, which improves
+    plans but proves nothing; on MSPSP the fixed schedule-order search proves most optima the
+    default search does not. Once every start is set, that search takes vehicles into tasks
+    first (who does what is then decided by the search, not left to the default heuristic).
+    Only with 2+ workers: one worker keeps the plain strategy (tests pin workers=1, seed 0).
+    """
+    solver.parameters.subsolvers.extend(["fixed", "default_lp"])
+    solver.parameters.num_full_subsolvers = 2
+    takes_part = [z for tv in model.tv.values() for z in tv.takes_part.values()]
+    if takes_part:
+        model.m.add_decision_strategy(takes_part, cp.CHOOSE_FIRST, cp.SELECT_MAX_VALUE)
 
 
 def _solver(config: PlannerConfig) -> cp.CpSolver:
