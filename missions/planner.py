@@ -811,9 +811,9 @@ def _portfolio(solver: cp.CpSolver, model: _Model) -> None:
     With 2 workers CP-SAT runs one full search and gives the other thread to LNS, which improves
     plans but proves nothing; on MSPSP the fixed schedule-order search proves most optima the
     default search does not (60 s each: 32 of 32 proven, median 1.0 s, against 23 and 4.6-11.9 s
-    with the LNS thread; PSPLIB j30 keeps 27 proven). Once every start is set, that search takes vehicles into tasks
-    first (who does what is then decided by the search, not left to the default heuristic).
-    Only with 2+ workers: one worker keeps the plain strategy (tests pin workers=1, seed 0).
+    with the LNS thread; PSPLIB j30 keeps 27 proven). Once every start is set, that search takes
+    vehicles into tasks first (who does what is then decided by the search, not by the default
+    heuristic). A single worker searches as before (tests pin workers=1, seed 0).
     """
     solver.parameters.subsolvers.extend(["fixed", "default_lp"])
     solver.parameters.num_full_subsolvers = 2
