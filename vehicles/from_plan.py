@@ -59,33 +59,29 @@ def steps_for(net: PlanNet, mission: Mission, schedule: Schedule, vehicle: str) 
                 steps.append(Goto(ref=pid, way=tuple(_waypoint(mission, n) for n in info.path[1:])))
             if info.kind == "task":
                 works.append(pid)
-        spans = {(net.place(p).start, net.place(p).end) for p in marked}
-        if len(spans) > 1:
-            # lanes: until its next transition the vehicle serves every task its token is in
-            now, ahead = net.transition(tid).time, nexts()
+        lanes = len({(net.place(p).start, net.place(p).end) for p in marked}) > 1
+        if lanes:
+            # until its next transition the vehicle serves every task its token is in
+            ahead = nexts()
             works = sorted((p for p in marked if net.place(p).kind == "task"), key=lambda p: (net.place(p).start, p))
-            if works and ahead:
-                until = min(net.transition(t).time for t in ahead)
-                services = {}
-                for pid in works:
-                    for s, n in units.get(net.place(pid).task or "", {}).items():
-                        services[s] = max(services.get(s, 0), n)
-                label = ", ".join(net.place(p).task or p for p in works)
-                steps.append(Work(ref=works[0], services=services, duration=until - now, label=label))
-            continue
-        if works:
-            first = net.place(works[0])
-            services: dict[str, int] = {}
+            if not works or not ahead:
+                continue
+            start, end = net.transition(tid).time, min(net.transition(t).time for t in ahead)
+        elif works:
             start, end = min(net.place(p).start for p in works), max(net.place(p).end for p in works)
-            beside = [p for p in side if net.place(p).at == first.at
-                      and net.place(p).start < end and net.place(p).end > start]
+        else:
+            continue
+        at = net.place(works[0]).at
+        beside = [p for p in side if net.place(p).at == at and net.place(p).start < end and net.place(p).end > start]
+        if not lanes:
             # the vehicle stays until the tasks it serves beside its own are over too
             end = max([end] + [net.place(p).end for p in beside])
-            for pid in works + beside:
-                for s, n in units.get(net.place(pid).task or "", {}).items():
-                    services[s] = max(services.get(s, 0), n)
-            label = ", ".join(net.place(p).task or p for p in works)
-            steps.append(Work(ref=works[0], services=services, duration=end - start, label=label))
+        services: dict[str, int] = {}
+        for pid in works + beside:
+            for s, n in units.get(net.place(pid).task or "", {}).items():
+                services[s] = max(services.get(s, 0), n)
+        label = ", ".join(net.place(p).task or p for p in works)
+        steps.append(Work(ref=works[0], services=services, duration=end - start, label=label))
 
 
 def _service_table(mission: Mission) -> dict[str, ServiceAction]:
