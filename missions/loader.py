@@ -519,8 +519,8 @@ class _Validator:
     def _params(self, raw: Any, path: str) -> tuple[float | None, ...]:
         if raw is None:
             return ()
-        if not isinstance(raw, list) or len(raw) > 4:
-            self.err(path, f"expected a list of up to 4 numbers (null for unset), got {raw!r}")
+        if not isinstance(raw, list) or len(raw) > 7:
+            self.err(path, f"expected a list of up to 7 numbers (param1..7, null for unset), got {raw!r}")
             return ()
         return tuple(None if x is None else self.number(x, _join(path, i)) for i, x in enumerate(raw))
 

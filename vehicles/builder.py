@@ -40,15 +40,36 @@ def build_items(kind: ArduKind, steps: Iterable[Step], frame: Frame, *,
     out: list[MissionItem] = []
     here = frame.home
 
-    def add(command: int, *, ref: str | None, at: Waypoint | None = None, params=(None, None, None, None),
-            alt: float | None = None, frame_id: int = REL) -> None:
-        lat = lon = 0.0
+    def add(
+        command: int,
+        *,
+        ref: str | None,
+        at: Waypoint | None = None,
+        params=(None, None, None, None),
+        alt: float | None = None,
+        frame_id: int = REL,
+    ) -> None:
+        p = tuple(params) + (None,) * (7 - len(params))
         if at is not None:
-            lat, lon = to_latlon(frame.origin_lat, frame.origin_lon, at.east, at.north)
-        z = frame.altitude if alt is None else alt
-        out.append(MissionItem(seq=len(out), command=command, frame=frame_id if at is not None else MISSION,
-                               param1=params[0], param2=params[1], param3=params[2], param4=params[3],
-                               x=lat, y=lon, z=z if at is not None else 0.0, ref=ref))
+            x, y = to_latlon(frame.origin_lat, frame.origin_lon, at.east, at.north)
+            z = frame.altitude if alt is None else alt
+        else:  # a command without a position carries param5..7 in x, y, z (MAV_FRAME_MISSION: raw values)
+            x, y, z = (0.0 if v is None else float(v) for v in p[4:7])
+        out.append(
+            MissionItem(
+                seq=len(out),
+                command=command,
+                frame=frame_id if at is not None else MISSION,
+                param1=p[0],
+                param2=p[1],
+                param3=p[2],
+                param4=p[3],
+                x=x,
+                y=y,
+                z=z,
+                ref=ref,
+            )
+        )
 
     # ArduPilot replaces seq 0 with home; we send our planned home so a download compares cleanly
     add(mavlink.MAV_CMD_NAV_WAYPOINT, ref="home", at=here, alt=0.0, frame_id=mavlink.MAV_FRAME_GLOBAL)
@@ -95,5 +116,9 @@ def service_action(command: str, params: list[float | None], end_params: list[fl
     number = getattr(mavlink, name, None)
     if not isinstance(number, int):
         raise ItemError(f"unknown MAVLink command {command!r}")
-    pad = lambda p: tuple((list(p) + [None] * 4)[:4])  # noqa: E731
-    return ServiceAction(command=number, params=pad(params), end_params=pad(end_params) if end_params is not None else None)
+    pad = lambda p: tuple((list(p) + [None] * 7)[:7])  # noqa: E731
+    return ServiceAction(
+        command=number,
+        params=pad(params),
+        end_params=pad(end_params) if end_params is not None else None,
+    )

@@ -28,6 +28,7 @@ from gcs.execution.signals import (
     BatteryLevel,
     CurrentSet,
     Finished,
+    Heartbeat,
     ItemReached,
     MissionCurrent,
     Observation,
@@ -230,12 +231,18 @@ class Controller:
         out: list[Action] = []
         p = self.progress
         match obs:
-            case MissionCurrent(vehicle=v, seq=seq):
+            case MissionCurrent(vehicle=v, seq=seq, complete=complete):
                 # a report older than our last set-current would move the vehicle back: wait for the new one
                 want, before = self.commanded.get(v, (0, 0))
                 if v in self.plan.items and seq >= want and (want >= before or seq < before):
                     p.current[v] = seq
                     self.commanded.pop(v, None)
+                if complete:
+                    self._ended(v)
+            case Heartbeat(vehicle=v, armed=False):
+                # ArduPilot Copter lands at its last item, disarms and rewinds its mission, with no
+                # MISSION_ITEM_REACHED for the landing: disarmed there, its mission is over
+                self._ended(v)
             case CurrentSet(vehicle=v, seq=seq):
                 if self.commanded.get(v, (None,))[0] == seq:
                     self.commanded.pop(v)
@@ -344,6 +351,17 @@ class Controller:
             p.current[v] = seq
             out.append(SetCurrent(vehicle=v, seq=seq, why=f"release {t}"))
         return out
+
+    def _ended(self, v: str) -> None:
+        """The vehicle says its mission is over: if it was on its last item, mark that item reached."""
+        items = self.plan.items.get(v, ())
+        last = len(items) - 1
+        if (
+            last > 0
+            and self.progress.current.get(v) == last
+            and (-1, -1) not in self.visited.get(v, [])
+        ):
+            self.visited.setdefault(v, []).extend([items[last].wire_xy(), (-1, -1)])
 
     def _recompute_running(self) -> None:
         p = self.progress

@@ -191,6 +191,11 @@ class Runner:
                 for t in self.tasks:
                     with contextlib.suppress(asyncio.CancelledError, Exception):
                         await t
+            if status == "complete":
+                # ArduPilot Rover stays armed in AUTO after "Mission Complete": nothing runs any more
+                await self._disarm(
+                    [n for n in self.mission.vehicles if self._armed(n)], "the mission ended"
+                )
         if self.journal:
             self.journal.finish(status)
         return status
@@ -265,6 +270,10 @@ class Runner:
         await asyncio.gather(*(q.join() for q in self.queues.values()))
 
     async def _start_vehicles(self, resume: bool) -> None:
+        """Start every vehicle its firmware's way (mode, arming, mission start); if any cannot start, the
+        ones this run armed are disarmed again, so no vehicle is left armed without a mission running."""
+        armed: list[str] = []
+
         async def one(n: str) -> None:
             link = self.links[self.mission.vehicles[n].link]
             sysid = self.sysid[n]
@@ -274,15 +283,56 @@ class Runner:
                 # armed: it is flying its mission or holding in its reaction; disarmed past its start: done
                 if st.armed or (st.current_seq or 0) > first:
                     return
-            if self.mission.vehicles[n].kind == "copter":
-                await link.set_mode(sysid, "GUIDED")
-            await link.arm(sysid)
-            await link.set_mode(sysid, "AUTO")
+            for step in link.firmware(sysid).start_steps(self.mission.vehicles[n].kind):
+                try:
+                    if step.action == "mode":
+                        await link.set_mode(sysid, step.mode)
+                    elif step.action == "arm":
+                        await link.arm(sysid)
+                        armed.append(n)
+                    else:
+                        await link.start_mission(sysid)
+                except LinkError as e:
+                    raise RunError(f"{step}: {e}") from e
             self._dispatch([Record(kind="started", time=self.now(), data={"vehicle": n})])
         results = await asyncio.gather(*(one(n) for n in self.mission.vehicles), return_exceptions=True)
         bad = [f"{n}: {r}" for n, r in zip(self.mission.vehicles, results, strict=True) if isinstance(r, BaseException)]
         if bad:
+            await self._disarm(armed, "the start failed")
             raise RunError("could not start " + "; ".join(bad))
+
+    def _armed(self, n: str) -> bool:
+        st = self.links[self.mission.vehicles[n].link].registry.get(self.sysid[n])
+        return st is not None and st.armed
+
+    async def _disarm(self, names: list[str], why: str) -> None:
+        """Disarm vehicles (a copter in the air is landed first), reporting each as a record."""
+
+        async def one(n: str) -> None:
+            link = self.links[self.mission.vehicles[n].link]
+            sysid = self.sysid[n]
+            try:
+                st = link.registry.get(sysid)
+                if st is not None and st.position is not None and st.position.relative_alt > 1.0:
+                    await link.set_mode(sysid, "LAND")
+                    return
+                await link.disarm(sysid)
+                self._record(
+                    Record(kind="disarmed", time=self.now(), data={"vehicle": n, "why": why})
+                )
+            except LinkError as e:
+                self._record(
+                    Record(
+                        kind="warning",
+                        time=self.now(),
+                        data={
+                            "vehicle": n,
+                            "detail": f"could not disarm after {why}: {e.title}: {e}",
+                        },
+                    )
+                )
+
+        await asyncio.gather(*(one(n) for n in names))
 
     async def _ready_at_start(self, ctrl: Controller, timeout: float = 60.0) -> None:
         """Wait until every vehicle holds at its first synchronisation (a copter has taken off): the plan's
@@ -328,7 +378,8 @@ class Runner:
         if r.compid != state.compid:
             return []
         if kind == "MISSION_CURRENT":
-            return [MissionCurrent(vehicle=v, seq=msg.seq)]
+            done = getattr(msg, "mission_state", 0) == mavlink.MISSION_STATE_COMPLETE
+            return [MissionCurrent(vehicle=v, seq=msg.seq, complete=done)]
         if kind == "MISSION_ITEM_REACHED":
             return [ItemReached(vehicle=v, seq=msg.seq)]
         if kind == "STATUSTEXT":

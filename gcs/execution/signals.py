@@ -26,10 +26,12 @@ class Heartbeat:
 
 @dataclass(frozen=True, kw_only=True)
 class MissionCurrent:
-    """MISSION_CURRENT: the item the vehicle is executing (a hold item: it has arrived there)."""
+    """MISSION_CURRENT: the item the vehicle is executing (a hold item: it has arrived there);
+    `complete`: its mission_state says the mission is over (ArduPilot Rover at its last item)."""
 
     vehicle: str
     seq: int
+    complete: bool = False
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -9,10 +9,11 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from vehicles.firmware import ARDUPILOT
 from vehicles.link.codec import Decoder, Encoder
 from vehicles.link.errors import BadLinkURL, SigningKeyError
 from vehicles.link.link import Link
-from vehicles.link.registry import Registry, mode_name, mode_number
+from vehicles.link.registry import Registry, mode_name
 from vehicles.link.signing import SigningKey, load_signing_key
 from vehicles.link.tlog import TlogWriter
 from vehicles.link.transport import parse_url
@@ -136,4 +137,7 @@ def test_mode_tables():
     assert mode_name("copter", mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 6) == "RTL"
     assert mode_name("rover", mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 4) == "HOLD"
     assert mode_name("copter", mavlink.MAV_AUTOPILOT_PX4, 6) == "MODE(6)"
-    assert mode_number("copter", "brake") == 17 and mode_number("rover", "takeoff") is None
+    assert (
+        ARDUPILOT.mode_number("copter", "brake") == 17
+        and ARDUPILOT.mode_number("rover", "takeoff") is None
+    )

@@ -12,6 +12,7 @@ import random
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from vehicles.firmware import ARDUPILOT, holds
 from vehicles.items import MissionItem, equal_on_wire
 from vehicles.link import (
     CommandRejected,
@@ -43,9 +44,32 @@ def make_items(n: int, *, mission_type: int = 0) -> list[MissionItem]:
     return items
 
 
+def ardupilot_keeps(item: MissionItem) -> MissionItem | int:
+    """What ArduPilot stores of an item, for the commands these tests send (or the MAV_MISSION_RESULT
+    refusing it): no NaN but in a waypoint's yaw, and a waypoint keeps only its whole-second delay."""
+    for i, p in enumerate((item.param1, item.param2, item.param3, item.param4)):
+        if p is None and not (i == 3 and item.command == mavlink.MAV_CMD_NAV_WAYPOINT):
+            return mavlink.MAV_MISSION_INVALID_PARAM1 + i
+    if item.command == mavlink.MAV_CMD_NAV_WAYPOINT and item.mission_type == 0:
+        return MissionItem(
+            seq=item.seq,
+            command=item.command,
+            frame=item.frame,
+            param1=float(int(item.param1)),
+            param2=0.0,
+            param3=0.0,
+            param4=0.0,
+            x=item.x,
+            y=item.y,
+            z=item.z,
+        )
+    return item
+
+
 class FakeVehicle:
-    """A sans-IO vehicle with ArduPilot's habits: legacy MISSION_REQUEST, home replacing item 0,
-    unacknowledged SET_MODE, arming refused with a STATUSTEXT until `arm_ready_at`."""
+    """A sans-IO vehicle with ArduPilot's habits: legacy MISSION_REQUEST, NaN params refused, items
+    kept as ArduPilot keeps them, home replacing item 0, unacknowledged SET_MODE, arming refused with a
+    STATUSTEXT until `arm_ready_at`."""
 
     def __init__(self, sysid: int = 1, *, legacy_requests: bool = True, replace_home: bool = True,
                  set_current_command: bool = True, arm_ready_at: float = 0.0, reject_with: int | None = None,
@@ -127,7 +151,11 @@ class FakeVehicle:
                 if self.strict:
                     return [self._ack(mavlink.MAV_MISSION_INVALID_SEQUENCE, mt)]
                 return [self._request(rx["next"], mt)]
-            rx["buf"][msg.seq] = MissionItem.from_wire(msg)
+            kept = ardupilot_keeps(MissionItem.from_wire(msg))
+            if isinstance(kept, int):
+                self._rx = None
+                return [self._ack(kept, mt)]
+            rx["buf"][msg.seq] = kept
             rx["next"] += 1
             rx["deadline"], rx["tries"] = now + self.retry_s, 0
             if rx["next"] > rx["end"]:
@@ -276,39 +304,45 @@ LOSSY = {"loss": 0.2, "dup": 0.1, "max_delay": 0.03}
 
 def test_upload_then_download_on_a_perfect_link_is_exact_and_quick():
     vehicle, items = FakeVehicle(), make_items(100)
-    events, t = run_pair(proto.Upload(items, target=TARGET), vehicle, LossyNet(1))
+    events, t = run_pair(
+        proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(1)
+    )
     done = outcome(events)
     assert isinstance(done, Done) and done.value.items == 100 and done.value.resent == 0
     assert t < 1.5  # 100 round trips of 1-2 ms each, no waiting on timers
     assert [p.done for p in events if isinstance(p, Progress)] == list(range(1, 101))
-    assert all(equal_on_wire(a, b) for a, b in zip(items, vehicle.missions[0], strict=True))
+    assert holds(ARDUPILOT, items, vehicle.missions[0])
     events, _ = run_pair(proto.Download(target=TARGET), vehicle, LossyNet(2))
     got = outcome(events).value
     assert len(got) == 100
     assert not equal_on_wire(got[0], items[0])  # the vehicle put its home at item 0
-    assert all(equal_on_wire(a, b) for a, b in zip(items[1:], got[1:], strict=True))
+    assert holds(ARDUPILOT, items, got)
 
 
 @pytest.mark.parametrize("seed", range(12))
 def test_upload_and_verify_complete_under_20_percent_loss_duplicates_and_reordering(seed):
-    vehicle, items, net = FakeVehicle(legacy_requests=seed % 2 == 0), make_items(40), LossyNet(seed, **LOSSY)
-    events, _ = run_pair(proto.Upload(items, target=TARGET), vehicle, net)
+    vehicle, items, net = (
+        FakeVehicle(legacy_requests=seed % 2 == 0),
+        make_items(40),
+        LossyNet(seed, **LOSSY),
+    )
+    events, _ = run_pair(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle, net)
     assert isinstance(outcome(events), Done), outcome(events)
     assert net.dropped > 0
-    assert all(equal_on_wire(a, b) for a, b in zip(items, vehicle.missions[0], strict=True))
+    assert holds(ARDUPILOT, items, vehicle.missions[0])
     events, _ = run_pair(proto.Download(target=TARGET), vehicle, LossyNet(seed + 100, **LOSSY))
     got = outcome(events).value
     assert len(got) == len(items)
-    assert all(equal_on_wire(a, b) for a, b in zip(items[1:], got[1:], strict=True))
+    assert holds(ARDUPILOT, items, got)
 
 
 @pytest.mark.parametrize("seed", range(12))
 def test_strict_ardupilot_behaviour_under_loss_still_uploads_and_verifies(seed):
     vehicle, items, net = FakeVehicle(strict=True), make_items(40), LossyNet(seed + 50, **LOSSY)
-    op = proto.Upload(items, target=TARGET, home_replaced=True)
+    op = proto.Upload(items, target=TARGET, firmware=ARDUPILOT)
     done = outcome(run_pair(op, vehicle, net)[0])
     assert isinstance(done, Done), done
-    assert all(equal_on_wire(a, b) for a, b in zip(items, vehicle.missions[0], strict=True))
+    assert holds(ARDUPILOT, items, vehicle.missions[0])
     events, _ = run_pair(proto.Download(target=TARGET), vehicle, LossyNet(seed + 150, **LOSSY))
     assert len(outcome(events).value) == 40
 
@@ -324,7 +358,9 @@ def test_a_lost_final_ack_that_ardupilot_never_repeats_is_settled_by_reading_bac
         return out
 
     vehicle.receive = lose_final_ack
-    done = outcome(run_pair(proto.Upload(items, target=TARGET, home_replaced=True), vehicle, LossyNet(30))[0])
+    done = outcome(
+        run_pair(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(30))[0]
+    )
     assert isinstance(done, Done) and done.value.confirmed_by_download
     assert 2.9 < done.value.seconds < 3.5  # two ack timeouts, then a quick read-back
     # ...and a read-back that shows other items is a failure, not a success.
@@ -339,7 +375,9 @@ def test_a_lost_final_ack_that_ardupilot_never_repeats_is_settled_by_reading_bac
         return out
 
     vehicle2.receive = lose_and_garble
-    failed = outcome(run_pair(proto.Upload(items, target=TARGET), vehicle2, LossyNet(31))[0])
+    failed = outcome(
+        run_pair(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle2, LossyNet(31))[0]
+    )
     assert isinstance(failed, Failed) and "read back is not the one sent" in failed.message
 
 
@@ -355,14 +393,18 @@ def test_a_lost_last_item_found_while_reading_back_is_sent_again():
         return orig(msg, now)
 
     vehicle.receive = lose_last_item_twice
-    done = outcome(run_pair(proto.Upload(items, target=TARGET, home_replaced=True), vehicle, LossyNet(32))[0])
-    assert isinstance(done, Done) and not done.value.confirmed_by_download  # the real ACK came in the end
+    done = outcome(
+        run_pair(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(32))[0]
+    )
+    assert (
+        isinstance(done, Done) and not done.value.confirmed_by_download
+    )  # the real ACK came in the end
     assert len(dropped) == 2 and len(vehicle.missions[0]) == 6
 
 
 def test_upload_to_a_vehicle_that_vanishes_mid_transfer_times_out_with_where_it_stopped():
     vehicle, items = FakeVehicle(), make_items(50)
-    op = proto.Upload(items, target=TARGET)
+    op = proto.Upload(items, target=TARGET, firmware=ARDUPILOT)
     orig = vehicle.receive
 
     def dying(msg, now):
@@ -397,26 +439,48 @@ def test_vehicle_that_never_answers_count_times_out_after_the_spec_retries():
 def test_empty_upload_and_clear_and_fence_mission_type_stay_separate():
     vehicle = FakeVehicle()
     fence = make_items(4, mission_type=mavlink.MAV_MISSION_TYPE_FENCE)
-    assert isinstance(outcome(run_pair(proto.Upload(make_items(6), target=TARGET), vehicle, LossyNet(6))[0]), Done)
-    op = proto.Upload(fence, target=TARGET, mission_type=mavlink.MAV_MISSION_TYPE_FENCE)
+    assert isinstance(
+        outcome(
+            run_pair(
+                proto.Upload(make_items(6), target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(6)
+            )[0]
+        ),
+        Done,
+    )
+    op = proto.Upload(
+        fence, target=TARGET, firmware=ARDUPILOT, mission_type=mavlink.MAV_MISSION_TYPE_FENCE
+    )
     assert isinstance(outcome(run_pair(op, vehicle, LossyNet(7))[0]), Done)
     assert len(vehicle.missions[0]) == 6 and len(vehicle.missions[1]) == 4
     assert isinstance(outcome(run_pair(proto.Clear(target=TARGET), vehicle, LossyNet(8))[0]), Done)
     assert vehicle.missions[0] == [] and len(vehicle.missions[1]) == 4
     assert outcome(run_pair(proto.Download(target=TARGET), vehicle, LossyNet(9))[0]).value == ()
-    assert isinstance(outcome(run_pair(proto.Upload([], target=TARGET), vehicle, LossyNet(10))[0]), Done)
+    assert isinstance(
+        outcome(
+            run_pair(proto.Upload([], target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(10))[0]
+        ),
+        Done,
+    )
 
 
 def test_partial_write_replaces_only_its_range():
     vehicle, items = FakeVehicle(), make_items(10)
-    run_pair(proto.Upload(items, target=TARGET), vehicle, LossyNet(11))
-    patch = [MissionItem(seq=s, command=mavlink.MAV_CMD_NAV_LOITER_TIME, param1=30.0, x=43.6, y=1.5, z=40.0)
-             for s in (4, 5, 6)]
-    events, _ = run_pair(proto.Upload(patch, target=TARGET, partial=True), vehicle, LossyNet(12, **LOSSY))
+    run_pair(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(11))
+    patch = [
+        MissionItem(
+            seq=s, command=mavlink.MAV_CMD_NAV_LOITER_TIME, param1=30.0, x=43.6, y=1.5, z=40.0
+        )
+        for s in (4, 5, 6)
+    ]
+    events, _ = run_pair(
+        proto.Upload(patch, target=TARGET, firmware=ARDUPILOT, partial=True),
+        vehicle,
+        LossyNet(12, **LOSSY),
+    )
     assert isinstance(outcome(events), Done)
     stored = vehicle.missions[0]
     assert [it.command for it in stored[4:7]] == [mavlink.MAV_CMD_NAV_LOITER_TIME] * 3
-    assert all(equal_on_wire(a, b) for a, b in zip(items[:4] + items[7:], stored[:4] + stored[7:], strict=True))
+    assert holds(ARDUPILOT, items[:4] + items[7:], stored)
 
 
 def test_items_must_be_numbered_in_order():
@@ -620,3 +684,21 @@ async def test_commands_through_the_facade_and_the_event_stream():
             await link.set_mode(4, "takeoff")
         await link.disarm(4)
         assert not vehicle.armed
+
+
+def test_nan_params_refused_as_ardupilot_does_name_the_item_and_finite_params_pass():
+    # MAVLink's "not set" is NaN; ArduPilot refuses it, so the ArduPilot firmware sends 0 there
+    items = [*make_items(4), MissionItem(seq=4, command=mavlink.MAV_CMD_NAV_LOITER_TIME, param1=5.0, x=43.6, y=1.5)]
+    failed = outcome(run_pair(proto.Upload(items, target=TARGET), FakeVehicle(), LossyNet(40))[0])
+    assert isinstance(failed, Failed) and failed.result == "MAV_MISSION_INVALID_PARAM1"
+    assert "at item 0 (NAV_WAYPOINT)" in failed.message
+    vehicle = FakeVehicle()
+    assert isinstance(
+        outcome(
+            run_pair(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(41))[
+                0
+            ]
+        ),
+        Done,
+    )
+    assert vehicle.missions[0][4].param2 == 0.0 and vehicle.missions[0][1].param4 == 0.0

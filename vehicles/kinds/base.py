@@ -7,14 +7,16 @@ from typing import Protocol
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+Params = tuple[float | None, ...]  # param1..param7; 5-7 are x, y, z of a command without a position
+
 
 @dataclass(frozen=True, kw_only=True)
 class ServiceAction:
     """The mission items a service needs: a command with its params at the task's start (and end)."""
 
     command: int
-    params: tuple[float | None, float | None, float | None, float | None] = (None, None, None, None)
-    end_params: tuple[float | None, float | None, float | None, float | None] | None = None  # e.g. relay off
+    params: Params = (None, None, None, None)
+    end_params: Params | None = None  # e.g. relay off
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -44,7 +46,12 @@ class VehicleKind(Protocol):
 
 
 C = mavlink
-CAMERA = ServiceAction(command=C.MAV_CMD_DO_DIGICAM_CONTROL, params=(0.0, 0.0, 0.0, 0.0))
+# MAV_CMD_DO_DIGICAM_CONTROL: param5 = 1 takes a picture (ArduPilot keeps it in x as shooting_cmd)
+CAMERA = ServiceAction(
+    command=C.MAV_CMD_DO_DIGICAM_CONTROL, params=(0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0)
+)
+
+
 # MAV_CMD_DO_SET_RELAY: param1 relay instance, param2 setting (1 on, 0 off)
 def relay(instance: int) -> ServiceAction:
     return ServiceAction(command=C.MAV_CMD_DO_SET_RELAY, params=(float(instance), 1.0, None, None),

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import re
 import time
 from collections.abc import AsyncIterator, Callable, Hashable, Sequence
 from dataclasses import dataclass
@@ -17,7 +18,8 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from vehicles.items import MissionItem, equal_on_wire, wire_differences
+from vehicles.firmware import GENERIC, Firmware, differences
+from vehicles.items import MissionItem
 from vehicles.link import commands as cmd
 from vehicles.link import mission as proto
 from vehicles.link.codec import GCS_COMPID, GCS_SYSID, Decoder, Encoder
@@ -31,13 +33,23 @@ from vehicles.link.errors import (
     VerifyFailed,
 )
 from vehicles.link.protocol import Done, Failed, Operation, Progress, ProtocolTimeouts, Step, Target
-from vehicles.link.registry import Registry, VehicleState, mode_number
+from vehicles.link.registry import Registry, VehicleAppeared, VehicleState
 from vehicles.link.signing import SigningKey
 from vehicles.link.tlog import TlogWriter
 from vehicles.link.transport import Transport, open_transport
 
 ProgressCallback = Callable[[Progress], None]
 _TICK = 0.02  # seconds between timeout checks: well under the 250 ms item timeout
+STREAMS_STALE = 3.0  # seconds without a position before the telemetry streams are asked for again
+BOOT_WAIT = 30.0  # seconds a booting vehicle's mission store is waited for
+_BOOT_RETRY = 0.5
+_NOT_YET = frozenset({"MAV_MISSION_NO_SPACE", "MAV_MISSION_DENIED"})
+
+
+def _store_not_up(said: str | None) -> bool:
+    """ArduPilot's NO_SPACE while booting says "Only 0 items are supported"; a full store names its size."""
+    m = re.search(r"only (\d+) items", said or "", re.IGNORECASE)
+    return m is None or m.group(1) == "0"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -98,6 +110,7 @@ class Link:
         self.events_dropped = 0
         self._tasks: list[asyncio.Task] = []
         self._changed = asyncio.Event()
+        self._streams_asked: dict[int, float] = {}
         self.transport: Transport | None = None
 
     @property
@@ -179,6 +192,9 @@ class Link:
         events = self.registry.receive(msg, now)
         if events or msg.get_type() == "HEARTBEAT":
             self._changed.set()
+            for ev in events:
+                if isinstance(ev, VehicleAppeared):
+                    self._ask_streams(ev.state, now)
         compid = msg.get_srcComponent()
         if self._subscribers:  # no event objects per message when nobody listens (the upload hot path)
             self._publish(Received(sysid=sysid, compid=compid, msg=msg, time=now))
@@ -250,7 +266,34 @@ class Link:
                                                 0, 0, mavlink.MAV_STATE_ACTIVE, 3)
         while True:
             self.send(msg)
+            now = self.now()
+            for state in self.registry.vehicles():
+                # a rebooted vehicle, or requests lost on the way, leave the monitor blind: ask again
+                quiet = state.position is None or now - state.position.time > STREAMS_STALE
+                if quiet and now - self._streams_asked.get(state.sysid, -1e9) > STREAMS_STALE:
+                    self._ask_streams(state, now)
             await asyncio.sleep(self._heartbeat_interval)
+
+    def _ask_streams(self, state: VehicleState, now: float) -> None:
+        """Ask a vehicle for the telemetry the monitor reads (MAV_CMD_SET_MESSAGE_INTERVAL, no wait for acks)."""
+        self._streams_asked[state.sysid] = now
+        for msgid, hz in state.firmware.streams.items():
+            self.send(
+                mavlink.MAVLink_command_long_message(
+                    state.sysid,
+                    state.compid,
+                    mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                    0,
+                    msgid,
+                    1e6 / hz,
+                    0,
+                    0,
+                    0,
+                    0,
+                    0,
+                ),
+                state.sysid,
+            )
 
     def target(self, sysid: int) -> Target:
         """The autopilot component of a vehicle that has sent a heartbeat; VehicleNotFound otherwise."""
@@ -290,28 +333,94 @@ class Link:
                 await asyncio.wait_for(self._changed.wait(), left)
         return state
 
-    async def upload(self, sysid: int, items: Sequence[MissionItem], *, progress: ProgressCallback | None = None,
-                     mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> proto.TransferStats:
-        """Upload a whole mission (items numbered from 0)."""
-        op = self._mission_op(lambda t: proto.Upload(items, target=t, timeouts=self.timeouts,
-                                                     mission_type=mission_type,
-                                                     home_replaced=self._home_replaced(sysid, mission_type)),
-                              sysid, "upload")
-        return await self.run(sysid, op, progress=progress)
-
-    async def write_partial(self, sysid: int, items: Sequence[MissionItem], *,
-                            progress: ProgressCallback | None = None,
-                            mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> proto.TransferStats:
-        """Replace items first..last of the vehicle's mission (MISSION_WRITE_PARTIAL_LIST)."""
-        op = self._mission_op(lambda t: proto.Upload(items, target=t, timeouts=self.timeouts,
-                                                     mission_type=mission_type, partial=True,
-                                                     home_replaced=self._home_replaced(sysid, mission_type)),
-                              sysid, "upload")
-        return await self.run(sysid, op, progress=progress)
-
-    def _home_replaced(self, sysid: int, mission_type: int) -> bool:
+    def firmware(self, sysid: int) -> Firmware:
+        """The firmware of a vehicle, from its heartbeat (the spec's generic one before it is heard)."""
         state = self.registry.get(sysid)
-        return bool(state and state.is_ardupilot) and mission_type == mavlink.MAV_MISSION_TYPE_MISSION
+        return state.firmware if state is not None else GENERIC
+
+    async def wait_ready(self, sysid: int, timeout: float = 30.0) -> VehicleState:
+        """Wait for a vehicle's heartbeat and for it to leave BOOT/CALIBRATING (VehicleNotFound after `timeout`)."""
+        deadline = self.now() + timeout
+        state = await self.wait_vehicle(sysid, timeout)
+        while state.booting:
+            left = deadline - self.now()
+            if left <= 0:
+                raise VehicleNotFound(
+                    f"vehicle {sysid} on {self.url} still booting after {timeout:g} s "
+                    f"(system_status {state.system_status})",
+                    origin="wait_ready",
+                    sysid=sysid,
+                )
+            self._changed.clear()
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._changed.wait(), left)
+            state = self.registry.get(sysid) or state
+        return state
+
+    async def upload(
+        self,
+        sysid: int,
+        items: Sequence[MissionItem],
+        *,
+        progress: ProgressCallback | None = None,
+        mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
+        boot_wait: float = BOOT_WAIT,
+    ) -> proto.TransferStats:
+        """Upload a whole mission (items numbered from 0), as the vehicle's firmware takes it.
+
+        A vehicle that is still booting is waited for, and its NO_SPACE or DENIED (ArduPilot's answer
+        until its mission store is up) retried for up to `boot_wait` seconds.
+        """
+        return await self._send_items(
+            sysid, items, progress, mission_type, partial=False, boot_wait=boot_wait
+        )
+
+    async def write_partial(
+        self,
+        sysid: int,
+        items: Sequence[MissionItem],
+        *,
+        progress: ProgressCallback | None = None,
+        mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
+        boot_wait: float = BOOT_WAIT,
+    ) -> proto.TransferStats:
+        """Replace items first..last of the vehicle's mission (MISSION_WRITE_PARTIAL_LIST)."""
+        return await self._send_items(
+            sysid, items, progress, mission_type, partial=True, boot_wait=boot_wait
+        )
+
+    async def _send_items(
+        self,
+        sysid: int,
+        items: Sequence[MissionItem],
+        progress: ProgressCallback | None,
+        mission_type: int,
+        *,
+        partial: bool,
+        boot_wait: float,
+    ) -> proto.TransferStats:
+        give_up = self.now() + boot_wait
+        await self.wait_ready(sysid, timeout=max(boot_wait, 0.1))
+        while True:
+            fw = self.firmware(sysid)
+            op = self._mission_op(
+                lambda t, fw=fw: proto.Upload(
+                    items,
+                    target=t,
+                    timeouts=self.timeouts,
+                    mission_type=mission_type,
+                    partial=partial,
+                    firmware=fw,
+                ),
+                sysid,
+                "upload",
+            )
+            try:
+                return await self.run(sysid, op, progress=progress)
+            except MissionRejected as e:
+                if e.result not in _NOT_YET or not _store_not_up(op.said) or self.now() >= give_up:
+                    raise
+            await asyncio.sleep(_BOOT_RETRY)
 
     def _mission_op(self, build, sysid: int, origin: str):
         try:
@@ -325,28 +434,40 @@ class Link:
         op = proto.Download(target=self.target(sysid), timeouts=self.timeouts, mission_type=mission_type)
         return await self.run(sysid, op, progress=progress)
 
-    async def verify(self, sysid: int, items: Sequence[MissionItem], *, skip_home: bool | None = None,
-                     progress: ProgressCallback | None = None) -> tuple[MissionItem, ...]:
-        """Download and compare with `items` at wire precision; VerifyFailed on any difference.
+    def mismatch(
+        self, sysid: int, items: Sequence[MissionItem], got: Sequence[MissionItem]
+    ) -> str | None:
+        """Why a read-back mission `got` is not `items` as the vehicle's firmware keeps them; None if it is."""
+        fw = self.firmware(sysid)
+        if len(got) != len(items):
+            return f"vehicle {sysid} holds {len(got)} items, {len(items)} were uploaded"
+        for want, have in zip(items, got, strict=True):
+            if (
+                fw.home_at_item0
+                and want.seq == 0
+                and want.mission_type == mavlink.MAV_MISSION_TYPE_MISSION
+            ):
+                continue  # the vehicle's home
+            diff = differences(fw, want, have)
+            if diff:
+                return (
+                    f"vehicle {sysid} item {want.seq} differs ({', '.join(diff)}): uploaded "
+                    f"{want.command_name}, read back {have.command_name}"
+                )
+        return None
 
-        ArduPilot replaces item 0 by its home position, so item 0 is not compared there
-        (`skip_home=None` decides from the heartbeat's autopilot).
+    async def verify(
+        self, sysid: int, items: Sequence[MissionItem], *, progress: ProgressCallback | None = None
+    ) -> tuple[MissionItem, ...]:
+        """Download and compare with `items` as the vehicle's firmware keeps them; VerifyFailed on a difference.
+
+        ArduPilot keeps its home in item 0, so item 0 is not compared there.
         """
         mission_type = items[0].mission_type if items else mavlink.MAV_MISSION_TYPE_MISSION
         got = await self.download(sysid, progress=progress, mission_type=mission_type)
-        if skip_home is None:
-            skip_home = self._home_replaced(sysid, mission_type)
-        if len(got) != len(items):
-            raise VerifyFailed(f"vehicle {sysid} holds {len(got)} items, {len(items)} were uploaded",
-                               origin="verify", sysid=sysid)
-        for want, have in zip(items, got, strict=True):
-            if skip_home and want.seq == 0:
-                continue
-            if not equal_on_wire(want, have):
-                diff = ", ".join(wire_differences(want, have))
-                raise VerifyFailed(f"vehicle {sysid} item {want.seq} differs ({diff}): uploaded "
-                                   f"{want.command_name}, read back {have.command_name}", origin="verify",
-                                   sysid=sysid)
+        why = self.mismatch(sysid, items, got)
+        if why is not None:
+            raise VerifyFailed(why, origin="verify", sysid=sysid)
         return got
 
     async def clear(self, sysid: int, *, mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> None:
@@ -395,7 +516,7 @@ class Link:
         if isinstance(mode, int):
             number, label = mode, str(mode)
         else:
-            number, label = mode_number(state.kind, mode), mode.upper()
+            number, label = state.firmware.mode_number(state.kind, mode), mode.upper()
             if number is None:
                 raise CommandRejected(f"vehicle {sysid} ({state.kind}, {state.autopilot_name}) has no mode {mode!r}",
                                       origin="set_mode", sysid=sysid)

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from vehicles.items import MissionItem, equal_on_wire
+from vehicles.firmware import GENERIC, Firmware, holds
+from vehicles.items import MissionItem
 from vehicles.link.codec import pack_item
 from vehicles.link.protocol import (
     DEFAULT_TIMEOUTS,
@@ -55,30 +56,56 @@ def check_numbering(items: Sequence[MissionItem], first: int = 0) -> None:
         raise ValueError("items of several mission types in one transfer")
 
 
+def _text(msg) -> str | None:
+    if msg.get_type() != "STATUSTEXT":
+        return None
+    text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("utf-8", "replace")
+    return text.rstrip("\x00").strip() or None
+
+
 class Upload:
     """Send items to a vehicle: MISSION_COUNT (or WRITE_PARTIAL_LIST), answer requests, await ACK.
 
-    ArduPilot never repeats a lost final ACK, so when it does not come the upload reads the
-    mission back and succeeds if the vehicle holds the items (`home_replaced`: item 0 is the
-    vehicle's home and is not compared).
+    Items go on the wire as the vehicle's `firmware` accepts them. ArduPilot never repeats a lost
+    final ACK, so when it does not come the upload reads the mission back and succeeds if the
+    vehicle holds the items, as its firmware keeps them. A refusal names the item that was being
+    sent and the vehicle's own words (its last STATUSTEXT during the transfer).
     """
 
     name = "upload"
-    FINAL_RESENDS = 1  # re-sends of the last item (vehicles that repeat their ACK) before reading back
+    FINAL_RESENDS = (
+        1  # re-sends of the last item (vehicles that repeat their ACK) before reading back
+    )
 
-    def __init__(self, items: Sequence[MissionItem], *, target: Target,
-                 timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
-                 mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION, partial: bool = False,
-                 home_replaced: bool = False) -> None:
+    def __init__(
+        self,
+        items: Sequence[MissionItem],
+        *,
+        target: Target,
+        timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
+        mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
+        partial: bool = False,
+        firmware: Firmware = GENERIC,
+    ) -> None:
         self.first = items[0].seq if (partial and items) else 0
         check_numbering(items, self.first)
         if partial and not items:
             raise ValueError("a partial write needs at least one item")
-        self.target, self.timeouts, self.mission_type, self.partial = target, timeouts, mission_type, partial
+        self.target, self.timeouts, self.mission_type, self.partial = (
+            target,
+            timeouts,
+            mission_type,
+            partial,
+        )
+        self.firmware = firmware
+        self.items = tuple(firmware.on_wire(it) for it in items)
         # Packed once: answering a request is then a dict lookup and a header, whatever the mission size.
-        self._wire = {it.seq: pack_item(it, target.system, target.component, mission_type) for it in items}
-        self.items = tuple(items)
-        self.home_replaced = home_replaced
+        self._wire = {
+            it.seq: pack_item(it, target.system, target.component, mission_type)
+            for it in self.items
+        }
+        self._by_seq = {it.seq: it for it in self.items}
+        self.said: str | None = None  # the vehicle's last STATUSTEXT during the transfer
         self.count = len(items)
         self.last = self.first + self.count - 1
         self.finished = False
@@ -107,11 +134,10 @@ class Upload:
         return Step(events=(Done(op=self.name, value=stats),))
 
     def holds_items(self, got: Sequence[MissionItem]) -> bool:
-        """Whether a read-back mission holds this upload's items (at wire precision)."""
+        """Whether a read-back mission holds this upload's items, as the firmware keeps them."""
         if (len(got) != self.count) if not self.partial else (len(got) <= self.last):
             return False
-        return all(equal_on_wire(want, got[want.seq]) for want in self.items
-                   if not (self.home_replaced and want.seq == 0))
+        return holds(self.firmware, self.items, got)
 
     def _confirmed(self, step: Step, now: float) -> Step:
         """Relay the read-back's messages; turn its outcome into ours."""
@@ -134,7 +160,13 @@ class Upload:
         return Step(events=(Failed(op=self.name, kind=kind, message=message, result=result),))
 
     def receive(self, msg, now: float) -> Step:
-        if self.finished or _mission_type(msg) != self.mission_type:
+        if self.finished:
+            return NOTHING
+        said = _text(msg)
+        if said is not None:
+            self.said = said
+            return NOTHING
+        if _mission_type(msg) != self.mission_type:
             return NOTHING
         kind = msg.get_type()
         if self._confirm is not None:
@@ -174,9 +206,32 @@ class Upload:
             if msg.type == mavlink.MAV_MISSION_INVALID_SEQUENCE:
                 # ArduPilot's answer to a duplicate or out-of-order item: it keeps receiving.
                 return NOTHING
-            name = enum_name("MAV_MISSION_RESULT", msg.type)
-            return self._fail("rejected", f"vehicle {self.target.system} rejected the mission: {name}", name)
+            return self._rejected(msg.type)
         return NOTHING
+
+    def _rejected(self, result: int) -> Step:
+        name = enum_name("MAV_MISSION_RESULT", result)
+        where = ""
+        item = self._by_seq.get(self._last_sent) if self._last_sent is not None else None
+        if item is not None and result not in (
+            mavlink.MAV_MISSION_NO_SPACE,
+            mavlink.MAV_MISSION_DENIED,
+        ):
+            where = f" at item {item.seq} ({item.command_name.removeprefix('MAV_CMD_')})"
+        why = f': "{self.said}"' if self.said else ""
+        self.finished = True
+        return Step(
+            events=(
+                Failed(
+                    op=self.name,
+                    kind="rejected",
+                    result=name,
+                    reason=self.said,
+                    message=f"vehicle {self.target.system} rejected the mission{where}: "
+                    f"{name}{why}",
+                ),
+            )
+        )
 
     def tick(self, now: float) -> Step:
         if self._confirm is not None and not self.finished:

@@ -6,6 +6,7 @@ from dataclasses import dataclass, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from vehicles.firmware import Firmware, firmware_of
 from vehicles.link.protocol import enum_name
 
 _COPTER_TYPES = frozenset({
@@ -16,18 +17,9 @@ _COPTER_TYPES = frozenset({
 _ROVER_TYPES = frozenset({mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT})
 _TELEMETRY = frozenset({"GLOBAL_POSITION_INT", "SYS_STATUS", "MISSION_CURRENT", "MISSION_ITEM_REACHED"})
 _PLANE_TYPES = frozenset({mavlink.MAV_TYPE_FIXED_WING})
-
-# ArduPilot custom_mode numbers, per firmware (ArduCopter mode.h, Rover mode.h).
-MODES: dict[str, dict[int, str]] = {
-    "copter": {0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL",
-               7: "CIRCLE", 9: "LAND", 11: "DRIFT", 13: "SPORT", 14: "FLIP", 15: "AUTOTUNE",
-               16: "POSHOLD", 17: "BRAKE", 18: "THROW", 19: "AVOID_ADSB", 20: "GUIDED_NOGPS",
-               21: "SMART_RTL", 22: "FLOWHOLD", 23: "FOLLOW", 24: "ZIGZAG", 25: "SYSTEMID",
-               26: "AUTOROTATE", 27: "AUTO_RTL"},
-    "rover": {0: "MANUAL", 1: "ACRO", 3: "STEERING", 4: "HOLD", 5: "LOITER", 6: "FOLLOW", 7: "SIMPLE",
-              8: "DOCK", 9: "CIRCLE", 10: "AUTO", 11: "RTL", 12: "SMART_RTL", 15: "GUIDED",
-              16: "INITIALISING"},
-}
+_BOOTING = frozenset(
+    {mavlink.MAV_STATE_UNINIT, mavlink.MAV_STATE_BOOT, mavlink.MAV_STATE_CALIBRATING}
+)
 
 
 def kind_of(mav_type: int) -> str:
@@ -42,19 +34,8 @@ def kind_of(mav_type: int) -> str:
 
 
 def mode_name(kind: str, autopilot: int, custom_mode: int) -> str:
-    """ArduPilot's name for a mode number; other autopilots get "MODE(n)"."""
-    if autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA and custom_mode in MODES.get(kind, {}):
-        return MODES[kind][custom_mode]
-    return f"MODE({custom_mode})"
-
-
-def mode_number(kind: str, name: str) -> int | None:
-    """The custom_mode for an ArduPilot mode name of this kind (case-insensitive), or None."""
-    wanted = name.strip().upper()
-    for number, label in MODES.get(kind, {}).items():
-        if label == wanted:
-            return number
-    return None
+    """The firmware's name for a mode number ("MODE(n)" where it has none)."""
+    return firmware_of(autopilot).mode_name(kind, custom_mode)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -117,8 +98,13 @@ class VehicleState:
         return enum_name("MAV_AUTOPILOT", self.autopilot).removeprefix("MAV_AUTOPILOT_")
 
     @property
-    def is_ardupilot(self) -> bool:
-        return self.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+    def firmware(self) -> Firmware:
+        return firmware_of(self.autopilot)
+
+    @property
+    def booting(self) -> bool:
+        """Still starting up (MAV_STATE_UNINIT/BOOT/CALIBRATING): ArduPilot refuses missions until then."""
+        return self.system_status in _BOOTING
 
     def heartbeat_age(self, now: float) -> float:
         return now - self.last_heartbeat

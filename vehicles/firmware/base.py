@@ -1,0 +1,110 @@
+"""What a GCS must know of an autopilot's firmware, behind one small protocol, one file per firmware.
+
+The link picks a vehicle's firmware from its HEARTBEAT (`autopilot`) and asks it how to put an item
+on the wire, what the vehicle keeps of it (for verify), which modes it has and how it starts a mission.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from vehicles.items import MissionItem, wire_differences
+
+
+@dataclass(frozen=True, kw_only=True)
+class StartStep:
+    """One step of starting a mission: a mode change, arming, or MAV_CMD_MISSION_START."""
+
+    action: str  # "mode" | "arm" | "mission_start"
+    mode: str | None = None
+
+    def __str__(self) -> str:
+        return f"mode {self.mode}" if self.action == "mode" else self.action.replace("_", " ")
+
+
+def mode(name: str) -> StartStep:
+    return StartStep(action="mode", mode=name)
+
+
+ARM = StartStep(action="arm")
+MISSION_START = StartStep(action="mission_start")
+
+
+# What the monitor needs, in Hz of the vehicle's own time: ArduPilot streams nothing but its heartbeat
+# to a GCS that asks for nothing (SITL's SR0_* are 0), and a stub or PX4 honours the same request.
+STREAMS: Mapping[int, float] = {
+    mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 4.0,
+    mavlink.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
+    mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
+    mavlink.MAVLINK_MSG_ID_GPS_RAW_INT: 1.0,
+    mavlink.MAVLINK_MSG_ID_HOME_POSITION: 0.2,
+}
+
+
+class Firmware(Protocol):
+    """An autopilot firmware as the GCS sees it."""
+
+    name: str
+    home_at_item0: bool  # the vehicle keeps its home in mission item 0, whatever was uploaded there
+    streams: Mapping[int, float]  # message id -> Hz to ask for with MAV_CMD_SET_MESSAGE_INTERVAL
+
+    def on_wire(self, item: MissionItem) -> MissionItem:
+        """The item as this firmware accepts it (e.g. no NaN where it refuses them)."""
+        ...
+
+    def stored(self, item: MissionItem) -> MissionItem:
+        """What a download returns once the vehicle holds `on_wire(item)`."""
+        ...
+
+    def mode_name(self, kind: str, custom_mode: int) -> str: ...
+
+    def mode_number(self, kind: str, name: str) -> int | None: ...
+
+    def start_steps(self, kind: str) -> tuple[StartStep, ...]:
+        """How a disarmed vehicle of this kind, holding a verified mission, is made to fly it."""
+        ...
+
+
+def differences(fw: Firmware, want: MissionItem, got: MissionItem) -> list[str]:
+    """The fields where `got` (read back) is not what the vehicle keeps of `want`; [] when it holds it."""
+    return wire_differences(fw.stored(fw.on_wire(want)), got)
+
+
+def holds(fw: Firmware, want: Sequence[MissionItem], got: Sequence[MissionItem]) -> bool:
+    """Whether a read-back mission `got` holds every item of `want` (item 0 aside where it is home)."""
+    return all(
+        w.seq < len(got) and not differences(fw, w, got[w.seq])
+        for w in want
+        if not (fw.home_at_item0 and w.seq == 0)
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class Generic:
+    """A MAVLink autopilot that follows the spec: NaN for "not set", items kept as sent, modes by number."""
+
+    name: str = "generic"
+    home_at_item0: bool = False
+    streams: Mapping[int, float] = field(default_factory=lambda: STREAMS)
+
+    def on_wire(self, item: MissionItem) -> MissionItem:
+        return item
+
+    def stored(self, item: MissionItem) -> MissionItem:
+        return item
+
+    def mode_name(self, kind: str, custom_mode: int) -> str:
+        return f"MODE({custom_mode})"
+
+    def mode_number(self, kind: str, name: str) -> int | None:
+        return None
+
+    def start_steps(self, kind: str) -> tuple[StartStep, ...]:
+        return (ARM, MISSION_START)
+
+
+GENERIC = Generic()
