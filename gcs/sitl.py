@@ -1,0 +1,286 @@
+"""ArduPilot SITL vehicles for tests, `gcs demo --ardupilot` and `gcs bench link --ardupilot`.
+
+SITL listens on TCP 5760 + 10·I on every interface, so it only ever runs inside a private network
+namespace where loopback is all there is, with the GCS in the same namespace:
+
+- `NetNamespace()` makes one (held by a sleeping `unshare -n` child); `with ns.entered():` moves the
+  calling thread into it, and processes started from that thread are born in it;
+- `reexec_in_private_netns(argv)` runs a whole command in a fresh one (the demo and the bench do);
+- `SitlFleet` starts the binaries and refuses to start unless its thread is in such a namespace.
+
+The binaries are found in `$ELAIA_ARDUPILOT_SITL` or `../shared/ardupilot-sitl` beside the checkout.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import fcntl
+import os
+import shutil
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from missions.errors import ElaiaError
+from missions.model import Mission
+from vehicles.geo import to_latlon
+
+BINARIES = {"copter": ("arducopter", "+", "copter.parm"), "rover": ("ardurover", "rover", "rover.parm")}
+BASE_PORT = 5760
+_CLONE_NEWNET = 0x40000000
+_PR_SET_PDEATHSIG = 1
+_ENV = "ELAIA_ARDUPILOT_SITL"
+_IN_NETNS = "ELAIA_IN_PRIVATE_NETNS"
+
+
+class SitlError(ElaiaError):
+    title = "ArduPilot SITL"
+
+
+def find_sitl() -> Path | None:
+    """The folder holding `arducopter` and `ardurover`, or None."""
+    candidates = [os.environ.get(_ENV), Path(__file__).resolve().parents[1].parent / "shared" / "ardupilot-sitl"]
+    for c in candidates:
+        if c and all((Path(c) / b).is_file() and os.access(Path(c) / b, os.X_OK) for b, _, _ in BINARIES.values()):
+            return Path(c)
+    return None
+
+
+def sitl_unavailable() -> str | None:
+    """Why ArduPilot SITL cannot run here (no binaries, no private network namespace), or None."""
+    if find_sitl() is None:
+        return f"no ArduPilot SITL binaries (set ${_ENV} or put them in ../shared/ardupilot-sitl)"
+    if shutil.which("unshare") is None:
+        return "no `unshare` command to make a private network namespace"
+    try:
+        r = subprocess.run(["unshare", "-n", "true"], capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired) as e:
+        return f"`unshare -n` failed: {e}"
+    if r.returncode != 0:
+        return f"`unshare -n` is not allowed here: {r.stderr.strip() or r.returncode}"
+    return None
+
+
+def only_loopback() -> bool:
+    """Whether the calling thread's network namespace has no interface but loopback."""
+    return [name for _, name in socket.if_nameindex()] == ["lo"]
+
+
+def loopback_up() -> None:
+    """Bring `lo` up (a new network namespace starts with it down), without the `ip` command."""
+    siocgifflags, siocsifflags, iff_up = 0x8913, 0x8914, 0x1
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        req = struct.pack("16sH14s", b"lo", 0, b"")
+        flags = struct.unpack("16sH14s", fcntl.ioctl(s, siocgifflags, req))[1]
+        fcntl.ioctl(s, siocsifflags, struct.pack("16sH14s", b"lo", flags | iff_up, b""))
+
+
+def reexec_in_private_netns(argv: Sequence[str]) -> int:
+    """Run `python -m gcs.cli ARGV` in a fresh private network namespace; its exit code."""
+    env = {**os.environ, _IN_NETNS: "1"}
+    return subprocess.call(["unshare", "-n", sys.executable, "-m", "gcs.cli", *argv], env=env)
+
+
+def enter_reexec_namespace() -> bool:
+    """In a process started by `reexec_in_private_netns`: bring loopback up; True if this is one."""
+    if os.environ.get(_IN_NETNS) != "1" or not only_loopback():
+        return False
+    loopback_up()
+    return True
+
+
+_HOLDER = ("import sys, gcs.sitl as s; s.loopback_up(); print('ready', flush=True); sys.stdin.read()")
+
+
+class NetNamespace:
+    """A private network namespace with loopback up, alive until `close()`."""
+
+    def __init__(self) -> None:
+        self._holder = subprocess.Popen(["unshare", "-n", sys.executable, "-c", _HOLDER], stdin=subprocess.PIPE,
+                                        stdout=subprocess.PIPE, text=True, cwd=Path(__file__).resolve().parents[1])
+        line = self._holder.stdout.readline()
+        if line.strip() != "ready":
+            self._holder.kill()
+            raise SitlError(f"could not make a private network namespace ({line.strip() or 'unshare -n failed'})")
+        self._fd = os.open(f"/proc/{self._holder.pid}/ns/net", os.O_RDONLY)
+        self._libc = ctypes.CDLL(None, use_errno=True)
+
+    @contextlib.contextmanager
+    def entered(self) -> Iterator[None]:
+        """Move the calling thread into the namespace for the block (sockets made there stay there)."""
+        home = os.open(f"/proc/self/task/{threading.get_native_id()}/ns/net", os.O_RDONLY)
+        try:
+            self._setns(self._fd)
+            yield
+        finally:
+            self._setns(home)
+            os.close(home)
+
+    def _setns(self, fd: int) -> None:
+        if self._libc.setns(fd, _CLONE_NEWNET) != 0:
+            err = ctypes.get_errno()
+            raise SitlError(f"setns failed: {os.strerror(err)}")
+
+    def close(self) -> None:
+        os.close(self._fd)
+        if self._holder.poll() is None:
+            self._holder.stdin.close()
+            try:
+                self._holder.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self._holder.kill()
+
+    def __enter__(self) -> NetNamespace:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+@dataclass(frozen=True, kw_only=True)
+class SitlVehicle:
+    """One SITL instance: TCP port 5760 + 10·instance, MAV_SYSID `sysid`, starting at `home`."""
+
+    name: str
+    kind: str  # copter | rover
+    sysid: int
+    instance: int
+    lat: float
+    lon: float
+    alt: float = 0.0
+    heading: float = 0.0
+    params: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def port(self) -> int:
+        return BASE_PORT + 10 * self.instance
+
+    @property
+    def url(self) -> str:
+        return f"tcp://127.0.0.1:{self.port}"
+
+
+def vehicles_for(mission: Mission, params: Mapping[str, Mapping[str, float]] | None = None) -> list[SitlVehicle]:
+    """A SITL instance per vehicle of the mission, at its start point, with its sysid (instances 0, 1, …)."""
+    out = []
+    for i, (name, v) in enumerate(mission.vehicles.items()):
+        if v.kind not in BINARIES:
+            raise SitlError(f"vehicle {name}: no ArduPilot SITL binary for kind {v.kind!r}")
+        east, north = mission.map.points[v.start]
+        lat, lon = to_latlon(mission.origin.lat, mission.origin.lon, east, north)
+        out.append(SitlVehicle(name=name, kind=v.kind, sysid=v.sysid, instance=i, lat=lat, lon=lon,
+                               alt=mission.origin.alt, params=dict((params or {}).get(name, {}))))
+    return out
+
+
+def on_sitl(mission: Mission, vehicles: Sequence[SitlVehicle]) -> Mission:
+    """The mission with each vehicle's link pointed at its SITL instance."""
+    from dataclasses import replace
+
+    urls = {v.name: v.url for v in vehicles}
+    return replace(mission, vehicles={n: replace(v, link=urls.get(n, v.link)) for n, v in mission.vehicles.items()})
+
+
+def _die_with_parent() -> None:
+    ctypes.CDLL(None).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
+class SitlFleet:
+    """SITL processes for `vehicles`, each in its own temporary folder (SITL writes eeprom.bin there).
+
+        with ns.entered(), SitlFleet(vehicles, speedup=5) as fleet:
+            ...  # connect to v.url for v in vehicles; fleet.kill("a") to lose one
+    """
+
+    def __init__(self, vehicles: Sequence[SitlVehicle], *, speedup: float = 5.0, binaries: Path | None = None,
+                 wipe: bool = True) -> None:
+        self.vehicles = {v.name: v for v in vehicles}
+        self.speedup, self.wipe = speedup, wipe
+        self.binaries = binaries or find_sitl()
+        if self.binaries is None:
+            raise SitlError(sitl_unavailable() or "no SITL binaries")
+        self.procs: dict[str, subprocess.Popen] = {}
+        self._dir = tempfile.TemporaryDirectory(prefix="elaia-sitl-")
+
+    def start(self, timeout: float = 30.0) -> None:
+        """Start every instance and wait until each accepts TCP connections."""
+        if not only_loopback():
+            raise SitlError("refusing to start SITL outside a private network namespace (it listens on every "
+                            "interface): use NetNamespace or reexec_in_private_netns")
+        for v in self.vehicles.values():
+            self._launch(v)
+        deadline = time.monotonic() + timeout
+        for v in self.vehicles.values():
+            self._wait_port(v, deadline)
+
+    def _launch(self, v: SitlVehicle) -> None:
+        binary, model, defaults = BINARIES[v.kind]
+        cwd = Path(self._dir.name) / v.name
+        cwd.mkdir(exist_ok=True)
+        own = cwd / "elaia.parm"
+        own.write_text("".join(f"{k} {val:g}\n" for k, val in {"MAV_SYSID": v.sysid, **v.params}.items()))
+        args = [str(self.binaries / binary), "--model", model, "--speedup", f"{self.speedup:g}", "-I",
+                str(v.instance), "--home", f"{v.lat:.7f},{v.lon:.7f},{v.alt:g},{v.heading:g}",
+                "--defaults", f"{self.binaries / defaults},{own}", "--sim-address=127.0.0.1"]
+        if self.wipe:
+            args.insert(1, "-w")
+        log = open(cwd / "sitl.log", "wb")  # noqa: SIM115 (the process owns it; closed in stop)
+        self.procs[v.name] = subprocess.Popen(args, cwd=cwd, stdout=log, stderr=subprocess.STDOUT,
+                                              stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
+        log.close()
+
+    def _wait_port(self, v: SitlVehicle, deadline: float) -> None:
+        while True:
+            proc = self.procs[v.name]
+            if proc.poll() is not None:
+                raise SitlError(f"{v.name}: {BINARIES[v.kind][0]} exited with {proc.returncode}: {self.log_tail(v.name)}")
+            try:
+                # a bare connect is enough: SITL takes the next client once this one goes
+                with socket.create_connection(("127.0.0.1", v.port), timeout=0.5):
+                    return
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise SitlError(f"{v.name}: SITL not listening on {v.port}: {self.log_tail(v.name)}") from None
+                time.sleep(0.1)
+
+    def log_tail(self, name: str, lines: int = 15) -> str:
+        path = Path(self._dir.name) / name / "sitl.log"
+        try:
+            return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
+        except OSError:
+            return ""
+
+    def kill(self, name: str) -> None:
+        """Kill one instance at once (the vehicle and its link are gone)."""
+        proc = self.procs.get(name)
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+
+    def stop(self) -> None:
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.terminate()
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=5)
+        self._dir.cleanup()
+
+    def __enter__(self) -> SitlFleet:
+        self.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
