@@ -239,7 +239,9 @@ class Runner:
             link = self.links[mission.vehicles[v].link]
             try:
                 items = await link.download(self.sysid[v])
-                onboard[v] = digest(items) if len(items) == len(fleet.items[v]) else None
+                # the firmware keeps items its own way (ArduPilot: home at 0, packed params): compare as it does
+                holds = link.mismatch(self.sysid[v], fleet.items[v], items) is None
+                onboard[v] = digest(fleet.items[v]) if holds else None
             except LinkError as e:
                 onboard[v] = None
                 self.emit(Record(kind="warning", time=self.now(), data={"vehicle": v, "detail": f"download: {e}"}).to_json())
