@@ -239,10 +239,13 @@ class Controller:
                     self.commanded.pop(v, None)
                 if complete:
                     self._ended(v)
-            case Heartbeat(vehicle=v, armed=False):
-                # ArduPilot Copter lands at its last item, disarms and rewinds its mission, with no
-                # MISSION_ITEM_REACHED for the landing: disarmed there, its mission is over
-                self._ended(v)
+            case Heartbeat(vehicle=v, mode=mode, armed=armed):
+                if armed is False:
+                    # ArduPilot Copter lands at its last item, disarms and rewinds its mission, with no
+                    # MISSION_ITEM_REACHED for the landing: disarmed there, its mission is over
+                    self._ended(v)
+                if mode == "AUTO" and v not in p.expected and v not in self.paused and self.phase != "done":
+                    p.expected[v] = "AUTO"  # flying its plan: from now on, leaving AUTO unasked is an event
             case CurrentSet(vehicle=v, seq=seq):
                 if self.commanded.get(v, (None,))[0] == seq:
                     self.commanded.pop(v)
@@ -397,7 +400,7 @@ class Controller:
             if det.vehicle in p.lost:
                 # its tasks went to others: it is out of the plan, bring it home
                 kind = self.mission.vehicles[det.vehicle].kind
-                out.append(SetMode(vehicle=det.vehicle, mode=ABORT_MODE[kind], why="back after its tasks were reallocated"))
+                out.append(self._set_mode(det.vehicle, ABORT_MODE[kind], "back after its tasks were reallocated"))
                 self.aborted.add(det.vehicle)
             return out
         if det.kind == "vehicle_lost" and det.vehicle:
@@ -431,7 +434,7 @@ class Controller:
         for v in diag.halted:
             mode = self.mission.reactions.get(self.mission.vehicles[v].kind) or DEFAULT_REACTION[self.mission.vehicles[v].kind]
             self.halted.add(v)
-            out.append(SetMode(vehicle=v, mode=mode, why=f"reaction to event {self.events}"))
+            out.append(self._set_mode(v, mode, f"reaction to event {self.events}"))
         out.append(Record(kind="diagnosis", time=now, data={"id": self.events, **diag.to_json()}))
         self.phase = "repairing"
         self.pending = _Pending(event=self.events, diagnosis=diag)
@@ -569,7 +572,7 @@ class Controller:
         out += releases
         for v in sorted(self.halted):
             if v not in p.lost:
-                out.append(SetMode(vehicle=v, mode="AUTO", why=f"resume on version {new.version}"))
+                out.append(self._set_mode(v, "AUTO", f"resume on version {new.version}"))
                 resumed.append(v)
         self.plan = new
         p.fired = fired_new
@@ -629,9 +632,15 @@ class Controller:
 
     # -- operator ------------------------------------------------------------------------------
 
+    def _set_mode(self, v: str, mode: str, why: str) -> SetMode:
+        self.progress.expected[v] = mode
+        return SetMode(vehicle=v, mode=mode, why=why)
+
     def pause(self, who, now: float) -> list[Action]:
         vs = self.vehicles_of(who)
         self.paused |= set(vs)
+        for v in vs:
+            self.progress.expected.pop(v, None)  # a paused vehicle may change mode (a rover holds)
         return [Record(kind="pause", time=now, data={"vehicles": vs})] + [PauseVehicle(vehicle=v) for v in vs]
 
     def resume(self, who, now: float) -> list[Action]:
@@ -645,7 +654,7 @@ class Controller:
         vs = [v for v in self.vehicles_of(who) if v not in self.progress.lost]
         out: list[Action] = [Record(kind="abort", time=now, data={"vehicles": vs, "mode": how})]
         for v in vs:
-            out.append(SetMode(vehicle=v, mode=how or ABORT_MODE[self.mission.vehicles[v].kind], why="abort"))
+            out.append(self._set_mode(v, how or ABORT_MODE[self.mission.vehicles[v].kind], "abort"))
             self.aborted.add(v)
         if all(v in self.aborted or v in self.progress.lost for v in self.mission.vehicles) and \
                 self.phase not in ("done", "aborted"):

@@ -1,7 +1,8 @@
 """The monitor: turns observations and the passing of time into detections (sans-IO, no clock of its own).
 
-What it watches: heartbeats (link lost after `heartbeat_timeout` wall seconds), payload components
-(their heartbeat critical, or silent as long), blocked ways reported by STATUSTEXT, the battery against
+What it watches: heartbeats (link lost after `heartbeat_timeout` wall seconds; a vehicle that leaves
+AUTO by itself, as ArduPilot does for a fence breach or a failsafe), payload components (their heartbeat
+critical, or silent as long), blocked ways reported by STATUSTEXT, the battery against
 what the rest of the plan consumes, and time-outs (the paper's way to find unidentified events): a
 vehicle not arrived at a task's start by its latest start (its window, or a finished predecessor's end
 plus its max_latency; with `late_after`, also the initial plan's start plus that much), a task not finished by
@@ -49,6 +50,7 @@ class Progress:
     done: set[str] = field(default_factory=set)
     running: dict[str, float] = field(default_factory=dict)  # task -> time it started
     lost: set[str] = field(default_factory=set)
+    expected: dict[str, str] = field(default_factory=dict)  # vehicle -> the mode the GCS keeps it in
     battery: dict[str, float] = field(default_factory=dict)
     positions: dict[str, tuple[float, float]] = field(default_factory=dict)
 
@@ -61,6 +63,9 @@ class Monitor:
         self.heard: dict[str, float] = {}
         self.components: dict[tuple[str, str], float] = {}
         self.reported: set[tuple] = set()
+        self.modes: dict[str, str] = {}  # the mode of each vehicle's last heartbeat
+        self.said: dict[str, str] = {}  # the last STATUSTEXT of each vehicle
+        self.left_auto: dict[str, int] = {}
 
     def _once(self, key: tuple, det: Detection) -> list[Detection]:
         if key in self.reported:
@@ -74,18 +79,22 @@ class Monitor:
 
     def observe(self, obs, plan: ActivePlan, progress: Progress) -> list[Detection]:
         match obs:
-            case Heartbeat(vehicle=v, wall=w):
-                back = v in progress.lost
+            case Heartbeat(vehicle=v, wall=w, mode=mode):
+                back = v in progress.lost and ("lost", v) in self.reported  # silent, now heard again
                 self.heard[v] = w
                 if back:
                     self.reported.discard(("lost", v))
                     return [Detection(kind="vehicle_back", vehicle=v, detail="heartbeat again")]
+                before, self.modes[v] = self.modes.get(v), mode
+                if mode and before == "AUTO" and mode != "AUTO" and progress.expected.get(v) == "AUTO":
+                    return self._left_auto(v, mode, plan, progress)
             case ComponentStatus(vehicle=v, service=s, ok=ok, wall=w):
                 self.components[(v, s)] = w
                 if not ok:
                     return self._once(("service", v, s), Detection(
                         kind="service_lost", vehicle=v, service=s, detail=f"{s} component reports critical"))
             case StatusText(vehicle=v, text=text):
+                self.said[v] = text.strip()
                 m = BLOCKED.search(text)
                 if m:
                     seq = int(m.group(1))
@@ -100,6 +109,19 @@ class Monitor:
                         kind="battery_low", vehicle=v,
                         detail=f"{pct:.0f}% left ({pct / 100 * cap:.0f}), the plan needs {need:.0f}"))
         return []
+
+    def _left_auto(self, v: str, mode: str, plan: ActivePlan, progress: Progress) -> list[Detection]:
+        """A vehicle left AUTO without the GCS asking: it no longer flies its plan. A rover stopped on a
+        road leg (ArduPilot's fence or avoidance reacting to an obstacle) has found that road blocked; any
+        other vehicle is out of the plan, as if lost."""
+        n = self.left_auto[v] = self.left_auto.get(v, 0) + 1
+        said = f" (it said: {self.said[v]!r})" if v in self.said else ""
+        detail = f"left AUTO for {mode} by itself{said}"
+        kind = plan.fleet.mission.vehicles[v].kind if v in plan.fleet.mission.vehicles else ""
+        road = road_of(plan, v, progress.current.get(v, -1)) if kind == "rover" else None
+        if road is not None:
+            return self._once(("left_auto", v, n), Detection(kind="road_blocked", vehicle=v, road=road, detail=detail))
+        return self._once(("left_auto", v, n), Detection(kind="vehicle_lost", vehicle=v, detail=detail))
 
     def tick(self, now: float, wall: float, plan: ActivePlan, progress: Progress) -> list[Detection]:
         out: list[Detection] = []

@@ -412,3 +412,71 @@ def test_a_task_waits_for_the_tasks_it_comes_after_even_when_its_vehicles_are_th
     starts = {r.data["transition"]: r.time for r in records(w.log, "firing")}
     ends = [r.time for r in records(w.log, "firing") if "reach_ridge" in r.data["finished"]]
     assert starts[t] >= ends[0]
+
+
+def _on_the_road_to_the_ridge(ctrl, w):
+    """Put rover c on its way to the ridge (ArduPilot: current item = the waypoint it drives to)."""
+    items = ctrl.plan.items["c"]
+    ridge_seq = next(i for i, it in enumerate(items) if it.ref and it.ref.startswith("p:transit:c:1")
+                     and i + 1 < len(items) and items[i + 1].command == HOLD)
+    w.apply(ctrl.observe(MissionCurrent(vehicle="c", seq=ridge_seq), 60.0))
+    return ridge_seq
+
+
+def test_a_rover_leaving_auto_by_itself_on_a_road_has_found_it_blocked(paper_plan):
+    # ArduPilot Rover stops at a fence breach in HOLD (FENCE_ACTION 2) and says little more
+    ctrl = Controller(paper_plan)
+    w = Walker(ctrl)
+    w.run(10.0)
+    for v in "abcd":
+        w.apply(ctrl.observe(Heartbeat(vehicle=v, wall=10.0, mode="AUTO", armed=True), 10.0))
+    _on_the_road_to_the_ridge(ctrl, w)
+    w.apply(ctrl.observe(StatusText(vehicle="c", text="Manual recovery started"), 61.0))
+    out = ctrl.observe(Heartbeat(vehicle="c", wall=61.0, mode="HOLD", armed=True), 61.0)
+    ev = records(out, "event")[0].data
+    assert (ev["kind"], ev["vehicle"], ev["road"]) == ("road_blocked", "c", ["bridge", "ridge"])
+    assert "left AUTO for HOLD by itself" in ev["detail"] and "Manual recovery started" in ev["detail"]
+    assert kinds(out, RequestRepair)[0].failure.road == ("bridge", "ridge")
+
+
+def test_a_mode_the_gcs_asked_for_is_no_event_and_a_copter_leaving_auto_is_out_of_the_plan(paper_plan):
+    ctrl = Controller(paper_plan)
+    w = Walker(ctrl)
+    w.run(10.0)
+    for v in "abcd":
+        w.apply(ctrl.observe(Heartbeat(vehicle=v, wall=10.0, mode="AUTO", armed=True), 10.0))
+    w.apply(ctrl.abort("d", 20.0))  # the operator sends d home: its RTL is no surprise
+    assert not records(ctrl.observe(Heartbeat(vehicle="d", wall=21.0, mode="RTL", armed=True), 21.0), "event")
+    out = ctrl.observe(Heartbeat(vehicle="a", wall=22.0, mode="LAND", armed=True), 22.0)  # e.g. a failsafe
+    ev = records(out, "event")[0].data
+    assert (ev["kind"], ev["vehicle"]) == ("vehicle_lost", "a") and "left AUTO for LAND" in ev["detail"]
+    # it is still heard: that is not "back", it stays out of the plan
+    assert not records(ctrl.observe(Heartbeat(vehicle="a", wall=23.0, mode="LAND", armed=True), 23.0), "event")
+
+
+def test_a_mission_ends_as_ardupilot_says_it(paper_plan):
+    # Rover: mission_state COMPLETE on its last item; Copter: disarmed at its last item (landed), no
+    # MISSION_ITEM_REACHED for the landing
+    ctrl = Controller(paper_plan)
+    w = Walker(ctrl)
+    real_step = w.step
+
+    def step(now, skip=()):
+        out = []
+        for v, seq in w.at.items():
+            items = ctrl.plan.items[v]
+            nxt = next((i for i in range(max(seq, 1), len(items)) if items[i].command == HOLD), None)
+            if nxt is None and seq == len(items) - 1:
+                kind = ctrl.mission.vehicles[v].kind
+                obs = (Heartbeat(vehicle=v, wall=now, mode="AUTO", armed=False) if kind == "copter"
+                       else MissionCurrent(vehicle=v, seq=seq, complete=True))
+                out += ctrl.observe(obs, now)
+                skip = (*skip, v)
+        w.apply(out)
+        return out + real_step(now, skip)
+
+    w.step = step
+    last = {v: len(items) - 1 for v, items in ctrl.plan.items.items()}
+    w.run(400.0)
+    assert not [r for r in w.log if isinstance(r, Record) and r.kind == "event"]
+    assert kinds(w.log, Finished)[0].status == "complete" and w.at == last
