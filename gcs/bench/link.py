@@ -1,4 +1,5 @@
-"""Link benchmark: mission uploads to stub vehicles over UDP on 127.0.0.1, ours beside mavsdk's.
+"""Link benchmark: mission uploads to stub vehicles over UDP on 127.0.0.1, ours beside mavsdk's
+(with --ardupilot: to ArduPilot SITL, beside mavsdk's and a pymavlink uploader; see gcs.bench.ardupilot).
 
 Measures one 100-item upload to one vehicle, 50 vehicles uploaded at once, both again under 20 %
 packet loss each way (every upload must complete and verify), and mavsdk's `mission_raw` uploading
@@ -65,12 +66,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--vehicles", type=int, default=50, help="vehicles uploaded at once (default 50)")
     p.add_argument("--repeats", type=int, default=12,
                    help="single-vehicle uploads timed per side, median reported (default 12)")
-    p.add_argument("--rounds", type=int, default=4,
+    p.add_argument("--rounds", type=int, default=None,
                    help="fresh stub processes the single-vehicle uploads are spread over, the order of ours "
-                        "and mavsdk alternating (default 4)")
+                        "and mavsdk alternating (default 4); with --ardupilot, rounds against one SITL, the "
+                        "order of the clients changing each round (default 6: every order once)")
     p.add_argument("--loss", type=float, default=0.2, help="packet loss rate each way for the lossy runs (default 0.2)")
     p.add_argument("--no-mavsdk", action="store_true", help="skip the mavsdk side-by-side run")
     p.add_argument("--json", metavar="FILE", help="also write the figures as JSON to FILE")
+    sitl = p.add_argument_group("ArduPilot SITL (--ardupilot)")
+    sitl.add_argument("--ardupilot", action="store_true",
+                      help="measure against ArduCopter/ArduRover SITL instead of the stub: uploads by ours, mavsdk "
+                           "and a MAVProxy-style pymavlink uploader side by side, and the time from `gcs run` to "
+                           "every vehicle in AUTO (re-runs itself in a private network namespace; exit 4 when "
+                           "SITL cannot run here; --vehicles and --loss do not apply)")
+    sitl.add_argument("--speedup", type=float, default=1.0, metavar="K",
+                      help="SITL --speedup, and gcs run --time-scale, for every part (default 1: real time)")
+    sitl.add_argument("--no-pymavlink", action="store_true", help="skip the pymavlink uploader")
+    sitl.add_argument("--no-start", action="store_true", help="skip the gcs run to AUTO measurement")
+    sitl.add_argument("--start-scenarios", metavar="LIST", default=None,
+                      help="gcs run to AUTO with SITL just started (cold), with it already holding a position "
+                           "estimate (warm), or both (default cold,warm)")
 
 
 async def _ours_single(port: int, items: list[MissionItem], repeats: int, timeouts: ProtocolTimeouts | None,
@@ -223,6 +238,12 @@ def report(fig: Figures, args: argparse.Namespace) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.ardupilot:
+        from gcs.bench import ardupilot
+
+        return ardupilot.run(args)
+    if args.rounds is None:
+        args.rounds = 4
     fig = measure(args)
     for line in report(fig, args):
         print(line, flush=True)

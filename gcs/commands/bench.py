@@ -17,6 +17,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="bench", metavar="NAME", required=True)
     for name in _names():
         module = importlib.import_module(f"gcs.bench.{name}")
+        if not hasattr(module, "add_arguments"):
+            continue  # a part of another benchmark (gcs.bench.ardupilot is `gcs bench link --ardupilot`)
         doc = (module.__doc__ or "").strip()
         q = sub.add_parser(name.replace("_", "-"), help=doc.splitlines()[0] if doc else None, description=doc)
         module.add_arguments(q)
