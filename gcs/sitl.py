@@ -284,3 +284,128 @@ class SitlFleet:
 
     def __exit__(self, *exc) -> None:
         self.stop()
+
+
+class Companion:
+    """What stands beside a SITL vehicle on its second serial port (TCP 5762 + 10·I), which ArduPilot
+    routes to the GCS: its payloads as MAVLink components (a camera on 100, …) with their own heartbeats,
+    and, for demos and tests, the world acting on the vehicle (a parameter, an obstacle as a fence).
+
+    It speaks MAVLink with pymavlink's codec on its own socket, in its own thread, independent of the GCS.
+    """
+
+    ENVIRONMENT = 245  # the sysid the world's own messages come from (not a vehicle, not the GCS)
+
+    def __init__(self, vehicle: SitlVehicle, components: Mapping[int, int], *, speedup: float = 1.0) -> None:
+        from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+        self._m = mavlink
+        self.vehicle, self.speedup = vehicle, speedup
+        self.status = {c: mavlink.MAV_STATE_ACTIVE for c in components}
+        self.types = dict(components)
+        self.port = vehicle.port + 2
+        self._sock: socket.socket | None = None
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._fence: list | None = None
+        self._acked = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=f"companion-{vehicle.name}", daemon=True)
+
+    def start(self, timeout: float = 20.0) -> Companion:
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                self._sock = socket.create_connection(("127.0.0.1", self.port), timeout=1.0)
+                break
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise SitlError(f"{self.vehicle.name}: nothing on its second serial port {self.port}") from None
+                time.sleep(0.2)
+        self._sock.settimeout(0.1)
+        self._thread.start()
+        return self
+
+    def _mav(self, sysid: int, compid: int):
+        sock = self._sock
+
+        class _Out:
+            def write(self, b: bytes) -> None:
+                with contextlib.suppress(OSError):
+                    sock.sendall(b)
+
+        return self._m.MAVLink(_Out(), srcSystem=sysid, srcComponent=compid)
+
+    def _run(self) -> None:
+        comps = {c: self._mav(self.vehicle.sysid, c) for c in self.types}
+        world = self._mav(self.ENVIRONMENT, self._m.MAV_COMP_ID_MISSIONPLANNER)
+        parser = self._m.MAVLink(None)
+        parser.robust_parsing = True
+        next_beat = 0.0
+        while not self._stop.is_set():
+            now = time.monotonic()
+            if now >= next_beat:
+                next_beat = now + 1.0 / self.speedup
+                with self._lock:
+                    for c, mav in comps.items():
+                        mav.heartbeat_send(self.types[c], self._m.MAV_AUTOPILOT_INVALID, 0, 0, self.status[c])
+            try:
+                data = self._sock.recv(4096)
+            except TimeoutError:
+                continue
+            except OSError:
+                return
+            if not data:
+                return
+            for msg in parser.parse_buffer(data) or []:
+                self._on(msg, world)
+
+    def _on(self, msg, world) -> None:
+        """Serve the vehicle's requests for the fence being sent (the mission protocol, vehicle-driven)."""
+        kind = msg.get_type()
+        if getattr(msg, "target_system", None) != self.ENVIRONMENT or self._fence is None:
+            return
+        if kind in ("MISSION_REQUEST", "MISSION_REQUEST_INT") and msg.seq < len(self._fence):
+            world.send(self._fence[msg.seq])
+        elif kind == "MISSION_ACK":
+            self._acked.set()
+
+    def set_status(self, compid: int, status: int) -> None:
+        """The component's heartbeat says `status` from now on (e.g. MAV_STATE_CRITICAL: it failed)."""
+        with self._lock:
+            self.status[compid] = status
+
+    def set_param(self, name: str, value: float) -> None:
+        mav = self._mav(self.ENVIRONMENT, self._m.MAV_COMP_ID_MISSIONPLANNER)
+        mav.param_set_send(self.vehicle.sysid, 1, name.encode(), float(value), self._m.MAV_PARAM_TYPE_REAL32)
+
+    def change_speed(self, speed: float) -> None:
+        """MAV_CMD_DO_CHANGE_SPEED (ground speed): it holds until the vehicle next enters AUTO; a WP_SPEED
+        change would not, as ArduPilot reads it only then."""
+        mav = self._mav(self.ENVIRONMENT, self._m.MAV_COMP_ID_MISSIONPLANNER)
+        mav.command_long_send(self.vehicle.sysid, 1, self._m.MAV_CMD_DO_CHANGE_SPEED, 0, 1, float(speed), -1,
+                              0, 0, 0, 0)
+
+    def exclusion_circle(self, lat: float, lon: float, radius: float, timeout: float = 10.0) -> bool:
+        """Put an obstacle on the ground: a circular exclusion fence, enabled, that stops the vehicle in
+        HOLD (FENCE_ACTION 2) where it would enter it. True once the vehicle took the fence."""
+        m = self._m
+        item = m.MAVLink_mission_item_int_message(
+            self.vehicle.sysid, 1, 0, m.MAV_FRAME_GLOBAL, m.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, 0, 1, radius, 0, 0, 0,
+            round(lat * 1e7), round(lon * 1e7), 0, m.MAV_MISSION_TYPE_FENCE)
+        self._fence, self._acked = [item], threading.Event()
+        world = self._mav(self.ENVIRONMENT, m.MAV_COMP_ID_MISSIONPLANNER)
+        for name, value in (("FENCE_TYPE", 4), ("FENCE_ACTION", 2), ("FENCE_ENABLE", 1)):
+            self.set_param(name, value)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            world.mission_count_send(self.vehicle.sysid, 1, 1, m.MAV_MISSION_TYPE_FENCE)
+            if self._acked.wait(1.0):
+                return True
+        return False
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=2)
+        if self._sock is not None:
+            self._sock.close()

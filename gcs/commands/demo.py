@@ -49,6 +49,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "The fleet does not wait: a slow answer can let a window close")
     p.add_argument("--max-seconds", type=float, default=600.0, metavar="S",
                    help="wall seconds after which every vehicle is aborted (default 600)")
+    p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR (made if missing)")
+    p.add_argument("--ardupilot", action="store_true",
+                   help="fly real ArduPilot SITL (two ArduCopter, two ArduRover from ../shared/ardupilot-sitl or "
+                        "$ELAIA_ARDUPILOT_SITL) instead of the stub, in a private network namespace")
 
 
 # -- the paper's faults, on the stub ------------------------------------------------------------------
@@ -81,10 +85,12 @@ class DemoFaults:
     """The paper's faults injected into the stub fleet (a console FaultSource); `scheduled` are injected
     by themselves at their moment (headless). A slowdown or a blocked way lasts until the GCS notices."""
 
-    def __init__(self, stub: StubFleet, mission: Mission, *, scheduled: Sequence[str] = ()) -> None:
+    who = "the stub"
+
+    def __init__(self, stub: StubFleet | None, mission: Mission, *, scheduled: Sequence[str] = ()) -> None:
         self.stub, self.mission = stub, mission
         self.scheduled = [f for f in FAULTS if f.key in scheduled]
-        self.lift: dict[tuple[str, str], F.Fault] = {}  # (event kind, vehicle) -> what the stub does then
+        self.lift: dict[tuple[str, str], Callable[[], None]] = {}  # (event kind, vehicle) -> undo, once noticed
 
     def names(self) -> tuple[str, ...]:
         return tuple(f.label for f in FAULTS)
@@ -101,7 +107,7 @@ class DemoFaults:
         if key == "slow-rover":
             v = self._aligning_rover(schedule)
             self.stub.inject(v, F.Slow(factor=0.25))
-            self.lift[("late", v)] = F.Slow(factor=1.0)
+            self.lift[("late", v)] = lambda: self.stub.inject(v, F.Slow(factor=1.0))
             return f"{v}: drives at a quarter of its speed"
         if key == "lost-link":
             v = self._busiest_copter(schedule, state)
@@ -116,8 +122,8 @@ class DemoFaults:
         if record.get("type") == "event":
             undo = self.lift.pop((str(record.get("kind")), str(record.get("vehicle"))), None)
             if undo is not None:
-                self.stub.inject(record["vehicle"], undo)
-                notes.append(f"{record['vehicle']}: the stub lifts its {record['kind']} fault (the GCS has noticed)")
+                undo()
+                notes.append(f"{record['vehicle']}: {self.who} lifts its {record['kind']} fault (the GCS has noticed)")
         for f in list(self.scheduled):
             if f.when(record):
                 self.scheduled.remove(f)
@@ -201,7 +207,8 @@ def demo_mission(folder: Path) -> Path:
 @contextlib.contextmanager
 def demo_backend(speed: float = DEMO_SPEED, *, scheduled: Sequence[str] = (), max_seconds: float | None = 600.0,
                  on_record: Callable[[dict[str, Any]], None] | None = None,
-                 planner: PlannerConfig | None = None, auto_repair: bool = True) -> Iterator[LiveBackend]:
+                 planner: PlannerConfig | None = None, auto_repair: bool = True,
+                 tlog_dir: str | None = None) -> Iterator[LiveBackend]:
     """A stub fleet in a thread for the demo mission (on a free port) and a LiveBackend on it; both are
     stopped on exit. The backend's `fault_source` is the DemoFaults (its `stub` the fleet)."""
     from gcs.console.live import LiveBackend
@@ -215,7 +222,8 @@ def demo_backend(speed: float = DEMO_SPEED, *, scheduled: Sequence[str] = (), ma
             backend = LiveBackend(
                 path, mission, time_scale=speed, faults=DemoFaults(stub, mission, scheduled=scheduled),
                 max_seconds=max_seconds, planner_config=planner or PlannerConfig(workers=2, seed=0, time_limit=10),
-                monitor=MonitorConfig(late_after=LATE_AFTER), on_record=on_record, auto_repair=auto_repair)
+                monitor=MonitorConfig(late_after=LATE_AFTER), on_record=on_record, auto_repair=auto_repair,
+                tlog_dir=tlog_dir)
             yield backend
         finally:
             if backend is not None:
@@ -230,19 +238,56 @@ def run(args: argparse.Namespace) -> int:
     if args.fault and not args.headless:
         print("gcs demo: --fault is for --headless; in the console press f", file=sys.stderr)
         return 2
+    if not args.headless and not sys.stdout.isatty():
+        print("gcs demo: the console needs a terminal; use --headless for JSON lines", file=sys.stderr)
+        return 2
+    if args.tlog:
+        try:
+            Path(args.tlog).mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            print(f"gcs demo: cannot make --tlog {args.tlog}: {e.strerror}", file=sys.stderr)
+            return 2
+    if args.ardupilot:
+        return _on_ardupilot(args)
     # the stub's warnings would scribble over the console; its faults are the demo's own
     logging.getLogger("sitl_stub").addHandler(logging.NullHandler())
     logging.getLogger("sitl_stub").propagate = False
     with demo_backend(args.speed, scheduled=args.fault, max_seconds=args.max_seconds,
                       on_record=_print_record if args.headless else None,
-                      auto_repair=args.headless or not args.ask) as backend:
-        if args.headless:
-            return asyncio.run(_headless(backend))
-        from gcs.console.app import ConsoleApp
+                      auto_repair=args.headless or not args.ask, tlog_dir=args.tlog) as backend:
+        return _play(backend, args)
 
-        app = ConsoleApp(backend, plan_on_start=True)
-        app.run()
-        return app.return_code or 0
+
+def _play(backend, args: argparse.Namespace) -> int:
+    if args.headless:
+        return asyncio.run(_headless(backend))
+    from gcs.console.app import ConsoleApp
+
+    app = ConsoleApp(backend, plan_on_start=True)
+    app.run()
+    return app.return_code or 0
+
+
+def _on_ardupilot(args: argparse.Namespace) -> int:
+    """The demo on SITL vehicles: re-run in a private network namespace (SITL listens on every interface)."""
+    from gcs import sitl
+
+    if not sitl.enter_reexec_namespace():
+        why = sitl.sitl_unavailable()
+        if why:
+            print(f"gcs demo --ardupilot: {why}", file=sys.stderr)
+            return 1
+        return sitl.reexec_in_private_netns(sys.argv[1:])
+    from gcs.demo_ardupilot import ardupilot_backend
+
+    def ready(text: str) -> None:
+        print(f"gcs demo: ArduPilot SITL at speedup {args.speed:g}: {text}", file=sys.stderr, flush=True)
+
+    with ardupilot_backend(args.speed, scheduled=args.fault, max_seconds=args.max_seconds,
+                           on_record=_print_record if args.headless else None,
+                           auto_repair=args.headless or not args.ask, on_ready=ready,
+                           tlog_dir=args.tlog) as backend:
+        return _play(backend, args)
 
 
 def _print_record(record: dict[str, Any]) -> None:
