@@ -193,8 +193,9 @@ class Runner:
                         await t
             if status == "complete":
                 # ArduPilot Rover stays armed in AUTO after "Mission Complete": nothing runs any more
+                lost = self.controller.progress.lost
                 await self._disarm(
-                    [n for n in self.mission.vehicles if self._armed(n)], "the mission ended"
+                    [n for n in self.mission.vehicles if n not in lost and self._armed(n)], "the mission ended"
                 )
         if self.journal:
             self.journal.finish(status)
