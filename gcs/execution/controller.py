@@ -432,9 +432,8 @@ class Controller:
                                                                         "why": stale}))
         # unidentified (or no usable contingency): the generic reaction at once, then diagnosis and repair
         for v in diag.halted:
-            mode = self.mission.reactions.get(self.mission.vehicles[v].kind) or DEFAULT_REACTION[self.mission.vehicles[v].kind]
             self.halted.add(v)
-            out.append(self._set_mode(v, mode, f"reaction to event {self.events}"))
+            out.append(self._set_mode(v, self._reaction(v), f"reaction to event {self.events}"))
         out.append(Record(kind="diagnosis", time=now, data={"id": self.events, **diag.to_json()}))
         self.phase = "repairing"
         self.pending = _Pending(event=self.events, diagnosis=diag)
@@ -552,6 +551,11 @@ class Controller:
                 part = tuple(items[rng[0]:rng[1] + 1])
                 out.append(Upload(vehicle=v, items=part, partial=True, version=new.version, digest=new.digests[v]))
             else:
+                if v not in self.halted and v not in self.paused:
+                    # a whole new mission for a vehicle flying its old one: ArduPilot runs each item as it
+                    # arrives, so the vehicle holds while its mission is replaced, then goes on (AUTO below)
+                    out.append(self._set_mode(v, self._reaction(v), f"hold while version {new.version} is uploaded"))
+                    self.halted.add(v)
                 out.append(Upload(vehicle=v, items=items, partial=False, version=new.version, digest=new.digests[v]))
             uploads.append(v)
             self.commanded[v] = (resume, p.current.get(v, 0))
@@ -631,6 +635,10 @@ class Controller:
         return holds[steps[1][0]], ()
 
     # -- operator ------------------------------------------------------------------------------
+
+    def _reaction(self, v: str) -> str:
+        kind = self.mission.vehicles[v].kind
+        return self.mission.reactions.get(kind) or DEFAULT_REACTION[kind]
 
     def _set_mode(self, v: str, mode: str, why: str) -> SetMode:
         self.progress.expected[v] = mode

@@ -342,7 +342,11 @@ def test_a_predicted_event_takes_the_branch_prepared_for_it():
     out = ctrl.observe(Outcome(event="blurred"), look_end + 1)
     w.apply(out)
     assert records(out, "event")[0].data["class"] == "predicted"
-    assert not kinds(out, RequestRepair) and not kinds(out, SetMode), "no reaction, no solving"
+    assert not kinds(out, RequestRepair), "no solving"
+    assert not [m for m in kinds(out, SetMode) if m.why.startswith("reaction")], "no reaction"
+    # y gets a whole new mission while flying its old one: it holds while it is replaced, then goes on
+    order = [(type(a).__name__, getattr(a, "mode", None)) for a in out if getattr(a, "vehicle", None) == "y"]
+    assert order == [("SetMode", "BRAKE"), ("Upload", None), ("SetCurrent", None), ("SetMode", "AUTO")]
     new = records(out, "plan")[0].data
     assert new["version"] == 2 and "relook" in new["tasks"]
     w.run(200.0, dt=1.0, start=look_end + 2)
