@@ -7,7 +7,16 @@
   time and radius are whole seconds and metres (uint16), a relay or servo number one byte, the
   altitude whole centimetres; a DO command keeps no position (frame, x, y, z read back as 0, but
   for the camera's shoot and command id in x and y); a loiter reads back its direction in param3
-  (+1 clockwise) and a landing its yaw direction in param4.
+  (+1 clockwise) and a landing its yaw direction in param4. x/y are kept as the int32 the wire
+  carried (raw in MAV_FRAME_MISSION) and read back as lat/lon·1e7 in frame 0.
+- A fence item (AC_PolyFence_loader) reads back in frame 0 with no altitude, keeping in param1 only
+  a vertex's polygon size or a circle's radius; a rally point (AP_Rally) keeps its altitude frame
+  (without _INT) and whole metres (int16, truncated). Both read back with autocontinue 0.
+- Refused: a DO_JUMP to item 0 or past the end (MAV_MISSION_ERROR), an altitude of 83 km or more
+  (INVALID_PARAM7), a command it does not know (UNSUPPORTED), more items than it has room for
+  (NO_SPACE, with "Only N items are supported" sent just after the ACK). Items are stored as they
+  arrive, so after a refused item the vehicle holds the new items before it written over its old
+  mission, whose later items stay (up to the new count): a mix of both.
 - Arming needs a position estimate (Copter refuses with "PreArm: Need Position Estimate"; Rover
   arms without one, but then refuses AUTO with "Flight mode change failed"), so a rover is put in
   AUTO before it is armed, while mode changes are not checked. A copter arms in GUIDED (arming in
@@ -179,6 +188,34 @@ _START = {
 _XY = {C.MAV_CMD_DO_DIGICAM_CONTROL: (U8, U8)}
 
 
+# what AC_PolyFence_loader keeps in param1: a polygon vertex its polygon's size, a circle its radius
+_FENCE_P1 = {
+    C.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION: U8,
+    C.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION: U8,
+    C.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION: _float,
+    C.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION: _float,
+}
+# AP_Rally keeps the altitude frame, not whether the position came as integers
+_RALLY_FRAME = {
+    C.MAV_FRAME_GLOBAL_INT: C.MAV_FRAME_GLOBAL,
+    C.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: C.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    C.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: C.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+}
+
+
+def _fence_stored(item: MissionItem) -> MissionItem:
+    """A fence item as read back: its position (frame 0, no altitude) and param1, autocontinue 0."""
+    keep = _FENCE_P1.get(item.command)
+    return replace(item, frame=C.MAV_FRAME_GLOBAL, param1=keep(item.param1) if keep else 0.0, param2=0.0,
+                   param3=0.0, param4=0.0, z=0.0, current=0, autocontinue=0)
+
+
+def _rally_stored(item: MissionItem) -> MissionItem:
+    """A rally point as read back: its position, its altitude frame, whole metres (int16), autocontinue 0."""
+    return replace(item, frame=_RALLY_FRAME.get(item.frame, item.frame), param1=0.0, param2=0.0, param3=0.0,
+                   param4=0.0, z=I16(item.z), current=0, autocontinue=0)
+
+
 @dataclass(frozen=True, kw_only=True)
 class ArduPilot:
     """ArduPilot Copter and Rover 4.x."""
@@ -197,14 +234,18 @@ class ArduPilot:
         return replace(item, param1=params[0], param2=params[1], param3=params[2], param4=params[3])
 
     def stored(self, item: MissionItem) -> MissionItem:
-        if item.mission_type != C.MAV_MISSION_TYPE_MISSION:
-            return item  # fences and rally points are kept by AC_Fence / AP_Rally, as sent
+        if item.mission_type == C.MAV_MISSION_TYPE_FENCE:
+            return _fence_stored(item)
+        if item.mission_type == C.MAV_MISSION_TYPE_RALLY:
+            return _rally_stored(item)
         sent = (item.param1, item.param2, item.param3, item.param4)
         rule = _PARAMS.get(item.command)
         p = rule(sent) if rule is not None else tuple(0.0 if v is None else v for v in sent)
         out = replace(
             item, param1=p[0], param2=p[1], param3=p[2], param4=p[3], current=0, autocontinue=1
         )
+        # x/y are kept as the int32 the wire carried (raw in MAV_FRAME_MISSION), read back in frame 0
+        x, y = item.wire_xy()
         if item.command in _LOCATED:
             frame = (
                 C.MAV_FRAME_GLOBAL_TERRAIN_ALT
@@ -214,9 +255,8 @@ class ArduPilot:
                 else C.MAV_FRAME_GLOBAL
             )
             centimetres = int(_f32(_f32(item.z) * 100.0))
-            return replace(out, frame=frame, z=_f32(centimetres * _f32(0.01)))
-        # no position: frame 0 (MAV_FRAME_GLOBAL) and zeros; x/y read back as raw integers in it
-        x, y = item.wire_xy()
+            return replace(out, frame=frame, x=x / 1e7, y=y / 1e7, z=_f32(centimetres * _f32(0.01)))
+        # no position: frame 0 (MAV_FRAME_GLOBAL) and zeros, but for the values some keep in x and y
         keep = _XY.get(item.command)
         x, y = (keep[0](x), keep[1](y)) if keep else (0.0, 0.0)
         return replace(out, frame=C.MAV_FRAME_GLOBAL, x=x / 1e7, y=y / 1e7, z=0.0)
