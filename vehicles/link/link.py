@@ -43,13 +43,15 @@ _TICK = 0.02  # seconds between timeout checks: well under the 250 ms item timeo
 STREAMS_STALE = 3.0  # seconds without a position before the telemetry streams are asked for again
 BOOT_WAIT = 30.0  # seconds a booting vehicle's mission store is waited for
 _BOOT_RETRY = 0.5
-_NOT_YET = frozenset({"MAV_MISSION_NO_SPACE", "MAV_MISSION_DENIED"})
 
 
-def _store_not_up(said: str | None) -> bool:
-    """ArduPilot's NO_SPACE while booting says "Only 0 items are supported"; a full store names its size."""
+def _store_not_up(result: str | None, said: str | None) -> bool:
+    """ArduPilot's NO_SPACE while booting says "Only 0 items are supported"; a full store names its size.
+
+    Nothing else is retried: a NO_SPACE without those words, or a DENIED, is the vehicle's answer.
+    """
     m = re.search(r"only (\d+) items", said or "", re.IGNORECASE)
-    return m is None or m.group(1) == "0"
+    return result == "MAV_MISSION_NO_SPACE" and m is not None and m.group(1) == "0"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -368,8 +370,8 @@ class Link:
     ) -> proto.TransferStats:
         """Upload a whole mission (items numbered from 0), as the vehicle's firmware takes it.
 
-        A vehicle that is still booting is waited for, and its NO_SPACE or DENIED (ArduPilot's answer
-        until its mission store is up) retried for up to `boot_wait` seconds.
+        A vehicle that is still booting is waited for, and its NO_SPACE "Only 0 items are supported"
+        (ArduPilot's answer until its mission store is up) retried for up to `boot_wait` seconds.
         """
         return await self._send_items(
             sysid, items, progress, mission_type, partial=False, boot_wait=boot_wait
@@ -418,7 +420,7 @@ class Link:
             try:
                 return await self.run(sysid, op, progress=progress)
             except MissionRejected as e:
-                if e.result not in _NOT_YET or not _store_not_up(op.said) or self.now() >= give_up:
+                if not _store_not_up(e.result, op.said) or self.now() >= give_up:
                     raise
             await asyncio.sleep(_BOOT_RETRY)
 

@@ -57,10 +57,34 @@ def check_numbering(items: Sequence[MissionItem], first: int = 0) -> None:
 
 
 def _text(msg) -> str | None:
-    if msg.get_type() != "STATUSTEXT":
+    """A STATUSTEXT's words if it is a warning or worse (INFO chatter such as "EKF3 IMU0 origin set" is no reason)."""
+    if msg.get_type() != "STATUSTEXT" or msg.severity > mavlink.MAV_SEVERITY_WARNING:
         return None
     text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("utf-8", "replace")
     return text.rstrip("\x00").strip() or None
+
+
+def _gloss(result: int, item: MissionItem | None) -> str:
+    """What a refusal means: the value refused for INVALID_PARAMn, the dialect's words otherwise."""
+    param = _REFUSED_PARAM.get(result)
+    if param is not None and item is not None:
+        value = getattr(item, param)
+        return f"{param} = {'NaN' if value is None else f'{value:g}'}"
+    entry = mavlink.enums["MAV_MISSION_RESULT"].get(result)
+    if entry is None or not entry.description or result == mavlink.MAV_MISSION_ERROR:
+        return ""  # ERROR is "generic error / not accepting mission commands at all": no help
+    return entry.description.rstrip(".").lower()
+
+
+_REFUSED_PARAM = {
+    mavlink.MAV_MISSION_INVALID_PARAM1: "param1",
+    mavlink.MAV_MISSION_INVALID_PARAM2: "param2",
+    mavlink.MAV_MISSION_INVALID_PARAM3: "param3",
+    mavlink.MAV_MISSION_INVALID_PARAM4: "param4",
+    mavlink.MAV_MISSION_INVALID_PARAM5_X: "x",
+    mavlink.MAV_MISSION_INVALID_PARAM6_Y: "y",
+    mavlink.MAV_MISSION_INVALID_PARAM7: "z",
+}
 
 
 class Upload:
@@ -69,7 +93,8 @@ class Upload:
     Items go on the wire as the vehicle's `firmware` accepts them. ArduPilot never repeats a lost
     final ACK, so when it does not come the upload reads the mission back and succeeds if the
     vehicle holds the items, as its firmware keeps them. A refusal names the item that was being
-    sent and the vehicle's own words (its last STATUSTEXT during the transfer).
+    sent, what the result means, and the vehicle's own words: its last warning STATUSTEXT during the
+    transfer or in the `item_timeout` after the refusing ACK (ArduPilot sends it just after).
     """
 
     name = "upload"
@@ -105,7 +130,8 @@ class Upload:
             for it in self.items
         }
         self._by_seq = {it.seq: it for it in self.items}
-        self.said: str | None = None  # the vehicle's last STATUSTEXT during the transfer
+        self.said: str | None = None  # the vehicle's last warning (STATUSTEXT) during the transfer
+        self._refused: tuple[int, float] | None = None  # (result, until when its words are awaited)
         self.count = len(items)
         self.last = self.first + self.count - 1
         self.finished = False
@@ -165,8 +191,8 @@ class Upload:
         said = _text(msg)
         if said is not None:
             self.said = said
-            return NOTHING
-        if _mission_type(msg) != self.mission_type:
+            return self._rejected(self._refused[0]) if self._refused is not None else NOTHING
+        if self._refused is not None or _mission_type(msg) != self.mission_type:
             return NOTHING
         kind = msg.get_type()
         if self._confirm is not None:
@@ -206,7 +232,10 @@ class Upload:
             if msg.type == mavlink.MAV_MISSION_INVALID_SEQUENCE:
                 # ArduPilot's answer to a duplicate or out-of-order item: it keeps receiving.
                 return NOTHING
-            return self._rejected(msg.type)
+            # ArduPilot queues its reason ("Only 650 items are supported") and sends it just after
+            # the ACK: wait a moment for it before failing.
+            self._refused = (msg.type, now + self.timeouts.item_timeout)
+            return NOTHING
         return NOTHING
 
     def _rejected(self, result: int) -> Step:
@@ -217,7 +246,12 @@ class Upload:
             mavlink.MAV_MISSION_NO_SPACE,
             mavlink.MAV_MISSION_DENIED,
         ):
-            where = f" at item {item.seq} ({item.command_name.removeprefix('MAV_CMD_')})"
+            serves = f", serves {item.ref}" if item.ref else ""
+            where = f" at item {item.seq} ({item.command_name.removeprefix('MAV_CMD_')}{serves})"
+        else:
+            item = None
+        gloss = _gloss(result, item)
+        gloss = f" ({gloss})" if gloss else ""
         why = f': "{self.said}"' if self.said else ""
         self.finished = True
         return Step(
@@ -228,12 +262,14 @@ class Upload:
                     result=name,
                     reason=self.said,
                     message=f"vehicle {self.target.system} rejected the mission{where}: "
-                    f"{name}{why}",
+                    f"{name}{gloss}{why}",
                 ),
             )
         )
 
     def tick(self, now: float) -> Step:
+        if self._refused is not None and not self.finished:
+            return self._rejected(self._refused[0]) if now >= self._refused[1] else NOTHING
         if self._confirm is not None and not self.finished:
             return self._confirmed(self._confirm.tick(now), now)
         if self.finished or not self._retry.expired(now):
