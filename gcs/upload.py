@@ -9,8 +9,9 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 from missions.model import Mission
+from vehicles.firmware import differences
 from vehicles.items import MissionItem
-from vehicles.link import LinkError, ProtocolTimeouts, SigningKey, open_link
+from vehicles.link import LinkError, MissionRejected, ProtocolTimeouts, SigningKey, open_link
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -77,10 +78,34 @@ async def _upload_one(link, name: str, sysid: int, url: str, items: Sequence[Mis
         await link.upload(sysid, items, progress=report("upload"))
         await link.verify(sysid, items, progress=report("verify"))
     except LinkError as e:
+        error = f"{e.title}: {e}"
+        if isinstance(e, MissionRejected):
+            error += await _left_after_refusal(link, sysid, items)
         return UploadResult(vehicle=name, sysid=sysid, link=url, items=len(items),
-                            seconds=time.perf_counter() - started, error=f"{e.title}: {e}")
+                            seconds=time.perf_counter() - started, error=error)
     return UploadResult(vehicle=name, sysid=sysid, link=url, items=len(items),
                         seconds=time.perf_counter() - started, verified=True)
+
+
+async def _left_after_refusal(link, sysid: int, items: Sequence[MissionItem]) -> str:
+    """What a vehicle holds after refusing an upload, read back: ArduPilot keeps the items it took before the
+    refused one, written over its previous mission, so it may now hold a mix of the two."""
+    try:
+        got = await link.download(sysid)
+    except LinkError:
+        return ""
+    if not got:
+        return "; the vehicle now holds no mission"
+    fw = link.firmware(sysid)
+    first = 1 if fw.home_at_item0 else 0
+    new = first
+    while new < min(len(got), len(items)) and not differences(fw, items[new], got[new]):
+        new += 1
+    span = f"item {first}" if new == first + 1 else f"items {first}-{new - 1}"
+    parts = [f"{span} of this mission" if new > first else "none of this mission"]
+    if len(got) > new:
+        parts.append(f"{len(got) - new} other items after them")
+    return f"; the vehicle now holds {len(got)} items: {', '.join(parts)} (do not fly it)"
 
 
 class ProgressBars:
