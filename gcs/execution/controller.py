@@ -31,6 +31,7 @@ from gcs.execution.signals import (
     Heartbeat,
     ItemReached,
     MissionCurrent,
+    ModeCommanded,
     Observation,
     Outcome,
     PauseVehicle,
@@ -246,6 +247,8 @@ class Controller:
                     self._ended(v)
                 if mode == "AUTO" and v not in p.expected and v not in self.paused and self.phase != "done":
                     p.expected[v] = "AUTO"  # flying its plan: from now on, leaving AUTO unasked is an event
+            case ModeCommanded(vehicle=v, mode=mode):
+                p.expected[v] = mode  # what the vehicle's heartbeat should show from now on
             case CurrentSet(vehicle=v, seq=seq):
                 if self.commanded.get(v, (None,))[0] == seq:
                     self.commanded.pop(v)
@@ -640,8 +643,8 @@ class Controller:
         kind = self.mission.vehicles[v].kind
         return self.mission.reactions.get(kind) or DEFAULT_REACTION[kind]
 
-    def _set_mode(self, v: str, mode: str, why: str) -> SetMode:
-        self.progress.expected[v] = mode
+    @staticmethod
+    def _set_mode(v: str, mode: str, why: str) -> SetMode:
         return SetMode(vehicle=v, mode=mode, why=why)
 
     def pause(self, who, now: float) -> list[Action]:

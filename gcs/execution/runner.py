@@ -35,6 +35,7 @@ from gcs.execution.signals import (
     Heartbeat,
     ItemReached,
     MissionCurrent,
+    ModeCommanded,
     Outcome,
     PauseVehicle,
     PositionFix,
@@ -486,6 +487,7 @@ class Runner:
             await self._set_current(link, sysid, a.seq)
             self._feed(CurrentSet(vehicle=v, seq=a.seq))
         elif isinstance(a, SetMode):
+            self._feed(ModeCommanded(vehicle=v, mode=a.mode))  # before: its heartbeat may beat set_mode's return
             await link.set_mode(sysid, a.mode)
         elif isinstance(a, PauseVehicle):
             await (link.resume(sysid) if a.resume else link.pause(sysid))

@@ -35,6 +35,14 @@ class MissionCurrent:
 
 
 @dataclass(frozen=True, kw_only=True)
+class ModeCommanded:
+    """The GCS is about to switch the vehicle to `mode` (so the vehicle's next heartbeat is no surprise)."""
+
+    vehicle: str
+    mode: str
+
+
+@dataclass(frozen=True, kw_only=True)
 class ItemReached:
     """MISSION_ITEM_REACHED."""
 
@@ -107,7 +115,7 @@ class CurrentSet:
     seq: int
 
 
-Observation = (Heartbeat | MissionCurrent | ItemReached | ComponentStatus | SensorsHealth | StatusText
+Observation = (Heartbeat | MissionCurrent | ModeCommanded | ItemReached | ComponentStatus | SensorsHealth | StatusText
                | BatteryLevel | PositionFix | Outcome | ActionFailed | CurrentSet)
 
 # -- actions --------------------------------------------------------------------------------------

@@ -129,7 +129,7 @@ def test_a_copter_and_a_rover_fly_a_team_mission_to_its_end(netns, tmp_path):
             return rc, run.lines(), run.stderr()
 
     rc, lines, err = in_netns(netns, body, timeout=280)
-    assert rc == 0, err[-3000:]
+    assert rc == 0, err[-2000:] + "\n".join(map(str, lines[-12:]))
     plan = next(r for r in lines if r["type"] == "plan")
     fired = {r["transition"]: r for r in lines if r["type"] == "firing"}
     finished = next(r for r in lines if r["type"] == "finished")
@@ -189,7 +189,7 @@ def test_a_copter_killed_mid_mission_is_diagnosed_and_only_the_other_is_re_uploa
             return rc, run.lines(), run.stderr(), killed
 
     rc, lines, err, killed = in_netns(netns, body, timeout=280)
-    assert rc == 0, err[-3000:]
+    assert rc == 0, err[-2000:] + "\n".join(map(str, lines[-12:]))
     lost = next(r for r in lines if r["type"] == "event")
     assert (lost["kind"], lost["vehicle"]) == ("vehicle_lost", "b")
     repair = next(r for r in lines if r["type"] == "repair")
@@ -221,7 +221,7 @@ def test_a_gcs_killed_mid_mission_resumes_from_its_journal_without_writing_or_fi
             return rc, first.lines(), again.lines(), again.stderr()
 
     rc, before, after, err = in_netns(netns, body, timeout=280)
-    assert rc == 0, err[-3000:]
+    assert rc == 0, err[-2000:] + "\n".join(map(str, after[-12:]))
     assert any(r["type"] == "resumed" for r in after)
     skipped = sorted(r["vehicle"] for r in after if r["type"] == "upload_skipped")
     assert skipped == ["a", "c"] and not [r for r in after if r["type"] == "upload"]

@@ -16,6 +16,7 @@ from gcs.execution.signals import (
     Heartbeat,
     ItemReached,
     MissionCurrent,
+    ModeCommanded,
     PauseVehicle,
     Record,
     RequestRepair,
@@ -54,6 +55,8 @@ class Walker:
     def apply(self, actions) -> None:
         self.log += actions
         for a in actions:
+            if isinstance(a, SetMode):  # as the runner does, just before it switches the vehicle
+                self.log += self.ctrl.observe(ModeCommanded(vehicle=a.vehicle, mode=a.mode), 0.0)
             if isinstance(a, SetCurrent):
                 self.at[a.vehicle] = a.seq
                 self.log += self.ctrl.observe(CurrentSet(vehicle=a.vehicle, seq=a.seq), 0.0)
