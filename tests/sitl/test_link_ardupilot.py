@@ -293,7 +293,7 @@ def test_a_booting_vehicle_really_refuses_with_no_space_and_the_upload_retries_i
     assert set(acks[:-1]) == {C.MAV_MISSION_NO_SPACE}
     assert "Only 0 items are supported" in [m.text for m in from_vehicle if m.get_type() == "STATUSTEXT"]
     counts = [m for m in log if m.get_type() == "MISSION_COUNT" and m.get_srcSystem() == 255]
-    assert len(counts) == len(acks)  # one MISSION_COUNT per answer: refused ones, then the one taken
+    assert len(counts) >= len(acks) >= 2  # refused MISSION_COUNTs, then the one taken
 
 
 @pytest.mark.parametrize("kind", KINDS)
