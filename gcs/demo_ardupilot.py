@@ -36,6 +36,7 @@ FENCE_RADIUS = 6.0  # metres: a roadblock, well clear of every other road
 # mission seconds past a window before it is missed: real vehicles accelerate, and a rover sent back the
 # way it came turns round (about 10 s), which the planner's distance / speed does not count
 GRACE = 10.0
+LATE = LATE_AFTER + GRACE  # behind the initial plan before late, for the same reason
 
 
 def payload_components(services: Mapping[str, int]) -> dict[int, int]:
@@ -109,7 +110,7 @@ def ardupilot_backend(speed: float, *, scheduled: Sequence[str] = (), max_second
                 DEMO_MISSION, on_sitl(mission, vehicles), time_scale=speed,
                 faults=ArduPilotFaults(fleet, companions, mission, scheduled=scheduled), max_seconds=max_seconds,
                 planner_config=planner or PlannerConfig(workers=2, seed=0, time_limit=10),
-                monitor=MonitorConfig(late_after=LATE_AFTER, grace=GRACE), on_record=on_record, auto_repair=auto_repair,
+                monitor=MonitorConfig(late_after=LATE, grace=GRACE), on_record=on_record, auto_repair=auto_repair,
                 wait=60.0, tlog_dir=tlog_dir)
             yield backend
         finally:

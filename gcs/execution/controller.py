@@ -91,6 +91,7 @@ class Controller:
         self.halted: set[str] = set()  # in their reaction mode, waiting for the repaired plan
         self.paused: set[str] = set()
         self.aborted: set[str] = set()
+        self.on_last: set[str] = set()  # vehicles that have reported their last item as current
         self.visited: dict[str, list[tuple[int, int]]] = {}  # wire x/y of the items each vehicle reached
         self.events = 0
         self.pending: _Pending | None = None
@@ -238,6 +239,8 @@ class Controller:
                 if v in self.plan.items and seq >= want and (want >= before or seq < before):
                     p.current[v] = seq
                     self.commanded.pop(v, None)
+                if v in self.plan.items and seq == len(self.plan.items[v]) - 1 and seq == p.current.get(v):
+                    self.on_last.add(v)
                 if complete:
                     self._ended(v)
             case Heartbeat(vehicle=v, mode=mode, armed=armed):
@@ -362,11 +365,10 @@ class Controller:
         """The vehicle says its mission is over: if it was on its last item, mark that item reached."""
         items = self.plan.items.get(v, ())
         last = len(items) - 1
-        if (
-            last > 0
-            and self.progress.current.get(v) == last
-            and (-1, -1) not in self.visited.get(v, [])
-        ):
+        # ArduPilot Copter rewinds to item 1 as it disarms, and its MISSION_CURRENT may say so before the
+        # heartbeat does: having been on the last item is what counts
+        on_last = self.progress.current.get(v) == last or v in self.on_last
+        if last > 0 and on_last and (-1, -1) not in self.visited.get(v, []):
             self.visited.setdefault(v, []).extend([items[last].wire_xy(), (-1, -1)])
 
     def _recompute_running(self) -> None:
@@ -582,6 +584,7 @@ class Controller:
                 out.append(self._set_mode(v, "AUTO", f"resume on version {new.version}"))
                 resumed.append(v)
         self.plan = new
+        self.on_last -= set(uploads)
         p.fired = fired_new
         self._recompute_running()
         self.halted.clear()

@@ -475,9 +475,12 @@ def test_a_mission_ends_as_ardupilot_says_it(paper_plan):
             nxt = next((i for i in range(max(seq, 1), len(items)) if items[i].command == HOLD), None)
             if nxt is None and seq == len(items) - 1:
                 kind = ctrl.mission.vehicles[v].kind
-                obs = (Heartbeat(vehicle=v, wall=now, mode="AUTO", armed=False) if kind == "copter"
-                       else MissionCurrent(vehicle=v, seq=seq, complete=True))
-                out += ctrl.observe(obs, now)
+                if kind == "copter":  # landing on its last item, then it rewinds, then says it disarmed
+                    out += ctrl.observe(MissionCurrent(vehicle=v, seq=seq), now)
+                    out += ctrl.observe(MissionCurrent(vehicle=v, seq=1), now)
+                    out += ctrl.observe(Heartbeat(vehicle=v, wall=now, mode="AUTO", armed=False), now)
+                else:
+                    out += ctrl.observe(MissionCurrent(vehicle=v, seq=seq, complete=True), now)
                 skip = (*skip, v)
         w.apply(out)
         return out + real_step(now, skip)
