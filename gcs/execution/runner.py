@@ -54,6 +54,7 @@ from missions.net.hierarchy import team_plan
 from missions.planner import PlannerConfig
 from missions.repair import RepairPolicy
 from vehicles.geo import to_local
+from vehicles.kinds import kind_of
 from vehicles.link import CommandRejected, Link, LinkError, ProtocolTimeouts, Received, open_link
 
 TICK_S = 0.05  # wall seconds between controller ticks
@@ -311,13 +312,15 @@ class Runner:
 
     async def _disarm(self, names: list[str], why: str) -> None:
         """Disarm vehicles (a copter in the air is landed first), reporting each as a record."""
+        def flies(n: str) -> bool:
+            return kind_of(self.mission.vehicles[n].kind).flies
 
         async def one(n: str) -> None:
             link = self.links[self.mission.vehicles[n].link]
             sysid = self.sysid[n]
             try:
                 st = link.registry.get(sysid)
-                if st is not None and st.position is not None and st.position.relative_alt > 1.0:
+                if flies(n) and st is not None and st.position is not None and st.position.relative_alt > 1.0:
                     await link.set_mode(sysid, "LAND")
                     return
                 await link.disarm(sysid)

@@ -238,3 +238,22 @@ def test_a_gcs_killed_mid_mission_resumes_from_its_journal_without_writing_or_fi
         assert not [m for m in sent if m.get_type() == "COMMAND_LONG" and m.command in (
             mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, mavutil.mavlink.MAV_CMD_DO_SET_MODE)
             and not (m.command == mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM and m.param1 == 0)]
+
+
+def test_the_bundled_sitl_example_uploads_and_runs_on_sitl_as_shipped(netns, tmp_path):
+    # missions/examples/sitl.yaml: ArduPilot's defaults (MAV_SYSID 1 on each link, home at CMAC)
+    path = Path(__file__).resolve().parents[2] / "missions" / "examples" / "sitl.yaml"
+    vehicles = vehicles_for(load_mission(path))
+    assert [(v.url, v.sysid) for v in vehicles] == [("tcp://127.0.0.1:5760", 1), ("tcp://127.0.0.1:5770", 1)]
+
+    def body():
+        with SitlFleet(vehicles, speedup=SPEEDUP):
+            up = subprocess.run([sys.executable, "-m", "gcs.cli", "upload", str(path), "--quiet"],
+                                capture_output=True, text=True, timeout=120, cwd=tmp_path)
+            run = Run(path, tmp_path)
+            return up, run.finish(), run.lines(), run.stderr()
+
+    up, rc, lines, err = in_netns(netns, body, timeout=280)
+    assert up.returncode == 0 and [ln.split()[-1] for ln in up.stdout.splitlines()[2:4]] == ["yes", "yes"], up
+    assert rc == 0, err[-2000:] + "\n".join(map(str, lines[-12:]))
+    assert next(r for r in lines if r["type"] == "finished")["done"] == ["mark", "meet", "photo"]
