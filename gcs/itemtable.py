@@ -12,7 +12,9 @@ def format_items(items: Sequence[MissionItem], current: int | None = None) -> st
     rows = [("", "seq", "command", "params", "lat", "lon", "alt", "serves")]
     for it in items:
         params = " ".join("-" if p is None else f"{p:g}" for p in (it.param1, it.param2, it.param3, it.param4))
-        where = it.x != 0.0 or it.y != 0.0
+        where = it.xy_scale == 1e7 and (it.x != 0.0 or it.y != 0.0)
+        if it.xy_scale != 1e7 and (it.x or it.y or it.z):  # a command without a position: param5..7 are values
+            params += " | " + " ".join(f"{v:g}" for v in (it.x, it.y, it.z))
         rows.append((">" if it.seq == current else "", str(it.seq), it.command_name.removeprefix("MAV_CMD_"), params,
                      f"{it.x:.7f}" if where else "", f"{it.y:.7f}" if where else "", f"{it.z:g}" if where else "",
                      it.ref or ""))
