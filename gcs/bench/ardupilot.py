@@ -496,8 +496,9 @@ def measure_start(scenario: str, speedup: float, *, planning: bool = True) -> St
             if all(a is not None for a in autos):
                 out.all_auto_armed_s = max(autos)
             elif out.error is None:
-                out.error = "not every vehicle showed AUTO and armed in its heartbeat" + (
-                    f"; gcs run said: {tail.strip()}" if tail.strip() else "")
+                out.error = "not every vehicle showed AUTO and armed in its heartbeat"
+            if out.error is not None and tail.strip():
+                out.error += f"; gcs run said: {tail.strip()}"
     return out
 
 
