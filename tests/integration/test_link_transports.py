@@ -70,8 +70,12 @@ async def test_udpin_routes_replies_to_each_vehicle_own_address():
         hb = next(m for m in got[1] if m.get_type() == "HEARTBEAT")
         assert (hb.type, hb.autopilot, hb.get_srcSystem(), hb.get_srcComponent()) == (
             mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 255, 190)
-        kinds = {sysid: {m.get_type() for m in got[sysid]} for sysid in got}
-        assert "COMMAND_LONG" in kinds[2] and "COMMAND_LONG" not in kinds[1]  # only vehicle 2's address
+        # commands reach only their vehicle's own address (each also gets its telemetry stream requests)
+        commands = {sysid: {(m.target_system, m.command) for m in got[sysid] if m.get_type() == "COMMAND_LONG"}
+                    for sysid in got}
+        assert (2, mavlink.MAV_CMD_DO_PAUSE_CONTINUE) in commands[2]
+        assert all(target == sysid for sysid in got for target, _ in commands[sysid])
+        assert (1, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL) in commands[1]
         for s in socks.values():
             s.close()
 

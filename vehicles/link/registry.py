@@ -17,9 +17,8 @@ _COPTER_TYPES = frozenset({
 _ROVER_TYPES = frozenset({mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT})
 _TELEMETRY = frozenset({"GLOBAL_POSITION_INT", "SYS_STATUS", "MISSION_CURRENT", "MISSION_ITEM_REACHED"})
 _PLANE_TYPES = frozenset({mavlink.MAV_TYPE_FIXED_WING})
-_BOOTING = frozenset(
-    {mavlink.MAV_STATE_UNINIT, mavlink.MAV_STATE_BOOT, mavlink.MAV_STATE_CALIBRATING}
-)
+# UNINIT is not among them: it means "unknown", and MAVSDK's vehicle side never says more
+_BOOTING = frozenset({mavlink.MAV_STATE_BOOT, mavlink.MAV_STATE_CALIBRATING})
 
 
 def kind_of(mav_type: int) -> str:
@@ -103,7 +102,7 @@ class VehicleState:
 
     @property
     def booting(self) -> bool:
-        """Still starting up (MAV_STATE_UNINIT/BOOT/CALIBRATING): ArduPilot refuses missions until then."""
+        """Still starting up (MAV_STATE_BOOT/CALIBRATING): ArduPilot refuses missions until then."""
         return self.system_status in _BOOTING
 
     def heartbeat_age(self, now: float) -> float:

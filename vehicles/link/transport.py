@@ -153,29 +153,58 @@ class UdpTransport(Transport):
 
 
 class TcpTransport(Transport):
-    """tcp://HOST:PORT as a client (ArduPilot SITL listens on 5760)."""
+    """tcp://HOST:PORT as a client (ArduPilot SITL listens on 5760).
+
+    A vehicle that is not listening yet (SITL still starting) is waited for up to CONNECT_WAIT seconds;
+    a connection that drops (the autopilot rebooted) is made again in the background, as QGroundControl
+    and MAVProxy do, while what is sent meanwhile is dropped, as a radio out of range would.
+    """
 
     PEER = "tcp"
+    CONNECT_WAIT = 5.0
+    RECONNECT_EVERY = 1.0
 
     def __init__(self, url: LinkURL, receiver: Receiver) -> None:
         super().__init__(url, receiver)
         self._writer: asyncio.StreamWriter | None = None
         self._reader_task: asyncio.Task | None = None
+        self.connects = 0
+
+    async def _connect(self) -> asyncio.StreamReader:
+        reader, self._writer = await asyncio.open_connection(self.url.host, self.url.port)
+        self.connects += 1
+        return reader
 
     async def open(self) -> None:
-        try:
-            reader, self._writer = await asyncio.open_connection(self.url.host, self.url.port)
-        except OSError as e:
-            raise LinkError(f"cannot connect to {self.url}: {e.strerror or e}", origin="open") from None
-        self._reader_task = asyncio.get_running_loop().create_task(self._read(reader))
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + self.CONNECT_WAIT
+        while True:
+            try:
+                reader = await self._connect()
+                break
+            except OSError as e:
+                if loop.time() >= deadline:
+                    raise LinkError(f"cannot connect to {self.url} within {self.CONNECT_WAIT:g} s: "
+                                    f"{e.strerror or e}", origin="open") from None
+                await asyncio.sleep(0.2)
+        self._reader_task = loop.create_task(self._read(reader))
 
     async def _read(self, reader: asyncio.StreamReader) -> None:
-        try:
-            while data := await reader.read(65536):
-                self._receiver(data, self.PEER)
-        except OSError as e:
-            self.error = str(e)
-        self.closed = True
+        while True:
+            try:
+                while data := await reader.read(65536):
+                    self._receiver(data, self.PEER)
+                self.error = "the vehicle closed the connection"
+            except OSError as e:
+                self.error = str(e)
+            self._writer = None
+            while True:  # until close() cancels this task
+                await asyncio.sleep(self.RECONNECT_EVERY)
+                try:
+                    reader = await self._connect()
+                    break
+                except OSError:
+                    continue
 
     @property
     def peers(self) -> tuple[Hashable, ...]:
