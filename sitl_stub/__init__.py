@@ -18,7 +18,8 @@ from sitl_stub.faults import (
     load_scenario,
 )
 from sitl_stub.fleet import StubFleet
-from sitl_stub.mission_protocol import Item, MissionServer
+from sitl_stub.item import Item
+from sitl_stub.mission_protocol import MissionServer
 from sitl_stub.vehicle import VehicleSpec, VehicleState
 
 __all__ = [

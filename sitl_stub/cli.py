@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from sitl_stub import faults as F
 from sitl_stub.fleet import StubFleet
 from sitl_stub.kinematics import offset
-from sitl_stub.vehicle import KINDS, VehicleSpec
+from sitl_stub.vehicle import BOOT_TIME_S, KINDS, VehicleSpec
 
 DEFAULT_ORIGIN = (-35.363261, 149.165230, 584.0)  # ArduPilot SITL's default home (CMAC)
 
@@ -45,7 +45,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ardupilot-legacy", action="store_true",
                    help="request upload items with legacy MISSION_REQUEST, as ArduPilot 4.x does")
     p.add_argument("--ready-after", type=float, default=3.0, metavar="S",
-                   help="arming refused until S simulated seconds after boot (default 3)")
+                   help="no position estimate (arming and position modes refused) until S simulated "
+                        "seconds after boot (default 3)")
+    p.add_argument("--boot-time", type=float, default=BOOT_TIME_S, metavar="S",
+                   help="heartbeat says MAV_STATE_BOOT and MISSION_COUNT gets NO_SPACE for S simulated "
+                        f"seconds after boot, as on ArduPilot (default {BOOT_TIME_S:g})")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="stop after S wall-clock seconds (default: run until Ctrl-C)")
     p.add_argument("-v", "--verbose", action="store_true", help="log faults and link errors")
@@ -81,7 +85,8 @@ def make_fleet(args: argparse.Namespace) -> StubFleet:
     """The fleet the arguments describe."""
     scenario = F.load_scenario(args.faults) if args.faults else ()
     common = dict(speedup=args.speedup, faults=scenario, signing_key=args.signing_key,
-                  ardupilot_legacy=args.ardupilot_legacy, ready_after=args.ready_after)
+                  ardupilot_legacy=args.ardupilot_legacy, ready_after=args.ready_after,
+                  boot_time=args.boot_time)
     if args.file:
         if args.vehicle:
             raise F.StubConfigError("give either a mission FILE or --vehicle flags, not both")

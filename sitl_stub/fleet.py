@@ -29,7 +29,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from sitl_stub import faults as F
 from sitl_stub.missionfile import load_vehicles
 from sitl_stub.transport import Encoder, Endpoint, LinkUrl, make_endpoint, parse_link
-from sitl_stub.vehicle import Out, SimVehicle, VehicleSpec, VehicleState
+from sitl_stub.vehicle import BOOT_TIME_S, Out, SimVehicle, VehicleSpec, VehicleState
 
 log = logging.getLogger("sitl_stub")
 
@@ -74,6 +74,7 @@ class StubFleet:
         signing_key: bytes | str | Path | None = None,
         ardupilot_legacy: bool = False,
         ready_after: float = 3.0,
+        boot_time: float = BOOT_TIME_S,
         seed: int = 0,
     ) -> None:
         specs = list(vehicles)
@@ -81,6 +82,8 @@ class StubFleet:
             raise F.StubConfigError("a fleet needs at least one vehicle")
         if not speedup > 0:
             raise F.StubConfigError(f"speedup must be > 0, got {speedup!r}")
+        if not boot_time >= 0:
+            raise F.StubConfigError(f"boot_time must be >= 0, got {boot_time!r}")
         self.speedup = float(speedup)
         self._key = parse_signing_key(signing_key)
         self._links: dict[str, LinkUrl] = {}
@@ -95,7 +98,7 @@ class StubFleet:
             if spec.sysid in self.vehicles:
                 raise F.StubConfigError(f"two vehicles with sysid {spec.sysid}")
             v = SimVehicle(spec, speedup=self.speedup, ready_after=ready_after,
-                           legacy_requests=ardupilot_legacy)
+                           legacy_requests=ardupilot_legacy, boot_time=boot_time)
             self.vehicles[spec.sysid] = v
             if spec.name:
                 self._names[spec.name] = spec.sysid

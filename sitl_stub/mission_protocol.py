@@ -1,8 +1,13 @@
-"""Vehicle side of the MAVLink mission protocol, as ArduPilot 4.x behaves, with no I/O.
+"""Vehicle side of the MAVLink mission protocol, as ArduPilot 4.7 behaves, with no I/O.
 
 `MissionServer.handle(msg, now)` takes one decoded pymavlink message and the wall-clock
-time; `tick(now)` drives retries and timeouts. Both return a `Step`: the messages to send
-and the events (a list committed, cleared, partially rewritten) the vehicle must apply.
+time; `tick(now)` drives retries and timeouts. Both return a `Step`: the messages to send,
+the STATUSTEXTs to say and the list changes the vehicle must apply.
+
+As on ArduPilot, items are kept as `storage` packs them (a download returns that, not what was
+sent) and written one by one as they arrive: MISSION_COUNT first truncates the list to the new
+count, so an upload refused half-way leaves the new items before the refused one over the rest
+of the old mission. Fences are validated and kept only once complete (AC_PolyFence_loader).
 
 Timers are wall-clock on purpose: the GCS's own protocol timeouts are wall-clock, so they
 do not shrink with `--speedup`.
@@ -10,10 +15,14 @@ do not shrink with `--speedup`.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from sitl_stub import storage
+from sitl_stub.item import Item, from_legacy
+
+__all__ = ["ALL", "FENCE", "MISSION", "RALLY", "Item", "ListChanged", "MissionServer", "Step"]
 
 RETRY_S = 1.0  # ArduPilot re-requests a missing item after 1 s...
 TIMEOUT_S = 8.0  # ...and gives the upload up after 8 s without a word from the GCS.
@@ -24,79 +33,26 @@ FENCE = mavlink.MAV_MISSION_TYPE_FENCE
 RALLY = mavlink.MAV_MISSION_TYPE_RALLY
 ALL = mavlink.MAV_MISSION_TYPE_ALL
 LIST_TYPES = (MISSION, FENCE, RALLY)
-MAX_ITEMS = 700  # ArduPilot's storage limit on a typical board
-
-
-@dataclass(frozen=True, kw_only=True)
-class Item:
-    """One stored mission item, exactly as MISSION_ITEM_INT carries it (x, y in degE7)."""
-
-    seq: int
-    frame: int
-    command: int
-    current: int = 0
-    autocontinue: int = 1
-    param1: float = 0.0
-    param2: float = 0.0
-    param3: float = 0.0
-    param4: float = 0.0
-    x: int = 0
-    y: int = 0
-    z: float = 0.0
-    mission_type: int = MISSION
-
-    @classmethod
-    def from_message(cls, msg: mavlink.MAVLink_message) -> Item:
-        """Build from MISSION_ITEM_INT, or from legacy MISSION_ITEM (float degrees)."""
-        x, y = msg.x, msg.y
-        if msg.get_type() == "MISSION_ITEM":
-            x, y = _deg_to_e7(x), _deg_to_e7(y)
-        return cls(
-            seq=msg.seq, frame=msg.frame, command=msg.command, current=msg.current,
-            autocontinue=msg.autocontinue, param1=msg.param1, param2=msg.param2,
-            param3=msg.param3, param4=msg.param4, x=int(x), y=int(y), z=msg.z,
-            mission_type=msg.mission_type,
-        )
-
-    def to_message(
-        self, target_system: int, target_component: int, *, legacy: bool = False
-    ) -> mavlink.MAVLink_message:
-        """MISSION_ITEM_INT (or MISSION_ITEM when answering a legacy MISSION_REQUEST)."""
-        if legacy:
-            return mavlink.MAVLink_mission_item_message(
-                target_system, target_component, self.seq, self.frame, self.command,
-                self.current, self.autocontinue, self.param1, self.param2, self.param3,
-                self.param4, self.x / 1e7, self.y / 1e7, self.z, self.mission_type,
-            )
-        return mavlink.MAVLink_mission_item_int_message(
-            target_system, target_component, self.seq, self.frame, self.command,
-            self.current, self.autocontinue, self.param1, self.param2, self.param3,
-            self.param4, self.x, self.y, self.z, self.mission_type,
-        )
-
-
-def _deg_to_e7(v: float) -> int:
-    """Float degrees to degE7; NaN reads as 0 (unset), huge values stay out of range."""
-    if not math.isfinite(v):
-        return 0
-    return max(-(2**31), min(2**31 - 1, round(v * 1e7)))
+MAX_ITEMS = storage.MAX_ITEMS  # 650 / 70 / 46 on 4.7 SITL, each refusal naming its size
 
 
 @dataclass(frozen=True, kw_only=True)
 class ListChanged:
-    """A list was replaced (upload), cleared, or rewritten from `start` to `end`."""
+    """A list changed: replaced by an upload, cleared, rewritten from `start` to `end`, or left
+    part new, part old by an upload refused or cancelled half-way ("refused")."""
 
     mission_type: int
-    how: str  # "uploaded" | "cleared" | "partial"
+    how: str  # "uploaded" | "cleared" | "partial" | "refused"
     start: int = 0
     end: int = 0
 
 
 @dataclass(kw_only=True)
 class Step:
-    """What one call produced: messages to send and list changes to apply."""
+    """What one call produced: messages to send, texts to say, list changes to apply."""
 
     send: list[mavlink.MAVLink_message] = field(default_factory=list)
+    texts: list[tuple[int, str]] = field(default_factory=list)  # (severity, text), said after `send`
     events: list[ListChanged] = field(default_factory=list)
 
 
@@ -106,45 +62,84 @@ class _Upload:
     mission_type: int
     first: int
     count: int  # one past the last seq expected
-    items: list[Item]
     partial: bool
     expected: int
+    fence: list[Item] = field(default_factory=list)  # a fence is kept only once complete
     last_request: float = 0.0
     last_heard: float = 0.0
+
+
+_INFO, _WARNING = mavlink.MAV_SEVERITY_INFO, mavlink.MAV_SEVERITY_WARNING
 
 
 class MissionServer:
     """Stores the mission, fence and rally lists of one vehicle and serves the protocol."""
 
-    def __init__(self, *, sysid: int, compid: int = 1, legacy_requests: bool = False) -> None:
+    def __init__(self, *, sysid: int, compid: int = 1, legacy_requests: bool = False,
+                 home: Item | None = None) -> None:
         self.sysid = sysid
         self.compid = compid
         self.legacy_requests = legacy_requests
-        # Home is seq 0 of the mission list; the vehicle keeps it up to date.
-        self.home = Item(seq=0, frame=mavlink.MAV_FRAME_GLOBAL, command=mavlink.MAV_CMD_NAV_WAYPOINT)
-        # The vehicle's current nav index: ArduPilot marks that item current=1 on download.
-        self.current = 0
-        # Set by the vehicle while armed and running a mission: ArduPilot refuses to clear then.
+        # Home is seq 0 of the mission: all zeros until the vehicle has a position (None).
+        self.home = home
+        # AP_Mission's current nav index (None: no command loaded), see `items`.
+        self.nav_index: int | None = None
+        # Set by the vehicle while AP_Mission runs (in AUTO): ArduPilot refuses to clear then.
         self.running = False
+        # Set by the vehicle while it boots: its mission store is not up yet.
+        self.booting = False
         self._lists: dict[int, list[Item]] = {t: [] for t in LIST_TYPES}
+        self._fence_hidden = False
+        if home is not None:
+            self._lists[MISSION].append(home)
+        self.version = 0  # bumped on every write, so the vehicle sees items as they arrive
         self._upload: _Upload | None = None
         self._recent: tuple[tuple[int, int], int, int, float] | None = None  # peer, type, last seq, when
         self.stats = {"requests_sent": 0, "retries": 0, "dropped_out_of_order": 0, "cancelled": 0}
 
     # -- read access for the vehicle ------------------------------------------------
 
+    def home_set(self, home: Item) -> None:
+        """The vehicle has a home: it is item 0, and an empty mission now counts it (count 1)."""
+        self.home = home
+        stored = self._lists[MISSION]
+        if not stored:
+            stored.append(home)
+            self.version += 1
+
+    def _home_item(self) -> Item:
+        if self.home is None:
+            return Item(seq=0, frame=mavlink.MAV_FRAME_GLOBAL, command=mavlink.MAV_CMD_NAV_WAYPOINT)
+        return replace(self.home, seq=0, frame=mavlink.MAV_FRAME_GLOBAL, current=0, autocontinue=1)
+
     def items(self, mission_type: int = MISSION) -> tuple[Item, ...]:
-        """The list as a download returns it; the mission list always starts with home."""
+        """The list as a download returns it; a mission starts with home (when it has items)."""
         stored = self._lists[mission_type]
+        if mission_type == FENCE and self._fence_hidden:
+            return ()
         if mission_type != MISSION:
             return tuple(stored)
-        items = (replace(self.home, seq=0), *stored[1:])
-        return tuple(replace(it, current=int(it.seq == self.current)) for it in items)
+        if not stored:
+            return ()
+        # ArduPilot marks an item current when its *command id* equals the current nav index
+        # (MissionItemProtocol_Waypoints::get_item compares cmd.id with the index), so in
+        # practice downloads read current=0; reproduced as it is.
+        nav = self.nav_index
+        return tuple(replace(it, current=int(nav is not None and it.command == nav))
+                     for it in (self._home_item(), *stored[1:]))
+
+    def item(self, seq: int) -> Item | None:
+        """One stored mission item (seq 0: home), or None past the end."""
+        stored = self._lists[MISSION]
+        if not 0 <= seq < len(stored):
+            return None
+        return self._home_item() if seq == 0 else stored[seq]
 
     def count(self, mission_type: int = MISSION) -> int:
-        """Number of items (what MISSION_COUNT reports): at least 1, home, for the mission."""
-        n = len(self._lists[mission_type])
-        return max(n, 1) if mission_type == MISSION else n
+        """Number of items (what MISSION_COUNT reports): 0 until home is set or after a clear."""
+        if mission_type == FENCE and self._fence_hidden:
+            return 0
+        return len(self._lists[mission_type])
 
     @property
     def busy(self) -> bool:
@@ -154,8 +149,12 @@ class MissionServer:
     def clear_all(self) -> None:
         """Forget every list (a reboot without storage) and any transfer in progress."""
         self._lists = {t: [] for t in LIST_TYPES}
+        self._fence_hidden = False
+        self.home = None
+        self.nav_index = None
         self._upload = None
         self._recent = None
+        self.version += 1
 
     # -- protocol ---------------------------------------------------------------------
 
@@ -181,9 +180,11 @@ class MissionServer:
         if up is None:
             return out
         if now - up.last_heard >= TIMEOUT_S:
-            self._upload = None
+            self._end_upload(up, out)
             self.stats["cancelled"] += 1
             out.send.append(self._ack(up.peer, mavlink.MAV_MISSION_OPERATION_CANCELLED, up.mission_type))
+            if up.mission_type == MISSION:
+                out.texts.append((_WARNING, "Mission upload timeout"))
         elif now - up.last_request >= RETRY_S:
             self.stats["retries"] += 1
             out.send.append(self._request(up, now))
@@ -192,11 +193,22 @@ class MissionServer:
     # -- handlers (one per message type) -------------------------------------------------
 
     def _on_mission_request_list(self, msg, peer, mtype, now, out: Step) -> None:
+        if self._upload is not None:
+            out.send.append(self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
+            return
         out.send.append(mavlink.MAVLink_mission_count_message(peer[0], peer[1], self.count(mtype), mtype))
 
     def _serve(self, msg, peer, mtype, out: Step, *, legacy: bool) -> None:
+        if self._upload is not None:  # no downloads while an upload runs
+            out.send.append(self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
+            return
         items = self.items(mtype)
+        if mtype == MISSION and msg.seq == 0:
+            out.send.append(replace(self._home_item(), current=0).to_message(peer[0], peer[1], legacy=legacy))
+            return  # home can always be read, even with no mission
         if not 0 <= msg.seq < len(items):
+            # ArduPilot tells the GCS the real size first, then refuses
+            out.send.append(mavlink.MAVLink_mission_count_message(peer[0], peer[1], len(items), mtype))
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_INVALID_SEQUENCE, mtype))
             return
         out.send.append(items[msg.seq].to_message(peer[0], peer[1], legacy=legacy))
@@ -212,34 +224,52 @@ class MissionServer:
         return
 
     def _on_mission_clear_all(self, msg, peer, mtype, now, out: Step) -> None:
-        busy = self._upload is not None and self._upload.peer != peer
-        if busy or (self.running and mtype in (MISSION, ALL)):
-            out.send.append(self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
+        # ArduPilot answers ERROR (not DENIED) while any upload runs or while the mission runs
+        if self._upload is not None or (self.running and mtype in (MISSION, ALL)):
+            out.send.append(self._ack(peer, mavlink.MAV_MISSION_ERROR, mtype))
             return
-        self._upload = None
         for t in LIST_TYPES if mtype == ALL else (mtype,):
             self._lists[t] = []
+            if t == FENCE:
+                self._fence_hidden = False
             out.events.append(ListChanged(mission_type=t, how="cleared"))
+        self.version += 1
         out.send.append(self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
 
     def _on_mission_count(self, msg, peer, mtype, now, out: Step) -> None:
         if self._upload is not None and self._upload.peer != peer:
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
             return
-        if msg.count > MAX_ITEMS:
-            self._upload = None
+        limit = 0 if self.booting else MAX_ITEMS[mtype]
+        if msg.count > limit:
+            if self._upload is not None:
+                self._end_upload(self._upload, out)
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_NO_SPACE, mtype))
-            return
-        if msg.count == 0:
-            self._upload = None
-            self._lists[mtype] = []
-            out.events.append(ListChanged(mission_type=mtype, how="cleared"))
-            out.send.append(self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
+            # "0" while booting: the store is not up yet (the GCS retries on exactly this)
+            out.texts.append((_WARNING, f"Only {limit} items are supported"))
             return
         # A repeated MISSION_COUNT from the same GCS restarts its upload, as on ArduPilot.
+        self._upload = None
+        if mtype != FENCE:
+            self._truncate(mtype, msg.count, out)
+        if msg.count == 0:
+            if mtype == FENCE:
+                self._lists[FENCE] = []
+                self._fence_hidden = False
+                self.version += 1
+            out.events.append(ListChanged(mission_type=mtype, how="cleared"))
+            out.send.append(self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
+            self._complete_texts(mtype, out)
+            return
         self._upload = _Upload(peer=peer, mission_type=mtype, first=0, count=msg.count,
-                               items=[], partial=False, expected=0, last_heard=now)
+                               partial=False, expected=0, last_heard=now)
         out.send.append(self._request(self._upload, now))
+
+    def _truncate(self, mtype: int, count: int, out: Step) -> None:
+        stored = self._lists[mtype]
+        if len(stored) > count:
+            del stored[count:]
+            self.version += 1
 
     def _on_mission_write_partial_list(self, msg, peer, mtype, now, out: Step) -> None:
         if self._upload is not None and self._upload.peer != peer:
@@ -247,13 +277,15 @@ class MissionServer:
             return
         n = self.count(mtype)
         start, end = msg.start_index, msg.end_index
-        if end == -1:
-            end = n - 1
-        if not (0 <= start <= end < n):
+        # As ArduPilot checks it: end may be the current count (one item appended); -1 is refused.
+        if start < 0 or end < start or start > n or end > n:
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_ERROR, mtype))
+            out.texts.append((_WARNING, "Flight plan update rejected"))
             return
         self._upload = _Upload(peer=peer, mission_type=mtype, first=start, count=end + 1,
-                               items=[], partial=True, expected=start, last_heard=now)
+                               partial=True, expected=start, last_heard=now)
+        if mtype == FENCE:  # rewritten in a copy, kept once complete and valid
+            self._upload.fence = list(self._lists[FENCE])
         out.send.append(self._request(self._upload, now))
 
     def _on_mission_item_int(self, msg, peer, mtype, now, out: Step) -> None:
@@ -271,39 +303,78 @@ class MissionServer:
             self.stats["dropped_out_of_order"] += 1
             out.send.append(self._request(up, now))
             return
-        item = Item.from_message(msg)
-        problem = _check_item(item)
-        if problem is not None:
-            # ArduPilot rejects the whole upload on the first bad item, naming the field.
-            self._upload = None
-            out.send.append(self._ack(peer, problem, mtype))
+        got = from_legacy(msg) if msg.get_type() == "MISSION_ITEM" else Item.from_message(msg)
+        if not isinstance(got, int):
+            got = storage.STORE[mtype](got)
+        if not isinstance(got, int) and mtype == MISSION and got.command == mavlink.MAV_CMD_DO_JUMP:
+            target = int(got.param1)
+            # MissionItemProtocol_Waypoints: a jump to item 0, or past what will be there, is an error
+            if target == 0 or (target >= self.count(MISSION) and target > up.count - 1):
+                got = mavlink.MAV_MISSION_ERROR
+        if isinstance(got, int):
+            # ArduPilot ends the upload on the first bad item, naming the field; what it had
+            # written so far stays.
+            self._end_upload(up, out)
+            out.send.append(self._ack(peer, got, mtype))
             return
-        up.items.append(replace(item, current=0))
+        self._write(up, replace(got, seq=msg.seq, mission_type=mtype))
         up.expected += 1
         if up.expected < up.count:
             out.send.append(self._request(up, now))
             return
         self._commit(up, out, now)
 
-    # legacy MISSION_ITEM carries float degrees; Item.from_message converts
+    # legacy MISSION_ITEM carries float degrees; from_legacy converts it as ArduPilot does
     _on_mission_item = _on_mission_item_int
+
+    def _write(self, up: _Upload, it: Item) -> None:
+        if up.mission_type == FENCE:
+            if it.seq < len(up.fence):
+                up.fence[it.seq] = it
+            else:
+                up.fence.append(it)
+            return
+        stored = self._lists[up.mission_type]
+        if it.seq < len(stored):
+            stored[it.seq] = it
+        else:
+            stored.append(it)
+        self.version += 1
+
+    def _end_upload(self, up: _Upload, out: Step) -> None:
+        """An upload stopped before its end: the list holds what was written (a mix)."""
+        self._upload = None
+        if up.mission_type != FENCE and (up.expected > up.first or not up.partial):
+            out.events.append(ListChanged(mission_type=up.mission_type, how="refused",
+                                          start=up.first, end=max(up.first, up.expected - 1)))
 
     def _commit(self, up: _Upload, out: Step, now: float) -> None:
         self._upload = None
         self._recent = (up.peer, up.mission_type, up.count - 1, now)
-        if up.partial:
-            stored = self._lists[up.mission_type]
-            if not stored and up.mission_type == MISSION:
-                stored.append(self.home)  # rewriting seq 0 of a vehicle that holds home only
-            for it in up.items:
-                stored[it.seq] = it
-            out.events.append(ListChanged(mission_type=up.mission_type, how="partial",
-                                          start=up.first, end=up.count - 1))
-        else:
-            self._lists[up.mission_type] = list(up.items)
-            out.events.append(ListChanged(mission_type=up.mission_type, how="uploaded",
-                                          start=0, end=up.count - 1))
+        if up.mission_type == FENCE:
+            why = storage.check_fence(up.fence)
+            if why is not None:
+                out.send.append(self._ack(up.peer, mavlink.MAV_MISSION_ERROR, FENCE))
+                out.texts += [(_WARNING, why), (_WARNING, "Fence validation failed")]
+                self._recent = None
+                return
+            # Measured on 4.7 SITL: a fence without a polygon stored over one with a polygon reads
+            # back empty (MISSION_COUNT 0) until the next fence upload; reproduced as it is.
+            had = any(it.command in storage.VERTICES for it in self._lists[FENCE])
+            has = any(it.command in storage.VERTICES for it in up.fence)
+            self._fence_hidden = had and not has and bool(up.fence)
+            self._lists[FENCE] = up.fence
+            self.version += 1
+        how = "partial" if up.partial else "uploaded"
+        out.events.append(ListChanged(mission_type=up.mission_type, how=how, start=up.first, end=up.count - 1))
         out.send.append(self._ack(up.peer, mavlink.MAV_MISSION_ACCEPTED, up.mission_type))
+        self._complete_texts(up.mission_type, out)
+
+    def _complete_texts(self, mtype: int, out: Step) -> None:
+        if mtype == MISSION:
+            out.texts.append((_INFO, "Flight plan received"))
+        elif mtype == FENCE:
+            out.texts.append((_INFO, "Fence Indexed OK"))
 
     # -- message builders ---------------------------------------------------------------
 
@@ -316,30 +387,3 @@ class MissionServer:
 
     def _ack(self, peer: tuple[int, int], result: int, mtype: int) -> mavlink.MAVLink_message:
         return mavlink.MAVLink_mission_ack_message(peer[0], peer[1], result, mtype)
-
-
-def _check_item(item: Item) -> int | None:
-    """The MAV_MISSION_RESULT for an item the vehicle cannot store, or None."""
-    if item.frame not in _FRAMES_OK:
-        return mavlink.MAV_MISSION_UNSUPPORTED_FRAME
-    if item.frame in _GLOBAL_FRAMES:
-        if not -900_000_000 <= item.x <= 900_000_000:
-            return mavlink.MAV_MISSION_INVALID_PARAM5_X
-        if not -1_800_000_000 <= item.y <= 1_800_000_000:
-            return mavlink.MAV_MISSION_INVALID_PARAM6_Y
-    if not math.isfinite(item.z) or abs(item.z) > 100_000:
-        return mavlink.MAV_MISSION_INVALID_PARAM7
-    return None
-
-
-_GLOBAL_FRAMES = frozenset({
-    mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT, mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
-})
-_FRAMES_OK = frozenset({
-    mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT, mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
-    mavlink.MAV_FRAME_MISSION, mavlink.MAV_FRAME_LOCAL_NED,
-})

@@ -15,6 +15,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
 INT16 = mavlink.MAV_PARAM_TYPE_INT16
 INT8 = mavlink.MAV_PARAM_TYPE_INT8
+INT32 = mavlink.MAV_PARAM_TYPE_INT32
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -26,12 +27,15 @@ class Param:
     writable: bool = False
 
 
-COPTER = (Param(name="SYSID_THISMAV", type=INT16), Param(name="FRAME_CLASS", type=INT8),
+# MAV_SYSID is 4.7's name (SYSID_THISMAV before)
+COPTER = (Param(name="MAV_SYSID", type=INT16), Param(name="FRAME_CLASS", type=INT8),
           Param(name="WPNAV_SPEED", type=REAL32, writable=True),
           Param(name="WPNAV_SPEED_UP", type=REAL32), Param(name="WPNAV_SPEED_DN", type=REAL32),
           Param(name="WPNAV_RADIUS", type=REAL32), Param(name="RTL_ALT", type=INT16),
-          Param(name="BATT_CAPACITY", type=INT16), Param(name="MIS_TOTAL", type=INT16))
-ROVER = (Param(name="SYSID_THISMAV", type=INT16), Param(name="FRAME_CLASS", type=INT8),
+          Param(name="BATT_CAPACITY", type=INT16), Param(name="MIS_TOTAL", type=INT16),
+          Param(name="AUTO_OPTIONS", type=INT32, writable=True),
+          Param(name="DISARM_DELAY", type=INT8, writable=True))
+ROVER = (Param(name="MAV_SYSID", type=INT16), Param(name="FRAME_CLASS", type=INT8),
          Param(name="WP_SPEED", type=REAL32, writable=True), Param(name="WP_RADIUS", type=REAL32),
          Param(name="BATT_CAPACITY", type=INT16), Param(name="MIS_TOTAL", type=INT16))
 

@@ -3,6 +3,7 @@
     async with await MavPeer.bind() as gcs:    # a GCS listening on 127.0.0.1:<port>
         fleet = StubFleet(..., link=f"udpin://127.0.0.1:{gcs.port}")
         hb = await gcs.recv("HEARTBEAT", lambda m: m.get_srcSystem() == 1)
+        gcs.ask(1, "GLOBAL_POSITION_INT", "MISSION_CURRENT")  # nothing else comes unasked
 """
 
 from __future__ import annotations
@@ -77,6 +78,15 @@ class MavPeer(asyncio.DatagramProtocol):
         p = [*params, *[0.0] * (7 - len(params))]
         self.send(mavlink.MAVLink_command_long_message(target, target_component, command, 0, *p))
 
+    def ask(self, target: int, *kinds: str, hz: float = 4.0) -> None:
+        """Ask `target` for messages by name at `hz` (its own time), with MAV_CMD_SET_MESSAGE_INTERVAL.
+
+        ArduPilot (and the stub) send nothing but heartbeats to a GCS that asks for nothing.
+        """
+        for kind in kinds:
+            msgid = getattr(mavlink, f"MAVLINK_MSG_ID_{kind}")
+            self.command(target, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msgid, 1e6 / hz)
+
     def of(self, kind: str, cond: Callable[[mavlink.MAVLink_message], bool] | None = None,
            since: int = 0) -> list[mavlink.MAVLink_message]:
         """Received messages of a type (from index `since`) matching `cond`."""
@@ -98,6 +108,15 @@ class MavPeer(asyncio.DatagramProtocol):
             self._arrived.clear()
             with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(self._arrived.wait(), min(left, 0.5))
+
+    async def booted(self, sysid: int, *, timeout: float = 20.0) -> mavlink.MAVLink_message:
+        """The first heartbeat of `sysid`'s autopilot past MAV_STATE_BOOT / CALIBRATING (since the start).
+
+        Until then ArduPilot refuses missions ("Only 0 items are supported") and arming.
+        """
+        booting = (mavlink.MAV_STATE_UNINIT, mavlink.MAV_STATE_BOOT, mavlink.MAV_STATE_CALIBRATING)
+        return await self.recv("HEARTBEAT", lambda m: m.get_srcSystem() == sysid and m.get_srcComponent() == 1
+                               and m.system_status not in booting, since=0, timeout=timeout)
 
     async def upload(self, target: int, items: list[mavlink.MAVLink_message], *,
                      mission_type: int = 0, timeout: float = 20.0) -> int:

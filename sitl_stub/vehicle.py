@@ -1,9 +1,14 @@
-"""One simulated ArduPilot-like vehicle (copter or rover) and its payload components.
+"""One simulated ArduPilot 4.7 vehicle (copter or rover) and its payload components.
 
 `SimVehicle` is free of I/O: `handle(msg, wall_now)` takes a decoded message addressed
 to this system and `advance(sim_dt, wall_now)` moves simulated time on; both return the
 `(compid, message)` pairs to send. Simulated time drives kinematics, delays and stream
 rates; wall time drives only the mission-protocol timers (see mission_protocol).
+
+Mission execution follows AP_Mission: one nav command and one DO command are loaded at a time;
+when a nav command completes, the DO commands after it start (the first at once, the next when
+it is done) while the following nav command runs, so a camera shot listed after a waypoint is
+taken on reaching it. Every behaviour marked "measured" was checked on ArduPilot 4.7 SITL.
 """
 
 from __future__ import annotations
@@ -15,14 +20,16 @@ from dataclasses import dataclass, field, replace
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl_stub import faults as F
+from sitl_stub import storage
 from sitl_stub.kinematics import Position, horizontal_distance, step_towards
-from sitl_stub.mission_protocol import MISSION, Item, MissionServer
+from sitl_stub.mission_protocol import MISSION, Item, ListChanged, MissionServer
 from sitl_stub.params import ParamTable
 
 COPTER_MODES = {"STABILIZE": 0, "ALT_HOLD": 2, "AUTO": 3, "GUIDED": 4, "LOITER": 5,
                 "RTL": 6, "LAND": 9, "POSHOLD": 16, "BRAKE": 17}
 ROVER_MODES = {"MANUAL": 0, "ACRO": 1, "STEERING": 3, "HOLD": 4, "LOITER": 5,
                "AUTO": 10, "RTL": 11, "SMART_RTL": 12, "GUIDED": 15}
+ROVER_INITIALISING = 16  # the mode a rover's heartbeat shows while it boots
 KINDS = {"copter": mavlink.MAV_TYPE_QUADROTOR, "rover": mavlink.MAV_TYPE_GROUND_ROVER}
 DEFAULT_SPEED = {"copter": 10.0, "rover": 4.0}
 
@@ -32,20 +39,48 @@ NON_PAYLOAD_SERVICES = frozenset({"fly", "drive", "radio", "nav", "move"})
 MAX_SPEED = 50.0  # m/s; a hostile DO_CHANGE_SPEED cannot send a vehicle to orbit
 SUB_STEP_S = 0.2  # largest simulated step, so fast time does not jump over waypoints
 MIN_WALL_PERIOD_S = 0.05  # stream rates scale with speedup up to 20 Hz wall per stream
+BOOT_TIME_S = 0.5  # simulated seconds of MAV_STATE_BOOT (4.7 SITL: about 2, 0.4 s wall at speedup 5)
+PREARM_PERIOD_S = 30.0  # ArduPilot repeats failing pre-arm checks every 30 s
+UPDATES_PER_STEP = 16  # mission updates per physics step: chains of instant commands finish at once
 RTL_ALT_M = 15.0
 CLIMB_RATE, SINK_RATE, LAND_RATE = 2.5, 1.5, 1.0
 FLIGHT_DRAIN = {"copter": 100.0 / 1200.0, "rover": 100.0 / 3600.0}  # % per second moving
+AUTO_OPTION_ARM, AUTO_OPTION_TAKEOFF = 1, 2  # copter AUTO_OPTIONS bits 0 and 1
 
 ACK = mavlink.MAVLink_command_ack_message
 C = mavlink  # short alias for MAV_CMD_* constants below
 
-NAV_WITH_POSITION = frozenset({
-    C.MAV_CMD_NAV_WAYPOINT, C.MAV_CMD_NAV_SPLINE_WAYPOINT, C.MAV_CMD_NAV_LOITER_TIME,
-    C.MAV_CMD_NAV_LOITER_UNLIM, C.MAV_CMD_NAV_LOITER_TURNS, C.MAV_CMD_NAV_LAND,
-})
-COPTER_ONLY = frozenset({C.MAV_CMD_NAV_TAKEOFF, C.MAV_CMD_NAV_LAND})
-NAV_SUPPORTED = NAV_WITH_POSITION | {C.MAV_CMD_NAV_TAKEOFF, C.MAV_CMD_NAV_RETURN_TO_LAUNCH,
-                                     C.MAV_CMD_NAV_DELAY}
+# modes that need a position estimate (Mode::requires_position / requires_GPS)
+NEEDS_POSITION = {
+    "copter": frozenset({"AUTO", "GUIDED", "LOITER", "RTL", "POSHOLD", "BRAKE"}),
+    "rover": frozenset({"AUTO", "GUIDED", "RTL", "SMART_RTL", "LOITER"}),
+}
+COPTER_NOT_ARMABLE = frozenset({"RTL", "LAND"})  # and AUTO, unless AUTO_OPTIONS bit 0
+
+# nav commands each vehicle's mode_auto starts; any other is skipped at once
+NAV_SUPPORTED = {
+    "copter": frozenset({C.MAV_CMD_NAV_TAKEOFF, C.MAV_CMD_NAV_WAYPOINT, C.MAV_CMD_NAV_SPLINE_WAYPOINT,
+                         C.MAV_CMD_NAV_LOITER_UNLIM, C.MAV_CMD_NAV_LOITER_TIME, C.MAV_CMD_NAV_LOITER_TURNS,
+                         C.MAV_CMD_NAV_LAND, C.MAV_CMD_NAV_RETURN_TO_LAUNCH, C.MAV_CMD_NAV_DELAY}),
+    "rover": frozenset({C.MAV_CMD_NAV_WAYPOINT, C.MAV_CMD_NAV_LOITER_UNLIM, C.MAV_CMD_NAV_LOITER_TIME,
+                        C.MAV_CMD_NAV_LOITER_TURNS, C.MAV_CMD_NAV_RETURN_TO_LAUNCH, C.MAV_CMD_NAV_DELAY}),
+}
+# DO commands the vehicle's own verify_command knows; others report "Skipping invalid cmd #<id>"
+DO_KNOWN = {
+    "copter": frozenset({C.MAV_CMD_CONDITION_DELAY, C.MAV_CMD_CONDITION_DISTANCE, C.MAV_CMD_CONDITION_YAW,
+                         C.MAV_CMD_DO_CHANGE_SPEED, C.MAV_CMD_DO_SET_HOME, C.MAV_CMD_DO_SET_ROI,
+                         C.MAV_CMD_DO_SET_ROI_LOCATION, C.MAV_CMD_DO_SET_ROI_NONE, C.MAV_CMD_DO_MOUNT_CONTROL,
+                         C.MAV_CMD_DO_GUIDED_LIMITS, C.MAV_CMD_DO_FENCE_ENABLE, C.MAV_CMD_DO_WINCH,
+                         C.MAV_CMD_DO_SPRAYER, C.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, C.MAV_CMD_DO_LAND_START,
+                         C.MAV_CMD_DO_RETURN_PATH_START, C.MAV_CMD_DO_AUX_FUNCTION}),
+    "rover": frozenset({C.MAV_CMD_CONDITION_DELAY, C.MAV_CMD_CONDITION_DISTANCE, C.MAV_CMD_DO_CHANGE_SPEED,
+                        C.MAV_CMD_DO_SET_HOME, C.MAV_CMD_DO_SET_ROI, C.MAV_CMD_DO_SET_REVERSE,
+                        C.MAV_CMD_DO_FENCE_ENABLE, C.MAV_CMD_DO_GUIDED_LIMITS, C.MAV_CMD_DO_AUX_FUNCTION}),
+}
+# nav commands flown as a waypoint: a mission change under them restarts them (mode_auto)
+WP_LIKE = frozenset({C.MAV_CMD_NAV_WAYPOINT, C.MAV_CMD_NAV_SPLINE_WAYPOINT, C.MAV_CMD_NAV_LOITER_UNLIM,
+                     C.MAV_CMD_NAV_LOITER_TIME})
+CHANGE_WINDOW = 3  # AP_Mission_ChangeDetector compares the next three nav commands
 
 
 def _finite(x: float) -> float:
@@ -63,14 +98,24 @@ def _valid_latlon(lat: float, lon: float) -> bool:
 
 
 def _executable(it: Item) -> Item:
-    """The item with non-finite numbers read as 0, as the executor needs them."""
+    """The item with non-finite numbers read as 0 (a Float16 argument may read back inf)."""
+    if all(math.isfinite(v) for v in (it.param1, it.param2, it.param3, it.param4, it.z)):
+        return it
     return replace(it, param1=_finite(it.param1), param2=_finite(it.param2),
                    param3=_finite(it.param3), param4=_finite(it.param4), z=_finite(it.z))
 
 
 def is_nav(command: int) -> bool:
-    """True for NAV_* commands (ArduPilot's `is_nav_cmd`: ids below MAV_CMD_NAV_LAST)."""
-    return command < C.MAV_CMD_NAV_LAST
+    """AP_Mission::is_nav_cmd: ids up to MAV_CMD_NAV_LAST, and the few nav commands past it."""
+    return command <= C.MAV_CMD_NAV_LAST or command in (
+        C.MAV_CMD_NAV_SET_YAW_SPEED, C.MAV_CMD_NAV_SCRIPT_TIME, C.MAV_CMD_NAV_ATTITUDE_TIME)
+
+
+def _hold_seconds(kind: str, p1: float) -> float:
+    """A waypoint's or loiter's delay: Rover reads p1 as int16 (so 65535 is no delay), Copter as uint16."""
+    if kind == "rover" and p1 >= 32768:
+        return 0.0
+    return p1
 
 
 def payload_map(services: Mapping[str, int] | tuple[str, ...] | list[str]) -> dict[str, int]:
@@ -100,7 +145,8 @@ class VehicleSpec:
 
     `alt` is the home altitude above mean sea level. `payloads` maps payload service
     names to component ids; None derives them from `services` with `payload_map`.
-    `link` overrides the fleet's default link URL for this vehicle.
+    `link` overrides the fleet's default link URL for this vehicle; `boot_time` (simulated
+    seconds of MAV_STATE_BOOT) the fleet's.
     """
 
     kind: str
@@ -113,6 +159,7 @@ class VehicleSpec:
     services: tuple[str, ...] = ()
     payloads: Mapping[str, int] | None = None
     link: str | None = None
+    boot_time: float | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -121,6 +168,8 @@ class VehicleSpec:
             raise F.StubConfigError(f"sysid must be 1..255, got {self.sysid!r}")
         if self.speed is not None and not self.speed > 0:
             raise F.StubConfigError(f"speed must be > 0, got {self.speed!r}")
+        if self.boot_time is not None and not self.boot_time >= 0:
+            raise F.StubConfigError(f"boot_time must be >= 0, got {self.boot_time!r}")
         for svc, compid in self.component_map().items():
             if not 2 <= compid <= 255:
                 raise F.StubConfigError(f"payload {svc}: component id must be 2..255, got {compid!r}")
@@ -156,6 +205,8 @@ class VehicleState:
     boot_count: int
     payload_modes: Mapping[str, str]
     statustexts: tuple[str, ...]
+    booting: bool = False
+    system_status: int = mavlink.MAV_STATE_STANDBY
 
 
 @dataclass(kw_only=True)
@@ -185,12 +236,13 @@ class SimVehicle:
     """A simulated vehicle: state, command handling, mission execution, telemetry."""
 
     def __init__(self, spec: VehicleSpec, *, speedup: float = 1.0, ready_after: float = 3.0,
-                 legacy_requests: bool = False) -> None:
+                 legacy_requests: bool = False, boot_time: float = BOOT_TIME_S) -> None:
         self.spec = spec
         self.sysid = spec.sysid
         self.kind = spec.kind
         self.speedup = speedup
         self.ready_after = ready_after
+        self.boot_time = spec.boot_time if spec.boot_time is not None else boot_time
         self.modes = COPTER_MODES if spec.kind == "copter" else ROVER_MODES
         self.mode_names = {v: k for k, v in self.modes.items()}
         self.home = Position(lat=spec.lat, lon=spec.lon, alt=0.0)
@@ -203,15 +255,14 @@ class SimVehicle:
             for s, c in spec.component_map().items()
         ]
         self.protocol = MissionServer(sysid=spec.sysid, compid=1, legacy_requests=legacy_requests)
-        # ArduPilot reports home as seq 0: a plain waypoint in the absolute frame.
-        self.protocol.home = Item(seq=0, frame=C.MAV_FRAME_GLOBAL, command=C.MAV_CMD_NAV_WAYPOINT,
-                                  x=round(spec.lat * 1e7), y=round(spec.lon * 1e7), z=spec.alt)
         self.sim_t = 0.0
         self.boot_count = 0
         self.statustexts: list[str] = []
         self.pos = self.home
         self.battery = 100.0
         self.cruise = spec.speed or DEFAULT_SPEED[self.kind]  # WPNAV_SPEED / WP_SPEED
+        self.auto_options = 0  # copter AUTO_OPTIONS
+        self.disarm_delay = 10.0  # copter DISARM_DELAY, seconds armed on the ground before disarming
         self.params = ParamTable(self.kind, self._param, self._set_param)
         self.reboot_pending = False
         self._boot(0.0)
@@ -223,6 +274,7 @@ class SimVehicle:
         self.boot_count += 1
         self.mode = 0
         self.armed = False
+        self.auto_armed = False
         self.pos = replace(self.pos, alt=0.0)  # a reboot in the air ends on the ground
         self.vel = (0.0, 0.0, 0.0)
         self.heading = 0.0
@@ -230,46 +282,78 @@ class SimVehicle:
         self.speed = self.cruise
         self.guided_target: Position | None = None
         self.protocol.clear_all()
+        self.protocol.booting = self.boot_time > 0
+        self.home_is_set = False
+        self._items_cache: tuple[int, tuple[Item, ...]] | None = None
         self._reset_mission()
         self.relays: dict[int, bool] = {}
         self.images = 0
-        self.streams = {  # msg name -> period in simulated seconds
-            "HEARTBEAT": 1.0, "SYS_STATUS": 1.0, "GLOBAL_POSITION_INT": 0.25,
-            "MISSION_CURRENT": 1.0, "EXTENDED_SYS_STATE": 1.0,
-        }
+        self.ground_since: float | None = None
+        self.prearm_said = now
+        # Copter streams nothing but its heartbeat until a GCS asks (SITL's SR0_* are 0); Rover's
+        # SR0_* default to 1 Hz: it streams its groups once booted (both measured on 4.7 SITL)
+        self.streams: dict[str, float] = {"HEARTBEAT": 1.0}  # msg name -> period in simulated seconds
+        if self.kind == "rover":
+            self.streams.update({name: 1.0 for group in _DATA_STREAMS.values() for name in group})
         self._due: dict[str, float] = {}
         self._payload_due = now
 
     def _reset_mission(self) -> None:
-        self._exec_items: tuple[Item, ...] | None = None
-        self.current_seq = 0
-        self.nav_item: Item | None = None
-        self.nav_phase = ""
-        self.nav_timer: float | None = None
-        self.do_idx: int | None = None
-        self.do_wait_until: float | None = None
-        self.started = False
-        self.complete = False
+        """Everything AP_Mission knows of a run, as at boot."""
+        self.mstate = "stopped"  # AP_Mission's state: stopped | running | complete
         self.paused = False
-        self.jumps: dict[int, int] = {}
+        self.waiting_to_start = False
         self.reached: list[int] = []
         self.blocked_said: set[int] = set()
+        self._window: tuple | None = None
+        self._mission_reset()
+
+    def _mission_reset(self) -> None:
+        """AP_Mission::reset: back to the first command, jump counts cleared; the state stays."""
+        self.nav_idx: int | None = None
+        self.nav_item: Item | None = None
+        self.nav_loaded = False
+        self.do_idx: int | None = None
+        self.do_item: Item | None = None
+        self.do_loaded = False
+        self.do_all_done = False
+        self.jumps: dict[int, int] = {}
+        self._nav_start()
+        self.do_timer: float | None = None
+        self._reached_slot: int | None = None
+
+    def _nav_start(self) -> None:
+        self.nav_phase = "go"
+        self.nav_timer: float | None = None
+        self.nav_said = False
+        self.nav_target: Position | None = None
 
     # -- queries ------------------------------------------------------------------------
 
     @property
     def current_seq(self) -> int:
-        """The current mission item (what MISSION_CURRENT reports)."""
-        return self.protocol.current
+        """The current mission item (what MISSION_CURRENT reports; 0 when none is loaded)."""
+        return self.nav_idx if self.nav_idx is not None else 0
 
-    @current_seq.setter
-    def current_seq(self, seq: int) -> None:
-        self.protocol.current = seq
+    @property
+    def started(self) -> bool:
+        """Whether the mission has been started (and not reset to its beginning since)."""
+        return self.mstate != "stopped" or self.nav_idx is not None
+
+    @property
+    def complete(self) -> bool:
+        """AP_Mission has run its last command."""
+        return self.mstate == "complete"
+
+    @property
+    def booting(self) -> bool:
+        """Still in MAV_STATE_BOOT: the mission store is not up, the heartbeat says so."""
+        return self.sim_t - self.boot_t < self.boot_time
 
     @property
     def ready(self) -> bool:
-        """Whether arming checks pass (the EKF 'uses GPS')."""
-        return self.sim_t - self.boot_t >= self.ready_after
+        """Whether the position estimate is ready (arming and position modes need it)."""
+        return not self.booting and self.sim_t - self.boot_t >= self.ready_after
 
     @property
     def landed(self) -> bool:
@@ -284,13 +368,24 @@ class SimVehicle:
         """MISSION_STATE_* as in MISSION_CURRENT."""
         if self.protocol.count(MISSION) <= 1:
             return C.MISSION_STATE_NO_MISSION
-        if self.complete:
+        if self.mstate == "complete":
             return C.MISSION_STATE_COMPLETE
-        if not self.started:
-            return C.MISSION_STATE_NOT_STARTED
-        if self.paused or self.mode != self.modes["AUTO"]:
-            return C.MISSION_STATE_PAUSED
-        return C.MISSION_STATE_ACTIVE
+        if self.mstate == "running" and self.mode == self.modes["AUTO"]:
+            return C.MISSION_STATE_PAUSED if self.paused else C.MISSION_STATE_ACTIVE
+        return C.MISSION_STATE_PAUSED if self.nav_idx is not None else C.MISSION_STATE_NOT_STARTED
+
+    def system_status(self) -> int:
+        """Heartbeat system_status, as each vehicle's GCS_MAVLINK fills it."""
+        if self.booting:
+            return C.MAV_STATE_BOOT if self.kind == "copter" else C.MAV_STATE_CALIBRATING
+        if self.battery <= 10.0:
+            return C.MAV_STATE_CRITICAL
+        if self.kind == "copter":
+            return C.MAV_STATE_ACTIVE if self.armed else C.MAV_STATE_STANDBY
+        # Rover: an armed rover with no position is in EKF failsafe; HOLD is standby; any other mode active
+        if self.armed and not self.ready:
+            return C.MAV_STATE_CRITICAL
+        return C.MAV_STATE_STANDBY if self.mode == self.modes["HOLD"] else C.MAV_STATE_ACTIVE
 
     def snapshot(self) -> VehicleState:
         """A frozen copy of the state for tests and the demo."""
@@ -305,7 +400,8 @@ class SimVehicle:
             reached=tuple(self.reached), relays=dict(self.relays), images=self.images,
             boot_count=self.boot_count,
             payload_modes={p.service: p.mode for p in self.payloads},
-            statustexts=tuple(self.statustexts),
+            statustexts=tuple(self.statustexts), booting=self.booting,
+            system_status=self.system_status(),
         )
 
     # -- faults ---------------------------------------------------------------------------
@@ -352,17 +448,32 @@ class SimVehicle:
             remaining -= h
             self.sim_t += h
             self._physics(h, out)
-        out += [(1, m) for m in self.protocol.tick(wall_now).send]
+        self.protocol.booting = self.booting
+        step = self.protocol.tick(wall_now)
+        out += [(1, m) for m in step.send]
+        out += [self._text(sev, t) for sev, t in step.texts]
         self._streams(out)
         return out
 
     def _physics(self, h: float, out: list[Out]) -> None:
+        if not self.home_is_set and self.ready:
+            self._set_home(out)
         moving = False
+        modes = self.modes
+        if self.mode == modes["AUTO"]:
+            if self.waiting_to_start and self.ready:
+                self.waiting_to_start = False
+                self._resume(out)
+            if self.mstate == "running":
+                self._check_mission_change(out)
         if self.armed:
-            auto, modes = self.modes["AUTO"], self.modes
-            if self.mode == auto:
-                if self.started and not self.complete and not self.paused:
-                    moving = self._run_mission(h, out)
+            if self.mode == modes["AUTO"]:
+                if self.kind == "copter" and not self.landed:
+                    self.auto_armed = True
+                if (self.mstate == "running" and not self.paused and not self.waiting_to_start
+                        and (self.kind == "rover" or self.auto_armed)):
+                    moving = self._auto_motion(h, out)
+                    self._run_updates(out)
             elif self.mode == modes.get("GUIDED") and self.guided_target is not None:
                 moving = not self._goto(self.guided_target, h)
             elif self.mode == modes["RTL"]:
@@ -371,7 +482,42 @@ class SimVehicle:
                 moving = self._land(h, out)
         if not moving:
             self.vel = (0.0, 0.0, 0.0)
+        self._auto_disarm(out)
+        self._prearm(out)
         self._battery(h, moving, out)
+
+    def _set_home(self, out: list[Out]) -> None:
+        """The position estimate is ready: home is set, item 0 reads it, HOME_POSITION goes out once."""
+        self.home_is_set = True
+        self.protocol.home_set(Item(seq=0, frame=C.MAV_FRAME_GLOBAL, command=C.MAV_CMD_NAV_WAYPOINT,
+                                    x=round(self.home.lat * 1e7), y=round(self.home.lon * 1e7),
+                                    z=self.home_amsl))
+        self._items_cache = None
+        out.append((1, self._home_position()))
+        out.append((1, mavlink.MAVLink_gps_global_origin_message(
+            round(self.home.lat * 1e7), round(self.home.lon * 1e7), round(self.home_amsl * 1000),
+            round(self.sim_t * 1e6))))
+
+    def _auto_disarm(self, out: list[Out]) -> None:
+        # Copter disarms itself after DISARM_DELAY seconds armed on the ground (measured: also
+        # armed in AUTO waiting for MISSION_START, or in STABILIZE with the throttle down)
+        if self.kind != "copter" or not self.armed or not self.landed or self.disarm_delay <= 0:
+            self.ground_since = None
+            return
+        climbing = self.vel[2] < -0.01
+        if climbing:
+            self.ground_since = None
+            return
+        if self.ground_since is None:
+            self.ground_since = self.sim_t
+        elif self.sim_t - self.ground_since >= self.disarm_delay - 1e-9:
+            self._disarm(out)
+
+    def _prearm(self, out: list[Out]) -> None:
+        if (self.kind == "copter" and not self.armed and not self.booting and not self.ready
+                and self.sim_t - self.prearm_said >= PREARM_PERIOD_S):
+            self.prearm_said = self.sim_t
+            out.append(self._text(C.MAV_SEVERITY_CRITICAL, "PreArm: Need Position Estimate"))
 
     def _battery(self, h: float, moving: bool, out: list[Out]) -> None:
         flying = self.armed and (moving or not self.landed)
@@ -384,7 +530,7 @@ class SimVehicle:
                                       text))
                 if level < 20 and self.armed:
                     # ArduPilot's default battery failsafe: land a copter, hold a rover.
-                    self.mode = self.modes["LAND"] if self.kind == "copter" else self.modes["HOLD"]
+                    self._change_mode(self.modes["LAND"] if self.kind == "copter" else self.modes["HOLD"], out)
 
     def _move(self, target: Position, h: float, stop_short_m: float = 0.0):
         if self.kind == "rover":
@@ -422,84 +568,173 @@ class SimVehicle:
             self.pos, self.vel = m.position, (0.0, 0.0, m.vd)
         if self.landed and self.armed:
             # ArduPilot disarms on its own once a landing completes.
-            self.armed = False
             self.pos = replace(self.pos, alt=0.0)
-            out.append(self._text(C.MAV_SEVERITY_INFO, "Disarming motors"))
+            self._disarm(out)
         return moved
 
-    # -- mission execution (ArduPilot's AP_Mission, simplified) -----------------------
+    def _disarm(self, out: list[Out]) -> None:
+        self.armed = False
+        self.auto_armed = False
+        self.ground_since = None
+        out.append(self._text(C.MAV_SEVERITY_INFO,
+                              "Disarming motors" if self.kind == "copter" else "Throttle disarmed"))
+        if self.kind == "copter":
+            # Copter resets its mission on disarming: in AUTO it starts again from the first
+            # command (measured after a final NAV_LAND: MISSION_CURRENT seq 1, ACTIVE, no
+            # MISSION_ITEM_REACHED for the landing)
+            self._mission_reset()
+            running = self.mode == self.modes["AUTO"] and self.mstate == "running"
+            if running and not self._advance_nav(1, out):
+                self._complete(out)
+
+    # -- mission execution (AP_Mission) ---------------------------------------------------
 
     def _items(self) -> tuple[Item, ...]:
-        if self._exec_items is None:
-            self._exec_items = tuple(_executable(it) for it in self.protocol.items(MISSION))
-        return self._exec_items
+        version = self.protocol.version
+        if self._items_cache is None or self._items_cache[0] != version:
+            self._items_cache = (version, tuple(_executable(it) for it in self.protocol.items(MISSION)))
+        return self._items_cache[1]
 
-    def _start_mission(self, out: list[Out]) -> None:
-        first = self.current_seq if self.current_seq >= 1 and not self.complete else 1
-        self.started, self.complete, self.paused = True, False, False
-        self.jumps = {}
-        self._start_nav_from(first, out, run_dos=True)
-
-    def _start_nav_from(self, idx: int, out: list[Out], *, run_dos: bool = False) -> None:
+    def _next_cmd(self, idx: int, *, increment: bool = True) -> tuple[int, Item] | None:
+        """AP_Mission::get_next_cmd: the command at or after `idx`, DO_JUMPs followed."""
         items = self._items()
-        for _ in range(1000):  # a do-only DO_JUMP loop must not hang the simulator
-            if idx >= len(items):
-                self._mission_complete(out)
-                return
+        jumps = self.jumps if increment else dict(self.jumps)
+        for _ in range(256):
+            if not 1 <= idx < len(items):
+                return None
             it = items[idx]
-            if it.command == C.MAV_CMD_DO_JUMP:
-                left = self.jumps.get(idx, int(it.param2))
-                target = int(it.param1)
-                if left != 0 and 1 <= target < len(items):
-                    if left > 0:
-                        self.jumps[idx] = left - 1
-                    idx = target
-                else:
-                    idx += 1
-                continue
-            if is_nav(it.command):
-                if it.command not in NAV_SUPPORTED or (self.kind == "rover" and it.command in COPTER_ONLY):
-                    out.append(self._text(C.MAV_SEVERITY_WARNING, f"Skipping invalid cmd #{idx}"))
-                    idx += 1
-                    continue
-                self.current_seq = idx
-                self.nav_item = it
-                self.nav_phase = "go"
-                self.nav_timer = None
-                self.do_idx, self.do_wait_until = idx + 1, None
-                out.append((1, self._mission_current()))
-                return
-            if run_dos:
-                self._do_command(it, out)
-            idx += 1
-        out.append(self._text(C.MAV_SEVERITY_WARNING, "Mission: too many jumps"))
-        self._mission_complete(out)
-
-    def _mission_complete(self, out: list[Out]) -> None:
-        self.complete = True
-        self.nav_item = None
-        self.do_idx = None
-        out.append(self._text(C.MAV_SEVERITY_INFO, "Mission Complete"))
-        out.append((1, self._mission_current()))
-        if self.kind == "rover":
-            self.mode = self.modes["HOLD"]
-
-    def _run_dos(self, out: list[Out]) -> None:
-        items = self._items()
-        while self.do_idx is not None and self.do_idx < len(items):
-            it = items[self.do_idx]
-            if is_nav(it.command) or it.command == C.MAV_CMD_DO_JUMP:
-                self.do_idx = None
-                return
-            if it.command == C.MAV_CMD_CONDITION_DELAY:
-                if self.do_wait_until is None:
-                    self.do_wait_until = self.sim_t + max(0.0, it.param1)
-                if self.sim_t < self.do_wait_until:
-                    return
-                self.do_wait_until = None
+            if it.command != C.MAV_CMD_DO_JUMP:
+                return idx, it
+            target, times = int(it.param1), int(it.param2)
+            run = jumps.get(idx, 0)
+            if (times < 0 or run < times) and 1 <= target < len(items):
+                jumps[idx] = run + 1
+                idx = target
             else:
-                self._do_command(it, out)
-            self.do_idx += 1
+                idx += 1
+        return None
+
+    def _start(self, out: list[Out]) -> None:
+        """AP_Mission::start: from the first command."""
+        self.mstate = "running"
+        self._mission_reset()
+        if not self._advance_nav(1, out):
+            self._complete(out)
+
+    def _resume(self, out: list[Out]) -> None:
+        """AP_Mission::resume (MIS_RESTART 0): go on from the loaded command, restarting it."""
+        if self.mstate == "complete" or (self.mstate == "stopped" and self.nav_idx is None):
+            self._start(out)
+            return
+        self.mstate = "running"
+        idx = self.do_idx if self.do_loaded and self.do_idx is not None else self.nav_idx
+        if idx is not None and not self._advance_nav(idx, out):
+            self._complete(out)
+
+    def _advance_nav(self, start: int, out: list[Out]) -> bool:
+        """AP_Mission::advance_current_nav_cmd: start the first DO passed, then the next nav command."""
+        self.do_idx, self.do_item, self.do_loaded, self.do_all_done = None, None, False, False
+        idx = max(1, start)
+        for _ in range(255):
+            nxt = self._next_cmd(idx)
+            if nxt is None:
+                return False
+            i, it = nxt
+            if is_nav(it.command):
+                self.nav_idx, self.nav_item = i, it
+                if self._start_nav(i, it, out):
+                    self.nav_loaded = True
+                    break
+            elif not self.do_loaded:
+                self.do_idx, self.do_item, self.do_loaded = i, it, True
+                self._start_do(i, it, out)
+            idx = i + 1
+        else:
+            return False
+        if not self.do_loaded:
+            self.do_all_done = True
+        self._window = self._nav_window()
+        return True
+
+    def _advance_do(self, out: list[Out]) -> None:
+        """AP_Mission::advance_current_do_cmd: the next DO command before the next nav command."""
+        if self.do_all_done:
+            return
+        nxt = self._next_cmd(1 if self.do_idx is None else self.do_idx + 1)
+        if nxt is None or is_nav(nxt[1].command):
+            self.do_all_done = True
+            return
+        self.do_idx, self.do_item = nxt
+        self.do_loaded = True
+        self._start_do(nxt[0], nxt[1], out)
+
+    def _update(self, out: list[Out]) -> None:
+        """AP_Mission::update, once: verify the nav command (then advance), then the DO command."""
+        if self.mstate != "running" or self.protocol.count(MISSION) == 0:
+            return
+        if not self.nav_loaded or self.nav_idx is None:
+            if not self._advance_nav(1 if self.nav_idx is None else self.nav_idx + 1, out):
+                self._complete(out)
+                return
+        elif self._verify_nav(out):
+            self.nav_loaded = False
+            if not self._advance_nav(self.nav_idx + 1, out):
+                self._complete(out)
+                return
+        if not self.do_loaded:
+            self._advance_do(out)
+        elif self._verify_do(out):
+            self.do_loaded = False
+
+    def _run_updates(self, out: list[Out]) -> None:
+        # ArduPilot runs its mission at 50-400 Hz: a chain of instant commands ends within one
+        # physics step here. MISSION_ITEM_REACHED is a single deferred slot on ArduPilot, so of
+        # the commands completing in one update only the last is reported (measured: a NAV_DELAY
+        # followed by DO_CHANGE_SPEED reports only the latter).
+        for _ in range(UPDATES_PER_STEP):
+            before = (self.nav_idx, self.nav_loaded, self.do_idx, self.do_loaded, self.mstate)
+            self._update(out)
+            if self._reached_slot is not None:
+                seq, self._reached_slot = self._reached_slot, None
+                self.reached.append(seq)
+                out.append((1, mavlink.MAVLink_mission_item_reached_message(seq)))
+            if before == (self.nav_idx, self.nav_loaded, self.do_idx, self.do_loaded, self.mstate):
+                return
+
+    def _complete(self, out: list[Out]) -> None:
+        """AP_Mission::complete and the vehicle's exit_mission."""
+        self.mstate = "complete"
+        self.nav_loaded = False
+        if self.kind == "rover":
+            out.append(self._text(C.MAV_SEVERITY_NOTICE, "Mission Complete"))  # and stays in AUTO, stopped
+        elif self.armed and self.landed:
+            self._disarm(out)  # landed at the end: safe to disarm (no text on Copter otherwise; it hovers)
+
+    def _say_start(self, i: int, it: Item, out: list[Out]) -> None:
+        name = storage.mission_text(it.command)
+        if name is not None:
+            out.append(self._text(C.MAV_SEVERITY_INFO, f"Mission: {i} {name}"))
+
+    def _start_nav(self, i: int, it: Item, out: list[Out]) -> bool:
+        self._say_start(i, it, out)
+        self._nav_start()
+        if it.command not in NAV_SUPPORTED[self.kind]:
+            return False  # mode_auto cannot run it: the mission moves on (rover: takeoff, land)
+        cmd = it.command
+        if cmd == C.MAV_CMD_NAV_TAKEOFF:
+            alt = self._target_of(it).alt
+            self.nav_target = replace(self.pos, alt=max(alt, self.pos.alt + (1.0 if self.landed else 0.0)))
+        elif cmd == C.MAV_CMD_NAV_DELAY:
+            seconds = it.param1 if it.param1 > 0 else 0.0  # an absolute UTC time is not simulated
+            self.nav_timer = self.sim_t
+            out.append(self._text(C.MAV_SEVERITY_INFO, f"Delaying {int(seconds)} sec"))
+        elif cmd == C.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            self.nav_phase = "rtl"
+        elif cmd == C.MAV_CMD_NAV_LAND and it.x == 0 and it.y == 0:
+            self.nav_phase = "descend"
+        else:
+            self.nav_target = self._target_of(it)
+        return True
 
     def _target_of(self, it: Item) -> Position:
         if it.x == 0 and it.y == 0:
@@ -513,70 +748,154 @@ class SimVehicle:
             alt = 0.0
         return Position(lat=lat, lon=lon, alt=alt)
 
-    def _run_mission(self, h: float, out: list[Out]) -> bool:
-        self._run_dos(out)
+    def _auto_motion(self, h: float, out: list[Out]) -> bool:
+        """Fly or drive towards what the loaded nav command asks; True while moving."""
         it = self.nav_item
-        if it is None:
+        if it is None or not self.nav_loaded:
             return False
-        cmd, seq = it.command, self.current_seq
-        done = False
+        cmd, seq = it.command, self.nav_idx
+        if self.nav_phase == "rtl":
+            return self._rtl(h, out)
+        if cmd == C.MAV_CMD_NAV_DELAY:
+            return False
         if cmd == C.MAV_CMD_NAV_TAKEOFF:
-            if self.kind == "copter":
-                done = self._goto(replace(self.pos, alt=max(it.z, 1.0)), h)
-        elif cmd == C.MAV_CMD_NAV_DELAY:
-            done = self._wait(max(0.0, it.param1))
-        elif cmd == C.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            self._rtl(h, out)
-            done = horizontal_distance(self.pos, self.home) <= 0.01 and self.landed
-        elif cmd == C.MAV_CMD_NAV_LAND:
+            return not self._goto(self.nav_target, h)
+        if cmd == C.MAV_CMD_NAV_LAND:
             if self.nav_phase == "go":
-                target = self._target_of(it)
-                if self._goto(replace(target, alt=self.pos.alt), h):
+                if self._goto(replace(self.nav_target, alt=self.pos.alt), h):
                     self.nav_phase = "descend"
-            else:
-                self._land(h, out)
-                done = self.landed
-        else:
-            target = self._target_of(it)
-            if self.nav_phase == "go":
-                short = self.faults.blocked.get(seq, 0.0)
-                arrived = self._goto(target, h, short)
-                if short:
-                    remaining = horizontal_distance(self.pos, target)
-                    if remaining <= short + 0.01 and seq not in self.blocked_said:
-                        self.blocked_said.add(seq)
-                        out.append(self._text(C.MAV_SEVERITY_WARNING,
-                                              f"Way blocked: stopped {remaining:.0f}m short of #{seq}"))
-                elif arrived:
-                    self.nav_phase = "hold"
-            if self.nav_phase == "hold":
-                if cmd == C.MAV_CMD_NAV_LOITER_UNLIM:
-                    return False  # holds until the GCS moves the mission on with set-current
-                hold = it.param1 if cmd in (C.MAV_CMD_NAV_WAYPOINT, C.MAV_CMD_NAV_LOITER_TIME) else 0.0
-                done = self._wait(max(0.0, hold))
-        if done:
-            self.reached.append(seq)
-            out.append((1, mavlink.MAVLink_mission_item_reached_message(seq)))
-            out.append(self._text(C.MAV_SEVERITY_INFO, f"Reached command #{seq}"))
-            self._start_nav_from(seq + 1, out)
+                return True
+            return self._land(h, out)
+        if self.nav_phase != "go":
+            return False
+        target = self.nav_target
+        short = self.faults.blocked.get(seq, 0.0)
+        arrived = self._goto(target, h, short)
+        if short:
+            remaining = horizontal_distance(self.pos, target)
+            if remaining <= short + 0.01 and seq not in self.blocked_said:
+                self.blocked_said.add(seq)
+                out.append(self._text(C.MAV_SEVERITY_WARNING,
+                                      f"Way blocked: stopped {remaining:.0f}m short of #{seq}"))
+        elif arrived:
+            self.nav_phase = "hold"
+            self.nav_timer = self.sim_t
+            self._arrived(out)
+            return False
         return True
 
-    def _wait(self, seconds: float) -> bool:
-        if self.nav_timer is None:
-            self.nav_timer = self.sim_t
-        return self.sim_t - self.nav_timer >= seconds - 1e-9
+    def _arrived(self, out: list[Out]) -> None:
+        it, seq = self.nav_item, self.nav_idx
+        if self.kind == "rover" and it.command in WP_LIKE:
+            hold = 0.0 if it.command == C.MAV_CMD_NAV_LOITER_UNLIM else _hold_seconds("rover", it.param1)
+            text = f"Reached waypoint #{seq}" + (f". Loiter for {int(hold)} seconds" if hold > 0 else "")
+            out.append(self._text(C.MAV_SEVERITY_INFO, text))
 
-    def _do_command(self, it: Item, out: list[Out]) -> None:
+    def _verify_nav(self, out: list[Out]) -> bool:
+        it, seq = self.nav_item, self.nav_idx
+        cmd = it.command
+        done = False
+        if cmd == C.MAV_CMD_NAV_TAKEOFF:
+            done = self.pos.alt >= self.nav_target.alt - 0.01
+        elif cmd == C.MAV_CMD_NAV_DELAY:
+            done = self.sim_t - self.nav_timer > max(0.0, it.param1) - 1e-9
+        elif cmd in (C.MAV_CMD_NAV_LAND, C.MAV_CMD_NAV_LOITER_UNLIM):
+            return False  # a copter's landing ends in disarming; an unlimited loiter never ends
+        elif cmd == C.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            if self.kind == "copter":
+                return False  # lands and disarms, like a landing
+            done = horizontal_distance(self.pos, self.home) <= 0.01
+        elif self.nav_phase == "hold":
+            if cmd == C.MAV_CMD_NAV_LOITER_TURNS:
+                radius = max(abs(it.param3), 1.0)
+                hold = max(0.0, it.param1) * 2 * math.pi * radius / max(self.speed, 0.1)
+            else:
+                hold = _hold_seconds(self.kind, it.param1)
+            done = self.sim_t - self.nav_timer >= hold - 1e-9
+            if done and self.kind == "copter" and cmd in WP_LIKE:
+                out.append(self._text(C.MAV_SEVERITY_INFO, f"Reached command #{seq}"))
+            if done and self.kind == "rover" and cmd == C.MAV_CMD_NAV_LOITER_TIME:
+                out.append(self._text(C.MAV_SEVERITY_WARNING, "Finished active loiter"))
+        if done:
+            self._reached_slot = seq
+        return done
+
+    def _start_do(self, i: int, it: Item, out: list[Out]) -> None:
+        self._say_start(i, it, out)
+        self.do_timer = self.sim_t
         cmd = it.command
         if cmd == C.MAV_CMD_DO_CHANGE_SPEED:
             if it.param2 > 0:
                 self.speed = min(it.param2, MAX_SPEED)
+                if self.kind == "rover":
+                    out.append(self._text(C.MAV_SEVERITY_INFO, f"speed: {it.param2:.1f} m/s"))
         elif cmd == C.MAV_CMD_DO_SET_RELAY:
             n, v = int(it.param1), it.param2
             self.relays[n] = (not self.relays.get(n, False)) if v == 2 else bool(v)
-        elif cmd in (C.MAV_CMD_DO_DIGICAM_CONTROL, C.MAV_CMD_IMAGE_START_CAPTURE):
-            out += self._capture(None)
+        elif cmd == C.MAV_CMD_DO_DIGICAM_CONTROL:
+            if it.x == 1:  # shooting_cmd: AP_Camera takes a picture only for 1
+                out += self._capture(None)
+        elif cmd == C.MAV_CMD_IMAGE_START_CAPTURE:
+            out += self._capture(None)  # one picture per command (an interval series is not simulated)
         # Other DO commands are accepted and have no simulated effect.
+
+    def _verify_do(self, out: list[Out]) -> bool:
+        it, seq = self.do_item, self.do_idx
+        cmd = it.command
+        if cmd in storage.SELF_VERIFIED:
+            return True  # AP_Mission's own: done, and no MISSION_ITEM_REACHED
+        if cmd == C.MAV_CMD_CONDITION_DELAY:
+            done = self.sim_t - self.do_timer > max(0.0, it.param1) - 1e-9
+        elif cmd == C.MAV_CMD_CONDITION_DISTANCE:
+            target = self.nav_target
+            done = target is None or horizontal_distance(self.pos, target) < it.param1
+        elif cmd == C.MAV_CMD_CONDITION_YAW:
+            done = self.sim_t - self.do_timer >= 1.0  # the turn itself is not simulated
+        elif cmd in DO_KNOWN[self.kind]:
+            done = True
+        else:
+            out.append(self._text(C.MAV_SEVERITY_WARNING, f"Skipping invalid cmd #{cmd}"))
+            done = True
+        if done:
+            self._reached_slot = seq
+        return done
+
+    def _nav_window(self) -> tuple:
+        """The nav commands from the current one on, as AP_Mission_ChangeDetector watches them."""
+        if self.nav_idx is None:
+            return ()
+        out, idx = [], self.nav_idx
+        while len(out) < CHANGE_WINDOW:
+            nxt = self._next_cmd(idx, increment=False)
+            while nxt is not None and not is_nav(nxt[1].command):
+                nxt = self._next_cmd(nxt[0] + 1, increment=False)
+            if nxt is None:
+                break
+            out.append(replace(nxt[1], current=0))
+            idx = nxt[0] + 1
+        return (self.nav_idx, tuple(out))
+
+    def _check_mission_change(self, out: list[Out]) -> None:
+        # Items are written as they arrive: when the commands ahead change under a waypoint,
+        # mode_auto restarts the current index from the new list (measured texts).
+        if self._items_cache is not None and self._items_cache[0] == self.protocol.version:
+            return
+        window = self._nav_window()
+        if window == self._window:
+            return
+        old, self._window = self._window, window
+        if old is None or not old or old[0] != self.nav_idx or self.nav_item is None:
+            return
+        if self.nav_item.command not in WP_LIKE:
+            return
+        idx = self.nav_idx
+        if idx == 0 or idx >= self.protocol.count(MISSION):
+            out.append(self._text(C.MAV_SEVERITY_CRITICAL, "Auto mission changed but failed to restart command"))
+            return
+        out.append(self._text(C.MAV_SEVERITY_CRITICAL, "Auto mission changed, restarted command"))
+        self.nav_loaded = False
+        if not self._advance_nav(idx, out):
+            self._complete(out)
 
     def _capture(self, compid: int | None) -> list[Out]:
         cams = [p for p in self.payloads if p.mav_type == C.MAV_TYPE_CAMERA
@@ -604,10 +923,12 @@ class SimVehicle:
         out: list[Out] = []
         if kind.startswith("MISSION_") and kind != "MISSION_SET_CURRENT":
             if tcomp in (0, 1):
-                self.protocol.running = (self.armed and self.mode == self.modes["AUTO"]
-                                         and self.started and not self.complete)
+                self.protocol.booting = self.booting
+                self.protocol.running = self.mstate == "running" and self.mode == self.modes["AUTO"]
+                self.protocol.nav_index = self.nav_idx
                 step = self.protocol.handle(msg, wall_now)
                 out += [(1, m) for m in step.send]
+                out += [self._text(sev, t) for sev, t in step.texts]
                 for ev in step.events:
                     self._on_list_changed(ev, out)
             return out
@@ -620,6 +941,8 @@ class SimVehicle:
             self._set_mode(msg.custom_mode, out)  # no COMMAND_ACK, as on ArduPilot
         elif kind in ("COMMAND_LONG", "COMMAND_INT"):
             self._command(msg, tcomp, out)
+        elif kind == "REQUEST_DATA_STREAM" and tcomp in (0, 1):
+            self._request_data_stream(msg.req_stream_id, msg.req_message_rate, msg.start_stop)
         elif kind == "TIMESYNC" and msg.tc1 == 0 and tcomp in (0, 1):
             out.append((1, mavlink.MAVLink_timesync_message(round(self.sim_t * 1e9), msg.ts1,
                                                               msg.get_srcSystem(), msg.get_srcComponent())))
@@ -629,101 +952,188 @@ class SimVehicle:
             self.guided_target = Position(lat=msg.lat_int / 1e7, lon=msg.lon_int / 1e7, alt=_finite(msg.alt))
         return out
 
-    def _on_list_changed(self, ev, out: list[Out]) -> None:
+    def _on_list_changed(self, ev: ListChanged, out: list[Out]) -> None:
         if ev.mission_type != MISSION:
             return
-        self._exec_items = None
+        self._items_cache = None
         # A block the vehicle has met is on the route it was driving: a new list is the way round.
         for seq in self.blocked_said:
             self.faults.blocked.pop(seq, None)
         self.blocked_said.clear()
-        if ev.how == "cleared":
-            running = self.started and not self.complete
-            self._reset_mission()
-            if running:
-                self._mission_complete(out)
-        elif ev.how == "uploaded" and not (self.started and not self.complete):
-            self._reset_mission()
-        # While running, ArduPilot keeps flying its cached nav command and reads the
-        # following items from the new list: nav_item is that cache.
-        out.append((1, self._mission_current()))
+        # AP_Mission keeps its place (nav index, state) through uploads: a stopped mission
+        # resumes at the same index of the new list; a running one is handled by the change check.
 
     def _param(self, name: str) -> float:
         return {
-            "SYSID_THISMAV": self.sysid, "FRAME_CLASS": 1, "WPNAV_SPEED": self.cruise * 100,
+            "MAV_SYSID": self.sysid, "FRAME_CLASS": 1, "WPNAV_SPEED": self.cruise * 100,
             "WPNAV_SPEED_UP": CLIMB_RATE * 100, "WPNAV_SPEED_DN": SINK_RATE * 100,
             "WPNAV_RADIUS": 200, "RTL_ALT": RTL_ALT_M * 100, "BATT_CAPACITY": 5000,
             "MIS_TOTAL": self.protocol.count(MISSION), "WP_SPEED": self.cruise, "WP_RADIUS": 2,
+            "AUTO_OPTIONS": self.auto_options, "DISARM_DELAY": self.disarm_delay,
         }[name]
 
     def _set_param(self, name: str, value: float) -> None:
+        if name == "AUTO_OPTIONS":
+            self.auto_options = int(value)
+            return
+        if name == "DISARM_DELAY":
+            self.disarm_delay = float(max(0, min(127, int(value))))
+            return
         cruise = value / 100 if name == "WPNAV_SPEED" else value
         if cruise > 0:
             self.cruise = self.speed = min(cruise, MAX_SPEED)
 
     def _set_current(self, seq: int, out: list[Out]) -> bool:
-        n = len(self._items())
-        if not 0 <= seq < n:
+        """AP_Mission::set_current_cmd."""
+        n = self.protocol.count(MISSION)
+        if not 0 <= seq < n or n == 1:
             return False
-        seq = max(seq, 1)
-        self.current_seq = seq
-        if self.started and not self.complete:
-            self._start_nav_from(seq, out, run_dos=True)
-        else:
-            self.complete = False
-            self.started = False
-            self.nav_item = None
+        self.do_idx, self.do_item, self.do_loaded, self.do_all_done = None, None, False, False
+        self.nav_loaded = False
+        if seq == 0 or self.mstate == "complete":
+            self.jumps = {}
+            seq = max(seq, 1)
+        if self.mstate != "running" or self.mode != self.modes["AUTO"]:
+            # stopped or complete: move there, to be resumed from there
+            idx = seq
+            while True:
+                nxt = self._next_cmd(idx)
+                if nxt is None:
+                    self.nav_idx = None
+                    return False
+                if is_nav(nxt[1].command):
+                    self.nav_idx, self.nav_item = nxt
+                    break
+                if not self.do_loaded:
+                    self.do_idx, self.do_item = nxt
+                    self.do_loaded = True
+                idx = nxt[0] + 1
+            if not self.do_loaded:
+                self.do_all_done = True
+            self.mstate = "stopped"
+            return True
+        if not self._advance_nav(seq, out):
+            self._complete(out)
+            return False
         return True
 
+    def _change_mode(self, custom_mode: int, out: list[Out]) -> None:
+        """Leave the current mode for another (no checks): AUTO's exit stops the mission."""
+        auto = self.modes["AUTO"]
+        if self.mode == auto and custom_mode != auto and self.mstate == "running":
+            self.mstate = "stopped"
+        self.mode = custom_mode
+
     def _set_mode(self, custom_mode: int, out: list[Out]) -> bool:
-        if custom_mode not in self.mode_names:
+        name = self.mode_names.get(custom_mode)
+        if name is None:
+            return False
+        if name == self.mode_names[self.mode]:
+            return True
+        if self.armed and not self.ready and name in NEEDS_POSITION[self.kind]:
+            # measured: Copter "Mode change to GUIDED failed: requires position"; Rover a bare
+            # "Flight mode change failed" (arming before a position is possible in both)
+            out.append(self._text(C.MAV_SEVERITY_WARNING,
+                                  f"Mode change to {name} failed: requires position" if self.kind == "copter"
+                                  else "Flight mode change failed"))
             return False
         auto = self.modes["AUTO"]
         if custom_mode == auto:
-            fresh = not self.started or self.complete
-            if self.kind == "copter" and self.armed and self.landed and fresh:
-                first = self._first_nav()
-                if first is None or first.command != C.MAV_CMD_NAV_TAKEOFF:
-                    out.append(self._text(C.MAV_SEVERITY_CRITICAL, "Auto: Missing Takeoff Cmd"))
-                    return False
-            was_auto, self.mode = self.mode == auto, auto
-            if self.armed and fresh:
-                self._start_mission(out)
-            elif not was_auto and self.nav_item is not None and self.nav_phase != "descend":
-                # Resuming: fly to the cached nav command again, its timers restart.
-                self.nav_phase, self.nav_timer = "go", None
-            return True
-        if custom_mode == self.modes["GUIDED"]:
+            return self._enter_auto(out)
+        if name == "GUIDED":
             self.guided_target = None
-        self.mode = custom_mode
+        self._change_mode(custom_mode, out)
         return True
 
-    def _first_nav(self) -> Item | None:
-        items = self._items()
-        start = self.current_seq if self.current_seq >= 1 else 1
-        return next((it for it in items[start:] if is_nav(it.command)), None)
+    def _enter_auto(self, out: list[Out]) -> bool:
+        if self.kind == "rover" and self.protocol.count(MISSION) <= 1:
+            out.append(self._text(C.MAV_SEVERITY_NOTICE, "No Mission. Can't set AUTO."))
+            out.append(self._text(C.MAV_SEVERITY_WARNING, "Flight mode change failed"))
+            return False
+        if self.kind == "copter" and self.armed and self.landed and not self._starts_with_takeoff():
+            out.append(self._text(C.MAV_SEVERITY_CRITICAL, "Auto: Missing Takeoff Cmd"))
+            return False
+        self._change_mode(self.modes["AUTO"], out)
+        if self.protocol.count(MISSION) <= 1:
+            return True  # Copter accepts AUTO with no mission (measured); nothing runs
+        # the mission starts (or resumes) on entering AUTO, armed or not, once there is an origin
+        if self.ready:
+            self._resume(out)
+        else:
+            self.waiting_to_start = True
+        return True
+
+    def _starts_with_takeoff(self) -> bool:
+        """AP_Mission::starts_with_takeoff_cmd: the next nav command (NAV_DELAYs skipped) takes off."""
+        idx = self.nav_idx if self.nav_idx is not None and self.mstate != "complete" else 1
+        for _ in range(16):
+            nxt = self._next_cmd(idx, increment=False)
+            while nxt is not None and not is_nav(nxt[1].command):
+                nxt = self._next_cmd(nxt[0] + 1, increment=False)
+            if nxt is None:
+                return False
+            if nxt[1].command == C.MAV_CMD_NAV_TAKEOFF:
+                return True
+            if nxt[1].command != C.MAV_CMD_NAV_DELAY:
+                return False
+            idx = nxt[0] + 1
+        return False
 
     def _arm(self, arm: bool, force: bool, out: list[Out]) -> int:
-        if arm:
-            if self.armed:
+        if not arm:
+            if not self.armed:
                 return C.MAV_RESULT_ACCEPTED
-            if not self.ready and not force:
-                out.append(self._text(C.MAV_SEVERITY_CRITICAL, "Arm: Need Position Estimate"))
+            if not self.landed and not force:
                 return C.MAV_RESULT_FAILED
-            if self.kind == "copter" and self.mode in (self.modes["AUTO"], self.modes["RTL"],
-                                                       self.modes["LAND"]) and not force:
-                out.append(self._text(C.MAV_SEVERITY_CRITICAL, "Arm: Mode not armable"))
-                return C.MAV_RESULT_FAILED
-            self.armed = True
-            if self.mode == self.modes["AUTO"]:
-                self._start_mission(out)
+            self._disarm(out)
             return C.MAV_RESULT_ACCEPTED
-        if not self.armed:
+        if self.armed:
             return C.MAV_RESULT_ACCEPTED
-        if not self.landed and not force:
+        name = self.mode_names[self.mode]
+        why = None
+        if self.booting:
+            why = "Gyros inconsistent"  # what 4.7 SITL says when armed too early
+        elif self.kind == "copter" and not self.ready and name in NEEDS_POSITION["copter"]:
+            why = "Need Position Estimate"
+        elif self.kind == "rover" and not self.ready and name in NEEDS_POSITION["rover"]:
+            why = "AHRS: not using configured AHRS type"  # Rover's words for it (measured, in AUTO)
+        elif self.kind == "copter" and name == "AUTO" and self.protocol.count(MISSION) <= 1:
+            why = "Mode requires mission"
+        elif self.kind == "copter" and (name in COPTER_NOT_ARMABLE or
+                                        (name == "AUTO" and not self.auto_options & AUTO_OPTION_ARM)):
+            why = f"{name} mode not armable"
+        if why is not None and not force:
+            out.append(self._text(C.MAV_SEVERITY_CRITICAL, f"Arm: {why}"))
             return C.MAV_RESULT_FAILED
-        self.armed = False
+        self.armed = True
+        self.ground_since = None
+        out.append(self._text(C.MAV_SEVERITY_INFO, "Arming motors" if self.kind == "copter" else "Throttle armed"))
+        if self.kind == "copter" and name == "AUTO" and self.auto_options & AUTO_OPTION_TAKEOFF:
+            self.auto_armed = True  # AUTO_OPTIONS bit 1: take off without raising the throttle
         return C.MAV_RESULT_ACCEPTED
+
+    def _mission_start(self, first: int, out: list[Out]) -> int:
+        if self.protocol.count(MISSION) <= 1:
+            return C.MAV_RESULT_FAILED
+        if 1 <= first < self.protocol.count(MISSION) and self.mode != self.modes["AUTO"]:
+            self._set_current(first, out)
+        if not self._set_mode(self.modes["AUTO"], out):
+            return C.MAV_RESULT_FAILED
+        if self.kind == "copter":
+            self.auto_armed = True  # the copter takes off without the pilot's throttle
+        if self.mstate != "running" and not self.waiting_to_start:
+            self._resume(out)
+        self.paused = False
+        return C.MAV_RESULT_ACCEPTED
+
+    def _request_data_stream(self, stream_id: int, rate_hz: int, start_stop: int) -> None:
+        names = (_DATA_STREAMS.get(stream_id, ()) if stream_id != C.MAV_DATA_STREAM_ALL
+                 else tuple(n for group in _DATA_STREAMS.values() for n in group))
+        for name in names:
+            if start_stop == 0 or rate_hz <= 0:
+                self.streams.pop(name, None)
+            else:
+                self.streams[name] = 1.0 / rate_hz
 
     def _command(self, msg, tcomp: int, out: list[Out]) -> None:
         cmd = msg.command
@@ -739,10 +1149,12 @@ class SimVehicle:
             return  # no such component here
         p = [msg.param1, msg.param2, msg.param3, msg.param4]
         if msg.get_type() == "COMMAND_INT":
-            p += [msg.x / 1e7, msg.y / 1e7, msg.z]
+            p += [float(msg.x), float(msg.y), msg.z]  # x, y raw: a position divides them itself
         else:
             p += [msg.param5, msg.param6, msg.param7]
         p = [_finite(x) for x in p]  # NaN means "unset" in MAVLink; never let it reach int()
+        if msg.get_type() == "COMMAND_INT" and cmd != C.MAV_CMD_DO_DIGICAM_CONTROL:
+            p[4], p[5] = p[4] / 1e7, p[5] / 1e7
         after: list[Out] = []
         result = self._autopilot_command(cmd, p, after)
         out.append((1, ACK(cmd, result, 0, 0, src[0], src[1])))
@@ -755,16 +1167,9 @@ class SimVehicle:
         if cmd == C.MAV_CMD_DO_SET_MODE:
             return r.MAV_RESULT_ACCEPTED if self._set_mode(int(p[1]), out) else r.MAV_RESULT_FAILED
         if cmd == C.MAV_CMD_MISSION_START:
-            if len(self._items()) <= 1:
-                return r.MAV_RESULT_FAILED
-            if 1 <= int(p[0]) < len(self._items()):
-                self.current_seq, self.started, self.complete = int(p[0]), False, False
-            if not self._set_mode(self.modes["AUTO"], out):
-                return r.MAV_RESULT_FAILED
-            self.paused = False
-            return r.MAV_RESULT_ACCEPTED
+            return self._mission_start(int(p[0]), out)
         if cmd == C.MAV_CMD_DO_PAUSE_CONTINUE:
-            if self.mode != self.modes["AUTO"] or not self.started:
+            if self.mode != self.modes["AUTO"] or self.mstate != "running":
                 return r.MAV_RESULT_FAILED
             self.paused = p[0] == 0
             return r.MAV_RESULT_ACCEPTED
@@ -794,12 +1199,13 @@ class SimVehicle:
             elif interval == 0:
                 self.streams[name] = _DEFAULT_PERIODS[name]
             else:
-                self.streams[name] = interval / 1e6
+                self.streams[name] = interval / 1e6  # in the vehicle's own (simulated) time
             return r.MAV_RESULT_ACCEPTED
         if cmd == C.MAV_CMD_NAV_TAKEOFF:
             if self.kind != "copter" or not self.armed or self.mode != self.modes["GUIDED"]:
                 return r.MAV_RESULT_FAILED
             self.guided_target = replace(self.pos, alt=max(1.0, p[6]))
+            self.auto_armed = True
             return r.MAV_RESULT_ACCEPTED
         if cmd == C.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             return r.MAV_RESULT_ACCEPTED if self._set_mode(self.modes["RTL"], out) else r.MAV_RESULT_FAILED
@@ -815,9 +1221,14 @@ class SimVehicle:
             self.guided_target = Position(lat=p[4], lon=p[5], alt=p[6])
             return r.MAV_RESULT_ACCEPTED
         if cmd == C.MAV_CMD_DO_SET_RELAY:
-            self._do_command(Item(seq=0, frame=0, command=cmd, param1=p[0], param2=p[1]), out)
+            n = int(p[0])
+            self.relays[n] = (not self.relays.get(n, False)) if p[1] == 2 else bool(p[1])
             return r.MAV_RESULT_ACCEPTED
-        if cmd in (C.MAV_CMD_DO_DIGICAM_CONTROL, C.MAV_CMD_IMAGE_START_CAPTURE):
+        if cmd == C.MAV_CMD_DO_DIGICAM_CONTROL:
+            if p[4] == 1:  # param5 (x of COMMAND_INT): shoot only for 1
+                out += self._capture(None)
+            return r.MAV_RESULT_ACCEPTED
+        if cmd == C.MAV_CMD_IMAGE_START_CAPTURE:
             out += self._capture(None)
             return r.MAV_RESULT_ACCEPTED
         if cmd == C.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN and p[0] == 1:
@@ -862,11 +1273,9 @@ class SimVehicle:
             base |= C.MAV_MODE_FLAG_SAFETY_ARMED
         if self.mode in (self.modes["AUTO"], self.modes["GUIDED"], self.modes["RTL"]):
             base |= C.MAV_MODE_FLAG_GUIDED_ENABLED
-        status = C.MAV_STATE_ACTIVE if self.armed else C.MAV_STATE_STANDBY
-        if self.battery <= 10.0:
-            status = C.MAV_STATE_CRITICAL
+        mode = ROVER_INITIALISING if self.kind == "rover" and self.booting else self.mode
         return mavlink.MAVLink_heartbeat_message(KINDS[self.kind], C.MAV_AUTOPILOT_ARDUPILOTMEGA,
-                                                 base, self.mode, status, 3)
+                                                 base, mode, self.system_status(), 3)
 
     def _payload_heartbeat(self, p: _Payload) -> mavlink.MAVLink_message:
         status = C.MAV_STATE_ACTIVE if p.mode == "ok" else C.MAV_STATE_CRITICAL
@@ -899,6 +1308,14 @@ class SimVehicle:
             _clamp_int(vn * 100, 16), _clamp_int(ve * 100, 16), _clamp_int(vd * 100, 16),
             round(_finite(self.heading) * 100) % 36000)
 
+    def _gps_raw(self) -> mavlink.MAVLink_message:
+        fix = C.GPS_FIX_TYPE_3D_FIX if self.ready else C.GPS_FIX_TYPE_NO_FIX
+        speed = math.hypot(self.vel[0], self.vel[1])
+        return mavlink.MAVLink_gps_raw_int_message(
+            round(self.sim_t * 1e6), fix, _clamp_int(self.pos.lat * 1e7), _clamp_int(self.pos.lon * 1e7),
+            _clamp_int((self.pos.alt + self.home_amsl) * 1000), 121, 200, min(65534, round(speed * 100)),
+            round(_finite(self.heading) * 100) % 36000, 10 if self.ready else 0)
+
     def _home_position(self) -> mavlink.MAVLink_message:
         return mavlink.MAVLink_home_position_message(
             round(self.home.lat * 1e7), round(self.home.lon * 1e7), round(self.home_amsl * 1000),
@@ -927,13 +1344,17 @@ class SimVehicle:
             C.MAVLINK_MSG_ID_HOME_POSITION: self._home_position,
             C.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self._extended_sys_state,
             C.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._autopilot_version,
+            C.MAVLINK_MSG_ID_GPS_RAW_INT: self._gps_raw,
         }
         b = builders.get(msg_id)
         return b() if b is not None else None
 
     def _streams(self, out: list[Out]) -> None:
         floor = MIN_WALL_PERIOD_S * self.speedup
+        booting = self.booting
         for name, period in self.streams.items():
+            if booting and name != "HEARTBEAT":
+                continue
             due = self._due.get(name, self.boot_t)
             if self.sim_t + 1e-9 >= due:
                 out.append((1, self._message_by_id(_STREAM_IDS[name])))
@@ -948,8 +1369,14 @@ _STREAM_IDS = {
     "GLOBAL_POSITION_INT": C.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
     "MISSION_CURRENT": C.MAVLINK_MSG_ID_MISSION_CURRENT,
     "EXTENDED_SYS_STATE": C.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
-    "HOME_POSITION": C.MAVLINK_MSG_ID_HOME_POSITION,
+    "HOME_POSITION": C.MAVLINK_MSG_ID_HOME_POSITION, "GPS_RAW_INT": C.MAVLINK_MSG_ID_GPS_RAW_INT,
 }
 _STREAMABLE = {v: k for k, v in _STREAM_IDS.items() if k != "HEARTBEAT"}
+# SET_MESSAGE_INTERVAL 0 asks for the default rate
 _DEFAULT_PERIODS = {"SYS_STATUS": 1.0, "GLOBAL_POSITION_INT": 0.25, "MISSION_CURRENT": 1.0,
-                    "EXTENDED_SYS_STATE": 1.0, "HOME_POSITION": 5.0}
+                    "EXTENDED_SYS_STATE": 1.0, "HOME_POSITION": 5.0, "GPS_RAW_INT": 1.0}
+# REQUEST_DATA_STREAM groups, of the messages the stub has (measured on 4.7 SITL)
+_DATA_STREAMS = {
+    C.MAV_DATA_STREAM_EXTENDED_STATUS: ("SYS_STATUS", "MISSION_CURRENT", "GPS_RAW_INT"),
+    C.MAV_DATA_STREAM_POSITION: ("GLOBAL_POSITION_INT",),
+}

@@ -34,7 +34,8 @@ async def rover_fleet(gcs: MavPeer, speedup: float = 10.0, **kw) -> StubFleet:
                                    services=("cam_eo", "marker"))],
                       link=f"udpin://127.0.0.1:{gcs.port}", speedup=speedup, ready_after=0.0, **kw)
     await fleet.start()
-    await gcs.recv("HEARTBEAT", from_(3, 1), since=0)
+    await gcs.booted(3)
+    gcs.ask(3, "GLOBAL_POSITION_INT", "SYS_STATUS")  # nothing but heartbeats comes unasked
     return fleet
 
 
@@ -149,6 +150,11 @@ async def test_blocked_way_and_reboot_from_a_scenario_file(tmp_path):
             assert [m.seq for m in gcs.of("MISSION_ITEM_REACHED")] == [1]
             before = (await gcs.recv("GLOBAL_POSITION_INT", from_(3))).time_boot_ms
             fleet.inject(3, Reboot(silent_s=1.0))
+            since = len(gcs.received)
+            await gcs.recv("HEARTBEAT", lambda m: from_(3, 1)(m) and m.system_status != M.MAV_STATE_CALIBRATING,
+                           since=since)
+            await fleet.wait_until(lambda f: f.state(3).ready)
+            gcs.ask(3, "GLOBAL_POSITION_INT")  # a rebooted vehicle has forgotten what it was asked
             after = await gcs.recv("GLOBAL_POSITION_INT", from_(3))
             assert after.time_boot_ms < before
             since = len(gcs.received)

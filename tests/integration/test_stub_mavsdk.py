@@ -46,6 +46,23 @@ def fields(items) -> list[tuple]:
              i.param4, i.x, i.y, round(i.z, 3), i.mission_type) for i in items]
 
 
+def as_ardupilot_keeps(items) -> list[tuple]:
+    """`fields` of the mission as ArduPilot reads it back: relative frames without _INT, current 0,
+    a landing's yaw direction +1 in param4."""
+    out = []
+    for row in fields(items):
+        seq, frame, cmd, _, ac, p1, p2, p3, p4, x, y, z, mt = row
+        frame = {M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: M.MAV_FRAME_GLOBAL_RELATIVE_ALT}.get(frame, frame)
+        p4 = 1.0 if cmd == M.MAV_CMD_NAV_LAND else p4
+        out.append((seq, frame, cmd, 0, ac, p1, p2, p3, p4, x, y, z, mt))
+    return out
+
+
+async def booted(fleet: StubFleet, sysid: int) -> None:
+    # mavsdk does not wait for MAV_STATE_BOOT to end (ArduPilot refuses missions until then)
+    await fleet.wait_until(lambda f: not f.state(sysid).booting)
+
+
 async def gcs(port: int) -> Mavsdk:
     sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     # The stub binds the port; mavsdk sends to it (GCS-side udpout) from a free port.
@@ -63,10 +80,11 @@ async def test_mavsdk_uploads_downloads_identical_starts_and_sees_progress():
             assert system is not None and await system.get_system_id() == 1
             raw = MissionRawAsync(system)
             items = mission((LAT, LON, ALT))
+            await booted(fleet, 1)
             await raw.upload_mission(items)
             assert len(fleet.state(1).mission) == 5
             back = await raw.download_mission()
-            assert fields(back) == fields(items)
+            assert fields(back) == as_ardupilot_keeps(items)
 
             await fleet.wait_until(lambda f: f.state(1).ready)
             await ActionAsync(system).arm()
@@ -77,15 +95,17 @@ async def test_mavsdk_uploads_downloads_identical_starts_and_sees_progress():
             async def follow():
                 async for p in progress:
                     seen.append(p.current)
-                    if p.current == p.total:
+                    if p.current >= 4:  # the landing
                         return
 
             await asyncio.wait_for(follow(), 40.0)
             await progress.aclose()
-            assert seen == sorted(seen) and seen[-1] == 5 and len(set(seen)) >= 3
-            await fleet.wait_until(lambda f: f.state(1).mission_state == M.MISSION_STATE_COMPLETE)
+            assert seen == sorted(seen) and seen[-1] == 4 and len(set(seen)) >= 3
+            await fleet.wait_until(lambda f: not f.state(1).armed, timeout=40.0)
             s = fleet.state(1)
-            assert s.reached == (1, 2, 3, 4) and not s.armed and s.mode_name == "AUTO"
+            # landed and disarmed: no MISSION_ITEM_REACHED for the landing, the mission back at 1
+            assert s.reached == (1, 2, 3) and s.mode_name == "AUTO" and s.landed
+            assert (s.current_seq, s.mission_state) == (1, M.MISSION_STATE_ACTIVE)
         finally:
             sdk.destroy()
 
@@ -106,6 +126,9 @@ async def test_mavsdk_sees_several_vehicles_on_one_port_and_routes_by_sysid():
             assert ids == {1, 2, 3}
             by_id = {await s.get_system_id(): s for s in systems}
             second = by_id[2]
+            for sysid in (1, 2, 3):
+                await booted(fleet, sysid)
+            await fleet.wait_until(lambda f: all(s.ready for s in f.states().values()))
             await MissionRawAsync(second).upload_mission(mission((LAT, LON + 2e-4, ALT)))
             states = fleet.states()
             assert len(states[2].mission) == 5
@@ -129,8 +152,9 @@ async def test_mavsdk_also_answers_the_legacy_mission_request_of_ardupilot_mode(
         try:
             system = await sdk.first_autopilot(timeout_s=20.0)
             items = mission((LAT, LON, ALT))
+            await fleet.wait_until(lambda f: f.state(7).ready)  # home is all zeros before a position
             await MissionRawAsync(system).upload_mission(items)
-            assert fields(await MissionRawAsync(system).download_mission()) == fields(items)
+            assert fields(await MissionRawAsync(system).download_mission()) == as_ardupilot_keeps(items)
         finally:
             sdk.destroy()
     assert sent and set(sent) == {"MAVLink_mission_request_message"}

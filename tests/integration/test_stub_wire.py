@@ -61,6 +61,7 @@ async def test_vehicles_share_one_gcs_port_with_distinct_sysids_and_are_routed_b
             await gcs.recv("HEARTBEAT", from_(3, 25), since=0)
             kinds = {(m.get_srcSystem(), m.type) for m in gcs.of("HEARTBEAT", lambda m: m.get_srcComponent() == 1)}
             assert kinds == {(1, M.MAV_TYPE_QUADROTOR), (2, M.MAV_TYPE_QUADROTOR), (3, M.MAV_TYPE_GROUND_ROVER)}
+            await gcs.booted(2)  # arming is refused while it boots
             since = len(gcs.received)
             gcs.command(2, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
             ack = await gcs.recv("COMMAND_ACK", since=since)
@@ -74,7 +75,8 @@ async def test_copter_flies_a_mission_to_the_end_in_accelerated_time():
         fleet = StubFleet([VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON, speed=10.0)],
                           link=f"udpin://127.0.0.1:{gcs.port}", speedup=40.0, ready_after=2.0)
         async with fleet:
-            await gcs.recv("HEARTBEAT", from_(1, 1), since=0)
+            await gcs.booted(1)
+            gcs.ask(1, "GLOBAL_POSITION_INT", "MISSION_CURRENT")  # ArduPilot sends them only when asked
             items = items_for(1, [(200.0, 0.0), (200.0, 200.0), (0.0, 200.0), (0.0, 0.0)])
             items.append(M.MAVLink_mission_item_int_message(1, 1, len(items), 3, 21, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0))
             assert await gcs.upload(1, items) == M.MAV_MISSION_ACCEPTED
@@ -83,14 +85,16 @@ async def test_copter_flies_a_mission_to_the_end_in_accelerated_time():
             gcs.command(1, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
             t0 = time.monotonic()
             gcs.command(1, M.MAV_CMD_MISSION_START)
-            last = len(items) - 1
-            await gcs.recv("MISSION_ITEM_REACHED", lambda m: m.seq == last, since=0, timeout=40.0)
-            wall = time.monotonic() - t0
-            done = await gcs.recv("MISSION_CURRENT", lambda m: m.mission_state == M.MISSION_STATE_COMPLETE, since=0)
-            assert done.total == last  # total excludes home
-            reached = [m.seq for m in gcs.of("MISSION_ITEM_REACHED")]
-            assert reached == list(range(1, last + 1))
+            land = len(items) - 1
+            await gcs.recv("MISSION_ITEM_REACHED", lambda m: m.seq == land - 1, since=0, timeout=40.0)
             await gcs.recv("HEARTBEAT", lambda m: from_(1, 1)(m) and not m.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED)
+            wall = time.monotonic() - t0
+            # landed, disarmed, no MISSION_ITEM_REACHED for the landing: the mission rewinds to 1
+            reached = [m.seq for m in gcs.of("MISSION_ITEM_REACHED")]
+            assert reached == list(range(1, land))
+            since = len(gcs.received)
+            done = await gcs.recv("MISSION_CURRENT", since=since)
+            assert (done.seq, done.mission_state, done.total) == (1, M.MISSION_STATE_ACTIVE, land)  # total excludes home
             # 800 m at 10 m/s plus climb and descent is ~110 s simulated: a few seconds of wall time
             assert wall < 20.0
             pos = gcs.of("GLOBAL_POSITION_INT", from_(1))[-1]
@@ -102,7 +106,7 @@ async def test_ardupilot_legacy_option_requests_items_with_mission_request():
         fleet = StubFleet([VehicleSpec(kind="rover", sysid=5, lat=LAT, lon=LON)],
                           link=f"udpin://127.0.0.1:{gcs.port}", ardupilot_legacy=True)
         async with fleet:
-            await gcs.recv("HEARTBEAT", from_(5, 1), since=0)
+            await gcs.booted(5)
             items = items_for(5, [(10.0, 0.0), (20.0, 0.0)], takeoff=False)
             assert await gcs.upload(5, items) == M.MAV_MISSION_ACCEPTED
             assert len(gcs.of("MISSION_REQUEST")) == 3 and gcs.of("MISSION_REQUEST_INT") == []
@@ -137,7 +141,7 @@ async def test_signing_signs_everything_and_ignores_unsigned_or_wrongly_signed()
             await f.start()
         try:
             for p in (good, plain):
-                await p.recv("HEARTBEAT", from_(1, 1), since=0)
+                await p.booted(1)
             assert all(m._signed for m in good.received)
             await fleets[2].wait_until(lambda f: wrong.rejected > 0)
             assert wrong.received == []  # the wrong key verifies nothing
@@ -160,6 +164,9 @@ async def test_mission_file_vehicles_start_at_their_points_on_their_links():
         fleet = StubFleet.from_mission_file(PAPER, link=f"udpin://127.0.0.1:{gcs.port}", speedup=10.0)
         async with fleet:
             for sysid in (1, 2, 3, 4):
+                await gcs.recv("HEARTBEAT", from_(sysid, 1), since=0)
+                gcs.ask(sysid, "GLOBAL_POSITION_INT")
+            for sysid in (1, 2, 3, 4):
                 await gcs.recv("GLOBAL_POSITION_INT", from_(sysid, 1), since=0)
             pos = {m.get_srcSystem(): m for m in gcs.of("GLOBAL_POSITION_INT")}
             assert pos[1].lat == round(43.5650 * 1e7) and pos[1].lon == round(1.4740 * 1e7)
@@ -171,7 +178,7 @@ async def test_mission_file_vehicles_start_at_their_points_on_their_links():
 def test_run_in_thread_for_synchronous_callers():
     before = threading.active_count()
     fleet = StubFleet([VehicleSpec(kind="rover", sysid=4, lat=LAT, lon=LON)],
-                      link="udpout://127.0.0.1:0", speedup=10.0, ready_after=0.0)
+                      link="udpout://127.0.0.1:0", speedup=10.0, ready_after=0.0, boot_time=0.0)
     with fleet.run_in_thread():  # `with fleet:` alone starts it as well
         assert threading.active_count() == before + 1
         host, port = fleet.address()
@@ -232,7 +239,7 @@ async def test_garbage_and_broken_packets_are_counted_and_the_vehicle_carries_on
         fleet = StubFleet([VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON)],
                           link=f"udpin://127.0.0.1:{gcs.port}", ready_after=0.0)
         async with fleet:
-            await gcs.recv("HEARTBEAT", from_(1, 1), since=0)
+            await gcs.booted(1)
             good = Encoder(255, 190).encode(M.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
             broken = bytearray(good)
             broken[-1] ^= 0xFF  # bad CRC

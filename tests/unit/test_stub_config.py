@@ -149,3 +149,19 @@ def test_payload_failures_are_checked_against_the_vehicles_payloads_up_front():
         fleet.inject(None, F.PayloadFailure(service="lidar"))
     fleet.inject(None, F.PayloadFailure(mode="silent"))  # every payload of every vehicle
     assert fleet.state(2).payload_modes == {"marker": "silent"}
+
+
+def test_boot_time_is_a_fleet_a_vehicle_and_a_command_line_setting():
+    from sitl_stub.cli import build_parser, make_fleet
+
+    args = build_parser().parse_args(["--vehicle", "copter:3", "--link", "udpout://127.0.0.1:0", "--boot-time", "2"])
+    fleet = make_fleet(args)
+    assert fleet.vehicles[3].boot_time == 2.0
+    default = make_fleet(build_parser().parse_args(["--vehicle", "rover:4", "--link", "udpout://127.0.0.1:0"]))
+    assert default.vehicles[4].boot_time == 0.5
+    spec = VehicleSpec(kind="copter", sysid=5, lat=1.0, lon=1.0, boot_time=0.0)
+    assert StubFleet([spec], link="udpout://127.0.0.1:0", boot_time=3.0).vehicles[5].boot_time == 0.0
+    with pytest.raises(F.StubConfigError):
+        StubFleet([VehicleSpec(kind="copter", sysid=5, lat=1.0, lon=1.0)], link="udpout://127.0.0.1:0", boot_time=-1)
+    with pytest.raises(F.StubConfigError):
+        VehicleSpec(kind="copter", sysid=5, lat=1.0, lon=1.0, boot_time=float("nan"))

@@ -1,10 +1,10 @@
-"""The stub's vehicle-side mission protocol, without sockets: exact ArduPilot behaviours,
-then whole transfers against a fake link that drops, duplicates and reorders."""
+"""The stub's vehicle-side mission protocol, without sockets: ArduPilot 4.7's behaviours (as
+measured on SITL), then whole transfers against a fake link that drops, duplicates and reorders."""
 
 from __future__ import annotations
 
 import random
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import pytest
 from hypothesis import given, settings
@@ -43,33 +43,52 @@ def upload(server: MissionServer, msgs: list, now: float = 0.0, mtype: int = 0):
     return step
 
 
+HOME = Item(seq=0, frame=M.MAV_FRAME_GLOBAL, command=16, x=435650000, y=14740000, z=150.0)
+
+
 def test_upload_then_download_replaces_seq0_with_home():
-    s = MissionServer(sysid=1)
-    s.home = Item(seq=0, frame=M.MAV_FRAME_GLOBAL, command=16, x=435650000, y=14740000, z=150.0)
+    s = MissionServer(sysid=1, home=HOME)
     step = upload(s, [item(0, lat=10.0), item(1), item(2)])
     assert types(step) == ["MISSION_ACK"] and step.send[0].type == M.MAV_MISSION_ACCEPTED
     assert step.send[0].target_system == 255 and step.send[0].target_component == 190
-    assert [e.how for e in step.events] == ["uploaded"]
+    assert [e.how for e in step.events] == ["uploaded"] and [t for _, t in step.texts] == ["Flight plan received"]
     # download: count includes home, seq 0 is home whatever was uploaded there
     (count,) = s.handle(wire(M.MAVLink_mission_request_list_message(1, 1, 0)), 1.0).send
     assert count.get_type() == "MISSION_COUNT" and count.count == 3
     (home,) = s.handle(wire(M.MAVLink_mission_request_int_message(1, 1, 0, 0)), 1.0).send
     assert (home.x, home.y, home.z, home.frame) == (435650000, 14740000, 150.0, M.MAV_FRAME_GLOBAL)
     (it2,) = s.handle(wire(M.MAVLink_mission_request_int_message(1, 1, 2, 0)), 1.0).send
-    assert (it2.get_type(), it2.x, it2.z) == ("MISSION_ITEM_INT", item(2).x, 20.0)
+    # as ArduPilot keeps it: a relative frame without _INT, autocontinue 1, the position as sent
+    assert (it2.get_type(), it2.x, it2.z, it2.frame) == ("MISSION_ITEM_INT", item(2).x, 20.0,
+                                                         M.MAV_FRAME_GLOBAL_RELATIVE_ALT)
+
+
+def test_a_vehicle_without_home_counts_nothing_and_item_0_reads_zeros():
+    s = MissionServer(sysid=1)
+    (count,) = s.handle(wire(M.MAVLink_mission_request_list_message(1, 1, 0)), 0.0).send
+    assert count.count == 0  # measured: before a GPS fix ArduPilot holds no item at all
+    upload(s, [item(0), item(1)])
+    (home,) = s.handle(wire(M.MAVLink_mission_request_int_message(1, 1, 0, 0)), 1.0).send
+    assert (home.x, home.y, home.z, home.command) == (0, 0, 0.0, 16)
+    s.home_set(HOME)
+    assert s.count() == 2 and s.items()[0].x == HOME.x
+    s.handle(wire(M.MAVLink_mission_clear_all_message(1, 1, 0)), 2.0)
+    assert s.count() == 0  # a cleared mission has no home item either (measured)
 
 
 def test_missing_item_is_requested_again_after_1s_and_cancelled_after_8s_silence():
-    s = MissionServer(sysid=1)
+    s = MissionServer(sysid=1, home=HOME)
     s.handle(wire(M.MAVLink_mission_count_message(1, 1, 3, 0)), 100.0)
     assert types(s.tick(100.0 + RETRY_S - 0.01)) == []
     again = s.tick(100.0 + RETRY_S)
     assert types(again) == ["MISSION_REQUEST_INT"] and again.send[0].seq == 0
     s.handle(wire(item(0)), 102.0)  # heard: the 8 s count restarts here
     assert all(t == "MISSION_REQUEST_INT" for t in types(s.tick(102.0 + TIMEOUT_S - 0.1)))
-    (ack,) = s.tick(102.0 + TIMEOUT_S).send
+    step = s.tick(102.0 + TIMEOUT_S)
+    (ack,) = step.send
     assert ack.get_type() == "MISSION_ACK" and ack.type == M.MAV_MISSION_OPERATION_CANCELLED
-    assert not s.busy and s.count() == 1  # home only, as before the upload
+    assert [t for _, t in step.texts] == ["Mission upload timeout"]
+    assert not s.busy and s.count() == 1  # home, and the item 0 written before the silence
 
 
 def test_out_of_order_item_is_dropped_and_re_requested():
@@ -92,14 +111,24 @@ def test_legacy_mission_item_accepted_and_legacy_request_answered_with_mission_i
                                                 43.5651234, 1.4741234, 30.0, 0)
         step = s.handle(wire(legacy), 0.0)
     assert step.send[0].type == M.MAV_MISSION_ACCEPTED
-    # float32 degrees: ~0.4 m of precision lost, which is why MISSION_ITEM_INT exists
+    # float32 degrees times 1e7 in float arithmetic: a few mm lost, why MISSION_ITEM_INT exists
     assert abs(s.items()[1].x - 435651234) <= 40 and abs(s.items()[1].y - 14741234) <= 40
+    assert s.items()[1].x % 32 == 0  # float32 above 2**28 steps by 32: the product was a float
     (back,) = s.handle(wire(M.MAVLink_mission_request_message(1, 1, 1, 0)), 0.0).send
     assert back.get_type() == "MISSION_ITEM" and back.x == pytest.approx(43.5651234)
 
 
+def test_legacy_mission_item_with_a_nan_position_is_refused():
+    s = MissionServer(sysid=1, home=HOME)
+    s.handle(wire(M.MAVLink_mission_count_message(1, 1, 2, 0)), 0.0)
+    s.handle(wire(M.MAVLink_mission_item_message(1, 1, 0, 0, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0)), 0.0)
+    nan = float("nan")
+    step = s.handle(wire(M.MAVLink_mission_item_message(1, 1, 1, 3, 16, 0, 1, 0, 0, 0, 0, nan, 1.0, 5, 0)), 0.0)
+    assert step.send[0].type == M.MAV_MISSION_INVALID_PARAM5_X and not s.busy
+
+
 def test_partial_write_replaces_only_its_range():
-    s = MissionServer(sysid=1)
+    s = MissionServer(sysid=1, home=HOME)
     upload(s, [item(0), item(1), item(2), item(3)])
     step = s.handle(wire(M.MAVLink_mission_write_partial_list_message(1, 1, 2, 2, 0)), 0.0)
     assert types(step) == ["MISSION_REQUEST_INT"] and step.send[0].seq == 2
@@ -107,40 +136,86 @@ def test_partial_write_replaces_only_its_range():
     assert step.send[0].type == M.MAV_MISSION_ACCEPTED and step.events[0].how == "partial"
     assert [it.z for it in s.items()[1:]] == [20.0, 55.0, 20.0]
     bad = s.handle(wire(M.MAVLink_mission_write_partial_list_message(1, 1, 3, 9, 0)), 0.0)
-    assert bad.send[0].type == M.MAV_MISSION_ERROR
+    assert bad.send[0].type == M.MAV_MISSION_ERROR and [t for _, t in bad.texts] == ["Flight plan update rejected"]
+
+
+def vertex(seq: int, n: int = 3) -> mavlink.MAVLink_message:
+    return M.MAVLink_mission_item_int_message(
+        1, 1, seq, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, 0, 1,
+        n, 2, 3, 4, 435650000 + 1000 * (seq % 2), 14740000 + 1000 * (seq // 2), 12.5, 1)
 
 
 def test_mission_fence_rally_are_separate_and_clear_all():
-    s = MissionServer(sysid=1)
+    s = MissionServer(sysid=1, home=HOME)
     upload(s, [item(0), item(1)])
-    fence = [item(i, cmd=M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, mtype=1) for i in range(3)]
-    upload(s, fence, mtype=1)
+    fence = [vertex(i) for i in range(3)]
+    step = upload(s, fence, mtype=1)
+    assert step.send[0].type == M.MAV_MISSION_ACCEPTED and [t for _, t in step.texts] == ["Fence Indexed OK"]
     assert (s.count(0), s.count(1), s.count(2)) == (2, 3, 0)
-    assert s.items(1)[0].x == fence[0].x  # no home in a fence list
+    kept = s.items(1)[0]  # no home in a fence list; frame 0, no altitude, param1 only, autocontinue 0
+    assert (kept.x, kept.frame, kept.z, kept.param1, kept.param2, kept.autocontinue) == (fence[0].x, 0, 0.0, 3.0, 0.0, 0)
     step = s.handle(wire(M.MAVLink_mission_clear_all_message(1, 1, 1)), 0.0)
     assert step.send[0].type == M.MAV_MISSION_ACCEPTED and (s.count(0), s.count(1)) == (2, 0)
-    s.running = True  # armed in AUTO: ArduPilot refuses to clear the mission under the vehicle
-    assert s.handle(wire(M.MAVLink_mission_clear_all_message(1, 1, 0)), 0.0).send[0].type == M.MAV_MISSION_DENIED
+    s.running = True  # in AUTO with the mission running: ArduPilot cannot clear it (ERROR, measured)
+    assert s.handle(wire(M.MAVLink_mission_clear_all_message(1, 1, 0)), 0.0).send[0].type == M.MAV_MISSION_ERROR
     s.running = False
     s.handle(wire(M.MAVLink_mission_clear_all_message(1, 1, M.MAV_MISSION_TYPE_ALL)), 0.0)
-    assert s.count(0) == 1 and s.items(0)[0] == replace(s.home, current=1)  # home is always there
+    assert s.count(0) == 0 and s.items(0) == ()
     odd = s.handle(wire(M.MAVLink_mission_request_list_message(1, 1, 7)), 0.0)
     assert odd.send[0].type == M.MAV_MISSION_UNSUPPORTED
 
 
 def test_second_gcs_is_denied_while_an_upload_runs_and_bad_requests_get_errors():
-    s = MissionServer(sysid=1)
+    s = MissionServer(sysid=1, home=HOME)
     s.handle(wire(M.MAVLink_mission_count_message(1, 1, 2, 0)), 0.0)
     other = s.handle(wire(M.MAVLink_mission_count_message(1, 1, 2, 0), sysid=254), 0.0)
     assert other.send[0].type == M.MAV_MISSION_DENIED
-    assert s.handle(wire(M.MAVLink_mission_count_message(1, 1, 5000, 0)), 0.0).send[0].type == M.MAV_MISSION_NO_SPACE
-    assert s.handle(wire(M.MAVLink_mission_request_int_message(1, 1, 3, 0)), 0.0).send[0].type == \
-        M.MAV_MISSION_INVALID_SEQUENCE
+    assert s.handle(wire(M.MAVLink_mission_request_list_message(1, 1, 0), sysid=254), 0.0).send[0].type == \
+        M.MAV_MISSION_DENIED  # no download while an upload runs
+    full = s.handle(wire(M.MAVLink_mission_count_message(1, 1, 651, 0)), 0.0)
+    assert full.send[0].type == M.MAV_MISSION_NO_SPACE and full.texts[0][1] == "Only 650 items are supported"
+    for mtype, size in ((1, 70), (2, 46)):
+        step = s.handle(wire(M.MAVLink_mission_count_message(1, 1, size + 1, mtype)), 0.0)
+        assert step.texts[0][1] == f"Only {size} items are supported"
+    bad = s.handle(wire(M.MAVLink_mission_request_int_message(1, 1, 3, 0)), 0.0).send
+    assert [m.get_type() for m in bad] == ["MISSION_COUNT", "MISSION_ACK"]  # the real size first
+    assert bad[0].count == 1 and bad[1].type == M.MAV_MISSION_INVALID_SEQUENCE
     assert s.handle(wire(M.MAVLink_mission_count_message(1, 1, 0, 0)), 0.0).send[0].type == M.MAV_MISSION_ACCEPTED
 
 
-def test_resent_last_item_after_a_lost_final_ack_gets_the_ack_again():
+def test_while_booting_mission_count_gets_no_space_only_0_items():
     s = MissionServer(sysid=1)
+    s.booting = True
+    step = s.handle(wire(M.MAVLink_mission_count_message(1, 1, 2, 0)), 0.0)
+    assert types(step) == ["MISSION_ACK"] and step.send[0].type == M.MAV_MISSION_NO_SPACE
+    assert step.texts == [(M.MAV_SEVERITY_WARNING, "Only 0 items are supported")]
+    s.booting = False
+    assert types(s.handle(wire(M.MAVLink_mission_count_message(1, 1, 2, 0)), 0.0)) == ["MISSION_REQUEST_INT"]
+
+
+def test_a_refused_item_ends_the_upload_leaving_new_items_over_the_old_mission():
+    s = MissionServer(sysid=1, home=HOME)
+    upload(s, [item(0), item(1, z=11.0), item(2, z=12.0), item(3, z=13.0)])
+    s.handle(wire(M.MAVLink_mission_count_message(1, 1, 3, 0)), 1.0)  # truncates to 3 items at once
+    s.handle(wire(item(0)), 1.0)
+    s.handle(wire(item(1, z=21.0)), 1.0)
+    nan = float("nan")
+    bad = M.MAVLink_mission_item_int_message(1, 1, 2, 6, M.MAV_CMD_DO_CHANGE_SPEED, 0, 1, nan, 5, 0, 0, 0, 0, 0, 0)
+    step = s.handle(wire(bad), 1.0)
+    assert step.send[0].type == M.MAV_MISSION_INVALID_PARAM1 and [e.how for e in step.events] == ["refused"]
+    assert [it.z for it in s.items()[1:]] == [21.0, 12.0]  # new item 1, old item 2, no item 3
+
+
+def test_a_do_jump_must_land_inside_the_mission():
+    s = MissionServer(sysid=1, home=HOME)
+    for target, result in ((0, M.MAV_MISSION_ERROR), (1, M.MAV_MISSION_ACCEPTED), (2, M.MAV_MISSION_ACCEPTED),
+                           (3, M.MAV_MISSION_ERROR)):
+        jump = M.MAVLink_mission_item_int_message(1, 1, 2, 0, M.MAV_CMD_DO_JUMP, 0, 1, target, 1, 0, 0, 0, 0, 0, 0)
+        assert upload(s, [item(0), item(1), jump]).send[0].type == result, target
+
+
+def test_resent_last_item_after_a_lost_final_ack_gets_the_ack_again():
+    s = MissionServer(sysid=1, home=HOME)
     upload(s, [item(0), item(1)], now=5.0)
     again = s.handle(wire(item(1)), 5.5)
     assert again.send[0].get_type() == "MISSION_ACK" and again.send[0].type == M.MAV_MISSION_ACCEPTED
@@ -255,9 +330,23 @@ def test_moderate_loss_still_uploads():
 
 
 def test_a_fresh_vehicle_holds_home_only_and_a_partial_write_can_replace_it():
-    s = MissionServer(sysid=1)
+    s = MissionServer(sysid=1, home=HOME)
     (count,) = s.handle(wire(M.MAVLink_mission_request_list_message(1, 1, 0)), 0.0).send
-    assert count.count == 1  # as ArduPilot: home is seq 0 even with no mission
+    assert count.count == 1  # as ArduPilot once it has a position: home is seq 0 even with no mission
     s.handle(wire(M.MAVLink_mission_write_partial_list_message(1, 1, 0, 0, 0)), 0.0)
     step = s.handle(wire(item(0)), 0.0)
     assert step.send[0].type == M.MAV_MISSION_ACCEPTED and s.count() == 1
+
+
+def test_a_fence_without_a_polygon_over_one_with_a_polygon_reads_back_empty_once():
+    # measured on 4.7 SITL (AC_PolyFence_loader): stored, "Fence Indexed OK", but MISSION_COUNT 0
+    # until the next fence upload
+    s = MissionServer(sysid=1, home=HOME)
+    circle = M.MAVLink_mission_item_int_message(1, 1, 0, 3, M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, 0, 1, 50, 0, 0, 0,
+                                                435650000, 14740000, 0, 1)
+    assert upload(s, [vertex(i) for i in range(3)], mtype=1).send[0].type == M.MAV_MISSION_ACCEPTED
+    assert upload(s, [circle], mtype=1).send[0].type == M.MAV_MISSION_ACCEPTED
+    (count,) = s.handle(wire(M.MAVLink_mission_request_list_message(1, 1, 1)), 0.0).send
+    assert count.count == 0
+    upload(s, [circle], mtype=1)
+    assert s.count(1) == 1 and s.items(1)[0].command == M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION

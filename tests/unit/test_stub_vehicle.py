@@ -1,5 +1,5 @@
 """A stub vehicle without sockets: commands, modes, mission execution and faults as
-ArduPilot behaves, driven with messages through real bytes and a fake clock."""
+ArduPilot 4.7 behaves (measured on SITL), driven with messages through real bytes and a fake clock."""
 
 from __future__ import annotations
 
@@ -18,9 +18,10 @@ LAT, LON = 43.5650, 1.4740
 class Harness:
     """Feeds a SimVehicle messages and simulated time; keeps what it sent, with compids."""
 
-    def __init__(self, kind: str = "copter", *, ready_after: float = 0.0, **spec) -> None:
+    def __init__(self, kind: str = "copter", *, ready_after: float = 0.0, boot_time: float = 0.0,
+                 **spec) -> None:
         self.v = SimVehicle(VehicleSpec(kind=kind, sysid=1, lat=LAT, lon=LON, alt=100.0, **spec),
-                            ready_after=ready_after)
+                            ready_after=ready_after, boot_time=boot_time)
         self.now = 0.0
         self.out: list[tuple[int, mavlink.MAVLink_message]] = []
 
@@ -36,14 +37,19 @@ class Harness:
         assert len(acks) == 1 and acks[0].command == command
         return acks[0].result
 
-    def run(self, seconds: float, until=None) -> None:
+    def run(self, seconds: float, until=None, step: float = 0.5) -> None:
         t = 0.0
-        while t < seconds:
+        while t < seconds - 1e-9:
             self.now += 0.02
-            self.out += self.v.advance(0.5, self.now)
-            t += 0.5
+            self.out += self.v.advance(step, self.now)
+            t += step
             if until is not None and until(self.v):
                 return
+
+    def ask(self, *kinds: str, hz: float = 4.0) -> None:
+        for kind in kinds:
+            assert self.cmd(M.MAV_CMD_SET_MESSAGE_INTERVAL, getattr(M, f"MAVLINK_MSG_ID_{kind}"), 1e6 / hz) == \
+                M.MAV_RESULT_ACCEPTED
 
     def msgs(self, kind: str, compid: int | None = None) -> list:
         return [m for c, m in self.out if m.get_type() == kind and (compid is None or c == compid)]
@@ -52,17 +58,22 @@ class Harness:
         return [m.text for m in self.msgs("STATUSTEXT")]
 
     def upload(self, items: list[tuple]) -> None:
-        """Upload (command, x_m_east, y_m_north, z, p1, p2) tuples after a home item."""
+        """Upload (command, x_m_east, y_m_north, z, p1..p4) tuples after a home item.
+
+        east None: no position (x = y = 0); east "shoot": DIGICAM_CONTROL's x = 1.
+        """
         msgs = [M.MAVLink_mission_item_int_message(1, 1, 0, 0, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0)]
         for i, (cmd, east, north, z, *p) in enumerate(items, start=1):
-            p = [*p, 0.0, 0.0][:2]
+            p = [*p, 0.0, 0.0, 0.0, 0.0][:4]
             if east is None:
                 x = y = 0
+            elif east == "shoot":
+                x, y = 1, 0
             else:
                 lat, lon = offset(LAT, LON, east, north)
                 x, y = round(lat * 1e7), round(lon * 1e7)
             msgs.append(M.MAVLink_mission_item_int_message(
-                1, 1, i, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, cmd, 0, 1, p[0], p[1], 0, 0, x, y, z, 0))
+                1, 1, i, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, cmd, 0, 1, *p, x, y, z, 0))
         self.send(M.MAVLink_mission_count_message(1, 1, len(msgs), 0))
         for m in msgs:
             self.send(m)
@@ -107,10 +118,12 @@ def test_every_command_is_acked_even_unknown_ones():
 
 def test_arming_is_refused_with_a_reason_until_ready():
     h = Harness(ready_after=5.0)
+    h.cmd(M.MAV_CMD_DO_SET_MODE, 1, COPTER_MODES["GUIDED"])
     assert h.cmd(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_FAILED
-    assert any(t.startswith("Arm: ") for t in h.texts())
+    assert h.texts()[-1] == "Arm: Need Position Estimate"
     h.run(5.0)
     assert h.cmd(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED and h.v.armed
+    assert h.texts()[-1] == "Arming motors"
 
 
 def test_autopilot_version_advertises_mission_int():
@@ -126,13 +139,21 @@ def test_copter_flies_takeoff_waypoint_land_and_reports_progress():
     h = Harness()
     h.upload([(M.MAV_CMD_NAV_TAKEOFF, None, None, 20.0), (M.MAV_CMD_NAV_WAYPOINT, 100.0, 0.0, 20.0),
               (M.MAV_CMD_NAV_LAND, None, None, 0.0)])
+    h.ask("MISSION_CURRENT", hz=1.0)
+    h.run(1.0)
     cur = h.msgs("MISSION_CURRENT")[-1]
     assert cur.total == 3 and cur.mission_state == M.MISSION_STATE_NOT_STARTED  # total excludes home
     start(h)
-    h.run(120.0, until=lambda v: v.complete)
-    assert [m.seq for m in h.msgs("MISSION_ITEM_REACHED")] == [1, 2, 3]
+    h.run(120.0, until=lambda v: not v.armed)
+    # the takeoff and the waypoint report reaching; the final landing does not: the copter
+    # disarms and rewinds its mission (measured on 4.7 SITL)
+    assert [m.seq for m in h.msgs("MISSION_ITEM_REACHED")] == [1, 2]
+    assert "Reached command #2" in h.texts() and "Reached command #1" not in h.texts()
+    assert h.texts()[-2:] == ["Disarming motors", "Mission: 1 Takeoff"]
     assert not h.v.armed and h.v.landed and at(h, 100.0, 0.0) < 0.5
-    assert h.msgs("MISSION_CURRENT")[-1].mission_state == M.MISSION_STATE_COMPLETE
+    h.run(1.0)
+    cur = h.msgs("MISSION_CURRENT")[-1]
+    assert (cur.seq, cur.mission_state, h.v.mode) == (1, M.MISSION_STATE_ACTIVE, COPTER_MODES["AUTO"])
     # 100 m at 10 m/s plus 20 m up at 2.5 m/s and down at 1 m/s: about 38 simulated seconds
     assert 30.0 <= h.v.sim_t <= 45.0
 
@@ -146,15 +167,21 @@ def test_copter_on_ground_refuses_auto_without_takeoff_first():
     assert "Auto: Missing Takeoff Cmd" in h.texts()
 
 
-def test_rover_skips_takeoff_and_land_and_holds_at_the_end():
+def test_rover_skips_takeoff_and_land_and_stays_armed_in_auto_at_the_end():
     h = Harness("rover")
     h.upload([(M.MAV_CMD_NAV_TAKEOFF, None, None, 10.0), (M.MAV_CMD_NAV_WAYPOINT, 0.0, 40.0, 0.0),
               (M.MAV_CMD_NAV_LAND, None, None, 0.0)])
+    h.ask("MISSION_CURRENT", hz=1.0)
     start(h)
     h.run(60.0, until=lambda v: v.complete)
-    assert "Skipping invalid cmd #1" in h.texts() and "Skipping invalid cmd #3" in h.texts()
+    h.run(1.0)
+    # takeoff and land are started and dropped at once, without a word but ArduPilot's "Mission: N"
+    assert {"Mission: 1 Takeoff", "Mission: 3 Land"} <= set(h.texts())
+    assert not any(t.startswith("Skipping") for t in h.texts())
     assert [m.seq for m in h.msgs("MISSION_ITEM_REACHED")] == [2]
-    assert h.v.mode == ROVER_MODES["HOLD"] and at(h, 0.0, 40.0) < 0.5 and h.v.pos.alt == 0.0
+    assert h.texts()[-3:] == ["Reached waypoint #2", "Mission: 3 Land", "Mission Complete"]
+    assert h.msgs("MISSION_CURRENT")[-1].mission_state == M.MISSION_STATE_COMPLETE
+    assert h.v.mode == ROVER_MODES["AUTO"] and h.v.armed and at(h, 0.0, 40.0) < 0.5 and h.v.pos.alt == 0.0
 
 
 def test_loiter_unlimited_holds_until_set_current_moves_it_on():
@@ -183,7 +210,7 @@ def test_do_jump_change_speed_delays_relay_and_camera():
     h.upload([
         (M.MAV_CMD_DO_CHANGE_SPEED, None, None, 0.0, 1.0, 2.0),  # 1: 2 m/s
         (M.MAV_CMD_NAV_WAYPOINT, 10.0, 0.0, 0.0),                 # 2
-        (M.MAV_CMD_DO_DIGICAM_CONTROL, None, None, 0.0),          # 3: runs while going to 4
+        (M.MAV_CMD_DO_DIGICAM_CONTROL, "shoot", None, 0.0),       # 3: on reaching 2
         (M.MAV_CMD_NAV_DELAY, None, None, 0.0, 5.0),              # 4: wait 5 s
         (M.MAV_CMD_CONDITION_DELAY, None, None, 0.0, 3.0),        # 5: delays the relay below
         (M.MAV_CMD_DO_SET_RELAY, None, None, 0.0, 0.0, 1.0),      # 6
@@ -194,23 +221,65 @@ def test_do_jump_change_speed_delays_relay_and_camera():
     h.run(200.0, until=lambda v: v.complete)
     assert h.v.speed == 2.0
     reached = [m.seq for m in h.msgs("MISSION_ITEM_REACHED")]
-    assert reached == [2, 4, 7, 2, 4, 7]
+    # the vehicle verifies DO_CHANGE_SPEED and CONDITION_DELAY itself (so they report reaching);
+    # the camera and the relay are AP_Mission's own and do not
+    assert reached == [1, 2, 4, 5, 7, 2, 4, 5, 7]
     caps = h.msgs("CAMERA_IMAGE_CAPTURED", compid=M.MAV_COMP_ID_CAMERA)
     assert len(caps) == 2 and caps[0].capture_result == 1 and h.v.images == 2
     assert h.v.relays == {0: True}
+    assert h.texts().count("Delaying 5 sec") == 2 and "speed: 2.0 m/s" in h.texts()
     # 4 legs of 10 m at 2 m/s, twice 5 s of NAV_DELAY
     assert 28.0 <= h.v.sim_t <= 35.0
 
 
+def test_do_commands_after_a_waypoint_run_once_it_is_reached():
+    h = Harness("rover", services=("cam_ir",))
+    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 0.0, 40.0, 0.0), (M.MAV_CMD_DO_DIGICAM_CONTROL, "shoot", None, 0.0),
+              (M.MAV_CMD_NAV_WAYPOINT, 0.0, 80.0, 0.0)])
+    start(h)
+    h.run(9.5, step=0.25)
+    assert h.v.images == 0 and at(h, 0.0, 38.0) < 0.5  # on its way to the waypoint: no picture yet
+    h.run(1.0, step=0.25)
+    assert h.v.images == 1 and h.v.current_seq == 3
+    (cap,) = h.msgs("CAMERA_IMAGE_CAPTURED")
+    lat, _ = offset(LAT, LON, 0.0, 40.0)
+    assert abs(cap.lat - round(lat * 1e7)) < 10  # taken at the waypoint
+
+
+def test_digicam_control_takes_a_picture_only_when_told_to_shoot():
+    h = Harness("rover", services=("cam_ir",))
+    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 0.0, 10.0, 0.0), (M.MAV_CMD_DO_DIGICAM_CONTROL, None, None, 0.0),
+              (M.MAV_CMD_NAV_WAYPOINT, 0.0, 20.0, 0.0), (M.MAV_CMD_DO_DIGICAM_CONTROL, "shoot", None, 0.0),
+              (M.MAV_CMD_NAV_WAYPOINT, 0.0, 30.0, 0.0)])
+    start(h)
+    h.run(60.0, until=lambda v: v.complete)
+    assert h.v.complete and h.v.images == 1  # item 2 has shooting_cmd 0: no picture
+    assert h.cmd(M.MAV_CMD_DO_DIGICAM_CONTROL, 0, 0, 0, 0, 0) == M.MAV_RESULT_ACCEPTED and h.v.images == 1
+    assert h.cmd(M.MAV_CMD_DO_DIGICAM_CONTROL, 0, 0, 0, 0, 1) == M.MAV_RESULT_ACCEPTED and h.v.images == 2
+
+
+def test_of_commands_completing_at_once_only_the_last_reports_reaching():
+    # ArduPilot's MISSION_ITEM_REACHED is one deferred slot: a NAV_DELAY and the DO_CHANGE_SPEED
+    # that follows complete in one update, and only the latter is sent (measured, both vehicles)
+    h = Harness("rover")
+    h.upload([(M.MAV_CMD_NAV_DELAY, None, None, 0.0, 1.0), (M.MAV_CMD_DO_CHANGE_SPEED, None, None, 0.0, 1.0, 3.0),
+              (M.MAV_CMD_NAV_WAYPOINT, 0.0, 10.0, 0.0, 1.0)])
+    start(h)
+    h.run(30.0, until=lambda v: v.complete)
+    assert [m.seq for m in h.msgs("MISSION_ITEM_REACHED")] == [2, 3]
+    assert "Reached waypoint #3. Loiter for 1 seconds" in h.texts()
+
+
 def test_condition_delay_holds_back_the_do_commands_after_it():
     h = Harness("rover")
-    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 40.0, 0.0, 0.0), (M.MAV_CMD_CONDITION_DELAY, None, None, 0.0, 5.0),
-              (M.MAV_CMD_DO_SET_RELAY, None, None, 0.0, 3.0, 1.0), (M.MAV_CMD_NAV_WAYPOINT, 80.0, 0.0, 0.0)])
+    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 0.0, 40.0, 0.0), (M.MAV_CMD_CONDITION_DELAY, None, None, 0.0, 5.0),
+              (M.MAV_CMD_DO_SET_RELAY, None, None, 0.0, 3.0, 1.0), (M.MAV_CMD_NAV_WAYPOINT, 0.0, 80.0, 0.0)])
     start(h)
+    h.run(40.0, until=lambda v: v.current_seq == 4)  # item 1 reached after 10 s at 4 m/s
     h.run(4.0)
-    assert h.v.relays == {}
+    assert h.v.relays == {}  # the next waypoint is flown meanwhile: the delay holds DO commands only
     h.run(2.0)
-    assert h.v.relays == {3: True} and h.v.current_seq == 1
+    assert h.v.relays == {3: True} and h.v.current_seq == 4
 
 
 def test_payload_components_heartbeat_and_fail_on_the_wire():
@@ -263,7 +332,7 @@ def test_slow_vehicle_and_battery_drain_and_reboot():
     h.run(9.0)
     assert h.v.battery < 15.0 and "Battery 1 is low" in h.texts()
     h.v.apply(F.Reboot(silent_s=2.0))
-    assert not h.v.armed and h.v.protocol.count() == 1 and h.v.boot_count == 2 and not h.v.link_up()
+    assert not h.v.armed and h.v.protocol.count() == 0 and h.v.boot_count == 2 and not h.v.link_up()
     h.run(2.0)
     assert h.v.link_up()
 
@@ -286,11 +355,15 @@ def test_hostile_values_are_refused_or_read_as_unset_and_telemetry_still_packs()
     h.send(M.MAVLink_mission_item_int_message(1, 1, 0, 0, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0))
     h.send(M.MAVLink_mission_item_int_message(1, 1, 1, 6, 16, 0, 1, 0, 0, 0, 0, 0, 0, nan, 0))
     assert h.msgs("MISSION_ACK")[-1].type == M.MAV_MISSION_INVALID_PARAM7
-    # legacy float item with NaN position: read as "here", stored, executed
+    # legacy float items: NaN params are refused like any; a huge param is kept as x86 casts it
     h.send(M.MAVLink_mission_count_message(1, 1, 3, 0))
     h.send(M.MAVLink_mission_item_message(1, 1, 0, 0, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0))
-    h.send(M.MAVLink_mission_item_message(1, 1, 1, 3, 22, 0, 1, nan, nan, nan, nan, nan, nan, 10, 0))
-    h.send(M.MAVLink_mission_item_message(1, 1, 2, 3, 177, 0, 1, huge, -huge, nan, 0, 0, 0, 0, 0))
+    h.send(M.MAVLink_mission_item_message(1, 1, 1, 3, 22, 0, 1, nan, nan, nan, nan, 0, 0, 10, 0))
+    assert h.msgs("MISSION_ACK")[-1].type == M.MAV_MISSION_INVALID_PARAM1
+    h.send(M.MAVLink_mission_count_message(1, 1, 3, 0))
+    h.send(M.MAVLink_mission_item_message(1, 1, 0, 0, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0))
+    h.send(M.MAVLink_mission_item_message(1, 1, 1, 3, 22, 0, 1, huge, 0, 0, nan, 0, 0, 10, 0))
+    h.send(M.MAVLink_mission_item_message(1, 1, 2, 3, 177, 0, 1, 1, -huge, 0, 0, 0, 0, 0, 0))
     assert h.msgs("MISSION_ACK")[-1].type == M.MAV_MISSION_ACCEPTED
     start(h)
     h.run(30.0, until=lambda v: v.complete)
@@ -316,13 +389,13 @@ def test_parameters_list_read_and_set_like_ardupilot():
     h = Harness()
     values = [m for _, m in h.send(M.MAVLink_param_request_list_message(1, 1))]
     names = [m.param_id for m in values]
-    assert "WPNAV_SPEED" in names and "SYSID_THISMAV" in names
+    assert "WPNAV_SPEED" in names and "MAV_SYSID" in names and "AUTO_OPTIONS" in names
     assert {m.param_count for m in values} == {len(values)} and [m.param_index for m in values] == list(range(len(values)))
     (speed,) = [m for _, m in h.send(M.MAVLink_param_request_read_message(1, 1, b"WPNAV_SPEED", -1))]
     assert speed.param_value == 1000.0  # cm/s
     (echo,) = [m for _, m in h.send(M.MAVLink_param_set_message(1, 1, b"WPNAV_SPEED", 500.0, 9))]
     assert echo.param_value == 500.0 and h.v.speed == 5.0
-    (kept,) = [m for _, m in h.send(M.MAVLink_param_set_message(1, 1, b"SYSID_THISMAV", 9.0, 4))]
+    (kept,) = [m for _, m in h.send(M.MAVLink_param_set_message(1, 1, b"MAV_SYSID", 9.0, 4))]
     assert kept.param_value == 1.0  # read-only here: the value in force comes back
     assert h.send(M.MAVLink_param_set_message(1, 1, b"NO_SUCH_PARAM", 1.0, 9)) == []
     rover = Harness("rover")
@@ -330,13 +403,13 @@ def test_parameters_list_read_and_set_like_ardupilot():
     assert wp.param_value == 2.5 and rover.v.speed == 2.5
 
 
-def test_clearing_the_mission_is_denied_while_it_runs():
+def test_clearing_the_mission_is_refused_while_it_runs():
     h = Harness("rover")
     h.upload([(M.MAV_CMD_NAV_WAYPOINT, 0.0, 100.0, 0.0)])
     start(h)
     h.run(2.0)
     h.send(M.MAVLink_mission_clear_all_message(1, 1, 0))
-    assert h.msgs("MISSION_ACK")[-1].type == M.MAV_MISSION_DENIED and len(h.v.protocol.items()) == 2
+    assert h.msgs("MISSION_ACK")[-1].type == M.MAV_MISSION_ERROR and len(h.v.protocol.items()) == 2
     h.cmd(M.MAV_CMD_DO_SET_MODE, 1, ROVER_MODES["HOLD"])
     h.send(M.MAVLink_mission_clear_all_message(1, 1, 0))
-    assert h.msgs("MISSION_ACK")[-1].type == M.MAV_MISSION_ACCEPTED and len(h.v.protocol.items()) == 1
+    assert h.msgs("MISSION_ACK")[-1].type == M.MAV_MISSION_ACCEPTED and len(h.v.protocol.items()) == 0
