@@ -15,6 +15,7 @@ from missions.planner import PlannerConfig, plan
 from sitl_stub import faults as F
 from sitl_stub.fleet import StubFleet
 from tests.integration.conftest import mission_on_free_port
+from vehicles.firmware import ARDUPILOT
 from vehicles.link import ProtocolTimeouts
 
 pytestmark = pytest.mark.slow
@@ -22,10 +23,12 @@ FAST = ProtocolTimeouts(ack_timeout=0.4, item_timeout=0.15, retries=3)
 
 
 def _same_on_vehicle(items, stored) -> bool:
+    """The stub (ArduPilot-like) holds each planned item as the GCS's model of ArduPilot says it keeps it."""
     assert len(items) == len(stored)
     for want, have in zip(items[1:], stored[1:], strict=True):  # seq 0 is home, replaced by the vehicle
-        x, y = want.wire_xy()
-        if (want.command, want.frame, x, y) != (have.command, have.frame, have.x, have.y):
+        kept = ARDUPILOT.stored(ARDUPILOT.on_wire(want))
+        x, y = kept.wire_xy()
+        if (kept.command, kept.frame, x, y, kept.param1) != (have.command, have.frame, have.x, have.y, have.param1):
             return False
     return True
 
