@@ -202,16 +202,20 @@ class MissionServer:
         if self._upload is not None:  # no downloads while an upload runs
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
             return
-        items = self.items(mtype)
+        n = self.count(mtype)
         if mtype == MISSION and msg.seq == 0:
-            out.send.append(replace(self._home_item(), current=0).to_message(peer[0], peer[1], legacy=legacy))
+            home = replace(self._home_item(), current=int(self.nav_index == mavlink.MAV_CMD_NAV_WAYPOINT))
+            out.send.append(home.to_message(peer[0], peer[1], legacy=legacy))
             return  # home can always be read, even with no mission
-        if not 0 <= msg.seq < len(items):
+        if not 0 <= msg.seq < n:
             # ArduPilot tells the GCS the real size first, then refuses
-            out.send.append(mavlink.MAVLink_mission_count_message(peer[0], peer[1], len(items), mtype))
+            out.send.append(mavlink.MAVLink_mission_count_message(peer[0], peer[1], n, mtype))
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_INVALID_SEQUENCE, mtype))
             return
-        out.send.append(items[msg.seq].to_message(peer[0], peer[1], legacy=legacy))
+        it = self._lists[mtype][msg.seq]  # one item, not the whole list per request
+        if mtype == MISSION:
+            it = replace(it, current=int(self.nav_index is not None and it.command == self.nav_index))
+        out.send.append(it.to_message(peer[0], peer[1], legacy=legacy))
 
     def _on_mission_request_int(self, msg, peer, mtype, now, out: Step) -> None:
         self._serve(msg, peer, mtype, out, legacy=False)

@@ -234,7 +234,8 @@ async def first_mission_count_at_boot(g: Gcs) -> tuple[int, str | None]:
             if ack.type == M.MAV_MISSION_UNSUPPORTED:
                 continue
             await g.settle(0.3)
-            return ack.type, next(iter(g.texts(since)), None)
+            # the refusal's reason, among SITL's boot news ("Calibrating barometer", …)
+            return ack.type, next((t for t in g.texts(since) if t.startswith("Only ")), None)
         if g.of("MISSION_REQUEST", since) or g.of("MISSION_REQUEST_INT", since):
             return -1, "booted already: the store answered with a request"
     raise TimeoutError("no answer to MISSION_COUNT")
