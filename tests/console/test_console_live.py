@@ -76,6 +76,14 @@ async def test_plan_upload_start_then_a_blocked_road_is_diagnosed_and_the_approv
                 assert len(stub.state(1).mission) == len(items["a"]), "a holds its items"
                 assert stub.state(1).armed is False, "nothing moves before start"
 
+                # the road is blocked before the start, in front of d's plan: however slowly a loaded machine
+                # presses the keys, d cannot have driven past it yet
+                await pilot.press("f")
+                await pilot.pause()
+                assert isinstance(app.screen, FaultScreen)
+                await pilot.press("down", "down", "down", "enter")  # the fourth: the blocked road in front of d
+                await until(app, pilot, lambda: "road ford–ridge is blocked" in log_text(app), "the fault injected")
+
                 hold = min(backend.runner.controller.plan.holds["c"].values())
                 assert app.state.current_item.get("c", 0) <= hold
                 await pilot.press("s")
@@ -85,10 +93,6 @@ async def test_plan_upload_start_then_a_blocked_road_is_diagnosed_and_the_approv
                 row = app.state.vehicle("c")
                 assert row.armed and row.mode == "AUTO" and row.total_items == len(items["c"]) - 1  # home left out
 
-                await pilot.press("f")
-                await pilot.pause()
-                assert isinstance(app.screen, FaultScreen)
-                await pilot.press("down", "down", "down", "enter")  # the fourth: the blocked road in front of d
                 await until(app, pilot, lambda: any(e.kind == "diagnosis" for e in app.state.events), "a diagnosis",
                             timeout=40)
                 await until(app, pilot, lambda: bool(app.state.pending()), "a repair proposal")
@@ -158,7 +162,9 @@ def test_gcs_demo_headless_plays_the_ir_camera_case_and_exits_cleanly():
     assert lost and lost[0]["service"] == "cam_ir" and lost[0]["vehicle"] in ("a", "b")
     v2 = next(r for r in records if r["type"] == "plan" and r["version"] == 2)
     assert v2["tasks"]["stereo"]["recipe"] == "stereo-eo" and set(v2["uploaded"]) <= {"a", "b"}
-    assert records[-1]["type"] == "finished" and records[-1]["status"] == "complete"
+    finished = next(r for r in records if r["type"] == "finished")
+    assert finished["status"] == "complete"
+    assert [r["type"] for r in records[records.index(finished):]] == ["finished", "disarmed", "disarmed"]  # c, d
     assert "injected:" in proc.stderr and "gcs demo: mission complete" in proc.stderr
 
 
