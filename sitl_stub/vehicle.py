@@ -460,6 +460,8 @@ class SimVehicle:
             self._set_home(out)
         moving = False
         modes = self.modes
+        if not self.armed:
+            self.auto_armed = False  # Copter::update_auto_armed: a MISSION_START while disarmed does not last
         if self.mode == modes["AUTO"]:
             if self.waiting_to_start and self.ready:
                 self.waiting_to_start = False
