@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
+from collections import deque
 from dataclasses import dataclass, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from vehicles.firmware import Firmware, firmware_of
+from vehicles.geo import to_local
 from vehicles.link.protocol import enum_name
 
 _COPTER_TYPES = frozenset({
@@ -15,7 +18,16 @@ _COPTER_TYPES = frozenset({
     mavlink.MAV_TYPE_DODECAROTOR, mavlink.MAV_TYPE_DECAROTOR,
 })
 _ROVER_TYPES = frozenset({mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT})
-_TELEMETRY = frozenset({"GLOBAL_POSITION_INT", "SYS_STATUS", "MISSION_CURRENT", "MISSION_ITEM_REACHED"})
+_TELEMETRY = frozenset({"GLOBAL_POSITION_INT", "SYS_STATUS", "MISSION_CURRENT", "MISSION_ITEM_REACHED",
+                        "GPS_RAW_INT", "HOME_POSITION"})
+TEXTS_KEPT = 1000  # STATUSTEXTs a registry remembers, all vehicles together
+_CHUNK_WAIT = 2.0  # seconds a chunked STATUSTEXT waits for its last chunk before it is shown as it stands
+_STATUSTEXT_LEN = 50  # a chunk this long may go on in the next one (MAVLink 2 `id`/`chunk_seq`)
+_FIX_NAMES = {
+    mavlink.GPS_FIX_TYPE_NO_GPS: "no GPS", mavlink.GPS_FIX_TYPE_NO_FIX: "no fix", mavlink.GPS_FIX_TYPE_2D_FIX: "2D",
+    mavlink.GPS_FIX_TYPE_3D_FIX: "3D", mavlink.GPS_FIX_TYPE_DGPS: "DGPS", mavlink.GPS_FIX_TYPE_RTK_FLOAT: "RTK float",
+    mavlink.GPS_FIX_TYPE_RTK_FIXED: "RTK fixed", mavlink.GPS_FIX_TYPE_STATIC: "static", mavlink.GPS_FIX_TYPE_PPP: "PPP",
+}
 _PLANE_TYPES = frozenset({mavlink.MAV_TYPE_FIXED_WING})
 # UNINIT is not among them: it means "unknown", and MAVSDK's vehicle side never says more
 _BOOTING = frozenset({mavlink.MAV_STATE_BOOT, mavlink.MAV_STATE_CALIBRATING})
@@ -39,7 +51,8 @@ def mode_name(kind: str, autopilot: int, custom_mode: int) -> str:
 
 @dataclass(frozen=True, kw_only=True)
 class Position:
-    """From GLOBAL_POSITION_INT: degrees, metres above mean sea level and above home."""
+    """From GLOBAL_POSITION_INT: degrees, metres above mean sea level and above home, m/s over the ground
+    and upwards."""
 
     lat: float
     lon: float
@@ -47,6 +60,55 @@ class Position:
     relative_alt: float
     heading: float | None
     time: float
+    ground_speed: float | None = None
+    climb: float | None = None
+
+    @property
+    def fixed(self) -> bool:
+        """A real position: ArduPilot sends 0, 0 before its position estimate is up."""
+        return self.lat != 0.0 or self.lon != 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class Gps:
+    """From GPS_RAW_INT: the fix (GPS_FIX_TYPE), satellites and HDOP; `None` where the receiver says "unknown"."""
+
+    fix_type: int
+    satellites: int | None
+    hdop: float | None
+    time: float
+
+    @property
+    def fix_name(self) -> str:
+        """The fix in a word or two: no GPS, no fix, 2D, 3D, DGPS, RTK float, RTK fixed…"""
+        return _FIX_NAMES.get(self.fix_type, f"fix {self.fix_type}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Home:
+    """From HOME_POSITION: degrees and metres above mean sea level."""
+
+    lat: float
+    lon: float
+    alt: float
+    time: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class StatusText:
+    """One STATUSTEXT a vehicle sent (chunks joined), numbered in the order the registry heard them."""
+
+    number: int
+    sysid: int
+    compid: int
+    severity: int  # MAV_SEVERITY: 0 emergency … 7 debug
+    text: str
+    time: float
+
+    @property
+    def severity_name(self) -> str:
+        """EMERGENCY, ALERT, CRITICAL, ERROR, WARNING, NOTICE, INFO or DEBUG."""
+        return enum_name("MAV_SEVERITY", self.severity).removeprefix("MAV_SEVERITY_")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -91,6 +153,27 @@ class VehicleState:
     mission_total: int | None = None
     reached_seq: int | None = None
     components: tuple[Component, ...] = ()
+    gps: Gps | None = None
+    home: Home | None = None  # where the vehicle says its home is (HOME_POSITION)
+    first_fix: Position | None = None  # the first real position heard, home when the vehicle never says
+
+    @property
+    def ground_speed(self) -> float | None:
+        return self.position.ground_speed if self.position is not None else None
+
+    @property
+    def home_distance(self) -> float | None:
+        """Metres over the ground from home (HOME_POSITION, else the first position heard); None unknown."""
+        pos = self.position
+        if pos is None or not pos.fixed:
+            return None
+        if self.home is not None:
+            lat, lon = self.home.lat, self.home.lon
+        elif self.first_fix is not None:
+            lat, lon = self.first_fix.lat, self.first_fix.lon
+        else:
+            return None
+        return math.hypot(*to_local(lat, lon, pos.lat, pos.lon))
 
     @property
     def autopilot_name(self) -> str:
@@ -133,12 +216,25 @@ class Registry:
     def __init__(self, *, own_sysid: int = 255) -> None:
         self._own = own_sysid
         self._states: dict[int, VehicleState] = {}
+        self._texts: deque[StatusText] = deque(maxlen=TEXTS_KEPT)
+        self._heard_texts = 0
+        self._chunks: dict[tuple[int, int, int], tuple[float, int, list[str]]] = {}  # (sysid, compid, id) ->
+        # (first chunk's time, severity, texts so far)
 
     def get(self, sysid: int) -> VehicleState | None:
         return self._states.get(sysid)
 
     def vehicles(self) -> tuple[VehicleState, ...]:
         return tuple(self._states[s] for s in sorted(self._states))
+
+    def texts(self, since: int = 0) -> tuple[StatusText, ...]:
+        """The STATUSTEXTs heard whose `number` is `since` or more, oldest first (the last TEXTS_KEPT at most)."""
+        return tuple(t for t in self._texts if t.number >= since)
+
+    @property
+    def texts_heard(self) -> int:
+        """How many STATUSTEXTs were heard: the `number` the next one gets."""
+        return self._heard_texts
 
     def receive(self, msg, now: float) -> list:
         """Update from one message; returns VehicleAppeared/VehicleChanged events."""
@@ -148,6 +244,10 @@ class Registry:
         kind = msg.get_type()
         if kind == "HEARTBEAT":
             return self._heartbeat(msg, sysid, now)
+        if kind == "STATUSTEXT":
+            if sysid in self._states:  # from any of its components: a camera has things to say too
+                self._status_text(msg, sysid, now)
+            return []
         if kind not in _TELEMETRY:
             return []  # the mission protocol's messages, most of all during an upload, change no state
         state = self._states.get(sysid)
@@ -189,13 +289,47 @@ class Registry:
             return [VehicleChanged(before=state, state=new)]
         return []
 
+    def _status_text(self, msg, sysid: int, now: float) -> None:
+        compid = msg.get_srcComponent()
+        text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("utf-8", "replace")
+        text = text.split("\x00", 1)[0]
+        for key, (first, severity, parts) in list(self._chunks.items()):  # a last chunk lost on the way
+            if now - first > _CHUNK_WAIT:
+                del self._chunks[key]
+                self._add_text(key[0], key[1], severity, "".join(parts), first)
+        chunk_id = getattr(msg, "id", 0) or 0
+        if not chunk_id:
+            self._add_text(sysid, compid, msg.severity, text, now)
+            return
+        key = (sysid, compid, chunk_id)
+        first, severity, parts = self._chunks.pop(key, (now, msg.severity, []))
+        parts.append(text)
+        if len(text) < _STATUSTEXT_LEN:
+            self._add_text(sysid, compid, severity, "".join(parts), first)
+        else:
+            self._chunks[key] = (first, severity, parts)
+
+    def _add_text(self, sysid: int, compid: int, severity: int, text: str, now: float) -> None:
+        self._texts.append(StatusText(number=self._heard_texts, sysid=sysid, compid=compid, severity=severity,
+                                      text=text.strip(), time=now))
+        self._heard_texts += 1
+
     @staticmethod
     def _telemetry(state: VehicleState, msg, kind: str, now: float) -> VehicleState:
         if kind == "GLOBAL_POSITION_INT":
             heading = None if msg.hdg == 65535 else msg.hdg / 100.0
             pos = Position(lat=msg.lat / 1e7, lon=msg.lon / 1e7, alt=msg.alt / 1000.0,
-                           relative_alt=msg.relative_alt / 1000.0, heading=heading, time=now)
-            return replace(state, position=pos)
+                           relative_alt=msg.relative_alt / 1000.0, heading=heading, time=now,
+                           ground_speed=math.hypot(msg.vx, msg.vy) / 100.0, climb=-msg.vz / 100.0)
+            first = state.first_fix if state.first_fix is not None or not pos.fixed else pos
+            return replace(state, position=pos, first_fix=first)
+        if kind == "GPS_RAW_INT":
+            gps = Gps(fix_type=msg.fix_type, satellites=None if msg.satellites_visible == 255 else msg.satellites_visible,
+                      hdop=None if msg.eph == 65535 else msg.eph / 100.0, time=now)
+            return replace(state, gps=gps)
+        if kind == "HOME_POSITION":
+            return replace(state, home=Home(lat=msg.latitude / 1e7, lon=msg.longitude / 1e7, alt=msg.altitude / 1000.0,
+                                            time=now))
         if kind == "SYS_STATUS":
             battery = Battery(
                 voltage=None if msg.voltage_battery == 65535 else msg.voltage_battery / 1000.0,
