@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -155,14 +155,16 @@ class Arm:
 
 class SetMode:
     """Change the flight mode: SET_MODE (never acked on ArduPilot) plus MAV_CMD_DO_SET_MODE;
-    done when the vehicle's heartbeat shows the new custom_mode."""
+    done when the vehicle's heartbeat shows the new custom_mode. `mode_name` names a custom_mode the
+    vehicle's way (its firmware and kind) in what the operator reads."""
 
     name = "set_mode"
 
     def __init__(self, custom_mode: int, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
-                 label: str | None = None) -> None:
+                 label: str | None = None, mode_name: Callable[[int], str] = str) -> None:
         self.custom_mode, self.target, self.timeouts = custom_mode, target, timeouts
-        self.label = label or str(custom_mode)
+        self.mode_name = mode_name
+        self.label = label or mode_name(custom_mode)
         self.finished = False
         self.reason: str | None = None
         self.seen_mode: int | None = None
@@ -206,7 +208,7 @@ class SetMode:
             return NOTHING
         if not self._retry.spend():
             self.finished = True
-            still = f" (still in mode {self.seen_mode})" if self.seen_mode is not None else ""
+            still = f" (still in mode {self.mode_name(self.seen_mode)})" if self.seen_mode is not None else ""
             return Step(events=(Failed(op=self.name, kind="timeout", reason=self.reason,
                                        message=f"vehicle {self.target.system} did not switch to mode "
                                                f"{self.label}{still}"),))

@@ -513,17 +513,22 @@ class Link:
 
     async def set_mode(self, sysid: int, mode: str | int) -> None:
         """Switch to an ArduPilot mode by name (or custom_mode number), confirmed by heartbeat."""
-        state = self.registry.get(sysid)
         target = self.target(sysid)
+        state = self.registry.get(sysid)
+        fw, kind = state.firmware, state.kind
+
+        def name_of(number: int) -> str:
+            return fw.mode_name(kind, number)
+
         if isinstance(mode, int):
-            number, label = mode, str(mode)
+            number, label = mode, name_of(mode)
         else:
-            number, label = state.firmware.mode_number(state.kind, mode), mode.upper()
+            number, label = fw.mode_number(kind, mode), mode.upper()
             if number is None:
                 raise CommandRejected(f"vehicle {sysid} ({state.kind}, {state.autopilot_name}) has no mode {mode!r}",
                                       origin="set_mode", sysid=sysid)
-        await self.run(sysid, cmd.SetMode(number, target=target, timeouts=self.timeouts, label=label),
-                       lock="command")
+        await self.run(sysid, cmd.SetMode(number, target=target, timeouts=self.timeouts, label=label,
+                                          mode_name=name_of), lock="command")
 
 
 @contextlib.asynccontextmanager
