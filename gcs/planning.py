@@ -13,7 +13,7 @@ from missions.schedule import Schedule
 
 
 def add_solver_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--time-limit", type=float, default=10.0, metavar="S", help="solver time limit in seconds (default 10)")
+    p.add_argument("--time-limit", type=float, default=10.0, metavar="S", help="solver time limit in wall seconds (default 10)")
     p.add_argument("--workers", type=int, default=2, help="CP-SAT worker threads (default 2)")
     p.add_argument("--seed", type=int, default=0, help="solver random seed (default 0)")
     p.add_argument("--quiet", action="store_true", help="no solver progress on stderr")

@@ -23,20 +23,24 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", help="mission.yaml")
     p.add_argument("--events", metavar="FILE", help="also write the JSON lines to FILE")
     p.add_argument("--time-scale", type=float, default=1.0, metavar="K",
-                   help="mission seconds per wall second (for a stub fleet run with --speedup K)")
+                   help="mission seconds per wall second (for a stub fleet run with --speedup K): it scales the "
+                        "plan's times, windows and latencies, never the link's time-outs")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--approve", action="store_true", help="ask on stdin before adopting each repair")
     mode.add_argument("--auto", action="store_true", help="adopt repairs at once (the default)")
     p.add_argument("--journal", metavar="PATH", help="SQLite journal (default: <mission>.journal.sqlite here)")
     p.add_argument("--resume", action="store_true", help="carry on from the journal after a GCS crash")
     p.add_argument("--heartbeat-timeout", type=float, default=5.0, metavar="S",
-                   help="wall seconds without a heartbeat before a vehicle is lost (default 5)")
+                   help="wall seconds without a heartbeat before a vehicle is lost (default 5; the link's clock, "
+                        "not scaled by --time-scale: 100 mission seconds at 20x); a vehicle not heard for 2 wall "
+                        "seconds (or S, if less) gets no transition fired until it is heard again or lost")
     p.add_argument("--grace", type=float, default=2.0, metavar="S",
                    help="mission seconds past a window before it counts as missed (default 2)")
     p.add_argument("--late-after", type=float, default=None, metavar="S",
                    help="a vehicle not at a task's start S mission seconds after the initial plan's time is late "
                         "(default, and after a repair: only the mission's windows and latencies)")
-    p.add_argument("--wait", type=float, default=15.0, metavar="S", help="seconds to wait for each heartbeat")
+    p.add_argument("--wait", type=float, default=15.0, metavar="S",
+                   help="wall seconds to wait for each vehicle's first heartbeat (default 15)")
     p.add_argument("--max-seconds", type=float, default=None, metavar="S",
                    help="wall seconds after which every vehicle is aborted")
     p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR")

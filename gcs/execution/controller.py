@@ -4,7 +4,12 @@ actions (release a vehicle, set a mode, upload items, request a repair, records 
 
 Vehicles are tokens; a vehicle has arrived at a synchronisation transition when it executes the hold
 item (NAV_LOITER_UNLIM) of that transition; the transition fires once every input vehicle has arrived
-and its earliest time has come, and the controller releases them (set current past the hold).
+and its earliest time has come, and the controller releases them (set current past the hold). It does
+not fire while one of its vehicles is lost (the repair decides without it) or silent, not heard for
+`MonitorConfig.silent_after` wall seconds (what it last said of itself may no longer be true).
+
+Two clocks: `now` is mission time (the plan's, scaled by --time-scale), `wall` the monotonic wall clock
+of the links; link time-outs are wall seconds, windows and latencies mission seconds.
 """
 
 from __future__ import annotations
@@ -98,6 +103,7 @@ class Controller:
         self.queued: list[Detection] = []
         self.sensors: dict[str, bool] = {}
         self.commanded: dict[str, tuple[int, int]] = {}  # vehicle -> (seq made current, seq before), until seen
+        self.wall: float | None = None  # the latest wall-clock time the controller was told of
 
     # -- plan views ---------------------------------------------------------------------------
 
@@ -228,8 +234,15 @@ class Controller:
 
     # -- feeding --------------------------------------------------------------------------------
 
-    def observe(self, obs: Observation, now: float) -> list[Action]:
-        """One observation; returns the actions it calls for."""
+    def _clock(self, wall: float | None) -> None:
+        if wall is not None and (self.wall is None or wall > self.wall):
+            self.wall = wall
+
+    def observe(self, obs: Observation, now: float, wall: float | None = None) -> list[Action]:
+        """One observation at mission time `now` (and wall time `wall`); returns the actions it calls for."""
+        self._clock(wall)
+        if isinstance(obs, Heartbeat):
+            self._clock(obs.wall)
         out: list[Action] = []
         p = self.progress
         match obs:
@@ -286,7 +299,8 @@ class Controller:
         return out
 
     def tick(self, now: float, wall: float) -> list[Action]:
-        """Timeouts and windows; fires what the time now allows."""
+        """Timeouts (wall seconds) and windows (mission seconds); fires what the time now allows."""
+        self._clock(wall)
         out: list[Action] = []
         if self.phase in ("done", "aborted"):
             return out
@@ -310,8 +324,12 @@ class Controller:
             if t in p.fired:
                 continue
             info = net.transition(t)
-            live = [v for v in info.agents if v not in p.lost]
-            if not live or now + EPS < info.time:
+            live = sorted(info.agents)
+            if now + EPS < info.time:
+                continue
+            # a lost vehicle's place in the plan is the repair's to decide; a silent one (heartbeat older
+            # than silent_after, maybe older than the time-out but not yet declared lost) may be gone
+            if any(v in p.lost or self.monitor.silent(v, self.wall) for v in live):
                 continue
             if any(v in self.halted or v in self.paused or v in self.aborted for v in live):
                 continue

@@ -1,5 +1,9 @@
 """The monitor: turns observations and the passing of time into detections (sans-IO, no clock of its own).
 
+Two clocks, never mixed: link time-outs (heartbeats, payload components, `silent_after`) are wall seconds,
+as the link is (a 5 s time-out is 5 s of radio silence whatever --time-scale is: 100 mission seconds at
+20×); windows, latencies, `grace` and `late_after` are mission seconds, as the plan is.
+
 What it watches: heartbeats (link lost after `heartbeat_timeout` wall seconds; a vehicle that leaves
 AUTO by itself, as ArduPilot does for a fence breach or a failsafe), payload components (their heartbeat
 critical, or silent as long), blocked ways reported by STATUSTEXT, the battery against
@@ -24,6 +28,9 @@ BLOCKED = re.compile(r"way blocked.*#(\d+)", re.IGNORECASE)
 @dataclass(frozen=True, kw_only=True)
 class MonitorConfig:
     heartbeat_timeout: float = 5.0  # wall seconds without a heartbeat: the link is lost
+    # wall seconds without a heartbeat after which no transition fires for the vehicle (it may be gone:
+    # its partners wait until it is heard again or declared lost); at most heartbeat_timeout
+    silent_after: float = 2.0
     grace: float = 2.0  # mission seconds past a window before it counts as missed
     late_after: float | None = None  # also late: not at a task's start this long after its planned time
     # (on the initial plan only; after a repair, windows and latencies)
@@ -77,6 +84,13 @@ class Monitor:
         """Allow a kind of detection to be reported again (e.g. windows after a new plan)."""
         self.reported = {k for k in self.reported if k[0] != key_prefix}
 
+    def silent(self, vehicle: str, wall: float | None) -> bool:
+        """Not heard for longer than `silent_after` (or the heartbeat time-out) at wall time `wall`."""
+        last = self.heard.get(vehicle)
+        if last is None or wall is None:
+            return False
+        return wall - last > min(self.config.silent_after, self.config.heartbeat_timeout)
+
     def observe(self, obs, plan: ActivePlan, progress: Progress) -> list[Detection]:
         match obs:
             case Heartbeat(vehicle=v, wall=w, mode=mode):
@@ -129,11 +143,13 @@ class Monitor:
         for v, last in self.heard.items():
             if wall - last > timeout and v not in progress.lost:
                 out += self._once(("lost", v), Detection(
-                    kind="vehicle_lost", vehicle=v, detail=f"no heartbeat for {wall - last:.1f} s"))
+                    kind="vehicle_lost", vehicle=v,
+                    detail=f"no heartbeat for {wall - last:.1f} s (wall clock; time-out {timeout:g} s)"))
         for (v, s), last in self.components.items():
             if wall - last > timeout and v not in progress.lost and wall - self.heard.get(v, wall) <= timeout:
                 out += self._once(("service", v, s), Detection(
-                    kind="service_lost", vehicle=v, service=s, detail=f"{s} component silent {wall - last:.1f} s"))
+                    kind="service_lost", vehicle=v, service=s,
+                    detail=f"{s} component silent {wall - last:.1f} s (wall clock)"))
         out += self._windows(now, plan, progress)
         return out
 

@@ -184,6 +184,7 @@ class Runner:
                 if self.journal:
                     self.journal.set_epoch(self.epoch)
             self.live = True
+            self._heard_before_live()
             self.tasks.append(loop.create_task(self._ticker()))
             try:
                 status = await self.finished
@@ -341,6 +342,14 @@ class Runner:
 
         await asyncio.gather(*(one(n) for n in names))
 
+    def _heard_before_live(self) -> None:
+        """Each vehicle's last heartbeat before observations reached the controller: the monitor times
+        out from it (wall seconds), so a vehicle silent since before the start is lost all the same."""
+        for n, v in self.mission.vehicles.items():
+            st = self.links[v.link].registry.get(self.sysid[n])
+            if st is not None:
+                self._feed(Heartbeat(vehicle=n, wall=st.last_heartbeat, mode=st.mode, armed=st.armed))
+
     async def _ready_at_start(self, ctrl: Controller, timeout: float = 60.0) -> None:
         """Wait until every vehicle holds at its first synchronisation (a copter has taken off): the plan's
         time 0 is the departure, so take-off time does not count against its windows."""
@@ -410,7 +419,7 @@ class Runner:
     def _feed(self, obs) -> None:
         if self.controller is None or not (self.live or isinstance(obs, ActionFailed)):
             return
-        self._dispatch(self.controller.observe(obs, self.now()))
+        self._dispatch(self.controller.observe(obs, self.now(), wall=time.monotonic()))
 
     async def _ticker(self) -> None:
         while True:
