@@ -1,15 +1,28 @@
-"""Shared CLI plumbing for commands that load and solve a mission file."""
+"""Shared CLI plumbing for commands that load and solve a mission file, or fly a saved plan (--plan)."""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
+from pathlib import Path
 
+from missions.errors import MissionFileError, Problem
 from missions.loader import load_mission
 from missions.model import Mission
+from missions.plan_check import ensure_fits
 from missions.planner import PlannerConfig, plan
 from missions.schedule import Schedule
+
+
+class PlanFileError(MissionFileError):
+    """A plan JSON (from `gcs plan --out`) that cannot be read or written."""
+
+    title = "bad plan file"
+
+    def __init__(self, path: str, message: str) -> None:
+        super().__init__(str(path), [Problem(path="", message=message)])
 
 
 def add_solver_arguments(p: argparse.ArgumentParser) -> None:
@@ -35,3 +48,46 @@ def solve_file(args: argparse.Namespace) -> tuple[Mission, Schedule]:
     """Load `args.file` and plan it; errors propagate as ElaiaError for cli.py to word."""
     mission = load_mission(args.file)
     return mission, plan(mission, config_from(args))
+
+
+def add_plan_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--plan", metavar="PLAN.json",
+                   help="fly this saved plan (from gcs plan FILE --out PLAN.json) instead of solving: what was "
+                        "reviewed is what is uploaded; refused, with the reasons, if it no longer fits FILE")
+
+
+def read_plan(path: str | Path) -> Schedule:
+    """The schedule in a plan JSON file, or PlanFileError (exit 2) saying why it cannot be read."""
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as e:
+        raise PlanFileError(str(path), f"cannot read it: {e.strerror}") from None
+    except ValueError as e:
+        raise PlanFileError(str(path), f"not JSON: {e}") from None
+    try:
+        return Schedule.from_dict(data)
+    except KeyError as e:
+        raise PlanFileError(str(path), f"not a plan JSON (gcs plan --out): no {e.args[0]!r}") from None
+    except (ValueError, TypeError, AttributeError) as e:
+        raise PlanFileError(str(path), f"not a plan JSON (gcs plan --out): {e}") from None
+
+
+def plan_for(mission: Mission, path: str | Path) -> Schedule:
+    """The saved plan at `path`, checked against the mission (PlanMismatchError when it no longer fits)."""
+    return ensure_fits(mission, read_plan(path), plan_source=str(path))
+
+
+def plan_or_solve(args: argparse.Namespace) -> tuple[Mission, Schedule]:
+    """`args.file` and its plan: the saved one of --plan (checked against the file), else solved."""
+    if not isinstance(getattr(args, "plan", None), str):
+        return solve_file(args)
+    mission = load_mission(args.file)
+    return mission, plan_for(mission, args.plan)
+
+
+def save_plan(path: str | Path, text: str) -> None:
+    """Write a plan JSON (as `gcs plan --json` prints it) for a later --plan."""
+    try:
+        Path(path).write_text(text + "\n", encoding="utf-8")
+    except OSError as e:
+        raise PlanFileError(str(path), f"cannot write it: {e.strerror}") from None

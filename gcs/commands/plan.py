@@ -4,19 +4,24 @@ from __future__ import annotations
 
 import argparse
 
-from gcs.planning import add_solver_arguments, solve_file
+from gcs.planning import add_solver_arguments, save_plan, solve_file
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", help="mission.yaml")
     p.add_argument("--json", action="store_true", help="print the plan JSON (DESIGN.md contract)")
+    p.add_argument("--out", metavar="PLAN.json",
+                   help="also write the plan JSON to this file, for --plan of upload, run, console and demo")
     add_solver_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
     _, schedule = solve_file(args)
+    text = schedule.to_json(indent=2)
+    if args.out:
+        save_plan(args.out, text)
     if args.json:
-        print(schedule.to_json(indent=2))
+        print(text)
     else:
         print(format_schedule(schedule))
     return 0

@@ -1,4 +1,5 @@
-"""Headless execution: plan, upload, start, monitor, diagnose and repair until the mission ends; events as JSON lines."""
+"""Headless execution: plan (or fly the saved plan of --plan), upload, start, monitor, diagnose and repair until
+the mission ends; events as JSON lines."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from gcs.execution.journal import Journal
 from gcs.execution.monitor import MonitorConfig
 from gcs.execution.runner import RunConfig, Runner
 from gcs.fleetplan import prepare
-from gcs.planning import add_solver_arguments, config_from, solve_file
+from gcs.planning import add_plan_argument, add_solver_arguments, config_from, plan_or_solve
 from missions.loader import load_mission
 from missions.repair import PAPER, RepairPolicy
 from vehicles.link import ProtocolTimeouts
@@ -21,6 +22,7 @@ from vehicles.link import ProtocolTimeouts
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", help="mission.yaml")
+    add_plan_argument(p)
     p.add_argument("--events", metavar="FILE", help="also write the JSON lines to FILE")
     p.add_argument("--time-scale", type=float, default=1.0, metavar="K",
                    help="mission seconds per wall second (for a stub fleet run with --speedup K): it scales the "
@@ -55,6 +57,10 @@ def run(args: argparse.Namespace) -> int:
     if args.time_scale <= 0:
         print("gcs run: --time-scale must be > 0", file=sys.stderr)
         return 2
+    if args.resume and args.plan:
+        print("gcs run: --resume carries on with the plan in the journal (the one flown, repairs included); "
+              "drop --plan", file=sys.stderr)
+        return 2
     journal_path = Path(args.journal or f"{Path(args.file).stem}.journal.sqlite")
     if args.resume and not journal_path.exists():
         print(f"gcs run: no journal {journal_path} to resume", file=sys.stderr)
@@ -63,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
         mission = load_mission(args.file)
         fleet = None
     else:
-        mission, schedule = solve_file(args)
+        mission, schedule = plan_or_solve(args)
         fleet = prepare(mission, schedule)
     planner = config_from(args)
     config = RunConfig(

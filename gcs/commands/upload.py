@@ -1,4 +1,5 @@
-"""Plan, project and upload every vehicle's mission items, then read them back to verify."""
+"""Plan (or take the saved plan of --plan), project and upload every vehicle's mission items, then read them
+back to verify."""
 
 from __future__ import annotations
 
@@ -7,17 +8,19 @@ import asyncio
 
 from gcs.fleetplan import prepare
 from gcs.itemtable import format_items
-from gcs.planning import add_solver_arguments, solve_file
+from gcs.planning import add_plan_argument, add_solver_arguments, plan_or_solve
 from gcs.upload import ProgressBars, upload_fleet
 from vehicles.link import ProtocolTimeouts, load_signing_key
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", help="mission.yaml")
-    p.add_argument("--dry-run", action="store_true", help="print each vehicle's items; open no link")
+    add_plan_argument(p)
+    p.add_argument("--dry-run", action="store_true",
+                   help="print each vehicle's items; open no link (with --plan: exactly the items an upload sends)")
     p.add_argument("--vehicle", action="append", metavar="NAME", help="only this vehicle (repeatable)")
-    p.add_argument("--wait", type=float, default=10.0, metavar="S", help="seconds to wait for each heartbeat (default 10)")
-    p.add_argument("--ack-timeout", type=float, default=None, metavar="S", help="protocol ack timeout (default 1.5 s)")
+    p.add_argument("--wait", type=float, default=10.0, metavar="S", help="wall seconds to wait for each heartbeat (default 10)")
+    p.add_argument("--ack-timeout", type=float, default=None, metavar="S", help="protocol ack timeout in wall seconds (default 1.5)")
     p.add_argument("--retries", type=int, default=None, help="protocol retries (default 5)")
     p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key file (else $ELAIA_SIGNING_KEY)")
     p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR")
@@ -25,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    mission, schedule = solve_file(args)
+    mission, schedule = plan_or_solve(args)
     fleet = prepare(mission, schedule)
     names = args.vehicle or list(mission.vehicles)
     for n in names:

@@ -1,0 +1,120 @@
+"""What the operator reviewed is what flies: `gcs upload --plan` against stub vehicles over real UDP sends
+exactly the items `gcs upload --plan --dry-run` prints, every time; `gcs run --plan` flies that plan."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+from pymavlink import mavutil
+
+from gcs.itemtable import format_items
+from sitl_stub.fleet import StubFleet
+from tests.integration.conftest import mission_on_free_port
+from vehicles.items import MissionItem
+
+pytestmark = pytest.mark.slow
+GCS = [sys.executable, "-m", "gcs.cli"]
+
+
+def gcs(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    r = subprocess.run([*GCS, *args], capture_output=True, text=True, timeout=timeout)
+    assert "Traceback" not in r.stderr, r.stderr
+    return r
+
+
+def tables(dry_run: str) -> dict[int, str]:
+    """sysid -> the item table the dry run printed for that vehicle."""
+    out: dict[int, str] = {}
+    for block in dry_run.strip().split("\n\n"):
+        head, _, table = block.partition("\n")
+        assert head.startswith("# "), head
+        out[int(head.split("sysid ")[1].split(",")[0])] = table
+    return out
+
+
+def _fields(m) -> tuple:
+    return (m.get_type(), m.seq, m.frame, m.command, m.autocontinue, m.x, m.y, m.z,
+            *(str(getattr(m, f"param{i}")) for i in range(1, 5)))
+
+
+def sent_items(tlog_dir: Path) -> dict[int, list]:
+    """sysid -> the mission items the GCS put on the wire to it (the last copy of each seq), from its .tlog."""
+    by: dict[int, dict[int, list]] = {}
+    for f in tlog_dir.glob("*.tlog"):
+        log = mavutil.mavlink_connection(str(f), dialect="ardupilotmega")
+        while (m := log.recv_match(type=["MISSION_ITEM_INT", "MISSION_ITEM"])) is not None:
+            if m.get_srcSystem() == 255:
+                by.setdefault(m.target_system, {}).setdefault(m.seq, []).append(m)
+    out = {}
+    for sysid, seqs in by.items():
+        for copies in seqs.values():  # a re-sent item is the same item
+            assert len({_fields(c) for c in copies}) == 1, copies
+        out[sysid] = [seqs[s][-1] for s in sorted(seqs)]
+    return out
+
+
+def as_printed(table: str, wire: list) -> str:
+    """The wire items in the dry run's table: every column from the wire, but `serves` (the plan place an
+    item serves, never sent) from the table, and a param the table shows unset (-) is unset if the wire
+    carries NaN or, as ArduPilot's firmware wants (README, "Uploading to a fleet"), 0."""
+    lines = table.splitlines()
+    header = lines[0]
+    params_at, lat_at, serves_at = header.index("params"), header.index("lat"), header.index("serves")
+    items = []
+    for row, msg in zip(lines[1:], wire, strict=True):
+        it = MissionItem.from_wire(msg)
+        shown = row[params_at:lat_at].split("|")[0].split()
+        unset = [i for i, p in enumerate(shown) if p == "-"]
+        for i in unset:
+            value = getattr(it, f"param{i + 1}")
+            assert value in (None, 0.0), (row, value)
+            it = replace(it, **{f"param{i + 1}": None})
+        items.append(replace(it, ref=row[serves_at:].strip() or None))
+    return format_items(items)
+
+
+def test_the_upload_of_a_saved_plan_sends_exactly_what_its_dry_run_prints_every_time(tmp_path):
+    path, _ = mission_on_free_port(tmp_path)
+    saved = tmp_path / "p.json"
+    assert gcs("plan", str(path), "--out", str(saved), "--quiet").returncode == 0
+    dry = [gcs("upload", str(path), "--plan", str(saved), "--dry-run") for _ in range(3)]
+    assert all(r.returncode == 0 for r in dry)
+    assert dry[0].stdout == dry[1].stdout == dry[2].stdout
+    printed = tables(dry[0].stdout)
+    assert sorted(printed) == [1, 2, 3, 4]
+    with StubFleet.from_mission_file(path, speedup=10).run_in_thread() as fleet:
+        for k in range(3):
+            tlog = tmp_path / f"tlog-{k}"
+            tlog.mkdir()
+            r = gcs("upload", str(path), "--plan", str(saved), "--tlog", str(tlog))
+            assert r.returncode == 0, r.stdout + r.stderr
+            wire = sent_items(tlog)
+            assert sorted(wire) == [1, 2, 3, 4]
+            for sysid, table in printed.items():
+                assert as_printed(table, wire[sysid]) == table, f"upload {k}, sysid {sysid}"
+                assert len(fleet.state(sysid).mission) == len(table.splitlines()) - 1
+
+
+def test_gcs_run_flies_the_saved_plan(tmp_path):
+    from tests.integration.test_run_cases import SCALE
+
+    path, _ = mission_on_free_port(tmp_path, "paper-faults.yaml")
+    saved = tmp_path / "p.json"
+    assert gcs("plan", str(path), "--out", str(saved), "--quiet").returncode == 0
+    plan = json.loads(saved.read_text())
+    events = tmp_path / "run.jsonl"
+    with StubFleet.from_mission_file(path, speedup=SCALE, ready_after=0.5).run_in_thread():
+        r = gcs("run", str(path), "--plan", str(saved), "--time-scale", str(SCALE), "--workers", "1", "--quiet",
+                "--journal", str(tmp_path / "j.sqlite"), "--events", str(events), "--max-seconds", "60", timeout=100)
+    assert r.returncode == 0, r.stderr[-2000:]
+    lines = [json.loads(ln) for ln in events.read_text().splitlines()]
+    first = next(ln for ln in lines if ln["type"] == "plan")
+    assert first["version"] == 1 and first["objective"] == plan["objective"]
+    assert first["tasks"] == {t["task"]: {"recipe": t["recipe"], "start": t["start"], "end": t["end"],
+                                          "agents": sorted(t["agents"])} for t in plan["tasks"]}
+    assert [ln["status"] for ln in lines if ln["type"] == "finished"] == ["complete"]
