@@ -4,22 +4,26 @@ from __future__ import annotations
 
 import argparse
 
-from gcs.planning import add_solver_arguments, config_from
+from gcs.planning import add_solver_arguments, config_from, plan_for
 from missions.loader import load_mission
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", help="mission.yaml")
-    p.add_argument("--plan", action="store_true", help="plan as soon as the console opens")
+    p.add_argument("--plan", nargs="?", const=True, default=False, metavar="PLAN.json",
+                   help="plan as soon as the console opens; with PLAN.json (gcs plan FILE --out PLAN.json): show "
+                        "that saved plan instead of solving, and upload it (refused if it no longer fits FILE)")
     p.add_argument("--offline", action="store_true", help="open no link: plan, replan and look only")
     p.add_argument("--time-scale", type=float, default=1.0, metavar="K",
-                   help="mission seconds per wall second, for accelerated stub fleets (default 1)")
+                   help="mission seconds per wall second, for accelerated stub fleets (default 1): it scales the "
+                        "plan's times, windows and latencies, not the link's time-outs (wall seconds)")
     p.add_argument("--auto-repair", action="store_true", help="adopt repairs at once instead of asking")
     add_solver_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
-    mission = load_mission(args.file)  # a bad file is reported before the screen is taken over
+    mission = load_mission(args.file)  # a bad file (or plan) is reported before the screen is taken over
+    saved = plan_for(mission, args.plan) if isinstance(args.plan, str) else None
     # Textual is imported here, not at module level: `gcs plan` and friends must start fast
     from gcs.console.app import ConsoleApp
 
@@ -32,6 +36,8 @@ def run(args: argparse.Namespace) -> int:
 
         backend = LiveBackend(args.file, mission, time_scale=args.time_scale, planner_config=config_from(args),
                               auto_repair=args.auto_repair)
-    app = ConsoleApp(backend, plan_on_start=args.plan)
+    if saved is not None:
+        backend.use_plan(saved, args.plan)
+    app = ConsoleApp(backend, plan_on_start=bool(args.plan))
     app.run()
     return app.return_code or 0

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import missions
 from gcs.execution.monitor import MonitorConfig
+from gcs.planning import plan_for
 from missions.loader import load_mission
 from missions.model import Mission
 from missions.planner import PlannerConfig
@@ -50,6 +51,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-seconds", type=float, default=600.0, metavar="S",
                    help="wall seconds after which every vehicle is aborted (default 600)")
     p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR (made if missing)")
+    p.add_argument("--plan", metavar="PLAN.json",
+                   help="fly this saved plan of the bundled paper-faults mission (gcs plan "
+                        "missions/examples/paper-faults.yaml --out PLAN.json) instead of solving; refused, with the "
+                        "reasons, if it does not fit the mission")
     p.add_argument("--ardupilot", action="store_true",
                    help="fly real ArduPilot SITL (two ArduCopter, two ArduRover from ../shared/ardupilot-sitl or "
                         "$ELAIA_ARDUPILOT_SITL) instead of the stub, in a private network namespace")
@@ -247,18 +252,21 @@ def run(args: argparse.Namespace) -> int:
         except OSError as e:
             print(f"gcs demo: cannot make --tlog {args.tlog}: {e.strerror}", file=sys.stderr)
             return 2
+    saved = plan_for(load_mission(DEMO_MISSION), args.plan) if args.plan else None  # before any vehicle starts
     if args.ardupilot:
-        return _on_ardupilot(args)
+        return _on_ardupilot(args, saved)
     # the stub's warnings would scribble over the console; its faults are the demo's own
     logging.getLogger("sitl_stub").addHandler(logging.NullHandler())
     logging.getLogger("sitl_stub").propagate = False
     with demo_backend(args.speed, scheduled=args.fault, max_seconds=args.max_seconds,
                       on_record=_print_record if args.headless else None,
                       auto_repair=args.headless or not args.ask, tlog_dir=args.tlog) as backend:
-        return _play(backend, args)
+        return _play(backend, args, saved)
 
 
-def _play(backend, args: argparse.Namespace) -> int:
+def _play(backend, args: argparse.Namespace, saved=None) -> int:
+    if saved is not None:
+        backend.use_plan(saved, args.plan)  # checked again against the fleet's copy of the mission
     if args.headless:
         return asyncio.run(_headless(backend))
     from gcs.console.app import ConsoleApp
@@ -268,7 +276,7 @@ def _play(backend, args: argparse.Namespace) -> int:
     return app.return_code or 0
 
 
-def _on_ardupilot(args: argparse.Namespace) -> int:
+def _on_ardupilot(args: argparse.Namespace, saved=None) -> int:
     """The demo on SITL vehicles: re-run in a private network namespace (SITL listens on every interface)."""
     from gcs import sitl
 
@@ -287,7 +295,7 @@ def _on_ardupilot(args: argparse.Namespace) -> int:
                            on_record=_print_record if args.headless else None,
                            auto_repair=args.headless or not args.ask, on_ready=ready,
                            tlog_dir=args.tlog) as backend:
-        return _play(backend, args)
+        return _play(backend, args, saved)
 
 
 def _print_record(record: dict[str, Any]) -> None:

@@ -12,6 +12,7 @@ from gcs.fleetplan import prepare
 from missions.errors import ElaiaError, PlanningError
 from missions.model import Mission
 from missions.net.hierarchy import team_plan
+from missions.plan_check import ensure_fits
 from missions.planner import PlannerConfig, plan
 from missions.schedule import Schedule
 from vehicles.items import MissionItem
@@ -26,6 +27,12 @@ class PlanOnlyBackend:
         self._config = config or PlannerConfig()
         self._state = initial_state(mission)
         self._publish: Publish = lambda _state: None
+        self._saved: tuple[Schedule, str] | None = None  # a plan file's schedule (--plan), and the file
+
+    def use_plan(self, schedule: Schedule, source: str) -> None:
+        """Show this saved plan (checked against the mission, PlanMismatchError if it does not fit)
+        instead of solving when asked to plan: the plan the operator reviewed is the one uploaded."""
+        self._saved = (ensure_fits(self._state.mission, schedule, plan_source=source), source)
 
     @property
     def state(self) -> ConsoleState:
@@ -49,7 +56,22 @@ class PlanOnlyBackend:
         self._set(self._state.log("action", f"{action}: {_NO_FLEET}", "warning"))
 
     async def plan(self) -> None:
+        if self._saved is not None:
+            await self._show_saved(*self._saved)
+            return
         await self._solve("plan", hint=None)
+
+    async def _show_saved(self, schedule: Schedule, source: str) -> None:
+        net, tp, items, problem = await asyncio.to_thread(_built, self._state.mission, schedule)
+        dropped = f", dropped {', '.join(schedule.dropped)}" if schedule.dropped else ""
+        text = (f"from {source}: {schedule.status}, objective {schedule.objective:g}, makespan "
+                f"{schedule.makespan:g} s, {len(schedule.tasks)} tasks{dropped} (checked against the file)")
+        state = replace(self._state, schedule=schedule, net=net, hierarchy=tp, items=items, activity=None,
+                        marking=dict(net.initial) if net is not None else None,
+                        late_tasks=frozenset(), done_tasks=frozenset()).log("plan", text)
+        if problem:
+            state = state.log("plan", f"team plan or items not built ({problem}); tasks shown by subteam", "warning")
+        self._set(state)
 
     async def replan(self) -> None:
         await self._solve("replan", hint=self._state.schedule)
@@ -123,8 +145,13 @@ def _solve(mission: Mission, config: PlannerConfig, hint: Schedule | None
            ) -> tuple[Schedule, Any, Any, dict[str, tuple[MissionItem, ...]], str | None]:
     """Plan, then the plan net, its team plan and every vehicle's items (None and why, when those fail)."""
     schedule = plan(mission, config, hint=hint)
+    return (schedule, *_built(mission, schedule))
+
+
+def _built(mission: Mission, schedule: Schedule) -> tuple[Any, Any, dict[str, tuple[MissionItem, ...]], str | None]:
+    """The plan net, its team plan and every vehicle's items of a schedule (None and why, when they fail)."""
     try:
         fleet = prepare(mission, schedule)
-        return schedule, fleet.net, team_plan(fleet.net), dict(fleet.items), None
+        return fleet.net, team_plan(fleet.net), dict(fleet.items), None
     except ElaiaError as e:  # the plan itself is good: show it even if a later stage refuses it
-        return schedule, None, None, {}, f"{e.title}: {e}"
+        return None, None, {}, f"{e.title}: {e}"
