@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from gcs.commands.demo import DEMO_MISSION, FAULTS, LATE_AFTER, ROAD, DemoFaults
+from gcs.commands.demo import DEMO_MISSION, LATE_AFTER, ROAD, DemoFaults
 from gcs.execution.monitor import MonitorConfig
 from gcs.execution.runner import component_services
 from gcs.sitl import Companion, SitlFleet, on_sitl, vehicles_for
@@ -55,12 +55,9 @@ class ArduPilotFaults(DemoFaults):
         super().__init__(None, mission, scheduled=scheduled)
         self.fleet, self.companions = fleet, companions
 
-    def inject(self, name: str, state) -> str:
+    def _inject(self, key: str, state) -> str:
         from sitl_stub.faults import StubConfigError
 
-        key = next((f.key for f in FAULTS if name in (f.key, f.label)), None)
-        if key is None:
-            raise StubConfigError(f"no demo fault {name!r}")
         if key == "ir-camera":
             v = self._stereo_copter(state.schedule)
             self.companions[v].set_status(CAMERA, mavlink.MAV_STATE_CRITICAL)

@@ -96,14 +96,26 @@ class DemoFaults:
         self.stub, self.mission = stub, mission
         self.scheduled = [f for f in FAULTS if f.key in scheduled]
         self.lift: dict[tuple[str, str], Callable[[], None]] = {}  # (event kind, vehicle) -> undo, once noticed
+        self.done: list[str] = []  # the keys of the faults injected, each once
 
     def names(self) -> tuple[str, ...]:
         return tuple(f.label for f in FAULTS)
 
+    def injected(self) -> tuple[str, ...]:
+        """The faults injected already (the console's menu marks them and offers them no more)."""
+        return tuple(f.label for f in FAULTS if f.key in self.done)
+
     def inject(self, name: str, state) -> str:
-        key = next((f.key for f in FAULTS if name in (f.key, f.label)), None)
-        if key is None:
+        fault = next((f for f in FAULTS if name in (f.key, f.label)), None)
+        if fault is None:
             raise F.StubConfigError(f"no demo fault {name!r}")
+        if fault.key in self.done:
+            raise F.StubConfigError(f"{fault.label}: injected already")
+        text = self._inject(fault.key, state)
+        self.done.append(fault.key)
+        return text
+
+    def _inject(self, key: str, state) -> str:
         schedule = state.schedule
         if key == "ir-camera":
             v = self._stereo_copter(schedule)

@@ -18,6 +18,7 @@ from gcs.console.fleet_table import FleetTable
 from gcs.console.help_screen import HelpScreen
 from gcs.console.items_view import ItemsView
 from gcs.console.map_view import MapView
+from gcs.console.messages_view import MessagesView
 from gcs.console.model import ConsoleBackend, ConsoleState, EventRow, Severity
 from gcs.console.plan_tree import TreeNode, from_schedule, from_team_plan
 from gcs.console.proposal_card import ProposalCard
@@ -30,7 +31,7 @@ from missions.errors import ElaiaError
 
 ROOMY_HEIGHT = 34  # rows from which the recent events stay on screen under the tabs
 TABS = (("tab-timeline", "Timeline"), ("tab-map", "Map"), ("tab-team", "Team plan"), ("tab-items", "Items"),
-        ("tab-events", "Events"))
+        ("tab-events", "Events"), ("tab-messages", "Messages"))
 
 # (key, action, footer word or "" to keep it out of the footer, description); the help screen and
 # the command palette use the same table
@@ -96,6 +97,8 @@ class ConsoleApp(App[None]):
                 yield ItemsView(id="items")
             with TabPane("Events", id="tab-events"):
                 yield EventLog(id="log")
+            with TabPane("Messages", id="tab-messages"):
+                yield MessagesView(id="messages")
         self._recent = RecentEvents(id="recent")
         yield self._recent
         yield UploadPanel(id="upload")
@@ -139,6 +142,7 @@ class ConsoleApp(App[None]):
         log = self.query_one(EventLog)
         log.events = self.query_one(RecentEvents).events = self.events()
         log.proposals = state.proposals
+        self.query_one(MessagesView).messages = state.messages
         self.query_one(StatusBar).state = state
         panel = self.query_one(UploadPanel)
         for vehicle, up in state.uploads.items():  # uploads the backend starts itself (e.g. after a repair)
@@ -284,12 +288,16 @@ class ConsoleApp(App[None]):
         if not faults:
             self.note("fault", "no simulated fleet here: faults are injected in `gcs demo`", "warning")
             return
+        injected = self.state.faults_injected if self.state is not None else ()
+        if set(faults) <= set(injected):
+            self.note("fault", "every fault of the demo has been injected already", "warning")
+            return
 
         def chosen(name: str | None) -> None:
             if name:
                 self._act(f"fault {name}", self.backend.inject_fault, name)
 
-        self.push_screen(FaultScreen(faults), chosen)
+        self.push_screen(FaultScreen(faults, injected), chosen)
 
     def action_help(self) -> None:
         keys = [(_key_label(k), d) for k, _a, _s, d in ACTIONS]
@@ -314,7 +322,8 @@ class ConsoleApp(App[None]):
             if action in ("help", "quit"):
                 continue
             yield SystemCommand(desc, f"key {_key_label(key)}", getattr(self, f"action_{action}"))
-        for name in self.backend.faults():
+        injected = self.state.faults_injected if self.state is not None else ()
+        for name in (f for f in self.backend.faults() if f not in injected):
             yield SystemCommand(f"Inject fault: {name}", "simulated fleet",
                                 lambda n=name: self._act(f"fault {n}", self.backend.inject_fault, n))
         for tid, name in TABS:

@@ -9,10 +9,14 @@ from textual.binding import Binding
 from textual.containers import Vertical
 from textual.screen import ModalScreen
 from textual.widgets import OptionList, Static
+from textual.widgets.option_list import Option
+
+INJECTED = "  (injected)"
 
 
 class FaultScreen(ModalScreen[str | None]):
-    """Returns the chosen fault's name, or None when dismissed."""
+    """Returns the chosen fault's name, or None when dismissed; the faults injected already are marked and
+    cannot be chosen again."""
 
     DEFAULT_CSS = """
     FaultScreen { align: center middle; }
@@ -22,14 +26,16 @@ class FaultScreen(ModalScreen[str | None]):
     """
     BINDINGS: ClassVar = [Binding("escape", "cancel", "cancel", show=False)]
 
-    def __init__(self, faults: tuple[str, ...]) -> None:
+    def __init__(self, faults: tuple[str, ...], injected: tuple[str, ...] = ()) -> None:
         super().__init__()
         self.faults = faults
+        self.injected = frozenset(injected)
 
     def compose(self) -> ComposeResult:
         with Vertical():
             yield Static("Inject a fault (enter to inject, escape to cancel)")
-            yield OptionList(*self.faults, id="faults")
+            yield OptionList(*(Option(f"✓ {f}{INJECTED}" if f in self.injected else f"  {f}",
+                                      disabled=f in self.injected) for f in self.faults), id="faults")
 
     def on_option_list_option_selected(self, event: OptionList.OptionSelected) -> None:
         self.dismiss(self.faults[event.option_index])

@@ -8,24 +8,36 @@ from textual.containers import Vertical
 from textual.reactive import reactive
 from textual.widgets import DataTable, Static
 
+from gcs.itemtable import frame_name, located
 from missions.model import Origin
 from vehicles.geo import to_local
-from vehicles.items import GLOBAL_FRAMES, MissionItem
+from vehicles.items import MissionItem
 
-COLUMNS = ("", "seq", "command", "param1", "east", "north", "alt", "serves")
+# all seven params: x, y, z are latitude, longitude and altitude where the command has a position,
+# its param5..7 where it has none; east/north are metres from the mission's origin
+COLUMNS = ("", "seq", "command", "p1", "p2", "p3", "p4", "lat|p5", "lon|p6", "alt|p7", "frame", "east", "north",
+           "serves")
+
+
+def _p(value: float | None) -> str:
+    return "—" if value is None else f"{value:g}"
 
 
 def item_cells(item: MissionItem, origin: Origin | None, current: bool) -> tuple[Text | str, ...]:
-    """One item as a row: positions in metres east/north of the mission origin when global."""
+    """One item as a row, readable without colour: the current one marked ▶."""
     name = item.command_name.removeprefix("MAV_CMD_").removeprefix("NAV_")
     east = north = "—"
-    if item.frame in GLOBAL_FRAMES and (item.x or item.y) and origin is not None:
-        e, n = to_local(origin.lat, origin.lon, item.x, item.y)
-        east, north = f"{e:.0f}", f"{n:.0f}"
-    p1 = "—" if item.param1 is None else f"{item.param1:g}"
+    if located(item):
+        lat, lon, alt = f"{item.x:.7f}", f"{item.y:.7f}", f"{item.z:g}"
+        if origin is not None:
+            e, n = to_local(origin.lat, origin.lon, item.x, item.y)
+            east, north = f"{e:.0f}", f"{n:.0f}"
+    else:
+        lat, lon, alt = (Text(f"{v:g}", style="italic") for v in (item.x, item.y, item.z))
     style = "bold reverse" if current else ""
     return (Text("▶" if current else " ", style=style), Text(str(item.seq), style=style), Text(name, style=style),
-            p1, east, north, f"{item.z:g}", item.ref or "")
+            _p(item.param1), _p(item.param2), _p(item.param3), _p(item.param4), lat, lon, alt,
+            frame_name(item.frame), east, north, item.ref or "")
 
 
 class ItemsView(Vertical):

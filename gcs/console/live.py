@@ -12,6 +12,7 @@ import asyncio
 import concurrent.futures
 import contextlib
 import threading
+import time
 from collections.abc import Callable, Coroutine, Mapping
 from dataclasses import replace
 from pathlib import Path
@@ -27,7 +28,9 @@ from gcs.console.model import (
     Severity,
     UploadCallback,
     UploadProgress,
+    VehicleMessage,
     VehicleRow,
+    vehicle_messages,
 )
 from gcs.console.plan_only import PlanOnlyBackend
 from gcs.execution.controller import ControlConfig
@@ -48,6 +51,10 @@ class FaultSource(Protocol):
     """Faults a simulated fleet can suffer (`gcs demo`); `inject` may block, it runs in a thread."""
 
     def names(self) -> tuple[str, ...]: ...
+
+    def injected(self) -> tuple[str, ...]:
+        """The names of the faults injected already (each is injected once)."""
+        ...
 
     def inject(self, name: str, state: ConsoleState) -> str:
         """Apply the fault now; returns what was done, for the log."""
@@ -119,6 +126,7 @@ class LiveBackend(PlanOnlyBackend):
         self._go: asyncio.Event | None = None
         self._decisions: dict[str, asyncio.Future] = {}  # proposal id -> the operator's answer (runner loop)
         self._links_ready = threading.Event()
+        self._texts_seen: dict[str, int] = {}  # link URL -> the registry's STATUSTEXTs already shown
 
     # -- state ------------------------------------------------------------------------------------
 
@@ -233,8 +241,19 @@ class LiveBackend(PlanOnlyBackend):
             else:
                 up = link.transport is not None and not link.transport.closed
                 rows.append(VehicleRow.from_state(mission, name, st, link_now=link.now(), link_up=up))
-        changes: dict[str, Any] = {"vehicles": tuple(rows)}
+        changes: dict[str, Any] = {}
         runner = self.runner
+        heard: list[VehicleMessage] = []
+        for url, link in self.links.items():  # STATUSTEXTs: the messages pane and the log
+            texts = link.registry.texts(self._texts_seen.get(url, 0))
+            if texts:
+                self._texts_seen[url] = link.registry.texts_heard
+                names = {v.sysid: n for n, v in mission.vehicles.items() if v.link == url}
+                heard += vehicle_messages(texts, names, link_now=link.now(), wall_now=time.time(),
+                                          mission_now=runner.now() if runner is not None and runner.live else None,
+                                          time_scale=self.config.time_scale)
+        if self.fault_source is not None:  # scheduled faults are injected on the runner's records
+            changes["faults_injected"] = self.fault_source.injected()
         ctrl = runner.controller if runner is not None else None
         if ctrl is not None:
             plan, p = ctrl.plan, ctrl.progress
@@ -251,7 +270,7 @@ class LiveBackend(PlanOnlyBackend):
                 except ElaiaError:
                     team = None
                 changes.update(schedule=plan.fleet.schedule, net=plan.net, hierarchy=team, items=dict(plan.items))
-        self._update(lambda s: replace(s, **changes))
+        self._update(lambda s: replace(s.with_vehicles(rows).heard(heard), **changes))
 
     def _emit(self, record: dict[str, Any]) -> None:
         """The Runner's sink (runner thread): a log line, and what the record changes."""
@@ -542,7 +561,8 @@ class LiveBackend(PlanOnlyBackend):
             text = await asyncio.to_thread(self.fault_source.inject, name, self._state)
         except ValueError as e:  # the stub's own refusals (StubConfigError)
             raise ConsoleActionError(f"fault {name}: {e}") from None
-        self._log("fault", text, "warning")
+        injected = self.fault_source.injected()
+        self._update(lambda s: replace(s, faults_injected=injected).log("fault", text, "warning"))
 
 
 # -- words for the log -------------------------------------------------------------------------------

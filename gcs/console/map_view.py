@@ -1,14 +1,19 @@
-"""The map as a character canvas: points, roads (blocked ones as x), vehicles where they are."""
+"""The map as a character canvas, north up: points, roads (blocked ones as x), the vehicles where they are,
+their homes (⌂) and the tracks of their live positions (•), with a scale bar and a north arrow."""
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 from rich.text import Text
 from textual.reactive import reactive
 from textual.widget import Widget
 
+from gcs.console.gantt import nice_step
 from gcs.console.model import ConsoleState, planned_position
+
+TRACK, HOME, NORTH = "•", "⌂", "↑N"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -41,16 +46,45 @@ def markers(state: ConsoleState) -> tuple[Marker, ...]:
     return tuple(out)
 
 
+def homes(state: ConsoleState) -> tuple[tuple[float, float], ...]:
+    """Where the vehicles' homes are (HOME_POSITION), each place once."""
+    out: list[tuple[float, float]] = []
+    for v in state.vehicles:
+        if v.home is not None and all(abs(v.home[0] - h[0]) > 1 or abs(v.home[1] - h[1]) > 1 for h in out):
+            out.append(v.home)
+    return tuple(out)
+
+
+def scale_bar(metres_per_column: float, room: int) -> str:
+    """`├────┤ 50 m`: a round distance drawn to the map's scale, at most `room` characters long."""
+    for target in (12, 8, 5, 3):
+        step = nice_step(metres_per_column * target, 1)
+        cols = round(step / metres_per_column)
+        label = f" {step / 1000:g} km" if step >= 1000 else f" {step:g} m"
+        if cols >= 2 and cols + 2 + len(label) <= room:
+            return "├" + "─" * cols + "┤" + label
+    return ""
+
+
 def draw_map(state: ConsoleState, width: int, height: int, selected: str | None = None) -> Text:
-    """The canvas `width`×`height` (the last line is the legend), north up, one row ≈ two columns."""
+    """The canvas `width`×`height`, north up, one row ≈ two columns; under it the scale bar and the legend, on
+    one line where they fit, else on two."""
     width, height = max(20, width), max(4, height)
-    rows = height - 1
     m = state.mission.map
     marks = markers(state)
-    xs = [p[0] for p in m.points.values()] + [k.east for k in marks]
-    ys = [p[1] for p in m.points.values()] + [k.north for k in marks]
-    if not xs:
+    # a vehicle whose one-letter name is its symbol needs no key
+    named = " ".join(f"{k.symbol}={k.name}" for k in marks if k.symbol.lower() != k.name.lower())
+    legend = f"o point · road x blocked {TRACK} track {HOME} home  A live, a planned" + (f": {named}" if named else "")
+    bar_room = max(0, width // 3)
+    two_lines = bar_room + 2 + len(legend) > width and height >= 6
+    rows = height - (2 if two_lines else 1)
+    tracks = {name: track for name, track in state.tracks.items() if track}
+    home_at = homes(state)
+    spots = [*m.points.values(), *((k.east, k.north) for k in marks), *home_at,
+             *(p for track in tracks.values() for p in track)]
+    if not spots:
         return Text("the mission has no map", style="dim")
+    xs, ys = [p[0] for p in spots], [p[1] for p in spots]
     x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)
     label_room = max((len(n) for n in m.points), default=0) + 2
     margin = 3  # room west of the westmost point for vehicles gathered there
@@ -75,27 +109,43 @@ def draw_map(state: ConsoleState, width: int, height: int, selected: str | None 
         closed = frozenset((road.a, road.b)) in blocked
         for r, c in _line(cell(*m.points[road.a]), cell(*m.points[road.b])):
             put(r, c, "x" if closed else "·", "bold red" if closed else "dim")
+    for track in tracks.values():  # where the vehicles went, over the roads they drove
+        cells = [cell(*p) for p in track]
+        for a, b in itertools.pairwise(cells):
+            for r, c in (a, *_line(a, b), b):
+                put(r, c, TRACK, "green")
+        if len(cells) == 1:
+            put(*cells[0], TRACK, "green")
     for name, (e, n) in m.points.items():
         r, c = cell(e, n)
         put(r, c, "o", "bold")
-        if grid[r][c + 1:c + 2] == ["·"]:
+        if grid[r][c + 1:c + 2] in (["·"], [TRACK]):
             put(r, c + 1, " ")
         for k, ch in enumerate(name):  # one cell apart, so that a vehicle beside the point leaves it whole
-            if 0 <= c + 2 + k < width and grid[r][c + 2 + k] in (" ", "·", "x"):
+            if 0 <= c + 2 + k < width and grid[r][c + 2 + k] in (" ", "·", "x", TRACK):
                 put(r, c + 2 + k, ch, "cyan")
+    for h in home_at:
+        put(*cell(*h), HOME, "bold magenta")
     taken: set[tuple[int, int]] = set()
     for k in marks:
         r, c = _free(cell(k.east, k.north), taken, rows, width)
         taken.add((r, c))
         st = "bold reverse" if k.name == selected else ("bold green" if k.live else "bold")
         put(r, c, k.symbol, st)
+    for i, ch in enumerate(NORTH):  # the top right corner, whatever is under it
+        put(0, width - len(NORTH) + i, ch, "bold")
     out = Text(no_wrap=True, overflow="crop")
     for r in range(rows):
         for c in range(width):
             out.append(grid[r][c], style=style[r][c] or None)
         out.append("\n")
-    named = " ".join(k.symbol if k.symbol.lower() == k.name.lower() else f"{k.symbol}={k.name}" for k in marks)
-    out.append(f"o point  · road  x blocked  A live/a planned: {named}"[:width], style="dim")
+    bar = scale_bar(scale, bar_room)
+    out.append(bar, style="bold")
+    if two_lines:
+        out.append("\n")
+    elif bar:
+        legend = "  " + legend
+    out.append(legend[:max(0, width - (0 if two_lines else len(bar)))], style="dim")
     return out
 
 

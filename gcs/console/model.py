@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal, Protocol, runtime_checkable
 
@@ -18,13 +19,16 @@ from missions.model import Mission
 from missions.schedule import Schedule
 from vehicles.geo import to_local
 from vehicles.items import MissionItem
-from vehicles.link.registry import VehicleState
+from vehicles.link.registry import StatusText, VehicleState
 
 Severity = Literal["info", "warning", "error"]
 Health = Literal["ok", "late", "lost", "none"]
 
 HEARTBEAT_LATE = 2.0  # s without a heartbeat before a vehicle is shown as late (1 Hz heartbeats)
 HEARTBEAT_LOST = 5.0  # s: issue 6's default heartbeat timeout, after which the link counts as lost
+MESSAGES_KEPT = 500  # vehicle messages (STATUSTEXT) the console keeps
+TRACK_POINTS = 400  # live positions kept per vehicle for its track on the map
+TRACK_STEP = 2.0  # metres a vehicle moves before its track gets a new point
 
 
 class ConsoleActionError(ElaiaError):
@@ -64,6 +68,12 @@ class VehicleRow:
     total_items: int | None = None
     position: tuple[float, float] | None = None  # metres east, north of the mission origin
     link_up: bool | None = None  # None: no link yet
+    altitude: float | None = None  # metres above home
+    ground_speed: float | None = None  # m/s
+    gps_fix: str | None = None  # "3D", "RTK fixed", "no fix"… (GPS_RAW_INT)
+    satellites: int | None = None
+    home_distance: float | None = None  # metres from home over the ground
+    home: tuple[float, float] | None = None  # metres east, north of the mission origin (HOME_POSITION)
 
     @property
     def health(self) -> Health:
@@ -80,14 +90,19 @@ class VehicleRow:
                    link_up: bool = True) -> VehicleRow:
         """The row for a vehicle from the registry's state; `link_now` is the registry's clock."""
         v = mission.vehicles[name]
-        pos = None
-        if state.position is not None:
-            pos = to_local(mission.origin.lat, mission.origin.lon, state.position.lat, state.position.lon)
+        o = mission.origin
+        p = state.position if state.position is not None and state.position.fixed else None
+        pos = to_local(o.lat, o.lon, p.lat, p.lon) if p is not None else None
+        home = to_local(o.lat, o.lon, state.home.lat, state.home.lon) if state.home is not None else None
         remaining = state.battery.remaining if state.battery is not None else None
         return cls(name=name, sysid=state.sysid, kind=state.kind, link=v.link, mode=state.mode,
                    armed=state.armed, battery=remaining, heartbeat_age=state.heartbeat_age(link_now),
                    current_item=state.current_seq, total_items=state.mission_total, position=pos,
-                   link_up=link_up)
+                   link_up=link_up, altitude=p.relative_alt if p is not None else None,
+                   ground_speed=p.ground_speed if p is not None else None,
+                   gps_fix=state.gps.fix_name if state.gps is not None else None,
+                   satellites=state.gps.satellites if state.gps is not None else None,
+                   home_distance=state.home_distance, home=home)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -98,6 +113,41 @@ class EventRow:
     kind: str  # e.g. plan, upload, event, diagnosis, repair, action
     text: str
     severity: Severity = "info"
+
+
+_LEVELS: dict[str, Severity] = {"EMERGENCY": "error", "ALERT": "error", "CRITICAL": "error", "ERROR": "error",
+                                "WARNING": "warning"}
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleMessage:
+    """A STATUSTEXT from a vehicle ("PreArm: Need Position Estimate", "Reached command #3", "Mission Complete")."""
+
+    vehicle: str  # the mission's name for it ("sys 7" for a vehicle the mission does not list)
+    severity: str  # EMERGENCY, ALERT, CRITICAL, ERROR, WARNING, NOTICE, INFO, DEBUG
+    text: str
+    time: float | None = None  # mission seconds when it was heard; None before the mission starts
+    clock: str = ""  # the wall clock when it was heard, HH:MM:SS
+    compid: int = 1
+
+    @property
+    def level(self) -> Severity:
+        return _LEVELS.get(self.severity, "info")
+
+
+def vehicle_messages(texts: Sequence[StatusText], names: Mapping[int, str], *, link_now: float,
+                     wall_now: float, mission_now: float | None = None,
+                     time_scale: float = 1.0) -> tuple[VehicleMessage, ...]:
+    """A link's STATUSTEXTs as console messages; `names` maps sysid -> the mission's vehicle name, and the
+    link's clock (`link_now`) dates each text on the wall clock and, once started, the mission's."""
+    out = []
+    for t in texts:
+        ago = max(0.0, link_now - t.time)
+        when = None if mission_now is None else mission_now - ago * time_scale
+        out.append(VehicleMessage(vehicle=names.get(t.sysid, f"sys {t.sysid}"), severity=t.severity_name,
+                                  text=t.text, time=when, compid=t.compid,
+                                  clock=time.strftime("%H:%M:%S", time.localtime(wall_now - ago))))
+    return tuple(out)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -143,6 +193,9 @@ class ConsoleState:
     blocked: tuple[tuple[str, str], ...] = ()  # roads found blocked during execution (beyond the map's)
     uploads: dict[str, UploadProgress] = field(default_factory=dict)
     activity: str | None = None  # what the backend is busy with ("solving…"), shown with a progress bar
+    messages: tuple[VehicleMessage, ...] = ()  # the last MESSAGES_KEPT vehicle messages, oldest first
+    tracks: dict[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)  # live positions, oldest first
+    faults_injected: tuple[str, ...] = ()  # the simulated fleet's faults injected already (offered no more)
 
     def vehicle(self, name: str) -> VehicleRow | None:
         return next((v for v in self.vehicles if v.name == name), None)
@@ -153,6 +206,25 @@ class ConsoleState:
     def log(self, kind: str, text: str, severity: Severity = "info") -> ConsoleState:
         """A copy with one more event, stamped with the current mission time."""
         return replace(self, events=(*self.events, EventRow(time=self.now, kind=kind, text=text, severity=severity)))
+
+    def heard(self, messages: Sequence[VehicleMessage]) -> ConsoleState:
+        """A copy with these vehicle messages in the messages pane and, each as a line, in the event log."""
+        if not messages:
+            return self
+        lines = tuple(EventRow(time=m.time, kind="vehicle", text=f"{m.vehicle} {m.severity}: {m.text}",
+                               severity=m.level) for m in messages)
+        return replace(self, messages=(*self.messages, *messages)[-MESSAGES_KEPT:], events=(*self.events, *lines))
+
+    def with_vehicles(self, rows: Sequence[VehicleRow]) -> ConsoleState:
+        """A copy with new fleet rows; each live position that moved TRACK_STEP metres joins its vehicle's track."""
+        tracks = dict(self.tracks)
+        for r in rows:
+            if r.position is None:
+                continue
+            track = tracks.get(r.name, ())
+            if not track or math.dist(track[-1], r.position) >= TRACK_STEP:
+                tracks[r.name] = (*track, r.position)[-TRACK_POINTS:]
+        return replace(self, vehicles=tuple(rows), tracks=tracks)
 
 
 def initial_state(mission: Mission) -> ConsoleState:

@@ -9,6 +9,7 @@ import pytest
 from gcs.console.app import ConsoleApp
 from gcs.console.event_log import EventLog
 from gcs.console.fault_screen import FaultScreen
+from gcs.console.fleet_table import MEDIUM_FROM
 from gcs.console.help_screen import HelpScreen
 from gcs.console.items_view import ItemsView
 from gcs.console.model import ConsoleBackend, UploadProgress, initial_state
@@ -43,7 +44,11 @@ async def test_console_starts_and_shows_every_vehicle(size):
         lines = text.splitlines()
         assert len(lines) == size[1] and max(len(line) for line in lines) <= size[0]
         for name, sysid in (("a", 1), ("b", 2), ("c", 3), ("d", 4)):
-            assert any(line.split()[:2] == [name, str(sysid)] for line in lines), text
+            # sysids, kinds and link URLs are shown when there is room for them
+            start = [name, str(sysid)] if size[0] >= MEDIUM_FROM else [name, "—"]
+            assert any(line.split()[:2] == start for line in lines), text
+        head = next(line for line in lines if "vehicle" in line).split()
+        assert head[head.index("alt"):head.index("heartbeat")] == ["alt", "m", "speed", "gps", "home", "m"]
         assert "○ none" in text  # health readable without colour
         assert "Timeline" in text and "p Plan" in text
         assert "press p to plan" in text
