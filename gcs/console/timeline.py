@@ -54,7 +54,7 @@ def draw_timeline(state: ConsoleState, width: int) -> Text:
                 out.append(ch, style=st or None)
     legend = "[task]  ··· travel  !late!"
     if state.now is not None:
-        legend += f"  │ now {state.now:g} s"
+        legend += f"  │ now {state.now:.0f} s"
     out.append("\n" + " " * LABEL + legend, style="dim")
     return out
 
