@@ -6,23 +6,53 @@ import argparse
 import importlib
 import os
 import pkgutil
+import platform
 import sys
+from importlib import metadata
 
 import gcs.commands
 from missions.errors import ElaiaError, MissionFileError, PlanningError
 
 EXIT_OK, EXIT_FAIL, EXIT_INVALID, EXIT_INFEASIBLE = 0, 1, 2, 3
+VERSION_FLAGS = ("--version", "-V")
+
+
+def version_text() -> str:
+    """`gcs 0.1.0 (elaia-gcs)` and the versions a bug report needs: Python, pymavlink, OR-Tools, Textual."""
+    def of(dist: str) -> str:
+        try:
+            return metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            return "not installed"
+
+    deps = ", ".join(f"{name} {of(dist)}" for name, dist in (("pymavlink", "pymavlink"), ("OR-Tools", "ortools"),
+                                                              ("Textual", "textual")))
+    return f"gcs {of('elaia-gcs')} (elaia-gcs; Python {platform.python_version()}, {deps})"
+
+
+class _Version(argparse.Action):
+    """`--version`: the version on one line, unwrapped, worked out only when asked for."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, **kw) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kw)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        print(version_text())
+        parser.exit()
 
 
 def _command_names() -> list[str]:
     return sorted(m.name for m in pkgutil.iter_modules(gcs.commands.__path__) if not m.name.startswith("_"))
 
 
-def build_parser(only: str | None = None) -> argparse.ArgumentParser:
-    """The parser; with `only`, just that subcommand's module is imported (start-up stays fast)."""
+def build_parser(only: str | None = None, *, subcommands: bool = True) -> argparse.ArgumentParser:
+    """The parser; with `only`, just that subcommand's module is imported, and none without `subcommands`
+    (start-up stays fast)."""
     parser = argparse.ArgumentParser(prog="gcs", description="Elaia GCS: plan, execute and repair team missions over MAVLink.")
+    parser.add_argument(*VERSION_FLAGS, action=_Version,
+                        help="show the version (and Python's, pymavlink's, OR-Tools', Textual's) and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    names = _command_names()
+    names = _command_names() if subcommands else []
     if only is not None and only.replace("-", "_") in names:
         names = [only.replace("-", "_")]
     for name in names:
@@ -37,7 +67,8 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `gcs` console script; returns the process exit code."""
     argv = sys.argv[1:] if argv is None else argv
-    parser = build_parser(argv[0] if argv and not argv[0].startswith("-") else None)
+    parser = build_parser(argv[0] if argv and not argv[0].startswith("-") else None,
+                          subcommands=argv[:1] not in ([f] for f in VERSION_FLAGS))
     args = parser.parse_args(argv)
     if not getattr(args, "_module", None):
         parser.print_help()
