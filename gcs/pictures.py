@@ -25,6 +25,7 @@ STYLE = """
   .now { stroke: #d35400; stroke-width: 2; }
   text { fill: #1b2733; }
   text.on-bar { fill: #ffffff; }
+  text.beside { paint-order: stroke; stroke: #ffffff; stroke-width: 3px; stroke-linejoin: round; }
 """
 
 
@@ -53,14 +54,44 @@ def _axis(x0: float, y: float, plot: float, end: float, y_bottom: float) -> list
     return out
 
 
+CHAR_W = 7.3  # px per character of the 12 px monospace font
+RIGHT = 20.0  # px of margin right of the plot
+
+
+def _plot_width(rows, width: float, label_w: float, end: float) -> float:
+    """The plot's width such that the label of every task too short to hold it, written after the bar,
+    stays inside the picture (the last task's among them)."""
+    plot = width - label_w - RIGHT
+    for _ in range(8):  # narrowing the plot can push more labels out of their bars: until it settles
+        fits = plot
+        for row in rows:
+            for lane in row.lanes:
+                for bar in lane:
+                    if bar.kind != "task":
+                        continue
+                    w = max(1.0, (bar.end - bar.start) / end * plot)
+                    text_w = CHAR_W * len(bar.label)
+                    if w > text_w + 6 or bar.end <= 0:
+                        continue
+                    # label_w + end_t / end * plot + 2 + text_w <= width - 8
+                    fits = min(fits, (width - 10 - text_w - label_w) * end / bar.end)
+        if fits >= plot - 0.5:
+            return plot
+        plot = max(width * 0.3, fits)
+    return plot
+
+
 def timeline_svg(mission: Mission, schedule: Schedule, *, now: float | None = None,
                  late: Iterable[str] = (), width: int = 960) -> str:
-    """The plan as a Gantt chart: a row per vehicle (more lanes where tasks overlap), tasks and travel as bars."""
+    """The plan as a Gantt chart: a row per vehicle (more lanes where tasks overlap), tasks and travel as bars.
+
+    Every task is named: inside its bar where the name fits, else just after it, inside the picture; the
+    names are drawn last, over a white halo, so that no bar hides them."""
     late_set = set(late)
     rows = gantt_rows(schedule, mission)
     label_w, lane_h, top = 70.0, 22.0, 40.0
-    plot = width - label_w - 20
     end = max(horizon(schedule), now or 0.0)
+    plot = _plot_width(rows, width, label_w, end)
     lanes = sum(len(r.lanes) for r in rows)
     bottom = top + lanes * lane_h + 8 * len(rows)
     height = bottom + 40
@@ -71,6 +102,7 @@ def timeline_svg(mission: Mission, schedule: Schedule, *, now: float | None = No
     body = [f'<text x="8" y="18" font-weight="bold">{escape(schedule.mission)}: {escape(schedule.status)}, '
             f'makespan {schedule.makespan:g} s, objective {schedule.objective:g}</text>']
     body += _axis(label_w, top - 6, plot, end, bottom)
+    names: list[str] = []  # drawn after every bar
     y = top
     for row in rows:
         body.append(f'<text x="8" y="{y + 15:.1f}" font-weight="bold">{escape(row.vehicle)}</text>')
@@ -86,12 +118,16 @@ def timeline_svg(mission: Mission, schedule: Schedule, *, now: float | None = No
                 body.append(f'<rect class="{cls}" x="{x0:.1f}" y="{y + 2:.1f}" width="{w:.1f}" height="{lane_h - 4:.0f}" '
                             f'data-task={quoteattr(bar.task or "")} data-vehicle={quoteattr(row.vehicle)}>'
                             f'<title>{escape(tip)}</title></rect>')
-                if w > 7 * len(bar.label) + 4:
-                    body.append(f'<text class="on-bar" x="{x0 + 3:.1f}" y="{y + 15:.1f}">{escape(bar.label)}</text>')
+                task = quoteattr(bar.task or "")
+                if w > CHAR_W * len(bar.label) + 6:
+                    names.append(f'<text class="on-bar" x="{x0 + 3:.1f}" y="{y + 15:.1f}" data-label={task}>'
+                                 f'{escape(bar.label)}</text>')
                 else:
-                    body.append(f'<text x="{x0 + w + 2:.1f}" y="{y + 15:.1f}">{escape(bar.label)}</text>')
+                    names.append(f'<text class="beside" x="{x0 + w + 2:.1f}" y="{y + 15:.1f}" data-label={task}>'
+                                 f'{escape(bar.label)}</text>')
             y += lane_h
         y += 8
+    body += names
     if now is not None:
         body.append(f'<line class="now" x1="{x(now):.1f}" y1="{top - 6:.1f}" x2="{x(now):.1f}" y2="{bottom:.1f}"/>')
     legend = "blue: task · grey: travel · red: late" + (f" · orange line: now ({now:g} s)" if now is not None else "")
