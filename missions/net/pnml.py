@@ -3,7 +3,8 @@
 The P/T view counts tokens: a place's initial marking is the number of vehicles in it, an arc's
 inscription the number of vehicles flowing along it. Colours (which vehicles), guards, times,
 kinds and tasks ride along in `<toolspecific tool="elaia-gcs">` elements, which PNML readers keep
-or ignore. Positions lay time along x and each vehicle on its own lane along y.
+or ignore. Positions lay time along x and each vehicle on its own lane along y (`layout`), no two nodes
+on the same spot.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ def to_pnml(net: PlanNet, *, name: str | None = None) -> str:
     n = ET.SubElement(root, q("net"), id=_xml_id("net-" + (net.mission or "plan")), type=PTNET)
     _text(n, "name", name or (f"plan net of {net.mission}" if net.mission else "plan net"))
     page = ET.SubElement(n, q("page"), id="page0")
-    pos = _layout(net)
+    pos = layout(net)
     ids = xml_ids(net)
     for p in net.places:
         info = net.place(p)
@@ -108,18 +109,58 @@ def _xml_id(node: str) -> str:
     return out if out[:1].isalpha() or out[:1] == "_" else "_" + out
 
 
-def _layout(net: PlanNet) -> dict[str, tuple[float, float]]:
-    """x from time (ordinal, so short activities stay readable), y from the lowest vehicle lane."""
+DX, LANE, STEP = 100, 120, 36  # px between columns, between vehicle lanes, between nodes sharing a spot
+
+
+def layout(net: PlanNet) -> dict[str, tuple[float, float]]:
+    """Where each node is drawn: x by time, y by vehicle lane, no two nodes at the same place.
+
+    Transitions sit in columns of their firing time (ordinal, so that short activities stay readable; a
+    transition fired at the same time after another gets the next column); each place sits one column after
+    the transition that fills it (before the one that empties it, for a start place). A node of one vehicle
+    sits on its lane; a node of several, midway between their lanes. Nodes that would still share a spot
+    (alternative branches, parallel activities of one subteam) are spread down in steps of STEP; the lanes
+    are spaced so that they never reach the next lane.
+    """
     lanes = {c: i for i, c in enumerate(net.colours)}
-    times = sorted({net.transition(t).time for t in net.transitions} | {0.0})
-    col = {t: i for i, t in enumerate(times)}
-    pos: dict[str, tuple[float, float]] = {}
-    for t in net.transitions:
-        info = net.transition(t)
-        pos[t] = (120 + 160 * col[info.time], 60 + 90 * min(lanes[c] for c in info.agents))
+    g = net.graph
+    transitions = net.transitions_topological
+    # a transition following another at the same instant (through a zero-length place) gets a later slot
+    sub: dict[str, int] = {}
+    for t in transitions:
+        time = net.transition(t).time
+        before = [sub[u] + 1 for p in g.predecessors(t) for u in g.predecessors(p)
+                  if u in sub and net.transition(u).time == time]
+        sub[t] = max(before, default=0)
+    slots = sorted({(net.transition(t).time, sub[t]) for t in transitions})
+    col = {t: 2 * slots.index((net.transition(t).time, sub[t])) + 1 for t in transitions}
+    for p in net.places:
+        ins, outs = [col[t] for t in g.predecessors(p)], [col[t] for t in g.successors(p)]
+        col[p] = max(ins) + 1 if ins else (min(outs) - 1 if outs else 0)
+
+    def lane_of(vehicles) -> float:
+        idx = sorted(lanes[v] for v in vehicles if v in lanes)
+        return (idx[0] + idx[-1]) / 2 if idx else 0.0
+
+    spot: dict[str, tuple[int, float]] = {}
+    for t in transitions:
+        spot[t] = (col[t], lane_of(net.transition(t).agents))
     for p in net.places:
         info = net.place(p)
-        lane = min(lanes[c] for c in info.tokens) if info.tokens else 0
-        x = 40 + 160 * col.get(info.start, 0) + 80
-        pos[p] = (x, 60 + 90 * lane + (30 if info.branch else 0))
-    return pos
+        spot[p] = (col[p], lane_of(info.tokens or info.agents))
+    # the main course first, then the branches, each group in a stable order
+    order = sorted(spot, key=lambda n: (spot[n], _branch(net, n) is not None, _branch(net, n) or "", n))
+    crowd: dict[tuple[int, float], int] = {}
+    shift: dict[str, int] = {}
+    for n in order:
+        k = crowd.get(spot[n], 0)
+        crowd[spot[n]] = k + 1
+        shift[n] = k
+    lane_h = max(LANE, STEP * (max(crowd.values(), default=1) + 1))
+    return {n: (40 + DX * c, 60 + lane_h * lane + STEP * shift[n]) for n, (c, lane) in spot.items()}
+
+
+def _branch(net: PlanNet, node: str) -> str | None:
+    info = net.place(node) if node in net.places else net.transition(node)
+    return info.branch
+
