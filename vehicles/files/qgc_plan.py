@@ -20,6 +20,13 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from vehicles.files.errors import ItemsFileError
 from vehicles.items import GLOBAL_FRAMES, MissionItem
 
+# QGroundControl flies a multirotor's mission at the plan's hoverSpeed, anything else at its cruiseSpeed.
+MULTIROTOR_TYPES = frozenset({
+    mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_TYPE_COAXIAL, mavlink.MAV_TYPE_HELICOPTER, mavlink.MAV_TYPE_HEXAROTOR,
+    mavlink.MAV_TYPE_OCTOROTOR, mavlink.MAV_TYPE_TRICOPTER, mavlink.MAV_TYPE_DODECAROTOR, mavlink.MAV_TYPE_DECAROTOR,
+})
+QGC_CRUISE_SPEED, QGC_HOVER_SPEED = 15, 5  # what QGroundControl writes where it has no figure
+
 # QGC's AltitudeMode values for the frames it knows (QGroundControlQmlGlobal::AltMode).
 _ALT_MODE = {
     mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT: 1, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: 1,
@@ -39,9 +46,22 @@ class PlanFile:
     cruise_speed: float | None = None
     hover_speed: float | None = None
 
+    @property
+    def multirotor(self) -> bool:
+        return self.vehicle_type in MULTIROTOR_TYPES
+
+    @property
+    def speed(self) -> float | None:
+        """The speed the vehicle flies the mission at: hoverSpeed for a multirotor, else cruiseSpeed."""
+        return self.hover_speed if self.multirotor else self.cruise_speed
+
     @classmethod
-    def from_mission_items(cls, items: Sequence[MissionItem], **kw) -> PlanFile:
-        """Split ArduPilot-style items (home at seq 0) into home and the rest."""
+    def from_mission_items(cls, items: Sequence[MissionItem], *, speed: float | None = None, **kw) -> PlanFile:
+        """Split ArduPilot-style items (home at seq 0) into home and the rest; `speed` (m/s) goes where
+        QGroundControl reads it for the vehicle type: hoverSpeed for a multirotor, cruiseSpeed otherwise."""
+        if speed is not None:
+            multirotor = kw.get("vehicle_type", mavlink.MAV_TYPE_QUADROTOR) in MULTIROTOR_TYPES
+            kw.setdefault("hover_speed" if multirotor else "cruise_speed", speed)
         if not items:
             return cls(items=(), home=None, **kw)
         home, rest = items[0], items[1:]
@@ -77,10 +97,10 @@ def dumps_plan(plan: PlanFile) -> str:
     """The JSON text of a `.plan` file."""
     items = [_item_json(it, i) for i, it in enumerate(plan.items, start=1)]
     mission: dict[str, Any] = {
-        "cruiseSpeed": plan.cruise_speed if plan.cruise_speed is not None else 15,
+        "cruiseSpeed": plan.cruise_speed if plan.cruise_speed is not None else QGC_CRUISE_SPEED,
         "firmwareType": plan.firmware_type,
         "globalPlanAltitudeMode": 1,
-        "hoverSpeed": plan.hover_speed if plan.hover_speed is not None else 5,
+        "hoverSpeed": plan.hover_speed if plan.hover_speed is not None else QGC_HOVER_SPEED,
         "items": items,
         "plannedHomePosition": list(plan.home) if plan.home is not None else [0, 0, 0],
         "vehicleType": plan.vehicle_type,
