@@ -16,9 +16,11 @@ from pymavlink import mavutil
 
 from gcs.sitl import SitlFleet, vehicles_for
 from missions.loader import load_mission
-from tests.sitl.conftest import SPEEDUP, in_netns
+from tests.sitl.conftest import in_netns
 
 pytestmark = pytest.mark.timeout(300)
+SPEEDUP = 10.0  # these missions have no windows: the GCS's clock may run ahead of a loaded SITL
+EXAMPLE = Path(__file__).resolve().parents[2] / "missions" / "examples" / "sitl.yaml"
 
 # a copter photographs the ridge while the rover drops a marker at the ford; then they meet at the goal
 TEAM = """
@@ -119,16 +121,20 @@ def frames(tlog_dir: Path, url: str) -> list:
     return out
 
 
-def test_a_copter_and_a_rover_fly_a_team_mission_to_its_end(netns, tmp_path):
-    path, vehicles = write_mission(tmp_path, TEAM)
+def test_the_bundled_copter_and_rover_mission_uploads_and_flies_to_its_end_on_sitl_as_shipped(netns, tmp_path):
+    # missions/examples/sitl.yaml: ArduPilot's defaults (MAV_SYSID 1 on each link, home at CMAC)
+    vehicles = vehicles_for(load_mission(EXAMPLE))
+    assert [(v.url, v.sysid) for v in vehicles] == [("tcp://127.0.0.1:5760", 1), ("tcp://127.0.0.1:5770", 1)]
 
     def body():
         with SitlFleet(vehicles, speedup=SPEEDUP):
-            run = Run(path, tmp_path)
-            rc = run.finish()
-            return rc, run.lines(), run.stderr()
+            up = subprocess.run([sys.executable, "-m", "gcs.cli", "upload", str(EXAMPLE), "--quiet"],
+                                capture_output=True, text=True, timeout=120, cwd=tmp_path)
+            run = Run(EXAMPLE, tmp_path)
+            return up, run.finish(), run.lines(), run.stderr()
 
-    rc, lines, err = in_netns(netns, body, timeout=280)
+    up, rc, lines, err = in_netns(netns, body, timeout=280)
+    assert up.returncode == 0 and [ln.split()[-1] for ln in up.stdout.splitlines()[2:4]] == ["yes", "yes"], up
     assert rc == 0, err[-2000:] + "\n".join(map(str, lines[-12:]))
     plan = next(r for r in lines if r["type"] == "plan")
     fired = {r["transition"]: r for r in lines if r["type"] == "firing"}
@@ -145,7 +151,7 @@ def test_a_copter_and_a_rover_fly_a_team_mission_to_its_end(netns, tmp_path):
     assert [r["vehicle"] for r in lines if r["type"] == "disarmed"] == ["c"]
     copter = vehicles[0]
     log = frames(tmp_path / "tlog-run", copter.url)
-    beats = [m for m in log if m.get_type() == "HEARTBEAT" and m.get_srcSystem() == copter.sysid]
+    beats = [m for m in log if m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1]
     assert beats[-1].base_mode & mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED == 0
     texts = [m.text for m in log if m.get_type() == "STATUSTEXT" and m.get_srcSystem() == copter.sysid]
     assert "Disarming motors" in texts and any(t.startswith("Mission: ") and "Land" in t for t in texts)
@@ -239,21 +245,3 @@ def test_a_gcs_killed_mid_mission_resumes_from_its_journal_without_writing_or_fi
             mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, mavutil.mavlink.MAV_CMD_DO_SET_MODE)
             and not (m.command == mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM and m.param1 == 0)]
 
-
-def test_the_bundled_sitl_example_uploads_and_runs_on_sitl_as_shipped(netns, tmp_path):
-    # missions/examples/sitl.yaml: ArduPilot's defaults (MAV_SYSID 1 on each link, home at CMAC)
-    path = Path(__file__).resolve().parents[2] / "missions" / "examples" / "sitl.yaml"
-    vehicles = vehicles_for(load_mission(path))
-    assert [(v.url, v.sysid) for v in vehicles] == [("tcp://127.0.0.1:5760", 1), ("tcp://127.0.0.1:5770", 1)]
-
-    def body():
-        with SitlFleet(vehicles, speedup=SPEEDUP):
-            up = subprocess.run([sys.executable, "-m", "gcs.cli", "upload", str(path), "--quiet"],
-                                capture_output=True, text=True, timeout=120, cwd=tmp_path)
-            run = Run(path, tmp_path)
-            return up, run.finish(), run.lines(), run.stderr()
-
-    up, rc, lines, err = in_netns(netns, body, timeout=280)
-    assert up.returncode == 0 and [ln.split()[-1] for ln in up.stdout.splitlines()[2:4]] == ["yes", "yes"], up
-    assert rc == 0, err[-2000:] + "\n".join(map(str, lines[-12:]))
-    assert next(r for r in lines if r["type"] == "finished")["done"] == ["mark", "meet", "photo"]
