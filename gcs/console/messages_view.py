@@ -22,7 +22,7 @@ def message_line(m: VehicleMessage) -> Text:
     t = Text(f"{_MARK[m.level]} {m.clock:<8} {when} ", style=style)
     t.append(f"{m.vehicle:<3} ", style="bold")
     t.append(f"{m.severity:<{SEVERITY_WIDTH}} ", style=style or "dim")
-    t.append(m.text, style=style)
+    t.append(m.shown, style=style)
     return t
 
 

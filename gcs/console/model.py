@@ -27,6 +27,7 @@ Health = Literal["ok", "late", "lost", "none"]
 HEARTBEAT_LATE = 2.0  # s without a heartbeat before a vehicle is shown as late (1 Hz heartbeats)
 HEARTBEAT_LOST = 5.0  # s: issue 6's default heartbeat timeout, after which the link counts as lost
 MESSAGES_KEPT = 500  # vehicle messages (STATUSTEXT) the console keeps
+REPEAT_S = 10.0  # wall seconds in which a vehicle's same text again is counted rather than shown again
 TRACK_POINTS = 400  # live positions kept per vehicle for its track on the map
 TRACK_STEP = 2.0  # metres a vehicle moves before its track gets a new point
 
@@ -129,10 +130,18 @@ class VehicleMessage:
     time: float | None = None  # mission seconds when it was heard; None before the mission starts
     clock: str = ""  # the wall clock when it was heard, HH:MM:SS
     compid: int = 1
+    at: float = 0.0  # wall seconds (epoch) when it was heard, for telling repeats apart
+    repeats: int = 0  # the same text heard that many times since it was last shown (at `since`), not shown each
+    since: str = ""
 
     @property
     def level(self) -> Severity:
         return _LEVELS.get(self.severity, "info")
+
+    @property
+    def shown(self) -> str:
+        """The text as shown: with how often it came again in between, when it did."""
+        return self.text + (f"  (+{self.repeats} more since {self.since})" if self.repeats else "")
 
 
 def vehicle_messages(texts: Sequence[StatusText], names: Mapping[int, str], *, link_now: float,
@@ -145,7 +154,7 @@ def vehicle_messages(texts: Sequence[StatusText], names: Mapping[int, str], *, l
         ago = max(0.0, link_now - t.time)
         when = None if mission_now is None else mission_now - ago * time_scale
         out.append(VehicleMessage(vehicle=names.get(t.sysid, f"sys {t.sysid}"), severity=t.severity_name,
-                                  text=t.text, time=when, compid=t.compid,
+                                  text=t.text, time=when, compid=t.compid, at=wall_now - ago,
                                   clock=time.strftime("%H:%M:%S", time.localtime(wall_now - ago))))
     return tuple(out)
 
@@ -196,6 +205,8 @@ class ConsoleState:
     messages: tuple[VehicleMessage, ...] = ()  # the last MESSAGES_KEPT vehicle messages, oldest first
     tracks: dict[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)  # live positions, oldest first
     faults_injected: tuple[str, ...] = ()  # the simulated fleet's faults injected already (offered no more)
+    # (vehicle, severity, text) -> (wall time it was last shown, repeats since, its clock then): see `heard`
+    repeats: dict[tuple[str, str, str], tuple[float, int, str]] = field(default_factory=dict)
 
     def vehicle(self, name: str) -> VehicleRow | None:
         return next((v for v in self.vehicles if v.name == name), None)
@@ -208,12 +219,28 @@ class ConsoleState:
         return replace(self, events=(*self.events, EventRow(time=self.now, kind=kind, text=text, severity=severity)))
 
     def heard(self, messages: Sequence[VehicleMessage]) -> ConsoleState:
-        """A copy with these vehicle messages in the messages pane and, each as a line, in the event log."""
+        """A copy with these vehicle messages in the messages pane and, each as a line, in the event log.
+
+        A text a vehicle repeats (ArduPilot's pre-arm nag, a rover's "Field Elevation Set" every second on
+        SITL) is shown once per REPEAT_S seconds, with the count of the repeats it stands for."""
         if not messages:
             return self
-        lines = tuple(EventRow(time=m.time, kind="vehicle", text=f"{m.vehicle} {m.severity}: {m.text}",
-                               severity=m.level) for m in messages)
-        return replace(self, messages=(*self.messages, *messages)[-MESSAGES_KEPT:], events=(*self.events, *lines))
+        repeats = dict(self.repeats)
+        fresh = []
+        for m in messages:
+            key = (m.vehicle, m.severity, m.text)
+            last, count, since = repeats.get(key, (None, 0, ""))
+            if last is not None and m.at - last < REPEAT_S:
+                repeats[key] = (last, count + 1, since)
+                continue
+            repeats[key] = (m.at, 0, m.clock)
+            fresh.append(replace(m, repeats=count, since=since) if count else m)
+        if len(repeats) > 4 * MESSAGES_KEPT:  # forget the oldest texts
+            repeats = dict(sorted(repeats.items(), key=lambda kv: kv[1][0])[-2 * MESSAGES_KEPT:])
+        lines = tuple(EventRow(time=m.time, kind="vehicle", text=f"{m.vehicle} {m.severity}: {m.shown}",
+                               severity=m.level) for m in fresh)
+        return replace(self, messages=(*self.messages, *fresh)[-MESSAGES_KEPT:], events=(*self.events, *lines),
+                       repeats=repeats)
 
     def with_vehicles(self, rows: Sequence[VehicleRow]) -> ConsoleState:
         """A copy with new fleet rows; each live position that moved TRACK_STEP metres joins its vehicle's track."""

@@ -131,3 +131,21 @@ def test_the_map_shows_north_the_scale_homes_and_tracks(mission):
     assert lines[-1].startswith("├") and " m " in lines[-1] and "• track" in lines[-1] and "⌂ home" in lines[-1]
     narrow = draw_map(s, 80, 16).plain.splitlines()
     assert narrow[-2].startswith("├") and narrow[-1].startswith("o point")  # the legend on a line of its own
+
+
+def test_a_text_a_vehicle_repeats_is_shown_once_per_window_with_the_count(mission):
+    from gcs.console.model import REPEAT_S
+
+    def spam(at: float, vehicle: str = "c", text: str = "Field Elevation Set: 0m") -> VehicleMessage:
+        return VehicleMessage(vehicle=vehicle, severity="INFO", text=text, at=at, clock=f"t{at:g}")
+
+    s = initial_state(mission).heard([spam(0.0), spam(1.0), spam(2.0), spam(2.0, vehicle="d")])
+    s = s.heard([spam(3.0, text="Reached command #3"), spam(REPEAT_S - 0.5)])
+    assert [(m.vehicle, m.text) for m in s.messages] == [("c", "Field Elevation Set: 0m"),
+                                                         ("d", "Field Elevation Set: 0m"), ("c", "Reached command #3")]
+    s = s.heard([spam(REPEAT_S + 0.5)])
+    last = s.messages[-1]
+    assert last.repeats == 3 and last.shown == "Field Elevation Set: 0m  (+3 more since t0)"
+    assert s.events[-1].text == "c INFO: Field Elevation Set: 0m  (+3 more since t0)"
+    s = s.heard([spam(3 * REPEAT_S)])  # a long quiet spell: shown again, nothing counted
+    assert s.messages[-1].repeats == 0 and s.messages[-1].shown == "Field Elevation Set: 0m"
