@@ -118,6 +118,9 @@ class EventRow:
 
 _LEVELS: dict[str, Severity] = {"EMERGENCY": "error", "ALERT": "error", "CRITICAL": "error", "ERROR": "error",
                                 "WARNING": "warning"}
+# the vehicle messages that also go to the event log: NOTICE ("Mission Complete") and worse; INFO and DEBUG
+# ("Mission: 7 WP", "Reached command #6", a few a second from a busy fleet) stay in the Messages tab
+LOGGED = frozenset({"EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE"})
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -219,7 +222,8 @@ class ConsoleState:
         return replace(self, events=(*self.events, EventRow(time=self.now, kind=kind, text=text, severity=severity)))
 
     def heard(self, messages: Sequence[VehicleMessage]) -> ConsoleState:
-        """A copy with these vehicle messages in the messages pane and, each as a line, in the event log.
+        """A copy with these vehicle messages in the messages pane and, those of NOTICE severity or worse, each
+        as a line in the event log.
 
         A text a vehicle repeats (ArduPilot's pre-arm nag, a rover's "Field Elevation Set" every second on
         SITL) is shown once per REPEAT_S seconds, with the count of the repeats it stands for."""
@@ -238,7 +242,7 @@ class ConsoleState:
         if len(repeats) > 4 * MESSAGES_KEPT:  # forget the oldest texts
             repeats = dict(sorted(repeats.items(), key=lambda kv: kv[1][0])[-2 * MESSAGES_KEPT:])
         lines = tuple(EventRow(time=m.time, kind="vehicle", text=f"{m.vehicle} {m.severity}: {m.shown}",
-                               severity=m.level) for m in fresh)
+                               severity=m.level) for m in fresh if m.severity in LOGGED)
         return replace(self, messages=(*self.messages, *fresh)[-MESSAGES_KEPT:], events=(*self.events, *lines),
                        repeats=repeats)
 

@@ -98,10 +98,12 @@ def test_messages_go_to_the_pane_and_the_log_and_the_pane_keeps_the_last_ones(mi
     assert s.messages == (warn,)
     assert (s.events[-1].kind, s.events[-1].text, s.events[-1].severity, s.events[-1].time) == \
         ("vehicle", "d WARNING: GPS 1: not healthy", "warning", 12.0)
-    many = [VehicleMessage(vehicle="a", severity="INFO", text=f"m{i}") for i in range(MESSAGES_KEPT + 3)]
+    many = [VehicleMessage(vehicle="a", severity="NOTICE" if i % 2 else "INFO", text=f"m{i}")
+            for i in range(MESSAGES_KEPT + 3)]
     s = s.heard(many)
     assert len(s.messages) == MESSAGES_KEPT and s.messages[-1].text == f"m{MESSAGES_KEPT + 2}"
-    assert len(s.events) == 1 + MESSAGES_KEPT + 3  # the log keeps them all
+    # the log keeps every one of NOTICE or worse; INFO and DEBUG are for the Messages tab only
+    assert [e.text for e in s.events[1:]] == [f"a NOTICE: m{i}" for i in range(1, MESSAGES_KEPT + 3, 2)]
 
 
 def test_tracks_grow_with_live_positions_that_moved(mission):
@@ -137,7 +139,7 @@ def test_a_text_a_vehicle_repeats_is_shown_once_per_window_with_the_count(missio
     from gcs.console.model import REPEAT_S
 
     def spam(at: float, vehicle: str = "c", text: str = "Field Elevation Set: 0m") -> VehicleMessage:
-        return VehicleMessage(vehicle=vehicle, severity="INFO", text=text, at=at, clock=f"t{at:g}")
+        return VehicleMessage(vehicle=vehicle, severity="WARNING", text=text, at=at, clock=f"t{at:g}")
 
     s = initial_state(mission).heard([spam(0.0), spam(1.0), spam(2.0), spam(2.0, vehicle="d")])
     s = s.heard([spam(3.0, text="Reached command #3"), spam(REPEAT_S - 0.5)])
@@ -146,6 +148,6 @@ def test_a_text_a_vehicle_repeats_is_shown_once_per_window_with_the_count(missio
     s = s.heard([spam(REPEAT_S + 0.5)])
     last = s.messages[-1]
     assert last.repeats == 3 and last.shown == "Field Elevation Set: 0m  (+3 more since t0)"
-    assert s.events[-1].text == "c INFO: Field Elevation Set: 0m  (+3 more since t0)"
+    assert s.events[-1].text == "c WARNING: Field Elevation Set: 0m  (+3 more since t0)"
     s = s.heard([spam(3 * REPEAT_S)])  # a long quiet spell: shown again, nothing counted
     assert s.messages[-1].repeats == 0 and s.messages[-1].shown == "Field Elevation Set: 0m"
