@@ -52,6 +52,7 @@ def test_a_silent_copter_gets_no_transition_and_is_lost_after_five_wall_seconds(
             assert time.monotonic() < deadline, "b never reached the ridge"
             time.sleep(0.02)
         trigger = gcs.wait_for(firing_started("align"))  # b has waited there for a while
+        assert not [r for r in gcs.of("firing") if "stereo" in r["started"]], "too late to cut b's link"
         cut = time.time()
         fleet.inject(SYSID["b"], F.LinkLoss(duration=10_000))
         lost = gcs.wait_for(lambda r: r["type"] == "event" and r.get("kind") == "vehicle_lost", timeout=60)
