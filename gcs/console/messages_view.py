@@ -8,7 +8,7 @@ from textual.containers import Vertical
 from textual.reactive import reactive
 from textual.widgets import RichLog, Static
 
-from gcs.console.model import VehicleMessage
+from gcs.console.model import MESSAGES_KEPT, VehicleMessage
 
 _STYLE = {"error": "bold red", "warning": "yellow", "info": ""}
 _MARK = {"error": "✗", "warning": "!", "info": " "}
@@ -51,7 +51,7 @@ class MessagesView(Vertical):
 
     def compose(self) -> ComposeResult:
         yield Static(summary(()), id="messages-title")
-        yield RichLog(wrap=True, min_width=20, markup=False, id="messages-log")
+        yield RichLog(wrap=True, min_width=20, markup=False, max_lines=MESSAGES_KEPT, id="messages-log")
 
     def watch_messages(self, new: tuple[VehicleMessage, ...]) -> None:
         if not self.is_mounted:
