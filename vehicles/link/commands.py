@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -18,7 +19,7 @@ from vehicles.link.protocol import (
     enum_name,
 )
 
-_REASON_PREFIXES = ("Arm", "PreArm", "Disarm", "Mode", "Flight mode")
+_REASON_PREFIXES = ("Arm", "PreArm", "Disarm", "Mode", "Flight mode", "No Mission")
 _ARM_FORCE_MAGIC = 21196  # ArduPilot's "force" value for param2 of COMPONENT_ARM_DISARM
 
 
@@ -31,8 +32,17 @@ def _reason(msg) -> str | None:
     return text if text.startswith(_REASON_PREFIXES) else None
 
 
+@dataclass(frozen=True, kw_only=True)
+class _Refusal:
+    """A refusing ack, held until `until` for the STATUSTEXT explaining it: ArduPilot sends it just after."""
+
+    result: str
+    until: float
+
+
 class Command:
-    """One COMMAND_LONG, resent with a rising `confirmation` until its COMMAND_ACK comes."""
+    """One COMMAND_LONG, resent with a rising `confirmation` until its COMMAND_ACK comes; a refusal waits
+    `item_timeout` for the vehicle's reason."""
 
     def __init__(self, command: int, params: Sequence[float] = (), *, target: Target,
                  timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS, name: str | None = None) -> None:
@@ -44,6 +54,7 @@ class Command:
         self.name = name or enum_name("MAV_CMD", command)
         self.finished = False
         self.reason: str | None = None
+        self._refused: _Refusal | None = None
         self._confirmation = 0
         self._retry = Retrier(retries=timeouts.retries)
 
@@ -61,21 +72,31 @@ class Command:
         reason = _reason(msg)
         if reason:
             self.reason = reason
+            return self._refusal(now) if self._refused is not None else NOTHING
+        if self._refused is not None:
             return NOTHING
         if msg.get_type() != "COMMAND_ACK" or msg.command != self.command:
             return NOTHING
         if msg.result == mavlink.MAV_RESULT_IN_PROGRESS:
             self._retry.arm(now, self.timeouts.ack_timeout * (self.timeouts.retries + 1))
             return NOTHING
-        self.finished = True
         name = enum_name("MAV_RESULT", msg.result)
         if msg.result == mavlink.MAV_RESULT_ACCEPTED:
+            self.finished = True
             return Step(events=(Done(op=self.name, value=name),))
+        self._refused = _Refusal(result=name, until=now + self.timeouts.item_timeout)
+        return self._refusal(now) if self.reason else NOTHING
+
+    def _refusal(self, now: float) -> Step:
+        self.finished = True
+        name = self._refused.result
         why = f" ({self.reason})" if self.reason else ""
         return Step(events=(Failed(op=self.name, kind="rejected", result=name, reason=self.reason,
                                    message=f"vehicle {self.target.system} refused {self.name}: {name}{why}"),))
 
     def tick(self, now: float) -> Step:
+        if self._refused is not None and not self.finished:
+            return self._refusal(now) if now >= self._refused.until else NOTHING
         if self.finished or not self._retry.expired(now):
             return NOTHING
         if not self._retry.spend():
@@ -168,6 +189,7 @@ class SetMode:
         self.finished = False
         self.reason: str | None = None
         self.seen_mode: int | None = None
+        self._refused: _Refusal | None = None
         self._retry = Retrier(retries=timeouts.retries)
 
     def _msgs(self) -> tuple:
@@ -193,17 +215,25 @@ class SetMode:
             if msg.custom_mode == self.custom_mode:
                 self.finished = True
                 return Step(events=(Done(op=self.name, value=self.label),))
-        elif (kind == "COMMAND_ACK" and msg.command == mavlink.MAV_CMD_DO_SET_MODE
+        elif (kind == "COMMAND_ACK" and msg.command == mavlink.MAV_CMD_DO_SET_MODE and self._refused is None
               and msg.result in (mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_FAILED)):
-            self.finished = True
-            name = enum_name("MAV_RESULT", msg.result)
-            why = f" ({self.reason})" if self.reason else ""
-            return Step(events=(Failed(op=self.name, kind="rejected", result=name, reason=self.reason,
-                                       message=f"vehicle {self.target.system} refused mode {self.label}: "
-                                               f"{name}{why}"),))
+            self._refused = _Refusal(result=enum_name("MAV_RESULT", msg.result),
+                                     until=now + self.timeouts.item_timeout)
+        if self._refused is not None and self.reason:
+            return self._refusal()
         return NOTHING
 
+    def _refusal(self) -> Step:
+        self.finished = True
+        name = self._refused.result
+        why = f" ({self.reason})" if self.reason else ""
+        return Step(events=(Failed(op=self.name, kind="rejected", result=name, reason=self.reason,
+                                   message=f"vehicle {self.target.system} refused mode {self.label}: "
+                                           f"{name}{why}"),))
+
     def tick(self, now: float) -> Step:
+        if self._refused is not None and not self.finished:
+            return self._refusal() if now >= self._refused.until else NOTHING
         if self.finished or not self._retry.expired(now):
             return NOTHING
         if not self._retry.spend():
