@@ -44,9 +44,17 @@ def config_from(args: argparse.Namespace) -> PlannerConfig:
     return PlannerConfig(time_limit=args.time_limit, workers=args.workers, seed=args.seed, on_solution=progress)
 
 
+def load_file(args: argparse.Namespace) -> Mission:
+    """Load `args.file`, its warnings on stderr (before solving: they may be why it fails)."""
+    mission = load_mission(args.file)
+    for w in mission.warnings:
+        print(f"gcs: warning: {w.render(mission.source)}", file=sys.stderr)
+    return mission
+
+
 def solve_file(args: argparse.Namespace) -> tuple[Mission, Schedule]:
     """Load `args.file` and plan it; errors propagate as ElaiaError for cli.py to word."""
-    mission = load_mission(args.file)
+    mission = load_file(args)
     return mission, plan(mission, config_from(args))
 
 
@@ -81,7 +89,7 @@ def plan_or_solve(args: argparse.Namespace) -> tuple[Mission, Schedule]:
     """`args.file` and its plan: the saved one of --plan (checked against the file), else solved."""
     if not isinstance(getattr(args, "plan", None), str):
         return solve_file(args)
-    mission = load_mission(args.file)
+    mission = load_file(args)
     return mission, plan_for(mission, args.plan)
 
 

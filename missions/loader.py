@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -24,15 +25,19 @@ from missions.model import (
     Vehicle,
     Weights,
     Window,
+    time_grid_ms,
+    whole_ms,
 )
 
 KINDS = ("copter", "rover")
 EVENT_KINDS = ("predicted", "identified", "unidentified")
-TOP_KEYS = {"mission", "origin", "weights", "map", "vehicles", "goals", "tasks", "events", "reactions", "commands"}
+TOP_KEYS = {"mission", "origin", "weights", "map", "vehicles", "goals", "tasks", "events", "reactions", "commands",
+            "resolution"}
 VEHICLE_KEYS = {"kind", "sysid", "link", "start", "speed", "services", "colours", "consumables", "payloads", "altitude"}
 TASK_KEYS = {"at", "after", "max_latency", "window", "optional", "recipes"}
 RECIPE_KEYS = {"name", "needs", "duration", "reward", "cost", "consumes"}
 LINK_SCHEMES = ("udpin://", "udpout://", "udp://", "tcp://", "tcpin://", "serial://")
+MAX_RESOLUTION = 3600.0  # seconds: a coarser time grid is surely a mistake
 
 
 def load_mission(path: str | Path) -> Mission:
@@ -126,14 +131,22 @@ class _Validator:
     def __init__(self, lines: dict[str, int]) -> None:
         self.lines = lines
         self.problems: list[Problem] = []
+        self.warnings: list[Problem] = []
 
-    def err(self, path: str, message: str) -> None:
+    def _problem(self, path: str, message: str) -> Problem:
         line = self.lines.get(path)
         probe = path
         while line is None and probe:
             probe = probe.rsplit(".", 1)[0] if "." in probe else ""
             line = self.lines.get(probe)
-        self.problems.append(Problem(path=path, message=message, line=line))
+        return Problem(path=path, message=message, line=line)
+
+    def err(self, path: str, message: str) -> None:
+        self.problems.append(self._problem(path, message))
+
+    def warn(self, path: str, message: str) -> None:
+        """Accepted, but the operator should know (the CLI prints these on stderr)."""
+        self.warnings.append(self._problem(path, message))
 
     # --- small typed readers -------------------------------------------------------------
     def mapping(self, x: Any, path: str, what: str = "a mapping") -> dict[str, Any]:
@@ -232,11 +245,59 @@ class _Validator:
         commands = self.commands(data.get("commands"))
         self.check_precedence_cycles(tasks)
         self.check_goal_cycles(goals)
+        resolution = self.resolution(data.get("resolution"), tasks) if "resolution" in data else None
         if self.problems:
             return None
-        return Mission(name=name, origin=origin, weights=weights, map=mmap, vehicles=vehicles,
-                       tasks=tasks, goals=goals, events=events, reactions=reactions, commands=commands,
-                       source=source)
+        mission = Mission(name=name, origin=origin, weights=weights, map=mmap, vehicles=vehicles,
+                          tasks=tasks, goals=goals, events=events, reactions=reactions, commands=commands,
+                          source=source, resolution=resolution)
+        if resolution is None:
+            grid = self.derived_grid(mission)
+            if self.problems:
+                return None
+            mission = replace(mission, resolution=grid)
+        return replace(mission, warnings=tuple(self.warnings))
+
+    def resolution(self, raw: Any, tasks: dict[str, Task]) -> float | None:
+        """The `resolution:` key: the planner's time step. Bounds off its grid are rounded inward
+        (an earliest time up, a latest time down), with a warning; a range with no grid point in it
+        is refused, since no plan on that grid could keep it."""
+        g = self.number(raw, "resolution", positive=True)
+        if g is None:
+            return None
+        ms = whole_ms(g)
+        if ms is None or g > MAX_RESOLUTION:
+            self.err("resolution", f"expected a time step in seconds, a whole number of milliseconds up to "
+                                   f"{MAX_RESOLUTION:g}, got {raw!r}")
+            return None
+        for name, t in tasks.items():
+            p = f"tasks.{name}"
+            ranges = [(f"{p}.recipes[{i}].duration", "duration", r.duration) for i, r in enumerate(t.recipes)]
+            ranges += [(f"{p}.window.{k}", f"window.{k}", w) for k, w in (("start", t.window.start),
+                                                                              ("end", t.window.end)) if w]
+            for path, what, (lo, hi) in ranges:
+                lo_t, hi_t = math.ceil(lo * 1000 / ms - 1e-6), math.floor(hi * 1000 / ms + 1e-6)
+                if lo_t > hi_t:
+                    self.err(path, f"{what} [{lo:g}, {hi:g}] holds no multiple of resolution {g:g} s; a plan "
+                                   f"on that grid cannot keep it (write a finer resolution, or widen it)")
+                elif abs(lo_t * ms - lo * 1000) > 1e-6 or abs(hi_t * ms - hi * 1000) > 1e-6:
+                    self.warn(path, f"{what} [{lo:g}, {hi:g}] is planned as [{lo_t * ms / 1000:g}, "
+                                    f"{hi_t * ms / 1000:g}] on the {g:g} s grid (resolution)")
+            if t.max_latency is not None:
+                kept = math.floor(t.max_latency * 1000 / ms + 1e-6) * ms
+                if abs(kept - t.max_latency * 1000) > 1e-6:
+                    self.warn(f"{p}.max_latency", f"max_latency {t.max_latency:g} is planned as {kept / 1000:g} s "
+                                                  f"on the {g:g} s grid (resolution)")
+        return ms / 1000
+
+    def derived_grid(self, mission: Mission) -> float:
+        """The time step when the file sets none: every time it writes lies on it (refused otherwise)."""
+        for path, x in mission.time_values():
+            if whole_ms(x) is None:
+                self.err(path, f"{x!r} s is finer than a millisecond, the planner's finest time step; write it "
+                               f"to the millisecond, or set a top-level 'resolution:' (bounds are then rounded "
+                               f"inward)")
+        return time_grid_ms(mission) / 1000
 
     def origin(self, raw: Any) -> Origin:
         d = self.mapping(raw, "origin")
@@ -367,8 +428,12 @@ class _Validator:
         if isinstance(raw, dict) and not d:
             self.err("tasks", "at least one task is needed")
         # from the raw file, so that one bad vehicle does not make every recipe look wrong
-        offered = {str(s) for v in self.raw_vehicles.values() if isinstance(v, dict)
-                   for s in (v.get("services") or {} if isinstance(v.get("services"), dict) else {})}
+        offered: dict[str, float] = {}
+        for v in self.raw_vehicles.values():
+            services = v.get("services") if isinstance(v, dict) else None
+            for s, n in (services.items() if isinstance(services, dict) else ()):
+                have = n if isinstance(n, int | float) and not isinstance(n, bool) else 0
+                offered[str(s)] = offered.get(str(s), 0) + have
         for name, traw in d.items():
             p = f"tasks.{name}"
             t = self.mapping(traw, p)
@@ -401,7 +466,7 @@ class _Validator:
             self.err(path, f"the latest end {end[1]:g} is before the earliest start {start[0]:g}")
         return Window(start=start, end=end)
 
-    def recipes(self, raw: Any, path: str, offered: set[str]) -> list[Recipe]:
+    def recipes(self, raw: Any, path: str, offered: dict[str, float]) -> list[Recipe]:
         if not isinstance(raw, list) or not raw:
             self.err(path, "expected a non-empty list of recipes, each {name, needs, duration}"
                      if raw in (None, []) else f"expected a list of recipes, got {_type_name(raw)}")
@@ -420,9 +485,14 @@ class _Validator:
                 self.err(f"{p}.needs", "a recipe needs at least one service unit")
             elif "needs" not in r:
                 self.err(p, "missing required key 'needs' (service -> units)")
-            for s in needs:
+            # a recipe this fleet cannot serve is unusable, not wrong: the file may serve another fleet
+            for s, n in needs.items():
                 if s not in offered:
-                    self.err(f"{p}.needs.{s}", f"no vehicle offers service '{s}'{_close(s, offered)}")
+                    self.warn(f"{p}.needs.{s}", f"no vehicle offers service '{s}'{_close(s, set(offered))}; "
+                                                f"recipe '{name}' cannot be used with this fleet")
+                elif offered[s] < n:
+                    self.warn(f"{p}.needs.{s}", f"{n} {s} needed, the fleet has {offered[s]:g}; recipe "
+                                                f"'{name}' cannot be used with this fleet")
             duration = self.interval(r.get("duration"), f"{p}.duration") if "duration" in r else None
             if "duration" not in r:
                 self.err(p, "missing required key 'duration' ([min, max] seconds)")
@@ -477,7 +547,9 @@ class _Validator:
             self.keys(aff, {"service", "vehicle"}, f"{p}.affects")
             service, vehicle = aff.get("service"), aff.get("vehicle")
             if service is not None and service not in offered:
-                self.err(f"{p}.affects.service", f"no vehicle offers service '{service}'")
+                self.warn(f"{p}.affects.service", f"no vehicle offers service '{service}'"
+                                                  f"{_close(str(service), offered)}; the event cannot happen "
+                                                  f"with this fleet")
             if vehicle is not None and vehicle not in self.raw_vehicles:
                 self.err(f"{p}.affects.vehicle", f"unknown vehicle '{vehicle}'{_close(str(vehicle), set(vehicles))}")
             task = e.get("task")

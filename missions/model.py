@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Literal
+
+from missions.errors import Problem
 
 Kind = Literal["copter", "rover"]
 EventKind = Literal["predicted", "identified", "unidentified"]
@@ -146,8 +149,72 @@ class Mission:
     reactions: dict[str, str] = field(default_factory=dict)
     commands: dict[str, ServiceCommand] = field(default_factory=dict)
     source: str = "<mission>"
+    # The planner's time grid in seconds (a whole number of milliseconds). The loader sets it from
+    # the file's `resolution:` or from the times the file writes (see `time_grid_ms`); None: the
+    # planner derives it from the times, as the loader does.
+    resolution: float | None = None
+    warnings: tuple[Problem, ...] = ()  # what the loader accepted but the operator should know
 
     def root_goals(self) -> tuple[str, ...]:
         """Goals that are no other goal's child: the mission's objectives."""
         children = {c for g in self.goals.values() for c in g.children}
         return tuple(g for g in self.goals if g not in children)
+
+    def required_tasks(self) -> frozenset[str]:
+        """The tasks every plan must schedule (DESIGN "Semantics": goals).
+
+        A task is required unless `optional` when it sits under no goal at all, or when a root goal
+        reaches it through `all` nodes only; a task only under `any` nodes is the planner's choice.
+        """
+        in_goal = {c for g in self.goals.values() for c in g.children if c in self.tasks}
+        forced: set[str] = set()
+        seen: set[str] = set()
+        stack = [r for r in self.root_goals() if self.goals[r].op == "all"]
+        while stack:
+            name = stack.pop()
+            if name in seen:
+                continue
+            seen.add(name)
+            for c in self.goals[name].children:
+                if c in self.tasks:
+                    forced.add(c)
+                elif self.goals[c].op == "all":
+                    stack.append(c)
+        return frozenset(n for n, t in self.tasks.items() if not t.optional and (n in forced or n not in in_goal))
+
+    def time_values(self) -> Iterator[tuple[str, float]]:
+        """(key path, seconds) of every time the file writes: durations, windows, latencies."""
+        for name, t in self.tasks.items():
+            p = f"tasks.{name}"
+            for i, r in enumerate(t.recipes):
+                for j, x in enumerate(r.duration):
+                    yield f"{p}.recipes[{i}].duration[{j}]", x
+            for key, w in (("start", t.window.start), ("end", t.window.end)):
+                if w is not None:
+                    for j, x in enumerate(w):
+                        yield f"{p}.window.{key}[{j}]", x
+            if t.max_latency is not None:
+                yield f"{p}.max_latency", t.max_latency
+
+
+def whole_ms(seconds: float) -> int | None:
+    """The value in whole milliseconds, or None when it is finer than a millisecond."""
+    ms = round(seconds * 1000)
+    return ms if abs(seconds * 1000 - ms) <= 1e-6 * max(1.0, abs(seconds * 1000)) else None
+
+
+def time_grid_ms(mission: Mission) -> int:
+    """The planner's time step in milliseconds: the file's `resolution`, else the coarsest step
+    (at most one second) on which every time the mission writes lies exactly.
+
+    >>> from math import gcd
+    >>> gcd(1000, 20500), gcd(1000, 10400)   # 20.5 s plans on 0.5 s, 10.4 s on 0.2 s
+    (500, 200)
+    """
+    if mission.resolution is not None:
+        return max(1, round(mission.resolution * 1000))
+    step = 1000
+    for _, x in mission.time_values():
+        ms = round(x * 1000)  # a value finer than a millisecond (not from the loader) is kept inward
+        step = math.gcd(step, ms) if ms else step
+    return step

@@ -71,36 +71,6 @@ def _span(b: tuple[float, float]) -> str:
     return f"[{_g(b[0])}, {_g(b[1])}]"
 
 
-def required_tasks(mission: Mission) -> frozenset[str]:
-    """The tasks every plan must schedule: reached from a root goal through `all` nodes only, or under
-    no goal at all, and not `optional` (DESIGN.md, "Semantics")."""
-    under_goal: set[str] = set()
-    required: set[str] = set()
-    seen: set[tuple[str, bool]] = set()
-
-    def walk(name: str, all_the_way: bool) -> None:
-        if (name, all_the_way) in seen:
-            return
-        seen.add((name, all_the_way))
-        if name in mission.tasks:
-            under_goal.add(name)
-            if all_the_way:
-                required.add(name)
-            return
-        goal = mission.goals.get(name)
-        if goal is None:
-            return
-        for child in goal.children:
-            walk(child, all_the_way and goal.op == "all")
-
-    for root in mission.root_goals():
-        walk(root, True)
-    for name in mission.goals:  # goals no root reaches (none, once the loader refused cycles)
-        walk(name, False)
-    required |= set(mission.tasks) - under_goal
-    return frozenset(t for t in required if not mission.tasks[t].optional)
-
-
 def _goal_met(mission: Mission, name: str, scheduled: set[str], memo: dict[str, bool]) -> bool:
     if name in mission.tasks:
         return name in scheduled
@@ -254,7 +224,7 @@ def check_plan(mission: Mission, schedule: Schedule) -> tuple[Problem, ...]:
             bad.append(Problem(path=f"dropped[{k}]", message=f"no task {name!r} in the file{_near(name, mission.tasks)}"))
         elif name in by_name:
             bad.append(Problem(path=f"dropped[{k}]", message=f"{name} is both scheduled and dropped"))
-    for name in sorted(required_tasks(mission) - set(by_name)):
+    for name in sorted(mission.required_tasks() - set(by_name)):
         say("tasks", f"{name} is required by the file (its goals) but not in the plan")
     memo: dict[str, bool] = {}
     for root in mission.root_goals():

@@ -1,6 +1,9 @@
 """The CP-SAT team planner: build a model from a Mission, solve it, extract an immutable Schedule.
 
-Times are whole seconds (travel rounded up). One optional interval per (task, recipe) shares the
+Times are whole steps of the mission's time grid (`missions.model.time_grid_ms`: the file's
+`resolution`, else the coarsest step, at most 1 s, on which every duration, window and latency of
+the file lies), so plans keep the file's times exactly; travel is rounded up to the grid, and a bound
+off the grid (only with an explicit `resolution`) is rounded inward. One optional interval per (task, recipe) shares the
 task's start and end; service units are integer allocations per vehicle; vehicles' units, colours
 and consumables are cumulative / linear constraints; moving between points is a pairwise
 disjunction with the vehicle's travel time, which is exact because travel times are metric.
@@ -18,14 +21,19 @@ from dataclasses import dataclass, field
 from ortools.sat.python import cp_model as cp
 
 from missions.errors import PlanningError
-from missions.model import Colour, Mission, Task
-from missions.schedule import Schedule, ScheduledTask, Status, TravelLeg
-from missions.travel import TravelModel
+from missions.model import Colour, Mission, Task, time_grid_ms
+from missions.schedule import GoalMet, Schedule, ScheduledTask, Status, TravelLeg
+from missions.travel import TravelModel, down_steps, up_steps
 
 SCALE = 1000  # objective coefficients are weights × values on a 1/1000 grid
 CONSUMABLE_SCALE = 100
 LARGE_MODEL = 20_000  # constraints; beyond this presolve is kept light (see plan())
 LAZY_ROUNDS = 2  # rounds of lazily added travel pairs before the rest is added at once (see plan())
+# The one-worker re-solve that makes a parallel optimum reproducible (see _canonical) gets this much
+# deterministic time (CP-SAT's machine-independent work count, about a second of one core), and at
+# least CANONICAL_SECONDS of wall time even when the search used the whole time limit.
+CANONICAL_DTIME = 0.1
+CANONICAL_SECONDS = 1.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -39,6 +47,8 @@ class PlannerConfig:
     explain: bool = True  # on infeasibility, find which constraints conflict
     on_solution: Callable[[float, float], None] | None = None  # (seconds, objective) per improvement
     lazy_pairs: int = 5_000  # travel pairs beyond which they enter the model only when a solution breaks them
+    # the same plan for the same mission, limits and seed, however the threads ran (see _canonical)
+    reproducible: bool = True
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -48,6 +58,10 @@ class Boundary:
     fixed: tuple[ScheduledTask, ...] = ()
     not_before: float = 0.0  # no unfixed task starts earlier
     vehicle_at: dict[str, tuple[str | None, float]] = field(default_factory=dict)  # name -> (point, time)
+    # The fixed tasks came before `vehicle_at` (a branch at a choice point: they are the plan so far,
+    # and `vehicle_at` is where each vehicle is after them), so only the unfixed tasks start from it.
+    # Otherwise (repair) the fixed tasks are still ahead of the vehicles and must be reachable too.
+    fixed_are_past: bool = False
 
 
 @dataclass
@@ -74,6 +88,9 @@ class _Model:
         self.travel = TravelModel(mission)
         self.m = cp.CpModel()
         self.explain = explain
+        self.step = time_grid_ms(mission)  # milliseconds per time step of the model
+        self.required = mission.required_tasks()
+        self.fixed_names = {f.task for f in self.boundary.fixed}
         self.guards: dict[int, str] = {}  # literal index -> the constraint it enforces, in words
         self.guard_lits: list[cp.IntVar] = []
         self.unreachable: dict[str, list[str]] = {}
@@ -98,6 +115,28 @@ class _Model:
         self.guard_lits.append(lit)
         return [lit]
 
+    def up(self, seconds: float) -> int:
+        """Seconds to grid steps, rounded up (an earliest time, a duration's minimum, travel)."""
+        return up_steps(seconds, self.step)
+
+    def down(self, seconds: float) -> int:
+        """Seconds to grid steps, rounded down (a latest time, a duration's maximum, a latency)."""
+        return down_steps(seconds, self.step)
+
+    def near(self, seconds: float) -> int:
+        """Seconds to the nearest grid step (hints)."""
+        return round(seconds * 1000 / self.step)
+
+    def seconds(self, steps: int) -> float:
+        """Grid steps to seconds, to the millisecond."""
+        return steps * self.step / 1000
+
+    def fixed_steps(self, f: ScheduledTask) -> tuple[int, int]:
+        """A fixed task's start and end in steps: exact on the grid, else the steps that cover it."""
+        s, e = f.start * 1000 / self.step, f.end * 1000 / self.step
+        return (round(s) if abs(s - round(s)) < 1e-6 else math.floor(s),
+                round(e) if abs(e - round(e)) < 1e-6 else math.ceil(e))
+
     def _start_of(self, name: str) -> tuple[str | None, float]:
         v = self.mission.vehicles[name]
         return self.boundary.vehicle_at.get(name, (v.start, 0.0))
@@ -119,7 +158,7 @@ class _Model:
         fixed_end = max((f.end for f in self.boundary.fixed), default=0.0)
         ready = max((tm for _, tm in self.boundary.vehicle_at.values()), default=0.0)
         base = max(latest_window, fixed_end, ready, self.boundary.not_before)
-        return math.ceil(base + total + longest * (located + 1)) + 1
+        return self.up(base + total + longest * (located + 1)) + 1
 
     # --- the model -----------------------------------------------------------------------
     def _build(self) -> None:
@@ -136,10 +175,14 @@ class _Model:
             m.add(makespan >= v.end).only_enforce_if(v.present)
         self.makespan = makespan
         w = mission.weights
-        terms = [round(w.time * SCALE) * makespan]
+        # on a 1/SCALE grid of objective units: the time term per step is w.time × step seconds, so
+        # both terms are counted in step/d and 1000/d units, d = gcd(step, 1000) (1 s grid: as ever)
+        d = math.gcd(self.step, 1000)
+        self.objective_unit = d / (SCALE * 1000)
+        terms = [round(w.time * SCALE) * (self.step // d) * makespan]
         for v in self.tv.values():
             for i, r in enumerate(v.task.recipes):
-                coef = round((w.cost * r.cost - w.reward * r.reward) * SCALE)
+                coef = round((w.cost * r.cost - w.reward * r.reward) * SCALE) * (1000 // d)
                 if coef:
                     terms.append(coef * v.recipe_on[i])
         m.minimize(sum(terms))
@@ -151,22 +194,28 @@ class _Model:
         m, H = self.m, self.horizon
         name = task.name
         present = m.new_bool_var(f"present[{name}]")
-        lo = 0 if fixed else math.ceil(self.boundary.not_before)
+        lo = 0 if fixed else self.up(self.boundary.not_before)
         start = m.new_int_var(lo, H, f"start[{name}]")
         end = m.new_int_var(lo, H, f"end[{name}]")
         tv = _TaskVars(task=task, present=present, start=start, end=end, recipe_on=[], intervals=[],
                        durations=[], units={}, takes_part={})
         if fixed:
+            fs, fe = self.fixed_steps(fixed)
             m.add(present == 1)
-            m.add(start == round(fixed.start))
-            m.add(end == round(fixed.end))
-        elif not task.optional:
-            m.add(present == 1).only_enforce_if(self.guard(f"task '{name}' is mandatory (optional: false)"))
+            m.add(start == fs)
+            m.add(end == fe)
+        elif name in self.required:
+            why = "not optional, and under no goal" if not any(name in g.children for g in self.mission.goals.values()) \
+                else "not optional, and a root goal needs it through 'all' goals"
+            m.add(present == 1).only_enforce_if(self.guard(f"task '{name}' is required ({why})"))
         for i, r in enumerate(task.recipes):
             on = m.new_bool_var(f"recipe[{name},{r.name}]")
-            dlo, dhi = round(r.duration[0]), max(round(r.duration[0]), round(r.duration[1]))
+            dlo, dhi = self.up(r.duration[0]), self.down(r.duration[1])
+            if dlo > dhi:  # no whole number of steps within the duration (only off an explicit resolution)
+                m.add(on == 0)
+                dhi = dlo
             if fixed:
-                dlo = dhi = round(fixed.end) - round(fixed.start)
+                dlo = dhi = fe - fs
                 if r.name != fixed.recipe:
                     m.add(on == 0)
             dur = m.new_int_var(dlo, dhi, f"dur[{name},{r.name}]")
@@ -225,12 +274,12 @@ class _Model:
         w, name = tv.task.window, tv.task.name
         if w.start:
             g = self.guard(f"task '{name}' window.start [{w.start[0]:g}, {w.start[1]:g}]")
-            self.m.add(tv.start >= round(w.start[0])).only_enforce_if([tv.present, *g])
-            self.m.add(tv.start <= round(w.start[1])).only_enforce_if([tv.present, *g])
+            self.m.add(tv.start >= self.up(w.start[0])).only_enforce_if([tv.present, *g])
+            self.m.add(tv.start <= self.down(w.start[1])).only_enforce_if([tv.present, *g])
         if w.end:
             g = self.guard(f"task '{name}' window.end [{w.end[0]:g}, {w.end[1]:g}]")
-            self.m.add(tv.end >= round(w.end[0])).only_enforce_if([tv.present, *g])
-            self.m.add(tv.end <= round(w.end[1])).only_enforce_if([tv.present, *g])
+            self.m.add(tv.end >= self.up(w.end[0])).only_enforce_if([tv.present, *g])
+            self.m.add(tv.end <= self.down(w.end[1])).only_enforce_if([tv.present, *g])
 
     def _vehicle_capacities(self) -> None:
         m = self.m
@@ -345,14 +394,16 @@ class _Model:
         m = self.m
         located = [tv for tv in self.tv.values() if tv.task.at is not None]
         for tv in located:
+            if self.boundary.fixed_are_past and tv.task.name in self.fixed_names:
+                continue  # done (or under way) before the vehicles are where vehicle_at says
             for vname, x in tv.in_task.items():
                 v = self.mission.vehicles[vname]
                 where, ready = self._start_of(vname)
-                tt = 0 if where is None else self.travel.whole_seconds(v, where, tv.task.at)
+                tt = 0.0 if where is None else self.travel.seconds(v, where, tv.task.at)
                 if tt is None:
                     m.add(x == 0)
                     continue
-                earliest = math.ceil(ready) + tt
+                earliest = self.up(ready + tt)
                 if earliest > 0:
                     m.add(tv.start >= earliest).only_enforce_if(x)
         self._before = self._precedes()
@@ -363,7 +414,7 @@ class _Model:
         def secs(vname: str, p: str, q: str) -> int | None:
             key = (cls[vname], p, q)
             if key not in times:
-                times[key] = self.travel.whole_seconds(self.mission.vehicles[vname], p, q)
+                times[key] = self.travel.steps(self.mission.vehicles[vname], p, q, self.step)
             return times[key]
 
         self._secs = secs
@@ -488,7 +539,8 @@ class _Model:
                 m.add(tv.start >= p.end).only_enforce_if([p.present, tv.present, *g])
                 if p.task.max_latency is not None:
                     g = self.guard(f"max_latency {p.task.max_latency:g} s of '{pred}' before '{tv.task.name}'")
-                    m.add(tv.start - p.end <= round(p.task.max_latency)).only_enforce_if([p.present, tv.present, *g])
+                    m.add(tv.start - p.end <= self.down(p.task.max_latency)).only_enforce_if(
+                        [p.present, tv.present, *g])
 
     def _goals(self) -> None:
         m, goals = self.m, self.mission.goals
@@ -514,7 +566,7 @@ class _Model:
         """A quick list schedule to start the search from (a hint, never a constraint).
 
         Tasks in precedence order, each by the first recipe it can staff, every vehicle doing
-        one task at a time and travelling between points. Mandatory tasks first; when that
+        one task at a time and travelling between points. Required tasks first; when that
         breaks a window or a latency, optional ones too where they fit, which keeps successors
         nearer their predecessors (generated 200 × 40: skipping them broke a latency). On
         generated missions of 100+ tasks CP-SAT otherwise spends most of its time looking for
@@ -550,7 +602,7 @@ class _Model:
         order = list(_topological(mission))
         for name in order:
             task = mission.tasks[name]
-            if task.optional and not optional:
+            if name not in self.required and not optional:
                 continue
             ready = max([done[p].end for p in task.after if p in done] + [self.boundary.not_before])
             if task.window.start:
@@ -562,7 +614,7 @@ class _Model:
                     best = st
                     if not task.window.end or st.end <= task.window.end[1]:
                         break
-            if task.optional and (best is None or (task.window.end and best.end > task.window.end[1])):
+            if name not in self.required and (best is None or (task.window.end and best.end > task.window.end[1])):
                 continue  # skipped, as the solver may
             if best is None:
                 return None  # nothing sensible to suggest; let the solver search
@@ -580,6 +632,8 @@ class _Model:
     def _staff(self, task: Task, r, ready: float, free: dict[str, tuple[str | None, float]],
                used: dict[str, dict[str, float]]) -> ScheduledTask | None:
         """Units of recipe r from the vehicles that can start it earliest, or None if it cannot be staffed."""
+        if self.up(r.duration[0]) > self.down(r.duration[1]):
+            return None
         agents: dict[str, dict[str, int]] = {}
         start = ready
         for service, need in r.needs.items():
@@ -596,19 +650,19 @@ class _Model:
                            for res, q in r.consumes.items() if res in v.consumables):
                         continue
                     where, at = free[vname]
-                    tt = 0 if task.at is None or where is None else self.travel.whole_seconds(v, where, task.at)
+                    tt = 0.0 if task.at is None or where is None else self.travel.seconds(v, where, task.at)
                     if tt is None:
                         continue
-                    t = math.ceil(at) + tt
+                    t = self.seconds(self.up(at + tt))
                     if best is None or t < best[0]:
                         best = (t, vname)
                 if best is None:
                     return None
                 start = max(start, best[0])
                 agents.setdefault(best[1], {})[service] = agents.get(best[1], {}).get(service, 0) + 1
-        start = math.ceil(start)
-        return ScheduledTask(task=task.name, recipe=r.name, start=float(start),
-                             end=float(start + round(r.duration[0])), agents=agents, at=task.at)
+        first = self.up(start)
+        return ScheduledTask(task=task.name, recipe=r.name, start=self.seconds(first),
+                             end=self.seconds(first + self.up(r.duration[0])), agents=agents, at=task.at)
 
     def _hint(self, hint: Schedule) -> None:
         """Warm start from a previous plan (repair): same recipes, times and vehicles where possible."""
@@ -623,8 +677,8 @@ class _Model:
             m.add_hint(tv.present, st is not None)
             if st is None:
                 continue
-            m.add_hint(tv.start, round(st.start))
-            m.add_hint(tv.end, round(st.end))
+            m.add_hint(tv.start, self.near(st.start))
+            m.add_hint(tv.end, self.near(st.end))
             for i, r in enumerate(tv.task.recipes):
                 m.add_hint(tv.recipe_on[i], r.name == st.recipe)
             for (i, vname, service), u in tv.units.items():
@@ -636,7 +690,7 @@ class _Model:
                 m.add_hint(x, vname in st.agents)
             for i, r in enumerate(tv.task.recipes):
                 if r.name == st.recipe:
-                    m.add_hint(tv.durations[i], round(st.end) - round(st.start))
+                    m.add_hint(tv.durations[i], self.near(st.end) - self.near(st.start))
         # the travel literals too: a complete hint is taken as a first solution at once
         for a_first, a, b in self.orders:
             sa, sb = chosen.get(a.task.name), chosen.get(b.task.name)
@@ -644,7 +698,7 @@ class _Model:
         for y, a, b, names in self.shares:
             sa, sb = chosen.get(a.task.name), chosen.get(b.task.name)
             m.add_hint(y, sa is not None and sb is not None and any(n in sa.agents and n in sb.agents for n in names))
-        m.add_hint(self.makespan, round(max((t.end for t in chosen.values()), default=0.0)))
+        m.add_hint(self.makespan, self.near(max((t.end for t in chosen.values()), default=0.0)))
 
 
 class _Progress(cp.CpSolverSolutionCallback):
@@ -672,7 +726,7 @@ class _Progress(cp.CpSolverSolutionCallback):
             self.best = (tasks, dropped)
         if self.first is None:
             self.first = now
-        objective = self.objective_value / SCALE
+        objective = self.objective_value * self.model.objective_unit
         if self.report and (self.reported is None or objective < self.reported):  # a new round repeats its hint
             self.reported = objective
             self.report(now, objective)
@@ -707,6 +761,9 @@ def plan(mission: Mission, config: PlannerConfig | None = None, *, boundary: Bou
     """Solve the mission into a Schedule; raises PlanningError when infeasible or out of time."""
     config = config or PlannerConfig()
     started = time.perf_counter()
+    static = _static_conflicts(mission, boundary)
+    if static:  # a required task no recipe of which this fleet can serve: no need to search
+        raise PlanningError(f"mission '{mission.name}' is infeasible", status="infeasible", conflicts=static)
     model = _Model(mission, config, boundary, hint, explain=False)
     solver = _solver(config)
     if len(model.m.proto.constraints) > LARGE_MODEL:
@@ -750,10 +807,16 @@ def plan(mission: Mission, config: PlannerConfig | None = None, *, boundary: Bou
         else:
             proven = status == cp.OPTIMAL and not progress.broken
             return _extract(model, solver, "optimal" if proven else "feasible", seconds, first=progress.first,
-                            found=progress.best)
+                            found=progress.best, reproducible=proven and config.workers == 1)
+    if status == cp.OPTIMAL and config.workers >= 2 and config.reproducible and not model.lazy:
+        left = config.time_limit - (time.perf_counter() - solving)
+        canon = _canonical(model, solver, config, max(left, CANONICAL_SECONDS))
+        return _extract(model, solver, "optimal", time.perf_counter() - started, first=progress.first,
+                        values=canon, reproducible=canon is not None)
     if status in (cp.OPTIMAL, cp.FEASIBLE):
+        # one worker searches in one order: its optimum is the same every time (a time limit is not)
         return _extract(model, solver, "optimal" if status == cp.OPTIMAL else "feasible", seconds,
-                        first=progress.first)
+                        first=progress.first, reproducible=status == cp.OPTIMAL and config.workers == 1)
     if status == cp.INFEASIBLE:
         conflicts = explain_infeasibility(mission, config, boundary) if config.explain else ()
         raise PlanningError(f"mission '{mission.name}' is infeasible", status="infeasible", conflicts=conflicts)
@@ -765,7 +828,7 @@ def plan(mission: Mission, config: PlannerConfig | None = None, *, boundary: Bou
 def explain_infeasibility(mission: Mission, config: PlannerConfig,
                           boundary: Boundary | None = None) -> tuple[str, ...]:
     """Name a set of constraints that cannot hold together, in the operator's words."""
-    static = _static_conflicts(mission)
+    static = _static_conflicts(mission, boundary)
     if static:
         return static
     model = _Model(mission, config, boundary, None, explain=True)
@@ -777,31 +840,42 @@ def explain_infeasibility(mission: Mission, config: PlannerConfig,
     core = solver.sufficient_assumptions_for_infeasibility()
     words = [model.guards[i] for i in core if i in model.guards]
     if not words:
-        return ("vehicle capacities (service units and colours) cannot hold every mandatory task at once",)
+        return ("vehicle capacities (service units and colours) cannot hold every required task at once",)
     return tuple(words)
 
 
-def _static_conflicts(mission: Mission) -> tuple[str, ...]:
-    """Conflicts visible without solving: a mandatory task no recipe of which the fleet can staff."""
+def _static_conflicts(mission: Mission, boundary: Boundary | None = None) -> tuple[str, ...]:
+    """Conflicts visible without solving: a required task no recipe of which the fleet can serve,
+    naming the services each recipe misses."""
+    boundary = boundary or Boundary()
+    fixed = {f.task for f in boundary.fixed}
     travel = TravelModel(mission)
     out = []
-    for t in mission.tasks.values():
-        if t.optional:
+    for name in mission.required_tasks():
+        t = mission.tasks[name]
+        if name in fixed:
             continue
         reasons = []
         for r in t.recipes:
             short = []
             for s, need in r.needs.items():
-                have = sum(v.services.get(s, 0) for v in mission.vehicles.values()
-                           if t.at is None or travel.seconds(v, v.start, t.at) is not None)
-                if have < need:
+                offered = sum(v.services.get(s, 0) for v in mission.vehicles.values())
+                have = sum(v.services.get(s, 0) for n, v in mission.vehicles.items()
+                           if t.at is None or _can_reach(travel, v, boundary.vehicle_at.get(n, (v.start, 0.0))[0], t.at))
+                if not offered:
+                    short.append(f"{s} (no vehicle offers it)")
+                elif have < need:
                     short.append(f"{s} {need} needed, {have} can get there")
             if not short:
                 break
-            reasons.append(f"recipe '{r.name}': " + "; ".join(short))
+            reasons.append(f"recipe '{r.name}' needs " + "; ".join(short))
         else:
-            out.append(f"task '{t.name}' cannot be staffed: " + " | ".join(reasons))
-    return tuple(out)
+            out.append(f"task '{t.name}' is required and no recipe of it can be served: " + " | ".join(reasons))
+    return tuple(sorted(out))
+
+
+def _can_reach(travel: TravelModel, v, where: str | None, to: str) -> bool:
+    return where is None or travel.seconds(v, where, to) is not None
 
 
 def _portfolio(solver: cp.CpSolver, model: _Model) -> None:
@@ -830,11 +904,44 @@ def _solver(config: PlannerConfig) -> cp.CpSolver:
     return s
 
 
+def _canonical(model: _Model, solver: cp.CpSolver, config: PlannerConfig, seconds: float) -> cp.CpSolver | None:
+    """The proven optimum found again by one worker, the objective fixed at its value: the plan then
+    depends on the mission, the limits and the seed only, not on which thread found which optimum first.
+
+    Two workers search side by side (see _portfolio) and share what they find, so which of several
+    optimal plans comes out depended on thread timing (issue 11: other item sets from one file, most
+    under load). CP-SAT's deterministic parallel mode (`interleave_search`) synchronises its workers
+    only every unit of deterministic time: on MSPSP it proved 29 of 32 optima in 60 s instead of 32,
+    medians 3× longer; a lexicographic tie-break term makes every proof harder. This re-solve keeps
+    the portfolio's proofs and adds one presolve and a search that knows the optimum: on the bundled
+    examples and generated missions up to 25 × 6 it needs at most 0.008 of the 0.1 deterministic
+    seconds of CANONICAL_DTIME.
+    A mission whose re-solve does not fit the budget keeps the portfolio's plan (stats: reproducible
+    false); so does one whose optimum is not proven in the time limit.
+    """
+    m = model.m.clone()
+    obj = m.proto.objective
+    value = round(solver.objective_value / (obj.scaling_factor or 1.0) - obj.offset)
+    fix = m.proto.constraints.add()
+    fix.linear.vars.extend(obj.vars)
+    fix.linear.coeffs.extend(obj.coeffs)
+    fix.linear.domain.extend([value, value])
+    s = cp.CpSolver()
+    s.parameters.num_workers = 1
+    s.parameters.random_seed = config.seed
+    s.parameters.max_time_in_seconds = seconds
+    s.parameters.max_deterministic_time = CANONICAL_DTIME  # the same budget, whatever the load
+    s.parameters.search_branching = cp.FIXED_SEARCH  # the model's schedule order: finds it soonest
+    status = s.solve(m)
+    return s if status in (cp.OPTIMAL, cp.FEASIBLE) else None
+
+
 def _scheduled(model: _Model, value: Callable[[cp.IntVar], int],
                boolean: Callable[[cp.IntVar], bool]) -> tuple[list[ScheduledTask], list[str]]:
     """The tasks a solution schedules (by start) and the names of those it drops."""
     tasks: list[ScheduledTask] = []
     dropped: list[str] = []
+    fixed = {f.task: f for f in model.boundary.fixed}
     for name, tv in model.tv.items():
         if not boolean(tv.present):
             dropped.append(name)
@@ -846,25 +953,52 @@ def _scheduled(model: _Model, value: Callable[[cp.IntVar], int],
                 n = value(u)
                 if n:
                     agents.setdefault(vname, {})[service] = n
-        tasks.append(ScheduledTask(task=name, recipe=tv.task.recipes[i].name, start=float(value(tv.start)),
-                                   end=float(value(tv.end)), agents=agents, at=tv.task.at))
+        if name in fixed:  # its times as given, to the millisecond, even off the grid
+            start, end = fixed[name].start, fixed[name].end
+        else:
+            start, end = model.seconds(value(tv.start)), model.seconds(value(tv.end))
+        tasks.append(ScheduledTask(task=name, recipe=tv.task.recipes[i].name, start=start, end=end, agents=agents,
+                                   at=tv.task.at))
     tasks.sort(key=lambda t: (t.start, t.end, t.task))
     return tasks, dropped
 
 
 def _extract(model: _Model, solver: cp.CpSolver, status: Status, seconds: float, *,
-             first: float | None, found: tuple[list[ScheduledTask], list[str]] | None = None) -> Schedule:
+             first: float | None, found: tuple[list[ScheduledTask], list[str]] | None = None,
+             values: cp.CpSolver | None = None, reproducible: bool = False) -> Schedule:
+    """The schedule of `found`, or of the solution in `values` (else `solver`); figures from `solver`."""
     mission = model.mission
-    tasks, dropped = found if found is not None else _scheduled(model, solver.value, solver.boolean_value)
+    at = values or solver
+    tasks, dropped = found if found is not None else _scheduled(model, at.value, at.boolean_value)
     travel = _legs(model, tasks)
     makespan = max((t.end for t in tasks), default=0.0)
     return Schedule(
         mission=mission.name, status=status, objective=objective_value(mission, tasks, makespan),
         makespan=makespan, solve_seconds=seconds, tasks=tuple(tasks), dropped=tuple(sorted(dropped)),
-        travel=travel,
-        stats={"best_bound": solver.best_objective_bound / SCALE, "first_solution_seconds": first,
-               "conflicts": solver.num_conflicts, "branches": solver.num_branches},
+        travel=travel, goals=goals_met(mission, tasks),
+        stats={"best_bound": solver.best_objective_bound * model.objective_unit, "first_solution_seconds": first,
+               "conflicts": solver.num_conflicts, "branches": solver.num_branches, "time_step": model.step / 1000,
+               "reproducible": reproducible},
     )
+
+
+def goals_met(mission: Mission, tasks: Iterable[ScheduledTask]) -> tuple[GoalMet, ...]:
+    """Each goal of the mission (in its order): met or not, and by which scheduled tasks."""
+    scheduled = {t.task for t in tasks}
+    memo: dict[str, tuple[bool, tuple[str, ...]]] = {}
+
+    def value(name: str) -> tuple[bool, tuple[str, ...]]:
+        if name in mission.tasks:
+            return (True, (name,)) if name in scheduled else (False, ())
+        if name not in memo:
+            g = mission.goals[name]
+            kids = [value(c) for c in g.children]
+            met = all(k[0] for k in kids) if g.op == "all" else any(k[0] for k in kids)
+            counted = [k[1] for k in kids if g.op == "all" or k[0]]
+            memo[name] = (met, tuple(dict.fromkeys(t for ts in counted for t in ts)))
+        return memo[name]
+
+    return tuple(GoalMet(goal=n, op=g.op, met=value(n)[0], tasks=value(n)[1]) for n, g in mission.goals.items())
 
 
 def objective_value(mission: Mission, tasks: Iterable[ScheduledTask], makespan: float) -> float:
@@ -881,9 +1015,13 @@ def objective_value(mission: Mission, tasks: Iterable[ScheduledTask], makespan: 
 def _legs(model: _Model, tasks: list[ScheduledTask]) -> tuple[TravelLeg, ...]:
     """Chain each vehicle from where it starts through the points of its located tasks."""
     legs = []
+    past = model.fixed_names if model.boundary.fixed_are_past else set()
     for vname, v in model.mission.vehicles.items():
-        mine = [t for t in tasks if vname in t.agents and t.at is not None]
         where, free_at = model._start_of(vname)
+        # a branch: the fixed tasks are behind the vehicle, except one still running where it is
+        free_at = max([free_at] + [t.end for t in tasks if t.task in past and vname in t.agents
+                                   and t.at == where and t.end > free_at])
+        mine = [t for t in tasks if vname in t.agents and t.at is not None and t.task not in past]
         for t in mine:  # already sorted by start
             if where is None:
                 where = t.at
@@ -891,8 +1029,9 @@ def _legs(model: _Model, tasks: list[ScheduledTask]) -> tuple[TravelLeg, ...]:
                 route = model.travel.route(v, where, t.at)
                 assert route is not None  # the model only lets a vehicle go where it can
                 secs = model.travel.seconds(v, where, t.at) or 0.0
-                legs.append(TravelLeg(agent=vname, origin=where, to=t.at, start=free_at,
-                                      end=round(free_at + secs, 3), path=route.path))
+                arrive = math.ceil((free_at + secs) * 1000 - 1e-6) / 1000  # to the millisecond, rounded up
+                legs.append(TravelLeg(agent=vname, origin=where, to=t.at, start=free_at, end=arrive,
+                                      path=route.path))
                 where = t.at
             free_at = max(free_at, t.end) if t.at == where else t.end
         # tasks without a point do not move the vehicle

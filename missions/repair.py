@@ -354,7 +354,7 @@ def _entry_key(t: ScheduledTask | None) -> tuple | None:
     return (t.recipe, t.start, t.end, tuple(sorted((v, tuple(sorted(u.items()))) for v, u in t.agents.items())))
 
 
-def _past_legs(legs: list[TravelLeg], where: Where, point: str | None, now: float) -> list[TravelLeg]:
+def past_legs(legs: list[TravelLeg], where: Where, point: str | None, now: float) -> list[TravelLeg]:
     """The legs a vehicle has driven by `now`, the one it is on cut where it is."""
     started = [leg for leg in legs if leg.start < now - EPS]
     if where.segment is not None:
@@ -400,7 +400,7 @@ def _merge(ctx: _Context, mission: Mission, scope: frozenset[str], crew: frozens
             travel += mine
             continue
         where, point = located[v]
-        redone = _past_legs(mine, where, point, now) + [leg for leg in solved.travel if leg.agent == v]
+        redone = past_legs(mine, where, point, now) + [leg for leg in solved.travel if leg.agent == v]
         travel += redone
         if _own(old, v) != _own(new, v) or _leg_key(mine) != _leg_key(redone):
             changed_vehicles.append(v)

@@ -30,6 +30,17 @@ class TravelLeg:
 
 
 @dataclass(frozen=True, kw_only=True)
+class GoalMet:
+    """A goal of the mission in a plan: whether it holds, and the scheduled tasks that count toward it
+    (for `all`, those under every child; for `any`, those under the children that hold)."""
+
+    goal: str
+    op: str  # all | any
+    met: bool
+    tasks: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, kw_only=True)
 class Schedule:
     mission: str
     status: Status
@@ -40,6 +51,7 @@ class Schedule:
     dropped: tuple[str, ...] = ()
     travel: tuple[TravelLeg, ...] = ()
     stats: dict[str, Any] = field(default_factory=dict)  # solver figures (bound, first solution time)
+    goals: tuple[GoalMet, ...] = ()  # the mission's goals, in the file's order (older plan files: none)
 
     def task(self, name: str) -> ScheduledTask:
         for t in self.tasks:
@@ -70,6 +82,7 @@ class Schedule:
                  "end": leg.end, "path": list(leg.path)}
                 for leg in self.travel
             ],
+            "goals": [{"goal": g.goal, "op": g.op, "met": g.met, "tasks": list(g.tasks)} for g in self.goals],
         }
 
     def to_json(self, **kw: Any) -> str:
@@ -92,4 +105,6 @@ class Schedule:
                           start=float(leg["start"]), end=float(leg["end"]), path=tuple(leg["path"]))
                 for leg in d.get("travel", ())
             ),
+            goals=tuple(GoalMet(goal=g["goal"], op=g["op"], met=bool(g["met"]), tasks=tuple(g.get("tasks", ())))
+                        for g in d.get("goals", ())),
         )

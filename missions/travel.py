@@ -63,6 +63,20 @@ class TravelModel:
         return None if length is None else length / vehicle.speed
 
     def whole_seconds(self, vehicle: Vehicle, a: str, b: str) -> int | None:
-        """Travel time rounded up to the planner's one-second grid."""
+        """Travel time rounded up to whole seconds."""
+        return self.steps(vehicle, a, b, 1000)
+
+    def steps(self, vehicle: Vehicle, a: str, b: str, step_ms: int) -> int | None:
+        """Travel time rounded up to the planner's time grid (steps of `step_ms` milliseconds)."""
         s = self.seconds(vehicle, a, b)
-        return None if s is None else math.ceil(s - 1e-9)
+        return None if s is None else up_steps(s, step_ms)
+
+
+def up_steps(seconds: float, step_ms: int) -> int:
+    """The fewest whole steps of `step_ms` milliseconds that last at least `seconds` (float noise aside)."""
+    return math.ceil(seconds * 1000 / step_ms - 1e-6)
+
+
+def down_steps(seconds: float, step_ms: int) -> int:
+    """The most whole steps of `step_ms` milliseconds that last at most `seconds` (float noise aside)."""
+    return math.floor(seconds * 1000 / step_ms + 1e-6)

@@ -1,4 +1,8 @@
-"""An independent checker of plans: re-derives every constraint from the mission, not from the model."""
+"""An independent checker of plans: re-derives every constraint from the mission, not from the model.
+
+Times are checked as the file writes them (DESIGN "Semantics": kept exactly, to the millisecond the
+plan JSON carries), goals as DESIGN words them, and the plan's own `goals` report against both.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +13,23 @@ from missions.model import Mission, Vehicle
 from missions.schedule import Schedule
 
 EPS = 1e-6
+
+
+def required(mission: Mission) -> set[str]:
+    """Tasks every plan must hold: not optional, and under no goal, or reached from a root goal by
+    `all` goals only (written here again, apart from the model's own)."""
+    parents: dict[str, list[str]] = {}
+    for g in mission.goals.values():
+        for c in g.children:
+            parents.setdefault(c, []).append(g.name)
+
+    def forced(name: str) -> bool:  # some chain of `all` goals from a root reaches it
+        ups = parents.get(name, [])
+        if not ups:
+            return name in mission.goals  # a root goal
+        return any(mission.goals[p].op == "all" and forced(p) for p in ups)
+
+    return {n for n, t in mission.tasks.items() if not t.optional and (n not in parents or forced(n))}
 
 
 def _road_seconds(mission: Mission, v: Vehicle, a: str, b: str) -> float | None:
@@ -65,9 +86,10 @@ def check(mission: Mission, s: Schedule) -> list[str]:
     done = {t.task: t for t in s.tasks}
     if len(done) != len(s.tasks):
         bad.append("a task is scheduled twice")
-    for name, task in mission.tasks.items():
-        if name not in done and not task.optional:
-            bad.append(f"mandatory task {name} not scheduled")
+    must = required(mission)
+    for name in mission.tasks:
+        if name not in done and name in must:
+            bad.append(f"required task {name} not scheduled")
         if name in done and name in s.dropped:
             bad.append(f"task {name} both scheduled and dropped")
     for st in s.tasks:
@@ -76,8 +98,11 @@ def check(mission: Mission, s: Schedule) -> list[str]:
         if recipe is None:
             bad.append(f"{st.task}: unknown recipe {st.recipe}")
             continue
+        for what, x in (("start", st.start), ("end", st.end)):
+            if abs(x * 1000 - round(x * 1000)) > 1e-6:
+                bad.append(f"{st.task}: {what} {x!r} is not to the millisecond")
         d = st.end - st.start
-        if d < round(recipe.duration[0]) - EPS or d > max(round(recipe.duration[0]), round(recipe.duration[1])) + EPS:
+        if d < recipe.duration[0] - EPS or d > recipe.duration[1] + EPS:
             bad.append(f"{st.task}: duration {d} outside {recipe.duration}")
         for service, need in recipe.needs.items():
             got = sum(u.get(service, 0) for u in st.agents.values())
@@ -146,6 +171,14 @@ def check(mission: Mission, s: Schedule) -> list[str]:
     for root in mission.root_goals():
         if not ok(root):
             bad.append(f"goal {root} not achieved")
+    if s.goals:
+        if [g.goal for g in s.goals] != list(mission.goals):
+            bad.append(f"goals {[g.goal for g in s.goals]} but the mission has {list(mission.goals)}")
+        for g in s.goals:
+            if g.goal in mission.goals and g.met != ok(g.goal):
+                bad.append(f"goal {g.goal} reported met={g.met}, it is {ok(g.goal)}")
+            if any(t not in done for t in g.tasks):
+                bad.append(f"goal {g.goal} counts tasks not scheduled: {g.tasks}")
     makespan = max((t.end for t in s.tasks), default=0.0)
     if abs(makespan - s.makespan) > EPS:
         bad.append(f"makespan {s.makespan} but latest end {makespan}")

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from gcs.planning import add_solver_arguments, config_from, plan_for
-from missions.loader import load_mission
+from gcs.planning import add_solver_arguments, config_from, load_file, plan_for
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -22,7 +21,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    mission = load_mission(args.file)  # a bad file (or plan) is reported before the screen is taken over
+    mission = load_file(args)  # a bad file (or plan) is reported before the screen is taken over
     saved = plan_for(mission, args.plan) if isinstance(args.plan, str) else None
     # Textual is imported here, not at module level: `gcs plan` and friends must start fast
     from gcs.console.app import ConsoleApp

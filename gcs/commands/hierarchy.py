@@ -10,13 +10,11 @@ import argparse
 import json
 import sys
 from dataclasses import replace
-from pathlib import Path
 from typing import Any
 
 from gcs.execution.branches import branch_plans
-from gcs.planning import add_solver_arguments, config_from, solve_file
-from missions.errors import ElaiaError, NetError
-from missions.loader import load_mission
+from gcs.planning import add_solver_arguments, config_from, plan_or_solve
+from missions.errors import NetError
 from missions.model import Mission
 from missions.net.build import build_net
 from missions.net.hierarchy import (
@@ -31,12 +29,6 @@ from missions.net.petri import PlanNet, check_invariants
 from missions.schedule import Schedule
 
 
-class PlanFileError(ElaiaError):
-    """A saved plan JSON (from `gcs plan --json`) that cannot be read."""
-
-    title = "unreadable plan file"
-
-
 def add_plan_arguments(p: argparse.ArgumentParser) -> None:
     """FILE, the solver flags and --plan, shared by hierarchy, project and export."""
     p.add_argument("file", help="mission.yaml")
@@ -45,15 +37,8 @@ def add_plan_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def load_plan(args: argparse.Namespace) -> tuple[Mission, Schedule]:
-    """The mission and its schedule: read from --plan, or solved."""
-    if not getattr(args, "plan", None):
-        return solve_file(args)
-    mission = load_mission(args.file)
-    try:
-        schedule = Schedule.from_dict(json.loads(Path(args.plan).read_text(encoding="utf-8")))
-    except (OSError, ValueError, KeyError, TypeError) as e:
-        raise PlanFileError(f"{args.plan}: {e}") from None
-    return mission, schedule
+    """The mission and its schedule: the saved plan of --plan (checked against the file), or solved."""
+    return plan_or_solve(args)
 
 
 def plan_net(args: argparse.Namespace, mission: Mission, schedule: Schedule) -> PlanNet:

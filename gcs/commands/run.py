@@ -14,8 +14,13 @@ from gcs.execution.journal import Journal
 from gcs.execution.monitor import MonitorConfig
 from gcs.execution.runner import RunConfig, Runner
 from gcs.fleetplan import prepare
-from gcs.planning import add_plan_argument, add_solver_arguments, config_from, plan_or_solve
-from missions.loader import load_mission
+from gcs.planning import (
+    add_plan_argument,
+    add_solver_arguments,
+    config_from,
+    load_file,
+    plan_or_solve,
+)
 from missions.repair import PAPER, RepairPolicy
 from vehicles.link import ProtocolTimeouts
 
@@ -66,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"gcs run: no journal {journal_path} to resume", file=sys.stderr)
         return 2
     if args.resume:
-        mission = load_mission(args.file)
+        mission = load_file(args)
         fleet = None
     else:
         mission, schedule = plan_or_solve(args)

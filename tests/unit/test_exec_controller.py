@@ -316,10 +316,10 @@ map:
   points: {base: [0, 0], spot: [100, 0]}
 vehicles:
   x: {kind: copter, sysid: 1, link: "udpin://127.0.0.1:14550", start: base, speed: 10, services: {cam: 1, fly: 1}}
-  y: {kind: copter, sysid: 2, link: "udpin://127.0.0.1:14550", start: base, speed: 10, services: {cam: 1, fly: 1}}
+  y: {kind: copter, sysid: 2, link: "udpin://127.0.0.1:14550", start: base, speed: 10, services: {cam: 1, fly: 1, zoom: 1}}
 tasks:
   look:   {at: spot, recipes: [{name: snap, needs: {cam: 1}, duration: [10, 10]}]}
-  relook: {at: spot, optional: true, recipes: [{name: snap2, needs: {cam: 1}, duration: [10, 10]}]}
+  relook: {at: spot, optional: true, recipes: [{name: snap2, needs: {cam: 1, zoom: 1}, duration: [10, 10]}]}
   go:     {after: [look], recipes: [{name: fly, needs: {fly: 1}, duration: [10, 10]}]}
 events:
   - {name: blurred, kind: predicted, task: look, alternative: [relook]}

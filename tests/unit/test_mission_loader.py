@@ -81,9 +81,27 @@ def test_unknown_point():
     assert msg.startswith("m.yaml:16: tasks.look.at: unknown point 'ridgee' (did you mean 'ridge'?)")
 
 
-def test_service_no_vehicle_offers():
-    (msg,) = problems(GOOD.replace("needs: {cam: 1}", "needs: {cam_ir: 1}"))
-    assert msg.startswith("m.yaml:18: tasks.look.recipes[0].needs.cam_ir: no vehicle offers service 'cam_ir'")
+def test_a_recipe_no_vehicle_can_serve_is_a_warning_not_an_error():
+    # a file is reused with other fleets: the recipe is unusable with this one, the file is still valid
+    m = parse_mission(GOOD.replace("needs: {cam: 1}", "needs: {cam_ir: 1}"), source="m.yaml")
+    (w,) = m.warnings
+    assert w.render("m.yaml") == ("m.yaml:18: tasks.look.recipes[0].needs.cam_ir: no vehicle offers service "
+                                  "'cam_ir' (did you mean 'cam'?); recipe 'r' cannot be used with this fleet")
+    more = parse_mission(GOOD.replace("needs: {cam: 1}", "needs: {cam: 2}"), source="m.yaml")
+    assert [w.render("m.yaml") for w in more.warnings] == [
+        "m.yaml:18: tasks.look.recipes[0].needs.cam: 2 cam needed, the fleet has 1; recipe 'r' cannot be used "
+        "with this fleet"]
+
+
+def test_an_event_on_a_service_no_vehicle_offers_is_a_warning():
+    text = GOOD + "events:\n  - {name: lost, kind: identified, affects: {service: lidar}}\n"
+    (w,) = parse_mission(text, source="m.yaml").warnings
+    assert w.path == "events[0].affects.service" and "the event cannot happen with this fleet" in w.message
+
+
+def test_a_good_file_has_no_warnings_and_plans_on_whole_seconds():
+    m = parse_mission(GOOD)
+    assert m.warnings == () and m.resolution == 1.0
 
 
 def test_precedence_cycle():

@@ -59,8 +59,9 @@ def test_project_unknown_agent_is_a_clear_error(plan_json, capsys):
 def test_bad_plan_file_is_a_clear_error(tmp_path, capsys):
     bad = tmp_path / "bad.json"
     bad.write_text("{not json", encoding="utf-8")
-    assert main(["hierarchy", PAPER, "--plan", str(bad)]) == 1
-    assert "unreadable plan file" in capsys.readouterr().err
+    assert main(["hierarchy", PAPER, "--plan", str(bad)]) == 2  # bad input, as for upload and run
+    err = capsys.readouterr().err
+    assert "bad plan file" in err and "not JSON" in err
 
 
 def test_export_pnml_and_dot(plan_json, tmp_path, capsys):

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 from missions import PlanningError, load_mission, parse_mission
-from missions.plan_check import PlanMismatchError, check_plan, ensure_fits, required_tasks
+from missions.plan_check import PlanMismatchError, check_plan, ensure_fits
 from missions.planner import PlannerConfig, plan
 from missions.schedule import Schedule
 from tests.conftest import EXAMPLES
@@ -159,7 +159,7 @@ tasks:
   slow:  {recipes: [{name: r, needs: {cam: 1}, duration: [800, 800]}]}
   loose: {recipes: [{name: r, needs: {cam: 1}, duration: [5, 5]}]}
 """)
-    assert required_tasks(m) == {"must", "loose"}  # loose is under no goal
+    assert m.required_tasks() == {"must", "loose"}  # loose is under no goal
 
     def with_tasks(*names):
         tasks = [{"task": n, "recipe": "r", "start": 5.0 * i, "end": 5.0 * (i + 1), "agents": {"x": {"cam": 1}}}

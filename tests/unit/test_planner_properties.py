@@ -7,6 +7,7 @@ from hypothesis import strategies as st
 
 from missions import (
     Colour,
+    Goal,
     Map,
     Mission,
     Origin,
@@ -42,25 +43,45 @@ def missions(draw) -> Mission:
                                     colours=colours, consumables=consumables)
     offered = sorted({s for v in vehicles.values() for s in v.services})
     ntask = draw(st.integers(1, 5))
+    # times in whole seconds, or in tenths (the planner's grid then follows: DESIGN, times as written)
+    unit = draw(st.sampled_from([1.0, 0.1, 0.5]))
+
+    def time(lo: int, hi: int) -> float:
+        return round(draw(st.integers(round(lo / unit), round(hi / unit))) * unit, 3)
+
     tasks = {}
     for j in range(ntask):
         recipes = []
         for k in range(draw(st.integers(1, 2))):
             needs = {s: draw(st.integers(1, 2)) for s in draw(st.sets(st.sampled_from(offered), min_size=1, max_size=2))}
-            lo = draw(st.integers(1, 20))
-            recipes.append(Recipe(name=f"r{k}", needs=needs, duration=(float(lo), float(lo + draw(st.integers(0, 10)))),
+            lo = time(1, 20)
+            recipes.append(Recipe(name=f"r{k}", needs=needs, duration=(lo, round(lo + time(0, 10), 3)),
                                   reward=float(draw(st.integers(0, 5))), cost=float(draw(st.integers(0, 5))),
                                   consumes={"battery": 15.0} if draw(st.booleans()) else {}))
         after = tuple(f"t{i}" for i in range(j) if draw(st.booleans()))
-        window = Window(start=(0.0, float(draw(st.integers(50, 400))))) if draw(st.booleans()) else Window()
+        window = Window()
+        if draw(st.booleans()):
+            window = Window(start=(time(0, 10), time(50, 400)))
+        elif draw(st.booleans()):
+            window = Window(end=(time(0, 30), time(60, 500)))
         tasks[f"t{j}"] = Task(name=f"t{j}", recipes=tuple(recipes), at=draw(st.sampled_from([None, "s", "p1", "p2", "p3"])),
                               after=after, window=window, optional=draw(st.booleans()),
-                              max_latency=float(draw(st.integers(5, 100))) if draw(st.booleans()) else None)
+                              max_latency=time(5, 100) if draw(st.booleans()) else None)
+    goals = {}
+    if ntask > 1 and draw(st.booleans()):  # a root over some tasks, and maybe a sub-goal over others
+        names = list(tasks)
+        kids = draw(st.lists(st.sampled_from(names), min_size=1, max_size=ntask, unique=True))
+        rest = [n for n in names if n not in kids]
+        if rest and draw(st.booleans()):
+            sub = draw(st.lists(st.sampled_from(rest), min_size=1, max_size=len(rest), unique=True))
+            goals["sub"] = Goal(name="sub", op=draw(st.sampled_from(["all", "any"])), children=tuple(sub))
+            kids.append("sub")
+        goals["root"] = Goal(name="root", op=draw(st.sampled_from(["all", "any"])), children=tuple(kids))
     return Mission(name="random", origin=Origin(lat=43.0, lon=1.0), weights=Weights(time=1.0, reward=5.0, cost=1.0),
-                   map=Map(points=POINTS, roads=ROADS), vehicles=vehicles, tasks=tasks)
+                   map=Map(points=POINTS, roads=ROADS), vehicles=vehicles, tasks=tasks, goals=goals)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 @given(missions())
 def test_every_plan_satisfies_every_constraint(mission):
     try:
