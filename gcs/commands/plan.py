@@ -45,8 +45,14 @@ def format_schedule(s) -> str:
         lines += ["", "travel:"]
         for leg in s.travel:
             lines.append(f"  {leg.agent}: {' -> '.join(leg.path)}  {leg.start:g}-{leg.end:g} s")
+    if s.goals:
+        lines += ["", "goals:"]
+        lines += [f"  {g.goal} ({g.op}): {'met by ' + ', '.join(g.tasks) if g.met else 'NOT met'}" for g in s.goals]
     if s.dropped:
-        lines += ["", "dropped (optional, reward lost): " + ", ".join(s.dropped)]
+        lines += ["", "dropped (not required, reward lost): " + ", ".join(s.dropped)]
+    if s.stats.get("reproducible") is False:
+        lines += ["", "not reproducible: the optimum was not proven within the time limit, so another run may "
+                      "give another plan; save this one (--out) and fly it with --plan"]
     return "\n".join(lines)
 
 

@@ -177,3 +177,15 @@ def test_old_plan_files_without_goals_still_load():
 def test_an_optional_task_a_root_all_goal_needs_is_still_done(body):
     m, s = solve(HEAD + body)
     assert m.required_tasks() == frozenset() and {t.task for t in s.tasks} == {"look"}
+
+
+def test_gcs_plan_table_says_which_goals_are_met_and_what_was_left(tmp_path, capsys):
+    from gcs.cli import main
+
+    f = tmp_path / "any.yaml"
+    f.write_text(ANY, encoding="utf-8")
+    assert main(["plan", str(f), "--workers", "1", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "goals:\n  pick (any): met by quick\n" in out
+    assert "dropped (not required, reward lost): slow" in out
+    assert "not reproducible" not in out  # one worker, proven optimal
