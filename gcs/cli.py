@@ -80,7 +80,8 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INVALID
     except PlanningError as e:
         print(f"gcs: {e.title}: {e}", file=sys.stderr)
-        return EXIT_INFEASIBLE if e.status == "infeasible" else EXIT_FAIL
+        # "invalid": the file's numbers, though each within its bound, are too big together for the model
+        return {"infeasible": EXIT_INFEASIBLE, "invalid": EXIT_INVALID}.get(e.status, EXIT_FAIL)
     except ElaiaError as e:
         print(f"gcs: {e.title}: {e}", file=sys.stderr)
         return EXIT_FAIL

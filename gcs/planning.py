@@ -14,6 +14,7 @@ from missions.model import Mission
 from missions.plan_check import ensure_fits
 from missions.planner import PlannerConfig, plan
 from missions.schedule import Schedule
+from vehicles.checks import CHECKS
 
 
 class PlanFileError(MissionFileError):
@@ -46,7 +47,7 @@ def config_from(args: argparse.Namespace) -> PlannerConfig:
 
 def load_file(args: argparse.Namespace) -> Mission:
     """Load `args.file`, its warnings on stderr (before solving: they may be why it fails)."""
-    mission = load_mission(args.file)
+    mission = load_mission(args.file, checks=CHECKS)
     for w in mission.warnings:
         print(f"gcs: warning: {w.render(mission.source)}", file=sys.stderr)
     return mission

@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import math
+import re
+import reprlib
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import networkx as nx
-import yaml
 
+from missions import safe_yaml
 from missions.errors import MissionFileError, Problem
+from missions.limits import LIMITS, Limits
 from missions.model import (
     Colour,
     Event,
@@ -36,81 +40,65 @@ TOP_KEYS = {"mission", "origin", "weights", "map", "vehicles", "goals", "tasks",
 VEHICLE_KEYS = {"kind", "sysid", "link", "start", "speed", "services", "colours", "consumables", "payloads", "altitude"}
 TASK_KEYS = {"at", "after", "max_latency", "window", "optional", "recipes"}
 RECIPE_KEYS = {"name", "needs", "duration", "reward", "cost", "consumes"}
-LINK_SCHEMES = ("udpin://", "udpout://", "udp://", "tcp://", "tcpin://", "serial://")
+LINK_SCHEMES = ("udpin", "udpout", "tcp", "serial")  # what vehicles.link opens (transport.parse_url)
+_PORT = re.compile(r"[0-9]{1,6}")
 MAX_RESOLUTION = 3600.0  # seconds: a coarser time grid is surely a mistake
+MAX_NAME = 200  # characters in a name (a task, a point, a service): names end up in messages and MAVLink text
+MAX_GOAL_DEPTH = 100  # goals under goals
+MAX_ENTRIES = 1_000  # services, colours, consumables of a vehicle; needs of a recipe
 
 
-def load_mission(path: str | Path) -> Mission:
-    """Read, validate and build a mission from a YAML file; raises MissionFileError."""
+def load_mission(path: str | Path, *, limits: Limits = LIMITS,
+                 checks: Sequence[MissionCheck] = ()) -> Mission:
+    """Read, validate and build a mission from a YAML file; raises MissionFileError.
+
+    `checks` are further checks of the built mission by layers that know more (the vehicles layer
+    knows the firmware's modes and MAVLink commands: `vehicles.checks.CHECKS`); their problems are
+    reported with the lines of the file like the loader's own."""
     path = Path(path)
+    source = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        if not path.is_file():
+            # a FIFO or a device would block or never end; a directory cannot be read
+            what = "a directory" if path.is_dir() else "not a regular file" if path.exists() else "no such file"
+            raise MissionFileError(source, [Problem(path="", message=f"cannot read file: {what}")])
+        with path.open("rb") as f:
+            data = f.read(limits.file_bytes + 1)  # never more than the limit, whatever stat said
     except OSError as e:
-        raise MissionFileError(str(path), [Problem(path="", message=f"cannot read file: {e.strerror}")]) from e
-    return parse_mission(text, source=str(path))
+        raise MissionFileError(source, [Problem(path="", message=f"cannot read file: {e.strerror}")]) from e
+    try:
+        text = safe_yaml.decode(data, limits)
+    except safe_yaml.YamlProblem as e:
+        raise MissionFileError(source, [e.problem]) from None
+    return parse_mission(text, source=source, limits=limits, checks=checks)
 
 
-def parse_mission(text: str, *, source: str = "<mission>") -> Mission:
+# A further check of a built mission: (key path, message) for each problem (see load_mission).
+MissionCheck = Callable[[Mission], Iterable[tuple[str, str]]]
+
+
+def parse_mission(text: str, *, source: str = "<mission>", limits: Limits = LIMITS,
+                  checks: Sequence[MissionCheck] = ()) -> Mission:
     """Validate YAML text and build the Mission; raises MissionFileError listing every problem."""
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        line = mark.line + 1 if mark is not None else None
-        msg = f"not valid YAML: {getattr(e, 'problem', None) or e}"
-        raise MissionFileError(source, [Problem(path="", message=msg, line=line)]) from e
-    if node is None:
+        data, lines = safe_yaml.read(text, limits)
+    except safe_yaml.YamlProblem as e:
+        raise MissionFileError(source, [e.problem]) from None
+    if data is None:
         raise MissionFileError(source, [Problem(path="", message="the file is empty; expected a mapping with 'mission', 'vehicles', 'tasks'")])
-    lines: dict[str, int] = {}
-    try:
-        data = _to_python(node, "", lines)
-    except _DuplicateKey as e:
-        raise MissionFileError(source, [Problem(path=e.path, message="key given twice", line=e.line)]) from e
-    v = _Validator(lines)
+    v = _Validator(lines, limits)
     mission = v.mission(data, source)
+    if mission is not None:
+        for check in checks:
+            for path, message in check(mission):
+                v.err(path, message)
     if v.problems:
         raise MissionFileError(source, v.problems)
     assert mission is not None
     return mission
 
 
-class _DuplicateKey(Exception):
-    def __init__(self, path: str, line: int) -> None:
-        self.path, self.line = path, line
-
-
-def _join(path: str, key: Any) -> str:
-    if isinstance(key, int):
-        return f"{path}[{key}]"
-    return f"{path}.{key}" if path else str(key)
-
-
-def _to_python(node: yaml.Node, path: str, lines: dict[str, int]) -> Any:
-    """Construct plain Python from a composed node, remembering each key path's line."""
-    lines[path] = node.start_mark.line + 1
-    if isinstance(node, yaml.MappingNode):
-        out: dict[Any, Any] = {}
-        for knode, vnode in node.value:
-            key = _scalar(knode)
-            sub = _join(path, key)
-            if key in out:
-                raise _DuplicateKey(sub, knode.start_mark.line + 1)
-            out[key] = _to_python(vnode, sub, lines)
-            lines[sub] = knode.start_mark.line + 1
-        return out
-    if isinstance(node, yaml.SequenceNode):
-        return [_to_python(n, _join(path, i), lines) for i, n in enumerate(node.value)]
-    return _scalar(node)
-
-
-def _scalar(node: yaml.Node) -> Any:
-    if not isinstance(node, yaml.ScalarNode):
-        return repr(node)  # a mapping used as a key: kept as text so the validator can name it
-    loader = yaml.SafeLoader("")
-    try:
-        return loader.construct_object(node, deep=True)
-    finally:
-        loader.dispose()
+_join = safe_yaml.join
 
 
 def _type_name(x: Any) -> str:
@@ -118,28 +106,105 @@ def _type_name(x: Any) -> str:
             float: "a number", type(None): "nothing"}.get(type(x), type(x).__name__)
 
 
+_REPR = reprlib.Repr()
+_REPR.maxstring = _REPR.maxother = 60
+_REPR.maxlist = _REPR.maxdict = 6
+_REPR.maxlevel = 3
+
+
+def _show(x: Any) -> str:
+    """A value as the file wrote it, cut short: an error message never repeats a 10 MB list."""
+    return _REPR.repr(x)
+
+
+def _bound(x: float) -> str:
+    """A bound as people write it: 604,800 and 1,000,000, 0.1, 3.4e+38."""
+    return f"{int(x):,}" if float(x).is_integer() and abs(x) < 1e15 else f"{x:g}"
+
+
+def _cut(x: Any, most: int = 80) -> str:
+    text = str(x)
+    return text if len(text) <= most else text[:most] + f"… ({len(text):,} characters)"
+
+
 def _close(word: str, options: set[str] | list[str]) -> str:
     import difflib
 
+    if len(options) > 2_000:  # difflib compares with each: seconds for a 400,000-point map
+        return ""
     near = difflib.get_close_matches(str(word), list(options), n=1)
     return f" (did you mean '{near[0]}'?)" if near else ""
+
+
+def _some(names: Iterable[str], most: int = 10) -> str:
+    """A few names of a long list, and how many more."""
+    names = list(names)
+    shown = ", ".join(map(str, names[:most]))
+    return shown + (f" and {len(names) - most:,} more" if len(names) > most else "") if names else "none"
+
+
+def _looks_numeric(x: Any) -> bool:
+    if not isinstance(x, str):
+        return False
+    try:
+        float(x.replace("_", ""))
+    except ValueError:
+        return False
+    return True
+
+
+EARTH_RADIUS = 6_378_137.0  # m, WGS-84, as vehicles.geo converts the local frame
+
+
+def _latlon(origin: Origin, east: float, north: float) -> tuple[float, float]:
+    """Where vehicles.geo.to_latlon puts a point (flat earth around origin); the loader refuses the
+    points it would put off the globe (latitude 223 degrees; any east offset at a pole)."""
+    lat = origin.lat + math.degrees(north / EARTH_RADIUS)
+    cos = math.cos(math.radians(origin.lat))
+    lon = origin.lon + (math.degrees(east / (EARTH_RADIUS * cos)) if cos > 1e-9 else (math.inf if east else 0.0))
+    return lat, lon
+
+
+def link_problem(url: Any) -> str | None:
+    """What is wrong with a vehicle's link URL, or None; the rules of vehicles.link.transport.parse_url
+    (which the loader may not import), and a port within 1..65535."""
+    forms = "udpin://HOST:PORT, udpout://HOST:PORT, tcp://HOST:PORT or serial://DEVICE:BAUD"
+    if not isinstance(url, str):
+        return f"expected a link URL ({forms}), got {_type_name(url)} {_show(url)}"
+    scheme, sep, rest = url.partition("://")
+    if not sep or scheme not in LINK_SCHEMES:
+        return f"expected a link URL ({forms}), got {_show(url)}"
+    if scheme == "serial":
+        device, _, baud = rest.rpartition(":")
+        if not device or not _PORT.fullmatch(baud) or int(baud) == 0:
+            return f"expected serial://DEVICE:BAUD, e.g. serial:///dev/ttyUSB0:57600, got {_show(url)}"
+        return None
+    if rest.startswith("["):  # [IPv6]:PORT
+        host, close, port = rest[1:].partition("]")
+        sep = ":" if close and port.startswith(":") else ""
+        port = port[1:]
+    else:
+        host, sep, port = rest.rpartition(":")
+    if not sep or not host or any(c.isspace() or c in "/?#@[]" for c in host):
+        return f"expected {scheme}://HOST:PORT, got {_show(url)}"
+    if not _PORT.fullmatch(port):
+        return f"the port must be a number within 1..65535, got {_show(port)} in {_show(url)}"
+    if not 1 <= int(port) <= 65535:
+        return f"the port must be within 1..65535, got {int(port)} in {_show(url)}"
+    return None
 
 
 class _Validator:
     """Walks the raw data, collecting problems; builds model values where the data allows."""
 
-    def __init__(self, lines: dict[str, int]) -> None:
+    def __init__(self, lines: dict[str, int], limits: Limits = LIMITS) -> None:
         self.lines = lines
+        self.limits = limits
         self.problems: list[Problem] = []
         self.warnings: list[Problem] = []
 
     def _problem(self, path: str, message: str) -> Problem:
-        line = self.lines.get(path)
-        probe = path
-        while line is None and probe:
-            probe = probe.rsplit(".", 1)[0] if "." in probe else ""
-            line = self.lines.get(probe)
-        return Problem(path=path, message=message, line=line)
+        return Problem(path=path, message=message, line=safe_yaml.line_of(self.lines, path))
 
     def err(self, path: str, message: str) -> None:
         self.problems.append(self._problem(path, message))
@@ -157,30 +222,51 @@ class _Validator:
             return {}
         return x
 
+    def sized(self, x: dict[Any, Any] | list[Any], path: str, most: int, what: str) -> bool:
+        """Whether a section keeps its size limit (else one problem, and the section is not read)."""
+        if len(x) > most:
+            self.err(path, f"{len(x):,} {what}; a mission file has at most {most:,} (the loader's limit)")
+            return False
+        return True
+
     def keys(self, x: dict[str, Any], allowed: set[str], path: str) -> None:
         for k in x:
             if k not in allowed:
-                self.err(_join(path, k), f"unknown key '{k}'{_close(k, allowed)}; expected one of {', '.join(sorted(allowed))}")
+                self.err(_join(path, k), f"unknown key '{_cut(k)}'{_close(k, allowed)}; expected one of {', '.join(sorted(allowed))}")
 
     def number(self, x: Any, path: str, *, minimum: float | None = None, integer: bool = False,
-               positive: bool = False) -> float | None:
+               positive: bool = False, maximum: float | None = None, unit: str = "") -> float | None:
+        """A finite number within its bounds; `unit` (e.g. " s") is said with them."""
         if isinstance(x, bool) or not isinstance(x, int | float) or (isinstance(x, float) and not math.isfinite(x)):
-            self.err(path, f"expected {'a whole number' if integer else 'a number'}, got {_type_name(x)} {x!r}")
+            hint = ""
+            if _looks_numeric(x):  # YAML 1.1 reads 1e5 (no dot, no sign after e) as text
+                hint = " (YAML reads it as text: write it with a dot and a signed exponent, e.g. 1.0e+5, or in full)"
+            self.err(path, f"expected {'a whole number' if integer else 'a number'}, got {_type_name(x)} {_show(x)}{hint}")
             return None
         if integer and not float(x).is_integer():
             self.err(path, f"expected a whole number, got {x!r}")
             return None
         if positive and x <= 0:
-            self.err(path, f"must be greater than 0, got {x!r}")
+            self.err(path, f"must be greater than 0{unit}, got {x:g}")
             return None
         if minimum is not None and x < minimum:
-            self.err(path, f"must be at least {minimum:g}, got {x!r}")
+            self.err(path, f"must be at least {_bound(minimum)}{unit}, got {x:g}")
+            return None
+        if maximum is not None and x > maximum:
+            self.err(path, f"must be at most {_bound(maximum)}{unit}, got {x:g}")
             return None
         return int(x) if integer else float(x)
 
+    def seconds(self, x: Any, path: str) -> float | None:
+        """A time in seconds: a duration, a window bound, a latency."""
+        return self.number(x, path, minimum=0, maximum=self.limits.seconds, unit=" s")
+
     def text(self, x: Any, path: str) -> str | None:
         if not isinstance(x, str) or not x:
-            self.err(path, f"expected a name, got {_type_name(x)} {x!r}")
+            self.err(path, f"expected a name, got {_type_name(x)} {_show(x)}")
+            return None
+        if len(x) > MAX_NAME:
+            self.err(path, f"a name is at most {MAX_NAME} characters, got {len(x):,}")
             return None
         return x
 
@@ -201,13 +287,13 @@ class _Validator:
 
     def interval(self, x: Any, path: str) -> tuple[float, float] | None:
         if isinstance(x, int | float) and not isinstance(x, bool):
-            v = self.number(x, path, minimum=0)
+            v = self.seconds(x, path)
             return None if v is None else (v, v)
         if not isinstance(x, list) or len(x) != 2:
-            self.err(path, f"expected [min, max], got {_type_name(x)} {x!r}")
+            self.err(path, f"expected [min, max], got {_type_name(x)} {_show(x)}")
             return None
-        lo = self.number(x[0], _join(path, 0), minimum=0)
-        hi = self.number(x[1], _join(path, 1), minimum=0)
+        lo = self.seconds(x[0], _join(path, 0))
+        hi = self.seconds(x[1], _join(path, 1))
         if lo is None or hi is None:
             return None
         if lo > hi:
@@ -216,10 +302,15 @@ class _Validator:
         return (lo, hi)
 
     def units(self, x: Any, path: str, *, integer: bool, allow_zero: bool = False) -> dict[str, Any]:
+        """Service units (whole, > 0) or amounts of consumables (>= 0), each within its limit."""
         out: dict[str, Any] = {}
-        for k, n in self.mapping(x, path, "a mapping of name -> amount").items():
+        most = self.limits.units if integer else self.limits.consumable
+        d = self.mapping(x, path, "a mapping of name -> amount")
+        if not self.sized(d, path, MAX_ENTRIES, "entries"):
+            return out
+        for k, n in d.items():
             v = self.number(n, _join(path, k), integer=integer, minimum=0 if allow_zero else None,
-                            positive=not allow_zero)
+                            positive=not allow_zero, maximum=most)
             if v is not None:
                 out[str(k)] = v
         return out
@@ -231,10 +322,12 @@ class _Validator:
         for required in ("mission", "vehicles", "tasks"):
             if required not in data and isinstance(raw, dict):
                 self.err("", f"missing required key '{required}'")
+        if not self.sizes(data):
+            return None  # a section past its limit: reading the rest would only take long
         name = self.text(data.get("mission", "mission"), "mission") or "mission"
         origin = self.origin(data.get("origin"))
         weights = self.weights(data.get("weights"))
-        mmap = self.map(data.get("map"))
+        mmap = self.map(data.get("map"), origin)
         self.raw_vehicles = data.get("vehicles") if isinstance(data.get("vehicles"), dict) else {}
         self.raw_tasks = data.get("tasks") if isinstance(data.get("tasks"), dict) else {}
         vehicles = self.vehicles(data.get("vehicles"), mmap)
@@ -258,6 +351,26 @@ class _Validator:
             mission = replace(mission, resolution=grid)
         return replace(mission, warnings=tuple(self.warnings))
 
+    def sizes(self, data: dict[str, Any]) -> bool:
+        """Whether every section keeps its size limit (`missions.limits`), each one past it a problem."""
+        L = self.limits
+        mmap = data.get("map") if isinstance(data.get("map"), dict) else {}
+        sections = [(data.get("vehicles"), "vehicles", L.vehicles, "vehicles"),
+                    (data.get("tasks"), "tasks", L.tasks, "tasks"),
+                    (data.get("goals"), "goals", L.goals, "goals"),
+                    (data.get("events"), "events", L.events, "events"),
+                    (mmap.get("points"), "map.points", L.points, "points"),
+                    (mmap.get("roads"), "map.roads", L.roads, "roads"),
+                    (mmap.get("blocked"), "map.blocked", L.roads, "blocked roads")]
+        ok = True
+        for x, path, most, what in sections:
+            if isinstance(x, dict | list):
+                ok = self.sized(x, path, most, what) and ok
+        for name, t in (data.get("tasks") or {}).items() if isinstance(data.get("tasks"), dict) else ():
+            if isinstance(t, dict) and isinstance(t.get("recipes"), list):
+                ok = self.sized(t["recipes"], f"tasks.{name}.recipes", L.recipes, "recipes") and ok
+        return ok
+
     def resolution(self, raw: Any, tasks: dict[str, Task]) -> float | None:
         """The `resolution:` key: the planner's time step. Bounds off its grid are rounded inward
         (an earliest time up, a latest time down), with a warning; a range with no grid point in it
@@ -268,7 +381,7 @@ class _Validator:
         ms = whole_ms(g)
         if ms is None or g > MAX_RESOLUTION:
             self.err("resolution", f"expected a time step in seconds, a whole number of milliseconds up to "
-                                   f"{MAX_RESOLUTION:g}, got {raw!r}")
+                                   f"{MAX_RESOLUTION:g}, got {_show(raw)}")
             return None
         for name, t in tasks.items():
             p = f"tasks.{name}"
@@ -305,30 +418,41 @@ class _Validator:
         lat = self.number(d.get("lat", 0.0), "origin.lat") or 0.0
         lon = self.number(d.get("lon", 0.0), "origin.lon") or 0.0
         if not -90 <= lat <= 90:
-            self.err("origin.lat", f"latitude must be within [-90, 90], got {lat:g}")
+            self.err("origin.lat", f"latitude must be within [-90, 90] degrees, got {lat:g}")
+            lat = 0.0
         if not -180 <= lon <= 180:
-            self.err("origin.lon", f"longitude must be within [-180, 180], got {lon:g}")
-        alt = self.number(d.get("alt", 0.0), "origin.alt") or 0.0
+            self.err("origin.lon", f"longitude must be within [-180, 180] degrees, got {lon:g}")
+            lon = 0.0
+        lo, hi = self.limits.origin_alt
+        alt = self.number(d.get("alt", 0.0), "origin.alt", minimum=lo, maximum=hi, unit=" m") or 0.0
         return Origin(lat=lat, lon=lon, alt=alt)
 
     def weights(self, raw: Any) -> Weights:
         d = self.mapping(raw, "weights")
         self.keys(d, {"time", "reward", "cost"}, "weights")
-        vals = {k: self.number(d[k], f"weights.{k}", minimum=0) for k in ("time", "reward", "cost") if k in d}
+        vals = {k: self.number(d[k], f"weights.{k}", minimum=0, maximum=self.limits.weight)
+                for k in ("time", "reward", "cost") if k in d}
         return Weights(**{k: v for k, v in vals.items() if v is not None})
 
-    def map(self, raw: Any) -> Map:
+    def map(self, raw: Any, origin: Origin) -> Map:
         d = self.mapping(raw, "map")
         self.keys(d, {"points", "roads", "blocked"}, "map")
         points: dict[str, tuple[float, float]] = {}
+        most = self.limits.offset_m
         for k, xy in self.mapping(d.get("points"), "map.points").items():
             p = f"map.points.{k}"
             if not isinstance(xy, list) or len(xy) != 2:
-                self.err(p, f"expected [east, north] in metres, got {_type_name(xy)} {xy!r}")
+                self.err(p, f"expected [east, north] in metres, got {_type_name(xy)} {_show(xy)}")
                 continue
-            x, y = self.number(xy[0], _join(p, 0)), self.number(xy[1], _join(p, 1))
+            x = self.number(xy[0], _join(p, 0), minimum=-most, maximum=most, unit=" m (east of origin)")
+            y = self.number(xy[1], _join(p, 1), minimum=-most, maximum=most, unit=" m (north of origin)")
             if x is not None and y is not None:
-                points[str(k)] = (x, y)
+                lat, lon = _latlon(origin, x, y)
+                if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+                    self.err(p, f"[{x:g}, {y:g}] m from origin ({origin.lat:g}, {origin.lon:g}) is at latitude "
+                                f"{lat:g}, longitude {lon:g}: beyond [-90, 90] / [-180, 180] degrees")
+            # named even when its position is wrong (the file is refused anyway): no "unknown point" cascade
+            points[str(k)] = (x or 0.0, y or 0.0)
         roads = []
         raw_roads = d.get("roads") or []
         if not isinstance(raw_roads, list):
@@ -337,10 +461,11 @@ class _Validator:
         for i, r in enumerate(raw_roads):
             p = f"map.roads[{i}]"
             if not isinstance(r, list) or len(r) not in (2, 3):
-                self.err(p, f"expected [point, point] or [point, point, length], got {r!r}")
+                self.err(p, f"expected [point, point] or [point, point, length], got {_show(r)}")
                 continue
             a, b = self.point_ref(r[0], _join(p, 0), points), self.point_ref(r[1], _join(p, 1), points)
-            length = self.number(r[2], _join(p, 2), positive=True) if len(r) == 3 else None
+            length = self.number(r[2], _join(p, 2), positive=True, maximum=self.limits.road_m,
+                                 unit=" m") if len(r) == 3 else None
             if a and b:
                 roads.append(Road(a=a, b=b, length=length))
         blocked = []
@@ -352,7 +477,7 @@ class _Validator:
         for i, r in enumerate(raw_blocked):
             p = f"map.blocked[{i}]"
             if not isinstance(r, list) or len(r) != 2:
-                self.err(p, f"expected [point, point], got {r!r}")
+                self.err(p, f"expected [point, point], got {_show(r)}")
                 continue
             a, b = self.point_ref(r[0], _join(p, 0), points), self.point_ref(r[1], _join(p, 1), points)
             if a and b:
@@ -364,7 +489,7 @@ class _Validator:
     def point_ref(self, x: Any, path: str, points: dict[str, Any]) -> str | None:
         name = self.text(x, path)
         if name is not None and name not in points:
-            self.err(path, f"unknown point '{name}'{_close(name, set(points))}; map.points has {', '.join(points) or 'none'}")
+            self.err(path, f"unknown point '{name}'{_close(name, points.keys())}; map.points has {_some(points)}")
             return None
         return name
 
@@ -380,13 +505,14 @@ class _Validator:
             self.keys(v, VEHICLE_KEYS, p)
             kind = v.get("kind")
             if kind not in KINDS:
-                self.err(f"{p}.kind", f"expected one of {', '.join(KINDS)}, got {kind!r}{_close(str(kind), KINDS)}")
+                self.err(f"{p}.kind", f"expected one of {', '.join(KINDS)}, got {_show(kind)}{_close(str(kind), KINDS)}")
             sysid = self.number(v.get("sysid"), f"{p}.sysid", integer=True)
             if sysid is not None and not 1 <= sysid <= 254:
                 self.err(f"{p}.sysid", f"a MAVLink system id is within 1..254, got {sysid}")
             link = v.get("link", "udpin://127.0.0.1:14550")
-            if not isinstance(link, str) or not link.startswith(LINK_SCHEMES):
-                self.err(f"{p}.link", f"expected a link URL ({', '.join(s + '…' for s in LINK_SCHEMES)}), got {link!r}")
+            bad_link = link_problem(link)
+            if bad_link:
+                self.err(f"{p}.link", bad_link)
             elif sysid is not None:
                 other = seen_sysid.get((link, int(sysid)))
                 if other:
@@ -395,7 +521,8 @@ class _Validator:
             start = self.point_ref(v.get("start"), f"{p}.start", mmap.points) if "start" in v else None
             if "start" not in v:
                 self.err(p, "missing required key 'start' (a point of map.points)")
-            speed = self.number(v.get("speed", 5.0), f"{p}.speed", positive=True)
+            speed = self.number(v.get("speed", 5.0), f"{p}.speed", positive=True, minimum=self.limits.speed_min,
+                                maximum=self.limits.speed_max, unit=" m/s")
             services = self.units(v.get("services"), f"{p}.services", integer=True)
             if not services:
                 self.err(f"{p}.services", "a vehicle needs at least one service, e.g. {fly: 1}")
@@ -404,7 +531,8 @@ class _Validator:
                 cp = f"{p}.colours.{cname}"
                 c = self.mapping(craw, cp)
                 self.keys(c, {"capacity", "uses"}, cp)
-                cap = self.number(c.get("capacity"), f"{cp}.capacity", integer=True, minimum=0)
+                cap = self.number(c.get("capacity"), f"{cp}.capacity", integer=True, minimum=0,
+                                  maximum=self.limits.units)
                 uses_raw = c.get("uses", "all")
                 uses: tuple[str, ...] | None = None
                 if uses_raw != "all":
@@ -415,8 +543,9 @@ class _Validator:
                 if cap is not None:
                     colours.append(Colour(name=str(cname), capacity=int(cap), uses=uses))
             consumables = self.units(v.get("consumables"), f"{p}.consumables", integer=False, allow_zero=True)
-            altitude = self.number(v["altitude"], f"{p}.altitude", positive=True) if v.get("altitude") is not None else None
-            if kind in KINDS and sysid is not None and isinstance(link, str) and start and speed:
+            altitude = self.number(v["altitude"], f"{p}.altitude", positive=True, maximum=self.limits.altitude_max,
+                                   unit=" m above home") if v.get("altitude") is not None else None
+            if kind in KINDS and sysid is not None and not bad_link and start and speed:
                 out[str(name)] = Vehicle(name=str(name), kind=kind, sysid=int(sysid), link=link, start=start,
                                          speed=speed, services=services, colours=tuple(colours),
                                          consumables=consumables, altitude=altitude)
@@ -445,11 +574,11 @@ class _Validator:
                     self.err(f"{p}.after[{i}]", f"unknown task '{a}'{_close(a, set(d))}")
                 elif a == name:
                     self.err(f"{p}.after[{i}]", "a task cannot come after itself")
-            lat = self.number(t["max_latency"], f"{p}.max_latency", minimum=0) if t.get("max_latency") is not None else None
+            lat = self.seconds(t["max_latency"], f"{p}.max_latency") if t.get("max_latency") is not None else None
             window = self.window(t.get("window"), f"{p}.window")
             optional = t.get("optional", False)
             if not isinstance(optional, bool):
-                self.err(f"{p}.optional", f"expected true or false, got {optional!r}")
+                self.err(f"{p}.optional", f"expected true or false, got {_show(optional)}")
                 optional = False
             recipes = self.recipes(t.get("recipes"), f"{p}.recipes", offered)
             if at is not None or t.get("at") is None:
@@ -496,8 +625,8 @@ class _Validator:
             duration = self.interval(r.get("duration"), f"{p}.duration") if "duration" in r else None
             if "duration" not in r:
                 self.err(p, "missing required key 'duration' ([min, max] seconds)")
-            reward = self.number(r.get("reward", 0), f"{p}.reward", minimum=0)
-            cost = self.number(r.get("cost", 0), f"{p}.cost", minimum=0)
+            reward = self.number(r.get("reward", 0), f"{p}.reward", minimum=0, maximum=self.limits.amount)
+            cost = self.number(r.get("cost", 0), f"{p}.cost", minimum=0, maximum=self.limits.amount)
             consumes = self.units(r.get("consumes"), f"{p}.consumes", integer=False, allow_zero=True)
             if name and needs and duration and reward is not None and cost is not None:
                 out.append(Recipe(name=name, needs=needs, duration=duration, reward=reward, cost=cost,
@@ -542,7 +671,7 @@ class _Validator:
             name = self.text(e.get("name"), f"{p}.name")
             kind = e.get("kind")
             if kind not in EVENT_KINDS:
-                self.err(f"{p}.kind", f"expected one of {', '.join(EVENT_KINDS)}, got {kind!r}")
+                self.err(f"{p}.kind", f"expected one of {', '.join(EVENT_KINDS)}, got {_show(kind)}")
             aff = self.mapping(e.get("affects"), f"{p}.affects")
             self.keys(aff, {"service", "vehicle"}, f"{p}.affects")
             service, vehicle = aff.get("service"), aff.get("vehicle")
@@ -592,9 +721,11 @@ class _Validator:
         if raw is None:
             return ()
         if not isinstance(raw, list) or len(raw) > 7:
-            self.err(path, f"expected a list of up to 7 numbers (param1..7, null for unset), got {raw!r}")
+            self.err(path, f"expected a list of up to 7 numbers (param1..7, null for unset), got {_show(raw)}")
             return ()
-        return tuple(None if x is None else self.number(x, _join(path, i)) for i, x in enumerate(raw))
+        most = self.limits.param
+        return tuple(None if x is None else self.number(x, _join(path, i), minimum=-most, maximum=most)
+                     for i, x in enumerate(raw))
 
     def check_precedence_cycles(self, tasks: dict[str, Task]) -> None:
         g = nx.DiGraph((a, t.name) for t in tasks.values() for a in t.after if a in tasks)
@@ -610,6 +741,11 @@ class _Validator:
         try:
             cycle = nx.find_cycle(g)
         except nx.NetworkXNoCycle:
+            # the planner and the plan's goal report walk the goal tree recursively: keep it shallow
+            longest = nx.dag_longest_path(g) if g.number_of_edges() else []
+            if len(longest) > MAX_GOAL_DEPTH:
+                self.err(f"goals.{longest[0]}", f"goals nested {len(longest)} deep ({' -> '.join(longest[:4])} …); "
+                                                f"a goal tree is at most {MAX_GOAL_DEPTH} deep")
             return
         names = [u for u, _ in cycle] + [cycle[0][0]]
         self.err(f"goals.{cycle[0][0]}", f"goal cycle: {' -> '.join(names)}")
