@@ -28,6 +28,9 @@ from missions.travel import TravelModel, down_steps, up_steps
 SCALE = 1000  # objective coefficients are weights × values on a 1/1000 grid
 CONSUMABLE_SCALE = 100
 LARGE_MODEL = 20_000  # constraints; beyond this presolve is kept light (see plan())
+# CP-SAT keeps integers within ±2^62 and sums the objective's terms in them: the horizon (in time
+# steps) stays far below, so that makespan × the time weight (× 10^6) cannot overflow either
+MAX_STEPS = 2**40
 LAZY_ROUNDS = 2  # rounds of lazily added travel pairs before the rest is added at once (see plan())
 # The one-worker re-solve that makes a parallel optimum reproducible (see _canonical) gets this much
 # deterministic time (CP-SAT's machine-independent work count, about a second of one core), and at
@@ -82,10 +85,10 @@ class _Model:
     """One CP-SAT model of a mission; `guards` maps assumption literals to plain-words constraints."""
 
     def __init__(self, mission: Mission, config: PlannerConfig, boundary: Boundary | None,
-                 hint: Schedule | None, explain: bool) -> None:
+                 hint: Schedule | None, explain: bool, travel: TravelModel | None = None) -> None:
         self.mission, self.config = mission, config
         self.boundary = boundary or Boundary()
-        self.travel = TravelModel(mission)
+        self.travel = travel or TravelModel(mission)
         self.m = cp.CpModel()
         self.explain = explain
         self.step = time_grid_ms(mission)  # milliseconds per time step of the model
@@ -95,6 +98,12 @@ class _Model:
         self.guard_lits: list[cp.IntVar] = []
         self.unreachable: dict[str, list[str]] = {}
         self.horizon = self._horizon()
+        if self.horizon > MAX_STEPS:
+            raise PlanningError(
+                f"mission '{mission.name}': its horizon (every duration, window and travel time together) is "
+                f"{self.seconds(self.horizon):,.0f} s, {self.horizon:,} steps of {self.step} ms; the planner "
+                f"counts at most {MAX_STEPS:,} steps (shorten the times, or set a coarser 'resolution:')",
+                status="invalid")
         self.tv: dict[str, _TaskVars] = {}
         # travel literals, kept so a hint can set them too: (a first?, a, b) and (someone does both, a, b, vehicles)
         self.orders: list[tuple[cp.IntVar, _TaskVars, _TaskVars]] = []
@@ -145,10 +154,15 @@ class _Model:
         total = 0.0
         for t in self.mission.tasks.values():
             total += max(r.duration[1] for r in t.recipes)
+        # the longest leg between the points a vehicle can be at: its start (or where the boundary has
+        # it) and the tasks' points; the other points of the map cost nothing (5,000 unused points
+        # took 25 s as all pairs of all points)
+        used = sorted({t.at for t in self.mission.tasks.values() if t.at is not None})
         longest = 0.0
-        for v in self.mission.vehicles.values():
-            for a in self.mission.map.points:
-                for b in self.mission.map.points:
+        for name, v in self.mission.vehicles.items():
+            where = self._start_of(name)[0]
+            for a in ([where] if where is not None else []) + used:
+                for b in used:
                     s = self.travel.seconds(v, a, b)
                     if s is not None:
                         longest = max(longest, s)
@@ -734,19 +748,25 @@ class _Progress(cp.CpSolverSolutionCallback):
 
 def _topological(mission: Mission) -> Iterable[str]:
     """Task names, every task after those it lists in `after` (the loader rejects cycles)."""
+    # depth first with an explicit stack: a chain of 5,000 tasks each after the last is a file the
+    # loader accepts, and would pass Python's recursion limit
     seen: set[str] = set()
     out: list[str] = []
-
-    def visit(name: str) -> None:
-        if name in seen:
-            return
-        seen.add(name)
-        for p in mission.tasks[name].after:
-            visit(p)
-        out.append(name)
-
-    for name in mission.tasks:
-        visit(name)
+    for root in mission.tasks:
+        if root in seen:
+            continue
+        seen.add(root)
+        stack = [(root, iter(mission.tasks[root].after))]
+        while stack:
+            name, preds = stack[-1]
+            for p in preds:
+                if p not in seen:
+                    seen.add(p)
+                    stack.append((p, iter(mission.tasks[p].after)))
+                    break
+            else:
+                stack.pop()
+                out.append(name)
     return out
 
 
@@ -761,10 +781,11 @@ def plan(mission: Mission, config: PlannerConfig | None = None, *, boundary: Bou
     """Solve the mission into a Schedule; raises PlanningError when infeasible or out of time."""
     config = config or PlannerConfig()
     started = time.perf_counter()
-    static = _static_conflicts(mission, boundary)
+    travel = TravelModel(mission)  # distances found once, for the static check and the model
+    static = _static_conflicts(mission, boundary, travel)
     if static:  # a required task no recipe of which this fleet can serve: no need to search
         raise PlanningError(f"mission '{mission.name}' is infeasible", status="infeasible", conflicts=static)
-    model = _Model(mission, config, boundary, hint, explain=False)
+    model = _Model(mission, config, boundary, hint, explain=False, travel=travel)
     solver = _solver(config)
     if len(model.m.proto.constraints) > LARGE_MODEL:
         # Big travel models (generated 100 tasks × 20 vehicles: ~100k constraints) spend most of
@@ -818,20 +839,21 @@ def plan(mission: Mission, config: PlannerConfig | None = None, *, boundary: Bou
         return _extract(model, solver, "optimal" if status == cp.OPTIMAL else "feasible", seconds,
                         first=progress.first, reproducible=status == cp.OPTIMAL and config.workers == 1)
     if status == cp.INFEASIBLE:
-        conflicts = explain_infeasibility(mission, config, boundary) if config.explain else ()
+        conflicts = explain_infeasibility(mission, config, boundary, travel) if config.explain else ()
         raise PlanningError(f"mission '{mission.name}' is infeasible", status="infeasible", conflicts=conflicts)
     raise PlanningError(
         f"no plan found for mission '{mission.name}' within {config.time_limit:g} s "
         f"(solver status {solver.status_name(status)}); try a longer --time-limit", status="unknown")
 
 
-def explain_infeasibility(mission: Mission, config: PlannerConfig,
-                          boundary: Boundary | None = None) -> tuple[str, ...]:
+def explain_infeasibility(mission: Mission, config: PlannerConfig, boundary: Boundary | None = None,
+                          travel: TravelModel | None = None) -> tuple[str, ...]:
     """Name a set of constraints that cannot hold together, in the operator's words."""
-    static = _static_conflicts(mission, boundary)
+    travel = travel or TravelModel(mission)
+    static = _static_conflicts(mission, boundary, travel)
     if static:
         return static
-    model = _Model(mission, config, boundary, None, explain=True)
+    model = _Model(mission, config, boundary, None, explain=True, travel=travel)
     model.m.add_assumptions(model.guard_lits)
     solver = _solver(PlannerConfig(time_limit=max(5.0, config.time_limit), workers=1, seed=config.seed))
     status = solver.solve(model.m)
@@ -844,12 +866,13 @@ def explain_infeasibility(mission: Mission, config: PlannerConfig,
     return tuple(words)
 
 
-def _static_conflicts(mission: Mission, boundary: Boundary | None = None) -> tuple[str, ...]:
+def _static_conflicts(mission: Mission, boundary: Boundary | None = None,
+                      travel: TravelModel | None = None) -> tuple[str, ...]:
     """Conflicts visible without solving: a required task no recipe of which the fleet can serve,
     naming the services each recipe misses."""
     boundary = boundary or Boundary()
     fixed = {f.task for f in boundary.fixed}
-    travel = TravelModel(mission)
+    travel = travel or TravelModel(mission)
     out = []
     for name in mission.required_tasks():
         t = mission.tasks[name]

@@ -18,18 +18,24 @@ class Route:
 
 
 class TravelModel:
-    """Answers 'how long and which way' for a vehicle between two named points."""
+    """Answers 'how long and which way' for a vehicle between two named points.
+
+    Distances are worked out once and only where asked: the road graph holds only the points roads
+    touch, and the shortest roads from a point are searched the first time a rover leaves it (then
+    kept, with their paths). A 400,000-point map whose tasks use a few points costs a few searches,
+    not 400,000 (all pairs took minutes, and memory by the gigabyte).
+    """
 
     def __init__(self, mission: Mission) -> None:
         self.mission = mission
+        self._from: dict[str, tuple[dict[str, float], dict[str, list[str]]]] = {}
 
     @cached_property
     def roads(self) -> nx.Graph:
-        """The undirected road graph without blocked roads, weighted by length."""
+        """The undirected road graph without blocked roads, weighted by length (road points only)."""
         m = self.mission.map
         closed = {frozenset(b) for b in m.blocked}
         g = nx.Graph()
-        g.add_nodes_from(m.points)
         for r in m.roads:
             if frozenset((r.a, r.b)) in closed:
                 continue
@@ -38,9 +44,14 @@ class TravelModel:
                 g.add_edge(r.a, r.b, length=length)
         return g
 
-    @cached_property
-    def _road_lengths(self) -> dict[str, dict[str, float]]:
-        return dict(nx.all_pairs_dijkstra_path_length(self.roads, weight="length"))
+    def _roads_from(self, a: str) -> tuple[dict[str, float], dict[str, list[str]]]:
+        """Shortest road lengths and paths from `a` to every point it reaches (searched once)."""
+        if a not in self._from:
+            if a in self.roads:
+                self._from[a] = nx.single_source_dijkstra(self.roads, a, weight="length")
+            else:
+                self._from[a] = ({a: 0.0}, {a: [a]})
+        return self._from[a]
 
     def route(self, vehicle: Vehicle, a: str, b: str) -> Route | None:
         """The way from a to b for this vehicle, or None when it cannot get there."""
@@ -48,10 +59,10 @@ class TravelModel:
             return Route(path=(a,), length=0.0)
         if vehicle.kind == "copter":
             return Route(path=(a, b), length=self.mission.map.distance(a, b))
-        if b not in self._road_lengths.get(a, {}):
+        lengths, paths = self._roads_from(a)
+        if b not in lengths:
             return None
-        path = nx.dijkstra_path(self.roads, a, b, weight="length")
-        return Route(path=tuple(path), length=self._road_lengths[a][b])
+        return Route(path=tuple(paths[b]), length=lengths[b])
 
     def seconds(self, vehicle: Vehicle, a: str, b: str) -> float | None:
         """Travel time in seconds at the vehicle's speed, or None when unreachable."""
@@ -59,7 +70,7 @@ class TravelModel:
             return 0.0
         if vehicle.kind == "copter":
             return self.mission.map.distance(a, b) / vehicle.speed
-        length = self._road_lengths.get(a, {}).get(b)
+        length = self._roads_from(a)[0].get(b)
         return None if length is None else length / vehicle.speed
 
     def whole_seconds(self, vehicle: Vehicle, a: str, b: str) -> int | None:
