@@ -10,10 +10,11 @@ import sys
 from pathlib import Path
 
 from gcs.execution.controller import ControlConfig
-from gcs.execution.journal import Journal
+from gcs.execution.journal import Binding, Journal, JournalRefused, ResumePoint
 from gcs.execution.monitor import MonitorConfig
+from gcs.execution.repairing import Failure, apply_failure
 from gcs.execution.runner import RunConfig, Runner
-from gcs.fleetplan import prepare
+from gcs.fleetplan import FleetPlan, prepare
 from gcs.planning import (
     add_plan_argument,
     add_solver_arguments,
@@ -21,6 +22,8 @@ from gcs.planning import (
     load_file,
     plan_or_solve,
 )
+from missions.errors import ElaiaError
+from missions.model import Mission
 from missions.repair import PAPER, RepairPolicy
 from vehicles.link import ProtocolTimeouts
 
@@ -97,15 +100,35 @@ def run(args: argparse.Namespace) -> int:
             out.write(line + "\n")
             out.flush()
 
-    journal = Journal(journal_path)
-    if args.resume and journal.run_info()["status"] != "running":
-        print(f"gcs run: the run in {journal_path} already ended ({journal.run_info()['status']}); "
+    # Every check of the journal comes before any link is opened: a refused journal sends nothing.
+    try:
+        binding = Binding.of(args.file, mission)
+        if args.resume:
+            journal, point = Journal.open_for_resume(journal_path, binding)
+        else:
+            journal, point = Journal(journal_path, binding=binding), None
+    except JournalRefused as e:
+        print(f"gcs run: {e}", file=sys.stderr)
+        if out is not None:
+            out.close()
+        return 2
+    except OSError as e:
+        print(f"gcs run: cannot read {args.file}: {e.strerror}", file=sys.stderr)
+        if out is not None:
+            out.close()
+        return 2
+    if point is not None and point.info["status"] != "running":
+        print(f"gcs run: the run in {journal_path} already ended ({point.info['status']}); "
               "nothing to resume", file=sys.stderr)
         journal.close()
         return 0
     try:
-        if fleet is None:
-            fleet = prepare(mission, journal.last_plan().schedule)
+        if point is not None:
+            try:
+                fleet = resumable_fleet(mission, point)
+            except JournalRefused as e:
+                print(f"gcs run: {e}", file=sys.stderr)
+                return 2
         runner = Runner(mission, fleet, config, emit=emit, journal=journal, mission_path=str(args.file))
         status = asyncio.run(runner.run(resume=args.resume))
     finally:
@@ -114,3 +137,17 @@ def run(args: argparse.Namespace) -> int:
             out.close()
     print(f"gcs run: mission {status}", file=sys.stderr)
     return 0 if status == "complete" else 1
+
+
+def resumable_fleet(mission: Mission, point: ResumePoint) -> FleetPlan:
+    """The journal's last plan made ready for the vehicles, as the runner's resume will make it (its
+    failures applied to the mission first), or JournalRefused when it does not fit this mission."""
+    version = point.plan.version
+    try:
+        m = mission
+        for f in point.plan.failures:
+            m = apply_failure(m, Failure(**{k: tuple(v) if k == "road" else v for k, v in f.items()}))
+        return prepare(m, point.plan.schedule)
+    except (KeyError, TypeError, ValueError, ElaiaError) as e:
+        raise JournalRefused(f"plan version {version} of the journal does not fit {mission.source} "
+                             f"({type(e).__name__}: {e}); nothing was sent") from None

@@ -3,6 +3,7 @@ controller's state after each change, so that `gcs run --resume` can carry on af
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sqlite3
 from dataclasses import dataclass
@@ -10,11 +11,13 @@ from pathlib import Path
 from typing import Any
 
 from missions.errors import ElaiaError
+from missions.model import Mission
 from missions.schedule import Schedule
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS run (id INTEGER PRIMARY KEY CHECK (id = 1), mission TEXT NOT NULL,
-    epoch REAL NOT NULL, time_scale REAL NOT NULL, status TEXT NOT NULL DEFAULT 'running');
+    epoch REAL NOT NULL, time_scale REAL NOT NULL, status TEXT NOT NULL DEFAULT 'running',
+    mission_digest TEXT NOT NULL DEFAULT '', fleet TEXT NOT NULL DEFAULT '{}', clock INTEGER NOT NULL DEFAULT 0);
 CREATE TABLE IF NOT EXISTS plans (version INTEGER PRIMARY KEY, time REAL NOT NULL, why TEXT NOT NULL,
     schedule TEXT NOT NULL, failures TEXT NOT NULL, digests TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS firings (version INTEGER NOT NULL, transition TEXT NOT NULL, time REAL NOT NULL);
@@ -25,10 +28,23 @@ CREATE TABLE IF NOT EXISTS uploads (seq INTEGER PRIMARY KEY AUTOINCREMENT, time 
     error TEXT);
 CREATE TABLE IF NOT EXISTS state (id INTEGER PRIMARY KEY CHECK (id = 1), data TEXT NOT NULL);
 """
+TABLES = frozenset({"run", "plans", "firings", "events", "uploads", "state"})
+# A journal says what it is in its SQLite header (PRAGMA application_id, user_version): another
+# program's database is never written to, and a journal of another schema is never misread.
+APPLICATION_ID = 0x454C4A31  # "ELJ1"
+SCHEMA_VERSION = 2  # 2: the run is bound to its mission file's digest and fleet, and knows if its clock started
+SQLITE_HEADER = b"SQLite format 3\x00"
 
 
 class JournalError(ElaiaError):
     title = "journal"
+
+
+class JournalRefused(JournalError):
+    """A journal that cannot be resumed (or written over): damaged, foreign, or of another mission.
+    Raised before any link is opened, so nothing has been sent to a vehicle."""
+
+    title = "journal refused"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -39,16 +55,66 @@ class PlanVersion:
     digests: dict[str, str]
 
 
-class Journal:
-    """One run's journal; every write is committed at once (a crash loses nothing written)."""
+@dataclass(frozen=True, kw_only=True)
+class Binding:
+    """What a journal belongs to: the mission file (its SHA-256) and the fleet (name -> sysid)."""
 
-    def __init__(self, path: str | Path) -> None:
+    mission_digest: str
+    fleet: dict[str, int]
+
+    @classmethod
+    def of(cls, path: str | Path, mission: Mission) -> Binding:
+        return cls(mission_digest=file_digest(path), fleet={n: v.sysid for n, v in mission.vehicles.items()})
+
+
+def file_digest(path: str | Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+@dataclass(frozen=True, kw_only=True)
+class ResumePoint:
+    """A journal's run, checked and parsed: what `--resume` carries on from."""
+
+    info: dict[str, Any]
+    plan: PlanVersion
+    state: dict[str, Any]
+    clock_started: bool
+
+
+def _fleet_text(fleet: dict[str, int]) -> str:
+    return ", ".join(f"{n}:{s}" for n, s in sorted(fleet.items())) or "none"
+
+
+class Journal:
+    """One run's journal; every write is committed at once (a crash loses nothing written).
+
+    `binding` is written by `begin` (a fresh run); `open_for_resume` checks a journal against it.
+    """
+
+    def __init__(self, path: str | Path, *, binding: Binding | None = None) -> None:
         self.path = Path(path)
+        self.binding = binding
+        _refuse_foreign(self.path)
         try:
             self.db = sqlite3.connect(self.path, isolation_level=None)
+            version = self.db.execute("PRAGMA user_version").fetchone()[0]
+            if version != SCHEMA_VERSION:  # empty, or a journal of the old schema: a fresh one
+                for table in TABLES:
+                    self.db.execute(f"DROP TABLE IF EXISTS {table}")
             self.db.executescript(SCHEMA)
+            self.db.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+            self.db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
         except sqlite3.Error as e:
-            raise JournalError(f"cannot open journal {self.path}: {e}") from None
+            raise JournalRefused(f"cannot open journal {self.path}: {e}") from None
+
+    @classmethod
+    def open_for_resume(cls, path: str | Path, binding: Binding) -> tuple[Journal, ResumePoint]:
+        """The journal at `path` and the run it holds, after checking, read-only, that it is an
+        undamaged journal of this schema, bound to this mission file and fleet, with every plan and
+        state readable; else JournalRefused saying why in one line."""
+        path = Path(path)
+        point = check_resumable(path, binding)
+        return cls(path, binding=binding), point
 
     def close(self) -> None:
         self.db.close()
@@ -56,16 +122,18 @@ class Journal:
     # -- writing --------------------------------------------------------------------------------
 
     def begin(self, mission: str, epoch: float, time_scale: float) -> None:
-        """A fresh run: forget any previous run in this file."""
+        """A fresh run: forget any previous run in this file; the run is bound to `self.binding`."""
+        b = self.binding or Binding(mission_digest="", fleet={})
         with self.db:
-            for table in ("run", "plans", "firings", "events", "uploads", "state"):
+            for table in sorted(TABLES):
                 self.db.execute(f"DELETE FROM {table}")
-            self.db.execute("INSERT INTO run (id, mission, epoch, time_scale) VALUES (1, ?, ?, ?)",
-                            (mission, epoch, time_scale))
+            self.db.execute("INSERT INTO run (id, mission, epoch, time_scale, mission_digest, fleet) "
+                            "VALUES (1, ?, ?, ?, ?, ?)", (mission, epoch, time_scale, b.mission_digest,
+                                                          json.dumps(b.fleet, sort_keys=True)))
 
     def set_epoch(self, epoch: float) -> None:
-        """The wall-clock time (seconds since 1970) of mission time 0."""
-        self.db.execute("UPDATE run SET epoch = ? WHERE id = 1", (epoch,))
+        """The wall-clock time (seconds since 1970) of mission time 0: the mission clock has started."""
+        self.db.execute("UPDATE run SET epoch = ?, clock = 1 WHERE id = 1", (epoch,))
 
     def plan(self, version: int, time: float, why: str, schedule: Schedule, failures: list[dict],
              digests: dict[str, str]) -> None:
@@ -93,10 +161,12 @@ class Journal:
     # -- reading --------------------------------------------------------------------------------
 
     def run_info(self) -> dict[str, Any]:
-        row = self.db.execute("SELECT mission, epoch, time_scale, status FROM run WHERE id = 1").fetchone()
+        row = self.db.execute("SELECT mission, epoch, time_scale, status, clock FROM run WHERE id = 1").fetchone()
         if row is None:
             raise JournalError(f"{self.path} holds no run to resume")
-        return {"mission": row[0], "epoch": row[1], "time_scale": row[2], "status": row[3]}
+        # clock: whether mission time 0 was set (every vehicle at its start); until then the epoch is
+        # only when that run began, and a resume starts the clock afresh
+        return {"mission": row[0], "epoch": row[1], "time_scale": row[2], "status": row[3], "clock": bool(row[4])}
 
     def last_plan(self) -> PlanVersion:
         row = self.db.execute("SELECT version, schedule, failures, digests FROM plans "
@@ -124,3 +194,124 @@ class Journal:
 
     def firings(self) -> list[tuple[int, str, float]]:
         return [tuple(r) for r in self.db.execute("SELECT version, transition, time FROM firings ORDER BY rowid")]
+
+
+def _refuse_foreign(path: Path) -> None:
+    """Never write into a file that is not a journal: another program's SQLite database, or not SQLite."""
+    try:
+        if not path.exists() or path.stat().st_size == 0:
+            return
+        with path.open("rb") as f:
+            head = f.read(len(SQLITE_HEADER))
+    except OSError as e:
+        raise JournalRefused(f"cannot read journal {path}: {e.strerror}") from None
+    if head != SQLITE_HEADER:
+        raise JournalRefused(f"{path} is not a gcs journal (not an SQLite file); refusing to write over it")
+    try:
+        with _read_only(path) as db:
+            app = db.execute("PRAGMA application_id").fetchone()[0]
+            tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+    except sqlite3.Error as e:
+        raise JournalRefused(f"{path} is damaged ({e}); refusing to write over it") from None
+    tables.discard("sqlite_sequence")
+    if app != APPLICATION_ID and not (app == 0 and tables <= TABLES):  # 0 and our tables: an older journal
+        raise JournalRefused(f"{path} is not a gcs journal (another program's SQLite database: tables "
+                             f"{', '.join(sorted(tables)) or 'none'}); refusing to write over it")
+
+
+class _read_only:
+    """A read-only connection that is closed on exit (sqlite3's own context manager only commits)."""
+
+    def __init__(self, path: Path) -> None:
+        self.db = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True)
+
+    def __enter__(self) -> sqlite3.Connection:
+        return self.db
+
+    def __exit__(self, *exc) -> None:
+        self.db.close()
+
+
+def _loads(text: Any, what: str, path: Path) -> Any:
+    if not isinstance(text, str):
+        raise JournalRefused(f"{path}: {what} is not JSON text (got {type(text).__name__}); the journal is damaged")
+    try:
+        return json.loads(text)
+    except ValueError as e:
+        raise JournalRefused(f"{path}: {what} is malformed JSON ({e}); the journal is damaged") from None
+
+
+def check_resumable(path: Path, binding: Binding) -> ResumePoint:
+    """See Journal.open_for_resume. Reads only; every refusal is one line naming the journal."""
+    try:
+        with path.open("rb") as f:
+            head = f.read(len(SQLITE_HEADER))
+    except OSError as e:
+        raise JournalRefused(f"cannot read journal {path}: {e.strerror}") from None
+    if head != SQLITE_HEADER:
+        raise JournalRefused(f"{path} is not a gcs journal (not an SQLite file, or its header is damaged)")
+    try:
+        with _read_only(path) as db:
+            check = db.execute("PRAGMA quick_check").fetchone()[0]
+            if check != "ok":
+                raise JournalRefused(f"{path} is damaged (SQLite quick_check: {check})")
+            app = db.execute("PRAGMA application_id").fetchone()[0]
+            version = db.execute("PRAGMA user_version").fetchone()[0]
+            if app != APPLICATION_ID:
+                tables = sorted(r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'"))
+                old = app == 0 and bool(tables) and set(tables) - {"sqlite_sequence"} <= TABLES
+                raise JournalRefused(
+                    f"{path} was written by an older gcs, which did not bind a journal to its mission; it cannot "
+                    f"be resumed safely" if old else
+                    f"{path} is not a gcs journal (a foreign SQLite schema: tables {', '.join(tables) or 'none'})")
+            if version != SCHEMA_VERSION:
+                raise JournalRefused(f"{path} has journal schema {version}; this gcs reads schema {SCHEMA_VERSION}")
+            run = db.execute("SELECT mission, epoch, time_scale, status, mission_digest, fleet, clock "
+                             "FROM run WHERE id = 1").fetchone()
+            if run is None:
+                raise JournalRefused(f"{path} holds no run to resume")
+            plan = db.execute("SELECT version, schedule, failures, digests FROM plans "
+                              "ORDER BY version DESC LIMIT 1").fetchone()
+            versions = {r[0] for r in db.execute("SELECT version FROM plans")}
+            state_row = db.execute("SELECT data FROM state WHERE id = 1").fetchone()
+    except sqlite3.Error as e:
+        # "file is not a database", "database disk image is malformed", "no such column"
+        raise JournalRefused(f"{path} is damaged or not a journal of this gcs ({e})") from None
+    mission, epoch, time_scale, status, digest, fleet_text, clock = run
+    fleet = _loads(fleet_text, "the run's fleet", path)
+    theirs = _fleet_text(fleet) if isinstance(fleet, dict) else repr(fleet)
+    if digest != binding.mission_digest:
+        also = "" if fleet == binding.fleet else f"; its fleet was {theirs}, this one is {_fleet_text(binding.fleet)}"
+        raise JournalRefused(f"{path} is the journal of another mission file ({mission}, sha256 {str(digest)[:12]}, "
+                             f"not {binding.mission_digest[:12]}){also}; nothing was sent")
+    if fleet != binding.fleet:
+        raise JournalRefused(f"{path} was written for the fleet {theirs}, not {_fleet_text(binding.fleet)}; "
+                             f"nothing was sent")
+    if not isinstance(epoch, int | float) or not isinstance(time_scale, int | float) or time_scale <= 0:
+        raise JournalRefused(f"{path}: the run's clock (epoch {epoch!r}, time scale {time_scale!r}) is damaged")
+    if plan is None:
+        raise JournalRefused(f"{path} holds no plan to resume")
+    version = plan[0]
+    try:
+        schedule = Schedule.from_dict(_loads(plan[1], f"plan version {version}", path))
+    except (KeyError, TypeError, ValueError, AttributeError) as e:
+        raise JournalRefused(f"{path}: plan version {version} is not a plan ({type(e).__name__}: {e}); "
+                             f"the journal is damaged") from None
+    failures = _loads(plan[2], f"the failures of plan version {version}", path)
+    digests = _loads(plan[3], f"the digests of plan version {version}", path)
+    if not isinstance(failures, list) or not all(isinstance(f, dict) for f in failures) \
+            or not isinstance(digests, dict):
+        raise JournalRefused(f"{path}: plan version {version} has malformed failures or digests")
+    state = _loads(state_row[0], "the saved state", path) if state_row else {}
+    if not isinstance(state, dict):
+        raise JournalRefused(f"{path}: the saved state is not a JSON object; the journal is damaged")
+    if "version" in state and state["version"] not in versions:
+        raise JournalRefused(f"{path}: the saved state is of plan version {state['version']!r}, which the journal "
+                             f"does not hold (versions {', '.join(map(str, sorted(versions)))})")
+    unknown = {a for t in schedule.tasks for a in t.agents} - set(binding.fleet)
+    if unknown:
+        raise JournalRefused(f"{path}: plan version {version} names vehicles not in the fleet: "
+                             f"{', '.join(sorted(unknown))}")
+    info = {"mission": mission, "epoch": float(epoch), "time_scale": float(time_scale), "status": status}
+    return ResumePoint(info=info, plan=PlanVersion(version=version, schedule=schedule, failures=tuple(failures),
+                                                   digests=digests), state=state, clock_started=bool(clock))

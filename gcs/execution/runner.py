@@ -130,6 +130,7 @@ class Runner:
         self.started_wall = time.monotonic()
         self.live = False  # observations reach the controller once every vehicle is started
         self.restored: list[Action] = []
+        self.restart_clock = False  # a resume whose crashed run had not started the mission clock
 
     # -- clock ----------------------------------------------------------------------------------
 
@@ -178,7 +179,7 @@ class Runner:
                     "done": sorted(ctrl.progress.done)})])
                 self._dispatch(self.restored)
             await self._start_vehicles(resume)
-            if not resume:
+            if not resume or self.restart_clock:
                 await self._ready_at_start(ctrl)
                 self.epoch = time.time()  # mission time 0: every vehicle waits at its start (copters airborne)
                 if self.journal:
@@ -227,6 +228,11 @@ class Runner:
             raise RunError("--resume needs a journal")
         info = self.journal.run_info()
         self.epoch = info["epoch"]
+        if not info.get("clock", True):
+            # the crashed run never set mission time 0 (it died before every vehicle was at its start):
+            # its epoch is only when it began, so the clock starts afresh, as for a fresh run
+            self.restart_clock = True
+            self.epoch = time.time()
         last = self.journal.last_plan()
         mission = self.mission
         failures = []
