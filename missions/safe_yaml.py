@@ -163,7 +163,8 @@ class _Builder:
                     value = float(text)
                 else:
                     as_key = f is not None and not f.is_list and f.key is _NO_KEY
-                    value = self.construct(ev, line, as_key, f.path if f else "")
+                    where = "" if f is None else f.path if f.is_list or as_key else join(f.path, f.key)
+                    value = self.construct(ev, line, as_key, where)
                 if ev.anchor is not None:
                     self.anchors[ev.anchor] = (value, 1)
                 if f is None:
@@ -276,7 +277,8 @@ class _Builder:
 
     def start(self, ev: yaml.CollectionStartEvent, line: int | None) -> None:
         if ev.tag not in _STANDARD_COLLECTIONS:
-            where = self.stack[-1].path if self.stack else ""
+            f = self.stack[-1] if self.stack else None
+            where = "" if f is None else f.path if f.is_list or f.key is _NO_KEY else join(f.path, f.key)
             self.fail(line, f"unknown YAML tag {ev.tag!r}; a mission file holds plain mappings and lists", where)
         if len(self.stack) >= self.limits.depth:
             self.fail(line, f"nested more than {self.limits.depth} levels deep (a mission file needs 7)",

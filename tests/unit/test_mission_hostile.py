@@ -83,7 +83,7 @@ def test_a_3000_deep_mapping_is_refused_with_its_line(tmp_path):
 
 def test_a_custom_tag_is_refused_with_its_line(tmp_path):
     (msg,) = refused(GOOD.replace("speed: 10", "speed: !metres 10"), tmp_path)
-    assert msg.startswith(":12: vehicles.a: unknown YAML tag '!metres' on '10'")
+    assert msg.startswith(":12: vehicles.a.speed: unknown YAML tag '!metres' on '10'")
 
 
 def test_a_python_tag_is_refused(tmp_path):
