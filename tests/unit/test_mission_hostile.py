@@ -271,3 +271,52 @@ def test_the_cli_says_file_line_and_reason_with_exit_2(tmp_path):
     r = gcs_plan(f)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr == f"gcs: invalid mission file:\n{f}:{LIMITS.depth + 1}: {'[0]' * (LIMITS.depth - 1)}: nested more than {LIMITS.depth} levels deep (a mission file needs 7)\n"
+
+
+# --- the bounded reader reads what yaml.safe_load reads ------------------------------------------------
+
+def _load_or_none(text: str, loader):
+    import yaml
+
+    try:
+        return yaml.load(text, Loader=loader)
+    except (yaml.YAMLError, ValueError, RecursionError):
+        return None
+
+
+@pytest.mark.parametrize("loader_name", ["CSafeLoader", "SafeLoader"])
+def test_the_bounded_reader_gives_safe_loads_values(monkeypatch, loader_name):
+    # the same values as yaml.load with the same parser: libyaml's (what gcs uses when PyYAML has it) or
+    # PyYAML's own; the two parsers differ on some garbage (libyaml takes a tab in a plain scalar)
+    import yaml
+
+    from missions import safe_yaml
+    from tests.conftest import EXAMPLES
+    from tests.unit.test_mission_fuzz import cases
+
+    loader = getattr(yaml, loader_name, None)
+    if loader is None:
+        pytest.skip(f"PyYAML without {loader_name}")
+    monkeypatch.setattr(safe_yaml, "_LOADER", loader)
+    texts = [p.read_text() for p in sorted(EXAMPLES.glob("*.yaml"))]
+    texts += ["a: [010, 0x1f, 1_000, 1:30, +5, -0, 0.5e+3, .5, 1e3, .inf, ~, yes, No, '12', !!str 7, !!float 3, "
+              "2024-01-02, [1, 2]]\nb: &x {c: 1}\nd: *x\n"]
+    for name, data in cases(300):
+        if name.endswith(":deep"):
+            continue  # PyYAML's own composer recurses: RecursionError after seconds, nothing to compare
+        try:
+            texts.append(data.decode("utf-8"))
+        except UnicodeDecodeError:
+            continue
+    compared = 0
+    for text in texts:
+        expected = _load_or_none(text, loader)
+        try:
+            got, _ = safe_yaml.read(text)
+        except safe_yaml.YamlProblem:
+            continue  # refused on purpose (depth, tags, merge keys, aliases past the bound, ...)
+        if expected is None and got is None:
+            continue
+        assert got == expected or (got != got and expected != expected), text[:200]  # nan != nan
+        compared += 1
+    assert compared > 100
