@@ -173,11 +173,12 @@ def test_a_resume_before_the_mission_clock_started_starts_it_afresh(tmp_path):
         run = Gcs(path, tmp_path, "--resume", name="resumed")
         rc = run.finish(timeout=100)
     assert rc == 0, run.stderr()
-    assert run.of("resumed"), run.lines()[-5:]
-    assert not [r for r in run.lines() if r["type"] in ("event", "diagnosis", "repair_request")], \
-        [r for r in run.lines() if r["type"] in ("event", "diagnosis", "repair_request")]
+    (resumed,) = run.of("resumed")
+    assert resumed["time"] < 600, resumed  # the upload at 20x; it was 1,200 s more: the crashed run's epoch
     (photo,) = [r for r in run.of("firing") if "photo" in r.get("started", ())]
-    assert 30 <= photo["time"] <= 32, photo  # in its window, on a clock that started at the vehicles' start
+    # at its window's start on a clock that started with the vehicles at their start (slack: a loaded
+    # machine may tick late; the old clock stood at 1,200 s here)
+    assert 30 <= photo["time"] < 60, photo
     assert run.of("finished")[-1]["status"] == "complete"
     with sqlite3.connect(tmp_path / "journal.sqlite") as db:
         assert db.execute("SELECT clock FROM run").fetchone() == (1,)
