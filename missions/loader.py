@@ -88,9 +88,10 @@ def parse_mission(text: str, *, source: str = "<mission>", limits: Limits = LIMI
         raise MissionFileError(source, [Problem(path="", message="the file is empty; expected a mapping with 'mission', 'vehicles', 'tasks'")])
     v = _Validator(lines, limits)
     mission = v.mission(data, source)
-    if mission is not None:
+    checked = mission if mission is not None else v.partial
+    if checked is not None:  # every problem at once: the vehicles layer's too
         for check in checks:
-            for path, message in check(mission):
+            for path, message in check(checked):
                 v.err(path, message)
     if v.problems:
         raise MissionFileError(source, v.problems)
@@ -202,6 +203,7 @@ class _Validator:
         self.limits = limits
         self.problems: list[Problem] = []
         self.warnings: list[Problem] = []
+        self.partial: Mission | None = None  # the mission as far as it validated (for further checks)
 
     def _problem(self, path: str, message: str) -> Problem:
         return Problem(path=path, message=message, line=safe_yaml.line_of(self.lines, path))
@@ -339,11 +341,12 @@ class _Validator:
         self.check_precedence_cycles(tasks)
         self.check_goal_cycles(goals)
         resolution = self.resolution(data.get("resolution"), tasks) if "resolution" in data else None
-        if self.problems:
-            return None
         mission = Mission(name=name, origin=origin, weights=weights, map=mmap, vehicles=vehicles,
                           tasks=tasks, goals=goals, events=events, reactions=reactions, commands=commands,
                           source=source, resolution=resolution)
+        self.partial = mission  # what did validate: the further checks see it even when others failed
+        if self.problems:
+            return None
         if resolution is None:
             grid = self.derived_grid(mission)
             if self.problems:

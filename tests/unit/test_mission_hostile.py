@@ -233,6 +233,13 @@ def test_good_link_urls_load():
         assert parse_mission(GOOD.replace("udpin://127.0.0.1:14550", url)).vehicles["a"].link == url
 
 
+def test_a_bad_mode_is_named_with_the_other_mistakes(tmp_path):
+    msgs = refused(GOOD.replace("speed: 10", "speed: 0") + "reactions: {copter: FLYAWAY}\n", tmp_path)
+    assert msgs == [":12: vehicles.a.speed: must be greater than 0 m/s, got 0",
+                    ":25: reactions.copter: ArduPilot copter has no mode FLYAWAY; expected one of BRAKE, LAND, LOITER, "
+                    "POSHOLD, RTL, SMART_RTL"]
+
+
 def test_unknown_reaction_modes(tmp_path):
     msgs = refused(GOOD + "reactions: {copter: FLYAWAY, rover: SELFDESTRUCT}\n", tmp_path)
     assert msgs == [
