@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import json
 
 from gcs.fleetplan import prepare
 from gcs.itemtable import format_items
 from gcs.planning import add_plan_argument, add_solver_arguments, plan_or_solve
 from gcs.upload import ProgressBars, upload_fleet
+from vehicles.items import MissionItem
 from vehicles.link import ProtocolTimeouts, load_signing_key
 
 
@@ -24,6 +26,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--retries", type=int, default=None, help="protocol retries (default 5)")
     p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key file (else $ELAIA_SIGNING_KEY)")
     p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR")
+    p.add_argument("--json", action="store_true",
+                   help="print the results (with --dry-run: the items) as JSON on stdout, no progress bars")
     add_solver_arguments(p)
 
 
@@ -35,6 +39,11 @@ def run(args: argparse.Namespace) -> int:
         if n not in mission.vehicles:
             print(f"gcs: no vehicle {n!r} in {args.file}; it has {', '.join(mission.vehicles)}")
             return 2
+    if args.dry_run and args.json:
+        print(json.dumps([{"vehicle": n, "sysid": mission.vehicles[n].sysid, "kind": mission.vehicles[n].kind,
+                           "link": mission.vehicles[n].link, "items": [item_json(it) for it in fleet.items[n]]}
+                          for n in names], indent=2))
+        return 0
     if args.dry_run:
         for n in names:
             print(f"# {n} (sysid {mission.vehicles[n].sysid}, {mission.vehicles[n].kind}, {mission.vehicles[n].link})")
@@ -49,9 +58,21 @@ def run(args: argparse.Namespace) -> int:
     timeouts = ProtocolTimeouts(**kw) if kw else None
     results = asyncio.run(upload_fleet(mission, fleet.items, vehicles=names, wait=args.wait, timeouts=timeouts,
                                        signing_key=load_signing_key(args.signing_key), tlog_dir=args.tlog,
-                                       progress=ProgressBars(names)))
-    print(format_results(results))
+                                       progress=None if args.json else ProgressBars(names)))
+    if args.json:
+        print(json.dumps([{"vehicle": r.vehicle, "sysid": r.sysid, "link": r.link, "items": r.items,
+                           "seconds": r.seconds, "verified": r.verified, "ok": r.ok, "error": r.error}
+                          for r in results], indent=2))
+    else:
+        print(format_results(results))
     return 0 if all(r.ok for r in results) else 1
+
+
+def item_json(it: MissionItem) -> dict:
+    """One item as `--dry-run --json` prints it: the plan's values (null = not set), before any firmware's wire rules."""
+    return {"seq": it.seq, "command": it.command_name.removeprefix("MAV_CMD_"), "frame": it.frame,
+            "params": [it.param1, it.param2, it.param3, it.param4], "x": it.x, "y": it.y, "z": it.z,
+            "serves": it.ref}
 
 
 def format_results(results) -> str:

@@ -118,3 +118,20 @@ def test_gcs_run_flies_the_saved_plan(tmp_path):
     assert first["tasks"] == {t["task"]: {"recipe": t["recipe"], "start": t["start"], "end": t["end"],
                                           "agents": sorted(t["agents"])} for t in plan["tasks"]}
     assert [ln["status"] for ln in lines if ln["type"] == "finished"] == ["complete"]
+
+
+def test_upload_json_reports_each_vehicle_and_its_dry_run_the_items(tmp_path):
+    path, _ = mission_on_free_port(tmp_path)
+    saved = tmp_path / "p.json"
+    assert gcs("plan", str(path), "--out", str(saved), "--quiet").returncode == 0
+    dry = gcs("upload", str(path), "--plan", str(saved), "--dry-run", "--json")
+    planned = {v["sysid"]: v["items"] for v in json.loads(dry.stdout)}
+    assert sorted(planned) == [1, 2, 3, 4] and all(items[0]["serves"] == "home" for items in planned.values())
+    with StubFleet.from_mission_file(path, speedup=10).run_in_thread() as fleet:
+        r = gcs("upload", str(path), "--plan", str(saved), "--json", "--vehicle", "a", "--vehicle", "c")
+        assert r.returncode == 0, r.stderr
+        results = json.loads(r.stdout)  # nothing but the JSON on stdout: no progress bars
+        assert [(x["vehicle"], x["ok"], x["verified"], x["error"]) for x in results] == [
+            ("a", True, True, None), ("c", True, True, None)]
+        for x in results:
+            assert x["items"] == len(planned[x["sysid"]]) == len(fleet.state(x["sysid"]).mission)
