@@ -54,7 +54,11 @@ async def test_the_fleet_table_fills_in_from_the_vehicles_telemetry(tmp_path, si
                 for r in app.state.vehicles:
                     assert r.satellites == 10 and abs(r.altitude) < 1 and r.ground_speed < 0.5
                     assert r.home_distance < 2  # on the ground where it started
-                await pilot.pause()
+                def shown() -> bool:  # the table redraws (and widens its columns) after the state changes
+                    rows = [line.split() for line in screen_text(app).splitlines()]
+                    return all(any(r[:1] == [n] and "3D" in r and "10" in r for r in rows) for n in mission.vehicles)
+
+                await until(app, pilot, shown, "the fleet table showing every vehicle's fix", timeout=20)
                 text = screen_text(app)
                 for name in mission.vehicles:
                     row = next(line.split() for line in text.splitlines() if line.split()[:1] == [name])
