@@ -11,7 +11,14 @@ from dataclasses import dataclass
 from missions.model import Mission
 from vehicles.firmware import differences
 from vehicles.items import MissionItem
-from vehicles.link import LinkError, MissionRejected, ProtocolTimeouts, SigningKey, open_link
+from vehicles.link import (
+    LinkError,
+    MissionRejected,
+    ProtocolTimeouts,
+    SigningKey,
+    SigningState,
+    open_link,
+)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -41,7 +48,8 @@ async def upload_fleet(mission: Mission, items: Mapping[str, Sequence[MissionIte
     by_link: dict[str, list[str]] = {}
     for name in names:
         by_link.setdefault(mission.vehicles[name].link, []).append(name)
-    groups = [_upload_link(url, group, mission, items, wait=wait, timeouts=timeouts, signing_key=signing_key,
+    signing = SigningState(signing_key) if signing_key is not None else None  # one stream table, every link
+    groups = [_upload_link(url, group, mission, items, wait=wait, timeouts=timeouts, signing=signing,
                            tlog_dir=tlog_dir, progress=progress) for url, group in by_link.items()]
     results = [r for rs in await asyncio.gather(*groups) for r in rs]
     order = {n: i for i, n in enumerate(names)}
@@ -49,14 +57,14 @@ async def upload_fleet(mission: Mission, items: Mapping[str, Sequence[MissionIte
 
 
 async def _upload_link(url: str, names: list[str], mission: Mission, items: Mapping[str, Sequence[MissionItem]], *,
-                       wait: float, timeouts: ProtocolTimeouts | None, signing_key: SigningKey | None,
+                       wait: float, timeouts: ProtocolTimeouts | None, signing: SigningState | None,
                        tlog_dir: str | None, progress: ProgressFn | None) -> list[UploadResult]:
     tlog = None
     if tlog_dir:
         safe = url.replace("://", "_").replace(":", "_").replace("/", "_")
         tlog = f"{tlog_dir.rstrip('/')}/{safe}.tlog"
     try:
-        async with open_link(url, timeouts=timeouts, signing_key=signing_key, tlog=tlog) as link:
+        async with open_link(url, timeouts=timeouts, signing=signing, tlog=tlog) as link:
             return list(await asyncio.gather(*(
                 _upload_one(link, name, mission.vehicles[name].sysid, url, items[name], wait, progress)
                 for name in names)))
@@ -77,6 +85,9 @@ async def _upload_one(link, name: str, sysid: int, url: str, items: Sequence[Mis
         await link.wait_vehicle(sysid, timeout=wait)
         await link.upload(sysid, items, progress=report("upload"))
         await link.verify(sysid, items, progress=report("verify"))
+        # Another address speaking as this vehicle: what was verified is the bound address's mission, and
+        # which of the two is the vehicle the operator must say (before the first heartbeat, anyone could).
+        conflict = next((c for c in link.conflicts() if c.sysid == sysid), None)
     except LinkError as e:
         error = f"{e.title}: {e}"
         if isinstance(e, MissionRejected):
@@ -84,7 +95,8 @@ async def _upload_one(link, name: str, sysid: int, url: str, items: Sequence[Mis
         return UploadResult(vehicle=name, sysid=sysid, link=url, items=len(items),
                             seconds=time.perf_counter() - started, error=error)
     return UploadResult(vehicle=name, sysid=sysid, link=url, items=len(items),
-                        seconds=time.perf_counter() - started, verified=True)
+                        seconds=time.perf_counter() - started, verified=True,
+                        error=None if conflict is None else f"address conflict: {conflict.describe()}")
 
 
 async def _left_after_refusal(link, sysid: int, items: Sequence[MissionItem]) -> str:

@@ -15,7 +15,7 @@ import sys
 from collections.abc import Sequence
 
 from sitl_stub import faults as F
-from sitl_stub.fleet import StubFleet
+from sitl_stub.fleet import StubFleet, load_signing_key
 from sitl_stub.kinematics import offset
 from sitl_stub.vehicle import BOOT_TIME_S, KINDS, VehicleSpec
 
@@ -40,8 +40,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speedup", type=float, default=1.0, metavar="K",
                    help="simulated time runs K times faster (protocol timers stay wall-clock)")
     p.add_argument("--faults", metavar="SCENARIO.yaml", help="fault scenario file")
-    p.add_argument("--signing-key", metavar="HEX|FILE",
-                   help="MAVLink 2 signing key: 64 hex digits or a file (never logged)")
+    p.add_argument("--signing-key", metavar="FILE",
+                   help="MAVLink 2 signing key file: 64 hex digits, a passphrase (SHA-256, as MAVProxy and the "
+                        "GCS take it) or 32 bytes; else $ELAIA_SIGNING_KEY. Never the key itself: it would show "
+                        "in ps")
     p.add_argument("--ardupilot-legacy", action="store_true",
                    help="request upload items with legacy MISSION_REQUEST, as ArduPilot 4.x does")
     p.add_argument("--ready-after", type=float, default=3.0, metavar="S",
@@ -84,7 +86,7 @@ def _vehicle_specs(args: argparse.Namespace) -> list[VehicleSpec]:
 def make_fleet(args: argparse.Namespace) -> StubFleet:
     """The fleet the arguments describe."""
     scenario = F.load_scenario(args.faults) if args.faults else ()
-    common = dict(speedup=args.speedup, faults=scenario, signing_key=args.signing_key,
+    common = dict(speedup=args.speedup, faults=scenario, signing_key=load_signing_key(args.signing_key),
                   ardupilot_legacy=args.ardupilot_legacy, ready_after=args.ready_after,
                   boot_time=args.boot_time)
     if args.file:

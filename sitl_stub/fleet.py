@@ -15,12 +15,14 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import hashlib
 import logging
+import os
 import random
 import struct
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import replace
 from pathlib import Path
 
@@ -28,16 +30,62 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl_stub import faults as F
 from sitl_stub.missionfile import load_vehicles
-from sitl_stub.transport import Encoder, Endpoint, LinkUrl, make_endpoint, parse_link
+from sitl_stub.transport import Encoder, Endpoint, LinkUrl, Signing, make_endpoint, parse_link
 from sitl_stub.vehicle import BOOT_TIME_S, Out, SimVehicle, VehicleSpec, VehicleState
 
 log = logging.getLogger("sitl_stub")
 
 TICK_S = 0.02  # wall-clock period of the simulation loop
+KEY_ENV = "ELAIA_SIGNING_KEY"  # the GCS reads the same variable: one key for both sides of a test bench
+
+
+def _key_from_text(text: str) -> bytes:
+    """64 hex digits are the key; any other text is a passphrase hashed with SHA-256 (MAVProxy's and the
+    GCS's rule, so that one passphrase gives both sides the same key)."""
+    text = text.strip()
+    if not text:
+        raise F.StubConfigError("the signing key is empty")
+    try:
+        key = bytes.fromhex(text) if len(text) == 64 else b""
+    except ValueError:
+        key = b""
+    return key or hashlib.sha256(text.encode("utf-8")).digest()
+
+
+def _key_from_file(path: Path) -> bytes:
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise F.StubConfigError(f"cannot read signing key file {path}: {exc.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        text = None
+    if len(raw) == 32 and (text is None or not text.strip().isprintable()):
+        return raw  # the key's 32 bytes themselves
+    if text is None:
+        raise F.StubConfigError(f"signing key file {path}: expected 64 hex digits, a passphrase or 32 bytes")
+    return _key_from_text(text)
+
+
+def load_signing_key(path: str | Path | None = None, environ: Mapping[str, str] | None = None) -> bytes | None:
+    """The key from the file `path` if given, else from $ELAIA_SIGNING_KEY, else None (no signing).
+
+    Never from the command line itself: a key there is visible to every user in `ps`.
+    """
+    if path is not None:
+        p = Path(path)
+        if not p.is_file():
+            # Never echo the value: it may be the key itself, typed where a file name belongs.
+            raise F.StubConfigError("--signing-key takes a file holding the key (64 hex digits, a passphrase or "
+                                    f"32 bytes), or set ${KEY_ENV}: a key on the command line shows in ps")
+        return _key_from_file(p)
+    value = (os.environ if environ is None else environ).get(KEY_ENV)
+    return _key_from_text(value) if value is not None else None
 
 
 def parse_signing_key(value: bytes | str | Path | None) -> bytes | None:
-    """A 32-byte key from bytes, 64 hex digits, or a file holding either."""
+    """A 32-byte key from bytes, 64 hex digits, or a file (64 hex digits, a passphrase or 32 bytes)."""
     if value is None:
         return None
     if isinstance(value, bytes):
@@ -45,19 +93,16 @@ def parse_signing_key(value: bytes | str | Path | None) -> bytes | None:
             raise F.StubConfigError("signing key must be 32 bytes")
         return value
     text = str(value).strip()
-    p = Path(text)
-    if len(text) != 64 and p.is_file():
-        raw = p.read_bytes()
-        if len(raw) == 32:
-            return raw
-        text = raw.decode("ascii", errors="replace").strip()
+    if len(text) != 64 and Path(text).is_file():
+        return _key_from_file(Path(text))
     try:
         key = bytes.fromhex(text)
     except ValueError:
         key = b""
     if len(key) != 32:
         # Never echo the value: it may be (most of) a secret.
-        raise F.StubConfigError("signing key must be 64 hex digits, or a file holding 64 hex digits or 32 bytes")
+        raise F.StubConfigError("signing key must be 64 hex digits, or a file holding 64 hex digits, a "
+                                "passphrase or 32 bytes")
     return key
 
 
@@ -76,7 +121,9 @@ class StubFleet:
         ready_after: float = 3.0,
         boot_time: float = BOOT_TIME_S,
         seed: int = 0,
+        wall_clock: Callable[[], float] = time.time,
     ) -> None:
+        """`wall_clock`: wall seconds for the signing timestamps (tests move it to age the fleet)."""
         specs = list(vehicles)
         if not specs:
             raise F.StubConfigError("a fleet needs at least one vehicle")
@@ -86,6 +133,8 @@ class StubFleet:
             raise F.StubConfigError(f"boot_time must be >= 0, got {boot_time!r}")
         self.speedup = float(speedup)
         self._key = parse_signing_key(signing_key)
+        # one signing state for every link and component: a frame replayed onto any of them is refused
+        self._signing = Signing(self._key, clock=wall_clock) if self._key is not None else None
         self._links: dict[str, LinkUrl] = {}
         self._members: dict[str, list[SimVehicle]] = {}
         self.vehicles: dict[int, SimVehicle] = {}
@@ -135,7 +184,7 @@ class StubFleet:
         self._loop = asyncio.get_running_loop()
         try:
             for url, parsed in self._links.items():
-                ep = make_endpoint(parsed, self._on_message, self._key)
+                ep = make_endpoint(parsed, self._on_message, self._signing)
                 await ep.open()
                 self._endpoints[url] = ep
         except OSError as exc:
@@ -354,7 +403,7 @@ class StubFleet:
             key = (v.sysid, compid, v.boot_count)  # a reboot starts sequence numbers afresh
             enc = self._encoders.get(key)
             if enc is None:
-                enc = self._encoders[key] = Encoder(v.sysid, compid, self._key)
+                enc = self._encoders[key] = Encoder(v.sysid, compid, signing=self._signing)
             try:
                 data = enc.encode(msg)
             except struct.error as exc:  # a field out of range: a simulator bug, never fatal

@@ -10,15 +10,25 @@ A link URL in a mission file is the GCS's side; the stub takes the opposite role
 
 `udp://H:P` is taken as `udpin://` (MAVSDK's and pymavlink's meaning). Every vehicle
 sharing a URL shares one endpoint; the fleet routes by system id.
+
+Who is the GCS: a UDP endpoint binds each sysid that talks to it to the address it first came
+from (`PeerBindings`); on `udpin` the URL's own address is the GCS's, always. A frame claiming a
+bound sysid from another address is ignored (and logged once), so a third socket cannot wipe a
+mission by speaking as the GCS. Only bound addresses are sent to: an address that never sent a
+valid frame gets nothing and costs nothing (no table per source port).
+
+Signing (`Signing`): timestamps from the clock, and one table of (link id, sysid, compid) ->
+last timestamp for the whole fleet, so a signed frame replayed later, from any address, is refused.
 """
 
 from __future__ import annotations
 
 import asyncio
+import hashlib
+import hmac
 import ipaddress
 import logging
 import time
-from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -28,8 +38,10 @@ from sitl_stub.faults import StubConfigError
 
 log = logging.getLogger("sitl_stub.transport")
 
-MAX_UDP_PEERS = 8  # addresses a bound endpoint answers to, most recent first
+MAX_UDP_PEERS = 8  # sysids (GCSs) a UDP endpoint keeps an address for, and so sends to
+REBIND_QUIET_S = 3.0  # a sysid's address may move once the bound one has been silent this long
 SIGNING_EPOCH = 1420070400  # 2015-01-01, MAVLink 2 signing's time origin
+NEW_STREAM_WINDOW = 60 * 100_000  # a stream never seen may be one minute behind us, no more (10 µs units)
 
 Receiver = Callable[["Endpoint", mavlink.MAVLink_message], None]
 
@@ -78,11 +90,55 @@ def parse_link(url: str) -> LinkUrl:
 
 def signing_timestamp(now: float | None = None) -> int:
     """MAVLink 2 signing timestamp (10 µs units since 2015-01-01) for wall time `now`."""
-    return int(((time.time() if now is None else now) - SIGNING_EPOCH) * 100_000)
+    return max(int(((time.time() if now is None else now) - SIGNING_EPOCH) * 100_000), 0)
 
 
-def make_parser(key: bytes | None) -> mavlink.MAVLink:
-    """A decoder; with a key it rejects unsigned and wrongly signed packets."""
+class Signing:
+    """The stub's MAVLink 2 signing: one key, our timestamps, and the streams heard (shared by every
+    endpoint and encoder of a fleet).
+
+    Outgoing timestamps come from `clock` (wall seconds) and never repeat or go back. An incoming
+    signed frame is accepted if its signature verifies and its timestamp is newer than the last one
+    of its (link id, sysid, compid) stream; a stream never seen may be up to one minute behind our
+    own timestamp. Streams change only after the signature verified.
+    """
+
+    def __init__(self, key: bytes, *, clock: Callable[[], float] = time.time, link_id: int = 0) -> None:
+        if len(key) != 32:
+            raise ValueError("a MAVLink 2 signing key is 32 bytes")
+        self.key, self.link_id, self._clock = key, link_id, clock
+        self._last = 0
+        self._streams: dict[tuple[int, int, int], int] = {}
+
+    def now(self) -> int:
+        return max(self._last, signing_timestamp(self._clock()))
+
+    def next_timestamp(self) -> int:
+        ts = max(self._last + 1, signing_timestamp(self._clock()))
+        self._last = ts
+        return ts
+
+    def check(self, frame: bytes, sysid: int, compid: int) -> str | None:
+        """None if the frame is accepted, else why not: unsigned, bad signature, replay, too old."""
+        if len(frame) < 13 + 12 or frame[0] != mavlink.PROTOCOL_MARKER_V2 or not frame[2] & 0x01:
+            return "unsigned"
+        if not hmac.compare_digest(hashlib.sha256(self.key + frame[:-6]).digest()[:6], frame[-6:]):
+            return "bad signature"
+        ts = int.from_bytes(frame[-12:-6], "little")
+        stream = (frame[-13], sysid, compid)
+        last = self._streams.get(stream)
+        if last is not None and ts <= last:
+            return "replay"
+        if last is None and ts + NEW_STREAM_WINDOW < self.now():
+            return "too old"
+        self._streams[stream] = ts
+        self._last = max(self._last, ts)
+        return None
+
+
+def make_parser(key: bytes | None = None) -> mavlink.MAVLink:
+    """A pymavlink decoder (robust parsing). With a key it checks signatures pymavlink's way, per
+    decoder; the stub's endpoints do not use that (see `Signing`), test peers may."""
     mav = mavlink.MAVLink(None, 0, 0)
     mav.robust_parsing = True
     if key is not None:
@@ -91,31 +147,95 @@ def make_parser(key: bytes | None) -> mavlink.MAVLink:
 
 
 class Encoder:
-    """Packs messages as one (sysid, compid) with its own sequence numbers."""
+    """Packs messages as one (sysid, compid) with its own sequence numbers, signed when given a key."""
 
-    def __init__(self, sysid: int, compid: int, key: bytes | None = None) -> None:
+    def __init__(self, sysid: int, compid: int, key: bytes | None = None, *, signing: Signing | None = None) -> None:
         self._mav = mavlink.MAVLink(None, sysid, compid)
-        if key is not None:
-            self._mav.signing.secret_key = key
+        self._signing = signing if signing is not None else (Signing(key) if key is not None else None)
+        if self._signing is not None:
+            self._mav.signing.secret_key = self._signing.key
             self._mav.signing.sign_outgoing = True
-            self._mav.signing.timestamp = signing_timestamp()
+            self._mav.signing.link_id = self._signing.link_id
 
     def encode(self, msg: mavlink.MAVLink_message) -> bytes:
         """Bytes of `msg` as sent by this component (advances the sequence number)."""
+        if self._signing is not None:
+            # pymavlink would count on from the encoder's creation (and fall behind the clock)
+            self._mav.signing.timestamp = self._signing.next_timestamp()
         buf = msg.pack(self._mav)
         self._mav.seq = (self._mav.seq + 1) % 256
         return bytes(buf)
 
 
+class PeerBindings:
+    """For each sysid that talks to a UDP endpoint, the one address it speaks from.
+
+    The first address a sysid is heard from is bound (`fixed`, the GCS's address on a udpin URL, is
+    bound to whatever sysid it speaks with, always). A bound sysid from another address is ignored,
+    unless the bound address has been silent for `quiet` seconds: a GCS restarted on a udpout link
+    comes back from a new source port, and unsigned MAVLink cannot tell it from anyone else (signing
+    can: with a key, only key holders get this far). At most `limit` sysids are bound; when full, a
+    new one takes the place of the quietest binding that has been silent `quiet` seconds, else waits.
+    """
+
+    def __init__(self, fixed: tuple | None, *, quiet: float = REBIND_QUIET_S, limit: int = MAX_UDP_PEERS,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.fixed, self.quiet, self.limit, self._clock = fixed, quiet, limit, clock
+        self._bound: dict[int, tuple] = {}
+        self._heard: dict[int, float] = {}
+        self._warned: dict[int, tuple] = {}  # sysid -> the claimant last logged (once each)
+        self.ignored = 0  # frames from an address claiming a sysid bound elsewhere
+        self.addresses: tuple = () if fixed is None else (fixed,)
+
+    def bound(self, sysid: int) -> tuple | None:
+        return self._bound.get(sysid)
+
+    def admit(self, sysid: int, addr: tuple) -> bool:
+        """True if a frame of `sysid` from `addr` is to be used (binding it if need be)."""
+        bound = self._bound.get(sysid)
+        now = self._clock()
+        if bound == addr:
+            self._heard[sysid] = now
+            return True
+        if bound is None or addr == self.fixed or (bound != self.fixed and now - self._heard[sysid] >= self.quiet):
+            if bound is None and len(self._bound) >= self.limit and not self._evict(now):
+                self.ignored += 1
+                return False
+            if bound is not None:
+                log.info("sysid %d now speaks from %s (was %s, silent for %.1f s)", sysid, addr, bound,
+                         now - self._heard[sysid])
+            self._bound[sysid], self._heard[sysid] = addr, now
+            self._warned.pop(sysid, None)
+            self.addresses = tuple(dict.fromkeys(
+                ([self.fixed] if self.fixed is not None else []) + list(self._bound.values())))
+            return True
+        self.ignored += 1
+        if self._warned.get(sysid) != addr:
+            self._warned[sysid] = addr
+            log.warning("ignoring frames claiming sysid %d from %s: it is bound to %s", sysid, addr, bound)
+        return False
+
+    def _evict(self, now: float) -> bool:
+        quiet = [(self._heard[s], s) for s, a in self._bound.items()
+                 if a != self.fixed and now - self._heard[s] >= self.quiet]
+        if not quiet:
+            return False
+        _, sysid = min(quiet)
+        del self._bound[sysid], self._heard[sysid]
+        return True
+
+
 class Endpoint:
     """One socket (or TCP server) shared by the vehicles on one link URL."""
 
-    def __init__(self, link: LinkUrl, receiver: Receiver, key: bytes | None) -> None:
+    def __init__(self, link: LinkUrl, receiver: Receiver, signing: Signing | None) -> None:
         self.link = link
         self._receiver = receiver
-        self._key = key
-        self._parsers: dict[object, mavlink.MAVLink] = {}
+        self._signing = signing
+        self._parsers: dict[object, mavlink.MAVLink] = {}  # stream peers (TCP connections) only
+        self._datagrams = make_parser()  # one for every UDP peer: nothing spans datagrams
         self.rejected = 0  # packets that failed CRC or signature checks
+        self.refused: dict[str, int] = {}  # signing refusals by reason (unsigned, bad signature, replay…)
 
     @property
     def local_address(self) -> tuple[str, int]:
@@ -138,16 +258,21 @@ class Endpoint:
         """Wait until every connection has ended (after `close`)."""
         return
 
+    def _admit(self, msg: mavlink.MAVLink_message, peer: object) -> bool:
+        """Whether a decoded (and, with a key, verified) message is to be used: UDP checks its sender."""
+        return True
+
     def _feed(self, peer: object, data: bytes, *, datagram: bool = False) -> None:
-        parser = self._parsers.get(peer)
-        if parser is None:
-            parser = self._parsers[peer] = make_parser(self._key)
-        elif datagram:
+        if datagram:
             # A UDP packet never continues in the next datagram: start each one afresh, so
-            # a junk header cannot swallow the packets after it. Signing state is kept.
-            fresh = make_parser(None)
-            fresh.signing = parser.signing
-            parser = self._parsers[peer] = fresh
+            # a junk header cannot swallow the packets after it.
+            parser = self._datagrams
+            parser.buf, parser.buf_index, parser.have_prefix_error = bytearray(), 0, False
+            parser.expected_length = mavlink.HEADER_LEN_V1 + 2
+        else:
+            parser = self._parsers.get(peer)
+            if parser is None:
+                parser = self._parsers[peer] = make_parser()
         try:
             msgs = parser.parse_buffer(data) or []
         except mavlink.MAVError as exc:
@@ -162,6 +287,16 @@ class Endpoint:
                 self.rejected += 1
                 continue
             if isinstance(msg, mavlink.MAVLink_unknown):
+                continue
+            if self._signing is not None:
+                why = self._signing.check(bytes(msg.get_msgbuf()), msg.get_srcSystem(), msg.get_srcComponent())
+                if why is not None:
+                    self.rejected += 1
+                    self.refused[why] = self.refused.get(why, 0) + 1
+                    log.debug("refused a %s frame from %s: %s", msg.get_type(), peer, why)
+                    continue
+                msg._signed = True
+            if not self._admit(msg, peer):
                 continue
             self._receiver(self, msg)
 
@@ -179,11 +314,11 @@ def _loopback_for(host: str) -> str:
 class UdpEndpoint(Endpoint, asyncio.DatagramProtocol):
     """UDP: either sends to the GCS's port (udpin) or binds the port the GCS sends to."""
 
-    def __init__(self, link: LinkUrl, receiver: Receiver, key: bytes | None) -> None:
-        super().__init__(link, receiver, key)
+    def __init__(self, link: LinkUrl, receiver: Receiver, signing: Signing | None) -> None:
+        super().__init__(link, receiver, signing)
         self._transport: asyncio.DatagramTransport | None = None
-        self._peers: OrderedDict[tuple, None] = OrderedDict()
         self._fixed: tuple | None = None
+        self.bindings = PeerBindings(None)
 
     async def open(self) -> None:
         loop = asyncio.get_running_loop()
@@ -195,6 +330,7 @@ class UdpEndpoint(Endpoint, asyncio.DatagramProtocol):
             local = (_loopback_for(host), 0)
         else:
             local = (self.link.host, self.link.port)
+        self.bindings = PeerBindings(self._fixed)
         self._transport, _ = await loop.create_datagram_endpoint(lambda: self, local_addr=local)
 
     @property
@@ -204,12 +340,10 @@ class UdpEndpoint(Endpoint, asyncio.DatagramProtocol):
         return sock[0], sock[1]
 
     def datagram_received(self, data: bytes, addr: tuple) -> None:
-        if addr != self._fixed:
-            self._peers[addr] = None
-            self._peers.move_to_end(addr)
-            while len(self._peers) > MAX_UDP_PEERS:
-                self._peers.popitem(last=False)
-        self._feed(addr, data, datagram=True)
+        self._feed((addr[0], addr[1]), data, datagram=True)
+
+    def _admit(self, msg: mavlink.MAVLink_message, peer: object) -> bool:
+        return self.bindings.admit(msg.get_srcSystem(), peer)
 
     def error_received(self, exc: Exception) -> None:
         # ICMP port unreachable while the GCS is not up yet: keep sending, as a radio would.
@@ -218,9 +352,7 @@ class UdpEndpoint(Endpoint, asyncio.DatagramProtocol):
     def send(self, data: bytes) -> None:
         if self._transport is None or self._transport.is_closing():
             return
-        if self._fixed is not None:
-            self._transport.sendto(data, self._fixed)
-        for peer in self._peers:
+        for peer in self.bindings.addresses:  # the URL's GCS and the addresses bound to a sysid: no one else
             self._transport.sendto(data, peer)
 
     def close(self) -> None:
@@ -231,8 +363,8 @@ class UdpEndpoint(Endpoint, asyncio.DatagramProtocol):
 class TcpEndpoint(Endpoint):
     """A TCP server; every connected client gets every packet."""
 
-    def __init__(self, link: LinkUrl, receiver: Receiver, key: bytes | None) -> None:
-        super().__init__(link, receiver, key)
+    def __init__(self, link: LinkUrl, receiver: Receiver, signing: Signing | None) -> None:
+        super().__init__(link, receiver, signing)
         self._server: asyncio.Server | None = None
         self._writers: set[asyncio.StreamWriter] = set()
         self._tasks: set[asyncio.Task] = set()
@@ -287,7 +419,7 @@ class TcpEndpoint(Endpoint):
                 t.cancel()
 
 
-def make_endpoint(link: LinkUrl, receiver: Receiver, key: bytes | None) -> Endpoint:
+def make_endpoint(link: LinkUrl, receiver: Receiver, signing: Signing | None) -> Endpoint:
     """The endpoint class for the link's scheme."""
     cls = TcpEndpoint if link.scheme == "tcp" else UdpEndpoint
-    return cls(link, receiver, key)
+    return cls(link, receiver, signing)

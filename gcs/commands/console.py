@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from gcs.planning import add_solver_arguments, config_from, load_file, plan_for
+from gcs.signing import add_signing_argument, signing_key_from
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -17,11 +18,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="mission seconds per wall second, for accelerated stub fleets (default 1): it scales the "
                         "plan's times, windows and latencies, not the link's time-outs (wall seconds)")
     p.add_argument("--auto-repair", action="store_true", help="adopt repairs at once instead of asking")
+    add_signing_argument(p)
     add_solver_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
     mission = load_file(args)  # a bad file (or plan) is reported before the screen is taken over
+    signing_key = None if args.offline else signing_key_from(args)  # and so is an unreadable key
     saved = plan_for(mission, args.plan) if isinstance(args.plan, str) else None
     # Textual is imported here, not at module level: `gcs plan` and friends must start fast
     from gcs.console.app import ConsoleApp
@@ -34,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
         from gcs.console.live import LiveBackend
 
         backend = LiveBackend(args.file, mission, time_scale=args.time_scale, planner_config=config_from(args),
-                              auto_repair=args.auto_repair)
+                              auto_repair=args.auto_repair, signing_key=signing_key)
     if saved is not None:
         backend.use_plan(saved, args.plan)
     app = ConsoleApp(backend, plan_on_start=bool(args.plan))

@@ -18,12 +18,14 @@ from typing import TYPE_CHECKING, Any
 import missions
 from gcs.execution.monitor import MonitorConfig
 from gcs.planning import plan_for
+from gcs.signing import add_signing_argument, signing_key_from
 from missions.loader import load_mission
 from missions.model import Mission
 from missions.planner import PlannerConfig
 from sitl_stub import faults as F
 from sitl_stub.fleet import StubFleet
 from vehicles.geo import to_local
+from vehicles.link import SigningKey
 
 if TYPE_CHECKING:  # the console package is imported only when the demo runs
     from gcs.console.live import LiveBackend
@@ -58,6 +60,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ardupilot", action="store_true",
                    help="fly real ArduPilot SITL (two ArduCopter, two ArduRover from ../shared/ardupilot-sitl or "
                         "$ELAIA_ARDUPILOT_SITL) instead of the stub, in a private network namespace")
+    add_signing_argument(p)  # the stub fleet is given the same key: both sides sign
 
 
 # -- the paper's faults, on the stub ------------------------------------------------------------------
@@ -225,22 +228,24 @@ def demo_mission(folder: Path) -> Path:
 def demo_backend(speed: float = DEMO_SPEED, *, scheduled: Sequence[str] = (), max_seconds: float | None = 600.0,
                  on_record: Callable[[dict[str, Any]], None] | None = None,
                  planner: PlannerConfig | None = None, auto_repair: bool = True,
-                 tlog_dir: str | None = None) -> Iterator[LiveBackend]:
+                 tlog_dir: str | None = None, signing_key: SigningKey | None = None) -> Iterator[LiveBackend]:
     """A stub fleet in a thread for the demo mission (on a free port) and a LiveBackend on it; both are
-    stopped on exit. The backend's `fault_source` is the DemoFaults (its `stub` the fleet)."""
+    stopped on exit. The backend's `fault_source` is the DemoFaults (its `stub` the fleet). With
+    `signing_key` both sides sign with it."""
     from gcs.console.live import LiveBackend
 
     with tempfile.TemporaryDirectory(prefix="elaia-demo-") as tmp:
         path = demo_mission(Path(tmp))
         mission = load_mission(path)
-        stub = StubFleet.from_mission_file(path, speedup=speed).run_in_thread()
+        stub = StubFleet.from_mission_file(path, speedup=speed,
+                                           signing_key=signing_key.secret if signing_key else None).run_in_thread()
         backend = None
         try:
             backend = LiveBackend(
                 path, mission, time_scale=speed, faults=DemoFaults(stub, mission, scheduled=scheduled),
                 max_seconds=max_seconds, planner_config=planner or PlannerConfig(workers=2, seed=0, time_limit=10),
                 monitor=MonitorConfig(late_after=LATE_AFTER), on_record=on_record, auto_repair=auto_repair,
-                tlog_dir=tlog_dir)
+                tlog_dir=tlog_dir, signing_key=signing_key)
             yield backend
         finally:
             if backend is not None:
@@ -266,13 +271,19 @@ def run(args: argparse.Namespace) -> int:
             return 2
     saved = plan_for(load_mission(DEMO_MISSION), args.plan) if args.plan else None  # before any vehicle starts
     if args.ardupilot:
+        if args.signing_key:
+            print("gcs demo: --signing-key is for the stub fleet; ArduPilot SITL is given no key here",
+                  file=sys.stderr)
+            return 2
         return _on_ardupilot(args, saved)
+    signing_key = signing_key_from(args)
     # the stub's warnings would scribble over the console; its faults are the demo's own
     logging.getLogger("sitl_stub").addHandler(logging.NullHandler())
     logging.getLogger("sitl_stub").propagate = False
     with demo_backend(args.speed, scheduled=args.fault, max_seconds=args.max_seconds,
                       on_record=_print_record if args.headless else None,
-                      auto_repair=args.headless or not args.ask, tlog_dir=args.tlog) as backend:
+                      auto_repair=args.headless or not args.ask, tlog_dir=args.tlog,
+                      signing_key=signing_key) as backend:
         return _play(backend, args, saved)
 
 

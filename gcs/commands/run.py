@@ -21,6 +21,7 @@ from gcs.planning import (
     load_file,
     plan_or_solve,
 )
+from gcs.signing import add_signing_argument, signing_key_from
 from missions.repair import PAPER, RepairPolicy
 from vehicles.link import ProtocolTimeouts
 
@@ -51,6 +52,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-seconds", type=float, default=None, metavar="S",
                    help="wall seconds after which every vehicle is aborted")
     p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR")
+    add_signing_argument(p)
     p.add_argument("--no-verify", action="store_true", help="do not read uploads back")
     p.add_argument("--repair-policy", choices=("widen", "paper"), default="widen",
                    help="widen (default): a local repair much worse than the plan also tries up to two wider "
@@ -66,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
         print("gcs run: --resume carries on with the plan in the journal (the one flown, repairs included); "
               "drop --plan", file=sys.stderr)
         return 2
+    signing_key = signing_key_from(args)  # an unreadable key fails here, before anything is planned or sent
     journal_path = Path(args.journal or f"{Path(args.file).stem}.journal.sqlite")
     if args.resume and not journal_path.exists():
         print(f"gcs run: no journal {journal_path} to resume", file=sys.stderr)
@@ -80,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     config = RunConfig(
         time_scale=args.time_scale, planner=planner, wait=args.wait, tlog_dir=args.tlog,
         max_seconds=args.max_seconds, verify=not args.no_verify, timeouts=ProtocolTimeouts(),
-        repair_policy=PAPER if args.repair_policy == "paper" else RepairPolicy(),
+        repair_policy=PAPER if args.repair_policy == "paper" else RepairPolicy(), signing_key=signing_key,
         control=ControlConfig(monitor=MonitorConfig(heartbeat_timeout=args.heartbeat_timeout, grace=args.grace,
                                                     late_after=args.late_after),
                               approve=args.approve))

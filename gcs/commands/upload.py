@@ -9,8 +9,9 @@ import asyncio
 from gcs.fleetplan import prepare
 from gcs.itemtable import format_items
 from gcs.planning import add_plan_argument, add_solver_arguments, plan_or_solve
+from gcs.signing import add_signing_argument, signing_key_from
 from gcs.upload import ProgressBars, upload_fleet
-from vehicles.link import ProtocolTimeouts, load_signing_key
+from vehicles.link import ProtocolTimeouts
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -22,7 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--wait", type=float, default=10.0, metavar="S", help="wall seconds to wait for each heartbeat (default 10)")
     p.add_argument("--ack-timeout", type=float, default=None, metavar="S", help="protocol ack timeout in wall seconds (default 1.5)")
     p.add_argument("--retries", type=int, default=None, help="protocol retries (default 5)")
-    p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key file (else $ELAIA_SIGNING_KEY)")
+    add_signing_argument(p)
     p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR")
     add_solver_arguments(p)
 
@@ -48,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
         kw["retries"] = args.retries
     timeouts = ProtocolTimeouts(**kw) if kw else None
     results = asyncio.run(upload_fleet(mission, fleet.items, vehicles=names, wait=args.wait, timeouts=timeouts,
-                                       signing_key=load_signing_key(args.signing_key), tlog_dir=args.tlog,
+                                       signing_key=signing_key_from(args), tlog_dir=args.tlog,
                                        progress=ProgressBars(names)))
     print(format_results(results))
     return 0 if all(r.ok for r in results) else 1

@@ -41,7 +41,7 @@ from missions.errors import ElaiaError
 from missions.model import Mission
 from missions.planner import PlannerConfig
 from missions.schedule import Schedule
-from vehicles.link import Link, LinkError, ProtocolTimeouts, open_link
+from vehicles.link import Link, LinkError, ProtocolTimeouts, SigningKey, SigningState, open_link
 
 REFRESH_S = 0.5  # the fleet table, items and marking are read this often (and after every record)
 CLOSE_S = 15.0  # wall seconds the runner loop gets to cancel the run and close its links
@@ -103,13 +103,15 @@ class LiveBackend(PlanOnlyBackend):
                  planner_config: PlannerConfig | None = None, monitor: MonitorConfig | None = None,
                  wait: float = 15.0, timeouts: ProtocolTimeouts | None = None, tlog_dir: str | None = None,
                  max_seconds: float | None = None, faults: FaultSource | None = None,
-                 on_record: Callable[[dict[str, Any]], None] | None = None, auto_repair: bool = False) -> None:
+                 on_record: Callable[[dict[str, Any]], None] | None = None, auto_repair: bool = False,
+                 signing_key: SigningKey | None = None) -> None:
         super().__init__(mission, planner_config)
         self._state = replace(self._state, auto_repair=auto_repair)
         self.mission_path = str(mission_path)
         self.config = RunConfig(time_scale=time_scale, planner=self._config, wait=wait, tlog_dir=tlog_dir,
                                 timeouts=timeouts or ProtocolTimeouts(), max_seconds=max_seconds,
-                                control=ControlConfig(monitor=monitor or MonitorConfig(), approve=True))
+                                control=ControlConfig(monitor=monitor or MonitorConfig(), approve=True),
+                                signing_key=signing_key)
         self.fault_source = faults
         self.on_record = on_record
         self.links: dict[str, Link] = {}
@@ -168,6 +170,8 @@ class LiveBackend(PlanOnlyBackend):
 
     async def _open_links(self) -> None:
         self._stack = contextlib.AsyncExitStack()
+        key = self.config.signing_key
+        signing = SigningState(key) if key is not None else None  # one stream table for every link
         try:
             for url in sorted({v.link for v in self._state.mission.vehicles.values()}):
                 tlog = None
@@ -176,7 +180,7 @@ class LiveBackend(PlanOnlyBackend):
                     tlog = f"{self.config.tlog_dir.rstrip('/')}/{safe}.tlog"
                 try:
                     self.links[url] = await self._stack.enter_async_context(
-                        open_link(url, timeouts=self.config.timeouts, tlog=tlog))
+                        open_link(url, timeouts=self.config.timeouts, tlog=tlog, signing=signing))
                 except (LinkError, OSError) as e:
                     self._log("link", f"{url}: cannot open: {e}", "error")
                 else:

@@ -55,7 +55,16 @@ from missions.planner import PlannerConfig
 from missions.repair import RepairPolicy
 from vehicles.geo import to_local
 from vehicles.kinds import kind_of
-from vehicles.link import CommandRejected, Link, LinkError, ProtocolTimeouts, Received, open_link
+from vehicles.link import (
+    CommandRejected,
+    Link,
+    LinkError,
+    ProtocolTimeouts,
+    Received,
+    SigningKey,
+    SigningState,
+    open_link,
+)
 
 TICK_S = 0.05  # wall seconds between controller ticks
 STALE_APPROVAL_S = 1.0  # mission seconds an approval may take before the approved repair is solved again
@@ -93,6 +102,7 @@ class RunConfig:
     max_seconds: float | None = None  # wall seconds before the run aborts everyone
     verify: bool = True  # read every upload back
     repair_policy: RepairPolicy = field(default_factory=RepairPolicy)
+    signing_key: SigningKey | None = None  # MAVLink 2 signing on every link (one stream table for all)
 
 
 class RunError(ElaiaError):
@@ -143,6 +153,8 @@ class Runner:
         """Execute to the end; returns complete, aborted or failed."""
         loop = asyncio.get_running_loop()
         self.finished = loop.create_future()
+        key = self.config.signing_key
+        signing = SigningState(key) if key is not None else None
         async with contextlib.AsyncExitStack() as stack:
             for url in sorted({v.link for v in self.mission.vehicles.values()}):
                 if url in self.given_links:
@@ -153,7 +165,7 @@ class Runner:
                     safe = url.replace("://", "_").replace(":", "_").replace("/", "_")
                     tlog = f"{self.config.tlog_dir.rstrip('/')}/{safe}.tlog"
                 self.links[url] = await stack.enter_async_context(
-                    open_link(url, timeouts=self.config.timeouts, tlog=tlog))
+                    open_link(url, timeouts=self.config.timeouts, tlog=tlog, signing=signing))
             await self._wait_all()
             if resume:
                 ctrl, onboard = await self._resume()

@@ -29,7 +29,7 @@ _INTS = {"int8_t": (-128, 127), "uint8_t": (0, 255), "int16_t": (-2**15, 2**15 -
 class _PymavlinkDecoder(Decoder):
     """The decoder as it was: every byte through pymavlink's parser."""
 
-    def _fast(self, data: bytes) -> tuple[list, int]:
+    def _fast(self, data: bytes, peer=None) -> tuple[list, int]:
         return [], 0
 
 

@@ -6,20 +6,24 @@ from vehicles.link.errors import (
     LinkClosed,
     LinkError,
     MissionRejected,
+    SignatureRejected,
     SigningKeyError,
+    SigningRefused,
     TransferTimeout,
+    UnsignedFrames,
     VehicleNotFound,
     VerifyFailed,
 )
-from vehicles.link.link import Link, OperationEvent, Received, open_link
+from vehicles.link.link import Link, OperationEvent, PeerConflict, PeerMoved, Received, open_link
 from vehicles.link.mission import TransferStats
 from vehicles.link.protocol import Done, Failed, Progress, ProtocolTimeouts, Target
 from vehicles.link.registry import VehicleState
-from vehicles.link.signing import SigningKey, load_signing_key
+from vehicles.link.signing import SigningKey, SigningState, load_signing_key
 
 __all__ = [
     "BadLinkURL", "CommandRejected", "Done", "Failed", "Link", "LinkClosed", "LinkError",
-    "MissionRejected", "OperationEvent", "Progress", "ProtocolTimeouts", "Received", "SigningKey",
-    "SigningKeyError", "Target", "TransferStats", "TransferTimeout", "VehicleNotFound", "VehicleState",
-    "VerifyFailed", "load_signing_key", "open_link",
+    "MissionRejected", "OperationEvent", "PeerConflict", "PeerMoved", "Progress", "ProtocolTimeouts", "Received",
+    "SignatureRejected", "SigningKey", "SigningKeyError", "SigningRefused", "SigningState", "Target",
+    "TransferStats", "TransferTimeout", "UnsignedFrames", "VehicleNotFound", "VehicleState", "VerifyFailed",
+    "load_signing_key", "open_link",
 ]

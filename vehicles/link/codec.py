@@ -16,18 +16,18 @@ from __future__ import annotations
 import binascii
 import operator
 import struct
-from collections.abc import Callable, Mapping
+import time
+from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from vehicles.items import MissionItem
-from vehicles.link.signing import SigningKey
+from vehicles.link.signing import IFLAG_SIGNED, SIGNATURE_LEN, Rejection, SigningKey, SigningState
 
 GCS_SYSID = 255
 GCS_COMPID = mavlink.MAV_COMP_ID_MISSIONPLANNER
-_SIGNING_EPOCH = 1420070400  # MAVLink 2 signing timestamps count 10 µs units from 2015-01-01
 
 
 _V2 = mavlink.PROTOCOL_MARKER_V2
@@ -123,26 +123,28 @@ class _Capture:
         self.frames.append(bytes(buf))
 
 
-def _setup_signing(mav: mavlink.MAVLink, key: SigningKey | None, *, sign: bool, allow_unsigned: bool,
-                   wall_time: float, link_id: int) -> None:
-    if key is None:
-        return
-    mav.signing.secret_key = key.secret
-    mav.signing.sign_outgoing = sign
-    mav.signing.link_id = link_id
-    mav.signing.timestamp = int(max(wall_time - _SIGNING_EPOCH, 0) * 100_000)
-    if allow_unsigned:
-        mav.signing.allow_unsigned_callback = lambda _mav, _msgid: True
+def _state_for(key: SigningKey | None, signing: SigningState | None, *, allow_unsigned: bool,
+               wall_time: float | None, link_id: int) -> SigningState | None:
+    """The signing state given, or one for `key` alone (on a fixed wall time when one is given: tests)."""
+    if signing is not None or key is None:
+        return signing
+    clock = (lambda: wall_time) if wall_time is not None else time.time
+    return SigningState(key, link_id=link_id, allow_unsigned=allow_unsigned, wall_clock=clock)
 
 
 class Encoder:
-    """Packs messages as MAVLink 2 frames from one identity, signed when a key is given."""
+    """Packs messages as MAVLink 2 frames from one identity, signed when a key (or signing state) is given.
+
+    Signed frames take the same struct path as unsigned ones: the header's signed flag, the CRC over
+    it, then the 13-byte signature with a timestamp from the signing state's clock.
+    """
 
     def __init__(self, *, sysid: int = GCS_SYSID, compid: int = GCS_COMPID, key: SigningKey | None = None,
-                 wall_time: float = 0.0, link_id: int = 0) -> None:
+                 wall_time: float | None = None, link_id: int = 0, signing: SigningState | None = None) -> None:
         self._out = _Capture()
         self._mav = mavlink.MAVLink(self._out, srcSystem=sysid, srcComponent=compid)
-        _setup_signing(self._mav, key, sign=True, allow_unsigned=False, wall_time=wall_time, link_id=link_id)
+        state = _state_for(key, signing, allow_unsigned=False, wall_time=wall_time, link_id=link_id)
+        self._signing = state if state is not None and state.enabled else None
 
     @property
     def sysid(self) -> int:
@@ -154,25 +156,32 @@ class Encoder:
 
     def encode(self, msg) -> bytes:
         """The frame for `msg` (sequence number and signature applied)."""
-        signing = self._mav.signing.sign_outgoing
+        signing = self._signing
         if type(msg) is Prepacked:
-            if signing:
-                return self.encode(msg.to_message())
             plan, payload = _PLANS[msg.msgid], msg.payload
         else:
             plan = _PLAN_OF_CLASS.get(type(msg))
-            if plan is None or signing:
-                self._mav.send(msg)
-                return self._out.frames.pop()
+            if plan is None:
+                self._mav.send(msg)  # arrays and strings: pymavlink packs it, unsigned
+                frame = self._out.frames.pop()
+                return frame if signing is None else _sign(frame, msg.crc_extra, signing)
             payload = plan.unpacker.pack(*plan.wire_values(msg))
         payload = payload.rstrip(b"\0") or b"\0"  # MAVLink 2 trims trailing zeros, down to one byte
         mav = self._mav
         seq = mav.seq
         mav.seq = (seq + 1) & 0xFF
-        head = _HEADER.pack(_V2, len(payload), 0, 0, seq, mav.srcSystem, mav.srcComponent,
-                            plan.msgid & 0xFFFF, plan.msgid >> 16)
+        head = _HEADER.pack(_V2, len(payload), 0 if signing is None else IFLAG_SIGNED, 0, seq, mav.srcSystem,
+                            mav.srcComponent, plan.msgid & 0xFFFF, plan.msgid >> 16)
         body = head[1:] + payload
-        return head[:1] + body + _CRC.pack(crc16(body, plan.crc_extra))
+        frame = head[:1] + body + _CRC.pack(crc16(body, plan.crc_extra))
+        return frame if signing is None else signing.sign(frame)
+
+
+def _sign(frame: bytes, crc_extra: int, signing: SigningState) -> bytes:
+    """An unsigned MAVLink 2 frame made signed: the flag set, the CRC computed again, the signature added."""
+    body = bytearray(frame[1:-2])
+    body[1] |= IFLAG_SIGNED
+    return signing.sign(frame[:1] + bytes(body) + _CRC.pack(crc16(bytes(body), crc_extra)))
 
 
 @dataclass(kw_only=True)
@@ -185,18 +194,30 @@ class DecodeStats:
 
 
 class Decoder:
-    """Turns bytes from one peer into messages; garbage, bad CRCs and bad signatures are counted, not raised."""
+    """Turns bytes into messages; garbage, bad CRCs and refused signatures are counted, not raised.
+
+    With a signing key (or an enabled signing state) every signed frame's signature and timestamp are
+    checked here, by the shared `SigningState`, and unsigned frames are refused unless `allow_unsigned`.
+    pymavlink is never given the key: it would record a stream's timestamp before checking the signature,
+    and it keeps its streams per decoder, i.e. per address, which lets a replay in from a new socket.
+    A datagram transport can share one decoder between all its peers (no state spans datagrams).
+    """
 
     def __init__(self, *, key: SigningKey | None = None, allow_unsigned: bool = False,
-                 wall_time: float = 0.0) -> None:
+                 wall_time: float | None = None, signing: SigningState | None = None) -> None:
         self._mav = mavlink.MAVLink(_Capture(), srcSystem=GCS_SYSID, srcComponent=GCS_COMPID)
         self._mav.robust_parsing = True
-        _setup_signing(self._mav, key, sign=False, allow_unsigned=allow_unsigned, wall_time=wall_time, link_id=0)
-        self._unsigned = key is None  # with a key every frame's signature is pymavlink's to check
+        self._signing = _state_for(key, signing, allow_unsigned=allow_unsigned, wall_time=wall_time, link_id=0)
+        st = self._signing
+        self._verifying = st is not None and st.enabled  # signatures are checked, not only parsed
+        self._strict = self._verifying and not (allow_unsigned or st.allow_unsigned)  # unsigned refused
         self.stats = DecodeStats()
 
-    def feed(self, data: bytes, *, datagram: bool = False) -> list:
-        """Every valid message in `data`; frames may span calls unless `datagram` (UDP: whole frames)."""
+    def feed(self, data: bytes, *, datagram: bool = False, peer: Hashable | None = None) -> list:
+        """Every valid message in `data`; frames may span calls unless `datagram` (UDP: whole frames).
+
+        `peer` (where the bytes came from) is only used to name the sender of refused frames.
+        """
         out = []
         pending = self._mav.buf_len()
         if datagram and pending:
@@ -204,8 +225,8 @@ class Decoder:
             self._count("truncated frame")
             self._reset()
             pending = 0
-        if self._unsigned and not pending:
-            out, used = self._fast(data)
+        if not pending:
+            out, used = self._fast(data, peer)
             if used == len(data):
                 return out
             data = data[used:]
@@ -225,37 +246,70 @@ class Decoder:
                 # An id outside the dialect has no CRC_EXTRA, so its checksum proves nothing: noise, often.
                 self._count("unknown message id")
                 continue
+            frame = bytes(msg.get_msgbuf())
+            signed = frame[0] == _V2 and frame[2] & IFLAG_SIGNED
+            if (signed or self._strict) and not self._admit(frame, signed, msg.get_srcSystem(),
+                                                            msg.get_srcComponent(), peer):
+                continue
+            msg._signed = bool(signed) and self._verifying
             self.stats.frames += 1
             out.append(msg)
         return out
 
-    def _fast(self, data: bytes) -> tuple[list, int]:
+    def _admit(self, frame: bytes, signed: int, sysid: int, compid: int, peer: Hashable | None) -> bool:
+        """The signing checks of one frame whose CRC is good: True if it is to be used."""
+        st = self._signing
+        if signed:
+            if st is None:
+                return True
+            why = st.check(frame, sysid, compid)
+        elif self._strict:
+            why = Rejection.UNSIGNED
+        else:
+            return True
+        if why is None:
+            return True
+        st.reject(sysid, why, peer)
+        self._count(why.value.split(" (")[0])
+        return False
+
+    def _fast(self, data: bytes, peer: Hashable | None) -> tuple[list, int]:
         """The plain frames at the start of `data` that need no pymavlink, and how many bytes they took.
 
-        Stops at the first byte that is not the start of a whole, unsigned MAVLink 2 frame of a
-        known, array-free message with a good CRC; pymavlink then parses (or rejects) the rest,
-        from a frame boundary, exactly as it would have.
+        Stops at the first byte that is not the start of a whole MAVLink 2 frame (unsigned, or signed)
+        of a known, array-free message with a good CRC; pymavlink then parses (or rejects) the rest,
+        from a frame boundary, exactly as it would have. Signed frames are checked (`_admit`) and
+        skipped when refused.
         """
         out, pos, n = [], 0, len(data)
-        while n - pos >= 12 and data[pos] == _V2 and data[pos + 2] == 0:
+        strict = self._strict
+        while n - pos >= 12 and data[pos] == _V2:
+            flags = data[pos + 2]
+            if flags > IFLAG_SIGNED:
+                break
             mlen = data[pos + 1]
-            end = pos + 12 + mlen
+            end = pos + 12 + mlen + (SIGNATURE_LEN if flags else 0)
             plan = _PLANS.get(data[pos + 7] | data[pos + 8] << 8 | data[pos + 9] << 16)
             if end > n or plan is None or mlen > plan.unpacker.size:
                 break
             frame = data if (pos == 0 and end == n) else data[pos:end]  # one frame a datagram: no copy
-            crc = frame[-2] | frame[-1] << 8
-            if crc16(frame[1:-2], plan.crc_extra) != crc:
+            crc = frame[10 + mlen] | frame[11 + mlen] << 8
+            if crc16(frame[1:10 + mlen], plan.crc_extra) != crc:
                 break
-            payload = frame[10:-2]
+            pos = end
+            if (flags or strict) and not self._admit(frame, flags, frame[5], frame[6], peer):
+                continue
+            payload = frame[10:10 + mlen]
             msg = plan.cls(*plan.fields_from_wire(plan.unpacker.unpack(payload + bytes(plan.unpacker.size - mlen))))
             h = msg._header  # the constructor's, with the message id: fill in the rest as decode() would
-            h.compat_flags, h.mlen, h.seq, h.srcSystem, h.srcComponent = frame[3], mlen, frame[4], frame[5], frame[6]
+            h.incompat_flags, h.compat_flags, h.mlen, h.seq, h.srcSystem, h.srcComponent = (
+                flags, frame[3], mlen, frame[4], frame[5], frame[6])
             msg._msgbuf = bytearray(frame)
             msg._payload = payload
             msg._crc = crc
+            if flags:
+                msg._signed = self._verifying
             out.append(msg)
-            pos = end
         self.stats.frames += len(out)
         return out, pos
 

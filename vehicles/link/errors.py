@@ -68,3 +68,20 @@ class SigningKeyError(LinkError):
     """The MAVLink 2 signing key could not be read or is malformed (the key itself is never shown)."""
 
     title = "signing key error"
+
+
+class SigningRefused(LinkError):
+    """Frames of a vehicle were refused by MAVLink 2 signing, or the vehicle refuses ours: the real reason
+    behind a missing heartbeat or an operation that timed out. The message starts with what happened
+    ("signature rejected: …", "unsigned frames …"), so that it reads the same wherever it is shown."""
+
+    title = "MAVLink 2 signing"
+
+
+class SignatureRejected(SigningRefused):
+    """A vehicle's signed frames failed the check: another key, replays, or timestamps too old."""
+
+
+class UnsignedFrames(SigningRefused):
+    """Unsigned frames where signing is on: the vehicle sends them to our signed link, or it signs and
+    refuses the unsigned ones of a GCS without a key."""

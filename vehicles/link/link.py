@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import logging
 import re
 import time
 from collections.abc import AsyncIterator, Callable, Hashable, Sequence
@@ -28,13 +29,16 @@ from vehicles.link.errors import (
     LinkClosed,
     LinkError,
     MissionRejected,
+    SignatureRejected,
+    SigningRefused,
     TransferTimeout,
+    UnsignedFrames,
     VehicleNotFound,
     VerifyFailed,
 )
 from vehicles.link.protocol import Done, Failed, Operation, Progress, ProtocolTimeouts, Step, Target
 from vehicles.link.registry import Registry, VehicleAppeared, VehicleState
-from vehicles.link.signing import SigningKey
+from vehicles.link.signing import Rejection, SigningKey, SigningState
 from vehicles.link.tlog import TlogWriter
 from vehicles.link.transport import Transport, open_transport
 
@@ -43,6 +47,10 @@ _TICK = 0.02  # seconds between timeout checks: well under the 250 ms item timeo
 STREAMS_STALE = 3.0  # seconds without a position before the telemetry streams are asked for again
 BOOT_WAIT = 30.0  # seconds a booting vehicle's mission store is waited for
 _BOOT_RETRY = 0.5
+REBIND_QUIET = 3.0  # seconds a vehicle's bound address must be silent before a signed heartbeat moves it
+CONFLICT_REPORT_EVERY = 10.0  # seconds between two reports of new addresses claiming one vehicle (a flood of
+# new source ports must not become a flood of warnings)
+log = logging.getLogger("vehicles.link")
 
 
 def _store_not_up(result: str | None, said: str | None) -> bool:
@@ -72,6 +80,49 @@ class OperationEvent:
     event: Progress | Done | Failed
 
 
+@dataclass(frozen=True, kw_only=True)
+class PeerConflict:
+    """Another address claims a vehicle's sysid: its frames are ignored (the vehicle keeps `bound`)
+    until the operator accepts it (`Link.accept_peer`), or, on a signed link, until a signed heartbeat
+    comes from it after `bound` has been silent for REBIND_QUIET seconds."""
+
+    sysid: int
+    bound: Hashable
+    claimant: Hashable  # the last address heard claiming it
+    time: float  # when an address other than `bound` was first heard claiming it
+    frames: int  # frames ignored so far, from every such address
+    addresses: int = 1  # how many such addresses were heard (in a row of changes: at most this many)
+
+    def describe(self) -> str:
+        others = f" (and {self.addresses - 1} other address(es) before it)" if self.addresses > 1 else ""
+        return (f"vehicle {self.sysid}: {_addr(self.claimant)}{others} claims its sysid; the vehicle is bound "
+                f"to {_addr(self.bound)}: {self.frames} frame(s) ignored, no reply goes there")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PeerMoved:
+    """A vehicle's bound address changed (the operator accepted it, or a signed heartbeat moved it)."""
+
+    sysid: int
+    old: Hashable
+    new: Hashable
+    time: float
+    why: str
+
+
+def _addr(peer: Hashable) -> str:
+    return f"{peer[0]}:{peer[1]}" if isinstance(peer, tuple) and len(peer) == 2 else str(peer)
+
+
+@dataclass(kw_only=True)
+class _Claim:
+    claimant: Hashable
+    first: float
+    frames: int = 0
+    addresses: int = 1
+    reported: float = float("-inf")
+
+
 def _raise_for(failure: Failed, sysid: int) -> None:
     kw = {"origin": failure.op, "sysid": sysid, "result": failure.result}
     if failure.kind == "timeout":
@@ -91,17 +142,31 @@ class Link:
 
     def __init__(self, transport_factory: Callable[..., Any], *, timeouts: ProtocolTimeouts | None = None,
                  signing_key: SigningKey | None = None, allow_unsigned: bool = False,
+                 signing: SigningState | None = None,
                  tlog: str | None = None, sysid: int = GCS_SYSID, compid: int = GCS_COMPID,
                  heartbeat_interval: float | None = 1.0, wall_clock: Callable[[], float] = time.time,
                  clock: Callable[[], float] = time.monotonic) -> None:
+        """`signing`: a signing state shared with other links (one stream table for all: a frame replayed
+        onto another link is refused too); else one is made for `signing_key` (None: no signing)."""
         self._transport_factory = transport_factory
         self.timeouts = timeouts or ProtocolTimeouts()
         self.sysid, self.compid = sysid, compid
-        self._key, self._allow_unsigned = signing_key, allow_unsigned
         self._wall, self._clock = wall_clock, clock  # wall time for tlog/signing stamps, monotonic for timeouts
-        self._encoder = Encoder(sysid=sysid, compid=compid, key=signing_key, wall_time=wall_clock())
-        self._decoders: dict[Hashable, Decoder] = {}
+        self.signing = signing if signing is not None else SigningState(
+            signing_key, allow_unsigned=allow_unsigned, wall_clock=wall_clock)
+        self._key = self.signing.key
+        self._encoder = Encoder(sysid=sysid, compid=compid, signing=self.signing)
+        # One decoder for every peer: a datagram holds whole frames and the signing streams live in the
+        # shared state, so nothing is kept per address (the stream transports have one peer anyway).
+        self._decoder = Decoder(signing=self.signing, allow_unsigned=allow_unsigned)
+        self._datagram = False
+        # Peer binding: each vehicle's address, learnt from its first heartbeat (or the one peer of
+        # udpout/tcp/serial); frames claiming its sysid from elsewhere are ignored and reported.
         self._peer_of: dict[int, Hashable] = {}
+        self._addresses: tuple[Hashable, ...] = ()  # the bound addresses, each once: where broadcasts go
+        self._heard_at: dict[int, float] = {}  # sysid -> when its bound address last sent a valid frame
+        self._claims: dict[int, _Claim] = {}  # sysid -> the last other address claiming it (at most 256)
+        self.frames_sent = 0  # datagrams/writes handed to the transport (the heartbeat-rate measurement)
         self.registry = Registry(own_sysid=sysid)
         self._tlog_path = tlog
         self._tlog: TlogWriter | None = None
@@ -122,6 +187,11 @@ class Link:
     def __repr__(self) -> str:
         return f"Link({self.url}, signing={'on' if self._key else 'off'}, vehicles={len(self.registry.vehicles())})"
 
+    @property
+    def signed(self) -> bool:
+        """True when this link signs its frames and checks the vehicles'."""
+        return self._key is not None
+
     # -- life cycle -------------------------------------------------------------------------
 
     async def open(self) -> Link:
@@ -134,6 +204,7 @@ class Link:
             if self._tlog is not None:
                 self._tlog.close()
             raise
+        self._datagram = self.transport.datagram
         self._tasks.append(self._loop.create_task(self._ticker()))
         if self._heartbeat_interval:
             self._tasks.append(self._loop.create_task(self._heartbeats()))
@@ -166,22 +237,92 @@ class Link:
     # -- bytes in and out -------------------------------------------------------------------
 
     def send(self, msg, sysid: int | None = None) -> None:
-        """Send one message to a vehicle's peer (every peer when sysid is None or unknown)."""
+        """Send one message to a vehicle's bound address (to every bound address when sysid is None or not
+        bound); a single-peer transport sends to its peer. An address no vehicle is bound to gets nothing."""
         frame = self._encoder.encode(msg)
         if self._tlog is not None:
             self._tlog.write(frame, self._wall())
-        if self.transport is not None:
-            self.transport.send(frame, self._peer_of.get(sysid) if sysid is not None else None)
+        transport = self.transport
+        if transport is None:
+            return
+        if transport.single_peer:
+            transport.send(frame)
+            self.frames_sent += 1
+            return
+        peer = self._peer_of.get(sysid) if sysid is not None else None
+        for p in (peer,) if peer is not None else self._addresses:
+            transport.send(frame, p)
+            self.frames_sent += 1
 
     def _on_bytes(self, data: bytes, peer: Hashable) -> None:
-        decoder = self._decoders.get(peer)
-        if decoder is None:
-            decoder = self._decoders[peer] = Decoder(key=self._key, allow_unsigned=self._allow_unsigned,
-                                                     wall_time=self._wall())
         now = self._clock()
-        datagram = self.transport.datagram if self.transport is not None else False
-        for msg in decoder.feed(data, datagram=datagram):
+        for msg in self._decoder.feed(data, datagram=self._datagram, peer=peer):
             self._receive(msg, peer, now)
+
+    # -- peer binding -----------------------------------------------------------------------
+
+    def bound_peers(self) -> dict[int, Hashable]:
+        """Each vehicle's bound address by sysid."""
+        return dict(self._peer_of)
+
+    def conflicts(self) -> tuple[PeerConflict, ...]:
+        """The other addresses claiming a bound vehicle's sysid (the last one per sysid)."""
+        return tuple(self._conflict(s, c) for s, c in sorted(self._claims.items()))
+
+    def _conflict(self, sysid: int, claim: _Claim) -> PeerConflict:
+        return PeerConflict(sysid=sysid, bound=self._peer_of[sysid], claimant=claim.claimant, time=claim.first,
+                            frames=claim.frames, addresses=claim.addresses)
+
+    def accept_peer(self, sysid: int, peer: Hashable | None = None) -> PeerMoved:
+        """The operator's decision: vehicle `sysid` is now at `peer` (default: the address claiming it)."""
+        claim = self._claims.get(sysid)
+        if peer is None:
+            if claim is None:
+                raise LinkError(f"no other address claims vehicle {sysid}", origin="accept_peer", sysid=sysid)
+            peer = claim.claimant
+        return self._bind(sysid, peer, self.now(), why="accepted by the operator")
+
+    def _bind(self, sysid: int, peer: Hashable, now: float, why: str = "") -> PeerMoved | None:
+        old = self._peer_of.get(sysid)
+        self._peer_of[sysid] = peer
+        self._addresses = tuple(dict.fromkeys(self._peer_of.values()))
+        self._heard_at[sysid] = now
+        self._claims.pop(sysid, None)
+        if old is None or old == peer:
+            return None
+        moved = PeerMoved(sysid=sysid, old=old, new=peer, time=now, why=why)
+        log.warning("vehicle %d moved from %s to %s (%s)", sysid, _addr(old), _addr(peer), why)
+        if self._subscribers:
+            self._publish(moved)
+        return moved
+
+    def _claimed(self, msg, sysid: int, peer: Hashable, now: float) -> bool:
+        """A frame of a bound vehicle from another address: True if it moves the vehicle there."""
+        quiet = now - self._heard_at.get(sysid, now)
+        if (msg._signed and quiet >= REBIND_QUIET and msg.get_type() == "HEARTBEAT"
+                and msg.type != mavlink.MAV_TYPE_GCS):
+            # Only a key holder can sign, and the shared stream table refuses replays from any address:
+            # this is the vehicle itself, back from a reboot on a new source port.
+            self._bind(sysid, peer, now, why=f"a signed heartbeat; {_addr(self._peer_of[sysid])} silent for "
+                                             f"{quiet:.1f} s")
+            return True
+        claim = self._claims.get(sysid)
+        if claim is None:
+            claim = self._claims[sysid] = _Claim(claimant=peer, first=now)
+            new_address = True
+        else:
+            new_address = claim.claimant != peer
+            if new_address:
+                claim.claimant, claim.addresses = peer, claim.addresses + 1
+        claim.frames += 1
+        if new_address and now - claim.reported >= CONFLICT_REPORT_EVERY:
+            # a new address is reported at once, the next ones at most every CONFLICT_REPORT_EVERY seconds
+            claim.reported = now
+            conflict = self._conflict(sysid, claim)
+            log.warning("%s", conflict.describe())
+            if self._subscribers:
+                self._publish(conflict)
+        return False
 
     def _receive(self, msg, peer: Hashable, now: float) -> None:
         if self._tlog is not None:
@@ -190,7 +331,14 @@ class Link:
         if sysid == self.sysid or getattr(msg, "target_system", 0) not in (0, self.sysid) \
                 or getattr(msg, "target_component", 0) not in (0, self.compid):
             return
-        self._peer_of[sysid] = peer
+        bound = self._peer_of.get(sysid)
+        if bound == peer:
+            self._heard_at[sysid] = now
+        elif bound is not None:
+            if not self._claimed(msg, sysid, peer, now):
+                return  # an impersonator, or the vehicle from a new address the operator has not accepted
+        elif msg.get_type() == "HEARTBEAT" and msg.type != mavlink.MAV_TYPE_GCS:
+            self._bind(sysid, peer, now)
         events = self.registry.receive(msg, now)
         if events or msg.get_type() == "HEARTBEAT":
             self._changed.set()
@@ -209,8 +357,40 @@ class Link:
                     self._apply(run, run.op.receive(msg, now))
 
     def bad_frames(self) -> int:
-        """How many frames the decoders have thrown away (bad CRC, garbage, bad signature)."""
-        return sum(d.stats.bad for d in self._decoders.values())
+        """How many frames the decoder has thrown away (bad CRC, garbage, refused by signing)."""
+        return self._decoder.stats.bad
+
+    def signing_problem(self, sysid: int, *, since: int = 0) -> SigningRefused | None:
+        """Why signing keeps vehicle `sysid` from us, if it does: its frames refused (more than `since` of
+        them), or it signs and this link has no key (it then ignores our unsigned frames)."""
+        rejected = self.signing.rejections(sysid)
+        total = sum(c.frames for c in rejected.values())
+        if total > since:
+            why, count = max(rejected.items(), key=lambda kv: kv[1].frames)
+            frm = f" from {_addr(count.peer)}" if count.peer is not None else ""
+            if why is Rejection.UNSIGNED:
+                return UnsignedFrames(
+                    f"unsigned frames from vehicle {sysid} on a signed link: {count.frames} refused{frm} (this "
+                    f"GCS signs with its key; the vehicle has none, or signing is off on it)", origin="signing",
+                    sysid=sysid)
+            if why is Rejection.BAD_SIGNATURE:
+                what = "failed the MAVLink 2 signature check (is the signing key the vehicle's?)"
+            elif why is Rejection.REPLAY:
+                what = "were replays (no newer than the last frame of their stream, from any address)"
+            else:
+                what = ("were a new stream more than a minute behind our clock (replays, or a vehicle whose "
+                        "clock is behind)")
+            return SignatureRejected(f"signature rejected: {count.frames} frame(s) of vehicle {sysid}{frm} {what}",
+                                     origin="signing", sysid=sysid)
+        if not self.signed and sysid in self.signing.signed_sysids:
+            return UnsignedFrames(
+                f"unsigned frames to a signed vehicle: vehicle {sysid} signs its frames (MAVLink 2 signing) and "
+                "this GCS has no key, so it ignores ours; give --signing-key FILE or set ELAIA_SIGNING_KEY",
+                origin="signing", sysid=sysid)
+        return None
+
+    def _refused_total(self, sysid: int) -> int:
+        return sum(c.frames for c in self.signing.rejections(sysid).values())
 
     # -- subscribers ------------------------------------------------------------------------
 
@@ -312,6 +492,7 @@ class Link:
             if self.transport is None or self.transport.closed:
                 raise LinkClosed(f"link {self.url} is closed", origin=op.name, sysid=sysid)
             run = _Running(sysid, op, self._loop.create_future(), progress)
+            refused = self._refused_total(sysid)
             self._running.append(run)
             try:
                 self._apply(run, op.start(self.now()))
@@ -319,6 +500,10 @@ class Link:
             finally:
                 self._running.remove(run)
         if isinstance(result, Failed):
+            if result.kind == "timeout" and (problem := self.signing_problem(sysid, since=refused)) is not None:
+                # "no MISSION_REQUEST" is what it looks like; signing is why: say so
+                raise type(problem)(f"{problem} ({result.message})", origin=result.op, sysid=sysid,
+                                    result=result.result)
             _raise_for(result, sysid)
         return result
 
@@ -328,6 +513,10 @@ class Link:
         while (state := self.registry.get(sysid)) is None:
             left = deadline - self.now()
             if left <= 0:
+                problem = self.signing_problem(sysid)
+                if problem is not None:
+                    raise type(problem)(f"{problem}; nothing else heard from it on {self.url} within "
+                                        f"{timeout:g} s", origin="wait_vehicle", sysid=sysid)
                 raise VehicleNotFound(f"no heartbeat from vehicle {sysid} on {self.url} "
                                       f"within {timeout:g} s", origin="wait_vehicle", sysid=sysid)
             self._changed.clear()
@@ -533,12 +722,13 @@ class Link:
 
 @contextlib.asynccontextmanager
 async def open_link(url: str, *, timeouts: ProtocolTimeouts | None = None, signing_key: SigningKey | None = None,
-                    allow_unsigned: bool = False, tlog: str | None = None, sysid: int = GCS_SYSID,
-                    compid: int = GCS_COMPID, heartbeat_interval: float | None = 1.0) -> AsyncIterator[Link]:
+                    allow_unsigned: bool = False, signing: SigningState | None = None, tlog: str | None = None,
+                    sysid: int = GCS_SYSID, compid: int = GCS_COMPID, heartbeat_interval: float | None = 1.0,
+                    wall_clock: Callable[[], float] = time.time) -> AsyncIterator[Link]:
     """Open a link on a URL (udpin://, udpout://, tcp://, serial://) and close it on exit."""
     link = Link(lambda receiver: open_transport(url, receiver), timeouts=timeouts, signing_key=signing_key,
-                allow_unsigned=allow_unsigned, tlog=tlog, sysid=sysid, compid=compid,
-                heartbeat_interval=heartbeat_interval)
+                allow_unsigned=allow_unsigned, signing=signing, tlog=tlog, sysid=sysid, compid=compid,
+                heartbeat_interval=heartbeat_interval, wall_clock=wall_clock)
     await link.open()
     try:
         yield link

@@ -1,8 +1,9 @@
 """The one module that owns sockets and serial ports: byte transports for MAVLink link URLs.
 
-A transport delivers `(data, peer)` to a callback and sends bytes to one peer or to every peer
-it knows. `udpin` listens and learns its peers from what it receives; `udpout`, `tcp` and
-`serial` have exactly one peer.
+A transport delivers `(data, peer)` to a callback and sends bytes to a peer. `udpout`, `tcp` and
+`serial` have exactly one peer (`single_peer`). `udpin` listens and keeps no table of who spoke:
+anyone can send a datagram from a new port, so which addresses are worth answering is the link's
+decision (the vehicles' bound addresses), and a flood of new source ports costs no memory here.
 """
 
 from __future__ import annotations
@@ -65,6 +66,7 @@ class Transport:
 
     url: LinkURL
     datagram = False  # True when every read holds whole frames (UDP)
+    single_peer = True  # False for udpin: the link says where each frame goes
 
     def __init__(self, url: LinkURL, receiver: Receiver) -> None:
         self.url, self._receiver = url, receiver
@@ -76,7 +78,7 @@ class Transport:
         raise NotImplementedError
 
     def send(self, data: bytes, peer: Hashable | None = None) -> None:
-        """Send to one peer, or to every known peer when `peer` is None."""
+        """Send to `peer`; None is the one peer of a single-peer transport (nobody on udpin)."""
         raise NotImplementedError
 
     def close(self) -> None:
@@ -98,17 +100,16 @@ class _Datagrams(asyncio.DatagramProtocol):
 
 
 class UdpTransport(Transport):
-    """udpin: listen, reply to whoever spoke; udpout: send to one address, accept its replies."""
+    """udpin: listen, send where the link says; udpout: send to one address, accept only its replies
+    (a connected socket: the kernel drops datagrams from any other address)."""
 
     datagram = True
 
     def __init__(self, url: LinkURL, receiver: Receiver) -> None:
         super().__init__(url, receiver)
         self._udp: asyncio.DatagramTransport | None = None
-        self._peers: dict[Hashable, None] = {}
         self._connected = url.scheme == "udpout"  # the socket has its one peer
-        if self._connected:
-            self._peers[(url.host, url.port)] = None
+        self.single_peer = self._connected
 
     async def open(self) -> None:
         loop = asyncio.get_running_loop()
@@ -128,13 +129,10 @@ class UdpTransport(Transport):
 
     @property
     def peers(self) -> tuple[Hashable, ...]:
-        return tuple(self._peers)
+        return ((self.url.host, self.url.port),) if self._connected else ()
 
     def _received(self, data: bytes, addr) -> None:
-        peer = (addr[0], addr[1])
-        if not self._connected:
-            self._peers.setdefault(peer, None)
-        self._receiver(data, peer)
+        self._receiver(data, (addr[0], addr[1]))
 
     def send(self, data: bytes, peer: Hashable | None = None) -> None:
         udp = self._udp
@@ -142,9 +140,8 @@ class UdpTransport(Transport):
             return
         if self._connected:
             udp.sendto(data)
-            return
-        for addr in (self.peers if peer is None else (peer,)):
-            udp.sendto(data, addr)
+        elif peer is not None:
+            udp.sendto(data, peer)
 
     def close(self) -> None:
         super().close()
