@@ -90,8 +90,7 @@ async def flood(datagrams: int, window: float) -> FloodFigures:
             with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
                 s.bind(("127.0.0.1", 0))
                 s.sendto(_heartbeat(spoof, 6) if i % 2 else b"\xfd\x10\x00\x00garbage from a new port", gcs)
-            if i % 100 == 0:
-                await asyncio.sleep(0.001)  # the link reads between bursts, as it would under a real flood
+            await asyncio.sleep(0)  # the link reads each one (asyncio reads a datagram per loop turn)
         await asyncio.sleep(0.5)
         gc.collect()
         rss_after = _rss_mb()
