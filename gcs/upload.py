@@ -85,18 +85,22 @@ async def _upload_one(link, name: str, sysid: int, url: str, items: Sequence[Mis
         await link.wait_vehicle(sysid, timeout=wait)
         await link.upload(sysid, items, progress=report("upload"))
         await link.verify(sysid, items, progress=report("verify"))
-        # Another address speaking as this vehicle: what was verified is the bound address's mission, and
-        # which of the two is the vehicle the operator must say (before the first heartbeat, anyone could).
-        conflict = next((c for c in link.conflicts() if c.sysid == sysid), None)
     except LinkError as e:
         error = f"{e.title}: {e}"
         if isinstance(e, MissionRejected):
             error += await _left_after_refusal(link, sysid, items)
         return UploadResult(vehicle=name, sysid=sysid, link=url, items=len(items),
-                            seconds=time.perf_counter() - started, error=error)
+                            seconds=time.perf_counter() - started, error=error + _conflict(link, sysid, "; "))
+    # Another address speaking as this vehicle: what was verified is the bound address's mission, and which
+    # of the two is the vehicle the operator must say (before the first heartbeat, anyone could be first).
     return UploadResult(vehicle=name, sysid=sysid, link=url, items=len(items),
                         seconds=time.perf_counter() - started, verified=True,
-                        error=None if conflict is None else f"address conflict: {conflict.describe()}")
+                        error=_conflict(link, sysid, "") or None)
+
+
+def _conflict(link, sysid: int, sep: str) -> str:
+    conflict = next((c for c in link.conflicts() if c.sysid == sysid), None)
+    return "" if conflict is None else f"{sep}address conflict: {conflict.describe()}"
 
 
 async def _left_after_refusal(link, sysid: int, items: Sequence[MissionItem]) -> str:

@@ -313,3 +313,36 @@ async def test_a_wrong_key_a_missing_key_and_an_unsigned_vehicle_are_named():
             await until(lambda: link.signing.rejections(1), what="a refused frame")
             with pytest.raises(UnsignedFrames, match="unsigned frames from vehicle 1 on a signed link"):
                 await link.wait_vehicle(1, timeout=0.5)
+
+
+async def test_gcs_upload_fails_a_vehicle_another_address_claims_whoever_was_first(paper_on_port):
+    """Before the first heartbeat nobody can tell the vehicle from an impostor: whichever is bound, the
+    upload result names the conflict and is not a success (it used to print "verified yes")."""
+    from gcs.fleetplan import prepare
+    from gcs.upload import upload_fleet
+    from missions import load_mission
+    from missions.planner import PlannerConfig, plan
+
+    path, port = paper_on_port
+    mission = load_mission(path)
+    fleet_plan = prepare(mission, plan(mission, PlannerConfig(workers=1, seed=0)))
+    impostor, fake = RawSocket(), StubEncoder(1, 1)
+    where = impostor.address
+
+    async def claim() -> None:
+        while True:
+            impostor.send(fake.encode(heartbeat(mode=4)), ("127.0.0.1", port))
+            await asyncio.sleep(0.02)
+
+    task = asyncio.get_running_loop().create_task(claim())
+    try:
+        with StubFleet.from_mission_file(path, speedup=10).run_in_thread():
+            results = await upload_fleet(mission, fleet_plan.items, wait=20,
+                                         timeouts=ProtocolTimeouts(ack_timeout=0.4, item_timeout=0.15, retries=3))
+    finally:
+        task.cancel()
+        impostor.close()
+    by_name = {r.vehicle: r for r in results}
+    assert not by_name["a"].ok and "address conflict: vehicle 1: " in by_name["a"].error
+    assert f"127.0.0.1:{where[1]}" in by_name["a"].error
+    assert all(by_name[n].ok for n in ("b", "c", "d"))

@@ -273,7 +273,7 @@ class Link:
         return PeerConflict(sysid=sysid, bound=self._peer_of[sysid], claimant=claim.claimant, time=claim.first,
                             frames=claim.frames, addresses=claim.addresses)
 
-    def accept_peer(self, sysid: int, peer: Hashable | None = None) -> PeerMoved:
+    def accept_peer(self, sysid: int, peer: Hashable | None = None) -> PeerMoved | None:
         """The operator's decision: vehicle `sysid` is now at `peer` (default: the address claiming it)."""
         claim = self._claims.get(sysid)
         if peer is None:
