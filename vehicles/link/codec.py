@@ -4,11 +4,12 @@ pymavlink's `MAVLink(file)` only ever calls `file.write(buf)`; we hand it a buff
 frame back, so the codec never touches a socket.
 
 pymavlink spends 6-10 µs of pure Python on every frame, which is most of a mission upload's time
-per item on our side. Unsigned MAVLink 2 frames of messages without arrays or strings (the whole
-mission protocol, heartbeats, most telemetry) are therefore packed and parsed here with one
-`struct` call and a C CRC, byte for byte as pymavlink does (tests/unit/test_link_fastcodec.py
-compares both on every such message and on corrupted streams); everything else, and everything
-when signing is on, goes through pymavlink.
+per item on our side. MAVLink 2 frames of messages without arrays or strings (the whole mission
+protocol, heartbeats, most telemetry) are therefore packed and parsed here with one `struct` call
+and a C CRC, byte for byte as pymavlink does (tests/unit/test_link_fastcodec.py compares both on
+every such message and on corrupted streams), signed or not; everything else goes through pymavlink.
+Signatures are made and checked by `signing.SigningState` (tests/unit/test_link_signing.py compares
+our signed frames with pymavlink's), never by pymavlink.
 """
 
 from __future__ import annotations
