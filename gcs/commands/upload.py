@@ -10,9 +10,10 @@ import json
 from gcs.fleetplan import prepare
 from gcs.itemtable import format_items
 from gcs.planning import add_plan_argument, add_solver_arguments, plan_or_solve
+from gcs.signing import add_signing_argument, signing_key_from
 from gcs.upload import ProgressBars, upload_fleet
 from vehicles.items import MissionItem
-from vehicles.link import ProtocolTimeouts, load_signing_key
+from vehicles.link import ProtocolTimeouts
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -24,7 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--wait", type=float, default=10.0, metavar="S", help="wall seconds to wait for each heartbeat (default 10)")
     p.add_argument("--ack-timeout", type=float, default=None, metavar="S", help="protocol ack timeout in wall seconds (default 1.5)")
     p.add_argument("--retries", type=int, default=None, help="protocol retries (default 5)")
-    p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key file (else $ELAIA_SIGNING_KEY)")
+    add_signing_argument(p)
     p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR")
     p.add_argument("--json", action="store_true",
                    help="print the results (with --dry-run: the items) as JSON on stdout, no progress bars")
@@ -57,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         kw["retries"] = args.retries
     timeouts = ProtocolTimeouts(**kw) if kw else None
     results = asyncio.run(upload_fleet(mission, fleet.items, vehicles=names, wait=args.wait, timeouts=timeouts,
-                                       signing_key=load_signing_key(args.signing_key), tlog_dir=args.tlog,
+                                       signing_key=signing_key_from(args), tlog_dir=args.tlog,
                                        progress=None if args.json else ProgressBars(names)))
     if args.json:
         print(json.dumps([{"vehicle": r.vehicle, "sysid": r.sysid, "link": r.link, "items": r.items,
