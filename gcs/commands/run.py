@@ -5,8 +5,13 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
+import os
+import signal
+import stat
 import sys
+import threading
 from pathlib import Path
 
 from gcs.execution.controller import ControlConfig
@@ -21,6 +26,8 @@ from gcs.planning import (
     load_file,
     plan_or_solve,
 )
+from gcs.safety import Outcome as SafetyOutcome
+from gcs.safety import parse_command
 from gcs.signing import add_signing_argument, signing_key_from
 from missions.repair import PAPER, RepairPolicy
 from vehicles.link import ProtocolTimeouts
@@ -51,7 +58,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="wall seconds to wait for each vehicle's first heartbeat (default 15)")
     p.add_argument("--max-seconds", type=float, default=None, metavar="S",
                    help="wall seconds after which every vehicle is aborted")
-    p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR")
+    p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR (made if missing)")
     add_signing_argument(p)
     p.add_argument("--no-verify", action="store_true", help="do not read uploads back")
     p.add_argument("--repair-policy", choices=("widen", "paper"), default="widen",
@@ -69,6 +76,12 @@ def run(args: argparse.Namespace) -> int:
               "drop --plan", file=sys.stderr)
         return 2
     signing_key = signing_key_from(args)  # an unreadable key fails here, before anything is planned or sent
+    if args.tlog:
+        try:
+            Path(args.tlog).mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            print(f"gcs run: cannot make --tlog {args.tlog}: {e.strerror}", file=sys.stderr)
+            return 2
     journal_path = Path(args.journal or f"{Path(args.file).stem}.journal.sqlite")
     if args.resume and not journal_path.exists():
         print(f"gcs run: no journal {journal_path} to resume", file=sys.stderr)
@@ -96,6 +109,8 @@ def run(args: argparse.Namespace) -> int:
     def emit(record: dict) -> None:
         line = json.dumps(record, separators=(",", ":"))
         print(line, flush=True)
+        for text in safety_lines(record):
+            print(text, file=sys.stderr, flush=True)
         if out is not None:
             out.write(line + "\n")
             out.flush()
@@ -109,11 +124,157 @@ def run(args: argparse.Namespace) -> int:
     try:
         if fleet is None:
             fleet = prepare(mission, journal.last_plan().schedule)
-        runner = Runner(mission, fleet, config, emit=emit, journal=journal, mission_path=str(args.file))
-        status = asyncio.run(runner.run(resume=args.resume))
+        operator = Operator(reads_stdin(), approve=args.approve)
+        runner = Runner(mission, fleet, config, emit=emit, journal=journal, mission_path=str(args.file),
+                        approve=operator.approve if args.approve else None)
+        operator.runner = runner
+        status = asyncio.run(_run(runner, operator, resume=args.resume))
     finally:
         journal.close()
         if out is not None:
             out.close()
     print(f"gcs run: mission {status}", file=sys.stderr)
-    return 0 if status == "complete" else 1
+    return 0 if status == "complete" else EXIT_INTERRUPTED if status == "interrupted" else 1
+
+
+EXIT_INTERRUPTED = 130  # the shell's 128 + SIGINT
+
+
+def reads_stdin() -> bool:
+    """Whether `gcs run` takes commands on stdin: when it is a terminal, a pipe or a file, not /dev/null (a
+    character device that is no terminal), a socket or a closed descriptor."""
+    try:
+        mode = os.fstat(0).st_mode
+    except OSError:
+        return False
+    return os.isatty(0) or stat.S_ISFIFO(mode) or stat.S_ISREG(mode)
+
+
+async def _run(runner: Runner, operator: Operator, *, resume: bool) -> str:
+    """The run, with SIGINT/SIGTERM making the fleet safe (a second one exits at once) and stdin commands."""
+    loop = asyncio.get_running_loop()
+    signals = 0
+
+    def on_signal(name: str) -> None:
+        nonlocal signals
+        signals += 1
+        if signals == 1:
+            print(f"gcs run: {name}: stopping; armed vehicles are made safe (flying copters RTL, the others "
+                  f"hold and disarm), then gcs run exits; {name} again exits at once", file=sys.stderr, flush=True)
+            runner.interrupt(name)
+            return
+        print(f"gcs run: {name} again: exiting at once, the vehicles are left as they are", file=sys.stderr,
+              flush=True)
+        os._exit(EXIT_INTERRUPTED)
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, on_signal, sig.name)
+    commands = loop.create_task(operator.serve()) if operator.reading else None
+    try:
+        return await runner.run(resume=resume)
+    finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(sig)
+        if commands is not None:
+            commands.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await commands
+
+
+HELP = ("commands: hold|rtl|land|disarm [NAME|SUBTEAM|all] [force]  (disarm force: even a flying copter); "
+        "resume [NAME|all]; help")
+
+
+class Operator:
+    """`gcs run`'s stdin: one line per command, read at any time; with --approve a line y or n answers the
+    repair question that is waiting (every other line is still a command). A reader thread of its own
+    (os.read on the descriptor: a thread blocked in sys.stdin would hold its lock at exit) feeds the loop."""
+
+    def __init__(self, reading: bool, *, approve: bool) -> None:
+        self.reading = reading
+        self.approving = approve
+        self.runner: Runner | None = None
+        self._lines: asyncio.Queue[str | None] | None = None
+        self._answer: asyncio.Future | None = None
+        self.eof = not reading
+
+    def _reader(self, loop: asyncio.AbstractEventLoop) -> None:
+        buf = b""
+        while True:
+            try:
+                chunk = os.read(0, 4096)
+            except OSError:
+                chunk = b""
+            if not chunk:
+                loop.call_soon_threadsafe(self._lines.put_nowait, None)
+                return
+            buf += chunk
+            *lines, buf = buf.split(b"\n")
+            for ln in lines:
+                loop.call_soon_threadsafe(self._lines.put_nowait, ln.decode("utf-8", "replace"))
+
+    async def serve(self) -> None:
+        loop = asyncio.get_running_loop()
+        self._lines = asyncio.Queue()
+        threading.Thread(target=self._reader, args=(loop,), name="gcs-run-stdin", daemon=True).start()
+        while (line := await self._lines.get()) is not None:
+            await self.handle(line)
+        self.eof = True
+        if self._answer is not None and not self._answer.done():
+            self._answer.set_result("abort")  # nobody is left to answer: as before, the halted vehicles abort
+
+    async def handle(self, line: str) -> None:
+        text = line.strip()
+        if not text:
+            return
+        word = text.lower()
+        if self._answer is not None and not self._answer.done() and word in ("y", "yes", "n", "no"):
+            self._answer.set_result(word in ("y", "yes"))
+            return
+        if word == "help":
+            print(f"gcs run: {HELP}", file=sys.stderr, flush=True)
+            return
+        runner = self.runner
+        words = word.split()
+        if words[0] == "resume" and len(words) <= 2:
+            who = None if len(words) == 1 or words[1] == "all" else words[1]
+            try:
+                if runner.controller is None or not runner.live:
+                    raise KeyError("no mission is running yet")
+                runner.resume(who)
+            except KeyError as e:
+                print(f"gcs run: resume: {e.args[0]}", file=sys.stderr, flush=True)
+            return
+        parsed = parse_command(text)
+        if parsed is None:
+            print(f"gcs run: not a command: {text!r}; {HELP}", file=sys.stderr, flush=True)
+            return
+        command, who, force = parsed
+        try:
+            await runner.safety_command(command, who, force=force, why="operator (stdin)")
+        except KeyError as e:
+            print(f"gcs run: {command}: {e.args[0]}", file=sys.stderr, flush=True)
+
+    async def approve(self, info: dict) -> bool | str:
+        if self.eof:
+            return "abort"
+        self._answer = asyncio.get_running_loop().create_future()
+        print(f"gcs run: repair for event {info['event']} ready: apply it? type y or n (n: the vehicles it "
+              "halted keep holding; then hold/rtl/land/disarm them, or resume)", file=sys.stderr, flush=True)
+        try:
+            return await self._answer
+        finally:
+            self._answer = None
+
+
+def safety_lines(record: dict) -> list[str]:
+    """What a `safety` or `rejected` record says to the operator on stderr."""
+    if record.get("type") == "safety":
+        head = f"gcs run: {record.get('command')} ({record.get('why')}):"
+        return [head] + [f"  {SafetyOutcome.from_json(v).line()}" for v in record.get("vehicles", [])]
+    if record.get("type") == "rejected" and record.get("holding"):
+        modes = record.get("modes", {})
+        held = ", ".join(f"{v} ({modes.get(v, 'its reaction')})" for v in record["holding"])
+        return [f"gcs run: repair {record.get('id')} rejected: {held} keep holding, out of the plan; type "
+                "rtl|land|disarm NAME, resume NAME, or leave them holding"]
+    return []

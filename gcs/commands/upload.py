@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import sys
+from pathlib import Path
 
 from gcs.fleetplan import prepare
 from gcs.itemtable import format_items
@@ -26,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ack-timeout", type=float, default=None, metavar="S", help="protocol ack timeout in wall seconds (default 1.5)")
     p.add_argument("--retries", type=int, default=None, help="protocol retries (default 5)")
     add_signing_argument(p)
-    p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR")
+    p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR (made if missing)")
     p.add_argument("--json", action="store_true",
                    help="print the results (with --dry-run: the items) as JSON on stdout, no progress bars")
     add_solver_arguments(p)
@@ -51,6 +53,12 @@ def run(args: argparse.Namespace) -> int:
             print(format_items(fleet.items[n]))
             print()
         return 0
+    if args.tlog:
+        try:
+            Path(args.tlog).mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            print(f"gcs upload: cannot make --tlog {args.tlog}: {e.strerror}", file=sys.stderr)
+            return 2
     kw = {}
     if args.ack_timeout is not None:
         kw["ack_timeout"] = args.ack_timeout

@@ -95,6 +95,7 @@ class Controller:
         self.phase = "executing"  # executing | repairing | approval | done | aborted
         self.halted: set[str] = set()  # in their reaction mode, waiting for the repaired plan
         self.paused: set[str] = set()
+        self.held: set[str] = set()  # paused by the operator's hold (a mode), resumed in AUTO (not DO_PAUSE_CONTINUE)
         self.aborted: set[str] = set()
         self.on_last: set[str] = set()  # vehicles that have reported their last item as current
         self.visited: dict[str, list[tuple[int, int]]] = {}  # wire x/y of the items each vehicle reached
@@ -514,13 +515,18 @@ class Controller:
             return []
         return [Record(kind="approved", time=now, data={"id": self.pending.event}), *self._accept(now)]
 
-    def reject(self, now: float) -> list[Action]:
-        """The operator refuses the repair: the halted vehicles stay in their reaction; abort them."""
+    def reject(self, now: float, *, abort: bool = False) -> list[Action]:
+        """The operator refuses the repair: the halted vehicles keep holding in their reaction, out of the
+        plan until the operator decides (hold, RTL, land, disarm, or a replan, which resumes them); with
+        `abort` (nobody left to ask) they are aborted as before."""
         if self.phase != "approval" or self.pending is None:
             return []
         event, halted = self.pending.event, sorted(self.halted)
         self.pending, self.phase = None, "executing"
-        return [Record(kind="rejected", time=now, data={"id": event}), *self.abort(halted, now)]
+        out: list[Action] = [Record(kind="rejected", time=now, data={
+            "id": event, "holding": [] if abort else halted,
+            "modes": {} if abort else {v: self._reaction(v) for v in halted}})]
+        return [*out, *self.abort(halted, now)] if abort else out
 
     def _accept(self, now: float) -> list[Action]:
         pend = self.pending
@@ -668,18 +674,80 @@ class Controller:
     def _set_mode(v: str, mode: str, why: str) -> SetMode:
         return SetMode(vehicle=v, mode=mode, why=why)
 
+    def _not_flying_its_mission(self, v: str) -> str | None:
+        """Why DO_PAUSE_CONTINUE makes no sense for a vehicle (ArduPilot answers MAV_RESULT_FAILED outside
+        AUTO: a copter in RTL), or None when it is flying its mission."""
+        if v in self.progress.lost:
+            return "lost"
+        mode = self.monitor.modes.get(v)
+        if v in self.aborted:
+            return f"aborted ({mode or 'out of the mission'}): nothing to pause"
+        if v in self.held or (v in self.halted and mode != "AUTO"):
+            return f"holding in {mode or 'its reaction'}: already stopped"
+        if mode is not None and mode != "AUTO":
+            return f"in {mode}, not flying its mission: nothing to pause"
+        return None
+
     def pause(self, who, now: float) -> list[Action]:
-        vs = self.vehicles_of(who)
+        vs, skipped = [], {}
+        for v in self.vehicles_of(who):
+            why = self._not_flying_its_mission(v)
+            if why is None:
+                vs.append(v)
+            else:
+                skipped[v] = why
         self.paused |= set(vs)
         for v in vs:
             self.progress.expected.pop(v, None)  # a paused vehicle may change mode (a rover holds)
-        return [Record(kind="pause", time=now, data={"vehicles": vs})] + [PauseVehicle(vehicle=v) for v in vs]
+        data: dict = {"vehicles": vs}
+        if skipped:
+            data["skipped"] = skipped
+        return [Record(kind="pause", time=now, data=data)] + [PauseVehicle(vehicle=v) for v in vs]
 
     def resume(self, who, now: float) -> list[Action]:
-        vs = self.vehicles_of(who)
+        vs = [v for v in self.vehicles_of(who) if v not in self.aborted and v not in self.progress.lost]
+        held = [v for v in vs if v in self.held]
         self.paused -= set(vs)
-        return [Record(kind="resume", time=now, data={"vehicles": vs})] + \
-            [PauseVehicle(vehicle=v, resume=True) for v in vs] + self._fire_ready(now)
+        self.held -= set(held)
+        out: list[Action] = [Record(kind="resume", time=now, data={"vehicles": vs})]
+        out += [PauseVehicle(vehicle=v, resume=True) for v in vs if v not in held]
+        # an operator's hold is a mode (BRAKE, HOLD): back to AUTO, where its mission carries on
+        out += [self._set_mode(v, "AUTO", "resume after the operator's hold") for v in held]
+        return out + self._fire_ready(now)
+
+    def operator_safety(self, vs: Sequence[str], command: str, modes: Mapping[str, str], now: float) -> list[Action]:
+        """The operator holds (`modes`: the mode each is put in), returns, lands or disarms vehicles: the
+        plan stops counting on them. A hold can be resumed (`resume`); RTL, land and disarm take the vehicle
+        out of the mission, which ends (aborted) once no vehicle is left in it."""
+        vs = [v for v in vs if v in self.mission.vehicles]
+        p = self.progress
+        for v in vs:
+            if v in modes:
+                p.expected[v] = modes[v]  # the heartbeat showing it is no surprise (not "left AUTO by itself")
+            else:
+                p.expected.pop(v, None)
+            if command == "hold":
+                self.paused.add(v)
+                self.held.add(v)
+            else:
+                self.aborted.add(v)
+        out: list[Action] = [Record(kind="operator", time=now, data={"command": command, "vehicles": list(vs),
+                                                                       "modes": dict(modes)})]
+        if command != "hold" and all(v in self.aborted or v in p.lost for v in self.mission.vehicles) and \
+                self.phase not in ("done", "aborted"):
+            self.phase = "aborted"
+            out += [Record(kind="finished", time=now, data={"status": "aborted", "why": f"operator {command}"}),
+                    Finished(status="aborted", why=f"operator {command}")]
+        return out
+
+    def out_of_plan(self, v: str, detail: str, now: float) -> list[Action]:
+        """A vehicle whose mission on board is not the plan's (an upload failed: not started, or taken out
+        mid-mission): an event, diagnosed as the vehicle's loss, so that the repair plans without it and none
+        of its tasks counts as done."""
+        if v in self.progress.lost or v not in self.mission.vehicles:
+            return []
+        det = Detection(kind="vehicle_lost", vehicle=v, detail=detail)
+        return self._detected(det, now) + self._fire_ready(now) + self._check_finished(now)
 
     def abort(self, who, now: float, how: str | None = None) -> list[Action]:
         """RTL (or `how`, e.g. HOLD) for a vehicle, a subteam or all; the mission ends when all are aborted."""

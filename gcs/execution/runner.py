@@ -48,6 +48,8 @@ from gcs.execution.signals import (
     Upload,
 )
 from gcs.fleetplan import FleetPlan, prepare
+from gcs.safety import SafetyCommand, SafetyReport
+from gcs.safety_link import FleetSafety
 from missions.errors import ElaiaError
 from missions.model import Mission
 from missions.net.hierarchy import team_plan
@@ -67,6 +69,7 @@ from vehicles.link import (
 )
 
 TICK_S = 0.05  # wall seconds between controller ticks
+LEAVE_S = 45.0  # wall seconds the run gets to make the fleet safe as it ends (mode changes, disarms)
 STALE_APPROVAL_S = 1.0  # mission seconds an approval may take before the approved repair is solved again
 NON_PAYLOAD = frozenset({"fly", "drive", "radio", "nav", "move"})
 OUTCOME = re.compile(r"\s*outcome:\s*(\S+)", re.IGNORECASE)
@@ -140,6 +143,13 @@ class Runner:
         self.started_wall = time.monotonic()
         self.live = False  # observations reach the controller once every vehicle is started
         self.restored: list[Action] = []
+        self.onboard: dict[str, str] = {}  # vehicle -> digest of the plan items it holds, verified (start gate)
+        self.upload_errors: dict[str, str] = {}  # vehicle -> why its last upload failed
+        self.arm_sent: set[str] = set()  # vehicles this run asked to arm
+        self.interrupted: str | None = None
+        self._body: asyncio.Task | None = None
+        self._final: Record | None = None  # the controller's finished record, written last (after _leave)
+        self.safety = FleetSafety(mission, self.links, subteams=self._subteams)
 
     # -- clock ----------------------------------------------------------------------------------
 
@@ -150,11 +160,19 @@ class Runner:
     # -- the run -------------------------------------------------------------------------------
 
     async def run(self, *, resume: bool = False) -> str:
-        """Execute to the end; returns complete, aborted or failed."""
+        """Execute to the end; returns complete, aborted, failed or interrupted (see `interrupt`).
+
+        However the run ends (a failed start, an abort, a failure, an interrupt, an error of the GCS's own),
+        every vehicle left armed is made safe before the links close (`_leave`), what was done is a `safety`
+        record, and the last record is `finished`. A RunError (e.g. a failed start, status start_failed) is
+        raised again after that. Cancelling `run()` itself (the console dropping a run) does none of this:
+        the caller decides what becomes of the vehicles.
+        """
         loop = asyncio.get_running_loop()
         self.finished = loop.create_future()
         key = self.config.signing_key
         signing = SigningState(key) if key is not None else None
+        status, why, error = "failed", "", None
         async with contextlib.AsyncExitStack() as stack:
             for url in sorted({v.link for v in self.mission.vehicles.values()}):
                 if url in self.given_links:
@@ -166,55 +184,116 @@ class Runner:
                     tlog = f"{self.config.tlog_dir.rstrip('/')}/{safe}.tlog"
                 self.links[url] = await stack.enter_async_context(
                     open_link(url, timeouts=self.config.timeouts, tlog=tlog, signing=signing))
-            await self._wait_all()
-            if resume:
-                ctrl, onboard = await self._resume()
-            else:
-                ctrl = self._fresh()
-                onboard = None
-            self.controller = ctrl
-            if self.journal and not resume:
-                self.journal.begin(self.mission_path, self.epoch, self.config.time_scale)
-            for v in self.mission.vehicles:
-                self.queues[v] = asyncio.Queue()
-                self.tasks.append(loop.create_task(self._worker(v)))
-            for url, link in self.links.items():
-                self.tasks.append(loop.create_task(self._listen(url, link)))
-            self._dispatch(ctrl.start(self.now(), onboard))
-            await self._drain_uploads()
-            if self.before_start is not None and not resume:
-                await self.before_start()
-            if resume:
-                self._dispatch([Record(kind="resumed", time=self.now(), data={
-                    "version": ctrl.plan.version, "fired": len(ctrl.progress.fired),
-                    "done": sorted(ctrl.progress.done)})])
-                self._dispatch(self.restored)
-            await self._start_vehicles(resume)
-            if not resume:
-                await self._ready_at_start(ctrl)
-                self.epoch = time.time()  # mission time 0: every vehicle waits at its start (copters airborne)
-                if self.journal:
-                    self.journal.set_epoch(self.epoch)
-            self.live = True
-            self._heard_before_live()
-            self.tasks.append(loop.create_task(self._ticker()))
+            self._body = loop.create_task(self._body_run(resume))
+            if self.interrupted is not None:
+                self._body.cancel()
             try:
-                status = await self.finished
-            finally:
-                for t in self.tasks:
-                    t.cancel()
-                for t in self.tasks:
-                    with contextlib.suppress(asyncio.CancelledError, Exception):
-                        await t
+                status = await self._body
+                why = self._final.data.get("why", "") if self._final is not None else ""
+            except asyncio.CancelledError:
+                if self.interrupted is None:  # run() itself was cancelled
+                    await self._stop_tasks()
+                    raise
+                status, why = "interrupted", self.interrupted
+            except RunError as e:
+                status, why, error = ("failed" if self.live else "start_failed"), str(e), e
+            except ElaiaError as e:
+                status, why, error = "failed", f"{e.title}: {e}", e
+            except Exception as e:  # a bug of the GCS's own: the fleet is made safe all the same, then it is raised
+                status, why, error = "failed", f"internal error: {type(e).__name__}: {e}", e
+            await self._stop_tasks()
             if status == "complete":
                 # ArduPilot Rover stays armed in AUTO after "Mission Complete": nothing runs any more
                 lost = self.controller.progress.lost
                 await self._disarm(
                     [n for n in self.mission.vehicles if n not in lost and self._armed(n)], "the mission ended"
                 )
+            else:
+                await self._leave(f"{status}: {why}" if why else status)
+            final = self._final
+            if final is None or final.data.get("status") != status:
+                final = Record(kind="finished", time=self.now(), data={"status": status, **({"why": why} if why else {})})
+            self._record(final)
         if self.journal:
             self.journal.finish(status)
+        if error is not None:
+            raise error
         return status
+
+    def interrupt(self, why: str = "interrupted") -> None:
+        """Stop the run now (SIGINT, SIGTERM): armed vehicles are made safe, then `run()` returns interrupted."""
+        if self.interrupted is None:
+            self.interrupted = why
+        if self._body is not None and not self._body.done():
+            self._body.cancel()
+
+    async def _body_run(self, resume: bool) -> str:
+        loop = asyncio.get_running_loop()
+        await self._wait_all()
+        if resume:
+            ctrl, onboard = await self._resume()
+            self.onboard.update({v: d for v, d in onboard.items() if d is not None})
+        else:
+            ctrl = self._fresh()
+            onboard = None
+        self.controller = ctrl
+        if self.journal and not resume:
+            self.journal.begin(self.mission_path, self.epoch, self.config.time_scale)
+        for v in self.mission.vehicles:
+            self.queues[v] = asyncio.Queue()
+            self.tasks.append(loop.create_task(self._worker(v)))
+        for url, link in self.links.items():
+            self.tasks.append(loop.create_task(self._listen(url, link)))
+        self._dispatch(ctrl.start(self.now(), onboard))
+        await self._drain_uploads()
+        if self.before_start is not None and not resume:
+            await self.before_start()
+        if resume:
+            self._dispatch([Record(kind="resumed", time=self.now(), data={
+                "version": ctrl.plan.version, "fired": len(ctrl.progress.fired),
+                "done": sorted(ctrl.progress.done)})])
+            self._dispatch(self.restored)
+        gated = await self._start_gate(ctrl, resume)
+        await self._start_vehicles(resume, skip=set(gated))
+        if not resume:
+            await self._ready_at_start(ctrl, skip=set(gated))
+            self.epoch = time.time()  # mission time 0: every vehicle waits at its start (copters airborne)
+            if self.journal:
+                self.journal.set_epoch(self.epoch)
+        self.live = True
+        self._heard_before_live()
+        for v, why in gated.items():  # diagnosed once the clock runs: the repair plans without them
+            self._dispatch(ctrl.out_of_plan(v, why, self.now()))
+        self.tasks.append(loop.create_task(self._ticker()))
+        return await self.finished
+
+    async def _stop_tasks(self) -> None:
+        for t in self.tasks:
+            t.cancel()
+        for t in self.tasks:
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await t
+        self.tasks.clear()
+
+    async def _start_gate(self, ctrl: Controller, resume: bool) -> dict[str, str]:
+        """The vehicles whose mission on board is not the plan's (upload failed or not verified), with why:
+        they are not started (issue 13: a vehicle whose upload was refused flew its old mission). On a
+        resume, such a vehicle found armed is made safe at once (it flies a mission the plan does not know)."""
+        gated: dict[str, str] = {}
+        for v in self.mission.vehicles:
+            if self.onboard.get(v) == ctrl.plan.digests[v]:
+                continue
+            why = self.upload_errors.get(v) or "its mission on board is not the plan's (not verified)"
+            gated[v] = f"not started: {why}"
+            self._record(Record(kind="not_started", time=self.now(), data={"vehicle": v, "why": why}))
+        if len(gated) == len(self.mission.vehicles):
+            raise RunError("no vehicle has the plan's mission on board: " + "; ".join(
+                f"{v}: {w.removeprefix('not started: ')}" for v, w in gated.items()))
+        if resume:
+            flying = [v for v in gated if self._armed(v)]
+            if flying:
+                await self._leave("its mission on board is not the plan's", flying)
+        return gated
 
     def _fresh(self) -> Controller:
         conts: Mapping[str, Any] = {}
@@ -287,12 +366,14 @@ class Runner:
     async def _drain_uploads(self) -> None:
         await asyncio.gather(*(q.join() for q in self.queues.values()))
 
-    async def _start_vehicles(self, resume: bool) -> None:
-        """Start every vehicle its firmware's way (mode, arming, mission start); if any cannot start, the
-        ones this run armed are disarmed again, so no vehicle is left armed without a mission running."""
-        armed: list[str] = []
+    async def _start_vehicles(self, resume: bool, skip: set[str] | None = None) -> None:
+        """Start every vehicle its firmware's way (mode, arming, mission start), but those in `skip`; if any
+        cannot start, the others stop starting and `run` makes the armed ones safe (RunError)."""
+        failed: list[str] = []
 
         async def one(n: str) -> None:
+            if n in (skip or ()):
+                return
             link = self.links[self.mission.vehicles[n].link]
             sysid = self.sysid[n]
             st = link.registry.get(sysid)
@@ -302,22 +383,70 @@ class Runner:
                 if st.armed or (st.current_seq or 0) > first:
                     return
             for step in link.firmware(sysid).start_steps(self.mission.vehicles[n].kind):
+                if failed:  # another vehicle could not start: no more take-offs
+                    raise RunError(f"not started: {', '.join(failed)} could not start")
                 try:
                     if step.action == "mode":
                         await link.set_mode(sysid, step.mode)
                     elif step.action == "arm":
+                        self.arm_sent.add(n)
                         await link.arm(sysid)
-                        armed.append(n)
                     else:
                         await link.start_mission(sysid)
                 except LinkError as e:
+                    failed.append(n)
                     raise RunError(f"{step}: {e}") from e
             self._dispatch([Record(kind="started", time=self.now(), data={"vehicle": n})])
         results = await asyncio.gather(*(one(n) for n in self.mission.vehicles), return_exceptions=True)
+        for r in results:
+            if isinstance(r, asyncio.CancelledError):
+                raise r
         bad = [f"{n}: {r}" for n, r in zip(self.mission.vehicles, results, strict=True) if isinstance(r, BaseException)]
         if bad:
-            await self._disarm(armed, "the start failed")
             raise RunError("could not start " + "; ".join(bad))
+
+    def _subteams(self) -> Mapping[str, Any]:
+        ctrl = self.controller
+        if ctrl is None:
+            return {}
+        try:
+            return ctrl.team.subteams
+        except ElaiaError:
+            return {}
+
+    async def _leave(self, why: str, names: list[str] | None = None) -> SafetyReport | None:
+        """Make every armed vehicle safe as the GCS stops commanding it (a flying copter RTLs, a copter on the
+        ground is disarmed, a rover holds and is disarmed): no vehicle is left armed without a mission running.
+        Reported as a `safety` record; bounded by LEAVE_S."""
+        if names is None:
+            names = [n for n in self.mission.vehicles if self._armed(n) or n in self.arm_sent]
+        if not names:
+            return None
+        try:
+            report = await asyncio.wait_for(self.safety.leave(names, why), LEAVE_S)
+        except TimeoutError:
+            self._record(Record(kind="warning", time=self.now(), data={
+                "detail": f"making the fleet safe took over {LEAVE_S:g} s; given up", "vehicles": names}))
+            return None
+        self._record(Record(kind="safety", time=self.now(), data=report.to_json()))
+        return report
+
+    async def safety_command(self, command: SafetyCommand, who: str | list[str] | None = None, *,
+                             force: bool = False, why: str = "operator") -> SafetyReport:
+        """Hold / RTL / land / disarm (gcs.safety) for a vehicle, a subteam or all, in any state of the run:
+        while the mission runs the plan stops counting on those vehicles first (a hold can be resumed, the
+        others take them out of the mission); KeyError for an unknown name."""
+        names = self.safety.names(who)
+        ctrl = self.controller
+        decisions = self.safety.decisions(command, names, force=force)
+        if ctrl is not None and self.live and ctrl.phase not in ("done", "aborted"):
+            modes = {d.vehicle: s.mode for d in decisions for s in d.steps if s.action == "mode"}
+            acted = [d.vehicle for d in decisions if d.steps]
+            if acted:
+                self._dispatch(ctrl.operator_safety(acted, command, modes, self.now()))
+        report = await self.safety.carry_out(command, decisions, why=why)
+        self._record(Record(kind="safety", time=self.now(), data=report.to_json()))
+        return report
 
     def _armed(self, n: str) -> bool:
         st = self.links[self.mission.vehicles[n].link].registry.get(self.sysid[n])
@@ -362,13 +491,16 @@ class Runner:
             if st is not None:
                 self._feed(Heartbeat(vehicle=n, wall=st.last_heartbeat, mode=st.mode, armed=st.armed))
 
-    async def _ready_at_start(self, ctrl: Controller, timeout: float = 60.0) -> None:
-        """Wait until every vehicle holds at its first synchronisation (a copter has taken off): the plan's
-        time 0 is the departure, so take-off time does not count against its windows."""
+    async def _ready_at_start(self, ctrl: Controller, timeout: float = 60.0, skip: set[str] | None = None) -> None:
+        """Wait until every vehicle (but those in `skip`, not started) holds at its first synchronisation (a
+        copter has taken off): the plan's time 0 is the departure, so take-off time does not count against
+        its windows."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             waiting = []
             for v in self.mission.vehicles:
+                if v in (skip or ()):
+                    continue
                 first = min(ctrl.plan.holds.get(v, {}).values(), default=None)
                 st = self.links[self.mission.vehicles[v].link].registry.get(self.sysid[v])
                 if first is not None and (st is None or st.current_seq != first):
@@ -447,6 +579,11 @@ class Runner:
 
     def _dispatch(self, actions: list[Action]) -> None:
         # journal first, then say it: a crash never loses what stdout showed
+        # the controller's finished record is written last, once `run` has made the fleet safe
+        for a in actions:
+            if isinstance(a, Record) and a.kind == "finished" and self._final is None:
+                self._final = a
+        actions = [a for a in actions if not (isinstance(a, Record) and a.kind == "finished")]
         records = [a for a in actions if isinstance(a, Record)]
         for r in records:
             self._journal_record(r)
@@ -461,7 +598,7 @@ class Runner:
                 if self.finished is not None and not self.finished.done():
                     self.finished.set_result(a.status)
             elif isinstance(a, RequestRepair):
-                asyncio.get_running_loop().create_task(self._repair(a))
+                self.tasks.append(asyncio.get_running_loop().create_task(self._repair(a)))
             else:
                 self.queues[a.vehicle].put_nowait(a)
 
@@ -498,8 +635,21 @@ class Runner:
                 await self._execute(action)
             except LinkError as e:
                 self._feed(ActionFailed(vehicle=v, action=type(action).__name__, error=f"{e.title}: {e}"))
+                if isinstance(action, Upload) and self.live:
+                    await self._upload_lost(v, action, e)
             finally:
                 q.task_done()
+
+    async def _upload_lost(self, v: str, a: Upload, e: LinkError) -> None:
+        """A mid-mission upload failed: what the vehicle holds is not the plan's, so the release and the AUTO
+        queued after the upload must not go out; the vehicle leaves the plan (an event: the repair plans
+        without it) and is made safe."""
+        q = self.queues[v]
+        while not q.empty():
+            q.get_nowait()
+            q.task_done()
+        self._dispatch(self.controller.out_of_plan(v, f"version {a.version} not on board ({e.title}: {e})", self.now()))
+        await self._leave(f"{v}: its mission on board is not the plan's", [v])
 
     async def _execute(self, a: Action) -> None:
         v = a.vehicle
@@ -532,7 +682,14 @@ class Runner:
                                       else a.items)
             except LinkError as e:
                 ok, error = False, f"{e.title}: {e}"
+                self.onboard.pop(v, None)  # what the vehicle holds now is not known to be any plan's
+                self.upload_errors[v] = f"upload failed: {error}"
                 raise
+            else:
+                if a.version == self.controller.plan.version:
+                    # verified when --no-verify is not given; else the vehicle's MISSION_ACK ACCEPTED
+                    self.onboard[v] = a.digest
+                    self.upload_errors.pop(v, None)
             finally:
                 self._record(Record(kind="upload", time=self.now(), data={
                     "vehicle": v, "version": a.version, "partial": a.partial, "items": len(a.items),
@@ -572,10 +729,13 @@ class Runner:
         self._dispatch(ctrl.repaired(req.event, result, self.now()))
         if ctrl.phase == "approval":
             proposed = self.now()
-            ok = await self._ask_approval(req.event)
+            answer = await self._ask_approval(req.event)
+            ok = answer is True
             if ok and ctrl.phase == "approval" and self.now() - proposed > STALE_APPROVAL_S:
                 await self._resolve_approved(ctrl, req, proposed)
-            self._dispatch(ctrl.approve(self.now()) if ok else ctrl.reject(self.now()))
+            # a rejection keeps the halted vehicles holding for the operator to decide; "abort" (nobody is
+            # left to ask) aborts them
+            self._dispatch(ctrl.approve(self.now()) if ok else ctrl.reject(self.now(), abort=answer == "abort"))
 
     async def _resolve_approved(self, ctrl: Controller, req: RequestRepair, proposed: float) -> None:
         """The operator took a while: the vehicles that were not halted have moved on, so solve the approved
@@ -593,12 +753,14 @@ class Runner:
         self._record(Record(kind="repair_resolved", time=self.now(), data={"id": req.event, "waited": round(waited, 1)}))
         self._dispatch(ctrl.repaired(req.event, result, self.now()))
 
-    async def _ask_approval(self, event: int) -> bool:
+    async def _ask_approval(self, event: int) -> bool | str:
+        """True to adopt the repair, False to reject it (the halted vehicles keep holding), "abort" to reject
+        it and abort them."""
         if self.approve_fn is not None:
             answer = self.approve_fn({"event": event})
             if asyncio.iscoroutine(answer):
                 answer = await answer
-            return bool(answer)
+            return answer if answer == "abort" else bool(answer)
         print(f"repair for event {event} ready: apply it? [y/N] ", end="", file=sys.stderr, flush=True)
         line = await asyncio.to_thread(sys.stdin.readline)
         return line.strip().lower() in ("y", "yes")
