@@ -8,6 +8,7 @@ other simulated duration). A scenario file looks like::
       - {at: 0, vehicle: all, kind: packet_loss, rate: 0.2}
       - {at: 60, vehicle: c, kind: payload_failure, service: marker, mode: silent}
       - {at: 10, vehicle: 2, kind: blocked_way, seq: 3, short_m: 15}
+      - {at: 0, vehicle: a, kind: mission_denied}
 """
 
 from __future__ import annotations
@@ -85,12 +86,29 @@ class Reboot:
     silent_s: float = 2.0
 
 
-Fault = LinkLoss | PacketLoss | Duplication | Slow | PayloadFailure | BatteryDrain | BlockedWay | Reboot
+@dataclass(frozen=True, kw_only=True)
+class MissionDenied:
+    """The vehicle refuses every mission upload (MISSION_COUNT, MISSION_WRITE_PARTIAL_LIST) with
+    MAV_MISSION_DENIED and keeps the mission it holds; `on` False lifts it."""
+
+    on: bool = True
+
+
+@dataclass(frozen=True, kw_only=True)
+class ArmRefused:
+    """The vehicle refuses to arm, saying why as ArduPilot does ("Arm: <reason>"); `reason` "" lifts it."""
+
+    reason: str = "Hardware safety switch"
+
+
+Fault = (LinkLoss | PacketLoss | Duplication | Slow | PayloadFailure | BatteryDrain | BlockedWay | Reboot
+         | MissionDenied | ArmRefused)
 
 KINDS: dict[str, type] = {
     "link_loss": LinkLoss, "packet_loss": PacketLoss, "duplication": Duplication,
     "slow": Slow, "payload_failure": PayloadFailure, "battery_drain": BatteryDrain,
-    "blocked_way": BlockedWay, "reboot": Reboot,
+    "blocked_way": BlockedWay, "reboot": Reboot, "mission_denied": MissionDenied,
+    "arm_refused": ArmRefused,
 }
 
 
@@ -150,6 +168,12 @@ def _check(fault: Fault, where: str) -> None:
             number("short_m", 0)
         case Reboot():
             number("silent_s", 0)
+        case ArmRefused():
+            if not isinstance(fault.reason, str):
+                raise StubConfigError(f"{where}: reason must be a text, got {fault.reason!r}")
+        case MissionDenied():
+            if not isinstance(fault.on, bool):
+                raise StubConfigError(f"{where}: on must be true or false, got {fault.on!r}")
         case PayloadFailure():
             if fault.mode not in ("critical", "silent", "ok"):
                 raise StubConfigError(f"{where}: mode must be critical, silent or ok, got {fault.mode!r}")

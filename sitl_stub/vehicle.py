@@ -219,6 +219,8 @@ class FaultState:
     speed_factor: float = 1.0
     drain: float = 0.0
     blocked: dict[int, float] = field(default_factory=dict)
+    deny_uploads: bool = False
+    arm_refused: str = ""  # why arming is refused ("" when it is not)
 
 
 @dataclass(kw_only=True)
@@ -429,6 +431,10 @@ class SimVehicle:
                     raise F.StubConfigError(f"vehicle {self.sysid} has no payload {svc!r}")
                 for p in hit:
                     p.mode = mode
+            case F.ArmRefused(reason=why):
+                fs.arm_refused = why
+            case F.MissionDenied(on=on):
+                fs.deny_uploads = on
             case F.Reboot(silent_s=s):
                 self._boot(self.sim_t)
                 fs.link_down_until = self.sim_t + s
@@ -924,6 +930,12 @@ class SimVehicle:
         tcomp = getattr(msg, "target_component", 0)
         out: list[Out] = []
         if kind.startswith("MISSION_") and kind != "MISSION_SET_CURRENT":
+            writes = kind in ("MISSION_COUNT", "MISSION_WRITE_PARTIAL_LIST")
+            if writes and self.faults.deny_uploads and tcomp in (0, 1):
+                out.append((1, mavlink.MAVLink_mission_ack_message(
+                    msg.get_srcSystem(), msg.get_srcComponent(), mavlink.MAV_MISSION_DENIED,
+                    getattr(msg, "mission_type", MISSION))))
+                return out
             if tcomp in (0, 1):
                 self.protocol.booting = self.booting
                 self.protocol.running = self.mstate == "running" and self.mode == self.modes["AUTO"]
@@ -1104,6 +1116,8 @@ class SimVehicle:
         elif self.kind == "copter" and (name in COPTER_NOT_ARMABLE or
                                         (name == "AUTO" and not self.auto_options & AUTO_OPTION_ARM)):
             why = f"{name} mode not armable"
+        if why is None and self.faults.arm_refused:
+            why = self.faults.arm_refused
         if why is not None and not force:
             out.append(self._text(C.MAV_SEVERITY_CRITICAL, f"Arm: {why}"))
             return C.MAV_RESULT_FAILED

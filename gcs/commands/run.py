@@ -58,6 +58,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="wall seconds to wait for each vehicle's first heartbeat (default 15)")
     p.add_argument("--max-seconds", type=float, default=None, metavar="S",
                    help="wall seconds after which every vehicle is aborted")
+    p.add_argument("--arm-timeout", type=float, default=60.0, metavar="S",
+                   help="wall seconds a vehicle's refusals to arm are retried at the start (default 60: ArduPilot "
+                        "refuses for tens of seconds after boot); then the start fails and the fleet is made safe")
     p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR (made if missing)")
     add_signing_argument(p)
     p.add_argument("--no-verify", action="store_true", help="do not read uploads back")
@@ -76,6 +79,9 @@ def run(args: argparse.Namespace) -> int:
               "drop --plan", file=sys.stderr)
         return 2
     signing_key = signing_key_from(args)  # an unreadable key fails here, before anything is planned or sent
+    if args.arm_timeout <= 0:
+        print("gcs run: --arm-timeout must be > 0", file=sys.stderr)
+        return 2
     if args.tlog:
         try:
             Path(args.tlog).mkdir(parents=True, exist_ok=True)
@@ -95,7 +101,8 @@ def run(args: argparse.Namespace) -> int:
     planner = config_from(args)
     config = RunConfig(
         time_scale=args.time_scale, planner=planner, wait=args.wait, tlog_dir=args.tlog,
-        max_seconds=args.max_seconds, verify=not args.no_verify, timeouts=ProtocolTimeouts(),
+        max_seconds=args.max_seconds, verify=not args.no_verify,
+        timeouts=ProtocolTimeouts(arm_timeout=args.arm_timeout),
         repair_policy=PAPER if args.repair_policy == "paper" else RepairPolicy(), signing_key=signing_key,
         control=ControlConfig(monitor=MonitorConfig(heartbeat_timeout=args.heartbeat_timeout, grace=args.grace,
                                                     late_after=args.late_after),

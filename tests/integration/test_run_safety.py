@@ -1,0 +1,244 @@
+"""The operator stays in control (issue 12) and never the wrong mission (issue 13, start gates), over real UDP
+on 127.0.0.1 against stub vehicles: hold / RTL / land / disarm as Python calls, `gcs run` on Ctrl-C, on a
+failed start and with stdin commands, a refused upload that no longer flies an old mission."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from gcs.safety import Decision, Step
+from gcs.safety_link import FleetSafety
+from missions.loader import load_mission
+from sitl_stub import faults as F
+from sitl_stub.fleet import StubFleet
+from tests.integration.conftest import mission_on_free_port
+from vehicles.link import open_link
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
+SCALE = 20
+SYSID = {"a": 1, "b": 2, "c": 3, "d": 4}
+
+
+def stub(path: Path) -> StubFleet:
+    return StubFleet.from_mission_file(path, speedup=SCALE, ready_after=0.5)
+
+
+def wait(pred, timeout: float = 40.0, what: str = "condition") -> None:
+    deadline = time.monotonic() + timeout
+    while not pred():
+        assert time.monotonic() < deadline, f"{what} not met within {timeout:g} s"
+        time.sleep(0.02)
+
+
+class Run:
+    """`gcs run` as a subprocess with its stdin a pipe (for commands) and its JSON lines on stdout."""
+
+    def __init__(self, path: Path, tmp: Path, *extra: str) -> None:
+        self.out_path, self.err_path = tmp / "run.out", tmp / "run.err"
+        self.out, self.err = open(self.out_path, "w"), open(self.err_path, "w")  # noqa: SIM115 (closed in finish)
+        cmd = [sys.executable, "-m", "gcs.cli", "run", str(path), "--time-scale", str(SCALE), "--workers", "1",
+               "--quiet", "--journal", str(tmp / "journal.sqlite"), "--max-seconds", "90", *extra]
+        self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=self.out, stderr=self.err)
+
+    def lines(self) -> list[dict]:
+        out = []
+        for ln in self.out_path.read_text().splitlines():
+            try:
+                out.append(json.loads(ln))
+            except json.JSONDecodeError:
+                break  # a line being written
+        return out
+
+    def of(self, kind: str) -> list[dict]:
+        return [r for r in self.lines() if r["type"] == kind]
+
+    def wait_for(self, pred, timeout: float = 60.0) -> dict:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            hit = [r for r in self.lines() if pred(r)]
+            if hit:
+                return hit[0]
+            if self.proc.poll() is not None:
+                raise AssertionError(f"gcs run exited ({self.proc.returncode}) first: {self.stderr()[-2000:]}")
+            time.sleep(0.02)
+        raise AssertionError(f"no such record within {timeout:g} s; last: {self.lines()[-3:]}")
+
+    def say(self, line: str) -> None:
+        self.proc.stdin.write(line.encode() + b"\n")
+        self.proc.stdin.flush()
+
+    def finish(self, timeout: float = 90.0) -> int:
+        try:
+            return self.proc.wait(timeout)
+        finally:
+            for f in (self.out, self.err, self.proc.stdin):
+                f.close()
+
+    def stderr(self) -> str:
+        self.err.flush()
+        return self.err_path.read_text()
+
+
+@pytest.fixture
+def faults_mission(tmp_path):
+    path, _ = mission_on_free_port(tmp_path, "paper-faults.yaml")
+    return path
+
+
+def test_ctrl_c_makes_the_fleet_safe_reports_it_and_writes_a_final_finished_record(faults_mission, tmp_path):
+    with stub(faults_mission) as fleet:
+        run = Run(faults_mission, tmp_path)
+        run.wait_for(lambda r: r["type"] == "firing" and "scout" in r["started"])
+        # a stdin command while the mission runs: the rover c holds in the mission's reaction (HOLD)
+        run.say("hold c")
+        held = run.wait_for(lambda r: r["type"] == "safety" and r["command"] == "hold")
+        wait(lambda: fleet.state(3).mode_name == "HOLD", what="c in HOLD")
+        assert fleet.state(1).armed and fleet.state(1).position.alt > 1.0, "copter a is flying"
+        run.proc.send_signal(signal.SIGINT)
+        rc = run.finish()
+        err = run.stderr()
+        lines = run.lines()
+        # copters in the air return home (and land and disarm there); the rovers hold and are disarmed
+        wait(lambda: {fleet.state(s).mode_name for s in (1, 2)} <= {"RTL", "LAND"} or
+             not any(fleet.state(s).armed for s in (1, 2)), what="copters RTL")
+        states = fleet.states()
+    assert rc == 130, err[-2000:]
+    assert held["vehicles"] == [{"vehicle": "c", "command": "hold", "ok": True, "done": "mode HOLD"}]
+    assert "SIGINT: stopping" in err and "a: rtl ok: mode RTL" not in err  # said per vehicle, see below
+    leave = [r for r in lines if r["type"] == "safety" and r["command"] == "leave"]
+    assert len(leave) == 1, lines[-5:]
+    done = {v["vehicle"]: v for v in leave[0]["vehicles"]}
+    assert done["a"]["ok"] and done["a"]["done"] == "mode RTL" and done["b"]["done"] == "mode RTL"
+    assert done["c"]["ok"] and done["c"]["done"].startswith("mode HOLD, disarmed")
+    assert done["d"]["ok"] and done["d"]["done"].startswith("mode HOLD, disarmed")
+    assert "gcs run: leave (interrupted: SIGINT):" in err and "  c: leave ok: mode HOLD, disarmed" in err
+    assert lines[-1]["type"] == "finished" and lines[-1]["status"] == "interrupted" and lines[-1]["why"] == "SIGINT"
+    for s in (3, 4):
+        assert not states[s].armed and states[s].mode_name == "HOLD"
+    for s in (1, 2):
+        assert states[s].mode_name in ("RTL", "LAND") or not states[s].armed
+
+
+def test_a_failed_start_leaves_no_vehicle_armed(faults_mission, tmp_path):
+    with stub(faults_mission) as fleet:
+        fleet.inject(SYSID["d"], F.ArmRefused(reason="Hardware safety switch"))
+        run = Run(faults_mission, tmp_path, "--arm-timeout", "2")
+        rc = run.finish()
+        lines, err = run.lines(), run.stderr()
+        wait(lambda: not any(st.armed for st in fleet.states().values()), timeout=60,
+             what="every vehicle disarmed (copters land from RTL)")
+        states = fleet.states()
+    assert rc == 1, err[-2000:]
+    assert "Arm: Hardware safety switch" in err  # the vehicle's own reason
+    final = lines[-1]
+    assert final["type"] == "finished" and final["status"] == "start_failed" and "d" in final["why"], final
+    leave = next(r for r in lines if r["type"] == "safety" and r["command"] == "leave")
+    armed_by_run = {v["vehicle"] for v in leave["vehicles"]}
+    assert {"a", "b", "c"} & armed_by_run, leave
+    assert all(v["ok"] for v in leave["vehicles"]), leave
+    assert not any(st.armed for st in states.values())
+    assert not any(st.mode_name == "AUTO" and st.armed for st in states.values())
+
+
+def test_a_refused_upload_is_not_started_and_the_repair_plans_without_it(faults_mission, tmp_path):
+    with stub(faults_mission) as fleet:
+        fleet.inject(SYSID["a"], F.MissionDenied())
+        run = Run(faults_mission, tmp_path)
+        rc = run.finish()
+        lines, err = run.lines(), run.stderr()
+        a = fleet.state(SYSID["a"])
+    up = next(r for r in lines if r["type"] == "upload" and r["vehicle"] == "a")
+    assert not up["ok"] and "MAV_MISSION_DENIED" in up["error"]
+    gate = next(r for r in lines if r["type"] == "not_started")
+    assert gate["vehicle"] == "a" and "MAV_MISSION_DENIED" in gate["why"]
+    assert "a" not in {r["vehicle"] for r in lines if r["type"] == "started"}
+    ev = next(r for r in lines if r["type"] == "event" and r.get("vehicle") == "a")
+    assert ev["kind"] == "vehicle_lost" and "not started" in ev["detail"]
+    # a never armed, never flew the mission it held
+    assert not a.armed and "Arming motors" not in a.statustexts and a.position.alt == 0.0
+    final = lines[-1]
+    assert final["type"] == "finished", lines[-3:]
+    if final["status"] == "complete":  # the repair gave a's tasks to the others
+        last_plan = [r for r in lines if r["type"] == "plan"][-1]
+        assert last_plan["version"] > 1
+        assert all("a" not in t["agents"] for t in last_plan["tasks"].values()), last_plan
+        assert rc == 0, err[-2000:]
+    else:
+        assert rc == 1 and final["status"] in ("failed", "aborted"), final
+
+
+def test_stdin_is_not_read_from_dev_null_and_tlog_dir_is_made(faults_mission, tmp_path):
+    tlog = tmp_path / "no" / "such" / "dir"
+    with stub(faults_mission):
+        up = subprocess.run([sys.executable, "-m", "gcs.cli", "upload", str(faults_mission), "--workers", "1",
+                             "--quiet", "--tlog", str(tlog), "--vehicle", "c"],
+                            capture_output=True, text=True, timeout=90, stdin=subprocess.DEVNULL)
+    assert up.returncode == 0, up.stderr
+    assert [p.suffix for p in tlog.iterdir()] == [".tlog"] and next(tlog.iterdir()).stat().st_size > 0
+
+
+async def test_hold_rtl_land_disarm_as_python_calls_before_any_mission(tmp_path):
+    path, _ = mission_on_free_port(tmp_path, "paper-faults.yaml")
+    mission = load_mission(path)
+    url = mission.vehicles["a"].link
+    with stub(path) as fleet:
+        async with open_link(url) as link:
+            safety = FleetSafety(mission, {url: link})
+            for n in mission.vehicles:
+                await link.wait_ready(mission.vehicles[n].sysid, timeout=20)
+            # nothing armed: every command says there is nothing to do, nothing is sent
+            report = await safety.command("hold", None)
+            assert [o.done for o in report.outcomes] == ["nothing to do: not armed"] * 4 and report.ok
+            with pytest.raises(KeyError, match="no vehicle or subteam 'zz'"):
+                await safety.command("rtl", "zz")
+            # copter a takes off in GUIDED (the GCS's own calls, as an operator would)
+            await wait_ready_position(fleet, 1)
+            await link.set_mode(1, "GUIDED")
+            await link.arm(1)
+            await link.command(1, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 20)
+            await until(lambda: (st := link.registry.get(1)).position is not None and st.position.relative_alt > 5)
+            refused = (await safety.command("disarm", "a")).outcome("a")
+            assert not refused.ok and "refused: flying" in refused.done
+            assert fleet.state(1).armed
+            held = (await safety.command("hold", "a")).outcome("a")
+            assert held.ok and held.done == "mode BRAKE" and fleet.state(1).mode_name == "BRAKE"
+            landed = (await safety.command("land", "a")).outcome("a")
+            assert landed.ok and landed.done == "mode LAND"
+            await until(lambda: not fleet.state(1).armed, timeout=40)  # lands and disarms by itself
+            # rover c: armed in HOLD, "land" is HOLD then disarm
+            await link.set_mode(3, "HOLD")
+            await link.arm(3)
+            out = (await safety.command("land", "c")).outcome("c")
+            assert out.ok and out.done.startswith("mode HOLD, disarmed") and "no landing" in out.done
+            assert not fleet.state(3).armed
+            # the vehicle's own refusal, with its reason: a forced disarm of a flying copter goes out,
+            # a plain one the stub (as ArduPilot) refuses with MAV_RESULT_FAILED
+            await link.set_mode(2, "GUIDED")
+            await link.arm(2)
+            await link.command(2, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 20)
+            await until(lambda: (st := link.registry.get(2)).position is not None and st.position.relative_alt > 5)
+            d = Decision(vehicle="b", command="disarm", steps=(Step(action="disarm"),))
+            vehicle_said = (await safety.carry_out("disarm", [d], why="test")).outcome("b")
+            assert not vehicle_said.ok and vehicle_said.reason == "MAV_RESULT_FAILED"
+            forced = (await safety.command("disarm", "b", force=True)).outcome("b")
+            assert forced.ok and forced.done == "disarmed (forced)" and not fleet.state(2).armed
+
+
+async def until(pred, timeout: float = 30.0) -> None:
+    deadline = asyncio.get_running_loop().time() + timeout
+    while not pred():
+        assert asyncio.get_running_loop().time() < deadline, "condition not met in time"
+        await asyncio.sleep(0.02)
+
+
+async def wait_ready_position(fleet: StubFleet, sysid: int) -> None:
+    await until(lambda: fleet.state(sysid).ready)
