@@ -17,6 +17,7 @@ from typing import Literal
 
 SafetyCommand = Literal["hold", "rtl", "land", "disarm"]
 COMMANDS: tuple[SafetyCommand, ...] = ("hold", "rtl", "land", "disarm")
+COMING_DOWN = frozenset({"RTL", "LAND", "SMART_RTL", "AUTO_RTL"})  # copter modes that end landed and disarmed
 AIRBORNE_M = 1.0  # metres above home from which a copter counts as flying (as the runner's landing check)
 # the hold mode when the mission file names no reaction for a kind, first one the firmware has
 DEFAULT_HOLD: Mapping[str, tuple[str, ...]] = {"copter": ("BRAKE", "LOITER"), "rover": ("HOLD",)}
@@ -212,6 +213,8 @@ def leaving_steps(v: VehicleView, reactions: Mapping[str, str]) -> Decision:
     if not v.armed:
         return Decision(vehicle=v.name, command="disarm", skip="nothing to do: not armed")
     if v.flying:
+        if v.mode in COMING_DOWN:  # the operator's land or RTL stands: it lands and disarms by itself
+            return Decision(vehicle=v.name, command="rtl", skip=f"nothing to do: in {v.mode}, it lands and disarms")
         return decide("rtl", v, reactions=reactions)
     if v.kind == "copter":
         return decide("disarm", v, reactions=reactions)

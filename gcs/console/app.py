@@ -12,6 +12,7 @@ from textual.reactive import reactive
 from textual.screen import Screen
 from textual.widgets import Footer, TabbedContent, TabPane
 
+from gcs.console.choice_screen import Choice, ChoiceScreen
 from gcs.console.event_log import EventLog
 from gcs.console.fault_screen import FaultScreen
 from gcs.console.fleet_table import FleetTable
@@ -41,10 +42,14 @@ ACTIONS: tuple[tuple[str, str, str, str], ...] = (
     ("s", "start", "Start", "Start the mission"),
     ("z", "pause", "", "Pause the mission"),
     ("r", "resume", "", "Resume the mission"),
-    ("h", "hold", "", "Hold the selected vehicle"),
+    ("h", "hold", "", "Hold the selected vehicle (the mission's reaction mode)"),
     ("H", "hold_all", "", "Hold every vehicle"),
     ("t", "rtl", "", "RTL the selected vehicle"),
     ("T", "rtl_all", "", "RTL every vehicle"),
+    ("l", "land", "", "Land the selected vehicle (a rover holds, then disarms)"),
+    ("L", "land_all", "", "Land every vehicle (rovers hold, then disarm)"),
+    ("d", "disarm", "", "Disarm the selected vehicle (refused while a copter flies)"),
+    ("D", "disarm_all", "", "Disarm every vehicle (not the copters flying)"),
     ("n", "replan", "", "Replan the remaining mission"),
     ("a", "approve", "", "Approve the oldest pending repair"),
     ("x", "reject", "", "Reject the oldest pending repair"),
@@ -199,8 +204,33 @@ class ConsoleApp(App[None]):
         self.selected = message.name
 
     def on_proposal_card_decided(self, message: ProposalCard.Decided) -> None:
-        call = self.backend.approve if message.approve else self.backend.reject
-        self._act("approve" if message.approve else "reject", call, message.proposal)
+        if message.approve:
+            self._act("approve", self.backend.approve, message.proposal)
+        else:
+            self._act("reject", self._reject, message.proposal)
+
+    async def _reject(self, proposal: str) -> None:
+        """Reject a repair; the vehicles it halted keep holding, and the operator is asked what they do next."""
+        holding = await self.backend.reject(proposal)
+        if not holding:
+            return
+        names = ", ".join(holding)
+
+        def chosen(key: str | None) -> None:
+            call = {"t": ("RTL", self.backend.rtl), "l": ("land", self.backend.land)}.get(key or "")
+            if key == "n":
+                self._act("replan", self.backend.replan)
+            elif call is not None:
+                for v in holding:
+                    self._act(f"{call[0]} {v}", call[1], v)
+            else:
+                self.note("repair", f"{names} keep holding, out of the plan (t RTL, l land, n replan)", "warning")
+
+        self.push_screen(ChoiceScreen(
+            f"Repair {proposal} rejected: {names} keep holding where they are. What now?",
+            (Choice(key="h", label="keep holding (decide later: t RTL, l land, d disarm, n replan)"),
+             Choice(key="t", label=f"RTL {names}"), Choice(key="l", label=f"land {names}"),
+             Choice(key="n", label="replan the rest of the mission (resumes them)"))), chosen)
 
     # --- actions ----------------------------------------------------------------------------------
 
@@ -265,13 +295,29 @@ class ConsoleApp(App[None]):
     def action_rtl_all(self) -> None:
         self._vehicle_action("RTL", self.backend.rtl, True)
 
+    def action_land(self) -> None:
+        self._vehicle_action("land", self.backend.land, False)
+
+    def action_land_all(self) -> None:
+        self._vehicle_action("land", self.backend.land, True)
+
+    def action_disarm(self) -> None:
+        self._vehicle_action("disarm", self.backend.disarm, False)
+
+    def action_disarm_all(self) -> None:
+        self._vehicle_action("disarm", self.backend.disarm, True)
+
+    def armed(self) -> list[str]:
+        """The vehicles whose last heartbeat said armed."""
+        return [v.name for v in self.state.vehicles if v.armed] if self.state is not None else []
+
     def _decide(self, approve: bool) -> None:
         pending = self.state.pending() if self.state is not None else ()
         label = "approve" if approve else "reject"
         if not pending:
             self.note(label, "no repair proposal is waiting", "warning")
             return
-        self._act(label, self.backend.approve if approve else self.backend.reject, pending[0].id)
+        self._act(label, self.backend.approve if approve else self._reject, pending[0].id)
 
     def action_approve(self) -> None:
         self._decide(True)
@@ -308,7 +354,24 @@ class ConsoleApp(App[None]):
         self.query_one(TabbedContent).active = tab
 
     async def action_quit(self) -> None:
+        armed = self.armed()
+        if not armed:
+            await self._close_and_exit(safe=False)
+            return
+
+        def chosen(key: str | None) -> None:
+            if key in ("s", "l"):
+                self.run_worker(self._close_and_exit(safe=key == "s"), name="quit", group="quit")
+
+        self.push_screen(ChoiceScreen(
+            f"{', '.join(armed)} {'is' if len(armed) == 1 else 'are'} armed. Quit?",
+            (Choice(key="s", label="make them safe and quit (flying copters RTL, the others hold and disarm)"),
+             Choice(key="l", label="quit, leaving them as they are"))), chosen)
+
+    async def _close_and_exit(self, *, safe: bool) -> None:
         try:
+            if safe:
+                await self.backend.leave()
             await self.backend.close()
         except ElaiaError as e:  # the app still quits; say why the backend did not close cleanly
             self.log.error(f"backend close: {e}")

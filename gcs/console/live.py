@@ -37,6 +37,8 @@ from gcs.execution.controller import ControlConfig
 from gcs.execution.monitor import MonitorConfig
 from gcs.execution.runner import RunConfig, Runner
 from gcs.fleetplan import FleetPlan
+from gcs.safety import SafetyCommand, SafetyReport
+from gcs.safety_link import FleetSafety
 from missions.errors import ElaiaError
 from missions.model import Mission
 from missions.planner import PlannerConfig
@@ -533,19 +535,80 @@ class LiveBackend(PlanOnlyBackend):
 
         await self._operator(carry_on)
 
+    # -- safety: in every state, whenever the links are open ---------------------------------------------
+
+    async def _safety(self, command: SafetyCommand, vehicle: str | None) -> None:
+        """Hold / RTL / land / disarm through the runner while one runs (the plan stops counting on those
+        vehicles), straight over the links otherwise: before an upload, after an abort, a failure or the end."""
+        if self._loop is None or self._closed:
+            raise ConsoleActionError("the console is closing")
+        await asyncio.to_thread(self._links_ready.wait, 10.0)
+        if not self.links:
+            raise ConsoleActionError("no link is open (see the log)")
+
+        async def on_loop() -> tuple[SafetyReport, bool]:
+            runner, task = self.runner, self._task
+            if runner is not None and task is not None and not task.done():
+                return await runner.safety_command(command, vehicle, why="console"), True
+            return await self._fleet_safety().command(command, vehicle, why="console"), False
+
+        try:
+            report, recorded = await self._on_runner(on_loop())
+        except KeyError as e:
+            raise ConsoleActionError(str(e.args[0])) from None
+        if not recorded:  # the runner's safety record is logged from its record
+            line = record_line({"type": "safety", **report.to_json()})
+            self._log(*line)
+
+    def _fleet_safety(self) -> FleetSafety:
+        def teams() -> Mapping[str, Any]:
+            h = self._state.hierarchy
+            return getattr(h, "subteams", {}) if h is not None else {}
+
+        return FleetSafety(self._state.mission, self.links, subteams=teams)
+
     async def hold(self, vehicle: str | None) -> None:
-        await self._operator(lambda r: r.pause(vehicle))
+        await self._safety("hold", vehicle)
 
     async def rtl(self, vehicle: str | None) -> None:
-        await self._operator(lambda r: r.abort(vehicle, how="RTL"))
+        await self._safety("rtl", vehicle)
+
+    async def land(self, vehicle: str | None) -> None:
+        await self._safety("land", vehicle)
+
+    async def disarm(self, vehicle: str | None) -> None:
+        await self._safety("disarm", vehicle)
+
+    async def leave(self) -> None:
+        """Before quitting: stop the run (it commands nothing more), then make every armed vehicle safe."""
+        if self._loop is None or self._closed:
+            return
+
+        async def on_loop() -> SafetyReport | None:
+            await self._drop_run()
+            safety = self._fleet_safety()
+            armed = safety.armed()
+            return await safety.leave(armed, "the console quits") if armed else None
+
+        report = await self._on_runner(on_loop())
+        if report is not None:
+            self._log(*record_line({"type": "safety", **report.to_json()}))
 
     async def approve(self, proposal: str) -> None:
         await self._on_runner(self._answer(proposal, True))
         self._log("repair", f"repair {proposal} approved: adopting it")
 
-    async def reject(self, proposal: str) -> None:
-        await self._on_runner(self._answer(proposal, False))
-        self._log("repair", f"repair {proposal} rejected: the vehicles it halted are aborted", "warning")
+    async def reject(self, proposal: str) -> tuple[str, ...]:
+        async def on_loop() -> tuple[str, ...]:
+            ctrl = self.runner.controller if self.runner is not None else None
+            holding = tuple(sorted(ctrl.halted)) if ctrl is not None else ()
+            await self._answer(proposal, False)
+            return holding
+
+        holding = await self._on_runner(on_loop())
+        self._log("repair", f"repair {proposal} rejected: {', '.join(holding) or 'no vehicle'} keep holding, "
+                  "out of the plan (t RTL, l land, d disarm, n replan)", "warning")
+        return holding
 
     async def set_auto_repair(self, on: bool) -> None:
         self._update(lambda s: replace(s, auto_repair=on).log(
@@ -648,7 +711,19 @@ def record_line(r: Mapping[str, Any]) -> tuple[str, str, Severity] | None:
         case "replan_failed":
             return "replan", f"replan failed: {r.get('error')}", "error"
         case "pause" | "resume":
-            return "action", f"{kind} {_names(r.get('vehicles'))}", "info"
+            skipped = r.get("skipped") or {}
+            tail = "; " + "; ".join(f"{v} skipped ({why})" for v, why in skipped.items()) if skipped else ""
+            return "action", f"{kind} {_names(r.get('vehicles'))}{tail}", "info"
+        case "safety":
+            outs = r.get("vehicles") or []
+            bad = [o for o in outs if not o.get("ok")]
+            text = f"{r.get('command')} ({r.get('why')}): " + "; ".join(
+                f"{o.get('vehicle')} {o.get('done')}" + (f" ({o['reason']})" if o.get("reason") else "") for o in outs)
+            return "safety", text if outs else f"{r.get('command')}: no vehicle", "error" if bad else "info"
+        case "operator":
+            return None  # the safety record that follows says what was done
+        case "not_started":
+            return "start", f"{r.get('vehicle')} not started: {r.get('why')}", "error"
         case "abort":
             return "action", f"abort {_names(r.get('vehicles'))} ({r.get('mode') or 'RTL/HOLD'})", "warning"
         case "finished":

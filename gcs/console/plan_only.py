@@ -124,11 +124,21 @@ class PlanOnlyBackend:
     async def rtl(self, vehicle: str | None) -> None:
         self._unavailable(f"RTL {vehicle or 'all'}")
 
+    async def land(self, vehicle: str | None) -> None:
+        self._unavailable(f"land {vehicle or 'all'}")
+
+    async def disarm(self, vehicle: str | None) -> None:
+        self._unavailable(f"disarm {vehicle or 'all'}")
+
+    async def leave(self) -> None:
+        return None  # no fleet: nothing to make safe
+
     async def approve(self, proposal: str) -> None:
         self._unavailable(f"approve {proposal}")
 
-    async def reject(self, proposal: str) -> None:
+    async def reject(self, proposal: str) -> tuple[str, ...] | None:
         self._unavailable(f"reject {proposal}")
+        return None
 
     async def set_auto_repair(self, on: bool) -> None:
         self._set(replace(self._state, auto_repair=on).log(

@@ -128,6 +128,7 @@ class RecordingBackend:
         self._fail = fail
         self.publish: Publish | None = None
         self.closed = False
+        self.holding: tuple[str, ...] | None = None  # what reject() says is left holding
 
     def connect(self, publish: Publish) -> ConsoleState:
         self.publish = publish
@@ -164,14 +165,25 @@ class RecordingBackend:
     async def rtl(self, vehicle: str | None) -> None:
         await self._record("rtl", vehicle)
 
+    async def land(self, vehicle: str | None) -> None:
+        await self._record("land", vehicle)
+
+    async def disarm(self, vehicle: str | None) -> None:
+        await self._record("disarm", vehicle)
+
+    async def leave(self) -> None:
+        await self._record("leave")
+
     async def replan(self) -> None:
         await self._record("replan")
 
     async def approve(self, proposal: str) -> None:
         await self._record("approve", proposal)
 
-    async def reject(self, proposal: str) -> None:
+    async def reject(self, proposal: str) -> tuple[str, ...] | None:
         await self._record("reject", proposal)
+        return self.holding
+
 
     async def set_auto_repair(self, on: bool) -> None:
         await self._record("auto", on)

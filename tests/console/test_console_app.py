@@ -250,7 +250,9 @@ async def test_quit_is_clean_and_closes_the_backend():
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.press("q")
         await pilot.pause()
-    assert backend.closed
+        await pilot.press("l")  # the vehicles are armed: quit leaving them as they are
+        await settle(app, pilot)
+    assert backend.closed and ("leave",) not in backend.calls
     assert app.return_code == 0
 
 

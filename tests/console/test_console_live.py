@@ -143,8 +143,11 @@ async def test_gcs_demo_console_plans_at_once_offers_the_papers_faults_replans_w
             await pilot.press("n")
             await until(app, pilot, lambda: "plan v2 (operator replan)" in log_text(app), "the rest re-planned")
             assert "re-planning the rest of the mission" in log_text(app)
-            await pilot.press("q")
-            await until(app, pilot, lambda: backend._closed and not app.is_running, "quit", timeout=20)
+            await pilot.press("q")  # vehicles are armed: the console asks first
+            await pilot.pause()
+            await pilot.press("s")  # make them safe and quit
+            await until(app, pilot, lambda: backend._closed and not app.is_running, "quit", timeout=30)
+            assert any("leave (the console quits)" in e.text for e in backend.state.events)
         stub = backend.fault_source.stub
     assert stub._thread is None and not our_threads()
 
@@ -164,7 +167,8 @@ def test_gcs_demo_headless_plays_the_ir_camera_case_and_exits_cleanly():
     assert v2["tasks"]["stereo"]["recipe"] == "stereo-eo" and set(v2["uploaded"]) <= {"a", "b"}
     finished = next(r for r in records if r["type"] == "finished")
     assert finished["status"] == "complete"
-    assert [r["type"] for r in records[records.index(finished):]] == ["finished", "disarmed", "disarmed"]  # c, d
+    # the rovers c and d, armed in AUTO at their last item, are disarmed; the finished record is the last
+    assert [r["type"] for r in records[-3:]] == ["disarmed", "disarmed", "finished"]
     assert "injected:" in proc.stderr and "gcs demo: mission complete" in proc.stderr
 
 
