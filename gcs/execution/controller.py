@@ -718,7 +718,7 @@ class Controller:
     def operator_safety(self, vs: Sequence[str], command: str, modes: Mapping[str, str], now: float) -> list[Action]:
         """The operator holds (`modes`: the mode each is put in), returns, lands or disarms vehicles: the
         plan stops counting on them. A hold can be resumed (`resume`); RTL, land and disarm take the vehicle
-        out of the mission, which ends (aborted) once no vehicle is left in it."""
+        out of the mission, which ends (aborted) once no vehicle is left in it (`finish_if_all_out`)."""
         vs = [v for v in vs if v in self.mission.vehicles]
         p = self.progress
         for v in vs:
@@ -731,14 +731,17 @@ class Controller:
                 self.held.add(v)
             else:
                 self.aborted.add(v)
-        out: list[Action] = [Record(kind="operator", time=now, data={"command": command, "vehicles": list(vs),
-                                                                       "modes": dict(modes)})]
-        if command != "hold" and all(v in self.aborted or v in p.lost for v in self.mission.vehicles) and \
-                self.phase not in ("done", "aborted"):
-            self.phase = "aborted"
-            out += [Record(kind="finished", time=now, data={"status": "aborted", "why": f"operator {command}"}),
-                    Finished(status="aborted", why=f"operator {command}")]
-        return out
+        return [Record(kind="operator", time=now, data={"command": command, "vehicles": list(vs), "modes": dict(modes)})]
+
+    def finish_if_all_out(self, why: str, now: float) -> list[Action]:
+        """The mission ends (aborted) once every vehicle is aborted or lost: called after the operator's
+        command has been carried out, so that the runner does not make the fleet safe in its middle."""
+        p = self.progress
+        if self.phase in ("done", "aborted") or not all(v in self.aborted or v in p.lost for v in self.mission.vehicles):
+            return []
+        self.phase = "aborted"
+        return [Record(kind="finished", time=now, data={"status": "aborted", "why": why}),
+                Finished(status="aborted", why=why)]
 
     def out_of_plan(self, v: str, detail: str, now: float) -> list[Action]:
         """A vehicle whose mission on board is not the plan's (an upload failed: not started, or taken out

@@ -149,6 +149,8 @@ class Runner:
         self.interrupted: str | None = None
         self._body: asyncio.Task | None = None
         self._final: Record | None = None  # the controller's finished record, written last (after _leave)
+        self._stopping = False
+        self._journaling = False  # records go to the journal once this run has begun (or resumed) it
         self.safety = FleetSafety(mission, self.links, subteams=self._subteams)
 
     # -- clock ----------------------------------------------------------------------------------
@@ -214,7 +216,7 @@ class Runner:
             if final is None or final.data.get("status") != status:
                 final = Record(kind="finished", time=self.now(), data={"status": status, **({"why": why} if why else {})})
             self._record(final)
-        if self.journal:
+        if self.journal and self._journaling:  # a run that never began (no vehicle heard) leaves the journal as it was
             self.journal.finish(status)
         if error is not None:
             raise error
@@ -239,6 +241,7 @@ class Runner:
         self.controller = ctrl
         if self.journal and not resume:
             self.journal.begin(self.mission_path, self.epoch, self.config.time_scale)
+        self._journaling = self.journal is not None
         for v in self.mission.vehicles:
             self.queues[v] = asyncio.Queue()
             self.tasks.append(loop.create_task(self._worker(v)))
@@ -268,12 +271,14 @@ class Runner:
         return await self.finished
 
     async def _stop_tasks(self) -> None:
-        for t in self.tasks:
-            t.cancel()
-        for t in self.tasks:
-            with contextlib.suppress(asyncio.CancelledError, Exception):
-                await t
-        self.tasks.clear()
+        self._stopping = True  # no repair is started from now on
+        while self.tasks:
+            tasks, self.tasks = self.tasks, []
+            for t in tasks:
+                t.cancel()
+            for t in tasks:
+                with contextlib.suppress(asyncio.CancelledError, Exception):
+                    await t
 
     async def _start_gate(self, ctrl: Controller, resume: bool) -> dict[str, str]:
         """The vehicles whose mission on board is not the plan's (upload failed or not verified), with why:
@@ -439,13 +444,16 @@ class Runner:
         names = self.safety.names(who)
         ctrl = self.controller
         decisions = self.safety.decisions(command, names, force=force)
-        if ctrl is not None and self.live and ctrl.phase not in ("done", "aborted"):
+        running = ctrl is not None and self.live and ctrl.phase not in ("done", "aborted")
+        if running:
             modes = {d.vehicle: s.mode for d in decisions for s in d.steps if s.action == "mode"}
             acted = [d.vehicle for d in decisions if d.steps]
             if acted:
                 self._dispatch(ctrl.operator_safety(acted, command, modes, self.now()))
         report = await self.safety.carry_out(command, decisions, why=why)
         self._record(Record(kind="safety", time=self.now(), data=report.to_json()))
+        if running:
+            self._dispatch(ctrl.finish_if_all_out(f"operator {command}", self.now()))
         return report
 
     def _armed(self, n: str) -> bool:
@@ -598,7 +606,8 @@ class Runner:
                 if self.finished is not None and not self.finished.done():
                     self.finished.set_result(a.status)
             elif isinstance(a, RequestRepair):
-                self.tasks.append(asyncio.get_running_loop().create_task(self._repair(a)))
+                if not self._stopping:
+                    self.tasks.append(asyncio.get_running_loop().create_task(self._repair(a)))
             else:
                 self.queues[a.vehicle].put_nowait(a)
 
@@ -607,7 +616,7 @@ class Runner:
         self.emit(r.to_json())
 
     def _journal_record(self, r: Record) -> None:
-        if self.journal is None:
+        if self.journal is None or not self._journaling:
             return
         if r.kind == "firing":
             self.journal.firing(r.data["version"], r.data["transition"], r.time)

@@ -113,14 +113,16 @@ def test_ctrl_c_makes_the_fleet_safe_reports_it_and_writes_a_final_finished_reco
         states = fleet.states()
     assert rc == 130, err[-2000:]
     assert held["vehicles"] == [{"vehicle": "c", "command": "hold", "ok": True, "done": "mode HOLD"}]
-    assert "SIGINT: stopping" in err and "a: rtl ok: mode RTL" not in err  # said per vehicle, see below
+    assert "SIGINT: stopping" in err
     leave = [r for r in lines if r["type"] == "safety" and r["command"] == "leave"]
     assert len(leave) == 1, lines[-5:]
     done = {v["vehicle"]: v for v in leave[0]["vehicles"]}
     assert done["a"]["ok"] and done["a"]["done"] == "mode RTL" and done["b"]["done"] == "mode RTL"
     assert done["c"]["ok"] and done["c"]["done"].startswith("mode HOLD, disarmed")
     assert done["d"]["ok"] and done["d"]["done"].startswith("mode HOLD, disarmed")
-    assert "gcs run: leave (interrupted: SIGINT):" in err and "  c: leave ok: mode HOLD, disarmed" in err
+    # and on stderr, a line per vehicle
+    assert "gcs run: leave (interrupted: SIGINT):" in err
+    assert "  a: rtl ok: mode RTL" in err and "  c: land ok: mode HOLD, disarmed" in err
     assert lines[-1]["type"] == "finished" and lines[-1]["status"] == "interrupted" and lines[-1]["why"] == "SIGINT"
     for s in (3, 4):
         assert not states[s].armed and states[s].mode_name == "HOLD"

@@ -151,7 +151,10 @@ def test_rtl_land_or_disarm_of_everyone_ends_the_mission_aborted(paper_plan):
     ctrl = Controller(paper_plan)
     ctrl.operator_safety(["a", "b"], "rtl", {"a": "RTL", "b": "RTL"}, 5.0)
     assert ctrl.phase == "executing"
+    assert not ctrl.finish_if_all_out("operator rtl", 5.5)
     out = ctrl.operator_safety(["c", "d"], "land", {"c": "HOLD", "d": "HOLD"}, 6.0)
+    assert not [a for a in out if isinstance(a, Finished)], "not before the command is carried out"
+    out = ctrl.finish_if_all_out("operator land", 7.0)
     assert [a.status for a in out if isinstance(a, Finished)] == ["aborted"] and ctrl.phase == "aborted"
 
 
