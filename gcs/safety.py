@@ -209,8 +209,9 @@ def parse_command(line: str) -> tuple[SafetyCommand, str | None, bool] | None:
 def leaving_steps(v: VehicleView, reactions: Mapping[str, str]) -> Decision:
     """What a GCS that stops commanding (Ctrl-C, a failed start, an abort, a fatal error) does to an armed
     vehicle so that none is left armed without a mission running: a flying copter returns home (RTL, it
-    lands and disarms by itself), a copter on the ground is disarmed, a rover holds and is disarmed."""
-    if not v.armed:
+    lands and disarms by itself), a copter on the ground is disarmed, a rover holds and is disarmed. A vehicle
+    whose arming is not known (`armed` None) is treated as armed."""
+    if v.armed is False:
         return Decision(vehicle=v.name, command="disarm", skip="nothing to do: not armed")
     if v.flying:
         if v.mode in COMING_DOWN:  # the operator's land or RTL stands: it lands and disarms by itself

@@ -92,9 +92,18 @@ class FleetSafety:
         """Carry out `command` for `who` (KeyError for an unknown name); every vehicle at once."""
         return await self.carry_out(command, self.decisions(command, self.names(who), force=force), why=why)
 
-    async def leave(self, names: Iterable[str], why: str) -> SafetyReport:
-        """Make armed vehicles safe before the GCS stops commanding them (see `gcs.safety.leaving_steps`)."""
-        ds = [leaving_steps(self.view(n), self.mission.reactions) for n in names]
+    async def leave(self, names: Iterable[str], why: str, *, maybe_armed: Iterable[str] = ()) -> SafetyReport:
+        """Make armed vehicles safe before the GCS stops commanding them (see `gcs.safety.leaving_steps`).
+
+        `maybe_armed`: vehicles just asked to arm, whose heartbeat may not say so yet (it comes at 1 Hz): unless
+        it says armed, they are taken as possibly armed (disarmed all the same: harmless if they are not)."""
+        maybe = set(maybe_armed)
+
+        def view(n: str) -> VehicleView:
+            v = self.view(n)
+            return replace(v, armed=None) if n in maybe and v.heard and v.armed is False else v
+
+        ds = [leaving_steps(view(n), self.mission.reactions) for n in names]
         return await self.carry_out("leave", ds, why=why)
 
     async def carry_out(self, command: str, decisions: list[Decision], *, why: str) -> SafetyReport:

@@ -898,6 +898,9 @@ def _portfolio(solver: cp.CpSolver, model: _Model) -> None:
 
 def _solver(config: PlannerConfig) -> cp.CpSolver:
     s = cp.CpSolver()
+    # CP-SAT's own SIGINT handler is left at SIG_DFL after every solve, so the next Ctrl-C killed the process
+    # outright: `gcs run` could not make its armed fleet safe (measured: exit by signal 2)
+    s.parameters.catch_sigint_signal = False
     s.parameters.max_time_in_seconds = config.time_limit
     s.parameters.num_workers = config.workers
     s.parameters.random_seed = config.seed
@@ -927,6 +930,7 @@ def _canonical(model: _Model, solver: cp.CpSolver, config: PlannerConfig, second
     fix.linear.coeffs.extend(obj.coeffs)
     fix.linear.domain.extend([value, value])
     s = cp.CpSolver()
+    s.parameters.catch_sigint_signal = False  # see _solver
     s.parameters.num_workers = 1
     s.parameters.random_seed = config.seed
     s.parameters.max_time_in_seconds = seconds

@@ -428,7 +428,7 @@ class Runner:
         if not names:
             return None
         try:
-            report = await asyncio.wait_for(self.safety.leave(names, why), LEAVE_S)
+            report = await asyncio.wait_for(self.safety.leave(names, why, maybe_armed=self.arm_sent), LEAVE_S)
         except TimeoutError:
             self._record(Record(kind="warning", time=self.now(), data={
                 "detail": f"making the fleet safe took over {LEAVE_S:g} s; given up", "vehicles": names}))

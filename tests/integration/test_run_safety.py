@@ -84,7 +84,8 @@ class Run:
                 f.close()
 
     def stderr(self) -> str:
-        self.err.flush()
+        if not self.err.closed:
+            self.err.flush()
         return self.err_path.read_text()
 
 
@@ -206,6 +207,7 @@ async def test_hold_rtl_land_disarm_as_python_calls_before_any_mission(tmp_path)
             await wait_ready_position(fleet, 1)
             await link.set_mode(1, "GUIDED")
             await link.arm(1)
+            await until(lambda: link.registry.get(1).armed)
             await link.command(1, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 20)
             await until(lambda: (st := link.registry.get(1)).position is not None and st.position.relative_alt > 5)
             refused = (await safety.command("disarm", "a")).outcome("a")
@@ -219,6 +221,7 @@ async def test_hold_rtl_land_disarm_as_python_calls_before_any_mission(tmp_path)
             # rover c: armed in HOLD, "land" is HOLD then disarm
             await link.set_mode(3, "HOLD")
             await link.arm(3)
+            await until(lambda: link.registry.get(3).armed)  # the GCS knows it from the next heartbeat
             out = (await safety.command("land", "c")).outcome("c")
             assert out.ok and out.done.startswith("mode HOLD, disarmed") and "no landing" in out.done
             assert not fleet.state(3).armed
@@ -226,6 +229,7 @@ async def test_hold_rtl_land_disarm_as_python_calls_before_any_mission(tmp_path)
             # a plain one the stub (as ArduPilot) refuses with MAV_RESULT_FAILED
             await link.set_mode(2, "GUIDED")
             await link.arm(2)
+            await until(lambda: link.registry.get(2).armed)
             await link.command(2, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 20)
             await until(lambda: (st := link.registry.get(2)).position is not None and st.position.relative_alt > 5)
             d = Decision(vehicle="b", command="disarm", steps=(Step(action="disarm"),))
