@@ -402,6 +402,9 @@ class Controller:
     def _check_finished(self, now: float) -> list[Action]:
         if self.phase != "executing":
             return []
+        out = self.aborted | self.progress.lost
+        if self.aborted and all(v in out for v in self.plan.net.colours):
+            return []  # nobody finished anything: an abort (finish_if_all_out), never "complete"
         for v in self.plan.net.colours:
             if v in self.progress.lost or v in self.aborted:
                 continue

@@ -154,6 +154,8 @@ def test_rtl_land_or_disarm_of_everyone_ends_the_mission_aborted(paper_plan):
     assert not ctrl.finish_if_all_out("operator rtl", 5.5)
     out = ctrl.operator_safety(["c", "d"], "land", {"c": "HOLD", "d": "HOLD"}, 6.0)
     assert not [a for a in out if isinstance(a, Finished)], "not before the command is carried out"
+    # while it is carried out, the controller's clock goes on: everyone out is no "mission complete"
+    assert not [a for a in ctrl.tick(6.5, 6.5) if isinstance(a, Finished)]
     out = ctrl.finish_if_all_out("operator land", 7.0)
     assert [a.status for a in out if isinstance(a, Finished)] == ["aborted"] and ctrl.phase == "aborted"
 
