@@ -80,6 +80,7 @@ def test_disarm_rtl_land_and_hold_on_the_real_copter_and_rover(netns):
             out["landed_alt"] = alt()
             # the rover: armed in MANUAL, held, then "landed": HOLD and disarmed
             await arm_in(rl, rover.sysid, "MANUAL")
+            await until(lambda: rl.registry.get(rover.sysid).armed, 10, "the rover's heartbeat saying armed")
             out["rover_hold"] = (await safety.command("hold", rover.name)).outcome(rover.name)
             out["rover_land"] = (await safety.command("land", rover.name)).outcome(rover.name)
             await until(lambda: not rl.registry.get(rover.sysid).armed, 10, "the rover disarmed")
@@ -100,4 +101,6 @@ def test_disarm_rtl_land_and_hold_on_the_real_copter_and_rover(netns):
     assert out["rover_hold"].ok and out["rover_hold"].done == "mode HOLD"
     assert out["rover_land"].ok and out["rover_land"].done.startswith("mode HOLD, disarmed")
     assert out["rover_mode"] == "HOLD"
-    print("ArduCopter refusing a plain disarm in flight:", refused.line())
+    print("\nArduCopter refusing a plain disarm in flight:", refused.line())
+    print("GCS refusing it:", out["gcs_refuses"].line())
+    print("rover land:", out["rover_land"].line())
