@@ -277,7 +277,8 @@ class Operator:
 def safety_lines(record: dict) -> list[str]:
     """What a `safety` or `rejected` record says to the operator on stderr."""
     if record.get("type") == "safety":
-        head = f"gcs run: {record.get('command')} ({record.get('why')}):"
+        what = "making the fleet safe" if record.get("command") == "leave" else record.get("command")
+        head = f"gcs run: {what} ({record.get('why')}):"
         return [head] + [f"  {SafetyOutcome.from_json(v).line()}" for v in record.get("vehicles", [])]
     if record.get("type") == "rejected" and record.get("holding"):
         modes = record.get("modes", {})

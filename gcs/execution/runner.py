@@ -395,7 +395,11 @@ class Runner:
                         await link.set_mode(sysid, step.mode)
                     elif step.action == "arm":
                         self.arm_sent.add(n)
-                        await link.arm(sysid)
+                        try:
+                            await link.arm(sysid)
+                        except CommandRejected:
+                            self.arm_sent.discard(n)  # it said no: it is not armed (a time-out leaves it unknown)
+                            raise
                     else:
                         await link.start_mission(sysid)
                 except LinkError as e:

@@ -122,7 +122,7 @@ def test_ctrl_c_makes_the_fleet_safe_reports_it_and_writes_a_final_finished_reco
     assert done["c"]["ok"] and done["c"]["done"].startswith("mode HOLD, disarmed")
     assert done["d"]["ok"] and done["d"]["done"].startswith("mode HOLD, disarmed")
     # and on stderr, a line per vehicle
-    assert "gcs run: leave (interrupted: SIGINT):" in err
+    assert "gcs run: making the fleet safe (interrupted: SIGINT):" in err
     assert "  a: rtl ok: mode RTL" in err and "  c: land ok: mode HOLD, disarmed" in err
     assert lines[-1]["type"] == "finished" and lines[-1]["status"] == "interrupted" and lines[-1]["why"] == "SIGINT"
     for s in (3, 4):
