@@ -131,6 +131,23 @@ def test_ctrl_c_makes_the_fleet_safe_reports_it_and_writes_a_final_finished_reco
         assert states[s].mode_name in ("RTL", "LAND") or not states[s].armed
 
 
+def test_a_second_ctrl_c_exits_at_once(faults_mission, tmp_path):
+    with stub(faults_mission) as fleet:
+        run = Run(faults_mission, tmp_path)
+        run.wait_for(lambda r: r["type"] == "firing" and "scout" in r["started"])
+        fleet.inject(SYSID["a"], F.LinkLoss(duration=10_000))  # a no longer answers: making it safe takes long
+        run.proc.send_signal(signal.SIGINT)
+        wait(lambda: "SIGINT: stopping" in run.stderr(), what="the first SIGINT taken")
+        run.proc.send_signal(signal.SIGINT)
+        started = time.monotonic()
+        rc = run.finish(timeout=30)
+        took = time.monotonic() - started
+        err, lines = run.stderr(), run.lines()
+    assert rc == 130 and "SIGINT again: exiting at once, the vehicles are left as they are" in err, err[-2000:]
+    assert not [r for r in lines if r["type"] == "finished"], "it did not wait for the fleet"
+    assert took < 5.0, took  # a's mode change alone retries for ~9 s
+
+
 def test_a_failed_start_leaves_no_vehicle_armed(faults_mission, tmp_path):
     with stub(faults_mission) as fleet:
         fleet.inject(SYSID["d"], F.ArmRefused(reason="Hardware safety switch"))

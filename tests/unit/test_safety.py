@@ -79,6 +79,8 @@ def test_leaving_rtls_flying_copters_and_disarms_the_others():
     assert modes(leaving_steps(copter(altitude=0.0), {})) == ["disarm"]
     assert modes(leaving_steps(rover(), {"rover": "HOLD"})) == ["mode HOLD", "disarm"]
     assert not leaving_steps(rover(armed=False), {}).steps
+    # a vehicle just asked to arm whose heartbeat does not say so yet: disarmed all the same
+    assert modes(leaving_steps(copter(armed=None, altitude=0.0), {})) == ["disarm"]
     landing = leaving_steps(copter(mode="LAND"), {})  # the operator's land stands
     assert not landing.steps and not landing.refused and "in LAND" in landing.skip
 
