@@ -148,10 +148,36 @@ def test_a_second_ctrl_c_exits_at_once(faults_mission, tmp_path):
     assert took < 5.0, took  # a's mode change alone retries for ~9 s
 
 
+def test_a_rejected_repair_keeps_the_halted_vehicles_holding_and_says_so(faults_mission, tmp_path):
+    with stub(faults_mission) as fleet:
+        run = Run(faults_mission, tmp_path, "--approve", "--heartbeat-timeout", "1.5")
+        run.wait_for(lambda r: r["type"] == "firing" and "stereo" in r["started"])
+        fleet.inject(SYSID["b"], F.LinkLoss(duration=10_000))  # b lost while a and b take the stereo picture
+        diag = run.wait_for(lambda r: r["type"] == "diagnosis")
+        run.wait_for(lambda r: r["type"] == "approval_needed")
+        wait(lambda: "apply it? type y or n" in run.stderr(), what="the question on stderr")
+        run.say("n")
+        rejected = run.wait_for(lambda r: r["type"] == "rejected")
+        wait(lambda: "keep holding" in run.stderr(), what="the rejection said")
+        time.sleep(0.5)  # a would have been sent home by now, as it was before
+        a_mode = fleet.state(SYSID["a"]).mode_name
+        sent = [r for r in run.lines() if r["type"] in ("abort", "safety")]
+        run.say("land a")
+        landed = run.wait_for(lambda r: r["type"] == "safety" and r["command"] == "land")
+        run.proc.send_signal(signal.SIGINT)
+        rc = run.finish()
+    assert diag["halted"] == ["a"], diag
+    assert rejected["holding"] == ["a"] and rejected["modes"] == {"a": "BRAKE"}
+    assert a_mode == "BRAKE" and not sent, (a_mode, sent)
+    assert landed["vehicles"] == [{"vehicle": "a", "command": "land", "ok": True, "done": "mode LAND"}]
+    assert rc == 130
+
+
 def test_a_failed_start_leaves_no_vehicle_armed(faults_mission, tmp_path):
     with stub(faults_mission) as fleet:
         fleet.inject(SYSID["d"], F.ArmRefused(reason="Hardware safety switch"))
-        run = Run(faults_mission, tmp_path, "--arm-timeout", "2")
+        tlog = tmp_path / "not" / "yet"  # gcs run makes a missing --tlog DIR
+        run = Run(faults_mission, tmp_path, "--arm-timeout", "2", "--tlog", str(tlog))
         rc = run.finish()
         lines, err = run.lines(), run.stderr()
         wait(lambda: not any(st.armed for st in fleet.states().values()), timeout=60,
@@ -166,7 +192,7 @@ def test_a_failed_start_leaves_no_vehicle_armed(faults_mission, tmp_path):
     assert {"a", "b", "c"} & armed_by_run, leave
     assert all(v["ok"] for v in leave["vehicles"]), leave
     assert not any(st.armed for st in states.values())
-    assert not any(st.mode_name == "AUTO" and st.armed for st in states.values())
+    assert [p.suffix for p in tlog.iterdir()] == [".tlog"]
 
 
 def test_a_refused_upload_is_not_started_and_the_repair_plans_without_it(faults_mission, tmp_path):
