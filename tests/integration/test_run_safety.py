@@ -95,7 +95,8 @@ def faults_mission(tmp_path):
     return path
 
 
-def test_ctrl_c_makes_the_fleet_safe_reports_it_and_writes_a_final_finished_record(faults_mission, tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_ctrl_c_makes_the_fleet_safe_reports_it_and_writes_a_final_finished_record(faults_mission, tmp_path, sig):
     with stub(faults_mission) as fleet:
         run = Run(faults_mission, tmp_path)
         run.wait_for(lambda r: r["type"] == "firing" and "scout" in r["started"])
@@ -104,7 +105,7 @@ def test_ctrl_c_makes_the_fleet_safe_reports_it_and_writes_a_final_finished_reco
         held = run.wait_for(lambda r: r["type"] == "safety" and r["command"] == "hold")
         wait(lambda: fleet.state(3).mode_name == "HOLD", what="c in HOLD")
         assert fleet.state(1).armed and fleet.state(1).position.alt > 1.0, "copter a is flying"
-        run.proc.send_signal(signal.SIGINT)
+        run.proc.send_signal(sig)
         rc = run.finish()
         err = run.stderr()
         lines = run.lines()
@@ -114,7 +115,7 @@ def test_ctrl_c_makes_the_fleet_safe_reports_it_and_writes_a_final_finished_reco
         states = fleet.states()
     assert rc == 130, err[-2000:]
     assert held["vehicles"] == [{"vehicle": "c", "command": "hold", "ok": True, "done": "mode HOLD"}]
-    assert "SIGINT: stopping" in err
+    assert f"{sig.name}: stopping" in err
     leave = [r for r in lines if r["type"] == "safety" and r["command"] == "leave"]
     assert len(leave) == 1, lines[-5:]
     done = {v["vehicle"]: v for v in leave[0]["vehicles"]}
@@ -122,9 +123,9 @@ def test_ctrl_c_makes_the_fleet_safe_reports_it_and_writes_a_final_finished_reco
     assert done["c"]["ok"] and done["c"]["done"].startswith("mode HOLD, disarmed")
     assert done["d"]["ok"] and done["d"]["done"].startswith("mode HOLD, disarmed")
     # and on stderr, a line per vehicle
-    assert "gcs run: making the fleet safe (interrupted: SIGINT):" in err
+    assert f"gcs run: making the fleet safe (interrupted: {sig.name}):" in err
     assert "  a: rtl ok: mode RTL" in err and "  c: land ok: mode HOLD, disarmed" in err
-    assert lines[-1]["type"] == "finished" and lines[-1]["status"] == "interrupted" and lines[-1]["why"] == "SIGINT"
+    assert lines[-1]["type"] == "finished" and lines[-1]["status"] == "interrupted" and lines[-1]["why"] == sig.name
     for s in (3, 4):
         assert not states[s].armed and states[s].mode_name == "HOLD"
     for s in (1, 2):

@@ -169,3 +169,50 @@ def test_a_vehicle_whose_mission_is_not_on_board_is_an_event_repaired_without_it
     assert (ev["kind"], ev["vehicle"]) == ("vehicle_lost", "a") and "MISSION_DENIED" in ev["detail"]
     assert "a" in ctrl.progress.lost and ctrl.phase == "repairing"
     assert not ctrl.out_of_plan("a", "again", 1.0)
+
+
+# -- gcs run's stdin -------------------------------------------------------------------------------
+
+
+def test_gcs_run_reads_commands_from_a_pipe_or_a_terminal_not_from_dev_null(tmp_path):
+    import subprocess
+    import sys
+
+    code = "from gcs.commands.run import reads_stdin; print(reads_stdin())"
+    for stdin, want in ((subprocess.DEVNULL, "False"), (subprocess.PIPE, "True")):
+        out = subprocess.run([sys.executable, "-c", code], stdin=stdin, capture_output=True, text=True, timeout=60)
+        assert out.stdout.strip() == want, (stdin, out.stderr)
+
+
+async def test_a_y_or_n_answers_the_waiting_repair_and_every_other_line_is_a_command(capsys):
+    import asyncio
+
+    from gcs.commands.run import Operator
+
+    class FakeRunner:
+        controller, live = object(), True
+
+        def __init__(self) -> None:
+            self.calls: list = []
+
+        async def safety_command(self, command, who, *, force=False, why=""):
+            self.calls.append((command, who, force))
+
+        def resume(self, who):
+            self.calls.append(("resume", who))
+
+    op = Operator(True, approve=True)
+    op.runner = runner = FakeRunner()
+    answer = asyncio.ensure_future(op.approve({"event": 3}))
+    await asyncio.sleep(0)
+    await op.handle("rtl b")  # a command, even while a question waits
+    await op.handle("n")
+    assert await answer is False
+    await op.handle("y")  # no question waits: not a command either
+    await op.handle("disarm all force")
+    await op.handle("resume c")
+    assert runner.calls == [("rtl", "b", False), ("disarm", None, True), ("resume", "c")]
+    err = capsys.readouterr().err
+    assert "repair for event 3 ready" in err and "not a command: 'y'" in err
+    op.eof = True
+    assert await op.approve({"event": 4}) == "abort"  # nobody left to answer
