@@ -180,13 +180,14 @@ class Controller:
 
     def restore(self, *, fired: Mapping[str, float], done: Iterable[str], current: Mapping[str, int],
                 lost: Iterable[str] = (), halted: Iterable[str] = (), pending: Mapping | None = None,
-                now: float = 0.0) -> list[Action]:
+                now: float = 0.0, held: Iterable[str] = (), aborted: Iterable[str] = ()) -> list[Action]:
         """Carry on from a journal: transitions fired, tasks done, each vehicle's current item.
 
         Returns what the crash may have left undone: the release of a vehicle still holding at a
         transition that had fired, and the repair of an event that was being repaired.
         """
         p = self.progress
+        held, aborted = set(held), set(aborted)
         p.fired = {t: w for t, w in fired.items() if t in self.plan.net.graph}
         p.done = set(done)
         p.current = dict(current)
@@ -195,11 +196,15 @@ class Controller:
         out: list[Action] = []
         for v, seq in current.items():
             t = self.plan.hold_at(v, seq)
-            if t is not None and t in p.fired and v not in p.lost:
+            if t is not None and t in p.fired and v not in p.lost and v not in held and v not in aborted:
                 p.current[v] = seq + 1
                 self.commanded[v] = (seq + 1, seq)
                 out.append(SetCurrent(vehicle=v, seq=seq + 1, why=f"release {t} (fired before the crash)"))
         self.halted = set(halted) - p.lost
+        # the operator's holds and RTL/land/disarm outlive a GCS crash: not released behind the operator's back
+        self.held = held - p.lost
+        self.paused |= self.held
+        self.aborted = aborted
         if pending:
             failure = Failure(**{k: tuple(x) if k == "road" else x for k, x in pending["failure"].items()})
             det = Detection(kind=failure.kind, vehicle=failure.vehicle, service=failure.service, task=failure.task,
@@ -223,6 +228,7 @@ class Controller:
                                     ("task", f.task), ("road", f.road)) if x is not None}}
         return {"version": self.plan.version, "fired": p.fired, "done": sorted(p.done), "lost": sorted(p.lost),
                 "current": p.current, "events": self.events, "halted": sorted(self.halted), "pending": pending,
+                "held": sorted(self.held), "aborted": sorted(self.aborted),
                 "visited": {v: [list(x) for x in xs] for v, xs in self.visited.items()}}
 
     def _plan_record(self, now: float, why: str) -> Record:

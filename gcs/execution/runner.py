@@ -351,6 +351,7 @@ class Runner:
         ctrl.events = state.get("events", 0)
         self.restored = ctrl.restore(fired=state.get("fired", {}), done=state.get("done", ()), current=current,
                                      lost=state.get("lost", ()), halted=state.get("halted", ()),
+                                     held=state.get("held", ()), aborted=state.get("aborted", ()),
                                      pending=state.get("pending"), now=self.now())
         self.fleet = fleet
         return ctrl, onboard
@@ -599,7 +600,8 @@ class Runner:
         records = [a for a in actions if isinstance(a, Record)]
         for r in records:
             self._journal_record(r)
-        if any(r.kind in ("firing", "plan", "event", "repair_request", "approval_needed") for r in records):
+        if any(r.kind in ("firing", "plan", "event", "repair_request", "approval_needed", "operator", "abort")
+               for r in records):
             self._save_state()
         for r in records:
             self.emit(r.to_json())

@@ -149,6 +149,27 @@ def test_an_operator_hold_stops_the_plan_for_it_and_resume_puts_it_back_in_auto(
     assert not [a for a in out if isinstance(a, PauseVehicle)]  # a mode hold is not a DO_PAUSE_CONTINUE
 
 
+def test_the_operators_holds_and_aborts_outlive_a_gcs_crash(paper_plan):
+    ctrl = Controller(paper_plan)
+    w = Walker(ctrl)
+    w.run(60.0)
+    ctrl.operator_safety(["c"], "hold", {"c": "HOLD"}, 61.0)
+    ctrl.operator_safety(["a"], "rtl", {"a": "RTL"}, 61.0)
+    state = ctrl.journal_state()
+    again = Controller(paper_plan)
+    # c held at a transition that had fired: not released behind the operator's back
+    fired = dict.fromkeys(state["fired"], 0.0)
+    hold_c = next(seq for t, seq in paper_plan_holds(again, "c") if t in fired)
+    out = again.restore(fired=fired, done=state["done"], current={**state["current"], "c": hold_c},
+                        held=state["held"], aborted=state["aborted"])
+    assert not [a for a in out if getattr(a, "vehicle", None) == "c"]
+    assert again.held == {"c"} and "c" in again.paused and again.aborted == {"a"}
+
+
+def paper_plan_holds(ctrl, v):
+    return sorted(ctrl.plan.holds[v].items(), key=lambda kv: kv[1])
+
+
 def test_rtl_land_or_disarm_of_everyone_ends_the_mission_aborted(paper_plan):
     ctrl = Controller(paper_plan)
     ctrl.operator_safety(["a", "b"], "rtl", {"a": "RTL", "b": "RTL"}, 5.0)
