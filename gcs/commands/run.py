@@ -33,7 +33,7 @@ from gcs.signing import add_signing_argument, signing_key_from
 from missions.errors import ElaiaError
 from missions.model import Mission
 from missions.repair import PAPER, RepairPolicy
-from vehicles.link import ProtocolTimeouts
+from vehicles.link import LinkError, ProtocolTimeouts
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -226,7 +226,7 @@ async def _run(runner: Runner, operator: Operator, *, resume: bool) -> str:
 
 
 HELP = ("commands: hold|rtl|land|disarm [NAME|SUBTEAM|all] [force]  (disarm force: even a flying copter); "
-        "resume [NAME|all]; help")
+        "resume [NAME|all]; conflicts; accept NAME (another address claiming NAME's sysid is really NAME); help")
 
 
 class Operator:
@@ -289,6 +289,9 @@ class Operator:
             except KeyError as e:
                 print(f"gcs run: resume: {e.args[0]}", file=sys.stderr, flush=True)
             return
+        if words[0] in ("accept", "conflicts") and len(words) <= 2:
+            self._peers(words)
+            return
         parsed = parse_command(text)
         if parsed is None:
             print(f"gcs run: not a command: {text!r}; {HELP}", file=sys.stderr, flush=True)
@@ -298,6 +301,25 @@ class Operator:
             await runner.safety_command(command, who, force=force, why="operator (stdin)")
         except KeyError as e:
             print(f"gcs run: {command}: {e.args[0]}", file=sys.stderr, flush=True)
+
+    def _peers(self, words: list[str]) -> None:
+        """`conflicts`: the vehicles another address claims; `accept NAME`: that address is really NAME."""
+        runner = self.runner
+        if words[0] == "conflicts":
+            found = runner.conflicts() if runner is not None else []
+            for name, what in found:
+                print(f"gcs run: {name}: {what}; 'accept {name}' if it is really {name}", file=sys.stderr, flush=True)
+            if not found:
+                print("gcs run: no address claims a vehicle of the fleet", file=sys.stderr, flush=True)
+            return
+        if len(words) != 2:
+            print("gcs run: accept NAME: which vehicle?", file=sys.stderr, flush=True)
+            return
+        try:
+            said = runner.accept_peer(words[1])
+        except (KeyError, LinkError) as e:
+            said = f"accept: {e.args[0] if isinstance(e, KeyError) else e}"
+        print(f"gcs run: {said}", file=sys.stderr, flush=True)
 
     async def approve(self, info: dict) -> bool | str:
         if self.eof:

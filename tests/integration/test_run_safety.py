@@ -7,6 +7,7 @@ from __future__ import annotations
 import asyncio
 import json
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -292,3 +293,33 @@ async def until(pred, timeout: float = 30.0) -> None:
 
 async def wait_ready_position(fleet: StubFleet, sysid: int) -> None:
     await until(lambda: fleet.state(sysid).ready)
+
+
+def test_an_address_claiming_a_vehicle_is_reported_and_accepted_only_by_the_operator(tmp_path):
+    # issue 13: another address heartbeating as rover c is ignored, named by `conflicts`, and takes c's
+    # place only on `accept c` (a vehicle rebooted on a new UDP port); then c's real address is the stranger
+    path, port = mission_on_free_port(tmp_path, "paper-faults.yaml")
+    impostor = mavlink.MAVLink(None, srcSystem=SYSID["c"], srcComponent=1)
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    stranger = sock.getsockname()[1]
+    beat = impostor.heartbeat_encode(mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0,
+                                     mavlink.MAV_STATE_STANDBY).pack(impostor)
+    try:
+        with stub(path):
+            run = Run(path, tmp_path)
+            run.wait_for(lambda r: r["type"] == "firing" and "scout" in r["started"])
+            run.say("accept c")  # nobody claims c yet: nothing changes
+            wait(lambda: "no other address claims vehicle 3" in run.stderr(), what="accept refused")
+            sock.sendto(beat, ("127.0.0.1", port))
+            wait(lambda: "vehicle 3" in run.stderr() and "claim" in run.stderr(), what="the conflict reported")
+            run.say("conflicts")
+            wait(lambda: "'accept c' if it is really c" in run.stderr(), what="conflicts listed")
+            assert not run.of("peer_accepted")
+            run.say("accept c")
+            accepted = run.wait_for(lambda r: r["type"] == "peer_accepted")
+            run.proc.send_signal(signal.SIGINT)
+            run.finish()
+    finally:
+        sock.close()
+    assert accepted["vehicle"] == "c" and accepted["sysid"] == 3 and str(stranger) in accepted["new"]
