@@ -6,10 +6,11 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from missions.errors import MissionFileError, Problem
-from missions.loader import load_mission
+from missions.loader import link_problem, load_mission
 from missions.model import Mission
 from missions.plan_check import ensure_fits
 from missions.planner import PlannerConfig, plan
@@ -45,12 +46,43 @@ def config_from(args: argparse.Namespace) -> PlannerConfig:
     return PlannerConfig(time_limit=args.time_limit, workers=args.workers, seed=args.seed, on_solution=progress)
 
 
+def add_link_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--link", action="append", default=[], metavar="NAME=URL",
+                   help="reach vehicle NAME (or 'all') on URL instead of the file's link, e.g. "
+                        "a=udpin://127.0.0.1:14551 (repeatable)")
+
+
+def with_links(mission: Mission, overrides: list[str]) -> Mission:
+    """The mission with the `--link NAME=URL` overrides applied (MissionFileError naming a bad one)."""
+    vehicles = dict(mission.vehicles)
+    problems = []
+    for text in overrides:
+        name, sep, url = text.partition("=")
+        if not sep:
+            problems.append(Problem(path="--link", message=f"expected NAME=URL, got {text!r}"))
+            continue
+        names = list(vehicles) if name == "all" else [name]
+        if name != "all" and name not in vehicles:
+            problems.append(Problem(path="--link", message=f"no vehicle {name!r}; the fleet is {', '.join(vehicles)}"))
+            continue
+        why = link_problem(url)
+        if why:
+            problems.append(Problem(path=f"--link {name}", message=why))
+            continue
+        for n in names:
+            vehicles[n] = replace(vehicles[n], link=url)
+    if problems:
+        raise MissionFileError("command line", problems)
+    return replace(mission, vehicles=vehicles)
+
+
 def load_file(args: argparse.Namespace) -> Mission:
-    """Load `args.file`, its warnings on stderr (before solving: they may be why it fails)."""
+    """Load `args.file` (with any --link overrides), its warnings on stderr (before solving: they may be why
+    it fails)."""
     mission = load_mission(args.file, checks=CHECKS)
     for w in mission.warnings:
         print(f"gcs: warning: {w.render(mission.source)}", file=sys.stderr)
-    return mission
+    return with_links(mission, getattr(args, "link", None) or [])
 
 
 def solve_file(args: argparse.Namespace) -> tuple[Mission, Schedule]:

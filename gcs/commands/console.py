@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from gcs.planning import add_solver_arguments, config_from, load_file, plan_for
+from gcs.planning import add_link_argument, add_solver_arguments, config_from, load_file, plan_for
 from gcs.signing import add_signing_argument, signing_key_from
 
 
@@ -19,6 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "plan's times, windows and latencies, not the link's time-outs (wall seconds)")
     p.add_argument("--auto-repair", action="store_true", help="adopt repairs at once instead of asking")
     add_signing_argument(p)
+    add_link_argument(p)
     add_solver_arguments(p)
 
 

@@ -21,6 +21,7 @@ from gcs.execution.repairing import Failure, apply_failure
 from gcs.execution.runner import RunConfig, Runner
 from gcs.fleetplan import FleetPlan, prepare
 from gcs.planning import (
+    add_link_argument,
     add_plan_argument,
     add_solver_arguments,
     config_from,
@@ -66,6 +67,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "refuses for tens of seconds after boot); then the start fails and the fleet is made safe")
     p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR (made if missing)")
     add_signing_argument(p)
+    add_link_argument(p)
     p.add_argument("--no-verify", action="store_true", help="do not read uploads back")
     p.add_argument("--repair-policy", choices=("widen", "paper"), default="widen",
                    help="widen (default): a local repair much worse than the plan also tries up to two wider "

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from gcs.fleetplan import prepare
 from gcs.itemtable import format_items
-from gcs.planning import add_plan_argument, add_solver_arguments, plan_or_solve
+from gcs.planning import add_link_argument, add_plan_argument, add_solver_arguments, plan_or_solve
 from gcs.signing import add_signing_argument, signing_key_from
 from gcs.upload import ProgressBars, upload_fleet
 from vehicles.items import MissionItem
@@ -28,6 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ack-timeout", type=float, default=None, metavar="S", help="protocol ack timeout in wall seconds (default 1.5)")
     p.add_argument("--retries", type=int, default=None, help="protocol retries (default 5)")
     add_signing_argument(p)
+    add_link_argument(p)
     p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR (made if missing)")
     p.add_argument("--json", action="store_true",
                    help="print the results (with --dry-run: the items) as JSON on stdout, no progress bars")

@@ -135,3 +135,18 @@ def test_upload_json_reports_each_vehicle_and_its_dry_run_the_items(tmp_path):
             ("a", True, True, None), ("c", True, True, None)]
         for x in results:
             assert x["items"] == len(planned[x["sysid"]]) == len(fleet.state(x["sysid"]).mission)
+
+
+def test_link_on_the_command_line_reaches_a_fleet_the_file_does_not_name(tmp_path):
+    # the stubs listen for the GCS on the file's port; the file given to gcs names another one
+    path, port = mission_on_free_port(tmp_path)
+    elsewhere = tmp_path / "elsewhere.yaml"
+    elsewhere.write_text(path.read_text().replace(f"127.0.0.1:{port}", "127.0.0.1:9"), encoding="utf-8")
+    bad = gcs("upload", str(elsewhere), "--dry-run", "--link", "a=udpin://127.0.0.1:0", "--link", "zz=tcp://h:1")
+    assert bad.returncode == 2
+    assert "--link a: the port must be within 1..65535" in bad.stderr and "no vehicle 'zz'" in bad.stderr
+    with StubFleet.from_mission_file(path, speedup=10).run_in_thread():
+        r = gcs("upload", str(elsewhere), "--json", "--wait", "20", "--link", f"all=udpin://127.0.0.1:{port}")
+        assert r.returncode == 0, r.stderr
+        assert [(x["vehicle"], x["link"], x["ok"]) for x in json.loads(r.stdout)] == [
+            (v, f"udpin://127.0.0.1:{port}", True) for v in "abcd"]
