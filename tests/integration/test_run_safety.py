@@ -311,10 +311,13 @@ def test_an_address_claiming_a_vehicle_is_reported_and_accepted_only_by_the_oper
             run.wait_for(lambda r: r["type"] == "firing" and "scout" in r["started"])
             run.say("accept c")  # nobody claims c yet: nothing changes
             wait(lambda: "no other address claims vehicle 3" in run.stderr(), what="accept refused")
-            sock.sendto(beat, ("127.0.0.1", port))
-            wait(lambda: "vehicle 3" in run.stderr() and "claim" in run.stderr(), what="the conflict reported")
-            run.say("conflicts")
-            wait(lambda: "'accept c' if it is really c" in run.stderr(), what="conflicts listed")
+            # the stranger beats until `conflicts` lists it (the GCS may read the pipe before the socket)
+            deadline = time.monotonic() + 40
+            while "'accept c' if it is really c" not in run.stderr():
+                assert time.monotonic() < deadline, "the stranger never listed by 'conflicts'"
+                sock.sendto(beat, ("127.0.0.1", port))
+                run.say("conflicts")
+                time.sleep(0.5)
             assert not run.of("peer_accepted")
             run.say("accept c")
             accepted = run.wait_for(lambda r: r["type"] == "peer_accepted")
