@@ -15,18 +15,16 @@ of the links; link time-outs are wall seconds, windows and latencies mission sec
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import cached_property
 
-from gcs.execution.active import (
-    ActivePlan,
-    activate,
-    first_difference,
-    without_waypoints_of_the_moment,
-)
-from gcs.execution.diagnosis import Diagnosis, diagnose, point_of
+from gcs.execution.active import ActivePlan, activate, without_waypoints_of_the_moment
+from gcs.execution.adjust import Adjustment, adopt, resume_point
+from gcs.execution.diagnosis import diagnose, point_of
 from gcs.execution.monitor import Detection, Monitor, MonitorConfig, Progress
-from gcs.execution.repairing import ExecutionState, Failure
+from gcs.execution.phase import Phase, Step, after
+from gcs.execution.repairing import ExecutionState, Failure, Pending, RepairResult
+from gcs.execution.resume import state_json
 from gcs.execution.signals import (
     Action,
     ActionFailed,
@@ -64,26 +62,11 @@ class ControlConfig:
     approve: bool = False  # a repair waits for approve() instead of being adopted at once
 
 
-@dataclass
-class _Pending:
-    event: int
-    diagnosis: Diagnosis
-    scratch: bool = False
-    result: object | None = None
-
-
-def _state_json(state: ExecutionState) -> dict:
-    """The execution state handed to a repair, for the journal (so that a repair can be replayed)."""
-    return {"now": round(state.now, 3), "done": sorted(state.done), "running": sorted(state.running),
-            "positions": {v: [round(e, 1), round(n, 1)] for v, (e, n) in state.positions.items()},
-            "at_point": dict(state.at_point), "consumed": {v: dict(c) for v, c in state.consumed.items()}}
-
-
 class Controller:
     """The plan net as the controller's model, the monitor, diagnosis and the adjustment after a repair."""
 
     def __init__(self, fleet: FleetPlan, *, config: ControlConfig | None = None, version: int = 1,
-                 contingencies: Mapping[str, object] | None = None,
+                 contingencies: Mapping[str, RepairResult] | None = None,
                  branches: Mapping[str, tuple[Schedule, Mission]] | None = None, failures: Sequence[Failure] = ()) -> None:
         self.config = config or ControlConfig()
         self.plan: ActivePlan = activate(fleet, version)
@@ -92,7 +75,7 @@ class Controller:
         self.contingencies = dict(contingencies or {})
         self.branches = dict(branches or {})
         self.failures: list[Failure] = list(failures)
-        self.phase = "executing"  # executing | repairing | approval | done | aborted
+        self._phase = Phase.EXECUTING
         self.halted: set[str] = set()  # in their reaction mode, waiting for the repaired plan
         self.paused: set[str] = set()
         self.held: set[str] = set()  # paused by the operator's hold (a mode), resumed in AUTO (not DO_PAUSE_CONTINUE)
@@ -100,11 +83,19 @@ class Controller:
         self.on_last: set[str] = set()  # vehicles that have reported their last item as current
         self.visited: dict[str, list[tuple[int, int]]] = {}  # wire x/y of the items each vehicle reached
         self.events = 0
-        self.pending: _Pending | None = None
+        self.pending: Pending | None = None
         self.queued: list[Detection] = []
         self.sensors: dict[str, bool] = {}
         self.commanded: dict[str, tuple[int, int]] = {}  # vehicle -> (seq made current, seq before), until seen
         self.wall: float | None = None  # the latest wall-clock time the controller was told of
+
+    @property
+    def phase(self) -> Phase:
+        return self._phase
+
+    def move(self, step: Step) -> None:
+        """Take one step of the phase table (gcs.execution.phase); a step it does not allow is a bug."""
+        self._phase = after(self._phase, step)
 
     # -- plan views ---------------------------------------------------------------------------
 
@@ -169,7 +160,7 @@ class Controller:
                 out.append(Upload(vehicle=v, items=items, partial=False, version=self.plan.version,
                                   digest=self.plan.digests[v]))
                 if resumed and v not in self.progress.lost:
-                    seq, _ = self._resume_point(self.plan, v)
+                    seq, _ = resume_point(self.plan, self.plan, v, self.progress, self.visited)
                     self.commanded[v] = (seq, self.progress.current.get(v, 0))
                     self.progress.current[v] = seq
                     out.append(SetCurrent(vehicle=v, seq=seq, why="dispatch after the resumed upload"))
@@ -177,59 +168,6 @@ class Controller:
                 out.append(Record(kind="upload_skipped", time=now, data={
                     "vehicle": v, "version": self.plan.version, "digest": have, "why": "items unchanged on board"}))
         return out
-
-    def restore(self, *, fired: Mapping[str, float], done: Iterable[str], current: Mapping[str, int],
-                lost: Iterable[str] = (), halted: Iterable[str] = (), pending: Mapping | None = None,
-                now: float = 0.0, held: Iterable[str] = (), aborted: Iterable[str] = ()) -> list[Action]:
-        """Carry on from a journal: transitions fired, tasks done, each vehicle's current item.
-
-        Returns what the crash may have left undone: the release of a vehicle still holding at a
-        transition that had fired, and the repair of an event that was being repaired.
-        """
-        p = self.progress
-        held, aborted = set(held), set(aborted)
-        p.fired = {t: w for t, w in fired.items() if t in self.plan.net.graph}
-        p.done = set(done)
-        p.current = dict(current)
-        p.lost = set(lost)
-        self._recompute_running()
-        out: list[Action] = []
-        for v, seq in current.items():
-            t = self.plan.hold_at(v, seq)
-            if t is not None and t in p.fired and v not in p.lost and v not in held and v not in aborted:
-                p.current[v] = seq + 1
-                self.commanded[v] = (seq + 1, seq)
-                out.append(SetCurrent(vehicle=v, seq=seq + 1, why=f"release {t} (fired before the crash)"))
-        self.halted = set(halted) - p.lost
-        # the operator's holds and RTL/land/disarm outlive a GCS crash: not released behind the operator's back
-        self.held = held - p.lost
-        self.paused |= self.held
-        self.aborted = aborted
-        if pending:
-            failure = Failure(**{k: tuple(x) if k == "road" else x for k, x in pending["failure"].items()})
-            det = Detection(kind=failure.kind, vehicle=failure.vehicle, service=failure.service, task=failure.task,
-                            road=failure.road)
-            diag = diagnose(self.plan, p, det)
-            self.phase = "repairing"
-            self.pending = _Pending(event=pending["event"], diagnosis=replace(diag, failure=failure))
-            state = self.execution_state(now)
-            out.append(Record(kind="repair_request", time=now, data={"id": pending["event"], **_state_json(state)}))
-            out.append(RequestRepair(event=pending["event"], failure=failure, state=state))
-        return out
-
-    def journal_state(self) -> dict:
-        """What `restore` needs after a crash, JSON-ready."""
-        p = self.progress
-        pending = None
-        if self.pending is not None and self.phase in ("repairing", "approval"):
-            f = self.pending.diagnosis.failure
-            pending = {"event": self.pending.event, "failure": {k: (list(x) if isinstance(x, tuple) else x)
-                       for k, x in (("kind", f.kind), ("vehicle", f.vehicle), ("service", f.service),
-                                    ("task", f.task), ("road", f.road)) if x is not None}}
-        return {"version": self.plan.version, "fired": p.fired, "done": sorted(p.done), "lost": sorted(p.lost),
-                "current": p.current, "events": self.events, "halted": sorted(self.halted), "pending": pending,
-                "held": sorted(self.held), "aborted": sorted(self.aborted),
-                "visited": {v: [list(x) for x in xs] for v, xs in self.visited.items()}}
 
     def _plan_record(self, now: float, why: str) -> Record:
         s = self.plan.fleet.schedule
@@ -268,7 +206,7 @@ class Controller:
                     # ArduPilot Copter lands at its last item, disarms and rewinds its mission, with no
                     # MISSION_ITEM_REACHED for the landing: disarmed there, its mission is over
                     self._ended(v)
-                if mode == "AUTO" and v not in p.expected and v not in self.paused and self.phase != "done":
+                if mode == "AUTO" and v not in p.expected and v not in self.paused and self.phase != Phase.DONE:
                     p.expected[v] = "AUTO"  # flying its plan: from now on, leaving AUTO unasked is an event
             case ModeCommanded(vehicle=v, mode=mode):
                 p.expected[v] = mode  # what the vehicle's heartbeat should show from now on
@@ -309,7 +247,7 @@ class Controller:
         """Timeouts (wall seconds) and windows (mission seconds); fires what the time now allows."""
         self._clock(wall)
         out: list[Action] = []
-        if self.phase in ("done", "aborted"):
+        if self.phase in (Phase.DONE, Phase.ABORTED):
             return out
         for det in self.monitor.tick(now, wall, self.plan, self.progress):
             out += self._detected(det, now)
@@ -323,7 +261,7 @@ class Controller:
         return self.progress.current.get(v) == self.plan.holds.get(v, {}).get(t)
 
     def _fire_ready(self, now: float) -> list[Action]:
-        if self.phase in ("done", "aborted"):
+        if self.phase in (Phase.DONE, Phase.ABORTED):
             return []
         out: list[Action] = []
         net, p = self.plan.net, self.progress
@@ -396,7 +334,7 @@ class Controller:
         if last > 0 and on_last and (-1, -1) not in self.visited.get(v, []):
             self.visited.setdefault(v, []).extend([items[last].wire_xy(), (-1, -1)])
 
-    def _recompute_running(self) -> None:
+    def recompute_running(self) -> None:
         p = self.progress
         p.running = {}
         for v in self.plan.net.colours:
@@ -406,7 +344,7 @@ class Controller:
                     p.running.setdefault(task, max((p.fired[t] for t in fired), default=0.0))
 
     def _check_finished(self, now: float) -> list[Action]:
-        if self.phase != "executing":
+        if self.phase != Phase.EXECUTING:
             return []
         out = self.aborted | self.progress.lost
         if self.aborted and all(v in out for v in self.plan.net.colours):
@@ -418,7 +356,7 @@ class Controller:
                 return []
             if (-1, -1) not in self.visited.get(v, []):
                 return []
-        self.phase = "done"
+        self.move(Step.COMPLETE)
         return [Record(kind="finished", time=now, data={"status": "complete", "version": self.plan.version,
                                                          "done": sorted(self.progress.done)}),
                 Finished(status="complete")]
@@ -438,11 +376,11 @@ class Controller:
             return out
         if det.kind == "vehicle_lost" and det.vehicle:
             p.lost.add(det.vehicle)
-        if self.phase in ("repairing", "approval"):
+        if self.phase in (Phase.REPAIRING, Phase.APPROVAL):
             self.queued.append(det)
             return [Record(kind="event", time=now, data={"id": None, "kind": det.kind, "vehicle": det.vehicle,
                                                           "detail": det.detail, "queued": True})]
-        if self.phase != "executing":
+        if self.phase != Phase.EXECUTING:
             return []
         self.events += 1
         diag = diagnose(self.plan, p, det)
@@ -459,8 +397,8 @@ class Controller:
                 out.append(Record(kind="diagnosis", time=now, data={"id": self.events, **diag.to_json()}))
                 out.append(Record(kind="contingency", time=now, data={"id": self.events, "event": key}))
                 self.failures.append(diag.failure)
-                return out + self._adopt(result.schedule, result.mission, tuple(result.changed_vehicles), now,
-                                         why=f"contingency {diag.event_name}", event=self.events)
+                return out + self.adopt(result.schedule, result.mission, result.changed_vehicles, now,
+                                        why=f"contingency {diag.event_name}", event=self.events)
             out.append(Record(kind="contingency_stale", time=now, data={"id": self.events, "event": key,
                                                                         "why": stale}))
         # unidentified (or no usable contingency): the generic reaction at once, then diagnosis and repair
@@ -468,14 +406,14 @@ class Controller:
             self.halted.add(v)
             out.append(self._set_mode(v, self._reaction(v), f"reaction to event {self.events}"))
         out.append(Record(kind="diagnosis", time=now, data={"id": self.events, **diag.to_json()}))
-        self.phase = "repairing"
-        self.pending = _Pending(event=self.events, diagnosis=diag)
+        self.move(Step.EVENT)
+        self.pending = Pending(event=self.events, diagnosis=diag)
         state = self.execution_state(now)
-        out.append(Record(kind="repair_request", time=now, data={"id": self.events, **_state_json(state)}))
+        out.append(Record(kind="repair_request", time=now, data={"id": self.events, **state_json(state)}))
         out.append(RequestRepair(event=self.events, failure=diag.failure, state=state))
         return out
 
-    def _stale(self, result, now: float) -> str:
+    def _stale(self, result: RepairResult, now: float) -> str:
         """Why a contingency prepared at planning time no longer fits (empty when it does)."""
         for st in result.schedule.tasks:
             if st.task in self.progress.done:
@@ -491,18 +429,18 @@ class Controller:
 
     def _predicted(self, name: str, now: float) -> list[Action]:
         """A predicted event happened: take the branch the plan holds for it (no solving, no reaction)."""
-        if name not in self.branches or self.phase != "executing":
+        if name not in self.branches or self.phase != Phase.EXECUTING:
             return [Record(kind="event", time=now, data={"id": None, "kind": "outcome", "event": name,
                                                           "detail": "no branch for this outcome in the plan"})]
         self.events += 1
         schedule, mission = self.branches.pop(name)
         rec = Record(kind="event", time=now, data={"id": self.events, "kind": "outcome", "event": name,
                                                     "class": "predicted"})
-        return [rec, *self._adopt(schedule, mission, None, now, why=f"branch {name}", event=self.events)]
+        return [rec, *self.adopt(schedule, mission, None, now, why=f"branch {name}", event=self.events)]
 
     # -- repair ---------------------------------------------------------------------------------
 
-    def repaired(self, event: int, result, now: float) -> list[Action]:
+    def repaired(self, event: int, result: RepairResult, now: float) -> list[Action]:
         """The repair for `event` came back: adopt it (or wait for approval)."""
         if self.pending is None or self.pending.event != event:
             return [Record(kind="repair_ignored", time=now, data={"id": event})]
@@ -515,12 +453,12 @@ class Controller:
             "widened": [list(w) for w in result.widened]})]
         self.pending.result = result
         if self.config.approve:
-            self.phase = "approval"
+            self.move(Step.REPAIRED)
             return [*out, Record(kind="approval_needed", time=now, data={"id": event})]
         return out + self._accept(now)
 
     def approve(self, now: float) -> list[Action]:
-        if self.phase != "approval" or self.pending is None:
+        if self.phase != Phase.APPROVAL or self.pending is None:
             return []
         return [Record(kind="approved", time=now, data={"id": self.pending.event}), *self._accept(now)]
 
@@ -528,10 +466,11 @@ class Controller:
         """The operator refuses the repair: the halted vehicles keep holding in their reaction, out of the
         plan until the operator decides (hold, RTL, land, disarm, or a replan, which resumes them); with
         `abort` (nobody left to ask) they are aborted as before."""
-        if self.phase != "approval" or self.pending is None:
+        if self.phase != Phase.APPROVAL or self.pending is None:
             return []
         event, halted = self.pending.event, sorted(self.halted)
-        self.pending, self.phase = None, "executing"
+        self.pending = None
+        self.move(Step.REJECTED)
         out: list[Action] = [Record(kind="rejected", time=now, data={
             "id": event, "holding": [] if abort else halted,
             "modes": {} if abort else {v: self._reaction(v) for v in halted}})]
@@ -540,9 +479,10 @@ class Controller:
     def _accept(self, now: float) -> list[Action]:
         pend = self.pending
         result = pend.result
+        assert result is not None, "accepting a repair that has not come back"
         self.failures.append(pend.diagnosis.failure)
-        return self._adopt(result.schedule, result.mission, tuple(result.changed_vehicles), now,
-                           why=f"repair of event {pend.event}", event=pend.event)
+        return self.adopt(result.schedule, result.mission, result.changed_vehicles, now,
+                          why=f"repair of event {pend.event}", event=pend.event)
 
     def repair_failed(self, event: int, error: str, now: float) -> list[Action]:
         """Local repair failed: ask for a from-scratch replan once; then give up and hold everyone."""
@@ -554,124 +494,47 @@ class Controller:
             self.pending.scratch = True
             return [*out, RequestRepair(event=event, failure=self.pending.diagnosis.failure, state=self.execution_state(now))]
         self.pending = None
-        stop = [a for a in self.abort(None, now)
-                if not isinstance(a, Finished) and not (isinstance(a, Record) and a.kind == "finished")]
-        self.phase = "aborted"
+        self.move(Step.GIVE_UP)  # before the abort, so that it does not end the mission as "aborted"
+        stop = self.abort(None, now)
         return [*out, *stop, Record(kind="finished", time=now, data={"status": "failed", "why": error}),
                 Finished(status="failed", why=error)]
 
     # -- adjust ------------------------------------------------------------------------------
 
-    def _adopt(self, schedule: Schedule, mission: Mission, declared: tuple[str, ...] | None, now: float, *,
-               why: str, event: int | None) -> list[Action]:
-        """Switch to a new plan: dispatch and upload only the vehicles whose items changed."""
-        old, p = self.plan, self.progress
-        new = activate(prepare(mission, without_waypoints_of_the_moment(schedule)), old.version + 1)
-        out: list[Action] = []
-        uploads, resumed, outside = [], [], []
-        fired_for: dict[str, tuple[str, ...]] = {}
-        releases: list[SetCurrent] = []
-        for v in new.net.colours:
-            if v in p.lost or v in self.aborted:
-                fired_for[v] = new.transitions_of(v)
-                continue
-            seq = p.current.get(v, 0)
-            if new.digests[v] == old.digests.get(v):
-                fired_for[v] = new.passed(v, seq)
-                continue
-            if declared is not None and v not in declared:
-                outside.append(v)
-            resume, fired = self._resume_point(new, v)
-            fired_for[v] = fired
-            items = new.items[v]
-            rng = first_difference(old.items[v], items) if len(items) == len(old.items.get(v, ())) else None
-            if rng is not None:
-                part = tuple(items[rng[0]:rng[1] + 1])
-                out.append(Upload(vehicle=v, items=part, partial=True, version=new.version, digest=new.digests[v]))
-            else:
-                if v not in self.halted and v not in self.paused:
-                    # a whole new mission for a vehicle flying its old one: ArduPilot runs each item as it
-                    # arrives, so the vehicle holds while its mission is replaced, then goes on (AUTO below)
-                    out.append(self._set_mode(v, self._reaction(v), f"hold while version {new.version} is uploaded"))
-                    self.halted.add(v)
-                out.append(Upload(vehicle=v, items=items, partial=False, version=new.version, digest=new.digests[v]))
-            uploads.append(v)
-            self.commanded[v] = (resume, p.current.get(v, 0))
-            p.current[v] = resume
-            releases.append(SetCurrent(vehicle=v, seq=resume, why=f"dispatch to version {new.version}"))
-        # a transition is fired in the new plan once any of its vehicles is past it
-        fired_new: dict[str, float] = {}
-        for ts in fired_for.values():
-            for t in ts:
-                fired_new.setdefault(t, min(now, new.net.transition(t).time))
-        for t in fired_new:
-            for v in new.net.transition(t).agents:
-                if v in fired_for and t not in fired_for[v] and v not in p.lost and v not in uploads \
-                        and p.current.get(v) == new.holds.get(v, {}).get(t):
-                    self.commanded[v] = (new.holds[v][t] + 1, p.current[v])
-                    p.current[v] = new.holds[v][t] + 1
-                    releases.append(SetCurrent(vehicle=v, seq=p.current[v], why=f"{t} passed by its partners"))
-        out += releases
-        for v in sorted(self.halted):
-            if v not in p.lost:
-                out.append(self._set_mode(v, "AUTO", f"resume on version {new.version}"))
-                resumed.append(v)
-        self.plan = new
-        self.on_last -= set(uploads)
-        p.fired = fired_new
-        self._recompute_running()
+    def adopt(self, schedule: Schedule, mission: Mission, declared: Sequence[str] | None, now: float, *,
+              why: str, event: int | None) -> list[Action]:
+        """Switch to a new plan (a repair, a contingency, a branch or the operator's replan): dispatch and
+        upload only the vehicles whose items changed (gcs.execution.adjust)."""
+        new = activate(prepare(mission, without_waypoints_of_the_moment(schedule)), self.plan.version + 1)
+        adj = adopt(self.plan, new, self.progress, visited=self.visited, halted=self.halted, paused=self.paused,
+                    aborted=self.aborted, declared=declared, reaction=self._reaction, now=now)
+        return self._apply(adj, now, why=why, event=event)
+
+    def _apply(self, adj: Adjustment, now: float, *, why: str, event: int | None) -> list[Action]:
+        p = self.progress
+        self.plan = adj.plan
+        self.commanded.update(adj.commanded)
+        p.current.update(adj.current)
+        self.on_last -= set(adj.uploaded)
+        p.fired = dict(adj.fired)
+        self.recompute_running()
         self.halted.clear()
         self.monitor.forget("window")
         self.pending = None
-        self.phase = "executing"
+        self.move(Step.ADOPTED)
         rec = self._plan_record(now, why)
-        rec.data.update({"event": event, "uploaded": uploads, "resumed": resumed,
-                         "untouched": sorted(v for v in new.net.colours if v not in uploads)})
-        out.insert(0, rec)
-        if outside:
-            out.insert(1, Record(kind="warning", time=now, data={
+        rec.data.update({"event": event, "uploaded": list(adj.uploaded), "resumed": list(adj.resumed),
+                         "untouched": sorted(v for v in adj.plan.net.colours if v not in adj.uploaded)})
+        out: list[Action] = [rec]
+        if adj.outside:
+            out.append(Record(kind="warning", time=now, data={
                 "detail": "items changed for vehicles outside the repair's changed_vehicles; uploaded to stay "
-                          "consistent", "vehicles": outside}))
+                          "consistent", "vehicles": list(adj.outside)}))
+        out += adj.actions
         queued, self.queued = self.queued, []
         for det in queued:
             out += self._detected(det, now)
         return out
-
-    def _resume_point(self, new: ActivePlan, v: str) -> tuple[int, tuple[str, ...]]:
-        """Where a vehicle whose items changed starts in the new plan, and the transitions behind it.
-
-        Its next unfinished step is the first place holding an unfinished task (or its end); it is
-        dispatched along the transit before it, from the last way point of that transit it has already
-        reached (a rover goes back to the junction rather than across country).
-        """
-        net, done = new.net, self.progress.done
-        r = new.routes[v]
-        steps: list[tuple[str | None, list[str]]] = [(None, [])]
-        for n in r:
-            if n.startswith("t:"):
-                steps.append((n, []))
-            else:
-                steps[-1][1].append(n)
-        k = next((i for i, (_, ps) in enumerate(steps) if i > 0 and any(
-            (net.place(q).kind == "task" and net.place(q).task not in done) or net.place(q).kind == "end"
-            for q in ps)), len(steps) - 1)
-        holds = new.holds[v]
-        ts = [t for t, _ in steps[1:]]
-        prev_t, prev_places = steps[k - 1]
-        transit = [q for q in prev_places if net.place(q).kind == "transit" and len(net.place(q).path) > 1]
-        started = bool(self.visited.get(v)) or self.progress.current.get(v, 0) > min(
-            self.plan.holds.get(v, {}).values(), default=0)
-        if k - 1 >= 1 and transit:
-            first = holds[prev_t] + 1
-            end = holds.get(steps[k][0], len(new.items[v]) - 1)
-            way = [i for i in range(first, end) if new.items[v][i].ref == transit[0]]
-            seen = set(self.visited.get(v, ()))
-            reached = [i for i in way if new.items[v][i].wire_xy() in seen]
-            return (reached[-1] if reached else first), tuple(ts[:k - 1])
-        if k - 1 >= 1 or (k == 1 and started):
-            t = steps[k][0]
-            return holds[t], tuple(ts[:k - 1])
-        return holds[steps[1][0]], ()
 
     # -- operator ------------------------------------------------------------------------------
 
@@ -746,9 +609,10 @@ class Controller:
         """The mission ends (aborted) once every vehicle is aborted or lost: called after the operator's
         command has been carried out, so that the runner does not make the fleet safe in its middle."""
         p = self.progress
-        if self.phase in ("done", "aborted") or not all(v in self.aborted or v in p.lost for v in self.mission.vehicles):
+        if self.phase in (Phase.DONE, Phase.ABORTED) or not all(
+                v in self.aborted or v in p.lost for v in self.mission.vehicles):
             return []
-        self.phase = "aborted"
+        self.move(Step.ABORT)
         return [Record(kind="finished", time=now, data={"status": "aborted", "why": why}),
                 Finished(status="aborted", why=why)]
 
@@ -769,7 +633,7 @@ class Controller:
             out.append(self._set_mode(v, how or ABORT_MODE[self.mission.vehicles[v].kind], "abort"))
             self.aborted.add(v)
         if all(v in self.aborted or v in self.progress.lost for v in self.mission.vehicles) and \
-                self.phase not in ("done", "aborted"):
-            self.phase = "aborted"
+                self.phase not in (Phase.DONE, Phase.ABORTED):
+            self.move(Step.ABORT)
             out += [Record(kind="finished", time=now, data={"status": "aborted"}), Finished(status="aborted")]
         return out

@@ -1,6 +1,10 @@
-"""The controller's seam to missions.repair (its contract: Failure, ExecutionState, RepairResult)."""
+"""The controller's seam to missions.repair (its contract: Failure, ExecutionState, RepairResult), and
+the repair the controller is waiting for."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from missions.repair import (
     ExecutionState,
@@ -12,5 +16,19 @@ from missions.repair import (
     replan_from_scratch,
 )
 
-__all__ = ["ExecutionState", "Failure", "RepairResult", "apply_failure", "contingencies", "repair",
+if TYPE_CHECKING:  # diagnosis imports Failure from here
+    from gcs.execution.diagnosis import Diagnosis
+
+__all__ = ["ExecutionState", "Failure", "Pending", "RepairResult", "apply_failure", "contingencies", "repair",
            "replan_from_scratch"]
+
+
+@dataclass
+class Pending:
+    """The event being repaired: its diagnosis, whether the repair is from scratch, and its result once
+    it came back (while it waits for the operator's approval)."""
+
+    event: int
+    diagnosis: Diagnosis
+    scratch: bool = False
+    result: RepairResult | None = None

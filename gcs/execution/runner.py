@@ -19,7 +19,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from gcs.execution import repairing
+from gcs.execution import repairing, resume
 from gcs.execution.active import digest
 from gcs.execution.branches import branch_plans
 from gcs.execution.controller import ControlConfig, Controller
@@ -355,10 +355,10 @@ class Runner:
             current[v] = st.current_seq if st and st.current_seq is not None else state.get("current", {}).get(v, 0)
         ctrl.visited = {v: [tuple(x) for x in xs] for v, xs in state.get("visited", {}).items()}
         ctrl.events = state.get("events", 0)
-        self.restored = ctrl.restore(fired=state.get("fired", {}), done=state.get("done", ()), current=current,
-                                     lost=state.get("lost", ()), halted=state.get("halted", ()),
-                                     held=state.get("held", ()), aborted=state.get("aborted", ()),
-                                     pending=state.get("pending"), now=self.now())
+        self.restored = resume.restore(ctrl, fired=state.get("fired", {}), done=state.get("done", ()),
+                                       current=current, lost=state.get("lost", ()), halted=state.get("halted", ()),
+                                       held=state.get("held", ()), aborted=state.get("aborted", ()),
+                                       pending=state.get("pending"), now=self.now())
         self.fleet = fleet
         return ctrl, onboard
 
@@ -646,7 +646,7 @@ class Runner:
 
     def _save_state(self) -> None:
         if self.journal is not None and self.controller is not None:
-            self.journal.save_state(self.controller.journal_state())
+            self.journal.save_state(resume.saved_state(self.controller))
 
     async def _worker(self, v: str) -> None:
         q = self.queues[v]
@@ -848,6 +848,6 @@ class Runner:
                 "why": why, "error": "an event arrived while re-planning; its repair goes first"}))
             return True
         # the controller's adjustment step (dispatch, upload only what changed), as after a repair
-        self._dispatch(ctrl._adopt(result.schedule, result.mission, tuple(result.changed_vehicles), self.now(),
-                                   why=why, event=None))
+        self._dispatch(ctrl.adopt(result.schedule, result.mission, result.changed_vehicles, self.now(),
+                                  why=why, event=None))
         return True

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import pytest
 
 from gcs.execution.controller import ControlConfig, Controller
 from gcs.execution.monitor import MonitorConfig
+from gcs.execution.repairing import RepairResult
+from gcs.execution.resume import restore, saved_state
 from gcs.execution.signals import (
     BatteryLevel,
     ComponentStatus,
@@ -163,20 +165,11 @@ def test_payload_failure_of_an_identified_service_without_contingency_is_repaire
     assert sorted(m.vehicle for m in kinds(out, SetMode)) == ["a", "b"]
 
 
-@dataclass(frozen=True, kw_only=True)
-class FakeResult:
-    schedule: object
-    mission: object
-    level: int = 3
-    node: str = "r:10"
-    scope_tasks: tuple = ("stereo",)
-    scope_vehicles: tuple = ("a", "b")
-    changed_tasks: tuple = ("stereo",)
-    changed_vehicles: tuple = ("a", "b")
-    dropped: tuple = ()
-    seconds: float = 0.01
-    attempts: tuple = (("r:10", "optimal", 0.01),)
-    widened: tuple = ()
+def paper_repair(*, schedule, mission) -> RepairResult:
+    """A repair of the paper's cam_ir loss at node r:10, as missions.repair would report it (a fake solve)."""
+    return RepairResult(schedule=schedule, mission=mission, level=3, node="r:10", scope_tasks=("stereo",),
+                        scope_vehicles=("a", "b"), changed_tasks=("stereo",), changed_vehicles=("a", "b"),
+                        dropped=(), seconds=0.01, attempts=(("r:10", "optimal", 0.01),))
 
 
 def eo_instead(schedule, now):
@@ -202,7 +195,7 @@ def test_a_repair_is_adopted_and_only_the_changed_vehicles_are_uploaded(paper_pl
     w = Walker(ctrl)
     w.run(155.0)
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    result = FakeResult(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission)
+    result = paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission)
     out = ctrl.repaired(1, result, 162.0)
     w.apply(out)
     assert records(out, "repair")[0].data["level"] == 3
@@ -229,7 +222,7 @@ def test_partial_write_when_the_mission_keeps_its_length(paper_plan):
     # stereo shorter: only the LOITER_TIME of the stereo work changes
     s = paper_plan.schedule
     tasks = tuple(replace(t, end=t.end - 5) if t.task == "stereo" else t for t in s.tasks)
-    out = ctrl.repaired(1, FakeResult(schedule=replace(s, tasks=tasks), mission=paper_plan.mission), 162.0)
+    out = ctrl.repaired(1, paper_repair(schedule=replace(s, tasks=tasks), mission=paper_plan.mission), 162.0)
     ups = {u.vehicle: u for u in kinds(out, Upload)}
     assert ups and all(u.partial for u in ups.values())
     assert all(len(u.items) < len(paper_plan.items[u.vehicle]) for u in ups.values())
@@ -240,7 +233,7 @@ def test_approval_mode_waits_for_the_operator(paper_plan):
     w = Walker(ctrl)
     w.run(155.0)
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    out = ctrl.repaired(1, FakeResult(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
+    out = ctrl.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
     assert records(out, "approval_needed") and not kinds(out, Upload)
     assert ctrl.phase == "approval"
     out = ctrl.approve(170.0)
@@ -388,7 +381,7 @@ def test_restore_after_a_crash_releases_a_vehicle_left_holding_and_retries_a_pen
     w = Walker(ctrl)
     w.run(155.0)
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    saved = ctrl.journal_state()
+    saved = saved_state(ctrl)
     assert saved["pending"]["failure"] == {"kind": "service_lost", "vehicle": "b", "service": "cam_ir",
                                            "task": "stereo"}
     assert saved["halted"] == ["a", "b"]
@@ -396,12 +389,12 @@ def test_restore_after_a_crash_releases_a_vehicle_left_holding_and_retries_a_pen
     t = next(t for t in ctrl.plan.transitions_of("b") if "stereo" in ctrl.plan.tasks_in(ctrl.plan.net.post(t)))
     current = {**saved["current"], "b": ctrl.plan.holds["b"][t]}
     again = Controller(paper_plan)
-    out = again.restore(fired=saved["fired"], done=saved["done"], current=current, halted=saved["halted"],
+    out = restore(again, fired=saved["fired"], done=saved["done"], current=current, halted=saved["halted"],
                         pending=saved["pending"], now=170.0)
     assert SetCurrent(vehicle="b", seq=ctrl.plan.holds["b"][t] + 1, why=f"release {t} (fired before the crash)") in out
     req = kinds(out, RequestRepair)[0]
     assert req.failure.service == "cam_ir" and again.phase == "repairing" and again.halted == {"a", "b"}
-    out = again.repaired(req.event, FakeResult(schedule=eo_instead(paper_plan.schedule, 172.0),
+    out = again.repaired(req.event, paper_repair(schedule=eo_instead(paper_plan.schedule, 172.0),
                                                mission=paper_plan.mission), 172.0)
     assert {m.vehicle: m.mode for m in kinds(out, SetMode)} == {"a": "AUTO", "b": "AUTO"}
 

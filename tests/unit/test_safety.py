@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from gcs.execution.controller import ControlConfig, Controller
+from gcs.execution.resume import restore, saved_state
 from gcs.execution.signals import (
     ComponentStatus,
     Finished,
@@ -16,7 +17,7 @@ from gcs.execution.signals import (
 from gcs.fleetplan import prepare
 from gcs.safety import VehicleView, decide, hold_mode, leaving_steps, parse_command
 from missions.planner import PlannerConfig, plan
-from tests.unit.test_exec_controller import FakeResult, Walker, eo_instead
+from tests.unit.test_exec_controller import Walker, eo_instead, paper_repair
 
 COPTER_MODES = frozenset({"BRAKE", "LOITER", "RTL", "LAND"})
 ROVER_MODES = frozenset({"HOLD", "RTL", "LOITER"})
@@ -110,7 +111,7 @@ def test_a_rejected_repair_keeps_the_halted_vehicles_holding_instead_of_rtl(pape
     w = Walker(ctrl)
     w.run(155.0)
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    ctrl.repaired(1, FakeResult(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
+    ctrl.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
     halted = sorted(ctrl.halted)
     assert halted
     out = ctrl.reject(170.0)
@@ -123,7 +124,7 @@ def test_a_rejected_repair_keeps_the_halted_vehicles_holding_instead_of_rtl(pape
     w2 = Walker(ctrl2)
     w2.run(155.0)
     w2.apply(ctrl2.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    ctrl2.repaired(1, FakeResult(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
+    ctrl2.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
     out = ctrl2.reject(170.0, abort=True)
     assert {a.mode for a in out if isinstance(a, SetMode)} == {"RTL"}
 
@@ -155,12 +156,12 @@ def test_the_operators_holds_and_aborts_outlive_a_gcs_crash(paper_plan):
     w.run(60.0)
     ctrl.operator_safety(["c"], "hold", {"c": "HOLD"}, 61.0)
     ctrl.operator_safety(["a"], "rtl", {"a": "RTL"}, 61.0)
-    state = ctrl.journal_state()
+    state = saved_state(ctrl)
     again = Controller(paper_plan)
     # c held at a transition that had fired: not released behind the operator's back
     fired = dict.fromkeys(state["fired"], 0.0)
     hold_c = next(seq for t, seq in paper_plan_holds(again, "c") if t in fired)
-    out = again.restore(fired=fired, done=state["done"], current={**state["current"], "c": hold_c},
+    out = restore(again, fired=fired, done=state["done"], current={**state["current"], "c": hold_c},
                         held=state["held"], aborted=state["aborted"])
     assert not [a for a in out if getattr(a, "vehicle", None) == "c"]
     assert again.held == {"c"} and "c" in again.paused and again.aborted == {"a"}

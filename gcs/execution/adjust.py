@@ -1,0 +1,138 @@
+"""The adjustment step (paper, figure 10): from the plan being executed to a new version of it.
+
+Pure: given the old and the new plan and what has been executed, `adopt` says which vehicles get new
+items (a partial upload when the mission keeps its length), where each is dispatched, which
+transitions count as fired in the new plan, and who holds while a whole new mission is uploaded.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Collection, Mapping, Sequence
+from dataclasses import dataclass
+
+from gcs.execution.active import ActivePlan, first_difference
+from gcs.execution.monitor import Progress
+from gcs.execution.signals import Action, SetCurrent, SetMode, Upload
+
+
+@dataclass(frozen=True, kw_only=True)
+class Adjustment:
+    """What adopting a new plan version asks of the fleet, and the execution state it leaves."""
+
+    plan: ActivePlan  # the new version
+    actions: tuple[Action, ...]  # uploads (and holds before whole uploads), then releases, then resumes
+    current: Mapping[str, int]  # the item each dispatched or released vehicle is made to go to
+    commanded: Mapping[str, tuple[int, int]]  # vehicle -> (seq made current, seq before), until seen
+    fired: Mapping[str, float]  # the transitions of the new plan already passed, and when
+    uploaded: tuple[str, ...]  # vehicles whose items changed
+    resumed: tuple[str, ...]  # halted vehicles sent back to AUTO
+    held: tuple[str, ...]  # vehicles put in their reaction while their whole mission is replaced
+    outside: tuple[str, ...]  # uploaded though the repair did not declare them changed
+
+
+def adopt(
+    old: ActivePlan,
+    new: ActivePlan,
+    progress: Progress,
+    *,
+    visited: Mapping[str, Sequence[tuple[int, int]]],
+    halted: Collection[str],
+    paused: Collection[str],
+    aborted: Collection[str],
+    declared: Collection[str] | None,
+    reaction: Callable[[str], str],
+    now: float,
+) -> Adjustment:
+    """Dispatch and upload only the vehicles whose items changed; `declared` are the vehicles the
+    repair says it changed (None: not known, e.g. a predicted branch)."""
+    p = progress
+    current = dict(p.current)
+    commanded: dict[str, tuple[int, int]] = {}
+    loads: list[Action] = []
+    releases: list[SetCurrent] = []
+    uploads, outside, held = [], [], []
+    fired_for: dict[str, tuple[str, ...]] = {}
+    for v in new.net.colours:
+        if v in p.lost or v in aborted:
+            fired_for[v] = new.transitions_of(v)
+            continue
+        seq = current.get(v, 0)
+        if new.digests[v] == old.digests.get(v):
+            fired_for[v] = new.passed(v, seq)
+            continue
+        if declared is not None and v not in declared:
+            outside.append(v)
+        resume, fired = resume_point(old, new, v, p, visited)
+        fired_for[v] = fired
+        items = new.items[v]
+        same_length = len(items) == len(old.items.get(v, ()))
+        rng = first_difference(old.items[v], items) if same_length else None
+        if rng is not None:
+            part = tuple(items[rng[0] : rng[1] + 1])
+            loads.append(Upload(vehicle=v, items=part, partial=True, version=new.version, digest=new.digests[v]))
+        else:
+            if v not in halted and v not in paused:
+                # a whole new mission for a vehicle flying its old one: ArduPilot runs each item as it
+                # arrives, so the vehicle holds while its mission is replaced, then goes on (AUTO below)
+                why = f"hold while version {new.version} is uploaded"
+                loads.append(SetMode(vehicle=v, mode=reaction(v), why=why))
+                held.append(v)
+            loads.append(Upload(vehicle=v, items=items, partial=False, version=new.version, digest=new.digests[v]))
+        uploads.append(v)
+        commanded[v] = (resume, current.get(v, 0))
+        current[v] = resume
+        releases.append(SetCurrent(vehicle=v, seq=resume, why=f"dispatch to version {new.version}"))
+    # a transition is fired in the new plan once any of its vehicles is past it
+    fired_new: dict[str, float] = {}
+    for ts in fired_for.values():
+        for t in ts:
+            fired_new.setdefault(t, min(now, new.net.transition(t).time))
+    for t in fired_new:
+        for v in new.net.transition(t).agents:
+            hold = new.holds.get(v, {}).get(t)
+            if v in fired_for and t not in fired_for[v] and v not in p.lost and v not in uploads \
+                    and current.get(v) == hold:
+                commanded[v] = (hold + 1, current[v])
+                current[v] = hold + 1
+                releases.append(SetCurrent(vehicle=v, seq=hold + 1, why=f"{t} passed by its partners"))
+    resumed = [v for v in sorted({*halted, *held}) if v not in p.lost]
+    resumes = [SetMode(vehicle=v, mode="AUTO", why=f"resume on version {new.version}") for v in resumed]
+    return Adjustment(plan=new, actions=(*loads, *releases, *resumes), current=current, commanded=commanded,
+                      fired=fired_new, uploaded=tuple(uploads), resumed=tuple(resumed), held=tuple(held),
+                      outside=tuple(outside))
+
+
+def resume_point(old: ActivePlan, new: ActivePlan, v: str, progress: Progress,
+                 visited: Mapping[str, Sequence[tuple[int, int]]]) -> tuple[int, tuple[str, ...]]:
+    """Where a vehicle whose items changed starts in the new plan, and the transitions behind it.
+
+    Its next unfinished step is the first place holding an unfinished task (or its end); it is
+    dispatched along the transit before it, from the last way point of that transit it has already
+    reached (a rover goes back to the junction rather than across country).
+    """
+    net, done = new.net, progress.done
+    steps: list[tuple[str | None, list[str]]] = [(None, [])]
+    for n in new.routes[v]:
+        if n.startswith("t:"):
+            steps.append((n, []))
+        else:
+            steps[-1][1].append(n)
+    k = next((i for i, (_, ps) in enumerate(steps) if i > 0 and any(
+        (net.place(q).kind == "task" and net.place(q).task not in done) or net.place(q).kind == "end"
+        for q in ps)), len(steps) - 1)
+    holds = new.holds[v]
+    ts = [t for t, _ in steps[1:]]
+    prev_t, prev_places = steps[k - 1]
+    transit = [q for q in prev_places if net.place(q).kind == "transit" and len(net.place(q).path) > 1]
+    started = bool(visited.get(v)) or progress.current.get(v, 0) > min(old.holds.get(v, {}).values(), default=0)
+    if k - 1 >= 1 and transit:
+        first = holds[prev_t] + 1
+        end = holds.get(steps[k][0], len(new.items[v]) - 1)
+        way = [i for i in range(first, end) if new.items[v][i].ref == transit[0]]
+        seen = set(visited.get(v, ()))
+        reached = [i for i in way if new.items[v][i].wire_xy() in seen]
+        return (reached[-1] if reached else first), tuple(ts[: k - 1])
+    if k - 1 >= 1 or (k == 1 and started):
+        t = steps[k][0]
+        return holds[t], tuple(ts[: k - 1])
+    return holds[steps[1][0]], ()
