@@ -272,7 +272,7 @@ class LiveBackend(PlanOnlyBackend):
                            now=runner.now() if runner.live else None)
             if self._state.schedule is not plan.fleet.schedule:
                 try:
-                    team = ctrl.team
+                    team = ctrl.plan.team
                 except ElaiaError:
                     team = None
                 changes.update(schedule=plan.fleet.schedule, net=plan.net, hierarchy=team, items=dict(plan.items))

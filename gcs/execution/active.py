@@ -4,12 +4,14 @@ each vehicle's token is given the item it executes, and the digest of each vehic
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.fleetplan import FleetPlan
+from missions.net.hierarchy import TeamPlan, team_plan
 from missions.net.petri import PlanNet, route
 from missions.schedule import Schedule, TravelLeg
 from vehicles.items import MissionItem
@@ -50,6 +52,26 @@ class ActivePlan:
     @property
     def items(self) -> Mapping[str, tuple[MissionItem, ...]]:
         return self.fleet.items
+
+    @cached_property
+    def team(self) -> TeamPlan:
+        """The hierarchical team plan of this version (built on first use)."""
+        return team_plan(self.net)
+
+    def vehicles_of(self, who: str | Iterable[str] | None) -> list[str]:
+        """A vehicle, a subteam of the team plan (A, AA, …), a list of either, or None for all."""
+        vehicles = self.fleet.mission.vehicles
+        if who is None:
+            return sorted(vehicles)
+        out: list[str] = []
+        for n in [who] if isinstance(who, str) else list(who):
+            if n in vehicles:
+                out.append(n)
+            elif n in self.team.subteams:
+                out += sorted(self.team.subteams[n])
+            else:
+                raise KeyError(f"no vehicle or subteam {n!r}")
+        return sorted(dict.fromkeys(out))
 
     def hold_at(self, vehicle: str, seq: int | None) -> str | None:
         """The transition whose hold item is `seq` for this vehicle, if any."""

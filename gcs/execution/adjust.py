@@ -11,8 +11,14 @@ from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 
 from gcs.execution.active import ActivePlan, first_difference
+from gcs.execution.firing import EPS
 from gcs.execution.monitor import Progress
-from gcs.execution.signals import Action, SetCurrent, SetMode, Upload
+from gcs.execution.signals import Action, Record, SetCurrent, SetMode, Upload
+from missions.model import Mission
+from missions.repair import RepairResult
+from missions.schedule import Schedule
+
+DEFAULT_REACTION = {"copter": "BRAKE", "rover": "HOLD"}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -136,3 +142,34 @@ def resume_point(old: ActivePlan, new: ActivePlan, v: str, progress: Progress,
         t = steps[k][0]
         return holds[t], tuple(ts[: k - 1])
     return holds[steps[1][0]], ()
+
+
+def reaction(mission: Mission, v: str) -> str:
+    """The mode a vehicle holds in while its plan is repaired: the mission's for its kind, else a stop."""
+    kind = mission.vehicles[v].kind
+    return mission.reactions.get(kind) or DEFAULT_REACTION[kind]
+
+
+def stale_contingency(result: RepairResult, schedule: Schedule, done: Collection[str], now: float) -> str:
+    """Why a contingency prepared at planning time no longer fits the execution (empty when it does)."""
+    for st in result.schedule.tasks:
+        if st.task in done:
+            try:
+                old = schedule.task(st.task)
+            except KeyError:
+                return f"{st.task} was done but is not in the current plan"
+            if old.recipe != st.recipe:
+                return f"{st.task} was done with {old.recipe}"
+        elif st.task in result.changed_tasks and st.start < now - EPS:
+            return f"{st.task} would have started at {st.start:g} s, it is {now:.0f} s"
+    return ""
+
+
+def plan_record(plan: ActivePlan, now: float, why: str) -> Record:
+    """The journal's record of a plan version: its schedule, what it dropped, each vehicle's digest."""
+    s = plan.fleet.schedule
+    return Record(kind="plan", time=now, data={
+        "version": plan.version, "why": why, "objective": s.objective, "makespan": s.makespan,
+        "tasks": {t.task: {"recipe": t.recipe, "start": t.start, "end": t.end, "agents": sorted(t.agents)}
+                  for t in s.tasks},
+        "dropped": list(s.dropped), "digests": dict(plan.digests)})

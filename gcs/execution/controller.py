@@ -14,14 +14,22 @@ of the links; link time-outs are wall seconds, windows and latencies mission sec
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
 
 from gcs.execution.active import ActivePlan, activate, without_waypoints_of_the_moment
-from gcs.execution.adjust import Adjustment, adopt, resume_point
+from gcs.execution.adjust import (
+    Adjustment,
+    adopt,
+    plan_record,
+    reaction,
+    resume_point,
+    stale_contingency,
+)
 from gcs.execution.diagnosis import diagnose, point_of
+from gcs.execution.firing import END, complete, fire_ready, running
 from gcs.execution.monitor import Detection, Monitor, MonitorConfig, Progress
+from gcs.execution.operator import ABORT_MODE, OperatorCommands
 from gcs.execution.phase import Phase, Step, after
 from gcs.execution.repairing import ExecutionState, Failure, Pending, RepairResult
 from gcs.execution.resume import state_json
@@ -37,7 +45,6 @@ from gcs.execution.signals import (
     ModeCommanded,
     Observation,
     Outcome,
-    PauseVehicle,
     PositionFix,
     Record,
     RequestRepair,
@@ -48,12 +55,7 @@ from gcs.execution.signals import (
 )
 from gcs.fleetplan import FleetPlan, prepare
 from missions.model import Mission
-from missions.net.hierarchy import TeamPlan, team_plan
 from missions.schedule import Schedule
-
-EPS = 1e-6
-DEFAULT_REACTION = {"copter": "BRAKE", "rover": "HOLD"}
-ABORT_MODE = {"copter": "RTL", "rover": "HOLD"}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -62,7 +64,7 @@ class ControlConfig:
     approve: bool = False  # a repair waits for approve() instead of being adopted at once
 
 
-class Controller:
+class Controller(OperatorCommands):
     """The plan net as the controller's model, the monitor, diagnosis and the adjustment after a repair."""
 
     def __init__(self, fleet: FleetPlan, *, config: ControlConfig | None = None, version: int = 1,
@@ -103,33 +105,6 @@ class Controller:
     def mission(self) -> Mission:
         return self.plan.fleet.mission
 
-    @cached_property
-    def _teams(self) -> dict[int, TeamPlan]:
-        return {}
-
-    @property
-    def team(self) -> TeamPlan:
-        """The hierarchical team plan of the current version (built once per version)."""
-        v = self.plan.version
-        if v not in self._teams:
-            self._teams[v] = team_plan(self.plan.net)
-        return self._teams[v]
-
-    def vehicles_of(self, who: str | Iterable[str] | None) -> list[str]:
-        """A vehicle, a subteam of the team plan (A, AA, …), a list of either, or None for all."""
-        if who is None:
-            return sorted(self.mission.vehicles)
-        names = [who] if isinstance(who, str) else list(who)
-        out: list[str] = []
-        for n in names:
-            if n in self.mission.vehicles:
-                out.append(n)
-            elif n in self.team.subteams:
-                out += sorted(self.team.subteams[n])
-            else:
-                raise KeyError(f"no vehicle or subteam {n!r}")
-        return sorted(dict.fromkeys(out))
-
     def execution_state(self, now: float) -> ExecutionState:
         """What has been executed, for missions.repair."""
         at = {}
@@ -153,7 +128,7 @@ class Controller:
         After `restore` (a resumed run), such a vehicle is also dispatched to where the plan needs it.
         """
         resumed = bool(self.progress.fired)
-        out: list[Action] = [self._plan_record(now, "resumed plan" if resumed else "initial plan")]
+        out: list[Action] = [plan_record(self.plan, now, "resumed plan" if resumed else "initial plan")]
         for v, items in self.plan.items.items():
             have = (onboard or {}).get(v)
             if have != self.plan.digests[v]:
@@ -168,14 +143,6 @@ class Controller:
                 out.append(Record(kind="upload_skipped", time=now, data={
                     "vehicle": v, "version": self.plan.version, "digest": have, "why": "items unchanged on board"}))
         return out
-
-    def _plan_record(self, now: float, why: str) -> Record:
-        s = self.plan.fleet.schedule
-        return Record(kind="plan", time=now, data={
-            "version": self.plan.version, "why": why, "objective": s.objective, "makespan": s.makespan,
-            "tasks": {t.task: {"recipe": t.recipe, "start": t.start, "end": t.end, "agents": sorted(t.agents)}
-                      for t in s.tasks},
-            "dropped": list(s.dropped), "digests": dict(self.plan.digests)})
 
     # -- feeding --------------------------------------------------------------------------------
 
@@ -220,7 +187,7 @@ class Controller:
                     if seq >= p.current.get(v, 0):
                         p.current[v] = seq + 1 if seq + 1 < len(items) else seq
                     if seq == len(items) - 1:
-                        self.visited[v].append((-1, -1))  # marks the vehicle's last item as reached
+                        self.visited[v].append(END)  # marks the vehicle's last item as reached
             case PositionFix(vehicle=v, east=e, north=n):
                 p.positions[v] = (e, n)
             case BatteryLevel(vehicle=v, remaining=pct):
@@ -257,72 +224,18 @@ class Controller:
 
     # -- the plan net -------------------------------------------------------------------------
 
-    def _arrived(self, v: str, t: str) -> bool:
-        return self.progress.current.get(v) == self.plan.holds.get(v, {}).get(t)
-
     def _fire_ready(self, now: float) -> list[Action]:
         if self.phase in (Phase.DONE, Phase.ABORTED):
             return []
-        out: list[Action] = []
-        net, p = self.plan.net, self.progress
-        for t in net.transitions:
-            if t in p.fired:
-                continue
-            info = net.transition(t)
-            live = sorted(info.agents)
-            if now + EPS < info.time:
-                continue
-            # a lost vehicle's place in the plan is the repair's to decide; a silent one (heartbeat older
-            # than silent_after, maybe older than the time-out but not yet declared lost) may be gone
-            if any(v in p.lost or self.monitor.silent(v, self.wall) for v in live):
-                continue
-            if any(v in self.halted or v in self.paused or v in self.aborted for v in live):
-                continue
-            if not all(self._arrived(v, t) for v in live):
-                continue
-            if not all(self._token_before(v, t) for v in live):
-                continue
-            if self._waiting_for_predecessors(t):
-                continue
-            out += self._fire(t, now, live)
-        return out
+        p = self.progress
 
-    def _waiting_for_predecessors(self, t: str) -> bool:
-        """A task starts only once the planned tasks it comes `after` are done: the net links tasks of
-        different vehicles only through the schedule's times, which execution does not keep exactly."""
-        net = self.plan.net
-        ending = self.plan.tasks_in(net.pre(t))
-        planned = {st.task for st in self.plan.fleet.schedule.tasks}
-        for task in self.plan.tasks_in(net.post(t)):
-            spec = self.mission.tasks.get(task)
-            for pred in spec.after if spec else ():
-                if pred in planned and pred not in self.progress.done and pred not in ending:
-                    return True
-        return False
+        # a lost vehicle's place in the plan is the repair's to decide; a silent one (heartbeat older
+        # than silent_after, maybe older than the time-out but not yet declared lost) may be gone
+        def stopped(v: str) -> bool:
+            return v in p.lost or self.monitor.silent(v, self.wall) or v in self.halted or v in self.paused \
+                or v in self.aborted
 
-    def _token_before(self, v: str, t: str) -> bool:
-        fired = [x for x in self.plan.transitions_of(v) if x in self.progress.fired]
-        return set(p for p, cs in self.plan.net.pre(t).items() if v in cs) <= self.plan.token_places(v, fired)
-
-    def _fire(self, t: str, now: float, live: Sequence[str]) -> list[Action]:
-        net, p = self.plan.net, self.progress
-        p.fired[t] = now
-        finished = sorted(self.plan.tasks_in(net.pre(t)))
-        started = sorted(self.plan.tasks_in(net.post(t)))
-        for task in finished:
-            p.done.add(task)
-            p.running.pop(task, None)
-        for task in started:
-            p.running.setdefault(task, now)
-        out: list[Action] = [Record(kind="firing", time=now, data={
-            "version": self.plan.version, "transition": t, "planned": net.transition(t).time,
-            "vehicles": sorted(net.transition(t).agents), "finished": finished, "started": started})]
-        for v in sorted(live):
-            seq = self.plan.holds[v][t] + 1
-            self.commanded[v] = (seq, p.current.get(v, 0))
-            p.current[v] = seq
-            out.append(SetCurrent(vehicle=v, seq=seq, why=f"release {t}"))
-        return out
+        return fire_ready(self.plan, p, self.mission, now, stopped=stopped, commanded=self.commanded)
 
     def _ended(self, v: str) -> None:
         """The vehicle says its mission is over: if it was on its last item, mark that item reached."""
@@ -331,31 +244,15 @@ class Controller:
         # ArduPilot Copter rewinds to item 1 as it disarms, and its MISSION_CURRENT may say so before the
         # heartbeat does: having been on the last item is what counts
         on_last = self.progress.current.get(v) == last or v in self.on_last
-        if last > 0 and on_last and (-1, -1) not in self.visited.get(v, []):
-            self.visited.setdefault(v, []).extend([items[last].wire_xy(), (-1, -1)])
+        if last > 0 and on_last and END not in self.visited.get(v, []):
+            self.visited.setdefault(v, []).extend([items[last].wire_xy(), END])
 
     def recompute_running(self) -> None:
-        p = self.progress
-        p.running = {}
-        for v in self.plan.net.colours:
-            fired = [t for t in self.plan.transitions_of(v) if t in p.fired]
-            for task in self.plan.tasks_in(self.plan.token_places(v, fired)):
-                if task not in p.done:
-                    p.running.setdefault(task, max((p.fired[t] for t in fired), default=0.0))
+        self.progress.running = running(self.plan, self.progress)
 
     def _check_finished(self, now: float) -> list[Action]:
-        if self.phase != Phase.EXECUTING:
+        if self.phase != Phase.EXECUTING or not complete(self.plan, self.progress, self.visited, self.aborted):
             return []
-        out = self.aborted | self.progress.lost
-        if self.aborted and all(v in out for v in self.plan.net.colours):
-            return []  # nobody finished anything: an abort (finish_if_all_out), never "complete"
-        for v in self.plan.net.colours:
-            if v in self.progress.lost or v in self.aborted:
-                continue
-            if any(t not in self.progress.fired for t in self.plan.transitions_of(v)):
-                return []
-            if (-1, -1) not in self.visited.get(v, []):
-                return []
         self.move(Step.COMPLETE)
         return [Record(kind="finished", time=now, data={"status": "complete", "version": self.plan.version,
                                                          "done": sorted(self.progress.done)}),
@@ -371,7 +268,7 @@ class Controller:
             if det.vehicle in p.lost:
                 # its tasks went to others: it is out of the plan, bring it home
                 kind = self.mission.vehicles[det.vehicle].kind
-                out.append(self._set_mode(det.vehicle, ABORT_MODE[kind], "back after its tasks were reallocated"))
+                out.append(SetMode(vehicle=det.vehicle, mode=ABORT_MODE[kind], why="back after its tasks were reallocated"))
                 self.aborted.add(det.vehicle)
             return out
         if det.kind == "vehicle_lost" and det.vehicle:
@@ -392,7 +289,7 @@ class Controller:
         key = key if key in self.contingencies else diag.event_name
         if diag.event_class == "identified" and key in self.contingencies:
             result = self.contingencies[key]
-            stale = self._stale(result, now)
+            stale = stale_contingency(result, self.plan.fleet.schedule, self.progress.done, now)
             if not stale:
                 out.append(Record(kind="diagnosis", time=now, data={"id": self.events, **diag.to_json()}))
                 out.append(Record(kind="contingency", time=now, data={"id": self.events, "event": key}))
@@ -404,7 +301,7 @@ class Controller:
         # unidentified (or no usable contingency): the generic reaction at once, then diagnosis and repair
         for v in diag.halted:
             self.halted.add(v)
-            out.append(self._set_mode(v, self._reaction(v), f"reaction to event {self.events}"))
+            out.append(SetMode(vehicle=v, mode=reaction(self.mission, v), why=f"reaction to event {self.events}"))
         out.append(Record(kind="diagnosis", time=now, data={"id": self.events, **diag.to_json()}))
         self.move(Step.EVENT)
         self.pending = Pending(event=self.events, diagnosis=diag)
@@ -412,20 +309,6 @@ class Controller:
         out.append(Record(kind="repair_request", time=now, data={"id": self.events, **state_json(state)}))
         out.append(RequestRepair(event=self.events, failure=diag.failure, state=state))
         return out
-
-    def _stale(self, result: RepairResult, now: float) -> str:
-        """Why a contingency prepared at planning time no longer fits (empty when it does)."""
-        for st in result.schedule.tasks:
-            if st.task in self.progress.done:
-                try:
-                    old = self.plan.fleet.schedule.task(st.task)
-                except KeyError:
-                    return f"{st.task} was done but is not in the current plan"
-                if old.recipe != st.recipe:
-                    return f"{st.task} was done with {old.recipe}"
-            elif st.task in result.changed_tasks and st.start < now - EPS:
-                return f"{st.task} would have started at {st.start:g} s, it is {now:.0f} s"
-        return ""
 
     def _predicted(self, name: str, now: float) -> list[Action]:
         """A predicted event happened: take the branch the plan holds for it (no solving, no reaction)."""
@@ -473,7 +356,7 @@ class Controller:
         self.move(Step.REJECTED)
         out: list[Action] = [Record(kind="rejected", time=now, data={
             "id": event, "holding": [] if abort else halted,
-            "modes": {} if abort else {v: self._reaction(v) for v in halted}})]
+            "modes": {} if abort else {v: reaction(self.mission, v) for v in halted}})]
         return [*out, *self.abort(halted, now)] if abort else out
 
     def _accept(self, now: float) -> list[Action]:
@@ -507,7 +390,7 @@ class Controller:
         upload only the vehicles whose items changed (gcs.execution.adjust)."""
         new = activate(prepare(mission, without_waypoints_of_the_moment(schedule)), self.plan.version + 1)
         adj = adopt(self.plan, new, self.progress, visited=self.visited, halted=self.halted, paused=self.paused,
-                    aborted=self.aborted, declared=declared, reaction=self._reaction, now=now)
+                    aborted=self.aborted, declared=declared, reaction=lambda v: reaction(self.mission, v), now=now)
         return self._apply(adj, now, why=why, event=event)
 
     def _apply(self, adj: Adjustment, now: float, *, why: str, event: int | None) -> list[Action]:
@@ -522,7 +405,7 @@ class Controller:
         self.monitor.forget("window")
         self.pending = None
         self.move(Step.ADOPTED)
-        rec = self._plan_record(now, why)
+        rec = plan_record(self.plan, now, why)
         rec.data.update({"event": event, "uploaded": list(adj.uploaded), "resumed": list(adj.resumed),
                          "untouched": sorted(v for v in adj.plan.net.colours if v not in adj.uploaded)})
         out: list[Action] = [rec]
@@ -534,106 +417,4 @@ class Controller:
         queued, self.queued = self.queued, []
         for det in queued:
             out += self._detected(det, now)
-        return out
-
-    # -- operator ------------------------------------------------------------------------------
-
-    def _reaction(self, v: str) -> str:
-        kind = self.mission.vehicles[v].kind
-        return self.mission.reactions.get(kind) or DEFAULT_REACTION[kind]
-
-    @staticmethod
-    def _set_mode(v: str, mode: str, why: str) -> SetMode:
-        return SetMode(vehicle=v, mode=mode, why=why)
-
-    def _not_flying_its_mission(self, v: str) -> str | None:
-        """Why DO_PAUSE_CONTINUE makes no sense for a vehicle (ArduPilot answers MAV_RESULT_FAILED outside
-        AUTO: a copter in RTL), or None when it is flying its mission."""
-        if v in self.progress.lost:
-            return "lost"
-        mode = self.monitor.modes.get(v)
-        if v in self.aborted:
-            return f"aborted ({mode or 'out of the mission'}): nothing to pause"
-        if v in self.held or (v in self.halted and mode != "AUTO"):
-            return f"holding in {mode or 'its reaction'}: already stopped"
-        if mode is not None and mode != "AUTO":
-            return f"in {mode}, not flying its mission: nothing to pause"
-        return None
-
-    def pause(self, who, now: float) -> list[Action]:
-        vs, skipped = [], {}
-        for v in self.vehicles_of(who):
-            why = self._not_flying_its_mission(v)
-            if why is None:
-                vs.append(v)
-            else:
-                skipped[v] = why
-        self.paused |= set(vs)
-        for v in vs:
-            self.progress.expected.pop(v, None)  # a paused vehicle may change mode (a rover holds)
-        data: dict = {"vehicles": vs}
-        if skipped:
-            data["skipped"] = skipped
-        return [Record(kind="pause", time=now, data=data)] + [PauseVehicle(vehicle=v) for v in vs]
-
-    def resume(self, who, now: float) -> list[Action]:
-        vs = [v for v in self.vehicles_of(who) if v not in self.aborted and v not in self.progress.lost]
-        held = [v for v in vs if v in self.held]
-        self.paused -= set(vs)
-        self.held -= set(held)
-        out: list[Action] = [Record(kind="resume", time=now, data={"vehicles": vs})]
-        out += [PauseVehicle(vehicle=v, resume=True) for v in vs if v not in held]
-        # an operator's hold is a mode (BRAKE, HOLD): back to AUTO, where its mission carries on
-        out += [self._set_mode(v, "AUTO", "resume after the operator's hold") for v in held]
-        return out + self._fire_ready(now)
-
-    def operator_safety(self, vs: Sequence[str], command: str, modes: Mapping[str, str], now: float) -> list[Action]:
-        """The operator holds (`modes`: the mode each is put in), returns, lands or disarms vehicles: the
-        plan stops counting on them. A hold can be resumed (`resume`); RTL, land and disarm take the vehicle
-        out of the mission, which ends (aborted) once no vehicle is left in it (`finish_if_all_out`)."""
-        vs = [v for v in vs if v in self.mission.vehicles]
-        p = self.progress
-        for v in vs:
-            if v in modes:
-                p.expected[v] = modes[v]  # the heartbeat showing it is no surprise (not "left AUTO by itself")
-            else:
-                p.expected.pop(v, None)
-            if command == "hold":
-                self.paused.add(v)
-                self.held.add(v)
-            else:
-                self.aborted.add(v)
-        return [Record(kind="operator", time=now, data={"command": command, "vehicles": list(vs), "modes": dict(modes)})]
-
-    def finish_if_all_out(self, why: str, now: float) -> list[Action]:
-        """The mission ends (aborted) once every vehicle is aborted or lost: called after the operator's
-        command has been carried out, so that the runner does not make the fleet safe in its middle."""
-        p = self.progress
-        if self.phase in (Phase.DONE, Phase.ABORTED) or not all(
-                v in self.aborted or v in p.lost for v in self.mission.vehicles):
-            return []
-        self.move(Step.ABORT)
-        return [Record(kind="finished", time=now, data={"status": "aborted", "why": why}),
-                Finished(status="aborted", why=why)]
-
-    def out_of_plan(self, v: str, detail: str, now: float) -> list[Action]:
-        """A vehicle whose mission on board is not the plan's (an upload failed: not started, or taken out
-        mid-mission): an event, diagnosed as the vehicle's loss, so that the repair plans without it and none
-        of its tasks counts as done."""
-        if v in self.progress.lost or v not in self.mission.vehicles:
-            return []
-        det = Detection(kind="vehicle_lost", vehicle=v, detail=detail)
-        return self._detected(det, now) + self._fire_ready(now) + self._check_finished(now)
-
-    def abort(self, who, now: float, how: str | None = None) -> list[Action]:
-        """RTL (or `how`, e.g. HOLD) for a vehicle, a subteam or all; the mission ends when all are aborted."""
-        vs = [v for v in self.vehicles_of(who) if v not in self.progress.lost]
-        out: list[Action] = [Record(kind="abort", time=now, data={"vehicles": vs, "mode": how})]
-        for v in vs:
-            out.append(self._set_mode(v, how or ABORT_MODE[self.mission.vehicles[v].kind], "abort"))
-            self.aborted.add(v)
-        if all(v in self.aborted or v in self.progress.lost for v in self.mission.vehicles) and \
-                self.phase not in (Phase.DONE, Phase.ABORTED):
-            self.move(Step.ABORT)
-            out += [Record(kind="finished", time=now, data={"status": "aborted"}), Finished(status="aborted")]
         return out

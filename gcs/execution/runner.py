@@ -426,7 +426,7 @@ class Runner:
         if ctrl is None:
             return {}
         try:
-            return ctrl.team.subteams
+            return ctrl.plan.team.subteams
         except ElaiaError:
             return {}
 
@@ -737,7 +737,7 @@ class Runner:
         if scratch:
             return await asyncio.to_thread(repairing.replan_from_scratch, mission, schedule, failure, state,
                                            self.config.planner)
-        return await asyncio.to_thread(repairing.repair, mission, schedule, ctrl.team, failure, state,
+        return await asyncio.to_thread(repairing.repair, mission, schedule, ctrl.plan.team, failure, state,
                                        self.config.planner, policy=self.config.repair_policy)
 
     async def _repair(self, req: RequestRepair) -> None:

@@ -38,7 +38,7 @@ async def test_pause_resume_then_abort_a_subteam_and_the_rest(tmp_path):
         await until(lambda: stub.state(1).mission_state == mavlink.MISSION_STATE_PAUSED)
         runner.resume("a")
         await until(lambda: stub.state(1).mission_state == mavlink.MISSION_STATE_ACTIVE)
-        rovers = next(n for n, vs in runner.controller.team.subteams.items() if vs == {"c", "d"})
+        rovers = next(n for n, vs in runner.controller.plan.team.subteams.items() if vs == {"c", "d"})
         runner.abort(rovers, how="HOLD")
         await until(lambda: {stub.state(s).mode_name for s in (3, 4)} == {"HOLD"})
         assert not run.done(), "the copters carry on"

@@ -290,7 +290,7 @@ def test_battery_below_what_the_rest_of_the_plan_needs(paper_plan):
 
 def test_pause_resume_and_abort_a_subteam(paper_plan):
     ctrl = Controller(paper_plan)
-    sub = next(n for n, vs in ctrl.team.subteams.items() if vs == {"c", "d"})
+    sub = next(n for n, vs in ctrl.plan.team.subteams.items() if vs == {"c", "d"})
     out = ctrl.pause(sub, 1.0)
     assert sorted(p.vehicle for p in kinds(out, PauseVehicle)) == ["c", "d"]
     ctrl.resume("c", 2.0)
@@ -299,7 +299,7 @@ def test_pause_resume_and_abort_a_subteam(paper_plan):
     assert {m.vehicle: m.mode for m in kinds(out, SetMode)} == {"a": "RTL", "b": "RTL", "c": "HOLD", "d": "HOLD"}
     assert kinds(out, Finished)[0].status == "aborted"
     with pytest.raises(KeyError):
-        ctrl.vehicles_of("nobody")
+        ctrl.plan.vehicles_of("nobody")
 
 
 CHOICE = """

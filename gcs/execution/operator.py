@@ -1,0 +1,126 @@
+"""The operator's half of the controller: pause and resume, hold / RTL / land / disarm, abort, and a
+vehicle taken out of the plan. A mixin of `Controller`, kept apart because it is what the runner, the
+console and the safety layer call, while the controller's other half reacts to the fleet."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING
+
+from gcs.execution.monitor import Detection
+from gcs.execution.phase import Phase, Step
+from gcs.execution.signals import Action, Finished, PauseVehicle, Record, SetMode
+
+if TYPE_CHECKING:
+    from gcs.execution.active import ActivePlan
+    from gcs.execution.monitor import Monitor, Progress
+    from missions.model import Mission
+
+ABORT_MODE = {"copter": "RTL", "rover": "HOLD"}
+
+
+class OperatorCommands:
+    """What the operator asks of the execution (all sans-IO: records and actions out). It relies on the
+    controller's `move`, `_fire_ready`, `_detected` and `_check_finished`."""
+
+    plan: ActivePlan
+    progress: Progress
+    monitor: Monitor
+    mission: Mission
+    phase: Phase
+    paused: set[str]
+    held: set[str]
+    halted: set[str]
+    aborted: set[str]
+
+    def _not_flying_its_mission(self, v: str) -> str | None:
+        """Why DO_PAUSE_CONTINUE makes no sense for a vehicle (ArduPilot answers MAV_RESULT_FAILED outside
+        AUTO: a copter in RTL), or None when it is flying its mission."""
+        if v in self.progress.lost:
+            return "lost"
+        mode = self.monitor.modes.get(v)
+        if v in self.aborted:
+            return f"aborted ({mode or 'out of the mission'}): nothing to pause"
+        if v in self.held or (v in self.halted and mode != "AUTO"):
+            return f"holding in {mode or 'its reaction'}: already stopped"
+        if mode is not None and mode != "AUTO":
+            return f"in {mode}, not flying its mission: nothing to pause"
+        return None
+
+    def pause(self, who: str | Iterable[str] | None, now: float) -> list[Action]:
+        vs, skipped = [], {}
+        for v in self.plan.vehicles_of(who):
+            why = self._not_flying_its_mission(v)
+            if why is None:
+                vs.append(v)
+            else:
+                skipped[v] = why
+        self.paused |= set(vs)
+        for v in vs:
+            self.progress.expected.pop(v, None)  # a paused vehicle may change mode (a rover holds)
+        data: dict = {"vehicles": vs}
+        if skipped:
+            data["skipped"] = skipped
+        return [Record(kind="pause", time=now, data=data)] + [PauseVehicle(vehicle=v) for v in vs]
+
+    def resume(self, who: str | Iterable[str] | None, now: float) -> list[Action]:
+        vs = [v for v in self.plan.vehicles_of(who) if v not in self.aborted and v not in self.progress.lost]
+        held = [v for v in vs if v in self.held]
+        self.paused -= set(vs)
+        self.held -= set(held)
+        out: list[Action] = [Record(kind="resume", time=now, data={"vehicles": vs})]
+        out += [PauseVehicle(vehicle=v, resume=True) for v in vs if v not in held]
+        # an operator's hold is a mode (BRAKE, HOLD): back to AUTO, where its mission carries on
+        out += [SetMode(vehicle=v, mode="AUTO", why="resume after the operator's hold") for v in held]
+        return out + self._fire_ready(now)
+
+    def operator_safety(self, vs: Sequence[str], command: str, modes: Mapping[str, str], now: float) -> list[Action]:
+        """The operator holds (`modes`: the mode each is put in), returns, lands or disarms vehicles: the
+        plan stops counting on them. A hold can be resumed (`resume`); RTL, land and disarm take the vehicle
+        out of the mission, which ends (aborted) once no vehicle is left in it (`finish_if_all_out`)."""
+        vs = [v for v in vs if v in self.mission.vehicles]
+        p = self.progress
+        for v in vs:
+            if v in modes:
+                p.expected[v] = modes[v]  # the heartbeat showing it is no surprise (not "left AUTO by itself")
+            else:
+                p.expected.pop(v, None)
+            if command == "hold":
+                self.paused.add(v)
+                self.held.add(v)
+            else:
+                self.aborted.add(v)
+        return [Record(kind="operator", time=now, data={"command": command, "vehicles": list(vs), "modes": dict(modes)})]
+
+    def finish_if_all_out(self, why: str, now: float) -> list[Action]:
+        """The mission ends (aborted) once every vehicle is aborted or lost: called after the operator's
+        command has been carried out, so that the runner does not make the fleet safe in its middle."""
+        p = self.progress
+        if self.phase in (Phase.DONE, Phase.ABORTED) or not all(
+                v in self.aborted or v in p.lost for v in self.mission.vehicles):
+            return []
+        self.move(Step.ABORT)
+        return [Record(kind="finished", time=now, data={"status": "aborted", "why": why}),
+                Finished(status="aborted", why=why)]
+
+    def out_of_plan(self, v: str, detail: str, now: float) -> list[Action]:
+        """A vehicle whose mission on board is not the plan's (an upload failed: not started, or taken out
+        mid-mission): an event, diagnosed as the vehicle's loss, so that the repair plans without it and none
+        of its tasks counts as done."""
+        if v in self.progress.lost or v not in self.mission.vehicles:
+            return []
+        det = Detection(kind="vehicle_lost", vehicle=v, detail=detail)
+        return self._detected(det, now) + self._fire_ready(now) + self._check_finished(now)
+
+    def abort(self, who: str | Iterable[str] | None, now: float, how: str | None = None) -> list[Action]:
+        """RTL (or `how`, e.g. HOLD) for a vehicle, a subteam or all; the mission ends when all are aborted."""
+        vs = [v for v in self.plan.vehicles_of(who) if v not in self.progress.lost]
+        out: list[Action] = [Record(kind="abort", time=now, data={"vehicles": vs, "mode": how})]
+        for v in vs:
+            out.append(SetMode(vehicle=v, mode=how or ABORT_MODE[self.mission.vehicles[v].kind], why="abort"))
+            self.aborted.add(v)
+        if all(v in self.aborted or v in self.progress.lost for v in self.mission.vehicles) and \
+                self.phase not in (Phase.DONE, Phase.ABORTED):
+            self.move(Step.ABORT)
+            out += [Record(kind="finished", time=now, data={"status": "aborted"}), Finished(status="aborted")]
+        return out
