@@ -8,8 +8,8 @@ from __future__ import annotations
 from collections.abc import Iterable
 from xml.sax.saxutils import escape, quoteattr
 
-from gcs.console.gantt import gantt_rows, horizon, nice_step
-from gcs.console.plan_tree import TreeNode, span
+from gcs.views.gantt import gantt_rows, horizon, nice_step
+from gcs.views.plan_tree import TreeNode, span
 from missions.model import Mission
 from missions.schedule import Schedule
 

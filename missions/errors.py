@@ -4,11 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from elaia.errors import ElaiaError
 
-class ElaiaError(Exception):
-    """Root of every error the GCS raises on purpose."""
-
-    title = "error"
+__all__ = ["ElaiaError", "MissionFileError", "NetError", "PlanningError", "Problem"]
 
 
 @dataclass(frozen=True, kw_only=True)

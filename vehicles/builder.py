@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from missions.errors import ElaiaError
+from elaia.errors import ElaiaError
 from vehicles.geo import to_latlon
 from vehicles.items import MissionItem
 from vehicles.kinds import ArduKind, ServiceAction

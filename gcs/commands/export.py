@@ -14,8 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from gcs.commands.hierarchy import add_plan_arguments, load_plan, plan_net
-from gcs.console.plan_tree import from_team_plan
 from gcs.pictures import hierarchy_svg, timeline_svg
+from gcs.views.plan_tree import from_team_plan
 from missions.errors import ElaiaError
 from missions.model import Mission
 from missions.net.dot import hierarchy_dot, net_dot

@@ -12,8 +12,8 @@ import sys
 from dataclasses import replace
 from typing import Any
 
-from gcs.execution.branches import branch_plans
 from gcs.planning import add_solver_arguments, config_from, plan_or_solve
+from missions.branches import branch_plans
 from missions.errors import NetError
 from missions.model import Mission
 from missions.net.build import build_net

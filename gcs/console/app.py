@@ -21,13 +21,13 @@ from gcs.console.items_view import ItemsView
 from gcs.console.map_view import MapView
 from gcs.console.messages_view import MessagesView
 from gcs.console.model import ConsoleBackend, ConsoleState, EventRow, Severity
-from gcs.console.plan_tree import TreeNode, from_schedule, from_team_plan
 from gcs.console.proposal_card import ProposalCard
 from gcs.console.recent_events import RecentEvents
 from gcs.console.status_bar import StatusBar
 from gcs.console.team_plan import TeamPlanView
 from gcs.console.timeline import Timeline
 from gcs.console.upload_panel import UploadPanel
+from gcs.views.plan_tree import TreeNode, from_schedule, from_team_plan
 from missions.errors import ElaiaError
 
 ROOMY_HEIGHT = 34  # rows from which the recent events stay on screen under the tabs

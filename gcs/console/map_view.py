@@ -10,8 +10,8 @@ from rich.text import Text
 from textual.reactive import reactive
 from textual.widget import Widget
 
-from gcs.console.gantt import nice_step
 from gcs.console.model import ConsoleState, planned_position
+from gcs.views.gantt import nice_step
 
 TRACK, HOME, NORTH = "•", "⌂", "↑N"
 

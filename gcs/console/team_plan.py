@@ -11,7 +11,7 @@ from textual.reactive import reactive
 from textual.widgets import Static, Tree
 from textual.widgets.tree import TreeNode as TextualNode
 
-from gcs.console.plan_tree import TreeNode, projection_text, span
+from gcs.views.plan_tree import TreeNode, projection_text, span
 
 
 def node_label(n: TreeNode) -> Text:

@@ -6,8 +6,8 @@ from rich.text import Text
 from textual.reactive import reactive
 from textual.widget import Widget
 
-from gcs.console.gantt import gantt_rows, horizon, nice_step
 from gcs.console.model import ConsoleState
+from gcs.views.gantt import gantt_rows, horizon, nice_step
 
 LABEL = 6  # columns for the vehicle name
 

@@ -21,7 +21,6 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.execution import repairing, resume
 from gcs.execution.active import digest
-from gcs.execution.branches import branch_plans
 from gcs.execution.controller import ControlConfig, Controller
 from gcs.execution.journal import Journal
 from gcs.execution.repairing import apply_failure
@@ -50,6 +49,7 @@ from gcs.execution.signals import (
 from gcs.fleetplan import FleetPlan, prepare
 from gcs.safety import SafetyCommand, SafetyReport
 from gcs.safety_link import FleetSafety
+from missions.branches import branch_plans
 from missions.errors import ElaiaError
 from missions.model import Mission
 from missions.net.hierarchy import team_plan

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import math
 
-from gcs.execution.branches import branch_plans
 from missions import parse_mission
+from missions.branches import branch_plans
 from missions.planner import PlannerConfig, plan
 
 CFG = PlannerConfig(time_limit=10, workers=1, seed=0)

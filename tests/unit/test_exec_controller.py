@@ -320,8 +320,8 @@ events:
 
 
 def test_a_predicted_event_takes_the_branch_prepared_for_it():
-    from gcs.execution.branches import branch_plans
     from gcs.execution.signals import Outcome
+    from missions.branches import branch_plans
     from missions.loader import parse_mission
 
     mission = parse_mission(CHOICE)

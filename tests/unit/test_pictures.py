@@ -8,9 +8,9 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from gcs.console.plan_tree import from_schedule, from_team_plan
 from gcs.fleetplan import prepare
 from gcs.pictures import hierarchy_svg, timeline_svg
+from gcs.views.plan_tree import from_schedule, from_team_plan
 from missions.net.hierarchy import team_plan
 from missions.planner import PlannerConfig, plan
 
@@ -68,7 +68,7 @@ def test_hierarchy_svg_of_tasks_by_subteam(paper_mission, solved):
 
 
 def test_pictures_and_console_model_import_no_textual():
-    code = ("import sys, gcs.pictures, gcs.console.model, gcs.console.plan_only, gcs.console.gantt, "
-            "gcs.console.plan_tree, gcs.commands.console; print('textual' in sys.modules)")
+    code = ("import sys, gcs.pictures, gcs.console.model, gcs.console.plan_only, gcs.views.gantt, "
+            "gcs.views.plan_tree, gcs.commands.console; print('textual' in sys.modules)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.stdout.strip() == "False", r.stderr

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from missions.errors import ElaiaError
+from elaia.errors import ElaiaError
 
 
 class LinkError(ElaiaError):
