@@ -25,6 +25,7 @@ from gcs.console.model import (
 from gcs.fleetplan import prepare
 from missions import Mission, Schedule, load_mission
 from missions.net.hierarchy import team_plan
+from tests.conftest import until
 from vehicles.geo import to_latlon
 from vehicles.link.registry import Battery, Gps, Home, Position, VehicleState
 
@@ -214,3 +215,13 @@ def check_snapshot(name: str, text: str) -> None:
         pytest.fail(f"snapshot {path.name} written: review it, then run again")
     expected = path.read_text(encoding="utf-8")
     assert text == expected, f"{name} differs from {path.name} (UPDATE_SNAPSHOTS=1 to accept):\n{text}"
+
+
+def log_text(app) -> str:
+    """The console's event log, one line per event, for a failure message."""
+    return "\n".join(f"{e.kind}: {e.text}" for e in app.events())
+
+
+async def app_until(app, pilot, pred, what: str, timeout: float = 40.0) -> None:
+    """`until` for a console test: the app runs meanwhile, and a failure shows the end of its log."""
+    await until(pred, timeout, what, pause=pilot.pause, step=0.05, context=lambda: "log:\n" + log_text(app)[-3000:])

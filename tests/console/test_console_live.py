@@ -8,7 +8,6 @@ import json
 import subprocess
 import sys
 import threading
-import time
 import xml.etree.ElementTree as ET
 
 import pytest
@@ -25,25 +24,13 @@ from gcs.execution.monitor import MonitorConfig
 from missions.loader import load_mission
 from missions.planner import PlannerConfig
 from sitl_stub.fleet import StubFleet
-from tests.console.console_helpers import PAPER, screen_text
+from tests.console.console_helpers import PAPER, log_text, screen_text
+from tests.console.console_helpers import app_until as until
 from tests.integration.conftest import mission_on_free_port
 
 SCALE = 20
 CONFIG = PlannerConfig(workers=1, seed=0, time_limit=20)
 THREADS = ("console-live", "console-publish", "sitl-stub")
-
-
-def log_text(app: ConsoleApp) -> str:
-    return "\n".join(f"{e.kind}: {e.text}" for e in app.events())
-
-
-async def until(app: ConsoleApp, pilot, pred, what: str, timeout: float = 30.0) -> None:
-    """Let the app run until `pred()` holds; fail with the event log after `timeout` wall seconds."""
-    deadline = time.monotonic() + timeout
-    while not pred():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"{what}: not within {timeout:g} s; log:\n{log_text(app)[-3000:]}")
-        await pilot.pause(0.05)
 
 
 def our_threads() -> list[str]:

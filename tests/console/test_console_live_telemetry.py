@@ -4,8 +4,6 @@ a vehicle that refuses to arm says why there."""
 
 from __future__ import annotations
 
-import time
-
 import pytest
 
 from gcs.console.app import ConsoleApp
@@ -14,24 +12,13 @@ from gcs.console.messages_view import MessagesView
 from missions.loader import load_mission
 from missions.planner import PlannerConfig
 from sitl_stub.fleet import StubFleet
-from tests.console.console_helpers import screen_text
+from tests.console.console_helpers import app_until as until
+from tests.console.console_helpers import log_text, screen_text
 from tests.integration.conftest import mission_on_free_port
 from vehicles.link import ProtocolTimeouts
 
 SCALE = 10
 CONFIG = PlannerConfig(workers=1, seed=0, time_limit=20)
-
-
-def log_text(app: ConsoleApp) -> str:
-    return "\n".join(f"{e.kind}: {e.text}" for e in app.events())
-
-
-async def until(app: ConsoleApp, pilot, pred, what: str, timeout: float = 40.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not pred():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"{what}: not within {timeout:g} s; log:\n{log_text(app)[-3000:]}")
-        await pilot.pause(0.05)
 
 
 @pytest.mark.slow

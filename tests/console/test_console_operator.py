@@ -4,7 +4,6 @@ the bottom log, the upload bars, the fault menu and the mission clock."""
 
 from __future__ import annotations
 
-import time
 from dataclasses import replace
 
 import pytest
@@ -16,17 +15,10 @@ from gcs.console.fault_screen import FaultScreen
 from gcs.console.messages_view import MessagesView
 from gcs.console.model import EventRow, UploadProgress, VehicleMessage
 from gcs.console.upload_panel import LINGER_S, UploadPanel
+from tests.conftest import until
 from tests.console.console_helpers import RecordingBackend, fixed_state, paper, screen_text
 
 SIZES = [(80, 24), (120, 40)]
-
-
-async def until(pilot, pred, what: str, timeout: float = 20.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not pred():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"{what}: not within {timeout:g} s")
-        await pilot.pause(0.05)
 
 
 def row_of(text: str, name: str) -> list[str]:
@@ -154,7 +146,7 @@ async def test_upload_bars_go_once_every_upload_is_done_and_come_back_with_the_n
         backend.publish(backend.state)
         await pilot.pause()
         assert panel.display  # for a moment, at 100 %
-        await until(pilot, lambda: not panel.display, "the finished bars hidden", timeout=LINGER_S + 20)
+        await until(lambda: not panel.display, LINGER_S + 20, "the finished bars hidden", pause=pilot.pause, step=0.05)
         backend.publish(replace(backend.state))  # the same uploads again: nothing new
         await pilot.pause()
         assert not panel.display and "upload c" not in screen_text(app)

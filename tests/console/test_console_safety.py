@@ -4,8 +4,6 @@ backend, and on stub vehicles over real UDP in every state (running, after the m
 
 from __future__ import annotations
 
-import time
-
 import pytest
 
 from gcs.console.app import ConsoleApp
@@ -16,7 +14,14 @@ from gcs.console.model import initial_state
 from missions.loader import load_mission
 from missions.planner import PlannerConfig
 from sitl_stub.fleet import StubFleet
-from tests.console.console_helpers import RecordingBackend, fixed_state, paper, screen_text
+from tests.console.console_helpers import (
+    RecordingBackend,
+    fixed_state,
+    log_text,
+    paper,
+    screen_text,
+)
+from tests.console.console_helpers import app_until as until
 from tests.integration.conftest import mission_on_free_port
 
 SCALE = 20
@@ -26,18 +31,6 @@ CONFIG = PlannerConfig(workers=1, seed=0, time_limit=20)
 async def settle(app: ConsoleApp, pilot) -> None:
     await app.workers.wait_for_complete()
     await pilot.pause()
-
-
-def log_text(app: ConsoleApp) -> str:
-    return "\n".join(f"{e.kind}: {e.text}" for e in app.events())
-
-
-async def until(app: ConsoleApp, pilot, pred, what: str, timeout: float = 40.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not pred():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"{what}: not within {timeout:g} s; log:\n{log_text(app)[-3000:]}")
-        await pilot.pause(0.05)
 
 
 async def test_land_and_disarm_keys_target_the_selection_or_everyone_and_are_in_help_and_palette():

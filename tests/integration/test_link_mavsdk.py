@@ -14,6 +14,7 @@ from mavsdk import ComponentType, Configuration, Mavsdk
 from mavsdk.plugins.mission_raw_server import MissionRawServer
 from pymavlink import mavutil
 
+from tests.conftest import until
 from vehicles.items import MissionItem, equal_on_wire
 from vehicles.link import LinkClosed, ProtocolTimeouts, TransferStats, TransferTimeout, open_link
 
@@ -60,13 +61,6 @@ def vehicles(url: str, sysids):
     finally:
         for v in fleet:
             v.destroy()
-
-
-async def until(cond, timeout: float = 20.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not cond():
-        assert time.monotonic() < deadline, "condition not met in time"
-        await asyncio.sleep(0.02)
 
 
 def free_tcp_port() -> int:

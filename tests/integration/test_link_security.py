@@ -16,6 +16,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from sitl_stub.fleet import StubFleet
 from sitl_stub.transport import Encoder as StubEncoder
 from sitl_stub.vehicle import VehicleSpec
+from tests.conftest import until
 from tests.integration.conftest import free_udp_port
 from vehicles.items import MissionItem
 from vehicles.link import ProtocolTimeouts, SignatureRejected, SigningKey, UnsignedFrames, open_link
@@ -34,13 +35,6 @@ def items(n: int, alt: float = 20.0) -> list[MissionItem]:
 
 def copter(sysid: int = 1) -> VehicleSpec:
     return VehicleSpec(kind="copter", sysid=sysid, lat=LAT, lon=LON, alt=150.0)
-
-
-async def until(cond, timeout: float = 30.0, what: str = "condition") -> None:
-    deadline = time.monotonic() + timeout
-    while not cond():
-        assert time.monotonic() < deadline, f"{what} not met within {timeout} s"
-        await asyncio.sleep(0.02)
 
 
 class RawSocket:

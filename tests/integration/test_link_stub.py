@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import time
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -11,6 +10,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from sitl_stub import faults as F
 from sitl_stub.fleet import StubFleet
 from sitl_stub.vehicle import VehicleSpec
+from tests.conftest import until
 from vehicles.items import MissionItem
 from vehicles.link import CommandRejected, TransferStats, open_link
 
@@ -23,13 +23,6 @@ def copter_items(n: int) -> list[MissionItem]:
     takeoff = MissionItem(seq=1, command=mavlink.MAV_CMD_NAV_TAKEOFF, x=LAT, y=LON, z=20.0)
     rest = [MissionItem(seq=i, command=16, x=LAT + i * 2e-6, y=LON + i * 2e-6, z=20.0) for i in range(2, n)]
     return [home, takeoff, *rest]
-
-
-async def until(cond, timeout: float = 30.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not cond():
-        assert time.monotonic() < deadline, "condition not met in time"
-        await asyncio.sleep(0.02)
 
 
 async def test_four_stub_vehicles_on_one_port_upload_and_verify_under_20_percent_loss():

@@ -11,6 +11,7 @@ import time
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from tests.conftest import until
 from vehicles.link import LinkError, SigningKey, open_link
 from vehicles.link.codec import Decoder, Encoder
 
@@ -22,13 +23,6 @@ def heartbeat(enc: Encoder, mode: int = 0) -> bytes:
     return enc.encode(mavlink.MAVLink_heartbeat_message(
         mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
         mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, mavlink.MAV_STATE_STANDBY, 3))
-
-
-async def until(cond, timeout: float = 20.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not cond():
-        assert time.monotonic() < deadline, "condition not met in time"
-        await asyncio.sleep(0.02)
 
 
 def udp_socket() -> socket.socket:

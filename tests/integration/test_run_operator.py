@@ -12,16 +12,10 @@ from gcs.fleetplan import prepare
 from missions.loader import load_mission
 from missions.planner import PlannerConfig, plan
 from sitl_stub.fleet import StubFleet
+from tests.conftest import until
 from tests.integration.conftest import mission_on_free_port
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(60)]
-
-
-async def until(pred, timeout: float = 20.0) -> None:
-    deadline = asyncio.get_running_loop().time() + timeout
-    while not pred():
-        assert asyncio.get_running_loop().time() < deadline, "condition not met in time"
-        await asyncio.sleep(0.02)
 
 
 async def test_pause_resume_then_abort_a_subteam_and_the_rest(tmp_path):

@@ -4,7 +4,6 @@ failed start and with stdin commands, a refused upload that no longer flies an o
 
 from __future__ import annotations
 
-import asyncio
 import json
 import signal
 import socket
@@ -21,6 +20,7 @@ from gcs.safety_link import FleetSafety
 from missions.loader import load_mission
 from sitl_stub import faults as F
 from sitl_stub.fleet import StubFleet
+from tests.conftest import until, wait
 from tests.integration.conftest import mission_on_free_port
 from vehicles.link import open_link
 
@@ -31,13 +31,6 @@ SYSID = {"a": 1, "b": 2, "c": 3, "d": 4}
 
 def stub(path: Path) -> StubFleet:
     return StubFleet.from_mission_file(path, speedup=SCALE, ready_after=0.5)
-
-
-def wait(pred, timeout: float = 40.0, what: str = "condition") -> None:
-    deadline = time.monotonic() + timeout
-    while not pred():
-        assert time.monotonic() < deadline, f"{what} not met within {timeout:g} s"
-        time.sleep(0.02)
 
 
 class Run:
@@ -282,13 +275,6 @@ async def test_hold_rtl_land_disarm_as_python_calls_before_any_mission(tmp_path)
             assert not vehicle_said.ok and vehicle_said.reason == "MAV_RESULT_FAILED"
             forced = (await safety.command("disarm", "b", force=True)).outcome("b")
             assert forced.ok and forced.done == "disarmed (forced)" and not fleet.state(2).armed
-
-
-async def until(pred, timeout: float = 30.0) -> None:
-    deadline = asyncio.get_running_loop().time() + timeout
-    while not pred():
-        assert asyncio.get_running_loop().time() < deadline, "condition not met in time"
-        await asyncio.sleep(0.02)
 
 
 async def wait_ready_position(fleet: StubFleet, sysid: int) -> None:

@@ -14,18 +14,12 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from gcs.safety import Decision, Step
 from gcs.safety_link import FleetSafety
 from missions import parse_mission
+from tests.conftest import until
 from tests.sitl.ardupilot_missions import beside_sitl, mission_text, sitl_vehicles
 from vehicles.link import LinkError, ProtocolTimeouts, open_link
 
 pytestmark = pytest.mark.timeout(300)
 READY = 90.0  # wall seconds a vehicle may take to get a position on a loaded machine
-
-
-async def until(pred, timeout: float, what: str) -> None:
-    deadline = time.monotonic() + timeout
-    while not pred():
-        assert time.monotonic() < deadline, f"{what}: not within {timeout:g} s"
-        await asyncio.sleep(0.1)
 
 
 async def arm_in(link, sysid: int, mode: str, timeout: float = READY) -> None:
