@@ -51,11 +51,24 @@ def test_good_file_loads():
     assert m.vehicles["a"].services == {"fly": 1, "cam": 1}
 
 
-def test_bundled_examples_load():
+def test_bundled_examples_load_into_missions_whose_every_task_some_vehicles_can_serve():
     from missions import load_mission
 
-    for f in sorted(EXAMPLES.glob("*.yaml")):
-        load_mission(f)
+    files = sorted(EXAMPLES.glob("*.yaml"))
+    assert {"paper.yaml", "sitl.yaml"} <= {f.name for f in files}
+    for f in files:
+        m = load_mission(f)
+        assert m.vehicles and m.tasks, f.name
+        assert len({(v.link, v.sysid) for v in m.vehicles.values()}) == len(m.vehicles), f"{f.name}: a sysid twice"
+        assert all(v.start in m.map.points for v in m.vehicles.values()), f.name
+        offered: dict[str, int] = {}
+        for v in m.vehicles.values():
+            for service, n in v.services.items():
+                offered[service] = offered.get(service, 0) + n
+        for task in m.tasks.values():
+            # a task none of whose recipes the whole fleet could serve is a broken example, not a plan
+            assert any(all(offered.get(sv, 0) >= n for sv, n in r.needs.items()) for r in task.recipes), \
+                f"{f.name}: no recipe of {task.name} is servable by the fleet"
 
 
 def test_typo_key_names_path_line_and_suggestion():

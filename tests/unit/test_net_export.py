@@ -68,9 +68,14 @@ def test_pnml_matches_the_reference_file_shape(net):
     assert shape(ref) <= shape(ours) | {f"{{{PNML_NS}}}toolspecific"}
 
 
-def test_pnml_of_every_pattern_parses():
-    for n in pattern_nets().values():
-        etree.fromstring(to_pnml(n).encode("utf-8"))
+def test_pnml_of_every_pattern_reads_back_as_the_same_net():
+    for name, n in pattern_nets().items():
+        page = etree.fromstring(to_pnml(n).encode("utf-8")).find("p:net/p:page", NS)
+        refs = {e.find("p:toolspecific/*", NS).get("ref"): e.get("id")
+                for e in (*page.findall("p:place", NS), *page.findall("p:transition", NS))}
+        assert set(refs) == set(n.places) | set(n.transitions), name
+        arcs = {(a.get("source"), a.get("target")) for a in page.findall("p:arc", NS)}
+        assert arcs == {(refs[u], refs[v]) for u, v in n.graph.edges()}, name
 
 
 def test_dot_texts_parse_and_render(net, tmp_path):
