@@ -15,9 +15,12 @@ import threading
 import time
 from collections.abc import Callable, Coroutine, Mapping
 from dataclasses import replace
+from enum import StrEnum
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
+from gcs.console.live.bridge import FaultSource, Mailbox
+from gcs.console.live.wording import record_line, repair_summary
 from gcs.console.model import (
     ActionUnavailable,
     ConsoleActionError,
@@ -45,56 +48,19 @@ from missions.planner import PlannerConfig
 from missions.schedule import Schedule
 from vehicles.link import Link, LinkError, ProtocolTimeouts, SigningKey, SigningState, open_link
 
+
+class Stage(StrEnum):
+    """Where the console's mission is: idle (planned), uploading, on board, running, finished."""
+
+    IDLE = "idle"
+    UPLOADING = "uploading"
+    ON_BOARD = "on_board"
+    RUNNING = "running"
+    FINISHED = "finished"
+
+
 REFRESH_S = 0.5  # the fleet table, items and marking are read this often (and after every record)
 CLOSE_S = 15.0  # wall seconds the runner loop gets to cancel the run and close its links
-
-
-class FaultSource(Protocol):
-    """Faults a simulated fleet can suffer (`gcs demo`); `inject` may block, it runs in a thread."""
-
-    def names(self) -> tuple[str, ...]: ...
-
-    def injected(self) -> tuple[str, ...]:
-        """The names of the faults injected already (each is injected once)."""
-        ...
-
-    def inject(self, name: str, state: ConsoleState) -> str:
-        """Apply the fault now; returns what was done, for the log."""
-        ...
-
-    def on_record(self, record: dict[str, Any], state: ConsoleState) -> str | None:
-        """Every runner record (on the runner's thread): a line for the log when it does something."""
-        ...
-
-
-class _Mailbox:
-    """The latest state for the publisher thread; a newer one replaces one not yet taken."""
-
-    def __init__(self) -> None:
-        self._cond = threading.Condition()
-        self._item: ConsoleState | None = None
-        self._closed = False
-
-    def put(self, item: ConsoleState) -> None:
-        with self._cond:
-            if not self._closed:
-                self._item = item
-                self._cond.notify()
-
-    def take(self) -> ConsoleState | None:
-        """The next state, or None once closed."""
-        with self._cond:
-            while self._item is None and not self._closed:
-                self._cond.wait()
-            if self._closed:
-                return None
-            item, self._item = self._item, None
-            return item
-
-    def close(self) -> None:
-        with self._cond:
-            self._closed = True
-            self._cond.notify_all()
 
 
 class LiveBackend(PlanOnlyBackend):
@@ -118,9 +84,9 @@ class LiveBackend(PlanOnlyBackend):
         self.on_record = on_record
         self.links: dict[str, Link] = {}
         self.runner: Runner | None = None
-        self.phase = "idle"  # idle | uploading | on_board | running | finished
+        self.phase = Stage.IDLE
         self._lock = threading.RLock()
-        self._mail = _Mailbox()
+        self._mail = Mailbox()
         self._closed = False
         self._loop: asyncio.AbstractEventLoop | None = None
         self._thread: threading.Thread | None = None
@@ -401,21 +367,21 @@ class LiveBackend(PlanOnlyBackend):
                         approve=self._decide, links=self.links, upload_progress=self._upload_progress,
                         before_start=gate)
         self.runner = runner
-        self.phase = "uploading"
+        self.phase = Stage.UPLOADING
         self._task = task = loop.create_task(self._execute(runner))
         await asyncio.wait({on_board, task}, return_when=asyncio.FIRST_COMPLETED)
         if not on_board.done():
             on_board.cancel()
             error = task.exception() if not task.cancelled() else None
-            self.phase = "idle"
+            self.phase = Stage.IDLE
             raise ConsoleActionError(f"upload stopped: {error or 'cancelled'}")
         failed = {v: up.failed for v, up in self._state.uploads.items() if up.failed}
         if failed:
             await self._drop_run()
-            self.phase = "idle"
+            self.phase = Stage.IDLE
             raise ConsoleActionError("upload failed for " + "; ".join(f"{v}: {e}" for v, e in sorted(failed.items()))
                                      + " — press u to try again")
-        self.phase = "on_board"
+        self.phase = Stage.ON_BOARD
 
     async def _execute(self, runner: Runner) -> str:
         try:
@@ -424,10 +390,10 @@ class LiveBackend(PlanOnlyBackend):
             text = f"{e.title}: {e}"
             self._update(lambda s: replace(s, activity=None).log("run", text, "error"))
             if self.runner is runner:
-                self.phase = "finished" if runner.live else "idle"
+                self.phase = Stage.FINISHED if runner.live else Stage.IDLE
             raise
         if self.runner is runner:
-            self.phase = "finished"
+            self.phase = Stage.FINISHED
         self._log("run", f"mission {status}", "info" if status == "complete" else "error")
         return status
 
@@ -451,9 +417,9 @@ class LiveBackend(PlanOnlyBackend):
         return FleetPlan(mission=s.mission, schedule=s.schedule, net=s.net, items=dict(s.items))
 
     def _not_running(self, what: str) -> None:
-        if self.phase == "running":
+        if self.phase == Stage.RUNNING:
             raise ConsoleActionError(f"the mission is running: {what}")
-        if self.phase == "uploading":
+        if self.phase == Stage.UPLOADING:
             raise ConsoleActionError("an upload is under way; wait for it to finish")
 
     # -- actions (the app's loop) ----------------------------------------------------------------------
@@ -464,7 +430,7 @@ class LiveBackend(PlanOnlyBackend):
         await super().plan()
 
     async def replan(self) -> None:
-        if self.phase == "running":
+        if self.phase == Stage.RUNNING:
             runner = self.runner
             if not await self._on_runner(runner.replan()):
                 raise ConsoleActionError("a repair is under way (or nothing is left to re-plan); try again after it")
@@ -474,10 +440,10 @@ class LiveBackend(PlanOnlyBackend):
         await super().replan()
 
     async def _forget_upload(self) -> None:
-        if self.phase in ("on_board", "finished"):
+        if self.phase in (Stage.ON_BOARD, Stage.FINISHED):
             await self._on_runner(self._drop_run())
             self.runner = None
-            self.phase = "idle"
+            self.phase = Stage.IDLE
             self._update(lambda s: replace(s, uploads={}, proposals=(), late_tasks=frozenset(),
                                            done_tasks=frozenset(), blocked=(), now=None, current_item={}))
 
@@ -498,17 +464,17 @@ class LiveBackend(PlanOnlyBackend):
         self._log("upload", "every vehicle has its items on board; press s to start")
 
     async def start(self) -> None:
-        if self.phase == "running":
+        if self.phase == Stage.RUNNING:
             raise ConsoleActionError("the mission is already running")
-        if self.phase != "on_board":
+        if self.phase != Stage.ON_BOARD:
             await self.upload(lambda _v, _d, _t: None)
-        self.phase = "running"
+        self.phase = Stage.RUNNING
         self._log("start", "starting every vehicle (copters take off); the clock starts once all are ready")
         go = self._go
         self._loop.call_soon_threadsafe(go.set)
 
     def _live_runner(self) -> Runner:
-        if self.phase != "running" or self.runner is None or self.runner.controller is None:
+        if self.phase != Stage.RUNNING or self.runner is None or self.runner.controller is None:
             raise ActionUnavailable("no mission is running (s starts one)")
         return self.runner
 
@@ -630,161 +596,3 @@ class LiveBackend(PlanOnlyBackend):
             raise ConsoleActionError(f"fault {name}: {e}") from None
         injected = self.fault_source.injected()
         self._update(lambda s: replace(s, faults_injected=injected).log("fault", text, "warning"))
-
-
-# -- words for the log -------------------------------------------------------------------------------
-
-
-def _num(x: Any) -> str:
-    return f"{x:g}" if isinstance(x, int | float) else "?"
-
-
-def _names(xs: Any) -> str:
-    return ", ".join(map(str, xs)) if xs else "none"
-
-
-def record_line(r: Mapping[str, Any]) -> tuple[str, str, Severity] | None:
-    """A runner record as (kind, text, severity) for the event log; None for records only the journal wants."""
-    kind = r.get("type", "?")
-    match kind:
-        case "plan":
-            head = f"plan v{r.get('version')} ({r.get('why')}): objective {_num(r.get('objective'))}, " \
-                   f"makespan {_num(r.get('makespan'))} s"
-            if r.get("dropped"):
-                head += f", dropped {_names(r['dropped'])}"
-            if "uploaded" in r:
-                head += f"; new items for {_names(r['uploaded'])}, untouched {_names(r.get('untouched'))}"
-            return "plan", head, "info"
-        case "upload":
-            what = f"items {r.get('first')}–{r.get('first', 0) + r.get('items', 0) - 1} rewritten" if r.get("partial") \
-                else f"{r.get('items')} items uploaded"
-            if r.get("ok"):
-                return "upload", f"{r.get('vehicle')}: {what} and verified ({r.get('seconds')} s)", "info"
-            return "upload", f"{r.get('vehicle')}: upload failed: {r.get('error')}", "error"
-        case "upload_skipped":
-            return "upload", f"{r.get('vehicle')}: items already on board", "info"
-        case "started":
-            return "start", f"{r.get('vehicle')} started (armed, AUTO)", "info"
-        case "firing":
-            parts = []
-            if r.get("finished"):
-                parts.append(f"done {_names(r['finished'])}")
-            if r.get("started"):
-                parts.append(f"start {_names(r['started'])}")
-            return "firing", f"{r.get('transition')} fired for {_names(r.get('vehicles'))}: " + \
-                ("; ".join(parts) or "synchronised"), "info"
-        case "event":
-            return "event", _event_text(r), "info" if r.get("class") == "info" else "warning"
-        case "diagnosis":
-            f = r.get("failure", {})
-            what = ", ".join(f"{k} {v if not isinstance(v, list) else '–'.join(v)}" for k, v in f.items() if k != "kind")
-            return "diagnosis", (f"event {r.get('id')}: {f.get('kind')} ({what}), {r.get('class')}; "
-                                 f"vehicles {_names(r.get('vehicles'))}, downstream {_names(r.get('downstream'))}"
-                                 + (f"; halted {_names(r['halted'])}" if r.get("halted") else "")), "warning"
-        case "repair_request":
-            return "repair", f"event {r.get('id')}: repairing (running {_names(r.get('running'))}, "\
-                             f"done {_names(r.get('done'))})…", "info"
-        case "repair":
-            level = r.get("level")
-            where = "from scratch" if r.get("scratch") or level == -1 else "with the whole team" if level == 0 \
-                else f"locally at {r.get('node')} (level {level})"
-            return "repair", (f"event {r.get('id')}: repaired {where} in {r.get('seconds')} s; tasks "
-                              f"{_names(r.get('changed_tasks'))}, vehicles {_names(r.get('changed_vehicles'))}"
-                              + (f", dropped {_names(r['dropped'])}" if r.get("dropped") else "")), "info"
-        case "repair_resolved":
-            return "repair", f"event {r.get('id')}: approved {r.get('waited')} s after it was proposed: solved again "\
-                             "from where the fleet is now", "info"
-        case "repair_failed":
-            return "repair", f"event {r.get('id')}: repair failed ({r.get('error')})", "error"
-        case "contingency":
-            return "repair", f"event {r.get('id')}: prepared contingency {r.get('event')} adopted", "info"
-        case "contingency_stale":
-            return "repair", f"event {r.get('id')}: contingency {r.get('event')} no longer fits ({r.get('why')})", \
-                "warning"
-        case "approval_needed" | "approved" | "rejected" | "repair_ignored" | "branches":
-            # the backend words the proposal and the operator's answer itself
-            return None
-        case "contingencies":
-            return "plan", f"contingencies prepared for {_names(r.get('events'))}", "info"
-        case "replan_request":
-            return "replan", f"re-planning the rest of the mission ({r.get('why')})…", "info"
-        case "replan_failed":
-            return "replan", f"replan failed: {r.get('error')}", "error"
-        case "pause" | "resume":
-            skipped = r.get("skipped") or {}
-            tail = "; " + "; ".join(f"{v} skipped ({why})" for v, why in skipped.items()) if skipped else ""
-            return "action", f"{kind} {_names(r.get('vehicles'))}{tail}", "info"
-        case "safety":
-            outs = r.get("vehicles") or []
-            bad = [o for o in outs if not o.get("ok")]
-            text = f"{r.get('command')} ({r.get('why')}): " + "; ".join(
-                f"{o.get('vehicle')} {o.get('done')}" + (f" ({o['reason']})" if o.get("reason") else "") for o in outs)
-            return "safety", text if outs else f"{r.get('command')}: no vehicle", "error" if bad else "info"
-        case "operator":
-            return None  # the safety record that follows says what was done
-        case "not_started":
-            return "start", f"{r.get('vehicle')} not started: {r.get('why')}", "error"
-        case "abort":
-            return "action", f"abort {_names(r.get('vehicles'))} ({r.get('mode') or 'RTL/HOLD'})", "warning"
-        case "finished":
-            status = r.get("status")
-            return "finished", f"mission {status}" + (f": {r['why']}" if r.get("why") else ""), \
-                "info" if status == "complete" else "error"
-        case "warning":
-            extra = f" ({_names(r['vehicles'])})" if r.get("vehicles") else ""
-            return "warning", f"{r.get('detail')}{extra}", "warning"
-        case "action_failed":
-            return "action", f"{r.get('vehicle')}: {r.get('action')} failed: {r.get('error')}", "error"
-        case "time_limit":
-            return "run", f"time limit of {r.get('seconds')} s reached: aborting", "error"
-    fields = ", ".join(f"{k} {v}" for k, v in r.items() if k not in ("type", "time"))
-    return kind, fields, "info"
-
-
-def _event_text(r: Mapping[str, Any]) -> str:
-    head = f"event {r['id']}: " if r.get("id") is not None else ""
-    who = f"{r.get('vehicle')}: " if r.get("vehicle") else ""
-    what = str(r.get("kind"))
-    for key in ("service", "task"):
-        if r.get(key):
-            what += f" {r[key]}"
-    if r.get("road"):
-        what += " " + "–".join(r["road"])
-    tail = f" — {r['detail']}" if r.get("detail") else ""
-    cls = f" [{r['class']}]" if r.get("class") and r.get("class") != "info" else ""
-    queued = " (queued behind the repair under way)" if r.get("queued") else ""
-    return f"{head}{who}{what}{cls}{tail}{queued}"
-
-
-def repair_summary(before: Schedule, result: Any) -> str:
-    """What a repair changes, in words: recipes and vehicles of the changed tasks, what it drops."""
-    old = {t.task: t for t in before.tasks}
-    new = {t.task: t for t in result.schedule.tasks}
-    parts = []
-    for name in result.changed_tasks:
-        a, b = old.get(name), new.get(name)
-        if b is None:
-            parts.append(f"{name} dropped")
-        elif a is None:
-            parts.append(f"{name} added ({b.recipe} by {_names(sorted(b.agents))})")
-        elif a.recipe != b.recipe or set(a.agents) != set(b.agents):
-            change = []
-            if a.recipe != b.recipe:
-                change.append(f"{a.recipe} → {b.recipe}")
-            if set(a.agents) != set(b.agents):
-                change.append(f"{','.join(sorted(a.agents))} → {','.join(sorted(b.agents))}")
-            parts.append(f"{name}: {', '.join(change)}")
-        else:
-            parts.append(f"{name} retimed {a.start:g}→{b.start:g} s")
-    for name in result.dropped:
-        if name not in result.changed_tasks:
-            parts.append(f"{name} dropped")
-    for v in result.changed_vehicles:  # a new way round (a blocked road) shows in the travel, not the tasks
-        def points(s: Schedule, v: str = v) -> set[str]:
-            return {p for leg in s.travel if leg.agent == v for p in leg.path if not p.startswith("@")}
-        via = sorted(points(result.schedule) - points(before))
-        if via:
-            parts.append(f"{v} goes by {', '.join(via)}")
-    where = "from scratch" if result.level < 0 else "whole team" if result.level == 0 else \
-        f"local at {result.node}, level {result.level}"
-    return f"{'; '.join(parts) or 'no task changes'} ({where})"
