@@ -324,8 +324,9 @@ class Controller(OperatorCommands):
     # -- repair ---------------------------------------------------------------------------------
 
     def repaired(self, event: int, result: RepairResult, now: float) -> list[Action]:
-        """The repair for `event` came back: adopt it (or wait for approval)."""
-        if self.pending is None or self.pending.event != event:
+        """The repair for `event` came back: adopt it (or wait for approval). Ignored once the mission has
+        ended meanwhile (the operator took every vehicle out of it)."""
+        if self.pending is None or self.pending.event != event or self.phase not in (Phase.REPAIRING, Phase.APPROVAL):
             return [Record(kind="repair_ignored", time=now, data={"id": event})]
         out: list[Action] = [Record(kind="repair", time=now, data={
             "id": event, "scratch": self.pending.scratch, "level": result.level, "node": result.node,
@@ -369,7 +370,7 @@ class Controller(OperatorCommands):
 
     def repair_failed(self, event: int, error: str, now: float) -> list[Action]:
         """Local repair failed: ask for a from-scratch replan once; then give up and hold everyone."""
-        if self.pending is None or self.pending.event != event:
+        if self.pending is None or self.pending.event != event or self.phase != Phase.REPAIRING:
             return []
         out: list[Action] = [Record(kind="repair_failed", time=now, data={
             "id": event, "scratch": self.pending.scratch, "error": error})]

@@ -36,6 +36,7 @@ TRANSITIONS: dict[tuple[Phase, Step], Phase] = {
     (E, Step.COMPLETE): D,
     (E, Step.ABORT): X,
     (R, Step.REPAIRED): A,
+    (A, Step.REPAIRED): A,  # an approval that came late: the repair solved again from where the fleet is
     (R, Step.ADOPTED): E,
     (R, Step.GIVE_UP): X,
     (R, Step.ABORT): X,

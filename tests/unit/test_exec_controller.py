@@ -252,6 +252,35 @@ def test_a_failed_local_repair_asks_for_a_replan_from_scratch_then_holds_everyon
     assert {m.mode for m in kinds(out, SetMode)} == {"RTL", "HOLD"}
 
 
+@pytest.mark.parametrize("approve", [False, True])
+def test_a_repair_that_comes_back_after_the_operator_took_everyone_out_is_ignored(paper_plan, approve):
+    ctrl = Controller(paper_plan, config=ControlConfig(approve=approve))
+    w = Walker(ctrl)
+    w.run(155.0)
+    w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
+    assert ctrl.phase == "repairing"
+    assert kinds(ctrl.abort(None, 161.0), Finished)[0].status == "aborted"
+    version = ctrl.plan.version
+    out = ctrl.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission),
+                        162.0)
+    assert [r.kind for r in kinds(out, Record)] == ["repair_ignored"] and not kinds(out, Upload)
+    assert ctrl.phase == "aborted" and ctrl.plan.version == version
+    assert ctrl.repair_failed(1, "infeasible", 163.0) == []
+
+
+def test_a_late_approval_solved_again_is_proposed_again(paper_plan):
+    ctrl = Controller(paper_plan, config=ControlConfig(approve=True))
+    w = Walker(ctrl)
+    w.run(155.0)
+    w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
+    ctrl.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
+    assert ctrl.phase == "approval"
+    again = ctrl.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 200.0), mission=paper_plan.mission),
+                          199.0)
+    assert [r.kind for r in kinds(again, Record)] == ["repair", "approval_needed"] and ctrl.phase == "approval"
+    assert kinds(ctrl.approve(201.0), Upload) and ctrl.phase == "executing"
+
+
 def test_a_blocked_way_names_the_road(paper_plan):
     ctrl = Controller(paper_plan)
     w = Walker(ctrl)
