@@ -649,7 +649,7 @@ async def test_rejection_and_missing_vehicle_raise_typed_errors():
         with pytest.raises(VehicleNotFound):
             await link.wait_vehicle(9, timeout=0.3)
         with pytest.raises(VehicleNotFound):
-            await link.upload(9, make_items(3))
+            await link.upload(9, make_items(3), boot_wait=0.3)  # not the 30 s a booting vehicle gets
 
 
 async def test_commands_through_the_facade_and_the_event_stream():
