@@ -416,6 +416,9 @@ class Controller(OperatorCommands):
                           "consistent", "vehicles": list(adj.outside)}))
         out += adj.actions
         queued, self.queued = self.queued, []
+        # a lateness was measured against the old plan's times: the monitor checks the new plan's windows
+        # afresh (forget above), so only what still holds comes back
         for det in queued:
-            out += self._detected(det, now)
+            if det.kind != "late":
+                out += self._detected(det, now)
         return out

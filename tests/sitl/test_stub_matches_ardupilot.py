@@ -139,8 +139,16 @@ class Gcs:
 
     async def download(self, mission_type: int = 0, *, legacy: bool = False) -> list[tuple]:
         since = len(self.received)
-        self.send(M.MAVLink_mission_request_list_message(self.sysid, 1, mission_type))
-        count = await self.recv("MISSION_COUNT", lambda m: m.mission_type == mission_type, since=since)
+        # asked again every 3 s, as a GCS does (a loaded machine can leave a SITL silent for a while)
+        for attempt in range(10):
+            self.send(M.MAVLink_mission_request_list_message(self.sysid, 1, mission_type))
+            try:
+                count = await self.recv("MISSION_COUNT", lambda m: m.mission_type == mission_type, since=since,
+                                        timeout=3.0)
+                break
+            except TimeoutError:
+                if attempt == 9:
+                    raise
         out = []
         for seq in range(count.count):
             since = len(self.received)

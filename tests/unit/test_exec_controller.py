@@ -310,6 +310,23 @@ def test_a_vehicle_missing_the_latest_start_is_late(paper_plan):
     assert (ev["kind"], ev["vehicle"], ev["task"]) == ("late", "a", "scout")
 
 
+def test_a_lateness_queued_behind_a_repair_is_checked_again_on_the_new_plan_not_replayed(paper_plan):
+    mission = paper_plan.mission
+    tight = replace(mission, tasks={**mission.tasks, "scout": replace(mission.tasks["scout"],
+                                                                      window=replace(mission.tasks["scout"].window, start=(0, 60)))})
+    ctrl = Controller(prepare(tight, paper_plan.schedule))
+    w = Walker(ctrl)
+    w.run(40.0, skip={"a"})  # a never gets to the hill
+    w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=41.0), 41.0))
+    assert ctrl.phase == "repairing"
+    queued = records(ctrl.tick(63.0, 63.0), "event")
+    assert [(e.data["kind"], e.data.get("queued")) for e in queued] == [("late", True)]
+    out = ctrl.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=tight), 64.0)
+    assert ctrl.plan.version == 2 and not records(out, "event"), "the queued lateness is not replayed"
+    again = records(ctrl.tick(65.0, 65.0), "event")  # a is still not at the hill: late on the new plan too
+    assert [(e.data["id"], e.data["kind"], e.data["task"]) for e in again] == [(2, "late", "scout")]
+
+
 def test_battery_below_what_the_rest_of_the_plan_needs(paper_plan):
     ctrl = Controller(paper_plan)
     assert not records(ctrl.observe(BatteryLevel(vehicle="a", remaining=50.0), 1.0), "event")
