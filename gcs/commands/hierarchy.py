@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from dataclasses import replace
+from dataclasses import asdict, replace
 from typing import Any
 
 from gcs.execution.branches import branch_plans
@@ -22,10 +22,11 @@ from missions.net.hierarchy import (
     format_team_plan,
     hierarchy_text,
     organisations,
+    plan_shape,
     team_plan,
     to_dict,
 )
-from missions.net.petri import PlanNet, check_invariants
+from missions.net.petri import InvariantCheck, PlanNet, invariant_check
 from missions.schedule import Schedule
 
 
@@ -64,15 +65,15 @@ def run(args: argparse.Namespace) -> int:
     mission, schedule = load_plan(args)
     net = plan_net(args, mission, schedule)
     plan = team_plan(net)
-    problems = check_invariants(net)
+    check = invariant_check(net)
     if args.json:
-        print(json.dumps(report(plan, problems), indent=2))
+        print(json.dumps(report(plan, check.problems, check), indent=2))
     else:
-        print(format_report(plan, problems))
-    return 1 if problems else 0
+        print(format_report(plan, check.problems, check))
+    return 1 if check.problems else 0
 
 
-def report(plan: TeamPlan, problems: tuple[str, ...] = ()) -> dict[str, Any]:
+def report(plan: TeamPlan, problems: tuple[str, ...] = (), check: InvariantCheck | None = None) -> dict[str, Any]:
     """The JSON document of `gcs hierarchy --json`."""
     changes = []
     last = None
@@ -89,16 +90,22 @@ def report(plan: TeamPlan, problems: tuple[str, ...] = ()) -> dict[str, Any]:
         "blocks": [plan.reduction.names[b] for b in plan.reduction.blocks],
         "choices": {e: list(ps) for e, ps in sorted(plan.net.choices.items())},
         "invariant_problems": list(problems),
+        "reachability": None if check is None else {"markings": check.markings, "complete": check.complete},
+        "shape": asdict(plan_shape(plan)),
         "tree": to_dict(plan),
         "organisation": changes,
     }
 
 
-def format_report(plan: TeamPlan, problems: tuple[str, ...] = ()) -> str:
+def format_report(plan: TeamPlan, problems: tuple[str, ...] = (), check: InvariantCheck | None = None) -> str:
     """The text of `gcs hierarchy`: the tree, the subteams and the organisation whenever it changes."""
     red = plan.reduction
     lines = [f"hierarchical team plan of {plan.net.mission}: {len(plan.net.places)} places, "
-             f"{len(plan.net.transitions)} transitions, {len(red.steps)} reductions, {len(plan.levels())} levels", ""]
+             f"{len(plan.net.transitions)} transitions, {len(red.steps)} reductions, {len(plan.levels())} levels",
+             f"shape: {plan_shape(plan).text()}"]
+    if check is not None:
+        lines.append(check.text())
+    lines.append("")
     lines.append(format_team_plan(plan))
     lines += ["", "subteams (composite agents):"]
     for name, members in sorted(plan.subteams.items(), key=lambda kv: (len(kv[0]), kv[0])):

@@ -252,8 +252,28 @@ def p_invariant(net: PlanNet, colour: str) -> dict[str, Fraction]:
     return y
 
 
+@dataclass(frozen=True, kw_only=True)
+class InvariantCheck:
+    """The problems found, and how far the reachability part went (it stops at a state limit)."""
+
+    problems: tuple[str, ...]
+    markings: int  # reachable markings visited
+    complete: bool  # False: stopped at the limit, markings beyond it were not checked
+
+    def text(self) -> str:
+        if self.complete:
+            return f"invariants: {len(self.problems)} problem(s); reachability complete ({self.markings} markings)"
+        return (f"invariants: {len(self.problems)} problem(s); reachability STOPPED at the limit of "
+                f"{self.markings} markings: safety beyond them is not checked")
+
+
 def check_invariants(net: PlanNet, *, explore_limit: int = 20000) -> tuple[str, ...]:
     """Problems found (empty when sound): P-invariant and safety per colour, planned team changes."""
+    return invariant_check(net, explore_limit=explore_limit).problems
+
+
+def invariant_check(net: PlanNet, *, explore_limit: int = 20000) -> InvariantCheck:
+    """`check_invariants`, saying whether the bounded reachability search saw every marking."""
     problems: list[str] = []
     inc = incidence(net)
     m0 = inc.vector(net.initial)
@@ -293,12 +313,17 @@ def check_invariants(net: PlanNet, *, explore_limit: int = 20000) -> tuple[str, 
             cs = net.graph.edges[t, p]["colours"]
             if cs != tokens:
                 problems.append(f"{p}: {t} brings {sorted(cs)}, the plan says {sorted(tokens)}")
-    problems += _explore(net, weights, explore_limit)
-    return tuple(problems)
+    found, markings, complete = _explore(net, weights, explore_limit)
+    return InvariantCheck(problems=tuple(problems + found), markings=markings, complete=complete)
 
 
-def _explore(net: PlanNet, weights: Mapping[str, Mapping[str, Fraction]], limit: int) -> list[str]:
-    """Untimed reachability, bounded: safe per colour and every colour's weighted token sum stays 1."""
+def _explore(net: PlanNet, weights: Mapping[str, Mapping[str, Fraction]], limit: int
+             ) -> tuple[list[str], int, bool]:
+    """Untimed reachability, bounded: safe per colour and every colour's weighted token sum stays 1.
+
+    Returns the problems, the markings seen, and whether the search ran out of markings (complete)
+    rather than into the limit.
+    """
     start = {p: cs for p, cs in net.initial.items() if cs}
     seen = {_key(start)}
     todo = [start]
@@ -307,17 +332,17 @@ def _explore(net: PlanNet, weights: Mapping[str, Mapping[str, Fraction]], limit:
         for c, y in weights.items():
             total = sum((y.get(p, Fraction(0)) for p, cs in m.items() if c in cs), Fraction(0))
             if total != 1:
-                return [f"colour {c}: weighted token count {total} at a reachable marking {sorted(m)}"]
+                return [f"colour {c}: weighted token count {total} at a reachable marking {sorted(m)}"], len(seen), True
         for t in enabled_transitions(net, m):
             try:
                 m2 = fire(net, m, t)
             except NetError as e:
-                return [f"not safe per colour: {e}"]
+                return [f"not safe per colour: {e}"], len(seen), True
             k = _key(m2)
             if k not in seen:
                 seen.add(k)
                 todo.append(m2)
-    return []
+    return [], len(seen), not todo
 
 
 def _key(m: Marking) -> frozenset:

@@ -9,7 +9,9 @@ what the hierarchical team plan unfolds (`missions.net.hierarchy`). Rules, tried
 - arrival (`arr`): a place nothing feeds (an agent on its own so far) joining a team's activity;
 - withdrawal (`wdr`): a place nothing follows (an agent done) leaving a team's activity;
 - agent transfer (`xfer`): the smallest closed region between one transition and another in which
-  an agent leaves one subteam for another (a place fed by a split and feeding a join).
+  an agent leaves one subteam for another (a place fed by a split and feeding a join). A region of
+  more than `SPLIT_ABOVE` places is first split into the parts whose vehicles meet most, each a
+  transfer of its own, so that it does not stand as one catch-all place over the whole team.
 
 Choice needs each course to be one place: when a predicted event's courses are wider (several
 vehicles decide together, from several choice places), each course is first reduced on its own
@@ -19,7 +21,10 @@ What none of them reduces is abbreviated as a named `block` and reported.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
+
+import networkx as nx
 
 from missions.errors import NetError
 from missions.net.names import Leaf, Name, Op, format_name
@@ -395,7 +400,7 @@ def _closed_region(w: _Work, tin: str, tout: str, limit: int | None = None) -> t
     return places, inner
 
 
-def _region(w: _Work, n: int) -> Reduction | None:
+def _region(w: _Work, n: int) -> bool | None:
     """The smallest closed region with inner transitions: a transfer if an agent changes subteam in it."""
     best: tuple[tuple[int, bool], str, str, set[str], set[str]] | None = None
     # late entries first and near exits first find small regions early, which bound the search
@@ -419,11 +424,56 @@ def _region(w: _Work, n: int) -> Reduction | None:
         return None
     _, tin, tout, places, inner = best
     rule = "xfer" if _transfer(w, places, inner) else "block"
+    if rule == "xfer" and len(places) > SPLIT_ABOVE:
+        places, inner = _split(w, places, inner)
     children = sorted(places, key=lambda p: _key(w, p))
     pin = set() if tin == TOP else {tin}
     pout = set() if tout == BOTTOM else {tout}
     rid = w.abbreviate(rule, children, pin, pout, inner)
-    return Reduction(step=n, rule=rule, place=rid, children=tuple(children), absorbed=tuple(sorted(inner)))
+    w.steps.append(Reduction(step=len(w.steps) + 1, rule=rule, place=rid, children=tuple(children),
+                             absorbed=tuple(sorted(inner))))
+    return True
+
+
+SPLIT_ABOVE = 6  # a transfer region of more places is split into the parts that interact most
+
+
+def _split(w: _Work, places: set[str], inner: set[str]) -> tuple[set[str], set[str]]:
+    """The parts of a big transfer region, each abbreviated as a transfer of its own, inner parts first.
+
+    A region the other rules leave whole can span the team and the mission; abbreviated as one
+    place it puts every task directly under it and a repair there involves everyone. The parts are
+    the communities (Louvain, seeded) of the graph linking the places that meet at an inner
+    transition: the vehicles and time spans that really interact. Each level of the community
+    dendrogram nests in the next, so the parts unfold into a hierarchy. Returns the region's
+    remaining places (parts and loose places) and inner transitions.
+    """
+    g = nx.Graph()
+    g.add_nodes_from(sorted(places))
+    for t in sorted(inner):
+        touched = sorted(w.pre[t] | w.post[t])
+        for a, b in itertools.combinations(touched, 2):
+            # a transition meeting many places is a weaker tie between each pair of them
+            g.add_edge(a, b, weight=g.get_edge_data(a, b, {"weight": 0.0})["weight"] + 1.0 / (len(touched) - 1))
+    current = {p: p for p in places}
+    inner = set(inner)
+    for partition in nx.community.louvain_partitions(g, weight="weight", seed=0):
+        ids_now = set(current.values())
+        for community in sorted(partition, key=lambda c: min(_key(w, p) for p in c)):
+            ids = {current[p] for p in community}
+            if len(ids) < 2 or len(ids) >= len(ids_now):
+                continue
+            part_inner = {t for t in inner if w.pre[t] and w.post[t] and (w.pre[t] | w.post[t]) <= ids}
+            kids = sorted(ids, key=lambda p: _key(w, p))
+            pin = set().union(*(w.pin(p) for p in kids)) - part_inner
+            pout = set().union(*(w.pout(p) for p in kids)) - part_inner
+            rid = w.abbreviate("xfer", kids, pin, pout, part_inner)
+            w.steps.append(Reduction(step=len(w.steps) + 1, rule="xfer", place=rid, children=tuple(kids),
+                                     absorbed=tuple(sorted(part_inner))))
+            inner -= part_inner
+            for p in community:
+                current[p] = rid
+    return set(current.values()), inner
 
 
 def _reachable(w: _Work, tin: str) -> set[str]:
