@@ -52,6 +52,21 @@ class PlannerConfig:
     lazy_pairs: int = 5_000  # travel pairs beyond which they enter the model only when a solution breaks them
     # the same plan for the same mission, limits and seed, however the threads ran (see _canonical)
     reproducible: bool = True
+    perturbation: Perturbation | None = None  # minimal perturbation: also minimise the distance to a plan
+
+
+@dataclass(frozen=True, kw_only=True)
+class Perturbation:
+    """Penalties, in objective units, for departing from `reference` (plan stability, Fox et al. 2006).
+
+    `per_change` for each (task, vehicle) pair added to or removed from the reference's staffing, a
+    task the plan drops counting as all its vehicles removed; `per_second` for each second a task's
+    start moves from the reference's. Tasks the reference does not schedule cost nothing.
+    """
+
+    reference: Schedule
+    per_change: float = 1.0
+    per_second: float = 0.01
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -199,10 +214,30 @@ class _Model:
                 coef = round((w.cost * r.cost - w.reward * r.reward) * SCALE) * (1000 // d)
                 if coef:
                     terms.append(coef * v.recipe_on[i])
+        if self.config.perturbation is not None:
+            terms += self._perturbation(self.config.perturbation, d)
         m.minimize(sum(terms))
         # Branch on the earliest start first (schedule generation order): with the default
         # search this proved more MSPSP optima in the same time and does not slow PSPLIB.
         m.add_decision_strategy([v.start for v in self.tv.values()], cp.CHOOSE_LOWEST_MIN, cp.SELECT_MIN_VALUE)
+
+    def _perturbation(self, p: Perturbation, d: int) -> list:
+        """Objective terms for the distance to the reference plan (on the objective's 1/SCALE grid)."""
+        m, out = self.m, []
+        change = round(p.per_change * SCALE) * (1000 // d)
+        shift = round(p.per_second * SCALE) * (self.step // d)
+        for st in p.reference.tasks:
+            tv = self.tv.get(st.task)
+            if tv is None or st.task in self.fixed_names:
+                continue
+            for vname, x in tv.in_task.items():
+                out.append(change * ((1 - x) if vname in st.agents else x))
+            if shift:
+                gap = m.new_int_var(0, self.horizon, f"shift[{st.task}]")
+                m.add(gap >= tv.start - self.near(st.start)).only_enforce_if(tv.present)
+                m.add(gap >= self.near(st.start) - tv.start).only_enforce_if(tv.present)
+                out.append(shift * gap)
+        return out
 
     def _task(self, task: Task, fixed: ScheduledTask | None) -> _TaskVars:
         m, H = self.m, self.horizon

@@ -32,7 +32,7 @@ from typing import Literal
 from missions.errors import ElaiaError, PlanningError
 from missions.model import Mission
 from missions.net.hierarchy import TeamPlan
-from missions.planner import PlannerConfig, objective_value
+from missions.planner import Perturbation, PlannerConfig, objective_value
 from missions.planner import plan as solve
 from missions.repair_scope import EPS, SubProblem, Where, add_point, back_off, build, locate
 from missions.schedule import Schedule, ScheduledTask, TravelLeg
@@ -81,6 +81,7 @@ class RepairResult:
     attempts: tuple[tuple[str, str, float], ...]  # (node id, status, seconds) climbing the hierarchy
     # (node id, status, seconds, objective or None, adopted) for each wider scope tried after a success
     widened: tuple[tuple[str, str, float, float | None, bool], ...] = ()
+    first_seconds: float | None = None  # when the first plan was there (all attempts before it included)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -412,7 +413,8 @@ def _merge(ctx: _Context, mission: Mission, scope: frozenset[str], crew: frozens
         mission=ctx.schedule.mission, status=solved.status if scope >= ctx.resolvable else "feasible",
         objective=objective_value(mission, tasks, makespan), makespan=makespan, solve_seconds=seconds,
         tasks=tuple(tasks), dropped=dropped, travel=tuple(sorted(travel, key=lambda leg: (leg.start, leg.agent))),
-        stats={"repaired_at": now, "sub_objective": solved.objective})
+        stats={"repaired_at": now, "sub_objective": solved.objective,
+               "first_solution_seconds": solved.stats.get("first_solution_seconds")})
     newly = tuple(sorted(set(dropped) - set(ctx.schedule.dropped) - set(ctx.state.done)))
     return _Outcome(schedule=schedule, mission=mission, changed_tasks=changed_tasks,
                     changed_vehicles=tuple(sorted(changed_vehicles)), dropped=newly)
@@ -420,13 +422,15 @@ def _merge(ctx: _Context, mission: Mission, scope: frozenset[str], crew: frozens
 
 def _result(outcome: _Outcome, *, level: int, node: str, scope: frozenset[str], crew: frozenset[str],
             seconds: float, attempts: list[tuple[str, str, float]],
-            widened: list[tuple[str, str, float, float | None, bool]] | None = None) -> RepairResult:
+            widened: list[tuple[str, str, float, float | None, bool]] | None = None,
+            first: float | None = None) -> RepairResult:
     schedule = replace(outcome.schedule, solve_seconds=seconds)
     return RepairResult(schedule=schedule, mission=outcome.mission, level=level, node=node,
                         scope_tasks=tuple(sorted(scope)), scope_vehicles=tuple(sorted(crew)),
                         changed_tasks=outcome.changed_tasks, changed_vehicles=outcome.changed_vehicles,
                         dropped=outcome.dropped, seconds=seconds, attempts=tuple(attempts),
-                        widened=tuple(widened or ()))
+                        widened=tuple(widened or ()),
+                        first_seconds=seconds if first is None else min(first, seconds))
 
 
 def _quiet(config: PlannerConfig | None) -> PlannerConfig:
@@ -465,11 +469,12 @@ def repair(mission: Mission, schedule: Schedule, plan: TeamPlan, failure: Failur
         total += secs
         attempts.append((nid, status, round(secs, 4)))
         if outcome is not None:
+            first = total - secs + (outcome.schedule.stats.get("first_solution_seconds") or secs)
             adopted = (nid, scope, crew, outcome)
             adopted, widened, total = _widen(ctx, team, chain[i + 1:], adopted, tried, everyone, quiet, policy, total)
             nid, scope, crew, outcome = adopted
             return _result(outcome, level=team.node(nid).depth, node=nid, scope=scope, crew=crew, seconds=total,
-                           attempts=attempts, widened=widened)
+                           attempts=attempts, widened=widened, first=first)
     tried_words = ", ".join(f"{n} {s}" for n, s, _ in attempts)
     raise PlanningError(f"no repair of mission '{mission.name}' for {failure.kind}, even with the whole team "
                         f"({tried_words})", status=attempts[-1][1] if attempts else "infeasible")
@@ -528,7 +533,25 @@ def replan_from_scratch(mission: Mission, schedule: Schedule, failure: Failure, 
     if outcome is None:
         raise PlanningError(f"no plan for the rest of mission '{mission.name}' after {failure.kind} "
                             f"(solver status {status})", status=status)
-    return _result(outcome, level=-1, node="", scope=scope, crew=crew, seconds=secs, attempts=[("", status, secs)])
+    return _result(outcome, level=-1, node="", scope=scope, crew=crew, seconds=secs, attempts=[("", status, secs)],
+                   first=outcome.schedule.stats.get("first_solution_seconds"))
+
+
+def replan_warm(mission: Mission, schedule: Schedule, failure: Failure, state: ExecutionState,
+                config: PlannerConfig | None = None, *, per_change: float = 1.0,
+                per_second: float = 0.01) -> RepairResult:
+    """The strong rival: the whole team re-solves every unfinished task, warm-started from the current plan,
+    minimising the objective plus the distance to that plan (`Perturbation`); level 0."""
+    ctx = _context(mission, schedule, failure, state)
+    scope, crew = ctx.resolvable, frozenset(ctx.repaired.vehicles) - {ctx.lost}
+    near = replace(_quiet(config), perturbation=Perturbation(reference=schedule, per_change=per_change,
+                                                             per_second=per_second))
+    status, outcome, secs = _attempt(ctx, scope, crew, near, hint=schedule, release=True)
+    if outcome is None:
+        raise PlanningError(f"no warm-started replan of mission '{mission.name}' after {failure.kind} "
+                            f"(solver status {status})", status=status)
+    return _result(outcome, level=0, node="", scope=scope, crew=crew, seconds=secs, attempts=[("", status, secs)],
+                   first=outcome.schedule.stats.get("first_solution_seconds"))
 
 
 def _unchanged(ctx: _Context, team: TeamPlan) -> RepairResult:

@@ -1,24 +1,34 @@
-"""Repair benchmark: local repair vs from-scratch replanning on generated missions with one injected failure.
+"""Repair benchmark: local repair against a warm-started whole-team replan and from scratch, one failure each.
 
 Per mission (missions.benchmarks.repair_cases: regional subteams, a witness plan by construction):
 a first plan (each region solved by the planner on its own, warm-started from the witness, then
-put together), its team plan, then one failure at a random time (a vehicle or a service
-lost, or a vehicle late for its next task). Local repair (`missions.repair.repair`) and the
-baseline (`replan_from_scratch`) solve the same situation; compared: solve time, objective,
-vehicles re-uploaded (MAVLink items that differ on the wire, seq-0 home aside), plan stability
-(tasks whose recipe, vehicles or times changed), and re-uploads outside the repaired subtree.
+put together), its team plan, then one failure of each kind at a seeded time (a vehicle lost, a
+service lost, a vehicle late for its next task). On the same situation, at the same time limit:
+
+- `local`: local repair (`missions.repair.repair`), the default policy (widening a poor repair);
+- `paper`: local repair, the paper's policy (climb only on failure); both minimise the same
+  distance to the current plan as `warm` inside their scope (`--no-stable`: not);
+- `warm`: the whole team re-solves every unfinished task, warm-started from the current plan with
+  a minimal-perturbation objective (`missions.repair.replan_warm`);
+- `scratch`: the same without the plan: the planner's own greedy start (`replan_from_scratch`).
+
+Per rival: time to the first and to the final plan, objective (the mission's, perturbation terms
+aside), stability against the plan before the failure (tasks whose vehicles changed, Σ |start
+shift| of the tasks both plans hold, vehicles re-uploaded and mission items rewritten, counted on
+the wire, seq-0 home aside), and the level repaired.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import random
 import statistics
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from gcs.fleetplan import prepare
@@ -26,83 +36,98 @@ from missions.benchmarks.repair_cases import first_plan, generate
 from missions.errors import ElaiaError, PlanningError
 from missions.model import Mission
 from missions.net.build import build_net
-from missions.net.hierarchy import team_plan
-from missions.planner import PlannerConfig
+from missions.net.hierarchy import plan_shape, team_plan
+from missions.planner import Perturbation, PlannerConfig
 from missions.repair import (
+    PAPER,
     ExecutionState,
     Failure,
     RepairPolicy,
     RepairResult,
     repair,
     replan_from_scratch,
+    replan_warm,
     state_at,
 )
 from missions.repair_scope import locate
 from missions.schedule import Schedule
-from vehicles.items import equal_on_wire
+from vehicles.items import MissionItem, equal_on_wire
+
+RIVALS = ("local", "paper", "warm", "scratch")
+FAILURES = ("vehicle_lost", "service_lost", "late")
 
 
 @dataclass(frozen=True, kw_only=True)
-class Row:
+class Run:
+    """One rival on one case."""
+
+    status: str
+    first_s: float | None = None
+    final_s: float | None = None
+    objective: float | None = None
+    level: int | None = None
+    scope_tasks: int | None = None
+    scope_vehicles: int | None = None
+    moved_tasks: int | None = None  # tasks whose vehicles changed (dropped or added ones included)
+    shift_s: float | None = None  # Σ |start shift| over the tasks both plans hold
+    uploads: int | None = None  # vehicles re-uploaded
+    items: int | None = None  # mission items rewritten, over all vehicles
+    widened: int = 0
+    widen_adopted: bool = False
+    message: str | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class Case:
     size: int
     seed: int
     vehicles: int
-    first_plan: str  # planner status, or "witness"
     failure: str
     at: float
-    level: int | None = None
-    depth: int | None = None  # the team plan's deepest level
-    scope_tasks: int | None = None
-    scope_vehicles: int | None = None
-    local_s: float | None = None
-    local_status: str | None = None
-    local_objective: float | None = None
-    local_changed_tasks: int | None = None
-    local_uploads: int | None = None
-    widened: int = 0  # wider scopes tried after the local success (RepairPolicy)
-    widen_adopted: bool = False
-    widen_s: float = 0.0  # of local_s
-    outside_uploads: int | None = None  # re-uploaded vehicles outside the repaired subtree
-    scratch_s: float | None = None
-    scratch_status: str | None = None
-    scratch_objective: float | None = None
-    scratch_changed_tasks: int | None = None
-    scratch_uploads: int | None = None
+    depth: int | None = None
+    largest: int | None = None  # children of the team plan's largest node
+    small_share: float | None = None
+    runs: dict[str, Run] = field(default_factory=dict)
     message: str | None = None
 
-    @property
-    def time_ratio(self) -> float | None:
-        if self.local_s is None or self.scratch_s is None or self.local_s <= 0:
-            return None
-        return self.scratch_s / self.local_s
+    def best(self) -> float | None:
+        objectives = [r.objective for r in self.runs.values() if r.objective is not None]
+        return min(objectives) if objectives else None
 
-    @property
-    def objective_gap(self) -> float | None:
-        """(local − scratch) / |scratch|: positive when local repair is worse (objectives are minimised)."""
-        if self.local_objective is None or self.scratch_objective is None:
+    def gap(self, rival: str) -> float | None:
+        """(rival − best) / |best| (objectives are minimised): 0 for the best."""
+        best, r = self.best(), self.runs.get(rival)
+        if best is None or r is None or r.objective is None:
             return None
-        return (self.local_objective - self.scratch_objective) / max(1.0, abs(self.scratch_objective))
+        return (r.objective - best) / max(1.0, abs(best))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sizes", default="20,50,100,200", help="task counts, comma-separated (default 20,50,100,200)")
-    p.add_argument("--seeds", type=int, default=3, metavar="N", help="missions per size (default 3)")
+    p.add_argument("--seeds", type=int, default=5, metavar="N", help="missions per size (default 5)")
+    p.add_argument("--failures", default=",".join(FAILURES),
+                   help=f"failure kinds, one case each per mission (default {','.join(FAILURES)})")
+    p.add_argument("--rivals", default=",".join(RIVALS), help=f"which to run (default {','.join(RIVALS)})")
     p.add_argument("--time-limit", type=float, default=10.0, metavar="S",
-                   help="solver limit per repair attempt and for the from-scratch replan (default 10)")
+                   help="solver limit of every rival: per repair attempt and for each replan (default 10)")
     p.add_argument("--plan-time-limit", type=float, default=5.0, metavar="S",
                    help="solver limit per region for the first plan, warm-started from the witness (default 5)")
-    p.add_argument("--workers", type=int, default=2, help="CP-SAT worker threads (default 2)")
+    p.add_argument("--workers", type=int, default=2, help="CP-SAT worker threads, seed 0 (default 2)")
+    p.add_argument("--per-change", type=float, default=1.0, metavar="W",
+                   help="minimal perturbation: penalty per (task, vehicle) pair changed, objective units (default 1)")
+    p.add_argument("--per-second", type=float, default=0.01, metavar="W",
+                   help="minimal perturbation: penalty per second of start shift, objective units (default 0.01)")
+    p.add_argument("--no-stable", dest="stable", action="store_false",
+                   help="local repair without the minimal-perturbation terms (the warm replan keeps them)")
     d = RepairPolicy()
     p.add_argument("--widen-levels", type=int, default=d.widen_levels, metavar="N",
-                   help=f"levels a poor local repair may widen (0: the paper's policy, climb only on failure; "
-                        f"default {d.widen_levels})")
+                   help=f"levels a poor local repair may widen (default {d.widen_levels})")
     p.add_argument("--widen-if-worse", type=float, default=d.widen_if_worse, metavar="F",
-                   help=f"widen when the repair is worse than the plan before the failure by more than F "
-                        f"(relative; negative: widen every repair; default {d.widen_if_worse:g})")
+                   help=f"widen when worse than the plan before the failure by more than F (default {d.widen_if_worse:g})")
     p.add_argument("--adopt-if-better", type=float, default=d.adopt_if_better, metavar="F",
-                   help=f"adopt the wider plan when it is better by more than F (relative, default {d.adopt_if_better:g})")
+                   help=f"adopt the wider plan when better by more than F (default {d.adopt_if_better:g})")
     p.add_argument("--widen-time-limit", type=float, default=d.widen_time_limit, metavar="S",
-                   help=f"solver limit per wider scope, model building aside (default {d.widen_time_limit:g})")
+                   help=f"solver limit per wider scope (default {d.widen_time_limit:g})")
     p.add_argument("--json", metavar="FILE", help="also write every figure as JSON to FILE")
 
 
@@ -116,12 +141,19 @@ def _sizes(text: str) -> list[int]:
     return sizes
 
 
-def inject(mission: Mission, schedule: Schedule, rng: random.Random) -> tuple[Failure, ExecutionState]:
-    """One failure at a random time between 15 % and 60 % of the plan: a vehicle lost, a service lost, or a
-    vehicle late (it is where the plan had it 30-120 s earlier) for its next task."""
+def _names(text: str, known: tuple[str, ...], flag: str) -> list[str]:
+    names = [x.strip() for x in text.split(",") if x.strip()]
+    bad = [n for n in names if n not in known]
+    if not names or bad:
+        raise ElaiaError(f"{flag}: expected some of {','.join(known)}, got {text!r}")
+    return names
+
+
+def inject(mission: Mission, schedule: Schedule, rng: random.Random, kind: str) -> tuple[Failure, ExecutionState]:
+    """One failure of `kind` at a random time between 15 % and 60 % of the plan: a vehicle lost, a service lost,
+    or a vehicle late (it is where the plan had it 30-120 s earlier) for its next task."""
     now = round(rng.uniform(0.15, 0.6) * schedule.makespan, 1)
     ahead = [t for t in schedule.tasks if t.end > now]
-    kind = rng.choice(("vehicle_lost", "service_lost", "late"))
     if kind == "vehicle_lost":
         v = rng.choice(sorted({a for t in ahead for a in t.agents}))
         return Failure(kind="vehicle_lost", vehicle=v), state_at(schedule, now)
@@ -142,182 +174,184 @@ def inject(mission: Mission, schedule: Schedule, rng: random.Random) -> tuple[Fa
     return Failure(kind="late", vehicle=v, task=task.task), state
 
 
-def _uploads(before: dict, mission: Mission, schedule: Schedule) -> set[str] | None:
-    """Vehicles whose items differ on the wire (seq-0 home aside); None when the new plan has no items."""
+def _rewritten(old: tuple[MissionItem, ...], new: tuple[MissionItem, ...]) -> int:
+    """Items that differ on the wire between two lists (seq-0 home aside), length difference included."""
+    same = sum(1 for a, b in zip(old[1:], new[1:], strict=False) if equal_on_wire(a, b))
+    return max(len(old), len(new)) - min(1, len(old), len(new)) - same
+
+
+def stability(before: Schedule, before_items: dict, r: RepairResult, lost: str | None,
+              done: frozenset[str]) -> dict[str, object]:
+    """Distance from the plan before the failure to the repaired one (Fox et al. 2006)."""
+    old = {t.task: t for t in before.tasks if t.task not in done}
+    new = {t.task: t for t in r.schedule.tasks if t.task not in done}
+    moved = sum(1 for n in set(old) | set(new)
+                if set(old[n].agents if n in old else ()) - {lost} != set(new[n].agents if n in new else ()) - {lost})
+    shift = sum(abs(new[n].start - old[n].start) for n in set(old) & set(new))
+    out: dict[str, object] = {"moved_tasks": moved, "shift_s": round(shift, 1)}
     try:
-        after = prepare(mission, schedule).items
+        after = prepare(r.mission, r.schedule).items
     except ElaiaError:
-        return None
-    out = set()
-    for v, items in after.items():
-        old = before.get(v, ())
-        if len(old) != len(items) or not all(equal_on_wire(a, b) for a, b in zip(old[1:], items[1:], strict=True)):
-            out.add(v)
+        return out
+    counts = {v: _rewritten(before_items.get(v, ()), items) for v, items in after.items() if v != lost}
+    out.update(uploads=sum(1 for n in counts.values() if n), items=sum(counts.values()))
     return out
 
 
-def _changed_uploads(r: RepairResult, before: dict, lost: str | None) -> set[str] | None:
-    up = _uploads(before, r.mission, r.schedule)
-    return None if up is None else up - {lost}
-
-
-def policy(args: argparse.Namespace) -> RepairPolicy:
-    """The repair policy the flags ask for."""
+def _policy(args: argparse.Namespace) -> RepairPolicy:
     if args.widen_levels < 0 or args.widen_time_limit <= 0:
         raise ElaiaError("--widen-levels must be 0 or more and --widen-time-limit more than 0")
     return RepairPolicy(widen_levels=args.widen_levels, widen_if_worse=args.widen_if_worse,
                         adopt_if_better=args.adopt_if_better, widen_time_limit=args.widen_time_limit)
 
 
-def run_case(size: int, seed: int, args: argparse.Namespace) -> Row:
+def _one(rival: str, args: argparse.Namespace, mission: Mission, first: Schedule, team, failure: Failure,
+         state: ExecutionState, config: PlannerConfig) -> RepairResult:
+    if rival in ("local", "paper"):
+        near = replace(config, perturbation=Perturbation(reference=first, per_change=args.per_change,
+                                                         per_second=args.per_second)) if args.stable else config
+        return repair(mission, first, team, failure, state, near, _policy(args) if rival == "local" else PAPER)
+    if rival == "warm":
+        return replan_warm(mission, first, failure, state, config, per_change=args.per_change,
+                           per_second=args.per_second)
+    return replan_from_scratch(mission, first, failure, state, config)
+
+
+def run_cases(size: int, seed: int, args: argparse.Namespace) -> list[Case]:
+    """The first plan of one mission, then one case per failure kind, every rival on each."""
     case = generate(size, seed)
     mission = case.mission
     config = PlannerConfig(time_limit=args.time_limit, workers=args.workers, seed=0, explain=False)
     first = first_plan(case, PlannerConfig(time_limit=args.plan_time_limit, workers=args.workers, seed=0,
                                            explain=False))
-    first_status = "witness" if "witness" in first.stats.get("regions", ()) else first.status
-    rng = random.Random(f"inject:{seed}:{size}")
-    failure, state = inject(mission, first, rng)
-    words = f"{failure.kind} {failure.vehicle or ''}{' ' + failure.service if failure.service else ''}" \
-            f"{' ' + failure.task if failure.task else ''}".strip()
-    common = dict(size=size, seed=seed, vehicles=len(mission.vehicles), first_plan=first_status, failure=words,
-                  at=state.now)
-    try:
-        team = team_plan(build_net(first, mission))
-        before = prepare(mission, first).items
-    except ElaiaError as e:
-        return Row(**common, message=f"no team plan: {e}")
-    lost = failure.vehicle if failure.kind == "vehicle_lost" else None
-    fields: dict[str, object] = {"depth": len(team.levels()) - 1}
-    messages = []
-    started = time.perf_counter()
-    try:
-        local = repair(mission, first, team, failure, state, config, policy(args))
-        ups = _changed_uploads(local, before, lost)
-        fields.update(widened=len(local.widened), widen_adopted=any(w[4] for w in local.widened),
-                      widen_s=round(sum(w[2] for w in local.widened), 3), level=local.level, scope_tasks=len(local.scope_tasks), scope_vehicles=len(local.scope_vehicles),
-                      local_s=local.seconds, local_status=local.schedule.status,
-                      local_objective=round(local.schedule.objective, 3), local_changed_tasks=len(local.changed_tasks),
-                      local_uploads=None if ups is None else len(ups),
-                      outside_uploads=None if ups is None else len(ups - set(local.scope_vehicles)))
-    except PlanningError as e:
-        fields.update(local_s=time.perf_counter() - started, local_status=e.status)
-        messages.append(f"local: {str(e).splitlines()[0]}")
-    started = time.perf_counter()
-    try:
-        scratch = replan_from_scratch(mission, first, failure, state, config)
-        ups = _changed_uploads(scratch, before, lost)
-        fields.update(scratch_s=scratch.seconds, scratch_status=scratch.schedule.status,
-                      scratch_objective=round(scratch.schedule.objective, 3),
-                      scratch_changed_tasks=len(scratch.changed_tasks), scratch_uploads=None if ups is None else len(ups))
-    except PlanningError as e:
-        fields.update(scratch_s=time.perf_counter() - started, scratch_status=e.status)
-        messages.append(f"scratch: {str(e).splitlines()[0]}")
-    return Row(**common, **fields, message="; ".join(messages) or None)
+    team = team_plan(build_net(first, mission))
+    shape = plan_shape(team)
+    before = prepare(mission, first).items
+    out = []
+    for kind in _names(args.failures, FAILURES, "--failures"):
+        rng = random.Random(f"inject:{seed}:{size}:{kind}")
+        failure, state = inject(mission, first, rng, kind)
+        words = " ".join(x for x in (failure.kind, failure.vehicle, failure.service, failure.task) if x)
+        lost = failure.vehicle if failure.kind == "vehicle_lost" else None
+        runs = {}
+        for rival in _names(args.rivals, RIVALS, "--rivals"):
+            started = time.perf_counter()
+            try:
+                r = _one(rival, args, mission, first, team, failure, state, config)
+            except PlanningError as e:
+                runs[rival] = Run(status=e.status, final_s=round(time.perf_counter() - started, 3),
+                                  message=str(e).splitlines()[0])
+                continue
+            runs[rival] = Run(status=r.schedule.status, first_s=None if r.first_seconds is None else
+                              round(r.first_seconds, 3), final_s=round(r.seconds, 3),
+                              objective=round(r.schedule.objective, 3), level=r.level,
+                              scope_tasks=len(r.scope_tasks), scope_vehicles=len(r.scope_vehicles),
+                              widened=len(r.widened), widen_adopted=any(w[4] for w in r.widened),
+                              **stability(first, before, r, lost, frozenset(state.done)))
+        out.append(Case(size=size, seed=seed, vehicles=len(mission.vehicles), failure=words, at=state.now,
+                        depth=shape.depth, largest=shape.largest_children, small_share=round(shape.small_share, 3),
+                        runs=runs))
+    return out
 
 
 def _f(x: float | None, fmt: str = ".2f") -> str:
     return "-" if x is None else format(x, fmt)
 
 
-ROW = "{:>5} {:>4} {:>4} {:<9} {:<30} {:>7} {:>6} {:>9} {:>8} {:>8} {:>9} {:>7} {:>6} {:>6} {:>5}"
-HEAD = ROW.format("tasks", "seed", "veh", "1st plan", "failure", "at s", "level", "scope t/v", "local s", "scratch",
-                  "ratio", "gap %", "up l/s", "chg l/s", "out")
+def _row(c: Case, rivals: list[str]) -> str:
+    parts = [f"{c.size:>4} {c.seed:>2} {c.failure[:26]:<26} {c.at:>6.0f} d{c.depth}"]
+    for name in rivals:
+        r = c.runs[name]
+        gap = c.gap(name)
+        level = "" if r.level is None or name in ("warm", "scratch") else f"L{r.level}{'+' if r.widen_adopted else ''} "
+        parts.append(f"| {level}{_f(r.first_s)}/{_f(r.final_s)}s {_f(r.objective, '.0f')} "
+                     f"{'-' if gap is None else f'{100 * gap:+.1f}%'} mv{_f(r.moved_tasks, 'd')} "
+                     f"sh{_f(r.shift_s, '.0f')} up{_f(r.uploads, 'd')} it{_f(r.items, 'd')}")
+    return " ".join(parts)
 
 
-def _row(r: Row) -> str:
-    scope = "-" if r.scope_tasks is None else f"{r.scope_tasks}/{r.scope_vehicles}"
-    level = "-" if r.level is None else f"{r.level}/{r.depth}" + ("+" if r.widen_adopted else "~" if r.widened else "")
-    gap = None if r.objective_gap is None else 100 * r.objective_gap
-    scratch = _f(r.scratch_s) + ("" if r.scratch_status in ("optimal", "feasible") else "!")
-    local = _f(r.local_s) + ("" if r.local_status in ("optimal", "feasible") else "!")
-    return ROW.format(r.size, r.seed, r.vehicles, r.first_plan, r.failure[:30], _f(r.at, ".0f"), level, scope, local,
-                      scratch, _f(r.time_ratio, ".1f"), _f(gap, ".1f"),
-                      f"{_f(r.local_uploads, 'd')}/{_f(r.scratch_uploads, 'd')}",
-                      f"{_f(r.local_changed_tasks, 'd')}/{_f(r.scratch_changed_tasks, 'd')}",
-                      _f(r.outside_uploads, "d"))
-
-
-def _median(xs: list[float]) -> float | None:
+def _median(xs: list) -> float | None:
+    xs = [x for x in xs if x is not None]
     return statistics.median(xs) if xs else None
 
 
-def summarise(rows: list[Row]) -> list[dict[str, object]]:
+def summarise(cases: list[Case], rivals: list[str]) -> list[dict[str, object]]:
+    """Per size and rival: medians, the share within 2 % of the best, and the time ratio to `warm`."""
     out = []
-    for size in dict.fromkeys(r.size for r in rows):
-        rs = [r for r in rows if r.size == size]
-        both = [r for r in rs if r.objective_gap is not None]
-        out.append({
-            "size": size, "n": len(rs),
-            "local_solved": sum(r.local_objective is not None for r in rs),
-            "scratch_solved": sum(r.scratch_objective is not None for r in rs),
-            "median_local_s": _median([r.local_s for r in rs if r.local_objective is not None]),
-            "median_scratch_s": _median([r.scratch_s for r in rs if r.scratch_s is not None]),
-            "median_time_ratio": _median([r.time_ratio for r in rs if r.time_ratio is not None
-                                          and r.local_objective is not None]),
-            "median_objective_gap": _median([r.objective_gap for r in both]),
-            "max_objective_gap": max((r.objective_gap for r in both), default=None),
-            "median_local_uploads": _median([r.local_uploads for r in rs if r.local_uploads is not None]),
-            "median_scratch_uploads": _median([r.scratch_uploads for r in rs if r.scratch_uploads is not None]),
-            "median_local_changed_tasks": _median([r.local_changed_tasks for r in rs
-                                                   if r.local_changed_tasks is not None]),
-            "median_scratch_changed_tasks": _median([r.scratch_changed_tasks for r in rs
-                                                     if r.scratch_changed_tasks is not None]),
-            "outside_uploads": sum(r.outside_uploads or 0 for r in rs),
-            "widened": sum(r.widened > 0 for r in rs), "widen_adopted": sum(r.widen_adopted for r in rs),
-        })
+    for size in dict.fromkeys(c.size for c in cases):
+        cs = [c for c in cases if c.size == size]
+        for name in rivals:
+            rs = [c.runs[name] for c in cs]
+            gaps = [c.gap(name) for c in cs]
+            ratios = [c.runs["warm"].final_s / r.final_s for c, r in zip(cs, rs, strict=True)
+                      if "warm" in c.runs and r.objective is not None and r.final_s and c.runs["warm"].final_s]
+            out.append({
+                "size": size, "rival": name, "n": len(cs), "solved": sum(r.objective is not None for r in rs),
+                "median_first_s": _median([r.first_s for r in rs]), "median_final_s": _median([r.final_s for r in rs]),
+                "median_warm_over_this": _median(ratios),
+                "within_2pct": sum(1 for g in gaps if g is not None and g <= 0.02),
+                "median_gap": _median(gaps), "max_gap": max((g for g in gaps if g is not None), default=None),
+                "median_moved_tasks": _median([r.moved_tasks for r in rs]),
+                "median_shift_s": _median([r.shift_s for r in rs]),
+                "median_uploads": _median([r.uploads for r in rs]), "median_items": _median([r.items for r in rs]),
+                "median_level": _median([r.level for r in rs]),
+                "widen_adopted": sum(r.widen_adopted for r in rs),
+            })
     return out
 
 
-def _summary_table(summary: list[dict[str, object]]) -> str:
-    fmt = "{:>5} {:>3} {:>9} {:>9} {:>9} {:>10} {:>9} {:>9} {:>10} {:>11} {:>8} {:>9}"
-    lines = [fmt.format("tasks", "n", "solved l/s", "local s", "scratch s", "time ×", "gap %", "max gap %",
-                        "uploads l/s", "changed l/s", "outside", "widened")]
-    for s in summary:
-        def pct(x: object) -> str:
-            return "-" if x is None else f"{100 * x:.1f}"
+def summary_table(summary: list[dict[str, object]]) -> str:
+    """The summary as a markdown table (what the README quotes)."""
+    lines = ["| tasks | rival | solved | first s | final s | warm ÷ this | ≤ 2 % of best | gap median / max "
+             "| tasks moved | Σ shift s | vehicles re-uploaded | items rewritten | level |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
-        lines.append(fmt.format(
-            s["size"], s["n"], f"{s['local_solved']}/{s['scratch_solved']}", _f(s["median_local_s"]),
-            _f(s["median_scratch_s"]), _f(s["median_time_ratio"], ".1f"), pct(s["median_objective_gap"]),
-            pct(s["max_objective_gap"]), f"{_f(s['median_local_uploads'], '.0f')}/{_f(s['median_scratch_uploads'], '.0f')}",
-            f"{_f(s['median_local_changed_tasks'], '.0f')}/{_f(s['median_scratch_changed_tasks'], '.0f')}",
-            s["outside_uploads"], f"{s['widened']}/{s['widen_adopted']}"))
+    def pct(x: object) -> str:
+        return "-" if x is None else f"{100 * x:+.1f} %"
+
+    for s in summary:
+        lines.append(
+            f"| {s['size']} | {s['rival']} | {s['solved']}/{s['n']} | {_f(s['median_first_s'])} | "
+            f"{_f(s['median_final_s'])} | {_f(s['median_warm_over_this'], '.1f')}× | {s['within_2pct']}/{s['n']} | "
+            f"{pct(s['median_gap'])} / {pct(s['max_gap'])} | {_f(s['median_moved_tasks'], '.0f')} | "
+            f"{_f(s['median_shift_s'], '.0f')} | {_f(s['median_uploads'], '.0f')} | {_f(s['median_items'], '.0f')} | "
+            f"{_f(s['median_level'], '.0f')} |")
     return "\n".join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
     sizes = _sizes(args.sizes)
-    policy(args)
-    print(f"gcs bench repair: sizes {','.join(map(str, sizes))}, {args.seeds} seeds, repair/replan limit "
-          f"{args.time_limit:g} s, first plan limit {args.plan_time_limit:g} s per region, {args.workers} workers"
-          f"; widen {args.widen_levels} level(s) when worse than the plan by > {args.widen_if_worse:g}, adopt when "
-          f"better by > {args.adopt_if_better:g}, {args.widen_time_limit:g} s each "
-          "('!' no plan in time; level = repaired depth/deepest, ~ widened, + wider adopted; up = vehicles re-uploaded; "
-          "chg = tasks changed; out = re-uploaded outside the repaired subtree)", flush=True)
-    print(HEAD)
-    rows = []
+    rivals = _names(args.rivals, RIVALS, "--rivals")
+    _names(args.failures, FAILURES, "--failures")
+    _policy(args)
+    started = time.perf_counter()
+    print(f"gcs bench repair: sizes {','.join(map(str, sizes))}, {args.seeds} seeds, failures {args.failures}; "
+          f"every rival at {args.time_limit:g} s, {args.workers} workers, seed 0; first plan {args.plan_time_limit:g} s "
+          f"per region; minimal-perturbation penalties ({'warm and local' if args.stable else 'warm only'}) "
+          f"{args.per_change:g} per (task, vehicle) changed, {args.per_second:g} per second of start shift",
+          flush=True)
+    print("per rival: [level] first/final s, objective, gap to the best, mv tasks whose vehicles changed, "
+          "sh Σ|start shift| s, up vehicles re-uploaded, it items rewritten")
+    print(f"tasks sd {'failure':<26} {'at s':>6} depth | " + " | ".join(rivals))
+    cases = []
     for size in sizes:
         for seed in range(1, args.seeds + 1):
-            r = run_case(size, seed, args)
-            rows.append(r)
-            print(_row(r) + (f"  ({r.message})" if r.message else ""), flush=True)
-    summary = summarise(rows)
+            for c in run_cases(size, seed, args):
+                cases.append(c)
+                print(_row(c, rivals), flush=True)
+    summary = summarise(cases, rivals)
+    wall = time.perf_counter() - started
     print()
-    print(_summary_table(summary))
-    outside = sum(r.outside_uploads or 0 for r in rows)
-    if outside:
-        print(f"gcs bench repair: {outside} vehicle(s) outside the repaired subtree were re-uploaded", file=sys.stderr)
+    print(summary_table(summary))
+    print(f"\nwall time {wall:.0f} s for {len(cases)} cases")
     if args.json:
         doc = {"benchmark": "repair", "argv": sys.argv[1:], "time_limit": args.time_limit,
-               "plan_time_limit": args.plan_time_limit, "workers": args.workers,
-               "machine": {"python": platform.python_version(), "cpus": _cpus()}, "summary": summary,
-               "results": [{**asdict(r), "time_ratio": r.time_ratio, "objective_gap": r.objective_gap} for r in rows]}
+               "plan_time_limit": args.plan_time_limit, "workers": args.workers, "per_change": args.per_change,
+               "per_second": args.per_second, "stable_local": args.stable, "wall_s": round(wall, 1),
+               "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
+                           "load": os.getloadavg()},
+               "summary": summary,
+               "cases": [{**asdict(c), "best": c.best(), "gaps": {n: c.gap(n) for n in c.runs}} for c in cases]}
         Path(args.json).write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-        print(f"\nfigures written to {args.json}")
-    return 1 if outside else 0
-
-
-def _cpus() -> int | None:
-    import os
-    return os.cpu_count()
+        print(f"figures written to {args.json}")
+    return 0

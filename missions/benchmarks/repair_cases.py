@@ -206,10 +206,17 @@ def generate(n_tasks: int, seed: int) -> RepairCase:
 
 
 def first_plan(case: RepairCase, config: PlannerConfig) -> Schedule:
-    """Each region planned alone with its own team (its witness part where the planner finds nothing), merged."""
+    """Each region planned alone with its own team (its witness part where the planner finds nothing), merged;
+    then each region again, free to use the slack the slowest region leaves it.
+
+    Only the latest region's end counts in the mission's makespan: alone, a region that finishes
+    early drops optional tasks that the mission would do for free (generated 100 tasks: a
+    whole-team replan after any failure gained 10-20 % by adding them, whatever the failure). The
+    second pass plans each region for reward and cost alone, every task ending by that makespan.
+    """
     m, witness = case.mission, case.witness
     regions = sorted({v.start for v in m.vehicles.values()})
-    tasks, legs = [], []
+    parts: dict[str, tuple[Mission, Schedule]] = {}
     statuses = set()
     for depot in regions:
         prefix = depot[:-1]  # "r3d" -> "r3"
@@ -225,9 +232,24 @@ def first_plan(case: RepairCase, config: PlannerConfig) -> Schedule:
             statuses.add(part.status)
         except PlanningError:
             statuses.add("witness")
-        tasks += part.tasks
-        legs += part.travel
-    tasks.sort(key=lambda e: (e.start, e.end, e.task))
+        parts[depot] = (sub, part)
+    makespan = max(p.makespan for _, p in parts.values())
+    for depot, (sub, part) in parts.items():
+        if part.makespan >= makespan:
+            continue
+        by_then = {n: replace(t, window=replace(t.window, end=(t.window.end[0] if t.window.end else 0.0,
+                                                               min(t.window.end[1] if t.window.end else makespan,
+                                                                   makespan))))
+                   for n, t in sub.tasks.items()}
+        slack = replace(sub, tasks=by_then, weights=replace(sub.weights, time=0.0))
+        try:
+            better = plan(slack, config, hint=part)
+        except PlanningError:
+            continue
+        if objective_value(slack, better.tasks, better.makespan) < objective_value(slack, part.tasks, part.makespan):
+            parts[depot] = (sub, better)
+    tasks = sorted((t for _, p in parts.values() for t in p.tasks), key=lambda e: (e.start, e.end, e.task))
+    legs = [leg for _, p in parts.values() for leg in p.travel]
     makespan = max(e.end for e in tasks)
     status = "optimal" if statuses == {"optimal"} else "feasible"
     return Schedule(mission=m.name, status=status, objective=objective_value(m, tasks, makespan), makespan=makespan,
