@@ -128,6 +128,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"adopt the wider plan when better by more than F (default {d.adopt_if_better:g})")
     p.add_argument("--widen-time-limit", type=float, default=d.widen_time_limit, metavar="S",
                    help=f"solver limit per wider scope (default {d.widen_time_limit:g})")
+    p.add_argument("--widen-max-share", type=float, default=d.widen_max_share, metavar="F",
+                   help=f"never widen into a scope of more than F of the fleet (default {d.widen_max_share:g})")
+    p.add_argument("--borrow", type=int, default=d.borrow, metavar="N",
+                   help=f"then borrow up to N vehicles of other subteams for a still poor repair (default {d.borrow})")
     p.add_argument("--json", metavar="FILE", help="also write every figure as JSON to FILE")
 
 
@@ -199,10 +203,12 @@ def stability(before: Schedule, before_items: dict, r: RepairResult, lost: str |
 
 
 def _policy(args: argparse.Namespace) -> RepairPolicy:
-    if args.widen_levels < 0 or args.widen_time_limit <= 0:
-        raise ElaiaError("--widen-levels must be 0 or more and --widen-time-limit more than 0")
+    if args.widen_levels < 0 or args.borrow < 0 or args.widen_time_limit <= 0 or not 0 < args.widen_max_share <= 1:
+        raise ElaiaError("--widen-levels and --borrow must be 0 or more, --widen-time-limit more than 0 and --widen-max-share "
+                         "in (0, 1]")
     return RepairPolicy(widen_levels=args.widen_levels, widen_if_worse=args.widen_if_worse,
-                        adopt_if_better=args.adopt_if_better, widen_time_limit=args.widen_time_limit)
+                        adopt_if_better=args.adopt_if_better, widen_time_limit=args.widen_time_limit,
+                        widen_max_share=args.widen_max_share, borrow=args.borrow)
 
 
 def _one(rival: str, args: argparse.Namespace, mission: Mission, first: Schedule, team, failure: Failure,
