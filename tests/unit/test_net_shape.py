@@ -32,6 +32,7 @@ def test_generated_missions_reduce_into_a_deep_hierarchy_of_small_subteams(tasks
     assert shape.depth >= 3
     assert shape.most_direct_tasks <= tasks / 2
     assert shape.small_share >= 0.8
+    assert shape.team_children <= 8  # the old root transfer of the 40-task plan: 15 children, all 8 vehicles
     # the transfer region at the root of the 40-task plan had 15 children over the whole team and
     # mission; split into the parts that interact, no node holds more than a handful of places
     transfers = [n for n in plan.tree.nodes if plan.node(n).rule == "xfer"]

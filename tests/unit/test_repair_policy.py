@@ -101,3 +101,24 @@ def test_from_scratch_holds_and_is_no_worse_than_the_paper_repair(case):
         if "r0uav2" not in s.task(name).agents:
             assert scratch.schedule.task(name) == s.task(name)  # carrying on
     assert scratch.schedule.objective <= repair(m, s, team, failure, state, CONFIG, PAPER).schedule.objective + 1e-6
+
+
+def test_a_still_poor_repair_borrows_the_nearest_vehicles_of_other_subteams_their_tasks_kept():
+    c = generate(60, 1)  # six regions on a ring: r0's neighbours are r1 and r5
+    m, s = c.mission, c.witness
+    team = team_plan(build_net(s, m))
+    failure, state = Failure(kind="vehicle_lost", vehicle="r0uav1"), state_at(s, NOW)
+    paper = repair(m, s, team, failure, state, CONFIG, PAPER)
+    assert paper.widened == () and set(paper.scope_vehicles) == {"r0uav2", "r0ugv"}
+    # always try, always adopt: what is borrowed and what the lenders keep is what is under test
+    eager = RepairPolicy(widen_levels=0, borrow=3, widen_if_worse=-1.0, adopt_if_better=-1.0, widen_time_limit=60.0)
+    lent = repair(m, s, team, failure, state, CONFIG, eager)
+    assert lent.widened and lent.widened[-1][0] == paper.node and lent.widened[-1][4]
+    lenders = set(lent.scope_vehicles) - set(paper.scope_vehicles)
+    assert len(lenders) == 3 and all(v[:2] in ("r1", "r5") for v in lenders), lenders
+    assert set(lent.scope_tasks) == set(paper.scope_tasks)
+    for v in lenders:  # a lender's own tasks stay as they were
+        mine = {t.task: t for t in s.tasks if v in t.agents and t.end > NOW}
+        assert all(lent.schedule.task(n).agents[v] == t.agents[v] and lent.schedule.task(n).start == t.start
+                   for n, t in mine.items())
+    assert check(restored(lent, m), lent.schedule) == []
