@@ -97,7 +97,10 @@ class RepairPolicy:
     whole-team replan, which on 200 tasks spent the whole widening time building its model and found
     nothing better (generated 200 tasks, 60 vehicles: 6.6 s for no gain). Last, a repair still poor
     borrows up to `borrow` vehicles from other subteams (paper, example 4: a subteam asks the others
-    for an agent): the nearest that offer a service the scope needs, their own tasks kept fixed.
+    for an agent): the nearest that offer a service the scope needs, their own tasks kept fixed;
+    and if that is still poor, with the lenders' subteams, their tasks free to move as well
+    (`borrow_teams`; generated 100 tasks, a copter lost: 332 alone, 332 with lenders, 262 with
+    their subteams, 254 from scratch over the whole team).
     """
 
     widen_levels: int = 2
@@ -106,9 +109,10 @@ class RepairPolicy:
     widen_time_limit: float = 5.0
     widen_max_share: float = 0.5
     borrow: int = 3  # then, if still poor: the scope with up to this many vehicles lent by other subteams
+    borrow_teams: bool = True  # and then with the lenders' subteams and their tasks as well
 
 
-PAPER = RepairPolicy(widen_levels=0, borrow=0)  # climb only when a scope finds no repair
+PAPER = RepairPolicy(widen_levels=0, borrow=0, borrow_teams=False)  # climb only when a scope finds no repair
 
 
 def _relative(worse: float, better: float) -> float:
@@ -529,19 +533,40 @@ def _widen(ctx: _Context, team: TeamPlan, parents: list[str], adopted: _Adopted,
         widened.append((nid, status, round(secs, 4), None if outcome is None else outcome.schedule.objective, better))
         if better:
             adopted = (nid, scope, crew, outcome)
-    current = adopted[3].schedule.objective
-    left = config.time_limit - total
     lenders = _lenders(ctx, adopted[1], everyone - adopted[2], policy.borrow)
-    if lenders and left > 0 and _relative(current, before) > policy.widen_if_worse:
-        nid, scope, crew = adopted[0], adopted[1], adopted[2] | lenders
+    nid, base_scope, base_crew = adopted[0], adopted[1], adopted[2]
+    # the lenders alone, their tasks fixed; then with their subteams' tasks, everyone free to swap
+    teams = [_lender_team(ctx, team, nid, v, everyone) for v in sorted(lenders)]
+    steps = [(base_scope, base_crew | lenders, False),
+             (base_scope.union(*(t for t, _ in teams)), base_crew.union(lenders, *(c for _, c in teams)), True)]
+    if not policy.borrow_teams:
+        steps = steps[:1]
+    for scope, crew, release in steps if lenders else ():
+        current = adopted[3].schedule.objective
+        left = config.time_limit - total
+        if left <= 0 or _relative(current, before) <= policy.widen_if_worse or (scope, crew) in tried \
+                or len(crew) > policy.widen_max_share * len(everyone):
+            break
+        tried.add((scope, crew))
         limited = replace(config, time_limit=min(policy.widen_time_limit, left))
-        status, outcome, secs = _attempt(ctx, scope, crew, limited, hint=adopted[3].schedule)
+        status, outcome, secs = _attempt(ctx, scope, crew, limited, hint=adopted[3].schedule, release=release)
         total += secs
         better = outcome is not None and _relative(current, outcome.schedule.objective) > policy.adopt_if_better
         widened.append((nid, status, round(secs, 4), None if outcome is None else outcome.schedule.objective, better))
         if better:
             adopted = (nid, scope, crew, outcome)
     return adopted, widened, total
+
+
+def _lender_team(ctx: _Context, team: TeamPlan, nid: str, v: str, everyone: frozenset[str]
+                 ) -> tuple[frozenset[str], frozenset[str]]:
+    """The smallest subtree beside nid's branch that holds vehicle v: its unfinished tasks and vehicles."""
+    path = {*team.ancestors(nid), nid}
+    for a in reversed(team.ancestors(nid)):
+        for c in team.children(a):
+            if c not in path and v in team.node(c).agents:
+                return _scope(ctx, team, c, everyone)
+    return frozenset(), frozenset({v})
 
 
 def _lenders(ctx: _Context, scope: frozenset[str], others: frozenset[str], n: int) -> frozenset[str]:

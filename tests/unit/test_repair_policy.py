@@ -112,8 +112,8 @@ def test_a_still_poor_repair_borrows_the_nearest_vehicles_of_other_subteams_thei
     assert paper.widened == () and set(paper.scope_vehicles) == {"r0uav2", "r0ugv"}
     # always try, always adopt: what is borrowed and what the lenders keep is what is under test
     eager = RepairPolicy(widen_levels=0, borrow=3, widen_if_worse=-1.0, adopt_if_better=-1.0, widen_time_limit=60.0)
-    lent = repair(m, s, team, failure, state, CONFIG, eager)
-    assert lent.widened and lent.widened[-1][0] == paper.node and lent.widened[-1][4]
+    lent = repair(m, s, team, failure, state, CONFIG, replace(eager, borrow_teams=False))
+    assert len(lent.widened) == 1 and lent.widened[0][0] == paper.node and lent.widened[0][4]
     lenders = set(lent.scope_vehicles) - set(paper.scope_vehicles)
     assert len(lenders) == 3 and all(v[:2] in ("r1", "r5") for v in lenders), lenders
     assert set(lent.scope_tasks) == set(paper.scope_tasks)
@@ -122,3 +122,10 @@ def test_a_still_poor_repair_borrows_the_nearest_vehicles_of_other_subteams_thei
         assert all(lent.schedule.task(n).agents[v] == t.agents[v] and lent.schedule.task(n).start == t.start
                    for n, t in mine.items())
     assert check(restored(lent, m), lent.schedule) == []
+    # then the lenders' subteams join, their tasks free to move: the neighbouring regions' whole teams
+    joined = repair(m, s, team, failure, state, CONFIG, eager)
+    assert len(joined.widened) == 2 and joined.widened[-1][4]
+    assert {v[:2] for v in joined.scope_vehicles} <= {"r0", "r1", "r5"} and set(joined.scope_vehicles) >= lenders
+    assert set(joined.scope_tasks) > set(paper.scope_tasks)
+    assert set(joined.changed_vehicles) <= set(joined.scope_vehicles)
+    assert check(restored(joined, m), joined.schedule) == []
