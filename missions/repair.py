@@ -6,7 +6,8 @@ hierarchical team plan whose subtree contains all of them, re-solves that node's
 tasks with that node's vehicles (minus the failed vehicle) while everything else keeps its
 entry, and climbs one level whenever that is infeasible or finds nothing in time; the whole team
 comes last. After a success, `RepairPolicy` may also try the parents of a repair that lost much
-against the plan, adopting a wider one only when it is clearly better. Semantics chosen here:
+against the plan (up to half the fleet), then borrow vehicles of other subteams, adopting a wider
+plan only when it is clearly better. Semantics chosen here:
 
 - tasks in `done` keep their entries; a running task the failure does not hit keeps its entry
   (it carries on); a running task the failure hits is restarted from `now` (any recipe, any
@@ -525,14 +526,9 @@ def _widen(ctx: _Context, team: TeamPlan, parents: list[str], adopted: _Adopted,
             continue
         tried.add((scope, crew))
         levels += 1
-        limited = replace(config, time_limit=min(policy.widen_time_limit, left))
         # released anchors: at the root nothing stays fixed, and the planner keeps its lazy travel pairs
-        status, outcome, secs = _attempt(ctx, scope, crew, limited, hint=adopted[3].schedule, release=True)
+        adopted, secs = _try_wider(ctx, nid, scope, crew, True, adopted, config, policy, left, widened)
         total += secs
-        better = outcome is not None and _relative(current, outcome.schedule.objective) > policy.adopt_if_better
-        widened.append((nid, status, round(secs, 4), None if outcome is None else outcome.schedule.objective, better))
-        if better:
-            adopted = (nid, scope, crew, outcome)
     lenders = _lenders(ctx, adopted[1], everyone - adopted[2], policy.borrow)
     nid, base_scope, base_crew = adopted[0], adopted[1], adopted[2]
     # the lenders alone, their tasks fixed; then with their subteams' tasks, everyone free to swap
@@ -548,14 +544,21 @@ def _widen(ctx: _Context, team: TeamPlan, parents: list[str], adopted: _Adopted,
                 or len(crew) > policy.widen_max_share * len(everyone):
             break
         tried.add((scope, crew))
-        limited = replace(config, time_limit=min(policy.widen_time_limit, left))
-        status, outcome, secs = _attempt(ctx, scope, crew, limited, hint=adopted[3].schedule, release=release)
+        adopted, secs = _try_wider(ctx, nid, scope, crew, release, adopted, config, policy, left, widened)
         total += secs
-        better = outcome is not None and _relative(current, outcome.schedule.objective) > policy.adopt_if_better
-        widened.append((nid, status, round(secs, 4), None if outcome is None else outcome.schedule.objective, better))
-        if better:
-            adopted = (nid, scope, crew, outcome)
     return adopted, widened, total
+
+
+def _try_wider(ctx: _Context, nid: str, scope: frozenset[str], crew: frozenset[str], release: bool,
+               adopted: _Adopted, config: PlannerConfig, policy: RepairPolicy, left: float,
+               widened: list[tuple[str, str, float, float | None, bool]]) -> tuple[_Adopted, float]:
+    """One wider scope, warm-started from the adopted plan; adopted in turn only if clearly better."""
+    current = adopted[3].schedule.objective
+    limited = replace(config, time_limit=min(policy.widen_time_limit, left))
+    status, outcome, secs = _attempt(ctx, scope, crew, limited, hint=adopted[3].schedule, release=release)
+    better = outcome is not None and _relative(current, outcome.schedule.objective) > policy.adopt_if_better
+    widened.append((nid, status, round(secs, 4), None if outcome is None else outcome.schedule.objective, better))
+    return ((nid, scope, crew, outcome) if better else adopted), secs
 
 
 def _lender_team(ctx: _Context, team: TeamPlan, nid: str, v: str, everyone: frozenset[str]
