@@ -6,7 +6,8 @@ hierarchical team plan whose subtree contains all of them, re-solves that node's
 tasks with that node's vehicles (minus the failed vehicle) while everything else keeps its
 entry, and climbs one level whenever that is infeasible or finds nothing in time; the whole team
 comes last. After a success, `RepairPolicy` may also try the parents of a repair that lost much
-against the plan, adopting a wider one only when it is clearly better. Semantics chosen here:
+against the plan (up to half the fleet), then borrow vehicles of other subteams, adopting a wider
+plan only when it is clearly better. Semantics chosen here:
 
 - tasks in `done` keep their entries; a running task the failure does not hit keeps its entry
   (it carries on); a running task the failure hits is restarted from `now` (any recipe, any
@@ -32,7 +33,7 @@ from typing import Literal
 from missions.errors import ElaiaError, PlanningError
 from missions.model import Mission
 from missions.net.hierarchy import TeamPlan
-from missions.planner import PlannerConfig, objective_value
+from missions.planner import Perturbation, PlannerConfig, objective_value
 from missions.planner import plan as solve
 from missions.repair_scope import EPS, SubProblem, Where, add_point, back_off, build, locate
 from missions.schedule import Schedule, ScheduledTask, TravelLeg
@@ -81,6 +82,7 @@ class RepairResult:
     attempts: tuple[tuple[str, str, float], ...]  # (node id, status, seconds) climbing the hierarchy
     # (node id, status, seconds, objective or None, adopted) for each wider scope tried after a success
     widened: tuple[tuple[str, str, float, float | None, bool], ...] = ()
+    first_seconds: float | None = None  # when the first plan was there (all attempts before it included)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -92,16 +94,26 @@ class RepairPolicy:
     repaired plan, within `widen_time_limit` s; the wider plan is adopted only if it beats the
     adopted one by more than `adopt_if_better` (relative), so that locality wins ties. Up to
     `widen_levels` levels, and never past the planner's time limit in all. `widen_levels=0` is the
-    paper's policy.
+    paper's policy. A scope with more than `widen_max_share` of the fleet is not tried: that is a
+    whole-team replan, which on 200 tasks spent the whole widening time building its model and found
+    nothing better (generated 200 tasks, 60 vehicles: 6.6 s for no gain). Last, a repair still poor
+    borrows up to `borrow` vehicles from other subteams (paper, example 4: a subteam asks the others
+    for an agent): the nearest that offer a service the scope needs, their own tasks kept fixed;
+    and if that is still poor, with the lenders' subteams, their tasks free to move as well
+    (`borrow_teams`; generated 100 tasks, a copter lost: 332 alone, 332 with lenders, 262 with
+    their subteams, 254 from scratch over the whole team).
     """
 
     widen_levels: int = 2
     widen_if_worse: float = 0.02
     adopt_if_better: float = 0.02
     widen_time_limit: float = 5.0
+    widen_max_share: float = 0.5
+    borrow: int = 3  # then, if still poor: the scope with up to this many vehicles lent by other subteams
+    borrow_teams: bool = True  # and then with the lenders' subteams and their tasks as well
 
 
-PAPER = RepairPolicy(widen_levels=0)  # climb only when a scope finds no repair
+PAPER = RepairPolicy(widen_levels=0, borrow=0, borrow_teams=False)  # climb only when a scope finds no repair
 
 
 def _relative(worse: float, better: float) -> float:
@@ -412,7 +424,8 @@ def _merge(ctx: _Context, mission: Mission, scope: frozenset[str], crew: frozens
         mission=ctx.schedule.mission, status=solved.status if scope >= ctx.resolvable else "feasible",
         objective=objective_value(mission, tasks, makespan), makespan=makespan, solve_seconds=seconds,
         tasks=tuple(tasks), dropped=dropped, travel=tuple(sorted(travel, key=lambda leg: (leg.start, leg.agent))),
-        stats={"repaired_at": now, "sub_objective": solved.objective})
+        stats={"repaired_at": now, "sub_objective": solved.objective,
+               "first_solution_seconds": solved.stats.get("first_solution_seconds")})
     newly = tuple(sorted(set(dropped) - set(ctx.schedule.dropped) - set(ctx.state.done)))
     return _Outcome(schedule=schedule, mission=mission, changed_tasks=changed_tasks,
                     changed_vehicles=tuple(sorted(changed_vehicles)), dropped=newly)
@@ -420,13 +433,15 @@ def _merge(ctx: _Context, mission: Mission, scope: frozenset[str], crew: frozens
 
 def _result(outcome: _Outcome, *, level: int, node: str, scope: frozenset[str], crew: frozenset[str],
             seconds: float, attempts: list[tuple[str, str, float]],
-            widened: list[tuple[str, str, float, float | None, bool]] | None = None) -> RepairResult:
+            widened: list[tuple[str, str, float, float | None, bool]] | None = None,
+            first: float | None = None) -> RepairResult:
     schedule = replace(outcome.schedule, solve_seconds=seconds)
     return RepairResult(schedule=schedule, mission=outcome.mission, level=level, node=node,
                         scope_tasks=tuple(sorted(scope)), scope_vehicles=tuple(sorted(crew)),
                         changed_tasks=outcome.changed_tasks, changed_vehicles=outcome.changed_vehicles,
                         dropped=outcome.dropped, seconds=seconds, attempts=tuple(attempts),
-                        widened=tuple(widened or ()))
+                        widened=tuple(widened or ()),
+                        first_seconds=seconds if first is None else min(first, seconds))
 
 
 def _quiet(config: PlannerConfig | None) -> PlannerConfig:
@@ -465,11 +480,12 @@ def repair(mission: Mission, schedule: Schedule, plan: TeamPlan, failure: Failur
         total += secs
         attempts.append((nid, status, round(secs, 4)))
         if outcome is not None:
+            first = total - secs + (outcome.schedule.stats.get("first_solution_seconds") or secs)
             adopted = (nid, scope, crew, outcome)
             adopted, widened, total = _widen(ctx, team, chain[i + 1:], adopted, tried, everyone, quiet, policy, total)
             nid, scope, crew, outcome = adopted
             return _result(outcome, level=team.node(nid).depth, node=nid, scope=scope, crew=crew, seconds=total,
-                           attempts=attempts, widened=widened)
+                           attempts=attempts, widened=widened, first=first)
     tried_words = ", ".join(f"{n} {s}" for n, s, _ in attempts)
     raise PlanningError(f"no repair of mission '{mission.name}' for {failure.kind}, even with the whole team "
                         f"({tried_words})", status=attempts[-1][1] if attempts else "infeasible")
@@ -504,19 +520,74 @@ def _widen(ctx: _Context, team: TeamPlan, parents: list[str], adopted: _Adopted,
         if levels >= policy.widen_levels or left <= 0 or _relative(current, before) <= policy.widen_if_worse:
             break
         scope, crew = _scope(ctx, team, nid, everyone)
+        if len(crew) > policy.widen_max_share * len(everyone):
+            break  # the parents are wider still
         if (scope, crew) in tried or not crew:
             continue
         tried.add((scope, crew))
         levels += 1
-        limited = replace(config, time_limit=min(policy.widen_time_limit, left))
         # released anchors: at the root nothing stays fixed, and the planner keeps its lazy travel pairs
-        status, outcome, secs = _attempt(ctx, scope, crew, limited, hint=adopted[3].schedule, release=True)
+        adopted, secs = _try_wider(ctx, nid, scope, crew, True, adopted, config, policy, left, widened)
         total += secs
-        better = outcome is not None and _relative(current, outcome.schedule.objective) > policy.adopt_if_better
-        widened.append((nid, status, round(secs, 4), None if outcome is None else outcome.schedule.objective, better))
-        if better:
-            adopted = (nid, scope, crew, outcome)
+    lenders = _lenders(ctx, adopted[1], everyone - adopted[2], policy.borrow)
+    nid, base_scope, base_crew = adopted[0], adopted[1], adopted[2]
+    # the lenders alone, their tasks fixed; then with their subteams' tasks, everyone free to swap
+    teams = [_lender_team(ctx, team, nid, v, everyone) for v in sorted(lenders)]
+    steps = [(base_scope, base_crew | lenders, False),
+             (base_scope.union(*(t for t, _ in teams)), base_crew.union(lenders, *(c for _, c in teams)), True)]
+    if not policy.borrow_teams:
+        steps = steps[:1]
+    for scope, crew, release in steps if lenders else ():
+        current = adopted[3].schedule.objective
+        left = config.time_limit - total
+        if left <= 0 or _relative(current, before) <= policy.widen_if_worse or (scope, crew) in tried \
+                or len(crew) > policy.widen_max_share * len(everyone):
+            break
+        tried.add((scope, crew))
+        adopted, secs = _try_wider(ctx, nid, scope, crew, release, adopted, config, policy, left, widened)
+        total += secs
     return adopted, widened, total
+
+
+def _try_wider(ctx: _Context, nid: str, scope: frozenset[str], crew: frozenset[str], release: bool,
+               adopted: _Adopted, config: PlannerConfig, policy: RepairPolicy, left: float,
+               widened: list[tuple[str, str, float, float | None, bool]]) -> tuple[_Adopted, float]:
+    """One wider scope, warm-started from the adopted plan; adopted in turn only if clearly better."""
+    current = adopted[3].schedule.objective
+    limited = replace(config, time_limit=min(policy.widen_time_limit, left))
+    status, outcome, secs = _attempt(ctx, scope, crew, limited, hint=adopted[3].schedule, release=release)
+    better = outcome is not None and _relative(current, outcome.schedule.objective) > policy.adopt_if_better
+    widened.append((nid, status, round(secs, 4), None if outcome is None else outcome.schedule.objective, better))
+    return ((nid, scope, crew, outcome) if better else adopted), secs
+
+
+def _lender_team(ctx: _Context, team: TeamPlan, nid: str, v: str, everyone: frozenset[str]
+                 ) -> tuple[frozenset[str], frozenset[str]]:
+    """The smallest subtree beside nid's branch that holds vehicle v: its unfinished tasks and vehicles."""
+    path = {*team.ancestors(nid), nid}
+    for a in reversed(team.ancestors(nid)):
+        for c in team.children(a):
+            if c not in path and v in team.node(c).agents:
+                return _scope(ctx, team, c, everyone)
+    return frozenset(), frozenset({v})
+
+
+def _lenders(ctx: _Context, scope: frozenset[str], others: frozenset[str], n: int) -> frozenset[str]:
+    """Up to n vehicles of other subteams nearest to the scope's tasks, each offering a service one needs."""
+    if n <= 0 or not scope:
+        return frozenset()
+    m = ctx.repaired
+    needed = {s for t in scope for r in m.tasks[t].recipes for s in r.needs}
+    sites = [m.map.points[m.tasks[t].at] for t in scope if m.tasks[t].at in m.map.points]
+    ranked = []
+    for v in sorted(others):
+        if not needed & {s for s, u in m.vehicles[v].services.items() if u}:
+            continue
+        where = locate(ctx.mission, ctx.schedule, v, ctx.state.now, at_point=ctx.state.at_point,
+                       positions=ctx.state.positions)
+        xy = m.map.points[where.point] if where.point is not None else where.xy
+        ranked.append((min((math.dist(xy, p) for p in sites), default=0.0), v))
+    return frozenset(v for _, v in sorted(ranked)[:n])
 
 
 def replan_from_scratch(mission: Mission, schedule: Schedule, failure: Failure, state: ExecutionState,
@@ -528,7 +599,25 @@ def replan_from_scratch(mission: Mission, schedule: Schedule, failure: Failure, 
     if outcome is None:
         raise PlanningError(f"no plan for the rest of mission '{mission.name}' after {failure.kind} "
                             f"(solver status {status})", status=status)
-    return _result(outcome, level=-1, node="", scope=scope, crew=crew, seconds=secs, attempts=[("", status, secs)])
+    return _result(outcome, level=-1, node="", scope=scope, crew=crew, seconds=secs, attempts=[("", status, secs)],
+                   first=outcome.schedule.stats.get("first_solution_seconds"))
+
+
+def replan_warm(mission: Mission, schedule: Schedule, failure: Failure, state: ExecutionState,
+                config: PlannerConfig | None = None, *, per_change: float = 1.0,
+                per_second: float = 0.01) -> RepairResult:
+    """The strong rival: the whole team re-solves every unfinished task, warm-started from the current plan,
+    minimising the objective plus the distance to that plan (`Perturbation`); level 0."""
+    ctx = _context(mission, schedule, failure, state)
+    scope, crew = ctx.resolvable, frozenset(ctx.repaired.vehicles) - {ctx.lost}
+    near = replace(_quiet(config), perturbation=Perturbation(reference=schedule, per_change=per_change,
+                                                             per_second=per_second))
+    status, outcome, secs = _attempt(ctx, scope, crew, near, hint=schedule, release=True)
+    if outcome is None:
+        raise PlanningError(f"no warm-started replan of mission '{mission.name}' after {failure.kind} "
+                            f"(solver status {status})", status=status)
+    return _result(outcome, level=0, node="", scope=scope, crew=crew, seconds=secs, attempts=[("", status, secs)],
+                   first=outcome.schedule.stats.get("first_solution_seconds"))
 
 
 def _unchanged(ctx: _Context, team: TeamPlan) -> RepairResult:
