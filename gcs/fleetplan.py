@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from missions.model import Mission
 from missions.net.build import build_net
 from missions.net.petri import PlanNet
 from missions.schedule import Schedule
+from vehicles.fence_items import fence_items, rally_items
 from vehicles.from_plan import fleet_items
 from vehicles.items import MissionItem
 
@@ -21,9 +22,15 @@ class FleetPlan:
     schedule: Schedule
     net: PlanNet
     items: Mapping[str, tuple[MissionItem, ...]]
+    # the geofence (mission type 1) and rally points (type 2) of the vehicles that have them
+    fence: Mapping[str, tuple[MissionItem, ...]] = field(default_factory=dict)
+    rally: Mapping[str, tuple[MissionItem, ...]] = field(default_factory=dict)
 
 
 def prepare(mission: Mission, schedule: Schedule) -> FleetPlan:
     """Build the plan net and project it onto each vehicle's MAVLink items."""
     net = build_net(schedule, mission)
-    return FleetPlan(mission=mission, schedule=schedule, net=net, items=fleet_items(net, mission, schedule))
+    fence = {v: fence_items(mission.fence_of(v)) for v in mission.vehicles if mission.fence_of(v)}
+    rally = {v: rally_items(mission.rally_of(v)) for v in mission.vehicles if mission.rally_of(v)}
+    return FleetPlan(mission=mission, schedule=schedule, net=net, items=fleet_items(net, mission, schedule),
+                     fence=fence, rally=rally)

@@ -30,6 +30,8 @@ class UploadResult:
     seconds: float | None = None
     verified: bool = False
     error: str | None = None  # the operator's words, e.g. "vehicle stopped answering: …"
+    fence: int = 0  # geofence items uploaded and verified with the mission (mission type 1)
+    rally: int = 0  # rally points (mission type 2)
 
     @property
     def ok(self) -> bool:
@@ -42,21 +44,29 @@ ProgressFn = Callable[[str, str, int, int], None]  # vehicle, phase (wait/upload
 async def upload_fleet(mission: Mission, items: Mapping[str, Sequence[MissionItem]], *,
                        vehicles: Sequence[str] | None = None, wait: float = 10.0,
                        timeouts: ProtocolTimeouts | None = None, signing_key: SigningKey | None = None,
-                       tlog_dir: str | None = None, progress: ProgressFn | None = None) -> list[UploadResult]:
-    """Upload to the named vehicles (default all) concurrently; a failure never stops the others."""
+                       tlog_dir: str | None = None, progress: ProgressFn | None = None,
+                       fence: Mapping[str, Sequence[MissionItem]] | None = None,
+                       rally: Mapping[str, Sequence[MissionItem]] | None = None) -> list[UploadResult]:
+    """Upload to the named vehicles (default all) concurrently, each one's geofence and rally points after
+    its mission (each verified by download); a failure never stops the others."""
+    extra = {n: (tuple((fence or {}).get(n, ())), tuple((rally or {}).get(n, ()))) for n in items}
     names = list(vehicles) if vehicles is not None else list(items)
     by_link: dict[str, list[str]] = {}
     for name in names:
         by_link.setdefault(mission.vehicles[name].link, []).append(name)
     signing = SigningState(signing_key) if signing_key is not None else None  # one stream table, every link
-    groups = [_upload_link(url, group, mission, items, wait=wait, timeouts=timeouts, signing=signing,
+    groups = [_upload_link(url, group, mission, items, extra, wait=wait, timeouts=timeouts, signing=signing,
                            tlog_dir=tlog_dir, progress=progress) for url, group in by_link.items()]
     results = [r for rs in await asyncio.gather(*groups) for r in rs]
     order = {n: i for i, n in enumerate(names)}
     return sorted(results, key=lambda r: order[r.vehicle])
 
 
-async def _upload_link(url: str, names: list[str], mission: Mission, items: Mapping[str, Sequence[MissionItem]], *,
+Extra = Mapping[str, tuple[tuple[MissionItem, ...], tuple[MissionItem, ...]]]  # vehicle -> (fence, rally)
+
+
+async def _upload_link(url: str, names: list[str], mission: Mission, items: Mapping[str, Sequence[MissionItem]],
+                       extra: Extra, *,
                        wait: float, timeouts: ProtocolTimeouts | None, signing: SigningState | None,
                        tlog_dir: str | None, progress: ProgressFn | None) -> list[UploadResult]:
     tlog = None
@@ -66,28 +76,37 @@ async def _upload_link(url: str, names: list[str], mission: Mission, items: Mapp
     try:
         async with open_link(url, timeouts=timeouts, signing=signing, tlog=tlog) as link:
             return list(await asyncio.gather(*(
-                _upload_one(link, name, mission.vehicles[name].sysid, url, items[name], wait, progress)
+                _upload_one(link, name, mission.vehicles[name].sysid, url, items[name], extra[name], wait, progress)
                 for name in names)))
     except LinkError as e:
         return [UploadResult(vehicle=n, sysid=mission.vehicles[n].sysid, link=url, items=len(items[n]),
                              error=f"{e.title}: {e}") for n in names]
 
 
-async def _upload_one(link, name: str, sysid: int, url: str, items: Sequence[MissionItem], wait: float,
+async def _upload_one(link, name: str, sysid: int, url: str, items: Sequence[MissionItem],
+                      extra: tuple[tuple[MissionItem, ...], tuple[MissionItem, ...]], wait: float,
                       progress: ProgressFn | None) -> UploadResult:
     def report(phase: str):
         return (lambda ev: progress(name, phase, ev.done, ev.total)) if progress else None
 
     started = time.perf_counter()
+    stage = ""  # "fence" or "rally" once the mission is on board and verified
     try:
         if progress:
             progress(name, "wait", 0, len(items))
         await link.wait_vehicle(sysid, timeout=wait)
         await link.upload(sysid, items, progress=report("upload"))
         await link.verify(sysid, items, progress=report("verify"))
+        for what, more in zip(("fence", "rally"), extra, strict=True):
+            if more:
+                stage = what
+                await link.upload(sysid, more, progress=report(what), mission_type=more[0].mission_type)
+                await link.verify(sysid, more)
     except LinkError as e:
         error = f"{e.title}: {e}"
-        if isinstance(e, MissionRejected):
+        if stage:
+            error = f"{stage}: {error}"
+        if isinstance(e, MissionRejected) and not stage:
             error += await _left_after_refusal(link, sysid, items)
         return UploadResult(vehicle=name, sysid=sysid, link=url, items=len(items),
                             seconds=time.perf_counter() - started, error=error + _conflict(link, sysid, "; "))
@@ -95,7 +114,7 @@ async def _upload_one(link, name: str, sysid: int, url: str, items: Sequence[Mis
     # of the two is the vehicle the operator must say (before the first heartbeat, anyone could be first).
     return UploadResult(vehicle=name, sysid=sysid, link=url, items=len(items),
                         seconds=time.perf_counter() - started, verified=True,
-                        error=_conflict(link, sysid, "") or None)
+                        error=_conflict(link, sysid, "") or None, fence=len(extra[0]), rally=len(extra[1]))
 
 
 def _conflict(link, sysid: int, sep: str) -> str:

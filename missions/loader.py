@@ -18,10 +18,12 @@ from missions.limits import LIMITS, Limits
 from missions.model import (
     Colour,
     Event,
+    FenceZone,
     Goal,
     Map,
     Mission,
     Origin,
+    RallyPoint,
     Recipe,
     Road,
     ServiceCommand,
@@ -36,8 +38,9 @@ from missions.model import (
 KINDS = ("copter", "rover")
 EVENT_KINDS = ("predicted", "identified", "unidentified")
 TOP_KEYS = {"mission", "origin", "weights", "map", "vehicles", "goals", "tasks", "events", "reactions", "commands",
-            "resolution"}
-VEHICLE_KEYS = {"kind", "sysid", "link", "start", "speed", "services", "colours", "consumables", "payloads", "altitude"}
+            "resolution", "geofence", "rally"}
+VEHICLE_KEYS = {"kind", "sysid", "link", "start", "speed", "services", "colours", "consumables", "payloads", "altitude",
+                "geofence", "rally"}
 TASK_KEYS = {"at", "after", "max_latency", "window", "optional", "recipes"}
 RECIPE_KEYS = {"name", "needs", "duration", "reward", "cost", "consumes"}
 LINK_SCHEMES = ("udpin", "udpout", "tcp", "serial")  # what vehicles.link opens (transport.parse_url)
@@ -328,8 +331,10 @@ class _Validator:
             return None  # a section past its limit: reading the rest would only take long
         name = self.text(data.get("mission", "mission"), "mission") or "mission"
         origin = self.origin(data.get("origin"))
+        self.origin_ = origin
         weights = self.weights(data.get("weights"))
         mmap = self.map(data.get("map"), origin)
+        self.mmap_ = mmap
         self.raw_vehicles = data.get("vehicles") if isinstance(data.get("vehicles"), dict) else {}
         self.raw_tasks = data.get("tasks") if isinstance(data.get("tasks"), dict) else {}
         vehicles = self.vehicles(data.get("vehicles"), mmap)
@@ -338,12 +343,14 @@ class _Validator:
         events = self.events(data.get("events"), tasks, vehicles)
         reactions = self.reactions(data.get("reactions"))
         commands = self.commands(data.get("commands"))
+        geofence = self.geofence(data.get("geofence"), "geofence", origin, mmap)
+        rally = self.rally(data.get("rally"), "rally", origin, mmap)
         self.check_precedence_cycles(tasks)
         self.check_goal_cycles(goals)
         resolution = self.resolution(data.get("resolution"), tasks) if "resolution" in data else None
         mission = Mission(name=name, origin=origin, weights=weights, map=mmap, vehicles=vehicles,
                           tasks=tasks, goals=goals, events=events, reactions=reactions, commands=commands,
-                          source=source, resolution=resolution)
+                          source=source, resolution=resolution, geofence=geofence, rally=rally)
         self.partial = mission  # what did validate: the further checks see it even when others failed
         if self.problems:
             return None
@@ -489,6 +496,107 @@ class _Validator:
                 blocked.append((a, b))
         return Map(points=points, roads=tuple(roads), blocked=tuple(blocked))
 
+    def place(self, x: Any, path: str, origin: Origin, mmap: Map) -> tuple[float, float] | None:
+        """A position in degrees: [lat, lon], or the name of a map point."""
+        if isinstance(x, str):
+            name = self.point_ref(x, path, mmap.points)
+            return _latlon(origin, *mmap.points[name]) if name is not None else None
+        if not isinstance(x, list) or len(x) != 2:
+            self.err(path, f"expected [lat, lon] in degrees or a point of map.points, got {_type_name(x)} {_show(x)}")
+            return None
+        lat = self.number(x[0], _join(path, 0), minimum=-90, maximum=90, unit=" degrees (latitude)")
+        lon = self.number(x[1], _join(path, 1), minimum=-180, maximum=180, unit=" degrees (longitude)")
+        return None if lat is None or lon is None else (lat, lon)
+
+    def listed(self, raw: Any, path: str, noun: str, expected: str) -> list[Any]:
+        """A list section within its size limit (nothing: an empty one); else a problem and nothing to read."""
+        if raw is None:
+            return []
+        if not isinstance(raw, list):
+            self.err(path, f"expected {expected}, got {_type_name(raw)}")
+            return []
+        return raw if self.sized(raw, path, MAX_ENTRIES, noun) else []
+
+    def geofence(self, raw: Any, path: str, origin: Origin, mmap: Map) -> tuple[FenceZone, ...]:
+        """Inclusion and exclusion zones: {polygon: [...], inclusion: true|false} or {circle: {center, radius}, ...}."""
+        out = []
+        for i, zraw in enumerate(self.listed(raw, path, "zones", "a list of zones, each {polygon: [[lat, lon], ...], "
+                                             "inclusion: true} or {circle: {center: [lat, lon], radius: M}, "
+                                             "inclusion: false}")):
+            p = f"{path}[{i}]"
+            z = self.mapping(zraw, p, "a zone {polygon: [...]} or {circle: {...}} with inclusion: true|false")
+            self.keys(z, {"polygon", "circle", "inclusion"}, p)
+            shapes = [k for k in ("polygon", "circle") if k in z]
+            if len(shapes) != 1 and z:
+                self.err(p, "a zone is exactly one of 'polygon' or 'circle'" if shapes else
+                         "missing 'polygon' ([[lat, lon], ...]) or 'circle' ({center: [lat, lon], radius: M})")
+            inclusion = z.get("inclusion")
+            if "inclusion" not in z and z:
+                self.err(p, "missing required key 'inclusion' (true: stay inside, false: keep out)")
+            elif "inclusion" in z and not isinstance(inclusion, bool):
+                self.err(f"{p}.inclusion", f"expected true (stay inside) or false (keep out), got {_show(inclusion)}")
+                inclusion = None
+            zone = self._polygon(z["polygon"], f"{p}.polygon") if shapes == ["polygon"] else \
+                self._circle(z["circle"], f"{p}.circle") if shapes == ["circle"] else None
+            if zone is not None and isinstance(inclusion, bool):
+                out.append(replace(zone, inclusion=inclusion))
+        return tuple(out)
+
+    def _polygon(self, raw: Any, path: str) -> FenceZone | None:
+        if not isinstance(raw, list) or len(raw) < 3:
+            self.err(path, f"a polygon needs at least 3 vertices ([lat, lon] or point names), got "
+                           f"{len(raw) if isinstance(raw, list) else _type_name(raw)}"
+                           f"{'' if isinstance(raw, list) else ' ' + _show(raw)}")
+            return None
+        if not self.sized(raw, path, MAX_ENTRIES, "vertices"):
+            return None
+        vertices = [self.place(x, _join(path, j), self.origin_, self.mmap_) for j, x in enumerate(raw)]
+        if any(v is None for v in vertices):
+            return None
+        ring = tuple(v for v in vertices if v is not None)
+        # twice the area in degrees²: a polygon whose vertices lie on one line encloses nothing
+        area = sum(a[0] * b[1] - b[0] * a[1] for a, b in zip(ring, ring[1:] + ring[:1], strict=True))
+        if abs(area) < 1e-14:
+            self.err(path, "the polygon's vertices lie on one line: it encloses nothing")
+            return None
+        return FenceZone(inclusion=True, polygon=ring)
+
+    def _circle(self, raw: Any, path: str) -> FenceZone | None:
+        c = self.mapping(raw, path, "{center: [lat, lon], radius: M}")
+        self.keys(c, {"center", "radius"}, path)
+        for key in ("center", "radius"):
+            if key not in c and c:
+                self.err(path, f"missing required key '{key}'")
+        center = self.place(c["center"], f"{path}.center", self.origin_, self.mmap_) if "center" in c else None
+        radius = self.number(c["radius"], f"{path}.radius", positive=True, maximum=self.limits.offset_m,
+                             unit=" m") if "radius" in c else None
+        return FenceZone(inclusion=True, center=center, radius=radius) if center and radius else None
+
+    def rally(self, raw: Any, path: str, origin: Origin, mmap: Map) -> tuple[RallyPoint, ...]:
+        """Rally points: [lat, lon, alt] or {at: POINT or [lat, lon], alt: M} (alt above home)."""
+        out = []
+        for i, r in enumerate(self.listed(raw, path, "rally points", "a list of rally points, each [lat, lon, alt] "
+                                          "or {at: POINT, alt: M}")):
+            p = f"{path}[{i}]"
+            if isinstance(r, list) and len(r) == 3:
+                at, alt_raw, alt_path = self.place(r[:2], p, origin, mmap), r[2], _join(p, 2)
+            elif isinstance(r, dict):
+                self.keys(r, {"at", "alt"}, p)
+                for key in ("at", "alt"):
+                    if key not in r:
+                        self.err(p, f"missing required key '{key}'")
+                at = self.place(r["at"], f"{p}.at", origin, mmap) if "at" in r else None
+                alt_raw, alt_path = r.get("alt"), f"{p}.alt"
+            else:
+                self.err(p, f"expected [lat, lon, alt] or {{at: POINT, alt: M}}, got {_type_name(r)} {_show(r)}")
+                continue
+            has_alt = isinstance(r, list) or "alt" in r
+            alt = self.number(alt_raw, alt_path, minimum=0, maximum=self.limits.altitude_max,
+                              unit=" m above home") if has_alt else None
+            if at is not None and alt is not None:
+                out.append(RallyPoint(lat=at[0], lon=at[1], alt=alt))
+        return tuple(out)
+
     def point_ref(self, x: Any, path: str, points: dict[str, Any]) -> str | None:
         name = self.text(x, path)
         if name is not None and name not in points:
@@ -548,10 +656,13 @@ class _Validator:
             consumables = self.units(v.get("consumables"), f"{p}.consumables", integer=False, allow_zero=True)
             altitude = self.number(v["altitude"], f"{p}.altitude", positive=True, maximum=self.limits.altitude_max,
                                    unit=" m above home") if v.get("altitude") is not None else None
+            # a vehicle's own geofence or rally points replace the mission's ([] for none)
+            fence = self.geofence(v["geofence"], f"{p}.geofence", self.origin_, mmap) if "geofence" in v else None
+            rally = self.rally(v["rally"], f"{p}.rally", self.origin_, mmap) if "rally" in v else None
             if kind in KINDS and sysid is not None and not bad_link and start and speed:
                 out[str(name)] = Vehicle(name=str(name), kind=kind, sysid=int(sysid), link=link, start=start,
                                          speed=speed, services=services, colours=tuple(colours),
-                                         consumables=consumables, altitude=altitude)
+                                         consumables=consumables, altitude=altitude, geofence=fence, rally=rally)
         return out
 
     def tasks(self, raw: Any, mmap: Map, vehicles: dict[str, Vehicle]) -> dict[str, Task]:

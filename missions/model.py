@@ -61,6 +61,29 @@ class Colour:
 
 
 @dataclass(frozen=True, kw_only=True)
+class FenceZone:
+    """A geofence zone in degrees: a polygon (3+ vertices) or a circle (centre and radius in metres)."""
+
+    inclusion: bool  # True: stay inside; False: keep out
+    polygon: tuple[tuple[float, float], ...] = ()  # (lat, lon) vertices, in order
+    center: tuple[float, float] | None = None  # (lat, lon) of a circle
+    radius: float | None = None  # metres, a circle's
+
+    @property
+    def is_circle(self) -> bool:
+        return self.center is not None
+
+
+@dataclass(frozen=True, kw_only=True)
+class RallyPoint:
+    """A place to return to instead of home (MAV_CMD_NAV_RALLY_POINT); alt in metres above home."""
+
+    lat: float
+    lon: float
+    alt: float
+
+
+@dataclass(frozen=True, kw_only=True)
 class Vehicle:
     name: str
     kind: Kind
@@ -72,6 +95,8 @@ class Vehicle:
     colours: tuple[Colour, ...] = ()
     consumables: dict[str, float] = field(default_factory=dict)
     altitude: float | None = None  # cruise altitude above home (m); None: the kind's default
+    geofence: tuple[FenceZone, ...] | None = None  # None: the mission's
+    rally: tuple[RallyPoint, ...] | None = None  # None: the mission's
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -154,6 +179,18 @@ class Mission:
     # planner derives it from the times, as the loader does.
     resolution: float | None = None
     warnings: tuple[Problem, ...] = ()  # what the loader accepted but the operator should know
+    geofence: tuple[FenceZone, ...] = ()  # every vehicle's, unless it has its own
+    rally: tuple[RallyPoint, ...] = ()
+
+    def fence_of(self, vehicle: str) -> tuple[FenceZone, ...]:
+        """The geofence a vehicle flies with: its own if the file gives it one, else the mission's."""
+        own = self.vehicles[vehicle].geofence
+        return self.geofence if own is None else own
+
+    def rally_of(self, vehicle: str) -> tuple[RallyPoint, ...]:
+        """The rally points a vehicle is given: its own if the file gives them, else the mission's."""
+        own = self.vehicles[vehicle].rally
+        return self.rally if own is None else own
 
     def root_goals(self) -> tuple[str, ...]:
         """Goals that are no other goal's child: the mission's objectives."""

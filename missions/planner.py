@@ -422,8 +422,10 @@ class _Model:
                     m.add(tv.start >= earliest).only_enforce_if(x)
         self._before = self._precedes()
         # travel times depend on the vehicle only through its kind and speed: cache per class
-        cls = {n: (v.kind, v.speed) for n, v in self.mission.vehicles.items()}
-        times: dict[tuple[tuple[str, float], str, str], int | None] = {}
+        fences: dict[object, int] = {}  # and their geofence, when vehicles have their own
+        cls = {n: (v.kind, v.speed, fences.setdefault(v.geofence, len(fences)))
+               for n, v in self.mission.vehicles.items()}
+        times: dict[tuple[tuple[str, float, int], str, str], int | None] = {}
 
         def secs(vname: str, p: str, q: str) -> int | None:
             key = (cls[vname], p, q)
@@ -888,7 +890,10 @@ def _static_conflicts(mission: Mission, boundary: Boundary | None = None,
                 if not offered:
                     short.append(f"{s} (no vehicle offers it)")
                 elif have < need:
-                    short.append(f"{s} {need} needed, {have} can get there")
+                    fenced = [f"{n}: {why}" for n, v in mission.vehicles.items() if v.services.get(s, 0)
+                              and (why := travel.blocked(v, boundary.vehicle_at.get(n, (v.start, 0.0))[0], t.at))]
+                    short.append(f"{s} {need} needed, {have} can get there"
+                                 + (f" (geofence: {'; '.join(fenced)})" if fenced else ""))
             if not short:
                 break
             reasons.append(f"recipe '{r.name}' needs " + "; ".join(short))

@@ -1,4 +1,6 @@
-"""Travel times and paths: copters fly straight lines, rovers drive the shortest open road path."""
+"""Travel times and paths: copters fly straight lines, rovers drive the shortest open road path; both keep
+to their geofence (a copter routes around a zone through the map's points, a rover's road that crosses
+one is closed for it)."""
 
 from __future__ import annotations
 
@@ -8,7 +10,10 @@ from functools import cached_property
 
 import networkx as nx
 
-from missions.model import Mission, Vehicle
+from missions.fence import LocalZone, leg_problem, local_zones, point_problem
+from missions.model import FenceZone, Mission, Vehicle
+
+ROUTE_POINTS = 300  # map points beyond which a copter blocked by its fence is not routed around (n² legs)
 
 
 @dataclass(frozen=True)
@@ -29,6 +34,74 @@ class TravelModel:
     def __init__(self, mission: Mission) -> None:
         self.mission = mission
         self._from: dict[str, tuple[dict[str, float], dict[str, list[str]]]] = {}
+        # per geofence (vehicles may have their own): its zones in metres, its graphs and searches
+        self._zones: dict[tuple[FenceZone, ...], tuple[LocalZone, ...]] = {}
+        self._fenced: dict[tuple[tuple[FenceZone, ...], str, str], tuple[dict[str, float], dict[str, list[str]]]] = {}
+        self._graphs: dict[tuple[tuple[FenceZone, ...], str], nx.Graph] = {}
+
+    def _fence(self, vehicle: Vehicle) -> tuple[FenceZone, ...]:
+        return self.mission.geofence if vehicle.geofence is None else vehicle.geofence
+
+    def zones(self, vehicle: Vehicle) -> tuple[LocalZone, ...]:
+        """The vehicle's geofence in metres, labelled with its key path in the file."""
+        fence = self._fence(vehicle)
+        if fence not in self._zones:
+            path = "geofence" if vehicle.geofence is None else f"vehicles.{vehicle.name}.geofence"
+            self._zones[fence] = local_zones(self.mission.origin, fence, path)
+        return self._zones[fence]
+
+    def _fenced_graph(self, vehicle: Vehicle) -> nx.Graph:
+        """The legs this vehicle's fence allows: a rover's open roads, a copter's straight lines between
+        map points (none past ROUTE_POINTS points: then only direct legs are flown)."""
+        fence = self._fence(vehicle)
+        key = (fence, vehicle.kind)
+        if key not in self._graphs:
+            zones, pts = self.zones(vehicle), self.mission.map.points
+            g = nx.Graph()
+            if vehicle.kind == "copter":
+                names = [n for n, p in pts.items() if point_problem(zones, p) is None]
+                if len(names) <= ROUTE_POINTS:
+                    for i, a in enumerate(names):
+                        for b in names[i + 1:]:
+                            if leg_problem(zones, pts[a], pts[b]) is None:
+                                g.add_edge(a, b, length=self.mission.map.distance(a, b))
+            else:
+                for a, b, data in self.roads.edges(data=True):
+                    if leg_problem(zones, pts[a], pts[b]) is None:
+                        g.add_edge(a, b, length=data["length"])
+            self._graphs[key] = g
+        return self._graphs[key]
+
+    def _fenced_from(self, vehicle: Vehicle, a: str) -> tuple[dict[str, float], dict[str, list[str]]]:
+        key = (self._fence(vehicle), vehicle.kind, a)
+        if key not in self._fenced:
+            g = self._fenced_graph(vehicle)
+            self._fenced[key] = nx.single_source_dijkstra(g, a, weight="length") if a in g else ({a: 0.0}, {a: [a]})
+        return self._fenced[key]
+
+    def _ways(self, vehicle: Vehicle, a: str, b: str) -> tuple[dict[str, float], dict[str, list[str]]] | None:
+        """Lengths and paths from a when the vehicle's fence matters for a→b; None when it does not."""
+        if not self._fence(vehicle):
+            return None
+        if vehicle.kind == "copter":
+            pts = self.mission.map.points
+            if leg_problem(self.zones(vehicle), pts[a], pts[b]) is None:
+                return None  # the straight line is clear
+        return self._fenced_from(vehicle, a)
+
+    def blocked(self, vehicle: Vehicle, a: str | None, b: str) -> str | None:
+        """Why the fence keeps this vehicle from getting from a to b (for the infeasibility report), or None."""
+        if a is None or not self._fence(vehicle) or self.seconds(vehicle, a, b) is not None:
+            return None
+        zones, pts = self.zones(vehicle), self.mission.map.points
+        for name in (b, a):
+            why = point_problem(zones, pts[name])
+            if why is not None:
+                return f"{name} is {why}"
+        if vehicle.kind == "copter":
+            return (f"the straight line {a}-{b} {leg_problem(zones, pts[a], pts[b])}, and no way around it through "
+                    f"the map's points")
+        return f"the fence closes every road from {a} to {b}"
 
     @cached_property
     def roads(self) -> nx.Graph:
@@ -57,6 +130,10 @@ class TravelModel:
         """The way from a to b for this vehicle, or None when it cannot get there."""
         if a == b:
             return Route(path=(a,), length=0.0)
+        ways = self._ways(vehicle, a, b)
+        if ways is not None:
+            lengths, paths = ways
+            return Route(path=tuple(paths[b]), length=lengths[b]) if b in lengths else None
         if vehicle.kind == "copter":
             return Route(path=(a, b), length=self.mission.map.distance(a, b))
         lengths, paths = self._roads_from(a)
@@ -68,6 +145,10 @@ class TravelModel:
         """Travel time in seconds at the vehicle's speed, or None when unreachable."""
         if a == b:
             return 0.0
+        ways = self._ways(vehicle, a, b)
+        if ways is not None:
+            length = ways[0].get(b)
+            return None if length is None else length / vehicle.speed
         if vehicle.kind == "copter":
             return self.mission.map.distance(a, b) / vehicle.speed
         length = self._roads_from(a)[0].get(b)

@@ -45,13 +45,19 @@ def run(args: argparse.Namespace) -> int:
             return 2
     if args.dry_run and args.json:
         print(json.dumps([{"vehicle": n, "sysid": mission.vehicles[n].sysid, "kind": mission.vehicles[n].kind,
-                           "link": mission.vehicles[n].link, "items": [item_json(it) for it in fleet.items[n]]}
+                           "link": mission.vehicles[n].link, "items": [item_json(it) for it in fleet.items[n]],
+                           "fence": [item_json(it) for it in fleet.fence.get(n, ())],
+                           "rally": [item_json(it) for it in fleet.rally.get(n, ())]}
                           for n in names], indent=2))
         return 0
     if args.dry_run:
         for n in names:
             print(f"# {n} (sysid {mission.vehicles[n].sysid}, {mission.vehicles[n].kind}, {mission.vehicles[n].link})")
             print(format_items(fleet.items[n]))
+            for what, more in (("geofence", fleet.fence.get(n)), ("rally points", fleet.rally.get(n))):
+                if more:
+                    print(f"  {what} (mission type {more[0].mission_type}):")
+                    print(format_items(more))
             print()
         return 0
     if args.tlog:
@@ -68,10 +74,12 @@ def run(args: argparse.Namespace) -> int:
     timeouts = ProtocolTimeouts(**kw) if kw else None
     results = asyncio.run(upload_fleet(mission, fleet.items, vehicles=names, wait=args.wait, timeouts=timeouts,
                                        signing_key=signing_key_from(args), tlog_dir=args.tlog,
-                                       progress=None if args.json else ProgressBars(names)))
+                                       progress=None if args.json else ProgressBars(names),
+                                       fence=fleet.fence, rally=fleet.rally))
     if args.json:
         print(json.dumps([{"vehicle": r.vehicle, "sysid": r.sysid, "link": r.link, "items": r.items,
-                           "seconds": r.seconds, "verified": r.verified, "ok": r.ok, "error": r.error}
+                           "seconds": r.seconds, "verified": r.verified, "ok": r.ok, "error": r.error,
+                           "fence": r.fence, "rally": r.rally}
                           for r in results], indent=2))
     else:
         print(format_results(results))
@@ -86,11 +94,14 @@ def item_json(it: MissionItem) -> dict:
 
 
 def format_results(results) -> str:
-    rows = [("vehicle", "sysid", "items", "time", "verified")]
+    """The result table; fence and rally columns only when some vehicle has them."""
+    extra = any(r.fence or r.rally for r in results)
+    rows = [("vehicle", "sysid", "items", *(("fence", "rally") if extra else ()), "time", "verified")]
     for r in results:
-        rows.append((r.vehicle, str(r.sysid), str(r.items), f"{r.seconds:.2f} s" if r.seconds is not None else "-",
-                     "yes" if r.verified else "NO"))
-    widths = [max(len(row[i]) for row in rows) for i in range(5)]
+        counts = (str(r.fence), str(r.rally)) if extra else ()
+        rows.append((r.vehicle, str(r.sysid), str(r.items), *counts,
+                     f"{r.seconds:.2f} s" if r.seconds is not None else "-", "yes" if r.verified else "NO"))
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
     lines = ["  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)).rstrip() for row in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
     for r in results:

@@ -250,6 +250,8 @@ class Runner:
             self.tasks.append(loop.create_task(self._listen(url, link)))
         self._dispatch(ctrl.start(self.now(), onboard))
         await self._drain_uploads()
+        if not resume:
+            await self._upload_fences()
         if self.before_start is not None and not resume:
             await self.before_start()
         if resume:
@@ -374,6 +376,26 @@ class Runner:
         missing = [f"{n} ({r})" for n, r in zip(self.mission.vehicles, results, strict=True) if isinstance(r, BaseException)]
         if missing:
             raise RunError("vehicles not found: " + "; ".join(missing))
+
+    async def _upload_fences(self) -> None:
+        """Each vehicle's geofence and rally points (mission types 1, 2), verified, after its mission: a vehicle
+        whose fence is not on board is not started (the start gate sees it as not holding the plan)."""
+        async def one(v: str) -> None:
+            link, sysid = self.links[self.mission.vehicles[v].link], self.sysid[v]
+            for what, items in (("fence", self.fleet.fence.get(v, ())), ("rally", self.fleet.rally.get(v, ()))):
+                if not items or v not in self.onboard:
+                    continue
+                error = None
+                try:
+                    await link.upload(sysid, items, mission_type=items[0].mission_type)
+                    await link.verify(sysid, items)
+                except LinkError as e:
+                    error = f"{what} upload failed: {e.title}: {e}"
+                    self.onboard.pop(v, None)
+                    self.upload_errors[v] = error
+                self._record(Record(kind="fence_upload", time=self.now(), data={
+                    "vehicle": v, "what": what, "items": len(items), "ok": error is None, "error": error}))
+        await asyncio.gather(*(one(v) for v in self.mission.vehicles))
 
     async def _drain_uploads(self) -> None:
         await asyncio.gather(*(q.join() for q in self.queues.values()))
