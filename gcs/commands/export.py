@@ -74,11 +74,13 @@ def write_wpl(x: ExportInput, out: Path) -> list[Path]:
 
 
 def write_qgc_plan(x: ExportInput, out: Path) -> list[Path]:
-    """One QGroundControl `.plan` file per vehicle, with its planned home and speed (hoverSpeed for a copter)."""
+    """One QGroundControl `.plan` file per vehicle, with its planned home and speed (hoverSpeed for a copter),
+    its geofence and rally points."""
     items = fleet_items(x.net, x.mission, x.schedule)
     written = []
     for name, v in x.mission.vehicles.items():
-        plan = PlanFile.from_mission_items(items[name], vehicle_type=kind_of(v.kind).mav_type, speed=v.speed)
+        plan = PlanFile.from_mission_items(items[name], vehicle_type=kind_of(v.kind).mav_type, speed=v.speed,
+                                           geofence=x.mission.fence_of(name), rally=x.mission.rally_of(name))
         written.append(write_plan(out / f"{x.stem}.{name}.plan", plan))
     return written
 

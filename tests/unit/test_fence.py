@@ -3,6 +3,8 @@ inside their fence (round a zone, or not at all, said so), and the items they be
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from missions.errors import MissionFileError, PlanningError
@@ -13,6 +15,8 @@ from missions.planner import PlannerConfig, plan
 from missions.travel import TravelModel
 from tests.conftest import EXAMPLES
 from vehicles.fence_items import fence_items, rally_items
+from vehicles.files.errors import ItemsFileError
+from vehicles.files.qgc_plan import PlanFile, dumps_plan, loads_plan, read_plan
 from vehicles.geo import to_latlon
 
 ORIGIN = Origin(lat=43.565, lon=1.474)
@@ -173,3 +177,28 @@ def test_fence_and_rally_items_are_what_qgroundcontrol_sends():
     for leg in s.travel:
         for p, q in zip(leg.path, leg.path[1:], strict=False):
             assert leg_problem(zones, pts[p], pts[q]) is None, (leg.agent, p, q)
+
+
+def test_a_plan_file_carries_the_fence_and_rally_points_as_qgroundcontrol_writes_them(tmp_path):
+    from gcs.cli import main
+
+    assert main(["export", str(EXAMPLES / "fence.yaml"), "--format", "qgc-plan", "--out", str(tmp_path),
+                 "--workers", "1", "--quiet"]) == 0
+    doc = json.loads((tmp_path / "fenced-survey.b.plan").read_text())
+    assert doc["geoFence"] == {
+        "circles": [{"circle": {"center": [43.56617, 1.4766], "radius": 40.0}, "inclusion": False, "version": 1}],
+        "polygons": [{"inclusion": True, "polygon": [[43.5641, 1.47276], [43.5641, 1.48268], [43.56967, 1.48268],
+                                                      [43.56967, 1.47276]], "version": 1}],
+        "version": 2}
+    assert doc["rallyPoints"]["version"] == 2
+    assert [p[2] for p in doc["rallyPoints"]["points"]] == [30.0, 40.0]
+    assert doc["rallyPoints"]["points"][0] == [43.5652, 1.4743, 30.0]
+    back = read_plan(tmp_path / "fenced-survey.b.plan")
+    m = load_mission(EXAMPLES / "fence.yaml")
+    assert back.geofence == m.fence_of("b") and back.rally == m.rally_of("b")
+    # a plan without them has the empty sections QGroundControl writes
+    assert json.loads(dumps_plan(PlanFile(items=(), home=None)))["geoFence"] == {"circles": [], "polygons": [],
+                                                                                 "version": 2}
+    with pytest.raises(ItemsFileError, match=r"geoFence.circles\[0\].circle.center: expected 2 numbers"):
+        loads_plan(json.dumps({"fileType": "Plan", "mission": {"items": []},
+                               "geoFence": {"circles": [{"circle": {"center": [1], "radius": 3}}]}}))

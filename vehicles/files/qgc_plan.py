@@ -17,6 +17,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from missions.model import FenceZone, RallyPoint
 from vehicles.files.errors import ItemsFileError
 from vehicles.items import GLOBAL_FRAMES, MissionItem
 
@@ -45,6 +46,8 @@ class PlanFile:
     firmware_type: int = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
     cruise_speed: float | None = None
     hover_speed: float | None = None
+    geofence: tuple[FenceZone, ...] = ()  # QGC's geoFence: polygons and circles
+    rally: tuple[RallyPoint, ...] = ()  # QGC's rallyPoints (alt above home)
 
     @property
     def multirotor(self) -> bool:
@@ -106,12 +109,16 @@ def dumps_plan(plan: PlanFile) -> str:
         "vehicleType": plan.vehicle_type,
         "version": 2,
     }
+    circles = [{"circle": {"center": list(z.center), "radius": z.radius}, "inclusion": z.inclusion, "version": 1}
+               for z in plan.geofence if z.center is not None]
+    polygons = [{"inclusion": z.inclusion, "polygon": [list(v) for v in z.polygon], "version": 1}
+                for z in plan.geofence if z.center is None]
     doc = {
         "fileType": "Plan",
-        "geoFence": {"circles": [], "polygons": [], "version": 2},
+        "geoFence": {"circles": circles, "polygons": polygons, "version": 2},
         "groundStation": "QGroundControl",
         "mission": mission,
-        "rallyPoints": {"points": [], "version": 2},
+        "rallyPoints": {"points": [[p.lat, p.lon, p.alt] for p in plan.rally], "version": 2},
         "version": 1,
     }
     return json.dumps(doc, indent=4, allow_nan=False) + "\n"
@@ -167,10 +174,47 @@ def loads_plan(text: str, source: str = "<plan>") -> PlanFile:
             seq=i + 1, command=_need(raw, "command", int, source, where), frame=_need(raw, "frame", int, source, where),
             autocontinue=int(bool(raw.get("autoContinue", True))), param1=p[0], param2=p[1], param3=p[2],
             param4=p[3], x=p[4] or 0.0, y=p[5] or 0.0, z=p[6] or 0.0))
-    return PlanFile(items=tuple(items), home=home,
+    return PlanFile(items=tuple(items), home=home, geofence=_fence(doc, source), rally=_rally(doc, source),
                     vehicle_type=int(mission.get("vehicleType", mavlink.MAV_TYPE_QUADROTOR)),
                     firmware_type=int(mission.get("firmwareType", mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA)),
                     cruise_speed=mission.get("cruiseSpeed"), hover_speed=mission.get("hoverSpeed"))
+
+
+def _numbers(raw: Any, n: int, source: str, where: str) -> list[float]:
+    if not (isinstance(raw, list) and len(raw) == n):
+        raise ItemsFileError(source, f"{where}: expected {n} numbers, got {raw!r}"[:200])
+    out = [_param(v, source, where) for v in raw]
+    if None in out:
+        raise ItemsFileError(source, f"{where}: expected {n} numbers, got null")
+    return [float(v) for v in out if v is not None]
+
+
+def _fence(doc: dict[str, Any], source: str) -> tuple[FenceZone, ...]:
+    """The geoFence's polygons and circles (absent: none)."""
+    fence = doc.get("geoFence") or {}
+    if not isinstance(fence, dict):
+        raise ItemsFileError(source, "geoFence: expected an object")
+    out = []
+    for i, raw in enumerate(fence.get("polygons") or []):
+        where = f"geoFence.polygons[{i}]"
+        ring = _need(raw, "polygon", list, source, where)
+        vertices = tuple(tuple(_numbers(v, 2, source, f"{where}.polygon[{j}]")) for j, v in enumerate(ring))
+        out.append(FenceZone(inclusion=bool(raw.get("inclusion", True)), polygon=vertices))
+    for i, raw in enumerate(fence.get("circles") or []):
+        where = f"geoFence.circles[{i}]"
+        circle = _need(raw, "circle", dict, source, where)
+        lat, lon = _numbers(_need(circle, "center", list, source, f"{where}.circle"), 2, source, f"{where}.circle.center")
+        radius = _numbers([_need(circle, "radius", (int, float), source, f"{where}.circle")], 1, source, where)[0]
+        out.append(FenceZone(inclusion=bool(raw.get("inclusion", True)), center=(lat, lon), radius=radius))
+    return tuple(out)
+
+
+def _rally(doc: dict[str, Any], source: str) -> tuple[RallyPoint, ...]:
+    rally = doc.get("rallyPoints") or {}
+    points = rally.get("points") or [] if isinstance(rally, dict) else []
+    return tuple(RallyPoint(**dict(zip(("lat", "lon", "alt"), _numbers(p, 3, source, f"rallyPoints.points[{i}]"),
+                                       strict=True)))
+                 for i, p in enumerate(points))
 
 
 def write_plan(path: str | os.PathLike, plan: PlanFile) -> Path:
