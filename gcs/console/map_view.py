@@ -1,9 +1,11 @@
 """The map as a character canvas, north up: points, roads (blocked ones as x), the vehicles where they are,
-their homes (⌂) and the tracks of their live positions (•), with a scale bar and a north arrow."""
+their homes (⌂) and the tracks of their live positions (•), the geofence (+ inclusion, # exclusion) and rally
+points (⊕), with a scale bar and a north arrow."""
 
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 
 from rich.text import Text
@@ -12,8 +14,11 @@ from textual.widget import Widget
 
 from gcs.console.gantt import nice_step
 from gcs.console.model import ConsoleState, planned_position
+from missions.fence import LocalZone, local_zones, to_local
+from missions.model import Mission
 
 TRACK, HOME, NORTH = "•", "⌂", "↑N"
+KEEP_IN, KEEP_OUT, RALLY = "+", "#", "⊕"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -55,6 +60,34 @@ def homes(state: ConsoleState) -> tuple[tuple[float, float], ...]:
     return tuple(out)
 
 
+def fence_outlines(mission: Mission) -> list[tuple[bool, list[tuple[float, float]]]]:
+    """Every zone of the mission's and the vehicles' own geofences, each once: (inclusion, closed outline in
+    metres; a circle as 48 points)."""
+    zones: list[LocalZone] = []
+    seen = set()
+    for fence in (mission.geofence, *(v.geofence for v in mission.vehicles.values() if v.geofence)):
+        for z in local_zones(mission.origin, fence):
+            key = (z.inclusion, z.polygon, z.center, z.radius)
+            if key not in seen:
+                seen.add(key)
+                zones.append(z)
+    out = []
+    for z in zones:
+        if z.center is not None:
+            (e, n), r = z.center, z.radius
+            ring = [(e + r * math.sin(2 * math.pi * k / 48), n + r * math.cos(2 * math.pi * k / 48)) for k in range(48)]
+        else:
+            ring = list(z.polygon)
+        out.append((z.inclusion, ring))
+    return out
+
+
+def rally_spots(mission: Mission) -> list[tuple[float, float]]:
+    """The rally points of the mission and of every vehicle, in metres, each place once."""
+    points = [*mission.rally, *(p for v in mission.vehicles.values() if v.rally for p in v.rally)]
+    return list(dict.fromkeys(to_local(mission.origin, p.lat, p.lon) for p in points))
+
+
 def scale_bar(metres_per_column: float, room: int) -> str:
     """`├────┤ 50 m`: a round distance drawn to the map's scale, at most `room` characters long."""
     for target in (12, 8, 5, 3):
@@ -74,14 +107,17 @@ def draw_map(state: ConsoleState, width: int, height: int, selected: str | None 
     marks = markers(state)
     # a vehicle whose one-letter name is its symbol needs no key
     named = " ".join(f"{k.symbol}={k.name}" for k in marks if k.symbol.lower() != k.name.lower())
-    legend = f"o point · road x blocked {TRACK} track {HOME} home  A live, a planned" + (f": {named}" if named else "")
+    outlines, rally = fence_outlines(state.mission), rally_spots(state.mission)
+    fenced = (f" {KEEP_IN}{KEEP_OUT} fence" if outlines else "") + (f" {RALLY} rally" if rally else "")
+    legend = (f"o point · road x blocked {TRACK} track {HOME} home{fenced}  A live, a planned"
+              + (f": {named}" if named else ""))
     bar_room = max(0, width // 3)
     two_lines = bar_room + 2 + len(legend) > width and height >= 6
     rows = height - (2 if two_lines else 1)
     tracks = {name: track for name, track in state.tracks.items() if track}
     home_at = homes(state)
     spots = [*m.points.values(), *((k.east, k.north) for k in marks), *home_at,
-             *(p for track in tracks.values() for p in track)]
+             *(p for track in tracks.values() for p in track), *(p for _, ring in outlines for p in ring), *rally]
     if not spots:
         return Text("the mission has no map", style="dim")
     xs, ys = [p[0] for p in spots], [p[1] for p in spots]
@@ -109,6 +145,11 @@ def draw_map(state: ConsoleState, width: int, height: int, selected: str | None 
         closed = frozenset((road.a, road.b)) in blocked
         for r, c in _line(cell(*m.points[road.a]), cell(*m.points[road.b])):
             put(r, c, "x" if closed else "·", "bold red" if closed else "dim")
+    for inclusion, ring in outlines:
+        cells = [cell(*p) for p in ring]
+        for a, b in zip(cells, cells[1:] + cells[:1], strict=True):
+            for r, c in (a, *_line(a, b)):
+                put(r, c, KEEP_IN if inclusion else KEEP_OUT, "green" if inclusion else "bold red")
     for track in tracks.values():  # where the vehicles went, over the roads they drove
         cells = [cell(*p) for p in track]
         for a, b in itertools.pairwise(cells):
@@ -122,8 +163,10 @@ def draw_map(state: ConsoleState, width: int, height: int, selected: str | None 
         if grid[r][c + 1:c + 2] in (["·"], [TRACK]):
             put(r, c + 1, " ")
         for k, ch in enumerate(name):  # one cell apart, so that a vehicle beside the point leaves it whole
-            if 0 <= c + 2 + k < width and grid[r][c + 2 + k] in (" ", "·", "x", TRACK):
+            if 0 <= c + 2 + k < width and grid[r][c + 2 + k] in (" ", "·", "x", TRACK, KEEP_IN, KEEP_OUT):
                 put(r, c + 2 + k, ch, "cyan")
+    for p in rally:
+        put(*cell(*p), RALLY, "bold yellow")
     for h in home_at:
         put(*cell(*h), HOME, "bold magenta")
     taken: set[tuple[int, int]] = set()
