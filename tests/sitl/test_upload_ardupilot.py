@@ -3,11 +3,13 @@ inside the test's private network namespace, on a mission file whose links are t
 
 from __future__ import annotations
 
+import asyncio
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from pymavlink.dialects.v20 import ardupilotmega as C
 
 from gcs.sitl import SitlFleet
 from tests.sitl.ardupilot_missions import fleet_plan, sitl_vehicles, write_mission
@@ -16,34 +18,79 @@ from tests.sitl.conftest import SPEEDUP, in_netns
 pytestmark = pytest.mark.timeout(150)
 
 
-def gcs_upload(netns, path: Path, running: list[str]) -> subprocess.CompletedProcess:
-    """Run `gcs upload` beside SITL instances of the vehicles named in `running`."""
+def gcs_upload(netns, path: Path, running: list[str], then=None) -> subprocess.CompletedProcess:
+    """Run `gcs upload` beside SITL instances of the vehicles named in `running`; `then()`, if given, runs
+    after it in the same boot, and the result is (the upload's, then's)."""
 
     def body():
         with SitlFleet([v for v in sitl_vehicles() if v.name in running], speedup=SPEEDUP):
-            return subprocess.run([sys.executable, "-m", "gcs.cli", "upload", str(path), "--workers", "1",
-                                   "--quiet", "--wait", "30"], capture_output=True, text=True, timeout=120)
+            r = subprocess.run([sys.executable, "-m", "gcs.cli", "upload", str(path), "--workers", "1",
+                                "--quiet", "--wait", "30"], capture_output=True, text=True, timeout=120)
+            return r if then is None else (r, then())
 
     return in_netns(netns, body, timeout=140)
 
 
 def rows(stdout: str) -> dict[str, list[str]]:
-    """The result table by vehicle: sysid, items, time, verified."""
+    """The result table by vehicle: sysid, items, time, verified (and fence, rally where it has them)."""
     out = {}
-    for line in stdout.splitlines():
+    lines = stdout.splitlines()
+    extra = bool(lines) and "fence" in lines[0].split()
+    for line in lines:
         cells = line.split()
         if cells and cells[0] in ("a", "c"):
-            out[cells[0]] = [cells[1], cells[2], " ".join(cells[3:-1]), cells[-1]]
+            fence = cells[3:5] if extra else []
+            rest = cells[5:] if extra else cells[3:]
+            out[cells[0]] = [cells[1], cells[2], " ".join(rest[:-1]), rest[-1], *fence]
     return out
 
 
-def test_gcs_upload_verifies_a_copter_and_a_rover(netns, tmp_path):
-    r = gcs_upload(netns, write_mission(tmp_path), ["a", "c"])
+# a survey area round the map (stay inside), a keep-out circle off every leg, two rally points: one at 20.7 m,
+# which ArduPilot keeps as 20 (whole metres), and the verify's model must know it
+FENCED = """geofence:
+  - {inclusion: true, polygon: [[43.5645508, 1.4733801], [43.5645508, 1.4764795], [43.5664373, 1.4764795],
+                                [43.5664373, 1.4733801]]}
+  - {inclusion: false, circle: {center: [43.5661678, 1.4736281], radius: 12.5}}
+rally:
+  - {at: ford, alt: 15}
+  - [43.5655, 1.4745, 20.7]
+"""
+
+
+def _read_back(path: Path) -> dict[str, dict[int, tuple]]:
+    """Each vehicle's fence and rally list, downloaded from its SITL after `gcs upload` closed its link."""
+    from missions.loader import load_mission
+    from vehicles.link import open_link
+
+    async def one(v):
+        async with open_link(v.link) as link:
+            await link.wait_vehicle(v.sysid, timeout=30)
+            return {t: await link.download(v.sysid, mission_type=t) for t in (1, 2)}
+
+    async def every():
+        return {name: await one(v) for name, v in load_mission(path).vehicles.items()}
+
+    return asyncio.run(asyncio.wait_for(every(), 60))
+
+
+def test_gcs_upload_verifies_a_copter_and_a_rover_with_their_fence_and_rally_points(netns, tmp_path):
+    path = write_mission(tmp_path)
+    path.write_text(path.read_text() + FENCED)
+    r, got = gcs_upload(netns, path, ["a", "c"], then=lambda: _read_back(path))
     assert r.returncode == 0, r.stdout + r.stderr
     table = rows(r.stdout)
-    items = fleet_plan().items
+    items = fleet_plan().items  # the fence is off every leg: the plan is the unfenced one
     assert table["a"][:2] == ["11", str(len(items["a"]))] and table["a"][3] == "yes"
     assert table["c"][:2] == ["12", str(len(items["c"]))] and table["c"][3] == "yes"
+    assert table["a"][4:] == table["c"][4:] == ["5", "2"]
+    for name in ("a", "c"):
+        fence, rally = got[name][1], got[name][2]
+        assert [it.command for it in fence] == [C.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION] * 4 + [
+            C.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION]
+        assert [it.param1 for it in fence] == [4.0] * 4 + [12.5]
+        assert (round(fence[4].x, 7), round(fence[4].y, 7)) == (43.5661678, 1.4736281)
+        assert [it.command for it in rally] == [C.MAV_CMD_NAV_RALLY_POINT] * 2
+        assert [it.z for it in rally] == [15.0, 20.0]  # whole metres, as the firmware model says
     assert "Traceback" not in r.stderr
 
 
