@@ -62,3 +62,42 @@ def test_fence_and_rally_go_to_every_vehicle_that_has_them_verified(tmp_path):
     assert got["c"]["error"].startswith("fence: mission rejected: vehicle 3 rejected the mission: MAV_MISSION_NO_SPACE")
     assert len(states["c"].mission) == len(fp.items["c"]) and states["c"].rally == ()
     assert "Traceback" not in r.stderr
+
+
+def _run(path, tmp_path, name: str):
+    events = tmp_path / f"{name}.jsonl"
+    r = subprocess.run([sys.executable, "-m", "gcs.cli", "run", str(path), "--time-scale", "20", "--workers", "1",
+                        "--quiet", "--journal", str(tmp_path / f"{name}.sqlite"), "--events", str(events),
+                        "--max-seconds", "60"], capture_output=True, text=True, timeout=120)
+    return r, [json.loads(ln) for ln in events.read_text().splitlines()] if events.exists() else []
+
+
+@pytest.mark.timeout(150)
+def test_gcs_run_puts_each_vehicle_s_fence_on_board_before_it_starts_and_starts_none_without_it(tmp_path):
+    path, _ = mission_on_free_port(tmp_path, "fence.yaml")
+    mission = load_mission(path)
+    with StubFleet.from_mission_file(path, speedup=20).run_in_thread() as fleet:
+        r, records = _run(path, tmp_path, "run")
+        fences = {n: fleet.state(v.sysid).fence for n, v in mission.vehicles.items()}
+    assert r.returncode == 0, r.stdout + r.stderr
+    ups = [(x["vehicle"], x["what"], x["items"], x["ok"]) for x in records if x["type"] == "fence_upload"]
+    assert sorted(ups) == sorted((v, w, n, True) for v in "abcd" for w, n in (("fence", 5), ("rally", 2)))
+    first_start = min(i for i, x in enumerate(records) if x["type"] == "firing")
+    assert max(i for i, x in enumerate(records) if x["type"] == "fence_upload") < first_start
+    assert all(len(f) == 5 for f in fences.values())
+    assert records[-1]["type"] == "finished" and records[-1]["status"] == "complete"
+    # every vehicle refuses its fence (too many vertices): none has what the plan needs on board, none starts
+    ring = ", ".join(f"[{43.565 + 0.008 * math.sin(k / 12):.7f}, {1.474 + 0.011 * math.cos(k / 12):.7f}]"
+                     for k in range(75))
+    lines = path.read_text().splitlines(keepends=True)
+    at = next(i for i, ln in enumerate(lines) if ln.startswith("    polygon: [[43.56410"))
+    big = tmp_path / "big.yaml"
+    big.write_text("".join([*lines[:at], f"    polygon: [{ring}]\n", *lines[at + 1:]]))
+    with StubFleet.from_mission_file(big, speedup=20).run_in_thread() as fleet:
+        r, _ = _run(big, tmp_path, "big")
+        armed = [fleet.state(v.sysid).armed for v in mission.vehicles.values()]
+    assert r.returncode != 0 and armed == [False] * 4
+    assert "no vehicle has the plan's mission on board" in r.stderr + r.stdout
+    assert "a: fence upload failed: mission rejected: vehicle 1 rejected the mission: MAV_MISSION_NO_SPACE" in \
+        r.stderr + r.stdout
+    assert "Traceback" not in r.stderr
