@@ -36,7 +36,7 @@ from gcs.console.plan_only import PlanOnlyBackend
 from gcs.execution.controller import ControlConfig
 from gcs.execution.monitor import MonitorConfig
 from gcs.execution.runner import RunConfig, Runner
-from gcs.fleetplan import FleetPlan
+from gcs.fleetplan import FleetPlan, fence_and_rally
 from gcs.safety import SafetyCommand, SafetyReport
 from gcs.safety_link import FleetSafety
 from missions.errors import ElaiaError
@@ -448,7 +448,8 @@ class LiveBackend(PlanOnlyBackend):
             raise ConsoleActionError("nothing to upload yet: plan first (p)")
         if s.net is None or not s.items:
             raise ConsoleActionError("this plan has no items for the vehicles (see the plan's warning); replan (n)")
-        return FleetPlan(mission=s.mission, schedule=s.schedule, net=s.net, items=dict(s.items))
+        return FleetPlan(mission=s.mission, schedule=s.schedule, net=s.net, items=dict(s.items),
+                         **fence_and_rally(s.mission))
 
     def _not_running(self, what: str) -> None:
         if self.phase == "running":
@@ -663,6 +664,11 @@ def record_line(r: Mapping[str, Any]) -> tuple[str, str, Severity] | None:
             return "upload", f"{r.get('vehicle')}: upload failed: {r.get('error')}", "error"
         case "upload_skipped":
             return "upload", f"{r.get('vehicle')}: items already on board", "info"
+        case "fence_upload":
+            what = "geofence" if r.get("what") == "fence" else "rally points"
+            if r.get("ok"):
+                return "upload", f"{r.get('vehicle')}: {what} ({r.get('items')} items) uploaded and verified", "info"
+            return "upload", f"{r.get('vehicle')}: {r.get('error') or what + ' upload failed'}", "error"
         case "started":
             return "start", f"{r.get('vehicle')} started (armed, AUTO)", "info"
         case "firing":

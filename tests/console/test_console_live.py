@@ -209,7 +209,8 @@ def test_every_runner_record_reads_as_a_log_line_even_with_fields_missing():
     kinds = ("plan", "upload", "upload_skipped", "started", "firing", "event", "diagnosis", "repair_request",
              "repair", "repair_resolved", "repair_failed", "contingency", "contingency_stale", "approval_needed",
              "approved", "rejected", "contingencies", "branches", "replan_request", "replan_failed", "pause",
-             "resume", "abort", "finished", "warning", "action_failed", "time_limit", "resumed", "something_new")
+             "resume", "abort", "finished", "warning", "action_failed", "time_limit", "resumed", "fence_upload",
+             "something_new")
     for kind in kinds:
         for record in ({"type": kind, "time": 1.0}, {"type": kind, "time": 1.0, "id": 3, "vehicle": "c",
                                                       "road": ["ford", "ridge"], "partial": True, "first": 4,
@@ -218,6 +219,8 @@ def test_every_runner_record_reads_as_a_log_line_even_with_fields_missing():
             assert line is None or (len(line) == 3 and all(isinstance(x, str) for x in line)), (kind, line)
     assert record_line({"type": "upload", "time": 2.0, "vehicle": "d", "partial": True, "first": 4, "items": 3,
                         "ok": True, "seconds": 0.1})[1] == "d: items 4–6 rewritten and verified (0.1 s)"
+    assert record_line({"type": "fence_upload", "time": 0.0, "vehicle": "a", "what": "rally", "items": 2,
+                        "ok": True})[1] == "a: rally points (2 items) uploaded and verified"
     assert record_line({"type": "event", "time": 2.0, "id": 1, "kind": "road_blocked", "vehicle": "d",
                         "road": ["ford", "ridge"], "class": "unidentified"})[1] == \
         "event 1: d: road_blocked ford–ridge [unidentified]"
