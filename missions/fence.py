@@ -12,7 +12,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from missions.model import FenceZone, Origin
+from missions.model import FenceZone, Origin, Vehicle
 
 EARTH_RADIUS = 6_378_137.0  # m, WGS-84, as vehicles.geo and the loader convert the local frame
 Point = tuple[float, float]  # (east, north) in metres
@@ -55,6 +55,11 @@ def local_zones(origin: Origin, zones: Sequence[FenceZone], path: str = "geofenc
             out.append(LocalZone(inclusion=z.inclusion, label=label,
                                  polygon=tuple(to_local(origin, lat, lon) for lat, lon in z.polygon)))
     return tuple(out)
+
+
+def fence_path(vehicle: Vehicle) -> str:
+    """Where the vehicle's geofence is written in the file: its own, or the mission's."""
+    return "geofence" if vehicle.geofence is None else f"vehicles.{vehicle.name}.geofence"
 
 
 def inside(zone: LocalZone, p: Point) -> bool:

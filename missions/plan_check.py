@@ -38,6 +38,7 @@ from collections.abc import Iterable, Sequence
 from itertools import pairwise
 
 from missions.errors import MissionFileError, Problem
+from missions.fence import fence_path, leg_problem, local_zones
 from missions.model import Mission, Vehicle
 from missions.schedule import Schedule, ScheduledTask, TravelLeg
 
@@ -314,6 +315,7 @@ def _travel(mission: Mission, v: Vehicle, mine: Sequence[ScheduledTask], legs: S
         return bad
     closed = {frozenset(x) for x in mission.map.blocked}
     roads = {frozenset((r.a, r.b)) for r in mission.map.roads} - closed
+    zones = local_zones(mission.origin, mission.fence_of(v.name), fence_path(v))
     for (k, leg), (_, _, free, st) in zip(legs, needed, strict=True):
         at = f"travel[{k}]"
         path = leg.path
@@ -324,6 +326,11 @@ def _travel(mission: Mission, v: Vehicle, mine: Sequence[ScheduledTask], legs: S
         if unknown:
             bad.append(Problem(path=f"{at}.path", message=f"{v.name}: no point {unknown[0]!r} in the file's map"
                                                           f"{_near(unknown[0], points)}"))
+            continue
+        fenced = [(a, b, why) for a, b in pairwise(path) if (why := leg_problem(zones, points[a], points[b]))]
+        if fenced:
+            a, b, why = fenced[0]
+            bad.append(Problem(path=f"{at}.path", message=f"{v.name}: the leg {a}-{b} {why}"))
             continue
         if v.kind == "rover":
             shut = [(a, b) for a, b in pairwise(path) if frozenset((a, b)) not in roads]

@@ -10,7 +10,7 @@ from functools import cached_property
 
 import networkx as nx
 
-from missions.fence import LocalZone, leg_problem, local_zones, point_problem
+from missions.fence import LocalZone, fence_path, leg_problem, local_zones, point_problem
 from missions.model import FenceZone, Mission, Vehicle
 
 ROUTE_POINTS = 300  # map points beyond which a copter blocked by its fence is not routed around (n² legs)
@@ -46,8 +46,7 @@ class TravelModel:
         """The vehicle's geofence in metres, labelled with its key path in the file."""
         fence = self._fence(vehicle)
         if fence not in self._zones:
-            path = "geofence" if vehicle.geofence is None else f"vehicles.{vehicle.name}.geofence"
-            self._zones[fence] = local_zones(self.mission.origin, fence, path)
+            self._zones[fence] = local_zones(self.mission.origin, fence, fence_path(vehicle))
         return self._zones[fence]
 
     def _fenced_graph(self, vehicle: Vehicle) -> nx.Graph:

@@ -202,3 +202,16 @@ def test_a_plan_file_carries_the_fence_and_rally_points_as_qgroundcontrol_writes
     with pytest.raises(ItemsFileError, match=r"geoFence.circles\[0\].circle.center: expected 2 numbers"):
         loads_plan(json.dumps({"fileType": "Plan", "mission": {"items": []},
                                "geoFence": {"circles": [{"circle": {"center": [1], "radius": 3}}]}}))
+
+
+def test_a_saved_plan_that_flies_through_a_zone_no_longer_fits_the_file():
+    from missions.plan_check import check_plan
+
+    m = parse_mission(BASE)
+    straight = plan(m, PlannerConfig(workers=1, seed=0))
+    assert [leg.path for leg in straight.travel] == [("base", "ridge")] and check_plan(m, straight) == ()
+    fenced = parse_mission(BASE + f"geofence:\n  - {{circle: {{center: {ll(200, 0)}, radius: 60}}, "
+                                  f"inclusion: false}}\n")
+    assert [(p.path, p.message) for p in check_plan(fenced, straight)] == [
+        ("travel[0].path", "a: the leg base-ridge crosses exclusion circle geofence[0]")]
+    assert check_plan(fenced, plan(fenced, PlannerConfig(workers=1, seed=0))) == ()
