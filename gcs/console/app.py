@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Awaitable, Callable, Iterable
+from functools import partial
 from typing import Any, ClassVar
 
 from textual.app import App, ComposeResult, SystemCommand
@@ -50,6 +51,7 @@ ACTIONS: tuple[tuple[str, str, str, str], ...] = (
     ("L", "land_all", "", "Land every vehicle (rovers hold, then disarm)"),
     ("d", "disarm", "", "Disarm the selected vehicle (refused while a copter flies)"),
     ("D", "disarm_all", "", "Disarm every vehicle (not the copters flying)"),
+    ("K", "force_disarm", "", "Force-disarm the selected vehicle, even flying (asks first: D to confirm)"),
     ("n", "replan", "", "Replan the remaining mission"),
     ("a", "approve", "", "Approve the oldest pending repair"),
     ("x", "reject", "", "Reject the oldest pending repair"),
@@ -306,6 +308,23 @@ class ConsoleApp(App[None]):
 
     def action_disarm_all(self) -> None:
         self._vehicle_action("disarm", self.backend.disarm, True)
+
+    def action_force_disarm(self) -> None:
+        """The kill switch: ArduPilot's forced disarm (21196) stops the motors even in flight, so it asks first."""
+        vehicle = self.selected
+        if vehicle is None:
+            self.note("force-disarm", "select a vehicle in the fleet table first", "warning")
+            return
+
+        def chosen(key: str | None) -> None:
+            if key == "D":
+                self._act(f"force-disarm {vehicle}", partial(self.backend.disarm, force=True), vehicle)
+
+        self.push_screen(ChoiceScreen(
+            f"Force-disarm {vehicle}? Its motors stop at once: a flying copter falls.",
+            # cancel first: enter on the highlighted answer must not be the kill
+            (Choice(key="c", label="cancel"),
+             Choice(key="D", label=f"force-disarm {vehicle} (MAV_CMD_COMPONENT_ARM_DISARM, 21196)"))), chosen)
 
     def armed(self) -> list[str]:
         """The vehicles whose last heartbeat said armed."""

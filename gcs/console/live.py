@@ -538,7 +538,7 @@ class LiveBackend(PlanOnlyBackend):
 
     # -- safety: in every state, whenever the links are open ---------------------------------------------
 
-    async def _safety(self, command: SafetyCommand, vehicle: str | None) -> None:
+    async def _safety(self, command: SafetyCommand, vehicle: str | None, *, force: bool = False) -> None:
         """Hold / RTL / land / disarm through the runner while one runs (the plan stops counting on those
         vehicles), straight over the links otherwise: before an upload, after an abort, a failure or the end."""
         if self._loop is None or self._closed:
@@ -550,8 +550,8 @@ class LiveBackend(PlanOnlyBackend):
         async def on_loop() -> tuple[SafetyReport, bool]:
             runner, task = self.runner, self._task
             if runner is not None and task is not None and not task.done():
-                return await runner.safety_command(command, vehicle, why="console"), True
-            return await self._fleet_safety().command(command, vehicle, why="console"), False
+                return await runner.safety_command(command, vehicle, force=force, why="console"), True
+            return await self._fleet_safety().command(command, vehicle, force=force, why="console"), False
 
         try:
             report, recorded = await self._on_runner(on_loop())
@@ -577,8 +577,8 @@ class LiveBackend(PlanOnlyBackend):
     async def land(self, vehicle: str | None) -> None:
         await self._safety("land", vehicle)
 
-    async def disarm(self, vehicle: str | None) -> None:
-        await self._safety("disarm", vehicle)
+    async def disarm(self, vehicle: str | None, *, force: bool = False) -> None:
+        await self._safety("disarm", vehicle, force=force)
 
     async def leave(self) -> None:
         """Before quitting: stop the run (it commands nothing more), then make every armed vehicle safe."""

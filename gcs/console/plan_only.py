@@ -127,8 +127,8 @@ class PlanOnlyBackend:
     async def land(self, vehicle: str | None) -> None:
         self._unavailable(f"land {vehicle or 'all'}")
 
-    async def disarm(self, vehicle: str | None) -> None:
-        self._unavailable(f"disarm {vehicle or 'all'}")
+    async def disarm(self, vehicle: str | None, *, force: bool = False) -> None:
+        self._unavailable(f"{'force-disarm' if force else 'disarm'} {vehicle or 'all'}")
 
     async def leave(self) -> None:
         return None  # no fleet: nothing to make safe

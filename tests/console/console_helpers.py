@@ -168,8 +168,8 @@ class RecordingBackend:
     async def land(self, vehicle: str | None) -> None:
         await self._record("land", vehicle)
 
-    async def disarm(self, vehicle: str | None) -> None:
-        await self._record("disarm", vehicle)
+    async def disarm(self, vehicle: str | None, *, force: bool = False) -> None:
+        await self._record("force-disarm" if force else "disarm", vehicle)
 
     async def leave(self) -> None:
         await self._record("leave")

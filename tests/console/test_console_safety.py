@@ -10,6 +10,7 @@ import pytest
 
 from gcs.console.app import ConsoleApp
 from gcs.console.choice_screen import ChoiceScreen
+from gcs.console.fleet_table import FleetTable
 from gcs.console.help_screen import HelpScreen
 from gcs.console.live import LiveBackend
 from gcs.console.model import initial_state
@@ -55,6 +56,32 @@ async def test_land_and_disarm_keys_target_the_selection_or_everyone_and_are_in_
         await pilot.pause()
         assert isinstance(app.screen, HelpScreen)
         assert "Land the selected vehicle" in str(app.screen.query_one("#help-text").render())
+
+
+async def test_force_disarm_asks_first_and_only_d_in_the_question_sends_it():
+    backend = RecordingBackend(fixed_state())
+    app = ConsoleApp(backend)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.press("K")
+        await pilot.pause()
+        assert isinstance(app.screen, ChoiceScreen)
+        text = screen_text(app)
+        assert "Force-disarm a? Its motors stop at once: a flying copter falls." in text
+        assert "force-disarm a (MAV_CMD_COMPONENT_ARM_DISARM, 21196)" in text
+        for cancel in ("escape", "enter", "d"):  # escape, the highlighted answer (cancel), another key
+            await pilot.press(cancel)
+            await settle(app, pilot)
+            if isinstance(app.screen, ChoiceScreen):
+                await pilot.press("escape")
+                await settle(app, pilot)
+            assert not isinstance(app.screen, ChoiceScreen) and backend.calls == [], cancel
+            await pilot.press("K")
+            await pilot.pause()
+        await pilot.press("D")
+        await settle(app, pilot)
+        assert backend.calls == [("force-disarm", "a")]
+        assert "Force-disarm the selected vehicle, even flying (asks first: D to confirm)" in {
+            c.title for c in app.get_system_commands(app.screen)}
 
 
 async def test_quit_with_armed_vehicles_asks_first_and_can_make_them_safe():
@@ -127,6 +154,21 @@ async def test_on_stub_vehicles_the_safety_keys_work_running_and_after_the_missi
                 await until(app, pilot, lambda: stub.state(1).armed and stub.state(1).position.alt > 5
                             and app.state.now is not None, "a flying", timeout=60)
                 assert app.selected == "a"
+                # flying copter b refuses a plain disarm; the forced one (K, then D) stops its motors in the air
+                await until(app, pilot, lambda: stub.state(2).armed and stub.state(2).position.alt > 5, "b flying")
+                app.query_one(FleetTable).focus()
+                await pilot.press("down")
+                await until(app, pilot, lambda: app.selected == "b", "b selected")
+                await pilot.press("d")
+                await until(app, pilot, lambda: "disarm (console): b refused: flying" in log_text(app), "refused")
+                assert stub.state(2).armed
+                await pilot.press("K")
+                await pilot.pause()
+                await pilot.press("D")
+                await until(app, pilot, lambda: not stub.state(2).armed, "b force-disarmed")
+                await until(app, pilot, lambda: "disarm (console): b disarmed (forced)" in log_text(app), "said so")
+                await pilot.press("up")
+                await until(app, pilot, lambda: app.selected == "a", "a selected again")
                 await pilot.press("t")  # RTL a
                 await until(app, pilot, lambda: stub.state(1).mode_name == "RTL", "a in RTL")
                 await pilot.press("z")  # pause: a copter in RTL is skipped, said why, not MAV_RESULT_FAILED
