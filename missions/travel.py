@@ -38,6 +38,7 @@ class TravelModel:
         self._zones: dict[tuple[FenceZone, ...], tuple[LocalZone, ...]] = {}
         self._fenced: dict[tuple[tuple[FenceZone, ...], str, str], tuple[dict[str, float], dict[str, list[str]]]] = {}
         self._graphs: dict[tuple[tuple[FenceZone, ...], str], nx.Graph] = {}
+        self._clear: dict[tuple[tuple[FenceZone, ...], str, str], bool] = {}  # is the straight leg a-b clear
 
     def _fence(self, vehicle: Vehicle) -> tuple[FenceZone, ...]:
         return self.mission.geofence if vehicle.geofence is None else vehicle.geofence
@@ -83,8 +84,11 @@ class TravelModel:
         if not self._fence(vehicle):
             return None
         if vehicle.kind == "copter":
-            pts = self.mission.map.points
-            if leg_problem(self.zones(vehicle), pts[a], pts[b]) is None:
+            key = (self._fence(vehicle), a, b)
+            if key not in self._clear:
+                pts = self.mission.map.points
+                self._clear[key] = leg_problem(self.zones(vehicle), pts[a], pts[b]) is None
+            if self._clear[key]:
                 return None  # the straight line is clear
         return self._fenced_from(vehicle, a)
 
