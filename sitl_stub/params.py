@@ -34,10 +34,12 @@ COPTER = (Param(name="MAV_SYSID", type=INT16), Param(name="FRAME_CLASS", type=IN
           Param(name="WPNAV_RADIUS", type=REAL32), Param(name="RTL_ALT", type=INT16),
           Param(name="BATT_CAPACITY", type=INT16), Param(name="MIS_TOTAL", type=INT16),
           Param(name="AUTO_OPTIONS", type=INT32, writable=True),
-          Param(name="DISARM_DELAY", type=INT8, writable=True))
+          Param(name="DISARM_DELAY", type=INT8, writable=True), Param(name="FENCE_TOTAL", type=INT8),
+          Param(name="RALLY_TOTAL", type=INT8))
 ROVER = (Param(name="MAV_SYSID", type=INT16), Param(name="FRAME_CLASS", type=INT8),
          Param(name="WP_SPEED", type=REAL32, writable=True), Param(name="WP_RADIUS", type=REAL32),
-         Param(name="BATT_CAPACITY", type=INT16), Param(name="MIS_TOTAL", type=INT16))
+         Param(name="BATT_CAPACITY", type=INT16), Param(name="MIS_TOTAL", type=INT16),
+         Param(name="FENCE_TOTAL", type=INT8), Param(name="RALLY_TOTAL", type=INT8))
 
 
 class ParamTable:

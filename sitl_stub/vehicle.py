@@ -984,6 +984,8 @@ class SimVehicle:
             "WPNAV_RADIUS": 200, "RTL_ALT": RTL_ALT_M * 100, "BATT_CAPACITY": 5000,
             "MIS_TOTAL": self.protocol.count(MISSION), "WP_SPEED": self.cruise, "WP_RADIUS": 2,
             "AUTO_OPTIONS": self.auto_options, "DISARM_DELAY": self.disarm_delay,
+            "FENCE_TOTAL": fence_total(self.protocol.count(C.MAV_MISSION_TYPE_FENCE)),
+            "RALLY_TOTAL": self.protocol.count(C.MAV_MISSION_TYPE_RALLY),
         }[name]
 
     def _set_param(self, name: str, value: float) -> None:
@@ -1396,3 +1398,9 @@ _DATA_STREAMS = {
     C.MAV_DATA_STREAM_EXTENDED_STATUS: ("SYS_STATUS", "MISSION_CURRENT", "GPS_RAW_INT"),
     C.MAV_DATA_STREAM_POSITION: ("GLOBAL_POSITION_INT",),
 }
+
+
+def fence_total(items: int) -> int:
+    """FENCE_TOTAL as AC_PolyFence_loader sets it for the old fence protocol: 0 for none, 5 under 3 points,
+    else their number + 2 (a circle counts: 4 vertices and a circle read 7 on ArduCopter 4.7 SITL)."""
+    return 0 if items == 0 else 5 if items < 3 else items + 2

@@ -4,20 +4,23 @@ vehicle refuses fails that vehicle alone, named."""
 
 from __future__ import annotations
 
+import asyncio
 import json
 import math
 import subprocess
 import sys
 
 import pytest
+from pymavlink.dialects.v20 import ardupilotmega as C
 
 from gcs.fleetplan import prepare
 from missions import load_mission
 from missions.planner import PlannerConfig, plan
 from sitl_stub.fleet import StubFleet
-from tests.integration.conftest import mission_on_free_port
+from tests.integration.conftest import mission_on_free_port, read_params
 from vehicles.firmware import ARDUPILOT
 from vehicles.geo import to_latlon
+from vehicles.link import open_link
 
 pytestmark = pytest.mark.slow
 
@@ -47,7 +50,18 @@ def test_fence_and_rally_go_to_every_vehicle_that_has_them_verified(tmp_path):
         r = subprocess.run([sys.executable, "-m", "gcs.cli", "upload", str(path), "--workers", "1", "--json"],
                            capture_output=True, text=True, timeout=120)
         states = {name: fleet.state(v.sysid) for name, v in mission.vehicles.items()}
+
+        async def totals():  # what the stub says it holds, as ArduPilot SITL says it (tests/sitl)
+            async with open_link(mission.vehicles["a"].link) as link:
+                await link.wait_vehicle(1, timeout=10)
+                return {n: await read_params(link, v.sysid, ("FENCE_TOTAL", "RALLY_TOTAL"))
+                        for n, v in mission.vehicles.items()}
+
+        params = asyncio.run(totals())
     assert r.returncode == 1, r.stdout + r.stderr
+    int8 = C.MAV_PARAM_TYPE_INT8
+    assert params["a"] == {"FENCE_TOTAL": (7.0, int8), "RALLY_TOTAL": (2.0, int8)}
+    assert params["d"] == {"FENCE_TOTAL": (0.0, int8), "RALLY_TOTAL": (2.0, int8)}
     got = {row["vehicle"]: row for row in json.loads(r.stdout)}
     for name in ("a", "b"):
         assert (got[name]["ok"], got[name]["fence"], got[name]["rally"]) == (True, 5, 2), got[name]

@@ -12,6 +12,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as C
 
 from gcs.sitl import SitlFleet
+from tests.integration.conftest import read_params
 from tests.sitl.ardupilot_missions import fleet_plan, sitl_vehicles, write_mission
 from tests.sitl.conftest import SPEEDUP, in_netns
 
@@ -65,7 +66,9 @@ def _read_back(path: Path) -> dict[str, dict[int, tuple]]:
     async def one(v):
         async with open_link(v.link) as link:
             await link.wait_vehicle(v.sysid, timeout=30)
-            return {t: await link.download(v.sysid, mission_type=t) for t in (1, 2)}
+            got = {t: await link.download(v.sysid, mission_type=t) for t in (1, 2)}
+            got["params"] = await read_params(link, v.sysid, ("FENCE_TOTAL", "RALLY_TOTAL"))
+            return got
 
     async def every():
         return {name: await one(v) for name, v in load_mission(path).vehicles.items()}
@@ -91,6 +94,9 @@ def test_gcs_upload_verifies_a_copter_and_a_rover_with_their_fence_and_rally_poi
         assert (round(fence[4].x, 7), round(fence[4].y, 7)) == (43.5661678, 1.4736281)
         assert [it.command for it in rally] == [C.MAV_CMD_NAV_RALLY_POINT] * 2
         assert [it.z for it in rally] == [15.0, 20.0]  # whole metres, as the firmware model says
+        # what the firmware says it holds (AC_PolyFence_loader's count for the old protocol: items + 2)
+        assert got[name]["params"] == {"FENCE_TOTAL": (7.0, C.MAV_PARAM_TYPE_INT8),
+                                       "RALLY_TOTAL": (2.0, C.MAV_PARAM_TYPE_INT8)}
     assert "Traceback" not in r.stderr
 
 
