@@ -39,7 +39,7 @@ from gcs.console.plan_only import PlanOnlyBackend
 from gcs.execution.controller import ControlConfig
 from gcs.execution.monitor import MonitorConfig
 from gcs.execution.runner import RunConfig, Runner
-from gcs.fleetplan import FleetPlan
+from gcs.fleetplan import FleetPlan, fence_and_rally
 from gcs.safety import SafetyCommand, SafetyReport
 from gcs.safety_link import FleetSafety
 from missions.errors import ElaiaError
@@ -414,7 +414,8 @@ class LiveBackend(PlanOnlyBackend):
             raise ConsoleActionError("nothing to upload yet: plan first (p)")
         if s.net is None or not s.items:
             raise ConsoleActionError("this plan has no items for the vehicles (see the plan's warning); replan (n)")
-        return FleetPlan(mission=s.mission, schedule=s.schedule, net=s.net, items=dict(s.items))
+        return FleetPlan(mission=s.mission, schedule=s.schedule, net=s.net, items=dict(s.items),
+                         **fence_and_rally(s.mission))
 
     def _not_running(self, what: str) -> None:
         if self.phase == Stage.RUNNING:
@@ -503,7 +504,7 @@ class LiveBackend(PlanOnlyBackend):
 
     # -- safety: in every state, whenever the links are open ---------------------------------------------
 
-    async def _safety(self, command: SafetyCommand, vehicle: str | None) -> None:
+    async def _safety(self, command: SafetyCommand, vehicle: str | None, *, force: bool = False) -> None:
         """Hold / RTL / land / disarm through the runner while one runs (the plan stops counting on those
         vehicles), straight over the links otherwise: before an upload, after an abort, a failure or the end."""
         if self._loop is None or self._closed:
@@ -515,8 +516,8 @@ class LiveBackend(PlanOnlyBackend):
         async def on_loop() -> tuple[SafetyReport, bool]:
             runner, task = self.runner, self._task
             if runner is not None and task is not None and not task.done():
-                return await runner.safety_command(command, vehicle, why="console"), True
-            return await self._fleet_safety().command(command, vehicle, why="console"), False
+                return await runner.safety_command(command, vehicle, force=force, why="console"), True
+            return await self._fleet_safety().command(command, vehicle, force=force, why="console"), False
 
         try:
             report, recorded = await self._on_runner(on_loop())
@@ -542,8 +543,8 @@ class LiveBackend(PlanOnlyBackend):
     async def land(self, vehicle: str | None) -> None:
         await self._safety("land", vehicle)
 
-    async def disarm(self, vehicle: str | None) -> None:
-        await self._safety("disarm", vehicle)
+    async def disarm(self, vehicle: str | None, *, force: bool = False) -> None:
+        await self._safety("disarm", vehicle, force=force)
 
     async def leave(self) -> None:
         """Before quitting: stop the run (it commands nothing more), then make every armed vehicle safe."""

@@ -38,6 +38,11 @@ def record_line(r: Mapping[str, Any]) -> tuple[str, str, Severity] | None:
             return "upload", f"{r.get('vehicle')}: upload failed: {r.get('error')}", "error"
         case "upload_skipped":
             return "upload", f"{r.get('vehicle')}: items already on board", "info"
+        case "fence_upload":
+            what = "geofence" if r.get("what") == "fence" else "rally points"
+            if r.get("ok"):
+                return "upload", f"{r.get('vehicle')}: {what} ({r.get('items')} items) uploaded and verified", "info"
+            return "upload", f"{r.get('vehicle')}: {r.get('error') or what + ' upload failed'}", "error"
         case "started":
             return "start", f"{r.get('vehicle')} started (armed, AUTO)", "info"
         case "firing":
