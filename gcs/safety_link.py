@@ -55,7 +55,7 @@ class FleetSafety:
         wanted = (*_CANDIDATE_MODES, *(m.upper() for m in self.mission.reactions.values()))
         modes = frozenset(m for m in wanted if fw.mode_number(v.kind, m) is not None)
         alt = st.position.relative_alt if st.position is not None else None
-        return VehicleView(name=name, kind=v.kind, heard=True, armed=st.armed, mode=st.mode, altitude=alt,
+        return VehicleView(name=name, kind=v.kind, heard=True, armed=st.armed, mode=st.role, altitude=alt,
                            modes=modes)
 
     def armed(self) -> list[str]:

@@ -9,7 +9,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 from missions.model import Mission
-from vehicles.firmware import differences
+from vehicles.firmware import differences, stated_mismatch
 from vehicles.items import MissionItem
 from vehicles.link import (
     LinkError,
@@ -66,7 +66,8 @@ async def _upload_link(url: str, names: list[str], mission: Mission, items: Mapp
     try:
         async with open_link(url, timeouts=timeouts, signing=signing, tlog=tlog) as link:
             return list(await asyncio.gather(*(
-                _upload_one(link, name, mission.vehicles[name].sysid, url, items[name], wait, progress)
+                _upload_one(link, name, mission.vehicles[name].sysid, url, items[name], wait, progress,
+                            mission.vehicles[name].firmware)
                 for name in names)))
     except LinkError as e:
         return [UploadResult(vehicle=n, sysid=mission.vehicles[n].sysid, link=url, items=len(items[n]),
@@ -74,7 +75,7 @@ async def _upload_link(url: str, names: list[str], mission: Mission, items: Mapp
 
 
 async def _upload_one(link, name: str, sysid: int, url: str, items: Sequence[MissionItem], wait: float,
-                      progress: ProgressFn | None) -> UploadResult:
+                      progress: ProgressFn | None, firmware: str | None = None) -> UploadResult:
     def report(phase: str):
         return (lambda ev: progress(name, phase, ev.done, ev.total)) if progress else None
 
@@ -82,7 +83,10 @@ async def _upload_one(link, name: str, sysid: int, url: str, items: Sequence[Mis
     try:
         if progress:
             progress(name, "wait", 0, len(items))
-        await link.wait_vehicle(sysid, timeout=wait)
+        state = await link.wait_vehicle(sysid, timeout=wait)
+        wrong = stated_mismatch(firmware, state.autopilot)
+        if wrong is not None:
+            return UploadResult(vehicle=name, sysid=sysid, link=url, items=len(items), error=f"firmware: {wrong}")
         await link.upload(sysid, items, progress=report("upload"))
         await link.verify(sysid, items, progress=report("verify"))
     except LinkError as e:

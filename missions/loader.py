@@ -37,7 +37,9 @@ KINDS = ("copter", "rover")
 EVENT_KINDS = ("predicted", "identified", "unidentified")
 TOP_KEYS = {"mission", "origin", "weights", "map", "vehicles", "goals", "tasks", "events", "reactions", "commands",
             "resolution"}
-VEHICLE_KEYS = {"kind", "sysid", "link", "start", "speed", "services", "colours", "consumables", "payloads", "altitude"}
+VEHICLE_KEYS = {"kind", "sysid", "link", "start", "speed", "services", "colours", "consumables", "payloads", "altitude",
+                "firmware"}
+FIRMWARES = ("ardupilot", "px4")  # a vehicle's `firmware:`; else it is known from its HEARTBEAT
 TASK_KEYS = {"at", "after", "max_latency", "window", "optional", "recipes"}
 RECIPE_KEYS = {"name", "needs", "duration", "reward", "cost", "consumes"}
 LINK_SCHEMES = ("udpin", "udpout", "tcp", "serial")  # what vehicles.link opens (transport.parse_url)
@@ -548,10 +550,16 @@ class _Validator:
             consumables = self.units(v.get("consumables"), f"{p}.consumables", integer=False, allow_zero=True)
             altitude = self.number(v["altitude"], f"{p}.altitude", positive=True, maximum=self.limits.altitude_max,
                                    unit=" m above home") if v.get("altitude") is not None else None
+            firmware = v.get("firmware")
+            if firmware is not None and str(firmware).lower() not in FIRMWARES:
+                self.err(f"{p}.firmware", f"expected one of {', '.join(FIRMWARES)}, got {_show(firmware)}"
+                                          f"{_close(str(firmware).lower(), FIRMWARES)}")
+                firmware = None
             if kind in KINDS and sysid is not None and not bad_link and start and speed:
                 out[str(name)] = Vehicle(name=str(name), kind=kind, sysid=int(sysid), link=link, start=start,
                                          speed=speed, services=services, colours=tuple(colours),
-                                         consumables=consumables, altitude=altitude)
+                                         consumables=consumables, altitude=altitude,
+                                         firmware=str(firmware).lower() if firmware is not None else None)
         return out
 
     def tasks(self, raw: Any, mmap: Map, vehicles: dict[str, Vehicle]) -> dict[str, Task]:

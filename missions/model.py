@@ -72,6 +72,7 @@ class Vehicle:
     colours: tuple[Colour, ...] = ()
     consumables: dict[str, float] = field(default_factory=dict)
     altitude: float | None = None  # cruise altitude above home (m); None: the kind's default
+    firmware: str | None = None  # ardupilot | px4 as the file states it; None: known from its HEARTBEAT
 
 
 @dataclass(frozen=True, kw_only=True)

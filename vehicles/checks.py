@@ -12,6 +12,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from missions.model import Mission
 from vehicles.firmware.ardupilot import MODES
+from vehicles.firmware.px4 import PX4_FIRMWARE
+from vehicles.items import MissionItem
 from vehicles.kinds import kind_of
 
 # The generic reaction to an unidentified event stops the vehicle, or brings it back, with nobody on
@@ -43,6 +45,11 @@ def command_problems(mission: Mission) -> Iterator[tuple[str, str]]:
         path = f"commands.{service}.command"
         if not isinstance(number, int) or name.startswith("MAV_CMD_ENUM_END"):
             yield path, f"unknown MAVLink command {c.command!r} (a MAV_CMD name, e.g. DO_SET_RELAY)"
+            continue
+        px4 = sorted(n for n, v in mission.vehicles.items() if service in v.services and v.firmware == "px4")
+        why = PX4_FIRMWARE.refusal(MissionItem(seq=1, command=number, frame=mavlink.MAV_FRAME_MISSION))
+        if px4 and why is not None:
+            yield path, f"{why}, and {', '.join(px4)} (firmware: px4) offer '{service}'"
             continue
         kinds = sorted({v.kind for v in mission.vehicles.values() if service in v.services})
         refused = [k for k in kinds if not kind_of(k).can_execute(number)]

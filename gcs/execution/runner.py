@@ -55,6 +55,7 @@ from missions.model import Mission
 from missions.net.hierarchy import team_plan
 from missions.planner import PlannerConfig
 from missions.repair import RepairPolicy
+from vehicles.firmware import stated_mismatch
 from vehicles.geo import to_local
 from vehicles.kinds import kind_of
 from vehicles.link import (
@@ -365,7 +366,10 @@ class Runner:
     async def _wait_all(self) -> None:
         async def one(n: str) -> None:
             link = self.links[self.mission.vehicles[n].link]
-            await link.wait_vehicle(self.sysid[n], timeout=self.config.wait)
+            state = await link.wait_vehicle(self.sysid[n], timeout=self.config.wait)
+            wrong = stated_mismatch(self.mission.vehicles[n].firmware, state.autopilot)
+            if wrong is not None:
+                raise RunError(f"firmware: {wrong}")
             # MISSION_CURRENT tells where a resumed vehicle is; wait for one briefly
             deadline = link.now() + 2.0
             while link.registry.get(self.sysid[n]).current_seq is None and link.now() < deadline:
@@ -549,7 +553,8 @@ class Runner:
             return []
         if kind == "HEARTBEAT":
             if r.compid == state.compid:
-                return [Heartbeat(vehicle=v, wall=r.time, mode=state.mode, armed=state.armed)]
+                # the mode's role (PX4's AUTO.MISSION is AUTO): the controller speaks of what a mode does
+                return [Heartbeat(vehicle=v, wall=r.time, mode=state.role, armed=state.armed)]
             service = self.payloads[v].get(r.compid)
             if service is None:
                 return []
@@ -694,8 +699,10 @@ class Runner:
                 def progress(ev, v=v, report=self.upload_progress):
                     report(v, ev.done, ev.total)
             try:
-                if a.partial:
+                if a.partial and link.firmware(sysid).partial_writes:
                     await link.write_partial(sysid, a.items, progress=progress)
+                elif a.partial:  # PX4 takes no partial writes: the version's whole mission goes up
+                    await link.upload(sysid, self.controller.plan.items[v], progress=progress)
                 else:
                     await link.upload(sysid, a.items, progress=progress)
                 if self.config.verify:
@@ -721,15 +728,8 @@ class Runner:
                                         items=len(a.items), digest=a.digest, ok=ok, error=error)
 
     async def _set_current(self, link: Link, sysid: int, seq: int) -> None:
-        """Make `seq` current. Past a hold the next item is often a DO command (camera, relay) that the
-        autopilot runs at once, so MISSION_CURRENT never shows it: ask with MAV_CMD_DO_SET_MISSION_CURRENT
-        (acknowledged), and fall back to MISSION_SET_CURRENT where that command is unsupported."""
-        try:
-            await link.command(sysid, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, seq, 0)
-        except CommandRejected as e:
-            if e.result != "MAV_RESULT_UNSUPPORTED":
-                raise
-            await link.set_current(sysid, seq)
+        """Make `seq` current, acknowledged (see `Link.jump`)."""
+        await link.jump(sysid, seq)
 
     async def _solve_repair(self, ctrl: Controller, failure, state) -> repairing.RepairResult:
         scratch = ctrl.pending is not None and ctrl.pending.scratch

@@ -136,7 +136,10 @@ def test_registry_builds_vehicles_from_heartbeats_and_telemetry():
 def test_mode_tables():
     assert mode_name("copter", mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 6) == "RTL"
     assert mode_name("rover", mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 4) == "HOLD"
-    assert mode_name("copter", mavlink.MAV_AUTOPILOT_PX4, 6) == "MODE(6)"
+    # PX4 packs main and sub mode in the top bytes (50593792: AUTO.LOITER, as a booted SITL vehicle says)
+    assert mode_name("copter", mavlink.MAV_AUTOPILOT_PX4, 50593792) == "AUTO.LOITER"
+    assert mode_name("copter", mavlink.MAV_AUTOPILOT_PX4, 6) == "MODE(0.0)"
+    assert mode_name("copter", mavlink.MAV_AUTOPILOT_GENERIC, 6) == "MODE(6)"
     assert (
         ARDUPILOT.mode_number("copter", "brake") == 17
         and ARDUPILOT.mode_number("rover", "takeoff") is None

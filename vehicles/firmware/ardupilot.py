@@ -32,7 +32,15 @@ from dataclasses import dataclass, field, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from vehicles.firmware.base import ARM, MISSION_START, STREAMS, StartStep, mode
+from vehicles.firmware.base import (
+    ARM,
+    BOOTING,
+    MISSION_START,
+    STREAMS,
+    StartStep,
+    custom_mode_params,
+    mode,
+)
 from vehicles.items import MissionItem
 
 C = mavlink
@@ -222,6 +230,9 @@ class ArduPilot:
 
     name: str = "ArduPilot"
     home_at_item0: bool = True
+    seq_offset: int = 0
+    partial_writes: bool = True
+    booting_states: frozenset[int] = BOOTING
     modes: Mapping[str, Mapping[int, str]] = field(default_factory=lambda: MODES)
     streams: Mapping[int, float] = field(default_factory=lambda: STREAMS)
 
@@ -267,6 +278,15 @@ class ArduPilot:
     def mode_number(self, kind: str, name: str) -> int | None:
         wanted = name.strip().upper()
         return next((n for n, label in self.modes.get(kind, {}).items() if label == wanted), None)
+
+    def mode_role(self, kind: str, name: str) -> str:
+        return name
+
+    def set_mode_params(self, custom_mode: int) -> tuple[float, float, float]:
+        return custom_mode_params(custom_mode)
+
+    def refusal(self, item: MissionItem) -> str | None:
+        return None
 
     def start_steps(self, kind: str) -> tuple[StartStep, ...]:
         return _START[kind]

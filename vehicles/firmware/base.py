@@ -34,6 +34,15 @@ ARM = StartStep(action="arm")
 MISSION_START = StartStep(action="mission_start")
 
 
+# UNINIT is not among them: it means "unknown", and MAVSDK's vehicle side never says more
+BOOTING = frozenset({mavlink.MAV_STATE_BOOT, mavlink.MAV_STATE_CALIBRATING})
+
+
+def custom_mode_params(custom_mode: int) -> tuple[float, float, float]:
+    """MAV_CMD_DO_SET_MODE's params for a firmware whose custom_mode is one number (param2)."""
+    return (float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(custom_mode), 0.0)
+
+
 # What the monitor needs, in Hz of the vehicle's own time: ArduPilot streams nothing but its heartbeat
 # to a GCS that asks for nothing (SITL's SR0_* are 0), and a stub or PX4 honours the same request.
 STREAMS: Mapping[int, float] = {
@@ -50,7 +59,16 @@ class Firmware(Protocol):
 
     name: str
     home_at_item0: bool  # the vehicle keeps its home in mission item 0, whatever was uploaded there
+    # the plan's first items the vehicle is not sent (PX4: 1, its item 0 is the plan's home): the vehicle's
+    # item k is the plan's k + seq_offset; the link translates both ways, so the GCS speaks plan numbers
+    seq_offset: int
+    partial_writes: bool  # takes MISSION_WRITE_PARTIAL_LIST (else a changed mission goes up whole)
+    booting_states: frozenset[int]  # HEARTBEAT system_status values that mean "not ready for a mission yet"
     streams: Mapping[int, float]  # message id -> Hz to ask for with MAV_CMD_SET_MESSAGE_INTERVAL
+
+    def refusal(self, item: MissionItem) -> str | None:
+        """Why the firmware would refuse the item whatever its values (a command it has not), else None."""
+        ...
 
     def on_wire(self, item: MissionItem) -> MissionItem:
         """The item as this firmware accepts it (e.g. no NaN where it refuses them)."""
@@ -62,7 +80,17 @@ class Firmware(Protocol):
 
     def mode_name(self, kind: str, custom_mode: int) -> str: ...
 
-    def mode_number(self, kind: str, name: str) -> int | None: ...
+    def mode_number(self, kind: str, name: str) -> int | None:
+        """The custom_mode of a mode by the firmware's name, or by the GCS's (ArduPilot's) name for its role."""
+        ...
+
+    def mode_role(self, kind: str, name: str) -> str:
+        """What a mode does in the GCS's words (AUTO, LOITER, HOLD, RTL, LAND…): ArduPilot's names."""
+        ...
+
+    def set_mode_params(self, custom_mode: int) -> tuple[float, float, float]:
+        """param1..3 of MAV_CMD_DO_SET_MODE for a custom_mode."""
+        ...
 
     def start_steps(self, kind: str) -> tuple[StartStep, ...]:
         """How a disarmed vehicle of this kind, holding a verified mission, is made to fly it."""
@@ -89,7 +117,13 @@ class Generic:
 
     name: str = "generic"
     home_at_item0: bool = False
+    seq_offset: int = 0
+    partial_writes: bool = True
+    booting_states: frozenset[int] = BOOTING
     streams: Mapping[int, float] = field(default_factory=lambda: STREAMS)
+
+    def refusal(self, item: MissionItem) -> str | None:
+        return None
 
     def on_wire(self, item: MissionItem) -> MissionItem:
         return item
@@ -102,6 +136,12 @@ class Generic:
 
     def mode_number(self, kind: str, name: str) -> int | None:
         return None
+
+    def mode_role(self, kind: str, name: str) -> str:
+        return name
+
+    def set_mode_params(self, custom_mode: int) -> tuple[float, float, float]:
+        return custom_mode_params(custom_mode)
 
     def start_steps(self, kind: str) -> tuple[StartStep, ...]:
         return (ARM, MISSION_START)

@@ -19,7 +19,10 @@ from vehicles.link.protocol import (
     enum_name,
 )
 
-_REASON_PREFIXES = ("Arm", "PreArm", "Disarm", "Mode", "Flight mode", "No Mission")
+# ArduPilot's ("PreArm: …", "Flight mode change failed") and PX4's ("Arming denied: …", "Preflight Fail: …",
+# "Mission start denied! …", "Switching to Mission is currently not possible") words for a refusal
+_REASON_PREFIXES = ("Arm", "PreArm", "Disarm", "Mode", "Flight mode", "No Mission", "Preflight", "Mission start",
+                    "Mission rejected", "Switching to", "Takeoff denied", "Command denied", "Not possible")
 _ARM_FORCE_MAGIC = 21196  # ArduPilot's "force" value for param2 of COMPONENT_ARM_DISARM
 
 
@@ -174,6 +177,10 @@ class Arm:
         return self._filter(self._inner.tick(now), now)
 
 
+# PX4 answers a mode it will not take with TEMPORARILY_REJECTED ("Switching to Offboard is currently not available")
+_MODE_REFUSED = (mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_FAILED, mavlink.MAV_RESULT_TEMPORARILY_REJECTED)
+
+
 class SetMode:
     """Change the flight mode: SET_MODE (never acked on ArduPilot) plus MAV_CMD_DO_SET_MODE;
     done when the vehicle's heartbeat shows the new custom_mode. `mode_name` names a custom_mode the
@@ -182,8 +189,11 @@ class SetMode:
     name = "set_mode"
 
     def __init__(self, custom_mode: int, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
-                 label: str | None = None, mode_name: Callable[[int], str] = str) -> None:
+                 label: str | None = None, mode_name: Callable[[int], str] = str,
+                 params: tuple[float, float, float] | None = None) -> None:
         self.custom_mode, self.target, self.timeouts = custom_mode, target, timeouts
+        # DO_SET_MODE's param1..3: ArduPilot takes custom_mode whole in param2, PX4 its main and sub mode
+        self.params = params or (float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(custom_mode), 0.0)
         self.mode_name = mode_name
         self.label = label or mode_name(custom_mode)
         self.finished = False
@@ -197,7 +207,7 @@ class SetMode:
         t = self.target
         return (mavlink.MAVLink_set_mode_message(t.system, flag, self.custom_mode),
                 mavlink.MAVLink_command_long_message(t.system, t.component, mavlink.MAV_CMD_DO_SET_MODE, 0,
-                                                     flag, self.custom_mode, 0, 0, 0, 0, 0))
+                                                     *self.params, 0, 0, 0, 0))
 
     def start(self, now: float) -> Step:
         self._retry.arm(now, self.timeouts.ack_timeout)
@@ -216,7 +226,7 @@ class SetMode:
                 self.finished = True
                 return Step(events=(Done(op=self.name, value=self.label),))
         elif (kind == "COMMAND_ACK" and msg.command == mavlink.MAV_CMD_DO_SET_MODE and self._refused is None
-              and msg.result in (mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_FAILED)):
+              and msg.result in _MODE_REFUSED):
             self._refused = _Refusal(result=enum_name("MAV_RESULT", msg.result),
                                      until=now + self.timeouts.item_timeout)
         if self._refused is not None and self.reason:
@@ -239,6 +249,7 @@ class SetMode:
         if not self._retry.spend():
             self.finished = True
             still = f" (still in mode {self.mode_name(self.seen_mode)})" if self.seen_mode is not None else ""
+            still += f": {self.reason}" if self.reason else ""
             return Step(events=(Failed(op=self.name, kind="timeout", reason=self.reason,
                                        message=f"vehicle {self.target.system} did not switch to mode "
                                                f"{self.label}{still}"),))
@@ -252,8 +263,12 @@ class SetCurrent:
 
     name = "set_current"
 
-    def __init__(self, seq: int, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS) -> None:
+    def __init__(self, seq: int, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
+                 offset: int = 0) -> None:
+        """`seq` is the plan's number; the vehicle's is `seq - offset` (its MISSION_CURRENT arrives renumbered
+        by the link, in the plan's numbers)."""
         self.seq, self.target, self.timeouts = seq, target, timeouts
+        self.wire_seq = seq - offset
         self.finished = False
         self.legacy = False
         self._retry = Retrier(retries=timeouts.retries)
@@ -261,10 +276,11 @@ class SetCurrent:
     def _command(self):
         t = self.target
         return mavlink.MAVLink_command_long_message(t.system, t.component, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT,
-                                                    0, self.seq, 0, 0, 0, 0, 0, 0)
+                                                    0, self.wire_seq, 0, 0, 0, 0, 0, 0)
 
     def _legacy(self):
-        return mavlink.MAVLink_mission_set_current_message(self.target.system, self.target.component, self.seq)
+        return mavlink.MAVLink_mission_set_current_message(self.target.system, self.target.component,
+                                                           self.wire_seq)
 
     def start(self, now: float) -> Step:
         self._retry.arm(now, self.timeouts.ack_timeout)

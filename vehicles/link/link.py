@@ -47,6 +47,7 @@ _TICK = 0.02  # seconds between timeout checks: well under the 250 ms item timeo
 STREAMS_STALE = 3.0  # seconds without a position before the telemetry streams are asked for again
 BOOT_WAIT = 30.0  # seconds a booting vehicle's mission store is waited for
 _BOOT_RETRY = 0.5
+_NO_ITEM = 65535  # MISSION_CURRENT's seq/total for "no mission" (uint16 -1)
 REBIND_QUIET = 3.0  # seconds a vehicle's bound address must be silent before a signed heartbeat moves it
 CONFLICT_REPORT_EVERY = 10.0  # seconds between two reports of new addresses claiming one vehicle (a flood of
 # new source ports must not become a flood of warnings)
@@ -339,6 +340,7 @@ class Link:
                 return  # an impersonator, or the vehicle from a new address the operator has not accepted
         elif msg.get_type() == "HEARTBEAT" and msg.type != mavlink.MAV_TYPE_GCS:
             self._bind(sysid, peer, now)
+        self._to_plan_numbers(msg, sysid)
         events = self.registry.receive(msg, now)
         if events or msg.get_type() == "HEARTBEAT":
             self._changed.set()
@@ -355,6 +357,22 @@ class Link:
             for run in list(self._running):
                 if run.sysid == sysid and (state is None or compid == state.compid):
                     self._apply(run, run.op.receive(msg, now))
+
+    def _to_plan_numbers(self, msg, sysid: int) -> None:
+        """A vehicle that is not sent the plan's first items (PX4: no home at 0) numbers its items from the
+        plan's item `seq_offset`: its MISSION_CURRENT and MISSION_ITEM_REACHED are renumbered in place, so
+        that everything above the link (registry, monitor, operations) speaks the plan's numbers."""
+        kind = msg.get_type()
+        if kind not in ("MISSION_CURRENT", "MISSION_ITEM_REACHED"):
+            return
+        state = self.registry.get(sysid)
+        off = state.firmware.seq_offset if state is not None else 0
+        if not off or msg.get_srcComponent() != state.compid:
+            return
+        if msg.seq != _NO_ITEM:
+            msg.seq += off
+        if kind == "MISSION_CURRENT" and getattr(msg, "total", _NO_ITEM) != _NO_ITEM:
+            msg.total += off
 
     def bad_frames(self) -> int:
         """How many frames the decoder has thrown away (bad CRC, garbage, refused by signing)."""
@@ -592,6 +610,19 @@ class Link:
     ) -> proto.TransferStats:
         give_up = self.now() + boot_wait
         await self.wait_ready(sysid, timeout=max(boot_wait, 0.1))
+        fw = self.firmware(sysid)
+        if partial and not fw.partial_writes:
+            raise LinkError(f"vehicle {sysid} ({fw.name}) takes no partial mission writes: upload it whole",
+                            origin="upload", sysid=sysid)
+        if mission_type == mavlink.MAV_MISSION_TYPE_MISSION:
+            for it in items:
+                why = fw.refusal(it) if it.seq >= fw.seq_offset else None
+                if why is not None:
+                    serves = f", serves {it.ref}" if it.ref else ""
+                    raise MissionRejected(f"vehicle {sysid} would refuse item {it.seq} ({it.command_name}"
+                                          f"{serves}): {why}; nothing was sent, it keeps its mission",
+                                          origin="upload", sysid=sysid, result="MAV_MISSION_UNSUPPORTED")
+            items = _to_vehicle(items, fw.seq_offset)
         while True:
             fw = self.firmware(sysid)
             op = self._mission_op(
@@ -623,13 +654,17 @@ class Link:
                        mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> tuple[MissionItem, ...]:
         """Read the vehicle's mission back."""
         op = proto.Download(target=self.target(sysid), timeouts=self.timeouts, mission_type=mission_type)
-        return await self.run(sysid, op, progress=progress)
+        got = await self.run(sysid, op, progress=progress)
+        off = self.firmware(sysid).seq_offset if mission_type == mavlink.MAV_MISSION_TYPE_MISSION else 0
+        return tuple(it.with_seq(it.seq + off) for it in got) if off else got
 
     def mismatch(
         self, sysid: int, items: Sequence[MissionItem], got: Sequence[MissionItem]
     ) -> str | None:
         """Why a read-back mission `got` is not `items` as the vehicle's firmware keeps them; None if it is."""
         fw = self.firmware(sysid)
+        if items and items[0].mission_type == mavlink.MAV_MISSION_TYPE_MISSION and fw.seq_offset:
+            items = [it for it in items if it.seq >= fw.seq_offset]  # not sent (PX4: the plan's home)
         if len(got) != len(items):
             return f"vehicle {sysid} holds {len(got)} items, {len(items)} were uploaded"
         for want, have in zip(items, got, strict=True):
@@ -672,12 +707,24 @@ class Link:
                                                  timeouts=self.timeouts), lock="command")
 
     async def set_current(self, sysid: int, seq: int) -> None:
-        """Make `seq` the current mission item, confirmed by MISSION_CURRENT."""
-        await self.run(sysid, cmd.SetCurrent(seq, target=self.target(sysid), timeouts=self.timeouts),
-                       lock="command")
+        """Make `seq` (the plan's number) the current mission item, confirmed by MISSION_CURRENT."""
+        await self.run(sysid, cmd.SetCurrent(seq, target=self.target(sysid), timeouts=self.timeouts,
+                                             offset=self.firmware(sysid).seq_offset), lock="command")
+
+    async def jump(self, sysid: int, seq: int) -> None:
+        """Make `seq` (the plan's number) current, acknowledged: MAV_CMD_DO_SET_MISSION_CURRENT, falling back
+        to MISSION_SET_CURRENT where that command is unsupported. Past a hold the next item is often a DO
+        command (camera, relay) the autopilot runs at once, so MISSION_CURRENT may never show it."""
+        try:
+            await self.command(sysid, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT,
+                               seq - self.firmware(sysid).seq_offset, 0)
+        except CommandRejected as e:
+            if e.result != "MAV_RESULT_UNSUPPORTED":
+                raise
+            await self.set_current(sysid, seq)
 
     async def start_mission(self, sysid: int, first: int = 0, last: int = 0) -> None:
-        """MAV_CMD_MISSION_START (the vehicle must be armed, in AUTO for ArduPilot)."""
+        """MAV_CMD_MISSION_START (the vehicle must be armed, in AUTO for ArduPilot); first/last: the vehicle's numbers."""
         await self.command(sysid, mavlink.MAV_CMD_MISSION_START, first, last)
 
     async def pause(self, sysid: int) -> None:
@@ -701,7 +748,8 @@ class Link:
         return op.attempts
 
     async def set_mode(self, sysid: int, mode: str | int) -> None:
-        """Switch to an ArduPilot mode by name (or custom_mode number), confirmed by heartbeat."""
+        """Switch to a mode by the firmware's name, the GCS's (ArduPilot's) name for its role, or custom_mode
+        number; confirmed by heartbeat."""
         target = self.target(sysid)
         state = self.registry.get(sysid)
         fw, kind = state.firmware, state.kind
@@ -717,7 +765,13 @@ class Link:
                 raise CommandRejected(f"vehicle {sysid} ({state.kind}, {state.autopilot_name}) has no mode {mode!r}",
                                       origin="set_mode", sysid=sysid)
         await self.run(sysid, cmd.SetMode(number, target=target, timeouts=self.timeouts, label=label,
-                                          mode_name=name_of), lock="command")
+                                          mode_name=name_of, params=fw.set_mode_params(number)),
+                       lock="command")
+
+
+def _to_vehicle(items: Sequence[MissionItem], offset: int) -> Sequence[MissionItem]:
+    """The plan's items as a vehicle numbers them: the first `offset` not sent, the others moved down."""
+    return [it.with_seq(it.seq - offset) for it in items if it.seq >= offset] if offset else items
 
 
 @contextlib.asynccontextmanager

@@ -29,8 +29,6 @@ _FIX_NAMES = {
     mavlink.GPS_FIX_TYPE_RTK_FIXED: "RTK fixed", mavlink.GPS_FIX_TYPE_STATIC: "static", mavlink.GPS_FIX_TYPE_PPP: "PPP",
 }
 _PLANE_TYPES = frozenset({mavlink.MAV_TYPE_FIXED_WING})
-# UNINIT is not among them: it means "unknown", and MAVSDK's vehicle side never says more
-_BOOTING = frozenset({mavlink.MAV_STATE_BOOT, mavlink.MAV_STATE_CALIBRATING})
 
 
 def kind_of(mav_type: int) -> str:
@@ -184,9 +182,14 @@ class VehicleState:
         return firmware_of(self.autopilot)
 
     @property
+    def role(self) -> str:
+        """What its mode does, in the GCS's words (AUTO, LOITER, HOLD, RTL, LAND…; ArduPilot's names)."""
+        return self.firmware.mode_role(self.kind, self.mode)
+
+    @property
     def booting(self) -> bool:
-        """Still starting up (MAV_STATE_BOOT/CALIBRATING): ArduPilot refuses missions until then."""
-        return self.system_status in _BOOTING
+        """Still starting up (ArduPilot: MAV_STATE_BOOT/CALIBRATING; PX4 says UNINIT first): no missions yet."""
+        return self.system_status in self.firmware.booting_states
 
     def heartbeat_age(self, now: float) -> float:
         return now - self.last_heartbeat

@@ -1,0 +1,136 @@
+"""PX4 SITL vehicles in SIH mode (`../shared/px4-sitl`) for tests, `gcs demo --px4` and `gcs bench link --px4`.
+
+Instance N is MAVLink system N + 1 and sends from UDP 18570 + N to 127.0.0.1:14550, so one GCS link
+`udpin://127.0.0.1:14550` sees every instance. Like ArduPilot SITL it opens ports on every interface: it
+only ever runs inside a private network namespace (`gcs.sitl.NetNamespace`, `reexec_in_private_netns`).
+The binary is found in `$ELAIA_PX4_SITL` or `../shared/px4-sitl` beside the checkout.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from gcs.sitl import SitlError, _die_with_parent, only_loopback, sitl_unavailable
+
+AIRFRAMES = {"copter": 10040, "rover": 10045}  # SIH quadrotor, SIH Ackermann rover
+GCS_URL = "udpin://127.0.0.1:14550"
+_ENV = "ELAIA_PX4_SITL"
+
+
+def find_px4() -> Path | None:
+    """The folder holding PX4's `run.sh` and `px4`, or None."""
+    candidates = [
+        os.environ.get(_ENV),
+        Path(__file__).resolve().parents[1].parent / "shared" / "px4-sitl",
+    ]
+    for c in candidates:
+        if c and (Path(c) / "run.sh").is_file() and os.access(Path(c) / "px4", os.X_OK):
+            return Path(c)
+    return None
+
+
+def px4_unavailable() -> str | None:
+    """Why PX4 SITL cannot run here (no binary, no private network namespace), or None."""
+    if find_px4() is None:
+        return f"no PX4 SITL (set ${_ENV} or put it in ../shared/px4-sitl)"
+    why = sitl_unavailable()
+    return why if why and "unshare" in why else None
+
+
+@dataclass(frozen=True, kw_only=True)
+class Px4Vehicle:
+    """One PX4 SITL instance: MAV_SYS_ID = instance + 1, its home where SIH puts it."""
+
+    name: str
+    kind: str  # copter | rover
+    instance: int
+
+    @property
+    def sysid(self) -> int:
+        return self.instance + 1
+
+    @property
+    def airframe(self) -> int:
+        return AIRFRAMES[self.kind]
+
+
+class Px4Fleet:
+    """PX4 processes for `vehicles`, each in its own temporary working folder, for at most `seconds`.
+
+    with ns.entered(), Px4Fleet([Px4Vehicle(name="q", kind="copter", instance=0)]) as fleet:
+        ...  # open_link(GCS_URL); fleet.kill("q") to lose one
+    """
+
+    def __init__(
+        self, vehicles: Sequence[Px4Vehicle], *, seconds: float = 600.0, home: Path | None = None
+    ) -> None:
+        self.vehicles = {v.name: v for v in vehicles}
+        self.seconds = seconds
+        self.home = home or find_px4()
+        if self.home is None:
+            raise SitlError(px4_unavailable() or "no PX4 SITL")
+        self.procs: dict[str, subprocess.Popen] = {}
+        self._dir = tempfile.TemporaryDirectory(prefix="elaia-px4-")
+
+    def start(self) -> None:
+        if not only_loopback():
+            raise SitlError(
+                "refusing to start PX4 SITL outside a private network namespace (it opens UDP ports "
+                "on every interface): use NetNamespace or reexec_in_private_netns"
+            )
+        for v in self.vehicles.values():
+            work = Path(self._dir.name) / v.name
+            log = open(Path(self._dir.name) / f"{v.name}.log", "wb")  # noqa: SIM115 (the process owns it)
+            self.procs[v.name] = subprocess.Popen(
+                [
+                    str(self.home / "run.sh"),
+                    str(work),
+                    str(v.instance),
+                    str(v.airframe),
+                    f"{self.seconds:g}",
+                ],
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                preexec_fn=_die_with_parent,
+                start_new_session=True,
+            )
+            log.close()
+
+    def log_tail(self, name: str, lines: int = 15) -> str:
+        try:
+            text = (Path(self._dir.name) / f"{name}.log").read_text(errors="replace")
+        except OSError:
+            return ""
+        return "\n".join(text.splitlines()[-lines:])
+
+    def kill(self, name: str) -> None:
+        """Kill one instance at once (its process group: run.sh's timeout and px4)."""
+        proc = self.procs.get(name)
+        if proc is not None and proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=10)
+
+    def stop(self) -> None:
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGTERM)
+        for name, proc in self.procs.items():
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.kill(name)
+        self._dir.cleanup()
+
+    def __enter__(self) -> Px4Fleet:
+        self.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
