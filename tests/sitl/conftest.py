@@ -17,11 +17,13 @@ from typing import Any
 
 import pytest
 
+from gcs.px4_sitl import px4_unavailable
 from gcs.sitl import NetNamespace, sitl_unavailable
 
 SPEEDUP = 5.0  # simulated seconds per wall second; gcs run --time-scale matches it
 
 _WHY_NOT = sitl_unavailable()
+_WHY_NOT_PX4 = px4_unavailable()
 
 
 def pytest_collection_modifyitems(items):
@@ -35,6 +37,15 @@ def pytest_collection_modifyitems(items):
 def netns():
     if _WHY_NOT:
         pytest.skip(f"ArduPilot SITL unavailable: {_WHY_NOT}")
+    with NetNamespace() as ns:
+        yield ns
+
+
+@pytest.fixture
+def px4_netns():
+    """A private network namespace for PX4 SITL (skipped where PX4 SITL cannot run)."""
+    if _WHY_NOT_PX4:
+        pytest.skip(f"PX4 SITL unavailable: {_WHY_NOT_PX4}")
     with NetNamespace() as ns:
         yield ns
 

@@ -28,7 +28,8 @@ _ARM_FORCE_MAGIC = 21196  # ArduPilot's "force" value for param2 of COMPONENT_AR
 
 def _reason(msg) -> str | None:
     """The text of a STATUSTEXT that explains a refusal (ArduPilot's "Arm: ..." and friends)."""
-    if msg.get_type() != "STATUSTEXT":
+    # INFO and DEBUG are news, not reasons (PX4 says "Armed by external command" at INFO)
+    if msg.get_type() != "STATUSTEXT" or msg.severity > mavlink.MAV_SEVERITY_NOTICE:
         return None
     text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("utf-8", "replace")
     text = text.rstrip("\x00").strip()
@@ -264,11 +265,13 @@ class SetCurrent:
     name = "set_current"
 
     def __init__(self, seq: int, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
-                 offset: int = 0) -> None:
+                 offset: int = 0, before: int | None = None) -> None:
         """`seq` is the plan's number; the vehicle's is `seq - offset` (its MISSION_CURRENT arrives renumbered
-        by the link, in the plan's numbers)."""
+        by the link, in the plan's numbers). `before`: the current item when asked; from below, a
+        MISSION_CURRENT past `seq` is done too (PX4 runs a DO item at once and shows the one after it)."""
         self.seq, self.target, self.timeouts = seq, target, timeouts
         self.wire_seq = seq - offset
+        self.before = before
         self.finished = False
         self.legacy = False
         self._retry = Retrier(retries=timeouts.retries)
@@ -290,7 +293,8 @@ class SetCurrent:
         if self.finished:
             return NOTHING
         kind = msg.get_type()
-        if kind == "MISSION_CURRENT" and msg.seq == self.seq:
+        passed = self.before is not None and self.before < self.seq < msg.seq if kind == "MISSION_CURRENT" else False
+        if kind == "MISSION_CURRENT" and (msg.seq == self.seq or passed):
             self.finished = True
             return Step(events=(Done(op=self.name, value=self.seq),))
         if kind == "COMMAND_ACK" and msg.command == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:

@@ -708,8 +708,11 @@ class Link:
 
     async def set_current(self, sysid: int, seq: int) -> None:
         """Make `seq` (the plan's number) the current mission item, confirmed by MISSION_CURRENT."""
+        state = self.registry.get(sysid)
         await self.run(sysid, cmd.SetCurrent(seq, target=self.target(sysid), timeouts=self.timeouts,
-                                             offset=self.firmware(sysid).seq_offset), lock="command")
+                                             offset=self.firmware(sysid).seq_offset,
+                                             before=state.current_seq if state is not None else None),
+                       lock="command")
 
     async def jump(self, sysid: int, seq: int) -> None:
         """Make `seq` (the plan's number) current, acknowledged: MAV_CMD_DO_SET_MISSION_CURRENT, falling back
