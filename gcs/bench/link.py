@@ -1,5 +1,6 @@
 """Link benchmark: mission uploads to stub vehicles over UDP on 127.0.0.1, ours beside mavsdk's
-(with --ardupilot: to ArduPilot SITL, beside mavsdk's and a pymavlink uploader; see gcs.bench.ardupilot).
+(with --ardupilot: to ArduPilot SITL, beside mavsdk's and a pymavlink uploader; see gcs.bench.ardupilot;
+with --px4: to PX4 SITL, beside mavsdk's; see gcs.bench.px4).
 
 Measures one 100-item upload to one vehicle, 50 vehicles uploaded at once, both again under 20 %
 packet loss each way (every upload must complete and verify), and mavsdk's `mission_raw` uploading
@@ -73,6 +74,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--loss", type=float, default=0.2, help="packet loss rate each way for the lossy runs (default 0.2)")
     p.add_argument("--no-mavsdk", action="store_true", help="skip the mavsdk side-by-side run")
     p.add_argument("--json", metavar="FILE", help="also write the figures as JSON to FILE")
+    p.add_argument("--px4", action="store_true",
+                   help="measure a --items upload to PX4 SITL (SIH quad), ours against mavsdk, instead of the stub "
+                        "(re-runs itself in a private network namespace; exit 4 when PX4 SITL cannot run here)")
     sitl = p.add_argument_group("ArduPilot SITL (--ardupilot)")
     sitl.add_argument("--ardupilot", action="store_true",
                       help="measure against ArduCopter/ArduRover SITL instead of the stub: uploads by ours, mavsdk "
@@ -242,6 +246,10 @@ def run(args: argparse.Namespace) -> int:
         from gcs.bench import ardupilot
 
         return ardupilot.run(args)
+    if args.px4:
+        from gcs.bench import px4
+
+        return px4.run(args)
     if args.rounds is None:
         args.rounds = 4
     fig = measure(args)

@@ -1,0 +1,225 @@
+"""`gcs bench link --px4`: a 100-item mission upload to PX4 SITL (SIH quad), ours against mavsdk's
+`mission_raw`, in the same run, in a private network namespace.
+
+One PX4 instance for every round; each round connects each client afresh on udpin://127.0.0.1:14550 (where
+PX4 sends; the two take turns on the port), gives it one untimed warm-up upload, then times `--repeats /
+--rounds` uploads; the order of the two changes every round. Every client's upload is read back and verified
+by our link once a round, untimed. Ours is given the plan's home as item 0, which PX4 is not sent (PX4's item 0
+is the first item), so both put the same `--items` items on the wire.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import statistics
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+
+from gcs.bench.ardupilot import ClientError, _quiet_mavsdk
+from gcs.px4_sitl import GCS_URL, Px4Fleet, Px4Vehicle, find_px4, px4_unavailable
+from gcs.sitl import SitlError, enter_reexec_namespace, only_loopback, reexec_in_private_netns
+from missions.errors import ElaiaError
+from vehicles.items import MissionItem
+from vehicles.link import open_link
+
+EXIT_UNAVAILABLE = 4
+SYSID = 1
+CONNECT_S = 60.0
+SIH_HOME = (47.397742, 8.545594)
+CLIENTS = ("ours", "mavsdk")
+
+
+@dataclass(kw_only=True)
+class Px4Figures:
+    items: int
+    rounds: int
+    per_round: int
+    seconds: dict[str, list[float]] = field(default_factory=dict)
+    verified: dict[str, int] = field(default_factory=dict)
+    errors: list[str] = field(default_factory=list)
+    load_before: list[float] = field(default_factory=list)
+    load_after: list[float] = field(default_factory=list)
+
+    @property
+    def all_verified(self) -> bool:
+        return not self.errors and all(v == self.rounds for v in self.verified.values())
+
+
+def px4_items(n: int) -> list[MissionItem]:
+    """The plan's home, then `n` items of a survey near SIH's home: waypoints and, every tenth, a timed loiter."""
+    lat, lon = SIH_HOME
+    out = [MissionItem(seq=0, command=16, frame=0, x=lat, y=lon, z=0.0)]
+    for i in range(1, n + 1):
+        out.append(
+            MissionItem(
+                seq=i,
+                command=19 if i % 10 == 0 else 16,
+                frame=3,
+                x=lat + (i // 10) * 1e-4,
+                y=lon + (i % 10) * 1e-4,
+                z=30.0,
+                param1=5.0 if i % 10 == 0 else 0.0,
+                param2=0.0,
+                param3=0.0,
+                param4=0.0,
+            )
+        )
+    return out
+
+
+async def _ours(items: list[MissionItem], n: int) -> list[float]:
+    async with open_link(GCS_URL) as link:
+        await link.wait_ready(SYSID, timeout=CONNECT_S)
+        await link.upload(SYSID, items)
+        times = []
+        for _ in range(n):
+            t = time.perf_counter()
+            await link.upload(SYSID, items)
+            times.append(time.perf_counter() - t)
+        await link.verify(SYSID, items)
+    return times
+
+
+async def _verify(items: list[MissionItem]) -> None:
+    async with open_link(GCS_URL) as link:
+        await link.wait_ready(SYSID, timeout=CONNECT_S)
+        await link.verify(SYSID, items)
+
+
+async def _mavsdk(items: list[MissionItem], n: int) -> list[float]:
+    from mavsdk import ComponentType, Configuration
+    from mavsdk.asyncio import Mavsdk
+    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+    from mavsdk.plugins.mission_raw import MissionItem as RawItem
+
+    raw_items = []
+    for it in items[1:]:  # what PX4 is sent: no home
+        x, y = it.wire_xy()
+        raw_items.append(
+            RawItem(
+                seq=it.seq - 1,
+                frame=it.frame,
+                command=it.command,
+                current=int(it.seq == 1),
+                autocontinue=it.autocontinue,
+                param1=it.param1,
+                param2=it.param2,
+                param3=it.param3,
+                param4=it.param4,
+                x=x,
+                y=y,
+                z=it.z,
+                mission_type=it.mission_type,
+            )
+        )
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    try:
+        await sdk.add_any_connection(GCS_URL)
+        system = await sdk.first_autopilot(timeout_s=CONNECT_S)
+        if system is None:
+            raise ClientError(f"mavsdk heard no autopilot on {GCS_URL}")
+        raw = MissionRawAsync(system)
+        await raw.upload_mission(raw_items)
+        times = []
+        for _ in range(n):
+            t = time.perf_counter()
+            await raw.upload_mission(raw_items)
+            times.append(time.perf_counter() - t)
+        return times
+    finally:
+        sdk.destroy()
+
+
+def measure(fig: Px4Figures, clients: list[str], say) -> None:
+    items = px4_items(fig.items)
+    with Px4Fleet([Px4Vehicle(name="q", kind="copter", instance=0)], seconds=900):
+        for r in range(fig.rounds):
+            order = clients if r % 2 == 0 else clients[::-1]
+            for c in order:
+                say(f"  round {r + 1}/{fig.rounds}: {c} …")
+                try:
+                    if c == "ours":
+                        times = asyncio.run(_ours(items, fig.per_round))
+                    else:
+                        times = asyncio.run(_mavsdk(items, fig.per_round))
+                        asyncio.run(_verify(items))
+                except (ClientError, ElaiaError, RuntimeError) as e:
+                    fig.errors.append(f"{c}, round {r + 1}: {type(e).__name__}: {e}")
+                    continue
+                fig.seconds.setdefault(c, []).extend(times)
+                fig.verified[c] = fig.verified.get(c, 0) + 1
+
+
+def report(fig: Px4Figures) -> list[str]:
+    lines = [
+        f"PX4 SITL (SIH quad), {fig.items} items on the wire, {fig.rounds} rounds × {fig.per_round} timed "
+        "uploads per client (each client connected afresh every round, one warm-up upload untimed)"
+    ]
+    med = {}
+    for c, xs in fig.seconds.items():
+        med[c] = statistics.median(xs)
+        lines.append(
+            f"  {c:<7} median {med[c] * 1000:7.1f} ms  min {min(xs) * 1000:7.1f}  max {max(xs) * 1000:7.1f}"
+            f"  ({len(xs)} uploads, verified {fig.verified.get(c, 0)}/{fig.rounds} rounds)"
+        )
+    if "ours" in med and "mavsdk" in med:
+        lines.append(f"  ours / mavsdk (median): {med['ours'] / med['mavsdk']:.2f}")
+    lines.append(
+        f"  load average before {fig.load_before[0]:.2f}, after {fig.load_after[0]:.2f} (1 min)"
+    )
+    lines += [f"  error: {e}" for e in fig.errors]
+    return lines
+
+
+def _argv(args: argparse.Namespace) -> list[str]:
+    argv = ["bench", "link", "--px4", "--items", str(args.items), "--repeats", str(args.repeats)]
+    if args.rounds is not None:
+        argv += ["--rounds", str(args.rounds)]
+    if args.no_mavsdk:
+        argv.append("--no-mavsdk")
+    if args.json:
+        argv += ["--json", os.path.abspath(args.json)]
+    return argv
+
+
+def run(args: argparse.Namespace) -> int:
+    """`gcs bench link --px4`: re-exec in a private network namespace if need be, then measure."""
+    if not enter_reexec_namespace():
+        why = px4_unavailable()
+        if why is not None:
+            print(f"gcs bench link --px4: PX4 SITL is unavailable here: {why}", file=sys.stderr)
+            return EXIT_UNAVAILABLE
+        return reexec_in_private_netns(_argv(args))
+    if find_px4() is None or not only_loopback():
+        print(
+            "gcs bench link --px4: no PX4 SITL, or not in a private network namespace",
+            file=sys.stderr,
+        )
+        return EXIT_UNAVAILABLE
+    clients = [c for c in CLIENTS if not (c == "mavsdk" and args.no_mavsdk)]
+    rounds = max(1, min(args.rounds if args.rounds is not None else 4, args.repeats))
+    fig = Px4Figures(
+        items=args.items,
+        rounds=rounds,
+        per_round=max(1, args.repeats // rounds),
+        load_before=list(os.getloadavg()),
+    )
+    say = lambda line: print(line, file=sys.stderr, flush=True)  # noqa: E731
+    try:
+        if "mavsdk" in clients:
+            _quiet_mavsdk()
+        measure(fig, clients, say)
+    except (SitlError, ElaiaError) as e:
+        print(f"gcs bench link --px4: {e.title}: {e}", file=sys.stderr)
+        return 1
+    fig.load_after = list(os.getloadavg())
+    for line in report(fig):
+        print(line, flush=True)
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump({**asdict(fig), "all_verified": fig.all_verified}, f, indent=2)
+    return 0 if fig.all_verified else 1
