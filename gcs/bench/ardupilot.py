@@ -216,7 +216,8 @@ class ClientError(Exception):
     """A peer client (mavsdk, pymavlink) failed: reported in the figures, the benchmark goes on."""
 
 
-async def _mavsdk(url: str, items: list[MissionItem], n: int) -> list[float]:
+async def _mavsdk(url: str, items: list[MissionItem], n: int, *, connection: str | None = None) -> list[float]:
+    """mavsdk's mission_raw: one warm-up upload, n timed; `connection` a mavsdk URL (default: TCP to `url`)."""
     from mavsdk import ComponentType, Configuration
     from mavsdk.asyncio import Mavsdk
     from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
@@ -232,11 +233,12 @@ async def _mavsdk(url: str, items: list[MissionItem], n: int) -> list[float]:
                                  mission_type=it.mission_type))
     sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     try:
-        host_port = url.split("://", 1)[1]
-        await sdk.add_any_connection(f"tcpout://{host_port}")  # mavsdk's TCP client (tcp:// is deprecated)
+        # mavsdk's TCP client (tcp:// is deprecated)
+        connection = connection or f"tcpout://{url.split('://', 1)[1]}"
+        await sdk.add_any_connection(connection)
         system = await sdk.first_autopilot(timeout_s=CONNECT_S)
         if system is None:
-            raise ClientError(f"mavsdk heard no autopilot on tcpout://{host_port}")
+            raise ClientError(f"mavsdk heard no autopilot on {connection}")
         raw = MissionRawAsync(system)
         await raw.upload_mission(raw_items)
         times = []

@@ -16,19 +16,15 @@ import json
 import os
 import statistics
 import sys
-import time
 from dataclasses import asdict, dataclass, field
 
-from gcs.bench.ardupilot import ClientError, _quiet_mavsdk
+from gcs.bench.ardupilot import ClientError, _mavsdk, _ours, _quiet_mavsdk, _verify
 from gcs.px4_sitl import GCS_URL, Px4Fleet, Px4Vehicle, find_px4, px4_unavailable
 from gcs.sitl import SitlError, enter_reexec_namespace, only_loopback, reexec_in_private_netns
 from missions.errors import ElaiaError
 from vehicles.items import MissionItem
-from vehicles.link import open_link
 
 EXIT_UNAVAILABLE = 4
-SYSID = 1
-CONNECT_S = 60.0
 SIH_HOME = (47.397742, 8.545594)
 CLIENTS = ("ours", "mavsdk")
 
@@ -71,67 +67,10 @@ def px4_items(n: int) -> list[MissionItem]:
     return out
 
 
-async def _ours(items: list[MissionItem], n: int) -> list[float]:
-    async with open_link(GCS_URL) as link:
-        await link.wait_ready(SYSID, timeout=CONNECT_S)
-        await link.upload(SYSID, items)
-        times = []
-        for _ in range(n):
-            t = time.perf_counter()
-            await link.upload(SYSID, items)
-            times.append(time.perf_counter() - t)
-        await link.verify(SYSID, items)
-    return times
-
-
-async def _verify(items: list[MissionItem]) -> None:
-    async with open_link(GCS_URL) as link:
-        await link.wait_ready(SYSID, timeout=CONNECT_S)
-        await link.verify(SYSID, items)
-
-
-async def _mavsdk(items: list[MissionItem], n: int) -> list[float]:
-    from mavsdk import ComponentType, Configuration
-    from mavsdk.asyncio import Mavsdk
-    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
-    from mavsdk.plugins.mission_raw import MissionItem as RawItem
-
-    raw_items = []
-    for it in items[1:]:  # what PX4 is sent: no home
-        x, y = it.wire_xy()
-        raw_items.append(
-            RawItem(
-                seq=it.seq - 1,
-                frame=it.frame,
-                command=it.command,
-                current=int(it.seq == 1),
-                autocontinue=it.autocontinue,
-                param1=it.param1,
-                param2=it.param2,
-                param3=it.param3,
-                param4=it.param4,
-                x=x,
-                y=y,
-                z=it.z,
-                mission_type=it.mission_type,
-            )
-        )
-    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    try:
-        await sdk.add_any_connection(GCS_URL)
-        system = await sdk.first_autopilot(timeout_s=CONNECT_S)
-        if system is None:
-            raise ClientError(f"mavsdk heard no autopilot on {GCS_URL}")
-        raw = MissionRawAsync(system)
-        await raw.upload_mission(raw_items)
-        times = []
-        for _ in range(n):
-            t = time.perf_counter()
-            await raw.upload_mission(raw_items)
-            times.append(time.perf_counter() - t)
-        return times
-    finally:
-        sdk.destroy()
+async def _mavsdk_px4(items: list[MissionItem], n: int) -> list[float]:
+    """mavsdk is given what PX4 is sent: the items but the plan's home, numbered from 0."""
+    wire = [it.with_seq(it.seq - 1) for it in items[1:]]
+    return await _mavsdk(GCS_URL, wire, n, connection=GCS_URL)
 
 
 def measure(fig: Px4Figures, clients: list[str], say) -> None:
@@ -143,10 +82,10 @@ def measure(fig: Px4Figures, clients: list[str], say) -> None:
                 say(f"  round {r + 1}/{fig.rounds}: {c} …")
                 try:
                     if c == "ours":
-                        times = asyncio.run(_ours(items, fig.per_round))
+                        times = asyncio.run(_ours(GCS_URL, items, fig.per_round))
                     else:
-                        times = asyncio.run(_mavsdk(items, fig.per_round))
-                        asyncio.run(_verify(items))
+                        times = asyncio.run(_mavsdk_px4(items, fig.per_round))
+                        asyncio.run(_verify(GCS_URL, items))
                 except (ClientError, ElaiaError, RuntimeError) as e:
                     fig.errors.append(f"{c}, round {r + 1}: {type(e).__name__}: {e}")
                     continue
