@@ -57,6 +57,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="fly this saved plan of the bundled paper-faults mission (gcs plan "
                         "missions/examples/paper-faults.yaml --out PLAN.json) instead of solving; refused, with the "
                         "reasons, if it does not fit the mission")
+    p.add_argument("--px4", action="store_true",
+                   help="fly a mixed fleet on real firmware: a PX4 SITL quad (../shared/px4-sitl) and an ArduRover "
+                        "SITL meeting at a point (missions/examples/mixed-px4.yaml), in real time, in a private "
+                        "network namespace; no faults")
     p.add_argument("--ardupilot", action="store_true",
                    help="fly real ArduPilot SITL (two ArduCopter, two ArduRover from ../shared/ardupilot-sitl or "
                         "$ELAIA_ARDUPILOT_SITL) instead of the stub, in a private network namespace")
@@ -270,6 +274,12 @@ def run(args: argparse.Namespace) -> int:
             print(f"gcs demo: cannot make --tlog {args.tlog}: {e.strerror}", file=sys.stderr)
             return 2
     saved = plan_for(load_mission(DEMO_MISSION), args.plan) if args.plan else None  # before any vehicle starts
+    if args.px4:
+        if args.fault or args.plan or args.signing_key or args.ardupilot:
+            print("gcs demo --px4: --fault, --plan, --signing-key and --ardupilot are for the paper mission",
+                  file=sys.stderr)
+            return 2
+        return _on_px4(args)
     if args.ardupilot:
         if args.signing_key:
             print("gcs demo: --signing-key is for the stub fleet; ArduPilot SITL is given no key here",
@@ -319,6 +329,26 @@ def _on_ardupilot(args: argparse.Namespace, saved=None) -> int:
                            auto_repair=args.headless or not args.ask, on_ready=ready,
                            tlog_dir=args.tlog) as backend:
         return _play(backend, args, saved)
+
+
+def _on_px4(args: argparse.Namespace) -> int:
+    """The mixed PX4 + ArduPilot demo: re-run in a private network namespace, then fly it."""
+    from gcs import px4_sitl, sitl
+
+    if not sitl.enter_reexec_namespace():
+        why = px4_sitl.px4_unavailable() or sitl.sitl_unavailable()
+        if why:
+            print(f"gcs demo --px4: {why}", file=sys.stderr)
+            return 1
+        return sitl.reexec_in_private_netns(sys.argv[1:])
+    from gcs.demo_px4 import px4_backend
+
+    def ready(text: str) -> None:
+        print(f"gcs demo: PX4 and ArduPilot SITL in real time: {text}", file=sys.stderr, flush=True)
+
+    with px4_backend(max_seconds=args.max_seconds, on_record=_print_record if args.headless else None,
+                     auto_repair=args.headless or not args.ask, on_ready=ready, tlog_dir=args.tlog) as backend:
+        return _play(backend, args)
 
 
 def _print_record(record: dict[str, Any]) -> None:
