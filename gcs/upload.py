@@ -117,14 +117,17 @@ async def _left_after_refusal(link, sysid: int, items: Sequence[MissionItem]) ->
     if not got:
         return "; the vehicle now holds no mission"
     fw = link.firmware(sysid)
-    first = 1 if fw.home_at_item0 else 0
+    # home is not this mission's (ArduPilot keeps its own at 0, PX4 is not sent it); `got` is in plan numbers
+    first = 1 if fw.home_at_item0 or fw.seq_offset else 0
+    held = {it.seq: it for it in got}
     new = first
-    while new < min(len(got), len(items)) and not differences(fw, items[new], got[new]):
+    while new < len(items) and new in held and not differences(fw, items[new], held[new]):
         new += 1
     span = f"item {first}" if new == first + 1 else f"items {first}-{new - 1}"
     parts = [f"{span} of this mission" if new > first else "none of this mission"]
-    if len(got) > new:
-        parts.append(f"{len(got) - new} other items after them")
+    others = len(got) - (new - first) - (1 if fw.home_at_item0 else 0)
+    if others > 0:
+        parts.append(f"{others} other items after them")
     return f"; the vehicle now holds {len(got)} items: {', '.join(parts)} (do not fly it)"
 
 
