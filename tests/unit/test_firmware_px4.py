@@ -174,3 +174,39 @@ def test_a_stated_firmware_must_agree_with_the_heartbeat():
         "the mission file says firmware px4, its HEARTBEAT says ArduPilot (MAV_AUTOPILOT 3): fix the file's "
         "`firmware:` or the link"
     )
+
+
+def _decoded(msg, sysid: int = 1):
+    """`msg` as the link receives it: packed by vehicle `sysid` and parsed back."""
+    mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=1)
+    return mavlink.MAVLink(None).parse_buffer(msg.pack(mav))[0]
+
+
+def test_the_link_speaks_the_plans_numbers_to_a_px4_vehicle():
+    from vehicles.link.link import Link, _to_vehicle
+
+    link = Link(lambda receiver: None)
+    peer = ("127.0.0.1", 18570)
+    link._receive(
+        _decoded(mavlink.MAVLink_heartbeat_message(2, C.MAV_AUTOPILOT_PX4, 0, 50593792, 3, 3)),
+        peer,
+        0.0,
+    )
+    assert link.firmware(1) is PX4 and link.registry.get(1).mode == "AUTO.LOITER"
+    assert link.registry.get(1).role == "LOITER"
+    # the vehicle's item 4 is the plan's 5; "no mission" (65535) stays so
+    link._receive(_decoded(mavlink.MAVLink_mission_current_message(4, 12, 2)), peer, 0.1)
+    assert (link.registry.get(1).current_seq, link.registry.get(1).mission_total) == (5, 13)
+    reached = _decoded(mavlink.MAVLink_mission_item_reached_message(0))
+    link._receive(reached, peer, 0.2)
+    assert reached.seq == 1
+    link._receive(_decoded(mavlink.MAVLink_mission_current_message(65535, 65535, 1)), peer, 0.3)
+    assert link.registry.get(1).current_seq == 65535
+    plan = [
+        MissionItem(seq=i, command=C.MAV_CMD_NAV_WAYPOINT, x=47.39, y=8.54, z=5.0) for i in range(4)
+    ]
+    assert [it.seq for it in _to_vehicle(plan, 1)] == [0, 1, 2] and _to_vehicle(plan, 0) is plan
+    # verify compares the plan's items 1.. with what PX4 holds, read back in the plan's numbers
+    held = [PX4.stored(PX4.on_wire(it)) for it in plan[1:]]
+    assert link.mismatch(1, plan, held) is None
+    assert link.mismatch(1, plan, held[:2]) == "vehicle 1 holds 2 items, 3 were uploaded"
