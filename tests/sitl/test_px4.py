@@ -5,6 +5,7 @@ an item it rejects (and the mission it keeps), a mode it will not take."""
 
 from __future__ import annotations
 
+import asyncio
 import subprocess
 import sys
 
@@ -12,6 +13,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.px4_sitl import GCS_URL
+from gcs.safety_link import FleetSafety
 from missions.loader import parse_mission
 from tests.sitl.px4_missions import VEHICLES, beside_px4, fleet_plan, write_mission
 from vehicles.items import MissionItem
@@ -81,13 +83,28 @@ def test_px4_upload_verify_download_and_its_refusals_in_its_own_words(px4_netns,
             await link.verify(1, plan.items["q"])
             # a mode it will not take (armed, holding: no offboard setpoints), with its reason; then disarmed
             await link.arm(2)
+            while not link.registry.get(
+                2
+            ).armed:  # the ack comes before the heartbeat saying so (1 Hz)
+                await asyncio.sleep(0.05)
             try:
                 with pytest.raises(CommandRejected) as mode:
                     await link.set_mode(2, "OFFBOARD")
                 got["mode"] = str(mode.value)
                 got["still"] = link.registry.get(2).mode
+                # the safety layer's hold and land, PX4's way: AUTO.LOITER; a rover has no landing: hold, disarm
+                safety = FleetSafety(plan.mission, {GCS_URL: link})
+                got["hold"] = (await safety.command("hold", "r")).lines()
+                got["hold_mode"] = link.registry.get(2).mode
+                got["land"] = (await safety.command("land", "r")).lines()
+                deadline = link.now() + 5.0  # disarmed as its heartbeat says, within a few beats
+                while link.registry.get(2).armed and link.now() < deadline:
+                    await asyncio.sleep(0.05)
+                got["armed"] = link.registry.get(2).armed
+                got["nothing"] = (await safety.command("rtl", "q")).lines()
             finally:
-                await link.disarm(2)
+                if link.registry.get(2).armed:
+                    await link.disarm(2)
             # a mission start it refuses: no mission any more
             await link.clear(1)
             with pytest.raises(CommandRejected) as start:
@@ -115,13 +132,10 @@ def test_px4_upload_verify_download_and_its_refusals_in_its_own_words(px4_netns,
     assert (
         back[0].command == mavlink.MAV_CMD_NAV_LOITER_UNLIM
     )  # the rover's first hold, not a home waypoint
-    assert (
-        got["refused"]
-        == (
-            "vehicle 2 rejected the mission at item 2 (DO_SET_ROI): MAV_MISSION_INVALID_PARAM1 "
-            '(param1 = 7 was refused): "IGN MISSION_ITEM: Invalid item"'
-        )
-        or "IGN MISSION_ITEM" in (got["refused"])
+    # PX4's words, though its telemetry brings them after the ACK, and "Preflight Fail: …" at boot is not one
+    assert got["refused"] == (
+        "vehicle 2 rejected the mission at item 2 (DO_SET_ROI): MAV_MISSION_INVALID_PARAM1 (param1 = 7): "
+        '"IGN MISSION_ITEM: Invalid item"'
     ), got["refused"]
     assert got["unsent"].startswith(
         "vehicle 2 would refuse item 2 (MAV_CMD_DO_SET_SERVO): PX4 has no mission "
@@ -132,8 +146,14 @@ def test_px4_upload_verify_download_and_its_refusals_in_its_own_words(px4_netns,
         "is currently not available)"
     ), got["mode"]
     assert got["still"] == "AUTO.LOITER"
-    assert got["start"] == (
-        "vehicle 1 refused MAV_CMD_MISSION_START: MAV_RESULT_DENIED (Mission start denied! No "
-        "valid mission)"
-    ), got["start"]
+    assert got["hold"] == ["r: hold ok: mode HOLD"] and got["hold_mode"] == "AUTO.LOITER"
+    assert got["land"] == [
+        "r: land ok: mode HOLD, disarmed — a rover has no landing: HOLD, then disarm"
+    ]
+    assert got["armed"] is False
+    assert got["nothing"] == ["q: rtl ok: nothing to do: not armed"]
+    # with no mission at all PX4 says nothing more (with one it has not checked yet: "Mission start denied!")
+    assert got["start"] == "vehicle 1 refused MAV_CMD_MISSION_START: MAV_RESULT_DENIED", got[
+        "start"
+    ]
     assert parse_mission(path.read_text()).vehicles["q"].firmware == "px4"

@@ -233,6 +233,8 @@ class ArduPilot:
     seq_offset: int = 0
     partial_writes: bool = True
     booting_states: frozenset[int] = BOOTING
+    reason_wait: float = 0.0  # its reason comes just after the ACK: the item time-out is enough
+    mission_reasons: tuple[str, ...] = ()
     modes: Mapping[str, Mapping[int, str]] = field(default_factory=lambda: MODES)
     streams: Mapping[int, float] = field(default_factory=lambda: STREAMS)
 

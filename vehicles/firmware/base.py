@@ -64,6 +64,8 @@ class Firmware(Protocol):
     seq_offset: int
     partial_writes: bool  # takes MISSION_WRITE_PARTIAL_LIST (else a changed mission goes up whole)
     booting_states: frozenset[int]  # HEARTBEAT system_status values that mean "not ready for a mission yet"
+    reason_wait: float  # seconds a refusing MISSION_ACK waits for the STATUSTEXT saying why
+    mission_reasons: tuple[str, ...]  # how its mission protocol's STATUSTEXTs begin (empty: any warning)
     streams: Mapping[int, float]  # message id -> Hz to ask for with MAV_CMD_SET_MESSAGE_INTERVAL
 
     def refusal(self, item: MissionItem) -> str | None:
@@ -120,6 +122,8 @@ class Generic:
     seq_offset: int = 0
     partial_writes: bool = True
     booting_states: frozenset[int] = BOOTING
+    reason_wait: float = 0.0
+    mission_reasons: tuple[str, ...] = ()
     streams: Mapping[int, float] = field(default_factory=lambda: STREAMS)
 
     def refusal(self, item: MissionItem) -> str | None:

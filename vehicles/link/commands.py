@@ -49,13 +49,17 @@ class Command:
     `item_timeout` for the vehicle's reason."""
 
     def __init__(self, command: int, params: Sequence[float] = (), *, target: Target,
-                 timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS, name: str | None = None) -> None:
+                 timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS, name: str | None = None,
+                 reason_wait: float = 0.0) -> None:
+        """`reason_wait`: seconds a refusal waits for the STATUSTEXT explaining it, if longer than the item
+        time-out (PX4's comes with its telemetry, after the ack)."""
         if len(params) > 7:
             raise ValueError("COMMAND_LONG has 7 params")
         self.command = command
         self.params = tuple(float(p) for p in params) + (0.0,) * (7 - len(params))
         self.target, self.timeouts = target, timeouts
         self.name = name or enum_name("MAV_CMD", command)
+        self.reason_wait = max(timeouts.item_timeout, reason_wait)
         self.finished = False
         self.reason: str | None = None
         self._refused: _Refusal | None = None
@@ -88,7 +92,7 @@ class Command:
         if msg.result == mavlink.MAV_RESULT_ACCEPTED:
             self.finished = True
             return Step(events=(Done(op=self.name, value=name),))
-        self._refused = _Refusal(result=name, until=now + self.timeouts.item_timeout)
+        self._refused = _Refusal(result=name, until=now + self.reason_wait)
         return self._refusal(now) if self.reason else NOTHING
 
     def _refusal(self, now: float) -> Step:
@@ -191,8 +195,9 @@ class SetMode:
 
     def __init__(self, custom_mode: int, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
                  label: str | None = None, mode_name: Callable[[int], str] = str,
-                 params: tuple[float, float, float] | None = None) -> None:
+                 params: tuple[float, float, float] | None = None, reason_wait: float = 0.0) -> None:
         self.custom_mode, self.target, self.timeouts = custom_mode, target, timeouts
+        self.reason_wait = max(timeouts.item_timeout, reason_wait)
         # DO_SET_MODE's param1..3: ArduPilot takes custom_mode whole in param2, PX4 its main and sub mode
         self.params = params or (float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(custom_mode), 0.0)
         self.mode_name = mode_name
@@ -228,8 +233,7 @@ class SetMode:
                 return Step(events=(Done(op=self.name, value=self.label),))
         elif (kind == "COMMAND_ACK" and msg.command == mavlink.MAV_CMD_DO_SET_MODE and self._refused is None
               and msg.result in _MODE_REFUSED):
-            self._refused = _Refusal(result=enum_name("MAV_RESULT", msg.result),
-                                     until=now + self.timeouts.item_timeout)
+            self._refused = _Refusal(result=enum_name("MAV_RESULT", msg.result), until=now + self.reason_wait)
         if self._refused is not None and self.reason:
             return self._refusal()
         return NOTHING

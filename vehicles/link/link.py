@@ -703,8 +703,8 @@ class Link:
 
     async def command(self, sysid: int, command: int, *params: float) -> str:
         """Send a COMMAND_LONG and wait for its ACCEPTED ack; CommandRejected/TransferTimeout otherwise."""
-        return await self.run(sysid, cmd.Command(command, params, target=self.target(sysid),
-                                                 timeouts=self.timeouts), lock="command")
+        return await self.run(sysid, cmd.Command(command, params, target=self.target(sysid), timeouts=self.timeouts,
+                                                 reason_wait=self.firmware(sysid).reason_wait), lock="command")
 
     async def set_current(self, sysid: int, seq: int) -> None:
         """Make `seq` (the plan's number) the current mission item, confirmed by MISSION_CURRENT."""
@@ -768,7 +768,8 @@ class Link:
                 raise CommandRejected(f"vehicle {sysid} ({state.kind}, {state.autopilot_name}) has no mode {mode!r}",
                                       origin="set_mode", sysid=sysid)
         await self.run(sysid, cmd.SetMode(number, target=target, timeouts=self.timeouts, label=label,
-                                          mode_name=name_of, params=fw.set_mode_params(number)),
+                                          mode_name=name_of, params=fw.set_mode_params(number),
+                                          reason_wait=fw.reason_wait),
                        lock="command")
 
 

@@ -189,7 +189,8 @@ class Upload:
         if self.finished:
             return NOTHING
         said = _text(msg)
-        if said is not None:
+        words = self.firmware.mission_reasons
+        if said is not None and (not words or said.startswith(words)):
             self.said = said
             return self._rejected(self._refused[0]) if self._refused is not None else NOTHING
         if self._refused is not None or _mission_type(msg) != self.mission_type:
@@ -234,7 +235,8 @@ class Upload:
                 return NOTHING
             # ArduPilot queues its reason ("Only 650 items are supported") and sends it just after
             # the ACK: wait a moment for it before failing.
-            self._refused = (msg.type, now + self.timeouts.item_timeout)
+            # PX4 sends its "IGN MISSION_ITEM: Invalid item" with its telemetry, later (firmware.reason_wait)
+            self._refused = (msg.type, now + max(self.timeouts.item_timeout, self.firmware.reason_wait))
             return NOTHING
         return NOTHING
 
