@@ -58,4 +58,20 @@ def command_problems(mission: Mission) -> Iterator[tuple[str, str]]:
                          f"(vehicles.kinds), and a vehicle offering '{service}' is one")
 
 
-CHECKS = (reaction_problems, command_problems)
+def px4_service_problems(mission: Mission) -> Iterator[tuple[str, str]]:
+    """A service of a `firmware: px4` vehicle whose default command PX4 has not (a relay), with no `commands:`."""
+    for name, v in mission.vehicles.items():
+        if v.firmware != "px4":
+            continue
+        defaults = kind_of(v.kind).services
+        for s in v.services:
+            action = defaults.get(s)
+            if action is None or s in mission.commands:
+                continue
+            why = PX4_FIRMWARE.refusal(MissionItem(seq=1, command=action.command, frame=mavlink.MAV_FRAME_MISSION))
+            if why is not None:
+                yield f"vehicles.{name}.services.{s}", (f"{why}, and '{s}' would use it by default: give '{s}' a "
+                                                        "PX4 command in `commands:` (e.g. DO_SET_ACTUATOR)")
+
+
+CHECKS = (reaction_problems, command_problems, px4_service_problems)
