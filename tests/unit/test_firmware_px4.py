@@ -213,10 +213,20 @@ def test_the_link_speaks_the_plans_numbers_to_a_px4_vehicle():
 
 
 def test_a_px4_vehicle_offering_a_service_whose_default_is_a_relay_is_told_at_load():
-    text = FILE.replace("FW", ", firmware: px4").replace("servo: 1}", "marker: 1}").replace(
-        "commands:\n  servo: {command: DO_SET_SERVO, params: [9, 1900]}\n", "").replace("servo: 1", "marker: 1")
-    with pytest.raises(ElaiaError, match=r"vehicles.q.services.marker.*PX4 has no mission command DO_SET_RELAY "
-                                         r"\(PX4 has DO_SET_ACTUATOR\), and 'marker' would use it by default"):
+    text = (
+        FILE.replace("FW", ", firmware: px4")
+        .replace("servo: 1}", "marker: 1}")
+        .replace("commands:\n  servo: {command: DO_SET_SERVO, params: [9, 1900]}\n", "")
+        .replace("servo: 1", "marker: 1")
+    )
+    with pytest.raises(
+        ElaiaError,
+        match=r"vehicles.q.services.marker.*PX4 has no mission command DO_SET_RELAY "
+        r"\(PX4 has DO_SET_ACTUATOR\), and 'marker' would use it by default",
+    ):
         parse_mission(text, checks=CHECKS)
     with_command = text + "commands:\n  marker: {command: DO_SET_ACTUATOR, params: [1]}\n"
-    assert parse_mission(with_command, checks=CHECKS).vehicles["q"].services == {"fly": 1, "marker": 1}
+    assert parse_mission(with_command, checks=CHECKS).vehicles["q"].services == {
+        "fly": 1,
+        "marker": 1,
+    }

@@ -219,10 +219,18 @@ class PX4:
     booting_states: frozenset[int] = frozenset(
         {C.MAV_STATE_UNINIT, C.MAV_STATE_BOOT, C.MAV_STATE_CALIBRATING}
     )
-    reason_wait: float = 1.5  # its STATUSTEXT goes out with its telemetry, up to a second after the ACK
+    reason_wait: float = (
+        1.5  # its STATUSTEXT goes out with its telemetry, up to a second after the ACK
+    )
     # its mission protocol's words (mavlink_mission.cpp); "Preflight Fail: …" at boot is no reason for a refusal
-    mission_reasons: tuple[str, ...] = ("IGN MISSION", "WPM:", "REJ. MIS", "Unable to write", "Received unknown",
-                                        "Mission rejected")
+    mission_reasons: tuple[str, ...] = (
+        "IGN MISSION",
+        "WPM:",
+        "REJ. MIS",
+        "Unable to write",
+        "Received unknown",
+        "Mission rejected",
+    )
     modes: Mapping[int, str] = field(default_factory=lambda: MODES)
     streams: Mapping[int, float] = field(default_factory=lambda: STREAMS)
 
