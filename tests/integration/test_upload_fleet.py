@@ -101,3 +101,21 @@ def test_upload_to_ardupilot_legacy_requests(paper_on_port):
     with StubFleet.from_mission_file(path, speedup=10, ardupilot_legacy=True).run_in_thread():
         results = asyncio.run(upload_fleet(mission, fp.items))
     assert all(r.ok for r in results), [r.error for r in results]
+
+
+def test_a_vehicle_whose_heartbeat_is_not_the_firmware_its_file_states_is_not_uploaded(paper_on_port, tmp_path):
+    stub_file, _ = paper_on_port
+    gcs_file = tmp_path / "stated.yaml"  # the stub is ArduPilot-like; the file says a is PX4
+    gcs_file.write_text(stub_file.read_text().replace("  a:\n    kind: copter\n", "  a:\n    kind: copter\n"
+                                                                             "    firmware: px4\n", 1))
+    assert load_mission(gcs_file).vehicles["a"].firmware == "px4"
+    with StubFleet.from_mission_file(stub_file, speedup=10).run_in_thread() as fleet:
+        r = subprocess.run([sys.executable, "-m", "gcs.cli", "upload", str(gcs_file), "--workers", "1"],
+                           capture_output=True, text=True, timeout=120)
+        assert len(fleet.state(1).mission) <= 1  # nothing went to a (a stub's empty mission is its home)
+    assert r.returncode == 1, r.stdout + r.stderr
+    rows = {ln.split()[0]: ln.split()[-1] for ln in r.stdout.splitlines()[2:6]}
+    assert rows == {"a": "NO", "b": "yes", "c": "yes", "d": "yes"}
+    assert ("a: firmware: the mission file says firmware px4, its HEARTBEAT says ArduPilot (MAV_AUTOPILOT 3): fix "
+            "the file's `firmware:` or the link") in r.stdout
+    assert "Traceback" not in r.stderr
