@@ -9,9 +9,11 @@ The binary is found in `$ELAIA_PX4_SITL` or `../shared/px4-sitl` beside the chec
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import tempfile
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +26,7 @@ _ENV = "ELAIA_PX4_SITL"
 
 
 def find_px4() -> Path | None:
-    """The folder holding PX4's `run.sh` and `px4`, or None."""
+    """The folder holding PX4's `px4`, `etc/`, `modules.txt` (and `run.sh`, which we follow), or None."""
     candidates = [
         os.environ.get(_ENV),
         Path(__file__).resolve().parents[1].parent / "shared" / "px4-sitl",
@@ -76,6 +78,7 @@ class Px4Fleet:
         if self.home is None:
             raise SitlError(px4_unavailable() or "no PX4 SITL")
         self.procs: dict[str, subprocess.Popen] = {}
+        self._timer: threading.Timer | None = None
         self._dir = tempfile.TemporaryDirectory(prefix="elaia-px4-")
 
     def start(self) -> None:
@@ -85,23 +88,55 @@ class Px4Fleet:
                 "on every interface): use NetNamespace or reexec_in_private_netns"
             )
         for v in self.vehicles.values():
-            work = Path(self._dir.name) / v.name
-            log = open(Path(self._dir.name) / f"{v.name}.log", "wb")  # noqa: SIM115 (the process owns it)
-            self.procs[v.name] = subprocess.Popen(
+            self.procs[v.name] = self._launch(v)
+        # the bound on their life: killed after `seconds` whatever happens to the caller
+        self._timer = threading.Timer(self.seconds, self._expire)
+        self._timer.daemon = True
+        self._timer.start()
+
+    def _launch(self, v: Px4Vehicle) -> subprocess.Popen:
+        """What `run.sh` does (module links in a fresh working folder), but px4 itself is our child: it dies
+        with the thread that started it (PR_SET_PDEATHSIG), where run.sh's `timeout` would leave it running."""
+        work = Path(self._dir.name) / v.name
+        (work / "bin").mkdir(parents=True)
+        (work / "rootfs").mkdir()
+        px4 = work / "bin" / "px4"
+        px4.symlink_to(self.home / "px4")
+        for module in (self.home / "modules.txt").read_text().split():
+            (work / "bin" / f"px4-{module}").symlink_to("px4")
+        shutil.copy(self.home / "px4-alias.sh", work / "bin")
+        env = {
+            **os.environ,
+            "PX4_SYS_AUTOSTART": str(v.airframe),
+            "PX4_SIMULATOR": "sihsim",
+            "PATH": f"{work / 'bin'}:{os.environ.get('PATH', '')}",
+        }
+        log = open(Path(self._dir.name) / f"{v.name}.log", "wb")  # noqa: SIM115 (the process owns it)
+        try:
+            return subprocess.Popen(
                 [
-                    str(self.home / "run.sh"),
-                    str(work),
+                    str(px4),
+                    "-d",
+                    str(self.home / "etc"),
+                    "-s",
+                    "etc/init.d-posix/rcS",
+                    "-i",
                     str(v.instance),
-                    str(v.airframe),
-                    f"{self.seconds:g}",
                 ],
+                cwd=work / "rootfs",
+                env=env,
                 stdout=log,
                 stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL,
                 preexec_fn=_die_with_parent,
                 start_new_session=True,
             )
+        finally:
             log.close()
+
+    def _expire(self) -> None:
+        for name in list(self.procs):
+            self.kill(name)
 
     def log_tail(self, name: str, lines: int = 15) -> str:
         try:
@@ -111,13 +146,15 @@ class Px4Fleet:
         return "\n".join(text.splitlines()[-lines:])
 
     def kill(self, name: str) -> None:
-        """Kill one instance at once (its process group: run.sh's timeout and px4)."""
+        """Kill one instance at once (its process group: px4 and the threads it forks)."""
         proc = self.procs.get(name)
         if proc is not None and proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=10)
 
     def stop(self) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
         for proc in self.procs.values():
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGTERM)
