@@ -61,7 +61,7 @@ def test_bundled_examples_load():
 def test_typo_key_names_path_line_and_suggestion():
     (msg,) = problems(GOOD.replace("    speed: 10", "    sped: 10"))
     assert msg == ("m.yaml:12: vehicles.a.sped: unknown key 'sped' (did you mean 'speed'?); expected one of "
-                   "altitude, colours, consumables, kind, link, payloads, services, speed, start, sysid")
+                   "altitude, colours, consumables, firmware, kind, link, payloads, services, speed, start, sysid")
 
 
 def test_wrong_type():
