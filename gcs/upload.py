@@ -9,7 +9,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 from missions.model import Mission
-from vehicles.firmware import differences
+from vehicles.firmware import differences, stated_mismatch
 from vehicles.items import MissionItem
 from vehicles.link import (
     LinkError,
@@ -76,7 +76,8 @@ async def _upload_link(url: str, names: list[str], mission: Mission, items: Mapp
     try:
         async with open_link(url, timeouts=timeouts, signing=signing, tlog=tlog) as link:
             return list(await asyncio.gather(*(
-                _upload_one(link, name, mission.vehicles[name].sysid, url, items[name], extra[name], wait, progress)
+                _upload_one(link, name, mission.vehicles[name].sysid, url, items[name], extra[name], wait, progress,
+                            mission.vehicles[name].firmware)
                 for name in names)))
     except LinkError as e:
         return [UploadResult(vehicle=n, sysid=mission.vehicles[n].sysid, link=url, items=len(items[n]),
@@ -85,7 +86,7 @@ async def _upload_link(url: str, names: list[str], mission: Mission, items: Mapp
 
 async def _upload_one(link, name: str, sysid: int, url: str, items: Sequence[MissionItem],
                       extra: tuple[tuple[MissionItem, ...], tuple[MissionItem, ...]], wait: float,
-                      progress: ProgressFn | None) -> UploadResult:
+                      progress: ProgressFn | None, firmware: str | None = None) -> UploadResult:
     def report(phase: str):
         return (lambda ev: progress(name, phase, ev.done, ev.total)) if progress else None
 
@@ -94,7 +95,10 @@ async def _upload_one(link, name: str, sysid: int, url: str, items: Sequence[Mis
     try:
         if progress:
             progress(name, "wait", 0, len(items))
-        await link.wait_vehicle(sysid, timeout=wait)
+        state = await link.wait_vehicle(sysid, timeout=wait)
+        wrong = stated_mismatch(firmware, state.autopilot)
+        if wrong is not None:
+            return UploadResult(vehicle=name, sysid=sysid, link=url, items=len(items), error=f"firmware: {wrong}")
         await link.upload(sysid, items, progress=report("upload"))
         await link.verify(sysid, items, progress=report("verify"))
         for what, more in zip(("fence", "rally"), extra, strict=True):
@@ -132,14 +136,17 @@ async def _left_after_refusal(link, sysid: int, items: Sequence[MissionItem]) ->
     if not got:
         return "; the vehicle now holds no mission"
     fw = link.firmware(sysid)
-    first = 1 if fw.home_at_item0 else 0
+    # home is not this mission's (ArduPilot keeps its own at 0, PX4 is not sent it); `got` is in plan numbers
+    first = 1 if fw.home_at_item0 or fw.seq_offset else 0
+    held = {it.seq: it for it in got}
     new = first
-    while new < min(len(got), len(items)) and not differences(fw, items[new], got[new]):
+    while new < len(items) and new in held and not differences(fw, items[new], held[new]):
         new += 1
     span = f"item {first}" if new == first + 1 else f"items {first}-{new - 1}"
     parts = [f"{span} of this mission" if new > first else "none of this mission"]
-    if len(got) > new:
-        parts.append(f"{len(got) - new} other items after them")
+    others = len(got) - (new - first) - (1 if fw.home_at_item0 else 0)
+    if others > 0:
+        parts.append(f"{others} other items after them")
     return f"; the vehicle now holds {len(got)} items: {', '.join(parts)} (do not fly it)"
 
 

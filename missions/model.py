@@ -97,6 +97,7 @@ class Vehicle:
     altitude: float | None = None  # cruise altitude above home (m); None: the kind's default
     geofence: tuple[FenceZone, ...] | None = None  # None: the mission's
     rally: tuple[RallyPoint, ...] | None = None  # None: the mission's
+    firmware: str | None = None  # ardupilot | px4 as the file states it; None: known from its HEARTBEAT
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -12,6 +12,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from missions.model import Mission
 from vehicles.firmware.ardupilot import MODES
+from vehicles.firmware.px4 import PX4_FIRMWARE
+from vehicles.items import MissionItem
 from vehicles.kinds import kind_of
 
 # The generic reaction to an unidentified event stops the vehicle, or brings it back, with nobody on
@@ -44,6 +46,11 @@ def command_problems(mission: Mission) -> Iterator[tuple[str, str]]:
         if not isinstance(number, int) or name.startswith("MAV_CMD_ENUM_END"):
             yield path, f"unknown MAVLink command {c.command!r} (a MAV_CMD name, e.g. DO_SET_RELAY)"
             continue
+        px4 = sorted(n for n, v in mission.vehicles.items() if service in v.services and v.firmware == "px4")
+        why = PX4_FIRMWARE.refusal(MissionItem(seq=1, command=number, frame=mavlink.MAV_FRAME_MISSION))
+        if px4 and why is not None:
+            yield path, f"{why}, and {', '.join(px4)} (firmware: px4) offer '{service}'"
+            continue
         kinds = sorted({v.kind for v in mission.vehicles.values() if service in v.services})
         refused = [k for k in kinds if not kind_of(k).can_execute(number)]
         if refused:
@@ -51,4 +58,20 @@ def command_problems(mission: Mission) -> Iterator[tuple[str, str]]:
                          f"(vehicles.kinds), and a vehicle offering '{service}' is one")
 
 
-CHECKS = (reaction_problems, command_problems)
+def px4_service_problems(mission: Mission) -> Iterator[tuple[str, str]]:
+    """A service of a `firmware: px4` vehicle whose default command PX4 has not (a relay), with no `commands:`."""
+    for name, v in mission.vehicles.items():
+        if v.firmware != "px4":
+            continue
+        defaults = kind_of(v.kind).services
+        for s in v.services:
+            action = defaults.get(s)
+            if action is None or s in mission.commands:
+                continue
+            why = PX4_FIRMWARE.refusal(MissionItem(seq=1, command=action.command, frame=mavlink.MAV_FRAME_MISSION))
+            if why is not None:
+                yield f"vehicles.{name}.services.{s}", (f"{why}, and '{s}' would use it by default: give '{s}' a "
+                                                        "PX4 command in `commands:` (e.g. DO_SET_ACTUATOR)")
+
+
+CHECKS = (reaction_problems, command_problems, px4_service_problems)
