@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import inspect
 import re
-import sys
 import time
 from collections.abc import Awaitable, Callable, Mapping
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -113,18 +113,27 @@ class RunError(ElaiaError):
     title = "run"
 
 
+class Approver(Protocol):
+    """Asked before a repair is adopted (`gcs run --approve`: a line on stdin; the console: the a/x keys):
+    True adopts it, False rejects it (the halted vehicles keep holding), "abort" rejects it and aborts them."""
+
+    def __call__(self, request: dict[str, Any], /) -> bool | str | Awaitable[bool | str]: ...
+
+
 class Runner:
     """One mission's execution over its links; `emit` gets every record as a JSON-ready dict."""
 
     def __init__(self, mission: Mission, fleet: FleetPlan, config: RunConfig, *,
                  emit: Callable[[dict[str, Any]], None], journal: Journal | None = None,
-                 mission_path: str = "", approve: Callable[[dict[str, Any]], Any] | None = None,
+                 mission_path: str = "", approve: Approver | None = None,
                  links: Mapping[str, Link] | None = None,
                  upload_progress: Callable[[str, int, int], None] | None = None,
-                 before_start: Callable[[], Awaitable[None]] | None = None) -> None:
+                 before_start: Callable[[], Awaitable[None]] | None = None,
+                 clock: Callable[[], float] = time.time, wall: Callable[[], float] = time.monotonic) -> None:
         """`links`: links already open (by URL) to use instead of opening them (the caller closes them);
         `upload_progress(vehicle, acknowledged, total)` during every upload; `before_start` is awaited once
-        the first plan is on board, before any vehicle is armed (the console's start key)."""
+        the first plan is on board, before any vehicle is armed (the console's start key). `clock` is the
+        mission clock's source (seconds), `wall` the links' monotonic clock that time-outs are counted in."""
         self.mission, self.config, self.emit, self.journal = mission, config, emit, journal
         self.given_links = dict(links or {})
         self.upload_progress = upload_progress
@@ -137,11 +146,12 @@ class Runner:
         self.sysid = {n: v.sysid for n, v in mission.vehicles.items()}
         self.name_of = {(v.link, v.sysid): n for n, v in mission.vehicles.items()}
         self.payloads = {n: component_services(v.services) for n, v in mission.vehicles.items()}
-        self.epoch = time.time()
+        self.clock, self.wall = clock, wall
+        self.epoch = clock()
         self.queues: dict[str, asyncio.Queue] = {}
         self.finished: asyncio.Future | None = None
         self.tasks: list[asyncio.Task] = []
-        self.started_wall = time.monotonic()
+        self.started_wall = wall()
         self.live = False  # observations reach the controller once every vehicle is started
         self.restored: list[Action] = []
         self.restart_clock = False  # a resume whose crashed run had not started the mission clock
@@ -159,7 +169,7 @@ class Runner:
 
     def now(self) -> float:
         """Mission time: wall seconds since the mission epoch, times the time scale."""
-        return (time.time() - self.epoch) * self.config.time_scale
+        return (self.clock() - self.epoch) * self.config.time_scale
 
     # -- the run -------------------------------------------------------------------------------
 
@@ -264,7 +274,7 @@ class Runner:
         await self._start_vehicles(resume, skip=set(gated))
         if not resume or self.restart_clock:
             await self._ready_at_start(ctrl, skip=set(gated))
-            self.epoch = time.time()  # mission time 0: every vehicle waits at its start (copters airborne)
+            self.epoch = self.clock()  # mission time 0: every vehicle waits at its start (copters airborne)
             if self.journal:
                 self.journal.set_epoch(self.epoch)
         self.live = True
@@ -331,7 +341,7 @@ class Runner:
             # the crashed run never set mission time 0 (it died before every vehicle was at its start):
             # its epoch is only when it began, so the clock starts afresh, as for a fresh run
             self.restart_clock = True
-            self.epoch = time.time()
+            self.epoch = self.clock()
         last = self.journal.last_plan()
         mission = self.mission
         failures = []
@@ -373,9 +383,7 @@ class Runner:
             if wrong is not None:
                 raise RunError(f"firmware: {wrong}")
             # MISSION_CURRENT tells where a resumed vehicle is; wait for one briefly
-            deadline = link.now() + 2.0
-            while link.registry.get(self.sysid[n]).current_seq is None and link.now() < deadline:
-                await asyncio.sleep(0.05)
+            await link.wait_until(lambda: link.registry.get(self.sysid[n]).current_seq is not None, 2.0)
         results = await asyncio.gather(*(one(n) for n in self.mission.vehicles), return_exceptions=True)
         missing = [f"{n} ({r})" for n, r in zip(self.mission.vehicles, results, strict=True) if isinstance(r, BaseException)]
         if missing:
@@ -540,19 +548,18 @@ class Runner:
         """Wait until every vehicle (but those in `skip`, not started) holds at its first synchronisation (a
         copter has taken off): the plan's time 0 is the departure, so take-off time does not count against
         its windows."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            waiting = []
-            for v in self.mission.vehicles:
-                if v in (skip or ()):
-                    continue
-                first = min(ctrl.plan.holds.get(v, {}).values(), default=None)
-                st = self.links[self.mission.vehicles[v].link].registry.get(self.sysid[v])
-                if first is not None and (st is None or st.current_seq != first):
-                    waiting.append(v)
-            if not waiting:
-                return
-            await asyncio.sleep(0.02)
+        async def at_start(v: str) -> bool:
+            first = min(ctrl.plan.holds.get(v, {}).values(), default=None)
+            link = self.links[self.mission.vehicles[v].link]
+
+            def there() -> bool:
+                st = link.registry.get(self.sysid[v])
+                return first is None or (st is not None and st.current_seq == first)
+
+            return await link.wait_until(there, timeout)
+
+        if all(await asyncio.gather(*(at_start(v) for v in self.mission.vehicles if v not in (skip or ())))):
+            return
         self._dispatch([Record(kind="warning", time=self.now(), data={
             "detail": f"not all vehicles at their start after {timeout:g} s; starting the clock anyway"})])
 
@@ -609,15 +616,15 @@ class Runner:
     def _feed(self, obs) -> None:
         if self.controller is None or not (self.live or isinstance(obs, ActionFailed)):
             return
-        self._dispatch(self.controller.observe(obs, self.now(), wall=time.monotonic()))
+        self._dispatch(self.controller.observe(obs, self.now(), wall=self.wall()))
 
     async def _ticker(self) -> None:
         while True:
             await asyncio.sleep(TICK_S)
             ctrl = self.controller
-            self._dispatch(ctrl.tick(self.now(), time.monotonic()))
+            self._dispatch(ctrl.tick(self.now(), self.wall()))
             limit = self.config.max_seconds
-            if limit is not None and time.monotonic() - self.started_wall > limit and ctrl.phase not in ("done", "aborted"):
+            if limit is not None and self.wall() - self.started_wall > limit and ctrl.phase not in ("done", "aborted"):
                 self._dispatch([Record(kind="time_limit", time=self.now(), data={"seconds": limit})])
                 self._dispatch(ctrl.abort(None, self.now()))
 
@@ -799,14 +806,12 @@ class Runner:
     async def _ask_approval(self, event: int) -> bool | str:
         """True to adopt the repair, False to reject it (the halted vehicles keep holding), "abort" to reject
         it and abort them."""
-        if self.approve_fn is not None:
-            answer = self.approve_fn({"event": event})
-            if asyncio.iscoroutine(answer):
-                answer = await answer
-            return answer if answer == "abort" else bool(answer)
-        print(f"repair for event {event} ready: apply it? [y/N] ", end="", file=sys.stderr, flush=True)
-        line = await asyncio.to_thread(sys.stdin.readline)
-        return line.strip().lower() in ("y", "yes")
+        if self.approve_fn is None:
+            return "abort"  # approval asked for, and nobody to ask: the halted vehicles are not left holding
+        answer = self.approve_fn({"event": event})
+        if inspect.isawaitable(answer):
+            answer = await answer
+        return answer if answer == "abort" else bool(answer)
 
     # -- operator (the console calls these) --------------------------------------------------------
 

@@ -341,9 +341,10 @@ class Link:
         elif msg.get_type() == "HEARTBEAT" and msg.type != mavlink.MAV_TYPE_GCS:
             self._bind(sysid, peer, now)
         self._to_plan_numbers(msg, sysid)
+        before = self.registry.get(sysid)
         events = self.registry.receive(msg, now)
-        if events or msg.get_type() == "HEARTBEAT":
-            self._changed.set()
+        if events or msg.get_type() == "HEARTBEAT" or self.registry.get(sysid) is not before:
+            self._changed.set()  # wakes wait_vehicle, wait_ready and wait_until
             for ev in events:
                 if isinstance(ev, VehicleAppeared):
                     self._ask_streams(ev.state, now)
@@ -541,6 +542,18 @@ class Link:
             with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(self._changed.wait(), left)
         return state
+
+    async def wait_until(self, pred: Callable[[], bool], timeout: float) -> bool:
+        """Wait, on what this link hears, until `pred()` holds; False after `timeout` seconds of the link's clock."""
+        deadline = self.now() + timeout
+        while not pred():
+            left = deadline - self.now()
+            if left <= 0:
+                return False
+            self._changed.clear()
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._changed.wait(), left)
+        return True
 
     def firmware(self, sysid: int) -> Firmware:
         """The firmware of a vehicle, from its heartbeat (the spec's generic one before it is heard)."""
