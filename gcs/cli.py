@@ -19,14 +19,17 @@ VERSION_FLAGS = ("--version", "-V")
 
 def version_text() -> str:
     """`gcs 0.1.0 (elaia-gcs)` and the versions a bug report needs: Python, pymavlink, OR-Tools, Textual."""
+
     def of(dist: str) -> str:
         try:
             return metadata.version(dist)
         except metadata.PackageNotFoundError:
             return "not installed"
 
-    deps = ", ".join(f"{name} {of(dist)}" for name, dist in (("pymavlink", "pymavlink"), ("OR-Tools", "ortools"),
-                                                              ("Textual", "textual")))
+    deps = ", ".join(
+        f"{name} {of(dist)}"
+        for name, dist in (("pymavlink", "pymavlink"), ("OR-Tools", "ortools"), ("Textual", "textual"))
+    )
     return f"gcs {of('elaia-gcs')} (elaia-gcs; Python {platform.python_version()}, {deps})"
 
 
@@ -48,17 +51,25 @@ def _command_names() -> list[str]:
 def build_parser(only: str | None = None, *, subcommands: bool = True) -> argparse.ArgumentParser:
     """The parser; with `only`, just that subcommand's module is imported, and none without `subcommands`
     (start-up stays fast)."""
-    parser = argparse.ArgumentParser(prog="gcs", description="Elaia GCS: plan, execute and repair team missions over MAVLink.")
-    parser.add_argument(*VERSION_FLAGS, action=_Version,
-                        help="show the version (and Python's, pymavlink's, OR-Tools', Textual's) and exit")
+    parser = argparse.ArgumentParser(
+        prog="gcs", description="Elaia GCS: plan, execute and repair team missions over MAVLink."
+    )
+    parser.add_argument(
+        *VERSION_FLAGS,
+        action=_Version,
+        help="show the version (and Python's, pymavlink's, OR-Tools', Textual's) and exit",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     names = _command_names() if subcommands else []
     if only is not None and only.replace("-", "_") in names:
         names = [only.replace("-", "_")]
     for name in names:
         module = importlib.import_module(f"gcs.commands.{name}")
-        p = sub.add_parser(name.replace("_", "-"), help=module.__doc__.strip().splitlines()[0] if module.__doc__ else None,
-                           description=module.__doc__)
+        p = sub.add_parser(
+            name.replace("_", "-"),
+            help=module.__doc__.strip().splitlines()[0] if module.__doc__ else None,
+            description=module.__doc__,
+        )
         module.add_arguments(p)
         p.set_defaults(_module=module)
     return parser
@@ -67,8 +78,10 @@ def build_parser(only: str | None = None, *, subcommands: bool = True) -> argpar
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `gcs` console script; returns the process exit code."""
     argv = sys.argv[1:] if argv is None else argv
-    parser = build_parser(argv[0] if argv and not argv[0].startswith("-") else None,
-                          subcommands=argv[:1] not in ([f] for f in VERSION_FLAGS))
+    parser = build_parser(
+        argv[0] if argv and not argv[0].startswith("-") else None,
+        subcommands=argv[:1] not in ([f] for f in VERSION_FLAGS),
+    )
     args = parser.parse_args(argv)
     if not getattr(args, "_module", None):
         parser.print_help()

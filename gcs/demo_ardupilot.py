@@ -41,8 +41,10 @@ LATE = LATE_AFTER + GRACE  # behind the initial plan before late, for the same r
 
 def payload_components(services: Mapping[str, int]) -> dict[int, int]:
     """compid -> MAV_TYPE of the payload components a vehicle with these services carries."""
-    return {c: mavlink.MAV_TYPE_CAMERA if s.startswith("cam") else mavlink.MAV_TYPE_ONBOARD_CONTROLLER
-            for c, s in component_services(services).items()}
+    return {
+        c: mavlink.MAV_TYPE_CAMERA if s.startswith("cam") else mavlink.MAV_TYPE_ONBOARD_CONTROLLER
+        for c, s in component_services(services).items()
+    }
 
 
 class ArduPilotFaults(DemoFaults):
@@ -50,8 +52,9 @@ class ArduPilotFaults(DemoFaults):
 
     who = "the demo"
 
-    def __init__(self, fleet: SitlFleet, companions: Mapping[str, Companion], mission: Mission, *,
-                 scheduled: Sequence[str] = ()) -> None:
+    def __init__(
+        self, fleet: SitlFleet, companions: Mapping[str, Companion], mission: Mission, *, scheduled: Sequence[str] = ()
+    ) -> None:
         super().__init__(None, mission, scheduled=scheduled)
         self.fleet, self.companions = fleet, companions
 
@@ -82,11 +85,17 @@ class ArduPilotFaults(DemoFaults):
 
 
 @contextlib.contextmanager
-def ardupilot_backend(speed: float, *, scheduled: Sequence[str] = (), max_seconds: float | None = 600.0,
-                      on_record: Callable[[dict[str, Any]], None] | None = None,
-                      planner: PlannerConfig | None = None, auto_repair: bool = True,
-                      on_ready: Callable[[str], None] | None = None,
-                      tlog_dir: str | None = None) -> Iterator[LiveBackend]:
+def ardupilot_backend(
+    speed: float,
+    *,
+    scheduled: Sequence[str] = (),
+    max_seconds: float | None = 600.0,
+    on_record: Callable[[dict[str, Any]], None] | None = None,
+    planner: PlannerConfig | None = None,
+    auto_repair: bool = True,
+    on_ready: Callable[[str], None] | None = None,
+    tlog_dir: str | None = None,
+) -> Iterator[LiveBackend]:
     """SITL vehicles for the demo mission and a LiveBackend on them; this thread must be in a private
     network namespace (the caller re-execs itself into one). Everything is stopped on exit."""
     from gcs.console.live import LiveBackend
@@ -98,17 +107,29 @@ def ardupilot_backend(speed: float, *, scheduled: Sequence[str] = (), max_second
         backend = None
         try:
             for v in vehicles:
-                companions[v.name] = Companion(v, payload_components(mission.vehicles[v.name].services),
-                                               speedup=speed).start()
+                companions[v.name] = Companion(
+                    v, payload_components(mission.vehicles[v.name].services), speedup=speed
+                ).start()
             if on_ready is not None:
-                on_ready(", ".join(f"{v.name}: {Path(fleet.binaries, 'ardu' + v.kind).name} sysid {v.sysid} on "
-                                   f"{v.url}" for v in vehicles))
+                on_ready(
+                    ", ".join(
+                        f"{v.name}: {Path(fleet.binaries, 'ardu' + v.kind).name} sysid {v.sysid} on {v.url}"
+                        for v in vehicles
+                    )
+                )
             backend = LiveBackend(
-                DEMO_MISSION, on_sitl(mission, vehicles), time_scale=speed,
-                faults=ArduPilotFaults(fleet, companions, mission, scheduled=scheduled), max_seconds=max_seconds,
+                DEMO_MISSION,
+                on_sitl(mission, vehicles),
+                time_scale=speed,
+                faults=ArduPilotFaults(fleet, companions, mission, scheduled=scheduled),
+                max_seconds=max_seconds,
                 planner_config=planner or PlannerConfig(workers=2, seed=0, time_limit=10),
-                monitor=MonitorConfig(late_after=LATE, grace=GRACE), on_record=on_record, auto_repair=auto_repair,
-                wait=60.0, tlog_dir=tlog_dir)
+                monitor=MonitorConfig(late_after=LATE, grace=GRACE),
+                on_record=on_record,
+                auto_repair=auto_repair,
+                wait=60.0,
+                tlog_dir=tlog_dir,
+            )
             yield backend
         finally:
             if backend is not None:

@@ -43,9 +43,7 @@ def px4_backend(
         if v.firmware == "px4"
     ]
     ardu = []
-    for i, (n, v) in enumerate(
-        (n, v) for n, v in mission.vehicles.items() if v.firmware == "ardupilot"
-    ):
+    for i, (n, v) in enumerate((n, v) for n, v in mission.vehicles.items() if v.firmware == "ardupilot"):
         east, north = mission.map.points[v.start]
         lat, lon = to_latlon(mission.origin.lat, mission.origin.lon, east, north)
         ardu.append(SitlVehicle(name=n, kind=v.kind, sysid=v.sysid, instance=i, lat=lat, lon=lon))

@@ -30,11 +30,18 @@ class FleetPlan:
 def prepare(mission: Mission, schedule: Schedule) -> FleetPlan:
     """Build the plan net and project it onto each vehicle's MAVLink items."""
     net = build_net(schedule, mission)
-    return FleetPlan(mission=mission, schedule=schedule, net=net, items=fleet_items(net, mission, schedule),
-                     **fence_and_rally(mission))
+    return FleetPlan(
+        mission=mission,
+        schedule=schedule,
+        net=net,
+        items=fleet_items(net, mission, schedule),
+        **fence_and_rally(mission),
+    )
 
 
 def fence_and_rally(mission: Mission) -> dict[str, dict[str, tuple[MissionItem, ...]]]:
     """FleetPlan's `fence` and `rally`: the items of each vehicle that has a geofence or rally points."""
-    return {"fence": {v: fence_items(mission.fence_of(v)) for v in mission.vehicles if mission.fence_of(v)},
-            "rally": {v: rally_items(mission.rally_of(v)) for v in mission.vehicles if mission.rally_of(v)}}
+    return {
+        "fence": {v: fence_items(mission.fence_of(v)) for v in mission.vehicles if mission.fence_of(v)},
+        "rally": {v: rally_items(mission.rally_of(v)) for v in mission.vehicles if mission.rally_of(v)},
+    }

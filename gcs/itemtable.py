@@ -13,10 +13,15 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from vehicles.items import MissionItem
 
 FRAMES = {  # what the altitude is measured from, in a word
-    mavlink.MAV_FRAME_GLOBAL: "amsl", mavlink.MAV_FRAME_GLOBAL_INT: "amsl",
-    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT: "rel", mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: "rel",
-    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT: "terr", mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: "terr",
-    mavlink.MAV_FRAME_MISSION: "mission", mavlink.MAV_FRAME_LOCAL_NED: "ned", mavlink.MAV_FRAME_LOCAL_ENU: "enu",
+    mavlink.MAV_FRAME_GLOBAL: "amsl",
+    mavlink.MAV_FRAME_GLOBAL_INT: "amsl",
+    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT: "rel",
+    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: "rel",
+    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT: "terr",
+    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: "terr",
+    mavlink.MAV_FRAME_MISSION: "mission",
+    mavlink.MAV_FRAME_LOCAL_NED: "ned",
+    mavlink.MAV_FRAME_LOCAL_ENU: "enu",
 }
 
 
@@ -42,8 +47,17 @@ def format_items(items: Sequence[MissionItem], current: int | None = None) -> st
         where = located(it)
         if it.xy_scale != 1e7 and (it.x or it.y or it.z):  # a command without a position: param5..7 are values
             params += " | " + " ".join(f"{v:g}" for v in (it.x, it.y, it.z))
-        rows.append((">" if it.seq == current else "", str(it.seq), it.command_name.removeprefix("MAV_CMD_"), params,
-                     f"{it.x:.7f}" if where else "", f"{it.y:.7f}" if where else "", f"{it.z:g}" if where else "",
-                     it.ref or ""))
+        rows.append(
+            (
+                ">" if it.seq == current else "",
+                str(it.seq),
+                it.command_name.removeprefix("MAV_CMD_"),
+                params,
+                f"{it.x:.7f}" if where else "",
+                f"{it.y:.7f}" if where else "",
+                f"{it.z:g}" if where else "",
+                it.ref or "",
+            )
+        )
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows)

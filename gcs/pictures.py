@@ -30,15 +30,20 @@ STYLE = """
 
 
 def _svg(width: float, height: float, body: Iterable[str], title: str) -> str:
-    return "\n".join([
-        f'<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0f}" height="{height:.0f}" '
-        f'viewBox="0 0 {width:.0f} {height:.0f}" {FONT}>',
-        f"<title>{escape(title)}</title>",
-        f"<style>{STYLE}</style>",
-        f'<rect x="0" y="0" width="{width:.0f}" height="{height:.0f}" fill="#ffffff"/>',
-        *body,
-        "</svg>",
-    ]) + "\n"
+    return (
+        "\n".join(
+            [
+                f'<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0f}" height="{height:.0f}" '
+                f'viewBox="0 0 {width:.0f} {height:.0f}" {FONT}>',
+                f"<title>{escape(title)}</title>",
+                f"<style>{STYLE}</style>",
+                f'<rect x="0" y="0" width="{width:.0f}" height="{height:.0f}" fill="#ffffff"/>',
+                *body,
+                "</svg>",
+            ]
+        )
+        + "\n"
+    )
 
 
 def _axis(x0: float, y: float, plot: float, end: float, y_bottom: float) -> list[str]:
@@ -47,8 +52,9 @@ def _axis(x0: float, y: float, plot: float, end: float, y_bottom: float) -> list
     t = 0.0
     while t <= end + 1e-9:
         x = x0 + t / end * plot
-        out.append(f'<line class="axis" x1="{x:.1f}" y1="{y:.1f}" x2="{x:.1f}" y2="{y_bottom:.1f}" '
-                   'stroke-dasharray="2,4"/>')
+        out.append(
+            f'<line class="axis" x1="{x:.1f}" y1="{y:.1f}" x2="{x:.1f}" y2="{y_bottom:.1f}" stroke-dasharray="2,4"/>'
+        )
         out.append(f'<text x="{x:.1f}" y="{y - 4:.1f}" text-anchor="middle">{t:g}</text>')
         t += step
     return out
@@ -81,8 +87,9 @@ def _plot_width(rows, width: float, label_w: float, end: float) -> float:
     return plot
 
 
-def timeline_svg(mission: Mission, schedule: Schedule, *, now: float | None = None,
-                 late: Iterable[str] = (), width: int = 960) -> str:
+def timeline_svg(
+    mission: Mission, schedule: Schedule, *, now: float | None = None, late: Iterable[str] = (), width: int = 960
+) -> str:
     """The plan as a Gantt chart: a row per vehicle (more lanes where tasks overlap), tasks and travel as bars.
 
     Every task is named: inside its bar where the name fits, else just after it, inside the picture; the
@@ -99,8 +106,10 @@ def timeline_svg(mission: Mission, schedule: Schedule, *, now: float | None = No
     def x(t: float) -> float:
         return label_w + t / end * plot
 
-    body = [f'<text x="8" y="18" font-weight="bold">{escape(schedule.mission)}: {escape(schedule.status)}, '
-            f'makespan {schedule.makespan:g} s, objective {schedule.objective:g}</text>']
+    body = [
+        f'<text x="8" y="18" font-weight="bold">{escape(schedule.mission)}: {escape(schedule.status)}, '
+        f"makespan {schedule.makespan:g} s, objective {schedule.objective:g}</text>"
+    ]
     body += _axis(label_w, top - 6, plot, end, bottom)
     names: list[str] = []  # drawn after every bar
     y = top
@@ -111,20 +120,28 @@ def timeline_svg(mission: Mission, schedule: Schedule, *, now: float | None = No
                 x0, w = x(bar.start), max(1.0, x(bar.end) - x(bar.start))
                 tip = f"{bar.label}: {bar.detail}, {bar.start:g}–{bar.end:g} s"
                 if bar.kind == "travel":
-                    body.append(f'<rect class="travel" x="{x0:.1f}" y="{y + 7:.1f}" width="{w:.1f}" height="8" '
-                                f'data-vehicle={quoteattr(row.vehicle)}><title>{escape(tip)}</title></rect>')
+                    body.append(
+                        f'<rect class="travel" x="{x0:.1f}" y="{y + 7:.1f}" width="{w:.1f}" height="8" '
+                        f"data-vehicle={quoteattr(row.vehicle)}><title>{escape(tip)}</title></rect>"
+                    )
                     continue
                 cls = "task late" if bar.task in late_set else "task"
-                body.append(f'<rect class="{cls}" x="{x0:.1f}" y="{y + 2:.1f}" width="{w:.1f}" height="{lane_h - 4:.0f}" '
-                            f'data-task={quoteattr(bar.task or "")} data-vehicle={quoteattr(row.vehicle)}>'
-                            f'<title>{escape(tip)}</title></rect>')
+                body.append(
+                    f'<rect class="{cls}" x="{x0:.1f}" y="{y + 2:.1f}" width="{w:.1f}" height="{lane_h - 4:.0f}" '
+                    f"data-task={quoteattr(bar.task or '')} data-vehicle={quoteattr(row.vehicle)}>"
+                    f"<title>{escape(tip)}</title></rect>"
+                )
                 task = quoteattr(bar.task or "")
                 if w > CHAR_W * len(bar.label) + 6:
-                    names.append(f'<text class="on-bar" x="{x0 + 3:.1f}" y="{y + 15:.1f}" data-label={task}>'
-                                 f'{escape(bar.label)}</text>')
+                    names.append(
+                        f'<text class="on-bar" x="{x0 + 3:.1f}" y="{y + 15:.1f}" data-label={task}>'
+                        f"{escape(bar.label)}</text>"
+                    )
                 else:
-                    names.append(f'<text class="beside" x="{x0 + w + 2:.1f}" y="{y + 15:.1f}" data-label={task}>'
-                                 f'{escape(bar.label)}</text>')
+                    names.append(
+                        f'<text class="beside" x="{x0 + w + 2:.1f}" y="{y + 15:.1f}" data-label={task}>'
+                        f"{escape(bar.label)}</text>"
+                    )
             y += lane_h
         y += 8
     body += names
@@ -152,19 +169,25 @@ def hierarchy_svg(root: TreeNode, *, title: str = "team plan", width: int = 960)
         x0 = 8 + depth * indent
         where[id(n)] = (x0, y)
         cls = "node active" if n.active else "node"
-        body.append(f'<rect class="{cls}" x="{x0:.1f}" y="{y + 2:.1f}" width="{text_w - x0:.1f}" height="{row_h - 4:.0f}" '
-                    f'data-node={quoteattr(n.id)}><title>{escape(n.detail or n.label)}</title></rect>')
+        body.append(
+            f'<rect class="{cls}" x="{x0:.1f}" y="{y + 2:.1f}" width="{text_w - x0:.1f}" height="{row_h - 4:.0f}" '
+            f"data-node={quoteattr(n.id)}><title>{escape(n.detail or n.label)}</title></rect>"
+        )
         body.append(f'<text x="{x0 + 4:.1f}" y="{y + 14:.1f}">{escape(n.label)}</text>')
         bx = plot_x + n.start / end * plot
         bw = max(1.5, (n.end - n.start) / end * plot)
-        body.append(f'<rect class="span" x="{bx:.1f}" y="{y + 6:.1f}" width="{bw:.1f}" height="{row_h - 12:.0f}">'
-                    f'<title>{escape(span(n.start, n.end))}</title></rect>')
+        body.append(
+            f'<rect class="span" x="{bx:.1f}" y="{y + 6:.1f}" width="{bw:.1f}" height="{row_h - 12:.0f}">'
+            f"<title>{escape(span(n.start, n.end))}</title></rect>"
+        )
     for _depth, n in nodes:
         px, py = where[id(n)]
         for c in n.children:
             cx, cy = where[id(c)]
-            body.append(f'<path class="edge" fill="none" d="M{px + 6:.1f},{py + row_h - 2:.1f} '
-                        f'V{cy + row_h / 2:.1f} H{cx:.1f}"/>')
+            body.append(
+                f'<path class="edge" fill="none" d="M{px + 6:.1f},{py + row_h - 2:.1f} '
+                f'V{cy + row_h / 2:.1f} H{cx:.1f}"/>'
+            )
     return _svg(width, height, body, title)
 
 

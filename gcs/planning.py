@@ -28,7 +28,9 @@ class PlanFileError(MissionFileError):
 
 
 def add_solver_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--time-limit", type=float, default=10.0, metavar="S", help="solver time limit in wall seconds (default 10)")
+    p.add_argument(
+        "--time-limit", type=float, default=10.0, metavar="S", help="solver time limit in wall seconds (default 10)"
+    )
     p.add_argument("--workers", type=int, default=2, help="CP-SAT worker threads (default 2)")
     p.add_argument("--seed", type=int, default=0, help="solver random seed (default 0)")
     p.add_argument("--quiet", action="store_true", help="no solver progress on stderr")
@@ -47,9 +49,14 @@ def config_from(args: argparse.Namespace) -> PlannerConfig:
 
 
 def add_link_argument(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--link", action="append", default=[], metavar="NAME=URL",
-                   help="reach vehicle NAME (or 'all') on URL instead of the file's link, e.g. "
-                        "a=udpin://127.0.0.1:14551 (repeatable)")
+    p.add_argument(
+        "--link",
+        action="append",
+        default=[],
+        metavar="NAME=URL",
+        help="reach vehicle NAME (or 'all') on URL instead of the file's link, e.g. "
+        "a=udpin://127.0.0.1:14551 (repeatable)",
+    )
 
 
 def with_links(mission: Mission, overrides: list[str]) -> Mission:
@@ -92,9 +99,12 @@ def solve_file(args: argparse.Namespace) -> tuple[Mission, Schedule]:
 
 
 def add_plan_argument(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--plan", metavar="PLAN.json",
-                   help="fly this saved plan (from gcs plan FILE --out PLAN.json) instead of solving: what was "
-                        "reviewed is what is uploaded; refused, with the reasons, if it no longer fits FILE")
+    p.add_argument(
+        "--plan",
+        metavar="PLAN.json",
+        help="fly this saved plan (from gcs plan FILE --out PLAN.json) instead of solving: what was "
+        "reviewed is what is uploaded; refused, with the reasons, if it no longer fits FILE",
+    )
 
 
 def read_plan(path: str | Path) -> Schedule:

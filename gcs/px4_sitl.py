@@ -69,9 +69,7 @@ class Px4Fleet:
         ...  # open_link(GCS_URL); fleet.kill("q") to lose one
     """
 
-    def __init__(
-        self, vehicles: Sequence[Px4Vehicle], *, seconds: float = 600.0, home: Path | None = None
-    ) -> None:
+    def __init__(self, vehicles: Sequence[Px4Vehicle], *, seconds: float = 600.0, home: Path | None = None) -> None:
         self.vehicles = {v.name: v for v in vehicles}
         self.seconds = seconds
         self.home = home or find_px4()

@@ -81,16 +81,22 @@ class Outcome:
     reason: str | None = None
 
     def to_json(self) -> dict:
-        return {"vehicle": self.vehicle, "command": self.command, "ok": self.ok, "done": self.done,
-                **({"reason": self.reason} if self.reason else {})}
+        return {
+            "vehicle": self.vehicle,
+            "command": self.command,
+            "ok": self.ok,
+            "done": self.done,
+            **({"reason": self.reason} if self.reason else {}),
+        }
 
     @classmethod
     def from_json(cls, d: Mapping) -> Outcome:
         return cls(vehicle=d["vehicle"], command=d["command"], ok=d["ok"], done=d["done"], reason=d.get("reason"))
 
     def line(self) -> str:
-        return f"{self.vehicle}: {self.command} {'ok' if self.ok else 'NOT DONE'}: {self.done}" + \
-            (f" ({self.reason})" if self.reason and self.reason not in self.done else "")
+        return f"{self.vehicle}: {self.command} {'ok' if self.ok else 'NOT DONE'}: {self.done}" + (
+            f" ({self.reason})" if self.reason and self.reason not in self.done else ""
+        )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -109,8 +115,12 @@ class SafetyReport:
         return next((o for o in self.outcomes if o.vehicle == vehicle), None)
 
     def to_json(self) -> dict:
-        return {"command": self.command, "why": self.why, "ok": self.ok,
-                "vehicles": [o.to_json() for o in self.outcomes]}
+        return {
+            "command": self.command,
+            "why": self.why,
+            "ok": self.ok,
+            "vehicles": [o.to_json() for o in self.outcomes],
+        }
 
     def lines(self) -> list[str]:
         return [o.line() for o in self.outcomes]
@@ -132,8 +142,7 @@ def hold_mode(kind: str, reactions: Mapping[str, str], modes: Iterable[str] = ()
     return next((m for m in choices if not have or m in have), choices[0])
 
 
-def decide(command: SafetyCommand, v: VehicleView, *, reactions: Mapping[str, str],
-           force: bool = False) -> Decision:
+def decide(command: SafetyCommand, v: VehicleView, *, reactions: Mapping[str, str], force: bool = False) -> Decision:
     """What `command` means for vehicle `v` now.
 
     hold: the mission's reaction mode; rtl: RTL; land: LAND for a copter, HOLD then disarm for a rover
@@ -154,8 +163,9 @@ def decide(command: SafetyCommand, v: VehicleView, *, reactions: Mapping[str, st
             return skip("nothing to do: not armed")
         if v.flying and not force:
             alt = f"{v.altitude:.1f} m" if v.altitude is not None else "height unknown"
-            return skip(f"refused: flying ({alt} above home); land it first, or force the disarm (it would fall)",
-                        refused=True)
+            return skip(
+                f"refused: flying ({alt} above home); land it first, or force the disarm (it would fall)", refused=True
+            )
         return Decision(vehicle=v.name, command=command, steps=(Step(action="disarm", force=force),))
     if v.armed is False:
         return skip("nothing to do: not armed")
@@ -168,14 +178,19 @@ def decide(command: SafetyCommand, v: VehicleView, *, reactions: Mapping[str, st
     if v.kind == "copter":
         return _mode(d, v, "LAND")
     mode = hold_mode(v.kind, reactions, v.modes)
-    return Decision(vehicle=v.name, command=command, note=f"a rover has no landing: {mode}, then disarm",
-                    steps=(Step(action="mode", mode=mode), Step(action="disarm")))
+    return Decision(
+        vehicle=v.name,
+        command=command,
+        note=f"a rover has no landing: {mode}, then disarm",
+        steps=(Step(action="mode", mode=mode), Step(action="disarm")),
+    )
 
 
 def _mode(d: Decision, v: VehicleView, mode: str) -> Decision:
     if v.modes and mode not in v.modes:
-        return Decision(vehicle=d.vehicle, command=d.command, refused=True,
-                        skip=f"its firmware has no mode {mode} for a {v.kind}")
+        return Decision(
+            vehicle=d.vehicle, command=d.command, refused=True, skip=f"its firmware has no mode {mode} for a {v.kind}"
+        )
     return Decision(vehicle=d.vehicle, command=d.command, steps=(Step(action="mode", mode=mode),))
 
 

@@ -34,8 +34,13 @@ _CANDIDATE_MODES = ("BRAKE", "LOITER", "HOLD", "RTL", "LAND")
 class FleetSafety:
     """Hold / RTL / land / disarm for a mission's vehicles over open links (by URL)."""
 
-    def __init__(self, mission: Mission, links: Mapping[str, Link], *,
-                 subteams: Callable[[], Mapping[str, Iterable[str]]] | None = None) -> None:
+    def __init__(
+        self,
+        mission: Mission,
+        links: Mapping[str, Link],
+        *,
+        subteams: Callable[[], Mapping[str, Iterable[str]]] | None = None,
+    ) -> None:
         self.mission = mission
         self.links = links
         self.subteams = subteams  # the team plan's subteams (A, AA, …) when there is one
@@ -55,8 +60,7 @@ class FleetSafety:
         wanted = (*_CANDIDATE_MODES, *(m.upper() for m in self.mission.reactions.values()))
         modes = frozenset(m for m in wanted if fw.mode_number(v.kind, m) is not None)
         alt = st.position.relative_alt if st.position is not None else None
-        return VehicleView(name=name, kind=v.kind, heard=True, armed=st.armed, mode=st.role, altitude=alt,
-                           modes=modes)
+        return VehicleView(name=name, kind=v.kind, heard=True, armed=st.armed, mode=st.role, altitude=alt, modes=modes)
 
     def armed(self) -> list[str]:
         """The mission's vehicles whose last heartbeat says armed."""
@@ -87,8 +91,14 @@ class FleetSafety:
     def decisions(self, command: SafetyCommand, names: Iterable[str], *, force: bool = False) -> list[Decision]:
         return [decide(command, self.view(n), reactions=self.mission.reactions, force=force) for n in names]
 
-    async def command(self, command: SafetyCommand, who: str | Iterable[str] | None = None, *,
-                      force: bool = False, why: str = "operator") -> SafetyReport:
+    async def command(
+        self,
+        command: SafetyCommand,
+        who: str | Iterable[str] | None = None,
+        *,
+        force: bool = False,
+        why: str = "operator",
+    ) -> SafetyReport:
         """Carry out `command` for `who` (KeyError for an unknown name); every vehicle at once."""
         return await self.carry_out(command, self.decisions(command, self.names(who), force=force), why=why)
 
@@ -123,13 +133,17 @@ class FleetSafety:
                     done.append(f"mode {step.mode}")
                 else:
                     timeouts = replace(link.timeouts, arm_timeout=DISARM_RETRY_S)
-                    await link.run(sysid, cmd.Arm(False, target=link.target(sysid), timeouts=timeouts,
-                                                  force=step.force), lock="command")
+                    await link.run(
+                        sysid,
+                        cmd.Arm(False, target=link.target(sysid), timeouts=timeouts, force=step.force),
+                        lock="command",
+                    )
                     done.append("disarmed (forced)" if step.force else "disarmed")
             except LinkError as e:
                 reason = e.reason if isinstance(e, CommandRejected) and e.reason else (e.result or None)
                 did = f"{', '.join(done)}; then " if done else ""
-                return Outcome(vehicle=d.vehicle, command=d.command, ok=False,
-                               done=f"{did}{step} failed: {e}", reason=reason)
+                return Outcome(
+                    vehicle=d.vehicle, command=d.command, ok=False, done=f"{did}{step} failed: {e}", reason=reason
+                )
         note = f" — {d.note}" if d.note else ""
         return Outcome(vehicle=d.vehicle, command=d.command, ok=True, done=", ".join(done) + note)

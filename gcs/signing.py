@@ -9,9 +9,12 @@ from vehicles.link.signing import ENV_VAR
 
 
 def add_signing_argument(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--signing-key", metavar="FILE",
-                   help=f"MAVLink 2 signing key file (64 hex digits, or a passphrase hashed with SHA-256 as "
-                        f"MAVProxy does, or the 32 bytes); else ${ENV_VAR}; else no signing")
+    p.add_argument(
+        "--signing-key",
+        metavar="FILE",
+        help=f"MAVLink 2 signing key file (64 hex digits, or a passphrase hashed with SHA-256 as "
+        f"MAVProxy does, or the 32 bytes); else ${ENV_VAR}; else no signing",
+    )
 
 
 def signing_key_from(args: argparse.Namespace) -> SigningKey | None:

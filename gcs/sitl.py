@@ -98,15 +98,20 @@ def enter_reexec_namespace() -> bool:
     return True
 
 
-_HOLDER = ("import sys, gcs.sitl as s; s.loopback_up(); print('ready', flush=True); sys.stdin.read()")
+_HOLDER = "import sys, gcs.sitl as s; s.loopback_up(); print('ready', flush=True); sys.stdin.read()"
 
 
 class NetNamespace:
     """A private network namespace with loopback up, alive until `close()`."""
 
     def __init__(self) -> None:
-        self._holder = subprocess.Popen(["unshare", "-n", sys.executable, "-c", _HOLDER], stdin=subprocess.PIPE,
-                                        stdout=subprocess.PIPE, text=True, cwd=Path(__file__).resolve().parents[1])
+        self._holder = subprocess.Popen(
+            ["unshare", "-n", sys.executable, "-c", _HOLDER],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+            cwd=Path(__file__).resolve().parents[1],
+        )
         line = self._holder.stdout.readline()
         if line.strip() != "ready":
             self._holder.kill()
@@ -177,8 +182,18 @@ def vehicles_for(mission: Mission, params: Mapping[str, Mapping[str, float]] | N
             raise SitlError(f"vehicle {name}: no ArduPilot SITL binary for kind {v.kind!r}")
         east, north = mission.map.points[v.start]
         lat, lon = to_latlon(mission.origin.lat, mission.origin.lon, east, north)
-        out.append(SitlVehicle(name=name, kind=v.kind, sysid=v.sysid, instance=i, lat=lat, lon=lon,
-                               alt=mission.origin.alt, params=dict((params or {}).get(name, {}))))
+        out.append(
+            SitlVehicle(
+                name=name,
+                kind=v.kind,
+                sysid=v.sysid,
+                instance=i,
+                lat=lat,
+                lon=lon,
+                alt=mission.origin.alt,
+                params=dict((params or {}).get(name, {})),
+            )
+        )
     return out
 
 
@@ -197,12 +212,13 @@ def _die_with_parent() -> None:
 class SitlFleet:
     """SITL processes for `vehicles`, each in its own temporary folder (SITL writes eeprom.bin there).
 
-        with ns.entered(), SitlFleet(vehicles, speedup=5) as fleet:
-            ...  # connect to v.url for v in vehicles; fleet.kill("a") to lose one
+    with ns.entered(), SitlFleet(vehicles, speedup=5) as fleet:
+        ...  # connect to v.url for v in vehicles; fleet.kill("a") to lose one
     """
 
-    def __init__(self, vehicles: Sequence[SitlVehicle], *, speedup: float = 5.0, binaries: Path | None = None,
-                 wipe: bool = True) -> None:
+    def __init__(
+        self, vehicles: Sequence[SitlVehicle], *, speedup: float = 5.0, binaries: Path | None = None, wipe: bool = True
+    ) -> None:
         self.vehicles = {v.name: v for v in vehicles}
         self.speedup, self.wipe = speedup, wipe
         self.binaries = binaries or find_sitl()
@@ -214,8 +230,10 @@ class SitlFleet:
     def start(self, timeout: float = 30.0) -> None:
         """Start every instance and wait until each accepts TCP connections."""
         if not only_loopback():
-            raise SitlError("refusing to start SITL outside a private network namespace (it listens on every "
-                            "interface): use NetNamespace or reexec_in_private_netns")
+            raise SitlError(
+                "refusing to start SITL outside a private network namespace (it listens on every "
+                "interface): use NetNamespace or reexec_in_private_netns"
+            )
         for v in self.vehicles.values():
             self._launch(v)
         deadline = time.monotonic() + timeout
@@ -228,21 +246,35 @@ class SitlFleet:
         cwd.mkdir(exist_ok=True)
         own = cwd / "elaia.parm"
         own.write_text("".join(f"{k} {val:g}\n" for k, val in {"MAV_SYSID": v.sysid, **v.params}.items()))
-        args = [str(self.binaries / binary), "--model", model, "--speedup", f"{self.speedup:g}", "-I",
-                str(v.instance), "--home", f"{v.lat:.7f},{v.lon:.7f},{v.alt:g},{v.heading:g}",
-                "--defaults", f"{self.binaries / defaults},{own}", "--sim-address=127.0.0.1"]
+        args = [
+            str(self.binaries / binary),
+            "--model",
+            model,
+            "--speedup",
+            f"{self.speedup:g}",
+            "-I",
+            str(v.instance),
+            "--home",
+            f"{v.lat:.7f},{v.lon:.7f},{v.alt:g},{v.heading:g}",
+            "--defaults",
+            f"{self.binaries / defaults},{own}",
+            "--sim-address=127.0.0.1",
+        ]
         if self.wipe:
             args.insert(1, "-w")
         log = open(cwd / "sitl.log", "wb")  # noqa: SIM115 (the process owns it; closed in stop)
-        self.procs[v.name] = subprocess.Popen(args, cwd=cwd, stdout=log, stderr=subprocess.STDOUT,
-                                              stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
+        self.procs[v.name] = subprocess.Popen(
+            args, cwd=cwd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent
+        )
         log.close()
 
     def _wait_port(self, v: SitlVehicle, deadline: float) -> None:
         while True:
             proc = self.procs[v.name]
             if proc.poll() is not None:
-                raise SitlError(f"{v.name}: {BINARIES[v.kind][0]} exited with {proc.returncode}: {self.log_tail(v.name)}")
+                raise SitlError(
+                    f"{v.name}: {BINARIES[v.kind][0]} exited with {proc.returncode}: {self.log_tail(v.name)}"
+                )
             try:
                 # a bare connect is enough: SITL takes the next client once this one goes
                 with socket.create_connection(("127.0.0.1", v.port), timeout=0.5):
@@ -382,16 +414,31 @@ class Companion:
         """MAV_CMD_DO_CHANGE_SPEED (ground speed): it holds until the vehicle next enters AUTO; a WP_SPEED
         change would not, as ArduPilot reads it only then."""
         mav = self._mav(self.ENVIRONMENT, self._m.MAV_COMP_ID_MISSIONPLANNER)
-        mav.command_long_send(self.vehicle.sysid, 1, self._m.MAV_CMD_DO_CHANGE_SPEED, 0, 1, float(speed), -1,
-                              0, 0, 0, 0)
+        mav.command_long_send(
+            self.vehicle.sysid, 1, self._m.MAV_CMD_DO_CHANGE_SPEED, 0, 1, float(speed), -1, 0, 0, 0, 0
+        )
 
     def exclusion_circle(self, lat: float, lon: float, radius: float, timeout: float = 10.0) -> bool:
         """Put an obstacle on the ground: a circular exclusion fence, enabled, that stops the vehicle in
         HOLD (FENCE_ACTION 2) where it would enter it. True once the vehicle took the fence."""
         m = self._m
         item = m.MAVLink_mission_item_int_message(
-            self.vehicle.sysid, 1, 0, m.MAV_FRAME_GLOBAL, m.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, 0, 1, radius, 0, 0, 0,
-            round(lat * 1e7), round(lon * 1e7), 0, m.MAV_MISSION_TYPE_FENCE)
+            self.vehicle.sysid,
+            1,
+            0,
+            m.MAV_FRAME_GLOBAL,
+            m.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
+            0,
+            1,
+            radius,
+            0,
+            0,
+            0,
+            round(lat * 1e7),
+            round(lon * 1e7),
+            0,
+            m.MAV_MISSION_TYPE_FENCE,
+        )
         self._fence, self._acked = [item], threading.Event()
         world = self._mav(self.ENVIRONMENT, m.MAV_COMP_ID_MISSIONPLANNER)
         for name, value in (("FENCE_TYPE", 4), ("FENCE_ACTION", 2), ("FENCE_ENABLE", 1)):

@@ -41,12 +41,19 @@ class UploadResult:
 ProgressFn = Callable[[str, str, int, int], None]  # vehicle, phase (wait/upload/verify), done, total
 
 
-async def upload_fleet(mission: Mission, items: Mapping[str, Sequence[MissionItem]], *,
-                       vehicles: Sequence[str] | None = None, wait: float = 10.0,
-                       timeouts: ProtocolTimeouts | None = None, signing_key: SigningKey | None = None,
-                       tlog_dir: str | None = None, progress: ProgressFn | None = None,
-                       fence: Mapping[str, Sequence[MissionItem]] | None = None,
-                       rally: Mapping[str, Sequence[MissionItem]] | None = None) -> list[UploadResult]:
+async def upload_fleet(
+    mission: Mission,
+    items: Mapping[str, Sequence[MissionItem]],
+    *,
+    vehicles: Sequence[str] | None = None,
+    wait: float = 10.0,
+    timeouts: ProtocolTimeouts | None = None,
+    signing_key: SigningKey | None = None,
+    tlog_dir: str | None = None,
+    progress: ProgressFn | None = None,
+    fence: Mapping[str, Sequence[MissionItem]] | None = None,
+    rally: Mapping[str, Sequence[MissionItem]] | None = None,
+) -> list[UploadResult]:
     """Upload to the named vehicles (default all) concurrently, each one's geofence and rally points after
     its mission (each verified by download); a failure never stops the others."""
     extra = {n: (tuple((fence or {}).get(n, ())), tuple((rally or {}).get(n, ()))) for n in items}
@@ -55,8 +62,21 @@ async def upload_fleet(mission: Mission, items: Mapping[str, Sequence[MissionIte
     for name in names:
         by_link.setdefault(mission.vehicles[name].link, []).append(name)
     signing = SigningState(signing_key) if signing_key is not None else None  # one stream table, every link
-    groups = [_upload_link(url, group, mission, items, extra, wait=wait, timeouts=timeouts, signing=signing,
-                           tlog_dir=tlog_dir, progress=progress) for url, group in by_link.items()]
+    groups = [
+        _upload_link(
+            url,
+            group,
+            mission,
+            items,
+            extra,
+            wait=wait,
+            timeouts=timeouts,
+            signing=signing,
+            tlog_dir=tlog_dir,
+            progress=progress,
+        )
+        for url, group in by_link.items()
+    ]
     results = [r for rs in await asyncio.gather(*groups) for r in rs]
     order = {n: i for i, n in enumerate(names)}
     return sorted(results, key=lambda r: order[r.vehicle])
@@ -65,28 +85,63 @@ async def upload_fleet(mission: Mission, items: Mapping[str, Sequence[MissionIte
 Extra = Mapping[str, tuple[tuple[MissionItem, ...], tuple[MissionItem, ...]]]  # vehicle -> (fence, rally)
 
 
-async def _upload_link(url: str, names: list[str], mission: Mission, items: Mapping[str, Sequence[MissionItem]],
-                       extra: Extra, *,
-                       wait: float, timeouts: ProtocolTimeouts | None, signing: SigningState | None,
-                       tlog_dir: str | None, progress: ProgressFn | None) -> list[UploadResult]:
+async def _upload_link(
+    url: str,
+    names: list[str],
+    mission: Mission,
+    items: Mapping[str, Sequence[MissionItem]],
+    extra: Extra,
+    *,
+    wait: float,
+    timeouts: ProtocolTimeouts | None,
+    signing: SigningState | None,
+    tlog_dir: str | None,
+    progress: ProgressFn | None,
+) -> list[UploadResult]:
     tlog = None
     if tlog_dir:
         safe = url.replace("://", "_").replace(":", "_").replace("/", "_")
         tlog = f"{tlog_dir.rstrip('/')}/{safe}.tlog"
     try:
         async with open_link(url, timeouts=timeouts, signing=signing, tlog=tlog) as link:
-            return list(await asyncio.gather(*(
-                _upload_one(link, name, mission.vehicles[name].sysid, url, items[name], extra[name], wait, progress,
-                            mission.vehicles[name].firmware)
-                for name in names)))
+            return list(
+                await asyncio.gather(
+                    *(
+                        _upload_one(
+                            link,
+                            name,
+                            mission.vehicles[name].sysid,
+                            url,
+                            items[name],
+                            extra[name],
+                            wait,
+                            progress,
+                            mission.vehicles[name].firmware,
+                        )
+                        for name in names
+                    )
+                )
+            )
     except LinkError as e:
-        return [UploadResult(vehicle=n, sysid=mission.vehicles[n].sysid, link=url, items=len(items[n]),
-                             error=f"{e.title}: {e}") for n in names]
+        return [
+            UploadResult(
+                vehicle=n, sysid=mission.vehicles[n].sysid, link=url, items=len(items[n]), error=f"{e.title}: {e}"
+            )
+            for n in names
+        ]
 
 
-async def _upload_one(link, name: str, sysid: int, url: str, items: Sequence[MissionItem],
-                      extra: tuple[tuple[MissionItem, ...], tuple[MissionItem, ...]], wait: float,
-                      progress: ProgressFn | None, firmware: str | None = None) -> UploadResult:
+async def _upload_one(
+    link,
+    name: str,
+    sysid: int,
+    url: str,
+    items: Sequence[MissionItem],
+    extra: tuple[tuple[MissionItem, ...], tuple[MissionItem, ...]],
+    wait: float,
+    progress: ProgressFn | None,
+    firmware: str | None = None,
+) -> UploadResult:
     def report(phase: str):
         return (lambda ev: progress(name, phase, ev.done, ev.total)) if progress else None
 
@@ -112,13 +167,27 @@ async def _upload_one(link, name: str, sysid: int, url: str, items: Sequence[Mis
             error = f"{stage}: {error}"
         if isinstance(e, MissionRejected) and not stage:
             error += await _left_after_refusal(link, sysid, items)
-        return UploadResult(vehicle=name, sysid=sysid, link=url, items=len(items),
-                            seconds=time.perf_counter() - started, error=error + _conflict(link, sysid, "; "))
+        return UploadResult(
+            vehicle=name,
+            sysid=sysid,
+            link=url,
+            items=len(items),
+            seconds=time.perf_counter() - started,
+            error=error + _conflict(link, sysid, "; "),
+        )
     # Another address speaking as this vehicle: what was verified is the bound address's mission, and which
     # of the two is the vehicle the operator must say (before the first heartbeat, anyone could be first).
-    return UploadResult(vehicle=name, sysid=sysid, link=url, items=len(items),
-                        seconds=time.perf_counter() - started, verified=True,
-                        error=_conflict(link, sysid, "") or None, fence=len(extra[0]), rally=len(extra[1]))
+    return UploadResult(
+        vehicle=name,
+        sysid=sysid,
+        link=url,
+        items=len(items),
+        seconds=time.perf_counter() - started,
+        verified=True,
+        error=_conflict(link, sysid, "") or None,
+        fence=len(extra[0]),
+        rally=len(extra[1]),
+    )
 
 
 def _conflict(link, sysid: int, sep: str) -> str:

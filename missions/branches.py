@@ -23,8 +23,11 @@ from missions.schedule import Schedule
 EPS = 1e-6
 
 
-def branch_plans(mission: Mission, schedule: Schedule, config: PlannerConfig | None = None,
-                 ) -> tuple[dict[str, tuple[Schedule, Mission]], dict[str, str]]:
+def branch_plans(
+    mission: Mission,
+    schedule: Schedule,
+    config: PlannerConfig | None = None,
+) -> tuple[dict[str, tuple[Schedule, Mission]], dict[str, str]]:
     """(event -> (schedule, mission) of its alternative course, event -> why it has none)."""
     out: dict[str, tuple[Schedule, Mission]] = {}
     missing: dict[str, str] = {}
@@ -45,8 +48,13 @@ def branch_plans(mission: Mission, schedule: Schedule, config: PlannerConfig | N
     return out, missing
 
 
-def branch(mission: Mission, schedule: Schedule, event: str, tau: float, config: PlannerConfig | None = None,
-           ) -> tuple[Schedule, Mission]:
+def branch(
+    mission: Mission,
+    schedule: Schedule,
+    event: str,
+    tau: float,
+    config: PlannerConfig | None = None,
+) -> tuple[Schedule, Mission]:
     """The plan of predicted event `event`'s alternative course from the choice point `tau`."""
     ev = next(e for e in mission.events if e.name == event)
     fixed = tuple(t for t in schedule.tasks if t.start < tau - EPS or t.end <= tau + EPS)
@@ -65,8 +73,11 @@ def branch(mission: Mission, schedule: Schedule, event: str, tau: float, config:
         point = where.point
         if point is None:
             alt_mission, point = add_point(alt_mission, v, where, tau)
-            places.append(f"{v} between {where.segment[0]} and {where.segment[1]}" if where.segment else
-                          f"{v} at ({where.xy[0]:.0f}, {where.xy[1]:.0f})")
+            places.append(
+                f"{v} between {where.segment[0]} and {where.segment[1]}"
+                if where.segment
+                else f"{v} at ({where.xy[0]:.0f}, {where.xy[1]:.0f})"
+            )
         else:
             places.append(f"{v} at {point}")
         at[v], cut[v] = (point, tau), point
@@ -75,8 +86,11 @@ def branch(mission: Mission, schedule: Schedule, event: str, tau: float, config:
         alt = plan(alt_mission, replace(config or PlannerConfig(), explain=True, on_solution=None), boundary=boundary)
     except PlanningError as e:
         first = str(e).splitlines()[0]
-        raise PlanningError(f"from where the vehicles are at {tau:g} s ({', '.join(places)}): {first}",
-                            status=e.status, conflicts=e.conflicts) from e
+        raise PlanningError(
+            f"from where the vehicles are at {tau:g} s ({', '.join(places)}): {first}",
+            status=e.status,
+            conflicts=e.conflicts,
+        ) from e
     # the legs driven or flown by tau (the one under way cut where the vehicle is), then the branch's
     travel = []
     for v in mission.vehicles:

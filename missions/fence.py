@@ -49,11 +49,22 @@ def local_zones(origin: Origin, zones: Sequence[FenceZone], path: str = "geofenc
     for i, z in enumerate(zones):
         label = f"{path}[{i}]"
         if z.center is not None:
-            out.append(LocalZone(inclusion=z.inclusion, label=label, center=to_local(origin, *z.center),
-                                 radius=float(z.radius or 0.0)))
+            out.append(
+                LocalZone(
+                    inclusion=z.inclusion,
+                    label=label,
+                    center=to_local(origin, *z.center),
+                    radius=float(z.radius or 0.0),
+                )
+            )
         else:
-            out.append(LocalZone(inclusion=z.inclusion, label=label,
-                                 polygon=tuple(to_local(origin, lat, lon) for lat, lon in z.polygon)))
+            out.append(
+                LocalZone(
+                    inclusion=z.inclusion,
+                    label=label,
+                    polygon=tuple(to_local(origin, lat, lon) for lat, lon in z.polygon),
+                )
+            )
     return tuple(out)
 
 
@@ -88,8 +99,12 @@ def segments_meet(a: Point, b: Point, c: Point, d: Point) -> bool:
     d1, d2, d3, d4 = _cross(c, d, a), _cross(c, d, b), _cross(a, b, c), _cross(a, b, d)
     if ((d1 > 0) != (d2 > 0)) and ((d3 > 0) != (d4 > 0)) and 0 not in (d1, d2, d3, d4):
         return True
-    return ((d1 == 0 and _on(a, c, d)) or (d2 == 0 and _on(b, c, d))
-            or (d3 == 0 and _on(c, a, b)) or (d4 == 0 and _on(d, a, b)))
+    return (
+        (d1 == 0 and _on(a, c, d))
+        or (d2 == 0 and _on(b, c, d))
+        or (d3 == 0 and _on(c, a, b))
+        or (d4 == 0 and _on(d, a, b))
+    )
 
 
 def _distance_to_segment(p: Point, a: Point, b: Point) -> float:

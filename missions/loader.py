@@ -37,10 +37,36 @@ from missions.model import (
 
 KINDS = ("copter", "rover")
 EVENT_KINDS = ("predicted", "identified", "unidentified")
-TOP_KEYS = {"mission", "origin", "weights", "map", "vehicles", "goals", "tasks", "events", "reactions", "commands",
-            "resolution", "geofence", "rally"}
-VEHICLE_KEYS = {"kind", "sysid", "link", "start", "speed", "services", "colours", "consumables", "payloads", "altitude",
-                "geofence", "rally", "firmware"}
+TOP_KEYS = {
+    "mission",
+    "origin",
+    "weights",
+    "map",
+    "vehicles",
+    "goals",
+    "tasks",
+    "events",
+    "reactions",
+    "commands",
+    "resolution",
+    "geofence",
+    "rally",
+}
+VEHICLE_KEYS = {
+    "kind",
+    "sysid",
+    "link",
+    "start",
+    "speed",
+    "services",
+    "colours",
+    "consumables",
+    "payloads",
+    "altitude",
+    "geofence",
+    "rally",
+    "firmware",
+}
 FIRMWARES = ("ardupilot", "px4")  # a vehicle's `firmware:`; else it is known from its HEARTBEAT
 TASK_KEYS = {"at", "after", "max_latency", "window", "optional", "recipes"}
 RECIPE_KEYS = {"name", "needs", "duration", "reward", "cost", "consumes"}
@@ -52,8 +78,7 @@ MAX_GOAL_DEPTH = 100  # goals under goals
 MAX_ENTRIES = 1_000  # services, colours, consumables of a vehicle; needs of a recipe
 
 
-def load_mission(path: str | Path, *, limits: Limits = LIMITS,
-                 checks: Sequence[MissionCheck] = ()) -> Mission:
+def load_mission(path: str | Path, *, limits: Limits = LIMITS, checks: Sequence[MissionCheck] = ()) -> Mission:
     """Read, validate and build a mission from a YAML file; raises MissionFileError.
 
     `checks` are further checks of the built mission by layers that know more (the vehicles layer
@@ -81,15 +106,19 @@ def load_mission(path: str | Path, *, limits: Limits = LIMITS,
 MissionCheck = Callable[[Mission], Iterable[tuple[str, str]]]
 
 
-def parse_mission(text: str, *, source: str = "<mission>", limits: Limits = LIMITS,
-                  checks: Sequence[MissionCheck] = ()) -> Mission:
+def parse_mission(
+    text: str, *, source: str = "<mission>", limits: Limits = LIMITS, checks: Sequence[MissionCheck] = ()
+) -> Mission:
     """Validate YAML text and build the Mission; raises MissionFileError listing every problem."""
     try:
         data, lines = safe_yaml.read(text, limits)
     except safe_yaml.YamlProblem as e:
         raise MissionFileError(source, [e.problem]) from None
     if data is None:
-        raise MissionFileError(source, [Problem(path="", message="the file is empty; expected a mapping with 'mission', 'vehicles', 'tasks'")])
+        raise MissionFileError(
+            source,
+            [Problem(path="", message="the file is empty; expected a mapping with 'mission', 'vehicles', 'tasks'")],
+        )
     v = _Validator(lines, limits)
     mission = v.mission(data, source)
     checked = mission if mission is not None else v.partial
@@ -107,8 +136,15 @@ _join = safe_yaml.join
 
 
 def _type_name(x: Any) -> str:
-    return {dict: "a mapping", list: "a list", str: "text", bool: "true/false", int: "a number",
-            float: "a number", type(None): "nothing"}.get(type(x), type(x).__name__)
+    return {
+        dict: "a mapping",
+        list: "a list",
+        str: "text",
+        bool: "true/false",
+        int: "a number",
+        float: "a number",
+        type(None): "nothing",
+    }.get(type(x), type(x).__name__)
 
 
 _REPR = reprlib.Repr()
@@ -238,16 +274,30 @@ class _Validator:
     def keys(self, x: dict[str, Any], allowed: set[str], path: str) -> None:
         for k in x:
             if k not in allowed:
-                self.err(_join(path, k), f"unknown key '{_cut(k)}'{_close(k, allowed)}; expected one of {', '.join(sorted(allowed))}")
+                self.err(
+                    _join(path, k),
+                    f"unknown key '{_cut(k)}'{_close(k, allowed)}; expected one of {', '.join(sorted(allowed))}",
+                )
 
-    def number(self, x: Any, path: str, *, minimum: float | None = None, integer: bool = False,
-               positive: bool = False, maximum: float | None = None, unit: str = "") -> float | None:
+    def number(
+        self,
+        x: Any,
+        path: str,
+        *,
+        minimum: float | None = None,
+        integer: bool = False,
+        positive: bool = False,
+        maximum: float | None = None,
+        unit: str = "",
+    ) -> float | None:
         """A finite number within its bounds; `unit` (e.g. " s") is said with them."""
         if isinstance(x, bool) or not isinstance(x, int | float) or (isinstance(x, float) and not math.isfinite(x)):
             hint = ""
             if _looks_numeric(x):  # YAML 1.1 reads 1e5 (no dot, no sign after e) as text
                 hint = " (YAML reads it as text: write it with a dot and a signed exponent, e.g. 1.0e+5, or in full)"
-            self.err(path, f"expected {'a whole number' if integer else 'a number'}, got {_type_name(x)} {_show(x)}{hint}")
+            self.err(
+                path, f"expected {'a whole number' if integer else 'a number'}, got {_type_name(x)} {_show(x)}{hint}"
+            )
             return None
         if integer and not float(x).is_integer():
             self.err(path, f"expected a whole number, got {x!r}")
@@ -315,8 +365,14 @@ class _Validator:
         if not self.sized(d, path, MAX_ENTRIES, "entries"):
             return out
         for k, n in d.items():
-            v = self.number(n, _join(path, k), integer=integer, minimum=0 if allow_zero else None,
-                            positive=not allow_zero, maximum=most)
+            v = self.number(
+                n,
+                _join(path, k),
+                integer=integer,
+                minimum=0 if allow_zero else None,
+                positive=not allow_zero,
+                maximum=most,
+            )
             if v is not None:
                 out[str(k)] = v
         return out
@@ -349,9 +405,22 @@ class _Validator:
         self.check_precedence_cycles(tasks)
         self.check_goal_cycles(goals)
         resolution = self.resolution(data.get("resolution"), tasks) if "resolution" in data else None
-        mission = Mission(name=name, origin=origin, weights=weights, map=mmap, vehicles=vehicles,
-                          tasks=tasks, goals=goals, events=events, reactions=reactions, commands=commands,
-                          source=source, resolution=resolution, geofence=geofence, rally=rally)
+        mission = Mission(
+            name=name,
+            origin=origin,
+            weights=weights,
+            map=mmap,
+            vehicles=vehicles,
+            tasks=tasks,
+            goals=goals,
+            events=events,
+            reactions=reactions,
+            commands=commands,
+            source=source,
+            resolution=resolution,
+            geofence=geofence,
+            rally=rally,
+        )
         self.partial = mission  # what did validate: the further checks see it even when others failed
         if self.problems:
             return None
@@ -366,13 +435,15 @@ class _Validator:
         """Whether every section keeps its size limit (`missions.limits`), each one past it a problem."""
         L = self.limits
         mmap = data.get("map") if isinstance(data.get("map"), dict) else {}
-        sections = [(data.get("vehicles"), "vehicles", L.vehicles, "vehicles"),
-                    (data.get("tasks"), "tasks", L.tasks, "tasks"),
-                    (data.get("goals"), "goals", L.goals, "goals"),
-                    (data.get("events"), "events", L.events, "events"),
-                    (mmap.get("points"), "map.points", L.points, "points"),
-                    (mmap.get("roads"), "map.roads", L.roads, "roads"),
-                    (mmap.get("blocked"), "map.blocked", L.roads, "blocked roads")]
+        sections = [
+            (data.get("vehicles"), "vehicles", L.vehicles, "vehicles"),
+            (data.get("tasks"), "tasks", L.tasks, "tasks"),
+            (data.get("goals"), "goals", L.goals, "goals"),
+            (data.get("events"), "events", L.events, "events"),
+            (mmap.get("points"), "map.points", L.points, "points"),
+            (mmap.get("roads"), "map.roads", L.roads, "roads"),
+            (mmap.get("blocked"), "map.blocked", L.roads, "blocked roads"),
+        ]
         ok = True
         for x, path, most, what in sections:
             if isinstance(x, dict | list):
@@ -391,36 +462,54 @@ class _Validator:
             return None
         ms = whole_ms(g)
         if ms is None or g > MAX_RESOLUTION:
-            self.err("resolution", f"expected a time step in seconds, a whole number of milliseconds up to "
-                                   f"{MAX_RESOLUTION:g}, got {_show(raw)}")
+            self.err(
+                "resolution",
+                f"expected a time step in seconds, a whole number of milliseconds up to "
+                f"{MAX_RESOLUTION:g}, got {_show(raw)}",
+            )
             return None
         for name, t in tasks.items():
             p = f"tasks.{name}"
             ranges = [(f"{p}.recipes[{i}].duration", "duration", r.duration) for i, r in enumerate(t.recipes)]
-            ranges += [(f"{p}.window.{k}", f"window.{k}", w) for k, w in (("start", t.window.start),
-                                                                              ("end", t.window.end)) if w]
+            ranges += [
+                (f"{p}.window.{k}", f"window.{k}", w)
+                for k, w in (("start", t.window.start), ("end", t.window.end))
+                if w
+            ]
             for path, what, (lo, hi) in ranges:
                 lo_t, hi_t = math.ceil(lo * 1000 / ms - 1e-6), math.floor(hi * 1000 / ms + 1e-6)
                 if lo_t > hi_t:
-                    self.err(path, f"{what} [{lo:g}, {hi:g}] holds no multiple of resolution {g:g} s; a plan "
-                                   f"on that grid cannot keep it (write a finer resolution, or widen it)")
+                    self.err(
+                        path,
+                        f"{what} [{lo:g}, {hi:g}] holds no multiple of resolution {g:g} s; a plan "
+                        f"on that grid cannot keep it (write a finer resolution, or widen it)",
+                    )
                 elif abs(lo_t * ms - lo * 1000) > 1e-6 or abs(hi_t * ms - hi * 1000) > 1e-6:
-                    self.warn(path, f"{what} [{lo:g}, {hi:g}] is planned as [{lo_t * ms / 1000:g}, "
-                                    f"{hi_t * ms / 1000:g}] on the {g:g} s grid (resolution)")
+                    self.warn(
+                        path,
+                        f"{what} [{lo:g}, {hi:g}] is planned as [{lo_t * ms / 1000:g}, "
+                        f"{hi_t * ms / 1000:g}] on the {g:g} s grid (resolution)",
+                    )
             if t.max_latency is not None:
                 kept = math.floor(t.max_latency * 1000 / ms + 1e-6) * ms
                 if abs(kept - t.max_latency * 1000) > 1e-6:
-                    self.warn(f"{p}.max_latency", f"max_latency {t.max_latency:g} is planned as {kept / 1000:g} s "
-                                                  f"on the {g:g} s grid (resolution)")
+                    self.warn(
+                        f"{p}.max_latency",
+                        f"max_latency {t.max_latency:g} is planned as {kept / 1000:g} s "
+                        f"on the {g:g} s grid (resolution)",
+                    )
         return ms / 1000
 
     def derived_grid(self, mission: Mission) -> float:
         """The time step when the file sets none: every time it writes lies on it (refused otherwise)."""
         for path, x in mission.time_values():
             if whole_ms(x) is None:
-                self.err(path, f"{x!r} s is finer than a millisecond, the planner's finest time step; write it "
-                               f"to the millisecond, or set a top-level 'resolution:' (bounds are then rounded "
-                               f"inward)")
+                self.err(
+                    path,
+                    f"{x!r} s is finer than a millisecond, the planner's finest time step; write it "
+                    f"to the millisecond, or set a top-level 'resolution:' (bounds are then rounded "
+                    f"inward)",
+                )
         return time_grid_ms(mission) / 1000
 
     def origin(self, raw: Any) -> Origin:
@@ -441,8 +530,11 @@ class _Validator:
     def weights(self, raw: Any) -> Weights:
         d = self.mapping(raw, "weights")
         self.keys(d, {"time", "reward", "cost"}, "weights")
-        vals = {k: self.number(d[k], f"weights.{k}", minimum=0, maximum=self.limits.weight)
-                for k in ("time", "reward", "cost") if k in d}
+        vals = {
+            k: self.number(d[k], f"weights.{k}", minimum=0, maximum=self.limits.weight)
+            for k in ("time", "reward", "cost")
+            if k in d
+        }
         return Weights(**{k: v for k, v in vals.items() if v is not None})
 
     def map(self, raw: Any, origin: Origin) -> Map:
@@ -460,14 +552,19 @@ class _Validator:
             if x is not None and y is not None:
                 lat, lon = _latlon(origin, x, y)
                 if not (-90 <= lat <= 90 and -180 <= lon <= 180):
-                    self.err(p, f"[{x:g}, {y:g}] m from origin ({origin.lat:g}, {origin.lon:g}) is at latitude "
-                                f"{lat:g}, longitude {lon:g}: beyond [-90, 90] / [-180, 180] degrees")
+                    self.err(
+                        p,
+                        f"[{x:g}, {y:g}] m from origin ({origin.lat:g}, {origin.lon:g}) is at latitude "
+                        f"{lat:g}, longitude {lon:g}: beyond [-90, 90] / [-180, 180] degrees",
+                    )
             # named even when its position is wrong (the file is refused anyway): no "unknown point" cascade
             points[str(k)] = (x or 0.0, y or 0.0)
         roads = []
         raw_roads = d.get("roads") or []
         if not isinstance(raw_roads, list):
-            self.err("map.roads", f"expected a list of [point, point] or [point, point, length], got {_type_name(raw_roads)}")
+            self.err(
+                "map.roads", f"expected a list of [point, point] or [point, point, length], got {_type_name(raw_roads)}"
+            )
             raw_roads = []
         for i, r in enumerate(raw_roads):
             p = f"map.roads[{i}]"
@@ -475,8 +572,11 @@ class _Validator:
                 self.err(p, f"expected [point, point] or [point, point, length], got {_show(r)}")
                 continue
             a, b = self.point_ref(r[0], _join(p, 0), points), self.point_ref(r[1], _join(p, 1), points)
-            length = self.number(r[2], _join(p, 2), positive=True, maximum=self.limits.road_m,
-                                 unit=" m") if len(r) == 3 else None
+            length = (
+                self.number(r[2], _join(p, 2), positive=True, maximum=self.limits.road_m, unit=" m")
+                if len(r) == 3
+                else None
+            )
             if a and b:
                 roads.append(Road(a=a, b=b, length=length))
         blocked = []
@@ -521,33 +621,52 @@ class _Validator:
     def geofence(self, raw: Any, path: str, origin: Origin, mmap: Map) -> tuple[FenceZone, ...]:
         """Inclusion and exclusion zones: {polygon: [...], inclusion: true|false} or {circle: {center, radius}, ...}."""
         out = []
-        for i, zraw in enumerate(self.listed(raw, path, "zones", "a list of zones, each {polygon: [[lat, lon], ...], "
-                                             "inclusion: true} or {circle: {center: [lat, lon], radius: M}, "
-                                             "inclusion: false}")):
+        for i, zraw in enumerate(
+            self.listed(
+                raw,
+                path,
+                "zones",
+                "a list of zones, each {polygon: [[lat, lon], ...], "
+                "inclusion: true} or {circle: {center: [lat, lon], radius: M}, "
+                "inclusion: false}",
+            )
+        ):
             p = f"{path}[{i}]"
             z = self.mapping(zraw, p, "a zone {polygon: [...]} or {circle: {...}} with inclusion: true|false")
             self.keys(z, {"polygon", "circle", "inclusion"}, p)
             shapes = [k for k in ("polygon", "circle") if k in z]
             if len(shapes) != 1 and z:
-                self.err(p, "a zone is exactly one of 'polygon' or 'circle'" if shapes else
-                         "missing 'polygon' ([[lat, lon], ...]) or 'circle' ({center: [lat, lon], radius: M})")
+                self.err(
+                    p,
+                    "a zone is exactly one of 'polygon' or 'circle'"
+                    if shapes
+                    else "missing 'polygon' ([[lat, lon], ...]) or 'circle' ({center: [lat, lon], radius: M})",
+                )
             inclusion = z.get("inclusion")
             if "inclusion" not in z and z:
                 self.err(p, "missing required key 'inclusion' (true: stay inside, false: keep out)")
             elif "inclusion" in z and not isinstance(inclusion, bool):
                 self.err(f"{p}.inclusion", f"expected true (stay inside) or false (keep out), got {_show(inclusion)}")
                 inclusion = None
-            zone = self._polygon(z["polygon"], f"{p}.polygon") if shapes == ["polygon"] else \
-                self._circle(z["circle"], f"{p}.circle") if shapes == ["circle"] else None
+            zone = (
+                self._polygon(z["polygon"], f"{p}.polygon")
+                if shapes == ["polygon"]
+                else self._circle(z["circle"], f"{p}.circle")
+                if shapes == ["circle"]
+                else None
+            )
             if zone is not None and isinstance(inclusion, bool):
                 out.append(replace(zone, inclusion=inclusion))
         return tuple(out)
 
     def _polygon(self, raw: Any, path: str) -> FenceZone | None:
         if not isinstance(raw, list) or len(raw) < 3:
-            self.err(path, f"a polygon needs at least 3 vertices ([lat, lon] or point names), got "
-                           f"{len(raw) if isinstance(raw, list) else _type_name(raw)}"
-                           f"{'' if isinstance(raw, list) else ' ' + _show(raw)}")
+            self.err(
+                path,
+                f"a polygon needs at least 3 vertices ([lat, lon] or point names), got "
+                f"{len(raw) if isinstance(raw, list) else _type_name(raw)}"
+                f"{'' if isinstance(raw, list) else ' ' + _show(raw)}",
+            )
             return None
         if not self.sized(raw, path, MAX_ENTRIES, "vertices"):
             return None
@@ -569,15 +688,21 @@ class _Validator:
             if key not in c and c:
                 self.err(path, f"missing required key '{key}'")
         center = self.place(c["center"], f"{path}.center", self.origin_, self.mmap_) if "center" in c else None
-        radius = self.number(c["radius"], f"{path}.radius", positive=True, maximum=self.limits.offset_m,
-                             unit=" m") if "radius" in c else None
+        radius = (
+            self.number(c["radius"], f"{path}.radius", positive=True, maximum=self.limits.offset_m, unit=" m")
+            if "radius" in c
+            else None
+        )
         return FenceZone(inclusion=True, center=center, radius=radius) if center and radius else None
 
     def rally(self, raw: Any, path: str, origin: Origin, mmap: Map) -> tuple[RallyPoint, ...]:
         """Rally points: [lat, lon, alt] or {at: POINT or [lat, lon], alt: M} (alt above home)."""
         out = []
-        for i, r in enumerate(self.listed(raw, path, "rally points", "a list of rally points, each [lat, lon, alt] "
-                                          "or {at: POINT, alt: M}")):
+        for i, r in enumerate(
+            self.listed(
+                raw, path, "rally points", "a list of rally points, each [lat, lon, alt] or {at: POINT, alt: M}"
+            )
+        ):
             p = f"{path}[{i}]"
             if isinstance(r, list) and len(r) == 3:
                 at, alt_raw, alt_path = self.place(r[:2], p, origin, mmap), r[2], _join(p, 2)
@@ -592,8 +717,11 @@ class _Validator:
                 self.err(p, f"expected [lat, lon, alt] or {{at: POINT, alt: M}}, got {_type_name(r)} {_show(r)}")
                 continue
             has_alt = isinstance(r, list) or "alt" in r
-            alt = self.number(alt_raw, alt_path, minimum=0, maximum=self.limits.altitude_max,
-                              unit=" m above home") if has_alt else None
+            alt = (
+                self.number(alt_raw, alt_path, minimum=0, maximum=self.limits.altitude_max, unit=" m above home")
+                if has_alt
+                else None
+            )
             if at is not None and alt is not None:
                 out.append(RallyPoint(lat=at[0], lon=at[1], alt=alt))
         return tuple(out)
@@ -617,7 +745,9 @@ class _Validator:
             self.keys(v, VEHICLE_KEYS, p)
             kind = v.get("kind")
             if kind not in KINDS:
-                self.err(f"{p}.kind", f"expected one of {', '.join(KINDS)}, got {_show(kind)}{_close(str(kind), KINDS)}")
+                self.err(
+                    f"{p}.kind", f"expected one of {', '.join(KINDS)}, got {_show(kind)}{_close(str(kind), KINDS)}"
+                )
             sysid = self.number(v.get("sysid"), f"{p}.sysid", integer=True)
             if sysid is not None and not 1 <= sysid <= 254:
                 self.err(f"{p}.sysid", f"a MAVLink system id is within 1..254, got {sysid}")
@@ -633,8 +763,14 @@ class _Validator:
             start = self.point_ref(v.get("start"), f"{p}.start", mmap.points) if "start" in v else None
             if "start" not in v:
                 self.err(p, "missing required key 'start' (a point of map.points)")
-            speed = self.number(v.get("speed", 5.0), f"{p}.speed", positive=True, minimum=self.limits.speed_min,
-                                maximum=self.limits.speed_max, unit=" m/s")
+            speed = self.number(
+                v.get("speed", 5.0),
+                f"{p}.speed",
+                positive=True,
+                minimum=self.limits.speed_min,
+                maximum=self.limits.speed_max,
+                unit=" m/s",
+            )
             services = self.units(v.get("services"), f"{p}.services", integer=True)
             if not services:
                 self.err(f"{p}.services", "a vehicle needs at least one service, e.g. {fly: 1}")
@@ -643,33 +779,60 @@ class _Validator:
                 cp = f"{p}.colours.{cname}"
                 c = self.mapping(craw, cp)
                 self.keys(c, {"capacity", "uses"}, cp)
-                cap = self.number(c.get("capacity"), f"{cp}.capacity", integer=True, minimum=0,
-                                  maximum=self.limits.units)
+                cap = self.number(
+                    c.get("capacity"), f"{cp}.capacity", integer=True, minimum=0, maximum=self.limits.units
+                )
                 uses_raw = c.get("uses", "all")
                 uses: tuple[str, ...] | None = None
                 if uses_raw != "all":
                     uses = tuple(self.name_list(uses_raw, f"{cp}.uses"))
                     for i, s in enumerate(uses):
                         if s not in services:
-                            self.err(f"{cp}.uses[{i}]", f"'{s}' is not one of this vehicle's services ({', '.join(services)})")
+                            self.err(
+                                f"{cp}.uses[{i}]",
+                                f"'{s}' is not one of this vehicle's services ({', '.join(services)})",
+                            )
                 if cap is not None:
                     colours.append(Colour(name=str(cname), capacity=int(cap), uses=uses))
             consumables = self.units(v.get("consumables"), f"{p}.consumables", integer=False, allow_zero=True)
-            altitude = self.number(v["altitude"], f"{p}.altitude", positive=True, maximum=self.limits.altitude_max,
-                                   unit=" m above home") if v.get("altitude") is not None else None
+            altitude = (
+                self.number(
+                    v["altitude"],
+                    f"{p}.altitude",
+                    positive=True,
+                    maximum=self.limits.altitude_max,
+                    unit=" m above home",
+                )
+                if v.get("altitude") is not None
+                else None
+            )
             # a vehicle's own geofence or rally points replace the mission's ([] for none)
             fence = self.geofence(v["geofence"], f"{p}.geofence", self.origin_, mmap) if "geofence" in v else None
             rally = self.rally(v["rally"], f"{p}.rally", self.origin_, mmap) if "rally" in v else None
             firmware = v.get("firmware")
             if firmware is not None and str(firmware).lower() not in FIRMWARES:
-                self.err(f"{p}.firmware", f"expected one of {', '.join(FIRMWARES)}, got {_show(firmware)}"
-                                          f"{_close(str(firmware).lower(), FIRMWARES)}")
+                self.err(
+                    f"{p}.firmware",
+                    f"expected one of {', '.join(FIRMWARES)}, got {_show(firmware)}"
+                    f"{_close(str(firmware).lower(), FIRMWARES)}",
+                )
                 firmware = None
             if kind in KINDS and sysid is not None and not bad_link and start and speed:
-                out[str(name)] = Vehicle(name=str(name), kind=kind, sysid=int(sysid), link=link, start=start,
-                                         speed=speed, services=services, colours=tuple(colours),
-                                         consumables=consumables, altitude=altitude, geofence=fence, rally=rally,
-                                         firmware=str(firmware).lower() if firmware is not None else None)
+                out[str(name)] = Vehicle(
+                    name=str(name),
+                    kind=kind,
+                    sysid=int(sysid),
+                    link=link,
+                    start=start,
+                    speed=speed,
+                    services=services,
+                    colours=tuple(colours),
+                    consumables=consumables,
+                    altitude=altitude,
+                    geofence=fence,
+                    rally=rally,
+                    firmware=str(firmware).lower() if firmware is not None else None,
+                )
         return out
 
     def tasks(self, raw: Any, mmap: Map, vehicles: dict[str, Vehicle]) -> dict[str, Task]:
@@ -681,7 +844,7 @@ class _Validator:
         offered: dict[str, float] = {}
         for v in self.raw_vehicles.values():
             services = v.get("services") if isinstance(v, dict) else None
-            for s, n in (services.items() if isinstance(services, dict) else ()):
+            for s, n in services.items() if isinstance(services, dict) else ():
                 have = n if isinstance(n, int | float) and not isinstance(n, bool) else 0
                 offered[str(s)] = offered.get(str(s), 0) + have
         for name, traw in d.items():
@@ -703,8 +866,15 @@ class _Validator:
                 optional = False
             recipes = self.recipes(t.get("recipes"), f"{p}.recipes", offered)
             if at is not None or t.get("at") is None:
-                out[str(name)] = Task(name=str(name), recipes=tuple(recipes), at=at, after=tuple(after),
-                                      max_latency=lat, window=window, optional=bool(optional))
+                out[str(name)] = Task(
+                    name=str(name),
+                    recipes=tuple(recipes),
+                    at=at,
+                    after=tuple(after),
+                    max_latency=lat,
+                    window=window,
+                    optional=bool(optional),
+                )
         return out
 
     def window(self, raw: Any, path: str) -> Window:
@@ -718,8 +888,12 @@ class _Validator:
 
     def recipes(self, raw: Any, path: str, offered: dict[str, float]) -> list[Recipe]:
         if not isinstance(raw, list) or not raw:
-            self.err(path, "expected a non-empty list of recipes, each {name, needs, duration}"
-                     if raw in (None, []) else f"expected a list of recipes, got {_type_name(raw)}")
+            self.err(
+                path,
+                "expected a non-empty list of recipes, each {name, needs, duration}"
+                if raw in (None, [])
+                else f"expected a list of recipes, got {_type_name(raw)}",
+            )
             return []
         out, names = [], set()
         for i, rraw in enumerate(raw):
@@ -738,11 +912,16 @@ class _Validator:
             # a recipe this fleet cannot serve is unusable, not wrong: the file may serve another fleet
             for s, n in needs.items():
                 if s not in offered:
-                    self.warn(f"{p}.needs.{s}", f"no vehicle offers service '{s}'{_close(s, set(offered))}; "
-                                                f"recipe '{name}' cannot be used with this fleet")
+                    self.warn(
+                        f"{p}.needs.{s}",
+                        f"no vehicle offers service '{s}'{_close(s, set(offered))}; "
+                        f"recipe '{name}' cannot be used with this fleet",
+                    )
                 elif offered[s] < n:
-                    self.warn(f"{p}.needs.{s}", f"{n} {s} needed, the fleet has {offered[s]:g}; recipe "
-                                                f"'{name}' cannot be used with this fleet")
+                    self.warn(
+                        f"{p}.needs.{s}",
+                        f"{n} {s} needed, the fleet has {offered[s]:g}; recipe '{name}' cannot be used with this fleet",
+                    )
             duration = self.interval(r.get("duration"), f"{p}.duration") if "duration" in r else None
             if "duration" not in r:
                 self.err(p, "missing required key 'duration' ([min, max] seconds)")
@@ -750,8 +929,9 @@ class _Validator:
             cost = self.number(r.get("cost", 0), f"{p}.cost", minimum=0, maximum=self.limits.amount)
             consumes = self.units(r.get("consumes"), f"{p}.consumes", integer=False, allow_zero=True)
             if name and needs and duration and reward is not None and cost is not None:
-                out.append(Recipe(name=name, needs=needs, duration=duration, reward=reward, cost=cost,
-                                  consumes=consumes))
+                out.append(
+                    Recipe(name=name, needs=needs, duration=duration, reward=reward, cost=cost, consumes=consumes)
+                )
         return out
 
     def goals(self, raw: Any, tasks: dict[str, Task]) -> dict[str, Goal]:
@@ -783,8 +963,12 @@ class _Validator:
             self.err("events", f"expected a list of events, got {_type_name(raw)}")
             return ()
         out = []
-        offered = {s for v in self.raw_vehicles.values() if isinstance(v, dict)
-                   for s in (v.get("services") if isinstance(v.get("services"), dict) else {})}
+        offered = {
+            s
+            for v in self.raw_vehicles.values()
+            if isinstance(v, dict)
+            for s in (v.get("services") if isinstance(v.get("services"), dict) else {})
+        }
         for i, eraw in enumerate(raw):
             p = f"events[{i}]"
             e = self.mapping(eraw, p)
@@ -797,9 +981,12 @@ class _Validator:
             self.keys(aff, {"service", "vehicle"}, f"{p}.affects")
             service, vehicle = aff.get("service"), aff.get("vehicle")
             if service is not None and service not in offered:
-                self.warn(f"{p}.affects.service", f"no vehicle offers service '{service}'"
-                                                  f"{_close(str(service), offered)}; the event cannot happen "
-                                                  f"with this fleet")
+                self.warn(
+                    f"{p}.affects.service",
+                    f"no vehicle offers service '{service}'"
+                    f"{_close(str(service), offered)}; the event cannot happen "
+                    f"with this fleet",
+                )
             if vehicle is not None and vehicle not in self.raw_vehicles:
                 self.err(f"{p}.affects.vehicle", f"unknown vehicle '{vehicle}'{_close(str(vehicle), set(vehicles))}")
             task = e.get("task")
@@ -812,8 +999,16 @@ class _Validator:
             if kind == "predicted" and task is None:
                 self.err(p, "a predicted event names the 'task' whose outcome is uncertain")
             if name and kind in EVENT_KINDS:
-                out.append(Event(name=name, kind=kind, affects_service=service, affects_vehicle=vehicle,
-                                 task=task, alternative=tuple(alternative)))
+                out.append(
+                    Event(
+                        name=name,
+                        kind=kind,
+                        affects_service=service,
+                        affects_vehicle=vehicle,
+                        task=task,
+                        alternative=tuple(alternative),
+                    )
+                )
         return tuple(out)
 
     def reactions(self, raw: Any) -> dict[str, str]:
@@ -845,8 +1040,10 @@ class _Validator:
             self.err(path, f"expected a list of up to 7 numbers (param1..7, null for unset), got {_show(raw)}")
             return ()
         most = self.limits.param
-        return tuple(None if x is None else self.number(x, _join(path, i), minimum=-most, maximum=most)
-                     for i, x in enumerate(raw))
+        return tuple(
+            None if x is None else self.number(x, _join(path, i), minimum=-most, maximum=most)
+            for i, x in enumerate(raw)
+        )
 
     def check_precedence_cycles(self, tasks: dict[str, Task]) -> None:
         g = nx.DiGraph((a, t.name) for t in tasks.values() for a in t.after if a in tasks)
@@ -865,9 +1062,11 @@ class _Validator:
             # the planner and the plan's goal report walk the goal tree recursively: keep it shallow
             longest = nx.dag_longest_path(g) if g.number_of_edges() else []
             if len(longest) > MAX_GOAL_DEPTH:
-                self.err(f"goals.{longest[0]}", f"goals nested {len(longest)} deep ({' -> '.join(longest[:4])} …); "
-                                                f"a goal tree is at most {MAX_GOAL_DEPTH} deep")
+                self.err(
+                    f"goals.{longest[0]}",
+                    f"goals nested {len(longest)} deep ({' -> '.join(longest[:4])} …); "
+                    f"a goal tree is at most {MAX_GOAL_DEPTH} deep",
+                )
             return
         names = [u for u, _ in cycle] + [cycle[0][0]]
         self.err(f"goals.{cycle[0][0]}", f"goal cycle: {' -> '.join(names)}")
-

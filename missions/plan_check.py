@@ -55,8 +55,10 @@ class PlanMismatchError(MissionFileError):
     def __init__(self, plan_source: str, mission_source: str, problems: Sequence[Problem]) -> None:
         super().__init__(plan_source, list(problems))
         self.mission_source = mission_source
-        self.args = (f"{self} \n(checked against {mission_source}; plan it again: "
-                     f"gcs plan {mission_source} --out {plan_source})".replace(" \n", "\n"),)
+        self.args = (
+            f"{self} \n(checked against {mission_source}; plan it again: "
+            f"gcs plan {mission_source} --out {plan_source})".replace(" \n", "\n"),
+        )
 
 
 def _near(name: str, names: Iterable[str]) -> str:
@@ -166,8 +168,10 @@ def check_plan(mission: Mission, schedule: Schedule) -> tuple[Problem, ...]:
             continue
         names = [r.name for r in task.recipes]
         if st.recipe not in names:
-            say(at, f"{st.task}: no recipe {st.recipe!r} in the file{_near(st.recipe, names)}; "
-                    f"it has {', '.join(names)}")
+            say(
+                at,
+                f"{st.task}: no recipe {st.recipe!r} in the file{_near(st.recipe, names)}; it has {', '.join(names)}",
+            )
             continue
         recipe = task.recipe(st.recipe)
         label = f"{st.task} ({st.recipe})"
@@ -195,7 +199,9 @@ def check_plan(mission: Mission, schedule: Schedule) -> tuple[Problem, ...]:
         for vname, units in st.agents.items():
             v = mission.vehicles.get(vname)
             if v is None:
-                say(f"{at}.agents.{vname}", f"{label}: no vehicle {vname!r} in the file{_near(vname, mission.vehicles)}")
+                say(
+                    f"{at}.agents.{vname}", f"{label}: no vehicle {vname!r} in the file{_near(vname, mission.vehicles)}"
+                )
                 continue
             if not any(units.values()):
                 say(f"{at}.agents.{vname}", f"{label}: {vname} provides nothing")
@@ -203,8 +209,10 @@ def check_plan(mission: Mission, schedule: Schedule) -> tuple[Problem, ...]:
                 if n and service not in recipe.needs:
                     say(f"{at}.agents.{vname}", f"{label}: {vname} provides {service}, which the recipe does not need")
                 if v.services.get(service, 0) < n:
-                    say(f"{at}.agents.{vname}", f"{label}: {vname} provides {n} {service}; "
-                                                f"the file gives it {v.services.get(service, 0)}")
+                    say(
+                        f"{at}.agents.{vname}",
+                        f"{label}: {vname} provides {n} {service}; the file gives it {v.services.get(service, 0)}",
+                    )
     for st in known:
         task = mission.tasks[st.task]
         for pred in task.after:
@@ -212,17 +220,24 @@ def check_plan(mission: Mission, schedule: Schedule) -> tuple[Problem, ...]:
             if p is None or pred not in mission.tasks:
                 continue  # a dropped predecessor lifts the constraint
             if st.start < p.end - EPS:
-                say(f"{where[st.task]}.start", f"{st.task} starts at {_g(st.start)} s, before {pred} "
-                                               f"(which it comes after) ends at {_g(p.end)} s")
+                say(
+                    f"{where[st.task]}.start",
+                    f"{st.task} starts at {_g(st.start)} s, before {pred} (which it comes after) ends at {_g(p.end)} s",
+                )
             lat = mission.tasks[pred].max_latency
             if lat is not None and st.start - p.end > lat + EPS:
-                say(f"{where[st.task]}.start", f"{st.task} starts {_g(st.start - p.end)} s after {pred} ends; "
-                                               f"the file's max_latency of {pred} is {_g(lat)} s")
+                say(
+                    f"{where[st.task]}.start",
+                    f"{st.task} starts {_g(st.start - p.end)} s after {pred} ends; "
+                    f"the file's max_latency of {pred} is {_g(lat)} s",
+                )
     bad += _vehicles(mission, schedule, known, where)
     scheduled = {st.task for st in known}
     for k, name in enumerate(schedule.dropped):
         if name not in mission.tasks:
-            bad.append(Problem(path=f"dropped[{k}]", message=f"no task {name!r} in the file{_near(name, mission.tasks)}"))
+            bad.append(
+                Problem(path=f"dropped[{k}]", message=f"no task {name!r} in the file{_near(name, mission.tasks)}")
+            )
         elif name in by_name:
             bad.append(Problem(path=f"dropped[{k}]", message=f"{name} is both scheduled and dropped"))
     for name in sorted(mission.required_tasks() - set(by_name)):
@@ -245,15 +260,20 @@ def check_plan(mission: Mission, schedule: Schedule) -> tuple[Problem, ...]:
     return tuple(bad)
 
 
-def _vehicles(mission: Mission, schedule: Schedule, known: Sequence[ScheduledTask],
-              where: dict[str, str]) -> list[Problem]:
+def _vehicles(
+    mission: Mission, schedule: Schedule, known: Sequence[ScheduledTask], where: dict[str, str]
+) -> list[Problem]:
     """Units, colours and consumables per vehicle; its travel: the legs its located tasks need."""
     bad: list[Problem] = []
     legs_of: dict[str, list[tuple[int, TravelLeg]]] = {}
     for k, leg in enumerate(schedule.travel):
         if leg.agent not in mission.vehicles:
-            bad.append(Problem(path=f"travel[{k}]", message=f"no vehicle {leg.agent!r} in the file"
-                                                            f"{_near(leg.agent, mission.vehicles)}"))
+            bad.append(
+                Problem(
+                    path=f"travel[{k}]",
+                    message=f"no vehicle {leg.agent!r} in the file{_near(leg.agent, mission.vehicles)}",
+                )
+            )
             continue
         legs_of.setdefault(leg.agent, []).append((k, leg))
     for vname, v in mission.vehicles.items():
@@ -261,25 +281,44 @@ def _vehicles(mission: Mission, schedule: Schedule, known: Sequence[ScheduledTas
         for service, have in v.services.items():
             peak = _peak((st.start, st.end, st.agents[vname].get(service, 0)) for st in mine)
             if peak > have:
-                bad.append(Problem(path="tasks", message=f"{vname}: {_g(peak)} units of {service} at once; "
-                                                         f"the file gives it {have}"))
+                bad.append(
+                    Problem(
+                        path="tasks",
+                        message=f"{vname}: {_g(peak)} units of {service} at once; the file gives it {have}",
+                    )
+                )
         for c in v.colours:
             peak = _peak((st.start, st.end, sum(n for s, n in st.agents[vname].items() if c.covers(s))) for st in mine)
             if peak > c.capacity:
-                bad.append(Problem(path="tasks", message=f"{vname}: colour {c.name} at {_g(peak)} at once; "
-                                                         f"its capacity is {c.capacity}"))
+                bad.append(
+                    Problem(
+                        path="tasks",
+                        message=f"{vname}: colour {c.name} at {_g(peak)} at once; its capacity is {c.capacity}",
+                    )
+                )
         for res, amount in v.consumables.items():
             used = sum(mission.tasks[st.task].recipe(st.recipe).consumes.get(res, 0.0) for st in mine)
             if used > amount + EPS:
-                bad.append(Problem(path="tasks", message=f"{vname}: {_g(used)} {res} consumed; the file gives it "
-                                                         f"{_g(amount)}"))
-        bad += _travel(mission, v, sorted(mine, key=lambda st: (st.start, st.end, st.task)),
-                       sorted(legs_of.get(vname, []), key=lambda kl: (kl[1].start, kl[1].end)), where)
+                bad.append(
+                    Problem(path="tasks", message=f"{vname}: {_g(used)} {res} consumed; the file gives it {_g(amount)}")
+                )
+        bad += _travel(
+            mission,
+            v,
+            sorted(mine, key=lambda st: (st.start, st.end, st.task)),
+            sorted(legs_of.get(vname, []), key=lambda kl: (kl[1].start, kl[1].end)),
+            where,
+        )
     return bad
 
 
-def _travel(mission: Mission, v: Vehicle, mine: Sequence[ScheduledTask], legs: Sequence[tuple[int, TravelLeg]],
-            where: dict[str, str]) -> list[Problem]:
+def _travel(
+    mission: Mission,
+    v: Vehicle,
+    mine: Sequence[ScheduledTask],
+    legs: Sequence[tuple[int, TravelLeg]],
+    where: dict[str, str],
+) -> list[Problem]:
     bad: list[Problem] = []
     points = mission.map.points
     located = [st for st in mine if st.at is not None and st.at in points]
@@ -293,25 +332,37 @@ def _travel(mission: Mission, v: Vehicle, mine: Sequence[ScheduledTask], legs: S
         else:
             free = max(free, st.end)
     for i, a in enumerate(located):
-        for b in located[i + 1:]:
+        for b in located[i + 1 :]:
             if a.at == b.at:
                 continue
             tt = _travel_seconds(mission, v, a.at, b.at)
             if tt is None:
-                bad.append(Problem(path=where[b.task], message=f"{v.name} cannot get from {a.at} to {b.at} for "
-                                                               f"{b.task}: no open road"))
+                bad.append(
+                    Problem(
+                        path=where[b.task],
+                        message=f"{v.name} cannot get from {a.at} to {b.at} for {b.task}: no open road",
+                    )
+                )
             elif b.start < a.end + tt - TRAVEL_EPS:
-                bad.append(Problem(path=where[b.task], message=f"{v.name}: {a.task} at {a.at} ends at {_g(a.end)} s, "
-                                                               f"{b.task} at {b.at} starts at {_g(b.start)} s; the "
-                                                               f"way takes {tt:.1f} s"))
+                bad.append(
+                    Problem(
+                        path=where[b.task],
+                        message=f"{v.name}: {a.task} at {a.at} ends at {_g(a.end)} s, "
+                        f"{b.task} at {b.at} starts at {_g(b.start)} s; the "
+                        f"way takes {tt:.1f} s",
+                    )
+                )
     have = [(leg.origin, leg.to) for _, leg in legs]
     want = [(a, b) for a, b, _, _ in needed]
     if have != want:
         chain = "; ".join(f"{a}->{b}" for a, b in want) or "none"
         plan = "; ".join(f"{a}->{b}" for a, b in have) or "none"
         at = f"travel[{legs[0][0]}]" if legs else "travel"
-        bad.append(Problem(path=at, message=f"{v.name} moves {plan} in the plan; from its start {v.start} its "
-                                            f"tasks need {chain}"))
+        bad.append(
+            Problem(
+                path=at, message=f"{v.name} moves {plan} in the plan; from its start {v.start} its tasks need {chain}"
+            )
+        )
         return bad
     closed = {frozenset(x) for x in mission.map.blocked}
     roads = {frozenset((r.a, r.b)) for r in mission.map.roads} - closed
@@ -324,8 +375,12 @@ def _travel(mission: Mission, v: Vehicle, mine: Sequence[ScheduledTask], legs: S
             continue
         unknown = [p for p in path if p not in points]
         if unknown:
-            bad.append(Problem(path=f"{at}.path", message=f"{v.name}: no point {unknown[0]!r} in the file's map"
-                                                          f"{_near(unknown[0], points)}"))
+            bad.append(
+                Problem(
+                    path=f"{at}.path",
+                    message=f"{v.name}: no point {unknown[0]!r} in the file's map{_near(unknown[0], points)}",
+                )
+            )
             continue
         fenced = [(a, b, why) for a, b in pairwise(path) if (why := leg_problem(zones, points[a], points[b]))]
         if fenced:
@@ -341,14 +396,29 @@ def _travel(mission: Mission, v: Vehicle, mine: Sequence[ScheduledTask], legs: S
                 continue
         secs = _path_metres(mission, v, path) / v.speed
         if leg.end - leg.start < secs - TRAVEL_EPS:
-            bad.append(Problem(path=at, message=f"{v.name}: {' -> '.join(path)} takes {secs:.3f} s at "
-                                                f"{_g(v.speed)} m/s; the plan allows {_g(leg.end - leg.start)} s"))
+            bad.append(
+                Problem(
+                    path=at,
+                    message=f"{v.name}: {' -> '.join(path)} takes {secs:.3f} s at "
+                    f"{_g(v.speed)} m/s; the plan allows {_g(leg.end - leg.start)} s",
+                )
+            )
         if leg.start < free - EPS:
-            bad.append(Problem(path=f"{at}.start", message=f"{v.name} leaves {leg.origin} at {_g(leg.start)} s, "
-                                                           f"before its work there ends at {_g(free)} s"))
+            bad.append(
+                Problem(
+                    path=f"{at}.start",
+                    message=f"{v.name} leaves {leg.origin} at {_g(leg.start)} s, "
+                    f"before its work there ends at {_g(free)} s",
+                )
+            )
         if leg.end > st.start + TRAVEL_EPS:
-            bad.append(Problem(path=f"{at}.end", message=f"{v.name} reaches {leg.to} at {_g(leg.end)} s, after "
-                                                         f"{st.task} starts there at {_g(st.start)} s"))
+            bad.append(
+                Problem(
+                    path=f"{at}.end",
+                    message=f"{v.name} reaches {leg.to} at {_g(leg.end)} s, after "
+                    f"{st.task} starts there at {_g(st.start)} s",
+                )
+            )
     return bad
 
 

@@ -99,8 +99,15 @@ class _TaskVars:
 class _Model:
     """One CP-SAT model of a mission; `guards` maps assumption literals to plain-words constraints."""
 
-    def __init__(self, mission: Mission, config: PlannerConfig, boundary: Boundary | None,
-                 hint: Schedule | None, explain: bool, travel: TravelModel | None = None) -> None:
+    def __init__(
+        self,
+        mission: Mission,
+        config: PlannerConfig,
+        boundary: Boundary | None,
+        hint: Schedule | None,
+        explain: bool,
+        travel: TravelModel | None = None,
+    ) -> None:
         self.mission, self.config = mission, config
         self.boundary = boundary or Boundary()
         self.travel = travel or TravelModel(mission)
@@ -118,7 +125,8 @@ class _Model:
                 f"mission '{mission.name}': its horizon (every duration, window and travel time together) is "
                 f"{self.seconds(self.horizon):,.0f} s, {self.horizon:,} steps of {self.step} ms; the planner "
                 f"counts at most {MAX_STEPS:,} steps (shorten the times, or set a coarser 'resolution:')",
-                status="invalid")
+                status="invalid",
+            )
         self.tv: dict[str, _TaskVars] = {}
         # travel literals, kept so a hint can set them too: (a first?, a, b) and (someone does both, a, b, vehicles)
         self.orders: list[tuple[cp.IntVar, _TaskVars, _TaskVars]] = []
@@ -158,8 +166,10 @@ class _Model:
     def fixed_steps(self, f: ScheduledTask) -> tuple[int, int]:
         """A fixed task's start and end in steps: exact on the grid, else the steps that cover it."""
         s, e = f.start * 1000 / self.step, f.end * 1000 / self.step
-        return (round(s) if abs(s - round(s)) < 1e-6 else math.floor(s),
-                round(e) if abs(e - round(e)) < 1e-6 else math.ceil(e))
+        return (
+            round(s) if abs(s - round(s)) < 1e-6 else math.floor(s),
+            round(e) if abs(e - round(e)) < 1e-6 else math.ceil(e),
+        )
 
     def _start_of(self, name: str) -> tuple[str | None, float]:
         v = self.mission.vehicles[name]
@@ -246,16 +256,28 @@ class _Model:
         lo = 0 if fixed else self.up(self.boundary.not_before)
         start = m.new_int_var(lo, H, f"start[{name}]")
         end = m.new_int_var(lo, H, f"end[{name}]")
-        tv = _TaskVars(task=task, present=present, start=start, end=end, recipe_on=[], intervals=[],
-                       durations=[], units={}, takes_part={})
+        tv = _TaskVars(
+            task=task,
+            present=present,
+            start=start,
+            end=end,
+            recipe_on=[],
+            intervals=[],
+            durations=[],
+            units={},
+            takes_part={},
+        )
         if fixed:
             fs, fe = self.fixed_steps(fixed)
             m.add(present == 1)
             m.add(start == fs)
             m.add(end == fe)
         elif name in self.required:
-            why = "not optional, and under no goal" if not any(name in g.children for g in self.mission.goals.values()) \
+            why = (
+                "not optional, and under no goal"
+                if not any(name in g.children for g in self.mission.goals.values())
                 else "not optional, and a root goal needs it through 'all' goals"
+            )
             m.add(present == 1).only_enforce_if(self.guard(f"task '{name}' is required ({why})"))
         for i, r in enumerate(task.recipes):
             on = m.new_bool_var(f"recipe[{name},{r.name}]")
@@ -382,8 +404,12 @@ class _Model:
         if self.config.redundant:
             self._redundant()
 
-    def _unary_colour(self, vname: str, colour: Colour, uses: list[tuple[cp.IntervalVar, dict[str, cp.IntVar],
-                                                                          dict[str, float], cp.IntVar]]) -> None:
+    def _unary_colour(
+        self,
+        vname: str,
+        colour: Colour,
+        uses: list[tuple[cp.IntervalVar, dict[str, cp.IntVar], dict[str, float], cp.IntVar]],
+    ) -> None:
         """Capacity 1: one optional interval per recipe the colour is used in, and a no-overlap.
 
         Equivalent to the cumulative with variable demands, but no-overlap propagates much
@@ -401,8 +427,9 @@ class _Model:
             else:
                 lit = m.new_bool_var(f"col[{vname},{colour.name},{iv.name}]")
                 m.add(sum(covered) == lit)
-            ivs.append(m.new_optional_interval_var(iv.start_expr(), iv.size_expr(), iv.end_expr(), lit,
-                                                   f"{iv.name}@{vname}"))
+            ivs.append(
+                m.new_optional_interval_var(iv.start_expr(), iv.size_expr(), iv.end_expr(), lit, f"{iv.name}@{vname}")
+            )
         if len(ivs) > 1:
             m.add_no_overlap(ivs)
 
@@ -422,8 +449,9 @@ class _Model:
         for v in self.mission.vehicles.values():
             mine = sum(v.services.get(s, 0) for s in group)
             # a colour bounds the units it covers; the others come on top
-            bound = min([mine] + [c.capacity + sum(v.services.get(s, 0) for s in group if not c.covers(s))
-                                  for c in v.colours])
+            bound = min(
+                [mine] + [c.capacity + sum(v.services.get(s, 0) for s in group if not c.covers(s)) for c in v.colours]
+            )
             cap += bound
         ivs, ds, peak = [], [], 0
         for tv in self.tv.values():
@@ -458,8 +486,9 @@ class _Model:
         self._before = self._precedes()
         # travel times depend on the vehicle only through its kind and speed: cache per class
         fences: dict[object, int] = {}  # and their geofence, when vehicles have their own
-        cls = {n: (v.kind, v.speed, fences.setdefault(v.geofence, len(fences)))
-               for n, v in self.mission.vehicles.items()}
+        cls = {
+            n: (v.kind, v.speed, fences.setdefault(v.geofence, len(fences))) for n, v in self.mission.vehicles.items()
+        }
         times: dict[tuple[tuple[str, float, int], str, str], int | None] = {}
 
         def secs(vname: str, p: str, q: str) -> int | None:
@@ -473,7 +502,7 @@ class _Model:
         # pairs of located tasks at different points some vehicle could share: each needs an order
         pairs = 0
         for a_i, a in enumerate(located):
-            for b in located[a_i + 1:]:
+            for b in located[a_i + 1 :]:
                 if a.task.at != b.task.at and not a.in_task.keys().isdisjoint(b.in_task.keys()):
                     pairs += 1
         # Beyond LAZY_PAIRS the pairwise model is too big to build and search (generated 200 × 40:
@@ -490,7 +519,7 @@ class _Model:
         """Every pair not in the model yet: the lazy model becomes the full one."""
         located = self._located
         for a_i, a in enumerate(located):
-            for b in located[a_i + 1:]:
+            for b in located[a_i + 1 :]:
                 if a.task.at == b.task.at:
                     continue
                 names = [n for n in a.in_task if n in b.in_task and (a.task.name, b.task.name, n) not in self.added]
@@ -522,8 +551,13 @@ class _Model:
             return
         # a precedence already orders them (when both are done): no order literal needed
         before = self._before
-        order = "ab" if b.task.name in before.get(a.task.name, ()) else \
-                "ba" if a.task.name in before.get(b.task.name, ()) else None
+        order = (
+            "ab"
+            if b.task.name in before.get(a.task.name, ())
+            else "ba"
+            if a.task.name in before.get(b.task.name, ())
+            else None
+        )
         a_first = self._order_of.get((a.task.name, b.task.name))
         if order is None and a_first is None:
             a_first = m.new_bool_var(f"order[{a.task.name},{b.task.name}]")
@@ -541,8 +575,7 @@ class _Model:
             if order != "ba":
                 m.add(a.end + ab <= b.start).only_enforce_if([a_first, *both] if a_first is not None else both)
             if order != "ab":
-                m.add(b.end + ba <= a.start).only_enforce_if([a_first.Not(), *both] if a_first is not None
-                                                             else both)
+                m.add(b.end + ba <= a.start).only_enforce_if([a_first.Not(), *both] if a_first is not None else both)
 
     def broken_pairs(self, tasks: Iterable[ScheduledTask]) -> list[tuple[str, str, str]]:
         """When some vehicle does two tasks (sorted by start) without time to travel, the
@@ -557,7 +590,7 @@ class _Model:
         broken = False
         for vname, sts in mine.items():
             for i, a in enumerate(sts):
-                for b in sts[i + 1:]:
+                for b in sts[i + 1 :]:
                     if a.at == b.at:
                         continue
                     pair = (a.task, b.task, vname) if index[a.task] < index[b.task] else (b.task, a.task, vname)
@@ -591,7 +624,8 @@ class _Model:
                 if p.task.max_latency is not None:
                     g = self.guard(f"max_latency {p.task.max_latency:g} s of '{pred}' before '{tv.task.name}'")
                     m.add(tv.start - p.end <= self.down(p.task.max_latency)).only_enforce_if(
-                        [p.present, tv.present, *g])
+                        [p.present, tv.present, *g]
+                    )
 
     def _goals(self) -> None:
         m, goals = self.m, self.mission.goals
@@ -611,7 +645,9 @@ class _Model:
             return a
 
         for root in self.mission.root_goals():
-            m.add(lit(root) == 1).only_enforce_if(self.guard(f"goal '{root}' ({goals[root].op} of {', '.join(goals[root].children)})"))
+            m.add(lit(root) == 1).only_enforce_if(
+                self.guard(f"goal '{root}' ({goals[root].op} of {', '.join(goals[root].children)})")
+            )
 
     def _greedy(self) -> Schedule | None:
         """A quick list schedule to start the search from (a hint, never a constraint).
@@ -677,11 +713,13 @@ class _Model:
                     used[vname][res] = used[vname].get(res, 0.0) + q
         tasks = tuple(done.values())
         makespan = max((t.end for t in tasks), default=0.0)
-        return Schedule(mission=mission.name, status="feasible", objective=0.0, makespan=makespan,
-                        solve_seconds=0.0, tasks=tasks)
+        return Schedule(
+            mission=mission.name, status="feasible", objective=0.0, makespan=makespan, solve_seconds=0.0, tasks=tasks
+        )
 
-    def _staff(self, task: Task, r, ready: float, free: dict[str, tuple[str | None, float]],
-               used: dict[str, dict[str, float]]) -> ScheduledTask | None:
+    def _staff(
+        self, task: Task, r, ready: float, free: dict[str, tuple[str | None, float]], used: dict[str, dict[str, float]]
+    ) -> ScheduledTask | None:
         """Units of recipe r from the vehicles that can start it earliest, or None if it cannot be staffed."""
         if self.up(r.duration[0]) > self.down(r.duration[1]):
             return None
@@ -697,8 +735,11 @@ class _Model:
                     trial = {**mine, service: mine.get(service, 0) + 1}
                     if any(sum(n for s, n in trial.items() if c.covers(s)) > c.capacity for c in v.colours):
                         continue
-                    if any(used[vname].get(res, 0.0) + q > v.consumables[res] + 1e-9
-                           for res, q in r.consumes.items() if res in v.consumables):
+                    if any(
+                        used[vname].get(res, 0.0) + q > v.consumables[res] + 1e-9
+                        for res, q in r.consumes.items()
+                        if res in v.consumables
+                    ):
                         continue
                     where, at = free[vname]
                     tt = 0.0 if task.at is None or where is None else self.travel.seconds(v, where, task.at)
@@ -712,8 +753,14 @@ class _Model:
                 start = max(start, best[0])
                 agents.setdefault(best[1], {})[service] = agents.get(best[1], {}).get(service, 0) + 1
         first = self.up(start)
-        return ScheduledTask(task=task.name, recipe=r.name, start=self.seconds(first),
-                             end=self.seconds(first + self.up(r.duration[0])), agents=agents, at=task.at)
+        return ScheduledTask(
+            task=task.name,
+            recipe=r.name,
+            start=self.seconds(first),
+            end=self.seconds(first + self.up(r.duration[0])),
+            agents=agents,
+            at=task.at,
+        )
 
     def _hint(self, hint: Schedule) -> None:
         """Warm start from a previous plan (repair): same recipes, times and vehicles where possible."""
@@ -813,8 +860,13 @@ def _ub(var: cp.IntVar) -> int:
     return dom[len(dom) - 1]
 
 
-def plan(mission: Mission, config: PlannerConfig | None = None, *, boundary: Boundary | None = None,
-         hint: Schedule | None = None) -> Schedule:
+def plan(
+    mission: Mission,
+    config: PlannerConfig | None = None,
+    *,
+    boundary: Boundary | None = None,
+    hint: Schedule | None = None,
+) -> Schedule:
     """Solve the mission into a Schedule; raises PlanningError when infeasible or out of time."""
     config = config or PlannerConfig()
     started = time.perf_counter()
@@ -864,27 +916,50 @@ def plan(mission: Mission, config: PlannerConfig | None = None, *, boundary: Bou
             status = cp.UNKNOWN
         else:
             proven = status == cp.OPTIMAL and not progress.broken
-            return _extract(model, solver, "optimal" if proven else "feasible", seconds, first=progress.first,
-                            found=progress.best, reproducible=proven and config.workers == 1)
+            return _extract(
+                model,
+                solver,
+                "optimal" if proven else "feasible",
+                seconds,
+                first=progress.first,
+                found=progress.best,
+                reproducible=proven and config.workers == 1,
+            )
     if status == cp.OPTIMAL and config.workers >= 2 and config.reproducible and not model.lazy:
         left = config.time_limit - (time.perf_counter() - solving)
         canon = _canonical(model, solver, config, max(left, CANONICAL_SECONDS))
-        return _extract(model, solver, "optimal", time.perf_counter() - started, first=progress.first,
-                        values=canon, reproducible=canon is not None)
+        return _extract(
+            model,
+            solver,
+            "optimal",
+            time.perf_counter() - started,
+            first=progress.first,
+            values=canon,
+            reproducible=canon is not None,
+        )
     if status in (cp.OPTIMAL, cp.FEASIBLE):
         # one worker searches in one order: its optimum is the same every time (a time limit is not)
-        return _extract(model, solver, "optimal" if status == cp.OPTIMAL else "feasible", seconds,
-                        first=progress.first, reproducible=status == cp.OPTIMAL and config.workers == 1)
+        return _extract(
+            model,
+            solver,
+            "optimal" if status == cp.OPTIMAL else "feasible",
+            seconds,
+            first=progress.first,
+            reproducible=status == cp.OPTIMAL and config.workers == 1,
+        )
     if status == cp.INFEASIBLE:
         conflicts = explain_infeasibility(mission, config, boundary, travel) if config.explain else ()
         raise PlanningError(f"mission '{mission.name}' is infeasible", status="infeasible", conflicts=conflicts)
     raise PlanningError(
         f"no plan found for mission '{mission.name}' within {config.time_limit:g} s "
-        f"(solver status {solver.status_name(status)}); try a longer --time-limit", status="unknown")
+        f"(solver status {solver.status_name(status)}); try a longer --time-limit",
+        status="unknown",
+    )
 
 
-def explain_infeasibility(mission: Mission, config: PlannerConfig, boundary: Boundary | None = None,
-                          travel: TravelModel | None = None) -> tuple[str, ...]:
+def explain_infeasibility(
+    mission: Mission, config: PlannerConfig, boundary: Boundary | None = None, travel: TravelModel | None = None
+) -> tuple[str, ...]:
     """Name a set of constraints that cannot hold together, in the operator's words."""
     travel = travel or TravelModel(mission)
     static = _static_conflicts(mission, boundary, travel)
@@ -903,8 +978,9 @@ def explain_infeasibility(mission: Mission, config: PlannerConfig, boundary: Bou
     return tuple(words)
 
 
-def _static_conflicts(mission: Mission, boundary: Boundary | None = None,
-                      travel: TravelModel | None = None) -> tuple[str, ...]:
+def _static_conflicts(
+    mission: Mission, boundary: Boundary | None = None, travel: TravelModel | None = None
+) -> tuple[str, ...]:
     """Conflicts visible without solving: a required task no recipe of which the fleet can serve,
     naming the services each recipe misses."""
     boundary = boundary or Boundary()
@@ -920,15 +996,24 @@ def _static_conflicts(mission: Mission, boundary: Boundary | None = None,
             short = []
             for s, need in r.needs.items():
                 offered = sum(v.services.get(s, 0) for v in mission.vehicles.values())
-                have = sum(v.services.get(s, 0) for n, v in mission.vehicles.items()
-                           if t.at is None or _can_reach(travel, v, boundary.vehicle_at.get(n, (v.start, 0.0))[0], t.at))
+                have = sum(
+                    v.services.get(s, 0)
+                    for n, v in mission.vehicles.items()
+                    if t.at is None or _can_reach(travel, v, boundary.vehicle_at.get(n, (v.start, 0.0))[0], t.at)
+                )
                 if not offered:
                     short.append(f"{s} (no vehicle offers it)")
                 elif have < need:
-                    fenced = [f"{n}: {why}" for n, v in mission.vehicles.items() if v.services.get(s, 0)
-                              and (why := travel.blocked(v, boundary.vehicle_at.get(n, (v.start, 0.0))[0], t.at))]
-                    short.append(f"{s} {need} needed, {have} can get there"
-                                 + (f" (geofence: {'; '.join(fenced)})" if fenced else ""))
+                    fenced = [
+                        f"{n}: {why}"
+                        for n, v in mission.vehicles.items()
+                        if v.services.get(s, 0)
+                        and (why := travel.blocked(v, boundary.vehicle_at.get(n, (v.start, 0.0))[0], t.at))
+                    ]
+                    short.append(
+                        f"{s} {need} needed, {have} can get there"
+                        + (f" (geofence: {'; '.join(fenced)})" if fenced else "")
+                    )
             if not short:
                 break
             reasons.append(f"recipe '{r.name}' needs " + "; ".join(short))
@@ -1003,8 +1088,9 @@ def _canonical(model: _Model, solver: cp.CpSolver, config: PlannerConfig, second
     return s if status in (cp.OPTIMAL, cp.FEASIBLE) else None
 
 
-def _scheduled(model: _Model, value: Callable[[cp.IntVar], int],
-               boolean: Callable[[cp.IntVar], bool]) -> tuple[list[ScheduledTask], list[str]]:
+def _scheduled(
+    model: _Model, value: Callable[[cp.IntVar], int], boolean: Callable[[cp.IntVar], bool]
+) -> tuple[list[ScheduledTask], list[str]]:
     """The tasks a solution schedules (by start) and the names of those it drops."""
     tasks: list[ScheduledTask] = []
     dropped: list[str] = []
@@ -1024,15 +1110,24 @@ def _scheduled(model: _Model, value: Callable[[cp.IntVar], int],
             start, end = fixed[name].start, fixed[name].end
         else:
             start, end = model.seconds(value(tv.start)), model.seconds(value(tv.end))
-        tasks.append(ScheduledTask(task=name, recipe=tv.task.recipes[i].name, start=start, end=end, agents=agents,
-                                   at=tv.task.at))
+        tasks.append(
+            ScheduledTask(task=name, recipe=tv.task.recipes[i].name, start=start, end=end, agents=agents, at=tv.task.at)
+        )
     tasks.sort(key=lambda t: (t.start, t.end, t.task))
     return tasks, dropped
 
 
-def _extract(model: _Model, solver: cp.CpSolver, status: Status, seconds: float, *,
-             first: float | None, found: tuple[list[ScheduledTask], list[str]] | None = None,
-             values: cp.CpSolver | None = None, reproducible: bool = False) -> Schedule:
+def _extract(
+    model: _Model,
+    solver: cp.CpSolver,
+    status: Status,
+    seconds: float,
+    *,
+    first: float | None,
+    found: tuple[list[ScheduledTask], list[str]] | None = None,
+    values: cp.CpSolver | None = None,
+    reproducible: bool = False,
+) -> Schedule:
     """The schedule of `found`, or of the solution in `values` (else `solver`); figures from `solver`."""
     mission = model.mission
     at = values or solver
@@ -1040,12 +1135,23 @@ def _extract(model: _Model, solver: cp.CpSolver, status: Status, seconds: float,
     travel = _legs(model, tasks)
     makespan = max((t.end for t in tasks), default=0.0)
     return Schedule(
-        mission=mission.name, status=status, objective=objective_value(mission, tasks, makespan),
-        makespan=makespan, solve_seconds=seconds, tasks=tuple(tasks), dropped=tuple(sorted(dropped)),
-        travel=travel, goals=goals_met(mission, tasks),
-        stats={"best_bound": solver.best_objective_bound * model.objective_unit, "first_solution_seconds": first,
-               "conflicts": solver.num_conflicts, "branches": solver.num_branches, "time_step": model.step / 1000,
-               "reproducible": reproducible},
+        mission=mission.name,
+        status=status,
+        objective=objective_value(mission, tasks, makespan),
+        makespan=makespan,
+        solve_seconds=seconds,
+        tasks=tuple(tasks),
+        dropped=tuple(sorted(dropped)),
+        travel=travel,
+        goals=goals_met(mission, tasks),
+        stats={
+            "best_bound": solver.best_objective_bound * model.objective_unit,
+            "first_solution_seconds": first,
+            "conflicts": solver.num_conflicts,
+            "branches": solver.num_branches,
+            "time_step": model.step / 1000,
+            "reproducible": reproducible,
+        },
     )
 
 
@@ -1086,8 +1192,10 @@ def _legs(model: _Model, tasks: list[ScheduledTask]) -> tuple[TravelLeg, ...]:
     for vname, v in model.mission.vehicles.items():
         where, free_at = model._start_of(vname)
         # a branch: the fixed tasks are behind the vehicle, except one still running where it is
-        free_at = max([free_at] + [t.end for t in tasks if t.task in past and vname in t.agents
-                                   and t.at == where and t.end > free_at])
+        free_at = max(
+            [free_at]
+            + [t.end for t in tasks if t.task in past and vname in t.agents and t.at == where and t.end > free_at]
+        )
         mine = [t for t in tasks if vname in t.agents and t.at is not None and t.task not in past]
         for t in mine:  # already sorted by start
             if where is None:
@@ -1097,8 +1205,7 @@ def _legs(model: _Model, tasks: list[ScheduledTask]) -> tuple[TravelLeg, ...]:
                 assert route is not None  # the model only lets a vehicle go where it can
                 secs = model.travel.seconds(v, where, t.at) or 0.0
                 arrive = math.ceil((free_at + secs) * 1000 - 1e-6) / 1000  # to the millisecond, rounded up
-                legs.append(TravelLeg(agent=vname, origin=where, to=t.at, start=free_at, end=arrive,
-                                      path=route.path))
+                legs.append(TravelLeg(agent=vname, origin=where, to=t.at, start=free_at, end=arrive, path=route.path))
                 where = t.at
             free_at = max(free_at, t.end) if t.at == where else t.end
         # tasks without a point do not move the vehicle

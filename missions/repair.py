@@ -131,8 +131,14 @@ def _validate(mission: Mission, failure: Failure) -> None:
         raise RepairError(f"failure names vehicle {failure.vehicle!r}, which mission {mission.name} does not list")
     if failure.task is not None and failure.task not in mission.tasks:
         raise RepairError(f"failure names task {failure.task!r}, which mission {mission.name} does not list")
-    needs = {"vehicle_lost": "vehicle", "battery_low": "vehicle", "service_lost": "service", "late": "task",
-             "task_failed": "task", "road_blocked": "road"}
+    needs = {
+        "vehicle_lost": "vehicle",
+        "battery_low": "vehicle",
+        "service_lost": "service",
+        "late": "task",
+        "task_failed": "task",
+        "road_blocked": "road",
+    }
     if getattr(failure, needs[failure.kind]) is None:
         raise RepairError(f"a {failure.kind} failure needs its {needs[failure.kind]}")
     if failure.road is not None:
@@ -152,8 +158,9 @@ def apply_failure(mission: Mission, failure: Failure) -> Mission:
         names = [failure.vehicle] if failure.vehicle else list(mission.vehicles)
         vehicles = dict(mission.vehicles)
         for n in names:
-            vehicles[n] = replace(vehicles[n], services={s: u for s, u in vehicles[n].services.items()
-                                                         if s != failure.service})
+            vehicles[n] = replace(
+                vehicles[n], services={s: u for s, u in vehicles[n].services.items() if s != failure.service}
+            )
         return replace(mission, vehicles=vehicles)
     if failure.kind == "road_blocked":
         a, b = failure.road
@@ -204,8 +211,11 @@ def _context(mission: Mission, schedule: Schedule, failure: Failure, state: Exec
     if failure.kind == "vehicle_lost":
         hit = {t.task for t in unfinished if v in t.agents}
     elif failure.kind == "service_lost":
-        hit = {t.task for t in unfinished
-               if any(u.get(failure.service) for name, u in t.agents.items() if v is None or name == v)}
+        hit = {
+            t.task
+            for t in unfinished
+            if any(u.get(failure.service) for name, u in t.agents.items() if v is None or name == v)
+        }
     elif failure.kind in ("late", "task_failed"):
         hit = {failure.task} if failure.task in entries and failure.task not in state.done else set()
     elif failure.kind == "battery_low":
@@ -217,12 +227,23 @@ def _context(mission: Mission, schedule: Schedule, failure: Failure, state: Exec
     if failure.kind == "road_blocked":
         pair = set(failure.road)
         for leg in schedule.travel:
-            if leg.end > state.now + EPS and repaired.vehicles[leg.agent].kind == "rover" and any(
-                    {a, b} == pair for a, b in zip(leg.path, leg.path[1:], strict=False)):
+            if (
+                leg.end > state.now + EPS
+                and repaired.vehicles[leg.agent].kind == "rover"
+                and any({a, b} == pair for a, b in zip(leg.path, leg.path[1:], strict=False))
+            ):
                 blocked.append(leg)
-    return _Context(mission=mission, repaired=repaired, schedule=schedule, failure=failure, state=state,
-                    entries=entries, hit=frozenset(hit), blocked_legs=tuple(blocked),
-                    lost=v if failure.kind == "vehicle_lost" else None)
+    return _Context(
+        mission=mission,
+        repaired=repaired,
+        schedule=schedule,
+        failure=failure,
+        state=state,
+        entries=entries,
+        hit=frozenset(hit),
+        blocked_legs=tuple(blocked),
+        lost=v if failure.kind == "vehicle_lost" else None,
+    )
 
 
 def _footprint(ctx: _Context, team: TeamPlan) -> list[str] | None:
@@ -234,11 +255,23 @@ def _footprint(ctx: _Context, team: TeamPlan) -> list[str] | None:
             return None
         leaves.append(f"p:{task}")
     for leg in ctx.blocked_legs:
-        transit = [n for n in team.leaves() if (p := team.node(n)).kind == "transit" and leg.agent in p.agents
-                   and p.start <= leg.start + EPS and p.end >= leg.end - EPS]
+        transit = [
+            n
+            for n in team.leaves()
+            if (p := team.node(n)).kind == "transit"
+            and leg.agent in p.agents
+            and p.start <= leg.start + EPS
+            and p.end >= leg.end - EPS
+        ]
         leaves += transit[:1]
-        nxt = sorted((t for t in ctx.schedule.tasks if leg.agent in t.agents and t.start >= leg.end - EPS
-                      and t.task in ctx.resolvable), key=lambda t: t.start)
+        nxt = sorted(
+            (
+                t
+                for t in ctx.schedule.tasks
+                if leg.agent in t.agents and t.start >= leg.end - EPS and t.task in ctx.resolvable
+            ),
+            key=lambda t: t.start,
+        )
         if nxt:
             if f"p:{nxt[0].task}" not in names:
                 return None
@@ -282,8 +315,11 @@ def _budget(ctx: _Context, v: str, scope: frozenset[str], kept: Mapping[str, Sch
             used = float(told[res])
             ahead = [t for t in kept.values() if t.task not in state.done]
         else:
-            used = sum(_consumes(ctx.mission, t).get(res, 0.0) for t in ctx.schedule.tasks
-                       if v in t.agents and (t.task in state.done or t.task in state.running))
+            used = sum(
+                _consumes(ctx.mission, t).get(res, 0.0)
+                for t in ctx.schedule.tasks
+                if v in t.agents and (t.task in state.done or t.task in state.running)
+            )
             ahead = [t for t in kept.values() if t.task not in state.done and t.task not in state.running]
         used += sum(_consumes(ctx.mission, t).get(res, 0.0) for t in ahead if v in t.agents and t.task not in scope)
         out[res] = amount - used
@@ -300,8 +336,14 @@ def _whereabouts(ctx: _Context, v: str) -> tuple[Where, float]:
     state = ctx.state
     whole = float(math.floor(state.now))
     reported = v in state.at_point or v in state.positions
-    where = locate(ctx.mission, ctx.schedule, v, state.now if reported else whole, at_point=state.at_point,
-                   positions=state.positions)
+    where = locate(
+        ctx.mission,
+        ctx.schedule,
+        v,
+        state.now if reported else whole,
+        at_point=state.at_point,
+        positions=state.positions,
+    )
     if not reported or where.point is not None or state.now == whole:
         return where, whole
     if where.segment is None:
@@ -310,19 +352,29 @@ def _whereabouts(ctx: _Context, v: str) -> tuple[Where, float]:
     return back_off(ctx.mission, where, (state.now - whole) * veh.speed, veh.kind), whole
 
 
-def _start(ctx: _Context, v: str, where: Where, point: str | None, ready: float,
-           kept: Mapping[str, ScheduledTask]) -> tuple[str, float]:
+def _start(
+    ctx: _Context, v: str, where: Where, point: str | None, ready: float, kept: Mapping[str, ScheduledTask]
+) -> tuple[str, float]:
     now = ctx.state.now
-    running = [t for t in kept.values() if v in t.agents and t.task not in ctx.state.done
-               and t.start < now - EPS and t.at is not None]
+    running = [
+        t
+        for t in kept.values()
+        if v in t.agents and t.task not in ctx.state.done and t.start < now - EPS and t.at is not None
+    ]
     if running:
         first = min(running, key=lambda t: t.start)
         return first.at, min(ready, first.start)
     return (where.point if where.point is not None else point), ready
 
 
-def _attempt(ctx: _Context, scope: frozenset[str], crew: frozenset[str], config: PlannerConfig,
-             hint: Schedule | None, release: bool = False) -> tuple[str, _Outcome | None, float]:
+def _attempt(
+    ctx: _Context,
+    scope: frozenset[str],
+    crew: frozenset[str],
+    config: PlannerConfig,
+    hint: Schedule | None,
+    release: bool = False,
+) -> tuple[str, _Outcome | None, float]:
     """Re-solve `scope` with `crew`, warm-started from `hint`'s entries for the scope (None: no hint)."""
     kept = {n: t for n, t in ctx.entries.items() if n not in scope}
     mission = ctx.repaired
@@ -337,9 +389,19 @@ def _attempt(ctx: _Context, scope: frozenset[str], crew: frozenset[str], config:
     start = {v: _start(ctx, v, w, p, ready[v], kept) for v, (w, p) in located.items()}
     budget = {v: _budget(ctx, v, scope, kept) for v in crew}
     services = {v: mission.vehicles[v].services for v in crew}
-    sub: SubProblem | None = build(mission, hint or ctx.schedule, scope_tasks=scope, scope_vehicles=crew, kept=kept,
-                                   done=frozenset(ctx.state.done), now=ctx.state.now, start=start,
-                                   budget=budget, services=services, release=release)
+    sub: SubProblem | None = build(
+        mission,
+        hint or ctx.schedule,
+        scope_tasks=scope,
+        scope_vehicles=crew,
+        kept=kept,
+        done=frozenset(ctx.state.done),
+        now=ctx.state.now,
+        start=start,
+        budget=budget,
+        services=services,
+        release=release,
+    )
     if sub is None:
         return "infeasible", None, 0.0
     started = time.perf_counter()
@@ -352,8 +414,13 @@ def _attempt(ctx: _Context, scope: frozenset[str], crew: frozenset[str], config:
 
 
 def _own(tasks: Mapping[str, ScheduledTask], v: str) -> tuple:
-    return tuple(sorted((t.task, t.recipe, t.start, t.end, tuple(sorted(t.agents[v].items())))
-                        for t in tasks.values() if v in t.agents))
+    return tuple(
+        sorted(
+            (t.task, t.recipe, t.start, t.end, tuple(sorted(t.agents[v].items())))
+            for t in tasks.values()
+            if v in t.agents
+        )
+    )
 
 
 def _leg_key(legs: list[TravelLeg]) -> tuple:
@@ -375,19 +442,26 @@ def past_legs(legs: list[TravelLeg], where: Where, point: str | None, now: float
             path = started[i].path
             for j in range(len(path) - 1):
                 if (path[j], path[j + 1]) == (a, b):
-                    cut = replace(started[i], to=point, end=max(started[i].start, now), path=(*path[:j + 1], point))
+                    cut = replace(started[i], to=point, end=max(started[i].start, now), path=(*path[: j + 1], point))
                     return [*started[:i], cut]
         return [leg for leg in started if leg.end <= now + EPS]
     out = [leg for leg in started if leg.end <= now + EPS]
     for leg in started:
         if leg.end > now + EPS and where.point in leg.path[1:]:
             j = leg.path.index(where.point, 1)
-            out.append(replace(leg, to=where.point, end=now, path=leg.path[:j + 1]))
+            out.append(replace(leg, to=where.point, end=now, path=leg.path[: j + 1]))
     return out
 
 
-def _merge(ctx: _Context, mission: Mission, scope: frozenset[str], crew: frozenset[str], solved: Schedule,
-           located: Mapping[str, tuple[Where, str | None]], seconds: float) -> _Outcome:
+def _merge(
+    ctx: _Context,
+    mission: Mission,
+    scope: frozenset[str],
+    crew: frozenset[str],
+    solved: Schedule,
+    located: Mapping[str, tuple[Where, str | None]],
+    seconds: float,
+) -> _Outcome:
     old = dict(ctx.entries)
     new = {n: t for n, t in old.items() if n not in scope}
     new.update({t.task: t for t in solved.tasks if t.task in scope})
@@ -406,8 +480,12 @@ def _merge(ctx: _Context, mission: Mission, scope: frozenset[str], crew: frozens
         if v not in crew:
             travel += mine
             continue
-        open_route = all(frozenset(p) not in closed for leg in mine if leg.end > now + EPS
-                         for p in zip(leg.path, leg.path[1:], strict=False))
+        open_route = all(
+            frozenset(p) not in closed
+            for leg in mine
+            if leg.end > now + EPS
+            for p in zip(leg.path, leg.path[1:], strict=False)
+        )
         if _own(old, v) == _own(new, v) and open_route:
             travel += mine
             continue
@@ -421,27 +499,58 @@ def _merge(ctx: _Context, mission: Mission, scope: frozenset[str], crew: frozens
     dropped = tuple(sorted(set(ctx.mission.tasks) - set(new)))
     changed_tasks = tuple(sorted(n for n in set(old) | set(new) if _entry_key(old.get(n)) != _entry_key(new.get(n))))
     schedule = Schedule(
-        mission=ctx.schedule.mission, status=solved.status if scope >= ctx.resolvable else "feasible",
-        objective=objective_value(mission, tasks, makespan), makespan=makespan, solve_seconds=seconds,
-        tasks=tuple(tasks), dropped=dropped, travel=tuple(sorted(travel, key=lambda leg: (leg.start, leg.agent))),
-        stats={"repaired_at": now, "sub_objective": solved.objective,
-               "first_solution_seconds": solved.stats.get("first_solution_seconds")})
+        mission=ctx.schedule.mission,
+        status=solved.status if scope >= ctx.resolvable else "feasible",
+        objective=objective_value(mission, tasks, makespan),
+        makespan=makespan,
+        solve_seconds=seconds,
+        tasks=tuple(tasks),
+        dropped=dropped,
+        travel=tuple(sorted(travel, key=lambda leg: (leg.start, leg.agent))),
+        stats={
+            "repaired_at": now,
+            "sub_objective": solved.objective,
+            "first_solution_seconds": solved.stats.get("first_solution_seconds"),
+        },
+    )
     newly = tuple(sorted(set(dropped) - set(ctx.schedule.dropped) - set(ctx.state.done)))
-    return _Outcome(schedule=schedule, mission=mission, changed_tasks=changed_tasks,
-                    changed_vehicles=tuple(sorted(changed_vehicles)), dropped=newly)
+    return _Outcome(
+        schedule=schedule,
+        mission=mission,
+        changed_tasks=changed_tasks,
+        changed_vehicles=tuple(sorted(changed_vehicles)),
+        dropped=newly,
+    )
 
 
-def _result(outcome: _Outcome, *, level: int, node: str, scope: frozenset[str], crew: frozenset[str],
-            seconds: float, attempts: list[tuple[str, str, float]],
-            widened: list[tuple[str, str, float, float | None, bool]] | None = None,
-            first: float | None = None) -> RepairResult:
+def _result(
+    outcome: _Outcome,
+    *,
+    level: int,
+    node: str,
+    scope: frozenset[str],
+    crew: frozenset[str],
+    seconds: float,
+    attempts: list[tuple[str, str, float]],
+    widened: list[tuple[str, str, float, float | None, bool]] | None = None,
+    first: float | None = None,
+) -> RepairResult:
     schedule = replace(outcome.schedule, solve_seconds=seconds)
-    return RepairResult(schedule=schedule, mission=outcome.mission, level=level, node=node,
-                        scope_tasks=tuple(sorted(scope)), scope_vehicles=tuple(sorted(crew)),
-                        changed_tasks=outcome.changed_tasks, changed_vehicles=outcome.changed_vehicles,
-                        dropped=outcome.dropped, seconds=seconds, attempts=tuple(attempts),
-                        widened=tuple(widened or ()),
-                        first_seconds=seconds if first is None else min(first, seconds))
+    return RepairResult(
+        schedule=schedule,
+        mission=outcome.mission,
+        level=level,
+        node=node,
+        scope_tasks=tuple(sorted(scope)),
+        scope_vehicles=tuple(sorted(crew)),
+        changed_tasks=outcome.changed_tasks,
+        changed_vehicles=outcome.changed_vehicles,
+        dropped=outcome.dropped,
+        seconds=seconds,
+        attempts=tuple(attempts),
+        widened=tuple(widened or ()),
+        first_seconds=seconds if first is None else min(first, seconds),
+    )
 
 
 def _quiet(config: PlannerConfig | None) -> PlannerConfig:
@@ -451,8 +560,15 @@ def _quiet(config: PlannerConfig | None) -> PlannerConfig:
 # --- the public entry points -----------------------------------------------------------------------
 
 
-def repair(mission: Mission, schedule: Schedule, plan: TeamPlan, failure: Failure, state: ExecutionState,
-           config: PlannerConfig | None = None, policy: RepairPolicy | None = None) -> RepairResult:
+def repair(
+    mission: Mission,
+    schedule: Schedule,
+    plan: TeamPlan,
+    failure: Failure,
+    state: ExecutionState,
+    config: PlannerConfig | None = None,
+    policy: RepairPolicy | None = None,
+) -> RepairResult:
     """Repair as locally as possible: the lowest team-plan node holding the failure first, then its ancestors;
     after a success, wider scopes as `policy` says (default RepairPolicy(); PAPER climbs only on failure).
 
@@ -482,13 +598,24 @@ def repair(mission: Mission, schedule: Schedule, plan: TeamPlan, failure: Failur
         if outcome is not None:
             first = total - secs + (outcome.schedule.stats.get("first_solution_seconds") or secs)
             adopted = (nid, scope, crew, outcome)
-            adopted, widened, total = _widen(ctx, team, chain[i + 1:], adopted, tried, everyone, quiet, policy, total)
+            adopted, widened, total = _widen(ctx, team, chain[i + 1 :], adopted, tried, everyone, quiet, policy, total)
             nid, scope, crew, outcome = adopted
-            return _result(outcome, level=team.node(nid).depth, node=nid, scope=scope, crew=crew, seconds=total,
-                           attempts=attempts, widened=widened, first=first)
+            return _result(
+                outcome,
+                level=team.node(nid).depth,
+                node=nid,
+                scope=scope,
+                crew=crew,
+                seconds=total,
+                attempts=attempts,
+                widened=widened,
+                first=first,
+            )
     tried_words = ", ".join(f"{n} {s}" for n, s, _ in attempts)
-    raise PlanningError(f"no repair of mission '{mission.name}' for {failure.kind}, even with the whole team "
-                        f"({tried_words})", status=attempts[-1][1] if attempts else "infeasible")
+    raise PlanningError(
+        f"no repair of mission '{mission.name}' for {failure.kind}, even with the whole team ({tried_words})",
+        status=attempts[-1][1] if attempts else "infeasible",
+    )
 
 
 def _scope(ctx: _Context, team: TeamPlan, nid: str, everyone: frozenset[str]) -> tuple[frozenset[str], frozenset[str]]:
@@ -502,10 +629,17 @@ def _scope(ctx: _Context, team: TeamPlan, nid: str, everyone: frozenset[str]) ->
 _Adopted = tuple[str, frozenset[str], frozenset[str], _Outcome]
 
 
-def _widen(ctx: _Context, team: TeamPlan, parents: list[str], adopted: _Adopted,
-           tried: set[tuple[frozenset[str], frozenset[str]]], everyone: frozenset[str], config: PlannerConfig,
-           policy: RepairPolicy, total: float) -> tuple[_Adopted, list[tuple[str, str, float, float | None, bool]],
-                                                        float]:
+def _widen(
+    ctx: _Context,
+    team: TeamPlan,
+    parents: list[str],
+    adopted: _Adopted,
+    tried: set[tuple[frozenset[str], frozenset[str]]],
+    everyone: frozenset[str],
+    config: PlannerConfig,
+    policy: RepairPolicy,
+    total: float,
+) -> tuple[_Adopted, list[tuple[str, str, float, float | None, bool]], float]:
     """Re-solve the parents of a successful scope, warm-started from its plan, while its result is poor.
 
     The reference is the plan before the failure: a repair that loses little there cannot gain much
@@ -533,15 +667,21 @@ def _widen(ctx: _Context, team: TeamPlan, parents: list[str], adopted: _Adopted,
     nid, base_scope, base_crew = adopted[0], adopted[1], adopted[2]
     # the lenders alone, their tasks fixed; then with their subteams' tasks, everyone free to swap
     teams = [_lender_team(ctx, team, nid, v, everyone) for v in sorted(lenders)]
-    steps = [(base_scope, base_crew | lenders, False),
-             (base_scope.union(*(t for t, _ in teams)), base_crew.union(lenders, *(c for _, c in teams)), True)]
+    steps = [
+        (base_scope, base_crew | lenders, False),
+        (base_scope.union(*(t for t, _ in teams)), base_crew.union(lenders, *(c for _, c in teams)), True),
+    ]
     if not policy.borrow_teams:
         steps = steps[:1]
     for scope, crew, release in steps if lenders else ():
         current = adopted[3].schedule.objective
         left = config.time_limit - total
-        if left <= 0 or _relative(current, before) <= policy.widen_if_worse or (scope, crew) in tried \
-                or len(crew) > policy.widen_max_share * len(everyone):
+        if (
+            left <= 0
+            or _relative(current, before) <= policy.widen_if_worse
+            or (scope, crew) in tried
+            or len(crew) > policy.widen_max_share * len(everyone)
+        ):
             break
         tried.add((scope, crew))
         adopted, secs = _try_wider(ctx, nid, scope, crew, release, adopted, config, policy, left, widened)
@@ -549,9 +689,18 @@ def _widen(ctx: _Context, team: TeamPlan, parents: list[str], adopted: _Adopted,
     return adopted, widened, total
 
 
-def _try_wider(ctx: _Context, nid: str, scope: frozenset[str], crew: frozenset[str], release: bool,
-               adopted: _Adopted, config: PlannerConfig, policy: RepairPolicy, left: float,
-               widened: list[tuple[str, str, float, float | None, bool]]) -> tuple[_Adopted, float]:
+def _try_wider(
+    ctx: _Context,
+    nid: str,
+    scope: frozenset[str],
+    crew: frozenset[str],
+    release: bool,
+    adopted: _Adopted,
+    config: PlannerConfig,
+    policy: RepairPolicy,
+    left: float,
+    widened: list[tuple[str, str, float, float | None, bool]],
+) -> tuple[_Adopted, float]:
     """One wider scope, warm-started from the adopted plan; adopted in turn only if clearly better."""
     current = adopted[3].schedule.objective
     limited = replace(config, time_limit=min(policy.widen_time_limit, left))
@@ -561,8 +710,9 @@ def _try_wider(ctx: _Context, nid: str, scope: frozenset[str], crew: frozenset[s
     return ((nid, scope, crew, outcome) if better else adopted), secs
 
 
-def _lender_team(ctx: _Context, team: TeamPlan, nid: str, v: str, everyone: frozenset[str]
-                 ) -> tuple[frozenset[str], frozenset[str]]:
+def _lender_team(
+    ctx: _Context, team: TeamPlan, nid: str, v: str, everyone: frozenset[str]
+) -> tuple[frozenset[str], frozenset[str]]:
     """The smallest subtree beside nid's branch that holds vehicle v: its unfinished tasks and vehicles."""
     path = {*team.ancestors(nid), nid}
     for a in reversed(team.ancestors(nid)):
@@ -583,41 +733,71 @@ def _lenders(ctx: _Context, scope: frozenset[str], others: frozenset[str], n: in
     for v in sorted(others):
         if not needed & {s for s, u in m.vehicles[v].services.items() if u}:
             continue
-        where = locate(ctx.mission, ctx.schedule, v, ctx.state.now, at_point=ctx.state.at_point,
-                       positions=ctx.state.positions)
+        where = locate(
+            ctx.mission, ctx.schedule, v, ctx.state.now, at_point=ctx.state.at_point, positions=ctx.state.positions
+        )
         xy = m.map.points[where.point] if where.point is not None else where.xy
         ranked.append((min((math.dist(xy, p) for p in sites), default=0.0), v))
     return frozenset(v for _, v in sorted(ranked)[:n])
 
 
-def replan_from_scratch(mission: Mission, schedule: Schedule, failure: Failure, state: ExecutionState,
-                        config: PlannerConfig | None = None) -> RepairResult:
+def replan_from_scratch(
+    mission: Mission, schedule: Schedule, failure: Failure, state: ExecutionState, config: PlannerConfig | None = None
+) -> RepairResult:
     """The baseline: every unfinished task re-solved with every vehicle, no hint; executed and carrying-on tasks kept."""
     ctx = _context(mission, schedule, failure, state)
     scope, crew = ctx.resolvable, frozenset(ctx.repaired.vehicles) - {ctx.lost}
     status, outcome, secs = _attempt(ctx, scope, crew, _quiet(config), hint=None, release=True)
     if outcome is None:
-        raise PlanningError(f"no plan for the rest of mission '{mission.name}' after {failure.kind} "
-                            f"(solver status {status})", status=status)
-    return _result(outcome, level=-1, node="", scope=scope, crew=crew, seconds=secs, attempts=[("", status, secs)],
-                   first=outcome.schedule.stats.get("first_solution_seconds"))
+        raise PlanningError(
+            f"no plan for the rest of mission '{mission.name}' after {failure.kind} (solver status {status})",
+            status=status,
+        )
+    return _result(
+        outcome,
+        level=-1,
+        node="",
+        scope=scope,
+        crew=crew,
+        seconds=secs,
+        attempts=[("", status, secs)],
+        first=outcome.schedule.stats.get("first_solution_seconds"),
+    )
 
 
-def replan_warm(mission: Mission, schedule: Schedule, failure: Failure, state: ExecutionState,
-                config: PlannerConfig | None = None, *, per_change: float = 1.0,
-                per_second: float = 0.01) -> RepairResult:
+def replan_warm(
+    mission: Mission,
+    schedule: Schedule,
+    failure: Failure,
+    state: ExecutionState,
+    config: PlannerConfig | None = None,
+    *,
+    per_change: float = 1.0,
+    per_second: float = 0.01,
+) -> RepairResult:
     """The strong rival: the whole team re-solves every unfinished task, warm-started from the current plan,
     minimising the objective plus the distance to that plan (`Perturbation`); level 0."""
     ctx = _context(mission, schedule, failure, state)
     scope, crew = ctx.resolvable, frozenset(ctx.repaired.vehicles) - {ctx.lost}
-    near = replace(_quiet(config), perturbation=Perturbation(reference=schedule, per_change=per_change,
-                                                             per_second=per_second))
+    near = replace(
+        _quiet(config), perturbation=Perturbation(reference=schedule, per_change=per_change, per_second=per_second)
+    )
     status, outcome, secs = _attempt(ctx, scope, crew, near, hint=schedule, release=True)
     if outcome is None:
-        raise PlanningError(f"no warm-started replan of mission '{mission.name}' after {failure.kind} "
-                            f"(solver status {status})", status=status)
-    return _result(outcome, level=0, node="", scope=scope, crew=crew, seconds=secs, attempts=[("", status, secs)],
-                   first=outcome.schedule.stats.get("first_solution_seconds"))
+        raise PlanningError(
+            f"no warm-started replan of mission '{mission.name}' after {failure.kind} (solver status {status})",
+            status=status,
+        )
+    return _result(
+        outcome,
+        level=0,
+        node="",
+        scope=scope,
+        crew=crew,
+        seconds=secs,
+        attempts=[("", status, secs)],
+        first=outcome.schedule.stats.get("first_solution_seconds"),
+    )
 
 
 def _unchanged(ctx: _Context, team: TeamPlan) -> RepairResult:
@@ -626,13 +806,24 @@ def _unchanged(ctx: _Context, team: TeamPlan) -> RepairResult:
     node, level = team.root, 0
     if v is not None:
         now = ctx.state.now
-        here = [n for n in team.leaves() if v in (p := team.node(n)).agents and p.start <= now + EPS
-                and now < p.end - EPS]
+        here = [
+            n for n in team.leaves() if v in (p := team.node(n)).agents and p.start <= now + EPS and now < p.end - EPS
+        ]
         if here:
             node, level = here[0], team.node(here[0]).depth
-    return RepairResult(schedule=ctx.schedule, mission=ctx.repaired, level=level, node=node, scope_tasks=(),
-                        scope_vehicles=(), changed_tasks=(), changed_vehicles=(), dropped=(), seconds=0.0,
-                        attempts=())
+    return RepairResult(
+        schedule=ctx.schedule,
+        mission=ctx.repaired,
+        level=level,
+        node=node,
+        scope_tasks=(),
+        scope_vehicles=(),
+        changed_tasks=(),
+        changed_vehicles=(),
+        dropped=(),
+        seconds=0.0,
+        attempts=(),
+    )
 
 
 def state_at(schedule: Schedule, now: float) -> ExecutionState:
@@ -642,8 +833,9 @@ def state_at(schedule: Schedule, now: float) -> ExecutionState:
     return ExecutionState(now=now, done=done, running=running)
 
 
-def contingencies(mission: Mission, schedule: Schedule, plan: TeamPlan,
-                  config: PlannerConfig | None = None) -> Mapping[str, RepairResult]:
+def contingencies(
+    mission: Mission, schedule: Schedule, plan: TeamPlan, config: PlannerConfig | None = None
+) -> Mapping[str, RepairResult]:
     """A ready-to-instantiate repair per identified event, keyed `event@vehicle` (and `event` for the first hit).
 
     The event is assumed at the worst moment: the start of the first task it hits, so that every
@@ -655,8 +847,11 @@ def contingencies(mission: Mission, schedule: Schedule, plan: TeamPlan,
         if ev.kind != "identified" or (ev.affects_service is None and ev.affects_vehicle is None):
             continue
         if ev.affects_service is not None:
-            users = [ev.affects_vehicle] if ev.affects_vehicle else sorted(
-                {v for t in schedule.tasks for v, u in t.agents.items() if u.get(ev.affects_service)})
+            users = (
+                [ev.affects_vehicle]
+                if ev.affects_vehicle
+                else sorted({v for t in schedule.tasks for v, u in t.agents.items() if u.get(ev.affects_service)})
+            )
         else:
             users = [ev.affects_vehicle]
         firsts: list[tuple[float, str]] = []

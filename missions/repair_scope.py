@@ -38,8 +38,11 @@ class Where:
 def _segment_length(mission: Mission, a: str, b: str, kind: str) -> float:
     if kind == "copter":
         return mission.map.distance(a, b)
-    lengths = [r.length if r.length is not None else mission.map.distance(a, b)
-               for r in mission.map.roads if {r.a, r.b} == {a, b}]
+    lengths = [
+        r.length if r.length is not None else mission.map.distance(a, b)
+        for r in mission.map.roads
+        if {r.a, r.b} == {a, b}
+    ]
     return min(lengths, default=mission.map.distance(a, b))
 
 
@@ -60,8 +63,15 @@ def _near_point(mission: Mission, xy: tuple[float, float]) -> str | None:
     return None
 
 
-def locate(mission: Mission, schedule: Schedule, vehicle: str, now: float, *,
-           at_point: Mapping[str, str], positions: Mapping[str, tuple[float, float]]) -> Where:
+def locate(
+    mission: Mission,
+    schedule: Schedule,
+    vehicle: str,
+    now: float,
+    *,
+    at_point: Mapping[str, str],
+    positions: Mapping[str, tuple[float, float]],
+) -> Where:
     """Where the vehicle is at `now`: reported by the execution state, else where the schedule puts it."""
     if vehicle in at_point:
         return Where(point=at_point[vehicle])
@@ -246,10 +256,20 @@ def _tighten(task: Task, lo_start: float, hi_start: float, lo_end: float, hi_end
     return Window(start=None if s == (0.0, FAR) else s, end=None if e == (0.0, FAR) else e)
 
 
-def build(mission: Mission, schedule: Schedule, *, scope_tasks: Iterable[str], scope_vehicles: Iterable[str],
-          kept: Mapping[str, ScheduledTask], done: frozenset[str], now: float,
-          start: Mapping[str, tuple[str, float]], budget: Mapping[str, Mapping[str, float]],
-          services: Mapping[str, Mapping[str, int]], release: bool = False) -> SubProblem | None:
+def build(
+    mission: Mission,
+    schedule: Schedule,
+    *,
+    scope_tasks: Iterable[str],
+    scope_vehicles: Iterable[str],
+    kept: Mapping[str, ScheduledTask],
+    done: frozenset[str],
+    now: float,
+    start: Mapping[str, tuple[str, float]],
+    budget: Mapping[str, Mapping[str, float]],
+    services: Mapping[str, Mapping[str, int]],
+    release: bool = False,
+) -> SubProblem | None:
     """The sub-problem of re-solving `scope_tasks` with `scope_vehicles`, the `kept` entries fixed around it.
 
     `start` gives each scope vehicle's point and the time it is free there; `budget` what is left of
@@ -285,8 +305,9 @@ def build(mission: Mission, schedule: Schedule, *, scope_tasks: Iterable[str], s
             hi_e = min(hi_e, kept[s].start)
             if task.max_latency is not None:
                 lo_e = max(lo_e, kept[s].start - task.max_latency)
-        tasks[name] = replace(task, after=tuple(p for p in task.after if p in scope),
-                              window=_tighten(task, lo_s, hi_s, lo_e, hi_e))
+        tasks[name] = replace(
+            task, after=tuple(p for p in task.after if p in scope), window=_tighten(task, lo_s, hi_s, lo_e, hi_e)
+        )
     fixed: list[ScheduledTask] = []
     for name, st in kept.items():
         if name in done or name in scope:
@@ -305,17 +326,26 @@ def build(mission: Mission, schedule: Schedule, *, scope_tasks: Iterable[str], s
                 needs[s] = needs.get(s, 0) + n
         d = st.end - st.start
         tasks[name] = Task(name=name, at=st.at, recipes=(Recipe(name=ANCHOR_RECIPE, needs=needs, duration=(d, d)),))
-        fixed.append(ScheduledTask(task=name, recipe=ANCHOR_RECIPE, start=st.start, end=st.end, agents=agents,
-                                   at=st.at))
+        fixed.append(
+            ScheduledTask(task=name, recipe=ANCHOR_RECIPE, start=st.start, end=st.end, agents=agents, at=st.at)
+        )
     vehicles = {}
     for v in crew:
         veh = mission.vehicles[v]
-        vehicles[v] = replace(veh, start=start[v][0], services=dict(services[v]),
-                              consumables={k: max(0.0, float(a)) for k, a in budget[v].items()})
-    sub = replace(mission, name=f"{mission.name} (repair)", tasks=_by_urgency(tasks), vehicles=vehicles, goals=goals,
-                  events=())
-    hint = replace(schedule, tasks=tuple(replace(t, agents=_units_of(t, crew)) for t in schedule.tasks
-                                         if t.task in scope), travel=(), dropped=())
-    boundary = Boundary(fixed=tuple(fixed), not_before=now,
-                        vehicle_at={v: (start[v][0], start[v][1]) for v in crew})
+        vehicles[v] = replace(
+            veh,
+            start=start[v][0],
+            services=dict(services[v]),
+            consumables={k: max(0.0, float(a)) for k, a in budget[v].items()},
+        )
+    sub = replace(
+        mission, name=f"{mission.name} (repair)", tasks=_by_urgency(tasks), vehicles=vehicles, goals=goals, events=()
+    )
+    hint = replace(
+        schedule,
+        tasks=tuple(replace(t, agents=_units_of(t, crew)) for t in schedule.tasks if t.task in scope),
+        travel=(),
+        dropped=(),
+    )
+    boundary = Boundary(fixed=tuple(fixed), not_before=now, vehicle_at={v: (start[v][0], start[v][1]) for v in crew})
     return SubProblem(mission=sub, boundary=boundary, hint=hint, anchors=frozenset(f.task for f in fixed))

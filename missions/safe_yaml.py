@@ -35,7 +35,7 @@ _PLAIN_FLOAT = re.compile(r"-?[0-9]+\.[0-9]+\Z")  # and these as float(text)
 _STANDARD_COLLECTIONS = {None, "!", "tag:yaml.org,2002:map", "tag:yaml.org,2002:seq"}
 _MERGE = "tag:yaml.org,2002:merge"
 # what PyYAML's reader refuses (yaml.reader.Reader.NON_PRINTABLE), found first to name line and column
-_NON_PRINTABLE = re.compile("[^\x09\x0A\x0D\x20-\x7E\x85\xA0-\uD7FF\uE000-\uFFFD\U00010000-\U0010ffff]")
+_NON_PRINTABLE = re.compile("[^\x09\x0a\x0d\x20-\x7e\x85\xa0-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
 _NO_KEY = object()
 
 
@@ -86,32 +86,57 @@ def line_of(lines: dict[str, int], path: str) -> int | None:
 def decode(data: bytes, limits: Limits = LIMITS) -> str:
     """Mission files are UTF-8 text (a BOM is allowed); anything else is named, with its line."""
     if len(data) > limits.file_bytes:
-        raise YamlProblem(Problem(path="", message=f"the file is {len(data):,} bytes; a mission file is at most "
-                                                   f"{limits.file_bytes:,} bytes ({limits.file_bytes >> 20} MiB)"))
+        raise YamlProblem(
+            Problem(
+                path="",
+                message=f"the file is {len(data):,} bytes; a mission file is at most "
+                f"{limits.file_bytes:,} bytes ({limits.file_bytes >> 20} MiB)",
+            )
+        )
     if data.startswith((b"\xff\xfe", b"\xfe\xff")):
-        raise YamlProblem(Problem(path="", line=1, message="the file is UTF-16 text (it starts with a UTF-16 "
-                                                           "byte-order mark); save it as UTF-8"))
+        raise YamlProblem(
+            Problem(
+                path="",
+                line=1,
+                message="the file is UTF-16 text (it starts with a UTF-16 byte-order mark); save it as UTF-8",
+            )
+        )
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as e:
         line = data[: e.start].count(b"\n") + 1
         hint = " (UTF-16 without a byte-order mark?)" if b"\x00" in data[:4096] else " (a binary file?)"
-        raise YamlProblem(Problem(path="", line=line, message=f"not UTF-8 text: byte 0x{data[e.start]:02x} at "
-                                                              f"offset {e.start} cannot be decoded{hint}")) from None
+        raise YamlProblem(
+            Problem(
+                path="",
+                line=line,
+                message=f"not UTF-8 text: byte 0x{data[e.start]:02x} at offset {e.start} cannot be decoded{hint}",
+            )
+        ) from None
 
 
 def read(text: str, limits: Limits = LIMITS) -> tuple[Any, dict[str, int]]:
     """Plain Python data from YAML text, and the line of each key path (None: an empty document)."""
     if len(text) > limits.file_bytes:  # characters: at least as many bytes
-        raise YamlProblem(Problem(path="", message=f"the text is {len(text):,} characters; a mission file is at "
-                                                   f"most {limits.file_bytes:,} bytes"))
+        raise YamlProblem(
+            Problem(
+                path="",
+                message=f"the text is {len(text):,} characters; a mission file is at most {limits.file_bytes:,} bytes",
+            )
+        )
     bad = _NON_PRINTABLE.search(text)
     if bad is not None:
         line = text.count("\n", 0, bad.start()) + 1
         col = bad.start() - (text.rfind("\n", 0, bad.start()) + 1) + 1
         hint = " (UTF-16 text, or a binary file?)" if bad.group() == "\x00" else ""
-        raise YamlProblem(Problem(path="", line=line, message=f"control character U+{ord(bad.group()):04X} at "
-                                                              f"column {col}; a mission file is plain text{hint}"))
+        raise YamlProblem(
+            Problem(
+                path="",
+                line=line,
+                message=f"control character U+{ord(bad.group()):04X} at "
+                f"column {col}; a mission file is plain text{hint}",
+            )
+        )
     loader = _LOADER(text)
     try:
         return _Builder(loader, limits).build()
@@ -258,10 +283,18 @@ class _Builder:
         constructors = self.loader.yaml_constructors
         if tag not in constructors:
             if ev.tag in (None, "!"):  # resolved, not written: YAML 1.1's '<<' and '='
-                self.fail(line, f"YAML 1.1 reads {text!r} as a {tag.rsplit(':', 1)[-1]} value, which a mission "
-                                f"file cannot hold; quote it to mean the text", where)
-            self.fail(line, f"unknown YAML tag {ev.tag!r} on {text!r}; a mission file holds plain values "
-                            f"(numbers in metres and seconds, names, true/false)", where)
+                self.fail(
+                    line,
+                    f"YAML 1.1 reads {text!r} as a {tag.rsplit(':', 1)[-1]} value, which a mission "
+                    f"file cannot hold; quote it to mean the text",
+                    where,
+                )
+            self.fail(
+                line,
+                f"unknown YAML tag {ev.tag!r} on {text!r}; a mission file holds plain values "
+                f"(numbers in metres and seconds, names, true/false)",
+                where,
+            )
         try:
             value = constructors[tag](self.loader, node)
             if isinstance(value, GeneratorType):  # !!map, !!seq, !!set on a scalar: they refuse it in next()
@@ -281,8 +314,9 @@ class _Builder:
             where = "" if f is None else f.path if f.is_list or f.key is _NO_KEY else join(f.path, f.key)
             self.fail(line, f"unknown YAML tag {ev.tag!r}; a mission file holds plain mappings and lists", where)
         if len(self.stack) >= self.limits.depth:
-            self.fail(line, f"nested more than {self.limits.depth} levels deep (a mission file needs 7)",
-                      self.stack[-1].path)
+            self.fail(
+                line, f"nested more than {self.limits.depth} levels deep (a mission file needs 7)", self.stack[-1].path
+            )
         if self.stack:
             f = self.stack[-1]
             if isinstance(f.obj, dict) and f.key is _NO_KEY:
@@ -313,6 +347,10 @@ class _Builder:
         value, size = self.anchors[name]
         self.aliased += size
         if self.aliased > self.limits.alias_nodes:
-            self.fail(line, f"aliases (*name) add more than {self.limits.alias_nodes:,} values in all (the limit "
-                            f"for a mission file: an anchor bomb?); write the values out", where)
+            self.fail(
+                line,
+                f"aliases (*name) add more than {self.limits.alias_nodes:,} values in all (the limit "
+                f"for a mission file: an anchor bomb?); write the values out",
+                where,
+            )
         self.add(value, size, line)

@@ -72,14 +72,26 @@ class Schedule:
             "makespan": self.makespan,
             "solve_seconds": round(self.solve_seconds, 3),
             "tasks": [
-                {"task": t.task, "recipe": t.recipe, "start": t.start, "end": t.end,
-                 "agents": {a: dict(u) for a, u in t.agents.items()}, "at": t.at}
+                {
+                    "task": t.task,
+                    "recipe": t.recipe,
+                    "start": t.start,
+                    "end": t.end,
+                    "agents": {a: dict(u) for a, u in t.agents.items()},
+                    "at": t.at,
+                }
                 for t in self.tasks
             ],
             "dropped": list(self.dropped),
             "travel": [
-                {"agent": leg.agent, "from": leg.origin, "to": leg.to, "start": leg.start,
-                 "end": leg.end, "path": list(leg.path)}
+                {
+                    "agent": leg.agent,
+                    "from": leg.origin,
+                    "to": leg.to,
+                    "start": leg.start,
+                    "end": leg.end,
+                    "path": list(leg.path),
+                }
                 for leg in self.travel
             ],
             "goals": [{"goal": g.goal, "op": g.op, "met": g.met, "tasks": list(g.tasks)} for g in self.goals],
@@ -91,20 +103,36 @@ class Schedule:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Schedule:
         return cls(
-            mission=d["mission"], status=d["status"], objective=float(d["objective"]),
-            makespan=float(d["makespan"]), solve_seconds=float(d.get("solve_seconds", 0.0)),
+            mission=d["mission"],
+            status=d["status"],
+            objective=float(d["objective"]),
+            makespan=float(d["makespan"]),
+            solve_seconds=float(d.get("solve_seconds", 0.0)),
             tasks=tuple(
-                ScheduledTask(task=t["task"], recipe=t["recipe"], start=float(t["start"]),
-                              end=float(t["end"]), at=t.get("at"),
-                              agents={a: {s: int(n) for s, n in u.items()} for a, u in t["agents"].items()})
+                ScheduledTask(
+                    task=t["task"],
+                    recipe=t["recipe"],
+                    start=float(t["start"]),
+                    end=float(t["end"]),
+                    at=t.get("at"),
+                    agents={a: {s: int(n) for s, n in u.items()} for a, u in t["agents"].items()},
+                )
                 for t in d["tasks"]
             ),
             dropped=tuple(d.get("dropped", ())),
             travel=tuple(
-                TravelLeg(agent=leg["agent"], origin=leg["from"], to=leg["to"],
-                          start=float(leg["start"]), end=float(leg["end"]), path=tuple(leg["path"]))
+                TravelLeg(
+                    agent=leg["agent"],
+                    origin=leg["from"],
+                    to=leg["to"],
+                    start=float(leg["start"]),
+                    end=float(leg["end"]),
+                    path=tuple(leg["path"]),
+                )
                 for leg in d.get("travel", ())
             ),
-            goals=tuple(GoalMet(goal=g["goal"], op=g["op"], met=bool(g["met"]), tasks=tuple(g.get("tasks", ())))
-                        for g in d.get("goals", ())),
+            goals=tuple(
+                GoalMet(goal=g["goal"], op=g["op"], met=bool(g["met"]), tasks=tuple(g.get("tasks", ())))
+                for g in d.get("goals", ())
+            ),
         )

@@ -62,7 +62,7 @@ class TravelModel:
                 names = [n for n, p in pts.items() if point_problem(zones, p) is None]
                 if len(names) <= ROUTE_POINTS:
                     for i, a in enumerate(names):
-                        for b in names[i + 1:]:
+                        for b in names[i + 1 :]:
                             if leg_problem(zones, pts[a], pts[b]) is None:
                                 g.add_edge(a, b, length=self.mission.map.distance(a, b))
             else:
@@ -102,8 +102,10 @@ class TravelModel:
             if why is not None:
                 return f"{name} is {why}"
         if vehicle.kind == "copter":
-            return (f"the straight line {a}-{b} {leg_problem(zones, pts[a], pts[b])}, and no way around it through "
-                    f"the map's points")
+            return (
+                f"the straight line {a}-{b} {leg_problem(zones, pts[a], pts[b])}, and no way around it through "
+                f"the map's points"
+            )
         return f"the fence closes every road from {a} to {b}"
 
     @cached_property

@@ -23,7 +23,21 @@ from sitl_stub.mission_protocol import MissionServer
 from sitl_stub.vehicle import VehicleSpec, VehicleState
 
 __all__ = [
-    "BatteryDrain", "BlockedWay", "Duplication", "Fault", "Item", "LinkLoss", "MissionServer",
-    "PacketLoss", "PayloadFailure", "Reboot", "ScheduledFault", "Slow", "StubConfigError",
-    "StubFleet", "VehicleSpec", "VehicleState", "load_scenario",
+    "BatteryDrain",
+    "BlockedWay",
+    "Duplication",
+    "Fault",
+    "Item",
+    "LinkLoss",
+    "MissionServer",
+    "PacketLoss",
+    "PayloadFailure",
+    "Reboot",
+    "ScheduledFault",
+    "Slow",
+    "StubConfigError",
+    "StubFleet",
+    "VehicleSpec",
+    "VehicleState",
+    "load_scenario",
 ]

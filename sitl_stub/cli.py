@@ -1,7 +1,7 @@
 """`sitl-stub`: start stub vehicles for a mission file, or from --vehicle flags.
 
-    sitl-stub missions/examples/paper.yaml --speedup 10
-    sitl-stub --vehicle copter:11 --vehicle rover:12 --link udpout://127.0.0.1:14550
+sitl-stub missions/examples/paper.yaml --speedup 10
+sitl-stub --vehicle copter:11 --vehicle rover:12 --link udpout://127.0.0.1:14550
 """
 
 from __future__ import annotations
@@ -28,32 +28,67 @@ def build_parser() -> argparse.ArgumentParser:
         prog="sitl-stub",
         description="Pure-Python MAVLink stub vehicles (ArduPilot-like copters and rovers).",
         epilog="A link URL is the GCS's side: udpin://H:P (GCS listens; the stub sends there), "
-               "udpout://H:P (GCS sends there; the stub binds it), tcp://H:P (the stub serves TCP).",
+        "udpout://H:P (GCS sends there; the stub binds it), tcp://H:P (the stub serves TCP).",
     )
     p.add_argument("file", nargs="?", help="mission YAML file: its vehicles start on their links")
-    p.add_argument("--vehicle", action="append", default=[], metavar="KIND:SYSID[:SERVICES]",
-                   help="add a vehicle, e.g. copter:11 or rover:12:cam_eo,marker (repeatable)")
+    p.add_argument(
+        "--vehicle",
+        action="append",
+        default=[],
+        metavar="KIND:SYSID[:SERVICES]",
+        help="add a vehicle, e.g. copter:11 or rover:12:cam_eo,marker (repeatable)",
+    )
     p.add_argument("--link", help="link URL for --vehicle vehicles; with FILE, overrides every link")
-    p.add_argument("--origin", default=None, metavar="LAT,LON[,ALT]",
-                   help="home of --vehicle vehicles (default ArduPilot SITL's CMAC)")
+    p.add_argument(
+        "--origin",
+        default=None,
+        metavar="LAT,LON[,ALT]",
+        help="home of --vehicle vehicles (default ArduPilot SITL's CMAC)",
+    )
     p.add_argument("--speed", type=float, default=None, help="speed of --vehicle vehicles, m/s")
-    p.add_argument("--speedup", type=float, default=1.0, metavar="K",
-                   help="simulated time runs K times faster (protocol timers stay wall-clock)")
+    p.add_argument(
+        "--speedup",
+        type=float,
+        default=1.0,
+        metavar="K",
+        help="simulated time runs K times faster (protocol timers stay wall-clock)",
+    )
     p.add_argument("--faults", metavar="SCENARIO.yaml", help="fault scenario file")
-    p.add_argument("--signing-key", metavar="FILE",
-                   help="MAVLink 2 signing key file: 64 hex digits, a passphrase (SHA-256, as MAVProxy and the "
-                        "GCS take it) or 32 bytes; else $ELAIA_SIGNING_KEY. Never the key itself: it would show "
-                        "in ps")
-    p.add_argument("--ardupilot-legacy", action="store_true",
-                   help="request upload items with legacy MISSION_REQUEST, as ArduPilot 4.x does")
-    p.add_argument("--ready-after", type=float, default=3.0, metavar="S",
-                   help="no position estimate (arming and position modes refused) until S simulated "
-                        "seconds after boot (default 3)")
-    p.add_argument("--boot-time", type=float, default=BOOT_TIME_S, metavar="S",
-                   help="heartbeat says MAV_STATE_BOOT and MISSION_COUNT gets NO_SPACE for S simulated "
-                        f"seconds after boot, as on ArduPilot (default {BOOT_TIME_S:g})")
-    p.add_argument("--duration", type=float, default=None, metavar="S",
-                   help="stop after S wall-clock seconds (default: run until Ctrl-C)")
+    p.add_argument(
+        "--signing-key",
+        metavar="FILE",
+        help="MAVLink 2 signing key file: 64 hex digits, a passphrase (SHA-256, as MAVProxy and the "
+        "GCS take it) or 32 bytes; else $ELAIA_SIGNING_KEY. Never the key itself: it would show "
+        "in ps",
+    )
+    p.add_argument(
+        "--ardupilot-legacy",
+        action="store_true",
+        help="request upload items with legacy MISSION_REQUEST, as ArduPilot 4.x does",
+    )
+    p.add_argument(
+        "--ready-after",
+        type=float,
+        default=3.0,
+        metavar="S",
+        help="no position estimate (arming and position modes refused) until S simulated "
+        "seconds after boot (default 3)",
+    )
+    p.add_argument(
+        "--boot-time",
+        type=float,
+        default=BOOT_TIME_S,
+        metavar="S",
+        help="heartbeat says MAV_STATE_BOOT and MISSION_COUNT gets NO_SPACE for S simulated "
+        f"seconds after boot, as on ArduPilot (default {BOOT_TIME_S:g})",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="stop after S wall-clock seconds (default: run until Ctrl-C)",
+    )
     p.add_argument("-v", "--verbose", action="store_true", help="log faults and link errors")
     return p
 
@@ -77,18 +112,32 @@ def _vehicle_specs(args: argparse.Namespace) -> list[VehicleSpec]:
             raise F.StubConfigError(f"--vehicle {text!r}: expected KIND:SYSID[:SERVICES], KIND copter or rover")
         # Side by side, 5 m apart, so that their positions differ.
         vlat, vlon = offset(lat, lon, 5.0 * i, 0.0)
-        specs.append(VehicleSpec(kind=kind, sysid=int(sysid_s), lat=vlat, lon=vlon, alt=alt,
-                                 speed=args.speed, name=f"{kind}{sysid_s}",
-                                 services=tuple(s for s in services.split(",") if s)))
+        specs.append(
+            VehicleSpec(
+                kind=kind,
+                sysid=int(sysid_s),
+                lat=vlat,
+                lon=vlon,
+                alt=alt,
+                speed=args.speed,
+                name=f"{kind}{sysid_s}",
+                services=tuple(s for s in services.split(",") if s),
+            )
+        )
     return specs
 
 
 def make_fleet(args: argparse.Namespace) -> StubFleet:
     """The fleet the arguments describe."""
     scenario = F.load_scenario(args.faults) if args.faults else ()
-    common = dict(speedup=args.speedup, faults=scenario, signing_key=load_signing_key(args.signing_key),
-                  ardupilot_legacy=args.ardupilot_legacy, ready_after=args.ready_after,
-                  boot_time=args.boot_time)
+    common = dict(
+        speedup=args.speedup,
+        faults=scenario,
+        signing_key=load_signing_key(args.signing_key),
+        ardupilot_legacy=args.ardupilot_legacy,
+        ready_after=args.ready_after,
+        boot_time=args.boot_time,
+    )
     if args.file:
         if args.vehicle:
             raise F.StubConfigError("give either a mission FILE or --vehicle flags, not both")
@@ -111,10 +160,12 @@ async def _serve(fleet: StubFleet, duration: float | None) -> None:
             url = fleet.link_of(sysid)
             host, port = fleet.address(url)
             payloads = ", ".join(f"{p.service}={p.compid}" for p in v.payloads)
-            print(f"sitl-stub: {v.kind} sysid {sysid}"
-                  f"{' (' + v.spec.name + ')' if v.spec.name else ''} on {url}"
-                  f" [stub socket {host}:{port}]{'; payloads ' + payloads if payloads else ''}",
-                  flush=True)
+            print(
+                f"sitl-stub: {v.kind} sysid {sysid}"
+                f"{' (' + v.spec.name + ')' if v.spec.name else ''} on {url}"
+                f" [stub socket {host}:{port}]{'; payloads ' + payloads if payloads else ''}",
+                flush=True,
+            )
         print(f"sitl-stub: running at speedup {fleet.speedup:g}; Ctrl-C to stop", flush=True)
         with contextlib.suppress(TimeoutError):
             await asyncio.wait_for(stop.wait(), duration)
@@ -124,8 +175,7 @@ async def _serve(fleet: StubFleet, duration: float | None) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `sitl-stub` console script."""
     args = build_parser().parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format="sitl-stub: %(message)s")
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="sitl-stub: %(message)s")
     try:
         fleet = make_fleet(args)
         asyncio.run(_serve(fleet, args.duration))

@@ -101,13 +101,29 @@ class ArmRefused:
     reason: str = "Hardware safety switch"
 
 
-Fault = (LinkLoss | PacketLoss | Duplication | Slow | PayloadFailure | BatteryDrain | BlockedWay | Reboot
-         | MissionDenied | ArmRefused)
+Fault = (
+    LinkLoss
+    | PacketLoss
+    | Duplication
+    | Slow
+    | PayloadFailure
+    | BatteryDrain
+    | BlockedWay
+    | Reboot
+    | MissionDenied
+    | ArmRefused
+)
 
 KINDS: dict[str, type] = {
-    "link_loss": LinkLoss, "packet_loss": PacketLoss, "duplication": Duplication,
-    "slow": Slow, "payload_failure": PayloadFailure, "battery_drain": BatteryDrain,
-    "blocked_way": BlockedWay, "reboot": Reboot, "mission_denied": MissionDenied,
+    "link_loss": LinkLoss,
+    "packet_loss": PacketLoss,
+    "duplication": Duplication,
+    "slow": Slow,
+    "payload_failure": PayloadFailure,
+    "battery_drain": BatteryDrain,
+    "blocked_way": BlockedWay,
+    "reboot": Reboot,
+    "mission_denied": MissionDenied,
     "arm_refused": ArmRefused,
 }
 
@@ -136,8 +152,9 @@ def parse_fault(spec: dict[str, Any], where: str = "fault") -> Fault:
     args = {k: v for k, v in spec.items() if k not in ("kind", "at", "vehicle")}
     unknown = set(args) - set(names)
     if unknown:
-        raise StubConfigError(f"{where}: {kind} has no field(s) {', '.join(sorted(unknown))}"
-                              f" (fields: {', '.join(names) or 'none'})")
+        raise StubConfigError(
+            f"{where}: {kind} has no field(s) {', '.join(sorted(unknown))} (fields: {', '.join(names) or 'none'})"
+        )
     try:
         fault = cls(**args)
     except TypeError as exc:

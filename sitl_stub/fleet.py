@@ -1,14 +1,14 @@
 """A fleet of stub vehicles on their links, on one asyncio loop (or in a background thread).
 
-    fleet = StubFleet.from_mission_file("missions/examples/paper.yaml", speedup=20)
-    async with fleet:
-        ...  # a GCS talks to the vehicles
-        fleet.state(1).mode_name
+fleet = StubFleet.from_mission_file("missions/examples/paper.yaml", speedup=20)
+async with fleet:
+    ...  # a GCS talks to the vehicles
+    fleet.state(1).mode_name
 
-    fleet = StubFleet([VehicleSpec(kind="copter", sysid=1, lat=43.565, lon=1.474)],
-                      link="udpout://127.0.0.1:0").run_in_thread()
-    host, port = fleet.address()   # where the stub listens
-    fleet.close()
+fleet = StubFleet([VehicleSpec(kind="copter", sysid=1, lat=43.565, lon=1.474)],
+                  link="udpout://127.0.0.1:0").run_in_thread()
+host, port = fleet.address()   # where the stub listens
+fleet.close()
 """
 
 from __future__ import annotations
@@ -77,8 +77,10 @@ def load_signing_key(path: str | Path | None = None, environ: Mapping[str, str] 
         p = Path(path)
         if not p.is_file():
             # Never echo the value: it may be the key itself, typed where a file name belongs.
-            raise F.StubConfigError("--signing-key takes a file holding the key (64 hex digits, a passphrase or "
-                                    f"32 bytes), or set ${KEY_ENV}: a key on the command line shows in ps")
+            raise F.StubConfigError(
+                "--signing-key takes a file holding the key (64 hex digits, a passphrase or "
+                f"32 bytes), or set ${KEY_ENV}: a key on the command line shows in ps"
+            )
         return _key_from_file(p)
     value = (os.environ if environ is None else environ).get(KEY_ENV)
     return _key_from_text(value) if value is not None else None
@@ -101,8 +103,9 @@ def parse_signing_key(value: bytes | str | Path | None) -> bytes | None:
         key = b""
     if len(key) != 32:
         # Never echo the value: it may be (most of) a secret.
-        raise F.StubConfigError("signing key must be 64 hex digits, or a file holding 64 hex digits, a "
-                                "passphrase or 32 bytes")
+        raise F.StubConfigError(
+            "signing key must be 64 hex digits, or a file holding 64 hex digits, a passphrase or 32 bytes"
+        )
     return key
 
 
@@ -146,8 +149,13 @@ class StubFleet:
             parsed = parse_link(url)
             if spec.sysid in self.vehicles:
                 raise F.StubConfigError(f"two vehicles with sysid {spec.sysid}")
-            v = SimVehicle(spec, speedup=self.speedup, ready_after=ready_after,
-                           legacy_requests=ardupilot_legacy, boot_time=boot_time)
+            v = SimVehicle(
+                spec,
+                speedup=self.speedup,
+                ready_after=ready_after,
+                legacy_requests=ardupilot_legacy,
+                boot_time=boot_time,
+            )
             self.vehicles[spec.sysid] = v
             if spec.name:
                 self._names[spec.name] = spec.sysid
@@ -164,8 +172,7 @@ class StubFleet:
         self._loop: asyncio.AbstractEventLoop | None = None
         self._thread: threading.Thread | None = None
         self.sim_time = 0.0
-        self.stats = {"sent": 0, "received": 0, "dropped_out": 0, "dropped_in": 0, "duplicated": 0,
-                      "malformed": 0}
+        self.stats = {"sent": 0, "received": 0, "dropped_out": 0, "dropped_in": 0, "duplicated": 0, "malformed": 0}
 
     @classmethod
     def from_mission_file(cls, path: str | Path, *, link: str | None = None, **kwargs) -> StubFleet:
@@ -300,8 +307,9 @@ class StubFleet:
 
         self._in_loop(apply)
 
-    async def wait_until(self, predicate: Callable[[StubFleet], bool], timeout: float = 20.0,
-                         interval: float = 0.05) -> None:
+    async def wait_until(
+        self, predicate: Callable[[StubFleet], bool], timeout: float = 20.0, interval: float = 0.05
+    ) -> None:
         """Poll `predicate(self)` until true; TimeoutError after `timeout` wall seconds."""
         deadline = time.monotonic() + timeout
         while not predicate(self):
@@ -323,11 +331,9 @@ class StubFleet:
         """Vehicles a fault applies to; a payload failure for 'all' hits those that have it."""
         sysids = self._resolve(who)
         if isinstance(fault, F.PayloadFailure) and fault.service is not None:
-            having = [s for s in sysids
-                      if any(p.service == fault.service for p in self.vehicles[s].payloads)]
+            having = [s for s in sysids if any(p.service == fault.service for p in self.vehicles[s].payloads)]
             if not having or (who is not None and len(having) != len(sysids)):
-                raise F.StubConfigError(f"no payload {fault.service!r} on vehicle(s) "
-                                        f"{', '.join(map(str, sysids))}")
+                raise F.StubConfigError(f"no payload {fault.service!r} on vehicle(s) {', '.join(map(str, sysids))}")
             return having
         return sysids
 

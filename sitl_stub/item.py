@@ -61,15 +61,22 @@ class Item:
                 raise ValueError(f"MISSION_ITEM refused with MAV_MISSION_RESULT {got}")
             return got
         return cls(
-            seq=msg.seq, frame=msg.frame, command=msg.command, current=msg.current,
-            autocontinue=msg.autocontinue, param1=msg.param1, param2=msg.param2,
-            param3=msg.param3, param4=msg.param4, x=msg.x, y=msg.y, z=msg.z,
+            seq=msg.seq,
+            frame=msg.frame,
+            command=msg.command,
+            current=msg.current,
+            autocontinue=msg.autocontinue,
+            param1=msg.param1,
+            param2=msg.param2,
+            param3=msg.param3,
+            param4=msg.param4,
+            x=msg.x,
+            y=msg.y,
+            z=msg.z,
             mission_type=msg.mission_type,
         )
 
-    def to_message(
-        self, target_system: int, target_component: int, *, legacy: bool = False
-    ) -> mavlink.MAVLink_message:
+    def to_message(self, target_system: int, target_component: int, *, legacy: bool = False) -> mavlink.MAVLink_message:
         """MISSION_ITEM_INT (or MISSION_ITEM when answering a legacy MISSION_REQUEST)."""
         if legacy:
             if self.command in XY_NOT_POSITION:
@@ -77,14 +84,38 @@ class Item:
             else:  # int32 degE7 times 1.0e-7f, in float arithmetic
                 x, y = f32(f32(self.x) * f32(1e-7)), f32(f32(self.y) * f32(1e-7))
             return mavlink.MAVLink_mission_item_message(
-                target_system, target_component, self.seq, self.frame, self.command,
-                self.current, self.autocontinue, self.param1, self.param2, self.param3,
-                self.param4, x, y, self.z, self.mission_type,
+                target_system,
+                target_component,
+                self.seq,
+                self.frame,
+                self.command,
+                self.current,
+                self.autocontinue,
+                self.param1,
+                self.param2,
+                self.param3,
+                self.param4,
+                x,
+                y,
+                self.z,
+                self.mission_type,
             )
         return mavlink.MAVLink_mission_item_int_message(
-            target_system, target_component, self.seq, self.frame, self.command,
-            self.current, self.autocontinue, self.param1, self.param2, self.param3,
-            self.param4, self.x, self.y, self.z, self.mission_type,
+            target_system,
+            target_component,
+            self.seq,
+            self.frame,
+            self.command,
+            self.current,
+            self.autocontinue,
+            self.param1,
+            self.param2,
+            self.param3,
+            self.param4,
+            self.x,
+            self.y,
+            self.z,
+            self.mission_type,
         )
 
 
@@ -106,7 +137,17 @@ def from_legacy(msg: mavlink.MAVLink_message) -> Item | int:
         xi = c_int(f32(f32(x) * f32(1e7)), 32, signed=True)
         yi = c_int(f32(f32(y) * f32(1e7)), 32, signed=True)
     return Item(
-        seq=msg.seq, frame=msg.frame, command=msg.command, current=msg.current,
-        autocontinue=msg.autocontinue, param1=msg.param1, param2=msg.param2, param3=msg.param3,
-        param4=msg.param4, x=xi, y=yi, z=msg.z, mission_type=msg.mission_type,
+        seq=msg.seq,
+        frame=msg.frame,
+        command=msg.command,
+        current=msg.current,
+        autocontinue=msg.autocontinue,
+        param1=msg.param1,
+        param2=msg.param2,
+        param3=msg.param3,
+        param4=msg.param4,
+        x=xi,
+        y=yi,
+        z=msg.z,
+        mission_type=msg.mission_type,
     )

@@ -88,5 +88,4 @@ def step_towards(
     vd = -dz_move / dt if dt > 0 else 0.0
     remaining = goal - move
     arrived = remaining <= 1e-6 and abs(target.alt - alt) < 1e-6
-    return Motion(position=Position(lat=lat, lon=lon, alt=alt), vn=vn, ve=ve, vd=vd,
-                  heading=heading, arrived=arrived)
+    return Motion(position=Position(lat=lat, lon=lon, alt=alt), vn=vn, ve=ve, vd=vd, heading=heading, arrived=arrived)

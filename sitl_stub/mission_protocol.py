@@ -75,8 +75,7 @@ _INFO, _WARNING = mavlink.MAV_SEVERITY_INFO, mavlink.MAV_SEVERITY_WARNING
 class MissionServer:
     """Stores the mission, fence and rally lists of one vehicle and serves the protocol."""
 
-    def __init__(self, *, sysid: int, compid: int = 1, legacy_requests: bool = False,
-                 home: Item | None = None) -> None:
+    def __init__(self, *, sysid: int, compid: int = 1, legacy_requests: bool = False, home: Item | None = None) -> None:
         self.sysid = sysid
         self.compid = compid
         self.legacy_requests = legacy_requests
@@ -125,8 +124,9 @@ class MissionServer:
         # (MissionItemProtocol_Waypoints::get_item compares cmd.id with the index), so in
         # practice downloads read current=0; reproduced as it is.
         nav = self.nav_index
-        return tuple(replace(it, current=int(nav is not None and it.command == nav))
-                     for it in (self._home_item(), *stored[1:]))
+        return tuple(
+            replace(it, current=int(nav is not None and it.command == nav)) for it in (self._home_item(), *stored[1:])
+        )
 
     def item(self, seq: int) -> Item | None:
         """One stored mission item (seq 0: home), or None past the end."""
@@ -163,9 +163,17 @@ class MissionServer:
         out = Step()
         kind = msg.get_type()
         peer = (msg.get_srcSystem(), msg.get_srcComponent())
-        if kind in ("MISSION_REQUEST_LIST", "MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM",
-                    "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK",
-                    "MISSION_CLEAR_ALL", "MISSION_WRITE_PARTIAL_LIST"):
+        if kind in (
+            "MISSION_REQUEST_LIST",
+            "MISSION_COUNT",
+            "MISSION_ITEM_INT",
+            "MISSION_ITEM",
+            "MISSION_REQUEST_INT",
+            "MISSION_REQUEST",
+            "MISSION_ACK",
+            "MISSION_CLEAR_ALL",
+            "MISSION_WRITE_PARTIAL_LIST",
+        ):
             mtype = getattr(msg, "mission_type", MISSION)
             if mtype not in LIST_TYPES and not (kind == "MISSION_CLEAR_ALL" and mtype == ALL):
                 out.send.append(self._ack(peer, mavlink.MAV_MISSION_UNSUPPORTED, mtype))
@@ -265,8 +273,9 @@ class MissionServer:
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
             self._complete_texts(mtype, out)
             return
-        self._upload = _Upload(peer=peer, mission_type=mtype, first=0, count=msg.count,
-                               partial=False, expected=0, last_heard=now)
+        self._upload = _Upload(
+            peer=peer, mission_type=mtype, first=0, count=msg.count, partial=False, expected=0, last_heard=now
+        )
         out.send.append(self._request(self._upload, now))
 
     def _truncate(self, mtype: int, count: int, out: Step) -> None:
@@ -286,8 +295,9 @@ class MissionServer:
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_ERROR, mtype))
             out.texts.append((_WARNING, "Flight plan update rejected"))
             return
-        self._upload = _Upload(peer=peer, mission_type=mtype, first=start, count=end + 1,
-                               partial=True, expected=start, last_heard=now)
+        self._upload = _Upload(
+            peer=peer, mission_type=mtype, first=start, count=end + 1, partial=True, expected=start, last_heard=now
+        )
         if mtype == FENCE:  # rewritten in a copy, kept once complete and valid
             self._upload.fence = list(self._lists[FENCE])
         out.send.append(self._request(self._upload, now))
@@ -296,8 +306,13 @@ class MissionServer:
         up = self._upload
         if up is None or up.peer != peer or up.mission_type != mtype:
             recent = self._recent
-            if (recent is not None and recent[0] == peer and recent[1] == mtype
-                    and recent[2] == msg.seq and now - recent[3] < RECENT_ACK_S):
+            if (
+                recent is not None
+                and recent[0] == peer
+                and recent[1] == mtype
+                and recent[2] == msg.seq
+                and now - recent[3] < RECENT_ACK_S
+            ):
                 # The GCS missed our final ACK and resent its last item: ACK again.
                 out.send.append(self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
             return
@@ -349,8 +364,11 @@ class MissionServer:
         """An upload stopped before its end: the list holds what was written (a mix)."""
         self._upload = None
         if up.mission_type != FENCE and (up.expected > up.first or not up.partial):
-            out.events.append(ListChanged(mission_type=up.mission_type, how="refused",
-                                          start=up.first, end=max(up.first, up.expected - 1)))
+            out.events.append(
+                ListChanged(
+                    mission_type=up.mission_type, how="refused", start=up.first, end=max(up.first, up.expected - 1)
+                )
+            )
 
     def _commit(self, up: _Upload, out: Step, now: float) -> None:
         self._upload = None
@@ -385,8 +403,11 @@ class MissionServer:
     def _request(self, up: _Upload, now: float) -> mavlink.MAVLink_message:
         up.last_request = now
         self.stats["requests_sent"] += 1
-        cls = (mavlink.MAVLink_mission_request_message if self.legacy_requests
-               else mavlink.MAVLink_mission_request_int_message)
+        cls = (
+            mavlink.MAVLink_mission_request_message
+            if self.legacy_requests
+            else mavlink.MAVLink_mission_request_int_message
+        )
         return cls(up.peer[0], up.peer[1], up.expected, up.mission_type)
 
     def _ack(self, peer: tuple[int, int], result: int, mtype: int) -> mavlink.MAVLink_message:

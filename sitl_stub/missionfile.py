@@ -56,8 +56,9 @@ def parse_vehicles(data: Any, source: str = "mission") -> tuple[VehicleSpec, ...
         start = v.get("start")
         if start is not None:
             if start not in points:
-                raise StubConfigError(f"{where}.start: unknown point {start!r} (map.points has "
-                                      f"{', '.join(map(str, points)) or 'none'})")
+                raise StubConfigError(
+                    f"{where}.start: unknown point {start!r} (map.points has {', '.join(map(str, points)) or 'none'})"
+                )
             p = points[start]
             if not isinstance(p, list | tuple) or len(p) != 2:
                 raise StubConfigError(f"{source}: map.points.{start}: expected [east_m, north_m]")
@@ -74,17 +75,27 @@ def parse_vehicles(data: Any, source: str = "mission") -> tuple[VehicleSpec, ...
         if payloads is not None and not isinstance(payloads, dict):
             raise StubConfigError(f"{where}.payloads: expected a mapping service -> component id")
         try:
-            specs.append(VehicleSpec(kind=kind, sysid=sysid, lat=lat, lon=lon, alt=alt0,
-                                     speed=speed, name=str(name), services=tuple(services),
-                                     payloads=payloads, link=link))
+            specs.append(
+                VehicleSpec(
+                    kind=kind,
+                    sysid=sysid,
+                    lat=lat,
+                    lon=lon,
+                    alt=alt0,
+                    speed=speed,
+                    name=str(name),
+                    services=tuple(services),
+                    payloads=payloads,
+                    link=link,
+                )
+            )
         except StubConfigError as exc:
             raise StubConfigError(f"{where}: {exc}") from None
     seen: dict[tuple[str | None, int], str] = {}
     for s in specs:
         key = (s.link, s.sysid)
         if key in seen:
-            raise StubConfigError(f"{source}: vehicles {seen[key]} and {s.name} share sysid "
-                                  f"{s.sysid} on the same link")
+            raise StubConfigError(f"{source}: vehicles {seen[key]} and {s.name} share sysid {s.sysid} on the same link")
         seen[key] = s.name or ""
     return tuple(specs)
 

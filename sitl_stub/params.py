@@ -28,18 +28,31 @@ class Param:
 
 
 # MAV_SYSID is 4.7's name (SYSID_THISMAV before)
-COPTER = (Param(name="MAV_SYSID", type=INT16), Param(name="FRAME_CLASS", type=INT8),
-          Param(name="WPNAV_SPEED", type=REAL32, writable=True),
-          Param(name="WPNAV_SPEED_UP", type=REAL32), Param(name="WPNAV_SPEED_DN", type=REAL32),
-          Param(name="WPNAV_RADIUS", type=REAL32), Param(name="RTL_ALT", type=INT16),
-          Param(name="BATT_CAPACITY", type=INT16), Param(name="MIS_TOTAL", type=INT16),
-          Param(name="AUTO_OPTIONS", type=INT32, writable=True),
-          Param(name="DISARM_DELAY", type=INT8, writable=True), Param(name="FENCE_TOTAL", type=INT8),
-          Param(name="RALLY_TOTAL", type=INT8))
-ROVER = (Param(name="MAV_SYSID", type=INT16), Param(name="FRAME_CLASS", type=INT8),
-         Param(name="WP_SPEED", type=REAL32, writable=True), Param(name="WP_RADIUS", type=REAL32),
-         Param(name="BATT_CAPACITY", type=INT16), Param(name="MIS_TOTAL", type=INT16),
-         Param(name="FENCE_TOTAL", type=INT8), Param(name="RALLY_TOTAL", type=INT8))
+COPTER = (
+    Param(name="MAV_SYSID", type=INT16),
+    Param(name="FRAME_CLASS", type=INT8),
+    Param(name="WPNAV_SPEED", type=REAL32, writable=True),
+    Param(name="WPNAV_SPEED_UP", type=REAL32),
+    Param(name="WPNAV_SPEED_DN", type=REAL32),
+    Param(name="WPNAV_RADIUS", type=REAL32),
+    Param(name="RTL_ALT", type=INT16),
+    Param(name="BATT_CAPACITY", type=INT16),
+    Param(name="MIS_TOTAL", type=INT16),
+    Param(name="AUTO_OPTIONS", type=INT32, writable=True),
+    Param(name="DISARM_DELAY", type=INT8, writable=True),
+    Param(name="FENCE_TOTAL", type=INT8),
+    Param(name="RALLY_TOTAL", type=INT8),
+)
+ROVER = (
+    Param(name="MAV_SYSID", type=INT16),
+    Param(name="FRAME_CLASS", type=INT8),
+    Param(name="WP_SPEED", type=REAL32, writable=True),
+    Param(name="WP_RADIUS", type=REAL32),
+    Param(name="BATT_CAPACITY", type=INT16),
+    Param(name="MIS_TOTAL", type=INT16),
+    Param(name="FENCE_TOTAL", type=INT8),
+    Param(name="RALLY_TOTAL", type=INT8),
+)
 
 
 class ParamTable:
@@ -53,8 +66,9 @@ class ParamTable:
     def value(self, index: int) -> mavlink.MAVLink_message:
         """PARAM_VALUE of the parameter at `index`."""
         p = self.params[index]
-        return mavlink.MAVLink_param_value_message(p.name.encode(), float(self._read(p.name)), p.type,
-                                                   len(self.params), index)
+        return mavlink.MAVLink_param_value_message(
+            p.name.encode(), float(self._read(p.name)), p.type, len(self.params), index
+        )
 
     def handle(self, msg: mavlink.MAVLink_message) -> list[mavlink.MAVLink_message]:
         """Answer PARAM_REQUEST_LIST, PARAM_REQUEST_READ and PARAM_SET."""

@@ -1,9 +1,9 @@
 """A tiny GCS-side MAVLink peer over UDP on the pymavlink codec, for tests and scripts.
 
-    async with await MavPeer.bind() as gcs:    # a GCS listening on 127.0.0.1:<port>
-        fleet = StubFleet(..., link=f"udpin://127.0.0.1:{gcs.port}")
-        hb = await gcs.recv("HEARTBEAT", lambda m: m.get_srcSystem() == 1)
-        gcs.ask(1, "GLOBAL_POSITION_INT", "MISSION_CURRENT")  # nothing else comes unasked
+async with await MavPeer.bind() as gcs:    # a GCS listening on 127.0.0.1:<port>
+    fleet = StubFleet(..., link=f"udpin://127.0.0.1:{gcs.port}")
+    hb = await gcs.recv("HEARTBEAT", lambda m: m.get_srcSystem() == 1)
+    gcs.ask(1, "GLOBAL_POSITION_INT", "MISSION_CURRENT")  # nothing else comes unasked
 """
 
 from __future__ import annotations
@@ -21,8 +21,9 @@ from sitl_stub.transport import Encoder, make_parser
 class MavPeer(asyncio.DatagramProtocol):
     """Sends as (sysid, compid) and keeps every decoded message it receives."""
 
-    def __init__(self, *, sysid: int = 255, compid: int = 190, key: bytes | None = None,
-                 remote: tuple[str, int] | None = None) -> None:
+    def __init__(
+        self, *, sysid: int = 255, compid: int = 190, key: bytes | None = None, remote: tuple[str, int] | None = None
+    ) -> None:
         self._enc = Encoder(sysid, compid, key)
         self._parser = make_parser(key)
         self.remote = remote
@@ -70,8 +71,11 @@ class MavPeer(asyncio.DatagramProtocol):
 
     def heartbeat(self) -> None:
         """Send a GCS heartbeat."""
-        self.send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID,
-                                                    0, 0, mavlink.MAV_STATE_ACTIVE, 3))
+        self.send(
+            mavlink.MAVLink_heartbeat_message(
+                mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3
+            )
+        )
 
     def command(self, target: int, command: int, *params: float, target_component: int = 1) -> None:
         """Send COMMAND_LONG with up to seven params."""
@@ -87,14 +91,20 @@ class MavPeer(asyncio.DatagramProtocol):
             msgid = getattr(mavlink, f"MAVLINK_MSG_ID_{kind}")
             self.command(target, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msgid, 1e6 / hz)
 
-    def of(self, kind: str, cond: Callable[[mavlink.MAVLink_message], bool] | None = None,
-           since: int = 0) -> list[mavlink.MAVLink_message]:
+    def of(
+        self, kind: str, cond: Callable[[mavlink.MAVLink_message], bool] | None = None, since: int = 0
+    ) -> list[mavlink.MAVLink_message]:
         """Received messages of a type (from index `since`) matching `cond`."""
-        return [m for m in self.received[since:]
-                if m.get_type() == kind and (cond is None or cond(m))]
+        return [m for m in self.received[since:] if m.get_type() == kind and (cond is None or cond(m))]
 
-    async def recv(self, kind: str, cond: Callable[[mavlink.MAVLink_message], bool] | None = None,
-                   *, timeout: float = 20.0, since: int | None = None) -> mavlink.MAVLink_message:
+    async def recv(
+        self,
+        kind: str,
+        cond: Callable[[mavlink.MAVLink_message], bool] | None = None,
+        *,
+        timeout: float = 20.0,
+        since: int | None = None,
+    ) -> mavlink.MAVLink_message:
         """The first message of a type matching `cond` after index `since` (default: now)."""
         start = len(self.received) if since is None else since
         deadline = time.monotonic() + timeout
@@ -115,11 +125,16 @@ class MavPeer(asyncio.DatagramProtocol):
         Until then ArduPilot refuses missions ("Only 0 items are supported") and arming.
         """
         booting = (mavlink.MAV_STATE_UNINIT, mavlink.MAV_STATE_BOOT, mavlink.MAV_STATE_CALIBRATING)
-        return await self.recv("HEARTBEAT", lambda m: m.get_srcSystem() == sysid and m.get_srcComponent() == 1
-                               and m.system_status not in booting, since=0, timeout=timeout)
+        return await self.recv(
+            "HEARTBEAT",
+            lambda m: m.get_srcSystem() == sysid and m.get_srcComponent() == 1 and m.system_status not in booting,
+            since=0,
+            timeout=timeout,
+        )
 
-    async def upload(self, target: int, items: list[mavlink.MAVLink_message], *,
-                     mission_type: int = 0, timeout: float = 20.0) -> int:
+    async def upload(
+        self, target: int, items: list[mavlink.MAVLink_message], *, mission_type: int = 0, timeout: float = 20.0
+    ) -> int:
         """Upload MISSION_ITEM_INT messages (answering either request kind); the ACK's result."""
         since = len(self.received)
         self.send(mavlink.MAVLink_mission_count_message(target, 1, len(items), mission_type))

@@ -190,10 +190,12 @@ COMMANDS: dict[int, Command] = {
     C.MAV_CMD_DO_SET_ROI_LOCATION: _c(None, True, _each(U16)),
     C.MAV_CMD_DO_SET_ROI_NONE: _c(None, False, _each(U16)),
     C.MAV_CMD_DO_SET_ROI: _c("SetROI", True, _each(U16)),
-    C.MAV_CMD_DO_DIGICAM_CONFIGURE: _c("DigiCamCfg", False, _each(U8, U16, U8, U8),
-                                       lambda x, y, z: (c_int(x, 8), c_int(y, 8), f32(z))),
-    C.MAV_CMD_DO_DIGICAM_CONTROL: _c("DigiCamCtrl", False, _each(U8, U8, I8, U8),
-                                     lambda x, y, z: (c_int(x, 8), c_int(y, 8), 0.0)),
+    C.MAV_CMD_DO_DIGICAM_CONFIGURE: _c(
+        "DigiCamCfg", False, _each(U8, U16, U8, U8), lambda x, y, z: (c_int(x, 8), c_int(y, 8), f32(z))
+    ),
+    C.MAV_CMD_DO_DIGICAM_CONTROL: _c(
+        "DigiCamCtrl", False, _each(U8, U8, I8, U8), lambda x, y, z: (c_int(x, 8), c_int(y, 8), 0.0)
+    ),
     # the mount's mode (MAV_MOUNT_MODE_MAVLINK_TARGETING) comes back in z
     C.MAV_CMD_DO_MOUNT_CONTROL: _c("MountControl", False, _each(F, F, F), lambda x, y, z: (0, 0, 2.0)),
     C.MAV_CMD_DO_SET_CAM_TRIGG_DIST: _c("SetCamTrigDst", False, _each(F, Z, U8)),
@@ -215,18 +217,24 @@ COMMANDS: dict[int, Command] = {
     C.MAV_CMD_JUMP_TAG: _c(None, False, _each(U16)),
     C.MAV_CMD_DO_JUMP_TAG: _c(None, False, _each(U16, I16)),
     # gimbal manager flags in x, the gimbal id in z
-    C.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW: _c("GimbalPitchYaw", False, _each(I8, I16, I8, I8),
-                                             lambda x, y, z: (c_int(x, 8), 0, float(c_int(z, 8)))),
+    C.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW: _c(
+        "GimbalPitchYaw", False, _each(I8, I16, I8, I8), lambda x, y, z: (c_int(x, 8), 0, float(c_int(z, 8)))
+    ),
     C.MAV_CMD_IMAGE_START_CAPTURE: _c("ImageStartCapture", False, _each(U8, F, U16, U16)),
     C.MAV_CMD_IMAGE_STOP_CAPTURE: _c(None, False, _each(U16)),
     C.MAV_CMD_VIDEO_START_CAPTURE: _c(None, False, _each(U8)),
     C.MAV_CMD_VIDEO_STOP_CAPTURE: _c(None, False, _each(U8)),
     C.MAV_CMD_DO_VTOL_TRANSITION: _c("VTOLTransition", False, _each(U8)),
     C.MAV_CMD_DO_WINCH: _c("Winch", False, _each(U8, U8, F, F)),
-    C.MAV_CMD_NAV_SCRIPT_TIME: _c("NavScriptTime", False, _each(U8, U8, _f16, _f16),
-                                  lambda x, y, z: (c_int(x, 16, signed=True), c_int(y, 16, signed=True), 0.0)),
-    C.MAV_CMD_NAV_ATTITUDE_TIME: _c("NavAttitudeTime", False, _attitude_time,
-                                    lambda x, y, z: (c_int(x, 16, signed=True), 0, 0.0)),
+    C.MAV_CMD_NAV_SCRIPT_TIME: _c(
+        "NavScriptTime",
+        False,
+        _each(U8, U8, _f16, _f16),
+        lambda x, y, z: (c_int(x, 16, signed=True), c_int(y, 16, signed=True), 0.0),
+    ),
+    C.MAV_CMD_NAV_ATTITUDE_TIME: _c(
+        "NavAttitudeTime", False, _attitude_time, lambda x, y, z: (c_int(x, 16, signed=True), 0, 0.0)
+    ),
 }
 
 # params that may be NaN (AP_Mission::sanity_check_params; 4.7 adds LOITER_UNLIM's yaw)
@@ -244,14 +252,27 @@ _RELATIVE = frozenset({C.MAV_FRAME_GLOBAL_RELATIVE_ALT, C.MAV_FRAME_GLOBAL_RELAT
 _TERRAIN = frozenset({C.MAV_FRAME_GLOBAL_TERRAIN_ALT, C.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT})
 
 # commands whose execution AP_Mission verifies itself: they never report MISSION_ITEM_REACHED
-SELF_VERIFIED = frozenset({
-    C.MAV_CMD_DO_GRIPPER, C.MAV_CMD_DO_SET_SERVO, C.MAV_CMD_DO_SET_RELAY, C.MAV_CMD_DO_REPEAT_SERVO,
-    C.MAV_CMD_DO_REPEAT_RELAY, C.MAV_CMD_DO_DIGICAM_CONFIGURE, C.MAV_CMD_DO_DIGICAM_CONTROL,
-    C.MAV_CMD_DO_SET_CAM_TRIGG_DIST, C.MAV_CMD_DO_PARACHUTE, C.MAV_CMD_DO_SET_RESUME_REPEAT_DIST,
-    C.MAV_CMD_IMAGE_START_CAPTURE, C.MAV_CMD_IMAGE_STOP_CAPTURE, C.MAV_CMD_VIDEO_START_CAPTURE,
-    C.MAV_CMD_VIDEO_STOP_CAPTURE, C.MAV_CMD_SET_CAMERA_ZOOM, C.MAV_CMD_SET_CAMERA_FOCUS,
-    C.MAV_CMD_SET_CAMERA_SOURCE,
-})
+SELF_VERIFIED = frozenset(
+    {
+        C.MAV_CMD_DO_GRIPPER,
+        C.MAV_CMD_DO_SET_SERVO,
+        C.MAV_CMD_DO_SET_RELAY,
+        C.MAV_CMD_DO_REPEAT_SERVO,
+        C.MAV_CMD_DO_REPEAT_RELAY,
+        C.MAV_CMD_DO_DIGICAM_CONFIGURE,
+        C.MAV_CMD_DO_DIGICAM_CONTROL,
+        C.MAV_CMD_DO_SET_CAM_TRIGG_DIST,
+        C.MAV_CMD_DO_PARACHUTE,
+        C.MAV_CMD_DO_SET_RESUME_REPEAT_DIST,
+        C.MAV_CMD_IMAGE_START_CAPTURE,
+        C.MAV_CMD_IMAGE_STOP_CAPTURE,
+        C.MAV_CMD_VIDEO_START_CAPTURE,
+        C.MAV_CMD_VIDEO_STOP_CAPTURE,
+        C.MAV_CMD_SET_CAMERA_ZOOM,
+        C.MAV_CMD_SET_CAMERA_FOCUS,
+        C.MAV_CMD_SET_CAMERA_SOURCE,
+    }
+)
 
 MAX_ITEMS = {C.MAV_MISSION_TYPE_MISSION: 650, C.MAV_MISSION_TYPE_FENCE: 70, C.MAV_MISSION_TYPE_RALLY: 46}
 
@@ -315,11 +336,15 @@ def mission_text(command: int) -> str | None:
 
 # -- fences (AC_PolyFence_loader) and rally points (AP_Rally) ---------------------------------
 
-FENCE_COMMANDS = frozenset({
-    C.MAV_CMD_NAV_FENCE_RETURN_POINT, C.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-    C.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION, C.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION,
-    C.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
-})
+FENCE_COMMANDS = frozenset(
+    {
+        C.MAV_CMD_NAV_FENCE_RETURN_POINT,
+        C.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+        C.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+        C.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION,
+        C.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
+    }
+)
 VERTICES = (C.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, C.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION)
 _CIRCLES = (C.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, C.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION)
 _GEO_FRAMES = _ABSOLUTE - {C.MAV_FRAME_MISSION} | _RELATIVE | _TERRAIN
@@ -338,8 +363,9 @@ def store_fence(item: Item) -> Item | int:
         if not math.isfinite(v):
             return C.MAV_MISSION_INVALID_PARAM1 + i
     p1 = _u8(item.param1) if item.command in VERTICES else f32(item.param1) if item.command in _CIRCLES else 0.0
-    return replace(item, frame=C.MAV_FRAME_GLOBAL, current=0, autocontinue=0, param1=p1, param2=0.0,
-                   param3=0.0, param4=0.0, z=0.0)
+    return replace(
+        item, frame=C.MAV_FRAME_GLOBAL, current=0, autocontinue=0, param1=p1, param2=0.0, param3=0.0, param4=0.0, z=0.0
+    )
 
 
 def check_fence(items: Sequence[Item]) -> str | None:
@@ -353,7 +379,7 @@ def check_fence(items: Sequence[Item]) -> str | None:
             n = int(it.param1)
             if n < 3:
                 return f"Invalid vertex count ({n})"
-            group = items[i:i + n]
+            group = items[i : i + n]
             if len(group) != n or any(g.command != it.command or int(g.param1) != n for g in group):
                 return "Incorrect item count"
             if not all(check_lat(g.x) and check_lng(g.y) for g in group):
@@ -367,7 +393,8 @@ def check_fence(items: Sequence[Item]) -> str | None:
 
 
 _RALLY_FRAME = {
-    C.MAV_FRAME_GLOBAL: C.MAV_FRAME_GLOBAL, C.MAV_FRAME_GLOBAL_INT: C.MAV_FRAME_GLOBAL,
+    C.MAV_FRAME_GLOBAL: C.MAV_FRAME_GLOBAL,
+    C.MAV_FRAME_GLOBAL_INT: C.MAV_FRAME_GLOBAL,
     C.MAV_FRAME_GLOBAL_RELATIVE_ALT: C.MAV_FRAME_GLOBAL_RELATIVE_ALT,
     C.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: C.MAV_FRAME_GLOBAL_RELATIVE_ALT,
     C.MAV_FRAME_GLOBAL_TERRAIN_ALT: C.MAV_FRAME_GLOBAL_TERRAIN_ALT,
@@ -388,9 +415,21 @@ def store_rally(item: Item) -> Item | int:
         return C.MAV_MISSION_INVALID_PARAM6_Y
     if not abs(item.z) <= 32767:  # NaN too (SITL aborts on it)
         return C.MAV_MISSION_INVALID_PARAM7
-    return replace(item, frame=frame, current=0, autocontinue=0, param1=0.0, param2=0.0, param3=0.0,
-                   param4=0.0, z=float(int(item.z)))
+    return replace(
+        item,
+        frame=frame,
+        current=0,
+        autocontinue=0,
+        param1=0.0,
+        param2=0.0,
+        param3=0.0,
+        param4=0.0,
+        z=float(int(item.z)),
+    )
 
 
-STORE = {C.MAV_MISSION_TYPE_MISSION: store_mission, C.MAV_MISSION_TYPE_FENCE: store_fence,
-         C.MAV_MISSION_TYPE_RALLY: store_rally}
+STORE = {
+    C.MAV_MISSION_TYPE_MISSION: store_mission,
+    C.MAV_MISSION_TYPE_FENCE: store_fence,
+    C.MAV_MISSION_TYPE_RALLY: store_rally,
+}

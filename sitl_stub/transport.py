@@ -178,8 +178,14 @@ class PeerBindings:
     new one takes the place of the quietest binding that has been silent `quiet` seconds, else waits.
     """
 
-    def __init__(self, fixed: tuple | None, *, quiet: float = REBIND_QUIET_S, limit: int = MAX_UDP_PEERS,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        fixed: tuple | None,
+        *,
+        quiet: float = REBIND_QUIET_S,
+        limit: int = MAX_UDP_PEERS,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.fixed, self.quiet, self.limit, self._clock = fixed, quiet, limit, clock
         self._bound: dict[int, tuple] = {}
         self._heard: dict[int, float] = {}
@@ -202,12 +208,18 @@ class PeerBindings:
                 self.ignored += 1
                 return False
             if bound is not None:
-                log.info("sysid %d now speaks from %s (was %s, silent for %.1f s)", sysid, addr, bound,
-                         now - self._heard[sysid])
+                log.info(
+                    "sysid %d now speaks from %s (was %s, silent for %.1f s)",
+                    sysid,
+                    addr,
+                    bound,
+                    now - self._heard[sysid],
+                )
             self._bound[sysid], self._heard[sysid] = addr, now
             self._warned.pop(sysid, None)
-            self.addresses = tuple(dict.fromkeys(
-                ([self.fixed] if self.fixed is not None else []) + list(self._bound.values())))
+            self.addresses = tuple(
+                dict.fromkeys(([self.fixed] if self.fixed is not None else []) + list(self._bound.values()))
+            )
             return True
         self.ignored += 1
         if self._warned.get(sysid) != addr:
@@ -216,8 +228,11 @@ class PeerBindings:
         return False
 
     def _evict(self, now: float) -> bool:
-        quiet = [(self._heard[s], s) for s, a in self._bound.items()
-                 if a != self.fixed and now - self._heard[s] >= self.quiet]
+        quiet = [
+            (self._heard[s], s)
+            for s, a in self._bound.items()
+            if a != self.fixed and now - self._heard[s] >= self.quiet
+        ]
         if not quiet:
             return False
         _, sysid = min(quiet)

@@ -25,10 +25,28 @@ from sitl_stub.kinematics import Position, horizontal_distance, step_towards
 from sitl_stub.mission_protocol import MISSION, Item, ListChanged, MissionServer
 from sitl_stub.params import ParamTable
 
-COPTER_MODES = {"STABILIZE": 0, "ALT_HOLD": 2, "AUTO": 3, "GUIDED": 4, "LOITER": 5,
-                "RTL": 6, "LAND": 9, "POSHOLD": 16, "BRAKE": 17}
-ROVER_MODES = {"MANUAL": 0, "ACRO": 1, "STEERING": 3, "HOLD": 4, "LOITER": 5,
-               "AUTO": 10, "RTL": 11, "SMART_RTL": 12, "GUIDED": 15}
+COPTER_MODES = {
+    "STABILIZE": 0,
+    "ALT_HOLD": 2,
+    "AUTO": 3,
+    "GUIDED": 4,
+    "LOITER": 5,
+    "RTL": 6,
+    "LAND": 9,
+    "POSHOLD": 16,
+    "BRAKE": 17,
+}
+ROVER_MODES = {
+    "MANUAL": 0,
+    "ACRO": 1,
+    "STEERING": 3,
+    "HOLD": 4,
+    "LOITER": 5,
+    "AUTO": 10,
+    "RTL": 11,
+    "SMART_RTL": 12,
+    "GUIDED": 15,
+}
 ROVER_INITIALISING = 16  # the mode a rover's heartbeat shows while it boots
 KINDS = {"copter": mavlink.MAV_TYPE_QUADROTOR, "rover": mavlink.MAV_TYPE_GROUND_ROVER}
 DEFAULT_SPEED = {"copter": 10.0, "rover": 4.0}
@@ -59,27 +77,71 @@ COPTER_NOT_ARMABLE = frozenset({"RTL", "LAND"})  # and AUTO, unless AUTO_OPTIONS
 
 # nav commands each vehicle's mode_auto starts; any other is skipped at once
 NAV_SUPPORTED = {
-    "copter": frozenset({C.MAV_CMD_NAV_TAKEOFF, C.MAV_CMD_NAV_WAYPOINT, C.MAV_CMD_NAV_SPLINE_WAYPOINT,
-                         C.MAV_CMD_NAV_LOITER_UNLIM, C.MAV_CMD_NAV_LOITER_TIME, C.MAV_CMD_NAV_LOITER_TURNS,
-                         C.MAV_CMD_NAV_LAND, C.MAV_CMD_NAV_RETURN_TO_LAUNCH, C.MAV_CMD_NAV_DELAY}),
-    "rover": frozenset({C.MAV_CMD_NAV_WAYPOINT, C.MAV_CMD_NAV_LOITER_UNLIM, C.MAV_CMD_NAV_LOITER_TIME,
-                        C.MAV_CMD_NAV_LOITER_TURNS, C.MAV_CMD_NAV_RETURN_TO_LAUNCH, C.MAV_CMD_NAV_DELAY}),
+    "copter": frozenset(
+        {
+            C.MAV_CMD_NAV_TAKEOFF,
+            C.MAV_CMD_NAV_WAYPOINT,
+            C.MAV_CMD_NAV_SPLINE_WAYPOINT,
+            C.MAV_CMD_NAV_LOITER_UNLIM,
+            C.MAV_CMD_NAV_LOITER_TIME,
+            C.MAV_CMD_NAV_LOITER_TURNS,
+            C.MAV_CMD_NAV_LAND,
+            C.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+            C.MAV_CMD_NAV_DELAY,
+        }
+    ),
+    "rover": frozenset(
+        {
+            C.MAV_CMD_NAV_WAYPOINT,
+            C.MAV_CMD_NAV_LOITER_UNLIM,
+            C.MAV_CMD_NAV_LOITER_TIME,
+            C.MAV_CMD_NAV_LOITER_TURNS,
+            C.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+            C.MAV_CMD_NAV_DELAY,
+        }
+    ),
 }
 # DO commands the vehicle's own verify_command knows; others report "Skipping invalid cmd #<id>"
 DO_KNOWN = {
-    "copter": frozenset({C.MAV_CMD_CONDITION_DELAY, C.MAV_CMD_CONDITION_DISTANCE, C.MAV_CMD_CONDITION_YAW,
-                         C.MAV_CMD_DO_CHANGE_SPEED, C.MAV_CMD_DO_SET_HOME, C.MAV_CMD_DO_SET_ROI,
-                         C.MAV_CMD_DO_SET_ROI_LOCATION, C.MAV_CMD_DO_SET_ROI_NONE, C.MAV_CMD_DO_MOUNT_CONTROL,
-                         C.MAV_CMD_DO_GUIDED_LIMITS, C.MAV_CMD_DO_FENCE_ENABLE, C.MAV_CMD_DO_WINCH,
-                         C.MAV_CMD_DO_SPRAYER, C.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, C.MAV_CMD_DO_LAND_START,
-                         C.MAV_CMD_DO_RETURN_PATH_START, C.MAV_CMD_DO_AUX_FUNCTION}),
-    "rover": frozenset({C.MAV_CMD_CONDITION_DELAY, C.MAV_CMD_CONDITION_DISTANCE, C.MAV_CMD_DO_CHANGE_SPEED,
-                        C.MAV_CMD_DO_SET_HOME, C.MAV_CMD_DO_SET_ROI, C.MAV_CMD_DO_SET_REVERSE,
-                        C.MAV_CMD_DO_FENCE_ENABLE, C.MAV_CMD_DO_GUIDED_LIMITS, C.MAV_CMD_DO_AUX_FUNCTION}),
+    "copter": frozenset(
+        {
+            C.MAV_CMD_CONDITION_DELAY,
+            C.MAV_CMD_CONDITION_DISTANCE,
+            C.MAV_CMD_CONDITION_YAW,
+            C.MAV_CMD_DO_CHANGE_SPEED,
+            C.MAV_CMD_DO_SET_HOME,
+            C.MAV_CMD_DO_SET_ROI,
+            C.MAV_CMD_DO_SET_ROI_LOCATION,
+            C.MAV_CMD_DO_SET_ROI_NONE,
+            C.MAV_CMD_DO_MOUNT_CONTROL,
+            C.MAV_CMD_DO_GUIDED_LIMITS,
+            C.MAV_CMD_DO_FENCE_ENABLE,
+            C.MAV_CMD_DO_WINCH,
+            C.MAV_CMD_DO_SPRAYER,
+            C.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW,
+            C.MAV_CMD_DO_LAND_START,
+            C.MAV_CMD_DO_RETURN_PATH_START,
+            C.MAV_CMD_DO_AUX_FUNCTION,
+        }
+    ),
+    "rover": frozenset(
+        {
+            C.MAV_CMD_CONDITION_DELAY,
+            C.MAV_CMD_CONDITION_DISTANCE,
+            C.MAV_CMD_DO_CHANGE_SPEED,
+            C.MAV_CMD_DO_SET_HOME,
+            C.MAV_CMD_DO_SET_ROI,
+            C.MAV_CMD_DO_SET_REVERSE,
+            C.MAV_CMD_DO_FENCE_ENABLE,
+            C.MAV_CMD_DO_GUIDED_LIMITS,
+            C.MAV_CMD_DO_AUX_FUNCTION,
+        }
+    ),
 }
 # nav commands flown as a waypoint: a mission change under them restarts them (mode_auto)
-WP_LIKE = frozenset({C.MAV_CMD_NAV_WAYPOINT, C.MAV_CMD_NAV_SPLINE_WAYPOINT, C.MAV_CMD_NAV_LOITER_UNLIM,
-                     C.MAV_CMD_NAV_LOITER_TIME})
+WP_LIKE = frozenset(
+    {C.MAV_CMD_NAV_WAYPOINT, C.MAV_CMD_NAV_SPLINE_WAYPOINT, C.MAV_CMD_NAV_LOITER_UNLIM, C.MAV_CMD_NAV_LOITER_TIME}
+)
 CHANGE_WINDOW = 3  # AP_Mission_ChangeDetector compares the next three nav commands
 
 
@@ -101,14 +163,23 @@ def _executable(it: Item) -> Item:
     """The item with non-finite numbers read as 0 (a Float16 argument may read back inf)."""
     if all(math.isfinite(v) for v in (it.param1, it.param2, it.param3, it.param4, it.z)):
         return it
-    return replace(it, param1=_finite(it.param1), param2=_finite(it.param2),
-                   param3=_finite(it.param3), param4=_finite(it.param4), z=_finite(it.z))
+    return replace(
+        it,
+        param1=_finite(it.param1),
+        param2=_finite(it.param2),
+        param3=_finite(it.param3),
+        param4=_finite(it.param4),
+        z=_finite(it.z),
+    )
 
 
 def is_nav(command: int) -> bool:
     """AP_Mission::is_nav_cmd: ids up to MAV_CMD_NAV_LAST, and the few nav commands past it."""
     return command <= C.MAV_CMD_NAV_LAST or command in (
-        C.MAV_CMD_NAV_SET_YAW_SPEED, C.MAV_CMD_NAV_SCRIPT_TIME, C.MAV_CMD_NAV_ATTITUDE_TIME)
+        C.MAV_CMD_NAV_SET_YAW_SPEED,
+        C.MAV_CMD_NAV_SCRIPT_TIME,
+        C.MAV_CMD_NAV_ATTITUDE_TIME,
+    )
 
 
 def _hold_seconds(kind: str, p1: float) -> float:
@@ -237,8 +308,15 @@ Out = tuple[int, mavlink.MAVLink_message]
 class SimVehicle:
     """A simulated vehicle: state, command handling, mission execution, telemetry."""
 
-    def __init__(self, spec: VehicleSpec, *, speedup: float = 1.0, ready_after: float = 3.0,
-                 legacy_requests: bool = False, boot_time: float = BOOT_TIME_S) -> None:
+    def __init__(
+        self,
+        spec: VehicleSpec,
+        *,
+        speedup: float = 1.0,
+        ready_after: float = 3.0,
+        legacy_requests: bool = False,
+        boot_time: float = BOOT_TIME_S,
+    ) -> None:
         self.spec = spec
         self.sysid = spec.sysid
         self.kind = spec.kind
@@ -251,9 +329,15 @@ class SimVehicle:
         self.home_amsl = spec.alt
         self.faults = FaultState()
         self.payloads = [
-            _Payload(service=s, compid=c,
-                     mav_type=C.MAV_TYPE_CAMERA if s.startswith("cam") else
-                     C.MAV_TYPE_GIMBAL if s == "gimbal" else C.MAV_TYPE_ONBOARD_CONTROLLER)
+            _Payload(
+                service=s,
+                compid=c,
+                mav_type=C.MAV_TYPE_CAMERA
+                if s.startswith("cam")
+                else C.MAV_TYPE_GIMBAL
+                if s == "gimbal"
+                else C.MAV_TYPE_ONBOARD_CONTROLLER,
+            )
             for s, c in spec.component_map().items()
         ]
         self.protocol = MissionServer(sysid=spec.sysid, compid=1, legacy_requests=legacy_requests)
@@ -392,17 +476,29 @@ class SimVehicle:
     def snapshot(self) -> VehicleState:
         """A frozen copy of the state for tests and the demo."""
         return VehicleState(
-            sysid=self.sysid, name=self.spec.name, kind=self.kind, mode=self.mode,
-            mode_name=self.mode_names.get(self.mode, str(self.mode)), armed=self.armed,
-            landed=self.landed, ready=self.ready, position=self.pos, battery=self.battery,
-            speed=self.speed, mission=self.protocol.items(MISSION),
+            sysid=self.sysid,
+            name=self.spec.name,
+            kind=self.kind,
+            mode=self.mode,
+            mode_name=self.mode_names.get(self.mode, str(self.mode)),
+            armed=self.armed,
+            landed=self.landed,
+            ready=self.ready,
+            position=self.pos,
+            battery=self.battery,
+            speed=self.speed,
+            mission=self.protocol.items(MISSION),
             fence=self.protocol.items(C.MAV_MISSION_TYPE_FENCE),
             rally=self.protocol.items(C.MAV_MISSION_TYPE_RALLY),
-            current_seq=self.current_seq, mission_state=self.mission_state(),
-            reached=tuple(self.reached), relays=dict(self.relays), images=self.images,
+            current_seq=self.current_seq,
+            mission_state=self.mission_state(),
+            reached=tuple(self.reached),
+            relays=dict(self.relays),
+            images=self.images,
             boot_count=self.boot_count,
             payload_modes={p.service: p.mode for p in self.payloads},
-            statustexts=tuple(self.statustexts), booting=self.booting,
+            statustexts=tuple(self.statustexts),
+            booting=self.booting,
             system_status=self.system_status(),
         )
 
@@ -478,8 +574,12 @@ class SimVehicle:
             if self.mode == modes["AUTO"]:
                 if self.kind == "copter" and not self.landed:
                     self.auto_armed = True
-                if (self.mstate == "running" and not self.paused and not self.waiting_to_start
-                        and (self.kind == "rover" or self.auto_armed)):
+                if (
+                    self.mstate == "running"
+                    and not self.paused
+                    and not self.waiting_to_start
+                    and (self.kind == "rover" or self.auto_armed)
+                ):
                     moving = self._auto_motion(h, out)
                     self._run_updates(out)
             elif self.mode == modes.get("GUIDED") and self.guided_target is not None:
@@ -497,14 +597,29 @@ class SimVehicle:
     def _set_home(self, out: list[Out]) -> None:
         """The position estimate is ready: home is set, item 0 reads it, HOME_POSITION goes out once."""
         self.home_is_set = True
-        self.protocol.home_set(Item(seq=0, frame=C.MAV_FRAME_GLOBAL, command=C.MAV_CMD_NAV_WAYPOINT,
-                                    x=round(self.home.lat * 1e7), y=round(self.home.lon * 1e7),
-                                    z=self.home_amsl))
+        self.protocol.home_set(
+            Item(
+                seq=0,
+                frame=C.MAV_FRAME_GLOBAL,
+                command=C.MAV_CMD_NAV_WAYPOINT,
+                x=round(self.home.lat * 1e7),
+                y=round(self.home.lon * 1e7),
+                z=self.home_amsl,
+            )
+        )
         self._items_cache = None
         out.append((1, self._home_position()))
-        out.append((1, mavlink.MAVLink_gps_global_origin_message(
-            round(self.home.lat * 1e7), round(self.home.lon * 1e7), round(self.home_amsl * 1000),
-            round(self.sim_t * 1e6))))
+        out.append(
+            (
+                1,
+                mavlink.MAVLink_gps_global_origin_message(
+                    round(self.home.lat * 1e7),
+                    round(self.home.lon * 1e7),
+                    round(self.home_amsl * 1000),
+                    round(self.sim_t * 1e6),
+                ),
+            )
+        )
 
     def _auto_disarm(self, out: list[Out]) -> None:
         # Copter disarms itself after DISARM_DELAY seconds armed on the ground (measured: also
@@ -522,8 +637,13 @@ class SimVehicle:
             self._disarm(out)
 
     def _prearm(self, out: list[Out]) -> None:
-        if (self.kind == "copter" and not self.armed and not self.booting and not self.ready
-                and self.sim_t - self.prearm_said >= PREARM_PERIOD_S):
+        if (
+            self.kind == "copter"
+            and not self.armed
+            and not self.booting
+            and not self.ready
+            and self.sim_t - self.prearm_said >= PREARM_PERIOD_S
+        ):
             self.prearm_said = self.sim_t
             out.append(self._text(C.MAV_SEVERITY_CRITICAL, "PreArm: Need Position Estimate"))
 
@@ -534,8 +654,7 @@ class SimVehicle:
         for level, text in ((20.0, "Battery 1 is low"), (10.0, "Battery 1 is critical")):
             if self.battery <= level < self.battery_warned:
                 self.battery_warned = level
-                out.append(self._text(C.MAV_SEVERITY_CRITICAL if level < 20 else C.MAV_SEVERITY_WARNING,
-                                      text))
+                out.append(self._text(C.MAV_SEVERITY_CRITICAL if level < 20 else C.MAV_SEVERITY_WARNING, text))
                 if level < 20 and self.armed:
                     # ArduPilot's default battery failsafe: land a copter, hold a rover.
                     self._change_mode(self.modes["LAND"] if self.kind == "copter" else self.modes["HOLD"], out)
@@ -543,8 +662,15 @@ class SimVehicle:
     def _move(self, target: Position, h: float, stop_short_m: float = 0.0):
         if self.kind == "rover":
             target = replace(target, alt=0.0)
-        m = step_towards(self.pos, target, dt=h, speed=self.speed * self.faults.speed_factor,
-                         climb_rate=CLIMB_RATE, sink_rate=SINK_RATE, stop_short_m=stop_short_m)
+        m = step_towards(
+            self.pos,
+            target,
+            dt=h,
+            speed=self.speed * self.faults.speed_factor,
+            climb_rate=CLIMB_RATE,
+            sink_rate=SINK_RATE,
+            stop_short_m=stop_short_m,
+        )
         self.pos = m.position
         self.vel = (m.vn, m.ve, m.vd)
         if m.heading is not None:
@@ -571,8 +697,9 @@ class SimVehicle:
     def _land(self, h: float, out: list[Out]) -> bool:
         moved = self.pos.alt > 0.0
         if moved:
-            m = step_towards(self.pos, replace(self.pos, alt=0.0), dt=h, speed=0.0,
-                             climb_rate=CLIMB_RATE, sink_rate=LAND_RATE)
+            m = step_towards(
+                self.pos, replace(self.pos, alt=0.0), dt=h, speed=0.0, climb_rate=CLIMB_RATE, sink_rate=LAND_RATE
+            )
             self.pos, self.vel = m.position, (0.0, 0.0, m.vd)
         if self.landed and self.armed:
             # ArduPilot disarms on its own once a landing completes.
@@ -584,8 +711,9 @@ class SimVehicle:
         self.armed = False
         self.auto_armed = False
         self.ground_since = None
-        out.append(self._text(C.MAV_SEVERITY_INFO,
-                              "Disarming motors" if self.kind == "copter" else "Throttle disarmed"))
+        out.append(
+            self._text(C.MAV_SEVERITY_INFO, "Disarming motors" if self.kind == "copter" else "Throttle disarmed")
+        )
         if self.kind == "copter":
             # Copter resets its mission on disarming: in AUTO it starts again from the first
             # command (measured after a final NAV_LAND: MISSION_CURRENT seq 1, ACTIVE, no
@@ -783,8 +911,7 @@ class SimVehicle:
             remaining = horizontal_distance(self.pos, target)
             if remaining <= short + 0.01 and seq not in self.blocked_said:
                 self.blocked_said.add(seq)
-                out.append(self._text(C.MAV_SEVERITY_WARNING,
-                                      f"Way blocked: stopped {remaining:.0f}m short of #{seq}"))
+                out.append(self._text(C.MAV_SEVERITY_WARNING, f"Way blocked: stopped {remaining:.0f}m short of #{seq}"))
         elif arrived:
             self.nav_phase = "hold"
             self.nav_timer = self.sim_t
@@ -906,8 +1033,7 @@ class SimVehicle:
             self._complete(out)
 
     def _capture(self, compid: int | None) -> list[Out]:
-        cams = [p for p in self.payloads if p.mav_type == C.MAV_TYPE_CAMERA
-                and (compid is None or p.compid == compid)]
+        cams = [p for p in self.payloads if p.mav_type == C.MAV_TYPE_CAMERA and (compid is None or p.compid == compid)]
         cam = cams[0] if cams else None
         if cam is not None and cam.mode == "silent":
             return []  # a dead camera says nothing
@@ -916,10 +1042,18 @@ class SimVehicle:
             self.images += 1
         src = cam.compid if cam is not None else 1
         msg = mavlink.MAVLink_camera_image_captured_message(
-            self._boot_ms(), 0, 1 if cam is None else cam.compid - C.MAV_COMP_ID_CAMERA + 1,
-            _clamp_int(self.pos.lat * 1e7), _clamp_int(self.pos.lon * 1e7),
-            _clamp_int((self.pos.alt + self.home_amsl) * 1000), _clamp_int(self.pos.alt * 1000),
-            [1.0, 0.0, 0.0, 0.0], self.images, 1 if ok else 0, b"")
+            self._boot_ms(),
+            0,
+            1 if cam is None else cam.compid - C.MAV_COMP_ID_CAMERA + 1,
+            _clamp_int(self.pos.lat * 1e7),
+            _clamp_int(self.pos.lon * 1e7),
+            _clamp_int((self.pos.alt + self.home_amsl) * 1000),
+            _clamp_int(self.pos.alt * 1000),
+            [1.0, 0.0, 0.0, 0.0],
+            self.images,
+            1 if ok else 0,
+            b"",
+        )
         return [(src, msg)]
 
     # -- incoming messages ------------------------------------------------------------
@@ -932,9 +1066,17 @@ class SimVehicle:
         if kind.startswith("MISSION_") and kind != "MISSION_SET_CURRENT":
             writes = kind in ("MISSION_COUNT", "MISSION_WRITE_PARTIAL_LIST")
             if writes and self.faults.deny_uploads and tcomp in (0, 1):
-                out.append((1, mavlink.MAVLink_mission_ack_message(
-                    msg.get_srcSystem(), msg.get_srcComponent(), mavlink.MAV_MISSION_DENIED,
-                    getattr(msg, "mission_type", MISSION))))
+                out.append(
+                    (
+                        1,
+                        mavlink.MAVLink_mission_ack_message(
+                            msg.get_srcSystem(),
+                            msg.get_srcComponent(),
+                            mavlink.MAV_MISSION_DENIED,
+                            getattr(msg, "mission_type", MISSION),
+                        ),
+                    )
+                )
                 return out
             if tcomp in (0, 1):
                 self.protocol.booting = self.booting
@@ -958,11 +1100,21 @@ class SimVehicle:
         elif kind == "REQUEST_DATA_STREAM" and tcomp in (0, 1):
             self._request_data_stream(msg.req_stream_id, msg.req_message_rate, msg.start_stop)
         elif kind == "TIMESYNC" and msg.tc1 == 0 and tcomp in (0, 1):
-            out.append((1, mavlink.MAVLink_timesync_message(round(self.sim_t * 1e9), msg.ts1,
-                                                              msg.get_srcSystem(), msg.get_srcComponent())))
-        elif (kind == "SET_POSITION_TARGET_GLOBAL_INT" and tcomp in (0, 1)
-              and self.mode == self.modes["GUIDED"] and self.armed
-              and _valid_latlon(msg.lat_int / 1e7, msg.lon_int / 1e7)):
+            out.append(
+                (
+                    1,
+                    mavlink.MAVLink_timesync_message(
+                        round(self.sim_t * 1e9), msg.ts1, msg.get_srcSystem(), msg.get_srcComponent()
+                    ),
+                )
+            )
+        elif (
+            kind == "SET_POSITION_TARGET_GLOBAL_INT"
+            and tcomp in (0, 1)
+            and self.mode == self.modes["GUIDED"]
+            and self.armed
+            and _valid_latlon(msg.lat_int / 1e7, msg.lon_int / 1e7)
+        ):
             self.guided_target = Position(lat=msg.lat_int / 1e7, lon=msg.lon_int / 1e7, alt=_finite(msg.alt))
         return out
 
@@ -979,11 +1131,19 @@ class SimVehicle:
 
     def _param(self, name: str) -> float:
         return {
-            "MAV_SYSID": self.sysid, "FRAME_CLASS": 1, "WPNAV_SPEED": self.cruise * 100,
-            "WPNAV_SPEED_UP": CLIMB_RATE * 100, "WPNAV_SPEED_DN": SINK_RATE * 100,
-            "WPNAV_RADIUS": 200, "RTL_ALT": RTL_ALT_M * 100, "BATT_CAPACITY": 5000,
-            "MIS_TOTAL": self.protocol.count(MISSION), "WP_SPEED": self.cruise, "WP_RADIUS": 2,
-            "AUTO_OPTIONS": self.auto_options, "DISARM_DELAY": self.disarm_delay,
+            "MAV_SYSID": self.sysid,
+            "FRAME_CLASS": 1,
+            "WPNAV_SPEED": self.cruise * 100,
+            "WPNAV_SPEED_UP": CLIMB_RATE * 100,
+            "WPNAV_SPEED_DN": SINK_RATE * 100,
+            "WPNAV_RADIUS": 200,
+            "RTL_ALT": RTL_ALT_M * 100,
+            "BATT_CAPACITY": 5000,
+            "MIS_TOTAL": self.protocol.count(MISSION),
+            "WP_SPEED": self.cruise,
+            "WP_RADIUS": 2,
+            "AUTO_OPTIONS": self.auto_options,
+            "DISARM_DELAY": self.disarm_delay,
             "FENCE_TOTAL": fence_total(self.protocol.count(C.MAV_MISSION_TYPE_FENCE)),
             "RALLY_TOTAL": self.protocol.count(C.MAV_MISSION_TYPE_RALLY),
         }[name]
@@ -1049,9 +1209,14 @@ class SimVehicle:
         if self.armed and not self.ready and name in NEEDS_POSITION[self.kind]:
             # measured: Copter "Mode change to GUIDED failed: requires position"; Rover a bare
             # "Flight mode change failed" (arming before a position is possible in both)
-            out.append(self._text(C.MAV_SEVERITY_WARNING,
-                                  f"Mode change to {name} failed: requires position" if self.kind == "copter"
-                                  else "Flight mode change failed"))
+            out.append(
+                self._text(
+                    C.MAV_SEVERITY_WARNING,
+                    f"Mode change to {name} failed: requires position"
+                    if self.kind == "copter"
+                    else "Flight mode change failed",
+                )
+            )
             return False
         auto = self.modes["AUTO"]
         if custom_mode == auto:
@@ -1115,8 +1280,9 @@ class SimVehicle:
             why = "AHRS: not using configured AHRS type"  # Rover's words for it (measured, in AUTO)
         elif self.kind == "copter" and name == "AUTO" and self.protocol.count(MISSION) <= 1:
             why = "Mode requires mission"
-        elif self.kind == "copter" and (name in COPTER_NOT_ARMABLE or
-                                        (name == "AUTO" and not self.auto_options & AUTO_OPTION_ARM)):
+        elif self.kind == "copter" and (
+            name in COPTER_NOT_ARMABLE or (name == "AUTO" and not self.auto_options & AUTO_OPTION_ARM)
+        ):
             why = f"{name} mode not armable"
         if why is None and self.faults.arm_refused:
             why = self.faults.arm_refused
@@ -1145,8 +1311,11 @@ class SimVehicle:
         return C.MAV_RESULT_ACCEPTED
 
     def _request_data_stream(self, stream_id: int, rate_hz: int, start_stop: int) -> None:
-        names = (_DATA_STREAMS.get(stream_id, ()) if stream_id != C.MAV_DATA_STREAM_ALL
-                 else tuple(n for group in _DATA_STREAMS.values() for n in group))
+        names = (
+            _DATA_STREAMS.get(stream_id, ())
+            if stream_id != C.MAV_DATA_STREAM_ALL
+            else tuple(n for group in _DATA_STREAMS.values() for n in group)
+        )
         for name in names:
             if start_stop == 0 or rate_hz <= 0:
                 self.streams.pop(name, None)
@@ -1198,10 +1367,11 @@ class SimVehicle:
                 self.jumps = {}
             out.append((1, self._mission_current()))
             return r.MAV_RESULT_ACCEPTED
-        if cmd in (C.MAV_CMD_REQUEST_MESSAGE, C.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
-                   C.MAV_CMD_GET_HOME_POSITION):
-            msg_id = {C.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: C.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
-                      C.MAV_CMD_GET_HOME_POSITION: C.MAVLINK_MSG_ID_HOME_POSITION}.get(cmd, int(p[0]))
+        if cmd in (C.MAV_CMD_REQUEST_MESSAGE, C.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, C.MAV_CMD_GET_HOME_POSITION):
+            msg_id = {
+                C.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: C.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
+                C.MAV_CMD_GET_HOME_POSITION: C.MAVLINK_MSG_ID_HOME_POSITION,
+            }.get(cmd, int(p[0]))
             reply = self._message_by_id(msg_id)
             if reply is None:
                 return r.MAV_RESULT_UNSUPPORTED
@@ -1278,8 +1448,7 @@ class SimVehicle:
     def _mission_current(self) -> mavlink.MAVLink_message:
         total = max(0, len(self._items()) - 1)  # ArduPilot's total excludes home
         mission_mode = 1 if self.mode == self.modes["AUTO"] else 0
-        return mavlink.MAVLink_mission_current_message(
-            self.current_seq, total, self.mission_state(), mission_mode)
+        return mavlink.MAVLink_mission_current_message(self.current_seq, total, self.mission_state(), mission_mode)
 
     def _heartbeat(self) -> mavlink.MAVLink_message:
         # As ArduPilot fills it: only custom_mode really matters; GUIDED_ENABLED while the
@@ -1292,8 +1461,9 @@ class SimVehicle:
         if self.mode in (self.modes["AUTO"], self.modes["GUIDED"], self.modes["RTL"]):
             base |= C.MAV_MODE_FLAG_GUIDED_ENABLED
         mode = ROVER_INITIALISING if self.kind == "rover" and self.booting else self.mode
-        return mavlink.MAVLink_heartbeat_message(KINDS[self.kind], C.MAV_AUTOPILOT_ARDUPILOTMEGA,
-                                                 base, mode, self.system_status(), 3)
+        return mavlink.MAVLink_heartbeat_message(
+            KINDS[self.kind], C.MAV_AUTOPILOT_ARDUPILOTMEGA, base, mode, self.system_status(), 3
+        )
 
     def _payload_heartbeat(self, p: _Payload) -> mavlink.MAVLink_message:
         status = C.MAV_STATE_ACTIVE if p.mode == "ok" else C.MAV_STATE_CRITICAL
@@ -1301,10 +1471,16 @@ class SimVehicle:
 
     def _sys_status(self) -> mavlink.MAVLink_message:
         s = C
-        present = (s.MAV_SYS_STATUS_SENSOR_3D_GYRO | s.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-                   | s.MAV_SYS_STATUS_SENSOR_3D_MAG | s.MAV_SYS_STATUS_SENSOR_GPS
-                   | s.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS | s.MAV_SYS_STATUS_SENSOR_BATTERY
-                   | s.MAV_SYS_STATUS_AHRS | s.MAV_SYS_STATUS_PREARM_CHECK)
+        present = (
+            s.MAV_SYS_STATUS_SENSOR_3D_GYRO
+            | s.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+            | s.MAV_SYS_STATUS_SENSOR_3D_MAG
+            | s.MAV_SYS_STATUS_SENSOR_GPS
+            | s.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+            | s.MAV_SYS_STATUS_SENSOR_BATTERY
+            | s.MAV_SYS_STATUS_AHRS
+            | s.MAV_SYS_STATUS_PREARM_CHECK
+        )
         if self.kind == "copter":
             present |= s.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
         health = present
@@ -1315,43 +1491,87 @@ class SimVehicle:
         volts = 14.0 + 2.8 * self.battery / 100.0
         amps = 15.0 if self.armed and not self.landed else 1.0 if self.armed else 0.3
         return mavlink.MAVLink_sys_status_message(
-            present, present, health, 200, round(volts * 1000), round(amps * 100),
-            round(self.battery), 0, 0, 0, 0, 0, 0, 0, 0, 0)
+            present,
+            present,
+            health,
+            200,
+            round(volts * 1000),
+            round(amps * 100),
+            round(self.battery),
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+        )
 
     def _global_position(self) -> mavlink.MAVLink_message:
         vn, ve, vd = self.vel
         return mavlink.MAVLink_global_position_int_message(
-            self._boot_ms(), _clamp_int(self.pos.lat * 1e7), _clamp_int(self.pos.lon * 1e7),
-            _clamp_int((self.pos.alt + self.home_amsl) * 1000), _clamp_int(self.pos.alt * 1000),
-            _clamp_int(vn * 100, 16), _clamp_int(ve * 100, 16), _clamp_int(vd * 100, 16),
-            round(_finite(self.heading) * 100) % 36000)
+            self._boot_ms(),
+            _clamp_int(self.pos.lat * 1e7),
+            _clamp_int(self.pos.lon * 1e7),
+            _clamp_int((self.pos.alt + self.home_amsl) * 1000),
+            _clamp_int(self.pos.alt * 1000),
+            _clamp_int(vn * 100, 16),
+            _clamp_int(ve * 100, 16),
+            _clamp_int(vd * 100, 16),
+            round(_finite(self.heading) * 100) % 36000,
+        )
 
     def _gps_raw(self) -> mavlink.MAVLink_message:
         fix = C.GPS_FIX_TYPE_3D_FIX if self.ready else C.GPS_FIX_TYPE_NO_FIX
         speed = math.hypot(self.vel[0], self.vel[1])
         return mavlink.MAVLink_gps_raw_int_message(
-            round(self.sim_t * 1e6), fix, _clamp_int(self.pos.lat * 1e7), _clamp_int(self.pos.lon * 1e7),
-            _clamp_int((self.pos.alt + self.home_amsl) * 1000), 121, 200, min(65534, round(speed * 100)),
-            round(_finite(self.heading) * 100) % 36000, 10 if self.ready else 0)
+            round(self.sim_t * 1e6),
+            fix,
+            _clamp_int(self.pos.lat * 1e7),
+            _clamp_int(self.pos.lon * 1e7),
+            _clamp_int((self.pos.alt + self.home_amsl) * 1000),
+            121,
+            200,
+            min(65534, round(speed * 100)),
+            round(_finite(self.heading) * 100) % 36000,
+            10 if self.ready else 0,
+        )
 
     def _home_position(self) -> mavlink.MAVLink_message:
         return mavlink.MAVLink_home_position_message(
-            round(self.home.lat * 1e7), round(self.home.lon * 1e7), round(self.home_amsl * 1000),
-            0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, 0)
+            round(self.home.lat * 1e7),
+            round(self.home.lon * 1e7),
+            round(self.home_amsl * 1000),
+            0.0,
+            0.0,
+            0.0,
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            0.0,
+            0.0,
+            0,
+        )
 
     def _extended_sys_state(self) -> mavlink.MAVLink_message:
         landed = C.MAV_LANDED_STATE_ON_GROUND if self.landed else C.MAV_LANDED_STATE_IN_AIR
         return mavlink.MAVLink_extended_sys_state_message(C.MAV_VTOL_STATE_UNDEFINED, landed)
 
     def _autopilot_version(self) -> mavlink.MAVLink_message:
-        caps = (C.MAV_PROTOCOL_CAPABILITY_MISSION_INT | C.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
-                | C.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | C.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-                | C.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
-                | C.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | C.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
+        caps = (
+            C.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+            | C.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+            | C.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+            | C.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+            | C.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+            | C.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+            | C.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+        )
         version = (4 << 24) | (5 << 16) | (0 << 8) | 255  # 4.5.0 official
         return mavlink.MAVLink_autopilot_version_message(
-            caps, version, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0x5354554200000000 | self.sysid,
-            [0] * 18)
+            caps, version, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0x5354554200000000 | self.sysid, [0] * 18
+        )
 
     def _message_by_id(self, msg_id: int) -> mavlink.MAVLink_message | None:
         builders = {
@@ -1383,16 +1603,24 @@ class SimVehicle:
 
 
 _STREAM_IDS = {
-    "HEARTBEAT": C.MAVLINK_MSG_ID_HEARTBEAT, "SYS_STATUS": C.MAVLINK_MSG_ID_SYS_STATUS,
+    "HEARTBEAT": C.MAVLINK_MSG_ID_HEARTBEAT,
+    "SYS_STATUS": C.MAVLINK_MSG_ID_SYS_STATUS,
     "GLOBAL_POSITION_INT": C.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
     "MISSION_CURRENT": C.MAVLINK_MSG_ID_MISSION_CURRENT,
     "EXTENDED_SYS_STATE": C.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
-    "HOME_POSITION": C.MAVLINK_MSG_ID_HOME_POSITION, "GPS_RAW_INT": C.MAVLINK_MSG_ID_GPS_RAW_INT,
+    "HOME_POSITION": C.MAVLINK_MSG_ID_HOME_POSITION,
+    "GPS_RAW_INT": C.MAVLINK_MSG_ID_GPS_RAW_INT,
 }
 _STREAMABLE = {v: k for k, v in _STREAM_IDS.items() if k != "HEARTBEAT"}
 # SET_MESSAGE_INTERVAL 0 asks for the default rate
-_DEFAULT_PERIODS = {"SYS_STATUS": 1.0, "GLOBAL_POSITION_INT": 0.25, "MISSION_CURRENT": 1.0,
-                    "EXTENDED_SYS_STATE": 1.0, "HOME_POSITION": 5.0, "GPS_RAW_INT": 1.0}
+_DEFAULT_PERIODS = {
+    "SYS_STATUS": 1.0,
+    "GLOBAL_POSITION_INT": 0.25,
+    "MISSION_CURRENT": 1.0,
+    "EXTENDED_SYS_STATE": 1.0,
+    "HOME_POSITION": 5.0,
+    "GPS_RAW_INT": 1.0,
+}
 # REQUEST_DATA_STREAM groups, of the messages the stub has (measured on 4.7 SITL)
 _DATA_STREAMS = {
     C.MAV_DATA_STREAM_EXTENDED_STATUS: ("SYS_STATUS", "MISSION_CURRENT", "GPS_RAW_INT"),

@@ -13,9 +13,15 @@ REPO = Path(__file__).resolve().parent.parent
 EXAMPLES = REPO / "missions" / "examples"
 
 
-async def until(pred: Callable[[], object], timeout: float = 30.0, what: str = "condition", *,
-                pause: Callable[[float], Awaitable[object]] = asyncio.sleep, step: float = 0.02,
-                context: Callable[[], str] | None = None) -> None:
+async def until(
+    pred: Callable[[], object],
+    timeout: float = 30.0,
+    what: str = "condition",
+    *,
+    pause: Callable[[float], Awaitable[object]] = asyncio.sleep,
+    step: float = 0.02,
+    context: Callable[[], str] | None = None,
+) -> None:
     """Yield to the event loop (or a Textual pilot: `pause=pilot.pause`) until `pred()` holds; fail naming
     `what`, and what `context()` says, after `timeout` wall seconds."""
     deadline = time.monotonic() + timeout

@@ -136,8 +136,12 @@ def check(mission: Mission, s: Schedule) -> list[str]:
             if peak > have:
                 bad.append(f"{vname}: {peak} units of {service} at once, has {have}")
         for c in v.colours:
-            peak = _peak([(t.start, t.end, sum(n for k, n in t.agents[vname].items() if c.uses is None or k in c.uses))
-                          for t in mine])
+            peak = _peak(
+                [
+                    (t.start, t.end, sum(n for k, n in t.agents[vname].items() if c.uses is None or k in c.uses))
+                    for t in mine
+                ]
+            )
             if peak > c.capacity:
                 bad.append(f"{vname}: colour {c.name} at {peak}, capacity {c.capacity}")
         for res, amount in v.consumables.items():
@@ -152,7 +156,7 @@ def check(mission: Mission, s: Schedule) -> list[str]:
             elif t.start < first - EPS:
                 bad.append(f"{vname} cannot be at {t.at} by {t.start} (needs {first:.1f} s)")
         for i, a in enumerate(located):
-            for b in located[i + 1:]:
+            for b in located[i + 1 :]:
                 if a.at == b.at:
                     continue
                 tt = travel_seconds(mission, v, a.at, b.at)

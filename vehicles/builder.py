@@ -33,8 +33,14 @@ class Frame:
     altitude: float  # cruise altitude above home, metres (0 for rovers)
 
 
-def build_items(kind: ArduKind, steps: Iterable[Step], frame: Frame, *,
-                services: Mapping[str, ServiceAction] | None = None, end: str = "land") -> tuple[MissionItem, ...]:
+def build_items(
+    kind: ArduKind,
+    steps: Iterable[Step],
+    frame: Frame,
+    *,
+    services: Mapping[str, ServiceAction] | None = None,
+    end: str = "land",
+) -> tuple[MissionItem, ...]:
     """Seq 0 home, a copter's takeoff, the steps, then the end: a copter lands (`end`: land | rtl | stay)."""
     table = {**kind.services, **(services or {})}
     out: list[MissionItem] = []
@@ -86,8 +92,12 @@ def build_items(kind: ArduKind, steps: Iterable[Step], frame: Frame, *,
             actions = [(s, table[s]) for s in sorted(step.services) if s in table]
             for _, a in actions:
                 add(a.command, ref=step.ref, params=a.params)
-            add(mavlink.MAV_CMD_NAV_LOITER_TIME, ref=step.ref, at=here,
-                params=(float(round(step.duration, 3)), 0.0, 0.0, None))
+            add(
+                mavlink.MAV_CMD_NAV_LOITER_TIME,
+                ref=step.ref,
+                at=here,
+                params=(float(round(step.duration, 3)), 0.0, 0.0, None),
+            )
             for _, a in actions:
                 if a.end_params is not None:
                     add(a.command, ref=step.ref, params=a.end_params)
@@ -104,8 +114,7 @@ def build_items(kind: ArduKind, steps: Iterable[Step], frame: Frame, *,
 
 def check_items(kind: ArduKind, items: Iterable[MissionItem]) -> None:
     """Refuse items the kind does not execute (no NAV_TAKEOFF for a rover); seq 0 is home."""
-    bad = [f"item {it.seq}: {it.command_name}" for it in items
-           if it.seq > 0 and not kind.can_execute(it.command)]
+    bad = [f"item {it.seq}: {it.command_name}" for it in items if it.seq > 0 and not kind.can_execute(it.command)]
     if bad:
         raise ItemError(f"a {kind.name} does not execute: {', '.join(bad)}")
 

@@ -32,8 +32,11 @@ def reaction_problems(mission: Mission) -> Iterator[tuple[str, str]]:
         if allowed is None or mode in allowed:
             continue
         known = set(MODES.get(kind, {}).values())
-        why = (f"{mode} is an ArduPilot {kind} mode, but not one that stops or brings the vehicle back on its own"
-               if mode in known else f"ArduPilot {kind} has no mode {mode}")
+        why = (
+            f"{mode} is an ArduPilot {kind} mode, but not one that stops or brings the vehicle back on its own"
+            if mode in known
+            else f"ArduPilot {kind} has no mode {mode}"
+        )
         yield f"reactions.{kind}", f"{why}; expected one of {', '.join(sorted(allowed))}"
 
 
@@ -54,8 +57,13 @@ def command_problems(mission: Mission) -> Iterator[tuple[str, str]]:
         kinds = sorted({v.kind for v in mission.vehicles.values() if service in v.services})
         refused = [k for k in kinds if not kind_of(k).can_execute(number)]
         if refused:
-            yield path, (f"{name} is not among the commands a {' or '.join(refused)} executes in a mission "
-                         f"(vehicles.kinds), and a vehicle offering '{service}' is one")
+            yield (
+                path,
+                (
+                    f"{name} is not among the commands a {' or '.join(refused)} executes in a mission "
+                    f"(vehicles.kinds), and a vehicle offering '{service}' is one"
+                ),
+            )
 
 
 def px4_service_problems(mission: Mission) -> Iterator[tuple[str, str]]:
@@ -70,8 +78,13 @@ def px4_service_problems(mission: Mission) -> Iterator[tuple[str, str]]:
                 continue
             why = PX4_FIRMWARE.refusal(MissionItem(seq=1, command=action.command, frame=mavlink.MAV_FRAME_MISSION))
             if why is not None:
-                yield f"vehicles.{name}.services.{s}", (f"{why}, and '{s}' would use it by default: give '{s}' a "
-                                                        "PX4 command in `commands:` (e.g. DO_SET_ACTUATOR)")
+                yield (
+                    f"vehicles.{name}.services.{s}",
+                    (
+                        f"{why}, and '{s}' would use it by default: give '{s}' a "
+                        "PX4 command in `commands:` (e.g. DO_SET_ACTUATOR)"
+                    ),
+                )
 
 
 CHECKS = (reaction_problems, command_problems, px4_service_problems)

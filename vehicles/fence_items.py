@@ -12,8 +12,10 @@ from vehicles.items import MissionItem
 
 FENCE = mavlink.MAV_MISSION_TYPE_FENCE
 RALLY = mavlink.MAV_MISSION_TYPE_RALLY
-_VERTEX = {True: mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-           False: mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION}
+_VERTEX = {
+    True: mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+    False: mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+}
 _CIRCLE = {True: mavlink.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, False: mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION}
 
 
@@ -26,14 +28,34 @@ def fence_items(zones: Sequence[FenceZone]) -> tuple[MissionItem, ...]:
         else:
             places = [(v, _VERTEX[z.inclusion], float(len(z.polygon))) for v in z.polygon]
         for (lat, lon), command, p1 in places:
-            out.append(MissionItem(seq=len(out), command=command, frame=mavlink.MAV_FRAME_GLOBAL, param1=p1,
-                                   x=lat, y=lon, z=0.0, mission_type=FENCE, ref="geofence"))
+            out.append(
+                MissionItem(
+                    seq=len(out),
+                    command=command,
+                    frame=mavlink.MAV_FRAME_GLOBAL,
+                    param1=p1,
+                    x=lat,
+                    y=lon,
+                    z=0.0,
+                    mission_type=FENCE,
+                    ref="geofence",
+                )
+            )
     return tuple(out)
 
 
 def rally_items(points: Sequence[RallyPoint]) -> tuple[MissionItem, ...]:
     """The rally points as items, altitude above home."""
-    return tuple(MissionItem(seq=i, command=mavlink.MAV_CMD_NAV_RALLY_POINT,
-                             frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, x=p.lat, y=p.lon, z=p.alt,
-                             mission_type=RALLY, ref="rally")
-                 for i, p in enumerate(points))
+    return tuple(
+        MissionItem(
+            seq=i,
+            command=mavlink.MAV_CMD_NAV_RALLY_POINT,
+            frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            x=p.lat,
+            y=p.lon,
+            z=p.alt,
+            mission_type=RALLY,
+            ref="rally",
+        )
+        for i, p in enumerate(points)
+    )

@@ -38,8 +38,13 @@ def steps_for(net: PlanNet, mission: Mission, schedule: Schedule, vehicle: str) 
 
     def nexts() -> set[str]:
         # a join waits for every lane of the vehicle's forked token
-        ts = {t for p in marked for t in g.successors(p) if vehicle in g.edges[p, t]["colours"]
-              and {q for q in g.predecessors(t) if vehicle in g.edges[q, t]["colours"]} <= marked}
+        ts = {
+            t
+            for p in marked
+            for t in g.successors(p)
+            if vehicle in g.edges[p, t]["colours"]
+            and {q for q in g.predecessors(t) if vehicle in g.edges[q, t]["colours"]} <= marked
+        }
         return ts - seen
 
     while True:
@@ -85,16 +90,22 @@ def steps_for(net: PlanNet, mission: Mission, schedule: Schedule, vehicle: str) 
 
 
 def _service_table(mission: Mission) -> dict[str, ServiceAction]:
-    return {s: service_action(c.command, list(c.params), list(c.end_params) if c.end_params is not None else None)
-            for s, c in mission.commands.items()}
+    return {
+        s: service_action(c.command, list(c.params), list(c.end_params) if c.end_params is not None else None)
+        for s, c in mission.commands.items()
+    }
 
 
 def items_for(net: PlanNet, mission: Mission, schedule: Schedule, vehicle: str) -> tuple[MissionItem, ...]:
     """The vehicle's MAVLink mission items, seq 0 home, checked against what its kind executes."""
     v = mission.vehicles[vehicle]
     kind = kind_of(v.kind)
-    frame = Frame(origin_lat=mission.origin.lat, origin_lon=mission.origin.lon, home=_waypoint(mission, v.start),
-                  altitude=v.altitude if v.altitude is not None else kind.cruise_altitude)
+    frame = Frame(
+        origin_lat=mission.origin.lat,
+        origin_lon=mission.origin.lon,
+        home=_waypoint(mission, v.start),
+        altitude=v.altitude if v.altitude is not None else kind.cruise_altitude,
+    )
     return build_items(kind, steps_for(net, mission, schedule, vehicle), frame, services=_service_table(mission))
 
 

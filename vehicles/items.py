@@ -9,17 +9,29 @@ from dataclasses import dataclass, replace
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 # Frames whose x/y are latitude/longitude (MISSION_ITEM_INT carries them as degrees * 1e7).
-GLOBAL_FRAMES = frozenset({
-    mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_FRAME_GLOBAL_INT,
-    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
-    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
-})
+GLOBAL_FRAMES = frozenset(
+    {
+        mavlink.MAV_FRAME_GLOBAL,
+        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+        mavlink.MAV_FRAME_GLOBAL_INT,
+        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+        mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+    }
+)
 # Local frames carry metres * 1e4 in MISSION_ITEM_INT; MAV_FRAME_MISSION carries raw ints.
-LOCAL_FRAMES = frozenset({
-    mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_ENU, mavlink.MAV_FRAME_LOCAL_OFFSET_NED,
-    mavlink.MAV_FRAME_BODY_NED, mavlink.MAV_FRAME_BODY_OFFSET_NED, mavlink.MAV_FRAME_BODY_FRD,
-    mavlink.MAV_FRAME_LOCAL_FRD, mavlink.MAV_FRAME_LOCAL_FLU,
-})
+LOCAL_FRAMES = frozenset(
+    {
+        mavlink.MAV_FRAME_LOCAL_NED,
+        mavlink.MAV_FRAME_LOCAL_ENU,
+        mavlink.MAV_FRAME_LOCAL_OFFSET_NED,
+        mavlink.MAV_FRAME_BODY_NED,
+        mavlink.MAV_FRAME_BODY_OFFSET_NED,
+        mavlink.MAV_FRAME_BODY_FRD,
+        mavlink.MAV_FRAME_LOCAL_FRD,
+        mavlink.MAV_FRAME_LOCAL_FLU,
+    }
+)
 
 _INT32 = (-(2**31), 2**31 - 1)
 
@@ -89,11 +101,22 @@ class MissionItem:
         """The MISSION_ITEM_INT message carrying this item to a vehicle."""
         x, y = self.wire_xy()
         return mavlink.MAVLink_mission_item_int_message(
-            target_system=target_system, target_component=target_component, seq=self.seq,
-            frame=self.frame, command=self.command, current=self.current,
-            autocontinue=self.autocontinue, param1=_f32(self.param1), param2=_f32(self.param2),
-            param3=_f32(self.param3), param4=_f32(self.param4), x=x, y=y, z=self.z,
-            mission_type=self.mission_type)
+            target_system=target_system,
+            target_component=target_component,
+            seq=self.seq,
+            frame=self.frame,
+            command=self.command,
+            current=self.current,
+            autocontinue=self.autocontinue,
+            param1=_f32(self.param1),
+            param2=_f32(self.param2),
+            param3=_f32(self.param3),
+            param4=_f32(self.param4),
+            x=x,
+            y=y,
+            z=self.z,
+            mission_type=self.mission_type,
+        )
 
     @classmethod
     def from_wire(cls, msg) -> MissionItem:
@@ -101,11 +124,20 @@ class MissionItem:
         scale = _xy_scale(msg.frame)
         is_int = msg.get_type() == "MISSION_ITEM_INT"
         return cls(
-            seq=msg.seq, frame=msg.frame, command=msg.command, current=msg.current,
-            autocontinue=msg.autocontinue, param1=_param(msg.param1), param2=_param(msg.param2),
-            param3=_param(msg.param3), param4=_param(msg.param4),
-            x=msg.x / scale if is_int else float(msg.x), y=msg.y / scale if is_int else float(msg.y),
-            z=float(msg.z), mission_type=getattr(msg, "mission_type", 0))
+            seq=msg.seq,
+            frame=msg.frame,
+            command=msg.command,
+            current=msg.current,
+            autocontinue=msg.autocontinue,
+            param1=_param(msg.param1),
+            param2=_param(msg.param2),
+            param3=_param(msg.param3),
+            param4=_param(msg.param4),
+            x=msg.x / scale if is_int else float(msg.x),
+            y=msg.y / scale if is_int else float(msg.y),
+            z=float(msg.z),
+            mission_type=getattr(msg, "mission_type", 0),
+        )
 
     def with_seq(self, seq: int) -> MissionItem:
         return replace(self, seq=seq)
@@ -113,8 +145,16 @@ class MissionItem:
 
 def _wire_key(item: MissionItem) -> tuple:
     params = tuple("nan" if p is None else _f32(p) for p in (item.param1, item.param2, item.param3, item.param4))
-    return (item.seq, item.frame, item.command, item.autocontinue, params, item.wire_xy(),
-            _f32(item.z), item.mission_type)
+    return (
+        item.seq,
+        item.frame,
+        item.command,
+        item.autocontinue,
+        params,
+        item.wire_xy(),
+        _f32(item.z),
+        item.mission_type,
+    )
 
 
 def equal_on_wire(a: MissionItem, b: MissionItem) -> bool:

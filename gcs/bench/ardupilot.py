@@ -178,8 +178,10 @@ def _ratio(a: Sequence[float] | None, b: Sequence[float] | None) -> float | None
 def ardupilot_items(n: int) -> list[MissionItem]:
     """The stub benchmark's survey with every param finite (ArduPilot refuses a NaN param1..3; a NaN
     yaw it would take, but mavsdk and pymavlink are given the same finite items)."""
-    return [replace(it, param1=it.param1 or 0.0, param2=it.param2 or 0.0, param3=it.param3 or 0.0,
-                    param4=it.param4 or 0.0) for it in make_items(n)]
+    return [
+        replace(it, param1=it.param1 or 0.0, param2=it.param2 or 0.0, param3=it.param3 or 0.0, param4=it.param4 or 0.0)
+        for it in make_items(n)
+    ]
 
 
 # -- the three uploaders -------------------------------------------------------------------------------
@@ -227,10 +229,23 @@ async def _mavsdk(url: str, items: list[MissionItem], n: int, *, connection: str
     for it in items:
         x, y = it.wire_xy()
         # mavsdk insists that exactly one item is current
-        raw_items.append(RawItem(seq=it.seq, frame=it.frame, command=it.command, current=int(it.seq == 0),
-                                 autocontinue=it.autocontinue, param1=it.param1, param2=it.param2,
-                                 param3=it.param3, param4=it.param4, x=x, y=y, z=it.z,
-                                 mission_type=it.mission_type))
+        raw_items.append(
+            RawItem(
+                seq=it.seq,
+                frame=it.frame,
+                command=it.command,
+                current=int(it.seq == 0),
+                autocontinue=it.autocontinue,
+                param1=it.param1,
+                param2=it.param2,
+                param3=it.param3,
+                param4=it.param4,
+                x=x,
+                y=y,
+                z=it.z,
+                mission_type=it.mission_type,
+            )
+        )
     sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     try:
         # mavsdk's TCP client (tcp:// is deprecated)
@@ -256,8 +271,9 @@ def _pymavlink(port: int, items: list[MissionItem], n: int) -> list[float]:
     `wploader.wp(seq)` (MISSION_ITEM_INT, as `wp_use_mission_int` sends them), then MISSION_ACK."""
     from pymavlink import mavutil, mavwp
 
-    conn = mavutil.mavlink_connection(f"tcp:127.0.0.1:{port}", source_system=GCS_SYSID,
-                                      source_component=mavutil.mavlink.MAV_COMP_ID_MISSIONPLANNER)
+    conn = mavutil.mavlink_connection(
+        f"tcp:127.0.0.1:{port}", source_system=GCS_SYSID, source_component=mavutil.mavlink.MAV_COMP_ID_MISSIONPLANNER
+    )
     try:
         if conn.wait_heartbeat(timeout=CONNECT_S) is None:
             raise ClientError(f"pymavlink heard no heartbeat on tcp:127.0.0.1:{port}")
@@ -274,8 +290,11 @@ def _pymavlink(port: int, items: list[MissionItem], n: int) -> list[float]:
             deadline = t + UPLOAD_S
             while True:
                 left = deadline - time.perf_counter()
-                msg = conn.recv_match(type=["MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK"],
-                                      blocking=True, timeout=max(left, 0.001))
+                msg = conn.recv_match(
+                    type=["MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK"],
+                    blocking=True,
+                    timeout=max(left, 0.001),
+                )
                 if msg is None:
                     raise ClientError(f"pymavlink upload: no MISSION_ACK within {UPLOAD_S:g} s")
                 if msg.get_srcSystem() != ts or msg.target_system != GCS_SYSID or msg.mission_type != 0:
@@ -341,9 +360,13 @@ def measure_uploads(fig: ArduPilotFigures, clients: Sequence[str], *, progress: 
             rnd.ratio_vs_mavsdk = _ratio(rnd.seconds.get("ours"), rnd.seconds.get("mavsdk"))
             rnd.ratio_vs_pymavlink = _ratio(rnd.seconds.get("ours"), rnd.seconds.get("pymavlink"))
             fig.round_details.append(rnd)
-            progress(f"  round {r + 1}/{fig.rounds}: " + ", ".join(
-                f"{c} {statistics.median(rnd.seconds[c]) * 1000:.0f} ms" if c in rnd.seconds else f"{c} FAILED"
-                for c in rnd.order))
+            progress(
+                f"  round {r + 1}/{fig.rounds}: "
+                + ", ".join(
+                    f"{c} {statistics.median(rnd.seconds[c]) * 1000:.0f} ms" if c in rnd.seconds else f"{c} FAILED"
+                    for c in rnd.order
+                )
+            )
     for c in clients:
         xs = [t for rnd in fig.round_details for t in rnd.seconds.get(c, [])]
         if xs:
@@ -436,8 +459,12 @@ async def _wait_position(vehicles: Sequence[SitlVehicle], timeout: float) -> Non
             await link.wait_ready(v.sysid, timeout=timeout)
             async with contextlib.aclosing(events):
                 async for ev in events:
-                    if isinstance(ev, Received) and ev.sysid == v.sysid and ev.msg.get_type() == "STATUSTEXT" \
-                            and "is using GPS" in ev.msg.text:
+                    if (
+                        isinstance(ev, Received)
+                        and ev.sysid == v.sysid
+                        and ev.msg.get_type() == "STATUSTEXT"
+                        and "is using GPS" in ev.msg.text
+                    ):
                         return
 
     await asyncio.wait_for(asyncio.gather(*(one(v) for v in vehicles)), timeout)
@@ -466,13 +493,27 @@ def measure_start(scenario: str, speedup: float, *, planning: bool = True) -> St
                 time.sleep(1.0)  # the arming checks see the estimate a moment after the EKF says so
             tlogs = Path(tmp) / "tlog"
             tlogs.mkdir()
-            cmd = [sys.executable, "-m", "gcs.cli", "run", str(path), "--time-scale", f"{speedup:g}", "--quiet",
-                   "--tlog", str(tlogs), "--journal", str(Path(tmp) / "start.journal.sqlite"),
-                   "--max-seconds", f"{deadline_s + 30:g}"]
+            cmd = [
+                sys.executable,
+                "-m",
+                "gcs.cli",
+                "run",
+                str(path),
+                "--time-scale",
+                f"{speedup:g}",
+                "--quiet",
+                "--tlog",
+                str(tlogs),
+                "--journal",
+                str(Path(tmp) / "start.journal.sqlite"),
+                "--max-seconds",
+                f"{deadline_s + 30:g}",
+            ]
             err = open(Path(tmp) / "stderr.txt", "w+", encoding="utf-8")  # noqa: SIM115 (closed below)
             start_wall = time.time()
-            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err, stdin=subprocess.DEVNULL, text=True,
-                                    cwd=tmp)
+            proc = subprocess.Popen(
+                cmd, stdout=subprocess.PIPE, stderr=err, stdin=subprocess.DEVNULL, text=True, cwd=tmp
+            )
             try:
                 _follow(proc, out, mission, start_wall, deadline_s, speedup)
             finally:
@@ -504,8 +545,9 @@ def measure_start(scenario: str, speedup: float, *, planning: bool = True) -> St
     return out
 
 
-def _follow(proc: subprocess.Popen, out: StartRun, mission, start_wall: float, deadline_s: float,
-            speedup: float) -> None:
+def _follow(
+    proc: subprocess.Popen, out: StartRun, mission, start_wall: float, deadline_s: float, speedup: float
+) -> None:
     """Read the run's JSON lines until every vehicle has started (then two heartbeats more)."""
     out.vehicles = [VehicleStart(vehicle=n, kind=v.kind) for n, v in mission.vehicles.items()]
     by_name = {vs.vehicle: vs for vs in out.vehicles}
@@ -546,8 +588,17 @@ def _follow(proc: subprocess.Popen, out: StartRun, mission, start_wall: float, d
 
 def _argv(args: argparse.Namespace) -> list[str]:
     """The command line that re-runs this benchmark (in a private network namespace)."""
-    argv = ["bench", "link", "--ardupilot", "--items", str(args.items), "--repeats", str(args.repeats),
-            "--speedup", f"{args.speedup:g}"]
+    argv = [
+        "bench",
+        "link",
+        "--ardupilot",
+        "--items",
+        str(args.items),
+        "--repeats",
+        str(args.repeats),
+        "--speedup",
+        f"{args.speedup:g}",
+    ]
     if args.rounds is not None:
         argv += ["--rounds", str(args.rounds)]
     for flag in ("no_mavsdk", "no_pymavlink", "no_start"):
@@ -565,15 +616,19 @@ def _ms(x: float) -> str:
 
 
 def report(fig: ArduPilotFigures) -> list[str]:
-    lines = [f"gcs bench link --ardupilot: {fig.items} items to {fig.sitl}, --speedup {fig.speedup:g}; "
-             f"{fig.rounds} rounds x {fig.per_round} timed uploads a client (+1 warm-up), load "
-             f"{' '.join(f'{x:.2f}' for x in fig.load_before)}"]
+    lines = [
+        f"gcs bench link --ardupilot: {fig.items} items to {fig.sitl}, --speedup {fig.speedup:g}; "
+        f"{fig.rounds} rounds x {fig.per_round} timed uploads a client (+1 warm-up), load "
+        f"{' '.join(f'{x:.2f}' for x in fig.load_before)}"
+    ]
     for c in CLIENTS:
         s = fig.spread.get(c)
         if s is None:
             continue
-        lines.append(f"  {c:<10} median {_ms(s.median):>7} ms  IQR {_ms(s.q1)}-{_ms(s.q3)}  "
-                     f"min {_ms(s.min)} max {_ms(s.max)}  (n={s.n}; verified {fig.verified.get(c)} rounds)")
+        lines.append(
+            f"  {c:<10} median {_ms(s.median):>7} ms  IQR {_ms(s.q1)}-{_ms(s.q3)}  "
+            f"min {_ms(s.min)} max {_ms(s.max)}  (n={s.n}; verified {fig.verified.get(c)} rounds)"
+        )
     if fig.ratio_vs_mavsdk is not None:
         per = ", ".join(f"{r.ratio_vs_mavsdk:.2f}" for r in fig.round_details if r.ratio_vs_mavsdk is not None)
         lines.append(f"  ours/mavsdk    = {fig.ratio_vs_mavsdk:.2f}  (rounds: {per})")
@@ -585,11 +640,15 @@ def report(fig: ArduPilotFigures) -> list[str]:
         lines.append(f"    round {i} ({' > '.join(r.order)}): " + "; ".join(cells) + " ms")
         lines += [f"      {c}: {why}" for c, why in r.errors.items()]
     for s in fig.start:
-        lines.append(f"  gcs run to AUTO and armed ({s.scenario}, --speedup/--time-scale {s.speedup:g}): "
-                     + (f"{s.all_auto_armed_s:.2f} s" if s.all_auto_armed_s is not None else "NOT REACHED")
-                     + (f"  [{s.error}]" if s.error else ""))
-        lines.append(f"    links open {s.links_open_s} s (interpreter, imports, planning; planning alone "
-                     f"{s.planning_s} s), plan record {s.plan_record_s} s, all started {s.all_started_s} s")
+        lines.append(
+            f"  gcs run to AUTO and armed ({s.scenario}, --speedup/--time-scale {s.speedup:g}): "
+            + (f"{s.all_auto_armed_s:.2f} s" if s.all_auto_armed_s is not None else "NOT REACHED")
+            + (f"  [{s.error}]" if s.error else "")
+        )
+        lines.append(
+            f"    links open {s.links_open_s} s (interpreter, imports, planning; planning alone "
+            f"{s.planning_s} s), plan record {s.plan_record_s} s, all started {s.all_started_s} s"
+        )
         for vs in s.vehicles:
             lines.append(f"    {vs.vehicle} ({vs.kind}): " + _steps(vs))
     lines += [f"  note: {n}" for n in fig.notes]
@@ -602,10 +661,12 @@ def _steps(vs: VehicleStart) -> str:
     def span(x: str, y: str) -> str:
         return f"{a[y] - a[x]:.2f}" if a.get(x) is not None and a.get(y) is not None else "-"
 
-    return (f"heartbeat {a.get('heartbeat')}  ready {a.get('ready')}  upload {span('upload_start', 'upload_done')} s"
-            f" ({vs.upload_tries} tries)  verify {span('verify_start', 'verify_done')} s  first mode {a.get('first_mode')}"
-            f"  arm {a.get('arm_first')} -> {a.get('armed')} ({vs.arm_attempts} attempts; position estimate "
-            f"{a.get('position_estimate')})  AUTO+armed {a.get('auto_armed')}  started {a.get('started')}")
+    return (
+        f"heartbeat {a.get('heartbeat')}  ready {a.get('ready')}  upload {span('upload_start', 'upload_done')} s"
+        f" ({vs.upload_tries} tries)  verify {span('verify_start', 'verify_done')} s  first mode {a.get('first_mode')}"
+        f"  arm {a.get('arm_first')} -> {a.get('armed')} ({vs.arm_attempts} attempts; position estimate "
+        f"{a.get('position_estimate')})  AUTO+armed {a.get('auto_armed')}  started {a.get('started')}"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -625,8 +686,13 @@ def run(args: argparse.Namespace) -> int:
     clients = [c for c in CLIENTS if not getattr(args, f"no_{c}", False)]
     rounds = args.rounds if args.rounds is not None else len(ORDERS)
     rounds = max(1, min(rounds, args.repeats))
-    fig = ArduPilotFigures(items=args.items, speedup=args.speedup, rounds=rounds,
-                           per_round=max(1, args.repeats // rounds), load_before=list(os.getloadavg()))
+    fig = ArduPilotFigures(
+        items=args.items,
+        speedup=args.speedup,
+        rounds=rounds,
+        per_round=max(1, args.repeats // rounds),
+        load_before=list(os.getloadavg()),
+    )
     say = lambda line: print(line, file=sys.stderr, flush=True)  # noqa: E731
     try:
         if "mavsdk" in clients:

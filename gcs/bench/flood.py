@@ -52,9 +52,16 @@ def _rss_mb() -> float:
 
 
 def _heartbeat(enc: Encoder, mode: int = 0) -> bytes:
-    return enc.encode(mavlink.MAVLink_heartbeat_message(
-        mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
-        mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, mavlink.MAV_STATE_STANDBY, 3))
+    return enc.encode(
+        mavlink.MAVLink_heartbeat_message(
+            mavlink.MAV_TYPE_QUADROTOR,
+            mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+            mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+            mode,
+            mavlink.MAV_STATE_STANDBY,
+            3,
+        )
+    )
 
 
 def _peer_entries(link) -> int:
@@ -112,18 +119,26 @@ async def flood(datagrams: int, window: float) -> FloodFigures:
                 got += data[7] == mavlink.MAVLINK_MSG_ID_HEARTBEAT and data[5] == 255
         elapsed = time.monotonic() - t0
         vehicle.close()
-        return FloodFigures(datagrams=datagrams, rss_before_mb=round(rss_before, 1), rss_after_mb=round(rss_after, 1),
-                            peer_entries=entries, gcs_datagrams_per_s=round(sent[0] / elapsed, 1),
-                            vehicle_heartbeats_per_s=round(got / elapsed, 2), window_s=round(elapsed, 2))
+        return FloodFigures(
+            datagrams=datagrams,
+            rss_before_mb=round(rss_before, 1),
+            rss_after_mb=round(rss_after, 1),
+            peer_entries=entries,
+            gcs_datagrams_per_s=round(sent[0] / elapsed, 1),
+            vehicle_heartbeats_per_s=round(got / elapsed, 2),
+            window_s=round(elapsed, 2),
+        )
 
 
 def report(fig: FloodFigures) -> list[str]:
-    return [f"gcs bench flood: {fig.datagrams} datagrams from new source ports at a udpin link on 127.0.0.1",
-            f"  resident memory: {fig.rss_before_mb:.1f} MB before, {fig.rss_after_mb:.1f} MB after "
-            f"(+{fig.rss_after_mb - fig.rss_before_mb:.1f} MB)",
-            f"  per-address entries kept by the link: {fig.peer_entries}",
-            f"  GCS datagrams sent per second after the flood: {fig.gcs_datagrams_per_s:g} "
-            f"(the vehicle got {fig.vehicle_heartbeats_per_s:g} GCS heartbeats/s; over {fig.window_s:g} s)"]
+    return [
+        f"gcs bench flood: {fig.datagrams} datagrams from new source ports at a udpin link on 127.0.0.1",
+        f"  resident memory: {fig.rss_before_mb:.1f} MB before, {fig.rss_after_mb:.1f} MB after "
+        f"(+{fig.rss_after_mb - fig.rss_before_mb:.1f} MB)",
+        f"  per-address entries kept by the link: {fig.peer_entries}",
+        f"  GCS datagrams sent per second after the flood: {fig.gcs_datagrams_per_s:g} "
+        f"(the vehicle got {fig.vehicle_heartbeats_per_s:g} GCS heartbeats/s; over {fig.window_s:g} s)",
+    ]
 
 
 def run(args: argparse.Namespace) -> int:

@@ -56,44 +56,80 @@ def make_items(n: int) -> list[MissionItem]:
     """Home, then a zigzag of waypoints and timed loiters: what a long survey plan looks like."""
     out = [MissionItem(seq=0, command=16, frame=0, x=LAT, y=LON, z=0.0)]
     for i in range(1, n):
-        out.append(MissionItem(seq=i, command=19 if i % 10 == 0 else 16, frame=3,
-                               x=LAT + (i // 10) * 1e-4, y=LON + (i % 10) * 1e-4, z=30.0,
-                               param1=5.0 if i % 10 == 0 else 0.0, param2=0.0, param3=0.0))
+        out.append(
+            MissionItem(
+                seq=i,
+                command=19 if i % 10 == 0 else 16,
+                frame=3,
+                x=LAT + (i // 10) * 1e-4,
+                y=LON + (i % 10) * 1e-4,
+                z=30.0,
+                param1=5.0 if i % 10 == 0 else 0.0,
+                param2=0.0,
+                param3=0.0,
+            )
+        )
     return out
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--items", type=int, default=100, help="items per upload (default 100)")
     p.add_argument("--vehicles", type=int, default=50, help="vehicles uploaded at once (default 50)")
-    p.add_argument("--repeats", type=int, default=12,
-                   help="single-vehicle uploads timed per side, median reported (default 12)")
-    p.add_argument("--rounds", type=int, default=None,
-                   help="fresh stub processes the single-vehicle uploads are spread over, the order of ours "
-                        "and mavsdk alternating (default 4); with --ardupilot, rounds against one SITL, the "
-                        "order of the clients changing each round (default 6: every order once)")
+    p.add_argument(
+        "--repeats", type=int, default=12, help="single-vehicle uploads timed per side, median reported (default 12)"
+    )
+    p.add_argument(
+        "--rounds",
+        type=int,
+        default=None,
+        help="fresh stub processes the single-vehicle uploads are spread over, the order of ours "
+        "and mavsdk alternating (default 4); with --ardupilot, rounds against one SITL, the "
+        "order of the clients changing each round (default 6: every order once)",
+    )
     p.add_argument("--loss", type=float, default=0.2, help="packet loss rate each way for the lossy runs (default 0.2)")
     p.add_argument("--no-mavsdk", action="store_true", help="skip the mavsdk side-by-side run")
     p.add_argument("--json", metavar="FILE", help="also write the figures as JSON to FILE")
-    p.add_argument("--px4", action="store_true",
-                   help="measure a --items upload to PX4 SITL (SIH quad), ours against mavsdk, instead of the stub "
-                        "(re-runs itself in a private network namespace; exit 4 when PX4 SITL cannot run here)")
+    p.add_argument(
+        "--px4",
+        action="store_true",
+        help="measure a --items upload to PX4 SITL (SIH quad), ours against mavsdk, instead of the stub "
+        "(re-runs itself in a private network namespace; exit 4 when PX4 SITL cannot run here)",
+    )
     sitl = p.add_argument_group("ArduPilot SITL (--ardupilot)")
-    sitl.add_argument("--ardupilot", action="store_true",
-                      help="measure against ArduCopter/ArduRover SITL instead of the stub: uploads by ours, mavsdk "
-                           "and a MAVProxy-style pymavlink uploader side by side, and the time from `gcs run` to "
-                           "every vehicle in AUTO (re-runs itself in a private network namespace; exit 4 when "
-                           "SITL cannot run here; --vehicles and --loss do not apply)")
-    sitl.add_argument("--speedup", type=float, default=1.0, metavar="K",
-                      help="SITL --speedup, and gcs run --time-scale, for every part (default 1: real time)")
+    sitl.add_argument(
+        "--ardupilot",
+        action="store_true",
+        help="measure against ArduCopter/ArduRover SITL instead of the stub: uploads by ours, mavsdk "
+        "and a MAVProxy-style pymavlink uploader side by side, and the time from `gcs run` to "
+        "every vehicle in AUTO (re-runs itself in a private network namespace; exit 4 when "
+        "SITL cannot run here; --vehicles and --loss do not apply)",
+    )
+    sitl.add_argument(
+        "--speedup",
+        type=float,
+        default=1.0,
+        metavar="K",
+        help="SITL --speedup, and gcs run --time-scale, for every part (default 1: real time)",
+    )
     sitl.add_argument("--no-pymavlink", action="store_true", help="skip the pymavlink uploader")
     sitl.add_argument("--no-start", action="store_true", help="skip the gcs run to AUTO measurement")
-    sitl.add_argument("--start-scenarios", metavar="LIST", default=None,
-                      help="gcs run to AUTO with SITL just started (cold), with it already holding a position "
-                           "estimate (warm), or both (default cold,warm)")
+    sitl.add_argument(
+        "--start-scenarios",
+        metavar="LIST",
+        default=None,
+        help="gcs run to AUTO with SITL just started (cold), with it already holding a position "
+        "estimate (warm), or both (default cold,warm)",
+    )
 
 
-async def _ours_single(port: int, items: list[MissionItem], repeats: int, timeouts: ProtocolTimeouts | None,
-                       verify: bool, warm_up: bool = False) -> tuple[list[float], bool]:
+async def _ours_single(
+    port: int,
+    items: list[MissionItem],
+    repeats: int,
+    timeouts: ProtocolTimeouts | None,
+    verify: bool,
+    warm_up: bool = False,
+) -> tuple[list[float], bool]:
     times, ok = [], True
     async with open_link(f"udpout://127.0.0.1:{port}", timeouts=timeouts) as link:
         await link.wait_vehicle(1, timeout=20)
@@ -108,14 +144,18 @@ async def _ours_single(port: int, items: list[MissionItem], repeats: int, timeou
     return times, ok
 
 
-async def _ours_fleet(port: int, n: int, items: list[MissionItem], timeouts: ProtocolTimeouts | None) -> tuple[float, int]:
+async def _ours_fleet(
+    port: int, n: int, items: list[MissionItem], timeouts: ProtocolTimeouts | None
+) -> tuple[float, int]:
     async with open_link(f"udpout://127.0.0.1:{port}", timeouts=timeouts) as link:
         await asyncio.gather(*(link.wait_vehicle(s, timeout=30) for s in range(1, n + 1)))
         t = time.perf_counter()
         results = await asyncio.gather(*(link.upload(s, items) for s in range(1, n + 1)), return_exceptions=True)
         seconds = time.perf_counter() - t
         checks = await asyncio.gather(*(link.verify(s, items) for s in range(1, n + 1)), return_exceptions=True)
-    ok = sum(1 for r, c in zip(results, checks, strict=True) if not isinstance(r, Exception) and not isinstance(c, Exception))
+    ok = sum(
+        1 for r, c in zip(results, checks, strict=True) if not isinstance(r, Exception) and not isinstance(c, Exception)
+    )
     return seconds, ok
 
 
@@ -129,10 +169,23 @@ async def _mavsdk_single(port: int, items: list[MissionItem], repeats: int, warm
     for it in items:
         x, y = it.wire_xy()
         # mavsdk insists that exactly one item is current
-        raw_items.append(RawItem(seq=it.seq, frame=it.frame, command=it.command, current=int(it.seq == 0),
-                                 autocontinue=it.autocontinue, param1=it.param1 or 0.0, param2=it.param2 or 0.0,
-                                 param3=it.param3 or 0.0, param4=it.param4 or 0.0, x=x, y=y, z=it.z,
-                                 mission_type=it.mission_type))
+        raw_items.append(
+            RawItem(
+                seq=it.seq,
+                frame=it.frame,
+                command=it.command,
+                current=int(it.seq == 0),
+                autocontinue=it.autocontinue,
+                param1=it.param1 or 0.0,
+                param2=it.param2 or 0.0,
+                param3=it.param3 or 0.0,
+                param4=it.param4 or 0.0,
+                x=x,
+                y=y,
+                z=it.z,
+                mission_type=it.mission_type,
+            )
+        )
     sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     await sdk.add_any_connection(f"udpout://127.0.0.1:{port}")
     try:
@@ -161,8 +214,17 @@ def stub_process(n: int, loss: float = 0.0) -> Iterator[int]:
     """`sitl-stub` with n copters in its own process (so that it does not share our GIL); yields its port."""
     port = _free_port()
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "sitl_stub", "--link", f"udpout://127.0.0.1:{port}",
-               "--origin", f"{LAT},{LON}", "--ready-after", "0"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "sitl_stub",
+            "--link",
+            f"udpout://127.0.0.1:{port}",
+            "--origin",
+            f"{LAT},{LON}",
+            "--ready-after",
+            "0",
+        ]
         for s in range(1, n + 1):
             cmd += ["--vehicle", f"copter:{s}"]
         if loss:
@@ -193,7 +255,7 @@ def measure(args: argparse.Namespace) -> Figures:
         ours: list[float] = []
         theirs: list[float] = []
         with stub_process(1) as port:
-            for side in (("ours", "mavsdk") if r % 2 == 0 else ("mavsdk", "ours")):
+            for side in ("ours", "mavsdk") if r % 2 == 0 else ("mavsdk", "ours"):
                 if side == "ours":
                     ours, _ = asyncio.run(_ours_single(port, items, n, None, verify=True, warm_up=True))
                     continue
@@ -222,21 +284,31 @@ def measure(args: argparse.Namespace) -> Figures:
 
 def report(fig: Figures, args: argparse.Namespace) -> list[str]:
     ours = statistics.median(fig.one_100_s)
-    lines = [f"gcs bench link: {fig.items} items, UDP on 127.0.0.1, sitl-stub vehicles in their own process",
-             f"  one vehicle, {fig.items} items:        median {ours * 1000:7.1f} ms over {fig.repeats} "
-             f"(min {min(fig.one_100_s) * 1000:.1f}, max {max(fig.one_100_s) * 1000:.1f})  target < {TARGETS['one_100_s']} s"]
+    lines = [
+        f"gcs bench link: {fig.items} items, UDP on 127.0.0.1, sitl-stub vehicles in their own process",
+        f"  one vehicle, {fig.items} items:        median {ours * 1000:7.1f} ms over {fig.repeats} "
+        f"(min {min(fig.one_100_s) * 1000:.1f}, max {max(fig.one_100_s) * 1000:.1f})  target < {TARGETS['one_100_s']} s",
+    ]
     if fig.mavsdk_100_s:
         theirs = statistics.median(fig.mavsdk_100_s)
         per_round = ", ".join(f"{r:.2f}" for r in fig.round_ratios)
-        lines.append(f"  mavsdk, same items, same vehicle:  median {theirs * 1000:7.1f} ms over {fig.repeats}; "
-                     f"ours/mavsdk = {ours / theirs:.2f}  target <= {TARGETS['ratio_vs_mavsdk']}"
-                     f"  ({fig.rounds} rounds: {per_round})")
-    lines.append(f"  {args.vehicles} vehicles at once:            {fig.fleet_50_s:7.2f} s, "
-                 f"{fig.fleet_50_verified}/{args.vehicles} verified  target < {TARGETS['fleet_50_s']} s")
-    lines.append(f"  {args.loss:.0%} loss, one vehicle:            {fig.lossy_one_100_s:7.2f} s, "
-                 f"verified {'yes' if fig.lossy_one_verified else 'NO'}")
-    lines.append(f"  {args.loss:.0%} loss, {args.vehicles} vehicles at once:   {fig.lossy_fleet_50_s:7.2f} s, "
-                 f"{fig.lossy_fleet_50_verified}/{args.vehicles} verified")
+        lines.append(
+            f"  mavsdk, same items, same vehicle:  median {theirs * 1000:7.1f} ms over {fig.repeats}; "
+            f"ours/mavsdk = {ours / theirs:.2f}  target <= {TARGETS['ratio_vs_mavsdk']}"
+            f"  ({fig.rounds} rounds: {per_round})"
+        )
+    lines.append(
+        f"  {args.vehicles} vehicles at once:            {fig.fleet_50_s:7.2f} s, "
+        f"{fig.fleet_50_verified}/{args.vehicles} verified  target < {TARGETS['fleet_50_s']} s"
+    )
+    lines.append(
+        f"  {args.loss:.0%} loss, one vehicle:            {fig.lossy_one_100_s:7.2f} s, "
+        f"verified {'yes' if fig.lossy_one_verified else 'NO'}"
+    )
+    lines.append(
+        f"  {args.loss:.0%} loss, {args.vehicles} vehicles at once:   {fig.lossy_fleet_50_s:7.2f} s, "
+        f"{fig.lossy_fleet_50_verified}/{args.vehicles} verified"
+    )
     lines += [f"  note: {n}" for n in fig.notes]
     return lines
 

@@ -61,14 +61,22 @@ class Result:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--suite", choices=(*SUITES, "all"), default="all", help="which instances (default all)")
-    p.add_argument("--time-limit", type=float, default=None, metavar="S",
-                   help="per-instance solver limit in seconds (default 60, or 10 with --quick)")
+    p.add_argument(
+        "--time-limit",
+        type=float,
+        default=None,
+        metavar="S",
+        help="per-instance solver limit in seconds (default 60, or 10 with --quick)",
+    )
     p.add_argument("--workers", type=int, default=2, help="CP-SAT worker threads (default 2)")
     p.add_argument("--seed", type=int, default=0, help="solver random seed (default 0)")
     p.add_argument("--json", metavar="FILE", help="also write every figure as JSON to FILE")
     p.add_argument("--quick", action="store_true", help="a few instances of each set (a smoke run)")
-    p.add_argument("--data", metavar="DIR", help="benchmark data folder (default ../shared/bench beside the repo, "
-                                                  "or $ELAIA_BENCH_DATA)")
+    p.add_argument(
+        "--data",
+        metavar="DIR",
+        help="benchmark data folder (default ../shared/bench beside the repo, or $ELAIA_BENCH_DATA)",
+    )
 
 
 def _rows(path: Path) -> list[dict[str, str]]:
@@ -97,8 +105,14 @@ def psplib_cases(root: Path, quick: bool) -> Iterator[Case]:
             continue
         taken[row["set"]] = taken.get(row["set"], 0) + 1
         path = base / row["file"]
-        yield Case(suite="psplib", set=row["set"], name=path.stem, build=lambda p=path: psplib.load(p),
-                   reference=_number(row["makespan"]), reference_proven=row["status"] == "optimal")
+        yield Case(
+            suite="psplib",
+            set=row["set"],
+            name=path.stem,
+            build=lambda p=path: psplib.load(p),
+            reference=_number(row["makespan"]),
+            reference_proven=row["status"] == "optimal",
+        )
 
 
 def mspsp_cases(root: Path, quick: bool) -> Iterator[Case]:
@@ -110,34 +124,59 @@ def mspsp_cases(root: Path, quick: bool) -> Iterator[Case]:
             continue
         taken[row["subset"]] = taken.get(row["subset"], 0) + 1
         path = base / row["file"]
-        yield Case(suite="mspsp", set=row["subset"], name=path.stem, build=lambda p=path: mspsp.load(p),
-                   reference=_number(row["makespan"]), reference_proven=row["optimal"] == "1")
+        yield Case(
+            suite="mspsp",
+            set=row["subset"],
+            name=path.stem,
+            build=lambda p=path: mspsp.load(p),
+            reference=_number(row["makespan"]),
+            reference_proven=row["optimal"] == "1",
+        )
 
 
 def generated_cases(quick: bool) -> Iterator[Case]:
     for spec in generated.suite(seed=1, quick=quick):
-        yield Case(suite="generated", set="generated", name=spec.name,
-                   build=lambda s=spec: generated.generate(s))
+        yield Case(suite="generated", set="generated", name=spec.name, build=lambda s=spec: generated.generate(s))
 
 
 def solve(case: Case, config: PlannerConfig) -> Result:
     """Convert and plan one instance; a solver that finds nothing in time is a result, not an error."""
     mission = case.build()
     started = time.perf_counter()
-    common = dict(suite=case.suite, set=case.set, instance=case.name, tasks=len(mission.tasks),
-                  vehicles=len(mission.vehicles), reference=case.reference)
+    common = dict(
+        suite=case.suite,
+        set=case.set,
+        instance=case.name,
+        tasks=len(mission.tasks),
+        vehicles=len(mission.vehicles),
+        reference=case.reference,
+    )
     try:
         s = plan(mission, config)
     except PlanningError as e:
-        return Result(**common, status=e.status, objective=None, bound=None, first_solution_s=None,
-                      seconds=time.perf_counter() - started, proven_s=None,
-                      at_reference=None if case.reference is None else False,
-                      message=str(e).splitlines()[0])
+        return Result(
+            **common,
+            status=e.status,
+            objective=None,
+            bound=None,
+            first_solution_s=None,
+            seconds=time.perf_counter() - started,
+            proven_s=None,
+            at_reference=None if case.reference is None else False,
+            message=str(e).splitlines()[0],
+        )
     objective = round(s.objective, 6)
     at_ref = None if case.reference is None else abs(objective - case.reference) < 1e-6
-    return Result(**common, status=s.status, objective=objective, bound=round(s.stats["best_bound"], 6),
-                  first_solution_s=s.stats.get("first_solution_seconds"), seconds=s.solve_seconds,
-                  proven_s=s.solve_seconds if s.status == "optimal" else None, at_reference=at_ref)
+    return Result(
+        **common,
+        status=s.status,
+        objective=objective,
+        bound=round(s.stats["best_bound"], 6),
+        first_solution_s=s.stats.get("first_solution_seconds"),
+        seconds=s.solve_seconds,
+        proven_s=s.solve_seconds if s.status == "optimal" else None,
+        at_reference=at_ref,
+    )
 
 
 def _fmt(x: float | None, digits: int = 2) -> str:
@@ -153,8 +192,17 @@ ROW = "{:<10} {:<36} {:>9} {:<9} {:>10} {:>9} {:>9} {:>8} {:>8}"
 
 def _row(r: Result) -> str:
     flag = "" if r.at_reference is None else ("=" if r.at_reference else "≠")
-    return ROW.format(r.set, r.instance[:36], f"{r.tasks}×{r.vehicles}", r.status, _value(r.objective) + flag,
-                      _value(r.reference), _value(r.bound), _fmt(r.first_solution_s), _fmt(r.seconds))
+    return ROW.format(
+        r.set,
+        r.instance[:36],
+        f"{r.tasks}×{r.vehicles}",
+        r.status,
+        _value(r.objective) + flag,
+        _value(r.reference),
+        _value(r.bound),
+        _fmt(r.first_solution_s),
+        _fmt(r.seconds),
+    )
 
 
 def summarise(results: list[Result]) -> list[dict[str, object]]:
@@ -164,15 +212,20 @@ def summarise(results: list[Result]) -> list[dict[str, object]]:
         rs = [r for r in results if (r.suite, r.set) == key]
         times = [r.seconds for r in rs]
         firsts = [r.first_solution_s for r in rs if r.first_solution_s is not None]
-        out.append({
-            "suite": key[0], "set": key[1], "n": len(rs),
-            "solved": sum(r.objective is not None for r in rs),
-            "at_reference": sum(bool(r.at_reference) for r in rs) if rs[0].reference is not None else None,
-            "proven": sum(r.status == "optimal" for r in rs),
-            "median_s": statistics.median(times), "max_s": max(times),
-            "median_first_s": statistics.median(firsts) if firsts else None,
-            "max_tasks": max(r.tasks for r in rs),
-        })
+        out.append(
+            {
+                "suite": key[0],
+                "set": key[1],
+                "n": len(rs),
+                "solved": sum(r.objective is not None for r in rs),
+                "at_reference": sum(bool(r.at_reference) for r in rs) if rs[0].reference is not None else None,
+                "proven": sum(r.status == "optimal" for r in rs),
+                "median_s": statistics.median(times),
+                "max_s": max(times),
+                "median_first_s": statistics.median(firsts) if firsts else None,
+                "max_tasks": max(r.tasks for r in rs),
+            }
+        )
     return out
 
 
@@ -181,8 +234,19 @@ def _summary_table(summary: list[dict[str, object]]) -> str:
     lines = [fmt.format("suite", "set", "n", "solved", "at reference", "proven", "median s", "max s", "median 1st s")]
     for s in summary:
         ref = "-" if s["at_reference"] is None else f"{s['at_reference']}/{s['n']}"
-        lines.append(fmt.format(s["suite"], s["set"], s["n"], s["solved"], ref, f"{s['proven']}/{s['n']}",
-                                _fmt(s["median_s"]), _fmt(s["max_s"]), _fmt(s["median_first_s"])))
+        lines.append(
+            fmt.format(
+                s["suite"],
+                s["set"],
+                s["n"],
+                s["solved"],
+                ref,
+                f"{s['proven']}/{s['n']}",
+                _fmt(s["median_s"]),
+                _fmt(s["max_s"]),
+                _fmt(s["median_first_s"]),
+            )
+        )
     return "\n".join(lines)
 
 
@@ -199,8 +263,11 @@ def run(args: argparse.Namespace) -> int:
             cases += mspsp_cases(root, args.quick)
         else:
             cases += generated_cases(args.quick)
-    print(f"gcs bench planner: {len(cases)} instances, time limit {limit:g} s, {args.workers} workers, "
-          f"seed {args.seed}  ('=' objective equals the reference, '≠' it does not)", flush=True)
+    print(
+        f"gcs bench planner: {len(cases)} instances, time limit {limit:g} s, {args.workers} workers, "
+        f"seed {args.seed}  ('=' objective equals the reference, '≠' it does not)",
+        flush=True,
+    )
     print(ROW.format("set", "instance", "size", "status", "objective", "reference", "bound", "first s", "time s"))
     results = []
     for case in cases:
@@ -210,15 +277,32 @@ def run(args: argparse.Namespace) -> int:
     summary = summarise(results)
     print()
     print(_summary_table(summary))
-    wrong = [r for r in results if r.status == "optimal" and r.reference is not None and r.objective is not None
-             and r.objective < r.reference - 1e-6 and _proven_reference(cases, r)]
+    wrong = [
+        r
+        for r in results
+        if r.status == "optimal"
+        and r.reference is not None
+        and r.objective is not None
+        and r.objective < r.reference - 1e-6
+        and _proven_reference(cases, r)
+    ]
     for r in wrong:
-        print(f"gcs bench planner: {r.instance}: 'optimal' {r.objective:g} is below the proven optimum "
-              f"{r.reference:g}: the conversion or the planner is wrong", file=sys.stderr)
+        print(
+            f"gcs bench planner: {r.instance}: 'optimal' {r.objective:g} is below the proven optimum "
+            f"{r.reference:g}: the conversion or the planner is wrong",
+            file=sys.stderr,
+        )
     if args.json:
-        doc = {"benchmark": "planner", "argv": sys.argv[1:], "time_limit": limit, "workers": args.workers,
-               "seed": args.seed, "machine": {"python": platform.python_version(), "cpus": _cpus()},
-               "summary": summary, "results": [asdict(r) for r in results]}
+        doc = {
+            "benchmark": "planner",
+            "argv": sys.argv[1:],
+            "time_limit": limit,
+            "workers": args.workers,
+            "seed": args.seed,
+            "machine": {"python": platform.python_version(), "cpus": _cpus()},
+            "summary": summary,
+            "results": [asdict(r) for r in results],
+        }
         Path(args.json).write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
         print(f"\nfigures written to {args.json}")
     return 1 if wrong else 0
@@ -230,4 +314,5 @@ def _proven_reference(cases: list[Case], r: Result) -> bool:
 
 def _cpus() -> int | None:
     import os
+
     return os.cpu_count()

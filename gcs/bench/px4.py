@@ -107,9 +107,7 @@ def report(fig: Px4Figures) -> list[str]:
         )
     if "ours" in med and "mavsdk" in med:
         lines.append(f"  ours / mavsdk (median): {med['ours'] / med['mavsdk']:.2f}")
-    lines.append(
-        f"  load average before {fig.load_before[0]:.2f}, after {fig.load_after[0]:.2f} (1 min)"
-    )
+    lines.append(f"  load average before {fig.load_before[0]:.2f}, after {fig.load_after[0]:.2f} (1 min)")
     lines += [f"  error: {e}" for e in fig.errors]
     return lines
 

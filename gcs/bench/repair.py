@@ -105,33 +105,90 @@ class Case:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sizes", default="20,50,100,200", help="task counts, comma-separated (default 20,50,100,200)")
     p.add_argument("--seeds", type=int, default=5, metavar="N", help="missions per size (default 5)")
-    p.add_argument("--failures", default=",".join(FAILURES),
-                   help=f"failure kinds, one case each per mission (default {','.join(FAILURES)})")
+    p.add_argument(
+        "--failures",
+        default=",".join(FAILURES),
+        help=f"failure kinds, one case each per mission (default {','.join(FAILURES)})",
+    )
     p.add_argument("--rivals", default=",".join(RIVALS), help=f"which to run (default {','.join(RIVALS)})")
-    p.add_argument("--time-limit", type=float, default=10.0, metavar="S",
-                   help="solver limit of every rival: per repair attempt and for each replan (default 10)")
-    p.add_argument("--plan-time-limit", type=float, default=5.0, metavar="S",
-                   help="solver limit per region for the first plan, warm-started from the witness (default 5)")
+    p.add_argument(
+        "--time-limit",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="solver limit of every rival: per repair attempt and for each replan (default 10)",
+    )
+    p.add_argument(
+        "--plan-time-limit",
+        type=float,
+        default=5.0,
+        metavar="S",
+        help="solver limit per region for the first plan, warm-started from the witness (default 5)",
+    )
     p.add_argument("--workers", type=int, default=2, help="CP-SAT worker threads, seed 0 (default 2)")
-    p.add_argument("--per-change", type=float, default=1.0, metavar="W",
-                   help="minimal perturbation: penalty per (task, vehicle) pair changed, objective units (default 1)")
-    p.add_argument("--per-second", type=float, default=0.01, metavar="W",
-                   help="minimal perturbation: penalty per second of start shift, objective units (default 0.01)")
-    p.add_argument("--no-stable", dest="stable", action="store_false",
-                   help="local repair without the minimal-perturbation terms (the warm replan keeps them)")
+    p.add_argument(
+        "--per-change",
+        type=float,
+        default=1.0,
+        metavar="W",
+        help="minimal perturbation: penalty per (task, vehicle) pair changed, objective units (default 1)",
+    )
+    p.add_argument(
+        "--per-second",
+        type=float,
+        default=0.01,
+        metavar="W",
+        help="minimal perturbation: penalty per second of start shift, objective units (default 0.01)",
+    )
+    p.add_argument(
+        "--no-stable",
+        dest="stable",
+        action="store_false",
+        help="local repair without the minimal-perturbation terms (the warm replan keeps them)",
+    )
     d = RepairPolicy()
-    p.add_argument("--widen-levels", type=int, default=d.widen_levels, metavar="N",
-                   help=f"levels a poor local repair may widen (default {d.widen_levels})")
-    p.add_argument("--widen-if-worse", type=float, default=d.widen_if_worse, metavar="F",
-                   help=f"widen when worse than the plan before the failure by more than F (default {d.widen_if_worse:g})")
-    p.add_argument("--adopt-if-better", type=float, default=d.adopt_if_better, metavar="F",
-                   help=f"adopt the wider plan when better by more than F (default {d.adopt_if_better:g})")
-    p.add_argument("--widen-time-limit", type=float, default=d.widen_time_limit, metavar="S",
-                   help=f"solver limit per wider scope (default {d.widen_time_limit:g})")
-    p.add_argument("--widen-max-share", type=float, default=d.widen_max_share, metavar="F",
-                   help=f"never widen into a scope of more than F of the fleet (default {d.widen_max_share:g})")
-    p.add_argument("--borrow", type=int, default=d.borrow, metavar="N",
-                   help=f"then borrow up to N vehicles of other subteams for a still poor repair (default {d.borrow})")
+    p.add_argument(
+        "--widen-levels",
+        type=int,
+        default=d.widen_levels,
+        metavar="N",
+        help=f"levels a poor local repair may widen (default {d.widen_levels})",
+    )
+    p.add_argument(
+        "--widen-if-worse",
+        type=float,
+        default=d.widen_if_worse,
+        metavar="F",
+        help=f"widen when worse than the plan before the failure by more than F (default {d.widen_if_worse:g})",
+    )
+    p.add_argument(
+        "--adopt-if-better",
+        type=float,
+        default=d.adopt_if_better,
+        metavar="F",
+        help=f"adopt the wider plan when better by more than F (default {d.adopt_if_better:g})",
+    )
+    p.add_argument(
+        "--widen-time-limit",
+        type=float,
+        default=d.widen_time_limit,
+        metavar="S",
+        help=f"solver limit per wider scope (default {d.widen_time_limit:g})",
+    )
+    p.add_argument(
+        "--widen-max-share",
+        type=float,
+        default=d.widen_max_share,
+        metavar="F",
+        help=f"never widen into a scope of more than F of the fleet (default {d.widen_max_share:g})",
+    )
+    p.add_argument(
+        "--borrow",
+        type=int,
+        default=d.borrow,
+        metavar="N",
+        help=f"then borrow up to N vehicles of other subteams for a still poor repair (default {d.borrow})",
+    )
     p.add_argument("--json", metavar="FILE", help="also write every figure as JSON to FILE")
 
 
@@ -162,8 +219,15 @@ def inject(mission: Mission, schedule: Schedule, rng: random.Random, kind: str) 
         v = rng.choice(sorted({a for t in ahead for a in t.agents}))
         return Failure(kind="vehicle_lost", vehicle=v), state_at(schedule, now)
     if kind == "service_lost":
-        used = sorted({(a, s) for t in ahead for a, u in t.agents.items() for s in u
-                       if sum(1 for w in mission.vehicles.values() if w.services.get(s)) > 1})
+        used = sorted(
+            {
+                (a, s)
+                for t in ahead
+                for a, u in t.agents.items()
+                for s in u
+                if sum(1 for w in mission.vehicles.values() if w.services.get(s)) > 1
+            }
+        )
         v, s = rng.choice(used)
         return Failure(kind="service_lost", vehicle=v, service=s), state_at(schedule, now)
     upcoming = sorted((t for t in schedule.tasks if t.start > now and t.at), key=lambda t: t.start)
@@ -184,13 +248,17 @@ def _rewritten(old: tuple[MissionItem, ...], new: tuple[MissionItem, ...]) -> in
     return max(len(old), len(new)) - min(1, len(old), len(new)) - same
 
 
-def stability(before: Schedule, before_items: dict, r: RepairResult, lost: str | None,
-              done: frozenset[str]) -> dict[str, object]:
+def stability(
+    before: Schedule, before_items: dict, r: RepairResult, lost: str | None, done: frozenset[str]
+) -> dict[str, object]:
     """Distance from the plan before the failure to the repaired one (Fox et al. 2006)."""
     old = {t.task: t for t in before.tasks if t.task not in done}
     new = {t.task: t for t in r.schedule.tasks if t.task not in done}
-    moved = sum(1 for n in set(old) | set(new)
-                if set(old[n].agents if n in old else ()) - {lost} != set(new[n].agents if n in new else ()) - {lost})
+    moved = sum(
+        1
+        for n in set(old) | set(new)
+        if set(old[n].agents if n in old else ()) - {lost} != set(new[n].agents if n in new else ()) - {lost}
+    )
     shift = sum(abs(new[n].start - old[n].start) for n in set(old) & set(new))
     out: dict[str, object] = {"moved_tasks": moved, "shift_s": round(shift, 1)}
     try:
@@ -204,22 +272,44 @@ def stability(before: Schedule, before_items: dict, r: RepairResult, lost: str |
 
 def _policy(args: argparse.Namespace) -> RepairPolicy:
     if args.widen_levels < 0 or args.borrow < 0 or args.widen_time_limit <= 0 or not 0 < args.widen_max_share <= 1:
-        raise ElaiaError("--widen-levels and --borrow must be 0 or more, --widen-time-limit more than 0 and --widen-max-share "
-                         "in (0, 1]")
-    return RepairPolicy(widen_levels=args.widen_levels, widen_if_worse=args.widen_if_worse,
-                        adopt_if_better=args.adopt_if_better, widen_time_limit=args.widen_time_limit,
-                        widen_max_share=args.widen_max_share, borrow=args.borrow)
+        raise ElaiaError(
+            "--widen-levels and --borrow must be 0 or more, --widen-time-limit more than 0 and --widen-max-share "
+            "in (0, 1]"
+        )
+    return RepairPolicy(
+        widen_levels=args.widen_levels,
+        widen_if_worse=args.widen_if_worse,
+        adopt_if_better=args.adopt_if_better,
+        widen_time_limit=args.widen_time_limit,
+        widen_max_share=args.widen_max_share,
+        borrow=args.borrow,
+    )
 
 
-def _one(rival: str, args: argparse.Namespace, mission: Mission, first: Schedule, team, failure: Failure,
-         state: ExecutionState, config: PlannerConfig) -> RepairResult:
+def _one(
+    rival: str,
+    args: argparse.Namespace,
+    mission: Mission,
+    first: Schedule,
+    team,
+    failure: Failure,
+    state: ExecutionState,
+    config: PlannerConfig,
+) -> RepairResult:
     if rival in ("local", "paper"):
-        near = replace(config, perturbation=Perturbation(reference=first, per_change=args.per_change,
-                                                         per_second=args.per_second)) if args.stable else config
+        near = (
+            replace(
+                config,
+                perturbation=Perturbation(reference=first, per_change=args.per_change, per_second=args.per_second),
+            )
+            if args.stable
+            else config
+        )
         return repair(mission, first, team, failure, state, near, _policy(args) if rival == "local" else PAPER)
     if rival == "warm":
-        return replan_warm(mission, first, failure, state, config, per_change=args.per_change,
-                           per_second=args.per_second)
+        return replan_warm(
+            mission, first, failure, state, config, per_change=args.per_change, per_second=args.per_second
+        )
     return replan_from_scratch(mission, first, failure, state, config)
 
 
@@ -228,8 +318,9 @@ def run_cases(size: int, seed: int, args: argparse.Namespace) -> list[Case]:
     case = generate(size, seed)
     mission = case.mission
     config = PlannerConfig(time_limit=args.time_limit, workers=args.workers, seed=0, explain=False)
-    first = first_plan(case, PlannerConfig(time_limit=args.plan_time_limit, workers=args.workers, seed=0,
-                                           explain=False))
+    first = first_plan(
+        case, PlannerConfig(time_limit=args.plan_time_limit, workers=args.workers, seed=0, explain=False)
+    )
     team = team_plan(build_net(first, mission))
     shape = plan_shape(team)
     before = prepare(mission, first).items
@@ -245,18 +336,35 @@ def run_cases(size: int, seed: int, args: argparse.Namespace) -> list[Case]:
             try:
                 r = _one(rival, args, mission, first, team, failure, state, config)
             except PlanningError as e:
-                runs[rival] = Run(status=e.status, final_s=round(time.perf_counter() - started, 3),
-                                  message=str(e).splitlines()[0])
+                runs[rival] = Run(
+                    status=e.status, final_s=round(time.perf_counter() - started, 3), message=str(e).splitlines()[0]
+                )
                 continue
-            runs[rival] = Run(status=r.schedule.status, first_s=None if r.first_seconds is None else
-                              round(r.first_seconds, 3), final_s=round(r.seconds, 3),
-                              objective=round(r.schedule.objective, 3), level=r.level,
-                              scope_tasks=len(r.scope_tasks), scope_vehicles=len(r.scope_vehicles),
-                              widened=len(r.widened), widen_adopted=any(w[4] for w in r.widened),
-                              **stability(first, before, r, lost, frozenset(state.done)))
-        out.append(Case(size=size, seed=seed, vehicles=len(mission.vehicles), failure=words, at=state.now,
-                        depth=shape.depth, largest=shape.largest_children, small_share=round(shape.small_share, 3),
-                        runs=runs))
+            runs[rival] = Run(
+                status=r.schedule.status,
+                first_s=None if r.first_seconds is None else round(r.first_seconds, 3),
+                final_s=round(r.seconds, 3),
+                objective=round(r.schedule.objective, 3),
+                level=r.level,
+                scope_tasks=len(r.scope_tasks),
+                scope_vehicles=len(r.scope_vehicles),
+                widened=len(r.widened),
+                widen_adopted=any(w[4] for w in r.widened),
+                **stability(first, before, r, lost, frozenset(state.done)),
+            )
+        out.append(
+            Case(
+                size=size,
+                seed=seed,
+                vehicles=len(mission.vehicles),
+                failure=words,
+                at=state.now,
+                depth=shape.depth,
+                largest=shape.largest_children,
+                small_share=round(shape.small_share, 3),
+                runs=runs,
+            )
+        )
     return out
 
 
@@ -270,9 +378,11 @@ def _row(c: Case, rivals: list[str]) -> str:
         r = c.runs[name]
         gap = c.gap(name)
         level = "" if r.level is None or name in ("warm", "scratch") else f"L{r.level}{'+' if r.widen_adopted else ''} "
-        parts.append(f"| {level}{_f(r.first_s)}/{_f(r.final_s)}s {_f(r.objective, '.0f')} "
-                     f"{'-' if gap is None else f'{100 * gap:+.1f}%'} mv{_f(r.moved_tasks, 'd')} "
-                     f"sh{_f(r.shift_s, '.0f')} up{_f(r.uploads, 'd')} it{_f(r.items, 'd')}")
+        parts.append(
+            f"| {level}{_f(r.first_s)}/{_f(r.final_s)}s {_f(r.objective, '.0f')} "
+            f"{'-' if gap is None else f'{100 * gap:+.1f}%'} mv{_f(r.moved_tasks, 'd')} "
+            f"sh{_f(r.shift_s, '.0f')} up{_f(r.uploads, 'd')} it{_f(r.items, 'd')}"
+        )
     return " ".join(parts)
 
 
@@ -289,28 +399,41 @@ def summarise(cases: list[Case], rivals: list[str]) -> list[dict[str, object]]:
         for name in rivals:
             rs = [c.runs[name] for c in cs]
             gaps = [c.gap(name) for c in cs]
-            ratios = [c.runs["warm"].final_s / r.final_s for c, r in zip(cs, rs, strict=True)
-                      if "warm" in c.runs and r.objective is not None and r.final_s and c.runs["warm"].final_s]
-            out.append({
-                "size": size, "rival": name, "n": len(cs), "solved": sum(r.objective is not None for r in rs),
-                "median_first_s": _median([r.first_s for r in rs]), "median_final_s": _median([r.final_s for r in rs]),
-                "median_warm_over_this": _median(ratios),
-                "within_2pct": sum(1 for g in gaps if g is not None and g <= 0.02),
-                "median_gap": _median(gaps), "max_gap": max((g for g in gaps if g is not None), default=None),
-                "median_moved_tasks": _median([r.moved_tasks for r in rs]),
-                "median_shift_s": _median([r.shift_s for r in rs]),
-                "median_uploads": _median([r.uploads for r in rs]), "median_items": _median([r.items for r in rs]),
-                "median_level": _median([r.level for r in rs]),
-                "widen_adopted": sum(r.widen_adopted for r in rs),
-            })
+            ratios = [
+                c.runs["warm"].final_s / r.final_s
+                for c, r in zip(cs, rs, strict=True)
+                if "warm" in c.runs and r.objective is not None and r.final_s and c.runs["warm"].final_s
+            ]
+            out.append(
+                {
+                    "size": size,
+                    "rival": name,
+                    "n": len(cs),
+                    "solved": sum(r.objective is not None for r in rs),
+                    "median_first_s": _median([r.first_s for r in rs]),
+                    "median_final_s": _median([r.final_s for r in rs]),
+                    "median_warm_over_this": _median(ratios),
+                    "within_2pct": sum(1 for g in gaps if g is not None and g <= 0.02),
+                    "median_gap": _median(gaps),
+                    "max_gap": max((g for g in gaps if g is not None), default=None),
+                    "median_moved_tasks": _median([r.moved_tasks for r in rs]),
+                    "median_shift_s": _median([r.shift_s for r in rs]),
+                    "median_uploads": _median([r.uploads for r in rs]),
+                    "median_items": _median([r.items for r in rs]),
+                    "median_level": _median([r.level for r in rs]),
+                    "widen_adopted": sum(r.widen_adopted for r in rs),
+                }
+            )
     return out
 
 
 def summary_table(summary: list[dict[str, object]]) -> str:
     """The summary as a markdown table (what the README quotes)."""
-    lines = ["| tasks | rival | solved | first s | final s | warm ÷ this | ≤ 2 % of best | gap median / max "
-             "| tasks moved | Σ shift s | vehicles re-uploaded | items rewritten | level |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| tasks | rival | solved | first s | final s | warm ÷ this | ≤ 2 % of best | gap median / max "
+        "| tasks moved | Σ shift s | vehicles re-uploaded | items rewritten | level |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
 
     def pct(x: object) -> str:
         return "-" if x is None else f"{100 * x:+.1f} %"
@@ -321,7 +444,8 @@ def summary_table(summary: list[dict[str, object]]) -> str:
             f"{_f(s['median_final_s'])} | {_f(s['median_warm_over_this'], '.1f')}× | {s['within_2pct']}/{s['n']} | "
             f"{pct(s['median_gap'])} / {pct(s['max_gap'])} | {_f(s['median_moved_tasks'], '.0f')} | "
             f"{_f(s['median_shift_s'], '.0f')} | {_f(s['median_uploads'], '.0f')} | {_f(s['median_items'], '.0f')} | "
-            f"{_f(s['median_level'], '.0f')} |")
+            f"{_f(s['median_level'], '.0f')} |"
+        )
     return "\n".join(lines)
 
 
@@ -331,13 +455,17 @@ def run(args: argparse.Namespace) -> int:
     _names(args.failures, FAILURES, "--failures")
     _policy(args)
     started = time.perf_counter()
-    print(f"gcs bench repair: sizes {','.join(map(str, sizes))}, {args.seeds} seeds, failures {args.failures}; "
-          f"every rival at {args.time_limit:g} s, {args.workers} workers, seed 0; first plan {args.plan_time_limit:g} s "
-          f"per region; minimal-perturbation penalties ({'warm and local' if args.stable else 'warm only'}) "
-          f"{args.per_change:g} per (task, vehicle) changed, {args.per_second:g} per second of start shift",
-          flush=True)
-    print("per rival: [level] first/final s, objective, gap to the best, mv tasks whose vehicles changed, "
-          "sh Σ|start shift| s, up vehicles re-uploaded, it items rewritten")
+    print(
+        f"gcs bench repair: sizes {','.join(map(str, sizes))}, {args.seeds} seeds, failures {args.failures}; "
+        f"every rival at {args.time_limit:g} s, {args.workers} workers, seed 0; first plan {args.plan_time_limit:g} s "
+        f"per region; minimal-perturbation penalties ({'warm and local' if args.stable else 'warm only'}) "
+        f"{args.per_change:g} per (task, vehicle) changed, {args.per_second:g} per second of start shift",
+        flush=True,
+    )
+    print(
+        "per rival: [level] first/final s, objective, gap to the best, mv tasks whose vehicles changed, "
+        "sh Σ|start shift| s, up vehicles re-uploaded, it items rewritten"
+    )
     print(f"tasks sd {'failure':<26} {'at s':>6} depth | " + " | ".join(rivals))
     cases = []
     for size in sizes:
@@ -351,13 +479,20 @@ def run(args: argparse.Namespace) -> int:
     print(summary_table(summary))
     print(f"\nwall time {wall:.0f} s for {len(cases)} cases")
     if args.json:
-        doc = {"benchmark": "repair", "argv": sys.argv[1:], "time_limit": args.time_limit,
-               "plan_time_limit": args.plan_time_limit, "workers": args.workers, "per_change": args.per_change,
-               "per_second": args.per_second, "stable_local": args.stable, "wall_s": round(wall, 1),
-               "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
-                           "load": os.getloadavg()},
-               "summary": summary,
-               "cases": [{**asdict(c), "best": c.best(), "gaps": {n: c.gap(n) for n in c.runs}} for c in cases]}
+        doc = {
+            "benchmark": "repair",
+            "argv": sys.argv[1:],
+            "time_limit": args.time_limit,
+            "plan_time_limit": args.plan_time_limit,
+            "workers": args.workers,
+            "per_change": args.per_change,
+            "per_second": args.per_second,
+            "stable_local": args.stable,
+            "wall_s": round(wall, 1),
+            "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "load": os.getloadavg()},
+            "summary": summary,
+            "cases": [{**asdict(c), "best": c.best(), "gaps": {n: c.gap(n) for n in c.runs}} for c in cases],
+        }
         Path(args.json).write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
         print(f"figures written to {args.json}")
     return 0

@@ -10,13 +10,24 @@ from gcs.signing import add_signing_argument, signing_key_from
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", help="mission.yaml")
-    p.add_argument("--plan", nargs="?", const=True, default=False, metavar="PLAN.json",
-                   help="plan as soon as the console opens; with PLAN.json (gcs plan FILE --out PLAN.json): show "
-                        "that saved plan instead of solving, and upload it (refused if it no longer fits FILE)")
+    p.add_argument(
+        "--plan",
+        nargs="?",
+        const=True,
+        default=False,
+        metavar="PLAN.json",
+        help="plan as soon as the console opens; with PLAN.json (gcs plan FILE --out PLAN.json): show "
+        "that saved plan instead of solving, and upload it (refused if it no longer fits FILE)",
+    )
     p.add_argument("--offline", action="store_true", help="open no link: plan, replan and look only")
-    p.add_argument("--time-scale", type=float, default=1.0, metavar="K",
-                   help="mission seconds per wall second, for accelerated stub fleets (default 1): it scales the "
-                        "plan's times, windows and latencies, not the link's time-outs (wall seconds)")
+    p.add_argument(
+        "--time-scale",
+        type=float,
+        default=1.0,
+        metavar="K",
+        help="mission seconds per wall second, for accelerated stub fleets (default 1): it scales the "
+        "plan's times, windows and latencies, not the link's time-outs (wall seconds)",
+    )
     p.add_argument("--auto-repair", action="store_true", help="adopt repairs at once instead of asking")
     add_signing_argument(p)
     add_link_argument(p)
@@ -37,8 +48,14 @@ def run(args: argparse.Namespace) -> int:
     else:
         from gcs.console.live import LiveBackend
 
-        backend = LiveBackend(args.file, mission, time_scale=args.time_scale, planner_config=config_from(args),
-                              auto_repair=args.auto_repair, signing_key=signing_key)
+        backend = LiveBackend(
+            args.file,
+            mission,
+            time_scale=args.time_scale,
+            planner_config=config_from(args),
+            auto_repair=args.auto_repair,
+            signing_key=signing_key,
+        )
     if saved is not None:
         backend.use_plan(saved, args.plan)
     app = ConsoleApp(backend, plan_on_start=bool(args.plan))

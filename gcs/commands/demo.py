@@ -39,31 +39,62 @@ ROAD = ("ford", "ridge")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--headless", action="store_true",
-                   help="no console: plan, upload, start and run to the end, repairs adopted at once; "
-                        "the runner's records as JSON lines on stdout, the log on stderr (for CI)")
-    p.add_argument("--speed", type=float, default=DEMO_SPEED, metavar="K",
-                   help=f"mission seconds per wall second (default {DEMO_SPEED:g}: about two minutes)")
-    p.add_argument("--fault", action="append", default=[], choices=[f.key for f in FAULTS], metavar="NAME",
-                   help="with --headless: inject this fault at its moment in the paper "
-                        f"({', '.join(f.key for f in FAULTS)}); may be repeated")
-    p.add_argument("--ask", action="store_true",
-                   help="the console asks before adopting each repair (default: adopted at once; m toggles). "
-                        "The fleet does not wait: a slow answer can let a window close")
-    p.add_argument("--max-seconds", type=float, default=600.0, metavar="S",
-                   help="wall seconds after which every vehicle is aborted (default 600)")
+    p.add_argument(
+        "--headless",
+        action="store_true",
+        help="no console: plan, upload, start and run to the end, repairs adopted at once; "
+        "the runner's records as JSON lines on stdout, the log on stderr (for CI)",
+    )
+    p.add_argument(
+        "--speed",
+        type=float,
+        default=DEMO_SPEED,
+        metavar="K",
+        help=f"mission seconds per wall second (default {DEMO_SPEED:g}: about two minutes)",
+    )
+    p.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        choices=[f.key for f in FAULTS],
+        metavar="NAME",
+        help="with --headless: inject this fault at its moment in the paper "
+        f"({', '.join(f.key for f in FAULTS)}); may be repeated",
+    )
+    p.add_argument(
+        "--ask",
+        action="store_true",
+        help="the console asks before adopting each repair (default: adopted at once; m toggles). "
+        "The fleet does not wait: a slow answer can let a window close",
+    )
+    p.add_argument(
+        "--max-seconds",
+        type=float,
+        default=600.0,
+        metavar="S",
+        help="wall seconds after which every vehicle is aborted (default 600)",
+    )
     p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR (made if missing)")
-    p.add_argument("--plan", metavar="PLAN.json",
-                   help="fly this saved plan of the bundled paper-faults mission (gcs plan "
-                        "missions/examples/paper-faults.yaml --out PLAN.json) instead of solving; refused, with the "
-                        "reasons, if it does not fit the mission")
-    p.add_argument("--px4", action="store_true",
-                   help="fly a mixed fleet on real firmware: a PX4 SITL quad (../shared/px4-sitl) and an ArduRover "
-                        "SITL meeting at a point (missions/examples/mixed-px4.yaml), in real time, in a private "
-                        "network namespace; no faults")
-    p.add_argument("--ardupilot", action="store_true",
-                   help="fly real ArduPilot SITL (two ArduCopter, two ArduRover from ../shared/ardupilot-sitl or "
-                        "$ELAIA_ARDUPILOT_SITL) instead of the stub, in a private network namespace")
+    p.add_argument(
+        "--plan",
+        metavar="PLAN.json",
+        help="fly this saved plan of the bundled paper-faults mission (gcs plan "
+        "missions/examples/paper-faults.yaml --out PLAN.json) instead of solving; refused, with the "
+        "reasons, if it does not fit the mission",
+    )
+    p.add_argument(
+        "--px4",
+        action="store_true",
+        help="fly a mixed fleet on real firmware: a PX4 SITL quad (../shared/px4-sitl) and an ArduRover "
+        "SITL meeting at a point (missions/examples/mixed-px4.yaml), in real time, in a private "
+        "network namespace; no faults",
+    )
+    p.add_argument(
+        "--ardupilot",
+        action="store_true",
+        help="fly real ArduPilot SITL (two ArduCopter, two ArduRover from ../shared/ardupilot-sitl or "
+        "$ELAIA_ARDUPILOT_SITL) instead of the stub, in a private network namespace",
+    )
     add_signing_argument(p)  # the stub fleet is given the same key: both sides sign
 
 
@@ -166,8 +197,9 @@ class DemoFaults:
         if schedule is not None:
             for t in schedule.tasks:
                 if t.task == "stereo":
-                    ir = sorted((v for v, u in t.agents.items() if u.get("cam_ir") and self._kind(v) == "copter"),
-                                reverse=True)
+                    ir = sorted(
+                        (v for v, u in t.agents.items() if u.get("cam_ir") and self._kind(v) == "copter"), reverse=True
+                    )
                     if ir:
                         return ir[0]
         raise F.StubConfigError("no copter takes the stereo picture with its IR camera in the current plan")
@@ -229,10 +261,17 @@ def demo_mission(folder: Path) -> Path:
 
 
 @contextlib.contextmanager
-def demo_backend(speed: float = DEMO_SPEED, *, scheduled: Sequence[str] = (), max_seconds: float | None = 600.0,
-                 on_record: Callable[[dict[str, Any]], None] | None = None,
-                 planner: PlannerConfig | None = None, auto_repair: bool = True,
-                 tlog_dir: str | None = None, signing_key: SigningKey | None = None) -> Iterator[LiveBackend]:
+def demo_backend(
+    speed: float = DEMO_SPEED,
+    *,
+    scheduled: Sequence[str] = (),
+    max_seconds: float | None = 600.0,
+    on_record: Callable[[dict[str, Any]], None] | None = None,
+    planner: PlannerConfig | None = None,
+    auto_repair: bool = True,
+    tlog_dir: str | None = None,
+    signing_key: SigningKey | None = None,
+) -> Iterator[LiveBackend]:
     """A stub fleet in a thread for the demo mission (on a free port) and a LiveBackend on it; both are
     stopped on exit. The backend's `fault_source` is the DemoFaults (its `stub` the fleet). With
     `signing_key` both sides sign with it."""
@@ -241,15 +280,24 @@ def demo_backend(speed: float = DEMO_SPEED, *, scheduled: Sequence[str] = (), ma
     with tempfile.TemporaryDirectory(prefix="elaia-demo-") as tmp:
         path = demo_mission(Path(tmp))
         mission = load_mission(path)
-        stub = StubFleet.from_mission_file(path, speedup=speed,
-                                           signing_key=signing_key.secret if signing_key else None).run_in_thread()
+        stub = StubFleet.from_mission_file(
+            path, speedup=speed, signing_key=signing_key.secret if signing_key else None
+        ).run_in_thread()
         backend = None
         try:
             backend = LiveBackend(
-                path, mission, time_scale=speed, faults=DemoFaults(stub, mission, scheduled=scheduled),
-                max_seconds=max_seconds, planner_config=planner or PlannerConfig(workers=2, seed=0, time_limit=10),
-                monitor=MonitorConfig(late_after=LATE_AFTER), on_record=on_record, auto_repair=auto_repair,
-                tlog_dir=tlog_dir, signing_key=signing_key)
+                path,
+                mission,
+                time_scale=speed,
+                faults=DemoFaults(stub, mission, scheduled=scheduled),
+                max_seconds=max_seconds,
+                planner_config=planner or PlannerConfig(workers=2, seed=0, time_limit=10),
+                monitor=MonitorConfig(late_after=LATE_AFTER),
+                on_record=on_record,
+                auto_repair=auto_repair,
+                tlog_dir=tlog_dir,
+                signing_key=signing_key,
+            )
             yield backend
         finally:
             if backend is not None:
@@ -276,24 +324,30 @@ def run(args: argparse.Namespace) -> int:
     saved = plan_for(load_mission(DEMO_MISSION), args.plan) if args.plan else None  # before any vehicle starts
     if args.px4:
         if args.fault or args.plan or args.signing_key or args.ardupilot:
-            print("gcs demo --px4: --fault, --plan, --signing-key and --ardupilot are for the paper mission",
-                  file=sys.stderr)
+            print(
+                "gcs demo --px4: --fault, --plan, --signing-key and --ardupilot are for the paper mission",
+                file=sys.stderr,
+            )
             return 2
         return _on_px4(args)
     if args.ardupilot:
         if args.signing_key:
-            print("gcs demo: --signing-key is for the stub fleet; ArduPilot SITL is given no key here",
-                  file=sys.stderr)
+            print("gcs demo: --signing-key is for the stub fleet; ArduPilot SITL is given no key here", file=sys.stderr)
             return 2
         return _on_ardupilot(args, saved)
     signing_key = signing_key_from(args)
     # the stub's warnings would scribble over the console; its faults are the demo's own
     logging.getLogger("sitl_stub").addHandler(logging.NullHandler())
     logging.getLogger("sitl_stub").propagate = False
-    with demo_backend(args.speed, scheduled=args.fault, max_seconds=args.max_seconds,
-                      on_record=_print_record if args.headless else None,
-                      auto_repair=args.headless or not args.ask, tlog_dir=args.tlog,
-                      signing_key=signing_key) as backend:
+    with demo_backend(
+        args.speed,
+        scheduled=args.fault,
+        max_seconds=args.max_seconds,
+        on_record=_print_record if args.headless else None,
+        auto_repair=args.headless or not args.ask,
+        tlog_dir=args.tlog,
+        signing_key=signing_key,
+    ) as backend:
         return _play(backend, args, saved)
 
 
@@ -324,10 +378,15 @@ def _on_ardupilot(args: argparse.Namespace, saved=None) -> int:
     def ready(text: str) -> None:
         print(f"gcs demo: ArduPilot SITL at speedup {args.speed:g}: {text}", file=sys.stderr, flush=True)
 
-    with ardupilot_backend(args.speed, scheduled=args.fault, max_seconds=args.max_seconds,
-                           on_record=_print_record if args.headless else None,
-                           auto_repair=args.headless or not args.ask, on_ready=ready,
-                           tlog_dir=args.tlog) as backend:
+    with ardupilot_backend(
+        args.speed,
+        scheduled=args.fault,
+        max_seconds=args.max_seconds,
+        on_record=_print_record if args.headless else None,
+        auto_repair=args.headless or not args.ask,
+        on_ready=ready,
+        tlog_dir=args.tlog,
+    ) as backend:
         return _play(backend, args, saved)
 
 
@@ -346,8 +405,13 @@ def _on_px4(args: argparse.Namespace) -> int:
     def ready(text: str) -> None:
         print(f"gcs demo: PX4 and ArduPilot SITL in real time: {text}", file=sys.stderr, flush=True)
 
-    with px4_backend(max_seconds=args.max_seconds, on_record=_print_record if args.headless else None,
-                     auto_repair=args.headless or not args.ask, on_ready=ready, tlog_dir=args.tlog) as backend:
+    with px4_backend(
+        max_seconds=args.max_seconds,
+        on_record=_print_record if args.headless else None,
+        auto_repair=args.headless or not args.ask,
+        on_ready=ready,
+        tlog_dir=args.tlog,
+    ) as backend:
         return _play(backend, args)
 
 

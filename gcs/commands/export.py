@@ -79,14 +79,24 @@ def write_qgc_plan(x: ExportInput, out: Path) -> list[Path]:
     items = fleet_items(x.net, x.mission, x.schedule)
     written = []
     for name, v in x.mission.vehicles.items():
-        plan = PlanFile.from_mission_items(items[name], vehicle_type=kind_of(v.kind).mav_type, speed=v.speed,
-                                           geofence=x.mission.fence_of(name), rally=x.mission.rally_of(name))
+        plan = PlanFile.from_mission_items(
+            items[name],
+            vehicle_type=kind_of(v.kind).mav_type,
+            speed=v.speed,
+            geofence=x.mission.fence_of(name),
+            rally=x.mission.rally_of(name),
+        )
         written.append(write_plan(out / f"{x.stem}.{name}.plan", plan))
     return written
 
 
-FORMATS: dict[str, Writer] = {"pnml": write_pnml, "dot": write_dot, "svg": write_svg, "wpl": write_wpl,
-                              "qgc-plan": write_qgc_plan}
+FORMATS: dict[str, Writer] = {
+    "pnml": write_pnml,
+    "dot": write_dot,
+    "svg": write_svg,
+    "wpl": write_wpl,
+    "qgc-plan": write_qgc_plan,
+}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -98,8 +108,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     mission, schedule = load_plan(args)
     net = plan_net(args, mission, schedule)
-    x = ExportInput(mission=mission, schedule=schedule, net=net, plan=team_plan(net),
-                    stem=re.sub(r"[^A-Za-z0-9_.-]+", "_", mission.name) or "mission")
+    x = ExportInput(
+        mission=mission,
+        schedule=schedule,
+        net=net,
+        plan=team_plan(net),
+        stem=re.sub(r"[^A-Za-z0-9_.-]+", "_", mission.name) or "mission",
+    )
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)

@@ -80,8 +80,14 @@ def report(plan: TeamPlan, problems: tuple[str, ...] = (), check: InvariantCheck
     for o in organisations(plan):
         text = hierarchy_text(o.hierarchy)
         if text != last:
-            changes.append({"time": o.time, "transition": o.transition, "hierarchy": text,
-                            "edges": sorted([a, b] for a, b in o.hierarchy.edges())})
+            changes.append(
+                {
+                    "time": o.time,
+                    "transition": o.transition,
+                    "hierarchy": text,
+                    "edges": sorted([a, b] for a, b in o.hierarchy.edges()),
+                }
+            )
             last = text
     return {
         "mission": plan.net.mission,
@@ -100,9 +106,11 @@ def report(plan: TeamPlan, problems: tuple[str, ...] = (), check: InvariantCheck
 def format_report(plan: TeamPlan, problems: tuple[str, ...] = (), check: InvariantCheck | None = None) -> str:
     """The text of `gcs hierarchy`: the tree, the subteams and the organisation whenever it changes."""
     red = plan.reduction
-    lines = [f"hierarchical team plan of {plan.net.mission}: {len(plan.net.places)} places, "
-             f"{len(plan.net.transitions)} transitions, {len(red.steps)} reductions, {len(plan.levels())} levels",
-             f"shape: {plan_shape(plan).text()}"]
+    lines = [
+        f"hierarchical team plan of {plan.net.mission}: {len(plan.net.places)} places, "
+        f"{len(plan.net.transitions)} transitions, {len(red.steps)} reductions, {len(plan.levels())} levels",
+        f"shape: {plan_shape(plan).text()}",
+    ]
     if check is not None:
         lines.append(check.text())
     lines.append("")

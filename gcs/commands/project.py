@@ -36,6 +36,7 @@ def sections(mission: Mission, schedule: Schedule, plan: TeamPlan, agent_plan: A
     if name in mission.vehicles:
         v = mission.vehicles[name]
         items = items_for(plan.net, mission, schedule, name)
-        out.append(f"MAVLink mission items of {name} ({v.kind}, sysid {v.sysid}, {len(items)} items):\n"
-                   + format_items(items))
+        out.append(
+            f"MAVLink mission items of {name} ({v.kind}, sysid {v.sysid}, {len(items)} items):\n" + format_items(items)
+        )
     return out

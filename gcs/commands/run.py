@@ -41,37 +41,72 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", help="mission.yaml")
     add_plan_argument(p)
     p.add_argument("--events", metavar="FILE", help="also write the JSON lines to FILE")
-    p.add_argument("--time-scale", type=float, default=1.0, metavar="K",
-                   help="mission seconds per wall second (for a stub fleet run with --speedup K): it scales the "
-                        "plan's times, windows and latencies, never the link's time-outs")
+    p.add_argument(
+        "--time-scale",
+        type=float,
+        default=1.0,
+        metavar="K",
+        help="mission seconds per wall second (for a stub fleet run with --speedup K): it scales the "
+        "plan's times, windows and latencies, never the link's time-outs",
+    )
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--approve", action="store_true", help="ask on stdin before adopting each repair")
     mode.add_argument("--auto", action="store_true", help="adopt repairs at once (the default)")
     p.add_argument("--journal", metavar="PATH", help="SQLite journal (default: <mission>.journal.sqlite here)")
     p.add_argument("--resume", action="store_true", help="carry on from the journal after a GCS crash")
-    p.add_argument("--heartbeat-timeout", type=float, default=5.0, metavar="S",
-                   help="wall seconds without a heartbeat before a vehicle is lost (default 5; the link's clock, "
-                        "not scaled by --time-scale: 100 mission seconds at 20x); a vehicle not heard for 2 wall "
-                        "seconds (or S, if less) gets no transition fired until it is heard again or lost")
-    p.add_argument("--grace", type=float, default=2.0, metavar="S",
-                   help="mission seconds past a window before it counts as missed (default 2)")
-    p.add_argument("--late-after", type=float, default=None, metavar="S",
-                   help="a vehicle not at a task's start S mission seconds after the initial plan's time is late "
-                        "(default, and after a repair: only the mission's windows and latencies)")
-    p.add_argument("--wait", type=float, default=15.0, metavar="S",
-                   help="wall seconds to wait for each vehicle's first heartbeat (default 15)")
-    p.add_argument("--max-seconds", type=float, default=None, metavar="S",
-                   help="wall seconds after which every vehicle is aborted")
-    p.add_argument("--arm-timeout", type=float, default=60.0, metavar="S",
-                   help="wall seconds a vehicle's refusals to arm are retried at the start (default 60: ArduPilot "
-                        "refuses for tens of seconds after boot); then the start fails and the fleet is made safe")
+    p.add_argument(
+        "--heartbeat-timeout",
+        type=float,
+        default=5.0,
+        metavar="S",
+        help="wall seconds without a heartbeat before a vehicle is lost (default 5; the link's clock, "
+        "not scaled by --time-scale: 100 mission seconds at 20x); a vehicle not heard for 2 wall "
+        "seconds (or S, if less) gets no transition fired until it is heard again or lost",
+    )
+    p.add_argument(
+        "--grace",
+        type=float,
+        default=2.0,
+        metavar="S",
+        help="mission seconds past a window before it counts as missed (default 2)",
+    )
+    p.add_argument(
+        "--late-after",
+        type=float,
+        default=None,
+        metavar="S",
+        help="a vehicle not at a task's start S mission seconds after the initial plan's time is late "
+        "(default, and after a repair: only the mission's windows and latencies)",
+    )
+    p.add_argument(
+        "--wait",
+        type=float,
+        default=15.0,
+        metavar="S",
+        help="wall seconds to wait for each vehicle's first heartbeat (default 15)",
+    )
+    p.add_argument(
+        "--max-seconds", type=float, default=None, metavar="S", help="wall seconds after which every vehicle is aborted"
+    )
+    p.add_argument(
+        "--arm-timeout",
+        type=float,
+        default=60.0,
+        metavar="S",
+        help="wall seconds a vehicle's refusals to arm are retried at the start (default 60: ArduPilot "
+        "refuses for tens of seconds after boot); then the start fails and the fleet is made safe",
+    )
     p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR (made if missing)")
     add_signing_argument(p)
     add_link_argument(p)
     p.add_argument("--no-verify", action="store_true", help="do not read uploads back")
-    p.add_argument("--repair-policy", choices=("widen", "paper"), default="widen",
-                   help="widen (default): a local repair much worse than the plan also tries up to two wider "
-                        "scopes, adopted only if better; paper: climb the hierarchy only when a scope fails")
+    p.add_argument(
+        "--repair-policy",
+        choices=("widen", "paper"),
+        default="widen",
+        help="widen (default): a local repair much worse than the plan also tries up to two wider "
+        "scopes, adopted only if better; paper: climb the hierarchy only when a scope fails",
+    )
     add_solver_arguments(p)
 
 
@@ -80,8 +115,10 @@ def run(args: argparse.Namespace) -> int:
         print("gcs run: --time-scale must be > 0", file=sys.stderr)
         return 2
     if args.resume and args.plan:
-        print("gcs run: --resume carries on with the plan in the journal (the one flown, repairs included); "
-              "drop --plan", file=sys.stderr)
+        print(
+            "gcs run: --resume carries on with the plan in the journal (the one flown, repairs included); drop --plan",
+            file=sys.stderr,
+        )
         return 2
     signing_key = signing_key_from(args)  # an unreadable key fails here, before anything is planned or sent
     if args.arm_timeout <= 0:
@@ -105,13 +142,22 @@ def run(args: argparse.Namespace) -> int:
         fleet = prepare(mission, schedule)
     planner = config_from(args)
     config = RunConfig(
-        time_scale=args.time_scale, planner=planner, wait=args.wait, tlog_dir=args.tlog,
-        max_seconds=args.max_seconds, verify=not args.no_verify,
+        time_scale=args.time_scale,
+        planner=planner,
+        wait=args.wait,
+        tlog_dir=args.tlog,
+        max_seconds=args.max_seconds,
+        verify=not args.no_verify,
         timeouts=ProtocolTimeouts(arm_timeout=args.arm_timeout),
-        repair_policy=PAPER if args.repair_policy == "paper" else RepairPolicy(), signing_key=signing_key,
-        control=ControlConfig(monitor=MonitorConfig(heartbeat_timeout=args.heartbeat_timeout, grace=args.grace,
-                                                    late_after=args.late_after),
-                              approve=args.approve))
+        repair_policy=PAPER if args.repair_policy == "paper" else RepairPolicy(),
+        signing_key=signing_key,
+        control=ControlConfig(
+            monitor=MonitorConfig(
+                heartbeat_timeout=args.heartbeat_timeout, grace=args.grace, late_after=args.late_after
+            ),
+            approve=args.approve,
+        ),
+    )
     try:
         out = open(args.events, "a", encoding="utf-8") if args.events else None  # noqa: SIM115 (closed below)
     except OSError as e:
@@ -145,8 +191,10 @@ def run(args: argparse.Namespace) -> int:
             out.close()
         return 2
     if point is not None and point.info["status"] != "running":
-        print(f"gcs run: the run in {journal_path} already ended ({point.info['status']}); "
-              "nothing to resume", file=sys.stderr)
+        print(
+            f"gcs run: the run in {journal_path} already ended ({point.info['status']}); nothing to resume",
+            file=sys.stderr,
+        )
         journal.close()
         return 0
     try:
@@ -157,8 +205,15 @@ def run(args: argparse.Namespace) -> int:
                 print(f"gcs run: {e}", file=sys.stderr)
                 return 2
         operator = Operator(reads_stdin(), approve=args.approve)
-        runner = Runner(mission, fleet, config, emit=emit, journal=journal, mission_path=str(args.file),
-                        approve=operator.approve if args.approve else None)
+        runner = Runner(
+            mission,
+            fleet,
+            config,
+            emit=emit,
+            journal=journal,
+            mission_path=str(args.file),
+            approve=operator.approve if args.approve else None,
+        )
         operator.runner = runner
         status = asyncio.run(_run(runner, operator, resume=args.resume))
     finally:
@@ -179,8 +234,10 @@ def resumable_fleet(mission: Mission, point: ResumePoint) -> FleetPlan:
             m = apply_failure(m, Failure(**{k: tuple(v) if k == "road" else v for k, v in f.items()}))
         return prepare(m, point.plan.schedule)
     except (KeyError, TypeError, ValueError, ElaiaError) as e:
-        raise JournalRefused(f"plan version {version} of the journal does not fit {mission.source} "
-                             f"({type(e).__name__}: {e}); nothing was sent") from None
+        raise JournalRefused(
+            f"plan version {version} of the journal does not fit {mission.source} "
+            f"({type(e).__name__}: {e}); nothing was sent"
+        ) from None
 
 
 EXIT_INTERRUPTED = 130  # the shell's 128 + SIGINT
@@ -205,12 +262,15 @@ async def _run(runner: Runner, operator: Operator, *, resume: bool) -> str:
         nonlocal signals
         signals += 1
         if signals == 1:
-            print(f"gcs run: {name}: stopping; armed vehicles are made safe (flying copters RTL, the others "
-                  f"hold and disarm), then gcs run exits; {name} again exits at once", file=sys.stderr, flush=True)
+            print(
+                f"gcs run: {name}: stopping; armed vehicles are made safe (flying copters RTL, the others "
+                f"hold and disarm), then gcs run exits; {name} again exits at once",
+                file=sys.stderr,
+                flush=True,
+            )
             runner.interrupt(name)
             return
-        print(f"gcs run: {name} again: exiting at once, the vehicles are left as they are", file=sys.stderr,
-              flush=True)
+        print(f"gcs run: {name} again: exiting at once, the vehicles are left as they are", file=sys.stderr, flush=True)
         os._exit(EXIT_INTERRUPTED)
 
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -227,8 +287,10 @@ async def _run(runner: Runner, operator: Operator, *, resume: bool) -> str:
                 await commands
 
 
-HELP = ("commands: hold|rtl|land|disarm [NAME|SUBTEAM|all] [force]  (disarm force: even a flying copter); "
-        "resume [NAME|all]; conflicts; accept NAME (another address claiming NAME's sysid is really NAME); help")
+HELP = (
+    "commands: hold|rtl|land|disarm [NAME|SUBTEAM|all] [force]  (disarm force: even a flying copter); "
+    "resume [NAME|all]; conflicts; accept NAME (another address claiming NAME's sysid is really NAME); help"
+)
 
 
 class Operator:
@@ -327,8 +389,12 @@ class Operator:
         if self.eof:
             return "abort"
         self._answer = asyncio.get_running_loop().create_future()
-        print(f"gcs run: repair for event {info['event']} ready: apply it? type y or n (n: the vehicles it "
-              "halted keep holding; then hold/rtl/land/disarm them, or resume)", file=sys.stderr, flush=True)
+        print(
+            f"gcs run: repair for event {info['event']} ready: apply it? type y or n (n: the vehicles it "
+            "halted keep holding; then hold/rtl/land/disarm them, or resume)",
+            file=sys.stderr,
+            flush=True,
+        )
         try:
             return await self._answer
         finally:
@@ -344,6 +410,8 @@ def safety_lines(record: dict) -> list[str]:
     if record.get("type") == "rejected" and record.get("holding"):
         modes = record.get("modes", {})
         held = ", ".join(f"{v} ({modes.get(v, 'its reaction')})" for v in record["holding"])
-        return [f"gcs run: repair {record.get('id')} rejected: {held} keep holding, out of the plan; type "
-                "rtl|land|disarm NAME, resume NAME, or leave them holding"]
+        return [
+            f"gcs run: repair {record.get('id')} rejected: {held} keep holding, out of the plan; type "
+            "rtl|land|disarm NAME, resume NAME, or leave them holding"
+        ]
     return []

@@ -21,17 +21,31 @@ from vehicles.link import ProtocolTimeouts
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", help="mission.yaml")
     add_plan_argument(p)
-    p.add_argument("--dry-run", action="store_true",
-                   help="print each vehicle's items; open no link (with --plan: exactly the items an upload sends)")
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="print each vehicle's items; open no link (with --plan: exactly the items an upload sends)",
+    )
     p.add_argument("--vehicle", action="append", metavar="NAME", help="only this vehicle (repeatable)")
-    p.add_argument("--wait", type=float, default=10.0, metavar="S", help="wall seconds to wait for each heartbeat (default 10)")
-    p.add_argument("--ack-timeout", type=float, default=None, metavar="S", help="protocol ack timeout in wall seconds (default 1.5)")
+    p.add_argument(
+        "--wait", type=float, default=10.0, metavar="S", help="wall seconds to wait for each heartbeat (default 10)"
+    )
+    p.add_argument(
+        "--ack-timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="protocol ack timeout in wall seconds (default 1.5)",
+    )
     p.add_argument("--retries", type=int, default=None, help="protocol retries (default 5)")
     add_signing_argument(p)
     add_link_argument(p)
     p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR (made if missing)")
-    p.add_argument("--json", action="store_true",
-                   help="print the results (with --dry-run: the items) as JSON on stdout, no progress bars")
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print the results (with --dry-run: the items) as JSON on stdout, no progress bars",
+    )
     add_solver_arguments(p)
 
 
@@ -44,11 +58,23 @@ def run(args: argparse.Namespace) -> int:
             print(f"gcs: no vehicle {n!r} in {args.file}; it has {', '.join(mission.vehicles)}")
             return 2
     if args.dry_run and args.json:
-        print(json.dumps([{"vehicle": n, "sysid": mission.vehicles[n].sysid, "kind": mission.vehicles[n].kind,
-                           "link": mission.vehicles[n].link, "items": [item_json(it) for it in fleet.items[n]],
-                           "fence": [item_json(it) for it in fleet.fence.get(n, ())],
-                           "rally": [item_json(it) for it in fleet.rally.get(n, ())]}
-                          for n in names], indent=2))
+        print(
+            json.dumps(
+                [
+                    {
+                        "vehicle": n,
+                        "sysid": mission.vehicles[n].sysid,
+                        "kind": mission.vehicles[n].kind,
+                        "link": mission.vehicles[n].link,
+                        "items": [item_json(it) for it in fleet.items[n]],
+                        "fence": [item_json(it) for it in fleet.fence.get(n, ())],
+                        "rally": [item_json(it) for it in fleet.rally.get(n, ())],
+                    }
+                    for n in names
+                ],
+                indent=2,
+            )
+        )
         return 0
     if args.dry_run:
         for n in names:
@@ -72,15 +98,41 @@ def run(args: argparse.Namespace) -> int:
     if args.retries is not None:
         kw["retries"] = args.retries
     timeouts = ProtocolTimeouts(**kw) if kw else None
-    results = asyncio.run(upload_fleet(mission, fleet.items, vehicles=names, wait=args.wait, timeouts=timeouts,
-                                       signing_key=signing_key_from(args), tlog_dir=args.tlog,
-                                       progress=None if args.json else ProgressBars(names),
-                                       fence=fleet.fence, rally=fleet.rally))
+    results = asyncio.run(
+        upload_fleet(
+            mission,
+            fleet.items,
+            vehicles=names,
+            wait=args.wait,
+            timeouts=timeouts,
+            signing_key=signing_key_from(args),
+            tlog_dir=args.tlog,
+            progress=None if args.json else ProgressBars(names),
+            fence=fleet.fence,
+            rally=fleet.rally,
+        )
+    )
     if args.json:
-        print(json.dumps([{"vehicle": r.vehicle, "sysid": r.sysid, "link": r.link, "items": r.items,
-                           "seconds": r.seconds, "verified": r.verified, "ok": r.ok, "error": r.error,
-                           "fence": r.fence, "rally": r.rally}
-                          for r in results], indent=2))
+        print(
+            json.dumps(
+                [
+                    {
+                        "vehicle": r.vehicle,
+                        "sysid": r.sysid,
+                        "link": r.link,
+                        "items": r.items,
+                        "seconds": r.seconds,
+                        "verified": r.verified,
+                        "ok": r.ok,
+                        "error": r.error,
+                        "fence": r.fence,
+                        "rally": r.rally,
+                    }
+                    for r in results
+                ],
+                indent=2,
+            )
+        )
     else:
         print(format_results(results))
     return 0 if all(r.ok for r in results) else 1
@@ -88,9 +140,16 @@ def run(args: argparse.Namespace) -> int:
 
 def item_json(it: MissionItem) -> dict:
     """One item as `--dry-run --json` prints it: the plan's values (null = not set), before any firmware's wire rules."""
-    return {"seq": it.seq, "command": it.command_name.removeprefix("MAV_CMD_"), "frame": it.frame,
-            "params": [it.param1, it.param2, it.param3, it.param4], "x": it.x, "y": it.y, "z": it.z,
-            "serves": it.ref}
+    return {
+        "seq": it.seq,
+        "command": it.command_name.removeprefix("MAV_CMD_"),
+        "frame": it.frame,
+        "params": [it.param1, it.param2, it.param3, it.param4],
+        "x": it.x,
+        "y": it.y,
+        "z": it.z,
+        "serves": it.ref,
+    }
 
 
 def format_results(results) -> str:
@@ -99,8 +158,16 @@ def format_results(results) -> str:
     rows = [("vehicle", "sysid", "items", *(("fence", "rally") if extra else ()), "time", "verified")]
     for r in results:
         counts = (str(r.fence), str(r.rally)) if extra else ()
-        rows.append((r.vehicle, str(r.sysid), str(r.items), *counts,
-                     f"{r.seconds:.2f} s" if r.seconds is not None else "-", "yes" if r.verified else "NO"))
+        rows.append(
+            (
+                r.vehicle,
+                str(r.sysid),
+                str(r.items),
+                *counts,
+                f"{r.seconds:.2f} s" if r.seconds is not None else "-",
+                "yes" if r.verified else "NO",
+            )
+        )
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
     lines = ["  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)).rstrip() for row in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))

@@ -32,8 +32,14 @@ from gcs.views.plan_tree import TreeNode, from_schedule, from_team_plan
 from missions.errors import ElaiaError
 
 ROOMY_HEIGHT = 34  # rows from which the recent events stay on screen under the tabs
-TABS = (("tab-timeline", "Timeline"), ("tab-map", "Map"), ("tab-team", "Team plan"), ("tab-items", "Items"),
-        ("tab-events", "Events"), ("tab-messages", "Messages"))
+TABS = (
+    ("tab-timeline", "Timeline"),
+    ("tab-map", "Map"),
+    ("tab-team", "Team plan"),
+    ("tab-items", "Items"),
+    ("tab-events", "Events"),
+    ("tab-messages", "Messages"),
+)
 
 # (key, action, footer word or "" to keep it out of the footer, description); the help screen and
 # the command palette use the same table
@@ -157,8 +163,11 @@ class ConsoleApp(App[None]):
         before = {p.id for p in old.pending()} if old is not None else set()
         for p in state.pending():
             if p.id not in before:
-                self.notify(f"repair {p.id}: {p.summary} — a approve, x reject (Events tab)",
-                            title="repair proposed", timeout=10)
+                self.notify(
+                    f"repair {p.id}: {p.summary} — a approve, x reject (Events tab)",
+                    title="repair proposed",
+                    timeout=10,
+                )
 
     def _team_tree(self, state: ConsoleState) -> TreeNode | None:
         key = (id(state.hierarchy), id(state.schedule), state.marking)
@@ -196,8 +205,12 @@ class ConsoleApp(App[None]):
     def note(self, kind: str, text: str, severity: Severity = "info") -> None:
         """A line of the app's own in the event log (failed actions, refusals)."""
         state = self.state
-        self._notes.append((len(state.events) if state else 0,
-                            EventRow(time=state.now if state else None, kind=kind, text=text, severity=severity)))
+        self._notes.append(
+            (
+                len(state.events) if state else 0,
+                EventRow(time=state.now if state else None, kind=kind, text=text, severity=severity),
+            )
+        )
         self.query_one(EventLog).events = self.query_one(RecentEvents).events = self.events()
 
     # --- messages up ------------------------------------------------------------------------------
@@ -228,11 +241,18 @@ class ConsoleApp(App[None]):
             else:
                 self.note("repair", f"{names} keep holding, out of the plan (t RTL, l land, n replan)", "warning")
 
-        self.push_screen(ChoiceScreen(
-            f"Repair {proposal} rejected: {names} keep holding where they are. What now?",
-            (Choice(key="h", label="keep holding (decide later: t RTL, l land, d disarm, n replan)"),
-             Choice(key="t", label=f"RTL {names}"), Choice(key="l", label=f"land {names}"),
-             Choice(key="n", label="replan the rest of the mission (resumes them)"))), chosen)
+        self.push_screen(
+            ChoiceScreen(
+                f"Repair {proposal} rejected: {names} keep holding where they are. What now?",
+                (
+                    Choice(key="h", label="keep holding (decide later: t RTL, l land, d disarm, n replan)"),
+                    Choice(key="t", label=f"RTL {names}"),
+                    Choice(key="l", label=f"land {names}"),
+                    Choice(key="n", label="replan the rest of the mission (resumes them)"),
+                ),
+            ),
+            chosen,
+        )
 
     # --- actions ----------------------------------------------------------------------------------
 
@@ -320,11 +340,17 @@ class ConsoleApp(App[None]):
             if key == "D":
                 self._act(f"force-disarm {vehicle}", partial(self.backend.disarm, force=True), vehicle)
 
-        self.push_screen(ChoiceScreen(
-            f"Force-disarm {vehicle}? Its motors stop at once: a flying copter falls.",
-            # cancel first: enter on the highlighted answer must not be the kill
-            (Choice(key="c", label="cancel"),
-             Choice(key="D", label=f"force-disarm {vehicle} (MAV_CMD_COMPONENT_ARM_DISARM, 21196)"))), chosen)
+        self.push_screen(
+            ChoiceScreen(
+                f"Force-disarm {vehicle}? Its motors stop at once: a flying copter falls.",
+                # cancel first: enter on the highlighted answer must not be the kill
+                (
+                    Choice(key="c", label="cancel"),
+                    Choice(key="D", label=f"force-disarm {vehicle} (MAV_CMD_COMPONENT_ARM_DISARM, 21196)"),
+                ),
+            ),
+            chosen,
+        )
 
     def armed(self) -> list[str]:
         """The vehicles whose last heartbeat said armed."""
@@ -382,10 +408,16 @@ class ConsoleApp(App[None]):
             if key in ("s", "l"):
                 self.run_worker(self._close_and_exit(safe=key == "s"), name="quit", group="quit")
 
-        self.push_screen(ChoiceScreen(
-            f"{', '.join(armed)} {'is' if len(armed) == 1 else 'are'} armed. Quit?",
-            (Choice(key="s", label="make them safe and quit (flying copters RTL, the others hold and disarm)"),
-             Choice(key="l", label="quit, leaving them as they are"))), chosen)
+        self.push_screen(
+            ChoiceScreen(
+                f"{', '.join(armed)} {'is' if len(armed) == 1 else 'are'} armed. Quit?",
+                (
+                    Choice(key="s", label="make them safe and quit (flying copters RTL, the others hold and disarm)"),
+                    Choice(key="l", label="quit, leaving them as they are"),
+                ),
+            ),
+            chosen,
+        )
 
     async def _close_and_exit(self, *, safe: bool) -> None:
         try:
@@ -406,7 +438,10 @@ class ConsoleApp(App[None]):
             yield SystemCommand(desc, f"key {_key_label(key)}", getattr(self, f"action_{action}"))
         injected = self.state.faults_injected if self.state is not None else ()
         for name in (f for f in self.backend.faults() if f not in injected):
-            yield SystemCommand(f"Inject fault: {name}", "simulated fleet",
-                                lambda n=name: self._act(f"fault {n}", self.backend.inject_fault, n))
+            yield SystemCommand(
+                f"Inject fault: {name}",
+                "simulated fleet",
+                lambda n=name: self._act(f"fault {n}", self.backend.inject_fault, n),
+            )
         for tid, name in TABS:
             yield SystemCommand(f"Show {name}", "tab", lambda t=tid: self.action_tab(t))

@@ -44,10 +44,10 @@ class EventLog(Vertical):
         if not self.is_mounted:
             return
         log = self.query_one(RichLog)
-        if len(new) < len(old) or new[:len(old)] != old or not old:
+        if len(new) < len(old) or new[: len(old)] != old or not old:
             log.clear()
             old = ()
-        for e in new[len(old):]:
+        for e in new[len(old) :]:
             log.write(event_line(e))
 
     async def watch_proposals(self, new: tuple[RepairProposal, ...]) -> None:

@@ -34,8 +34,13 @@ class FaultScreen(ModalScreen[str | None]):
     def compose(self) -> ComposeResult:
         with Vertical():
             yield Static("Inject a fault (enter to inject, escape to cancel)")
-            yield OptionList(*(Option(f"✓ {f}{INJECTED}" if f in self.injected else f"  {f}",
-                                      disabled=f in self.injected) for f in self.faults), id="faults")
+            yield OptionList(
+                *(
+                    Option(f"✓ {f}{INJECTED}" if f in self.injected else f"  {f}", disabled=f in self.injected)
+                    for f in self.faults
+                ),
+                id="faults",
+            )
 
     def on_option_list_option_selected(self, event: OptionList.OptionSelected) -> None:
         self.dismiss(self.faults[event.option_index])

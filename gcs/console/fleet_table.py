@@ -14,13 +14,30 @@ from textual.widgets import DataTable
 
 from gcs.console.model import VehicleRow
 
-COLUMNS = ("vehicle", "sys", "kind", "mode", "armed", "batt", "alt m", "speed", "gps", "home m", "heartbeat",
-           "item", "link")
+COLUMNS = (
+    "vehicle",
+    "sys",
+    "kind",
+    "mode",
+    "armed",
+    "batt",
+    "alt m",
+    "speed",
+    "gps",
+    "home m",
+    "heartbeat",
+    "item",
+    "link",
+)
 NARROW = tuple(c for c in COLUMNS if c not in ("sys", "kind", "link"))
 MEDIUM = tuple(c for c in COLUMNS if c != "link")
 MEDIUM_FROM, WIDE_FROM = 92, 110  # table widths (columns) from which sysid and kind, then the link are shown
-_HEALTH = {"ok": ("●", "ok", "green"), "late": ("▲", "late", "yellow"), "lost": ("✗", "LOST", "bold red"),
-           "none": ("○", "none", "dim")}
+_HEALTH = {
+    "ok": ("●", "ok", "green"),
+    "late": ("▲", "late", "yellow"),
+    "lost": ("✗", "LOST", "bold red"),
+    "none": ("○", "none", "dim"),
+}
 _FIX = {"no GPS": "none", "RTK float": "RTKflt", "RTK fixed": "RTKfix"}
 _GOOD_FIX = frozenset({"3D", "DGPS", "RTK float", "RTK fixed", "static", "PPP"})
 
@@ -57,11 +74,21 @@ def cells(row: VehicleRow) -> dict[str, Text | str]:
         item = f"{row.current_item}/{row.total_items}" if row.total_items is not None else str(row.current_item)
     link = {None: "—", True: "up", False: "DOWN"}[row.link_up]
     speed = "—" if row.ground_speed is None else f"{row.ground_speed:.1f}"
-    return {"vehicle": Text(row.name, style="bold"), "sys": str(row.sysid), "kind": row.kind, "mode": row.mode or "—",
-            "armed": Text(armed, style="bold" if row.armed else ""), "batt": batt, "alt m": _metres(row.altitude),
-            "speed": speed, "gps": gps_cell(row), "home m": _metres(row.home_distance),
-            "heartbeat": Text(f"{symbol} {word}{age}", style=colour), "item": item,
-            "link": f"{link} {short_url(row.link)}"}
+    return {
+        "vehicle": Text(row.name, style="bold"),
+        "sys": str(row.sysid),
+        "kind": row.kind,
+        "mode": row.mode or "—",
+        "armed": Text(armed, style="bold" if row.armed else ""),
+        "batt": batt,
+        "alt m": _metres(row.altitude),
+        "speed": speed,
+        "gps": gps_cell(row),
+        "home m": _metres(row.home_distance),
+        "heartbeat": Text(f"{symbol} {word}{age}", style=colour),
+        "item": item,
+        "link": f"{link} {short_url(row.link)}",
+    }
 
 
 def short_url(url: str) -> str:

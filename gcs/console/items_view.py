@@ -15,8 +15,22 @@ from vehicles.items import MissionItem
 
 # all seven params: x, y, z are latitude, longitude and altitude where the command has a position,
 # its param5..7 where it has none; east/north are metres from the mission's origin
-COLUMNS = ("", "seq", "command", "p1", "p2", "p3", "p4", "lat|p5", "lon|p6", "alt|p7", "frame", "east", "north",
-           "serves")
+COLUMNS = (
+    "",
+    "seq",
+    "command",
+    "p1",
+    "p2",
+    "p3",
+    "p4",
+    "lat|p5",
+    "lon|p6",
+    "alt|p7",
+    "frame",
+    "east",
+    "north",
+    "serves",
+)
 
 
 def _p(value: float | None) -> str:
@@ -35,9 +49,22 @@ def item_cells(item: MissionItem, origin: Origin | None, current: bool) -> tuple
     else:
         lat, lon, alt = (Text(f"{v:g}", style="italic") for v in (item.x, item.y, item.z))
     style = "bold reverse" if current else ""
-    return (Text("▶" if current else " ", style=style), Text(str(item.seq), style=style), Text(name, style=style),
-            _p(item.param1), _p(item.param2), _p(item.param3), _p(item.param4), lat, lon, alt,
-            frame_name(item.frame), east, north, item.ref or "")
+    return (
+        Text("▶" if current else " ", style=style),
+        Text(str(item.seq), style=style),
+        Text(name, style=style),
+        _p(item.param1),
+        _p(item.param2),
+        _p(item.param3),
+        _p(item.param4),
+        lat,
+        lon,
+        alt,
+        frame_name(item.frame),
+        east,
+        north,
+        item.ref or "",
+    )
 
 
 class ItemsView(Vertical):

@@ -109,15 +109,22 @@ def draw_map(state: ConsoleState, width: int, height: int, selected: str | None 
     named = " ".join(f"{k.symbol}={k.name}" for k in marks if k.symbol.lower() != k.name.lower())
     outlines, rally = fence_outlines(state.mission), rally_spots(state.mission)
     fenced = (f" {KEEP_IN}{KEEP_OUT} fence" if outlines else "") + (f" {RALLY} rally" if rally else "")
-    legend = (f"o point · road x blocked {TRACK} track {HOME} home{fenced}  A live, a planned"
-              + (f": {named}" if named else ""))
+    legend = f"o point · road x blocked {TRACK} track {HOME} home{fenced}  A live, a planned" + (
+        f": {named}" if named else ""
+    )
     bar_room = max(0, width // 3)
     two_lines = bar_room + 2 + len(legend) > width and height >= 6
     rows = height - (2 if two_lines else 1)
     tracks = {name: track for name, track in state.tracks.items() if track}
     home_at = homes(state)
-    spots = [*m.points.values(), *((k.east, k.north) for k in marks), *home_at,
-             *(p for track in tracks.values() for p in track), *(p for _, ring in outlines for p in ring), *rally]
+    spots = [
+        *m.points.values(),
+        *((k.east, k.north) for k in marks),
+        *home_at,
+        *(p for track in tracks.values() for p in track),
+        *(p for _, ring in outlines for p in ring),
+        *rally,
+    ]
     if not spots:
         return Text("the mission has no map", style="dim")
     xs, ys = [p[0] for p in spots], [p[1] for p in spots]
@@ -160,7 +167,7 @@ def draw_map(state: ConsoleState, width: int, height: int, selected: str | None 
     for name, (e, n) in m.points.items():
         r, c = cell(e, n)
         put(r, c, "o", "bold")
-        if grid[r][c + 1:c + 2] in (["·"], [TRACK]):
+        if grid[r][c + 1 : c + 2] in (["·"], [TRACK]):
             put(r, c + 1, " ")
         for k, ch in enumerate(name):  # one cell apart, so that a vehicle beside the point leaves it whole
             if 0 <= c + 2 + k < width and grid[r][c + 2 + k] in (" ", "·", "x", TRACK, KEEP_IN, KEEP_OUT):
@@ -188,7 +195,7 @@ def draw_map(state: ConsoleState, width: int, height: int, selected: str | None 
         out.append("\n")
     elif bar:
         legend = "  " + legend
-    out.append(legend[:max(0, width - (0 if two_lines else len(bar)))], style="dim")
+    out.append(legend[: max(0, width - (0 if two_lines else len(bar)))], style="dim")
     return out
 
 

@@ -87,8 +87,9 @@ class VehicleRow:
         return cls(name=name, sysid=v.sysid, kind=v.kind, link=v.link)
 
     @classmethod
-    def from_state(cls, mission: Mission, name: str, state: VehicleState, *, link_now: float,
-                   link_up: bool = True) -> VehicleRow:
+    def from_state(
+        cls, mission: Mission, name: str, state: VehicleState, *, link_now: float, link_up: bool = True
+    ) -> VehicleRow:
         """The row for a vehicle from the registry's state; `link_now` is the registry's clock."""
         v = mission.vehicles[name]
         o = mission.origin
@@ -96,14 +97,26 @@ class VehicleRow:
         pos = to_local(o.lat, o.lon, p.lat, p.lon) if p is not None else None
         home = to_local(o.lat, o.lon, state.home.lat, state.home.lon) if state.home is not None else None
         remaining = state.battery.remaining if state.battery is not None else None
-        return cls(name=name, sysid=state.sysid, kind=state.kind, link=v.link, mode=state.mode,
-                   armed=state.armed, battery=remaining, heartbeat_age=state.heartbeat_age(link_now),
-                   current_item=state.current_seq, total_items=state.mission_total, position=pos,
-                   link_up=link_up, altitude=p.relative_alt if p is not None else None,
-                   ground_speed=p.ground_speed if p is not None else None,
-                   gps_fix=state.gps.fix_name if state.gps is not None else None,
-                   satellites=state.gps.satellites if state.gps is not None else None,
-                   home_distance=state.home_distance, home=home)
+        return cls(
+            name=name,
+            sysid=state.sysid,
+            kind=state.kind,
+            link=v.link,
+            mode=state.mode,
+            armed=state.armed,
+            battery=remaining,
+            heartbeat_age=state.heartbeat_age(link_now),
+            current_item=state.current_seq,
+            total_items=state.mission_total,
+            position=pos,
+            link_up=link_up,
+            altitude=p.relative_alt if p is not None else None,
+            ground_speed=p.ground_speed if p is not None else None,
+            gps_fix=state.gps.fix_name if state.gps is not None else None,
+            satellites=state.gps.satellites if state.gps is not None else None,
+            home_distance=state.home_distance,
+            home=home,
+        )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -116,8 +129,13 @@ class EventRow:
     severity: Severity = "info"
 
 
-_LEVELS: dict[str, Severity] = {"EMERGENCY": "error", "ALERT": "error", "CRITICAL": "error", "ERROR": "error",
-                                "WARNING": "warning"}
+_LEVELS: dict[str, Severity] = {
+    "EMERGENCY": "error",
+    "ALERT": "error",
+    "CRITICAL": "error",
+    "ERROR": "error",
+    "WARNING": "warning",
+}
 # the vehicle messages that also go to the event log: NOTICE ("Mission Complete") and worse; INFO and DEBUG
 # ("Mission: 7 WP", "Reached command #6", a few a second from a busy fleet) stay in the Messages tab
 LOGGED = frozenset({"EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE"})
@@ -147,18 +165,32 @@ class VehicleMessage:
         return self.text + (f"  (+{self.repeats} more since {self.since})" if self.repeats else "")
 
 
-def vehicle_messages(texts: Sequence[StatusText], names: Mapping[int, str], *, link_now: float,
-                     wall_now: float, mission_now: float | None = None,
-                     time_scale: float = 1.0) -> tuple[VehicleMessage, ...]:
+def vehicle_messages(
+    texts: Sequence[StatusText],
+    names: Mapping[int, str],
+    *,
+    link_now: float,
+    wall_now: float,
+    mission_now: float | None = None,
+    time_scale: float = 1.0,
+) -> tuple[VehicleMessage, ...]:
     """A link's STATUSTEXTs as console messages; `names` maps sysid -> the mission's vehicle name, and the
     link's clock (`link_now`) dates each text on the wall clock and, once started, the mission's."""
     out = []
     for t in texts:
         ago = max(0.0, link_now - t.time)
         when = None if mission_now is None else mission_now - ago * time_scale
-        out.append(VehicleMessage(vehicle=names.get(t.sysid, f"sys {t.sysid}"), severity=t.severity_name,
-                                  text=t.text, time=when, compid=t.compid, at=wall_now - ago,
-                                  clock=time.strftime("%H:%M:%S", time.localtime(wall_now - ago))))
+        out.append(
+            VehicleMessage(
+                vehicle=names.get(t.sysid, f"sys {t.sysid}"),
+                severity=t.severity_name,
+                text=t.text,
+                time=when,
+                compid=t.compid,
+                at=wall_now - ago,
+                clock=time.strftime("%H:%M:%S", time.localtime(wall_now - ago)),
+            )
+        )
     return tuple(out)
 
 
@@ -240,11 +272,15 @@ class ConsoleState:
             repeats[key] = (m.at, 0, m.clock)
             fresh.append(replace(m, repeats=count, since=since) if count else m)
         if len(repeats) > 4 * MESSAGES_KEPT:  # forget the oldest texts
-            repeats = dict(sorted(repeats.items(), key=lambda kv: kv[1][0])[-2 * MESSAGES_KEPT:])
-        lines = tuple(EventRow(time=m.time, kind="vehicle", text=f"{m.vehicle} {m.severity}: {m.shown}",
-                               severity=m.level) for m in fresh if m.severity in LOGGED)
-        return replace(self, messages=(*self.messages, *fresh)[-MESSAGES_KEPT:], events=(*self.events, *lines),
-                       repeats=repeats)
+            repeats = dict(sorted(repeats.items(), key=lambda kv: kv[1][0])[-2 * MESSAGES_KEPT :])
+        lines = tuple(
+            EventRow(time=m.time, kind="vehicle", text=f"{m.vehicle} {m.severity}: {m.shown}", severity=m.level)
+            for m in fresh
+            if m.severity in LOGGED
+        )
+        return replace(
+            self, messages=(*self.messages, *fresh)[-MESSAGES_KEPT:], events=(*self.events, *lines), repeats=repeats
+        )
 
     def with_vehicles(self, rows: Sequence[VehicleRow]) -> ConsoleState:
         """A copy with new fleet rows; each live position that moved TRACK_STEP metres joins its vehicle's track."""

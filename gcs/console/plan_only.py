@@ -40,9 +40,14 @@ class PlanOnlyBackend:
 
     def connect(self, publish: Publish) -> ConsoleState:
         self._publish = publish
-        self._set(self._state.log("console", f"mission {self._state.mission.name}: "
-                                  f"{len(self._state.mission.tasks)} tasks, {len(self._state.mission.vehicles)} vehicles; "
-                                  "press p to plan"))
+        self._set(
+            self._state.log(
+                "console",
+                f"mission {self._state.mission.name}: "
+                f"{len(self._state.mission.tasks)} tasks, {len(self._state.mission.vehicles)} vehicles; "
+                "press p to plan",
+            )
+        )
         return self._state
 
     def faults(self) -> tuple[str, ...]:
@@ -64,11 +69,21 @@ class PlanOnlyBackend:
     async def _show_saved(self, schedule: Schedule, source: str) -> None:
         net, tp, items, problem = await asyncio.to_thread(_built, self._state.mission, schedule)
         dropped = f", dropped {', '.join(schedule.dropped)}" if schedule.dropped else ""
-        text = (f"from {source}: {schedule.status}, objective {schedule.objective:g}, makespan "
-                f"{schedule.makespan:g} s, {len(schedule.tasks)} tasks{dropped} (checked against the file)")
-        state = replace(self._state, schedule=schedule, net=net, hierarchy=tp, items=items, activity=None,
-                        marking=dict(net.initial) if net is not None else None,
-                        late_tasks=frozenset(), done_tasks=frozenset()).log("plan", text)
+        text = (
+            f"from {source}: {schedule.status}, objective {schedule.objective:g}, makespan "
+            f"{schedule.makespan:g} s, {len(schedule.tasks)} tasks{dropped} (checked against the file)"
+        )
+        state = replace(
+            self._state,
+            schedule=schedule,
+            net=net,
+            hierarchy=tp,
+            items=items,
+            activity=None,
+            marking=dict(net.initial) if net is not None else None,
+            late_tasks=frozenset(),
+            done_tasks=frozenset(),
+        ).log("plan", text)
         if problem:
             state = state.log("plan", f"team plan or items not built ({problem}); tasks shown by subteam", "warning")
         self._set(state)
@@ -93,11 +108,21 @@ class PlanOnlyBackend:
             return
         seconds = time.perf_counter() - started
         dropped = f", dropped {', '.join(schedule.dropped)}" if schedule.dropped else ""
-        text = (f"{schedule.status}, objective {schedule.objective:g}, makespan {schedule.makespan:g} s, "
-                f"{len(schedule.tasks)} tasks{dropped} ({seconds:.2f} s)")
-        state = replace(self._state, schedule=schedule, net=net, hierarchy=tp, items=items, activity=None,
-                        marking=dict(net.initial) if net is not None else None,
-                        late_tasks=frozenset(), done_tasks=frozenset()).log(label, text)
+        text = (
+            f"{schedule.status}, objective {schedule.objective:g}, makespan {schedule.makespan:g} s, "
+            f"{len(schedule.tasks)} tasks{dropped} ({seconds:.2f} s)"
+        )
+        state = replace(
+            self._state,
+            schedule=schedule,
+            net=net,
+            hierarchy=tp,
+            items=items,
+            activity=None,
+            marking=dict(net.initial) if net is not None else None,
+            late_tasks=frozenset(),
+            done_tasks=frozenset(),
+        ).log(label, text)
         if problem:
             state = state.log(label, f"team plan or items not built ({problem}); tasks shown by subteam", "warning")
         self._set(state)
@@ -141,8 +166,11 @@ class PlanOnlyBackend:
         return None
 
     async def set_auto_repair(self, on: bool) -> None:
-        self._set(replace(self._state, auto_repair=on).log(
-            "action", f"automatic repair {'on' if on else 'off'} (takes effect with a live fleet)"))
+        self._set(
+            replace(self._state, auto_repair=on).log(
+                "action", f"automatic repair {'on' if on else 'off'} (takes effect with a live fleet)"
+            )
+        )
 
     async def inject_fault(self, name: str) -> None:
         self._unavailable(f"inject fault {name}")
@@ -151,8 +179,9 @@ class PlanOnlyBackend:
         self._publish = lambda _state: None
 
 
-def _solve(mission: Mission, config: PlannerConfig, hint: Schedule | None
-           ) -> tuple[Schedule, Any, Any, dict[str, tuple[MissionItem, ...]], str | None]:
+def _solve(
+    mission: Mission, config: PlannerConfig, hint: Schedule | None
+) -> tuple[Schedule, Any, Any, dict[str, tuple[MissionItem, ...]], str | None]:
     """Plan, then the plan net, its team plan and every vehicle's items (None and why, when those fail)."""
     schedule = plan(mission, config, hint=hint)
     return (schedule, *_built(mission, schedule))

@@ -12,8 +12,16 @@ from gcs.console.model import EventRow
 
 def one_line(e: EventRow) -> EventRow:
     """The event with a multi-line text folded onto one line (` ⏎ ` between its lines)."""
-    return e if "\n" not in e.text else EventRow(time=e.time, kind=e.kind, severity=e.severity,
-                                                 text=" ⏎ ".join(x.strip() for x in e.text.splitlines() if x.strip()))
+    return (
+        e
+        if "\n" not in e.text
+        else EventRow(
+            time=e.time,
+            kind=e.kind,
+            severity=e.severity,
+            text=" ⏎ ".join(x.strip() for x in e.text.splitlines() if x.strip()),
+        )
+    )
 
 
 class RecentEvents(Widget):

@@ -66,8 +66,8 @@ def _axis(end: float, cols: int, col) -> Text:
     while t <= end + 1e-9:
         label = f"{t:g}"
         c = col(t)
-        if c + len(label) <= cols and all(ch == " " for ch in line[max(0, c - 1):c + len(label)]):
-            line[c:c + len(label)] = label
+        if c + len(label) <= cols and all(ch == " " for ch in line[max(0, c - 1) : c + len(label)]):
+            line[c : c + len(label)] = label
         t += step
     return Text("s".ljust(LABEL) + "".join(line), style="dim")
 

@@ -41,8 +41,9 @@ class UploadPanel(Vertical):
     @property
     def finished(self) -> bool:
         """Every upload shown has all its items acknowledged (none failed)."""
-        return bool(self._shown) and all(done >= total and failed is None for done, total, failed in
-                                         self._shown.values())
+        return bool(self._shown) and all(
+            done >= total and failed is None for done, total, failed in self._shown.values()
+        )
 
     def progress(self, vehicle: str, done: int, total: int, failed: str | None = None) -> None:
         value = (done, total, failed)

@@ -99,7 +99,7 @@ class ActivePlan:
         last = max((i for i, t in enumerate(course) if t in fired), default=-1)
         # the route up to its last fired transition, as if every one before it had fired too
         here = {p for p, cs in self.net.initial.items() if vehicle in cs}
-        for t in course[:last + 1]:
+        for t in course[: last + 1]:
             here -= {p for p, cs in self.net.pre(t).items() if vehicle in cs}
             here |= {p for p, cs in self.net.post(t).items() if vehicle in cs}
         return frozenset(here)
@@ -117,8 +117,13 @@ def activate(fleet: FleetPlan, version: int) -> ActivePlan:
     for v, items in fleet.items.items():
         holds[v] = {it.ref: it.seq for it in items if it.command == HOLD and it.ref and it.ref.startswith("t:")}
     routes = {v: route(fleet.net, v) for v in fleet.net.colours}
-    return ActivePlan(version=version, fleet=fleet, holds=holds, routes=routes,
-                      digests={v: digest(items) for v, items in fleet.items.items()})
+    return ActivePlan(
+        version=version,
+        fleet=fleet,
+        holds=holds,
+        routes=routes,
+        digests={v: digest(items) for v, items in fleet.items.items()},
+    )
 
 
 def without_waypoints_of_the_moment(schedule: Schedule) -> Schedule:
@@ -129,6 +134,7 @@ def without_waypoints_of_the_moment(schedule: Schedule) -> Schedule:
     back to where it was when the repair started. The dispatch starts from where the vehicle is instead,
     and a vehicle whose route did not change keeps items equal to those on board.
     """
+
     def inner(path: tuple[str, ...]) -> tuple[str, ...]:
         if len(path) <= 2:
             return path
@@ -138,11 +144,28 @@ def without_waypoints_of_the_moment(schedule: Schedule) -> Schedule:
     for leg in sorted(schedule.travel, key=lambda leg: (leg.agent, leg.start)):
         prev = legs[-1] if legs else None
         if prev is not None and prev.agent == leg.agent and prev.to.startswith("@") and leg.origin == prev.to:
-            legs[-1] = TravelLeg(agent=leg.agent, origin=prev.origin, to=leg.to, start=prev.start, end=leg.end,
-                                 path=inner((*prev.path, *leg.path[1:])))
+            legs[-1] = TravelLeg(
+                agent=leg.agent,
+                origin=prev.origin,
+                to=leg.to,
+                start=prev.start,
+                end=leg.end,
+                path=inner((*prev.path, *leg.path[1:])),
+            )
         else:
-            legs.append(TravelLeg(agent=leg.agent, origin=leg.origin, to=leg.to, start=leg.start, end=leg.end,
-                                  path=inner(leg.path)))
-    return Schedule(mission=schedule.mission, status=schedule.status, objective=schedule.objective,
-                    makespan=schedule.makespan, solve_seconds=schedule.solve_seconds, tasks=schedule.tasks,
-                    dropped=schedule.dropped, travel=tuple(legs), stats=schedule.stats)
+            legs.append(
+                TravelLeg(
+                    agent=leg.agent, origin=leg.origin, to=leg.to, start=leg.start, end=leg.end, path=inner(leg.path)
+                )
+            )
+    return Schedule(
+        mission=schedule.mission,
+        status=schedule.status,
+        objective=schedule.objective,
+        makespan=schedule.makespan,
+        solve_seconds=schedule.solve_seconds,
+        tasks=schedule.tasks,
+        dropped=schedule.dropped,
+        travel=tuple(legs),
+        stats=schedule.stats,
+    )

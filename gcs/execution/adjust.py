@@ -96,20 +96,34 @@ def adopt(
     for t in fired_new:
         for v in new.net.transition(t).agents:
             hold = new.holds.get(v, {}).get(t)
-            if v in fired_for and t not in fired_for[v] and v not in p.lost and v not in uploads \
-                    and current.get(v) == hold:
+            if (
+                v in fired_for
+                and t not in fired_for[v]
+                and v not in p.lost
+                and v not in uploads
+                and current.get(v) == hold
+            ):
                 commanded[v] = (hold + 1, current[v])
                 current[v] = hold + 1
                 releases.append(SetCurrent(vehicle=v, seq=hold + 1, why=f"{t} passed by its partners"))
     resumed = [v for v in sorted({*halted, *held}) if v not in p.lost]
     resumes = [SetMode(vehicle=v, mode="AUTO", why=f"resume on version {new.version}") for v in resumed]
-    return Adjustment(plan=new, actions=(*loads, *releases, *resumes), current=current, commanded=commanded,
-                      fired=fired_new, uploaded=tuple(uploads), resumed=tuple(resumed), held=tuple(held),
-                      outside=tuple(outside))
+    return Adjustment(
+        plan=new,
+        actions=(*loads, *releases, *resumes),
+        current=current,
+        commanded=commanded,
+        fired=fired_new,
+        uploaded=tuple(uploads),
+        resumed=tuple(resumed),
+        held=tuple(held),
+        outside=tuple(outside),
+    )
 
 
-def resume_point(old: ActivePlan, new: ActivePlan, v: str, progress: Progress,
-                 visited: Mapping[str, Sequence[tuple[int, int]]]) -> tuple[int, tuple[str, ...]]:
+def resume_point(
+    old: ActivePlan, new: ActivePlan, v: str, progress: Progress, visited: Mapping[str, Sequence[tuple[int, int]]]
+) -> tuple[int, tuple[str, ...]]:
     """Where a vehicle whose items changed starts in the new plan, and the transitions behind it.
 
     Its next unfinished step is the first place holding an unfinished task (or its end); it is
@@ -123,9 +137,18 @@ def resume_point(old: ActivePlan, new: ActivePlan, v: str, progress: Progress,
             steps.append((n, []))
         else:
             steps[-1][1].append(n)
-    k = next((i for i, (_, ps) in enumerate(steps) if i > 0 and any(
-        (net.place(q).kind == "task" and net.place(q).task not in done) or net.place(q).kind == "end"
-        for q in ps)), len(steps) - 1)
+    k = next(
+        (
+            i
+            for i, (_, ps) in enumerate(steps)
+            if i > 0
+            and any(
+                (net.place(q).kind == "task" and net.place(q).task not in done) or net.place(q).kind == "end"
+                for q in ps
+            )
+        ),
+        len(steps) - 1,
+    )
     holds = new.holds[v]
     ts = [t for t, _ in steps[1:]]
     prev_t, prev_places = steps[k - 1]
@@ -168,8 +191,19 @@ def stale_contingency(result: RepairResult, schedule: Schedule, done: Collection
 def plan_record(plan: ActivePlan, now: float, why: str) -> Record:
     """The journal's record of a plan version: its schedule, what it dropped, each vehicle's digest."""
     s = plan.fleet.schedule
-    return Record(kind="plan", time=now, data={
-        "version": plan.version, "why": why, "objective": s.objective, "makespan": s.makespan,
-        "tasks": {t.task: {"recipe": t.recipe, "start": t.start, "end": t.end, "agents": sorted(t.agents)}
-                  for t in s.tasks},
-        "dropped": list(s.dropped), "digests": dict(plan.digests)})
+    return Record(
+        kind="plan",
+        time=now,
+        data={
+            "version": plan.version,
+            "why": why,
+            "objective": s.objective,
+            "makespan": s.makespan,
+            "tasks": {
+                t.task: {"recipe": t.recipe, "start": t.start, "end": t.end, "agents": sorted(t.agents)}
+                for t in s.tasks
+            },
+            "dropped": list(s.dropped),
+            "digests": dict(plan.digests),
+        },
+    )

@@ -67,9 +67,16 @@ class ControlConfig:
 class Controller(OperatorCommands):
     """The plan net as the controller's model, the monitor, diagnosis and the adjustment after a repair."""
 
-    def __init__(self, fleet: FleetPlan, *, config: ControlConfig | None = None, version: int = 1,
-                 contingencies: Mapping[str, RepairResult] | None = None,
-                 branches: Mapping[str, tuple[Schedule, Mission]] | None = None, failures: Sequence[Failure] = ()) -> None:
+    def __init__(
+        self,
+        fleet: FleetPlan,
+        *,
+        config: ControlConfig | None = None,
+        version: int = 1,
+        contingencies: Mapping[str, RepairResult] | None = None,
+        branches: Mapping[str, tuple[Schedule, Mission]] | None = None,
+        failures: Sequence[Failure] = (),
+    ) -> None:
         self.config = config or ControlConfig()
         self.plan: ActivePlan = activate(fleet, version)
         self.progress = Progress()
@@ -117,8 +124,14 @@ class Controller(OperatorCommands):
             cap = self.mission.vehicles[v].consumables.get("battery") if v in self.mission.vehicles else None
             if cap:
                 consumed[v] = {"battery": round((100.0 - pct) / 100.0 * cap, 1)}
-        return ExecutionState(now=now, done=frozenset(self.progress.done), running=frozenset(self.progress.running),
-                              positions=dict(self.progress.positions), at_point=at, consumed=consumed)
+        return ExecutionState(
+            now=now,
+            done=frozenset(self.progress.done),
+            running=frozenset(self.progress.running),
+            positions=dict(self.progress.positions),
+            at_point=at,
+            consumed=consumed,
+        )
 
     # -- start ------------------------------------------------------------------------------------
 
@@ -132,16 +145,29 @@ class Controller(OperatorCommands):
         for v, items in self.plan.items.items():
             have = (onboard or {}).get(v)
             if have != self.plan.digests[v]:
-                out.append(Upload(vehicle=v, items=items, partial=False, version=self.plan.version,
-                                  digest=self.plan.digests[v]))
+                out.append(
+                    Upload(
+                        vehicle=v, items=items, partial=False, version=self.plan.version, digest=self.plan.digests[v]
+                    )
+                )
                 if resumed and v not in self.progress.lost:
                     seq, _ = resume_point(self.plan, self.plan, v, self.progress, self.visited)
                     self.commanded[v] = (seq, self.progress.current.get(v, 0))
                     self.progress.current[v] = seq
                     out.append(SetCurrent(vehicle=v, seq=seq, why="dispatch after the resumed upload"))
             else:
-                out.append(Record(kind="upload_skipped", time=now, data={
-                    "vehicle": v, "version": self.plan.version, "digest": have, "why": "items unchanged on board"}))
+                out.append(
+                    Record(
+                        kind="upload_skipped",
+                        time=now,
+                        data={
+                            "vehicle": v,
+                            "version": self.plan.version,
+                            "digest": have,
+                            "why": "items unchanged on board",
+                        },
+                    )
+                )
         return out
 
     # -- feeding --------------------------------------------------------------------------------
@@ -195,10 +221,21 @@ class Controller(OperatorCommands):
             case SensorsHealth(vehicle=v, healthy=ok):
                 # SYS_STATUS health names no service the plan uses: say it, the operator decides
                 if self.sensors.get(v, True) != ok:
-                    out.append(Record(kind="event", time=now, data={
-                        "id": None, "kind": "sensors_healthy" if ok else "sensors_unhealthy", "vehicle": v,
-                        "class": "info", "detail": "SYS_STATUS: every enabled sensor healthy" if ok
-                        else "SYS_STATUS: an enabled sensor is unhealthy"}))
+                    out.append(
+                        Record(
+                            kind="event",
+                            time=now,
+                            data={
+                                "id": None,
+                                "kind": "sensors_healthy" if ok else "sensors_unhealthy",
+                                "vehicle": v,
+                                "class": "info",
+                                "detail": "SYS_STATUS: every enabled sensor healthy"
+                                if ok
+                                else "SYS_STATUS: an enabled sensor is unhealthy",
+                            },
+                        )
+                    )
                 self.sensors[v] = ok
             case Outcome(event=name):
                 return self._predicted(name, now)
@@ -232,8 +269,13 @@ class Controller(OperatorCommands):
         # a lost vehicle's place in the plan is the repair's to decide; a silent one (heartbeat older
         # than silent_after, maybe older than the time-out but not yet declared lost) may be gone
         def stopped(v: str) -> bool:
-            return v in p.lost or self.monitor.silent(v, self.wall) or v in self.halted or v in self.paused \
+            return (
+                v in p.lost
+                or self.monitor.silent(v, self.wall)
+                or v in self.halted
+                or v in self.paused
                 or v in self.aborted
+            )
 
         return fire_ready(self.plan, p, self.mission, now, stopped=stopped, commanded=self.commanded)
 
@@ -254,37 +296,67 @@ class Controller(OperatorCommands):
         if self.phase != Phase.EXECUTING or not complete(self.plan, self.progress, self.visited, self.aborted):
             return []
         self.move(Step.COMPLETE)
-        return [Record(kind="finished", time=now, data={"status": "complete", "version": self.plan.version,
-                                                         "done": sorted(self.progress.done)}),
-                Finished(status="complete")]
+        return [
+            Record(
+                kind="finished",
+                time=now,
+                data={"status": "complete", "version": self.plan.version, "done": sorted(self.progress.done)},
+            ),
+            Finished(status="complete"),
+        ]
 
     # -- events -----------------------------------------------------------------------------
 
     def _detected(self, det: Detection, now: float) -> list[Action]:
         p = self.progress
         if det.kind == "vehicle_back":
-            out: list[Action] = [Record(kind="event", time=now, data={
-                "id": None, "kind": "vehicle_back", "vehicle": det.vehicle, "detail": det.detail})]
+            out: list[Action] = [
+                Record(
+                    kind="event",
+                    time=now,
+                    data={"id": None, "kind": "vehicle_back", "vehicle": det.vehicle, "detail": det.detail},
+                )
+            ]
             if det.vehicle in p.lost:
                 # its tasks went to others: it is out of the plan, bring it home
                 kind = self.mission.vehicles[det.vehicle].kind
-                out.append(SetMode(vehicle=det.vehicle, mode=ABORT_MODE[kind], why="back after its tasks were reallocated"))
+                out.append(
+                    SetMode(vehicle=det.vehicle, mode=ABORT_MODE[kind], why="back after its tasks were reallocated")
+                )
                 self.aborted.add(det.vehicle)
             return out
         if det.kind == "vehicle_lost" and det.vehicle:
             p.lost.add(det.vehicle)
         if self.phase in (Phase.REPAIRING, Phase.APPROVAL):
             self.queued.append(det)
-            return [Record(kind="event", time=now, data={"id": None, "kind": det.kind, "vehicle": det.vehicle,
-                                                          "detail": det.detail, "queued": True})]
+            return [
+                Record(
+                    kind="event",
+                    time=now,
+                    data={"id": None, "kind": det.kind, "vehicle": det.vehicle, "detail": det.detail, "queued": True},
+                )
+            ]
         if self.phase != Phase.EXECUTING:
             return []
         self.events += 1
         diag = diagnose(self.plan, p, det)
-        out = [Record(kind="event", time=now, data={
-            "id": self.events, "kind": det.kind, "vehicle": det.vehicle, "service": det.service, "task": det.task,
-            "road": list(det.road) if det.road else None, "detail": det.detail, "class": diag.event_class,
-            "event": diag.event_name})]
+        out = [
+            Record(
+                kind="event",
+                time=now,
+                data={
+                    "id": self.events,
+                    "kind": det.kind,
+                    "vehicle": det.vehicle,
+                    "service": det.service,
+                    "task": det.task,
+                    "road": list(det.road) if det.road else None,
+                    "detail": det.detail,
+                    "class": diag.event_class,
+                    "event": diag.event_name,
+                },
+            )
+        ]
         key = f"{diag.event_name}@{det.vehicle}"  # missions.repair.contingencies: per vehicle, then per event
         key = key if key in self.contingencies else diag.event_name
         if diag.event_class == "identified" and key in self.contingencies:
@@ -294,10 +366,15 @@ class Controller(OperatorCommands):
                 out.append(Record(kind="diagnosis", time=now, data={"id": self.events, **diag.to_json()}))
                 out.append(Record(kind="contingency", time=now, data={"id": self.events, "event": key}))
                 self.failures.append(diag.failure)
-                return out + self.adopt(result.schedule, result.mission, result.changed_vehicles, now,
-                                        why=f"contingency {diag.event_name}", event=self.events)
-            out.append(Record(kind="contingency_stale", time=now, data={"id": self.events, "event": key,
-                                                                        "why": stale}))
+                return out + self.adopt(
+                    result.schedule,
+                    result.mission,
+                    result.changed_vehicles,
+                    now,
+                    why=f"contingency {diag.event_name}",
+                    event=self.events,
+                )
+            out.append(Record(kind="contingency_stale", time=now, data={"id": self.events, "event": key, "why": stale}))
         # unidentified (or no usable contingency): the generic reaction at once, then diagnosis and repair
         for v in diag.halted:
             self.halted.add(v)
@@ -313,12 +390,23 @@ class Controller(OperatorCommands):
     def _predicted(self, name: str, now: float) -> list[Action]:
         """A predicted event happened: take the branch the plan holds for it (no solving, no reaction)."""
         if name not in self.branches or self.phase != Phase.EXECUTING:
-            return [Record(kind="event", time=now, data={"id": None, "kind": "outcome", "event": name,
-                                                          "detail": "no branch for this outcome in the plan"})]
+            return [
+                Record(
+                    kind="event",
+                    time=now,
+                    data={
+                        "id": None,
+                        "kind": "outcome",
+                        "event": name,
+                        "detail": "no branch for this outcome in the plan",
+                    },
+                )
+            ]
         self.events += 1
         schedule, mission = self.branches.pop(name)
-        rec = Record(kind="event", time=now, data={"id": self.events, "kind": "outcome", "event": name,
-                                                    "class": "predicted"})
+        rec = Record(
+            kind="event", time=now, data={"id": self.events, "kind": "outcome", "event": name, "class": "predicted"}
+        )
         return [rec, *self.adopt(schedule, mission, None, now, why=f"branch {name}", event=self.events)]
 
     # -- repair ---------------------------------------------------------------------------------
@@ -328,13 +416,26 @@ class Controller(OperatorCommands):
         ended meanwhile (the operator took every vehicle out of it)."""
         if self.pending is None or self.pending.event != event or self.phase not in (Phase.REPAIRING, Phase.APPROVAL):
             return [Record(kind="repair_ignored", time=now, data={"id": event})]
-        out: list[Action] = [Record(kind="repair", time=now, data={
-            "id": event, "scratch": self.pending.scratch, "level": result.level, "node": result.node,
-            "scope_tasks": list(result.scope_tasks), "scope_vehicles": list(result.scope_vehicles),
-            "changed_tasks": list(result.changed_tasks), "changed_vehicles": list(result.changed_vehicles),
-            "dropped": list(result.dropped), "seconds": round(result.seconds, 3),
-            "attempts": [list(a) for a in result.attempts],
-            "widened": [list(w) for w in result.widened]})]
+        out: list[Action] = [
+            Record(
+                kind="repair",
+                time=now,
+                data={
+                    "id": event,
+                    "scratch": self.pending.scratch,
+                    "level": result.level,
+                    "node": result.node,
+                    "scope_tasks": list(result.scope_tasks),
+                    "scope_vehicles": list(result.scope_vehicles),
+                    "changed_tasks": list(result.changed_tasks),
+                    "changed_vehicles": list(result.changed_vehicles),
+                    "dropped": list(result.dropped),
+                    "seconds": round(result.seconds, 3),
+                    "attempts": [list(a) for a in result.attempts],
+                    "widened": [list(w) for w in result.widened],
+                },
+            )
+        ]
         self.pending.result = result
         if self.config.approve:
             self.move(Step.REPAIRED)
@@ -355,9 +456,17 @@ class Controller(OperatorCommands):
         event, halted = self.pending.event, sorted(self.halted)
         self.pending = None
         self.move(Step.REJECTED)
-        out: list[Action] = [Record(kind="rejected", time=now, data={
-            "id": event, "holding": [] if abort else halted,
-            "modes": {} if abort else {v: reaction(self.mission, v) for v in halted}})]
+        out: list[Action] = [
+            Record(
+                kind="rejected",
+                time=now,
+                data={
+                    "id": event,
+                    "holding": [] if abort else halted,
+                    "modes": {} if abort else {v: reaction(self.mission, v) for v in halted},
+                },
+            )
+        ]
         return [*out, *self.abort(halted, now)] if abort else out
 
     def _accept(self, now: float) -> list[Action]:
@@ -365,33 +474,65 @@ class Controller(OperatorCommands):
         result = pend.result
         assert result is not None, "accepting a repair that has not come back"
         self.failures.append(pend.diagnosis.failure)
-        return self.adopt(result.schedule, result.mission, result.changed_vehicles, now,
-                          why=f"repair of event {pend.event}", event=pend.event)
+        return self.adopt(
+            result.schedule,
+            result.mission,
+            result.changed_vehicles,
+            now,
+            why=f"repair of event {pend.event}",
+            event=pend.event,
+        )
 
     def repair_failed(self, event: int, error: str, now: float) -> list[Action]:
         """Local repair failed: ask for a from-scratch replan once; then give up and hold everyone."""
         if self.pending is None or self.pending.event != event or self.phase != Phase.REPAIRING:
             return []
-        out: list[Action] = [Record(kind="repair_failed", time=now, data={
-            "id": event, "scratch": self.pending.scratch, "error": error})]
+        out: list[Action] = [
+            Record(kind="repair_failed", time=now, data={"id": event, "scratch": self.pending.scratch, "error": error})
+        ]
         if not self.pending.scratch:
             self.pending.scratch = True
-            return [*out, RequestRepair(event=event, failure=self.pending.diagnosis.failure, state=self.execution_state(now))]
+            return [
+                *out,
+                RequestRepair(event=event, failure=self.pending.diagnosis.failure, state=self.execution_state(now)),
+            ]
         self.pending = None
         self.move(Step.GIVE_UP)  # before the abort, so that it does not end the mission as "aborted"
         stop = self.abort(None, now)
-        return [*out, *stop, Record(kind="finished", time=now, data={"status": "failed", "why": error}),
-                Finished(status="failed", why=error)]
+        return [
+            *out,
+            *stop,
+            Record(kind="finished", time=now, data={"status": "failed", "why": error}),
+            Finished(status="failed", why=error),
+        ]
 
     # -- adjust ------------------------------------------------------------------------------
 
-    def adopt(self, schedule: Schedule, mission: Mission, declared: Sequence[str] | None, now: float, *,
-              why: str, event: int | None) -> list[Action]:
+    def adopt(
+        self,
+        schedule: Schedule,
+        mission: Mission,
+        declared: Sequence[str] | None,
+        now: float,
+        *,
+        why: str,
+        event: int | None,
+    ) -> list[Action]:
         """Switch to a new plan (a repair, a contingency, a branch or the operator's replan): dispatch and
         upload only the vehicles whose items changed (gcs.execution.adjust)."""
         new = activate(prepare(mission, without_waypoints_of_the_moment(schedule)), self.plan.version + 1)
-        adj = adopt(self.plan, new, self.progress, visited=self.visited, halted=self.halted, paused=self.paused,
-                    aborted=self.aborted, declared=declared, reaction=lambda v: reaction(self.mission, v), now=now)
+        adj = adopt(
+            self.plan,
+            new,
+            self.progress,
+            visited=self.visited,
+            halted=self.halted,
+            paused=self.paused,
+            aborted=self.aborted,
+            declared=declared,
+            reaction=lambda v: reaction(self.mission, v),
+            now=now,
+        )
         return self._apply(adj, now, why=why, event=event)
 
     def _apply(self, adj: Adjustment, now: float, *, why: str, event: int | None) -> list[Action]:
@@ -407,13 +548,27 @@ class Controller(OperatorCommands):
         self.pending = None
         self.move(Step.ADOPTED)
         rec = plan_record(self.plan, now, why)
-        rec.data.update({"event": event, "uploaded": list(adj.uploaded), "resumed": list(adj.resumed),
-                         "untouched": sorted(v for v in adj.plan.net.colours if v not in adj.uploaded)})
+        rec.data.update(
+            {
+                "event": event,
+                "uploaded": list(adj.uploaded),
+                "resumed": list(adj.resumed),
+                "untouched": sorted(v for v in adj.plan.net.colours if v not in adj.uploaded),
+            }
+        )
         out: list[Action] = [rec]
         if adj.outside:
-            out.append(Record(kind="warning", time=now, data={
-                "detail": "items changed for vehicles outside the repair's changed_vehicles; uploaded to stay "
-                          "consistent", "vehicles": list(adj.outside)}))
+            out.append(
+                Record(
+                    kind="warning",
+                    time=now,
+                    data={
+                        "detail": "items changed for vehicles outside the repair's changed_vehicles; uploaded to stay "
+                        "consistent",
+                        "vehicles": list(adj.outside),
+                    },
+                )
+            )
         out += adj.actions
         queued, self.queued = self.queued, []
         # a lateness was measured against the old plan's times: the monitor checks the new plan's windows

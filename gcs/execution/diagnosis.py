@@ -28,15 +28,30 @@ class Diagnosis:
     where: Mapping[str, Mapping[str, object]]  # vehicle -> {"places", "point", "east", "north"}
 
     def to_json(self) -> dict:
-        return {"class": self.event_class, "event": self.event_name, "failure": _failure_json(self.failure),
-                "vehicles": list(self.vehicles), "direct": list(self.direct), "downstream": list(self.downstream),
-                "halted": list(self.halted), "where": {v: dict(w) for v, w in self.where.items()}}
+        return {
+            "class": self.event_class,
+            "event": self.event_name,
+            "failure": _failure_json(self.failure),
+            "vehicles": list(self.vehicles),
+            "direct": list(self.direct),
+            "downstream": list(self.downstream),
+            "halted": list(self.halted),
+            "where": {v: dict(w) for v, w in self.where.items()},
+        }
 
 
 def _failure_json(f: Failure) -> dict:
-    return {k: (list(v) if isinstance(v, tuple) else v) for k, v in
-            (("kind", f.kind), ("vehicle", f.vehicle), ("service", f.service), ("task", f.task), ("road", f.road))
-            if v is not None}
+    return {
+        k: (list(v) if isinstance(v, tuple) else v)
+        for k, v in (
+            ("kind", f.kind),
+            ("vehicle", f.vehicle),
+            ("service", f.service),
+            ("task", f.task),
+            ("road", f.road),
+        )
+        if v is not None
+    }
 
 
 def classify(plan: ActivePlan, det: Detection) -> tuple[str, str | None]:
@@ -44,8 +59,12 @@ def classify(plan: ActivePlan, det: Detection) -> tuple[str, str | None]:
     for ev in plan.fleet.mission.events:
         if ev.kind != "identified":
             continue
-        if det.kind == "service_lost" and ev.affects_service and ev.affects_service == det.service \
-                and (ev.affects_vehicle is None or ev.affects_vehicle == det.vehicle):
+        if (
+            det.kind == "service_lost"
+            and ev.affects_service
+            and ev.affects_service == det.service
+            and (ev.affects_vehicle is None or ev.affects_vehicle == det.vehicle)
+        ):
             return "identified", ev.name
         if det.kind == "vehicle_lost" and ev.affects_vehicle == det.vehicle and ev.affects_service is None:
             return "identified", ev.name
@@ -97,19 +116,35 @@ def diagnose(plan: ActivePlan, progress: Progress, det: Detection) -> Diagnosis:
         down |= _successors(mission, t)
     downstream = sorted((down - set(direct)) & {st.task for st in unfinished}, key=lambda t: schedule.task(t).start)
     cls, name = classify(plan, det)
-    failure = Failure(kind=det.kind, vehicle=v, service=det.service,
-                      task=det.task or (direct[0] if det.kind in ("service_lost", "late") and direct else None),
-                      road=det.road)
+    failure = Failure(
+        kind=det.kind,
+        vehicle=v,
+        service=det.service,
+        task=det.task or (direct[0] if det.kind in ("service_lost", "late") and direct else None),
+        road=det.road,
+    )
     trouble = [v] if v else []
     partners = {a for t in direct for a in schedule.task(t).agents if t in progress.running or t in here}
     halted = sorted((set(trouble) | partners) - progress.lost - ({v} if det.kind == "vehicle_lost" else set()))
     where = {}
     for u in net.colours:
         e, n = progress.positions.get(u, (None, None))
-        where[u] = {"places": sorted(places[u]), "point": point_of(plan, e, n) if e is not None else None,
-                    "east": None if e is None else round(e, 1), "north": None if n is None else round(n, 1)}
-    return Diagnosis(event_class=cls, event_name=name, failure=failure, vehicles=tuple(trouble),
-                     direct=tuple(direct), downstream=tuple(downstream), halted=tuple(halted), where=where)
+        where[u] = {
+            "places": sorted(places[u]),
+            "point": point_of(plan, e, n) if e is not None else None,
+            "east": None if e is None else round(e, 1),
+            "north": None if n is None else round(n, 1),
+        }
+    return Diagnosis(
+        event_class=cls,
+        event_name=name,
+        failure=failure,
+        vehicles=tuple(trouble),
+        direct=tuple(direct),
+        downstream=tuple(downstream),
+        halted=tuple(halted),
+        where=where,
+    )
 
 
 def _successors(mission, task: str) -> set[str]:

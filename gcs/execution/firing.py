@@ -16,8 +16,15 @@ EPS = 1e-6
 END = (-1, -1)  # in a vehicle's visited items: its last item was reached
 
 
-def fire_ready(plan: ActivePlan, p: Progress, mission: Mission, now: float, *, stopped: Callable[[str], bool],
-               commanded: MutableMapping[str, tuple[int, int]]) -> list[Action]:
+def fire_ready(
+    plan: ActivePlan,
+    p: Progress,
+    mission: Mission,
+    now: float,
+    *,
+    stopped: Callable[[str], bool],
+    commanded: MutableMapping[str, tuple[int, int]],
+) -> list[Action]:
     """Fire every transition the time and the vehicles allow, in the net's order (one firing can make the
     next ready); `stopped(v)` says a vehicle may not move on (lost, silent, halted, paused, aborted)."""
     out: list[Action] = []
@@ -56,8 +63,14 @@ def _token_before(plan: ActivePlan, p: Progress, v: str, t: str) -> bool:
     return {q for q, cs in plan.net.pre(t).items() if v in cs} <= plan.token_places(v, fired)
 
 
-def _fire(plan: ActivePlan, p: Progress, t: str, now: float, live: Sequence[str],
-          commanded: MutableMapping[str, tuple[int, int]]) -> list[Action]:
+def _fire(
+    plan: ActivePlan,
+    p: Progress,
+    t: str,
+    now: float,
+    live: Sequence[str],
+    commanded: MutableMapping[str, tuple[int, int]],
+) -> list[Action]:
     net = plan.net
     p.fired[t] = now
     finished = sorted(plan.tasks_in(net.pre(t)))
@@ -67,9 +80,20 @@ def _fire(plan: ActivePlan, p: Progress, t: str, now: float, live: Sequence[str]
         p.running.pop(task, None)
     for task in started:
         p.running.setdefault(task, now)
-    out: list[Action] = [Record(kind="firing", time=now, data={
-        "version": plan.version, "transition": t, "planned": net.transition(t).time,
-        "vehicles": sorted(net.transition(t).agents), "finished": finished, "started": started})]
+    out: list[Action] = [
+        Record(
+            kind="firing",
+            time=now,
+            data={
+                "version": plan.version,
+                "transition": t,
+                "planned": net.transition(t).time,
+                "vehicles": sorted(net.transition(t).agents),
+                "finished": finished,
+                "started": started,
+            },
+        )
+    ]
     for v in sorted(live):
         seq = plan.holds[v][t] + 1
         commanded[v] = (seq, p.current.get(v, 0))
@@ -89,8 +113,9 @@ def running(plan: ActivePlan, p: Progress) -> dict[str, float]:
     return out
 
 
-def complete(plan: ActivePlan, p: Progress, visited: Mapping[str, Sequence[tuple[int, int]]],
-             aborted: set[str]) -> bool:
+def complete(
+    plan: ActivePlan, p: Progress, visited: Mapping[str, Sequence[tuple[int, int]]], aborted: set[str]
+) -> bool:
     """Every vehicle still in the mission has passed all its transitions and reached its last item; an
     abort of everyone left is never "complete"."""
     if aborted and all(v in aborted or v in p.lost for v in plan.net.colours):

@@ -127,18 +127,22 @@ class Journal:
         with self.db:
             for table in sorted(TABLES):
                 self.db.execute(f"DELETE FROM {table}")
-            self.db.execute("INSERT INTO run (id, mission, epoch, time_scale, mission_digest, fleet) "
-                            "VALUES (1, ?, ?, ?, ?, ?)", (mission, epoch, time_scale, b.mission_digest,
-                                                          json.dumps(b.fleet, sort_keys=True)))
+            self.db.execute(
+                "INSERT INTO run (id, mission, epoch, time_scale, mission_digest, fleet) VALUES (1, ?, ?, ?, ?, ?)",
+                (mission, epoch, time_scale, b.mission_digest, json.dumps(b.fleet, sort_keys=True)),
+            )
 
     def set_epoch(self, epoch: float) -> None:
         """The wall-clock time (seconds since 1970) of mission time 0: the mission clock has started."""
         self.db.execute("UPDATE run SET epoch = ?, clock = 1 WHERE id = 1", (epoch,))
 
-    def plan(self, version: int, time: float, why: str, schedule: Schedule, failures: list[dict],
-             digests: dict[str, str]) -> None:
-        self.db.execute("INSERT OR REPLACE INTO plans VALUES (?, ?, ?, ?, ?, ?)",
-                        (version, time, why, schedule.to_json(), json.dumps(failures), json.dumps(digests)))
+    def plan(
+        self, version: int, time: float, why: str, schedule: Schedule, failures: list[dict], digests: dict[str, str]
+    ) -> None:
+        self.db.execute(
+            "INSERT OR REPLACE INTO plans VALUES (?, ?, ?, ?, ?, ?)",
+            (version, time, why, schedule.to_json(), json.dumps(failures), json.dumps(digests)),
+        )
 
     def firing(self, version: int, transition: str, time: float) -> None:
         self.db.execute("INSERT INTO firings VALUES (?, ?, ?)", (version, transition, time))
@@ -146,11 +150,23 @@ class Journal:
     def event(self, time: float, kind: str, data: dict) -> None:
         self.db.execute("INSERT INTO events (time, kind, data) VALUES (?, ?, ?)", (time, kind, json.dumps(data)))
 
-    def upload(self, *, time: float, version: int, vehicle: str, partial: bool, items: int, digest: str,
-               ok: bool, error: str | None = None) -> None:
-        self.db.execute("INSERT INTO uploads (time, version, vehicle, partial, items, digest, ok, error) "
-                        "VALUES (?, ?, ?, ?, ?, ?, ?, ?)", (time, version, vehicle, int(partial), items, digest,
-                                                            int(ok), error))
+    def upload(
+        self,
+        *,
+        time: float,
+        version: int,
+        vehicle: str,
+        partial: bool,
+        items: int,
+        digest: str,
+        ok: bool,
+        error: str | None = None,
+    ) -> None:
+        self.db.execute(
+            "INSERT INTO uploads (time, version, vehicle, partial, items, digest, ok, error) "
+            "VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+            (time, version, vehicle, int(partial), items, digest, int(ok), error),
+        )
 
     def save_state(self, data: dict) -> None:
         self.db.execute("INSERT OR REPLACE INTO state (id, data) VALUES (1, ?)", (json.dumps(data),))
@@ -169,12 +185,17 @@ class Journal:
         return {"mission": row[0], "epoch": row[1], "time_scale": row[2], "status": row[3], "clock": bool(row[4])}
 
     def last_plan(self) -> PlanVersion:
-        row = self.db.execute("SELECT version, schedule, failures, digests FROM plans "
-                              "ORDER BY version DESC LIMIT 1").fetchone()
+        row = self.db.execute(
+            "SELECT version, schedule, failures, digests FROM plans ORDER BY version DESC LIMIT 1"
+        ).fetchone()
         if row is None:
             raise JournalError(f"{self.path} holds no plan to resume")
-        return PlanVersion(version=row[0], schedule=Schedule.from_dict(json.loads(row[1])),
-                           failures=tuple(json.loads(row[2])), digests=json.loads(row[3]))
+        return PlanVersion(
+            version=row[0],
+            schedule=Schedule.from_dict(json.loads(row[1])),
+            failures=tuple(json.loads(row[2])),
+            digests=json.loads(row[3]),
+        )
 
     def state(self) -> dict[str, Any]:
         row = self.db.execute("SELECT data FROM state WHERE id = 1").fetchone()
@@ -182,14 +203,17 @@ class Journal:
 
     def uploads(self, vehicle: str | None = None) -> list[dict[str, Any]]:
         q = "SELECT time, version, vehicle, partial, items, digest, ok FROM uploads"
-        rows = self.db.execute(q + (" WHERE vehicle = ?" if vehicle else "") + " ORDER BY seq",
-                               (vehicle,) if vehicle else ()).fetchall()
+        rows = self.db.execute(
+            q + (" WHERE vehicle = ?" if vehicle else "") + " ORDER BY seq", (vehicle,) if vehicle else ()
+        ).fetchall()
         keys = ("time", "version", "vehicle", "partial", "items", "digest", "ok")
         return [dict(zip(keys, r, strict=True)) for r in rows]
 
     def events(self, kind: str | None = None) -> list[dict[str, Any]]:
-        rows = self.db.execute("SELECT time, kind, data FROM events" + (" WHERE kind = ?" if kind else "")
-                               + " ORDER BY seq", (kind,) if kind else ()).fetchall()
+        rows = self.db.execute(
+            "SELECT time, kind, data FROM events" + (" WHERE kind = ?" if kind else "") + " ORDER BY seq",
+            (kind,) if kind else (),
+        ).fetchall()
         return [{"time": t, "type": k, **json.loads(d)} for t, k, d in rows]
 
     def firings(self) -> list[tuple[int, str, float]]:
@@ -215,8 +239,10 @@ def _refuse_foreign(path: Path) -> None:
         raise JournalRefused(f"{path} is damaged ({e}); refusing to write over it") from None
     tables.discard("sqlite_sequence")
     if app != APPLICATION_ID and not (app == 0 and tables <= TABLES):  # 0 and our tables: an older journal
-        raise JournalRefused(f"{path} is not a gcs journal (another program's SQLite database: tables "
-                             f"{', '.join(sorted(tables)) or 'none'}); refusing to write over it")
+        raise JournalRefused(
+            f"{path} is not a gcs journal (another program's SQLite database: tables "
+            f"{', '.join(sorted(tables)) or 'none'}); refusing to write over it"
+        )
 
 
 class _read_only:
@@ -262,16 +288,20 @@ def check_resumable(path: Path, binding: Binding) -> ResumePoint:
                 old = app == 0 and bool(tables) and set(tables) - {"sqlite_sequence"} <= TABLES
                 raise JournalRefused(
                     f"{path} was written by an older gcs, which did not bind a journal to its mission; it cannot "
-                    f"be resumed safely" if old else
-                    f"{path} is not a gcs journal (a foreign SQLite schema: tables {', '.join(tables) or 'none'})")
+                    f"be resumed safely"
+                    if old
+                    else f"{path} is not a gcs journal (a foreign SQLite schema: tables {', '.join(tables) or 'none'})"
+                )
             if version != SCHEMA_VERSION:
                 raise JournalRefused(f"{path} has journal schema {version}; this gcs reads schema {SCHEMA_VERSION}")
-            run = db.execute("SELECT mission, epoch, time_scale, status, mission_digest, fleet, clock "
-                             "FROM run WHERE id = 1").fetchone()
+            run = db.execute(
+                "SELECT mission, epoch, time_scale, status, mission_digest, fleet, clock FROM run WHERE id = 1"
+            ).fetchone()
             if run is None:
                 raise JournalRefused(f"{path} holds no run to resume")
-            plan = db.execute("SELECT version, schedule, failures, digests FROM plans "
-                              "ORDER BY version DESC LIMIT 1").fetchone()
+            plan = db.execute(
+                "SELECT version, schedule, failures, digests FROM plans ORDER BY version DESC LIMIT 1"
+            ).fetchone()
             versions = {r[0] for r in db.execute("SELECT version FROM plans")}
             state_row = db.execute("SELECT data FROM state WHERE id = 1").fetchone()
     except sqlite3.Error as e:
@@ -282,11 +312,14 @@ def check_resumable(path: Path, binding: Binding) -> ResumePoint:
     theirs = _fleet_text(fleet) if isinstance(fleet, dict) else repr(fleet)
     if digest != binding.mission_digest:
         also = "" if fleet == binding.fleet else f"; its fleet was {theirs}, this one is {_fleet_text(binding.fleet)}"
-        raise JournalRefused(f"{path} is the journal of another mission file ({mission}, sha256 {str(digest)[:12]}, "
-                             f"not {binding.mission_digest[:12]}){also}; nothing was sent")
+        raise JournalRefused(
+            f"{path} is the journal of another mission file ({mission}, sha256 {str(digest)[:12]}, "
+            f"not {binding.mission_digest[:12]}){also}; nothing was sent"
+        )
     if fleet != binding.fleet:
-        raise JournalRefused(f"{path} was written for the fleet {theirs}, not {_fleet_text(binding.fleet)}; "
-                             f"nothing was sent")
+        raise JournalRefused(
+            f"{path} was written for the fleet {theirs}, not {_fleet_text(binding.fleet)}; nothing was sent"
+        )
     if not isinstance(epoch, int | float) or not isinstance(time_scale, int | float) or time_scale <= 0:
         raise JournalRefused(f"{path}: the run's clock (epoch {epoch!r}, time scale {time_scale!r}) is damaged")
     if plan is None:
@@ -295,23 +328,34 @@ def check_resumable(path: Path, binding: Binding) -> ResumePoint:
     try:
         schedule = Schedule.from_dict(_loads(plan[1], f"plan version {version}", path))
     except (KeyError, TypeError, ValueError, AttributeError) as e:
-        raise JournalRefused(f"{path}: plan version {version} is not a plan ({type(e).__name__}: {e}); "
-                             f"the journal is damaged") from None
+        raise JournalRefused(
+            f"{path}: plan version {version} is not a plan ({type(e).__name__}: {e}); the journal is damaged"
+        ) from None
     failures = _loads(plan[2], f"the failures of plan version {version}", path)
     digests = _loads(plan[3], f"the digests of plan version {version}", path)
-    if not isinstance(failures, list) or not all(isinstance(f, dict) for f in failures) \
-            or not isinstance(digests, dict):
+    if (
+        not isinstance(failures, list)
+        or not all(isinstance(f, dict) for f in failures)
+        or not isinstance(digests, dict)
+    ):
         raise JournalRefused(f"{path}: plan version {version} has malformed failures or digests")
     state = _loads(state_row[0], "the saved state", path) if state_row else {}
     if not isinstance(state, dict):
         raise JournalRefused(f"{path}: the saved state is not a JSON object; the journal is damaged")
     if "version" in state and state["version"] not in versions:
-        raise JournalRefused(f"{path}: the saved state is of plan version {state['version']!r}, which the journal "
-                             f"does not hold (versions {', '.join(map(str, sorted(versions)))})")
+        raise JournalRefused(
+            f"{path}: the saved state is of plan version {state['version']!r}, which the journal "
+            f"does not hold (versions {', '.join(map(str, sorted(versions)))})"
+        )
     unknown = {a for t in schedule.tasks for a in t.agents} - set(binding.fleet)
     if unknown:
-        raise JournalRefused(f"{path}: plan version {version} names vehicles not in the fleet: "
-                             f"{', '.join(sorted(unknown))}")
+        raise JournalRefused(
+            f"{path}: plan version {version} names vehicles not in the fleet: {', '.join(sorted(unknown))}"
+        )
     info = {"mission": mission, "epoch": float(epoch), "time_scale": float(time_scale), "status": status}
-    return ResumePoint(info=info, plan=PlanVersion(version=version, schedule=schedule, failures=tuple(failures),
-                                                   digests=digests), state=state, clock_started=bool(clock))
+    return ResumePoint(
+        info=info,
+        plan=PlanVersion(version=version, schedule=schedule, failures=tuple(failures), digests=digests),
+        state=state,
+        clock_started=bool(clock),
+    )

@@ -105,23 +105,35 @@ class Monitor:
             case ComponentStatus(vehicle=v, service=s, ok=ok, wall=w):
                 self.components[(v, s)] = w
                 if not ok:
-                    return self._once(("service", v, s), Detection(
-                        kind="service_lost", vehicle=v, service=s, detail=f"{s} component reports critical"))
+                    return self._once(
+                        ("service", v, s),
+                        Detection(kind="service_lost", vehicle=v, service=s, detail=f"{s} component reports critical"),
+                    )
             case StatusText(vehicle=v, text=text):
                 self.said[v] = text.strip()
                 m = BLOCKED.search(text)
                 if m:
                     seq = int(m.group(1))
                     road = road_of(plan, v, seq)
-                    return self._once(("blocked", v, seq), Detection(
-                        kind="road_blocked", vehicle=v, road=road, detail=text.strip()))
+                    return self._once(
+                        ("blocked", v, seq), Detection(kind="road_blocked", vehicle=v, road=road, detail=text.strip())
+                    )
             case BatteryLevel(vehicle=v, remaining=pct):
                 need = remaining_consumption(plan, progress, v).get("battery")
-                cap = plan.fleet.mission.vehicles[v].consumables.get("battery") if v in plan.fleet.mission.vehicles else None
+                cap = (
+                    plan.fleet.mission.vehicles[v].consumables.get("battery")
+                    if v in plan.fleet.mission.vehicles
+                    else None
+                )
                 if need is not None and cap and pct / 100.0 * cap < need:
-                    return self._once(("battery", v), Detection(
-                        kind="battery_low", vehicle=v,
-                        detail=f"{pct:.0f}% left ({pct / 100 * cap:.0f}), the plan needs {need:.0f}"))
+                    return self._once(
+                        ("battery", v),
+                        Detection(
+                            kind="battery_low",
+                            vehicle=v,
+                            detail=f"{pct:.0f}% left ({pct / 100 * cap:.0f}), the plan needs {need:.0f}",
+                        ),
+                    )
         return []
 
     def _left_auto(self, v: str, mode: str, plan: ActivePlan, progress: Progress) -> list[Detection]:
@@ -142,14 +154,25 @@ class Monitor:
         timeout = self.config.heartbeat_timeout
         for v, last in self.heard.items():
             if wall - last > timeout and v not in progress.lost:
-                out += self._once(("lost", v), Detection(
-                    kind="vehicle_lost", vehicle=v,
-                    detail=f"no heartbeat for {wall - last:.1f} s (wall clock; time-out {timeout:g} s)"))
+                out += self._once(
+                    ("lost", v),
+                    Detection(
+                        kind="vehicle_lost",
+                        vehicle=v,
+                        detail=f"no heartbeat for {wall - last:.1f} s (wall clock; time-out {timeout:g} s)",
+                    ),
+                )
         for (v, s), last in self.components.items():
             if wall - last > timeout and v not in progress.lost and wall - self.heard.get(v, wall) <= timeout:
-                out += self._once(("service", v, s), Detection(
-                    kind="service_lost", vehicle=v, service=s,
-                    detail=f"{s} component silent {wall - last:.1f} s (wall clock)"))
+                out += self._once(
+                    ("service", v, s),
+                    Detection(
+                        kind="service_lost",
+                        vehicle=v,
+                        service=s,
+                        detail=f"{s} component silent {wall - last:.1f} s (wall clock)",
+                    ),
+                )
         out += self._windows(now, plan, progress)
         return out
 
@@ -162,8 +185,11 @@ class Monitor:
                 continue
             starting = plan.tasks_in(net.post(t))
             ending = plan.tasks_in(net.pre(t))
-            missing = sorted(v for v in net.transition(t).agents
-                             if v not in progress.lost and progress.current.get(v) != plan.holds.get(v, {}).get(t))
+            missing = sorted(
+                v
+                for v in net.transition(t).agents
+                if v not in progress.lost and progress.current.get(v) != plan.holds.get(v, {}).get(t)
+            )
             if not missing:
                 continue
             for task in sorted(starting):
@@ -174,15 +200,27 @@ class Monitor:
                     planned = net.transition(t).time + self.config.late_after - g
                     latest = planned if latest is None else min(latest, planned)
                 if latest is not None and now > latest + g:
-                    out += self._once(("window", task, "start"), Detection(
-                        kind="late", vehicle=missing[0], task=task,
-                        detail=f"{', '.join(missing)} not at the start of {task} by {latest:g} s (now {now:.0f} s)"))
+                    out += self._once(
+                        ("window", task, "start"),
+                        Detection(
+                            kind="late",
+                            vehicle=missing[0],
+                            task=task,
+                            detail=f"{', '.join(missing)} not at the start of {task} by {latest:g} s (now {now:.0f} s)",
+                        ),
+                    )
             for task in sorted(ending):
                 w = mission.tasks[task].window.end if task in mission.tasks else None
                 if w is not None and now > w[1] + g:
-                    out += self._once(("window", task, "end"), Detection(
-                        kind="late", vehicle=missing[0], task=task,
-                        detail=f"{task} not finished by {w[1]:g} s (now {now:.0f} s): {', '.join(missing)} not done"))
+                    out += self._once(
+                        ("window", task, "end"),
+                        Detection(
+                            kind="late",
+                            vehicle=missing[0],
+                            task=task,
+                            detail=f"{task} not finished by {w[1]:g} s (now {now:.0f} s): {', '.join(missing)} not done",
+                        ),
+                    )
         return out
 
 

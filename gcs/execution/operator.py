@@ -90,18 +90,23 @@ class OperatorCommands:
                 self.held.add(v)
             else:
                 self.aborted.add(v)
-        return [Record(kind="operator", time=now, data={"command": command, "vehicles": list(vs), "modes": dict(modes)})]
+        return [
+            Record(kind="operator", time=now, data={"command": command, "vehicles": list(vs), "modes": dict(modes)})
+        ]
 
     def finish_if_all_out(self, why: str, now: float) -> list[Action]:
         """The mission ends (aborted) once every vehicle is aborted or lost: called after the operator's
         command has been carried out, so that the runner does not make the fleet safe in its middle."""
         p = self.progress
         if self.phase in (Phase.DONE, Phase.ABORTED) or not all(
-                v in self.aborted or v in p.lost for v in self.mission.vehicles):
+            v in self.aborted or v in p.lost for v in self.mission.vehicles
+        ):
             return []
         self.move(Step.ABORT)
-        return [Record(kind="finished", time=now, data={"status": "aborted", "why": why}),
-                Finished(status="aborted", why=why)]
+        return [
+            Record(kind="finished", time=now, data={"status": "aborted", "why": why}),
+            Finished(status="aborted", why=why),
+        ]
 
     def out_of_plan(self, v: str, detail: str, now: float) -> list[Action]:
         """A vehicle whose mission on board is not the plan's (an upload failed: not started, or taken out
@@ -119,8 +124,10 @@ class OperatorCommands:
         for v in vs:
             out.append(SetMode(vehicle=v, mode=how or ABORT_MODE[self.mission.vehicles[v].kind], why="abort"))
             self.aborted.add(v)
-        if all(v in self.aborted or v in self.progress.lost for v in self.mission.vehicles) and \
-                self.phase not in (Phase.DONE, Phase.ABORTED):
+        if all(v in self.aborted or v in self.progress.lost for v in self.mission.vehicles) and self.phase not in (
+            Phase.DONE,
+            Phase.ABORTED,
+        ):
             self.move(Step.ABORT)
             out += [Record(kind="finished", time=now, data={"status": "aborted"}), Finished(status="aborted")]
         return out

@@ -19,8 +19,16 @@ from missions.repair import (
 if TYPE_CHECKING:  # diagnosis imports Failure from here
     from gcs.execution.diagnosis import Diagnosis
 
-__all__ = ["ExecutionState", "Failure", "Pending", "RepairResult", "apply_failure", "contingencies", "repair",
-           "replan_from_scratch"]
+__all__ = [
+    "ExecutionState",
+    "Failure",
+    "Pending",
+    "RepairResult",
+    "apply_failure",
+    "contingencies",
+    "repair",
+    "replan_from_scratch",
+]
 
 
 @dataclass

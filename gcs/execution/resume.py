@@ -22,9 +22,14 @@ if TYPE_CHECKING:
 
 def state_json(state: ExecutionState) -> dict:
     """The execution state handed to a repair, for the journal (so that a repair can be replayed)."""
-    return {"now": round(state.now, 3), "done": sorted(state.done), "running": sorted(state.running),
-            "positions": {v: [round(e, 1), round(n, 1)] for v, (e, n) in state.positions.items()},
-            "at_point": dict(state.at_point), "consumed": {v: dict(c) for v, c in state.consumed.items()}}
+    return {
+        "now": round(state.now, 3),
+        "done": sorted(state.done),
+        "running": sorted(state.running),
+        "positions": {v: [round(e, 1), round(n, 1)] for v, (e, n) in state.positions.items()},
+        "at_point": dict(state.at_point),
+        "consumed": {v: dict(c) for v, c in state.consumed.items()},
+    }
 
 
 def saved_state(ctrl: Controller) -> dict:
@@ -33,18 +38,48 @@ def saved_state(ctrl: Controller) -> dict:
     pending = None
     if ctrl.pending is not None and ctrl.phase in (Phase.REPAIRING, Phase.APPROVAL):
         f = ctrl.pending.diagnosis.failure
-        pending = {"event": ctrl.pending.event, "failure": {k: (list(x) if isinstance(x, tuple) else x)
-                   for k, x in (("kind", f.kind), ("vehicle", f.vehicle), ("service", f.service),
-                                ("task", f.task), ("road", f.road)) if x is not None}}
-    return {"version": ctrl.plan.version, "fired": p.fired, "done": sorted(p.done), "lost": sorted(p.lost),
-            "current": p.current, "events": ctrl.events, "halted": sorted(ctrl.halted), "pending": pending,
-            "held": sorted(ctrl.held), "aborted": sorted(ctrl.aborted),
-            "visited": {v: [list(x) for x in xs] for v, xs in ctrl.visited.items()}}
+        pending = {
+            "event": ctrl.pending.event,
+            "failure": {
+                k: (list(x) if isinstance(x, tuple) else x)
+                for k, x in (
+                    ("kind", f.kind),
+                    ("vehicle", f.vehicle),
+                    ("service", f.service),
+                    ("task", f.task),
+                    ("road", f.road),
+                )
+                if x is not None
+            },
+        }
+    return {
+        "version": ctrl.plan.version,
+        "fired": p.fired,
+        "done": sorted(p.done),
+        "lost": sorted(p.lost),
+        "current": p.current,
+        "events": ctrl.events,
+        "halted": sorted(ctrl.halted),
+        "pending": pending,
+        "held": sorted(ctrl.held),
+        "aborted": sorted(ctrl.aborted),
+        "visited": {v: [list(x) for x in xs] for v, xs in ctrl.visited.items()},
+    }
 
 
-def restore(ctrl: Controller, *, fired: Mapping[str, float], done: Iterable[str], current: Mapping[str, int],
-            lost: Iterable[str] = (), halted: Iterable[str] = (), pending: Mapping | None = None,
-            now: float = 0.0, held: Iterable[str] = (), aborted: Iterable[str] = ()) -> list[Action]:
+def restore(
+    ctrl: Controller,
+    *,
+    fired: Mapping[str, float],
+    done: Iterable[str],
+    current: Mapping[str, int],
+    lost: Iterable[str] = (),
+    halted: Iterable[str] = (),
+    pending: Mapping | None = None,
+    now: float = 0.0,
+    held: Iterable[str] = (),
+    aborted: Iterable[str] = (),
+) -> list[Action]:
     """Carry on from a journal: transitions fired, tasks done, each vehicle's current item.
 
     Returns what the crash may have left undone: the release of a vehicle still holding at a
@@ -71,8 +106,9 @@ def restore(ctrl: Controller, *, fired: Mapping[str, float], done: Iterable[str]
     ctrl.aborted = aborted
     if pending:
         failure = Failure(**{k: tuple(x) if k == "road" else x for k, x in pending["failure"].items()})
-        det = Detection(kind=failure.kind, vehicle=failure.vehicle, service=failure.service, task=failure.task,
-                        road=failure.road)
+        det = Detection(
+            kind=failure.kind, vehicle=failure.vehicle, service=failure.service, task=failure.task, road=failure.road
+        )
         diag = diagnose(ctrl.plan, p, det)
         ctrl.move(Step.EVENT)
         ctrl.pending = Pending(event=pending["event"], diagnosis=replace(diag, failure=failure))

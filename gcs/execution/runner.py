@@ -123,13 +123,22 @@ class Approver(Protocol):
 class Runner:
     """One mission's execution over its links; `emit` gets every record as a JSON-ready dict."""
 
-    def __init__(self, mission: Mission, fleet: FleetPlan, config: RunConfig, *,
-                 emit: Callable[[dict[str, Any]], None], journal: Journal | None = None,
-                 mission_path: str = "", approve: Approver | None = None,
-                 links: Mapping[str, Link] | None = None,
-                 upload_progress: Callable[[str, int, int], None] | None = None,
-                 before_start: Callable[[], Awaitable[None]] | None = None,
-                 clock: Callable[[], float] = time.time, wall: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        mission: Mission,
+        fleet: FleetPlan,
+        config: RunConfig,
+        *,
+        emit: Callable[[dict[str, Any]], None],
+        journal: Journal | None = None,
+        mission_path: str = "",
+        approve: Approver | None = None,
+        links: Mapping[str, Link] | None = None,
+        upload_progress: Callable[[str, int, int], None] | None = None,
+        before_start: Callable[[], Awaitable[None]] | None = None,
+        clock: Callable[[], float] = time.time,
+        wall: Callable[[], float] = time.monotonic,
+    ) -> None:
         """`links`: links already open (by URL) to use instead of opening them (the caller closes them);
         `upload_progress(vehicle, acknowledged, total)` during every upload; `before_start` is awaited once
         the first plan is on board, before any vehicle is armed (the console's start key). `clock` is the
@@ -197,7 +206,8 @@ class Runner:
                     safe = url.replace("://", "_").replace(":", "_").replace("/", "_")
                     tlog = f"{self.config.tlog_dir.rstrip('/')}/{safe}.tlog"
                 self.links[url] = await stack.enter_async_context(
-                    open_link(url, timeouts=self.config.timeouts, tlog=tlog, signing=signing))
+                    open_link(url, timeouts=self.config.timeouts, tlog=tlog, signing=signing)
+                )
             self._body = loop.create_task(self._body_run(resume))
             if self.interrupted is not None:
                 self._body.cancel()
@@ -226,7 +236,9 @@ class Runner:
                 await self._leave(f"{status}: {why}" if why else status)
             final = self._final
             if final is None or final.data.get("status") != status:
-                final = Record(kind="finished", time=self.now(), data={"status": status, **({"why": why} if why else {})})
+                final = Record(
+                    kind="finished", time=self.now(), data={"status": status, **({"why": why} if why else {})}
+                )
             self._record(final)
         if self.journal and self._journaling:  # a run that never began (no vehicle heard) leaves the journal as it was
             self.journal.finish(status)
@@ -266,9 +278,19 @@ class Runner:
         if self.before_start is not None and not resume:
             await self.before_start()
         if resume:
-            self._dispatch([Record(kind="resumed", time=self.now(), data={
-                "version": ctrl.plan.version, "fired": len(ctrl.progress.fired),
-                "done": sorted(ctrl.progress.done)})])
+            self._dispatch(
+                [
+                    Record(
+                        kind="resumed",
+                        time=self.now(),
+                        data={
+                            "version": ctrl.plan.version,
+                            "fired": len(ctrl.progress.fired),
+                            "done": sorted(ctrl.progress.done),
+                        },
+                    )
+                ]
+            )
             self._dispatch(self.restored)
         gated = await self._start_gate(ctrl, resume)
         await self._start_vehicles(resume, skip=set(gated))
@@ -306,8 +328,10 @@ class Runner:
             gated[v] = f"not started: {why}"
             self._record(Record(kind="not_started", time=self.now(), data={"vehicle": v, "why": why}))
         if len(gated) == len(self.mission.vehicles):
-            raise RunError("no vehicle has the plan's mission on board: " + "; ".join(
-                f"{v}: {w.removeprefix('not started: ')}" for v, w in gated.items()))
+            raise RunError(
+                "no vehicle has the plan's mission on board: "
+                + "; ".join(f"{v}: {w.removeprefix('not started: ')}" for v, w in gated.items())
+            )
         if resume:
             flying = [v for v in gated if self._armed(v)]
             if flying:
@@ -324,7 +348,9 @@ class Runner:
                 self.emit(Record(kind="warning", time=0.0, data={"detail": f"no contingencies: {e}"}).to_json())
         branches, missing = branch_plans(self.mission, self.fleet.schedule, self.config.planner)
         for name, why in missing.items():
-            self.emit(Record(kind="warning", time=0.0, data={"detail": f"predicted event {name}: no branch: {why}"}).to_json())
+            self.emit(
+                Record(kind="warning", time=0.0, data={"detail": f"predicted event {name}: no branch: {why}"}).to_json()
+            )
         ctrl = Controller(self.fleet, config=self.config.control, contingencies=conts, branches=branches)
         if branches:
             self.emit(Record(kind="branches", time=0.0, data={"events": sorted(branches)}).to_json())
@@ -363,15 +389,25 @@ class Runner:
                 onboard[v] = digest(fleet.items[v]) if holds else None
             except LinkError as e:
                 onboard[v] = None
-                self.emit(Record(kind="warning", time=self.now(), data={"vehicle": v, "detail": f"download: {e}"}).to_json())
+                self.emit(
+                    Record(kind="warning", time=self.now(), data={"vehicle": v, "detail": f"download: {e}"}).to_json()
+                )
             st = link.registry.get(self.sysid[v])
             current[v] = st.current_seq if st and st.current_seq is not None else state.get("current", {}).get(v, 0)
         ctrl.visited = {v: [tuple(x) for x in xs] for v, xs in state.get("visited", {}).items()}
         ctrl.events = state.get("events", 0)
-        self.restored = resume.restore(ctrl, fired=state.get("fired", {}), done=state.get("done", ()),
-                                       current=current, lost=state.get("lost", ()), halted=state.get("halted", ()),
-                                       held=state.get("held", ()), aborted=state.get("aborted", ()),
-                                       pending=state.get("pending"), now=self.now())
+        self.restored = resume.restore(
+            ctrl,
+            fired=state.get("fired", {}),
+            done=state.get("done", ()),
+            current=current,
+            lost=state.get("lost", ()),
+            halted=state.get("halted", ()),
+            held=state.get("held", ()),
+            aborted=state.get("aborted", ()),
+            pending=state.get("pending"),
+            now=self.now(),
+        )
         self.fleet = fleet
         return ctrl, onboard
 
@@ -384,14 +420,18 @@ class Runner:
                 raise RunError(f"firmware: {wrong}")
             # MISSION_CURRENT tells where a resumed vehicle is; wait for one briefly
             await link.wait_until(lambda: link.registry.get(self.sysid[n]).current_seq is not None, 2.0)
+
         results = await asyncio.gather(*(one(n) for n in self.mission.vehicles), return_exceptions=True)
-        missing = [f"{n} ({r})" for n, r in zip(self.mission.vehicles, results, strict=True) if isinstance(r, BaseException)]
+        missing = [
+            f"{n} ({r})" for n, r in zip(self.mission.vehicles, results, strict=True) if isinstance(r, BaseException)
+        ]
         if missing:
             raise RunError("vehicles not found: " + "; ".join(missing))
 
     async def _upload_fences(self) -> None:
         """Each vehicle's geofence and rally points (mission types 1, 2), verified, after its mission: a vehicle
         whose fence is not on board is not started (the start gate sees it as not holding the plan)."""
+
         async def one(v: str) -> None:
             link, sysid = self.links[self.mission.vehicles[v].link], self.sysid[v]
             for what, items in (("fence", self.fleet.fence.get(v, ())), ("rally", self.fleet.rally.get(v, ()))):
@@ -405,8 +445,14 @@ class Runner:
                     error = f"{what} upload failed: {e.title}: {e}"
                     self.onboard.pop(v, None)
                     self.upload_errors[v] = error
-                self._record(Record(kind="fence_upload", time=self.now(), data={
-                    "vehicle": v, "what": what, "items": len(items), "ok": error is None, "error": error}))
+                self._record(
+                    Record(
+                        kind="fence_upload",
+                        time=self.now(),
+                        data={"vehicle": v, "what": what, "items": len(items), "ok": error is None, "error": error},
+                    )
+                )
+
         await asyncio.gather(*(one(v) for v in self.mission.vehicles))
 
     async def _drain_uploads(self) -> None:
@@ -447,6 +493,7 @@ class Runner:
                     failed.append(n)
                     raise RunError(f"{step}: {e}") from e
             self._dispatch([Record(kind="started", time=self.now(), data={"vehicle": n})])
+
         results = await asyncio.gather(*(one(n) for n in self.mission.vehicles), return_exceptions=True)
         for r in results:
             if isinstance(r, asyncio.CancelledError):
@@ -475,14 +522,20 @@ class Runner:
         try:
             report = await asyncio.wait_for(self.safety.leave(names, why, maybe_armed=self.arm_sent), LEAVE_S)
         except TimeoutError:
-            self._record(Record(kind="warning", time=self.now(), data={
-                "detail": f"making the fleet safe took over {LEAVE_S:g} s; given up", "vehicles": names}))
+            self._record(
+                Record(
+                    kind="warning",
+                    time=self.now(),
+                    data={"detail": f"making the fleet safe took over {LEAVE_S:g} s; given up", "vehicles": names},
+                )
+            )
             return None
         self._record(Record(kind="safety", time=self.now(), data=report.to_json()))
         return report
 
-    async def safety_command(self, command: SafetyCommand, who: str | list[str] | None = None, *,
-                             force: bool = False, why: str = "operator") -> SafetyReport:
+    async def safety_command(
+        self, command: SafetyCommand, who: str | list[str] | None = None, *, force: bool = False, why: str = "operator"
+    ) -> SafetyReport:
         """Hold / RTL / land / disarm (gcs.safety) for a vehicle, a subteam or all, in any state of the run:
         while the mission runs the plan stops counting on those vehicles first (a hold can be resumed, the
         others take them out of the mission); KeyError for an unknown name."""
@@ -507,6 +560,7 @@ class Runner:
 
     async def _disarm(self, names: list[str], why: str) -> None:
         """Disarm vehicles (a copter in the air is landed first), reporting each as a record."""
+
         def flies(n: str) -> bool:
             return kind_of(self.mission.vehicles[n].kind).flies
 
@@ -519,9 +573,7 @@ class Runner:
                     await link.set_mode(sysid, "LAND")
                     return
                 await link.disarm(sysid)
-                self._record(
-                    Record(kind="disarmed", time=self.now(), data={"vehicle": n, "why": why})
-                )
+                self._record(Record(kind="disarmed", time=self.now(), data={"vehicle": n, "why": why}))
             except LinkError as e:
                 self._record(
                     Record(
@@ -548,6 +600,7 @@ class Runner:
         """Wait until every vehicle (but those in `skip`, not started) holds at its first synchronisation (a
         copter has taken off): the plan's time 0 is the departure, so take-off time does not count against
         its windows."""
+
         async def at_start(v: str) -> bool:
             first = min(ctrl.plan.holds.get(v, {}).values(), default=None)
             link = self.links[self.mission.vehicles[v].link]
@@ -560,8 +613,15 @@ class Runner:
 
         if all(await asyncio.gather(*(at_start(v) for v in self.mission.vehicles if v not in (skip or ())))):
             return
-        self._dispatch([Record(kind="warning", time=self.now(), data={
-            "detail": f"not all vehicles at their start after {timeout:g} s; starting the clock anyway"})])
+        self._dispatch(
+            [
+                Record(
+                    kind="warning",
+                    time=self.now(),
+                    data={"detail": f"not all vehicles at their start after {timeout:g} s; starting the clock anyway"},
+                )
+            ]
+        )
 
     # -- observations in ------------------------------------------------------------------------
 
@@ -640,8 +700,10 @@ class Runner:
         records = [a for a in actions if isinstance(a, Record)]
         for r in records:
             self._journal_record(r)
-        if any(r.kind in ("firing", "plan", "event", "repair_request", "approval_needed", "operator", "abort")
-               for r in records):
+        if any(
+            r.kind in ("firing", "plan", "event", "repair_request", "approval_needed", "operator", "abort")
+            for r in records
+        ):
             self._save_state()
         for r in records:
             self.emit(r.to_json())
@@ -673,9 +735,14 @@ class Runner:
     def _journal_plan(self, ctrl: Controller, time_: float = 0.0, why: str = "initial plan") -> None:
         if self.journal is None:
             return
-        self.journal.plan(ctrl.plan.version, time_, why, ctrl.plan.fleet.schedule,
-                          [{k: v for k, v in asdict(f).items() if v is not None} for f in ctrl.failures],
-                          dict(ctrl.plan.digests))
+        self.journal.plan(
+            ctrl.plan.version,
+            time_,
+            why,
+            ctrl.plan.fleet.schedule,
+            [{k: v for k, v in asdict(f).items() if v is not None} for f in ctrl.failures],
+            dict(ctrl.plan.digests),
+        )
         self._save_state()
 
     def _save_state(self) -> None:
@@ -725,8 +792,10 @@ class Runner:
             ok, error = True, None
             progress = None
             if self.upload_progress is not None:
+
                 def progress(ev, v=v, report=self.upload_progress):
                     report(v, ev.done, ev.total)
+
             try:
                 if a.partial and link.firmware(sysid).partial_writes:
                     await link.write_partial(sysid, a.items, progress=progress)
@@ -735,8 +804,9 @@ class Runner:
                 else:
                     await link.upload(sysid, a.items, progress=progress)
                 if self.config.verify:
-                    await link.verify(sysid, self.controller.plan.items[v] if a.version == self.controller.plan.version
-                                      else a.items)
+                    await link.verify(
+                        sysid, self.controller.plan.items[v] if a.version == self.controller.plan.version else a.items
+                    )
             except LinkError as e:
                 ok, error = False, f"{e.title}: {e}"
                 self.onboard.pop(v, None)  # what the vehicle holds now is not known to be any plan's
@@ -748,13 +818,33 @@ class Runner:
                     self.onboard[v] = a.digest
                     self.upload_errors.pop(v, None)
             finally:
-                self._record(Record(kind="upload", time=self.now(), data={
-                    "vehicle": v, "version": a.version, "partial": a.partial, "items": len(a.items),
-                    "first": a.items[0].seq if a.items else None, "ok": ok, "error": error,
-                    "seconds": round(time.perf_counter() - started, 3)}))
+                self._record(
+                    Record(
+                        kind="upload",
+                        time=self.now(),
+                        data={
+                            "vehicle": v,
+                            "version": a.version,
+                            "partial": a.partial,
+                            "items": len(a.items),
+                            "first": a.items[0].seq if a.items else None,
+                            "ok": ok,
+                            "error": error,
+                            "seconds": round(time.perf_counter() - started, 3),
+                        },
+                    )
+                )
                 if self.journal:
-                    self.journal.upload(time=self.now(), version=a.version, vehicle=v, partial=a.partial,
-                                        items=len(a.items), digest=a.digest, ok=ok, error=error)
+                    self.journal.upload(
+                        time=self.now(),
+                        version=a.version,
+                        vehicle=v,
+                        partial=a.partial,
+                        items=len(a.items),
+                        digest=a.digest,
+                        ok=ok,
+                        error=error,
+                    )
 
     async def _set_current(self, link: Link, sysid: int, seq: int) -> None:
         """Make `seq` current, acknowledged (see `Link.jump`)."""
@@ -764,10 +854,19 @@ class Runner:
         scratch = ctrl.pending is not None and ctrl.pending.scratch
         mission, schedule = ctrl.mission, ctrl.plan.fleet.schedule
         if scratch:
-            return await asyncio.to_thread(repairing.replan_from_scratch, mission, schedule, failure, state,
-                                           self.config.planner)
-        return await asyncio.to_thread(repairing.repair, mission, schedule, ctrl.plan.team, failure, state,
-                                       self.config.planner, policy=self.config.repair_policy)
+            return await asyncio.to_thread(
+                repairing.replan_from_scratch, mission, schedule, failure, state, self.config.planner
+            )
+        return await asyncio.to_thread(
+            repairing.repair,
+            mission,
+            schedule,
+            ctrl.plan.team,
+            failure,
+            state,
+            self.config.planner,
+            policy=self.config.repair_policy,
+        )
 
     async def _repair(self, req: RequestRepair) -> None:
         ctrl = self.controller
@@ -795,12 +894,21 @@ class Runner:
         try:
             result = await self._solve_repair(ctrl, req.failure, state)
         except ElaiaError as e:
-            self._record(Record(kind="warning", time=self.now(), data={
-                "detail": f"repair {req.event} not re-solved after the approval ({e.title}: {e}); adopting it as proposed"}))
+            self._record(
+                Record(
+                    kind="warning",
+                    time=self.now(),
+                    data={
+                        "detail": f"repair {req.event} not re-solved after the approval ({e.title}: {e}); adopting it as proposed"
+                    },
+                )
+            )
             return
         if ctrl.phase != "approval" or ctrl.pending is None or ctrl.pending.event != req.event:
             return
-        self._record(Record(kind="repair_resolved", time=self.now(), data={"id": req.event, "waited": round(waited, 1)}))
+        self._record(
+            Record(kind="repair_resolved", time=self.now(), data={"id": req.event, "waited": round(waited, 1)})
+        )
         self._dispatch(ctrl.repaired(req.event, result, self.now()))
 
     async def _ask_approval(self, event: int) -> bool | str:
@@ -824,8 +932,12 @@ class Runner:
     def conflicts(self) -> list[tuple[str, str]]:
         """(vehicle, what) for every vehicle another address claims: its frames are ignored until accepted."""
         by_sysid = {(v.link, v.sysid): name for name, v in self.mission.vehicles.items()}
-        return [(by_sysid.get((url, c.sysid), f"sysid {c.sysid}"), c.describe())
-                for url, link in self.links.items() for c in link.conflicts() if (url, c.sysid) in by_sysid]
+        return [
+            (by_sysid.get((url, c.sysid), f"sysid {c.sysid}"), c.describe())
+            for url, link in self.links.items()
+            for c in link.conflicts()
+            if (url, c.sysid) in by_sysid
+        ]
 
     def accept_peer(self, name: str) -> str:
         """The operator's word that vehicle `name` really is at the address now claiming its sysid (a
@@ -865,16 +977,28 @@ class Runner:
         failure = repairing.Failure(kind="late", task=quiet[0])
         self._record(Record(kind="replan_request", time=self.now(), data={"why": why}))
         try:
-            result = await asyncio.to_thread(repairing.replan_from_scratch, ctrl.mission, ctrl.plan.fleet.schedule,
-                                             failure, state, self.config.planner)
+            result = await asyncio.to_thread(
+                repairing.replan_from_scratch,
+                ctrl.mission,
+                ctrl.plan.fleet.schedule,
+                failure,
+                state,
+                self.config.planner,
+            )
         except ElaiaError as e:
             self._record(Record(kind="replan_failed", time=self.now(), data={"why": why, "error": f"{e.title}: {e}"}))
             return True
         if ctrl.phase != "executing":  # an event arrived while solving: its repair wins
-            self._record(Record(kind="replan_failed", time=self.now(), data={
-                "why": why, "error": "an event arrived while re-planning; its repair goes first"}))
+            self._record(
+                Record(
+                    kind="replan_failed",
+                    time=self.now(),
+                    data={"why": why, "error": "an event arrived while re-planning; its repair goes first"},
+                )
+            )
             return True
         # the controller's adjustment step (dispatch, upload only what changed), as after a repair
-        self._dispatch(ctrl.adopt(result.schedule, result.mission, result.changed_vehicles, self.now(),
-                                  why=why, event=None))
+        self._dispatch(
+            ctrl.adopt(result.schedule, result.mission, result.changed_vehicles, self.now(), why=why, event=None)
+        )
         return True

@@ -115,8 +115,20 @@ class CurrentSet:
     seq: int
 
 
-Observation = (Heartbeat | MissionCurrent | ModeCommanded | ItemReached | ComponentStatus | SensorsHealth | StatusText
-               | BatteryLevel | PositionFix | Outcome | ActionFailed | CurrentSet)
+Observation = (
+    Heartbeat
+    | MissionCurrent
+    | ModeCommanded
+    | ItemReached
+    | ComponentStatus
+    | SensorsHealth
+    | StatusText
+    | BatteryLevel
+    | PositionFix
+    | Outcome
+    | ActionFailed
+    | CurrentSet
+)
 
 # -- actions --------------------------------------------------------------------------------------
 

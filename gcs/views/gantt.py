@@ -31,12 +31,25 @@ def gantt_rows(schedule: Schedule, mission: Mission | None = None) -> tuple[Gant
     names += [a for a in schedule.agents() if a not in names]
     rows = []
     for v in names:
-        bars = [Bar(kind="task", label=t.task, start=t.start, end=t.end, task=t.task,
-                    detail=f"{t.recipe}: {', '.join(f'{s}×{n}' for s, n in sorted(t.agents[v].items()))}")
-                for t in schedule.tasks if v in t.agents]
-        bars += [Bar(kind="travel", label=f"{leg.origin}→{leg.to}", start=leg.start, end=leg.end,
-                     detail=" → ".join(leg.path))
-                 for leg in schedule.travel if leg.agent == v]
+        bars = [
+            Bar(
+                kind="task",
+                label=t.task,
+                start=t.start,
+                end=t.end,
+                task=t.task,
+                detail=f"{t.recipe}: {', '.join(f'{s}×{n}' for s, n in sorted(t.agents[v].items()))}",
+            )
+            for t in schedule.tasks
+            if v in t.agents
+        ]
+        bars += [
+            Bar(
+                kind="travel", label=f"{leg.origin}→{leg.to}", start=leg.start, end=leg.end, detail=" → ".join(leg.path)
+            )
+            for leg in schedule.travel
+            if leg.agent == v
+        ]
         rows.append(GanttRow(vehicle=v, lanes=_lanes(bars)))
     return tuple(rows)
 

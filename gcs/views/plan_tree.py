@@ -44,16 +44,23 @@ def from_team_plan(tp: TeamPlan, marking: Mapping[str, frozenset[str]] | None = 
         kids = tuple(build(c) for c in tp.children(nid))
         what = RULE_WORDS.get(n.rule, n.rule) if n.rule else (n.label or n.name)
         who = "" if n.rule else f" [{','.join(sorted(n.agents))}]"
-        return TreeNode(id=nid, label=f"{n.subteam} {what}{who}", subteam=n.subteam, agents=n.agents,
-                        start=n.start, end=n.end, children=kids,
-                        active=nid in marked or any(k.active for k in kids),
-                        detail=f"{nid} = {_clip(n.name, 72)}" if n.rule else n.name)
+        return TreeNode(
+            id=nid,
+            label=f"{n.subteam} {what}{who}",
+            subteam=n.subteam,
+            agents=n.agents,
+            start=n.start,
+            end=n.end,
+            children=kids,
+            active=nid in marked or any(k.active for k in kids),
+            detail=f"{nid} = {_clip(n.name, 72)}" if n.rule else n.name,
+        )
 
     return build(tp.root)
 
 
 def _clip(text: str, n: int) -> str:
-    return text if len(text) <= n else text[:n - 1] + "…"
+    return text if len(text) <= n else text[: n - 1] + "…"
 
 
 def from_schedule(mission: Mission, schedule: Schedule) -> TreeNode:
@@ -65,14 +72,40 @@ def from_schedule(mission: Mission, schedule: Schedule) -> TreeNode:
     kids = []
     for agents, tasks in sorted(groups.items(), key=lambda kv: (kv[1][0].start, sorted(kv[0]))):
         who = ",".join(sorted(agents))
-        leaves = tuple(TreeNode(id=f"task:{t.task}", label=f"{t.task} ({t.recipe})", subteam=who, agents=agents,
-                                start=t.start, end=t.end, detail=_task_detail(t)) for t in tasks)
-        kids.append(TreeNode(id=f"team:{who}", label=f"{{{who}}}", subteam=who, agents=agents,
-                             start=min(t.start for t in tasks), end=max(t.end for t in tasks), children=leaves,
-                             detail=f"subteam {{{who}}}: " + ", ".join(t.task for t in tasks)))
-    return TreeNode(id="team", label=f"team {{{','.join(sorted(everyone))}}}", subteam="team", agents=everyone,
-                    start=0.0, end=schedule.makespan, children=tuple(kids),
-                    detail=f"{schedule.status}, objective {schedule.objective:g}")
+        leaves = tuple(
+            TreeNode(
+                id=f"task:{t.task}",
+                label=f"{t.task} ({t.recipe})",
+                subteam=who,
+                agents=agents,
+                start=t.start,
+                end=t.end,
+                detail=_task_detail(t),
+            )
+            for t in tasks
+        )
+        kids.append(
+            TreeNode(
+                id=f"team:{who}",
+                label=f"{{{who}}}",
+                subteam=who,
+                agents=agents,
+                start=min(t.start for t in tasks),
+                end=max(t.end for t in tasks),
+                children=leaves,
+                detail=f"subteam {{{who}}}: " + ", ".join(t.task for t in tasks),
+            )
+        )
+    return TreeNode(
+        id="team",
+        label=f"team {{{','.join(sorted(everyone))}}}",
+        subteam="team",
+        agents=everyone,
+        start=0.0,
+        end=schedule.makespan,
+        children=tuple(kids),
+        detail=f"{schedule.status}, objective {schedule.objective:g}",
+    )
 
 
 def _task_detail(t) -> str:

@@ -43,8 +43,12 @@ _KINDS: dict[str, tuple[tuple[dict[str, int], tuple[int, int], float], ...]] = {
     "relay": (({"radio": 1}, (30, 90), 0.5),),
     "mark": (({"marker": 1, "drive": 1}, (20, 40), 1.0), ({"gripper": 1}, (30, 60), 1.0)),
 }
-_CONSUMES = {"cam_eo": ("battery", 8.0), "cam_ir": ("battery", 10.0), "radio": ("battery", 4.0),
-             "sampler": ("vials", 1.0)}
+_CONSUMES = {
+    "cam_eo": ("battery", 8.0),
+    "cam_ir": ("battery", 10.0),
+    "radio": ("battery", 4.0),
+    "sampler": ("vials", 1.0),
+}
 _SIDE = 3000.0  # metres, the map is a square
 
 
@@ -101,10 +105,17 @@ def _fleet(rng: random.Random, n: int) -> dict[str, Vehicle]:
                     services[s] = 1
             colours = (Colour(name="power", capacity=2, uses=None),)
             consumables = {"vials": 0.0} if "sampler" in services else {}
-        vehicles[name] = Vehicle(name=name, kind="copter" if copter else "rover", sysid=i + 1,
-                                 link="udpin://127.0.0.1:14550", start="base",
-                                 speed=rng.choice((8.0, 10.0, 12.0)) if copter else rng.choice((3.0, 4.0, 5.0)),
-                                 services=services, colours=colours, consumables=consumables)
+        vehicles[name] = Vehicle(
+            name=name,
+            kind="copter" if copter else "rover",
+            sysid=i + 1,
+            link="udpin://127.0.0.1:14550",
+            start="base",
+            speed=rng.choice((8.0, 10.0, 12.0)) if copter else rng.choice((3.0, 4.0, 5.0)),
+            services=services,
+            colours=colours,
+            consumables=consumables,
+        )
     # every service some kind of task needs is on at least one vehicle of the right kind
     first, rover = vehicles["uav1"], next((v for v in vehicles.values() if v.kind == "rover"), None)
     first.services.setdefault("cam_ir", 1)
@@ -120,8 +131,9 @@ def generate(spec: GeneratedSpec) -> Mission:
     rng = random.Random(f"{spec.seed}:{spec.tasks}:{spec.vehicles}")
     the_map = _map(rng, max(4, spec.tasks // 3))
     vehicles = _fleet(rng, max(4, spec.vehicles))
-    empty = Mission(name=spec.name, origin=Origin(lat=43.56, lon=1.47), weights=Weights(), map=the_map,
-                    vehicles=vehicles, tasks={})
+    empty = Mission(
+        name=spec.name, origin=Origin(lat=43.56, lon=1.47), weights=Weights(), map=the_map, vehicles=vehicles, tasks={}
+    )
     travel = TravelModel(empty)
     free = {v: 0.0 for v in vehicles}  # witness: when and where each vehicle is free
     pos = {v: "base" for v in vehicles}
@@ -178,21 +190,38 @@ def generate(spec: GeneratedSpec) -> Mission:
                 if service in _CONSUMES:
                     res, q = _CONSUMES[service]
                     consumes[res] = q
-            recipes.append(Recipe(name=f"{kind}{k + 1}", needs=dict(rneeds), duration=(float(lo), float(hi)),
-                                  cost=cost, consumes=consumes))
+            recipes.append(
+                Recipe(
+                    name=f"{kind}{k + 1}",
+                    needs=dict(rneeds),
+                    duration=(float(lo), float(hi)),
+                    cost=cost,
+                    consumes=consumes,
+                )
+            )
         window = Window()
         if rng.random() < 0.25:  # a deadline, loose around the witness
             window = Window(end=(0.0, float(math.ceil(end * 1.5 + 300))))
         elif rng.random() < 0.1:
             window = Window(start=(float(math.floor(start * 0.5)), float(start + 600)))
         optional = rng.random() < 0.15
-        tasks[name] = Task(name=name, recipes=tuple(recipes), at=at, after=after, window=window, optional=optional,
-                           max_latency=None)
+        tasks[name] = Task(
+            name=name, recipes=tuple(recipes), at=at, after=after, window=window, optional=optional, max_latency=None
+        )
         if optional:  # a reward for doing it
-            tasks[name] = Task(name=name, recipes=tuple(Recipe(name=r.name, needs=r.needs, duration=r.duration,
-                                                               cost=r.cost, consumes=r.consumes, reward=50.0)
-                                                        for r in recipes),
-                               at=at, after=after, window=window, optional=True)
+            tasks[name] = Task(
+                name=name,
+                recipes=tuple(
+                    Recipe(
+                        name=r.name, needs=r.needs, duration=r.duration, cost=r.cost, consumes=r.consumes, reward=50.0
+                    )
+                    for r in recipes
+                ),
+                at=at,
+                after=after,
+                window=window,
+                optional=True,
+            )
     # latencies: a loose bound on some chain links, above the witness gap
     succ: dict[str, list[str]] = {}
     for t in tasks.values():
@@ -203,16 +232,39 @@ def generate(spec: GeneratedSpec) -> Mission:
         if name in succ and rng.random() < 0.2:
             starts = [_witness_start(ends, tasks[s]) for s in succ[name]]
             gap = max(starts) - ends[name]
-            t = Task(name=t.name, recipes=t.recipes, at=t.at, after=t.after, window=t.window, optional=t.optional,
-                     max_latency=float(math.ceil(gap + 900)))
+            t = Task(
+                name=t.name,
+                recipes=t.recipes,
+                at=t.at,
+                after=t.after,
+                window=t.window,
+                optional=t.optional,
+                max_latency=float(math.ceil(gap + 900)),
+            )
         final[name] = t
     sized = {}
     for vn, v in vehicles.items():
         budget = {res: float(math.ceil(used[vn].get(res, 0.0) * 1.5 + 20)) for res in v.consumables}
-        sized[vn] = Vehicle(name=v.name, kind=v.kind, sysid=v.sysid, link=v.link, start=v.start, speed=v.speed,
-                            services=v.services, colours=v.colours, consumables=budget)
-    return Mission(name=spec.name, origin=empty.origin, weights=Weights(time=1.0, reward=1.0, cost=10.0),
-                   map=the_map, vehicles=sized, tasks=final, source=spec.name)
+        sized[vn] = Vehicle(
+            name=v.name,
+            kind=v.kind,
+            sysid=v.sysid,
+            link=v.link,
+            start=v.start,
+            speed=v.speed,
+            services=v.services,
+            colours=v.colours,
+            consumables=budget,
+        )
+    return Mission(
+        name=spec.name,
+        origin=empty.origin,
+        weights=Weights(time=1.0, reward=1.0, cost=10.0),
+        map=the_map,
+        vehicles=sized,
+        tasks=final,
+        source=spec.name,
+    )
 
 
 def _fits(v: Vehicle, services: dict[str, int]) -> bool:

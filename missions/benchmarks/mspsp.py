@@ -56,10 +56,12 @@ def parse_dzn(text: str, name: str = "mspsp") -> MspspInstance:
     if any(not (1 <= a <= n) for a in pred + succ):
         raise BenchmarkDataError(f"{name}: a precedence names an activity outside 1..{n}")
     return MspspInstance(
-        name=name, dur=tuple(dur),
-        sreq=tuple(tuple(sreq_flat[i * k:(i + 1) * k]) for i in range(n)),
-        mastery=tuple(tuple(mastery_flat[i * k:(i + 1) * k]) for i in range(r)),
-        precedences=tuple(zip(pred, succ, strict=True)))
+        name=name,
+        dur=tuple(dur),
+        sreq=tuple(tuple(sreq_flat[i * k : (i + 1) * k]) for i in range(n)),
+        mastery=tuple(tuple(mastery_flat[i * k : (i + 1) * k]) for i in range(r)),
+        precedences=tuple(zip(pred, succ, strict=True)),
+    )
 
 
 def to_mission(inst: MspspInstance) -> Mission:
@@ -74,16 +76,33 @@ def to_mission(inst: MspspInstance) -> Mission:
     for a in real:
         needs = {f"skill{s}": q for s, q in enumerate(inst.sreq[a - 1], start=1) if q}
         d = inst.dur[a - 1]
-        tasks[f"act{a}"] = Task(name=f"act{a}", recipes=(Recipe(name="do", needs=needs, duration=(d, d)),),
-                                after=tuple(f"act{p}" for p in sorted(set(preds[a]))))
+        tasks[f"act{a}"] = Task(
+            name=f"act{a}",
+            recipes=(Recipe(name="do", needs=needs, duration=(d, d)),),
+            after=tuple(f"act{p}" for p in sorted(set(preds[a]))),
+        )
     one_at_a_time = (Colour(name="one_at_a_time", capacity=1, uses=None),)
     vehicles = {}
     for i, row in enumerate(inst.mastery, start=1):
         vehicles[f"res{i}"] = Vehicle(
-            name=f"res{i}", kind="rover", sysid=i, link="udpin://127.0.0.1:14550", start=DEPOT, speed=1.0,
-            services={f"skill{s}": 1 for s, has in enumerate(row, start=1) if has}, colours=one_at_a_time)
-    return Mission(name=inst.name, origin=Origin(lat=0.0, lon=0.0), weights=Weights(time=1.0, reward=0.0, cost=0.0),
-                   map=Map(points={DEPOT: (0.0, 0.0)}), vehicles=vehicles, tasks=tasks, source=inst.name)
+            name=f"res{i}",
+            kind="rover",
+            sysid=i,
+            link="udpin://127.0.0.1:14550",
+            start=DEPOT,
+            speed=1.0,
+            services={f"skill{s}": 1 for s, has in enumerate(row, start=1) if has},
+            colours=one_at_a_time,
+        )
+    return Mission(
+        name=inst.name,
+        origin=Origin(lat=0.0, lon=0.0),
+        weights=Weights(time=1.0, reward=0.0, cost=0.0),
+        map=Map(points={DEPOT: (0.0, 0.0)}),
+        vehicles=vehicles,
+        tasks=tasks,
+        source=inst.name,
+    )
 
 
 def load(path: str | Path) -> Mission:

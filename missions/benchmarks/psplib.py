@@ -45,7 +45,7 @@ def _section(lines: list[str], title: str) -> list[str]:
     for i, line in enumerate(lines):
         if line.strip().upper().startswith(title):
             out = []
-            for body in lines[i + 1:]:
+            for body in lines[i + 1 :]:
                 if body.startswith("***"):
                     break
                 out.append(body)
@@ -87,8 +87,11 @@ def parse_mm(text: str, name: str = "psplib") -> MmInstance:
                 job, values = values[0], values[1:]
             if len(values) != 2 + nren + nnon:
                 raise BenchmarkDataError(f"request line of job {job} has {len(values)} values")
-            modes.setdefault(job, []).append(MmMode(duration=values[1], renewable=tuple(values[2:2 + nren]),
-                                                    nonrenewable=tuple(values[2 + nren:])))
+            modes.setdefault(job, []).append(
+                MmMode(
+                    duration=values[1], renewable=tuple(values[2 : 2 + nren]), nonrenewable=tuple(values[2 + nren :])
+                )
+            )
         avail = [v for v in (_ints(x) for x in _section(lines, "RESOURCEAVAILABILITIES")[1:]) if v]
         if len(avail) != 1 or len(avail[0]) != nren + nnon:
             raise BenchmarkDataError("resource availabilities do not match the resource counts")
@@ -101,8 +104,13 @@ def parse_mm(text: str, name: str = "psplib") -> MmInstance:
     for j, k in nmodes.items():
         if len(modes[j]) != k:
             raise BenchmarkDataError(f"{name}: job {j} announces {k} modes, lists {len(modes[j])}")
-    return MmInstance(name=name, successors=successors, modes={j: tuple(ms) for j, ms in modes.items()},
-                      renewable=tuple(avail[0][:nren]), nonrenewable=tuple(avail[0][nren:]))
+    return MmInstance(
+        name=name,
+        successors=successors,
+        modes={j: tuple(ms) for j, ms in modes.items()},
+        renewable=tuple(avail[0][:nren]),
+        nonrenewable=tuple(avail[0][nren:]),
+    )
 
 
 def to_mission(inst: MmInstance) -> Mission:
@@ -121,17 +129,33 @@ def to_mission(inst: MmInstance) -> Mission:
             needs = {f"R{i}": q for i, q in enumerate(mode.renewable, start=1) if q}
             needs[SITE] = 1
             consumes = {f"N{i}": float(q) for i, q in enumerate(mode.nonrenewable, start=1) if q}
-            recipes.append(Recipe(name=f"mode{k}", needs=needs, duration=(mode.duration, mode.duration),
-                                  consumes=consumes))
-        tasks[f"job{j}"] = Task(name=f"job{j}", recipes=tuple(recipes),
-                                after=tuple(f"job{p}" for p in sorted(preds[j])))
+            recipes.append(
+                Recipe(name=f"mode{k}", needs=needs, duration=(mode.duration, mode.duration), consumes=consumes)
+            )
+        tasks[f"job{j}"] = Task(
+            name=f"job{j}", recipes=tuple(recipes), after=tuple(f"job{p}" for p in sorted(preds[j]))
+        )
     services = {f"R{i}": c for i, c in enumerate(inst.renewable, start=1)}
     services[SITE] = len(real)
-    plant = Vehicle(name=PLANT, kind="rover", sysid=1, link="udpin://127.0.0.1:14550", start=PLANT, speed=1.0,
-                    services=services,
-                    consumables={f"N{i}": float(c) for i, c in enumerate(inst.nonrenewable, start=1)})
-    return Mission(name=inst.name, origin=Origin(lat=0.0, lon=0.0), weights=Weights(time=1.0, reward=0.0, cost=0.0),
-                   map=Map(points={PLANT: (0.0, 0.0)}), vehicles={PLANT: plant}, tasks=tasks, source=inst.name)
+    plant = Vehicle(
+        name=PLANT,
+        kind="rover",
+        sysid=1,
+        link="udpin://127.0.0.1:14550",
+        start=PLANT,
+        speed=1.0,
+        services=services,
+        consumables={f"N{i}": float(c) for i, c in enumerate(inst.nonrenewable, start=1)},
+    )
+    return Mission(
+        name=inst.name,
+        origin=Origin(lat=0.0, lon=0.0),
+        weights=Weights(time=1.0, reward=0.0, cost=0.0),
+        map=Map(points={PLANT: (0.0, 0.0)}),
+        vehicles={PLANT: plant},
+        tasks=tasks,
+        source=inst.name,
+    )
 
 
 def load(path: str | Path) -> Mission:

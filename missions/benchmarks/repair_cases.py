@@ -90,13 +90,27 @@ def _team(rng: random.Random, r: int) -> dict[str, Vehicle]:
         services = {"fly": 1, "cam_eo": 1, "radio": 1}
         if i == 0 or rng.random() < 0.5:
             services["cam_ir"] = 1
-        out[f"r{r}uav{i + 1}"] = Vehicle(name=f"r{r}uav{i + 1}", kind="copter", sysid=0, link="udpin://127.0.0.1:14550",
-                                         start=f"r{r}d", speed=rng.choice((8.0, 10.0, 12.0)), services=services,
-                                         colours=busy, consumables={"battery": 0.0})
-    out[f"r{r}ugv"] = Vehicle(name=f"r{r}ugv", kind="rover", sysid=0, link="udpin://127.0.0.1:14550", start=f"r{r}d",
-                              speed=rng.choice((3.0, 4.0, 5.0)),
-                              services={"drive": 1, "sampler": 1, "marker": 1, "radio": 1, "cam_eo": 1},
-                              colours=busy)
+        out[f"r{r}uav{i + 1}"] = Vehicle(
+            name=f"r{r}uav{i + 1}",
+            kind="copter",
+            sysid=0,
+            link="udpin://127.0.0.1:14550",
+            start=f"r{r}d",
+            speed=rng.choice((8.0, 10.0, 12.0)),
+            services=services,
+            colours=busy,
+            consumables={"battery": 0.0},
+        )
+    out[f"r{r}ugv"] = Vehicle(
+        name=f"r{r}ugv",
+        kind="rover",
+        sysid=0,
+        link="udpin://127.0.0.1:14550",
+        start=f"r{r}d",
+        speed=rng.choice((3.0, 4.0, 5.0)),
+        services={"drive": 1, "sampler": 1, "marker": 1, "radio": 1, "cam_eo": 1},
+        colours=busy,
+    )
     return out
 
 
@@ -111,8 +125,14 @@ def generate(n_tasks: int, seed: int) -> RepairCase:
         vehicles.update(_team(rng, r))
     for i, name in enumerate(vehicles):  # sysids in order
         vehicles[name] = replace(vehicles[name], sysid=i + 1)
-    empty = Mission(name=f"repair_t{n_tasks}_s{seed}", origin=Origin(lat=43.56, lon=1.47), weights=Weights(),
-                    map=the_map, vehicles=vehicles, tasks={})
+    empty = Mission(
+        name=f"repair_t{n_tasks}_s{seed}",
+        origin=Origin(lat=43.56, lon=1.47),
+        weights=Weights(),
+        map=the_map,
+        vehicles=vehicles,
+        tasks={},
+    )
     travel = TravelModel(empty)
     free = {v: 0.0 for v in vehicles}
     pos = {v: vehicles[v].start for v in vehicles}
@@ -127,8 +147,14 @@ def generate(n_tasks: int, seed: int) -> RepairCase:
     jobs = [(f"deploy{r}", r, f"r{r}d", "deploy") for r in range(regions)]
     for k in range(regular):
         r = k % regions
-        jobs.append((f"t{k + 1:03d}", r, rng.choice([f"r{r}d"] + [f"r{r}s{i}" for i in range(1, _SITES)]),
-                     rng.choice(sorted(_KINDS))))
+        jobs.append(
+            (
+                f"t{k + 1:03d}",
+                r,
+                rng.choice([f"r{r}d"] + [f"r{r}s{i}" for i in range(1, _SITES)]),
+                rng.choice(sorted(_KINDS)),
+            )
+        )
     jobs += [(f"regroup{r}", r, f"r{r}d", "regroup") for r in range(regions)]
     worked: dict[int, list[str]] = {}
     for name, r, at, kind in jobs:
@@ -165,8 +191,11 @@ def generate(n_tasks: int, seed: int) -> RepairCase:
             if pos[vn] != at:
                 route = travel.route(vehicles[vn], pos[vn], at)
                 secs = travel.seconds(vehicles[vn], pos[vn], at)
-                legs.append(TravelLeg(agent=vn, origin=pos[vn], to=at, start=free[vn], end=round(free[vn] + secs, 3),
-                                      path=route.path))
+                legs.append(
+                    TravelLeg(
+                        agent=vn, origin=pos[vn], to=at, start=free[vn], end=round(free[vn] + secs, 3), path=route.path
+                    )
+                )
             free[vn], pos[vn] = end, at
             if vehicles[vn].kind == "copter":
                 battery[vn] += dlo
@@ -177,10 +206,17 @@ def generate(n_tasks: int, seed: int) -> RepairCase:
             worked.setdefault(r, []).append(name)
         optional = not joint and rng.random() < 0.15
         window = Window(end=(0.0, float(math.ceil(end * 1.3 + 600)))) if not joint and rng.random() < 0.25 else Window()
-        recipes = tuple(Recipe(name=f"{kind}{i + 1}", needs=dict(n), duration=(float(lo), float(hi)), cost=c,
-                               reward=rw * (3.0 if optional else 1.0),
-                               consumes={"battery": float(lo)} if any(s in n for s in ("cam_eo", "cam_ir")) else {})
-                        for i, (n, (lo, hi), c, rw) in enumerate(options))
+        recipes = tuple(
+            Recipe(
+                name=f"{kind}{i + 1}",
+                needs=dict(n),
+                duration=(float(lo), float(hi)),
+                cost=c,
+                reward=rw * (3.0 if optional else 1.0),
+                consumes={"battery": float(lo)} if any(s in n for s in ("cam_eo", "cam_ir")) else {},
+            )
+            for i, (n, (lo, hi), c, rw) in enumerate(options)
+        )
         tasks[name] = Task(name=name, recipes=recipes, at=at, after=after, window=window, optional=optional)
     succ: dict[str, list[str]] = {}
     for t in tasks.values():
@@ -195,13 +231,27 @@ def generate(n_tasks: int, seed: int) -> RepairCase:
         if v.consumables:
             vehicles[vn] = replace(v, consumables={"battery": float(math.ceil(battery[vn] * 2 + 200))})
     goals = {"mission": Goal(name="mission", op="all", children=tuple(n for n, t in tasks.items() if not t.optional))}
-    mission = Mission(name=empty.name, origin=empty.origin, weights=Weights(time=1.0, reward=1.0, cost=1.0),
-                      map=the_map, vehicles=vehicles, tasks=tasks, goals=goals, source=empty.name)
+    mission = Mission(
+        name=empty.name,
+        origin=empty.origin,
+        weights=Weights(time=1.0, reward=1.0, cost=1.0),
+        map=the_map,
+        vehicles=vehicles,
+        tasks=tasks,
+        goals=goals,
+        source=empty.name,
+    )
     entries.sort(key=lambda e: (e.start, e.end, e.task))
     makespan = max(e.end for e in entries)
-    witness = Schedule(mission=mission.name, status="feasible", objective=objective_value(mission, entries, makespan),
-                       makespan=makespan, solve_seconds=0.0, tasks=tuple(entries),
-                       travel=tuple(sorted(legs, key=lambda leg: (leg.start, leg.agent))))
+    witness = Schedule(
+        mission=mission.name,
+        status="feasible",
+        objective=objective_value(mission, entries, makespan),
+        makespan=makespan,
+        solve_seconds=0.0,
+        tasks=tuple(entries),
+        travel=tuple(sorted(legs, key=lambda leg: (leg.start, leg.agent))),
+    )
     return RepairCase(mission=mission, witness=witness)
 
 
@@ -222,11 +272,20 @@ def first_plan(case: RepairCase, config: PlannerConfig) -> Schedule:
         prefix = depot[:-1]  # "r3d" -> "r3"
         team = {n: v for n, v in m.vehicles.items() if v.start == depot}
         mine = {n: t for n, t in m.tasks.items() if t.at and t.at.startswith(prefix) and t.at[len(prefix)] in "ds"}
-        part = replace(witness, tasks=tuple(t for t in witness.tasks if t.task in mine),
-                       travel=tuple(leg for leg in witness.travel if leg.agent in team))
-        sub = replace(m, name=f"{m.name} {prefix}", tasks=mine, vehicles=team,
-                      goals={"mission": Goal(name="mission", op="all",
-                                             children=tuple(n for n, t in mine.items() if not t.optional))})
+        part = replace(
+            witness,
+            tasks=tuple(t for t in witness.tasks if t.task in mine),
+            travel=tuple(leg for leg in witness.travel if leg.agent in team),
+        )
+        sub = replace(
+            m,
+            name=f"{m.name} {prefix}",
+            tasks=mine,
+            vehicles=team,
+            goals={
+                "mission": Goal(name="mission", op="all", children=tuple(n for n, t in mine.items() if not t.optional))
+            },
+        )
         try:
             part = plan(sub, config, hint=part)
             statuses.add(part.status)
@@ -237,10 +296,19 @@ def first_plan(case: RepairCase, config: PlannerConfig) -> Schedule:
     for depot, (sub, part) in parts.items():
         if part.makespan >= makespan:
             continue
-        by_then = {n: replace(t, window=replace(t.window, end=(t.window.end[0] if t.window.end else 0.0,
-                                                               min(t.window.end[1] if t.window.end else makespan,
-                                                                   makespan))))
-                   for n, t in sub.tasks.items()}
+        by_then = {
+            n: replace(
+                t,
+                window=replace(
+                    t.window,
+                    end=(
+                        t.window.end[0] if t.window.end else 0.0,
+                        min(t.window.end[1] if t.window.end else makespan, makespan),
+                    ),
+                ),
+            )
+            for n, t in sub.tasks.items()
+        }
         slack = replace(sub, tasks=by_then, weights=replace(sub.weights, time=0.0))
         try:
             better = plan(slack, config, hint=part)
@@ -252,7 +320,14 @@ def first_plan(case: RepairCase, config: PlannerConfig) -> Schedule:
     legs = [leg for _, p in parts.values() for leg in p.travel]
     makespan = max(e.end for e in tasks)
     status = "optimal" if statuses == {"optimal"} else "feasible"
-    return Schedule(mission=m.name, status=status, objective=objective_value(m, tasks, makespan), makespan=makespan,
-                    solve_seconds=0.0, tasks=tuple(tasks), dropped=tuple(sorted(set(m.tasks) - {t.task for t in tasks})),
-                    travel=tuple(sorted(legs, key=lambda leg: (leg.start, leg.agent))),
-                    stats={"regions": statuses})
+    return Schedule(
+        mission=m.name,
+        status=status,
+        objective=objective_value(m, tasks, makespan),
+        makespan=makespan,
+        solve_seconds=0.0,
+        tasks=tuple(tasks),
+        dropped=tuple(sorted(set(m.tasks) - {t.task for t in tasks})),
+        travel=tuple(sorted(legs, key=lambda leg: (leg.start, leg.agent))),
+        stats={"regions": statuses},
+    )

@@ -33,14 +33,34 @@ from missions.net.reduce import reduce_net
 from missions.schedule import Schedule
 
 __all__ = [
-    "AgentPlan", "PlaceInfo", "PlanNet", "TeamPlan", "TransitionInfo", "agenticity", "agenticity_hierarchy",
-    "build_net", "check_invariants", "enabled", "fire", "format_name", "incidence", "organisations",
-    "parse_name", "project", "reduce_net", "replay", "route", "routes", "state_equation", "team_plan",
+    "AgentPlan",
+    "PlaceInfo",
+    "PlanNet",
+    "TeamPlan",
+    "TransitionInfo",
+    "agenticity",
+    "agenticity_hierarchy",
+    "build_net",
+    "check_invariants",
+    "enabled",
+    "fire",
+    "format_name",
+    "incidence",
+    "organisations",
+    "parse_name",
+    "project",
+    "reduce_net",
+    "replay",
+    "route",
+    "routes",
+    "state_equation",
+    "team_plan",
     "team_plan_of",
 ]
 
 
-def team_plan_of(schedule: Schedule, mission: Mission | None = None, *,
-                 branches: Mapping[str, Schedule] | None = None) -> TeamPlan:
+def team_plan_of(
+    schedule: Schedule, mission: Mission | None = None, *, branches: Mapping[str, Schedule] | None = None
+) -> TeamPlan:
     """Schedule → plan net → reduction → hierarchical team plan, in one call."""
     return team_plan(build_net(schedule, mission, branches=branches))

@@ -33,8 +33,9 @@ class _Seg:
     info: PlaceInfo
 
 
-def build_net(schedule: Schedule, mission: Mission | None = None, *,
-              branches: Mapping[str, Schedule] | None = None) -> PlanNet:
+def build_net(
+    schedule: Schedule, mission: Mission | None = None, *, branches: Mapping[str, Schedule] | None = None
+) -> PlanNet:
     """The plan net of a schedule; `branches` maps a predicted event to the schedule of its alternative.
 
     An alternative schedule shares the executed prefix with `schedule` up to the end of the event's
@@ -59,8 +60,9 @@ def build_net(schedule: Schedule, mission: Mission | None = None, *,
     for event, alt in (branches or {}).items():
         choices[event] = _add_branch(event, alt, schedule, mission, vehicles, main, places, transitions, arcs)
     initial = {main[v][0][0].pid: frozenset({v}) for v in vehicles}
-    return make_net(places=places, transitions=transitions, arcs=arcs, initial=initial,
-                    mission=schedule.mission, choices=choices)
+    return make_net(
+        places=places, transitions=transitions, arcs=arcs, initial=initial, mission=schedule.mission, choices=choices
+    )
 
 
 def _validate(schedule: Schedule) -> None:
@@ -146,8 +148,9 @@ class Lanes:
 Step = list[_Seg] | Lanes
 
 
-def _timeline(schedule: Schedule, v: str, primary: Mapping[str, frozenset[str]], mission: Mission | None,
-              *, branch: str | None) -> list[Step]:
+def _timeline(
+    schedule: Schedule, v: str, primary: Mapping[str, frozenset[str]], mission: Mission | None, *, branch: str | None
+) -> list[Step]:
     """The places of vehicle v's token in time order, gap-free from its start to its end."""
     suffix = f"@{branch}" if branch else ""
     tasks = sorted((t for t in schedule.tasks if v in primary.get(t.task, ())), key=lambda t: (t.start, t.end, t.task))
@@ -164,8 +167,16 @@ def _timeline(schedule: Schedule, v: str, primary: Mapping[str, frozenset[str]],
     first = bundles[0][0] if bundles else None
     first_leg = next((leg for leg in legs if first is None or leg.end <= first.start + EPS), None)
     depart = first_leg.start if first_leg else (first.start if first else 0.0)
-    steps.append([_Seg(pid=f"p:start:{v}", info=PlaceInfo(
-        kind="start", agents=frozenset({v}), start=0.0, end=depart, at=where, label=f"{v} at start"))])
+    steps.append(
+        [
+            _Seg(
+                pid=f"p:start:{v}",
+                info=PlaceInfo(
+                    kind="start", agents=frozenset({v}), start=0.0, end=depart, at=where, label=f"{v} at start"
+                ),
+            )
+        ]
+    )
     cursor = depart
     for bundle in bundles:
         t0 = bundle[0]
@@ -174,15 +185,43 @@ def _timeline(schedule: Schedule, v: str, primary: Mapping[str, frozenset[str]],
             k += 1
             path = _join_paths(gap)
             to = t0.at or (path[-1] if path else where)
-            steps.append([_Seg(pid=f"p:transit:{v}:{k}{suffix}", info=PlaceInfo(
-                kind="transit", agents=frozenset({v}), start=cursor, end=t0.start, at=to, path=path,
-                branch=branch, label=f"{v} → {to}" if path else f"{v} waits at {to or 'its place'}"))])
+            steps.append(
+                [
+                    _Seg(
+                        pid=f"p:transit:{v}:{k}{suffix}",
+                        info=PlaceInfo(
+                            kind="transit",
+                            agents=frozenset({v}),
+                            start=cursor,
+                            end=t0.start,
+                            at=to,
+                            path=path,
+                            branch=branch,
+                            label=f"{v} → {to}" if path else f"{v} waits at {to or 'its place'}",
+                        ),
+                    )
+                ]
+            )
         cursor = max([cursor, *(t.end for t in bundle)])
         where = t0.at or where
-        segs = {t.task: _Seg(pid=f"p:{t.task}{suffix}", info=PlaceInfo(
-            kind="task", agents=frozenset(t.agents), side=frozenset(t.agents) - primary[t.task],
-            start=t.start, end=t.end, task=t.task, recipe=t.recipe, at=t.at, branch=branch,
-            label=f"{t.task} ({t.recipe})")) for t in bundle}
+        segs = {
+            t.task: _Seg(
+                pid=f"p:{t.task}{suffix}",
+                info=PlaceInfo(
+                    kind="task",
+                    agents=frozenset(t.agents),
+                    side=frozenset(t.agents) - primary[t.task],
+                    start=t.start,
+                    end=t.end,
+                    task=t.task,
+                    recipe=t.recipe,
+                    at=t.at,
+                    branch=branch,
+                    label=f"{t.task} ({t.recipe})",
+                ),
+            )
+            for t in bundle
+        }
         if all(_same_span(t, t0) for t in bundle):
             steps.append(list(segs.values()))
         else:
@@ -193,14 +232,22 @@ def _timeline(schedule: Schedule, v: str, primary: Mapping[str, frozenset[str]],
     if path:
         where = path[-1]
     end = max([schedule.makespan, cursor, *(leg.end for leg in tail)])
-    steps.append([_Seg(pid=f"p:end:{v}", info=PlaceInfo(
-        kind="end", agents=frozenset({v}), start=cursor, end=end, at=where, path=path,
-        label=f"{v} done"))])
+    steps.append(
+        [
+            _Seg(
+                pid=f"p:end:{v}",
+                info=PlaceInfo(
+                    kind="end", agents=frozenset({v}), start=cursor, end=end, at=where, path=path, label=f"{v} done"
+                ),
+            )
+        ]
+    )
     return steps
 
 
-def _lanes(v: str, bundle: list[ScheduledTask], segs: Mapping[str, _Seg], at: str | None, tag: str,
-           branch: str | None) -> Lanes:
+def _lanes(
+    v: str, bundle: list[ScheduledTask], segs: Mapping[str, _Seg], at: str | None, tag: str, branch: str | None
+) -> Lanes:
     """Tasks a vehicle does at once over partly overlapping spans: its token forks at the first start
     into one lane per task it does at a time, each lane waiting for its tasks, and joins at the last end."""
     start, end = min(t.start for t in bundle), max(t.end for t in bundle)
@@ -217,9 +264,18 @@ def _lanes(v: str, bundle: list[ScheduledTask], segs: Mapping[str, _Seg], at: st
     def wait(a: float, b: float) -> _Seg:
         nonlocal n
         n += 1
-        return _Seg(pid=f"p:lane:{v}:{tag}:{n}", info=PlaceInfo(
-            kind="transit", agents=frozenset({v}), start=a, end=b, at=at, branch=branch,
-            label=f"{v} waits at {at or 'its place'}"))
+        return _Seg(
+            pid=f"p:lane:{v}:{tag}:{n}",
+            info=PlaceInfo(
+                kind="transit",
+                agents=frozenset({v}),
+                start=a,
+                end=b,
+                at=at,
+                branch=branch,
+                label=f"{v} waits at {at or 'its place'}",
+            ),
+        )
 
     for track in tracks:
         lane: list[_Seg] = []
@@ -283,8 +339,13 @@ class _Union:
 Change = tuple[str, Step, Step]  # vehicle v leaves the places of one step for those of the next
 
 
-def _fuse(changes: list[Change], branch: str | None, places: dict[str, PlaceInfo],
-          transitions: dict[str, TransitionInfo], arcs: list[tuple[str, str, frozenset[str]]]) -> None:
+def _fuse(
+    changes: list[Change],
+    branch: str | None,
+    places: dict[str, PlaceInfo],
+    transitions: dict[str, TransitionInfo],
+    arcs: list[tuple[str, str, frozenset[str]]],
+) -> None:
     """Group vehicle changes into synchronisation transitions: those sharing a task's start or end."""
     changes = list(changes)
     waits = 0
@@ -302,12 +363,23 @@ def _fuse(changes: list[Change], branch: str | None, places: dict[str, PlaceInfo
                 if not ({x.pid for x in a} | {x.pid for x in b}) & looped["places"]:
                     waits += 1
                     at = _step_end(a)
-                    w = [_Seg(pid=f"p:wait:{v}:{waits}" + (f"@{branch}" if branch else ""), info=PlaceInfo(
-                        kind="transit", agents=frozenset({v}), start=at, end=at, at=a[0].info.at,
-                        branch=branch, label=f"{v} waits"))]
+                    w = [
+                        _Seg(
+                            pid=f"p:wait:{v}:{waits}" + (f"@{branch}" if branch else ""),
+                            info=PlaceInfo(
+                                kind="transit",
+                                agents=frozenset({v}),
+                                start=at,
+                                end=at,
+                                at=a[0].info.at,
+                                branch=branch,
+                                label=f"{v} waits",
+                            ),
+                        )
+                    ]
                     places[w[0].pid] = w[0].info
                     i = changes.index(ch)
-                    changes[i:i + 1] = [(v, a, w), (v, w, b)]
+                    changes[i : i + 1] = [(v, a, w), (v, w, b)]
         if waits == before:
             raise NetError(f"cannot order the zero-length activities {sorted(looped['places'])} into transitions")
 
@@ -361,23 +433,36 @@ def _cycle(groups: dict[tuple, list[Change]]) -> dict | None:
         cycle = nx.find_cycle(g)
     except nx.NetworkXNoCycle:
         return None
-    return {"groups": list(dict.fromkeys(k for edge in cycle for k in edge[:2])),
-            "places": {g.edges[u, v]["place"] for u, v, *_ in cycle}}
+    return {
+        "groups": list(dict.fromkeys(k for edge in cycle for k in edge[:2])),
+        "places": {g.edges[u, v]["place"] for u, v, *_ in cycle},
+    }
 
 
 def _same(a: Step, b: Step) -> bool:
     if isinstance(a, Lanes) or isinstance(b, Lanes):
-        return isinstance(a, Lanes) and isinstance(b, Lanes) and len(a.lanes) == len(b.lanes) and all(
-            len(x) == len(y) and all(_same([p], [q]) for p, q in zip(x, y, strict=True))
-            for x, y in zip(a.lanes, b.lanes, strict=True))
+        return (
+            isinstance(a, Lanes)
+            and isinstance(b, Lanes)
+            and len(a.lanes) == len(b.lanes)
+            and all(
+                len(x) == len(y) and all(_same([p], [q]) for p, q in zip(x, y, strict=True))
+                for x, y in zip(a.lanes, b.lanes, strict=True)
+            )
+        )
     if len(a) != len(b):
         return False
     for x, y in zip(sorted(a, key=lambda s: s.pid), sorted(b, key=lambda s: s.pid), strict=True):
         p, q = x.info, y.info
         # an end place lasts until the makespan, which the other course may move: not a difference
         same_end = abs(p.end - q.end) < EPS or p.kind == q.kind == "end"
-        if not (x.pid == y.pid and abs(p.start - q.start) < EPS and same_end
-                and p.agents == q.agents and p.recipe == q.recipe):
+        if not (
+            x.pid == y.pid
+            and abs(p.start - q.start) < EPS
+            and same_end
+            and p.agents == q.agents
+            and p.recipe == q.recipe
+        ):
             return False
     return True
 
@@ -390,9 +475,17 @@ def _step_start(s: Step) -> float:
     return min(x.info.start for x in _segs(s))
 
 
-def _add_branch(event: str, alt: Schedule, schedule: Schedule, mission: Mission | None,
-                vehicles: tuple[str, ...], main: Mapping[str, list[Step]], places: dict[str, PlaceInfo],
-                transitions: dict[str, TransitionInfo], arcs: list[tuple[str, str, frozenset[str]]]) -> tuple[str, ...]:
+def _add_branch(
+    event: str,
+    alt: Schedule,
+    schedule: Schedule,
+    mission: Mission | None,
+    vehicles: tuple[str, ...],
+    main: Mapping[str, list[Step]],
+    places: dict[str, PlaceInfo],
+    transitions: dict[str, TransitionInfo],
+    arcs: list[tuple[str, str, frozenset[str]]],
+) -> tuple[str, ...]:
     """Add the alternative course of a predicted event; returns its choice places."""
     if mission is None:
         raise NetError("branches need the mission, to find each predicted event's task")
@@ -431,16 +524,25 @@ def _add_branch(event: str, alt: Schedule, schedule: Schedule, mission: Mission 
         j = next((i for i, step in enumerate(m) if _step_end(step) >= tau - EPS), len(m) - 1)
         for i in range(j):
             if i >= len(a) or not _same(m[i], a[i]):
-                raise NetError(f"event {event}: the alternative does not share {v}'s executed prefix "
-                               f"({_segs(m[i])[0].pid}, done by {_step_end(m[i]):g}, differs)")
-        if j >= len(a) or [x.pid for x in _segs(m[j])] != [x.pid for x in _segs(a[j])] \
-                or abs(_step_start(m[j]) - _step_start(a[j])) > EPS:
-            raise NetError(f"event {event}: the alternative does not share {v}'s executed prefix "
-                           f"(it changes {_segs(m[j])[0].pid}, begun at {_step_start(m[j]):g} before the event)")
-        here, rest = m[j], a[j + 1:]
+                raise NetError(
+                    f"event {event}: the alternative does not share {v}'s executed prefix "
+                    f"({_segs(m[i])[0].pid}, done by {_step_end(m[i]):g}, differs)"
+                )
+        if (
+            j >= len(a)
+            or [x.pid for x in _segs(m[j])] != [x.pid for x in _segs(a[j])]
+            or abs(_step_start(m[j]) - _step_start(a[j])) > EPS
+        ):
+            raise NetError(
+                f"event {event}: the alternative does not share {v}'s executed prefix "
+                f"(it changes {_segs(m[j])[0].pid}, begun at {_step_start(m[j]):g} before the event)"
+            )
+        here, rest = m[j], a[j + 1 :]
         if isinstance(here, Lanes):
-            raise NetError(f"event {event}: its outcome is known while {v} does several tasks at once; "
-                           f"a choice needs one place of {v} to branch from")
+            raise NetError(
+                f"event {event}: its outcome is known while {v} does several tasks at once; "
+                f"a choice needs one place of {v} to branch from"
+            )
         choice_places += [x.pid for x in here]
         copied = [_copy(step, event) for step in rest]
         for step in copied:
@@ -468,6 +570,16 @@ def _branch_id(pid: str, event: str) -> str:
 def _retag(info: PlaceInfo, event: str) -> PlaceInfo:
     if info.kind == "end":
         return info
-    return PlaceInfo(kind=info.kind, agents=info.agents, start=info.start, end=info.end, task=info.task,
-                     recipe=info.recipe, at=info.at, path=info.path, side=info.side, branch=event,
-                     label=info.label)
+    return PlaceInfo(
+        kind=info.kind,
+        agents=info.agents,
+        start=info.start,
+        end=info.end,
+        task=info.task,
+        recipe=info.recipe,
+        at=info.at,
+        path=info.path,
+        side=info.side,
+        branch=event,
+        label=info.label,
+    )

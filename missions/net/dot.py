@@ -15,8 +15,11 @@ def _q(s: str) -> str:
 
 def net_dot(net: PlanNet) -> str:
     """The plan net left to right: places as circles (tokens as their vehicles), transitions as bars."""
-    lines = [f"digraph {_q('plan net ' + net.mission)} {{", "  rankdir=LR;",
-             '  node [fontname="Helvetica", fontsize=10]; edge [fontname="Helvetica", fontsize=9];']
+    lines = [
+        f"digraph {_q('plan net ' + net.mission)} {{",
+        "  rankdir=LR;",
+        '  node [fontname="Helvetica", fontsize=10]; edge [fontname="Helvetica", fontsize=9];',
+    ]
     for p in net.places:
         info = net.place(p)
         tokens = net.initial.get(p, frozenset())
@@ -31,8 +34,9 @@ def net_dot(net: PlanNet) -> str:
         info = net.transition(t)
         label = f"{t} @{info.time:g}"
         colour = "orange" if info.branch else "black"
-        lines.append(f"  {_q(t)} [shape=box, style=filled, fillcolor={colour}, fontcolor=white, height=0.2, "
-                     f"label={_q(label)}];")
+        lines.append(
+            f"  {_q(t)} [shape=box, style=filled, fillcolor={colour}, fontcolor=white, height=0.2, label={_q(label)}];"
+        )
     for src, dst, data in sorted(net.graph.edges(data=True)):
         lines.append(f"  {_q(src)} -> {_q(dst)} [label={_q(','.join(sorted(data['colours'])))}];")
     lines.append("}")
@@ -41,8 +45,11 @@ def net_dot(net: PlanNet) -> str:
 
 def hierarchy_dot(plan: TeamPlan) -> str:
     """The hierarchical team plan top-down: each node with its subteam, rule or activity and time span."""
-    lines = [f"digraph {_q('team plan ' + plan.net.mission)} {{", "  rankdir=TB;",
-             '  node [fontname="Helvetica", fontsize=10, shape=box, style=rounded];']
+    lines = [
+        f"digraph {_q('team plan ' + plan.net.mission)} {{",
+        "  rankdir=TB;",
+        '  node [fontname="Helvetica", fontsize=10, shape=box, style=rounded];',
+    ]
     for nid in plan.walk():
         n = plan.node(nid)
         what = RULE_WORDS[n.rule] if n.rule else (n.label or n.name)
@@ -50,9 +57,10 @@ def hierarchy_dot(plan: TeamPlan) -> str:
         if n.rule is None:
             label += f"\n{n.name}"
         style = "rounded,filled" if n.rule is None else "rounded"
-        colour = ', color=red, penwidth=2' if n.rule == "block" else ""
-        lines.append(f"  {_q(nid)} [label={_q(label)}, style={_q(style)}, fillcolor=\"#eef5e9\"{colour}, "
-                     f"tooltip={_q(n.name)}];")
+        colour = ", color=red, penwidth=2" if n.rule == "block" else ""
+        lines.append(
+            f'  {_q(nid)} [label={_q(label)}, style={_q(style)}, fillcolor="#eef5e9"{colour}, tooltip={_q(n.name)}];'
+        )
     for a, b in sorted(plan.tree.edges()):
         lines.append(f"  {_q(a)} -> {_q(b)};")
     lines.append("}")

@@ -154,20 +154,40 @@ def team_plan(net: PlanNet, reduction: ReductionResult | None = None) -> TeamPla
         start, end, agents = spans[nid]
         if nid in by_place:
             r = by_place[nid]
-            info = PlanNode(id=nid, name=red.names[nid], rule=r.rule, kind="reduced", agents=agents,
-                            subteam=subteam_of[nid], start=start, end=end, depth=g.nodes[nid]["depth"],
-                            transitions=tuple(sorted(absorbed(nid))))
+            info = PlanNode(
+                id=nid,
+                name=red.names[nid],
+                rule=r.rule,
+                kind="reduced",
+                agents=agents,
+                subteam=subteam_of[nid],
+                start=start,
+                end=end,
+                depth=g.nodes[nid]["depth"],
+                transitions=tuple(sorted(absorbed(nid))),
+            )
         else:
             p = net.place(nid)
-            info = PlanNode(id=nid, name=nid.removeprefix("p:"), rule=None, kind=p.kind, agents=agents,
-                            subteam=subteam_of[nid], start=start, end=end, depth=g.nodes[nid]["depth"],
-                            task=p.task, label=p.label)
+            info = PlanNode(
+                id=nid,
+                name=nid.removeprefix("p:"),
+                rule=None,
+                kind=p.kind,
+                agents=agents,
+                subteam=subteam_of[nid],
+                start=start,
+                end=end,
+                depth=g.nodes[nid]["depth"],
+                task=p.task,
+                label=p.label,
+            )
         g.nodes[nid]["info"] = info
     return TeamPlan(net=net, tree=nx.freeze(g), root=red.root, subteams=subteams, reduction=red)
 
 
-def _name_subteams(g: nx.DiGraph, root: str, spans: Mapping[str, tuple[float, float, frozenset[str]]]
-                   ) -> tuple[dict[str, str], dict[str, frozenset[str]]]:
+def _name_subteams(
+    g: nx.DiGraph, root: str, spans: Mapping[str, tuple[float, float, frozenset[str]]]
+) -> tuple[dict[str, str], dict[str, frozenset[str]]]:
     subteam_of: dict[str, str] = {}
     subteams: dict[str, frozenset[str]] = {}
     named: dict[tuple[str, frozenset[str]], str] = {}
@@ -257,8 +277,10 @@ class Organisation:
 
 def organisations(plan: TeamPlan, *, branch: str | None = None) -> tuple[Organisation, ...]:
     """The agenticity hierarchy after each firing of a time-ordered replay (the initial one first)."""
-    return tuple(Organisation(time=s.time, transition=s.transition, hierarchy=agenticity_hierarchy(plan, s.marking))
-                 for s in replay(plan.net, branch=branch))
+    return tuple(
+        Organisation(time=s.time, transition=s.transition, hierarchy=agenticity_hierarchy(plan, s.marking))
+        for s in replay(plan.net, branch=branch)
+    )
 
 
 def hierarchy_text(h: nx.DiGraph) -> str:
@@ -279,8 +301,17 @@ def to_dict(plan: TeamPlan, nid: str | None = None) -> dict[str, Any]:
     """The team plan as nested JSON-ready dicts."""
     nid = plan.root if nid is None else nid
     n = plan.node(nid)
-    d: dict[str, Any] = {"id": n.id, "name": n.name, "rule": n.rule, "kind": n.kind, "subteam": n.subteam,
-                         "agents": sorted(n.agents), "start": n.start, "end": n.end, "depth": n.depth}
+    d: dict[str, Any] = {
+        "id": n.id,
+        "name": n.name,
+        "rule": n.rule,
+        "kind": n.kind,
+        "subteam": n.subteam,
+        "agents": sorted(n.agents),
+        "start": n.start,
+        "end": n.end,
+        "depth": n.depth,
+    }
     if n.task:
         d["task"] = n.task
     if n.rule:
@@ -289,8 +320,15 @@ def to_dict(plan: TeamPlan, nid: str | None = None) -> dict[str, Any]:
     return d
 
 
-RULE_WORDS = {"seq": "sequence", "par": "parallel", "alt": "choice", "arr": "arrival", "wdr": "withdrawal",
-              "xfer": "transfer", "block": "BLOCK (irreducible)"}
+RULE_WORDS = {
+    "seq": "sequence",
+    "par": "parallel",
+    "alt": "choice",
+    "arr": "arrival",
+    "wdr": "withdrawal",
+    "xfer": "transfer",
+    "block": "BLOCK (irreducible)",
+}
 
 
 def format_team_plan(plan: TeamPlan, *, width: int = 72) -> str:
@@ -302,7 +340,7 @@ def format_team_plan(plan: TeamPlan, *, width: int = 72) -> str:
         branch = "" if top else ("└─ " if last else "├─ ")
         if n.rule:
             what = RULE_WORDS[n.rule]
-            name = n.name if len(n.name) <= width else n.name[:width - 1] + "…"
+            name = n.name if len(n.name) <= width else n.name[: width - 1] + "…"
             text = f"{n.subteam:<4} {what:<28} {_span(n):<14} {n.id} = {name}"
         else:
             who = ",".join(sorted(n.agents))
@@ -340,11 +378,13 @@ class PlanShape:
     small_share: float  # places whose parent's subteam has at most a third of the fleet
 
     def text(self) -> str:
-        return (f"depth {self.depth}, largest node {self.largest} ({self.largest_children} children, "
-                f"{self.largest_vehicles} of {self.fleet} vehicles), largest subteam node {self.team_node} "
-                f"({self.team_children} children, {self.team_vehicles} vehicles), at most {self.most_direct_tasks} of "
-                f"{self.tasks} tasks directly under one node, {100 * self.small_share:.0f} % of places under "
-                f"subteams of ≤ ⅓ of the fleet")
+        return (
+            f"depth {self.depth}, largest node {self.largest} ({self.largest_children} children, "
+            f"{self.largest_vehicles} of {self.fleet} vehicles), largest subteam node {self.team_node} "
+            f"({self.team_children} children, {self.team_vehicles} vehicles), at most {self.most_direct_tasks} of "
+            f"{self.tasks} tasks directly under one node, {100 * self.small_share:.0f} % of places under "
+            f"subteams of ≤ ⅓ of the fleet"
+        )
 
 
 def plan_shape(plan: TeamPlan) -> PlanShape:
@@ -361,8 +401,16 @@ def plan_shape(plan: TeamPlan) -> PlanShape:
     def direct(n: str) -> int:
         return sum(1 for c in g.successors(n) if not g.out_degree(c) and plan.node(c).task)
 
-    return PlanShape(depth=len(plan.levels()) - 1, largest=largest, largest_children=g.out_degree(largest),
-                     largest_vehicles=len(plan.node(largest).agents), team_node=team,
-                     team_children=g.out_degree(team), team_vehicles=len(plan.node(team).agents), most_direct_tasks=max(map(direct, inner)),
-                     tasks=sum(1 for n in leaves if plan.node(n).task and n == f"p:{plan.node(n).task}"),
-                     fleet=fleet, small_share=len(small) / len(leaves) if leaves else 0.0)
+    return PlanShape(
+        depth=len(plan.levels()) - 1,
+        largest=largest,
+        largest_children=g.out_degree(largest),
+        largest_vehicles=len(plan.node(largest).agents),
+        team_node=team,
+        team_children=g.out_degree(team),
+        team_vehicles=len(plan.node(team).agents),
+        most_direct_tasks=max(map(direct, inner)),
+        tasks=sum(1 for n in leaves if plan.node(n).task and n == f"p:{plan.node(n).task}"),
+        fleet=fleet,
+        small_share=len(small) / len(leaves) if leaves else 0.0,
+    )

@@ -58,7 +58,7 @@ def format_name(expr: Name) -> str:
 
 def _leaf_text(pid: str) -> str:
     if pid.startswith(_PREFIX):
-        bare = pid[len(_PREFIX):]
+        bare = pid[len(_PREFIX) :]
         if bare and _BARE.fullmatch(bare):
             return bare
     return "'" + pid.replace("'", "''") + "'"
@@ -128,7 +128,7 @@ class _Parser:
                 self.fail("unterminated quote")
             ch = self.text[self.i]
             if ch == "'":
-                if self.text[self.i + 1:self.i + 2] == "'":
+                if self.text[self.i + 1 : self.i + 2] == "'":
                     out.append("'")
                     self.i += 2
                     continue

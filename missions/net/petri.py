@@ -114,9 +114,15 @@ def _natural(node_id: str) -> tuple:
     return tuple((0, int(part), "") if part.isdigit() else (1, 0, part) for part in node_id.split(":"))
 
 
-def make_net(*, places: Mapping[str, PlaceInfo], transitions: Mapping[str, TransitionInfo],
-             arcs: Iterable[tuple[str, str, frozenset[str]]], initial: Mapping[str, frozenset[str]],
-             mission: str = "", choices: Mapping[str, tuple[str, ...]] | None = None) -> PlanNet:
+def make_net(
+    *,
+    places: Mapping[str, PlaceInfo],
+    transitions: Mapping[str, TransitionInfo],
+    arcs: Iterable[tuple[str, str, frozenset[str]]],
+    initial: Mapping[str, frozenset[str]],
+    mission: str = "",
+    choices: Mapping[str, tuple[str, ...]] | None = None,
+) -> PlanNet:
     """Assemble and freeze a net; arcs are (source, target, colours) between a place and a transition."""
     g = nx.DiGraph()
     for pid, info in places.items():
@@ -132,8 +138,9 @@ def make_net(*, places: Mapping[str, PlaceInfo], transitions: Mapping[str, Trans
             raise NetError(f"arc {src} -> {dst} must join a place and a transition")
         g.add_edge(src, dst, colours=frozenset(colours))
     colours = tuple(sorted({c for cs in initial.values() for c in cs}))
-    return PlanNet(graph=nx.freeze(g), colours=colours, initial=dict(initial), mission=mission,
-                   choices=dict(choices or {}))
+    return PlanNet(
+        graph=nx.freeze(g), colours=colours, initial=dict(initial), mission=mission, choices=dict(choices or {})
+    )
 
 
 # --- firing rule ------------------------------------------------------------------------------
@@ -149,8 +156,11 @@ def enabled(net: PlanNet, marking: Marking, tid: str, now: float | None = None) 
 def fire(net: PlanNet, marking: Marking, tid: str, now: float | None = None) -> dict[str, frozenset[str]]:
     """The marking after firing `tid`; raises NetError if it is not enabled."""
     if not enabled(net, marking, tid, now):
-        missing = {p: sorted(cs - marking.get(p, frozenset())) for p, cs in net.pre(tid).items()
-                   if not cs <= marking.get(p, frozenset())}
+        missing = {
+            p: sorted(cs - marking.get(p, frozenset()))
+            for p, cs in net.pre(tid).items()
+            if not cs <= marking.get(p, frozenset())
+        }
         why = f"missing {missing}" if missing else f"earliest firing time {net.transition(tid).time:g}"
         raise NetError(f"transition {tid} is not enabled: {why}")
     new = {p: cs for p, cs in marking.items() if cs}
@@ -224,8 +234,11 @@ def state_equation(net: PlanNet, marking: Marking, counts: Mapping[str, int]) ->
     m = inc.vector(marking) + np.einsum("cpt,t->cp", inc.C, sigma)
     if (m < 0).any() or (m > 1).any():
         raise NetError("the firing counts lead to no safe marking (state equation gives counts outside 0..1)")
-    return {p: frozenset(c for ci, c in enumerate(inc.colours) if m[ci, pi])
-            for pi, p in enumerate(inc.places) if m[:, pi].any()}
+    return {
+        p: frozenset(c for ci, c in enumerate(inc.colours) if m[ci, pi])
+        for pi, p in enumerate(inc.places)
+        if m[:, pi].any()
+    }
 
 
 # --- invariants ---------------------------------------------------------------------------------
@@ -263,8 +276,10 @@ class InvariantCheck:
     def text(self) -> str:
         if self.complete:
             return f"invariants: {len(self.problems)} problem(s); reachability complete ({self.markings} markings)"
-        return (f"invariants: {len(self.problems)} problem(s); reachability STOPPED at the limit of "
-                f"{self.markings} markings: safety beyond them is not checked")
+        return (
+            f"invariants: {len(self.problems)} problem(s); reachability STOPPED at the limit of "
+            f"{self.markings} markings: safety beyond them is not checked"
+        )
 
 
 def check_invariants(net: PlanNet, *, explore_limit: int = 20000) -> tuple[str, ...]:
@@ -292,8 +307,10 @@ def invariant_check(net: PlanNet, *, explore_limit: int = 20000) -> InvariantChe
         vec = np.array([int(y.get(p, 0) * den) for p in inc.places], dtype=np.int64)
         leak = vec @ inc.C[ci]
         for j in np.nonzero(leak)[0]:
-            problems.append(f"colour {c}: transition {inc.transitions[j]} does not conserve its token "
-                            f"(weighted change {Fraction(int(leak[j]), den)})")
+            problems.append(
+                f"colour {c}: transition {inc.transitions[j]} does not conserve its token "
+                f"(weighted change {Fraction(int(leak[j]), den)})"
+            )
     for t in net.transitions:
         info = net.transition(t)
         ins = {c for cs in net.pre(t).values() for c in cs}
@@ -307,8 +324,10 @@ def invariant_check(net: PlanNet, *, explore_limit: int = 20000) -> InvariantChe
         for t in net.graph.successors(p):
             cs = net.graph.edges[p, t]["colours"]
             if cs != tokens:
-                problems.append(f"{p}: {sorted(tokens - cs)} would be left behind or {sorted(cs - tokens)} "
-                                f"would leave it at {t}, which the plan does not say")
+                problems.append(
+                    f"{p}: {sorted(tokens - cs)} would be left behind or {sorted(cs - tokens)} "
+                    f"would leave it at {t}, which the plan does not say"
+                )
         for t in net.graph.predecessors(p):
             cs = net.graph.edges[t, p]["colours"]
             if cs != tokens:
@@ -317,8 +336,7 @@ def invariant_check(net: PlanNet, *, explore_limit: int = 20000) -> InvariantChe
     return InvariantCheck(problems=tuple(problems + found), markings=markings, complete=complete)
 
 
-def _explore(net: PlanNet, weights: Mapping[str, Mapping[str, Fraction]], limit: int
-             ) -> tuple[list[str], int, bool]:
+def _explore(net: PlanNet, weights: Mapping[str, Mapping[str, Fraction]], limit: int) -> tuple[list[str], int, bool]:
     """Untimed reachability, bounded: safe per colour and every colour's weighted token sum stays 1.
 
     Returns the problems, the markings seen, and whether the search ran out of markings (complete)
@@ -384,8 +402,7 @@ def replay(net: PlanNet, *, branch: str | None = None) -> tuple[ReplayStep, ...]
         choice_places = set(net.choices.get(branch, ()))
         if branch not in net.choices:
             raise NetError(f"no branch {branch!r} in the net (known: {sorted(net.choices)})")
-        allowed = [t for t in allowed if net.transition(t).branch == branch
-                   or not (set(net.pre(t)) & choice_places)]
+        allowed = [t for t in allowed if net.transition(t).branch == branch or not (set(net.pre(t)) & choice_places)]
     marking: dict[str, frozenset[str]] = {p: cs for p, cs in net.initial.items() if cs}
     steps = [ReplayStep(time=0.0, transition=None, marking=marking, organisation=organisation(net, marking))]
     remaining = list(allowed)
@@ -396,8 +413,11 @@ def replay(net: PlanNet, *, branch: str | None = None) -> tuple[ReplayStep, ...]
         t = min(ready, key=lambda x: (net.transition(x).time, _natural(x)))
         marking = fire(net, marking, t)
         remaining.remove(t)
-        steps.append(ReplayStep(time=net.transition(t).time, transition=t, marking=marking,
-                                organisation=organisation(net, marking)))
+        steps.append(
+            ReplayStep(
+                time=net.transition(t).time, transition=t, marking=marking, organisation=organisation(net, marking)
+            )
+        )
     stuck = {c for p, cs in marking.items() if net.place(p).kind != "end" for c in cs}
     if stuck:
         raise NetError(f"replay deadlocked with {sorted(stuck)} short of their end places")
@@ -420,12 +440,18 @@ def route(net: PlanNet, vehicle: str, *, branch: str | None = None) -> tuple[str
     out = sorted(here)
     while True:
         # a join waits for every lane of the vehicle's forked token
-        nexts = {t for p in here for t in net.graph.successors(p) if vehicle in net.graph.edges[p, t]["colours"]
-                 and {q for q, cs in net.pre(t).items() if vehicle in cs} <= here}
+        nexts = {
+            t
+            for p in here
+            for t in net.graph.successors(p)
+            if vehicle in net.graph.edges[p, t]["colours"]
+            and {q for q, cs in net.pre(t).items() if vehicle in cs} <= here
+        }
         if not nexts:
             return tuple(out)
-        pick = [t for t in nexts if net.transition(t).branch == branch] or \
-               [t for t in nexts if net.transition(t).branch is None]
+        pick = [t for t in nexts if net.transition(t).branch == branch] or [
+            t for t in nexts if net.transition(t).branch is None
+        ]
         if not pick:
             raise NetError(f"{vehicle} has no way out of {sorted(here)} on branch {branch!r}")
         t = min(pick, key=_natural)

@@ -76,8 +76,13 @@ def _position(parent: ET.Element, xy: tuple[float, float]) -> None:
 
 
 def _place_attrs(pid: str, info: PlaceInfo) -> dict[str, str]:
-    attrs = {"ref": pid, "kind": info.kind, "start": f"{info.start:g}", "end": f"{info.end:g}",
-             "agents": " ".join(sorted(info.agents))}
+    attrs = {
+        "ref": pid,
+        "kind": info.kind,
+        "start": f"{info.start:g}",
+        "end": f"{info.end:g}",
+        "agents": " ".join(sorted(info.agents)),
+    }
     for key in ("task", "recipe", "at", "branch"):
         value = getattr(info, key)
         if value:
@@ -129,8 +134,12 @@ def layout(net: PlanNet) -> dict[str, tuple[float, float]]:
     sub: dict[str, int] = {}
     for t in transitions:
         time = net.transition(t).time
-        before = [sub[u] + 1 for p in g.predecessors(t) for u in g.predecessors(p)
-                  if u in sub and net.transition(u).time == time]
+        before = [
+            sub[u] + 1
+            for p in g.predecessors(t)
+            for u in g.predecessors(p)
+            if u in sub and net.transition(u).time == time
+        ]
         sub[t] = max(before, default=0)
     slots = sorted({(net.transition(t).time, sub[t]) for t in transitions})
     col = {t: 2 * slots.index((net.transition(t).time, sub[t])) + 1 for t in transitions}
@@ -163,4 +172,3 @@ def layout(net: PlanNet) -> dict[str, tuple[float, float]]:
 def _branch(net: PlanNet, node: str) -> str | None:
     info = net.place(node) if node in net.places else net.transition(node)
     return info.branch
-

@@ -67,9 +67,11 @@ def project(plan: TeamPlan, agent: str) -> AgentPlan:
                 continue
             n = plan.node(nid)
             own = n.subteam == agent or (not composite and n.rule is None)
-            row.append(ProjectedPlace(node=n, own=own,
-                                      partners=tuple(sorted(n.agents - members)),
-                                      interactions=_interactions(plan, nid)))
+            row.append(
+                ProjectedPlace(
+                    node=n, own=own, partners=tuple(sorted(n.agents - members)), interactions=_interactions(plan, nid)
+                )
+            )
         if row:
             levels.append(tuple(row))
     tasks = {p.node.id: plan.tasks_under(p.node.id) for level in levels for p in level if p.node.rule}

@@ -119,8 +119,7 @@ class _Work:
     def pout(self, p: str) -> set[str]:
         return self._idx()[1][p]
 
-    def abbreviate(self, rule: str, children: list[str], pin: set[str], pout: set[str],
-                   absorbed: set[str]) -> str:
+    def abbreviate(self, rule: str, children: list[str], pin: set[str], pout: set[str], absorbed: set[str]) -> str:
         self.ids[0] += 1
         self.touch()
         rid = f"r:{self.ids[0]}"
@@ -158,8 +157,9 @@ def reduce_net(net: PlanNet) -> ReductionResult:
     root = _run(w)
     steps = w.steps
     names = {r.place: format_name(w.exprs[r.place]) for r in steps}
-    return ReductionResult(steps=tuple(steps), root=root, names=names,
-                           blocks=tuple(r.place for r in steps if r.rule == "block"))
+    return ReductionResult(
+        steps=tuple(steps), root=root, names=names, blocks=tuple(r.place for r in steps if r.rule == "block")
+    )
 
 
 def _run(w: _Work) -> str:
@@ -207,8 +207,9 @@ def _parallel(w: _Work, n: int) -> Reduction | None:
     groups: dict[tuple[frozenset, frozenset], list[str]] = {}
     for p in w.places:
         groups.setdefault((frozenset(w.pin(p)), frozenset(w.pout(p))), []).append(p)
-    found = sorted((sorted(g, key=lambda p: _key(w, p)) for g in groups.values() if len(g) > 1),
-                   key=lambda g: _key(w, g[0]))
+    found = sorted(
+        (sorted(g, key=lambda p: _key(w, p)) for g in groups.values() if len(g) > 1), key=lambda g: _key(w, g[0])
+    )
     if not found:
         return None
     g = found[0]
@@ -226,8 +227,9 @@ def _choice(w: _Work, n: int) -> Reduction | None:
         if w.post[t1] != {r} or w.pre[t2] != {r} or not w.pre[t1]:
             continue
         courses.setdefault((frozenset(w.pre[t1]), frozenset(w.post[t2])), []).append((t1, r, t2))
-    found = sorted((sorted(c, key=lambda x: _key(w, x[1])) for c in courses.values() if len(c) > 1),
-                   key=lambda c: _key(w, c[0][1]))
+    found = sorted(
+        (sorted(c, key=lambda x: _key(w, x[1])) for c in courses.values() if len(c) > 1), key=lambda c: _key(w, c[0][1])
+    )
     if not found:
         return None
     c = found[0]
@@ -242,8 +244,14 @@ def _choice(w: _Work, n: int) -> Reduction | None:
     w.pre[tout], w.post[tout] = {rid}, after
     w.branch[tin] = w.branch[tout] = None
     w.touch()
-    return Reduction(step=n, rule="alt", place=rid, children=tuple(r for _, r, _ in c),
-                     absorbed=tuple(sorted(originals)), created=(tin, tout))
+    return Reduction(
+        step=n,
+        rule="alt",
+        place=rid,
+        children=tuple(r for _, r, _ in c),
+        absorbed=tuple(sorted(originals)),
+        created=(tin, tout),
+    )
 
 
 def _courses(w: _Work, n: int) -> bool | None:
@@ -293,8 +301,9 @@ def _courses(w: _Work, n: int) -> bool | None:
     return None
 
 
-def _course(w: _Work, entries: set[str], joins: set[str], *, branch: str | None
-            ) -> tuple[set[str], set[str], set[str], set[str]] | None:
+def _course(
+    w: _Work, entries: set[str], joins: set[str], *, branch: str | None
+) -> tuple[set[str], set[str], set[str], set[str]] | None:
     """(places, transitions, entries, exits) of the course from `entries` to `joins`, if nothing else
     enters it; exits are its transitions that put something in a join place."""
     places: set[str] = set()
@@ -414,8 +423,7 @@ def _region(w: _Work, n: int) -> bool | None:
             found = _closed_region(w, tin, tout, None if best is None else best[0][0])
             if found is None or not found[1]:
                 continue
-            if tin == TOP and tout == BOTTOM and len(found[0]) == len(w.places) \
-                    and not _transfer(w, *found):
+            if tin == TOP and tout == BOTTOM and len(found[0]) == len(w.places) and not _transfer(w, *found):
                 continue  # the whole net with no transfer in it: left to the block fallback
             rank = (len(found[0]), not _transfer(w, *found))
             if best is None or rank < best[0]:
@@ -430,8 +438,9 @@ def _region(w: _Work, n: int) -> bool | None:
     pin = set() if tin == TOP else {tin}
     pout = set() if tout == BOTTOM else {tout}
     rid = w.abbreviate(rule, children, pin, pout, inner)
-    w.steps.append(Reduction(step=len(w.steps) + 1, rule=rule, place=rid, children=tuple(children),
-                             absorbed=tuple(sorted(inner))))
+    w.steps.append(
+        Reduction(step=len(w.steps) + 1, rule=rule, place=rid, children=tuple(children), absorbed=tuple(sorted(inner)))
+    )
     return True
 
 
@@ -468,8 +477,15 @@ def _split(w: _Work, places: set[str], inner: set[str]) -> tuple[set[str], set[s
             pin = set().union(*(w.pin(p) for p in kids)) - part_inner
             pout = set().union(*(w.pout(p) for p in kids)) - part_inner
             rid = w.abbreviate("xfer", kids, pin, pout, part_inner)
-            w.steps.append(Reduction(step=len(w.steps) + 1, rule="xfer", place=rid, children=tuple(kids),
-                                     absorbed=tuple(sorted(part_inner))))
+            w.steps.append(
+                Reduction(
+                    step=len(w.steps) + 1,
+                    rule="xfer",
+                    place=rid,
+                    children=tuple(kids),
+                    absorbed=tuple(sorted(part_inner)),
+                )
+            )
             inner -= part_inner
             for p in community:
                 current[p] = rid

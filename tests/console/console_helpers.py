@@ -43,26 +43,54 @@ def fixed_schedule() -> Schedule:
     return Schedule.from_dict(json.loads(SNAPSHOTS.joinpath("paper_schedule.json").read_text()))
 
 
-def _registry_state(mission: Mission, name: str, *, east: float, north: float, mode: str, armed: bool,
-                    battery: int | None, heard: float, seq: int | None, total: int | None, alt: float = 30.0,
-                    speed: float = 0.0, gps: tuple[int, int | None] | None = (3, 10),
-                    home: tuple[float, float] | None = (0.0, 0.0)) -> VehicleState:
+def _registry_state(
+    mission: Mission,
+    name: str,
+    *,
+    east: float,
+    north: float,
+    mode: str,
+    armed: bool,
+    battery: int | None,
+    heard: float,
+    seq: int | None,
+    total: int | None,
+    alt: float = 30.0,
+    speed: float = 0.0,
+    gps: tuple[int, int | None] | None = (3, 10),
+    home: tuple[float, float] | None = (0.0, 0.0),
+) -> VehicleState:
     v = mission.vehicles[name]
     o = mission.origin
     lat, lon = to_latlon(o.lat, o.lon, east, north)
-    at_home = None if home is None else Home(lat=to_latlon(o.lat, o.lon, *home)[0],
-                                             lon=to_latlon(o.lat, o.lon, *home)[1], alt=150.0, time=0.0)
+    at_home = (
+        None
+        if home is None
+        else Home(lat=to_latlon(o.lat, o.lon, *home)[0], lon=to_latlon(o.lat, o.lon, *home)[1], alt=150.0, time=0.0)
+    )
     start = to_latlon(o.lat, o.lon, *mission.map.points[v.start])
     return VehicleState(
-        sysid=v.sysid, compid=1, kind=v.kind, mav_type=2 if v.kind == "copter" else 10, autopilot=3,
-        custom_mode=3, mode=mode, armed=armed, system_status=4, last_heartbeat=heard, first_seen=0.0,
-        position=Position(lat=lat, lon=lon, alt=150.0 + alt, relative_alt=alt, heading=None, time=heard,
-                          ground_speed=speed),
+        sysid=v.sysid,
+        compid=1,
+        kind=v.kind,
+        mav_type=2 if v.kind == "copter" else 10,
+        autopilot=3,
+        custom_mode=3,
+        mode=mode,
+        armed=armed,
+        system_status=4,
+        last_heartbeat=heard,
+        first_seen=0.0,
+        position=Position(
+            lat=lat, lon=lon, alt=150.0 + alt, relative_alt=alt, heading=None, time=heard, ground_speed=speed
+        ),
         battery=None if battery is None else Battery(voltage=12.0, current=1.0, remaining=battery, time=heard),
-        current_seq=seq, mission_total=total,
+        current_seq=seq,
+        mission_total=total,
         gps=None if gps is None else Gps(fix_type=gps[0], satellites=gps[1], hdop=0.8, time=heard),
-        home=at_home, first_fix=Position(lat=start[0], lon=start[1], alt=150.0, relative_alt=0.0, heading=None,
-                                         time=0.0))
+        home=at_home,
+        first_fix=Position(lat=start[0], lon=start[1], alt=150.0, relative_alt=0.0, heading=None, time=0.0),
+    )
 
 
 def fixed_state() -> ConsoleState:
@@ -72,22 +100,85 @@ def fixed_state() -> ConsoleState:
     fleet = prepare(mission, schedule)
     link_now = 1000.0
     rows = (
-        VehicleRow.from_state(mission, "a", _registry_state(mission, "a", east=380, north=300, mode="AUTO", armed=True,
-                                                              battery=81, heard=link_now - 0.4, seq=8, total=17,
-                                                              speed=9.8, gps=(3, 14)),
-                              link_now=link_now),
-        VehicleRow.from_state(mission, "b", _registry_state(mission, "b", east=420, north=260, mode="AUTO", armed=True,
-                                                              battery=77, heard=link_now - 0.9, seq=3, total=12,
-                                                              alt=4.2, speed=0.3, gps=(6, 19)),
-                              link_now=link_now),
-        VehicleRow.from_state(mission, "c", _registry_state(mission, "c", east=205, north=240, mode="AUTO", armed=True,
-                                                              battery=None, heard=link_now - 1.2, seq=2, total=9,
-                                                              alt=0.1, speed=4.5, gps=(3, 11)),
-                              link_now=link_now),
-        VehicleRow.from_state(mission, "d", _registry_state(mission, "d", east=150, north=190, mode="HOLD", armed=True,
-                                                              battery=64, heard=link_now - 3.5, seq=2, total=9,
-                                                              alt=-0.2, gps=(1, 4), home=None),
-                              link_now=link_now),
+        VehicleRow.from_state(
+            mission,
+            "a",
+            _registry_state(
+                mission,
+                "a",
+                east=380,
+                north=300,
+                mode="AUTO",
+                armed=True,
+                battery=81,
+                heard=link_now - 0.4,
+                seq=8,
+                total=17,
+                speed=9.8,
+                gps=(3, 14),
+            ),
+            link_now=link_now,
+        ),
+        VehicleRow.from_state(
+            mission,
+            "b",
+            _registry_state(
+                mission,
+                "b",
+                east=420,
+                north=260,
+                mode="AUTO",
+                armed=True,
+                battery=77,
+                heard=link_now - 0.9,
+                seq=3,
+                total=12,
+                alt=4.2,
+                speed=0.3,
+                gps=(6, 19),
+            ),
+            link_now=link_now,
+        ),
+        VehicleRow.from_state(
+            mission,
+            "c",
+            _registry_state(
+                mission,
+                "c",
+                east=205,
+                north=240,
+                mode="AUTO",
+                armed=True,
+                battery=None,
+                heard=link_now - 1.2,
+                seq=2,
+                total=9,
+                alt=0.1,
+                speed=4.5,
+                gps=(3, 11),
+            ),
+            link_now=link_now,
+        ),
+        VehicleRow.from_state(
+            mission,
+            "d",
+            _registry_state(
+                mission,
+                "d",
+                east=150,
+                north=190,
+                mode="HOLD",
+                armed=True,
+                battery=64,
+                heard=link_now - 3.5,
+                seq=2,
+                total=9,
+                alt=-0.2,
+                gps=(1, 4),
+                home=None,
+            ),
+            link_now=link_now,
+        ),
     )
     messages = (
         VehicleMessage(vehicle="a", severity="CRITICAL", text="PreArm: Need Position Estimate", clock="10:00:02"),
@@ -102,21 +193,46 @@ def fixed_state() -> ConsoleState:
         EventRow(time=0.0, kind="start", text="4 vehicles armed, AUTO"),
         EventRow(time=97.0, kind="vehicle", text="d WARNING: GPS 1: not healthy", severity="warning"),
         EventRow(time=98.0, kind="event", text="d: heartbeat late (3.5 s)", severity="warning"),
-        EventRow(time=101.0, kind="diagnosis", text="d late for reach_ridge; impacts stereo, rendezvous",
-                 severity="error"),
+        EventRow(
+            time=101.0, kind="diagnosis", text="d late for reach_ridge; impacts stereo, rendezvous", severity="error"
+        ),
         EventRow(time=102.0, kind="repair", text="proposal r1: reach_ridge by c alone (level AB)"),
     )
-    tracks = {"a": ((0.0, 0.0), (60.0, 100.0), (120.0, 200.0), (250.0, 420.0), (320.0, 360.0), (380.0, 300.0)),
-              "b": ((0.0, 0.0), (210.0, 130.0), (420.0, 260.0)),
-              "c": ((0.0, 0.0), (100.0, 100.0), (160.0, 200.0), (205.0, 240.0))}
-    proposal = RepairProposal(id="r1", summary="reach_ridge done by c alone", tasks_changed=("reach_ridge",),
-                              vehicles_changed=("c", "d"), objective_before=-19.45, objective_after=-12.3)
-    return replace(initial_state(mission), schedule=schedule, net=fleet.net, hierarchy=team_plan(fleet.net),
-                   marking={"p:transit:a:2": frozenset("a"), "p:transit:b:1": frozenset("b"),
-                            "p:transit:c:1": frozenset("c"), "p:transit:d:1": frozenset("d")},
-                   vehicles=rows, items=dict(fleet.items), current_item={"a": 8},
-                   events=events, proposals=(proposal,), now=120.0, late_tasks=frozenset({"reach_ridge"}),
-                   done_tasks=frozenset({"scout"}), messages=messages, tracks=tracks)
+    tracks = {
+        "a": ((0.0, 0.0), (60.0, 100.0), (120.0, 200.0), (250.0, 420.0), (320.0, 360.0), (380.0, 300.0)),
+        "b": ((0.0, 0.0), (210.0, 130.0), (420.0, 260.0)),
+        "c": ((0.0, 0.0), (100.0, 100.0), (160.0, 200.0), (205.0, 240.0)),
+    }
+    proposal = RepairProposal(
+        id="r1",
+        summary="reach_ridge done by c alone",
+        tasks_changed=("reach_ridge",),
+        vehicles_changed=("c", "d"),
+        objective_before=-19.45,
+        objective_after=-12.3,
+    )
+    return replace(
+        initial_state(mission),
+        schedule=schedule,
+        net=fleet.net,
+        hierarchy=team_plan(fleet.net),
+        marking={
+            "p:transit:a:2": frozenset("a"),
+            "p:transit:b:1": frozenset("b"),
+            "p:transit:c:1": frozenset("c"),
+            "p:transit:d:1": frozenset("d"),
+        },
+        vehicles=rows,
+        items=dict(fleet.items),
+        current_item={"a": 8},
+        events=events,
+        proposals=(proposal,),
+        now=120.0,
+        late_tasks=frozenset({"reach_ridge"}),
+        done_tasks=frozenset({"scout"}),
+        messages=messages,
+        tracks=tracks,
+    )
 
 
 class RecordingBackend:
@@ -185,7 +301,6 @@ class RecordingBackend:
         await self._record("reject", proposal)
         return self.holding
 
-
     async def set_auto_repair(self, on: bool) -> None:
         await self._record("auto", on)
 
@@ -199,8 +314,15 @@ class RecordingBackend:
 def screen_text(app) -> str:
     """The whole screen as plain text, as a terminal without colour would show it."""
     width, height = app.size
-    console = Console(width=width, height=height, file=io.StringIO(), record=True, color_system=None,
-                      legacy_windows=False, force_terminal=False)
+    console = Console(
+        width=width,
+        height=height,
+        file=io.StringIO(),
+        record=True,
+        color_system=None,
+        legacy_windows=False,
+        force_terminal=False,
+    )
     console.print(app.screen._compositor.render_update(full=True, screen_stack=app._background_screens))
     return "\n".join(line.rstrip() for line in console.export_text().splitlines()) + "\n"
 

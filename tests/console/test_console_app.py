@@ -48,7 +48,7 @@ async def test_console_starts_and_shows_every_vehicle(size):
             start = [name, str(sysid)] if size[0] >= MEDIUM_FROM else [name, "—"]
             assert any(line.split()[:2] == start for line in lines), text
         head = next(line for line in lines if "vehicle" in line).split()
-        assert head[head.index("alt"):head.index("heartbeat")] == ["alt", "m", "speed", "gps", "home", "m"]
+        assert head[head.index("alt") : head.index("heartbeat")] == ["alt", "m", "speed", "gps", "home", "m"]
         assert "○ none" in text  # health readable without colour
         assert "Timeline" in text and "p Plan" in text
         assert "press p to plan" in text
@@ -113,7 +113,9 @@ async def test_fleet_actions_without_a_fleet_are_logged_not_crashing():
 async def test_infeasible_mission_is_an_error_line_not_a_crash():
     text = PAPER.read_text().replace("duration: [10, 20], reward: 5", "duration: [2000, 2000], reward: 5")
     text = text.replace("window: {start: [0, 900], end: [0, 1200]}", "window: {start: [0, 100], end: [0, 150]}")
-    mission = parse_mission(text.replace("rendezvous:\n    at: goal", "rendezvous:\n    at: goal\n    window: {end: [0, 300]}"))
+    mission = parse_mission(
+        text.replace("rendezvous:\n    at: goal", "rendezvous:\n    at: goal\n    window: {end: [0, 300]}")
+    )
     app = ConsoleApp(PlanOnlyBackend(mission, CONFIG))
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.press("p")
@@ -189,9 +191,20 @@ async def test_vehicle_and_fleet_actions_target_the_selection_or_everyone():
         assert isinstance(app.screen, FaultScreen)
         await pilot.press("down", "enter")
         await settle(app, pilot)
-        assert backend.calls == [("plan",), ("upload",), ("start",), ("pause",), ("resume",), ("hold", "a"),
-                                 ("hold", None), ("rtl", "a"), ("rtl", None), ("replan",), ("auto", True),
-                                 ("fault", "link-loss")]
+        assert backend.calls == [
+            ("plan",),
+            ("upload",),
+            ("start",),
+            ("pause",),
+            ("resume",),
+            ("hold", "a"),
+            ("hold", None),
+            ("rtl", "a"),
+            ("rtl", None),
+            ("replan",),
+            ("auto", True),
+            ("fault", "link-loss"),
+        ]
         panel = app.query_one(UploadPanel)
         assert panel.has_class("-active") and len(panel.children) == 2
 
@@ -211,10 +224,20 @@ async def test_command_palette_offers_every_action_and_the_faults():
     app = ConsoleApp(RecordingBackend(fixed_state(), faults=("camera-loss",)))
     async with app.run_test(size=(80, 24)):
         titles = {c.title for c in app.get_system_commands(app.screen)}
-        for title in ("Plan the mission", "Upload every vehicle's items", "Start the mission", "Pause the mission",
-                      "Resume the mission", "Hold every vehicle", "RTL the selected vehicle", "Replan the remaining mission",
-                      "Approve the oldest pending repair", "Reject the oldest pending repair",
-                      "Toggle automatic repair", "Inject fault: camera-loss"):
+        for title in (
+            "Plan the mission",
+            "Upload every vehicle's items",
+            "Start the mission",
+            "Pause the mission",
+            "Resume the mission",
+            "Hold every vehicle",
+            "RTL the selected vehicle",
+            "Replan the remaining mission",
+            "Approve the oldest pending repair",
+            "Reject the oldest pending repair",
+            "Toggle automatic repair",
+            "Inject fault: camera-loss",
+        ):
             assert title in titles
 
 
@@ -266,4 +289,3 @@ async def test_uploads_in_the_state_show_a_bar_per_vehicle_and_failures():
         text = screen_text(app)
         assert "upload c" in text and "44%" in text
         assert "✗ d: no reply" in text
-

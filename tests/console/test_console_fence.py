@@ -18,8 +18,11 @@ from tests.console.console_helpers import RecordingBackend, check_snapshot, fixe
 def fenced():
     state = fixed_state()
     # the fenced example: b went round the village by the bridge
-    return replace(state, mission=load_mission(EXAMPLES / "fence.yaml"),
-                   tracks={**state.tracks, "b": ((0.0, 0.0), (200.0, 250.0), (420.0, 260.0))})
+    return replace(
+        state,
+        mission=load_mission(EXAMPLES / "fence.yaml"),
+        tracks={**state.tracks, "b": ((0.0, 0.0), (200.0, 250.0), (420.0, 260.0))},
+    )
 
 
 def test_the_map_draws_inclusion_and_exclusion_zones_and_rally_points(fenced):

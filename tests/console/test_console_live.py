@@ -43,20 +43,31 @@ async def test_plan_upload_start_then_a_blocked_road_is_diagnosed_and_the_approv
     path, _ = mission_on_free_port(tmp_path, "paper-faults.yaml")
     mission = load_mission(path)
     with StubFleet.from_mission_file(path, speedup=SCALE, ready_after=0.5).run_in_thread() as stub:
-        backend = LiveBackend(path, mission, time_scale=SCALE, planner_config=CONFIG,
-                              monitor=MonitorConfig(late_after=12.0), faults=DemoFaults(stub, mission))
+        backend = LiveBackend(
+            path,
+            mission,
+            time_scale=SCALE,
+            planner_config=CONFIG,
+            monitor=MonitorConfig(late_after=12.0),
+            faults=DemoFaults(stub, mission),
+        )
         app = ConsoleApp(backend)
         try:
             async with app.run_test(size=(120, 40)) as pilot:
-                await until(app, pilot, lambda: all(r.heartbeat_age is not None for r in app.state.vehicles),
-                            "every vehicle heard")
+                await until(
+                    app,
+                    pilot,
+                    lambda: all(r.heartbeat_age is not None for r in app.state.vehicles),
+                    "every vehicle heard",
+                )
                 await pilot.press("p")
                 await until(app, pilot, lambda: app.state.schedule is not None, "a plan")
                 await pilot.press("u")
                 await until(app, pilot, lambda: backend.phase == "on_board", "the plan on board")
                 items = app.state.items
-                assert {v: (u.done, u.total) for v, u in app.state.uploads.items()} == \
-                    {v: (len(its), len(its)) for v, its in items.items()}
+                assert {v: (u.done, u.total) for v, u in app.state.uploads.items()} == {
+                    v: (len(its), len(its)) for v, its in items.items()
+                }
                 await pilot.pause()
                 bars = list(app.query_one(UploadPanel).query(ProgressBar))
                 assert len(bars) == 4 and all(b.progress == b.total > 1 for b in bars)
@@ -75,13 +86,22 @@ async def test_plan_upload_start_then_a_blocked_road_is_diagnosed_and_the_approv
                 assert app.state.current_item.get("c", 0) <= hold
                 await pilot.press("s")
                 # c, released from its first synchronisation, drives to the ford: its current item advances
-                await until(app, pilot, lambda: app.state.now is not None and app.state.current_item.get("c", 0) > hold
-                            and (app.state.vehicle("c").current_item or 0) > hold, "c's current item advances")
+                await until(
+                    app,
+                    pilot,
+                    lambda: (
+                        app.state.now is not None
+                        and app.state.current_item.get("c", 0) > hold
+                        and (app.state.vehicle("c").current_item or 0) > hold
+                    ),
+                    "c's current item advances",
+                )
                 row = app.state.vehicle("c")
                 assert row.armed and row.mode == "AUTO" and row.total_items == len(items["c"]) - 1  # home left out
 
-                await until(app, pilot, lambda: any(e.kind == "diagnosis" for e in app.state.events), "a diagnosis",
-                            timeout=40)
+                await until(
+                    app, pilot, lambda: any(e.kind == "diagnosis" for e in app.state.events), "a diagnosis", timeout=40
+                )
                 await until(app, pilot, lambda: bool(app.state.pending()), "a repair proposal")
                 proposal = app.state.pending()[0]
                 assert "d" in proposal.vehicles_changed and "d goes by bridge" in proposal.summary, proposal.summary
@@ -95,13 +115,19 @@ async def test_plan_upload_start_then_a_blocked_road_is_diagnosed_and_the_approv
 
                 await pilot.press("a")
                 await until(app, pilot, lambda: app.state.proposals[0].status == "approved", "approved")
-                await until(app, pilot, lambda: app.state.schedule is not v1 and "plan v2" in log_text(app),
-                            "plan v2 shown")
+                await until(
+                    app, pilot, lambda: app.state.schedule is not v1 and "plan v2" in log_text(app), "plan v2 shown"
+                )
                 v2_objective = app.state.schedule.objective
                 d_legs = [leg for leg in app.state.schedule.travel if leg.agent == "d" and leg.end > app.state.now]
                 assert any("bridge" in leg.path for leg in d_legs), "d goes round by the bridge"
-                await until(app, pilot, lambda: "mission complete" in log_text(app), "the mission goes on to its end",
-                            timeout=60)
+                await until(
+                    app,
+                    pilot,
+                    lambda: "mission complete" in log_text(app),
+                    "the mission goes on to its end",
+                    timeout=60,
+                )
                 assert app.state.done_tasks >= {"align", "scout", "reach_ridge", "stereo", "rendezvous"}
                 assert "repair r1 approved" in log_text(app)
                 # the fleet moved on while the operator read the proposal: solved again from then
@@ -142,9 +168,24 @@ async def test_gcs_demo_console_plans_at_once_offers_the_papers_faults_replans_w
 @pytest.mark.slow
 @pytest.mark.timeout(90)
 def test_gcs_demo_headless_plays_the_ir_camera_case_and_exits_cleanly():
-    proc = subprocess.run([sys.executable, "-m", "gcs.cli", "demo", "--headless", "--speed", str(SCALE),
-                           "--fault", "ir-camera", "--max-seconds", "70"],
-                          capture_output=True, text=True, timeout=85)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "gcs.cli",
+            "demo",
+            "--headless",
+            "--speed",
+            str(SCALE),
+            "--fault",
+            "ir-camera",
+            "--max-seconds",
+            "70",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=85,
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "Traceback" not in proc.stderr
     records = [json.loads(line) for line in proc.stdout.splitlines()]
@@ -193,21 +234,86 @@ async def test_upload_with_no_vehicle_answering_is_a_clear_error_not_a_hang(tmp_
 
 
 def test_every_runner_record_reads_as_a_log_line_even_with_fields_missing():
-    kinds = ("plan", "upload", "upload_skipped", "started", "firing", "event", "diagnosis", "repair_request",
-             "repair", "repair_resolved", "repair_failed", "contingency", "contingency_stale", "approval_needed",
-             "approved", "rejected", "contingencies", "branches", "replan_request", "replan_failed", "pause",
-             "resume", "abort", "finished", "warning", "action_failed", "time_limit", "resumed", "fence_upload",
-             "something_new")
+    kinds = (
+        "plan",
+        "upload",
+        "upload_skipped",
+        "started",
+        "firing",
+        "event",
+        "diagnosis",
+        "repair_request",
+        "repair",
+        "repair_resolved",
+        "repair_failed",
+        "contingency",
+        "contingency_stale",
+        "approval_needed",
+        "approved",
+        "rejected",
+        "contingencies",
+        "branches",
+        "replan_request",
+        "replan_failed",
+        "pause",
+        "resume",
+        "abort",
+        "finished",
+        "warning",
+        "action_failed",
+        "time_limit",
+        "resumed",
+        "fence_upload",
+        "something_new",
+    )
     for kind in kinds:
-        for record in ({"type": kind, "time": 1.0}, {"type": kind, "time": 1.0, "id": 3, "vehicle": "c",
-                                                      "road": ["ford", "ridge"], "partial": True, "first": 4,
-                                                      "items": 3, "ok": True, "failure": {"kind": "late"}}):
+        for record in (
+            {"type": kind, "time": 1.0},
+            {
+                "type": kind,
+                "time": 1.0,
+                "id": 3,
+                "vehicle": "c",
+                "road": ["ford", "ridge"],
+                "partial": True,
+                "first": 4,
+                "items": 3,
+                "ok": True,
+                "failure": {"kind": "late"},
+            },
+        ):
             line = record_line(record)
             assert line is None or (len(line) == 3 and all(isinstance(x, str) for x in line)), (kind, line)
-    assert record_line({"type": "upload", "time": 2.0, "vehicle": "d", "partial": True, "first": 4, "items": 3,
-                        "ok": True, "seconds": 0.1})[1] == "d: items 4–6 rewritten and verified (0.1 s)"
-    assert record_line({"type": "fence_upload", "time": 0.0, "vehicle": "a", "what": "rally", "items": 2,
-                        "ok": True})[1] == "a: rally points (2 items) uploaded and verified"
-    assert record_line({"type": "event", "time": 2.0, "id": 1, "kind": "road_blocked", "vehicle": "d",
-                        "road": ["ford", "ridge"], "class": "unidentified"})[1] == \
-        "event 1: d: road_blocked ford–ridge [unidentified]"
+    assert (
+        record_line(
+            {
+                "type": "upload",
+                "time": 2.0,
+                "vehicle": "d",
+                "partial": True,
+                "first": 4,
+                "items": 3,
+                "ok": True,
+                "seconds": 0.1,
+            }
+        )[1]
+        == "d: items 4–6 rewritten and verified (0.1 s)"
+    )
+    assert (
+        record_line({"type": "fence_upload", "time": 0.0, "vehicle": "a", "what": "rally", "items": 2, "ok": True})[1]
+        == "a: rally points (2 items) uploaded and verified"
+    )
+    assert (
+        record_line(
+            {
+                "type": "event",
+                "time": 2.0,
+                "id": 1,
+                "kind": "road_blocked",
+                "vehicle": "d",
+                "road": ["ford", "ridge"],
+                "class": "unidentified",
+            }
+        )[1]
+        == "event 1: d: road_blocked ford–ridge [unidentified]"
+    )

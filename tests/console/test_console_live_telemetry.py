@@ -32,15 +32,23 @@ async def test_the_fleet_table_fills_in_from_the_vehicles_telemetry(tmp_path, si
         app = ConsoleApp(backend)
         try:
             async with app.run_test(size=size) as pilot:
+
                 def filled() -> bool:
-                    return all(r.gps_fix == "3D" and r.satellites is not None and r.altitude is not None
-                               and r.ground_speed is not None and r.home_distance is not None and r.home is not None
-                               for r in app.state.vehicles)
+                    return all(
+                        r.gps_fix == "3D"
+                        and r.satellites is not None
+                        and r.altitude is not None
+                        and r.ground_speed is not None
+                        and r.home_distance is not None
+                        and r.home is not None
+                        for r in app.state.vehicles
+                    )
 
                 await until(app, pilot, filled, "every vehicle's telemetry")
                 for r in app.state.vehicles:
                     assert r.satellites == 10 and abs(r.altitude) < 1 and r.ground_speed < 0.5
                     assert r.home_distance < 2  # on the ground where it started
+
                 def shown() -> bool:  # the table redraws (and widens its columns) after the state changes
                     rows = [line.split() for line in screen_text(app).splitlines()]
                     return all(any(r[:1] == [n] and "3D" in r and "10" in r for r in rows) for n in mission.vehicles)
@@ -49,7 +57,7 @@ async def test_the_fleet_table_fills_in_from_the_vehicles_telemetry(tmp_path, si
                 text = screen_text(app)
                 for name in mission.vehicles:
                     row = next(line.split() for line in text.splitlines() if line.split()[:1] == [name])
-                    assert "3D" in row and "10" in row and "—" not in row[row.index("3D") - 3:row.index("3D")], row
+                    assert "3D" in row and "10" in row and "—" not in row[row.index("3D") - 3 : row.index("3D")], row
                 await pilot.press("q")
                 await until(app, pilot, lambda: backend._closed, "closed", timeout=20)
         finally:
@@ -63,13 +71,18 @@ async def test_a_vehicle_that_refuses_to_arm_says_why_in_the_log_and_the_message
     mission = load_mission(path)
     # no position estimate ever: ArduPilot's copter refuses to arm ("Need Position Estimate") and nags
     with StubFleet.from_mission_file(path, speedup=SCALE, ready_after=1e6).run_in_thread():
-        backend = LiveBackend(path, mission, time_scale=SCALE, planner_config=CONFIG,
-                              timeouts=ProtocolTimeouts(arm_timeout=3.0))
+        backend = LiveBackend(
+            path, mission, time_scale=SCALE, planner_config=CONFIG, timeouts=ProtocolTimeouts(arm_timeout=3.0)
+        )
         app = ConsoleApp(backend)
         try:
             async with app.run_test(size=(80, 24)) as pilot:
-                await until(app, pilot, lambda: any(m.text == "PreArm: Need Position Estimate"
-                                                    for m in app.state.messages), "the pre-arm nag")
+                await until(
+                    app,
+                    pilot,
+                    lambda: any(m.text == "PreArm: Need Position Estimate" for m in app.state.messages),
+                    "the pre-arm nag",
+                )
                 nag = next(m for m in app.state.messages if m.text == "PreArm: Need Position Estimate")
                 assert nag.vehicle in ("a", "b") and nag.severity == "CRITICAL" and nag.level == "error"
                 assert "PreArm: Need Position Estimate" in log_text(app)  # the log has every message too

@@ -43,7 +43,7 @@ async def test_the_fleet_table_shows_altitude_speed_gps_and_the_distance_home(si
             assert a == ["a", "1", "copter", "AUTO", *telemetry, "up", "udpin:14550"]
         else:
             assert a == ["a", "AUTO", *telemetry]
-        assert " ".join(d[d.index("HOLD"):]).startswith("HOLD ARMED 64% -0.2 0.0 no fix 4 242 ▲ late 3.5s")
+        assert " ".join(d[d.index("HOLD") :]).startswith("HOLD ARMED 64% -0.2 0.0 no fix 4 242 ▲ late 3.5s")
         header = next(line for line in text.splitlines() if line.split()[:1] == ["vehicle"])
         assert all(h in header for h in ("alt m", "speed", "gps", "home m", "heartbeat", "item"))
 
@@ -67,8 +67,10 @@ async def test_the_messages_tab_shows_every_vehicle_message_with_its_vehicle_and
         text = screen_text(app)
         assert "7 vehicle messages" in text and "10:01:31  205s b   NOTICE    Mission Complete" in text
         # hundreds more: the pane follows the newest
-        flood = tuple(VehicleMessage(vehicle="c", severity="INFO", text=f"Mission: {i} WP", time=float(i),
-                                     clock="10:02:00") for i in range(600))
+        flood = tuple(
+            VehicleMessage(vehicle="c", severity="INFO", text=f"Mission: {i} WP", time=float(i), clock="10:02:00")
+            for i in range(600)
+        )
         backend.publish(replace(backend.state, messages=flood[-500:]))
         await pilot.pause()
         log_lines = [line for line in screen_text(app).splitlines() if "Mission: " in line]
@@ -104,8 +106,21 @@ async def test_the_items_tab_shows_lat_lon_and_all_seven_params():
         # a command without a position: its param5..7 (shoot = 1) where a position would be
         assert digicam[1:10] == ["DO_DIGICAM_CONTROL", "0", "0", "0", "0", "1", "0", "0", "mission"]
         waypoint = next(line.split() for line in text.splitlines() if line.split()[:1] == ["▶"])
-        assert waypoint[1:14] == ["8", "WAYPOINT", "0", "0", "0", "—", "43.5673356", "1.4792070", "30", "rel",
-                                  "420", "260", "p:transit:a:2"]
+        assert waypoint[1:14] == [
+            "8",
+            "WAYPOINT",
+            "0",
+            "0",
+            "0",
+            "—",
+            "43.5673356",
+            "1.4792070",
+            "30",
+            "rel",
+            "420",
+            "260",
+            "p:transit:a:2",
+        ]
     async with ConsoleApp(RecordingBackend(fixed_state())).run_test(size=(80, 24)) as pilot:
         await pilot.press("4")
         await pilot.pause()
@@ -121,16 +136,23 @@ async def test_the_bottom_log_shows_the_newest_lines_as_they_come_one_line_each(
         await pilot.pause()
         for i in range(8):  # the log grows from one line: it must not keep its first height
             text = "mission file error:\nline 3: bad" if i == 6 else f"line {i}"
-            backend.state = replace(backend.state, events=(*backend.state.events,
-                                                           EventRow(time=130.0 + i, kind="event", text=text)))
+            backend.state = replace(
+                backend.state, events=(*backend.state.events, EventRow(time=130.0 + i, kind="event", text=text))
+            )
             backend.publish(backend.state)
             await pilot.pause()
         app.clear_notifications()
         await pilot.pause()
         lines = screen_text(app).splitlines()
         status = next(i for i, line in enumerate(lines) if line.startswith("stereo-survey t="))
-        assert [line.split(maxsplit=2)[-1] for line in lines[status - 6:status]] == [
-            "line 2", "line 3", "line 4", "line 5", "mission file error: ⏎ line 3: bad", "line 7"]
+        assert [line.split(maxsplit=2)[-1] for line in lines[status - 6 : status]] == [
+            "line 2",
+            "line 3",
+            "line 4",
+            "line 5",
+            "mission file error: ⏎ line 3: bad",
+            "line 7",
+        ]
 
 
 async def test_upload_bars_go_once_every_upload_is_done_and_come_back_with_the_next():
@@ -141,8 +163,9 @@ async def test_upload_bars_go_once_every_upload_is_done_and_come_back_with_the_n
         backend.publish(replace(backend.state, uploads={"c": UploadProgress(done=4, total=9)}))
         await pilot.pause()
         assert panel.display and "upload c" in screen_text(app)
-        backend.state = replace(backend.state, uploads={"c": UploadProgress(done=9, total=9),
-                                                        "d": UploadProgress(done=9, total=9)})
+        backend.state = replace(
+            backend.state, uploads={"c": UploadProgress(done=9, total=9), "d": UploadProgress(done=9, total=9)}
+        )
         backend.publish(backend.state)
         await pilot.pause()
         assert panel.display  # for a moment, at 100 %
@@ -150,7 +173,9 @@ async def test_upload_bars_go_once_every_upload_is_done_and_come_back_with_the_n
         backend.publish(replace(backend.state))  # the same uploads again: nothing new
         await pilot.pause()
         assert not panel.display and "upload c" not in screen_text(app)
-        backend.publish(replace(backend.state, uploads={**backend.state.uploads, "b": UploadProgress(done=1, total=12)}))
+        backend.publish(
+            replace(backend.state, uploads={**backend.state.uploads, "b": UploadProgress(done=1, total=12)})
+        )
         await pilot.pause()
         assert panel.display and "upload b" in screen_text(app) and "upload c" not in screen_text(app)
         failed = {"b": UploadProgress(done=1, total=12, failed="no reply")}
@@ -172,9 +197,9 @@ async def test_the_fault_menu_marks_the_faults_injected_and_offers_them_no_more(
         await pilot.pause()
         assert isinstance(app.screen, FaultScreen)
         options = app.screen.query_one(OptionList)
-        assert [(str(options.get_option_at_index(i).prompt), options.get_option_at_index(i).disabled)
-                for i in range(3)] == [("✓ camera-loss  (injected)", True), ("  link-loss", False),
-                                       ("  slow-rover", False)]
+        assert [
+            (str(options.get_option_at_index(i).prompt), options.get_option_at_index(i).disabled) for i in range(3)
+        ] == [("✓ camera-loss  (injected)", True), ("  link-loss", False), ("  slow-rover", False)]
         assert "✓ camera-loss  (injected)" in screen_text(app)
         await pilot.press("down", "enter")
         await app.workers.wait_for_complete()

@@ -43,8 +43,12 @@ async def test_land_and_disarm_keys_target_the_selection_or_everyone_and_are_in_
             await settle(app, pilot)
         assert backend.calls == [("land", "a"), ("land", None), ("disarm", "a"), ("disarm", None)]
         titles = {c.title for c in app.get_system_commands(app.screen)}
-        assert {"Land the selected vehicle (a rover holds, then disarms)", "Disarm every vehicle (not the copters flying)",
-                "Hold the selected vehicle (the mission's reaction mode)", "RTL every vehicle"} <= titles
+        assert {
+            "Land the selected vehicle (a rover holds, then disarms)",
+            "Disarm every vehicle (not the copters flying)",
+            "Hold the selected vehicle (the mission's reaction mode)",
+            "RTL every vehicle",
+        } <= titles
         await pilot.press("question_mark")
         await pilot.pause()
         assert isinstance(app.screen, HelpScreen)
@@ -74,7 +78,8 @@ async def test_force_disarm_asks_first_and_only_d_in_the_question_sends_it():
         await settle(app, pilot)
         assert backend.calls == [("force-disarm", "a")]
         assert "Force-disarm the selected vehicle, even flying (asks first: D to confirm)" in {
-            c.title for c in app.get_system_commands(app.screen)}
+            c.title for c in app.get_system_commands(app.screen)
+        }
 
 
 async def test_quit_with_armed_vehicles_asks_first_and_can_make_them_safe():
@@ -135,8 +140,12 @@ async def test_on_stub_vehicles_the_safety_keys_work_running_and_after_the_missi
         app = ConsoleApp(backend)
         try:
             async with app.run_test(size=(80, 24)) as pilot:
-                await until(app, pilot, lambda: all(r.heartbeat_age is not None for r in app.state.vehicles),
-                            "every vehicle heard")
+                await until(
+                    app,
+                    pilot,
+                    lambda: all(r.heartbeat_age is not None for r in app.state.vehicles),
+                    "every vehicle heard",
+                )
                 # before any plan or upload: the keys answer for each vehicle, not "not available"
                 await pilot.press("H")
                 await until(app, pilot, lambda: "hold (console):" in log_text(app), "hold before the start")
@@ -144,8 +153,13 @@ async def test_on_stub_vehicles_the_safety_keys_work_running_and_after_the_missi
                 await pilot.press("p")
                 await until(app, pilot, lambda: app.state.schedule is not None, "a plan")
                 await pilot.press("s")  # uploads, then starts
-                await until(app, pilot, lambda: stub.state(1).armed and stub.state(1).position.alt > 5
-                            and app.state.now is not None, "a flying", timeout=60)
+                await until(
+                    app,
+                    pilot,
+                    lambda: stub.state(1).armed and stub.state(1).position.alt > 5 and app.state.now is not None,
+                    "a flying",
+                    timeout=60,
+                )
                 assert app.selected == "a"
                 # flying copter b refuses a plain disarm; the forced one (K, then D) stops its motors in the air
                 await until(app, pilot, lambda: stub.state(2).armed and stub.state(2).position.alt > 5, "b flying")
@@ -170,8 +184,9 @@ async def test_on_stub_vehicles_the_safety_keys_work_running_and_after_the_missi
                 await pilot.press("r")
                 await pilot.press("L")  # land everyone: copters LAND, rovers hold and disarm; the mission ends
                 await until(app, pilot, lambda: "mission aborted" in log_text(app), "the mission ended")
-                await until(app, pilot, lambda: not stub.state(3).armed and not stub.state(4).armed,
-                            "the rovers disarmed")
+                await until(
+                    app, pilot, lambda: not stub.state(3).armed and not stub.state(4).armed, "the rovers disarmed"
+                )
                 assert stub.state(3).mode_name == "HOLD"
                 # after the mission ended, the keys still act on the vehicles
                 before = log_text(app).count("rtl (console):")

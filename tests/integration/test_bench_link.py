@@ -13,9 +13,28 @@ pytestmark = pytest.mark.slow
 
 def test_bench_link_small_run_measures_everything(tmp_path):
     out = tmp_path / "link.json"
-    r = subprocess.run([sys.executable, "-m", "gcs.cli", "bench", "link", "--items", "20", "--vehicles", "3",
-                        "--repeats", "2", "--loss", "0.2", "--json", str(out)],
-                       capture_output=True, text=True, timeout=240)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "gcs.cli",
+            "bench",
+            "link",
+            "--items",
+            "20",
+            "--vehicles",
+            "3",
+            "--repeats",
+            "2",
+            "--loss",
+            "0.2",
+            "--json",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
     assert r.returncode == 0, r.stdout + r.stderr[-2000:]
     fig = json.loads(out.read_text())
     assert len(fig["one_100_s"]) == 2 and all(t > 0 for t in fig["one_100_s"])

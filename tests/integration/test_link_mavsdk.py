@@ -22,8 +22,18 @@ pytestmark = pytest.mark.slow
 
 
 def items(n: int) -> list[MissionItem]:
-    return [MissionItem(seq=i, command=16 if i % 5 else 19, x=43.565 + i * 1.1e-5, y=1.474 + i * 0.9e-5,
-                        z=20.0 + i, param1=float(i % 4), param4=None if i % 2 else 45.0) for i in range(n)]
+    return [
+        MissionItem(
+            seq=i,
+            command=16 if i % 5 else 19,
+            x=43.565 + i * 1.1e-5,
+            y=1.474 + i * 0.9e-5,
+            z=20.0 + i,
+            param1=float(i % 4),
+            param4=None if i % 2 else 45.0,
+        )
+        for i in range(n)
+    ]
 
 
 class MavsdkVehicle:
@@ -90,8 +100,10 @@ async def test_100_items_to_mission_raw_server_upload_and_verify(tmp_path):
             assert len(back) == 100 and all(equal_on_wire(a, b) for a, b in zip(mission, back, strict=True))
     assert isinstance(stats, TransferStats) and stats.items == 100
     times.sort()
-    print(f"\n100 items to mavsdk mission_raw_server over UDP: median {times[4] * 1000:.1f} ms, "
-          f"min {times[0] * 1000:.1f} ms, max {times[-1] * 1000:.1f} ms (9 uploads)")
+    print(
+        f"\n100 items to mavsdk mission_raw_server over UDP: median {times[4] * 1000:.1f} ms, "
+        f"min {times[0] * 1000:.1f} ms, max {times[-1] * 1000:.1f} ms (9 uploads)"
+    )
     # The recording is a tlog pymavlink can replay, with both directions in it.
     reader = mavutil.mavlink_connection(str(tlog))
     kinds: dict[str, int] = {}
@@ -117,7 +129,8 @@ async def test_several_vehicles_on_one_port_upload_at_once_and_one_that_vanishes
 
             results = await asyncio.gather(
                 *(link.upload(v.sysid, mission, progress=kill_3 if v.sysid == 3 else None) for v in fleet),
-                return_exceptions=True)
+                return_exceptions=True,
+            )
             assert isinstance(results[2], TransferTimeout) and results[2].sysid == 3, results[2]
             assert "after item 2" in str(results[2])  # the last item it asked for, about 20 of 60
             for v, r in zip(fleet, results, strict=True):

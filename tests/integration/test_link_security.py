@@ -66,9 +66,14 @@ class RawSocket:
 
 
 def heartbeat(mode: int = 0) -> mavlink.MAVLink_heartbeat_message:
-    return mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
-                                             mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode,
-                                             mavlink.MAV_STATE_STANDBY, 3)
+    return mavlink.MAVLink_heartbeat_message(
+        mavlink.MAV_TYPE_QUADROTOR,
+        mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+        mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+        mode,
+        mavlink.MAV_STATE_STANDBY,
+        3,
+    )
 
 
 # -- peer binding ------------------------------------------------------------------------------------------
@@ -77,8 +82,9 @@ def heartbeat(mode: int = 0) -> mavlink.MAVLink_heartbeat_message:
 async def test_an_impostor_vehicle_gets_no_reply_and_the_upload_reaches_the_real_vehicle():
     async with open_link("udpin://127.0.0.1:0", heartbeat_interval=0.2) as link:
         gcs = link.transport.local_address
-        with StubFleet([copter()], link=f"udpin://127.0.0.1:{gcs[1]}", ready_after=0.0,
-                       boot_time=0.0).run_in_thread() as fleet:
+        with StubFleet(
+            [copter()], link=f"udpin://127.0.0.1:{gcs[1]}", ready_after=0.0, boot_time=0.0
+        ).run_in_thread() as fleet:
             await link.wait_vehicle(1, timeout=30)
             impostor, fake = RawSocket(), StubEncoder(1, 1)
 
@@ -134,8 +140,9 @@ async def test_frames_claiming_to_be_the_gcs_do_not_touch_the_stub_mission(schem
 async def test_twenty_thousand_new_source_ports_leave_no_peer_and_raise_no_heartbeats():
     async with open_link("udpin://127.0.0.1:0", heartbeat_interval=0.2) as link:
         gcs = link.transport.local_address
-        with StubFleet([copter()], link=f"udpin://127.0.0.1:{gcs[1]}", ready_after=0.0,
-                       boot_time=0.0).run_in_thread() as fleet:
+        with StubFleet(
+            [copter()], link=f"udpin://127.0.0.1:{gcs[1]}", ready_after=0.0, boot_time=0.0
+        ).run_in_thread() as fleet:
             await link.wait_vehicle(1, timeout=30)
             stub = fleet.address()
             spoof_vehicle, spoof_gcs = StubEncoder(1, 1), StubEncoder(255, 190)
@@ -183,8 +190,9 @@ async def test_signed_vehicle_frames_replayed_from_a_new_socket_are_refused_by_t
     clock = WallClock()
     async with open_link("udpin://127.0.0.1:0", signing_key=KEY, wall_clock=clock) as link:
         gcs = link.transport.local_address
-        with StubFleet([copter()], link=f"udpin://127.0.0.1:{gcs[1]}", ready_after=0.0, boot_time=0.0,
-                       signing_key=KEY.secret).run_in_thread():
+        with StubFleet(
+            [copter()], link=f"udpin://127.0.0.1:{gcs[1]}", ready_after=0.0, boot_time=0.0, signing_key=KEY.secret
+        ).run_in_thread():
             captured: list[bytes] = []
             async with contextlib.aclosing(link.events()) as events:
                 async for ev in events:
@@ -200,6 +208,7 @@ async def test_signed_vehicle_frames_replayed_from_a_new_socket_are_refused_by_t
                 count = before.frames if before else 0
                 for _ in range(5):
                     replayer.send(captured[0], gcs)
+
                 def refused(count: int = count) -> bool:
                     r = link.signing.rejections(1).get(Rejection.REPLAY)
                     return r is not None and r.frames >= count + 5
@@ -217,8 +226,14 @@ async def test_signed_vehicle_frames_replayed_from_a_new_socket_are_refused_by_t
 
 async def test_signed_gcs_frames_replayed_to_the_stub_from_a_new_socket_are_refused():
     stub_clock = WallClock()
-    with StubFleet([copter()], link="udpout://127.0.0.1:0", ready_after=0.0, boot_time=0.0,
-                   signing_key=KEY.secret, wall_clock=stub_clock).run_in_thread() as fleet:
+    with StubFleet(
+        [copter()],
+        link="udpout://127.0.0.1:0",
+        ready_after=0.0,
+        boot_time=0.0,
+        signing_key=KEY.secret,
+        wall_clock=stub_clock,
+    ).run_in_thread() as fleet:
         stub = fleet.address()
         async with open_link(f"udpout://127.0.0.1:{stub[1]}", signing_key=KEY) as link:
             await link.wait_vehicle(1, timeout=30)
@@ -237,8 +252,9 @@ async def test_signed_gcs_frames_replayed_to_the_stub_from_a_new_socket_are_refu
                 done = endpoint.refused.get("replay", 0)
                 for f in clear:
                     replayer.send(f, stub)
-                await until(lambda done=done: endpoint.refused.get("replay", 0) >= done + len(clear),
-                            what="replays refused")
+                await until(
+                    lambda done=done: endpoint.refused.get("replay", 0) >= done + len(clear), what="replays refused"
+                )
                 assert len(fleet.state(1).mission) == 6
             await link.verify(1, mission)
             assert replayer.drain() == []
@@ -254,8 +270,9 @@ async def test_signed_upload_works_when_one_side_has_been_up_for_90_seconds(aged
     url = f"udpin://127.0.0.1:{port}"
     mission = items(5)
     if aged == "stub":
-        fleet = StubFleet([copter()], link=url, ready_after=0.0, boot_time=0.0, signing_key=KEY.secret,
-                          wall_clock=clock).run_in_thread()
+        fleet = StubFleet(
+            [copter()], link=url, ready_after=0.0, boot_time=0.0, signing_key=KEY.secret, wall_clock=clock
+        ).run_in_thread()
         try:
             await until(lambda: fleet.stats["sent"] >= 2, what="the stub signing frames")
             clock.offset = 0.0  # 90 s later, the GCS comes up
@@ -267,13 +284,15 @@ async def test_signed_upload_works_when_one_side_has_been_up_for_90_seconds(aged
             fleet.close()
         return
     async with open_link(url, signing_key=KEY, wall_clock=clock) as link:
-        with StubFleet([copter(2)], link=url, ready_after=0.0, boot_time=0.0, signing_key=KEY.secret,
-                       wall_clock=clock).run_in_thread():
+        with StubFleet(
+            [copter(2)], link=url, ready_after=0.0, boot_time=0.0, signing_key=KEY.secret, wall_clock=clock
+        ).run_in_thread():
             await link.wait_vehicle(2, timeout=30)
             await link.upload(2, mission)  # the GCS signs "90 s ago", to a stub that shares that past
         clock.offset = 0.0  # 90 s later, a vehicle the GCS has never met
-        with StubFleet([copter(1)], link=url, ready_after=0.0, boot_time=0.0,
-                       signing_key=KEY.secret).run_in_thread() as fleet:
+        with StubFleet(
+            [copter(1)], link=url, ready_after=0.0, boot_time=0.0, signing_key=KEY.secret
+        ).run_in_thread() as fleet:
             await link.wait_vehicle(1, timeout=30)
             await link.upload(1, mission)
             await link.verify(1, mission)
@@ -285,17 +304,22 @@ async def test_a_wrong_key_a_missing_key_and_an_unsigned_vehicle_are_named():
     # the GCS and the vehicle hold different keys
     async with open_link("udpin://127.0.0.1:0", signing_key=SigningKey.parse("not the vehicle's")) as link:
         port = link.transport.local_address[1]
-        with StubFleet([copter()], link=f"udpin://127.0.0.1:{port}", ready_after=0.0,
-                       signing_key=KEY.secret).run_in_thread():
+        with StubFleet(
+            [copter()], link=f"udpin://127.0.0.1:{port}", ready_after=0.0, signing_key=KEY.secret
+        ).run_in_thread():
             await until(lambda: link.signing.rejections(1), what="a refused frame")
-            with pytest.raises(SignatureRejected, match=r"^signature rejected: \d+ frame\(s\) of vehicle 1 from "
-                                                        r"127\.0\.0\.1:\d+ failed the MAVLink 2 signature check"):
+            with pytest.raises(
+                SignatureRejected,
+                match=r"^signature rejected: \d+ frame\(s\) of vehicle 1 from "
+                r"127\.0\.0\.1:\d+ failed the MAVLink 2 signature check",
+            ):
                 await link.wait_vehicle(1, timeout=0.5)
     # the vehicle signs, the GCS has no key: it hears the vehicle, the vehicle ignores it
     async with open_link("udpin://127.0.0.1:0", timeouts=quick) as link:
         port = link.transport.local_address[1]
-        with StubFleet([copter()], link=f"udpin://127.0.0.1:{port}", ready_after=0.0, boot_time=0.0,
-                       signing_key=KEY.secret).run_in_thread():
+        with StubFleet(
+            [copter()], link=f"udpin://127.0.0.1:{port}", ready_after=0.0, boot_time=0.0, signing_key=KEY.secret
+        ).run_in_thread():
             await link.wait_vehicle(1, timeout=30)
             with pytest.raises(UnsignedFrames, match="unsigned frames to a signed vehicle: vehicle 1 signs") as info:
                 await link.upload(1, items(3))
@@ -331,8 +355,12 @@ async def test_gcs_upload_fails_a_vehicle_another_address_claims_whoever_was_fir
     task = asyncio.get_running_loop().create_task(claim())
     try:
         with StubFleet.from_mission_file(path, speedup=10).run_in_thread():
-            results = await upload_fleet(mission, fleet_plan.items, wait=20,
-                                         timeouts=ProtocolTimeouts(ack_timeout=0.4, item_timeout=0.15, retries=3))
+            results = await upload_fleet(
+                mission,
+                fleet_plan.items,
+                wait=20,
+                timeouts=ProtocolTimeouts(ack_timeout=0.4, item_timeout=0.15, retries=3),
+            )
     finally:
         task.cancel()
         impostor.close()

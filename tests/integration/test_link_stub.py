@@ -26,14 +26,19 @@ def copter_items(n: int) -> list[MissionItem]:
 
 
 async def test_four_stub_vehicles_on_one_port_upload_and_verify_under_20_percent_loss():
-    specs = [VehicleSpec(kind=k, sysid=s, lat=LAT, lon=LON, alt=150.0)
-             for s, k in ((1, "copter"), (2, "copter"), (3, "rover"), (4, "rover"))]
-    faults = [F.ScheduledFault(at=0.0, vehicle=None, fault=F.PacketLoss(rate=0.2)),
-              F.ScheduledFault(at=0.0, vehicle=None, fault=F.Duplication(rate=0.1))]
+    specs = [
+        VehicleSpec(kind=k, sysid=s, lat=LAT, lon=LON, alt=150.0)
+        for s, k in ((1, "copter"), (2, "copter"), (3, "rover"), (4, "rover"))
+    ]
+    faults = [
+        F.ScheduledFault(at=0.0, vehicle=None, fault=F.PacketLoss(rate=0.2)),
+        F.ScheduledFault(at=0.0, vehicle=None, fault=F.Duplication(rate=0.1)),
+    ]
     async with open_link("udpin://127.0.0.1:0") as link:
         port = link.transport.local_address[1]
-        with StubFleet(specs, link=f"udpin://127.0.0.1:{port}", faults=faults, ardupilot_legacy=True,
-                       seed=3).run_in_thread() as fleet:
+        with StubFleet(
+            specs, link=f"udpin://127.0.0.1:{port}", faults=faults, ardupilot_legacy=True, seed=3
+        ).run_in_thread() as fleet:
             for s in (1, 2, 3, 4):
                 await link.wait_vehicle(s, timeout=30)
             assert [v.kind for v in link.registry.vehicles()] == ["copter", "copter", "rover", "rover"]
@@ -51,8 +56,9 @@ async def test_arm_refused_until_ready_then_modes_start_and_current_item():
     spec = VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON, alt=150.0)
     async with open_link("udpin://127.0.0.1:0") as link:
         port = link.transport.local_address[1]
-        with StubFleet([spec], link=f"udpin://127.0.0.1:{port}", speedup=5, ready_after=2.0,
-                       ardupilot_legacy=True).run_in_thread() as fleet:
+        with StubFleet(
+            [spec], link=f"udpin://127.0.0.1:{port}", speedup=5, ready_after=2.0, ardupilot_legacy=True
+        ).run_in_thread() as fleet:
             await link.wait_vehicle(1, timeout=30)
             await link.upload(1, copter_items(10))
             await link.set_mode(1, "GUIDED")

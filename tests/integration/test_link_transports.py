@@ -20,9 +20,16 @@ KEY = SigningKey.parse("elaia test passphrase")
 
 
 def heartbeat(enc: Encoder, mode: int = 0) -> bytes:
-    return enc.encode(mavlink.MAVLink_heartbeat_message(
-        mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
-        mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, mavlink.MAV_STATE_STANDBY, 3))
+    return enc.encode(
+        mavlink.MAVLink_heartbeat_message(
+            mavlink.MAV_TYPE_GROUND_ROVER,
+            mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+            mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+            mode,
+            mavlink.MAV_STATE_STANDBY,
+            3,
+        )
+    )
 
 
 def udp_socket() -> socket.socket:
@@ -51,8 +58,10 @@ async def test_udpin_routes_replies_to_each_vehicle_own_address():
         await until(lambda: link.registry.get(1) and link.registry.get(2))
         assert link.registry.get(2).mode == "HOLD"
         decoders = {sysid: Decoder() for sysid in socks}
-        link.send(mavlink.MAVLink_command_long_message(2, 1, mavlink.MAV_CMD_DO_PAUSE_CONTINUE, 0, 0, 0, 0, 0,
-                                                       0, 0, 0), sysid=2)
+        link.send(
+            mavlink.MAVLink_command_long_message(2, 1, mavlink.MAV_CMD_DO_PAUSE_CONTINUE, 0, 0, 0, 0, 0, 0, 0, 0),
+            sysid=2,
+        )
         got: dict[int, list] = {1: [], 2: []}
 
         def saw_gcs_heartbeats():
@@ -63,10 +72,15 @@ async def test_udpin_routes_replies_to_each_vehicle_own_address():
         await until(saw_gcs_heartbeats)
         hb = next(m for m in got[1] if m.get_type() == "HEARTBEAT")
         assert (hb.type, hb.autopilot, hb.get_srcSystem(), hb.get_srcComponent()) == (
-            mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 255, 190)
+            mavlink.MAV_TYPE_GCS,
+            mavlink.MAV_AUTOPILOT_INVALID,
+            255,
+            190,
+        )
         # commands reach only their vehicle's own address (each also gets its telemetry stream requests)
-        commands = {sysid: {(m.target_system, m.command) for m in got[sysid] if m.get_type() == "COMMAND_LONG"}
-                    for sysid in got}
+        commands = {
+            sysid: {(m.target_system, m.command) for m in got[sysid] if m.get_type() == "COMMAND_LONG"} for sysid in got
+        }
         assert (2, mavlink.MAV_CMD_DO_PAUSE_CONTINUE) in commands[2]
         assert all(target == sysid for sysid in got for target, _ in commands[sysid])
         assert (1, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL) in commands[1]
@@ -96,8 +110,9 @@ async def test_udpout_and_signing_both_ways():
         gcs_addr = link.transport.local_address
         # An unsigned vehicle and one with the wrong key are not heard; the right key is.
         vehicle_sock.sendto(heartbeat(Encoder(sysid=5, compid=1)), gcs_addr)
-        vehicle_sock.sendto(heartbeat(Encoder(sysid=6, compid=1, key=SigningKey.parse("wrong"),
-                                              wall_time=time.time())), gcs_addr)
+        vehicle_sock.sendto(
+            heartbeat(Encoder(sysid=6, compid=1, key=SigningKey.parse("wrong"), wall_time=time.time())), gcs_addr
+        )
         vehicle_sock.sendto(heartbeat(Encoder(sysid=7, compid=1, key=KEY, wall_time=time.time())), gcs_addr)
         await until(lambda: link.registry.get(7) is not None)
         await asyncio.sleep(0.1)

@@ -38,8 +38,17 @@ def tables(dry_run: str) -> dict[int, str]:
 
 
 def _fields(m) -> tuple:
-    return (m.get_type(), m.seq, m.frame, m.command, m.autocontinue, m.x, m.y, m.z,
-            *(str(getattr(m, f"param{i}")) for i in range(1, 5)))
+    return (
+        m.get_type(),
+        m.seq,
+        m.frame,
+        m.command,
+        m.autocontinue,
+        m.x,
+        m.y,
+        m.z,
+        *(str(getattr(m, f"param{i}")) for i in range(1, 5)),
+    )
 
 
 def sent_items(tlog_dir: Path) -> dict[int, list]:
@@ -109,14 +118,32 @@ def test_gcs_run_flies_the_saved_plan(tmp_path):
     plan = json.loads(saved.read_text())
     events = tmp_path / "run.jsonl"
     with StubFleet.from_mission_file(path, speedup=SCALE, ready_after=0.5).run_in_thread():
-        r = gcs("run", str(path), "--plan", str(saved), "--time-scale", str(SCALE), "--workers", "1", "--quiet",
-                "--journal", str(tmp_path / "j.sqlite"), "--events", str(events), "--max-seconds", "60", timeout=100)
+        r = gcs(
+            "run",
+            str(path),
+            "--plan",
+            str(saved),
+            "--time-scale",
+            str(SCALE),
+            "--workers",
+            "1",
+            "--quiet",
+            "--journal",
+            str(tmp_path / "j.sqlite"),
+            "--events",
+            str(events),
+            "--max-seconds",
+            "60",
+            timeout=100,
+        )
     assert r.returncode == 0, r.stderr[-2000:]
     lines = [json.loads(ln) for ln in events.read_text().splitlines()]
     first = next(ln for ln in lines if ln["type"] == "plan")
     assert first["version"] == 1 and first["objective"] == plan["objective"]
-    assert first["tasks"] == {t["task"]: {"recipe": t["recipe"], "start": t["start"], "end": t["end"],
-                                          "agents": sorted(t["agents"])} for t in plan["tasks"]}
+    assert first["tasks"] == {
+        t["task"]: {"recipe": t["recipe"], "start": t["start"], "end": t["end"], "agents": sorted(t["agents"])}
+        for t in plan["tasks"]
+    }
     assert [ln["status"] for ln in lines if ln["type"] == "finished"] == ["complete"]
 
 
@@ -132,7 +159,9 @@ def test_upload_json_reports_each_vehicle_and_its_dry_run_the_items(tmp_path):
         assert r.returncode == 0, r.stderr
         results = json.loads(r.stdout)  # nothing but the JSON on stdout: no progress bars
         assert [(x["vehicle"], x["ok"], x["verified"], x["error"]) for x in results] == [
-            ("a", True, True, None), ("c", True, True, None)]
+            ("a", True, True, None),
+            ("c", True, True, None),
+        ]
         for x in results:
             assert x["items"] == len(planned[x["sysid"]]) == len(fleet.state(x["sysid"]).mission)
 
@@ -149,4 +178,5 @@ def test_link_on_the_command_line_reaches_a_fleet_the_file_does_not_name(tmp_pat
         r = gcs("upload", str(elsewhere), "--json", "--wait", "20", "--link", f"all=udpin://127.0.0.1:{port}")
         assert r.returncode == 0, r.stderr
         assert [(x["vehicle"], x["link"], x["ok"]) for x in json.loads(r.stdout)] == [
-            (v, f"udpin://127.0.0.1:{port}", True) for v in "abcd"]
+            (v, f"udpin://127.0.0.1:{port}", True) for v in "abcd"
+        ]

@@ -39,9 +39,27 @@ class Gcs:
         self.tlog.mkdir()
         self.journal = tmp / "journal.sqlite"
         self.err = open(tmp / f"{name}.err", "w")  # noqa: SIM115 (closed in stop)
-        cmd = [sys.executable, "-m", "gcs.cli", "run", str(path), "--time-scale", str(SCALE), "--workers", "1",
-               "--quiet", "--journal", str(self.journal), "--events", str(self.events), "--tlog", str(self.tlog),
-               "--max-seconds", "60", *extra]
+        cmd = [
+            sys.executable,
+            "-m",
+            "gcs.cli",
+            "run",
+            str(path),
+            "--time-scale",
+            str(SCALE),
+            "--workers",
+            "1",
+            "--quiet",
+            "--journal",
+            str(self.journal),
+            "--events",
+            str(self.events),
+            "--tlog",
+            str(self.tlog),
+            "--max-seconds",
+            "60",
+            *extra,
+        ]
         self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=self.err)
 
     def lines(self) -> list[dict]:
@@ -210,7 +228,7 @@ def test_a_blocked_road_reroutes_the_rovers(faults_mission, tmp_path):
         d_mission = fleet.state(SYSID["d"]).mission
     assert (ev["vehicle"], ev["road"]) == ("d", ["ford", "ridge"])
     assert "d" in new["uploaded"]
-    bridge = (round(43.5650 + 250 / 111_320.0 * 1e0, 3))  # north 250 m of the origin
+    bridge = round(43.5650 + 250 / 111_320.0 * 1e0, 3)  # north 250 m of the origin
     lats = {round(it.x / 1e7, 3) for it in d_mission if it.command == mavlink.MAV_CMD_NAV_WAYPOINT}
     assert bridge in lats, "d goes round by the bridge"
     wire = gcs.wire()

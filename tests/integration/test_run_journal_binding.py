@@ -38,8 +38,19 @@ def write_journal(path: Path, mission_file: Path, *, epoch: float, clock: bool) 
     j = Journal(path, binding=Binding.of(mission_file, mission))
     j.begin(str(mission_file), epoch, SCALE)
     j.plan(1, 0.0, "initial plan", schedule, [], {v: digest(fleet.items[v]) for v in mission.vehicles})
-    j.save_state({"version": 1, "fired": {}, "done": [], "lost": [], "current": {}, "events": 0, "halted": [],
-                  "pending": None, "visited": {}})
+    j.save_state(
+        {
+            "version": 1,
+            "fired": {},
+            "done": [],
+            "lost": [],
+            "current": {},
+            "events": 0,
+            "halted": [],
+            "pending": None,
+            "visited": {},
+        }
+    )
     if clock:
         j.set_epoch(epoch)
     j.close()
@@ -70,7 +81,7 @@ def _damage_pages(p: Path) -> None:
     data = bytearray(p.read_bytes())
     page = 4096
     for i in range(page, len(data) - 8, 97):  # every page past the header page, in many places
-        data[i:i + 8] = b"\xde\xad\xbe\xef\xde\xad\xbe\xef"
+        data[i : i + 8] = b"\xde\xad\xbe\xef\xde\xad\xbe\xef"
     p.write_bytes(bytes(data))
 
 
@@ -98,28 +109,41 @@ CASES = {
     "damaged pages": (_damage_pages, "is damaged"),
     "not SQLite": (lambda p: p.write_bytes(b"PK\x03\x04 a zip, not a journal" * 100), "not an SQLite file"),
     "foreign schema": (None, "is not a gcs journal (a foreign SQLite schema: tables customers)"),
-    "malformed state JSON": (lambda p: _sql(p, "UPDATE state SET data = '{\"fired\": [1, 2'"),
-                             "the saved state is malformed JSON"),
-    "malformed plan JSON": (lambda p: _sql(p, "UPDATE plans SET schedule = '{\"tasks\": 3}'"),
-                            "plan version 1 is not a plan (KeyError"),
-    "a plan of unknown vehicles": (lambda p: _sql(p, "UPDATE plans SET schedule = replace(schedule, '\"c\"', '\"zz\"')"),
-                                   "names vehicles not in the fleet: zz"),
-    "state of a plan it lacks": (lambda p: _sql(p, "UPDATE state SET data = '{\"version\": 7}'"),
-                                 "the saved state is of plan version 7, which the journal does not hold"),
+    "malformed state JSON": (
+        lambda p: _sql(p, "UPDATE state SET data = '{\"fired\": [1, 2'"),
+        "the saved state is malformed JSON",
+    ),
+    "malformed plan JSON": (
+        lambda p: _sql(p, "UPDATE plans SET schedule = '{\"tasks\": 3}'"),
+        "plan version 1 is not a plan (KeyError",
+    ),
+    "a plan of unknown vehicles": (
+        lambda p: _sql(p, "UPDATE plans SET schedule = replace(schedule, '\"c\"', '\"zz\"')"),
+        "names vehicles not in the fleet: zz",
+    ),
+    "state of a plan it lacks": (
+        lambda p: _sql(p, "UPDATE state SET data = '{\"version\": 7}'"),
+        "the saved state is of plan version 7, which the journal does not hold",
+    ),
     "truncated": (lambda p: p.write_bytes(p.read_bytes()[: p.stat().st_size // 2]), "is damaged"),
-    "malformed failures": (lambda p: _sql(p, "UPDATE plans SET failures = '[{\"kind\": \"late\", \"why\": 1}]'"),
-                           "plan version 1 of the journal does not fit"),
+    "malformed failures": (
+        lambda p: _sql(p, 'UPDATE plans SET failures = \'[{"kind": "late", "why": 1}]\''),
+        "plan version 1 of the journal does not fit",
+    ),
     "older schema": (_old_schema, "was written by an older gcs, which did not bind a journal to its mission"),
-    "foreign application id": (lambda p: _sql(p, f"PRAGMA application_id = {APPLICATION_ID + 1}"),
-                               "is not a gcs journal"),
-    "newer schema": (lambda p: _sql(p, f"PRAGMA user_version = {SCHEMA_VERSION + 1}"),
-                     f"has journal schema {SCHEMA_VERSION + 1}; this gcs reads schema {SCHEMA_VERSION}"),
+    "foreign application id": (
+        lambda p: _sql(p, f"PRAGMA application_id = {APPLICATION_ID + 1}"),
+        "is not a gcs journal",
+    ),
+    "newer schema": (
+        lambda p: _sql(p, f"PRAGMA user_version = {SCHEMA_VERSION + 1}"),
+        f"has journal schema {SCHEMA_VERSION + 1}; this gcs reads schema {SCHEMA_VERSION}",
+    ),
 }
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_a_journal_that_is_not_this_missions_is_refused_and_nothing_is_sent(fleet_holding_a_mission, tmp_path,
-                                                                            case):
+def test_a_journal_that_is_not_this_missions_is_refused_and_nothing_is_sent(fleet_holding_a_mission, tmp_path, case):
     fleet, path = fleet_holding_a_mission
     journal = tmp_path / "j.sqlite"
     if case == "another mission":
@@ -138,8 +162,22 @@ def test_a_journal_that_is_not_this_missions_is_refused_and_nothing_is_sent(flee
     received = fleet.stats["received"]
     tlog = tmp_path / "tlog"
     tlog.mkdir()
-    r = gcs("run", str(path), "--resume", "--journal", str(journal), "--tlog", str(tlog), "--workers", "1",
-            "--quiet", "--time-scale", str(SCALE), "--wait", "5")
+    r = gcs(
+        "run",
+        str(path),
+        "--resume",
+        "--journal",
+        str(journal),
+        "--tlog",
+        str(tlog),
+        "--workers",
+        "1",
+        "--quiet",
+        "--time-scale",
+        str(SCALE),
+        "--wait",
+        "5",
+    )
     assert r.returncode == 2, r.stderr
     assert "Traceback" not in r.stderr
     (line,) = r.stderr.splitlines()  # one line, naming the journal and why
@@ -160,8 +198,9 @@ def test_a_fresh_run_does_not_write_over_another_programs_database(fleet_holding
     received = fleet.stats["received"]
     r = gcs("run", str(path), "--journal", str(db), "--workers", "1", "--quiet", "--time-scale", str(SCALE))
     assert r.returncode == 2, r.stderr
-    assert r.stderr.strip().endswith("is not a gcs journal (another program's SQLite database: tables customers); "
-                                     "refusing to write over it")
+    assert r.stderr.strip().endswith(
+        "is not a gcs journal (another program's SQLite database: tables customers); refusing to write over it"
+    )
     assert db.read_bytes() == data
     assert fleet.stats["received"] == received
 

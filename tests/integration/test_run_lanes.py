@@ -23,7 +23,11 @@ def test_a_copter_photographs_and_relays_at_once_and_the_mission_completes(tmp_p
     mine = [r for r in gcs.of("firing") if "a" in r["vehicles"]]
     # the fork as photo begins, relay begins while photo runs, photo ends, the join as relay ends
     assert [(r["started"], r["finished"]) for r in mine[1:]] == [
-        (["photo"], []), (["relay"], []), ([], ["photo"]), ([], ["relay"])], mine
+        (["photo"], []),
+        (["relay"], []),
+        ([], ["photo"]),
+        ([], ["relay"]),
+    ], mine
     assert [r["planned"] for r in mine] == sorted(r["planned"] for r in mine)
     assert gcs.of("finished")[-1]["status"] == "complete"
     assert reached, "the stub copter reached its items"

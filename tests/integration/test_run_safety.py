@@ -39,8 +39,23 @@ class Run:
     def __init__(self, path: Path, tmp: Path, *extra: str) -> None:
         self.out_path, self.err_path = tmp / "run.out", tmp / "run.err"
         self.out, self.err = open(self.out_path, "w"), open(self.err_path, "w")  # noqa: SIM115 (closed in finish)
-        cmd = [sys.executable, "-m", "gcs.cli", "run", str(path), "--time-scale", str(SCALE), "--workers", "1",
-               "--quiet", "--journal", str(tmp / "journal.sqlite"), "--max-seconds", "90", *extra]
+        cmd = [
+            sys.executable,
+            "-m",
+            "gcs.cli",
+            "run",
+            str(path),
+            "--time-scale",
+            str(SCALE),
+            "--workers",
+            "1",
+            "--quiet",
+            "--journal",
+            str(tmp / "journal.sqlite"),
+            "--max-seconds",
+            "90",
+            *extra,
+        ]
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=self.out, stderr=self.err)
 
     def lines(self) -> list[dict]:
@@ -104,8 +119,13 @@ def test_ctrl_c_makes_the_fleet_safe_reports_it_and_writes_a_final_finished_reco
         err = run.stderr()
         lines = run.lines()
         # copters in the air return home (and land and disarm there); the rovers hold and are disarmed
-        wait(lambda: {fleet.state(s).mode_name for s in (1, 2)} <= {"RTL", "LAND"} or
-             not any(fleet.state(s).armed for s in (1, 2)), what="copters RTL")
+        wait(
+            lambda: (
+                {fleet.state(s).mode_name for s in (1, 2)} <= {"RTL", "LAND"}
+                or not any(fleet.state(s).armed for s in (1, 2))
+            ),
+            what="copters RTL",
+        )
         states = fleet.states()
     assert rc == 130, err[-2000:]
     assert held["vehicles"] == [{"vehicle": "c", "command": "hold", "ok": True, "done": "mode HOLD"}]
@@ -175,8 +195,11 @@ def test_a_failed_start_leaves_no_vehicle_armed(faults_mission, tmp_path):
         run = Run(faults_mission, tmp_path, "--arm-timeout", "2", "--tlog", str(tlog))
         rc = run.finish()
         lines, err = run.lines(), run.stderr()
-        wait(lambda: not any(st.armed for st in fleet.states().values()), timeout=60,
-             what="every vehicle disarmed (copters land from RTL)")
+        wait(
+            lambda: not any(st.armed for st in fleet.states().values()),
+            timeout=60,
+            what="every vehicle disarmed (copters land from RTL)",
+        )
         states = fleet.states()
     assert rc == 1, err[-2000:]
     assert "Arm: Hardware safety switch" in err  # the vehicle's own reason
@@ -220,9 +243,26 @@ def test_a_refused_upload_is_not_started_and_the_repair_plans_without_it(faults_
 def test_stdin_is_not_read_from_dev_null_and_tlog_dir_is_made(faults_mission, tmp_path):
     tlog = tmp_path / "no" / "such" / "dir"
     with stub(faults_mission):
-        up = subprocess.run([sys.executable, "-m", "gcs.cli", "upload", str(faults_mission), "--workers", "1",
-                             "--quiet", "--tlog", str(tlog), "--vehicle", "c"],
-                            capture_output=True, text=True, timeout=90, stdin=subprocess.DEVNULL)
+        up = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "gcs.cli",
+                "upload",
+                str(faults_mission),
+                "--workers",
+                "1",
+                "--quiet",
+                "--tlog",
+                str(tlog),
+                "--vehicle",
+                "c",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=90,
+            stdin=subprocess.DEVNULL,
+        )
     assert up.returncode == 0, up.stderr
     assert [p.suffix for p in tlog.iterdir()] == [".tlog"] and next(tlog.iterdir()).stat().st_size > 0
 
@@ -289,8 +329,9 @@ def test_an_address_claiming_a_vehicle_is_reported_and_accepted_only_by_the_oper
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", 0))
     stranger = sock.getsockname()[1]
-    beat = impostor.heartbeat_encode(mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0,
-                                     mavlink.MAV_STATE_STANDBY).pack(impostor)
+    beat = impostor.heartbeat_encode(
+        mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, mavlink.MAV_STATE_STANDBY
+    ).pack(impostor)
     try:
         with stub(path):
             run = Run(path, tmp_path)

@@ -39,24 +39,28 @@ def test_the_stub_keeps_its_key_off_the_command_line_and_gcs_upload_names_a_wron
     wrong.write_text("b7" * 32)
     env = {k: v for k, v in os.environ.items() if k != "ELAIA_SIGNING_KEY"}
     env["PYTHONPATH"] = str(REPO)
-    stub = subprocess.Popen([sys.executable, "-m", "sitl_stub", str(path), "--speedup", "10",
-                             "--signing-key", str(key_file)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=env)
+    stub = subprocess.Popen(
+        [sys.executable, "-m", "sitl_stub", str(path), "--speedup", "10", "--signing-key", str(key_file)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     try:
         _heard(stub, "running at speedup")
         cmdline = Path(f"/proc/{stub.pid}/cmdline").read_bytes().decode()
         secret = SigningKey.parse(PASSPHRASE).secret.hex()
         assert str(key_file) in cmdline and PASSPHRASE not in cmdline and secret not in cmdline
         cli = [sys.executable, "-m", "gcs.cli", "upload", str(path), "--workers", "1", "--wait", "5"]
-        r = subprocess.run([*cli, "--signing-key", str(wrong)], capture_output=True, text=True, env=env,
-                           timeout=120)
+        r = subprocess.run([*cli, "--signing-key", str(wrong)], capture_output=True, text=True, env=env, timeout=120)
         assert r.returncode == 1 and "Traceback" not in r.stderr, r.stdout + r.stderr
         assert r.stdout.count("signature rejected: ") == 4, r.stdout  # each vehicle, by name
         assert "no heartbeat" not in r.stdout
         r = subprocess.run(cli, capture_output=True, text=True, env=env, timeout=120)  # no key at all
         assert r.returncode == 1 and r.stdout.count("unsigned frames to a signed vehicle") == 4, r.stdout
-        r = subprocess.run(cli, capture_output=True, text=True, env={**env, "ELAIA_SIGNING_KEY": PASSPHRASE},
-                           timeout=120)
+        r = subprocess.run(
+            cli, capture_output=True, text=True, env={**env, "ELAIA_SIGNING_KEY": PASSPHRASE}, timeout=120
+        )
         assert r.returncode == 0, r.stdout + r.stderr
         lines = [ln.split() for ln in r.stdout.splitlines()[2:6]]
         assert [(ln[0], ln[-1]) for ln in lines] == [("a", "yes"), ("b", "yes"), ("c", "yes"), ("d", "yes")]
@@ -68,8 +72,23 @@ def test_the_stub_keeps_its_key_off_the_command_line_and_gcs_upload_names_a_wron
 def test_a_key_given_on_the_stub_command_line_is_refused_without_being_echoed():
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     secret = "c4" * 32
-    r = subprocess.run([sys.executable, "-m", "sitl_stub", "--vehicle", "copter:1", "--link", "udpin://127.0.0.1:9",
-                        "--signing-key", secret], capture_output=True, text=True, env=env, timeout=30)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sitl_stub",
+            "--vehicle",
+            "copter:1",
+            "--link",
+            "udpin://127.0.0.1:9",
+            "--signing-key",
+            secret,
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=30,
+    )
     assert r.returncode == 2 and "a file holding the key" in r.stderr and "ps" in r.stderr
     assert secret not in r.stdout + r.stderr
 

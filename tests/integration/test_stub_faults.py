@@ -30,9 +30,13 @@ M = mavlink
 
 
 async def rover_fleet(gcs: MavPeer, speedup: float = 10.0, **kw) -> StubFleet:
-    fleet = StubFleet([VehicleSpec(kind="rover", sysid=3, lat=LAT, lon=LON, speed=4.0,
-                                   services=("cam_eo", "marker"))],
-                      link=f"udpin://127.0.0.1:{gcs.port}", speedup=speedup, ready_after=0.0, **kw)
+    fleet = StubFleet(
+        [VehicleSpec(kind="rover", sysid=3, lat=LAT, lon=LON, speed=4.0, services=("cam_eo", "marker"))],
+        link=f"udpin://127.0.0.1:{gcs.port}",
+        speedup=speedup,
+        ready_after=0.0,
+        **kw,
+    )
     await fleet.start()
     await gcs.booted(3)
     gcs.ask(3, "GLOBAL_POSITION_INT", "SYS_STATUS")  # nothing but heartbeats comes unasked
@@ -138,7 +142,8 @@ async def test_blocked_way_and_reboot_from_a_scenario_file(tmp_path):
     scenario.write_text(
         "faults:\n"
         "  - {at: 0, vehicle: 3, kind: blocked_way, seq: 2, short_m: 8}\n"
-        "  - {at: 1000000, vehicle: all, kind: reboot}\n")
+        "  - {at: 1000000, vehicle: all, kind: reboot}\n"
+    )
     faults = load_scenario(scenario)
     assert [type(f.fault).__name__ for f in faults] == ["BlockedWay", "Reboot"]
     async with await MavPeer.bind() as gcs:
@@ -151,8 +156,9 @@ async def test_blocked_way_and_reboot_from_a_scenario_file(tmp_path):
             before = (await gcs.recv("GLOBAL_POSITION_INT", from_(3))).time_boot_ms
             fleet.inject(3, Reboot(silent_s=1.0))
             since = len(gcs.received)
-            await gcs.recv("HEARTBEAT", lambda m: from_(3, 1)(m) and m.system_status != M.MAV_STATE_CALIBRATING,
-                           since=since)
+            await gcs.recv(
+                "HEARTBEAT", lambda m: from_(3, 1)(m) and m.system_status != M.MAV_STATE_CALIBRATING, since=since
+            )
             await fleet.wait_until(lambda f: f.state(3).ready)
             gcs.ask(3, "GLOBAL_POSITION_INT")  # a rebooted vehicle has forgotten what it was asked
             after = await gcs.recv("GLOBAL_POSITION_INT", from_(3))

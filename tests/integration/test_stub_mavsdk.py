@@ -28,8 +28,21 @@ def mission(sysid_home: tuple[float, float, float]) -> list[MissionItem]:
     wp1, wp2 = offset(lat, lon, 60.0, 0.0), offset(lat, lon, 60.0, 60.0)
 
     def it(seq, frame, cmd, x=0, y=0, z=0.0, current=0, p1=0.0):
-        return MissionItem(seq=seq, frame=frame, command=cmd, current=current, autocontinue=1,
-                           param1=p1, param2=0.0, param3=0.0, param4=0.0, x=x, y=y, z=z, mission_type=0)
+        return MissionItem(
+            seq=seq,
+            frame=frame,
+            command=cmd,
+            current=current,
+            autocontinue=1,
+            param1=p1,
+            param2=0.0,
+            param3=0.0,
+            param4=0.0,
+            x=x,
+            y=y,
+            z=z,
+            mission_type=0,
+        )
 
     rel = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
     return [
@@ -42,8 +55,24 @@ def mission(sysid_home: tuple[float, float, float]) -> list[MissionItem]:
 
 
 def fields(items) -> list[tuple]:
-    return [(i.seq, i.frame, i.command, i.current, i.autocontinue, i.param1, i.param2, i.param3,
-             i.param4, i.x, i.y, round(i.z, 3), i.mission_type) for i in items]
+    return [
+        (
+            i.seq,
+            i.frame,
+            i.command,
+            i.current,
+            i.autocontinue,
+            i.param1,
+            i.param2,
+            i.param3,
+            i.param4,
+            i.x,
+            i.y,
+            round(i.z, 3),
+            i.mission_type,
+        )
+        for i in items
+    ]
 
 
 def as_ardupilot_keeps(items) -> list[tuple]:
@@ -71,8 +100,12 @@ async def gcs(port: int) -> Mavsdk:
 
 
 async def test_mavsdk_uploads_downloads_identical_starts_and_sees_progress():
-    fleet = StubFleet([VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON, alt=ALT)],
-                      link="udpout://127.0.0.1:0", speedup=20.0, ready_after=1.0)
+    fleet = StubFleet(
+        [VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON, alt=ALT)],
+        link="udpout://127.0.0.1:0",
+        speedup=20.0,
+        ready_after=1.0,
+    )
     async with fleet:
         sdk = await gcs(fleet.address()[1])
         try:
@@ -111,8 +144,10 @@ async def test_mavsdk_uploads_downloads_identical_starts_and_sees_progress():
 
 
 async def test_mavsdk_sees_several_vehicles_on_one_port_and_routes_by_sysid():
-    specs = [VehicleSpec(kind=k, sysid=s, lat=LAT, lon=LON + 1e-4 * s, alt=ALT)
-             for k, s in (("copter", 1), ("copter", 2), ("rover", 3))]
+    specs = [
+        VehicleSpec(kind=k, sysid=s, lat=LAT, lon=LON + 1e-4 * s, alt=ALT)
+        for k, s in (("copter", 1), ("copter", 2), ("rover", 3))
+    ]
     fleet = StubFleet(specs, link="udpout://127.0.0.1:0", speedup=5.0, ready_after=0.0)
     async with fleet:
         sdk = await gcs(fleet.address()[1])
@@ -141,8 +176,11 @@ async def test_mavsdk_sees_several_vehicles_on_one_port_and_routes_by_sysid():
 
 async def test_mavsdk_also_answers_the_legacy_mission_request_of_ardupilot_mode():
     # Measured with mavsdk 4.1.0: it answers MISSION_REQUEST (msg 40) with MISSION_ITEM_INT.
-    fleet = StubFleet([VehicleSpec(kind="rover", sysid=7, lat=LAT, lon=LON, alt=ALT)],
-                      link="udpout://127.0.0.1:0", ardupilot_legacy=True)
+    fleet = StubFleet(
+        [VehicleSpec(kind="rover", sysid=7, lat=LAT, lon=LON, alt=ALT)],
+        link="udpout://127.0.0.1:0",
+        ardupilot_legacy=True,
+    )
     sent: list[str] = []
     server = fleet.vehicles[7].protocol
     original = server._request

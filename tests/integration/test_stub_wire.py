@@ -31,16 +31,20 @@ REPO = Path(__file__).resolve().parents[2]
 PAPER = REPO / "missions" / "examples" / "paper.yaml"
 
 
-def items_for(target: int, legs: list[tuple[float, float]], alt: float = 20.0,
-              takeoff: bool = True) -> list[mavlink.MAVLink_message]:
+def items_for(
+    target: int, legs: list[tuple[float, float]], alt: float = 20.0, takeoff: bool = True
+) -> list[mavlink.MAVLink_message]:
     rel = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
     out = [M.MAVLink_mission_item_int_message(target, 1, 0, 0, 16, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0)]
     if takeoff:
         out.append(M.MAVLink_mission_item_int_message(target, 1, len(out), rel, 22, 0, 1, 0, 0, 0, 0, 0, 0, alt, 0))
     for east, north in legs:
         lat, lon = offset(LAT, LON, east, north)
-        out.append(M.MAVLink_mission_item_int_message(target, 1, len(out), rel, 16, 0, 1, 0, 0, 0, 0,
-                                                      round(lat * 1e7), round(lon * 1e7), alt, 0))
+        out.append(
+            M.MAVLink_mission_item_int_message(
+                target, 1, len(out), rel, 16, 0, 1, 0, 0, 0, 0, round(lat * 1e7), round(lon * 1e7), alt, 0
+            )
+        )
     return out
 
 
@@ -50,9 +54,11 @@ def from_(sysid: int, compid: int | None = None):
 
 async def test_vehicles_share_one_gcs_port_with_distinct_sysids_and_are_routed_by_target():
     async with await MavPeer.bind() as gcs:
-        specs = [VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON, services=("cam_ir", "cam_eo")),
-                 VehicleSpec(kind="copter", sysid=2, lat=LAT, lon=LON),
-                 VehicleSpec(kind="rover", sysid=3, lat=LAT, lon=LON, services=("marker",))]
+        specs = [
+            VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON, services=("cam_ir", "cam_eo")),
+            VehicleSpec(kind="copter", sysid=2, lat=LAT, lon=LON),
+            VehicleSpec(kind="rover", sysid=3, lat=LAT, lon=LON, services=("marker",)),
+        ]
         async with StubFleet(specs, link=f"udpin://127.0.0.1:{gcs.port}", speedup=5.0, ready_after=0.0):
             for sysid in (1, 2, 3):
                 await gcs.recv("HEARTBEAT", from_(sysid, 1), since=0)
@@ -72,8 +78,12 @@ async def test_vehicles_share_one_gcs_port_with_distinct_sysids_and_are_routed_b
 
 async def test_copter_flies_a_mission_to_the_end_in_accelerated_time():
     async with await MavPeer.bind() as gcs:
-        fleet = StubFleet([VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON, speed=10.0)],
-                          link=f"udpin://127.0.0.1:{gcs.port}", speedup=40.0, ready_after=2.0)
+        fleet = StubFleet(
+            [VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON, speed=10.0)],
+            link=f"udpin://127.0.0.1:{gcs.port}",
+            speedup=40.0,
+            ready_after=2.0,
+        )
         async with fleet:
             await gcs.booted(1)
             gcs.ask(1, "GLOBAL_POSITION_INT", "MISSION_CURRENT")  # ArduPilot sends them only when asked
@@ -94,7 +104,11 @@ async def test_copter_flies_a_mission_to_the_end_in_accelerated_time():
             assert reached == list(range(1, land))
             since = len(gcs.received)
             done = await gcs.recv("MISSION_CURRENT", since=since)
-            assert (done.seq, done.mission_state, done.total) == (1, M.MISSION_STATE_ACTIVE, land)  # total excludes home
+            assert (done.seq, done.mission_state, done.total) == (
+                1,
+                M.MISSION_STATE_ACTIVE,
+                land,
+            )  # total excludes home
             # 800 m at 10 m/s plus climb and descent is ~110 s simulated: a few seconds of wall time
             assert wall < 20.0
             pos = gcs.of("GLOBAL_POSITION_INT", from_(1))[-1]
@@ -103,8 +117,11 @@ async def test_copter_flies_a_mission_to_the_end_in_accelerated_time():
 
 async def test_ardupilot_legacy_option_requests_items_with_mission_request():
     async with await MavPeer.bind() as gcs:
-        fleet = StubFleet([VehicleSpec(kind="rover", sysid=5, lat=LAT, lon=LON)],
-                          link=f"udpin://127.0.0.1:{gcs.port}", ardupilot_legacy=True)
+        fleet = StubFleet(
+            [VehicleSpec(kind="rover", sysid=5, lat=LAT, lon=LON)],
+            link=f"udpin://127.0.0.1:{gcs.port}",
+            ardupilot_legacy=True,
+        )
         async with fleet:
             await gcs.booted(5)
             items = items_for(5, [(10.0, 0.0), (20.0, 0.0)], takeoff=False)
@@ -132,11 +149,20 @@ async def test_tcp_link_serves_mavlink_like_sitl_on_5760(caplog):
 
 async def test_signing_signs_everything_and_ignores_unsigned_or_wrongly_signed():
     key = bytes(range(32))
-    async with await MavPeer.bind(key=key) as good, await MavPeer.bind() as plain, \
-            await MavPeer.bind(key=bytes(32)) as wrong:
-        fleets = [StubFleet([VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON)],
-                            link=f"udpin://127.0.0.1:{p.port}", signing_key=key.hex(), ready_after=0.0)
-                  for p in (good, plain, wrong)]
+    async with (
+        await MavPeer.bind(key=key) as good,
+        await MavPeer.bind() as plain,
+        await MavPeer.bind(key=bytes(32)) as wrong,
+    ):
+        fleets = [
+            StubFleet(
+                [VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON)],
+                link=f"udpin://127.0.0.1:{p.port}",
+                signing_key=key.hex(),
+                ready_after=0.0,
+            )
+            for p in (good, plain, wrong)
+        ]
         for f in fleets:
             await f.start()
         try:
@@ -177,8 +203,13 @@ async def test_mission_file_vehicles_start_at_their_points_on_their_links():
 
 def test_run_in_thread_for_synchronous_callers():
     before = threading.active_count()
-    fleet = StubFleet([VehicleSpec(kind="rover", sysid=4, lat=LAT, lon=LON)],
-                      link="udpout://127.0.0.1:0", speedup=10.0, ready_after=0.0, boot_time=0.0)
+    fleet = StubFleet(
+        [VehicleSpec(kind="rover", sysid=4, lat=LAT, lon=LON)],
+        link="udpout://127.0.0.1:0",
+        speedup=10.0,
+        ready_after=0.0,
+        boot_time=0.0,
+    )
     with fleet.run_in_thread():  # `with fleet:` alone starts it as well
         assert threading.active_count() == before + 1
         host, port = fleet.address()
@@ -205,9 +236,25 @@ async def test_command_line_runs_vehicles_and_stops_cleanly_on_ctrl_c(tmp_path):
     async with await MavPeer.bind() as gcs:
         env = {**os.environ, "PYTHONPATH": str(REPO)}
         proc = subprocess.Popen(
-            [sys.executable, "-m", "sitl_stub", "--vehicle", "copter:7", "--vehicle", "rover:8:cam_eo",
-             "--link", f"udpin://127.0.0.1:{gcs.port}", "--speedup", "5"],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+            [
+                sys.executable,
+                "-m",
+                "sitl_stub",
+                "--vehicle",
+                "copter:7",
+                "--vehicle",
+                "rover:8:cam_eo",
+                "--link",
+                f"udpin://127.0.0.1:{gcs.port}",
+                "--speedup",
+                "5",
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+            cwd=tmp_path,
+        )
         try:
             await gcs.recv("HEARTBEAT", from_(7, 1), since=0, timeout=30)
             await gcs.recv("HEARTBEAT", from_(8, 100), since=0, timeout=30)
@@ -222,22 +269,31 @@ def test_command_line_rejects_bad_input_with_a_message(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("origin: {lat: 1, lon: 2}\nvehicles: {x: {kind: boat, sysid: 1, link: 'udpin://127.0.0.1:1'}}\n")
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    for args in ([str(bad)], ["--vehicle", "copter:1", "--link", "serial:///dev/x"],
-                 ["--vehicle", "copter:1", "--link", "udpin://127.0.0.1:9", "--signing-key", "secret-not-hex"],
-                 [str(tmp_path / "missing.yaml")]):
-        r = subprocess.run([sys.executable, "-m", "sitl_stub", *args], capture_output=True, text=True,
-                           env=env, timeout=30)
+    for args in (
+        [str(bad)],
+        ["--vehicle", "copter:1", "--link", "serial:///dev/x"],
+        ["--vehicle", "copter:1", "--link", "udpin://127.0.0.1:9", "--signing-key", "secret-not-hex"],
+        [str(tmp_path / "missing.yaml")],
+    ):
+        r = subprocess.run(
+            [sys.executable, "-m", "sitl_stub", *args], capture_output=True, text=True, env=env, timeout=30
+        )
         assert r.returncode == 2 and r.stderr.startswith("sitl-stub: error:") and "Traceback" not in r.stderr
         assert "secret-not-hex" not in r.stderr + r.stdout  # a key is never echoed
-    assert "vehicles.x.kind" in subprocess.run([sys.executable, "-m", "sitl_stub", str(bad)],
-                                               capture_output=True, text=True, env=env).stderr
+    assert (
+        "vehicles.x.kind"
+        in subprocess.run([sys.executable, "-m", "sitl_stub", str(bad)], capture_output=True, text=True, env=env).stderr
+    )
 
 
 async def test_garbage_and_broken_packets_are_counted_and_the_vehicle_carries_on():
     rng = random.Random(3)
     async with await MavPeer.bind() as gcs:
-        fleet = StubFleet([VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON)],
-                          link=f"udpin://127.0.0.1:{gcs.port}", ready_after=0.0)
+        fleet = StubFleet(
+            [VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON)],
+            link=f"udpin://127.0.0.1:{gcs.port}",
+            ready_after=0.0,
+        )
         async with fleet:
             await gcs.booted(1)
             good = Encoder(255, 190).encode(M.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
@@ -256,8 +312,10 @@ async def test_garbage_and_broken_packets_are_counted_and_the_vehicle_carries_on
 
 async def test_one_fleet_on_several_links_keeps_each_vehicle_on_its_own():
     async with await MavPeer.bind() as gcs_a, await MavPeer.bind() as gcs_b:
-        specs = [VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON, link=f"udpin://127.0.0.1:{gcs_a.port}"),
-                 VehicleSpec(kind="rover", sysid=2, lat=LAT, lon=LON, link=f"udpin://127.0.0.1:{gcs_b.port}")]
+        specs = [
+            VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON, link=f"udpin://127.0.0.1:{gcs_a.port}"),
+            VehicleSpec(kind="rover", sysid=2, lat=LAT, lon=LON, link=f"udpin://127.0.0.1:{gcs_b.port}"),
+        ]
         async with StubFleet(specs, speedup=5.0):
             await gcs_a.recv("HEARTBEAT", from_(1, 1), since=0)
             await gcs_b.recv("HEARTBEAT", from_(2, 1), since=0)

@@ -47,15 +47,21 @@ def test_fence_and_rally_go_to_every_vehicle_that_has_them_verified(tmp_path):
     assert len(mission.fence_of("c")) == 1 and mission.fence_of("d") == ()
     fp = prepare(mission, plan(mission, PlannerConfig(workers=1, seed=0)))
     with StubFleet.from_mission_file(path, speedup=10).run_in_thread() as fleet:
-        r = subprocess.run([sys.executable, "-m", "gcs.cli", "upload", str(path), "--workers", "1", "--json"],
-                           capture_output=True, text=True, timeout=120)
+        r = subprocess.run(
+            [sys.executable, "-m", "gcs.cli", "upload", str(path), "--workers", "1", "--json"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         states = {name: fleet.state(v.sysid) for name, v in mission.vehicles.items()}
 
         async def totals():  # what the stub says it holds, as ArduPilot SITL says it (tests/sitl)
             async with open_link(mission.vehicles["a"].link) as link:
                 await link.wait_vehicle(1, timeout=10)
-                return {n: await read_params(link, v.sysid, ("FENCE_TOTAL", "RALLY_TOTAL"))
-                        for n, v in mission.vehicles.items()}
+                return {
+                    n: await read_params(link, v.sysid, ("FENCE_TOTAL", "RALLY_TOTAL"))
+                    for n, v in mission.vehicles.items()
+                }
 
         params = asyncio.run(totals())
     assert r.returncode == 1, r.stdout + r.stderr
@@ -80,9 +86,29 @@ def test_fence_and_rally_go_to_every_vehicle_that_has_them_verified(tmp_path):
 
 def _run(path, tmp_path, name: str):
     events = tmp_path / f"{name}.jsonl"
-    r = subprocess.run([sys.executable, "-m", "gcs.cli", "run", str(path), "--time-scale", "20", "--workers", "1",
-                        "--quiet", "--journal", str(tmp_path / f"{name}.sqlite"), "--events", str(events),
-                        "--max-seconds", "60"], capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "gcs.cli",
+            "run",
+            str(path),
+            "--time-scale",
+            "20",
+            "--workers",
+            "1",
+            "--quiet",
+            "--journal",
+            str(tmp_path / f"{name}.sqlite"),
+            "--events",
+            str(events),
+            "--max-seconds",
+            "60",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     return r, [json.loads(ln) for ln in events.read_text().splitlines()] if events.exists() else []
 
 
@@ -101,17 +127,20 @@ def test_gcs_run_puts_each_vehicle_s_fence_on_board_before_it_starts_and_starts_
     assert all(len(f) == 5 for f in fences.values())
     assert records[-1]["type"] == "finished" and records[-1]["status"] == "complete"
     # every vehicle refuses its fence (too many vertices): none has what the plan needs on board, none starts
-    ring = ", ".join(f"[{43.565 + 0.008 * math.sin(k / 12):.7f}, {1.474 + 0.011 * math.cos(k / 12):.7f}]"
-                     for k in range(75))
+    ring = ", ".join(
+        f"[{43.565 + 0.008 * math.sin(k / 12):.7f}, {1.474 + 0.011 * math.cos(k / 12):.7f}]" for k in range(75)
+    )
     lines = path.read_text().splitlines(keepends=True)
     at = next(i for i, ln in enumerate(lines) if ln.startswith("    polygon: [[43.56410"))
     big = tmp_path / "big.yaml"
-    big.write_text("".join([*lines[:at], f"    polygon: [{ring}]\n", *lines[at + 1:]]))
+    big.write_text("".join([*lines[:at], f"    polygon: [{ring}]\n", *lines[at + 1 :]]))
     with StubFleet.from_mission_file(big, speedup=20).run_in_thread() as fleet:
         r, _ = _run(big, tmp_path, "big")
         armed = [fleet.state(v.sysid).armed for v in mission.vehicles.values()]
     assert r.returncode != 0 and armed == [False] * 4
     assert "no vehicle has the plan's mission on board" in r.stderr + r.stdout
-    assert "a: fence upload failed: mission rejected: vehicle 1 rejected the mission: MAV_MISSION_NO_SPACE" in \
-        r.stderr + r.stdout
+    assert (
+        "a: fence upload failed: mission rejected: vehicle 1 rejected the mission: MAV_MISSION_NO_SPACE"
+        in r.stderr + r.stdout
+    )
     assert "Traceback" not in r.stderr

@@ -36,8 +36,12 @@ def _same_on_vehicle(items, stored) -> bool:
 def test_gcs_upload_cli_uploads_and_verifies_every_vehicle(paper_on_port):
     path, _ = paper_on_port
     with StubFleet.from_mission_file(path, speedup=10).run_in_thread() as fleet:
-        r = subprocess.run([sys.executable, "-m", "gcs.cli", "upload", str(path), "--workers", "1"],
-                           capture_output=True, text=True, timeout=120)
+        r = subprocess.run(
+            [sys.executable, "-m", "gcs.cli", "upload", str(path), "--workers", "1"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert r.returncode == 0, r.stdout + r.stderr
         assert "Traceback" not in r.stderr
         lines = [ln.split() for ln in r.stdout.splitlines()[2:6]]
@@ -49,14 +53,19 @@ def test_gcs_upload_cli_uploads_and_verifies_every_vehicle(paper_on_port):
 
 
 def test_a_vehicle_that_never_appears_fails_alone(tmp_path):
-    extra = ("  e: {kind: rover, sysid: 9, link: udpin://127.0.0.1:PORT, start: base, speed: 4, "
-             "services: {drive: 1}}")
+    extra = "  e: {kind: rover, sysid: 9, link: udpin://127.0.0.1:PORT, start: base, speed: 4, services: {drive: 1}}"
     stub_file, port = mission_on_free_port(tmp_path)
     gcs_file = tmp_path / "with_e.yaml"
-    gcs_file.write_text(stub_file.read_text().replace("\ngoals:", "\n" + extra.replace("PORT", str(port)) + "\ngoals:", 1))
+    gcs_file.write_text(
+        stub_file.read_text().replace("\ngoals:", "\n" + extra.replace("PORT", str(port)) + "\ngoals:", 1)
+    )
     with StubFleet.from_mission_file(stub_file, speedup=10).run_in_thread():
-        r = subprocess.run([sys.executable, "-m", "gcs.cli", "upload", str(gcs_file), "--workers", "1", "--wait", "3"],
-                           capture_output=True, text=True, timeout=120)
+        r = subprocess.run(
+            [sys.executable, "-m", "gcs.cli", "upload", str(gcs_file), "--workers", "1", "--wait", "3"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
     assert r.returncode == 1
     assert "e: vehicle not found: no heartbeat from vehicle 9" in r.stdout
     rows = {ln.split()[0]: ln.split()[-1] for ln in r.stdout.splitlines()[2:7]}
@@ -106,16 +115,23 @@ def test_upload_to_ardupilot_legacy_requests(paper_on_port):
 def test_a_vehicle_whose_heartbeat_is_not_the_firmware_its_file_states_is_not_uploaded(paper_on_port, tmp_path):
     stub_file, _ = paper_on_port
     gcs_file = tmp_path / "stated.yaml"  # the stub is ArduPilot-like; the file says a is PX4
-    gcs_file.write_text(stub_file.read_text().replace("  a:\n    kind: copter\n", "  a:\n    kind: copter\n"
-                                                                             "    firmware: px4\n", 1))
+    gcs_file.write_text(
+        stub_file.read_text().replace("  a:\n    kind: copter\n", "  a:\n    kind: copter\n    firmware: px4\n", 1)
+    )
     assert load_mission(gcs_file).vehicles["a"].firmware == "px4"
     with StubFleet.from_mission_file(stub_file, speedup=10).run_in_thread() as fleet:
-        r = subprocess.run([sys.executable, "-m", "gcs.cli", "upload", str(gcs_file), "--workers", "1"],
-                           capture_output=True, text=True, timeout=120)
+        r = subprocess.run(
+            [sys.executable, "-m", "gcs.cli", "upload", str(gcs_file), "--workers", "1"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert len(fleet.state(1).mission) <= 1  # nothing went to a (a stub's empty mission is its home)
     assert r.returncode == 1, r.stdout + r.stderr
     rows = {ln.split()[0]: ln.split()[-1] for ln in r.stdout.splitlines()[2:6]}
     assert rows == {"a": "NO", "b": "yes", "c": "yes", "d": "yes"}
-    assert ("a: firmware: the mission file says firmware px4, its HEARTBEAT says ArduPilot (MAV_AUTOPILOT 3): fix "
-            "the file's `firmware:` or the link") in r.stdout
+    assert (
+        "a: firmware: the mission file says firmware px4, its HEARTBEAT says ArduPilot (MAV_AUTOPILOT 3): fix "
+        "the file's `firmware:` or the link"
+    ) in r.stdout
     assert "Traceback" not in r.stderr

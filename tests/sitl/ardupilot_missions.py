@@ -76,8 +76,14 @@ def fleet_plan() -> FleetPlan:
     return prepare(mission, plan(mission, PlannerConfig(workers=1, seed=0, time_limit=20)))
 
 
-def beside_sitl(netns, vehicles: Sequence[SitlVehicle], body: Callable[[SitlFleet], Awaitable[Any]], *,
-                speedup: float = SPEEDUP, timeout: float = 90.0) -> Any:
+def beside_sitl(
+    netns,
+    vehicles: Sequence[SitlVehicle],
+    body: Callable[[SitlFleet], Awaitable[Any]],
+    *,
+    speedup: float = SPEEDUP,
+    timeout: float = 90.0,
+) -> Any:
     """Start SITL for `vehicles` in the test's namespace, then `await body(fleet)` there; its result."""
 
     def run() -> Any:

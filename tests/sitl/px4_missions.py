@@ -56,12 +56,7 @@ VEHICLES = [
 
 def mission_text(arm: str = GOOD_ARM, url: str = GCS_URL) -> str:
     lat, lon = SIH_HOME
-    return (
-        MISSION.replace("LAT", str(lat))
-        .replace("LON", str(lon))
-        .replace("URL", url)
-        .replace("ARM", arm)
-    )
+    return MISSION.replace("LAT", str(lat)).replace("LON", str(lon)).replace("URL", url).replace("ARM", arm)
 
 
 def write_mission(tmp_path: Path, arm: str = GOOD_ARM) -> Path:

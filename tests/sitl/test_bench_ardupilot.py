@@ -21,9 +21,29 @@ def test_bench_link_ardupilot_small_run(tmp_path):
     if _WHY_NOT:
         pytest.skip(f"ArduPilot SITL unavailable: {_WHY_NOT}")
     out = tmp_path / "ardupilot.json"
-    r = subprocess.run([sys.executable, "-m", "gcs.cli", "bench", "link", "--ardupilot", "--speedup", "10",
-                        "--rounds", "3", "--repeats", "3", "--start-scenarios", "cold", "--json", str(out)],
-                       capture_output=True, text=True, timeout=90)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "gcs.cli",
+            "bench",
+            "link",
+            "--ardupilot",
+            "--speedup",
+            "10",
+            "--rounds",
+            "3",
+            "--repeats",
+            "3",
+            "--start-scenarios",
+            "cold",
+            "--json",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=90,
+    )
     assert r.returncode == 0, r.stdout + r.stderr[-2000:]
     fig = json.loads(out.read_text())
     assert fig["all_verified"] and fig["all_started"], fig["notes"]
@@ -47,7 +67,12 @@ def test_bench_link_ardupilot_says_why_it_cannot_run(tmp_path):
     # no `unshare` on PATH: no private network namespace, so no SITL
     env = {**os.environ, "PATH": str(Path(sys.executable).parent)}
     env.pop("ELAIA_IN_PRIVATE_NETNS", None)
-    r = subprocess.run([sys.executable, "-m", "gcs.cli", "bench", "link", "--ardupilot"], env=env,
-                       capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [sys.executable, "-m", "gcs.cli", "bench", "link", "--ardupilot"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == EXIT_UNAVAILABLE, r.stdout + r.stderr
     assert "ArduPilot SITL is unavailable here" in r.stderr and "Traceback" not in r.stderr

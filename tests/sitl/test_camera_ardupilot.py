@@ -37,8 +37,11 @@ def test_the_gcs_s_camera_command_takes_a_picture_on_arducopter_and_shoot_0_take
             async def watch():
                 async with contextlib.aclosing(link.events()) as stream:
                     async for ev in stream:
-                        if isinstance(ev, Received) and ev.msg.get_type() in ("CAMERA_FEEDBACK", "CAMERA_CAPTURE_STATUS",
-                                                                               "PARAM_VALUE"):
+                        if isinstance(ev, Received) and ev.msg.get_type() in (
+                            "CAMERA_FEEDBACK",
+                            "CAMERA_CAPTURE_STATUS",
+                            "PARAM_VALUE",
+                        ):
                             got.append(ev.msg)
 
             watcher = asyncio.create_task(watch())
@@ -48,13 +51,16 @@ def test_the_gcs_s_camera_command_takes_a_picture_on_arducopter_and_shoot_0_take
                     while not (hit := [m for m in got if pred(m)]):
                         await asyncio.sleep(0.05)
                     return hit[-1]
+
                 try:
                     return await asyncio.wait_for(wait(), timeout)
                 except TimeoutError:
                     raise AssertionError(f"{what}: not within {timeout:g} s") from None
 
-            await until(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "CAM1_TYPE" and m.param_value == 1,
-                        "CAM1_TYPE set")
+            await until(
+                lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "CAM1_TYPE" and m.param_value == 1,
+                "CAM1_TYPE set",
+            )
             await link.command(v.sysid, C.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1, 0, 0, 0, 0, 0, 0)
             await asyncio.sleep(2)  # the reboot: the link waits for the vehicle to be back and ready
             await link.wait_ready(v.sysid, timeout=READY)
@@ -62,8 +68,11 @@ def test_the_gcs_s_camera_command_takes_a_picture_on_arducopter_and_shoot_0_take
             async def images() -> int:
                 n = len(got)
                 await link.command(v.sysid, C.MAV_CMD_REQUEST_MESSAGE, STATUS, 0, 0, 0, 0, 0, 0)
-                return (await until(lambda m: m.get_type() == "CAMERA_CAPTURE_STATUS" and got.index(m) >= n,
-                                    "CAMERA_CAPTURE_STATUS")).image_count
+                return (
+                    await until(
+                        lambda m: m.get_type() == "CAMERA_CAPTURE_STATUS" and got.index(m) >= n, "CAMERA_CAPTURE_STATUS"
+                    )
+                ).image_count
 
             out = {"before": await images()}
             await link.command(v.sysid, C.MAV_CMD_DO_DIGICAM_CONTROL, *shoot[:4], 0.0, *shoot[5:])
@@ -81,5 +90,10 @@ def test_the_gcs_s_camera_command_takes_a_picture_on_arducopter_and_shoot_0_take
             return asyncio.run(asyncio.wait_for(body(), 150))
 
     out = in_netns(netns, run, timeout=180)
-    assert out == {"before": 0, "after shoot=0": 0, "feedback after shoot=0": 0, "after shoot=1": 1,
-                   "feedback image": 1}
+    assert out == {
+        "before": 0,
+        "after shoot=0": 0,
+        "feedback after shoot=0": 0,
+        "after shoot=1": 1,
+        "feedback image": 1,
+    }

@@ -19,9 +19,30 @@ def test_the_ardupilot_demo_repairs_a_failed_camera_and_a_blocked_road(tmp_path)
     if why:
         pytest.skip(f"ArduPilot SITL unavailable: {why}")
     # the command puts itself in a private network namespace (SITL listens on every interface)
-    r = subprocess.run([sys.executable, "-m", "gcs.cli", "demo", "--ardupilot", "--headless", "--speed", "5",
-                        "--fault", "ir-camera", "--fault", "blocked-road", "--max-seconds", "300",
-                        "--tlog", str(tmp_path / "tlog")], capture_output=True, text=True, timeout=400, cwd=tmp_path)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "gcs.cli",
+            "demo",
+            "--ardupilot",
+            "--headless",
+            "--speed",
+            "5",
+            "--fault",
+            "ir-camera",
+            "--fault",
+            "blocked-road",
+            "--max-seconds",
+            "300",
+            "--tlog",
+            str(tmp_path / "tlog"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=400,
+        cwd=tmp_path,
+    )
     lines = [json.loads(ln) for ln in r.stdout.splitlines() if ln.startswith("{")]
     assert r.returncode == 0, r.stderr[-3000:]
     assert "ArduPilot SITL at speedup 5" in r.stderr and "arducopter sysid 1" in r.stderr
@@ -40,4 +61,5 @@ def test_the_ardupilot_demo_repairs_a_failed_camera_and_a_blocked_road(tmp_path)
     assert finished["status"] == "complete"
     assert {"stereo", "rendezvous", "reach_ridge"} <= set(finished["done"])
     assert sorted(p.name for p in (tmp_path / "tlog").iterdir()) == [
-        f"tcp_127.0.0.1_{5760 + 10 * i}.tlog" for i in range(4)]
+        f"tcp_127.0.0.1_{5760 + 10 * i}.tlog" for i in range(4)
+    ]

@@ -43,15 +43,21 @@ def vehicle(kind: str) -> SitlVehicle:
 
 def model_differences(sent, got) -> list[tuple[int, str, list[str]]]:
     """Items (but home, item 0) whose read-back differs from what ARDUPILOT says the vehicle keeps."""
-    return [(w.seq, w.command_name, wire_differences(ARDUPILOT.stored(ARDUPILOT.on_wire(w)), g))
-            for w, g in zip(sent, got, strict=True)
-            if w.seq > 0 and wire_differences(ARDUPILOT.stored(ARDUPILOT.on_wire(w)), g)]
+    return [
+        (w.seq, w.command_name, wire_differences(ARDUPILOT.stored(ARDUPILOT.on_wire(w)), g))
+        for w, g in zip(sent, got, strict=True)
+        if w.seq > 0 and wire_differences(ARDUPILOT.stored(ARDUPILOT.on_wire(w)), g)
+    ]
 
 
 def long_mission(kind: str, n: int = 100) -> tuple[MissionItem, ...]:
     """`n` items from the builder: waypoints, holds and camera work with fractional durations."""
-    frame = Frame(origin_lat=LAT, origin_lon=LON, home=Waypoint(name="base", east=0, north=0),
-                  altitude=kind_of(kind).cruise_altitude + 0.015)
+    frame = Frame(
+        origin_lat=LAT,
+        origin_lon=LON,
+        home=Waypoint(name="base", east=0, north=0),
+        altitude=kind_of(kind).cruise_altitude + 0.015,
+    )
     steps: list = []
     for i in range(1, 10 * n):
         items = build_items(kind_of(kind), steps, frame)
@@ -98,8 +104,12 @@ def test_a_planned_mission_uploads_verifies_is_rewritten_in_part_and_cleared(net
             assert await link.download(v.sysid) == ()
 
             big = long_mission(kind)
-            assert {it.command for it in big} >= {C.MAV_CMD_NAV_WAYPOINT, C.MAV_CMD_NAV_LOITER_TIME,
-                                                  C.MAV_CMD_NAV_LOITER_UNLIM, C.MAV_CMD_DO_DIGICAM_CONTROL}
+            assert {it.command for it in big} >= {
+                C.MAV_CMD_NAV_WAYPOINT,
+                C.MAV_CMD_NAV_LOITER_TIME,
+                C.MAV_CMD_NAV_LOITER_UNLIM,
+                C.MAV_CMD_DO_DIGICAM_CONTROL,
+            }
             stats = await link.upload(v.sysid, big)
             got = await link.verify(v.sysid, big)
             return stats, len(got), model_differences(big, got)
@@ -111,23 +121,35 @@ def test_a_planned_mission_uploads_verifies_is_rewritten_in_part_and_cleared(net
 # every command the builder emits, and the others vehicles/kinds/base.py allows, with awkward values
 SERVICES = {
     "cam": ServiceAction(command=C.MAV_CMD_DO_DIGICAM_CONTROL, params=(0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0)),
-    "relay": ServiceAction(command=C.MAV_CMD_DO_SET_RELAY, params=(1.0, 1.0, None, None),
-                           end_params=(1.0, 0.0, None, None)),
-    "servo": ServiceAction(command=C.MAV_CMD_DO_SET_SERVO, params=(9.9, 1500.7, None, None),
-                           end_params=(300.0, -1500.7, None, None)),
-    "speed": ServiceAction(command=C.MAV_CMD_DO_CHANGE_SPEED, params=(1.0, 7.25, -1.0, None),
-                           end_params=(-1.0, 1e-9, 3.333333, -1.0)),
-    "delay": ServiceAction(command=C.MAV_CMD_CONDITION_DELAY, params=(3.3, 4.0, None, None),
-                           end_params=(-3.3, None, None, None)),
-    "navdelay": ServiceAction(command=C.MAV_CMD_NAV_DELAY, params=(-1.0, 12.6, 30.0, -5.0),
-                              end_params=(7.125, 200.0, -200.0, 128.0)),
+    "relay": ServiceAction(
+        command=C.MAV_CMD_DO_SET_RELAY, params=(1.0, 1.0, None, None), end_params=(1.0, 0.0, None, None)
+    ),
+    "servo": ServiceAction(
+        command=C.MAV_CMD_DO_SET_SERVO, params=(9.9, 1500.7, None, None), end_params=(300.0, -1500.7, None, None)
+    ),
+    "speed": ServiceAction(
+        command=C.MAV_CMD_DO_CHANGE_SPEED, params=(1.0, 7.25, -1.0, None), end_params=(-1.0, 1e-9, 3.333333, -1.0)
+    ),
+    "delay": ServiceAction(
+        command=C.MAV_CMD_CONDITION_DELAY, params=(3.3, 4.0, None, None), end_params=(-3.3, None, None, None)
+    ),
+    "navdelay": ServiceAction(
+        command=C.MAV_CMD_NAV_DELAY, params=(-1.0, 12.6, 30.0, -5.0), end_params=(7.125, 200.0, -200.0, 128.0)
+    ),
     "jump": ServiceAction(command=C.MAV_CMD_DO_JUMP, params=(2.0, -1.0, None, None), end_params=(3.9, 2.6, None, None)),
-    "shoot": ServiceAction(command=C.MAV_CMD_IMAGE_START_CAPTURE, params=(0.0, 2.5, 10.0, None),
-                           end_params=(-1.0, -2.5, -10.0, 70000.0)),
+    "shoot": ServiceAction(
+        command=C.MAV_CMD_IMAGE_START_CAPTURE, params=(0.0, 2.5, 10.0, None), end_params=(-1.0, -2.5, -10.0, 70000.0)
+    ),
     "digicam": ServiceAction(command=C.MAV_CMD_DO_DIGICAM_CONTROL, params=(1.5, 256.0, -3.7, 300.0, 1.7, 7.0, 3.0)),
 }
-R, RI, G, GI, T, M = (C.MAV_FRAME_GLOBAL_RELATIVE_ALT, C.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, C.MAV_FRAME_GLOBAL,
-                      C.MAV_FRAME_GLOBAL_INT, C.MAV_FRAME_GLOBAL_TERRAIN_ALT, C.MAV_FRAME_MISSION)
+R, RI, G, GI, T, M = (
+    C.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    C.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    C.MAV_FRAME_GLOBAL,
+    C.MAV_FRAME_GLOBAL_INT,
+    C.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+    C.MAV_FRAME_MISSION,
+)
 # (command, frame, params, x, y, z), appended by hand: frames and values the builder never uses
 BY_HAND = [
     (C.MAV_CMD_NAV_WAYPOINT, RI, (2.7, 1.5, -3.25, 45.5), LAT + 2e-4, LON + 1e-4, 12.345),
@@ -153,15 +175,19 @@ BY_HAND = [
 def every_command(kind: str) -> list[MissionItem]:
     frame = Frame(origin_lat=LAT, origin_lon=LON, home=Waypoint(name="base", east=0, north=0), altitude=12.345)
     ridge = Waypoint(name="ridge", east=90.5, north=-110.25)
-    steps = [Hold(ref="t:1"), Goto(ref="p:go", way=(ridge,)),
-             Work(ref="p:w1", services={"cam": 1, "relay": 1, "servo": 1, "speed": 1}, duration=12.75),
-             Work(ref="p:w2", services={"delay": 1, "navdelay": 1, "jump": 1, "shoot": 1, "digicam": 1},
-                  duration=0.4)]
+    steps = [
+        Hold(ref="t:1"),
+        Goto(ref="p:go", way=(ridge,)),
+        Work(ref="p:w1", services={"cam": 1, "relay": 1, "servo": 1, "speed": 1}, duration=12.75),
+        Work(ref="p:w2", services={"delay": 1, "navdelay": 1, "jump": 1, "shoot": 1, "digicam": 1}, duration=0.4),
+    ]
     built = list(build_items(kind_of(kind), steps, frame, services=SERVICES, end="rtl"))
     if kind == "copter":  # a copter lands too
         built += build_items(kind_of(kind), [], frame, end="land")[-1:]
-    built += [MissionItem(seq=0, command=c, frame=f, param1=p[0], param2=p[1], param3=p[2], param4=p[3],
-                          x=x, y=y, z=z) for c, f, p, x, y, z in BY_HAND]
+    built += [
+        MissionItem(seq=0, command=c, frame=f, param1=p[0], param2=p[1], param3=p[2], param4=p[3], x=x, y=y, z=z)
+        for c, f, p, x, y, z in BY_HAND
+    ]
     return [it.with_seq(i) for i, it in enumerate(built)]
 
 
@@ -170,13 +196,26 @@ def test_every_command_reads_back_exactly_as_the_firmware_model_says(netns, kind
     v = vehicle(kind)
     items = every_command(kind)
     emitted = {it.command for it in items}
-    assert emitted >= {C.MAV_CMD_NAV_WAYPOINT, C.MAV_CMD_NAV_TAKEOFF, C.MAV_CMD_NAV_LOITER_UNLIM,
-                       C.MAV_CMD_NAV_LOITER_TIME, C.MAV_CMD_NAV_LAND, C.MAV_CMD_NAV_RETURN_TO_LAUNCH,
-                       C.MAV_CMD_DO_DIGICAM_CONTROL, C.MAV_CMD_DO_SET_RELAY, C.MAV_CMD_DO_SET_SERVO,
-                       C.MAV_CMD_DO_CHANGE_SPEED, C.MAV_CMD_CONDITION_DELAY, C.MAV_CMD_NAV_DELAY,
-                       C.MAV_CMD_DO_JUMP, C.MAV_CMD_IMAGE_START_CAPTURE}
+    assert emitted >= {
+        C.MAV_CMD_NAV_WAYPOINT,
+        C.MAV_CMD_NAV_TAKEOFF,
+        C.MAV_CMD_NAV_LOITER_UNLIM,
+        C.MAV_CMD_NAV_LOITER_TIME,
+        C.MAV_CMD_NAV_LAND,
+        C.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+        C.MAV_CMD_DO_DIGICAM_CONTROL,
+        C.MAV_CMD_DO_SET_RELAY,
+        C.MAV_CMD_DO_SET_SERVO,
+        C.MAV_CMD_DO_CHANGE_SPEED,
+        C.MAV_CMD_CONDITION_DELAY,
+        C.MAV_CMD_NAV_DELAY,
+        C.MAV_CMD_DO_JUMP,
+        C.MAV_CMD_IMAGE_START_CAPTURE,
+    }
     # the model is not the identity: most items come back changed
-    changed = [it.seq for it in items if wire_differences(ARDUPILOT.on_wire(it), ARDUPILOT.stored(ARDUPILOT.on_wire(it)))]
+    changed = [
+        it.seq for it in items if wire_differences(ARDUPILOT.on_wire(it), ARDUPILOT.stored(ARDUPILOT.on_wire(it)))
+    ]
     assert len(changed) > len(items) * 2 // 3
 
     async def body(fleet):
@@ -261,7 +300,9 @@ def test_an_upload_right_after_start_waits_for_the_boot_then_succeeds(netns, kin
     count = next(i for i, m in enumerate(log) if m.get_type() == "MISSION_COUNT")
     beats = [m.system_status for m in log[:count] if m.get_type() == "HEARTBEAT" and m.get_srcSystem() == v.sysid]
     assert beats[0] in (C.MAV_STATE_BOOT, C.MAV_STATE_CALIBRATING) and beats[-1] not in (
-        C.MAV_STATE_BOOT, C.MAV_STATE_CALIBRATING)
+        C.MAV_STATE_BOOT,
+        C.MAV_STATE_CALIBRATING,
+    )
     acks = [m.type for m in log if m.get_type() == "MISSION_ACK" and m.get_srcSystem() == v.sysid]
     assert acks == [C.MAV_MISSION_ACCEPTED]  # no refusal: the wait was enough
 
@@ -329,23 +370,34 @@ def test_refusals_name_the_vehicle_the_item_and_the_firmware_s_words(netns, kind
     out = beside_sitl(netns, [v], body)
     nan, unsupported_, too_many_ = out["nan"].value, out["unsupported"].value, out["too_many"].value
     assert (nan.sysid, nan.origin, nan.result) == (v.sysid, "upload", f"MAV_MISSION_INVALID_{nan_param.upper()}")
-    assert str(nan) == (f"vehicle {v.sysid} rejected the mission at item {nan_at.seq} "
-                        f"({nan_at.command_name.removeprefix('MAV_CMD_')}, serves {nan_at.ref}): "
-                        f"MAV_MISSION_INVALID_{nan_param.upper()} ({nan_param} = NaN)")
-    assert str(unsupported_) == (f"vehicle {v.sysid} rejected the mission at item 3 (NAV_FOLLOW): "
-                                 "MAV_MISSION_UNSUPPORTED (command is not supported)")
+    assert str(nan) == (
+        f"vehicle {v.sysid} rejected the mission at item {nan_at.seq} "
+        f"({nan_at.command_name.removeprefix('MAV_CMD_')}, serves {nan_at.ref}): "
+        f"MAV_MISSION_INVALID_{nan_param.upper()} ({nan_param} = NaN)"
+    )
+    assert str(unsupported_) == (
+        f"vehicle {v.sysid} rejected the mission at item 3 (NAV_FOLLOW): "
+        "MAV_MISSION_UNSUPPORTED (command is not supported)"
+    )
     # what ArduPilot keeps of a refused upload: the new items before the refused one, over its old mission
     held = out["held"]
     assert len(held) == len(items) and model_differences([*higher, *items[3:]], held) == []
     # a full store says its size just after the ACK; that is no boot, so it is not retried for 30 s
     assert too_many_.result == "MAV_MISSION_NO_SPACE" and out["too_many_s"] < 5.0
-    assert re.fullmatch(rf'vehicle {v.sysid} rejected the mission: MAV_MISSION_NO_SPACE \(mission items exceed '
-                        r'storage space\): "Only \d+ items are supported"', str(too_many_)), str(too_many_)
+    assert re.fullmatch(
+        rf"vehicle {v.sysid} rejected the mission: MAV_MISSION_NO_SPACE \(mission items exceed "
+        r'storage space\): "Only \d+ items are supported"',
+        str(too_many_),
+    ), str(too_many_)
 
 
 FENCE, RALLY = C.MAV_MISSION_TYPE_FENCE, C.MAV_MISSION_TYPE_RALLY
-CORNERS = [(LAT - 1e-3, LON - 1e-3), (LAT - 1e-3, LON + 1.5e-3), (LAT + 1.2e-3, LON + 1e-3),
-           (LAT + 1e-3, LON - 1.2345678e-3)]
+CORNERS = [
+    (LAT - 1e-3, LON - 1e-3),
+    (LAT - 1e-3, LON + 1.5e-3),
+    (LAT + 1.2e-3, LON + 1e-3),
+    (LAT + 1e-3, LON - 1.2345678e-3),
+]
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -355,15 +407,53 @@ def test_what_arducopter_and_ardurover_keep_of_a_fence_and_a_rally_point(netns, 
     back without _INT) and whole metres; both come back with autocontinue 0. Each list stays apart."""
     v = vehicle(kind)
     mission = fleet_plan().items[NAME_OF[kind]]
-    fence = [MissionItem(seq=i, command=C.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, frame=R, param1=4,
-                         param2=2.5, param3=-1.5, param4=7.25, x=x, y=y, z=12.345, mission_type=FENCE)
-             for i, (x, y) in enumerate(CORNERS)]
-    fence.append(MissionItem(seq=4, command=C.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, frame=GI, param1=25.7, param2=1,
-                             x=LAT, y=LON, z=-4.5, mission_type=FENCE))
-    rally = [MissionItem(seq=0, command=C.MAV_CMD_NAV_RALLY_POINT, frame=RI, param1=1.5, param2=-2, param3=3,
-                         param4=4, x=LAT + 5e-4, y=LON - 5e-4, z=25.678, mission_type=RALLY),
-             MissionItem(seq=1, command=C.MAV_CMD_NAV_RALLY_POINT, frame=G, x=LAT + 6e-4, y=LON - 6e-4, z=-3.9,
-                         mission_type=RALLY)]
+    fence = [
+        MissionItem(
+            seq=i,
+            command=C.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+            frame=R,
+            param1=4,
+            param2=2.5,
+            param3=-1.5,
+            param4=7.25,
+            x=x,
+            y=y,
+            z=12.345,
+            mission_type=FENCE,
+        )
+        for i, (x, y) in enumerate(CORNERS)
+    ]
+    fence.append(
+        MissionItem(
+            seq=4,
+            command=C.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
+            frame=GI,
+            param1=25.7,
+            param2=1,
+            x=LAT,
+            y=LON,
+            z=-4.5,
+            mission_type=FENCE,
+        )
+    )
+    rally = [
+        MissionItem(
+            seq=0,
+            command=C.MAV_CMD_NAV_RALLY_POINT,
+            frame=RI,
+            param1=1.5,
+            param2=-2,
+            param3=3,
+            param4=4,
+            x=LAT + 5e-4,
+            y=LON - 5e-4,
+            z=25.678,
+            mission_type=RALLY,
+        ),
+        MissionItem(
+            seq=1, command=C.MAV_CMD_NAV_RALLY_POINT, frame=G, x=LAT + 6e-4, y=LON - 6e-4, z=-3.9, mission_type=RALLY
+        ),
+    ]
 
     async def body(fleet):
         async with open_link(v.url) as link:
@@ -380,18 +470,69 @@ def test_what_arducopter_and_ardurover_keep_of_a_fence_and_a_rally_point(netns, 
             return got, left
 
     got, left = beside_sitl(netns, [v], body)
-    want_fence = [MissionItem(seq=i, command=C.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, frame=G, param1=4.0,
-                              param2=0.0, param3=0.0, param4=0.0, x=x, y=y, z=0.0, autocontinue=0,
-                              mission_type=FENCE) for i, (x, y) in enumerate(CORNERS)]
-    want_fence.append(MissionItem(seq=4, command=C.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, frame=G, param1=25.7,
-                                  param2=0.0, param3=0.0, param4=0.0, x=LAT, y=LON, z=0.0, autocontinue=0,
-                                  mission_type=FENCE))
-    want_rally = [MissionItem(seq=0, command=C.MAV_CMD_NAV_RALLY_POINT, frame=R, param1=0.0, param2=0.0,
-                              param3=0.0, param4=0.0, x=LAT + 5e-4, y=LON - 5e-4, z=25.0, autocontinue=0,
-                              mission_type=RALLY),
-                  MissionItem(seq=1, command=C.MAV_CMD_NAV_RALLY_POINT, frame=G, param1=0.0, param2=0.0,
-                              param3=0.0, param4=0.0, x=LAT + 6e-4, y=LON - 6e-4, z=-3.0, autocontinue=0,
-                              mission_type=RALLY)]
+    want_fence = [
+        MissionItem(
+            seq=i,
+            command=C.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+            frame=G,
+            param1=4.0,
+            param2=0.0,
+            param3=0.0,
+            param4=0.0,
+            x=x,
+            y=y,
+            z=0.0,
+            autocontinue=0,
+            mission_type=FENCE,
+        )
+        for i, (x, y) in enumerate(CORNERS)
+    ]
+    want_fence.append(
+        MissionItem(
+            seq=4,
+            command=C.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
+            frame=G,
+            param1=25.7,
+            param2=0.0,
+            param3=0.0,
+            param4=0.0,
+            x=LAT,
+            y=LON,
+            z=0.0,
+            autocontinue=0,
+            mission_type=FENCE,
+        )
+    )
+    want_rally = [
+        MissionItem(
+            seq=0,
+            command=C.MAV_CMD_NAV_RALLY_POINT,
+            frame=R,
+            param1=0.0,
+            param2=0.0,
+            param3=0.0,
+            param4=0.0,
+            x=LAT + 5e-4,
+            y=LON - 5e-4,
+            z=25.0,
+            autocontinue=0,
+            mission_type=RALLY,
+        ),
+        MissionItem(
+            seq=1,
+            command=C.MAV_CMD_NAV_RALLY_POINT,
+            frame=G,
+            param1=0.0,
+            param2=0.0,
+            param3=0.0,
+            param4=0.0,
+            x=LAT + 6e-4,
+            y=LON - 6e-4,
+            z=-3.0,
+            autocontinue=0,
+            mission_type=RALLY,
+        ),
+    ]
     assert [wire_differences(w, g) for w, g in zip(want_fence, got[FENCE], strict=True)] == [[]] * 5
     assert [wire_differences(w, g) for w, g in zip(want_rally, got[RALLY], strict=True)] == [[]] * 2
     assert left == [0, 2, len(mission)]

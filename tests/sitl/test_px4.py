@@ -83,9 +83,7 @@ def test_px4_upload_verify_download_and_its_refusals_in_its_own_words(px4_netns,
             await link.verify(1, plan.items["q"])
             # a mode it will not take (armed, holding: no offboard setpoints), with its reason; then disarmed
             await link.arm(2)
-            while not link.registry.get(
-                2
-            ).armed:  # the ack comes before the heartbeat saying so (1 Hz)
+            while not link.registry.get(2).armed:  # the ack comes before the heartbeat saying so (1 Hz)
                 await asyncio.sleep(0.05)
             try:
                 with pytest.raises(CommandRejected) as mode:
@@ -114,11 +112,7 @@ def test_px4_upload_verify_download_and_its_refusals_in_its_own_words(px4_netns,
     beside_px4(px4_netns, VEHICLES, body, timeout=150)
     r = got["upload"]
     assert r.returncode == 0, r.stdout + r.stderr
-    rows = {
-        ln.split()[0]: ln.split()
-        for ln in r.stdout.splitlines()
-        if ln.split()[:1] in (["q"], ["r"])
-    }
+    rows = {ln.split()[0]: ln.split() for ln in r.stdout.splitlines() if ln.split()[:1] in (["q"], ["r"])}
     assert rows["q"][1:3] == ["1", str(len(plan.items["q"]))] and rows["q"][-1] == "yes"
     assert rows["r"][1:3] == ["2", str(len(plan.items["r"]))] and rows["r"][-1] == "yes"
     for name, want in plan.items.items():
@@ -129,9 +123,7 @@ def test_px4_upload_verify_download_and_its_refusals_in_its_own_words(px4_netns,
         assert {it.frame for it in back if it.frame != mavlink.MAV_FRAME_MISSION} == {
             mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
         }
-    assert (
-        back[0].command == mavlink.MAV_CMD_NAV_LOITER_UNLIM
-    )  # the rover's first hold, not a home waypoint
+    assert back[0].command == mavlink.MAV_CMD_NAV_LOITER_UNLIM  # the rover's first hold, not a home waypoint
     # PX4's words, though its telemetry brings them after the ACK, and "Preflight Fail: …" at boot is not one
     assert got["refused"] == (
         "vehicle 2 rejected the mission at item 2 (DO_SET_ROI): MAV_MISSION_INVALID_PARAM1 (param1 = 7): "
@@ -147,13 +139,9 @@ def test_px4_upload_verify_download_and_its_refusals_in_its_own_words(px4_netns,
     ), got["mode"]
     assert got["still"] == "AUTO.LOITER"
     assert got["hold"] == ["r: hold ok: mode HOLD"] and got["hold_mode"] == "AUTO.LOITER"
-    assert got["land"] == [
-        "r: land ok: mode HOLD, disarmed — a rover has no landing: HOLD, then disarm"
-    ]
+    assert got["land"] == ["r: land ok: mode HOLD, disarmed — a rover has no landing: HOLD, then disarm"]
     assert got["armed"] is False
     assert got["nothing"] == ["q: rtl ok: nothing to do: not armed"]
     # with no mission at all PX4 says nothing more (with one it has not checked yet: "Mission start denied!")
-    assert got["start"] == "vehicle 1 refused MAV_CMD_MISSION_START: MAV_RESULT_DENIED", got[
-        "start"
-    ]
+    assert got["start"] == "vehicle 1 refused MAV_CMD_MISSION_START: MAV_RESULT_DENIED", got["start"]
     assert parse_mission(path.read_text()).vehicles["q"].firmware == "px4"

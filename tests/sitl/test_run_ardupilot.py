@@ -70,9 +70,27 @@ class Run:
         self.tlog.mkdir()
         self.err_path = tmp / f"{name}.err"
         self.err = open(self.err_path, "w")  # noqa: SIM115 (closed in finish/kill)
-        cmd = [sys.executable, "-m", "gcs.cli", "run", str(path), "--time-scale", f"{SPEEDUP:g}", "--workers", "1",
-               "--quiet", "--journal", str(self.journal), "--events", str(self.events), "--tlog", str(self.tlog),
-               "--max-seconds", "200", *extra]
+        cmd = [
+            sys.executable,
+            "-m",
+            "gcs.cli",
+            "run",
+            str(path),
+            "--time-scale",
+            f"{SPEEDUP:g}",
+            "--workers",
+            "1",
+            "--quiet",
+            "--journal",
+            str(self.journal),
+            "--events",
+            str(self.events),
+            "--tlog",
+            str(self.tlog),
+            "--max-seconds",
+            "200",
+            *extra,
+        ]
         self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=self.err)
 
     def lines(self) -> list[dict]:
@@ -128,8 +146,13 @@ def test_the_bundled_copter_and_rover_mission_uploads_and_flies_to_its_end_on_si
 
     def body():
         with SitlFleet(vehicles, speedup=SPEEDUP):
-            up = subprocess.run([sys.executable, "-m", "gcs.cli", "upload", str(EXAMPLE), "--quiet"],
-                                capture_output=True, text=True, timeout=120, cwd=tmp_path)
+            up = subprocess.run(
+                [sys.executable, "-m", "gcs.cli", "upload", str(EXAMPLE), "--quiet"],
+                capture_output=True,
+                text=True,
+                timeout=120,
+                cwd=tmp_path,
+            )
             run = Run(EXAMPLE, tmp_path)
             return up, run.finish(), run.lines(), run.stderr()
 
@@ -203,14 +226,24 @@ def test_a_copter_killed_mid_mission_is_diagnosed_and_only_the_other_is_re_uploa
     v2 = next(r for r in lines if r["type"] == "plan" and r["version"] == 2)
     assert v2["uploaded"] == ["a"] and v2["tasks"]["far"]["agents"] == ["a"]
     uploads = [(r["vehicle"], r["version"], r["ok"]) for r in lines if r["type"] == "upload"]
-    assert uploads == [("a", 1, True), ("b", 1, True), ("a", 2, True)] or \
-        uploads == [("b", 1, True), ("a", 1, True), ("a", 2, True)]
+    assert uploads == [("a", 1, True), ("b", 1, True), ("a", 2, True)] or uploads == [
+        ("b", 1, True),
+        ("a", 1, True),
+        ("a", 2, True),
+    ]
     finished = next(r for r in lines if r["type"] == "finished")
     assert finished["status"] == "complete" and "far" in finished["done"]
+
     # on the wire, after the kill: mission writes to a's SITL only, none even tried towards b
     def writes(name):
-        return [m for m in frames(tmp_path / "tlog-run", by_name[name].url) if m.get_srcSystem() == 255
-                and m.get_type() in ("MISSION_COUNT", "MISSION_WRITE_PARTIAL_LIST") and m._timestamp > killed]
+        return [
+            m
+            for m in frames(tmp_path / "tlog-run", by_name[name].url)
+            if m.get_srcSystem() == 255
+            and m.get_type() in ("MISSION_COUNT", "MISSION_WRITE_PARTIAL_LIST")
+            and m._timestamp > killed
+        ]
+
     assert writes("a") and not writes("b")
 
 
@@ -241,7 +274,10 @@ def test_a_gcs_killed_mid_mission_resumes_from_its_journal_without_writing_or_fi
     for v in vehicles:
         sent = [m for m in frames(tmp_path / "tlog-again", v.url) if m.get_srcSystem() == 255]
         assert not [m for m in sent if m.get_type() in ("MISSION_COUNT", "MISSION_WRITE_PARTIAL_LIST", "SET_MODE")]
-        assert not [m for m in sent if m.get_type() == "COMMAND_LONG" and m.command in (
-            mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, mavutil.mavlink.MAV_CMD_DO_SET_MODE)
-            and not (m.command == mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM and m.param1 == 0)]
-
+        assert not [
+            m
+            for m in sent
+            if m.get_type() == "COMMAND_LONG"
+            and m.command in (mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, mavutil.mavlink.MAV_CMD_DO_SET_MODE)
+            and not (m.command == mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM and m.param1 == 0)
+        ]

@@ -44,9 +44,7 @@ tasks:
     after: [photo, mark]
     recipes: [{{name: meet, needs: {{fly: 1, drive: 1}}, duration: [3, 3], reward: 5, cost: 1}}]
 """
-MARKER = (
-    mavlink.MAV_COMP_ID_USER1
-)  # the rover's marker payload (gcs.execution.runner.component_services)
+MARKER = mavlink.MAV_COMP_ID_USER1  # the rover's marker payload (gcs.execution.runner.component_services)
 
 
 def test_a_px4_quad_and_an_ardupilot_rover_meet_and_a_rover_fault_is_repaired_without_touching_the_quad(
@@ -80,12 +78,8 @@ def test_a_px4_quad_and_an_ardupilot_rover_meet_and_a_rover_fault_is_repaired_wi
                     "--wait",
                     "60",
                 )
-                run.wait_for(
-                    lambda r: r["type"] == "firing" and "mark" in r["started"], timeout=150
-                )
-                marker.set_status(
-                    MARKER, mavlink.MAV_STATE_CRITICAL
-                )  # the marker fails as the rover uses it
+                run.wait_for(lambda r: r["type"] == "firing" and "mark" in r["started"], timeout=150)
+                marker.set_status(MARKER, mavlink.MAV_STATE_CRITICAL)  # the marker fails as the rover uses it
                 rc = run.finish(timeout=240)
             finally:
                 marker.close()
@@ -100,20 +94,14 @@ def test_a_px4_quad_and_an_ardupilot_rover_meet_and_a_rover_fault_is_repaired_wi
     v2 = next(r for r in lines if r["type"] == "plan" and r["version"] == 2)
     assert v2["uploaded"] == ["c"], v2  # the quad's items are the same: not sent again
     # every release went through (PX4 runs the camera trigger after a hold at once: past it is released)
-    assert not [r for r in lines if r["type"] == "action_failed"], [
-        r for r in lines if r["type"] == "action_failed"
-    ]
+    assert not [r for r in lines if r["type"] == "action_failed"], [r for r in lines if r["type"] == "action_failed"]
     uploads = sorted((r["vehicle"], r["version"], r["ok"]) for r in lines if r["type"] == "upload")
     assert uploads == [("c", 1, True), ("c", 2, True), ("q", 1, True)], uploads
     finished = next(r for r in lines if r["type"] == "finished")
     assert finished["status"] == "complete" and {"photo", "meet"} <= set(finished["done"]), finished
     assert {r["vehicle"] for r in lines if r["type"] == "started"} == {"q", "c"}
     # on the wire: one mission write to the PX4 quad (version 1), none after the fault
-    sent = [
-        m
-        for m in frames(tmp_path / "tlog-run", "udpin://127.0.0.1:14550")
-        if m.get_srcSystem() == 255
-    ]
+    sent = [m for m in frames(tmp_path / "tlog-run", "udpin://127.0.0.1:14550") if m.get_srcSystem() == 255]
     assert len([m for m in sent if m.get_type() == "MISSION_COUNT" and m.target_system == 1]) == 1
     # the PX4 quad landed at the end of its mission, and the run ended with it disarmed
     log = frames(tmp_path / "tlog-run", "udpin://127.0.0.1:14550")

@@ -80,8 +80,9 @@ class Gcs:
     def texts(self, since: int = 0) -> list[str]:
         return [m.text for m in self.of("STATUSTEXT", since)]
 
-    async def recv(self, kind: str, cond: Callable | None = None, *, since: int | None = None,
-                   timeout: float = 30.0) -> mavlink.MAVLink_message:
+    async def recv(
+        self, kind: str, cond: Callable | None = None, *, since: int | None = None, timeout: float = 30.0
+    ) -> mavlink.MAVLink_message:
         start = len(self.received) if since is None else since
         deadline = time.monotonic() + timeout
         while not (hits := self.of(kind, start, cond)):
@@ -115,8 +116,21 @@ class Gcs:
 
     def ask(self, *kinds: str, hz: float = 2.0) -> None:
         for kind in kinds:
-            self.send(M.MAVLink_command_long_message(self.sysid, 1, M.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
-                                                     getattr(M, f"MAVLINK_MSG_ID_{kind}"), 1e6 / hz, 0, 0, 0, 0, 0))
+            self.send(
+                M.MAVLink_command_long_message(
+                    self.sysid,
+                    1,
+                    M.MAV_CMD_SET_MESSAGE_INTERVAL,
+                    0,
+                    getattr(M, f"MAVLINK_MSG_ID_{kind}"),
+                    1e6 / hz,
+                    0,
+                    0,
+                    0,
+                    0,
+                    0,
+                )
+            )
 
     async def upload(self, items: list, mission_type: int = 0, timeout: float = 20.0) -> tuple[int, list[str]]:
         """Upload, answering either request kind; the final ACK's result and the texts around it."""
@@ -143,8 +157,9 @@ class Gcs:
         for attempt in range(10):
             self.send(M.MAVLink_mission_request_list_message(self.sysid, 1, mission_type))
             try:
-                count = await self.recv("MISSION_COUNT", lambda m: m.mission_type == mission_type, since=since,
-                                        timeout=3.0)
+                count = await self.recv(
+                    "MISSION_COUNT", lambda m: m.mission_type == mission_type, since=since, timeout=3.0
+                )
                 break
             except TimeoutError:
                 if attempt == 9:
@@ -155,10 +170,25 @@ class Gcs:
             cls = M.MAVLink_mission_request_message if legacy else M.MAVLink_mission_request_int_message
             self.send(cls(self.sysid, 1, seq, mission_type))
             kind = "MISSION_ITEM" if legacy else "MISSION_ITEM_INT"
-            it = await self.recv(kind, lambda m, seq=seq: m.seq == seq and m.mission_type == mission_type,
-                                 since=since, timeout=10.0)
-            out.append((it.seq, it.frame, it.command, it.current, it.autocontinue, it.param1, it.param2,
-                        it.param3, it.param4, it.x, it.y, it.z))
+            it = await self.recv(
+                kind, lambda m, seq=seq: m.seq == seq and m.mission_type == mission_type, since=since, timeout=10.0
+            )
+            out.append(
+                (
+                    it.seq,
+                    it.frame,
+                    it.command,
+                    it.current,
+                    it.autocontinue,
+                    it.param1,
+                    it.param2,
+                    it.param3,
+                    it.param4,
+                    it.x,
+                    it.y,
+                    it.z,
+                )
+            )
         self.send(M.MAVLink_mission_ack_message(self.sysid, 1, 0, mission_type))
         return out
 
@@ -189,12 +219,25 @@ class Pair:
 @contextlib.asynccontextmanager
 async def vehicles(kinds: list[str], *, stub_ready_after: float = 6.0, sitl_params=None):
     """SITL vehicles (instances 0, 1, …) and stub vehicles of the same kinds, each with a connected Gcs."""
-    specs = [SitlVehicle(name=f"{k}{i}", kind=k, sysid=10 + i, instance=i, lat=LAT, lon=LON,
-                         params=dict((sitl_params or {}).get(k, {}))) for i, k in enumerate(kinds)]
+    specs = [
+        SitlVehicle(
+            name=f"{k}{i}",
+            kind=k,
+            sysid=10 + i,
+            instance=i,
+            lat=LAT,
+            lon=LON,
+            params=dict((sitl_params or {}).get(k, {})),
+        )
+        for i, k in enumerate(kinds)
+    ]
     sitl = SitlFleet(specs, speedup=SPEEDUP)
-    stubs = StubFleet([VehicleSpec(kind=k, sysid=10 + i, lat=LAT, lon=LON, link="tcp://127.0.0.1:0")
-                       for i, k in enumerate(kinds)], speedup=SPEEDUP, ready_after=stub_ready_after,
-                      boot_time=2.0)
+    stubs = StubFleet(
+        [VehicleSpec(kind=k, sysid=10 + i, lat=LAT, lon=LON, link="tcp://127.0.0.1:0") for i, k in enumerate(kinds)],
+        speedup=SPEEDUP,
+        ready_after=stub_ready_after,
+        boot_time=2.0,
+    )
     pairs: list[Pair] = []
     # started from this thread, which lives through the test (SITL dies with the thread that started it);
     # it returns as soon as each instance listens: the GCS connects at once, during the boot
@@ -203,8 +246,9 @@ async def vehicles(kinds: list[str], *, stub_ready_after: float = 6.0, sitl_para
         async with stubs:
             for v in specs:
                 pair = Pair(Gcs(v.sysid), Gcs(v.sysid))
-                await asyncio.gather(pair.sitl.connect("127.0.0.1", v.port),
-                                     pair.stub.connect(*stubs.address(stubs.link_of(v.sysid))))
+                await asyncio.gather(
+                    pair.sitl.connect("127.0.0.1", v.port), pair.stub.connect(*stubs.address(stubs.link_of(v.sysid)))
+                )
                 pairs.append(pair)
             try:
                 yield pairs
@@ -216,8 +260,17 @@ async def vehicles(kinds: list[str], *, stub_ready_after: float = 6.0, sitl_para
         sitl.stop()
 
 
-def wp(sysid: int, seq: int, command: int, p=(0.0, 0.0, 0.0, 0.0), x=0, y=0, z=0.0,
-       frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mission_type=0) -> mavlink.MAVLink_message:
+def wp(
+    sysid: int,
+    seq: int,
+    command: int,
+    p=(0.0, 0.0, 0.0, 0.0),
+    x=0,
+    y=0,
+    z=0.0,
+    frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    mission_type=0,
+) -> mavlink.MAVLink_message:
     return M.MAVLink_mission_item_int_message(sysid, 1, seq, frame, command, 0, 1, *p, x, y, z, mission_type)
 
 
@@ -250,11 +303,74 @@ async def first_mission_count_at_boot(g: Gcs) -> tuple[int, str | None]:
 
 
 # one item per command ArduPilot keeps, with values that show each field's C type
-COMMANDS = sorted({
-    16, 17, 18, 19, 20, 21, 22, 30, 31, 82, 83, 84, 85, 92, 93, 94, 112, 114, 115, 177, 178, 179, 181, 182,
-    183, 184, 188, 189, 191, 193, 194, 195, 197, 201, 202, 203, 205, 206, 207, 208, 210, 211, 212, 213, 215,
-    216, 217, 218, 222, 223, 531, 532, 534, 600, 601, 1000, 2000, 2001, 2500, 2501, 3000, 42600, 42702, 42703,
-})
+COMMANDS = sorted(
+    {
+        16,
+        17,
+        18,
+        19,
+        20,
+        21,
+        22,
+        30,
+        31,
+        82,
+        83,
+        84,
+        85,
+        92,
+        93,
+        94,
+        112,
+        114,
+        115,
+        177,
+        178,
+        179,
+        181,
+        182,
+        183,
+        184,
+        188,
+        189,
+        191,
+        193,
+        194,
+        195,
+        197,
+        201,
+        202,
+        203,
+        205,
+        206,
+        207,
+        208,
+        210,
+        211,
+        212,
+        213,
+        215,
+        216,
+        217,
+        218,
+        222,
+        223,
+        531,
+        532,
+        534,
+        600,
+        601,
+        1000,
+        2000,
+        2001,
+        2500,
+        2501,
+        3000,
+        42600,
+        42702,
+        42703,
+    }
+)
 VARIANTS = [
     dict(p=(1.5, 2.5, -3.5, 4.5), x=435650000, y=14740000, z=12.345, frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT),
     dict(p=(300.7, -2.2, 70000.9, -0.5), x=1, y=300, z=-7.891, frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT),
@@ -268,8 +384,9 @@ def batch(sysid: int, variant: dict) -> list:
         p = variant["p"]
         if cmd == M.MAV_CMD_DO_JUMP:  # must land inside the mission
             p = (1.0 + abs(p[0]) % 1, p[1], p[2], p[3])
-        items.append(wp(sysid, len(items), cmd, p=p, x=variant["x"], y=variant["y"], z=variant["z"],
-                        frame=variant["frame"]))
+        items.append(
+            wp(sysid, len(items), cmd, p=p, x=variant["x"], y=variant["y"], z=variant["z"], frame=variant["frame"])
+        )
     return items
 
 
@@ -301,8 +418,9 @@ def refusals(sysid: int) -> list[tuple[str, mavlink.MAVLink_message]]:
 async def protocol_exchanges(g: Gcs) -> dict:
     """Boot, silence, refusals, read-back of every command, legacy items, a refused upload's mix."""
     out: dict = {"boot": await first_mission_count_at_boot(g)}
-    hb = await g.recv("HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING,
-                      since=0, timeout=60.0)
+    hb = await g.recv(
+        "HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING, since=0, timeout=60.0
+    )
     out["status after boot"] = hb.system_status
     await g.settle(2.0)
     # a copter streams nothing unasked, a rover its default groups (Rover's SR0_* are 1 Hz)
@@ -317,10 +435,12 @@ async def protocol_exchanges(g: Gcs) -> dict:
         out[f"batch {i} item 0"] = back[0][:3]  # home: its position is the EKF's, not compared
         out[f"batch {i}"] = [repr(t) for t in back[1:]]  # repr: inf and NaN compare too
     # legacy MISSION_ITEM (float degrees), read back both ways
-    legacy = [M.MAVLink_mission_item_message(g.sysid, 1, 0, 0, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0),
-              M.MAVLink_mission_item_message(g.sysid, 1, 1, 3, 16, 0, 1, 2, 0, 0, 0, 43.5651234, 1.4741234, 30.0, 0),
-              M.MAVLink_mission_item_message(g.sysid, 1, 2, 3, 203, 0, 1, 0, 0, 0, 0, 1.0, 7.0, 0, 0),
-              M.MAVLink_mission_item_message(g.sysid, 1, 3, 6, 21, 0, 1, 0, 0, 0, -1, -35.3632621, 149.1652374, 0, 0)]
+    legacy = [
+        M.MAVLink_mission_item_message(g.sysid, 1, 0, 0, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0),
+        M.MAVLink_mission_item_message(g.sysid, 1, 1, 3, 16, 0, 1, 2, 0, 0, 0, 43.5651234, 1.4741234, 30.0, 0),
+        M.MAVLink_mission_item_message(g.sysid, 1, 2, 3, 203, 0, 1, 0, 0, 0, 0, 1.0, 7.0, 0, 0),
+        M.MAVLink_mission_item_message(g.sysid, 1, 3, 6, 21, 0, 1, 0, 0, 0, -1, -35.3632621, 149.1652374, 0, 0),
+    ]
     out["legacy upload"] = (await g.upload(legacy))[0]
     out["legacy read back"] = [repr(t) for t in (await g.download())[1:]]
     out["legacy as MISSION_ITEM"] = [repr(t) for t in (await g.download(legacy=True))[1:]]
@@ -328,8 +448,12 @@ async def protocol_exchanges(g: Gcs) -> dict:
     x, y = at(20, 0)
     old = [home(g.sysid)] + [wp(g.sysid, i, 16, x=x + i, y=y, z=10.0 + i) for i in range(1, 5)]
     await g.upload(old)
-    new = [home(g.sysid), wp(g.sysid, 1, 16, x=x, y=y, z=50.0), wp(g.sysid, 2, 178, p=(1, float("nan"), 0, 0)),
-           wp(g.sysid, 3, 16, x=x, y=y, z=51.0)]
+    new = [
+        home(g.sysid),
+        wp(g.sysid, 1, 16, x=x, y=y, z=50.0),
+        wp(g.sysid, 2, 178, p=(1, float("nan"), 0, 0)),
+        wp(g.sysid, 3, 16, x=x, y=y, z=51.0),
+    ]
     out["mixed upload"] = (await g.upload(new))[0]
     out["mixed read back"] = [repr(t) for t in (await g.download())[1:]]
     g.ask(*STREAMED)
@@ -349,7 +473,10 @@ def test_boot_refusals_and_read_back_match_on_copter_and_rover(netns):
     for kind, (sitl, stub) in zip(["copter", "rover"], results, strict=True):
         # the boot window: a MISSION_COUNT at once gets NO_SPACE "Only 0 items are supported" from both
         assert sitl["boot"] == (M.MAV_MISSION_NO_SPACE, "Only 0 items are supported"), (kind, sitl["boot"])
-        assert sitl["streamed unasked"] == ([] if kind == "copter" else sorted(STREAMED)), (kind, sitl["streamed unasked"])
+        assert sitl["streamed unasked"] == ([] if kind == "copter" else sorted(STREAMED)), (
+            kind,
+            sitl["streamed unasked"],
+        )
         assert sitl["batch 0 upload"] == M.MAV_MISSION_ACCEPTED and len(sitl["batch 0"]) == len(COMMANDS)
         assert sitl["waypoint NaN param1"] == M.MAV_MISSION_INVALID_PARAM1
         for key in sitl:
@@ -358,31 +485,62 @@ def test_boot_refusals_and_read_back_match_on_copter_and_rover(netns):
 
 def fence_and_rally(sysid: int) -> dict[str, tuple[list, int]]:
     la, lo = at(0, 0)
-    vertex = [wp(sysid, i, M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, p=(4, 2.5, 3.5, 4.5), x=la + dx, y=lo + dy,
-                 z=12.3, frame=fr, mission_type=1)
-              for i, (dx, dy, fr) in enumerate([(0, 0, 3), (1000, 0, 6), (1000, 1000, 0), (0, 1000, 5)])]
-    circles = [wp(sysid, 0, M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, p=(300.9, 1, 2, 3), x=la, y=lo, z=9, frame=6,
-                  mission_type=1),
-               wp(sysid, 1, M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, p=(20.3, 0, 0, 0), x=la + 500, y=lo, frame=3,
-                  mission_type=1),
-               wp(sysid, 2, M.MAV_CMD_NAV_FENCE_RETURN_POINT, p=(1, 2, 3, 4), x=la, y=lo, z=30.5, frame=3,
-                  mission_type=1)]
-    rally = [wp(sysid, i, M.MAV_CMD_NAV_RALLY_POINT, p=(1, 2, 3, 4), x=la + 100 * i, y=lo, z=z, frame=fr,
-                mission_type=2)
-             for i, (z, fr) in enumerate([(12.7, 3), (-3.7, 6), (100.9, 0), (5.5, 5), (400.5, 10), (7.0, 11)])]
+    vertex = [
+        wp(
+            sysid,
+            i,
+            M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+            p=(4, 2.5, 3.5, 4.5),
+            x=la + dx,
+            y=lo + dy,
+            z=12.3,
+            frame=fr,
+            mission_type=1,
+        )
+        for i, (dx, dy, fr) in enumerate([(0, 0, 3), (1000, 0, 6), (1000, 1000, 0), (0, 1000, 5)])
+    ]
+    circles = [
+        wp(
+            sysid, 0, M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, p=(300.9, 1, 2, 3), x=la, y=lo, z=9, frame=6, mission_type=1
+        ),
+        wp(
+            sysid, 1, M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, p=(20.3, 0, 0, 0), x=la + 500, y=lo, frame=3, mission_type=1
+        ),
+        wp(sysid, 2, M.MAV_CMD_NAV_FENCE_RETURN_POINT, p=(1, 2, 3, 4), x=la, y=lo, z=30.5, frame=3, mission_type=1),
+    ]
+    rally = [
+        wp(sysid, i, M.MAV_CMD_NAV_RALLY_POINT, p=(1, 2, 3, 4), x=la + 100 * i, y=lo, z=z, frame=fr, mission_type=2)
+        for i, (z, fr) in enumerate([(12.7, 3), (-3.7, 6), (100.9, 0), (5.5, 5), (400.5, 10), (7.0, 11)])
+    ]
     bad_circle = [wp(sysid, 0, M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, p=(-20.3, 0, 0, 0), x=la, y=lo, mission_type=1)]
-    two_vertices = [wp(sysid, i, M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, p=(2, 0, 0, 0), x=la + 1000 * i,
-                       y=lo, mission_type=1) for i in range(2)]
-    return {"polygon": (vertex, 1), "circles": (circles, 1), "rally": (rally, 2),
-            "negative radius": (bad_circle, 1), "two vertices": (two_vertices, 1),
-            "waypoint as fence": ([wp(sysid, 0, 16, x=la, y=lo, mission_type=1)], 1),
-            "rally in a mission frame": ([wp(sysid, 0, 5100, x=la, y=lo, frame=2, mission_type=2)], 2),
-            "rally 40 km up": ([wp(sysid, 0, 5100, x=la, y=lo, z=40000.5, mission_type=2)], 2)}
+    two_vertices = [
+        wp(
+            sysid,
+            i,
+            M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+            p=(2, 0, 0, 0),
+            x=la + 1000 * i,
+            y=lo,
+            mission_type=1,
+        )
+        for i in range(2)
+    ]
+    return {
+        "polygon": (vertex, 1),
+        "circles": (circles, 1),
+        "rally": (rally, 2),
+        "negative radius": (bad_circle, 1),
+        "two vertices": (two_vertices, 1),
+        "waypoint as fence": ([wp(sysid, 0, 16, x=la, y=lo, mission_type=1)], 1),
+        "rally in a mission frame": ([wp(sysid, 0, 5100, x=la, y=lo, frame=2, mission_type=2)], 2),
+        "rally 40 km up": ([wp(sysid, 0, 5100, x=la, y=lo, z=40000.5, mission_type=2)], 2),
+    }
 
 
 async def fence_exchanges(g: Gcs) -> dict:
-    await g.recv("HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING,
-                 since=0, timeout=60.0)
+    await g.recv(
+        "HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING, since=0, timeout=60.0
+    )
     out = {}
     for what, (items, mtype) in fence_and_rally(g.sysid).items():
         result, texts = await g.upload(items, mission_type=mtype)
@@ -414,8 +572,9 @@ def mode_texts(texts: list[str]) -> list[str]:
 async def rover_run(g: Gcs) -> dict:
     """No mission: AUTO refused. Armed before a position: AUTO refused. AUTO then arm: drives to the end."""
     out: dict = {}
-    await g.recv("HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING,
-                 since=0, timeout=60.0)
+    await g.recv(
+        "HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING, since=0, timeout=60.0
+    )
     result, texts = await g.set_mode(10)
     out["auto without a mission"] = (result, mode_texts(texts))
     mission = [home(g.sysid)] + [wp(g.sysid, i, 16, x=x, y=y) for i, (x, y) in enumerate([at(0, 12), at(8, 12)], 1)]
@@ -431,8 +590,9 @@ async def rover_run(g: Gcs) -> dict:
     g.ask("MISSION_CURRENT", hz=2.0)
     since = len(g.received)
     await g.arm_when_ready(10)
-    done = await g.recv("MISSION_CURRENT", lambda m: m.mission_state == M.MISSION_STATE_COMPLETE, since=since,
-                        timeout=60.0)
+    done = await g.recv(
+        "MISSION_CURRENT", lambda m: m.mission_state == M.MISSION_STATE_COMPLETE, since=since, timeout=60.0
+    )
     await g.settle(1.0)
     hb = await g.heartbeat()
     out["end"] = (done.seq, done.total, hb.custom_mode, bool(hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED))
@@ -457,8 +617,9 @@ async def copter_run(g: Gcs) -> dict:
     """Arming before a position and in AUTO refused; armed in AUTO it waits for MISSION_START; a final
     landing disarms it without MISSION_ITEM_REACHED and the mission rewinds."""
     out: dict = {}
-    await g.recv("HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING,
-                 since=0, timeout=60.0)
+    await g.recv(
+        "HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING, since=0, timeout=60.0
+    )
     # armed on the ground a copter disarms itself after DISARM_DELAY (10 s simulated, 2 s wall): 30 s
     # keeps the waits below clear of it on a loaded machine (a landing disarms it all the same)
     since = len(g.received)
@@ -468,8 +629,12 @@ async def copter_run(g: Gcs) -> dict:
     out["refused for want of a position"] = "Arm: Need Position Estimate" in texts
     await g.arm(False)
     x, y = at(0, 15)
-    mission = [home(g.sysid), wp(g.sysid, 1, 22, z=5.0), wp(g.sysid, 2, 16, x=x, y=y, z=5.0),
-               wp(g.sysid, 3, 21, x=x, y=y)]
+    mission = [
+        home(g.sysid),
+        wp(g.sysid, 1, 22, z=5.0),
+        wp(g.sysid, 2, 16, x=x, y=y, z=5.0),
+        wp(g.sysid, 3, 21, x=x, y=y),
+    ]
     out["upload"] = (await g.upload(mission))[0]
     out["auto disarmed"] = (await g.set_mode(3))[0]
     result, texts = await g.arm()
@@ -482,8 +647,12 @@ async def copter_run(g: Gcs) -> dict:
     await g.settle(0.5)  # 2.5 s simulated (less than DISARM_DELAY): armed in AUTO on the ground, it waits
     out["climbed before start"] = max((m.relative_alt for m in g.of("GLOBAL_POSITION_INT", since)), default=0) > 500
     out["start"] = (await g.command(M.MAV_CMD_MISSION_START, 0, 0))[0]
-    await g.recv("HEARTBEAT", lambda m: m.get_srcComponent() == 1 and not m.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED,
-                 since=len(g.received), timeout=60.0)
+    await g.recv(
+        "HEARTBEAT",
+        lambda m: m.get_srcComponent() == 1 and not m.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED,
+        since=len(g.received),
+        timeout=60.0,
+    )
     after = len(g.received)
     cur = await g.recv("MISSION_CURRENT", since=after, timeout=10.0)
     hb = await g.heartbeat()

@@ -35,8 +35,15 @@ def test_the_fleet_table_telemetry_fills_in_from_arducopter_and_ardurover(netns)
 
             def complete(v) -> bool:
                 st = links[v.name].registry.get(v.sysid)
-                return (st is not None and st.gps is not None and st.gps.fix_type >= 3 and st.home is not None
-                        and st.position is not None and st.position.fixed and st.home_distance is not None)
+                return (
+                    st is not None
+                    and st.gps is not None
+                    and st.gps.fix_type >= 3
+                    and st.home is not None
+                    and st.position is not None
+                    and st.position.fixed
+                    and st.home_distance is not None
+                )
 
             deadline = time.monotonic() + FIXED
             while not all(complete(v) for v in vehicles):
@@ -44,8 +51,12 @@ def test_the_fleet_table_telemetry_fills_in_from_arducopter_and_ardurover(netns)
                     states = [links[v.name].registry.get(v.sysid) for v in vehicles if not complete(v)]
                     raise AssertionError(f"telemetry not complete within {FIXED:g} s: {states}")
                 await asyncio.sleep(0.2)
-            rows = {v.name: VehicleRow.from_state(mission, v.name, links[v.name].registry.get(v.sysid),
-                                                  link_now=links[v.name].now()) for v in vehicles}
+            rows = {
+                v.name: VehicleRow.from_state(
+                    mission, v.name, links[v.name].registry.get(v.sysid), link_now=links[v.name].now()
+                )
+                for v in vehicles
+            }
             texts = {v.name: links[v.name].registry.texts() for v in vehicles}
             # an ArduRover with no mission refuses AUTO; asked by number, it is still named
             rover = next(v for v in vehicles if v.kind == "rover")
@@ -65,12 +76,17 @@ def test_the_fleet_table_telemetry_fills_in_from_arducopter_and_ardurover(netns)
         assert row.home_distance is not None and row.home_distance < 5.0, row
         assert row.home is not None and abs(row.home[0]) < 5 and abs(row.home[1]) < 5, row  # home at the base
         shown = cells(row)
-        assert all((shown[c] if isinstance(shown[c], str) else shown[c].plain) != "—"
-                   for c in ("alt m", "speed", "gps", "home m")), shown
+        assert all(
+            (shown[c] if isinstance(shown[c], str) else shown[c].plain) != "—"
+            for c in ("alt m", "speed", "gps", "home m")
+        ), shown
     for name, said in texts.items():
         assert said, f"{name}: no STATUSTEXT heard"
-        assert all(t.severity_name in ("EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE", "INFO",
-                                       "DEBUG") and t.text for t in said)
+        assert all(
+            t.severity_name in ("EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE", "INFO", "DEBUG")
+            and t.text
+            for t in said
+        )
         sysid = mission.vehicles[name].sysid
         shown = vehicle_messages(said, {sysid: name}, link_now=now[name], wall_now=time.time())
         assert {m.vehicle for m in shown} == {name}

@@ -25,8 +25,12 @@ def gcs_upload(netns, path: Path, running: list[str], then=None) -> subprocess.C
 
     def body():
         with SitlFleet([v for v in sitl_vehicles() if v.name in running], speedup=SPEEDUP):
-            r = subprocess.run([sys.executable, "-m", "gcs.cli", "upload", str(path), "--workers", "1",
-                                "--quiet", "--wait", "30"], capture_output=True, text=True, timeout=120)
+            r = subprocess.run(
+                [sys.executable, "-m", "gcs.cli", "upload", str(path), "--workers", "1", "--quiet", "--wait", "30"],
+                capture_output=True,
+                text=True,
+                timeout=120,
+            )
             return r if then is None else (r, then())
 
     return in_netns(netns, body, timeout=140)
@@ -89,14 +93,17 @@ def test_gcs_upload_verifies_a_copter_and_a_rover_with_their_fence_and_rally_poi
     for name in ("a", "c"):
         fence, rally = got[name][1], got[name][2]
         assert [it.command for it in fence] == [C.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION] * 4 + [
-            C.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION]
+            C.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION
+        ]
         assert [it.param1 for it in fence] == [4.0] * 4 + [12.5]
         assert (round(fence[4].x, 7), round(fence[4].y, 7)) == (43.5661678, 1.4736281)
         assert [it.command for it in rally] == [C.MAV_CMD_NAV_RALLY_POINT] * 2
         assert [it.z for it in rally] == [15.0, 20.0]  # whole metres, as the firmware model says
         # what the firmware says it holds (AC_PolyFence_loader's count for the old protocol: items + 2)
-        assert got[name]["params"] == {"FENCE_TOTAL": (7.0, C.MAV_PARAM_TYPE_INT8),
-                                       "RALLY_TOTAL": (2.0, C.MAV_PARAM_TYPE_INT8)}
+        assert got[name]["params"] == {
+            "FENCE_TOTAL": (7.0, C.MAV_PARAM_TYPE_INT8),
+            "RALLY_TOTAL": (2.0, C.MAV_PARAM_TYPE_INT8),
+        }
     assert "Traceback" not in r.stderr
 
 
@@ -118,12 +125,17 @@ def test_gcs_upload_of_a_mission_arducopter_refuses_says_which_item_why_and_what
     assert r.returncode == 1, r.stdout + r.stderr
     table = rows(r.stdout)
     assert table["a"][3] == "NO" and table["c"][3] == "yes"
-    dry = subprocess.run([sys.executable, "-m", "gcs.cli", "upload", str(path), "--dry-run", "--workers", "1",
-                          "--quiet"], capture_output=True, text=True, timeout=60).stdout
+    dry = subprocess.run(
+        [sys.executable, "-m", "gcs.cli", "upload", str(path), "--dry-run", "--workers", "1", "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    ).stdout
     jump = next(ln.split() for ln in dry.splitlines() if "DO_JUMP" in ln)  # seq, command, ..., serves
     seq, serves = jump[0], jump[-1]
     assert r.stdout.splitlines()[-1] == (
         f"a: mission rejected: vehicle 11 rejected the mission at item {seq} (DO_JUMP, serves {serves}): "
         f"MAV_MISSION_ERROR; the vehicle now holds {seq} items: items 1-{int(seq) - 1} of this mission "
-        "(do not fly it)")
+        "(do not fly it)"
+    )
     assert "Traceback" not in r.stderr

@@ -47,15 +47,29 @@ def _data(tmp_path: Path) -> Path:
     (tmp_path / "psplib/mrcpsp/j10/tiny_1.mm").write_text(MM)
     # budget 4 allows one fast mode (3) and one slow (1): best is 3 + 4 or 5 + 2 = 7
     (tmp_path / "psplib/optima.csv").write_text(
-        "set,file,parameter,instance,makespan,lower_bound,status\n"
-        "j10,mrcpsp/j10/tiny_1.mm,1,1,7,7,optimal\n")
+        "set,file,parameter,instance,makespan,lower_bound,status\nj10,mrcpsp/j10/tiny_1.mm,1,1,7,7,optimal\n"
+    )
     return tmp_path
 
 
 def test_bench_planner_prints_and_writes_json(tmp_path: Path, capsys) -> None:
     out = tmp_path / "figures.json"
-    rc = main(["bench", "planner", "--suite", "psplib", "--data", str(_data(tmp_path)), "--time-limit", "5",
-               "--workers", "1", "--json", str(out)])
+    rc = main(
+        [
+            "bench",
+            "planner",
+            "--suite",
+            "psplib",
+            "--data",
+            str(_data(tmp_path)),
+            "--time-limit",
+            "5",
+            "--workers",
+            "1",
+            "--json",
+            str(out),
+        ]
+    )
     assert rc == 0
     text = capsys.readouterr().out
     assert "tiny_1" in text and "7=" in text and "1/1" in text

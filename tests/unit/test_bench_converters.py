@@ -27,8 +27,9 @@ def test_psplib_j10_converts_and_reaches_the_optimum(bench: Path) -> None:
     assert len(mission.tasks) == 10 and list(mission.vehicles) == [psplib.PLANT]  # dummies dropped
     plant = mission.vehicles[psplib.PLANT]
     assert plant.services[psplib.SITE] == 10 and set(plant.consumables) == {"N1", "N2"}
-    assert all(r.needs[psplib.SITE] == 1 and r.duration[0] == r.duration[1]
-               for t in mission.tasks.values() for r in t.recipes)
+    assert all(
+        r.needs[psplib.SITE] == 1 and r.duration[0] == r.duration[1] for t in mission.tasks.values() for r in t.recipes
+    )
     s = plan(mission, CONFIG)
     assert s.status == "optimal" and s.objective == s.makespan == 20  # optima.csv: j102_2 = 20
     # the non-renewable budgets hold (the `site` unit makes every mode pay its consumption)

@@ -24,9 +24,11 @@ def test_version_is_one_line_with_the_dependencies(flag, capsys):
 
 
 def test_version_loads_no_subcommand_and_no_textual():
-    code = ("import sys\nfrom gcs.cli import main\ntry:\n    main(['--version'])\nexcept SystemExit as e:\n"
-            "    assert e.code == 0\nprint(sorted(m for m in sys.modules if m.startswith('gcs.commands.')),"
-            " 'textual' in sys.modules)")
+    code = (
+        "import sys\nfrom gcs.cli import main\ntry:\n    main(['--version'])\nexcept SystemExit as e:\n"
+        "    assert e.code == 0\nprint(sorted(m for m in sys.modules if m.startswith('gcs.commands.')),"
+        " 'textual' in sys.modules)"
+    )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     version, loaded = r.stdout.strip().splitlines()

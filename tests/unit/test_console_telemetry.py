@@ -39,18 +39,33 @@ def repo_root():
 def state_at(mission, east: float, north: float, **kw) -> VehicleState:
     o = mission.origin
     lat, lon = to_latlon(o.lat, o.lon, east, north)
-    return VehicleState(sysid=1, compid=1, kind="copter", mav_type=2, autopilot=3, custom_mode=3, mode="AUTO",
-                        armed=True, system_status=4, last_heartbeat=10.0, first_seen=0.0,
-                        position=Position(lat=lat, lon=lon, alt=180.0, relative_alt=30.0, heading=90.0, time=10.0,
-                                          ground_speed=7.25),
-                        **kw)
+    return VehicleState(
+        sysid=1,
+        compid=1,
+        kind="copter",
+        mav_type=2,
+        autopilot=3,
+        custom_mode=3,
+        mode="AUTO",
+        armed=True,
+        system_status=4,
+        last_heartbeat=10.0,
+        first_seen=0.0,
+        position=Position(lat=lat, lon=lon, alt=180.0, relative_alt=30.0, heading=90.0, time=10.0, ground_speed=7.25),
+        **kw,
+    )
 
 
 def test_a_fleet_row_carries_altitude_speed_gps_and_the_distance_home(mission):
     o = mission.origin
     hlat, hlon = to_latlon(o.lat, o.lon, 100, 0)
-    st = state_at(mission, 400, 400, gps=Gps(fix_type=3, satellites=12, hdop=0.7, time=10.0),
-                  home=Home(lat=hlat, lon=hlon, alt=150.0, time=1.0))
+    st = state_at(
+        mission,
+        400,
+        400,
+        gps=Gps(fix_type=3, satellites=12, hdop=0.7, time=10.0),
+        home=Home(lat=hlat, lon=hlon, alt=150.0, time=1.0),
+    )
     row = VehicleRow.from_state(mission, "a", st, link_now=10.5)
     assert (row.altitude, row.ground_speed, row.gps_fix, row.satellites) == (30.0, 7.25, "3D", 12)
     assert row.home_distance == pytest.approx(500.0, abs=0.1) and row.home == pytest.approx((100.0, 0.0), abs=0.01)
@@ -64,10 +79,12 @@ def test_a_fleet_row_carries_altitude_speed_gps_and_the_distance_home(mission):
 def test_a_vehicle_not_heard_or_without_a_fix_shows_dashes_not_zeros(mission):
     row = VehicleRow.planned(mission, "c")
     shown = cells(row)
-    assert [shown[c] if isinstance(shown[c], str) else shown[c].plain for c in ("alt m", "speed", "gps", "home m")] \
-        == ["—"] * 4
-    st = replace(state_at(mission, 0, 0), position=Position(lat=0.0, lon=0.0, alt=0.0, relative_alt=0.0,
-                                                             heading=None, time=1.0))
+    assert [shown[c] if isinstance(shown[c], str) else shown[c].plain for c in ("alt m", "speed", "gps", "home m")] == [
+        "—"
+    ] * 4
+    st = replace(
+        state_at(mission, 0, 0), position=Position(lat=0.0, lon=0.0, alt=0.0, relative_alt=0.0, heading=None, time=1.0)
+    )
     row = VehicleRow.from_state(mission, "c", st, link_now=2.0)
     assert row.position is None and row.altitude is None and row.home_distance is None  # 0, 0 is no position
 
@@ -80,12 +97,18 @@ def test_narrow_tables_keep_what_the_operator_reads_first():
 
 
 def test_messages_are_named_by_vehicle_and_dated_on_the_wall_and_mission_clocks():
-    texts = (StatusText(number=0, sysid=2, compid=1, severity=2, text="PreArm: Need Position Estimate", time=95.0),
-             StatusText(number=1, sysid=9, compid=1, severity=6, text="Reached command #3", time=99.0))
-    before, running = (vehicle_messages(texts, {2: "b"}, link_now=100.0, wall_now=1_000_000.0, mission_now=now,
-                                        time_scale=4.0) for now in (None, 60.0))
-    assert [(m.vehicle, m.severity, m.level, m.time) for m in before] == [("b", "CRITICAL", "error", None),
-                                                                          ("sys 9", "INFO", "info", None)]
+    texts = (
+        StatusText(number=0, sysid=2, compid=1, severity=2, text="PreArm: Need Position Estimate", time=95.0),
+        StatusText(number=1, sysid=9, compid=1, severity=6, text="Reached command #3", time=99.0),
+    )
+    before, running = (
+        vehicle_messages(texts, {2: "b"}, link_now=100.0, wall_now=1_000_000.0, mission_now=now, time_scale=4.0)
+        for now in (None, 60.0)
+    )
+    assert [(m.vehicle, m.severity, m.level, m.time) for m in before] == [
+        ("b", "CRITICAL", "error", None),
+        ("sys 9", "INFO", "info", None),
+    ]
     assert [m.time for m in running] == [40.0, 56.0]  # 5 and 1 wall seconds ago, at 4 mission seconds each
     assert all(len(m.clock) == 8 and m.clock.count(":") == 2 for m in running)
 
@@ -96,10 +119,16 @@ def test_messages_go_to_the_pane_and_the_log_and_the_pane_keeps_the_last_ones(mi
     warn = VehicleMessage(vehicle="d", severity="WARNING", text="GPS 1: not healthy", time=12.0)
     s = s.heard([warn])
     assert s.messages == (warn,)
-    assert (s.events[-1].kind, s.events[-1].text, s.events[-1].severity, s.events[-1].time) == \
-        ("vehicle", "d WARNING: GPS 1: not healthy", "warning", 12.0)
-    many = [VehicleMessage(vehicle="a", severity="NOTICE" if i % 2 else "INFO", text=f"m{i}")
-            for i in range(MESSAGES_KEPT + 3)]
+    assert (s.events[-1].kind, s.events[-1].text, s.events[-1].severity, s.events[-1].time) == (
+        "vehicle",
+        "d WARNING: GPS 1: not healthy",
+        "warning",
+        12.0,
+    )
+    many = [
+        VehicleMessage(vehicle="a", severity="NOTICE" if i % 2 else "INFO", text=f"m{i}")
+        for i in range(MESSAGES_KEPT + 3)
+    ]
     s = s.heard(many)
     assert len(s.messages) == MESSAGES_KEPT and s.messages[-1].text == f"m{MESSAGES_KEPT + 2}"
     # the log keeps every one of NOTICE or worse; INFO and DEBUG are for the Messages tab only
@@ -143,8 +172,11 @@ def test_a_text_a_vehicle_repeats_is_shown_once_per_window_with_the_count(missio
 
     s = initial_state(mission).heard([spam(0.0), spam(1.0), spam(2.0), spam(2.0, vehicle="d")])
     s = s.heard([spam(3.0, text="Reached command #3"), spam(REPEAT_S - 0.5)])
-    assert [(m.vehicle, m.text) for m in s.messages] == [("c", "Field Elevation Set: 0m"),
-                                                         ("d", "Field Elevation Set: 0m"), ("c", "Reached command #3")]
+    assert [(m.vehicle, m.text) for m in s.messages] == [
+        ("c", "Field Elevation Set: 0m"),
+        ("d", "Field Elevation Set: 0m"),
+        ("c", "Reached command #3"),
+    ]
     s = s.heard([spam(REPEAT_S + 0.5)])
     last = s.messages[-1]
     assert last.repeats == 3 and last.shown == "Field Elevation Set: 0m  (+3 more since t0)"

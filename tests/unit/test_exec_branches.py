@@ -73,13 +73,16 @@ def test_a_branch_that_cannot_fit_from_there_is_reported():
 def test_a_vehicle_busy_at_the_choice_point_keeps_its_task_and_its_place():
     # v already at east doing `far` there when look ends: relook follows at once, no travel
     text = _mission(200)
-    m = parse_mission(BRANCH.replace("DEADLINE", "200").replace("far:    {at: west", "far:    {at: east")
-                      .replace("duration: [10, 10]}]}\n  relook", "duration: [30, 30]}]}\n  relook"))
+    m = parse_mission(
+        BRANCH.replace("DEADLINE", "200")
+        .replace("far:    {at: west", "far:    {at: east")
+        .replace("duration: [10, 10]}]}\n  relook", "duration: [30, 30]}]}\n  relook")
+    )
     assert text.tasks["far"].at == "west"
     main = plan(m, CFG)
     far = main.task("far")
     assert far.start < 40.0 < far.end
-    (alt, _), = branch_plans(m, main, CFG)[0].values()
+    ((alt, _),) = branch_plans(m, main, CFG)[0].values()
     assert alt.task("far") == far
     assert alt.task("relook").start == far.end
     assert not [leg for leg in alt.travel if leg.agent == "v" and leg.start >= 40.0]

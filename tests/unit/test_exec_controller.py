@@ -105,8 +105,11 @@ def test_start_uploads_every_vehicle_unless_its_items_are_on_board(paper_plan):
 def test_a_transition_fires_when_every_vehicle_has_arrived_and_its_time_has_come(paper_plan):
     ctrl = Controller(paper_plan)
     net, holds = ctrl.plan.net, ctrl.plan.holds
-    t7 = next(t for t in net.transitions if net.transition(t).agents == {"c", "d"}
-              and any(net.place(p).task == "reach_ridge" for p in net.post(t)))
+    t7 = next(
+        t
+        for t in net.transitions
+        if net.transition(t).agents == {"c", "d"} and any(net.place(p).task == "reach_ridge" for p in net.post(t))
+    )
     for v in "cd":
         first = min(holds[v].values())
         ctrl.observe(MissionCurrent(vehicle=v, seq=first), 0.0)
@@ -160,16 +163,30 @@ def test_payload_failure_of_an_identified_service_without_contingency_is_repaire
     ev = records(out, "event")[0].data
     assert (ev["kind"], ev["class"], ev["event"]) == ("service_lost", "identified", "camera-loss")
     req = kinds(out, RequestRepair)[0]
-    assert (req.failure.kind, req.failure.vehicle, req.failure.service, req.failure.task) == \
-        ("service_lost", "b", "cam_ir", "stereo")
+    assert (req.failure.kind, req.failure.vehicle, req.failure.service, req.failure.task) == (
+        "service_lost",
+        "b",
+        "cam_ir",
+        "stereo",
+    )
     assert sorted(m.vehicle for m in kinds(out, SetMode)) == ["a", "b"]
 
 
 def paper_repair(*, schedule, mission) -> RepairResult:
     """A repair of the paper's cam_ir loss at node r:10, as missions.repair would report it (a fake solve)."""
-    return RepairResult(schedule=schedule, mission=mission, level=3, node="r:10", scope_tasks=("stereo",),
-                        scope_vehicles=("a", "b"), changed_tasks=("stereo",), changed_vehicles=("a", "b"),
-                        dropped=(), seconds=0.01, attempts=(("r:10", "optimal", 0.01),))
+    return RepairResult(
+        schedule=schedule,
+        mission=mission,
+        level=3,
+        node="r:10",
+        scope_tasks=("stereo",),
+        scope_vehicles=("a", "b"),
+        changed_tasks=("stereo",),
+        changed_vehicles=("a", "b"),
+        dropped=(),
+        seconds=0.01,
+        attempts=(("r:10", "optimal", 0.01),),
+    )
 
 
 def eo_instead(schedule, now):
@@ -178,15 +195,16 @@ def eo_instead(schedule, now):
     tasks = []
     for t in schedule.tasks:
         if t.task == "stereo":
-            t = replace(t, recipe="stereo-eo", start=now, end=now + 40,
-                        agents={v: {"cam_eo": 1} for v in t.agents})
+            t = replace(t, recipe="stereo-eo", start=now, end=now + 40, agents={v: {"cam_eo": 1} for v in t.agents})
         elif t.task == "relay":
             t = replace(t, start=now, end=now + 40)
         elif t.task == "rendezvous":
             t = replace(t, start=t.start + dt, end=t.end + dt)
         tasks.append(t)
-    legs = tuple(replace(leg, start=leg.start + dt, end=leg.end + dt) if leg.origin == "ridge" and leg.agent in "ab"
-                 else leg for leg in schedule.travel)
+    legs = tuple(
+        replace(leg, start=leg.start + dt, end=leg.end + dt) if leg.origin == "ridge" and leg.agent in "ab" else leg
+        for leg in schedule.travel
+    )
     return replace(schedule, tasks=tuple(tasks), travel=legs, makespan=schedule.makespan + dt)
 
 
@@ -233,7 +251,9 @@ def test_approval_mode_waits_for_the_operator(paper_plan):
     w = Walker(ctrl)
     w.run(155.0)
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    out = ctrl.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
+    out = ctrl.repaired(
+        1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0
+    )
     assert records(out, "approval_needed") and not kinds(out, Upload)
     assert ctrl.phase == "approval"
     out = ctrl.approve(170.0)
@@ -261,8 +281,9 @@ def test_a_repair_that_comes_back_after_the_operator_took_everyone_out_is_ignore
     assert ctrl.phase == "repairing"
     assert kinds(ctrl.abort(None, 161.0), Finished)[0].status == "aborted"
     version = ctrl.plan.version
-    out = ctrl.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission),
-                        162.0)
+    out = ctrl.repaired(
+        1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0
+    )
     assert [r.kind for r in kinds(out, Record)] == ["repair_ignored"] and not kinds(out, Upload)
     assert ctrl.phase == "aborted" and ctrl.plan.version == version
     assert ctrl.repair_failed(1, "infeasible", 163.0) == []
@@ -275,8 +296,9 @@ def test_a_late_approval_solved_again_is_proposed_again(paper_plan):
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
     ctrl.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
     assert ctrl.phase == "approval"
-    again = ctrl.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 200.0), mission=paper_plan.mission),
-                          199.0)
+    again = ctrl.repaired(
+        1, paper_repair(schedule=eo_instead(paper_plan.schedule, 200.0), mission=paper_plan.mission), 199.0
+    )
     assert [r.kind for r in kinds(again, Record)] == ["repair", "approval_needed"] and ctrl.phase == "approval"
     assert kinds(ctrl.approve(201.0), Upload) and ctrl.phase == "executing"
 
@@ -286,8 +308,11 @@ def test_a_blocked_way_names_the_road(paper_plan):
     w = Walker(ctrl)
     w.run(10.0)
     items = ctrl.plan.items["c"]
-    ridge_seq = next(i for i, it in enumerate(items) if it.ref and it.ref.startswith("p:transit:c:1")
-                     and i + 1 < len(items) and items[i + 1].command == HOLD)
+    ridge_seq = next(
+        i
+        for i, it in enumerate(items)
+        if it.ref and it.ref.startswith("p:transit:c:1") and i + 1 < len(items) and items[i + 1].command == HOLD
+    )
     out = ctrl.observe(StatusText(vehicle="c", text=f"Way blocked: stopped 15m short of #{ridge_seq}"), 60.0)
     ev = records(out, "event")[0].data
     assert ev["kind"] == "road_blocked" and ev["road"] == ["bridge", "ridge"]
@@ -298,8 +323,13 @@ def test_a_blocked_way_names_the_road(paper_plan):
 
 def test_a_vehicle_missing_the_latest_start_is_late(paper_plan):
     mission = paper_plan.mission
-    tight = replace(mission, tasks={**mission.tasks, "scout": replace(mission.tasks["scout"],
-                                                                      window=replace(mission.tasks["scout"].window, start=(0, 60)))})
+    tight = replace(
+        mission,
+        tasks={
+            **mission.tasks,
+            "scout": replace(mission.tasks["scout"], window=replace(mission.tasks["scout"].window, start=(0, 60))),
+        },
+    )
     ctrl = Controller(prepare(tight, paper_plan.schedule))
     w = Walker(ctrl)
     w.run(40.0, skip={"a"})  # a never gets to the hill
@@ -312,8 +342,13 @@ def test_a_vehicle_missing_the_latest_start_is_late(paper_plan):
 
 def test_a_lateness_queued_behind_a_repair_is_checked_again_on_the_new_plan_not_replayed(paper_plan):
     mission = paper_plan.mission
-    tight = replace(mission, tasks={**mission.tasks, "scout": replace(mission.tasks["scout"],
-                                                                      window=replace(mission.tasks["scout"].window, start=(0, 60)))})
+    tight = replace(
+        mission,
+        tasks={
+            **mission.tasks,
+            "scout": replace(mission.tasks["scout"], window=replace(mission.tasks["scout"].window, start=(0, 60))),
+        },
+    )
     ctrl = Controller(prepare(tight, paper_plan.schedule))
     w = Walker(ctrl)
     w.run(40.0, skip={"a"})  # a never gets to the hill
@@ -428,20 +463,32 @@ def test_restore_after_a_crash_releases_a_vehicle_left_holding_and_retries_a_pen
     w.run(155.0)
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
     saved = saved_state(ctrl)
-    assert saved["pending"]["failure"] == {"kind": "service_lost", "vehicle": "b", "service": "cam_ir",
-                                           "task": "stereo"}
+    assert saved["pending"]["failure"] == {
+        "kind": "service_lost",
+        "vehicle": "b",
+        "service": "cam_ir",
+        "task": "stereo",
+    }
     assert saved["halted"] == ["a", "b"]
     # the crash came between firing the stereo start and releasing b: b still reports its hold
     t = next(t for t in ctrl.plan.transitions_of("b") if "stereo" in ctrl.plan.tasks_in(ctrl.plan.net.post(t)))
     current = {**saved["current"], "b": ctrl.plan.holds["b"][t]}
     again = Controller(paper_plan)
-    out = restore(again, fired=saved["fired"], done=saved["done"], current=current, halted=saved["halted"],
-                        pending=saved["pending"], now=170.0)
+    out = restore(
+        again,
+        fired=saved["fired"],
+        done=saved["done"],
+        current=current,
+        halted=saved["halted"],
+        pending=saved["pending"],
+        now=170.0,
+    )
     assert SetCurrent(vehicle="b", seq=ctrl.plan.holds["b"][t] + 1, why=f"release {t} (fired before the crash)") in out
     req = kinds(out, RequestRepair)[0]
     assert req.failure.service == "cam_ir" and again.phase == "repairing" and again.halted == {"a", "b"}
-    out = again.repaired(req.event, paper_repair(schedule=eo_instead(paper_plan.schedule, 172.0),
-                                               mission=paper_plan.mission), 172.0)
+    out = again.repaired(
+        req.event, paper_repair(schedule=eo_instead(paper_plan.schedule, 172.0), mission=paper_plan.mission), 172.0
+    )
     assert {m.vehicle: m.mode for m in kinds(out, SetMode)} == {"a": "AUTO", "b": "AUTO"}
 
 
@@ -463,8 +510,11 @@ def test_a_task_waits_for_the_tasks_it_comes_after_even_when_its_vehicles_are_th
 def _on_the_road_to_the_ridge(ctrl, w):
     """Put rover c on its way to the ridge (ArduPilot: current item = the waypoint it drives to)."""
     items = ctrl.plan.items["c"]
-    ridge_seq = next(i for i, it in enumerate(items) if it.ref and it.ref.startswith("p:transit:c:1")
-                     and i + 1 < len(items) and items[i + 1].command == HOLD)
+    ridge_seq = next(
+        i
+        for i, it in enumerate(items)
+        if it.ref and it.ref.startswith("p:transit:c:1") and i + 1 < len(items) and items[i + 1].command == HOLD
+    )
     w.apply(ctrl.observe(MissionCurrent(vehicle="c", seq=ridge_seq), 60.0))
     return ridge_seq
 

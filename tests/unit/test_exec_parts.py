@@ -66,19 +66,26 @@ def test_a_blocked_way_text_names_the_road_of_that_item(active):
     seqs = [i for i, it in enumerate(items) if it.ref and it.ref.startswith("p:transit:d:1")]
     path = active.net.place("p:transit:d:1").path
     assert [road_of(active, "d", s) for s in seqs] == list(itertools.pairwise(path))
-    det = Monitor().observe(StatusText(vehicle="d", text=f"Way blocked: stopped 12m short of #{seqs[-1]}"),
-                            active, Progress())
+    det = Monitor().observe(
+        StatusText(vehicle="d", text=f"Way blocked: stopped 12m short of #{seqs[-1]}"), active, Progress()
+    )
     assert det[0].road == (path[-2], path[-1])
     assert Monitor().observe(StatusText(vehicle="d", text="Reached command #3"), active, Progress()) == []
 
 
 def test_diagnosis_names_impacted_tasks_downstream_and_where_everyone_is(active):
-    prog = Progress(done={"scout", "reach_ridge"}, running={"stereo": 151.0, "relay": 151.0},
-                    positions={"a": (420.0, 260.0), "b": (421.0, 259.0)})
-    prog.current = {v: max(active.holds[v][t] for t in active.transitions_of(v)
-                           if active.net.transition(t).time <= 151) + 1 for v in "abcd"}
-    prog.fired = {t: active.net.transition(t).time for t in active.net.transitions
-                  if active.net.transition(t).time <= 151}
+    prog = Progress(
+        done={"scout", "reach_ridge"},
+        running={"stereo": 151.0, "relay": 151.0},
+        positions={"a": (420.0, 260.0), "b": (421.0, 259.0)},
+    )
+    prog.current = {
+        v: max(active.holds[v][t] for t in active.transitions_of(v) if active.net.transition(t).time <= 151) + 1
+        for v in "abcd"
+    }
+    prog.fired = {
+        t: active.net.transition(t).time for t in active.net.transitions if active.net.transition(t).time <= 151
+    }
     d = diagnose(active, prog, Detection(kind="service_lost", vehicle="b", service="cam_ir"))
     assert d.direct == ("stereo",) and d.downstream == ("rendezvous",)
     assert d.halted == ("a", "b") and d.failure.task == "stereo"
@@ -90,12 +97,16 @@ def test_diagnosis_names_impacted_tasks_downstream_and_where_everyone_is(active)
 
 def test_temporary_repair_points_leave_the_middle_of_paths(active):
     s = active.fleet.schedule
-    legs = (TravelLeg(agent="c", origin="base", to="@c:90", start=0, end=90, path=("base", "@c:90")),
-            TravelLeg(agent="c", origin="@c:90", to="ridge", start=90, end=140, path=("@c:90", "bridge", "ridge")),
-            TravelLeg(agent="d", origin="@d:90", to="goal", start=90, end=140, path=("@d:90", "goal")))
+    legs = (
+        TravelLeg(agent="c", origin="base", to="@c:90", start=0, end=90, path=("base", "@c:90")),
+        TravelLeg(agent="c", origin="@c:90", to="ridge", start=90, end=140, path=("@c:90", "bridge", "ridge")),
+        TravelLeg(agent="d", origin="@d:90", to="goal", start=90, end=140, path=("@d:90", "goal")),
+    )
     out = without_waypoints_of_the_moment(replace(s, travel=legs))
     assert [(leg.agent, leg.path) for leg in out.travel] == [
-        ("c", ("base", "bridge", "ridge")), ("d", ("@d:90", "goal"))]
+        ("c", ("base", "bridge", "ridge")),
+        ("d", ("@d:90", "goal")),
+    ]
 
 
 def test_journal_round_trip(tmp_path, active):
@@ -104,8 +115,14 @@ def test_journal_round_trip(tmp_path, active):
         j.run_info()
     j.begin("m.yaml", 1000.0, 20.0)
     j.plan(1, 0.0, "initial plan", active.fleet.schedule, [], dict(active.digests))
-    j.plan(2, 50.0, "repair", active.fleet.schedule, [{"kind": "service_lost", "vehicle": "b", "service": "cam_ir"}],
-           dict(active.digests))
+    j.plan(
+        2,
+        50.0,
+        "repair",
+        active.fleet.schedule,
+        [{"kind": "service_lost", "vehicle": "b", "service": "cam_ir"}],
+        dict(active.digests),
+    )
     j.firing(1, "t:1", 0.0)
     j.upload(time=1.0, version=1, vehicle="a", partial=False, items=18, digest="x", ok=True)
     j.save_state({"fired": {"t:1": 0.0}})

@@ -16,8 +16,12 @@ from vehicles.items import equal_on_wire
 
 
 def _gcs(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "gcs.cli", *args, "--workers", "1", "--quiet"],
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "gcs.cli", *args, "--workers", "1", "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 def test_export_wpl_is_read_back_equal_by_pymavlink(tmp_path, paper_mission):

@@ -44,7 +44,9 @@ def problems(text: str) -> list[str]:
 
 
 def test_the_loader_names_every_bad_zone_and_rally_point_at_once():
-    text = BASE + """geofence:
+    text = (
+        BASE
+        + """geofence:
   - {polygon: [[43.56, 1.47], [43.57, 1.48]], inclusion: false}
   - {polygon: [[43.56, 1.47], [95, 1.48], base], inclusion: maybe}
   - {circle: {center: ridge, radius: -3}}
@@ -56,6 +58,7 @@ rally:
   - [1, 2]
   - [43.56, 1.47, -5]
 """
+    )
     got = problems(text)
     assert got == [
         "geofence[0].polygon: a polygon needs at least 3 vertices ([lat, lon] or point names), got 2",
@@ -80,8 +83,11 @@ rally:
 
 
 def test_a_vehicle_s_own_fence_and_rally_replace_the_mission_s():
-    text = BASE.replace("  a: {", "  b: {kind: copter, sysid: 2, start: base, speed: 10, services: {fly: 1}, "
-                                  "geofence: [], rally: [{at: north, alt: 20}]}\n  a: {")
+    text = BASE.replace(
+        "  a: {",
+        "  b: {kind: copter, sysid: 2, start: base, speed: 10, services: {fly: 1}, "
+        "geofence: [], rally: [{at: north, alt: 20}]}\n  a: {",
+    )
     text += f"geofence:\n  - {{circle: {{center: {ll(200, 0)}, radius: 30}}, inclusion: false}}\n"
     text += "rally:\n  - [43.5652, 1.4742, 30]\n"
     m = parse_mission(text)
@@ -109,14 +115,17 @@ def test_geometry_inside_meets_and_legs():
     assert leg_problem([keep_in], (1, 1), (9, 9)) is None
     assert leg_problem([keep_in], (1, 1), (20, 9)) == "one end is outside inclusion polygon k"
     # a concave inclusion zone (a U): both ends inside, the straight leg leaves it
-    u = LocalZone(inclusion=True, label="u", polygon=((0, 0), (30, 0), (30, 30), (20, 30), (20, 10), (10, 10),
-                                                      (10, 30), (0, 30)))
+    u = LocalZone(
+        inclusion=True, label="u", polygon=((0, 0), (30, 0), (30, 30), (20, 30), (20, 10), (10, 10), (10, 30), (0, 30))
+    )
     assert leg_problem([u], (5, 25), (25, 25)) == "leaves inclusion polygon u"
     circle = LocalZone(inclusion=False, label="c", center=(0, 0), radius=10)
     assert leg_problem([circle], (-20, 9), (20, 9)) == "crosses exclusion circle c"
     assert leg_problem([circle], (-20, 11), (20, 11)) is None
-    zones = local_zones(ORIGIN, parse_mission(BASE + f"geofence: [{{circle: {{center: {ll(30, -40)}, radius: 5}}, "
-                                                 f"inclusion: true}}]").geofence)
+    zones = local_zones(
+        ORIGIN,
+        parse_mission(BASE + f"geofence: [{{circle: {{center: {ll(30, -40)}, radius: 5}}, inclusion: true}}]").geofence,
+    )
     assert zones[0].center == pytest.approx((30, -40), abs=0.02) and zones[0].label == "geofence[0]"
 
 
@@ -138,9 +147,11 @@ def test_a_copter_routes_round_an_exclusion_zone_or_the_planner_says_why_it_cann
     with pytest.raises(PlanningError) as e:
         plan(blocked, PlannerConfig(workers=1, seed=0))
     assert e.value.status == "infeasible"
-    assert e.value.conflicts == ("task 't' is required and no recipe of it can be served: recipe 'r' needs fly 1 needed, "
-                           "0 can get there (geofence: a: the straight line base-ridge crosses exclusion circle "
-                           "geofence[0], and no way around it through the map's points)",)
+    assert e.value.conflicts == (
+        "task 't' is required and no recipe of it can be served: recipe 'r' needs fly 1 needed, "
+        "0 can get there (geofence: a: the straight line base-ridge crosses exclusion circle "
+        "geofence[0], and no way around it through the map's points)",
+    )
     # a task point inside an exclusion zone, or outside the inclusion zone
     inside_zone = parse_mission(fenced.replace("at: ridge", "at: lake"))
     with pytest.raises(PlanningError) as e:
@@ -151,9 +162,12 @@ def test_a_copter_routes_round_an_exclusion_zone_or_the_planner_says_why_it_cann
 def test_a_rover_s_road_through_a_zone_is_closed_for_it():
     text = BASE.replace("kind: copter", "kind: rover").replace("services: {fly: 1}", "services: {drive: 1}")
     text = text.replace("needs: {fly: 1}", "needs: {drive: 1}").replace(
-        "  points:", "  roads: [[base, ridge], [base, north], [north, ridge]]\n  points:")
-    fenced = text + f"geofence:\n  - {{polygon: [{ll(180, -20)}, {ll(220, -20)}, {ll(220, 20)}, {ll(180, 20)}], " \
-                    f"inclusion: false}}\n"
+        "  points:", "  roads: [[base, ridge], [base, north], [north, ridge]]\n  points:"
+    )
+    fenced = (
+        text + f"geofence:\n  - {{polygon: [{ll(180, -20)}, {ll(220, -20)}, {ll(220, 20)}, {ll(180, 20)}], "
+        f"inclusion: false}}\n"
+    )
     m = parse_mission(fenced)
     assert TravelModel(m).route(m.vehicles["a"], "base", "ridge").path == ("base", "north", "ridge")
     assert TravelModel(parse_mission(text)).route(m.vehicles["a"], "base", "ridge").path == ("base", "ridge")
@@ -163,7 +177,8 @@ def test_fence_and_rally_items_are_what_qgroundcontrol_sends():
     m = load_mission(EXAMPLES / "fence.yaml")
     items = fence_items(m.fence_of("a"))
     assert [it.command_name for it in items] == ["MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION"] * 4 + [
-        "MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION"]
+        "MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION"
+    ]
     assert [it.seq for it in items] == [0, 1, 2, 3, 4] and {it.mission_type for it in items} == {1}
     assert [it.param1 for it in items] == [4.0, 4.0, 4.0, 4.0, 40.0]
     assert (items[4].x, items[4].y) == (43.56617, 1.4766) and items[0].frame == 0
@@ -182,14 +197,34 @@ def test_fence_and_rally_items_are_what_qgroundcontrol_sends():
 def test_a_plan_file_carries_the_fence_and_rally_points_as_qgroundcontrol_writes_them(tmp_path):
     from gcs.cli import main
 
-    assert main(["export", str(EXAMPLES / "fence.yaml"), "--format", "qgc-plan", "--out", str(tmp_path),
-                 "--workers", "1", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "export",
+                str(EXAMPLES / "fence.yaml"),
+                "--format",
+                "qgc-plan",
+                "--out",
+                str(tmp_path),
+                "--workers",
+                "1",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     doc = json.loads((tmp_path / "fenced-survey.b.plan").read_text())
     assert doc["geoFence"] == {
         "circles": [{"circle": {"center": [43.56617, 1.4766], "radius": 40.0}, "inclusion": False, "version": 1}],
-        "polygons": [{"inclusion": True, "polygon": [[43.5641, 1.47276], [43.5641, 1.48268], [43.56967, 1.48268],
-                                                      [43.56967, 1.47276]], "version": 1}],
-        "version": 2}
+        "polygons": [
+            {
+                "inclusion": True,
+                "polygon": [[43.5641, 1.47276], [43.5641, 1.48268], [43.56967, 1.48268], [43.56967, 1.47276]],
+                "version": 1,
+            }
+        ],
+        "version": 2,
+    }
     assert doc["rallyPoints"]["version"] == 2
     assert [p[2] for p in doc["rallyPoints"]["points"]] == [30.0, 40.0]
     assert doc["rallyPoints"]["points"][0] == [43.5652, 1.4743, 30.0]
@@ -197,11 +232,21 @@ def test_a_plan_file_carries_the_fence_and_rally_points_as_qgroundcontrol_writes
     m = load_mission(EXAMPLES / "fence.yaml")
     assert back.geofence == m.fence_of("b") and back.rally == m.rally_of("b")
     # a plan without them has the empty sections QGroundControl writes
-    assert json.loads(dumps_plan(PlanFile(items=(), home=None)))["geoFence"] == {"circles": [], "polygons": [],
-                                                                                 "version": 2}
+    assert json.loads(dumps_plan(PlanFile(items=(), home=None)))["geoFence"] == {
+        "circles": [],
+        "polygons": [],
+        "version": 2,
+    }
     with pytest.raises(ItemsFileError, match=r"geoFence.circles\[0\].circle.center: expected 2 numbers"):
-        loads_plan(json.dumps({"fileType": "Plan", "mission": {"items": []},
-                               "geoFence": {"circles": [{"circle": {"center": [1], "radius": 3}}]}}))
+        loads_plan(
+            json.dumps(
+                {
+                    "fileType": "Plan",
+                    "mission": {"items": []},
+                    "geoFence": {"circles": [{"circle": {"center": [1], "radius": 3}}]},
+                }
+            )
+        )
 
 
 def test_a_saved_plan_that_flies_through_a_zone_no_longer_fits_the_file():
@@ -210,8 +255,10 @@ def test_a_saved_plan_that_flies_through_a_zone_no_longer_fits_the_file():
     m = parse_mission(BASE)
     straight = plan(m, PlannerConfig(workers=1, seed=0))
     assert [leg.path for leg in straight.travel] == [("base", "ridge")] and check_plan(m, straight) == ()
-    fenced = parse_mission(BASE + f"geofence:\n  - {{circle: {{center: {ll(200, 0)}, radius: 60}}, "
-                                  f"inclusion: false}}\n")
+    fenced = parse_mission(
+        BASE + f"geofence:\n  - {{circle: {{center: {ll(200, 0)}, radius: 60}}, inclusion: false}}\n"
+    )
     assert [(p.path, p.message) for p in check_plan(fenced, straight)] == [
-        ("travel[0].path", "a: the leg base-ridge crosses exclusion circle geofence[0]")]
+        ("travel[0].path", "a: the leg base-ridge crosses exclusion circle geofence[0]")
+    ]
     assert check_plan(fenced, plan(fenced, PlannerConfig(workers=1, seed=0))) == ()

@@ -11,8 +11,7 @@ from vehicles.files import ItemsFileError, PlanFile, dumps_plan, loads_plan, rea
 from vehicles.items import MissionItem, equal_on_wire
 
 ITEMS = [
-    MissionItem(seq=0, command=16, frame=0, param1=0.0, param2=0.0, param3=0.0, param4=0.0,
-                x=43.565, y=1.474, z=150.0),
+    MissionItem(seq=0, command=16, frame=0, param1=0.0, param2=0.0, param3=0.0, param4=0.0, x=43.565, y=1.474, z=150.0),
     MissionItem(seq=1, command=22, param1=0.0, param2=0.0, param3=0.0, param4=None, x=43.5651, y=1.4741, z=30.0),
     MissionItem(seq=2, command=19, param1=45.0, param2=0.0, param3=0.0, param4=None, x=43.5662, y=1.4759, z=30.0),
     MissionItem(seq=3, command=203, frame=2, param1=0.0, param2=0.0, param3=0.0, param4=0.0),
@@ -46,30 +45,64 @@ def test_round_trip_gives_the_same_items_on_the_wire(tmp_path):
 
 
 def test_a_qgc_written_plan_is_read():
-    text = json.dumps({
-        "fileType": "Plan", "version": 1, "groundStation": "QGroundControl",
-        "geoFence": {"circles": [], "polygons": [], "version": 2}, "rallyPoints": {"points": [], "version": 2},
-        "mission": {"cruiseSpeed": 15, "firmwareType": 12, "hoverSpeed": 5, "vehicleType": 2, "version": 2,
-                    "plannedHomePosition": [47.3977, 8.5456, 488],
-                    "items": [{"AMSLAltAboveTerrain": None, "Altitude": 50, "AltitudeMode": 1, "autoContinue": True,
-                               "command": 22, "doJumpId": 1, "frame": 3,
-                               "params": [15, 0, 0, None, 47.3979, 8.5461, 50], "type": "SimpleItem"}]}})
+    text = json.dumps(
+        {
+            "fileType": "Plan",
+            "version": 1,
+            "groundStation": "QGroundControl",
+            "geoFence": {"circles": [], "polygons": [], "version": 2},
+            "rallyPoints": {"points": [], "version": 2},
+            "mission": {
+                "cruiseSpeed": 15,
+                "firmwareType": 12,
+                "hoverSpeed": 5,
+                "vehicleType": 2,
+                "version": 2,
+                "plannedHomePosition": [47.3977, 8.5456, 488],
+                "items": [
+                    {
+                        "AMSLAltAboveTerrain": None,
+                        "Altitude": 50,
+                        "AltitudeMode": 1,
+                        "autoContinue": True,
+                        "command": 22,
+                        "doJumpId": 1,
+                        "frame": 3,
+                        "params": [15, 0, 0, None, 47.3979, 8.5461, 50],
+                        "type": "SimpleItem",
+                    }
+                ],
+            },
+        }
+    )
     plan = loads_plan(text)
     assert plan.firmware_type == 12 and plan.home == (47.3977, 8.5456, 488.0)
     (item,) = plan.items
     assert (item.seq, item.command, item.param1, item.param4, item.z) == (1, 22, 15.0, None, 50.0)
 
 
-@pytest.mark.parametrize(("text", "message"), [
-    ("{", "not JSON"),
-    ('{"fileType": "Mission"}', 'expected a QGroundControl plan'),
-    ('{"fileType": "Plan"}', "missing key 'mission'"),
-    ('{"fileType": "Plan", "mission": {"items": [{"type": "ComplexItem"}]}}', r"mission.items\[0\]: only SimpleItem"),
-    ('{"fileType": "Plan", "mission": {"items": [{"type": "SimpleItem", "params": [1, 2]}]}}', "expected 7 values"),
-    ('{"fileType": "Plan", "mission": {"items": [{"type": "SimpleItem", "command": true, "frame": 3,'
-     ' "params": [0, 0, 0, 0, 1, 2, "x"]}]}}', r"params\[6\]: expected a number or null"),
-    ('{"fileType": "Plan", "mission": {"items": [], "plannedHomePosition": [1, 2]}}', "expected \\[lat, lon, alt\\]"),
-])
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("{", "not JSON"),
+        ('{"fileType": "Mission"}', "expected a QGroundControl plan"),
+        ('{"fileType": "Plan"}', "missing key 'mission'"),
+        (
+            '{"fileType": "Plan", "mission": {"items": [{"type": "ComplexItem"}]}}',
+            r"mission.items\[0\]: only SimpleItem",
+        ),
+        ('{"fileType": "Plan", "mission": {"items": [{"type": "SimpleItem", "params": [1, 2]}]}}', "expected 7 values"),
+        (
+            '{"fileType": "Plan", "mission": {"items": [{"type": "SimpleItem", "command": true, "frame": 3,'
+            ' "params": [0, 0, 0, 0, 1, 2, "x"]}]}}',
+            r"params\[6\]: expected a number or null",
+        ),
+        (
+            '{"fileType": "Plan", "mission": {"items": [], "plannedHomePosition": [1, 2]}}',
+            "expected \\[lat, lon, alt\\]",
+        ),
+    ],
+)
 def test_bad_plans_name_the_key(text, message):
     with pytest.raises(ItemsFileError, match=message):
         loads_plan(text, "x.plan")

@@ -20,49 +20,30 @@ PX4 = PX4_FIRMWARE
 
 
 def test_px4_is_chosen_from_the_heartbeat_and_numbers_its_items_from_the_plans_item_1():
-    assert (
-        firmware_of(C.MAV_AUTOPILOT_PX4) is PX4
-        and firmware_of(C.MAV_AUTOPILOT_ARDUPILOTMEGA) is ARDUPILOT
-    )
+    assert firmware_of(C.MAV_AUTOPILOT_PX4) is PX4 and firmware_of(C.MAV_AUTOPILOT_ARDUPILOTMEGA) is ARDUPILOT
     assert (PX4.seq_offset, PX4.home_at_item0, PX4.partial_writes) == (1, False, False)
     assert (ARDUPILOT.seq_offset, ARDUPILOT.partial_writes) == (0, True)
-    assert (
-        C.MAV_STATE_UNINIT in PX4.booting_states
-        and C.MAV_STATE_UNINIT not in ARDUPILOT.booting_states
-    )
+    assert C.MAV_STATE_UNINIT in PX4.booting_states and C.MAV_STATE_UNINIT not in ARDUPILOT.booting_states
 
 
 def test_modes_by_name_packed_main_and_sub_and_the_gcs_roles():
     assert PX4.mode_name("copter", 50593792) == "AUTO.LOITER"  # what a booted SITL vehicle says
     assert PX4.mode_number("copter", "auto.mission") == pack(4, 4) == 67371008
-    assert (
-        PX4.mode_name("rover", pack(1)) == "MANUAL"
-        and PX4.mode_name("copter", pack(3, 1)) == "POSCTL.ORBIT"
-    )
+    assert PX4.mode_name("rover", pack(1)) == "MANUAL" and PX4.mode_name("copter", pack(3, 1)) == "POSCTL.ORBIT"
     # the GCS's (ArduPilot's) words are taken for the mode doing that job
     assert PX4.mode_number("copter", "AUTO") == pack(4, 4)
     assert PX4.mode_number("copter", "BRAKE") == PX4.mode_number("rover", "HOLD") == pack(4, 3)
-    assert PX4.mode_number("copter", "RTL") == pack(4, 5) and PX4.mode_number(
-        "copter", "LAND"
-    ) == pack(4, 6)
+    assert PX4.mode_number("copter", "RTL") == pack(4, 5) and PX4.mode_number("copter", "LAND") == pack(4, 6)
     assert PX4.mode_number("rover", "LAND") is None and PX4.mode_number("copter", "FLYAWAY") is None
-    assert (
-        PX4.mode_role("copter", "AUTO.MISSION") == "AUTO"
-        and PX4.mode_role("rover", "AUTO.LOITER") == "HOLD"
-    )
-    assert (
-        PX4.mode_role("copter", "AUTO.LOITER") == "LOITER"
-        and PX4.mode_role("copter", "OFFBOARD") == "OFFBOARD"
-    )
+    assert PX4.mode_role("copter", "AUTO.MISSION") == "AUTO" and PX4.mode_role("rover", "AUTO.LOITER") == "HOLD"
+    assert PX4.mode_role("copter", "AUTO.LOITER") == "LOITER" and PX4.mode_role("copter", "OFFBOARD") == "OFFBOARD"
     # DO_SET_MODE takes main and sub mode apart on PX4, the whole number on ArduPilot
     assert PX4.set_mode_params(pack(4, 4)) == (1.0, 4.0, 4.0)
     assert ARDUPILOT.set_mode_params(3) == (1.0, 3.0, 0.0)
     assert [str(s) for s in PX4.start_steps("copter")] == ["mode AUTO.MISSION", "arm"]
 
 
-def _item(
-    command, frame=C.MAV_FRAME_GLOBAL_RELATIVE_ALT, params=(None, None, None, None), z=12.345
-):
+def _item(command, frame=C.MAV_FRAME_GLOBAL_RELATIVE_ALT, params=(None, None, None, None), z=12.345):
     return MissionItem(
         seq=1,
         command=command,
@@ -95,39 +76,29 @@ def test_stored_as_px4_sitl_read_items_back():
         got = (kept.param1, kept.param2, kept.param3, kept.param4)
         assert [None if p is None else p for p in got] == list(params), sent.command_name
         assert kept.z == pytest.approx(sent.z, abs=1e-6) and kept.wire_xy() == sent.wire_xy()
-    absolute = PX4.stored(
-        _item(C.MAV_CMD_NAV_WAYPOINT, frame=C.MAV_FRAME_GLOBAL, params=(0, 0, 0, 370.0))
-    )
-    assert absolute.frame == C.MAV_FRAME_GLOBAL_INT and absolute.param4 == pytest.approx(
-        10.0, abs=1e-4
-    )
+    absolute = PX4.stored(_item(C.MAV_CMD_NAV_WAYPOINT, frame=C.MAV_FRAME_GLOBAL, params=(0, 0, 0, 370.0)))
+    assert absolute.frame == C.MAV_FRAME_GLOBAL_INT and absolute.param4 == pytest.approx(10.0, abs=1e-4)
     # a command without a position keeps what it was sent
-    cam = _item(
-        C.MAV_CMD_DO_DIGICAM_CONTROL, frame=C.MAV_FRAME_MISSION, params=(0.0, 0.0, 0.0, 0.0), z=0.0
-    )
+    cam = _item(C.MAV_CMD_DO_DIGICAM_CONTROL, frame=C.MAV_FRAME_MISSION, params=(0.0, 0.0, 0.0, 0.0), z=0.0)
     assert differences(PX4, cam, PX4.stored(cam)) == []
     # a read-back that is not what PX4 keeps is seen
     moved = PX4.stored(_item(C.MAV_CMD_NAV_LOITER_TIME, params=(9.0, 0, 0, None)))
-    assert differences(PX4, _item(C.MAV_CMD_NAV_LOITER_TIME, params=(8.4, 0, 0, None)), moved) == [
-        "params"
-    ]
+    assert differences(PX4, _item(C.MAV_CMD_NAV_LOITER_TIME, params=(8.4, 0, 0, None)), moved) == ["params"]
 
 
 def test_on_wire_sends_zero_for_not_set_but_a_yaw():
     wp = PX4.on_wire(_item(C.MAV_CMD_NAV_WAYPOINT, params=(None, math.nan, None, None)))
     assert (wp.param1, wp.param2, wp.param3, wp.param4) == (0.0, 0.0, 0.0, None)
-    act = PX4.on_wire(
-        _item(C.MAV_CMD_DO_SET_ACTUATOR, frame=C.MAV_FRAME_MISSION, params=(1.0, None, None, None))
-    )
+    act = PX4.on_wire(_item(C.MAV_CMD_DO_SET_ACTUATOR, frame=C.MAV_FRAME_MISSION, params=(1.0, None, None, None)))
     assert act.param4 == 0.0
 
 
 def test_refusal_names_the_command_px4_has_not_and_what_it_has_instead():
     servo = _item(C.MAV_CMD_DO_SET_SERVO, frame=C.MAV_FRAME_MISSION, params=(9, 1900, None, None))
     assert PX4.refusal(servo) == "PX4 has no mission command DO_SET_SERVO (PX4 has DO_SET_ACTUATOR)"
-    assert PX4.refusal(
-        _item(C.MAV_CMD_NAV_WAYPOINT, frame=C.MAV_FRAME_GLOBAL_TERRAIN_ALT)
-    ).startswith("PX4 takes no mission item in frame 10")
+    assert PX4.refusal(_item(C.MAV_CMD_NAV_WAYPOINT, frame=C.MAV_FRAME_GLOBAL_TERRAIN_ALT)).startswith(
+        "PX4 takes no mission item in frame 10"
+    )
     for ok in (
         _item(C.MAV_CMD_NAV_LOITER_UNLIM),
         _item(C.MAV_CMD_DO_DIGICAM_CONTROL, frame=C.MAV_FRAME_MISSION),
@@ -151,13 +122,11 @@ tasks:
 
 
 def test_a_files_firmware_key_is_checked_and_a_px4_vehicle_gets_no_command_px4_has_not():
-    assert parse_mission(FILE.replace("FW", ", firmware: ardupilot"), checks=CHECKS).vehicles[
-        "q"
-    ].firmware == ("ardupilot")
+    assert parse_mission(FILE.replace("FW", ", firmware: ardupilot"), checks=CHECKS).vehicles["q"].firmware == (
+        "ardupilot"
+    )
     assert parse_mission(FILE.replace("FW", ""), checks=CHECKS).vehicles["q"].firmware is None
-    with pytest.raises(
-        ElaiaError, match=r"vehicles.q.firmware.*expected one of ardupilot, px4.*did you mean 'px4'"
-    ):
+    with pytest.raises(ElaiaError, match=r"vehicles.q.firmware.*expected one of ardupilot, px4.*did you mean 'px4'"):
         parse_mission(FILE.replace("FW", ", firmware: px5"))
     with pytest.raises(
         ElaiaError,
@@ -202,9 +171,7 @@ def test_the_link_speaks_the_plans_numbers_to_a_px4_vehicle():
     assert reached.seq == 1
     link._receive(_decoded(mavlink.MAVLink_mission_current_message(65535, 65535, 1)), peer, 0.3)
     assert link.registry.get(1).current_seq == 65535
-    plan = [
-        MissionItem(seq=i, command=C.MAV_CMD_NAV_WAYPOINT, x=47.39, y=8.54, z=5.0) for i in range(4)
-    ]
+    plan = [MissionItem(seq=i, command=C.MAV_CMD_NAV_WAYPOINT, x=47.39, y=8.54, z=5.0) for i in range(4)]
     assert [it.seq for it in _to_vehicle(plan, 1)] == [0, 1, 2] and _to_vehicle(plan, 0) is plan
     # verify compares the plan's items 1.. with what PX4 holds, read back in the plan's numbers
     held = [PX4.stored(PX4.on_wire(it)) for it in plan[1:]]

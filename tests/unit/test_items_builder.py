@@ -68,7 +68,9 @@ def test_rovers_follow_the_planned_road_path(fleet, paper_mission):
     for leg in fleet.schedule.travel:
         if paper_mission.vehicles[leg.agent].kind != "rover":
             continue
-        wps = [(round(it.x, 7), round(it.y, 7)) for it in fleet.items[leg.agent] if it.command == C.MAV_CMD_NAV_WAYPOINT]
+        wps = [
+            (round(it.x, 7), round(it.y, 7)) for it in fleet.items[leg.agent] if it.command == C.MAV_CMD_NAV_WAYPOINT
+        ]
         for point in leg.path[1:]:
             e, n = paper_mission.map.points[point]
             lat, lon = to_latlon(paper_mission.origin.lat, paper_mission.origin.lon, e, n)
@@ -83,20 +85,33 @@ def test_every_item_links_back_to_the_plan(fleet):
 
 def test_a_rover_refuses_takeoff():
     with pytest.raises(ItemError, match="rover does not execute: item 1: MAV_CMD_NAV_TAKEOFF"):
-        check_items(ROVER, [MissionItem(seq=0, command=C.MAV_CMD_NAV_WAYPOINT),
-                            MissionItem(seq=1, command=C.MAV_CMD_NAV_TAKEOFF)])
+        check_items(
+            ROVER,
+            [MissionItem(seq=0, command=C.MAV_CMD_NAV_WAYPOINT), MissionItem(seq=1, command=C.MAV_CMD_NAV_TAKEOFF)],
+        )
 
 
 def test_builder_by_kind_on_hand_made_steps():
     home = Waypoint(name="base", east=0.0, north=0.0)
     frame = Frame(origin_lat=43.0, origin_lon=1.0, home=home, altitude=25.0)
-    steps = [Hold(ref="t:1"), Goto(ref="p:go", way=(Waypoint(name="x", east=100.0, north=0.0),)),
-             Hold(ref="t:2"), Work(ref="p:mark", services={"marker": 1}, duration=12.5)]
+    steps = [
+        Hold(ref="t:1"),
+        Goto(ref="p:go", way=(Waypoint(name="x", east=100.0, north=0.0),)),
+        Hold(ref="t:2"),
+        Work(ref="p:mark", services={"marker": 1}, duration=12.5),
+    ]
     copter = build_items(COPTER, steps, frame)
     assert [it.command for it in copter] == [
-        C.MAV_CMD_NAV_WAYPOINT, C.MAV_CMD_NAV_TAKEOFF, C.MAV_CMD_NAV_LOITER_UNLIM, C.MAV_CMD_NAV_WAYPOINT,
-        C.MAV_CMD_NAV_LOITER_UNLIM, C.MAV_CMD_DO_SET_RELAY, C.MAV_CMD_NAV_LOITER_TIME, C.MAV_CMD_DO_SET_RELAY,
-        C.MAV_CMD_NAV_LAND]
+        C.MAV_CMD_NAV_WAYPOINT,
+        C.MAV_CMD_NAV_TAKEOFF,
+        C.MAV_CMD_NAV_LOITER_UNLIM,
+        C.MAV_CMD_NAV_WAYPOINT,
+        C.MAV_CMD_NAV_LOITER_UNLIM,
+        C.MAV_CMD_DO_SET_RELAY,
+        C.MAV_CMD_NAV_LOITER_TIME,
+        C.MAV_CMD_DO_SET_RELAY,
+        C.MAV_CMD_NAV_LAND,
+    ]
     assert copter[3].z == 25.0 and copter[-1].z == 0.0
     assert (copter[5].param2, copter[7].param2) == (1.0, 0.0)  # relay on, then off
     rover = build_items(ROVER, steps, frame)
@@ -108,8 +123,14 @@ def test_mission_file_extends_the_service_table(paper_mission):
 
     from missions.model import ServiceCommand
 
-    m = replace(paper_mission, commands={"radio": ServiceCommand(service="radio", command="DO_SET_SERVO",
-                                                                 params=(9.0, 1900.0), end_params=(9.0, 1100.0))})
+    m = replace(
+        paper_mission,
+        commands={
+            "radio": ServiceCommand(
+                service="radio", command="DO_SET_SERVO", params=(9.0, 1900.0), end_params=(9.0, 1100.0)
+            )
+        },
+    )
     fp = prepare(m, plan(m, PlannerConfig(workers=1, seed=0)))
     relay_vehicle = next(iter(fp.schedule.task("relay").agents))
     servo = [it for it in fp.items[relay_vehicle] if it.command == C.MAV_CMD_DO_SET_SERVO]
@@ -122,14 +143,24 @@ def test_a_vehicle_serving_a_longer_task_beside_its_own_stays_until_it_ends(pape
     from vehicles.from_plan import items_for
 
     tasks = (
-        ScheduledTask(task="relay", recipe="radio-relay", start=100.0, end=130.0, agents={"b": {"radio": 1}}, at="ridge"),
-        ScheduledTask(task="stereo", recipe="stereo-eo", start=100.0, end=140.0,
-                      agents={"a": {"cam_eo": 1}, "b": {"cam_eo": 1}}, at="ridge"),
+        ScheduledTask(
+            task="relay", recipe="radio-relay", start=100.0, end=130.0, agents={"b": {"radio": 1}}, at="ridge"
+        ),
+        ScheduledTask(
+            task="stereo",
+            recipe="stereo-eo",
+            start=100.0,
+            end=140.0,
+            agents={"a": {"cam_eo": 1}, "b": {"cam_eo": 1}},
+            at="ridge",
+        ),
     )
-    travel = tuple(TravelLeg(agent=v, origin="base", to="ridge", start=0.0, end=50.0, path=("base", "ridge"))
-                   for v in ("a", "b"))
-    s = Schedule(mission="m", status="feasible", objective=0.0, makespan=140.0, solve_seconds=0.0,
-                 tasks=tasks, travel=travel)
+    travel = tuple(
+        TravelLeg(agent=v, origin="base", to="ridge", start=0.0, end=50.0, path=("base", "ridge")) for v in ("a", "b")
+    )
+    s = Schedule(
+        mission="m", status="feasible", objective=0.0, makespan=140.0, solve_seconds=0.0, tasks=tasks, travel=travel
+    )
     net = build_net(s)
     items = items_for(net, paper_mission, s, "b")
     waits = [it.param1 for it in items if it.command == C.MAV_CMD_NAV_LOITER_TIME]

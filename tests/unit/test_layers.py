@@ -33,13 +33,29 @@ def test_package_imports_stay_inside_their_layer(pkg):
 
 
 def test_plan_command_does_not_load_textual():
-    r = subprocess.run([sys.executable, "-c", "import sys, gcs.cli, gcs.commands.plan, gcs.commands.upload;"
-                        "print('textual' in sys.modules)"], capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import sys, gcs.cli, gcs.commands.plan, gcs.commands.upload;print('textual' in sys.modules)",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.stdout.strip() == "False", r.stderr
 
 
 def test_the_link_loads_no_mission_code():
-    r = subprocess.run([sys.executable, "-c", "import sys, vehicles.link; print(sorted(m for m in sys.modules "
-                        "if m.split('.')[0] == 'missions'))"], capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import sys, vehicles.link; print(sorted(m for m in sys.modules if m.split('.')[0] == 'missions'))",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[]"

@@ -44,9 +44,16 @@ class Clock:
 
 
 def heartbeat(enc: Encoder, mode: int) -> bytes:
-    return enc.encode(mavlink.MAVLink_heartbeat_message(
-        mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
-        mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, mavlink.MAV_STATE_STANDBY, 3))
+    return enc.encode(
+        mavlink.MAVLink_heartbeat_message(
+            mavlink.MAV_TYPE_QUADROTOR,
+            mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+            mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+            mode,
+            mavlink.MAV_STATE_STANDBY,
+            3,
+        )
+    )
 
 
 def udpin_link(clock: Clock, key: SigningKey | None = None) -> tuple[Link, FakeUdpin]:
@@ -71,7 +78,8 @@ def test_an_impostor_is_reported_ignored_and_never_answered():
     assert (conflict.sysid, conflict.bound, conflict.claimant, conflict.frames) == (1, VEHICLE, IMPOSTOR, 50)
     assert "127.0.0.1:40002 claims its sysid" in conflict.describe() and "127.0.0.1:40001" in conflict.describe()
     assert [e for e in events if isinstance(e, PeerConflict)] == [
-        PeerConflict(sysid=1, bound=VEHICLE, claimant=IMPOSTOR, time=conflict.time, frames=1)]  # reported once
+        PeerConflict(sysid=1, bound=VEHICLE, claimant=IMPOSTOR, time=conflict.time, frames=1)
+    ]  # reported once
     link.send(mavlink.MAVLink_mission_count_message(1, 1, 3, 0), 1)
     link.send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, 8, 0, 0, 4, 3))  # a broadcast
     assert transport.to(IMPOSTOR) == []
@@ -116,8 +124,11 @@ def test_twenty_thousand_new_source_ports_leave_no_table_behind(caplog):
     strangers = [Encoder(sysid=s, compid=1) for s in range(2, 200)]
     for port in range(20_000):
         peer = ("127.0.0.1", 20_000 + port)
-        data = heartbeat(spoof, 6) if port % 3 == 0 else (
-            heartbeat(strangers[port % len(strangers)], 0) if port % 3 == 1 else b"\xfd\x09garbage")
+        data = (
+            heartbeat(spoof, 6)
+            if port % 3 == 0
+            else (heartbeat(strangers[port % len(strangers)], 0) if port % 3 == 1 else b"\xfd\x09garbage")
+        )
         link._on_bytes(data, peer)
     # strangers with their own sysids are vehicles too (first heartbeat): one address per sysid, no more
     assert len(link.bound_peers()) <= 1 + len(strangers) and link.bound_peers()[1] == VEHICLE

@@ -21,8 +21,14 @@ from vehicles.link.transport import parse_url
 HEX = "a1" * 32
 
 
-def hb(enc: Encoder, *, mav_type=mavlink.MAV_TYPE_QUADROTOR, autopilot=mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
-       mode=0, armed=False):
+def hb(
+    enc: Encoder,
+    *,
+    mav_type=mavlink.MAV_TYPE_QUADROTOR,
+    autopilot=mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+    mode=0,
+    armed=False,
+):
     base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
     return enc.encode(mavlink.MAVLink_heartbeat_message(mav_type, autopilot, base, mode, 3, 3))
 
@@ -80,11 +86,14 @@ def test_tlog_is_readable_by_pymavlink(tmp_path):
     assert modes == [0, 1, 2, 3, 4] and stamps == pytest.approx([1.7e9 + i for i in range(5)])
 
 
-@pytest.mark.parametrize(("url", "expected"), [
-    ("udpin://127.0.0.1:14550", ("udpin", "127.0.0.1", 14550)),
-    ("udpout://[::1]:14551", ("udpout", "::1", 14551)),
-    ("tcp://127.0.0.1:5760", ("tcp", "127.0.0.1", 5760)),
-])
+@pytest.mark.parametrize(
+    ("url", "expected"),
+    [
+        ("udpin://127.0.0.1:14550", ("udpin", "127.0.0.1", 14550)),
+        ("udpout://[::1]:14551", ("udpout", "::1", 14551)),
+        ("tcp://127.0.0.1:5760", ("tcp", "127.0.0.1", 5760)),
+    ],
+)
 def test_link_urls(url, expected):
     u = parse_url(url)
     assert (u.scheme, u.host, u.port) == expected and str(u) == url
@@ -93,22 +102,39 @@ def test_link_urls(url, expected):
 def test_serial_and_bad_urls():
     u = parse_url("serial:///dev/ttyUSB0:57600")
     assert (u.device, u.baud) == ("/dev/ttyUSB0", 57600)
-    for bad in ("udp://127.0.0.1:1", "udpin://127.0.0.1", "tcp://:5760", "serial:///dev/ttyS0", "udpin://h:99999",
-                "127.0.0.1:14550"):
+    for bad in (
+        "udp://127.0.0.1:1",
+        "udpin://127.0.0.1",
+        "tcp://:5760",
+        "serial:///dev/ttyS0",
+        "udpin://h:99999",
+        "127.0.0.1:14550",
+    ):
         with pytest.raises(BadLinkURL):
             parse_url(bad)
 
 
 def test_registry_builds_vehicles_from_heartbeats_and_telemetry():
     reg, dec = Registry(), Decoder()
-    copter, rover, camera, gcs = (Encoder(sysid=1, compid=1), Encoder(sysid=3, compid=1),
-                                  Encoder(sysid=1, compid=100), Encoder(sysid=200, compid=190))
+    copter, rover, camera, gcs = (
+        Encoder(sysid=1, compid=1),
+        Encoder(sysid=3, compid=1),
+        Encoder(sysid=1, compid=100),
+        Encoder(sysid=200, compid=190),
+    )
 
     def feed(frame, now):
         return [ev for m in dec.feed(frame) for ev in reg.receive(m, now)]
 
-    assert feed(camera.encode(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_CAMERA, mavlink.MAV_AUTOPILOT_INVALID,
-                                                                0, 0, 4, 3)), 0.0) == []
+    assert (
+        feed(
+            camera.encode(
+                mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_CAMERA, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 4, 3)
+            ),
+            0.0,
+        )
+        == []
+    )
     assert reg.get(1) is None  # a payload alone is no vehicle
     assert feed(hb(gcs, mav_type=mavlink.MAV_TYPE_GCS, autopilot=mavlink.MAV_AUTOPILOT_INVALID), 0.0) == []
     (appeared,) = feed(hb(copter, mode=4), 1.0)
@@ -118,12 +144,20 @@ def test_registry_builds_vehicles_from_heartbeats_and_telemetry():
     assert (r.kind, r.mode, r.armed, r.autopilot_name) == ("rover", "AUTO", True, "ARDUPILOTMEGA")
     (changed,) = feed(hb(copter, mode=3, armed=True), 2.0)
     assert changed.before.mode == "GUIDED" and changed.state.mode == "AUTO"
-    feed(copter.encode(mavlink.MAVLink_global_position_int_message(0, 435650000, 14740000, 151000, 20500, 0, 0, 0,
-                                                                   65535)), 2.5)
+    feed(
+        copter.encode(
+            mavlink.MAVLink_global_position_int_message(0, 435650000, 14740000, 151000, 20500, 0, 0, 0, 65535)
+        ),
+        2.5,
+    )
     feed(copter.encode(mavlink.MAVLink_sys_status_message(7, 7, 5, 0, 12600, -1, 80, 0, 0, 0, 0, 0, 0)), 2.5)
     feed(copter.encode(mavlink.MAVLink_mission_current_message(4, 9, 0, 0)), 2.6)
-    feed(camera.encode(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_CAMERA, mavlink.MAV_AUTOPILOT_INVALID,
-                                                         0, 0, 4, 3)), 2.7)
+    feed(
+        camera.encode(
+            mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_CAMERA, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 4, 3)
+        ),
+        2.7,
+    )
     s = reg.get(1)
     assert (s.position.lat, s.position.relative_alt, s.position.heading) == (43.565, 20.5, None)
     assert (s.battery.voltage, s.battery.current, s.battery.remaining) == (12.6, None, 80)
@@ -140,7 +174,4 @@ def test_mode_tables():
     assert mode_name("copter", mavlink.MAV_AUTOPILOT_PX4, 50593792) == "AUTO.LOITER"
     assert mode_name("copter", mavlink.MAV_AUTOPILOT_PX4, 6) == "MODE(0.0)"
     assert mode_name("copter", mavlink.MAV_AUTOPILOT_GENERIC, 6) == "MODE(6)"
-    assert (
-        ARDUPILOT.mode_number("copter", "brake") == 17
-        and ARDUPILOT.mode_number("rover", "takeoff") is None
-    )
+    assert ARDUPILOT.mode_number("copter", "brake") == 17 and ARDUPILOT.mode_number("rover", "takeoff") is None

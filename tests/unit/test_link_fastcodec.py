@@ -21,9 +21,16 @@ from vehicles.link.codec import _PLANS, Decoder, Encoder, crc16, pack_item
 from vehicles.link.signing import SigningKey
 
 PLANS = sorted(_PLANS.values(), key=lambda p: p.msgid)
-_INTS = {"int8_t": (-128, 127), "uint8_t": (0, 255), "int16_t": (-2**15, 2**15 - 1), "uint16_t": (0, 2**16 - 1),
-         "int32_t": (-2**31, 2**31 - 1), "uint32_t": (0, 2**32 - 1), "int64_t": (-2**63, 2**63 - 1),
-         "uint64_t": (0, 2**64 - 1)}
+_INTS = {
+    "int8_t": (-128, 127),
+    "uint8_t": (0, 255),
+    "int16_t": (-(2**15), 2**15 - 1),
+    "uint16_t": (0, 2**16 - 1),
+    "int32_t": (-(2**31), 2**31 - 1),
+    "uint32_t": (0, 2**32 - 1),
+    "int64_t": (-(2**63), 2**63 - 1),
+    "uint64_t": (0, 2**64 - 1),
+}
 
 
 class _PymavlinkDecoder(Decoder):
@@ -61,8 +68,18 @@ def messages(draw):
     plan = draw(st.sampled_from(PLANS))
     cls = plan.cls
     kinds = dict(zip(cls.ordered_fieldnames, cls.unpacker.format[1:], strict=True))
-    codes = {"f": "float", "d": "double", "b": "int8_t", "B": "uint8_t", "h": "int16_t", "H": "uint16_t",
-             "i": "int32_t", "I": "uint32_t", "q": "int64_t", "Q": "uint64_t"}
+    codes = {
+        "f": "float",
+        "d": "double",
+        "b": "int8_t",
+        "B": "uint8_t",
+        "h": "int16_t",
+        "H": "uint16_t",
+        "i": "int32_t",
+        "I": "uint32_t",
+        "q": "int64_t",
+        "Q": "uint64_t",
+    }
     values = [draw(_value(codes[kinds[name]])) for name in cls.fieldnames]
     return cls(*values)
 
@@ -78,8 +95,18 @@ def _header(msg) -> tuple:
 
 def test_every_array_free_message_type_has_a_fast_path():
     assert len(PLANS) > 150
-    for name in ("MISSION_ITEM_INT", "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK", "MISSION_COUNT",
-                 "HEARTBEAT", "GLOBAL_POSITION_INT", "COMMAND_LONG", "COMMAND_ACK", "MISSION_CURRENT"):
+    for name in (
+        "MISSION_ITEM_INT",
+        "MISSION_REQUEST_INT",
+        "MISSION_REQUEST",
+        "MISSION_ACK",
+        "MISSION_COUNT",
+        "HEARTBEAT",
+        "GLOBAL_POSITION_INT",
+        "COMMAND_LONG",
+        "COMMAND_ACK",
+        "MISSION_CURRENT",
+    ):
         assert getattr(mavlink, f"MAVLINK_MSG_ID_{name}") in _PLANS, name
     assert mavlink.MAVLINK_MSG_ID_STATUSTEXT not in _PLANS  # strings stay with pymavlink
 
@@ -111,34 +138,47 @@ def test_frames_are_byte_equal_to_pymavlinks_and_parse_to_the_same_message(msg, 
 def _mission_stream(seed: int) -> list[bytes]:
     enc = Encoder(sysid=1, compid=1)
     enc._mav.seq = seed % 256
-    return [enc.encode(m) for m in (
-        mavlink.MAVLink_mission_request_int_message(255, 190, seed % 100, 0),
-        mavlink.MAVLink_mission_ack_message(255, 190, 0, 0),
-        mavlink.MAVLink_mission_request_message(255, 190, 3, 0),
-        mavlink.MAVLink_statustext_message(6, b"hello"),  # not on the fast path
-        mavlink.MAVLink_heartbeat_message(2, 3, 81, 4, 3, 3),
-    )]
+    return [
+        enc.encode(m)
+        for m in (
+            mavlink.MAVLink_mission_request_int_message(255, 190, seed % 100, 0),
+            mavlink.MAVLink_mission_ack_message(255, 190, 0, 0),
+            mavlink.MAVLink_mission_request_message(255, 190, 3, 0),
+            mavlink.MAVLink_statustext_message(6, b"hello"),  # not on the fast path
+            mavlink.MAVLink_heartbeat_message(2, 3, 81, 4, 3, 3),
+        )
+    ]
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(seed=st.integers(0, 10**6), order=st.permutations(range(5)), cut=st.integers(0, 60),
-       junk=st.binary(max_size=30), flips=st.lists(st.tuples(st.integers(0, 10**4), st.integers(0, 7)), max_size=3),
-       datagram=st.booleans(), split=st.integers(1, 200))
-def test_random_and_corrupted_streams_decode_exactly_as_with_pymavlink_alone(seed, order, cut, junk, flips,
-                                                                             datagram, split):
+@given(
+    seed=st.integers(0, 10**6),
+    order=st.permutations(range(5)),
+    cut=st.integers(0, 60),
+    junk=st.binary(max_size=30),
+    flips=st.lists(st.tuples(st.integers(0, 10**4), st.integers(0, 7)), max_size=3),
+    datagram=st.booleans(),
+    split=st.integers(1, 200),
+)
+def test_random_and_corrupted_streams_decode_exactly_as_with_pymavlink_alone(
+    seed, order, cut, junk, flips, datagram, split
+):
     frames = _mission_stream(seed)
     stream = bytearray(b"".join(frames[i] for i in order) + junk)
-    del stream[len(stream) - min(cut, len(stream)):]
+    del stream[len(stream) - min(cut, len(stream)) :]
     for pos, bit in flips:
         if stream:
             stream[pos % len(stream)] ^= 1 << bit
-    chunks = [bytes(stream)] if datagram else [bytes(stream[i:i + split]) for i in range(0, len(stream), split)]
+    chunks = [bytes(stream)] if datagram else [bytes(stream[i : i + split]) for i in range(0, len(stream), split)]
     fast, slow = Decoder(), _PymavlinkDecoder()
     got = [(_fields(m), _header(m)) for c in chunks for m in fast.feed(c, datagram=datagram)]
     want = [(_fields(m), _header(m)) for c in chunks for m in slow.feed(c, datagram=datagram)]
     assert got == want
-    assert (fast.stats.frames, fast.stats.bad, fast.stats.errors) == (slow.stats.frames, slow.stats.bad,
-                                                                      slow.stats.errors)
+    assert (fast.stats.frames, fast.stats.bad, fast.stats.errors) == (
+        slow.stats.frames,
+        slow.stats.bad,
+        slow.stats.errors,
+    )
 
 
 def test_every_single_bit_error_in_a_mission_request_is_rejected():
@@ -154,12 +194,21 @@ def test_every_single_bit_error_in_a_mission_request_is_rejected():
 
 
 items = st.builds(
-    MissionItem, seq=st.integers(0, 65535), command=st.integers(0, 65535), frame=st.sampled_from([0, 3, 6, 1, 2]),
-    current=st.integers(0, 1), autocontinue=st.integers(0, 1),
-    param1=st.none() | st.floats(-1e6, 1e6), param2=st.none() | st.floats(width=32),
-    param3=st.none() | st.floats(-1e3, 1e3), param4=st.none() | st.floats(-360, 360),
-    x=st.floats(-90, 90), y=st.floats(-180, 180), z=st.floats(-1e4, 1e5, width=32),
-    mission_type=st.sampled_from([0, 1, 2]))
+    MissionItem,
+    seq=st.integers(0, 65535),
+    command=st.integers(0, 65535),
+    frame=st.sampled_from([0, 3, 6, 1, 2]),
+    current=st.integers(0, 1),
+    autocontinue=st.integers(0, 1),
+    param1=st.none() | st.floats(-1e6, 1e6),
+    param2=st.none() | st.floats(width=32),
+    param3=st.none() | st.floats(-1e3, 1e3),
+    param4=st.none() | st.floats(-360, 360),
+    x=st.floats(-90, 90),
+    y=st.floats(-180, 180),
+    z=st.floats(-1e4, 1e5, width=32),
+    mission_type=st.sampled_from([0, 1, 2]),
+)
 
 
 @settings(max_examples=300, deadline=None)

@@ -17,14 +17,22 @@ VEHICLE = Encoder(sysid=1, compid=1)
 
 
 def heartbeat(mode: int = 4, enc: Encoder = VEHICLE) -> bytes:
-    return enc.encode(mavlink.MAVLink_heartbeat_message(
-        mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
-        mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, mavlink.MAV_STATE_STANDBY, 3))
+    return enc.encode(
+        mavlink.MAVLink_heartbeat_message(
+            mavlink.MAV_TYPE_QUADROTOR,
+            mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+            mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+            mode,
+            mavlink.MAV_STATE_STANDBY,
+            3,
+        )
+    )
 
 
 def position(lat: float, enc: Encoder = VEHICLE) -> bytes:
-    return enc.encode(mavlink.MAVLink_global_position_int_message(0, int(lat * 1e7), 14740000, 150000, 20000,
-                                                                  0, 0, 0, 9000))
+    return enc.encode(
+        mavlink.MAVLink_global_position_int_message(0, int(lat * 1e7), 14740000, 150000, 20000, 0, 0, 0, 9000)
+    )
 
 
 def bare_link() -> Link:
@@ -54,14 +62,17 @@ def test_random_bytes_never_crash_nor_change_a_vehicle(chunks, datagram):
 
 
 @settings(max_examples=100, deadline=None)
-@given(cut=st.integers(min_value=1, max_value=40), flip=st.integers(min_value=0, max_value=60),
-       bit=st.integers(min_value=0, max_value=7))
+@given(
+    cut=st.integers(min_value=1, max_value=40),
+    flip=st.integers(min_value=0, max_value=60),
+    bit=st.integers(min_value=0, max_value=7),
+)
 def test_truncated_and_corrupted_frames_are_dropped_and_the_stream_recovers(cut, flip, bit):
     VEHICLE._mav.seq = 0  # the same bytes for the same example, run after run
     link = bare_link()
     before = known(link)
     frame = position(12.0)  # would move the vehicle if accepted
-    link._on_bytes(frame[:min(cut, len(frame) - 1)], "peer")
+    link._on_bytes(frame[: min(cut, len(frame) - 1)], "peer")
     corrupt = bytearray(frame)
     corrupt[flip % len(corrupt)] ^= 1 << bit
     link._on_bytes(bytes(corrupt), "peer")

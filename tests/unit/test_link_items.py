@@ -14,10 +14,19 @@ from vehicles.link.codec import Decoder, Encoder
 
 params = st.one_of(st.none(), st.floats(min_value=-1e6, max_value=1e6, allow_nan=False))
 items = st.builds(
-    MissionItem, seq=st.integers(0, 65535), command=st.sampled_from([16, 17, 19, 21, 22, 203, 181]),
-    frame=st.sampled_from([0, 3, 6, 10, 2]), param1=params, param2=params, param3=params, param4=params,
-    x=st.floats(min_value=-90, max_value=90), y=st.floats(min_value=-180, max_value=180),
-    z=st.floats(min_value=-1000, max_value=10000), autocontinue=st.sampled_from([0, 1]))
+    MissionItem,
+    seq=st.integers(0, 65535),
+    command=st.sampled_from([16, 17, 19, 21, 22, 203, 181]),
+    frame=st.sampled_from([0, 3, 6, 10, 2]),
+    param1=params,
+    param2=params,
+    param3=params,
+    param4=params,
+    x=st.floats(min_value=-90, max_value=90),
+    y=st.floats(min_value=-180, max_value=180),
+    z=st.floats(min_value=-1000, max_value=10000),
+    autocontinue=st.sampled_from([0, 1]),
+)
 
 
 def through_the_wire(item: MissionItem) -> MissionItem:

@@ -31,10 +31,13 @@ def test_the_operation_names_the_mode_it_is_still_in_with_the_name_it_is_given()
     assert failed.message == "vehicle 1 did not switch to mode AUTO (still in mode LOITER)"
 
 
-@pytest.mark.parametrize(("mav_type", "kind_mode", "stays", "said"), [
-    (mavlink.MAV_TYPE_QUADROTOR, "AUTO", 5, "LOITER"),
-    (mavlink.MAV_TYPE_GROUND_ROVER, "AUTO", 4, "HOLD"),  # 4 is GUIDED on a copter, HOLD on a rover
-])
+@pytest.mark.parametrize(
+    ("mav_type", "kind_mode", "stays", "said"),
+    [
+        (mavlink.MAV_TYPE_QUADROTOR, "AUTO", 5, "LOITER"),
+        (mavlink.MAV_TYPE_GROUND_ROVER, "AUTO", 4, "HOLD"),  # 4 is GUIDED on a copter, HOLD on a rover
+    ],
+)
 async def test_the_link_names_modes_by_the_vehicles_firmware_and_kind(mav_type, kind_mode, stays, said):
     vehicle = stubborn(FakeVehicle(sysid=2, mav_type=mav_type))
     vehicle.custom_mode = stays

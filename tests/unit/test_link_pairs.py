@@ -35,12 +35,30 @@ HOME = (43.565, 1.474, 150.0)
 
 
 def make_items(n: int, *, mission_type: int = 0) -> list[MissionItem]:
-    items = [MissionItem(seq=0, command=mavlink.MAV_CMD_NAV_WAYPOINT, frame=mavlink.MAV_FRAME_GLOBAL,
-                         x=HOME[0], y=HOME[1], z=HOME[2], mission_type=mission_type)]
+    items = [
+        MissionItem(
+            seq=0,
+            command=mavlink.MAV_CMD_NAV_WAYPOINT,
+            frame=mavlink.MAV_FRAME_GLOBAL,
+            x=HOME[0],
+            y=HOME[1],
+            z=HOME[2],
+            mission_type=mission_type,
+        )
+    ]
     for i in range(1, n):
-        items.append(MissionItem(seq=i, command=mavlink.MAV_CMD_NAV_WAYPOINT, x=43.565 + i * 1.234567e-5,
-                                 y=1.474 - i * 7.654321e-6, z=20.0 + i * 0.5, param1=float(i % 3),
-                                 param4=None if i % 2 else 90.0, mission_type=mission_type))
+        items.append(
+            MissionItem(
+                seq=i,
+                command=mavlink.MAV_CMD_NAV_WAYPOINT,
+                x=43.565 + i * 1.234567e-5,
+                y=1.474 - i * 7.654321e-6,
+                z=20.0 + i * 0.5,
+                param1=float(i % 3),
+                param4=None if i % 2 else 90.0,
+                mission_type=mission_type,
+            )
+        )
     return items
 
 
@@ -71,9 +89,18 @@ class FakeVehicle:
     kept as ArduPilot keeps them, home replacing item 0, unacknowledged SET_MODE, arming refused with a
     STATUSTEXT until `arm_ready_at`."""
 
-    def __init__(self, sysid: int = 1, *, legacy_requests: bool = True, replace_home: bool = True,
-                 set_current_command: bool = True, arm_ready_at: float = 0.0, reject_with: int | None = None,
-                 mav_type: int = mavlink.MAV_TYPE_QUADROTOR, strict: bool = False) -> None:
+    def __init__(
+        self,
+        sysid: int = 1,
+        *,
+        legacy_requests: bool = True,
+        replace_home: bool = True,
+        set_current_command: bool = True,
+        arm_ready_at: float = 0.0,
+        reject_with: int | None = None,
+        mav_type: int = mavlink.MAV_TYPE_QUADROTOR,
+        strict: bool = False,
+    ) -> None:
         # strict: ArduPilot 4.x exactly (MissionItemProtocol.cpp): a wrong item gets an
         # INVALID_SEQUENCE ack and no new request, re-requests come every 1 s, a final ACK is never
         # repeated, and reading is refused while receiving.
@@ -100,8 +127,9 @@ class FakeVehicle:
 
     def heartbeat(self):
         base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
-        return mavlink.MAVLink_heartbeat_message(self.mav_type, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base,
-                                                 self.custom_mode, mavlink.MAV_STATE_STANDBY, 3)
+        return mavlink.MAVLink_heartbeat_message(
+            self.mav_type, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base, self.custom_mode, mavlink.MAV_STATE_STANDBY, 3
+        )
 
     def _request(self, seq: int, mission_type: int):
         self.requests_sent += 1
@@ -138,8 +166,16 @@ class FakeVehicle:
             else:
                 first, end = msg.start_index, msg.end_index
                 count = len(self.missions[mt])
-            self._rx = {"type": mt, "next": first, "end": end, "count": count, "buf": {}, "deadline": now + self.retry_s,
-                        "tries": 0, "partial": kind != "MISSION_COUNT"}
+            self._rx = {
+                "type": mt,
+                "next": first,
+                "end": end,
+                "count": count,
+                "buf": {},
+                "deadline": now + self.retry_s,
+                "tries": 0,
+                "partial": kind != "MISSION_COUNT",
+            }
             return [self._request(first, mt)]
         if kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
             rx = self._rx
@@ -302,11 +338,10 @@ LOSSY = {"loss": 0.2, "dup": 0.1, "max_delay": 0.03}
 
 # -- upload / download -----------------------------------------------------------------------------
 
+
 def test_upload_then_download_on_a_perfect_link_is_exact_and_quick():
     vehicle, items = FakeVehicle(), make_items(100)
-    events, t = run_pair(
-        proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(1)
-    )
+    events, t = run_pair(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(1))
     done = outcome(events)
     assert isinstance(done, Done) and done.value.items == 100 and done.value.resent == 0
     assert t < 1.5  # 100 round trips of 1-2 ms each, no waiting on timers
@@ -358,9 +393,7 @@ def test_a_lost_final_ack_that_ardupilot_never_repeats_is_settled_by_reading_bac
         return out
 
     vehicle.receive = lose_final_ack
-    done = outcome(
-        run_pair(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(30))[0]
-    )
+    done = outcome(run_pair(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(30))[0])
     assert isinstance(done, Done) and done.value.confirmed_by_download
     assert 2.9 < done.value.seconds < 3.5  # two ack timeouts, then a quick read-back
     # ...and a read-back that shows other items is a failure, not a success.
@@ -375,9 +408,7 @@ def test_a_lost_final_ack_that_ardupilot_never_repeats_is_settled_by_reading_bac
         return out
 
     vehicle2.receive = lose_and_garble
-    failed = outcome(
-        run_pair(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle2, LossyNet(31))[0]
-    )
+    failed = outcome(run_pair(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle2, LossyNet(31))[0])
     assert isinstance(failed, Failed) and "read back is not the one sent" in failed.message
 
 
@@ -393,12 +424,8 @@ def test_a_lost_last_item_found_while_reading_back_is_sent_again():
         return orig(msg, now)
 
     vehicle.receive = lose_last_item_twice
-    done = outcome(
-        run_pair(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(32))[0]
-    )
-    assert (
-        isinstance(done, Done) and not done.value.confirmed_by_download
-    )  # the real ACK came in the end
+    done = outcome(run_pair(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(32))[0])
+    assert isinstance(done, Done) and not done.value.confirmed_by_download  # the real ACK came in the end
     assert len(dropped) == 2 and len(vehicle.missions[0]) == 6
 
 
@@ -440,25 +467,17 @@ def test_empty_upload_and_clear_and_fence_mission_type_stay_separate():
     vehicle = FakeVehicle()
     fence = make_items(4, mission_type=mavlink.MAV_MISSION_TYPE_FENCE)
     assert isinstance(
-        outcome(
-            run_pair(
-                proto.Upload(make_items(6), target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(6)
-            )[0]
-        ),
+        outcome(run_pair(proto.Upload(make_items(6), target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(6))[0]),
         Done,
     )
-    op = proto.Upload(
-        fence, target=TARGET, firmware=ARDUPILOT, mission_type=mavlink.MAV_MISSION_TYPE_FENCE
-    )
+    op = proto.Upload(fence, target=TARGET, firmware=ARDUPILOT, mission_type=mavlink.MAV_MISSION_TYPE_FENCE)
     assert isinstance(outcome(run_pair(op, vehicle, LossyNet(7))[0]), Done)
     assert len(vehicle.missions[0]) == 6 and len(vehicle.missions[1]) == 4
     assert isinstance(outcome(run_pair(proto.Clear(target=TARGET), vehicle, LossyNet(8))[0]), Done)
     assert vehicle.missions[0] == [] and len(vehicle.missions[1]) == 4
     assert outcome(run_pair(proto.Download(target=TARGET), vehicle, LossyNet(9))[0]).value == ()
     assert isinstance(
-        outcome(
-            run_pair(proto.Upload([], target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(10))[0]
-        ),
+        outcome(run_pair(proto.Upload([], target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(10))[0]),
         Done,
     )
 
@@ -467,9 +486,7 @@ def test_partial_write_replaces_only_its_range():
     vehicle, items = FakeVehicle(), make_items(10)
     run_pair(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(11))
     patch = [
-        MissionItem(
-            seq=s, command=mavlink.MAV_CMD_NAV_LOITER_TIME, param1=30.0, x=43.6, y=1.5, z=40.0
-        )
+        MissionItem(seq=s, command=mavlink.MAV_CMD_NAV_LOITER_TIME, param1=30.0, x=43.6, y=1.5, z=40.0)
         for s in (4, 5, 6)
     ]
     events, _ = run_pair(
@@ -489,6 +506,7 @@ def test_items_must_be_numbered_in_order():
 
 
 # -- commands ---------------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("command_supported", [True, False])
 def test_set_current_uses_the_command_or_falls_back_to_mission_set_current(command_supported):
@@ -524,23 +542,46 @@ def test_mission_start_pause_and_a_command_nobody_answers():
     failed = outcome(run_pair(cmd.Command(mavlink.MAV_CMD_MISSION_START, target=TARGET), vehicle, LossyNet(17))[0])
     assert failed.result == "MAV_RESULT_FAILED"  # not armed
     vehicle.armed = True
-    assert isinstance(outcome(run_pair(cmd.Command(mavlink.MAV_CMD_MISSION_START, target=TARGET), vehicle,
-                                       LossyNet(18, **LOSSY))[0]), Done)
-    assert isinstance(outcome(run_pair(cmd.Command(mavlink.MAV_CMD_DO_PAUSE_CONTINUE, (0,), target=TARGET),
-                                       vehicle, LossyNet(19))[0]), Done)
+    assert isinstance(
+        outcome(run_pair(cmd.Command(mavlink.MAV_CMD_MISSION_START, target=TARGET), vehicle, LossyNet(18, **LOSSY))[0]),
+        Done,
+    )
+    assert isinstance(
+        outcome(
+            run_pair(cmd.Command(mavlink.MAV_CMD_DO_PAUSE_CONTINUE, (0,), target=TARGET), vehicle, LossyNet(19))[0]
+        ),
+        Done,
+    )
     vehicle.alive = False
-    failed = outcome(run_pair(cmd.Command(mavlink.MAV_CMD_DO_PAUSE_CONTINUE, (1,), target=TARGET,
-                                          timeouts=ProtocolTimeouts(ack_timeout=0.1)), vehicle, LossyNet(20))[0])
+    failed = outcome(
+        run_pair(
+            cmd.Command(
+                mavlink.MAV_CMD_DO_PAUSE_CONTINUE, (1,), target=TARGET, timeouts=ProtocolTimeouts(ack_timeout=0.1)
+            ),
+            vehicle,
+            LossyNet(20),
+        )[0]
+    )
     assert failed.kind == "timeout" and "MAV_CMD_DO_PAUSE_CONTINUE" in failed.message
 
 
 # -- the Link facade over an in-memory fleet (asyncio, real frames, no sockets) ----------------------
 
+
 class FleetTransport(Transport):
     """Carries frames between a Link and fake vehicles through asyncio timers, with loss and delay."""
 
-    def __init__(self, receiver, vehicles, *, seed: int = 0, loss: float = 0.0, dup: float = 0.0,
-                 max_delay: float = 0.0, heartbeat: float = 0.2) -> None:
+    def __init__(
+        self,
+        receiver,
+        vehicles,
+        *,
+        seed: int = 0,
+        loss: float = 0.0,
+        dup: float = 0.0,
+        max_delay: float = 0.0,
+        heartbeat: float = 0.2,
+    ) -> None:
         super().__init__(LinkURL(scheme="udpin", host="127.0.0.1", port=1), receiver)
         self.vehicles = {v.sysid: v for v in vehicles}
         self.net = LossyNet(seed, loss=loss, dup=dup, max_delay=max_delay)
@@ -609,8 +650,9 @@ async def test_concurrent_uploads_to_five_vehicles_on_one_lossy_link_all_verify(
     async with fleet_link(vehicles, seed=21, **LOSSY) as link:
         await asyncio.gather(*(link.wait_vehicle(v.sysid, timeout=20) for v in vehicles))
         seen: dict[int, list[int]] = {v.sysid: [] for v in vehicles}
-        stats = await asyncio.gather(*(link.upload(v.sysid, items, progress=lambda p, s=v.sysid: seen[s].append(p.done))
-                                       for v in vehicles))
+        stats = await asyncio.gather(
+            *(link.upload(v.sysid, items, progress=lambda p, s=v.sysid: seen[s].append(p.done)) for v in vehicles)
+        )
         assert [s.items for s in stats] == [20] * 5
         assert all(seen[v.sysid][-1] == 20 for v in vehicles)
         for got in await asyncio.gather(*(link.verify(v.sysid, items) for v in vehicles)):
@@ -694,11 +736,7 @@ def test_nan_params_refused_as_ardupilot_does_name_the_item_and_finite_params_pa
     assert "at item 0 (NAV_WAYPOINT)" in failed.message
     vehicle = FakeVehicle()
     assert isinstance(
-        outcome(
-            run_pair(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(41))[
-                0
-            ]
-        ),
+        outcome(run_pair(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle, LossyNet(41))[0]),
         Done,
     )
     assert vehicle.missions[0][4].param2 == 0.0 and vehicle.missions[0][1].param4 == 0.0

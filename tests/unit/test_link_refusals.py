@@ -16,8 +16,10 @@ TIMEOUTS = ProtocolTimeouts(item_timeout=0.25)
 
 
 def items(n: int = 3) -> list[MissionItem]:
-    return [MissionItem(seq=i, command=mavlink.MAV_CMD_NAV_WAYPOINT, x=43.565, y=1.474, z=10.0, ref=f"p:{i}")
-            for i in range(n)]
+    return [
+        MissionItem(seq=i, command=mavlink.MAV_CMD_NAV_WAYPOINT, x=43.565, y=1.474, z=10.0, ref=f"p:{i}")
+        for i in range(n)
+    ]
 
 
 def ack(result: int):
@@ -45,8 +47,10 @@ def test_the_reason_sent_just_after_the_refusal_is_in_the_message():
     assert not op.finished
     f = failure(op.receive(text("Only 650 items are supported"), 0.02).events)
     assert f.result == "MAV_MISSION_NO_SPACE" and f.reason == "Only 650 items are supported"
-    assert f.message == ('vehicle 7 rejected the mission: MAV_MISSION_NO_SPACE (mission items exceed storage '
-                         'space): "Only 650 items are supported"')
+    assert f.message == (
+        "vehicle 7 rejected the mission: MAV_MISSION_NO_SPACE (mission items exceed storage "
+        'space): "Only 650 items are supported"'
+    )
 
 
 def test_a_refusal_without_words_fails_after_the_item_timeout_naming_the_item_and_its_value():
@@ -58,21 +62,26 @@ def test_a_refusal_without_words_fails_after_the_item_timeout_naming_the_item_an
     assert op.tick(0.2).events == ()
     f = failure(op.tick(0.28).events)
     assert f.reason is None
-    assert f.message == ("vehicle 7 rejected the mission at item 0 (NAV_WAYPOINT, serves p:0): "
-                         "MAV_MISSION_INVALID_PARAM1 (param1 = NaN)")
+    assert f.message == (
+        "vehicle 7 rejected the mission at item 0 (NAV_WAYPOINT, serves p:0): MAV_MISSION_INVALID_PARAM1 (param1 = NaN)"
+    )
 
 
 def test_an_unsupported_command_is_said_so():
-    cmd = [MissionItem(seq=0, command=mavlink.MAV_CMD_NAV_WAYPOINT),
-           MissionItem(seq=1, command=mavlink.MAV_CMD_NAV_FOLLOW, param1=0, param2=0, param3=0, param4=0)]
+    cmd = [
+        MissionItem(seq=0, command=mavlink.MAV_CMD_NAV_WAYPOINT),
+        MissionItem(seq=1, command=mavlink.MAV_CMD_NAV_FOLLOW, param1=0, param2=0, param3=0, param4=0),
+    ]
     op = proto.Upload(cmd, target=TARGET, timeouts=TIMEOUTS, firmware=ARDUPILOT)
     op.start(0.0)
     op.receive(request(0), 0.01)
     op.receive(request(1), 0.02)
     op.receive(ack(mavlink.MAV_MISSION_UNSUPPORTED), 0.03)
     f = failure(op.tick(0.5).events)
-    assert f.message == "vehicle 7 rejected the mission at item 1 (NAV_FOLLOW): MAV_MISSION_UNSUPPORTED " \
-                        "(command is not supported)"
+    assert (
+        f.message == "vehicle 7 rejected the mission at item 1 (NAV_FOLLOW): MAV_MISSION_UNSUPPORTED "
+        "(command is not supported)"
+    )
 
 
 def test_only_a_store_that_says_it_holds_no_item_yet_is_waited_for():

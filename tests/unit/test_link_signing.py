@@ -30,9 +30,14 @@ class Clock:
 
 
 def heartbeat(mode: int = 0) -> mavlink.MAVLink_heartbeat_message:
-    return mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
-                                             mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode,
-                                             mavlink.MAV_STATE_STANDBY, 3)
+    return mavlink.MAVLink_heartbeat_message(
+        mavlink.MAV_TYPE_QUADROTOR,
+        mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+        mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+        mode,
+        mavlink.MAV_STATE_STANDBY,
+        3,
+    )
 
 
 def stamp(frame: bytes) -> int:
@@ -97,8 +102,9 @@ def test_a_forged_frame_with_a_future_timestamp_does_not_lock_the_real_stream_ou
     clock = Clock()
     gcs = SigningState(KEY, wall_clock=clock)
     decoder = Decoder(signing=gcs)
-    forged = bytearray(Encoder(sysid=1, compid=1, signing=SigningState(KEY, wall_clock=Clock(T0 + 3600))).encode(
-        heartbeat(9)))
+    forged = bytearray(
+        Encoder(sysid=1, compid=1, signing=SigningState(KEY, wall_clock=Clock(T0 + 3600))).encode(heartbeat(9))
+    )
     forged[-1] ^= 0xFF  # the signature no longer verifies; its timestamp is an hour ahead
     assert decoder.feed(bytes(forged), datagram=True) == []
     assert gcs.rejections(1)[Rejection.BAD_SIGNATURE].frames == 1 and gcs.streams() == 0
@@ -118,8 +124,13 @@ def test_unsigned_frames_are_refused_on_a_signed_link_and_counted_by_sysid():
 
 def bare_link(key: SigningKey | None) -> Link:
     clock = iter(range(10**9))
-    return Link(lambda receiver: None, heartbeat_interval=None, signing_key=key, wall_clock=Clock(),
-                clock=lambda: float(next(clock)) * 0.01)
+    return Link(
+        lambda receiver: None,
+        heartbeat_interval=None,
+        signing_key=key,
+        wall_clock=Clock(),
+        clock=lambda: float(next(clock)) * 0.01,
+    )
 
 
 def test_a_wrong_key_is_named_not_a_missing_heartbeat():
@@ -129,8 +140,9 @@ def test_a_wrong_key_is_named_not_a_missing_heartbeat():
         link._on_bytes(other.encode(heartbeat()), ("127.0.0.1", 5001))
     with pytest.raises(SignatureRejected) as info:
         asyncio.run(link.wait_vehicle(1, timeout=0.05))
-    assert str(info.value).startswith("signature rejected: 3 frame(s) of vehicle 1 from 127.0.0.1:5001 failed "
-                                      "the MAVLink 2 signature check")
+    assert str(info.value).startswith(
+        "signature rejected: 3 frame(s) of vehicle 1 from 127.0.0.1:5001 failed the MAVLink 2 signature check"
+    )
     assert "signing key" in str(info.value)
 
 
@@ -140,8 +152,10 @@ def test_unsigned_vehicle_on_a_signed_link_and_signed_vehicle_on_a_keyless_link_
     with pytest.raises(UnsignedFrames, match="unsigned frames from vehicle 2 on a signed link"):
         asyncio.run(link.wait_vehicle(2, timeout=0.05))
     keyless = bare_link(None)
-    keyless._on_bytes(Encoder(sysid=4, compid=1, signing=SigningState(KEY, wall_clock=Clock())).encode(heartbeat()),
-                      ("127.0.0.1", 5004))
+    keyless._on_bytes(
+        Encoder(sysid=4, compid=1, signing=SigningState(KEY, wall_clock=Clock())).encode(heartbeat()),
+        ("127.0.0.1", 5004),
+    )
     assert keyless.registry.get(4) is not None  # heard: a GCS without a key does not check
     problem = keyless.signing_problem(4)
     assert isinstance(problem, UnsignedFrames) and "signs its frames" in str(problem)

@@ -28,11 +28,53 @@ CASES = 1_200
 PER_CASE_S = 20.0  # generous (a loaded 2-core machine): a hang, not a slow case, is what this catches
 SOLVER = PlannerConfig(time_limit=0.5, workers=1, seed=0, explain=False)
 EXAMPLE_TEXTS = [p.read_text(encoding="utf-8") for p in sorted(EXAMPLES.glob("*.yaml"))]
-HUGE = ["1.0e+300", "-1.0e+300", "1.0e+20", "1.0e-300", ".inf", "-.inf", ".nan", "99999999999999999999999",
-        "-0.0", "0", "-1", "1e300", "0x7fffffff", "1_000_000_000_000", "3.4e+39", "2147483648"]
+HUGE = [
+    "1.0e+300",
+    "-1.0e+300",
+    "1.0e+20",
+    "1.0e-300",
+    ".inf",
+    "-.inf",
+    ".nan",
+    "99999999999999999999999",
+    "-0.0",
+    "0",
+    "-1",
+    "1e300",
+    "0x7fffffff",
+    "1_000_000_000_000",
+    "3.4e+39",
+    "2147483648",
+]
 UNICODE = ["é", "ß", "日本", "\u202e", "\u0301", "🚁", "\ufeff", "\u00a0", "\u2028", "Ω", "\U0001f600" * 50]
-GARBAGE = ["[", "]", "{", "}", ":", "-", "? ", "&a ", "*a", "!!", "!x ", "|", ">", "'", '"', "#", "%YAML 1.1",
-           "---", "...", "<<: ", ",", "\t", "\n", "  ", "@", "`"]
+GARBAGE = [
+    "[",
+    "]",
+    "{",
+    "}",
+    ":",
+    "-",
+    "? ",
+    "&a ",
+    "*a",
+    "!!",
+    "!x ",
+    "|",
+    ">",
+    "'",
+    '"',
+    "#",
+    "%YAML 1.1",
+    "---",
+    "...",
+    "<<: ",
+    ",",
+    "\t",
+    "\n",
+    "  ",
+    "@",
+    "`",
+]
 
 
 class CaseTimeout(Exception):
@@ -44,6 +86,7 @@ def _alarm(signum, frame):
 
 
 # --- mutations: each takes the generator and a text, returns bytes ------------------------------------
+
 
 def truncate(rng: random.Random, text: str) -> bytes:
     data = text.encode()
@@ -166,13 +209,17 @@ def deep(rng: random.Random, text: str) -> bytes:
 def tags_and_aliases(rng: random.Random, text: str) -> bytes:
     choice = rng.randrange(5)
     if choice == 0:
-        return text.replace("speed: ", rng.choice(["speed: !metres ", "speed: !!str ", "speed: !!binary ",
-                                                    "speed: !!python/name:os.system "]), 1).encode()
+        return text.replace(
+            "speed: ",
+            rng.choice(["speed: !metres ", "speed: !!str ", "speed: !!binary ", "speed: !!python/name:os.system "]),
+            1,
+        ).encode()
     if choice == 1:
         return text.replace("\ntasks:", "\nx: &a {k: 1}\ny:\n  <<: *a\ntasks:", 1).encode()
     if choice == 2:
         bomb = ["a0: &a0 [x, x, x, x, x, x, x, x, x]"] + [
-            f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, 9)]
+            f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, 9)
+        ]
         return ("\n".join(bomb) + "\n" + text).encode()
     if choice == 3:
         return text.replace("\ntasks:", "\nz: *missing\ntasks:", 1).encode()
@@ -181,18 +228,30 @@ def tags_and_aliases(rng: random.Random, text: str) -> bytes:
 
 def offsets(rng: random.Random, text: str) -> bytes:
     """Points far away, latitude past a pole, bad ports: the plausible-looking mistakes."""
-    subs = [("lat: 43.5650", f"lat: {rng.choice([89.99, 223, -91, 90])}"),
-            ("[600, 300]", f"[{rng.choice(['2.0e+7', '1.0e+5', '-99999'])}, 300]"),
-            ("127.0.0.1:14550", rng.choice(["127.0.0.1:abc", "127.0.0.1:70000", "127.0.0.1", "127.0.0.1:"])),
-            ("BRAKE", rng.choice(["FLYAWAY", "SELFDESTRUCT", "AUTO", "brake"])),
-            ("duration: [5, 10]", "duration: [0.2, 0.3]")]
+    subs = [
+        ("lat: 43.5650", f"lat: {rng.choice([89.99, 223, -91, 90])}"),
+        ("[600, 300]", f"[{rng.choice(['2.0e+7', '1.0e+5', '-99999'])}, 300]"),
+        ("127.0.0.1:14550", rng.choice(["127.0.0.1:abc", "127.0.0.1:70000", "127.0.0.1", "127.0.0.1:"])),
+        ("BRAKE", rng.choice(["FLYAWAY", "SELFDESTRUCT", "AUTO", "brake"])),
+        ("duration: [5, 10]", "duration: [0.2, 0.3]"),
+    ]
     for old, new in rng.sample(subs, rng.randint(1, 3)):
         text = text.replace(old, new)
     return text.encode()
 
 
-MUTATIONS = [truncate, flip_bytes, shuffle_lines, swap_types, huge_numbers, unicode_noise, garbage, deep,
-             tags_and_aliases, offsets]
+MUTATIONS = [
+    truncate,
+    flip_bytes,
+    shuffle_lines,
+    swap_types,
+    huge_numbers,
+    unicode_noise,
+    garbage,
+    deep,
+    tags_and_aliases,
+    offsets,
+]
 
 
 def cases(n: int, seed: int = 13) -> Iterator[tuple[str, bytes]]:
@@ -259,8 +318,12 @@ def test_gcs_plan_gives_exit_2_or_3_and_no_traceback_on_a_sample(tmp_path):
     for name, data in picked:
         f = tmp_path / "m.yaml"
         f.write_bytes(data)
-        r = subprocess.run([sys.executable, "-m", "gcs.cli", "plan", str(f), "--workers", "1", "--time-limit", "1",
-                            "--quiet"], capture_output=True, text=True, timeout=120)
+        r = subprocess.run(
+            [sys.executable, "-m", "gcs.cli", "plan", str(f), "--workers", "1", "--time-limit", "1", "--quiet"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert "Traceback" not in r.stderr, (name, r.stderr)
         assert r.returncode in (0, 2, 3) or "no plan found" in r.stderr, (name, r.returncode, r.stderr)
         if r.returncode == 2:

@@ -30,15 +30,20 @@ def refused(text: str | bytes, tmp_path: Path, **kw) -> list[str]:
         load_mission(f, checks=CHECKS, **kw)
     msgs = str(e.value).splitlines()
     assert all(m.startswith(str(f)) for m in msgs), msgs  # every line names the file
-    return [m[len(str(f)):] for m in msgs]
+    return [m[len(str(f)) :] for m in msgs]
 
 
 def gcs_plan(path: Path, *extra: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "gcs.cli", "plan", str(path), "--workers", "1", "--time-limit", "5",
-                           *extra], capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "gcs.cli", "plan", str(path), "--workers", "1", "--time-limit", "5", *extra],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 # --- bytes that are not UTF-8 text --------------------------------------------------------------
+
 
 def test_a_binary_file_is_not_utf8_text(tmp_path):
     (msg,) = refused(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR" + bytes(range(256)), tmp_path)
@@ -65,12 +70,15 @@ def test_a_control_character_is_named_with_its_line(tmp_path):
 
 # --- structure ------------------------------------------------------------------------------------
 
+
 def test_50000_nested_brackets_are_refused_at_the_limit(tmp_path):
     started = time.perf_counter()
     (msg,) = refused("[" * 50_000, tmp_path)
     # libyaml stops it itself (its own depth limit, 1,000) when it scans ahead; else the loader at 21
-    assert msg in (f":1: nested more than {LIMITS.depth} levels deep (a mission file needs 7)",
-                   ":1: not valid YAML: exceeded maximum nesting depth"), msg
+    assert msg in (
+        f":1: nested more than {LIMITS.depth} levels deep (a mission file needs 7)",
+        ":1: not valid YAML: exceeded maximum nesting depth",
+    ), msg
     assert time.perf_counter() - started < 30  # generous: it stops at level 21, not 50,000 (no RecursionError)
 
 
@@ -107,8 +115,10 @@ def test_an_anchor_bomb_is_refused_before_it_grows(tmp_path):
 
 
 def test_a_few_aliases_are_fine(tmp_path):
-    text = GOOD.replace("      - {name: r, needs: {cam: 1}, duration: [5, 10]}",
-                        "      - &look {name: r, needs: {cam: 1}, duration: [5, 10]}")
+    text = GOOD.replace(
+        "      - {name: r, needs: {cam: 1}, duration: [5, 10]}",
+        "      - &look {name: r, needs: {cam: 1}, duration: [5, 10]}",
+    )
     text = text.replace("      - {name: r, needs: {fly: 1}, duration: 5}", "      - *look")
     f = tmp_path / "m.yaml"
     f.write_text(text.replace("needs: {cam: 1}", "needs: {cam: 1, fly: 1}"))
@@ -134,61 +144,93 @@ def test_a_fifo_is_not_read_and_a_directory_is_named(tmp_path):
 
 # --- size limits, stated in the error ----------------------------------------------------------------
 
+
 def test_a_file_past_the_size_limit_is_not_read_whole(tmp_path):
     f = tmp_path / "m.yaml"
     with f.open("wb") as out:
         out.truncate(LIMITS.file_bytes + 10)  # sparse: a huge file at no cost
     with pytest.raises(MissionFileError) as e:
         load_mission(f)
-    assert str(e.value) == (f"{f}: the file is {LIMITS.file_bytes + 1:,} bytes; a mission file is at most "
-                            f"{LIMITS.file_bytes:,} bytes (16 MiB)")
+    assert str(e.value) == (
+        f"{f}: the file is {LIMITS.file_bytes + 1:,} bytes; a mission file is at most "
+        f"{LIMITS.file_bytes:,} bytes (16 MiB)"
+    )
 
 
-@pytest.mark.parametrize("limits, expected", [
-    (Limits(points=1), ":4: map.points: 2 points; a mission file has at most 1 (the loader's limit)"),
-    (Limits(vehicles=0), ":6: vehicles: 1 vehicles; a mission file has at most 0 (the loader's limit)"),
-    (Limits(tasks=1), ":14: tasks: 2 tasks; a mission file has at most 1 (the loader's limit)"),
-    (Limits(nodes=10), ":4: more than 10 values in the file (the limit for a mission file)"),
-])
+@pytest.mark.parametrize(
+    "limits, expected",
+    [
+        (Limits(points=1), ":4: map.points: 2 points; a mission file has at most 1 (the loader's limit)"),
+        (Limits(vehicles=0), ":6: vehicles: 1 vehicles; a mission file has at most 0 (the loader's limit)"),
+        (Limits(tasks=1), ":14: tasks: 2 tasks; a mission file has at most 1 (the loader's limit)"),
+        (Limits(nodes=10), ":4: more than 10 values in the file (the limit for a mission file)"),
+    ],
+)
 def test_counts_past_their_limit_are_stated(tmp_path, limits, expected):
     assert refused(GOOD, tmp_path, limits=limits) == [expected]
 
 
 # --- numbers: bounds with units -----------------------------------------------------------------------
 
-@pytest.mark.parametrize("old, new, expected", [
-    ("duration: [5, 10]", "duration: [5, 1.0e+300]",
-     ":18: tasks.look.recipes[0].duration[1]: must be at most 604,800 s, got 1e+300"),
-    ("duration: [5, 10]", "duration: [5, 1.0e+20]",
-     ":18: tasks.look.recipes[0].duration[1]: must be at most 604,800 s, got 1e+20"),
-    ("speed: 10", "speed: 1.0e-300", ":12: vehicles.a.speed: must be at least 0.1 m/s, got 1e-300"),
-    ("speed: 10", "speed: 1.0e+20", ":12: vehicles.a.speed: must be at most 100 m/s, got 1e+20"),
-    ("speed: 10", "speed: 10\n    altitude: 1.0e+30",
-     ":13: vehicles.a.altitude: must be at most 10,000 m above home, got 1e+30"),
-    ("services: {fly: 1, cam: 1}", "services: {fly: 1, cam: 100000000000000000000}",
-     ":13: vehicles.a.services.cam: must be at most 1,000, got 1e+20"),
-    ("duration: [5, 10]", "duration: [5, 10], cost: 1.0e+300",
-     ":18: tasks.look.recipes[0].cost: must be at most 1,000,000, got 1e+300"),
-    ("origin: {lat: 43.5, lon: 1.4}", "origin: {lat: 43.5, lon: 1.4, alt: 1.0e+30}",
-     ":2: origin.alt: must be at most 10,000 m, got 1e+30"),
-    ("origin: {lat: 43.5, lon: 1.4}", "origin: {lat: 223, lon: 1.4}",
-     ":2: origin.lat: latitude must be within [-90, 90] degrees, got 223"),
-])
+
+@pytest.mark.parametrize(
+    "old, new, expected",
+    [
+        (
+            "duration: [5, 10]",
+            "duration: [5, 1.0e+300]",
+            ":18: tasks.look.recipes[0].duration[1]: must be at most 604,800 s, got 1e+300",
+        ),
+        (
+            "duration: [5, 10]",
+            "duration: [5, 1.0e+20]",
+            ":18: tasks.look.recipes[0].duration[1]: must be at most 604,800 s, got 1e+20",
+        ),
+        ("speed: 10", "speed: 1.0e-300", ":12: vehicles.a.speed: must be at least 0.1 m/s, got 1e-300"),
+        ("speed: 10", "speed: 1.0e+20", ":12: vehicles.a.speed: must be at most 100 m/s, got 1e+20"),
+        (
+            "speed: 10",
+            "speed: 10\n    altitude: 1.0e+30",
+            ":13: vehicles.a.altitude: must be at most 10,000 m above home, got 1e+30",
+        ),
+        (
+            "services: {fly: 1, cam: 1}",
+            "services: {fly: 1, cam: 100000000000000000000}",
+            ":13: vehicles.a.services.cam: must be at most 1,000, got 1e+20",
+        ),
+        (
+            "duration: [5, 10]",
+            "duration: [5, 10], cost: 1.0e+300",
+            ":18: tasks.look.recipes[0].cost: must be at most 1,000,000, got 1e+300",
+        ),
+        (
+            "origin: {lat: 43.5, lon: 1.4}",
+            "origin: {lat: 43.5, lon: 1.4, alt: 1.0e+30}",
+            ":2: origin.alt: must be at most 10,000 m, got 1e+30",
+        ),
+        (
+            "origin: {lat: 43.5, lon: 1.4}",
+            "origin: {lat: 223, lon: 1.4}",
+            ":2: origin.lat: latitude must be within [-90, 90] degrees, got 223",
+        ),
+    ],
+)
 def test_absurd_numbers_are_refused_with_bound_and_unit(tmp_path, old, new, expected):
     assert refused(GOOD.replace(old, new), tmp_path) == [expected]
 
 
 def test_yaml_1_1_exponent_without_a_dot_is_explained(tmp_path):
     (msg,) = refused(GOOD.replace("duration: [5, 10]", "duration: [5, 1e300]"), tmp_path)
-    assert msg == (":18: tasks.look.recipes[0].duration[1]: expected a number, got text '1e300' (YAML reads it as "
-                   "text: write it with a dot and a signed exponent, e.g. 1.0e+5, or in full)")
+    assert msg == (
+        ":18: tasks.look.recipes[0].duration[1]: expected a number, got text '1e300' (YAML reads it as "
+        "text: write it with a dot and a signed exponent, e.g. 1.0e+5, or in full)"
+    )
 
 
 def test_a_point_20000_km_away_and_one_past_the_pole(tmp_path):
     (msg,) = refused(GOOD.replace("ridge: [100, 0]", "ridge: [100, 20000000]"), tmp_path)
     assert msg == ":4: map.points.ridge[1]: must be at most 100,000 m (north of origin), got 2e+07"
-    (msg,) = refused(GOOD.replace("lat: 43.5", "lat: 89.9").replace("ridge: [100, 0]", "ridge: [100, 50000]"),
-                     tmp_path)
+    (msg,) = refused(GOOD.replace("lat: 43.5", "lat: 89.9").replace("ridge: [100, 0]", "ridge: [100, 50000]"), tmp_path)
     assert msg.startswith(":4: map.points.ridge: [100, 50000] m from origin (89.9, 1.4) is at latitude 90.34")
 
 
@@ -213,17 +255,26 @@ def test_a_fifth_of_a_second_is_planned_as_written(tmp_path):
 
 # --- links, modes and commands -------------------------------------------------------------------------
 
-@pytest.mark.parametrize("url, expected", [
-    ("udpin://127.0.0.1:abc", "the port must be a number within 1..65535, got 'abc' in 'udpin://127.0.0.1:abc'"),
-    ("udpin://127.0.0.1:70000", "the port must be within 1..65535, got 70000 in 'udpin://127.0.0.1:70000'"),
-    ("udpin://127.0.0.1:0", "the port must be within 1..65535, got 0 in 'udpin://127.0.0.1:0'"),
-    ("udpin://127.0.0.1", "expected udpin://HOST:PORT, got 'udpin://127.0.0.1'"),
-    ("udpin://:14550", "expected udpin://HOST:PORT, got 'udpin://:14550'"),
-    ("udp://127.0.0.1:14550", "expected a link URL (udpin://HOST:PORT, udpout://HOST:PORT, tcp://HOST:PORT or "
-                              "serial://DEVICE:BAUD), got 'udp://127.0.0.1:14550'"),
-    ("serial:///dev/ttyUSB0", "expected serial://DEVICE:BAUD, e.g. serial:///dev/ttyUSB0:57600, got "
-                              "'serial:///dev/ttyUSB0'"),
-])
+
+@pytest.mark.parametrize(
+    "url, expected",
+    [
+        ("udpin://127.0.0.1:abc", "the port must be a number within 1..65535, got 'abc' in 'udpin://127.0.0.1:abc'"),
+        ("udpin://127.0.0.1:70000", "the port must be within 1..65535, got 70000 in 'udpin://127.0.0.1:70000'"),
+        ("udpin://127.0.0.1:0", "the port must be within 1..65535, got 0 in 'udpin://127.0.0.1:0'"),
+        ("udpin://127.0.0.1", "expected udpin://HOST:PORT, got 'udpin://127.0.0.1'"),
+        ("udpin://:14550", "expected udpin://HOST:PORT, got 'udpin://:14550'"),
+        (
+            "udp://127.0.0.1:14550",
+            "expected a link URL (udpin://HOST:PORT, udpout://HOST:PORT, tcp://HOST:PORT or "
+            "serial://DEVICE:BAUD), got 'udp://127.0.0.1:14550'",
+        ),
+        (
+            "serial:///dev/ttyUSB0",
+            "expected serial://DEVICE:BAUD, e.g. serial:///dev/ttyUSB0:57600, got 'serial:///dev/ttyUSB0'",
+        ),
+    ],
+)
 def test_malformed_link_urls(tmp_path, url, expected):
     assert refused(GOOD.replace("udpin://127.0.0.1:14550", url), tmp_path) == [f":10: vehicles.a.link: {expected}"]
 
@@ -235,9 +286,11 @@ def test_good_link_urls_load():
 
 def test_a_bad_mode_is_named_with_the_other_mistakes(tmp_path):
     msgs = refused(GOOD.replace("speed: 10", "speed: 0") + "reactions: {copter: FLYAWAY}\n", tmp_path)
-    assert msgs == [":12: vehicles.a.speed: must be greater than 0 m/s, got 0",
-                    ":25: reactions.copter: ArduPilot copter has no mode FLYAWAY; expected one of BRAKE, LAND, LOITER, "
-                    "POSHOLD, RTL, SMART_RTL"]
+    assert msgs == [
+        ":12: vehicles.a.speed: must be greater than 0 m/s, got 0",
+        ":25: reactions.copter: ArduPilot copter has no mode FLYAWAY; expected one of BRAKE, LAND, LOITER, "
+        "POSHOLD, RTL, SMART_RTL",
+    ]
 
 
 def test_unknown_reaction_modes(tmp_path):
@@ -245,7 +298,8 @@ def test_unknown_reaction_modes(tmp_path):
     assert msgs == [
         ":25: reactions.copter: ArduPilot copter has no mode FLYAWAY; expected one of BRAKE, LAND, LOITER, POSHOLD, "
         "RTL, SMART_RTL",
-        ":25: reactions.rover: ArduPilot rover has no mode SELFDESTRUCT; expected one of HOLD, LOITER, RTL, SMART_RTL"]
+        ":25: reactions.rover: ArduPilot rover has no mode SELFDESTRUCT; expected one of HOLD, LOITER, RTL, SMART_RTL",
+    ]
     (msg,) = refused(GOOD + "reactions: {copter: acro}\n", tmp_path)
     assert "ACRO is an ArduPilot copter mode, but not one that stops or brings the vehicle back" in msg
     f = tmp_path / "ok.yaml"
@@ -262,8 +316,10 @@ def test_an_unknown_mavlink_command_fails_gcs_plan_with_its_line(tmp_path):
     assert "Traceback" not in r.stderr
     # a real command, but not one the items builder lets a copter execute (it failed the dry run, exit 1)
     (msg,) = refused(GOOD + "commands:\n  cam: {command: DO_SET_CAM_TRIGG_DIST}\n", tmp_path)
-    assert msg.startswith(":26: commands.cam.command: MAV_CMD_DO_SET_CAM_TRIGG_DIST is not among the commands a "
-                          "copter executes in a mission")
+    assert msg.startswith(
+        ":26: commands.cam.command: MAV_CMD_DO_SET_CAM_TRIGG_DIST is not among the commands a "
+        "copter executes in a mission"
+    )
 
 
 def test_a_known_command_the_kind_executes_loads(tmp_path):
@@ -277,10 +333,14 @@ def test_the_cli_says_file_line_and_reason_with_exit_2(tmp_path):
     f.write_bytes(b"".join(b"  " * i + b"- \n" for i in range(3000)))  # a list in a list ..., 3,000 deep
     r = gcs_plan(f)
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert r.stderr == f"gcs: invalid mission file:\n{f}:{LIMITS.depth + 1}: {'[0]' * (LIMITS.depth - 1)}: nested more than {LIMITS.depth} levels deep (a mission file needs 7)\n"
+    assert (
+        r.stderr
+        == f"gcs: invalid mission file:\n{f}:{LIMITS.depth + 1}: {'[0]' * (LIMITS.depth - 1)}: nested more than {LIMITS.depth} levels deep (a mission file needs 7)\n"
+    )
 
 
 # --- the bounded reader reads what yaml.safe_load reads ------------------------------------------------
+
 
 def _load_or_none(text: str, loader):
     import yaml
@@ -306,8 +366,10 @@ def test_the_bounded_reader_gives_safe_loads_values(monkeypatch, loader_name):
         pytest.skip(f"PyYAML without {loader_name}")
     monkeypatch.setattr(safe_yaml, "_LOADER", loader)
     texts = [p.read_text() for p in sorted(EXAMPLES.glob("*.yaml"))]
-    texts += ["a: [010, 0x1f, 1_000, 1:30, +5, -0, 0.5e+3, .5, 1e3, .inf, ~, yes, No, '12', !!str 7, !!float 3, "
-              "2024-01-02, [1, 2]]\nb: &x {c: 1}\nd: *x\n"]
+    texts += [
+        "a: [010, 0x1f, 1_000, 1:30, +5, -0, 0.5e+3, .5, 1e3, .inf, ~, yes, No, '12', !!str 7, !!float 3, "
+        "2024-01-02, [1, 2]]\nb: &x {c: 1}\nd: *x\n"
+    ]
     for name, data in cases(300):
         if name.endswith(":deep"):
             continue  # PyYAML's own composer recurses: RecursionError after seconds, nothing to compare

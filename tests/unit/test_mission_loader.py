@@ -67,15 +67,18 @@ def test_bundled_examples_load_into_missions_whose_every_task_some_vehicles_can_
                 offered[service] = offered.get(service, 0) + n
         for task in m.tasks.values():
             # a task none of whose recipes the whole fleet could serve is a broken example, not a plan
-            assert any(all(offered.get(sv, 0) >= n for sv, n in r.needs.items()) for r in task.recipes), \
+            assert any(all(offered.get(sv, 0) >= n for sv, n in r.needs.items()) for r in task.recipes), (
                 f"{f.name}: no recipe of {task.name} is servable by the fleet"
+            )
 
 
 def test_typo_key_names_path_line_and_suggestion():
     (msg,) = problems(GOOD.replace("    speed: 10", "    sped: 10"))
-    assert msg == ("m.yaml:12: vehicles.a.sped: unknown key 'sped' (did you mean 'speed'?); expected one of "
-                   "altitude, colours, consumables, firmware, geofence, kind, link, payloads, rally, services, speed, "
-                   "start, sysid")
+    assert msg == (
+        "m.yaml:12: vehicles.a.sped: unknown key 'sped' (did you mean 'speed'?); expected one of "
+        "altitude, colours, consumables, firmware, geofence, kind, link, payloads, rally, services, speed, "
+        "start, sysid"
+    )
 
 
 def test_wrong_type():
@@ -99,12 +102,15 @@ def test_a_recipe_no_vehicle_can_serve_is_a_warning_not_an_error():
     # a file is reused with other fleets: the recipe is unusable with this one, the file is still valid
     m = parse_mission(GOOD.replace("needs: {cam: 1}", "needs: {cam_ir: 1}"), source="m.yaml")
     (w,) = m.warnings
-    assert w.render("m.yaml") == ("m.yaml:18: tasks.look.recipes[0].needs.cam_ir: no vehicle offers service "
-                                  "'cam_ir' (did you mean 'cam'?); recipe 'r' cannot be used with this fleet")
+    assert w.render("m.yaml") == (
+        "m.yaml:18: tasks.look.recipes[0].needs.cam_ir: no vehicle offers service "
+        "'cam_ir' (did you mean 'cam'?); recipe 'r' cannot be used with this fleet"
+    )
     more = parse_mission(GOOD.replace("needs: {cam: 1}", "needs: {cam: 2}"), source="m.yaml")
     assert [w.render("m.yaml") for w in more.warnings] == [
         "m.yaml:18: tasks.look.recipes[0].needs.cam: 2 cam needed, the fleet has 1; recipe 'r' cannot be used "
-        "with this fleet"]
+        "with this fleet"
+    ]
 
 
 def test_an_event_on_a_service_no_vehicle_offers_is_a_warning():
@@ -125,16 +131,24 @@ def test_precedence_cycle():
 
 
 def test_duplicate_sysid_on_one_link():
-    text = GOOD.replace("tasks:", textwrap.dedent("""\
+    text = GOOD.replace(
+        "tasks:",
+        textwrap.dedent("""\
       b: {kind: rover, sysid: 1, link: udpin://127.0.0.1:14550, start: base, speed: 2, services: {drive: 1}}
-    tasks:""").replace("  b:", "  b:", 1)).replace("\n  b: {", "\n  b: {")
+    tasks:""").replace("  b:", "  b:", 1),
+    ).replace("\n  b: {", "\n  b: {")
     text = text.replace("tasks:\n", "tasks:\n", 1)
     msgs = problems(text.replace("      b: {kind", "  b: {kind"))
-    assert any("vehicles.b.sysid: sysid 1 is already used by vehicle 'a' on link udpin://127.0.0.1:14550" in m for m in msgs)
+    assert any(
+        "vehicles.b.sysid: sysid 1 is already used by vehicle 'a' on link udpin://127.0.0.1:14550" in m for m in msgs
+    )
 
 
 def test_same_sysid_on_different_links_is_fine():
-    text = GOOD.replace("tasks:", "  b: {kind: rover, sysid: 1, link: udpin://127.0.0.1:14551, start: base, speed: 2, services: {drive: 1}}\ntasks:")
+    text = GOOD.replace(
+        "tasks:",
+        "  b: {kind: rover, sysid: 1, link: udpin://127.0.0.1:14551, start: base, speed: 2, services: {drive: 1}}\ntasks:",
+    )
     assert set(parse_mission(text).vehicles) == {"a", "b"}
 
 
@@ -144,7 +158,11 @@ def test_empty_recipe_list():
 
 
 def test_several_mistakes_reported_together():
-    text = GOOD.replace("kind: copter", "kind: plane").replace("sysid: 1", "sysid: 300").replace("duration: 5", "duration: [9, 2]")
+    text = (
+        GOOD.replace("kind: copter", "kind: plane")
+        .replace("sysid: 1", "sysid: 300")
+        .replace("duration: 5", "duration: [9, 2]")
+    )
     msgs = problems(text)
     assert len(msgs) == 3
     assert any("vehicles.a.kind: expected one of copter, rover, got 'plane'" in m for m in msgs)
@@ -172,20 +190,30 @@ def test_blocking_a_road_that_does_not_exist():
 
 
 def test_colour_using_a_service_the_vehicle_lacks():
-    text = GOOD.replace("    services: {fly: 1, cam: 1}", "    services: {fly: 1, cam: 1}\n    colours: {camera: {capacity: 1, uses: [cam, cam_ir]}}")
+    text = GOOD.replace(
+        "    services: {fly: 1, cam: 1}",
+        "    services: {fly: 1, cam: 1}\n    colours: {camera: {capacity: 1, uses: [cam, cam_ir]}}",
+    )
     (msg,) = problems(text)
     assert "vehicles.a.colours.camera.uses[1]: 'cam_ir' is not one of this vehicle's services" in msg
 
 
 @pytest.mark.parametrize("body, code", [("GOOD", 0), ("BAD", 2), ("MISSING", 2), ("INFEASIBLE", 3)])
 def test_cli_exit_codes_and_no_traceback(tmp_path, body, code):
-    text = {"GOOD": GOOD, "BAD": GOOD.replace("speed: 10", "speed: -1"),
-            "INFEASIBLE": GOOD.replace("at: ridge", "at: ridge\n    window: {end: [0, 3]}")}.get(body)
+    text = {
+        "GOOD": GOOD,
+        "BAD": GOOD.replace("speed: 10", "speed: -1"),
+        "INFEASIBLE": GOOD.replace("at: ridge", "at: ridge\n    window: {end: [0, 3]}"),
+    }.get(body)
     f = tmp_path / "m.yaml"
     if text is not None:
         f.write_text(text)
-    r = subprocess.run([sys.executable, "-m", "gcs.cli", "plan", str(f), "--time-limit", "5", "--workers", "1"],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "gcs.cli", "plan", str(f), "--time-limit", "5", "--workers", "1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == code, r.stderr
     assert "Traceback" not in r.stderr
     if code == 2 and body == "BAD":

@@ -30,19 +30,32 @@ def net(paper_mission):
 
 
 def _sched(*tasks: ScheduledTask, travel: tuple[TravelLeg, ...] = (), makespan: float | None = None) -> Schedule:
-    return Schedule(mission="m", status="optimal", objective=0.0, solve_seconds=0.0, tasks=tasks, travel=travel,
-                    makespan=makespan if makespan is not None else max(t.end for t in tasks))
+    return Schedule(
+        mission="m",
+        status="optimal",
+        objective=0.0,
+        solve_seconds=0.0,
+        tasks=tasks,
+        travel=travel,
+        makespan=makespan if makespan is not None else max(t.end for t in tasks),
+    )
 
 
 def _task(name: str, start: float, end: float, *agents: str, at: str | None = None) -> ScheduledTask:
-    return ScheduledTask(task=name, recipe=f"{name}-r", start=start, end=end, at=at,
-                         agents={a: {"s": 1} for a in agents})
+    return ScheduledTask(
+        task=name, recipe=f"{name}-r", start=start, end=end, at=at, agents={a: {"s": 1} for a in agents}
+    )
 
 
 def test_places_are_tasks_transits_starts_and_ends(net):
     kinds = {p: net.place(p).kind for p in net.places}
     assert {p for p, k in kinds.items() if k == "task"} == {
-        "p:scout", "p:reach_ridge", "p:relay", "p:stereo", "p:rendezvous"}
+        "p:scout",
+        "p:reach_ridge",
+        "p:relay",
+        "p:stereo",
+        "p:rendezvous",
+    }
     assert {p for p, k in kinds.items() if k == "start"} == {f"p:start:{v}" for v in "abcd"}
     assert {p for p, k in kinds.items() if k == "end"} == {f"p:end:{v}" for v in "abcd"}
     assert net.place("p:transit:c:1").path == ("base", "bridge", "ridge")
@@ -112,7 +125,13 @@ def test_route_lists_each_vehicles_places_and_transitions_in_time_order(net):
     r = route(net, "c")
     assert r[0] == "p:start:c" and r[-1] == "p:end:c"
     assert [n for n in r if n.startswith("p:")] == [
-        "p:start:c", "p:transit:c:1", "p:reach_ridge", "p:transit:c:2", "p:rendezvous", "p:end:c"]
+        "p:start:c",
+        "p:transit:c:1",
+        "p:reach_ridge",
+        "p:transit:c:2",
+        "p:rendezvous",
+        "p:end:c",
+    ]
     assert all(n.startswith("t:") for n in r[1::2][:2])
     b = route(net, "b")
     i = b.index("p:relay")
@@ -181,20 +200,24 @@ def test_invariant_check_finds_a_vehicle_left_behind(net):
 
 def test_zero_length_tasks_in_a_row_get_their_own_transitions():
     # u2 goes from t0 to t2 while u1 does the instantaneous t1 in between: u2 waits a moment
-    s = _sched(_task("t0", 0, 0, "u1", "u2", at="p0"), _task("t1", 0, 0, "u1", at="p1"),
-               _task("t2", 0, 0, "u1", "u2", at="p2"))
+    s = _sched(
+        _task("t0", 0, 0, "u1", "u2", at="p0"), _task("t1", 0, 0, "u1", at="p1"), _task("t2", 0, 0, "u1", "u2", at="p2")
+    )
     net = build_net(s)
     assert check_invariants(net) == ()
     assert any(p.startswith("p:wait:u2") for p in net.places)
     assert replay(net)[-1].marking == {"p:end:u1": frozenset({"u1"}), "p:end:u2": frozenset({"u2"})}
 
 
-@pytest.mark.parametrize("tasks", [
-    (_task("a", 5, 2, "x"),),
-    (_task("a", float("nan"), 2, "x"),),
-    (_task("a", 0, 1, "x"), _task("a", 2, 3, "x")),
-    (ScheduledTask(task="a", recipe="r", start=0, end=1, agents={}),),
-])
+@pytest.mark.parametrize(
+    "tasks",
+    [
+        (_task("a", 5, 2, "x"),),
+        (_task("a", float("nan"), 2, "x"),),
+        (_task("a", 0, 1, "x"), _task("a", 2, 3, "x")),
+        (ScheduledTask(task="a", recipe="r", start=0, end=1, agents={}),),
+    ],
+)
 def test_hostile_schedules_are_refused_clearly(tasks):
     with pytest.raises(NetError):
         build_net(_sched(*tasks, makespan=5))

@@ -36,8 +36,14 @@ def _t(name: str, start: float, end: float, *agents: str) -> ScheduledTask:
 
 
 def _s(*tasks: ScheduledTask) -> Schedule:
-    return Schedule(mission="choice", status="feasible", objective=0, solve_seconds=0, tasks=tasks,
-                    makespan=max(t.end for t in tasks))
+    return Schedule(
+        mission="choice",
+        status="feasible",
+        objective=0,
+        solve_seconds=0,
+        tasks=tasks,
+        makespan=max(t.end for t in tasks),
+    )
 
 
 @pytest.fixture(scope="module")

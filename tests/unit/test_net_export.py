@@ -40,8 +40,11 @@ def test_pnml_is_a_ptnet_that_lxml_reads_back(net):
     assert len(ids) == len(set(ids))  # XML IDs are unique
     node_ids = {e.get("id") for e in (*places, *transitions)}
     assert all(a.get("source") in node_ids and a.get("target") in node_ids for a in arcs)
-    marked = {p.find("p:toolspecific/p:place", NS).get("ref"): int(p.findtext("p:initialMarking/p:text", namespaces=NS))
-              for p in places if p.find("p:initialMarking", NS) is not None}
+    marked = {
+        p.find("p:toolspecific/p:place", NS).get("ref"): int(p.findtext("p:initialMarking/p:text", namespaces=NS))
+        for p in places
+        if p.find("p:initialMarking", NS) is not None
+    }
     assert marked == {p: 1 for p in net.initial}
     # colours and times ride in toolspecific annotations
     for t in transitions:
@@ -63,7 +66,9 @@ def test_pnml_matches_the_reference_file_shape(net):
     assert our_net.get("type") == ref_net.get("type")
 
     def shape(root):
-        return {e.tag for e in root.iter() if "toolspecific" not in e.tag} - {f"{{{PNML_NS}}}{t}" for t in ("graphics", "position")}
+        return {e.tag for e in root.iter() if "toolspecific" not in e.tag} - {
+            f"{{{PNML_NS}}}{t}" for t in ("graphics", "position")
+        }
 
     assert shape(ref) <= shape(ours) | {f"{{{PNML_NS}}}toolspecific"}
 
@@ -71,8 +76,10 @@ def test_pnml_matches_the_reference_file_shape(net):
 def test_pnml_of_every_pattern_reads_back_as_the_same_net():
     for name, n in pattern_nets().items():
         page = etree.fromstring(to_pnml(n).encode("utf-8")).find("p:net/p:page", NS)
-        refs = {e.find("p:toolspecific/*", NS).get("ref"): e.get("id")
-                for e in (*page.findall("p:place", NS), *page.findall("p:transition", NS))}
+        refs = {
+            e.find("p:toolspecific/*", NS).get("ref"): e.get("id")
+            for e in (*page.findall("p:place", NS), *page.findall("p:transition", NS))
+        }
         assert set(refs) == set(n.places) | set(n.transitions), name
         arcs = {(a.get("source"), a.get("target")) for a in page.findall("p:arc", NS)}
         assert arcs == {(refs[u], refs[v]) for u, v in n.graph.edges()}, name
@@ -80,8 +87,7 @@ def test_pnml_of_every_pattern_reads_back_as_the_same_net():
 
 def test_dot_texts_parse_and_render(net, tmp_path):
     plan = team_plan(net)
-    texts = {"net": net_dot(net), "tree": hierarchy_dot(plan),
-             "org": agenticity_dot(organisations(plan)[0].hierarchy)}
+    texts = {"net": net_dot(net), "tree": hierarchy_dot(plan), "org": agenticity_dot(organisations(plan)[0].hierarchy)}
     assert texts["net"].count("->") == net.graph.number_of_edges()
     assert texts["tree"].count("->") == plan.tree.number_of_edges()
     for name, text in texts.items():

@@ -83,8 +83,14 @@ def test_a_vehicle_in_two_subteams_at_once_makes_a_dag(paper_mission):
     def t(name, start, end, *agents):
         return ScheduledTask(task=name, recipe=name, start=start, end=end, agents={a: {"s": 1} for a in agents})
 
-    s = Schedule(mission="m", status="optimal", objective=0, makespan=20, solve_seconds=0,
-                 tasks=(t("pair", 0, 10, "x", "y"), t("relay", 2, 8, "x", "z"), t("end", 12, 20, "x", "y", "z")))
+    s = Schedule(
+        mission="m",
+        status="optimal",
+        objective=0,
+        makespan=20,
+        solve_seconds=0,
+        tasks=(t("pair", 0, 10, "x", "y"), t("relay", 2, 8, "x", "z"), t("end", 12, 20, "x", "y", "z")),
+    )
     p = team_plan(build_net(s))
     marking = {"p:pair": frozenset("xy"), "p:relay": frozenset("z")}
     h = agenticity_hierarchy(p, marking)

@@ -11,10 +11,14 @@ from missions.net.names import RULES, Leaf, Op, PlaceNameError, format_name, lea
 
 def test_examples():
     e = parse_name("seq(start:a, par(scout, 'odd (id), here'), 'x''y')")
-    assert e == Op(rule="seq", children=(
-        Leaf(id="p:start:a"),
-        Op(rule="par", children=(Leaf(id="p:scout"), Leaf(id="odd (id), here"))),
-        Leaf(id="x'y")))
+    assert e == Op(
+        rule="seq",
+        children=(
+            Leaf(id="p:start:a"),
+            Op(rule="par", children=(Leaf(id="p:scout"), Leaf(id="odd (id), here"))),
+            Leaf(id="x'y"),
+        ),
+    )
     assert format_name(e) == "seq(start:a,par(scout,'odd (id), here'),'x''y')"
     assert leaves(e) == ("p:start:a", "p:scout", "odd (id), here", "x'y")
 
@@ -31,8 +35,9 @@ ids = st.one_of(
 )
 names = st.recursive(
     ids.map(lambda i: Leaf(id=i)),
-    lambda kids: st.builds(lambda r, cs: Op(rule=r, children=tuple(cs)), st.sampled_from(RULES),
-                           st.lists(kids, min_size=1, max_size=4)),
+    lambda kids: st.builds(
+        lambda r, cs: Op(rule=r, children=tuple(cs)), st.sampled_from(RULES), st.lists(kids, min_size=1, max_size=4)
+    ),
     max_leaves=20,
 )
 

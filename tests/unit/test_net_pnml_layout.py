@@ -42,8 +42,11 @@ def test_transitions_at_one_instant_share_a_column_and_each_vehicle_has_its_lane
     pos = layout(net)
     by_time: dict[float, set[float]] = {}
     for t in net.transitions:
-        if not any(net.transition(u).time == net.transition(t).time
-                   for p in net.graph.predecessors(t) for u in net.graph.predecessors(p)):
+        if not any(
+            net.transition(u).time == net.transition(t).time
+            for p in net.graph.predecessors(t)
+            for u in net.graph.predecessors(p)
+        ):
             by_time.setdefault(net.transition(t).time, set()).add(pos[t][0])
     assert all(len(xs) == 1 for xs in by_time.values()), by_time
     times = sorted(by_time)

@@ -34,28 +34,51 @@ def schedules(draw, overlaps: bool = True) -> Schedule:
         end = start + draw(st.integers(0, 4))
         for v in agents:
             if start > ready[v] and draw(st.booleans()):
-                travel.append(TravelLeg(agent=v, origin="p0", to=f"p{k}", start=ready[v], end=start,
-                                        path=("p0", f"p{k}")))
+                travel.append(
+                    TravelLeg(agent=v, origin="p0", to=f"p{k}", start=ready[v], end=start, path=("p0", f"p{k}"))
+                )
             ready[v] = end
-        tasks.append(ScheduledTask(task=f"t{k}", recipe="r", start=start, end=end, at=f"p{k}",
-                                   agents={v: {"s": 1} for v in agents}))
+        tasks.append(
+            ScheduledTask(
+                task=f"t{k}", recipe="r", start=start, end=end, at=f"p{k}", agents={v: {"s": 1} for v in agents}
+            )
+        )
         if draw(st.integers(0, 3)) == 0:  # a second task over the same span by some of them
             some = agents[: draw(st.integers(1, len(agents)))]
-            tasks.append(ScheduledTask(task=f"t{k}b", recipe="r", start=start, end=end, at=f"p{k}",
-                                       agents={v: {"s": 1} for v in some}))
+            tasks.append(
+                ScheduledTask(
+                    task=f"t{k}b", recipe="r", start=start, end=end, at=f"p{k}", agents={v: {"s": 1} for v in some}
+                )
+            )
         if overlaps and end > start + 1 and draw(st.integers(0, 2)) == 0:  # the paper's service aggregate
             v = agents[0]
             lo = start + draw(st.integers(1, int(end - start) - 1))
-            tasks.append(ScheduledTask(task=f"t{k}c", recipe="r", start=lo, end=end + draw(st.integers(1, 3)),
-                                       at=f"p{k}", agents={v: {"t": 1}}))
+            tasks.append(
+                ScheduledTask(
+                    task=f"t{k}c",
+                    recipe="r",
+                    start=lo,
+                    end=end + draw(st.integers(1, 3)),
+                    at=f"p{k}",
+                    agents={v: {"t": 1}},
+                )
+            )
             ready[v] = tasks[-1].end
-    return Schedule(mission="random", status="feasible", objective=0.0, solve_seconds=0.0, tasks=tuple(tasks),
-                    travel=tuple(travel), makespan=max(t.end for t in tasks))
+    return Schedule(
+        mission="random",
+        status="feasible",
+        objective=0.0,
+        solve_seconds=0.0,
+        tasks=tuple(tasks),
+        travel=tuple(travel),
+        makespan=max(t.end for t in tasks),
+    )
 
 
 # NET_EXAMPLES=300 for a longer hunt than the default run
-SETTINGS = settings(max_examples=int(os.environ.get("NET_EXAMPLES", "60")), deadline=None,
-                    suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(
+    max_examples=int(os.environ.get("NET_EXAMPLES", "60")), deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
 
 
 @SETTINGS
@@ -100,10 +123,21 @@ def test_routes_projection_and_pnml_agree_with_the_net(s):
 def _mission(fleet: tuple[str, ...], task: str):
     from missions.model import Event, Map, Mission, Origin, Vehicle, Weights
 
-    vehicles = {v: Vehicle(name=v, kind="copter", sysid=i + 1, link="udpin://127.0.0.1:14550", start="p0",
-                           speed=1.0, services={"s": 1}) for i, v in enumerate(fleet)}
-    return Mission(name="random", origin=Origin(lat=0.0, lon=0.0), weights=Weights(), map=Map(),
-                   vehicles=vehicles, tasks={}, events=(Event(name="e", kind="predicted", task=task),))
+    vehicles = {
+        v: Vehicle(
+            name=v, kind="copter", sysid=i + 1, link="udpin://127.0.0.1:14550", start="p0", speed=1.0, services={"s": 1}
+        )
+        for i, v in enumerate(fleet)
+    }
+    return Mission(
+        name="random",
+        origin=Origin(lat=0.0, lon=0.0),
+        weights=Weights(),
+        map=Map(),
+        vehicles=vehicles,
+        tasks={},
+        events=(Event(name="e", kind="predicted", task=task),),
+    )
 
 
 @st.composite
@@ -115,12 +149,22 @@ def branched(draw):
     extra_len = draw(st.integers(0, 3))
     delta = extra_len + draw(st.integers(0, 2))
     kept = [x for x in main.tasks if x.start < tau or (x.end <= tau)]
-    moved = [ScheduledTask(task=x.task, recipe=x.recipe, start=x.start + delta, end=x.end + delta, at=x.at,
-                           agents=x.agents) for x in main.tasks if x not in kept]
+    moved = [
+        ScheduledTask(task=x.task, recipe=x.recipe, start=x.start + delta, end=x.end + delta, at=x.at, agents=x.agents)
+        for x in main.tasks
+        if x not in kept
+    ]
     extra = ScheduledTask(task="extra", recipe="r", start=tau, end=tau + extra_len, at="px", agents=dict(t.agents))
     tasks = (*kept, extra, *moved)
-    alt = Schedule(mission="random", status="feasible", objective=0.0, solve_seconds=0.0, tasks=tasks,
-                   travel=tuple(leg for leg in main.travel if leg.end <= tau), makespan=max(x.end for x in tasks))
+    alt = Schedule(
+        mission="random",
+        status="feasible",
+        objective=0.0,
+        solve_seconds=0.0,
+        tasks=tasks,
+        travel=tuple(leg for leg in main.travel if leg.end <= tau),
+        makespan=max(x.end for x in tasks),
+    )
     fleet = tuple(sorted({v for x in tasks for v in x.agents}))
     return main, alt, _mission(fleet, t.task)
 

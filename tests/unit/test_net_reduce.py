@@ -70,9 +70,17 @@ def test_combined_paper_plan_reduces_without_blocks(paper_mission):
 
 def test_a_block_inside_a_bigger_net_stays_local():
     # x and y each choose between two joint courses: two choice places deciding together
-    net = net_from({"s": "xy", "p": "x", "q": "y", "p1": "x", "p2": "x", "f": "xy", "e": "xy"},
-                   [(["s"], "0", ["p", "q"]), (["p"], "1", ["p1"]), (["p"], "2", ["p2"]),
-                    (["p1", "q"], "3", ["f"]), (["p2", "q"], "4", ["f"]), (["f"], "5", ["e"])])
+    net = net_from(
+        {"s": "xy", "p": "x", "q": "y", "p1": "x", "p2": "x", "f": "xy", "e": "xy"},
+        [
+            (["s"], "0", ["p", "q"]),
+            (["p"], "1", ["p1"]),
+            (["p"], "2", ["p2"]),
+            (["p1", "q"], "3", ["f"]),
+            (["p2", "q"], "4", ["f"]),
+            (["f"], "5", ["e"]),
+        ],
+    )
     red = reduce_net(net)
     assert len(red.blocks) == 1
     assert red.names[red.root] == "seq(s,block(p,q,p1,p2,seq(f,e)))"

@@ -68,7 +68,9 @@ def test_hierarchy_svg_of_tasks_by_subteam(paper_mission, solved):
 
 
 def test_pictures_and_console_model_import_no_textual():
-    code = ("import sys, gcs.pictures, gcs.console.model, gcs.console.plan_only, gcs.views.gantt, "
-            "gcs.views.plan_tree, gcs.commands.console; print('textual' in sys.modules)")
+    code = (
+        "import sys, gcs.pictures, gcs.console.model, gcs.console.plan_only, gcs.views.gantt, "
+        "gcs.views.plan_tree, gcs.commands.console; print('textual' in sys.modules)"
+    )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.stdout.strip() == "False", r.stderr

@@ -31,16 +31,20 @@ def labels_and_bars(svg: str):
 def test_every_task_is_named_inside_the_picture_and_over_every_bar(paper_mission, solved, width):
     root, order, bars, labels = labels_and_bars(timeline_svg(paper_mission, solved, width=width))
     assert float(root.get("width")) == width
-    assert sorted((b.get("data-task"), float(b.get("y"))) for b in bars) == \
-        sorted((t.get("data-label"), float(t.get("y")) - 13) for t in labels)  # one name per bar, in its lane
+    assert sorted((b.get("data-task"), float(b.get("y"))) for b in bars) == sorted(
+        (t.get("data-label"), float(t.get("y")) - 13) for t in labels
+    )  # one name per bar, in its lane
     for t in labels:
         right = float(t.get("x")) + CHAR_W * len(t.text)
         assert right <= width, f"{t.text} clipped at {right:.0f} of {width}"
     last_rect = max(i for i, e in enumerate(order) if e.tag == f"{SVG}rect")
     assert all(order.index(t) > last_rect for t in labels)  # names are drawn after (over) every bar
     for b in bars:  # a name inside its bar fits it
-        t = next(t for t in labels if t.get("data-label") == b.get("data-task") and
-                 abs(float(t.get("y")) - 13 - float(b.get("y"))) < 0.01)
+        t = next(
+            t
+            for t in labels
+            if t.get("data-label") == b.get("data-task") and abs(float(t.get("y")) - 13 - float(b.get("y"))) < 0.01
+        )
         if t.get("class") == "on-bar":
             assert CHAR_W * len(t.text) < float(b.get("width"))
 

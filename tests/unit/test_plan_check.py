@@ -59,8 +59,10 @@ def test_a_plan_read_back_from_its_json_still_fits(paper_mission, paper_schedule
 
 def test_another_mission(paper_mission, paper_schedule):
     other = replace(paper_mission, name="elsewhere")
-    assert messages(other, paper_schedule)[0] == \
-        "mission: the plan is for mission 'stereo-survey'; the file is mission 'elsewhere'"
+    assert (
+        messages(other, paper_schedule)[0]
+        == "mission: the plan is for mission 'stereo-survey'; the file is mission 'elsewhere'"
+    )
 
 
 def test_a_vehicle_renamed(tmp_path, paper_schedule):
@@ -71,8 +73,10 @@ def test_a_vehicle_renamed(tmp_path, paper_schedule):
 
 def test_another_fleet_without_the_ir_cameras(paper_mission, paper_schedule):
     vs = paper_mission.vehicles
-    no_ir = {n: replace(v, services={s: k for s, k in v.services.items() if s != "cam_ir"}, colours=())
-             for n, v in vs.items()}
+    no_ir = {
+        n: replace(v, services={s: k for s, k in v.services.items() if s != "cam_ir"}, colours=())
+        for n, v in vs.items()
+    }
     got = messages(replace(paper_mission, vehicles=no_ir), paper_schedule)
     assert any("provides 1 cam_ir; the file gives it 0" in g for g in got), got
 
@@ -93,7 +97,9 @@ def test_a_recipe_renamed_or_longer(tmp_path, paper_schedule):
     assert any(f"no recipe {s.recipe!r} in the file (did you mean '{s.recipe}2'?)" in g for g in got), got
     m = edited(tmp_path, "duration: [30, 45]", "duration: [50, 60]")
     got = messages(m, paper_schedule)
-    assert any(f"stereo ({s.recipe}): lasts {s.end - s.start:g} s; the file's duration is [50, 60]" in g for g in got), got
+    assert any(
+        f"stereo ({s.recipe}): lasts {s.end - s.start:g} s; the file's duration is [50, 60]" in g for g in got
+    ), got
 
 
 def test_a_time_bound_the_plan_breaks(tmp_path, paper_schedule):
@@ -104,17 +110,20 @@ def test_a_time_bound_the_plan_breaks(tmp_path, paper_schedule):
 
 
 def test_a_slower_vehicle_a_blocked_road_and_a_moved_start(tmp_path, paper_mission, paper_schedule):
-    slow = replace(paper_mission, vehicles={**paper_mission.vehicles,
-                                            "c": replace(paper_mission.vehicles["c"], speed=1.0)})
+    slow = replace(
+        paper_mission, vehicles={**paper_mission.vehicles, "c": replace(paper_mission.vehicles["c"], speed=1.0)}
+    )
     assert any("c: " in g and "takes" in g and "the plan allows" in g for g in messages(slow, paper_schedule))
     road = next(leg for leg in paper_schedule.travel if leg.agent == "d" and len(leg.path) > 2)
     a, b = road.path[0], road.path[1]
     shut = replace(paper_mission, map=replace(paper_mission.map, blocked=((a, b),)))
     assert any(f"d drives {a}-{b}, blocked in the file" in g for g in messages(shut, paper_schedule))
-    moved = replace(paper_mission, vehicles={**paper_mission.vehicles,
-                                             "a": replace(paper_mission.vehicles["a"], start="ridge")})
-    assert any(g.startswith("travel[") and "from its start ridge its tasks need" in g
-               for g in messages(moved, paper_schedule))
+    moved = replace(
+        paper_mission, vehicles={**paper_mission.vehicles, "a": replace(paper_mission.vehicles["a"], start="ridge")}
+    )
+    assert any(
+        g.startswith("travel[") and "from its start ridge its tasks need" in g for g in messages(moved, paper_schedule)
+    )
 
 
 def test_a_fractional_duration_rounded_by_a_planner_is_refused():
@@ -127,14 +136,24 @@ vehicles: {x: {kind: copter, sysid: 1, link: "udpin://127.0.0.1:14550", start: b
 tasks:
   snap: {window: {start: [10.4, 30]}, recipes: [{name: one, needs: {cam: 1}, duration: [20.5, 20.5]}]}
 """)
+
     def schedule(start, end):
-        return Schedule.from_dict({"mission": "tenths", "status": "optimal", "objective": end, "makespan": end,
-                                   "tasks": [{"task": "snap", "recipe": "one", "start": start, "end": end,
-                                              "agents": {"x": {"cam": 1}}}]})
+        return Schedule.from_dict(
+            {
+                "mission": "tenths",
+                "status": "optimal",
+                "objective": end,
+                "makespan": end,
+                "tasks": [{"task": "snap", "recipe": "one", "start": start, "end": end, "agents": {"x": {"cam": 1}}}],
+            }
+        )
+
     assert check_plan(m, schedule(10.4, 30.9)) == ()
     got = messages(m, schedule(10.0, 30.0))
-    assert got == ["tasks[0]: snap (one): lasts 20 s; the file's duration is [20.5, 20.5]",
-                   "tasks[0].start: snap (one): starts at 10 s, outside the file's window.start [10.4, 30]"]
+    assert got == [
+        "tasks[0]: snap (one): lasts 20 s; the file's duration is [20.5, 20.5]",
+        "tasks[0].start: snap (one): starts at 10 s, outside the file's window.start [10.4, 30]",
+    ]
 
 
 def test_a_plan_file_without_a_plan_and_figures_that_do_not_add_up(paper_mission, paper_schedule):
@@ -162,11 +181,22 @@ tasks:
     assert m.required_tasks() == {"must", "loose"}  # loose is under no goal
 
     def with_tasks(*names):
-        tasks = [{"task": n, "recipe": "r", "start": 5.0 * i, "end": 5.0 * (i + 1), "agents": {"x": {"cam": 1}}}
-                 for i, n in enumerate(names)]
+        tasks = [
+            {"task": n, "recipe": "r", "start": 5.0 * i, "end": 5.0 * (i + 1), "agents": {"x": {"cam": 1}}}
+            for i, n in enumerate(names)
+        ]
         end = 5.0 * len(names)
-        return Schedule.from_dict({"mission": "goals", "status": "optimal", "objective": end, "makespan": end,
-                                   "tasks": tasks, "dropped": sorted({"quick", "slow"} - set(names))})
+        return Schedule.from_dict(
+            {
+                "mission": "goals",
+                "status": "optimal",
+                "objective": end,
+                "makespan": end,
+                "tasks": tasks,
+                "dropped": sorted({"quick", "slow"} - set(names)),
+            }
+        )
+
     assert check_plan(m, with_tasks("must", "quick", "loose")) == ()
     got = messages(m, with_tasks("must", "loose"))
     assert got == ["tasks: goal top (all of must, either) is not met"]

@@ -43,8 +43,11 @@ def test_the_dry_run_of_a_saved_plan_is_the_same_every_time(saved, capsys):
 def test_a_plan_that_no_longer_fits_is_refused_with_its_reasons(saved, tmp_path, capsys):
     edited = tmp_path / "edited.yaml"
     edited.write_text((EXAMPLES / "paper.yaml").read_text().replace("duration: [30, 45]", "duration: [50, 60]"))
-    for cmd in (["upload", str(edited), "--plan", saved, "--dry-run"], ["upload", str(edited), "--plan", saved],
-                ["run", str(edited), "--plan", saved, "--journal", str(tmp_path / "j.sqlite")]):
+    for cmd in (
+        ["upload", str(edited), "--plan", saved, "--dry-run"],
+        ["upload", str(edited), "--plan", saved],
+        ["run", str(edited), "--plan", saved, "--journal", str(tmp_path / "j.sqlite")],
+    ):
         assert main(cmd) == 2, cmd
         err = capsys.readouterr().err
         assert err.startswith("gcs: the plan does not fit the mission file:\n"), err

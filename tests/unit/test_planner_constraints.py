@@ -98,13 +98,16 @@ def test_precedence_binds():
 
 def test_dropped_predecessor_lifts_its_constraint():
     head = HEAD.replace("weights: {time: 1, reward: 0, cost: 0}", "weights: {time: 1, reward: 0, cost: 10}")
-    _, s = solve("""
+    _, s = solve(
+        """
     vehicles:
       a: {kind: copter, sysid: 1, start: base, speed: 10, services: {x: 1, y: 1}}
     tasks:
       costly: {optional: true, recipes: [{name: r, needs: {x: 1}, duration: 50, cost: 100}]}
       main: {after: [costly], recipes: [{name: r, needs: {y: 1}, duration: 5}]}
-    """, head)
+    """,
+        head,
+    )
     assert s.dropped == ("costly",)
     assert s.task("main").start == 0
 
@@ -211,14 +214,19 @@ def test_copter_flies_straight_before_a_located_task():
 
 
 def test_rover_drives_around_a_blocked_road():
-    head = HEAD.replace("roads: [[base, p], [p, q], [base, q, 400], [q, far]]",
-                        "roads: [[base, p], [p, q], [base, q, 400], [q, far]]\n  blocked: [[p, q]]")
-    _, s = solve("""
+    head = HEAD.replace(
+        "roads: [[base, p], [p, q], [base, q, 400], [q, far]]",
+        "roads: [[base, p], [p, q], [base, q, 400], [q, far]]\n  blocked: [[p, q]]",
+    )
+    _, s = solve(
+        """
     vehicles:
       r: {kind: rover, sysid: 1, start: base, speed: 10, services: {drive: 1}}
     tasks:
       t: {at: q, recipes: [{name: r, needs: {drive: 1}, duration: 5}]}
-    """, head)
+    """,
+        head,
+    )
     assert s.travel[0].path == ("base", "q")
     assert s.task("t").start == 40
 
@@ -236,13 +244,16 @@ def test_rover_takes_the_shortest_open_road():
 
 def test_a_point_no_road_reaches_goes_to_a_copter():
     head = HEAD.replace("[q, far]]", "[q, far]]\n  blocked: [[q, far]]")
-    _, s = solve("""
+    _, s = solve(
+        """
     vehicles:
       r: {kind: rover, sysid: 1, start: base, speed: 50, services: {look: 1}}
       c: {kind: copter, sysid: 2, start: base, speed: 5, services: {look: 1}}
     tasks:
       t: {at: far, recipes: [{name: r, needs: {look: 1}, duration: 5}]}
-    """, head)
+    """,
+        head,
+    )
     assert s.task("t").agents == {"c": {"look": 1}}
 
 
@@ -288,36 +299,45 @@ def test_any_goal_needs_one_child_and_all_goal_every_child():
 
 def test_objective_is_the_design_formula():
     head = HEAD.replace("weights: {time: 1, reward: 0, cost: 0}", "weights: {time: 2, reward: 10, cost: 0.5}")
-    _, s = solve("""
+    _, s = solve(
+        """
     vehicles:
       a: {kind: copter, sysid: 1, start: base, speed: 10, services: {x: 1}}
     tasks:
       t: {recipes: [{name: r, needs: {x: 1}, duration: 7, reward: 3, cost: 4}]}
       o: {optional: true, recipes: [{name: r, needs: {x: 1}, duration: 5, reward: 0.1, cost: 1}]}
-    """, head)
+    """,
+        head,
+    )
     assert s.dropped == ("o",)
     assert s.objective == pytest.approx(2 * 7 + 0.5 * 4 - 10 * 3)
 
 
 def test_optional_task_kept_when_its_reward_pays():
     head = HEAD.replace("weights: {time: 1, reward: 0, cost: 0}", "weights: {time: 1, reward: 10, cost: 1}")
-    _, s = solve("""
+    _, s = solve(
+        """
     vehicles:
       a: {kind: copter, sysid: 1, start: base, speed: 10, services: {x: 1, y: 1}}
     tasks:
       t: {recipes: [{name: r, needs: {x: 1}, duration: 7}]}
       o: {optional: true, recipes: [{name: r, needs: {y: 1}, duration: 5, reward: 2, cost: 1}]}
-    """, head)
+    """,
+        head,
+    )
     assert s.dropped == ()
 
 
 def test_infeasible_mission_names_the_conflict():
-    mission = parse_mission(textwrap.dedent(HEAD) + textwrap.dedent("""
+    mission = parse_mission(
+        textwrap.dedent(HEAD)
+        + textwrap.dedent("""
     vehicles:
       a: {kind: copter, sysid: 1, start: base, speed: 10, services: {x: 1}}
     tasks:
       t: {at: far, window: {start: [0, 50]}, recipes: [{name: r, needs: {x: 1}, duration: 5}]}
-    """))
+    """)
+    )
     with pytest.raises(PlanningError) as e:
         plan(mission, CFG)
     assert e.value.status == "infeasible"
@@ -325,12 +345,15 @@ def test_infeasible_mission_names_the_conflict():
 
 
 def test_unstaffable_task_is_named_without_solving():
-    mission = parse_mission(textwrap.dedent(HEAD) + textwrap.dedent("""
+    mission = parse_mission(
+        textwrap.dedent(HEAD)
+        + textwrap.dedent("""
     vehicles:
       a: {kind: copter, sysid: 1, start: base, speed: 10, services: {x: 1}}
     tasks:
       t: {recipes: [{name: r, needs: {x: 3}, duration: 5}]}
-    """))
+    """)
+    )
     with pytest.raises(PlanningError) as e:
         plan(mission, CFG)
     assert "x 3 needed, 1 can get there" in str(e.value)

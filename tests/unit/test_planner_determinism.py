@@ -77,8 +77,12 @@ def test_gcs_plan_prints_the_same_plan_each_run(tmp_path):
     f.write_text(TIES, encoding="utf-8")
     outs = set()
     for _ in range(3):
-        out = subprocess.run([sys.executable, "-m", "gcs.cli", "plan", str(f), "--json", "--quiet"],
-                             capture_output=True, text=True, timeout=60)
+        out = subprocess.run(
+            [sys.executable, "-m", "gcs.cli", "plan", str(f), "--json", "--quiet"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert out.returncode == 0, out.stderr
         d = json.loads(out.stdout)
         d.pop("solve_seconds")

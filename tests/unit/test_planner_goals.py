@@ -26,7 +26,9 @@ vehicles:
   a: {kind: copter, sysid: 1, start: base, speed: 10, services: {cam: 1, fly: 1}}
 """
 
-ANY = HEAD + """\
+ANY = (
+    HEAD
+    + """\
 goals:
   pick: {any: [quick, slow]}
 tasks:
@@ -34,6 +36,7 @@ tasks:
   slow:  {recipes: [{name: r, needs: {cam: 1}, duration: [800, 800]}]}
   report: {after: [quick, slow], recipes: [{name: r, needs: {fly: 1}, duration: [5, 5]}]}
 """
+)
 
 
 def solve(text: str):
@@ -56,13 +59,18 @@ def test_any_schedules_only_the_task_the_objective_prefers():
 
 def test_a_reward_can_make_the_planner_do_both():
     # both: 30 s − 70 reward; slow alone: 15 − 50; quick alone: 20 − 20
-    _, s = solve(ANY.replace("duration: [800, 800]}", "duration: [10, 10], reward: 50}")
-                 .replace("duration: [15, 15]}", "duration: [15, 15], reward: 20}"))
+    _, s = solve(
+        ANY.replace("duration: [800, 800]}", "duration: [10, 10], reward: 50}").replace(
+            "duration: [15, 15]}", "duration: [15, 15], reward: 20}"
+        )
+    )
     assert {t.task for t in s.tasks} == {"quick", "slow", "report"}
 
 
 def test_all_under_a_root_requires_and_any_below_it_chooses():
-    m, s = solve(HEAD + """\
+    m, s = solve(
+        HEAD
+        + """\
     goals:
       mission: {all: [survey, extras]}
       survey: {all: [look]}
@@ -73,7 +81,8 @@ def test_all_under_a_root_requires_and_any_below_it_chooses():
       film: {at: ridge, recipes: [{name: r, needs: {cam: 1}, duration: [50, 50]}]}
       spare: {optional: true, recipes: [{name: r, needs: {fly: 1}, duration: [5, 5]}]}
       loose: {recipes: [{name: r, needs: {fly: 1}, duration: [5, 5]}]}
-    """.replace("    ", ""))
+    """.replace("    ", "")
+    )
     assert m.required_tasks() == {"look", "loose"}  # loose: under no goal, not optional
     assert {t.task for t in s.tasks} == {"look", "snap", "loose"}
     met = {g.goal: (g.met, g.tasks) for g in s.goals}
@@ -82,14 +91,17 @@ def test_all_under_a_root_requires_and_any_below_it_chooses():
 
 def test_a_goal_with_an_unmet_child_is_reported_unmet():
     # a non-root goal may fail as long as the root holds
-    _, s = solve(HEAD + """\
+    _, s = solve(
+        HEAD
+        + """\
     goals:
       root: {any: [both, quick]}
       both: {all: [quick, slow]}
     tasks:
       quick: {recipes: [{name: r, needs: {cam: 1}, duration: [15, 15]}]}
       slow:  {recipes: [{name: r, needs: {cam: 1}, duration: [800, 800]}]}
-    """.replace("    ", ""))
+    """.replace("    ", "")
+    )
     met = {g.goal: (g.met, g.tasks) for g in s.goals}
     assert met == {"root": (True, ("quick",)), "both": (False, ("quick",))}
 
@@ -97,15 +109,21 @@ def test_a_goal_with_an_unmet_child_is_reported_unmet():
 def test_the_plan_json_says_which_goals_are_met_and_by_which_tasks(tmp_path):
     f = tmp_path / "m.yaml"
     f.write_text(ANY, encoding="utf-8")
-    out = subprocess.run([sys.executable, "-m", "gcs.cli", "plan", str(f), "--json", "--workers", "1", "--quiet"],
-                         capture_output=True, text=True, timeout=60)
+    out = subprocess.run(
+        [sys.executable, "-m", "gcs.cli", "plan", str(f), "--json", "--workers", "1", "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 0, out.stderr
     d = json.loads(out.stdout)
     assert d["goals"] == [{"goal": "pick", "op": "any", "met": True, "tasks": ["quick"]}]
     assert {"mission", "status", "objective", "makespan", "solve_seconds", "tasks", "dropped", "travel"} <= set(d)
 
 
-LIDAR = HEAD + """\
+LIDAR = (
+    HEAD
+    + """\
 tasks:
   scan:
     at: ridge
@@ -113,6 +131,7 @@ tasks:
       - {name: lidar-scan, needs: {lidar: 1}, duration: [10, 10]}
       - {name: photo, needs: {cam: 1}, duration: [30, 30]}
 """
+)
 
 
 def test_a_recipe_nobody_serves_leaves_the_others():
@@ -120,8 +139,9 @@ def test_a_recipe_nobody_serves_leaves_the_others():
     m, s = solve(LIDAR)
     assert s.task("scan").recipe == "photo"
     (w,) = m.warnings
-    assert w.render("m.yaml").startswith("m.yaml:12: tasks.scan.recipes[0].needs.lidar: no vehicle offers "
-                                         "service 'lidar'")
+    assert w.render("m.yaml").startswith(
+        "m.yaml:12: tasks.scan.recipes[0].needs.lidar: no vehicle offers service 'lidar'"
+    )
 
 
 def test_a_required_task_no_recipe_of_which_can_be_served_is_infeasible_naming_it():
@@ -130,31 +150,46 @@ def test_a_required_task_no_recipe_of_which_can_be_served_is_infeasible_naming_i
         plan(m, PlannerConfig(time_limit=10, workers=1, seed=0, explain=False))  # found without solving
     assert e.value.status == "infeasible"
     (why,) = e.value.conflicts
-    assert why == ("task 'scan' is required and no recipe of it can be served: recipe 'lidar-scan' needs lidar "
-                   "(no vehicle offers it) | recipe 'photo' needs cam 2 needed, 1 can get there")
+    assert why == (
+        "task 'scan' is required and no recipe of it can be served: recipe 'lidar-scan' needs lidar "
+        "(no vehicle offers it) | recipe 'photo' needs cam 2 needed, 1 can get there"
+    )
 
 
 def test_an_optional_task_no_vehicle_can_serve_is_dropped():
-    _, s = solve(LIDAR.replace("  scan:\n", "  scan:\n    optional: true\n")
-                 .replace("      - {name: photo, needs: {cam: 1}, duration: [30, 30]}\n", ""))
+    _, s = solve(
+        LIDAR.replace("  scan:\n", "  scan:\n    optional: true\n").replace(
+            "      - {name: photo, needs: {cam: 1}, duration: [30, 30]}\n", ""
+        )
+    )
     assert s.tasks == () and s.dropped == ("scan",)
 
 
 def test_the_cli_warns_on_stderr_and_exits_3_naming_the_task(tmp_path):
     ok = tmp_path / "ok.yaml"
     ok.write_text(LIDAR, encoding="utf-8")
-    out = subprocess.run([sys.executable, "-m", "gcs.cli", "plan", str(ok), "--workers", "1", "--quiet"],
-                         capture_output=True, text=True, timeout=60)
+    out = subprocess.run(
+        [sys.executable, "-m", "gcs.cli", "plan", str(ok), "--workers", "1", "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 0, out.stderr
     assert f"{ok}:12: tasks.scan.recipes[0].needs.lidar: no vehicle offers service 'lidar'" in out.stderr
     assert "photo" in out.stdout
     bad = tmp_path / "bad.yaml"
     bad.write_text(LIDAR.replace("      - {name: photo, needs: {cam: 1}, duration: [30, 30]}\n", ""), encoding="utf-8")
-    out = subprocess.run([sys.executable, "-m", "gcs.cli", "plan", str(bad), "--workers", "1", "--quiet"],
-                         capture_output=True, text=True, timeout=60)
+    out = subprocess.run(
+        [sys.executable, "-m", "gcs.cli", "plan", str(bad), "--workers", "1", "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 3
-    assert "task 'scan' is required and no recipe of it can be served: recipe 'lidar-scan' needs lidar " \
-           "(no vehicle offers it)" in out.stderr
+    assert (
+        "task 'scan' is required and no recipe of it can be served: recipe 'lidar-scan' needs lidar "
+        "(no vehicle offers it)" in out.stderr
+    )
 
 
 def test_old_plan_files_without_goals_still_load():
@@ -168,12 +203,17 @@ def test_old_plan_files_without_goals_still_load():
     assert Schedule.from_dict(s.to_dict()).goals == s.goals
 
 
-@pytest.mark.parametrize("body", [textwrap.dedent("""\
+@pytest.mark.parametrize(
+    "body",
+    [
+        textwrap.dedent("""\
     goals:
       g: {all: [look]}
     tasks:
       look: {optional: true, recipes: [{name: r, needs: {cam: 1}, duration: [5, 5]}]}
-    """)])
+    """)
+    ],
+)
 def test_an_optional_task_a_root_all_goal_needs_is_still_done(body):
     m, s = solve(HEAD + body)
     assert m.required_tasks() == frozenset() and {t.task for t in s.tasks} == {"look"}

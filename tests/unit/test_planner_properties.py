@@ -33,14 +33,24 @@ def missions(draw) -> Mission:
     vehicles = {}
     for i in range(nveh):
         kind = draw(st.sampled_from(["copter", "rover"]))
-        services = {s: draw(st.integers(1, 2)) for s in draw(st.sets(st.sampled_from(SERVICES), min_size=1, max_size=3))}
+        services = {
+            s: draw(st.integers(1, 2)) for s in draw(st.sets(st.sampled_from(SERVICES), min_size=1, max_size=3))
+        }
         colours = ()
         if len(services) > 1 and draw(st.booleans()):
             colours = (Colour(name="power", capacity=draw(st.integers(1, 2)), uses=None),)
         consumables = {"battery": float(draw(st.integers(20, 100)))} if draw(st.booleans()) else {}
-        vehicles[f"v{i}"] = Vehicle(name=f"v{i}", kind=kind, sysid=i + 1, link="udpin://127.0.0.1:14550",
-                                    start="s", speed=float(draw(st.integers(2, 10))), services=services,
-                                    colours=colours, consumables=consumables)
+        vehicles[f"v{i}"] = Vehicle(
+            name=f"v{i}",
+            kind=kind,
+            sysid=i + 1,
+            link="udpin://127.0.0.1:14550",
+            start="s",
+            speed=float(draw(st.integers(2, 10))),
+            services=services,
+            colours=colours,
+            consumables=consumables,
+        )
     offered = sorted({s for v in vehicles.values() for s in v.services})
     ntask = draw(st.integers(1, 5))
     # times in whole seconds, or in tenths (the planner's grid then follows: DESIGN, times as written)
@@ -53,20 +63,35 @@ def missions(draw) -> Mission:
     for j in range(ntask):
         recipes = []
         for k in range(draw(st.integers(1, 2))):
-            needs = {s: draw(st.integers(1, 2)) for s in draw(st.sets(st.sampled_from(offered), min_size=1, max_size=2))}
+            needs = {
+                s: draw(st.integers(1, 2)) for s in draw(st.sets(st.sampled_from(offered), min_size=1, max_size=2))
+            }
             lo = time(1, 20)
-            recipes.append(Recipe(name=f"r{k}", needs=needs, duration=(lo, round(lo + time(0, 10), 3)),
-                                  reward=float(draw(st.integers(0, 5))), cost=float(draw(st.integers(0, 5))),
-                                  consumes={"battery": 15.0} if draw(st.booleans()) else {}))
+            recipes.append(
+                Recipe(
+                    name=f"r{k}",
+                    needs=needs,
+                    duration=(lo, round(lo + time(0, 10), 3)),
+                    reward=float(draw(st.integers(0, 5))),
+                    cost=float(draw(st.integers(0, 5))),
+                    consumes={"battery": 15.0} if draw(st.booleans()) else {},
+                )
+            )
         after = tuple(f"t{i}" for i in range(j) if draw(st.booleans()))
         window = Window()
         if draw(st.booleans()):
             window = Window(start=(time(0, 10), time(50, 400)))
         elif draw(st.booleans()):
             window = Window(end=(time(0, 30), time(60, 500)))
-        tasks[f"t{j}"] = Task(name=f"t{j}", recipes=tuple(recipes), at=draw(st.sampled_from([None, "s", "p1", "p2", "p3"])),
-                              after=after, window=window, optional=draw(st.booleans()),
-                              max_latency=time(5, 100) if draw(st.booleans()) else None)
+        tasks[f"t{j}"] = Task(
+            name=f"t{j}",
+            recipes=tuple(recipes),
+            at=draw(st.sampled_from([None, "s", "p1", "p2", "p3"])),
+            after=after,
+            window=window,
+            optional=draw(st.booleans()),
+            max_latency=time(5, 100) if draw(st.booleans()) else None,
+        )
     goals = {}
     if ntask > 1 and draw(st.booleans()):  # a root over some tasks, and maybe a sub-goal over others
         names = list(tasks)
@@ -77,8 +102,15 @@ def missions(draw) -> Mission:
             goals["sub"] = Goal(name="sub", op=draw(st.sampled_from(["all", "any"])), children=tuple(sub))
             kids.append("sub")
         goals["root"] = Goal(name="root", op=draw(st.sampled_from(["all", "any"])), children=tuple(kids))
-    return Mission(name="random", origin=Origin(lat=43.0, lon=1.0), weights=Weights(time=1.0, reward=5.0, cost=1.0),
-                   map=Map(points=POINTS, roads=ROADS), vehicles=vehicles, tasks=tasks, goals=goals)
+    return Mission(
+        name="random",
+        origin=Origin(lat=43.0, lon=1.0),
+        weights=Weights(time=1.0, reward=5.0, cost=1.0),
+        map=Map(points=POINTS, roads=ROADS),
+        vehicles=vehicles,
+        tasks=tasks,
+        goals=goals,
+    )
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)

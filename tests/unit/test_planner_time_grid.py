@@ -83,22 +83,33 @@ def test_travel_is_rounded_up_to_the_grid_and_legs_to_the_millisecond():
     (leg,) = s.travel
     assert leg.end == 10.5
     # a leg that is not a whole number of milliseconds is carried rounded up
-    _, s = solve("""
+    _, s = solve(
+        """
     tasks:
       look: {at: p, recipes: [{name: r, needs: {cam: 1}, duration: [0.1, 0.1]}]}
-    """, HEAD.replace("p: [105, 0]", "p: [100.0001, 0]"))
+    """,
+        HEAD.replace("p: [105, 0]", "p: [100.0001, 0]"),
+    )
     assert s.travel[0].end == 10.001 and s.task("look").start >= 10.0001
 
 
 def test_the_plan_json_carries_milliseconds(tmp_path):
     f = tmp_path / "m.yaml"
-    f.write_text(HEAD + textwrap.dedent("""
+    f.write_text(
+        HEAD
+        + textwrap.dedent("""
     tasks:
       a1: {recipes: [{name: r, needs: {cam: 1}, duration: [0.125, 0.125]}]}
       a2: {after: [a1], recipes: [{name: r, needs: {cam: 1}, duration: [1.3, 1.3]}]}
-    """), encoding="utf-8")
-    out = subprocess.run([sys.executable, "-m", "gcs.cli", "plan", str(f), "--json", "--workers", "1", "--quiet"],
-                         capture_output=True, text=True, timeout=60)
+    """),
+        encoding="utf-8",
+    )
+    out = subprocess.run(
+        [sys.executable, "-m", "gcs.cli", "plan", str(f), "--json", "--workers", "1", "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 0, out.stderr
     d = json.loads(out.stdout)
     times = {t["task"]: (t["start"], t["end"]) for t in d["tasks"]}
@@ -127,12 +138,20 @@ def test_resolution_that_cannot_keep_a_duration_is_refused():
           look: {recipes: [{name: r, needs: {cam: 1}, duration: [20.5, 20.5]}]}
         """)
     (msg,) = str(e.value).splitlines()
-    assert msg.startswith("m.yaml:11: tasks.look.recipes[0].duration: duration [20.5, 20.5] holds no multiple "
-                          "of resolution 1 s")
+    assert msg.startswith(
+        "m.yaml:11: tasks.look.recipes[0].duration: duration [20.5, 20.5] holds no multiple of resolution 1 s"
+    )
 
 
-@pytest.mark.parametrize("value, words", [("0", "must be greater than 0"), ("0.0005", "whole number of milliseconds"),
-                                          ("fast", "expected a number"), ("7200", "up to 3600")])
+@pytest.mark.parametrize(
+    "value, words",
+    [
+        ("0", "must be greater than 0"),
+        ("0.0005", "whole number of milliseconds"),
+        ("fast", "expected a number"),
+        ("7200", "up to 3600"),
+    ],
+)
 def test_a_bad_resolution_is_refused(value, words):
     with pytest.raises(MissionFileError) as e:
         mission(f"""
@@ -155,10 +174,15 @@ def test_a_time_finer_than_a_millisecond_is_refused_with_the_way_out():
 
 
 def test_the_grid_is_the_coarsest_that_keeps_every_time():
-    assert time_grid_ms(mission("""
+    assert (
+        time_grid_ms(
+            mission("""
     tasks:
       look: {recipes: [{name: r, needs: {cam: 1}, duration: [5, 10]}]}
-    """)) == 1000
+    """)
+        )
+        == 1000
+    )
     m = mission("""
     tasks:
       look: {max_latency: 0.25, window: {end: [0, 100.5]}, recipes: [{name: r, needs: {cam: 1}, duration: 5}]}

@@ -15,6 +15,7 @@ from tests.unit.test_planner_constraints import HEAD  # the same small map
 EAGER = PlannerConfig(time_limit=20, workers=1, seed=0)
 LAZY = PlannerConfig(time_limit=20, workers=1, seed=0, lazy_pairs=0)  # every mission counts as big
 
+
 def mission_of(body: str):
     return parse_mission(textwrap.dedent(HEAD) + textwrap.dedent(body))
 

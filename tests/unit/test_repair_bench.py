@@ -14,8 +14,22 @@ from missions.errors import ElaiaError
 def args(tmp_path, **kw) -> argparse.Namespace:
     p = argparse.ArgumentParser()
     bench.add_arguments(p)
-    ns = p.parse_args(["--sizes", "10", "--seeds", "1", "--time-limit", "3", "--plan-time-limit", "2",
-                       "--workers", "1", "--json", str(tmp_path / "repair.json")])
+    ns = p.parse_args(
+        [
+            "--sizes",
+            "10",
+            "--seeds",
+            "1",
+            "--time-limit",
+            "3",
+            "--plan-time-limit",
+            "2",
+            "--workers",
+            "1",
+            "--json",
+            str(tmp_path / "repair.json"),
+        ]
+    )
     for k, v in kw.items():
         setattr(ns, k, v)
     return ns

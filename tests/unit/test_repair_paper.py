@@ -56,7 +56,9 @@ def restored(result: RepairResult, original: Mission) -> Mission:
 
 
 def own_plan(s: Schedule, v: str) -> tuple:
-    tasks = sorted((t.task, t.recipe, t.start, t.end, t.at, sorted(t.agents[v].items())) for t in s.tasks if v in t.agents)
+    tasks = sorted(
+        (t.task, t.recipe, t.start, t.end, t.at, sorted(t.agents[v].items())) for t in s.tasks if v in t.agents
+    )
     legs = [(leg.origin, leg.to, leg.start, leg.end, leg.path) for leg in s.travel if leg.agent == v]
     return tuple(tasks), tuple(legs)
 
@@ -95,8 +97,9 @@ def test_case2_late_vehicle_misses_its_window_and_the_subteam_switches_recipe(su
     u = 200 / math.hypot(fx, fy)
     now = 100.0
     base = state_at(s, now)
-    state = ExecutionState(now=now, done=base.done - {"align"}, running=base.running - {"align"},
-                           positions={"c": (fx * u, fy * u)})
+    state = ExecutionState(
+        now=now, done=base.done - {"align"}, running=base.running - {"align"}, positions={"c": (fx * u, fy * u)}
+    )
     r = repair(m, s, team, Failure(kind="late", vehicle="c", task="align"), state, CONFIG)
     assert r.node == "p:align" and r.level == team.node("p:align").depth
     new = r.schedule.task("align")
@@ -132,8 +135,9 @@ def test_ir_lost_on_the_paper_mission_climbs_the_hierarchy(paper):
     scout = s.task("scout")
     assert "cam_ir" in scout.agents["a"]
     now = scout.start + 5
-    r = repair(m, s, team, Failure(kind="service_lost", vehicle="a", service="cam_ir", task="scout"),
-               state_at(s, now), CONFIG)
+    r = repair(
+        m, s, team, Failure(kind="service_lost", vehicle="a", service="cam_ir", task="scout"), state_at(s, now), CONFIG
+    )
     statuses = [a[1] for a in r.attempts]
     assert len(statuses) >= 2 and statuses[-1] in ("optimal", "feasible")
     assert all(st == "infeasible" for st in statuses[:-1])
@@ -200,13 +204,16 @@ def test_whole_team_failure_raises_planning_error(paper):
         repair(m, s, team, Failure(kind="vehicle_lost", vehicle="a"), state_at(s, 100.0), CONFIG)
 
 
-@pytest.mark.parametrize("failure, words", [
-    (Failure(kind="vehicle_lost", vehicle="zz"), "vehicle 'zz'"),
-    (Failure(kind="vehicle_lost"), "needs its vehicle"),
-    (Failure(kind="road_blocked", road=("base", "goal")), "no road base-goal"),
-    (Failure(kind="late", task="nope"), "task 'nope'"),
-    (Failure(kind="melted", vehicle="a"), "unknown failure kind"),  # type: ignore[arg-type]
-])
+@pytest.mark.parametrize(
+    "failure, words",
+    [
+        (Failure(kind="vehicle_lost", vehicle="zz"), "vehicle 'zz'"),
+        (Failure(kind="vehicle_lost"), "needs its vehicle"),
+        (Failure(kind="road_blocked", road=("base", "goal")), "no road base-goal"),
+        (Failure(kind="late", task="nope"), "task 'nope'"),
+        (Failure(kind="melted", vehicle="a"), "unknown failure kind"),  # type: ignore[arg-type]
+    ],
+)
 def test_bad_failures_are_refused_clearly(paper, failure, words):
     m, _, _ = paper
     with pytest.raises(RepairError, match=words):

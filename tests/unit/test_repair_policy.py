@@ -76,10 +76,16 @@ def test_from_scratch_frees_one_thing_at_a_time_vehicles_when_their_running_task
     scope = set(m.tasks) - state.done - state.running
     kept = {t.task: t for t in s.tasks if t.task not in scope}
     crew = sorted(m.vehicles)
-    args = dict(scope_tasks=scope, scope_vehicles=crew, kept=kept, done=state.done, now=NOW,
-                start={v: (m.vehicles[v].start, NOW) for v in crew},
-                budget={v: m.vehicles[v].consumables for v in crew},
-                services={v: m.vehicles[v].services for v in crew})
+    args = dict(
+        scope_tasks=scope,
+        scope_vehicles=crew,
+        kept=kept,
+        done=state.done,
+        now=NOW,
+        start={v: (m.vehicles[v].start, NOW) for v in crew},
+        budget={v: m.vehicles[v].consumables for v in crew},
+        services={v: m.vehicles[v].services for v in crew},
+    )
     held = build(m, s, **args)
     assert running.task in held.anchors and held.mission.tasks[running.task].recipes[0].name == ANCHOR_RECIPE
     freed = build(m, s, **args, release=True)
@@ -119,8 +125,10 @@ def test_a_still_poor_repair_borrows_the_nearest_vehicles_of_other_subteams_thei
     assert set(lent.scope_tasks) == set(paper.scope_tasks)
     for v in lenders:  # a lender's own tasks stay as they were
         mine = {t.task: t for t in s.tasks if v in t.agents and t.end > NOW}
-        assert all(lent.schedule.task(n).agents[v] == t.agents[v] and lent.schedule.task(n).start == t.start
-                   for n, t in mine.items())
+        assert all(
+            lent.schedule.task(n).agents[v] == t.agents[v] and lent.schedule.task(n).start == t.start
+            for n, t in mine.items()
+        )
     assert check(restored(lent, m), lent.schedule) == []
     # then the lenders' subteams join, their tasks free to move: the neighbouring regions' whole teams
     joined = repair(m, s, team, failure, state, CONFIG, eager)

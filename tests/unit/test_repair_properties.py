@@ -49,11 +49,19 @@ def situations(draw):
         running = sorted(state.running) or [t.task for t in ahead]
         return m, s, Failure(kind=kind, task=pick.choice(running)), state
     if kind == "road_blocked":
-        used = sorted({tuple(sorted(p)) for leg in s.travel if leg.end > now and m.vehicles[leg.agent].kind == "rover"
-                       for p in zip(leg.path, leg.path[1:], strict=False)})
+        used = sorted(
+            {
+                tuple(sorted(p))
+                for leg in s.travel
+                if leg.end > now and m.vehicles[leg.agent].kind == "rover"
+                for p in zip(leg.path, leg.path[1:], strict=False)
+            }
+        )
         road = pick.choice(used or [(r.a, r.b) for r in m.map.roads])
         return m, s, Failure(kind=kind, road=road), state
-    upcoming = sorted((t for t in s.tasks if t.start > now), key=lambda t: t.start) or [max(s.tasks, key=lambda t: t.start)]
+    upcoming = sorted((t for t in s.tasks if t.start > now), key=lambda t: t.start) or [
+        max(s.tasks, key=lambda t: t.start)
+    ]
     task = upcoming[0]
     v = pick.choice(sorted(task.agents))
     when = task.start + 1.0

@@ -24,14 +24,28 @@ ROVER_MODES = frozenset({"HOLD", "RTL", "LOITER"})
 
 
 def copter(**kw) -> VehicleView:
-    base = {"name": "a", "kind": "copter", "heard": True, "armed": True, "mode": "AUTO", "altitude": 30.0,
-            "modes": COPTER_MODES}
+    base = {
+        "name": "a",
+        "kind": "copter",
+        "heard": True,
+        "armed": True,
+        "mode": "AUTO",
+        "altitude": 30.0,
+        "modes": COPTER_MODES,
+    }
     return VehicleView(**{**base, **kw})
 
 
 def rover(**kw) -> VehicleView:
-    base = {"name": "c", "kind": "rover", "heard": True, "armed": True, "mode": "AUTO", "altitude": 0.0,
-            "modes": ROVER_MODES}
+    base = {
+        "name": "c",
+        "kind": "rover",
+        "heard": True,
+        "armed": True,
+        "mode": "AUTO",
+        "altitude": 0.0,
+        "modes": ROVER_MODES,
+    }
     return VehicleView(**{**base, **kw})
 
 
@@ -161,8 +175,14 @@ def test_the_operators_holds_and_aborts_outlive_a_gcs_crash(paper_plan):
     # c held at a transition that had fired: not released behind the operator's back
     fired = dict.fromkeys(state["fired"], 0.0)
     hold_c = next(seq for t, seq in paper_plan_holds(again, "c") if t in fired)
-    out = restore(again, fired=fired, done=state["done"], current={**state["current"], "c": hold_c},
-                        held=state["held"], aborted=state["aborted"])
+    out = restore(
+        again,
+        fired=fired,
+        done=state["done"],
+        current={**state["current"], "c": hold_c},
+        held=state["held"],
+        aborted=state["aborted"],
+    )
     assert not [a for a in out if getattr(a, "vehicle", None) == "c"]
     assert again.held == {"c"} and "c" in again.paused and again.aborted == {"a"}
 

@@ -197,8 +197,12 @@ def test_reached_texts_are_each_vehicles_own():
     r.run(60.0, until=lambda v: v.complete)
     assert [m.seq for m in r.msgs("MISSION_ITEM_REACHED")] == [1, 2]
     said = [t for t in r.texts() if t.startswith(("Reached", "Finished", "Mission C"))]
-    assert said == ["Reached waypoint #1. Loiter for 2 seconds", "Finished active loiter", "Reached waypoint #2",
-                    "Mission Complete"]
+    assert said == [
+        "Reached waypoint #1. Loiter for 2 seconds",
+        "Finished active loiter",
+        "Reached waypoint #2",
+        "Mission Complete",
+    ]
 
 
 def test_a_mission_changed_under_a_running_rover_restarts_its_current_command():

@@ -45,8 +45,12 @@ def test_link_urls_and_the_role_the_stub_takes():
 
 def test_paper_mission_vehicles_and_start_points():
     specs = {s.name: s for s in load_vehicles(PAPER)}
-    assert {n: (s.kind, s.sysid) for n, s in specs.items()} == \
-        {"a": ("copter", 1), "b": ("copter", 2), "c": ("rover", 3), "d": ("rover", 4)}
+    assert {n: (s.kind, s.sysid) for n, s in specs.items()} == {
+        "a": ("copter", 1),
+        "b": ("copter", 2),
+        "c": ("rover", 3),
+        "d": ("rover", 4),
+    }
     assert specs["a"].lat == pytest.approx(43.5650) and specs["a"].lon == pytest.approx(1.4740)
     assert specs["c"].link == "udpin://127.0.0.1:14550" and specs["c"].speed == 4.0
     assert specs["a"].component_map() == {"cam_ir": 100, "cam_eo": 101}
@@ -54,26 +58,38 @@ def test_paper_mission_vehicles_and_start_points():
 
 
 def test_start_point_is_metres_east_north_of_origin():
-    data = {"origin": {"lat": 43.0, "lon": 1.0, "alt": 200},
-            "map": {"points": {"p": [300, 400]}},
-            "vehicles": {"v": {"kind": "rover", "sysid": 9, "link": "udpin://127.0.0.1:14550", "start": "p",
-                               "payloads": {"marker": 42}}}}
+    data = {
+        "origin": {"lat": 43.0, "lon": 1.0, "alt": 200},
+        "map": {"points": {"p": [300, 400]}},
+        "vehicles": {
+            "v": {
+                "kind": "rover",
+                "sysid": 9,
+                "link": "udpin://127.0.0.1:14550",
+                "start": "p",
+                "payloads": {"marker": 42},
+            }
+        },
+    }
     (spec,) = parse_vehicles(data)
     d = horizontal_distance(Position(lat=43.0, lon=1.0), Position(lat=spec.lat, lon=spec.lon))
     assert d == pytest.approx(500.0, abs=0.01) and spec.alt == 200.0
     assert spec.component_map() == {"marker": 42}
 
 
-@pytest.mark.parametrize(("patch", "message"), [
-    ({"origin": None}, "origin"),
-    ({"vehicles": {}}, "vehicles"),
-    ({"vehicles": {"v": {"kind": "boat", "sysid": 1}}}, "vehicles.v.kind"),
-    ({"vehicles": {"v": {"kind": "rover", "sysid": 0}}}, "vehicles.v.sysid"),
-    ({"vehicles": {"v": {"kind": "rover", "sysid": 1, "start": "nowhere"}}}, "unknown point 'nowhere'"),
-    ({"vehicles": {"v": {"kind": "rover", "sysid": 1, "speed": "fast"}}}, "vehicles.v.speed"),
-    ({"vehicles": {"v": {"kind": "rover", "sysid": 1, "payloads": {"cam": 1}}}}, "component id"),
-    ({"vehicles": {"v": {"kind": "rover", "sysid": 1}, "w": {"kind": "rover", "sysid": 1}}}, "share sysid 1"),
-])
+@pytest.mark.parametrize(
+    ("patch", "message"),
+    [
+        ({"origin": None}, "origin"),
+        ({"vehicles": {}}, "vehicles"),
+        ({"vehicles": {"v": {"kind": "boat", "sysid": 1}}}, "vehicles.v.kind"),
+        ({"vehicles": {"v": {"kind": "rover", "sysid": 0}}}, "vehicles.v.sysid"),
+        ({"vehicles": {"v": {"kind": "rover", "sysid": 1, "start": "nowhere"}}}, "unknown point 'nowhere'"),
+        ({"vehicles": {"v": {"kind": "rover", "sysid": 1, "speed": "fast"}}}, "vehicles.v.speed"),
+        ({"vehicles": {"v": {"kind": "rover", "sysid": 1, "payloads": {"cam": 1}}}}, "component id"),
+        ({"vehicles": {"v": {"kind": "rover", "sysid": 1}, "w": {"kind": "rover", "sysid": 1}}}, "share sysid 1"),
+    ],
+)
 def test_bad_mission_files_name_the_key(patch, message):
     data = {"origin": {"lat": 43.0, "lon": 1.0}, "vehicles": {"v": {"kind": "rover", "sysid": 1}}, **patch}
     with pytest.raises(F.StubConfigError, match=message):
@@ -92,24 +108,31 @@ def test_unreadable_or_invalid_yaml_files(tmp_path):
 
 
 def test_fault_scenarios_parse_and_reject_bad_entries():
-    got = F.parse_scenario({"faults": [
-        {"at": 5, "vehicle": "c", "kind": "payload_failure", "service": "marker", "mode": "silent"},
-        {"at": 1, "kind": "packet_loss", "rate": 0.1},
-    ]})
+    got = F.parse_scenario(
+        {
+            "faults": [
+                {"at": 5, "vehicle": "c", "kind": "payload_failure", "service": "marker", "mode": "silent"},
+                {"at": 1, "kind": "packet_loss", "rate": 0.1},
+            ]
+        }
+    )
     assert [g.at for g in got] == [1.0, 5.0] and got[0].vehicle is None
     assert got[1].fault == F.PayloadFailure(service="marker", mode="silent")
-    for entry, msg in (({"kind": "meteor"}, "unknown kind"), ({"kind": "packet_loss", "rate": 2}, "rate"),
-                       ({"kind": "slow", "speed": 1}, "no field"), ({"kind": "slow"}, "factor"),
-                       ({"kind": "reboot", "at": -1}, "at must be"),
-                       ({"kind": "payload_failure", "mode": "smoke"}, "mode")):
+    for entry, msg in (
+        ({"kind": "meteor"}, "unknown kind"),
+        ({"kind": "packet_loss", "rate": 2}, "rate"),
+        ({"kind": "slow", "speed": 1}, "no field"),
+        ({"kind": "slow"}, "factor"),
+        ({"kind": "reboot", "at": -1}, "at must be"),
+        ({"kind": "payload_failure", "mode": "smoke"}, "mode"),
+    ):
         with pytest.raises(F.StubConfigError, match=msg):
             F.parse_scenario({"faults": [entry]})
     with pytest.raises(F.StubConfigError, match="'faults' list"):
         F.parse_scenario({"fault": []})
     spec = VehicleSpec(kind="rover", sysid=3, lat=0.0, lon=0.0, name="c")
     with pytest.raises(F.StubConfigError, match="no vehicle named 'x'"):
-        StubFleet([spec], link="udpin://127.0.0.1:9",
-                  faults=[F.ScheduledFault(at=0, vehicle="x", fault=F.Reboot())])
+        StubFleet([spec], link="udpin://127.0.0.1:9", faults=[F.ScheduledFault(at=0, vehicle="x", fault=F.Reboot())])
 
 
 def test_signing_keys(tmp_path):
@@ -137,14 +160,19 @@ def test_step_towards_lands_exactly_and_can_stop_short():
 
 
 def test_payload_failures_are_checked_against_the_vehicles_payloads_up_front():
-    specs = [VehicleSpec(kind="copter", sysid=1, lat=0.0, lon=0.0, services=("cam_ir",)),
-             VehicleSpec(kind="rover", sysid=2, lat=0.0, lon=0.0, services=("marker",))]
+    specs = [
+        VehicleSpec(kind="copter", sysid=1, lat=0.0, lon=0.0, services=("cam_ir",)),
+        VehicleSpec(kind="rover", sysid=2, lat=0.0, lon=0.0, services=("marker",)),
+    ]
     every = F.ScheduledFault(at=1, vehicle=None, fault=F.PayloadFailure(service="cam_ir"))
     fleet = StubFleet(specs, link="udpin://127.0.0.1:9", faults=[every])
     assert fleet._targets(None, every.fault) == [1]  # 'all' means those that have it
     with pytest.raises(F.StubConfigError, match="no payload 'cam_ir'"):
-        StubFleet(specs, link="udpin://127.0.0.1:9",
-                  faults=[F.ScheduledFault(at=1, vehicle=2, fault=F.PayloadFailure(service="cam_ir"))])
+        StubFleet(
+            specs,
+            link="udpin://127.0.0.1:9",
+            faults=[F.ScheduledFault(at=1, vehicle=2, fault=F.PayloadFailure(service="cam_ir"))],
+        )
     with pytest.raises(F.StubConfigError, match="no payload 'lidar'"):
         fleet.inject(None, F.PayloadFailure(service="lidar"))
     fleet.inject(None, F.PayloadFailure(mode="silent"))  # every payload of every vehicle

@@ -24,11 +24,26 @@ def wire(msg: mavlink.MAVLink_message, sysid: int = 255, compid: int = 190) -> m
     return out
 
 
-def item(seq: int, *, cmd: int = M.MAV_CMD_NAV_WAYPOINT, lat: float = 43.5 + 0.001, z: float = 20.0,
-         mtype: int = 0) -> mavlink.MAVLink_message:
+def item(
+    seq: int, *, cmd: int = M.MAV_CMD_NAV_WAYPOINT, lat: float = 43.5 + 0.001, z: float = 20.0, mtype: int = 0
+) -> mavlink.MAVLink_message:
     return M.MAVLink_mission_item_int_message(
-        1, 1, seq, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, cmd, 0, 1, 0, 0, 0, 0,
-        round((lat + seq * 1e-4) * 1e7), 14740000 + seq, z, mtype)
+        1,
+        1,
+        seq,
+        M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        cmd,
+        0,
+        1,
+        0,
+        0,
+        0,
+        0,
+        round((lat + seq * 1e-4) * 1e7),
+        14740000 + seq,
+        z,
+        mtype,
+    )
 
 
 def types(step) -> list[str]:
@@ -59,8 +74,12 @@ def test_upload_then_download_replaces_seq0_with_home():
     assert (home.x, home.y, home.z, home.frame) == (435650000, 14740000, 150.0, M.MAV_FRAME_GLOBAL)
     (it2,) = s.handle(wire(M.MAVLink_mission_request_int_message(1, 1, 2, 0)), 1.0).send
     # as ArduPilot keeps it: a relative frame without _INT, autocontinue 1, the position as sent
-    assert (it2.get_type(), it2.x, it2.z, it2.frame) == ("MISSION_ITEM_INT", item(2).x, 20.0,
-                                                         M.MAV_FRAME_GLOBAL_RELATIVE_ALT)
+    assert (it2.get_type(), it2.x, it2.z, it2.frame) == (
+        "MISSION_ITEM_INT",
+        item(2).x,
+        20.0,
+        M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    )
 
 
 def test_a_vehicle_without_home_counts_nothing_and_item_0_reads_zeros():
@@ -107,8 +126,7 @@ def test_legacy_mission_item_accepted_and_legacy_request_answered_with_mission_i
     step = s.handle(wire(M.MAVLink_mission_count_message(1, 1, 2, 0)), 0.0)
     assert types(step) == ["MISSION_REQUEST"]  # msg 40, as ArduPilot 4.x asks
     for seq in (0, 1):
-        legacy = M.MAVLink_mission_item_message(1, 1, seq, 3, 16, 0, 1, 0, 0, 0, 0,
-                                                43.5651234, 1.4741234, 30.0, 0)
+        legacy = M.MAVLink_mission_item_message(1, 1, seq, 3, 16, 0, 1, 0, 0, 0, 0, 43.5651234, 1.4741234, 30.0, 0)
         step = s.handle(wire(legacy), 0.0)
     assert step.send[0].type == M.MAV_MISSION_ACCEPTED
     # float32 degrees times 1e7 in float arithmetic: a few mm lost, why MISSION_ITEM_INT exists
@@ -141,8 +159,22 @@ def test_partial_write_replaces_only_its_range():
 
 def vertex(seq: int, n: int = 3) -> mavlink.MAVLink_message:
     return M.MAVLink_mission_item_int_message(
-        1, 1, seq, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, 0, 1,
-        n, 2, 3, 4, 435650000 + 1000 * (seq % 2), 14740000 + 1000 * (seq // 2), 12.5, 1)
+        1,
+        1,
+        seq,
+        M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+        0,
+        1,
+        n,
+        2,
+        3,
+        4,
+        435650000 + 1000 * (seq % 2),
+        14740000 + 1000 * (seq // 2),
+        12.5,
+        1,
+    )
 
 
 def test_mission_fence_rally_are_separate_and_clear_all():
@@ -153,7 +185,14 @@ def test_mission_fence_rally_are_separate_and_clear_all():
     assert step.send[0].type == M.MAV_MISSION_ACCEPTED and [t for _, t in step.texts] == ["Fence Indexed OK"]
     assert (s.count(0), s.count(1), s.count(2)) == (2, 3, 0)
     kept = s.items(1)[0]  # no home in a fence list; frame 0, no altitude, param1 only, autocontinue 0
-    assert (kept.x, kept.frame, kept.z, kept.param1, kept.param2, kept.autocontinue) == (fence[0].x, 0, 0.0, 3.0, 0.0, 0)
+    assert (kept.x, kept.frame, kept.z, kept.param1, kept.param2, kept.autocontinue) == (
+        fence[0].x,
+        0,
+        0.0,
+        3.0,
+        0.0,
+        0,
+    )
     step = s.handle(wire(M.MAVLink_mission_clear_all_message(1, 1, 1)), 0.0)
     assert step.send[0].type == M.MAV_MISSION_ACCEPTED and (s.count(0), s.count(1)) == (2, 0)
     s.running = True  # in AUTO with the mission running: ArduPilot cannot clear it (ERROR, measured)
@@ -170,8 +209,10 @@ def test_second_gcs_is_denied_while_an_upload_runs_and_bad_requests_get_errors()
     s.handle(wire(M.MAVLink_mission_count_message(1, 1, 2, 0)), 0.0)
     other = s.handle(wire(M.MAVLink_mission_count_message(1, 1, 2, 0), sysid=254), 0.0)
     assert other.send[0].type == M.MAV_MISSION_DENIED
-    assert s.handle(wire(M.MAVLink_mission_request_list_message(1, 1, 0), sysid=254), 0.0).send[0].type == \
-        M.MAV_MISSION_DENIED  # no download while an upload runs
+    assert (
+        s.handle(wire(M.MAVLink_mission_request_list_message(1, 1, 0), sysid=254), 0.0).send[0].type
+        == M.MAV_MISSION_DENIED
+    )  # no download while an upload runs
     full = s.handle(wire(M.MAVLink_mission_count_message(1, 1, 651, 0)), 0.0)
     assert full.send[0].type == M.MAV_MISSION_NO_SPACE and full.texts[0][1] == "Only 650 items are supported"
     for mtype, size in ((1, 70), (2, 46)):
@@ -208,8 +249,12 @@ def test_a_refused_item_ends_the_upload_leaving_new_items_over_the_old_mission()
 
 def test_a_do_jump_must_land_inside_the_mission():
     s = MissionServer(sysid=1, home=HOME)
-    for target, result in ((0, M.MAV_MISSION_ERROR), (1, M.MAV_MISSION_ACCEPTED), (2, M.MAV_MISSION_ACCEPTED),
-                           (3, M.MAV_MISSION_ERROR)):
+    for target, result in (
+        (0, M.MAV_MISSION_ERROR),
+        (1, M.MAV_MISSION_ACCEPTED),
+        (2, M.MAV_MISSION_ACCEPTED),
+        (3, M.MAV_MISSION_ERROR),
+    ):
         jump = M.MAVLink_mission_item_int_message(1, 1, 2, 0, M.MAV_CMD_DO_JUMP, 0, 1, target, 1, 0, 0, 0, 0, 0, 0)
         assert upload(s, [item(0), item(1), jump]).send[0].type == result, target
 
@@ -312,8 +357,7 @@ def run_upload(seed: int, loss: float, dup: float, n: int) -> tuple[GcsUploader,
 
 
 @settings(max_examples=40, deadline=None, derandomize=True)
-@given(seed=st.integers(0, 10_000), loss=st.floats(0.0, 0.3), dup=st.floats(0.0, 0.3),
-       n=st.integers(1, 25))
+@given(seed=st.integers(0, 10_000), loss=st.floats(0.0, 0.3), dup=st.floats(0.0, 0.3), n=st.integers(1, 25))
 def test_upload_over_lossy_link_ends_with_identical_list_or_a_clean_failure(seed, loss, dup, n):
     gcs, server = run_upload(seed, loss, dup, n)
     assert gcs.result is not None, "transfer hung"
@@ -342,8 +386,9 @@ def test_a_fence_without_a_polygon_over_one_with_a_polygon_reads_back_empty_once
     # measured on 4.7 SITL (AC_PolyFence_loader): stored, "Fence Indexed OK", but MISSION_COUNT 0
     # until the next fence upload
     s = MissionServer(sysid=1, home=HOME)
-    circle = M.MAVLink_mission_item_int_message(1, 1, 0, 3, M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, 0, 1, 50, 0, 0, 0,
-                                                435650000, 14740000, 0, 1)
+    circle = M.MAVLink_mission_item_int_message(
+        1, 1, 0, 3, M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, 0, 1, 50, 0, 0, 0, 435650000, 14740000, 0, 1
+    )
     assert upload(s, [vertex(i) for i in range(3)], mtype=1).send[0].type == M.MAV_MISSION_ACCEPTED
     assert upload(s, [circle], mtype=1).send[0].type == M.MAV_MISSION_ACCEPTED
     (count,) = s.handle(wire(M.MAVLink_mission_request_list_message(1, 1, 1)), 0.0).send

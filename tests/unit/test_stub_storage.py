@@ -19,8 +19,9 @@ LAT, LON = 435650000, 14740000
 
 
 def stored(command, p=(0.0, 0.0, 0.0, 0.0), x=LAT, y=LON, z=10.0, frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
-    got = store_mission(Item(seq=1, frame=frame, command=command, param1=p[0], param2=p[1], param3=p[2],
-                             param4=p[3], x=x, y=y, z=z))
+    got = store_mission(
+        Item(seq=1, frame=frame, command=command, param1=p[0], param2=p[1], param3=p[2], param4=p[3], x=x, y=y, z=z)
+    )
     if isinstance(got, int):
         return got
     # through real bytes: the tuple a download carries
@@ -28,8 +29,16 @@ def stored(command, p=(0.0, 0.0, 0.0, 0.0), x=LAT, y=LON, z=10.0, frame=M.MAV_FR
     return (m.frame, m.current, m.autocontinue, m.param1, m.param2, m.param3, m.param4, m.x, m.y, m.z)
 
 
-@pytest.mark.parametrize("command", [M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LAND, M.MAV_CMD_NAV_TAKEOFF,
-                                     M.MAV_CMD_NAV_VTOL_TAKEOFF, M.MAV_CMD_NAV_LOITER_UNLIM])
+@pytest.mark.parametrize(
+    "command",
+    [
+        M.MAV_CMD_NAV_WAYPOINT,
+        M.MAV_CMD_NAV_LAND,
+        M.MAV_CMD_NAV_TAKEOFF,
+        M.MAV_CMD_NAV_VTOL_TAKEOFF,
+        M.MAV_CMD_NAV_LOITER_UNLIM,
+    ],
+)
 def test_nan_yaw_is_accepted_where_it_means_keep_the_heading(command):
     assert not isinstance(stored(command, (0, 0, 0, NAN)), int)
     for i in range(3):
@@ -39,8 +48,14 @@ def test_nan_yaw_is_accepted_where_it_means_keep_the_heading(command):
 
 
 def test_nan_is_refused_elsewhere_and_inf_always():
-    for command in (M.MAV_CMD_DO_CHANGE_SPEED, M.MAV_CMD_NAV_LOITER_TIME, M.MAV_CMD_CONDITION_DELAY,
-                    M.MAV_CMD_DO_DIGICAM_CONTROL, M.MAV_CMD_IMAGE_START_CAPTURE, M.MAV_CMD_NAV_DELAY):
+    for command in (
+        M.MAV_CMD_DO_CHANGE_SPEED,
+        M.MAV_CMD_NAV_LOITER_TIME,
+        M.MAV_CMD_CONDITION_DELAY,
+        M.MAV_CMD_DO_DIGICAM_CONTROL,
+        M.MAV_CMD_IMAGE_START_CAPTURE,
+        M.MAV_CMD_NAV_DELAY,
+    ):
         for i in range(4):
             p = [0.0] * 4
             p[i] = NAN
@@ -76,8 +91,13 @@ def test_located_commands_keep_an_altitude_frame_and_whole_centimetres():
     for sent, back in ((0, 0), (2, 0), (5, 0), (3, 3), (6, 3), (10, 10), (11, 10)):
         assert stored(M.MAV_CMD_NAV_WAYPOINT, frame=sent)[0] == back
     # z*100 in float arithmetic, truncated, read back as cm*0.01f (not cm/100: 15 of 70 measured differ)
-    for z, back in ((12.345, 12.34000015258789), (-7.891, -7.889999866485596), (100.019, 100.00999450683594),
-                    (0.29, 0.28999999165534973), (1.005, 1.0)):
+    for z, back in (
+        (12.345, 12.34000015258789),
+        (-7.891, -7.889999866485596),
+        (100.019, 100.00999450683594),
+        (0.29, 0.28999999165534973),
+        (1.005, 1.0),
+    ):
         assert stored(M.MAV_CMD_NAV_WAYPOINT, z=z)[-1] == pytest.approx(back, abs=0, rel=1e-9)
 
 
@@ -132,20 +152,37 @@ def test_do_commands_read_back_frame_0_and_no_position_but_the_camera_keeps_byte
 
 
 def test_fence_and_rally_items_as_ac_polyfence_and_ap_rally_keep_them():
-    vertex = Item(seq=0, frame=6, command=M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, param1=4, param2=2.5,
-                  x=LAT, y=LON, z=12.3, mission_type=1)
+    vertex = Item(
+        seq=0,
+        frame=6,
+        command=M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+        param1=4,
+        param2=2.5,
+        x=LAT,
+        y=LON,
+        z=12.3,
+        mission_type=1,
+    )
     kept = store_fence(vertex)
     assert (kept.frame, kept.param1, kept.param2, kept.z, kept.autocontinue) == (0, 4.0, 0.0, 0.0, 0)
-    circle = store_fence(Item(seq=0, frame=0, command=M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, param1=300.9,
-                              x=LAT, y=LON, mission_type=1))
+    circle = store_fence(
+        Item(seq=0, frame=0, command=M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, param1=300.9, x=LAT, y=LON, mission_type=1)
+    )
     assert circle.param1 == pytest.approx(300.8999938964844, abs=0, rel=1e-9)
     assert store_fence(Item(seq=0, frame=3, command=16, mission_type=1)) == M.MAV_MISSION_UNSUPPORTED
     assert store_fence(Item(seq=0, frame=2, command=5003, param1=10, mission_type=1)) == M.MAV_MISSION_UNSUPPORTED_FRAME
-    for (z, frame), back in (((12.7, 3), (12.0, 3)), ((-3.7, 6), (-3.0, 3)), ((5.5, 5), (5.0, 0)),
-                             ((7.0, 11), (7.0, 10))):
-        point = store_rally(Item(seq=0, frame=frame, command=M.MAV_CMD_NAV_RALLY_POINT, param1=1, x=LAT, y=LON,
-                                 z=z, mission_type=2))
+    for (z, frame), back in (
+        ((12.7, 3), (12.0, 3)),
+        ((-3.7, 6), (-3.0, 3)),
+        ((5.5, 5), (5.0, 0)),
+        ((7.0, 11), (7.0, 10)),
+    ):
+        point = store_rally(
+            Item(seq=0, frame=frame, command=M.MAV_CMD_NAV_RALLY_POINT, param1=1, x=LAT, y=LON, z=z, mission_type=2)
+        )
         assert (point.z, point.frame, point.param1, point.autocontinue) == (*back, 0.0, 0)
     for z in (32767.9, -32768.5, 40000.5, math.nan):
-        assert store_rally(Item(seq=0, frame=3, command=5100, x=LAT, y=LON, z=z, mission_type=2)) == \
-            M.MAV_MISSION_INVALID_PARAM7
+        assert (
+            store_rally(Item(seq=0, frame=3, command=5100, x=LAT, y=LON, z=z, mission_type=2))
+            == M.MAV_MISSION_INVALID_PARAM7
+        )

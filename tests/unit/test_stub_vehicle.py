@@ -18,10 +18,12 @@ LAT, LON = 43.5650, 1.4740
 class Harness:
     """Feeds a SimVehicle messages and simulated time; keeps what it sent, with compids."""
 
-    def __init__(self, kind: str = "copter", *, ready_after: float = 0.0, boot_time: float = 0.0,
-                 **spec) -> None:
-        self.v = SimVehicle(VehicleSpec(kind=kind, sysid=1, lat=LAT, lon=LON, alt=100.0, **spec),
-                            ready_after=ready_after, boot_time=boot_time)
+    def __init__(self, kind: str = "copter", *, ready_after: float = 0.0, boot_time: float = 0.0, **spec) -> None:
+        self.v = SimVehicle(
+            VehicleSpec(kind=kind, sysid=1, lat=LAT, lon=LON, alt=100.0, **spec),
+            ready_after=ready_after,
+            boot_time=boot_time,
+        )
         self.now = 0.0
         self.out: list[tuple[int, mavlink.MAVLink_message]] = []
 
@@ -48,8 +50,10 @@ class Harness:
 
     def ask(self, *kinds: str, hz: float = 4.0) -> None:
         for kind in kinds:
-            assert self.cmd(M.MAV_CMD_SET_MESSAGE_INTERVAL, getattr(M, f"MAVLINK_MSG_ID_{kind}"), 1e6 / hz) == \
-                M.MAV_RESULT_ACCEPTED
+            assert (
+                self.cmd(M.MAV_CMD_SET_MESSAGE_INTERVAL, getattr(M, f"MAVLINK_MSG_ID_{kind}"), 1e6 / hz)
+                == M.MAV_RESULT_ACCEPTED
+            )
 
     def msgs(self, kind: str, compid: int | None = None) -> list:
         return [m for c, m in self.out if m.get_type() == kind and (compid is None or c == compid)]
@@ -72,8 +76,11 @@ class Harness:
             else:
                 lat, lon = offset(LAT, LON, east, north)
                 x, y = round(lat * 1e7), round(lon * 1e7)
-            msgs.append(M.MAVLink_mission_item_int_message(
-                1, 1, i, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, cmd, 0, 1, *p, x, y, z, 0))
+            msgs.append(
+                M.MAVLink_mission_item_int_message(
+                    1, 1, i, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, cmd, 0, 1, *p, x, y, z, 0
+                )
+            )
         self.send(M.MAVLink_mission_count_message(1, 1, len(msgs), 0))
         for m in msgs:
             self.send(m)
@@ -128,8 +135,10 @@ def test_arming_is_refused_with_a_reason_until_ready():
 
 def test_autopilot_version_advertises_mission_int():
     h = Harness()
-    for cmd, p in ((M.MAV_CMD_REQUEST_MESSAGE, (M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,)),
-                   (M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, (1,))):
+    for cmd, p in (
+        (M.MAV_CMD_REQUEST_MESSAGE, (M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,)),
+        (M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, (1,)),
+    ):
         assert h.cmd(cmd, *p) == M.MAV_RESULT_ACCEPTED
     versions = h.msgs("AUTOPILOT_VERSION")
     assert len(versions) == 2 and versions[0].capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
@@ -137,8 +146,13 @@ def test_autopilot_version_advertises_mission_int():
 
 def test_copter_flies_takeoff_waypoint_land_and_reports_progress():
     h = Harness()
-    h.upload([(M.MAV_CMD_NAV_TAKEOFF, None, None, 20.0), (M.MAV_CMD_NAV_WAYPOINT, 100.0, 0.0, 20.0),
-              (M.MAV_CMD_NAV_LAND, None, None, 0.0)])
+    h.upload(
+        [
+            (M.MAV_CMD_NAV_TAKEOFF, None, None, 20.0),
+            (M.MAV_CMD_NAV_WAYPOINT, 100.0, 0.0, 20.0),
+            (M.MAV_CMD_NAV_LAND, None, None, 0.0),
+        ]
+    )
     h.ask("MISSION_CURRENT", hz=1.0)
     h.run(1.0)
     cur = h.msgs("MISSION_CURRENT")[-1]
@@ -169,8 +183,13 @@ def test_copter_on_ground_refuses_auto_without_takeoff_first():
 
 def test_rover_skips_takeoff_and_land_and_stays_armed_in_auto_at_the_end():
     h = Harness("rover")
-    h.upload([(M.MAV_CMD_NAV_TAKEOFF, None, None, 10.0), (M.MAV_CMD_NAV_WAYPOINT, 0.0, 40.0, 0.0),
-              (M.MAV_CMD_NAV_LAND, None, None, 0.0)])
+    h.upload(
+        [
+            (M.MAV_CMD_NAV_TAKEOFF, None, None, 10.0),
+            (M.MAV_CMD_NAV_WAYPOINT, 0.0, 40.0, 0.0),
+            (M.MAV_CMD_NAV_LAND, None, None, 0.0),
+        ]
+    )
     h.ask("MISSION_CURRENT", hz=1.0)
     start(h)
     h.run(60.0, until=lambda v: v.complete)
@@ -186,8 +205,13 @@ def test_rover_skips_takeoff_and_land_and_stays_armed_in_auto_at_the_end():
 
 def test_loiter_unlimited_holds_until_set_current_moves_it_on():
     h = Harness("rover")
-    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 10.0, 0.0, 0.0), (M.MAV_CMD_NAV_LOITER_UNLIM, 20.0, 0.0, 0.0),
-              (M.MAV_CMD_NAV_WAYPOINT, 30.0, 0.0, 0.0)])
+    h.upload(
+        [
+            (M.MAV_CMD_NAV_WAYPOINT, 10.0, 0.0, 0.0),
+            (M.MAV_CMD_NAV_LOITER_UNLIM, 20.0, 0.0, 0.0),
+            (M.MAV_CMD_NAV_WAYPOINT, 30.0, 0.0, 0.0),
+        ]
+    )
     start(h)
     h.run(60.0)
     assert h.v.current_seq == 2 and at(h, 20.0, 0.0) < 0.5 and not h.v.complete
@@ -207,16 +231,18 @@ def test_do_set_mission_current_command_is_acked_and_confirmed():
 
 def test_do_jump_change_speed_delays_relay_and_camera():
     h = Harness("rover", services=("cam_ir", "marker"))
-    h.upload([
-        (M.MAV_CMD_DO_CHANGE_SPEED, None, None, 0.0, 1.0, 2.0),  # 1: 2 m/s
-        (M.MAV_CMD_NAV_WAYPOINT, 10.0, 0.0, 0.0),                 # 2
-        (M.MAV_CMD_DO_DIGICAM_CONTROL, "shoot", None, 0.0),       # 3: on reaching 2
-        (M.MAV_CMD_NAV_DELAY, None, None, 0.0, 5.0),              # 4: wait 5 s
-        (M.MAV_CMD_CONDITION_DELAY, None, None, 0.0, 3.0),        # 5: delays the relay below
-        (M.MAV_CMD_DO_SET_RELAY, None, None, 0.0, 0.0, 1.0),      # 6
-        (M.MAV_CMD_NAV_WAYPOINT, 0.0, 0.0, 0.0),                  # 7
-        (M.MAV_CMD_DO_JUMP, None, None, 0.0, 2.0, 1.0),           # 8: back to 2, once
-    ])
+    h.upload(
+        [
+            (M.MAV_CMD_DO_CHANGE_SPEED, None, None, 0.0, 1.0, 2.0),  # 1: 2 m/s
+            (M.MAV_CMD_NAV_WAYPOINT, 10.0, 0.0, 0.0),  # 2
+            (M.MAV_CMD_DO_DIGICAM_CONTROL, "shoot", None, 0.0),  # 3: on reaching 2
+            (M.MAV_CMD_NAV_DELAY, None, None, 0.0, 5.0),  # 4: wait 5 s
+            (M.MAV_CMD_CONDITION_DELAY, None, None, 0.0, 3.0),  # 5: delays the relay below
+            (M.MAV_CMD_DO_SET_RELAY, None, None, 0.0, 0.0, 1.0),  # 6
+            (M.MAV_CMD_NAV_WAYPOINT, 0.0, 0.0, 0.0),  # 7
+            (M.MAV_CMD_DO_JUMP, None, None, 0.0, 2.0, 1.0),  # 8: back to 2, once
+        ]
+    )
     start(h)
     h.run(200.0, until=lambda v: v.complete)
     assert h.v.speed == 2.0
@@ -234,8 +260,13 @@ def test_do_jump_change_speed_delays_relay_and_camera():
 
 def test_do_commands_after_a_waypoint_run_once_it_is_reached():
     h = Harness("rover", services=("cam_ir",))
-    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 0.0, 40.0, 0.0), (M.MAV_CMD_DO_DIGICAM_CONTROL, "shoot", None, 0.0),
-              (M.MAV_CMD_NAV_WAYPOINT, 0.0, 80.0, 0.0)])
+    h.upload(
+        [
+            (M.MAV_CMD_NAV_WAYPOINT, 0.0, 40.0, 0.0),
+            (M.MAV_CMD_DO_DIGICAM_CONTROL, "shoot", None, 0.0),
+            (M.MAV_CMD_NAV_WAYPOINT, 0.0, 80.0, 0.0),
+        ]
+    )
     start(h)
     h.run(9.5, step=0.25)
     assert h.v.images == 0 and at(h, 0.0, 38.0) < 0.5  # on its way to the waypoint: no picture yet
@@ -248,9 +279,15 @@ def test_do_commands_after_a_waypoint_run_once_it_is_reached():
 
 def test_digicam_control_takes_a_picture_only_when_told_to_shoot():
     h = Harness("rover", services=("cam_ir",))
-    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 0.0, 10.0, 0.0), (M.MAV_CMD_DO_DIGICAM_CONTROL, None, None, 0.0),
-              (M.MAV_CMD_NAV_WAYPOINT, 0.0, 20.0, 0.0), (M.MAV_CMD_DO_DIGICAM_CONTROL, "shoot", None, 0.0),
-              (M.MAV_CMD_NAV_WAYPOINT, 0.0, 30.0, 0.0)])
+    h.upload(
+        [
+            (M.MAV_CMD_NAV_WAYPOINT, 0.0, 10.0, 0.0),
+            (M.MAV_CMD_DO_DIGICAM_CONTROL, None, None, 0.0),
+            (M.MAV_CMD_NAV_WAYPOINT, 0.0, 20.0, 0.0),
+            (M.MAV_CMD_DO_DIGICAM_CONTROL, "shoot", None, 0.0),
+            (M.MAV_CMD_NAV_WAYPOINT, 0.0, 30.0, 0.0),
+        ]
+    )
     start(h)
     h.run(60.0, until=lambda v: v.complete)
     assert h.v.complete and h.v.images == 1  # item 2 has shooting_cmd 0: no picture
@@ -262,8 +299,13 @@ def test_of_commands_completing_at_once_only_the_last_reports_reaching():
     # ArduPilot's MISSION_ITEM_REACHED is one deferred slot: a NAV_DELAY and the DO_CHANGE_SPEED
     # that follows complete in one update, and only the latter is sent (measured, both vehicles)
     h = Harness("rover")
-    h.upload([(M.MAV_CMD_NAV_DELAY, None, None, 0.0, 1.0), (M.MAV_CMD_DO_CHANGE_SPEED, None, None, 0.0, 1.0, 3.0),
-              (M.MAV_CMD_NAV_WAYPOINT, 0.0, 10.0, 0.0, 1.0)])
+    h.upload(
+        [
+            (M.MAV_CMD_NAV_DELAY, None, None, 0.0, 1.0),
+            (M.MAV_CMD_DO_CHANGE_SPEED, None, None, 0.0, 1.0, 3.0),
+            (M.MAV_CMD_NAV_WAYPOINT, 0.0, 10.0, 0.0, 1.0),
+        ]
+    )
     start(h)
     h.run(30.0, until=lambda v: v.complete)
     assert [m.seq for m in h.msgs("MISSION_ITEM_REACHED")] == [2, 3]
@@ -272,8 +314,14 @@ def test_of_commands_completing_at_once_only_the_last_reports_reaching():
 
 def test_condition_delay_holds_back_the_do_commands_after_it():
     h = Harness("rover")
-    h.upload([(M.MAV_CMD_NAV_WAYPOINT, 0.0, 40.0, 0.0), (M.MAV_CMD_CONDITION_DELAY, None, None, 0.0, 5.0),
-              (M.MAV_CMD_DO_SET_RELAY, None, None, 0.0, 3.0, 1.0), (M.MAV_CMD_NAV_WAYPOINT, 0.0, 80.0, 0.0)])
+    h.upload(
+        [
+            (M.MAV_CMD_NAV_WAYPOINT, 0.0, 40.0, 0.0),
+            (M.MAV_CMD_CONDITION_DELAY, None, None, 0.0, 5.0),
+            (M.MAV_CMD_DO_SET_RELAY, None, None, 0.0, 3.0, 1.0),
+            (M.MAV_CMD_NAV_WAYPOINT, 0.0, 80.0, 0.0),
+        ]
+    )
     start(h)
     h.run(40.0, until=lambda v: v.current_seq == 4)  # item 1 reached after 10 s at 4 m/s
     h.run(4.0)
@@ -283,8 +331,11 @@ def test_condition_delay_holds_back_the_do_commands_after_it():
 
 
 def test_payload_components_heartbeat_and_fail_on_the_wire():
-    assert payload_map({"fly": 1, "cam_ir": 1, "cam_eo": 1, "marker": 1, "radio": 1}) == \
-        {"cam_ir": 100, "cam_eo": 101, "marker": 25}
+    assert payload_map({"fly": 1, "cam_ir": 1, "cam_eo": 1, "marker": 1, "radio": 1}) == {
+        "cam_ir": 100,
+        "cam_eo": 101,
+        "marker": 25,
+    }
     h = Harness(services=("cam_ir", "marker"))
     h.run(2.0)
     assert {m.system_status for m in h.msgs("HEARTBEAT", 100)} == {M.MAV_STATE_ACTIVE}
@@ -342,8 +393,14 @@ def test_hostile_values_are_refused_or_read_as_unset_and_telemetry_still_packs()
 
     h = Harness()
     nan, huge = float("nan"), 1e30
-    for cmd in (M.MAV_CMD_MISSION_START, M.MAV_CMD_DO_SET_MISSION_CURRENT, M.MAV_CMD_REQUEST_MESSAGE,
-                M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAV_CMD_DO_SET_MODE, M.MAV_CMD_DO_REPOSITION):
+    for cmd in (
+        M.MAV_CMD_MISSION_START,
+        M.MAV_CMD_DO_SET_MISSION_CURRENT,
+        M.MAV_CMD_REQUEST_MESSAGE,
+        M.MAV_CMD_SET_MESSAGE_INTERVAL,
+        M.MAV_CMD_DO_SET_MODE,
+        M.MAV_CMD_DO_REPOSITION,
+    ):
         h.cmd(cmd, nan, nan, nan, nan, nan, nan, nan)
         h.cmd(cmd, huge, -huge, huge, huge, huge, huge, huge)
     assert h.cmd(M.MAV_CMD_DO_CHANGE_SPEED, 0, huge) == M.MAV_RESULT_ACCEPTED and h.v.speed == 50.0
@@ -390,7 +447,9 @@ def test_parameters_list_read_and_set_like_ardupilot():
     values = [m for _, m in h.send(M.MAVLink_param_request_list_message(1, 1))]
     names = [m.param_id for m in values]
     assert "WPNAV_SPEED" in names and "MAV_SYSID" in names and "AUTO_OPTIONS" in names
-    assert {m.param_count for m in values} == {len(values)} and [m.param_index for m in values] == list(range(len(values)))
+    assert {m.param_count for m in values} == {len(values)} and [m.param_index for m in values] == list(
+        range(len(values))
+    )
     (speed,) = [m for _, m in h.send(M.MAVLink_param_request_read_message(1, 1, b"WPNAV_SPEED", -1))]
     assert speed.param_value == 1000.0  # cm/s
     (echo,) = [m for _, m in h.send(M.MAVLink_param_set_message(1, 1, b"WPNAV_SPEED", 500.0, 9))]

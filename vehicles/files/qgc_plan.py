@@ -22,17 +22,28 @@ from vehicles.files.errors import ItemsFileError
 from vehicles.items import GLOBAL_FRAMES, MissionItem
 
 # QGroundControl flies a multirotor's mission at the plan's hoverSpeed, anything else at its cruiseSpeed.
-MULTIROTOR_TYPES = frozenset({
-    mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_TYPE_COAXIAL, mavlink.MAV_TYPE_HELICOPTER, mavlink.MAV_TYPE_HEXAROTOR,
-    mavlink.MAV_TYPE_OCTOROTOR, mavlink.MAV_TYPE_TRICOPTER, mavlink.MAV_TYPE_DODECAROTOR, mavlink.MAV_TYPE_DECAROTOR,
-})
+MULTIROTOR_TYPES = frozenset(
+    {
+        mavlink.MAV_TYPE_QUADROTOR,
+        mavlink.MAV_TYPE_COAXIAL,
+        mavlink.MAV_TYPE_HELICOPTER,
+        mavlink.MAV_TYPE_HEXAROTOR,
+        mavlink.MAV_TYPE_OCTOROTOR,
+        mavlink.MAV_TYPE_TRICOPTER,
+        mavlink.MAV_TYPE_DODECAROTOR,
+        mavlink.MAV_TYPE_DECAROTOR,
+    }
+)
 QGC_CRUISE_SPEED, QGC_HOVER_SPEED = 15, 5  # what QGroundControl writes where it has no figure
 
 # QGC's AltitudeMode values for the frames it knows (QGroundControlQmlGlobal::AltMode).
 _ALT_MODE = {
-    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT: 1, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: 1,
-    mavlink.MAV_FRAME_GLOBAL: 2, mavlink.MAV_FRAME_GLOBAL_INT: 2,
-    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT: 4, mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: 4,
+    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT: 1,
+    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: 1,
+    mavlink.MAV_FRAME_GLOBAL: 2,
+    mavlink.MAV_FRAME_GLOBAL_INT: 2,
+    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT: 4,
+    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: 4,
 }
 
 
@@ -73,8 +84,18 @@ class PlanFile:
     def mission_items(self) -> tuple[MissionItem, ...]:
         """Items as uploaded to ArduPilot: home at seq 0 (global frame), then the rest."""
         lat, lon, alt = self.home if self.home is not None else (0.0, 0.0, 0.0)
-        home = MissionItem(seq=0, command=mavlink.MAV_CMD_NAV_WAYPOINT, frame=mavlink.MAV_FRAME_GLOBAL,
-                           param1=0.0, param2=0.0, param3=0.0, param4=0.0, x=lat, y=lon, z=alt)
+        home = MissionItem(
+            seq=0,
+            command=mavlink.MAV_CMD_NAV_WAYPOINT,
+            frame=mavlink.MAV_FRAME_GLOBAL,
+            param1=0.0,
+            param2=0.0,
+            param3=0.0,
+            param4=0.0,
+            x=lat,
+            y=lon,
+            z=alt,
+        )
         return (home, *(it.with_seq(i) for i, it in enumerate(self.items, start=1)))
 
 
@@ -109,10 +130,16 @@ def dumps_plan(plan: PlanFile) -> str:
         "vehicleType": plan.vehicle_type,
         "version": 2,
     }
-    circles = [{"circle": {"center": list(z.center), "radius": z.radius}, "inclusion": z.inclusion, "version": 1}
-               for z in plan.geofence if z.center is not None]
-    polygons = [{"inclusion": z.inclusion, "polygon": [list(v) for v in z.polygon], "version": 1}
-                for z in plan.geofence if z.center is None]
+    circles = [
+        {"circle": {"center": list(z.center), "radius": z.radius}, "inclusion": z.inclusion, "version": 1}
+        for z in plan.geofence
+        if z.center is not None
+    ]
+    polygons = [
+        {"inclusion": z.inclusion, "polygon": [list(v) for v in z.polygon], "version": 1}
+        for z in plan.geofence
+        if z.center is None
+    ]
     doc = {
         "fileType": "Plan",
         "geoFence": {"circles": circles, "polygons": polygons, "version": 2},
@@ -129,8 +156,9 @@ def _need(obj: Any, key: str, kind: type | tuple[type, ...], source: str, where:
         raise ItemsFileError(source, f"{where}: missing key {key!r}")
     value = obj[key]
     if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
-        raise ItemsFileError(source, f"{where}.{key}: expected {getattr(kind, '__name__', 'a number')}, "
-                                     f"got {type(value).__name__}")
+        raise ItemsFileError(
+            source, f"{where}.{key}: expected {getattr(kind, '__name__', 'a number')}, got {type(value).__name__}"
+        )
     return value
 
 
@@ -164,20 +192,40 @@ def loads_plan(text: str, source: str = "<plan>") -> PlanFile:
         where = f"mission.items[{i}]"
         kind = _need(raw, "type", str, source, where)
         if kind != "SimpleItem":
-            raise ItemsFileError(source, f"{where}: only SimpleItem is supported, got {kind!r} "
-                                         "(flatten survey/structure scans in QGroundControl first)")
+            raise ItemsFileError(
+                source,
+                f"{where}: only SimpleItem is supported, got {kind!r} "
+                "(flatten survey/structure scans in QGroundControl first)",
+            )
         params = _need(raw, "params", list, source, where)
         if len(params) != 7:
             raise ItemsFileError(source, f"{where}.params: expected 7 values, got {len(params)}")
         p = [_param(v, source, f"{where}.params[{j}]") for j, v in enumerate(params)]
-        items.append(MissionItem(
-            seq=i + 1, command=_need(raw, "command", int, source, where), frame=_need(raw, "frame", int, source, where),
-            autocontinue=int(bool(raw.get("autoContinue", True))), param1=p[0], param2=p[1], param3=p[2],
-            param4=p[3], x=p[4] or 0.0, y=p[5] or 0.0, z=p[6] or 0.0))
-    return PlanFile(items=tuple(items), home=home, geofence=_fence(doc, source), rally=_rally(doc, source),
-                    vehicle_type=int(mission.get("vehicleType", mavlink.MAV_TYPE_QUADROTOR)),
-                    firmware_type=int(mission.get("firmwareType", mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA)),
-                    cruise_speed=mission.get("cruiseSpeed"), hover_speed=mission.get("hoverSpeed"))
+        items.append(
+            MissionItem(
+                seq=i + 1,
+                command=_need(raw, "command", int, source, where),
+                frame=_need(raw, "frame", int, source, where),
+                autocontinue=int(bool(raw.get("autoContinue", True))),
+                param1=p[0],
+                param2=p[1],
+                param3=p[2],
+                param4=p[3],
+                x=p[4] or 0.0,
+                y=p[5] or 0.0,
+                z=p[6] or 0.0,
+            )
+        )
+    return PlanFile(
+        items=tuple(items),
+        home=home,
+        geofence=_fence(doc, source),
+        rally=_rally(doc, source),
+        vehicle_type=int(mission.get("vehicleType", mavlink.MAV_TYPE_QUADROTOR)),
+        firmware_type=int(mission.get("firmwareType", mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA)),
+        cruise_speed=mission.get("cruiseSpeed"),
+        hover_speed=mission.get("hoverSpeed"),
+    )
 
 
 def _numbers(raw: Any, n: int, source: str, where: str) -> list[float]:
@@ -203,7 +251,9 @@ def _fence(doc: dict[str, Any], source: str) -> tuple[FenceZone, ...]:
     for i, raw in enumerate(fence.get("circles") or []):
         where = f"geoFence.circles[{i}]"
         circle = _need(raw, "circle", dict, source, where)
-        lat, lon = _numbers(_need(circle, "center", list, source, f"{where}.circle"), 2, source, f"{where}.circle.center")
+        lat, lon = _numbers(
+            _need(circle, "center", list, source, f"{where}.circle"), 2, source, f"{where}.circle.center"
+        )
         radius = _numbers([_need(circle, "radius", (int, float), source, f"{where}.circle")], 1, source, where)[0]
         out.append(FenceZone(inclusion=bool(raw.get("inclusion", True)), center=(lat, lon), radius=radius))
     return tuple(out)
@@ -212,9 +262,10 @@ def _fence(doc: dict[str, Any], source: str) -> tuple[FenceZone, ...]:
 def _rally(doc: dict[str, Any], source: str) -> tuple[RallyPoint, ...]:
     rally = doc.get("rallyPoints") or {}
     points = rally.get("points") or [] if isinstance(rally, dict) else []
-    return tuple(RallyPoint(**dict(zip(("lat", "lon", "alt"), _numbers(p, 3, source, f"rallyPoints.points[{i}]"),
-                                       strict=True)))
-                 for i, p in enumerate(points))
+    return tuple(
+        RallyPoint(**dict(zip(("lat", "lon", "alt"), _numbers(p, 3, source, f"rallyPoints.points[{i}]"), strict=True)))
+        for i, p in enumerate(points)
+    )
 
 
 def write_plan(path: str | os.PathLike, plan: PlanFile) -> Path:

@@ -42,10 +42,24 @@ def dumps_wpl(items: Sequence[MissionItem]) -> str:
     for it in items:
         # x/y as the wire will carry them (1e-7 degrees), so that reading back gives the same ints.
         x, y = (v / it.xy_scale for v in it.wire_xy())
-        lines.append("\t".join([
-            str(it.seq), str(it.current), str(it.frame), str(it.command),
-            _num(it.param1), _num(it.param2), _num(it.param3), _num(it.param4),
-            f"{x:.8f}", f"{y:.8f}", _num(it.z), str(it.autocontinue)]))
+        lines.append(
+            "\t".join(
+                [
+                    str(it.seq),
+                    str(it.current),
+                    str(it.frame),
+                    str(it.command),
+                    _num(it.param1),
+                    _num(it.param2),
+                    _num(it.param3),
+                    _num(it.param4),
+                    f"{x:.8f}",
+                    f"{y:.8f}",
+                    _num(it.z),
+                    str(it.autocontinue),
+                ]
+            )
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -83,8 +97,9 @@ def loads_wpl(text: str, source: str = "<waypoints>") -> tuple[MissionItem, ...]
             raise ItemsFileError(source, f"expected 12 tab-separated values, got {len(f)}", number)
         seq = _int(f[0], source, number, "seq")
         if seq != len(items):
-            raise ItemsFileError(source, f"items must be numbered from 0 in order: expected {len(items)}, got {seq}",
-                                 number)
+            raise ItemsFileError(
+                source, f"items must be numbered from 0 in order: expected {len(items)}, got {seq}", number
+            )
         command = _int(f[3], source, number, "command")
         if seq == 0 and command == 0:
             command = mavlink.MAV_CMD_NAV_WAYPOINT  # Mission Planner's home line (mavwp does the same)
@@ -93,10 +108,22 @@ def loads_wpl(text: str, source: str = "<waypoints>") -> tuple[MissionItem, ...]
         for v, n in zip(f[8:11], ("x (latitude)", "y (longitude)", "z (altitude)"), strict=True):
             c = _float(v, source, number, n)
             coords.append(0.0 if c is None else c)
-        items.append(MissionItem(
-            seq=seq, current=_int(f[1], source, number, "current"), frame=_int(f[2], source, number, "frame"),
-            command=command, param1=params[0], param2=params[1], param3=params[2], param4=params[3],
-            x=coords[0], y=coords[1], z=coords[2], autocontinue=_int(f[11], source, number, "autocontinue")))
+        items.append(
+            MissionItem(
+                seq=seq,
+                current=_int(f[1], source, number, "current"),
+                frame=_int(f[2], source, number, "frame"),
+                command=command,
+                param1=params[0],
+                param2=params[1],
+                param3=params[2],
+                param4=params[3],
+                x=coords[0],
+                y=coords[1],
+                z=coords[2],
+                autocontinue=_int(f[11], source, number, "autocontinue"),
+            )
+        )
     return tuple(items)
 
 

@@ -6,8 +6,10 @@ from vehicles.firmware.ardupilot import ARDUPILOT, ArduPilot
 from vehicles.firmware.base import GENERIC, Firmware, Generic, StartStep, differences, holds
 from vehicles.firmware.px4 import PX4, PX4_FIRMWARE
 
-_BY_AUTOPILOT: dict[int, Firmware] = {mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA: ARDUPILOT,
-                                      mavlink.MAV_AUTOPILOT_PX4: PX4_FIRMWARE}
+_BY_AUTOPILOT: dict[int, Firmware] = {
+    mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA: ARDUPILOT,
+    mavlink.MAV_AUTOPILOT_PX4: PX4_FIRMWARE,
+}
 # the names a mission file's `firmware:` key takes, and the HEARTBEAT autopilot each means
 BY_NAME: dict[str, int] = {"ardupilot": mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": mavlink.MAV_AUTOPILOT_PX4}
 
@@ -17,8 +19,10 @@ def stated_mismatch(stated: str | None, autopilot: int) -> str | None:
     if stated is None or BY_NAME.get(stated) == autopilot:
         return None
     heard = firmware_of(autopilot).name if autopilot in _BY_AUTOPILOT else f"autopilot {autopilot}"
-    return (f"the mission file says firmware {stated}, its HEARTBEAT says {heard} (MAV_AUTOPILOT {autopilot}): "
-            "fix the file's `firmware:` or the link")
+    return (
+        f"the mission file says firmware {stated}, its HEARTBEAT says {heard} (MAV_AUTOPILOT {autopilot}): "
+        "fix the file's `firmware:` or the link"
+    )
 
 
 def firmware_of(autopilot: int) -> Firmware:

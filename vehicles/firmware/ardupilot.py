@@ -214,14 +214,32 @@ _RALLY_FRAME = {
 def _fence_stored(item: MissionItem) -> MissionItem:
     """A fence item as read back: its position (frame 0, no altitude) and param1, autocontinue 0."""
     keep = _FENCE_P1.get(item.command)
-    return replace(item, frame=C.MAV_FRAME_GLOBAL, param1=keep(item.param1) if keep else 0.0, param2=0.0,
-                   param3=0.0, param4=0.0, z=0.0, current=0, autocontinue=0)
+    return replace(
+        item,
+        frame=C.MAV_FRAME_GLOBAL,
+        param1=keep(item.param1) if keep else 0.0,
+        param2=0.0,
+        param3=0.0,
+        param4=0.0,
+        z=0.0,
+        current=0,
+        autocontinue=0,
+    )
 
 
 def _rally_stored(item: MissionItem) -> MissionItem:
     """A rally point as read back: its position, its altitude frame, whole metres (int16), autocontinue 0."""
-    return replace(item, frame=_RALLY_FRAME.get(item.frame, item.frame), param1=0.0, param2=0.0, param3=0.0,
-                   param4=0.0, z=I16(item.z), current=0, autocontinue=0)
+    return replace(
+        item,
+        frame=_RALLY_FRAME.get(item.frame, item.frame),
+        param1=0.0,
+        param2=0.0,
+        param3=0.0,
+        param4=0.0,
+        z=I16(item.z),
+        current=0,
+        autocontinue=0,
+    )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -254,9 +272,7 @@ class ArduPilot:
         sent = (item.param1, item.param2, item.param3, item.param4)
         rule = _PARAMS.get(item.command)
         p = rule(sent) if rule is not None else tuple(0.0 if v is None else v for v in sent)
-        out = replace(
-            item, param1=p[0], param2=p[1], param3=p[2], param4=p[3], current=0, autocontinue=1
-        )
+        out = replace(item, param1=p[0], param2=p[1], param3=p[2], param4=p[3], current=0, autocontinue=1)
         # x/y are kept as the int32 the wire carried (raw in MAV_FRAME_MISSION), read back in frame 0
         x, y = item.wire_xy()
         if item.command in _LOCATED:

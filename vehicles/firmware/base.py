@@ -107,9 +107,7 @@ def differences(fw: Firmware, want: MissionItem, got: MissionItem) -> list[str]:
 def holds(fw: Firmware, want: Sequence[MissionItem], got: Sequence[MissionItem]) -> bool:
     """Whether a read-back mission `got` holds every item of `want` (item 0 aside where it is home)."""
     return all(
-        w.seq < len(got) and not differences(fw, w, got[w.seq])
-        for w in want
-        if not (fw.home_at_item0 and w.seq == 0)
+        w.seq < len(got) and not differences(fw, w, got[w.seq]) for w in want if not (fw.home_at_item0 and w.seq == 0)
     )
 
 

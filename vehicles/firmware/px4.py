@@ -216,12 +216,8 @@ class PX4:
     home_at_item0: bool = False
     seq_offset: int = 1
     partial_writes: bool = False
-    booting_states: frozenset[int] = frozenset(
-        {C.MAV_STATE_UNINIT, C.MAV_STATE_BOOT, C.MAV_STATE_CALIBRATING}
-    )
-    reason_wait: float = (
-        1.5  # its STATUSTEXT goes out with its telemetry, up to a second after the ACK
-    )
+    booting_states: frozenset[int] = frozenset({C.MAV_STATE_UNINIT, C.MAV_STATE_BOOT, C.MAV_STATE_CALIBRATING})
+    reason_wait: float = 1.5  # its STATUSTEXT goes out with its telemetry, up to a second after the ACK
     # its mission protocol's words (mavlink_mission.cpp); "Preflight Fail: …" at boot is no reason for a refusal
     mission_reasons: tuple[str, ...] = (
         "IGN MISSION",
@@ -252,10 +248,7 @@ class PX4:
 
     def on_wire(self, item: MissionItem) -> MissionItem:
         # PX4 keeps a NaN radius or time as it came and flies it so: "not set" goes as 0, as QGC sends it
-        p = [
-            0.0 if v is None or math.isnan(v) else v
-            for v in (item.param1, item.param2, item.param3)
-        ]
+        p = [0.0 if v is None or math.isnan(v) else v for v in (item.param1, item.param2, item.param3)]
         yaw = item.param4
         if yaw is None or math.isnan(yaw):
             yaw = None if item.command in _YAW else 0.0
@@ -270,14 +263,8 @@ class PX4:
         sent = (item.param1, item.param2, item.param3, item.param4)
         rule = _PARAMS.get(item.command)
         p = rule(sent) if rule is not None else (0.0, 0.0, 0.0, 0.0)
-        frame = (
-            C.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
-            if item.frame in _RELATIVE
-            else C.MAV_FRAME_GLOBAL_INT
-        )
-        return replace(
-            out, frame=frame, param1=p[0], param2=p[1], param3=p[2], param4=p[3], z=_f32(item.z)
-        )
+        frame = C.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT if item.frame in _RELATIVE else C.MAV_FRAME_GLOBAL_INT
+        return replace(out, frame=frame, param1=p[0], param2=p[1], param3=p[2], param4=p[3], z=_f32(item.z))
 
     def mode_name(self, kind: str, custom_mode: int) -> str:
         name = self.modes.get(custom_mode & 0xFFFF0000)

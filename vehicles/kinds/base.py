@@ -47,26 +47,40 @@ class VehicleKind(Protocol):
 
 C = mavlink
 # MAV_CMD_DO_DIGICAM_CONTROL: param5 = 1 takes a picture (ArduPilot keeps it in x as shooting_cmd)
-CAMERA = ServiceAction(
-    command=C.MAV_CMD_DO_DIGICAM_CONTROL, params=(0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0)
-)
+CAMERA = ServiceAction(command=C.MAV_CMD_DO_DIGICAM_CONTROL, params=(0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0))
 
 
 # MAV_CMD_DO_SET_RELAY: param1 relay instance, param2 setting (1 on, 0 off)
 def relay(instance: int) -> ServiceAction:
-    return ServiceAction(command=C.MAV_CMD_DO_SET_RELAY, params=(float(instance), 1.0, None, None),
-                         end_params=(float(instance), 0.0, None, None))
+    return ServiceAction(
+        command=C.MAV_CMD_DO_SET_RELAY,
+        params=(float(instance), 1.0, None, None),
+        end_params=(float(instance), 0.0, None, None),
+    )
 
 
-COMMON_COMMANDS = frozenset({
-    C.MAV_CMD_NAV_WAYPOINT, C.MAV_CMD_NAV_LOITER_UNLIM, C.MAV_CMD_NAV_LOITER_TIME,
-    C.MAV_CMD_NAV_RETURN_TO_LAUNCH, C.MAV_CMD_NAV_DELAY, C.MAV_CMD_CONDITION_DELAY,
-    C.MAV_CMD_DO_CHANGE_SPEED, C.MAV_CMD_DO_JUMP, C.MAV_CMD_DO_DIGICAM_CONTROL,
-    C.MAV_CMD_IMAGE_START_CAPTURE, C.MAV_CMD_DO_SET_RELAY, C.MAV_CMD_DO_SET_SERVO,
-    C.MAV_CMD_DO_SET_ACTUATOR,  # PX4's servo and relay (ArduPilot refuses it: UNSUPPORTED)
-})
+COMMON_COMMANDS = frozenset(
+    {
+        C.MAV_CMD_NAV_WAYPOINT,
+        C.MAV_CMD_NAV_LOITER_UNLIM,
+        C.MAV_CMD_NAV_LOITER_TIME,
+        C.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+        C.MAV_CMD_NAV_DELAY,
+        C.MAV_CMD_CONDITION_DELAY,
+        C.MAV_CMD_DO_CHANGE_SPEED,
+        C.MAV_CMD_DO_JUMP,
+        C.MAV_CMD_DO_DIGICAM_CONTROL,
+        C.MAV_CMD_IMAGE_START_CAPTURE,
+        C.MAV_CMD_DO_SET_RELAY,
+        C.MAV_CMD_DO_SET_SERVO,
+        C.MAV_CMD_DO_SET_ACTUATOR,  # PX4's servo and relay (ArduPilot refuses it: UNSUPPORTED)
+    }
+)
 
 DEFAULT_SERVICES = {
-    "cam_ir": CAMERA, "cam_eo": CAMERA, "camera": CAMERA,
-    "marker": relay(0), "theodolite": relay(1),
+    "cam_ir": CAMERA,
+    "cam_eo": CAMERA,
+    "camera": CAMERA,
+    "marker": relay(0),
+    "theodolite": relay(1),
 }

@@ -64,13 +64,19 @@ def _plan(cls) -> _Plan | None:
     wire = operator.attrgetter(*cls.ordered_fieldnames)
     order = operator.itemgetter(*cls.orders)
     single = len(cls.ordered_fieldnames) == 1
-    return _Plan(cls=cls, msgid=cls.id, crc_extra=cls.crc_extra, unpacker=cls.unpacker,
-                 wire_values=(lambda m: (wire(m),)) if single else wire,
-                 fields_from_wire=(lambda t: t) if single else order)
+    return _Plan(
+        cls=cls,
+        msgid=cls.id,
+        crc_extra=cls.crc_extra,
+        unpacker=cls.unpacker,
+        wire_values=(lambda m: (wire(m),)) if single else wire,
+        fields_from_wire=(lambda t: t) if single else order,
+    )
 
 
 _PLANS: Mapping[int, _Plan] = MappingProxyType(
-    {msgid: plan for msgid, cls in mavlink.mavlink_map.items() if (plan := _plan(cls)) is not None})
+    {msgid: plan for msgid, cls in mavlink.mavlink_map.items() if (plan := _plan(cls)) is not None}
+)
 _PLAN_OF_CLASS: Mapping[type, _Plan] = MappingProxyType({plan.cls: plan for plan in _PLANS.values()})
 
 
@@ -108,9 +114,22 @@ def pack_item(item: MissionItem, target_system: int, target_component: int, miss
     p1, p2, p3, p4 = item.param1, item.param2, item.param3, item.param4
     try:
         payload = _ITEM_INT.unpacker.pack(
-            _NAN if p1 is None else p1, _NAN if p2 is None else p2, _NAN if p3 is None else p3,
-            _NAN if p4 is None else p4, x, y, item.z, item.seq, item.command, target_system, target_component,
-            item.frame, item.current, item.autocontinue, mission_type)
+            _NAN if p1 is None else p1,
+            _NAN if p2 is None else p2,
+            _NAN if p3 is None else p3,
+            _NAN if p4 is None else p4,
+            x,
+            y,
+            item.z,
+            item.seq,
+            item.command,
+            target_system,
+            target_component,
+            item.frame,
+            item.current,
+            item.autocontinue,
+            mission_type,
+        )
     except (struct.error, OverflowError) as e:
         raise ValueError(f"item {item.seq} does not fit MISSION_ITEM_INT: {e}") from None
     return Prepacked(msgid=_ITEM_INT.msgid, payload=payload)
@@ -124,8 +143,9 @@ class _Capture:
         self.frames.append(bytes(buf))
 
 
-def _state_for(key: SigningKey | None, signing: SigningState | None, *, allow_unsigned: bool,
-               wall_time: float | None, link_id: int) -> SigningState | None:
+def _state_for(
+    key: SigningKey | None, signing: SigningState | None, *, allow_unsigned: bool, wall_time: float | None, link_id: int
+) -> SigningState | None:
     """The signing state given, or one for `key` alone (on a fixed wall time when one is given: tests)."""
     if signing is not None or key is None:
         return signing
@@ -140,8 +160,16 @@ class Encoder:
     it, then the 13-byte signature with a timestamp from the signing state's clock.
     """
 
-    def __init__(self, *, sysid: int = GCS_SYSID, compid: int = GCS_COMPID, key: SigningKey | None = None,
-                 wall_time: float | None = None, link_id: int = 0, signing: SigningState | None = None) -> None:
+    def __init__(
+        self,
+        *,
+        sysid: int = GCS_SYSID,
+        compid: int = GCS_COMPID,
+        key: SigningKey | None = None,
+        wall_time: float | None = None,
+        link_id: int = 0,
+        signing: SigningState | None = None,
+    ) -> None:
         self._out = _Capture()
         self._mav = mavlink.MAVLink(self._out, srcSystem=sysid, srcComponent=compid)
         state = _state_for(key, signing, allow_unsigned=False, wall_time=wall_time, link_id=link_id)
@@ -171,8 +199,17 @@ class Encoder:
         mav = self._mav
         seq = mav.seq
         mav.seq = (seq + 1) & 0xFF
-        head = _HEADER.pack(_V2, len(payload), 0 if signing is None else IFLAG_SIGNED, 0, seq, mav.srcSystem,
-                            mav.srcComponent, plan.msgid & 0xFFFF, plan.msgid >> 16)
+        head = _HEADER.pack(
+            _V2,
+            len(payload),
+            0 if signing is None else IFLAG_SIGNED,
+            0,
+            seq,
+            mav.srcSystem,
+            mav.srcComponent,
+            plan.msgid & 0xFFFF,
+            plan.msgid >> 16,
+        )
         body = head[1:] + payload
         frame = head[:1] + body + _CRC.pack(crc16(body, plan.crc_extra))
         return frame if signing is None else signing.sign(frame)
@@ -204,8 +241,14 @@ class Decoder:
     A datagram transport can share one decoder between all its peers (no state spans datagrams).
     """
 
-    def __init__(self, *, key: SigningKey | None = None, allow_unsigned: bool = False,
-                 wall_time: float | None = None, signing: SigningState | None = None) -> None:
+    def __init__(
+        self,
+        *,
+        key: SigningKey | None = None,
+        allow_unsigned: bool = False,
+        wall_time: float | None = None,
+        signing: SigningState | None = None,
+    ) -> None:
         self._mav = mavlink.MAVLink(_Capture(), srcSystem=GCS_SYSID, srcComponent=GCS_COMPID)
         self._mav.robust_parsing = True
         self._signing = _state_for(key, signing, allow_unsigned=allow_unsigned, wall_time=wall_time, link_id=0)
@@ -249,8 +292,9 @@ class Decoder:
                 continue
             frame = bytes(msg.get_msgbuf())
             signed = frame[0] == _V2 and frame[2] & IFLAG_SIGNED
-            if (signed or self._strict) and not self._admit(frame, signed, msg.get_srcSystem(),
-                                                            msg.get_srcComponent(), peer):
+            if (signed or self._strict) and not self._admit(
+                frame, signed, msg.get_srcSystem(), msg.get_srcComponent(), peer
+            ):
                 continue
             msg._signed = bool(signed) and self._verifying
             self.stats.frames += 1
@@ -295,16 +339,22 @@ class Decoder:
                 break
             frame = data if (pos == 0 and end == n) else data[pos:end]  # one frame a datagram: no copy
             crc = frame[10 + mlen] | frame[11 + mlen] << 8
-            if crc16(frame[1:10 + mlen], plan.crc_extra) != crc:
+            if crc16(frame[1 : 10 + mlen], plan.crc_extra) != crc:
                 break
             pos = end
             if (flags or strict) and not self._admit(frame, flags, frame[5], frame[6], peer):
                 continue
-            payload = frame[10:10 + mlen]
+            payload = frame[10 : 10 + mlen]
             msg = plan.cls(*plan.fields_from_wire(plan.unpacker.unpack(payload + bytes(plan.unpacker.size - mlen))))
             h = msg._header  # the constructor's, with the message id: fill in the rest as decode() would
             h.incompat_flags, h.compat_flags, h.mlen, h.seq, h.srcSystem, h.srcComponent = (
-                flags, frame[3], mlen, frame[4], frame[5], frame[6])
+                flags,
+                frame[3],
+                mlen,
+                frame[4],
+                frame[5],
+                frame[6],
+            )
             msg._msgbuf = bytearray(frame)
             msg._payload = payload
             msg._crc = crc

@@ -21,8 +21,21 @@ from vehicles.link.protocol import (
 
 # ArduPilot's ("PreArm: …", "Flight mode change failed") and PX4's ("Arming denied: …", "Preflight Fail: …",
 # "Mission start denied! …", "Switching to Mission is currently not possible") words for a refusal
-_REASON_PREFIXES = ("Arm", "PreArm", "Disarm", "Mode", "Flight mode", "No Mission", "Preflight", "Mission start",
-                    "Mission rejected", "Switching to", "Takeoff denied", "Command denied", "Not possible")
+_REASON_PREFIXES = (
+    "Arm",
+    "PreArm",
+    "Disarm",
+    "Mode",
+    "Flight mode",
+    "No Mission",
+    "Preflight",
+    "Mission start",
+    "Mission rejected",
+    "Switching to",
+    "Takeoff denied",
+    "Command denied",
+    "Not possible",
+)
 _ARM_FORCE_MAGIC = 21196  # ArduPilot's "force" value for param2 of COMPONENT_ARM_DISARM
 
 
@@ -48,9 +61,16 @@ class Command:
     """One COMMAND_LONG, resent with a rising `confirmation` until its COMMAND_ACK comes; a refusal waits
     `item_timeout` for the vehicle's reason."""
 
-    def __init__(self, command: int, params: Sequence[float] = (), *, target: Target,
-                 timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS, name: str | None = None,
-                 reason_wait: float = 0.0) -> None:
+    def __init__(
+        self,
+        command: int,
+        params: Sequence[float] = (),
+        *,
+        target: Target,
+        timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
+        name: str | None = None,
+        reason_wait: float = 0.0,
+    ) -> None:
         """`reason_wait`: seconds a refusal waits for the STATUSTEXT explaining it, if longer than the item
         time-out (PX4's comes with its telemetry, after the ack)."""
         if len(params) > 7:
@@ -67,8 +87,9 @@ class Command:
         self._retry = Retrier(retries=timeouts.retries)
 
     def _msg(self):
-        return mavlink.MAVLink_command_long_message(self.target.system, self.target.component,
-                                                    self.command, self._confirmation, *self.params)
+        return mavlink.MAVLink_command_long_message(
+            self.target.system, self.target.component, self.command, self._confirmation, *self.params
+        )
 
     def start(self, now: float) -> Step:
         self._retry.arm(now, self.timeouts.ack_timeout)
@@ -99,8 +120,17 @@ class Command:
         self.finished = True
         name = self._refused.result
         why = f" ({self.reason})" if self.reason else ""
-        return Step(events=(Failed(op=self.name, kind="rejected", result=name, reason=self.reason,
-                                   message=f"vehicle {self.target.system} refused {self.name}: {name}{why}"),))
+        return Step(
+            events=(
+                Failed(
+                    op=self.name,
+                    kind="rejected",
+                    result=name,
+                    reason=self.reason,
+                    message=f"vehicle {self.target.system} refused {self.name}: {name}{why}",
+                ),
+            )
+        )
 
     def tick(self, now: float) -> Step:
         if self._refused is not None and not self.finished:
@@ -109,9 +139,16 @@ class Command:
             return NOTHING
         if not self._retry.spend():
             self.finished = True
-            return Step(events=(Failed(op=self.name, kind="timeout",
-                                       message=f"vehicle {self.target.system}: no COMMAND_ACK to "
-                                               f"{self.name} ({self._retry.retries} retries)"),))
+            return Step(
+                events=(
+                    Failed(
+                        op=self.name,
+                        kind="timeout",
+                        message=f"vehicle {self.target.system}: no COMMAND_ACK to "
+                        f"{self.name} ({self._retry.retries} retries)",
+                    ),
+                )
+            )
         self._confirmation = min(self._confirmation + 1, 255)
         self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
         return Step(send=(self._msg(),))
@@ -120,11 +157,14 @@ class Command:
 class Arm:
     """Arm or disarm; a refusal is retried until `arm_timeout`, then reported with its reason."""
 
-    _RETRYABLE = frozenset(enum_name("MAV_RESULT", r) for r in (
-        mavlink.MAV_RESULT_FAILED, mavlink.MAV_RESULT_TEMPORARILY_REJECTED, mavlink.MAV_RESULT_DENIED))
+    _RETRYABLE = frozenset(
+        enum_name("MAV_RESULT", r)
+        for r in (mavlink.MAV_RESULT_FAILED, mavlink.MAV_RESULT_TEMPORARILY_REJECTED, mavlink.MAV_RESULT_DENIED)
+    )
 
-    def __init__(self, arm: bool = True, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
-                 force: bool = False) -> None:
+    def __init__(
+        self, arm: bool = True, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS, force: bool = False
+    ) -> None:
         self.arm, self.target, self.timeouts = arm, target, timeouts
         self.name = "arm" if arm else "disarm"
         self._params = (1.0 if arm else 0.0, float(_ARM_FORCE_MAGIC) if force else 0.0)
@@ -138,8 +178,13 @@ class Arm:
     def _attempt(self, now: float) -> Step:
         self.attempts += 1
         self._next_attempt = None
-        self._inner = Command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, self._params, target=self.target,
-                              timeouts=self.timeouts, name=self.name)
+        self._inner = Command(
+            mavlink.MAV_CMD_COMPONENT_ARM_DISARM,
+            self._params,
+            target=self.target,
+            timeouts=self.timeouts,
+            name=self.name,
+        )
         self._inner.reason = self.reason
         return self._inner.start(now)
 
@@ -155,10 +200,14 @@ class Arm:
                 self._next_attempt = now + self.timeouts.arm_retry_interval
                 continue
             if isinstance(ev, Failed) and ev.kind == "rejected":
-                ev = Failed(op=self.name, kind=ev.kind, result=ev.result, reason=self.reason,
-                            message=f"vehicle {self.target.system} refused to {self.name} after "
-                                    f"{self.attempts} attempts: {ev.result}"
-                                    + (f" ({self.reason})" if self.reason else ""))
+                ev = Failed(
+                    op=self.name,
+                    kind=ev.kind,
+                    result=ev.result,
+                    reason=self.reason,
+                    message=f"vehicle {self.target.system} refused to {self.name} after "
+                    f"{self.attempts} attempts: {ev.result}" + (f" ({self.reason})" if self.reason else ""),
+                )
             self.finished = True
             out.append(ev)
         return Step(send=step.send, events=tuple(out))
@@ -193,9 +242,17 @@ class SetMode:
 
     name = "set_mode"
 
-    def __init__(self, custom_mode: int, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
-                 label: str | None = None, mode_name: Callable[[int], str] = str,
-                 params: tuple[float, float, float] | None = None, reason_wait: float = 0.0) -> None:
+    def __init__(
+        self,
+        custom_mode: int,
+        *,
+        target: Target,
+        timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
+        label: str | None = None,
+        mode_name: Callable[[int], str] = str,
+        params: tuple[float, float, float] | None = None,
+        reason_wait: float = 0.0,
+    ) -> None:
         self.custom_mode, self.target, self.timeouts = custom_mode, target, timeouts
         self.reason_wait = max(timeouts.item_timeout, reason_wait)
         # DO_SET_MODE's param1..3: ArduPilot takes custom_mode whole in param2, PX4 its main and sub mode
@@ -211,9 +268,12 @@ class SetMode:
     def _msgs(self) -> tuple:
         flag = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         t = self.target
-        return (mavlink.MAVLink_set_mode_message(t.system, flag, self.custom_mode),
-                mavlink.MAVLink_command_long_message(t.system, t.component, mavlink.MAV_CMD_DO_SET_MODE, 0,
-                                                     *self.params, 0, 0, 0, 0))
+        return (
+            mavlink.MAVLink_set_mode_message(t.system, flag, self.custom_mode),
+            mavlink.MAVLink_command_long_message(
+                t.system, t.component, mavlink.MAV_CMD_DO_SET_MODE, 0, *self.params, 0, 0, 0, 0
+            ),
+        )
 
     def start(self, now: float) -> Step:
         self._retry.arm(now, self.timeouts.ack_timeout)
@@ -231,8 +291,12 @@ class SetMode:
             if msg.custom_mode == self.custom_mode:
                 self.finished = True
                 return Step(events=(Done(op=self.name, value=self.label),))
-        elif (kind == "COMMAND_ACK" and msg.command == mavlink.MAV_CMD_DO_SET_MODE and self._refused is None
-              and msg.result in _MODE_REFUSED):
+        elif (
+            kind == "COMMAND_ACK"
+            and msg.command == mavlink.MAV_CMD_DO_SET_MODE
+            and self._refused is None
+            and msg.result in _MODE_REFUSED
+        ):
             self._refused = _Refusal(result=enum_name("MAV_RESULT", msg.result), until=now + self.reason_wait)
         if self._refused is not None and self.reason:
             return self._refusal()
@@ -242,9 +306,17 @@ class SetMode:
         self.finished = True
         name = self._refused.result
         why = f" ({self.reason})" if self.reason else ""
-        return Step(events=(Failed(op=self.name, kind="rejected", result=name, reason=self.reason,
-                                   message=f"vehicle {self.target.system} refused mode {self.label}: "
-                                           f"{name}{why}"),))
+        return Step(
+            events=(
+                Failed(
+                    op=self.name,
+                    kind="rejected",
+                    result=name,
+                    reason=self.reason,
+                    message=f"vehicle {self.target.system} refused mode {self.label}: {name}{why}",
+                ),
+            )
+        )
 
     def tick(self, now: float) -> Step:
         if self._refused is not None and not self.finished:
@@ -255,9 +327,16 @@ class SetMode:
             self.finished = True
             still = f" (still in mode {self.mode_name(self.seen_mode)})" if self.seen_mode is not None else ""
             still += f": {self.reason}" if self.reason else ""
-            return Step(events=(Failed(op=self.name, kind="timeout", reason=self.reason,
-                                       message=f"vehicle {self.target.system} did not switch to mode "
-                                               f"{self.label}{still}"),))
+            return Step(
+                events=(
+                    Failed(
+                        op=self.name,
+                        kind="timeout",
+                        reason=self.reason,
+                        message=f"vehicle {self.target.system} did not switch to mode {self.label}{still}",
+                    ),
+                )
+            )
         self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
         return Step(send=self._msgs())
 
@@ -268,8 +347,15 @@ class SetCurrent:
 
     name = "set_current"
 
-    def __init__(self, seq: int, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
-                 offset: int = 0, before: int | None = None) -> None:
+    def __init__(
+        self,
+        seq: int,
+        *,
+        target: Target,
+        timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
+        offset: int = 0,
+        before: int | None = None,
+    ) -> None:
         """`seq` is the plan's number; the vehicle's is `seq - offset` (its MISSION_CURRENT arrives renumbered
         by the link, in the plan's numbers). `before`: the current item when asked; from below, a
         MISSION_CURRENT past `seq` is done too (PX4 runs a DO item at once and shows the one after it)."""
@@ -282,12 +368,12 @@ class SetCurrent:
 
     def _command(self):
         t = self.target
-        return mavlink.MAVLink_command_long_message(t.system, t.component, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT,
-                                                    0, self.wire_seq, 0, 0, 0, 0, 0, 0)
+        return mavlink.MAVLink_command_long_message(
+            t.system, t.component, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, 0, self.wire_seq, 0, 0, 0, 0, 0, 0
+        )
 
     def _legacy(self):
-        return mavlink.MAVLink_mission_set_current_message(self.target.system, self.target.component,
-                                                           self.wire_seq)
+        return mavlink.MAVLink_mission_set_current_message(self.target.system, self.target.component, self.wire_seq)
 
     def start(self, now: float) -> Step:
         self._retry.arm(now, self.timeouts.ack_timeout)
@@ -309,9 +395,16 @@ class SetCurrent:
             if msg.result in (mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_FAILED):
                 self.finished = True
                 name = enum_name("MAV_RESULT", msg.result)
-                return Step(events=(Failed(op=self.name, kind="rejected", result=name,
-                                           message=f"vehicle {self.target.system} refused current item "
-                                                   f"{self.seq}: {name}"),))
+                return Step(
+                    events=(
+                        Failed(
+                            op=self.name,
+                            kind="rejected",
+                            result=name,
+                            message=f"vehicle {self.target.system} refused current item {self.seq}: {name}",
+                        ),
+                    )
+                )
         return NOTHING
 
     def tick(self, now: float) -> Step:
@@ -319,9 +412,15 @@ class SetCurrent:
             return NOTHING
         if not self._retry.spend():
             self.finished = True
-            return Step(events=(Failed(op=self.name, kind="timeout",
-                                       message=f"vehicle {self.target.system}: MISSION_CURRENT never "
-                                               f"showed item {self.seq}"),))
+            return Step(
+                events=(
+                    Failed(
+                        op=self.name,
+                        kind="timeout",
+                        message=f"vehicle {self.target.system}: MISSION_CURRENT never showed item {self.seq}",
+                    ),
+                )
+            )
         self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
         if not self.legacy:
             # No answer to the command: an older autopilot may only know the legacy message.

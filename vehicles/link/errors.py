@@ -10,8 +10,7 @@ class LinkError(ElaiaError):
 
     title = "link error"
 
-    def __init__(self, message: str, *, origin: str = "", sysid: int | None = None,
-                 result: str | None = None) -> None:
+    def __init__(self, message: str, *, origin: str = "", sysid: int | None = None, result: str | None = None) -> None:
         self.origin = origin  # the operation, e.g. "upload", "arm", "open udpin://..."
         self.sysid = sysid
         self.result = result

@@ -1,9 +1,9 @@
 """The `Link` facade: one transport, the GCS identity, the vehicle registry and protocol operations.
 
-    async with open_link("udpin://127.0.0.1:14550") as link:
-        await link.wait_vehicle(1, timeout=10)
-        await link.upload(1, items, progress=print)
-        await link.verify(1, items)
+async with open_link("udpin://127.0.0.1:14550") as link:
+    await link.wait_vehicle(1, timeout=10)
+    await link.upload(1, items, progress=print)
+    await link.verify(1, items)
 """
 
 from __future__ import annotations
@@ -96,8 +96,10 @@ class PeerConflict:
 
     def describe(self) -> str:
         others = f" (and {self.addresses - 1} other address(es) before it)" if self.addresses > 1 else ""
-        return (f"vehicle {self.sysid}: {_addr(self.claimant)}{others} claims its sysid; the vehicle is bound "
-                f"to {_addr(self.bound)}: {self.frames} frame(s) ignored, no reply goes there")
+        return (
+            f"vehicle {self.sysid}: {_addr(self.claimant)}{others} claims its sysid; the vehicle is bound "
+            f"to {_addr(self.bound)}: {self.frames} frame(s) ignored, no reply goes there"
+        )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -141,20 +143,32 @@ class _Running:
 class Link:
     """A MAVLink link to any number of vehicles, routed by sysid; see `open_link`."""
 
-    def __init__(self, transport_factory: Callable[..., Any], *, timeouts: ProtocolTimeouts | None = None,
-                 signing_key: SigningKey | None = None, allow_unsigned: bool = False,
-                 signing: SigningState | None = None,
-                 tlog: str | None = None, sysid: int = GCS_SYSID, compid: int = GCS_COMPID,
-                 heartbeat_interval: float | None = 1.0, wall_clock: Callable[[], float] = time.time,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        transport_factory: Callable[..., Any],
+        *,
+        timeouts: ProtocolTimeouts | None = None,
+        signing_key: SigningKey | None = None,
+        allow_unsigned: bool = False,
+        signing: SigningState | None = None,
+        tlog: str | None = None,
+        sysid: int = GCS_SYSID,
+        compid: int = GCS_COMPID,
+        heartbeat_interval: float | None = 1.0,
+        wall_clock: Callable[[], float] = time.time,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         """`signing`: a signing state shared with other links (one stream table for all: a frame replayed
         onto another link is refused too); else one is made for `signing_key` (None: no signing)."""
         self._transport_factory = transport_factory
         self.timeouts = timeouts or ProtocolTimeouts()
         self.sysid, self.compid = sysid, compid
         self._wall, self._clock = wall_clock, clock  # wall time for tlog/signing stamps, monotonic for timeouts
-        self.signing = signing if signing is not None else SigningState(
-            signing_key, allow_unsigned=allow_unsigned, wall_clock=wall_clock)
+        self.signing = (
+            signing
+            if signing is not None
+            else SigningState(signing_key, allow_unsigned=allow_unsigned, wall_clock=wall_clock)
+        )
         self._key = self.signing.key
         self._encoder = Encoder(sysid=sysid, compid=compid, signing=self.signing)
         # One decoder for every peer: a datagram holds whole frames and the signing streams live in the
@@ -271,8 +285,14 @@ class Link:
         return tuple(self._conflict(s, c) for s, c in sorted(self._claims.items()))
 
     def _conflict(self, sysid: int, claim: _Claim) -> PeerConflict:
-        return PeerConflict(sysid=sysid, bound=self._peer_of[sysid], claimant=claim.claimant, time=claim.first,
-                            frames=claim.frames, addresses=claim.addresses)
+        return PeerConflict(
+            sysid=sysid,
+            bound=self._peer_of[sysid],
+            claimant=claim.claimant,
+            time=claim.first,
+            frames=claim.frames,
+            addresses=claim.addresses,
+        )
 
     def accept_peer(self, sysid: int, peer: Hashable | None = None) -> PeerMoved | None:
         """The operator's decision: vehicle `sysid` is now at `peer` (default: the address claiming it)."""
@@ -300,12 +320,12 @@ class Link:
     def _claimed(self, msg, sysid: int, peer: Hashable, now: float) -> bool:
         """A frame of a bound vehicle from another address: True if it moves the vehicle there."""
         quiet = now - self._heard_at.get(sysid, now)
-        if (msg._signed and quiet >= REBIND_QUIET and msg.get_type() == "HEARTBEAT"
-                and msg.type != mavlink.MAV_TYPE_GCS):
+        if msg._signed and quiet >= REBIND_QUIET and msg.get_type() == "HEARTBEAT" and msg.type != mavlink.MAV_TYPE_GCS:
             # Only a key holder can sign, and the shared stream table refuses replays from any address:
             # this is the vehicle itself, back from a reboot on a new source port.
-            self._bind(sysid, peer, now, why=f"a signed heartbeat; {_addr(self._peer_of[sysid])} silent for "
-                                             f"{quiet:.1f} s")
+            self._bind(
+                sysid, peer, now, why=f"a signed heartbeat; {_addr(self._peer_of[sysid])} silent for {quiet:.1f} s"
+            )
             return True
         claim = self._claims.get(sysid)
         if claim is None:
@@ -329,8 +349,11 @@ class Link:
         if self._tlog is not None:
             self._tlog.write(bytes(msg.get_msgbuf()), self._wall())
         sysid = msg.get_srcSystem()
-        if sysid == self.sysid or getattr(msg, "target_system", 0) not in (0, self.sysid) \
-                or getattr(msg, "target_component", 0) not in (0, self.compid):
+        if (
+            sysid == self.sysid
+            or getattr(msg, "target_system", 0) not in (0, self.sysid)
+            or getattr(msg, "target_component", 0) not in (0, self.compid)
+        ):
             return
         bound = self._peer_of.get(sysid)
         if bound == peer:
@@ -390,22 +413,31 @@ class Link:
             if why is Rejection.UNSIGNED:
                 return UnsignedFrames(
                     f"unsigned frames from vehicle {sysid} on a signed link: {count.frames} refused{frm} (this "
-                    f"GCS signs with its key; the vehicle has none, or signing is off on it)", origin="signing",
-                    sysid=sysid)
+                    f"GCS signs with its key; the vehicle has none, or signing is off on it)",
+                    origin="signing",
+                    sysid=sysid,
+                )
             if why is Rejection.BAD_SIGNATURE:
                 what = "failed the MAVLink 2 signature check (is the signing key the vehicle's?)"
             elif why is Rejection.REPLAY:
                 what = "were replays (no newer than the last frame of their stream, from any address)"
             else:
-                what = ("were a new stream more than a minute behind our clock (replays, or a vehicle whose "
-                        "clock is behind)")
-            return SignatureRejected(f"signature rejected: {count.frames} frame(s) of vehicle {sysid}{frm} {what}",
-                                     origin="signing", sysid=sysid)
+                what = (
+                    "were a new stream more than a minute behind our clock (replays, or a vehicle whose "
+                    "clock is behind)"
+                )
+            return SignatureRejected(
+                f"signature rejected: {count.frames} frame(s) of vehicle {sysid}{frm} {what}",
+                origin="signing",
+                sysid=sysid,
+            )
         if not self.signed and sysid in self.signing.signed_sysids:
             return UnsignedFrames(
                 f"unsigned frames to a signed vehicle: vehicle {sysid} signs its frames (MAVLink 2 signing) and "
                 "this GCS has no key, so it ignores ours; give --signing-key FILE or set ELAIA_SIGNING_KEY",
-                origin="signing", sysid=sysid)
+                origin="signing",
+                sysid=sysid,
+            )
         return None
 
     def _refused_total(self, sysid: int) -> int:
@@ -457,14 +489,16 @@ class Link:
             for run in list(self._running):
                 if gone and not run.future.done():
                     why = f": {self.transport.error}" if self.transport.error else ""
-                    run.future.set_exception(LinkClosed(f"{self.transport.url} was closed{why}",
-                                                        origin=run.op.name, sysid=run.sysid))
+                    run.future.set_exception(
+                        LinkClosed(f"{self.transport.url} was closed{why}", origin=run.op.name, sysid=run.sysid)
+                    )
                 elif not gone:
                     self._apply(run, run.op.tick(now))
 
     async def _heartbeats(self) -> None:
-        msg = mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID,
-                                                0, 0, mavlink.MAV_STATE_ACTIVE, 3)
+        msg = mavlink.MAVLink_heartbeat_message(
+            mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3
+        )
         while True:
             self.send(msg)
             now = self.now()
@@ -503,8 +537,9 @@ class Link:
             raise VehicleNotFound(f"no heartbeat from vehicle {sysid} on {self.url}", origin="target", sysid=sysid)
         return Target(system=sysid, component=state.compid)
 
-    async def run(self, sysid: int, op: Operation, *, progress: ProgressCallback | None = None,
-                  lock: str = "mission") -> Any:
+    async def run(
+        self, sysid: int, op: Operation, *, progress: ProgressCallback | None = None, lock: str = "mission"
+    ) -> Any:
         """Run one operation to its end; mission operations on one vehicle run one at a time."""
         key = (sysid, lock)
         async with self._locks.setdefault(key, asyncio.Lock()):
@@ -521,8 +556,9 @@ class Link:
         if isinstance(result, Failed):
             if result.kind == "timeout" and (problem := self.signing_problem(sysid, since=refused)) is not None:
                 # "no MISSION_REQUEST" is what it looks like; signing is why: say so
-                raise type(problem)(f"{problem} ({result.message})", origin=result.op, sysid=sysid,
-                                    result=result.result)
+                raise type(problem)(
+                    f"{problem} ({result.message})", origin=result.op, sysid=sysid, result=result.result
+                )
             _raise_for(result, sysid)
         return result
 
@@ -534,10 +570,16 @@ class Link:
             if left <= 0:
                 problem = self.signing_problem(sysid)
                 if problem is not None:
-                    raise type(problem)(f"{problem}; nothing else heard from it on {self.url} within "
-                                        f"{timeout:g} s", origin="wait_vehicle", sysid=sysid)
-                raise VehicleNotFound(f"no heartbeat from vehicle {sysid} on {self.url} "
-                                      f"within {timeout:g} s", origin="wait_vehicle", sysid=sysid)
+                    raise type(problem)(
+                        f"{problem}; nothing else heard from it on {self.url} within {timeout:g} s",
+                        origin="wait_vehicle",
+                        sysid=sysid,
+                    )
+                raise VehicleNotFound(
+                    f"no heartbeat from vehicle {sysid} on {self.url} within {timeout:g} s",
+                    origin="wait_vehicle",
+                    sysid=sysid,
+                )
             self._changed.clear()
             with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(self._changed.wait(), left)
@@ -593,9 +635,7 @@ class Link:
         A vehicle that is still booting is waited for, and its NO_SPACE "Only 0 items are supported"
         (ArduPilot's answer until its mission store is up) retried for up to `boot_wait` seconds.
         """
-        return await self._send_items(
-            sysid, items, progress, mission_type, partial=False, boot_wait=boot_wait
-        )
+        return await self._send_items(sysid, items, progress, mission_type, partial=False, boot_wait=boot_wait)
 
     async def write_partial(
         self,
@@ -607,9 +647,7 @@ class Link:
         boot_wait: float = BOOT_WAIT,
     ) -> proto.TransferStats:
         """Replace items first..last of the vehicle's mission (MISSION_WRITE_PARTIAL_LIST)."""
-        return await self._send_items(
-            sysid, items, progress, mission_type, partial=True, boot_wait=boot_wait
-        )
+        return await self._send_items(sysid, items, progress, mission_type, partial=True, boot_wait=boot_wait)
 
     async def _send_items(
         self,
@@ -625,16 +663,23 @@ class Link:
         await self.wait_ready(sysid, timeout=max(boot_wait, 0.1))
         fw = self.firmware(sysid)
         if partial and not fw.partial_writes:
-            raise LinkError(f"vehicle {sysid} ({fw.name}) takes no partial mission writes: upload it whole",
-                            origin="upload", sysid=sysid)
+            raise LinkError(
+                f"vehicle {sysid} ({fw.name}) takes no partial mission writes: upload it whole",
+                origin="upload",
+                sysid=sysid,
+            )
         if mission_type == mavlink.MAV_MISSION_TYPE_MISSION:
             for it in items:
                 why = fw.refusal(it) if it.seq >= fw.seq_offset else None
                 if why is not None:
                     serves = f", serves {it.ref}" if it.ref else ""
-                    raise MissionRejected(f"vehicle {sysid} would refuse item {it.seq} ({it.command_name}"
-                                          f"{serves}): {why}; nothing was sent, it keeps its mission",
-                                          origin="upload", sysid=sysid, result="MAV_MISSION_UNSUPPORTED")
+                    raise MissionRejected(
+                        f"vehicle {sysid} would refuse item {it.seq} ({it.command_name}"
+                        f"{serves}): {why}; nothing was sent, it keeps its mission",
+                        origin="upload",
+                        sysid=sysid,
+                        result="MAV_MISSION_UNSUPPORTED",
+                    )
             items = _to_vehicle(items, fw.seq_offset)
         while True:
             fw = self.firmware(sysid)
@@ -663,17 +708,20 @@ class Link:
         except ValueError as e:
             raise LinkError(f"vehicle {sysid}: cannot {origin}: {e}", origin=origin, sysid=sysid) from None
 
-    async def download(self, sysid: int, *, progress: ProgressCallback | None = None,
-                       mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> tuple[MissionItem, ...]:
+    async def download(
+        self,
+        sysid: int,
+        *,
+        progress: ProgressCallback | None = None,
+        mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
+    ) -> tuple[MissionItem, ...]:
         """Read the vehicle's mission back."""
         op = proto.Download(target=self.target(sysid), timeouts=self.timeouts, mission_type=mission_type)
         got = await self.run(sysid, op, progress=progress)
         off = self.firmware(sysid).seq_offset if mission_type == mavlink.MAV_MISSION_TYPE_MISSION else 0
         return tuple(it.with_seq(it.seq + off) for it in got) if off else got
 
-    def mismatch(
-        self, sysid: int, items: Sequence[MissionItem], got: Sequence[MissionItem]
-    ) -> str | None:
+    def mismatch(self, sysid: int, items: Sequence[MissionItem], got: Sequence[MissionItem]) -> str | None:
         """Why a read-back mission `got` is not `items` as the vehicle's firmware keeps them; None if it is."""
         fw = self.firmware(sysid)
         if items and items[0].mission_type == mavlink.MAV_MISSION_TYPE_MISSION and fw.seq_offset:
@@ -681,11 +729,7 @@ class Link:
         if len(got) != len(items):
             return f"vehicle {sysid} holds {len(got)} items, {len(items)} were uploaded"
         for want, have in zip(items, got, strict=True):
-            if (
-                fw.home_at_item0
-                and want.seq == 0
-                and want.mission_type == mavlink.MAV_MISSION_TYPE_MISSION
-            ):
+            if fw.home_at_item0 and want.seq == 0 and want.mission_type == mavlink.MAV_MISSION_TYPE_MISSION:
                 continue  # the vehicle's home
             diff = differences(fw, want, have)
             if diff:
@@ -711,29 +755,43 @@ class Link:
 
     async def clear(self, sysid: int, *, mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> None:
         """Delete the vehicle's mission (MISSION_CLEAR_ALL)."""
-        await self.run(sysid, proto.Clear(target=self.target(sysid), timeouts=self.timeouts,
-                                          mission_type=mission_type))
+        await self.run(sysid, proto.Clear(target=self.target(sysid), timeouts=self.timeouts, mission_type=mission_type))
 
     async def command(self, sysid: int, command: int, *params: float) -> str:
         """Send a COMMAND_LONG and wait for its ACCEPTED ack; CommandRejected/TransferTimeout otherwise."""
-        return await self.run(sysid, cmd.Command(command, params, target=self.target(sysid), timeouts=self.timeouts,
-                                                 reason_wait=self.firmware(sysid).reason_wait), lock="command")
+        return await self.run(
+            sysid,
+            cmd.Command(
+                command,
+                params,
+                target=self.target(sysid),
+                timeouts=self.timeouts,
+                reason_wait=self.firmware(sysid).reason_wait,
+            ),
+            lock="command",
+        )
 
     async def set_current(self, sysid: int, seq: int) -> None:
         """Make `seq` (the plan's number) the current mission item, confirmed by MISSION_CURRENT."""
         state = self.registry.get(sysid)
-        await self.run(sysid, cmd.SetCurrent(seq, target=self.target(sysid), timeouts=self.timeouts,
-                                             offset=self.firmware(sysid).seq_offset,
-                                             before=state.current_seq if state is not None else None),
-                       lock="command")
+        await self.run(
+            sysid,
+            cmd.SetCurrent(
+                seq,
+                target=self.target(sysid),
+                timeouts=self.timeouts,
+                offset=self.firmware(sysid).seq_offset,
+                before=state.current_seq if state is not None else None,
+            ),
+            lock="command",
+        )
 
     async def jump(self, sysid: int, seq: int) -> None:
         """Make `seq` (the plan's number) current, acknowledged: MAV_CMD_DO_SET_MISSION_CURRENT, falling back
         to MISSION_SET_CURRENT where that command is unsupported. Past a hold the next item is often a DO
         command (camera, relay) the autopilot runs at once, so MISSION_CURRENT may never show it."""
         try:
-            await self.command(sysid, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT,
-                               seq - self.firmware(sysid).seq_offset, 0)
+            await self.command(sysid, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, seq - self.firmware(sysid).seq_offset, 0)
         except CommandRejected as e:
             if e.result != "MAV_RESULT_UNSUPPORTED":
                 raise
@@ -778,12 +836,24 @@ class Link:
         else:
             number, label = fw.mode_number(kind, mode), mode.upper()
             if number is None:
-                raise CommandRejected(f"vehicle {sysid} ({state.kind}, {state.autopilot_name}) has no mode {mode!r}",
-                                      origin="set_mode", sysid=sysid)
-        await self.run(sysid, cmd.SetMode(number, target=target, timeouts=self.timeouts, label=label,
-                                          mode_name=name_of, params=fw.set_mode_params(number),
-                                          reason_wait=fw.reason_wait),
-                       lock="command")
+                raise CommandRejected(
+                    f"vehicle {sysid} ({state.kind}, {state.autopilot_name}) has no mode {mode!r}",
+                    origin="set_mode",
+                    sysid=sysid,
+                )
+        await self.run(
+            sysid,
+            cmd.SetMode(
+                number,
+                target=target,
+                timeouts=self.timeouts,
+                label=label,
+                mode_name=name_of,
+                params=fw.set_mode_params(number),
+                reason_wait=fw.reason_wait,
+            ),
+            lock="command",
+        )
 
 
 def _to_vehicle(items: Sequence[MissionItem], offset: int) -> Sequence[MissionItem]:
@@ -792,14 +862,32 @@ def _to_vehicle(items: Sequence[MissionItem], offset: int) -> Sequence[MissionIt
 
 
 @contextlib.asynccontextmanager
-async def open_link(url: str, *, timeouts: ProtocolTimeouts | None = None, signing_key: SigningKey | None = None,
-                    allow_unsigned: bool = False, signing: SigningState | None = None, tlog: str | None = None,
-                    sysid: int = GCS_SYSID, compid: int = GCS_COMPID, heartbeat_interval: float | None = 1.0,
-                    wall_clock: Callable[[], float] = time.time) -> AsyncIterator[Link]:
+async def open_link(
+    url: str,
+    *,
+    timeouts: ProtocolTimeouts | None = None,
+    signing_key: SigningKey | None = None,
+    allow_unsigned: bool = False,
+    signing: SigningState | None = None,
+    tlog: str | None = None,
+    sysid: int = GCS_SYSID,
+    compid: int = GCS_COMPID,
+    heartbeat_interval: float | None = 1.0,
+    wall_clock: Callable[[], float] = time.time,
+) -> AsyncIterator[Link]:
     """Open a link on a URL (udpin://, udpout://, tcp://, serial://) and close it on exit."""
-    link = Link(lambda receiver: open_transport(url, receiver), timeouts=timeouts, signing_key=signing_key,
-                allow_unsigned=allow_unsigned, signing=signing, tlog=tlog, sysid=sysid, compid=compid,
-                heartbeat_interval=heartbeat_interval, wall_clock=wall_clock)
+    link = Link(
+        lambda receiver: open_transport(url, receiver),
+        timeouts=timeouts,
+        signing_key=signing_key,
+        allow_unsigned=allow_unsigned,
+        signing=signing,
+        tlog=tlog,
+        sysid=sysid,
+        compid=compid,
+        heartbeat_interval=heartbeat_interval,
+        wall_clock=wall_clock,
+    )
     await link.open()
     try:
         yield link

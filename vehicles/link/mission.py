@@ -98,9 +98,7 @@ class Upload:
     """
 
     name = "upload"
-    FINAL_RESENDS = (
-        1  # re-sends of the last item (vehicles that repeat their ACK) before reading back
-    )
+    FINAL_RESENDS = 1  # re-sends of the last item (vehicles that repeat their ACK) before reading back
 
     def __init__(
         self,
@@ -125,10 +123,7 @@ class Upload:
         self.firmware = firmware
         self.items = tuple(firmware.on_wire(it) for it in items)
         # Packed once: answering a request is then a dict lookup and a header, whatever the mission size.
-        self._wire = {
-            it.seq: pack_item(it, target.system, target.component, mission_type)
-            for it in self.items
-        }
+        self._wire = {it.seq: pack_item(it, target.system, target.component, mission_type) for it in self.items}
         self._by_seq = {it.seq: it for it in self.items}
         self.said: str | None = None  # the vehicle's last warning (STATUSTEXT) during the transfer
         self._refused: tuple[int, float] | None = None  # (result, until when its words are awaited)
@@ -145,7 +140,8 @@ class Upload:
         t = self.target
         if self.partial:
             return mavlink.MAVLink_mission_write_partial_list_message(
-                t.system, t.component, self.first, self.last, self.mission_type)
+                t.system, t.component, self.first, self.last, self.mission_type
+            )
         return mavlink.MAVLink_mission_count_message(t.system, t.component, self.count, self.mission_type)
 
     def start(self, now: float) -> Step:
@@ -155,8 +151,12 @@ class Upload:
 
     def _finish(self, now: float, *, confirmed: bool = False) -> Step:
         self.finished = True
-        stats = TransferStats(items=self.count, resent=self._retry.total_used, seconds=now - self._started,
-                              confirmed_by_download=confirmed)
+        stats = TransferStats(
+            items=self.count,
+            resent=self._retry.total_used,
+            seconds=now - self._started,
+            confirmed_by_download=confirmed,
+        )
         return Step(events=(Done(op=self.name, value=stats),))
 
     def holds_items(self, got: Sequence[MissionItem]) -> bool:
@@ -173,12 +173,18 @@ class Upload:
                 self._confirm = None
                 if self.holds_items(ev.value):
                     return out + self._finish(now, confirmed=True)
-                return out + self._fail("timeout", f"vehicle {self.target.system}: no MISSION_ACK after the "
-                                                   "last item, and the mission read back is not the one sent")
+                return out + self._fail(
+                    "timeout",
+                    f"vehicle {self.target.system}: no MISSION_ACK after the "
+                    "last item, and the mission read back is not the one sent",
+                )
             if isinstance(ev, Failed):
                 self._confirm = None
-                return out + self._fail("timeout", f"vehicle {self.target.system}: no MISSION_ACK after the "
-                                                   f"last item, and reading the mission back failed: {ev.message}")
+                return out + self._fail(
+                    "timeout",
+                    f"vehicle {self.target.system}: no MISSION_ACK after the "
+                    f"last item, and reading the mission back failed: {ev.message}",
+                )
         return out
 
     def _fail(self, kind: str, message: str, result: str | None = None) -> Step:
@@ -205,8 +211,7 @@ class Upload:
                 # ArduPilot refuses reading while it is still receiving: it never got the last item.
                 self._confirm = None
                 if not self._retry.spend():
-                    return self._fail("timeout", f"vehicle {self.target.system}: the last item never "
-                                                 "got through")
+                    return self._fail("timeout", f"vehicle {self.target.system}: the last item never got through")
                 self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
                 return Step(send=(self._wire[self.last],))
             else:
@@ -263,8 +268,7 @@ class Upload:
                     kind="rejected",
                     result=name,
                     reason=self.said,
-                    message=f"vehicle {self.target.system} rejected the mission{where}: "
-                    f"{name}{gloss}{why}",
+                    message=f"vehicle {self.target.system} rejected the mission{where}: {name}{gloss}{why}",
                 ),
             )
         )
@@ -301,8 +305,13 @@ class Download:
 
     name = "download"
 
-    def __init__(self, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
-                 mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> None:
+    def __init__(
+        self,
+        *,
+        target: Target,
+        timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
+        mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
+    ) -> None:
         self.target, self.timeouts, self.mission_type = target, timeouts, mission_type
         self.finished = False
         self.count: int | None = None
@@ -314,8 +323,7 @@ class Download:
         t = self.target
         if self.count is None:
             return mavlink.MAVLink_mission_request_list_message(t.system, t.component, self.mission_type)
-        return mavlink.MAVLink_mission_request_int_message(t.system, t.component, len(self.items),
-                                                           self.mission_type)
+        return mavlink.MAVLink_mission_request_int_message(t.system, t.component, len(self.items), self.mission_type)
 
     def _ack(self):
         t = self.target
@@ -352,8 +360,16 @@ class Download:
         if kind == "MISSION_ACK" and msg.type != ACCEPTED:
             name = enum_name("MAV_MISSION_RESULT", msg.type)
             self.finished = True
-            return Step(events=(Failed(op=self.name, kind="rejected", result=name,
-                                       message=f"vehicle {self.target.system} refused the download: {name}"),))
+            return Step(
+                events=(
+                    Failed(
+                        op=self.name,
+                        kind="rejected",
+                        result=name,
+                        message=f"vehicle {self.target.system} refused the download: {name}",
+                    ),
+                )
+            )
         return NOTHING
 
     def tick(self, now: float) -> Step:
@@ -361,11 +377,20 @@ class Download:
             return NOTHING
         if not self._retry.spend(None if self.count is None else self.timeouts.item_retries):
             self.finished = True
-            what = ("no MISSION_COUNT after MISSION_REQUEST_LIST" if self.count is None
-                    else f"item {len(self.items)} of {self.count} never came")
-            return Step(events=(Failed(op=self.name, kind="timeout",
-                                       message=f"vehicle {self.target.system}: {what} "
-                                               f"({self._retry.used} retries)"),))
+            what = (
+                "no MISSION_COUNT after MISSION_REQUEST_LIST"
+                if self.count is None
+                else f"item {len(self.items)} of {self.count} never came"
+            )
+            return Step(
+                events=(
+                    Failed(
+                        op=self.name,
+                        kind="timeout",
+                        message=f"vehicle {self.target.system}: {what} ({self._retry.used} retries)",
+                    ),
+                )
+            )
         wait = self.timeouts.ack_timeout if self.count is None else self.timeouts.item_timeout
         self._retry.arm(now, wait, progress=False)
         return Step(send=(self._request(),))
@@ -376,15 +401,19 @@ class Clear:
 
     name = "clear"
 
-    def __init__(self, *, target: Target, timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
-                 mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> None:
+    def __init__(
+        self,
+        *,
+        target: Target,
+        timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
+        mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
+    ) -> None:
         self.target, self.timeouts, self.mission_type = target, timeouts, mission_type
         self.finished = False
         self._retry = Retrier(retries=timeouts.retries)
 
     def _msg(self):
-        return mavlink.MAVLink_mission_clear_all_message(self.target.system, self.target.component,
-                                                         self.mission_type)
+        return mavlink.MAVLink_mission_clear_all_message(self.target.system, self.target.component, self.mission_type)
 
     def start(self, now: float) -> Step:
         self._retry.arm(now, self.timeouts.ack_timeout)
@@ -397,15 +426,30 @@ class Clear:
         if msg.type == ACCEPTED:
             return Step(events=(Done(op=self.name),))
         name = enum_name("MAV_MISSION_RESULT", msg.type)
-        return Step(events=(Failed(op=self.name, kind="rejected", result=name,
-                                   message=f"vehicle {self.target.system} refused to clear: {name}"),))
+        return Step(
+            events=(
+                Failed(
+                    op=self.name,
+                    kind="rejected",
+                    result=name,
+                    message=f"vehicle {self.target.system} refused to clear: {name}",
+                ),
+            )
+        )
 
     def tick(self, now: float) -> Step:
         if self.finished or not self._retry.expired(now):
             return NOTHING
         if not self._retry.spend():
             self.finished = True
-            return Step(events=(Failed(op=self.name, kind="timeout",
-                                       message=f"vehicle {self.target.system}: no MISSION_ACK to MISSION_CLEAR_ALL"),))
+            return Step(
+                events=(
+                    Failed(
+                        op=self.name,
+                        kind="timeout",
+                        message=f"vehicle {self.target.system}: no MISSION_ACK to MISSION_CLEAR_ALL",
+                    ),
+                )
+            )
         self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
         return Step(send=(self._msg(),))

@@ -12,21 +12,35 @@ from vehicles.firmware import Firmware, firmware_of
 from vehicles.geo import to_local
 from vehicles.link.protocol import enum_name
 
-_COPTER_TYPES = frozenset({
-    mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_TYPE_COAXIAL, mavlink.MAV_TYPE_HELICOPTER,
-    mavlink.MAV_TYPE_HEXAROTOR, mavlink.MAV_TYPE_OCTOROTOR, mavlink.MAV_TYPE_TRICOPTER,
-    mavlink.MAV_TYPE_DODECAROTOR, mavlink.MAV_TYPE_DECAROTOR,
-})
+_COPTER_TYPES = frozenset(
+    {
+        mavlink.MAV_TYPE_QUADROTOR,
+        mavlink.MAV_TYPE_COAXIAL,
+        mavlink.MAV_TYPE_HELICOPTER,
+        mavlink.MAV_TYPE_HEXAROTOR,
+        mavlink.MAV_TYPE_OCTOROTOR,
+        mavlink.MAV_TYPE_TRICOPTER,
+        mavlink.MAV_TYPE_DODECAROTOR,
+        mavlink.MAV_TYPE_DECAROTOR,
+    }
+)
 _ROVER_TYPES = frozenset({mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT})
-_TELEMETRY = frozenset({"GLOBAL_POSITION_INT", "SYS_STATUS", "MISSION_CURRENT", "MISSION_ITEM_REACHED",
-                        "GPS_RAW_INT", "HOME_POSITION"})
+_TELEMETRY = frozenset(
+    {"GLOBAL_POSITION_INT", "SYS_STATUS", "MISSION_CURRENT", "MISSION_ITEM_REACHED", "GPS_RAW_INT", "HOME_POSITION"}
+)
 TEXTS_KEPT = 1000  # STATUSTEXTs a registry remembers, all vehicles together
 _CHUNK_WAIT = 2.0  # seconds a chunked STATUSTEXT waits for its last chunk before it is shown as it stands
 _STATUSTEXT_LEN = 50  # a chunk this long may go on in the next one (MAVLink 2 `id`/`chunk_seq`)
 _FIX_NAMES = {
-    mavlink.GPS_FIX_TYPE_NO_GPS: "no GPS", mavlink.GPS_FIX_TYPE_NO_FIX: "no fix", mavlink.GPS_FIX_TYPE_2D_FIX: "2D",
-    mavlink.GPS_FIX_TYPE_3D_FIX: "3D", mavlink.GPS_FIX_TYPE_DGPS: "DGPS", mavlink.GPS_FIX_TYPE_RTK_FLOAT: "RTK float",
-    mavlink.GPS_FIX_TYPE_RTK_FIXED: "RTK fixed", mavlink.GPS_FIX_TYPE_STATIC: "static", mavlink.GPS_FIX_TYPE_PPP: "PPP",
+    mavlink.GPS_FIX_TYPE_NO_GPS: "no GPS",
+    mavlink.GPS_FIX_TYPE_NO_FIX: "no fix",
+    mavlink.GPS_FIX_TYPE_2D_FIX: "2D",
+    mavlink.GPS_FIX_TYPE_3D_FIX: "3D",
+    mavlink.GPS_FIX_TYPE_DGPS: "DGPS",
+    mavlink.GPS_FIX_TYPE_RTK_FLOAT: "RTK float",
+    mavlink.GPS_FIX_TYPE_RTK_FIXED: "RTK fixed",
+    mavlink.GPS_FIX_TYPE_STATIC: "static",
+    mavlink.GPS_FIX_TYPE_PPP: "PPP",
 }
 _PLANE_TYPES = frozenset({mavlink.MAV_TYPE_FIXED_WING})
 
@@ -268,8 +282,7 @@ class Registry:
         state = self._states.get(sysid)
         is_autopilot = msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID
         if state is not None and compid != state.compid:
-            comp = Component(compid=compid, mav_type=msg.type, system_status=msg.system_status,
-                             last_heartbeat=now)
+            comp = Component(compid=compid, mav_type=msg.type, system_status=msg.system_status, last_heartbeat=now)
             others = tuple(c for c in state.components if c.compid != compid)
             self._states[sysid] = replace(state, components=tuple(sorted((*others, comp), key=lambda c: c.compid)))
             return []
@@ -277,14 +290,30 @@ class Registry:
             return []  # a payload speaking before its autopilot: wait for the autopilot
         k = kind_of(msg.type)
         new = VehicleState(
-            sysid=sysid, compid=compid, kind=k, mav_type=msg.type, autopilot=msg.autopilot,
-            custom_mode=msg.custom_mode, mode=mode_name(k, msg.autopilot, msg.custom_mode),
-            armed=bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED), system_status=msg.system_status,
-            last_heartbeat=now, first_seen=now if state is None else state.first_seen)
+            sysid=sysid,
+            compid=compid,
+            kind=k,
+            mav_type=msg.type,
+            autopilot=msg.autopilot,
+            custom_mode=msg.custom_mode,
+            mode=mode_name(k, msg.autopilot, msg.custom_mode),
+            armed=bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED),
+            system_status=msg.system_status,
+            last_heartbeat=now,
+            first_seen=now if state is None else state.first_seen,
+        )
         if state is not None:
-            new = replace(state, kind=new.kind, mav_type=new.mav_type, autopilot=new.autopilot,
-                          custom_mode=new.custom_mode, mode=new.mode, armed=new.armed,
-                          system_status=new.system_status, last_heartbeat=now)
+            new = replace(
+                state,
+                kind=new.kind,
+                mav_type=new.mav_type,
+                autopilot=new.autopilot,
+                custom_mode=new.custom_mode,
+                mode=new.mode,
+                armed=new.armed,
+                system_status=new.system_status,
+                last_heartbeat=now,
+            )
         self._states[sysid] = new
         if state is None:
             return [VehicleAppeared(state=new)]
@@ -313,31 +342,48 @@ class Registry:
             self._chunks[key] = (first, severity, parts)
 
     def _add_text(self, sysid: int, compid: int, severity: int, text: str, now: float) -> None:
-        self._texts.append(StatusText(number=self._heard_texts, sysid=sysid, compid=compid, severity=severity,
-                                      text=text.strip(), time=now))
+        self._texts.append(
+            StatusText(
+                number=self._heard_texts, sysid=sysid, compid=compid, severity=severity, text=text.strip(), time=now
+            )
+        )
         self._heard_texts += 1
 
     @staticmethod
     def _telemetry(state: VehicleState, msg, kind: str, now: float) -> VehicleState:
         if kind == "GLOBAL_POSITION_INT":
             heading = None if msg.hdg == 65535 else msg.hdg / 100.0
-            pos = Position(lat=msg.lat / 1e7, lon=msg.lon / 1e7, alt=msg.alt / 1000.0,
-                           relative_alt=msg.relative_alt / 1000.0, heading=heading, time=now,
-                           ground_speed=math.hypot(msg.vx, msg.vy) / 100.0, climb=-msg.vz / 100.0)
+            pos = Position(
+                lat=msg.lat / 1e7,
+                lon=msg.lon / 1e7,
+                alt=msg.alt / 1000.0,
+                relative_alt=msg.relative_alt / 1000.0,
+                heading=heading,
+                time=now,
+                ground_speed=math.hypot(msg.vx, msg.vy) / 100.0,
+                climb=-msg.vz / 100.0,
+            )
             first = state.first_fix if state.first_fix is not None or not pos.fixed else pos
             return replace(state, position=pos, first_fix=first)
         if kind == "GPS_RAW_INT":
-            gps = Gps(fix_type=msg.fix_type, satellites=None if msg.satellites_visible == 255 else msg.satellites_visible,
-                      hdop=None if msg.eph == 65535 else msg.eph / 100.0, time=now)
+            gps = Gps(
+                fix_type=msg.fix_type,
+                satellites=None if msg.satellites_visible == 255 else msg.satellites_visible,
+                hdop=None if msg.eph == 65535 else msg.eph / 100.0,
+                time=now,
+            )
             return replace(state, gps=gps)
         if kind == "HOME_POSITION":
-            return replace(state, home=Home(lat=msg.latitude / 1e7, lon=msg.longitude / 1e7, alt=msg.altitude / 1000.0,
-                                            time=now))
+            return replace(
+                state, home=Home(lat=msg.latitude / 1e7, lon=msg.longitude / 1e7, alt=msg.altitude / 1000.0, time=now)
+            )
         if kind == "SYS_STATUS":
             battery = Battery(
                 voltage=None if msg.voltage_battery == 65535 else msg.voltage_battery / 1000.0,
                 current=None if msg.current_battery == -1 else msg.current_battery / 100.0,
-                remaining=None if msg.battery_remaining == -1 else msg.battery_remaining, time=now)
+                remaining=None if msg.battery_remaining == -1 else msg.battery_remaining,
+                time=now,
+            )
             enabled = msg.onboard_control_sensors_enabled & msg.onboard_control_sensors_present
             healthy = (enabled & ~msg.onboard_control_sensors_health) == 0
             return replace(state, battery=battery, sensors_healthy=healthy)

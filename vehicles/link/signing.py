@@ -57,15 +57,17 @@ class SigningKey:
         raise TypeError("signing keys are not pickled")
 
 
-def load_signing_key(path: str | os.PathLike | None = None,
-                     environ: Mapping[str, str] | None = None) -> SigningKey | None:
+def load_signing_key(
+    path: str | os.PathLike | None = None, environ: Mapping[str, str] | None = None
+) -> SigningKey | None:
     """The key from `path` if given, else from $ELAIA_SIGNING_KEY, else None (no signing)."""
     if path is not None:
         try:
             raw = Path(path).read_bytes()
         except OSError as e:
-            raise SigningKeyError(f"cannot read signing key file {path}: {e.__class__.__name__}",
-                                  origin="signing") from None
+            raise SigningKeyError(
+                f"cannot read signing key file {path}: {e.__class__.__name__}", origin="signing"
+            ) from None
         try:
             text = raw.decode("utf-8")
         except UnicodeDecodeError:
@@ -73,8 +75,7 @@ def load_signing_key(path: str | os.PathLike | None = None,
         if len(raw) == 32 and (text is None or not text.strip().isprintable()):
             return SigningKey(raw)  # the key's 32 bytes themselves (the stub reads such files the same way)
         if text is None:
-            raise SigningKeyError(f"cannot read signing key file {path}: not text, and not 32 bytes",
-                                  origin="signing")
+            raise SigningKeyError(f"cannot read signing key file {path}: not text, and not 32 bytes", origin="signing")
         return SigningKey.parse(text)
     env = os.environ if environ is None else environ
     value = env.get(ENV_VAR)
@@ -127,8 +128,14 @@ class SigningState:
 
     REASONS_KEPT = 256 * len(Rejection)  # bound on the diagnostics: sysids x reasons
 
-    def __init__(self, key: SigningKey | None, *, link_id: int = 0, allow_unsigned: bool = False,
-                 wall_clock: Callable[[], float] = time.time) -> None:
+    def __init__(
+        self,
+        key: SigningKey | None,
+        *,
+        link_id: int = 0,
+        allow_unsigned: bool = False,
+        wall_clock: Callable[[], float] = time.time,
+    ) -> None:
         self.key = key
         self.link_id = link_id & 0xFF
         self.allow_unsigned = allow_unsigned

@@ -48,8 +48,7 @@ def parse_url(url: str) -> LinkURL:
     if scheme == "serial":
         device, _, baud = rest.rpartition(":")
         if not device or not baud.isdigit() or int(baud) <= 0:
-            raise BadLinkURL(f"{url!r}: expected serial://DEVICE:BAUD, e.g. serial:///dev/ttyUSB0:57600",
-                             origin="open")
+            raise BadLinkURL(f"{url!r}: expected serial://DEVICE:BAUD, e.g. serial:///dev/ttyUSB0:57600", origin="open")
         return LinkURL(scheme=scheme, device=device, baud=int(baud))
     try:
         parts = urlsplit(f"x://{rest}")
@@ -116,10 +115,12 @@ class UdpTransport(Transport):
         try:
             if self.url.scheme == "udpin":
                 self._udp, _ = await loop.create_datagram_endpoint(
-                    lambda: _Datagrams(self), local_addr=(self.url.host, self.url.port))
+                    lambda: _Datagrams(self), local_addr=(self.url.host, self.url.port)
+                )
             else:
                 self._udp, _ = await loop.create_datagram_endpoint(
-                    lambda: _Datagrams(self), remote_addr=(self.url.host, self.url.port))
+                    lambda: _Datagrams(self), remote_addr=(self.url.host, self.url.port)
+                )
         except OSError as e:
             raise LinkError(f"cannot open {self.url}: {e.strerror or e}", origin="open") from None
 
@@ -181,8 +182,9 @@ class TcpTransport(Transport):
                 break
             except OSError as e:
                 if loop.time() >= deadline:
-                    raise LinkError(f"cannot connect to {self.url} within {self.CONNECT_WAIT:g} s: "
-                                    f"{e.strerror or e}", origin="open") from None
+                    raise LinkError(
+                        f"cannot connect to {self.url} within {self.CONNECT_WAIT:g} s: {e.strerror or e}", origin="open"
+                    ) from None
                 await asyncio.sleep(0.2)
         self._reader_task = loop.create_task(self._read(reader))
 
@@ -219,9 +221,11 @@ class TcpTransport(Transport):
             self._writer.close()
 
 
-_BAUDS = {b: getattr(termios, f"B{b}") for b in (
-    9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 921600, 1000000, 1500000, 2000000)
-    if hasattr(termios, f"B{b}")}
+_BAUDS = {
+    b: getattr(termios, f"B{b}")
+    for b in (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 921600, 1000000, 1500000, 2000000)
+    if hasattr(termios, f"B{b}")
+}
 
 
 class SerialTransport(Transport):
@@ -236,8 +240,7 @@ class SerialTransport(Transport):
 
     async def open(self) -> None:
         if self.url.baud not in _BAUDS:
-            raise BadLinkURL(f"{self.url}: unsupported baud rate (one of {', '.join(map(str, _BAUDS))})",
-                             origin="open")
+            raise BadLinkURL(f"{self.url}: unsupported baud rate (one of {', '.join(map(str, _BAUDS))})", origin="open")
         try:
             fd = os.open(self.url.device, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
         except OSError as e:
@@ -313,8 +316,7 @@ class SerialTransport(Transport):
 async def open_transport(url: str | LinkURL, receiver: Receiver) -> Transport:
     """Open the transport for a link URL; raises BadLinkURL or LinkError."""
     parsed = parse_url(url) if isinstance(url, str) else url
-    cls = {"udpin": UdpTransport, "udpout": UdpTransport, "tcp": TcpTransport,
-           "serial": SerialTransport}[parsed.scheme]
+    cls = {"udpin": UdpTransport, "udpout": UdpTransport, "tcp": TcpTransport, "serial": SerialTransport}[parsed.scheme]
     transport = cls(parsed, receiver)
     await transport.open()
     return transport

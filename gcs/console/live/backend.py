@@ -67,19 +67,36 @@ class LiveBackend(PlanOnlyBackend):
     """A ConsoleBackend over the mission's links: `plan` (PlanOnlyBackend's solve), `upload` (a Runner
     that waits with its plan on board), `start` (the same Runner goes on), then repairs for approval."""
 
-    def __init__(self, mission_path: str | Path, mission: Mission, *, time_scale: float = 1.0,
-                 planner_config: PlannerConfig | None = None, monitor: MonitorConfig | None = None,
-                 wait: float = 15.0, timeouts: ProtocolTimeouts | None = None, tlog_dir: str | None = None,
-                 max_seconds: float | None = None, faults: FaultSource | None = None,
-                 on_record: Callable[[dict[str, Any]], None] | None = None, auto_repair: bool = False,
-                 signing_key: SigningKey | None = None) -> None:
+    def __init__(
+        self,
+        mission_path: str | Path,
+        mission: Mission,
+        *,
+        time_scale: float = 1.0,
+        planner_config: PlannerConfig | None = None,
+        monitor: MonitorConfig | None = None,
+        wait: float = 15.0,
+        timeouts: ProtocolTimeouts | None = None,
+        tlog_dir: str | None = None,
+        max_seconds: float | None = None,
+        faults: FaultSource | None = None,
+        on_record: Callable[[dict[str, Any]], None] | None = None,
+        auto_repair: bool = False,
+        signing_key: SigningKey | None = None,
+    ) -> None:
         super().__init__(mission, planner_config)
         self._state = replace(self._state, auto_repair=auto_repair)
         self.mission_path = str(mission_path)
-        self.config = RunConfig(time_scale=time_scale, planner=self._config, wait=wait, tlog_dir=tlog_dir,
-                                timeouts=timeouts or ProtocolTimeouts(), max_seconds=max_seconds,
-                                control=ControlConfig(monitor=monitor or MonitorConfig(), approve=True),
-                                signing_key=signing_key)
+        self.config = RunConfig(
+            time_scale=time_scale,
+            planner=self._config,
+            wait=wait,
+            tlog_dir=tlog_dir,
+            timeouts=timeouts or ProtocolTimeouts(),
+            max_seconds=max_seconds,
+            control=ControlConfig(monitor=monitor or MonitorConfig(), approve=True),
+            signing_key=signing_key,
+        )
         self.fault_source = faults
         self.on_record = on_record
         self.links: dict[str, Link] = {}
@@ -117,11 +134,16 @@ class LiveBackend(PlanOnlyBackend):
     def connect(self, publish: Publish) -> ConsoleState:
         m = self._state.mission
         links = ", ".join(sorted({v.link for v in m.vehicles.values()}))
-        self._state = self._state.log("console", f"mission {m.name}: {len(m.tasks)} tasks, {len(m.vehicles)} "
-                                      f"vehicles on {links}; p plan, u upload, s start"
-                                      + (", f inject a fault" if self.fault_source is not None else "") + ", ? keys")
-        self._publisher = threading.Thread(target=self._publish_loop, args=(publish,), name="console-publish",
-                                           daemon=True)
+        self._state = self._state.log(
+            "console",
+            f"mission {m.name}: {len(m.tasks)} tasks, {len(m.vehicles)} "
+            f"vehicles on {links}; p plan, u upload, s start"
+            + (", f inject a fault" if self.fault_source is not None else "")
+            + ", ? keys",
+        )
+        self._publisher = threading.Thread(
+            target=self._publish_loop, args=(publish,), name="console-publish", daemon=True
+        )
         self._publisher.start()
         self._loop = asyncio.new_event_loop()
         self._thread = threading.Thread(target=self._loop.run_forever, name="console-live", daemon=True)
@@ -148,7 +170,8 @@ class LiveBackend(PlanOnlyBackend):
                     tlog = f"{self.config.tlog_dir.rstrip('/')}/{safe}.tlog"
                 try:
                     self.links[url] = await self._stack.enter_async_context(
-                        open_link(url, timeouts=self.config.timeouts, tlog=tlog, signing=signing))
+                        open_link(url, timeouts=self.config.timeouts, tlog=tlog, signing=signing)
+                    )
                 except (LinkError, OSError) as e:
                     self._log("link", f"{url}: cannot open: {e}", "error")
                 else:
@@ -221,9 +244,14 @@ class LiveBackend(PlanOnlyBackend):
             if texts:
                 self._texts_seen[url] = link.registry.texts_heard
                 names = {v.sysid: n for n, v in mission.vehicles.items() if v.link == url}
-                heard += vehicle_messages(texts, names, link_now=link.now(), wall_now=time.time(),
-                                          mission_now=runner.now() if runner is not None and runner.live else None,
-                                          time_scale=self.config.time_scale)
+                heard += vehicle_messages(
+                    texts,
+                    names,
+                    link_now=link.now(),
+                    wall_now=time.time(),
+                    mission_now=runner.now() if runner is not None and runner.live else None,
+                    time_scale=self.config.time_scale,
+                )
         if self.fault_source is not None:  # scheduled faults are injected on the runner's records
             changes["faults_injected"] = self.fault_source.injected()
         ctrl = runner.controller if runner is not None else None
@@ -233,9 +261,12 @@ class LiveBackend(PlanOnlyBackend):
             for v in plan.net.colours:
                 for place in plan.token_places(v, tuple(p.fired)):
                     marking.setdefault(place, set()).add(v)
-            changes.update(current_item=dict(p.current), done_tasks=frozenset(p.done),
-                           marking={k: frozenset(vs) for k, vs in marking.items()},
-                           now=runner.now() if runner.live else None)
+            changes.update(
+                current_item=dict(p.current),
+                done_tasks=frozenset(p.done),
+                marking={k: frozenset(vs) for k, vs in marking.items()},
+                now=runner.now() if runner.live else None,
+            )
             if self._state.schedule is not plan.fleet.schedule:
                 try:
                     team = ctrl.plan.team
@@ -268,8 +299,12 @@ class LiveBackend(PlanOnlyBackend):
                 pid, status = f"r{record.get('id')}", kind
                 s = replace(s, proposals=tuple(replace(p, status=status) if p.id == pid else p for p in s.proposals))
             if resolved is not None:
-                s = replace(s, proposals=tuple(replace(resolved, status=p.status) if p.id == resolved.id else p
-                                               for p in s.proposals))
+                s = replace(
+                    s,
+                    proposals=tuple(
+                        replace(resolved, status=p.status) if p.id == resolved.id else p for p in s.proposals
+                    ),
+                )
             if kind in ("repair_request", "replan_request"):
                 s = replace(s, activity="repairing…" if kind == "repair_request" else "re-planning…")
             elif kind in ("repair", "repair_failed", "contingency", "plan", "replan_failed", "finished"):
@@ -299,9 +334,13 @@ class LiveBackend(PlanOnlyBackend):
     @staticmethod
     def _proposal(pid: str, before: Schedule, result: Any) -> RepairProposal:
         return RepairProposal(
-            id=pid, summary=repair_summary(before, result), tasks_changed=tuple(result.changed_tasks),
-            vehicles_changed=tuple(result.changed_vehicles), objective_before=before.objective,
-            objective_after=result.schedule.objective)
+            id=pid,
+            summary=repair_summary(before, result),
+            tasks_changed=tuple(result.changed_tasks),
+            vehicles_changed=tuple(result.changed_vehicles),
+            objective_before=before.objective,
+            objective_after=result.schedule.objective,
+        )
 
     def _upload_progress(self, vehicle: str, done: int, total: int) -> None:
         self._update(lambda s: replace(s, uploads={**s.uploads, vehicle: UploadProgress(done=done, total=total)}))
@@ -317,13 +356,19 @@ class LiveBackend(PlanOnlyBackend):
         if result is not None:
             proposal = self._proposal(pid, before, result)
         if self._state.auto_repair:
-            self._update(lambda s: replace(s, proposals=(*s.proposals, replace(proposal, status="approved"))).log(
-                "repair", f"repair {pid} adopted automatically: {proposal.summary}"))
+            self._update(
+                lambda s: replace(s, proposals=(*s.proposals, replace(proposal, status="approved"))).log(
+                    "repair", f"repair {pid} adopted automatically: {proposal.summary}"
+                )
+            )
             return True
         answer = asyncio.get_running_loop().create_future()
         self._decisions[pid] = answer
-        self._update(lambda s: replace(s, proposals=(*s.proposals, proposal)).log(
-            "repair", f"repair {pid} proposed: {proposal.summary} (a approve, x reject)", "warning"))
+        self._update(
+            lambda s: replace(s, proposals=(*s.proposals, proposal)).log(
+                "repair", f"repair {pid} proposed: {proposal.summary} (a approve, x reject)", "warning"
+            )
+        )
         return await answer
 
     async def _answer(self, pid: str | None, ok: bool) -> list[str]:
@@ -363,9 +408,17 @@ class LiveBackend(PlanOnlyBackend):
                 on_board.set_result(None)
             await go.wait()
 
-        runner = Runner(fleet.mission, fleet, self.config, emit=self._emit, mission_path=self.mission_path,
-                        approve=self._decide, links=self.links, upload_progress=self._upload_progress,
-                        before_start=gate)
+        runner = Runner(
+            fleet.mission,
+            fleet,
+            self.config,
+            emit=self._emit,
+            mission_path=self.mission_path,
+            approve=self._decide,
+            links=self.links,
+            upload_progress=self._upload_progress,
+            before_start=gate,
+        )
         self.runner = runner
         self.phase = Stage.UPLOADING
         self._task = task = loop.create_task(self._execute(runner))
@@ -379,8 +432,11 @@ class LiveBackend(PlanOnlyBackend):
         if failed:
             await self._drop_run()
             self.phase = Stage.IDLE
-            raise ConsoleActionError("upload failed for " + "; ".join(f"{v}: {e}" for v, e in sorted(failed.items()))
-                                     + " — press u to try again")
+            raise ConsoleActionError(
+                "upload failed for "
+                + "; ".join(f"{v}: {e}" for v, e in sorted(failed.items()))
+                + " — press u to try again"
+            )
         self.phase = Stage.ON_BOARD
 
     async def _execute(self, runner: Runner) -> str:
@@ -414,8 +470,9 @@ class LiveBackend(PlanOnlyBackend):
             raise ConsoleActionError("nothing to upload yet: plan first (p)")
         if s.net is None or not s.items:
             raise ConsoleActionError("this plan has no items for the vehicles (see the plan's warning); replan (n)")
-        return FleetPlan(mission=s.mission, schedule=s.schedule, net=s.net, items=dict(s.items),
-                         **fence_and_rally(s.mission))
+        return FleetPlan(
+            mission=s.mission, schedule=s.schedule, net=s.net, items=dict(s.items), **fence_and_rally(s.mission)
+        )
 
     def _not_running(self, what: str) -> None:
         if self.phase == Stage.RUNNING:
@@ -445,8 +502,18 @@ class LiveBackend(PlanOnlyBackend):
             await self._on_runner(self._drop_run())
             self.runner = None
             self.phase = Stage.IDLE
-            self._update(lambda s: replace(s, uploads={}, proposals=(), late_tasks=frozenset(),
-                                           done_tasks=frozenset(), blocked=(), now=None, current_item={}))
+            self._update(
+                lambda s: replace(
+                    s,
+                    uploads={},
+                    proposals=(),
+                    late_tasks=frozenset(),
+                    done_tasks=frozenset(),
+                    blocked=(),
+                    now=None,
+                    current_item={},
+                )
+            )
 
     async def upload(self, progress: UploadCallback) -> None:
         self._not_running("its vehicles get new items from repairs and replans (n)")
@@ -454,8 +521,9 @@ class LiveBackend(PlanOnlyBackend):
         await asyncio.to_thread(self._links_ready.wait, 10.0)
         if not self.links:
             raise ConsoleActionError("no link is open (see the log)")
-        self._update(lambda s: replace(s, uploads={}, activity="upload: waiting for every vehicle, "
-                                                                "preparing contingencies…"))
+        self._update(
+            lambda s: replace(s, uploads={}, activity="upload: waiting for every vehicle, preparing contingencies…")
+        )
         try:
             await self._on_runner(self._upload_run(fleet))
         finally:
@@ -573,14 +641,23 @@ class LiveBackend(PlanOnlyBackend):
             return holding
 
         holding = await self._on_runner(on_loop())
-        self._log("repair", f"repair {proposal} rejected: {', '.join(holding) or 'no vehicle'} keep holding, "
-                  "out of the plan (t RTL, l land, d disarm, n replan)", "warning")
+        self._log(
+            "repair",
+            f"repair {proposal} rejected: {', '.join(holding) or 'no vehicle'} keep holding, "
+            "out of the plan (t RTL, l land, d disarm, n replan)",
+            "warning",
+        )
         return holding
 
     async def set_auto_repair(self, on: bool) -> None:
-        self._update(lambda s: replace(s, auto_repair=on).log(
-            "action", "automatic repair on: repairs are adopted at once" if on
-            else "automatic repair off: each repair waits for a (approve) or x (reject)"))
+        self._update(
+            lambda s: replace(s, auto_repair=on).log(
+                "action",
+                "automatic repair on: repairs are adopted at once"
+                if on
+                else "automatic repair off: each repair waits for a (approve) or x (reject)",
+            )
+        )
         if on and self._loop is not None:
             for pid in await self._on_runner(self._answer(None, True)):
                 self._log("repair", f"repair {pid} approved (automatic repair)")

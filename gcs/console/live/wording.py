@@ -23,16 +23,21 @@ def record_line(r: Mapping[str, Any]) -> tuple[str, str, Severity] | None:
     kind = r.get("type", "?")
     match kind:
         case "plan":
-            head = f"plan v{r.get('version')} ({r.get('why')}): objective {_num(r.get('objective'))}, " \
-                   f"makespan {_num(r.get('makespan'))} s"
+            head = (
+                f"plan v{r.get('version')} ({r.get('why')}): objective {_num(r.get('objective'))}, "
+                f"makespan {_num(r.get('makespan'))} s"
+            )
             if r.get("dropped"):
                 head += f", dropped {_names(r['dropped'])}"
             if "uploaded" in r:
                 head += f"; new items for {_names(r['uploaded'])}, untouched {_names(r.get('untouched'))}"
             return "plan", head, "info"
         case "upload":
-            what = f"items {r.get('first')}–{r.get('first', 0) + r.get('items', 0) - 1} rewritten" if r.get("partial") \
+            what = (
+                f"items {r.get('first')}–{r.get('first', 0) + r.get('items', 0) - 1} rewritten"
+                if r.get("partial")
                 else f"{r.get('items')} items uploaded"
+            )
             if r.get("ok"):
                 return "upload", f"{r.get('vehicle')}: {what} and verified ({r.get('seconds')} s)", "info"
             return "upload", f"{r.get('vehicle')}: upload failed: {r.get('error')}", "error"
@@ -51,36 +56,68 @@ def record_line(r: Mapping[str, Any]) -> tuple[str, str, Severity] | None:
                 parts.append(f"done {_names(r['finished'])}")
             if r.get("started"):
                 parts.append(f"start {_names(r['started'])}")
-            return "firing", f"{r.get('transition')} fired for {_names(r.get('vehicles'))}: " + \
-                ("; ".join(parts) or "synchronised"), "info"
+            return (
+                "firing",
+                f"{r.get('transition')} fired for {_names(r.get('vehicles'))}: " + ("; ".join(parts) or "synchronised"),
+                "info",
+            )
         case "event":
             return "event", _event_text(r), "info" if r.get("class") == "info" else "warning"
         case "diagnosis":
             f = r.get("failure", {})
-            what = ", ".join(f"{k} {v if not isinstance(v, list) else '–'.join(v)}" for k, v in f.items() if k != "kind")
-            return "diagnosis", (f"event {r.get('id')}: {f.get('kind')} ({what}), {r.get('class')}; "
-                                 f"vehicles {_names(r.get('vehicles'))}, downstream {_names(r.get('downstream'))}"
-                                 + (f"; halted {_names(r['halted'])}" if r.get("halted") else "")), "warning"
+            what = ", ".join(
+                f"{k} {v if not isinstance(v, list) else '–'.join(v)}" for k, v in f.items() if k != "kind"
+            )
+            return (
+                "diagnosis",
+                (
+                    f"event {r.get('id')}: {f.get('kind')} ({what}), {r.get('class')}; "
+                    f"vehicles {_names(r.get('vehicles'))}, downstream {_names(r.get('downstream'))}"
+                    + (f"; halted {_names(r['halted'])}" if r.get("halted") else "")
+                ),
+                "warning",
+            )
         case "repair_request":
-            return "repair", f"event {r.get('id')}: repairing (running {_names(r.get('running'))}, "\
-                             f"done {_names(r.get('done'))})…", "info"
+            return (
+                "repair",
+                f"event {r.get('id')}: repairing (running {_names(r.get('running'))}, done {_names(r.get('done'))})…",
+                "info",
+            )
         case "repair":
             level = r.get("level")
-            where = "from scratch" if r.get("scratch") or level == -1 else "with the whole team" if level == 0 \
+            where = (
+                "from scratch"
+                if r.get("scratch") or level == -1
+                else "with the whole team"
+                if level == 0
                 else f"locally at {r.get('node')} (level {level})"
-            return "repair", (f"event {r.get('id')}: repaired {where} in {r.get('seconds')} s; tasks "
-                              f"{_names(r.get('changed_tasks'))}, vehicles {_names(r.get('changed_vehicles'))}"
-                              + (f", dropped {_names(r['dropped'])}" if r.get("dropped") else "")), "info"
+            )
+            return (
+                "repair",
+                (
+                    f"event {r.get('id')}: repaired {where} in {r.get('seconds')} s; tasks "
+                    f"{_names(r.get('changed_tasks'))}, vehicles {_names(r.get('changed_vehicles'))}"
+                    + (f", dropped {_names(r['dropped'])}" if r.get("dropped") else "")
+                ),
+                "info",
+            )
         case "repair_resolved":
-            return "repair", f"event {r.get('id')}: approved {r.get('waited')} s after it was proposed: solved again "\
-                             "from where the fleet is now", "info"
+            return (
+                "repair",
+                f"event {r.get('id')}: approved {r.get('waited')} s after it was proposed: solved again "
+                "from where the fleet is now",
+                "info",
+            )
         case "repair_failed":
             return "repair", f"event {r.get('id')}: repair failed ({r.get('error')})", "error"
         case "contingency":
             return "repair", f"event {r.get('id')}: prepared contingency {r.get('event')} adopted", "info"
         case "contingency_stale":
-            return "repair", f"event {r.get('id')}: contingency {r.get('event')} no longer fits ({r.get('why')})", \
-                "warning"
+            return (
+                "repair",
+                f"event {r.get('id')}: contingency {r.get('event')} no longer fits ({r.get('why')})",
+                "warning",
+            )
         case "approval_needed" | "approved" | "rejected" | "repair_ignored" | "branches":
             # the backend words the proposal and the operator's answer itself
             return None
@@ -98,7 +135,8 @@ def record_line(r: Mapping[str, Any]) -> tuple[str, str, Severity] | None:
             outs = r.get("vehicles") or []
             bad = [o for o in outs if not o.get("ok")]
             text = f"{r.get('command')} ({r.get('why')}): " + "; ".join(
-                f"{o.get('vehicle')} {o.get('done')}" + (f" ({o['reason']})" if o.get("reason") else "") for o in outs)
+                f"{o.get('vehicle')} {o.get('done')}" + (f" ({o['reason']})" if o.get("reason") else "") for o in outs
+            )
             return "safety", text if outs else f"{r.get('command')}: no vehicle", "error" if bad else "info"
         case "operator":
             return None  # the safety record that follows says what was done
@@ -108,8 +146,11 @@ def record_line(r: Mapping[str, Any]) -> tuple[str, str, Severity] | None:
             return "action", f"abort {_names(r.get('vehicles'))} ({r.get('mode') or 'RTL/HOLD'})", "warning"
         case "finished":
             status = r.get("status")
-            return "finished", f"mission {status}" + (f": {r['why']}" if r.get("why") else ""), \
-                "info" if status == "complete" else "error"
+            return (
+                "finished",
+                f"mission {status}" + (f": {r['why']}" if r.get("why") else ""),
+                "info" if status == "complete" else "error",
+            )
         case "warning":
             extra = f" ({_names(r['vehicles'])})" if r.get("vehicles") else ""
             return "warning", f"{r.get('detail')}{extra}", "warning"
@@ -160,11 +201,18 @@ def repair_summary(before: Schedule, result: RepairResult) -> str:
         if name not in result.changed_tasks:
             parts.append(f"{name} dropped")
     for v in result.changed_vehicles:  # a new way round (a blocked road) shows in the travel, not the tasks
+
         def points(s: Schedule, v: str = v) -> set[str]:
             return {p for leg in s.travel if leg.agent == v for p in leg.path if not p.startswith("@")}
+
         via = sorted(points(result.schedule) - points(before))
         if via:
             parts.append(f"{v} goes by {', '.join(via)}")
-    where = "from scratch" if result.level < 0 else "whole team" if result.level == 0 else \
-        f"local at {result.node}, level {result.level}"
+    where = (
+        "from scratch"
+        if result.level < 0
+        else "whole team"
+        if result.level == 0
+        else f"local at {result.node}, level {result.level}"
+    )
     return f"{'; '.join(parts) or 'no task changes'} ({where})"
