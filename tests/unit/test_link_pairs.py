@@ -646,6 +646,10 @@ async def fleet_link(vehicles, timeouts=None, **net):
 
 async def test_concurrent_uploads_to_five_vehicles_on_one_lossy_link_all_verify():
     vehicles = [FakeVehicle(sysid=s, legacy_requests=s % 2 == 1) for s in range(1, 6)]
+    for v in vehicles:
+        # real time here, not virtual: ArduPilot's own 1 s re-request, so that a loaded machine's stalled
+        # event loop does not read as five lost requests in a row
+        v.retry_s = 1.0
     items = make_items(20)
     async with fleet_link(vehicles, seed=21, **LOSSY) as link:
         await asyncio.gather(*(link.wait_vehicle(v.sysid, timeout=20) for v in vehicles))
