@@ -142,6 +142,10 @@ def test_px4_upload_verify_download_and_its_refusals_in_its_own_words(px4_netns,
     assert got["land"] == ["r: land ok: mode HOLD, disarmed — a rover has no landing: HOLD, then disarm"]
     assert got["armed"] is False
     assert got["nothing"] == ["q: rtl ok: nothing to do: not armed"]
-    # with no mission at all PX4 says nothing more (with one it has not checked yet: "Mission start denied!")
-    assert got["start"] == "vehicle 1 refused MAV_CMD_MISSION_START: MAV_RESULT_DENIED", got["start"]
+    # with no mission at all PX4 mostly says nothing more; while its navigator still holds the cleared
+    # mission it says why in its own words (both seen on this binary, depending on timing)
+    assert got["start"] in (
+        "vehicle 1 refused MAV_CMD_MISSION_START: MAV_RESULT_DENIED",
+        "vehicle 1 refused MAV_CMD_MISSION_START: MAV_RESULT_DENIED (Mission start denied! No valid mission)",
+    ), got["start"]
     assert parse_mission(path.read_text()).vehicles["q"].firmware == "px4"
