@@ -106,5 +106,9 @@ def test_a_px4_quad_and_an_ardupilot_rover_meet_and_a_rover_fault_is_repaired_wi
     # the PX4 quad landed at the end of its mission, and the run ended with it disarmed
     log = frames(tmp_path / "tlog-run", "udpin://127.0.0.1:14550")
     texts = [m.text for m in log if m.get_type() == "STATUSTEXT" and m.get_srcSystem() == 1]
-    assert any(t.startswith("Mission finished, landed") for t in texts), texts[-10:]
+    # PX4 says "Landing detected", then "Mission finished, landed" unless the GCS's disarm at the mission's
+    # end comes first (seen on a clean-clone CI run): either way it is on the ground, as its altitude says
+    assert any(t.startswith(("Landing detected", "Mission finished, landed")) for t in texts), texts
+    alt = [m.relative_alt for m in log if m.get_type() == "GLOBAL_POSITION_INT" and m.get_srcSystem() == 1]
+    assert alt and alt[-1] < 1000, alt[-5:]
     assert "q" in [r["vehicle"] for r in lines if r["type"] == "disarmed"]
