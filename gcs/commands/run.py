@@ -347,7 +347,7 @@ class Operator:
         if words[0] == "resume" and len(words) <= 2:
             who = None if len(words) == 1 or words[1] == "all" else words[1]
             try:
-                if runner.controller is None or not runner.live:
+                if runner.snapshot() is None or not runner.live:
                     raise KeyError("no mission is running yet")
                 runner.resume(who)
             except KeyError as e:

@@ -46,6 +46,7 @@ from gcs.execution.signals import (
     StatusText,
     Upload,
 )
+from gcs.execution.snapshot import RunSnapshot
 from gcs.fleetplan import FleetPlan, prepare
 from gcs.safety import SafetyCommand, SafetyReport
 from gcs.safety_link import FleetSafety
@@ -179,6 +180,25 @@ class Runner:
     def now(self) -> float:
         """Mission time: wall seconds since the mission epoch, times the time scale."""
         return (self.clock() - self.epoch) * self.config.time_scale
+
+    def snapshot(self) -> RunSnapshot | None:
+        """A frozen view of the execution for a front end (call it on the runner's loop); None before the
+        controller exists."""
+        ctrl = self.controller
+        if ctrl is None:
+            return None
+        p = ctrl.progress
+        return RunSnapshot(
+            plan=ctrl.plan,
+            phase=ctrl.phase,
+            current=dict(p.current),
+            fired=frozenset(p.fired),
+            done=frozenset(p.done),
+            paused=frozenset(ctrl.paused),
+            halted=frozenset(ctrl.halted),
+            proposal=ctrl.pending.result if ctrl.pending is not None else None,
+            now=self.now() if self.live else None,
+        )
 
     # -- the run -------------------------------------------------------------------------------
 

@@ -178,3 +178,27 @@ def test_the_heartbeat_time_out_counts_wall_seconds_and_windows_mission_seconds(
     # but the scout window (start by 300 mission s) is missed at 303 mission seconds, whatever the wall says
     late = [r for r in ctrl2.tick(303.0, 1.0) if isinstance(r, Record) and r.kind == "event"]
     assert [(r.data["kind"], r.data["task"]) for r in late][:1] == [("late", "scout")]
+
+
+def test_the_runner_on_injected_clocks_and_its_frozen_snapshot(paper_plan):
+    from gcs.execution.runner import RunConfig, Runner
+
+    t = {"clock": 1000.0, "wall": 5.0}
+    runner = Runner(
+        paper_plan.mission,
+        paper_plan,
+        RunConfig(time_scale=SCALE),
+        emit=lambda r: None,
+        clock=lambda: t["clock"],
+        wall=lambda: t["wall"],
+    )
+    assert runner.snapshot() is None  # no controller before the run
+    t["clock"] += 2.0
+    assert runner.now() == pytest.approx(2.0 * SCALE)  # mission seconds from the injected clock
+    runner.controller = ctrl = controller(paper_plan)
+    snap = runner.snapshot()
+    assert snap.phase == "executing" and snap.now is None and snap.proposal is None  # not live yet
+    ctrl.progress.current["a"] = 7
+    ctrl.paused.add("a")
+    assert "a" not in snap.current and not snap.paused, "a snapshot does not follow the controller"
+    assert runner.snapshot().current["a"] == 7 and runner.snapshot().paused == {"a"}

@@ -232,10 +232,13 @@ async def test_a_y_or_n_answers_the_waiting_repair_and_every_other_line_is_a_com
     from gcs.commands.run import Operator
 
     class FakeRunner:
-        controller, live = object(), True
+        live = True
 
         def __init__(self) -> None:
             self.calls: list = []
+
+        def snapshot(self):
+            return object()  # a mission under way
 
         async def safety_command(self, command, who, *, force=False, why=""):
             self.calls.append((command, who, force))

@@ -45,6 +45,7 @@ from gcs.safety_link import FleetSafety
 from missions.errors import ElaiaError
 from missions.model import Mission
 from missions.planner import PlannerConfig
+from missions.repair import RepairResult
 from missions.schedule import Schedule
 from vehicles.link import Link, LinkError, ProtocolTimeouts, SigningKey, SigningState, open_link
 
@@ -254,22 +255,13 @@ class LiveBackend(PlanOnlyBackend):
                 )
         if self.fault_source is not None:  # scheduled faults are injected on the runner's records
             changes["faults_injected"] = self.fault_source.injected()
-        ctrl = runner.controller if runner is not None else None
-        if ctrl is not None:
-            plan, p = ctrl.plan, ctrl.progress
-            marking: dict[str, set[str]] = {}
-            for v in plan.net.colours:
-                for place in plan.token_places(v, tuple(p.fired)):
-                    marking.setdefault(place, set()).add(v)
-            changes.update(
-                current_item=dict(p.current),
-                done_tasks=frozenset(p.done),
-                marking={k: frozenset(vs) for k, vs in marking.items()},
-                now=runner.now() if runner.live else None,
-            )
+        snap = runner.snapshot() if runner is not None else None
+        if snap is not None:
+            plan = snap.plan
+            changes.update(current_item=dict(snap.current), done_tasks=snap.done, marking=snap.marking(), now=snap.now)
             if self._state.schedule is not plan.fleet.schedule:
                 try:
-                    team = ctrl.plan.team
+                    team = plan.team
                 except ElaiaError:
                     team = None
                 changes.update(schedule=plan.fleet.schedule, net=plan.net, hierarchy=team, items=dict(plan.items))
@@ -326,13 +318,13 @@ class LiveBackend(PlanOnlyBackend):
         pid = f"r{record.get('id')}"
         if record.get("type") != "repair" or not any(p.id == pid for p in self._state.proposals):
             return None
-        ctrl = self.runner.controller if self.runner is not None else None
-        if ctrl is None or ctrl.pending is None or ctrl.pending.result is None:
+        snap = self.runner.snapshot() if self.runner is not None else None
+        if snap is None or snap.proposal is None:
             return None
-        return self._proposal(pid, ctrl.plan.fleet.schedule, ctrl.pending.result)
+        return self._proposal(pid, snap.plan.fleet.schedule, snap.proposal)
 
     @staticmethod
-    def _proposal(pid: str, before: Schedule, result: Any) -> RepairProposal:
+    def _proposal(pid: str, before: Schedule, result: RepairResult) -> RepairProposal:
         return RepairProposal(
             id=pid,
             summary=repair_summary(before, result),
@@ -349,9 +341,8 @@ class LiveBackend(PlanOnlyBackend):
         """The Runner asks whether to adopt a repair (runner loop): a proposal the operator answers."""
         event = info["event"]
         pid = f"r{event}"
-        ctrl = self.runner.controller
-        result = ctrl.pending.result if ctrl.pending is not None else None
-        before = ctrl.plan.fleet.schedule
+        snap = self.runner.snapshot()
+        result, before = snap.proposal, snap.plan.fleet.schedule
         proposal = RepairProposal(id=pid, summary=f"event {event}: keep the plan", status="pending")
         if result is not None:
             proposal = self._proposal(pid, before, result)
@@ -543,7 +534,7 @@ class LiveBackend(PlanOnlyBackend):
         self._loop.call_soon_threadsafe(go.set)
 
     def _live_runner(self) -> Runner:
-        if self.phase != Stage.RUNNING or self.runner is None or self.runner.controller is None:
+        if self.phase != Stage.RUNNING or self.runner is None or self.runner.snapshot() is None:
             raise ActionUnavailable("no mission is running (s starts one)")
         return self.runner
 
@@ -563,7 +554,7 @@ class LiveBackend(PlanOnlyBackend):
 
     async def resume(self) -> None:
         def carry_on(r: Runner) -> None:
-            paused = sorted(r.controller.paused)
+            paused = sorted(r.snapshot().paused)
             if not paused:
                 raise ConsoleActionError("nothing is paused")
             r.resume(paused)
@@ -635,8 +626,8 @@ class LiveBackend(PlanOnlyBackend):
 
     async def reject(self, proposal: str) -> tuple[str, ...]:
         async def on_loop() -> tuple[str, ...]:
-            ctrl = self.runner.controller if self.runner is not None else None
-            holding = tuple(sorted(ctrl.halted)) if ctrl is not None else ()
+            snap = self.runner.snapshot() if self.runner is not None else None
+            holding = tuple(sorted(snap.halted)) if snap is not None else ()
             await self._answer(proposal, False)
             return holding
 
