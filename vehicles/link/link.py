@@ -564,26 +564,20 @@ class Link:
 
     async def wait_vehicle(self, sysid: int, timeout: float = 10.0) -> VehicleState:
         """Wait for a vehicle's heartbeat; VehicleNotFound after `timeout` seconds."""
-        deadline = self.now() + timeout
-        while (state := self.registry.get(sysid)) is None:
-            left = deadline - self.now()
-            if left <= 0:
-                problem = self.signing_problem(sysid)
-                if problem is not None:
-                    raise type(problem)(
-                        f"{problem}; nothing else heard from it on {self.url} within {timeout:g} s",
-                        origin="wait_vehicle",
-                        sysid=sysid,
-                    )
-                raise VehicleNotFound(
-                    f"no heartbeat from vehicle {sysid} on {self.url} within {timeout:g} s",
+        if not await self.wait_until(lambda: self.registry.get(sysid) is not None, timeout):
+            problem = self.signing_problem(sysid)
+            if problem is not None:
+                raise type(problem)(
+                    f"{problem}; nothing else heard from it on {self.url} within {timeout:g} s",
                     origin="wait_vehicle",
                     sysid=sysid,
                 )
-            self._changed.clear()
-            with contextlib.suppress(TimeoutError):
-                await asyncio.wait_for(self._changed.wait(), left)
-        return state
+            raise VehicleNotFound(
+                f"no heartbeat from vehicle {sysid} on {self.url} within {timeout:g} s",
+                origin="wait_vehicle",
+                sysid=sysid,
+            )
+        return self.registry.get(sysid)
 
     async def wait_until(self, pred: Callable[[], bool], timeout: float) -> bool:
         """Wait, on what this link hears, until `pred()` holds; False after `timeout` seconds of the link's clock."""
@@ -606,20 +600,14 @@ class Link:
         """Wait for a vehicle's heartbeat and for it to leave BOOT/CALIBRATING (VehicleNotFound after `timeout`)."""
         deadline = self.now() + timeout
         state = await self.wait_vehicle(sysid, timeout)
-        while state.booting:
-            left = deadline - self.now()
-            if left <= 0:
-                raise VehicleNotFound(
-                    f"vehicle {sysid} on {self.url} still booting after {timeout:g} s "
-                    f"(system_status {state.system_status})",
-                    origin="wait_ready",
-                    sysid=sysid,
-                )
-            self._changed.clear()
-            with contextlib.suppress(TimeoutError):
-                await asyncio.wait_for(self._changed.wait(), left)
-            state = self.registry.get(sysid) or state
-        return state
+        if not await self.wait_until(lambda: not self.registry.get(sysid).booting, deadline - self.now()):
+            raise VehicleNotFound(
+                f"vehicle {sysid} on {self.url} still booting after {timeout:g} s "
+                f"(system_status {self.registry.get(sysid).system_status})",
+                origin="wait_ready",
+                sysid=sysid,
+            )
+        return self.registry.get(sysid) or state
 
     async def upload(
         self,
