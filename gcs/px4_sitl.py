@@ -3,11 +3,15 @@
 Instance N is MAVLink system N + 1 and sends from UDP 18570 + N to 127.0.0.1:14550, so one GCS link
 `udpin://127.0.0.1:14550` sees every instance. Like ArduPilot SITL it opens ports on every interface: it
 only ever runs inside a private network namespace (`gcs.sitl.NetNamespace`, `reexec_in_private_netns`).
+PX4 also takes a host-wide lock, `/tmp/px4_lock-N`, and refuses a second instance N anywhere on the machine
+("PX4 server already running"), so each process gets a private `/tmp` in a mount namespace of its own:
+two test workers can then both fly instance 0, each in its network namespace.
 The binary is found in `$ELAIA_PX4_SITL` or `../shared/px4-sitl` beside the checkout.
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 import shutil
 import signal
@@ -23,6 +27,9 @@ from gcs.sitl import SitlError, _die_with_parent, only_loopback, sitl_unavailabl
 AIRFRAMES = {"copter": 10040, "rover": 10045}  # SIH quadrotor, SIH Ackermann rover
 GCS_URL = "udpin://127.0.0.1:14550"
 _ENV = "ELAIA_PX4_SITL"
+_CLONE_NEWNS = 0x00020000
+_MS_BIND, _MS_REC, _MS_PRIVATE = 0x1000, 0x4000, 0x40000
+_TMP = Path("/tmp")
 
 
 def find_px4() -> Path | None:
@@ -126,7 +133,7 @@ class Px4Fleet:
                 stdout=log,
                 stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL,
-                preexec_fn=_die_with_parent,
+                preexec_fn=_PrivateTmp(work / "tmp", keep=Path(self._dir.name)),
                 start_new_session=True,
             )
         finally:
@@ -169,3 +176,32 @@ class Px4Fleet:
 
     def __exit__(self, *exc) -> None:
         self.stop()
+
+
+class _PrivateTmp:
+    """Run in the child between fork and exec: die with the parent, and see `tmp` as `/tmp`.
+
+    `keep` (this fleet's folder, which holds px4's working folder and links) stays at its own path: it is
+    bound inside `tmp` before `tmp` covers `/tmp`. Where mounts are not allowed the child keeps the host's
+    `/tmp`, and a second instance N says so in its log ("PX4 server already running").
+    """
+
+    def __init__(self, tmp: Path, *, keep: Path) -> None:
+        tmp.mkdir(parents=True, exist_ok=True)
+        self.tmp, self.keep_at = tmp, None
+        self.keep = keep
+        if keep.is_relative_to(_TMP):
+            self.keep_at = tmp / keep.relative_to(_TMP)
+            self.keep_at.mkdir(parents=True, exist_ok=True)
+
+    def __call__(self) -> None:
+        _die_with_parent()
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.unshare(_CLONE_NEWNS) != 0:
+            return
+        # private first, or our binds would propagate back into the host's mount table
+        if libc.mount(b"none", b"/", None, _MS_REC | _MS_PRIVATE, None) != 0:
+            return
+        if self.keep_at is not None:
+            libc.mount(os.fsencode(self.keep), os.fsencode(self.keep_at), None, _MS_BIND | _MS_REC, None)
+        libc.mount(os.fsencode(self.tmp), os.fsencode(_TMP), None, _MS_BIND | _MS_REC, None)
