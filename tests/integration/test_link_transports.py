@@ -115,9 +115,8 @@ async def test_udpout_and_signing_both_ways():
         )
         vehicle_sock.sendto(heartbeat(Encoder(sysid=7, compid=1, key=KEY, wall_time=time.time())), gcs_addr)
         await until(lambda: link.registry.get(7) is not None)
-        await asyncio.sleep(0.1)
+        await until(lambda: link.bad_frames() >= 2)  # both refused frames counted: nothing more is coming
         assert link.registry.get(5) is None and link.registry.get(6) is None
-        assert link.bad_frames() >= 2
     vehicle_sock.close()
 
 
