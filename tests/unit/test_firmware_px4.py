@@ -152,7 +152,8 @@ def _decoded(msg, sysid: int = 1):
 
 
 def test_the_link_speaks_the_plans_numbers_to_a_px4_vehicle():
-    from vehicles.link.link import Link, _to_vehicle
+    from vehicles.link.link import Link
+    from vehicles.link.mission_calls import _to_vehicle
 
     link = Link(lambda receiver: None)
     peer = ("127.0.0.1", 18570)

@@ -10,7 +10,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from vehicles.link import PeerConflict, PeerMoved, SigningKey, SigningState
 from vehicles.link.codec import Decoder, Encoder
-from vehicles.link.link import REBIND_QUIET, Link
+from vehicles.link.link import Link
+from vehicles.link.peers import REBIND_QUIET
 
 VEHICLE, IMPOSTOR = ("127.0.0.1", 40001), ("127.0.0.1", 40002)
 KEY = SigningKey.parse("binding test key")

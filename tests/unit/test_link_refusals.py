@@ -8,7 +8,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from vehicles.firmware import ARDUPILOT, GENERIC
 from vehicles.items import MissionItem
 from vehicles.link import mission as proto
-from vehicles.link.link import _store_not_up
+from vehicles.link.mission_calls import _store_not_up
 from vehicles.link.protocol import Done, Failed, ProtocolTimeouts, Target
 
 TARGET = Target(system=7, component=1)

@@ -1,5 +1,9 @@
 """The `Link` facade: one transport, the GCS identity, the vehicle registry and protocol operations.
 
+`Link` is one class for its users and four modules for its readers: this one (bytes in and out, the
+registry, subscribers, running operations, waits), `peers` (who may speak for a vehicle),
+`mission_calls` and `command_calls` (the operations, each a few lines over the sans-IO protocols).
+
 async with open_link("udpin://127.0.0.1:14550") as link:
     await link.wait_vehicle(1, timeout=10)
     await link.upload(1, items, progress=print)
@@ -11,56 +15,31 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
-import re
 import time
-from collections.abc import AsyncIterator, Callable, Hashable, Sequence
+from collections.abc import AsyncIterator, Callable, Hashable
 from dataclasses import dataclass
 from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from vehicles.firmware import GENERIC, Firmware, differences
-from vehicles.items import MissionItem
-from vehicles.link import commands as cmd
-from vehicles.link import mission as proto
+from vehicles.firmware import GENERIC, Firmware
 from vehicles.link.codec import GCS_COMPID, GCS_SYSID, Decoder, Encoder
-from vehicles.link.errors import (
-    CommandRejected,
-    LinkClosed,
-    LinkError,
-    MissionRejected,
-    SignatureRejected,
-    SigningRefused,
-    TransferTimeout,
-    UnsignedFrames,
-    VehicleNotFound,
-    VerifyFailed,
-)
+from vehicles.link.command_calls import CommandCalls
+from vehicles.link.errors import CommandRejected, LinkClosed, MissionRejected, TransferTimeout, VehicleNotFound
+from vehicles.link.mission_calls import MissionCalls, ProgressCallback
+from vehicles.link.peers import PeerConflict, PeerMoved, PeerTrust, _Claim
 from vehicles.link.protocol import Done, Failed, Operation, Progress, ProtocolTimeouts, Step, Target
 from vehicles.link.registry import Registry, VehicleAppeared, VehicleState
-from vehicles.link.signing import Rejection, SigningKey, SigningState
+from vehicles.link.signing import SigningKey, SigningState
 from vehicles.link.tlog import TlogWriter
 from vehicles.link.transport import Transport, open_transport
 
-ProgressCallback = Callable[[Progress], None]
+__all__ = ["Link", "OperationEvent", "PeerConflict", "PeerMoved", "Received", "open_link"]
+
 _TICK = 0.02  # seconds between timeout checks: well under the 250 ms item timeout
 STREAMS_STALE = 3.0  # seconds without a position before the telemetry streams are asked for again
-BOOT_WAIT = 30.0  # seconds a booting vehicle's mission store is waited for
-_BOOT_RETRY = 0.5
 _NO_ITEM = 65535  # MISSION_CURRENT's seq/total for "no mission" (uint16 -1)
-REBIND_QUIET = 3.0  # seconds a vehicle's bound address must be silent before a signed heartbeat moves it
-CONFLICT_REPORT_EVERY = 10.0  # seconds between two reports of new addresses claiming one vehicle (a flood of
-# new source ports must not become a flood of warnings)
 log = logging.getLogger("vehicles.link")
-
-
-def _store_not_up(result: str | None, said: str | None) -> bool:
-    """ArduPilot's NO_SPACE while booting says "Only 0 items are supported"; a full store names its size.
-
-    Nothing else is retried: a NO_SPACE without those words, or a DENIED, is the vehicle's answer.
-    """
-    m = re.search(r"only (\d+) items", said or "", re.IGNORECASE)
-    return result == "MAV_MISSION_NO_SPACE" and m is not None and m.group(1) == "0"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -81,51 +60,6 @@ class OperationEvent:
     event: Progress | Done | Failed
 
 
-@dataclass(frozen=True, kw_only=True)
-class PeerConflict:
-    """Another address claims a vehicle's sysid: its frames are ignored (the vehicle keeps `bound`)
-    until the operator accepts it (`Link.accept_peer`), or, on a signed link, until a signed heartbeat
-    comes from it after `bound` has been silent for REBIND_QUIET seconds."""
-
-    sysid: int
-    bound: Hashable
-    claimant: Hashable  # the last address heard claiming it
-    time: float  # when an address other than `bound` was first heard claiming it
-    frames: int  # frames ignored so far, from every such address
-    addresses: int = 1  # how many such addresses were heard (in a row of changes: at most this many)
-
-    def describe(self) -> str:
-        others = f" (and {self.addresses - 1} other address(es) before it)" if self.addresses > 1 else ""
-        return (
-            f"vehicle {self.sysid}: {_addr(self.claimant)}{others} claims its sysid; the vehicle is bound "
-            f"to {_addr(self.bound)}: {self.frames} frame(s) ignored, no reply goes there"
-        )
-
-
-@dataclass(frozen=True, kw_only=True)
-class PeerMoved:
-    """A vehicle's bound address changed (the operator accepted it, or a signed heartbeat moved it)."""
-
-    sysid: int
-    old: Hashable
-    new: Hashable
-    time: float
-    why: str
-
-
-def _addr(peer: Hashable) -> str:
-    return f"{peer[0]}:{peer[1]}" if isinstance(peer, tuple) and len(peer) == 2 else str(peer)
-
-
-@dataclass(kw_only=True)
-class _Claim:
-    claimant: Hashable
-    first: float
-    frames: int = 0
-    addresses: int = 1
-    reported: float = float("-inf")
-
-
 def _raise_for(failure: Failed, sysid: int) -> None:
     kw = {"origin": failure.op, "sysid": sysid, "result": failure.result}
     if failure.kind == "timeout":
@@ -140,8 +74,12 @@ class _Running:
         self.sysid, self.op, self.future, self.progress = sysid, op, future, progress
 
 
-class Link:
-    """A MAVLink link to any number of vehicles, routed by sysid; see `open_link`."""
+class Link(PeerTrust, MissionCalls, CommandCalls):
+    """A MAVLink link to any number of vehicles, routed by sysid; see `open_link`.
+
+    About 50 public and private methods in all, on purpose: one object owns the socket, the registry and
+    every operation in flight; the mixins only keep each concern in a file of its own.
+    """
 
     def __init__(
         self,
@@ -274,77 +212,6 @@ class Link:
         for msg in self._decoder.feed(data, datagram=self._datagram, peer=peer):
             self._receive(msg, peer, now)
 
-    # -- peer binding -----------------------------------------------------------------------
-
-    def bound_peers(self) -> dict[int, Hashable]:
-        """Each vehicle's bound address by sysid."""
-        return dict(self._peer_of)
-
-    def conflicts(self) -> tuple[PeerConflict, ...]:
-        """The other addresses claiming a bound vehicle's sysid (the last one per sysid)."""
-        return tuple(self._conflict(s, c) for s, c in sorted(self._claims.items()))
-
-    def _conflict(self, sysid: int, claim: _Claim) -> PeerConflict:
-        return PeerConflict(
-            sysid=sysid,
-            bound=self._peer_of[sysid],
-            claimant=claim.claimant,
-            time=claim.first,
-            frames=claim.frames,
-            addresses=claim.addresses,
-        )
-
-    def accept_peer(self, sysid: int, peer: Hashable | None = None) -> PeerMoved | None:
-        """The operator's decision: vehicle `sysid` is now at `peer` (default: the address claiming it)."""
-        claim = self._claims.get(sysid)
-        if peer is None:
-            if claim is None:
-                raise LinkError(f"no other address claims vehicle {sysid}", origin="accept_peer", sysid=sysid)
-            peer = claim.claimant
-        return self._bind(sysid, peer, self.now(), why="accepted by the operator")
-
-    def _bind(self, sysid: int, peer: Hashable, now: float, why: str = "") -> PeerMoved | None:
-        old = self._peer_of.get(sysid)
-        self._peer_of[sysid] = peer
-        self._addresses = tuple(dict.fromkeys(self._peer_of.values()))
-        self._heard_at[sysid] = now
-        self._claims.pop(sysid, None)
-        if old is None or old == peer:
-            return None
-        moved = PeerMoved(sysid=sysid, old=old, new=peer, time=now, why=why)
-        log.warning("vehicle %d moved from %s to %s (%s)", sysid, _addr(old), _addr(peer), why)
-        if self._subscribers:
-            self._publish(moved)
-        return moved
-
-    def _claimed(self, msg, sysid: int, peer: Hashable, now: float) -> bool:
-        """A frame of a bound vehicle from another address: True if it moves the vehicle there."""
-        quiet = now - self._heard_at.get(sysid, now)
-        if msg._signed and quiet >= REBIND_QUIET and msg.get_type() == "HEARTBEAT" and msg.type != mavlink.MAV_TYPE_GCS:
-            # Only a key holder can sign, and the shared stream table refuses replays from any address:
-            # this is the vehicle itself, back from a reboot on a new source port.
-            self._bind(
-                sysid, peer, now, why=f"a signed heartbeat; {_addr(self._peer_of[sysid])} silent for {quiet:.1f} s"
-            )
-            return True
-        claim = self._claims.get(sysid)
-        if claim is None:
-            claim = self._claims[sysid] = _Claim(claimant=peer, first=now)
-            new_address = True
-        else:
-            new_address = claim.claimant != peer
-            if new_address:
-                claim.claimant, claim.addresses = peer, claim.addresses + 1
-        claim.frames += 1
-        if new_address and now - claim.reported >= CONFLICT_REPORT_EVERY:
-            # a new address is reported at once, the next ones at most every CONFLICT_REPORT_EVERY seconds
-            claim.reported = now
-            conflict = self._conflict(sysid, claim)
-            log.warning("%s", conflict.describe())
-            if self._subscribers:
-                self._publish(conflict)
-        return False
-
     def _receive(self, msg, peer: Hashable, now: float) -> None:
         if self._tlog is not None:
             self._tlog.write(bytes(msg.get_msgbuf()), self._wall())
@@ -401,47 +268,6 @@ class Link:
     def bad_frames(self) -> int:
         """How many frames the decoder has thrown away (bad CRC, garbage, refused by signing)."""
         return self._decoder.stats.bad
-
-    def signing_problem(self, sysid: int, *, since: int = 0) -> SigningRefused | None:
-        """Why signing keeps vehicle `sysid` from us, if it does: its frames refused (more than `since` of
-        them), or it signs and this link has no key (it then ignores our unsigned frames)."""
-        rejected = self.signing.rejections(sysid)
-        total = sum(c.frames for c in rejected.values())
-        if total > since:
-            why, count = max(rejected.items(), key=lambda kv: kv[1].frames)
-            frm = f" from {_addr(count.peer)}" if count.peer is not None else ""
-            if why is Rejection.UNSIGNED:
-                return UnsignedFrames(
-                    f"unsigned frames from vehicle {sysid} on a signed link: {count.frames} refused{frm} (this "
-                    f"GCS signs with its key; the vehicle has none, or signing is off on it)",
-                    origin="signing",
-                    sysid=sysid,
-                )
-            if why is Rejection.BAD_SIGNATURE:
-                what = "failed the MAVLink 2 signature check (is the signing key the vehicle's?)"
-            elif why is Rejection.REPLAY:
-                what = "were replays (no newer than the last frame of their stream, from any address)"
-            else:
-                what = (
-                    "were a new stream more than a minute behind our clock (replays, or a vehicle whose "
-                    "clock is behind)"
-                )
-            return SignatureRejected(
-                f"signature rejected: {count.frames} frame(s) of vehicle {sysid}{frm} {what}",
-                origin="signing",
-                sysid=sysid,
-            )
-        if not self.signed and sysid in self.signing.signed_sysids:
-            return UnsignedFrames(
-                f"unsigned frames to a signed vehicle: vehicle {sysid} signs its frames (MAVLink 2 signing) and "
-                "this GCS has no key, so it ignores ours; give --signing-key FILE or set ELAIA_SIGNING_KEY",
-                origin="signing",
-                sysid=sysid,
-            )
-        return None
-
-    def _refused_total(self, sysid: int) -> int:
-        return sum(c.frames for c in self.signing.rejections(sysid).values())
 
     # -- subscribers ------------------------------------------------------------------------
 
@@ -608,245 +434,6 @@ class Link:
                 sysid=sysid,
             )
         return self.registry.get(sysid) or state
-
-    async def upload(
-        self,
-        sysid: int,
-        items: Sequence[MissionItem],
-        *,
-        progress: ProgressCallback | None = None,
-        mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
-        boot_wait: float = BOOT_WAIT,
-    ) -> proto.TransferStats:
-        """Upload a whole mission (items numbered from 0), as the vehicle's firmware takes it.
-
-        A vehicle that is still booting is waited for, and its NO_SPACE "Only 0 items are supported"
-        (ArduPilot's answer until its mission store is up) retried for up to `boot_wait` seconds.
-        """
-        return await self._send_items(sysid, items, progress, mission_type, partial=False, boot_wait=boot_wait)
-
-    async def write_partial(
-        self,
-        sysid: int,
-        items: Sequence[MissionItem],
-        *,
-        progress: ProgressCallback | None = None,
-        mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
-        boot_wait: float = BOOT_WAIT,
-    ) -> proto.TransferStats:
-        """Replace items first..last of the vehicle's mission (MISSION_WRITE_PARTIAL_LIST)."""
-        return await self._send_items(sysid, items, progress, mission_type, partial=True, boot_wait=boot_wait)
-
-    async def _send_items(
-        self,
-        sysid: int,
-        items: Sequence[MissionItem],
-        progress: ProgressCallback | None,
-        mission_type: int,
-        *,
-        partial: bool,
-        boot_wait: float,
-    ) -> proto.TransferStats:
-        give_up = self.now() + boot_wait
-        await self.wait_ready(sysid, timeout=max(boot_wait, 0.1))
-        fw = self.firmware(sysid)
-        if partial and not fw.partial_writes:
-            raise LinkError(
-                f"vehicle {sysid} ({fw.name}) takes no partial mission writes: upload it whole",
-                origin="upload",
-                sysid=sysid,
-            )
-        if mission_type == mavlink.MAV_MISSION_TYPE_MISSION:
-            for it in items:
-                why = fw.refusal(it) if it.seq >= fw.seq_offset else None
-                if why is not None:
-                    serves = f", serves {it.ref}" if it.ref else ""
-                    raise MissionRejected(
-                        f"vehicle {sysid} would refuse item {it.seq} ({it.command_name}"
-                        f"{serves}): {why}; nothing was sent, it keeps its mission",
-                        origin="upload",
-                        sysid=sysid,
-                        result="MAV_MISSION_UNSUPPORTED",
-                    )
-            items = _to_vehicle(items, fw.seq_offset)
-        while True:
-            fw = self.firmware(sysid)
-            op = self._mission_op(
-                lambda t, fw=fw: proto.Upload(
-                    items,
-                    target=t,
-                    timeouts=self.timeouts,
-                    mission_type=mission_type,
-                    partial=partial,
-                    firmware=fw,
-                ),
-                sysid,
-                "upload",
-            )
-            try:
-                return await self.run(sysid, op, progress=progress)
-            except MissionRejected as e:
-                if not _store_not_up(e.result, op.said) or self.now() >= give_up:
-                    raise
-            await asyncio.sleep(_BOOT_RETRY)
-
-    def _mission_op(self, build, sysid: int, origin: str):
-        try:
-            return build(self.target(sysid))
-        except ValueError as e:
-            raise LinkError(f"vehicle {sysid}: cannot {origin}: {e}", origin=origin, sysid=sysid) from None
-
-    async def download(
-        self,
-        sysid: int,
-        *,
-        progress: ProgressCallback | None = None,
-        mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
-    ) -> tuple[MissionItem, ...]:
-        """Read the vehicle's mission back."""
-        op = proto.Download(target=self.target(sysid), timeouts=self.timeouts, mission_type=mission_type)
-        got = await self.run(sysid, op, progress=progress)
-        off = self.firmware(sysid).seq_offset if mission_type == mavlink.MAV_MISSION_TYPE_MISSION else 0
-        return tuple(it.with_seq(it.seq + off) for it in got) if off else got
-
-    def mismatch(self, sysid: int, items: Sequence[MissionItem], got: Sequence[MissionItem]) -> str | None:
-        """Why a read-back mission `got` is not `items` as the vehicle's firmware keeps them; None if it is."""
-        fw = self.firmware(sysid)
-        if items and items[0].mission_type == mavlink.MAV_MISSION_TYPE_MISSION and fw.seq_offset:
-            items = [it for it in items if it.seq >= fw.seq_offset]  # not sent (PX4: the plan's home)
-        if len(got) != len(items):
-            return f"vehicle {sysid} holds {len(got)} items, {len(items)} were uploaded"
-        for want, have in zip(items, got, strict=True):
-            if fw.home_at_item0 and want.seq == 0 and want.mission_type == mavlink.MAV_MISSION_TYPE_MISSION:
-                continue  # the vehicle's home
-            diff = differences(fw, want, have)
-            if diff:
-                return (
-                    f"vehicle {sysid} item {want.seq} differs ({', '.join(diff)}): uploaded "
-                    f"{want.command_name}, read back {have.command_name}"
-                )
-        return None
-
-    async def verify(
-        self, sysid: int, items: Sequence[MissionItem], *, progress: ProgressCallback | None = None
-    ) -> tuple[MissionItem, ...]:
-        """Download and compare with `items` as the vehicle's firmware keeps them; VerifyFailed on a difference.
-
-        ArduPilot keeps its home in item 0, so item 0 is not compared there.
-        """
-        mission_type = items[0].mission_type if items else mavlink.MAV_MISSION_TYPE_MISSION
-        got = await self.download(sysid, progress=progress, mission_type=mission_type)
-        why = self.mismatch(sysid, items, got)
-        if why is not None:
-            raise VerifyFailed(why, origin="verify", sysid=sysid)
-        return got
-
-    async def clear(self, sysid: int, *, mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> None:
-        """Delete the vehicle's mission (MISSION_CLEAR_ALL)."""
-        await self.run(sysid, proto.Clear(target=self.target(sysid), timeouts=self.timeouts, mission_type=mission_type))
-
-    async def command(self, sysid: int, command: int, *params: float) -> str:
-        """Send a COMMAND_LONG and wait for its ACCEPTED ack; CommandRejected/TransferTimeout otherwise."""
-        return await self.run(
-            sysid,
-            cmd.Command(
-                command,
-                params,
-                target=self.target(sysid),
-                timeouts=self.timeouts,
-                reason_wait=self.firmware(sysid).reason_wait,
-            ),
-            lock="command",
-        )
-
-    async def set_current(self, sysid: int, seq: int) -> None:
-        """Make `seq` (the plan's number) the current mission item, confirmed by MISSION_CURRENT."""
-        state = self.registry.get(sysid)
-        await self.run(
-            sysid,
-            cmd.SetCurrent(
-                seq,
-                target=self.target(sysid),
-                timeouts=self.timeouts,
-                offset=self.firmware(sysid).seq_offset,
-                before=state.current_seq if state is not None else None,
-            ),
-            lock="command",
-        )
-
-    async def jump(self, sysid: int, seq: int) -> None:
-        """Make `seq` (the plan's number) current, acknowledged: MAV_CMD_DO_SET_MISSION_CURRENT, falling back
-        to MISSION_SET_CURRENT where that command is unsupported. Past a hold the next item is often a DO
-        command (camera, relay) the autopilot runs at once, so MISSION_CURRENT may never show it."""
-        try:
-            await self.command(sysid, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, seq - self.firmware(sysid).seq_offset, 0)
-        except CommandRejected as e:
-            if e.result != "MAV_RESULT_UNSUPPORTED":
-                raise
-            await self.set_current(sysid, seq)
-
-    async def start_mission(self, sysid: int, first: int = 0, last: int = 0) -> None:
-        """MAV_CMD_MISSION_START (the vehicle must be armed, in AUTO for ArduPilot); first/last: the vehicle's numbers."""
-        await self.command(sysid, mavlink.MAV_CMD_MISSION_START, first, last)
-
-    async def pause(self, sysid: int) -> None:
-        """Hold the vehicle where it is (MAV_CMD_DO_PAUSE_CONTINUE 0)."""
-        await self.command(sysid, mavlink.MAV_CMD_DO_PAUSE_CONTINUE, 0)
-
-    async def resume(self, sysid: int) -> None:
-        """Continue the mission after a pause (MAV_CMD_DO_PAUSE_CONTINUE 1)."""
-        await self.command(sysid, mavlink.MAV_CMD_DO_PAUSE_CONTINUE, 1)
-
-    async def arm(self, sysid: int, *, force: bool = False) -> int:
-        """Arm, retrying refusals up to `timeouts.arm_timeout`; returns the attempts it took."""
-        op = cmd.Arm(True, target=self.target(sysid), timeouts=self.timeouts, force=force)
-        await self.run(sysid, op, lock="command")
-        return op.attempts
-
-    async def disarm(self, sysid: int, *, force: bool = False) -> int:
-        """Disarm (same retry rules as `arm`)."""
-        op = cmd.Arm(False, target=self.target(sysid), timeouts=self.timeouts, force=force)
-        await self.run(sysid, op, lock="command")
-        return op.attempts
-
-    async def set_mode(self, sysid: int, mode: str | int) -> None:
-        """Switch to a mode by the firmware's name, the GCS's (ArduPilot's) name for its role, or custom_mode
-        number; confirmed by heartbeat."""
-        target = self.target(sysid)
-        state = self.registry.get(sysid)
-        fw, kind = state.firmware, state.kind
-
-        def name_of(number: int) -> str:
-            return fw.mode_name(kind, number)
-
-        if isinstance(mode, int):
-            number, label = mode, name_of(mode)
-        else:
-            number, label = fw.mode_number(kind, mode), mode.upper()
-            if number is None:
-                raise CommandRejected(
-                    f"vehicle {sysid} ({state.kind}, {state.autopilot_name}) has no mode {mode!r}",
-                    origin="set_mode",
-                    sysid=sysid,
-                )
-        await self.run(
-            sysid,
-            cmd.SetMode(
-                number,
-                target=target,
-                timeouts=self.timeouts,
-                label=label,
-                mode_name=name_of,
-                params=fw.set_mode_params(number),
-                reason_wait=fw.reason_wait,
-            ),
-            lock="command",
-        )
-
-
-def _to_vehicle(items: Sequence[MissionItem], offset: int) -> Sequence[MissionItem]:
-    """The plan's items as a vehicle numbers them: the first `offset` not sent, the others moved down."""
-    return [it.with_seq(it.seq - offset) for it in items if it.seq >= offset] if offset else items
 
 
 @contextlib.asynccontextmanager
