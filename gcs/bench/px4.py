@@ -18,7 +18,7 @@ import statistics
 import sys
 from dataclasses import asdict, dataclass, field
 
-from gcs.bench.ardupilot import ClientError, _mavsdk, _ours, _quiet_mavsdk, _verify
+from gcs.bench.clients import ClientError, quiet_mavsdk, upload_mavsdk, upload_ours, verify_upload
 from gcs.px4_sitl import GCS_URL, Px4Fleet, Px4Vehicle, find_px4, px4_unavailable
 from gcs.sitl import SitlError, enter_reexec_namespace, only_loopback, reexec_in_private_netns
 from missions.errors import ElaiaError
@@ -70,7 +70,7 @@ def px4_items(n: int) -> list[MissionItem]:
 async def _mavsdk_px4(items: list[MissionItem], n: int) -> list[float]:
     """mavsdk is given what PX4 is sent: the items but the plan's home, numbered from 0."""
     wire = [it.with_seq(it.seq - 1) for it in items[1:]]
-    return await _mavsdk(GCS_URL, wire, n, connection=GCS_URL)
+    return await upload_mavsdk(GCS_URL, wire, n, connection=GCS_URL)
 
 
 def measure(fig: Px4Figures, clients: list[str], say) -> None:
@@ -82,10 +82,10 @@ def measure(fig: Px4Figures, clients: list[str], say) -> None:
                 say(f"  round {r + 1}/{fig.rounds}: {c} …")
                 try:
                     if c == "ours":
-                        times = asyncio.run(_ours(GCS_URL, items, fig.per_round))
+                        times = asyncio.run(upload_ours(GCS_URL, items, fig.per_round))
                     else:
                         times = asyncio.run(_mavsdk_px4(items, fig.per_round))
-                        asyncio.run(_verify(GCS_URL, items))
+                        asyncio.run(verify_upload(GCS_URL, items))
                 except (ClientError, ElaiaError, RuntimeError) as e:
                     fig.errors.append(f"{c}, round {r + 1}: {type(e).__name__}: {e}")
                     continue
@@ -148,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
     say = lambda line: print(line, file=sys.stderr, flush=True)  # noqa: E731
     try:
         if "mavsdk" in clients:
-            _quiet_mavsdk()
+            quiet_mavsdk()
         measure(fig, clients, say)
     except (SitlError, ElaiaError) as e:
         print(f"gcs bench link --px4: {e.title}: {e}", file=sys.stderr)

@@ -103,6 +103,13 @@ class Case:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of `gcs bench repair`, in the three groups its help shows."""
+    _case_arguments(p.add_argument_group("cases"))
+    _solver_arguments(p.add_argument_group("solver and rivals"))
+    _policy_arguments(p.add_argument_group("local repair policy (gcs run's defaults)"))
+
+
+def _case_arguments(p) -> None:
     p.add_argument("--sizes", default="20,50,100,200", help="task counts, comma-separated (default 20,50,100,200)")
     p.add_argument("--seeds", type=int, default=5, metavar="N", help="missions per size (default 5)")
     p.add_argument(
@@ -110,6 +117,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=",".join(FAILURES),
         help=f"failure kinds, one case each per mission (default {','.join(FAILURES)})",
     )
+
+
+def _solver_arguments(p) -> None:
     p.add_argument("--rivals", default=",".join(RIVALS), help=f"which to run (default {','.join(RIVALS)})")
     p.add_argument(
         "--time-limit",
@@ -146,6 +156,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_false",
         help="local repair without the minimal-perturbation terms (the warm replan keeps them)",
     )
+
+
+def _policy_arguments(p) -> None:
     d = RepairPolicy()
     p.add_argument(
         "--widen-levels",

@@ -57,34 +57,8 @@ def run(args: argparse.Namespace) -> int:
         if n not in mission.vehicles:
             print(f"gcs: no vehicle {n!r} in {args.file}; it has {', '.join(mission.vehicles)}")
             return 2
-    if args.dry_run and args.json:
-        print(
-            json.dumps(
-                [
-                    {
-                        "vehicle": n,
-                        "sysid": mission.vehicles[n].sysid,
-                        "kind": mission.vehicles[n].kind,
-                        "link": mission.vehicles[n].link,
-                        "items": [item_json(it) for it in fleet.items[n]],
-                        "fence": [item_json(it) for it in fleet.fence.get(n, ())],
-                        "rally": [item_json(it) for it in fleet.rally.get(n, ())],
-                    }
-                    for n in names
-                ],
-                indent=2,
-            )
-        )
-        return 0
     if args.dry_run:
-        for n in names:
-            print(f"# {n} (sysid {mission.vehicles[n].sysid}, {mission.vehicles[n].kind}, {mission.vehicles[n].link})")
-            print(format_items(fleet.items[n]))
-            for what, more in (("geofence", fleet.fence.get(n)), ("rally points", fleet.rally.get(n))):
-                if more:
-                    print(f"  {what} (mission type {more[0].mission_type}):")
-                    print(format_items(more))
-            print()
+        _print_dry_run(mission, fleet, names, as_json=args.json)
         return 0
     if args.tlog:
         try:
@@ -92,19 +66,13 @@ def run(args: argparse.Namespace) -> int:
         except OSError as e:
             print(f"gcs upload: cannot make --tlog {args.tlog}: {e.strerror}", file=sys.stderr)
             return 2
-    kw = {}
-    if args.ack_timeout is not None:
-        kw["ack_timeout"] = args.ack_timeout
-    if args.retries is not None:
-        kw["retries"] = args.retries
-    timeouts = ProtocolTimeouts(**kw) if kw else None
     results = asyncio.run(
         upload_fleet(
             mission,
             fleet.items,
             vehicles=names,
             wait=args.wait,
-            timeouts=timeouts,
+            timeouts=_timeouts(args),
             signing_key=signing_key_from(args),
             tlog_dir=args.tlog,
             progress=None if args.json else ProgressBars(names),
@@ -113,29 +81,51 @@ def run(args: argparse.Namespace) -> int:
         )
     )
     if args.json:
-        print(
-            json.dumps(
-                [
-                    {
-                        "vehicle": r.vehicle,
-                        "sysid": r.sysid,
-                        "link": r.link,
-                        "items": r.items,
-                        "seconds": r.seconds,
-                        "verified": r.verified,
-                        "ok": r.ok,
-                        "error": r.error,
-                        "fence": r.fence,
-                        "rally": r.rally,
-                    }
-                    for r in results
-                ],
-                indent=2,
-            )
-        )
+        print(json.dumps([_result_json(r) for r in results], indent=2))
     else:
         print(format_results(results))
     return 0 if all(r.ok for r in results) else 1
+
+
+def _timeouts(args: argparse.Namespace) -> ProtocolTimeouts | None:
+    kw = {}
+    if args.ack_timeout is not None:
+        kw["ack_timeout"] = args.ack_timeout
+    if args.retries is not None:
+        kw["retries"] = args.retries
+    return ProtocolTimeouts(**kw) if kw else None
+
+
+def _print_dry_run(mission, fleet, names: list[str], *, as_json: bool) -> None:
+    """The items each vehicle would be sent (with its fence and rally points), as text or JSON."""
+    if as_json:
+        out = [
+            {
+                "vehicle": n,
+                "sysid": mission.vehicles[n].sysid,
+                "kind": mission.vehicles[n].kind,
+                "link": mission.vehicles[n].link,
+                "items": [item_json(it) for it in fleet.items[n]],
+                "fence": [item_json(it) for it in fleet.fence.get(n, ())],
+                "rally": [item_json(it) for it in fleet.rally.get(n, ())],
+            }
+            for n in names
+        ]
+        print(json.dumps(out, indent=2))
+        return
+    for n in names:
+        print(f"# {n} (sysid {mission.vehicles[n].sysid}, {mission.vehicles[n].kind}, {mission.vehicles[n].link})")
+        print(format_items(fleet.items[n]))
+        for what, more in (("geofence", fleet.fence.get(n)), ("rally points", fleet.rally.get(n))):
+            if more:
+                print(f"  {what} (mission type {more[0].mission_type}):")
+                print(format_items(more))
+        print()
+
+
+def _result_json(r) -> dict:
+    keys = ("vehicle", "sysid", "link", "items", "seconds", "verified", "ok", "error", "fence", "rally")
+    return {k: getattr(r, k) for k in keys}
 
 
 def item_json(it: MissionItem) -> dict:
