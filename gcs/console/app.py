@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Awaitable, Callable, Iterable
-from functools import partial
 from typing import Any, ClassVar
 
 from textual.app import App, ComposeResult, SystemCommand
@@ -13,7 +12,6 @@ from textual.reactive import reactive
 from textual.screen import Screen
 from textual.widgets import Footer, TabbedContent, TabPane
 
-from gcs.console.choice_screen import Choice, ChoiceScreen
 from gcs.console.event_log import EventLog
 from gcs.console.fault_screen import FaultScreen
 from gcs.console.fleet_table import FleetTable
@@ -22,8 +20,9 @@ from gcs.console.items_view import ItemsView
 from gcs.console.map_view import MapView
 from gcs.console.messages_view import MessagesView
 from gcs.console.model import ConsoleBackend, ConsoleState, EventRow, Severity
-from gcs.console.proposal_card import ProposalCard
 from gcs.console.recent_events import RecentEvents
+from gcs.console.repair_actions import RepairActions
+from gcs.console.safety_actions import SafetyActions
 from gcs.console.status_bar import StatusBar
 from gcs.console.team_plan import TeamPlanView
 from gcs.console.timeline import Timeline
@@ -72,7 +71,7 @@ def _key_label(key: str) -> str:
     return {"question_mark": "?"}.get(key, key)
 
 
-class ConsoleApp(App[None]):
+class ConsoleApp(SafetyActions, RepairActions, App[None]):
     """Routes: backend → `state` → widgets (attributes down); widget messages → backend actions (up)."""
 
     CSS_PATH = "app.tcss"
@@ -218,42 +217,6 @@ class ConsoleApp(App[None]):
     def on_fleet_table_vehicle_selected(self, message: FleetTable.VehicleSelected) -> None:
         self.selected = message.name
 
-    def on_proposal_card_decided(self, message: ProposalCard.Decided) -> None:
-        if message.approve:
-            self._act("approve", self.backend.approve, message.proposal)
-        else:
-            self._act("reject", self._reject, message.proposal)
-
-    async def _reject(self, proposal: str) -> None:
-        """Reject a repair; the vehicles it halted keep holding, and the operator is asked what they do next."""
-        holding = await self.backend.reject(proposal)
-        if not holding:
-            return
-        names = ", ".join(holding)
-
-        def chosen(key: str | None) -> None:
-            call = {"t": ("RTL", self.backend.rtl), "l": ("land", self.backend.land)}.get(key or "")
-            if key == "n":
-                self._act("replan", self.backend.replan)
-            elif call is not None:
-                for v in holding:
-                    self._act(f"{call[0]} {v}", call[1], v)
-            else:
-                self.note("repair", f"{names} keep holding, out of the plan (t RTL, l land, n replan)", "warning")
-
-        self.push_screen(
-            ChoiceScreen(
-                f"Repair {proposal} rejected: {names} keep holding where they are. What now?",
-                (
-                    Choice(key="h", label="keep holding (decide later: t RTL, l land, d disarm, n replan)"),
-                    Choice(key="t", label=f"RTL {names}"),
-                    Choice(key="l", label=f"land {names}"),
-                    Choice(key="n", label="replan the rest of the mission (resumes them)"),
-                ),
-            ),
-            chosen,
-        )
-
     # --- actions ----------------------------------------------------------------------------------
 
     def _act(self, label: str, call: Callable[..., Awaitable[None]], *args: Any) -> None:
@@ -297,83 +260,6 @@ class ConsoleApp(App[None]):
     def action_resume(self) -> None:
         self._act("resume", self.backend.resume)
 
-    def _vehicle_action(self, label: str, call: Callable[[str | None], Awaitable[None]], everyone: bool) -> None:
-        if everyone:
-            self._act(f"{label} all", call, None)
-        elif self.selected is None:
-            self.note(label, "select a vehicle in the fleet table first", "warning")
-        else:
-            self._act(f"{label} {self.selected}", call, self.selected)
-
-    def action_hold(self) -> None:
-        self._vehicle_action("hold", self.backend.hold, False)
-
-    def action_hold_all(self) -> None:
-        self._vehicle_action("hold", self.backend.hold, True)
-
-    def action_rtl(self) -> None:
-        self._vehicle_action("RTL", self.backend.rtl, False)
-
-    def action_rtl_all(self) -> None:
-        self._vehicle_action("RTL", self.backend.rtl, True)
-
-    def action_land(self) -> None:
-        self._vehicle_action("land", self.backend.land, False)
-
-    def action_land_all(self) -> None:
-        self._vehicle_action("land", self.backend.land, True)
-
-    def action_disarm(self) -> None:
-        self._vehicle_action("disarm", self.backend.disarm, False)
-
-    def action_disarm_all(self) -> None:
-        self._vehicle_action("disarm", self.backend.disarm, True)
-
-    def action_force_disarm(self) -> None:
-        """The kill switch: ArduPilot's forced disarm (21196) stops the motors even in flight, so it asks first."""
-        vehicle = self.selected
-        if vehicle is None:
-            self.note("force-disarm", "select a vehicle in the fleet table first", "warning")
-            return
-
-        def chosen(key: str | None) -> None:
-            if key == "D":
-                self._act(f"force-disarm {vehicle}", partial(self.backend.disarm, force=True), vehicle)
-
-        self.push_screen(
-            ChoiceScreen(
-                f"Force-disarm {vehicle}? Its motors stop at once: a flying copter falls.",
-                # cancel first: enter on the highlighted answer must not be the kill
-                (
-                    Choice(key="c", label="cancel"),
-                    Choice(key="D", label=f"force-disarm {vehicle} (MAV_CMD_COMPONENT_ARM_DISARM, 21196)"),
-                ),
-            ),
-            chosen,
-        )
-
-    def armed(self) -> list[str]:
-        """The vehicles whose last heartbeat said armed."""
-        return [v.name for v in self.state.vehicles if v.armed] if self.state is not None else []
-
-    def _decide(self, approve: bool) -> None:
-        pending = self.state.pending() if self.state is not None else ()
-        label = "approve" if approve else "reject"
-        if not pending:
-            self.note(label, "no repair proposal is waiting", "warning")
-            return
-        self._act(label, self.backend.approve if approve else self._reject, pending[0].id)
-
-    def action_approve(self) -> None:
-        self._decide(True)
-
-    def action_reject(self) -> None:
-        self._decide(False)
-
-    def action_toggle_auto(self) -> None:
-        on = not (self.state.auto_repair if self.state is not None else False)
-        self._act("auto-repair", self.backend.set_auto_repair, on)
-
     def action_fault(self) -> None:
         faults = self.backend.faults()
         if not faults:
@@ -397,36 +283,6 @@ class ConsoleApp(App[None]):
 
     def action_tab(self, tab: str) -> None:
         self.query_one(TabbedContent).active = tab
-
-    async def action_quit(self) -> None:
-        armed = self.armed()
-        if not armed:
-            await self._close_and_exit(safe=False)
-            return
-
-        def chosen(key: str | None) -> None:
-            if key in ("s", "l"):
-                self.run_worker(self._close_and_exit(safe=key == "s"), name="quit", group="quit")
-
-        self.push_screen(
-            ChoiceScreen(
-                f"{', '.join(armed)} {'is' if len(armed) == 1 else 'are'} armed. Quit?",
-                (
-                    Choice(key="s", label="make them safe and quit (flying copters RTL, the others hold and disarm)"),
-                    Choice(key="l", label="quit, leaving them as they are"),
-                ),
-            ),
-            chosen,
-        )
-
-    async def _close_and_exit(self, *, safe: bool) -> None:
-        try:
-            if safe:
-                await self.backend.leave()
-            await self.backend.close()
-        except ElaiaError as e:  # the app still quits; say why the backend did not close cleanly
-            self.log.error(f"backend close: {e}")
-        self.exit()
 
     # --- command palette --------------------------------------------------------------------------
 
