@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from rich.text import Text
 from textual.reactive import reactive
@@ -99,29 +99,62 @@ def scale_bar(metres_per_column: float, room: int) -> str:
     return ""
 
 
+@dataclass
+class _Canvas:
+    """Characters and styles on a grid, north up, `scale` metres per column (a row is two columns tall)."""
+
+    rows: int
+    width: int
+    x0: float
+    y1: float
+    scale: float
+    margin: int
+    grid: list[list[str]] = field(init=False)
+    style: list[list[str]] = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.grid = [[" "] * self.width for _ in range(self.rows)]
+        self.style = [[""] * self.width for _ in range(self.rows)]
+
+    def cell(self, e: float, n: float) -> tuple[int, int]:
+        return round((self.y1 - n) / (2 * self.scale)), self.margin + round((e - self.x0) / self.scale)
+
+    def put(self, r: int, c: int, ch: str, st: str = "") -> None:
+        if 0 <= r < self.rows and 0 <= c < self.width:
+            self.grid[r][c], self.style[r][c] = ch, st
+
+    def line(self, a: tuple[float, float], b: tuple[float, float], ch: str, st: str, *, ends: bool = False) -> None:
+        ca, cb = self.cell(*a), self.cell(*b)
+        for r, c in (ca, *_line(ca, cb), cb) if ends else _line(ca, cb):
+            self.put(r, c, ch, st)
+
+    def text(self) -> Text:
+        out = Text(no_wrap=True, overflow="crop")
+        for r in range(self.rows):
+            for c in range(self.width):
+                out.append(self.grid[r][c], style=self.style[r][c] or None)
+            out.append("\n")
+        return out
+
+
 def draw_map(state: ConsoleState, width: int, height: int, selected: str | None = None) -> Text:
     """The canvas `width`×`height`, north up, one row ≈ two columns; under it the scale bar and the legend, on
     one line where they fit, else on two."""
     width, height = max(20, width), max(4, height)
     m = state.mission.map
     marks = markers(state)
-    # a vehicle whose one-letter name is its symbol needs no key
-    named = " ".join(f"{k.symbol}={k.name}" for k in marks if k.symbol.lower() != k.name.lower())
     outlines, rally = fence_outlines(state.mission), rally_spots(state.mission)
-    fenced = (f" {KEEP_IN}{KEEP_OUT} fence" if outlines else "") + (f" {RALLY} rally" if rally else "")
-    legend = f"o point · road x blocked {TRACK} track {HOME} home{fenced}  A live, a planned" + (
-        f": {named}" if named else ""
-    )
+    legend = _legend(marks, bool(outlines), bool(rally))
     bar_room = max(0, width // 3)
     two_lines = bar_room + 2 + len(legend) > width and height >= 6
     rows = height - (2 if two_lines else 1)
-    tracks = {name: track for name, track in state.tracks.items() if track}
+    tracks = [track for track in state.tracks.values() if track]
     home_at = homes(state)
     spots = [
         *m.points.values(),
         *((k.east, k.north) for k in marks),
         *home_at,
-        *(p for track in tracks.values() for p in track),
+        *(p for track in tracks for p in track),
         *(p for _, ring in outlines for p in ring),
         *rally,
     ]
@@ -132,63 +165,18 @@ def draw_map(state: ConsoleState, width: int, height: int, selected: str | None 
     label_room = max((len(n) for n in m.points), default=0) + 2
     margin = 3  # room west of the westmost point for vehicles gathered there
     usable = max(2, width - label_room - margin)
-    # metres per column; a row is two columns tall on a terminal
     scale = max((x1 - x0) / (usable - 1), (y1 - y0) / max(1, rows - 1) / 2, 1e-6)
-
-    def cell(e: float, n: float) -> tuple[int, int]:
-        return round((y1 - n) / (2 * scale)), margin + round((e - x0) / scale)
-
-    grid = [[" "] * width for _ in range(rows)]
-    style = [[""] * width for _ in range(rows)]
-
-    def put(r: int, c: int, ch: str, st: str = "") -> None:
-        if 0 <= r < rows and 0 <= c < width:
-            grid[r][c], style[r][c] = ch, st
-
-    blocked = {frozenset(b) for b in (*m.blocked, *state.blocked)}
-    for road in m.roads:
-        if road.a not in m.points or road.b not in m.points:
-            continue
-        closed = frozenset((road.a, road.b)) in blocked
-        for r, c in _line(cell(*m.points[road.a]), cell(*m.points[road.b])):
-            put(r, c, "x" if closed else "·", "bold red" if closed else "dim")
-    for inclusion, ring in outlines:
-        cells = [cell(*p) for p in ring]
-        for a, b in zip(cells, cells[1:] + cells[:1], strict=True):
-            for r, c in (a, *_line(a, b)):
-                put(r, c, KEEP_IN if inclusion else KEEP_OUT, "green" if inclusion else "bold red")
-    for track in tracks.values():  # where the vehicles went, over the roads they drove
-        cells = [cell(*p) for p in track]
-        for a, b in itertools.pairwise(cells):
-            for r, c in (a, *_line(a, b), b):
-                put(r, c, TRACK, "green")
-        if len(cells) == 1:
-            put(*cells[0], TRACK, "green")
-    for name, (e, n) in m.points.items():
-        r, c = cell(e, n)
-        put(r, c, "o", "bold")
-        if grid[r][c + 1 : c + 2] in (["·"], [TRACK]):
-            put(r, c + 1, " ")
-        for k, ch in enumerate(name):  # one cell apart, so that a vehicle beside the point leaves it whole
-            if 0 <= c + 2 + k < width and grid[r][c + 2 + k] in (" ", "·", "x", TRACK, KEEP_IN, KEEP_OUT):
-                put(r, c + 2 + k, ch, "cyan")
+    canvas = _Canvas(rows=rows, width=width, x0=x0, y1=y1, scale=scale, margin=margin)
+    _draw_ground(canvas, state, outlines, tracks)
+    _draw_points(canvas, m.points)
     for p in rally:
-        put(*cell(*p), RALLY, "bold yellow")
+        canvas.put(*canvas.cell(*p), RALLY, "bold yellow")
     for h in home_at:
-        put(*cell(*h), HOME, "bold magenta")
-    taken: set[tuple[int, int]] = set()
-    for k in marks:
-        r, c = _free(cell(k.east, k.north), taken, rows, width)
-        taken.add((r, c))
-        st = "bold reverse" if k.name == selected else ("bold green" if k.live else "bold")
-        put(r, c, k.symbol, st)
+        canvas.put(*canvas.cell(*h), HOME, "bold magenta")
+    _draw_vehicles(canvas, marks, selected)
     for i, ch in enumerate(NORTH):  # the top right corner, whatever is under it
-        put(0, width - len(NORTH) + i, ch, "bold")
-    out = Text(no_wrap=True, overflow="crop")
-    for r in range(rows):
-        for c in range(width):
-            out.append(grid[r][c], style=style[r][c] or None)
-        out.append("\n")
+        canvas.put(0, width - len(NORTH) + i, ch, "bold")
+    out = canvas.text()
     bar = scale_bar(scale, bar_room)
     out.append(bar, style="bold")
     if two_lines:
@@ -197,6 +185,60 @@ def draw_map(state: ConsoleState, width: int, height: int, selected: str | None 
         legend = "  " + legend
     out.append(legend[: max(0, width - (0 if two_lines else len(bar)))], style="dim")
     return out
+
+
+def _legend(marks, fenced: bool, rally: bool) -> str:
+    # a vehicle whose one-letter name is its symbol needs no key
+    named = " ".join(f"{k.symbol}={k.name}" for k in marks if k.symbol.lower() != k.name.lower())
+    extra = (f" {KEEP_IN}{KEEP_OUT} fence" if fenced else "") + (f" {RALLY} rally" if rally else "")
+    return f"o point · road x blocked {TRACK} track {HOME} home{extra}  A live, a planned" + (
+        f": {named}" if named else ""
+    )
+
+
+def _draw_ground(canvas: _Canvas, state: ConsoleState, outlines, tracks) -> None:
+    """Roads (blocked ones as x), fence outlines, then the tracks driven over them."""
+    m = state.mission.map
+    blocked = {frozenset(b) for b in (*m.blocked, *state.blocked)}
+    for road in m.roads:
+        if road.a not in m.points or road.b not in m.points:
+            continue
+        closed = frozenset((road.a, road.b)) in blocked
+        canvas.line(m.points[road.a], m.points[road.b], "x" if closed else "·", "bold red" if closed else "dim")
+    for inclusion, ring in outlines:
+        for a, b in zip(ring, [*ring[1:], ring[0]], strict=True):
+            canvas.line(a, b, KEEP_IN if inclusion else KEEP_OUT, "green" if inclusion else "bold red", ends=True)
+    for track in tracks:  # where the vehicles went, over the roads they drove
+        for a, b in itertools.pairwise(track):
+            canvas.line(a, b, TRACK, "green", ends=True)
+        if len(track) == 1:
+            canvas.put(*canvas.cell(*track[0]), TRACK, "green")
+
+
+def _draw_points(canvas: _Canvas, points) -> None:
+    grid = canvas.grid
+    for name, (e, n) in points.items():
+        r, c = canvas.cell(e, n)
+        canvas.put(r, c, "o", "bold")
+        if 0 <= r < canvas.rows and grid[r][c + 1 : c + 2] in (["·"], [TRACK]):
+            canvas.put(r, c + 1, " ")
+        for k, ch in enumerate(name):  # one cell apart, so that a vehicle beside the point leaves it whole
+            col = c + 2 + k
+            if (
+                0 <= r < canvas.rows
+                and 0 <= col < canvas.width
+                and grid[r][col] in (" ", "·", "x", TRACK, KEEP_IN, KEEP_OUT)
+            ):
+                canvas.put(r, col, ch, "cyan")
+
+
+def _draw_vehicles(canvas: _Canvas, marks, selected: str | None) -> None:
+    taken: set[tuple[int, int]] = set()
+    for k in marks:
+        r, c = _free(canvas.cell(k.east, k.north), taken, canvas.rows, canvas.width)
+        taken.add((r, c))
+        st = "bold reverse" if k.name == selected else ("bold green" if k.live else "bold")
+        canvas.put(r, c, k.symbol, st)
 
 
 _AROUND = ((0, 0), (0, -1), (-1, 0), (1, 0), (0, -2), (-1, -1), (1, -1), (0, 1), (-1, 1), (1, 1))
