@@ -2,7 +2,7 @@
 
 Instance N is MAVLink system N + 1 and sends from UDP 18570 + N to 127.0.0.1:14550, so one GCS link
 `udpin://127.0.0.1:14550` sees every instance. Like ArduPilot SITL it opens ports on every interface: it
-only ever runs inside a private network namespace (`gcs.sitl.NetNamespace`, `reexec_in_private_netns`).
+only ever runs inside a private network namespace (`gcs.netns.NetNamespace`, `reexec_in_private_netns`).
 PX4 also takes a host-wide lock, `/tmp/px4_lock-N`, and refuses a second instance N anywhere on the machine
 ("PX4 server already running"), so each process gets a private `/tmp` in a mount namespace of its own:
 two test workers can then both fly instance 0, each in its network namespace.
@@ -22,7 +22,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from gcs.sitl import SitlError, _die_with_parent, only_loopback, sitl_unavailable
+from gcs.netns import SitlError, _die_with_parent, only_loopback
+from gcs.sitl import sitl_unavailable
 
 AIRFRAMES = {"copter": 10040, "rover": 10045}  # SIH quadrotor, SIH Ackermann rover
 GCS_URL = "udpin://127.0.0.1:14550"

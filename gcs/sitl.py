@@ -14,36 +14,28 @@ The binaries are found in `$ELAIA_ARDUPILOT_SITL` or `../shared/ardupilot-sitl` 
 from __future__ import annotations
 
 import contextlib
-import ctypes
-import fcntl
 import os
 import shutil
-import signal
 import socket
-import struct
 import subprocess
-import sys
 import tempfile
 import threading
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from missions.errors import ElaiaError
+from gcs.netns import (
+    SitlError,
+    _die_with_parent,
+    only_loopback,
+)
 from missions.model import Mission
 from vehicles.geo import to_latlon
 
 BINARIES = {"copter": ("arducopter", "+", "copter.parm"), "rover": ("ardurover", "rover", "rover.parm")}
 BASE_PORT = 5760
-_CLONE_NEWNET = 0x40000000
-_PR_SET_PDEATHSIG = 1
 _ENV = "ELAIA_ARDUPILOT_SITL"
-_IN_NETNS = "ELAIA_IN_PRIVATE_NETNS"
-
-
-class SitlError(ElaiaError):
-    title = "ArduPilot SITL"
 
 
 def find_sitl() -> Path | None:
@@ -68,87 +60,6 @@ def sitl_unavailable() -> str | None:
     if r.returncode != 0:
         return f"`unshare -n` is not allowed here: {r.stderr.strip() or r.returncode}"
     return None
-
-
-def only_loopback() -> bool:
-    """Whether the calling thread's network namespace has no interface but loopback."""
-    return [name for _, name in socket.if_nameindex()] == ["lo"]
-
-
-def loopback_up() -> None:
-    """Bring `lo` up (a new network namespace starts with it down), without the `ip` command."""
-    siocgifflags, siocsifflags, iff_up = 0x8913, 0x8914, 0x1
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        req = struct.pack("16sH14s", b"lo", 0, b"")
-        flags = struct.unpack("16sH14s", fcntl.ioctl(s, siocgifflags, req))[1]
-        fcntl.ioctl(s, siocsifflags, struct.pack("16sH14s", b"lo", flags | iff_up, b""))
-
-
-def reexec_in_private_netns(argv: Sequence[str]) -> int:
-    """Run `python -m gcs.cli ARGV` in a fresh private network namespace; its exit code."""
-    env = {**os.environ, _IN_NETNS: "1"}
-    return subprocess.call(["unshare", "-n", sys.executable, "-m", "gcs.cli", *argv], env=env)
-
-
-def enter_reexec_namespace() -> bool:
-    """In a process started by `reexec_in_private_netns`: bring loopback up; True if this is one."""
-    if os.environ.get(_IN_NETNS) != "1" or not only_loopback():
-        return False
-    loopback_up()
-    return True
-
-
-_HOLDER = "import sys, gcs.sitl as s; s.loopback_up(); print('ready', flush=True); sys.stdin.read()"
-
-
-class NetNamespace:
-    """A private network namespace with loopback up, alive until `close()`."""
-
-    def __init__(self) -> None:
-        self._holder = subprocess.Popen(
-            ["unshare", "-n", sys.executable, "-c", _HOLDER],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            text=True,
-            cwd=Path(__file__).resolve().parents[1],
-        )
-        line = self._holder.stdout.readline()
-        if line.strip() != "ready":
-            self._holder.kill()
-            raise SitlError(f"could not make a private network namespace ({line.strip() or 'unshare -n failed'})")
-        self._fd = os.open(f"/proc/{self._holder.pid}/ns/net", os.O_RDONLY)
-        self._libc = ctypes.CDLL(None, use_errno=True)
-
-    @contextlib.contextmanager
-    def entered(self) -> Iterator[None]:
-        """Move the calling thread into the namespace for the block (sockets made there stay there)."""
-        home = os.open(f"/proc/self/task/{threading.get_native_id()}/ns/net", os.O_RDONLY)
-        try:
-            self._setns(self._fd)
-            yield
-        finally:
-            self._setns(home)
-            os.close(home)
-
-    def _setns(self, fd: int) -> None:
-        if self._libc.setns(fd, _CLONE_NEWNET) != 0:
-            err = ctypes.get_errno()
-            raise SitlError(f"setns failed: {os.strerror(err)}")
-
-    def close(self) -> None:
-        os.close(self._fd)
-        if self._holder.poll() is None:
-            self._holder.stdin.close()
-            try:
-                self._holder.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                self._holder.kill()
-
-    def __enter__(self) -> NetNamespace:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -203,10 +114,6 @@ def on_sitl(mission: Mission, vehicles: Sequence[SitlVehicle]) -> Mission:
 
     urls = {v.name: v.url for v in vehicles}
     return replace(mission, vehicles={n: replace(v, link=urls.get(n, v.link)) for n, v in mission.vehicles.items()})
-
-
-def _die_with_parent() -> None:
-    ctypes.CDLL(None).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
 class SitlFleet:

@@ -42,16 +42,8 @@ from gcs.bench.clients import (
 )
 from gcs.bench.link import LAT, LON
 from gcs.bench.start_timing import StartRun, VehicleStart, measure_start
-from gcs.sitl import (
-    SitlError,
-    SitlFleet,
-    SitlVehicle,
-    enter_reexec_namespace,
-    find_sitl,
-    only_loopback,
-    reexec_in_private_netns,
-    sitl_unavailable,
-)
+from gcs.netns import SitlError, enter_reexec_namespace, only_loopback, reexec_in_private_netns
+from gcs.sitl import SitlFleet, SitlVehicle, find_sitl, sitl_unavailable
 from missions.errors import ElaiaError
 from vehicles.items import MissionItem
 from vehicles.link import open_link

@@ -19,8 +19,8 @@ import sys
 from dataclasses import asdict, dataclass, field
 
 from gcs.bench.clients import ClientError, quiet_mavsdk, upload_mavsdk, upload_ours, verify_upload
+from gcs.netns import SitlError, enter_reexec_namespace, only_loopback, reexec_in_private_netns
 from gcs.px4_sitl import GCS_URL, Px4Fleet, Px4Vehicle, find_px4, px4_unavailable
-from gcs.sitl import SitlError, enter_reexec_namespace, only_loopback, reexec_in_private_netns
 from missions.errors import ElaiaError
 from vehicles.items import MissionItem
 

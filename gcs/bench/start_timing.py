@@ -18,13 +18,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gcs.bench.clients import GCS_SYSID
-from gcs.sitl import (
-    BASE_PORT,
-    SitlError,
-    SitlFleet,
-    SitlVehicle,
-    vehicles_for,
-)
+from gcs.netns import SitlError
+from gcs.sitl import BASE_PORT, SitlFleet, SitlVehicle, vehicles_for
 from vehicles.firmware import ARDUPILOT
 from vehicles.link import Received, open_link
 

@@ -365,14 +365,14 @@ def _play(backend, args: argparse.Namespace, saved=None) -> int:
 
 def _on_ardupilot(args: argparse.Namespace, saved=None) -> int:
     """The demo on SITL vehicles: re-run in a private network namespace (SITL listens on every interface)."""
-    from gcs import sitl
+    from gcs import netns, sitl
 
-    if not sitl.enter_reexec_namespace():
+    if not netns.enter_reexec_namespace():
         why = sitl.sitl_unavailable()
         if why:
             print(f"gcs demo --ardupilot: {why}", file=sys.stderr)
             return 1
-        return sitl.reexec_in_private_netns(sys.argv[1:])
+        return netns.reexec_in_private_netns(sys.argv[1:])
     from gcs.demo_ardupilot import ardupilot_backend
 
     def ready(text: str) -> None:
@@ -392,14 +392,14 @@ def _on_ardupilot(args: argparse.Namespace, saved=None) -> int:
 
 def _on_px4(args: argparse.Namespace) -> int:
     """The mixed PX4 + ArduPilot demo: re-run in a private network namespace, then fly it."""
-    from gcs import px4_sitl, sitl
+    from gcs import netns, px4_sitl, sitl
 
-    if not sitl.enter_reexec_namespace():
+    if not netns.enter_reexec_namespace():
         why = px4_sitl.px4_unavailable() or sitl.sitl_unavailable()
         if why:
             print(f"gcs demo --px4: {why}", file=sys.stderr)
             return 1
-        return sitl.reexec_in_private_netns(sys.argv[1:])
+        return netns.reexec_in_private_netns(sys.argv[1:])
     from gcs.demo_px4 import px4_backend
 
     def ready(text: str) -> None:

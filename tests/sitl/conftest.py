@@ -17,8 +17,9 @@ from typing import Any
 
 import pytest
 
+from gcs.netns import NetNamespace
 from gcs.px4_sitl import px4_unavailable
-from gcs.sitl import NetNamespace, sitl_unavailable
+from gcs.sitl import sitl_unavailable
 
 SPEEDUP = 5.0  # simulated seconds per wall second; gcs run --time-scale matches it
 

@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
+from gcs.netns import NetNamespace
 from gcs.px4_sitl import GCS_URL, Px4Fleet, Px4Vehicle
-from gcs.sitl import NetNamespace
 
 pytestmark = pytest.mark.timeout(180)
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from gcs.sitl import SitlError, SitlFleet, SitlVehicle, only_loopback
+from gcs.netns import SitlError, only_loopback
+from gcs.sitl import SitlFleet, SitlVehicle
 from tests.sitl.conftest import SPEEDUP, in_netns
 from vehicles.link import open_link
 
