@@ -19,7 +19,8 @@ from typing import TYPE_CHECKING, Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from gcs.commands.demo import DEMO_MISSION, LATE_AFTER, ROAD, DemoFaults
+from gcs.commands.demo import DEMO_MISSION, LATE_AFTER
+from gcs.demo_faults import ROAD, DemoFaults
 from gcs.execution.monitor import MonitorConfig
 from gcs.execution.runner import component_services
 from gcs.sitl import Companion, SitlFleet, on_sitl, vehicles_for

@@ -192,7 +192,8 @@ class ConsoleApp(SafetyActions, RepairActions, App[None]):
         current = state.current_item.get(name) if name else None
         if current is None and row is not None:
             current = row.current_item
-        self.query_one(ItemsView).show(name, state.items.get(name, ()) if name else (), current)
+        items_from = row.items_from if row is not None else 0
+        self.query_one(ItemsView).show(name, state.items.get(name, ()) if name else (), current, items_from=items_from)
 
     def events(self) -> tuple[EventRow, ...]:
         """The backend's events with the app's own notes merged in where they happened."""

@@ -37,8 +37,9 @@ def _p(value: float | None) -> str:
     return "—" if value is None else f"{value:g}"
 
 
-def item_cells(item: MissionItem, origin: Origin | None, current: bool) -> tuple[Text | str, ...]:
-    """One item as a row, readable without colour: the current one marked ▶."""
+def item_cells(item: MissionItem, origin: Origin | None, current: bool, *, sent: bool = True) -> tuple[Text | str, ...]:
+    """One item as a row, readable without colour: the current one marked ▶; an item the vehicle is not sent
+    (PX4's mission has no home item) dimmed and said so."""
     name = item.command_name.removeprefix("MAV_CMD_").removeprefix("NAV_")
     east = north = "—"
     if located(item):
@@ -48,7 +49,8 @@ def item_cells(item: MissionItem, origin: Origin | None, current: bool) -> tuple
             east, north = f"{e:.0f}", f"{n:.0f}"
     else:
         lat, lon, alt = (Text(f"{v:g}", style="italic") for v in (item.x, item.y, item.z))
-    style = "bold reverse" if current else ""
+    style = "bold reverse" if current else ("" if sent else "dim")
+    serves = item.ref or "" if sent else "not sent: the plan's home (this firmware keeps none in its mission)"
     return (
         Text("▶" if current else " ", style=style),
         Text(str(item.seq), style=style),
@@ -63,7 +65,7 @@ def item_cells(item: MissionItem, origin: Origin | None, current: bool) -> tuple
         frame_name(item.frame),
         east,
         north,
-        item.ref or "",
+        serves,
     )
 
 
@@ -79,6 +81,7 @@ class ItemsView(Vertical):
     vehicle: reactive[str | None] = reactive(None)
     items: reactive[tuple[MissionItem, ...]] = reactive(())
     current: reactive[int | None] = reactive(None)
+    items_from: int = 0  # the first seq the vehicle holds (PX4: 1)
 
     def __init__(self, *, origin: Origin | None = None, **kw) -> None:
         super().__init__(**kw)
@@ -88,8 +91,11 @@ class ItemsView(Vertical):
         yield Static("", id="items-title")
         yield DataTable(cursor_type="row", id="items-table")
 
-    def show(self, vehicle: str | None, items: tuple[MissionItem, ...], current: int | None) -> None:
-        """Set all three at once, redrawing once."""
+    def show(
+        self, vehicle: str | None, items: tuple[MissionItem, ...], current: int | None, *, items_from: int = 0
+    ) -> None:
+        """Set all three at once, redrawing once; `items_from`: the first plan item the vehicle is sent."""
+        self.items_from = items_from
         with self.app.batch_update():
             self.set_reactive(ItemsView.vehicle, vehicle)
             self.set_reactive(ItemsView.items, items)
@@ -121,9 +127,13 @@ class ItemsView(Vertical):
             title.update(f"{self.vehicle}: no mission items yet (they come with the upload)")
             return
         where = f", current {self.current}" if self.current is not None else ""
-        title.update(f"{self.vehicle}: {len(self.items)} items{where}")
+        held = len([it for it in self.items if it.seq >= self.items_from])
+        skipped = "0, the plan's home," if self.items_from == 1 else f"0–{self.items_from - 1}"
+        count = f"{held} items" + (f" (item {skipped} not sent)" if self.items_from else "")
+        title.update(f"{self.vehicle}: {count}{where}")
         for it in self.items:
-            table.add_row(*item_cells(it, self.origin, it.seq == self.current), key=str(it.seq))
+            cells = item_cells(it, self.origin, it.seq == self.current, sent=it.seq >= self.items_from)
+            table.add_row(*cells, key=str(it.seq))
         if self.current is not None:
             seqs = [it.seq for it in self.items]
             if self.current in seqs:

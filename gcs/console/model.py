@@ -17,6 +17,7 @@ from typing import Any, Literal, Protocol, runtime_checkable
 from missions.errors import ElaiaError
 from missions.model import Mission
 from missions.schedule import Schedule
+from vehicles.firmware import BY_NAME, firmware_of
 from vehicles.geo import to_local
 from vehicles.items import MissionItem
 from vehicles.link.registry import StatusText, VehicleState
@@ -75,6 +76,8 @@ class VehicleRow:
     satellites: int | None = None
     home_distance: float | None = None  # metres from home over the ground
     home: tuple[float, float] | None = None  # metres east, north of the mission origin (HOME_POSITION)
+    firmware: str | None = None  # "ArduPilot", "PX4" (HEARTBEAT) or as the mission file states it
+    items_from: int = 0  # the first plan item the vehicle is sent (PX4: 1, its mission holds no home)
 
     @property
     def health(self) -> Health:
@@ -84,7 +87,15 @@ class VehicleRow:
     def planned(cls, mission: Mission, name: str) -> VehicleRow:
         """The row of a vehicle the mission lists but no link has seen."""
         v = mission.vehicles[name]
-        return cls(name=name, sysid=v.sysid, kind=v.kind, link=v.link)
+        fw = firmware_of(BY_NAME[v.firmware]) if v.firmware in BY_NAME else None
+        return cls(
+            name=name,
+            sysid=v.sysid,
+            kind=v.kind,
+            link=v.link,
+            firmware=fw.name if fw is not None else None,
+            items_from=fw.seq_offset if fw is not None else 0,
+        )
 
     @classmethod
     def from_state(
@@ -116,6 +127,8 @@ class VehicleRow:
             satellites=state.gps.satellites if state.gps is not None else None,
             home_distance=state.home_distance,
             home=home,
+            firmware=state.firmware.name,
+            items_from=state.firmware.seq_offset,
         )
 
 

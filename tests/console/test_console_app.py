@@ -289,3 +289,25 @@ async def test_uploads_in_the_state_show_a_bar_per_vehicle_and_failures():
         text = screen_text(app)
         assert "upload c" in text and "44%" in text
         assert "✗ d: no reply" in text
+
+
+async def test_a_px4_vehicle_shows_the_plans_home_item_as_not_sent():
+    # PX4 takes item 0 as the first waypoint, so the plan's home is never uploaded to it (vehicles.firmware.px4)
+    state = fixed_state()
+    rows = tuple(replace(r, firmware="PX4", items_from=1) if r.name == "b" else r for r in state.vehicles)
+    app = ConsoleApp(RecordingBackend(replace(state, vehicles=rows)))
+    async with app.run_test(size=(200, 40)) as pilot:
+        await pilot.press("4")
+        app.query_one("#fleet").focus()
+        await pilot.press("down")
+        await pilot.pause()
+        items = app.query_one(ItemsView)
+        assert items.vehicle == "b" and items.items_from == 1
+        text = screen_text(app)
+        held = len(state.items["b"]) - 1
+        assert f"b: {held} items (item 0, the plan's home, not sent)" in text
+        home_row = next(line for line in text.splitlines() if "not sent: the plan's home" in line)
+        assert home_row.split()[0] == "0"
+        await pilot.press("up")  # an ArduPilot vehicle keeps its home in item 0: nothing is said
+        await pilot.pause()
+        assert "not sent" not in screen_text(app)

@@ -15,11 +15,12 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from textual.widgets import ProgressBar
 
 from gcs.cli import main as gcs_main
-from gcs.commands.demo import FAULTS, DemoFaults, demo_backend
+from gcs.commands.demo import demo_backend
 from gcs.console.app import ConsoleApp
 from gcs.console.fault_screen import FaultScreen
 from gcs.console.live import LiveBackend, record_line
 from gcs.console.upload_panel import UploadPanel
+from gcs.demo_faults import FAULTS, DemoFaults
 from gcs.execution.monitor import MonitorConfig
 from missions.loader import load_mission
 from missions.planner import PlannerConfig

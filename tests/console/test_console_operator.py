@@ -9,12 +9,12 @@ from dataclasses import replace
 import pytest
 from textual.widgets import OptionList
 
-from gcs.commands.demo import FAULTS, DemoFaults
 from gcs.console.app import ConsoleApp
 from gcs.console.fault_screen import FaultScreen
 from gcs.console.messages_view import MessagesView
 from gcs.console.model import EventRow, UploadProgress, VehicleMessage
 from gcs.console.upload_panel import LINGER_S, UploadPanel
+from gcs.demo_faults import FAULTS, DemoFaults
 from tests.conftest import until
 from tests.console.console_helpers import RecordingBackend, fixed_state, paper, screen_text
 
