@@ -27,10 +27,12 @@ import json
 import os
 import statistics
 import sys
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 
 from gcs.bench.clients import (
+    CONNECT_S,
     SYSID,
     ardupilot_items,
     client_error,
@@ -46,7 +48,7 @@ from gcs.netns import SitlError, enter_reexec_namespace, only_loopback, reexec_i
 from gcs.sitl import SitlFleet, SitlVehicle, find_sitl, sitl_unavailable
 from missions.errors import ElaiaError
 from vehicles.items import MissionItem
-from vehicles.link import open_link
+from vehicles.link import MissionRejected, open_link
 
 EXIT_UNAVAILABLE = 4  # no SITL here (no binaries, no private network namespace)
 CLIENTS = ("ours", "mavsdk", "pymavlink")
@@ -140,6 +142,37 @@ def _boot(url: str, items: list[MissionItem]) -> None:
     asyncio.run(go())
 
 
+STALE_S = 30.0  # wall seconds to wait for SITL to take uploads again after a client failed mid-transfer
+
+
+async def _until_uploads_taken(url: str, items: list[MissionItem]) -> float | None:
+    """After a client failed mid-upload, ArduPilot keeps its transfer with that client open and refuses
+    every other one (MAV_MISSION_DENIED) until it times out: upload with our link until it is taken, so
+    the next client does not inherit the failure. The seconds it took, None if still refused at STALE_S."""
+    start = time.monotonic()
+    async with open_link(url) as link:
+        await link.wait_ready(SYSID, timeout=CONNECT_S)
+        while time.monotonic() - start < STALE_S:
+            try:
+                await link.upload(SYSID, items)
+                return time.monotonic() - start
+            except MissionRejected as e:
+                if e.result != "MAV_MISSION_DENIED":
+                    raise
+            await asyncio.sleep(0.5)
+    return None
+
+
+def _recover(url: str, items: list[MissionItem]) -> str:
+    try:
+        waited = asyncio.run(_until_uploads_taken(url, items))
+    except Exception as e:  # said in the figures; the next client finds the vehicle as it is
+        return f"our upload to get SITL back failed too: {client_error(e)}"
+    if waited is None:
+        return f"SITL still refused uploads (MAV_MISSION_DENIED) {STALE_S:g} s later"
+    return f"SITL took uploads again {waited:.1f} s later"
+
+
 def measure_uploads(fig: ArduPilotFigures, clients: Sequence[str], *, progress: Callable[[str], None]) -> None:
     items = ardupilot_items(fig.items)
     vehicle = SitlVehicle(name="bench", kind="copter", sysid=SYSID, instance=0, lat=LAT, lon=LON)
@@ -162,6 +195,7 @@ def measure_uploads(fig: ArduPilotFigures, clients: Sequence[str], *, progress: 
                 except Exception as e:  # a client's failure (ours too) is a figure of the run, not a crash
                     rnd.verified[client] = False
                     rnd.errors[client] = client_error(e)
+                    fig.notes.append(f"round {r + 1}: after {client} failed, " + _recover(vehicle.url, items))
             rnd.ratio_vs_mavsdk = _ratio(rnd.seconds.get("ours"), rnd.seconds.get("mavsdk"))
             rnd.ratio_vs_pymavlink = _ratio(rnd.seconds.get("ours"), rnd.seconds.get("pymavlink"))
             fig.round_details.append(rnd)

@@ -46,11 +46,18 @@ def test_bench_link_ardupilot_small_run(tmp_path):
     )
     assert r.returncode == 0, r.stdout + r.stderr[-2000:]
     fig = json.loads(out.read_text())
-    assert fig["all_verified"] and fig["all_started"], fig["notes"]
+    assert fig["all_started"], fig["notes"]
     assert [rnd["order"] for rnd in fig["round_details"]] == [list(o) for o in ORDERS[:3]]
+    assert fig["verified"]["ours"] == "3/3", fig["notes"]
     for client in ("ours", "mavsdk", "pymavlink"):
-        assert len(fig["seconds"][client]) == 3 and all(t > 0 for t in fig["seconds"][client])
-        assert fig["verified"][client] == "3/3"
+        # a peer client may fail a round on a loaded machine (mavsdk's 0.5 s item timeout): that is a figure of
+        # the run, said with its error, and SITL is brought back for the next client (ArduPilot otherwise
+        # refuses everyone until the failed transfer times out)
+        ok = [rnd for rnd in fig["round_details"] if rnd["verified"][client]]
+        failed = [rnd for rnd in fig["round_details"] if not rnd["verified"][client]]
+        assert ok and all(client in rnd["errors"] for rnd in failed), fig["round_details"]
+        assert len(fig["notes"]) >= len(failed)
+        assert len(fig["seconds"][client]) == len(ok) and all(t > 0 for t in fig["seconds"][client])
         assert fig["spread"][client]["min"] <= fig["spread"][client]["median"] <= fig["spread"][client]["max"]
     assert fig["ratio_vs_mavsdk"] > 0 and fig["ratio_vs_pymavlink"] > 0
     (start,) = fig["start"]
