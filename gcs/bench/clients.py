@@ -6,7 +6,7 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
-from gcs.bench.link import make_items
+from gcs.bench.link import make_items, mavsdk_raw_items
 from vehicles.items import MissionItem
 from vehicles.link import open_link
 
@@ -66,29 +66,8 @@ async def upload_mavsdk(url: str, items: list[MissionItem], n: int, *, connectio
     from mavsdk import ComponentType, Configuration
     from mavsdk.asyncio import Mavsdk
     from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
-    from mavsdk.plugins.mission_raw import MissionItem as RawItem
 
-    raw_items = []
-    for it in items:
-        x, y = it.wire_xy()
-        # mavsdk insists that exactly one item is current
-        raw_items.append(
-            RawItem(
-                seq=it.seq,
-                frame=it.frame,
-                command=it.command,
-                current=int(it.seq == 0),
-                autocontinue=it.autocontinue,
-                param1=it.param1,
-                param2=it.param2,
-                param3=it.param3,
-                param4=it.param4,
-                x=x,
-                y=y,
-                z=it.z,
-                mission_type=it.mission_type,
-            )
-        )
+    raw_items = mavsdk_raw_items(items)
     sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     try:
         # mavsdk's TCP client (tcp:// is deprecated)

@@ -159,17 +159,14 @@ async def _ours_fleet(
     return seconds, ok
 
 
-async def _mavsdk_single(port: int, items: list[MissionItem], repeats: int, warm_up: bool = False) -> list[float]:
-    from mavsdk import ComponentType, Configuration
-    from mavsdk.asyncio import Mavsdk
-    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+def mavsdk_raw_items(items: list[MissionItem]) -> list:
+    """Our items as mavsdk's mission_raw takes them (a param not set is 0; exactly one item is current)."""
     from mavsdk.plugins.mission_raw import MissionItem as RawItem
 
-    raw_items = []
+    out = []
     for it in items:
         x, y = it.wire_xy()
-        # mavsdk insists that exactly one item is current
-        raw_items.append(
+        out.append(
             RawItem(
                 seq=it.seq,
                 frame=it.frame,
@@ -186,6 +183,15 @@ async def _mavsdk_single(port: int, items: list[MissionItem], repeats: int, warm
                 mission_type=it.mission_type,
             )
         )
+    return out
+
+
+async def _mavsdk_single(port: int, items: list[MissionItem], repeats: int, warm_up: bool = False) -> list[float]:
+    from mavsdk import ComponentType, Configuration
+    from mavsdk.asyncio import Mavsdk
+    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+
+    raw_items = mavsdk_raw_items(items)
     sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     await sdk.add_any_connection(f"udpout://127.0.0.1:{port}")
     try:
