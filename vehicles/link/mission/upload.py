@@ -1,8 +1,5 @@
-"""The MAVLink mission protocol, GCS side, as sans-IO state machines (upload, download, clear).
-
-Each operation is fed decoded messages from its vehicle and the current time, and returns a
-`Step` of messages to send and events; `tick(now)` drives the timeouts and retries. Every
-message carries `mission_type`, so missions, fences and rally points never get mixed up.
+"""Uploading a list to a vehicle (MISSION_COUNT or MISSION_WRITE_PARTIAL_LIST, then the items it asks for), GCS
+side, as a sans-IO state machine; a lost final ACK is settled by reading the list back.
 """
 
 from __future__ import annotations
@@ -15,6 +12,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from vehicles.firmware import GENERIC, Firmware, holds
 from vehicles.items import MissionItem
 from vehicles.link.codec import pack_item
+from vehicles.link.mission.read import ACCEPTED, Download, mission_type_of
 from vehicles.link.protocol import (
     DEFAULT_TIMEOUTS,
     NOTHING,
@@ -28,7 +26,6 @@ from vehicles.link.protocol import (
     enum_name,
 )
 
-ACCEPTED = mavlink.MAV_MISSION_ACCEPTED
 _REQUESTS = frozenset({"MISSION_REQUEST_INT", "MISSION_REQUEST"})
 
 
@@ -40,11 +37,6 @@ class TransferStats:
     resent: int
     seconds: float
     confirmed_by_download: bool = False  # the final ACK never came; a read-back showed the items arrived
-
-
-def _mission_type(msg) -> int:
-    # MAVLink 1 frames and old senders leave the extension out: it then means the mission.
-    return getattr(msg, "mission_type", 0) or 0
 
 
 def check_numbering(items: Sequence[MissionItem], first: int = 0) -> None:
@@ -199,7 +191,7 @@ class Upload:
         if said is not None and (not words or said.startswith(words)):
             self.said = said
             return self._rejected(self._refused[0]) if self._refused is not None else NOTHING
-        if self._refused is not None or _mission_type(msg) != self.mission_type:
+        if self._refused is not None or mission_type_of(msg) != self.mission_type:
             return NOTHING
         kind = msg.get_type()
         if self._confirm is not None:
@@ -298,158 +290,3 @@ class Upload:
         wait = self.timeouts.ack_timeout if self._last_sent == self.last else self.timeouts.item_timeout
         self._retry.arm(now, wait, progress=False)
         return Step(send=(self._wire[self._last_sent],))
-
-
-class Download:
-    """Read a vehicle's items: MISSION_REQUEST_LIST, COUNT, REQUEST_INT for each, then ACK."""
-
-    name = "download"
-
-    def __init__(
-        self,
-        *,
-        target: Target,
-        timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
-        mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
-    ) -> None:
-        self.target, self.timeouts, self.mission_type = target, timeouts, mission_type
-        self.finished = False
-        self.count: int | None = None
-        self.items: list[MissionItem] = []
-        self._retry = Retrier(retries=timeouts.retries)
-        self._started = 0.0
-
-    def _request(self):
-        t = self.target
-        if self.count is None:
-            return mavlink.MAVLink_mission_request_list_message(t.system, t.component, self.mission_type)
-        return mavlink.MAVLink_mission_request_int_message(t.system, t.component, len(self.items), self.mission_type)
-
-    def _ack(self):
-        t = self.target
-        return mavlink.MAVLink_mission_ack_message(t.system, t.component, ACCEPTED, self.mission_type)
-
-    def start(self, now: float) -> Step:
-        self._started = now
-        self._retry.arm(now, self.timeouts.ack_timeout)
-        return Step(send=(self._request(),))
-
-    def _finish(self) -> Step:
-        self.finished = True
-        return Step(send=(self._ack(),), events=(Done(op=self.name, value=tuple(self.items)),))
-
-    def receive(self, msg, now: float) -> Step:
-        if self.finished or _mission_type(msg) != self.mission_type:
-            return NOTHING
-        kind = msg.get_type()
-        if kind == "MISSION_COUNT" and self.count is None:
-            self.count = msg.count
-            if self.count == 0:
-                return self._finish()
-            self._retry.arm(now, self.timeouts.item_timeout)
-            return Step(send=(self._request(),))
-        if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.count is not None:
-            if msg.seq != len(self.items):
-                return NOTHING  # a duplicate or a late answer to an earlier request
-            self.items.append(MissionItem.from_wire(msg))
-            progress = Progress(op=self.name, done=len(self.items), total=self.count)
-            if len(self.items) == self.count:
-                return self._finish() + Step(events=(progress,))
-            self._retry.arm(now, self.timeouts.item_timeout)
-            return Step(send=(self._request(),), events=(progress,))
-        if kind == "MISSION_ACK" and msg.type != ACCEPTED:
-            name = enum_name("MAV_MISSION_RESULT", msg.type)
-            self.finished = True
-            return Step(
-                events=(
-                    Failed(
-                        op=self.name,
-                        kind="rejected",
-                        result=name,
-                        message=f"vehicle {self.target.system} refused the download: {name}",
-                    ),
-                )
-            )
-        return NOTHING
-
-    def tick(self, now: float) -> Step:
-        if self.finished or not self._retry.expired(now):
-            return NOTHING
-        if not self._retry.spend(None if self.count is None else self.timeouts.item_retries):
-            self.finished = True
-            what = (
-                "no MISSION_COUNT after MISSION_REQUEST_LIST"
-                if self.count is None
-                else f"item {len(self.items)} of {self.count} never came"
-            )
-            return Step(
-                events=(
-                    Failed(
-                        op=self.name,
-                        kind="timeout",
-                        message=f"vehicle {self.target.system}: {what} ({self._retry.used} retries)",
-                    ),
-                )
-            )
-        wait = self.timeouts.ack_timeout if self.count is None else self.timeouts.item_timeout
-        self._retry.arm(now, wait, progress=False)
-        return Step(send=(self._request(),))
-
-
-class Clear:
-    """MISSION_CLEAR_ALL, answered by a MISSION_ACK."""
-
-    name = "clear"
-
-    def __init__(
-        self,
-        *,
-        target: Target,
-        timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
-        mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
-    ) -> None:
-        self.target, self.timeouts, self.mission_type = target, timeouts, mission_type
-        self.finished = False
-        self._retry = Retrier(retries=timeouts.retries)
-
-    def _msg(self):
-        return mavlink.MAVLink_mission_clear_all_message(self.target.system, self.target.component, self.mission_type)
-
-    def start(self, now: float) -> Step:
-        self._retry.arm(now, self.timeouts.ack_timeout)
-        return Step(send=(self._msg(),))
-
-    def receive(self, msg, now: float) -> Step:
-        if self.finished or msg.get_type() != "MISSION_ACK" or _mission_type(msg) != self.mission_type:
-            return NOTHING
-        self.finished = True
-        if msg.type == ACCEPTED:
-            return Step(events=(Done(op=self.name),))
-        name = enum_name("MAV_MISSION_RESULT", msg.type)
-        return Step(
-            events=(
-                Failed(
-                    op=self.name,
-                    kind="rejected",
-                    result=name,
-                    message=f"vehicle {self.target.system} refused to clear: {name}",
-                ),
-            )
-        )
-
-    def tick(self, now: float) -> Step:
-        if self.finished or not self._retry.expired(now):
-            return NOTHING
-        if not self._retry.spend():
-            self.finished = True
-            return Step(
-                events=(
-                    Failed(
-                        op=self.name,
-                        kind="timeout",
-                        message=f"vehicle {self.target.system}: no MISSION_ACK to MISSION_CLEAR_ALL",
-                    ),
-                )
-            )
-        self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
-        return Step(send=(self._msg(),))
