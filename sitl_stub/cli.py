@@ -15,6 +15,7 @@ import sys
 from collections.abc import Sequence
 
 from sitl_stub import faults as F
+from sitl_stub.firmware import FIRMWARES
 from sitl_stub.fleet import StubFleet, load_signing_key
 from sitl_stub.kinematics import offset
 from sitl_stub.vehicle import BOOT_TIME_S, KINDS, VehicleSpec
@@ -26,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The command-line parser."""
     p = argparse.ArgumentParser(
         prog="sitl-stub",
-        description="Pure-Python MAVLink stub vehicles (ArduPilot-like copters and rovers).",
+        description="Pure-Python MAVLink stub vehicles (copters and rovers speaking ArduPilot or PX4).",
         epilog="A link URL is the GCS's side: udpin://H:P (GCS listens; the stub sends there), "
         "udpout://H:P (GCS sends there; the stub binds it), tcp://H:P (the stub serves TCP).",
     )
@@ -35,8 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--vehicle",
         action="append",
         default=[],
-        metavar="KIND:SYSID[:SERVICES]",
-        help="add a vehicle, e.g. copter:11 or rover:12:cam_eo,marker (repeatable)",
+        metavar="KIND:SYSID[:FIRMWARE][:SERVICES]",
+        help="add a vehicle, e.g. copter:11, copter:11:px4 or rover:12:cam_eo,marker (repeatable); "
+        "FIRMWARE is ardupilot (the default) or px4",
     )
     p.add_argument("--link", help="link URL for --vehicle vehicles; with FILE, overrides every link")
     p.add_argument(
@@ -108,8 +110,16 @@ def _vehicle_specs(args: argparse.Namespace) -> list[VehicleSpec]:
     for i, text in enumerate(args.vehicle):
         kind, _, rest = text.partition(":")
         sysid_s, _, services = rest.partition(":")
+        firmware, _, more = services.partition(":")
+        if firmware in FIRMWARES:
+            services = more
+        else:
+            firmware = "ardupilot"
         if kind not in KINDS or not sysid_s.isdigit():
-            raise F.StubConfigError(f"--vehicle {text!r}: expected KIND:SYSID[:SERVICES], KIND copter or rover")
+            raise F.StubConfigError(
+                f"--vehicle {text!r}: expected KIND:SYSID[:FIRMWARE][:SERVICES], KIND copter or rover, "
+                f"FIRMWARE {' or '.join(FIRMWARES)}"
+            )
         # Side by side, 5 m apart, so that their positions differ.
         vlat, vlon = offset(lat, lon, 5.0 * i, 0.0)
         specs.append(
@@ -122,6 +132,7 @@ def _vehicle_specs(args: argparse.Namespace) -> list[VehicleSpec]:
                 speed=args.speed,
                 name=f"{kind}{sysid_s}",
                 services=tuple(s for s in services.split(",") if s),
+                firmware=firmware,
             )
         )
     return specs

@@ -15,6 +15,7 @@ do not shrink with `--speedup`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -22,7 +23,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from sitl_stub import storage
 from sitl_stub.item import Item, from_legacy
 
-__all__ = ["ALL", "FENCE", "MISSION", "RALLY", "Item", "ListChanged", "MissionServer", "Step"]
+__all__ = ["ALL", "FENCE", "MISSION", "RALLY", "Item", "ListChanged", "MissionRules", "MissionServer", "Step"]
 
 RETRY_S = 1.0  # ArduPilot re-requests a missing item after 1 s...
 TIMEOUT_S = 8.0  # ...and gives the upload up after 8 s without a word from the GCS.
@@ -34,6 +35,24 @@ RALLY = mavlink.MAV_MISSION_TYPE_RALLY
 ALL = mavlink.MAV_MISSION_TYPE_ALL
 LIST_TYPES = (MISSION, FENCE, RALLY)
 MAX_ITEMS = storage.MAX_ITEMS  # 650 / 70 / 46 on 4.7 SITL, each refusal naming its size
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionRules:
+    """How a firmware's mission protocol numbers, stores and refuses items (the defaults: ArduPilot's).
+
+    Inside, the mission always holds home at 0 (the executor's numbering); with `seq_offset` 1 the
+    wire's item 0 is the first command, and home is never sent (PX4).
+    """
+
+    seq_offset: int = 0
+    partial_writes: bool = True  # False: MISSION_WRITE_PARTIAL_LIST is ignored
+    staged: bool = False  # True: a new mission replaces the old only once complete; a refusal keeps the old
+    store: Callable[[Item], Item | int] | None = None  # a mission item as kept, or a MAV_MISSION_RESULT
+    jump_checks: bool = True  # ArduPilot refuses a DO_JUMP to item 0 or past the end
+    received_text: str | None = "Flight plan received"
+    refused_text: str | None = None  # said when an item is refused
+    clear_while_running: bool = False  # ArduPilot answers ERROR to a clear while its mission runs
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -64,7 +83,7 @@ class _Upload:
     count: int  # one past the last seq expected
     partial: bool
     expected: int
-    fence: list[Item] = field(default_factory=list)  # a fence is kept only once complete
+    fence: list[Item] = field(default_factory=list)  # a fence (or a staged mission) is kept only once complete
     last_request: float = 0.0
     last_heard: float = 0.0
 
@@ -75,8 +94,17 @@ _INFO, _WARNING = mavlink.MAV_SEVERITY_INFO, mavlink.MAV_SEVERITY_WARNING
 class MissionServer:
     """Stores the mission, fence and rally lists of one vehicle and serves the protocol."""
 
-    def __init__(self, *, sysid: int, compid: int = 1, legacy_requests: bool = False, home: Item | None = None) -> None:
+    def __init__(
+        self,
+        *,
+        sysid: int,
+        compid: int = 1,
+        legacy_requests: bool = False,
+        home: Item | None = None,
+        rules: MissionRules | None = None,
+    ) -> None:
         self.sysid = sysid
+        self.rules = rules or MissionRules()
         self.compid = compid
         self.legacy_requests = legacy_requests
         # Home is seq 0 of the mission: all zeros until the vehicle has a position (None).
@@ -120,6 +148,9 @@ class MissionServer:
             return tuple(stored)
         if not stored:
             return ()
+        off = self.rules.seq_offset
+        if off:
+            return tuple(self._wire_item(i) for i in range(off, len(stored)))
         # ArduPilot marks an item current when its *command id* equals the current nav index
         # (MissionItemProtocol_Waypoints::get_item compares cmd.id with the index), so in
         # practice downloads read current=0; reproduced as it is.
@@ -127,6 +158,23 @@ class MissionServer:
         return tuple(
             replace(it, current=int(nav is not None and it.command == nav)) for it in (self._home_item(), *stored[1:])
         )
+
+    def stored(self, mission_type: int = MISSION) -> tuple[Item, ...]:
+        """The list as kept inside: a mission with home at 0 whatever goes on the wire."""
+        if mission_type != MISSION:
+            return self.items(mission_type)
+        stored = self._lists[MISSION]
+        return (self._home_item(), *stored[1:]) if stored else ()
+
+    def _wire_item(self, i: int) -> Item:
+        """Stored item `i` as a download reads it, with `seq_offset` (PX4: `current` marks the current item)."""
+        nav = self.nav_index if self.nav_index is not None else self.rules.seq_offset
+        return replace(self._lists[MISSION][i], seq=i - self.rules.seq_offset, current=int(i == nav))
+
+    def wire_count(self, mission_type: int = MISSION) -> int:
+        """What MISSION_COUNT reports (the mission without home where home is not sent)."""
+        n = self.count(mission_type)
+        return max(0, n - self.rules.seq_offset) if mission_type == MISSION else n
 
     def item(self, seq: int) -> Item | None:
         """One stored mission item (seq 0: home), or None past the end."""
@@ -204,13 +252,21 @@ class MissionServer:
         if self._upload is not None:
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
             return
-        out.send.append(mavlink.MAVLink_mission_count_message(peer[0], peer[1], self.count(mtype), mtype))
+        out.send.append(mavlink.MAVLink_mission_count_message(peer[0], peer[1], self.wire_count(mtype), mtype))
 
     def _serve(self, msg, peer, mtype, out: Step, *, legacy: bool) -> None:
         if self._upload is not None:  # no downloads while an upload runs
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
             return
         n = self.count(mtype)
+        off = self.rules.seq_offset if mtype == MISSION else 0
+        if off:
+            if not 0 <= msg.seq < n - off:
+                out.send.append(mavlink.MAVLink_mission_count_message(peer[0], peer[1], max(0, n - off), mtype))
+                out.send.append(self._ack(peer, mavlink.MAV_MISSION_INVALID_SEQUENCE, mtype))
+                return
+            out.send.append(self._wire_item(msg.seq + off).to_message(peer[0], peer[1], legacy=legacy))
+            return
         if mtype == MISSION and msg.seq == 0:
             home = replace(self._home_item(), current=int(self.nav_index == mavlink.MAV_CMD_NAV_WAYPOINT))
             out.send.append(home.to_message(peer[0], peer[1], legacy=legacy))
@@ -237,7 +293,8 @@ class MissionServer:
 
     def _on_mission_clear_all(self, msg, peer, mtype, now, out: Step) -> None:
         # ArduPilot answers ERROR (not DENIED) while any upload runs or while the mission runs
-        if self._upload is not None or (self.running and mtype in (MISSION, ALL)):
+        running = self.running and not self.rules.clear_while_running
+        if self._upload is not None or (running and mtype in (MISSION, ALL)):
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_ERROR, mtype))
             return
         for t in LIST_TYPES if mtype == ALL else (mtype,):
@@ -262,20 +319,24 @@ class MissionServer:
             return
         # A repeated MISSION_COUNT from the same GCS restarts its upload, as on ArduPilot.
         self._upload = None
-        if mtype != FENCE:
+        staged = mtype == FENCE or (mtype == MISSION and self.rules.staged)
+        if not staged:
             self._truncate(mtype, msg.count, out)
         if msg.count == 0:
-            if mtype == FENCE:
-                self._lists[FENCE] = []
+            if staged:
+                self._lists[mtype] = []
                 self._fence_hidden = False
                 self.version += 1
             out.events.append(ListChanged(mission_type=mtype, how="cleared"))
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
             self._complete_texts(mtype, out)
             return
+        off = self.rules.seq_offset if mtype == MISSION else 0
         self._upload = _Upload(
-            peer=peer, mission_type=mtype, first=0, count=msg.count, partial=False, expected=0, last_heard=now
+            peer=peer, mission_type=mtype, first=off, count=msg.count + off, partial=False, expected=off, last_heard=now
         )
+        if mtype == MISSION and staged:
+            self._upload.fence = [self._home_item()]  # written after the home that is never sent
         out.send.append(self._request(self._upload, now))
 
     def _truncate(self, mtype: int, count: int, out: Step) -> None:
@@ -285,6 +346,8 @@ class MissionServer:
             self.version += 1
 
     def _on_mission_write_partial_list(self, msg, peer, mtype, now, out: Step) -> None:
+        if not self.rules.partial_writes:
+            return  # measured on PX4: no answer at all
         if self._upload is not None and self._upload.peer != peer:
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
             return
@@ -310,22 +373,29 @@ class MissionServer:
                 recent is not None
                 and recent[0] == peer
                 and recent[1] == mtype
-                and recent[2] == msg.seq
+                and recent[2] == msg.seq + self._offset(mtype)
                 and now - recent[3] < RECENT_ACK_S
             ):
                 # The GCS missed our final ACK and resent its last item: ACK again.
                 out.send.append(self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
             return
         up.last_heard = now
-        if msg.seq != up.expected:
+        seq = msg.seq + self._offset(mtype)
+        if seq != up.expected:
             # Out of order or duplicate: drop it and ask again for the one we need.
             self.stats["dropped_out_of_order"] += 1
             out.send.append(self._request(up, now))
             return
         got = from_legacy(msg) if msg.get_type() == "MISSION_ITEM" else Item.from_message(msg)
         if not isinstance(got, int):
-            got = storage.STORE[mtype](got)
-        if not isinstance(got, int) and mtype == MISSION and got.command == mavlink.MAV_CMD_DO_JUMP:
+            store = self.rules.store if mtype == MISSION and self.rules.store is not None else storage.STORE[mtype]
+            got = store(got)
+        if (
+            not isinstance(got, int)
+            and mtype == MISSION
+            and self.rules.jump_checks
+            and got.command == mavlink.MAV_CMD_DO_JUMP
+        ):
             target = int(got.param1)
             # MissionItemProtocol_Waypoints: a jump to item 0, or past what will be there, is an error
             if target == 0 or (target >= self.count(MISSION) and target > up.count - 1):
@@ -335,8 +405,10 @@ class MissionServer:
             # written so far stays.
             self._end_upload(up, out)
             out.send.append(self._ack(peer, got, mtype))
+            if mtype == MISSION and self.rules.refused_text:
+                out.texts.append((_WARNING, self.rules.refused_text))
             return
-        self._write(up, replace(got, seq=msg.seq, mission_type=mtype))
+        self._write(up, replace(got, seq=seq, mission_type=mtype))
         up.expected += 1
         if up.expected < up.count:
             out.send.append(self._request(up, now))
@@ -346,8 +418,14 @@ class MissionServer:
     # legacy MISSION_ITEM carries float degrees; from_legacy converts it as ArduPilot does
     _on_mission_item = _on_mission_item_int
 
+    def _offset(self, mtype: int) -> int:
+        return self.rules.seq_offset if mtype == MISSION else 0
+
+    def _staged(self, mtype: int) -> bool:
+        return mtype == FENCE or (mtype == MISSION and self.rules.staged)
+
     def _write(self, up: _Upload, it: Item) -> None:
-        if up.mission_type == FENCE:
+        if self._staged(up.mission_type):
             if it.seq < len(up.fence):
                 up.fence[it.seq] = it
             else:
@@ -363,7 +441,7 @@ class MissionServer:
     def _end_upload(self, up: _Upload, out: Step) -> None:
         """An upload stopped before its end: the list holds what was written (a mix)."""
         self._upload = None
-        if up.mission_type != FENCE and (up.expected > up.first or not up.partial):
+        if not self._staged(up.mission_type) and (up.expected > up.first or not up.partial):
             out.events.append(
                 ListChanged(
                     mission_type=up.mission_type, how="refused", start=up.first, end=max(up.first, up.expected - 1)
@@ -387,14 +465,17 @@ class MissionServer:
             self._fence_hidden = had and not has and bool(up.fence)
             self._lists[FENCE] = up.fence
             self.version += 1
+        elif self._staged(up.mission_type):
+            self._lists[up.mission_type] = up.fence
+            self.version += 1
         how = "partial" if up.partial else "uploaded"
         out.events.append(ListChanged(mission_type=up.mission_type, how=how, start=up.first, end=up.count - 1))
         out.send.append(self._ack(up.peer, mavlink.MAV_MISSION_ACCEPTED, up.mission_type))
         self._complete_texts(up.mission_type, out)
 
     def _complete_texts(self, mtype: int, out: Step) -> None:
-        if mtype == MISSION:
-            out.texts.append((_INFO, "Flight plan received"))
+        if mtype == MISSION and self.rules.received_text:
+            out.texts.append((_INFO, self.rules.received_text))
         elif mtype == FENCE:
             out.texts.append((_INFO, "Fence Indexed OK"))
 
@@ -408,7 +489,7 @@ class MissionServer:
             if self.legacy_requests
             else mavlink.MAVLink_mission_request_int_message
         )
-        return cls(up.peer[0], up.peer[1], up.expected, up.mission_type)
+        return cls(up.peer[0], up.peer[1], up.expected - self._offset(up.mission_type), up.mission_type)
 
     def _ack(self, peer: tuple[int, int], result: int, mtype: int) -> mavlink.MAVLink_message:
         return mavlink.MAVLink_mission_ack_message(peer[0], peer[1], result, mtype)

@@ -12,6 +12,7 @@ from typing import Any
 import yaml
 
 from sitl_stub.faults import StubConfigError
+from sitl_stub.firmware import FIRMWARES
 from sitl_stub.kinematics import offset
 from sitl_stub.vehicle import KINDS, VehicleSpec
 
@@ -71,6 +72,9 @@ def parse_vehicles(data: Any, source: str = "mission") -> tuple[VehicleSpec, ...
         services = v.get("services") or {}
         if not isinstance(services, dict | list):
             raise StubConfigError(f"{where}.services: expected a mapping or a list")
+        firmware = str(v.get("firmware") or "ardupilot").lower()
+        if firmware not in FIRMWARES:
+            raise StubConfigError(f"{where}.firmware: expected {' or '.join(FIRMWARES)}, got {firmware!r}")
         payloads = v.get("payloads")
         if payloads is not None and not isinstance(payloads, dict):
             raise StubConfigError(f"{where}.payloads: expected a mapping service -> component id")
@@ -87,6 +91,7 @@ def parse_vehicles(data: Any, source: str = "mission") -> tuple[VehicleSpec, ...
                     services=tuple(services),
                     payloads=payloads,
                     link=link,
+                    firmware=firmware,
                 )
             )
         except StubConfigError as exc:

@@ -58,8 +58,8 @@ ROVER = (
 class ParamTable:
     """Parameter values read from (and written to) a vehicle through two callables."""
 
-    def __init__(self, kind: str, read, write) -> None:
-        self.params = COPTER if kind == "copter" else ROVER
+    def __init__(self, params: tuple[Param, ...], read, write) -> None:
+        self.params = params
         self._index = {p.name: i for i, p in enumerate(self.params)}
         self._read, self._write = read, write
 
@@ -87,3 +87,9 @@ class ParamTable:
                 self._write(p.name, msg.param_value)
             return [self.value(i)]  # the value in force, changed or not
         return []
+
+
+def fence_total(items: int) -> int:
+    """FENCE_TOTAL as AC_PolyFence_loader sets it for the old fence protocol: 0 for none, 5 under 3 points,
+    else their number + 2 (a circle counts: 4 vertices and a circle read 7 on ArduCopter 4.7 SITL)."""
+    return 0 if items == 0 else 5 if items < 3 else items + 2

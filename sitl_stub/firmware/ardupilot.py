@@ -1,0 +1,70 @@
+"""ArduPilot 4.7 (ArduCopter, ArduRover) on the wire, as measured on SITL: the stub's default firmware."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from sitl_stub.mission_protocol import MissionRules
+from sitl_stub.telemetry import ALL_GROUPS
+
+if TYPE_CHECKING:
+    from sitl_stub.firmware.base import Handler
+    from sitl_stub.kinds import Kind
+    from sitl_stub.vehicle import SimVehicle
+
+C = mavlink
+
+
+@dataclass(frozen=True)
+class ArduPilot:
+    """ArduPilot: home is mission item 0, a mode is one custom_mode number per vehicle type."""
+
+    name: str = "ardupilot"
+    autopilot: int = C.MAV_AUTOPILOT_ARDUPILOTMEGA
+    mission: MissionRules = field(default_factory=MissionRules)
+    narrates: bool = True
+
+    def modes(self, kind: Kind) -> Mapping[str, int]:
+        return kind.modes
+
+    def mode_names(self, kind: Kind) -> Mapping[int, str]:
+        return {v: k for k, v in kind.modes.items()}
+
+    def boot_mode(self, kind: Kind) -> int:
+        return 0  # STABILIZE, MANUAL
+
+    def boot_streams(self, kind: Kind) -> tuple[str, ...]:
+        return ALL_GROUPS if kind.boot_streams else ()
+
+    def mode_from_command(self, p: list[float]) -> int:
+        return int(p[1])
+
+    def commands(self) -> Mapping[int, Handler]:
+        return {}
+
+    def setup(self, v: SimVehicle) -> None:
+        return None
+
+    def heartbeat(self, v: SimVehicle) -> mavlink.MAVLink_message:
+        # only custom_mode really matters; GUIDED_ENABLED while the position controller flies, never
+        # AUTO_ENABLED, manual input always
+        base = C.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | C.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | v.platform.heartbeat_flags()
+        if v.armed:
+            base |= C.MAV_MODE_FLAG_SAFETY_ARMED
+        if v.mode in (v.modes["AUTO"], v.modes["GUIDED"], v.modes["RTL"]):
+            base |= C.MAV_MODE_FLAG_GUIDED_ENABLED
+        booting_mode = v.platform.booting_mode
+        mode = booting_mode if booting_mode is not None and v.booting else v.mode
+        return mavlink.MAVLink_heartbeat_message(v.platform.mav_type, self.autopilot, base, mode, v.system_status(), 3)
+
+    def mission_current(self, v: SimVehicle) -> mavlink.MAVLink_message:
+        total = max(0, len(v.mission_items()) - 1)  # its total excludes home
+        mission_mode = 1 if v.mode == v.modes["AUTO"] else 0
+        return mavlink.MAVLink_mission_current_message(v.current_seq, total, v.mission_state(), mission_mode)
+
+
+ARDUPILOT = ArduPilot()

@@ -1,0 +1,63 @@
+"""What a firmware changes on the wire, behind one small protocol: heartbeat, mode numbers, mission
+numbering and storage, and the commands it answers otherwise. The vehicle's behaviour (a kind's
+rules, the mission executor) is the same under both."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Protocol
+
+if TYPE_CHECKING:
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    from sitl_stub.kinds import Kind
+    from sitl_stub.mission_protocol import MissionRules
+    from sitl_stub.vehicle import Out, SimVehicle
+
+# a COMMAND_LONG/INT handler: (vehicle, param1..7, what to send after the ACK) -> MAV_RESULT
+Handler = Callable[["SimVehicle", list[float], list["Out"]], int]
+
+
+class Firmware(Protocol):
+    """One autopilot firmware as a GCS sees it."""
+
+    name: str  # ardupilot | px4
+    autopilot: int  # HEARTBEAT autopilot (MAV_AUTOPILOT_*)
+    mission: MissionRules  # how its mission protocol numbers, stores and refuses items
+    narrates: bool  # says how the mission goes in ArduPilot's words ("Mission: 3 WP", "Reached command #3")
+
+    def modes(self, kind: Kind) -> Mapping[str, int]:
+        """custom_mode of each mode the vehicle's rules name (AUTO, LOITER, RTL, …), and its own names."""
+        ...
+
+    def mode_names(self, kind: Kind) -> Mapping[int, str]:
+        """The firmware's own name of each custom_mode it has."""
+        ...
+
+    def boot_mode(self, kind: Kind) -> int:
+        """The custom_mode it boots in."""
+        ...
+
+    def boot_streams(self, kind: Kind) -> tuple[str, ...]:
+        """The messages it streams once booted, unasked."""
+        ...
+
+    def mode_from_command(self, p: list[float]) -> int:
+        """The custom_mode MAV_CMD_DO_SET_MODE's params ask for."""
+        ...
+
+    def commands(self) -> Mapping[int, Handler]:
+        """Commands it answers otherwise than the common table (`dispatch.COMMANDS`)."""
+        ...
+
+    def setup(self, v: SimVehicle) -> None:
+        """Set its defaults on a vehicle just built."""
+        ...
+
+    def heartbeat(self, v: SimVehicle) -> mavlink.MAVLink_message:
+        """HEARTBEAT as it fills it."""
+        ...
+
+    def mission_current(self, v: SimVehicle) -> mavlink.MAVLink_message:
+        """MISSION_CURRENT as it fills it."""
+        ...

@@ -1,0 +1,110 @@
+"""A vehicle's payload components (cameras, gimbals, other services): ids, heartbeats, commands, pictures."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from sitl_stub.wire import clamp_int
+
+if TYPE_CHECKING:
+    from sitl_stub.vehicle import Out, SimVehicle
+
+C = mavlink
+
+# Services that are the vehicle itself, not payloads with their own component.
+NON_PAYLOAD_SERVICES = frozenset({"fly", "drive", "radio", "nav", "move"})
+
+
+def payload_map(services: Mapping[str, int] | tuple[str, ...] | list[str]) -> dict[str, int]:
+    """Default service → component id mapping.
+
+    Cameras (`cam*`) get MAV_COMP_ID_CAMERA (100), 101, …; a gimbal gets
+    MAV_COMP_ID_GIMBAL; any other payload service gets MAV_COMP_ID_USER1 (25), 26, ….
+    fly, drive, radio are the vehicle itself.
+    """
+    out: dict[str, int] = {}
+    cam, user = C.MAV_COMP_ID_CAMERA, C.MAV_COMP_ID_USER1
+    for name in services:
+        if name in NON_PAYLOAD_SERVICES:
+            continue
+        if name.startswith("cam"):
+            out[name], cam = cam, cam + 1
+        elif name == "gimbal":
+            out[name] = C.MAV_COMP_ID_GIMBAL
+        else:
+            out[name], user = user, user + 1
+    return out
+
+
+@dataclass(kw_only=True)
+class Payload:
+    """One payload component and its health (`PayloadFailure` sets `mode`)."""
+
+    service: str
+    compid: int
+    mav_type: int
+    mode: str = "ok"  # ok | critical | silent
+
+
+def payloads_of(components: Mapping[str, int]) -> list[Payload]:
+    """The payload components of service → component id."""
+    return [
+        Payload(
+            service=s,
+            compid=c,
+            mav_type=C.MAV_TYPE_CAMERA
+            if s.startswith("cam")
+            else C.MAV_TYPE_GIMBAL
+            if s == "gimbal"
+            else C.MAV_TYPE_ONBOARD_CONTROLLER,
+        )
+        for s, c in components.items()
+    ]
+
+
+def capture(v: SimVehicle, compid: int | None) -> list[Out]:
+    """One picture by the camera `compid` (None: the first, or the autopilot's own trigger)."""
+    cams = [p for p in v.payloads if p.mav_type == C.MAV_TYPE_CAMERA and (compid is None or p.compid == compid)]
+    cam = cams[0] if cams else None
+    if cam is not None and cam.mode == "silent":
+        return []  # a dead camera says nothing
+    ok = cam is None or cam.mode == "ok"
+    if ok:
+        v.images += 1
+    src = cam.compid if cam is not None else 1
+    msg = mavlink.MAVLink_camera_image_captured_message(
+        v.boot_ms(),
+        0,
+        1 if cam is None else cam.compid - C.MAV_COMP_ID_CAMERA + 1,
+        clamp_int(v.pos.lat * 1e7),
+        clamp_int(v.pos.lon * 1e7),
+        clamp_int((v.pos.alt + v.home_amsl) * 1000),
+        clamp_int(v.pos.alt * 1000),
+        [1.0, 0.0, 0.0, 0.0],
+        v.images,
+        1 if ok else 0,
+        b"",
+    )
+    return [(src, msg)]
+
+
+def heartbeat(p: Payload) -> mavlink.MAVLink_message:
+    """The payload's own heartbeat: ACTIVE while healthy."""
+    status = C.MAV_STATE_ACTIVE if p.mode == "ok" else C.MAV_STATE_CRITICAL
+    return mavlink.MAVLink_heartbeat_message(p.mav_type, C.MAV_AUTOPILOT_INVALID, 0, 0, status, 3)
+
+
+def command(v: SimVehicle, payload: Payload, msg, out: list[Out]) -> int:
+    """A COMMAND_LONG/INT addressed to the payload's component; its MAV_RESULT."""
+    cmd = msg.command
+    if cmd == C.MAV_CMD_IMAGE_START_CAPTURE and payload.mav_type == C.MAV_TYPE_CAMERA:
+        out += capture(v, payload.compid)
+        return C.MAV_RESULT_ACCEPTED if payload.mode == "ok" else C.MAV_RESULT_FAILED
+    if cmd == C.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == C.MAVLINK_MSG_ID_HEARTBEAT:
+        out.append((payload.compid, heartbeat(payload)))
+        return C.MAV_RESULT_ACCEPTED
+    return C.MAV_RESULT_UNSUPPORTED
