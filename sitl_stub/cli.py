@@ -174,7 +174,7 @@ async def _serve(fleet: StubFleet, duration: float | None) -> None:
             print(
                 f"sitl-stub: {v.kind} sysid {sysid}"
                 f"{' (' + v.spec.name + ')' if v.spec.name else ''} on {url}"
-                f" [stub socket {host}:{port}]{'; payloads ' + payloads if payloads else ''}",
+                f" [stub socket {host}:{port}]; {v.firmware.name}{'; payloads ' + payloads if payloads else ''}",
                 flush=True,
             )
         print(f"sitl-stub: running at speedup {fleet.speedup:g}; Ctrl-C to stop", flush=True)

@@ -15,7 +15,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl_stub import payloads, storage
 from sitl_stub.dispatch import MAX_SPEED
-from sitl_stub.kinds.copter import WP_LIKE
+from sitl_stub.kinds.base import WP_LIKE
 from sitl_stub.kinematics import Position, horizontal_distance
 from sitl_stub.mission_protocol import MISSION, Item
 from sitl_stub.wire import finite

@@ -15,13 +15,13 @@ do not shrink with `--speedup`.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl_stub import storage
 from sitl_stub.item import Item, from_legacy
+from sitl_stub.mission_types import ListChanged, MissionRules, Step, Upload
 
 __all__ = ["ALL", "FENCE", "MISSION", "RALLY", "Item", "ListChanged", "MissionRules", "MissionServer", "Step"]
 
@@ -37,62 +37,16 @@ LIST_TYPES = (MISSION, FENCE, RALLY)
 MAX_ITEMS = storage.MAX_ITEMS  # 650 / 70 / 46 on 4.7 SITL, each refusal naming its size
 
 
-@dataclass(frozen=True, kw_only=True)
-class MissionRules:
-    """How a firmware's mission protocol numbers, stores and refuses items (the defaults: ArduPilot's).
-
-    Inside, the mission always holds home at 0 (the executor's numbering); with `seq_offset` 1 the
-    wire's item 0 is the first command, and home is never sent (PX4).
-    """
-
-    seq_offset: int = 0
-    partial_writes: bool = True  # False: MISSION_WRITE_PARTIAL_LIST is ignored
-    staged: bool = False  # True: a new mission replaces the old only once complete; a refusal keeps the old
-    store: Callable[[Item], Item | int] | None = None  # a mission item as kept, or a MAV_MISSION_RESULT
-    jump_checks: bool = True  # ArduPilot refuses a DO_JUMP to item 0 or past the end
-    received_text: str | None = "Flight plan received"
-    refused_text: str | None = None  # said when an item is refused
-    clear_while_running: bool = False  # ArduPilot answers ERROR to a clear while its mission runs
-
-
-@dataclass(frozen=True, kw_only=True)
-class ListChanged:
-    """A list changed: replaced by an upload, cleared, rewritten from `start` to `end`, or left
-    part new, part old by an upload refused or cancelled half-way ("refused")."""
-
-    mission_type: int
-    how: str  # "uploaded" | "cleared" | "partial" | "refused"
-    start: int = 0
-    end: int = 0
-
-
-@dataclass(kw_only=True)
-class Step:
-    """What one call produced: messages to send, texts to say, list changes to apply."""
-
-    send: list[mavlink.MAVLink_message] = field(default_factory=list)
-    texts: list[tuple[int, str]] = field(default_factory=list)  # (severity, text), said after `send`
-    events: list[ListChanged] = field(default_factory=list)
-
-
-@dataclass(kw_only=True)
-class _Upload:
-    peer: tuple[int, int]
-    mission_type: int
-    first: int
-    count: int  # one past the last seq expected
-    partial: bool
-    expected: int
-    fence: list[Item] = field(default_factory=list)  # a fence (or a staged mission) is kept only once complete
-    last_request: float = 0.0
-    last_heard: float = 0.0
-
-
 _INFO, _WARNING = mavlink.MAV_SEVERITY_INFO, mavlink.MAV_SEVERITY_WARNING
 
 
 class MissionServer:
-    """Stores the mission, fence and rally lists of one vehicle and serves the protocol."""
+    """Stores the mission, fence and rally lists of one vehicle and serves the protocol.
+
+    Over 25 methods for a reason: one handler per MAVLink mission message (`_on_<message>`, dispatched by
+    name, as h11 keeps one per event), beside the read access the vehicle needs; splitting them would
+    spread one state machine over several classes.
+    """
 
     def __init__(
         self,
@@ -120,7 +74,7 @@ class MissionServer:
         if home is not None:
             self._lists[MISSION].append(home)
         self.version = 0  # bumped on every write, so the vehicle sees items as they arrive
-        self._upload: _Upload | None = None
+        self._upload: Upload | None = None
         self._recent: tuple[tuple[int, int], int, int, float] | None = None  # peer, type, last seq, when
         self.stats = {"requests_sent": 0, "retries": 0, "dropped_out_of_order": 0, "cancelled": 0}
 
@@ -332,11 +286,11 @@ class MissionServer:
             self._complete_texts(mtype, out)
             return
         off = self.rules.seq_offset if mtype == MISSION else 0
-        self._upload = _Upload(
+        self._upload = Upload(
             peer=peer, mission_type=mtype, first=off, count=msg.count + off, partial=False, expected=off, last_heard=now
         )
         if mtype == MISSION and staged:
-            self._upload.fence = [self._home_item()]  # written after the home that is never sent
+            self._upload.staged = [self._home_item()]  # written after the home that is never sent
         out.send.append(self._request(self._upload, now))
 
     def _truncate(self, mtype: int, count: int, out: Step) -> None:
@@ -358,11 +312,11 @@ class MissionServer:
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_ERROR, mtype))
             out.texts.append((_WARNING, "Flight plan update rejected"))
             return
-        self._upload = _Upload(
+        self._upload = Upload(
             peer=peer, mission_type=mtype, first=start, count=end + 1, partial=True, expected=start, last_heard=now
         )
         if mtype == FENCE:  # rewritten in a copy, kept once complete and valid
-            self._upload.fence = list(self._lists[FENCE])
+            self._upload.staged = list(self._lists[FENCE])
         out.send.append(self._request(self._upload, now))
 
     def _on_mission_item_int(self, msg, peer, mtype, now, out: Step) -> None:
@@ -424,12 +378,12 @@ class MissionServer:
     def _staged(self, mtype: int) -> bool:
         return mtype == FENCE or (mtype == MISSION and self.rules.staged)
 
-    def _write(self, up: _Upload, it: Item) -> None:
+    def _write(self, up: Upload, it: Item) -> None:
         if self._staged(up.mission_type):
-            if it.seq < len(up.fence):
-                up.fence[it.seq] = it
+            if it.seq < len(up.staged):
+                up.staged[it.seq] = it
             else:
-                up.fence.append(it)
+                up.staged.append(it)
             return
         stored = self._lists[up.mission_type]
         if it.seq < len(stored):
@@ -438,7 +392,7 @@ class MissionServer:
             stored.append(it)
         self.version += 1
 
-    def _end_upload(self, up: _Upload, out: Step) -> None:
+    def _end_upload(self, up: Upload, out: Step) -> None:
         """An upload stopped before its end: the list holds what was written (a mix)."""
         self._upload = None
         if not self._staged(up.mission_type) and (up.expected > up.first or not up.partial):
@@ -448,11 +402,11 @@ class MissionServer:
                 )
             )
 
-    def _commit(self, up: _Upload, out: Step, now: float) -> None:
+    def _commit(self, up: Upload, out: Step, now: float) -> None:
         self._upload = None
         self._recent = (up.peer, up.mission_type, up.count - 1, now)
         if up.mission_type == FENCE:
-            why = storage.check_fence(up.fence)
+            why = storage.check_fence(up.staged)
             if why is not None:
                 out.send.append(self._ack(up.peer, mavlink.MAV_MISSION_ERROR, FENCE))
                 out.texts += [(_WARNING, why), (_WARNING, "Fence validation failed")]
@@ -461,12 +415,12 @@ class MissionServer:
             # Measured on 4.7 SITL: a fence without a polygon stored over one with a polygon reads
             # back empty (MISSION_COUNT 0) until the next fence upload; reproduced as it is.
             had = any(it.command in storage.VERTICES for it in self._lists[FENCE])
-            has = any(it.command in storage.VERTICES for it in up.fence)
-            self._fence_hidden = had and not has and bool(up.fence)
-            self._lists[FENCE] = up.fence
+            has = any(it.command in storage.VERTICES for it in up.staged)
+            self._fence_hidden = had and not has and bool(up.staged)
+            self._lists[FENCE] = up.staged
             self.version += 1
         elif self._staged(up.mission_type):
-            self._lists[up.mission_type] = up.fence
+            self._lists[up.mission_type] = up.staged
             self.version += 1
         how = "partial" if up.partial else "uploaded"
         out.events.append(ListChanged(mission_type=up.mission_type, how=how, start=up.first, end=up.count - 1))
@@ -481,7 +435,7 @@ class MissionServer:
 
     # -- message builders ---------------------------------------------------------------
 
-    def _request(self, up: _Upload, now: float) -> mavlink.MAVLink_message:
+    def _request(self, up: Upload, now: float) -> mavlink.MAVLink_message:
         up.last_request = now
         self.stats["requests_sent"] += 1
         cls = (

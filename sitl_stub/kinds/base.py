@@ -7,10 +7,23 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Protocol
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
 if TYPE_CHECKING:
     from sitl_stub.item import Item
     from sitl_stub.params import Param
     from sitl_stub.vehicle import Out, SimVehicle
+
+# nav commands mode_auto flies as a waypoint: a mission change under one restarts it, and each kind says
+# its own words on reaching one
+WP_LIKE = frozenset(
+    {
+        mavlink.MAV_CMD_NAV_WAYPOINT,
+        mavlink.MAV_CMD_NAV_SPLINE_WAYPOINT,
+        mavlink.MAV_CMD_NAV_LOITER_UNLIM,
+        mavlink.MAV_CMD_NAV_LOITER_TIME,
+    }
+)
 
 
 class Kind(Protocol):

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from sitl_stub.kinds.base import WP_LIKE
 from sitl_stub.kinematics import horizontal_distance
 from sitl_stub.mission_protocol import MISSION
 from sitl_stub.params import COPTER as COPTER_PARAMS
@@ -32,10 +33,6 @@ COPTER_MODES = {
 NOT_ARMABLE = frozenset({"RTL", "LAND"})  # and AUTO, unless AUTO_OPTIONS bit 0
 AUTO_OPTION_ARM, AUTO_OPTION_TAKEOFF = 1, 2  # AUTO_OPTIONS bits 0 and 1
 RTL_ALT_M = 15.0
-# nav commands flown as a waypoint (mode_auto); a copter says "Reached command #" once one is done
-WP_LIKE = frozenset(
-    {C.MAV_CMD_NAV_WAYPOINT, C.MAV_CMD_NAV_SPLINE_WAYPOINT, C.MAV_CMD_NAV_LOITER_UNLIM, C.MAV_CMD_NAV_LOITER_TIME}
-)
 
 
 @dataclass(frozen=True)

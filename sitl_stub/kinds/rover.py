@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from sitl_stub.kinds.copter import WP_LIKE
+from sitl_stub.kinds.base import WP_LIKE
 from sitl_stub.kinematics import horizontal_distance
 from sitl_stub.mission_protocol import MISSION
 from sitl_stub.params import ROVER as ROVER_PARAMS
