@@ -22,10 +22,11 @@ from sitl_stub import faults as F
 from sitl_stub.executor import MissionExecutor, is_nav
 from sitl_stub.firmware import FIRMWARES
 from sitl_stub.kinds import COPTER_MODES, KINDS, ROVER_INITIALISING, ROVER_MODES
+from sitl_stub.kinds.copter import RTL_ALT_M
 from sitl_stub.kinematics import Position
 from sitl_stub.mission_protocol import FENCE, MISSION, RALLY, Item, ListChanged, MissionServer
 from sitl_stub.modes import ModesAndArming
-from sitl_stub.motion import Motion
+from sitl_stub.motion import CLIMB_RATE, SINK_RATE, Motion
 from sitl_stub.params import ParamTable, fence_total
 from sitl_stub.payloads import NON_PAYLOAD_SERVICES, payload_map, payloads_of
 from sitl_stub.spec import FaultState, VehicleSpec, VehicleState
@@ -53,8 +54,6 @@ Out = tuple[int, mavlink.MAVLink_message]
 MAX_SPEED = dispatch.MAX_SPEED
 SUB_STEP_S = 0.2  # largest simulated step, so fast time does not jump over waypoints
 BOOT_TIME_S = 0.5  # simulated seconds of MAV_STATE_BOOT (4.7 SITL: about 2, 0.4 s wall at speedup 5)
-RTL_ALT_M = 15.0
-CLIMB_RATE, SINK_RATE = 2.5, 1.5
 
 
 class SimVehicle(MissionExecutor, Motion, ModesAndArming):

@@ -8,6 +8,7 @@ small client; PX4 is booted once, the stub at real time."""
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import time
 
 import pytest
@@ -133,7 +134,8 @@ async def exchange(g: UdpGcs) -> dict:
     since = len(g.received)
     servo = [mission(g.sysid)[0], wp(g.sysid, 1, M.MAV_CMD_DO_SET_SERVO, p=(9, 1900, 0, 0), frame=2)]
     result, _ = await g.upload(servo)
-    await g.settle(1.5)
+    with contextlib.suppress(TimeoutError):  # PX4 says why with its telemetry, up to a second or two later
+        await g.recv("STATUSTEXT", lambda m: m.text.startswith("IGN"), since=since, timeout=6.0)
     out["servo item"] = (result, said(g, since))
     relay = [mission(g.sysid)[0], wp(g.sysid, 1, M.MAV_CMD_DO_SET_RELAY, p=(0, 1, 0, 0), frame=2)]
     out["relay item"] = (await g.upload(relay))[0]
