@@ -195,7 +195,7 @@ class SimVehicle(MissionExecutor, Motion, ModesAndArming):
             payload_modes={p.service: p.mode for p in self.payloads},
             statustexts=tuple(self.statustexts),
             booting=self.booting,
-            system_status=self.system_status(),
+            system_status=self.firmware.heartbeat(self).system_status,
             firmware=self.firmware.name,
         )
 
