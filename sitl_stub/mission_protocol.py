@@ -15,14 +15,15 @@ do not shrink with `--speedup`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl_stub import storage
 from sitl_stub.item import Item, from_legacy
+from sitl_stub.mission_types import ListChanged, MissionRules, Step, Upload
 
-__all__ = ["ALL", "FENCE", "MISSION", "RALLY", "Item", "ListChanged", "MissionServer", "Step"]
+__all__ = ["ALL", "FENCE", "MISSION", "RALLY", "Item", "ListChanged", "MissionRules", "MissionServer", "Step"]
 
 RETRY_S = 1.0  # ArduPilot re-requests a missing item after 1 s...
 TIMEOUT_S = 8.0  # ...and gives the upload up after 8 s without a word from the GCS.
@@ -36,47 +37,28 @@ LIST_TYPES = (MISSION, FENCE, RALLY)
 MAX_ITEMS = storage.MAX_ITEMS  # 650 / 70 / 46 on 4.7 SITL, each refusal naming its size
 
 
-@dataclass(frozen=True, kw_only=True)
-class ListChanged:
-    """A list changed: replaced by an upload, cleared, rewritten from `start` to `end`, or left
-    part new, part old by an upload refused or cancelled half-way ("refused")."""
-
-    mission_type: int
-    how: str  # "uploaded" | "cleared" | "partial" | "refused"
-    start: int = 0
-    end: int = 0
-
-
-@dataclass(kw_only=True)
-class Step:
-    """What one call produced: messages to send, texts to say, list changes to apply."""
-
-    send: list[mavlink.MAVLink_message] = field(default_factory=list)
-    texts: list[tuple[int, str]] = field(default_factory=list)  # (severity, text), said after `send`
-    events: list[ListChanged] = field(default_factory=list)
-
-
-@dataclass(kw_only=True)
-class _Upload:
-    peer: tuple[int, int]
-    mission_type: int
-    first: int
-    count: int  # one past the last seq expected
-    partial: bool
-    expected: int
-    fence: list[Item] = field(default_factory=list)  # a fence is kept only once complete
-    last_request: float = 0.0
-    last_heard: float = 0.0
-
-
 _INFO, _WARNING = mavlink.MAV_SEVERITY_INFO, mavlink.MAV_SEVERITY_WARNING
 
 
 class MissionServer:
-    """Stores the mission, fence and rally lists of one vehicle and serves the protocol."""
+    """Stores the mission, fence and rally lists of one vehicle and serves the protocol.
 
-    def __init__(self, *, sysid: int, compid: int = 1, legacy_requests: bool = False, home: Item | None = None) -> None:
+    Over 25 methods for a reason: one handler per MAVLink mission message (`_on_<message>`, dispatched by
+    name, as h11 keeps one per event), beside the read access the vehicle needs; splitting them would
+    spread one state machine over several classes.
+    """
+
+    def __init__(
+        self,
+        *,
+        sysid: int,
+        compid: int = 1,
+        legacy_requests: bool = False,
+        home: Item | None = None,
+        rules: MissionRules | None = None,
+    ) -> None:
         self.sysid = sysid
+        self.rules = rules or MissionRules()
         self.compid = compid
         self.legacy_requests = legacy_requests
         # Home is seq 0 of the mission: all zeros until the vehicle has a position (None).
@@ -92,7 +74,7 @@ class MissionServer:
         if home is not None:
             self._lists[MISSION].append(home)
         self.version = 0  # bumped on every write, so the vehicle sees items as they arrive
-        self._upload: _Upload | None = None
+        self._upload: Upload | None = None
         self._recent: tuple[tuple[int, int], int, int, float] | None = None  # peer, type, last seq, when
         self.stats = {"requests_sent": 0, "retries": 0, "dropped_out_of_order": 0, "cancelled": 0}
 
@@ -120,6 +102,9 @@ class MissionServer:
             return tuple(stored)
         if not stored:
             return ()
+        off = self.rules.seq_offset
+        if off:
+            return tuple(self._wire_item(i) for i in range(off, len(stored)))
         # ArduPilot marks an item current when its *command id* equals the current nav index
         # (MissionItemProtocol_Waypoints::get_item compares cmd.id with the index), so in
         # practice downloads read current=0; reproduced as it is.
@@ -127,6 +112,23 @@ class MissionServer:
         return tuple(
             replace(it, current=int(nav is not None and it.command == nav)) for it in (self._home_item(), *stored[1:])
         )
+
+    def stored(self, mission_type: int = MISSION) -> tuple[Item, ...]:
+        """The list as kept inside: a mission with home at 0 whatever goes on the wire."""
+        if mission_type != MISSION:
+            return self.items(mission_type)
+        stored = self._lists[MISSION]
+        return (self._home_item(), *stored[1:]) if stored else ()
+
+    def _wire_item(self, i: int) -> Item:
+        """Stored item `i` as a download reads it, with `seq_offset` (PX4: `current` marks the current item)."""
+        nav = self.nav_index if self.nav_index is not None else self.rules.seq_offset
+        return replace(self._lists[MISSION][i], seq=i - self.rules.seq_offset, current=int(i == nav))
+
+    def wire_count(self, mission_type: int = MISSION) -> int:
+        """What MISSION_COUNT reports (the mission without home where home is not sent)."""
+        n = self.count(mission_type)
+        return max(0, n - self.rules.seq_offset) if mission_type == MISSION else n
 
     def item(self, seq: int) -> Item | None:
         """One stored mission item (seq 0: home), or None past the end."""
@@ -204,13 +206,21 @@ class MissionServer:
         if self._upload is not None:
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
             return
-        out.send.append(mavlink.MAVLink_mission_count_message(peer[0], peer[1], self.count(mtype), mtype))
+        out.send.append(mavlink.MAVLink_mission_count_message(peer[0], peer[1], self.wire_count(mtype), mtype))
 
     def _serve(self, msg, peer, mtype, out: Step, *, legacy: bool) -> None:
         if self._upload is not None:  # no downloads while an upload runs
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
             return
         n = self.count(mtype)
+        off = self.rules.seq_offset if mtype == MISSION else 0
+        if off:
+            if not 0 <= msg.seq < n - off:
+                out.send.append(mavlink.MAVLink_mission_count_message(peer[0], peer[1], max(0, n - off), mtype))
+                out.send.append(self._ack(peer, mavlink.MAV_MISSION_INVALID_SEQUENCE, mtype))
+                return
+            out.send.append(self._wire_item(msg.seq + off).to_message(peer[0], peer[1], legacy=legacy))
+            return
         if mtype == MISSION and msg.seq == 0:
             home = replace(self._home_item(), current=int(self.nav_index == mavlink.MAV_CMD_NAV_WAYPOINT))
             out.send.append(home.to_message(peer[0], peer[1], legacy=legacy))
@@ -237,7 +247,8 @@ class MissionServer:
 
     def _on_mission_clear_all(self, msg, peer, mtype, now, out: Step) -> None:
         # ArduPilot answers ERROR (not DENIED) while any upload runs or while the mission runs
-        if self._upload is not None or (self.running and mtype in (MISSION, ALL)):
+        running = self.running and not self.rules.clear_while_running
+        if self._upload is not None or (running and mtype in (MISSION, ALL)):
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_ERROR, mtype))
             return
         for t in LIST_TYPES if mtype == ALL else (mtype,):
@@ -262,20 +273,24 @@ class MissionServer:
             return
         # A repeated MISSION_COUNT from the same GCS restarts its upload, as on ArduPilot.
         self._upload = None
-        if mtype != FENCE:
+        staged = mtype == FENCE or (mtype == MISSION and self.rules.staged)
+        if not staged:
             self._truncate(mtype, msg.count, out)
         if msg.count == 0:
-            if mtype == FENCE:
-                self._lists[FENCE] = []
+            if staged:
+                self._lists[mtype] = []
                 self._fence_hidden = False
                 self.version += 1
             out.events.append(ListChanged(mission_type=mtype, how="cleared"))
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
             self._complete_texts(mtype, out)
             return
-        self._upload = _Upload(
-            peer=peer, mission_type=mtype, first=0, count=msg.count, partial=False, expected=0, last_heard=now
+        off = self.rules.seq_offset if mtype == MISSION else 0
+        self._upload = Upload(
+            peer=peer, mission_type=mtype, first=off, count=msg.count + off, partial=False, expected=off, last_heard=now
         )
+        if mtype == MISSION and staged:
+            self._upload.staged = [self._home_item()]  # written after the home that is never sent
         out.send.append(self._request(self._upload, now))
 
     def _truncate(self, mtype: int, count: int, out: Step) -> None:
@@ -285,6 +300,8 @@ class MissionServer:
             self.version += 1
 
     def _on_mission_write_partial_list(self, msg, peer, mtype, now, out: Step) -> None:
+        if not self.rules.partial_writes:
+            return  # measured on PX4: no answer at all
         if self._upload is not None and self._upload.peer != peer:
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
             return
@@ -295,11 +312,11 @@ class MissionServer:
             out.send.append(self._ack(peer, mavlink.MAV_MISSION_ERROR, mtype))
             out.texts.append((_WARNING, "Flight plan update rejected"))
             return
-        self._upload = _Upload(
+        self._upload = Upload(
             peer=peer, mission_type=mtype, first=start, count=end + 1, partial=True, expected=start, last_heard=now
         )
         if mtype == FENCE:  # rewritten in a copy, kept once complete and valid
-            self._upload.fence = list(self._lists[FENCE])
+            self._upload.staged = list(self._lists[FENCE])
         out.send.append(self._request(self._upload, now))
 
     def _on_mission_item_int(self, msg, peer, mtype, now, out: Step) -> None:
@@ -310,22 +327,29 @@ class MissionServer:
                 recent is not None
                 and recent[0] == peer
                 and recent[1] == mtype
-                and recent[2] == msg.seq
+                and recent[2] == msg.seq + self._offset(mtype)
                 and now - recent[3] < RECENT_ACK_S
             ):
                 # The GCS missed our final ACK and resent its last item: ACK again.
                 out.send.append(self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
             return
         up.last_heard = now
-        if msg.seq != up.expected:
+        seq = msg.seq + self._offset(mtype)
+        if seq != up.expected:
             # Out of order or duplicate: drop it and ask again for the one we need.
             self.stats["dropped_out_of_order"] += 1
             out.send.append(self._request(up, now))
             return
         got = from_legacy(msg) if msg.get_type() == "MISSION_ITEM" else Item.from_message(msg)
         if not isinstance(got, int):
-            got = storage.STORE[mtype](got)
-        if not isinstance(got, int) and mtype == MISSION and got.command == mavlink.MAV_CMD_DO_JUMP:
+            store = self.rules.store if mtype == MISSION and self.rules.store is not None else storage.STORE[mtype]
+            got = store(got)
+        if (
+            not isinstance(got, int)
+            and mtype == MISSION
+            and self.rules.jump_checks
+            and got.command == mavlink.MAV_CMD_DO_JUMP
+        ):
             target = int(got.param1)
             # MissionItemProtocol_Waypoints: a jump to item 0, or past what will be there, is an error
             if target == 0 or (target >= self.count(MISSION) and target > up.count - 1):
@@ -335,8 +359,10 @@ class MissionServer:
             # written so far stays.
             self._end_upload(up, out)
             out.send.append(self._ack(peer, got, mtype))
+            if mtype == MISSION and self.rules.refused_text:
+                out.texts.append((_WARNING, self.rules.refused_text))
             return
-        self._write(up, replace(got, seq=msg.seq, mission_type=mtype))
+        self._write(up, replace(got, seq=seq, mission_type=mtype))
         up.expected += 1
         if up.expected < up.count:
             out.send.append(self._request(up, now))
@@ -346,12 +372,18 @@ class MissionServer:
     # legacy MISSION_ITEM carries float degrees; from_legacy converts it as ArduPilot does
     _on_mission_item = _on_mission_item_int
 
-    def _write(self, up: _Upload, it: Item) -> None:
-        if up.mission_type == FENCE:
-            if it.seq < len(up.fence):
-                up.fence[it.seq] = it
+    def _offset(self, mtype: int) -> int:
+        return self.rules.seq_offset if mtype == MISSION else 0
+
+    def _staged(self, mtype: int) -> bool:
+        return mtype == FENCE or (mtype == MISSION and self.rules.staged)
+
+    def _write(self, up: Upload, it: Item) -> None:
+        if self._staged(up.mission_type):
+            if it.seq < len(up.staged):
+                up.staged[it.seq] = it
             else:
-                up.fence.append(it)
+                up.staged.append(it)
             return
         stored = self._lists[up.mission_type]
         if it.seq < len(stored):
@@ -360,21 +392,21 @@ class MissionServer:
             stored.append(it)
         self.version += 1
 
-    def _end_upload(self, up: _Upload, out: Step) -> None:
+    def _end_upload(self, up: Upload, out: Step) -> None:
         """An upload stopped before its end: the list holds what was written (a mix)."""
         self._upload = None
-        if up.mission_type != FENCE and (up.expected > up.first or not up.partial):
+        if not self._staged(up.mission_type) and (up.expected > up.first or not up.partial):
             out.events.append(
                 ListChanged(
                     mission_type=up.mission_type, how="refused", start=up.first, end=max(up.first, up.expected - 1)
                 )
             )
 
-    def _commit(self, up: _Upload, out: Step, now: float) -> None:
+    def _commit(self, up: Upload, out: Step, now: float) -> None:
         self._upload = None
         self._recent = (up.peer, up.mission_type, up.count - 1, now)
         if up.mission_type == FENCE:
-            why = storage.check_fence(up.fence)
+            why = storage.check_fence(up.staged)
             if why is not None:
                 out.send.append(self._ack(up.peer, mavlink.MAV_MISSION_ERROR, FENCE))
                 out.texts += [(_WARNING, why), (_WARNING, "Fence validation failed")]
@@ -383,9 +415,12 @@ class MissionServer:
             # Measured on 4.7 SITL: a fence without a polygon stored over one with a polygon reads
             # back empty (MISSION_COUNT 0) until the next fence upload; reproduced as it is.
             had = any(it.command in storage.VERTICES for it in self._lists[FENCE])
-            has = any(it.command in storage.VERTICES for it in up.fence)
-            self._fence_hidden = had and not has and bool(up.fence)
-            self._lists[FENCE] = up.fence
+            has = any(it.command in storage.VERTICES for it in up.staged)
+            self._fence_hidden = had and not has and bool(up.staged)
+            self._lists[FENCE] = up.staged
+            self.version += 1
+        elif self._staged(up.mission_type):
+            self._lists[up.mission_type] = up.staged
             self.version += 1
         how = "partial" if up.partial else "uploaded"
         out.events.append(ListChanged(mission_type=up.mission_type, how=how, start=up.first, end=up.count - 1))
@@ -393,14 +428,14 @@ class MissionServer:
         self._complete_texts(up.mission_type, out)
 
     def _complete_texts(self, mtype: int, out: Step) -> None:
-        if mtype == MISSION:
-            out.texts.append((_INFO, "Flight plan received"))
+        if mtype == MISSION and self.rules.received_text:
+            out.texts.append((_INFO, self.rules.received_text))
         elif mtype == FENCE:
             out.texts.append((_INFO, "Fence Indexed OK"))
 
     # -- message builders ---------------------------------------------------------------
 
-    def _request(self, up: _Upload, now: float) -> mavlink.MAVLink_message:
+    def _request(self, up: Upload, now: float) -> mavlink.MAVLink_message:
         up.last_request = now
         self.stats["requests_sent"] += 1
         cls = (
@@ -408,7 +443,7 @@ class MissionServer:
             if self.legacy_requests
             else mavlink.MAVLink_mission_request_int_message
         )
-        return cls(up.peer[0], up.peer[1], up.expected, up.mission_type)
+        return cls(up.peer[0], up.peer[1], up.expected - self._offset(up.mission_type), up.mission_type)
 
     def _ack(self, peer: tuple[int, int], result: int, mtype: int) -> mavlink.MAVLink_message:
         return mavlink.MAVLink_mission_ack_message(peer[0], peer[1], result, mtype)
