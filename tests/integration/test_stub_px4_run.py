@@ -1,6 +1,6 @@
 """`gcs upload` and `gcs run` over real UDP against a stub fleet mixing a PX4-mode copter and an ArduPilot
 rover: the mission completes, and the PX4 vehicle was driven the PX4 way (its items without home, its
-main/sub custom modes, MISSION_SET_CURRENT where it refuses DO_SET_MISSION_CURRENT) while the rover was
+main/sub custom modes, MISSION_SET_CURRENT, never DO_SET_MISSION_CURRENT, which it refuses) while the rover was
 driven ArduPilot's."""
 
 from __future__ import annotations
@@ -90,12 +90,12 @@ def test_gcs_flies_a_px4_copter_and_an_ardupilot_rover_on_the_stub(tmp_path):
         if m.get_type() == "COMMAND_LONG" and m.command == M.MAV_CMD_DO_SET_MODE and m.get_srcSystem() == 255
     }
     assert modes == {1: (4.0, 4.0), 2: (10.0, 0.0)}  # AUTO.MISSION as main 4, sub 4; ArduRover's AUTO 10
-    refused = {
-        m.get_srcSystem(): m.result
+    asked = {
+        m.target_system
         for m in wire
-        if m.get_type() == "COMMAND_ACK" and m.command == M.MAV_CMD_DO_SET_MISSION_CURRENT
+        if m.get_type() == "COMMAND_LONG" and m.command == M.MAV_CMD_DO_SET_MISSION_CURRENT and m.get_srcSystem() == 255
     }
-    assert refused.get(1) == M.MAV_RESULT_UNSUPPORTED and refused.get(2, M.MAV_RESULT_ACCEPTED) == 0
+    assert 1 not in asked  # PX4 has not the command: it is not asked it (each refusal cost 1.5 s of reason wait)
     current = [m.target_system for m in wire if m.get_type() == "MISSION_SET_CURRENT"]
     assert current and set(current) == {1}, "PX4's releases go by MISSION_SET_CURRENT"
     assert not [m for m in wire if m.get_type() == "MISSION_WRITE_PARTIAL_LIST" and m.target_system == 1]

@@ -579,3 +579,13 @@ def test_nan_params_refused_as_ardupilot_does_name_the_item_and_finite_params_pa
     vehicle = StubPeer()
     run_ok(proto.Upload(items, target=TARGET, firmware=ARDUPILOT), vehicle, 41)
     assert vehicle.stored()[4].param2 == 0.0 and vehicle.stored()[1].param4 == 0.0
+
+
+def test_set_current_on_a_firmware_without_the_command_sends_mission_set_current_at_once():
+    vehicle = StubPeer(set_current_command=False)
+    run_ok(proto.Upload(make_items(10), target=TARGET, firmware=ARDUPILOT), vehicle, 15)
+    seen = []
+    orig = vehicle.receive
+    vehicle.receive = lambda msg, now: seen.append(msg.get_type()) or orig(msg, now)
+    _, t = run_pair(cmd.SetCurrent(6, target=TARGET, legacy=True), vehicle, LossyNet(16))
+    assert vehicle.sim.current_seq == 6 and "COMMAND_LONG" not in seen and t < 0.1

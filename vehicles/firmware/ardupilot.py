@@ -250,6 +250,7 @@ class ArduPilot:
     home_at_item0: bool = True
     seq_offset: int = 0
     partial_writes: bool = True
+    set_current_command: bool = True
     booting_states: frozenset[int] = BOOTING
     reason_wait: float = 0.0  # its reason comes just after the ACK: the item time-out is enough
     mission_reasons: tuple[str, ...] = ()

@@ -63,6 +63,8 @@ class Firmware(Protocol):
     # item k is the plan's k + seq_offset; the link translates both ways, so the GCS speaks plan numbers
     seq_offset: int
     partial_writes: bool  # takes MISSION_WRITE_PARTIAL_LIST (else a changed mission goes up whole)
+    # answers MAV_CMD_DO_SET_MISSION_CURRENT (else the current item is set with MISSION_SET_CURRENT at once)
+    set_current_command: bool
     booting_states: frozenset[int]  # HEARTBEAT system_status values that mean "not ready for a mission yet"
     reason_wait: float  # seconds a refusing MISSION_ACK waits for the STATUSTEXT saying why
     mission_reasons: tuple[str, ...]  # how its mission protocol's STATUSTEXTs begin (empty: any warning)
@@ -119,6 +121,7 @@ class Generic:
     home_at_item0: bool = False
     seq_offset: int = 0
     partial_writes: bool = True
+    set_current_command: bool = True
     booting_states: frozenset[int] = BOOTING
     reason_wait: float = 0.0
     mission_reasons: tuple[str, ...] = ()

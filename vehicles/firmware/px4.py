@@ -216,6 +216,7 @@ class PX4:
     home_at_item0: bool = False
     seq_offset: int = 1
     partial_writes: bool = False
+    set_current_command: bool = False  # UNSUPPORTED on PX4 SITL (measured, tests/sitl/test_stub_matches_px4.py)
     booting_states: frozenset[int] = frozenset({C.MAV_STATE_UNINIT, C.MAV_STATE_BOOT, C.MAV_STATE_CALIBRATING})
     reason_wait: float = 1.5  # its STATUSTEXT goes out with its telemetry, up to a second after the ACK
     # its mission protocol's words (mavlink_mission.cpp); "Preflight Fail: …" at boot is no reason for a refusal

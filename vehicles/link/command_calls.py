@@ -29,14 +29,16 @@ class CommandCalls:
     async def set_current(self, sysid: int, seq: int) -> None:
         """Make `seq` (the plan's number) the current mission item, confirmed by MISSION_CURRENT."""
         state = self.registry.get(sysid)
+        fw = self.firmware(sysid)
         await self.run(
             sysid,
             cmd.SetCurrent(
                 seq,
                 target=self.target(sysid),
                 timeouts=self.timeouts,
-                offset=self.firmware(sysid).seq_offset,
+                offset=fw.seq_offset,
                 before=state.current_seq if state is not None else None,
+                legacy=not fw.set_current_command,
             ),
             lock="command",
         )
@@ -44,7 +46,11 @@ class CommandCalls:
     async def jump(self, sysid: int, seq: int) -> None:
         """Make `seq` (the plan's number) current, acknowledged: MAV_CMD_DO_SET_MISSION_CURRENT, falling back
         to MISSION_SET_CURRENT where that command is unsupported. Past a hold the next item is often a DO
-        command (camera, relay) the autopilot runs at once, so MISSION_CURRENT may never show it."""
+        command (camera, relay) the autopilot runs at once, so MISSION_CURRENT may never show it. A firmware
+        known to lack the command (PX4) is not asked it: each refusal would cost its `reason_wait`."""
+        if not self.firmware(sysid).set_current_command:
+            await self.set_current(sysid, seq)
+            return
         try:
             await self.command(sysid, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, seq - self.firmware(sysid).seq_offset, 0)
         except CommandRejected as e:

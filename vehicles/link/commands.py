@@ -355,15 +355,17 @@ class SetCurrent:
         timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
         offset: int = 0,
         before: int | None = None,
+        legacy: bool = False,
     ) -> None:
         """`seq` is the plan's number; the vehicle's is `seq - offset` (its MISSION_CURRENT arrives renumbered
         by the link, in the plan's numbers). `before`: the current item when asked; from below, a
-        MISSION_CURRENT past `seq` is done too (PX4 runs a DO item at once and shows the one after it)."""
+        MISSION_CURRENT past `seq` is done too (PX4 runs a DO item at once and shows the one after it).
+        `legacy`: the vehicle has not the command; MISSION_SET_CURRENT goes out at once."""
         self.seq, self.target, self.timeouts = seq, target, timeouts
         self.wire_seq = seq - offset
         self.before = before
         self.finished = False
-        self.legacy = False
+        self.legacy = legacy
         self._retry = Retrier(retries=timeouts.retries)
 
     def _command(self):
@@ -377,7 +379,7 @@ class SetCurrent:
 
     def start(self, now: float) -> Step:
         self._retry.arm(now, self.timeouts.ack_timeout)
-        return Step(send=(self._command(),))
+        return Step(send=(self._legacy() if self.legacy else self._command(),))
 
     def receive(self, msg, now: float) -> Step:
         if self.finished:
