@@ -171,13 +171,16 @@ async def test_signing_signs_everything_and_ignores_unsigned_or_wrongly_signed()
             assert all(m._signed for m in good.received)
             await fleets[2].wait_until(lambda f: wrong.rejected > 0)
             assert wrong.received == []  # the wrong key verifies nothing
+            beats, refused = len(plain.of("HEARTBEAT")), wrong.rejected
             for p in (plain, wrong):
                 p.command(1, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
             good.command(1, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
             ack = await good.recv("COMMAND_ACK", since=0)
             assert ack.result == M.MAV_RESULT_ACCEPTED and fleets[0].state(1).armed
-            # The good GCS's ACK came back; give the others the same time and then some.
-            await asyncio.sleep(1.0)
+            # The others' vehicles have sent two more frames since the command reached them: an answer,
+            # had there been one, would have come before them (one socket, in order)
+            await fleets[1].wait_until(lambda f: len(plain.of("HEARTBEAT")) >= beats + 2)
+            await fleets[2].wait_until(lambda f: wrong.rejected >= refused + 2)
             assert plain.of("COMMAND_ACK") == [] and not fleets[1].state(1).armed
             assert not fleets[2].state(1).armed
         finally:
