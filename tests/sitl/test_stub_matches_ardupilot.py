@@ -94,15 +94,23 @@ class Gcs:
                 await asyncio.wait_for(self._arrived.wait(), min(left, 0.5))
         return hits[0]
 
-    async def settle(self, seconds: float) -> None:
-        """Let `seconds` of wall time pass (texts sent just after an answer arrive meanwhile)."""
-        await asyncio.sleep(seconds)
+    async def settle(self, beats: int, timeout: float = 30.0) -> None:
+        """Wait for `beats` more heartbeats of the vehicle (1 Hz of its own time): what it said after an answer,
+        or would have done meanwhile, has arrived before them (one stream, in order)."""
+        start, deadline = len(self.received), time.monotonic() + timeout
+        while len(self.of("HEARTBEAT", start, lambda m: m.get_srcComponent() == 1)) < beats:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError(f"vehicle {self.sysid}: fewer than {beats} heartbeats within {timeout:g} s")
+            self._arrived.clear()
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._arrived.wait(), min(left, 0.5))
 
     async def command(self, command: int, *p: float) -> tuple[int, list[str]]:
         since = len(self.received)
         self.send(M.MAVLink_command_long_message(self.sysid, 1, command, 0, *[*p, *[0.0] * (7 - len(p))]))
         ack = await self.recv("COMMAND_ACK", lambda m: m.command == command, since=since, timeout=10.0)
-        await self.settle(0.3)
+        await self.settle(2)
         return ack.result, self.texts(since)
 
     async def set_mode(self, mode: int) -> tuple[int, list[str]]:
@@ -143,7 +151,7 @@ class Gcs:
                 if kind in ("MISSION_REQUEST", "MISSION_REQUEST_INT") and m.mission_type == mission_type:
                     self.send(items[m.seq])
                 elif kind == "MISSION_ACK" and m.mission_type == mission_type:
-                    await self.settle(0.3)
+                    await self.settle(2)
                     return m.type, self.texts(since)
             seen = len(self.received)
             self._arrived.clear()
@@ -294,7 +302,7 @@ async def first_mission_count_at_boot(g: Gcs) -> tuple[int, str | None]:
             ack = await g.recv("MISSION_ACK", since=since, timeout=0.15)
             if ack.type == M.MAV_MISSION_UNSUPPORTED:
                 continue
-            await g.settle(0.3)
+            await g.settle(2)
             # the refusal's reason, among SITL's boot news ("Calibrating barometer", …)
             return ack.type, next((t for t in g.texts(since) if t.startswith("Only ")), None)
         if g.of("MISSION_REQUEST", since) or g.of("MISSION_REQUEST_INT", since):
@@ -422,7 +430,7 @@ async def protocol_exchanges(g: Gcs) -> dict:
         "HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING, since=0, timeout=60.0
     )
     out["status after boot"] = hb.system_status
-    await g.settle(2.0)
+    await g.settle(10)
     # a copter streams nothing unasked, a rover its default groups (Rover's SR0_* are 1 Hz)
     out["streamed unasked"] = sorted({m.get_type() for m in g.received} & set(STREAMED))
     for what, item in refusals(g.sysid):
@@ -546,7 +554,7 @@ async def fence_exchanges(g: Gcs) -> dict:
         result, texts = await g.upload(items, mission_type=mtype)
         out[what] = result
         if result == M.MAV_MISSION_ACCEPTED:
-            await g.settle(1.0)  # SITL indexes a fence after it is stored; a download at once may see none
+            await g.settle(5)  # SITL indexes a fence after it is stored; a download at once may see none
             out[f"{what} read back"] = [repr(t) for t in await g.download(mtype)]
         else:
             out[f"{what} says"] = [t for t in texts if "ence" in t or "vertex" in t or "radius" in t or "count" in t]
@@ -593,7 +601,7 @@ async def rover_run(g: Gcs) -> dict:
     done = await g.recv(
         "MISSION_CURRENT", lambda m: m.mission_state == M.MISSION_STATE_COMPLETE, since=since, timeout=60.0
     )
-    await g.settle(1.0)
+    await g.settle(5)
     hb = await g.heartbeat()
     out["end"] = (done.seq, done.total, hb.custom_mode, bool(hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED))
     out["reached"] = [m.seq for m in g.of("MISSION_ITEM_REACHED", since)]
@@ -644,7 +652,7 @@ async def copter_run(g: Gcs) -> dict:
     out["arm in guided"] = (await g.arm())[0]
     since = len(g.received)
     out["auto armed"] = (await g.set_mode(3))[0]
-    await g.settle(0.5)  # 2.5 s simulated (less than DISARM_DELAY): armed in AUTO on the ground, it waits
+    await g.settle(3)  # 3 s of its time (less than DISARM_DELAY): armed in AUTO on the ground, it waits
     out["climbed before start"] = max((m.relative_alt for m in g.of("GLOBAL_POSITION_INT", since)), default=0) > 500
     out["start"] = (await g.command(M.MAV_CMD_MISSION_START, 0, 0))[0]
     await g.recv(

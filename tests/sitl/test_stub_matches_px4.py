@@ -106,7 +106,7 @@ async def exchange(g: UdpGcs) -> dict:
     out["first heartbeat status"] = first.system_status
     out["heartbeat"] = (hb.type, hb.autopilot, hb.base_mode, hb.custom_mode, hb.system_status)
     since = len(g.received)
-    await g.settle(2.5)
+    await g.settle(3)
     out["streamed unasked"] = sorted({m.get_type() for m in g.received[since:]} & set(STREAMED))
     # item 0 is the first command; frames 3 -> 6, 0 -> 5; params kept per command
     result, _ = await g.upload(mission(g.sysid))
@@ -120,7 +120,7 @@ async def exchange(g: UdpGcs) -> dict:
     # no partial writes: PX4 does not answer at all
     since = len(g.received)
     g.send(M.MAVLink_mission_write_partial_list_message(g.sysid, 1, 1, 1, 0))
-    await g.settle(2.0)
+    await g.settle(2)
     answers = [m.get_type() for m in g.received[since:] if m.get_type().startswith(("MISSION_ACK", "MISSION_REQ"))]
     out["partial write"] = (answers, said(g, since))
     # the current item: not by command (UNSUPPORTED), by MISSION_SET_CURRENT
@@ -153,7 +153,7 @@ async def exchange(g: UdpGcs) -> dict:
             out["mission current in AUTO.MISSION"] = (cur.mission_state, cur.mission_mode)
     since = len(g.received)
     result, _ = await g.px4_mode(6, 0)
-    await g.settle(1.5)
+    await g.settle(2)
     out["mode OFFBOARD"] = (result, said(g, since), (await heartbeat_after(g, since))[0])
     # MISSION_START (from AUTO.LOITER) arms and starts; force-disarmed at once (21196), before it climbs
     await g.px4_mode(4, 3)
