@@ -15,8 +15,7 @@ from gcs.sitl import SitlFleet
 from tests.sitl.ardupilot_missions import fleet_plan
 from tests.sitl.conftest import SPEEDUP, in_netns
 from tests.sitl.test_link_ardupilot import READY, vehicle
-from vehicles.link import open_link
-from vehicles.link.link import Received
+from vehicles.link import Received, open_link
 
 pytestmark = pytest.mark.timeout(200)
 STATUS = C.MAVLINK_MSG_ID_CAMERA_CAPTURE_STATUS

@@ -14,8 +14,10 @@ from vehicles.link.errors import (
     VehicleNotFound,
     VerifyFailed,
 )
-from vehicles.link.link import Link, OperationEvent, PeerConflict, PeerMoved, Received, open_link
+from vehicles.link.events import OperationEvent, Received
+from vehicles.link.link import Link, open_link
 from vehicles.link.mission import TransferStats
+from vehicles.link.peers import PeerConflict, PeerMoved
 from vehicles.link.protocol import Done, Failed, Progress, ProtocolTimeouts, Target
 from vehicles.link.registry import VehicleState
 from vehicles.link.signing import SigningKey, SigningState, load_signing_key

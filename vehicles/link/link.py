@@ -1,8 +1,9 @@
 """The `Link` facade: one transport, the GCS identity, the vehicle registry and protocol operations.
 
-`Link` is one class for its users and four modules for its readers: this one (bytes in and out, the
-registry, subscribers, running operations, waits), `peers` (who may speak for a vehicle),
-`mission_calls` and `command_calls` (the operations, each a few lines over the sans-IO protocols).
+`Link` is one class for its users and a few modules for its readers: this one (bytes in and out, the
+registry, subscribers, running operations, waits), `peers` (who may speak for a vehicle), `keepalive` (our
+heartbeat, the vehicles' streams), `events` (what subscribers get), `mission_calls` and `command_calls`
+(the operations, each a few lines over the sans-IO protocols).
 
 async with open_link("udpin://127.0.0.1:14550") as link:
     await link.wait_vehicle(1, timeout=10)
@@ -17,7 +18,6 @@ import contextlib
 import logging
 import time
 from collections.abc import AsyncIterator, Callable, Hashable
-from dataclasses import dataclass
 from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -25,48 +25,22 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from vehicles.firmware import GENERIC, Firmware
 from vehicles.link.codec import GCS_COMPID, GCS_SYSID, Decoder, Encoder
 from vehicles.link.command_calls import CommandCalls
-from vehicles.link.errors import CommandRejected, LinkClosed, MissionRejected, TransferTimeout, VehicleNotFound
+from vehicles.link.errors import LinkClosed, VehicleNotFound
+from vehicles.link.events import OperationEvent, Received, _raise_for
+from vehicles.link.keepalive import KeepAlive
 from vehicles.link.mission_calls import MissionCalls, ProgressCallback
-from vehicles.link.peers import PeerConflict, PeerMoved, PeerTrust, _Claim
+from vehicles.link.peers import PeerTrust, _Claim
 from vehicles.link.protocol import Done, Failed, Operation, Progress, ProtocolTimeouts, Step, Target
 from vehicles.link.registry import Registry, VehicleAppeared, VehicleState
 from vehicles.link.signing import SigningKey, SigningState
 from vehicles.link.tlog import TlogWriter
 from vehicles.link.transport import Transport, open_transport
 
-__all__ = ["Link", "OperationEvent", "PeerConflict", "PeerMoved", "Received", "open_link"]
+__all__ = ["Link", "open_link"]
 
 _TICK = 0.02  # seconds between timeout checks: well under the 250 ms item timeout
-STREAMS_STALE = 3.0  # seconds without a position before the telemetry streams are asked for again
 _NO_ITEM = 65535  # MISSION_CURRENT's seq/total for "no mission" (uint16 -1)
 log = logging.getLogger("vehicles.link")
-
-
-@dataclass(frozen=True, kw_only=True)
-class Received:
-    """A message from a vehicle, as the link's subscribers see it."""
-
-    sysid: int
-    compid: int
-    msg: Any
-    time: float
-
-
-@dataclass(frozen=True, kw_only=True)
-class OperationEvent:
-    """Progress or the outcome of an operation on one vehicle."""
-
-    sysid: int
-    event: Progress | Done | Failed
-
-
-def _raise_for(failure: Failed, sysid: int) -> None:
-    kw = {"origin": failure.op, "sysid": sysid, "result": failure.result}
-    if failure.kind == "timeout":
-        raise TransferTimeout(failure.message, **kw)
-    if failure.op in ("upload", "download", "clear"):
-        raise MissionRejected(failure.message, **kw)
-    raise CommandRejected(failure.message, reason=failure.reason, **kw)
 
 
 class _Running:
@@ -74,7 +48,7 @@ class _Running:
         self.sysid, self.op, self.future, self.progress = sysid, op, future, progress
 
 
-class Link(PeerTrust, MissionCalls, CommandCalls):
+class Link(PeerTrust, KeepAlive, MissionCalls, CommandCalls):
     """A MAVLink link to any number of vehicles, routed by sysid; see `open_link`.
 
     About 50 public and private methods in all, on purpose: one object owns the socket, the registry and
@@ -320,41 +294,6 @@ class Link(PeerTrust, MissionCalls, CommandCalls):
                     )
                 elif not gone:
                     self._apply(run, run.op.tick(now))
-
-    async def _heartbeats(self) -> None:
-        msg = mavlink.MAVLink_heartbeat_message(
-            mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3
-        )
-        while True:
-            self.send(msg)
-            now = self.now()
-            for state in self.registry.vehicles():
-                # a rebooted vehicle, or requests lost on the way, leave the monitor blind: ask again
-                quiet = state.position is None or now - state.position.time > STREAMS_STALE
-                if quiet and now - self._streams_asked.get(state.sysid, -1e9) > STREAMS_STALE:
-                    self._ask_streams(state, now)
-            await asyncio.sleep(self._heartbeat_interval)
-
-    def _ask_streams(self, state: VehicleState, now: float) -> None:
-        """Ask a vehicle for the telemetry the monitor reads (MAV_CMD_SET_MESSAGE_INTERVAL, no wait for acks)."""
-        self._streams_asked[state.sysid] = now
-        for msgid, hz in state.firmware.streams.items():
-            self.send(
-                mavlink.MAVLink_command_long_message(
-                    state.sysid,
-                    state.compid,
-                    mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
-                    0,
-                    msgid,
-                    1e6 / hz,
-                    0,
-                    0,
-                    0,
-                    0,
-                    0,
-                ),
-                state.sysid,
-            )
 
     def target(self, sysid: int) -> Target:
         """The autopilot component of a vehicle that has sent a heartbeat; VehicleNotFound otherwise."""
