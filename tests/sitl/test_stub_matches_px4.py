@@ -149,7 +149,8 @@ async def exchange(g: UdpGcs) -> dict:
         # system_status not compared: PX4 said UNINIT (0) in POSCTL and AUTO.RTL while disarmed, not modelled
         out[f"mode {name}"] = (result, *(await heartbeat_after(g, since))[:2])
         if name == "AUTO.MISSION":
-            cur = await g.recv("MISSION_CURRENT", since=since, timeout=10.0)
+            # after the heartbeat in the new mode: one sent before the switch took effect says NOT_STARTED
+            cur = await g.recv("MISSION_CURRENT", since=len(g.received), timeout=10.0)
             out["mission current in AUTO.MISSION"] = (cur.mission_state, cur.mission_mode)
     since = len(g.received)
     result, _ = await g.px4_mode(6, 0)
