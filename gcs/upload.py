@@ -8,6 +8,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
+from gcs.links import tlog_path
 from missions.model import Mission
 from vehicles.firmware import differences, stated_mismatch
 from vehicles.items import MissionItem
@@ -98,10 +99,7 @@ async def _upload_link(
     tlog_dir: str | None,
     progress: ProgressFn | None,
 ) -> list[UploadResult]:
-    tlog = None
-    if tlog_dir:
-        safe = url.replace("://", "_").replace(":", "_").replace("/", "_")
-        tlog = f"{tlog_dir.rstrip('/')}/{safe}.tlog"
+    tlog = tlog_path(tlog_dir, url)
     try:
         async with open_link(url, timeouts=timeouts, signing=signing, tlog=tlog) as link:
             return list(

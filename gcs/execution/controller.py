@@ -17,22 +17,19 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
-from gcs.execution.active import ActivePlan, activate, without_waypoints_of_the_moment
+from gcs.execution.active import ActivePlan, activate
 from gcs.execution.adjust import (
-    Adjustment,
-    adopt,
     plan_record,
-    reaction,
     resume_point,
-    stale_contingency,
 )
-from gcs.execution.diagnosis import diagnose, point_of
+from gcs.execution.diagnosis import point_of
 from gcs.execution.firing import END, complete, fire_ready, running
 from gcs.execution.monitor import Detection, Monitor, MonitorConfig, Progress
-from gcs.execution.operator import ABORT_MODE, OperatorCommands
+from gcs.execution.operator import OperatorCommands
 from gcs.execution.phase import Phase, Step, after
+from gcs.execution.reacting import Reactions
+from gcs.execution.repair_lifecycle import RepairLifecycle
 from gcs.execution.repairing import ExecutionState, Failure, Pending, RepairResult
-from gcs.execution.resume import state_json
 from gcs.execution.signals import (
     Action,
     ActionFailed,
@@ -47,13 +44,11 @@ from gcs.execution.signals import (
     Outcome,
     PositionFix,
     Record,
-    RequestRepair,
     SensorsHealth,
     SetCurrent,
-    SetMode,
     Upload,
 )
-from gcs.fleetplan import FleetPlan, prepare
+from gcs.fleetplan import FleetPlan
 from missions.model import Mission
 from missions.schedule import Schedule
 
@@ -64,8 +59,11 @@ class ControlConfig:
     approve: bool = False  # a repair waits for approve() instead of being adopted at once
 
 
-class Controller(OperatorCommands):
-    """The plan net as the controller's model, the monitor, diagnosis and the adjustment after a repair."""
+class Controller(Reactions, RepairLifecycle, OperatorCommands):
+    """The plan net as the controller's model, the monitor, diagnosis and the adjustment after a repair.
+
+    Over 25 methods by composition: events (reacting), repairs and adjustment (repair_lifecycle) and the
+    operator's commands (operator) are mixins in their own modules; this class holds the state and the net."""
 
     def __init__(
         self,
@@ -304,276 +302,3 @@ class Controller(OperatorCommands):
             ),
             Finished(status="complete"),
         ]
-
-    # -- events -----------------------------------------------------------------------------
-
-    def _detected(self, det: Detection, now: float) -> list[Action]:
-        p = self.progress
-        if det.kind == "vehicle_back":
-            out: list[Action] = [
-                Record(
-                    kind="event",
-                    time=now,
-                    data={"id": None, "kind": "vehicle_back", "vehicle": det.vehicle, "detail": det.detail},
-                )
-            ]
-            if det.vehicle in p.lost:
-                # its tasks went to others: it is out of the plan, bring it home
-                kind = self.mission.vehicles[det.vehicle].kind
-                out.append(
-                    SetMode(vehicle=det.vehicle, mode=ABORT_MODE[kind], why="back after its tasks were reallocated")
-                )
-                self.aborted.add(det.vehicle)
-            return out
-        if det.kind == "vehicle_lost" and det.vehicle:
-            p.lost.add(det.vehicle)
-        if self.phase in (Phase.REPAIRING, Phase.APPROVAL):
-            self.queued.append(det)
-            return [
-                Record(
-                    kind="event",
-                    time=now,
-                    data={"id": None, "kind": det.kind, "vehicle": det.vehicle, "detail": det.detail, "queued": True},
-                )
-            ]
-        if self.phase != Phase.EXECUTING:
-            return []
-        self.events += 1
-        diag = diagnose(self.plan, p, det)
-        out = [
-            Record(
-                kind="event",
-                time=now,
-                data={
-                    "id": self.events,
-                    "kind": det.kind,
-                    "vehicle": det.vehicle,
-                    "service": det.service,
-                    "task": det.task,
-                    "road": list(det.road) if det.road else None,
-                    "detail": det.detail,
-                    "class": diag.event_class,
-                    "event": diag.event_name,
-                },
-            )
-        ]
-        key = f"{diag.event_name}@{det.vehicle}"  # missions.repair.contingencies: per vehicle, then per event
-        key = key if key in self.contingencies else diag.event_name
-        if diag.event_class == "identified" and key in self.contingencies:
-            result = self.contingencies[key]
-            stale = stale_contingency(result, self.plan.fleet.schedule, self.progress.done, now)
-            if not stale:
-                out.append(Record(kind="diagnosis", time=now, data={"id": self.events, **diag.to_json()}))
-                out.append(Record(kind="contingency", time=now, data={"id": self.events, "event": key}))
-                self.failures.append(diag.failure)
-                return out + self.adopt(
-                    result.schedule,
-                    result.mission,
-                    result.changed_vehicles,
-                    now,
-                    why=f"contingency {diag.event_name}",
-                    event=self.events,
-                )
-            out.append(Record(kind="contingency_stale", time=now, data={"id": self.events, "event": key, "why": stale}))
-        # unidentified (or no usable contingency): the generic reaction at once, then diagnosis and repair
-        for v in diag.halted:
-            self.halted.add(v)
-            out.append(SetMode(vehicle=v, mode=reaction(self.mission, v), why=f"reaction to event {self.events}"))
-        out.append(Record(kind="diagnosis", time=now, data={"id": self.events, **diag.to_json()}))
-        self.move(Step.EVENT)
-        self.pending = Pending(event=self.events, diagnosis=diag)
-        state = self.execution_state(now)
-        out.append(Record(kind="repair_request", time=now, data={"id": self.events, **state_json(state)}))
-        out.append(RequestRepair(event=self.events, failure=diag.failure, state=state))
-        return out
-
-    def _predicted(self, name: str, now: float) -> list[Action]:
-        """A predicted event happened: take the branch the plan holds for it (no solving, no reaction)."""
-        if name not in self.branches or self.phase != Phase.EXECUTING:
-            return [
-                Record(
-                    kind="event",
-                    time=now,
-                    data={
-                        "id": None,
-                        "kind": "outcome",
-                        "event": name,
-                        "detail": "no branch for this outcome in the plan",
-                    },
-                )
-            ]
-        self.events += 1
-        schedule, mission = self.branches.pop(name)
-        rec = Record(
-            kind="event", time=now, data={"id": self.events, "kind": "outcome", "event": name, "class": "predicted"}
-        )
-        return [rec, *self.adopt(schedule, mission, None, now, why=f"branch {name}", event=self.events)]
-
-    # -- repair ---------------------------------------------------------------------------------
-
-    def repaired(self, event: int, result: RepairResult, now: float) -> list[Action]:
-        """The repair for `event` came back: adopt it (or wait for approval). Ignored once the mission has
-        ended meanwhile (the operator took every vehicle out of it)."""
-        if self.pending is None or self.pending.event != event or self.phase not in (Phase.REPAIRING, Phase.APPROVAL):
-            return [Record(kind="repair_ignored", time=now, data={"id": event})]
-        out: list[Action] = [
-            Record(
-                kind="repair",
-                time=now,
-                data={
-                    "id": event,
-                    "scratch": self.pending.scratch,
-                    "level": result.level,
-                    "node": result.node,
-                    "scope_tasks": list(result.scope_tasks),
-                    "scope_vehicles": list(result.scope_vehicles),
-                    "changed_tasks": list(result.changed_tasks),
-                    "changed_vehicles": list(result.changed_vehicles),
-                    "dropped": list(result.dropped),
-                    "seconds": round(result.seconds, 3),
-                    "attempts": [list(a) for a in result.attempts],
-                    "widened": [list(w) for w in result.widened],
-                },
-            )
-        ]
-        self.pending.result = result
-        if self.config.approve:
-            self.move(Step.REPAIRED)
-            return [*out, Record(kind="approval_needed", time=now, data={"id": event})]
-        return out + self._accept(now)
-
-    def approve(self, now: float) -> list[Action]:
-        if self.phase != Phase.APPROVAL or self.pending is None:
-            return []
-        return [Record(kind="approved", time=now, data={"id": self.pending.event}), *self._accept(now)]
-
-    def reject(self, now: float, *, abort: bool = False) -> list[Action]:
-        """The operator refuses the repair: the halted vehicles keep holding in their reaction, out of the
-        plan until the operator decides (hold, RTL, land, disarm, or a replan, which resumes them); with
-        `abort` (nobody left to ask) they are aborted as before."""
-        if self.phase != Phase.APPROVAL or self.pending is None:
-            return []
-        event, halted = self.pending.event, sorted(self.halted)
-        self.pending = None
-        self.move(Step.REJECTED)
-        out: list[Action] = [
-            Record(
-                kind="rejected",
-                time=now,
-                data={
-                    "id": event,
-                    "holding": [] if abort else halted,
-                    "modes": {} if abort else {v: reaction(self.mission, v) for v in halted},
-                },
-            )
-        ]
-        return [*out, *self.abort(halted, now)] if abort else out
-
-    def _accept(self, now: float) -> list[Action]:
-        pend = self.pending
-        result = pend.result
-        assert result is not None, "accepting a repair that has not come back"
-        self.failures.append(pend.diagnosis.failure)
-        return self.adopt(
-            result.schedule,
-            result.mission,
-            result.changed_vehicles,
-            now,
-            why=f"repair of event {pend.event}",
-            event=pend.event,
-        )
-
-    def repair_failed(self, event: int, error: str, now: float) -> list[Action]:
-        """Local repair failed: ask for a from-scratch replan once; then give up and hold everyone."""
-        if self.pending is None or self.pending.event != event or self.phase != Phase.REPAIRING:
-            return []
-        out: list[Action] = [
-            Record(kind="repair_failed", time=now, data={"id": event, "scratch": self.pending.scratch, "error": error})
-        ]
-        if not self.pending.scratch:
-            self.pending.scratch = True
-            return [
-                *out,
-                RequestRepair(event=event, failure=self.pending.diagnosis.failure, state=self.execution_state(now)),
-            ]
-        self.pending = None
-        self.move(Step.GIVE_UP)  # before the abort, so that it does not end the mission as "aborted"
-        stop = self.abort(None, now)
-        return [
-            *out,
-            *stop,
-            Record(kind="finished", time=now, data={"status": "failed", "why": error}),
-            Finished(status="failed", why=error),
-        ]
-
-    # -- adjust ------------------------------------------------------------------------------
-
-    def adopt(
-        self,
-        schedule: Schedule,
-        mission: Mission,
-        declared: Sequence[str] | None,
-        now: float,
-        *,
-        why: str,
-        event: int | None,
-    ) -> list[Action]:
-        """Switch to a new plan (a repair, a contingency, a branch or the operator's replan): dispatch and
-        upload only the vehicles whose items changed (gcs.execution.adjust)."""
-        new = activate(prepare(mission, without_waypoints_of_the_moment(schedule)), self.plan.version + 1)
-        adj = adopt(
-            self.plan,
-            new,
-            self.progress,
-            visited=self.visited,
-            halted=self.halted,
-            paused=self.paused,
-            aborted=self.aborted,
-            declared=declared,
-            reaction=lambda v: reaction(self.mission, v),
-            now=now,
-        )
-        return self._apply(adj, now, why=why, event=event)
-
-    def _apply(self, adj: Adjustment, now: float, *, why: str, event: int | None) -> list[Action]:
-        p = self.progress
-        self.plan = adj.plan
-        self.commanded.update(adj.commanded)
-        p.current.update(adj.current)
-        self.on_last -= set(adj.uploaded)
-        p.fired = dict(adj.fired)
-        self.recompute_running()
-        self.halted.clear()
-        self.monitor.forget("window")
-        self.pending = None
-        self.move(Step.ADOPTED)
-        rec = plan_record(self.plan, now, why)
-        rec.data.update(
-            {
-                "event": event,
-                "uploaded": list(adj.uploaded),
-                "resumed": list(adj.resumed),
-                "untouched": sorted(v for v in adj.plan.net.colours if v not in adj.uploaded),
-            }
-        )
-        out: list[Action] = [rec]
-        if adj.outside:
-            out.append(
-                Record(
-                    kind="warning",
-                    time=now,
-                    data={
-                        "detail": "items changed for vehicles outside the repair's changed_vehicles; uploaded to stay "
-                        "consistent",
-                        "vehicles": list(adj.outside),
-                    },
-                )
-            )
-        out += adj.actions
-        queued, self.queued = self.queued, []
-        # a lateness was measured against the old plan's times: the monitor checks the new plan's windows
-        # afresh (forget above), so only what still holds comes back
-        for det in queued:
-            if det.kind != "late":
-                out += self._detected(det, now)
-        return out

@@ -40,6 +40,7 @@ from gcs.execution.controller import ControlConfig
 from gcs.execution.monitor import MonitorConfig
 from gcs.execution.runner import RunConfig, Runner
 from gcs.fleetplan import FleetPlan, fence_and_rally
+from gcs.links import open_fleet_links
 from gcs.safety import SafetyCommand, SafetyReport
 from gcs.safety_link import FleetSafety
 from missions.errors import ElaiaError
@@ -47,7 +48,7 @@ from missions.model import Mission
 from missions.planner import PlannerConfig
 from missions.repair import RepairResult
 from missions.schedule import Schedule
-from vehicles.link import Link, LinkError, ProtocolTimeouts, SigningKey, SigningState, open_link
+from vehicles.link import Link, ProtocolTimeouts, SigningKey
 
 
 class Stage(StrEnum):
@@ -161,22 +162,18 @@ class LiveBackend(PlanOnlyBackend):
 
     async def _open_links(self) -> None:
         self._stack = contextlib.AsyncExitStack()
-        key = self.config.signing_key
-        signing = SigningState(key) if key is not None else None  # one stream table for every link
         try:
-            for url in sorted({v.link for v in self._state.mission.vehicles.values()}):
-                tlog = None
-                if self.config.tlog_dir:
-                    safe = url.replace("://", "_").replace(":", "_").replace("/", "_")
-                    tlog = f"{self.config.tlog_dir.rstrip('/')}/{safe}.tlog"
-                try:
-                    self.links[url] = await self._stack.enter_async_context(
-                        open_link(url, timeouts=self.config.timeouts, tlog=tlog, signing=signing)
-                    )
-                except (LinkError, OSError) as e:
-                    self._log("link", f"{url}: cannot open: {e}", "error")
-                else:
-                    self._log("link", f"{url} open, waiting for heartbeats")
+            self.links.update(
+                await open_fleet_links(
+                    self._stack,
+                    self._state.mission,
+                    timeouts=self.config.timeouts,
+                    tlog_dir=self.config.tlog_dir,
+                    signing_key=self.config.signing_key,
+                    on_error=lambda url, e: self._log("link", f"{url}: cannot open: {e}", "error"),
+                    on_open=lambda url: self._log("link", f"{url} open, waiting for heartbeats"),
+                )
+            )
         finally:
             self._links_ready.set()
         asyncio.get_running_loop().create_task(self._refresh_forever())

@@ -1,0 +1,110 @@
+"""The runner's safety edge: make armed vehicles safe as the GCS stops commanding them, the operator's
+hold / RTL / land / disarm, disarming at the end."""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Mapping
+from typing import Any
+
+from gcs.execution.signals import (
+    Record,
+)
+from gcs.safety import SafetyCommand, SafetyReport
+from missions.errors import ElaiaError
+from vehicles.kinds import kind_of
+from vehicles.link import (
+    LinkError,
+)
+
+LEAVE_S = 45.0  # wall seconds the run gets to make the fleet safe as it ends (mode changes, disarms)
+
+
+class Leaving:
+    """Mixed into Runner: stop and safety at the end."""
+
+    def _subteams(self) -> Mapping[str, Any]:
+        ctrl = self.controller
+        if ctrl is None:
+            return {}
+        try:
+            return ctrl.plan.team.subteams
+        except ElaiaError:
+            return {}
+
+    async def _leave(self, why: str, names: list[str] | None = None) -> SafetyReport | None:
+        """Make every armed vehicle safe as the GCS stops commanding it (a flying copter RTLs, a copter on the
+        ground is disarmed, a rover holds and is disarmed): no vehicle is left armed without a mission running.
+        Reported as a `safety` record; bounded by LEAVE_S."""
+        if names is None:
+            names = [n for n in self.mission.vehicles if self._armed(n) or n in self.arm_sent]
+        if not names:
+            return None
+        try:
+            report = await asyncio.wait_for(self.safety.leave(names, why, maybe_armed=self.arm_sent), LEAVE_S)
+        except TimeoutError:
+            self._record(
+                Record(
+                    kind="warning",
+                    time=self.now(),
+                    data={"detail": f"making the fleet safe took over {LEAVE_S:g} s; given up", "vehicles": names},
+                )
+            )
+            return None
+        self._record(Record(kind="safety", time=self.now(), data=report.to_json()))
+        return report
+
+    async def safety_command(
+        self, command: SafetyCommand, who: str | list[str] | None = None, *, force: bool = False, why: str = "operator"
+    ) -> SafetyReport:
+        """Hold / RTL / land / disarm (gcs.safety) for a vehicle, a subteam or all, in any state of the run:
+        while the mission runs the plan stops counting on those vehicles first (a hold can be resumed, the
+        others take them out of the mission); KeyError for an unknown name."""
+        names = self.safety.names(who)
+        ctrl = self.controller
+        decisions = self.safety.decisions(command, names, force=force)
+        running = ctrl is not None and self.live and ctrl.phase not in ("done", "aborted")
+        if running:
+            modes = {d.vehicle: s.mode for d in decisions for s in d.steps if s.action == "mode"}
+            acted = [d.vehicle for d in decisions if d.steps]
+            if acted:
+                self._dispatch(ctrl.operator_safety(acted, command, modes, self.now()))
+        report = await self.safety.carry_out(command, decisions, why=why)
+        self._record(Record(kind="safety", time=self.now(), data=report.to_json()))
+        if running:
+            self._dispatch(ctrl.finish_if_all_out(f"operator {command}", self.now()))
+        return report
+
+    def _armed(self, n: str) -> bool:
+        st = self.links[self.mission.vehicles[n].link].registry.get(self.sysid[n])
+        return st is not None and st.armed
+
+    async def _disarm(self, names: list[str], why: str) -> None:
+        """Disarm vehicles (a copter in the air is landed first), reporting each as a record."""
+
+        def flies(n: str) -> bool:
+            return kind_of(self.mission.vehicles[n].kind).flies
+
+        async def one(n: str) -> None:
+            link = self.links[self.mission.vehicles[n].link]
+            sysid = self.sysid[n]
+            try:
+                st = link.registry.get(sysid)
+                if flies(n) and st is not None and st.position is not None and st.position.relative_alt > 1.0:
+                    await link.set_mode(sysid, "LAND")
+                    return
+                await link.disarm(sysid)
+                self._record(Record(kind="disarmed", time=self.now(), data={"vehicle": n, "why": why}))
+            except LinkError as e:
+                self._record(
+                    Record(
+                        kind="warning",
+                        time=self.now(),
+                        data={
+                            "vehicle": n,
+                            "detail": f"could not disarm after {why}: {e.title}: {e}",
+                        },
+                    )
+                )
+
+        await asyncio.gather(*(one(n) for n in names))

@@ -1,0 +1,118 @@
+"""Observations in: the link's frames as the controller's observations, and the ticker."""
+
+from __future__ import annotations
+
+import asyncio
+import re
+from collections.abc import Mapping
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from gcs.execution.signals import (
+    ActionFailed,
+    BatteryLevel,
+    ComponentStatus,
+    Heartbeat,
+    ItemReached,
+    MissionCurrent,
+    Outcome,
+    PositionFix,
+    Record,
+    SensorsHealth,
+    StatusText,
+)
+from vehicles.geo import to_local
+from vehicles.link import (
+    Link,
+    Received,
+)
+
+TICK_S = 0.05  # wall seconds between controller ticks
+NON_PAYLOAD = frozenset({"fly", "drive", "radio", "nav", "move"})
+OUTCOME = re.compile(r"\s*outcome:\s*(\S+)", re.IGNORECASE)
+BAD_STATES = frozenset({mavlink.MAV_STATE_CRITICAL, mavlink.MAV_STATE_EMERGENCY})
+
+
+def component_services(services: Mapping[str, int]) -> dict[int, str]:
+    """Component id -> payload service, by the MAVLink convention the stub and ArduPilot cameras follow:
+    cameras MAV_COMP_ID_CAMERA (100), 101, … in declaration order, a gimbal MAV_COMP_ID_GIMBAL, other
+    payloads MAV_COMP_ID_USER1 (25), 26, …."""
+    out: dict[int, str] = {}
+    cam, user = mavlink.MAV_COMP_ID_CAMERA, mavlink.MAV_COMP_ID_USER1
+    for s in services:
+        if s in NON_PAYLOAD:
+            continue
+        if s.startswith("cam"):
+            out[cam], cam = s, cam + 1
+        elif s == "gimbal":
+            out[mavlink.MAV_COMP_ID_GIMBAL] = s
+        else:
+            out[user], user = s, user + 1
+    return out
+
+
+class Listening:
+    """Mixed into Runner: frames in, observations to the controller."""
+
+    async def _listen(self, url: str, link: Link) -> None:
+        async for item in link.events():
+            if not isinstance(item, Received):
+                continue
+            name = self.name_of.get((url, item.sysid))
+            if name is None:
+                continue
+            for obs in self._observations(name, link, item):
+                self._feed(obs)
+
+    def _observations(self, v: str, link: Link, r: Received) -> list:
+        msg, kind = r.msg, r.msg.get_type()
+        state = link.registry.get(r.sysid)
+        if state is None:
+            return []
+        if kind == "HEARTBEAT":
+            if r.compid == state.compid:
+                # the mode's role (PX4's AUTO.MISSION is AUTO): the controller speaks of what a mode does
+                return [Heartbeat(vehicle=v, wall=r.time, mode=state.role, armed=state.armed)]
+            service = self.payloads[v].get(r.compid)
+            if service is None:
+                return []
+            return [ComponentStatus(vehicle=v, service=service, ok=msg.system_status not in BAD_STATES, wall=r.time)]
+        if r.compid != state.compid:
+            return []
+        if kind == "MISSION_CURRENT":
+            done = getattr(msg, "mission_state", 0) == mavlink.MISSION_STATE_COMPLETE
+            return [MissionCurrent(vehicle=v, seq=msg.seq, complete=done)]
+        if kind == "MISSION_ITEM_REACHED":
+            return [ItemReached(vehicle=v, seq=msg.seq)]
+        if kind == "STATUSTEXT":
+            text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("utf-8", "replace")
+            text = text.rstrip("\x00")
+            # a vehicle (or its payload's software) reports a predicted event's outcome as "outcome: NAME"
+            m = OUTCOME.match(text)
+            if m:
+                return [StatusText(vehicle=v, text=text), Outcome(event=m.group(1))]
+            return [StatusText(vehicle=v, text=text)]
+        if kind == "SYS_STATUS":
+            out: list = [SensorsHealth(vehicle=v, healthy=bool(state.sensors_healthy))]
+            if msg.battery_remaining >= 0:
+                out.append(BatteryLevel(vehicle=v, remaining=float(msg.battery_remaining)))
+            return out
+        if kind == "GLOBAL_POSITION_INT":
+            e, n = to_local(self.mission.origin.lat, self.mission.origin.lon, msg.lat / 1e7, msg.lon / 1e7)
+            return [PositionFix(vehicle=v, east=e, north=n)]
+        return []
+
+    def _feed(self, obs) -> None:
+        if self.controller is None or not (self.live or isinstance(obs, ActionFailed)):
+            return
+        self._dispatch(self.controller.observe(obs, self.now(), wall=self.wall()))
+
+    async def _ticker(self) -> None:
+        while True:
+            await asyncio.sleep(TICK_S)
+            ctrl = self.controller
+            self._dispatch(ctrl.tick(self.now(), self.wall()))
+            limit = self.config.max_seconds
+            if limit is not None and self.wall() - self.started_wall > limit and ctrl.phase not in ("done", "aborted"):
+                self._dispatch([Record(kind="time_limit", time=self.now(), data={"seconds": limit})])
+                self._dispatch(ctrl.abort(None, self.now()))

@@ -1,0 +1,133 @@
+"""The runner's repair lifecycle: solve off the loop, ask for approval, solve again when the approval was
+slow, and the operator's replan."""
+
+from __future__ import annotations
+
+import asyncio
+import inspect
+
+from gcs.execution import repairing
+from gcs.execution.controller import Controller
+from gcs.execution.signals import (
+    Record,
+    RequestRepair,
+)
+from missions.errors import ElaiaError
+
+STALE_APPROVAL_S = 1.0  # mission seconds an approval may take before the approved repair is solved again
+
+
+class RepairLoop:
+    """Mixed into Runner: repairs solved in a thread, approvals, the operator's replan."""
+
+    async def _solve_repair(self, ctrl: Controller, failure, state) -> repairing.RepairResult:
+        scratch = ctrl.pending is not None and ctrl.pending.scratch
+        mission, schedule = ctrl.mission, ctrl.plan.fleet.schedule
+        if scratch:
+            return await asyncio.to_thread(
+                repairing.replan_from_scratch, mission, schedule, failure, state, self.config.planner
+            )
+        return await asyncio.to_thread(
+            repairing.repair,
+            mission,
+            schedule,
+            ctrl.plan.team,
+            failure,
+            state,
+            self.config.planner,
+            policy=self.config.repair_policy,
+        )
+
+    async def _repair(self, req: RequestRepair) -> None:
+        ctrl = self.controller
+        try:
+            result = await self._solve_repair(ctrl, req.failure, req.state)
+        except ElaiaError as e:
+            self._dispatch(ctrl.repair_failed(req.event, f"{e.title}: {e}", self.now()))
+            return
+        self._dispatch(ctrl.repaired(req.event, result, self.now()))
+        if ctrl.phase == "approval":
+            proposed = self.now()
+            answer = await self._ask_approval(req.event)
+            ok = answer is True
+            if ok and ctrl.phase == "approval" and self.now() - proposed > STALE_APPROVAL_S:
+                await self._resolve_approved(ctrl, req, proposed)
+            # a rejection keeps the halted vehicles holding for the operator to decide; "abort" (nobody is
+            # left to ask) aborts them
+            self._dispatch(ctrl.approve(self.now()) if ok else ctrl.reject(self.now(), abort=answer == "abort"))
+
+    async def _resolve_approved(self, ctrl: Controller, req: RequestRepair, proposed: float) -> None:
+        """The operator took a while: the vehicles that were not halted have moved on, so solve the approved
+        repair again from where the execution is now (the earlier result stands if this one fails)."""
+        waited = self.now() - proposed
+        state = ctrl.execution_state(self.now())
+        try:
+            result = await self._solve_repair(ctrl, req.failure, state)
+        except ElaiaError as e:
+            self._record(
+                Record(
+                    kind="warning",
+                    time=self.now(),
+                    data={
+                        "detail": f"repair {req.event} not re-solved after the approval ({e.title}: {e}); adopting it as proposed"
+                    },
+                )
+            )
+            return
+        if ctrl.phase != "approval" or ctrl.pending is None or ctrl.pending.event != req.event:
+            return
+        self._record(
+            Record(kind="repair_resolved", time=self.now(), data={"id": req.event, "waited": round(waited, 1)})
+        )
+        self._dispatch(ctrl.repaired(req.event, result, self.now()))
+
+    async def _ask_approval(self, event: int) -> bool | str:
+        """True to adopt the repair, False to reject it (the halted vehicles keep holding), "abort" to reject
+        it and abort them."""
+        if self.approve_fn is None:
+            return "abort"  # approval asked for, and nobody to ask: the halted vehicles are not left holding
+        answer = self.approve_fn({"event": event})
+        if inspect.isawaitable(answer):
+            answer = await answer
+        return answer if answer == "abort" else bool(answer)
+
+    async def replan(self, why: str = "operator replan") -> bool:
+        """Re-plan every unfinished task with every vehicle from where the execution is, and adopt it
+        (uploading to the vehicles whose items change). False when a repair is under way instead."""
+        ctrl = self.controller
+        if ctrl is None or ctrl.phase != "executing":
+            return False
+        state = ctrl.execution_state(self.now())
+        # missions.repair re-plans the rest of a mission after a failure; the operator's replan is one
+        # that hits nothing: a task that is done (or, early on, one not yet running) being "late"
+        quiet = sorted(state.done) or sorted(set(ctrl.mission.tasks) - state.running)
+        if not quiet:
+            return False
+        failure = repairing.Failure(kind="late", task=quiet[0])
+        self._record(Record(kind="replan_request", time=self.now(), data={"why": why}))
+        try:
+            result = await asyncio.to_thread(
+                repairing.replan_from_scratch,
+                ctrl.mission,
+                ctrl.plan.fleet.schedule,
+                failure,
+                state,
+                self.config.planner,
+            )
+        except ElaiaError as e:
+            self._record(Record(kind="replan_failed", time=self.now(), data={"why": why, "error": f"{e.title}: {e}"}))
+            return True
+        if ctrl.phase != "executing":  # an event arrived while solving: its repair wins
+            self._record(
+                Record(
+                    kind="replan_failed",
+                    time=self.now(),
+                    data={"why": why, "error": "an event arrived while re-planning; its repair goes first"},
+                )
+            )
+            return True
+        # the controller's adjustment step (dispatch, upload only what changed), as after a repair
+        self._dispatch(
+            ctrl.adopt(result.schedule, result.mission, result.changed_vehicles, self.now(), why=why, event=None)
+        )
+        return True

@@ -1,0 +1,252 @@
+"""The runner's start sequence: every vehicle heard, the controller made (fresh or resumed from the journal),
+fences uploaded, the start gate, each vehicle started its firmware's way, the clock started at the departure."""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Mapping
+from typing import Any
+
+from gcs.execution import repairing, resume
+from gcs.execution.active import digest
+from gcs.execution.controller import Controller
+from gcs.execution.repairing import apply_failure
+from gcs.execution.runconfig import RunError
+from gcs.execution.signals import (
+    Heartbeat,
+    Record,
+)
+from gcs.fleetplan import prepare
+from missions.branches import branch_plans
+from missions.errors import ElaiaError
+from missions.net.hierarchy import team_plan
+from vehicles.firmware import stated_mismatch
+from vehicles.link import (
+    CommandRejected,
+    LinkError,
+)
+
+
+class StartSequence:
+    """Mixed into Runner: how a run begins."""
+
+    async def _start_gate(self, ctrl: Controller, resume: bool) -> dict[str, str]:
+        """The vehicles whose mission on board is not the plan's (upload failed or not verified), with why:
+        they are not started (issue 13: a vehicle whose upload was refused flew its old mission). On a
+        resume, such a vehicle found armed is made safe at once (it flies a mission the plan does not know)."""
+        gated: dict[str, str] = {}
+        for v in self.mission.vehicles:
+            if self.onboard.get(v) == ctrl.plan.digests[v]:
+                continue
+            why = self.upload_errors.get(v) or "its mission on board is not the plan's (not verified)"
+            gated[v] = f"not started: {why}"
+            self._record(Record(kind="not_started", time=self.now(), data={"vehicle": v, "why": why}))
+        if len(gated) == len(self.mission.vehicles):
+            raise RunError(
+                "no vehicle has the plan's mission on board: "
+                + "; ".join(f"{v}: {w.removeprefix('not started: ')}" for v, w in gated.items())
+            )
+        if resume:
+            flying = [v for v in gated if self._armed(v)]
+            if flying:
+                await self._leave("its mission on board is not the plan's", flying)
+        return gated
+
+    def _fresh(self) -> Controller:
+        conts: Mapping[str, Any] = {}
+        if any(e.kind == "identified" for e in self.mission.events):
+            team = team_plan(self.fleet.net)
+            try:
+                conts = repairing.contingencies(self.mission, self.fleet.schedule, team, self.config.planner)
+            except ElaiaError as e:
+                self.emit(Record(kind="warning", time=0.0, data={"detail": f"no contingencies: {e}"}).to_json())
+        branches, missing = branch_plans(self.mission, self.fleet.schedule, self.config.planner)
+        for name, why in missing.items():
+            self.emit(
+                Record(kind="warning", time=0.0, data={"detail": f"predicted event {name}: no branch: {why}"}).to_json()
+            )
+        ctrl = Controller(self.fleet, config=self.config.control, contingencies=conts, branches=branches)
+        if branches:
+            self.emit(Record(kind="branches", time=0.0, data={"events": sorted(branches)}).to_json())
+        if conts:
+            self.emit(Record(kind="contingencies", time=0.0, data={"events": sorted(conts)}).to_json())
+        return ctrl
+
+    async def _resume(self) -> tuple[Controller, dict[str, str | None]]:
+        if self.journal is None:
+            raise RunError("--resume needs a journal")
+        info = self.journal.run_info()
+        self.epoch = info["epoch"]
+        if not info.get("clock", True):
+            # the crashed run never set mission time 0 (it died before every vehicle was at its start):
+            # its epoch is only when it began, so the clock starts afresh, as for a fresh run
+            self.restart_clock = True
+            self.epoch = self.clock()
+        last = self.journal.last_plan()
+        mission = self.mission
+        failures = []
+        for f in last.failures:
+            failure = repairing.Failure(**{k: tuple(v) if k == "road" else v for k, v in f.items()})
+            failures.append(failure)
+            mission = apply_failure(mission, failure)
+        fleet = prepare(mission, last.schedule)
+        ctrl = Controller(fleet, config=self.config.control, version=last.version, failures=failures)
+        state = self.journal.state()
+        current: dict[str, int] = {}
+        onboard: dict[str, str | None] = {}
+        for v in mission.vehicles:
+            link = self.links[mission.vehicles[v].link]
+            try:
+                items = await link.download(self.sysid[v])
+                # the firmware keeps items its own way (ArduPilot: home at 0, packed params): compare as it does
+                holds = link.mismatch(self.sysid[v], fleet.items[v], items) is None
+                onboard[v] = digest(fleet.items[v]) if holds else None
+            except LinkError as e:
+                onboard[v] = None
+                self.emit(
+                    Record(kind="warning", time=self.now(), data={"vehicle": v, "detail": f"download: {e}"}).to_json()
+                )
+            st = link.registry.get(self.sysid[v])
+            current[v] = st.current_seq if st and st.current_seq is not None else state.get("current", {}).get(v, 0)
+        ctrl.visited = {v: [tuple(x) for x in xs] for v, xs in state.get("visited", {}).items()}
+        ctrl.events = state.get("events", 0)
+        self.restored = resume.restore(
+            ctrl,
+            fired=state.get("fired", {}),
+            done=state.get("done", ()),
+            current=current,
+            lost=state.get("lost", ()),
+            halted=state.get("halted", ()),
+            held=state.get("held", ()),
+            aborted=state.get("aborted", ()),
+            pending=state.get("pending"),
+            now=self.now(),
+        )
+        self.fleet = fleet
+        return ctrl, onboard
+
+    async def _wait_all(self) -> None:
+        async def one(n: str) -> None:
+            link = self.links[self.mission.vehicles[n].link]
+            state = await link.wait_vehicle(self.sysid[n], timeout=self.config.wait)
+            wrong = stated_mismatch(self.mission.vehicles[n].firmware, state.autopilot)
+            if wrong is not None:
+                raise RunError(f"firmware: {wrong}")
+            # MISSION_CURRENT tells where a resumed vehicle is; wait for one briefly
+            await link.wait_until(lambda: link.registry.get(self.sysid[n]).current_seq is not None, 2.0)
+
+        results = await asyncio.gather(*(one(n) for n in self.mission.vehicles), return_exceptions=True)
+        missing = [
+            f"{n} ({r})" for n, r in zip(self.mission.vehicles, results, strict=True) if isinstance(r, BaseException)
+        ]
+        if missing:
+            raise RunError("vehicles not found: " + "; ".join(missing))
+
+    async def _upload_fences(self) -> None:
+        """Each vehicle's geofence and rally points (mission types 1, 2), verified, after its mission: a vehicle
+        whose fence is not on board is not started (the start gate sees it as not holding the plan)."""
+
+        async def one(v: str) -> None:
+            link, sysid = self.links[self.mission.vehicles[v].link], self.sysid[v]
+            for what, items in (("fence", self.fleet.fence.get(v, ())), ("rally", self.fleet.rally.get(v, ()))):
+                if not items or v not in self.onboard:
+                    continue
+                error = None
+                try:
+                    await link.upload(sysid, items, mission_type=items[0].mission_type)
+                    await link.verify(sysid, items)
+                except LinkError as e:
+                    error = f"{what} upload failed: {e.title}: {e}"
+                    self.onboard.pop(v, None)
+                    self.upload_errors[v] = error
+                self._record(
+                    Record(
+                        kind="fence_upload",
+                        time=self.now(),
+                        data={"vehicle": v, "what": what, "items": len(items), "ok": error is None, "error": error},
+                    )
+                )
+
+        await asyncio.gather(*(one(v) for v in self.mission.vehicles))
+
+    async def _drain_uploads(self) -> None:
+        await asyncio.gather(*(q.join() for q in self.queues.values()))
+
+    async def _start_vehicles(self, resume: bool, skip: set[str] | None = None) -> None:
+        """Start every vehicle its firmware's way (mode, arming, mission start), but those in `skip`; if any
+        cannot start, the others stop starting and `run` makes the armed ones safe (RunError)."""
+        failed: list[str] = []
+
+        async def one(n: str) -> None:
+            if n in (skip or ()):
+                return
+            link = self.links[self.mission.vehicles[n].link]
+            sysid = self.sysid[n]
+            st = link.registry.get(sysid)
+            if resume and st is not None:
+                first = min(self.controller.plan.holds.get(n, {}).values(), default=0)
+                # armed: it is flying its mission or holding in its reaction; disarmed past its start: done
+                if st.armed or (st.current_seq or 0) > first:
+                    return
+            for step in link.firmware(sysid).start_steps(self.mission.vehicles[n].kind):
+                if failed:  # another vehicle could not start: no more take-offs
+                    raise RunError(f"not started: {', '.join(failed)} could not start")
+                try:
+                    if step.action == "mode":
+                        await link.set_mode(sysid, step.mode)
+                    elif step.action == "arm":
+                        self.arm_sent.add(n)
+                        try:
+                            await link.arm(sysid)
+                        except CommandRejected:
+                            self.arm_sent.discard(n)  # it said no: it is not armed (a time-out leaves it unknown)
+                            raise
+                    else:
+                        await link.start_mission(sysid)
+                except LinkError as e:
+                    failed.append(n)
+                    raise RunError(f"{step}: {e}") from e
+            self._dispatch([Record(kind="started", time=self.now(), data={"vehicle": n})])
+
+        results = await asyncio.gather(*(one(n) for n in self.mission.vehicles), return_exceptions=True)
+        for r in results:
+            if isinstance(r, asyncio.CancelledError):
+                raise r
+        bad = [f"{n}: {r}" for n, r in zip(self.mission.vehicles, results, strict=True) if isinstance(r, BaseException)]
+        if bad:
+            raise RunError("could not start " + "; ".join(bad))
+
+    async def _ready_at_start(self, ctrl: Controller, timeout: float = 60.0, skip: set[str] | None = None) -> None:
+        """Wait until every vehicle (but those in `skip`, not started) holds at its first synchronisation (a
+        copter has taken off): the plan's time 0 is the departure, so take-off time does not count against
+        its windows."""
+
+        async def at_start(v: str) -> bool:
+            first = min(ctrl.plan.holds.get(v, {}).values(), default=None)
+            link = self.links[self.mission.vehicles[v].link]
+
+            def there() -> bool:
+                st = link.registry.get(self.sysid[v])
+                return first is None or (st is not None and st.current_seq == first)
+
+            return await link.wait_until(there, timeout)
+
+        if all(await asyncio.gather(*(at_start(v) for v in self.mission.vehicles if v not in (skip or ())))):
+            return
+        self._dispatch(
+            [
+                Record(
+                    kind="warning",
+                    time=self.now(),
+                    data={"detail": f"not all vehicles at their start after {timeout:g} s; starting the clock anyway"},
+                )
+            ]
+        )
+
+    def _heard_before_live(self) -> None:
+        """Each vehicle's last heartbeat before observations reached the controller: the monitor times
+        out from it (wall seconds), so a vehicle silent since before the start is lost all the same."""
+        for n, v in self.mission.vehicles.items():
+            st = self.links[v.link].registry.get(self.sysid[n])
+            if st is not None:
+                self._feed(Heartbeat(vehicle=n, wall=st.last_heartbeat, mode=st.mode, armed=st.armed))

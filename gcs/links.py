@@ -1,0 +1,57 @@
+"""Opening the fleet's links, one place for the runner, the console and the uploader: one link per URL the
+mission names, a .tlog per link when asked, one signing stream table shared by every link."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Mapping
+
+from missions.model import Mission
+from vehicles.link import Link, LinkError, ProtocolTimeouts, SigningKey, SigningState, open_link
+
+
+def tlog_path(tlog_dir: str | None, url: str) -> str | None:
+    """The .tlog a link to `url` records into under `tlog_dir` (None: no tlog)."""
+    if not tlog_dir:
+        return None
+    safe = url.replace("://", "_").replace(":", "_").replace("/", "_")
+    return f"{tlog_dir.rstrip('/')}/{safe}.tlog"
+
+
+def fleet_urls(mission: Mission) -> list[str]:
+    """Every link URL the mission's vehicles are on, sorted (the order links are opened in)."""
+    return sorted({v.link for v in mission.vehicles.values()})
+
+
+async def open_fleet_links(
+    stack: contextlib.AsyncExitStack,
+    mission: Mission,
+    *,
+    timeouts: ProtocolTimeouts | None = None,
+    tlog_dir: str | None = None,
+    signing_key: SigningKey | None = None,
+    given: Mapping[str, Link] | None = None,
+    on_error: Callable[[str, Exception], None] | None = None,
+    on_open: Callable[[str], None] | None = None,
+) -> dict[str, Link]:
+    """URL -> open link for every URL of `mission`, closed with `stack`; `given` links (already open, the
+    caller closes them) are used as they are. A link that cannot open raises, or with `on_error` is reported
+    there and left out (the console shows it and carries on)."""
+    signing = SigningState(signing_key) if signing_key is not None else None
+    links: dict[str, Link] = {}
+    for url in fleet_urls(mission):
+        if given and url in given:
+            links[url] = given[url]
+            continue
+        try:
+            links[url] = await stack.enter_async_context(
+                open_link(url, timeouts=timeouts, tlog=tlog_path(tlog_dir, url), signing=signing)
+            )
+        except (LinkError, OSError) as e:
+            if on_error is None:
+                raise
+            on_error(url, e)
+        else:
+            if on_open is not None:
+                on_open(url)
+    return links
