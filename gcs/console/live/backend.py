@@ -12,28 +12,23 @@ import asyncio
 import concurrent.futures
 import contextlib
 import threading
-import time
-from collections.abc import Callable, Coroutine, Mapping
+from collections.abc import Callable, Coroutine
 from dataclasses import replace
-from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
 from gcs.console.live.bridge import FaultSource, Mailbox
-from gcs.console.live.wording import record_line, repair_summary
+from gcs.console.live.controls import Controls
+from gcs.console.live.proposals import Proposals
+from gcs.console.live.stage import Stage
+from gcs.console.live.watching import Watching
 from gcs.console.model import (
-    ActionUnavailable,
     ConsoleActionError,
     ConsoleState,
-    EventRow,
     Publish,
-    RepairProposal,
     Severity,
     UploadCallback,
     UploadProgress,
-    VehicleMessage,
-    VehicleRow,
-    vehicle_messages,
 )
 from gcs.console.plan_only import PlanOnlyBackend
 from gcs.execution.controller import ControlConfig
@@ -41,33 +36,23 @@ from gcs.execution.monitor import MonitorConfig
 from gcs.execution.runner import RunConfig, Runner
 from gcs.fleetplan import FleetPlan, fence_and_rally
 from gcs.links import open_fleet_links
-from gcs.safety import SafetyCommand, SafetyReport
-from gcs.safety_link import FleetSafety
 from missions.errors import ElaiaError
 from missions.model import Mission
 from missions.planner import PlannerConfig
-from missions.repair import RepairResult
-from missions.schedule import Schedule
 from vehicles.link import Link, ProtocolTimeouts, SigningKey
 
-
-class Stage(StrEnum):
-    """Where the console's mission is: idle (planned), uploading, on board, running, finished."""
-
-    IDLE = "idle"
-    UPLOADING = "uploading"
-    ON_BOARD = "on_board"
-    RUNNING = "running"
-    FINISHED = "finished"
-
-
-REFRESH_S = 0.5  # the fleet table, items and marking are read this often (and after every record)
 CLOSE_S = 15.0  # wall seconds the runner loop gets to cancel the run and close its links
 
 
-class LiveBackend(PlanOnlyBackend):
+__all__ = ["LiveBackend", "Stage"]
+
+
+class LiveBackend(Watching, Proposals, Controls, PlanOnlyBackend):
     """A ConsoleBackend over the mission's links: `plan` (PlanOnlyBackend's solve), `upload` (a Runner
-    that waits with its plan on board), `start` (the same Runner goes on), then repairs for approval."""
+    that waits with its plan on board), `start` (the same Runner goes on), then repairs for approval.
+
+    Over 25 methods by composition: what it shows (watching), proposals and answers (proposals) and the
+    operator's controls (controls) are mixins in their own modules; this class holds the threads and runs."""
 
     def __init__(
         self,
@@ -217,160 +202,8 @@ class LiveBackend(PlanOnlyBackend):
             raise ConsoleActionError("the console is closing")
         return await asyncio.wrap_future(asyncio.run_coroutine_threadsafe(coro, self._loop))
 
-    async def _refresh_forever(self) -> None:
-        while True:
-            self._refresh()
-            await asyncio.sleep(REFRESH_S)
-
-    def _refresh(self) -> None:
-        """Read the link registries and the controller (on the runner loop, which owns them)."""
-        mission = self._state.mission
-        rows = []
-        for name, v in mission.vehicles.items():
-            link = self.links.get(v.link)
-            st = link.registry.get(v.sysid) if link is not None else None
-            if st is None:
-                rows.append(replace(VehicleRow.planned(mission, name), link_up=None if link is None else True))
-            else:
-                up = link.transport is not None and not link.transport.closed
-                rows.append(VehicleRow.from_state(mission, name, st, link_now=link.now(), link_up=up))
-        changes: dict[str, Any] = {}
-        runner = self.runner
-        heard: list[VehicleMessage] = []
-        for url, link in self.links.items():  # STATUSTEXTs: the messages pane and the log
-            texts = link.registry.texts(self._texts_seen.get(url, 0))
-            if texts:
-                self._texts_seen[url] = link.registry.texts_heard
-                names = {v.sysid: n for n, v in mission.vehicles.items() if v.link == url}
-                heard += vehicle_messages(
-                    texts,
-                    names,
-                    link_now=link.now(),
-                    wall_now=time.time(),
-                    mission_now=runner.now() if runner is not None and runner.live else None,
-                    time_scale=self.config.time_scale,
-                )
-        if self.fault_source is not None:  # scheduled faults are injected on the runner's records
-            changes["faults_injected"] = self.fault_source.injected()
-        snap = runner.snapshot() if runner is not None else None
-        if snap is not None:
-            plan = snap.plan
-            changes.update(current_item=dict(snap.current), done_tasks=snap.done, marking=snap.marking(), now=snap.now)
-            if self._state.schedule is not plan.fleet.schedule:
-                try:
-                    team = plan.team
-                except ElaiaError:
-                    team = None
-                changes.update(schedule=plan.fleet.schedule, net=plan.net, hierarchy=team, items=dict(plan.items))
-        self._update(lambda s: replace(s.with_vehicles(rows).heard(heard), **changes))
-
-    def _emit(self, record: dict[str, Any]) -> None:
-        """The Runner's sink (runner thread): a log line, and what the record changes."""
-        if self.on_record is not None:
-            self.on_record(record)
-        live = self.runner is not None and self.runner.live
-        line = record_line(record)
-        resolved = self._resolved_proposal(record)
-
-        def change(s: ConsoleState) -> ConsoleState:
-            kind = record.get("type")
-            if kind == "upload" and record.get("vehicle"):
-                n = int(record.get("items") or 0)
-                up = UploadProgress(done=n if record.get("ok") else 0, total=n, failed=record.get("error"))
-                s = replace(s, uploads={**s.uploads, record["vehicle"]: up})
-            elif kind == "event" and record.get("kind") == "late" and record.get("task"):
-                s = replace(s, late_tasks=s.late_tasks | {record["task"]})
-            elif kind == "event" and record.get("kind") == "road_blocked" and record.get("road"):
-                road = tuple(record["road"])
-                if road not in s.blocked:
-                    s = replace(s, blocked=(*s.blocked, road))
-            elif kind in ("approved", "rejected"):
-                pid, status = f"r{record.get('id')}", kind
-                s = replace(s, proposals=tuple(replace(p, status=status) if p.id == pid else p for p in s.proposals))
-            if resolved is not None:
-                s = replace(
-                    s,
-                    proposals=tuple(
-                        replace(resolved, status=p.status) if p.id == resolved.id else p for p in s.proposals
-                    ),
-                )
-            if kind in ("repair_request", "replan_request"):
-                s = replace(s, activity="repairing…" if kind == "repair_request" else "re-planning…")
-            elif kind in ("repair", "repair_failed", "contingency", "plan", "replan_failed", "finished"):
-                s = replace(s, activity=None)
-            if line is not None:
-                t = record.get("time") if live else None
-                s = replace(s, events=(*s.events, EventRow(time=t, kind=line[0], text=line[1], severity=line[2])))
-            return s
-
-        self._update(change)
-        self._refresh()
-        if self.fault_source is not None:
-            note = self.fault_source.on_record(record, self._state)
-            if note:
-                self._log("fault", note, "warning")
-
-    def _resolved_proposal(self, record: dict[str, Any]) -> RepairProposal | None:
-        """A repair solved again after its approval: the proposal as it now stands (runner thread)."""
-        pid = f"r{record.get('id')}"
-        if record.get("type") != "repair" or not any(p.id == pid for p in self._state.proposals):
-            return None
-        snap = self.runner.snapshot() if self.runner is not None else None
-        if snap is None or snap.proposal is None:
-            return None
-        return self._proposal(pid, snap.plan.fleet.schedule, snap.proposal)
-
-    @staticmethod
-    def _proposal(pid: str, before: Schedule, result: RepairResult) -> RepairProposal:
-        return RepairProposal(
-            id=pid,
-            summary=repair_summary(before, result),
-            tasks_changed=tuple(result.changed_tasks),
-            vehicles_changed=tuple(result.changed_vehicles),
-            objective_before=before.objective,
-            objective_after=result.schedule.objective,
-        )
-
     def _upload_progress(self, vehicle: str, done: int, total: int) -> None:
         self._update(lambda s: replace(s, uploads={**s.uploads, vehicle: UploadProgress(done=done, total=total)}))
-
-    async def _decide(self, info: dict[str, Any]) -> bool:
-        """The Runner asks whether to adopt a repair (runner loop): a proposal the operator answers."""
-        event = info["event"]
-        pid = f"r{event}"
-        snap = self.runner.snapshot()
-        result, before = snap.proposal, snap.plan.fleet.schedule
-        proposal = RepairProposal(id=pid, summary=f"event {event}: keep the plan", status="pending")
-        if result is not None:
-            proposal = self._proposal(pid, before, result)
-        if self._state.auto_repair:
-            self._update(
-                lambda s: replace(s, proposals=(*s.proposals, replace(proposal, status="approved"))).log(
-                    "repair", f"repair {pid} adopted automatically: {proposal.summary}"
-                )
-            )
-            return True
-        answer = asyncio.get_running_loop().create_future()
-        self._decisions[pid] = answer
-        self._update(
-            lambda s: replace(s, proposals=(*s.proposals, proposal)).log(
-                "repair", f"repair {pid} proposed: {proposal.summary} (a approve, x reject)", "warning"
-            )
-        )
-        return await answer
-
-    async def _answer(self, pid: str | None, ok: bool) -> list[str]:
-        """Answer one waiting proposal (None: all of them); returns the ids answered."""
-        ids = [pid] if pid is not None else list(self._decisions)
-        done = []
-        for i in ids:
-            fut = self._decisions.pop(i, None)
-            if fut is None:
-                raise ConsoleActionError(f"no repair {i} is waiting for a decision")
-            if not fut.done():
-                fut.set_result(ok)
-                done.append(i)
-        return done
 
     # -- running ---------------------------------------------------------------------------------
 
@@ -529,136 +362,3 @@ class LiveBackend(PlanOnlyBackend):
         self._log("start", "starting every vehicle (copters take off); the clock starts once all are ready")
         go = self._go
         self._loop.call_soon_threadsafe(go.set)
-
-    def _live_runner(self) -> Runner:
-        if self.phase != Stage.RUNNING or self.runner is None or self.runner.snapshot() is None:
-            raise ActionUnavailable("no mission is running (s starts one)")
-        return self.runner
-
-    async def _operator(self, call: Callable[[Runner], None]) -> None:
-        runner = self._live_runner()
-
-        async def on_loop() -> None:
-            try:
-                call(runner)
-            except KeyError as e:
-                raise ConsoleActionError(str(e)) from None
-
-        await self._on_runner(on_loop())
-
-    async def pause(self) -> None:
-        await self._operator(lambda r: r.pause(None))
-
-    async def resume(self) -> None:
-        def carry_on(r: Runner) -> None:
-            paused = sorted(r.snapshot().paused)
-            if not paused:
-                raise ConsoleActionError("nothing is paused")
-            r.resume(paused)
-
-        await self._operator(carry_on)
-
-    # -- safety: in every state, whenever the links are open ---------------------------------------------
-
-    async def _safety(self, command: SafetyCommand, vehicle: str | None, *, force: bool = False) -> None:
-        """Hold / RTL / land / disarm through the runner while one runs (the plan stops counting on those
-        vehicles), straight over the links otherwise: before an upload, after an abort, a failure or the end."""
-        if self._loop is None or self._closed:
-            raise ConsoleActionError("the console is closing")
-        await asyncio.to_thread(self._links_ready.wait, 10.0)
-        if not self.links:
-            raise ConsoleActionError("no link is open (see the log)")
-
-        async def on_loop() -> tuple[SafetyReport, bool]:
-            runner, task = self.runner, self._task
-            if runner is not None and task is not None and not task.done():
-                return await runner.safety_command(command, vehicle, force=force, why="console"), True
-            return await self._fleet_safety().command(command, vehicle, force=force, why="console"), False
-
-        try:
-            report, recorded = await self._on_runner(on_loop())
-        except KeyError as e:
-            raise ConsoleActionError(str(e.args[0])) from None
-        if not recorded:  # the runner's safety record is logged from its record
-            line = record_line({"type": "safety", **report.to_json()})
-            self._log(*line)
-
-    def _fleet_safety(self) -> FleetSafety:
-        def teams() -> Mapping[str, Any]:
-            h = self._state.hierarchy
-            return getattr(h, "subteams", {}) if h is not None else {}
-
-        return FleetSafety(self._state.mission, self.links, subteams=teams)
-
-    async def hold(self, vehicle: str | None) -> None:
-        await self._safety("hold", vehicle)
-
-    async def rtl(self, vehicle: str | None) -> None:
-        await self._safety("rtl", vehicle)
-
-    async def land(self, vehicle: str | None) -> None:
-        await self._safety("land", vehicle)
-
-    async def disarm(self, vehicle: str | None, *, force: bool = False) -> None:
-        await self._safety("disarm", vehicle, force=force)
-
-    async def leave(self) -> None:
-        """Before quitting: stop the run (it commands nothing more), then make every armed vehicle safe."""
-        if self._loop is None or self._closed:
-            return
-
-        async def on_loop() -> SafetyReport | None:
-            await self._drop_run()
-            safety = self._fleet_safety()
-            armed = safety.armed()
-            return await safety.leave(armed, "the console quits") if armed else None
-
-        report = await self._on_runner(on_loop())
-        if report is not None:
-            self._log(*record_line({"type": "safety", **report.to_json()}))
-
-    async def approve(self, proposal: str) -> None:
-        await self._on_runner(self._answer(proposal, True))
-        self._log("repair", f"repair {proposal} approved: adopting it")
-
-    async def reject(self, proposal: str) -> tuple[str, ...]:
-        async def on_loop() -> tuple[str, ...]:
-            snap = self.runner.snapshot() if self.runner is not None else None
-            holding = tuple(sorted(snap.halted)) if snap is not None else ()
-            await self._answer(proposal, False)
-            return holding
-
-        holding = await self._on_runner(on_loop())
-        self._log(
-            "repair",
-            f"repair {proposal} rejected: {', '.join(holding) or 'no vehicle'} keep holding, "
-            "out of the plan (t RTL, l land, d disarm, n replan)",
-            "warning",
-        )
-        return holding
-
-    async def set_auto_repair(self, on: bool) -> None:
-        self._update(
-            lambda s: replace(s, auto_repair=on).log(
-                "action",
-                "automatic repair on: repairs are adopted at once"
-                if on
-                else "automatic repair off: each repair waits for a (approve) or x (reject)",
-            )
-        )
-        if on and self._loop is not None:
-            for pid in await self._on_runner(self._answer(None, True)):
-                self._log("repair", f"repair {pid} approved (automatic repair)")
-
-    def faults(self) -> tuple[str, ...]:
-        return self.fault_source.names() if self.fault_source is not None else ()
-
-    async def inject_fault(self, name: str) -> None:
-        if self.fault_source is None:
-            raise ActionUnavailable("no simulated fleet here: faults are injected in `gcs demo`")
-        try:
-            text = await asyncio.to_thread(self.fault_source.inject, name, self._state)
-        except ValueError as e:  # the stub's own refusals (StubConfigError)
-            raise ConsoleActionError(f"fault {name}: {e}") from None
-        injected = self.fault_source.injected()
-        self._update(lambda s: replace(s, faults_injected=injected).log("fault", text, "warning"))
