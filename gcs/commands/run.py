@@ -17,6 +17,7 @@ from pathlib import Path
 from gcs.execution.controller import ControlConfig
 from gcs.execution.journal import Binding, Journal, JournalRefused, ResumePoint
 from gcs.execution.monitor import MonitorConfig
+from gcs.execution.records import Record, Rejected, SafetyDone
 from gcs.execution.repairing import Failure, apply_failure
 from gcs.execution.runner import RunConfig, Runner
 from gcs.fleetplan import FleetPlan, prepare
@@ -164,8 +165,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"gcs run: cannot write events to {args.events}: {e.strerror}", file=sys.stderr)
         return 2
 
-    def emit(record: dict) -> None:
-        line = json.dumps(record, separators=(",", ":"))
+    def emit(record: Record) -> None:
+        line = json.dumps(record.to_json(), separators=(",", ":"))
         print(line, flush=True)
         for text in safety_lines(record):
             print(text, file=sys.stderr, flush=True)
@@ -401,17 +402,16 @@ class Operator:
             self._answer = None
 
 
-def safety_lines(record: dict) -> list[str]:
+def safety_lines(record: Record) -> list[str]:
     """What a `safety` or `rejected` record says to the operator on stderr."""
-    if record.get("type") == "safety":
-        what = "making the fleet safe" if record.get("command") == "leave" else record.get("command")
-        head = f"gcs run: {what} ({record.get('why')}):"
-        return [head] + [f"  {SafetyOutcome.from_json(v).line()}" for v in record.get("vehicles", [])]
-    if record.get("type") == "rejected" and record.get("holding"):
-        modes = record.get("modes", {})
-        held = ", ".join(f"{v} ({modes.get(v, 'its reaction')})" for v in record["holding"])
-        return [
-            f"gcs run: repair {record.get('id')} rejected: {held} keep holding, out of the plan; type "
-            "rtl|land|disarm NAME, resume NAME, or leave them holding"
-        ]
+    match record:
+        case SafetyDone(command=command, why=why, vehicles=outcomes):
+            what = "making the fleet safe" if command == "leave" else command
+            return [f"gcs run: {what} ({why}):"] + [f"  {SafetyOutcome.from_json(v).line()}" for v in outcomes]
+        case Rejected(id=rid, holding=holding, modes=modes) if holding:
+            held = ", ".join(f"{v} ({modes.get(v, 'its reaction')})" for v in holding)
+            return [
+                f"gcs run: repair {rid} rejected: {held} keep holding, out of the plan; type "
+                "rtl|land|disarm NAME, resume NAME, or leave them holding"
+            ]
     return []

@@ -8,6 +8,17 @@ from dataclasses import asdict
 
 from gcs.execution import resume
 from gcs.execution.controller import Controller
+from gcs.execution.records import (
+    Aborted,
+    ApprovalNeeded,
+    EventRecord,
+    Fired,
+    OperatorCommand,
+    PlanRecord,
+    RepairRequested,
+    RunFinished,
+    Uploaded,
+)
 from gcs.execution.signals import (
     Action,
     ActionFailed,
@@ -26,6 +37,9 @@ from vehicles.link import (
     LinkError,
 )
 
+# the records after which the controller's state is saved for a resume
+SAVED_AFTER = (Fired, PlanRecord, EventRecord, RepairRequested, ApprovalNeeded, OperatorCommand, Aborted)
+
 
 class Acting:
     """Mixed into Runner: what the controller asks for, carried out."""
@@ -34,19 +48,16 @@ class Acting:
         # journal first, then say it: a crash never loses what stdout showed
         # the controller's finished record is written last, once `run` has made the fleet safe
         for a in actions:
-            if isinstance(a, Record) and a.kind == "finished" and self._final is None:
+            if isinstance(a, RunFinished) and self._final is None:
                 self._final = a
-        actions = [a for a in actions if not (isinstance(a, Record) and a.kind == "finished")]
+        actions = [a for a in actions if not isinstance(a, RunFinished)]
         records = [a for a in actions if isinstance(a, Record)]
         for r in records:
             self._journal_record(r)
-        if any(
-            r.kind in ("firing", "plan", "event", "repair_request", "approval_needed", "operator", "abort")
-            for r in records
-        ):
+        if any(isinstance(r, SAVED_AFTER) for r in records):
             self._save_state()
         for r in records:
-            self.emit(r.to_json())
+            self.emit(r)
         for a in actions:
             if isinstance(a, Record):
                 continue
@@ -61,16 +72,16 @@ class Acting:
 
     def _record(self, r: Record) -> None:
         self._journal_record(r)
-        self.emit(r.to_json())
+        self.emit(r)
 
     def _journal_record(self, r: Record) -> None:
         if self.journal is None or not self._journaling:
             return
-        if r.kind == "firing":
-            self.journal.firing(r.data["version"], r.data["transition"], r.time)
-        elif r.kind == "plan" and self.controller is not None:
-            self._journal_plan(self.controller, r.time, r.data.get("why", ""))
-        self.journal.event(r.time, r.kind, r.data)
+        if isinstance(r, Fired):
+            self.journal.firing(r.version, r.transition, r.time)
+        elif isinstance(r, PlanRecord) and self.controller is not None:
+            self._journal_plan(self.controller, r.time, r.why)
+        self.journal.record(r)
 
     def _journal_plan(self, ctrl: Controller, time_: float = 0.0, why: str = "initial plan") -> None:
         if self.journal is None:
@@ -159,19 +170,16 @@ class Acting:
                     self.upload_errors.pop(v, None)
             finally:
                 self._record(
-                    Record(
-                        kind="upload",
+                    Uploaded(
                         time=self.now(),
-                        data={
-                            "vehicle": v,
-                            "version": a.version,
-                            "partial": a.partial,
-                            "items": len(a.items),
-                            "first": a.items[0].seq if a.items else None,
-                            "ok": ok,
-                            "error": error,
-                            "seconds": round(time.perf_counter() - started, 3),
-                        },
+                        vehicle=v,
+                        version=a.version,
+                        partial=a.partial,
+                        items=len(a.items),
+                        first=a.items[0].seq if a.items else None,
+                        ok=ok,
+                        error=error,
+                        seconds=round(time.perf_counter() - started, 3),
                     )
                 )
                 if self.journal:

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 from gcs.execution.active import ActivePlan, first_difference
 from gcs.execution.firing import EPS
 from gcs.execution.monitor import Progress
-from gcs.execution.signals import Action, Record, SetCurrent, SetMode, Upload
+from gcs.execution.records import PlanRecord
+from gcs.execution.signals import Action, SetCurrent, SetMode, Upload
 from missions.model import Mission
 from missions.repair import RepairResult
 from missions.schedule import Schedule
@@ -188,22 +189,18 @@ def stale_contingency(result: RepairResult, schedule: Schedule, done: Collection
     return ""
 
 
-def plan_record(plan: ActivePlan, now: float, why: str) -> Record:
+def plan_record(plan: ActivePlan, now: float, why: str) -> PlanRecord:
     """The journal's record of a plan version: its schedule, what it dropped, each vehicle's digest."""
     s = plan.fleet.schedule
-    return Record(
-        kind="plan",
+    return PlanRecord(
         time=now,
-        data={
-            "version": plan.version,
-            "why": why,
-            "objective": s.objective,
-            "makespan": s.makespan,
-            "tasks": {
-                t.task: {"recipe": t.recipe, "start": t.start, "end": t.end, "agents": sorted(t.agents)}
-                for t in s.tasks
-            },
-            "dropped": list(s.dropped),
-            "digests": dict(plan.digests),
+        version=plan.version,
+        why=why,
+        objective=s.objective,
+        makespan=s.makespan,
+        tasks={
+            t.task: {"recipe": t.recipe, "start": t.start, "end": t.end, "agents": sorted(t.agents)} for t in s.tasks
         },
+        dropped=list(s.dropped),
+        digests=dict(plan.digests),
     )

@@ -28,6 +28,7 @@ from gcs.execution.monitor import Detection, Monitor, MonitorConfig, Progress
 from gcs.execution.operator import OperatorCommands
 from gcs.execution.phase import Phase, Step, after
 from gcs.execution.reacting import Reactions
+from gcs.execution.records import Notice, RunFinished, SendFailed, UploadSkipped
 from gcs.execution.repair_lifecycle import RepairLifecycle
 from gcs.execution.repairing import ExecutionState, Failure, Pending, RepairResult
 from gcs.execution.signals import (
@@ -43,7 +44,6 @@ from gcs.execution.signals import (
     Observation,
     Outcome,
     PositionFix,
-    Record,
     SensorsHealth,
     SetCurrent,
     Upload,
@@ -155,15 +155,8 @@ class Controller(Reactions, RepairLifecycle, OperatorCommands):
                     out.append(SetCurrent(vehicle=v, seq=seq, why="dispatch after the resumed upload"))
             else:
                 out.append(
-                    Record(
-                        kind="upload_skipped",
-                        time=now,
-                        data={
-                            "vehicle": v,
-                            "version": self.plan.version,
-                            "digest": have,
-                            "why": "items unchanged on board",
-                        },
+                    UploadSkipped(
+                        time=now, vehicle=v, version=self.plan.version, digest=have, why="items unchanged on board"
                     )
                 )
         return out
@@ -220,25 +213,22 @@ class Controller(Reactions, RepairLifecycle, OperatorCommands):
                 # SYS_STATUS health names no service the plan uses: say it, the operator decides
                 if self.sensors.get(v, True) != ok:
                     out.append(
-                        Record(
-                            kind="event",
+                        Notice(
                             time=now,
-                            data={
-                                "id": None,
-                                "kind": "sensors_healthy" if ok else "sensors_unhealthy",
-                                "vehicle": v,
-                                "class": "info",
-                                "detail": "SYS_STATUS: every enabled sensor healthy"
-                                if ok
-                                else "SYS_STATUS: an enabled sensor is unhealthy",
-                            },
+                            id=None,
+                            what="sensors_healthy" if ok else "sensors_unhealthy",
+                            vehicle=v,
+                            event_class="info",
+                            detail="SYS_STATUS: every enabled sensor healthy"
+                            if ok
+                            else "SYS_STATUS: an enabled sensor is unhealthy",
                         )
                     )
                 self.sensors[v] = ok
             case Outcome(event=name):
                 return self._predicted(name, now)
             case ActionFailed(vehicle=v, action=a, error=err):
-                out.append(Record(kind="action_failed", time=now, data={"vehicle": v, "action": a, "error": err}))
+                out.append(SendFailed(time=now, vehicle=v, action=a, error=err))
         for det in self.monitor.observe(obs, self.plan, p):
             out += self._detected(det, now)
         out += self._fire_ready(now)
@@ -295,10 +285,6 @@ class Controller(Reactions, RepairLifecycle, OperatorCommands):
             return []
         self.move(Step.COMPLETE)
         return [
-            Record(
-                kind="finished",
-                time=now,
-                data={"status": "complete", "version": self.plan.version, "done": sorted(self.progress.done)},
-            ),
+            RunFinished(time=now, status="complete", version=self.plan.version, done=sorted(self.progress.done)),
             Finished(status="complete"),
         ]

@@ -9,7 +9,8 @@ from collections.abc import Callable, Mapping, MutableMapping, Sequence
 
 from gcs.execution.active import ActivePlan
 from gcs.execution.monitor import Progress
-from gcs.execution.signals import Action, Record, SetCurrent
+from gcs.execution.records import Fired
+from gcs.execution.signals import Action, SetCurrent
 from missions.model import Mission
 
 EPS = 1e-6
@@ -81,17 +82,14 @@ def _fire(
     for task in started:
         p.running.setdefault(task, now)
     out: list[Action] = [
-        Record(
-            kind="firing",
+        Fired(
             time=now,
-            data={
-                "version": plan.version,
-                "transition": t,
-                "planned": net.transition(t).time,
-                "vehicles": sorted(net.transition(t).agents),
-                "finished": finished,
-                "started": started,
-            },
+            version=plan.version,
+            transition=t,
+            planned=net.transition(t).time,
+            vehicles=sorted(net.transition(t).agents),
+            finished=finished,
+            started=started,
         )
     ]
     for v in sorted(live):

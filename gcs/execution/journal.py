@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from gcs.execution.records import Record, from_json
 from missions.errors import ElaiaError
 from missions.model import Mission
 from missions.schedule import Schedule
@@ -147,6 +148,10 @@ class Journal:
     def firing(self, version: int, transition: str, time: float) -> None:
         self.db.execute("INSERT INTO firings VALUES (?, ?, ?)", (version, transition, time))
 
+    def record(self, r: Record) -> None:
+        """One record of the run, as its JSON line has it (read back by `records`)."""
+        self.event(r.time, r.kind, r.data)
+
     def event(self, time: float, kind: str, data: dict) -> None:
         self.db.execute("INSERT INTO events (time, kind, data) VALUES (?, ?, ?)", (time, kind, json.dumps(data)))
 
@@ -215,6 +220,10 @@ class Journal:
             (kind,) if kind else (),
         ).fetchall()
         return [{"time": t, "type": k, **json.loads(d)} for t, k, d in rows]
+
+    def records(self, kind: str | None = None) -> list[Record]:
+        """The run's records, typed (gcs.execution.records.from_json: by type, as any journal has them)."""
+        return [from_json(e) for e in self.events(kind)]
 
     def firings(self) -> list[tuple[int, str, float]]:
         return [tuple(r) for r in self.db.execute("SELECT version, transition, time FROM firings ORDER BY rowid")]

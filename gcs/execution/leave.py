@@ -7,9 +7,7 @@ import asyncio
 from collections.abc import Mapping
 from typing import Any
 
-from gcs.execution.signals import (
-    Record,
-)
+from gcs.execution.records import Disarmed, SafetyDone, Warned
 from gcs.safety import SafetyCommand, SafetyReport
 from missions.errors import ElaiaError
 from vehicles.kinds import kind_of
@@ -44,14 +42,12 @@ class Leaving:
             report = await asyncio.wait_for(self.safety.leave(names, why, maybe_armed=self.arm_sent), LEAVE_S)
         except TimeoutError:
             self._record(
-                Record(
-                    kind="warning",
-                    time=self.now(),
-                    data={"detail": f"making the fleet safe took over {LEAVE_S:g} s; given up", "vehicles": names},
+                Warned(
+                    time=self.now(), detail=f"making the fleet safe took over {LEAVE_S:g} s; given up", vehicles=names
                 )
             )
             return None
-        self._record(Record(kind="safety", time=self.now(), data=report.to_json()))
+        self._record(SafetyDone.of(self.now(), report.to_json()))
         return report
 
     async def safety_command(
@@ -70,7 +66,7 @@ class Leaving:
             if acted:
                 self._dispatch(ctrl.operator_safety(acted, command, modes, self.now()))
         report = await self.safety.carry_out(command, decisions, why=why)
-        self._record(Record(kind="safety", time=self.now(), data=report.to_json()))
+        self._record(SafetyDone.of(self.now(), report.to_json()))
         if running:
             self._dispatch(ctrl.finish_if_all_out(f"operator {command}", self.now()))
         return report
@@ -94,17 +90,8 @@ class Leaving:
                     await link.set_mode(sysid, "LAND")
                     return
                 await link.disarm(sysid)
-                self._record(Record(kind="disarmed", time=self.now(), data={"vehicle": n, "why": why}))
+                self._record(Disarmed(time=self.now(), vehicle=n, why=why))
             except LinkError as e:
-                self._record(
-                    Record(
-                        kind="warning",
-                        time=self.now(),
-                        data={
-                            "vehicle": n,
-                            "detail": f"could not disarm after {why}: {e.title}: {e}",
-                        },
-                    )
-                )
+                self._record(Warned(time=self.now(), vehicle=n, detail=f"could not disarm after {why}: {e.title}: {e}"))
 
         await asyncio.gather(*(one(n) for n in names))

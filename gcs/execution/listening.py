@@ -8,6 +8,7 @@ from collections.abc import Mapping
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from gcs.execution.records import TimeLimit
 from gcs.execution.signals import (
     ActionFailed,
     BatteryLevel,
@@ -17,7 +18,6 @@ from gcs.execution.signals import (
     MissionCurrent,
     Outcome,
     PositionFix,
-    Record,
     SensorsHealth,
     StatusText,
 )
@@ -114,5 +114,5 @@ class Listening:
             self._dispatch(ctrl.tick(self.now(), self.wall()))
             limit = self.config.max_seconds
             if limit is not None and self.wall() - self.started_wall > limit and ctrl.phase not in ("done", "aborted"):
-                self._dispatch([Record(kind="time_limit", time=self.now(), data={"seconds": limit})])
+                self._dispatch([TimeLimit(time=self.now(), seconds=limit)])
                 self._dispatch(ctrl.abort(None, self.now()))

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+from gcs.execution.records import PeerAccepted
 from gcs.execution.signals import (
     Outcome,
-    Record,
 )
 
 
@@ -37,11 +37,16 @@ class Operating:
         if link is None:
             raise KeyError(f"{name}'s link is not open")
         moved = link.accept_peer(v.sysid)
-        data = {"vehicle": name, "sysid": v.sysid, "detail": "accepted by the operator"}
-        if moved is not None:
-            data |= {"old": str(moved.old), "new": str(moved.new)}
-        self.emit(Record(kind="peer_accepted", time=self.now(), data=data).to_json())
-        return f"{name} (sysid {v.sysid}) is now heard at {data.get('new', 'the address claiming it')}"
+        rec = PeerAccepted(
+            time=self.now(),
+            vehicle=name,
+            sysid=v.sysid,
+            detail="accepted by the operator",
+            old=str(moved.old) if moved is not None else None,
+            new=str(moved.new) if moved is not None else None,
+        )
+        self.emit(rec)
+        return f"{name} (sysid {v.sysid}) is now heard at {rec.new or 'the address claiming it'}"
 
     def outcome(self, event: str) -> None:
         """The operator reports a predicted event's outcome."""

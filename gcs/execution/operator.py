@@ -9,7 +9,8 @@ from typing import TYPE_CHECKING
 
 from gcs.execution.monitor import Detection
 from gcs.execution.phase import Phase, Step
-from gcs.execution.signals import Action, Finished, PauseVehicle, Record, SetMode
+from gcs.execution.records import Aborted, Continued, OperatorCommand, Paused, RunFinished
+from gcs.execution.signals import Action, Finished, PauseVehicle, SetMode
 
 if TYPE_CHECKING:
     from gcs.execution.active import ActivePlan
@@ -58,17 +59,14 @@ class OperatorCommands:
         self.paused |= set(vs)
         for v in vs:
             self.progress.expected.pop(v, None)  # a paused vehicle may change mode (a rover holds)
-        data: dict = {"vehicles": vs}
-        if skipped:
-            data["skipped"] = skipped
-        return [Record(kind="pause", time=now, data=data)] + [PauseVehicle(vehicle=v) for v in vs]
+        return [Paused(time=now, vehicles=vs, skipped=skipped or None)] + [PauseVehicle(vehicle=v) for v in vs]
 
     def resume(self, who: str | Iterable[str] | None, now: float) -> list[Action]:
         vs = [v for v in self.plan.vehicles_of(who) if v not in self.aborted and v not in self.progress.lost]
         held = [v for v in vs if v in self.held]
         self.paused -= set(vs)
         self.held -= set(held)
-        out: list[Action] = [Record(kind="resume", time=now, data={"vehicles": vs})]
+        out: list[Action] = [Continued(time=now, vehicles=vs)]
         out += [PauseVehicle(vehicle=v, resume=True) for v in vs if v not in held]
         # an operator's hold is a mode (BRAKE, HOLD): back to AUTO, where its mission carries on
         out += [SetMode(vehicle=v, mode="AUTO", why="resume after the operator's hold") for v in held]
@@ -90,9 +88,7 @@ class OperatorCommands:
                 self.held.add(v)
             else:
                 self.aborted.add(v)
-        return [
-            Record(kind="operator", time=now, data={"command": command, "vehicles": list(vs), "modes": dict(modes)})
-        ]
+        return [OperatorCommand(time=now, command=command, vehicles=list(vs), modes=dict(modes))]
 
     def finish_if_all_out(self, why: str, now: float) -> list[Action]:
         """The mission ends (aborted) once every vehicle is aborted or lost: called after the operator's
@@ -104,7 +100,7 @@ class OperatorCommands:
             return []
         self.move(Step.ABORT)
         return [
-            Record(kind="finished", time=now, data={"status": "aborted", "why": why}),
+            RunFinished(time=now, status="aborted", why=why),
             Finished(status="aborted", why=why),
         ]
 
@@ -120,7 +116,7 @@ class OperatorCommands:
     def abort(self, who: str | Iterable[str] | None, now: float, how: str | None = None) -> list[Action]:
         """RTL (or `how`, e.g. HOLD) for a vehicle, a subteam or all; the mission ends when all are aborted."""
         vs = [v for v in self.plan.vehicles_of(who) if v not in self.progress.lost]
-        out: list[Action] = [Record(kind="abort", time=now, data={"vehicles": vs, "mode": how})]
+        out: list[Action] = [Aborted(time=now, vehicles=vs, mode=how)]
         for v in vs:
             out.append(SetMode(vehicle=v, mode=how or ABORT_MODE[self.mission.vehicles[v].kind], why="abort"))
             self.aborted.add(v)
@@ -129,5 +125,5 @@ class OperatorCommands:
             Phase.ABORTED,
         ):
             self.move(Step.ABORT)
-            out += [Record(kind="finished", time=now, data={"status": "aborted"}), Finished(status="aborted")]
+            out += [RunFinished(time=now, status="aborted"), Finished(status="aborted")]
         return out

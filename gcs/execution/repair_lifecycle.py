@@ -4,6 +4,7 @@ from scratch, then everyone held), and the switch to a new plan that uploads onl
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import fields
 
 from gcs.execution.active import activate, without_waypoints_of_the_moment
 from gcs.execution.adjust import (
@@ -13,11 +14,21 @@ from gcs.execution.adjust import (
     reaction,
 )
 from gcs.execution.phase import Phase, Step
+from gcs.execution.records import (
+    AdoptedPlan,
+    ApprovalNeeded,
+    Approved,
+    Rejected,
+    Repaired,
+    RepairFailed,
+    RepairIgnored,
+    RunFinished,
+    Warned,
+)
 from gcs.execution.repairing import RepairResult
 from gcs.execution.signals import (
     Action,
     Finished,
-    Record,
     RequestRepair,
 )
 from gcs.fleetplan import prepare
@@ -32,37 +43,34 @@ class RepairLifecycle:
         """The repair for `event` came back: adopt it (or wait for approval). Ignored once the mission has
         ended meanwhile (the operator took every vehicle out of it)."""
         if self.pending is None or self.pending.event != event or self.phase not in (Phase.REPAIRING, Phase.APPROVAL):
-            return [Record(kind="repair_ignored", time=now, data={"id": event})]
+            return [RepairIgnored(time=now, id=event)]
         out: list[Action] = [
-            Record(
-                kind="repair",
+            Repaired(
                 time=now,
-                data={
-                    "id": event,
-                    "scratch": self.pending.scratch,
-                    "level": result.level,
-                    "node": result.node,
-                    "scope_tasks": list(result.scope_tasks),
-                    "scope_vehicles": list(result.scope_vehicles),
-                    "changed_tasks": list(result.changed_tasks),
-                    "changed_vehicles": list(result.changed_vehicles),
-                    "dropped": list(result.dropped),
-                    "seconds": round(result.seconds, 3),
-                    "attempts": [list(a) for a in result.attempts],
-                    "widened": [list(w) for w in result.widened],
-                },
+                id=event,
+                scratch=self.pending.scratch,
+                level=result.level,
+                node=result.node,
+                scope_tasks=list(result.scope_tasks),
+                scope_vehicles=list(result.scope_vehicles),
+                changed_tasks=list(result.changed_tasks),
+                changed_vehicles=list(result.changed_vehicles),
+                dropped=list(result.dropped),
+                seconds=round(result.seconds, 3),
+                attempts=[list(a) for a in result.attempts],
+                widened=[list(w) for w in result.widened],
             )
         ]
         self.pending.result = result
         if self.config.approve:
             self.move(Step.REPAIRED)
-            return [*out, Record(kind="approval_needed", time=now, data={"id": event})]
+            return [*out, ApprovalNeeded(time=now, id=event)]
         return out + self._accept(now)
 
     def approve(self, now: float) -> list[Action]:
         if self.phase != Phase.APPROVAL or self.pending is None:
             return []
-        return [Record(kind="approved", time=now, data={"id": self.pending.event}), *self._accept(now)]
+        return [Approved(time=now, id=self.pending.event), *self._accept(now)]
 
     def reject(self, now: float, *, abort: bool = False) -> list[Action]:
         """The operator refuses the repair: the halted vehicles keep holding in their reaction, out of the
@@ -74,14 +82,11 @@ class RepairLifecycle:
         self.pending = None
         self.move(Step.REJECTED)
         out: list[Action] = [
-            Record(
-                kind="rejected",
+            Rejected(
                 time=now,
-                data={
-                    "id": event,
-                    "holding": [] if abort else halted,
-                    "modes": {} if abort else {v: reaction(self.mission, v) for v in halted},
-                },
+                id=event,
+                holding=[] if abort else halted,
+                modes={} if abort else {v: reaction(self.mission, v) for v in halted},
             )
         ]
         return [*out, *self.abort(halted, now)] if abort else out
@@ -104,9 +109,7 @@ class RepairLifecycle:
         """Local repair failed: ask for a from-scratch replan once; then give up and hold everyone."""
         if self.pending is None or self.pending.event != event or self.phase != Phase.REPAIRING:
             return []
-        out: list[Action] = [
-            Record(kind="repair_failed", time=now, data={"id": event, "scratch": self.pending.scratch, "error": error})
-        ]
+        out: list[Action] = [RepairFailed(time=now, id=event, scratch=self.pending.scratch, error=error)]
         if not self.pending.scratch:
             self.pending.scratch = True
             return [
@@ -119,7 +122,7 @@ class RepairLifecycle:
         return [
             *out,
             *stop,
-            Record(kind="finished", time=now, data={"status": "failed", "why": error}),
+            RunFinished(time=now, status="failed", why=error),
             Finished(status="failed", why=error),
         ]
 
@@ -162,26 +165,22 @@ class RepairLifecycle:
         self.monitor.forget("window")
         self.pending = None
         self.move(Step.ADOPTED)
-        rec = plan_record(self.plan, now, why)
-        rec.data.update(
-            {
-                "event": event,
-                "uploaded": list(adj.uploaded),
-                "resumed": list(adj.resumed),
-                "untouched": sorted(v for v in adj.plan.net.colours if v not in adj.uploaded),
-            }
+        base = plan_record(self.plan, now, why)
+        rec = AdoptedPlan(
+            **{f.name: getattr(base, f.name) for f in fields(base)},
+            event=event,
+            uploaded=list(adj.uploaded),
+            resumed=list(adj.resumed),
+            untouched=sorted(v for v in adj.plan.net.colours if v not in adj.uploaded),
         )
         out: list[Action] = [rec]
         if adj.outside:
             out.append(
-                Record(
-                    kind="warning",
+                Warned(
                     time=now,
-                    data={
-                        "detail": "items changed for vehicles outside the repair's changed_vehicles; uploaded to stay "
-                        "consistent",
-                        "vehicles": list(adj.outside),
-                    },
+                    detail="items changed for vehicles outside the repair's changed_vehicles; uploaded to stay "
+                    "consistent",
+                    vehicles=list(adj.outside),
                 )
             )
         out += adj.actions

@@ -8,8 +8,8 @@ import inspect
 
 from gcs.execution import repairing
 from gcs.execution.controller import Controller
+from gcs.execution.records import RepairResolved, ReplanFailed, ReplanRequested, Warned
 from gcs.execution.signals import (
-    Record,
     RequestRepair,
 )
 from missions.errors import ElaiaError
@@ -65,20 +65,15 @@ class RepairLoop:
             result = await self._solve_repair(ctrl, req.failure, state)
         except ElaiaError as e:
             self._record(
-                Record(
-                    kind="warning",
+                Warned(
                     time=self.now(),
-                    data={
-                        "detail": f"repair {req.event} not re-solved after the approval ({e.title}: {e}); adopting it as proposed"
-                    },
+                    detail=f"repair {req.event} not re-solved after the approval ({e.title}: {e}); adopting it as proposed",
                 )
             )
             return
         if ctrl.phase != "approval" or ctrl.pending is None or ctrl.pending.event != req.event:
             return
-        self._record(
-            Record(kind="repair_resolved", time=self.now(), data={"id": req.event, "waited": round(waited, 1)})
-        )
+        self._record(RepairResolved(time=self.now(), id=req.event, waited=round(waited, 1)))
         self._dispatch(ctrl.repaired(req.event, result, self.now()))
 
     async def _ask_approval(self, event: int) -> bool | str:
@@ -104,7 +99,7 @@ class RepairLoop:
         if not quiet:
             return False
         failure = repairing.Failure(kind="late", task=quiet[0])
-        self._record(Record(kind="replan_request", time=self.now(), data={"why": why}))
+        self._record(ReplanRequested(time=self.now(), why=why))
         try:
             result = await asyncio.to_thread(
                 repairing.replan_from_scratch,
@@ -115,14 +110,12 @@ class RepairLoop:
                 self.config.planner,
             )
         except ElaiaError as e:
-            self._record(Record(kind="replan_failed", time=self.now(), data={"why": why, "error": f"{e.title}: {e}"}))
+            self._record(ReplanFailed(time=self.now(), why=why, error=f"{e.title}: {e}"))
             return True
         if ctrl.phase != "executing":  # an event arrived while solving: its repair wins
             self._record(
-                Record(
-                    kind="replan_failed",
-                    time=self.now(),
-                    data={"why": why, "error": "an event arrived while re-planning; its repair goes first"},
+                ReplanFailed(
+                    time=self.now(), why=why, error="an event arrived while re-planning; its repair goes first"
                 )
             )
             return True

@@ -13,8 +13,9 @@ from typing import TYPE_CHECKING
 from gcs.execution.diagnosis import diagnose
 from gcs.execution.monitor import Detection
 from gcs.execution.phase import Phase, Step
+from gcs.execution.records import RepairRequested
 from gcs.execution.repairing import ExecutionState, Failure, Pending
-from gcs.execution.signals import Action, Record, RequestRepair, SetCurrent
+from gcs.execution.signals import Action, RequestRepair, SetCurrent
 
 if TYPE_CHECKING:
     from gcs.execution.controller import Controller
@@ -113,6 +114,6 @@ def restore(
         ctrl.move(Step.EVENT)
         ctrl.pending = Pending(event=pending["event"], diagnosis=replace(diag, failure=failure))
         state = ctrl.execution_state(now)
-        out.append(Record(kind="repair_request", time=now, data={"id": pending["event"], **state_json(state)}))
+        out.append(RepairRequested.of(now, {"id": pending["event"], **state_json(state)}))
         out.append(RequestRepair(event=pending["event"], failure=failure, state=state))
     return out

@@ -1,6 +1,6 @@
 """The asyncio edge of execution: wires the sans-IO controller to `vehicles.link`, the journal and the output.
 
-    runner = Runner(mission, fleet, RunConfig(time_scale=20), emit=print_json)
+    runner = Runner(mission, fleet, RunConfig(time_scale=20), emit=lambda r: print(r.to_json()))
     status = await runner.run()          # plan uploaded, vehicles started, monitored, repaired, to the end
 
 The console calls `pause`, `resume` and `abort` (one vehicle, a subteam or None for all) while it runs.
@@ -12,7 +12,6 @@ import asyncio
 import contextlib
 import time
 from collections.abc import Awaitable, Callable, Mapping
-from typing import Any
 
 from gcs.execution.acting import Acting
 from gcs.execution.controller import Controller
@@ -20,6 +19,7 @@ from gcs.execution.journal import Journal
 from gcs.execution.leave import Leaving
 from gcs.execution.listening import Listening, component_services
 from gcs.execution.operating import Operating
+from gcs.execution.records import RunFinished, RunResumed
 from gcs.execution.repair_loop import RepairLoop
 from gcs.execution.runconfig import Approver, RunConfig, RunError
 from gcs.execution.signals import (
@@ -41,7 +41,7 @@ __all__ = ["Approver", "RunConfig", "RunError", "Runner", "component_services"]
 
 
 class Runner(StartSequence, Listening, Acting, RepairLoop, Leaving, Operating):
-    """One mission's execution over its links; `emit` gets every record as a JSON-ready dict.
+    """One mission's execution over its links; `emit` gets every record (gcs.execution.records).
 
     Over 25 methods by composition: each mixin holds one concept in its own module (start, listening,
     acting, repair_loop, leave, operating); this class holds the state they share and the run's shape."""
@@ -52,7 +52,7 @@ class Runner(StartSequence, Listening, Acting, RepairLoop, Leaving, Operating):
         fleet: FleetPlan,
         config: RunConfig,
         *,
-        emit: Callable[[dict[str, Any]], None],
+        emit: Callable[[Record], None],
         journal: Journal | None = None,
         mission_path: str = "",
         approve: Approver | None = None,
@@ -92,7 +92,7 @@ class Runner(StartSequence, Listening, Acting, RepairLoop, Leaving, Operating):
         self.arm_sent: set[str] = set()  # vehicles this run asked to arm
         self.interrupted: str | None = None
         self._body: asyncio.Task | None = None
-        self._final: Record | None = None  # the controller's finished record, written last (after _leave)
+        self._final: RunFinished | None = None  # the controller's finished record, written last (after _leave)
         self._stopping = False
         self._journaling = False  # records go to the journal once this run has begun (or resumed) it
         self.safety = FleetSafety(mission, self.links, subteams=self._subteams)
@@ -149,7 +149,7 @@ class Runner(StartSequence, Listening, Acting, RepairLoop, Leaving, Operating):
                 self._body.cancel()
             try:
                 status = await self._body
-                why = self._final.data.get("why", "") if self._final is not None else ""
+                why = (self._final.why or "") if self._final is not None else ""
             except asyncio.CancelledError:
                 if self.interrupted is None:  # run() itself was cancelled
                     await self._stop_tasks()
@@ -171,10 +171,8 @@ class Runner(StartSequence, Listening, Acting, RepairLoop, Leaving, Operating):
             else:
                 await self._leave(f"{status}: {why}" if why else status)
             final = self._final
-            if final is None or final.data.get("status") != status:
-                final = Record(
-                    kind="finished", time=self.now(), data={"status": status, **({"why": why} if why else {})}
-                )
+            if final is None or final.status != status:
+                final = RunFinished(time=self.now(), status=status, why=why or None)
             self._record(final)
         if self.journal and self._journaling:  # a run that never began (no vehicle heard) leaves the journal as it was
             self.journal.finish(status)
@@ -216,14 +214,11 @@ class Runner(StartSequence, Listening, Acting, RepairLoop, Leaving, Operating):
         if resume:
             self._dispatch(
                 [
-                    Record(
-                        kind="resumed",
+                    RunResumed(
                         time=self.now(),
-                        data={
-                            "version": ctrl.plan.version,
-                            "fired": len(ctrl.progress.fired),
-                            "done": sorted(ctrl.progress.done),
-                        },
+                        version=ctrl.plan.version,
+                        fired=len(ctrl.progress.fired),
+                        done=sorted(ctrl.progress.done),
                     )
                 ]
             )

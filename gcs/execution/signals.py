@@ -6,9 +6,10 @@ Times: `now` is mission time (seconds since the mission started, already scaled 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
+from gcs.execution.records import Record
 from vehicles.items import MissionItem
 
 # -- observations --------------------------------------------------------------------------------
@@ -178,21 +179,10 @@ class RequestRepair:
 
 
 @dataclass(frozen=True, kw_only=True)
-class Record:
-    """A line for the journal, stdout and --events: `kind` plus JSON-ready fields."""
-
-    kind: str
-    time: float
-    data: dict[str, Any] = field(default_factory=dict)
-
-    def to_json(self) -> dict[str, Any]:
-        return {"type": self.kind, "time": round(self.time, 3), **self.data}
-
-
-@dataclass(frozen=True, kw_only=True)
 class Finished:
     status: str  # complete | aborted | failed
     why: str = ""
 
 
+# Record: a line for the journal and the output (gcs.execution.records, one class per kind)
 Action = SetCurrent | SetMode | PauseVehicle | Upload | RequestRepair | Record | Finished

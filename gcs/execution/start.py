@@ -10,11 +10,11 @@ from typing import Any
 from gcs.execution import repairing, resume
 from gcs.execution.active import digest
 from gcs.execution.controller import Controller
+from gcs.execution.records import Branches, Contingencies, FenceUploaded, NotStarted, Started, Warned
 from gcs.execution.repairing import apply_failure
 from gcs.execution.runconfig import RunError
 from gcs.execution.signals import (
     Heartbeat,
-    Record,
 )
 from gcs.fleetplan import prepare
 from missions.branches import branch_plans
@@ -40,7 +40,7 @@ class StartSequence:
                 continue
             why = self.upload_errors.get(v) or "its mission on board is not the plan's (not verified)"
             gated[v] = f"not started: {why}"
-            self._record(Record(kind="not_started", time=self.now(), data={"vehicle": v, "why": why}))
+            self._record(NotStarted(time=self.now(), vehicle=v, why=why))
         if len(gated) == len(self.mission.vehicles):
             raise RunError(
                 "no vehicle has the plan's mission on board: "
@@ -59,17 +59,15 @@ class StartSequence:
             try:
                 conts = repairing.contingencies(self.mission, self.fleet.schedule, team, self.config.planner)
             except ElaiaError as e:
-                self.emit(Record(kind="warning", time=0.0, data={"detail": f"no contingencies: {e}"}).to_json())
+                self.emit(Warned(time=0.0, detail=f"no contingencies: {e}"))
         branches, missing = branch_plans(self.mission, self.fleet.schedule, self.config.planner)
         for name, why in missing.items():
-            self.emit(
-                Record(kind="warning", time=0.0, data={"detail": f"predicted event {name}: no branch: {why}"}).to_json()
-            )
+            self.emit(Warned(time=0.0, detail=f"predicted event {name}: no branch: {why}"))
         ctrl = Controller(self.fleet, config=self.config.control, contingencies=conts, branches=branches)
         if branches:
-            self.emit(Record(kind="branches", time=0.0, data={"events": sorted(branches)}).to_json())
+            self.emit(Branches(time=0.0, events=sorted(branches)))
         if conts:
-            self.emit(Record(kind="contingencies", time=0.0, data={"events": sorted(conts)}).to_json())
+            self.emit(Contingencies(time=0.0, events=sorted(conts)))
         return ctrl
 
     async def _resume(self) -> tuple[Controller, dict[str, str | None]]:
@@ -103,9 +101,7 @@ class StartSequence:
                 onboard[v] = digest(fleet.items[v]) if holds else None
             except LinkError as e:
                 onboard[v] = None
-                self.emit(
-                    Record(kind="warning", time=self.now(), data={"vehicle": v, "detail": f"download: {e}"}).to_json()
-                )
+                self.emit(Warned(time=self.now(), vehicle=v, detail=f"download: {e}"))
             st = link.registry.get(self.sysid[v])
             current[v] = st.current_seq if st and st.current_seq is not None else state.get("current", {}).get(v, 0)
         ctrl.visited = {v: [tuple(x) for x in xs] for v, xs in state.get("visited", {}).items()}
@@ -160,10 +156,8 @@ class StartSequence:
                     self.onboard.pop(v, None)
                     self.upload_errors[v] = error
                 self._record(
-                    Record(
-                        kind="fence_upload",
-                        time=self.now(),
-                        data={"vehicle": v, "what": what, "items": len(items), "ok": error is None, "error": error},
+                    FenceUploaded(
+                        time=self.now(), vehicle=v, what=what, items=len(items), ok=error is None, error=error
                     )
                 )
 
@@ -206,7 +200,7 @@ class StartSequence:
                 except LinkError as e:
                     failed.append(n)
                     raise RunError(f"{step}: {e}") from e
-            self._dispatch([Record(kind="started", time=self.now(), data={"vehicle": n})])
+            self._dispatch([Started(time=self.now(), vehicle=n)])
 
         results = await asyncio.gather(*(one(n) for n in self.mission.vehicles), return_exceptions=True)
         for r in results:
@@ -235,10 +229,9 @@ class StartSequence:
             return
         self._dispatch(
             [
-                Record(
-                    kind="warning",
+                Warned(
                     time=self.now(),
-                    data={"detail": f"not all vehicles at their start after {timeout:g} s; starting the clock anyway"},
+                    detail=f"not all vehicles at their start after {timeout:g} s; starting the clock anyway",
                 )
             ]
         )

@@ -4,6 +4,7 @@ headless; `gcs export --format svg`."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -20,6 +21,7 @@ from gcs.console.app import ConsoleApp
 from gcs.console.fault_screen import FaultScreen
 from gcs.console.live import LiveBackend, record_line
 from gcs.console.upload_panel import UploadPanel
+from gcs.execution import records
 from gcs.execution.monitor import MonitorConfig
 from missions.loader import load_mission
 from missions.planner import PlannerConfig
@@ -233,87 +235,63 @@ async def test_upload_with_no_vehicle_answering_is_a_clear_error_not_a_hang(tmp_
     assert not our_threads()
 
 
-def test_every_runner_record_reads_as_a_log_line_even_with_fields_missing():
-    kinds = (
-        "plan",
-        "upload",
-        "upload_skipped",
-        "started",
-        "firing",
-        "event",
-        "diagnosis",
-        "repair_request",
-        "repair",
-        "repair_resolved",
-        "repair_failed",
-        "contingency",
-        "contingency_stale",
-        "approval_needed",
-        "approved",
-        "rejected",
-        "contingencies",
-        "branches",
-        "replan_request",
-        "replan_failed",
-        "pause",
-        "resume",
-        "abort",
-        "finished",
-        "warning",
-        "action_failed",
-        "time_limit",
-        "resumed",
-        "fence_upload",
-        "something_new",
-    )
-    for kind in kinds:
-        for record in (
-            {"type": kind, "time": 1.0},
-            {
-                "type": kind,
-                "time": 1.0,
-                "id": 3,
-                "vehicle": "c",
-                "road": ["ford", "ridge"],
-                "partial": True,
-                "first": 4,
-                "items": 3,
-                "ok": True,
-                "failure": {"kind": "late"},
-            },
-        ):
-            line = record_line(record)
-            assert line is None or (len(line) == 3 and all(isinstance(x, str) for x in line)), (kind, line)
+def _sample(cls):
+    """An instance of a record class with a plain value of each field's type."""
+
+    def value(f):
+        t = str(f.type)
+        for word, v in (("list", []), ("dict", {}), ("bool", True), ("int", 3), ("float", 1.5), ("str", "x")):
+            if t.startswith(word) or t.startswith(f"{word}["):
+                return v
+        return None
+
+    return cls(**{f.name: 1.0 if f.name == "time" else value(f) for f in dataclasses.fields(cls) if f.init})
+
+
+def test_every_runner_record_reads_as_a_log_line_and_round_trips_through_its_json_line():
+    classes = [c for cs in records.KINDS.values() for c in cs]
+    assert len(classes) >= 39
+    for cls in classes:
+        r = _sample(cls)
+        back = records.from_json(r.to_json())
+        assert back == r and type(back) is cls, (cls, back)
+        line = record_line(r)
+        assert line is None or (len(line) == 3 and all(isinstance(x, str) for x in line)), (cls, line)
+    # a line with fields missing (or of a type this version does not know) is kept as it was, and still worded
+    for line in ({"type": "upload", "time": 1.0, "vehicle": "c"}, {"type": "something_new", "time": 1.0, "a": 1}):
+        r = records.from_json(line)
+        assert isinstance(r, records.OtherRecord) and r.to_json() == line
+        assert record_line(r) == (
+            line["type"],
+            ", ".join(f"{k} {v}" for k, v in line.items() if k not in ("type", "time")),
+            "info",
+        )
     assert (
         record_line(
-            {
-                "type": "upload",
-                "time": 2.0,
-                "vehicle": "d",
-                "partial": True,
-                "first": 4,
-                "items": 3,
-                "ok": True,
-                "seconds": 0.1,
-            }
+            records.Uploaded(
+                time=2.0, vehicle="d", version=2, partial=True, first=4, items=3, ok=True, error=None, seconds=0.1
+            )
         )[1]
         == "d: items 4–6 rewritten and verified (0.1 s)"
     )
     assert (
-        record_line({"type": "fence_upload", "time": 0.0, "vehicle": "a", "what": "rally", "items": 2, "ok": True})[1]
+        record_line(records.FenceUploaded(time=0.0, vehicle="a", what="rally", items=2, ok=True, error=None))[1]
         == "a: rally points (2 items) uploaded and verified"
     )
-    assert (
-        record_line(
-            {
-                "type": "event",
-                "time": 2.0,
-                "id": 1,
-                "kind": "road_blocked",
-                "vehicle": "d",
-                "road": ["ford", "ridge"],
-                "class": "unidentified",
-            }
-        )[1]
-        == "event 1: d: road_blocked ford–ridge [unidentified]"
+    event = records.from_json(
+        {
+            "type": "event",
+            "time": 2.0,
+            "id": 1,
+            "kind": "road_blocked",
+            "vehicle": "d",
+            "service": None,
+            "task": None,
+            "road": ["ford", "ridge"],
+            "detail": "",
+            "class": "unidentified",
+            "event": None,
+        }
     )
+    assert isinstance(event, records.Detected)
+    assert record_line(event)[1] == "event 1: d: road_blocked ford–ridge [unidentified]"

@@ -25,7 +25,9 @@ async def test_pause_resume_then_abort_a_subteam_and_the_rest(tmp_path):
     fleet_plan = prepare(mission, plan(mission, cfg))
     records: list[dict] = []
     with StubFleet.from_mission_file(path, speedup=20, ready_after=0.5).run_in_thread() as stub:
-        runner = Runner(mission, fleet_plan, RunConfig(time_scale=20, planner=cfg), emit=records.append)
+        runner = Runner(
+            mission, fleet_plan, RunConfig(time_scale=20, planner=cfg), emit=lambda r: records.append(r.to_json())
+        )
         run = asyncio.create_task(runner.run())
         await until(lambda: any(r["type"] == "firing" and "scout" in r["started"] for r in records))
         runner.pause("a")

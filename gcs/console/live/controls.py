@@ -13,6 +13,7 @@ from gcs.console.model import (
     ActionUnavailable,
     ConsoleActionError,
 )
+from gcs.execution.records import SafetyDone
 from gcs.execution.runner import Runner
 from gcs.safety import SafetyCommand, SafetyReport
 from gcs.safety_link import FleetSafety
@@ -69,7 +70,7 @@ class Controls:
         except KeyError as e:
             raise ConsoleActionError(str(e.args[0])) from None
         if not recorded:  # the runner's safety record is logged from its record
-            line = record_line({"type": "safety", **report.to_json()})
+            line = record_line(SafetyDone.of(0.0, report.to_json()))
             self._log(*line)
 
     def _fleet_safety(self) -> FleetSafety:
@@ -104,7 +105,7 @@ class Controls:
 
         report = await self._on_runner(on_loop())
         if report is not None:
-            self._log(*record_line({"type": "safety", **report.to_json()}))
+            self._log(*record_line(SafetyDone.of(0.0, report.to_json())))
 
     def faults(self) -> tuple[str, ...]:
         return self.fault_source.names() if self.fault_source is not None else ()

@@ -11,6 +11,7 @@ from gcs.console.model import (
     ConsoleActionError,
     RepairProposal,
 )
+from gcs.execution.records import Record, Repaired
 from missions.repair import RepairResult
 from missions.schedule import Schedule
 
@@ -18,10 +19,12 @@ from missions.schedule import Schedule
 class Proposals:
     """Mixed into LiveBackend: proposals and their answers (on the runner loop)."""
 
-    def _resolved_proposal(self, record: dict[str, Any]) -> RepairProposal | None:
+    def _resolved_proposal(self, record: Record) -> RepairProposal | None:
         """A repair solved again after its approval: the proposal as it now stands (runner thread)."""
-        pid = f"r{record.get('id')}"
-        if record.get("type") != "repair" or not any(p.id == pid for p in self._state.proposals):
+        if not isinstance(record, Repaired):
+            return None
+        pid = f"r{record.id}"
+        if not any(p.id == pid for p in self._state.proposals):
             return None
         snap = self.runner.snapshot() if self.runner is not None else None
         if snap is None or snap.proposal is None:

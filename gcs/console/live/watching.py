@@ -17,6 +17,21 @@ from gcs.console.model import (
     VehicleRow,
     vehicle_messages,
 )
+from gcs.execution.records import (
+    Approved,
+    ContingencyAdopted,
+    Detected,
+    PlanRecord,
+    Record,
+    Rejected,
+    Repaired,
+    RepairFailed,
+    RepairRequested,
+    ReplanFailed,
+    ReplanRequested,
+    RunFinished,
+    Uploaded,
+)
 from missions.errors import ElaiaError
 
 REFRESH_S = 0.5  # the fleet table, items and marking are read this often (and after every record)
@@ -72,29 +87,28 @@ class Watching:
                 changes.update(schedule=plan.fleet.schedule, net=plan.net, hierarchy=team, items=dict(plan.items))
         self._update(lambda s: replace(s.with_vehicles(rows).heard(heard), **changes))
 
-    def _emit(self, record: dict[str, Any]) -> None:
+    def _emit(self, record: Record) -> None:
         """The Runner's sink (runner thread): a log line, and what the record changes."""
         if self.on_record is not None:
-            self.on_record(record)
+            self.on_record(record.to_json())
         live = self.runner is not None and self.runner.live
         line = record_line(record)
         resolved = self._resolved_proposal(record)
 
         def change(s: ConsoleState) -> ConsoleState:
-            kind = record.get("type")
-            if kind == "upload" and record.get("vehicle"):
-                n = int(record.get("items") or 0)
-                up = UploadProgress(done=n if record.get("ok") else 0, total=n, failed=record.get("error"))
-                s = replace(s, uploads={**s.uploads, record["vehicle"]: up})
-            elif kind == "event" and record.get("kind") == "late" and record.get("task"):
-                s = replace(s, late_tasks=s.late_tasks | {record["task"]})
-            elif kind == "event" and record.get("kind") == "road_blocked" and record.get("road"):
-                road = tuple(record["road"])
-                if road not in s.blocked:
-                    s = replace(s, blocked=(*s.blocked, road))
-            elif kind in ("approved", "rejected"):
-                pid, status = f"r{record.get('id')}", kind
-                s = replace(s, proposals=tuple(replace(p, status=status) if p.id == pid else p for p in s.proposals))
+            match record:
+                case Uploaded(vehicle=v, items=n, ok=ok, error=error) if v:
+                    up = UploadProgress(done=n if ok else 0, total=n, failed=error)
+                    s = replace(s, uploads={**s.uploads, v: up})
+                case Detected(what="late", task=task) if task:
+                    s = replace(s, late_tasks=s.late_tasks | {task})
+                case Detected(what="road_blocked", road=road) if road and tuple(road) not in s.blocked:
+                    s = replace(s, blocked=(*s.blocked, tuple(road)))
+                case Approved(id=rid) | Rejected(id=rid):
+                    pid, status = f"r{rid}", record.kind
+                    s = replace(
+                        s, proposals=tuple(replace(p, status=status) if p.id == pid else p for p in s.proposals)
+                    )
             if resolved is not None:
                 s = replace(
                     s,
@@ -102,18 +116,20 @@ class Watching:
                         replace(resolved, status=p.status) if p.id == resolved.id else p for p in s.proposals
                     ),
                 )
-            if kind in ("repair_request", "replan_request"):
-                s = replace(s, activity="repairing…" if kind == "repair_request" else "re-planning…")
-            elif kind in ("repair", "repair_failed", "contingency", "plan", "replan_failed", "finished"):
+            if isinstance(record, RepairRequested | ReplanRequested):
+                s = replace(s, activity="repairing…" if isinstance(record, RepairRequested) else "re-planning…")
+            elif isinstance(
+                record, Repaired | RepairFailed | ContingencyAdopted | PlanRecord | ReplanFailed | RunFinished
+            ):
                 s = replace(s, activity=None)
             if line is not None:
-                t = record.get("time") if live else None
+                t = record.time if live else None
                 s = replace(s, events=(*s.events, EventRow(time=t, kind=line[0], text=line[1], severity=line[2])))
             return s
 
         self._update(change)
         self._refresh()
         if self.fault_source is not None:
-            note = self.fault_source.on_record(record, self._state)
+            note = self.fault_source.on_record(record.to_json(), self._state)
             if note:
                 self._log("fault", note, "warning")

@@ -2,10 +2,45 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any
 
 from gcs.console.model import Severity
+from gcs.execution.records import (
+    Aborted,
+    AdoptedPlan,
+    ApprovalNeeded,
+    Approved,
+    Branches,
+    Contingencies,
+    ContingencyAdopted,
+    ContingencyStale,
+    Continued,
+    Diagnosed,
+    EventRecord,
+    FenceUploaded,
+    Fired,
+    NotStarted,
+    OperatorCommand,
+    Paused,
+    PlanRecord,
+    Record,
+    Rejected,
+    Repaired,
+    RepairFailed,
+    RepairIgnored,
+    RepairRequested,
+    RepairResolved,
+    ReplanFailed,
+    ReplanRequested,
+    RunFinished,
+    SafetyDone,
+    SendFailed,
+    Started,
+    TimeLimit,
+    Uploaded,
+    UploadSkipped,
+    Warned,
+)
 from missions.repair import RepairResult
 from missions.schedule import Schedule
 
@@ -18,162 +53,152 @@ def _names(xs: Any) -> str:
     return ", ".join(map(str, xs)) if xs else "none"
 
 
-def record_line(r: Mapping[str, Any]) -> tuple[str, str, Severity] | None:
+def record_line(r: Record) -> tuple[str, str, Severity] | None:
     """A runner record as (kind, text, severity) for the event log; None for records only the journal wants."""
-    kind = r.get("type", "?")
-    match kind:
-        case "plan":
-            head = (
-                f"plan v{r.get('version')} ({r.get('why')}): objective {_num(r.get('objective'))}, "
-                f"makespan {_num(r.get('makespan'))} s"
-            )
-            if r.get("dropped"):
-                head += f", dropped {_names(r['dropped'])}"
-            if "uploaded" in r:
-                head += f"; new items for {_names(r['uploaded'])}, untouched {_names(r.get('untouched'))}"
+    match r:
+        case AdoptedPlan() | PlanRecord():
+            head = f"plan v{r.version} ({r.why}): objective {_num(r.objective)}, makespan {_num(r.makespan)} s"
+            if r.dropped:
+                head += f", dropped {_names(r.dropped)}"
+            if isinstance(r, AdoptedPlan):
+                head += f"; new items for {_names(r.uploaded)}, untouched {_names(r.untouched)}"
             return "plan", head, "info"
-        case "upload":
+        case Uploaded():
             what = (
-                f"items {r.get('first')}–{r.get('first', 0) + r.get('items', 0) - 1} rewritten"
-                if r.get("partial")
-                else f"{r.get('items')} items uploaded"
+                f"items {r.first}–{(r.first or 0) + r.items - 1} rewritten"
+                if r.partial
+                else f"{r.items} items uploaded"
             )
-            if r.get("ok"):
-                return "upload", f"{r.get('vehicle')}: {what} and verified ({r.get('seconds')} s)", "info"
-            return "upload", f"{r.get('vehicle')}: upload failed: {r.get('error')}", "error"
-        case "upload_skipped":
-            return "upload", f"{r.get('vehicle')}: items already on board", "info"
-        case "fence_upload":
-            what = "geofence" if r.get("what") == "fence" else "rally points"
-            if r.get("ok"):
-                return "upload", f"{r.get('vehicle')}: {what} ({r.get('items')} items) uploaded and verified", "info"
-            return "upload", f"{r.get('vehicle')}: {r.get('error') or what + ' upload failed'}", "error"
-        case "started":
-            return "start", f"{r.get('vehicle')} started (armed, AUTO)", "info"
-        case "firing":
+            if r.ok:
+                return "upload", f"{r.vehicle}: {what} and verified ({r.seconds} s)", "info"
+            return "upload", f"{r.vehicle}: upload failed: {r.error}", "error"
+        case UploadSkipped():
+            return "upload", f"{r.vehicle}: items already on board", "info"
+        case FenceUploaded():
+            what = "geofence" if r.what == "fence" else "rally points"
+            if r.ok:
+                return "upload", f"{r.vehicle}: {what} ({r.items} items) uploaded and verified", "info"
+            return "upload", f"{r.vehicle}: {r.error or what + ' upload failed'}", "error"
+        case Started():
+            return "start", f"{r.vehicle} started (armed, AUTO)", "info"
+        case Fired():
             parts = []
-            if r.get("finished"):
-                parts.append(f"done {_names(r['finished'])}")
-            if r.get("started"):
-                parts.append(f"start {_names(r['started'])}")
+            if r.finished:
+                parts.append(f"done {_names(r.finished)}")
+            if r.started:
+                parts.append(f"start {_names(r.started)}")
             return (
                 "firing",
-                f"{r.get('transition')} fired for {_names(r.get('vehicles'))}: " + ("; ".join(parts) or "synchronised"),
+                f"{r.transition} fired for {_names(r.vehicles)}: " + ("; ".join(parts) or "synchronised"),
                 "info",
             )
-        case "event":
-            return "event", _event_text(r), "info" if r.get("class") == "info" else "warning"
-        case "diagnosis":
-            f = r.get("failure", {})
+        case EventRecord():
+            return "event", _event_text(r), "info" if getattr(r, "event_class", None) == "info" else "warning"
+        case Diagnosed():
+            f = r.failure
             what = ", ".join(
                 f"{k} {v if not isinstance(v, list) else '–'.join(v)}" for k, v in f.items() if k != "kind"
             )
             return (
                 "diagnosis",
                 (
-                    f"event {r.get('id')}: {f.get('kind')} ({what}), {r.get('class')}; "
-                    f"vehicles {_names(r.get('vehicles'))}, downstream {_names(r.get('downstream'))}"
-                    + (f"; halted {_names(r['halted'])}" if r.get("halted") else "")
+                    f"event {r.id}: {f.get('kind')} ({what}), {r.event_class}; "
+                    f"vehicles {_names(r.vehicles)}, downstream {_names(r.downstream)}"
+                    + (f"; halted {_names(r.halted)}" if r.halted else "")
                 ),
                 "warning",
             )
-        case "repair_request":
-            return (
-                "repair",
-                f"event {r.get('id')}: repairing (running {_names(r.get('running'))}, done {_names(r.get('done'))})…",
-                "info",
-            )
-        case "repair":
-            level = r.get("level")
+        case RepairRequested():
+            return "repair", f"event {r.id}: repairing (running {_names(r.running)}, done {_names(r.done)})…", "info"
+        case Repaired():
             where = (
                 "from scratch"
-                if r.get("scratch") or level == -1
+                if r.scratch or r.level == -1
                 else "with the whole team"
-                if level == 0
-                else f"locally at {r.get('node')} (level {level})"
+                if r.level == 0
+                else f"locally at {r.node} (level {r.level})"
             )
             return (
                 "repair",
                 (
-                    f"event {r.get('id')}: repaired {where} in {r.get('seconds')} s; tasks "
-                    f"{_names(r.get('changed_tasks'))}, vehicles {_names(r.get('changed_vehicles'))}"
-                    + (f", dropped {_names(r['dropped'])}" if r.get("dropped") else "")
+                    f"event {r.id}: repaired {where} in {r.seconds} s; tasks "
+                    f"{_names(r.changed_tasks)}, vehicles {_names(r.changed_vehicles)}"
+                    + (f", dropped {_names(r.dropped)}" if r.dropped else "")
                 ),
                 "info",
             )
-        case "repair_resolved":
+        case RepairResolved():
             return (
                 "repair",
-                f"event {r.get('id')}: approved {r.get('waited')} s after it was proposed: solved again "
-                "from where the fleet is now",
+                f"event {r.id}: approved {r.waited} s after it was proposed: solved again from where the fleet is now",
                 "info",
             )
-        case "repair_failed":
-            return "repair", f"event {r.get('id')}: repair failed ({r.get('error')})", "error"
-        case "contingency":
-            return "repair", f"event {r.get('id')}: prepared contingency {r.get('event')} adopted", "info"
-        case "contingency_stale":
-            return (
-                "repair",
-                f"event {r.get('id')}: contingency {r.get('event')} no longer fits ({r.get('why')})",
-                "warning",
-            )
-        case "approval_needed" | "approved" | "rejected" | "repair_ignored" | "branches":
+        case RepairFailed():
+            return "repair", f"event {r.id}: repair failed ({r.error})", "error"
+        case ContingencyAdopted():
+            return "repair", f"event {r.id}: prepared contingency {r.event} adopted", "info"
+        case ContingencyStale():
+            return "repair", f"event {r.id}: contingency {r.event} no longer fits ({r.why})", "warning"
+        case ApprovalNeeded() | Approved() | Rejected() | RepairIgnored() | Branches():
             # the backend words the proposal and the operator's answer itself
             return None
-        case "contingencies":
-            return "plan", f"contingencies prepared for {_names(r.get('events'))}", "info"
-        case "replan_request":
-            return "replan", f"re-planning the rest of the mission ({r.get('why')})…", "info"
-        case "replan_failed":
-            return "replan", f"replan failed: {r.get('error')}", "error"
-        case "pause" | "resume":
-            skipped = r.get("skipped") or {}
+        case Contingencies():
+            return "plan", f"contingencies prepared for {_names(r.events)}", "info"
+        case ReplanRequested():
+            return (
+                "replan",
+                f"re-planning {_names(r.scope) if r.scope else 'the rest of the mission'} ({r.why})…",
+                "info",
+            )
+        case ReplanFailed():
+            return "replan", f"replan failed: {r.error}", "error"
+        case Paused() | Continued():
+            skipped = getattr(r, "skipped", None) or {}
             tail = "; " + "; ".join(f"{v} skipped ({why})" for v, why in skipped.items()) if skipped else ""
-            return "action", f"{kind} {_names(r.get('vehicles'))}{tail}", "info"
-        case "safety":
-            outs = r.get("vehicles") or []
+            return "action", f"{r.kind} {_names(r.vehicles)}{tail}", "info"
+        case SafetyDone():
+            outs = r.vehicles
             bad = [o for o in outs if not o.get("ok")]
-            text = f"{r.get('command')} ({r.get('why')}): " + "; ".join(
+            text = f"{r.command} ({r.why}): " + "; ".join(
                 f"{o.get('vehicle')} {o.get('done')}" + (f" ({o['reason']})" if o.get("reason") else "") for o in outs
             )
-            return "safety", text if outs else f"{r.get('command')}: no vehicle", "error" if bad else "info"
-        case "operator":
+            return "safety", text if outs else f"{r.command}: no vehicle", "error" if bad else "info"
+        case OperatorCommand():
             return None  # the safety record that follows says what was done
-        case "not_started":
-            return "start", f"{r.get('vehicle')} not started: {r.get('why')}", "error"
-        case "abort":
-            return "action", f"abort {_names(r.get('vehicles'))} ({r.get('mode') or 'RTL/HOLD'})", "warning"
-        case "finished":
-            status = r.get("status")
+        case NotStarted():
+            return "start", f"{r.vehicle} not started: {r.why}", "error"
+        case Aborted():
+            return "action", f"abort {_names(r.vehicles)} ({r.mode or 'RTL/HOLD'})", "warning"
+        case RunFinished():
             return (
                 "finished",
-                f"mission {status}" + (f": {r['why']}" if r.get("why") else ""),
-                "info" if status == "complete" else "error",
+                f"mission {r.status}" + (f": {r.why}" if r.why else ""),
+                "info" if r.status == "complete" else "error",
             )
-        case "warning":
-            extra = f" ({_names(r['vehicles'])})" if r.get("vehicles") else ""
-            return "warning", f"{r.get('detail')}{extra}", "warning"
-        case "action_failed":
-            return "action", f"{r.get('vehicle')}: {r.get('action')} failed: {r.get('error')}", "error"
-        case "time_limit":
-            return "run", f"time limit of {r.get('seconds')} s reached: aborting", "error"
-    fields = ", ".join(f"{k} {v}" for k, v in r.items() if k not in ("type", "time"))
-    return kind, fields, "info"
+        case Warned():
+            extra = f" ({_names(r.vehicles)})" if r.vehicles else ""
+            return "warning", f"{r.detail}{extra}", "warning"
+        case SendFailed():
+            return "action", f"{r.vehicle}: {r.action} failed: {r.error}", "error"
+        case TimeLimit():
+            return "run", f"time limit of {r.seconds} s reached: aborting", "error"
+    fields = ", ".join(f"{k} {v}" for k, v in r.data.items())
+    return r.kind, fields, "info"
 
 
-def _event_text(r: Mapping[str, Any]) -> str:
-    head = f"event {r['id']}: " if r.get("id") is not None else ""
-    who = f"{r.get('vehicle')}: " if r.get("vehicle") else ""
-    what = str(r.get("kind"))
+def _event_text(r: EventRecord) -> str:
+    d = r.data
+    head = f"event {r.id}: " if r.id is not None else ""
+    who = f"{d.get('vehicle')}: " if d.get("vehicle") else ""
+    what = str(r.what)
     for key in ("service", "task"):
-        if r.get(key):
-            what += f" {r[key]}"
-    if r.get("road"):
-        what += " " + "–".join(r["road"])
-    tail = f" — {r['detail']}" if r.get("detail") else ""
-    cls = f" [{r['class']}]" if r.get("class") and r.get("class") != "info" else ""
-    queued = " (queued behind the repair under way)" if r.get("queued") else ""
+        if d.get(key):
+            what += f" {d[key]}"
+    if d.get("road"):
+        what += " " + "–".join(d["road"])
+    tail = f" — {d['detail']}" if d.get("detail") else ""
+    cls = f" [{d['class']}]" if d.get("class") and d.get("class") != "info" else ""
+    queued = " (queued behind the repair under way)" if d.get("queued") else ""
     return f"{head}{who}{what}{cls}{tail}{queued}"
 
 
