@@ -38,8 +38,18 @@ from missions.planner import plan as solve
 from missions.repair_scope import EPS, SubProblem, Where, add_point, back_off, build, locate
 from missions.schedule import Schedule, ScheduledTask, TravelLeg
 
-FailureKind = Literal["vehicle_lost", "service_lost", "late", "road_blocked", "battery_low", "task_failed"]
-KINDS: tuple[str, ...] = ("vehicle_lost", "service_lost", "late", "road_blocked", "battery_low", "task_failed")
+FailureKind = Literal[
+    "vehicle_lost", "service_lost", "late", "road_blocked", "battery_low", "task_failed", "operator_replan"
+]
+KINDS: tuple[str, ...] = (
+    "vehicle_lost",
+    "service_lost",
+    "late",
+    "road_blocked",
+    "battery_low",
+    "task_failed",
+    "operator_replan",
+)
 
 
 class RepairError(ElaiaError):
@@ -55,6 +65,7 @@ class Failure:
     service: str | None = None  # service_lost: the failed service (e.g. "cam_ir")
     task: str | None = None  # the task impacted directly (late, task_failed, service_lost during it)
     road: tuple[str, str] | None = None  # road_blocked: the closed road (two point names)
+    scope: tuple[str, ...] = ()  # operator_replan: the tasks the operator asks to re-plan (empty: all unfinished)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -139,7 +150,10 @@ def _validate(mission: Mission, failure: Failure) -> None:
         "task_failed": "task",
         "road_blocked": "road",
     }
-    if getattr(failure, needs[failure.kind]) is None:
+    unknown = [t for t in failure.scope if t not in mission.tasks]
+    if unknown:
+        raise RepairError(f"the replan names tasks mission {mission.name} does not list: {', '.join(unknown)}")
+    if failure.kind in needs and getattr(failure, needs[failure.kind]) is None:
         raise RepairError(f"a {failure.kind} failure needs its {needs[failure.kind]}")
     if failure.road is not None:
         a, b = failure.road
@@ -218,6 +232,8 @@ def _context(mission: Mission, schedule: Schedule, failure: Failure, state: Exec
         }
     elif failure.kind in ("late", "task_failed"):
         hit = {failure.task} if failure.task in entries and failure.task not in state.done else set()
+    elif failure.kind == "operator_replan":  # nothing failed: the operator asks for what they named
+        hit = {t.task for t in unfinished if not failure.scope or t.task in failure.scope}
     elif failure.kind == "battery_low":
         tracked = set(mission.vehicles[v].consumables)
         hit = {t.task for t in unfinished if v in t.agents and tracked & set(_consumes(mission, t))}

@@ -4,7 +4,7 @@ and the event class: predicted, identified or unidentified."""
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import networkx as nx
@@ -157,3 +157,23 @@ def _successors(mission, task: str) -> set[str]:
                 out.add(name)
                 todo.append(name)
     return out
+
+
+def operator_failure(plan: ActivePlan, progress: Progress, who: str | Sequence[str] | None) -> Failure:
+    """The operator's replan as what it is, the operator asking (missions.repair's operator_replan): of the
+    unfinished tasks they named, a vehicle's or a subteam's unfinished tasks, or (None) everything unfinished.
+    KeyError for a name that is no task, vehicle or subteam."""
+    if who is None:
+        return Failure(kind="operator_replan")
+    tasks = {t.task: t for t in plan.fleet.schedule.tasks if t.task not in progress.done}
+    mission = plan.fleet.mission
+    scope: list[str] = []
+    for n in [who] if isinstance(who, str) else list(who):
+        if n in mission.tasks:
+            scope += [n] if n in tasks else []
+        elif n in mission.vehicles or n in plan.team.subteams:
+            crew = set(plan.vehicles_of(n))
+            scope += sorted(t for t, st in tasks.items() if crew & set(st.agents))
+        else:
+            raise KeyError(f"no task, vehicle or subteam {n!r}")
+    return Failure(kind="operator_replan", scope=tuple(dict.fromkeys(scope)))

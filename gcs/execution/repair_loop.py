@@ -8,6 +8,7 @@ import inspect
 
 from gcs.execution import repairing
 from gcs.execution.controller import Controller
+from gcs.execution.diagnosis import operator_failure
 from gcs.execution.records import RepairResolved, ReplanFailed, ReplanRequested, Warned
 from gcs.execution.signals import (
     RequestRepair,
@@ -20,8 +21,13 @@ STALE_APPROVAL_S = 1.0  # mission seconds an approval may take before the approv
 class RepairLoop:
     """Mixed into Runner: repairs solved in a thread, approvals, the operator's replan."""
 
-    async def _solve_repair(self, ctrl: Controller, failure, state) -> repairing.RepairResult:
-        scratch = ctrl.pending is not None and ctrl.pending.scratch
+    async def _solve_repair(
+        self, ctrl: Controller, failure, state, *, scratch: bool | None = None
+    ) -> repairing.RepairResult:
+        """missions.repair off the loop: a local repair climbing the team plan, or from scratch (`scratch`;
+        None: as the pending repair says)."""
+        if scratch is None:
+            scratch = ctrl.pending is not None and ctrl.pending.scratch
         mission, schedule = ctrl.mission, ctrl.plan.fleet.schedule
         if scratch:
             return await asyncio.to_thread(
@@ -86,29 +92,21 @@ class RepairLoop:
             answer = await answer
         return answer if answer == "abort" else bool(answer)
 
-    async def replan(self, why: str = "operator replan") -> bool:
-        """Re-plan every unfinished task with every vehicle from where the execution is, and adopt it
-        (uploading to the vehicles whose items change). False when a repair is under way instead."""
+    async def replan(self, why: str = "operator replan", who: str | list[str] | None = None) -> bool:
+        """Re-plan from where the execution is what the operator names (tasks, vehicles, subteams: a local
+        repair from the lowest team-plan node holding them) or (None) every unfinished task with every vehicle,
+        and adopt it (uploading to the vehicles whose items change). False when a repair is under way instead
+        or nothing named is left to do; KeyError for an unknown name."""
         ctrl = self.controller
         if ctrl is None or ctrl.phase != "executing":
             return False
         state = ctrl.execution_state(self.now())
-        # missions.repair re-plans the rest of a mission after a failure; the operator's replan is one
-        # that hits nothing: a task that is done (or, early on, one not yet running) being "late"
-        quiet = sorted(state.done) or sorted(set(ctrl.mission.tasks) - state.running)
-        if not quiet:
+        failure = operator_failure(ctrl.plan, ctrl.progress, who)  # nothing failed: the operator asks
+        if set(ctrl.mission.tasks) <= state.done or (who is not None and not failure.scope):
             return False
-        failure = repairing.Failure(kind="late", task=quiet[0])
-        self._record(ReplanRequested(time=self.now(), why=why))
+        self._record(ReplanRequested(time=self.now(), why=why, scope=list(failure.scope) if who is not None else None))
         try:
-            result = await asyncio.to_thread(
-                repairing.replan_from_scratch,
-                ctrl.mission,
-                ctrl.plan.fleet.schedule,
-                failure,
-                state,
-                self.config.planner,
-            )
+            result = await self._solve_repair(ctrl, failure, state, scratch=who is None)
         except ElaiaError as e:
             self._record(ReplanFailed(time=self.now(), why=why, error=f"{e.title}: {e}"))
             return True
