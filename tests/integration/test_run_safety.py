@@ -174,7 +174,14 @@ def test_a_rejected_repair_keeps_the_halted_vehicles_holding_and_says_so(faults_
         run.say("n")
         rejected = run.wait_for(lambda r: r["type"] == "rejected")
         wait(lambda: "keep holding" in run.stderr(), what="the rejection said")
-        time.sleep(0.5)  # a would have been sent home by now, as it was before
+        # a would have been sent home in the rejection's own dispatch, as it was before: three round trips of
+        # the run's stdin loop (each answered after everything dispatched before it) instead of a fixed sleep
+        for n in range(1, 4):
+            run.say("conflicts")
+            wait(
+                lambda n=n: run.stderr().count("no address claims a vehicle of the fleet") >= n,
+                what=f"answer {n} to conflicts",
+            )
         a_mode = fleet.state(SYSID["a"]).mode_name
         sent = [r for r in run.lines() if r["type"] in ("abort", "safety")]
         run.say("land a")
