@@ -9,15 +9,14 @@ import contextlib
 import json
 import os
 import signal
-import stat
 import sys
-import threading
 from pathlib import Path
 
+from gcs.commands.run_stdin import Operator, reads_stdin, safety_lines
 from gcs.execution.controller import ControlConfig
 from gcs.execution.journal import Binding, Journal, JournalRefused, ResumePoint
 from gcs.execution.monitor import MonitorConfig
-from gcs.execution.records import Record, Rejected, SafetyDone
+from gcs.execution.records import Record
 from gcs.execution.repairing import Failure, apply_failure
 from gcs.execution.runner import RunConfig, Runner
 from gcs.fleetplan import FleetPlan, prepare
@@ -29,13 +28,11 @@ from gcs.planning import (
     load_file,
     plan_or_solve,
 )
-from gcs.safety import Outcome as SafetyOutcome
-from gcs.safety import parse_command
 from gcs.signing import add_signing_argument, signing_key_from
 from missions.errors import ElaiaError
 from missions.model import Mission
 from missions.repair import PAPER, RepairPolicy
-from vehicles.link import LinkError, ProtocolTimeouts
+from vehicles.link import ProtocolTimeouts
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -111,40 +108,34 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_solver_arguments(p)
 
 
-def run(args: argparse.Namespace) -> int:
+def _refused_options(args: argparse.Namespace) -> str | None:
+    """Why the options cannot run together, or None."""
     if args.time_scale <= 0:
-        print("gcs run: --time-scale must be > 0", file=sys.stderr)
-        return 2
+        return "--time-scale must be > 0"
     if args.resume and args.plan:
-        print(
-            "gcs run: --resume carries on with the plan in the journal (the one flown, repairs included); drop --plan",
-            file=sys.stderr,
-        )
-        return 2
-    signing_key = signing_key_from(args)  # an unreadable key fails here, before anything is planned or sent
+        return "--resume carries on with the plan in the journal (the one flown, repairs included); drop --plan"
+    return None
+
+
+def _refused_files(args: argparse.Namespace, journal_path: Path) -> str | None:
+    """Why the run cannot start with these values and files (before anything is planned or sent), or None."""
     if args.arm_timeout <= 0:
-        print("gcs run: --arm-timeout must be > 0", file=sys.stderr)
-        return 2
+        return "--arm-timeout must be > 0"
     if args.tlog:
         try:
             Path(args.tlog).mkdir(parents=True, exist_ok=True)
         except OSError as e:
-            print(f"gcs run: cannot make --tlog {args.tlog}: {e.strerror}", file=sys.stderr)
-            return 2
-    journal_path = Path(args.journal or f"{Path(args.file).stem}.journal.sqlite")
+            return f"cannot make --tlog {args.tlog}: {e.strerror}"
     if args.resume and not journal_path.exists():
-        print(f"gcs run: no journal {journal_path} to resume", file=sys.stderr)
-        return 2
-    if args.resume:
-        mission = load_file(args)
-        fleet = None
-    else:
-        mission, schedule = plan_or_solve(args)
-        fleet = prepare(mission, schedule)
-    planner = config_from(args)
-    config = RunConfig(
+        return f"no journal {journal_path} to resume"
+    return None
+
+
+def run_config(args: argparse.Namespace, signing_key) -> RunConfig:
+    """The run's configuration from `gcs run`'s options."""
+    return RunConfig(
         time_scale=args.time_scale,
-        planner=planner,
+        planner=config_from(args),
         wait=args.wait,
         tlog_dir=args.tlog,
         max_seconds=args.max_seconds,
@@ -159,6 +150,24 @@ def run(args: argparse.Namespace) -> int:
             approve=args.approve,
         ),
     )
+
+
+def run(args: argparse.Namespace) -> int:
+    journal_path = Path(args.journal or f"{Path(args.file).stem}.journal.sqlite")
+    refused = _refused_options(args)
+    if refused is None:
+        signing_key = signing_key_from(args)  # an unreadable key fails here, before anything is planned or sent
+        refused = _refused_files(args, journal_path)
+    if refused is not None:
+        print(f"gcs run: {refused}", file=sys.stderr)
+        return 2
+    if args.resume:
+        mission = load_file(args)
+        fleet = None
+    else:
+        mission, schedule = plan_or_solve(args)
+        fleet = prepare(mission, schedule)
+    config = run_config(args, signing_key)
     try:
         out = open(args.events, "a", encoding="utf-8") if args.events else None  # noqa: SIM115 (closed below)
     except OSError as e:
@@ -244,16 +253,6 @@ def resumable_fleet(mission: Mission, point: ResumePoint) -> FleetPlan:
 EXIT_INTERRUPTED = 130  # the shell's 128 + SIGINT
 
 
-def reads_stdin() -> bool:
-    """Whether `gcs run` takes commands on stdin: when it is a terminal, a pipe or a file, not /dev/null (a
-    character device that is no terminal), a socket or a closed descriptor."""
-    try:
-        mode = os.fstat(0).st_mode
-    except OSError:
-        return False
-    return os.isatty(0) or stat.S_ISFIFO(mode) or stat.S_ISREG(mode)
-
-
 async def _run(runner: Runner, operator: Operator, *, resume: bool) -> str:
     """The run, with SIGINT/SIGTERM making the fleet safe (a second one exits at once) and stdin commands."""
     loop = asyncio.get_running_loop()
@@ -286,132 +285,3 @@ async def _run(runner: Runner, operator: Operator, *, resume: bool) -> str:
             commands.cancel()
             with contextlib.suppress(asyncio.CancelledError):
                 await commands
-
-
-HELP = (
-    "commands: hold|rtl|land|disarm [NAME|SUBTEAM|all] [force]  (disarm force: even a flying copter); "
-    "resume [NAME|all]; conflicts; accept NAME (another address claiming NAME's sysid is really NAME); help"
-)
-
-
-class Operator:
-    """`gcs run`'s stdin: one line per command, read at any time; with --approve a line y or n answers the
-    repair question that is waiting (every other line is still a command). A reader thread of its own
-    (os.read on the descriptor: a thread blocked in sys.stdin would hold its lock at exit) feeds the loop."""
-
-    def __init__(self, reading: bool, *, approve: bool) -> None:
-        self.reading = reading
-        self.approving = approve
-        self.runner: Runner | None = None
-        self._lines: asyncio.Queue[str | None] | None = None
-        self._answer: asyncio.Future | None = None
-        self.eof = not reading
-
-    def _reader(self, loop: asyncio.AbstractEventLoop) -> None:
-        buf = b""
-        while True:
-            try:
-                chunk = os.read(0, 4096)
-            except OSError:
-                chunk = b""
-            if not chunk:
-                loop.call_soon_threadsafe(self._lines.put_nowait, None)
-                return
-            buf += chunk
-            *lines, buf = buf.split(b"\n")
-            for ln in lines:
-                loop.call_soon_threadsafe(self._lines.put_nowait, ln.decode("utf-8", "replace"))
-
-    async def serve(self) -> None:
-        loop = asyncio.get_running_loop()
-        self._lines = asyncio.Queue()
-        threading.Thread(target=self._reader, args=(loop,), name="gcs-run-stdin", daemon=True).start()
-        while (line := await self._lines.get()) is not None:
-            await self.handle(line)
-        self.eof = True
-        if self._answer is not None and not self._answer.done():
-            self._answer.set_result("abort")  # nobody is left to answer: as before, the halted vehicles abort
-
-    async def handle(self, line: str) -> None:
-        text = line.strip()
-        if not text:
-            return
-        word = text.lower()
-        if self._answer is not None and not self._answer.done() and word in ("y", "yes", "n", "no"):
-            self._answer.set_result(word in ("y", "yes"))
-            return
-        if word == "help":
-            print(f"gcs run: {HELP}", file=sys.stderr, flush=True)
-            return
-        runner = self.runner
-        words = word.split()
-        if words[0] == "resume" and len(words) <= 2:
-            who = None if len(words) == 1 or words[1] == "all" else words[1]
-            try:
-                if runner.snapshot() is None or not runner.live:
-                    raise KeyError("no mission is running yet")
-                runner.resume(who)
-            except KeyError as e:
-                print(f"gcs run: resume: {e.args[0]}", file=sys.stderr, flush=True)
-            return
-        if words[0] in ("accept", "conflicts") and len(words) <= 2:
-            self._peers(words)
-            return
-        parsed = parse_command(text)
-        if parsed is None:
-            print(f"gcs run: not a command: {text!r}; {HELP}", file=sys.stderr, flush=True)
-            return
-        command, who, force = parsed
-        try:
-            await runner.safety_command(command, who, force=force, why="operator (stdin)")
-        except KeyError as e:
-            print(f"gcs run: {command}: {e.args[0]}", file=sys.stderr, flush=True)
-
-    def _peers(self, words: list[str]) -> None:
-        """`conflicts`: the vehicles another address claims; `accept NAME`: that address is really NAME."""
-        runner = self.runner
-        if words[0] == "conflicts":
-            found = runner.conflicts() if runner is not None else []
-            for name, what in found:
-                print(f"gcs run: {name}: {what}; 'accept {name}' if it is really {name}", file=sys.stderr, flush=True)
-            if not found:
-                print("gcs run: no address claims a vehicle of the fleet", file=sys.stderr, flush=True)
-            return
-        if len(words) != 2:
-            print("gcs run: accept NAME: which vehicle?", file=sys.stderr, flush=True)
-            return
-        try:
-            said = runner.accept_peer(words[1])
-        except (KeyError, LinkError) as e:
-            said = f"accept: {e.args[0] if isinstance(e, KeyError) else e}"
-        print(f"gcs run: {said}", file=sys.stderr, flush=True)
-
-    async def approve(self, info: dict) -> bool | str:
-        if self.eof:
-            return "abort"
-        self._answer = asyncio.get_running_loop().create_future()
-        print(
-            f"gcs run: repair for event {info['event']} ready: apply it? type y or n (n: the vehicles it "
-            "halted keep holding; then hold/rtl/land/disarm them, or resume)",
-            file=sys.stderr,
-            flush=True,
-        )
-        try:
-            return await self._answer
-        finally:
-            self._answer = None
-
-
-def safety_lines(record: Record) -> list[str]:
-    """What a `safety` or `rejected` record says to the operator on stderr."""
-    match record:
-        case SafetyDone(command=command, why=why, vehicles=outcomes):
-            what = "making the fleet safe" if command == "leave" else command
-            return [f"gcs run: {what} ({why}):"] + [f"  {SafetyOutcome.from_json(v).line()}" for v in outcomes]
-        case Rejected(id=rid, holding=holding, modes=modes) if holding:
-            held = ", ".join(f"{v} ({modes.get(v, 'its reaction')})" for v in holding)
-            return [
-                f"gcs run: repair {rid} rejected: {held} keep holding, out of the plan; type "
-                "rtl|land|disarm NAME, resume NAME, or leave them holding"
-            ]
-    return []

@@ -51,7 +51,8 @@ def adopt(
     now: float,
 ) -> Adjustment:
     """Dispatch and upload only the vehicles whose items changed; `declared` are the vehicles the
-    repair says it changed (None: not known, e.g. a predicted branch)."""
+    repair says it changed (None: not known, e.g. a predicted branch). Over 80 lines: one pass over the
+    vehicles, each case (resumed, uploaded, released, kept) beside the others it must not contradict."""
     p = progress
     current = dict(p.current)
     commanded: dict[str, tuple[int, int]] = {}

@@ -277,7 +277,8 @@ def _loads(text: Any, what: str, path: Path) -> Any:
 
 
 def check_resumable(path: Path, binding: Binding) -> ResumePoint:
-    """See Journal.open_for_resume. Reads only; every refusal is one line naming the journal."""
+    """See Journal.open_for_resume. Reads only; every refusal is one line naming the journal. Over 80 lines:
+    the refusals in the order a journal is read (file, schema, binding, run, plan), each next to its check."""
     try:
         with path.open("rb") as f:
             head = f.read(len(SQLITE_HEADER))

@@ -54,7 +54,8 @@ def _names(xs: Any) -> str:
 
 
 def record_line(r: Record) -> tuple[str, str, Severity] | None:
-    """A runner record as (kind, text, severity) for the event log; None for records only the journal wants."""
+    """A runner record as (kind, text, severity) for the event log; None for records only the journal wants.
+    Over 80 lines: one case per record class in one match, so that a new class shows where its words go."""
     match r:
         case AdoptedPlan() | PlanRecord():
             head = f"plan v{r.version} ({r.why}): objective {_num(r.objective)}, makespan {_num(r.makespan)} s"
