@@ -33,7 +33,6 @@ from gcs.execution.signals import (
     Upload,
 )
 from vehicles.link import (
-    Link,
     LinkError,
 )
 
@@ -131,7 +130,7 @@ class Acting:
         if v in self.controller.progress.lost and not isinstance(a, SetMode):
             return
         if isinstance(a, SetCurrent):
-            await self._set_current(link, sysid, a.seq)
+            await link.jump(sysid, a.seq)  # acknowledged (see Link.jump)
             self._feed(CurrentSet(vehicle=v, seq=a.seq))
         elif isinstance(a, SetMode):
             self._feed(ModeCommanded(vehicle=v, mode=a.mode))  # before: its heartbeat may beat set_mode's return
@@ -193,7 +192,3 @@ class Acting:
                         ok=ok,
                         error=error,
                     )
-
-    async def _set_current(self, link: Link, sysid: int, seq: int) -> None:
-        """Make `seq` current, acknowledged (see `Link.jump`)."""
-        await link.jump(sysid, seq)

@@ -7,6 +7,7 @@ import asyncio
 from collections.abc import Mapping
 from typing import Any
 
+from gcs.execution.phase import Phase
 from gcs.execution.records import Disarmed, SafetyDone, Warned
 from gcs.safety import SafetyCommand, SafetyReport
 from missions.errors import ElaiaError
@@ -59,7 +60,7 @@ class Leaving:
         names = self.safety.names(who)
         ctrl = self.controller
         decisions = self.safety.decisions(command, names, force=force)
-        running = ctrl is not None and self.live and ctrl.phase not in ("done", "aborted")
+        running = ctrl is not None and self.live and ctrl.phase not in (Phase.DONE, Phase.ABORTED)
         if running:
             modes = {d.vehicle: s.mode for d in decisions for s in d.steps if s.action == "mode"}
             acted = [d.vehicle for d in decisions if d.steps]

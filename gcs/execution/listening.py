@@ -8,6 +8,7 @@ from collections.abc import Mapping
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from gcs.execution.phase import Phase
 from gcs.execution.records import TimeLimit
 from gcs.execution.signals import (
     ActionFailed,
@@ -113,6 +114,10 @@ class Listening:
             ctrl = self.controller
             self._dispatch(ctrl.tick(self.now(), self.wall()))
             limit = self.config.max_seconds
-            if limit is not None and self.wall() - self.started_wall > limit and ctrl.phase not in ("done", "aborted"):
+            if (
+                limit is not None
+                and self.wall() - self.started_wall > limit
+                and ctrl.phase not in (Phase.DONE, Phase.ABORTED)
+            ):
                 self._dispatch([TimeLimit(time=self.now(), seconds=limit)])
                 self._dispatch(ctrl.abort(None, self.now()))

@@ -9,6 +9,7 @@ import inspect
 from gcs.execution import repairing
 from gcs.execution.controller import Controller
 from gcs.execution.diagnosis import operator_failure
+from gcs.execution.phase import Phase
 from gcs.execution.records import RepairResolved, ReplanFailed, ReplanRequested, Warned
 from gcs.execution.signals import (
     RequestRepair,
@@ -52,11 +53,11 @@ class RepairLoop:
             self._dispatch(ctrl.repair_failed(req.event, f"{e.title}: {e}", self.now()))
             return
         self._dispatch(ctrl.repaired(req.event, result, self.now()))
-        if ctrl.phase == "approval":
+        if ctrl.phase == Phase.APPROVAL:
             proposed = self.now()
             answer = await self._ask_approval(req.event)
             ok = answer is True
-            if ok and ctrl.phase == "approval" and self.now() - proposed > STALE_APPROVAL_S:
+            if ok and ctrl.phase == Phase.APPROVAL and self.now() - proposed > STALE_APPROVAL_S:
                 await self._resolve_approved(ctrl, req, proposed)
             # a rejection keeps the halted vehicles holding for the operator to decide; "abort" (nobody is
             # left to ask) aborts them
@@ -77,7 +78,7 @@ class RepairLoop:
                 )
             )
             return
-        if ctrl.phase != "approval" or ctrl.pending is None or ctrl.pending.event != req.event:
+        if ctrl.phase != Phase.APPROVAL or ctrl.pending is None or ctrl.pending.event != req.event:
             return
         self._record(RepairResolved(time=self.now(), id=req.event, waited=round(waited, 1)))
         self._dispatch(ctrl.repaired(req.event, result, self.now()))
@@ -98,7 +99,7 @@ class RepairLoop:
         and adopt it (uploading to the vehicles whose items change). False when a repair is under way instead
         or nothing named is left to do; KeyError for an unknown name."""
         ctrl = self.controller
-        if ctrl is None or ctrl.phase != "executing":
+        if ctrl is None or ctrl.phase != Phase.EXECUTING:
             return False
         state = ctrl.execution_state(self.now())
         failure = operator_failure(ctrl.plan, ctrl.progress, who)  # nothing failed: the operator asks
@@ -110,7 +111,7 @@ class RepairLoop:
         except ElaiaError as e:
             self._record(ReplanFailed(time=self.now(), why=why, error=f"{e.title}: {e}"))
             return True
-        if ctrl.phase != "executing":  # an event arrived while solving: its repair wins
+        if ctrl.phase != Phase.EXECUTING:  # an event arrived while solving: its repair wins
             self._record(
                 ReplanFailed(
                     time=self.now(), why=why, error="an event arrived while re-planning; its repair goes first"
