@@ -12,7 +12,6 @@ import signal
 import sys
 from pathlib import Path
 
-from gcs.commands.run_stdin import Operator, reads_stdin, safety_lines
 from gcs.execution.controller import ControlConfig
 from gcs.execution.journal import Binding, Journal, JournalRefused, ResumePoint
 from gcs.execution.monitor import MonitorConfig
@@ -29,6 +28,7 @@ from gcs.planning import (
     plan_or_solve,
 )
 from gcs.signing import add_signing_argument, signing_key_from
+from gcs.stdin_operator import Operator, reads_stdin, safety_lines
 from missions.errors import ElaiaError
 from missions.model import Mission
 from missions.repair import PAPER, RepairPolicy

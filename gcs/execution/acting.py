@@ -32,9 +32,7 @@ from gcs.execution.signals import (
     SetMode,
     Upload,
 )
-from vehicles.link import (
-    LinkError,
-)
+from vehicles.link import LinkError
 
 # the records after which the controller's state is saved for a resume
 SAVED_AFTER = (Fired, PlanRecord, EventRecord, RepairRequested, ApprovalNeeded, OperatorCommand, Aborted)

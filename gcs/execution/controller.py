@@ -18,10 +18,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 from gcs.execution.active import ActivePlan, activate
-from gcs.execution.adjust import (
-    plan_record,
-    resume_point,
-)
+from gcs.execution.adjust import plan_record, resume_point
 from gcs.execution.diagnosis import point_of
 from gcs.execution.firing import END, complete, fire_ready, running
 from gcs.execution.monitor import Detection, Monitor, MonitorConfig, Progress

@@ -12,9 +12,7 @@ from gcs.execution.records import Disarmed, SafetyDone, Warned
 from gcs.safety import SafetyCommand, SafetyReport
 from missions.errors import ElaiaError
 from vehicles.kinds import kind_of
-from vehicles.link import (
-    LinkError,
-)
+from vehicles.link import LinkError
 
 LEAVE_S = 45.0  # wall seconds the run gets to make the fleet safe as it ends (mode changes, disarms)
 

@@ -23,10 +23,7 @@ from gcs.execution.signals import (
     StatusText,
 )
 from vehicles.geo import to_local
-from vehicles.link import (
-    Link,
-    Received,
-)
+from vehicles.link import Link, Received
 
 TICK_S = 0.05  # wall seconds between controller ticks
 NON_PAYLOAD = frozenset({"fly", "drive", "radio", "nav", "move"})

@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 from gcs.execution.records import PeerAccepted
-from gcs.execution.signals import (
-    Outcome,
-)
+from gcs.execution.signals import Outcome
 
 
 class Operating:

@@ -3,10 +3,7 @@ still fits, else the generic reaction at once, diagnosis and a repair request; a
 
 from __future__ import annotations
 
-from gcs.execution.adjust import (
-    reaction,
-    stale_contingency,
-)
+from gcs.execution.adjust import reaction, stale_contingency
 from gcs.execution.diagnosis import diagnose
 from gcs.execution.monitor import Detection
 from gcs.execution.operator import ABORT_MODE
@@ -23,11 +20,7 @@ from gcs.execution.records import (
 )
 from gcs.execution.repairing import Pending
 from gcs.execution.resume import state_json
-from gcs.execution.signals import (
-    Action,
-    RequestRepair,
-    SetMode,
-)
+from gcs.execution.signals import Action, RequestRepair, SetMode
 
 
 class Reactions:

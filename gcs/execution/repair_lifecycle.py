@@ -7,12 +7,7 @@ from collections.abc import Sequence
 from dataclasses import fields
 
 from gcs.execution.active import activate, without_waypoints_of_the_moment
-from gcs.execution.adjust import (
-    Adjustment,
-    adopt,
-    plan_record,
-    reaction,
-)
+from gcs.execution.adjust import Adjustment, adopt, plan_record, reaction
 from gcs.execution.phase import Phase, Step
 from gcs.execution.records import (
     AdoptedPlan,
@@ -26,11 +21,7 @@ from gcs.execution.records import (
     Warned,
 )
 from gcs.execution.repairing import RepairResult
-from gcs.execution.signals import (
-    Action,
-    Finished,
-    RequestRepair,
-)
+from gcs.execution.signals import Action, Finished, RequestRepair
 from gcs.fleetplan import prepare
 from missions.model import Mission
 from missions.schedule import Schedule

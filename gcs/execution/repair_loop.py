@@ -11,9 +11,7 @@ from gcs.execution.controller import Controller
 from gcs.execution.diagnosis import operator_failure
 from gcs.execution.phase import Phase
 from gcs.execution.records import RepairResolved, ReplanFailed, ReplanRequested, Warned
-from gcs.execution.signals import (
-    RequestRepair,
-)
+from gcs.execution.signals import RequestRepair
 from missions.errors import ElaiaError
 
 STALE_APPROVAL_S = 1.0  # mission seconds an approval may take before the approved repair is solved again

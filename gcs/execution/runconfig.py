@@ -10,10 +10,7 @@ from gcs.execution.controller import ControlConfig
 from missions.errors import ElaiaError
 from missions.planner import PlannerConfig
 from missions.repair import RepairPolicy
-from vehicles.link import (
-    ProtocolTimeouts,
-    SigningKey,
-)
+from vehicles.link import ProtocolTimeouts, SigningKey
 
 
 @dataclass(frozen=True, kw_only=True)

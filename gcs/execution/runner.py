@@ -22,10 +22,7 @@ from gcs.execution.operating import Operating
 from gcs.execution.records import RunFinished, RunResumed
 from gcs.execution.repair_loop import RepairLoop
 from gcs.execution.runconfig import Approver, RunConfig, RunError
-from gcs.execution.signals import (
-    Action,
-    Record,
-)
+from gcs.execution.signals import Action, Record
 from gcs.execution.snapshot import RunSnapshot
 from gcs.execution.start import StartSequence
 from gcs.fleetplan import FleetPlan
@@ -33,9 +30,7 @@ from gcs.links import open_fleet_links
 from gcs.safety_link import FleetSafety
 from missions.errors import ElaiaError
 from missions.model import Mission
-from vehicles.link import (
-    Link,
-)
+from vehicles.link import Link
 
 __all__ = ["Approver", "RunConfig", "RunError", "Runner", "component_services"]
 

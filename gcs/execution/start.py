@@ -13,18 +13,13 @@ from gcs.execution.controller import Controller
 from gcs.execution.records import Branches, Contingencies, FenceUploaded, NotStarted, Started, Warned
 from gcs.execution.repairing import apply_failure
 from gcs.execution.runconfig import RunError
-from gcs.execution.signals import (
-    Heartbeat,
-)
+from gcs.execution.signals import Heartbeat
 from gcs.fleetplan import prepare
 from missions.branches import branch_plans
 from missions.errors import ElaiaError
 from missions.net.hierarchy import team_plan
 from vehicles.firmware import stated_mismatch
-from vehicles.link import (
-    CommandRejected,
-    LinkError,
-)
+from vehicles.link import CommandRejected, LinkError
 
 
 class StartSequence:

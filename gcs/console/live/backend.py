@@ -22,14 +22,7 @@ from gcs.console.live.controls import Controls
 from gcs.console.live.proposals import Proposals
 from gcs.console.live.stage import Stage
 from gcs.console.live.watching import Watching
-from gcs.console.model import (
-    ConsoleActionError,
-    ConsoleState,
-    Publish,
-    Severity,
-    UploadCallback,
-    UploadProgress,
-)
+from gcs.console.model import ConsoleActionError, ConsoleState, Publish, Severity, UploadCallback, UploadProgress
 from gcs.console.plan_only import PlanOnlyBackend
 from gcs.execution.controller import ControlConfig
 from gcs.execution.monitor import MonitorConfig

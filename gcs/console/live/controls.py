@@ -9,10 +9,7 @@ from typing import Any
 
 from gcs.console.live.stage import Stage
 from gcs.console.live.wording import record_line
-from gcs.console.model import (
-    ActionUnavailable,
-    ConsoleActionError,
-)
+from gcs.console.model import ActionUnavailable, ConsoleActionError
 from gcs.execution.records import SafetyDone
 from gcs.execution.runner import Runner
 from gcs.safety import SafetyCommand, SafetyReport

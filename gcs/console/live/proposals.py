@@ -7,10 +7,7 @@ from dataclasses import replace
 from typing import Any
 
 from gcs.console.live.wording import repair_summary
-from gcs.console.model import (
-    ConsoleActionError,
-    RepairProposal,
-)
+from gcs.console.model import ConsoleActionError, RepairProposal
 from gcs.execution.records import Record, Repaired
 from missions.repair import RepairResult
 from missions.schedule import Schedule

@@ -9,14 +9,7 @@ from dataclasses import replace
 from typing import Any
 
 from gcs.console.live.wording import record_line
-from gcs.console.model import (
-    ConsoleState,
-    EventRow,
-    UploadProgress,
-    VehicleMessage,
-    VehicleRow,
-    vehicle_messages,
-)
+from gcs.console.model import ConsoleState, EventRow, UploadProgress, VehicleMessage, VehicleRow, vehicle_messages
 from gcs.execution.records import (
     Approved,
     ContingencyAdopted,
