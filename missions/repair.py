@@ -232,8 +232,9 @@ def _context(mission: Mission, schedule: Schedule, failure: Failure, state: Exec
         }
     elif failure.kind in ("late", "task_failed"):
         hit = {failure.task} if failure.task in entries and failure.task not in state.done else set()
-    elif failure.kind == "operator_replan":  # nothing failed: the operator asks for what they named
-        hit = {t.task for t in unfinished if not failure.scope or t.task in failure.scope}
+    elif failure.kind == "operator_replan":
+        # nothing failed: the tasks the operator named locate the repair; a running task carries on
+        hit = {t.task for t in unfinished if t.task in failure.scope and t.task not in state.running}
     elif failure.kind == "battery_low":
         tracked = set(mission.vehicles[v].consumables)
         hit = {t.task for t in unfinished if v in t.agents and tracked & set(_consumes(mission, t))}

@@ -50,6 +50,12 @@ def test_missions_repair_takes_the_operators_replan_as_its_own_kind(paper_missio
     assert set(local.scope_vehicles) <= {"c", "d"} and "scout" not in local.scope_tasks
     whole = replan_from_scratch(paper_mission, paper_plan.schedule, Failure(kind="operator_replan"), state, CFG)
     assert whole.level == -1 and set(whole.scope_tasks) == set(paper_mission.tasks)
+    # a task under way carries on: the operator's replan re-solves only what has not begun
+    running = ExecutionState(now=55.0, running=frozenset({"scout"}))
+    later = replan_from_scratch(paper_mission, paper_plan.schedule, Failure(kind="operator_replan"), running, CFG)
+    assert "scout" not in later.scope_tasks and set(later.scope_tasks) == set(paper_mission.tasks) - {"scout"}
+    scout = next(t for t in later.schedule.tasks if t.task == "scout")
+    assert (scout.start, sorted(scout.agents)) == (49.0, ["a"])
     with pytest.raises(RepairError, match="does not list: nowhere"):
         apply_failure(paper_mission, Failure(kind="operator_replan", scope=("nowhere",)))
 
