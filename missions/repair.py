@@ -32,6 +32,7 @@ from typing import Literal
 
 from missions.errors import ElaiaError, PlanningError
 from missions.model import Mission
+from missions.net import ids
 from missions.net.hierarchy import TeamPlan
 from missions.planner import Perturbation, PlannerConfig, objective_value
 from missions.planner import plan as solve
@@ -251,9 +252,9 @@ def _footprint(ctx: _Context, team: TeamPlan) -> list[str] | None:
     leaves: list[str] = []
     names = set(team.tree.nodes)
     for task in sorted(ctx.hit):
-        if f"p:{task}" not in names:
+        if ids.place(task) not in names:
             return None
-        leaves.append(f"p:{task}")
+        leaves.append(ids.place(task))
     for leg in ctx.blocked_legs:
         transit = [
             n
@@ -273,9 +274,9 @@ def _footprint(ctx: _Context, team: TeamPlan) -> list[str] | None:
             key=lambda t: t.start,
         )
         if nxt:
-            if f"p:{nxt[0].task}" not in names:
+            if ids.place(nxt[0].task) not in names:
                 return None
-            leaves.append(f"p:{nxt[0].task}")
+            leaves.append(ids.place(nxt[0].task))
         if not transit and not nxt:
             return None
     return leaves
@@ -622,7 +623,7 @@ def _scope(ctx: _Context, team: TeamPlan, nid: str, everyone: frozenset[str]) ->
     """A team-plan node's unfinished tasks and its usable vehicles (the whole team at the root)."""
     if nid == team.root:
         return ctx.resolvable, everyone
-    under = {team.node(n).task for n in team.walk(nid) if team.node(n).task and n == f"p:{team.node(n).task}"}
+    under = {team.node(n).task for n in team.walk(nid) if team.node(n).task and n == ids.place(team.node(n).task)}
     return frozenset(under) & ctx.resolvable, frozenset(team.node(nid).agents) & everyone
 
 

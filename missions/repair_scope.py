@@ -16,6 +16,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
 
 from missions.model import Goal, Map, Mission, Recipe, Road, Task, Vehicle, Window
+from missions.net import ids
 from missions.planner import Boundary
 from missions.schedule import Schedule, ScheduledTask, TravelLeg
 
@@ -134,7 +135,7 @@ def add_point(mission: Mission, vehicle: str, where: Where, now: float) -> tuple
 
     A rover on a blocked segment is joined only to the point it came from: it has to turn back.
     """
-    name = f"@{vehicle}:{round(now)}"
+    name = ids.here(vehicle, now)
     while name in mission.map.points:
         name += "'"
     points = {**mission.map.points, name: where.xy}

@@ -21,6 +21,7 @@ from gcs.planning import plan_for
 from gcs.signing import add_signing_argument, signing_key_from
 from missions.loader import load_mission
 from missions.model import Mission
+from missions.net import ids
 from missions.planner import PlannerConfig
 from sitl_stub import faults as F
 from sitl_stub.fleet import StubFleet
@@ -234,7 +235,7 @@ class DemoFaults:
                     continue
                 current = state.current_item.get(leg.agent, 0)
                 for it in state.items.get(leg.agent, ()):
-                    if it.command != WAYPOINT or it.seq <= current or not (it.ref or "").startswith("p:transit"):
+                    if it.command != WAYPOINT or it.seq <= current or not ids.is_transit(it.ref or ""):
                         continue
                     east, north = to_local(self.mission.origin.lat, self.mission.origin.lon, it.x, it.y)
                     if abs(east - points[b][0]) < 2 and abs(north - points[b][1]) < 2:

@@ -11,6 +11,7 @@ from functools import cached_property
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.fleetplan import FleetPlan
+from missions.net import ids
 from missions.net.hierarchy import TeamPlan, team_plan
 from missions.net.petri import PlanNet, route
 from missions.schedule import Schedule, TravelLeg
@@ -83,7 +84,7 @@ class ActivePlan:
         return None
 
     def transitions_of(self, vehicle: str) -> tuple[str, ...]:
-        return tuple(n for n in self.routes.get(vehicle, ()) if n.startswith("t:"))
+        return tuple(n for n in self.routes.get(vehicle, ()) if ids.is_transition(n))
 
     def passed(self, vehicle: str, seq: int) -> tuple[str, ...]:
         """Transitions of the vehicle whose hold lies before item `seq` (they have fired for it)."""
@@ -115,7 +116,7 @@ def activate(fleet: FleetPlan, version: int) -> ActivePlan:
     """Index a prepared plan."""
     holds: dict[str, dict[str, int]] = {}
     for v, items in fleet.items.items():
-        holds[v] = {it.ref: it.seq for it in items if it.command == HOLD and it.ref and it.ref.startswith("t:")}
+        holds[v] = {it.ref: it.seq for it in items if it.command == HOLD and it.ref and ids.is_transition(it.ref)}
     routes = {v: route(fleet.net, v) for v in fleet.net.colours}
     return ActivePlan(
         version=version,
@@ -138,12 +139,12 @@ def without_waypoints_of_the_moment(schedule: Schedule) -> Schedule:
     def inner(path: tuple[str, ...]) -> tuple[str, ...]:
         if len(path) <= 2:
             return path
-        return (path[0], *(p for p in path[1:-1] if not p.startswith("@")), path[-1])
+        return (path[0], *(p for p in path[1:-1] if not ids.is_here(p)), path[-1])
 
     legs: list[TravelLeg] = []
     for leg in sorted(schedule.travel, key=lambda leg: (leg.agent, leg.start)):
         prev = legs[-1] if legs else None
-        if prev is not None and prev.agent == leg.agent and prev.to.startswith("@") and leg.origin == prev.to:
+        if prev is not None and prev.agent == leg.agent and ids.is_here(prev.to) and leg.origin == prev.to:
             legs[-1] = TravelLeg(
                 agent=leg.agent,
                 origin=prev.origin,

@@ -15,6 +15,7 @@ from gcs.execution.firing import EPS
 from gcs.execution.monitor import Progress
 from gcs.execution.signals import Action, Record, SetCurrent, SetMode, Upload
 from missions.model import Mission
+from missions.net import ids
 from missions.repair import RepairResult
 from missions.schedule import Schedule
 
@@ -133,7 +134,7 @@ def resume_point(
     net, done = new.net, progress.done
     steps: list[tuple[str | None, list[str]]] = [(None, [])]
     for n in new.routes[v]:
-        if n.startswith("t:"):
+        if ids.is_transition(n):
             steps.append((n, []))
         else:
             steps[-1][1].append(n)

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 from gcs.execution.active import ActivePlan
 from gcs.execution.signals import BatteryLevel, ComponentStatus, Heartbeat, StatusText
+from missions.net import ids
 
 BLOCKED = re.compile(r"way blocked.*#(\d+)", re.IGNORECASE)
 
@@ -253,7 +254,7 @@ def _ended_at(plan: ActivePlan, progress: Progress, task: str) -> float | None:
 def road_of(plan: ActivePlan, vehicle: str, seq: int) -> tuple[str, str] | None:
     """The road (two point names) a vehicle drives to reach item `seq` of its transit."""
     items = plan.items.get(vehicle, ())
-    if not 0 <= seq < len(items) or not items[seq].ref or not items[seq].ref.startswith("p:"):
+    if not 0 <= seq < len(items) or not items[seq].ref or not ids.is_place(items[seq].ref):
         return None
     ref = items[seq].ref
     if ref not in plan.net.graph:

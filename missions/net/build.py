@@ -1,7 +1,7 @@
 """Schedule → PlanNet: recipe executions and per-vehicle transits as places, fused synchronisation points
 as transitions, one coloured token per vehicle.
 
-Each vehicle's token goes `p:start:v` → (transits and tasks) → `p:end:v`. A transition groups every
+Each vehicle's token goes from its start place through transits and tasks to its end place (ids: `ids.py`). A transition groups every
 vehicle change that happens together: the vehicles leaving a task at its end and those joining the
 next task at its start are one synchronisation point when the schedule makes them coincide. A vehicle
 doing several tasks at once keeps its token in one of them and is a *side* participant of the others;
@@ -19,6 +19,7 @@ import networkx as nx
 
 from missions.errors import NetError
 from missions.model import Mission
+from missions.net import ids
 from missions.net.petri import PlaceInfo, PlanNet, TransitionInfo, make_net
 from missions.schedule import Schedule, ScheduledTask
 
@@ -152,7 +153,6 @@ def _timeline(
     schedule: Schedule, v: str, primary: Mapping[str, frozenset[str]], mission: Mission | None, *, branch: str | None
 ) -> list[Step]:
     """The places of vehicle v's token in time order, gap-free from its start to its end."""
-    suffix = f"@{branch}" if branch else ""
     tasks = sorted((t for t in schedule.tasks if v in primary.get(t.task, ())), key=lambda t: (t.start, t.end, t.task))
     bundles: list[list[ScheduledTask]] = []
     for t in tasks:
@@ -170,7 +170,7 @@ def _timeline(
     steps.append(
         [
             _Seg(
-                pid=f"p:start:{v}",
+                pid=ids.start(v),
                 info=PlaceInfo(
                     kind="start", agents=frozenset({v}), start=0.0, end=depart, at=where, label=f"{v} at start"
                 ),
@@ -188,7 +188,7 @@ def _timeline(
             steps.append(
                 [
                     _Seg(
-                        pid=f"p:transit:{v}:{k}{suffix}",
+                        pid=ids.transit(v, k, branch),
                         info=PlaceInfo(
                             kind="transit",
                             agents=frozenset({v}),
@@ -206,7 +206,7 @@ def _timeline(
         where = t0.at or where
         segs = {
             t.task: _Seg(
-                pid=f"p:{t.task}{suffix}",
+                pid=ids.place(t.task, branch),
                 info=PlaceInfo(
                     kind="task",
                     agents=frozenset(t.agents),
@@ -226,7 +226,7 @@ def _timeline(
             steps.append(list(segs.values()))
         else:
             lanes += 1
-            steps.append(_lanes(v, bundle, segs, where, f"{lanes}{suffix}", branch))
+            steps.append(_lanes(v, bundle, segs, where, lanes, branch))
     tail = [leg for leg in legs if leg.start >= cursor - EPS]
     path = _join_paths(tail)
     if path:
@@ -235,7 +235,7 @@ def _timeline(
     steps.append(
         [
             _Seg(
-                pid=f"p:end:{v}",
+                pid=ids.end(v),
                 info=PlaceInfo(
                     kind="end", agents=frozenset({v}), start=cursor, end=end, at=where, path=path, label=f"{v} done"
                 ),
@@ -246,7 +246,7 @@ def _timeline(
 
 
 def _lanes(
-    v: str, bundle: list[ScheduledTask], segs: Mapping[str, _Seg], at: str | None, tag: str, branch: str | None
+    v: str, bundle: list[ScheduledTask], segs: Mapping[str, _Seg], at: str | None, lane_no: int, branch: str | None
 ) -> Lanes:
     """Tasks a vehicle does at once over partly overlapping spans: its token forks at the first start
     into one lane per task it does at a time, each lane waiting for its tasks, and joins at the last end."""
@@ -265,7 +265,7 @@ def _lanes(
         nonlocal n
         n += 1
         return _Seg(
-            pid=f"p:lane:{v}:{tag}:{n}",
+            pid=ids.lane(v, lane_no, n, branch),
             info=PlaceInfo(
                 kind="transit",
                 agents=frozenset({v}),
@@ -365,7 +365,7 @@ def _fuse(
                     at = _step_end(a)
                     w = [
                         _Seg(
-                            pid=f"p:wait:{v}:{waits}" + (f"@{branch}" if branch else ""),
+                            pid=ids.wait(v, waits, branch),
                             info=PlaceInfo(
                                 kind="transit",
                                 agents=frozenset({v}),
@@ -390,7 +390,7 @@ def _fuse(
     n = len(transitions)
     for group in ordered:
         n += 1
-        tid = f"t:{n}"
+        tid = ids.transition(n)
         ins: dict[str, set[str]] = {}
         outs: dict[str, set[str]] = {}
         for v, a, b in group:
@@ -555,16 +555,11 @@ def _add_branch(
 
 def _copy(step: Step, event: str) -> Step:
     def seg(x: _Seg) -> _Seg:
-        return _Seg(pid=_branch_id(x.pid, event), info=_retag(x.info, event))
+        return _Seg(pid=ids.branched(x.pid, event), info=_retag(x.info, event))
 
     if isinstance(step, Lanes):
         return Lanes(lanes=tuple(tuple(seg(x) for x in lane) for lane in step.lanes))
     return [seg(x) for x in step]
-
-
-def _branch_id(pid: str, event: str) -> str:
-    # end places are shared: both courses finish a vehicle in the same place
-    return pid if pid.startswith("p:end:") else f"{pid}@{event}"
 
 
 def _retag(info: PlaceInfo, event: str) -> PlaceInfo:

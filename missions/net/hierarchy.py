@@ -18,6 +18,7 @@ from typing import Any
 import networkx as nx
 
 from missions.errors import NetError
+from missions.net import ids
 from missions.net.petri import Marking, PlanNet, replay
 from missions.net.reduce import ReductionResult, reduce_net
 
@@ -170,7 +171,7 @@ def team_plan(net: PlanNet, reduction: ReductionResult | None = None) -> TeamPla
             p = net.place(nid)
             info = PlanNode(
                 id=nid,
-                name=nid.removeprefix("p:"),
+                name=ids.label(nid),
                 rule=None,
                 kind=p.kind,
                 agents=agents,
@@ -410,7 +411,7 @@ def plan_shape(plan: TeamPlan) -> PlanShape:
         team_children=g.out_degree(team),
         team_vehicles=len(plan.node(team).agents),
         most_direct_tasks=max(map(direct, inner)),
-        tasks=sum(1 for n in leaves if plan.node(n).task and n == f"p:{plan.node(n).task}"),
+        tasks=sum(1 for n in leaves if plan.node(n).task and n == ids.place(plan.node(n).task)),
         fleet=fleet,
         small_share=len(small) / len(leaves) if leaves else 0.0,
     )

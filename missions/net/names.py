@@ -22,11 +22,11 @@ from dataclasses import dataclass
 from typing import Literal
 
 from missions.errors import NetError
+from missions.net import ids
 
 Rule = Literal["seq", "par", "alt", "arr", "wdr", "xfer", "block"]
 RULES: tuple[str, ...] = ("seq", "par", "alt", "arr", "wdr", "xfer", "block")
 _BARE = re.compile(r"[A-Za-z0-9_:.@\-+>→]+")
-_PREFIX = "p:"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -57,8 +57,8 @@ def format_name(expr: Name) -> str:
 
 
 def _leaf_text(pid: str) -> str:
-    if pid.startswith(_PREFIX):
-        bare = pid[len(_PREFIX) :]
+    if ids.is_place(pid):
+        bare = ids.label(pid)
         if bare and _BARE.fullmatch(bare):
             return bare
     return "'" + pid.replace("'", "''") + "'"
@@ -118,7 +118,7 @@ class _Parser:
                 self.fail("')' or ',' was expected")
             self.i += 1
             return Op(rule=word, children=tuple(children))  # type: ignore[arg-type]
-        return Leaf(id=_PREFIX + word)
+        return Leaf(id=ids.place(word))
 
     def quoted(self) -> str:
         self.i += 1

@@ -18,6 +18,7 @@ import networkx as nx
 import numpy as np
 
 from missions.errors import NetError
+from missions.net import ids
 
 PlaceKind = Literal["task", "transit", "start", "end", "reduced"]
 Marking = Mapping[str, frozenset[str]]  # place id -> colours present (places absent or empty: no token)
@@ -92,12 +93,12 @@ class PlanNet:
     def transitions(self) -> tuple[str, ...]:
         """Transition ids in firing-time order (the order of the incidence matrix columns)."""
         ts = [n for n, d in self.graph.nodes(data=True) if isinstance(d["info"], TransitionInfo)]
-        return tuple(sorted(ts, key=lambda t: (self.transition(t).time, _natural(t))))
+        return tuple(sorted(ts, key=lambda t: (self.transition(t).time, ids.order_key(t))))
 
     @property
     def transitions_topological(self) -> tuple[str, ...]:
         """Transitions in an order where each comes after every transition feeding its input places."""
-        order = nx.lexicographical_topological_sort(self.graph, key=_natural)
+        order = nx.lexicographical_topological_sort(self.graph, key=ids.order_key)
         return tuple(n for n in order if isinstance(self.graph.nodes[n]["info"], TransitionInfo))
 
     def pre(self, tid: str) -> dict[str, frozenset[str]]:
@@ -107,11 +108,6 @@ class PlanNet:
     def post(self, tid: str) -> dict[str, frozenset[str]]:
         """Output places of a transition with the colours each arc puts."""
         return {p: self.graph.edges[tid, p]["colours"] for p in self.graph.successors(tid)}
-
-
-def _natural(node_id: str) -> tuple:
-    """Sort key so that t:2 comes before t:10."""
-    return tuple((0, int(part), "") if part.isdigit() else (1, 0, part) for part in node_id.split(":"))
 
 
 def make_net(
@@ -410,7 +406,7 @@ def replay(net: PlanNet, *, branch: str | None = None) -> tuple[ReplayStep, ...]
         ready = [t for t in remaining if enabled(net, marking, t)]
         if not ready:
             break
-        t = min(ready, key=lambda x: (net.transition(x).time, _natural(x)))
+        t = min(ready, key=lambda x: (net.transition(x).time, ids.order_key(x)))
         marking = fire(net, marking, t)
         remaining.remove(t)
         steps.append(
@@ -454,7 +450,7 @@ def route(net: PlanNet, vehicle: str, *, branch: str | None = None) -> tuple[str
         ]
         if not pick:
             raise NetError(f"{vehicle} has no way out of {sorted(here)} on branch {branch!r}")
-        t = min(pick, key=_natural)
+        t = min(pick, key=ids.order_key)
         entered = sorted((p for p, cs in net.post(t).items() if vehicle in cs), key=lambda p: (net.place(p).start, p))
         if not entered:
             raise NetError(f"{t} takes {vehicle} nowhere")

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from missions.errors import NetError
+from missions.net import ids
 from missions.net.hierarchy import RULE_WORDS, PlanNode, TeamPlan
 
 
@@ -118,4 +119,4 @@ def format_agent_plan(ap: AgentPlan, *, tasks: bool = False) -> str:
 
 
 def plan_label(place: str) -> str:
-    return place.removeprefix("p:")
+    return ids.label(place)

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import networkx as nx
 
 from missions.errors import NetError
+from missions.net import ids
 from missions.net.names import Leaf, Name, Op, format_name
 from missions.net.petri import PlanNet
 
@@ -237,7 +238,7 @@ def _choice(w: _Work, n: int) -> Reduction | None:
     absorbed = {t for t1, _, t2 in c for t in (t1, t2)}
     originals = w.originals(absorbed)
     rid = w.abbreviate("alt", [r for _, r, _ in c], set(), set(), absorbed)
-    tin, tout = f"t:{rid}:in", f"t:{rid}:out"
+    tin, tout = ids.transition(rid, "in"), ids.transition(rid, "out")
     w.time[tin] = min(w.time.get(t1, 0.0) for t1, _, _ in c)
     w.time[tout] = max(w.time.get(t2, 0.0) for _, _, t2 in c)
     w.pre[tin], w.post[tin] = before, {rid}
@@ -281,7 +282,7 @@ def _courses(w: _Work, n: int) -> bool | None:
             sub = w.sub(places, {t for t in inside if w.post[t] - joins})
             one = _run(sub)
             w.ids[0] += 1
-            tin, tout = f"t:c{w.ids[0]}:in", f"t:c{w.ids[0]}:out"
+            tin, tout = ids.transition(f"c{w.ids[0]}", "in"), ids.transition(f"c{w.ids[0]}", "out")
             before = set().union(*(w.pre[t] for t in entries)) - places
             after = set().union(*(w.post[t] & joins for t in exits))
             for t in course_ts | entries:

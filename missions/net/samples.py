@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+from missions.net import ids
 from missions.net.petri import PlaceInfo, PlanNet, TransitionInfo, make_net
 from missions.schedule import Schedule, ScheduledTask, TravelLeg
 
@@ -82,15 +83,15 @@ def net_from(
             initial[p] = info.agents - placed
             placed |= info.agents
     return make_net(
-        places={f"p:{k}": v for k, v in infos.items()},
-        transitions={f"t:{k}": v for k, v in transitions.items()},
+        places={ids.place(k): v for k, v in infos.items()},
+        transitions={ids.transition(k): v for k, v in transitions.items()},
         arcs=[(_node(a, places), _node(b, places), c) for a, b, c in edges],
-        initial={f"p:{k}": v for k, v in initial.items() if v},
+        initial={ids.place(k): v for k, v in initial.items() if v},
     )
 
 
 def _node(name: str, places: Mapping[str, str]) -> str:
-    return f"p:{name}" if name in places else f"t:{name}"
+    return ids.place(name) if name in places else ids.transition(name)
 
 
 def pattern_nets() -> dict[str, PlanNet]:

@@ -6,6 +6,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from gcs.console.model import Severity
+from missions.net import ids
 from missions.repair import RepairResult
 from missions.schedule import Schedule
 
@@ -203,7 +204,7 @@ def repair_summary(before: Schedule, result: RepairResult) -> str:
     for v in result.changed_vehicles:  # a new way round (a blocked road) shows in the travel, not the tasks
 
         def points(s: Schedule, v: str = v) -> set[str]:
-            return {p for leg in s.travel if leg.agent == v for p in leg.path if not p.startswith("@")}
+            return {p for leg in s.travel if leg.agent == v for p in leg.path if not ids.is_here(p)}
 
         via = sorted(points(result.schedule) - points(before))
         if via:
