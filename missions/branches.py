@@ -17,7 +17,7 @@ from missions.errors import ElaiaError, PlanningError
 from missions.model import Goal, Mission
 from missions.planner import Boundary, PlannerConfig, plan
 from missions.repair import past_legs
-from missions.repair_scope import add_point, locate
+from missions.repair.subproblem import add_point, locate
 from missions.schedule import Schedule
 
 EPS = 1e-6

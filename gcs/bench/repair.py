@@ -49,7 +49,7 @@ from missions.repair import (
     replan_warm,
     state_at,
 )
-from missions.repair_scope import locate
+from missions.repair.subproblem import locate
 from missions.schedule import Schedule
 from vehicles.items import MissionItem, equal_on_wire
 

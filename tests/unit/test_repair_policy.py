@@ -12,7 +12,7 @@ from missions.net.build import build_net
 from missions.net.hierarchy import team_plan
 from missions.planner import PlannerConfig
 from missions.repair import PAPER, Failure, RepairPolicy, repair, replan_from_scratch, state_at
-from missions.repair_scope import ANCHOR_RECIPE, build
+from missions.repair.subproblem import ANCHOR_RECIPE, build
 from tests.plan_checker import check
 from tests.unit.test_repair_paper import own_plan, restored
 

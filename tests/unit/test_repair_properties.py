@@ -14,7 +14,7 @@ from missions.net.build import build_net
 from missions.net.hierarchy import team_plan
 from missions.planner import PlannerConfig, plan
 from missions.repair import ExecutionState, Failure, repair, replan_from_scratch, state_at
-from missions.repair_scope import locate
+from missions.repair.subproblem import locate
 from tests.plan_checker import check
 from tests.unit.test_repair_paper import own_plan, restored
 
