@@ -18,24 +18,7 @@ def replan_from_scratch(
     mission: Mission, schedule: Schedule, failure: Failure, state: ExecutionState, config: PlannerConfig | None = None
 ) -> RepairResult:
     """The baseline: every unfinished task re-solved with every vehicle, no hint; executed and carrying-on tasks kept."""
-    ctx = context_of(mission, schedule, failure, state)
-    scope, crew = ctx.resolvable, frozenset(ctx.repaired.vehicles) - {ctx.lost}
-    status, outcome, secs = attempt(ctx, scope, crew, quiet_config(config), hint=None, release=True)
-    if outcome is None:
-        raise PlanningError(
-            f"no plan for the rest of mission '{mission.name}' after {failure.kind} (solver status {status})",
-            status=status,
-        )
-    return result_of(
-        outcome,
-        level=-1,
-        node="",
-        scope=scope,
-        crew=crew,
-        seconds=secs,
-        attempts=[("", status, secs)],
-        first=outcome.schedule.stats.get("first_solution_seconds"),
-    )
+    return _whole_team(mission, schedule, failure, state, quiet_config(config), None, -1, "plan for the rest")
 
 
 def replan_warm(
@@ -50,21 +33,35 @@ def replan_warm(
 ) -> RepairResult:
     """The strong rival: the whole team re-solves every unfinished task, warm-started from the current plan,
     minimising the objective plus the distance to that plan (`Perturbation`); level 0."""
-    ctx = context_of(mission, schedule, failure, state)
-    scope, crew = ctx.resolvable, frozenset(ctx.repaired.vehicles) - {ctx.lost}
     near = replace(
         quiet_config(config),
         perturbation=Perturbation(reference=schedule, per_change=per_change, per_second=per_second),
     )
-    status, outcome, secs = attempt(ctx, scope, crew, near, hint=schedule, release=True)
+    return _whole_team(mission, schedule, failure, state, near, schedule, 0, "warm-started replan")
+
+
+def _whole_team(
+    mission: Mission,
+    schedule: Schedule,
+    failure: Failure,
+    state: ExecutionState,
+    config: PlannerConfig,
+    hint: Schedule | None,
+    level: int,
+    what: str,
+) -> RepairResult:
+    """Every unfinished task re-solved by every vehicle left, every anchor released."""
+    ctx = context_of(mission, schedule, failure, state)
+    scope, crew = ctx.resolvable, frozenset(ctx.repaired.vehicles) - {ctx.lost}
+    status, outcome, secs = attempt(ctx, scope, crew, config, hint=hint, release=True)
     if outcome is None:
         raise PlanningError(
-            f"no warm-started replan of mission '{mission.name}' after {failure.kind} (solver status {status})",
+            f"no {what} of mission '{mission.name}' after {failure.kind} (solver status {status})",
             status=status,
         )
     return result_of(
         outcome,
-        level=0,
+        level=level,
         node="",
         scope=scope,
         crew=crew,
