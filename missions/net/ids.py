@@ -6,7 +6,7 @@ these functions write and no other module knows::
     p:<task>  p:start:<v>  p:transit:<v>:<k>  p:end:<v>  p:lane:<v>:<lane>:<n>  p:wait:<v>:<n>   places
     t:<n>  t:<n>:in  t:<n>:out                                                                transitions
 
-A place of a branch's course carries `@<event>` at its end (the end places are shared by both courses).
+Places the reduction makes are `r:<n>`. A place of a branch's course carries `@<event>` at its end (the end places are shared by both courses).
 Names are the mission's, which may hold ':' or '@' themselves; the constructors are exact whatever the
 names, and `parse` reads a vehicle before the last ':' of its part and a branch after the first '@'.
 """
@@ -92,6 +92,11 @@ def wait(vehicle: str, n: int, branch: str | None = None) -> str:
 def transition(*parts: str | int) -> str:
     """A transition: `transition(3)` is the third synchronisation, `transition(7, "in")` a reduction's entry."""
     return TRANSITION + ":".join(str(p) for p in parts)
+
+
+def reduced(n: int) -> str:
+    """The n-th place the reduction of a net made (a node of the team plan)."""
+    return f"r:{n}"
 
 
 def branched(node: str, event: str) -> str:
