@@ -16,6 +16,7 @@ from gcs.planning import add_solver_arguments, config_from, plan_or_solve
 from missions.branches import branch_plans
 from missions.errors import NetError
 from missions.model import Mission
+from missions.net.analysis import InvariantCheck, invariant_check
 from missions.net.build import build_net
 from missions.net.hierarchy import (
     TeamPlan,
@@ -26,7 +27,7 @@ from missions.net.hierarchy import (
     team_plan,
     to_dict,
 )
-from missions.net.petri import InvariantCheck, PlanNet, invariant_check
+from missions.net.petri import PlanNet
 from missions.schedule import Schedule
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from missions.model import Mission
+from missions.net.analysis import check_invariants, incidence, state_equation
 from missions.net.build import build_net
 from missions.net.hierarchy import (
     TeamPlan,
@@ -15,19 +16,7 @@ from missions.net.hierarchy import (
     team_plan,
 )
 from missions.net.names import format_name, parse_name
-from missions.net.petri import (
-    PlaceInfo,
-    PlanNet,
-    TransitionInfo,
-    check_invariants,
-    enabled,
-    fire,
-    incidence,
-    replay,
-    route,
-    routes,
-    state_equation,
-)
+from missions.net.petri import PlaceInfo, PlanNet, TransitionInfo, enabled, fire, replay, route, routes
 from missions.net.projection import AgentPlan, project
 from missions.net.reduce import reduce_net
 from missions.schedule import Schedule

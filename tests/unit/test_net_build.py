@@ -6,20 +6,9 @@ import numpy as np
 import pytest
 
 from missions.errors import NetError
+from missions.net.analysis import check_invariants, incidence, p_invariant, state_equation
 from missions.net.build import build_net
-from missions.net.petri import (
-    check_invariants,
-    enabled,
-    fire,
-    incidence,
-    organisation,
-    p_invariant,
-    replay,
-    route,
-    routes,
-    side_places,
-    state_equation,
-)
+from missions.net.petri import enabled, fire, organisation, replay, route, routes, side_places
 from missions.net.samples import paper_schedule
 from missions.schedule import Schedule, ScheduledTask, TravelLeg
 

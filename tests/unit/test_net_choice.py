@@ -6,9 +6,10 @@ import pytest
 
 from missions.errors import NetError
 from missions.loader import parse_mission
+from missions.net.analysis import check_invariants
 from missions.net.build import build_net
 from missions.net.hierarchy import team_plan
-from missions.net.petri import check_invariants, replay, route
+from missions.net.petri import replay, route
 from missions.net.reduce import reduce_net
 from missions.schedule import Schedule, ScheduledTask
 

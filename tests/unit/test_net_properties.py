@@ -9,10 +9,11 @@ from hypothesis import strategies as st
 from lxml import etree
 
 from missions.errors import NetError
+from missions.net.analysis import check_invariants
 from missions.net.build import build_net
 from missions.net.hierarchy import organisations, team_plan
 from missions.net.names import format_name, leaves, parse_name
-from missions.net.petri import check_invariants, replay, route
+from missions.net.petri import replay, route
 from missions.net.pnml import to_pnml
 from missions.net.projection import project
 from missions.schedule import Schedule, ScheduledTask, TravelLeg

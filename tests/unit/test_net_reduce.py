@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 
 from missions.errors import NetError
+from missions.net.analysis import check_invariants
 from missions.net.build import build_net
 from missions.net.names import leaves, parse_name
-from missions.net.petri import check_invariants
 from missions.net.reduce import reduce_net
 from missions.net.samples import net_from, paper_schedule, pattern_nets
 

@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 
 from missions.benchmarks.generated import GeneratedSpec, generate
+from missions.net.analysis import invariant_check
 from missions.net.build import build_net
 from missions.net.hierarchy import plan_shape, team_plan
-from missions.net.petri import invariant_check
 from missions.net.samples import pattern_nets
 from missions.schedule import Schedule
 
