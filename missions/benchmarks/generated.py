@@ -148,27 +148,8 @@ def generate(spec: GeneratedSpec) -> Mission:
         at = rng.choice(points)
         kind = rng.choice(kinds)
         options = _KINDS[kind]
-        # staff the witness recipe: for each unit, the vehicle that can start it earliest
         needs, (dlo, _), _ = options[0]
-        staff: dict[str, dict[str, int]] = {}
-        ready = 0.0
-        for service, units in needs.items():
-            for _ in range(units):
-                best = None
-                for vn, v in vehicles.items():
-                    mine = staff.get(vn, {})
-                    if service in mine or not v.services.get(service) or not _fits(v, {**mine, service: 1}):
-                        continue
-                    s = travel.seconds(v, pos[vn], at)
-                    if s is None:
-                        continue
-                    t = free[vn] + s
-                    if best is None or t < best[0]:
-                        best = (t, vn)
-                if best is None:
-                    raise AssertionError(f"generator: no vehicle offers {service}")  # _fleet guarantees one
-                ready = max(ready, best[0])
-                staff.setdefault(best[1], {})[service] = 1
+        staff, ready = _staff(needs, vehicles, travel, free, pos, at)
         after: tuple[str, ...] = ()
         if chain and rng.random() < 0.6:  # continue a precedence chain
             after = (chain[-1],)
@@ -183,22 +164,7 @@ def generate(spec: GeneratedSpec) -> Mission:
                     used[vn][res] = used[vn].get(res, 0.0) + q
         ends[name] = end
         chain = [*chain, name] if after else [name]
-        recipes = []
-        for k, (rneeds, (lo, hi), cost) in enumerate(options):
-            consumes: dict[str, float] = {}
-            for service in rneeds:
-                if service in _CONSUMES:
-                    res, q = _CONSUMES[service]
-                    consumes[res] = q
-            recipes.append(
-                Recipe(
-                    name=f"{kind}{k + 1}",
-                    needs=dict(rneeds),
-                    duration=(float(lo), float(hi)),
-                    cost=cost,
-                    consumes=consumes,
-                )
-            )
+        recipes = _recipes(kind, options)
         window = Window()
         if rng.random() < 0.25:  # a deadline, loose around the witness
             window = Window(end=(0.0, float(math.ceil(end * 1.5 + 300))))
@@ -222,7 +188,73 @@ def generate(spec: GeneratedSpec) -> Mission:
                 window=window,
                 optional=True,
             )
-    # latencies: a loose bound on some chain links, above the witness gap
+    final = _latencies(rng, tasks, ends)
+    sized = _budgets(vehicles, used)
+    return Mission(
+        name=spec.name,
+        origin=empty.origin,
+        weights=Weights(time=1.0, reward=1.0, cost=10.0),
+        map=the_map,
+        vehicles=sized,
+        tasks=final,
+        source=spec.name,
+    )
+
+
+def _staff(
+    needs: dict[str, int],
+    vehicles: dict[str, Vehicle],
+    travel: TravelModel,
+    free: dict[str, float],
+    pos: dict[str, str],
+    at: str,
+) -> tuple[dict[str, dict[str, int]], float]:
+    """The witness recipe staffed: for each unit, the vehicle that can start it earliest; and when all can."""
+    staff: dict[str, dict[str, int]] = {}
+    ready = 0.0
+    for service, units in needs.items():
+        for _ in range(units):
+            best = None
+            for vn, v in vehicles.items():
+                mine = staff.get(vn, {})
+                if service in mine or not v.services.get(service) or not _fits(v, {**mine, service: 1}):
+                    continue
+                s = travel.seconds(v, pos[vn], at)
+                if s is None:
+                    continue
+                t = free[vn] + s
+                if best is None or t < best[0]:
+                    best = (t, vn)
+            if best is None:
+                raise AssertionError(f"generator: no vehicle offers {service}")  # _fleet guarantees one
+            ready = max(ready, best[0])
+            staff.setdefault(best[1], {})[service] = 1
+    return staff, ready
+
+
+def _recipes(kind: str, options: list) -> list[Recipe]:
+    """The recipes of a task of this kind, consuming what their services use."""
+    recipes = []
+    for k, (rneeds, (lo, hi), cost) in enumerate(options):
+        consumes: dict[str, float] = {}
+        for service in rneeds:
+            if service in _CONSUMES:
+                res, q = _CONSUMES[service]
+                consumes[res] = q
+        recipes.append(
+            Recipe(
+                name=f"{kind}{k + 1}",
+                needs=dict(rneeds),
+                duration=(float(lo), float(hi)),
+                cost=cost,
+                consumes=consumes,
+            )
+        )
+    return recipes
+
+
+def _latencies(rng: random.Random, tasks: dict[str, Task], ends: dict[str, float]) -> dict[str, Task]:
+    """A loose max_latency on some chain links, above the witness gap."""
     succ: dict[str, list[str]] = {}
     for t in tasks.values():
         for p in t.after:
@@ -242,6 +274,11 @@ def generate(spec: GeneratedSpec) -> Mission:
                 max_latency=float(math.ceil(gap + 900)),
             )
         final[name] = t
+    return final
+
+
+def _budgets(vehicles: dict[str, Vehicle], used: dict[str, dict[str, float]]) -> dict[str, Vehicle]:
+    """The vehicles with consumables sized to the witness's use and some room."""
     sized = {}
     for vn, v in vehicles.items():
         budget = {res: float(math.ceil(used[vn].get(res, 0.0) * 1.5 + 20)) for res in v.consumables}
@@ -256,15 +293,7 @@ def generate(spec: GeneratedSpec) -> Mission:
             colours=v.colours,
             consumables=budget,
         )
-    return Mission(
-        name=spec.name,
-        origin=empty.origin,
-        weights=Weights(time=1.0, reward=1.0, cost=10.0),
-        map=the_map,
-        vehicles=sized,
-        tasks=final,
-        source=spec.name,
-    )
+    return sized
 
 
 def _fits(v: Vehicle, services: dict[str, int]) -> bool:

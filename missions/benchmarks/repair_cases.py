@@ -142,40 +142,14 @@ def generate(n_tasks: int, seed: int) -> RepairCase:
     legs: list[TravelLeg] = []
     last: dict[int, str] = {}
     ends: dict[str, float] = {}
-    # (name, region, point, kind): each team deploys together at its depot, works, then regroups there
-    regular = max(regions, n_tasks - 2 * regions)
-    jobs = [(f"deploy{r}", r, f"r{r}d", "deploy") for r in range(regions)]
-    for k in range(regular):
-        r = k % regions
-        jobs.append(
-            (
-                f"t{k + 1:03d}",
-                r,
-                rng.choice([f"r{r}d"] + [f"r{r}s{i}" for i in range(1, _SITES)]),
-                rng.choice(sorted(_KINDS)),
-            )
-        )
-    jobs += [(f"regroup{r}", r, f"r{r}d", "regroup") for r in range(regions)]
+    jobs = _jobs(rng, regions, n_tasks)
     worked: dict[int, list[str]] = {}
     for name, r, at, kind in jobs:
         joint = kind in _JOINT
         options = _JOINT[kind] if joint else _KINDS[kind]
         needs, (dlo, _), _, _ = options[0]
         team = [v for v in vehicles if v.startswith(f"r{r}")]
-        staff: dict[str, dict[str, int]] = {}
-        ready = 0.0
-        for service, units in needs.items():
-            for _ in range(units):
-                best = None
-                for vn in team:
-                    if vn in staff or not vehicles[vn].services.get(service):
-                        continue
-                    t = free[vn] + (travel.seconds(vehicles[vn], pos[vn], at) or 0.0)
-                    if best is None or t < best[0]:
-                        best = (t, vn)
-                assert best is not None, f"region {r} cannot staff {service}"  # every team has each service twice
-                ready = max(ready, best[0])
-                staff[best[1]] = {service: 1}
+        staff, ready = _staff(needs, team, vehicles, travel, free, pos, at, r)
         if kind == "deploy":
             after: tuple[str, ...] = ()
         elif kind == "regroup":
@@ -187,16 +161,8 @@ def generate(n_tasks: int, seed: int) -> RepairCase:
         ready = max([ready, *(ends[p] for p in after)])
         start = float(math.ceil(ready))
         end = start + dlo
+        legs += _move(staff, vehicles, travel, free, pos, at, end)
         for vn in staff:
-            if pos[vn] != at:
-                route = travel.route(vehicles[vn], pos[vn], at)
-                secs = travel.seconds(vehicles[vn], pos[vn], at)
-                legs.append(
-                    TravelLeg(
-                        agent=vn, origin=pos[vn], to=at, start=free[vn], end=round(free[vn] + secs, 3), path=route.path
-                    )
-                )
-            free[vn], pos[vn] = end, at
             if vehicles[vn].kind == "copter":
                 battery[vn] += dlo
         entries.append(ScheduledTask(task=name, recipe=f"{kind}1", start=start, end=end, agents=staff, at=at))
@@ -206,26 +172,9 @@ def generate(n_tasks: int, seed: int) -> RepairCase:
             worked.setdefault(r, []).append(name)
         optional = not joint and rng.random() < 0.15
         window = Window(end=(0.0, float(math.ceil(end * 1.3 + 600)))) if not joint and rng.random() < 0.25 else Window()
-        recipes = tuple(
-            Recipe(
-                name=f"{kind}{i + 1}",
-                needs=dict(n),
-                duration=(float(lo), float(hi)),
-                cost=c,
-                reward=rw * (3.0 if optional else 1.0),
-                consumes={"battery": float(lo)} if any(s in n for s in ("cam_eo", "cam_ir")) else {},
-            )
-            for i, (n, (lo, hi), c, rw) in enumerate(options)
-        )
+        recipes = _recipes(kind, options, optional)
         tasks[name] = Task(name=name, recipes=recipes, at=at, after=after, window=window, optional=optional)
-    succ: dict[str, list[str]] = {}
-    for t in tasks.values():
-        for p in t.after:
-            succ.setdefault(p, []).append(t.name)
-    for name, t in list(tasks.items()):
-        if name in succ and rng.random() < 0.3:
-            gap = max(next(e.start for e in entries if e.task == s) for s in succ[name]) - ends[name]
-            tasks[name] = replace(t, max_latency=float(math.ceil(gap + 600)))
+    _latencies(rng, tasks, entries, ends)
     # budgets: the witness's consumption of its first recipes, with room for the dearest alternative
     for vn, v in vehicles.items():
         if v.consumables:
@@ -241,9 +190,113 @@ def generate(n_tasks: int, seed: int) -> RepairCase:
         goals=goals,
         source=empty.name,
     )
+    return RepairCase(mission=mission, witness=_witness(mission, entries, legs))
+
+
+def _jobs(rng: random.Random, regions: int, n_tasks: int) -> list[tuple[str, int, str, str]]:
+    """(name, region, point, kind): each team deploys together at its depot, works, then regroups there."""
+    regular = max(regions, n_tasks - 2 * regions)
+    jobs = [(f"deploy{r}", r, f"r{r}d", "deploy") for r in range(regions)]
+    for k in range(regular):
+        r = k % regions
+        jobs.append(
+            (
+                f"t{k + 1:03d}",
+                r,
+                rng.choice([f"r{r}d"] + [f"r{r}s{i}" for i in range(1, _SITES)]),
+                rng.choice(sorted(_KINDS)),
+            )
+        )
+    jobs += [(f"regroup{r}", r, f"r{r}d", "regroup") for r in range(regions)]
+    return jobs
+
+
+def _recipes(kind: str, options: list, optional: bool) -> tuple[Recipe, ...]:
+    """The recipes of a job of this kind; an optional one pays three times the reward."""
+    return tuple(
+        Recipe(
+            name=f"{kind}{i + 1}",
+            needs=dict(n),
+            duration=(float(lo), float(hi)),
+            cost=c,
+            reward=rw * (3.0 if optional else 1.0),
+            consumes={"battery": float(lo)} if any(s in n for s in ("cam_eo", "cam_ir")) else {},
+        )
+        for i, (n, (lo, hi), c, rw) in enumerate(options)
+    )
+
+
+def _latencies(
+    rng: random.Random, tasks: dict[str, Task], entries: list[ScheduledTask], ends: dict[str, float]
+) -> None:
+    """A loose max_latency on some links, above the witness gap (in place)."""
+    succ: dict[str, list[str]] = {}
+    for t in tasks.values():
+        for p in t.after:
+            succ.setdefault(p, []).append(t.name)
+    for name, t in list(tasks.items()):
+        if name in succ and rng.random() < 0.3:
+            gap = max(next(e.start for e in entries if e.task == s) for s in succ[name]) - ends[name]
+            tasks[name] = replace(t, max_latency=float(math.ceil(gap + 600)))
+
+
+def _staff(
+    needs: dict[str, int],
+    team: list[str],
+    vehicles: dict[str, Vehicle],
+    travel: TravelModel,
+    free: dict[str, float],
+    pos: dict[str, str],
+    at: str,
+    r: int,
+) -> tuple[dict[str, dict[str, int]], float]:
+    """The witness recipe staffed from the region's team: each unit by the vehicle there first; and when."""
+    staff: dict[str, dict[str, int]] = {}
+    ready = 0.0
+    for service, units in needs.items():
+        for _ in range(units):
+            best = None
+            for vn in team:
+                if vn in staff or not vehicles[vn].services.get(service):
+                    continue
+                t = free[vn] + (travel.seconds(vehicles[vn], pos[vn], at) or 0.0)
+                if best is None or t < best[0]:
+                    best = (t, vn)
+            assert best is not None, f"region {r} cannot staff {service}"  # every team has each service twice
+            ready = max(ready, best[0])
+            staff[best[1]] = {service: 1}
+    return staff, ready
+
+
+def _move(
+    staff: dict[str, dict[str, int]],
+    vehicles: dict[str, Vehicle],
+    travel: TravelModel,
+    free: dict[str, float],
+    pos: dict[str, str],
+    at: str,
+    end: float,
+) -> list[TravelLeg]:
+    """The witness legs of the staff to `at`; each is then free there at `end`."""
+    legs = []
+    for vn in staff:
+        if pos[vn] != at:
+            route = travel.route(vehicles[vn], pos[vn], at)
+            secs = travel.seconds(vehicles[vn], pos[vn], at)
+            legs.append(
+                TravelLeg(
+                    agent=vn, origin=pos[vn], to=at, start=free[vn], end=round(free[vn] + secs, 3), path=route.path
+                )
+            )
+        free[vn], pos[vn] = end, at
+    return legs
+
+
+def _witness(mission: Mission, entries: list[ScheduledTask], legs: list[TravelLeg]) -> Schedule:
+    """The witness plan the generator staffed, as a feasible schedule."""
     entries.sort(key=lambda e: (e.start, e.end, e.task))
     makespan = max(e.end for e in entries)
-    witness = Schedule(
+    return Schedule(
         mission=mission.name,
         status="feasible",
         objective=objective_value(mission, entries, makespan),
@@ -252,7 +305,6 @@ def generate(n_tasks: int, seed: int) -> RepairCase:
         tasks=tuple(entries),
         travel=tuple(sorted(legs, key=lambda leg: (leg.start, leg.agent))),
     )
-    return RepairCase(mission=mission, witness=witness)
 
 
 def first_plan(case: RepairCase, config: PlannerConfig) -> Schedule:
