@@ -36,7 +36,8 @@ from missions.benchmarks.repair_cases import first_plan, generate
 from missions.errors import ElaiaError, PlanningError
 from missions.model import Mission
 from missions.net.build import build_net
-from missions.net.hierarchy import plan_shape, team_plan
+from missions.net.hierarchy import team_plan
+from missions.net.shape import plan_shape
 from missions.planner import Perturbation, PlannerConfig
 from missions.repair import (
     PAPER,

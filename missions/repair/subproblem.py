@@ -257,6 +257,72 @@ def _tighten(task: Task, lo_start: float, hi_start: float, lo_end: float, hi_end
     return Window(start=None if s == (0.0, FAR) else s, end=None if e == (0.0, FAR) else e)
 
 
+def _scope_tasks(mission: Mission, scope: set[str], kept: Mapping[str, ScheduledTask]) -> dict[str, Task]:
+    """The scope's tasks, their windows tightened by their fixed neighbours' times and latencies."""
+    succ: dict[str, list[str]] = {}
+    for t in mission.tasks.values():
+        for p in t.after:
+            succ.setdefault(p, []).append(t.name)
+    tasks: dict[str, Task] = {}
+    for name in sorted(scope):
+        task = mission.tasks[name]
+        lo_s, hi_s, lo_e, hi_e = 0.0, FAR, 0.0, FAR
+        for p in task.after:
+            if p in scope or p not in kept:
+                continue  # a dropped predecessor lifts its constraint
+            lo_s = max(lo_s, kept[p].end)
+            lat = mission.tasks[p].max_latency
+            if lat is not None:
+                hi_s = min(hi_s, kept[p].end + lat)
+        for s in succ.get(name, ()):
+            if s in scope or s not in kept:
+                continue
+            hi_e = min(hi_e, kept[s].start)
+            if task.max_latency is not None:
+                lo_e = max(lo_e, kept[s].start - task.max_latency)
+        tasks[name] = replace(
+            task, after=tuple(p for p in task.after if p in scope), window=_tighten(task, lo_s, hi_s, lo_e, hi_e)
+        )
+    return tasks
+
+
+def _anchors(
+    mission: Mission,
+    kept: Mapping[str, ScheduledTask],
+    scope: set[str],
+    done: frozenset[str],
+    crew: list[str],
+    now: float,
+    start: dict[str, tuple[str, float]],
+    release: bool,
+    tasks: dict[str, Task],
+) -> list[ScheduledTask]:
+    """Stand-ins for the fixed tasks the crew still has (added to `tasks`), fixed where they are; with `release`,
+    a vehicle doing one thing at a time is freed where its running fixed task ends (`start` updated)."""
+    fixed: list[ScheduledTask] = []
+    for name, st in kept.items():
+        if name in done or name in scope:
+            continue
+        agents = _units_of(st, crew)
+        if release and st.start <= now + EPS:
+            for v in [v for v in agents if _unary(mission.vehicles[v])]:
+                where, free = start[v]
+                start[v] = (st.at if st.at is not None else where, max(free, st.end))
+                del agents[v]
+        if not agents:
+            continue
+        needs: dict[str, int] = {}
+        for units in agents.values():
+            for s, n in units.items():
+                needs[s] = needs.get(s, 0) + n
+        d = st.end - st.start
+        tasks[name] = Task(name=name, at=st.at, recipes=(Recipe(name=ANCHOR_RECIPE, needs=needs, duration=(d, d)),))
+        fixed.append(
+            ScheduledTask(task=name, recipe=ANCHOR_RECIPE, start=st.start, end=st.end, agents=agents, at=st.at)
+        )
+    return fixed
+
+
 def build(
     mission: Mission,
     schedule: Schedule,
@@ -285,51 +351,8 @@ def build(
     goals = _project_goals(mission, scope, set(kept))
     if goals is None:
         return None
-    succ: dict[str, list[str]] = {}
-    for t in mission.tasks.values():
-        for p in t.after:
-            succ.setdefault(p, []).append(t.name)
-    tasks: dict[str, Task] = {}
-    for name in sorted(scope):
-        task = mission.tasks[name]
-        lo_s, hi_s, lo_e, hi_e = 0.0, FAR, 0.0, FAR
-        for p in task.after:
-            if p in scope or p not in kept:
-                continue  # a dropped predecessor lifts its constraint
-            lo_s = max(lo_s, kept[p].end)
-            lat = mission.tasks[p].max_latency
-            if lat is not None:
-                hi_s = min(hi_s, kept[p].end + lat)
-        for s in succ.get(name, ()):
-            if s in scope or s not in kept:
-                continue
-            hi_e = min(hi_e, kept[s].start)
-            if task.max_latency is not None:
-                lo_e = max(lo_e, kept[s].start - task.max_latency)
-        tasks[name] = replace(
-            task, after=tuple(p for p in task.after if p in scope), window=_tighten(task, lo_s, hi_s, lo_e, hi_e)
-        )
-    fixed: list[ScheduledTask] = []
-    for name, st in kept.items():
-        if name in done or name in scope:
-            continue
-        agents = _units_of(st, crew)
-        if release and st.start <= now + EPS:
-            for v in [v for v in agents if _unary(mission.vehicles[v])]:
-                where, free = start[v]
-                start[v] = (st.at if st.at is not None else where, max(free, st.end))
-                del agents[v]
-        if not agents:
-            continue
-        needs: dict[str, int] = {}
-        for units in agents.values():
-            for s, n in units.items():
-                needs[s] = needs.get(s, 0) + n
-        d = st.end - st.start
-        tasks[name] = Task(name=name, at=st.at, recipes=(Recipe(name=ANCHOR_RECIPE, needs=needs, duration=(d, d)),))
-        fixed.append(
-            ScheduledTask(task=name, recipe=ANCHOR_RECIPE, start=st.start, end=st.end, agents=agents, at=st.at)
-        )
+    tasks = _scope_tasks(mission, scope, kept)
+    fixed = _anchors(mission, kept, scope, done, crew, now, start, release, tasks)
     vehicles = {}
     for v in crew:
         veh = mission.vehicles[v]

@@ -10,8 +10,9 @@ import pytest
 from missions.benchmarks.generated import GeneratedSpec, generate
 from missions.net.analysis import invariant_check
 from missions.net.build import build_net
-from missions.net.hierarchy import plan_shape, team_plan
+from missions.net.hierarchy import team_plan
 from missions.net.samples import pattern_nets
+from missions.net.shape import plan_shape
 from missions.schedule import Schedule
 
 DATA = Path(__file__).parent / "data"
