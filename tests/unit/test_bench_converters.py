@@ -65,7 +65,7 @@ def test_malformed_files_give_a_clear_error(tmp_path: Path) -> None:
 
 
 def test_two_worker_portfolio_proves_an_mspsp_optimum_with_an_exact_plan(bench: Path) -> None:
-    # workers >= 2 runs the schedule-order search beside the LP search (planner._portfolio)
+    # workers >= 2 runs the schedule-order search beside the LP search (missions.planner.solver.portfolio)
     mission = mspsp.load(bench / "mspsp/set-2c/instances/inst_set2c_sf0_nc2.1_n20_l10_m8_00.dzn")
     s = plan(mission, PlannerConfig(time_limit=30.0, workers=2, seed=0, explain=False))
     assert s.status == "optimal" and s.objective == 26  # results_index.csv
