@@ -23,11 +23,11 @@ from missions.net.hierarchy import (
     format_team_plan,
     hierarchy_text,
     organisations,
-    plan_shape,
     team_plan,
     to_dict,
 )
 from missions.net.petri import PlanNet
+from missions.net.shape import plan_shape
 from missions.schedule import Schedule
 
 
