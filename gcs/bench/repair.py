@@ -36,7 +36,8 @@ from missions.benchmarks.repair_cases import first_plan, generate
 from missions.errors import ElaiaError, PlanningError
 from missions.model import Mission
 from missions.net.build import build_net
-from missions.net.hierarchy import plan_shape, team_plan
+from missions.net.hierarchy import team_plan
+from missions.net.shape import plan_shape
 from missions.planner import Perturbation, PlannerConfig
 from missions.repair import (
     PAPER,
@@ -49,7 +50,7 @@ from missions.repair import (
     replan_warm,
     state_at,
 )
-from missions.repair_scope import locate
+from missions.repair.subproblem import locate
 from missions.schedule import Schedule
 
 RIVALS = ("local", "paper", "warm", "scratch")
