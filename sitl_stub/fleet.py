@@ -9,6 +9,8 @@ fleet = StubFleet([VehicleSpec(kind="copter", sysid=1, lat=43.565, lon=1.474)],
                   link="udpout://127.0.0.1:0").run_in_thread()
 host, port = fleet.address()   # where the stub listens
 fleet.close()
+
+A little over 400 lines: the fleet's clock, its routing by sysid and its faults on the wire are one loop.
 """
 
 from __future__ import annotations

@@ -10,6 +10,8 @@ show each field's C type (fractions, negatives, values past 255 and 65535).
 
 `store_mission(item)` returns the stored item (as a download returns it) or the MAV_MISSION_RESULT
 that refuses it; `store_fence` and `store_rally` the same for the other lists.
+
+Somewhat over 400 lines on purpose: the per-command table reads best whole, beside the checks it serves.
 """
 
 from __future__ import annotations

@@ -9,7 +9,8 @@ A link URL in a mission file is the GCS's side; the stub takes the opposite role
 - `tcp://H:P`: the stub is a TCP server on H:P, as ArduPilot SITL is on 5760.
 
 `udp://H:P` is taken as `udpin://` (MAVSDK's and pymavlink's meaning). Every vehicle
-sharing a URL shares one endpoint; the fleet routes by system id.
+sharing a URL shares one endpoint; the fleet routes by system id. (One module a little over 400 lines:
+the URL rules and the three endpoints that follow them are read together.)
 
 Who is the GCS: a UDP endpoint binds each sysid that talks to it to the address it first came
 from (`PeerBindings`); on `udpin` the URL's own address is the GCS's, always. A frame claiming a

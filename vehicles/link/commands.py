@@ -1,4 +1,6 @@
-"""Commands to a vehicle as sans-IO operations: COMMAND_LONG with retries, arming, modes, current item."""
+"""Commands to a vehicle as sans-IO operations: COMMAND_LONG with retries, arming, modes, current item.
+
+Four small state machines that share one retry and refusal vocabulary; a little over 400 lines together."""
 
 from __future__ import annotations
 
