@@ -50,7 +50,7 @@ def item_cells(item: MissionItem, origin: Origin | None, current: bool, *, sent:
     else:
         lat, lon, alt = (Text(f"{v:g}", style="italic") for v in (item.x, item.y, item.z))
     style = "bold reverse" if current else ("" if sent else "dim")
-    serves = item.ref or "" if sent else "not sent: the plan's home (this firmware keeps none in its mission)"
+    serves = (item.ref or "") if sent else "not sent: the plan's home (this firmware keeps none in its mission)"
     return (
         Text("▶" if current else " ", style=style),
         Text(str(item.seq), style=style),

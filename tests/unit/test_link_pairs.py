@@ -586,6 +586,11 @@ def test_set_current_on_a_firmware_without_the_command_sends_mission_set_current
     run_ok(proto.Upload(make_items(10), target=TARGET, firmware=ARDUPILOT), vehicle, 15)
     seen = []
     orig = vehicle.receive
-    vehicle.receive = lambda msg, now: seen.append(msg.get_type()) or orig(msg, now)
+
+    def noting(msg, now):
+        seen.append(msg.get_type())
+        return orig(msg, now)
+
+    vehicle.receive = noting
     _, t = run_pair(cmd.SetCurrent(6, target=TARGET, legacy=True), vehicle, LossyNet(16))
     assert vehicle.sim.current_seq == 6 and "COMMAND_LONG" not in seen and t < 0.1
