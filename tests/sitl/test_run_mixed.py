@@ -109,6 +109,8 @@ def test_a_px4_quad_and_an_ardupilot_rover_meet_and_a_rover_fault_is_repaired_wi
     # PX4 says "Landing detected", then "Mission finished, landed" unless the GCS's disarm at the mission's
     # end comes first (seen on a clean-clone CI run): either way it is on the ground, as its altitude says
     assert any(t.startswith(("Landing detected", "Mission finished, landed")) for t in texts), texts
+    # its altitude estimate on the ground wanders by more than a metre (-0.97 m before take-off, 1.2 m after
+    # landing, seen on a clean-clone CI run): it is checked only against the 6 m the mission flies at
     alt = [m.relative_alt for m in log if m.get_type() == "GLOBAL_POSITION_INT" and m.get_srcSystem() == 1]
-    assert alt and alt[-1] < 1000, alt[-5:]
+    assert alt and alt[-1] < 3000, alt[-5:]
     assert "q" in [r["vehicle"] for r in lines if r["type"] == "disarmed"]
