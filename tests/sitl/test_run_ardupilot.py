@@ -168,7 +168,10 @@ def test_the_bundled_copter_and_rover_mission_uploads_and_flies_to_its_end_on_si
     for task, t in plan["tasks"].items():
         start = next(r for r in fired.values() if task in r["started"])
         end = next(r for r in fired.values() if task in r["finished"])
-        assert end["time"] - start["time"] >= t["end"] - t["start"] - 0.05, task  # the task lasted its duration
+        # the task lasted its duration, as the GCS sees it: each firing is stamped when its telemetry arrives, and a
+        # start heard ~60 ms of wall time late is 0.3 s of mission time at --time-scale 5 (11.7 s of a 12 s photo
+        # on a clean-clone CI run); a task cut short would be seconds short
+        assert end["time"] - start["time"] >= t["end"] - t["start"] - 1.0, task
     assert {r["vehicle"] for r in lines if r["type"] == "started"} == {"a", "c"}
     # the copter landed and disarmed by itself; the GCS disarmed the rover, which stays armed in AUTO
     assert [r["vehicle"] for r in lines if r["type"] == "disarmed"] == ["c"]
