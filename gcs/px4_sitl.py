@@ -134,7 +134,8 @@ class Px4Fleet:
                 stdout=log,
                 stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL,
-                preexec_fn=_PrivateTmp(work / "tmp", keep=Path(self._dir.name)),
+                # the fleet's folder and PX4's own (either may be under /tmp, as a checkout may be)
+                preexec_fn=_PrivateTmp(work / "tmp", keep=(Path(self._dir.name), self.home)),
                 start_new_session=True,
             )
         finally:
@@ -182,18 +183,23 @@ class Px4Fleet:
 class _PrivateTmp:
     """Run in the child between fork and exec: die with the parent, and see `tmp` as `/tmp`.
 
-    `keep` (this fleet's folder, which holds px4's working folder and links) stays at its own path: it is
-    bound inside `tmp` before `tmp` covers `/tmp`. Where mounts are not allowed the child keeps the host's
-    `/tmp`, and a second instance N says so in its log ("PX4 server already running").
+    Every folder in `keep` (the fleet's folder with px4's working folder and links, PX4's own folder) stays at
+    its own path: those under `/tmp` are bound inside `tmp` before `tmp` covers `/tmp`. Where mounts are not
+    allowed the child keeps the host's `/tmp`, and a second instance N says so in its log ("PX4 server
+    already running").
     """
 
-    def __init__(self, tmp: Path, *, keep: Path) -> None:
+    def __init__(self, tmp: Path, *, keep: Sequence[Path]) -> None:
         tmp.mkdir(parents=True, exist_ok=True)
-        self.tmp, self.keep_at = tmp, None
-        self.keep = keep
-        if keep.is_relative_to(_TMP):
-            self.keep_at = tmp / keep.relative_to(_TMP)
-            self.keep_at.mkdir(parents=True, exist_ok=True)
+        self.tmp = tmp
+        under_tmp = sorted({k.resolve() for k in keep if k.resolve().is_relative_to(_TMP)})
+        # a folder inside another kept one comes along with it
+        outer = [k for k in under_tmp if not any(k != o and k.is_relative_to(o) for o in under_tmp)]
+        self.binds: list[tuple[Path, Path]] = []
+        for k in outer:
+            at = tmp / k.relative_to(_TMP)
+            at.mkdir(parents=True, exist_ok=True)
+            self.binds.append((k, at))
 
     def __call__(self) -> None:
         _die_with_parent()
@@ -203,6 +209,6 @@ class _PrivateTmp:
         # private first, or our binds would propagate back into the host's mount table
         if libc.mount(b"none", b"/", None, _MS_REC | _MS_PRIVATE, None) != 0:
             return
-        if self.keep_at is not None:
-            libc.mount(os.fsencode(self.keep), os.fsencode(self.keep_at), None, _MS_BIND | _MS_REC, None)
+        for source, at in self.binds:
+            libc.mount(os.fsencode(source), os.fsencode(at), None, _MS_BIND | _MS_REC, None)
         libc.mount(os.fsencode(self.tmp), os.fsencode(_TMP), None, _MS_BIND | _MS_REC, None)
