@@ -199,7 +199,7 @@ class Mission:
         return tuple(g for g in self.goals if g not in children)
 
     def required_tasks(self) -> frozenset[str]:
-        """The tasks every plan must schedule (DESIGN "Semantics": goals).
+        """The tasks every plan must schedule (docs/design.md, "Semantics": goals).
 
         A task is required unless `optional` when it sits under no goal at all, or when a root goal
         reaches it through `all` nodes only; a task only under `any` nodes is the planner's choice.

@@ -1,7 +1,7 @@
 """An independent checker of plans: re-derives every constraint from the mission, not from the model.
 
-Times are checked as the file writes them (DESIGN "Semantics": kept exactly, to the millisecond the
-plan JSON carries), goals as DESIGN words them, and the plan's own `goals` report against both.
+Times are checked as the file writes them (docs/design.md, "Semantics": kept exactly, to the millisecond the
+plan JSON carries), goals as docs/design.md words them, and the plan's own `goals` report against both.
 """
 
 from __future__ import annotations

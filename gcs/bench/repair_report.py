@@ -146,7 +146,7 @@ def summarise(cases: list[Case], rivals: list[str]) -> list[dict[str, object]]:
 
 
 def summary_table(summary: list[dict[str, object]]) -> str:
-    """The summary as a markdown table (what the README quotes)."""
+    """The summary as a markdown table (what docs/benchmarks.md quotes)."""
     lines = [
         "| tasks | rival | solved | first s | final s | warm ÷ this | ≤ 2 % of best | gap median / max "
         "| tasks moved | Σ shift s | vehicles re-uploaded | items rewritten | level |",

@@ -9,7 +9,7 @@ from gcs.planning import add_solver_arguments, save_plan, solve_file
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", help="mission.yaml")
-    p.add_argument("--json", action="store_true", help="print the plan JSON (DESIGN.md contract)")
+    p.add_argument("--json", action="store_true", help="print the plan JSON (the contract of docs/design.md)")
     p.add_argument(
         "--out",
         metavar="PLAN.json",

@@ -1,6 +1,6 @@
 # A copter and a rover team mission for ArduPilot SITL as shipped (../shared/ardupilot-sitl): instance 0
 # (ArduCopter, TCP 5760) and instance 1 (ArduRover, TCP 5770), both with ArduPilot's default MAV_SYSID 1
-# (one vehicle per link), at SITL's default home (CMAC). The README's "Real ArduPilot" section runs it.
+# (one vehicle per link), at SITL's default home (CMAC). docs/real-firmware.md runs it.
 # The copter photographs the ridge while the rover drops a marker at the ford; then they meet at the goal.
 mission: sitl-team
 origin: {lat: -35.363262, lon: 149.165237, alt: 584}

@@ -4,7 +4,7 @@ Every constraint is derived again from the mission, not taken from the plan: the
 it names exist, every duration, window, precedence and latency of the file holds exactly, each
 vehicle has the services, colours and consumables the plan draws on, its travel legs are the chain
 its located tasks need (from its start, along open roads for a rover) and last long enough at its
-speed, and the goal tree holds (DESIGN.md, "Semantics"). So a plan made before the file was edited,
+speed, and the goal tree holds (docs/design.md, "Semantics"). So a plan made before the file was edited,
 for another fleet, or with a task, vehicle or recipe since renamed, is refused with the reasons:
 
     >>> from missions.loader import parse_mission

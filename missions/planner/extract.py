@@ -99,7 +99,7 @@ def goals_met(mission: Mission, tasks: Iterable[ScheduledTask]) -> tuple[GoalMet
 
 
 def objective_value(mission: Mission, tasks: Iterable[ScheduledTask], makespan: float) -> float:
-    """DESIGN.md's objective: time × makespan + cost × Σ cost − reward × Σ reward."""
+    """The objective of docs/design.md: time × makespan + cost × Σ cost − reward × Σ reward."""
     w = mission.weights
     cost = reward = 0.0
     for st in tasks:

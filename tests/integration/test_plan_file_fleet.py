@@ -70,7 +70,7 @@ def sent_items(tlog_dir: Path) -> dict[int, list]:
 def as_printed(table: str, wire: list) -> str:
     """The wire items in the dry run's table: every column from the wire, but `serves` (the plan place an
     item serves, never sent) from the table, and a param the table shows unset (-) is unset if the wire
-    carries NaN or, as ArduPilot's firmware wants (README, "Uploading to a fleet"), 0."""
+    carries NaN or, as ArduPilot's firmware wants (docs/operations.md, "Uploading to a fleet"), 0."""
     lines = table.splitlines()
     header = lines[0]
     params_at, lat_at, serves_at = header.index("params"), header.index("lat"), header.index("serves")

@@ -1,4 +1,4 @@
-"""Goals and recipes as DESIGN "Semantics" words them: a task is required only where the goal tree
+"""Goals and recipes as docs/design.md ("Semantics") words them: a task is required only where the goal tree
 requires it, and a recipe the fleet cannot serve is unusable (a warning), not a reason to refuse the file."""
 
 from __future__ import annotations

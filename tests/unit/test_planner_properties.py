@@ -53,7 +53,7 @@ def missions(draw) -> Mission:
         )
     offered = sorted({s for v in vehicles.values() for s in v.services})
     ntask = draw(st.integers(1, 5))
-    # times in whole seconds, or in tenths (the planner's grid then follows: DESIGN, times as written)
+    # times in whole seconds, or in tenths (the planner's grid then follows: docs/design.md, times as written)
     unit = draw(st.sampled_from([1.0, 0.1, 0.5]))
 
     def time(lo: int, hi: int) -> float:

@@ -1,4 +1,4 @@
-"""Times are kept as written (DESIGN "Semantics"): the planner's grid comes from the file, or the file
+"""Times are kept as written (docs/design.md, "Semantics"): the planner's grid comes from the file, or the file
 is refused with the reason; a bound is never rounded the wrong way."""
 
 from __future__ import annotations
