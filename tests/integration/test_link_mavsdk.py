@@ -15,6 +15,7 @@ from mavsdk.plugins.mission_raw_server import MissionRawServer
 from pymavlink import mavutil
 
 from tests.conftest import until
+from tests.harness import free_port
 from vehicles.items import MissionItem, equal_on_wire
 from vehicles.link import LinkClosed, ProtocolTimeouts, TransferStats, TransferTimeout, open_link
 
@@ -71,12 +72,6 @@ def vehicles(url: str, sysids):
     finally:
         for v in fleet:
             v.destroy()
-
-
-def free_tcp_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 async def test_100_items_to_mission_raw_server_upload_and_verify(tmp_path):
@@ -142,7 +137,7 @@ async def test_several_vehicles_on_one_port_upload_at_once_and_one_that_vanishes
 
 
 async def test_tcp_link_to_a_listening_vehicle_and_the_vehicle_closing_it():
-    port = free_tcp_port()
+    port = free_port(socket.SOCK_STREAM)
     with vehicles(f"tcpin://127.0.0.1:{port}", [7]) as (vehicle,):
         async with open_link(f"tcp://127.0.0.1:{port}") as link:
             await link.wait_vehicle(7, timeout=20)

@@ -17,7 +17,7 @@ from sitl_stub.fleet import StubFleet
 from sitl_stub.transport import Encoder as StubEncoder
 from sitl_stub.vehicle import VehicleSpec
 from tests.conftest import until
-from tests.integration.conftest import free_udp_port
+from tests.harness import free_port
 from vehicles.items import MissionItem
 from vehicles.link import ProtocolTimeouts, SignatureRejected, SigningKey, UnsignedFrames, open_link
 from vehicles.link.codec import Decoder
@@ -113,7 +113,7 @@ async def test_an_impostor_vehicle_gets_no_reply_and_the_upload_reaches_the_real
 
 @pytest.mark.parametrize("scheme", ["udpin", "udpout"])
 async def test_frames_claiming_to_be_the_gcs_do_not_touch_the_stub_mission(scheme):
-    gcs_port = free_udp_port() if scheme == "udpin" else 0
+    gcs_port = free_port() if scheme == "udpin" else 0
     stub_url = f"udpin://127.0.0.1:{gcs_port}" if scheme == "udpin" else "udpout://127.0.0.1:0"
     with StubFleet([copter()], link=stub_url, ready_after=0.0, boot_time=0.0).run_in_thread() as fleet:
         stub = fleet.address()
@@ -266,7 +266,7 @@ async def test_signed_upload_works_when_one_side_has_been_up_for_90_seconds(aged
     """The spec's one-minute window for new streams: a side whose timestamps stopped at its start (they
     did) is refused by a peer it meets 90 s later. Time is moved, not waited for."""
     clock = WallClock(-90.0)  # the aged side starts "90 s ago"
-    port = free_udp_port()
+    port = free_port()
     url = f"udpin://127.0.0.1:{port}"
     mission = items(5)
     if aged == "stub":

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -14,15 +13,15 @@ from pymavlink import mavutil
 
 from gcs.itemtable import format_items
 from sitl_stub.fleet import StubFleet
+from tests import harness
 from tests.integration.conftest import mission_on_free_port
 from vehicles.items import MissionItem
 
 pytestmark = pytest.mark.slow
-GCS = [sys.executable, "-m", "gcs.cli"]
 
 
 def gcs(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    r = subprocess.run([*GCS, *args], capture_output=True, text=True, timeout=timeout)
+    r = harness.gcs(*args, timeout=timeout)
     assert "Traceback" not in r.stderr, r.stderr
     return r
 
@@ -110,34 +109,16 @@ def test_the_upload_of_a_saved_plan_sends_exactly_what_its_dry_run_prints_every_
 
 
 def test_gcs_run_flies_the_saved_plan(tmp_path):
-    from tests.integration.test_run_cases import SCALE
-
     path, _ = mission_on_free_port(tmp_path, "paper-faults.yaml")
     saved = tmp_path / "p.json"
     assert gcs("plan", str(path), "--out", str(saved), "--quiet").returncode == 0
     plan = json.loads(saved.read_text())
-    events = tmp_path / "run.jsonl"
-    with StubFleet.from_mission_file(path, speedup=SCALE, ready_after=0.5).run_in_thread():
-        r = gcs(
-            "run",
-            str(path),
-            "--plan",
-            str(saved),
-            "--time-scale",
-            str(SCALE),
-            "--workers",
-            "1",
-            "--quiet",
-            "--journal",
-            str(tmp_path / "j.sqlite"),
-            "--events",
-            str(events),
-            "--max-seconds",
-            "60",
-            timeout=100,
-        )
-    assert r.returncode == 0, r.stderr[-2000:]
-    lines = [json.loads(ln) for ln in events.read_text().splitlines()]
+    with StubFleet.from_mission_file(path, speedup=harness.GcsRun.time_scale, ready_after=0.5).run_in_thread():
+        run = harness.GcsRun(path, tmp_path, "--plan", str(saved), journal=tmp_path / "j.sqlite", tlog=False)
+        rc = run.finish(timeout=100)
+    err = run.stderr()
+    assert rc == 0 and "Traceback" not in err, err[-2000:]
+    lines = run.lines()
     first = next(ln for ln in lines if ln["type"] == "plan")
     assert first["version"] == 1 and first["objective"] == plan["objective"]
     assert first["tasks"] == {

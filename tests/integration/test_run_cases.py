@@ -7,12 +7,7 @@ read back with pymavlink, and the missions the stub vehicles hold) as well as th
 
 from __future__ import annotations
 
-import json
 import os
-import signal
-import subprocess
-import sys
-import time
 from collections import Counter
 from pathlib import Path
 
@@ -22,6 +17,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl_stub import faults as F
 from sitl_stub.fleet import StubFleet
+from tests.harness import GcsRun
 from tests.integration.conftest import mission_on_free_port
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(90)]
@@ -30,80 +26,11 @@ SYSID = {"a": 1, "b": 2, "c": 3, "d": 4}
 WRITES = ("MISSION_COUNT", "MISSION_WRITE_PARTIAL_LIST")
 
 
-class Gcs:
-    """A `gcs run` subprocess and the JSON lines it writes."""
+class Gcs(GcsRun):
+    """`gcs run` at the stub fleet's speed-up, its JSON lines in an --events file and its frames in a .tlog."""
 
-    def __init__(self, path: Path, tmp: Path, *extra: str, name: str = "run") -> None:
-        self.events = tmp / f"{name}.jsonl"
-        self.tlog = tmp / f"tlog-{name}"
-        self.tlog.mkdir()
-        self.journal = tmp / "journal.sqlite"
-        self.err = open(tmp / f"{name}.err", "w")  # noqa: SIM115 (closed in stop)
-        cmd = [
-            sys.executable,
-            "-m",
-            "gcs.cli",
-            "run",
-            str(path),
-            "--time-scale",
-            str(SCALE),
-            "--workers",
-            "1",
-            "--quiet",
-            "--journal",
-            str(self.journal),
-            "--events",
-            str(self.events),
-            "--tlog",
-            str(self.tlog),
-            "--max-seconds",
-            "60",
-            *extra,
-        ]
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=self.err)
-
-    def lines(self) -> list[dict]:
-        if not self.events.exists():
-            return []
-        out = []
-        for ln in self.events.read_text().splitlines():
-            try:
-                out.append(json.loads(ln))
-            except json.JSONDecodeError:
-                break  # a line being written
-        return out
-
-    def wait_for(self, pred, timeout: float = 40.0) -> dict:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            for r in self.lines():
-                if pred(r):
-                    return r
-            if self.proc.poll() is not None:
-                hit = [r for r in self.lines() if pred(r)]
-                if hit:
-                    return hit[0]
-                raise AssertionError(f"gcs run exited ({self.proc.returncode}) first: {self.stderr()}")
-            time.sleep(0.02)
-        raise AssertionError(f"no such record within {timeout} s; last: {self.lines()[-3:]}")
-
-    def finish(self, timeout: float = 60.0) -> int:
-        rc = self.proc.wait(timeout)
-        self.err.close()
-        return rc
-
-    def kill(self) -> None:
-        self.proc.send_signal(signal.SIGKILL)
-        self.proc.wait(10)
-        self.err.close()
-
-    def stderr(self) -> str:
-        if not self.err.closed:
-            self.err.flush()
-        return Path(self.err.name).read_text()[-2000:]
-
-    def of(self, kind: str) -> list[dict]:
-        return [r for r in self.lines() if r["type"] == kind]
+    time_scale = SCALE
+    wait_s, finish_s = 40.0, 60.0
 
     def wire(self) -> dict[int, Counter]:
         """Mission writes the GCS sent, per target vehicle, from its .tlog."""

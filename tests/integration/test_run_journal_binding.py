@@ -9,8 +9,6 @@ resume of a run that died before the mission clock started starts the clock afre
 from __future__ import annotations
 
 import sqlite3
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -22,11 +20,11 @@ from gcs.fleetplan import prepare
 from missions import load_mission
 from missions.planner import PlannerConfig, plan
 from sitl_stub.fleet import StubFleet
+from tests.harness import GcsRun, gcs
 from tests.integration.conftest import mission_on_free_port
-from tests.integration.test_run_cases import Gcs
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
-SCALE = 20
+SCALE = GcsRun.time_scale  # the stubs' speed-up and the journal's, the GCS's mission clock
 SOLVER = PlannerConfig(workers=1, seed=0, time_limit=10)
 
 
@@ -54,10 +52,6 @@ def write_journal(path: Path, mission_file: Path, *, epoch: float, clock: bool) 
     if clock:
         j.set_epoch(epoch)
     j.close()
-
-
-def gcs(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "gcs.cli", *args], capture_output=True, text=True, timeout=120)
 
 
 @pytest.fixture(scope="module")
@@ -212,7 +206,7 @@ def test_a_resume_before_the_mission_clock_started_starts_it_afresh(tmp_path):
     path, _ = mission_on_free_port(tmp_path, "aggregate.yaml")
     write_journal(tmp_path / "journal.sqlite", path, epoch=time.time() - 60, clock=False)
     with StubFleet.from_mission_file(path, speedup=SCALE, ready_after=0.5):
-        run = Gcs(path, tmp_path, "--resume", name="resumed")
+        run = GcsRun(path, tmp_path, "--resume", name="resumed")
         rc = run.finish(timeout=100)
     assert rc == 0, run.stderr()
     (resumed,) = run.of("resumed")

@@ -4,7 +4,6 @@ failed start and with stdin commands, a refused upload that no longer flies an o
 
 from __future__ import annotations
 
-import json
 import signal
 import socket
 import subprocess
@@ -21,6 +20,7 @@ from missions.loader import load_mission
 from sitl_stub import faults as F
 from sitl_stub.fleet import StubFleet
 from tests.conftest import until, wait
+from tests.harness import GcsRun
 from tests.integration.conftest import mission_on_free_port
 from vehicles.link import open_link
 
@@ -33,69 +33,14 @@ def stub(path: Path) -> StubFleet:
     return StubFleet.from_mission_file(path, speedup=SCALE, ready_after=0.5)
 
 
-class Run:
-    """`gcs run` as a subprocess with its stdin a pipe (for commands) and its JSON lines on stdout."""
+class Run(GcsRun):
+    """`gcs run` with its stdin a pipe (for commands) and its JSON lines on stdout."""
+
+    time_scale = SCALE
+    max_seconds = 90
 
     def __init__(self, path: Path, tmp: Path, *extra: str) -> None:
-        self.out_path, self.err_path = tmp / "run.out", tmp / "run.err"
-        self.out, self.err = open(self.out_path, "w"), open(self.err_path, "w")  # noqa: SIM115 (closed in finish)
-        cmd = [
-            sys.executable,
-            "-m",
-            "gcs.cli",
-            "run",
-            str(path),
-            "--time-scale",
-            str(SCALE),
-            "--workers",
-            "1",
-            "--quiet",
-            "--journal",
-            str(tmp / "journal.sqlite"),
-            "--max-seconds",
-            "90",
-            *extra,
-        ]
-        self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=self.out, stderr=self.err)
-
-    def lines(self) -> list[dict]:
-        out = []
-        for ln in self.out_path.read_text().splitlines():
-            try:
-                out.append(json.loads(ln))
-            except json.JSONDecodeError:
-                break  # a line being written
-        return out
-
-    def of(self, kind: str) -> list[dict]:
-        return [r for r in self.lines() if r["type"] == kind]
-
-    def wait_for(self, pred, timeout: float = 60.0) -> dict:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            hit = [r for r in self.lines() if pred(r)]
-            if hit:
-                return hit[0]
-            if self.proc.poll() is not None:
-                raise AssertionError(f"gcs run exited ({self.proc.returncode}) first: {self.stderr()[-2000:]}")
-            time.sleep(0.02)
-        raise AssertionError(f"no such record within {timeout:g} s; last: {self.lines()[-3:]}")
-
-    def say(self, line: str) -> None:
-        self.proc.stdin.write(line.encode() + b"\n")
-        self.proc.stdin.flush()
-
-    def finish(self, timeout: float = 90.0) -> int:
-        try:
-            return self.proc.wait(timeout)
-        finally:
-            for f in (self.out, self.err, self.proc.stdin):
-                f.close()
-
-    def stderr(self) -> str:
-        if not self.err.closed:
-            self.err.flush()
-        return self.err_path.read_text()
+        super().__init__(path, tmp, *extra, events=False, tlog=False, stdin=True)
 
 
 @pytest.fixture

@@ -5,9 +5,6 @@ driven ArduPilot's."""
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -15,11 +12,11 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl_stub.fleet import StubFleet
-from tests.integration.conftest import free_udp_port
+from tests.harness import GcsRun, free_port, gcs
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 M = mavlink
-SCALE = 20
+SCALE = GcsRun.time_scale  # the stubs' speed-up is the GCS's mission clock
 MISSION = """
 mission: stub-mixed
 origin: {lat: 47.397742, lon: 8.545594, alt: 0}
@@ -44,10 +41,6 @@ tasks:
 """
 
 
-def gcs(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "gcs.cli", *args], capture_output=True, text=True, timeout=90)
-
-
 def sent(tlog: Path) -> list:
     """What the GCS sent (COMMAND_LONG, MISSION_SET_CURRENT, mission writes) and the vehicles' COMMAND_ACKs."""
     kinds = ["COMMAND_LONG", "COMMAND_ACK", "MISSION_SET_CURRENT", "MISSION_COUNT", "MISSION_WRITE_PARTIAL_LIST"]
@@ -61,16 +54,12 @@ def sent(tlog: Path) -> list:
 
 def test_gcs_flies_a_px4_copter_and_an_ardupilot_rover_on_the_stub(tmp_path):
     path = tmp_path / "mixed.yaml"
-    path.write_text(MISSION.replace("URL", f"udpin://127.0.0.1:{free_udp_port()}"))
+    path.write_text(MISSION.replace("URL", f"udpin://127.0.0.1:{free_port()}"))
     with StubFleet.from_mission_file(path, speedup=SCALE, ready_after=0.5) as fleet:
-        up = gcs("upload", str(path), "--workers", "1", "--quiet", "--wait", "20")
+        up = gcs("upload", str(path), "--workers", "1", "--quiet", "--wait", "20", timeout=90)
         held = {s: fleet.state(s).mission for s in (1, 2)}
-        events, tlog = tmp_path / "run.jsonl", tmp_path / "tlog"
-        run = gcs(
-            *("run", str(path), "--time-scale", str(SCALE), "--workers", "1", "--quiet"),
-            *("--events", str(events), "--tlog", str(tlog), "--journal", str(tmp_path / "j.sqlite")),
-            *("--max-seconds", "60"),
-        )
+        run = GcsRun(path, tmp_path, journal=tmp_path / "j.sqlite")
+        rc = run.finish(timeout=90)
         end = {s: fleet.state(s) for s in (1, 2)}
     assert up.returncode == 0, up.stdout + up.stderr
     rows = {ln.split()[0]: ln.split() for ln in up.stdout.splitlines() if ln.split()[:1] in (["q"], ["r"])}
@@ -80,10 +69,10 @@ def test_gcs_flies_a_px4_copter_and_an_ardupilot_rover_on_the_stub(tmp_path):
     assert int(rows["q"][2]) == len(q) + 1 and int(rows["r"][2]) == len(r), (rows, len(q), len(r))
     assert q[0].command == M.MAV_CMD_NAV_TAKEOFF and {it.frame for it in q} <= {2, 6}
     assert (r[0].command, r[0].frame) == (M.MAV_CMD_NAV_WAYPOINT, M.MAV_FRAME_GLOBAL)  # ArduPilot's home
-    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
-    records = [json.loads(ln) for ln in events.read_text().splitlines()]
+    assert rc == 0, run.out_path.read_text()[-2000:] + run.stderr()[-2000:]
+    records = run.lines()
     assert records[-1]["type"] == "finished" and records[-1]["status"] == "complete", records[-3:]
-    wire = sent(tlog)
+    wire = sent(run.tlog)
     modes = {
         m.target_system: (m.param2, m.param3)
         for m in wire

@@ -7,8 +7,6 @@ from __future__ import annotations
 import asyncio
 import json
 import math
-import subprocess
-import sys
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as C
@@ -17,6 +15,7 @@ from gcs.fleetplan import prepare
 from missions import load_mission
 from missions.planner import PlannerConfig, plan
 from sitl_stub.fleet import StubFleet
+from tests.harness import GcsRun, gcs
 from tests.integration.conftest import mission_on_free_port, read_params
 from vehicles.firmware import ARDUPILOT
 from vehicles.geo import to_latlon
@@ -47,12 +46,7 @@ def test_fence_and_rally_go_to_every_vehicle_that_has_them_verified(tmp_path):
     assert len(mission.fence_of("c")) == 1 and mission.fence_of("d") == ()
     fp = prepare(mission, plan(mission, PlannerConfig(workers=1, seed=0)))
     with StubFleet.from_mission_file(path, speedup=10).run_in_thread() as fleet:
-        r = subprocess.run(
-            [sys.executable, "-m", "gcs.cli", "upload", str(path), "--workers", "1", "--json"],
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
+        r = gcs("upload", str(path), "--workers", "1", "--json")
         states = {name: fleet.state(v.sysid) for name, v in mission.vehicles.items()}
 
         async def totals():  # what the stub says it holds, as ArduPilot SITL says it (tests/sitl)
@@ -84,32 +78,11 @@ def test_fence_and_rally_go_to_every_vehicle_that_has_them_verified(tmp_path):
     assert "Traceback" not in r.stderr
 
 
-def _run(path, tmp_path, name: str):
-    events = tmp_path / f"{name}.jsonl"
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "gcs.cli",
-            "run",
-            str(path),
-            "--time-scale",
-            "20",
-            "--workers",
-            "1",
-            "--quiet",
-            "--journal",
-            str(tmp_path / f"{name}.sqlite"),
-            "--events",
-            str(events),
-            "--max-seconds",
-            "60",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    return r, [json.loads(ln) for ln in events.read_text().splitlines()] if events.exists() else []
+def _run(path, tmp_path, name: str) -> tuple[int, str, list[dict]]:
+    """`gcs run` to its end: its exit code, its stderr and stdout, and its JSON lines."""
+    run = GcsRun(path, tmp_path, name=name, journal=tmp_path / f"{name}.sqlite", tlog=False)
+    rc = run.finish(timeout=120)
+    return rc, run.stderr() + run.out_path.read_text(), run.lines()
 
 
 @pytest.mark.timeout(150)
@@ -117,9 +90,9 @@ def test_gcs_run_puts_each_vehicle_s_fence_on_board_before_it_starts_and_starts_
     path, _ = mission_on_free_port(tmp_path, "fence.yaml")
     mission = load_mission(path)
     with StubFleet.from_mission_file(path, speedup=20).run_in_thread() as fleet:
-        r, records = _run(path, tmp_path, "run")
+        rc, err, records = _run(path, tmp_path, "run")
         fences = {n: fleet.state(v.sysid).fence for n, v in mission.vehicles.items()}
-    assert r.returncode == 0, r.stdout + r.stderr
+    assert rc == 0, err
     ups = [(x["vehicle"], x["what"], x["items"], x["ok"]) for x in records if x["type"] == "fence_upload"]
     assert sorted(ups) == sorted((v, w, n, True) for v in "abcd" for w, n in (("fence", 5), ("rally", 2)))
     first_start = min(i for i, x in enumerate(records) if x["type"] == "firing")
@@ -135,12 +108,9 @@ def test_gcs_run_puts_each_vehicle_s_fence_on_board_before_it_starts_and_starts_
     big = tmp_path / "big.yaml"
     big.write_text("".join([*lines[:at], f"    polygon: [{ring}]\n", *lines[at + 1 :]]))
     with StubFleet.from_mission_file(big, speedup=20).run_in_thread() as fleet:
-        r, _ = _run(big, tmp_path, "big")
+        rc, err, _ = _run(big, tmp_path, "big")
         armed = [fleet.state(v.sysid).armed for v in mission.vehicles.values()]
-    assert r.returncode != 0 and armed == [False] * 4
-    assert "no vehicle has the plan's mission on board" in r.stderr + r.stdout
-    assert (
-        "a: fence upload failed: mission rejected: vehicle 1 rejected the mission: MAV_MISSION_NO_SPACE"
-        in r.stderr + r.stdout
-    )
-    assert "Traceback" not in r.stderr
+    assert rc != 0 and armed == [False] * 4
+    assert "no vehicle has the plan's mission on board" in err
+    assert "a: fence upload failed: mission rejected: vehicle 1 rejected the mission: MAV_MISSION_NO_SPACE" in err
+    assert "Traceback" not in err

@@ -4,8 +4,6 @@ and the `gcs run` subprocess inside its own private network namespace."""
 
 from __future__ import annotations
 
-import json
-import signal
 import subprocess
 import sys
 import time
@@ -16,6 +14,7 @@ from pymavlink import mavutil
 
 from gcs.sitl import SitlFleet, vehicles_for
 from missions.loader import load_mission
+from tests.harness import GcsRun
 from tests.sitl.conftest import in_netns
 
 pytestmark = pytest.mark.timeout(300)
@@ -62,71 +61,12 @@ def write_mission(tmp_path: Path, text: str) -> tuple[Path, list]:
     return path, vehicles
 
 
-class Run:
-    """A `gcs run` subprocess (started from a thread inside the namespace) and its JSON lines."""
+class Run(GcsRun):
+    """`gcs run` on SITL (started from a thread inside the namespace), its JSON lines in an --events file."""
 
-    def __init__(self, path: Path, tmp: Path, *extra: str, name: str = "run") -> None:
-        self.events, self.tlog, self.journal = tmp / f"{name}.jsonl", tmp / f"tlog-{name}", tmp / "journal.sqlite"
-        self.tlog.mkdir()
-        self.err_path = tmp / f"{name}.err"
-        self.err = open(self.err_path, "w")  # noqa: SIM115 (closed in finish/kill)
-        cmd = [
-            sys.executable,
-            "-m",
-            "gcs.cli",
-            "run",
-            str(path),
-            "--time-scale",
-            f"{SPEEDUP:g}",
-            "--workers",
-            "1",
-            "--quiet",
-            "--journal",
-            str(self.journal),
-            "--events",
-            str(self.events),
-            "--tlog",
-            str(self.tlog),
-            "--max-seconds",
-            "200",
-            *extra,
-        ]
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=self.err)
-
-    def lines(self) -> list[dict]:
-        out = []
-        if self.events.exists():
-            for ln in self.events.read_text().splitlines():
-                try:
-                    out.append(json.loads(ln))
-                except json.JSONDecodeError:
-                    break  # a line being written
-        return out
-
-    def wait_for(self, pred, timeout: float = 150.0) -> dict:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            hit = [r for r in self.lines() if pred(r)]
-            if hit:
-                return hit[0]
-            if self.proc.poll() is not None:
-                raise AssertionError(f"gcs run exited ({self.proc.returncode}) first: {self.stderr()[-2500:]}")
-            time.sleep(0.05)
-        raise AssertionError(f"no such record within {timeout} s; last: {self.lines()[-3:]}")
-
-    def stderr(self) -> str:
-        return self.err_path.read_text(errors="replace")
-
-    def finish(self, timeout: float = 200.0) -> int:
-        try:
-            return self.proc.wait(timeout)
-        finally:
-            self.err.close()
-
-    def kill(self) -> None:
-        self.proc.send_signal(signal.SIGKILL)
-        self.proc.wait(10)
-        self.err.close()
+    time_scale = SPEEDUP
+    max_seconds = 200
+    wait_s, finish_s, step_s = 150.0, 200.0, 0.05
 
 
 def frames(tlog_dir: Path, url: str) -> list:

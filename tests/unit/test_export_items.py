@@ -4,24 +4,19 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 
 from pymavlink import mavwp
 
 from gcs.fleetplan import prepare
 from missions.planner import PlannerConfig, plan
 from tests.conftest import EXAMPLES
+from tests.harness import gcs
 from vehicles.files.qgc_plan import read_plan
 from vehicles.items import equal_on_wire
 
 
 def _gcs(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "gcs.cli", *args, "--workers", "1", "--quiet"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    return gcs(*args, "--workers", "1", "--quiet")
 
 
 def test_export_wpl_is_read_back_equal_by_pymavlink(tmp_path, paper_mission):
