@@ -84,6 +84,37 @@ class RallyPoint:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Area:
+    """A surface to survey, in metres east/north of origin: an outer ring and the holes not to be covered."""
+
+    name: str
+    polygon: tuple[tuple[float, float], ...]
+    holes: tuple[tuple[tuple[float, float], ...], ...] = ()
+    ground: bool = False  # rovers may drive it
+
+
+@dataclass(frozen=True, kw_only=True)
+class Footprint:
+    """What one photo of a sensor covers on the ground, metres across and along the track."""
+
+    across: float
+    along: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class Survey:
+    """A task's `survey:`: cover `area` with the footprint of `service`, lanes at `angle` (degrees from north)."""
+
+    area: str
+    service: str
+    side: float = 0.2  # side overlap of neighbouring lanes
+    front: float = 0.3  # front overlap of successive photos
+    angle: float = 0.0  # lane heading, degrees clockwise from north (as QGC's grid angle)
+    pieces: int | None = None  # how many pieces the area is cut into; None: from the fleet
+    turnaround: float = 10.0  # metres flown past each lane end, outside the area
+
+
+@dataclass(frozen=True, kw_only=True)
 class Vehicle:
     name: str
     kind: Kind
@@ -98,6 +129,7 @@ class Vehicle:
     geofence: tuple[FenceZone, ...] | None = None  # None: the mission's
     rally: tuple[RallyPoint, ...] | None = None  # None: the mission's
     firmware: str | None = None  # ardupilot | px4 as the file states it; None: known from its HEARTBEAT
+    sensors: dict[str, Footprint] = field(default_factory=dict)  # service -> its photo's footprint
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -118,6 +150,11 @@ class Recipe:
     reward: float = 0.0
     cost: float = 0.0
     consumes: dict[str, float] = field(default_factory=dict)
+    vehicle: str | None = None  # only this vehicle may serve it (a survey piece's duration is its own)
+
+    def open_to(self, vehicle: str) -> bool:
+        """Whether `vehicle` may lend units to this recipe."""
+        return self.vehicle is None or self.vehicle == vehicle
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -135,6 +172,8 @@ class Task:
     max_latency: float | None = None
     window: Window = Window()
     optional: bool = False
+    survey: Survey | None = None  # a survey task as the file writes it (the planner sees its pieces)
+    piece: tuple[str, int] | None = None  # a survey piece: (its survey task, its number from 1)
 
     def recipe(self, name: str) -> Recipe:
         for r in self.recipes:
@@ -182,6 +221,9 @@ class Mission:
     warnings: tuple[Problem, ...] = ()  # what the loader accepted but the operator should know
     geofence: tuple[FenceZone, ...] = ()  # every vehicle's, unless it has its own
     rally: tuple[RallyPoint, ...] = ()
+    areas: dict[str, Area] = field(default_factory=dict)
+    # the survey tasks as the file writes them; `tasks` holds their pieces in their place (missions.survey)
+    surveys: dict[str, Task] = field(default_factory=dict)
 
     def fence_of(self, vehicle: str) -> tuple[FenceZone, ...]:
         """The geofence a vehicle flies with: its own if the file gives it one, else the mission's."""

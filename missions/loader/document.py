@@ -9,12 +9,14 @@ from typing import Any
 
 import networkx as nx
 
+from missions.loader.areas import read_areas
 from missions.loader.events import read_commands, read_events, read_reactions
 from missions.loader.places import read_geofence, read_map, read_rally
 from missions.loader.reader import Reader, show
 from missions.loader.tasks import read_goals, read_tasks
 from missions.loader.vehicles import read_vehicles
 from missions.model import Goal, Mission, Origin, Task, Weights, time_grid_ms, whole_ms
+from missions.survey import expand_surveys
 
 TOP_KEYS = {
     "mission",
@@ -30,6 +32,7 @@ TOP_KEYS = {
     "resolution",
     "geofence",
     "rally",
+    "areas",
 }
 MAX_RESOLUTION = 3600.0  # seconds: a coarser time grid is surely a mistake
 MAX_GOAL_DEPTH = 100  # goals under goals
@@ -51,7 +54,8 @@ def read_document(rd: Reader, raw: Any, source: str) -> Mission | None:
     rd.raw_vehicles = data.get("vehicles") if isinstance(data.get("vehicles"), dict) else {}
     rd.raw_tasks = data.get("tasks") if isinstance(data.get("tasks"), dict) else {}
     vehicles = read_vehicles(rd, data.get("vehicles"), mmap, origin)
-    tasks = read_tasks(rd, data.get("tasks"), mmap, vehicles)
+    areas = read_areas(rd, data.get("areas"), origin)
+    tasks = read_tasks(rd, data.get("tasks"), mmap, vehicles, areas)
     goals = read_goals(rd, data.get("goals"), tasks)
     events = read_events(rd, data.get("events"), tasks, vehicles)
     reactions = read_reactions(rd, data.get("reactions"))
@@ -76,8 +80,12 @@ def read_document(rd: Reader, raw: Any, source: str) -> Mission | None:
         resolution=resolution,
         geofence=geofence,
         rally=rally,
+        areas=areas,
     )
     rd.partial = mission  # what did validate: the further checks see it even when others failed
+    if rd.problems:
+        return None
+    mission = _surveys(rd, mission)
     if rd.problems:
         return None
     if resolution is None:
@@ -86,6 +94,22 @@ def read_document(rd: Reader, raw: Any, source: str) -> Mission | None:
             return None
         mission = replace(mission, resolution=grid)
     return replace(mission, warnings=tuple(rd.warnings))
+
+
+def _surveys(rd: Reader, mission: Mission) -> Mission:
+    """Survey tasks replaced by their pieces (missions.survey.expand); events may not name a survey task."""
+    named = {n for n, t in mission.tasks.items() if t.survey is not None}
+    for i, e in enumerate(mission.events):
+        for key, names in (("task", [e.task]), ("alternative", list(e.alternative))):
+            for n in names:
+                if n in named:
+                    rd.err(f"events[{i}].{key}", f"an event cannot name survey task '{n}' yet")
+    if rd.problems:
+        return mission
+    expanded, problems = expand_surveys(mission)
+    for path, message in problems:
+        rd.err(path, message)
+    return expanded
 
 
 def _sizes(rd: Reader, data: dict[str, Any]) -> bool:

@@ -21,6 +21,13 @@ def latlon(origin: Origin, east: float, north: float) -> tuple[float, float]:
     return lat, lon
 
 
+def local(origin: Origin, lat: float, lon: float) -> tuple[float, float]:
+    """The inverse of `latlon`, as vehicles.geo.to_local: metres east and north of origin."""
+    north = math.radians(lat - origin.lat) * EARTH_RADIUS
+    east = math.radians(lon - origin.lon) * EARTH_RADIUS * math.cos(math.radians(origin.lat))
+    return east, north
+
+
 def read_map(rd: Reader, raw: Any, origin: Origin) -> Map:
     """The `map:` section: named points east/north of origin, roads between them, blocked roads."""
     d = rd.mapping(raw, "map")

@@ -4,15 +4,18 @@ from __future__ import annotations
 
 from typing import Any
 
+from missions.loader.areas import read_survey
 from missions.loader.reader import Reader, show, type_name
 from missions.loader.suggest import did_you_mean
-from missions.model import Goal, Map, Recipe, Task, Vehicle, Window
+from missions.model import Area, Goal, Map, Recipe, Task, Vehicle, Window
 
-TASK_KEYS = {"at", "after", "max_latency", "window", "optional", "recipes"}
+TASK_KEYS = {"at", "after", "max_latency", "window", "optional", "recipes", "survey"}
 RECIPE_KEYS = {"name", "needs", "duration", "reward", "cost", "consumes"}
 
 
-def read_tasks(rd: Reader, raw: Any, mmap: Map, vehicles: dict[str, Vehicle]) -> dict[str, Task]:
+def read_tasks(
+    rd: Reader, raw: Any, mmap: Map, vehicles: dict[str, Vehicle], areas: dict[str, Area] | None = None
+) -> dict[str, Task]:
     out: dict[str, Task] = {}
     d = rd.mapping(raw, "tasks")
     if isinstance(raw, dict) and not d:
@@ -41,7 +44,14 @@ def read_tasks(rd: Reader, raw: Any, mmap: Map, vehicles: dict[str, Vehicle]) ->
         if not isinstance(optional, bool):
             rd.err(f"{p}.optional", f"expected true or false, got {show(optional)}")
             optional = False
-        recipes = _recipes(rd, t.get("recipes"), f"{p}.recipes", offered)
+        survey = read_survey(rd, t["survey"], f"{p}.survey", areas or {}) if "survey" in t else None
+        if "survey" in t:
+            _survey_task(rd, t, p, survey)
+        recipes = _recipes(rd, t.get("recipes"), f"{p}.recipes", offered, surveyed="survey" in t)
+        if survey is not None:
+            for i, r in enumerate(recipes):
+                if survey.service not in r.needs:
+                    rd.err(f"{p}.recipes[{i}].needs", f"a survey recipe needs its service '{survey.service}'")
         if at is not None or t.get("at") is None:
             out[str(name)] = Task(
                 name=str(name),
@@ -51,8 +61,17 @@ def read_tasks(rd: Reader, raw: Any, mmap: Map, vehicles: dict[str, Vehicle]) ->
                 max_latency=lat,
                 window=window,
                 optional=bool(optional),
+                survey=survey,
             )
     return out
+
+
+def _survey_task(rd: Reader, t: dict[str, Any], p: str, survey: Any) -> None:
+    """What a survey task may not have: a point (it covers its area), `optional` (its pieces go together)."""
+    if t.get("at") is not None:
+        rd.err(f"{p}.at", "a survey task has no point: it covers its area")
+    if t.get("optional"):
+        rd.err(f"{p}.optional", "a survey task cannot be optional yet (its pieces would be dropped one by one)")
 
 
 def _window(rd: Reader, raw: Any, path: str) -> Window:
@@ -65,7 +84,7 @@ def _window(rd: Reader, raw: Any, path: str) -> Window:
     return Window(start=start, end=end)
 
 
-def _recipes(rd: Reader, raw: Any, path: str, offered: dict[str, float]) -> list[Recipe]:
+def _recipes(rd: Reader, raw: Any, path: str, offered: dict[str, float], surveyed: bool = False) -> list[Recipe]:
     if not isinstance(raw, list) or not raw:
         rd.err(
             path,
@@ -102,7 +121,11 @@ def _recipes(rd: Reader, raw: Any, path: str, offered: dict[str, float]) -> list
                     f"{n} {s} needed, the fleet has {offered[s]:g}; recipe '{name}' cannot be used with this fleet",
                 )
         duration = rd.interval(r.get("duration"), f"{p}.duration") if "duration" in r else None
-        if "duration" not in r:
+        if surveyed:  # a piece's duration follows from the vehicle that flies it (missions.survey)
+            if "duration" in r:
+                rd.err(f"{p}.duration", "a survey recipe has no duration: it follows from the pattern")
+            duration = (0.0, 0.0)
+        elif "duration" not in r:
             rd.err(p, "missing required key 'duration' ([min, max] seconds)")
         reward = rd.number(r.get("reward", 0), f"{p}.reward", minimum=0, maximum=rd.limits.amount)
         cost = rd.number(r.get("cost", 0), f"{p}.cost", minimum=0, maximum=rd.limits.amount)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import re
 from typing import Any
 
+from missions.loader.areas import read_sensors
 from missions.loader.places import read_geofence, read_rally
 from missions.loader.reader import Reader, show, type_name
 from missions.loader.suggest import did_you_mean
@@ -26,6 +27,7 @@ VEHICLE_KEYS = {
     "geofence",
     "rally",
     "firmware",
+    "sensors",
 }
 FIRMWARES = ("ardupilot", "px4")  # a vehicle's `firmware:`; else it is known from its HEARTBEAT
 LINK_SCHEMES = ("udpin", "udpout", "tcp", "serial")  # what vehicles.link opens (transport.parse_url)
@@ -118,6 +120,7 @@ def read_vehicles(rd: Reader, raw: Any, mmap: Map, origin: Origin) -> dict[str, 
         fence = read_geofence(rd, v["geofence"], f"{p}.geofence", origin, mmap) if "geofence" in v else None
         rally = read_rally(rd, v["rally"], f"{p}.rally", origin, mmap) if "rally" in v else None
         firmware = _firmware(rd, v.get("firmware"), f"{p}.firmware")
+        sensors = read_sensors(rd, v.get("sensors"), f"{p}.sensors")
         if kind in KINDS and sysid is not None and not bad_link and start and speed:
             out[str(name)] = Vehicle(
                 name=str(name),
@@ -133,6 +136,7 @@ def read_vehicles(rd: Reader, raw: Any, mmap: Map, origin: Origin) -> dict[str, 
                 geofence=fence,
                 rally=rally,
                 firmware=firmware,
+                sensors=sensors,
             )
     return out
 

@@ -53,7 +53,8 @@ def static_conflicts(
                 have = sum(
                     v.services.get(s, 0)
                     for n, v in mission.vehicles.items()
-                    if t.at is None or _can_reach(travel, v, boundary.vehicle_at.get(n, (v.start, 0.0))[0], t.at)
+                    if r.open_to(n)
+                    and (t.at is None or _can_reach(travel, v, boundary.vehicle_at.get(n, (v.start, 0.0))[0], t.at))
                 )
                 if not offered:
                     short.append(f"{s} (no vehicle offers it)")

@@ -101,7 +101,7 @@ def _staff(
             best: tuple[float, str] | None = None
             for vname, v in model.mission.vehicles.items():
                 mine = agents.get(vname, {})
-                if mine.get(service, 0) >= v.services.get(service, 0):
+                if mine.get(service, 0) >= v.services.get(service, 0) or not r.open_to(vname):
                     continue
                 trial = {**mine, service: mine.get(service, 0) + 1}
                 if any(sum(n for s, n in trial.items() if c.covers(s)) > c.capacity for c in v.colours):

@@ -261,7 +261,7 @@ class PlanModel:
             supply = []
             for vname, v in self.mission.vehicles.items():
                 have = v.services.get(service, 0)
-                if have <= 0:
+                if have <= 0 or not r.open_to(vname):
                     continue
                 if task.at is not None:
                     where, _ = self.start_of(vname)

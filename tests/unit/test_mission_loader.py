@@ -76,7 +76,7 @@ def test_typo_key_names_path_line_and_suggestion():
     (msg,) = problems(GOOD.replace("    speed: 10", "    sped: 10"))
     assert msg == (
         "m.yaml:12: vehicles.a.sped: unknown key 'sped' (did you mean 'speed'?); expected one of "
-        "altitude, colours, consumables, firmware, geofence, kind, link, payloads, rally, services, speed, "
+        "altitude, colours, consumables, firmware, geofence, kind, link, payloads, rally, sensors, services, speed, "
         "start, sysid"
     )
 

@@ -1,0 +1,105 @@
+"""A mission's survey tasks become their pieces: tasks at the pieces' points, one recipe per (recipe, vehicle
+that can fly it) with that vehicle's own duration, so that one solve places pieces, point tasks, windows,
+colours and consumables together (DESIGN "Areas").
+
+Piece k of task T is task `T#k` at map point `T#k`; T becomes a goal `all` of its pieces, and a task
+`after` T comes after every piece. T's `after`, window and max_latency hold for each piece (a piece may
+not start before T's earliest start nor end after its latest end). A recipe's reward and cost are shared
+evenly among the pieces; its `consumes` is per second of surveying. A rover reaches a `ground: true`
+area by straight roads from the nearest point a road touches (or its start) to each piece, and between
+neighbouring pieces.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import replace
+
+from missions.model import Goal, Map, Mission, Recipe, Road, Task
+from missions.survey.pieces import Layout, flyers_of, layout_of
+
+
+def piece_name(task: str, k: int) -> str:
+    return f"{task}#{k}"
+
+
+def expand_surveys(mission: Mission) -> tuple[Mission, list[tuple[str, str]]]:
+    """The mission with each survey task replaced by its pieces, and (key path, message) problems."""
+    surveys = {n: t for n, t in mission.tasks.items() if t.survey is not None}
+    if not surveys:
+        return mission, []
+    problems = []
+    for name, t in surveys.items():
+        assert t.survey is not None
+        if not flyers_of(mission, t.survey):
+            problems.append(
+                (
+                    f"tasks.{name}.survey.service",
+                    f"no vehicle can fly survey '{name}': none offers '{t.survey.service}' with a footprint in its "
+                    f"sensors{'' if mission.areas[t.survey.area].ground else ' (rovers only on ground: true areas)'}",
+                )
+            )
+    if problems:
+        return mission, problems
+    staged = replace(mission, surveys=surveys)
+    layouts = {n: layout_of(staged, n) for n in surveys}
+    pieces = {n: [piece_name(n, p.index) for p in lay.pieces] for n, lay in layouts.items()}
+    taken = set(mission.map.points) | set(mission.tasks) | set(mission.goals)
+    for n, names in pieces.items():
+        for p in names:
+            if p in taken:
+                problems.append((f"tasks.{n}", f"the name '{p}' of one of its pieces is already used"))
+    if problems:
+        return mission, problems
+    tasks: dict[str, Task] = {}
+    for name, t in mission.tasks.items():
+        after = tuple(a for x in t.after for a in pieces.get(x, [x]))
+        if name in layouts:
+            for k, p in enumerate(pieces[name], start=1):
+                tasks[p] = _piece(t, layouts[name], k, p, after)
+        else:
+            tasks[name] = replace(t, after=after)
+    goals = dict(mission.goals)
+    for n, names in pieces.items():
+        goals[n] = Goal(name=n, op="all", children=tuple(names))
+    return replace(staged, tasks=tasks, goals=goals, map=_map(mission, layouts)), []
+
+
+def _piece(t: Task, layout: Layout, k: int, name: str, after: tuple[str, ...]) -> Task:
+    count = len(layout.pieces)
+    recipes = []
+    for r in t.recipes:
+        for f in layout.flyers:
+            seconds = float(math.ceil(layout.seconds[(k, f.name)] - 1e-6))  # whole seconds: the grid stays 1 s
+            recipes.append(
+                Recipe(
+                    name=f"{r.name}.{f.name}",
+                    needs=r.needs,
+                    duration=(seconds, seconds),
+                    reward=r.reward / count,
+                    cost=r.cost / count,
+                    consumes={c: a * seconds for c, a in r.consumes.items()},
+                    vehicle=f.name,
+                )
+            )
+    return replace(t, name=name, recipes=tuple(recipes), at=name, after=after, survey=None, piece=(t.name, k))
+
+
+def _map(mission: Mission, layouts: dict[str, Layout]) -> Map:
+    points = dict(mission.map.points)
+    roads = list(mission.map.roads)
+    on_roads = {p for r in mission.map.roads for p in (r.a, r.b)} | {
+        v.start for v in mission.vehicles.values() if v.kind == "rover"
+    }
+    for n, lay in layouts.items():
+        names = [piece_name(n, p.index) for p in lay.pieces]
+        for p, shape in zip(names, lay.pieces, strict=True):
+            points[p] = shape.point
+        if not lay.area.ground or not on_roads:
+            continue
+        for p in names:
+            near = min(sorted(on_roads), key=lambda q: math.dist(points[q], points[p]))
+            roads.append(Road(a=near, b=p))
+        roads += [Road(a=a, b=b) for a, b in itertools.pairwise(names)]
+    return replace(mission.map, points=points, roads=tuple(roads))

@@ -1,0 +1,135 @@
+"""A survey's layout: its area cut into contiguous bands across the sweep (the pieces the planner schedules),
+each vehicle's rows in each piece with its own lane spacing, and how long that vehicle takes to fly them.
+
+Bands hold equal shares of the area; there are `survey.pieces` of them, else three per vehicle that can
+fly the survey (enough for the solver to even out unequal vehicles), never narrower than the widest lane
+spacing (each vehicle then flies at least one row in each).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+from shapely.geometry import Polygon, box
+from shapely.ops import unary_union
+
+from missions.model import Area, Footprint, Mission, Survey
+from missions.survey.camera import lane_spacing, photo_distance
+from missions.survey.geometry import from_lane_frame, region, to_lane_frame
+from missions.survey.lanes import Pattern, Row, band_rows, pattern
+
+PIECES_PER_VEHICLE = 3
+MAX_PIECES = 60
+
+
+@dataclass(frozen=True, kw_only=True)
+class Flyer:
+    """A vehicle as a survey sees it: its name, footprint, speed and kind."""
+
+    name: str
+    footprint: Footprint
+    speed: float
+    kind: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class PieceShape:
+    index: int  # from 1, in sweep order
+    y0: float  # the band, lane frame
+    y1: float
+    point: tuple[float, float]  # E/N where the planner has the piece: between where its pattern starts and ends
+    area: float  # m² to cover
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Layout:
+    """One survey task's pieces, and per (piece, vehicle) its rows and the seconds it takes to fly them."""
+
+    task: str
+    survey: Survey
+    area: Area
+    flyers: tuple[Flyer, ...]
+    pieces: tuple[PieceShape, ...]
+    rows: dict[tuple[int, str], tuple[Row, ...]]
+    seconds: dict[tuple[int, str], float]
+
+    def flyer(self, name: str) -> Flyer:
+        return next(f for f in self.flyers if f.name == name)
+
+    def pattern(self, vehicle: str, pieces: list[int], flip: bool = False) -> Pattern:
+        """What `vehicle` flies over the given pieces, their rows in sweep order as one back-and-forth."""
+        f = self.flyer(vehicle)
+        rows = tuple(r for k in sorted(pieces) for r in self.rows[(k, vehicle)])
+        trigger = photo_distance(f.footprint, self.survey.front)
+        return pattern(rows, trigger, self.survey.turnaround, self.survey.angle, flip)
+
+    def whole_seconds(self, vehicle: str) -> float:
+        """Seconds `vehicle` alone takes to fly the whole area as one pattern (its own lanes)."""
+        f = self.flyer(vehicle)
+        return self.pattern(vehicle, [p.index for p in self.pieces]).length / f.speed
+
+
+def flyers_of(mission: Mission, survey: Survey) -> tuple[Flyer, ...]:
+    """The vehicles that can fly a survey: they offer its service, know its footprint, and (rovers) may drive it."""
+    area = mission.areas[survey.area]
+    out = []
+    for name, v in mission.vehicles.items():
+        fp = v.sensors.get(survey.service)
+        if v.services.get(survey.service, 0) > 0 and fp is not None and (v.kind != "rover" or area.ground):
+            out.append(Flyer(name=name, footprint=fp, speed=v.speed, kind=v.kind))
+    return tuple(out)
+
+
+def layout_of(mission: Mission, task: str) -> Layout:
+    """The layout of survey task `task` of the mission (worked out once per survey and fleet)."""
+    t = mission.surveys[task]
+    assert t.survey is not None
+    return _layout(task, t.survey, mission.areas[t.survey.area], flyers_of(mission, t.survey))
+
+
+@lru_cache(maxsize=64)
+def _layout(task: str, survey: Survey, area: Area, flyers: tuple[Flyer, ...]) -> Layout:
+    shape = to_lane_frame(region(area), survey.angle)
+    holes = unary_union([Polygon(h) for h in shape.interiors]) if shape.interiors else None
+    widest = max(lane_spacing(f.footprint, survey.side) for f in flyers)
+    bands = _bands(shape, survey.pieces or PIECES_PER_VEHICLE * len(flyers), widest)
+    pieces, rows, seconds = [], {}, {}
+    for k, (y0, y1) in enumerate(bands, start=1):
+        part = shape.intersection(box(shape.bounds[0] - 1, y0, shape.bounds[2] + 1, y1))
+        ends = []
+        for f in flyers:
+            rows[(k, f.name)] = band_rows(shape, holes, y0, y1, lane_spacing(f.footprint, survey.side))
+            trigger = photo_distance(f.footprint, survey.front)
+            flown = pattern(rows[(k, f.name)], trigger, survey.turnaround, survey.angle)
+            seconds[(k, f.name)] = flown.length / f.speed
+            ends.append(flown.path[0] if flown.path else from_lane_frame(*part.centroid.coords[0], survey.angle))
+            ends.append(flown.path[-1] if flown.path else ends[-1])
+        # travel is counted to and from one point a piece: the mean of where the vehicles' patterns start
+        # and end (an estimate within half a pattern's span of each vehicle's real way in and out)
+        point = (sum(e for e, _ in ends) / len(ends), sum(n for _, n in ends) / len(ends))
+        pieces.append(PieceShape(index=k, y0=y0, y1=y1, point=point, area=part.area))
+    return Layout(task=task, survey=survey, area=area, flyers=flyers, pieces=tuple(pieces), rows=rows, seconds=seconds)
+
+
+def _bands(shape: Polygon, wanted: int, widest: float) -> list[tuple[float, float]]:
+    """[y0, y1] of bands of equal area across the sweep, as many as wanted but none narrower than `widest`."""
+    _, lo, _, hi = shape.bounds
+    count = max(1, min(wanted, MAX_PIECES, math.floor((hi - lo) / widest + 1e-9)))
+    minx, maxx = shape.bounds[0] - 1, shape.bounds[2] + 1
+    total = shape.area
+    cuts = [lo]
+    for k in range(1, count):
+        a, b = cuts[-1] + widest, hi - (count - k) * widest
+        target = total * k / count
+        for _ in range(40):  # bisection on the area below y
+            mid = (a + b) / 2
+            if shape.intersection(box(minx, lo, maxx, mid)).area < target:
+                a = mid
+            else:
+                b = mid
+        cuts.append(max(cuts[-1] + widest, min((a + b) / 2, hi - (count - k) * widest)))
+    cuts.append(hi)
+    return list(itertools.pairwise(cuts))
