@@ -41,6 +41,64 @@ class GoalMet:
 
 
 @dataclass(frozen=True, kw_only=True)
+class SurveyRun:
+    """Adjacent pieces of a survey one vehicle flies one after the other, as one back-and-forth."""
+
+    vehicle: str
+    pieces: tuple[int, ...]  # in flight order
+    start: float
+    end: float
+    lanes: tuple[tuple[tuple[float, float], tuple[float, float]], ...]  # (start, end) E/N, camera on between
+    photos: int
+    trigger: float  # metres between photos
+
+
+@dataclass(frozen=True, kw_only=True)
+class SurveyPlan:
+    """A survey task in a plan: its runs and the share of its area less holes that their photos cover."""
+
+    task: str
+    area: str
+    covered: float
+    runs: tuple[SurveyRun, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "task": self.task,
+            "area": self.area,
+            "covered": round(self.covered, 6),
+            "runs": [
+                {
+                    "vehicle": r.vehicle,
+                    "pieces": list(r.pieces),
+                    "start": r.start,
+                    "end": r.end,
+                    "photos": r.photos,
+                    "trigger": round(r.trigger, 3),
+                    "lanes": [[[round(c, 3) for c in a], [round(c, 3) for c in b]] for a, b in r.lanes],
+                }
+                for r in self.runs
+            ],
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> SurveyPlan:
+        runs = tuple(
+            SurveyRun(
+                vehicle=r["vehicle"],
+                pieces=tuple(int(k) for k in r["pieces"]),
+                start=float(r["start"]),
+                end=float(r["end"]),
+                lanes=tuple((tuple(a), tuple(b)) for a, b in r["lanes"]),
+                photos=int(r["photos"]),
+                trigger=float(r["trigger"]),
+            )
+            for r in d.get("runs", ())
+        )
+        return cls(task=d["task"], area=d["area"], covered=float(d["covered"]), runs=runs)
+
+
+@dataclass(frozen=True, kw_only=True)
 class Schedule:
     mission: str
     status: Status
@@ -52,6 +110,7 @@ class Schedule:
     travel: tuple[TravelLeg, ...] = ()
     stats: dict[str, Any] = field(default_factory=dict)  # solver figures (bound, first solution time)
     goals: tuple[GoalMet, ...] = ()  # the mission's goals, in the file's order (older plan files: none)
+    surveys: tuple[SurveyPlan, ...] = ()  # who flies which pieces of each survey, and their lanes
 
     def task(self, name: str) -> ScheduledTask:
         for t in self.tasks:
@@ -95,7 +154,7 @@ class Schedule:
                 for leg in self.travel
             ],
             "goals": [{"goal": g.goal, "op": g.op, "met": g.met, "tasks": list(g.tasks)} for g in self.goals],
-        }
+        } | ({"surveys": [s.to_dict() for s in self.surveys]} if self.surveys else {})
 
     def to_json(self, **kw: Any) -> str:
         return json.dumps(self.to_dict(), **kw)
@@ -135,4 +194,5 @@ class Schedule:
                 GoalMet(goal=g["goal"], op=g["op"], met=bool(g["met"]), tasks=tuple(g.get("tasks", ())))
                 for g in d.get("goals", ())
             ),
+            surveys=tuple(SurveyPlan.from_dict(s) for s in d.get("surveys", ())),
         )

@@ -11,7 +11,7 @@ from elaia.errors import ElaiaError
 from vehicles.geo import to_latlon
 from vehicles.items import MissionItem
 from vehicles.kinds import ArduKind, ServiceAction
-from vehicles.steps import Goto, Hold, Step, Waypoint, Work
+from vehicles.steps import Goto, Hold, Step, Sweep, Waypoint, Work
 
 REL = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
 MISSION = mavlink.MAV_FRAME_MISSION
@@ -86,6 +86,14 @@ def build_items(
             for wp in step.way:
                 add(mavlink.MAV_CMD_NAV_WAYPOINT, ref=step.ref, at=wp, params=(0.0, 0.0, 0.0, None))
                 here = wp
+        elif isinstance(step, Sweep):
+            for wp, trigger in step.way:
+                add(mavlink.MAV_CMD_NAV_WAYPOINT, ref=step.ref, at=wp, params=(0.0, 0.0, 0.0, None))
+                here = wp
+                if trigger is not None:
+                    # param3 = 1: a photo at once, where the lane starts (ArduPilot and PX4 both take it)
+                    on = (float(round(trigger, 3)), 0.0, 1.0 if trigger > 0 else 0.0, None)
+                    add(mavlink.MAV_CMD_DO_SET_CAM_TRIGG_DIST, ref=step.ref, params=on)
         elif isinstance(step, Hold):
             add(mavlink.MAV_CMD_NAV_LOITER_UNLIM, ref=step.ref, at=here, params=(None, None, 0.0, None))
         elif isinstance(step, Work):

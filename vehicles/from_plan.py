@@ -15,10 +15,13 @@ from collections.abc import Mapping
 from missions.model import Mission
 from missions.net.petri import PlanNet
 from missions.schedule import Schedule
+from missions.survey.lanes import Pattern
+from missions.survey.pieces import layout_of
+from missions.survey.runs import piece_patterns, runs_of
 from vehicles.builder import Frame, build_items, service_action
 from vehicles.items import MissionItem
 from vehicles.kinds import ServiceAction, kind_of
-from vehicles.steps import Goto, Hold, Step, Waypoint, Work
+from vehicles.steps import Goto, Hold, Step, Sweep, Waypoint, Work
 
 
 def _waypoint(mission: Mission, name: str) -> Waypoint:
@@ -33,6 +36,7 @@ def steps_for(net: PlanNet, mission: Mission, schedule: Schedule, vehicle: str) 
     units = {t.task: t.agents.get(vehicle, {}) for t in schedule.tasks if vehicle in t.agents}
     side = [p for p in net.places if net.place(p).kind == "task" and vehicle in net.place(p).side]
     steps: list[Step] = []
+    sweeps = _sweeps(mission, schedule, vehicle)
     seen: set[str] = set()
     marked = set(here)
 
@@ -86,7 +90,45 @@ def steps_for(net: PlanNet, mission: Mission, schedule: Schedule, vehicle: str) 
             for s, n in units.get(net.place(pid).task or "", {}).items():
                 services[s] = max(services.get(s, 0), n)
         label = ", ".join(net.place(p).task or p for p in works)
-        steps.append(Work(ref=works[0], services=services, duration=end - start, label=label))
+        task = net.place(works[0]).task or ""
+        if task in sweeps:
+            _sweep(steps, works[0], task, sweeps[task], label)
+        else:
+            steps.append(Work(ref=works[0], services=services, duration=end - start, label=label))
+
+
+def _sweeps(mission: Mission, schedule: Schedule, vehicle: str) -> dict[str, Pattern]:
+    """The survey pieces the vehicle flies, each with its share of the run it belongs to."""
+    out: dict[str, Pattern] = {}
+    if not mission.surveys:
+        return out
+    for survey, runs in runs_of(mission, schedule.tasks).items():
+        for run in runs:
+            if vehicle not in run[0].agents:
+                continue
+            ks = [mission.tasks[st.task].piece[1] for st in run]  # type: ignore[index]
+            for st, p in zip(run, piece_patterns(layout_of(mission, survey), vehicle, ks), strict=True):
+                out[st.task] = p
+    return out
+
+
+def _sweep(steps: list[Step], ref: str, task: str, p: Pattern, label: str) -> None:
+    """A piece's lanes in place of a wait: camera on at each lane's start, off at its end; the leg that led
+    to the piece's point goes straight to where its pattern starts instead."""
+    back = len(steps) - 1
+    while back >= 0 and isinstance(steps[back], Hold):
+        back -= 1
+    leg = steps[back] if back >= 0 else None
+    if isinstance(leg, Goto) and leg.way and leg.way[-1].name == task and p.path:
+        (e, n), last = p.path[0], leg.way[-1]
+        steps[back] = Goto(ref=leg.ref, way=(*leg.way[:-1], Waypoint(name=last.name, east=e, north=n)))
+    starts = {lane.start: lane.trigger for lane in p.lanes}
+    ends = {lane.end for lane in p.lanes}
+    way = []
+    for i, (e, n) in enumerate(p.path):
+        trigger = starts.get((e, n)) if (e, n) in starts else (0.0 if (e, n) in ends else None)
+        way.append((Waypoint(name=f"{task}:{i}", east=e, north=n), trigger))
+    steps.append(Sweep(ref=ref, way=tuple(way), label=label))
 
 
 def _service_table(mission: Mission) -> dict[str, ServiceAction]:

@@ -37,4 +37,14 @@ class Work:
     label: str = ""
 
 
-Step = Goto | Hold | Work
+@dataclass(frozen=True, kw_only=True)
+class Sweep:
+    """Fly `way` in order for survey place `ref`; after reaching a point, set the camera's trigger distance
+    to its `trigger` (metres; 0 stops it; None leaves it): lanes with the camera on, turns with it off."""
+
+    ref: str
+    way: tuple[tuple[Waypoint, float | None], ...]
+    label: str = ""
+
+
+Step = Goto | Hold | Work | Sweep

@@ -33,6 +33,7 @@ vehicles:
     link: udpin://127.0.0.1:14550
     start: base
     speed: 8
+    altitude: 40
     services: {fly: 1, cam_eo: 1}
     # a 1-inch sensor with an 8.8 mm lens at 40 m: 60 m across, 40 m along (QGC's camera calculator)
     sensors:

@@ -10,6 +10,7 @@ from ortools.sat.python import cp_model as cp
 from missions.model import Mission
 from missions.planner.model import PlanModel
 from missions.schedule import GoalMet, Schedule, ScheduledTask, Status, TravelLeg
+from missions.survey.runs import survey_plans
 
 
 def scheduled(
@@ -68,6 +69,7 @@ def extract(
         dropped=tuple(sorted(dropped)),
         travel=travel,
         goals=goals_met(mission, tasks),
+        surveys=survey_plans(mission, tasks) if mission.surveys else (),
         stats={
             "best_bound": solver.best_objective_bound * model.objective_unit,
             "first_solution_seconds": first,

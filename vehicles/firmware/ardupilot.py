@@ -187,6 +187,8 @@ _PARAMS = {
     C.MAV_CMD_DO_SET_SERVO: lambda p: (U8(p[0]), U16(p[1]), 0.0, 0.0),
     C.MAV_CMD_DO_DIGICAM_CONTROL: lambda p: (U8(p[0]), U8(p[1]), I8(p[2]), U8(p[3])),
     C.MAV_CMD_IMAGE_START_CAPTURE: lambda p: (U8(p[0]), _float(p[1]), U16(p[2]), U16(p[3])),
+    # cam_trigg_dist keeps the distance (float) and "trigger once now" (uint8); no shutter time
+    C.MAV_CMD_DO_SET_CAM_TRIGG_DIST: lambda p: (_float(p[0]), 0.0, U8(p[2]), 0.0),
 }
 _START = {
     "copter": (mode("GUIDED"), ARM, mode("AUTO"), MISSION_START),

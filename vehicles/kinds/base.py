@@ -70,6 +70,7 @@ COMMON_COMMANDS = frozenset(
         C.MAV_CMD_DO_CHANGE_SPEED,
         C.MAV_CMD_DO_JUMP,
         C.MAV_CMD_DO_DIGICAM_CONTROL,
+        C.MAV_CMD_DO_SET_CAM_TRIGG_DIST,  # survey lanes: a photo every N metres (ArduPilot and PX4)
         C.MAV_CMD_IMAGE_START_CAPTURE,
         C.MAV_CMD_DO_SET_RELAY,
         C.MAV_CMD_DO_SET_SERVO,
