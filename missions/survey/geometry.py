@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 from shapely import affinity
 from shapely.geometry import Point, Polygon
-from shapely.validation import explain_validity
+from shapely.validation import explain_validity, make_valid
 
 from missions.model import Area
 
@@ -49,11 +49,12 @@ def _ring(key: str, ring: Ring, out: list[tuple[str, str]]) -> Polygon | None:
         return None
     p = Polygon(ring)
     why = "" if p.is_valid else explain_validity(p)
-    if "Self-intersection" in why or "Ring Self-intersection" in why:
-        out.append((key, f"the ring crosses itself ({why.replace('Self-intersection', 'near ')})"))
-        return None
-    if p.area < MIN_AREA:
+    # a bow tie's signed halves cancel out: its area is that of the parts it makes, not of the ring
+    if max(p.area, make_valid(p).area if why else 0.0) < MIN_AREA:
         out.append((key, f"the ring encloses no area ({p.area:g} m²): its vertices lie on one line or repeat"))
+        return None
+    if "Self-intersection" in why:
+        out.append((key, f"the ring crosses itself ({why.replace('Self-intersection', 'near ')})"))
         return None
     if why:
         out.append((key, f"the ring is not a simple polygon ({why})"))
