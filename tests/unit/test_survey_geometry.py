@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
 from shapely.geometry import LineString, Point, Polygon
 
@@ -39,7 +41,7 @@ def test_lanes_cover_a_concave_area_with_a_hole_and_split_where_they_cross_it():
     spacing = 60 * 0.8
     # heading 0: lanes run north-south, so they have one x each; neighbours no further apart than the spacing
     xs = sorted({round(lane.start[0], 6) for lane in p.lanes})
-    assert all(b - a <= spacing + 1e-6 for a, b in zip(xs, xs[1:], strict=False))
+    assert all(b - a <= spacing + 1e-6 for a, b in itertools.pairwise(xs))
     # a lane whose line crosses the pond is two lanes, neither of them over the pond
     over = [x for x in xs if 150 < x < 250]
     assert over

@@ -1,0 +1,49 @@
+"""The split's properties on generated areas (concave, holes, 2–8 unequal copters): covered, shared, and
+the same plan again with a pinned seed and worker count."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from gcs.cli import main
+from missions.benchmarks.survey_cases import generate, layout, lower_bound, one_vehicle
+from missions.planner import PlannerConfig, plan
+
+PINNED = PlannerConfig(workers=1, seed=0, time_limit=20, explain=False)
+
+
+@pytest.mark.parametrize("seed", [1, 3, 4])
+def test_generated_areas_are_covered_and_shared_by_the_fleet(seed):
+    case = generate(seed)
+    s = plan(case.mission, PINNED)
+    (survey,) = s.surveys
+    assert survey.covered >= 0.995
+    pieces = sorted(k for r in survey.runs for k in r.pieces)
+    assert pieces == list(range(1, len(layout(case).pieces) + 1))
+    takers = {r.vehicle for r in survey.runs}
+    assert len(takers) >= 2  # the pattern is long beside the transit: one vehicle alone is never best
+    lay = layout(case)
+    assert s.makespan >= 0.95 * lower_bound(case.mission, lay)
+    assert s.makespan < one_vehicle(case.mission, lay)[0]  # the fleet beats QGC's one vehicle per area
+
+
+def test_a_pinned_solve_gives_the_same_split_twice():
+    case = generate(3)
+    a, b = plan(case.mission, PINNED), plan(case.mission, PINNED)
+    assert [(t.task, t.recipe, t.start) for t in a.tasks] == [(t.task, t.recipe, t.start) for t in b.tasks]
+    assert a.surveys == b.surveys
+
+
+def test_gcs_bench_survey_prints_and_writes_json(tmp_path, capsys):
+    out = tmp_path / "survey.json"
+    assert main(["bench", "survey", "--cases", "2", "--workers", "1", "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "planned_over_bound_median" in text
+    doc = json.loads(out.read_text())
+    assert [c["seed"] for c in doc["cases"]] == [0, 1]
+    for c in doc["cases"]:
+        assert c["covered"] >= 0.995 and c["qgc_covered"] >= 0.99 and c["mp_covered"] >= 0.99
+        assert c["qgc"] > c["planned"]  # one vehicle per area is slower than the fleet's split
+    assert doc["summary"]["planned"] == 2
