@@ -5,10 +5,11 @@ Rivals: QGroundControl's Survey flies the area with one vehicle (the one that fi
 footprint); Mission Planner's Grid makes one pattern (with the smallest footprint, so that every vehicle's
 photos cover) and cuts it into equal waypoint counts (whole rows), one share per vehicle.
 
-Lower bound: vehicle v alone flies the whole area in P_v seconds (its own lanes) and reaches it after τ_v
-(straight to the area's nearest point). Flying a share f_v of it takes at least f_v × P_v, so a plan of
-makespan T has Σ_v max(0, T − τ_v) / P_v ≥ 1; the bound is the least such T. With equal vehicles and no
-transit it is P / n (Σ pattern time ÷ vehicles); it is never below the shortest transit.
+Lower bound: vehicle v reaches the area after τ_v (straight to its nearest point) and flies piece k in
+d[k, v] seconds (its own lanes). Sharing the pieces fractionally, x[k, v] ≥ 0 with Σ_v x[k, v] = 1, a
+plan of makespan T needs Σ_k x[k, v] × d[k, v] ≤ max(0, T − τ_v) for every v; the bound is the least T
+for which such shares exist (an LP, no travel between pieces). With n equal vehicles and no transit it
+is Σ pattern time ÷ n; it is never below the shortest transit.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import math
 import random
 from dataclasses import dataclass
 
+from ortools.linear_solver import pywraplp
 from shapely.geometry import Point, Polygon
 
 from missions.model import Area, Footprint, Goal, Map, Mission, Origin, Recipe, Survey, Task, Vehicle, Weights
@@ -109,16 +111,31 @@ def transit(mission: Mission, vehicle: str, to: tuple[float, float] | None = Non
 
 
 def lower_bound(mission: Mission, layout: Layout) -> float:
-    """The least T with Σ_v max(0, T − τ_v) / P_v ≥ 1 (see the module's docstring), by bisection."""
-    legs = [(transit(mission, f.name), layout.whole_seconds(f.name)) for f in layout.flyers]
-    lo, hi = min(t for t, _ in legs), min(t + p for t, p in legs)
-    for _ in range(60):
+    """The least T at which the pieces can be shared out fractionally within each vehicle's time left after
+    its transit (see the module's docstring): bisection on T over a feasibility LP (GLOP)."""
+    legs = {f.name: transit(mission, f.name) for f in layout.flyers}
+    alone = {
+        f.name: legs[f.name] + sum(layout.seconds[(k.index, f.name)] for k in layout.pieces) for f in layout.flyers
+    }
+    lo, hi = min(legs.values()), min(alone.values())
+    while hi - lo > 1e-3 * hi:
         mid = (lo + hi) / 2
-        if sum(max(0.0, mid - t) / p for t, p in legs) >= 1.0:
+        if _shares_fit(layout, {v: max(0.0, mid - t) for v, t in legs.items()}):
             hi = mid
         else:
             lo = mid
     return hi
+
+
+def _shares_fit(layout: Layout, left: dict[str, float]) -> bool:
+    """Whether fractions x[k, v] (Σ_v x = 1 per piece) fit Σ_k x[k, v] × seconds[k, v] ≤ left[v]."""
+    lp = pywraplp.Solver.CreateSolver("GLOP")
+    x = {(k.index, v): lp.NumVar(0.0, 1.0, f"x{k.index}{v}") for k in layout.pieces for v in left}
+    for k in layout.pieces:
+        lp.Add(sum(x[(k.index, v)] for v in left) == 1.0)
+    for v, cap in left.items():
+        lp.Add(sum(x[(k.index, v)] * layout.seconds[(k.index, v)] for k in layout.pieces) <= cap)
+    return lp.Solve() == pywraplp.Solver.OPTIMAL
 
 
 def flown(mission: Mission, schedule: Schedule) -> float:

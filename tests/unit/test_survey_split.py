@@ -25,7 +25,7 @@ def test_generated_areas_are_covered_and_shared_by_the_fleet(seed):
     takers = {r.vehicle for r in survey.runs}
     assert len(takers) >= 2  # the pattern is long beside the transit: one vehicle alone is never best
     lay = layout(case)
-    assert s.makespan >= 0.95 * lower_bound(case.mission, lay)
+    assert s.makespan >= lower_bound(case.mission, lay) - 1e-6  # a true bound of the pieces and transits
     assert s.makespan < one_vehicle(case.mission, lay)[0]  # the fleet beats QGC's one vehicle per area
 
 
