@@ -317,8 +317,7 @@ def test_an_unknown_mavlink_command_fails_gcs_plan_with_its_line(tmp_path):
     # a real command, but not one the items builder lets a copter execute (it failed the dry run, exit 1)
     (msg,) = refused(GOOD + "commands:\n  cam: {command: DO_GRIPPER}\n", tmp_path)
     assert msg.startswith(
-        ":26: commands.cam.command: MAV_CMD_DO_GRIPPER is not among the commands a "
-        "copter executes in a mission"
+        ":26: commands.cam.command: MAV_CMD_DO_GRIPPER is not among the commands a copter executes in a mission"
     )
 
 
