@@ -12,13 +12,18 @@ from missions.survey import area_problems, footprint_from_optics
 
 AREA_KEYS = {"polygon", "holes", "ground", "degrees"}
 SURVEY_KEYS = {"area", "service", "overlap", "angle", "pieces", "turnaround"}
+MAX_HOLES = 100  # holes of one area (each is checked against every other)
+MAX_AREAS = 100
 OPTICS = ("sensor_width", "sensor_height", "focal_length", "image_width", "image_height", "altitude")
 
 
 def read_areas(rd: Reader, raw: Any, origin: Origin) -> dict[str, Area]:
     """Each area: `polygon` and `holes` as [east, north] metres (or [lat, lon] with `degrees: true`)."""
-    out = {}
-    for name, araw in rd.mapping(raw, "areas", "a mapping of area name -> {polygon, holes, ground}").items():
+    out: dict[str, Area] = {}
+    d = rd.mapping(raw, "areas", "a mapping of area name -> {polygon, holes, ground}")
+    if not rd.sized(d, "areas", MAX_AREAS, "areas"):
+        return out
+    for name, araw in d.items():
         p = f"areas.{name}"
         a = rd.mapping(araw, p, "{polygon: [[east, north], ...], holes: [...], ground: true|false}")
         rd.keys(a, AREA_KEYS, p)
@@ -31,6 +36,8 @@ def read_areas(rd: Reader, raw: Any, origin: Origin) -> dict[str, Area]:
         holes_raw = a.get("holes") or []
         if not isinstance(holes_raw, list):
             rd.err(f"{p}.holes", f"expected a list of rings, got {type_name(holes_raw)}")
+            holes_raw = []
+        elif not rd.sized(holes_raw, f"{p}.holes", MAX_HOLES, "holes"):
             holes_raw = []
         holes = [_ring(rd, h, join(f"{p}.holes", i), origin, degrees) for i, h in enumerate(holes_raw)]
         if shell is None or any(h is None for h in holes):
@@ -106,9 +113,16 @@ def read_sensors(rd: Reader, raw: Any, path: str) -> dict[str, Footprint]:
         optics = {k: rd.number(s[k], f"{p}.{k}", positive=True, maximum=1e6) for k in OPTICS}
         landscape = _flag(rd, {"landscape": s.get("landscape", True)}, "landscape", p)
         if all(v is not None for v in optics.values()):
-            image = {k: int(optics[k] or 0) for k in ("image_width", "image_height")}
-            lens = {k: float(optics[k] or 0) for k in ("sensor_width", "sensor_height", "focal_length", "altitude")}
-            out[str(service)] = footprint_from_optics(**lens, **image, landscape=landscape)
+            o = {k: float(v or 0.0) for k, v in optics.items()}
+            out[str(service)] = footprint_from_optics(
+                sensor_width=o["sensor_width"],
+                sensor_height=o["sensor_height"],
+                focal_length=o["focal_length"],
+                image_width=round(o["image_width"]),
+                image_height=round(o["image_height"]),
+                altitude=o["altitude"],
+                landscape=landscape,
+            )
     return out
 
 

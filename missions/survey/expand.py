@@ -17,7 +17,7 @@ import math
 from dataclasses import replace
 
 from missions.model import Goal, Map, Mission, Recipe, Road, Task
-from missions.survey.pieces import Layout, flyers_of, layout_of
+from missions.survey.pieces import Layout, flyers_of, layout_of, size_problems
 
 
 def piece_name(task: str, k: int) -> str:
@@ -40,6 +40,11 @@ def expand_surveys(mission: Mission) -> tuple[Mission, list[tuple[str, str]]]:
                     f"sensors{'' if mission.areas[t.survey.area].ground else ' (rovers only on ground: true areas)'}",
                 )
             )
+        else:
+            area = mission.areas[t.survey.area]
+            problems += [
+                (f"tasks.{name}.survey", m) for m in size_problems(area, t.survey, flyers_of(mission, t.survey))
+            ]
     if problems:
         return mission, problems
     staged = replace(mission, surveys=surveys)

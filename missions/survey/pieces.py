@@ -23,6 +23,10 @@ from missions.survey.lanes import Pattern, Row, band_rows, pattern
 
 PIECES_PER_VEHICLE = 3
 MAX_PIECES = 60
+# a survey past these is surely a mistake (a footprint in mm, an area in degrees read as metres), and
+# its lanes and photos would take minutes to lay out and cover
+MAX_ROWS = 2_000  # rows of one vehicle over the whole area
+MAX_PHOTOS = 100_000  # photos of one vehicle over the whole area
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -83,6 +87,25 @@ def flyers_of(mission: Mission, survey: Survey) -> tuple[Flyer, ...]:
     return tuple(out)
 
 
+def size_problems(area: Area, survey: Survey, flyers: tuple[Flyer, ...]) -> list[str]:
+    """Why a vehicle's pattern over the area would be too big to lay out, if it would."""
+    _, lo, _, hi = to_lane_frame(region(area), survey.angle).bounds
+    out = []
+    for f in flyers:
+        rows = (hi - lo) / lane_spacing(f.footprint, survey.side)
+        photos = region(area).area / (
+            lane_spacing(f.footprint, survey.side) * photo_distance(f.footprint, survey.front)
+        )
+        if rows > MAX_ROWS or photos > MAX_PHOTOS:
+            out.append(
+                f"vehicle '{f.name}' would fly {rows:,.0f} lanes and take {photos:,.0f} photos over area "
+                f"'{area.name}' with its {f.footprint.across:g} × {f.footprint.along:g} m footprint; a survey "
+                f"has at most {MAX_ROWS:,} lanes and {MAX_PHOTOS:,} photos a vehicle (a wider footprint, or "
+                f"a smaller area)"
+            )
+    return out
+
+
 def layout_of(mission: Mission, task: str) -> Layout:
     """The layout of survey task `task` of the mission (worked out once per survey and fleet)."""
     t = mission.surveys[task]
@@ -105,7 +128,8 @@ def _layout(task: str, survey: Survey, area: Area, flyers: tuple[Flyer, ...]) ->
             trigger = photo_distance(f.footprint, survey.front)
             flown = pattern(rows[(k, f.name)], trigger, survey.turnaround, survey.angle)
             seconds[(k, f.name)] = flown.length / f.speed
-            ends.append(flown.path[0] if flown.path else from_lane_frame(*part.centroid.coords[0], survey.angle))
+            centre = part.centroid
+            ends.append(flown.path[0] if flown.path else from_lane_frame(centre.x, centre.y, survey.angle))
             ends.append(flown.path[-1] if flown.path else ends[-1])
         # travel is counted to and from one point a piece: the mean of where the vehicles' patterns start
         # and end (an estimate within half a pattern's span of each vehicle's real way in and out)

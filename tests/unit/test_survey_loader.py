@@ -148,3 +148,9 @@ def test_the_bundled_survey_example_loads():
     assert {r.vehicle for t in road for r in t.recipes} == {"c"}  # only the rover has the ground camera
     field = [t for t in m.tasks.values() if t.piece and t.piece[0] == "map_field"]
     assert {r.vehicle for t in field for r in t.recipes} == {"a", "b"}
+
+
+def test_a_survey_too_big_to_lay_out_is_refused_not_computed():
+    text = FILE.replace("footprint: [60, 45]", "footprint: [0.05, 0.04]")
+    (msg,) = [p for p in problems(text) if "lanes" in p]
+    assert msg.startswith("m.yaml:27: tasks.map_field.survey: vehicle 'a' would fly 10,000 lanes")
