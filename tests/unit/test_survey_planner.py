@@ -113,3 +113,15 @@ def test_ardupilot_reads_the_trigger_distance_back_as_sent(mission, schedule):
     it = next(i for i in fleet.items["a"] if i.command == C.MAV_CMD_DO_SET_CAM_TRIGG_DIST and i.param1)
     stored = ARDUPILOT.stored(ARDUPILOT.on_wire(it))
     assert (stored.param1, stored.param3) == (pytest.approx(it.param1, rel=1e-6), 1.0)
+
+
+def test_gcs_export_writes_the_lanes_for_mission_planner(tmp_path):
+    from gcs.cli import main
+
+    path = str(EXAMPLES / "survey.yaml")
+    assert main(["export", path, "--format", "wpl", "--out", str(tmp_path), "--workers", "1"]) == 0
+    for vehicle in ("a", "b", "c"):
+        rows = (tmp_path / f"field-survey.{vehicle}.waypoints").read_text().splitlines()[1:]
+        commands = [int(r.split("\t")[3]) for r in rows]
+        on = commands.count(C.MAV_CMD_DO_SET_CAM_TRIGG_DIST)
+        assert on >= 2 and on % 2 == 0, vehicle
