@@ -1,93 +1,12 @@
-"""The run's records (see `base`): one frozen dataclass per kind, in `run`, `events` and `operator`;
-`reading` reads a JSON line back."""
+"""The run's records (see `base`): one frozen dataclass per kind, in `run`, `events` and `operator`, each
+registered in `KINDS` by its definition; `reading` reads a JSON line back."""
 
-from gcs.execution.records.base import OMIT, Record, key
-from gcs.execution.records.events import (
-    ApprovalNeeded,
-    Approved,
-    ContingencyAdopted,
-    ContingencyStale,
-    Detected,
-    Diagnosed,
-    EventRecord,
-    Notice,
-    OutcomeEvent,
-    Queued,
-    Rejected,
-    Repaired,
-    RepairFailed,
-    RepairIgnored,
-    RepairRequested,
-    RepairResolved,
-    ReplanFailed,
-    ReplanRequested,
-)
-from gcs.execution.records.operator import Aborted, Continued, Disarmed, OperatorCommand, Paused, SafetyDone
-from gcs.execution.records.reading import KINDS, OtherRecord, from_json
-from gcs.execution.records.run import (
-    AdoptedPlan,
-    Branches,
-    Contingencies,
-    FenceUploaded,
-    Fired,
-    NotStarted,
-    PeerAccepted,
-    PlanRecord,
-    RunFinished,
-    RunResumed,
-    SendFailed,
-    Started,
-    TimeLimit,
-    Uploaded,
-    UploadSkipped,
-    Warned,
-)
+# the star imports are the point: a record class is named once, where it is defined
+from gcs.execution.records.base import KINDS, OMIT, Record, key
+from gcs.execution.records.events import *  # noqa: F403
+from gcs.execution.records.operator import *  # noqa: F403
+from gcs.execution.records.reading import OtherRecord, from_json
+from gcs.execution.records.run import *  # noqa: F403
 
-__all__ = [
-    "KINDS",
-    "OMIT",
-    "Aborted",
-    "AdoptedPlan",
-    "ApprovalNeeded",
-    "Approved",
-    "Branches",
-    "Contingencies",
-    "ContingencyAdopted",
-    "ContingencyStale",
-    "Continued",
-    "Detected",
-    "Diagnosed",
-    "Disarmed",
-    "EventRecord",
-    "FenceUploaded",
-    "Fired",
-    "NotStarted",
-    "Notice",
-    "OperatorCommand",
-    "OtherRecord",
-    "OutcomeEvent",
-    "Paused",
-    "PeerAccepted",
-    "PlanRecord",
-    "Queued",
-    "Record",
-    "Rejected",
-    "RepairFailed",
-    "RepairIgnored",
-    "RepairRequested",
-    "RepairResolved",
-    "Repaired",
-    "ReplanFailed",
-    "ReplanRequested",
-    "RunFinished",
-    "RunResumed",
-    "SafetyDone",
-    "SendFailed",
-    "Started",
-    "TimeLimit",
-    "UploadSkipped",
-    "Uploaded",
-    "Warned",
-    "from_json",
-    "key",
-]
+# the names not star-imported (the record classes are the star imports' own)
+__all__ = ["KINDS", "OMIT", "OtherRecord", "Record", "from_json", "key"]

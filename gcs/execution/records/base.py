@@ -15,6 +15,10 @@ from typing import Any, ClassVar
 
 OMIT = {"omit": True}  # field metadata: left out of the JSON while None (the line had no such key)
 
+# every record class by KIND, filled as each class is defined (`Record.__init_subclass__`); where a kind has
+# several shapes, a subclass comes before the class it refines (its shape is the more specific)
+KINDS: dict[str, tuple[type[Record], ...]] = {}
+
 
 def key(name: str, default: Any = MISSING, *, omit: bool = False) -> Any:
     """A field whose JSON key is not a Python name (`class`) or is taken (`kind` is the record's own);
@@ -28,6 +32,18 @@ class Record:
 
     KIND: ClassVar[str] = ""
     time: float
+
+    def __init_subclass__(cls, kind: str | None = None, register: bool = True, **kw: Any) -> None:
+        """`class Started(Record, kind="started")`: the class is the record of that kind (a subclass without
+        `kind` refines its base's); `register=False` for a base of several kinds' shapes or a reader's own."""
+        super().__init_subclass__(**kw)
+        if kind is not None:
+            cls.KIND = kind
+        if not register:
+            return
+        known = KINDS.get(cls.KIND, ())
+        at = next((i for i, c in enumerate(known) if issubclass(cls, c)), len(known))
+        KINDS[cls.KIND] = (*known[:at], cls, *known[at:])
 
     @property
     def kind(self) -> str:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any
 
 from gcs.execution.records.base import OMIT, Record, key
 
@@ -11,10 +11,9 @@ from gcs.execution.records.base import OMIT, Record, key
 
 
 @dataclass(frozen=True, kw_only=True)
-class EventRecord(Record):
+class EventRecord(Record, kind="event", register=False):
     """Something happened: `id` numbers the events that are diagnosed (None: said, not diagnosed)."""
 
-    KIND: ClassVar[str] = "event"
     id: int | None
     what: str = key("kind")
 
@@ -64,10 +63,9 @@ class OutcomeEvent(EventRecord):
 
 
 @dataclass(frozen=True, kw_only=True)
-class Diagnosed(Record):
+class Diagnosed(Record, kind="diagnosis"):
     """The diagnosis of event `id` (gcs.execution.diagnosis.Diagnosis.to_json)."""
 
-    KIND: ClassVar[str] = "diagnosis"
     id: int
     event_class: str = key("class")
     event: str | None
@@ -80,25 +78,22 @@ class Diagnosed(Record):
 
 
 @dataclass(frozen=True, kw_only=True)
-class ContingencyAdopted(Record):
-    KIND: ClassVar[str] = "contingency"
+class ContingencyAdopted(Record, kind="contingency"):
     id: int
     event: str
 
 
 @dataclass(frozen=True, kw_only=True)
-class ContingencyStale(Record):
-    KIND: ClassVar[str] = "contingency_stale"
+class ContingencyStale(Record, kind="contingency_stale"):
     id: int
     event: str
     why: str
 
 
 @dataclass(frozen=True, kw_only=True)
-class RepairRequested(Record):
+class RepairRequested(Record, kind="repair_request"):
     """A repair asked for, with the execution state it starts from (gcs.execution.resume.state_json)."""
 
-    KIND: ClassVar[str] = "repair_request"
     id: int
     now: float
     done: list[str]
@@ -109,8 +104,7 @@ class RepairRequested(Record):
 
 
 @dataclass(frozen=True, kw_only=True)
-class Repaired(Record):
-    KIND: ClassVar[str] = "repair"
+class Repaired(Record, kind="repair"):
     id: int
     scratch: bool
     level: int
@@ -126,61 +120,53 @@ class Repaired(Record):
 
 
 @dataclass(frozen=True, kw_only=True)
-class RepairIgnored(Record):
-    KIND: ClassVar[str] = "repair_ignored"
+class RepairIgnored(Record, kind="repair_ignored"):
     id: int
 
 
 @dataclass(frozen=True, kw_only=True)
-class ApprovalNeeded(Record):
-    KIND: ClassVar[str] = "approval_needed"
+class ApprovalNeeded(Record, kind="approval_needed"):
     id: int
 
 
 @dataclass(frozen=True, kw_only=True)
-class Approved(Record):
-    KIND: ClassVar[str] = "approved"
+class Approved(Record, kind="approved"):
     id: int
 
 
 @dataclass(frozen=True, kw_only=True)
-class Rejected(Record):
+class Rejected(Record, kind="rejected"):
     """The operator refused repair `id`: `holding` keep holding in `modes`, out of the plan."""
 
-    KIND: ClassVar[str] = "rejected"
     id: int
     holding: list[str]
     modes: dict[str, str]
 
 
 @dataclass(frozen=True, kw_only=True)
-class RepairFailed(Record):
-    KIND: ClassVar[str] = "repair_failed"
+class RepairFailed(Record, kind="repair_failed"):
     id: int
     scratch: bool
     error: str
 
 
 @dataclass(frozen=True, kw_only=True)
-class RepairResolved(Record):
+class RepairResolved(Record, kind="repair_resolved"):
     """An approved repair solved again from where the fleet was after `waited` mission seconds."""
 
-    KIND: ClassVar[str] = "repair_resolved"
     id: int
     waited: float
 
 
 @dataclass(frozen=True, kw_only=True)
-class ReplanRequested(Record):
+class ReplanRequested(Record, kind="replan_request"):
     """The operator asked for a replan: of what they named (`scope`: a task, vehicle or subteam) or all."""
 
-    KIND: ClassVar[str] = "replan_request"
     why: str
     scope: list[str] | None = field(default=None, metadata=OMIT)
 
 
 @dataclass(frozen=True, kw_only=True)
-class ReplanFailed(Record):
-    KIND: ClassVar[str] = "replan_failed"
+class ReplanFailed(Record, kind="replan_failed"):
     why: str
     error: str

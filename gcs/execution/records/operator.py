@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any
 
 from gcs.execution.records.base import OMIT, Record
 
@@ -11,40 +11,35 @@ from gcs.execution.records.base import OMIT, Record
 
 
 @dataclass(frozen=True, kw_only=True)
-class Paused(Record):
-    KIND: ClassVar[str] = "pause"
+class Paused(Record, kind="pause"):
     vehicles: list[str]
     skipped: dict[str, str] | None = field(default=None, metadata=OMIT)
 
 
 @dataclass(frozen=True, kw_only=True)
-class Continued(Record):
-    KIND: ClassVar[str] = "resume"
+class Continued(Record, kind="resume"):
     vehicles: list[str]
 
 
 @dataclass(frozen=True, kw_only=True)
-class OperatorCommand(Record):
+class OperatorCommand(Record, kind="operator"):
     """The operator's hold / RTL / land / disarm while the mission runs (`modes`: the mode each is put in)."""
 
-    KIND: ClassVar[str] = "operator"
     command: str
     vehicles: list[str]
     modes: dict[str, str]
 
 
 @dataclass(frozen=True, kw_only=True)
-class Aborted(Record):
-    KIND: ClassVar[str] = "abort"
+class Aborted(Record, kind="abort"):
     vehicles: list[str]
     mode: str | None
 
 
 @dataclass(frozen=True, kw_only=True)
-class SafetyDone(Record):
+class SafetyDone(Record, kind="safety"):
     """What was done to make vehicles safe (gcs.safety.SafetyReport.to_json)."""
 
-    KIND: ClassVar[str] = "safety"
     command: str
     why: str
     ok: bool
@@ -52,7 +47,6 @@ class SafetyDone(Record):
 
 
 @dataclass(frozen=True, kw_only=True)
-class Disarmed(Record):
-    KIND: ClassVar[str] = "disarmed"
+class Disarmed(Record, kind="disarmed"):
     vehicle: str
     why: str

@@ -6,56 +6,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from gcs.execution.records.base import Record
-from gcs.execution.records.events import (
-    ApprovalNeeded,
-    Approved,
-    ContingencyAdopted,
-    ContingencyStale,
-    Detected,
-    Diagnosed,
-    Notice,
-    OutcomeEvent,
-    Queued,
-    Rejected,
-    Repaired,
-    RepairFailed,
-    RepairIgnored,
-    RepairRequested,
-    RepairResolved,
-    ReplanFailed,
-    ReplanRequested,
-)
-from gcs.execution.records.operator import (
-    Aborted,
-    Continued,
-    Disarmed,
-    OperatorCommand,
-    Paused,
-    SafetyDone,
-)
-from gcs.execution.records.run import (
-    AdoptedPlan,
-    Branches,
-    Contingencies,
-    FenceUploaded,
-    Fired,
-    NotStarted,
-    PeerAccepted,
-    PlanRecord,
-    RunFinished,
-    RunResumed,
-    SendFailed,
-    Started,
-    TimeLimit,
-    Uploaded,
-    UploadSkipped,
-    Warned,
-)
+from gcs.execution.records.base import KINDS, Record
 
 
 @dataclass(frozen=True, kw_only=True)
-class OtherRecord(Record):
+class OtherRecord(Record, register=False):
     """A line of a type this version does not know (a newer journal): kept as it was."""
 
     type: str
@@ -68,52 +23,6 @@ class OtherRecord(Record):
     @property
     def data(self) -> dict[str, Any]:
         return dict(self.fields_)
-
-
-# every record class by KIND, the most specific shape first where a kind has several
-KINDS: dict[str, tuple[type[Record], ...]] = {}
-for _cls in (
-    AdoptedPlan,
-    PlanRecord,
-    Uploaded,
-    UploadSkipped,
-    FenceUploaded,
-    Branches,
-    Contingencies,
-    Started,
-    NotStarted,
-    RunResumed,
-    Fired,
-    SendFailed,
-    Warned,
-    TimeLimit,
-    PeerAccepted,
-    RunFinished,
-    Detected,
-    Queued,
-    Notice,
-    OutcomeEvent,
-    Diagnosed,
-    ContingencyAdopted,
-    ContingencyStale,
-    RepairRequested,
-    Repaired,
-    RepairIgnored,
-    ApprovalNeeded,
-    Approved,
-    Rejected,
-    RepairFailed,
-    RepairResolved,
-    ReplanRequested,
-    ReplanFailed,
-    Paused,
-    Continued,
-    OperatorCommand,
-    Aborted,
-    SafetyDone,
-    Disarmed,
-):
-    KINDS[_cls.KIND] = (*KINDS.get(_cls.KIND, ()), _cls)
 
 
 def from_json(line: Mapping[str, Any]) -> Record:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any
 
 from gcs.execution.records.base import OMIT, Record
 
@@ -11,10 +11,9 @@ from gcs.execution.records.base import OMIT, Record
 
 
 @dataclass(frozen=True, kw_only=True)
-class PlanRecord(Record):
+class PlanRecord(Record, kind="plan"):
     """A plan version: its schedule, what it dropped, each vehicle's digest."""
 
-    KIND: ClassVar[str] = "plan"
     version: int
     why: str
     objective: Any
@@ -35,8 +34,7 @@ class AdoptedPlan(PlanRecord):
 
 
 @dataclass(frozen=True, kw_only=True)
-class Uploaded(Record):
-    KIND: ClassVar[str] = "upload"
+class Uploaded(Record, kind="upload"):
     vehicle: str
     version: int
     partial: bool
@@ -48,8 +46,7 @@ class Uploaded(Record):
 
 
 @dataclass(frozen=True, kw_only=True)
-class UploadSkipped(Record):
-    KIND: ClassVar[str] = "upload_skipped"
+class UploadSkipped(Record, kind="upload_skipped"):
     vehicle: str
     version: int
     digest: str | None
@@ -57,8 +54,7 @@ class UploadSkipped(Record):
 
 
 @dataclass(frozen=True, kw_only=True)
-class FenceUploaded(Record):
-    KIND: ClassVar[str] = "fence_upload"
+class FenceUploaded(Record, kind="fence_upload"):
     vehicle: str
     what: str  # fence | rally
     items: int
@@ -67,18 +63,16 @@ class FenceUploaded(Record):
 
 
 @dataclass(frozen=True, kw_only=True)
-class Branches(Record):
+class Branches(Record, kind="branches"):
     """The predicted events the plan holds a branch for."""
 
-    KIND: ClassVar[str] = "branches"
     events: list[str]
 
 
 @dataclass(frozen=True, kw_only=True)
-class Contingencies(Record):
+class Contingencies(Record, kind="contingencies"):
     """The identified events a repair was prepared for before the start."""
 
-    KIND: ClassVar[str] = "contingencies"
     events: list[str]
 
 
@@ -86,31 +80,27 @@ class Contingencies(Record):
 
 
 @dataclass(frozen=True, kw_only=True)
-class Started(Record):
-    KIND: ClassVar[str] = "started"
+class Started(Record, kind="started"):
     vehicle: str
 
 
 @dataclass(frozen=True, kw_only=True)
-class NotStarted(Record):
-    KIND: ClassVar[str] = "not_started"
+class NotStarted(Record, kind="not_started"):
     vehicle: str
     why: str
 
 
 @dataclass(frozen=True, kw_only=True)
-class RunResumed(Record):
-    KIND: ClassVar[str] = "resumed"
+class RunResumed(Record, kind="resumed"):
     version: int
     fired: int
     done: list[str]
 
 
 @dataclass(frozen=True, kw_only=True)
-class Fired(Record):
+class Fired(Record, kind="firing"):
     """A synchronisation transition fired: the tasks it ends and starts."""
 
-    KIND: ClassVar[str] = "firing"
     version: int
     transition: str
     planned: float | None
@@ -120,32 +110,28 @@ class Fired(Record):
 
 
 @dataclass(frozen=True, kw_only=True)
-class SendFailed(Record):
+class SendFailed(Record, kind="action_failed"):
     """An action sent to a vehicle failed on the wire."""
 
-    KIND: ClassVar[str] = "action_failed"
     vehicle: str
     action: str
     error: str
 
 
 @dataclass(frozen=True, kw_only=True)
-class Warned(Record):
-    KIND: ClassVar[str] = "warning"
+class Warned(Record, kind="warning"):
     vehicle: str | None = field(default=None, metadata=OMIT)
     detail: str
     vehicles: list[str] | None = field(default=None, metadata=OMIT)
 
 
 @dataclass(frozen=True, kw_only=True)
-class TimeLimit(Record):
-    KIND: ClassVar[str] = "time_limit"
+class TimeLimit(Record, kind="time_limit"):
     seconds: float
 
 
 @dataclass(frozen=True, kw_only=True)
-class PeerAccepted(Record):
-    KIND: ClassVar[str] = "peer_accepted"
+class PeerAccepted(Record, kind="peer_accepted"):
     vehicle: str
     sysid: int
     detail: str
@@ -154,10 +140,9 @@ class PeerAccepted(Record):
 
 
 @dataclass(frozen=True, kw_only=True)
-class RunFinished(Record):
+class RunFinished(Record, kind="finished"):
     """The last record of a run: complete, aborted, failed, interrupted or start_failed."""
 
-    KIND: ClassVar[str] = "finished"
     status: str
     why: str | None = field(default=None, metadata=OMIT)
     version: int | None = field(default=None, metadata=OMIT)
