@@ -1,32 +1,26 @@
-"""Actions out: records to the journal and the output, vehicle actions to one worker queue per vehicle."""
+"""Actions out: records to the recorder, vehicle actions to one worker queue per vehicle, repair requests
+to the repair loop; and the vehicle actions carried out over the links."""
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import time
-from dataclasses import asdict
+from collections.abc import Awaitable, Callable, Coroutine, Sequence
+from typing import Any
 
-from gcs.execution import resume
 from gcs.execution.controller import Controller
-from gcs.execution.records import (
-    Aborted,
-    ApprovalNeeded,
-    EventRecord,
-    Fired,
-    OperatorCommand,
-    PlanRecord,
-    RepairRequested,
-    RunFinished,
-    Uploaded,
-)
+from gcs.execution.fleetlinks import FleetLinks
+from gcs.execution.recorder import Recorder
+from gcs.execution.records import Uploaded
 from gcs.execution.signals import (
     Action,
     ActionFailed,
     CurrentSet,
     Finished,
     ModeCommanded,
+    Observation,
     PauseVehicle,
-    Record,
     RequestRepair,
     SetCurrent,
     SetMode,
@@ -34,104 +28,113 @@ from gcs.execution.signals import (
 )
 from vehicles.link import LinkError
 
-# the records after which the controller's state is saved for a resume
-SAVED_AFTER = (Fired, PlanRecord, EventRecord, RepairRequested, ApprovalNeeded, OperatorCommand, Aborted)
 
+class Dispatcher:
+    """Where the controller's actions go (the run's dispatch port). It owns the vehicles' queues, the run's
+    tasks and the future `run()` waits on; its ports: the recorder and `repair` (a request's coroutine)."""
 
-class Acting:
-    """Mixed into Runner: what the controller asks for, carried out."""
+    def __init__(self, recorder: Recorder, *, repair: Callable[[RequestRepair], Coroutine[Any, Any, None]]) -> None:
+        self.recorder, self.repair = recorder, repair
+        self.queues: dict[str, asyncio.Queue[Action]] = {}
+        self.tasks: list[asyncio.Task[Any]] = []
+        self.finished: asyncio.Future[str] | None = None
+        self.stopping = False  # no repair is started from now on
 
-    def _dispatch(self, actions: list[Action]) -> None:
-        # journal first, then say it: a crash never loses what stdout showed
-        # the controller's finished record is written last, once `run` has made the fleet safe
-        for a in actions:
-            if isinstance(a, RunFinished) and self._final is None:
-                self._final = a
-        actions = [a for a in actions if not isinstance(a, RunFinished)]
-        records = [a for a in actions if isinstance(a, Record)]
-        for r in records:
-            self._journal_record(r)
-        if any(isinstance(r, SAVED_AFTER) for r in records):
-            self._save_state()
-        for r in records:
-            self.emit(r)
-        for a in actions:
-            if isinstance(a, Record):
-                continue
+    def dispatch(self, actions: Sequence[Action]) -> None:
+        # journal first, then say it (the recorder): a crash never loses what stdout showed
+        for a in self.recorder.take(actions):
             if isinstance(a, Finished):
                 if self.finished is not None and not self.finished.done():
                     self.finished.set_result(a.status)
             elif isinstance(a, RequestRepair):
-                if not self._stopping:
-                    self.tasks.append(asyncio.get_running_loop().create_task(self._repair(a)))
+                if not self.stopping:
+                    self.spawn(self.repair(a))
             else:
                 self.queues[a.vehicle].put_nowait(a)
 
-    def _record(self, r: Record) -> None:
-        self._journal_record(r)
-        self.emit(r)
+    def spawn(self, work: Coroutine[Any, Any, Any]) -> None:
+        """A task of the run's, cancelled when it stops."""
+        self.tasks.append(asyncio.get_running_loop().create_task(work))
 
-    def _journal_record(self, r: Record) -> None:
-        if self.journal is None or not self._journaling:
-            return
-        if isinstance(r, Fired):
-            self.journal.firing(r.version, r.transition, r.time)
-        elif isinstance(r, PlanRecord) and self.controller is not None:
-            self._journal_plan(self.controller, r.time, r.why)
-        self.journal.record(r)
+    async def drain(self) -> None:
+        """Until every vehicle's queue is carried out (the first uploads)."""
+        await asyncio.gather(*(q.join() for q in self.queues.values()))
 
-    def _journal_plan(self, ctrl: Controller, time_: float = 0.0, why: str = "initial plan") -> None:
-        if self.journal is None:
-            return
-        self.journal.plan(
-            ctrl.plan.version,
-            time_,
-            why,
-            ctrl.plan.fleet.schedule,
-            [{k: v for k, v in asdict(f).items() if v is not None} for f in ctrl.failures],
-            dict(ctrl.plan.digests),
-        )
-        self._save_state()
+    async def stop(self) -> None:
+        self.stopping = True
+        while self.tasks:
+            tasks, self.tasks = self.tasks, []
+            for t in tasks:
+                t.cancel()
+            for t in tasks:
+                with contextlib.suppress(asyncio.CancelledError, Exception):
+                    await t
 
-    def _save_state(self) -> None:
-        if self.journal is not None and self.controller is not None:
-            self.journal.save_state(resume.saved_state(self.controller))
 
-    async def _worker(self, v: str) -> None:
-        q = self.queues[v]
+class VehicleActions:
+    """The controller's vehicle actions carried out over the links, one vehicle's in order. It owns what is
+    known to be on board (`onboard`: vehicle -> digest of the plan items it holds, verified; the start gate)
+    and why an upload failed; its ports: the fleet's links, the recorder, the `controller`, `feed` an
+    observation back, `dispatch`, `leave` (make vehicles safe) and the clock."""
+
+    def __init__(
+        self,
+        fleet: FleetLinks,
+        recorder: Recorder,
+        *,
+        controller: Callable[[], Controller | None],
+        feed: Callable[[Observation], None],
+        dispatch: Callable[[Sequence[Action]], None],
+        leave: Callable[[str, list[str]], Awaitable[object]],
+        live: Callable[[], bool],
+        now: Callable[[], float],
+        verify: bool,
+        upload_progress: Callable[[str, int, int], None] | None,
+    ) -> None:
+        self.fleet, self.recorder, self.controller = fleet, recorder, controller
+        self.feed, self.dispatch, self.leave, self.live, self.now = feed, dispatch, leave, live, now
+        self.verify, self.upload_progress = verify, upload_progress
+        self.onboard: dict[str, str] = {}
+        self.upload_errors: dict[str, str] = {}  # vehicle -> why its last upload failed
+
+    async def worker(self, v: str, q: asyncio.Queue[Action]) -> None:
         while True:
             action = await q.get()
             try:
-                await self._execute(action)
+                await self.execute(action)
             except LinkError as e:
-                self._feed(ActionFailed(vehicle=v, action=type(action).__name__, error=f"{e.title}: {e}"))
-                if isinstance(action, Upload) and self.live:
-                    await self._upload_lost(v, action, e)
+                self.feed(ActionFailed(vehicle=v, action=type(action).__name__, error=f"{e.title}: {e}"))
+                if isinstance(action, Upload) and self.live():
+                    await self._upload_lost(v, q, action, e)
             finally:
                 q.task_done()
 
-    async def _upload_lost(self, v: str, a: Upload, e: LinkError) -> None:
+    async def _upload_lost(self, v: str, q: asyncio.Queue[Action], a: Upload, e: LinkError) -> None:
         """A mid-mission upload failed: what the vehicle holds is not the plan's, so the release and the AUTO
         queued after the upload must not go out; the vehicle leaves the plan (an event: the repair plans
         without it) and is made safe."""
-        q = self.queues[v]
         while not q.empty():
             q.get_nowait()
             q.task_done()
-        self._dispatch(self.controller.out_of_plan(v, f"version {a.version} not on board ({e.title}: {e})", self.now()))
-        await self._leave(f"{v}: its mission on board is not the plan's", [v])
+        ctrl = self.controller()
+        assert ctrl is not None
+        why = f"version {a.version} not on board ({e.title}: {e})"
+        self.dispatch(ctrl.operator.out_of_plan(v, why, self.now()))
+        await self.leave(f"{v}: its mission on board is not the plan's", [v])
 
-    async def _execute(self, a: Action) -> None:
+    async def execute(self, a: Action) -> None:
         v = a.vehicle
-        link = self.links[self.mission.vehicles[v].link]
-        sysid = self.sysid[v]
-        if v in self.controller.progress.lost and not isinstance(a, SetMode):
+        link = self.fleet.link(v)
+        sysid = self.fleet.sysid[v]
+        ctrl = self.controller()
+        assert ctrl is not None, "a vehicle action before the controller"
+        if v in ctrl.progress.lost and not isinstance(a, SetMode):
             return
         if isinstance(a, SetCurrent):
             await link.jump(sysid, a.seq)  # acknowledged (see Link.jump)
-            self._feed(CurrentSet(vehicle=v, seq=a.seq))
+            self.feed(CurrentSet(vehicle=v, seq=a.seq))
         elif isinstance(a, SetMode):
-            self._feed(ModeCommanded(vehicle=v, mode=a.mode))  # before: its heartbeat may beat set_mode's return
+            self.feed(ModeCommanded(vehicle=v, mode=a.mode))  # before: its heartbeat may beat set_mode's return
             await link.set_mode(sysid, a.mode)
         elif isinstance(a, PauseVehicle):
             await (link.resume(sysid) if a.resume else link.pause(sysid))
@@ -148,25 +151,23 @@ class Acting:
                 if a.partial and link.firmware(sysid).partial_writes:
                     await link.write_partial(sysid, a.items, progress=progress)
                 elif a.partial:  # PX4 takes no partial writes: the version's whole mission goes up
-                    await link.upload(sysid, self.controller.plan.items[v], progress=progress)
+                    await link.upload(sysid, ctrl.plan.items[v], progress=progress)
                 else:
                     await link.upload(sysid, a.items, progress=progress)
-                if self.config.verify:
-                    await link.verify(
-                        sysid, self.controller.plan.items[v] if a.version == self.controller.plan.version else a.items
-                    )
+                if self.verify:
+                    await link.verify(sysid, ctrl.plan.items[v] if a.version == ctrl.plan.version else a.items)
             except LinkError as e:
                 ok, error = False, f"{e.title}: {e}"
                 self.onboard.pop(v, None)  # what the vehicle holds now is not known to be any plan's
                 self.upload_errors[v] = f"upload failed: {error}"
                 raise
             else:
-                if a.version == self.controller.plan.version:
+                if a.version == ctrl.plan.version:
                     # verified when --no-verify is not given; else the vehicle's MISSION_ACK ACCEPTED
                     self.onboard[v] = a.digest
                     self.upload_errors.pop(v, None)
             finally:
-                self._record(
+                self.recorder.record(
                     Uploaded(
                         time=self.now(),
                         vehicle=v,
@@ -179,8 +180,8 @@ class Acting:
                         seconds=round(time.perf_counter() - started, 3),
                     )
                 )
-                if self.journal:
-                    self.journal.upload(
+                if self.recorder.journal:
+                    self.recorder.journal.upload(
                         time=self.now(),
                         version=a.version,
                         vehicle=v,

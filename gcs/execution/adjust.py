@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 from gcs.execution.active import ActivePlan, first_difference
 from gcs.execution.firing import EPS
@@ -17,10 +18,27 @@ from gcs.execution.records import PlanRecord
 from gcs.execution.signals import Action, SetCurrent, SetMode, Upload
 from missions.model import Mission
 from missions.net import ids
-from missions.repair import RepairResult
+from missions.repair import Failure, RepairResult
 from missions.schedule import Schedule
 
 DEFAULT_REACTION = {"copter": "BRAKE", "rover": "HOLD"}
+
+
+class Adopt(Protocol):
+    """The controller's port to switch plans (`Controller.adopt`), as its parts call it; `failure`: what the
+    new plan repairs, remembered with it (for the journal and a resume)."""
+
+    def __call__(
+        self,
+        schedule: Schedule,
+        mission: Mission,
+        declared: Sequence[str] | None,
+        now: float,
+        *,
+        why: str,
+        event: int | None,
+        failure: Failure | None = None,
+    ) -> list[Action]: ...
 
 
 @dataclass(frozen=True, kw_only=True)

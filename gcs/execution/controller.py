@@ -15,17 +15,17 @@ of the links; link time-outs are wall seconds, windows and latencies mission sec
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
-from gcs.execution.active import ActivePlan, activate
-from gcs.execution.adjust import plan_record, resume_point
+from gcs.execution.active import ActivePlan, activate, without_waypoints_of_the_moment
+from gcs.execution.adjust import adopt, plan_record, reaction, resume_point
 from gcs.execution.diagnosis import point_of
 from gcs.execution.firing import END, complete, fire_ready, running
-from gcs.execution.monitor import Detection, Monitor, MonitorConfig, Progress
+from gcs.execution.monitor import Monitor, MonitorConfig, Progress
 from gcs.execution.operator import OperatorCommands
-from gcs.execution.phase import Phase, Step, after
+from gcs.execution.phase import Course, Phase
 from gcs.execution.reacting import Reactions
-from gcs.execution.records import Notice, RunFinished, SendFailed, UploadSkipped
+from gcs.execution.records import AdoptedPlan, Notice, RunFinished, SendFailed, UploadSkipped, Warned
 from gcs.execution.repair_lifecycle import RepairLifecycle
 from gcs.execution.repairing import ExecutionState, Failure, Pending, RepairResult
 from gcs.execution.signals import (
@@ -41,11 +41,13 @@ from gcs.execution.signals import (
     Observation,
     Outcome,
     PositionFix,
+    RunStatus,
     SensorsHealth,
     SetCurrent,
     Upload,
 )
-from gcs.fleetplan import FleetPlan
+from gcs.execution.stops import Stops
+from gcs.fleetplan import FleetPlan, prepare
 from missions.model import Mission
 from missions.schedule import Schedule
 
@@ -56,11 +58,13 @@ class ControlConfig:
     approve: bool = False  # a repair waits for approve() instead of being adopted at once
 
 
-class Controller(Reactions, RepairLifecycle, OperatorCommands):
-    """The plan net as the controller's model, the monitor, diagnosis and the adjustment after a repair.
+class Controller:
+    """The plan net as the controller's model, the monitor, and the parts that act on them: `reactions` to
+    events, `repairs` (a repair back, approved, rejected, failed) and `operator` (pause, resume, hold, abort).
 
-    Over 25 methods by composition: events (reacting), repairs and adjustment (repair_lifecycle) and the
-    operator's commands (operator) are mixins in their own modules; this class holds the state and the net."""
+    It owns what the net executes from (progress, the stopped vehicles, each vehicle's items reached and
+    seq commanded); the phase, the plan version and the pending repair are its `course` (gcs.execution.phase),
+    which alone changes them."""
 
     def __init__(
         self,
@@ -73,33 +77,54 @@ class Controller(Reactions, RepairLifecycle, OperatorCommands):
         failures: Sequence[Failure] = (),
     ) -> None:
         self.config = config or ControlConfig()
-        self.plan: ActivePlan = activate(fleet, version)
+        self.course = Course(activate(fleet, version))
         self.progress = Progress()
         self.monitor = Monitor(self.config.monitor)
-        self.contingencies = dict(contingencies or {})
-        self.branches = dict(branches or {})
-        self.failures: list[Failure] = list(failures)
-        self._phase = Phase.EXECUTING
-        self.halted: set[str] = set()  # in their reaction mode, waiting for the repaired plan
-        self.paused: set[str] = set()
-        self.held: set[str] = set()  # paused by the operator's hold (a mode), resumed in AUTO (not DO_PAUSE_CONTINUE)
-        self.aborted: set[str] = set()
+        self.stops = Stops()
+        self.failures: list[Failure] = list(failures)  # what each plan version since the first repaired
         self.on_last: set[str] = set()  # vehicles that have reported their last item as current
         self.visited: dict[str, list[tuple[int, int]]] = {}  # wire x/y of the items each vehicle reached
-        self.events = 0
-        self.pending: Pending | None = None
-        self.queued: list[Detection] = []
         self.sensors: dict[str, bool] = {}
         self.commanded: dict[str, tuple[int, int]] = {}  # vehicle -> (seq made current, seq before), until seen
         self.wall: float | None = None  # the latest wall-clock time the controller was told of
+        self.reactions = Reactions(
+            self.course,
+            self.progress,
+            self.stops,
+            adopt=self.adopt,
+            state=self.execution_state,
+            contingencies=contingencies or {},
+            branches=branches or {},
+        )
+        self.operator = OperatorCommands(
+            self.course,
+            self.progress,
+            self.monitor,
+            self.stops,
+            react=self.reactions.detected,
+            fire_ready=self._fire_ready,
+            check_finished=self._check_finished,
+        )
+        self.repairs = RepairLifecycle(
+            self.course,
+            self.stops,
+            approve=self.config.approve,
+            adopt=self.adopt,
+            abort=self.operator.abort,
+            state=self.execution_state,
+        )
 
     @property
     def phase(self) -> Phase:
-        return self._phase
+        return self.course.phase
 
-    def move(self, step: Step) -> None:
-        """Take one step of the phase table (gcs.execution.phase); a step it does not allow is a bug."""
-        self._phase = after(self._phase, step)
+    @property
+    def plan(self) -> ActivePlan:
+        return self.course.plan
+
+    @property
+    def pending(self) -> Pending | None:
+        return self.course.pending
 
     # -- plan views ---------------------------------------------------------------------------
 
@@ -187,7 +212,7 @@ class Controller(Reactions, RepairLifecycle, OperatorCommands):
                     # ArduPilot Copter lands at its last item, disarms and rewinds its mission, with no
                     # MISSION_ITEM_REACHED for the landing: disarmed there, its mission is over
                     self._ended(v)
-                if mode == "AUTO" and v not in p.expected and v not in self.paused and self.phase != Phase.DONE:
+                if mode == "AUTO" and v not in p.expected and v not in self.stops.paused and self.phase != Phase.DONE:
                     p.expected[v] = "AUTO"  # flying its plan: from now on, leaving AUTO unasked is an event
             case ModeCommanded(vehicle=v, mode=mode):
                 p.expected[v] = mode  # what the vehicle's heartbeat should show from now on
@@ -223,11 +248,11 @@ class Controller(Reactions, RepairLifecycle, OperatorCommands):
                     )
                 self.sensors[v] = ok
             case Outcome(event=name):
-                return self._predicted(name, now)
+                return self.reactions.predicted(name, now)
             case ActionFailed(vehicle=v, action=a, error=err):
                 out.append(SendFailed(time=now, vehicle=v, action=a, error=err))
         for det in self.monitor.observe(obs, self.plan, p):
-            out += self._detected(det, now)
+            out += self.reactions.detected(det, now)
         out += self._fire_ready(now)
         out += self._check_finished(now)
         return out
@@ -236,10 +261,10 @@ class Controller(Reactions, RepairLifecycle, OperatorCommands):
         """Timeouts (wall seconds) and windows (mission seconds); fires what the time now allows."""
         self._clock(wall)
         out: list[Action] = []
-        if self.phase in (Phase.DONE, Phase.ABORTED):
+        if self.course.ended:
             return out
         for det in self.monitor.tick(now, wall, self.plan, self.progress):
-            out += self._detected(det, now)
+            out += self.reactions.detected(det, now)
         out += self._fire_ready(now)
         out += self._check_finished(now)
         return out
@@ -247,20 +272,14 @@ class Controller(Reactions, RepairLifecycle, OperatorCommands):
     # -- the plan net -------------------------------------------------------------------------
 
     def _fire_ready(self, now: float) -> list[Action]:
-        if self.phase in (Phase.DONE, Phase.ABORTED):
+        if self.course.ended:
             return []
         p = self.progress
 
         # a lost vehicle's place in the plan is the repair's to decide; a silent one (heartbeat older
         # than silent_after, maybe older than the time-out but not yet declared lost) may be gone
         def stopped(v: str) -> bool:
-            return (
-                v in p.lost
-                or self.monitor.silent(v, self.wall)
-                or v in self.halted
-                or v in self.paused
-                or v in self.aborted
-            )
+            return v in p.lost or self.monitor.silent(v, self.wall) or self.stops.stopped(v)
 
         return fire_ready(self.plan, p, self.mission, now, stopped=stopped, commanded=self.commanded)
 
@@ -278,10 +297,71 @@ class Controller(Reactions, RepairLifecycle, OperatorCommands):
         self.progress.running = running(self.plan, self.progress)
 
     def _check_finished(self, now: float) -> list[Action]:
-        if self.phase != Phase.EXECUTING or not complete(self.plan, self.progress, self.visited, self.aborted):
+        if self.phase != Phase.EXECUTING or not complete(self.plan, self.progress, self.visited, self.stops.aborted):
             return []
-        self.move(Step.COMPLETE)
+        self.course.complete()
+        done = sorted(self.progress.done)
         return [
-            RunFinished(time=now, status="complete", version=self.plan.version, done=sorted(self.progress.done)),
-            Finished(status="complete"),
+            RunFinished(time=now, status=RunStatus.COMPLETE, version=self.plan.version, done=done),
+            Finished(status=RunStatus.COMPLETE),
         ]
+
+    # -- the adjustment ---------------------------------------------------------------------------
+
+    def adopt(
+        self,
+        schedule: Schedule,
+        mission: Mission,
+        declared: Sequence[str] | None,
+        now: float,
+        *,
+        why: str,
+        event: int | None,
+        failure: Failure | None = None,
+    ) -> list[Action]:
+        """Switch to a new plan (a repair of `failure`, a contingency, a branch or the operator's replan):
+        dispatch and upload only the vehicles whose items changed (gcs.execution.adjust)."""
+        if failure is not None:
+            self.failures.append(failure)
+        old = self.plan
+        new = activate(prepare(mission, without_waypoints_of_the_moment(schedule)), old.version + 1)
+        adj = adopt(
+            old,
+            new,
+            self.progress,
+            visited=self.visited,
+            halted=self.stops.halted,
+            paused=self.stops.paused,
+            aborted=self.stops.aborted,
+            declared=declared,
+            reaction=lambda v: reaction(old.fleet.mission, v),
+            now=now,
+        )
+        p = self.progress
+        self.course.adopted(adj.plan)
+        self.commanded.update(adj.commanded)
+        p.current.update(adj.current)
+        self.on_last -= set(adj.uploaded)
+        p.fired = dict(adj.fired)
+        self.recompute_running()
+        self.stops.halted.clear()
+        self.monitor.forget("window")
+        base = plan_record(self.plan, now, why)
+        rec = AdoptedPlan(
+            **{f.name: getattr(base, f.name) for f in fields(base)},
+            event=event,
+            uploaded=list(adj.uploaded),
+            resumed=list(adj.resumed),
+            untouched=sorted(v for v in adj.plan.net.colours if v not in adj.uploaded),
+        )
+        out: list[Action] = [rec]
+        if adj.outside:
+            out.append(
+                Warned(
+                    time=now,
+                    detail="items changed for vehicles outside the repair's changed_vehicles; uploaded to stay "
+                    "consistent",
+                    vehicles=list(adj.outside),
+                )
+            )
+        return [*out, *adj.actions, *self.reactions.replay_queued(now)]

@@ -6,12 +6,14 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import networkx as nx
 
 from gcs.execution.active import ActivePlan
-from gcs.execution.monitor import Detection, Progress
+from gcs.execution.monitor import Detection, DetectionKind, Progress
 from gcs.execution.repairing import Failure
+from missions.repair import FailureKind
 
 AT_POINT_M = 8.0  # a vehicle this close to a map point is "at" it
 
@@ -60,13 +62,13 @@ def classify(plan: ActivePlan, det: Detection) -> tuple[str, str | None]:
         if ev.kind != "identified":
             continue
         if (
-            det.kind == "service_lost"
+            det.kind == DetectionKind.SERVICE_LOST
             and ev.affects_service
             and ev.affects_service == det.service
             and (ev.affects_vehicle is None or ev.affects_vehicle == det.vehicle)
         ):
             return "identified", ev.name
-        if det.kind == "vehicle_lost" and ev.affects_vehicle == det.vehicle and ev.affects_service is None:
+        if det.kind == DetectionKind.VEHICLE_LOST and ev.affects_vehicle == det.vehicle and ev.affects_service is None:
             return "identified", ev.name
     return "unidentified", None
 
@@ -94,13 +96,13 @@ def diagnose(plan: ActivePlan, progress: Progress, det: Detection) -> Diagnosis:
     here = plan.tasks_in(places.get(v, ())) if v else frozenset()
     here |= {t for t in progress.running if v and v in schedule.task(t).agents} if v else set()
     mine = [st for st in unfinished if v and v in st.agents]
-    if det.kind == "vehicle_lost":
+    if det.kind == DetectionKind.VEHICLE_LOST:
         direct = [st.task for st in mine]
-    elif det.kind == "service_lost":
+    elif det.kind == DetectionKind.SERVICE_LOST:
         direct = [st.task for st in mine if det.service in st.agents[v]]
-    elif det.kind == "late" and det.task:
+    elif det.kind == DetectionKind.LATE and det.task:
         direct = [det.task]
-    elif det.kind in ("road_blocked", "battery_low"):
+    elif det.kind in (DetectionKind.ROAD_BLOCKED, DetectionKind.BATTERY_LOW):
         running = [t for t in here if t not in progress.done]
         nxt = sorted(mine, key=lambda st: st.start)[:1]
         direct = running or [st.task for st in nxt]
@@ -117,15 +119,18 @@ def diagnose(plan: ActivePlan, progress: Progress, det: Detection) -> Diagnosis:
     downstream = sorted((down - set(direct)) & {st.task for st in unfinished}, key=lambda t: schedule.task(t).start)
     cls, name = classify(plan, det)
     failure = Failure(
-        kind=det.kind,
+        kind=cast("FailureKind", det.kind.value),  # the same word: a Failure is missions', of plain strings
         vehicle=v,
         service=det.service,
-        task=det.task or (direct[0] if det.kind in ("service_lost", "late") and direct else None),
+        task=det.task
+        or (direct[0] if det.kind in (DetectionKind.SERVICE_LOST, DetectionKind.LATE) and direct else None),
         road=det.road,
     )
     trouble = [v] if v else []
     partners = {a for t in direct for a in schedule.task(t).agents if t in progress.running or t in here}
-    halted = sorted((set(trouble) | partners) - progress.lost - ({v} if det.kind == "vehicle_lost" else set()))
+    halted = sorted(
+        (set(trouble) | partners) - progress.lost - ({v} if det.kind == DetectionKind.VEHICLE_LOST else set())
+    )
     where = {}
     for u in net.colours:
         e, n = progress.positions.get(u, (None, None))

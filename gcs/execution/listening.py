@@ -1,22 +1,20 @@
-"""Observations in: the link's frames as the controller's observations, and the ticker."""
+"""Observations in: the link's frames as the controller's observations."""
 
 from __future__ import annotations
 
-import asyncio
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from gcs.execution.phase import Phase
-from gcs.execution.records import TimeLimit
+from gcs.execution.fleetlinks import FleetLinks
 from gcs.execution.signals import (
-    ActionFailed,
     BatteryLevel,
     ComponentStatus,
     Heartbeat,
     ItemReached,
     MissionCurrent,
+    Observation,
     Outcome,
     PositionFix,
     SensorsHealth,
@@ -25,7 +23,6 @@ from gcs.execution.signals import (
 from vehicles.geo import to_local
 from vehicles.link import Link, Received
 
-TICK_S = 0.05  # wall seconds between controller ticks
 NON_PAYLOAD = frozenset({"fly", "drive", "radio", "nav", "move"})
 OUTCOME = re.compile(r"\s*outcome:\s*(\S+)", re.IGNORECASE)
 BAD_STATES = frozenset({mavlink.MAV_STATE_CRITICAL, mavlink.MAV_STATE_EMERGENCY})
@@ -49,20 +46,27 @@ def component_services(services: Mapping[str, int]) -> dict[int, str]:
     return out
 
 
-class Listening:
-    """Mixed into Runner: frames in, observations to the controller."""
+class Listener:
+    """Each open link's frames as the controller's observations, for the mission's vehicles only. It owns
+    the payload components' names; its ports: the fleet's links and `feed`."""
 
-    async def _listen(self, url: str, link: Link) -> None:
+    def __init__(self, fleet: FleetLinks, feed: Callable[[Observation], None]) -> None:
+        self.fleet, self.feed = fleet, feed
+        mission = fleet.mission
+        self.origin = mission.origin
+        self.payloads = {n: component_services(v.services) for n, v in mission.vehicles.items()}
+
+    async def listen(self, url: str, link: Link) -> None:
         async for item in link.events():
             if not isinstance(item, Received):
                 continue
-            name = self.name_of.get((url, item.sysid))
+            name = self.fleet.name_of.get((url, item.sysid))
             if name is None:
                 continue
-            for obs in self._observations(name, link, item):
-                self._feed(obs)
+            for obs in self.observations(name, link, item):
+                self.feed(obs)
 
-    def _observations(self, v: str, link: Link, r: Received) -> list:
+    def observations(self, v: str, link: Link, r: Received) -> list[Observation]:
         msg, kind = r.msg, r.msg.get_type()
         state = link.registry.get(r.sysid)
         if state is None:
@@ -91,30 +95,11 @@ class Listening:
                 return [StatusText(vehicle=v, text=text), Outcome(event=m.group(1))]
             return [StatusText(vehicle=v, text=text)]
         if kind == "SYS_STATUS":
-            out: list = [SensorsHealth(vehicle=v, healthy=bool(state.sensors_healthy))]
+            out: list[Observation] = [SensorsHealth(vehicle=v, healthy=bool(state.sensors_healthy))]
             if msg.battery_remaining >= 0:
                 out.append(BatteryLevel(vehicle=v, remaining=float(msg.battery_remaining)))
             return out
         if kind == "GLOBAL_POSITION_INT":
-            e, n = to_local(self.mission.origin.lat, self.mission.origin.lon, msg.lat / 1e7, msg.lon / 1e7)
+            e, n = to_local(self.origin.lat, self.origin.lon, msg.lat / 1e7, msg.lon / 1e7)
             return [PositionFix(vehicle=v, east=e, north=n)]
         return []
-
-    def _feed(self, obs) -> None:
-        if self.controller is None or not (self.live or isinstance(obs, ActionFailed)):
-            return
-        self._dispatch(self.controller.observe(obs, self.now(), wall=self.wall()))
-
-    async def _ticker(self) -> None:
-        while True:
-            await asyncio.sleep(TICK_S)
-            ctrl = self.controller
-            self._dispatch(ctrl.tick(self.now(), self.wall()))
-            limit = self.config.max_seconds
-            if (
-                limit is not None
-                and self.wall() - self.started_wall > limit
-                and ctrl.phase not in (Phase.DONE, Phase.ABORTED)
-            ):
-                self._dispatch([TimeLimit(time=self.now(), seconds=limit)])
-                self._dispatch(ctrl.abort(None, self.now()))

@@ -18,6 +18,7 @@ from __future__ import annotations
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 from gcs.execution.active import ActivePlan
 from gcs.execution.signals import BatteryLevel, ComponentStatus, Heartbeat, StatusText
@@ -37,16 +38,32 @@ class MonitorConfig:
     # (on the initial plan only; after a repair, windows and latencies)
 
 
+class DetectionKind(StrEnum):
+    """What the monitor detects: each but VEHICLE_BACK is also a missions.repair FailureKind (a `str`, so the
+    records and a Failure carry it as the plain string)."""
+
+    VEHICLE_LOST = "vehicle_lost"
+    SERVICE_LOST = "service_lost"
+    LATE = "late"
+    ROAD_BLOCKED = "road_blocked"
+    BATTERY_LOW = "battery_low"
+    VEHICLE_BACK = "vehicle_back"  # a lost vehicle heard again: said, not diagnosed
+
+
 @dataclass(frozen=True, kw_only=True)
 class Detection:
-    """Something the plan did not expect: `kind` is a missions.repair FailureKind or `vehicle_back`."""
+    """Something the plan did not expect."""
 
-    kind: str
+    kind: DetectionKind
     vehicle: str | None = None
     service: str | None = None
     task: str | None = None
     road: tuple[str, str] | None = None
     detail: str = ""
+
+    def __post_init__(self) -> None:
+        # a plain word is taken (a journal's, a test's) and a word outside the vocabulary refused here
+        object.__setattr__(self, "kind", DetectionKind(self.kind))
 
 
 @dataclass
@@ -99,7 +116,7 @@ class Monitor:
                 self.heard[v] = w
                 if back:
                     self.reported.discard(("lost", v))
-                    return [Detection(kind="vehicle_back", vehicle=v, detail="heartbeat again")]
+                    return [Detection(kind=DetectionKind.VEHICLE_BACK, vehicle=v, detail="heartbeat again")]
                 before, self.modes[v] = self.modes.get(v), mode
                 if mode and before == "AUTO" and mode != "AUTO" and progress.expected.get(v) == "AUTO":
                     return self._left_auto(v, mode, plan, progress)
@@ -108,7 +125,12 @@ class Monitor:
                 if not ok:
                     return self._once(
                         ("service", v, s),
-                        Detection(kind="service_lost", vehicle=v, service=s, detail=f"{s} component reports critical"),
+                        Detection(
+                            kind=DetectionKind.SERVICE_LOST,
+                            vehicle=v,
+                            service=s,
+                            detail=f"{s} component reports critical",
+                        ),
                     )
             case StatusText(vehicle=v, text=text):
                 self.said[v] = text.strip()
@@ -117,7 +139,8 @@ class Monitor:
                     seq = int(m.group(1))
                     road = road_of(plan, v, seq)
                     return self._once(
-                        ("blocked", v, seq), Detection(kind="road_blocked", vehicle=v, road=road, detail=text.strip())
+                        ("blocked", v, seq),
+                        Detection(kind=DetectionKind.ROAD_BLOCKED, vehicle=v, road=road, detail=text.strip()),
                     )
             case BatteryLevel(vehicle=v, remaining=pct):
                 need = remaining_consumption(plan, progress, v).get("battery")
@@ -130,7 +153,7 @@ class Monitor:
                     return self._once(
                         ("battery", v),
                         Detection(
-                            kind="battery_low",
+                            kind=DetectionKind.BATTERY_LOW,
                             vehicle=v,
                             detail=f"{pct:.0f}% left ({pct / 100 * cap:.0f}), the plan needs {need:.0f}",
                         ),
@@ -147,8 +170,10 @@ class Monitor:
         kind = plan.fleet.mission.vehicles[v].kind if v in plan.fleet.mission.vehicles else ""
         road = road_of(plan, v, progress.current.get(v, -1)) if kind == "rover" else None
         if road is not None:
-            return self._once(("left_auto", v, n), Detection(kind="road_blocked", vehicle=v, road=road, detail=detail))
-        return self._once(("left_auto", v, n), Detection(kind="vehicle_lost", vehicle=v, detail=detail))
+            return self._once(
+                ("left_auto", v, n), Detection(kind=DetectionKind.ROAD_BLOCKED, vehicle=v, road=road, detail=detail)
+            )
+        return self._once(("left_auto", v, n), Detection(kind=DetectionKind.VEHICLE_LOST, vehicle=v, detail=detail))
 
     def tick(self, now: float, wall: float, plan: ActivePlan, progress: Progress) -> list[Detection]:
         out: list[Detection] = []
@@ -158,7 +183,7 @@ class Monitor:
                 out += self._once(
                     ("lost", v),
                     Detection(
-                        kind="vehicle_lost",
+                        kind=DetectionKind.VEHICLE_LOST,
                         vehicle=v,
                         detail=f"no heartbeat for {wall - last:.1f} s (wall clock; time-out {timeout:g} s)",
                     ),
@@ -168,7 +193,7 @@ class Monitor:
                 out += self._once(
                     ("service", v, s),
                     Detection(
-                        kind="service_lost",
+                        kind=DetectionKind.SERVICE_LOST,
                         vehicle=v,
                         service=s,
                         detail=f"{s} component silent {wall - last:.1f} s (wall clock)",
@@ -204,7 +229,7 @@ class Monitor:
                     out += self._once(
                         ("window", task, "start"),
                         Detection(
-                            kind="late",
+                            kind=DetectionKind.LATE,
                             vehicle=missing[0],
                             task=task,
                             detail=f"{', '.join(missing)} not at the start of {task} by {latest:g} s (now {now:.0f} s)",
@@ -216,7 +241,7 @@ class Monitor:
                     out += self._once(
                         ("window", task, "end"),
                         Detection(
-                            kind="late",
+                            kind=DetectionKind.LATE,
                             vehicle=missing[0],
                             task=task,
                             detail=f"{task} not finished by {w[1]:g} s (now {now:.0f} s): {', '.join(missing)} not done",

@@ -1,11 +1,18 @@
-"""The controller's phase and every move between phases, in one table (as h11 keeps its states).
+"""The controller's phase and every move between phases, in one table (as h11 keeps its states), and the
+`Course` that holds the phase with the plan version and the pending repair: every write of the three is here.
 
 A `Phase` is a `str`, so records and tests compare it with plain strings ("done", "repairing").
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from enum import StrEnum
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from gcs.execution.active import ActivePlan
+    from gcs.execution.repairing import Pending, RepairResult
 
 
 class Phase(StrEnum):
@@ -56,3 +63,72 @@ def after(phase: Phase, step: Step) -> Phase:
         return TRANSITIONS[phase, step]
     except KeyError:
         raise PhaseError(f"no move {step.value!r} from phase {phase.value!r}") from None
+
+
+class Course:
+    """The controller's phase, the plan version it executes and the repair it waits for (as h11's
+    ConnectionState holds a connection's states): the parts of the controller read them and ask for
+    changes by name; each change takes one step of the table."""
+
+    def __init__(self, plan: ActivePlan) -> None:
+        self._phase = Phase.EXECUTING
+        self._plan = plan
+        self._pending: Pending | None = None
+
+    @property
+    def phase(self) -> Phase:
+        return self._phase
+
+    @property
+    def plan(self) -> ActivePlan:
+        return self._plan
+
+    @property
+    def pending(self) -> Pending | None:
+        return self._pending
+
+    @property
+    def ended(self) -> bool:
+        return self._phase in (Phase.DONE, Phase.ABORTED)
+
+    def _move(self, step: Step) -> None:
+        self._phase = after(self._phase, step)
+
+    def repair_requested(self, pending: Pending) -> None:
+        """An event needs a repair: `pending` until it comes back."""
+        self._move(Step.EVENT)
+        self._pending = pending
+
+    def repair_back(self, result: RepairResult, *, approve: bool) -> None:
+        """The pending repair came back; with `approve` it waits for the operator."""
+        assert self._pending is not None, "a repair came back that nobody waits for"
+        self._pending = replace(self._pending, result=result)
+        if approve:
+            self._move(Step.REPAIRED)
+
+    def from_scratch(self) -> None:
+        """The local repair failed: the pending one is solved again from scratch."""
+        assert self._pending is not None, "no repair to solve again"
+        self._pending = replace(self._pending, scratch=True)
+
+    def adopted(self, plan: ActivePlan) -> None:
+        """A new plan version is executed (a repair, a contingency, a branch, the operator's replan)."""
+        self._plan = plan
+        self._pending = None
+        self._move(Step.ADOPTED)
+
+    def rejected(self) -> None:
+        self._pending = None
+        self._move(Step.REJECTED)
+
+    def gave_up(self) -> None:
+        """The repair failed from scratch too (before the abort, which then does not end the mission as
+        "aborted")."""
+        self._pending = None
+        self._move(Step.GIVE_UP)
+
+    def complete(self) -> None:
+        self._move(Step.COMPLETE)
+
+    def abort(self) -> None:
+        self._move(Step.ABORT)

@@ -1,16 +1,13 @@
-"""The controller's repair lifecycle and adjustment: a repair back, approved or rejected, failed (once more
-from scratch, then everyone held), and the switch to a new plan that uploads only what changed."""
+"""The controller's repair lifecycle: a repair back, approved or rejected, failed (once more from scratch,
+then everyone held)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import fields
+from collections.abc import Callable, Iterable
 
-from gcs.execution.active import activate, without_waypoints_of_the_moment
-from gcs.execution.adjust import Adjustment, adopt, plan_record, reaction
-from gcs.execution.phase import Phase, Step
+from gcs.execution.adjust import Adopt, reaction
+from gcs.execution.phase import Course, Phase
 from gcs.execution.records import (
-    AdoptedPlan,
     ApprovalNeeded,
     Approved,
     Rejected,
@@ -18,28 +15,42 @@ from gcs.execution.records import (
     RepairFailed,
     RepairIgnored,
     RunFinished,
-    Warned,
 )
-from gcs.execution.repairing import RepairResult
-from gcs.execution.signals import Action, Finished, RequestRepair
-from gcs.fleetplan import prepare
-from missions.model import Mission
-from missions.schedule import Schedule
+from gcs.execution.repairing import ExecutionState, RepairResult
+from gcs.execution.signals import Action, Finished, RequestRepair, RunStatus
+from gcs.execution.stops import Stops
 
 
 class RepairLifecycle:
-    """Mixed into Controller: repair results in, the adjustment out."""
+    """The controller's part that takes repair results in and gives the adjustment out. It owns nothing but
+    its rule (`approve`: the operator approves every repair); its ports: the course (phase, pending repair),
+    the halted vehicles, `adopt` a plan, `abort` vehicles and the execution `state` a repair starts from."""
+
+    def __init__(
+        self,
+        course: Course,
+        stops: Stops,
+        *,
+        approve: bool,
+        adopt: Adopt,
+        abort: Callable[[Iterable[str] | None, float], list[Action]],
+        state: Callable[[float], ExecutionState],
+    ) -> None:
+        self.course, self.stops = course, stops
+        self.approve_each = approve
+        self.adopt, self.abort, self.state = adopt, abort, state
 
     def repaired(self, event: int, result: RepairResult, now: float) -> list[Action]:
         """The repair for `event` came back: adopt it (or wait for approval). Ignored once the mission has
         ended meanwhile (the operator took every vehicle out of it)."""
-        if self.pending is None or self.pending.event != event or self.phase not in (Phase.REPAIRING, Phase.APPROVAL):
+        pend = self.course.pending
+        if pend is None or pend.event != event or self.course.phase not in (Phase.REPAIRING, Phase.APPROVAL):
             return [RepairIgnored(time=now, id=event)]
         out: list[Action] = [
             Repaired(
                 time=now,
                 id=event,
-                scratch=self.pending.scratch,
+                scratch=pend.scratch,
                 level=result.level,
                 node=result.node,
                 scope_tasks=list(result.scope_tasks),
@@ -52,41 +63,41 @@ class RepairLifecycle:
                 widened=[list(w) for w in result.widened],
             )
         ]
-        self.pending.result = result
-        if self.config.approve:
-            self.move(Step.REPAIRED)
+        self.course.repair_back(result, approve=self.approve_each)
+        if self.approve_each:
             return [*out, ApprovalNeeded(time=now, id=event)]
         return out + self._accept(now)
 
     def approve(self, now: float) -> list[Action]:
-        if self.phase != Phase.APPROVAL or self.pending is None:
+        pend = self.course.pending
+        if self.course.phase != Phase.APPROVAL or pend is None:
             return []
-        return [Approved(time=now, id=self.pending.event), *self._accept(now)]
+        return [Approved(time=now, id=pend.event), *self._accept(now)]
 
     def reject(self, now: float, *, abort: bool = False) -> list[Action]:
         """The operator refuses the repair: the halted vehicles keep holding in their reaction, out of the
         plan until the operator decides (hold, RTL, land, disarm, or a replan, which resumes them); with
         `abort` (nobody left to ask) they are aborted as before."""
-        if self.phase != Phase.APPROVAL or self.pending is None:
+        pend = self.course.pending
+        if self.course.phase != Phase.APPROVAL or pend is None:
             return []
-        event, halted = self.pending.event, sorted(self.halted)
-        self.pending = None
-        self.move(Step.REJECTED)
+        event, halted = pend.event, sorted(self.stops.halted)
+        self.course.rejected()
+        mission = self.course.plan.fleet.mission
         out: list[Action] = [
             Rejected(
                 time=now,
                 id=event,
                 holding=[] if abort else halted,
-                modes={} if abort else {v: reaction(self.mission, v) for v in halted},
+                modes={} if abort else {v: reaction(mission, v) for v in halted},
             )
         ]
         return [*out, *self.abort(halted, now)] if abort else out
 
     def _accept(self, now: float) -> list[Action]:
-        pend = self.pending
+        pend = self.course.pending
+        assert pend is not None and pend.result is not None, "accepting a repair that has not come back"
         result = pend.result
-        assert result is not None, "accepting a repair that has not come back"
-        self.failures.append(pend.diagnosis.failure)
         return self.adopt(
             result.schedule,
             result.mission,
@@ -94,91 +105,23 @@ class RepairLifecycle:
             now,
             why=f"repair of event {pend.event}",
             event=pend.event,
+            failure=pend.diagnosis.failure,
         )
 
     def repair_failed(self, event: int, error: str, now: float) -> list[Action]:
         """Local repair failed: ask for a from-scratch replan once; then give up and hold everyone."""
-        if self.pending is None or self.pending.event != event or self.phase != Phase.REPAIRING:
+        pend = self.course.pending
+        if pend is None or pend.event != event or self.course.phase != Phase.REPAIRING:
             return []
-        out: list[Action] = [RepairFailed(time=now, id=event, scratch=self.pending.scratch, error=error)]
-        if not self.pending.scratch:
-            self.pending.scratch = True
-            return [
-                *out,
-                RequestRepair(event=event, failure=self.pending.diagnosis.failure, state=self.execution_state(now)),
-            ]
-        self.pending = None
-        self.move(Step.GIVE_UP)  # before the abort, so that it does not end the mission as "aborted"
+        out: list[Action] = [RepairFailed(time=now, id=event, scratch=pend.scratch, error=error)]
+        if not pend.scratch:
+            self.course.from_scratch()
+            return [*out, RequestRepair(event=event, failure=pend.diagnosis.failure, state=self.state(now))]
+        self.course.gave_up()  # before the abort, so that it does not end the mission as "aborted"
         stop = self.abort(None, now)
         return [
             *out,
             *stop,
-            RunFinished(time=now, status="failed", why=error),
-            Finished(status="failed", why=error),
+            RunFinished(time=now, status=RunStatus.FAILED, why=error),
+            Finished(status=RunStatus.FAILED, why=error),
         ]
-
-    def adopt(
-        self,
-        schedule: Schedule,
-        mission: Mission,
-        declared: Sequence[str] | None,
-        now: float,
-        *,
-        why: str,
-        event: int | None,
-    ) -> list[Action]:
-        """Switch to a new plan (a repair, a contingency, a branch or the operator's replan): dispatch and
-        upload only the vehicles whose items changed (gcs.execution.adjust)."""
-        new = activate(prepare(mission, without_waypoints_of_the_moment(schedule)), self.plan.version + 1)
-        adj = adopt(
-            self.plan,
-            new,
-            self.progress,
-            visited=self.visited,
-            halted=self.halted,
-            paused=self.paused,
-            aborted=self.aborted,
-            declared=declared,
-            reaction=lambda v: reaction(self.mission, v),
-            now=now,
-        )
-        return self._apply(adj, now, why=why, event=event)
-
-    def _apply(self, adj: Adjustment, now: float, *, why: str, event: int | None) -> list[Action]:
-        p = self.progress
-        self.plan = adj.plan
-        self.commanded.update(adj.commanded)
-        p.current.update(adj.current)
-        self.on_last -= set(adj.uploaded)
-        p.fired = dict(adj.fired)
-        self.recompute_running()
-        self.halted.clear()
-        self.monitor.forget("window")
-        self.pending = None
-        self.move(Step.ADOPTED)
-        base = plan_record(self.plan, now, why)
-        rec = AdoptedPlan(
-            **{f.name: getattr(base, f.name) for f in fields(base)},
-            event=event,
-            uploaded=list(adj.uploaded),
-            resumed=list(adj.resumed),
-            untouched=sorted(v for v in adj.plan.net.colours if v not in adj.uploaded),
-        )
-        out: list[Action] = [rec]
-        if adj.outside:
-            out.append(
-                Warned(
-                    time=now,
-                    detail="items changed for vehicles outside the repair's changed_vehicles; uploaded to stay "
-                    "consistent",
-                    vehicles=list(adj.outside),
-                )
-            )
-        out += adj.actions
-        queued, self.queued = self.queued, []
-        # a lateness was measured against the old plan's times: the monitor checks the new plan's windows
-        # afresh (forget above), so only what still holds comes back
-        for det in queued:
-            if det.kind != "late":
-                out += self._detected(det, now)
-        return out

@@ -5,20 +5,46 @@ from __future__ import annotations
 
 import asyncio
 import inspect
+from collections.abc import Callable, Sequence
 
 from gcs.execution import repairing
 from gcs.execution.controller import Controller
 from gcs.execution.diagnosis import operator_failure
 from gcs.execution.phase import Phase
 from gcs.execution.records import RepairResolved, ReplanFailed, ReplanRequested, Warned
-from gcs.execution.signals import RequestRepair
+from gcs.execution.runconfig import Approver
+from gcs.execution.signals import Action, Record, RequestRepair
 from missions.errors import ElaiaError
+from missions.planner import PlannerConfig
+from missions.repair import RepairPolicy
 
 STALE_APPROVAL_S = 1.0  # mission seconds an approval may take before the approved repair is solved again
 
 
 class RepairLoop:
-    """Mixed into Runner: repairs solved in a thread, approvals, the operator's replan."""
+    """Repairs solved in a thread (CP-SAT releases the GIL: the run's loop goes on), approvals, the
+    operator's replan. It owns the solver's settings; its ports: the `controller`, `dispatch` its actions,
+    `record`, the clock and `approve` (None: nobody to ask)."""
+
+    def __init__(
+        self,
+        planner: PlannerConfig,
+        policy: RepairPolicy,
+        *,
+        controller: Callable[[], Controller | None],
+        dispatch: Callable[[Sequence[Action]], None],
+        record: Callable[[Record], None],
+        now: Callable[[], float],
+        approve: Approver | None,
+    ) -> None:
+        self.planner, self.policy = planner, policy
+        self.controller, self.dispatch, self.record, self.now = controller, dispatch, record, now
+        self.approve_fn = approve
+
+    def _ctrl(self) -> Controller:
+        ctrl = self.controller()
+        assert ctrl is not None, "a repair before the controller"
+        return ctrl
 
     async def _solve_repair(
         self, ctrl: Controller, failure, state, *, scratch: bool | None = None
@@ -30,7 +56,7 @@ class RepairLoop:
         mission, schedule = ctrl.mission, ctrl.plan.fleet.schedule
         if scratch:
             return await asyncio.to_thread(
-                repairing.replan_from_scratch, mission, schedule, failure, state, self.config.planner
+                repairing.replan_from_scratch, mission, schedule, failure, state, self.planner
             )
         return await asyncio.to_thread(
             repairing.repair,
@@ -39,18 +65,18 @@ class RepairLoop:
             ctrl.plan.team,
             failure,
             state,
-            self.config.planner,
-            policy=self.config.repair_policy,
+            self.planner,
+            policy=self.policy,
         )
 
-    async def _repair(self, req: RequestRepair) -> None:
-        ctrl = self.controller
+    async def repair(self, req: RequestRepair) -> None:
+        ctrl = self._ctrl()
         try:
             result = await self._solve_repair(ctrl, req.failure, req.state)
         except ElaiaError as e:
-            self._dispatch(ctrl.repair_failed(req.event, f"{e.title}: {e}", self.now()))
+            self.dispatch(ctrl.repairs.repair_failed(req.event, f"{e.title}: {e}", self.now()))
             return
-        self._dispatch(ctrl.repaired(req.event, result, self.now()))
+        self.dispatch(ctrl.repairs.repaired(req.event, result, self.now()))
         if ctrl.phase == Phase.APPROVAL:
             proposed = self.now()
             answer = await self._ask_approval(req.event)
@@ -59,7 +85,9 @@ class RepairLoop:
                 await self._resolve_approved(ctrl, req, proposed)
             # a rejection keeps the halted vehicles holding for the operator to decide; "abort" (nobody is
             # left to ask) aborts them
-            self._dispatch(ctrl.approve(self.now()) if ok else ctrl.reject(self.now(), abort=answer == "abort"))
+            self.dispatch(
+                ctrl.repairs.approve(self.now()) if ok else ctrl.repairs.reject(self.now(), abort=answer == "abort")
+            )
 
     async def _resolve_approved(self, ctrl: Controller, req: RequestRepair, proposed: float) -> None:
         """The operator took a while: the vehicles that were not halted have moved on, so solve the approved
@@ -69,7 +97,7 @@ class RepairLoop:
         try:
             result = await self._solve_repair(ctrl, req.failure, state)
         except ElaiaError as e:
-            self._record(
+            self.record(
                 Warned(
                     time=self.now(),
                     detail=f"repair {req.event} not re-solved after the approval ({e.title}: {e}); adopting it as proposed",
@@ -78,8 +106,8 @@ class RepairLoop:
             return
         if ctrl.phase != Phase.APPROVAL or ctrl.pending is None or ctrl.pending.event != req.event:
             return
-        self._record(RepairResolved(time=self.now(), id=req.event, waited=round(waited, 1)))
-        self._dispatch(ctrl.repaired(req.event, result, self.now()))
+        self.record(RepairResolved(time=self.now(), id=req.event, waited=round(waited, 1)))
+        self.dispatch(ctrl.repairs.repaired(req.event, result, self.now()))
 
     async def _ask_approval(self, event: int) -> bool | str:
         """True to adopt the repair, False to reject it (the halted vehicles keep holding), "abort" to reject
@@ -96,28 +124,28 @@ class RepairLoop:
         repair from the lowest team-plan node holding them) or (None) every unfinished task with every vehicle,
         and adopt it (uploading to the vehicles whose items change). False when a repair is under way instead
         or nothing named is left to do; KeyError for an unknown name."""
-        ctrl = self.controller
+        ctrl = self.controller()
         if ctrl is None or ctrl.phase != Phase.EXECUTING:
             return False
         state = ctrl.execution_state(self.now())
         failure = operator_failure(ctrl.plan, ctrl.progress, who)  # nothing failed: the operator asks
         if set(ctrl.mission.tasks) <= state.done or (who is not None and not failure.scope):
             return False
-        self._record(ReplanRequested(time=self.now(), why=why, scope=list(failure.scope) if who is not None else None))
+        self.record(ReplanRequested(time=self.now(), why=why, scope=list(failure.scope) if who is not None else None))
         try:
             result = await self._solve_repair(ctrl, failure, state, scratch=who is None)
         except ElaiaError as e:
-            self._record(ReplanFailed(time=self.now(), why=why, error=f"{e.title}: {e}"))
+            self.record(ReplanFailed(time=self.now(), why=why, error=f"{e.title}: {e}"))
             return True
         if ctrl.phase != Phase.EXECUTING:  # an event arrived while solving: its repair wins
-            self._record(
+            self.record(
                 ReplanFailed(
                     time=self.now(), why=why, error="an event arrived while re-planning; its repair goes first"
                 )
             )
             return True
         # the controller's adjustment step (dispatch, upload only what changed), as after a repair
-        self._dispatch(
+        self.dispatch(
             ctrl.adopt(result.schedule, result.mission, result.changed_vehicles, self.now(), why=why, event=None)
         )
         return True

@@ -31,10 +31,10 @@ __all__ = [
 ]
 
 
-@dataclass
+@dataclass(frozen=True, kw_only=True)
 class Pending:
     """The event being repaired: its diagnosis, whether the repair is from scratch, and its result once
-    it came back (while it waits for the operator's approval)."""
+    it came back (while it waits for the operator's approval); changed by `phase.Course` alone."""
 
     event: int
     diagnosis: Diagnosis

@@ -11,8 +11,8 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 from gcs.execution.diagnosis import diagnose
-from gcs.execution.monitor import Detection
-from gcs.execution.phase import Phase, Step
+from gcs.execution.monitor import Detection, DetectionKind
+from gcs.execution.phase import Phase
 from gcs.execution.records import RepairRequested
 from gcs.execution.repairing import ExecutionState, Failure, Pending
 from gcs.execution.signals import Action, RequestRepair, SetCurrent
@@ -59,11 +59,11 @@ def saved_state(ctrl: Controller) -> dict:
         "done": sorted(p.done),
         "lost": sorted(p.lost),
         "current": p.current,
-        "events": ctrl.events,
-        "halted": sorted(ctrl.halted),
+        "events": ctrl.reactions.events,
+        "halted": sorted(ctrl.stops.halted),
         "pending": pending,
-        "held": sorted(ctrl.held),
-        "aborted": sorted(ctrl.aborted),
+        "held": sorted(ctrl.stops.held),
+        "aborted": sorted(ctrl.stops.aborted),
         "visited": {v: [list(x) for x in xs] for v, xs in ctrl.visited.items()},
     }
 
@@ -100,19 +100,26 @@ def restore(
             p.current[v] = seq + 1
             ctrl.commanded[v] = (seq + 1, seq)
             out.append(SetCurrent(vehicle=v, seq=seq + 1, why=f"release {t} (fired before the crash)"))
-    ctrl.halted = set(halted) - p.lost
+    stops = ctrl.stops
+    stops.halted.clear()
+    stops.halted |= set(halted) - p.lost
     # the operator's holds and RTL/land/disarm outlive a GCS crash: not released behind the operator's back
-    ctrl.held = held - p.lost
-    ctrl.paused |= ctrl.held
-    ctrl.aborted = aborted
+    stops.held.clear()
+    stops.held |= held - p.lost
+    stops.paused |= stops.held
+    stops.aborted.clear()
+    stops.aborted |= aborted
     if pending:
         failure = Failure(**{k: tuple(x) if k == "road" else x for k, x in pending["failure"].items()})
         det = Detection(
-            kind=failure.kind, vehicle=failure.vehicle, service=failure.service, task=failure.task, road=failure.road
+            kind=DetectionKind(failure.kind),
+            vehicle=failure.vehicle,
+            service=failure.service,
+            task=failure.task,
+            road=failure.road,
         )
         diag = diagnose(ctrl.plan, p, det)
-        ctrl.move(Step.EVENT)
-        ctrl.pending = Pending(event=pending["event"], diagnosis=replace(diag, failure=failure))
+        ctrl.course.repair_requested(Pending(event=pending["event"], diagnosis=replace(diag, failure=failure)))
         state = ctrl.execution_state(now)
         out.append(RepairRequested.of(now, {"id": pending["event"], **state_json(state)}))
         out.append(RequestRepair(event=pending["event"], failure=failure, state=state))

@@ -13,33 +13,40 @@ import contextlib
 import time
 from collections.abc import Awaitable, Callable, Mapping
 
-from gcs.execution.acting import Acting
+from gcs.execution.acting import Dispatcher, VehicleActions
+from gcs.execution.clock import RunClock
 from gcs.execution.controller import Controller
+from gcs.execution.fleetlinks import FleetLinks
 from gcs.execution.journal import Journal
-from gcs.execution.leave import Leaving
-from gcs.execution.listening import Listening, component_services
-from gcs.execution.operating import Operating
-from gcs.execution.records import RunFinished, RunResumed
+from gcs.execution.leave import Safekeeping
+from gcs.execution.listening import Listener, component_services
+from gcs.execution.phase import Phase
+from gcs.execution.recorder import Recorder
+from gcs.execution.records import RunFinished, RunResumed, TimeLimit
 from gcs.execution.repair_loop import RepairLoop
 from gcs.execution.runconfig import Approver, RunConfig, RunError
-from gcs.execution.signals import Action, Record
+from gcs.execution.signals import ActionFailed, Observation, Outcome, Record, RunStatus
 from gcs.execution.snapshot import RunSnapshot
 from gcs.execution.start import StartSequence
 from gcs.fleetplan import FleetPlan
 from gcs.links import open_fleet_links
-from gcs.safety_link import FleetSafety
+from gcs.safety import SafetyCommand, SafetyReport
 from missions.errors import ElaiaError
 from missions.model import Mission
 from vehicles.link import Link
 
+TICK_S = 0.05  # wall seconds between controller ticks
+
 __all__ = ["Approver", "RunConfig", "RunError", "Runner", "component_services"]
 
 
-class Runner(StartSequence, Listening, Acting, RepairLoop, Leaving, Operating):
+class Runner:
     """One mission's execution over its links; `emit` gets every record (gcs.execution.records).
 
-    Over 25 methods by composition: each mixin holds one concept in its own module (start, listening,
-    acting, repair_loop, leave, operating); this class holds the state they share and the run's shape."""
+    It holds the controller and whether it is live (observations reach it once every vehicle is started),
+    feeds it and ticks it; the rest is its parts, each owning its state (docs/execution.md): the clock, the
+    fleet's links, the recorder, the dispatcher, the vehicle actions, the listener, the safekeeping, the
+    repair loop and the start sequence."""
 
     def __init__(
         self,
@@ -61,40 +68,66 @@ class Runner(StartSequence, Listening, Acting, RepairLoop, Leaving, Operating):
         `upload_progress(vehicle, acknowledged, total)` during every upload; `before_start` is awaited once
         the first plan is on board, before any vehicle is armed (the console's start key). `clock` is the
         mission clock's source (seconds), `wall` the links' monotonic clock that time-outs are counted in."""
-        self.mission, self.config, self.emit, self.journal = mission, config, emit, journal
+        self.mission, self.config, self.journal = mission, config, journal
         self.given_links = dict(links or {})
-        self.upload_progress = upload_progress
         self.before_start = before_start
         self.mission_path = mission_path
-        self.fleet = fleet
-        self.approve_fn = approve
         self.controller: Controller | None = None
-        self.links: dict[str, Link] = {}
-        self.sysid = {n: v.sysid for n, v in mission.vehicles.items()}
-        self.name_of = {(v.link, v.sysid): n for n, v in mission.vehicles.items()}
-        self.payloads = {n: component_services(v.services) for n, v in mission.vehicles.items()}
-        self.clock, self.wall = clock, wall
-        self.epoch = clock()
-        self.queues: dict[str, asyncio.Queue] = {}
-        self.finished: asyncio.Future | None = None
-        self.tasks: list[asyncio.Task] = []
-        self.started_wall = wall()
         self.live = False  # observations reach the controller once every vehicle is started
-        self.restored: list[Action] = []
-        self.restart_clock = False  # a resume whose crashed run had not started the mission clock
-        self.onboard: dict[str, str] = {}  # vehicle -> digest of the plan items it holds, verified (start gate)
-        self.upload_errors: dict[str, str] = {}  # vehicle -> why its last upload failed
-        self.arm_sent: set[str] = set()  # vehicles this run asked to arm
         self.interrupted: str | None = None
-        self._body: asyncio.Task | None = None
-        self._final: RunFinished | None = None  # the controller's finished record, written last (after _leave)
-        self._stopping = False
-        self._journaling = False  # records go to the journal once this run has begun (or resumed) it
-        self.safety = FleetSafety(mission, self.links, subteams=self._subteams)
+        self._body: asyncio.Task[RunStatus] | None = None
+        self.clock = RunClock(clock, wall, config.time_scale)
+        self.fleet = FleetLinks(mission)
+        self.recorder = Recorder(emit, journal, lambda: self.controller)
+        self.dispatcher = Dispatcher(self.recorder, repair=lambda req: self.repairs.repair(req))
+        dispatch, record, now = self.dispatcher.dispatch, self.recorder.record, self.now
+        self.keeper = Safekeeping(
+            self.fleet,
+            record=record,
+            dispatch=dispatch,
+            controller=lambda: self.controller,
+            live=lambda: self.live,
+            now=now,
+        )
+        self.actions = VehicleActions(
+            self.fleet,
+            self.recorder,
+            controller=lambda: self.controller,
+            feed=self._feed,
+            dispatch=dispatch,
+            leave=self.keeper.leave,
+            live=lambda: self.live,
+            now=now,
+            verify=config.verify,
+            upload_progress=upload_progress,
+        )
+        self.listener = Listener(self.fleet, self._feed)
+        self.repairs = RepairLoop(
+            config.planner,
+            config.repair_policy,
+            controller=lambda: self.controller,
+            dispatch=dispatch,
+            record=record,
+            now=now,
+            approve=approve,
+        )
+        self.start = StartSequence(
+            fleet,
+            config,
+            self.fleet,
+            actions=self.actions,
+            keeper=self.keeper,
+            record=record,
+            emit=emit,
+            dispatch=dispatch,
+            feed=self._feed,
+            journal=journal,
+            clock=self.clock,
+        )
 
     def now(self) -> float:
         """Mission time: wall seconds since the mission epoch, times the time scale."""
-        return (self.clock() - self.epoch) * self.config.time_scale
+        return self.clock.now()
 
     def snapshot(self) -> RunSnapshot | None:
         """A frozen view of the execution for a front end (call it on the runner's loop); None before the
@@ -109,8 +142,8 @@ class Runner(StartSequence, Listening, Acting, RepairLoop, Leaving, Operating):
             current=dict(p.current),
             fired=frozenset(p.fired),
             done=frozenset(p.done),
-            paused=frozenset(ctrl.paused),
-            halted=frozenset(ctrl.halted),
+            paused=frozenset(ctrl.stops.paused),
+            halted=frozenset(ctrl.stops.halted),
             proposal=ctrl.pending.result if ctrl.pending is not None else None,
             now=self.now() if self.live else None,
         )
@@ -119,17 +152,17 @@ class Runner(StartSequence, Listening, Acting, RepairLoop, Leaving, Operating):
         """Execute to the end; returns complete, aborted, failed or interrupted (see `interrupt`).
 
         However the run ends (a failed start, an abort, a failure, an interrupt, an error of the GCS's own),
-        every vehicle left armed is made safe before the links close (`_leave`), what was done is a `safety`
+        every vehicle left armed is made safe before the links close (`_end`), what was done is a `safety`
         record, and the last record is `finished`. A RunError (e.g. a failed start, status start_failed) is
         raised again after that. Cancelling `run()` itself (the console dropping a run) does none of this:
         the caller decides what becomes of the vehicles.
         """
         loop = asyncio.get_running_loop()
-        self.finished = loop.create_future()
-        status, why, error = "failed", "", None
+        self.dispatcher.finished = loop.create_future()
+        status, why, error = RunStatus.FAILED, "", None
         async with contextlib.AsyncExitStack() as stack:
             # updated in place: FleetSafety holds this dict
-            self.links.update(
+            self.fleet.links.update(
                 await open_fleet_links(
                     stack,
                     self.mission,
@@ -144,32 +177,22 @@ class Runner(StartSequence, Listening, Acting, RepairLoop, Leaving, Operating):
                 self._body.cancel()
             try:
                 status = await self._body
-                why = (self._final.why or "") if self._final is not None else ""
+                final = self.recorder.final
+                why = (final.why or "") if final is not None else ""
             except asyncio.CancelledError:
                 if self.interrupted is None:  # run() itself was cancelled
-                    await self._stop_tasks()
+                    await self.dispatcher.stop()
                     raise
-                status, why = "interrupted", self.interrupted
+                status, why = RunStatus.INTERRUPTED, self.interrupted
             except RunError as e:
-                status, why, error = ("failed" if self.live else "start_failed"), str(e), e
+                status, why, error = (RunStatus.FAILED if self.live else RunStatus.START_FAILED), str(e), e
             except ElaiaError as e:
-                status, why, error = "failed", f"{e.title}: {e}", e
+                status, why, error = RunStatus.FAILED, f"{e.title}: {e}", e
             except Exception as e:  # a bug of the GCS's own: the fleet is made safe all the same, then it is raised
-                status, why, error = "failed", f"internal error: {type(e).__name__}: {e}", e
-            await self._stop_tasks()
-            if status == "complete":
-                # ArduPilot Rover stays armed in AUTO after "Mission Complete": nothing runs any more
-                lost = self.controller.progress.lost
-                await self._disarm(
-                    [n for n in self.mission.vehicles if n not in lost and self._armed(n)], "the mission ended"
-                )
-            else:
-                await self._leave(f"{status}: {why}" if why else status)
-            final = self._final
-            if final is None or final.status != status:
-                final = RunFinished(time=self.now(), status=status, why=why or None)
-            self._record(final)
-        if self.journal and self._journaling:  # a run that never began (no vehicle heard) leaves the journal as it was
+                status, why, error = RunStatus.FAILED, f"internal error: {type(e).__name__}: {e}", e
+            await self.dispatcher.stop()
+            await self._end(status, why)
+        if self.journal and self.recorder.journaling:  # a run that never began (no vehicle heard) leaves it as it was
             self.journal.finish(status)
         if error is not None:
             raise error
@@ -182,32 +205,48 @@ class Runner(StartSequence, Listening, Acting, RepairLoop, Leaving, Operating):
         if self._body is not None and not self._body.done():
             self._body.cancel()
 
-    async def _body_run(self, resume: bool) -> str:
-        loop = asyncio.get_running_loop()
-        await self._wait_all()
-        if resume:
-            ctrl, onboard = await self._resume()
-            self.onboard.update({v: d for v, d in onboard.items() if d is not None})
+    async def _end(self, status: RunStatus, why: str) -> None:
+        """Every vehicle left armed made safe (disarmed after a complete mission), then the finished record."""
+        if status == RunStatus.COMPLETE and self.controller is not None:
+            # ArduPilot Rover stays armed in AUTO after "Mission Complete": nothing runs any more
+            lost = self.controller.progress.lost
+            await self.keeper.disarm(
+                [n for n in self.mission.vehicles if n not in lost and self.fleet.armed(n)], "the mission ended"
+            )
         else:
-            ctrl = self._fresh()
+            await self.keeper.leave(f"{status}: {why}" if why else status)
+        final = self.recorder.final
+        if final is None or final.status != status:
+            final = RunFinished(time=self.now(), status=status, why=why or None)
+        self.recorder.record(final)
+
+    async def _body_run(self, resume: bool) -> RunStatus:
+        start, dispatcher, dispatch = self.start, self.dispatcher, self.dispatcher.dispatch
+        await start.wait_all()
+        if resume:
+            ctrl, onboard = await start.resume()
+            self.actions.onboard.update({v: d for v, d in onboard.items() if d is not None})
+        else:
+            ctrl = await start.fresh()
             onboard = None
         self.controller = ctrl
         if self.journal and not resume:
-            self.journal.begin(self.mission_path, self.epoch, self.config.time_scale)
-        self._journaling = self.journal is not None
+            self.journal.begin(self.mission_path, self.clock.epoch, self.config.time_scale)
+        self.recorder.journaling = self.journal is not None
         for v in self.mission.vehicles:
-            self.queues[v] = asyncio.Queue()
-            self.tasks.append(loop.create_task(self._worker(v)))
-        for url, link in self.links.items():
-            self.tasks.append(loop.create_task(self._listen(url, link)))
-        self._dispatch(ctrl.start(self.now(), onboard))
-        await self._drain_uploads()
+            q: asyncio.Queue = asyncio.Queue()
+            dispatcher.queues[v] = q
+            dispatcher.spawn(self.actions.worker(v, q))
+        for url, link in self.fleet.links.items():
+            dispatcher.spawn(self.listener.listen(url, link))
+        dispatch(ctrl.start(self.now(), onboard))
+        await dispatcher.drain()
         if not resume:
-            await self._upload_fences()
+            await start.upload_fences()
         if self.before_start is not None and not resume:
             await self.before_start()
         if resume:
-            self._dispatch(
+            dispatch(
                 [
                     RunResumed(
                         time=self.now(),
@@ -217,27 +256,78 @@ class Runner(StartSequence, Listening, Acting, RepairLoop, Leaving, Operating):
                     )
                 ]
             )
-            self._dispatch(self.restored)
-        gated = await self._start_gate(ctrl, resume)
-        await self._start_vehicles(resume, skip=set(gated))
-        if not resume or self.restart_clock:
-            await self._ready_at_start(ctrl, skip=set(gated))
-            self.epoch = self.clock()  # mission time 0: every vehicle waits at its start (copters airborne)
+            dispatch(start.restored)
+        gated = await start.gate(ctrl, resume)
+        await start.start_vehicles(ctrl, resume, skip=set(gated))
+        if not resume or start.restart_clock:
+            await start.ready_at_start(ctrl, skip=set(gated))
+            epoch = self.clock.start()  # mission time 0: every vehicle waits at its start (copters airborne)
             if self.journal:
-                self.journal.set_epoch(self.epoch)
+                self.journal.set_epoch(epoch)
         self.live = True
-        self._heard_before_live()
+        start.heard_before_live()
         for v, why in gated.items():  # diagnosed once the clock runs: the repair plans without them
-            self._dispatch(ctrl.out_of_plan(v, why, self.now()))
-        self.tasks.append(loop.create_task(self._ticker()))
-        return await self.finished
+            dispatch(ctrl.operator.out_of_plan(v, why, self.now()))
+        dispatcher.spawn(self._ticker())
+        assert dispatcher.finished is not None
+        return RunStatus(await dispatcher.finished)
 
-    async def _stop_tasks(self) -> None:
-        self._stopping = True  # no repair is started from now on
-        while self.tasks:
-            tasks, self.tasks = self.tasks, []
-            for t in tasks:
-                t.cancel()
-            for t in tasks:
-                with contextlib.suppress(asyncio.CancelledError, Exception):
-                    await t
+    def _feed(self, obs: Observation) -> None:
+        if self.controller is None or not (self.live or isinstance(obs, ActionFailed)):
+            return
+        self.dispatcher.dispatch(self.controller.observe(obs, self.now(), wall=self.clock.wall()))
+
+    async def _ticker(self) -> None:
+        while True:
+            await asyncio.sleep(TICK_S)
+            ctrl = self.controller
+            assert ctrl is not None
+            self.dispatcher.dispatch(ctrl.tick(self.now(), self.clock.wall()))
+            limit = self.config.max_seconds
+            if limit is not None and self.clock.walled() > limit and ctrl.phase not in (Phase.DONE, Phase.ABORTED):
+                self.dispatcher.dispatch([TimeLimit(time=self.now(), seconds=limit)])
+                self.dispatcher.dispatch(ctrl.operator.abort(None, self.now()))
+
+    # -- what the console and `gcs run`'s stdin call while it runs ----------------------------------
+
+    async def replan(self, why: str = "operator replan", who: str | list[str] | None = None) -> bool:
+        """Re-plan from where the execution is what the operator names (tasks, vehicles, subteams) or (None)
+        everything left, and adopt it (gcs.execution.repair_loop.RepairLoop.replan)."""
+        return await self.repairs.replan(why, who)
+
+    async def safety_command(
+        self, command: SafetyCommand, who: str | list[str] | None = None, *, force: bool = False, why: str = "operator"
+    ) -> SafetyReport:
+        """Hold / RTL / land / disarm for a vehicle, a subteam or all, in any state of the run
+        (gcs.execution.leave.Safekeeping.command); KeyError for an unknown name."""
+        return await self.keeper.command(command, who, force=force, why=why)
+
+    def _operator(self) -> Controller:
+        ctrl = self.controller
+        if ctrl is None:
+            raise RunError("the run has no plan yet")
+        return ctrl
+
+    def pause(self, who: str | list[str] | None = None) -> None:
+        self.dispatcher.dispatch(self._operator().operator.pause(who, self.now()))
+
+    def resume(self, who: str | list[str] | None = None) -> None:
+        self.dispatcher.dispatch(self._operator().operator.resume(who, self.now()))
+
+    def abort(self, who: str | list[str] | None = None, how: str | None = None) -> None:
+        self.dispatcher.dispatch(self._operator().operator.abort(who, self.now(), how))
+
+    def outcome(self, event: str) -> None:
+        """The operator reports a predicted event's outcome."""
+        self.dispatcher.dispatch(self._operator().observe(Outcome(event=event), self.now()))
+
+    def conflicts(self) -> list[tuple[str, str]]:
+        """(vehicle, what) for every vehicle another address claims: its frames are ignored until accepted."""
+        return self.fleet.conflicts()
+
+    def accept_peer(self, name: str) -> str:
+        """The operator's word that vehicle `name` really is at the address now claiming its sysid (a
+        reboot on a new UDP port); KeyError for an unknown vehicle, LinkError when no other address claims it."""
+        rec = self.fleet.accept_peer(name, self.now())
+        self.recorder.emit(rec)
+        return f"{name} (sysid {rec.sysid}) is now heard at {rec.new or 'the address claiming it'}"

@@ -7,6 +7,7 @@ Times: `now` is mission time (seconds since the mission started, already scaled 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import StrEnum
 from typing import Any
 
 from gcs.execution.records import Record
@@ -180,8 +181,18 @@ class RequestRepair:
 
 @dataclass(frozen=True, kw_only=True)
 class Finished:
-    status: str  # complete | aborted | failed
+    status: RunStatus  # complete | aborted | failed
     why: str = ""
+
+
+class RunStatus(StrEnum):
+    """How a run ended (`Runner.run()`'s value, the `finished` record's status): a `str`, as the JSON says it."""
+
+    COMPLETE = "complete"
+    ABORTED = "aborted"
+    FAILED = "failed"
+    INTERRUPTED = "interrupted"  # SIGINT, SIGTERM: the armed vehicles made safe
+    START_FAILED = "start_failed"  # the run did not get every vehicle started
 
 
 # Record: a line for the journal and the output (gcs.execution.records, one class per kind)

@@ -4,17 +4,22 @@ fences uploaded, the start gate, each vehicle started its firmware's way, the cl
 from __future__ import annotations
 
 import asyncio
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from gcs.execution import repairing, resume
+from gcs.execution.acting import VehicleActions
 from gcs.execution.active import digest
+from gcs.execution.clock import RunClock
 from gcs.execution.controller import Controller
+from gcs.execution.fleetlinks import FleetLinks
+from gcs.execution.journal import Journal
+from gcs.execution.leave import Safekeeping
 from gcs.execution.records import Branches, Contingencies, FenceUploaded, NotStarted, Started, Warned
 from gcs.execution.repairing import apply_failure
-from gcs.execution.runconfig import RunError
-from gcs.execution.signals import Heartbeat
-from gcs.fleetplan import prepare
+from gcs.execution.runconfig import RunConfig, RunError
+from gcs.execution.signals import Action, Heartbeat, Observation, Record
+from gcs.fleetplan import FleetPlan, prepare
 from missions.branches import branch_plans
 from missions.errors import ElaiaError
 from missions.net.hierarchy import team_plan
@@ -23,39 +28,70 @@ from vehicles.link import CommandRejected, LinkError
 
 
 class StartSequence:
-    """Mixed into Runner: how a run begins."""
+    """How a run begins. It owns the fleet plan it starts from (a resume's is the journal's), what a resume
+    restores and whether its clock starts afresh; its ports: the fleet's links, the vehicle actions (what is
+    on board), the safekeeping (vehicles asked to arm, made safe), `record`, `emit` (said, not journaled),
+    `dispatch`, `feed`, the journal to resume from and the clock."""
 
-    async def _start_gate(self, ctrl: Controller, resume: bool) -> dict[str, str]:
+    def __init__(
+        self,
+        fleet_plan: FleetPlan,
+        config: RunConfig,
+        fleet: FleetLinks,
+        *,
+        actions: VehicleActions,
+        keeper: Safekeeping,
+        record: Callable[[Record], None],
+        emit: Callable[[Record], None],
+        dispatch: Callable[[Sequence[Action]], None],
+        feed: Callable[[Observation], None],
+        journal: Journal | None,
+        clock: RunClock,
+    ) -> None:
+        self.fleet, self.config, self.links, self.mission = fleet_plan, config, fleet, fleet.mission
+        self.actions, self.keeper = actions, keeper
+        self.record, self.emit, self.dispatch, self.feed = record, emit, dispatch, feed
+        self.journal, self.clock = journal, clock
+        self.restored: list[Action] = []
+        self.restart_clock = False  # a resume whose crashed run had not started the mission clock
+
+    async def gate(self, ctrl: Controller, resume: bool) -> dict[str, str]:
         """The vehicles whose mission on board is not the plan's (upload failed or not verified), with why:
         they are not started (issue 13: a vehicle whose upload was refused flew its old mission). On a
         resume, such a vehicle found armed is made safe at once (it flies a mission the plan does not know)."""
         gated: dict[str, str] = {}
         for v in self.mission.vehicles:
-            if self.onboard.get(v) == ctrl.plan.digests[v]:
+            if self.actions.onboard.get(v) == ctrl.plan.digests[v]:
                 continue
-            why = self.upload_errors.get(v) or "its mission on board is not the plan's (not verified)"
+            why = self.actions.upload_errors.get(v) or "its mission on board is not the plan's (not verified)"
             gated[v] = f"not started: {why}"
-            self._record(NotStarted(time=self.now(), vehicle=v, why=why))
+            self.record(NotStarted(time=self.clock.now(), vehicle=v, why=why))
         if len(gated) == len(self.mission.vehicles):
             raise RunError(
                 "no vehicle has the plan's mission on board: "
                 + "; ".join(f"{v}: {w.removeprefix('not started: ')}" for v, w in gated.items())
             )
         if resume:
-            flying = [v for v in gated if self._armed(v)]
+            flying = [v for v in gated if self.links.armed(v)]
             if flying:
-                await self._leave("its mission on board is not the plan's", flying)
+                await self.keeper.leave("its mission on board is not the plan's", flying)
         return gated
 
-    def _fresh(self) -> Controller:
+    async def fresh(self) -> Controller:
+        """The controller of a fresh run, with the contingencies and branches solved beforehand (in a thread:
+        CP-SAT releases the GIL, the links' loop goes on; the solver's seed and workers keep them the same)."""
         conts: Mapping[str, Any] = {}
         if any(e.kind == "identified" for e in self.mission.events):
             team = team_plan(self.fleet.net)
             try:
-                conts = repairing.contingencies(self.mission, self.fleet.schedule, team, self.config.planner)
+                conts = await asyncio.to_thread(
+                    repairing.contingencies, self.mission, self.fleet.schedule, team, self.config.planner
+                )
             except ElaiaError as e:
                 self.emit(Warned(time=0.0, detail=f"no contingencies: {e}"))
-        branches, missing = branch_plans(self.mission, self.fleet.schedule, self.config.planner)
+        branches, missing = await asyncio.to_thread(
+            branch_plans, self.mission, self.fleet.schedule, self.config.planner
+        )
         for name, why in missing.items():
             self.emit(Warned(time=0.0, detail=f"predicted event {name}: no branch: {why}"))
         ctrl = Controller(self.fleet, config=self.config.control, contingencies=conts, branches=branches)
@@ -65,16 +101,16 @@ class StartSequence:
             self.emit(Contingencies(time=0.0, events=sorted(conts)))
         return ctrl
 
-    async def _resume(self) -> tuple[Controller, dict[str, str | None]]:
+    async def resume(self) -> tuple[Controller, dict[str, str | None]]:
         if self.journal is None:
             raise RunError("--resume needs a journal")
         info = self.journal.run_info()
-        self.epoch = info["epoch"]
+        self.clock.epoch = info["epoch"]
         if not info.get("clock", True):
             # the crashed run never set mission time 0 (it died before every vehicle was at its start):
             # its epoch is only when it began, so the clock starts afresh, as for a fresh run
             self.restart_clock = True
-            self.epoch = self.clock()
+            self.clock.start()
         last = self.journal.last_plan()
         mission = self.mission
         failures = []
@@ -87,20 +123,21 @@ class StartSequence:
         state = self.journal.state()
         current: dict[str, int] = {}
         onboard: dict[str, str | None] = {}
+        sysid = self.links.sysid
         for v in mission.vehicles:
-            link = self.links[mission.vehicles[v].link]
+            link = self.links.link(v)
             try:
-                items = await link.download(self.sysid[v])
+                items = await link.download(sysid[v])
                 # the firmware keeps items its own way (ArduPilot: home at 0, packed params): compare as it does
-                holds = link.mismatch(self.sysid[v], fleet.items[v], items) is None
+                holds = link.mismatch(sysid[v], fleet.items[v], items) is None
                 onboard[v] = digest(fleet.items[v]) if holds else None
             except LinkError as e:
                 onboard[v] = None
-                self.emit(Warned(time=self.now(), vehicle=v, detail=f"download: {e}"))
-            st = link.registry.get(self.sysid[v])
+                self.emit(Warned(time=self.clock.now(), vehicle=v, detail=f"download: {e}"))
+            st = link.registry.get(sysid[v])
             current[v] = st.current_seq if st and st.current_seq is not None else state.get("current", {}).get(v, 0)
         ctrl.visited = {v: [tuple(x) for x in xs] for v, xs in state.get("visited", {}).items()}
-        ctrl.events = state.get("events", 0)
+        ctrl.reactions.events = state.get("events", 0)
         self.restored = resume.restore(
             ctrl,
             fired=state.get("fired", {}),
@@ -111,20 +148,22 @@ class StartSequence:
             held=state.get("held", ()),
             aborted=state.get("aborted", ()),
             pending=state.get("pending"),
-            now=self.now(),
+            now=self.clock.now(),
         )
         self.fleet = fleet
         return ctrl, onboard
 
-    async def _wait_all(self) -> None:
+    async def wait_all(self) -> None:
+        sysid = self.links.sysid
+
         async def one(n: str) -> None:
-            link = self.links[self.mission.vehicles[n].link]
-            state = await link.wait_vehicle(self.sysid[n], timeout=self.config.wait)
+            link = self.links.link(n)
+            state = await link.wait_vehicle(sysid[n], timeout=self.config.wait)
             wrong = stated_mismatch(self.mission.vehicles[n].firmware, state.autopilot)
             if wrong is not None:
                 raise RunError(f"firmware: {wrong}")
             # MISSION_CURRENT tells where a resumed vehicle is; wait for one briefly
-            await link.wait_until(lambda: link.registry.get(self.sysid[n]).current_seq is not None, 2.0)
+            await link.wait_until(lambda: link.registry.get(sysid[n]).current_seq is not None, 2.0)
 
         results = await asyncio.gather(*(one(n) for n in self.mission.vehicles), return_exceptions=True)
         missing = [
@@ -133,14 +172,16 @@ class StartSequence:
         if missing:
             raise RunError("vehicles not found: " + "; ".join(missing))
 
-    async def _upload_fences(self) -> None:
+    async def upload_fences(self) -> None:
         """Each vehicle's geofence and rally points (mission types 1, 2), verified, after its mission: a vehicle
         whose fence is not on board is not started (the start gate sees it as not holding the plan)."""
 
+        onboard, upload_errors = self.actions.onboard, self.actions.upload_errors
+
         async def one(v: str) -> None:
-            link, sysid = self.links[self.mission.vehicles[v].link], self.sysid[v]
+            link, sysid = self.links.link(v), self.links.sysid[v]
             for what, items in (("fence", self.fleet.fence.get(v, ())), ("rally", self.fleet.rally.get(v, ()))):
-                if not items or v not in self.onboard:
+                if not items or v not in onboard:
                     continue
                 error = None
                 try:
@@ -148,20 +189,17 @@ class StartSequence:
                     await link.verify(sysid, items)
                 except LinkError as e:
                     error = f"{what} upload failed: {e.title}: {e}"
-                    self.onboard.pop(v, None)
-                    self.upload_errors[v] = error
-                self._record(
+                    onboard.pop(v, None)
+                    upload_errors[v] = error
+                self.record(
                     FenceUploaded(
-                        time=self.now(), vehicle=v, what=what, items=len(items), ok=error is None, error=error
+                        time=self.clock.now(), vehicle=v, what=what, items=len(items), ok=error is None, error=error
                     )
                 )
 
         await asyncio.gather(*(one(v) for v in self.mission.vehicles))
 
-    async def _drain_uploads(self) -> None:
-        await asyncio.gather(*(q.join() for q in self.queues.values()))
-
-    async def _start_vehicles(self, resume: bool, skip: set[str] | None = None) -> None:
+    async def start_vehicles(self, ctrl: Controller, resume: bool, skip: set[str] | None = None) -> None:
         """Start every vehicle its firmware's way (mode, arming, mission start), but those in `skip`; if any
         cannot start, the others stop starting and `run` makes the armed ones safe (RunError)."""
         failed: list[str] = []
@@ -169,11 +207,11 @@ class StartSequence:
         async def one(n: str) -> None:
             if n in (skip or ()):
                 return
-            link = self.links[self.mission.vehicles[n].link]
-            sysid = self.sysid[n]
+            link = self.links.link(n)
+            sysid = self.links.sysid[n]
             st = link.registry.get(sysid)
             if resume and st is not None:
-                first = min(self.controller.plan.holds.get(n, {}).values(), default=0)
+                first = min(ctrl.plan.holds.get(n, {}).values(), default=0)
                 # armed: it is flying its mission or holding in its reaction; disarmed past its start: done
                 if st.armed or (st.current_seq or 0) > first:
                     return
@@ -184,18 +222,20 @@ class StartSequence:
                     if step.action == "mode":
                         await link.set_mode(sysid, step.mode)
                     elif step.action == "arm":
-                        self.arm_sent.add(n)
+                        self.keeper.arm_sent.add(n)
                         try:
                             await link.arm(sysid)
                         except CommandRejected:
-                            self.arm_sent.discard(n)  # it said no: it is not armed (a time-out leaves it unknown)
+                            self.keeper.arm_sent.discard(
+                                n
+                            )  # it said no: it is not armed (a time-out leaves it unknown)
                             raise
                     else:
                         await link.start_mission(sysid)
                 except LinkError as e:
                     failed.append(n)
                     raise RunError(f"{step}: {e}") from e
-            self._dispatch([Started(time=self.now(), vehicle=n)])
+            self.dispatch([Started(time=self.clock.now(), vehicle=n)])
 
         results = await asyncio.gather(*(one(n) for n in self.mission.vehicles), return_exceptions=True)
         for r in results:
@@ -205,36 +245,36 @@ class StartSequence:
         if bad:
             raise RunError("could not start " + "; ".join(bad))
 
-    async def _ready_at_start(self, ctrl: Controller, timeout: float = 60.0, skip: set[str] | None = None) -> None:
+    async def ready_at_start(self, ctrl: Controller, timeout: float = 60.0, skip: set[str] | None = None) -> None:
         """Wait until every vehicle (but those in `skip`, not started) holds at its first synchronisation (a
         copter has taken off): the plan's time 0 is the departure, so take-off time does not count against
         its windows."""
 
         async def at_start(v: str) -> bool:
             first = min(ctrl.plan.holds.get(v, {}).values(), default=None)
-            link = self.links[self.mission.vehicles[v].link]
+            link, sysid = self.links.link(v), self.links.sysid[v]
 
             def there() -> bool:
-                st = link.registry.get(self.sysid[v])
+                st = link.registry.get(sysid)
                 return first is None or (st is not None and st.current_seq == first)
 
             return await link.wait_until(there, timeout)
 
         if all(await asyncio.gather(*(at_start(v) for v in self.mission.vehicles if v not in (skip or ())))):
             return
-        self._dispatch(
+        self.dispatch(
             [
                 Warned(
-                    time=self.now(),
+                    time=self.clock.now(),
                     detail=f"not all vehicles at their start after {timeout:g} s; starting the clock anyway",
                 )
             ]
         )
 
-    def _heard_before_live(self) -> None:
+    def heard_before_live(self) -> None:
         """Each vehicle's last heartbeat before observations reached the controller: the monitor times
         out from it (wall seconds), so a vehicle silent since before the start is lost all the same."""
-        for n, v in self.mission.vehicles.items():
-            st = self.links[v.link].registry.get(self.sysid[n])
+        for n in self.mission.vehicles:
+            st = self.links.state(n)
             if st is not None:
-                self._feed(Heartbeat(vehicle=n, wall=st.last_heartbeat, mode=st.mode, armed=st.armed))
+                self.feed(Heartbeat(vehicle=n, wall=st.last_heartbeat, mode=st.mode, armed=st.armed))

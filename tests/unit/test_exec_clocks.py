@@ -199,6 +199,6 @@ def test_the_runner_on_injected_clocks_and_its_frozen_snapshot(paper_plan):
     snap = runner.snapshot()
     assert snap.phase == "executing" and snap.now is None and snap.proposal is None  # not live yet
     ctrl.progress.current["a"] = 7
-    ctrl.paused.add("a")
+    ctrl.stops.paused.add("a")
     assert "a" not in snap.current and not snap.paused, "a snapshot does not follow the controller"
     assert runner.snapshot().current["a"] == 7 and runner.snapshot().paused == {"a"}

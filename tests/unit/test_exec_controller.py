@@ -214,7 +214,7 @@ def test_a_repair_is_adopted_and_only_the_changed_vehicles_are_uploaded(paper_pl
     w.run(155.0)
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
     result = paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission)
-    out = ctrl.repaired(1, result, 162.0)
+    out = ctrl.repairs.repaired(1, result, 162.0)
     w.apply(out)
     assert records(out, "repair")[0].data["level"] == 3
     ups = kinds(out, Upload)
@@ -240,7 +240,7 @@ def test_partial_write_when_the_mission_keeps_its_length(paper_plan):
     # stereo shorter: only the LOITER_TIME of the stereo work changes
     s = paper_plan.schedule
     tasks = tuple(replace(t, end=t.end - 5) if t.task == "stereo" else t for t in s.tasks)
-    out = ctrl.repaired(1, paper_repair(schedule=replace(s, tasks=tasks), mission=paper_plan.mission), 162.0)
+    out = ctrl.repairs.repaired(1, paper_repair(schedule=replace(s, tasks=tasks), mission=paper_plan.mission), 162.0)
     ups = {u.vehicle: u for u in kinds(out, Upload)}
     assert ups and all(u.partial for u in ups.values())
     assert all(len(u.items) < len(paper_plan.items[u.vehicle]) for u in ups.values())
@@ -251,12 +251,12 @@ def test_approval_mode_waits_for_the_operator(paper_plan):
     w = Walker(ctrl)
     w.run(155.0)
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    out = ctrl.repaired(
+    out = ctrl.repairs.repaired(
         1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0
     )
     assert records(out, "approval_needed") and not kinds(out, Upload)
     assert ctrl.phase == "approval"
-    out = ctrl.approve(170.0)
+    out = ctrl.repairs.approve(170.0)
     assert sorted(u.vehicle for u in kinds(out, Upload)) == ["a", "b"]
 
 
@@ -265,9 +265,9 @@ def test_a_failed_local_repair_asks_for_a_replan_from_scratch_then_holds_everyon
     w = Walker(ctrl)
     w.run(155.0)
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    out = ctrl.repair_failed(1, "infeasible", 161.0)
+    out = ctrl.repairs.repair_failed(1, "infeasible", 161.0)
     assert kinds(out, RequestRepair)
-    out = ctrl.repair_failed(1, "still infeasible", 162.0)
+    out = ctrl.repairs.repair_failed(1, "still infeasible", 162.0)
     assert kinds(out, Finished)[-1].status == "failed"
     assert {m.mode for m in kinds(out, SetMode)} == {"RTL", "HOLD"}
 
@@ -279,14 +279,14 @@ def test_a_repair_that_comes_back_after_the_operator_took_everyone_out_is_ignore
     w.run(155.0)
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
     assert ctrl.phase == "repairing"
-    assert kinds(ctrl.abort(None, 161.0), Finished)[0].status == "aborted"
+    assert kinds(ctrl.operator.abort(None, 161.0), Finished)[0].status == "aborted"
     version = ctrl.plan.version
-    out = ctrl.repaired(
+    out = ctrl.repairs.repaired(
         1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0
     )
     assert [r.kind for r in kinds(out, Record)] == ["repair_ignored"] and not kinds(out, Upload)
     assert ctrl.phase == "aborted" and ctrl.plan.version == version
-    assert ctrl.repair_failed(1, "infeasible", 163.0) == []
+    assert ctrl.repairs.repair_failed(1, "infeasible", 163.0) == []
 
 
 def test_a_late_approval_solved_again_is_proposed_again(paper_plan):
@@ -294,13 +294,13 @@ def test_a_late_approval_solved_again_is_proposed_again(paper_plan):
     w = Walker(ctrl)
     w.run(155.0)
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    ctrl.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
+    ctrl.repairs.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
     assert ctrl.phase == "approval"
-    again = ctrl.repaired(
+    again = ctrl.repairs.repaired(
         1, paper_repair(schedule=eo_instead(paper_plan.schedule, 200.0), mission=paper_plan.mission), 199.0
     )
     assert [r.kind for r in kinds(again, Record)] == ["repair", "approval_needed"] and ctrl.phase == "approval"
-    assert kinds(ctrl.approve(201.0), Upload) and ctrl.phase == "executing"
+    assert kinds(ctrl.repairs.approve(201.0), Upload) and ctrl.phase == "executing"
 
 
 def test_a_blocked_way_names_the_road(paper_plan):
@@ -356,7 +356,7 @@ def test_a_lateness_queued_behind_a_repair_is_checked_again_on_the_new_plan_not_
     assert ctrl.phase == "repairing"
     queued = records(ctrl.tick(63.0, 63.0), "event")
     assert [(e.data["kind"], e.data.get("queued")) for e in queued] == [("late", True)]
-    out = ctrl.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=tight), 64.0)
+    out = ctrl.repairs.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=tight), 64.0)
     assert ctrl.plan.version == 2 and not records(out, "event"), "the queued lateness is not replayed"
     again = records(ctrl.tick(65.0, 65.0), "event")  # a is still not at the hill: late on the new plan too
     assert [(e.data["id"], e.data["kind"], e.data["task"]) for e in again] == [(2, "late", "scout")]
@@ -372,11 +372,11 @@ def test_battery_below_what_the_rest_of_the_plan_needs(paper_plan):
 def test_pause_resume_and_abort_a_subteam(paper_plan):
     ctrl = Controller(paper_plan)
     sub = next(n for n, vs in ctrl.plan.team.subteams.items() if vs == {"c", "d"})
-    out = ctrl.pause(sub, 1.0)
+    out = ctrl.operator.pause(sub, 1.0)
     assert sorted(p.vehicle for p in kinds(out, PauseVehicle)) == ["c", "d"]
-    ctrl.resume("c", 2.0)
-    assert ctrl.paused == {"d"}
-    out = ctrl.abort(None, 3.0)
+    ctrl.operator.resume("c", 2.0)
+    assert ctrl.stops.paused == {"d"}
+    out = ctrl.operator.abort(None, 3.0)
     assert {m.vehicle: m.mode for m in kinds(out, SetMode)} == {"a": "RTL", "b": "RTL", "c": "HOLD", "d": "HOLD"}
     assert kinds(out, Finished)[0].status == "aborted"
     with pytest.raises(KeyError):
@@ -485,8 +485,8 @@ def test_restore_after_a_crash_releases_a_vehicle_left_holding_and_retries_a_pen
     )
     assert SetCurrent(vehicle="b", seq=ctrl.plan.holds["b"][t] + 1, why=f"release {t} (fired before the crash)") in out
     req = kinds(out, RequestRepair)[0]
-    assert req.failure.service == "cam_ir" and again.phase == "repairing" and again.halted == {"a", "b"}
-    out = again.repaired(
+    assert req.failure.service == "cam_ir" and again.phase == "repairing" and again.stops.halted == {"a", "b"}
+    out = again.repairs.repaired(
         req.event, paper_repair(schedule=eo_instead(paper_plan.schedule, 172.0), mission=paper_plan.mission), 172.0
     )
     assert {m.vehicle: m.mode for m in kinds(out, SetMode)} == {"a": "AUTO", "b": "AUTO"}
@@ -541,7 +541,7 @@ def test_a_mode_the_gcs_asked_for_is_no_event_and_a_copter_leaving_auto_is_out_o
     w.run(10.0)
     for v in "abcd":
         w.apply(ctrl.observe(Heartbeat(vehicle=v, wall=10.0, mode="AUTO", armed=True), 10.0))
-    w.apply(ctrl.abort("d", 20.0))  # the operator sends d home: its RTL is no surprise
+    w.apply(ctrl.operator.abort("d", 20.0))  # the operator sends d home: its RTL is no surprise
     assert not records(ctrl.observe(Heartbeat(vehicle="d", wall=21.0, mode="RTL", armed=True), 21.0), "event")
     out = ctrl.observe(Heartbeat(vehicle="a", wall=22.0, mode="LAND", armed=True), 22.0)  # e.g. a failsafe
     ev = records(out, "event")[0].data

@@ -66,7 +66,7 @@ def test_the_runners_replan_records_its_scope_and_adopts_without_a_failure(paper
 
     async def go() -> tuple[bool, bool, bool]:
         runner.controller = ctrl = Controller(paper_plan)
-        runner.queues = {v: asyncio.Queue() for v in paper_plan.mission.vehicles}
+        runner.dispatcher.queues.update({v: asyncio.Queue() for v in paper_plan.mission.vehicles})
         named = await runner.replan(who="AB")
         unknown_refused = False
         try:
@@ -87,6 +87,6 @@ def test_the_runners_replan_records_its_scope_and_adopts_without_a_failure(paper
     assert asked[0].to_json()["scope"] == ["reach_ridge", "rendezvous"] and "scope" not in asked[1].to_json()
     plans = [r for r in out if isinstance(r, records.AdoptedPlan)]
     assert [(p.version, p.why, p.event) for p in plans] == [(2, "operator replan", None), (3, "operator replan", None)]
-    queued = [q.get_nowait() for q in runner.queues.values() for _ in range(q.qsize())]
+    queued = [q.get_nowait() for q in runner.dispatcher.queues.values() for _ in range(q.qsize())]
     uploaded = {a.vehicle for a in queued if isinstance(a, Upload)}  # only the vehicles whose items changed
     assert uploaded == set(plans[0].uploaded) | set(plans[1].uploaded)

@@ -125,30 +125,30 @@ def test_a_rejected_repair_keeps_the_halted_vehicles_holding_instead_of_rtl(pape
     w = Walker(ctrl)
     w.run(155.0)
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    ctrl.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
-    halted = sorted(ctrl.halted)
+    ctrl.repairs.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
+    halted = sorted(ctrl.stops.halted)
     assert halted
-    out = ctrl.reject(170.0)
+    out = ctrl.repairs.reject(170.0)
     assert not [a for a in out if isinstance(a, SetMode)], "no RTL behind the operator's back"
     rej = recs(out, "rejected")[0].data
     assert rej["holding"] == halted and set(rej["modes"].values()) == {"BRAKE"}
-    assert ctrl.halted == set(halted) and not ctrl.aborted and ctrl.phase == "executing"
+    assert ctrl.stops.halted == set(halted) and not ctrl.stops.aborted and ctrl.phase == "executing"
     # nobody left to ask: as before, they are aborted
     ctrl2 = Controller(paper_plan, config=ControlConfig(approve=True))
     w2 = Walker(ctrl2)
     w2.run(155.0)
     w2.apply(ctrl2.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    ctrl2.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
-    out = ctrl2.reject(170.0, abort=True)
+    ctrl2.repairs.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
+    out = ctrl2.repairs.reject(170.0, abort=True)
     assert {a.mode for a in out if isinstance(a, SetMode)} == {"RTL"}
 
 
 def test_pause_skips_a_copter_in_rtl_with_the_reason(paper_plan):
     ctrl = Controller(paper_plan)
     ctrl.observe(Heartbeat(vehicle="a", wall=1.0, mode="AUTO", armed=True), 1.0)
-    ctrl.abort("b", 2.0)
+    ctrl.operator.abort("b", 2.0)
     ctrl.observe(Heartbeat(vehicle="b", wall=2.0, mode="RTL", armed=True), 2.0)
-    out = ctrl.pause(None, 3.0)
+    out = ctrl.operator.pause(None, 3.0)
     paused = sorted(p.vehicle for p in out if isinstance(p, PauseVehicle))
     assert "b" not in paused and "a" in paused
     assert "aborted (RTL)" in recs(out, "pause")[0].data["skipped"]["b"]
@@ -156,10 +156,10 @@ def test_pause_skips_a_copter_in_rtl_with_the_reason(paper_plan):
 
 def test_an_operator_hold_stops_the_plan_for_it_and_resume_puts_it_back_in_auto(paper_plan):
     ctrl = Controller(paper_plan)
-    out = ctrl.operator_safety(["c"], "hold", {"c": "HOLD"}, 5.0)
-    assert recs(out, "operator") and "c" in ctrl.paused and ctrl.progress.expected["c"] == "HOLD"
+    out = ctrl.operator.operator_safety(["c"], "hold", {"c": "HOLD"}, 5.0)
+    assert recs(out, "operator") and "c" in ctrl.stops.paused and ctrl.progress.expected["c"] == "HOLD"
     assert not [a for a in out if isinstance(a, Finished)]
-    out = ctrl.resume("c", 6.0)
+    out = ctrl.operator.resume("c", 6.0)
     assert [(a.vehicle, a.mode) for a in out if isinstance(a, SetMode)] == [("c", "AUTO")]
     assert not [a for a in out if isinstance(a, PauseVehicle)]  # a mode hold is not a DO_PAUSE_CONTINUE
 
@@ -168,8 +168,8 @@ def test_the_operators_holds_and_aborts_outlive_a_gcs_crash(paper_plan):
     ctrl = Controller(paper_plan)
     w = Walker(ctrl)
     w.run(60.0)
-    ctrl.operator_safety(["c"], "hold", {"c": "HOLD"}, 61.0)
-    ctrl.operator_safety(["a"], "rtl", {"a": "RTL"}, 61.0)
+    ctrl.operator.operator_safety(["c"], "hold", {"c": "HOLD"}, 61.0)
+    ctrl.operator.operator_safety(["a"], "rtl", {"a": "RTL"}, 61.0)
     state = saved_state(ctrl)
     again = Controller(paper_plan)
     # c held at a transition that had fired: not released behind the operator's back
@@ -184,7 +184,7 @@ def test_the_operators_holds_and_aborts_outlive_a_gcs_crash(paper_plan):
         aborted=state["aborted"],
     )
     assert not [a for a in out if getattr(a, "vehicle", None) == "c"]
-    assert again.held == {"c"} and "c" in again.paused and again.aborted == {"a"}
+    assert again.stops.held == {"c"} and "c" in again.stops.paused and again.stops.aborted == {"a"}
 
 
 def paper_plan_holds(ctrl, v):
@@ -193,24 +193,24 @@ def paper_plan_holds(ctrl, v):
 
 def test_rtl_land_or_disarm_of_everyone_ends_the_mission_aborted(paper_plan):
     ctrl = Controller(paper_plan)
-    ctrl.operator_safety(["a", "b"], "rtl", {"a": "RTL", "b": "RTL"}, 5.0)
+    ctrl.operator.operator_safety(["a", "b"], "rtl", {"a": "RTL", "b": "RTL"}, 5.0)
     assert ctrl.phase == "executing"
-    assert not ctrl.finish_if_all_out("operator rtl", 5.5)
-    out = ctrl.operator_safety(["c", "d"], "land", {"c": "HOLD", "d": "HOLD"}, 6.0)
+    assert not ctrl.operator.finish_if_all_out("operator rtl", 5.5)
+    out = ctrl.operator.operator_safety(["c", "d"], "land", {"c": "HOLD", "d": "HOLD"}, 6.0)
     assert not [a for a in out if isinstance(a, Finished)], "not before the command is carried out"
     # while it is carried out, the controller's clock goes on: everyone out is no "mission complete"
     assert not [a for a in ctrl.tick(6.5, 6.5) if isinstance(a, Finished)]
-    out = ctrl.finish_if_all_out("operator land", 7.0)
+    out = ctrl.operator.finish_if_all_out("operator land", 7.0)
     assert [a.status for a in out if isinstance(a, Finished)] == ["aborted"] and ctrl.phase == "aborted"
 
 
 def test_a_vehicle_whose_mission_is_not_on_board_is_an_event_repaired_without_it(paper_plan):
     ctrl = Controller(paper_plan)
-    out = ctrl.out_of_plan("a", "not started: upload failed: MAV_MISSION_DENIED", 0.0)
+    out = ctrl.operator.out_of_plan("a", "not started: upload failed: MAV_MISSION_DENIED", 0.0)
     ev = recs(out, "event")[0].data
     assert (ev["kind"], ev["vehicle"]) == ("vehicle_lost", "a") and "MISSION_DENIED" in ev["detail"]
     assert "a" in ctrl.progress.lost and ctrl.phase == "repairing"
-    assert not ctrl.out_of_plan("a", "again", 1.0)
+    assert not ctrl.operator.out_of_plan("a", "again", 1.0)
 
 
 # -- gcs run's stdin -------------------------------------------------------------------------------
