@@ -294,7 +294,9 @@ def test_a_late_approval_solved_again_is_proposed_again(paper_plan):
     w = Walker(ctrl)
     w.run(155.0)
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    ctrl.repairs.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
+    ctrl.repairs.repaired(
+        1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0
+    )
     assert ctrl.phase == "approval"
     again = ctrl.repairs.repaired(
         1, paper_repair(schedule=eo_instead(paper_plan.schedule, 200.0), mission=paper_plan.mission), 199.0

@@ -125,7 +125,9 @@ def test_a_rejected_repair_keeps_the_halted_vehicles_holding_instead_of_rtl(pape
     w = Walker(ctrl)
     w.run(155.0)
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    ctrl.repairs.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
+    ctrl.repairs.repaired(
+        1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0
+    )
     halted = sorted(ctrl.stops.halted)
     assert halted
     out = ctrl.repairs.reject(170.0)
@@ -138,7 +140,9 @@ def test_a_rejected_repair_keeps_the_halted_vehicles_holding_instead_of_rtl(pape
     w2 = Walker(ctrl2)
     w2.run(155.0)
     w2.apply(ctrl2.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    ctrl2.repairs.repaired(1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0)
+    ctrl2.repairs.repaired(
+        1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0
+    )
     out = ctrl2.repairs.reject(170.0, abort=True)
     assert {a.mode for a in out if isinstance(a, SetMode)} == {"RTL"}
 
