@@ -18,6 +18,7 @@ from gcs.execution.monitor import MonitorConfig
 from gcs.execution.records import Record
 from gcs.execution.repairing import Failure, apply_failure
 from gcs.execution.runner import RunConfig, Runner
+from gcs.execution.signals import RunStatus
 from gcs.fleetplan import FleetPlan, prepare
 from gcs.planning import (
     add_link_argument,
@@ -231,7 +232,7 @@ def run(args: argparse.Namespace) -> int:
         if out is not None:
             out.close()
     print(f"gcs run: mission {status}", file=sys.stderr)
-    return 0 if status == "complete" else EXIT_INTERRUPTED if status == "interrupted" else 1
+    return 0 if status == RunStatus.COMPLETE else EXIT_INTERRUPTED if status == RunStatus.INTERRUPTED else 1
 
 
 def resumable_fleet(mission: Mission, point: ResumePoint) -> FleetPlan:
@@ -253,7 +254,7 @@ def resumable_fleet(mission: Mission, point: ResumePoint) -> FleetPlan:
 EXIT_INTERRUPTED = 130  # the shell's 128 + SIGINT
 
 
-async def _run(runner: Runner, operator: Operator, *, resume: bool) -> str:
+async def _run(runner: Runner, operator: Operator, *, resume: bool) -> RunStatus:
     """The run, with SIGINT/SIGTERM making the fleet safe (a second one exits at once) and stdin commands."""
     loop = asyncio.get_running_loop()
     signals = 0

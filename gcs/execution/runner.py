@@ -148,7 +148,7 @@ class Runner:
             now=self.now() if self.live else None,
         )
 
-    async def run(self, *, resume: bool = False) -> str:
+    async def run(self, *, resume: bool = False) -> RunStatus:
         """Execute to the end; returns complete, aborted, failed or interrupted (see `interrupt`).
 
         However the run ends (a failed start, an abort, a failure, an interrupt, an error of the GCS's own),

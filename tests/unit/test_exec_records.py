@@ -76,3 +76,41 @@ def test_a_journal_written_before_the_typed_records_reads_back_typed(tmp_path):
     assert got[5].kind == "a_kind_of_the_future" and got[5].data == {"x": 1}
     for (t, kind, data), r in zip(rows, got[1:], strict=True):
         assert r.to_json() == {"type": kind, "time": t, **data}  # and writes back the same line
+
+
+def test_a_record_class_registers_itself_by_its_kind_and_reads_back():
+    from dataclasses import dataclass
+
+    from gcs.execution.records import KINDS, Record, from_json
+
+    @dataclass(frozen=True, kw_only=True)
+    class Waved(Record, kind="test_waved"):
+        vehicle: str
+
+    try:
+        assert KINDS["test_waved"] == (Waved,)
+        assert from_json({"type": "test_waved", "time": 1.0, "vehicle": "a"}) == Waved(time=1.0, vehicle="a")
+    finally:
+        del KINDS["test_waved"]
+    # where a kind has several shapes, the refined one is tried first
+    assert [c.__name__ for c in KINDS["plan"]] == ["AdoptedPlan", "PlanRecord"]
+
+
+def test_the_vocabularies_take_their_plain_words_and_refuse_others():
+    import json
+
+    import pytest
+
+    from gcs.execution.monitor import Detection, DetectionKind
+    from gcs.execution.records import RunFinished
+    from gcs.execution.signals import RunStatus
+    from vehicles.link.protocol import Failed, FailedKind
+
+    assert Detection(kind="late").kind is DetectionKind.LATE
+    with pytest.raises(ValueError, match="'lat'"):
+        Detection(kind="lat")
+    assert Failed(op="arm", kind="timeout", message="").kind is FailedKind.TIMEOUT
+    with pytest.raises(ValueError):
+        Failed(op="arm", kind="refused", message="")
+    line = RunFinished(time=1.0, status=RunStatus.START_FAILED).to_json()
+    assert json.dumps(line) == '{"type": "finished", "time": 1.0, "status": "start_failed"}'

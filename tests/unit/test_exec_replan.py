@@ -4,6 +4,7 @@ its scope is what the operator named (a task, a vehicle, a subteam) or the whole
 from __future__ import annotations
 
 import asyncio
+import time
 
 import pytest
 
@@ -90,3 +91,43 @@ def test_the_runners_replan_records_its_scope_and_adopts_without_a_failure(paper
     queued = [q.get_nowait() for q in runner.dispatcher.queues.values() for _ in range(q.qsize())]
     uploaded = {a.vehicle for a in queued if isinstance(a, Upload)}  # only the vehicles whose items changed
     assert uploaded == set(plans[0].uploaded) | set(plans[1].uploaded)
+
+
+def test_the_contingencies_are_solved_off_the_runs_loop_and_as_they_are_inline(paper_plan):
+    from gcs.execution import repairing
+    from missions.net.hierarchy import team_plan
+
+    runner = Runner(paper_plan.mission, paper_plan, RunConfig(planner=CFG), emit=lambda r: None)
+    ticks: list[float] = []
+
+    async def go():
+        async def ticker() -> None:
+            while True:
+                ticks.append(time.monotonic())
+                await asyncio.sleep(0.005)
+
+        beat = asyncio.get_running_loop().create_task(ticker())
+        await asyncio.sleep(0.01)
+        began = time.monotonic()
+        ctrl = await runner.start.fresh()
+        ended = time.monotonic()
+        beat.cancel()
+        return ctrl, began, ended
+
+    ctrl, began, ended = asyncio.run(go())
+    during = [t for t in ticks if began < t < ended]
+    # the loop went on while CP-SAT solved: no gap between its beats near the length of the solve
+    gaps = [b - a for a, b in zip([began, *during], [*during, ended], strict=True)]
+    assert ended - began > 0.05 and max(gaps) < (ended - began) / 2, (ended - began, max(gaps), len(during))
+    inline = repairing.contingencies(paper_plan.mission, paper_plan.schedule, team_plan(paper_plan.net), CFG)
+    assert set(ctrl.reactions.contingencies) == set(inline) != set()
+    for k, result in inline.items():
+        assert untimed(ctrl.reactions.contingencies[k].schedule) == untimed(result.schedule), k
+
+
+def untimed(schedule) -> dict:
+    """A schedule's JSON but the times the solve took."""
+    out = schedule.to_dict()
+    out.pop("solve_seconds")
+    out["stats"] = {k: v for k, v in out.get("stats", {}).items() if not k.endswith("seconds")}
+    return out

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any, Protocol
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -60,15 +61,26 @@ class Done:
     value: Any = None
 
 
+class FailedKind(StrEnum):
+    """Why an operation gave up (a `str`: compared with, and said as, the plain word)."""
+
+    TIMEOUT = "timeout"  # the vehicle did not answer in time, retries spent
+    REJECTED = "rejected"  # the vehicle said no
+
+
 @dataclass(frozen=True, kw_only=True)
 class Failed:
-    """The operation gave up: `kind` is "timeout" or "rejected"; `result` the MAVLink result name."""
+    """The operation gave up: `kind` says how; `result` the MAVLink result name."""
 
     op: str
-    kind: str
+    kind: FailedKind
     message: str
     result: str | None = None
     reason: str | None = None  # e.g. the vehicle's STATUSTEXT "Arm: ..." explaining a refusal
+
+    def __post_init__(self) -> None:
+        # the operations pass the plain word; a word outside the vocabulary is refused here
+        object.__setattr__(self, "kind", FailedKind(self.kind))
 
 
 Event = Progress | Done | Failed
