@@ -78,15 +78,16 @@ class Safekeeping:
         names = self.safety.names(who)
         ctrl = self.controller()
         decisions = self.safety.decisions(command, names, force=force)
-        running = ctrl is not None and self.live() and not ctrl.course.ended
-        if running:
+        if ctrl is not None and not (self.live() and not ctrl.course.ended):
+            ctrl = None  # the mission is not running: nothing for the plan to stop counting on
+        if ctrl is not None:
             modes = {d.vehicle: s.mode for d in decisions for s in d.steps if s.action == "mode"}
             acted = [d.vehicle for d in decisions if d.steps]
             if acted:
                 self.dispatch(ctrl.operator.operator_safety(acted, command, modes, self.now()))
         report = await self.safety.carry_out(command, decisions, why=why)
         self.record(SafetyDone.of(self.now(), report.to_json()))
-        if running:
+        if ctrl is not None:
             self.dispatch(ctrl.operator.finish_if_all_out(f"operator {command}", self.now()))
         return report
 

@@ -159,7 +159,8 @@ class Runner:
         """
         loop = asyncio.get_running_loop()
         self.dispatcher.finished = loop.create_future()
-        status, why, error = RunStatus.FAILED, "", None
+        status, why = RunStatus.FAILED, ""
+        error: Exception | None = None
         async with contextlib.AsyncExitStack() as stack:
             # updated in place: FleetSafety holds this dict
             self.fleet.links.update(
