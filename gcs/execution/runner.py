@@ -20,7 +20,6 @@ from gcs.execution.fleetlinks import FleetLinks
 from gcs.execution.journal import Journal
 from gcs.execution.leave import Safekeeping
 from gcs.execution.listening import Listener, component_services
-from gcs.execution.phase import Phase
 from gcs.execution.recorder import Recorder
 from gcs.execution.records import RunFinished, RunResumed, TimeLimit
 from gcs.execution.repair_loop import RepairLoop
@@ -77,12 +76,12 @@ class Runner:
         self.interrupted: str | None = None
         self._body: asyncio.Task[RunStatus] | None = None
         self.clock = RunClock(clock, wall, config.time_scale)
-        self.fleet = FleetLinks(mission)
+        self.fleet_links = FleetLinks(mission)
         self.recorder = Recorder(emit, journal, lambda: self.controller)
         self.dispatcher = Dispatcher(self.recorder, repair=lambda req: self.repairs.repair(req))
         dispatch, record, now = self.dispatcher.dispatch, self.recorder.record, self.now
         self.keeper = Safekeeping(
-            self.fleet,
+            self.fleet_links,
             record=record,
             dispatch=dispatch,
             controller=lambda: self.controller,
@@ -90,7 +89,7 @@ class Runner:
             now=now,
         )
         self.actions = VehicleActions(
-            self.fleet,
+            self.fleet_links,
             self.recorder,
             controller=lambda: self.controller,
             feed=self._feed,
@@ -101,7 +100,7 @@ class Runner:
             verify=config.verify,
             upload_progress=upload_progress,
         )
-        self.listener = Listener(self.fleet, self._feed)
+        self.listener = Listener(self.fleet_links, self._feed)
         self.repairs = RepairLoop(
             config.planner,
             config.repair_policy,
@@ -114,7 +113,7 @@ class Runner:
         self.start = StartSequence(
             fleet,
             config,
-            self.fleet,
+            self.fleet_links,
             actions=self.actions,
             keeper=self.keeper,
             record=record,
@@ -163,7 +162,7 @@ class Runner:
         error: Exception | None = None
         async with contextlib.AsyncExitStack() as stack:
             # updated in place: FleetSafety holds this dict
-            self.fleet.links.update(
+            self.fleet_links.links.update(
                 await open_fleet_links(
                     stack,
                     self.mission,
@@ -212,7 +211,7 @@ class Runner:
             # ArduPilot Rover stays armed in AUTO after "Mission Complete": nothing runs any more
             lost = self.controller.progress.lost
             await self.keeper.disarm(
-                [n for n in self.mission.vehicles if n not in lost and self.fleet.armed(n)], "the mission ended"
+                [n for n in self.mission.vehicles if n not in lost and self.fleet_links.armed(n)], "the mission ended"
             )
         else:
             await self.keeper.leave(f"{status}: {why}" if why else status)
@@ -238,7 +237,7 @@ class Runner:
             q: asyncio.Queue = asyncio.Queue()
             dispatcher.queues[v] = q
             dispatcher.spawn(self.actions.worker(v, q))
-        for url, link in self.fleet.links.items():
+        for url, link in self.fleet_links.links.items():
             dispatcher.spawn(self.listener.listen(url, link))
         dispatch(ctrl.start(self.now(), onboard))
         await dispatcher.drain()
@@ -285,7 +284,7 @@ class Runner:
             assert ctrl is not None
             self.dispatcher.dispatch(ctrl.tick(self.now(), self.clock.wall()))
             limit = self.config.max_seconds
-            if limit is not None and self.clock.walled() > limit and ctrl.phase not in (Phase.DONE, Phase.ABORTED):
+            if limit is not None and self.clock.walled() > limit and not ctrl.course.ended:
                 self.dispatcher.dispatch([TimeLimit(time=self.now(), seconds=limit)])
                 self.dispatcher.dispatch(ctrl.operator.abort(None, self.now()))
 
@@ -303,32 +302,32 @@ class Runner:
         (gcs.execution.leave.Safekeeping.command); KeyError for an unknown name."""
         return await self.keeper.command(command, who, force=force, why=why)
 
-    def _operator(self) -> Controller:
+    def _controller(self) -> Controller:
         ctrl = self.controller
         if ctrl is None:
             raise RunError("the run has no plan yet")
         return ctrl
 
     def pause(self, who: str | list[str] | None = None) -> None:
-        self.dispatcher.dispatch(self._operator().operator.pause(who, self.now()))
+        self.dispatcher.dispatch(self._controller().operator.pause(who, self.now()))
 
     def resume(self, who: str | list[str] | None = None) -> None:
-        self.dispatcher.dispatch(self._operator().operator.resume(who, self.now()))
+        self.dispatcher.dispatch(self._controller().operator.resume(who, self.now()))
 
     def abort(self, who: str | list[str] | None = None, how: str | None = None) -> None:
-        self.dispatcher.dispatch(self._operator().operator.abort(who, self.now(), how))
+        self.dispatcher.dispatch(self._controller().operator.abort(who, self.now(), how))
 
     def outcome(self, event: str) -> None:
         """The operator reports a predicted event's outcome."""
-        self.dispatcher.dispatch(self._operator().observe(Outcome(event=event), self.now()))
+        self.dispatcher.dispatch(self._controller().observe(Outcome(event=event), self.now()))
 
     def conflicts(self) -> list[tuple[str, str]]:
         """(vehicle, what) for every vehicle another address claims: its frames are ignored until accepted."""
-        return self.fleet.conflicts()
+        return self.fleet_links.conflicts()
 
     def accept_peer(self, name: str) -> str:
         """The operator's word that vehicle `name` really is at the address now claiming its sysid (a
         reboot on a new UDP port); KeyError for an unknown vehicle, LinkError when no other address claims it."""
-        rec = self.fleet.accept_peer(name, self.now())
+        rec = self.fleet_links.accept_peer(name, self.now())
         self.recorder.emit(rec)
         return f"{name} (sysid {rec.sysid}) is now heard at {rec.new or 'the address claiming it'}"
