@@ -91,11 +91,17 @@ class VehicleActions:
         verify: bool,
         upload_progress: Callable[[str, int, int], None] | None,
     ) -> None:
-        self.fleet, self.recorder, self.controller = fleet, recorder, controller
+        self.fleet, self.recorder, self._controller = fleet, recorder, controller
         self.feed, self.dispatch, self.leave, self.live, self.now = feed, dispatch, leave, live, now
         self.verify, self.upload_progress = verify, upload_progress
         self.onboard: dict[str, str] = {}
         self.upload_errors: dict[str, str] = {}  # vehicle -> why its last upload failed
+
+    @property
+    def controller(self) -> Controller:
+        ctrl = self._controller()
+        assert ctrl is not None, "a vehicle action before the controller"
+        return ctrl
 
     async def worker(self, v: str, q: asyncio.Queue[Action]) -> None:
         while True:
@@ -116,19 +122,15 @@ class VehicleActions:
         while not q.empty():
             q.get_nowait()
             q.task_done()
-        ctrl = self.controller()
-        assert ctrl is not None
         why = f"version {a.version} not on board ({e.title}: {e})"
-        self.dispatch(ctrl.operator.out_of_plan(v, why, self.now()))
+        self.dispatch(self.controller.operator.out_of_plan(v, why, self.now()))
         await self.leave(f"{v}: its mission on board is not the plan's", [v])
 
     async def execute(self, a: Action) -> None:
         v = a.vehicle
         link = self.fleet.link(v)
         sysid = self.fleet.sysid[v]
-        ctrl = self.controller()
-        assert ctrl is not None, "a vehicle action before the controller"
-        if v in ctrl.progress.lost and not isinstance(a, SetMode):
+        if v in self.controller.progress.lost and not isinstance(a, SetMode):
             return
         if isinstance(a, SetCurrent):
             await link.jump(sysid, a.seq)  # acknowledged (see Link.jump)
@@ -151,18 +153,20 @@ class VehicleActions:
                 if a.partial and link.firmware(sysid).partial_writes:
                     await link.write_partial(sysid, a.items, progress=progress)
                 elif a.partial:  # PX4 takes no partial writes: the version's whole mission goes up
-                    await link.upload(sysid, ctrl.plan.items[v], progress=progress)
+                    await link.upload(sysid, self.controller.plan.items[v], progress=progress)
                 else:
                     await link.upload(sysid, a.items, progress=progress)
                 if self.verify:
-                    await link.verify(sysid, ctrl.plan.items[v] if a.version == ctrl.plan.version else a.items)
+                    await link.verify(
+                        sysid, self.controller.plan.items[v] if a.version == self.controller.plan.version else a.items
+                    )
             except LinkError as e:
                 ok, error = False, f"{e.title}: {e}"
                 self.onboard.pop(v, None)  # what the vehicle holds now is not known to be any plan's
                 self.upload_errors[v] = f"upload failed: {error}"
                 raise
             else:
-                if a.version == ctrl.plan.version:
+                if a.version == self.controller.plan.version:
                     # verified when --no-verify is not given; else the vehicle's MISSION_ACK ACCEPTED
                     self.onboard[v] = a.digest
                     self.upload_errors.pop(v, None)

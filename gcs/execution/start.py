@@ -52,6 +52,7 @@ class StartSequence:
         self.actions, self.keeper = actions, keeper
         self.record, self.emit, self.dispatch, self.feed = record, emit, dispatch, feed
         self.journal, self.clock = journal, clock
+        self.sysid = fleet.sysid
         self.restored: list[Action] = []
         self.restart_clock = False  # a resume whose crashed run had not started the mission clock
 
@@ -123,18 +124,17 @@ class StartSequence:
         state = self.journal.state()
         current: dict[str, int] = {}
         onboard: dict[str, str | None] = {}
-        sysid = self.links.sysid
         for v in mission.vehicles:
             link = self.links.link(v)
             try:
-                items = await link.download(sysid[v])
+                items = await link.download(self.sysid[v])
                 # the firmware keeps items its own way (ArduPilot: home at 0, packed params): compare as it does
-                holds = link.mismatch(sysid[v], fleet.items[v], items) is None
+                holds = link.mismatch(self.sysid[v], fleet.items[v], items) is None
                 onboard[v] = digest(fleet.items[v]) if holds else None
             except LinkError as e:
                 onboard[v] = None
                 self.emit(Warned(time=self.clock.now(), vehicle=v, detail=f"download: {e}"))
-            st = link.registry.get(sysid[v])
+            st = link.registry.get(self.sysid[v])
             current[v] = st.current_seq if st and st.current_seq is not None else state.get("current", {}).get(v, 0)
         ctrl.visited = {v: [tuple(x) for x in xs] for v, xs in state.get("visited", {}).items()}
         ctrl.reactions.events = state.get("events", 0)
@@ -154,16 +154,14 @@ class StartSequence:
         return ctrl, onboard
 
     async def wait_all(self) -> None:
-        sysid = self.links.sysid
-
         async def one(n: str) -> None:
             link = self.links.link(n)
-            state = await link.wait_vehicle(sysid[n], timeout=self.config.wait)
+            state = await link.wait_vehicle(self.sysid[n], timeout=self.config.wait)
             wrong = stated_mismatch(self.mission.vehicles[n].firmware, state.autopilot)
             if wrong is not None:
                 raise RunError(f"firmware: {wrong}")
             # MISSION_CURRENT tells where a resumed vehicle is; wait for one briefly
-            await link.wait_until(lambda: link.registry.get(sysid[n]).current_seq is not None, 2.0)
+            await link.wait_until(lambda: link.registry.get(self.sysid[n]).current_seq is not None, 2.0)
 
         results = await asyncio.gather(*(one(n) for n in self.mission.vehicles), return_exceptions=True)
         missing = [
@@ -252,10 +250,10 @@ class StartSequence:
 
         async def at_start(v: str) -> bool:
             first = min(ctrl.plan.holds.get(v, {}).values(), default=None)
-            link, sysid = self.links.link(v), self.links.sysid[v]
+            link = self.links.link(v)
 
             def there() -> bool:
-                st = link.registry.get(sysid)
+                st = link.registry.get(self.sysid[v])
                 return first is None or (st is not None and st.current_seq == first)
 
             return await link.wait_until(there, timeout)
