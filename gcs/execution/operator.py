@@ -15,7 +15,7 @@ from missions.model import Mission
 
 ABORT_MODE = {"copter": "RTL", "rover": "HOLD"}
 
-Step = Callable[[float], list[Action]]  # a step of the controller at mission time `now`
+NetStep = Callable[[float], list[Action]]  # a step of the controller's net at mission time `now`
 
 
 class OperatorCommands:
@@ -31,8 +31,8 @@ class OperatorCommands:
         stops: Stops,
         *,
         react: Callable[[Detection, float], list[Action]],
-        fire_ready: Step,
-        check_finished: Step,
+        fire_ready: NetStep,
+        check_finished: NetStep,
     ) -> None:
         self.course, self.progress, self.monitor, self.stops = course, progress, monitor, stops
         self.react, self.fire_ready, self.check_finished = react, fire_ready, check_finished

@@ -110,7 +110,7 @@ class Runner:
             now=now,
             approve=approve,
         )
-        self.start = StartSequence(
+        self.starter = StartSequence(
             fleet,
             config,
             self.fleet_links,
@@ -221,7 +221,7 @@ class Runner:
         self.recorder.record(final)
 
     async def _body_run(self, resume: bool) -> RunStatus:
-        start, dispatcher, dispatch = self.start, self.dispatcher, self.dispatcher.dispatch
+        start, dispatcher, dispatch = self.starter, self.dispatcher, self.dispatcher.dispatch
         await start.wait_all()
         if resume:
             ctrl, onboard = await start.resume()

@@ -109,7 +109,7 @@ def test_the_contingencies_are_solved_off_the_runs_loop_and_as_they_are_inline(p
         beat = asyncio.get_running_loop().create_task(ticker())
         await asyncio.sleep(0.01)
         began = time.monotonic()
-        ctrl = await runner.start.fresh()
+        ctrl = await runner.starter.fresh()
         ended = time.monotonic()
         beat.cancel()
         return ctrl, began, ended
