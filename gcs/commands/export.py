@@ -1,6 +1,8 @@
 """Write the plan net and the team plan as files for other tools: PNML (PIPE2 and other Petri-net tools), DOT (Graphviz),
 SVG pictures (the plan timeline and the team plan, for reports and reviews), and each vehicle's MAVLink items
-as `.waypoints` (QGC WPL 110: Mission Planner, MAVProxy) or `.plan` (QGroundControl), one file per vehicle.
+as `.waypoints` (QGC WPL 110: Mission Planner, MAVProxy; with its fence and rally points in the
+`.fence.waypoints` and `.rally.waypoints` files MAVProxy's `fence load` and `rally load` take) or `.plan`
+(QGroundControl), one file per vehicle, its items as the vehicle's firmware takes them.
 
 Add a format by adding a writer to FORMATS.
 """
@@ -10,7 +12,7 @@ from __future__ import annotations
 import argparse
 import re
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from gcs.commands.hierarchy import add_plan_arguments, load_plan, plan_net
@@ -23,9 +25,12 @@ from missions.net.hierarchy import TeamPlan, team_plan
 from missions.net.petri import PlanNet
 from missions.net.pnml import to_pnml
 from missions.schedule import Schedule
+from vehicles.fence_items import fence_items, rally_items
 from vehicles.files.qgc_plan import PlanFile, write_plan
 from vehicles.files.wpl import write_wpl as write_wpl_file
+from vehicles.firmware import BY_NAME, firmware_of
 from vehicles.from_plan import fleet_items
+from vehicles.items import MissionItem
 from vehicles.kinds import kind_of
 
 
@@ -67,21 +72,45 @@ def write_svg(x: ExportInput, out: Path) -> list[Path]:
     return [timeline, tree]
 
 
+def autopilot_of(x: ExportInput, vehicle: str) -> int:
+    """The MAV_AUTOPILOT of a vehicle's firmware as its file states it (ArduPilot where it does not)."""
+    return BY_NAME[x.mission.vehicles[vehicle].firmware or "ardupilot"]
+
+
+def _as_taken(x: ExportInput, vehicle: str, items: tuple[MissionItem, ...]) -> tuple[MissionItem, ...]:
+    """Items as the vehicle's firmware takes them (ArduPilot: 0, not NaN, where it refuses NaN)."""
+    fw = firmware_of(autopilot_of(x, vehicle))
+    return tuple(fw.on_wire(it) for it in items)
+
+
 def write_wpl(x: ExportInput, out: Path) -> list[Path]:
-    """One QGC WPL 110 `.waypoints` file per vehicle (Mission Planner, MAVProxy)."""
+    """One QGC WPL 110 `.waypoints` file per vehicle (Mission Planner, MAVProxy `wp load`), and its fence
+    and rally points where it has them (MAVProxy `fence load`, `rally load`)."""
     items = fleet_items(x.net, x.mission, x.schedule)
-    return [write_wpl_file(out / f"{x.stem}.{name}.waypoints", items[name]) for name in x.mission.vehicles]
+    written = []
+    for name in x.mission.vehicles:
+        written.append(write_wpl_file(out / f"{x.stem}.{name}.waypoints", _as_taken(x, name, items[name])))
+        for what, extra in (
+            ("fence", fence_items(x.mission.fence_of(name))),
+            ("rally", rally_items(x.mission.rally_of(name))),
+        ):
+            if extra:
+                # autocontinue 0, as QGroundControl sends fence and rally items and both firmwares keep them
+                kept = tuple(replace(it, autocontinue=0) for it in _as_taken(x, name, extra))
+                written.append(write_wpl_file(out / f"{x.stem}.{name}.{what}.waypoints", kept))
+    return written
 
 
 def write_qgc_plan(x: ExportInput, out: Path) -> list[Path]:
-    """One QGroundControl `.plan` file per vehicle, with its planned home and speed (hoverSpeed for a copter),
-    its geofence and rally points."""
+    """One QGroundControl `.plan` file per vehicle, with its firmware and vehicle type, its planned home and
+    speed (hoverSpeed for a copter), its geofence and rally points."""
     items = fleet_items(x.net, x.mission, x.schedule)
     written = []
     for name, v in x.mission.vehicles.items():
         plan = PlanFile.from_mission_items(
-            items[name],
+            _as_taken(x, name, items[name]),
             vehicle_type=kind_of(v.kind).mav_type,
+            firmware_type=autopilot_of(x, name),
             speed=v.speed,
             geofence=x.mission.fence_of(name),
             rally=x.mission.rally_of(name),

@@ -12,6 +12,7 @@ from gcs.fleetplan import prepare
 from missions.planner import PlannerConfig, plan
 from tests.conftest import EXAMPLES
 from vehicles.files.qgc_plan import read_plan
+from vehicles.firmware import ARDUPILOT
 from vehicles.items import equal_on_wire
 
 
@@ -50,7 +51,8 @@ def test_export_qgc_plan_round_trips(tmp_path, paper_mission):
         back = read_plan(path).mission_items()
         want = fleet.items[name]
         assert len(back) == len(want)
-        assert all(equal_on_wire(a, b) for a, b in zip(want[1:], back[1:], strict=True))
+        assert doc["mission"]["firmwareType"] == 3  # paper.yaml's vehicles are ArduPilot's (the default)
+        assert all(equal_on_wire(ARDUPILOT.on_wire(a), b) for a, b in zip(want[1:], back[1:], strict=True))
 
 
 def test_project_shows_a_vehicles_items():

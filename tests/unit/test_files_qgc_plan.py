@@ -8,6 +8,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from vehicles.files import ItemsFileError, PlanFile, dumps_plan, loads_plan, read_plan, write_plan
+from vehicles.firmware import ARDUPILOT
 from vehicles.items import MissionItem, equal_on_wire
 
 ITEMS = [
@@ -41,7 +42,59 @@ def test_round_trip_gives_the_same_items_on_the_wire(tmp_path):
     assert back.vehicle_type == 10 and back.home == (43.565, 1.474, 150.0)
     items = back.mission_items()
     assert len(items) == len(ITEMS)
-    assert all(equal_on_wire(a, b) for a, b in zip(ITEMS, items, strict=True))
+    # for ArduPilot (firmwareType 3) nulls read back 0 where ArduPilot refuses NaN: RTL's four params
+    assert items[4].param1 == 0.0 and items[1].param4 is None  # a take-off's yaw stays unset
+    assert all(equal_on_wire(ARDUPILOT.on_wire(a), b) for a, b in zip(ITEMS, items, strict=True))
+
+
+def test_a_px4_plan_keeps_its_nulls_unset(tmp_path):
+    plan = PlanFile.from_mission_items(ITEMS, vehicle_type=2, firmware_type=mavlink.MAV_AUTOPILOT_PX4)
+    back = read_plan(write_plan(tmp_path / "a.plan", plan))
+    assert back.firmware_type == 12
+    assert all(equal_on_wire(a, b) for a, b in zip(ITEMS, back.mission_items(), strict=True))
+
+
+def _survey(items: list) -> dict:
+    """A QGC Survey complex item as QGC 4 writes it, with the items it stored for its transects."""
+    return {
+        "type": "ComplexItem",
+        "complexItemType": "survey",
+        "version": 5,
+        "angle": 0,
+        "polygon": [[47.39, 8.54], [47.39, 8.55], [47.40, 8.55]],
+        "TransectStyleComplexItem": {"Items": items, "TurnAroundDistance": 10, "version": 1},
+    }
+
+
+def _simple(command: int, jump: int, lat: float = 47.395, lon: float = 8.545) -> dict:
+    return {
+        "autoContinue": True,
+        "command": command,
+        "doJumpId": jump,
+        "frame": 3,
+        "params": [0, 0, 0, None, lat, lon, 40],
+        "type": "SimpleItem",
+    }
+
+
+def test_a_survey_is_read_as_the_items_qgc_stored_for_it():
+    transects = [_simple(16, 2, 47.391, 8.541), _simple(206, 3), _simple(16, 4, 47.399, 8.549)]
+    doc = {
+        "fileType": "Plan",
+        "mission": {"items": [_simple(22, 1), _survey(transects), _simple(20, 5)], "plannedHomePosition": [47, 8, 0]},
+    }
+    plan = loads_plan(json.dumps(doc))
+    assert [(it.seq, it.command) for it in plan.items] == [(1, 22), (2, 16), (3, 206), (4, 16), (5, 20)]
+    assert plan.items[3].x == 47.399
+
+
+def test_a_complex_item_without_stored_items_names_its_path():
+    doc = {"fileType": "Plan", "mission": {"items": [_simple(22, 1), {"type": "ComplexItem", "complexItemType": "x"}]}}
+    with pytest.raises(ItemsFileError, match=r"mission.items\[1\]: a 'x' complex item with no stored items"):
+        loads_plan(json.dumps(doc), "x.plan")
+    doc["mission"]["items"][1] = _survey([_simple(16, 2), {"type": "Other"}])
+    with pytest.raises(ItemsFileError, match=r"TransectStyleComplexItem.Items\[1\].type: expected SimpleItem"):
+        loads_plan(json.dumps(doc), "x.plan")
 
 
 def test_a_qgc_written_plan_is_read():
@@ -88,8 +141,8 @@ def test_a_qgc_written_plan_is_read():
         ('{"fileType": "Mission"}', "expected a QGroundControl plan"),
         ('{"fileType": "Plan"}', "missing key 'mission'"),
         (
-            '{"fileType": "Plan", "mission": {"items": [{"type": "ComplexItem"}]}}',
-            r"mission.items\[0\]: only SimpleItem",
+            '{"fileType": "Plan", "mission": {"items": [{"type": "Fancy"}]}}',
+            r"mission.items\[0\].type: expected SimpleItem or ComplexItem",
         ),
         ('{"fileType": "Plan", "mission": {"items": [{"type": "SimpleItem", "params": [1, 2]}]}}', "expected 7 values"),
         (

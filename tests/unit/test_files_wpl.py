@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 from pymavlink import mavwp
 
 from vehicles.files import ItemsFileError, dumps_wpl, loads_wpl, read_wpl, write_wpl
+from vehicles.files.wpl import as_written
 from vehicles.items import MissionItem, equal_on_wire
 
 MISSION = [
@@ -50,7 +51,9 @@ def test_text_is_tab_separated_with_the_header():
         "150.000000",
         "1",
     ]
-    assert lines[5].split("\t")[4:8] == ["nan"] * 4
+    # unset params are 0: Mission Planner refuses a line holding nan, ArduPilot a NaN param
+    assert lines[5].split("\t")[4:8] == ["0.000000"] * 4
+    assert "nan" not in text
 
 
 def test_pymavlink_mavwp_reads_our_file_back_equal(tmp_path):
@@ -58,7 +61,7 @@ def test_pymavlink_mavwp_reads_our_file_back_equal(tmp_path):
     loader = mavwp.MAVWPLoader()
     assert loader.load(str(path)) == len(MISSION)
     theirs = [MissionItem.from_wire(loader.wp(i)) for i in range(loader.count())]
-    assert all(equal_on_wire(a, b) for a, b in zip(MISSION, theirs, strict=True))
+    assert all(equal_on_wire(as_written(a), b) for a, b in zip(MISSION, theirs, strict=True))
 
 
 def test_we_read_what_mavwp_writes(tmp_path):
@@ -99,7 +102,7 @@ def test_round_trip_is_equal_on_wire(rows):
         for i, (c, x, y, p1, p4, z) in enumerate(rows)
     ]
     back = loads_wpl(dumps_wpl(items))
-    assert all(equal_on_wire(a, b) for a, b in zip(items, back, strict=True))
+    assert all(equal_on_wire(as_written(a), b) for a, b in zip(items, back, strict=True))
 
 
 @pytest.mark.parametrize(
@@ -115,6 +118,11 @@ def test_round_trip_is_equal_on_wire(rows):
 def test_bad_files_name_the_line(text, message):
     with pytest.raises(ItemsFileError, match=message.replace("(", r"\(").replace(")", r"\)")):
         loads_wpl(text, "m.waypoints")
+
+
+def test_nan_written_by_another_tool_reads_as_unset():
+    (item,) = loads_wpl("QGC WPL 110\n0\t1\t0\t16\tnan\t0\t0\tnan\t43.5\t1.4\t150\t1\n")
+    assert item.param1 is None and item.param4 is None and item.param2 == 0.0
 
 
 def test_mission_planner_home_line_with_command_0_is_a_waypoint():

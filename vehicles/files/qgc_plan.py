@@ -2,7 +2,10 @@
 
 QGC keeps home out of the item list, as `plannedHomePosition`, and numbers items from 1
 (`doJumpId`); on an ArduPilot vehicle home is item 0, so `PlanFile.mission_items()` puts it back.
-Params that MAVLink would carry as NaN are `null`.
+Params that MAVLink would carry as NaN are `null` (QGC writes it for a waypoint's, take-off's or
+landing's yaw); a plan for ArduPilot (`firmwareType` 3) reads its other nulls back as 0, which ArduPilot
+takes (it refuses a NaN there). A Survey or other complex item is read as the simple items QGC stored
+for it (`TransectStyleComplexItem.Items`), flattened in order.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from missions.model import FenceZone, RallyPoint
 from vehicles.files.errors import ItemsFileError
+from vehicles.firmware.ardupilot import ARDUPILOT
 from vehicles.items import GLOBAL_FRAMES, MissionItem
 
 # QGroundControl flies a multirotor's mission at the plan's hoverSpeed, anything else at its cruiseSpeed.
@@ -82,7 +86,8 @@ class PlanFile:
         return cls(items=tuple(rest), home=(home.x, home.y, home.z), **kw)
 
     def mission_items(self) -> tuple[MissionItem, ...]:
-        """Items as uploaded to ArduPilot: home at seq 0 (global frame), then the rest."""
+        """Items as uploaded to ArduPilot: home at seq 0 (global frame), then the rest; for ArduPilot
+        (`firmwareType` 3) no NaN where it refuses one."""
         lat, lon, alt = self.home if self.home is not None else (0.0, 0.0, 0.0)
         home = MissionItem(
             seq=0,
@@ -96,7 +101,10 @@ class PlanFile:
             y=lon,
             z=alt,
         )
-        return (home, *(it.with_seq(i) for i, it in enumerate(self.items, start=1)))
+        items = (home, *(it.with_seq(i) for i, it in enumerate(self.items, start=1)))
+        if self.firmware_type == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA:
+            return tuple(ARDUPILOT.on_wire(it) for it in items)  # 0 where ArduPilot refuses NaN
+        return items
 
 
 def _json_number(value: float | None) -> float | None:
@@ -187,35 +195,10 @@ def loads_plan(text: str, source: str = "<plan>") -> PlanFile:
             raise ItemsFileError(source, "mission.plannedHomePosition: expected [lat, lon, alt]")
         h = [_param(v, source, "mission.plannedHomePosition") for v in home_raw]
         home = tuple(0.0 if v is None else v for v in h)
-    items = []
+    items: list[MissionItem] = []
     for i, raw in enumerate(raw_items):
-        where = f"mission.items[{i}]"
-        kind = _need(raw, "type", str, source, where)
-        if kind != "SimpleItem":
-            raise ItemsFileError(
-                source,
-                f"{where}: only SimpleItem is supported, got {kind!r} "
-                "(flatten survey/structure scans in QGroundControl first)",
-            )
-        params = _need(raw, "params", list, source, where)
-        if len(params) != 7:
-            raise ItemsFileError(source, f"{where}.params: expected 7 values, got {len(params)}")
-        p = [_param(v, source, f"{where}.params[{j}]") for j, v in enumerate(params)]
-        items.append(
-            MissionItem(
-                seq=i + 1,
-                command=_need(raw, "command", int, source, where),
-                frame=_need(raw, "frame", int, source, where),
-                autocontinue=int(bool(raw.get("autoContinue", True))),
-                param1=p[0],
-                param2=p[1],
-                param3=p[2],
-                param4=p[3],
-                x=p[4] or 0.0,
-                y=p[5] or 0.0,
-                z=p[6] or 0.0,
-            )
-        )
+        for where, simple in _simple_items(raw, f"mission.items[{i}]", source):
+            items.append(_simple_item(simple, len(items) + 1, where, source))
     return PlanFile(
         items=tuple(items),
         home=home,
@@ -225,6 +208,52 @@ def loads_plan(text: str, source: str = "<plan>") -> PlanFile:
         firmware_type=int(mission.get("firmwareType", mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA)),
         cruise_speed=mission.get("cruiseSpeed"),
         hover_speed=mission.get("hoverSpeed"),
+    )
+
+
+def _simple_items(raw: Any, where: str, source: str) -> list[tuple[str, Any]]:
+    """(key path, SimpleItem) of one entry of mission.items: itself, or the items QGC stored for a Survey,
+    Corridor Scan or other transect-style complex item."""
+    kind = _need(raw, "type", str, source, where)
+    if kind == "SimpleItem":
+        return [(where, raw)]
+    if kind != "ComplexItem":
+        raise ItemsFileError(source, f"{where}.type: expected SimpleItem or ComplexItem, got {kind!r}")
+    complex_type = raw.get("complexItemType", "?")
+    transect = raw.get("TransectStyleComplexItem")
+    if not isinstance(transect, dict) or "Items" not in transect:
+        raise ItemsFileError(
+            source,
+            f"{where}: a {complex_type!r} complex item with no stored items (TransectStyleComplexItem.Items); "
+            "only Survey, Corridor Scan and other transect-style items keep their items in the file",
+        )
+    inner = _need(transect, "Items", list, source, f"{where}.TransectStyleComplexItem")
+    out = []
+    for j, item in enumerate(inner):
+        path = f"{where}.TransectStyleComplexItem.Items[{j}]"
+        if _need(item, "type", str, source, path) != "SimpleItem":
+            raise ItemsFileError(source, f"{path}.type: expected SimpleItem, got {item['type']!r}")
+        out.append((path, item))
+    return out
+
+
+def _simple_item(raw: Any, seq: int, where: str, source: str) -> MissionItem:
+    params = _need(raw, "params", list, source, where)
+    if len(params) != 7:
+        raise ItemsFileError(source, f"{where}.params: expected 7 values, got {len(params)}")
+    p = [_param(v, source, f"{where}.params[{j}]") for j, v in enumerate(params)]
+    return MissionItem(
+        seq=seq,
+        command=_need(raw, "command", int, source, where),
+        frame=_need(raw, "frame", int, source, where),
+        autocontinue=int(bool(raw.get("autoContinue", True))),
+        param1=p[0],
+        param2=p[1],
+        param3=p[2],
+        param4=p[3],
+        x=p[4] or 0.0,
+        y=p[5] or 0.0,
+        z=p[6] or 0.0,
     )
 
 

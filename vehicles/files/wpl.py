@@ -1,9 +1,11 @@
 """QGC WPL 110 `.waypoints` files, as Mission Planner and MAVProxy read and write them.
 
 One tab-separated line per item: seq, current, frame, command, param1-4, x (lat), y (lon),
-z (alt), autocontinue. Unset params are written `nan` (as pymavlink's `mavwp` does); lat/lon are
-written as the wire's 1e-7 degrees with 8 decimals and params/alt so that their float32 survives,
-so a file read back is equal on the wire to what was written.
+z (alt), autocontinue. Unset params are written 0, never `nan`: Mission Planner refuses a line holding
+`nan`, and ArduPilot refuses a NaN param (`MAV_MISSION_INVALID_PARAMn`) that MAVProxy's loader would send
+as read. `nan` written by other tools is still read (as unset). Lat/lon are written as the wire's 1e-7
+degrees with 8 decimals and params/alt so that their float32 survives, so a file read back is equal on
+the wire to what was written (an unset param reads back 0).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import math
 import os
 import struct
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -29,11 +32,17 @@ def _f32(value: float) -> float:
 def _num(value: float | None) -> str:
     """Mission Planner's fixed 6 decimals when that keeps the float32 the wire carries, else 9 digits."""
     if value is None or math.isnan(value):
-        return "nan"
+        value = 0.0
     wire = _f32(value)
     text = f"{wire:.6f}"
     # 9 significant digits always give a float32 back exactly.
     return text if _f32(float(text)) == wire else f"{wire:.9g}"
+
+
+def as_written(item: MissionItem) -> MissionItem:
+    """The item as a `.waypoints` file keeps it: unset params are 0."""
+    p = [0.0 if v is None or math.isnan(v) else v for v in (item.param1, item.param2, item.param3, item.param4)]
+    return replace(item, param1=p[0], param2=p[1], param3=p[2], param4=p[3])
 
 
 def dumps_wpl(items: Sequence[MissionItem]) -> str:
