@@ -48,6 +48,11 @@ def _command_names() -> list[str]:
     return sorted(m.name for m in pkgutil.iter_modules(gcs.commands.__path__) if not m.name.startswith("_"))
 
 
+def command_name(module: str) -> str:
+    """`export` for gcs.commands.export, `import` for gcs.commands.import_ (a Python keyword)."""
+    return module.rstrip("_").replace("_", "-")
+
+
 def build_parser(only: str | None = None, *, subcommands: bool = True) -> argparse.ArgumentParser:
     """The parser; with `only`, just that subcommand's module is imported, and none without `subcommands`
     (start-up stays fast)."""
@@ -61,12 +66,13 @@ def build_parser(only: str | None = None, *, subcommands: bool = True) -> argpar
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     names = _command_names() if subcommands else []
-    if only is not None and only.replace("-", "_") in names:
-        names = [only.replace("-", "_")]
+    chosen = [n for n in names if command_name(n) == only]
+    if chosen:
+        names = chosen
     for name in names:
         module = importlib.import_module(f"gcs.commands.{name}")
         p = sub.add_parser(
-            name.replace("_", "-"),
+            command_name(name),
             help=module.__doc__.strip().splitlines()[0] if module.__doc__ else None,
             description=module.__doc__,
         )

@@ -63,6 +63,7 @@ class PlanFile:
     hover_speed: float | None = None
     geofence: tuple[FenceZone, ...] = ()  # QGC's geoFence: polygons and circles
     rally: tuple[RallyPoint, ...] = ()  # QGC's rallyPoints (alt above home)
+    paths: tuple[str, ...] = ()  # read from a file: each item's JSON key path in it, for messages
 
     @property
     def multirotor(self) -> bool:
@@ -196,19 +197,27 @@ def loads_plan(text: str, source: str = "<plan>") -> PlanFile:
         h = [_param(v, source, "mission.plannedHomePosition") for v in home_raw]
         home = tuple(0.0 if v is None else v for v in h)
     items: list[MissionItem] = []
+    paths: list[str] = []
     for i, raw in enumerate(raw_items):
         for where, simple in _simple_items(raw, f"mission.items[{i}]", source):
             items.append(_simple_item(simple, len(items) + 1, where, source))
+            paths.append(where)
     return PlanFile(
         items=tuple(items),
+        paths=tuple(paths),
         home=home,
         geofence=_fence(doc, source),
         rally=_rally(doc, source),
-        vehicle_type=int(mission.get("vehicleType", mavlink.MAV_TYPE_QUADROTOR)),
-        firmware_type=int(mission.get("firmwareType", mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA)),
-        cruise_speed=mission.get("cruiseSpeed"),
-        hover_speed=mission.get("hoverSpeed"),
+        vehicle_type=_optional(mission, "vehicleType", int, mavlink.MAV_TYPE_QUADROTOR, source),
+        firmware_type=_optional(mission, "firmwareType", int, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, source),
+        cruise_speed=_optional(mission, "cruiseSpeed", (int, float), None, source),
+        hover_speed=_optional(mission, "hoverSpeed", (int, float), None, source),
     )
+
+
+def _optional(mission: dict[str, Any], key: str, kind: type | tuple[type, ...], default: Any, source: str) -> Any:
+    """mission[key] if it is there (and of its kind), else the default."""
+    return default if mission.get(key) is None else _need(mission, key, kind, source, "mission")
 
 
 def _simple_items(raw: Any, where: str, source: str) -> list[tuple[str, Any]]:
