@@ -11,6 +11,7 @@ import sys
 from importlib import metadata
 
 import gcs.commands
+from gcs.usage import UsageError
 from missions.errors import ElaiaError, MissionFileError, PlanningError
 
 EXIT_OK, EXIT_FAIL, EXIT_INVALID, EXIT_INFEASIBLE = 0, 1, 2, 3
@@ -96,6 +97,9 @@ def main(argv: list[str] | None = None) -> int:
         return int(args._module.run(args) or 0)
     except MissionFileError as e:
         print(f"gcs: {e.title}:\n{e}", file=sys.stderr)
+        return EXIT_INVALID
+    except UsageError as e:
+        print("\n".join(f"gcs: {line}" for line in str(e).splitlines()), file=sys.stderr)
         return EXIT_INVALID
     except PlanningError as e:
         print(f"gcs: {e.title}: {e}", file=sys.stderr)

@@ -9,6 +9,8 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from elaia.link_strings import canonical_link
+from gcs.usage import UsageError
 from missions.errors import MissionFileError, Problem
 from missions.loader import link_problem, load_mission
 from missions.model import Mission
@@ -54,32 +56,33 @@ def add_link_argument(p: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="NAME=URL",
-        help="reach vehicle NAME (or 'all') on URL instead of the file's link, e.g. "
-        "a=udpin://127.0.0.1:14551 (repeatable)",
+        help="reach vehicle NAME (or 'all') on URL instead of the file's link, e.g. a=udpin:127.0.0.1:14551, "
+        "a=tcp:127.0.0.1:5760, a=/dev/ttyUSB0,57600 (pymavlink's forms) or a=udpin://127.0.0.1:14551 (repeatable)",
     )
 
 
 def with_links(mission: Mission, overrides: list[str]) -> Mission:
-    """The mission with the `--link NAME=URL` overrides applied (MissionFileError naming a bad one)."""
+    """The mission with the `--link NAME=URL` overrides applied (URL in either form: pymavlink's or the URL
+    form); UsageError naming the flag and each bad one."""
     vehicles = dict(mission.vehicles)
     problems = []
     for text in overrides:
         name, sep, url = text.partition("=")
         if not sep:
-            problems.append(Problem(path="--link", message=f"expected NAME=URL, got {text!r}"))
+            problems.append(f"--link: expected NAME=URL, got {text!r}")
             continue
         names = list(vehicles) if name == "all" else [name]
         if name != "all" and name not in vehicles:
-            problems.append(Problem(path="--link", message=f"no vehicle {name!r}; the fleet is {', '.join(vehicles)}"))
+            problems.append(f"--link: no vehicle {name!r}; the fleet is {', '.join(vehicles)}")
             continue
         why = link_problem(url)
         if why:
-            problems.append(Problem(path=f"--link {name}", message=why))
+            problems.append(f"--link {name}: {why}")
             continue
         for n in names:
-            vehicles[n] = replace(vehicles[n], link=url)
+            vehicles[n] = replace(vehicles[n], link=canonical_link(url))
     if problems:
-        raise MissionFileError("command line", problems)
+        raise UsageError("\n".join(problems))
     return replace(mission, vehicles=vehicles)
 
 

@@ -21,7 +21,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--vehicle", default="v", help="the vehicle's name in the mission file (default: v)")
     p.add_argument("--kind", choices=("copter", "rover"), help="default: from the file (vehicleType, a take-off)")
     p.add_argument("--sysid", type=int, default=1, help="the vehicle's MAVLink system id (default: 1)")
-    p.add_argument("--link", default=None, help="the vehicle's link (default: udpin://0.0.0.0:14550)")
+    p.add_argument(
+        "--link", default=None, help="the vehicle's link, e.g. tcp:127.0.0.1:5760 (default: udpin:0.0.0.0:14550)"
+    )
     p.add_argument(
         "--speed", type=float, help="m/s (default: the file's DO_CHANGE_SPEED, the .plan's hover/cruise speed, else 5)"
     )
@@ -106,16 +108,24 @@ C_AP, C_PX4 = 3, 12  # MAV_AUTOPILOT_ARDUPILOTMEGA, MAV_AUTOPILOT_PX4
 def run(args: argparse.Namespace) -> int:
     import yaml
 
+    from elaia.link_strings import canonical_link
     from gcs.mission_import import DEFAULT_LINK, MissionImportError, Options, mission_document
     from missions.errors import MissionFileError
-    from missions.loader import parse_mission
+    from missions.loader import link_problem, parse_mission
     from vehicles.files.errors import ItemsFileError
 
     path = Path(args.file)
+    if args.link is not None and (why := link_problem(args.link)):
+        print(f"gcs: --link: {why}", file=sys.stderr)
+        return 2
     try:
         src = _source(path, args)
         opts = Options(
-            vehicle=args.vehicle, kind=args.kind, sysid=args.sysid, link=args.link or DEFAULT_LINK, speed=args.speed
+            vehicle=args.vehicle,
+            kind=args.kind,
+            sysid=args.sysid,
+            link=canonical_link(args.link) if args.link else DEFAULT_LINK,
+            speed=args.speed,
         )
         result = mission_document(src, opts)
     except (ItemsFileError, MissionImportError) as e:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import re
 from typing import Any
 
+from elaia.link_strings import FORMS, canonical_link
 from missions.loader.places import read_geofence, read_rally
 from missions.loader.reader import Reader, show, type_name
 from missions.loader.suggest import did_you_mean
@@ -28,23 +29,25 @@ VEHICLE_KEYS = {
     "firmware",
 }
 FIRMWARES = ("ardupilot", "px4")  # a vehicle's `firmware:`; else it is known from its HEARTBEAT
-LINK_SCHEMES = ("udpin", "udpout", "tcp", "serial")  # what vehicles.link opens (transport.parse_url)
+LINK_SCHEMES = ("udpin", "udpout", "tcp", "tcpin", "serial")  # what vehicles.link opens (transport.parse_url)
 _PORT = re.compile(r"[0-9]{1,6}")
 
 
-def link_problem(url: Any) -> str | None:
-    """What is wrong with a vehicle's link URL, or None; the rules of vehicles.link.transport.parse_url
-    (which the loader may not import), and a port within 1..65535."""
-    forms = "udpin://HOST:PORT, udpout://HOST:PORT, tcp://HOST:PORT or serial://DEVICE:BAUD"
-    if not isinstance(url, str):
-        return f"expected a link URL ({forms}), got {type_name(url)} {show(url)}"
+def link_problem(text: Any) -> str | None:
+    """What is wrong with a vehicle's link (pymavlink's form or the URL form), or None; the rules of
+    vehicles.link.transport.parse_url (which the loader may not import), and a port within 1..65535."""
+    if not isinstance(text, str):
+        return f"expected a link ({FORMS}), got {type_name(text)} {show(text)}"
+    url = canonical_link(text)
     scheme, sep, rest = url.partition("://")
+    if text.strip().startswith(("udp:", "udpbcast:")):  # pymavlink: udp: listens, udpbcast: broadcasts
+        return f"{show(text)}: say udpin: (this GCS listens) or udpout: (it sends to HOST:PORT)"
     if not sep or scheme not in LINK_SCHEMES:
-        return f"expected a link URL ({forms}), got {show(url)}"
+        return f"expected a link ({FORMS}), got {show(text)}"
     if scheme == "serial":
         device, _, baud = rest.rpartition(":")
         if not device or not _PORT.fullmatch(baud) or int(baud) == 0:
-            return f"expected serial://DEVICE:BAUD, e.g. serial:///dev/ttyUSB0:57600, got {show(url)}"
+            return f"expected DEVICE,BAUD or serial://DEVICE:BAUD, e.g. /dev/ttyUSB0,57600, got {show(text)}"
         return None
     if rest.startswith("["):  # [IPv6]:PORT
         host, close, port = rest[1:].partition("]")
@@ -53,11 +56,11 @@ def link_problem(url: Any) -> str | None:
     else:
         host, sep, port = rest.rpartition(":")
     if not sep or not host or any(c.isspace() or c in "/?#@[]" for c in host):
-        return f"expected {scheme}://HOST:PORT, got {show(url)}"
+        return f"expected {scheme}:HOST:PORT or {scheme}://HOST:PORT, got {show(text)}"
     if not _PORT.fullmatch(port):
-        return f"the port must be a number within 1..65535, got {show(port)} in {show(url)}"
+        return f"the port must be a number within 1..65535, got {show(port)} in {show(text)}"
     if not 1 <= int(port) <= 65535:
-        return f"the port must be within 1..65535, got {int(port)} in {show(url)}"
+        return f"the port must be within 1..65535, got {int(port)} in {show(text)}"
     return None
 
 
@@ -80,6 +83,7 @@ def read_vehicles(rd: Reader, raw: Any, mmap: Map, origin: Origin) -> dict[str, 
             rd.err(f"{p}.sysid", f"a MAVLink system id is within 1..254, got {sysid}")
         link = v.get("link", "udpin://127.0.0.1:14550")
         bad_link = link_problem(link)
+        link = canonical_link(link) if isinstance(link, str) else link  # one form: links alike are one link
         if bad_link:
             rd.err(f"{p}.link", bad_link)
         elif sysid is not None:

@@ -141,7 +141,7 @@ async def test_serial_link_on_a_pty():
 
 
 async def test_opening_errors_are_link_errors(tmp_path):
-    with pytest.raises(LinkError, match="expected one of"):
+    with pytest.raises(LinkError, match="expected a link"):
         async with open_link("udp://127.0.0.1:14550"):
             pass
     with pytest.raises(LinkError, match="cannot open"):

@@ -97,6 +97,14 @@ def test_tlog_is_readable_by_pymavlink(tmp_path):
 def test_link_urls(url, expected):
     u = parse_url(url)
     assert (u.scheme, u.host, u.port) == expected and str(u) == url
+    pymavlink_form = url.replace("://", ":")  # udpin:127.0.0.1:14550, as pymavlink and MAVProxy write it
+    assert parse_url(pymavlink_form) == u
+
+
+def test_pymavlink_serial_and_tcpin_forms():
+    assert str(parse_url("/dev/ttyUSB0,57600")) == "serial:///dev/ttyUSB0:57600"
+    assert str(parse_url("serial:/dev/ttyACM0:921600")) == "serial:///dev/ttyACM0:921600"
+    assert str(parse_url("tcpin:0.0.0.0:5760")) == "tcpin://0.0.0.0:5760"
 
 
 def test_serial_and_bad_urls():
@@ -109,6 +117,8 @@ def test_serial_and_bad_urls():
         "serial:///dev/ttyS0",
         "udpin://h:99999",
         "127.0.0.1:14550",
+        "udp:127.0.0.1:14550",
+        "tcp:127.0.0.1",
     ):
         with pytest.raises(BadLinkURL):
             parse_url(bad)

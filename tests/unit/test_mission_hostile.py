@@ -262,26 +262,49 @@ def test_a_fifth_of_a_second_is_planned_as_written(tmp_path):
         ("udpin://127.0.0.1:abc", "the port must be a number within 1..65535, got 'abc' in 'udpin://127.0.0.1:abc'"),
         ("udpin://127.0.0.1:70000", "the port must be within 1..65535, got 70000 in 'udpin://127.0.0.1:70000'"),
         ("udpin://127.0.0.1:0", "the port must be within 1..65535, got 0 in 'udpin://127.0.0.1:0'"),
-        ("udpin://127.0.0.1", "expected udpin://HOST:PORT, got 'udpin://127.0.0.1'"),
-        ("udpin://:14550", "expected udpin://HOST:PORT, got 'udpin://:14550'"),
+        ("udpin://127.0.0.1", "expected udpin:HOST:PORT or udpin://HOST:PORT, got 'udpin://127.0.0.1'"),
+        ("udpin://:14550", "expected udpin:HOST:PORT or udpin://HOST:PORT, got 'udpin://:14550'"),
+        ("udpin:127.0.0.1", "expected udpin:HOST:PORT or udpin://HOST:PORT, got 'udpin:127.0.0.1'"),
+        ("tcp:127.0.0.1:abc", "the port must be a number within 1..65535, got 'abc' in 'tcp:127.0.0.1:abc'"),
         (
             "udp://127.0.0.1:14550",
-            "expected a link URL (udpin://HOST:PORT, udpout://HOST:PORT, tcp://HOST:PORT or "
-            "serial://DEVICE:BAUD), got 'udp://127.0.0.1:14550'",
+            "'udp://127.0.0.1:14550': say udpin: (this GCS listens) or udpout: (it sends to HOST:PORT)",
         ),
+        ("udp:127.0.0.1:14550", "'udp:127.0.0.1:14550': say udpin: (this GCS listens) or udpout:"),
+        ("radio", "expected a link (udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT, DEVICE,BAUD"),
         (
             "serial:///dev/ttyUSB0",
-            "expected serial://DEVICE:BAUD, e.g. serial:///dev/ttyUSB0:57600, got 'serial:///dev/ttyUSB0'",
+            "expected DEVICE,BAUD or serial://DEVICE:BAUD, e.g. /dev/ttyUSB0,57600, got 'serial:///dev/ttyUSB0'",
         ),
     ],
 )
 def test_malformed_link_urls(tmp_path, url, expected):
-    assert refused(GOOD.replace("udpin://127.0.0.1:14550", url), tmp_path) == [f":10: vehicles.a.link: {expected}"]
+    (got,) = refused(GOOD.replace("udpin://127.0.0.1:14550", url), tmp_path)
+    assert got.startswith(f":10: vehicles.a.link: {expected}")
 
 
 def test_good_link_urls_load():
-    for url in ("udpout://10.0.0.2:14550", "tcp://[::1]:5760", "serial:///dev/ttyUSB0:57600"):
+    for url in ("udpout://10.0.0.2:14550", "tcp://[::1]:5760", "serial:///dev/ttyUSB0:57600", "tcpin://0.0.0.0:5760"):
         assert parse_mission(GOOD.replace("udpin://127.0.0.1:14550", url)).vehicles["a"].link == url
+
+
+@pytest.mark.parametrize(
+    ("written", "url"),
+    [
+        ("udpin:0.0.0.0:14550", "udpin://0.0.0.0:14550"),
+        ("udpout:10.0.0.2:14550", "udpout://10.0.0.2:14550"),
+        ("tcp:127.0.0.1:5760", "tcp://127.0.0.1:5760"),
+        ("tcpin:0.0.0.0:5760", "tcpin://0.0.0.0:5760"),
+        ("/dev/ttyUSB0,57600", "serial:///dev/ttyUSB0:57600"),
+        ("/dev/ttyACM0", "serial:///dev/ttyACM0:115200"),
+        ("serial:/dev/ttyUSB0:57600", "serial:///dev/ttyUSB0:57600"),
+        ("serial:/dev/ttyUSB0,921600", "serial:///dev/ttyUSB0:921600"),
+    ],
+)
+def test_pymavlink_link_strings_load_as_their_url(written, url):
+    """MAVProxy's and pymavlink's forms are the same links as the URL forms (one link when both are written)."""
+    text = GOOD.replace("udpin://127.0.0.1:14550", written)
+    assert parse_mission(text).vehicles["a"].link == url
 
 
 def test_a_bad_mode_is_named_with_the_other_mistakes(tmp_path):

@@ -17,15 +17,17 @@ from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from urllib.parse import urlsplit
 
+from elaia.link_strings import FORMS, canonical_link
 from vehicles.link.errors import BadLinkURL, LinkClosed, LinkError
 
 Receiver = Callable[[bytes, Hashable], None]
-SCHEMES = ("udpin", "udpout", "tcp", "serial")
+SCHEMES = ("udpin", "udpout", "tcp", "tcpin", "serial")
 
 
 @dataclass(frozen=True, kw_only=True)
 class LinkURL:
-    """A parsed link URL: udpin://HOST:PORT, udpout://HOST:PORT, tcp://HOST:PORT, serial://DEVICE:BAUD."""
+    """A parsed link URL: udpin://HOST:PORT, udpout://HOST:PORT, tcp://HOST:PORT, tcpin://HOST:PORT,
+    serial://DEVICE:BAUD."""
 
     scheme: str
     host: str = ""
@@ -40,11 +42,13 @@ class LinkURL:
         return f"{self.scheme}://{host}:{self.port}"
 
 
-def parse_url(url: str) -> LinkURL:
-    """Parse a link URL, raising BadLinkURL with what was expected."""
+def parse_url(text: str) -> LinkURL:
+    """Parse a link URL or pymavlink's form of it (`udpin:HOST:PORT`, `/dev/ttyUSB0,57600`), raising BadLinkURL
+    with what was expected."""
+    url = canonical_link(text)
     scheme, sep, rest = url.partition("://")
     if not sep or scheme not in SCHEMES:
-        raise BadLinkURL(f"{url!r}: expected one of {', '.join(s + '://' for s in SCHEMES)}", origin="open")
+        raise BadLinkURL(f"{text!r}: expected a link ({FORMS})", origin="open")
     if scheme == "serial":
         device, _, baud = rest.rpartition(":")
         if not device or not baud.isdigit() or int(baud) <= 0:
@@ -221,6 +225,58 @@ class TcpTransport(Transport):
             self._writer.close()
 
 
+class TcpServerTransport(Transport):
+    """tcpin://HOST:PORT: this GCS listens and the vehicle (a radio bridge, a companion computer) connects; the
+    latest connection is the link's one peer, and a dropped one is waited for again."""
+
+    PEER = "tcpin"
+
+    def __init__(self, url: LinkURL, receiver: Receiver) -> None:
+        super().__init__(url, receiver)
+        self._server: asyncio.Server | None = None
+        self._writer: asyncio.StreamWriter | None = None
+        self.connects = 0
+
+    async def open(self) -> None:
+        try:
+            self._server = await asyncio.start_server(self._client, self.url.host, self.url.port)
+        except OSError as e:
+            raise LinkError(f"cannot listen on {self.url}: {e.strerror or e}", origin="open") from None
+
+    async def _client(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        if self._writer is not None:
+            self._writer.close()  # a vehicle that connects again replaces its old connection
+        self._writer = writer
+        self.connects += 1
+        try:
+            while data := await reader.read(65536):
+                self._receiver(data, self.PEER)
+        except OSError as e:
+            self.error = str(e)
+        if self._writer is writer:
+            self._writer = None
+        writer.close()
+
+    @property
+    def local_address(self) -> tuple | None:
+        return self._server.sockets[0].getsockname() if self._server and self._server.sockets else None
+
+    @property
+    def peers(self) -> tuple[Hashable, ...]:
+        return (self.PEER,)
+
+    def send(self, data: bytes, peer: Hashable | None = None) -> None:
+        if self._writer is not None and not self.closed:
+            self._writer.write(data)
+
+    def close(self) -> None:
+        super().close()
+        if self._writer is not None:
+            self._writer.close()
+        if self._server is not None:
+            self._server.close()
+
+
 _BAUDS = {
     b: getattr(termios, f"B{b}")
     for b in (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 921600, 1000000, 1500000, 2000000)
@@ -316,7 +372,13 @@ class SerialTransport(Transport):
 async def open_transport(url: str | LinkURL, receiver: Receiver) -> Transport:
     """Open the transport for a link URL; raises BadLinkURL or LinkError."""
     parsed = parse_url(url) if isinstance(url, str) else url
-    cls = {"udpin": UdpTransport, "udpout": UdpTransport, "tcp": TcpTransport, "serial": SerialTransport}[parsed.scheme]
+    cls = {
+        "udpin": UdpTransport,
+        "udpout": UdpTransport,
+        "tcp": TcpTransport,
+        "tcpin": TcpServerTransport,
+        "serial": SerialTransport,
+    }[parsed.scheme]
     transport = cls(parsed, receiver)
     await transport.open()
     return transport
