@@ -154,7 +154,22 @@ class UdpTransport(Transport):
             self._udp.close()
 
 
-class TcpTransport(Transport):
+class _Stream(Transport):
+    """A TCP stream, its one peer the connection of the moment (what is sent while there is none is dropped)."""
+
+    PEER = "tcp"
+    _writer: asyncio.StreamWriter | None = None
+
+    @property
+    def peers(self) -> tuple[Hashable, ...]:
+        return (self.PEER,)
+
+    def send(self, data: bytes, peer: Hashable | None = None) -> None:
+        if self._writer is not None and not self.closed:
+            self._writer.write(data)
+
+
+class TcpTransport(_Stream):
     """tcp://HOST:PORT as a client (ArduPilot SITL listens on 5760).
 
     A vehicle that is not listening yet (SITL still starting) is waited for up to CONNECT_WAIT seconds;
@@ -209,14 +224,6 @@ class TcpTransport(Transport):
                 except OSError:
                     continue
 
-    @property
-    def peers(self) -> tuple[Hashable, ...]:
-        return (self.PEER,)
-
-    def send(self, data: bytes, peer: Hashable | None = None) -> None:
-        if self._writer is not None and not self.closed:
-            self._writer.write(data)
-
     def close(self) -> None:
         super().close()
         if self._reader_task is not None:
@@ -225,7 +232,7 @@ class TcpTransport(Transport):
             self._writer.close()
 
 
-class TcpServerTransport(Transport):
+class TcpServerTransport(_Stream):
     """tcpin://HOST:PORT: this GCS listens and the vehicle (a radio bridge, a companion computer) connects; the
     latest connection is the link's one peer, and a dropped one is waited for again."""
 
@@ -260,14 +267,6 @@ class TcpServerTransport(Transport):
     @property
     def local_address(self) -> tuple | None:
         return self._server.sockets[0].getsockname() if self._server and self._server.sockets else None
-
-    @property
-    def peers(self) -> tuple[Hashable, ...]:
-        return (self.PEER,)
-
-    def send(self, data: bytes, peer: Hashable | None = None) -> None:
-        if self._writer is not None and not self.closed:
-            self._writer.write(data)
 
     def close(self) -> None:
         super().close()
