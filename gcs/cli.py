@@ -8,11 +8,10 @@ import os
 import pkgutil
 import platform
 import sys
-from importlib import metadata
 
 import gcs.commands
+from elaia.errors import ElaiaError
 from gcs.usage import UsageError
-from missions.errors import ElaiaError, MissionFileError, PlanningError
 
 EXIT_OK, EXIT_FAIL, EXIT_INVALID, EXIT_INFEASIBLE = 0, 1, 2, 3
 VERSION_FLAGS = ("--version", "-V")
@@ -20,6 +19,7 @@ VERSION_FLAGS = ("--version", "-V")
 
 def version_text() -> str:
     """`gcs 0.1.0 (elaia-gcs)` and the versions a bug report needs: Python, pymavlink, OR-Tools, Textual."""
+    from importlib import metadata  # 30 ms: only when asked
 
     def of(dist: str) -> str:
         try:
@@ -55,8 +55,8 @@ def command_name(module: str) -> str:
 
 
 def build_parser(only: str | None = None, *, subcommands: bool = True) -> argparse.ArgumentParser:
-    """The parser; with `only`, just that subcommand's module is imported, and none without `subcommands`
-    (start-up stays fast)."""
+    """The parser; with `only`, just that subcommand's module is imported and its options added, and none
+    without `subcommands` (start-up stays fast: a command module imports what it needs when it runs)."""
     parser = argparse.ArgumentParser(
         prog="gcs", description="Elaia GCS: plan, execute and repair team missions over MAVLink."
     )
@@ -68,18 +68,32 @@ def build_parser(only: str | None = None, *, subcommands: bool = True) -> argpar
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     names = _command_names() if subcommands else []
     chosen = [n for n in names if command_name(n) == only]
-    if chosen:
-        names = chosen
-    for name in names:
+    for name in chosen or names:
         module = importlib.import_module(f"gcs.commands.{name}")
         p = sub.add_parser(
             command_name(name),
             help=module.__doc__.strip().splitlines()[0] if module.__doc__ else None,
             description=module.__doc__,
         )
-        module.add_arguments(p)
+        if chosen:  # the listing (`gcs --help`, a wrong command) needs no command's options
+            module.add_arguments(p)
         p.set_defaults(_module=module)
     return parser
+
+
+def _report(e: ElaiaError) -> int:
+    """Print an error the command raised on purpose; its exit code."""
+    # imported here: loading `missions` loads the mission-file parser, which `gcs --help` does without
+    from missions.errors import MissionFileError, PlanningError
+
+    if isinstance(e, MissionFileError):
+        print(f"gcs: {e.title}:\n{e}", file=sys.stderr)
+        return EXIT_INVALID
+    print(f"gcs: {e.title}: {e}", file=sys.stderr)
+    if isinstance(e, PlanningError):
+        # "invalid": the file's numbers, though each within its bound, are too big together for the model
+        return {"infeasible": EXIT_INFEASIBLE, "invalid": EXIT_INVALID}.get(e.status, EXIT_FAIL)
+    return EXIT_FAIL
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -95,19 +109,11 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INVALID
     try:
         return int(args._module.run(args) or 0)
-    except MissionFileError as e:
-        print(f"gcs: {e.title}:\n{e}", file=sys.stderr)
-        return EXIT_INVALID
     except UsageError as e:
         print("\n".join(f"gcs: {line}" for line in str(e).splitlines()), file=sys.stderr)
         return EXIT_INVALID
-    except PlanningError as e:
-        print(f"gcs: {e.title}: {e}", file=sys.stderr)
-        # "invalid": the file's numbers, though each within its bound, are too big together for the model
-        return {"infeasible": EXIT_INFEASIBLE, "invalid": EXIT_INVALID}.get(e.status, EXIT_FAIL)
     except ElaiaError as e:
-        print(f"gcs: {e.title}: {e}", file=sys.stderr)
-        return EXIT_FAIL
+        return _report(e)
     except KeyboardInterrupt:
         print("gcs: interrupted", file=sys.stderr)
         return 130

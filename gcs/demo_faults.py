@@ -4,9 +4,9 @@ names (a task starting, a vehicle on the road), never on a timer a slow vehicle 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from typing import Any
 
+from gcs.demo_fault_list import FAULTS
 from missions.model import Mission
 from missions.net import ids
 from sitl_stub import faults as F
@@ -17,30 +17,6 @@ WAYPOINT = 16  # MAV_CMD_NAV_WAYPOINT
 
 
 ROAD = ("ford", "ridge")
-
-
-@dataclass(frozen=True, kw_only=True)
-class DemoFault:
-    key: str  # for --fault
-    label: str  # what the console's fault screen shows
-    when: Callable[[dict[str, Any]], bool]  # headless: the record after which it is injected
-
-
-def _firing_starts(task: str) -> Callable[[dict[str, Any]], bool]:
-    return lambda r: r.get("type") == "firing" and task in r.get("started", ())
-
-
-def _first_start(r: dict[str, Any]) -> bool:
-    return r.get("type") == "started"
-
-
-# -- the paper's faults, on the stub ------------------------------------------------------------------
-FAULTS: tuple[DemoFault, ...] = (
-    DemoFault(key="ir-camera", label="IR camera fails on the stereo copter", when=_firing_starts("stereo")),
-    DemoFault(key="slow-rover", label="rover slows to a quarter speed (late at the ford)", when=_first_start),
-    DemoFault(key="lost-link", label="copter loses its radio link", when=_firing_starts("align")),
-    DemoFault(key="blocked-road", label="road ford–ridge blocked in front of a rover", when=_first_start),
-)
 
 
 class DemoFaults:

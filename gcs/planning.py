@@ -11,9 +11,12 @@ from pathlib import Path
 
 from elaia.link_strings import canonical_link
 from gcs.usage import UsageError
-from missions.errors import MissionFileError, Problem
+from missions.branches import branch_plans
+from missions.errors import MissionFileError, NetError, Problem
 from missions.loader import link_problem, load_mission
 from missions.model import Mission
+from missions.net.build import build_net
+from missions.net.petri import PlanNet
 from missions.plan_check import ensure_fits
 from missions.planner import PlannerConfig, plan
 from missions.schedule import Schedule
@@ -29,15 +32,6 @@ class PlanFileError(MissionFileError):
         super().__init__(str(path), [Problem(path="", message=message)])
 
 
-def add_solver_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--time-limit", type=float, default=10.0, metavar="S", help="solver time limit in wall seconds (default 10)"
-    )
-    p.add_argument("--workers", type=int, default=2, help="CP-SAT worker threads (default 2)")
-    p.add_argument("--seed", type=int, default=0, help="solver random seed (default 0)")
-    p.add_argument("--quiet", action="store_true", help="no solver progress on stderr")
-
-
 def config_from(args: argparse.Namespace) -> PlannerConfig:
     """Planner settings from the CLI; improving solutions go to stderr once a solve takes a while."""
     started = time.perf_counter()
@@ -48,17 +42,6 @@ def config_from(args: argparse.Namespace) -> PlannerConfig:
             print(f"  solving… {seconds:6.2f} s  objective {objective:g}", file=sys.stderr, flush=True)
 
     return PlannerConfig(time_limit=args.time_limit, workers=args.workers, seed=args.seed, on_solution=progress)
-
-
-def add_link_argument(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--link",
-        action="append",
-        default=[],
-        metavar="NAME=URL",
-        help="reach vehicle NAME (or 'all') on URL instead of the file's link, e.g. a=udpin:127.0.0.1:14551, "
-        "a=tcp:127.0.0.1:5760, a=/dev/ttyUSB0,57600 (pymavlink's forms) or a=udpin://127.0.0.1:14551 (repeatable)",
-    )
 
 
 def with_links(mission: Mission, overrides: list[str]) -> Mission:
@@ -101,15 +84,6 @@ def solve_file(args: argparse.Namespace) -> tuple[Mission, Schedule]:
     return mission, plan(mission, config_from(args))
 
 
-def add_plan_argument(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--plan",
-        metavar="PLAN.json",
-        help="fly this saved plan (from gcs plan FILE --out PLAN.json) instead of solving: what was "
-        "reviewed is what is uploaded; refused, with the reasons, if it no longer fits FILE",
-    )
-
-
 def read_plan(path: str | Path) -> Schedule:
     """The schedule in a plan JSON file, or PlanFileError (exit 2) saying why it cannot be read."""
     try:
@@ -145,3 +119,22 @@ def save_plan(path: str | Path, text: str) -> None:
         Path(path).write_text(text + "\n", encoding="utf-8")
     except OSError as e:
         raise PlanFileError(str(path), f"cannot write it: {e.strerror}") from None
+
+
+def load_plan(args: argparse.Namespace) -> tuple[Mission, Schedule]:
+    """The mission and its schedule: the saved plan of --plan (checked against the file), or solved."""
+    return plan_or_solve(args)
+
+
+def plan_net(args: argparse.Namespace, mission: Mission, schedule: Schedule) -> PlanNet:
+    """The plan net, with a choice branch for each predicted event whose alternative the planner schedules."""
+    if not any(e.kind == "predicted" for e in mission.events):
+        return build_net(schedule, mission)
+    branches, missing = branch_plans(mission, schedule, replace(config_from(args), on_solution=None))
+    for name, why in sorted(missing.items()):
+        print(f"gcs: note: predicted event {name} gets no branch: {why}", file=sys.stderr)
+    try:
+        return build_net(schedule, mission, branches={e: alt for e, (alt, _) in branches.items()})
+    except NetError as e:
+        print(f"gcs: note: the plan net carries the main course only: {e}", file=sys.stderr)
+        return build_net(schedule, mission)

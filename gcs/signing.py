@@ -4,17 +4,10 @@ from __future__ import annotations
 
 import argparse
 
+from gcs.arguments import add_signing_argument
 from vehicles.link import SigningKey, load_signing_key
-from vehicles.link.signing import ENV_VAR
 
-
-def add_signing_argument(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--signing-key",
-        metavar="FILE",
-        help=f"MAVLink 2 signing key file (64 hex digits, or a passphrase hashed with SHA-256 as "
-        f"MAVProxy does, or the 32 bytes); else ${ENV_VAR}; else no signing",
-    )
+__all__ = ["add_signing_argument", "signing_key_from"]
 
 
 def signing_key_from(args: argparse.Namespace) -> SigningKey | None:

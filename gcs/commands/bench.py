@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import pkgutil
-
-import gcs.bench
+import sys
 
 
 def _names() -> list[str]:
-    return sorted(m.name for m in pkgutil.iter_modules(gcs.bench.__path__) if not m.name.startswith("_"))
+    # the package's folder without importing it (it loads the benchmark data readers)
+    spec = importlib.util.find_spec("gcs.bench")
+    assert spec is not None and spec.submodule_search_locations is not None
+    return sorted(m.name for m in pkgutil.iter_modules(spec.submodule_search_locations) if not m.name.startswith("_"))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -26,4 +29,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    return int(args._bench.run(args) or 0)
+    try:
+        return int(args._bench.run(args) or 0)
+    except ModuleNotFoundError as e:
+        if (e.name or "").split(".")[0] != "mavsdk":
+            raise
+        print("gcs bench: this benchmark compares with mavsdk: pip install 'elaia-gcs[bench]'", file=sys.stderr)
+        return 2

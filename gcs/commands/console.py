@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from gcs.planning import add_link_argument, add_solver_arguments, config_from, load_file, plan_for
-from gcs.signing import add_signing_argument, signing_key_from
+from gcs.arguments import add_link_argument, add_signing_argument, add_solver_arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -35,6 +34,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gcs.planning import config_from, load_file, plan_for
+    from gcs.signing import signing_key_from
+
     mission = load_file(args)  # a bad file (or plan) is reported before the screen is taken over
     signing_key = None if args.offline else signing_key_from(args)  # and so is an unreadable key
     saved = plan_for(mission, args.plan) if isinstance(args.plan, str) else None

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import importlib.util
 import json
 import logging
 import socket
@@ -14,20 +15,23 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import missions
-from gcs.demo_faults import FAULTS, DemoFaults
-from gcs.execution.monitor import MonitorConfig
-from gcs.planning import plan_for
-from gcs.signing import add_signing_argument, signing_key_from
-from missions.loader import load_mission
-from missions.planner import PlannerConfig
-from sitl_stub.fleet import StubFleet
-from vehicles.link import SigningKey
+from gcs.arguments import add_signing_argument
+from gcs.demo_fault_list import FAULTS
 
-if TYPE_CHECKING:  # the console package is imported only when the demo runs
+if TYPE_CHECKING:  # the console, the stub and the solver are imported only when the demo runs
     from gcs.console.live import LiveBackend
+    from missions.planner import PlannerConfig
+    from vehicles.link import SigningKey
 
-DEMO_MISSION = Path(missions.__file__).parent / "examples" / "paper-faults.yaml"
+
+def _examples() -> Path:
+    """missions/examples, found without importing `missions` (which loads the solver)."""
+    spec = importlib.util.find_spec("missions")
+    assert spec is not None and spec.submodule_search_locations
+    return Path(next(iter(spec.submodule_search_locations))) / "examples"
+
+
+DEMO_MISSION = _examples() / "paper-faults.yaml"
 BUNDLED_LINK = "127.0.0.1:14550"  # every vehicle's link in the bundled file; the demo moves it to a free port
 DEMO_SPEED = 2.5  # mission seconds per wall second: the 273 s plan plays in about two minutes
 LATE_AFTER = 12.0  # mission seconds behind the initial plan before a vehicle is late (the slow rover)
@@ -127,6 +131,11 @@ def demo_backend(
     stopped on exit. The backend's `fault_source` is the DemoFaults (its `stub` the fleet). With
     `signing_key` both sides sign with it."""
     from gcs.console.live import LiveBackend
+    from gcs.demo_faults import DemoFaults
+    from gcs.execution.monitor import MonitorConfig
+    from missions.loader import load_mission
+    from missions.planner import PlannerConfig
+    from sitl_stub.fleet import StubFleet
 
     with tempfile.TemporaryDirectory(prefix="elaia-demo-") as tmp:
         path = demo_mission(Path(tmp))
@@ -157,6 +166,10 @@ def demo_backend(
 
 
 def run(args: argparse.Namespace) -> int:
+    from gcs.planning import plan_for
+    from gcs.signing import signing_key_from
+    from missions.loader import load_mission
+
     if not args.speed > 0:
         print("gcs demo: --speed must be > 0", file=sys.stderr)
         return 2

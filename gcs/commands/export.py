@@ -14,24 +14,17 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from gcs.commands.hierarchy import add_plan_arguments, load_plan, plan_net
-from gcs.pictures import hierarchy_svg, timeline_svg
-from gcs.views.plan_tree import from_team_plan
-from missions.errors import ElaiaError
-from missions.model import Mission
-from missions.net.dot import hierarchy_dot, net_dot
-from missions.net.hierarchy import TeamPlan, team_plan
-from missions.net.petri import PlanNet
-from missions.net.pnml import to_pnml
-from missions.schedule import Schedule
-from vehicles.fence_items import fence_items, rally_items
-from vehicles.files.qgc_plan import PlanFile, write_plan
-from vehicles.files.wpl import write_wpl as write_wpl_file
-from vehicles.firmware import BY_NAME, firmware_of
-from vehicles.from_plan import fleet_items
-from vehicles.items import MissionItem
-from vehicles.kinds import kind_of
+from elaia.errors import ElaiaError
+from gcs.arguments import add_plan_arguments
+
+if TYPE_CHECKING:
+    from missions.model import Mission
+    from missions.net.hierarchy import TeamPlan
+    from missions.net.petri import PlanNet
+    from missions.schedule import Schedule
+    from vehicles.items import MissionItem
 
 
 class ExportError(ElaiaError):
@@ -53,12 +46,16 @@ Writer = Callable[[ExportInput, Path], list[Path]]  # writes into the directory,
 
 
 def write_pnml(x: ExportInput, out: Path) -> list[Path]:
+    from missions.net.pnml import to_pnml
+
     path = out / f"{x.stem}.pnml"
     path.write_text(to_pnml(x.net), encoding="utf-8")
     return [path]
 
 
 def write_dot(x: ExportInput, out: Path) -> list[Path]:
+    from missions.net.dot import hierarchy_dot, net_dot
+
     net_path, tree_path = out / f"{x.stem}.net.dot", out / f"{x.stem}.hierarchy.dot"
     net_path.write_text(net_dot(x.net), encoding="utf-8")
     tree_path.write_text(hierarchy_dot(x.plan), encoding="utf-8")
@@ -66,6 +63,9 @@ def write_dot(x: ExportInput, out: Path) -> list[Path]:
 
 
 def write_svg(x: ExportInput, out: Path) -> list[Path]:
+    from gcs.pictures import hierarchy_svg, timeline_svg
+    from gcs.views.plan_tree import from_team_plan
+
     timeline, tree = out / f"{x.stem}.timeline.svg", out / f"{x.stem}.hierarchy.svg"
     timeline.write_text(timeline_svg(x.mission, x.schedule), encoding="utf-8")
     tree.write_text(hierarchy_svg(from_team_plan(x.plan), title=f"team plan of {x.mission.name}"), encoding="utf-8")
@@ -74,11 +74,15 @@ def write_svg(x: ExportInput, out: Path) -> list[Path]:
 
 def autopilot_of(x: ExportInput, vehicle: str) -> int:
     """The MAV_AUTOPILOT of a vehicle's firmware as its file states it (ArduPilot where it does not)."""
+    from vehicles.firmware import BY_NAME
+
     return BY_NAME[x.mission.vehicles[vehicle].firmware or "ardupilot"]
 
 
 def _as_taken(x: ExportInput, vehicle: str, items: tuple[MissionItem, ...]) -> tuple[MissionItem, ...]:
     """Items as the vehicle's firmware takes them (ArduPilot: 0, not NaN, where it refuses NaN)."""
+    from vehicles.firmware import firmware_of
+
     fw = firmware_of(autopilot_of(x, vehicle))
     return tuple(fw.on_wire(it) for it in items)
 
@@ -86,6 +90,10 @@ def _as_taken(x: ExportInput, vehicle: str, items: tuple[MissionItem, ...]) -> t
 def write_wpl(x: ExportInput, out: Path) -> list[Path]:
     """One QGC WPL 110 `.waypoints` file per vehicle (Mission Planner, MAVProxy `wp load`), and its fence
     and rally points where it has them (MAVProxy `fence load`, `rally load`)."""
+    from vehicles.fence_items import fence_items, rally_items
+    from vehicles.files.wpl import write_wpl as write_wpl_file
+    from vehicles.from_plan import fleet_items
+
     items = fleet_items(x.net, x.mission, x.schedule)
     written = []
     for name in x.mission.vehicles:
@@ -104,6 +112,10 @@ def write_wpl(x: ExportInput, out: Path) -> list[Path]:
 def write_qgc_plan(x: ExportInput, out: Path) -> list[Path]:
     """One QGroundControl `.plan` file per vehicle, with its firmware and vehicle type, its planned home and
     speed (hoverSpeed for a copter), its geofence and rally points."""
+    from vehicles.files.qgc_plan import PlanFile, write_plan
+    from vehicles.from_plan import fleet_items
+    from vehicles.kinds import kind_of
+
     items = fleet_items(x.net, x.mission, x.schedule)
     written = []
     for name, v in x.mission.vehicles.items():
@@ -135,6 +147,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gcs.planning import load_plan, plan_net
+    from missions.net.hierarchy import team_plan
+
     mission, schedule = load_plan(args)
     net = plan_net(args, mission, schedule)
     x = ExportInput(

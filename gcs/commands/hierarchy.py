@@ -8,53 +8,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
-from dataclasses import asdict, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from gcs.planning import add_solver_arguments, config_from, plan_or_solve
-from missions.branches import branch_plans
-from missions.errors import NetError
-from missions.model import Mission
-from missions.net.analysis import InvariantCheck, invariant_check
-from missions.net.build import build_net
-from missions.net.hierarchy import (
-    TeamPlan,
-    format_team_plan,
-    hierarchy_text,
-    organisations,
-    team_plan,
-    to_dict,
-)
-from missions.net.petri import PlanNet
-from missions.net.shape import plan_shape
-from missions.schedule import Schedule
+from gcs.arguments import add_plan_arguments
 
-
-def add_plan_arguments(p: argparse.ArgumentParser) -> None:
-    """FILE, the solver flags and --plan, shared by hierarchy, project and export."""
-    p.add_argument("file", help="mission.yaml")
-    p.add_argument("--plan", metavar="PLAN.json", help="use this saved plan (gcs plan --json) instead of solving")
-    add_solver_arguments(p)
-
-
-def load_plan(args: argparse.Namespace) -> tuple[Mission, Schedule]:
-    """The mission and its schedule: the saved plan of --plan (checked against the file), or solved."""
-    return plan_or_solve(args)
-
-
-def plan_net(args: argparse.Namespace, mission: Mission, schedule: Schedule) -> PlanNet:
-    """The plan net, with a choice branch for each predicted event whose alternative the planner schedules."""
-    if not any(e.kind == "predicted" for e in mission.events):
-        return build_net(schedule, mission)
-    branches, missing = branch_plans(mission, schedule, replace(config_from(args), on_solution=None))
-    for name, why in sorted(missing.items()):
-        print(f"gcs: note: predicted event {name} gets no branch: {why}", file=sys.stderr)
-    try:
-        return build_net(schedule, mission, branches={e: alt for e, (alt, _) in branches.items()})
-    except NetError as e:
-        print(f"gcs: note: the plan net carries the main course only: {e}", file=sys.stderr)
-        return build_net(schedule, mission)
+if TYPE_CHECKING:
+    from missions.net.analysis import InvariantCheck
+    from missions.net.hierarchy import TeamPlan
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -63,6 +23,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gcs.planning import load_plan, plan_net
+    from missions.net.analysis import invariant_check
+    from missions.net.hierarchy import team_plan
+
     mission, schedule = load_plan(args)
     net = plan_net(args, mission, schedule)
     plan = team_plan(net)
@@ -76,6 +40,11 @@ def run(args: argparse.Namespace) -> int:
 
 def report(plan: TeamPlan, problems: tuple[str, ...] = (), check: InvariantCheck | None = None) -> dict[str, Any]:
     """The JSON document of `gcs hierarchy --json`."""
+    from dataclasses import asdict
+
+    from missions.net.hierarchy import hierarchy_text, organisations, to_dict
+    from missions.net.shape import plan_shape
+
     changes = []
     last = None
     for o in organisations(plan):
@@ -106,6 +75,9 @@ def report(plan: TeamPlan, problems: tuple[str, ...] = (), check: InvariantCheck
 
 def format_report(plan: TeamPlan, problems: tuple[str, ...] = (), check: InvariantCheck | None = None) -> str:
     """The text of `gcs hierarchy`: the tree, the subteams and the organisation whenever it changes."""
+    from missions.net.hierarchy import format_team_plan, hierarchy_text, organisations
+    from missions.net.shape import plan_shape
+
     red = plan.reduction
     lines = [
         f"hierarchical team plan of {plan.net.mission}: {len(plan.net.places)} places, "

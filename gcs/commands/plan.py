@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from gcs.planning import add_solver_arguments, save_plan, solve_file
+from gcs.arguments import add_solver_arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -19,6 +19,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gcs.planning import save_plan, solve_file
+
     _, schedule = solve_file(args)
     text = schedule.to_json(indent=2)
     if args.out:

@@ -7,14 +7,15 @@ takes part, with the subteams it runs alongside and the composite agent through 
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
-from gcs.commands.hierarchy import add_plan_arguments, load_plan, plan_net
-from gcs.itemtable import format_items
-from missions.model import Mission
-from missions.net.hierarchy import TeamPlan, team_plan
-from missions.net.projection import AgentPlan, format_agent_plan, project
-from missions.schedule import Schedule
-from vehicles.from_plan import items_for
+from gcs.arguments import add_plan_arguments
+
+if TYPE_CHECKING:
+    from missions.model import Mission
+    from missions.net.hierarchy import TeamPlan
+    from missions.net.projection import AgentPlan
+    from missions.schedule import Schedule
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -23,6 +24,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gcs.planning import load_plan, plan_net
+    from missions.net.hierarchy import team_plan
+    from missions.net.projection import project
+
     mission, schedule = load_plan(args)
     plan = team_plan(plan_net(args, mission, schedule))
     print("\n\n".join(sections(mission, schedule, plan, project(plan, args.agent))))
@@ -31,6 +36,10 @@ def run(args: argparse.Namespace) -> int:
 
 def sections(mission: Mission, schedule: Schedule, plan: TeamPlan, agent_plan: AgentPlan) -> list[str]:
     """The blocks of text `gcs project` prints, in order: the projection, then a vehicle's MAVLink items."""
+    from gcs.itemtable import format_items
+    from missions.net.projection import format_agent_plan
+    from vehicles.from_plan import items_for
+
     out = [format_agent_plan(agent_plan, tasks=True)]
     name = agent_plan.agent
     if name in mission.vehicles:

@@ -11,28 +11,17 @@ import os
 import signal
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from gcs.execution.controller import ControlConfig
-from gcs.execution.journal import Binding, Journal, JournalRefused, ResumePoint
-from gcs.execution.monitor import MonitorConfig
-from gcs.execution.records import Record
-from gcs.execution.repairing import Failure, apply_failure
-from gcs.execution.runner import RunConfig, Runner
-from gcs.fleetplan import FleetPlan, prepare
-from gcs.planning import (
-    add_link_argument,
-    add_plan_argument,
-    add_solver_arguments,
-    config_from,
-    load_file,
-    plan_or_solve,
-)
-from gcs.signing import add_signing_argument, signing_key_from
-from gcs.stdin_operator import Operator, reads_stdin, safety_lines
-from missions.errors import ElaiaError
-from missions.model import Mission
-from missions.repair import PAPER, RepairPolicy
-from vehicles.link import ProtocolTimeouts
+from gcs.arguments import add_link_argument, add_plan_argument, add_signing_argument, add_solver_arguments
+
+# what a run needs is imported when it runs: `gcs run --help` and its argument errors load no solver or link
+if TYPE_CHECKING:
+    from gcs.execution.journal import ResumePoint
+    from gcs.execution.runner import RunConfig, Runner
+    from gcs.fleetplan import FleetPlan
+    from gcs.stdin_operator import Operator
+    from missions.model import Mission
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -133,6 +122,13 @@ def _refused_files(args: argparse.Namespace, journal_path: Path) -> str | None:
 
 def run_config(args: argparse.Namespace, signing_key) -> RunConfig:
     """The run's configuration from `gcs run`'s options."""
+    from gcs.execution.controller import ControlConfig
+    from gcs.execution.monitor import MonitorConfig
+    from gcs.execution.runner import RunConfig
+    from gcs.planning import config_from
+    from missions.repair import PAPER, RepairPolicy
+    from vehicles.link import ProtocolTimeouts
+
     return RunConfig(
         time_scale=args.time_scale,
         planner=config_from(args),
@@ -153,6 +149,14 @@ def run_config(args: argparse.Namespace, signing_key) -> RunConfig:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gcs.execution.journal import Binding, Journal, JournalRefused
+    from gcs.execution.records import Record
+    from gcs.execution.runner import Runner
+    from gcs.fleetplan import prepare
+    from gcs.planning import load_file, plan_or_solve
+    from gcs.signing import signing_key_from
+    from gcs.stdin_operator import Operator, reads_stdin, safety_lines
+
     journal_path = Path(args.journal or f"{Path(args.file).stem}.journal.sqlite")
     refused = _refused_options(args)
     if refused is None:
@@ -237,6 +241,11 @@ def run(args: argparse.Namespace) -> int:
 def resumable_fleet(mission: Mission, point: ResumePoint) -> FleetPlan:
     """The journal's last plan made ready for the vehicles, as the runner's resume will make it (its
     failures applied to the mission first), or JournalRefused when it does not fit this mission."""
+    from elaia.errors import ElaiaError
+    from gcs.execution.journal import JournalRefused
+    from gcs.execution.repairing import Failure, apply_failure
+    from gcs.fleetplan import prepare
+
     version = point.plan.version
     try:
         m = mission

@@ -8,14 +8,13 @@ import asyncio
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from gcs.fleetplan import prepare
-from gcs.itemtable import format_items
-from gcs.planning import add_link_argument, add_plan_argument, add_solver_arguments, plan_or_solve
-from gcs.signing import add_signing_argument, signing_key_from
-from gcs.upload import ProgressBars, upload_fleet
-from vehicles.items import MissionItem
-from vehicles.link import ProtocolTimeouts
+from gcs.arguments import add_link_argument, add_plan_argument, add_signing_argument, add_solver_arguments
+
+if TYPE_CHECKING:
+    from vehicles.items import MissionItem
+    from vehicles.link import ProtocolTimeouts
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -50,6 +49,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gcs.fleetplan import prepare
+    from gcs.planning import plan_or_solve
+    from gcs.signing import signing_key_from
+    from gcs.upload import ProgressBars, upload_fleet
+
     mission, schedule = plan_or_solve(args)
     fleet = prepare(mission, schedule)
     names = args.vehicle or list(mission.vehicles)
@@ -88,6 +92,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _timeouts(args: argparse.Namespace) -> ProtocolTimeouts | None:
+    from vehicles.link import ProtocolTimeouts
+
     kw = {}
     if args.ack_timeout is not None:
         kw["ack_timeout"] = args.ack_timeout
@@ -98,6 +104,8 @@ def _timeouts(args: argparse.Namespace) -> ProtocolTimeouts | None:
 
 def _print_dry_run(mission, fleet, names: list[str], *, as_json: bool) -> None:
     """The items each vehicle would be sent (with its fence and rally points), as text or JSON."""
+    from gcs.itemtable import format_items
+
     if as_json:
         out = [
             {

@@ -220,7 +220,7 @@ def test_gcs_run_reads_commands_from_a_pipe_or_a_terminal_not_from_dev_null(tmp_
     import subprocess
     import sys
 
-    code = "from gcs.commands.run import reads_stdin; print(reads_stdin())"
+    code = "from gcs.stdin_operator import reads_stdin; print(reads_stdin())"
     for stdin, want in ((subprocess.DEVNULL, "False"), (subprocess.PIPE, "True")):
         out = subprocess.run([sys.executable, "-c", code], stdin=stdin, capture_output=True, text=True, timeout=60)
         assert out.stdout.strip() == want, (stdin, out.stderr)
@@ -229,7 +229,7 @@ def test_gcs_run_reads_commands_from_a_pipe_or_a_terminal_not_from_dev_null(tmp_
 async def test_a_y_or_n_answers_the_waiting_repair_and_every_other_line_is_a_command(capsys):
     import asyncio
 
-    from gcs.commands.run import Operator
+    from gcs.stdin_operator import Operator
 
     class FakeRunner:
         live = True
