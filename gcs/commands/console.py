@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from gcs.arguments import add_link_argument, add_signing_argument, add_solver_arguments
 
@@ -34,6 +35,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if not (sys.stdin.isatty() and sys.stdout.isatty()):  # Textual would wait for a terminal that never comes
+        print("gcs console: needs a terminal (stdin and stdout); for no terminal use gcs run", file=sys.stderr)
+        return 2
     from gcs.planning import config_from, load_file, plan_for
     from gcs.signing import signing_key_from
 
