@@ -100,8 +100,12 @@ async def _upload_link(
     progress: ProgressFn | None,
 ) -> list[UploadResult]:
     tlog = tlog_path(tlog_dir, url)
+    opened = time.monotonic()
     try:
-        async with open_link(url, timeouts=timeouts, signing=signing, tlog=tlog) as link:
+        # a tcp vehicle not booted yet is not listening: keep connecting for the whole --wait
+        async with open_link(url, timeouts=timeouts, signing=signing, tlog=tlog, connect_wait=wait) as link:
+            # what is left of it for the heartbeats, and at least one and a half heartbeat periods after connecting
+            wait = max(1.5, round(wait - (time.monotonic() - opened), 1))
             return list(
                 await asyncio.gather(
                     *(

@@ -337,8 +337,15 @@ class Link(PeerTrust, KeepAlive, MissionCalls, CommandCalls):
                     origin="wait_vehicle",
                     sysid=sysid,
                 )
+            others = [v.sysid for v in self.registry.vehicles() if v.mav_type != mavlink.MAV_TYPE_GCS]
+            heard = (
+                f"; vehicle{'s' if len(others) > 1 else ''} {', '.join(map(str, others))} "
+                f"heartbeat{'' if len(others) > 1 else 's'} on this link: is sysid {sysid} right?"
+                if others
+                else ""
+            )
             raise VehicleNotFound(
-                f"no heartbeat from vehicle {sysid} on {self.url} within {timeout:g} s",
+                f"no heartbeat from vehicle {sysid} on {self.url} within {timeout:g} s{heard}",
                 origin="wait_vehicle",
                 sysid=sysid,
             )
@@ -388,10 +395,12 @@ async def open_link(
     compid: int = GCS_COMPID,
     heartbeat_interval: float | None = 1.0,
     wall_clock: Callable[[], float] = time.time,
+    connect_wait: float | None = None,
 ) -> AsyncIterator[Link]:
-    """Open a link on a URL (udpin://, udpout://, tcp://, serial://) and close it on exit."""
+    """Open a link on a URL (udpin://, udpout://, tcp://, tcpin://, serial://, or pymavlink's forms) and close
+    it on exit; `connect_wait`: seconds a tcp:// link retries a vehicle not listening yet (not booted)."""
     link = Link(
-        lambda receiver: open_transport(url, receiver),
+        lambda receiver: open_transport(url, receiver, connect_wait=connect_wait),
         timeouts=timeouts,
         signing_key=signing_key,
         allow_unsigned=allow_unsigned,

@@ -181,11 +181,12 @@ class TcpTransport(_Stream):
     CONNECT_WAIT = 5.0
     RECONNECT_EVERY = 1.0
 
-    def __init__(self, url: LinkURL, receiver: Receiver) -> None:
+    def __init__(self, url: LinkURL, receiver: Receiver, connect_wait: float | None = None) -> None:
         super().__init__(url, receiver)
         self._writer: asyncio.StreamWriter | None = None
         self._reader_task: asyncio.Task | None = None
         self.connects = 0
+        self.connect_wait = self.CONNECT_WAIT if connect_wait is None else connect_wait
 
     async def _connect(self) -> asyncio.StreamReader:
         reader, self._writer = await asyncio.open_connection(self.url.host, self.url.port)
@@ -194,7 +195,7 @@ class TcpTransport(_Stream):
 
     async def open(self) -> None:
         loop = asyncio.get_running_loop()
-        deadline = loop.time() + self.CONNECT_WAIT
+        deadline = loop.time() + self.connect_wait
         while True:
             try:
                 reader = await self._connect()
@@ -202,7 +203,7 @@ class TcpTransport(_Stream):
             except OSError as e:
                 if loop.time() >= deadline:
                     raise LinkError(
-                        f"cannot connect to {self.url} within {self.CONNECT_WAIT:g} s: {e.strerror or e}", origin="open"
+                        f"cannot connect to {self.url} within {self.connect_wait:g} s: {e.strerror or e}", origin="open"
                     ) from None
                 await asyncio.sleep(0.2)
         self._reader_task = loop.create_task(self._read(reader))
@@ -368,8 +369,9 @@ class SerialTransport(Transport):
         super().close()
 
 
-async def open_transport(url: str | LinkURL, receiver: Receiver) -> Transport:
-    """Open the transport for a link URL; raises BadLinkURL or LinkError."""
+async def open_transport(url: str | LinkURL, receiver: Receiver, *, connect_wait: float | None = None) -> Transport:
+    """Open the transport for a link URL; raises BadLinkURL or LinkError. `connect_wait`: seconds a tcp link
+    keeps trying to connect to a vehicle not listening yet (default TcpTransport.CONNECT_WAIT)."""
     parsed = parse_url(url) if isinstance(url, str) else url
     cls = {
         "udpin": UdpTransport,
@@ -378,7 +380,7 @@ async def open_transport(url: str | LinkURL, receiver: Receiver) -> Transport:
         "tcpin": TcpServerTransport,
         "serial": SerialTransport,
     }[parsed.scheme]
-    transport = cls(parsed, receiver)
+    transport = TcpTransport(parsed, receiver, connect_wait) if cls is TcpTransport else cls(parsed, receiver)
     await transport.open()
     return transport
 
