@@ -14,6 +14,12 @@ def free_udp_port() -> int:
         return s.getsockname()[1]
 
 
+def free_tcp_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
 def mission_on_free_port(tmp_path: Path, name: str = "paper.yaml", extra: str = "") -> tuple[Path, int]:
     """A copy of a bundled mission whose vehicles share a free GCS port on 127.0.0.1."""
     port = free_udp_port()

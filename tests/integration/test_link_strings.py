@@ -6,7 +6,6 @@ from __future__ import annotations
 import asyncio
 import json
 import os
-import socket
 import subprocess
 import sys
 
@@ -14,7 +13,7 @@ import pytest
 
 from sitl_stub.fleet import StubFleet
 from tests.conftest import until
-from tests.integration.conftest import mission_on_free_port
+from tests.integration.conftest import free_tcp_port, mission_on_free_port
 from tests.integration.test_link_transports import heartbeat
 from vehicles.link import open_link
 from vehicles.link.codec import Encoder
@@ -26,12 +25,6 @@ def gcs(*args: str) -> subprocess.CompletedProcess:
     r = subprocess.run([sys.executable, "-m", "gcs.cli", *args], capture_output=True, text=True, timeout=120)
     assert "Traceback" not in r.stderr, r.stderr
     return r
-
-
-def free_tcp_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def test_upload_reaches_stubs_named_in_pymavlink_form_in_the_file_and_on_the_command_line(tmp_path):

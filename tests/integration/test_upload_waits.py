@@ -5,7 +5,6 @@ vehicle that is not the one the file names is named."""
 from __future__ import annotations
 
 import json
-import socket
 import subprocess
 import sys
 import time
@@ -13,7 +12,7 @@ import time
 import pytest
 
 from sitl_stub.fleet import StubFleet
-from tests.integration.conftest import free_udp_port
+from tests.integration.conftest import free_tcp_port, free_udp_port
 from vehicles.link.transport import TcpTransport
 
 pytestmark = pytest.mark.slow
@@ -35,22 +34,15 @@ def mission(tmp_path, name: str, sysid: int, link: str):
     return path
 
 
-def free_tcp_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+def gcs(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "gcs.cli", *args], capture_output=True, text=True, timeout=120)
 
 
 def test_upload_keeps_connecting_to_a_tcp_vehicle_until_its_wait_runs_out(tmp_path):
     port = free_tcp_port()
     path = mission(tmp_path, "late", 1, f"tcp://127.0.0.1:{port}")
     saved = tmp_path / "plan.json"  # planned first: the upload starts connecting at once
-    plan = subprocess.run(
-        [sys.executable, "-m", "gcs.cli", "plan", str(path), "--out", str(saved), "--workers", "1"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    plan = gcs("plan", str(path), "--out", str(saved), "--workers", "1")
     assert plan.returncode == 0, plan.stderr
     cmd = [sys.executable, "-m", "gcs.cli", "upload", str(path), "--plan", str(saved), "--wait", "60", "--json"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -75,12 +67,7 @@ def test_upload_gives_up_when_its_wait_runs_out_saying_how_long(tmp_path):
     port = free_tcp_port()  # nothing will ever listen there
     path = mission(tmp_path, "never", 1, f"tcp://127.0.0.1:{port}")
     started = time.monotonic()
-    r = subprocess.run(
-        [sys.executable, "-m", "gcs.cli", "upload", str(path), "--wait", "7", "--workers", "1", "--quiet"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    r = gcs("upload", str(path), "--wait", "7", "--workers", "1", "--quiet")
     assert r.returncode == 1, r.stdout + r.stderr
     assert f"cannot connect to tcp://127.0.0.1:{port} within 7 s" in r.stdout
     assert time.monotonic() - started >= 7
@@ -92,12 +79,7 @@ def test_a_wrong_sysid_names_the_vehicle_that_heartbeats_on_the_link(tmp_path):
     vehicle = mission(tmp_path, "vehicle", 31, link)
     wrong = mission(tmp_path, "wrong", 33, link)
     with StubFleet.from_mission_file(vehicle, speedup=10).run_in_thread():
-        r = subprocess.run(
-            [sys.executable, "-m", "gcs.cli", "upload", str(wrong), "--wait", "4", "--workers", "1", "--quiet"],
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
+        r = gcs("upload", str(wrong), "--wait", "4", "--workers", "1", "--quiet")
     assert r.returncode == 1, r.stdout + r.stderr
     assert (
         f"a: vehicle not found: no heartbeat from vehicle 33 on {link} within 4 s; vehicle 31 heartbeats on this "
