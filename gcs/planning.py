@@ -9,9 +9,14 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from missions.errors import MissionFileError, Problem
+from elaia.link_strings import canonical_link
+from gcs.usage import UsageError
+from missions.branches import branch_plans
+from missions.errors import MissionFileError, NetError, Problem
 from missions.loader import link_problem, load_mission
 from missions.model import Mission
+from missions.net.build import build_net
+from missions.net.petri import PlanNet
 from missions.plan_check import ensure_fits
 from missions.planner import PlannerConfig, plan
 from missions.schedule import Schedule
@@ -27,15 +32,6 @@ class PlanFileError(MissionFileError):
         super().__init__(str(path), [Problem(path="", message=message)])
 
 
-def add_solver_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--time-limit", type=float, default=10.0, metavar="S", help="solver time limit in wall seconds (default 10)"
-    )
-    p.add_argument("--workers", type=int, default=2, help="CP-SAT worker threads (default 2)")
-    p.add_argument("--seed", type=int, default=0, help="solver random seed (default 0)")
-    p.add_argument("--quiet", action="store_true", help="no solver progress on stderr")
-
-
 def config_from(args: argparse.Namespace) -> PlannerConfig:
     """Planner settings from the CLI; improving solutions go to stderr once a solve takes a while."""
     started = time.perf_counter()
@@ -48,38 +44,28 @@ def config_from(args: argparse.Namespace) -> PlannerConfig:
     return PlannerConfig(time_limit=args.time_limit, workers=args.workers, seed=args.seed, on_solution=progress)
 
 
-def add_link_argument(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--link",
-        action="append",
-        default=[],
-        metavar="NAME=URL",
-        help="reach vehicle NAME (or 'all') on URL instead of the file's link, e.g. "
-        "a=udpin://127.0.0.1:14551 (repeatable)",
-    )
-
-
 def with_links(mission: Mission, overrides: list[str]) -> Mission:
-    """The mission with the `--link NAME=URL` overrides applied (MissionFileError naming a bad one)."""
+    """The mission with the `--link NAME=URL` overrides applied (URL in either form: pymavlink's or the URL
+    form); UsageError naming the flag and each bad one."""
     vehicles = dict(mission.vehicles)
     problems = []
     for text in overrides:
         name, sep, url = text.partition("=")
         if not sep:
-            problems.append(Problem(path="--link", message=f"expected NAME=URL, got {text!r}"))
+            problems.append(f"--link: expected NAME=URL, got {text!r}")
             continue
         names = list(vehicles) if name == "all" else [name]
         if name != "all" and name not in vehicles:
-            problems.append(Problem(path="--link", message=f"no vehicle {name!r}; the fleet is {', '.join(vehicles)}"))
+            problems.append(f"--link: no vehicle {name!r}; the fleet is {', '.join(vehicles)}")
             continue
         why = link_problem(url)
         if why:
-            problems.append(Problem(path=f"--link {name}", message=why))
+            problems.append(f"--link {name}: {why}")
             continue
         for n in names:
-            vehicles[n] = replace(vehicles[n], link=url)
+            vehicles[n] = replace(vehicles[n], link=canonical_link(url))
     if problems:
-        raise MissionFileError("command line", problems)
+        raise UsageError("\n".join(problems))
     return replace(mission, vehicles=vehicles)
 
 
@@ -96,15 +82,6 @@ def solve_file(args: argparse.Namespace) -> tuple[Mission, Schedule]:
     """Load `args.file` and plan it; errors propagate as ElaiaError for cli.py to word."""
     mission = load_file(args)
     return mission, plan(mission, config_from(args))
-
-
-def add_plan_argument(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--plan",
-        metavar="PLAN.json",
-        help="fly this saved plan (from gcs plan FILE --out PLAN.json) instead of solving: what was "
-        "reviewed is what is uploaded; refused, with the reasons, if it no longer fits FILE",
-    )
 
 
 def read_plan(path: str | Path) -> Schedule:
@@ -142,3 +119,22 @@ def save_plan(path: str | Path, text: str) -> None:
         Path(path).write_text(text + "\n", encoding="utf-8")
     except OSError as e:
         raise PlanFileError(str(path), f"cannot write it: {e.strerror}") from None
+
+
+def load_plan(args: argparse.Namespace) -> tuple[Mission, Schedule]:
+    """The mission and its schedule: the saved plan of --plan (checked against the file), or solved."""
+    return plan_or_solve(args)
+
+
+def plan_net(args: argparse.Namespace, mission: Mission, schedule: Schedule) -> PlanNet:
+    """The plan net, with a choice branch for each predicted event whose alternative the planner schedules."""
+    if not any(e.kind == "predicted" for e in mission.events):
+        return build_net(schedule, mission)
+    branches, missing = branch_plans(mission, schedule, replace(config_from(args), on_solution=None))
+    for name, why in sorted(missing.items()):
+        print(f"gcs: note: predicted event {name} gets no branch: {why}", file=sys.stderr)
+    try:
+        return build_net(schedule, mission, branches={e: alt for e, (alt, _) in branches.items()})
+    except NetError as e:
+        print(f"gcs: note: the plan net carries the main course only: {e}", file=sys.stderr)
+        return build_net(schedule, mission)

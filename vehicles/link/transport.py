@@ -17,15 +17,17 @@ from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from urllib.parse import urlsplit
 
+from elaia.link_strings import FORMS, canonical_link
 from vehicles.link.errors import BadLinkURL, LinkClosed, LinkError
 
 Receiver = Callable[[bytes, Hashable], None]
-SCHEMES = ("udpin", "udpout", "tcp", "serial")
+SCHEMES = ("udpin", "udpout", "tcp", "tcpin", "serial")
 
 
 @dataclass(frozen=True, kw_only=True)
 class LinkURL:
-    """A parsed link URL: udpin://HOST:PORT, udpout://HOST:PORT, tcp://HOST:PORT, serial://DEVICE:BAUD."""
+    """A parsed link URL: udpin://HOST:PORT, udpout://HOST:PORT, tcp://HOST:PORT, tcpin://HOST:PORT,
+    serial://DEVICE:BAUD."""
 
     scheme: str
     host: str = ""
@@ -40,11 +42,13 @@ class LinkURL:
         return f"{self.scheme}://{host}:{self.port}"
 
 
-def parse_url(url: str) -> LinkURL:
-    """Parse a link URL, raising BadLinkURL with what was expected."""
+def parse_url(text: str) -> LinkURL:
+    """Parse a link URL or pymavlink's form of it (`udpin:HOST:PORT`, `/dev/ttyUSB0,57600`), raising BadLinkURL
+    with what was expected."""
+    url = canonical_link(text)
     scheme, sep, rest = url.partition("://")
     if not sep or scheme not in SCHEMES:
-        raise BadLinkURL(f"{url!r}: expected one of {', '.join(s + '://' for s in SCHEMES)}", origin="open")
+        raise BadLinkURL(f"{text!r}: expected a link ({FORMS})", origin="open")
     if scheme == "serial":
         device, _, baud = rest.rpartition(":")
         if not device or not baud.isdigit() or int(baud) <= 0:
@@ -150,7 +154,22 @@ class UdpTransport(Transport):
             self._udp.close()
 
 
-class TcpTransport(Transport):
+class _Stream(Transport):
+    """A TCP stream, its one peer the connection of the moment (what is sent while there is none is dropped)."""
+
+    PEER = "tcp"
+    _writer: asyncio.StreamWriter | None = None
+
+    @property
+    def peers(self) -> tuple[Hashable, ...]:
+        return (self.PEER,)
+
+    def send(self, data: bytes, peer: Hashable | None = None) -> None:
+        if self._writer is not None and not self.closed:
+            self._writer.write(data)
+
+
+class TcpTransport(_Stream):
     """tcp://HOST:PORT as a client (ArduPilot SITL listens on 5760).
 
     A vehicle that is not listening yet (SITL still starting) is waited for up to CONNECT_WAIT seconds;
@@ -162,11 +181,12 @@ class TcpTransport(Transport):
     CONNECT_WAIT = 5.0
     RECONNECT_EVERY = 1.0
 
-    def __init__(self, url: LinkURL, receiver: Receiver) -> None:
+    def __init__(self, url: LinkURL, receiver: Receiver, connect_wait: float | None = None) -> None:
         super().__init__(url, receiver)
         self._writer: asyncio.StreamWriter | None = None
         self._reader_task: asyncio.Task | None = None
         self.connects = 0
+        self.connect_wait = self.CONNECT_WAIT if connect_wait is None else connect_wait
 
     async def _connect(self) -> asyncio.StreamReader:
         reader, self._writer = await asyncio.open_connection(self.url.host, self.url.port)
@@ -175,7 +195,7 @@ class TcpTransport(Transport):
 
     async def open(self) -> None:
         loop = asyncio.get_running_loop()
-        deadline = loop.time() + self.CONNECT_WAIT
+        deadline = loop.time() + self.connect_wait
         while True:
             try:
                 reader = await self._connect()
@@ -183,7 +203,7 @@ class TcpTransport(Transport):
             except OSError as e:
                 if loop.time() >= deadline:
                     raise LinkError(
-                        f"cannot connect to {self.url} within {self.CONNECT_WAIT:g} s: {e.strerror or e}", origin="open"
+                        f"cannot connect to {self.url} within {self.connect_wait:g} s: {e.strerror or e}", origin="open"
                     ) from None
                 await asyncio.sleep(0.2)
         self._reader_task = loop.create_task(self._read(reader))
@@ -205,20 +225,56 @@ class TcpTransport(Transport):
                 except OSError:
                     continue
 
-    @property
-    def peers(self) -> tuple[Hashable, ...]:
-        return (self.PEER,)
-
-    def send(self, data: bytes, peer: Hashable | None = None) -> None:
-        if self._writer is not None and not self.closed:
-            self._writer.write(data)
-
     def close(self) -> None:
         super().close()
         if self._reader_task is not None:
             self._reader_task.cancel()
         if self._writer is not None:
             self._writer.close()
+
+
+class TcpServerTransport(_Stream):
+    """tcpin://HOST:PORT: this GCS listens and the vehicle (a radio bridge, a companion computer) connects; the
+    latest connection is the link's one peer, and a dropped one is waited for again."""
+
+    PEER = "tcpin"
+
+    def __init__(self, url: LinkURL, receiver: Receiver) -> None:
+        super().__init__(url, receiver)
+        self._server: asyncio.Server | None = None
+        self._writer: asyncio.StreamWriter | None = None
+        self.connects = 0
+
+    async def open(self) -> None:
+        try:
+            self._server = await asyncio.start_server(self._client, self.url.host, self.url.port)
+        except OSError as e:
+            raise LinkError(f"cannot listen on {self.url}: {e.strerror or e}", origin="open") from None
+
+    async def _client(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        if self._writer is not None:
+            self._writer.close()  # a vehicle that connects again replaces its old connection
+        self._writer = writer
+        self.connects += 1
+        try:
+            while data := await reader.read(65536):
+                self._receiver(data, self.PEER)
+        except OSError as e:
+            self.error = str(e)
+        if self._writer is writer:
+            self._writer = None
+        writer.close()
+
+    @property
+    def local_address(self) -> tuple | None:
+        return self._server.sockets[0].getsockname() if self._server and self._server.sockets else None
+
+    def close(self) -> None:
+        super().close()
+        if self._writer is not None:
+            self._writer.close()
+        if self._server is not None:
+            self._server.close()
 
 
 _BAUDS = {
@@ -313,11 +369,18 @@ class SerialTransport(Transport):
         super().close()
 
 
-async def open_transport(url: str | LinkURL, receiver: Receiver) -> Transport:
-    """Open the transport for a link URL; raises BadLinkURL or LinkError."""
+async def open_transport(url: str | LinkURL, receiver: Receiver, *, connect_wait: float | None = None) -> Transport:
+    """Open the transport for a link URL; raises BadLinkURL or LinkError. `connect_wait`: seconds a tcp link
+    keeps trying to connect to a vehicle not listening yet (default TcpTransport.CONNECT_WAIT)."""
     parsed = parse_url(url) if isinstance(url, str) else url
-    cls = {"udpin": UdpTransport, "udpout": UdpTransport, "tcp": TcpTransport, "serial": SerialTransport}[parsed.scheme]
-    transport = cls(parsed, receiver)
+    cls = {
+        "udpin": UdpTransport,
+        "udpout": UdpTransport,
+        "tcp": TcpTransport,
+        "tcpin": TcpServerTransport,
+        "serial": SerialTransport,
+    }[parsed.scheme]
+    transport = TcpTransport(parsed, receiver, connect_wait) if cls is TcpTransport else cls(parsed, receiver)
     await transport.open()
     return transport
 
