@@ -33,10 +33,12 @@ async def open_fleet_links(
     given: Mapping[str, Link] | None = None,
     on_error: Callable[[str, Exception], None] | None = None,
     on_open: Callable[[str], None] | None = None,
+    connect_wait: float | None = None,
 ) -> dict[str, Link]:
     """URL -> open link for every URL of `mission`, closed with `stack`; `given` links (already open, the
     caller closes them) are used as they are. A link that cannot open raises, or with `on_error` is reported
-    there and left out (the console shows it and carries on)."""
+    there and left out (the console shows it and carries on). `connect_wait`: seconds a tcp link retries a
+    vehicle not listening yet (booting), as `--wait` gives it."""
     signing = SigningState(signing_key) if signing_key is not None else None
     links: dict[str, Link] = {}
     for url in fleet_urls(mission):
@@ -45,7 +47,9 @@ async def open_fleet_links(
             continue
         try:
             links[url] = await stack.enter_async_context(
-                open_link(url, timeouts=timeouts, tlog=tlog_path(tlog_dir, url), signing=signing)
+                open_link(
+                    url, timeouts=timeouts, tlog=tlog_path(tlog_dir, url), signing=signing, connect_wait=connect_wait
+                )
             )
         except (LinkError, OSError) as e:
             if on_error is None:

@@ -32,7 +32,7 @@ from gcs.links import open_fleet_links
 from gcs.safety import SafetyCommand, SafetyReport
 from missions.errors import ElaiaError
 from missions.model import Mission
-from vehicles.link import Link
+from vehicles.link import Link, LinkError
 
 TICK_S = 0.05  # wall seconds between controller ticks
 
@@ -161,17 +161,20 @@ class Runner:
         status, why = RunStatus.FAILED, ""
         error: Exception | None = None
         async with contextlib.AsyncExitStack() as stack:
-            # updated in place: FleetSafety holds this dict
-            self.fleet_links.links.update(
-                await open_fleet_links(
+            try:
+                opened = await open_fleet_links(
                     stack,
                     self.mission,
                     timeouts=self.config.timeouts,
                     tlog_dir=self.config.tlog_dir,
                     signing_key=self.config.signing_key,
                     given=self.given_links,
+                    connect_wait=self.config.wait,
                 )
-            )
+            except (LinkError, OSError) as e:  # nothing was sent: the run ends here, and says so last
+                self.recorder.record(RunFinished(time=self.now(), status=RunStatus.START_FAILED, why=str(e)))
+                raise RunError(str(e)) from e
+            self.fleet_links.links.update(opened)  # updated in place: FleetSafety holds this dict
             self._body = loop.create_task(self._body_run(resume))
             if self.interrupted is not None:
                 self._body.cancel()

@@ -5,6 +5,7 @@ vehicle that is not the one the file names is named."""
 from __future__ import annotations
 
 import json
+import socket
 import subprocess
 import sys
 import time
@@ -12,7 +13,7 @@ import time
 import pytest
 
 from sitl_stub.fleet import StubFleet
-from tests.integration.conftest import free_tcp_port, free_udp_port
+from tests.harness import GcsRun, free_port, gcs
 from vehicles.link.transport import TcpTransport
 
 pytestmark = pytest.mark.slow
@@ -34,12 +35,8 @@ def mission(tmp_path, name: str, sysid: int, link: str):
     return path
 
 
-def gcs(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "gcs.cli", *args], capture_output=True, text=True, timeout=120)
-
-
 def test_upload_keeps_connecting_to_a_tcp_vehicle_until_its_wait_runs_out(tmp_path):
-    port = free_tcp_port()
+    port = free_port(socket.SOCK_STREAM)
     path = mission(tmp_path, "late", 1, f"tcp://127.0.0.1:{port}")
     saved = tmp_path / "plan.json"  # planned first: the upload starts connecting at once
     plan = gcs("plan", str(path), "--out", str(saved), "--workers", "1")
@@ -64,7 +61,7 @@ def test_upload_keeps_connecting_to_a_tcp_vehicle_until_its_wait_runs_out(tmp_pa
 
 
 def test_upload_gives_up_when_its_wait_runs_out_saying_how_long(tmp_path):
-    port = free_tcp_port()  # nothing will ever listen there
+    port = free_port(socket.SOCK_STREAM)  # nothing will ever listen there
     path = mission(tmp_path, "never", 1, f"tcp://127.0.0.1:{port}")
     started = time.monotonic()
     r = gcs("upload", str(path), "--wait", "7", "--workers", "1", "--quiet")
@@ -74,7 +71,7 @@ def test_upload_gives_up_when_its_wait_runs_out_saying_how_long(tmp_path):
 
 
 def test_a_wrong_sysid_names_the_vehicle_that_heartbeats_on_the_link(tmp_path):
-    port = free_udp_port()
+    port = free_port()
     link = f"udpin://127.0.0.1:{port}"
     vehicle = mission(tmp_path, "vehicle", 31, link)
     wrong = mission(tmp_path, "wrong", 33, link)
@@ -85,3 +82,37 @@ def test_a_wrong_sysid_names_the_vehicle_that_heartbeats_on_the_link(tmp_path):
         f"a: vehicle not found: no heartbeat from vehicle 33 on {link} within 4 s; vehicle 31 heartbeats on this "
         "link: is sysid 33 right?"
     ) in r.stdout, r.stdout
+
+
+class _Run(GcsRun):
+    time_scale = 10.0
+    max_seconds = 120.0
+    finish_s = 150.0
+
+
+def test_run_keeps_connecting_to_a_tcp_vehicle_until_its_wait_runs_out(tmp_path):
+    port = free_port(socket.SOCK_STREAM)
+    path = mission(tmp_path, "late", 1, f"tcp://127.0.0.1:{port}")
+    run = _Run(path, tmp_path, "--wait", "60")
+    try:
+        deadline = time.monotonic() + 2 * TcpTransport.CONNECT_WAIT
+        while time.monotonic() < deadline and run.proc.poll() is None:
+            time.sleep(0.1)
+        assert run.proc.poll() is None, f"gcs run gave up before the vehicle came up: {run.stderr()}"
+        with StubFleet.from_mission_file(path, link=f"tcp://127.0.0.1:{port}", speedup=10).run_in_thread():
+            assert run.finish() == 0, run.stderr()
+    finally:
+        run.kill()
+    assert [r["status"] for r in run.of("finished")] == ["complete"]
+
+
+def test_run_that_cannot_connect_says_so_and_records_its_end(tmp_path):
+    port = free_port(socket.SOCK_STREAM)  # nothing will ever listen there
+    path = mission(tmp_path, "never", 1, f"tcp://127.0.0.1:{port}")
+    run = _Run(path, tmp_path, "--wait", "3")
+    try:
+        assert run.finish() == 1, run.stderr()
+    finally:
+        run.kill()
+    assert f"cannot connect to tcp://127.0.0.1:{port} within 3 s" in run.stderr()
+    assert len(run.of("finished")) == 1, run.lines()
