@@ -35,15 +35,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if not (sys.stdin.isatty() and sys.stdout.isatty()):  # Textual would wait for a terminal that never comes
-        print("gcs console: needs a terminal (stdin and stdout); for no terminal use gcs run", file=sys.stderr)
-        return 2
     from gcs.planning import config_from, load_file, plan_for
     from gcs.signing import signing_key_from
 
     mission = load_file(args)  # a bad file (or plan) is reported before the screen is taken over
     signing_key = None if args.offline else signing_key_from(args)  # and so is an unreadable key
     saved = plan_for(mission, args.plan) if isinstance(args.plan, str) else None
+    if not (sys.stdin.isatty() and sys.stdout.isatty()):  # Textual would wait for a terminal that never comes
+        print("gcs console: needs a terminal (stdin and stdout); for no terminal use gcs run", file=sys.stderr)
+        return 2
     # Textual is imported here, not at module level: `gcs plan` and friends must start fast
     from gcs.console.app import ConsoleApp
 
