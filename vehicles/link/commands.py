@@ -12,7 +12,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from vehicles.link.protocol import (
     DEFAULT_TIMEOUTS,
     NOTHING,
-    Done,
+    Ending,
     Failed,
     ProtocolTimeouts,
     Retrier,
@@ -82,11 +82,15 @@ class Command:
         self.target, self.timeouts = target, timeouts
         self.name = name or enum_name("MAV_CMD", command)
         self.reason_wait = max(timeouts.item_timeout, reason_wait)
-        self.finished = False
         self.reason: str | None = None
+        self._end = Ending(self.name)
         self._refused: _Refusal | None = None
         self._confirmation = 0
         self._retry = Retrier(retries=timeouts.retries)
+
+    @property
+    def finished(self) -> bool:
+        return self._end.finished
 
     def _msg(self):
         return mavlink.MAVLink_command_long_message(
@@ -113,25 +117,15 @@ class Command:
             return NOTHING
         name = enum_name("MAV_RESULT", msg.result)
         if msg.result == mavlink.MAV_RESULT_ACCEPTED:
-            self.finished = True
-            return Step(events=(Done(op=self.name, value=name),))
+            return self._end.done(name)
         self._refused = _Refusal(result=name, until=now + self.reason_wait)
         return self._refusal(now) if self.reason else NOTHING
 
     def _refusal(self, now: float) -> Step:
-        self.finished = True
         name = self._refused.result
         why = f" ({self.reason})" if self.reason else ""
-        return Step(
-            events=(
-                Failed(
-                    op=self.name,
-                    kind="rejected",
-                    result=name,
-                    reason=self.reason,
-                    message=f"vehicle {self.target.system} refused {self.name}: {name}{why}",
-                ),
-            )
+        return self._end.refused(
+            f"vehicle {self.target.system} refused {self.name}: {name}{why}", result=name, reason=self.reason
         )
 
     def tick(self, now: float) -> Step:
@@ -140,16 +134,8 @@ class Command:
         if self.finished or not self._retry.expired(now):
             return NOTHING
         if not self._retry.spend():
-            self.finished = True
-            return Step(
-                events=(
-                    Failed(
-                        op=self.name,
-                        kind="timeout",
-                        message=f"vehicle {self.target.system}: no COMMAND_ACK to "
-                        f"{self.name} ({self._retry.retries} retries)",
-                    ),
-                )
+            return self._end.timed_out(
+                f"vehicle {self.target.system}: no COMMAND_ACK to {self.name} ({self._retry.retries} retries)"
             )
         self._confirmation = min(self._confirmation + 1, 255)
         self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
@@ -170,12 +156,16 @@ class Arm:
         self.arm, self.target, self.timeouts = arm, target, timeouts
         self.name = "arm" if arm else "disarm"
         self._params = (1.0 if arm else 0.0, float(_ARM_FORCE_MAGIC) if force else 0.0)
-        self.finished = False
+        self._end = Ending(self.name)
         self.attempts = 0
         self.reason: str | None = None
         self._inner: Command | None = None
         self._give_up = 0.0
         self._next_attempt: float | None = None
+
+    @property
+    def finished(self) -> bool:
+        return self._end.finished
 
     def _attempt(self, now: float) -> Step:
         self.attempts += 1
@@ -195,24 +185,22 @@ class Arm:
         return self._attempt(now)
 
     def _filter(self, step: Step, now: float) -> Step:
-        out = []
+        out = Step(send=step.send)
         for ev in step.events:
             retryable = isinstance(ev, Failed) and ev.kind == "rejected" and ev.result in self._RETRYABLE
             if retryable and now + self.timeouts.arm_retry_interval < self._give_up:
                 self._next_attempt = now + self.timeouts.arm_retry_interval
-                continue
-            if isinstance(ev, Failed) and ev.kind == "rejected":
-                ev = Failed(
-                    op=self.name,
-                    kind=ev.kind,
+            elif isinstance(ev, Failed) and ev.kind == "rejected":
+                why = f" ({self.reason})" if self.reason else ""
+                out += self._end.refused(
+                    f"vehicle {self.target.system} refused to {self.name} after {self.attempts} attempts: "
+                    f"{ev.result}{why}",
                     result=ev.result,
                     reason=self.reason,
-                    message=f"vehicle {self.target.system} refused to {self.name} after "
-                    f"{self.attempts} attempts: {ev.result}" + (f" ({self.reason})" if self.reason else ""),
                 )
-            self.finished = True
-            out.append(ev)
-        return Step(send=step.send, events=tuple(out))
+            else:
+                out += self._end.report(ev)
+        return out
 
     def receive(self, msg, now: float) -> Step:
         if self.finished:
@@ -261,11 +249,15 @@ class SetMode:
         self.params = params or (float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(custom_mode), 0.0)
         self.mode_name = mode_name
         self.label = label or mode_name(custom_mode)
-        self.finished = False
         self.reason: str | None = None
         self.seen_mode: int | None = None
+        self._end = Ending(self.name)
         self._refused: _Refusal | None = None
         self._retry = Retrier(retries=timeouts.retries)
+
+    @property
+    def finished(self) -> bool:
+        return self._end.finished
 
     def _msgs(self) -> tuple:
         flag = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
@@ -291,8 +283,7 @@ class SetMode:
         if kind == "HEARTBEAT" and msg.get_srcComponent() == self.target.component:
             self.seen_mode = msg.custom_mode
             if msg.custom_mode == self.custom_mode:
-                self.finished = True
-                return Step(events=(Done(op=self.name, value=self.label),))
+                return self._end.done(self.label)
         elif (
             kind == "COMMAND_ACK"
             and msg.command == mavlink.MAV_CMD_DO_SET_MODE
@@ -305,19 +296,10 @@ class SetMode:
         return NOTHING
 
     def _refusal(self) -> Step:
-        self.finished = True
         name = self._refused.result
         why = f" ({self.reason})" if self.reason else ""
-        return Step(
-            events=(
-                Failed(
-                    op=self.name,
-                    kind="rejected",
-                    result=name,
-                    reason=self.reason,
-                    message=f"vehicle {self.target.system} refused mode {self.label}: {name}{why}",
-                ),
-            )
+        return self._end.refused(
+            f"vehicle {self.target.system} refused mode {self.label}: {name}{why}", result=name, reason=self.reason
         )
 
     def tick(self, now: float) -> Step:
@@ -326,18 +308,10 @@ class SetMode:
         if self.finished or not self._retry.expired(now):
             return NOTHING
         if not self._retry.spend():
-            self.finished = True
             still = f" (still in mode {self.mode_name(self.seen_mode)})" if self.seen_mode is not None else ""
             still += f": {self.reason}" if self.reason else ""
-            return Step(
-                events=(
-                    Failed(
-                        op=self.name,
-                        kind="timeout",
-                        reason=self.reason,
-                        message=f"vehicle {self.target.system} did not switch to mode {self.label}{still}",
-                    ),
-                )
+            return self._end.timed_out(
+                f"vehicle {self.target.system} did not switch to mode {self.label}{still}", reason=self.reason
             )
         self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
         return Step(send=self._msgs())
@@ -366,9 +340,13 @@ class SetCurrent:
         self.seq, self.target, self.timeouts = seq, target, timeouts
         self.wire_seq = seq - offset
         self.before = before
-        self.finished = False
         self.legacy = legacy
+        self._end = Ending(self.name)
         self._retry = Retrier(retries=timeouts.retries)
+
+    @property
+    def finished(self) -> bool:
+        return self._end.finished
 
     def _command(self):
         t = self.target
@@ -389,25 +367,16 @@ class SetCurrent:
         kind = msg.get_type()
         passed = self.before is not None and self.before < self.seq < msg.seq if kind == "MISSION_CURRENT" else False
         if kind == "MISSION_CURRENT" and (msg.seq == self.seq or passed):
-            self.finished = True
-            return Step(events=(Done(op=self.name, value=self.seq),))
+            return self._end.done(self.seq)
         if kind == "COMMAND_ACK" and msg.command == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
             if msg.result == mavlink.MAV_RESULT_UNSUPPORTED and not self.legacy:
                 self.legacy = True
                 self._retry.arm(now, self.timeouts.ack_timeout)
                 return Step(send=(self._legacy(),))
             if msg.result in (mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_FAILED):
-                self.finished = True
                 name = enum_name("MAV_RESULT", msg.result)
-                return Step(
-                    events=(
-                        Failed(
-                            op=self.name,
-                            kind="rejected",
-                            result=name,
-                            message=f"vehicle {self.target.system} refused current item {self.seq}: {name}",
-                        ),
-                    )
+                return self._end.refused(
+                    f"vehicle {self.target.system} refused current item {self.seq}: {name}", result=name
                 )
         return NOTHING
 
@@ -415,16 +384,7 @@ class SetCurrent:
         if self.finished or not self._retry.expired(now):
             return NOTHING
         if not self._retry.spend():
-            self.finished = True
-            return Step(
-                events=(
-                    Failed(
-                        op=self.name,
-                        kind="timeout",
-                        message=f"vehicle {self.target.system}: MISSION_CURRENT never showed item {self.seq}",
-                    ),
-                )
-            )
+            return self._end.timed_out(f"vehicle {self.target.system}: MISSION_CURRENT never showed item {self.seq}")
         self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
         if not self.legacy:
             # No answer to the command: an older autopilot may only know the legacy message.

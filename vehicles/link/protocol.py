@@ -92,13 +92,38 @@ class Operation(Protocol):
     """A sans-IO protocol exchange with one vehicle component."""
 
     name: str
-    finished: bool
+
+    @property
+    def finished(self) -> bool: ...
 
     def start(self, now: float) -> Step: ...
 
     def receive(self, msg: Any, now: float) -> Step: ...
 
     def tick(self, now: float) -> Step: ...
+
+
+class Ending:
+    """How an operation ends, once: done with its value, refused by the vehicle, or timed out; each gives the
+    Step that reports it. Every operation holds one, so the endings are written here only."""
+
+    def __init__(self, op: str) -> None:
+        self.op = op
+        self.finished = False
+
+    def report(self, event: Done | Failed, *, send: tuple = ()) -> Step:
+        """End with `event` (one made elsewhere, e.g. by an inner operation), after sending `send`."""
+        self.finished = True
+        return Step(send=send, events=(event,))
+
+    def done(self, value: Any = None, *, send: tuple = ()) -> Step:
+        return self.report(Done(op=self.op, value=value), send=send)
+
+    def refused(self, message: str, *, result: str | None, reason: str | None = None) -> Step:
+        return self.report(Failed(op=self.op, kind="rejected", message=message, result=result, reason=reason))
+
+    def timed_out(self, message: str, *, reason: str | None = None) -> Step:
+        return self.report(Failed(op=self.op, kind="timeout", message=message, reason=reason))
 
 
 def enum_name(enum: str, value: int) -> str:

@@ -9,8 +9,7 @@ from vehicles.items import MissionItem
 from vehicles.link.protocol import (
     DEFAULT_TIMEOUTS,
     NOTHING,
-    Done,
-    Failed,
+    Ending,
     Progress,
     ProtocolTimeouts,
     Retrier,
@@ -40,11 +39,15 @@ class Download:
         mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
     ) -> None:
         self.target, self.timeouts, self.mission_type = target, timeouts, mission_type
-        self.finished = False
         self.count: int | None = None
         self.items: list[MissionItem] = []
+        self._end = Ending(self.name)
         self._retry = Retrier(retries=timeouts.retries)
         self._started = 0.0
+
+    @property
+    def finished(self) -> bool:
+        return self._end.finished
 
     def _request(self):
         t = self.target
@@ -62,8 +65,7 @@ class Download:
         return Step(send=(self._request(),))
 
     def _finish(self) -> Step:
-        self.finished = True
-        return Step(send=(self._ack(),), events=(Done(op=self.name, value=tuple(self.items)),))
+        return self._end.done(tuple(self.items), send=(self._ack(),))
 
     def receive(self, msg, now: float) -> Step:
         if self.finished or mission_type_of(msg) != self.mission_type:
@@ -86,38 +88,19 @@ class Download:
             return Step(send=(self._request(),), events=(progress,))
         if kind == "MISSION_ACK" and msg.type != ACCEPTED:
             name = enum_name("MAV_MISSION_RESULT", msg.type)
-            self.finished = True
-            return Step(
-                events=(
-                    Failed(
-                        op=self.name,
-                        kind="rejected",
-                        result=name,
-                        message=f"vehicle {self.target.system} refused the download: {name}",
-                    ),
-                )
-            )
+            return self._end.refused(f"vehicle {self.target.system} refused the download: {name}", result=name)
         return NOTHING
 
     def tick(self, now: float) -> Step:
         if self.finished or not self._retry.expired(now):
             return NOTHING
         if not self._retry.spend(None if self.count is None else self.timeouts.item_retries):
-            self.finished = True
             what = (
                 "no MISSION_COUNT after MISSION_REQUEST_LIST"
                 if self.count is None
                 else f"item {len(self.items)} of {self.count} never came"
             )
-            return Step(
-                events=(
-                    Failed(
-                        op=self.name,
-                        kind="timeout",
-                        message=f"vehicle {self.target.system}: {what} ({self._retry.used} retries)",
-                    ),
-                )
-            )
+            return self._end.timed_out(f"vehicle {self.target.system}: {what} ({self._retry.used} retries)")
         wait = self.timeouts.ack_timeout if self.count is None else self.timeouts.item_timeout
         self._retry.arm(now, wait, progress=False)
         return Step(send=(self._request(),))
@@ -136,8 +119,12 @@ class Clear:
         mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
     ) -> None:
         self.target, self.timeouts, self.mission_type = target, timeouts, mission_type
-        self.finished = False
+        self._end = Ending(self.name)
         self._retry = Retrier(retries=timeouts.retries)
+
+    @property
+    def finished(self) -> bool:
+        return self._end.finished
 
     def _msg(self):
         return mavlink.MAVLink_mission_clear_all_message(self.target.system, self.target.component, self.mission_type)
@@ -149,34 +136,15 @@ class Clear:
     def receive(self, msg, now: float) -> Step:
         if self.finished or msg.get_type() != "MISSION_ACK" or mission_type_of(msg) != self.mission_type:
             return NOTHING
-        self.finished = True
         if msg.type == ACCEPTED:
-            return Step(events=(Done(op=self.name),))
+            return self._end.done()
         name = enum_name("MAV_MISSION_RESULT", msg.type)
-        return Step(
-            events=(
-                Failed(
-                    op=self.name,
-                    kind="rejected",
-                    result=name,
-                    message=f"vehicle {self.target.system} refused to clear: {name}",
-                ),
-            )
-        )
+        return self._end.refused(f"vehicle {self.target.system} refused to clear: {name}", result=name)
 
     def tick(self, now: float) -> Step:
         if self.finished or not self._retry.expired(now):
             return NOTHING
         if not self._retry.spend():
-            self.finished = True
-            return Step(
-                events=(
-                    Failed(
-                        op=self.name,
-                        kind="timeout",
-                        message=f"vehicle {self.target.system}: no MISSION_ACK to MISSION_CLEAR_ALL",
-                    ),
-                )
-            )
+            return self._end.timed_out(f"vehicle {self.target.system}: no MISSION_ACK to MISSION_CLEAR_ALL")
         self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
         return Step(send=(self._msg(),))

@@ -17,6 +17,7 @@ from vehicles.link.protocol import (
     DEFAULT_TIMEOUTS,
     NOTHING,
     Done,
+    Ending,
     Failed,
     Progress,
     ProtocolTimeouts,
@@ -121,12 +122,16 @@ class Upload:
         self._refused: tuple[int, float] | None = None  # (result, until when its words are awaited)
         self.count = len(items)
         self.last = self.first + self.count - 1
-        self.finished = False
+        self._end = Ending(self.name)
         self._confirm: Download | None = None
         self._asked: set[int] = set()
         self._last_sent: int | None = None
         self._retry = Retrier(retries=timeouts.retries)
         self._started = 0.0
+
+    @property
+    def finished(self) -> bool:
+        return self._end.finished
 
     def _opening(self):
         t = self.target
@@ -142,14 +147,13 @@ class Upload:
         return Step(send=(self._opening(),))
 
     def _finish(self, now: float, *, confirmed: bool = False) -> Step:
-        self.finished = True
         stats = TransferStats(
             items=self.count,
             resent=self._retry.total_used,
             seconds=now - self._started,
             confirmed_by_download=confirmed,
         )
-        return Step(events=(Done(op=self.name, value=stats),))
+        return self._end.done(stats)
 
     def holds_items(self, got: Sequence[MissionItem]) -> bool:
         """Whether a read-back mission holds this upload's items, as the firmware keeps them."""
@@ -165,23 +169,17 @@ class Upload:
                 self._confirm = None
                 if self.holds_items(ev.value):
                     return out + self._finish(now, confirmed=True)
-                return out + self._fail(
-                    "timeout",
+                return out + self._end.timed_out(
                     f"vehicle {self.target.system}: no MISSION_ACK after the "
-                    "last item, and the mission read back is not the one sent",
+                    "last item, and the mission read back is not the one sent"
                 )
             if isinstance(ev, Failed):
                 self._confirm = None
-                return out + self._fail(
-                    "timeout",
+                return out + self._end.timed_out(
                     f"vehicle {self.target.system}: no MISSION_ACK after the "
-                    f"last item, and reading the mission back failed: {ev.message}",
+                    f"last item, and reading the mission back failed: {ev.message}"
                 )
         return out
-
-    def _fail(self, kind: str, message: str, result: str | None = None) -> Step:
-        self.finished = True
-        return Step(events=(Failed(op=self.name, kind=kind, message=message, result=result),))
 
     def receive(self, msg, now: float) -> Step:
         if self.finished:
@@ -203,7 +201,7 @@ class Upload:
                 # ArduPilot refuses reading while it is still receiving: it never got the last item.
                 self._confirm = None
                 if not self._retry.spend():
-                    return self._fail("timeout", f"vehicle {self.target.system}: the last item never got through")
+                    return self._end.timed_out(f"vehicle {self.target.system}: the last item never got through")
                 self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
                 return Step(send=(self._wire[self.last],))
             else:
@@ -252,17 +250,10 @@ class Upload:
         gloss = _gloss(result, item)
         gloss = f" ({gloss})" if gloss else ""
         why = f': "{self.said}"' if self.said else ""
-        self.finished = True
-        return Step(
-            events=(
-                Failed(
-                    op=self.name,
-                    kind="rejected",
-                    result=name,
-                    reason=self.said,
-                    message=f"vehicle {self.target.system} rejected the mission{where}: {name}{gloss}{why}",
-                ),
-            )
+        return self._end.refused(
+            f"vehicle {self.target.system} rejected the mission{where}: {name}{gloss}{why}",
+            result=name,
+            reason=self.said,
         )
 
     def tick(self, now: float) -> Step:
@@ -282,7 +273,7 @@ class Upload:
                 what = "no MISSION_REQUEST after MISSION_COUNT"
             else:
                 what = f"stopped requesting items after item {self._last_sent} of {self.count}"
-            return self._fail("timeout", f"vehicle {self.target.system}: {what} ({self._retry.used} retries)")
+            return self._end.timed_out(f"vehicle {self.target.system}: {what} ({self._retry.used} retries)")
         if self._last_sent is None:
             self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
             return Step(send=(self._opening(),))
