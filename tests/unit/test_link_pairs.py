@@ -162,7 +162,7 @@ def run_pair(op, vehicle: StubPeer, net: LossyNet, *, limit: float = 120.0, dt: 
         events.extend(step.events)
 
     out(op.start(now))
-    while not op.finished and now < start + limit:
+    while not op.end.finished and now < start + limit:
         now += dt
         for to, frame in list(net.due(now)):
             if to == "vehicle":

@@ -44,7 +44,7 @@ def test_the_reason_sent_just_after_the_refusal_is_in_the_message():
     op = proto.Upload(items(700), target=TARGET, timeouts=TIMEOUTS, firmware=ARDUPILOT)
     op.start(0.0)
     assert op.receive(ack(mavlink.MAV_MISSION_NO_SPACE), 0.01).events == ()  # waits for its words
-    assert not op.finished
+    assert not op.end.finished
     f = failure(op.receive(text("Only 650 items are supported"), 0.02).events)
     assert f.result == "MAV_MISSION_NO_SPACE" and f.reason == "Only 650 items are supported"
     assert f.message == (

@@ -58,6 +58,11 @@ class _Refusal:
     result: str
     until: float
 
+    def end(self, end: Ending, refused: str, reason: str | None) -> Step:
+        """End the operation with this refusal; `refused` says who refused what ("vehicle 1 refused arm")."""
+        why = f" ({reason})" if reason else ""
+        return end.refused(f"{refused}: {self.result}{why}", result=self.result, reason=reason)
+
 
 class Command:
     """One COMMAND_LONG, resent with a rising `confirmation` until its COMMAND_ACK comes; a refusal waits
@@ -83,14 +88,10 @@ class Command:
         self.name = name or enum_name("MAV_CMD", command)
         self.reason_wait = max(timeouts.item_timeout, reason_wait)
         self.reason: str | None = None
-        self._end = Ending(self.name)
+        self.end = Ending(self.name)
         self._refused: _Refusal | None = None
         self._confirmation = 0
         self._retry = Retrier(retries=timeouts.retries)
-
-    @property
-    def finished(self) -> bool:
-        return self._end.finished
 
     def _msg(self):
         return mavlink.MAVLink_command_long_message(
@@ -102,7 +103,7 @@ class Command:
         return Step(send=(self._msg(),))
 
     def receive(self, msg, now: float) -> Step:
-        if self.finished:
+        if self.end.finished:
             return NOTHING
         reason = _reason(msg)
         if reason:
@@ -117,24 +118,20 @@ class Command:
             return NOTHING
         name = enum_name("MAV_RESULT", msg.result)
         if msg.result == mavlink.MAV_RESULT_ACCEPTED:
-            return self._end.done(name)
+            return self.end.done(name)
         self._refused = _Refusal(result=name, until=now + self.reason_wait)
         return self._refusal(now) if self.reason else NOTHING
 
     def _refusal(self, now: float) -> Step:
-        name = self._refused.result
-        why = f" ({self.reason})" if self.reason else ""
-        return self._end.refused(
-            f"vehicle {self.target.system} refused {self.name}: {name}{why}", result=name, reason=self.reason
-        )
+        return self._refused.end(self.end, f"vehicle {self.target.system} refused {self.name}", self.reason)
 
     def tick(self, now: float) -> Step:
-        if self._refused is not None and not self.finished:
+        if self._refused is not None and not self.end.finished:
             return self._refusal(now) if now >= self._refused.until else NOTHING
-        if self.finished or not self._retry.expired(now):
+        if self.end.finished or not self._retry.expired(now):
             return NOTHING
         if not self._retry.spend():
-            return self._end.timed_out(
+            return self.end.timed_out(
                 f"vehicle {self.target.system}: no COMMAND_ACK to {self.name} ({self._retry.retries} retries)"
             )
         self._confirmation = min(self._confirmation + 1, 255)
@@ -156,16 +153,12 @@ class Arm:
         self.arm, self.target, self.timeouts = arm, target, timeouts
         self.name = "arm" if arm else "disarm"
         self._params = (1.0 if arm else 0.0, float(_ARM_FORCE_MAGIC) if force else 0.0)
-        self._end = Ending(self.name)
+        self.end = Ending(self.name)
         self.attempts = 0
         self.reason: str | None = None
         self._inner: Command | None = None
         self._give_up = 0.0
         self._next_attempt: float | None = None
-
-    @property
-    def finished(self) -> bool:
-        return self._end.finished
 
     def _attempt(self, now: float) -> Step:
         self.attempts += 1
@@ -192,28 +185,28 @@ class Arm:
                 self._next_attempt = now + self.timeouts.arm_retry_interval
             elif isinstance(ev, Failed) and ev.kind == "rejected":
                 why = f" ({self.reason})" if self.reason else ""
-                out += self._end.refused(
+                out += self.end.refused(
                     f"vehicle {self.target.system} refused to {self.name} after {self.attempts} attempts: "
                     f"{ev.result}{why}",
                     result=ev.result,
                     reason=self.reason,
                 )
             else:
-                out += self._end.report(ev)
+                out += self.end.report(ev)
         return out
 
     def receive(self, msg, now: float) -> Step:
-        if self.finished:
+        if self.end.finished:
             return NOTHING
         reason = _reason(msg)
         if reason:
             self.reason = reason
-        if self._inner is None or self._inner.finished:
+        if self._inner is None or self._inner.end.finished:
             return NOTHING
         return self._filter(self._inner.receive(msg, now), now)
 
     def tick(self, now: float) -> Step:
-        if self.finished:
+        if self.end.finished:
             return NOTHING
         if self._next_attempt is not None:
             return self._attempt(now) if now >= self._next_attempt else NOTHING
@@ -251,13 +244,9 @@ class SetMode:
         self.label = label or mode_name(custom_mode)
         self.reason: str | None = None
         self.seen_mode: int | None = None
-        self._end = Ending(self.name)
+        self.end = Ending(self.name)
         self._refused: _Refusal | None = None
         self._retry = Retrier(retries=timeouts.retries)
-
-    @property
-    def finished(self) -> bool:
-        return self._end.finished
 
     def _msgs(self) -> tuple:
         flag = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
@@ -274,7 +263,7 @@ class SetMode:
         return Step(send=self._msgs())
 
     def receive(self, msg, now: float) -> Step:
-        if self.finished:
+        if self.end.finished:
             return NOTHING
         reason = _reason(msg)
         if reason:
@@ -283,7 +272,7 @@ class SetMode:
         if kind == "HEARTBEAT" and msg.get_srcComponent() == self.target.component:
             self.seen_mode = msg.custom_mode
             if msg.custom_mode == self.custom_mode:
-                return self._end.done(self.label)
+                return self.end.done(self.label)
         elif (
             kind == "COMMAND_ACK"
             and msg.command == mavlink.MAV_CMD_DO_SET_MODE
@@ -296,21 +285,17 @@ class SetMode:
         return NOTHING
 
     def _refusal(self) -> Step:
-        name = self._refused.result
-        why = f" ({self.reason})" if self.reason else ""
-        return self._end.refused(
-            f"vehicle {self.target.system} refused mode {self.label}: {name}{why}", result=name, reason=self.reason
-        )
+        return self._refused.end(self.end, f"vehicle {self.target.system} refused mode {self.label}", self.reason)
 
     def tick(self, now: float) -> Step:
-        if self._refused is not None and not self.finished:
+        if self._refused is not None and not self.end.finished:
             return self._refusal() if now >= self._refused.until else NOTHING
-        if self.finished or not self._retry.expired(now):
+        if self.end.finished or not self._retry.expired(now):
             return NOTHING
         if not self._retry.spend():
             still = f" (still in mode {self.mode_name(self.seen_mode)})" if self.seen_mode is not None else ""
             still += f": {self.reason}" if self.reason else ""
-            return self._end.timed_out(
+            return self.end.timed_out(
                 f"vehicle {self.target.system} did not switch to mode {self.label}{still}", reason=self.reason
             )
         self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
@@ -341,12 +326,8 @@ class SetCurrent:
         self.wire_seq = seq - offset
         self.before = before
         self.legacy = legacy
-        self._end = Ending(self.name)
+        self.end = Ending(self.name)
         self._retry = Retrier(retries=timeouts.retries)
-
-    @property
-    def finished(self) -> bool:
-        return self._end.finished
 
     def _command(self):
         t = self.target
@@ -362,12 +343,12 @@ class SetCurrent:
         return Step(send=(self._legacy() if self.legacy else self._command(),))
 
     def receive(self, msg, now: float) -> Step:
-        if self.finished:
+        if self.end.finished:
             return NOTHING
         kind = msg.get_type()
         passed = self.before is not None and self.before < self.seq < msg.seq if kind == "MISSION_CURRENT" else False
         if kind == "MISSION_CURRENT" and (msg.seq == self.seq or passed):
-            return self._end.done(self.seq)
+            return self.end.done(self.seq)
         if kind == "COMMAND_ACK" and msg.command == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
             if msg.result == mavlink.MAV_RESULT_UNSUPPORTED and not self.legacy:
                 self.legacy = True
@@ -375,16 +356,16 @@ class SetCurrent:
                 return Step(send=(self._legacy(),))
             if msg.result in (mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_FAILED):
                 name = enum_name("MAV_RESULT", msg.result)
-                return self._end.refused(
+                return self.end.refused(
                     f"vehicle {self.target.system} refused current item {self.seq}: {name}", result=name
                 )
         return NOTHING
 
     def tick(self, now: float) -> Step:
-        if self.finished or not self._retry.expired(now):
+        if self.end.finished or not self._retry.expired(now):
             return NOTHING
         if not self._retry.spend():
-            return self._end.timed_out(f"vehicle {self.target.system}: MISSION_CURRENT never showed item {self.seq}")
+            return self.end.timed_out(f"vehicle {self.target.system}: MISSION_CURRENT never showed item {self.seq}")
         self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
         if not self.legacy:
             # No answer to the command: an older autopilot may only know the legacy message.

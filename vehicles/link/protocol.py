@@ -92,9 +92,7 @@ class Operation(Protocol):
     """A sans-IO protocol exchange with one vehicle component."""
 
     name: str
-
-    @property
-    def finished(self) -> bool: ...
+    end: Ending  # how it ended, if it has (`end.finished`)
 
     def start(self, now: float) -> Step: ...
 

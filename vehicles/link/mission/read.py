@@ -41,13 +41,9 @@ class Download:
         self.target, self.timeouts, self.mission_type = target, timeouts, mission_type
         self.count: int | None = None
         self.items: list[MissionItem] = []
-        self._end = Ending(self.name)
+        self.end = Ending(self.name)
         self._retry = Retrier(retries=timeouts.retries)
         self._started = 0.0
-
-    @property
-    def finished(self) -> bool:
-        return self._end.finished
 
     def _request(self):
         t = self.target
@@ -65,10 +61,10 @@ class Download:
         return Step(send=(self._request(),))
 
     def _finish(self) -> Step:
-        return self._end.done(tuple(self.items), send=(self._ack(),))
+        return self.end.done(tuple(self.items), send=(self._ack(),))
 
     def receive(self, msg, now: float) -> Step:
-        if self.finished or mission_type_of(msg) != self.mission_type:
+        if self.end.finished or mission_type_of(msg) != self.mission_type:
             return NOTHING
         kind = msg.get_type()
         if kind == "MISSION_COUNT" and self.count is None:
@@ -88,11 +84,11 @@ class Download:
             return Step(send=(self._request(),), events=(progress,))
         if kind == "MISSION_ACK" and msg.type != ACCEPTED:
             name = enum_name("MAV_MISSION_RESULT", msg.type)
-            return self._end.refused(f"vehicle {self.target.system} refused the download: {name}", result=name)
+            return self.end.refused(f"vehicle {self.target.system} refused the download: {name}", result=name)
         return NOTHING
 
     def tick(self, now: float) -> Step:
-        if self.finished or not self._retry.expired(now):
+        if self.end.finished or not self._retry.expired(now):
             return NOTHING
         if not self._retry.spend(None if self.count is None else self.timeouts.item_retries):
             what = (
@@ -100,7 +96,7 @@ class Download:
                 if self.count is None
                 else f"item {len(self.items)} of {self.count} never came"
             )
-            return self._end.timed_out(f"vehicle {self.target.system}: {what} ({self._retry.used} retries)")
+            return self.end.timed_out(f"vehicle {self.target.system}: {what} ({self._retry.used} retries)")
         wait = self.timeouts.ack_timeout if self.count is None else self.timeouts.item_timeout
         self._retry.arm(now, wait, progress=False)
         return Step(send=(self._request(),))
@@ -119,12 +115,8 @@ class Clear:
         mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
     ) -> None:
         self.target, self.timeouts, self.mission_type = target, timeouts, mission_type
-        self._end = Ending(self.name)
+        self.end = Ending(self.name)
         self._retry = Retrier(retries=timeouts.retries)
-
-    @property
-    def finished(self) -> bool:
-        return self._end.finished
 
     def _msg(self):
         return mavlink.MAVLink_mission_clear_all_message(self.target.system, self.target.component, self.mission_type)
@@ -134,17 +126,17 @@ class Clear:
         return Step(send=(self._msg(),))
 
     def receive(self, msg, now: float) -> Step:
-        if self.finished or msg.get_type() != "MISSION_ACK" or mission_type_of(msg) != self.mission_type:
+        if self.end.finished or msg.get_type() != "MISSION_ACK" or mission_type_of(msg) != self.mission_type:
             return NOTHING
         if msg.type == ACCEPTED:
-            return self._end.done()
+            return self.end.done()
         name = enum_name("MAV_MISSION_RESULT", msg.type)
-        return self._end.refused(f"vehicle {self.target.system} refused to clear: {name}", result=name)
+        return self.end.refused(f"vehicle {self.target.system} refused to clear: {name}", result=name)
 
     def tick(self, now: float) -> Step:
-        if self.finished or not self._retry.expired(now):
+        if self.end.finished or not self._retry.expired(now):
             return NOTHING
         if not self._retry.spend():
-            return self._end.timed_out(f"vehicle {self.target.system}: no MISSION_ACK to MISSION_CLEAR_ALL")
+            return self.end.timed_out(f"vehicle {self.target.system}: no MISSION_ACK to MISSION_CLEAR_ALL")
         self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
         return Step(send=(self._msg(),))

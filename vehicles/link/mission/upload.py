@@ -122,16 +122,12 @@ class Upload:
         self._refused: tuple[int, float] | None = None  # (result, until when its words are awaited)
         self.count = len(items)
         self.last = self.first + self.count - 1
-        self._end = Ending(self.name)
+        self.end = Ending(self.name)
         self._confirm: Download | None = None
         self._asked: set[int] = set()
         self._last_sent: int | None = None
         self._retry = Retrier(retries=timeouts.retries)
         self._started = 0.0
-
-    @property
-    def finished(self) -> bool:
-        return self._end.finished
 
     def _opening(self):
         t = self.target
@@ -153,7 +149,7 @@ class Upload:
             seconds=now - self._started,
             confirmed_by_download=confirmed,
         )
-        return self._end.done(stats)
+        return self.end.done(stats)
 
     def holds_items(self, got: Sequence[MissionItem]) -> bool:
         """Whether a read-back mission holds this upload's items, as the firmware keeps them."""
@@ -169,20 +165,20 @@ class Upload:
                 self._confirm = None
                 if self.holds_items(ev.value):
                     return out + self._finish(now, confirmed=True)
-                return out + self._end.timed_out(
+                return out + self.end.timed_out(
                     f"vehicle {self.target.system}: no MISSION_ACK after the "
                     "last item, and the mission read back is not the one sent"
                 )
             if isinstance(ev, Failed):
                 self._confirm = None
-                return out + self._end.timed_out(
+                return out + self.end.timed_out(
                     f"vehicle {self.target.system}: no MISSION_ACK after the "
                     f"last item, and reading the mission back failed: {ev.message}"
                 )
         return out
 
     def receive(self, msg, now: float) -> Step:
-        if self.finished:
+        if self.end.finished:
             return NOTHING
         said = _text(msg)
         words = self.firmware.mission_reasons
@@ -201,7 +197,7 @@ class Upload:
                 # ArduPilot refuses reading while it is still receiving: it never got the last item.
                 self._confirm = None
                 if not self._retry.spend():
-                    return self._end.timed_out(f"vehicle {self.target.system}: the last item never got through")
+                    return self.end.timed_out(f"vehicle {self.target.system}: the last item never got through")
                 self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
                 return Step(send=(self._wire[self.last],))
             else:
@@ -250,18 +246,18 @@ class Upload:
         gloss = _gloss(result, item)
         gloss = f" ({gloss})" if gloss else ""
         why = f': "{self.said}"' if self.said else ""
-        return self._end.refused(
+        return self.end.refused(
             f"vehicle {self.target.system} rejected the mission{where}: {name}{gloss}{why}",
             result=name,
             reason=self.said,
         )
 
     def tick(self, now: float) -> Step:
-        if self._refused is not None and not self.finished:
+        if self._refused is not None and not self.end.finished:
             return self._rejected(self._refused[0]) if now >= self._refused[1] else NOTHING
-        if self._confirm is not None and not self.finished:
+        if self._confirm is not None and not self.end.finished:
             return self._confirmed(self._confirm.tick(now), now)
-        if self.finished or not self._retry.expired(now):
+        if self.end.finished or not self._retry.expired(now):
             return NOTHING
         final = self._last_sent == self.last
         if final and self._retry.used >= self.FINAL_RESENDS:
@@ -273,7 +269,7 @@ class Upload:
                 what = "no MISSION_REQUEST after MISSION_COUNT"
             else:
                 what = f"stopped requesting items after item {self._last_sent} of {self.count}"
-            return self._end.timed_out(f"vehicle {self.target.system}: {what} ({self._retry.used} retries)")
+            return self.end.timed_out(f"vehicle {self.target.system}: {what} ({self._retry.used} retries)")
         if self._last_sent is None:
             self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
             return Step(send=(self._opening(),))
