@@ -25,7 +25,6 @@ from gcs.safety import (
 )
 from missions.model import Mission
 from vehicles.link import CommandRejected, Link, LinkError
-from vehicles.link import commands as cmd
 
 DISARM_RETRY_S = 3.0  # a refused disarm is tried again this long (not the arm time-out's minute) before it is reported
 _CANDIDATE_MODES = ("BRAKE", "LOITER", "HOLD", "RTL", "LAND")
@@ -129,15 +128,10 @@ class FleetSafety:
         for step in d.steps:
             try:
                 if step.action == "mode":
-                    await link.set_mode(sysid, step.mode)
+                    await link.command.set_mode(sysid, step.mode)
                     done.append(f"mode {step.mode}")
                 else:
-                    timeouts = replace(link.timeouts, arm_timeout=DISARM_RETRY_S)
-                    await link.run(
-                        sysid,
-                        cmd.Arm(False, target=link.target(sysid), timeouts=timeouts, force=step.force),
-                        lock="command",
-                    )
+                    await link.command.disarm(sysid, force=step.force, retry_for=DISARM_RETRY_S)
                     done.append("disarmed (forced)" if step.force else "disarmed")
             except LinkError as e:
                 reason = e.reason if isinstance(e, CommandRejected) and e.reason else (e.result or None)

@@ -148,17 +148,17 @@ async def _upload_one(
     try:
         if progress:
             progress(name, "wait", 0, len(items))
-        state = await link.wait_vehicle(sysid, timeout=wait)
+        state = await link.vehicles.wait(sysid, timeout=wait)
         wrong = stated_mismatch(firmware, state.autopilot)
         if wrong is not None:
             return UploadResult(vehicle=name, sysid=sysid, link=url, items=len(items), error=f"firmware: {wrong}")
-        await link.upload(sysid, items, progress=report("upload"))
-        await link.verify(sysid, items, progress=report("verify"))
+        await link.mission.upload(sysid, items, progress=report("upload"))
+        await link.mission.verify(sysid, items, progress=report("verify"))
         for what, more in zip(("fence", "rally"), extra, strict=True):
             if more:
                 stage = what
-                await link.upload(sysid, more, progress=report(what), mission_type=more[0].mission_type)
-                await link.verify(sysid, more)
+                await link.mission.upload(sysid, more, progress=report(what), mission_type=more[0].mission_type)
+                await link.mission.verify(sysid, more)
     except LinkError as e:
         error = f"{e.title}: {e}"
         if stage:
@@ -189,7 +189,7 @@ async def _upload_one(
 
 
 def _conflict(link, sysid: int, sep: str) -> str:
-    conflict = next((c for c in link.conflicts() if c.sysid == sysid), None)
+    conflict = next((c for c in link.peers.conflicts() if c.sysid == sysid), None)
     return "" if conflict is None else f"{sep}address conflict: {conflict.describe()}"
 
 
@@ -197,12 +197,12 @@ async def _left_after_refusal(link, sysid: int, items: Sequence[MissionItem]) ->
     """What a vehicle holds after refusing an upload, read back: ArduPilot keeps the items it took before the
     refused one, written over its previous mission, so it may now hold a mix of the two."""
     try:
-        got = await link.download(sysid)
+        got = await link.mission.download(sysid)
     except LinkError:
         return ""
     if not got:
         return "; the vehicle now holds no mission"
-    fw = link.firmware(sysid)
+    fw = link.vehicles.firmware(sysid)
     # home is not this mission's (ArduPilot keeps its own at 0, PX4 is not sent it); `got` is in plan numbers
     first = 1 if fw.home_at_item0 or fw.seq_offset else 0
     held = {it.seq: it for it in got}

@@ -3,7 +3,7 @@
 Two measurements, each against its own SITL processes:
 
 1. 100 mission items uploaded to one ArduCopter SITL by three clients side by side: ours
-   (`open_link` + `Link.upload`), mavsdk's `mission_raw`, and a pymavlink uploader done the way
+   (`open_link` + `link.mission.upload`), mavsdk's `mission_raw`, and a pymavlink uploader done the way
    MAVProxy's `wp` module does it (MISSION_COUNT, answer each MISSION_REQUEST/_INT with the item from
    a `mavwp.MAVWPLoader`, wait for MISSION_ACK; written here, MAVProxy is not imported). One SITL for
    every round; each round connects each client afresh (SITL's SERIAL0 takes one TCP client at a
@@ -136,8 +136,8 @@ def _boot(url: str, items: list[MissionItem]) -> None:
 
     async def go() -> None:
         async with open_link(url) as link:
-            await link.wait_ready(SYSID, timeout=60.0)
-            await link.upload(SYSID, items)
+            await link.vehicles.wait_ready(SYSID, timeout=60.0)
+            await link.mission.upload(SYSID, items)
 
     asyncio.run(go())
 
@@ -151,10 +151,10 @@ async def _until_uploads_taken(url: str, items: list[MissionItem]) -> float | No
     the next client does not inherit the failure. The seconds it took, None if still refused at STALE_S."""
     start = time.monotonic()
     async with open_link(url) as link:
-        await link.wait_ready(SYSID, timeout=CONNECT_S)
+        await link.vehicles.wait_ready(SYSID, timeout=CONNECT_S)
         while time.monotonic() - start < STALE_S:
             try:
-                await link.upload(SYSID, items)
+                await link.mission.upload(SYSID, items)
                 return time.monotonic() - start
             except MissionRejected as e:
                 if e.result != "MAV_MISSION_DENIED":

@@ -1,4 +1,4 @@
-"""The upload clients the link benchmarks race against real firmware: ours (`open_link` + `Link.upload`),
+"""The upload clients the link benchmarks race against real firmware: ours (`open_link` + `link.mission.upload`),
 mavsdk's `mission_raw`, and a pymavlink uploader done the way MAVProxy's `wp` module does it."""
 
 from __future__ import annotations
@@ -33,21 +33,21 @@ def ardupilot_items(n: int) -> list[MissionItem]:
 async def upload_ours(url: str, items: list[MissionItem], n: int) -> list[float]:
     """Our link: one warm-up upload, n timed, then one verify (untimed; VerifyFailed if it differs)."""
     async with open_link(url) as link:
-        await link.wait_ready(SYSID, timeout=CONNECT_S)
-        await link.upload(SYSID, items)
+        await link.vehicles.wait_ready(SYSID, timeout=CONNECT_S)
+        await link.mission.upload(SYSID, items)
         times = []
         for _ in range(n):
             t = time.perf_counter()
-            await link.upload(SYSID, items)
+            await link.mission.upload(SYSID, items)
             times.append(time.perf_counter() - t)
-        await link.verify(SYSID, items)
+        await link.mission.verify(SYSID, items)
     return times
 
 
 async def verify_upload(url: str, items: list[MissionItem]) -> None:
     async with open_link(url) as link:
-        await link.wait_ready(SYSID, timeout=CONNECT_S)
-        await link.verify(SYSID, items)
+        await link.vehicles.wait_ready(SYSID, timeout=CONNECT_S)
+        await link.mission.verify(SYSID, items)
 
 
 def quiet_mavsdk() -> None:

@@ -68,7 +68,8 @@ def _peer_entries(link) -> int:
     """Per-address state of the link and its transport, whichever version of them this is."""
     n = len(getattr(link.transport, "_peers", ()))  # the transport's table (older versions)
     n += len(getattr(link, "_decoders", {}))  # a decoder per address (older versions)
-    n += len(getattr(link, "_peer_of", {})) + len(getattr(link, "_claims", {}))
+    peers = getattr(link, "peers", link)  # the bindings' own object (newer versions), or the link itself
+    n += len(getattr(peers, "_peer_of", {})) + len(getattr(peers, "_claims", {}))
     return n
 
 
@@ -89,7 +90,7 @@ async def flood(datagrams: int, window: float) -> FloodFigures:
         vehicle.setblocking(False)
         venc = Encoder(sysid=1, compid=1)
         vehicle.sendto(_heartbeat(venc, 4), gcs)
-        await link.wait_vehicle(1, timeout=10)
+        await link.vehicles.wait(1, timeout=10)
         gc.collect()
         rss_before = _rss_mb()
         spoof = Encoder(sysid=1, compid=1)

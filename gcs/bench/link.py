@@ -132,15 +132,15 @@ async def _ours_single(
 ) -> tuple[list[float], bool]:
     times, ok = [], True
     async with open_link(f"udpout://127.0.0.1:{port}", timeouts=timeouts) as link:
-        await link.wait_vehicle(1, timeout=20)
+        await link.vehicles.wait(1, timeout=20)
         if warm_up:
-            await link.upload(1, items)
+            await link.mission.upload(1, items)
         for _ in range(repeats):
             t = time.perf_counter()
-            await link.upload(1, items)
+            await link.mission.upload(1, items)
             times.append(time.perf_counter() - t)
             if verify:
-                await link.verify(1, items)
+                await link.mission.verify(1, items)
     return times, ok
 
 
@@ -148,11 +148,13 @@ async def _ours_fleet(
     port: int, n: int, items: list[MissionItem], timeouts: ProtocolTimeouts | None
 ) -> tuple[float, int]:
     async with open_link(f"udpout://127.0.0.1:{port}", timeouts=timeouts) as link:
-        await asyncio.gather(*(link.wait_vehicle(s, timeout=30) for s in range(1, n + 1)))
+        await asyncio.gather(*(link.vehicles.wait(s, timeout=30) for s in range(1, n + 1)))
         t = time.perf_counter()
-        results = await asyncio.gather(*(link.upload(s, items) for s in range(1, n + 1)), return_exceptions=True)
+        results = await asyncio.gather(
+            *(link.mission.upload(s, items) for s in range(1, n + 1)), return_exceptions=True
+        )
         seconds = time.perf_counter() - t
-        checks = await asyncio.gather(*(link.verify(s, items) for s in range(1, n + 1)), return_exceptions=True)
+        checks = await asyncio.gather(*(link.mission.verify(s, items) for s in range(1, n + 1)), return_exceptions=True)
     ok = sum(
         1 for r, c in zip(results, checks, strict=True) if not isinstance(r, Exception) and not isinstance(c, Exception)
     )

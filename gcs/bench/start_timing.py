@@ -140,7 +140,7 @@ async def _wait_position(vehicles: Sequence[SitlVehicle], timeout: float) -> Non
     async def one(v: SitlVehicle) -> None:
         async with open_link(v.url) as link:
             events = link.events()
-            await link.wait_ready(v.sysid, timeout=timeout)
+            await link.vehicles.wait_ready(v.sysid, timeout=timeout)
             async with contextlib.aclosing(events):
                 async for ev in events:
                     if (

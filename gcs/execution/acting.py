@@ -128,13 +128,13 @@ class Acting:
         if v in self.controller.progress.lost and not isinstance(a, SetMode):
             return
         if isinstance(a, SetCurrent):
-            await link.jump(sysid, a.seq)  # acknowledged (see Link.jump)
+            await link.mission.jump(sysid, a.seq)  # acknowledged (see link.mission.jump)
             self._feed(CurrentSet(vehicle=v, seq=a.seq))
         elif isinstance(a, SetMode):
             self._feed(ModeCommanded(vehicle=v, mode=a.mode))  # before: its heartbeat may beat set_mode's return
-            await link.set_mode(sysid, a.mode)
+            await link.command.set_mode(sysid, a.mode)
         elif isinstance(a, PauseVehicle):
-            await (link.resume(sysid) if a.resume else link.pause(sysid))
+            await (link.mission.resume(sysid) if a.resume else link.mission.pause(sysid))
         elif isinstance(a, Upload):
             started = time.perf_counter()
             ok, error = True, None
@@ -145,14 +145,14 @@ class Acting:
                     report(v, ev.done, ev.total)
 
             try:
-                if a.partial and link.firmware(sysid).partial_writes:
-                    await link.write_partial(sysid, a.items, progress=progress)
+                if a.partial and link.vehicles.firmware(sysid).partial_writes:
+                    await link.mission.write_partial(sysid, a.items, progress=progress)
                 elif a.partial:  # PX4 takes no partial writes: the version's whole mission goes up
-                    await link.upload(sysid, self.controller.plan.items[v], progress=progress)
+                    await link.mission.upload(sysid, self.controller.plan.items[v], progress=progress)
                 else:
-                    await link.upload(sysid, a.items, progress=progress)
+                    await link.mission.upload(sysid, a.items, progress=progress)
                 if self.config.verify:
-                    await link.verify(
+                    await link.mission.verify(
                         sysid, self.controller.plan.items[v] if a.version == self.controller.plan.version else a.items
                     )
             except LinkError as e:

@@ -86,9 +86,9 @@ class Leaving:
             try:
                 st = link.registry.get(sysid)
                 if flies(n) and st is not None and st.position is not None and st.position.relative_alt > 1.0:
-                    await link.set_mode(sysid, "LAND")
+                    await link.command.set_mode(sysid, "LAND")
                     return
-                await link.disarm(sysid)
+                await link.command.disarm(sysid)
                 self._record(Disarmed(time=self.now(), vehicle=n, why=why))
             except LinkError as e:
                 self._record(Warned(time=self.now(), vehicle=n, detail=f"could not disarm after {why}: {e.title}: {e}"))

@@ -21,7 +21,7 @@ class Operating:
         return [
             (by_sysid.get((url, c.sysid), f"sysid {c.sysid}"), c.describe())
             for url, link in self.links.items()
-            for c in link.conflicts()
+            for c in link.peers.conflicts()
             if (url, c.sysid) in by_sysid
         ]
 
@@ -34,7 +34,7 @@ class Operating:
         link = self.links.get(v.link)
         if link is None:
             raise KeyError(f"{name}'s link is not open")
-        moved = link.accept_peer(v.sysid)
+        moved = link.peers.accept(v.sysid)
         rec = PeerAccepted(
             time=self.now(),
             vehicle=name,

@@ -90,9 +90,9 @@ class StartSequence:
         for v in mission.vehicles:
             link = self.links[mission.vehicles[v].link]
             try:
-                items = await link.download(self.sysid[v])
+                items = await link.mission.download(self.sysid[v])
                 # the firmware keeps items its own way (ArduPilot: home at 0, packed params): compare as it does
-                holds = link.mismatch(self.sysid[v], fleet.items[v], items) is None
+                holds = link.mission.mismatch(self.sysid[v], fleet.items[v], items) is None
                 onboard[v] = digest(fleet.items[v]) if holds else None
             except LinkError as e:
                 onboard[v] = None
@@ -119,12 +119,12 @@ class StartSequence:
     async def _wait_all(self) -> None:
         async def one(n: str) -> None:
             link = self.links[self.mission.vehicles[n].link]
-            state = await link.wait_vehicle(self.sysid[n], timeout=self.config.wait)
+            state = await link.vehicles.wait(self.sysid[n], timeout=self.config.wait)
             wrong = stated_mismatch(self.mission.vehicles[n].firmware, state.autopilot)
             if wrong is not None:
                 raise RunError(f"firmware: {wrong}")
             # MISSION_CURRENT tells where a resumed vehicle is; wait for one briefly
-            await link.wait_until(lambda: link.registry.get(self.sysid[n]).current_seq is not None, 2.0)
+            await link.vehicles.wait_until(lambda: link.registry.get(self.sysid[n]).current_seq is not None, 2.0)
 
         results = await asyncio.gather(*(one(n) for n in self.mission.vehicles), return_exceptions=True)
         missing = [
@@ -144,8 +144,8 @@ class StartSequence:
                     continue
                 error = None
                 try:
-                    await link.upload(sysid, items, mission_type=items[0].mission_type)
-                    await link.verify(sysid, items)
+                    await link.mission.upload(sysid, items, mission_type=items[0].mission_type)
+                    await link.mission.verify(sysid, items)
                 except LinkError as e:
                     error = f"{what} upload failed: {e.title}: {e}"
                     self.onboard.pop(v, None)
@@ -177,21 +177,21 @@ class StartSequence:
                 # armed: it is flying its mission or holding in its reaction; disarmed past its start: done
                 if st.armed or (st.current_seq or 0) > first:
                     return
-            for step in link.firmware(sysid).start_steps(self.mission.vehicles[n].kind):
+            for step in link.vehicles.firmware(sysid).start_steps(self.mission.vehicles[n].kind):
                 if failed:  # another vehicle could not start: no more take-offs
                     raise RunError(f"not started: {', '.join(failed)} could not start")
                 try:
                     if step.action == "mode":
-                        await link.set_mode(sysid, step.mode)
+                        await link.command.set_mode(sysid, step.mode)
                     elif step.action == "arm":
                         self.arm_sent.add(n)
                         try:
-                            await link.arm(sysid)
+                            await link.command.arm(sysid)
                         except CommandRejected:
                             self.arm_sent.discard(n)  # it said no: it is not armed (a time-out leaves it unknown)
                             raise
                     else:
-                        await link.start_mission(sysid)
+                        await link.mission.start(sysid)
                 except LinkError as e:
                     failed.append(n)
                     raise RunError(f"{step}: {e}") from e
@@ -218,7 +218,7 @@ class StartSequence:
                 st = link.registry.get(self.sysid[v])
                 return first is None or (st is not None and st.current_seq == first)
 
-            return await link.wait_until(there, timeout)
+            return await link.vehicles.wait_until(there, timeout)
 
         if all(await asyncio.gather(*(at_start(v) for v in self.mission.vehicles if v not in (skip or ())))):
             return

@@ -85,18 +85,18 @@ async def test_100_items_to_mission_raw_server_upload_and_verify(tmp_path):
     async with open_link("udpin://127.0.0.1:0", tlog=str(tlog)) as link:
         port = link.transport.local_address[1]
         with vehicles(f"udpout://127.0.0.1:{port}", [1]) as (vehicle,):
-            state = await link.wait_vehicle(1, timeout=20)
+            state = await link.vehicles.wait(1, timeout=20)
             assert state.compid == 1
             times = []
             for _ in range(9):  # the same upload repeated, for a steadier figure
                 started = time.perf_counter()
-                stats = await link.upload(1, mission)
+                stats = await link.mission.upload(1, mission)
                 times.append(time.perf_counter() - started)
             await until(lambda: len(vehicle.missions) == 9 and len(vehicle.last_mission()) == 100)
             got = vehicle.last_mission()
             for ours, theirs in zip(mission, got, strict=True):
                 assert (theirs.seq, theirs.command, theirs.x, theirs.y) == (ours.seq, ours.command, *ours.wire_xy())
-            back = await link.verify(1, mission)
+            back = await link.mission.verify(1, mission)
             assert len(back) == 100 and all(equal_on_wire(a, b) for a, b in zip(mission, back, strict=True))
     assert isinstance(stats, TransferStats) and stats.items == 100
     times.sort()
@@ -119,7 +119,7 @@ async def test_several_vehicles_on_one_port_upload_at_once_and_one_that_vanishes
         port = link.transport.local_address[1]
         with vehicles(f"udpout://127.0.0.1:{port}", [1, 2, 3, 4]) as fleet:
             for v in fleet:
-                await link.wait_vehicle(v.sysid, timeout=20)
+                await link.vehicles.wait(v.sysid, timeout=20)
             assert [s.sysid for s in link.registry.vehicles()] == [1, 2, 3, 4]
             mission = items(60)
 
@@ -128,7 +128,7 @@ async def test_several_vehicles_on_one_port_upload_at_once_and_one_that_vanishes
                     fleet[2].destroy()
 
             results = await asyncio.gather(
-                *(link.upload(v.sysid, mission, progress=kill_3 if v.sysid == 3 else None) for v in fleet),
+                *(link.mission.upload(v.sysid, mission, progress=kill_3 if v.sysid == 3 else None) for v in fleet),
                 return_exceptions=True,
             )
             assert isinstance(results[2], TransferTimeout) and results[2].sysid == 3, results[2]
@@ -137,7 +137,7 @@ async def test_several_vehicles_on_one_port_upload_at_once_and_one_that_vanishes
                 if v.sysid != 3:
                     assert isinstance(r, TransferStats), r
                     await until(lambda v=v: len(v.last_mission()) == 60)
-            verified = await asyncio.gather(*(link.verify(s, mission) for s in (1, 2, 4)))
+            verified = await asyncio.gather(*(link.mission.verify(s, mission) for s in (1, 2, 4)))
             assert [len(v) for v in verified] == [60, 60, 60]
 
 
@@ -145,13 +145,13 @@ async def test_tcp_link_to_a_listening_vehicle_and_the_vehicle_closing_it():
     port = free_tcp_port()
     with vehicles(f"tcpin://127.0.0.1:{port}", [7]) as (vehicle,):
         async with open_link(f"tcp://127.0.0.1:{port}") as link:
-            await link.wait_vehicle(7, timeout=20)
-            await link.upload(7, items(30))
-            await link.verify(7, items(30))
+            await link.vehicles.wait(7, timeout=20)
+            await link.mission.upload(7, items(30))
+            await link.mission.verify(7, items(30))
 
             def close(progress):
                 if progress.done == 10:
                     vehicle.destroy()
 
             with pytest.raises((LinkClosed, TransferTimeout)):
-                await link.upload(7, items(30), progress=close)
+                await link.mission.upload(7, items(30), progress=close)

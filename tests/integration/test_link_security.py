@@ -85,7 +85,7 @@ async def test_an_impostor_vehicle_gets_no_reply_and_the_upload_reaches_the_real
         with StubFleet(
             [copter()], link=f"udpin://127.0.0.1:{gcs[1]}", ready_after=0.0, boot_time=0.0
         ).run_in_thread() as fleet:
-            await link.wait_vehicle(1, timeout=30)
+            await link.vehicles.wait(1, timeout=30)
             impostor, fake = RawSocket(), StubEncoder(1, 1)
 
             async def claim() -> None:  # heartbeats as sysid 1, fifty a second, from its own socket
@@ -95,18 +95,18 @@ async def test_an_impostor_vehicle_gets_no_reply_and_the_upload_reaches_the_real
 
             task = asyncio.get_running_loop().create_task(claim())
             try:
-                await until(lambda: link.conflicts(), what="the impostor noticed")
+                await until(lambda: link.peers.conflicts(), what="the impostor noticed")
                 sent = link.frames_sent
                 mission = items(12)
-                await link.upload(1, mission)
-                await link.verify(1, mission)
+                await link.mission.upload(1, mission)
+                await link.mission.verify(1, mission)
                 await until(lambda: link.frames_sent >= sent + 40, what="the GCS sending")
             finally:
                 task.cancel()
             assert len(fleet.state(1).mission) == 12  # the real vehicle holds it, not only home
             assert impostor.drain() == []  # not one reply, not one heartbeat went to the impostor
-            (conflict,) = link.conflicts()
-            assert conflict.claimant == impostor.address and conflict.bound == link.bound_peers()[1]
+            (conflict,) = link.peers.conflicts()
+            assert conflict.claimant == impostor.address and conflict.bound == link.peers.bound()[1]
             assert conflict.frames > 5 and link.registry.get(1).mode != "RTL"
             impostor.close()
 
@@ -119,10 +119,10 @@ async def test_frames_claiming_to_be_the_gcs_do_not_touch_the_stub_mission(schem
         stub = fleet.address()
         gcs_url = f"udpin://127.0.0.1:{gcs_port}" if scheme == "udpin" else f"udpout://127.0.0.1:{stub[1]}"
         async with open_link(gcs_url) as link:  # heartbeats every second: the GCS stays bound
-            await link.wait_vehicle(1, timeout=30)
+            await link.vehicles.wait(1, timeout=30)
             mission = items(8)
-            await link.upload(1, mission)
-            await link.verify(1, mission)
+            await link.mission.upload(1, mission)
+            await link.mission.verify(1, mission)
             endpoint = fleet._endpoints[fleet.link_of(1)]
             impostor, fake_gcs = RawSocket(), StubEncoder(255, 190)
             for _ in range(20):
@@ -132,7 +132,7 @@ async def test_frames_claiming_to_be_the_gcs_do_not_touch_the_stub_mission(schem
             heard = link.registry.get(1).last_heartbeat
             await until(lambda: link.registry.get(1).last_heartbeat > heard + 1.0, what="two stub heartbeats")
             assert len(fleet.state(1).mission) == 8
-            await link.verify(1, mission)  # and the GCS still talks to it
+            await link.mission.verify(1, mission)  # and the GCS still talks to it
             assert impostor.drain() == []  # the stub sends nothing to an address that claims the GCS
             impostor.close()
 
@@ -143,7 +143,7 @@ async def test_twenty_thousand_new_source_ports_leave_no_peer_and_raise_no_heart
         with StubFleet(
             [copter()], link=f"udpin://127.0.0.1:{gcs[1]}", ready_after=0.0, boot_time=0.0
         ).run_in_thread() as fleet:
-            await link.wait_vehicle(1, timeout=30)
+            await link.vehicles.wait(1, timeout=30)
             stub = fleet.address()
             spoof_vehicle, spoof_gcs = StubEncoder(1, 1), StubEncoder(255, 190)
             kept: list[RawSocket] = []
@@ -161,10 +161,12 @@ async def test_twenty_thousand_new_source_ports_leave_no_peer_and_raise_no_heart
                     s.close()
                 if i % 100 == 0:
                     await asyncio.sleep(0.001)  # let the link read, as it would under a real flood
-            await until(lambda: link.conflicts() and link.conflicts()[0].frames > 100, what="the flood heard")
+            await until(
+                lambda: link.peers.conflicts() and link.peers.conflicts()[0].frames > 100, what="the flood heard"
+            )
             sent = link.frames_sent
             await until(lambda: link.frames_sent >= sent + 3, what="three more heartbeat rounds")
-            assert link.bound_peers() == {1: link.bound_peers()[1]} and len(link.conflicts()) == 1
+            assert link.peers.bound() == {1: link.peers.bound()[1]} and len(link.peers.conflicts()) == 1
             assert not hasattr(link, "_decoders") and link.transport.peers == ()
             endpoint = fleet._endpoints[fleet.link_of(1)]
             assert endpoint.bindings.addresses == (gcs,) and endpoint._parsers == {}
@@ -200,7 +202,7 @@ async def test_signed_vehicle_frames_replayed_from_a_new_socket_are_refused_by_t
                         captured.append(bytes(ev.msg.get_msgbuf()))
                         break
             assert captured[0][2] & mavlink.MAVLINK_IFLAG_SIGNED
-            await link.set_mode(1, "GUIDED")
+            await link.command.set_mode(1, "GUIDED")
             replayer = RawSocket()
             for seconds_later in (20.0, 75.0):
                 clock.offset = seconds_later  # as if the frame were replayed that much later
@@ -215,7 +217,7 @@ async def test_signed_vehicle_frames_replayed_from_a_new_socket_are_refused_by_t
 
                 await until(refused, what="the replays refused")
                 assert link.registry.get(1).mode == "GUIDED"
-            assert link.conflicts() == ()  # refused by signing before any binding was asked
+            assert link.peers.conflicts() == ()  # refused by signing before any binding was asked
         # a GCS started afresh 75 s later: the captured frame's stream is new to it, and too old
         async with open_link("udpin://127.0.0.1:0", signing_key=KEY, wall_clock=WallClock(75.0)) as fresh:
             replayer.send(captured[0], fresh.transport.local_address)
@@ -236,15 +238,15 @@ async def test_signed_gcs_frames_replayed_to_the_stub_from_a_new_socket_are_refu
     ).run_in_thread() as fleet:
         stub = fleet.address()
         async with open_link(f"udpout://127.0.0.1:{stub[1]}", signing_key=KEY) as link:
-            await link.wait_vehicle(1, timeout=30)
+            await link.vehicles.wait(1, timeout=30)
             frames: list[bytes] = []
             send = link.transport.send
             link.transport.send = lambda data, peer=None: (frames.append(data), send(data, peer))
-            await link.clear(1)  # captured on the wire: a signed MISSION_CLEAR_ALL
+            await link.mission.clear(1)  # captured on the wire: a signed MISSION_CLEAR_ALL
             link.transport.send = send
             clear = [f for f in frames if Decoder().feed(f, datagram=True)[0].get_type() == "MISSION_CLEAR_ALL"]
             mission = items(6)
-            await link.upload(1, mission)
+            await link.mission.upload(1, mission)
             endpoint = fleet._endpoints[fleet.link_of(1)]
             replayer = RawSocket()
             for seconds_later in (20.0, 75.0):
@@ -256,7 +258,7 @@ async def test_signed_gcs_frames_replayed_to_the_stub_from_a_new_socket_are_refu
                     lambda done=done: endpoint.refused.get("replay", 0) >= done + len(clear), what="replays refused"
                 )
                 assert len(fleet.state(1).mission) == 6
-            await link.verify(1, mission)
+            await link.mission.verify(1, mission)
             assert replayer.drain() == []
             replayer.close()
 
@@ -277,9 +279,9 @@ async def test_signed_upload_works_when_one_side_has_been_up_for_90_seconds(aged
             await until(lambda: fleet.stats["sent"] >= 2, what="the stub signing frames")
             clock.offset = 0.0  # 90 s later, the GCS comes up
             async with open_link(url, signing_key=KEY) as link:
-                await link.wait_vehicle(1, timeout=30)
-                await link.upload(1, mission)
-                await link.verify(1, mission)
+                await link.vehicles.wait(1, timeout=30)
+                await link.mission.upload(1, mission)
+                await link.mission.verify(1, mission)
         finally:
             fleet.close()
         return
@@ -287,15 +289,15 @@ async def test_signed_upload_works_when_one_side_has_been_up_for_90_seconds(aged
         with StubFleet(
             [copter(2)], link=url, ready_after=0.0, boot_time=0.0, signing_key=KEY.secret, wall_clock=clock
         ).run_in_thread():
-            await link.wait_vehicle(2, timeout=30)
-            await link.upload(2, mission)  # the GCS signs "90 s ago", to a stub that shares that past
+            await link.vehicles.wait(2, timeout=30)
+            await link.mission.upload(2, mission)  # the GCS signs "90 s ago", to a stub that shares that past
         clock.offset = 0.0  # 90 s later, a vehicle the GCS has never met
         with StubFleet(
             [copter(1)], link=url, ready_after=0.0, boot_time=0.0, signing_key=KEY.secret
         ).run_in_thread() as fleet:
-            await link.wait_vehicle(1, timeout=30)
-            await link.upload(1, mission)
-            await link.verify(1, mission)
+            await link.vehicles.wait(1, timeout=30)
+            await link.mission.upload(1, mission)
+            await link.mission.verify(1, mission)
             assert len(fleet.state(1).mission) == 5
 
 
@@ -313,16 +315,16 @@ async def test_a_wrong_key_a_missing_key_and_an_unsigned_vehicle_are_named():
                 match=r"^signature rejected: \d+ frame\(s\) of vehicle 1 from "
                 r"127\.0\.0\.1:\d+ failed the MAVLink 2 signature check",
             ):
-                await link.wait_vehicle(1, timeout=0.5)
+                await link.vehicles.wait(1, timeout=0.5)
     # the vehicle signs, the GCS has no key: it hears the vehicle, the vehicle ignores it
     async with open_link("udpin://127.0.0.1:0", timeouts=quick) as link:
         port = link.transport.local_address[1]
         with StubFleet(
             [copter()], link=f"udpin://127.0.0.1:{port}", ready_after=0.0, boot_time=0.0, signing_key=KEY.secret
         ).run_in_thread():
-            await link.wait_vehicle(1, timeout=30)
+            await link.vehicles.wait(1, timeout=30)
             with pytest.raises(UnsignedFrames, match="unsigned frames to a signed vehicle: vehicle 1 signs") as info:
-                await link.upload(1, items(3))
+                await link.mission.upload(1, items(3))
             assert "no MISSION_REQUEST" in str(info.value) and "--signing-key" in str(info.value)
     # the GCS signs, the vehicle does not
     async with open_link("udpin://127.0.0.1:0", signing_key=KEY) as link:
@@ -330,7 +332,7 @@ async def test_a_wrong_key_a_missing_key_and_an_unsigned_vehicle_are_named():
         with StubFleet([copter()], link=f"udpin://127.0.0.1:{port}", ready_after=0.0).run_in_thread():
             await until(lambda: link.signing.rejections(1), what="a refused frame")
             with pytest.raises(UnsignedFrames, match="unsigned frames from vehicle 1 on a signed link"):
-                await link.wait_vehicle(1, timeout=0.5)
+                await link.vehicles.wait(1, timeout=0.5)
 
 
 async def test_gcs_upload_fails_a_vehicle_another_address_claims_whoever_was_first(paper_on_port):

@@ -40,12 +40,12 @@ async def test_four_stub_vehicles_on_one_port_upload_and_verify_under_20_percent
             specs, link=f"udpin://127.0.0.1:{port}", faults=faults, ardupilot_legacy=True, seed=3
         ).run_in_thread() as fleet:
             for s in (1, 2, 3, 4):
-                await link.wait_vehicle(s, timeout=30)
+                await link.vehicles.wait(s, timeout=30)
             assert [v.kind for v in link.registry.vehicles()] == ["copter", "copter", "rover", "rover"]
             items = copter_items(15)
-            stats = await asyncio.gather(*(link.upload(s, items) for s in (1, 2, 3, 4)))
+            stats = await asyncio.gather(*(link.mission.upload(s, items) for s in (1, 2, 3, 4)))
             assert all(isinstance(st, TransferStats) and st.items == 15 for st in stats)
-            await asyncio.gather(*(link.verify(s, items) for s in (1, 2, 3, 4)))  # home at 0 is skipped
+            await asyncio.gather(*(link.mission.verify(s, items) for s in (1, 2, 3, 4)))  # home at 0 is skipped
             for s in (1, 2, 3, 4):
                 stored = fleet.state(s).mission
                 assert [it.command for it in stored[1:]] == [it.command for it in items[1:]]
@@ -59,18 +59,18 @@ async def test_arm_refused_until_ready_then_modes_start_and_current_item():
         with StubFleet(
             [spec], link=f"udpin://127.0.0.1:{port}", speedup=5, ready_after=2.0, ardupilot_legacy=True
         ).run_in_thread() as fleet:
-            await link.wait_vehicle(1, timeout=30)
-            await link.upload(1, copter_items(10))
-            await link.set_mode(1, "GUIDED")
+            await link.vehicles.wait(1, timeout=30)
+            await link.mission.upload(1, copter_items(10))
+            await link.command.set_mode(1, "GUIDED")
             assert link.registry.get(1).mode == "GUIDED"
-            attempts = await link.arm(1)
+            attempts = await link.command.arm(1)
             assert fleet.state(1).armed and link.registry.get(1) is not None
             if attempts > 1:  # refused while the stub was not ready yet: the reason was heard
                 assert any(t.startswith("Arm:") for t in fleet.state(1).statustexts)
-            await link.set_mode(1, "AUTO")
-            await link.start_mission(1)
-            await link.set_current(1, 3)
+            await link.command.set_mode(1, "AUTO")
+            await link.mission.start(1)
+            await link.mission.set_current(1, 3)
             await until(lambda: (link.registry.get(1).current_seq or 0) >= 3)
             assert fleet.state(1).current_seq >= 3
             with pytest.raises(CommandRejected):
-                await link.set_mode(1, "NO_SUCH_MODE")
+                await link.command.set_mode(1, "NO_SUCH_MODE")

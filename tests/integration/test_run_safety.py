@@ -282,7 +282,7 @@ async def test_hold_rtl_land_disarm_as_python_calls_before_any_mission(tmp_path)
         async with open_link(url) as link:
             safety = FleetSafety(mission, {url: link})
             for n in mission.vehicles:
-                await link.wait_ready(mission.vehicles[n].sysid, timeout=20)
+                await link.vehicles.wait_ready(mission.vehicles[n].sysid, timeout=20)
             # nothing armed: every command says there is nothing to do, nothing is sent
             report = await safety.command("hold", None)
             assert [o.done for o in report.outcomes] == ["nothing to do: not armed"] * 4 and report.ok
@@ -290,10 +290,10 @@ async def test_hold_rtl_land_disarm_as_python_calls_before_any_mission(tmp_path)
                 await safety.command("rtl", "zz")
             # copter a takes off in GUIDED (the GCS's own calls, as an operator would)
             await wait_ready_position(fleet, 1)
-            await link.set_mode(1, "GUIDED")
-            await link.arm(1)
+            await link.command.set_mode(1, "GUIDED")
+            await link.command.arm(1)
             await until(lambda: link.registry.get(1).armed)
-            await link.command(1, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 20)
+            await link.command.send(1, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 20)
             await until(lambda: (st := link.registry.get(1)).position is not None and st.position.relative_alt > 5)
             refused = (await safety.command("disarm", "a")).outcome("a")
             assert not refused.ok and "refused: flying" in refused.done
@@ -304,18 +304,18 @@ async def test_hold_rtl_land_disarm_as_python_calls_before_any_mission(tmp_path)
             assert landed.ok and landed.done == "mode LAND"
             await until(lambda: not fleet.state(1).armed, timeout=40)  # lands and disarms by itself
             # rover c: armed in HOLD, "land" is HOLD then disarm
-            await link.set_mode(3, "HOLD")
-            await link.arm(3)
+            await link.command.set_mode(3, "HOLD")
+            await link.command.arm(3)
             await until(lambda: link.registry.get(3).armed)  # the GCS knows it from the next heartbeat
             out = (await safety.command("land", "c")).outcome("c")
             assert out.ok and out.done.startswith("mode HOLD, disarmed") and "no landing" in out.done
             assert not fleet.state(3).armed
             # the vehicle's own refusal, with its reason: a forced disarm of a flying copter goes out,
             # a plain one the stub (as ArduPilot) refuses with MAV_RESULT_FAILED
-            await link.set_mode(2, "GUIDED")
-            await link.arm(2)
+            await link.command.set_mode(2, "GUIDED")
+            await link.command.arm(2)
             await until(lambda: link.registry.get(2).armed)
-            await link.command(2, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 20)
+            await link.command.send(2, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 20)
             await until(lambda: (st := link.registry.get(2)).position is not None and st.position.relative_alt > 5)
             d = Decision(vehicle="b", command="disarm", steps=(Step(action="disarm"),))
             vehicle_said = (await safety.carry_out("disarm", [d], why="test")).outcome("b")

@@ -57,7 +57,7 @@ def test_fence_and_rally_go_to_every_vehicle_that_has_them_verified(tmp_path):
 
         async def totals():  # what the stub says it holds, as ArduPilot SITL says it (tests/sitl)
             async with open_link(mission.vehicles["a"].link) as link:
-                await link.wait_vehicle(1, timeout=10)
+                await link.vehicles.wait(1, timeout=10)
                 return {
                     n: await read_params(link, v.sysid, ("FENCE_TOTAL", "RALLY_TOTAL"))
                     for n, v in mission.vehicles.items()

@@ -29,7 +29,7 @@ def test_the_gcs_s_camera_command_takes_a_picture_on_arducopter_and_shoot_0_take
 
     async def body():
         async with open_link(v.url) as link:
-            await link.wait_ready(v.sysid, timeout=READY)
+            await link.vehicles.wait_ready(v.sysid, timeout=READY)
             link.send(C.MAVLink_param_set_message(v.sysid, 1, b"CAM1_TYPE", 1.0, C.MAV_PARAM_TYPE_INT8), v.sysid)
             got: list = []
 
@@ -60,13 +60,13 @@ def test_the_gcs_s_camera_command_takes_a_picture_on_arducopter_and_shoot_0_take
                 lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "CAM1_TYPE" and m.param_value == 1,
                 "CAM1_TYPE set",
             )
-            await link.command(v.sysid, C.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1, 0, 0, 0, 0, 0, 0)
+            await link.command.send(v.sysid, C.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1, 0, 0, 0, 0, 0, 0)
             await asyncio.sleep(2)  # the reboot: the link waits for the vehicle to be back and ready
-            await link.wait_ready(v.sysid, timeout=READY)
+            await link.vehicles.wait_ready(v.sysid, timeout=READY)
 
             async def images() -> int:
                 n = len(got)
-                await link.command(v.sysid, C.MAV_CMD_REQUEST_MESSAGE, STATUS, 0, 0, 0, 0, 0, 0)
+                await link.command.send(v.sysid, C.MAV_CMD_REQUEST_MESSAGE, STATUS, 0, 0, 0, 0, 0, 0)
                 return (
                     await until(
                         lambda m: m.get_type() == "CAMERA_CAPTURE_STATUS" and got.index(m) >= n, "CAMERA_CAPTURE_STATUS"
@@ -74,10 +74,10 @@ def test_the_gcs_s_camera_command_takes_a_picture_on_arducopter_and_shoot_0_take
                 ).image_count
 
             out = {"before": await images()}
-            await link.command(v.sysid, C.MAV_CMD_DO_DIGICAM_CONTROL, *shoot[:4], 0.0, *shoot[5:])
+            await link.command.send(v.sysid, C.MAV_CMD_DO_DIGICAM_CONTROL, *shoot[:4], 0.0, *shoot[5:])
             out["after shoot=0"] = await images()
             out["feedback after shoot=0"] = sum(m.get_type() == "CAMERA_FEEDBACK" for m in got)
-            await link.command(v.sysid, C.MAV_CMD_DO_DIGICAM_CONTROL, *shoot)
+            await link.command.send(v.sysid, C.MAV_CMD_DO_DIGICAM_CONTROL, *shoot)
             feedback = await until(lambda m: m.get_type() == "CAMERA_FEEDBACK", "CAMERA_FEEDBACK")
             out["after shoot=1"] = await images()
             out["feedback image"] = feedback.img_idx  # its position is the estimate's: 0 before the EKF has one

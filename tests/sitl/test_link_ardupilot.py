@@ -81,27 +81,27 @@ def test_a_planned_mission_uploads_verifies_is_rewritten_in_part_and_cleared(net
 
     async def body(fleet):
         async with open_link(v.url) as link:
-            await link.wait_ready(v.sysid, timeout=READY)
-            stats = await link.upload(v.sysid, items)
+            await link.vehicles.wait_ready(v.sysid, timeout=READY)
+            stats = await link.mission.upload(v.sysid, items)
             assert stats.items == len(items) and not stats.confirmed_by_download
-            got = await link.verify(v.sysid, items)
+            got = await link.mission.verify(v.sysid, items)
             assert len(got) == len(items) and model_differences(items, got) == []
             assert got[0].command == C.MAV_CMD_NAV_WAYPOINT  # the vehicle's home
 
             # one item, then two side by side, rewritten in place (MISSION_WRITE_PARTIAL_LIST)
             longer = replace(items[loiter], param1=7.5)
-            await link.write_partial(v.sysid, [longer])
+            await link.mission.write_partial(v.sysid, [longer])
             now = list(items)
             now[loiter] = longer
-            await link.verify(v.sysid, now)
+            await link.mission.verify(v.sysid, now)
             moved = [replace(items[way], x=items[way].x + 2e-4), replace(items[way + 1], z=items[way + 1].z + 0.07)]
-            await link.write_partial(v.sysid, moved)
+            await link.mission.write_partial(v.sysid, moved)
             now[way : way + 2] = moved
-            got = await link.verify(v.sysid, now)
+            got = await link.mission.verify(v.sysid, now)
             assert model_differences(now, got) == [] and got[loiter].param1 == 7.0  # whole seconds
 
-            await link.clear(v.sysid)
-            assert await link.download(v.sysid) == ()
+            await link.mission.clear(v.sysid)
+            assert await link.mission.download(v.sysid) == ()
 
             big = long_mission(kind)
             assert {it.command for it in big} >= {
@@ -110,8 +110,8 @@ def test_a_planned_mission_uploads_verifies_is_rewritten_in_part_and_cleared(net
                 C.MAV_CMD_NAV_LOITER_UNLIM,
                 C.MAV_CMD_DO_DIGICAM_CONTROL,
             }
-            stats = await link.upload(v.sysid, big)
-            got = await link.verify(v.sysid, big)
+            stats = await link.mission.upload(v.sysid, big)
+            got = await link.mission.verify(v.sysid, big)
             return stats, len(got), model_differences(big, got)
 
     stats, held, diffs = beside_sitl(netns, [v], body)
@@ -220,9 +220,9 @@ def test_every_command_reads_back_exactly_as_the_firmware_model_says(netns, kind
 
     async def body(fleet):
         async with open_link(v.url) as link:
-            await link.wait_ready(v.sysid, timeout=READY)
-            await link.upload(v.sysid, items)
-            return await link.download(v.sysid)
+            await link.vehicles.wait_ready(v.sysid, timeout=READY)
+            await link.mission.upload(v.sysid, items)
+            return await link.mission.download(v.sysid)
 
     got = beside_sitl(netns, [v], body)
     assert len(got) == len(items)
@@ -239,7 +239,7 @@ def test_verify_names_the_item_another_gcs_changed_behind_our_back(netns, kind):
 
     async def body(fleet):
         async with open_link(v.url) as link, contextlib.AsyncExitStack() as stack:
-            await link.wait_ready(v.sysid, timeout=READY)
+            await link.vehicles.wait_ready(v.sysid, timeout=READY)
             deadline = time.monotonic() + READY
             while True:  # SITL opens SERIAL1 a moment after SERIAL0's client came
                 try:
@@ -249,19 +249,19 @@ def test_verify_names_the_item_another_gcs_changed_behind_our_back(netns, kind):
                     if time.monotonic() > deadline:
                         raise
                     await asyncio.sleep(0.1)
-            await other.wait_ready(v.sysid, timeout=READY)
-            await link.upload(v.sysid, items)
-            await link.verify(v.sysid, items)
+            await other.vehicles.wait_ready(v.sysid, timeout=READY)
+            await link.mission.upload(v.sysid, items)
+            await link.mission.verify(v.sysid, items)
             errors = []
-            await other.write_partial(v.sysid, [replace(items[way], x=items[way].x + 1e-4)])
+            await other.mission.write_partial(v.sysid, [replace(items[way], x=items[way].x + 1e-4)])
             with pytest.raises(VerifyFailed) as moved:
-                await link.verify(v.sysid, items)
+                await link.mission.verify(v.sysid, items)
             errors.append(moved.value)
-            await link.write_partial(v.sysid, [items[way]])  # put it back
-            await link.verify(v.sysid, items)
-            await other.write_partial(v.sysid, [replace(items[loiter], param1=items[loiter].param1 + 3)])
+            await link.mission.write_partial(v.sysid, [items[way]])  # put it back
+            await link.mission.verify(v.sysid, items)
+            await other.mission.write_partial(v.sysid, [replace(items[loiter], param1=items[loiter].param1 + 3)])
             with pytest.raises(VerifyFailed) as longer:
-                await link.verify(v.sysid, items)
+                await link.mission.verify(v.sysid, items)
             errors.append(longer.value)
             return errors
 
@@ -290,9 +290,9 @@ def test_an_upload_right_after_start_waits_for_the_boot_then_succeeds(netns, kin
 
     async def body(fleet):
         async with open_link(v.url, tlog=str(tlog)) as link:
-            first = await link.wait_vehicle(v.sysid, timeout=READY)
-            await link.upload(v.sysid, items)
-            await link.verify(v.sysid, items)
+            first = await link.vehicles.wait(v.sysid, timeout=READY)
+            await link.mission.upload(v.sysid, items)
+            await link.mission.verify(v.sysid, items)
             return first.booting
 
     assert beside_sitl(netns, [v], body, speedup=1.0) is True  # heard while it was still booting
@@ -320,10 +320,10 @@ def test_a_booting_vehicle_really_refuses_with_no_space_and_the_upload_retries_i
 
     async def body(fleet):
         async with open_link(v.url, tlog=str(tlog)) as link:
-            monkeypatch.setattr(link, "wait_ready", link.wait_vehicle)  # upload at the first heartbeat
-            first = await link.wait_vehicle(v.sysid, timeout=READY)
-            await link.upload(v.sysid, items)
-            await link.verify(v.sysid, items)
+            monkeypatch.setattr(link.vehicles, "wait_ready", link.vehicles.wait)  # upload at the first heartbeat
+            first = await link.vehicles.wait(v.sysid, timeout=READY)
+            await link.mission.upload(v.sysid, items)
+            await link.mission.verify(v.sysid, items)
             return first.booting
 
     assert beside_sitl(netns, [v], body, speedup=1.0) is True
@@ -353,17 +353,17 @@ def test_refusals_name_the_vehicle_the_item_and_the_firmware_s_words(netns, kind
     async def body(fleet):
         out = {}
         async with open_link(v.url) as link:
-            await link.wait_ready(v.sysid, timeout=READY)
-            op = proto.Upload(generic, target=link.target(v.sysid), firmware=GENERIC)
+            await link.vehicles.wait_ready(v.sysid, timeout=READY)
+            op = proto.Upload(generic, target=link.vehicles.target(v.sysid), firmware=GENERIC)
             with pytest.raises(MissionRejected) as out["nan"]:
-                await link.run(v.sysid, op)
-            await link.upload(v.sysid, items)
+                await link.operations.run(v.sysid, op)
+            await link.mission.upload(v.sysid, items)
             with pytest.raises(MissionRejected) as out["unsupported"]:
-                await link.upload(v.sysid, unsupported)
-            out["held"] = await link.download(v.sysid)
+                await link.mission.upload(v.sysid, unsupported)
+            out["held"] = await link.mission.download(v.sysid)
             started = time.monotonic()
             with pytest.raises(MissionRejected) as out["too_many"]:
-                await link.upload(v.sysid, too_many)
+                await link.mission.upload(v.sysid, too_many)
             out["too_many_s"] = time.monotonic() - started
         return out
 
@@ -457,16 +457,16 @@ def test_what_arducopter_and_ardurover_keep_of_a_fence_and_a_rally_point(netns, 
 
     async def body(fleet):
         async with open_link(v.url) as link:
-            await link.wait_ready(v.sysid, timeout=READY)
-            await link.upload(v.sysid, mission)
-            await link.upload(v.sysid, fence, mission_type=FENCE)
-            await link.upload(v.sysid, rally, mission_type=RALLY)
-            got = {t: await link.download(v.sysid, mission_type=t) for t in (FENCE, RALLY)}
-            await link.verify(v.sysid, fence)  # as the firmware model keeps them
-            await link.verify(v.sysid, rally)
-            await link.verify(v.sysid, mission)  # the mission is untouched
-            await link.clear(v.sysid, mission_type=FENCE)
-            left = [len(await link.download(v.sysid, mission_type=t)) for t in (FENCE, RALLY, 0)]
+            await link.vehicles.wait_ready(v.sysid, timeout=READY)
+            await link.mission.upload(v.sysid, mission)
+            await link.mission.upload(v.sysid, fence, mission_type=FENCE)
+            await link.mission.upload(v.sysid, rally, mission_type=RALLY)
+            got = {t: await link.mission.download(v.sysid, mission_type=t) for t in (FENCE, RALLY)}
+            await link.mission.verify(v.sysid, fence)  # as the firmware model keeps them
+            await link.mission.verify(v.sysid, rally)
+            await link.mission.verify(v.sysid, mission)  # the mission is untouched
+            await link.mission.clear(v.sysid, mission_type=FENCE)
+            left = [len(await link.mission.download(v.sysid, mission_type=t)) for t in (FENCE, RALLY, 0)]
             return got, left
 
     got, left = beside_sitl(netns, [v], body)

@@ -49,8 +49,8 @@ def test_px4_upload_verify_download_and_its_refusals_in_its_own_words(px4_netns,
         got["upload"] = proc
         async with open_link(GCS_URL) as link:
             for v in VEHICLES:
-                await link.wait_ready(v.sysid, timeout=60)
-                got[v.name] = await link.download(v.sysid)
+                await link.vehicles.wait_ready(v.sysid, timeout=60)
+                got[v.name] = await link.mission.download(v.sysid)
                 assert link.registry.get(v.sysid).firmware.name == "PX4"
             # an item PX4 rejects: a region of interest of an unknown mode (MAV_ROI 7)
             bad = [
@@ -63,9 +63,9 @@ def test_px4_upload_verify_download_and_its_refusals_in_its_own_words(px4_netns,
                 ),
             ]
             with pytest.raises(MissionRejected) as refused:
-                await link.upload(2, bad)
+                await link.mission.upload(2, bad)
             got["refused"] = str(refused.value)
-            await link.verify(2, plan.items["r"])  # a refused upload leaves PX4's mission as it was
+            await link.mission.verify(2, plan.items["r"])  # a refused upload leaves PX4's mission as it was
             # a command PX4 has not: said before anything is sent
             servo = [
                 *plan.items["r"][:2],
@@ -78,16 +78,16 @@ def test_px4_upload_verify_download_and_its_refusals_in_its_own_words(px4_netns,
                 ),
             ]
             with pytest.raises(MissionRejected) as unsent:
-                await link.upload(2, servo)
+                await link.mission.upload(2, servo)
             got["unsent"] = str(unsent.value)
-            await link.verify(1, plan.items["q"])
+            await link.mission.verify(1, plan.items["q"])
             # a mode it will not take (armed, holding: no offboard setpoints), with its reason; then disarmed
-            await link.arm(2)
+            await link.command.arm(2)
             while not link.registry.get(2).armed:  # the ack comes before the heartbeat saying so (1 Hz)
                 await asyncio.sleep(0.05)
             try:
                 with pytest.raises(CommandRejected) as mode:
-                    await link.set_mode(2, "OFFBOARD")
+                    await link.command.set_mode(2, "OFFBOARD")
                 got["mode"] = str(mode.value)
                 got["still"] = link.registry.get(2).mode
                 # the safety layer's hold and land, PX4's way: AUTO.LOITER; a rover has no landing: hold, disarm
@@ -102,11 +102,11 @@ def test_px4_upload_verify_download_and_its_refusals_in_its_own_words(px4_netns,
                 got["nothing"] = (await safety.command("rtl", "q")).lines()
             finally:
                 if link.registry.get(2).armed:
-                    await link.disarm(2)
+                    await link.command.disarm(2)
             # a mission start it refuses: no mission any more
-            await link.clear(1)
+            await link.mission.clear(1)
             with pytest.raises(CommandRejected) as start:
-                await link.start_mission(1)
+                await link.mission.start(1)
             got["start"] = str(start.value)
 
     beside_px4(px4_netns, VEHICLES, body, timeout=150)

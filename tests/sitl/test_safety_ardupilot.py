@@ -27,8 +27,8 @@ async def arm_in(link, sysid: int, mode: str, timeout: float = READY) -> None:
     deadline = time.monotonic() + timeout
     while True:
         try:
-            await link.set_mode(sysid, mode)
-            await link.arm(sysid)
+            await link.command.set_mode(sysid, mode)
+            await link.command.arm(sysid)
             return
         except LinkError:
             if time.monotonic() > deadline:
@@ -48,12 +48,12 @@ def test_disarm_rtl_land_and_hold_on_the_real_copter_and_rover(netns):
         async with open_link(copter.url, timeouts=timeouts) as cl, open_link(rover.url, timeouts=timeouts) as rl:
             links = {copter.url: cl, rover.url: rl}
             safety = FleetSafety(mission, links)
-            await cl.wait_ready(copter.sysid, timeout=READY)
-            await rl.wait_ready(rover.sysid, timeout=READY)
+            await cl.vehicles.wait_ready(copter.sysid, timeout=READY)
+            await rl.vehicles.wait_ready(rover.sysid, timeout=READY)
             out["idle"] = await safety.command("disarm", None)
             # the copter takes off in GUIDED to 15 m
             await arm_in(cl, copter.sysid, "GUIDED")
-            await cl.command(copter.sysid, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 15)
+            await cl.command.send(copter.sysid, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 15)
 
             def alt() -> float:
                 st = cl.registry.get(copter.sysid)

@@ -22,7 +22,7 @@ def test_sitl_refuses_to_start_outside_a_private_namespace(netns):
 def test_a_copter_in_the_namespace_is_heard_as_ardupilot(netns):
     async def body():
         async with open_link(COPTER.url) as link:
-            state = await link.wait_ready(COPTER.sysid, timeout=30)
+            state = await link.vehicles.wait_ready(COPTER.sysid, timeout=30)
             return state.firmware.name, state.kind, state.booting
 
     def run():

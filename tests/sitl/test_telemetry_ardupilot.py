@@ -31,7 +31,7 @@ def test_the_fleet_table_telemetry_fills_in_from_arducopter_and_ardurover(netns)
         async with contextlib.AsyncExitStack() as stack:
             links = {v.name: await stack.enter_async_context(open_link(v.url)) for v in vehicles}
             for v in vehicles:
-                await links[v.name].wait_ready(v.sysid, timeout=READY)
+                await links[v.name].vehicles.wait_ready(v.sysid, timeout=READY)
 
             def complete(v) -> bool:
                 st = links[v.name].registry.get(v.sysid)
@@ -62,7 +62,7 @@ def test_the_fleet_table_telemetry_fills_in_from_arducopter_and_ardurover(netns)
             rover = next(v for v in vehicles if v.kind == "rover")
             refusal = None
             try:
-                await links[rover.name].set_mode(rover.sysid, 10)
+                await links[rover.name].command.set_mode(rover.sysid, 10)
             except (CommandRejected, LinkError) as e:
                 refusal = str(e)
             return rows, texts, refusal, {v.name: links[v.name].now() for v in vehicles}

@@ -69,8 +69,8 @@ def _read_back(path: Path) -> dict[str, dict[int, tuple]]:
 
     async def one(v):
         async with open_link(v.link) as link:
-            await link.wait_vehicle(v.sysid, timeout=30)
-            got = {t: await link.download(v.sysid, mission_type=t) for t in (1, 2)}
+            await link.vehicles.wait(v.sysid, timeout=30)
+            got = {t: await link.mission.download(v.sysid, mission_type=t) for t in (1, 2)}
             got["params"] = await read_params(link, v.sysid, ("FENCE_TOTAL", "RALLY_TOTAL"))
             return got
 

@@ -162,7 +162,7 @@ def test_the_link_speaks_the_plans_numbers_to_a_px4_vehicle():
         peer,
         0.0,
     )
-    assert link.firmware(1) is PX4 and link.registry.get(1).mode == "AUTO.LOITER"
+    assert link.vehicles.firmware(1) is PX4 and link.registry.get(1).mode == "AUTO.LOITER"
     assert link.registry.get(1).role == "LOITER"
     # the vehicle's item 4 is the plan's 5; "no mission" (65535) stays so
     link._receive(_decoded(mavlink.MAVLink_mission_current_message(4, 12, 2)), peer, 0.1)
@@ -176,8 +176,8 @@ def test_the_link_speaks_the_plans_numbers_to_a_px4_vehicle():
     assert [it.seq for it in _to_vehicle(plan, 1)] == [0, 1, 2] and _to_vehicle(plan, 0) is plan
     # verify compares the plan's items 1.. with what PX4 holds, read back in the plan's numbers
     held = [PX4.stored(PX4.on_wire(it)) for it in plan[1:]]
-    assert link.mismatch(1, plan, held) is None
-    assert link.mismatch(1, plan, held[:2]) == "vehicle 1 holds 2 items, 3 were uploaded"
+    assert link.mission.mismatch(1, plan, held) is None
+    assert link.mission.mismatch(1, plan, held[:2]) == "vehicle 1 holds 2 items, 3 were uploaded"
 
 
 def test_a_px4_vehicle_offering_a_service_whose_default_is_a_relay_is_told_at_load():

@@ -68,14 +68,14 @@ def test_an_impostor_is_reported_ignored_and_never_answered():
     clock = Clock()
     link, transport = udpin_link(clock)
     events: list = []
-    link._subscribers.add(type("Q", (), {"maxsize": 0, "put_nowait": events.append, "qsize": lambda s: 0})())
+    link.subscribers._queues.add(type("Q", (), {"maxsize": 0, "put_nowait": events.append, "qsize": lambda s: 0})())
     vehicle, impostor = Encoder(sysid=1, compid=1), Encoder(sysid=1, compid=1)
     link._on_bytes(heartbeat(vehicle, 4), VEHICLE)  # GUIDED
     for _ in range(50):
         link._on_bytes(heartbeat(impostor, 6), IMPOSTOR)  # RTL, if it were believed
     assert link.registry.get(1).mode == "GUIDED"
-    assert link.bound_peers() == {1: VEHICLE}
-    (conflict,) = link.conflicts()
+    assert link.peers.bound() == {1: VEHICLE}
+    (conflict,) = link.peers.conflicts()
     assert (conflict.sysid, conflict.bound, conflict.claimant, conflict.frames) == (1, VEHICLE, IMPOSTOR, 50)
     assert "127.0.0.1:40002 claims its sysid" in conflict.describe() and "127.0.0.1:40001" in conflict.describe()
     assert [e for e in events if isinstance(e, PeerConflict)] == [
@@ -95,11 +95,11 @@ def test_unsigned_vehicle_on_a_new_port_waits_for_the_operator():
     link._on_bytes(heartbeat(vehicle, 4), VEHICLE)
     clock.t += 60.0  # rebooted: silent a minute, back on a new source port
     link._on_bytes(heartbeat(vehicle, 5), IMPOSTOR)
-    assert link.bound_peers() == {1: VEHICLE} and link.registry.get(1).mode == "GUIDED"
-    moved = link.accept_peer(1)
+    assert link.peers.bound() == {1: VEHICLE} and link.registry.get(1).mode == "GUIDED"
+    moved = link.peers.accept(1)
     assert isinstance(moved, PeerMoved) and (moved.old, moved.new) == (VEHICLE, IMPOSTOR)
     link._on_bytes(heartbeat(vehicle, 5), IMPOSTOR)
-    assert link.registry.get(1).mode == "LOITER" and link.conflicts() == ()
+    assert link.registry.get(1).mode == "LOITER" and link.peers.conflicts() == ()
     link._on_bytes(heartbeat(vehicle, 4), VEHICLE)  # the old address is now the stranger
     assert link.registry.get(1).mode == "LOITER"
 
@@ -111,10 +111,10 @@ def test_signed_vehicle_moves_by_itself_only_once_its_old_address_is_quiet():
     link._on_bytes(heartbeat(vehicle, 4), VEHICLE)
     clock.t += REBIND_QUIET / 2
     link._on_bytes(heartbeat(vehicle, 5), IMPOSTOR)  # signed, but the vehicle is still talking: not moved
-    assert link.bound_peers() == {1: VEHICLE}
+    assert link.peers.bound() == {1: VEHICLE}
     clock.t += REBIND_QUIET
     link._on_bytes(heartbeat(vehicle, 5), IMPOSTOR)
-    assert link.bound_peers() == {1: IMPOSTOR} and link.registry.get(1).mode == "LOITER"
+    assert link.peers.bound() == {1: IMPOSTOR} and link.registry.get(1).mode == "LOITER"
 
 
 def test_twenty_thousand_new_source_ports_leave_no_table_behind(caplog):
@@ -132,13 +132,13 @@ def test_twenty_thousand_new_source_ports_leave_no_table_behind(caplog):
         )
         link._on_bytes(data, peer)
     # strangers with their own sysids are vehicles too (first heartbeat): one address per sysid, no more
-    assert len(link.bound_peers()) <= 1 + len(strangers) and link.bound_peers()[1] == VEHICLE
-    assert len(link._claims) <= 1 + len(strangers) and not hasattr(link, "_decoders")
+    assert len(link.peers.bound()) <= 1 + len(strangers) and link.peers.bound()[1] == VEHICLE
+    assert len(link.peers._claims) <= 1 + len(strangers) and not hasattr(link, "_decoders")
     assert link.registry.get(1).mode == "GUIDED"
-    (claim,) = [c for c in link.conflicts() if c.sysid == 1]
+    (claim,) = [c for c in link.peers.conflicts() if c.sysid == 1]
     assert claim.addresses == 6667 and claim.frames == 6667
     # one warning per claimed sysid (the clock did not move): the flood does not flood the log
-    assert len([r for r in caplog.records if r.levelname == "WARNING"]) == len(link.conflicts())
+    assert len([r for r in caplog.records if r.levelname == "WARNING"]) == len(link.peers.conflicts())
     transport.sent.clear()
     link.send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, 8, 0, 0, 4, 3))
-    assert len(transport.sent) == len(set(link.bound_peers().values()))  # one heartbeat per vehicle address
+    assert len(transport.sent) == len(set(link.peers.bound().values()))  # one heartbeat per vehicle address

@@ -9,8 +9,9 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from vehicles.items import MissionItem
 from vehicles.link.codec import Decoder, Encoder
-from vehicles.link.link import Link, _Running
+from vehicles.link.link import Link
 from vehicles.link.mission import Upload
+from vehicles.link.operations import _Running
 from vehicles.link.protocol import Target
 
 VEHICLE = Encoder(sysid=1, compid=1)
@@ -46,7 +47,7 @@ def bare_link() -> Link:
 
 def known(link: Link):
     s = link.registry.get(1)
-    return (s.mode, s.armed, s.kind, s.position.lat, s.compid, len(link.registry.vehicles()), dict(link._peer_of))
+    return (s.mode, s.armed, s.kind, s.position.lat, s.compid, len(link.registry.vehicles()), link.peers.bound())
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -95,10 +96,10 @@ def test_unknown_sysids_payload_components_and_wrong_targets_change_nothing():
     assert link.registry.get(9) is None
     # A reply addressed to another GCS must not drive our upload.
     op = Upload([MissionItem(seq=0, command=16), MissionItem(seq=1, command=16)], target=Target(system=1))
-    link._running.append(_Running(1, op, None, None))
+    link.operations._running.append(_Running(1, op, None, None))
     op.start(0.0)
     sent = []
-    link.send = lambda msg, sysid=None: sent.append(msg)
+    link.operations._send = lambda msg, sysid: sent.append(msg)  # what the operation sends
     for ts, tc in ((7, 190), (255, 42)):
         link._on_bytes(VEHICLE.encode(mavlink.MAVLink_mission_request_int_message(ts, tc, 0, 0)), "peer")
     assert sent == []

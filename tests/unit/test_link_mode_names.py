@@ -46,10 +46,10 @@ def test_the_operation_names_the_mode_it_is_still_in_with_the_name_it_is_given()
 async def test_the_link_names_modes_by_the_vehicles_firmware_and_kind(kind, kind_mode, stays, said):
     vehicle = stubborn(StubPeer(sysid=2, kind=kind), stays)
     async with fleet_link([vehicle], timeouts=QUICK) as link:
-        await link.wait_vehicle(2, timeout=20)
+        await link.vehicles.wait(2, timeout=20)
         with pytest.raises(TransferTimeout) as by_name:
-            await link.set_mode(2, kind_mode.lower())
+            await link.command.set_mode(2, kind_mode.lower())
         assert str(by_name.value) == f"vehicle 2 did not switch to mode {kind_mode} (still in mode {said})"
         with pytest.raises(TransferTimeout) as by_number:
-            await link.set_mode(2, 10 if kind == "rover" else 3)
+            await link.command.set_mode(2, 10 if kind == "rover" else 3)
         assert str(by_number.value) == f"vehicle 2 did not switch to mode AUTO (still in mode {said})"

@@ -490,14 +490,17 @@ async def test_concurrent_uploads_to_five_vehicles_on_one_lossy_link_all_verify(
     vehicles = [StubPeer(sysid=s, legacy_requests=s % 2 == 1) for s in range(1, 6)]
     items = make_items(20)
     async with fleet_link(vehicles, seed=21, **LOSSY) as link:
-        await asyncio.gather(*(link.wait_vehicle(v.sysid, timeout=20) for v in vehicles))
+        await asyncio.gather(*(link.vehicles.wait(v.sysid, timeout=20) for v in vehicles))
         seen: dict[int, list[int]] = {v.sysid: [] for v in vehicles}
         stats = await asyncio.gather(
-            *(link.upload(v.sysid, items, progress=lambda p, s=v.sysid: seen[s].append(p.done)) for v in vehicles)
+            *(
+                link.mission.upload(v.sysid, items, progress=lambda p, s=v.sysid: seen[s].append(p.done))
+                for v in vehicles
+            )
         )
         assert [s.items for s in stats] == [20] * 5
         assert all(seen[v.sysid][-1] == 20 for v in vehicles)
-        for got in await asyncio.gather(*(link.verify(v.sysid, items) for v in vehicles)):
+        for got in await asyncio.gather(*(link.mission.verify(v.sysid, items) for v in vehicles)):
             assert len(got) == 20
         assert link.registry.get(3).kind == "copter" and link.registry.get(3).mode == "STABILIZE"
 
@@ -515,8 +518,8 @@ async def test_a_vehicle_that_drops_off_mid_upload_fails_alone():
     items = make_items(30)
     async with fleet_link(vehicles, timeouts=ProtocolTimeouts(ack_timeout=0.5, item_timeout=0.1)) as link:
         for v in vehicles:
-            await link.wait_vehicle(v.sysid, timeout=20)
-        results = await asyncio.gather(*(link.upload(v.sysid, items) for v in vehicles), return_exceptions=True)
+            await link.vehicles.wait(v.sysid, timeout=20)
+        results = await asyncio.gather(*(link.mission.upload(v.sysid, items) for v in vehicles), return_exceptions=True)
     assert isinstance(results[0], TransferStats) and isinstance(results[2], TransferStats)
     err = results[1]
     assert isinstance(err, TransferTimeout) and err.sysid == 2 and err.origin == "upload"
@@ -526,20 +529,20 @@ async def test_a_vehicle_that_drops_off_mid_upload_fails_alone():
 
 async def test_rejection_and_missing_vehicle_raise_typed_errors():
     async with fleet_link([StubPeer(sysid=1, deny_uploads=True)]) as link:
-        await link.wait_vehicle(1, timeout=20)
+        await link.vehicles.wait(1, timeout=20)
         with pytest.raises(MissionRejected) as info:
-            await link.upload(1, make_items(3))
+            await link.mission.upload(1, make_items(3))
         assert info.value.result == "MAV_MISSION_DENIED" and info.value.sysid == 1
         with pytest.raises(VehicleNotFound):
-            await link.wait_vehicle(9, timeout=0.3)
+            await link.vehicles.wait(9, timeout=0.3)
         with pytest.raises(VehicleNotFound):
-            await link.upload(9, make_items(3), boot_wait=0.3)  # not the 30 s a booting vehicle gets
+            await link.mission.upload(9, make_items(3), boot_wait=0.3)  # not the 30 s a booting vehicle gets
 
 
 async def test_commands_through_the_facade_and_the_event_stream():
     vehicle = StubPeer(sysid=4, kind="rover")
     async with fleet_link([vehicle]) as link:
-        await link.wait_vehicle(4, timeout=20)
+        await link.vehicles.wait(4, timeout=20)
         collected = []
 
         async def collect():
@@ -551,22 +554,22 @@ async def test_commands_through_the_facade_and_the_event_stream():
 
         task = asyncio.create_task(collect())
         await asyncio.sleep(0)
-        await link.upload(4, make_items(5))
-        await link.set_mode(4, "auto")  # a rover takes AUTO disarmed, as ArduRover does
+        await link.mission.upload(4, make_items(5))
+        await link.command.set_mode(4, "auto")  # a rover takes AUTO disarmed, as ArduRover does
         await asyncio.wait_for(task, 20)
         assert vehicle.sim.mode == 10 and link.registry.get(4).mode == "AUTO"
         assert any(isinstance(e, OperationEvent) and isinstance(e.event, Progress) for e in collected)
         assert any(isinstance(e, Received) and e.msg.get_type() == "HEARTBEAT" for e in collected)
-        assert not link._subscribers  # the finished stream unsubscribed itself
-        assert await link.arm(4) == 1 and vehicle.armed
-        await link.start_mission(4)
-        await link.set_current(4, 3)
+        assert not link.subscribers  # the finished stream unsubscribed itself
+        assert await link.command.arm(4) == 1 and vehicle.armed
+        await link.mission.start(4)
+        await link.mission.set_current(4, 3)
         assert vehicle.sim.current_seq == 3
-        await link.pause(4)
-        await link.resume(4)
+        await link.mission.pause(4)
+        await link.mission.resume(4)
         with pytest.raises(CommandRejected, match="no mode 'takeoff'"):
-            await link.set_mode(4, "takeoff")
-        await link.disarm(4)
+            await link.command.set_mode(4, "takeoff")
+        await link.command.disarm(4)
         assert not vehicle.armed
 
 

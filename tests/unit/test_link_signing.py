@@ -14,6 +14,7 @@ from vehicles.link import SignatureRejected, SigningKey, SigningState, UnsignedF
 from vehicles.link.codec import Decoder, Encoder
 from vehicles.link.link import Link
 from vehicles.link.signing import NEW_STREAM_WINDOW, SIGNING_EPOCH, Rejection, timestamp_of
+from vehicles.link.signing_report import signing_problem
 
 KEY = SigningKey.parse("elaia unit test key")
 T0 = 1.7e9  # a wall time in 2023
@@ -139,7 +140,7 @@ def test_a_wrong_key_is_named_not_a_missing_heartbeat():
     for _ in range(3):
         link._on_bytes(other.encode(heartbeat()), ("127.0.0.1", 5001))
     with pytest.raises(SignatureRejected) as info:
-        asyncio.run(link.wait_vehicle(1, timeout=0.05))
+        asyncio.run(link.vehicles.wait(1, timeout=0.05))
     assert str(info.value).startswith(
         "signature rejected: 3 frame(s) of vehicle 1 from 127.0.0.1:5001 failed the MAVLink 2 signature check"
     )
@@ -150,14 +151,14 @@ def test_unsigned_vehicle_on_a_signed_link_and_signed_vehicle_on_a_keyless_link_
     link = bare_link(KEY)
     link._on_bytes(Encoder(sysid=2, compid=1).encode(heartbeat()), ("127.0.0.1", 5002))
     with pytest.raises(UnsignedFrames, match="unsigned frames from vehicle 2 on a signed link"):
-        asyncio.run(link.wait_vehicle(2, timeout=0.05))
+        asyncio.run(link.vehicles.wait(2, timeout=0.05))
     keyless = bare_link(None)
     keyless._on_bytes(
         Encoder(sysid=4, compid=1, signing=SigningState(KEY, wall_clock=Clock())).encode(heartbeat()),
         ("127.0.0.1", 5004),
     )
     assert keyless.registry.get(4) is not None  # heard: a GCS without a key does not check
-    problem = keyless.signing_problem(4)
+    problem = signing_problem(keyless.signing, 4)
     assert isinstance(problem, UnsignedFrames) and "signs its frames" in str(problem)
     assert "--signing-key" in str(problem) and "ELAIA_SIGNING_KEY" in str(problem)
-    assert keyless.signing_problem(5) is None
+    assert signing_problem(keyless.signing, 5) is None

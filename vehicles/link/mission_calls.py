@@ -1,5 +1,6 @@
-"""The mission calls of `Link`: upload, partial write, download, verify, clear, each as the vehicle's firmware
-takes it (its item 0, its numbering, what it refuses). A mixin of `Link`."""
+"""The mission calls of a link (`link.mission`): upload, partial write, download, verify, clear, each as the
+vehicle's firmware takes it (its item 0, its numbering, what it refuses), and the calls that move through a
+mission: start, pause, resume, set the current item."""
 
 from __future__ import annotations
 
@@ -11,11 +12,14 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from vehicles.firmware import differences
 from vehicles.items import MissionItem
+from vehicles.link import commands as cmd
 from vehicles.link import mission as proto
-from vehicles.link.errors import LinkError, MissionRejected, VerifyFailed
-from vehicles.link.protocol import Progress
+from vehicles.link.command_calls import CommandCalls
+from vehicles.link.errors import CommandRejected, LinkError, MissionRejected, VerifyFailed
+from vehicles.link.operations import Operations, ProgressCallback
+from vehicles.link.protocol import ProtocolTimeouts
+from vehicles.link.waits import Vehicles
 
-ProgressCallback = Callable[[Progress], None]
 BOOT_WAIT = 30.0  # seconds a booting vehicle's mission store is waited for
 _BOOT_RETRY = 0.5
 
@@ -30,7 +34,21 @@ def _store_not_up(result: str | None, said: str | None) -> bool:
 
 
 class MissionCalls:
-    """Mission transfers of a `Link` (which runs them: `run`, `target`, `firmware`, `wait_ready`)."""
+    """Missions on a link's vehicles. Its ports: the link's `operations` (which run the transfers), its
+    `vehicles` (targets, firmware, waits), its `command` calls (mission start, pause, the current item by
+    command), the protocol `timeouts` and the link's `clock`."""
+
+    def __init__(
+        self,
+        *,
+        operations: Operations,
+        vehicles: Vehicles,
+        command: CommandCalls,
+        timeouts: ProtocolTimeouts,
+        clock: Callable[[], float],
+    ) -> None:
+        self._ops, self._vehicles, self._command = operations, vehicles, command
+        self._timeouts, self._clock = timeouts, clock
 
     async def upload(
         self,
@@ -70,9 +88,9 @@ class MissionCalls:
         partial: bool,
         boot_wait: float,
     ) -> proto.TransferStats:
-        give_up = self.now() + boot_wait
-        await self.wait_ready(sysid, timeout=max(boot_wait, 0.1))
-        fw = self.firmware(sysid)
+        give_up = self._clock() + boot_wait
+        await self._vehicles.wait_ready(sysid, timeout=max(boot_wait, 0.1))
+        fw = self._vehicles.firmware(sysid)
         if partial and not fw.partial_writes:
             raise LinkError(
                 f"vehicle {sysid} ({fw.name}) takes no partial mission writes: upload it whole",
@@ -93,12 +111,12 @@ class MissionCalls:
                     )
             items = _to_vehicle(items, fw.seq_offset)
         while True:
-            fw = self.firmware(sysid)
+            fw = self._vehicles.firmware(sysid)
             op = self._mission_op(
                 lambda t, fw=fw: proto.Upload(
                     items,
                     target=t,
-                    timeouts=self.timeouts,
+                    timeouts=self._timeouts,
                     mission_type=mission_type,
                     partial=partial,
                     firmware=fw,
@@ -107,15 +125,15 @@ class MissionCalls:
                 "upload",
             )
             try:
-                return await self.run(sysid, op, progress=progress)
+                return await self._ops.run(sysid, op, progress=progress)
             except MissionRejected as e:
-                if not _store_not_up(e.result, op.said) or self.now() >= give_up:
+                if not _store_not_up(e.result, op.said) or self._clock() >= give_up:
                     raise
             await asyncio.sleep(_BOOT_RETRY)
 
     def _mission_op(self, build, sysid: int, origin: str):
         try:
-            return build(self.target(sysid))
+            return build(self._vehicles.target(sysid))
         except ValueError as e:
             raise LinkError(f"vehicle {sysid}: cannot {origin}: {e}", origin=origin, sysid=sysid) from None
 
@@ -127,14 +145,14 @@ class MissionCalls:
         mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
     ) -> tuple[MissionItem, ...]:
         """Read the vehicle's mission back."""
-        op = proto.Download(target=self.target(sysid), timeouts=self.timeouts, mission_type=mission_type)
-        got = await self.run(sysid, op, progress=progress)
-        off = self.firmware(sysid).seq_offset if mission_type == mavlink.MAV_MISSION_TYPE_MISSION else 0
+        op = proto.Download(target=self._vehicles.target(sysid), timeouts=self._timeouts, mission_type=mission_type)
+        got = await self._ops.run(sysid, op, progress=progress)
+        off = self._vehicles.firmware(sysid).seq_offset if mission_type == mavlink.MAV_MISSION_TYPE_MISSION else 0
         return tuple(it.with_seq(it.seq + off) for it in got) if off else got
 
     def mismatch(self, sysid: int, items: Sequence[MissionItem], got: Sequence[MissionItem]) -> str | None:
         """Why a read-back mission `got` is not `items` as the vehicle's firmware keeps them; None if it is."""
-        fw = self.firmware(sysid)
+        fw = self._vehicles.firmware(sysid)
         if items and items[0].mission_type == mavlink.MAV_MISSION_TYPE_MISSION and fw.seq_offset:
             items = [it for it in items if it.seq >= fw.seq_offset]  # not sent (PX4: the plan's home)
         if len(got) != len(items):
@@ -166,7 +184,50 @@ class MissionCalls:
 
     async def clear(self, sysid: int, *, mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION) -> None:
         """Delete the vehicle's mission (MISSION_CLEAR_ALL)."""
-        await self.run(sysid, proto.Clear(target=self.target(sysid), timeouts=self.timeouts, mission_type=mission_type))
+        op = proto.Clear(target=self._vehicles.target(sysid), timeouts=self._timeouts, mission_type=mission_type)
+        await self._ops.run(sysid, op)
+
+    async def set_current(self, sysid: int, seq: int) -> None:
+        """Make `seq` (the plan's number) the current mission item, confirmed by MISSION_CURRENT."""
+        state = self._vehicles.registry.get(sysid)
+        fw = self._vehicles.firmware(sysid)
+        op = cmd.SetCurrent(
+            seq,
+            target=self._vehicles.target(sysid),
+            timeouts=self._timeouts,
+            offset=fw.seq_offset,
+            before=state.current_seq if state is not None else None,
+            legacy=not fw.set_current_command,
+        )
+        await self._ops.run(sysid, op, lock="command")
+
+    async def jump(self, sysid: int, seq: int) -> None:
+        """Make `seq` (the plan's number) current, acknowledged: MAV_CMD_DO_SET_MISSION_CURRENT, falling back
+        to MISSION_SET_CURRENT where that command is unsupported. Past a hold the next item is often a DO
+        command (camera, relay) the autopilot runs at once, so MISSION_CURRENT may never show it. A firmware
+        known to lack the command (PX4) is not asked it: each refusal would cost its `reason_wait`."""
+        fw = self._vehicles.firmware(sysid)
+        if not fw.set_current_command:
+            await self.set_current(sysid, seq)
+            return
+        try:
+            await self._command.send(sysid, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, seq - fw.seq_offset, 0)
+        except CommandRejected as e:
+            if e.result != "MAV_RESULT_UNSUPPORTED":
+                raise
+            await self.set_current(sysid, seq)
+
+    async def start(self, sysid: int, first: int = 0, last: int = 0) -> None:
+        """MAV_CMD_MISSION_START (the vehicle must be armed, in AUTO for ArduPilot); first/last: the vehicle's numbers."""
+        await self._command.send(sysid, mavlink.MAV_CMD_MISSION_START, first, last)
+
+    async def pause(self, sysid: int) -> None:
+        """Hold the vehicle where it is (MAV_CMD_DO_PAUSE_CONTINUE 0)."""
+        await self._command.send(sysid, mavlink.MAV_CMD_DO_PAUSE_CONTINUE, 0)
+
+    async def resume(self, sysid: int) -> None:
+        """Continue the mission after a pause (MAV_CMD_DO_PAUSE_CONTINUE 1)."""
+        await self._command.send(sysid, mavlink.MAV_CMD_DO_PAUSE_CONTINUE, 1)
 
 
 def _to_vehicle(items: Sequence[MissionItem], offset: int) -> Sequence[MissionItem]:
