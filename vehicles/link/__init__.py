@@ -2,6 +2,7 @@
 
 from vehicles.link.errors import (
     BadLinkURL,
+    BadReadBack,
     CommandRejected,
     LinkClosed,
     LinkError,
@@ -24,6 +25,7 @@ from vehicles.link.signing import SigningKey, SigningState, load_signing_key
 
 __all__ = [
     "BadLinkURL",
+    "BadReadBack",
     "CommandRejected",
     "Done",
     "Failed",

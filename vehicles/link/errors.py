@@ -63,6 +63,13 @@ class VerifyFailed(LinkError):
     title = "verify failed"
 
 
+class BadReadBack(VerifyFailed):
+    """The vehicle's read-back cannot be a mission: an item no MISSION_ITEM_INT carries (x = 1e38, NaN), or
+    more items than were uploaded or than a read-back takes."""
+
+    title = "bad read-back"
+
+
 class SigningKeyError(LinkError):
     """The MAVLink 2 signing key could not be read or is malformed (the key itself is never shown)."""
 

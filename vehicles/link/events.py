@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from vehicles.link.errors import CommandRejected, MissionRejected, TransferTimeout
+from vehicles.link.errors import BadReadBack, CommandRejected, MissionRejected, TransferTimeout
 from vehicles.link.protocol import Done, Failed, Progress
 
 
@@ -32,6 +32,8 @@ def _raise_for(failure: Failed, sysid: int) -> None:
     kw = {"origin": failure.op, "sysid": sysid, "result": failure.result}
     if failure.kind == "timeout":
         raise TransferTimeout(failure.message, **kw)
+    if failure.kind == "invalid":
+        raise BadReadBack(failure.message, **kw)
     if failure.op in ("upload", "download", "clear"):
         raise MissionRejected(failure.message, **kw)
     raise CommandRejected(failure.message, reason=failure.reason, **kw)

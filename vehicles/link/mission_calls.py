@@ -143,9 +143,13 @@ class MissionCalls:
         *,
         progress: ProgressCallback | None = None,
         mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
+        expected: int | None = None,
     ) -> tuple[MissionItem, ...]:
-        """Read the vehicle's mission back."""
-        op = proto.Download(target=self._vehicles.target(sysid), timeouts=self._timeouts, mission_type=mission_type)
+        """Read the vehicle's mission back; BadReadBack for an item no MISSION_ITEM_INT carries, or more items
+        than `expected` (those uploaded) or than READ_BACK_MOST."""
+        op = proto.Download(
+            target=self._vehicles.target(sysid), timeouts=self._timeouts, mission_type=mission_type, expected=expected
+        )
         got = await self._ops.run(sysid, op, progress=progress)
         off = self._vehicles.firmware(sysid).seq_offset if mission_type == mavlink.MAV_MISSION_TYPE_MISSION else 0
         return tuple(it.with_seq(it.seq + off) for it in got) if off else got
@@ -153,8 +157,7 @@ class MissionCalls:
     def mismatch(self, sysid: int, items: Sequence[MissionItem], got: Sequence[MissionItem]) -> str | None:
         """Why a read-back mission `got` is not `items` as the vehicle's firmware keeps them; None if it is."""
         fw = self._vehicles.firmware(sysid)
-        if items and items[0].mission_type == mavlink.MAV_MISSION_TYPE_MISSION and fw.seq_offset:
-            items = [it for it in items if it.seq >= fw.seq_offset]  # not sent (PX4: the plan's home)
+        items = _sent(items, fw.seq_offset)
         if len(got) != len(items):
             return f"vehicle {sysid} holds {len(got)} items, {len(items)} were uploaded"
         for want, have in zip(items, got, strict=True):
@@ -176,7 +179,8 @@ class MissionCalls:
         ArduPilot keeps its home in item 0, so item 0 is not compared there.
         """
         mission_type = items[0].mission_type if items else mavlink.MAV_MISSION_TYPE_MISSION
-        got = await self.download(sysid, progress=progress, mission_type=mission_type)
+        sent = len(_sent(items, self._vehicles.firmware(sysid).seq_offset))
+        got = await self.download(sysid, progress=progress, mission_type=mission_type, expected=sent)
         why = self.mismatch(sysid, items, got)
         if why is not None:
             raise VerifyFailed(why, origin="verify", sysid=sysid)
@@ -228,6 +232,13 @@ class MissionCalls:
     async def resume(self, sysid: int) -> None:
         """Continue the mission after a pause (MAV_CMD_DO_PAUSE_CONTINUE 1)."""
         await self._command.send(sysid, mavlink.MAV_CMD_DO_PAUSE_CONTINUE, 1)
+
+
+def _sent(items: Sequence[MissionItem], offset: int) -> Sequence[MissionItem]:
+    """The items of an upload the vehicle was sent: a mission's first `offset` are not (PX4: the plan's home)."""
+    if items and items[0].mission_type == mavlink.MAV_MISSION_TYPE_MISSION and offset:
+        return [it for it in items if it.seq >= offset]
+    return items
 
 
 def _to_vehicle(items: Sequence[MissionItem], offset: int) -> Sequence[MissionItem]:

@@ -62,7 +62,8 @@ class Done:
 
 @dataclass(frozen=True, kw_only=True)
 class Failed:
-    """The operation gave up: `kind` is "timeout" or "rejected"; `result` the MAVLink result name."""
+    """The operation gave up: `kind` is "timeout", "rejected" or "invalid" (the vehicle's answer cannot be
+    right); `result` the MAVLink result name."""
 
     op: str
     kind: str
@@ -122,6 +123,11 @@ class Ending:
 
     def timed_out(self, message: str, *, reason: str | None = None) -> Step:
         return self.report(Failed(op=self.op, kind="timeout", message=message, reason=reason))
+
+    def invalid(self, message: str) -> Step:
+        """End because the vehicle sent what no mission can be (an item beyond MISSION_ITEM_INT, a count
+        beyond what a read-back takes)."""
+        return self.report(Failed(op=self.op, kind="invalid", message=message))
 
 
 def enum_name(enum: str, value: int) -> str:

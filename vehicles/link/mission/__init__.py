@@ -5,7 +5,7 @@ Each operation is fed decoded messages from its vehicle and the current time, an
 message carries `mission_type`, so missions, fences and rally points never get mixed up.
 """
 
-from vehicles.link.mission.read import Clear, Download
+from vehicles.link.mission.read import READ_BACK_MOST, Clear, Download
 from vehicles.link.mission.upload import ACCEPTED, TransferStats, Upload, check_numbering
 
-__all__ = ["ACCEPTED", "Clear", "Download", "TransferStats", "Upload", "check_numbering"]
+__all__ = ["ACCEPTED", "READ_BACK_MOST", "Clear", "Download", "TransferStats", "Upload", "check_numbering"]

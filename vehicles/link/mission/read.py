@@ -19,6 +19,8 @@ from vehicles.link.protocol import (
 )
 
 ACCEPTED = mavlink.MAV_MISSION_ACCEPTED
+READ_BACK_MOST = 10_000  # items a read-back takes: MISSION_COUNT is a uint16, and 65535 from a hostile or
+# broken vehicle must not cost 65,535 requests (ArduPilot SITL keeps 650 at most, PX4 a few thousand)
 
 
 def mission_type_of(msg) -> int:
@@ -27,7 +29,10 @@ def mission_type_of(msg) -> int:
 
 
 class Download:
-    """Read a vehicle's items: MISSION_REQUEST_LIST, COUNT, REQUEST_INT for each, then ACK."""
+    """Read a vehicle's items: MISSION_REQUEST_LIST, COUNT, REQUEST_INT for each, then ACK.
+
+    `expected`: how many items were uploaded, when a read-back checks them: a larger count fails at once
+    (as one over READ_BACK_MOST always does). An item no MISSION_ITEM_INT carries fails it too."""
 
     name = "download"
 
@@ -37,8 +42,10 @@ class Download:
         target: Target,
         timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
         mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
+        expected: int | None = None,
     ) -> None:
         self.target, self.timeouts, self.mission_type = target, timeouts, mission_type
+        self.expected = expected
         self.count: int | None = None
         self.items: list[MissionItem] = []
         self.end = Ending(self.name)
@@ -69,6 +76,9 @@ class Download:
         kind = msg.get_type()
         if kind == "MISSION_COUNT" and self.count is None:
             self.count = msg.count
+            too_many = self._too_many()
+            if too_many is not None:
+                return self.end.invalid(too_many)
             if self.count == 0:
                 return self._finish()
             self._retry.arm(now, self.timeouts.item_timeout)
@@ -76,7 +86,16 @@ class Download:
         if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.count is not None:
             if msg.seq != len(self.items):
                 return NOTHING  # a duplicate or a late answer to an earlier request
-            self.items.append(MissionItem.from_wire(msg))
+            item = MissionItem.from_wire(msg)
+            if kind == "MISSION_ITEM":  # float x/y: any value; MISSION_ITEM_INT's int32 always fit
+                try:
+                    item.wire_xy()
+                except ValueError:
+                    return self.end.invalid(
+                        f"vehicle {self.target.system} sent back item {msg.seq} with x = {item.x:g}, y = {item.y:g}, "
+                        "which no MISSION_ITEM_INT carries"
+                    )
+            self.items.append(item)
             progress = Progress(op=self.name, done=len(self.items), total=self.count)
             if len(self.items) == self.count:
                 return self._finish() + Step(events=(progress,))
@@ -86,6 +105,15 @@ class Download:
             name = enum_name("MAV_MISSION_RESULT", msg.type)
             return self.end.refused(f"vehicle {self.target.system} refused the download: {name}", result=name)
         return NOTHING
+
+    def _too_many(self) -> str | None:
+        """Why the vehicle's count is not read (None: it is)."""
+        who = f"vehicle {self.target.system}"
+        if self.expected is not None and self.count > self.expected:
+            return f"{who} holds {self.count} items, {self.expected} were uploaded (none read back)"
+        if self.count > READ_BACK_MOST:
+            return f"{who} says it holds {self.count} items; a read-back takes at most {READ_BACK_MOST}"
+        return None
 
     def tick(self, now: float) -> Step:
         if self.end.finished or not self._retry.expired(now):

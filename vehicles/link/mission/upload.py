@@ -261,7 +261,12 @@ class Upload:
             return NOTHING
         final = self._last_sent == self.last
         if final and self._retry.used >= self.FINAL_RESENDS:
-            self._confirm = Download(target=self.target, timeouts=self.timeouts, mission_type=self.mission_type)
+            self._confirm = Download(
+                target=self.target,
+                timeouts=self.timeouts,
+                mission_type=self.mission_type,
+                expected=None if self.partial else self.count,
+            )
             return self._confirmed(self._confirm.start(now), now)
         mid = self._last_sent is not None and not final
         if not self._retry.spend(self.timeouts.item_retries if mid else None):
