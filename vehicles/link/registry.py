@@ -11,6 +11,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from vehicles.firmware import Firmware, firmware_of
 from vehicles.geo import to_local
 from vehicles.link.protocol import enum_name
+from vehicles.link.statustext import ChunkedTexts
 
 _COPTER_TYPES = frozenset(
     {
@@ -29,8 +30,6 @@ _TELEMETRY = frozenset(
     {"GLOBAL_POSITION_INT", "SYS_STATUS", "MISSION_CURRENT", "MISSION_ITEM_REACHED", "GPS_RAW_INT", "HOME_POSITION"}
 )
 TEXTS_KEPT = 1000  # STATUSTEXTs a registry remembers, all vehicles together
-_CHUNK_WAIT = 2.0  # seconds a chunked STATUSTEXT waits for its last chunk before it is shown as it stands
-_STATUSTEXT_LEN = 50  # a chunk this long may go on in the next one (MAVLink 2 `id`/`chunk_seq`)
 _FIX_NAMES = {
     mavlink.GPS_FIX_TYPE_NO_GPS: "no GPS",
     mavlink.GPS_FIX_TYPE_NO_FIX: "no fix",
@@ -235,8 +234,7 @@ class Registry:
         self._states: dict[int, VehicleState] = {}
         self._texts: deque[StatusText] = deque(maxlen=TEXTS_KEPT)
         self._heard_texts = 0
-        self._chunks: dict[tuple[int, int, int], tuple[float, int, list[str]]] = {}  # (sysid, compid, id) ->
-        # (first chunk's time, severity, texts so far)
+        self._chunks = ChunkedTexts()
 
     def get(self, sysid: int) -> VehicleState | None:
         return self._states.get(sysid)
@@ -325,21 +323,8 @@ class Registry:
         compid = msg.get_srcComponent()
         text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("utf-8", "replace")
         text = text.split("\x00", 1)[0]
-        for key, (first, severity, parts) in list(self._chunks.items()):  # a last chunk lost on the way
-            if now - first > _CHUNK_WAIT:
-                del self._chunks[key]
-                self._add_text(key[0], key[1], severity, "".join(parts), first)
-        chunk_id = getattr(msg, "id", 0) or 0
-        if not chunk_id:
-            self._add_text(sysid, compid, msg.severity, text, now)
-            return
-        key = (sysid, compid, chunk_id)
-        first, severity, parts = self._chunks.pop(key, (now, msg.severity, []))
-        parts.append(text)
-        if len(text) < _STATUSTEXT_LEN:
-            self._add_text(sysid, compid, severity, "".join(parts), first)
-        else:
-            self._chunks[key] = (first, severity, parts)
+        for t in self._chunks.feed(sysid, compid, getattr(msg, "id", 0) or 0, msg.severity, text, now):
+            self._add_text(t.sysid, t.compid, t.severity, t.text, t.time)
 
     def _add_text(self, sysid: int, compid: int, severity: int, text: str, now: float) -> None:
         self._texts.append(
