@@ -34,7 +34,7 @@ class FleetLinks:
         return [
             (self.name_of.get((url, c.sysid), f"sysid {c.sysid}"), c.describe())
             for url, link in self.links.items()
-            for c in link.conflicts()
+            for c in link.peers.conflicts()
             if (url, c.sysid) in self.name_of
         ]
 
@@ -47,7 +47,7 @@ class FleetLinks:
         link = self.links.get(v.link)
         if link is None:
             raise KeyError(f"{name}'s link is not open")
-        moved = link.accept_peer(v.sysid)
+        moved = link.peers.accept(v.sysid)
         return PeerAccepted(
             time=now,
             vehicle=name,

@@ -6,6 +6,7 @@ from __future__ import annotations
 import asyncio
 import json
 import os
+import socket
 import subprocess
 import sys
 
@@ -13,7 +14,8 @@ import pytest
 
 from sitl_stub.fleet import StubFleet
 from tests.conftest import until
-from tests.integration.conftest import free_tcp_port, mission_on_free_port
+from tests.harness import free_port
+from tests.integration.conftest import mission_on_free_port
 from tests.integration.test_link_transports import heartbeat
 from vehicles.link import open_link
 from vehicles.link.codec import Encoder
@@ -47,7 +49,7 @@ def test_upload_reaches_stubs_named_in_pymavlink_form_in_the_file_and_on_the_com
 
 def test_upload_over_tcp_in_pymavlink_form(tmp_path):
     path, _ = mission_on_free_port(tmp_path)
-    port = free_tcp_port()
+    port = free_port(socket.SOCK_STREAM)
     with StubFleet.from_mission_file(path, link=f"tcp://127.0.0.1:{port}", speedup=10).run_in_thread():
         r = gcs(
             "upload",
@@ -93,7 +95,7 @@ def test_a_bad_link_in_the_file_says_both_forms(tmp_path):
 
 
 async def test_tcpin_waits_for_a_vehicle_that_connects_and_again_after_it_drops():
-    port = free_tcp_port()
+    port = free_port(socket.SOCK_STREAM)
     async with open_link(f"tcpin:127.0.0.1:{port}", heartbeat_interval=0.05) as link:
         for sysid in (21, 22):  # a radio bridge that connects, drops, and connects again as another vehicle
             reader, writer = await asyncio.open_connection("127.0.0.1", port)

@@ -9,8 +9,7 @@ from vehicles.items import MissionItem
 from vehicles.link.protocol import (
     DEFAULT_TIMEOUTS,
     NOTHING,
-    Done,
-    Failed,
+    Ending,
     Progress,
     ProtocolTimeouts,
     Retrier,
@@ -20,6 +19,8 @@ from vehicles.link.protocol import (
 )
 
 ACCEPTED = mavlink.MAV_MISSION_ACCEPTED
+READ_BACK_MOST = 10_000  # items a read-back takes: MISSION_COUNT is a uint16, and 65535 from a hostile or
+# broken vehicle must not cost 65,535 requests (ArduPilot SITL keeps 650 at most, PX4 a few thousand)
 
 
 def mission_type_of(msg) -> int:
@@ -28,7 +29,10 @@ def mission_type_of(msg) -> int:
 
 
 class Download:
-    """Read a vehicle's items: MISSION_REQUEST_LIST, COUNT, REQUEST_INT for each, then ACK."""
+    """Read a vehicle's items: MISSION_REQUEST_LIST, COUNT, REQUEST_INT for each, then ACK.
+
+    `expected`: how many items were uploaded, when a read-back checks them: a larger count fails at once
+    (as one over READ_BACK_MOST always does). An item no MISSION_ITEM_INT carries fails it too."""
 
     name = "download"
 
@@ -38,11 +42,13 @@ class Download:
         target: Target,
         timeouts: ProtocolTimeouts = DEFAULT_TIMEOUTS,
         mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
+        expected: int | None = None,
     ) -> None:
         self.target, self.timeouts, self.mission_type = target, timeouts, mission_type
-        self.finished = False
+        self.expected = expected
         self.count: int | None = None
         self.items: list[MissionItem] = []
+        self.end = Ending(self.name)
         self._retry = Retrier(retries=timeouts.retries)
         self._started = 0.0
 
@@ -62,15 +68,17 @@ class Download:
         return Step(send=(self._request(),))
 
     def _finish(self) -> Step:
-        self.finished = True
-        return Step(send=(self._ack(),), events=(Done(op=self.name, value=tuple(self.items)),))
+        return self.end.done(tuple(self.items), send=(self._ack(),))
 
     def receive(self, msg, now: float) -> Step:
-        if self.finished or mission_type_of(msg) != self.mission_type:
+        if self.end.finished or mission_type_of(msg) != self.mission_type:
             return NOTHING
         kind = msg.get_type()
         if kind == "MISSION_COUNT" and self.count is None:
             self.count = msg.count
+            too_many = self._too_many()
+            if too_many is not None:
+                return self.end.invalid(too_many)
             if self.count == 0:
                 return self._finish()
             self._retry.arm(now, self.timeouts.item_timeout)
@@ -78,7 +86,16 @@ class Download:
         if kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.count is not None:
             if msg.seq != len(self.items):
                 return NOTHING  # a duplicate or a late answer to an earlier request
-            self.items.append(MissionItem.from_wire(msg))
+            item = MissionItem.from_wire(msg)
+            if kind == "MISSION_ITEM":  # float x/y: any value; MISSION_ITEM_INT's int32 always fit
+                try:
+                    item.wire_xy()
+                except ValueError:
+                    return self.end.invalid(
+                        f"vehicle {self.target.system} sent back item {msg.seq} with x = {item.x:g}, y = {item.y:g}, "
+                        "which no MISSION_ITEM_INT carries"
+                    )
+            self.items.append(item)
             progress = Progress(op=self.name, done=len(self.items), total=self.count)
             if len(self.items) == self.count:
                 return self._finish() + Step(events=(progress,))
@@ -86,38 +103,28 @@ class Download:
             return Step(send=(self._request(),), events=(progress,))
         if kind == "MISSION_ACK" and msg.type != ACCEPTED:
             name = enum_name("MAV_MISSION_RESULT", msg.type)
-            self.finished = True
-            return Step(
-                events=(
-                    Failed(
-                        op=self.name,
-                        kind="rejected",
-                        result=name,
-                        message=f"vehicle {self.target.system} refused the download: {name}",
-                    ),
-                )
-            )
+            return self.end.refused(f"vehicle {self.target.system} refused the download: {name}", result=name)
         return NOTHING
 
+    def _too_many(self) -> str | None:
+        """Why the vehicle's count is not read (None: it is)."""
+        who = f"vehicle {self.target.system}"
+        if self.expected is not None and self.count > self.expected:
+            return f"{who} holds {self.count} items, {self.expected} were uploaded (none read back)"
+        if self.count > READ_BACK_MOST:
+            return f"{who} says it holds {self.count} items; a read-back takes at most {READ_BACK_MOST}"
+        return None
+
     def tick(self, now: float) -> Step:
-        if self.finished or not self._retry.expired(now):
+        if self.end.finished or not self._retry.expired(now):
             return NOTHING
         if not self._retry.spend(None if self.count is None else self.timeouts.item_retries):
-            self.finished = True
             what = (
                 "no MISSION_COUNT after MISSION_REQUEST_LIST"
                 if self.count is None
                 else f"item {len(self.items)} of {self.count} never came"
             )
-            return Step(
-                events=(
-                    Failed(
-                        op=self.name,
-                        kind="timeout",
-                        message=f"vehicle {self.target.system}: {what} ({self._retry.used} retries)",
-                    ),
-                )
-            )
+            return self.end.timed_out(f"vehicle {self.target.system}: {what} ({self._retry.used} retries)")
         wait = self.timeouts.ack_timeout if self.count is None else self.timeouts.item_timeout
         self._retry.arm(now, wait, progress=False)
         return Step(send=(self._request(),))
@@ -136,7 +143,7 @@ class Clear:
         mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION,
     ) -> None:
         self.target, self.timeouts, self.mission_type = target, timeouts, mission_type
-        self.finished = False
+        self.end = Ending(self.name)
         self._retry = Retrier(retries=timeouts.retries)
 
     def _msg(self):
@@ -147,36 +154,17 @@ class Clear:
         return Step(send=(self._msg(),))
 
     def receive(self, msg, now: float) -> Step:
-        if self.finished or msg.get_type() != "MISSION_ACK" or mission_type_of(msg) != self.mission_type:
+        if self.end.finished or msg.get_type() != "MISSION_ACK" or mission_type_of(msg) != self.mission_type:
             return NOTHING
-        self.finished = True
         if msg.type == ACCEPTED:
-            return Step(events=(Done(op=self.name),))
+            return self.end.done()
         name = enum_name("MAV_MISSION_RESULT", msg.type)
-        return Step(
-            events=(
-                Failed(
-                    op=self.name,
-                    kind="rejected",
-                    result=name,
-                    message=f"vehicle {self.target.system} refused to clear: {name}",
-                ),
-            )
-        )
+        return self.end.refused(f"vehicle {self.target.system} refused to clear: {name}", result=name)
 
     def tick(self, now: float) -> Step:
-        if self.finished or not self._retry.expired(now):
+        if self.end.finished or not self._retry.expired(now):
             return NOTHING
         if not self._retry.spend():
-            self.finished = True
-            return Step(
-                events=(
-                    Failed(
-                        op=self.name,
-                        kind="timeout",
-                        message=f"vehicle {self.target.system}: no MISSION_ACK to MISSION_CLEAR_ALL",
-                    ),
-                )
-            )
+            return self.end.timed_out(f"vehicle {self.target.system}: no MISSION_ACK to MISSION_CLEAR_ALL")
         self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
         return Step(send=(self._msg(),))

@@ -17,6 +17,7 @@ from vehicles.link.protocol import (
     DEFAULT_TIMEOUTS,
     NOTHING,
     Done,
+    Ending,
     Failed,
     Progress,
     ProtocolTimeouts,
@@ -121,7 +122,7 @@ class Upload:
         self._refused: tuple[int, float] | None = None  # (result, until when its words are awaited)
         self.count = len(items)
         self.last = self.first + self.count - 1
-        self.finished = False
+        self.end = Ending(self.name)
         self._confirm: Download | None = None
         self._asked: set[int] = set()
         self._last_sent: int | None = None
@@ -142,14 +143,13 @@ class Upload:
         return Step(send=(self._opening(),))
 
     def _finish(self, now: float, *, confirmed: bool = False) -> Step:
-        self.finished = True
         stats = TransferStats(
             items=self.count,
             resent=self._retry.total_used,
             seconds=now - self._started,
             confirmed_by_download=confirmed,
         )
-        return Step(events=(Done(op=self.name, value=stats),))
+        return self.end.done(stats)
 
     def holds_items(self, got: Sequence[MissionItem]) -> bool:
         """Whether a read-back mission holds this upload's items, as the firmware keeps them."""
@@ -165,26 +165,20 @@ class Upload:
                 self._confirm = None
                 if self.holds_items(ev.value):
                     return out + self._finish(now, confirmed=True)
-                return out + self._fail(
-                    "timeout",
+                return out + self.end.timed_out(
                     f"vehicle {self.target.system}: no MISSION_ACK after the "
-                    "last item, and the mission read back is not the one sent",
+                    "last item, and the mission read back is not the one sent"
                 )
             if isinstance(ev, Failed):
                 self._confirm = None
-                return out + self._fail(
-                    "timeout",
+                return out + self.end.timed_out(
                     f"vehicle {self.target.system}: no MISSION_ACK after the "
-                    f"last item, and reading the mission back failed: {ev.message}",
+                    f"last item, and reading the mission back failed: {ev.message}"
                 )
         return out
 
-    def _fail(self, kind: str, message: str, result: str | None = None) -> Step:
-        self.finished = True
-        return Step(events=(Failed(op=self.name, kind=kind, message=message, result=result),))
-
     def receive(self, msg, now: float) -> Step:
-        if self.finished:
+        if self.end.finished:
             return NOTHING
         said = _text(msg)
         words = self.firmware.mission_reasons
@@ -203,7 +197,7 @@ class Upload:
                 # ArduPilot refuses reading while it is still receiving: it never got the last item.
                 self._confirm = None
                 if not self._retry.spend():
-                    return self._fail("timeout", f"vehicle {self.target.system}: the last item never got through")
+                    return self.end.timed_out(f"vehicle {self.target.system}: the last item never got through")
                 self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
                 return Step(send=(self._wire[self.last],))
             else:
@@ -252,29 +246,27 @@ class Upload:
         gloss = _gloss(result, item)
         gloss = f" ({gloss})" if gloss else ""
         why = f': "{self.said}"' if self.said else ""
-        self.finished = True
-        return Step(
-            events=(
-                Failed(
-                    op=self.name,
-                    kind="rejected",
-                    result=name,
-                    reason=self.said,
-                    message=f"vehicle {self.target.system} rejected the mission{where}: {name}{gloss}{why}",
-                ),
-            )
+        return self.end.refused(
+            f"vehicle {self.target.system} rejected the mission{where}: {name}{gloss}{why}",
+            result=name,
+            reason=self.said,
         )
 
     def tick(self, now: float) -> Step:
-        if self._refused is not None and not self.finished:
+        if self._refused is not None and not self.end.finished:
             return self._rejected(self._refused[0]) if now >= self._refused[1] else NOTHING
-        if self._confirm is not None and not self.finished:
+        if self._confirm is not None and not self.end.finished:
             return self._confirmed(self._confirm.tick(now), now)
-        if self.finished or not self._retry.expired(now):
+        if self.end.finished or not self._retry.expired(now):
             return NOTHING
         final = self._last_sent == self.last
         if final and self._retry.used >= self.FINAL_RESENDS:
-            self._confirm = Download(target=self.target, timeouts=self.timeouts, mission_type=self.mission_type)
+            self._confirm = Download(
+                target=self.target,
+                timeouts=self.timeouts,
+                mission_type=self.mission_type,
+                expected=None if self.partial else self.count,
+            )
             return self._confirmed(self._confirm.start(now), now)
         mid = self._last_sent is not None and not final
         if not self._retry.spend(self.timeouts.item_retries if mid else None):
@@ -282,7 +274,7 @@ class Upload:
                 what = "no MISSION_REQUEST after MISSION_COUNT"
             else:
                 what = f"stopped requesting items after item {self._last_sent} of {self.count}"
-            return self._fail("timeout", f"vehicle {self.target.system}: {what} ({self._retry.used} retries)")
+            return self.end.timed_out(f"vehicle {self.target.system}: {what} ({self._retry.used} retries)")
         if self._last_sent is None:
             self._retry.arm(now, self.timeouts.ack_timeout, progress=False)
             return Step(send=(self._opening(),))
