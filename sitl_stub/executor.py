@@ -73,6 +73,7 @@ class MissionExecutor:
         self.do_loaded = False
         self.do_all_done = False
         self.jumps: dict[int, int] = {}
+        self.set_seq: int | None = None  # the index a set-current asked for, while it is not run
         self._nav_start()
         self.do_timer: float | None = None
         self._reached_slot: int | None = None
@@ -143,6 +144,7 @@ class MissionExecutor:
 
     def _advance_nav(self, start: int, out: list[Out]) -> bool:
         """AP_Mission::advance_current_nav_cmd: start the first DO passed, then the next nav command."""
+        self.set_seq = None
         self.do_idx, self.do_item, self.do_loaded, self.do_all_done = None, None, False, False
         idx = max(1, start)
         for _ in range(255):
@@ -366,6 +368,7 @@ class MissionExecutor:
         n = self.protocol.count(MISSION)
         if not 0 <= seq < n or n == 1:
             return False
+        self.set_seq = max(seq, 1)
         self.do_idx, self.do_item, self.do_loaded, self.do_all_done = None, None, False, False
         self.nav_loaded = False
         if seq == 0 or self.mstate == "complete":

@@ -151,14 +151,8 @@ class SimVehicle(MissionExecutor, Motion, ModesAndArming):
         return self.sim_t >= self.faults.link_down_until
 
     def mission_state(self) -> int:
-        """MISSION_STATE_* as in MISSION_CURRENT."""
-        if self.protocol.count(MISSION) <= 1:
-            return C.MISSION_STATE_NO_MISSION
-        if self.mstate == "complete":
-            return C.MISSION_STATE_COMPLETE
-        if self.mstate == "running" and self.mode == self.modes["AUTO"]:
-            return C.MISSION_STATE_PAUSED if self.paused else C.MISSION_STATE_ACTIVE
-        return C.MISSION_STATE_PAUSED if self.nav_idx is not None else C.MISSION_STATE_NOT_STARTED
+        """MISSION_STATE_* as in MISSION_CURRENT (the firmware's rule)."""
+        return self.firmware.mission_state(self)
 
     def system_status(self) -> int:
         """Heartbeat system_status."""
@@ -314,7 +308,7 @@ class SimVehicle(MissionExecutor, Motion, ModesAndArming):
                 self._mission_message(msg, kind, wall_now, out)
         elif kind == "MISSION_SET_CURRENT" and tcomp in (0, 1):
             if self.set_current(msg.seq + self.firmware.mission.seq_offset, out):
-                out.append((1, self.firmware.mission_current(self)))
+                out.append((1, self.firmware.mission_current(self, echo=msg.seq)))
         elif kind.startswith("PARAM_") and tcomp in (0, 1):
             out += [(1, m) for m in self.params.handle(msg)]
         elif kind == "SET_MODE":
@@ -351,7 +345,7 @@ class SimVehicle(MissionExecutor, Motion, ModesAndArming):
             return
         self.protocol.booting = self.booting
         self.protocol.running = self.mstate == "running" and self.mode == self.modes["AUTO"]
-        self.protocol.nav_index = self.nav_idx
+        self.protocol.nav_index = self.firmware.current_index(self)
         step = self.protocol.handle(msg, wall_now)
         out += [(1, m) for m in step.send]
         out += [self.text(sev, t) for sev, t in step.texts]

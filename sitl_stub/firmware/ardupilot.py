@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from sitl_stub.mission_protocol import MissionRules
+from sitl_stub.mission_protocol import MISSION, MissionRules
 from sitl_stub.telemetry import ALL_GROUPS
 
 if TYPE_CHECKING:
@@ -61,10 +61,27 @@ class ArduPilot:
         mode = booting_mode if booting_mode is not None and v.booting else v.mode
         return mavlink.MAVLink_heartbeat_message(v.platform.mav_type, self.autopilot, base, mode, v.system_status(), 3)
 
-    def mission_current(self, v: SimVehicle) -> mavlink.MAVLink_message:
+    def mission_current(self, v: SimVehicle, echo: int | None = None) -> mavlink.MAVLink_message:
+        # MISSION_SET_CURRENT is answered with the seq asked for, even a DO item's that AP_Mission never holds
+        # (GCS_MAVLINK::handle_mission_set_current: GCSs take that echo as the ACK); else the nav command's
+        seq = v.current_seq if echo is None else echo
         total = max(0, len(v.mission_items()) - 1)  # its total excludes home
         mission_mode = 1 if v.mode == v.modes["AUTO"] else 0
-        return mavlink.MAVLink_mission_current_message(v.current_seq, total, v.mission_state(), mission_mode)
+        return mavlink.MAVLink_mission_current_message(seq, total, self.mission_state(v), mission_mode)
+
+    def current_index(self, v: SimVehicle) -> int | None:
+        return v.nav_idx  # AP_Mission's current nav command, whatever a set-current asked for
+
+    def mission_state(self, v: SimVehicle) -> int:
+        # GCS_MAVLINK::mission_state: AP_Mission's own state (stopped reads NOT_STARTED, wherever it stopped);
+        # PAUSED only from ArduCopter's override, while mode_auto is paused
+        if v.protocol.count(MISSION) <= 1:
+            return C.MISSION_STATE_NO_MISSION
+        if v.mstate == "complete":
+            return C.MISSION_STATE_COMPLETE
+        if v.mstate == "running":
+            return C.MISSION_STATE_PAUSED if v.paused and v.platform.reports_pause else C.MISSION_STATE_ACTIVE
+        return C.MISSION_STATE_NOT_STARTED
 
 
 ARDUPILOT = ArduPilot()

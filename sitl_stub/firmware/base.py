@@ -58,6 +58,14 @@ class Firmware(Protocol):
         """HEARTBEAT as it fills it."""
         ...
 
-    def mission_current(self, v: SimVehicle) -> mavlink.MAVLink_message:
-        """MISSION_CURRENT as it fills it."""
+    def mission_current(self, v: SimVehicle, echo: int | None = None) -> mavlink.MAVLink_message:
+        """MISSION_CURRENT as it fills it (`echo`: the seq a MISSION_SET_CURRENT asked for)."""
+        ...
+
+    def current_index(self, v: SimVehicle) -> int | None:
+        """The item it calls current (internal numbering), None before any."""
+        ...
+
+    def mission_state(self, v: SimVehicle) -> int:
+        """MISSION_STATE_* as its MISSION_CURRENT says it."""
         ...

@@ -233,18 +233,26 @@ class PX4:
         status = C.MAV_STATE_UNINIT if v.booting else v.system_status()
         return mavlink.MAVLink_heartbeat_message(v.platform.mav_type, self.autopilot, base, v.mode, status, 3)
 
-    def mission_current(self, v: SimVehicle) -> mavlink.MAVLink_message:
+    def mission_current(self, v: SimVehicle, echo: int | None = None) -> mavlink.MAVLink_message:
+        # MavlinkMissionManager keeps the index it was set to (a DO item's too) until the navigator moves on
         total = v.protocol.wire_count(MISSION)
-        seq = max(0, v.current_seq - self.mission.seq_offset)
+        seq = max(0, (self.current_index(v) or 0) - self.mission.seq_offset)
         mission_mode = 1 if v.mode == AUTO_MISSION else 2
-        return mavlink.MAVLink_mission_current_message(seq, total, self._mission_state(v), mission_mode)
+        return mavlink.MAVLink_mission_current_message(seq, total, self.mission_state(v), mission_mode)
 
-    def _mission_state(self, v: SimVehicle) -> int:
+    def current_index(self, v: SimVehicle) -> int | None:
+        return v.set_seq if v.set_seq is not None and v.mstate != "running" else v.nav_idx
+
+    def mission_state(self, v: SimVehicle) -> int:
         # measured: a mission moved to item 2 (MISSION_SET_CURRENT) but not run reads NOT_STARTED
-        state = v.mission_state()
-        if state == C.MISSION_STATE_PAUSED and not v.reached:
-            return C.MISSION_STATE_NOT_STARTED
-        return state
+        if v.protocol.count(MISSION) <= 1:
+            return C.MISSION_STATE_NO_MISSION
+        if v.mstate == "complete":
+            return C.MISSION_STATE_COMPLETE
+        if v.mstate == "running" and v.mode == AUTO_MISSION and not v.paused:
+            return C.MISSION_STATE_ACTIVE
+        paused = v.paused if v.mstate == "running" and v.mode == AUTO_MISSION else v.nav_idx is not None
+        return C.MISSION_STATE_PAUSED if paused and v.reached else C.MISSION_STATE_NOT_STARTED
 
 
 PX4_FIRMWARE = PX4()

@@ -680,3 +680,80 @@ def test_copter_arming_rules_and_a_mission_ending_with_land_match(netns):
     assert sitl["reached"] == [1, 2] and sitl["after landing"] == (1, M.MISSION_STATE_ACTIVE, 3)
     for key in sitl:
         assert stub[key] == sitl[key], (key, stub[key], sitl[key])
+
+
+async def current_now(g: Gcs) -> tuple[int, int, int]:
+    """The first MISSION_CURRENT after a heartbeat (what it said before a change has gone by): seq, total, state."""
+    await g.settle(1)
+    cur = await g.recv("MISSION_CURRENT", since=len(g.received), timeout=10.0)
+    return cur.seq, cur.total, cur.mission_state
+
+
+async def set_current(g: Gcs, seq: int) -> tuple[int, int]:
+    """MISSION_SET_CURRENT: the MISSION_CURRENT that answers it (seq, state)."""
+    since = len(g.received)
+    g.send(M.MAVLink_mission_set_current_message(g.sysid, 1, seq))
+    cur = await g.recv("MISSION_CURRENT", since=since, timeout=10.0)
+    return cur.seq, cur.mission_state
+
+
+def states_run(kind: str) -> Callable:
+    """MISSION_SET_CURRENT to a DO item while disarmed (MAVSDK's set_current_mission_item waits for that seq),
+    then MISSION_CURRENT in each state: no mission, uploaded, set, running, paused, continued, AUTO left."""
+
+    async def run(g: Gcs) -> dict:
+        out: dict = {}
+        await g.recv(
+            "HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING, since=0, timeout=60.0
+        )
+        g.ask("MISSION_CURRENT", hz=4.0)
+        out["no mission"] = (await current_now(g))[2]
+        x, y = at(0, 150)
+        first = wp(g.sysid, 1, 22, z=10.0) if kind == "copter" else wp(g.sysid, 1, 16, x=x, y=y - 145)
+        mission = [
+            home(g.sysid),
+            first,
+            wp(g.sysid, 2, M.MAV_CMD_DO_CHANGE_SPEED, p=(1.0, 3.0, -1.0, 0.0), frame=M.MAV_FRAME_MISSION),
+            wp(g.sysid, 3, 16, x=x, y=y, z=10.0),
+            wp(g.sysid, 4, 16, x=x, y=y - 200, z=10.0),
+        ]
+        out["upload"] = (await g.upload(mission))[0]
+        out["uploaded"] = await current_now(g)
+        out["set current to a DO item"] = await set_current(g, 2)
+        out["then streamed"] = await current_now(g)
+        result, _ = await g.command(M.MAV_CMD_DO_SET_MISSION_CURRENT, 2)
+        out["set current command to a DO item"] = (result, await current_now(g))
+        out["set current to the first"] = await set_current(g, 1)
+        if kind == "copter":
+            since = len(g.received)
+            g.send(M.MAVLink_param_set_message(g.sysid, 1, b"DISARM_DELAY", 30.0, M.MAV_PARAM_TYPE_INT8))
+            await g.recv("PARAM_VALUE", lambda m: m.param_id == "DISARM_DELAY", since=since)
+        await g.arm_when_ready(4 if kind == "copter" else 15)  # GUIDED, once it has a position
+        auto = 3 if kind == "copter" else 10
+        out["auto"] = (await g.set_mode(auto))[0]
+        if kind == "copter":
+            out["start"] = (await g.command(M.MAV_CMD_MISSION_START, 0, 0))[0]
+        await g.recv("MISSION_CURRENT", lambda m: m.seq == 3, since=len(g.received), timeout=60.0)
+        out["running"] = await current_now(g)
+        out["pause"] = (await g.command(M.MAV_CMD_DO_PAUSE_CONTINUE, 0))[0]
+        out["paused"] = await current_now(g)
+        out["continue"] = (await g.command(M.MAV_CMD_DO_PAUSE_CONTINUE, 1))[0]
+        out["continued"] = await current_now(g)
+        out["loiter"] = (await g.set_mode(5))[0]
+        out["auto left"] = await current_now(g)
+        out["set current to a DO item, armed"] = await set_current(g, 2)
+        return out
+
+    return run
+
+
+def test_set_current_and_mission_state_match_in_every_state(netns):
+    async def body():
+        async with vehicles(["copter", "rover"]) as (copter, rover):
+            return await asyncio.gather(copter.both(states_run("copter")), rover.both(states_run("rover")))
+
+    (copter_sitl, copter_stub), (rover_sitl, rover_stub) = run_async(netns, body, timeout=220)
+    assert copter_sitl["set current to a DO item"] == (2, M.MISSION_STATE_NOT_STARTED)
+    for sitl, stub in ((copter_sitl, copter_stub), (rover_sitl, rover_stub)):
+        for key in sitl:
+            assert stub[key] == sitl[key], (key, stub[key], sitl[key])

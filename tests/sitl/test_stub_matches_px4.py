@@ -130,6 +130,16 @@ async def exchange(g: UdpGcs) -> dict:
     cur = await g.recv("MISSION_CURRENT", lambda m: m.seq == 2, since=since, timeout=10.0)
     out["set current"] = (cur.seq, cur.total, cur.mission_state, cur.mission_mode)
     out["current read back"] = [t[3] for t in await g.download()]
+    # to a DO item (MAVSDK's set_current_mission_item waits for MISSION_CURRENT to say that seq), and back
+    since = len(g.received)
+    g.send(M.MAVLink_mission_set_current_message(g.sysid, 1, 3))
+    await g.recv("MISSION_CURRENT", lambda m: m.seq != 2, since=since, timeout=10.0)
+    await g.settle(2)
+    cur = g.of("MISSION_CURRENT", since)[-1]
+    out["set current to a DO item"] = (cur.seq, cur.mission_state, [t[3] for t in await g.download()])
+    since = len(g.received)
+    g.send(M.MAVLink_mission_set_current_message(g.sysid, 1, 2))
+    await g.recv("MISSION_CURRENT", lambda m: m.seq == 2, since=since, timeout=10.0)
     # servo and relay: refused in a mission (the old mission stays) and as commands
     since = len(g.received)
     servo = [mission(g.sysid)[0], wp(g.sysid, 1, M.MAV_CMD_DO_SET_SERVO, p=(9, 1900, 0, 0), frame=2)]

@@ -158,3 +158,18 @@ def test_a_px4_vehicle_from_the_command_line_and_from_a_mission_file():
         }
     )
     assert [s.firmware for s in specs] == ["px4", "ardupilot"]
+
+
+def test_px4_set_current_to_a_do_item_keeps_that_index_not_started():
+    # MavlinkMissionManager keeps the index it is set to, a DO item's too, until the navigator runs it
+    for kind in ("copter", "rover"):
+        h = px4(kind)
+        h.run(1.0)
+        assert upload(h, flight(h)) == M.MAV_MISSION_ACCEPTED
+        h.send(M.MAVLink_mission_set_current_message(1, 1, 2))  # DO_CHANGE_SPEED
+        cur = h.msgs("MISSION_CURRENT")[-1]
+        assert (cur.seq, cur.mission_state) == (2, M.MISSION_STATE_NOT_STARTED), kind
+        h.run(2.0)
+        cur = h.msgs("MISSION_CURRENT")[-1]
+        assert (cur.seq, cur.mission_state) == (2, M.MISSION_STATE_NOT_STARTED), kind
+        assert [m.current for m in download(h)] == [0, 0, 1, 0], kind

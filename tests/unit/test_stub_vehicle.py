@@ -472,3 +472,53 @@ def test_clearing_the_mission_is_refused_while_it_runs():
     h.cmd(M.MAV_CMD_DO_SET_MODE, 1, ROVER_MODES["HOLD"])
     h.send(M.MAVLink_mission_clear_all_message(1, 1, 0))
     assert h.msgs("MISSION_ACK")[-1].type == M.MAV_MISSION_ACCEPTED and len(h.v.protocol.items()) == 0
+
+
+def test_set_current_to_a_do_item_while_disarmed_echoes_that_seq_not_started():
+    # ArduCopter 4.7 SITL (tests/sitl/test_stub_matches_ardupilot.py): MISSION_SET_CURRENT is answered with
+    # the seq asked for, NOT_STARTED; AP_Mission holds the next nav command, which the stream then shows
+    for kind, items in (
+        ("copter", [(M.MAV_CMD_NAV_TAKEOFF, None, None, 10.0)]),
+        ("rover", [(M.MAV_CMD_NAV_WAYPOINT, 5.0, 0.0, 0.0)]),
+    ):
+        h = Harness(kind)
+        h.upload(
+            [
+                *items,
+                (M.MAV_CMD_DO_CHANGE_SPEED, None, None, 0.0, 1.0, 3.0),
+                (M.MAV_CMD_NAV_WAYPOINT, 20.0, 0.0, 10.0),
+                (M.MAV_CMD_NAV_WAYPOINT, 40.0, 0.0, 10.0),
+            ]
+        )
+        got = h.send(M.MAVLink_mission_set_current_message(1, 1, 2))
+        cur = [m for _, m in got if m.get_type() == "MISSION_CURRENT"]
+        assert [(m.seq, m.mission_state) for m in cur] == [(2, M.MISSION_STATE_NOT_STARTED)], kind
+        h.ask("MISSION_CURRENT", hz=1.0)
+        h.run(2.0)
+        streamed = h.msgs("MISSION_CURRENT")[-1]
+        assert (streamed.seq, streamed.mission_state) == (3, M.MISSION_STATE_NOT_STARTED), kind
+
+
+def test_mission_state_reads_ap_missions_state_paused_only_on_a_copter():
+    # GCS_MAVLINK::mission_state: stopped (AUTO left mid-mission) is NOT_STARTED, running ACTIVE; ArduCopter
+    # alone says PAUSED while DO_PAUSE_CONTINUE holds it
+    for kind, paused in (("copter", M.MISSION_STATE_PAUSED), ("rover", M.MISSION_STATE_ACTIVE)):
+        h = Harness(kind)
+        first = [(M.MAV_CMD_NAV_TAKEOFF, None, None, 10.0)] if kind == "copter" else []
+        h.upload([*first, (M.MAV_CMD_NAV_WAYPOINT, 0.0, 300.0, 10.0), (M.MAV_CMD_NAV_WAYPOINT, 0.0, 0.0, 10.0)])
+        h.ask("MISSION_CURRENT", hz=2.0)
+        start(h)
+        wp, alt = len(first) + 1, 9.0 if first else 0.0
+        h.run(60.0, until=lambda v, wp=wp, alt=alt: v.current_seq == wp and v.pos.alt >= alt)
+        h.run(2.0)
+        assert h.msgs("MISSION_CURRENT")[-1].mission_state == M.MISSION_STATE_ACTIVE, kind
+        assert h.cmd(M.MAV_CMD_DO_PAUSE_CONTINUE, 0) == M.MAV_RESULT_ACCEPTED
+        h.run(1.0)
+        assert h.msgs("MISSION_CURRENT")[-1].mission_state == paused, kind
+        assert h.cmd(M.MAV_CMD_DO_PAUSE_CONTINUE, 1) == M.MAV_RESULT_ACCEPTED
+        h.run(1.0)
+        assert h.msgs("MISSION_CURRENT")[-1].mission_state == M.MISSION_STATE_ACTIVE, kind
+        assert h.cmd(M.MAV_CMD_DO_SET_MODE, 1, h.v.modes["LOITER"]) == M.MAV_RESULT_ACCEPTED
+        h.run(1.0)
+        cur = h.msgs("MISSION_CURRENT")[-1]
+        assert (cur.seq, cur.mission_state) == (wp, M.MISSION_STATE_NOT_STARTED), kind
