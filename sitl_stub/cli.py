@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from sitl_stub import faults as F
 from sitl_stub.firmware import FIRMWARES
 from sitl_stub.fleet import StubFleet, load_signing_key
+from sitl_stub.gcs_filter import GCS_SYSID
 from sitl_stub.kinematics import offset
 from sitl_stub.vehicle import BOOT_TIME_S, KINDS, VehicleSpec
 
@@ -91,6 +92,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="stop after S wall-clock seconds (default: run until Ctrl-C)",
     )
+    p.add_argument(
+        "--gcs-sysid",
+        action="append",
+        metavar="N",
+        help="a ground station sysid the vehicles obey (repeatable; default 255, as MAV_GCS_SYSID); "
+        "frames from any other sysid are ignored, as ArduPilot does with MAV_OPTIONS bit 0. "
+        "'any' obeys every sysid (ArduPilot's default)",
+    )
     p.add_argument("-v", "--verbose", action="store_true", help="log faults and link errors")
     return p
 
@@ -138,6 +147,17 @@ def _vehicle_specs(args: argparse.Namespace) -> list[VehicleSpec]:
     return specs
 
 
+def _gcs_sysids(given: list[str] | None) -> tuple[int, ...] | None:
+    if not given:
+        return (GCS_SYSID,)
+    if given == ["any"]:
+        return None
+    try:
+        return tuple(int(g) for g in given)
+    except ValueError:
+        raise F.StubConfigError(f"--gcs-sysid takes numbers 1..255 or 'any' alone, got {given!r}") from None
+
+
 def make_fleet(args: argparse.Namespace) -> StubFleet:
     """The fleet the arguments describe."""
     scenario = F.load_scenario(args.faults) if args.faults else ()
@@ -148,6 +168,7 @@ def make_fleet(args: argparse.Namespace) -> StubFleet:
         ardupilot_legacy=args.ardupilot_legacy,
         ready_after=args.ready_after,
         boot_time=args.boot_time,
+        gcs_sysids=_gcs_sysids(args.gcs_sysid),
     )
     if args.file:
         if args.vehicle:

@@ -46,6 +46,11 @@ def _mission_start(v: SimVehicle, p: list[float], out: list[Out]) -> int:
 
 
 def _pause_continue(v: SimVehicle, p: list[float], out: list[Out]) -> int:
+    return pause_continue(v, p, out) if v.platform.pauses else UNSUPPORTED
+
+
+def pause_continue(v: SimVehicle, p: list[float], out: list[Out]) -> int:
+    """MAV_CMD_DO_PAUSE_CONTINUE whatever the kind (PX4 mode: not measured on a rover, kept as it was)."""
     if v.mode != v.modes["AUTO"] or v.mstate != "running":
         return FAILED
     v.paused = p[0] == 0

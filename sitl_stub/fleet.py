@@ -31,6 +31,8 @@ from pathlib import Path
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl_stub import faults as F
+from sitl_stub.gcs_filter import GCS_SYSID
+from sitl_stub.gcs_filter import gcs_sysids as gcs_sysids_of
 from sitl_stub.missionfile import load_vehicles
 from sitl_stub.transport import Encoder, Endpoint, LinkUrl, Signing, make_endpoint, parse_link
 from sitl_stub.vehicle import BOOT_TIME_S, Out, SimVehicle, VehicleSpec, VehicleState
@@ -127,8 +129,10 @@ class StubFleet:
         boot_time: float = BOOT_TIME_S,
         seed: int = 0,
         wall_clock: Callable[[], float] = time.time,
+        gcs_sysids: Iterable[int] | None = (GCS_SYSID,),
     ) -> None:
-        """`wall_clock`: wall seconds for the signing timestamps (tests move it to age the fleet)."""
+        """`wall_clock`: wall seconds for the signing timestamps (tests move it to age the fleet);
+        `gcs_sysids`: the ground stations every vehicle obeys (None: any, ArduPilot's default)."""
         specs = list(vehicles)
         if not specs:
             raise F.StubConfigError("a fleet needs at least one vehicle")
@@ -137,6 +141,7 @@ class StubFleet:
         if not boot_time >= 0:
             raise F.StubConfigError(f"boot_time must be >= 0, got {boot_time!r}")
         self.speedup = float(speedup)
+        gcs = gcs_sysids_of(gcs_sysids)
         self._key = parse_signing_key(signing_key)
         # one signing state for every link and component: a frame replayed onto any of them is refused
         self._signing = Signing(self._key, clock=wall_clock) if self._key is not None else None
@@ -157,6 +162,7 @@ class StubFleet:
                 ready_after=ready_after,
                 legacy_requests=ardupilot_legacy,
                 boot_time=boot_time,
+                gcs=gcs,
             )
             self.vehicles[spec.sysid] = v
             if spec.name:

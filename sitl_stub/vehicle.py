@@ -21,6 +21,7 @@ from sitl_stub import dispatch, telemetry
 from sitl_stub import faults as F
 from sitl_stub.executor import MissionExecutor, is_nav
 from sitl_stub.firmware import FIRMWARES
+from sitl_stub.gcs_filter import GCS_SYSID, GcsFilter
 from sitl_stub.kinds import COPTER_MODES, KINDS, ROVER_INITIALISING, ROVER_MODES
 from sitl_stub.kinds.copter import RTL_ALT_M
 from sitl_stub.kinematics import Position
@@ -72,6 +73,7 @@ class SimVehicle(MissionExecutor, Motion, ModesAndArming):
         ready_after: float = 3.0,
         legacy_requests: bool = False,
         boot_time: float = BOOT_TIME_S,
+        gcs: frozenset[int] | None = frozenset({GCS_SYSID}),
     ) -> None:
         self.spec = spec
         self.sysid = spec.sysid
@@ -89,6 +91,7 @@ class SimVehicle(MissionExecutor, Motion, ModesAndArming):
         self.home = Position(lat=spec.lat, lon=spec.lon, alt=0.0)
         self.home_amsl = spec.alt
         self.faults = FaultState()
+        self.gcs = GcsFilter(spec.sysid, gcs)
         self.payloads = payloads_of(spec.component_map())
         self.protocol = MissionServer(
             sysid=spec.sysid, compid=1, legacy_requests=legacy_requests, rules=self.firmware.mission
@@ -300,6 +303,8 @@ class SimVehicle(MissionExecutor, Motion, ModesAndArming):
 
     def handle(self, msg: mavlink.MAVLink_message, wall_now: float) -> list[Out]:
         """Handle one decoded message whose target system is this vehicle (or broadcast)."""
+        if not self.gcs.obeys(msg.get_srcSystem()):
+            return []  # ArduPilot's accept_packet: not its GCS, dropped without a word
         kind = msg.get_type()
         tcomp = getattr(msg, "target_component", 0)
         out: list[Out] = []

@@ -80,7 +80,7 @@ class ArduPilot:
         if v.mstate == "complete":
             return C.MISSION_STATE_COMPLETE
         if v.mstate == "running":
-            return C.MISSION_STATE_PAUSED if v.paused and v.platform.reports_pause else C.MISSION_STATE_ACTIVE
+            return C.MISSION_STATE_PAUSED if v.paused else C.MISSION_STATE_ACTIVE
         return C.MISSION_STATE_NOT_STARTED
 
 

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from sitl_stub.dispatch import unsupported
+from sitl_stub.dispatch import pause_continue, unsupported
 from sitl_stub.item import Item
 from sitl_stub.kinds.copter import AUTO_OPTION_ARM, AUTO_OPTION_TAKEOFF
 from sitl_stub.mission_protocol import MISSION, MissionRules
@@ -218,6 +218,7 @@ class PX4:
             C.MAV_CMD_DO_SET_MODE: _set_mode,
             C.MAV_CMD_MISSION_START: _mission_start,
             C.MAV_CMD_DO_SET_MISSION_CURRENT: unsupported,
+            C.MAV_CMD_DO_PAUSE_CONTINUE: pause_continue,
             C.MAV_CMD_DO_SET_SERVO: unsupported,
             C.MAV_CMD_DO_SET_RELAY: unsupported,
         }

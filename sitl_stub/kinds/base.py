@@ -46,7 +46,7 @@ class Kind(Protocol):
     disarm_text: str
     prearm_text: str | None  # repeated while it cannot arm for want of a position
     auto_disarms: bool  # disarms itself after DISARM_DELAY armed on the ground
-    reports_pause: bool  # its MISSION_CURRENT says PAUSED while paused (ArduCopter's override; not Rover)
+    pauses: bool  # DO_PAUSE_CONTINUE holds its mission (ArduCopter: MISSION_CURRENT says PAUSED)
     rewinds_on_disarm: bool  # its mission starts again from the first command on disarming
     params: tuple[Param, ...]  # the parameters a GCS can read (params.ParamTable)
 

@@ -89,7 +89,7 @@ class Copter:
     prearm_text: str | None = "PreArm: Need Position Estimate"
     auto_disarms: bool = True
     # measured after a final NAV_LAND: MISSION_CURRENT seq 1, ACTIVE, no MISSION_ITEM_REACHED for the landing
-    reports_pause: bool = True  # MISSION_CURRENT says PAUSED while DO_PAUSE_CONTINUE holds it
+    pauses: bool = True  # DO_PAUSE_CONTINUE holds it in AUTO; MISSION_CURRENT then says PAUSED
     rewinds_on_disarm: bool = True
     params: tuple[Param, ...] = COPTER_PARAMS
 

@@ -75,7 +75,7 @@ class Rover:
     disarm_text: str = "Throttle disarmed"
     prearm_text: str | None = None
     auto_disarms: bool = False
-    reports_pause: bool = False  # MISSION_CURRENT says PAUSED while DO_PAUSE_CONTINUE holds it
+    pauses: bool = False  # measured: ArduRover 4.7 answers DO_PAUSE_CONTINUE UNSUPPORTED
     rewinds_on_disarm: bool = False
     params: tuple[Param, ...] = ROVER_PARAMS
 

@@ -92,6 +92,10 @@ async def booted(fleet: StubFleet, sysid: int) -> None:
     await fleet.wait_until(lambda f: not f.state(sysid).booting)
 
 
+# MAVSDK's ground station is sysid 245: the stub obeys it when told (as ArduPilot with MAV_GCS_SYSID 245)
+MAVSDK_GCS = (245,)
+
+
 async def gcs(port: int) -> Mavsdk:
     sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     # The stub binds the port; mavsdk sends to it (GCS-side udpout) from a free port.
@@ -105,6 +109,7 @@ async def test_mavsdk_uploads_downloads_identical_starts_and_sees_progress():
         link="udpout://127.0.0.1:0",
         speedup=20.0,
         ready_after=1.0,
+        gcs_sysids=MAVSDK_GCS,
     )
     async with fleet:
         sdk = await gcs(fleet.address()[1])
@@ -148,7 +153,7 @@ async def test_mavsdk_sees_several_vehicles_on_one_port_and_routes_by_sysid():
         VehicleSpec(kind=k, sysid=s, lat=LAT, lon=LON + 1e-4 * s, alt=ALT)
         for k, s in (("copter", 1), ("copter", 2), ("rover", 3))
     ]
-    fleet = StubFleet(specs, link="udpout://127.0.0.1:0", speedup=5.0, ready_after=0.0)
+    fleet = StubFleet(specs, link="udpout://127.0.0.1:0", speedup=5.0, ready_after=0.0, gcs_sysids=MAVSDK_GCS)
     async with fleet:
         sdk = await gcs(fleet.address()[1])
         try:
@@ -180,6 +185,7 @@ async def test_mavsdk_also_answers_the_legacy_mission_request_of_ardupilot_mode(
         [VehicleSpec(kind="rover", sysid=7, lat=LAT, lon=LON, alt=ALT)],
         link="udpout://127.0.0.1:0",
         ardupilot_legacy=True,
+        gcs_sysids=MAVSDK_GCS,
     )
     sent: list[str] = []
     server = fleet.vehicles[7].protocol

@@ -324,3 +324,59 @@ async def test_one_fleet_on_several_links_keeps_each_vehicle_on_its_own():
             await gcs_b.recv("HEARTBEAT", from_(2, 1), since=0)
             assert {m.get_srcSystem() for m in gcs_a.received} == {1}
             assert {m.get_srcSystem() for m in gcs_b.received} == {2}
+
+
+async def test_a_vehicle_obeys_only_its_gcs_sysid_from_another_address_too():
+    # Issue 24: a socket posing as sysid 254 (only 255, the GCS, is bound) disarmed flying copters. ArduPilot
+    # with MAV_OPTIONS bit 0 drops any sysid but MAV_GCS_SYSID's without a word; the stub does so by default.
+    fleet = StubFleet(
+        [VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON)],
+        link="udpout://127.0.0.1:0",
+        speedup=5.0,
+        ready_after=0.0,
+        boot_time=0.0,
+    )
+    async with fleet:
+        host, port = fleet.address()
+        async with await MavPeer.connect(host, port) as gcs, await MavPeer.connect(host, port, sysid=254) as spoof:
+            gcs.heartbeat()
+            await gcs.booted(1)
+            for command, *p in ((M.MAV_CMD_DO_SET_MODE, 1, 4), (M.MAV_CMD_COMPONENT_ARM_DISARM, 1)):
+                since = len(gcs.received)
+                gcs.command(1, command, *p)
+                assert (await gcs.recv("COMMAND_ACK", since=since)).result == M.MAV_RESULT_ACCEPTED
+            gcs.command(1, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 20)
+            await fleet.wait_until(lambda f: f.state(1).position.alt > 5.0, timeout=20)
+            spoof.heartbeat()
+            await spoof.recv("HEARTBEAT", from_(1, 1), since=0)  # it hears the vehicle: its address is bound
+            spoof.command(1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196)  # forced disarm in flight
+            spoof.command(1, M.MAV_CMD_DO_SET_MODE, 1, 9)  # LAND
+            spoof.send(M.MAVLink_set_mode_message(1, 1, 6))  # RTL
+            spoof.send(M.MAVLink_mission_clear_all_message(1, 1, 0))
+            spoof.send(M.MAVLink_param_set_message(1, 1, b"WPNAV_SPEED", 100.0, M.MAV_PARAM_TYPE_REAL32))
+            since = len(gcs.received)
+            gcs.command(1, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_HEARTBEAT)
+            # one socket, one queue: once the GCS's later frame is answered, the spoofer's have been handled
+            await gcs.recv("COMMAND_ACK", lambda m: m.command == M.MAV_CMD_REQUEST_MESSAGE, since=since)
+            st = fleet.state(1)
+            assert st.armed and st.mode_name == "GUIDED" and st.position.alt > 5.0 and st.speed == 10.0
+            # what it hears is what the GCS's link carries (a shared link): nothing answers the spoofer
+            assert not spoof.of("COMMAND_ACK", lambda m: m.target_system == 254)
+            assert not spoof.of("PARAM_VALUE") and not spoof.of("MISSION_ACK")
+            assert fleet.vehicles[1].gcs.ignored == {254: 6}
+
+
+async def test_gcs_sysids_none_obeys_any_sysid_as_ardupilot_does_out_of_the_box():
+    fleet = StubFleet(
+        [VehicleSpec(kind="rover", sysid=2, lat=LAT, lon=LON)],
+        link="udpout://127.0.0.1:0",
+        ready_after=0.0,
+        boot_time=0.0,
+        gcs_sysids=None,
+    )
+    async with fleet, await MavPeer.connect(*fleet.address(), sysid=254) as other:
+        other.heartbeat()
+        await other.booted(2)
+        other.command(2, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        assert (await other.recv("COMMAND_ACK", since=0)).result == M.MAV_RESULT_ACCEPTED
+        assert fleet.state(2).armed

@@ -708,14 +708,18 @@ def states_run(kind: str) -> Callable:
         )
         g.ask("MISSION_CURRENT", hz=4.0)
         out["no mission"] = (await current_now(g))[2]
-        x, y = at(0, 150)
-        first = wp(g.sysid, 1, 22, z=10.0) if kind == "copter" else wp(g.sysid, 1, 16, x=x, y=y - 145)
+
+        def to(seq: int, east: float, north: float) -> mavlink.MAVLink_message:
+            x, y = at(east, north)
+            return wp(g.sysid, seq, M.MAV_CMD_NAV_WAYPOINT, x=x, y=y, z=10.0)
+
+        first = wp(g.sysid, 1, M.MAV_CMD_NAV_TAKEOFF, z=10.0) if kind == "copter" else to(1, 0, 5)
         mission = [
             home(g.sysid),
             first,
             wp(g.sysid, 2, M.MAV_CMD_DO_CHANGE_SPEED, p=(1.0, 3.0, -1.0, 0.0), frame=M.MAV_FRAME_MISSION),
-            wp(g.sysid, 3, 16, x=x, y=y, z=10.0),
-            wp(g.sysid, 4, 16, x=x, y=y - 200, z=10.0),
+            to(3, 0, 150),
+            to(4, 30, 150),
         ]
         out["upload"] = (await g.upload(mission))[0]
         out["uploaded"] = await current_now(g)
@@ -753,6 +757,8 @@ def test_set_current_and_mission_state_match_in_every_state(netns):
             return await asyncio.gather(copter.both(states_run("copter")), rover.both(states_run("rover")))
 
     (copter_sitl, copter_stub), (rover_sitl, rover_stub) = run_async(netns, body, timeout=220)
+    for sitl, stub in ((copter_sitl, copter_stub), (rover_sitl, rover_stub)):
+        print({k: (sitl[k], stub[k]) for k in sitl if sitl[k] != stub.get(k)})
     assert copter_sitl["set current to a DO item"] == (2, M.MISSION_STATE_NOT_STARTED)
     for sitl, stub in ((copter_sitl, copter_stub), (rover_sitl, rover_stub)):
         for key in sitl:

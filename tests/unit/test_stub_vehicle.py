@@ -499,10 +499,10 @@ def test_set_current_to_a_do_item_while_disarmed_echoes_that_seq_not_started():
         assert (streamed.seq, streamed.mission_state) == (3, M.MISSION_STATE_NOT_STARTED), kind
 
 
-def test_mission_state_reads_ap_missions_state_paused_only_on_a_copter():
+def test_mission_state_reads_ap_missions_state_and_a_paused_copter():
     # GCS_MAVLINK::mission_state: stopped (AUTO left mid-mission) is NOT_STARTED, running ACTIVE; ArduCopter
-    # alone says PAUSED while DO_PAUSE_CONTINUE holds it
-    for kind, paused in (("copter", M.MISSION_STATE_PAUSED), ("rover", M.MISSION_STATE_ACTIVE)):
+    # says PAUSED while DO_PAUSE_CONTINUE holds it; ArduRover answers that command UNSUPPORTED (measured)
+    for kind in ("copter", "rover"):
         h = Harness(kind)
         first = [(M.MAV_CMD_NAV_TAKEOFF, None, None, 10.0)] if kind == "copter" else []
         h.upload([*first, (M.MAV_CMD_NAV_WAYPOINT, 0.0, 300.0, 10.0), (M.MAV_CMD_NAV_WAYPOINT, 0.0, 0.0, 10.0)])
@@ -512,13 +512,41 @@ def test_mission_state_reads_ap_missions_state_paused_only_on_a_copter():
         h.run(60.0, until=lambda v, wp=wp, alt=alt: v.current_seq == wp and v.pos.alt >= alt)
         h.run(2.0)
         assert h.msgs("MISSION_CURRENT")[-1].mission_state == M.MISSION_STATE_ACTIVE, kind
-        assert h.cmd(M.MAV_CMD_DO_PAUSE_CONTINUE, 0) == M.MAV_RESULT_ACCEPTED
+        pause = h.cmd(M.MAV_CMD_DO_PAUSE_CONTINUE, 0)
         h.run(1.0)
-        assert h.msgs("MISSION_CURRENT")[-1].mission_state == paused, kind
-        assert h.cmd(M.MAV_CMD_DO_PAUSE_CONTINUE, 1) == M.MAV_RESULT_ACCEPTED
-        h.run(1.0)
-        assert h.msgs("MISSION_CURRENT")[-1].mission_state == M.MISSION_STATE_ACTIVE, kind
+        state = h.msgs("MISSION_CURRENT")[-1].mission_state
+        if kind == "copter":
+            assert (pause, state) == (M.MAV_RESULT_ACCEPTED, M.MISSION_STATE_PAUSED)
+            assert h.cmd(M.MAV_CMD_DO_PAUSE_CONTINUE, 1) == M.MAV_RESULT_ACCEPTED
+            h.run(1.0)
+            assert h.msgs("MISSION_CURRENT")[-1].mission_state == M.MISSION_STATE_ACTIVE
+        else:
+            assert (pause, state) == (M.MAV_RESULT_UNSUPPORTED, M.MISSION_STATE_ACTIVE)
         assert h.cmd(M.MAV_CMD_DO_SET_MODE, 1, h.v.modes["LOITER"]) == M.MAV_RESULT_ACCEPTED
         h.run(1.0)
         cur = h.msgs("MISSION_CURRENT")[-1]
         assert (cur.seq, cur.mission_state) == (wp, M.MISSION_STATE_NOT_STARTED), kind
+
+
+def test_frames_from_a_sysid_not_its_gcs_are_dropped_without_an_answer():
+    # ArduPilot's accept_packet with MAV_OPTIONS bit 0: only its own sysid and MAV_GCS_SYSID (255) are handled
+    h = Harness(services=("cam_ir",))
+    h.upload([(M.MAV_CMD_NAV_TAKEOFF, None, None, 10.0), (M.MAV_CMD_NAV_WAYPOINT, 50.0, 0.0, 10.0)])
+    for msg in (
+        M.MAVLink_command_long_message(1, 1, M.MAV_CMD_DO_SET_MODE, 0, 1, COPTER_MODES["GUIDED"], 0, 0, 0, 0, 0),
+        M.MAVLink_command_long_message(1, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 21196, 0, 0, 0, 0, 0),
+        M.MAVLink_command_long_message(1, 100, M.MAV_CMD_IMAGE_START_CAPTURE, 0, 0, 0, 1, 0, 0, 0, 0),
+        M.MAVLink_set_mode_message(1, 1, COPTER_MODES["LOITER"]),
+        M.MAVLink_mission_clear_all_message(1, 1, 0),
+        M.MAVLink_mission_set_current_message(1, 1, 2),
+        M.MAVLink_param_request_list_message(1, 1),
+    ):
+        assert h.v.handle(wire(msg, sysid=254), h.now) == []
+    assert h.v.gcs.ignored == {254: 7}
+    assert (h.v.mode, h.v.armed, h.v.images, len(h.v.mission_items())) == (COPTER_MODES["STABILIZE"], False, 0, 3)
+    # its own components and its GCS are obeyed
+    assert h.v.handle(wire(M.MAVLink_param_request_list_message(1, 1), sysid=1, compid=191), h.now)
+    assert h.cmd(M.MAV_CMD_DO_SET_MODE, 1, COPTER_MODES["GUIDED"]) == M.MAV_RESULT_ACCEPTED
+    other = SimVehicle(VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON), gcs=frozenset({245}))
+    assert other.handle(wire(M.MAVLink_param_request_list_message(1, 1)), 0.0) == []  # 255 is not its GCS now
+    assert other.handle(wire(M.MAVLink_param_request_list_message(1, 1), sysid=245), 0.0)
