@@ -178,7 +178,7 @@ class MissionServer:
         ):
             mtype = getattr(msg, "mission_type", MISSION)
             if mtype not in LIST_TYPES and not (kind == "MISSION_CLEAR_ALL" and mtype == ALL):
-                out.send.append(self._ack(peer, mavlink.MAV_MISSION_UNSUPPORTED, mtype))
+                out.send.append(ack(peer, mavlink.MAV_MISSION_UNSUPPORTED, mtype))
                 return out
             getattr(self, "_on_" + kind.lower())(msg, peer, mtype, now, out)
         return out
@@ -192,7 +192,7 @@ class MissionServer:
         if now - up.last_heard >= TIMEOUT_S:
             self._end_upload(up, out)
             self.stats["cancelled"] += 1
-            out.send.append(self._ack(up.peer, mavlink.MAV_MISSION_OPERATION_CANCELLED, up.mission_type))
+            out.send.append(ack(up.peer, mavlink.MAV_MISSION_OPERATION_CANCELLED, up.mission_type))
             if up.mission_type == MISSION:
                 out.texts.append((_WARNING, "Mission upload timeout"))
         elif now - up.last_request >= RETRY_S:
@@ -204,20 +204,20 @@ class MissionServer:
 
     def _on_mission_request_list(self, msg, peer, mtype, now, out: Step) -> None:
         if self._upload is not None:
-            out.send.append(self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
+            out.send.append(ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
             return
         out.send.append(mavlink.MAVLink_mission_count_message(peer[0], peer[1], self.wire_count(mtype), mtype))
 
     def _serve(self, msg, peer, mtype, out: Step, *, legacy: bool) -> None:
         if self._upload is not None:  # no downloads while an upload runs
-            out.send.append(self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
+            out.send.append(ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
             return
         n = self.count(mtype)
         off = self.rules.seq_offset if mtype == MISSION else 0
         if off:
             if not 0 <= msg.seq < n - off:
                 out.send.append(mavlink.MAVLink_mission_count_message(peer[0], peer[1], max(0, n - off), mtype))
-                out.send.append(self._ack(peer, mavlink.MAV_MISSION_INVALID_SEQUENCE, mtype))
+                out.send.append(ack(peer, mavlink.MAV_MISSION_INVALID_SEQUENCE, mtype))
                 return
             out.send.append(self._wire_item(msg.seq + off).to_message(peer[0], peer[1], legacy=legacy))
             return
@@ -228,7 +228,7 @@ class MissionServer:
         if not 0 <= msg.seq < n:
             # ArduPilot tells the GCS the real size first, then refuses
             out.send.append(mavlink.MAVLink_mission_count_message(peer[0], peer[1], n, mtype))
-            out.send.append(self._ack(peer, mavlink.MAV_MISSION_INVALID_SEQUENCE, mtype))
+            out.send.append(ack(peer, mavlink.MAV_MISSION_INVALID_SEQUENCE, mtype))
             return
         it = self._lists[mtype][msg.seq]  # one item, not the whole list per request
         if mtype == MISSION:
@@ -249,7 +249,7 @@ class MissionServer:
         # ArduPilot answers ERROR (not DENIED) while any upload runs or while the mission runs
         running = self.running and not self.rules.clear_while_running
         if self._upload is not None or (running and mtype in (MISSION, ALL)):
-            out.send.append(self._ack(peer, mavlink.MAV_MISSION_ERROR, mtype))
+            out.send.append(ack(peer, mavlink.MAV_MISSION_ERROR, mtype))
             return
         for t in LIST_TYPES if mtype == ALL else (mtype,):
             self._lists[t] = []
@@ -257,17 +257,17 @@ class MissionServer:
                 self._fence_hidden = False
             out.events.append(ListChanged(mission_type=t, how="cleared"))
         self.version += 1
-        out.send.append(self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
+        out.send.append(ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
 
     def _on_mission_count(self, msg, peer, mtype, now, out: Step) -> None:
         if self._upload is not None and self._upload.peer != peer:
-            out.send.append(self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
+            out.send.append(ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
             return
         limit = 0 if self.booting else MAX_ITEMS[mtype]
         if msg.count > limit:
             if self._upload is not None:
                 self._end_upload(self._upload, out)
-            out.send.append(self._ack(peer, mavlink.MAV_MISSION_NO_SPACE, mtype))
+            out.send.append(ack(peer, mavlink.MAV_MISSION_NO_SPACE, mtype))
             # "0" while booting: the store is not up yet (the GCS retries on exactly this)
             out.texts.append((_WARNING, f"Only {limit} items are supported"))
             return
@@ -282,8 +282,8 @@ class MissionServer:
                 self._fence_hidden = False
                 self.version += 1
             out.events.append(ListChanged(mission_type=mtype, how="cleared"))
-            out.send.append(self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
-            self._complete_texts(mtype, out)
+            out.send.append(ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
+            complete_texts(self.rules, mtype, out)
             return
         off = self.rules.seq_offset if mtype == MISSION else 0
         self._upload = Upload(
@@ -303,13 +303,13 @@ class MissionServer:
         if not self.rules.partial_writes:
             return  # measured on PX4: no answer at all
         if self._upload is not None and self._upload.peer != peer:
-            out.send.append(self._ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
+            out.send.append(ack(peer, mavlink.MAV_MISSION_DENIED, mtype))
             return
         n = self.count(mtype)
         start, end = msg.start_index, msg.end_index
         # As ArduPilot checks it: end may be the current count (one item appended); -1 is refused.
         if start < 0 or end < start or start > n or end > n:
-            out.send.append(self._ack(peer, mavlink.MAV_MISSION_ERROR, mtype))
+            out.send.append(ack(peer, mavlink.MAV_MISSION_ERROR, mtype))
             out.texts.append((_WARNING, "Flight plan update rejected"))
             return
         self._upload = Upload(
@@ -327,14 +327,14 @@ class MissionServer:
                 recent is not None
                 and recent[0] == peer
                 and recent[1] == mtype
-                and recent[2] == msg.seq + self._offset(mtype)
+                and recent[2] == msg.seq + offset(self.rules, mtype)
                 and now - recent[3] < RECENT_ACK_S
             ):
                 # The GCS missed our final ACK and resent its last item: ACK again.
-                out.send.append(self._ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
+                out.send.append(ack(peer, mavlink.MAV_MISSION_ACCEPTED, mtype))
             return
         up.last_heard = now
-        seq = msg.seq + self._offset(mtype)
+        seq = msg.seq + offset(self.rules, mtype)
         if seq != up.expected:
             # Out of order or duplicate: drop it and ask again for the one we need.
             self.stats["dropped_out_of_order"] += 1
@@ -358,7 +358,7 @@ class MissionServer:
             # ArduPilot ends the upload on the first bad item, naming the field; what it had
             # written so far stays.
             self._end_upload(up, out)
-            out.send.append(self._ack(peer, got, mtype))
+            out.send.append(ack(peer, got, mtype))
             if mtype == MISSION and self.rules.refused_text:
                 out.texts.append((_WARNING, self.rules.refused_text))
             return
@@ -372,14 +372,8 @@ class MissionServer:
     # legacy MISSION_ITEM carries float degrees; from_legacy converts it as ArduPilot does
     _on_mission_item = _on_mission_item_int
 
-    def _offset(self, mtype: int) -> int:
-        return self.rules.seq_offset if mtype == MISSION else 0
-
-    def _staged(self, mtype: int) -> bool:
-        return mtype == FENCE or (mtype == MISSION and self.rules.staged)
-
     def _write(self, up: Upload, it: Item) -> None:
-        if self._staged(up.mission_type):
+        if staged(self.rules, up.mission_type):
             if it.seq < len(up.staged):
                 up.staged[it.seq] = it
             else:
@@ -395,7 +389,7 @@ class MissionServer:
     def _end_upload(self, up: Upload, out: Step) -> None:
         """An upload stopped before its end: the list holds what was written (a mix)."""
         self._upload = None
-        if not self._staged(up.mission_type) and (up.expected > up.first or not up.partial):
+        if not staged(self.rules, up.mission_type) and (up.expected > up.first or not up.partial):
             out.events.append(
                 ListChanged(
                     mission_type=up.mission_type, how="refused", start=up.first, end=max(up.first, up.expected - 1)
@@ -408,7 +402,7 @@ class MissionServer:
         if up.mission_type == FENCE:
             why = storage.check_fence(up.staged)
             if why is not None:
-                out.send.append(self._ack(up.peer, mavlink.MAV_MISSION_ERROR, FENCE))
+                out.send.append(ack(up.peer, mavlink.MAV_MISSION_ERROR, FENCE))
                 out.texts += [(_WARNING, why), (_WARNING, "Fence validation failed")]
                 self._recent = None
                 return
@@ -419,19 +413,13 @@ class MissionServer:
             self._fence_hidden = had and not has and bool(up.staged)
             self._lists[FENCE] = up.staged
             self.version += 1
-        elif self._staged(up.mission_type):
+        elif staged(self.rules, up.mission_type):
             self._lists[up.mission_type] = up.staged
             self.version += 1
         how = "partial" if up.partial else "uploaded"
         out.events.append(ListChanged(mission_type=up.mission_type, how=how, start=up.first, end=up.count - 1))
-        out.send.append(self._ack(up.peer, mavlink.MAV_MISSION_ACCEPTED, up.mission_type))
-        self._complete_texts(up.mission_type, out)
-
-    def _complete_texts(self, mtype: int, out: Step) -> None:
-        if mtype == MISSION and self.rules.received_text:
-            out.texts.append((_INFO, self.rules.received_text))
-        elif mtype == FENCE:
-            out.texts.append((_INFO, "Fence Indexed OK"))
+        out.send.append(ack(up.peer, mavlink.MAV_MISSION_ACCEPTED, up.mission_type))
+        complete_texts(self.rules, up.mission_type, out)
 
     # -- message builders ---------------------------------------------------------------
 
@@ -443,7 +431,27 @@ class MissionServer:
             if self.legacy_requests
             else mavlink.MAVLink_mission_request_int_message
         )
-        return cls(up.peer[0], up.peer[1], up.expected - self._offset(up.mission_type), up.mission_type)
+        return cls(up.peer[0], up.peer[1], up.expected - offset(self.rules, up.mission_type), up.mission_type)
 
-    def _ack(self, peer: tuple[int, int], result: int, mtype: int) -> mavlink.MAVLink_message:
-        return mavlink.MAVLink_mission_ack_message(peer[0], peer[1], result, mtype)
+
+def ack(peer: tuple[int, int], result: int, mtype: int) -> mavlink.MAVLink_message:
+    """MISSION_ACK to `peer` (sysid, compid)."""
+    return mavlink.MAVLink_mission_ack_message(peer[0], peer[1], result, mtype)
+
+
+def offset(rules: MissionRules, mtype: int) -> int:
+    """Wire seq + offset = internal seq (PX4's mission has no home)."""
+    return rules.seq_offset if mtype == MISSION else 0
+
+
+def staged(rules: MissionRules, mtype: int) -> bool:
+    """Whether an upload of `mtype` is written aside and switched to on its last ACK."""
+    return mtype == FENCE or (mtype == MISSION and rules.staged)
+
+
+def complete_texts(rules: MissionRules, mtype: int, out: Step) -> None:
+    """What the firmware says when a list is complete."""
+    if mtype == MISSION and rules.received_text:
+        out.texts.append((_INFO, rules.received_text))
+    elif mtype == FENCE:
+        out.texts.append((_INFO, "Fence Indexed OK"))
