@@ -1,6 +1,6 @@
 """COMMAND_LONG and COMMAND_INT: one table {command id: handler}, the firmware's own entries over the
-common ones. A handler takes the vehicle, param1..7 (finite; COMMAND_INT's x, y in degrees) and the list
-of what to send after the ACK, and returns the MAV_RESULT."""
+common ones. A handler takes the vehicle's parts, param1..7 (finite; COMMAND_INT's x, y in degrees) and the
+list of what to send after the ACK, and returns the MAV_RESULT."""
 
 from __future__ import annotations
 
@@ -10,17 +10,16 @@ from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from sitl_stub import payloads, telemetry
+from sitl_stub.body import MAX_SPEED
 from sitl_stub.kinematics import Position
-from sitl_stub.wire import finite, valid_latlon
+from sitl_stub.wire import Out, finite, valid_latlon
 
 if TYPE_CHECKING:
     from sitl_stub.firmware.base import Handler
-    from sitl_stub.vehicle import Out, SimVehicle
+    from sitl_stub.parts import Parts
 
 C = mavlink
 ACK = mavlink.MAVLink_command_ack_message
-MAX_SPEED = 50.0  # m/s; a hostile DO_CHANGE_SPEED cannot send a vehicle to orbit
 ACCEPTED, FAILED, DENIED, UNSUPPORTED = (
     C.MAV_RESULT_ACCEPTED,
     C.MAV_RESULT_FAILED,
@@ -33,104 +32,102 @@ def _ok(done: bool) -> int:
     return ACCEPTED if done else FAILED
 
 
-def _arm(v: SimVehicle, p: list[float], out: list[Out]) -> int:
-    return v.arm(p[0] == 1.0, p[1] == 21196.0, out)
+def _arm(v: Parts, p: list[float], out: list[Out]) -> int:
+    return v.modes.arm(p[0] == 1.0, p[1] == 21196.0, out)
 
 
-def _set_mode(v: SimVehicle, p: list[float], out: list[Out]) -> int:
-    return _ok(v.set_mode(v.firmware.mode_from_command(p), out))
+def _set_mode(v: Parts, p: list[float], out: list[Out]) -> int:
+    return _ok(v.modes.set_mode(int(p[1]), out))  # ArduPilot's custom_mode in param2
 
 
-def _mission_start(v: SimVehicle, p: list[float], out: list[Out]) -> int:
-    return v.mission_start(int(p[0]), out)
+def _mission_start(v: Parts, p: list[float], out: list[Out]) -> int:
+    return v.modes.mission_start(int(p[0]), out)
 
 
-def _pause_continue(v: SimVehicle, p: list[float], out: list[Out]) -> int:
-    return pause_continue(v, p, out) if v.platform.pauses else UNSUPPORTED
-
-
-def pause_continue(v: SimVehicle, p: list[float], out: list[Out]) -> int:
-    """MAV_CMD_DO_PAUSE_CONTINUE whatever the kind (PX4 mode: not measured on a rover, kept as it was)."""
-    if v.mode != v.modes["AUTO"] or v.mstate != "running":
+def _pause_continue(v: Parts, p: list[float], out: list[Out]) -> int:
+    # ArduRover 4.7 answers UNSUPPORTED (tests/sitl/test_stub_matches_ardupilot.py); the stub's rover
+    # pauses, as the link's pair tests expect of it: a known difference
+    if not v.modes.in_auto or not v.mission.running:
         return FAILED
-    v.paused = p[0] == 0
+    v.mission.paused = p[0] == 0
     return ACCEPTED
 
 
-def _set_mission_current(v: SimVehicle, p: list[float], out: list[Out]) -> int:
-    if not v.set_current(int(p[0]), out):
+def _set_mission_current(v: Parts, p: list[float], out: list[Out]) -> int:
+    if not v.mission.set_current(int(p[0]), out):
         return DENIED
     if p[1] == 1:
-        v.jumps = {}
-    out.append((1, v.firmware.mission_current(v)))
+        v.mission.jumps = {}
+    out.append((1, v.message(C.MAVLINK_MSG_ID_MISSION_CURRENT)))
     return ACCEPTED
 
 
-def _request_message(v: SimVehicle, p: list[float], out: list[Out], msg_id: int | None = None) -> int:
-    reply = telemetry.message_by_id(v, int(p[0]) if msg_id is None else msg_id)
+def _request_message(v: Parts, p: list[float], out: list[Out], msg_id: int | None = None) -> int:
+    reply = v.message(int(p[0]) if msg_id is None else msg_id)
     if reply is None:
         return UNSUPPORTED
     out.append((1, reply))
     return ACCEPTED
 
 
-def _message_interval(v: SimVehicle, p: list[float], out: list[Out]) -> int:
+def _message_interval(v: Parts, p: list[float], out: list[Out]) -> int:
     return ACCEPTED if v.streams.set_interval(int(p[0]), p[1]) else UNSUPPORTED
 
 
-def _takeoff(v: SimVehicle, p: list[float], out: list[Out]) -> int:
-    if not v.platform.flies or not v.armed or v.mode != v.modes.get("GUIDED"):
+def _takeoff(v: Parts, p: list[float], out: list[Out]) -> int:
+    m = v.modes
+    if not v.kind.flies or not m.armed or m.role() != "GUIDED":
         return FAILED
-    v.guided_target = replace(v.pos, alt=max(1.0, p[6]))
-    v.auto_armed = True
+    m.guided_target = replace(v.body.pos, alt=max(1.0, p[6]))
+    m.auto_armed = True
     return ACCEPTED
 
 
 def _mode_role(role: str) -> Handler:
-    def handler(v: SimVehicle, p: list[float], out: list[Out]) -> int:
-        if role not in v.modes:
+    def handler(v: Parts, p: list[float], out: list[Out]) -> int:
+        if role not in v.modes.modes:
             return UNSUPPORTED  # a rover has no LAND
-        return _ok(v.set_mode(v.modes[role], out))
+        return _ok(v.modes.set_mode(v.modes.modes[role], out))
 
     return handler
 
 
-def _change_speed(v: SimVehicle, p: list[float], out: list[Out]) -> int:
+def _change_speed(v: Parts, p: list[float], out: list[Out]) -> int:
     if p[1] > 0:
-        v.speed = min(p[1], MAX_SPEED)
+        v.body.speed = min(p[1], MAX_SPEED)
     return ACCEPTED
 
 
-def _reposition(v: SimVehicle, p: list[float], out: list[Out]) -> int:
-    if v.mode != v.modes.get("GUIDED") or not v.armed or not valid_latlon(p[4], p[5]):
+def _reposition(v: Parts, p: list[float], out: list[Out]) -> int:
+    if v.modes.role() != "GUIDED" or not v.modes.armed or not valid_latlon(p[4], p[5]):
         return FAILED
-    v.guided_target = Position(lat=p[4], lon=p[5], alt=p[6])
+    v.modes.guided_target = Position(lat=p[4], lon=p[5], alt=p[6])
     return ACCEPTED
 
 
-def _relay(v: SimVehicle, p: list[float], out: list[Out]) -> int:
+def _relay(v: Parts, p: list[float], out: list[Out]) -> int:
     n = int(p[0])
     v.relays[n] = (not v.relays.get(n, False)) if p[1] == 2 else bool(p[1])
     return ACCEPTED
 
 
-def _digicam(v: SimVehicle, p: list[float], out: list[Out]) -> int:
+def _digicam(v: Parts, p: list[float], out: list[Out]) -> int:
     if p[4] == 1:  # param5 (x of COMMAND_INT): shoot only for 1
-        out += payloads.capture(v, None)
+        out += v.payloads.capture(None)
     return ACCEPTED
 
 
-def _capture(v: SimVehicle, p: list[float], out: list[Out]) -> int:
-    out += payloads.capture(v, None)
+def _capture(v: Parts, p: list[float], out: list[Out]) -> int:
+    out += v.payloads.capture(None)
     return ACCEPTED
 
 
-def _reboot(v: SimVehicle, p: list[float], out: list[Out]) -> int:
+def _reboot(v: Parts, p: list[float], out: list[Out]) -> int:
     if p[0] != 1:
         return UNSUPPORTED
-    if v.armed:
+    if v.modes.armed:
         return FAILED
-    v.reboot_pending = True  # after the ACK has gone out, on the next advance
+    v.clock.reboot_pending = True  # after the ACK has gone out, on the next advance
     return ACCEPTED
 
 
@@ -158,7 +155,7 @@ COMMANDS: Mapping[int, Handler] = {
 }
 
 
-def unsupported(v: SimVehicle, p: list[float], out: list[Out]) -> int:
+def unsupported(v: Parts, p: list[float], out: list[Out]) -> int:
     """A command the firmware does not have."""
     return UNSUPPORTED
 
@@ -176,20 +173,20 @@ def params_of(msg) -> list[float]:
     return p
 
 
-def handle_command(v: SimVehicle, msg, tcomp: int, out: list[Out]) -> None:
+def handle_command(v: Parts, commands: Mapping[int, Handler], msg, tcomp: int, out: list[Out]) -> None:
     """Answer one COMMAND_LONG/INT to the autopilot or to a payload component: the ACK, then its effects."""
     cmd = msg.command
     src = (msg.get_srcSystem(), msg.get_srcComponent())
-    payload = next((p for p in v.payloads if p.compid == tcomp), None)
+    payload = v.payloads.by_compid(tcomp)
     if payload is not None:
         if payload.mode == "silent":
             return
-        result = payloads.command(v, payload, msg, out)
+        result = v.payloads.command(payload, msg, out)
         out.insert(0, (payload.compid, ACK(cmd, result, 0, 0, src[0], src[1])))
         return
     if tcomp not in (0, 1):
         return  # no such component here
-    handler = v.commands.get(cmd, unsupported)
+    handler = commands.get(cmd, unsupported)
     after: list[Out] = []
     result = handler(v, params_of(msg), after)
     out.append((1, ACK(cmd, result, 0, 0, src[0], src[1])))

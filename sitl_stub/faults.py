@@ -13,7 +13,7 @@ other simulated duration). A scenario file looks like::
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -226,3 +226,17 @@ def load_scenario(path: str | Path) -> tuple[ScheduledFault, ...]:
     except yaml.YAMLError as exc:
         raise StubConfigError(f"{p}: not valid YAML: {exc}") from None
     return parse_scenario(data, str(p))
+
+
+@dataclass(kw_only=True)
+class FaultState:
+    """The faults currently acting on one vehicle (mutated by `apply`)."""
+
+    link_down_until: float = -1.0
+    loss: float = 0.0
+    duplication: float = 0.0
+    speed_factor: float = 1.0
+    drain: float = 0.0
+    blocked: dict[int, float] = field(default_factory=dict)
+    deny_uploads: bool = False
+    arm_refused: str = ""  # why arming is refused ("" when it is not)

@@ -414,7 +414,7 @@ class StubFleet:
             if self._rng.random() < v.faults.loss:
                 self.stats["dropped_out"] += 1
                 continue
-            key = (v.sysid, compid, v.boot_count)  # a reboot starts sequence numbers afresh
+            key = (v.sysid, compid, v.parts.clock.boot_count)  # a reboot starts sequence numbers afresh
             enc = self._encoders.get(key)
             if enc is None:
                 enc = self._encoders[key] = Encoder(v.sysid, compid, signing=self._signing)

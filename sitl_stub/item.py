@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 import struct
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from sitl_stub.wire import finite
 
 MISSION = mavlink.MAV_MISSION_TYPE_MISSION
 # commands whose x/y are not a position: ArduPilot passes them through legacy MISSION_ITEM unscaled
@@ -150,4 +152,27 @@ def from_legacy(msg: mavlink.MAVLink_message) -> Item | int:
         y=yi,
         z=msg.z,
         mission_type=msg.mission_type,
+    )
+
+
+def is_nav(command: int) -> bool:
+    """AP_Mission::is_nav_cmd: ids up to MAV_CMD_NAV_LAST, and the few nav commands past it."""
+    return command <= mavlink.MAV_CMD_NAV_LAST or command in (
+        mavlink.MAV_CMD_NAV_SET_YAW_SPEED,
+        mavlink.MAV_CMD_NAV_SCRIPT_TIME,
+        mavlink.MAV_CMD_NAV_ATTITUDE_TIME,
+    )
+
+
+def executable(it: Item) -> Item:
+    """The item with non-finite numbers read as 0 (a Float16 argument may read back inf)."""
+    if all(math.isfinite(v) for v in (it.param1, it.param2, it.param3, it.param4, it.z)):
+        return it
+    return replace(
+        it,
+        param1=finite(it.param1),
+        param2=finite(it.param2),
+        param3=finite(it.param3),
+        param4=finite(it.param4),
+        z=finite(it.z),
     )

@@ -1,34 +1,86 @@
 """Modes and arming as ArduPilot's vehicles check them: mode changes (AUTO's entry starts or resumes the
-mission), arming and disarming, MISSION_START, the pre-arm nagging, auto-disarm on the ground and the
-battery failsafe. Mixed into `SimVehicle`; each rule that differs by kind is the kind's (`kinds/`)."""
+mission), arming and disarming, MISSION_START, landing's touchdown, the pre-arm nagging and auto-disarm on
+the ground. Each rule that differs by kind is the kind's (`kinds/`); the mission is the executor's."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from sitl_stub.body import Body
+from sitl_stub.clock import BootClock
+from sitl_stub.executor import MissionExecutor
+from sitl_stub.faults import FaultState
+from sitl_stub.kinematics import Position
 from sitl_stub.mission_protocol import MISSION
+from sitl_stub.voice import Voice
+from sitl_stub.wire import Out
+
+if TYPE_CHECKING:
+    from sitl_stub.kinds.base import Kind
 
 C = mavlink
-Out = tuple[int, mavlink.MAVLink_message]
 
 PREARM_PERIOD_S = 30.0  # ArduPilot repeats failing pre-arm checks every 30 s
-BATTERY_WARNINGS = ((20.0, "Battery 1 is low"), (10.0, "Battery 1 is critical"))
 
 
-class ModesAndArming:
-    """Mode changes, arming, disarming and the automatic ones (auto-disarm, failsafe)."""
+class Modes:
+    """The flight mode, whether armed, and what arming and the modes decide (GUIDED's target included)."""
 
-    def change_mode(self, custom_mode: int, out: list[Out]) -> None:
-        """Leave the current mode for another (no checks): AUTO's exit stops the mission."""
-        auto = self.modes["AUTO"]
-        if self.mode == auto and custom_mode != auto and self.mstate == "running":
-            self.mstate = "stopped"
-        self.mode = custom_mode
+    def __init__(
+        self,
+        *,
+        kind: Kind,
+        modes: Mapping[str, int],
+        names: Mapping[int, str],
+        boot_mode: int,
+        mission: MissionExecutor,
+        body: Body,
+        clock: BootClock,
+        voice: Voice,
+        faults: FaultState,
+        auto_options: int,
+    ) -> None:
+        self.kind = kind
+        self.modes = modes  # custom_mode by the names the kind's rules use
+        self.names = names  # the firmware's own name of each custom_mode
+        self.roles = {n: r for r, n in reversed(list(modes.items()))}  # custom_mode -> the rules' name
+        self.boot_mode = boot_mode
+        self.mission, self.body, self.clock, self.voice, self.faults = mission, body, clock, voice, faults
+        self.auto_options = auto_options  # copter AUTO_OPTIONS
+        self.disarm_delay = 10.0  # copter DISARM_DELAY, seconds armed on the ground before disarming
+        self.reset()
 
-    def mode_name(self, custom_mode: int | None = None) -> str:
+    def reset(self) -> None:
+        """As at boot: disarmed in the firmware's first mode."""
+        self.mode = self.boot_mode
+        self.armed = False
+        self.auto_armed = False  # Copter's auto_armed: the mission may move it (the throttle was raised)
+        self.guided_target: Position | None = None
+        self.ground_since: float | None = None
+        self.prearm_said = self.clock.sim_t
+
+    @property
+    def in_auto(self) -> bool:
+        return self.mode == self.modes["AUTO"]
+
+    def role(self, custom_mode: int | None = None) -> str:
+        """The rules' name of a mode (the current one by default), "" for one they do not name."""
+        return self.roles.get(self.mode if custom_mode is None else custom_mode, "")
+
+    def name(self, custom_mode: int | None = None) -> str:
         """The firmware's name of a mode (the current one by default)."""
         mode = self.mode if custom_mode is None else custom_mode
-        return self.mode_names.get(mode, str(mode))
+        return self.names.get(mode, str(mode))
+
+    def change(self, custom_mode: int) -> None:
+        """Leave the current mode for another (no checks): AUTO's exit stops the mission."""
+        if self.in_auto and custom_mode != self.modes["AUTO"]:
+            self.mission.stop()
+        self.mode = custom_mode
 
     def set_mode(self, custom_mode: int, out: list[Out]) -> bool:
         """A mode change asked by a GCS (SET_MODE, DO_SET_MODE): True if taken."""
@@ -37,31 +89,36 @@ class ModesAndArming:
             return False
         if custom_mode == self.mode:
             return True
-        if self.armed and not self.ready and role in self.platform.needs_position:
+        if self.armed and not self.clock.ready and role in self.kind.needs_position:
             # measured: Copter "Mode change to GUIDED failed: requires position"; Rover a bare
             # "Flight mode change failed" (arming before a position is possible in both)
-            out.append(self.text(C.MAV_SEVERITY_WARNING, self.platform.mode_refused(role)))
+            out.append(self.voice.text(C.MAV_SEVERITY_WARNING, self.kind.mode_refused(role)))
             return False
         if role == "AUTO":
             return self._enter_auto(out)
         if role == "GUIDED":
             self.guided_target = None
-        self.change_mode(custom_mode, out)
+        self.change(custom_mode)
         return True
 
     def _enter_auto(self, out: list[Out]) -> bool:
-        refused = self.platform.auto_refused(self)
+        refused = self.kind.auto_refused(
+            armed=self.armed,
+            landed=self.body.landed,
+            has_mission=self.mission.store.count(MISSION) > 1,
+            starts_with_takeoff=self.mission.starts_with_takeoff(),
+        )
         if refused is not None:
-            out += [self.text(sev, t) for sev, t in refused]
+            out += [self.voice.text(sev, t) for sev, t in refused]
             return False
-        self.change_mode(self.modes["AUTO"], out)
-        if self.protocol.count(MISSION) <= 1:
+        self.change(self.modes["AUTO"])
+        if self.mission.store.count(MISSION) <= 1:
             return True  # nothing to run
         # the mission starts (or resumes) on entering AUTO, armed or not, once there is an origin
-        if self.ready:
-            self._resume(out)
+        if self.clock.ready:
+            self.mission.resume(out)
         else:
-            self.waiting_to_start = True
+            self.mission.waiting_to_start = True
         return True
 
     def arm(self, arm: bool, force: bool, out: list[Out]) -> int:
@@ -69,24 +126,34 @@ class ModesAndArming:
         if not arm:
             if not self.armed:
                 return C.MAV_RESULT_ACCEPTED
-            if not self.landed and not force:
+            if not self.body.landed and not force:
                 return C.MAV_RESULT_FAILED
             self.disarm(out)
             return C.MAV_RESULT_ACCEPTED
         if self.armed:
             return C.MAV_RESULT_ACCEPTED
-        role = self.roles.get(self.mode, "")
+        role = self.role()
         # "Gyros inconsistent": what 4.7 SITL says when armed too early
-        why = "Gyros inconsistent" if self.booting else self.platform.arm_refused(self, role)
+        why = (
+            "Gyros inconsistent"
+            if self.clock.booting
+            else self.kind.arm_refused(
+                role,
+                ready=self.clock.ready,
+                has_mission=self.mission.store.count(MISSION) > 1,
+                auto_options=self.auto_options,
+            )
+        )
         if why is None and self.faults.arm_refused:
             why = self.faults.arm_refused
         if why is not None and not force:
-            out.append(self.text(C.MAV_SEVERITY_CRITICAL, f"Arm: {why}"))
+            out.append(self.voice.text(C.MAV_SEVERITY_CRITICAL, f"Arm: {why}"))
             return C.MAV_RESULT_FAILED
         self.armed = True
         self.ground_since = None
-        out.append(self.text(C.MAV_SEVERITY_INFO, self.platform.arm_text))
-        self.platform.on_armed(self, role)
+        out.append(self.voice.text(C.MAV_SEVERITY_INFO, self.kind.arm_text))
+        if self.kind.auto_armed_on_arming(role, self.auto_options):
+            self.auto_armed = True  # take off without raising the throttle
         return C.MAV_RESULT_ACCEPTED
 
     def disarm(self, out: list[Out]) -> None:
@@ -94,63 +161,63 @@ class ModesAndArming:
         self.armed = False
         self.auto_armed = False
         self.ground_since = None
-        out.append(self.text(C.MAV_SEVERITY_INFO, self.platform.disarm_text))
-        if self.platform.rewinds_on_disarm:
+        out.append(self.voice.text(C.MAV_SEVERITY_INFO, self.kind.disarm_text))
+        if self.kind.rewinds_on_disarm:
             # in AUTO it starts again from the first command
-            self._mission_reset()
-            running = self.mode == self.modes["AUTO"] and self.mstate == "running"
-            if running and not self._advance_nav(1, out):
-                self._complete(out)
+            mission = self.mission
+            mission.reset()
+            if self.in_auto and mission.running and not mission.advance_nav(1, out):
+                mission.complete_run(out)
+
+    def land(self, h: float, out: list[Out]) -> bool:
+        """One step of descent; disarms on touching down, as ArduPilot does. True while descending."""
+        moved = self.body.descend(h)
+        if self.body.landed and self.armed:
+            self.body.pos = replace(self.body.pos, alt=0.0)
+            self.disarm(out)
+        return moved
 
     def mission_start(self, first: int, out: list[Out]) -> int:
         """MAV_CMD_MISSION_START: AUTO from `first` (internal numbering); its MAV_RESULT."""
-        if self.protocol.count(MISSION) <= 1:
+        mission = self.mission
+        if mission.store.count(MISSION) <= 1:
             return C.MAV_RESULT_FAILED
-        if 1 <= first < self.protocol.count(MISSION) and self.mode != self.modes["AUTO"]:
-            self.set_current(first, out)
+        if 1 <= first < mission.store.count(MISSION) and not self.in_auto:
+            mission.set_current(first, out)
         if not self.set_mode(self.modes["AUTO"], out):
             return C.MAV_RESULT_FAILED
-        self.platform.on_mission_start(self)
-        if self.mstate != "running" and not self.waiting_to_start:
-            self._resume(out)
-        self.paused = False
+        if self.kind.start_arms_auto:
+            self.auto_armed = True  # it takes off without the pilot's throttle
+        if not mission.running and not mission.waiting_to_start:
+            mission.resume(out)
+        mission.paused = False
         return C.MAV_RESULT_ACCEPTED
 
-    def _auto_disarm(self, out: list[Out]) -> None:
-        # Copter disarms itself after DISARM_DELAY seconds armed on the ground (measured: also
-        # armed in AUTO waiting for MISSION_START, or in STABILIZE with the throttle down)
-        if not self.platform.auto_disarms or not self.armed or not self.landed or self.disarm_delay <= 0:
+    def auto_disarm(self, out: list[Out]) -> None:
+        """Copter disarms itself after DISARM_DELAY seconds armed on the ground (measured: also armed in
+        AUTO waiting for MISSION_START, or in STABILIZE with the throttle down)."""
+        if not self.kind.auto_disarms or not self.armed or not self.body.landed or self.disarm_delay <= 0:
             self.ground_since = None
             return
-        climbing = self.vel[2] < -0.01
+        climbing = self.body.vel[2] < -0.01
         if climbing:
             self.ground_since = None
             return
         if self.ground_since is None:
-            self.ground_since = self.sim_t
-        elif self.sim_t - self.ground_since >= self.disarm_delay - 1e-9:
+            self.ground_since = self.clock.sim_t
+        elif self.clock.sim_t - self.ground_since >= self.disarm_delay - 1e-9:
             self.disarm(out)
 
-    def _prearm(self, out: list[Out]) -> None:
-        said = self.platform.prearm_text
+    def prearm(self, out: list[Out]) -> None:
+        """The pre-arm failure repeated while it waits for a position."""
+        said = self.kind.prearm_text
+        clock = self.clock
         if (
             said is not None
             and not self.armed
-            and not self.booting
-            and not self.ready
-            and self.sim_t - self.prearm_said >= PREARM_PERIOD_S
+            and not clock.booting
+            and not clock.ready
+            and clock.sim_t - self.prearm_said >= PREARM_PERIOD_S
         ):
-            self.prearm_said = self.sim_t
-            out.append(self.text(C.MAV_SEVERITY_CRITICAL, said))
-
-    def _battery(self, h: float, moving: bool, out: list[Out]) -> None:
-        flying = self.armed and (moving or not self.landed)
-        rate = (self.platform.drain if flying else 0.0) + self.faults.drain
-        self.battery = max(0.0, self.battery - rate * h)
-        for level, text in BATTERY_WARNINGS:
-            if self.battery <= level < self.battery_warned:
-                self.battery_warned = level
-                out.append(self.text(C.MAV_SEVERITY_CRITICAL if level < 20 else C.MAV_SEVERITY_WARNING, text))
-                if level < 20 and self.armed:
-                    # ArduPilot's default battery failsafe: land a copter, hold a rover.
-                    self.change_mode(self.modes[self.platform.failsafe_mode], out)
+            self.prearm_said = clock.sim_t
+            out.append(self.voice.text(C.MAV_SEVERITY_CRITICAL, said))

@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from sitl_stub.wire import clamp_int
-
-if TYPE_CHECKING:
-    from sitl_stub.vehicle import Out, SimVehicle
+from sitl_stub.body import Body
+from sitl_stub.clock import BootClock
+from sitl_stub.wire import Out, clamp_int
 
 C = mavlink
 
@@ -66,45 +64,66 @@ def payloads_of(components: Mapping[str, int]) -> list[Payload]:
     ]
 
 
-def capture(v: SimVehicle, compid: int | None) -> list[Out]:
-    """One picture by the camera `compid` (None: the first, or the autopilot's own trigger)."""
-    cams = [p for p in v.payloads if p.mav_type == C.MAV_TYPE_CAMERA and (compid is None or p.compid == compid)]
-    cam = cams[0] if cams else None
-    if cam is not None and cam.mode == "silent":
-        return []  # a dead camera says nothing
-    ok = cam is None or cam.mode == "ok"
-    if ok:
-        v.images += 1
-    src = cam.compid if cam is not None else 1
-    msg = mavlink.MAVLink_camera_image_captured_message(
-        v.boot_ms(),
-        0,
-        1 if cam is None else cam.compid - C.MAV_COMP_ID_CAMERA + 1,
-        clamp_int(v.pos.lat * 1e7),
-        clamp_int(v.pos.lon * 1e7),
-        clamp_int((v.pos.alt + v.home_amsl) * 1000),
-        clamp_int(v.pos.alt * 1000),
-        [1.0, 0.0, 0.0, 0.0],
-        v.images,
-        1 if ok else 0,
-        b"",
-    )
-    return [(src, msg)]
-
-
 def heartbeat(p: Payload) -> mavlink.MAVLink_message:
     """The payload's own heartbeat: ACTIVE while healthy."""
     status = C.MAV_STATE_ACTIVE if p.mode == "ok" else C.MAV_STATE_CRITICAL
     return mavlink.MAVLink_heartbeat_message(p.mav_type, C.MAV_AUTOPILOT_INVALID, 0, 0, status, 3)
 
 
-def command(v: SimVehicle, payload: Payload, msg, out: list[Out]) -> int:
-    """A COMMAND_LONG/INT addressed to the payload's component; its MAV_RESULT."""
-    cmd = msg.command
-    if cmd == C.MAV_CMD_IMAGE_START_CAPTURE and payload.mav_type == C.MAV_TYPE_CAMERA:
-        out += capture(v, payload.compid)
-        return C.MAV_RESULT_ACCEPTED if payload.mode == "ok" else C.MAV_RESULT_FAILED
-    if cmd == C.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == C.MAVLINK_MSG_ID_HEARTBEAT:
-        out.append((payload.compid, heartbeat(payload)))
-        return C.MAV_RESULT_ACCEPTED
-    return C.MAV_RESULT_UNSUPPORTED
+class Payloads:
+    """The vehicle's payload components and the pictures taken since boot; a picture is stamped where
+    the body is, at the clock's time since boot."""
+
+    def __init__(self, components: Mapping[str, int], *, body: Body, clock: BootClock) -> None:
+        self.all = payloads_of(components)
+        self.body = body
+        self.clock = clock
+        self.images = 0
+
+    def __iter__(self) -> Iterator[Payload]:
+        return iter(self.all)
+
+    def by_compid(self, compid: int) -> Payload | None:
+        """The payload that is component `compid`, if any."""
+        return next((p for p in self.all if p.compid == compid), None)
+
+    def capture(self, compid: int | None) -> list[Out]:
+        """One picture by the camera `compid` (None: the first, or the autopilot's own trigger)."""
+        cams = [p for p in self.all if p.mav_type == C.MAV_TYPE_CAMERA and (compid is None or p.compid == compid)]
+        cam = cams[0] if cams else None
+        if cam is not None and cam.mode == "silent":
+            return []  # a dead camera says nothing
+        ok = cam is None or cam.mode == "ok"
+        if ok:
+            self.images += 1
+        src = cam.compid if cam is not None else 1
+        pos = self.body.pos
+        msg = mavlink.MAVLink_camera_image_captured_message(
+            self.clock.boot_ms(),
+            0,
+            1 if cam is None else cam.compid - C.MAV_COMP_ID_CAMERA + 1,
+            clamp_int(pos.lat * 1e7),
+            clamp_int(pos.lon * 1e7),
+            clamp_int((pos.alt + self.body.home_amsl) * 1000),
+            clamp_int(pos.alt * 1000),
+            [1.0, 0.0, 0.0, 0.0],
+            self.images,
+            1 if ok else 0,
+            b"",
+        )
+        return [(src, msg)]
+
+    def command(self, payload: Payload, msg: mavlink.MAVLink_message, out: list[Out]) -> int:
+        """A COMMAND_LONG/INT addressed to the payload's component; its MAV_RESULT."""
+        cmd = msg.command
+        if cmd == C.MAV_CMD_IMAGE_START_CAPTURE and payload.mav_type == C.MAV_TYPE_CAMERA:
+            out += self.capture(payload.compid)
+            return C.MAV_RESULT_ACCEPTED if payload.mode == "ok" else C.MAV_RESULT_FAILED
+        if cmd == C.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == C.MAVLINK_MSG_ID_HEARTBEAT:
+            out.append((payload.compid, heartbeat(payload)))
+            return C.MAV_RESULT_ACCEPTED
+        return C.MAV_RESULT_UNSUPPORTED
+
+    def heartbeats(self) -> list[Out]:
+        """The heartbeats of the payloads that still speak."""
+        return [(p.compid, heartbeat(p)) for p in self.all if p.mode != "silent"]

@@ -1,14 +1,14 @@
-"""Values around a stub vehicle: what it is (`VehicleSpec`), a snapshot of it (`VehicleState`) and the
-faults acting on it (`FaultState`)."""
+"""Values around a stub vehicle: what it is (`VehicleSpec`) and a snapshot of it (`VehicleState`)."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl_stub import faults as F
+from sitl_stub.faults import FaultState
 from sitl_stub.firmware import FIRMWARES
 from sitl_stub.item import Item
 from sitl_stub.kinds import KINDS
@@ -90,15 +90,4 @@ class VehicleState:
     firmware: str = "ardupilot"
 
 
-@dataclass(kw_only=True)
-class FaultState:
-    """The faults currently acting on one vehicle (mutated by `apply`)."""
-
-    link_down_until: float = -1.0
-    loss: float = 0.0
-    duplication: float = 0.0
-    speed_factor: float = 1.0
-    drain: float = 0.0
-    blocked: dict[int, float] = field(default_factory=dict)
-    deny_uploads: bool = False
-    arm_refused: str = ""  # why arming is refused ("" when it is not)
+__all__ = ["FaultState", "VehicleSpec", "VehicleState"]

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import math
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+Out = tuple[int, mavlink.MAVLink_message]  # (component id, message): what a vehicle sends
+
 
 def finite(x: float) -> float:
     """x, or 0 for NaN and the infinities."""

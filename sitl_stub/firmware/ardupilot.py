@@ -9,12 +9,12 @@ from typing import TYPE_CHECKING
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl_stub.mission_protocol import MISSION, MissionRules
-from sitl_stub.telemetry import ALL_GROUPS
+from sitl_stub.streams import ALL_GROUPS
 
 if TYPE_CHECKING:
     from sitl_stub.firmware.base import Handler
-    from sitl_stub.kinds import Kind
-    from sitl_stub.vehicle import SimVehicle
+    from sitl_stub.kinds.base import Kind
+    from sitl_stub.parts import Parts
 
 C = mavlink
 
@@ -27,6 +27,7 @@ class ArduPilot:
     autopilot: int = C.MAV_AUTOPILOT_ARDUPILOTMEGA
     mission: MissionRules = field(default_factory=MissionRules)
     narrates: bool = True
+    auto_options: int = 0  # copter AUTO_OPTIONS at boot
 
     def modes(self, kind: Kind) -> Mapping[str, int]:
         return kind.modes
@@ -40,47 +41,42 @@ class ArduPilot:
     def boot_streams(self, kind: Kind) -> tuple[str, ...]:
         return ALL_GROUPS if kind.boot_streams else ()
 
-    def mode_from_command(self, p: list[float]) -> int:
-        return int(p[1])
-
     def commands(self) -> Mapping[int, Handler]:
         return {}
 
-    def setup(self, v: SimVehicle) -> None:
-        return None
-
-    def heartbeat(self, v: SimVehicle) -> mavlink.MAVLink_message:
+    def heartbeat(self, v: Parts) -> mavlink.MAVLink_message:
         # only custom_mode really matters; GUIDED_ENABLED while the position controller flies, never
         # AUTO_ENABLED, manual input always
-        base = C.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | C.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | v.platform.heartbeat_flags()
-        if v.armed:
+        m = v.modes
+        base = C.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | C.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | v.kind.heartbeat_flags()
+        if m.armed:
             base |= C.MAV_MODE_FLAG_SAFETY_ARMED
-        if v.mode in (v.modes["AUTO"], v.modes["GUIDED"], v.modes["RTL"]):
+        if m.role() in ("AUTO", "GUIDED", "RTL"):
             base |= C.MAV_MODE_FLAG_GUIDED_ENABLED
-        booting_mode = v.platform.booting_mode
-        mode = booting_mode if booting_mode is not None and v.booting else v.mode
-        return mavlink.MAVLink_heartbeat_message(v.platform.mav_type, self.autopilot, base, mode, v.system_status(), 3)
+        booting_mode = v.kind.booting_mode
+        mode = booting_mode if booting_mode is not None and v.clock.booting else m.mode
+        return mavlink.MAVLink_heartbeat_message(v.kind.mav_type, self.autopilot, base, mode, v.system_status(), 3)
 
-    def mission_current(self, v: SimVehicle, echo: int | None = None) -> mavlink.MAVLink_message:
+    def mission_current(self, v: Parts, echo: int | None = None) -> mavlink.MAVLink_message:
         # MISSION_SET_CURRENT is answered with the seq asked for, even a DO item's that AP_Mission never holds
         # (GCS_MAVLINK::handle_mission_set_current: GCSs take that echo as the ACK); else the nav command's
-        seq = v.current_seq if echo is None else echo
-        total = max(0, len(v.mission_items()) - 1)  # its total excludes home
-        mission_mode = 1 if v.mode == v.modes["AUTO"] else 0
+        seq = v.mission.current_seq if echo is None else echo
+        total = max(0, len(v.mission.mission_items()) - 1)  # its total excludes home
+        mission_mode = 1 if v.modes.in_auto else 0
         return mavlink.MAVLink_mission_current_message(seq, total, self.mission_state(v), mission_mode)
 
-    def current_index(self, v: SimVehicle) -> int | None:
-        return v.nav_idx  # AP_Mission's current nav command, whatever a set-current asked for
+    def current_index(self, v: Parts) -> int | None:
+        return v.mission.nav_idx  # AP_Mission's current nav command, whatever a set-current asked for
 
-    def mission_state(self, v: SimVehicle) -> int:
+    def mission_state(self, v: Parts) -> int:
         # GCS_MAVLINK::mission_state: AP_Mission's own state (stopped reads NOT_STARTED, wherever it stopped);
         # PAUSED only from ArduCopter's override, while mode_auto is paused
-        if v.protocol.count(MISSION) <= 1:
+        if v.store.count(MISSION) <= 1:
             return C.MISSION_STATE_NO_MISSION
-        if v.mstate == "complete":
+        if v.mission.complete:
             return C.MISSION_STATE_COMPLETE
-        if v.mstate == "running":
-            return C.MISSION_STATE_PAUSED if v.paused else C.MISSION_STATE_ACTIVE
+        if v.mission.running:
+            return C.MISSION_STATE_PAUSED if v.mission.paused else C.MISSION_STATE_ACTIVE
         return C.MISSION_STATE_NOT_STARTED
 
 

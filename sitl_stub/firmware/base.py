@@ -10,12 +10,13 @@ from typing import TYPE_CHECKING, Protocol
 if TYPE_CHECKING:
     from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-    from sitl_stub.kinds import Kind
+    from sitl_stub.kinds.base import Kind
     from sitl_stub.mission_protocol import MissionRules
-    from sitl_stub.vehicle import Out, SimVehicle
+    from sitl_stub.parts import Parts
+    from sitl_stub.wire import Out
 
-# a COMMAND_LONG/INT handler: (vehicle, param1..7, what to send after the ACK) -> MAV_RESULT
-Handler = Callable[["SimVehicle", list[float], list["Out"]], int]
+# a COMMAND_LONG/INT handler: (the vehicle's parts, param1..7, what to send after the ACK) -> MAV_RESULT
+Handler = Callable[["Parts", list[float], list["Out"]], int]
 
 
 class Firmware(Protocol):
@@ -25,6 +26,7 @@ class Firmware(Protocol):
     autopilot: int  # HEARTBEAT autopilot (MAV_AUTOPILOT_*)
     mission: MissionRules  # how its mission protocol numbers, stores and refuses items
     narrates: bool  # says how the mission goes in ArduPilot's words ("Mission: 3 WP", "Reached command #3")
+    auto_options: int  # ArduCopter's AUTO_OPTIONS its copters boot with (PX4: arm and take off in AUTO)
 
     def modes(self, kind: Kind) -> Mapping[str, int]:
         """custom_mode of each mode the vehicle's rules name (AUTO, LOITER, RTL, …), and its own names."""
@@ -42,30 +44,22 @@ class Firmware(Protocol):
         """The messages it streams once booted, unasked."""
         ...
 
-    def mode_from_command(self, p: list[float]) -> int:
-        """The custom_mode MAV_CMD_DO_SET_MODE's params ask for."""
-        ...
-
     def commands(self) -> Mapping[int, Handler]:
         """Commands it answers otherwise than the common table (`dispatch.COMMANDS`)."""
         ...
 
-    def setup(self, v: SimVehicle) -> None:
-        """Set its defaults on a vehicle just built."""
-        ...
-
-    def heartbeat(self, v: SimVehicle) -> mavlink.MAVLink_message:
+    def heartbeat(self, v: Parts) -> mavlink.MAVLink_message:
         """HEARTBEAT as it fills it."""
         ...
 
-    def mission_current(self, v: SimVehicle, echo: int | None = None) -> mavlink.MAVLink_message:
+    def mission_current(self, v: Parts, echo: int | None = None) -> mavlink.MAVLink_message:
         """MISSION_CURRENT as it fills it (`echo`: the seq a MISSION_SET_CURRENT asked for)."""
         ...
 
-    def current_index(self, v: SimVehicle) -> int | None:
+    def current_index(self, v: Parts) -> int | None:
         """The item it calls current (internal numbering), None before any."""
         ...
 
-    def mission_state(self, v: SimVehicle) -> int:
+    def mission_state(self, v: Parts) -> int:
         """MISSION_STATE_* as its MISSION_CURRENT says it."""
         ...

@@ -24,15 +24,16 @@ from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from sitl_stub.dispatch import pause_continue, unsupported
+from sitl_stub.dispatch import unsupported
 from sitl_stub.item import Item
 from sitl_stub.kinds.copter import AUTO_OPTION_ARM, AUTO_OPTION_TAKEOFF
 from sitl_stub.mission_protocol import MISSION, MissionRules
 
 if TYPE_CHECKING:
     from sitl_stub.firmware.base import Handler
-    from sitl_stub.kinds import Kind
-    from sitl_stub.vehicle import Out, SimVehicle
+    from sitl_stub.kinds.base import Kind
+    from sitl_stub.parts import Parts
+    from sitl_stub.wire import Out
 
 C = mavlink
 
@@ -159,22 +160,22 @@ def store(it: Item) -> Item | int:
     return replace(it, frame=frame, param1=p[0], param2=p[1], param3=p[2], param4=p[3], z=_f32(it.z))
 
 
-def _set_mode(v: SimVehicle, p: list[float], out: list[Out]) -> int:
+def _set_mode(v: Parts, p: list[float], out: list[Out]) -> int:
     mode = pack(int(p[1]), int(p[2]))
-    if mode == OFFBOARD and v.armed:
+    if mode == OFFBOARD and v.modes.armed:
         # armed, it needs offboard setpoints, which nobody streams to a stub: PX4's answer then (measured
         # on the rover; disarmed, the quad takes OFFBOARD)
-        out.append(v.text(C.MAV_SEVERITY_CRITICAL, "Switching to Offboard is currently not available\t"))
+        out.append(v.voice.text(C.MAV_SEVERITY_CRITICAL, "Switching to Offboard is currently not available\t"))
         return C.MAV_RESULT_TEMPORARILY_REJECTED
-    return C.MAV_RESULT_ACCEPTED if v.set_mode(mode, out) else C.MAV_RESULT_FAILED
+    return C.MAV_RESULT_ACCEPTED if v.modes.set_mode(mode, out) else C.MAV_RESULT_FAILED
 
 
-def _mission_start(v: SimVehicle, p: list[float], out: list[Out]) -> int:
-    if v.protocol.count(MISSION) <= 1:
+def _mission_start(v: Parts, p: list[float], out: list[Out]) -> int:
+    if v.store.count(MISSION) <= 1:
         return C.MAV_RESULT_DENIED
-    result = v.mission_start(int(p[0]) + 1, out)  # param1: the first item, PX4-numbered
-    if result == C.MAV_RESULT_ACCEPTED and not v.armed:
-        result = v.arm(True, False, out)  # measured: PX4 arms on MISSION_START
+    result = v.modes.mission_start(int(p[0]) + 1, out)  # param1: the first item, PX4-numbered
+    if result == C.MAV_RESULT_ACCEPTED and not v.modes.armed:
+        result = v.modes.arm(True, False, out)  # measured: PX4 arms on MISSION_START
     return result
 
 
@@ -185,6 +186,8 @@ class PX4:
     name: str = "px4"
     autopilot: int = C.MAV_AUTOPILOT_PX4
     narrates: bool = False  # ArduPilot's mission texts are not PX4's (which the stub does not say)
+    # PX4 arms in AUTO.MISSION and takes off on its own: ArduCopter's AUTO_OPTIONS bits 0 and 1
+    auto_options: int = AUTO_OPTION_ARM | AUTO_OPTION_TAKEOFF
     mission: MissionRules = field(
         default_factory=lambda: MissionRules(
             seq_offset=1,
@@ -210,50 +213,46 @@ class PX4:
     def boot_streams(self, kind: Kind) -> tuple[str, ...]:
         return ("SYS_STATUS", "GLOBAL_POSITION_INT", "GPS_RAW_INT", "EXTENDED_SYS_STATE", "MISSION_CURRENT")
 
-    def mode_from_command(self, p: list[float]) -> int:
-        return pack(int(p[1]), int(p[2]))
-
     def commands(self) -> Mapping[int, Handler]:
         return {
             C.MAV_CMD_DO_SET_MODE: _set_mode,
             C.MAV_CMD_MISSION_START: _mission_start,
             C.MAV_CMD_DO_SET_MISSION_CURRENT: unsupported,
-            C.MAV_CMD_DO_PAUSE_CONTINUE: pause_continue,
             C.MAV_CMD_DO_SET_SERVO: unsupported,
             C.MAV_CMD_DO_SET_RELAY: unsupported,
         }
 
-    def setup(self, v: SimVehicle) -> None:
-        # PX4 arms in AUTO.MISSION and takes off on its own: ArduCopter's AUTO_OPTIONS bits 0 and 1
-        v.auto_options = AUTO_OPTION_ARM | AUTO_OPTION_TAKEOFF
-
-    def heartbeat(self, v: SimVehicle) -> mavlink.MAVLink_message:
-        base = C.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (_AUTO_FLAGS if v.mode >> 16 & 0xFF == 4 else _OTHER_FLAGS)
-        if v.armed:
+    def heartbeat(self, v: Parts) -> mavlink.MAVLink_message:
+        mode = v.modes.mode
+        base = C.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (_AUTO_FLAGS if mode >> 16 & 0xFF == 4 else _OTHER_FLAGS)
+        if v.modes.armed:
             base |= C.MAV_MODE_FLAG_SAFETY_ARMED
-        status = C.MAV_STATE_UNINIT if v.booting else v.system_status()
-        return mavlink.MAVLink_heartbeat_message(v.platform.mav_type, self.autopilot, base, v.mode, status, 3)
+        status = C.MAV_STATE_UNINIT if v.clock.booting else v.system_status()
+        return mavlink.MAVLink_heartbeat_message(v.kind.mav_type, self.autopilot, base, mode, status, 3)
 
-    def mission_current(self, v: SimVehicle, echo: int | None = None) -> mavlink.MAVLink_message:
+    def mission_current(self, v: Parts, echo: int | None = None) -> mavlink.MAVLink_message:
         # MavlinkMissionManager keeps the index it was set to (a DO item's too) until the navigator moves on
-        total = v.protocol.wire_count(MISSION)
+        total = v.store.wire_count(MISSION)
         seq = max(0, (self.current_index(v) or 0) - self.mission.seq_offset)
-        mission_mode = 1 if v.mode == AUTO_MISSION else 2
+        mission_mode = 1 if v.modes.mode == AUTO_MISSION else 2
         return mavlink.MAVLink_mission_current_message(seq, total, self.mission_state(v), mission_mode)
 
-    def current_index(self, v: SimVehicle) -> int | None:
-        return v.set_seq if v.set_seq is not None and v.mstate != "running" else v.nav_idx
+    def current_index(self, v: Parts) -> int | None:
+        m = v.mission
+        return m.set_seq if m.set_seq is not None and not m.running else m.nav_idx
 
-    def mission_state(self, v: SimVehicle) -> int:
+    def mission_state(self, v: Parts) -> int:
         # measured: a mission moved to item 2 (MISSION_SET_CURRENT) but not run reads NOT_STARTED
-        if v.protocol.count(MISSION) <= 1:
+        m = v.mission
+        if v.store.count(MISSION) <= 1:
             return C.MISSION_STATE_NO_MISSION
-        if v.mstate == "complete":
+        if m.complete:
             return C.MISSION_STATE_COMPLETE
-        if v.mstate == "running" and v.mode == AUTO_MISSION and not v.paused:
+        in_mission = m.running and v.modes.mode == AUTO_MISSION
+        if in_mission and not m.paused:
             return C.MISSION_STATE_ACTIVE
-        paused = v.paused if v.mstate == "running" and v.mode == AUTO_MISSION else v.nav_idx is not None
-        return C.MISSION_STATE_PAUSED if paused and v.reached else C.MISSION_STATE_NOT_STARTED
+        paused = m.paused if in_mission else m.nav_idx is not None
+        return C.MISSION_STATE_PAUSED if paused and m.reached else C.MISSION_STATE_NOT_STARTED
 
 
 PX4_FIRMWARE = PX4()

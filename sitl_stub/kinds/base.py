@@ -4,15 +4,16 @@ firmware (`sitl_stub.firmware`) changes only what goes on the wire."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Protocol
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 if TYPE_CHECKING:
+    from sitl_stub.body import Body
     from sitl_stub.item import Item
     from sitl_stub.params import Param
-    from sitl_stub.vehicle import Out, SimVehicle
+    from sitl_stub.wire import Out
 
 # nav commands mode_auto flies as a waypoint: a mission change under one restarts it, and each kind says
 # its own words on reaching one
@@ -46,7 +47,9 @@ class Kind(Protocol):
     disarm_text: str
     prearm_text: str | None  # repeated while it cannot arm for want of a position
     auto_disarms: bool  # disarms itself after DISARM_DELAY armed on the ground
-    pauses: bool  # DO_PAUSE_CONTINUE holds its mission (ArduCopter: MISSION_CURRENT says PAUSED)
+    start_arms_auto: bool  # MISSION_START lets it take off without the pilot's throttle (Copter's auto_armed)
+    disarms_at_end: bool  # disarms when its mission ends on the ground
+    end_text: str | None  # said when its mission ends
     rewinds_on_disarm: bool  # its mission starts again from the first command on disarming
     params: tuple[Param, ...]  # the parameters a GCS can read (params.ParamTable)
 
@@ -54,40 +57,34 @@ class Kind(Protocol):
         """A waypoint's or loiter's delay as its mode_auto reads param1."""
         ...
 
-    def system_status(self, v: SimVehicle) -> int:
-        """Heartbeat system_status once booted, as its GCS_MAVLINK fills it."""
+    def system_status(self, *, armed: bool, ready: bool, mode: str) -> int:
+        """Heartbeat system_status once booted, as its GCS_MAVLINK fills it (`mode`: the rules' name)."""
         ...
 
     def mode_refused(self, name: str) -> str:
         """What it says when a mode needing a position is refused."""
         ...
 
-    def auto_refused(self, v: SimVehicle) -> list[tuple[int, str]] | None:
+    def auto_refused(
+        self, *, armed: bool, landed: bool, has_mission: bool, starts_with_takeoff: bool
+    ) -> list[tuple[int, str]] | None:
         """Why AUTO is refused now (the texts it says, with severities), None if it is taken."""
         ...
 
-    def arm_refused(self, v: SimVehicle, mode: str) -> str | None:
+    def arm_refused(self, mode: str, *, ready: bool, has_mission: bool, auto_options: int) -> str | None:
         """Why arming in `mode` is refused (after "Arm: "), None if it may arm."""
         ...
 
-    def on_armed(self, v: SimVehicle, mode: str) -> None:
-        """It has just armed in `mode`."""
+    def auto_armed_on_arming(self, mode: str, auto_options: int) -> bool:
+        """Whether arming in `mode` lets the mission move it at once."""
         ...
 
-    def update_auto_armed(self, v: SimVehicle) -> None:
-        """Armed in AUTO: whether the mission may move it yet (Copter::update_auto_armed)."""
+    def auto_armed_in_auto(self, landed: bool) -> bool:
+        """Armed in AUTO: whether the mission may move it now (Copter::update_auto_armed)."""
         ...
 
-    def on_mission_start(self, v: SimVehicle) -> None:
-        """MAV_CMD_MISSION_START was taken."""
-        ...
-
-    def end_of_mission(self, v: SimVehicle, out: list[Out]) -> None:
-        """AP_Mission ran its last command: the vehicle's exit_mission."""
-        ...
-
-    def rtl(self, v: SimVehicle, h: float, out: list[Out]) -> bool:
-        """One step of RTL; True while moving."""
+    def rtl(self, body: Body, h: float, out: list[Out], land: Callable[[float, list[Out]], bool]) -> bool:
+        """One step of RTL (`land`: one step of a landing that disarms on touchdown); True while moving."""
         ...
 
     def arrived_text(self, it: Item, seq: int) -> str | None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
@@ -9,13 +10,13 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl_stub.kinds.base import WP_LIKE
 from sitl_stub.kinematics import horizontal_distance
-from sitl_stub.mission_protocol import MISSION
 from sitl_stub.params import COPTER as COPTER_PARAMS
 from sitl_stub.params import Param
 
 if TYPE_CHECKING:
+    from sitl_stub.body import Body
     from sitl_stub.item import Item
-    from sitl_stub.vehicle import Out, SimVehicle
+    from sitl_stub.wire import Out
 
 C = mavlink
 
@@ -89,57 +90,52 @@ class Copter:
     prearm_text: str | None = "PreArm: Need Position Estimate"
     auto_disarms: bool = True
     # measured after a final NAV_LAND: MISSION_CURRENT seq 1, ACTIVE, no MISSION_ITEM_REACHED for the landing
-    pauses: bool = True  # DO_PAUSE_CONTINUE holds it in AUTO; MISSION_CURRENT then says PAUSED
+    start_arms_auto: bool = True  # it takes off without the pilot's throttle
+    disarms_at_end: bool = True  # landed at the end: safe to disarm (no text otherwise; it hovers)
+    end_text: str | None = None
     rewinds_on_disarm: bool = True
     params: tuple[Param, ...] = COPTER_PARAMS
 
     def hold_seconds(self, p1: float) -> float:
         return p1  # read as uint16
 
-    def system_status(self, v: SimVehicle) -> int:
-        return C.MAV_STATE_ACTIVE if v.armed else C.MAV_STATE_STANDBY
+    def system_status(self, *, armed: bool, ready: bool, mode: str) -> int:
+        return C.MAV_STATE_ACTIVE if armed else C.MAV_STATE_STANDBY
 
     def mode_refused(self, name: str) -> str:
         return f"Mode change to {name} failed: requires position"
 
-    def auto_refused(self, v: SimVehicle) -> list[tuple[int, str]] | None:
-        if v.armed and v.landed and not v.starts_with_takeoff():
+    def auto_refused(
+        self, *, armed: bool, landed: bool, has_mission: bool, starts_with_takeoff: bool
+    ) -> list[tuple[int, str]] | None:
+        if armed and landed and not starts_with_takeoff:
             return [(C.MAV_SEVERITY_CRITICAL, "Auto: Missing Takeoff Cmd")]
         return None  # AUTO with no mission is taken (measured); nothing runs
 
-    def arm_refused(self, v: SimVehicle, mode: str) -> str | None:
-        if not v.ready and mode in self.needs_position:
+    def arm_refused(self, mode: str, *, ready: bool, has_mission: bool, auto_options: int) -> str | None:
+        if not ready and mode in self.needs_position:
             return "Need Position Estimate"
-        if mode == "AUTO" and v.protocol.count(MISSION) <= 1:
+        if mode == "AUTO" and not has_mission:
             return "Mode requires mission"
-        if mode in NOT_ARMABLE or (mode == "AUTO" and not v.auto_options & AUTO_OPTION_ARM):
+        if mode in NOT_ARMABLE or (mode == "AUTO" and not auto_options & AUTO_OPTION_ARM):
             return f"{mode} mode not armable"
         return None
 
-    def on_armed(self, v: SimVehicle, mode: str) -> None:
-        if mode == "AUTO" and v.auto_options & AUTO_OPTION_TAKEOFF:
-            v.auto_armed = True  # take off without raising the throttle
+    def auto_armed_on_arming(self, mode: str, auto_options: int) -> bool:
+        return mode == "AUTO" and bool(auto_options & AUTO_OPTION_TAKEOFF)  # no throttle to raise
 
-    def update_auto_armed(self, v: SimVehicle) -> None:
-        if not v.landed:
-            v.auto_armed = True
+    def auto_armed_in_auto(self, landed: bool) -> bool:
+        return not landed
 
-    def on_mission_start(self, v: SimVehicle) -> None:
-        v.auto_armed = True  # it takes off without the pilot's throttle
-
-    def end_of_mission(self, v: SimVehicle, out: list[Out]) -> None:
-        if v.armed and v.landed:
-            v.disarm(out)  # landed at the end: safe to disarm (no text otherwise; it hovers)
-
-    def rtl(self, v: SimVehicle, h: float, out: list[Out]) -> bool:
-        alt = max(v.pos.alt, RTL_ALT_M)
-        if horizontal_distance(v.pos, v.home) > 0.01:
-            if v.pos.alt < alt - 0.01:
-                v.goto(replace(v.pos, alt=alt), h)
+    def rtl(self, body: Body, h: float, out: list[Out], land: Callable[[float, list[Out]], bool]) -> bool:
+        alt = max(body.pos.alt, RTL_ALT_M)
+        if horizontal_distance(body.pos, body.home) > 0.01:
+            if body.pos.alt < alt - 0.01:
+                body.goto(replace(body.pos, alt=alt), h)
             else:
-                v.goto(replace(v.home, alt=alt), h)
+                body.goto(replace(body.home, alt=alt), h)
             return True
-        return v.land(h, out)
+        return land(h, out)
 
     def arrived_text(self, it: Item, seq: int) -> str | None:
         return None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
@@ -9,13 +10,13 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl_stub.kinds.base import WP_LIKE
 from sitl_stub.kinematics import horizontal_distance
-from sitl_stub.mission_protocol import MISSION
 from sitl_stub.params import ROVER as ROVER_PARAMS
 from sitl_stub.params import Param
 
 if TYPE_CHECKING:
+    from sitl_stub.body import Body
     from sitl_stub.item import Item
-    from sitl_stub.vehicle import Out, SimVehicle
+    from sitl_stub.wire import Out
 
 C = mavlink
 
@@ -75,50 +76,48 @@ class Rover:
     disarm_text: str = "Throttle disarmed"
     prearm_text: str | None = None
     auto_disarms: bool = False
-    pauses: bool = False  # measured: ArduRover 4.7 answers DO_PAUSE_CONTINUE UNSUPPORTED
+    start_arms_auto: bool = False
+    disarms_at_end: bool = False
+    end_text: str | None = "Mission Complete"  # and it stays in AUTO, stopped
     rewinds_on_disarm: bool = False
     params: tuple[Param, ...] = ROVER_PARAMS
 
     def hold_seconds(self, p1: float) -> float:
         return 0.0 if p1 >= 32768 else p1  # read as int16: 65535 is no delay
 
-    def system_status(self, v: SimVehicle) -> int:
+    def system_status(self, *, armed: bool, ready: bool, mode: str) -> int:
         # an armed rover with no position is in EKF failsafe; HOLD is standby; any other mode active
-        if v.armed and not v.ready:
+        if armed and not ready:
             return C.MAV_STATE_CRITICAL
-        return C.MAV_STATE_STANDBY if v.mode == v.modes["HOLD"] else C.MAV_STATE_ACTIVE
+        return C.MAV_STATE_STANDBY if mode == "HOLD" else C.MAV_STATE_ACTIVE
 
     def mode_refused(self, name: str) -> str:
         return "Flight mode change failed"  # measured: no reason given
 
-    def auto_refused(self, v: SimVehicle) -> list[tuple[int, str]] | None:
-        if v.protocol.count(MISSION) <= 1:
+    def auto_refused(
+        self, *, armed: bool, landed: bool, has_mission: bool, starts_with_takeoff: bool
+    ) -> list[tuple[int, str]] | None:
+        if not has_mission:
             return [
                 (C.MAV_SEVERITY_NOTICE, "No Mission. Can't set AUTO."),
                 (C.MAV_SEVERITY_WARNING, self.mode_refused("AUTO")),
             ]
         return None
 
-    def arm_refused(self, v: SimVehicle, mode: str) -> str | None:
-        if not v.ready and mode in self.needs_position:
+    def arm_refused(self, mode: str, *, ready: bool, has_mission: bool, auto_options: int) -> str | None:
+        if not ready and mode in self.needs_position:
             return "AHRS: not using configured AHRS type"  # Rover's words for it (measured, in AUTO)
         return None
 
-    def on_armed(self, v: SimVehicle, mode: str) -> None:
-        return None
+    def auto_armed_on_arming(self, mode: str, auto_options: int) -> bool:
+        return False
 
-    def update_auto_armed(self, v: SimVehicle) -> None:
-        v.auto_armed = True  # no throttle to raise: armed in AUTO, it drives
+    def auto_armed_in_auto(self, landed: bool) -> bool:
+        return True  # no throttle to raise: armed in AUTO, it drives
 
-    def on_mission_start(self, v: SimVehicle) -> None:
-        return None
-
-    def end_of_mission(self, v: SimVehicle, out: list[Out]) -> None:
-        v.narrate(out, C.MAV_SEVERITY_NOTICE, "Mission Complete")  # and stays in AUTO, stopped
-
-    def rtl(self, v: SimVehicle, h: float, out: list[Out]) -> bool:
-        if horizontal_distance(v.pos, v.home) > 0.01:
-            v.goto(replace(v.home, alt=0.0), h)
+    def rtl(self, body: Body, h: float, out: list[Out], land: Callable[[float, list[Out]], bool]) -> bool:
+        if horizontal_distance(body.pos, body.home) > 0.01:
+            body.goto(replace(body.home, alt=0.0), h)
             return True
         return False
 

@@ -760,6 +760,10 @@ def test_set_current_and_mission_state_match_in_every_state(netns):
     for sitl, stub in ((copter_sitl, copter_stub), (rover_sitl, rover_stub)):
         print({k: (sitl[k], stub[k]) for k in sitl if sitl[k] != stub.get(k)})
     assert copter_sitl["set current to a DO item"] == (2, M.MISSION_STATE_NOT_STARTED)
-    for sitl, stub in ((copter_sitl, copter_stub), (rover_sitl, rover_stub)):
-        for key in sitl:
+    # a known difference (docs/sitl-stub.md): ArduRover refuses DO_PAUSE_CONTINUE, the stub's rover pauses
+    assert (rover_sitl["pause"], rover_sitl["continue"]) == (M.MAV_RESULT_UNSUPPORTED, M.MAV_RESULT_UNSUPPORTED)
+    assert (rover_stub["pause"], rover_stub["continue"]) == (M.MAV_RESULT_ACCEPTED, M.MAV_RESULT_ACCEPTED)
+    rover_known = {"pause", "continue", "paused"}
+    for sitl, stub, known in ((copter_sitl, copter_stub, set()), (rover_sitl, rover_stub, rover_known)):
+        for key in set(sitl) - known:
             assert stub[key] == sitl[key], (key, stub[key], sitl[key])

@@ -52,9 +52,9 @@ def test_a_vehicle_spec_can_set_its_own_boot_time():
 
     v = SimVehicle(VehicleSpec(kind="copter", sysid=1, lat=1.0, lon=1.0, boot_time=3.0), boot_time=0.5)
     v.advance(2.0, 0.0)
-    assert v.booting
+    assert v.parts.clock.booting
     v.advance(1.5, 0.0)
-    assert not v.booting
+    assert not v.parts.clock.booting
 
 
 def test_rover_arms_without_a_position_but_then_refuses_modes_that_need_one():

@@ -184,11 +184,11 @@ def test_boot_time_is_a_fleet_a_vehicle_and_a_command_line_setting():
 
     args = build_parser().parse_args(["--vehicle", "copter:3", "--link", "udpout://127.0.0.1:0", "--boot-time", "2"])
     fleet = make_fleet(args)
-    assert fleet.vehicles[3].boot_time == 2.0
+    assert fleet.vehicles[3].parts.clock.boot_time == 2.0
     default = make_fleet(build_parser().parse_args(["--vehicle", "rover:4", "--link", "udpout://127.0.0.1:0"]))
-    assert default.vehicles[4].boot_time == 0.5
+    assert default.vehicles[4].parts.clock.boot_time == 0.5
     spec = VehicleSpec(kind="copter", sysid=5, lat=1.0, lon=1.0, boot_time=0.0)
-    assert StubFleet([spec], link="udpout://127.0.0.1:0", boot_time=3.0).vehicles[5].boot_time == 0.0
+    assert StubFleet([spec], link="udpout://127.0.0.1:0", boot_time=3.0).vehicles[5].parts.clock.boot_time == 0.0
     with pytest.raises(F.StubConfigError):
         StubFleet([VehicleSpec(kind="copter", sysid=5, lat=1.0, lon=1.0)], link="udpout://127.0.0.1:0", boot_time=-1)
     with pytest.raises(F.StubConfigError):

@@ -126,7 +126,7 @@ def test_px4_copter_flies_its_mission_from_auto_mission_then_arm():
     h.run(5.0)
     assert h.v.pos.alt > 1.0  # it took off by itself
     h.run(60.0, until=lambda v: not v.armed)
-    assert not h.v.armed and h.v.landed and h.v.mode == AUTO_MISSION
+    assert not h.v.armed and h.v.parts.body.landed and h.v.mode == AUTO_MISSION
     # MISSION_ITEM_REACHED in PX4's numbers: the take-off is 0, the speed change after the waypoint 2
     reached = [m.seq for m in h.msgs("MISSION_ITEM_REACHED")]
     assert reached[:2] == [0, 2] and tuple(reached) == h.v.snapshot().reached
