@@ -135,6 +135,10 @@ class AutoCommands:
         elif cmd == C.MAV_CMD_DO_DIGICAM_CONTROL:
             if it.x == 1:  # shooting_cmd: AP_Camera takes a picture only for 1
                 out += self.payloads.capture(None)
+        elif cmd == C.MAV_CMD_DO_SET_CAM_TRIGG_DIST:
+            self.payloads.set_trigger_distance(it.param1)  # AP_Mission's start_command_camera
+            if it.param3 == 1:
+                out += self.payloads.capture(None)  # and one picture at once
         elif cmd == C.MAV_CMD_IMAGE_START_CAPTURE:
             out += self.payloads.capture(None)  # one picture per command (an interval series is not simulated)
         # Other DO commands are accepted and have no simulated effect.

@@ -117,6 +117,13 @@ def _digicam(v: Parts, p: list[float], out: list[Out]) -> int:
     return ACCEPTED
 
 
+def _trigger_distance(v: Parts, p: list[float], out: list[Out]) -> int:
+    v.payloads.set_trigger_distance(p[0])  # AP_Camera::handle_command: param1 metres, param3 1 shoots once
+    if p[2] == 1:
+        out += v.payloads.capture(None)
+    return ACCEPTED
+
+
 def _capture(v: Parts, p: list[float], out: list[Out]) -> int:
     out += v.payloads.capture(None)
     return ACCEPTED
@@ -151,6 +158,7 @@ COMMANDS: Mapping[int, Handler] = {
     C.MAV_CMD_DO_SET_RELAY: _relay,
     C.MAV_CMD_DO_DIGICAM_CONTROL: _digicam,
     C.MAV_CMD_IMAGE_START_CAPTURE: _capture,
+    C.MAV_CMD_DO_SET_CAM_TRIGG_DIST: _trigger_distance,
     C.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: _reboot,
 }
 

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl_stub.body import Body
 from sitl_stub.clock import BootClock
+from sitl_stub.kinematics import Position, horizontal_distance
 from sitl_stub.wire import Out, clamp_int
 
 C = mavlink
@@ -74,11 +75,46 @@ class Payloads:
     """The vehicle's payload components and the pictures taken since boot; a picture is stamped where
     the body is, at the clock's time since boot."""
 
-    def __init__(self, components: Mapping[str, int], *, body: Body, clock: BootClock) -> None:
+    def __init__(
+        self,
+        components: Mapping[str, int],
+        *,
+        body: Body,
+        clock: BootClock,
+        report: Callable[[int], mavlink.MAVLink_message],
+    ) -> None:
         self.all = payloads_of(components)
         self.body = body
         self.clock = clock
+        self.report = report  # the firmware's report of the autopilot's n-th picture (CAMERA_FEEDBACK, …)
+        self.reset()
+
+    def reset(self) -> None:
+        """As at boot: no picture taken, no distance trigger."""
         self.images = 0
+        self.triggered = 0  # pictures the autopilot's camera took (AP_Camera's image_index)
+        self.trigg_dist = 0.0
+        self._last: Position | None = None  # where the last one was taken (AP_Camera's last_location)
+
+    def set_trigger_distance(self, metres: float) -> None:
+        """AP_Camera::set_trigger_distance (MAV_CMD_DO_SET_CAM_TRIGG_DIST): a picture every `metres` moved;
+        0 (or less) stops it."""
+        self.trigg_dist = max(0.0, metres)
+        if self.trigg_dist == 0.0:
+            self._last = None
+
+    def update(self, ready: bool) -> list[Out]:
+        """AP_Camera_Backend::update: a picture once the vehicle is `trigg_dist` away from the last one
+        (horizontally); the first check only notes where it is. Nothing without a position."""
+        if self.trigg_dist <= 0.0 or not ready:
+            return []
+        here = self.body.pos
+        if self._last is None:
+            self._last = here
+            return []
+        if horizontal_distance(here, self._last) < self.trigg_dist:
+            return []
+        return self.capture(None)
 
     def __iter__(self) -> Iterator[Payload]:
         return iter(self.all)
@@ -94,10 +130,16 @@ class Payloads:
         if cam is not None and cam.mode == "silent":
             return []  # a dead camera says nothing
         ok = cam is None or cam.mode == "ok"
+        pos = self.body.pos
+        out: list[Out] = []
         if ok:
             self.images += 1
+            self._last = pos
+            if compid is None and cam is not None:
+                # the autopilot's camera (ArduPilot's AP_Camera with CAM1_TYPE): the autopilot reports it
+                self.triggered += 1
+                out.append((1, self.report(self.triggered)))
         src = cam.compid if cam is not None else 1
-        pos = self.body.pos
         msg = mavlink.MAVLink_camera_image_captured_message(
             self.clock.boot_ms(),
             0,
@@ -111,7 +153,7 @@ class Payloads:
             1 if ok else 0,
             b"",
         )
-        return [(src, msg)]
+        return [(src, msg), *out]
 
     def command(self, payload: Payload, msg: mavlink.MAVLink_message, out: list[Out]) -> int:
         """A COMMAND_LONG/INT addressed to the payload's component; its MAV_RESULT."""

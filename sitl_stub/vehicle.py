@@ -98,7 +98,9 @@ class SimVehicle:
         self.protocol = store = MissionServer(
             sysid=spec.sysid, compid=1, legacy_requests=legacy_requests, rules=firmware.mission
         )
-        self.payloads = payloads = Payloads(spec.component_map(), body=body, clock=clock)
+        self.payloads = payloads = Payloads(
+            spec.component_map(), body=body, clock=clock, report=lambda n: firmware.picture_report(self.parts, n)
+        )
         relays: dict[int, bool] = {}
         auto = AutoCommands(
             kind=kind,
@@ -162,7 +164,7 @@ class SimVehicle:
         self.home_is_set = False
         p.mission.reset_run()
         p.relays.clear()
-        p.payloads.images = 0
+        p.payloads.reset()
         p.streams.reset(self.firmware.boot_streams(p.kind))
 
     # -- queries (the ones tests and the GCS's pair tests read) ----------------------------
@@ -319,6 +321,7 @@ class SimVehicle:
                 moving = m.land(h, out)
         if not moving:
             body.vel = (0.0, 0.0, 0.0)
+        out += p.payloads.update(p.clock.ready)
         m.auto_disarm(out)
         m.prearm(out)
         if p.battery.step(h, m.armed and (moving or not body.landed), out) and m.armed:

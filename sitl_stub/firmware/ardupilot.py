@@ -10,6 +10,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl_stub.mission_protocol import MISSION, MissionRules
 from sitl_stub.streams import ALL_GROUPS
+from sitl_stub.wire import clamp_int, finite
 
 if TYPE_CHECKING:
     from sitl_stub.firmware.base import Handler
@@ -64,6 +65,27 @@ class ArduPilot:
         total = max(0, len(v.mission.mission_items()) - 1)  # its total excludes home
         mission_mode = 1 if v.modes.in_auto else 0
         return mavlink.MAVLink_mission_current_message(seq, total, self.mission_state(v), mission_mode)
+
+    def picture_report(self, v: Parts, index: int) -> mavlink.MAVLink_message:
+        # AP_Camera_Backend::send_camera_feedback: camera 0, image_index, where the AHRS is (MSL and relative
+        # altitudes in m), attitude (yaw: the heading), flags PHOTO; time in µs (of the boot: no GPS epoch)
+        pos = v.body.pos
+        return mavlink.MAVLink_camera_feedback_message(
+            round(v.clock.sim_t * 1e6),
+            0,
+            0,
+            index,
+            clamp_int(pos.lat * 1e7),
+            clamp_int(pos.lon * 1e7),
+            pos.alt + v.body.home_amsl,
+            pos.alt,
+            0.0,
+            0.0,
+            finite(v.body.heading),
+            0.0,
+            C.CAMERA_FEEDBACK_PHOTO,
+            0,
+        )
 
     def current_index(self, v: Parts) -> int | None:
         return v.mission.nav_idx  # AP_Mission's current nav command, whatever a set-current asked for

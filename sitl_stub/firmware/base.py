@@ -56,6 +56,10 @@ class Firmware(Protocol):
         """MISSION_CURRENT as it fills it (`echo`: the seq a MISSION_SET_CURRENT asked for)."""
         ...
 
+    def picture_report(self, v: Parts, index: int) -> mavlink.MAVLink_message:
+        """What the autopilot says of its camera's `index`-th picture (1-based), taken where `v` is now."""
+        ...
+
     def current_index(self, v: Parts) -> int | None:
         """The item it calls current (internal numbering), None before any."""
         ...

@@ -237,6 +237,10 @@ class PX4:
         mission_mode = 1 if v.modes.mode == AUTO_MISSION else 2
         return mavlink.MAVLink_mission_current_message(seq, total, self.mission_state(v), mission_mode)
 
+    def picture_report(self, v: Parts, index: int) -> mavlink.MAVLink_message:
+        # PX4's camera_trigger: CAMERA_TRIGGER with its sequence, which counts from 0 (not compared with SITL)
+        return mavlink.MAVLink_camera_trigger_message(round(v.clock.sim_t * 1e6), index - 1)
+
     def current_index(self, v: Parts) -> int | None:
         m = v.mission
         return m.set_seq if m.set_seq is not None and not m.running else m.nav_idx

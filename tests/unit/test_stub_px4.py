@@ -173,3 +173,22 @@ def test_px4_set_current_to_a_do_item_keeps_that_index_not_started():
         cur = h.msgs("MISSION_CURRENT")[-1]
         assert (cur.seq, cur.mission_state) == (2, M.MISSION_STATE_NOT_STARTED), kind
         assert [m.current for m in download(h)] == [0, 0, 1, 0], kind
+
+
+def test_px4_distance_trigger_reports_camera_trigger_counting_from_0():
+    h = px4(services=("cam_eo",), ready_after=1.0)
+    h.run(2.0)
+    lane = [
+        item(0, TAKEOFF, z=10.0),
+        item(1, M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, p=(20, 0, 0, 0), frame=2),
+        item(2, WP, 0.0, 100.0, 10.0),
+        item(3, M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, p=(0, 0, 0, 0), frame=2),
+        item(4, WP, 0.0, 0.0, 10.0),
+    ]
+    assert upload(h, lane) == M.MAV_MISSION_ACCEPTED
+    assert h.cmd(M.MAV_CMD_DO_SET_MODE, 1, 4, 4) == M.MAV_RESULT_ACCEPTED
+    assert h.cmd(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
+    h.run(120.0, until=lambda v: v.complete)
+    triggers = h.msgs("CAMERA_TRIGGER", 1)
+    assert 4 <= len(triggers) <= 5 and [m.seq for m in triggers] == list(range(len(triggers)))
+    assert not h.msgs("CAMERA_FEEDBACK")

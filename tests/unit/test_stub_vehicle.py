@@ -3,6 +3,8 @@ ArduPilot 4.7 behaves (measured on SITL), driven with messages through real byte
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -556,3 +558,47 @@ def test_frames_from_a_sysid_not_its_gcs_are_dropped_without_an_answer():
     other = SimVehicle(VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON), gcs=frozenset({245}))
     assert other.handle(wire(M.MAVLink_param_request_list_message(1, 1)), 0.0) == []  # 255 is not its GCS now
     assert other.handle(wire(M.MAVLink_param_request_list_message(1, 1), sysid=245), 0.0)
+
+
+def _feedback_run(h: Harness) -> list:
+    h.upload(
+        [
+            (M.MAV_CMD_NAV_TAKEOFF, None, None, 10.0),
+            (M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, None, None, 0.0, 20.0),  # on, every 20 m
+            (M.MAV_CMD_NAV_WAYPOINT, 0.0, 100.0, 10.0),
+            (M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, None, None, 0.0, 0.0),  # off
+            (M.MAV_CMD_NAV_WAYPOINT, 0.0, 0.0, 10.0),
+        ]
+    )
+    start(h)
+    h.run(120.0, until=lambda v: v.complete)
+    assert h.v.complete
+    return h.msgs("CAMERA_FEEDBACK", 1)
+
+
+def test_a_distance_trigger_takes_a_picture_every_n_metres_and_reports_camera_feedback():
+    # AP_Camera: DO_SET_CAM_TRIGG_DIST 20 notes where the vehicle is, then takes a picture each time it is 20 m
+    # (horizontally) from the last one; 0 stops it. Each picture: CAMERA_FEEDBACK from the autopilot.
+    h = Harness(services=("cam_eo",))
+    feedback = _feedback_run(h)
+    assert 4 <= len(feedback) <= 5  # 100 m at 20 m, checked every 0.2 s (2 m at 10 m/s)
+    assert [m.img_idx for m in feedback] == list(range(1, len(feedback) + 1))
+    spots = [Position(lat=m.lat / 1e7, lon=m.lng / 1e7) for m in feedback]
+    gaps = [horizontal_distance(a, b) for a, b in itertools.pairwise(spots)]
+    assert all(19.9 <= g <= 22.5 for g in gaps), gaps  # degE7 rounding, 2 m steps
+    assert all(abs(m.alt_rel - 10.0) < 0.1 and abs(m.alt_msl - 110.0) < 0.1 for m in feedback)
+    assert all(abs(m.lng / 1e7 - LON) < 1e-6 for m in feedback)  # on the lane north, none on the way back
+    assert max(m.lat for m in feedback) / 1e7 - LAT < 101.0 / 111_000
+    assert h.v.parts.payloads.images == len(feedback) and h.v.parts.payloads.trigg_dist == 0.0
+
+
+def test_the_distance_trigger_by_command_shoots_once_with_param3():
+    h = Harness(services=("cam_eo",))
+    assert h.cmd(M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, 15.0, 0, 1) == M.MAV_RESULT_ACCEPTED
+    assert [m.img_idx for m in h.msgs("CAMERA_FEEDBACK", 1)] == [1]  # param3 1: one at once
+    assert h.v.parts.payloads.trigg_dist == 15.0
+    assert h.cmd(M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, 0) == M.MAV_RESULT_ACCEPTED and h.v.parts.payloads.trigg_dist == 0
+    # no camera, no report (ArduPilot without CAM1_TYPE has no camera backend)
+    bare = Harness()
+    assert bare.cmd(M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, 15.0, 0, 1) == M.MAV_RESULT_ACCEPTED
+    assert not bare.msgs("CAMERA_FEEDBACK")
