@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -15,7 +16,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.sitl import SitlFleet, SitlVehicle
 from sitl_stub import StubFleet, VehicleSpec
-from sitl_stub.kinematics import offset
+from sitl_stub.kinematics import Position, horizontal_distance, offset
 from sitl_stub.transport import Encoder, make_parser
 from tests.sitl.conftest import SPEEDUP, run_async
 
@@ -38,6 +39,7 @@ class Gcs:
         self._writer: asyncio.StreamWriter | None = None
 
     async def connect(self, host: str, port: int, timeout: float = 30.0) -> None:
+        self._address = (host, port)
         deadline = time.monotonic() + timeout
         while True:
             try:
@@ -69,6 +71,20 @@ class Gcs:
                 await t
         if self._writer is not None:
             self._writer.close()
+
+    async def rebooted(self, timeout: float = 60.0) -> None:
+        """After a reboot command's ACK: SITL's reboot is a new process (its TCP port closes and opens again),
+        so connect again once the link has closed; the stub's TCP server stays up (bounded wait, then on)."""
+        reader = self._tasks[0]
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(asyncio.shield(reader), 5.0)
+        if reader.done():
+            await self.close()
+            await self.connect(*self._address, timeout=timeout)
+        since = len(self.received)
+        await self.recv(
+            "HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING, since=since, timeout=60
+        )
 
     def send(self, msg: mavlink.MAVLink_message) -> None:
         assert self._writer is not None
@@ -225,7 +241,7 @@ class Pair:
 
 
 @contextlib.asynccontextmanager
-async def vehicles(kinds: list[str], *, stub_ready_after: float = 6.0, sitl_params=None):
+async def vehicles(kinds: list[str], *, stub_ready_after: float = 6.0, sitl_params=None, stub_services=()):
     """SITL vehicles (instances 0, 1, …) and stub vehicles of the same kinds, each with a connected Gcs."""
     specs = [
         SitlVehicle(
@@ -241,7 +257,10 @@ async def vehicles(kinds: list[str], *, stub_ready_after: float = 6.0, sitl_para
     ]
     sitl = SitlFleet(specs, speedup=SPEEDUP)
     stubs = StubFleet(
-        [VehicleSpec(kind=k, sysid=10 + i, lat=LAT, lon=LON, link="tcp://127.0.0.1:0") for i, k in enumerate(kinds)],
+        [
+            VehicleSpec(kind=k, sysid=10 + i, lat=LAT, lon=LON, link="tcp://127.0.0.1:0", services=tuple(stub_services))
+            for i, k in enumerate(kinds)
+        ],
         speedup=SPEEDUP,
         ready_after=stub_ready_after,
         boot_time=2.0,
@@ -767,3 +786,108 @@ def test_set_current_and_mission_state_match_in_every_state(netns):
     for sitl, stub, known in ((copter_sitl, copter_stub, set()), (rover_sitl, rover_stub, rover_known)):
         for key in set(sitl) - known:
             assert stub[key] == sitl[key], (key, stub[key], sitl[key])
+
+
+async def survey_lane(g: Gcs) -> dict:
+    """A 100 m lane north with DO_SET_CAM_TRIGG_DIST 20 before it and 0 after, then back: the CAMERA_FEEDBACK."""
+    out: dict = {}
+    await g.recv(
+        "HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING, since=0, timeout=60.0
+    )
+    # the camera backend is made at boot (tests/sitl/test_camera_ardupilot.py): CAM1_TYPE, then a reboot
+    # (the stub has no such parameter and ignores it: its camera is the cam_eo payload)
+    g.send(M.MAVLink_param_set_message(g.sysid, 1, b"CAM1_TYPE", 1.0, M.MAV_PARAM_TYPE_INT8))
+    await g.settle(2)
+    since = len(g.received)
+    reboot = M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN
+    g.send(M.MAVLink_command_long_message(g.sysid, 1, reboot, 0, 1, 0, 0, 0, 0, 0, 0))
+    out["reboot"] = (await g.recv("COMMAND_ACK", lambda m: m.command == reboot, since=since, timeout=10.0)).result
+    await g.rebooted()
+    since = len(g.received)
+    g.send(M.MAVLink_param_set_message(g.sysid, 1, b"DISARM_DELAY", 30.0, M.MAV_PARAM_TYPE_INT8))
+    await g.recv("PARAM_VALUE", lambda m: m.param_id == "DISARM_DELAY", since=since)
+
+    def to(seq: int, east: float, north: float) -> mavlink.MAVLink_message:
+        x, y = at(east, north)
+        return wp(g.sysid, seq, M.MAV_CMD_NAV_WAYPOINT, x=x, y=y, z=10.0)
+
+    def trigger(seq: int, metres: float) -> mavlink.MAVLink_message:
+        return wp(g.sysid, seq, M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, p=(metres, 0.0, 0.0, 0.0), frame=M.MAV_FRAME_MISSION)
+
+    lane = [home(g.sysid), wp(g.sysid, 1, M.MAV_CMD_NAV_TAKEOFF, z=10.0), trigger(2, 20.0), to(3, 0, 100)]
+    lane += [trigger(4, 0.0), to(5, 0, 0)]
+    out["upload"] = (await g.upload(lane))[0]
+    g.ask("MISSION_CURRENT", hz=4.0)
+    shot = len(g.received)
+    await g.command(M.MAV_CMD_DO_DIGICAM_CONTROL, 0, 0, 0, 0, 1, 0, 0)
+    out["a shot by command"] = [m.img_idx for m in g.of("CAMERA_FEEDBACK", shot)]
+    await g.arm_when_ready(4)
+    since = len(g.received)
+    out["auto"] = (await g.set_mode(3))[0]
+    out["start"] = (await g.command(M.MAV_CMD_MISSION_START, 0, 0))[0]
+    await g.recv("MISSION_ITEM_REACHED", lambda m: m.seq == 5, since=since, timeout=90.0)
+    await g.settle(2)
+    feedback = g.of("CAMERA_FEEDBACK", since)
+    spots = [Position(lat=m.lat / 1e7, lon=m.lng / 1e7) for m in feedback]
+    north = [horizontal_distance(Position(lat=LAT, lon=LON), s) for s in spots]
+    out["pictures"] = len(feedback)
+    out["img_idx from 1"] = [m.img_idx for m in feedback] == list(range(1, len(feedback) + 1))
+    out["from the autopilot"] = {m.get_srcComponent() for m in feedback}
+    out["every 20 m"] = all(19.9 <= b - a <= 22.5 for a, b in itertools.pairwise(north))
+    out["first at 20 m"] = bool(north) and 19.5 <= north[0] <= 22.5
+    out["on the lane"] = all(abs(s.lon - LON) < 2e-6 and d <= 100.5 for s, d in zip(spots, north, strict=True))
+    out["at 10 m"] = all(abs(m.alt_rel - 10.0) < 1.0 for m in feedback)
+    return out
+
+
+def test_a_distance_triggered_survey_lane_reports_the_same_camera_feedback(netns):
+    async def body():
+        async with vehicles(["copter"], sitl_params={"copter": {"CAM1_TYPE": 1}}, stub_services=("cam_eo",)) as (pair,):
+            return await pair.both(survey_lane)
+
+    sitl, stub = run_async(netns, body, timeout=220)
+    print({k: (sitl[k], stub[k]) for k in sitl if sitl[k] != stub[k]})
+    assert sitl["pictures"] >= 4 and sitl["every 20 m"] and sitl["from the autopilot"] == {1}
+    # ArduPilot checks the distance at 50 Hz and accelerates; the stub every 0.2 s at constant speed: the
+    # last picture of a lane (at its very end) may be one or the other's alone
+    assert abs(stub["pictures"] - sitl["pictures"]) <= 1
+    for key in set(sitl) - {"pictures"}:
+        assert stub[key] == sitl[key], (key, stub[key], sitl[key])
+
+
+async def spoofed(g: Gcs) -> dict:
+    """Commands, a parameter read and an upload from sysid 254 on the GCS's own link, then the GCS's command."""
+    out: dict = {}
+    await g.recv(
+        "HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING, since=0, timeout=60.0
+    )
+    gcs_encoder, g._enc = g._enc, Encoder(254, 190)
+    since = len(g.received)
+    g.send(M.MAVLink_command_long_message(g.sysid, 1, M.MAV_CMD_DO_SET_MODE, 0, 1, 4, 0, 0, 0, 0, 0))
+    g.send(M.MAVLink_command_long_message(g.sysid, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 21196, 0, 0, 0, 0, 0))
+    g.send(M.MAVLink_set_mode_message(g.sysid, 1, 5))
+    g.send(M.MAVLink_param_request_read_message(g.sysid, 1, b"DISARM_DELAY", -1))
+    g.send(M.MAVLink_mission_count_message(g.sysid, 1, 2, 0))
+    await g.settle(3)
+    g._enc = gcs_encoder
+    out["answered 254"] = sorted(
+        {m.get_type() for m in g.received[since:] if getattr(m, "target_system", None) == 254}
+        | {"PARAM_VALUE" for m in g.of("PARAM_VALUE", since) if m.param_id == "DISARM_DELAY"}
+    )  # (SITL announces other parameters on its own meanwhile, EK3_SRC1_POSXY)
+    hb = await g.heartbeat()
+    out["after 254"] = (hb.custom_mode, bool(hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED))
+    out["the GCS's mode"] = (await g.set_mode(4))[0]
+    out["then"] = (await g.heartbeat()).custom_mode
+    return out
+
+
+def test_only_the_gcs_sysid_is_obeyed_as_ardupilot_with_mav_options_1(netns):
+    async def body():
+        async with vehicles(["copter"], sitl_params={"copter": {"MAV_OPTIONS": 1}}) as (pair,):
+            return await pair.both(spoofed)
+
+    sitl, stub = run_async(netns, body, timeout=150)
+    print({k: (sitl[k], stub[k]) for k in sitl if sitl[k] != stub[k]})
+    assert sitl["answered 254"] == [] and sitl["after 254"] == (0, False) and sitl["then"] == 4
+    for key in sitl:
+        assert stub[key] == sitl[key], (key, stub[key], sitl[key])
