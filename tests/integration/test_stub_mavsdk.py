@@ -203,3 +203,48 @@ async def test_mavsdk_also_answers_the_legacy_mission_request_of_ardupilot_mode(
             sdk.destroy()
     assert sent and set(sent) == {"MAVLink_mission_request_message"}
     assert server.stats["retries"] == 0
+
+
+async def test_mavsdk_sets_a_do_item_current_while_disarmed():
+    # Issue 23: MAVSDK's set_current_mission_item waits for MISSION_CURRENT to say the seq it asked for;
+    # ArduCopter SITL echoes it (0.55 s), the stub answered the next nav item and MAVSDK looped forever
+    fleet = StubFleet(
+        [VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON, alt=ALT)],
+        link="udpout://127.0.0.1:0",
+        speedup=5.0,
+        ready_after=1.0,
+        gcs_sysids=MAVSDK_GCS,
+    )
+    async with fleet:
+        sdk = await gcs(fleet.address()[1])
+        try:
+            system = await sdk.first_autopilot(timeout_s=20.0)
+            raw = MissionRawAsync(system)
+            items = mission((LAT, LON, ALT))
+            speed = MissionItem(2, M.MAV_FRAME_MISSION, M.MAV_CMD_DO_CHANGE_SPEED, 0, 1, 1, 3, -1, 0, 0, 0, 0, 0)
+            items = [*items[:2], speed, *(replace_seq(it, it.seq + 1) for it in items[2:])]
+            await booted(fleet, 1)
+            await raw.upload_mission(items)
+            await asyncio.wait_for(raw.set_current_mission_item(2), 15.0)
+            s = fleet.state(1)
+            assert (s.current_seq, s.mission_state, s.armed) == (3, M.MISSION_STATE_NOT_STARTED, False)
+        finally:
+            sdk.destroy()
+
+
+def replace_seq(it: MissionItem, seq: int) -> MissionItem:
+    return MissionItem(
+        seq,
+        it.frame,
+        it.command,
+        it.current,
+        it.autocontinue,
+        it.param1,
+        it.param2,
+        it.param3,
+        it.param4,
+        it.x,
+        it.y,
+        it.z,
+        it.mission_type,
+    )
