@@ -73,18 +73,30 @@ class Gcs:
             self._writer.close()
 
     async def rebooted(self, timeout: float = 60.0) -> None:
-        """After a reboot command's ACK: SITL's reboot is a new process (its TCP port closes and opens again),
-        so connect again once the link has closed; the stub's TCP server stays up (bounded wait, then on)."""
-        reader = self._tasks[0]
-        with contextlib.suppress(TimeoutError):
-            await asyncio.wait_for(asyncio.shield(reader), 5.0)
-        if reader.done():
+        """After a reboot command's ACK, until the vehicle is back. SITL's reboot is a new process: its TCP
+        connection closes, or stays open and silent; connect again. The stub's TCP server stays up: its new
+        boot shows as the autopilot's packet sequence starting afresh."""
+        deadline = time.monotonic() + timeout
+        reader, heard, silent = self._tasks[0], len(self.received), time.monotonic()
+        while not reader.done() and time.monotonic() - silent < 2.0 and not self._restarted(heard):
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"vehicle {self.sysid}: no reboot within {timeout:g} s")
+            if len(self.received) > heard:
+                heard, silent = len(self.received), time.monotonic()
+            self._arrived.clear()
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(asyncio.shield(self._arrived.wait()), 0.2)
+        if not self._restarted(heard):
             await self.close()
             await self.connect(*self._address, timeout=timeout)
-        since = len(self.received)
         await self.recv(
-            "HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING, since=since, timeout=60
+            "HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING, timeout=timeout
         )
+
+    def _restarted(self, upto: int) -> bool:
+        """Whether the autopilot's packet sequence (one per link, +1 each packet) broke before `upto`."""
+        seqs = [m.get_seq() for m in self.received[:upto] if m.get_srcComponent() == 1]
+        return any(b != (a + 1) % 256 for a, b in itertools.pairwise(seqs[-50:]))
 
     def send(self, msg: mavlink.MAVLink_message) -> None:
         assert self._writer is not None
