@@ -89,10 +89,10 @@ class Copter:
     disarm_text: str = "Disarming motors"
     prearm_text: str | None = "PreArm: Need Position Estimate"
     auto_disarms: bool = True
-    # measured after a final NAV_LAND: MISSION_CURRENT seq 1, ACTIVE, no MISSION_ITEM_REACHED for the landing
     start_arms_auto: bool = True  # it takes off without the pilot's throttle
     disarms_at_end: bool = True  # landed at the end: safe to disarm (no text otherwise; it hovers)
     end_text: str | None = None
+    # measured after a final NAV_LAND: MISSION_CURRENT seq 1, ACTIVE, no MISSION_ITEM_REACHED for the landing
     rewinds_on_disarm: bool = True
     params: tuple[Param, ...] = COPTER_PARAMS
 
