@@ -92,6 +92,10 @@ async def booted(fleet: StubFleet, sysid: int) -> None:
     await fleet.wait_until(lambda f: not f.state(sysid).booting)
 
 
+# MAVSDK's ground station is sysid 245: the stub obeys it when told (as ArduPilot with MAV_GCS_SYSID 245)
+MAVSDK_GCS = (245,)
+
+
 async def gcs(port: int) -> Mavsdk:
     sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     # The stub binds the port; mavsdk sends to it (GCS-side udpout) from a free port.
@@ -105,6 +109,7 @@ async def test_mavsdk_uploads_downloads_identical_starts_and_sees_progress():
         link="udpout://127.0.0.1:0",
         speedup=20.0,
         ready_after=1.0,
+        gcs_sysids=MAVSDK_GCS,
     )
     async with fleet:
         sdk = await gcs(fleet.address()[1])
@@ -148,7 +153,7 @@ async def test_mavsdk_sees_several_vehicles_on_one_port_and_routes_by_sysid():
         VehicleSpec(kind=k, sysid=s, lat=LAT, lon=LON + 1e-4 * s, alt=ALT)
         for k, s in (("copter", 1), ("copter", 2), ("rover", 3))
     ]
-    fleet = StubFleet(specs, link="udpout://127.0.0.1:0", speedup=5.0, ready_after=0.0)
+    fleet = StubFleet(specs, link="udpout://127.0.0.1:0", speedup=5.0, ready_after=0.0, gcs_sysids=MAVSDK_GCS)
     async with fleet:
         sdk = await gcs(fleet.address()[1])
         try:
@@ -180,6 +185,7 @@ async def test_mavsdk_also_answers_the_legacy_mission_request_of_ardupilot_mode(
         [VehicleSpec(kind="rover", sysid=7, lat=LAT, lon=LON, alt=ALT)],
         link="udpout://127.0.0.1:0",
         ardupilot_legacy=True,
+        gcs_sysids=MAVSDK_GCS,
     )
     sent: list[str] = []
     server = fleet.vehicles[7].protocol
@@ -197,3 +203,48 @@ async def test_mavsdk_also_answers_the_legacy_mission_request_of_ardupilot_mode(
             sdk.destroy()
     assert sent and set(sent) == {"MAVLink_mission_request_message"}
     assert server.stats["retries"] == 0
+
+
+async def test_mavsdk_sets_a_do_item_current_while_disarmed():
+    # Issue 23: MAVSDK's set_current_mission_item waits for MISSION_CURRENT to say the seq it asked for;
+    # ArduCopter SITL echoes it (0.55 s), the stub answered the next nav item and MAVSDK looped forever
+    fleet = StubFleet(
+        [VehicleSpec(kind="copter", sysid=1, lat=LAT, lon=LON, alt=ALT)],
+        link="udpout://127.0.0.1:0",
+        speedup=5.0,
+        ready_after=1.0,
+        gcs_sysids=MAVSDK_GCS,
+    )
+    async with fleet:
+        sdk = await gcs(fleet.address()[1])
+        try:
+            system = await sdk.first_autopilot(timeout_s=20.0)
+            raw = MissionRawAsync(system)
+            items = mission((LAT, LON, ALT))
+            speed = MissionItem(2, M.MAV_FRAME_MISSION, M.MAV_CMD_DO_CHANGE_SPEED, 0, 1, 1, 3, -1, 0, 0, 0, 0, 0)
+            items = [*items[:2], speed, *(replace_seq(it, it.seq + 1) for it in items[2:])]
+            await booted(fleet, 1)
+            await raw.upload_mission(items)
+            await asyncio.wait_for(raw.set_current_mission_item(2), 15.0)
+            s = fleet.state(1)
+            assert (s.current_seq, s.mission_state, s.armed) == (3, M.MISSION_STATE_NOT_STARTED, False)
+        finally:
+            sdk.destroy()
+
+
+def replace_seq(it: MissionItem, seq: int) -> MissionItem:
+    return MissionItem(
+        seq,
+        it.frame,
+        it.command,
+        it.current,
+        it.autocontinue,
+        it.param1,
+        it.param2,
+        it.param3,
+        it.param4,
+        it.x,
+        it.y,
+        it.z,
+        it.mission_type,
+    )

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -15,7 +16,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.sitl import SitlFleet, SitlVehicle
 from sitl_stub import StubFleet, VehicleSpec
-from sitl_stub.kinematics import offset
+from sitl_stub.kinematics import Position, horizontal_distance, offset
 from sitl_stub.transport import Encoder, make_parser
 from tests.sitl.conftest import SPEEDUP, run_async
 
@@ -38,6 +39,7 @@ class Gcs:
         self._writer: asyncio.StreamWriter | None = None
 
     async def connect(self, host: str, port: int, timeout: float = 30.0) -> None:
+        self._address = (host, port)
         deadline = time.monotonic() + timeout
         while True:
             try:
@@ -69,6 +71,32 @@ class Gcs:
                 await t
         if self._writer is not None:
             self._writer.close()
+
+    async def rebooted(self, timeout: float = 60.0) -> None:
+        """After a reboot command's ACK, until the vehicle is back. SITL's reboot is a new process: its TCP
+        connection closes, or stays open and silent; connect again. The stub's TCP server stays up: its new
+        boot shows as the autopilot's packet sequence starting afresh."""
+        deadline = time.monotonic() + timeout
+        reader, heard, silent = self._tasks[0], len(self.received), time.monotonic()
+        while not reader.done() and time.monotonic() - silent < 2.0 and not self._restarted(heard):
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"vehicle {self.sysid}: no reboot within {timeout:g} s")
+            if len(self.received) > heard:
+                heard, silent = len(self.received), time.monotonic()
+            self._arrived.clear()
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(asyncio.shield(self._arrived.wait()), 0.2)
+        if not self._restarted(heard):
+            await self.close()
+            await self.connect(*self._address, timeout=timeout)
+        await self.recv(
+            "HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING, timeout=timeout
+        )
+
+    def _restarted(self, upto: int) -> bool:
+        """Whether the autopilot's packet sequence (one per link, +1 each packet) broke before `upto`."""
+        seqs = [m.get_seq() for m in self.received[:upto] if m.get_srcComponent() == 1]
+        return any(b != (a + 1) % 256 for a, b in itertools.pairwise(seqs[-50:]))
 
     def send(self, msg: mavlink.MAVLink_message) -> None:
         assert self._writer is not None
@@ -225,7 +253,7 @@ class Pair:
 
 
 @contextlib.asynccontextmanager
-async def vehicles(kinds: list[str], *, stub_ready_after: float = 6.0, sitl_params=None):
+async def vehicles(kinds: list[str], *, stub_ready_after: float = 6.0, sitl_params=None, stub_services=()):
     """SITL vehicles (instances 0, 1, …) and stub vehicles of the same kinds, each with a connected Gcs."""
     specs = [
         SitlVehicle(
@@ -241,7 +269,10 @@ async def vehicles(kinds: list[str], *, stub_ready_after: float = 6.0, sitl_para
     ]
     sitl = SitlFleet(specs, speedup=SPEEDUP)
     stubs = StubFleet(
-        [VehicleSpec(kind=k, sysid=10 + i, lat=LAT, lon=LON, link="tcp://127.0.0.1:0") for i, k in enumerate(kinds)],
+        [
+            VehicleSpec(kind=k, sysid=10 + i, lat=LAT, lon=LON, link="tcp://127.0.0.1:0", services=tuple(stub_services))
+            for i, k in enumerate(kinds)
+        ],
         speedup=SPEEDUP,
         ready_after=stub_ready_after,
         boot_time=2.0,
@@ -678,5 +709,197 @@ def test_copter_arming_rules_and_a_mission_ending_with_land_match(netns):
     sitl, stub = run_async(netns, body, timeout=200)
     assert sitl["refused for want of a position"] and not sitl["climbed before start"]
     assert sitl["reached"] == [1, 2] and sitl["after landing"] == (1, M.MISSION_STATE_ACTIVE, 3)
+    for key in sitl:
+        assert stub[key] == sitl[key], (key, stub[key], sitl[key])
+
+
+async def current_now(g: Gcs) -> tuple[int, int, int]:
+    """The first MISSION_CURRENT after a heartbeat (what it said before a change has gone by): seq, total, state."""
+    await g.settle(1)
+    cur = await g.recv("MISSION_CURRENT", since=len(g.received), timeout=10.0)
+    return cur.seq, cur.total, cur.mission_state
+
+
+async def set_current(g: Gcs, seq: int) -> tuple[int, int]:
+    """MISSION_SET_CURRENT: the MISSION_CURRENT that answers it (seq, state)."""
+    since = len(g.received)
+    g.send(M.MAVLink_mission_set_current_message(g.sysid, 1, seq))
+    cur = await g.recv("MISSION_CURRENT", since=since, timeout=10.0)
+    return cur.seq, cur.mission_state
+
+
+def states_run(kind: str) -> Callable:
+    """MISSION_SET_CURRENT to a DO item while disarmed (MAVSDK's set_current_mission_item waits for that seq),
+    then MISSION_CURRENT in each state: no mission, uploaded, set, running, paused, continued, AUTO left."""
+
+    async def run(g: Gcs) -> dict:
+        out: dict = {}
+        await g.recv(
+            "HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING, since=0, timeout=60.0
+        )
+        g.ask("MISSION_CURRENT", hz=4.0)
+        out["no mission"] = (await current_now(g))[2]
+
+        def to(seq: int, east: float, north: float) -> mavlink.MAVLink_message:
+            x, y = at(east, north)
+            return wp(g.sysid, seq, M.MAV_CMD_NAV_WAYPOINT, x=x, y=y, z=10.0)
+
+        first = wp(g.sysid, 1, M.MAV_CMD_NAV_TAKEOFF, z=10.0) if kind == "copter" else to(1, 0, 5)
+        mission = [
+            home(g.sysid),
+            first,
+            wp(g.sysid, 2, M.MAV_CMD_DO_CHANGE_SPEED, p=(1.0, 3.0, -1.0, 0.0), frame=M.MAV_FRAME_MISSION),
+            to(3, 0, 150),
+            to(4, 30, 150),
+        ]
+        out["upload"] = (await g.upload(mission))[0]
+        out["uploaded"] = await current_now(g)
+        out["set current to a DO item"] = await set_current(g, 2)
+        out["then streamed"] = await current_now(g)
+        result, _ = await g.command(M.MAV_CMD_DO_SET_MISSION_CURRENT, 2)
+        out["set current command to a DO item"] = (result, await current_now(g))
+        out["set current to the first"] = await set_current(g, 1)
+        if kind == "copter":
+            since = len(g.received)
+            g.send(M.MAVLink_param_set_message(g.sysid, 1, b"DISARM_DELAY", 30.0, M.MAV_PARAM_TYPE_INT8))
+            await g.recv("PARAM_VALUE", lambda m: m.param_id == "DISARM_DELAY", since=since)
+        await g.arm_when_ready(4 if kind == "copter" else 15)  # GUIDED, once it has a position
+        auto = 3 if kind == "copter" else 10
+        out["auto"] = (await g.set_mode(auto))[0]
+        if kind == "copter":
+            out["start"] = (await g.command(M.MAV_CMD_MISSION_START, 0, 0))[0]
+        await g.recv("MISSION_CURRENT", lambda m: m.seq == 3, since=len(g.received), timeout=60.0)
+        out["running"] = await current_now(g)
+        out["pause"] = (await g.command(M.MAV_CMD_DO_PAUSE_CONTINUE, 0))[0]
+        out["paused"] = await current_now(g)
+        out["continue"] = (await g.command(M.MAV_CMD_DO_PAUSE_CONTINUE, 1))[0]
+        out["continued"] = await current_now(g)
+        out["loiter"] = (await g.set_mode(5))[0]
+        out["auto left"] = await current_now(g)
+        out["set current to a DO item, armed"] = await set_current(g, 2)
+        return out
+
+    return run
+
+
+def test_set_current_and_mission_state_match_in_every_state(netns):
+    async def body():
+        async with vehicles(["copter", "rover"]) as (copter, rover):
+            return await asyncio.gather(copter.both(states_run("copter")), rover.both(states_run("rover")))
+
+    (copter_sitl, copter_stub), (rover_sitl, rover_stub) = run_async(netns, body, timeout=220)
+    for sitl, stub in ((copter_sitl, copter_stub), (rover_sitl, rover_stub)):
+        print({k: (sitl[k], stub[k]) for k in sitl if sitl[k] != stub.get(k)})
+    assert copter_sitl["set current to a DO item"] == (2, M.MISSION_STATE_NOT_STARTED)
+    # a known difference (docs/sitl-stub.md): ArduRover refuses DO_PAUSE_CONTINUE, the stub's rover pauses
+    assert (rover_sitl["pause"], rover_sitl["continue"]) == (M.MAV_RESULT_UNSUPPORTED, M.MAV_RESULT_UNSUPPORTED)
+    assert (rover_stub["pause"], rover_stub["continue"]) == (M.MAV_RESULT_ACCEPTED, M.MAV_RESULT_ACCEPTED)
+    rover_known = {"pause", "continue", "paused"}
+    for sitl, stub, known in ((copter_sitl, copter_stub, set()), (rover_sitl, rover_stub, rover_known)):
+        for key in set(sitl) - known:
+            assert stub[key] == sitl[key], (key, stub[key], sitl[key])
+
+
+async def survey_lane(g: Gcs) -> dict:
+    """A 100 m lane north with DO_SET_CAM_TRIGG_DIST 20 before it and 0 after, then back: the CAMERA_FEEDBACK."""
+    out: dict = {}
+    await g.recv(
+        "HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING, since=0, timeout=60.0
+    )
+    # the camera backend is made at boot (tests/sitl/test_camera_ardupilot.py): CAM1_TYPE, then a reboot
+    # (the stub has no such parameter and ignores it: its camera is the cam_eo payload)
+    g.send(M.MAVLink_param_set_message(g.sysid, 1, b"CAM1_TYPE", 1.0, M.MAV_PARAM_TYPE_INT8))
+    await g.settle(2)
+    since = len(g.received)
+    reboot = M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN
+    g.send(M.MAVLink_command_long_message(g.sysid, 1, reboot, 0, 1, 0, 0, 0, 0, 0, 0))
+    out["reboot"] = (await g.recv("COMMAND_ACK", lambda m: m.command == reboot, since=since, timeout=10.0)).result
+    await g.rebooted()
+    since = len(g.received)
+    g.send(M.MAVLink_param_set_message(g.sysid, 1, b"DISARM_DELAY", 30.0, M.MAV_PARAM_TYPE_INT8))
+    await g.recv("PARAM_VALUE", lambda m: m.param_id == "DISARM_DELAY", since=since)
+
+    def to(seq: int, east: float, north: float) -> mavlink.MAVLink_message:
+        x, y = at(east, north)
+        return wp(g.sysid, seq, M.MAV_CMD_NAV_WAYPOINT, x=x, y=y, z=10.0)
+
+    def trigger(seq: int, metres: float) -> mavlink.MAVLink_message:
+        return wp(g.sysid, seq, M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, p=(metres, 0.0, 0.0, 0.0), frame=M.MAV_FRAME_MISSION)
+
+    lane = [home(g.sysid), wp(g.sysid, 1, M.MAV_CMD_NAV_TAKEOFF, z=10.0), trigger(2, 20.0), to(3, 0, 100)]
+    lane += [trigger(4, 0.0), to(5, 0, 0)]
+    out["upload"] = (await g.upload(lane))[0]
+    g.ask("MISSION_CURRENT", hz=4.0)
+    shot = len(g.received)
+    await g.command(M.MAV_CMD_DO_DIGICAM_CONTROL, 0, 0, 0, 0, 1, 0, 0)
+    out["a shot by command"] = [m.img_idx for m in g.of("CAMERA_FEEDBACK", shot)]
+    await g.arm_when_ready(4)
+    since = len(g.received)
+    out["auto"] = (await g.set_mode(3))[0]
+    out["start"] = (await g.command(M.MAV_CMD_MISSION_START, 0, 0))[0]
+    await g.recv("MISSION_ITEM_REACHED", lambda m: m.seq == 5, since=since, timeout=90.0)
+    await g.settle(2)
+    feedback = g.of("CAMERA_FEEDBACK", since)
+    spots = [Position(lat=m.lat / 1e7, lon=m.lng / 1e7) for m in feedback]
+    north = [horizontal_distance(Position(lat=LAT, lon=LON), s) for s in spots]
+    out["pictures"] = len(feedback)
+    out["img_idx from 1"] = [m.img_idx for m in feedback] == list(range(1, len(feedback) + 1))
+    out["from the autopilot"] = {m.get_srcComponent() for m in feedback}
+    out["every 20 m"] = all(19.9 <= b - a <= 22.5 for a, b in itertools.pairwise(north))
+    out["first at 20 m"] = bool(north) and 19.5 <= north[0] <= 22.5
+    out["on the lane"] = all(abs(s.lon - LON) < 2e-6 and d <= 100.5 for s, d in zip(spots, north, strict=True))
+    out["at 10 m"] = all(abs(m.alt_rel - 10.0) < 1.0 for m in feedback)
+    return out
+
+
+def test_a_distance_triggered_survey_lane_reports_the_same_camera_feedback(netns):
+    async def body():
+        async with vehicles(["copter"], sitl_params={"copter": {"CAM1_TYPE": 1}}, stub_services=("cam_eo",)) as (pair,):
+            return await pair.both(survey_lane)
+
+    sitl, stub = run_async(netns, body, timeout=220)
+    print({k: (sitl[k], stub[k]) for k in sitl if sitl[k] != stub[k]})
+    assert sitl["pictures"] >= 4 and sitl["every 20 m"] and sitl["from the autopilot"] == {1}
+    # ArduPilot checks the distance at 50 Hz and accelerates; the stub every 0.2 s at constant speed: the
+    # last picture of a lane (at its very end) may be one or the other's alone
+    assert abs(stub["pictures"] - sitl["pictures"]) <= 1
+    for key in set(sitl) - {"pictures"}:
+        assert stub[key] == sitl[key], (key, stub[key], sitl[key])
+
+
+async def spoofed(g: Gcs) -> dict:
+    """Commands, a parameter read and an upload from sysid 254 on the GCS's own link, then the GCS's command."""
+    out: dict = {}
+    await g.recv(
+        "HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.system_status not in BOOTING, since=0, timeout=60.0
+    )
+    gcs_encoder, g._enc = g._enc, Encoder(254, 190)
+    since = len(g.received)
+    g.send(M.MAVLink_command_long_message(g.sysid, 1, M.MAV_CMD_DO_SET_MODE, 0, 1, 4, 0, 0, 0, 0, 0))
+    g.send(M.MAVLink_command_long_message(g.sysid, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 21196, 0, 0, 0, 0, 0))
+    g.send(M.MAVLink_set_mode_message(g.sysid, 1, 5))
+    g.send(M.MAVLink_param_request_read_message(g.sysid, 1, b"DISARM_DELAY", -1))
+    g.send(M.MAVLink_mission_count_message(g.sysid, 1, 2, 0))
+    await g.settle(3)
+    g._enc = gcs_encoder
+    out["answered 254"] = sorted(
+        {m.get_type() for m in g.received[since:] if getattr(m, "target_system", None) == 254}
+        | {"PARAM_VALUE" for m in g.of("PARAM_VALUE", since) if m.param_id == "DISARM_DELAY"}
+    )  # (SITL announces other parameters on its own meanwhile, EK3_SRC1_POSXY)
+    hb = await g.heartbeat()
+    out["after 254"] = (hb.custom_mode, bool(hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED))
+    out["the GCS's mode"] = (await g.set_mode(4))[0]
+    out["then"] = (await g.heartbeat()).custom_mode
+    return out
+
+
+def test_only_the_gcs_sysid_is_obeyed_as_ardupilot_with_mav_options_1(netns):
+    async def body():
+        async with vehicles(["copter"], sitl_params={"copter": {"MAV_OPTIONS": 1}}) as (pair,):
+            return await pair.both(spoofed)
+
+    sitl, stub = run_async(netns, body, timeout=150)
+    print({k: (sitl[k], stub[k]) for k in sitl if sitl[k] != stub[k]})
+    assert sitl["answered 254"] == [] and sitl["after 254"] == (0, False) and sitl["then"] == 4
     for key in sitl:
         assert stub[key] == sitl[key], (key, stub[key], sitl[key])

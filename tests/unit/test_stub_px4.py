@@ -126,7 +126,7 @@ def test_px4_copter_flies_its_mission_from_auto_mission_then_arm():
     h.run(5.0)
     assert h.v.pos.alt > 1.0  # it took off by itself
     h.run(60.0, until=lambda v: not v.armed)
-    assert not h.v.armed and h.v.landed and h.v.mode == AUTO_MISSION
+    assert not h.v.armed and h.v.parts.body.landed and h.v.mode == AUTO_MISSION
     # MISSION_ITEM_REACHED in PX4's numbers: the take-off is 0, the speed change after the waypoint 2
     reached = [m.seq for m in h.msgs("MISSION_ITEM_REACHED")]
     assert reached[:2] == [0, 2] and tuple(reached) == h.v.snapshot().reached
@@ -158,3 +158,37 @@ def test_a_px4_vehicle_from_the_command_line_and_from_a_mission_file():
         }
     )
     assert [s.firmware for s in specs] == ["px4", "ardupilot"]
+
+
+def test_px4_set_current_to_a_do_item_keeps_that_index_not_started():
+    # MavlinkMissionManager keeps the index it is set to, a DO item's too, until the navigator runs it
+    for kind in ("copter", "rover"):
+        h = px4(kind)
+        h.run(1.0)
+        assert upload(h, flight(h)) == M.MAV_MISSION_ACCEPTED
+        h.send(M.MAVLink_mission_set_current_message(1, 1, 2))  # DO_CHANGE_SPEED
+        cur = h.msgs("MISSION_CURRENT")[-1]
+        assert (cur.seq, cur.mission_state) == (2, M.MISSION_STATE_NOT_STARTED), kind
+        h.run(2.0)
+        cur = h.msgs("MISSION_CURRENT")[-1]
+        assert (cur.seq, cur.mission_state) == (2, M.MISSION_STATE_NOT_STARTED), kind
+        assert [m.current for m in download(h)] == [0, 0, 1, 0], kind
+
+
+def test_px4_distance_trigger_reports_camera_trigger_counting_from_0():
+    h = px4(services=("cam_eo",), ready_after=1.0)
+    h.run(2.0)
+    lane = [
+        item(0, TAKEOFF, z=10.0),
+        item(1, M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, p=(20, 0, 0, 0), frame=2),
+        item(2, WP, 0.0, 100.0, 10.0),
+        item(3, M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, p=(0, 0, 0, 0), frame=2),
+        item(4, WP, 0.0, 0.0, 10.0),
+    ]
+    assert upload(h, lane) == M.MAV_MISSION_ACCEPTED
+    assert h.cmd(M.MAV_CMD_DO_SET_MODE, 1, 4, 4) == M.MAV_RESULT_ACCEPTED
+    assert h.cmd(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
+    h.run(120.0, until=lambda v: v.complete)
+    triggers = h.msgs("CAMERA_TRIGGER", 1)
+    assert 4 <= len(triggers) <= 5 and [m.seq for m in triggers] == list(range(len(triggers)))
+    assert not h.msgs("CAMERA_FEEDBACK")
