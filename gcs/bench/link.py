@@ -232,6 +232,12 @@ def stub_process(n: int, loss: float = 0.0) -> Iterator[int]:
             f"{LAT},{LON}",
             "--ready-after",
             "0",
+            # the stub obeys only the GCS sysids it is told (ArduPilot's MAV_OPTIONS bit 0): ours and
+            # pymavlink's 255, and mavsdk's own 245
+            "--gcs-sysid",
+            "255",
+            "--gcs-sysid",
+            "245",
         ]
         for s in range(1, n + 1):
             cmd += ["--vehicle", f"copter:{s}"]
