@@ -5,11 +5,12 @@ Rivals: QGroundControl's Survey flies the area with one vehicle (the one that fi
 footprint); Mission Planner's Grid makes one pattern (with the smallest footprint, so that every vehicle's
 photos cover) and cuts it into equal waypoint counts (whole rows), one share per vehicle.
 
-Lower bound: vehicle v reaches the area after τ_v (straight to its nearest point) and flies piece k in
-d[k, v] seconds (its own lanes). Sharing the pieces fractionally, x[k, v] ≥ 0 with Σ_v x[k, v] = 1, a
-plan of makespan T needs Σ_k x[k, v] × d[k, v] ≤ max(0, T − τ_v) for every v; the bound is the least T
-for which such shares exist (an LP, no travel between pieces). With n equal vehicles and no transit it
-is Σ pattern time ÷ n; it is never below the shortest transit.
+Lower bound: vehicle v reaches the area after τ_v (straight to its nearest point) and flies the whole area
+alone in W_v seconds (one pattern of its own lanes over the whole area, not over the planner's pieces, so
+the bound does not move with the cut). Sharing the area fractionally, x_v ≥ 0 with Σ_v x_v = 1, a plan of
+makespan T needs x_v × W_v ≤ max(0, T − τ_v) for every v; the bound is the least such T (an LP, no travel
+between shares). With n equal vehicles and no transit it is Σ pattern time ÷ n; it is never below the
+shortest transit.
 """
 
 from __future__ import annotations
@@ -111,30 +112,36 @@ def transit(mission: Mission, vehicle: str, to: tuple[float, float] | None = Non
 
 
 def lower_bound(mission: Mission, layout: Layout) -> float:
-    """The least T at which the pieces can be shared out fractionally within each vehicle's time left after
+    """The least T at which the area can be shared out fractionally within each vehicle's time left after
     its transit (see the module's docstring): bisection on T over a feasibility LP (GLOP)."""
     legs = {f.name: transit(mission, f.name) for f in layout.flyers}
-    alone = {
-        f.name: legs[f.name] + sum(layout.seconds[(k.index, f.name)] for k in layout.pieces) for f in layout.flyers
-    }
-    lo, hi = min(legs.values()), min(alone.values())
+    whole = {f.name: whole_pattern(layout, f.name).length / f.speed for f in layout.flyers}
+    lo, hi = min(legs.values()), min(legs[v] + whole[v] for v in legs)
     while hi - lo > 1e-3 * hi:
         mid = (lo + hi) / 2
-        if _shares_fit(layout, {v: max(0.0, mid - t) for v, t in legs.items()}):
+        if _shares_fit(whole, {v: max(0.0, mid - t) for v, t in legs.items()}):
             hi = mid
         else:
             lo = mid
     return hi
 
 
-def _shares_fit(layout: Layout, left: dict[str, float]) -> bool:
-    """Whether fractions x[k, v] (Σ_v x = 1 per piece) fit Σ_k x[k, v] × seconds[k, v] ≤ left[v]."""
+def whole_pattern(layout: Layout, vehicle: str) -> Pattern:
+    """The vehicle's own back-and-forth over the whole area (rows from one side to the other)."""
+    s, f = layout.survey, layout.flyer(vehicle)
+    shape = to_lane_frame(region(layout.area), s.angle)
+    holes = Polygon(shape.exterior).difference(shape) if shape.interiors else None
+    rows = band_rows(shape, holes, shape.bounds[1], shape.bounds[3], lane_spacing(f.footprint, s.side))
+    return pattern(rows, photo_distance(f.footprint, s.front), s.turnaround, s.angle)
+
+
+def _shares_fit(whole: dict[str, float], left: dict[str, float]) -> bool:
+    """Whether fractions x[v] (Σ_v x = 1) fit x[v] × whole[v] ≤ left[v]."""
     lp = pywraplp.Solver.CreateSolver("GLOP")
-    x = {(k.index, v): lp.NumVar(0.0, 1.0, f"x{k.index}{v}") for k in layout.pieces for v in left}
-    for k in layout.pieces:
-        lp.Add(sum(x[(k.index, v)] for v in left) == 1.0)
+    x = {v: lp.NumVar(0.0, 1.0, f"x{v}") for v in left}
+    lp.Add(sum(x.values()) == 1.0)
     for v, cap in left.items():
-        lp.Add(sum(x[(k.index, v)] * layout.seconds[(k.index, v)] for k in layout.pieces) <= cap)
+        lp.Add(x[v] * whole[v] <= cap)
     return lp.Solve() == pywraplp.Solver.OPTIMAL
 
 

@@ -58,6 +58,9 @@ def piece_patterns(layout: Layout, vehicle: str, pieces: list[int]) -> list[Patt
     trigger = photo_distance(f.footprint, layout.survey.front)
     back = len(pieces) > 1 and pieces[1] < pieces[0]
     out, parity = [], 0
+    if len(pieces) == 1:  # flown alone: from the corner the layout chose, nearest its vehicle's start
+        shape = layout.pieces[pieces[0] - 1]
+        back, parity = shape.back, int(shape.flip)
     for k in pieces:
         rows = layout.rows[(k, vehicle)]
         rows = tuple(reversed(rows)) if back else rows
