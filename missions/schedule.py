@@ -51,6 +51,7 @@ class SurveyRun:
     lanes: tuple[tuple[tuple[float, float], tuple[float, float]], ...]  # (start, end) E/N, camera on between
     photos: int
     trigger: float  # metres between photos
+    path: tuple[tuple[float, float], ...] = ()  # every point flown E/N: lanes, turns, and round the holes
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -76,6 +77,7 @@ class SurveyPlan:
                     "photos": r.photos,
                     "trigger": round(r.trigger, 3),
                     "lanes": [[[round(c, 3) for c in a], [round(c, 3) for c in b]] for a, b in r.lanes],
+                    "path": [[round(c, 3) for c in p] for p in r.path],
                 }
                 for r in self.runs
             ],
@@ -92,6 +94,7 @@ class SurveyPlan:
                 lanes=tuple((tuple(a), tuple(b)) for a, b in r["lanes"]),
                 photos=int(r["photos"]),
                 trigger=float(r["trigger"]),
+                path=tuple((float(p[0]), float(p[1])) for p in r.get("path", ())),
             )
             for r in d.get("runs", ())
         )

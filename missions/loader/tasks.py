@@ -67,11 +67,9 @@ def read_tasks(
 
 
 def _survey_task(rd: Reader, t: dict[str, Any], p: str, survey: Any) -> None:
-    """What a survey task may not have: a point (it covers its area), `optional` (its pieces go together)."""
+    """What a survey task may not have: a point (it covers its area)."""
     if t.get("at") is not None:
         rd.err(f"{p}.at", "a survey task has no point: it covers its area")
-    if t.get("optional"):
-        rd.err(f"{p}.optional", "a survey task cannot be optional yet (its pieces would be dropped one by one)")
 
 
 def _window(rd: Reader, raw: Any, path: str) -> Window:

@@ -20,6 +20,7 @@ from missions.errors import PlanningError
 from missions.model import Mission, Task, time_grid_ms
 from missions.planner.capacity import add_capacities, upper_bound
 from missions.planner.config import MAX_STEPS, SCALE, Boundary, Perturbation, PlannerConfig
+from missions.planner.survey_groups import add_survey_groups
 from missions.planner.travel_pairs import TravelPairs, add_arrivals
 from missions.schedule import ScheduledTask
 from missions.travel import TravelModel, down_steps, up_steps
@@ -84,6 +85,7 @@ class PlanModel:
         add_arrivals(self, located)
         self.pairs = TravelPairs(self, located)
         self._precedence()
+        add_survey_groups(self)
         self._goals()
         self.makespan = self.m.new_int_var(0, self.horizon, "makespan")
         # on a 1/SCALE grid of objective units: the time term per step is w.time × step seconds, so
@@ -148,7 +150,8 @@ class PlanModel:
                     if s is not None:
                         longest = max(longest, s)
         located = sum(1 for t in self.mission.tasks.values() if t.at)
-        windows = [w for t in self.mission.tasks.values() for w in (t.window.start, t.window.end) if w]
+        tasks = (*self.mission.tasks.values(), *self.mission.surveys.values())  # a survey's window is its own
+        windows = [w for t in tasks for w in (t.window.start, t.window.end) if w]
         latest_window = max((w[1] for w in windows), default=0.0)
         fixed_end = max((f.end for f in self.boundary.fixed), default=0.0)
         ready = max((tm for _, tm in self.boundary.vehicle_at.values()), default=0.0)
@@ -303,7 +306,7 @@ class PlanModel:
                 p = self.tv[pred]
                 g = self.guard(f"task '{tv.task.name}' after '{pred}'")
                 m.add(tv.start >= p.end).only_enforce_if([p.present, tv.present, *g])
-                if p.task.max_latency is not None:
+                if p.task.max_latency is not None and tv.task.piece is None:  # a survey piece: survey_groups
                     g = self.guard(f"max_latency {p.task.max_latency:g} s of '{pred}' before '{tv.task.name}'")
                     m.add(tv.start - p.end <= self.down(p.task.max_latency)).only_enforce_if(
                         [p.present, tv.present, *g]

@@ -16,7 +16,7 @@ import itertools
 import math
 from dataclasses import replace
 
-from missions.model import Goal, Map, Mission, Recipe, Road, Task
+from missions.model import Goal, Map, Mission, Recipe, Road, Task, Window
 from missions.survey.pieces import Layout, flyers_of, layout_of, size_problems
 
 
@@ -88,7 +88,18 @@ def _piece(t: Task, layout: Layout, k: int, name: str, after: tuple[str, ...]) -
                     vehicle=f.name,
                 )
             )
-    return replace(t, name=name, recipes=tuple(recipes), at=name, after=after, survey=None, piece=(t.name, k))
+    # the task's window and max_latency hold for the whole survey, not each piece (planner.survey_groups)
+    return replace(
+        t,
+        name=name,
+        recipes=tuple(recipes),
+        at=name,
+        after=after,
+        survey=None,
+        piece=(t.name, k),
+        window=Window(),
+        max_latency=None,
+    )
 
 
 def _map(mission: Mission, layouts: dict[str, Layout]) -> Map:

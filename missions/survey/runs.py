@@ -90,7 +90,8 @@ def survey_plans(mission: Mission, tasks: Iterable[ScheduledTask]) -> tuple[Surv
                     end=run[-1].end,
                     lanes=lanes,
                     photos=sum(lane.photos for p in parts for lane in p.lanes),
-                    trigger=parts[0].lanes[0].trigger if parts and parts[0].lanes else 0.0,
+                    trigger=photo_distance(fp, layout.survey.front),
+                    path=tuple(pt for p in parts for pt in p.path),
                 )
             )
         covered = covered_fraction(layout.area, shots) if shots else 0.0
