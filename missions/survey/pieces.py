@@ -248,7 +248,7 @@ class TimeSplit:
                 estimate = abs(
                     _interp(band[1], self.ys, self.cum[f.name]) - _interp(band[0], self.ys, self.cum[f.name])
                 )
-                exact = self._finish(band, f) - self._transit(f, band[0] if self.from_lo else band[1])
+                exact = self._pattern_seconds(band, f)
                 if estimate > 1e-6 and exact > 0:
                     factor = exact / estimate
                     self.cum[f.name] = [c * factor for c in self.cum[f.name]]
@@ -350,12 +350,29 @@ class TimeSplit:
         return out
 
     def _finish(self, band: tuple[float, float], f: Flyer) -> float:
-        """When the vehicle ends its band flown alone: transit to it and its exact pattern."""
+        """When the vehicle ends its band flown alone: straight to its nearest corner, then its exact pattern."""
+        return self._entry_seconds(band, f) + self._pattern_seconds(band, f)
+
+    def _pattern_seconds(self, band: tuple[float, float], f: Flyer) -> float:
         s = self.survey
         rows = band_rows(self.shape, self.holes, band[0], band[1], lane_spacing(f.footprint, s.side))
-        flown = pattern(rows, photo_distance(f.footprint, s.front), s.turnaround, s.angle)
-        near = band[0] if self.from_lo else band[1]
-        return self._transit(f, near) + flown.length / f.speed
+        return pattern(rows, photo_distance(f.footprint, s.front), s.turnaround, s.angle).length / f.speed
+
+    def _entry_seconds(self, band: tuple[float, float], f: Flyer) -> float:
+        """Seconds from the vehicle's start to the nearest of the corners its pattern over the band may start at."""
+        if f.start is None:
+            return 0.0
+        s = self.survey
+        rows = band_rows(self.shape, self.holes, band[0], band[1], lane_spacing(f.footprint, s.side))
+        if not rows:
+            return self._transit(f, band[0] if self.from_lo else band[1])
+        at = to_lane_frame(Point(f.start), s.angle)
+        corners = [
+            (x, y)
+            for y, spans, _ in (rows[0], rows[-1])
+            for x in (spans[0][0] - s.turnaround, spans[-1][1] + s.turnaround)
+        ]
+        return min(math.dist((at.x, at.y), c) for c in corners) / f.speed
 
 
 def _interp(x: float, xs: list[float], ys: list[float]) -> float:
