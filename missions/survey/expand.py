@@ -3,8 +3,9 @@ that can fly it) with that vehicle's own duration, so that one solve places piec
 colours and consumables together (DESIGN "Areas").
 
 Piece k of task T is task `T#k` at map point `T#k`; T becomes a goal `all` of its pieces, and a task
-`after` T comes after every piece. T's `after`, window and max_latency hold for each piece (a piece may
-not start before T's earliest start nor end after its latest end). A recipe's reward and cost are shared
+`after` T comes after every piece. T's `after` holds for each piece; its window and max_latency hold for
+T as a whole, from its first piece's start to its last piece's end, and an optional T is flown with all its
+pieces or none (missions.planner.survey_groups). A recipe's reward and cost are shared
 evenly among the pieces; its `consumes` is per second of surveying. A rover reaches a `ground: true`
 area by straight roads from the nearest point a road touches (or its start) to each piece, and between
 neighbouring pieces.

@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from shapely import affinity
-from shapely.geometry import Point, Polygon
+from shapely.geometry import MultiPoint, Point, Polygon
 from shapely.validation import explain_validity, make_valid
 
 from missions.model import Area
@@ -71,3 +71,11 @@ def from_lane_frame(x: float, y: float, heading: float) -> tuple[float, float]:
     """A point of the lane frame back in metres east/north."""
     p = affinity.rotate(Point(x, y), 90.0 - heading, origin=(0.0, 0.0))
     return (p.x, p.y)
+
+
+def from_lane_frame_all(points: Sequence[tuple[float, float]], heading: float) -> list[tuple[float, float]]:
+    """Points of the lane frame back in metres east/north, all in one rotation."""
+    if not points:
+        return []
+    turned = affinity.rotate(MultiPoint(list(points)), 90.0 - heading, origin=(0.0, 0.0))
+    return [(p.x, p.y) for p in turned.geoms]

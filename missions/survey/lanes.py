@@ -20,7 +20,7 @@ from shapely.geometry import LineString, MultiPolygon, Point, Polygon, box
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import substring
 
-from missions.survey.geometry import from_lane_frame
+from missions.survey.geometry import from_lane_frame_all
 
 # x from, x to (lane frame); whether each end may be stretched past (False where it meets a hole's margin)
 Span = tuple[float, float, bool, bool]
@@ -145,27 +145,33 @@ def _shorter_arc(ring, a: tuple[float, float], b: tuple[float, float]) -> list[t
 
 def pattern(rows: tuple[Row, ...], trigger: float, turnaround: float, heading: float, flip: bool = False) -> Pattern:
     """The back-and-forth over `rows` (in their order): row j runs +x when j is even (odd with `flip`)."""
-    lanes: list[Lane] = []
+    spans: list[tuple[tuple[float, float], tuple[float, float], int, float]] = []  # lane frame
     path: list[tuple[float, float]] = []
-    for j, (y, spans, detours) in enumerate(rows):
+    for j, (y, row, detours) in enumerate(rows):
         forward = (j % 2 == 0) != flip
-        runs = [_stretched(sp, trigger) for sp in spans]
+        runs = [_stretched(sp, trigger) for sp in row]
         ways = list(detours)
         if not forward:
             runs = [(b, a, n, t) for a, b, n, t in reversed(runs)]
             ways = [tuple(reversed(w)) for w in reversed(ways)]
         sign = 1.0 if forward else -1.0
-        path.append(from_lane_frame(runs[0][0] - sign * turnaround, y, heading))
+        path.append((runs[0][0] - sign * turnaround, y))
         for i, (a, b, n, t) in enumerate(runs):
-            start, end = from_lane_frame(a, y, heading), from_lane_frame(b, y, heading)
-            _go(path, [start, end])
-            lanes.append(Lane(start=start, end=end, photos=n + 1, trigger=t))
+            spans.append((_at(path, (a, y)), _at(path, (b, y)), n, t))
             if i < len(ways):  # round the hole, leaving its lane's end and the next one's start where they are
-                way = [from_lane_frame(x, yy, heading) for x, yy in ways[i]]
-                nxt = from_lane_frame(runs[i + 1][0], y, heading)
-                _go(path, [w for w in way if math.dist(w, nxt) > 1e-6])
-        path.append(from_lane_frame(runs[-1][1] + sign * turnaround, y, heading))
-    return Pattern(lanes=tuple(lanes), path=tuple(path))
+                nxt = (runs[i + 1][0], y)
+                _go(path, [w for w in ways[i] if math.dist(w, nxt) > 1e-6])
+        path.append((runs[-1][1] + sign * turnaround, y))
+    # one rotation for every point (a point per call was most of a layout's time)
+    turned = dict(zip(path, from_lane_frame_all(path, heading), strict=True))
+    lanes = tuple(Lane(start=turned[a], end=turned[b], photos=n + 1, trigger=t) for a, b, n, t in spans)
+    return Pattern(lanes=lanes, path=tuple(turned[p] for p in path))
+
+
+def _at(path: list[tuple[float, float]], q: tuple[float, float]) -> tuple[float, float]:
+    """Append q to the path unless the path is already there; the point the path is at."""
+    _go(path, [q])
+    return path[-1]
 
 
 def _go(path: list[tuple[float, float]], points: list[tuple[float, float]]) -> None:
