@@ -170,14 +170,16 @@ class TimeSplit:
 
     SAMPLES = 240  # depths across the sweep at which the area's lane length is measured
     CALIBRATIONS = 2  # cuts on the estimated profile, each then scaled by the exact patterns
-    MOVES = 24  # moves of one cut by one lane, at most, to even the bands out on the exact patterns
+    MOVES = 32  # moves of one cut by one lane, at most, to even the bands out on the exact patterns
+    DONORS = 3  # the bands finishing latest, whose cuts a move may shift
 
     def __init__(self, shape: Polygon, holes, survey: Survey, flyers: tuple[Flyer, ...]) -> None:
         self.shape, self.holes, self.survey, self.flyers = shape, holes, survey, flyers
         _, self.lo, _, self.hi = shape.bounds
         minx, maxx = shape.bounds[0] - 1, shape.bounds[2] + 1
         self.ys = [self.lo + (self.hi - self.lo) * i / self.SAMPLES for i in range(self.SAMPLES + 1)]
-        lengths = [shape.intersection(LineString([(minx, y), (maxx, y)])).length for y in self.ys]
+        chords = [shape.intersection(LineString([(minx, y), (maxx, y)])) for y in self.ys]
+        lengths = [c.length for c in chords]
         # seconds a vehicle takes per metre of depth: its lanes' length over its spacing, plus a row's turn
         self.cum: dict[str, list[float]] = {}
         for f in flyers:
@@ -189,17 +191,26 @@ class TimeSplit:
                 acc.append(acc[-1] + (a + b) / 2 * (yb - ya))
             self.cum[f.name] = acc
         self.profile = dict(self.cum)  # as measured, before any calibration
+        self._finishes: dict[tuple[float, float, str], float] = {}
         self.from_lo = self._side_of_starts()
-        # the area beyond each depth (from the start side), and each vehicle's seconds to reach it
-        beyond = [
-            shape.intersection(box(minx, y, maxx, self.hi + 1) if self.from_lo else box(minx, self.lo - 1, maxx, y))
-            for y in self.ys
-        ]
+        # each vehicle's seconds to the nearer end of the row at each depth, turn included: where a band
+        # starting there is entered (the nearest point of the band would be too kind to far bands)
+        ends = []
+        for y, line in zip(self.ys, chords, strict=True):
+            if line.is_empty:
+                ends.append(None)
+                continue
+            x0, _, x1, _ = line.bounds
+            ends.append(((x0 - survey.turnaround, y), (x1 + survey.turnaround, y)))
         self.reach: dict[str, list[float]] = {}
         for f in flyers:
             if f.start is not None:
-                at = to_lane_frame(Point(f.start), survey.angle)
-                self.reach[f.name] = [(g.distance(at) if not g.is_empty else 0.0) / f.speed for g in beyond]
+                p = to_lane_frame(Point(f.start), survey.angle)
+                at = (p.x, p.y)
+                near = [min(math.dist(at, c) for c in e) if e else None for e in ends]
+                known = [d for d in near if d is not None]
+                fill = min(known) if known else 0.0
+                self.reach[f.name] = [(d if d is not None else fill) / f.speed for d in near]
         # slower vehicles take the bands nearer their starts, faster ones go further (best_bands tries others)
         self.order = sorted(flyers, key=lambda f: (f.speed, f.name))
 
@@ -223,7 +234,7 @@ class TimeSplit:
         return _interp(goal, cum, ys)
 
     def _transit(self, f: Flyer, y: float) -> float:
-        """Seconds from the vehicle's start straight to the area beyond depth y (its band's way in)."""
+        """Seconds from the vehicle's start straight to the nearer end of the row at depth y (a band's way in)."""
         if f.name not in self.reach:
             return 0.0
         return _interp(y, self.ys, self.reach[f.name])
@@ -308,29 +319,34 @@ class TimeSplit:
         return out
 
     def _evened(self, bands: list[tuple[tuple[float, float], Flyer]]) -> list[tuple[tuple[float, float], Flyer]]:
-        """Move a cut between neighbours by a lane of either while the later of their finishes comes sooner."""
+        """Move a cut between neighbours by a lane of either (or what empties a partly filled row) while the
+        finishes, latest first, come sooner; a band among the latest may give depth to a neighbour, which
+        may in turn pass it on (so a chain of moves evens out more than the latest band's two cuts)."""
         if len(bands) < 2:
             return bands
         finish = [self._finish(b, f) for b, f in bands]
         for _ in range(self.MOVES):
-            worst = max(range(len(bands)), key=lambda i: finish[i])
+            order = sorted(range(len(bands)), key=lambda i: -finish[i])
+            now = sorted(finish, reverse=True)
             best = None
-            for j in (worst - 1, worst + 1):
-                if not 0 <= j < len(bands):
-                    continue
-                (a, b), f = bands[worst]
+            for i in order[: self.DONORS]:
+                (a, b), f = bands[i]
                 rows = math.ceil((b - a) / self._spacing(f) - 1e-9)
-                # a lane of either, or what makes the worst band one row fewer (its last row partly empty)
-                for step in {self._spacing(f), self._spacing(bands[j][1]), (b - a) - (rows - 1) * self._spacing(f)}:
-                    trial = self._shifted(bands, worst, j, step)
-                    if trial is None:
+                for j in (i - 1, i + 1):
+                    if not 0 <= j < len(bands):
                         continue
-                    fw, fj = self._finish(*trial[worst]), self._finish(*trial[j])
-                    if max(fw, fj) < finish[worst] - 1e-6 and (best is None or max(fw, fj) < best[0]):
-                        best = (max(fw, fj), trial, j, fw, fj)
+                    for step in {self._spacing(f), self._spacing(bands[j][1]), (b - a) - (rows - 1) * self._spacing(f)}:
+                        trial = self._shifted(bands, i, j, step)
+                        if trial is None:
+                            continue
+                        after = list(finish)
+                        after[i], after[j] = self._finish(*trial[i]), self._finish(*trial[j])
+                        key = [round(x, 6) for x in sorted(after, reverse=True)]
+                        if key < [round(x, 6) for x in now] and (best is None or key < best[0]):
+                            best = (key, trial, after)
             if best is None:
                 break
-            _, bands, j, finish[worst], finish[j] = best
+            _, bands, finish = best
         return bands
 
     def _spacing(self, f: Flyer) -> float:
@@ -351,7 +367,10 @@ class TimeSplit:
 
     def _finish(self, band: tuple[float, float], f: Flyer) -> float:
         """When the vehicle ends its band flown alone: straight to its nearest corner, then its exact pattern."""
-        return self._entry_seconds(band, f) + self._pattern_seconds(band, f)
+        key = (round(band[0], 6), round(band[1], 6), f.name)
+        if key not in self._finishes:
+            self._finishes[key] = self._entry_seconds(band, f) + self._pattern_seconds(band, f)
+        return self._finishes[key]
 
     def _pattern_seconds(self, band: tuple[float, float], f: Flyer) -> float:
         s = self.survey
