@@ -170,8 +170,7 @@ class TimeSplit:
 
     SAMPLES = 240  # depths across the sweep at which the area's lane length is measured
     CALIBRATIONS = 2  # cuts on the estimated profile, each then scaled by the exact patterns
-    MOVES = 32  # moves of one cut by one lane, at most, to even the bands out on the exact patterns
-    DONORS = 3  # the bands finishing latest, whose cuts a move may shift
+    MOVES = 24  # moves of one cut by one lane, at most, to even the bands out on the exact patterns
 
     def __init__(self, shape: Polygon, holes, survey: Survey, flyers: tuple[Flyer, ...]) -> None:
         self.shape, self.holes, self.survey, self.flyers = shape, holes, survey, flyers
@@ -319,34 +318,29 @@ class TimeSplit:
         return out
 
     def _evened(self, bands: list[tuple[tuple[float, float], Flyer]]) -> list[tuple[tuple[float, float], Flyer]]:
-        """Move a cut between neighbours by a lane of either (or what empties a partly filled row) while the
-        finishes, latest first, come sooner; a band among the latest may give depth to a neighbour, which
-        may in turn pass it on (so a chain of moves evens out more than the latest band's two cuts)."""
+        """Move a cut between neighbours by a lane of either while the later of their finishes comes sooner."""
         if len(bands) < 2:
             return bands
         finish = [self._finish(b, f) for b, f in bands]
         for _ in range(self.MOVES):
-            order = sorted(range(len(bands)), key=lambda i: -finish[i])
-            now = sorted(finish, reverse=True)
+            worst = max(range(len(bands)), key=lambda i: finish[i])
             best = None
-            for i in order[: self.DONORS]:
-                (a, b), f = bands[i]
+            for j in (worst - 1, worst + 1):
+                if not 0 <= j < len(bands):
+                    continue
+                (a, b), f = bands[worst]
                 rows = math.ceil((b - a) / self._spacing(f) - 1e-9)
-                for j in (i - 1, i + 1):
-                    if not 0 <= j < len(bands):
+                # a lane of either, or what makes the worst band one row fewer (its last row partly empty)
+                for step in {self._spacing(f), self._spacing(bands[j][1]), (b - a) - (rows - 1) * self._spacing(f)}:
+                    trial = self._shifted(bands, worst, j, step)
+                    if trial is None:
                         continue
-                    for step in {self._spacing(f), self._spacing(bands[j][1]), (b - a) - (rows - 1) * self._spacing(f)}:
-                        trial = self._shifted(bands, i, j, step)
-                        if trial is None:
-                            continue
-                        after = list(finish)
-                        after[i], after[j] = self._finish(*trial[i]), self._finish(*trial[j])
-                        key = [round(x, 6) for x in sorted(after, reverse=True)]
-                        if key < [round(x, 6) for x in now] and (best is None or key < best[0]):
-                            best = (key, trial, after)
+                    fw, fj = self._finish(*trial[worst]), self._finish(*trial[j])
+                    if max(fw, fj) < finish[worst] - 1e-6 and (best is None or max(fw, fj) < best[0]):
+                        best = (max(fw, fj), trial, j, fw, fj)
             if best is None:
                 break
-            _, bands, finish = best
+            _, bands, j, finish[worst], finish[j] = best
         return bands
 
     def _spacing(self, f: Flyer) -> float:
