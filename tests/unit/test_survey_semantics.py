@@ -136,3 +136,14 @@ def test_an_optional_survey_is_not_flown_in_part(tmp_path, copters):
     with pytest.raises(PlanningError) as e:
         _plan(tmp_path, doc)
     assert any("all its pieces or none" in c for c in e.value.conflicts)
+
+
+def test_a_max_latency_between_two_surveys_counts_from_the_last_piece_to_the_first(tmp_path):
+    doc = yaml.safe_load((EXAMPLES / "survey.yaml").read_text())
+    doc["tasks"]["map_field"]["max_latency"] = 5
+    doc["tasks"]["sweep_road"]["after"] = ["map_field"]
+    doc["tasks"]["meet"]["after"] = ["sweep_road"]  # the latency would hold before the meeting too
+    mission, s = _plan(tmp_path, doc)
+    field_end = max(p.end for p in _pieces(mission, s, "map_field"))
+    road_start = min(p.start for p in _pieces(mission, s, "sweep_road"))
+    assert field_end <= road_start <= field_end + 5
