@@ -12,10 +12,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from shapely.geometry import Polygon
+from shapely.ops import unary_union
+
 from missions.model import Mission
 from missions.net.petri import PlanNet
 from missions.schedule import Schedule
-from missions.survey.lanes import Pattern
+from missions.survey.lanes import HOLE_MARGIN, Pattern, way_round
 from missions.survey.pieces import layout_of
 from missions.survey.runs import piece_patterns, runs_of
 from vehicles.builder import Frame, build_items, service_action
@@ -54,7 +57,7 @@ def steps_for(net: PlanNet, mission: Mission, schedule: Schedule, vehicle: str) 
     while True:
         ts = nexts()
         if not ts:
-            return steps
+            return _round_holes(mission, vehicle, steps)
         tid = min(ts, key=lambda t: (net.transition(t).time, t))
         seen.add(tid)
         steps.append(Hold(ref=tid))
@@ -109,6 +112,31 @@ def _sweeps(mission: Mission, schedule: Schedule, vehicle: str) -> dict[str, Pat
             ks = [mission.tasks[st.task].piece[1] for st in run]  # type: ignore[index]
             for st, p in zip(run, piece_patterns(layout_of(mission, survey), vehicle, ks), strict=True):
                 out[st.task] = p
+    return out
+
+
+def _round_holes(mission: Mission, vehicle: str, steps: list[Step]) -> list[Step]:
+    """A copter's legs in a mission with survey areas pass round the areas' holes (not to be flown over),
+    the shorter way at the margin the lanes keep; a rover keeps to its roads."""
+    v = mission.vehicles[vehicle]
+    holes = [Polygon(h) for a in mission.areas.values() for h in a.holes]
+    if v.kind != "copter" or not holes or not mission.surveys:
+        return steps
+    kept = unary_union(holes).buffer(HOLE_MARGIN)
+    at = mission.map.points[v.start]
+    out: list[Step] = []
+    for step in steps:
+        if isinstance(step, Goto):
+            way: list[Waypoint] = []
+            for w in step.way:
+                ring = way_round(at, (w.east, w.north), kept)
+                way += [Waypoint(name=f"{w.name}~{i}", east=e, north=n) for i, (e, n) in enumerate(ring, start=1)]
+                way.append(w)
+                at = (w.east, w.north)
+            step = Goto(ref=step.ref, way=tuple(way))
+        elif isinstance(step, Sweep) and step.way:
+            at = (step.way[-1][0].east, step.way[-1][0].north)
+        out.append(step)
     return out
 
 

@@ -123,6 +123,23 @@ def _round_holes(p: tuple[float, float], q: tuple[float, float], kept: BaseGeome
     return tuple(out)
 
 
+def way_round(p: tuple[float, float], q: tuple[float, float], kept: BaseGeometry | None) -> list[tuple[float, float]]:
+    """The points to fly between p and q (any frame, any direction) so as to pass round every hole of
+    `kept` (holes buffered by the margin) the segment would cross, each the shorter way; none if clear."""
+    seg = LineString([p, q])
+    if kept is None or seg.length <= 0 or not seg.intersects(kept):
+        return []
+    out: list[tuple[float, float]] = []
+    for piece in sorted(_lines(seg.intersection(kept)), key=lambda g: seg.project(Point(g.coords[0]))):
+        a, b = piece.coords[0], piece.coords[-1]
+        if seg.project(Point(a)) > seg.project(Point(b)):
+            a, b = b, a
+        mid = Point((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)
+        blob = min(_polygons(kept), key=lambda g: g.distance(mid))
+        out += _shorter_arc(blob.exterior, (a[0], a[1]), (b[0], b[1]))
+    return [w for w in out if math.dist(w, p) > 1e-6 and math.dist(w, q) > 1e-6]
+
+
 def _lines(g: BaseGeometry) -> list[LineString]:
     if isinstance(g, LineString):
         return [g] if g.length > 1e-9 else []

@@ -6,6 +6,7 @@ from __future__ import annotations
 import itertools
 
 import pytest
+import yaml
 from shapely.geometry import LineString, Point, Polygon
 
 from gcs.fleetplan import prepare
@@ -18,7 +19,7 @@ from missions.survey.lanes import HOLE_MARGIN
 from missions.survey.pieces import Flyer, _layout
 from tests.conftest import EXAMPLES
 from vehicles.from_plan import steps_for
-from vehicles.steps import Sweep
+from vehicles.steps import Goto, Sweep
 
 PINNED = PlannerConfig(workers=1, seed=0, time_limit=20, explain=False)
 SQUARE = ((0.0, 0.0), (400.0, 0.0), (400.0, 400.0), (0.0, 400.0))
@@ -73,18 +74,60 @@ def test_no_planned_path_of_a_generated_area_crosses_a_hole(seed):
         assert lanes <= set(run.path)  # the path flies every lane's ends
 
 
+def _flown(mission, steps, vehicle) -> list[tuple[float, float]]:
+    """Every point a vehicle's steps fly through, from its start."""
+    out = [mission.map.points[mission.vehicles[vehicle].start]]
+    for step in steps:
+        if isinstance(step, Goto):
+            out += [(w.east, w.north) for w in step.way]
+        elif isinstance(step, Sweep):
+            out += [(w.east, w.north) for w, _ in step.way]
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 4, 9, 10])
+def test_no_leg_of_a_vehicle_crosses_a_hole_from_its_start_to_its_end(seed):
+    case = generate(seed)
+    mission = case.mission
+    holes = [Polygon(h) for h in mission.areas["field"].holes]
+    s = plan(mission, PINNED)
+    fleet = prepare(mission, s)
+    for vehicle in mission.vehicles:
+        steps = steps_for(fleet.net, mission, s, vehicle)
+        assert _crossings(_flown(mission, steps, vehicle), holes) == []
+
+
+def test_a_leg_that_would_cross_the_pond_goes_round_it(tmp_path):
+    doc = yaml.safe_load((EXAMPLES / "survey.yaml").read_text())
+    del doc["vehicles"]["c"], doc["areas"]["road"], doc["tasks"]["sweep_road"], doc["tasks"]["meet"]
+    doc["map"]["points"] |= {"pad": [200, 200], "north": [200, 380]}  # south and north of the pond
+    for v in ("a", "b"):
+        doc["vehicles"][v]["start"] = "pad"
+    doc["tasks"]["look"] = {"at": "north", "recipes": [{"name": "l", "needs": {"fly": 1}, "duration": [5, 5]}]}
+    doc["tasks"]["map_field"]["after"] = ["look"]
+    doc["goals"] = {"mapped": {"all": ["look", "map_field"]}}
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump(doc), encoding="utf-8")
+    mission = load_mission(path)
+    s = plan(mission, PINNED)
+    fleet = prepare(mission, s)
+    pond = [Polygon(h) for h in mission.areas["field"].holes]
+    (looker,) = s.task("look").agents
+    steps = steps_for(fleet.net, mission, s, looker)
+    flown = _flown(mission, steps, looker)
+    assert _crossings([flown[0], (200.0, 380.0)], pond)  # straight, the leg would cross it
+    assert _crossings(flown, pond) == []
+    assert flown.index((200.0, 380.0)) > 1  # it flew round: points between the pad and the task
+
+
 def test_the_example_vehicles_fly_round_the_pond_in_their_steps():
     mission = load_mission(EXAMPLES / "survey.yaml")
     schedule = plan(mission, PINNED)
     fleet = prepare(mission, schedule)
     pond = [Polygon(h) for h in mission.areas["field"].holes]
-    swept = 0
     for vehicle in ("a", "b"):
-        for step in steps_for(fleet.net, mission, schedule, vehicle):
-            if isinstance(step, Sweep):
-                swept += 1
-                way = [(w.east, w.north) for w, _ in step.way]
-                assert _crossings(way, pond) == []
-    assert swept
+        steps = steps_for(fleet.net, mission, schedule, vehicle)
+        assert any(isinstance(step, Sweep) for step in steps)
+        assert _crossings(_flown(mission, steps, vehicle), pond) == []
     back = [r for s in schedule.to_dict()["surveys"] for r in s["runs"]]
     assert all(r["path"] for r in back)
