@@ -1,9 +1,13 @@
 """A survey's layout: its area cut into contiguous bands across the sweep (the pieces the planner schedules),
 each vehicle's rows in each piece with its own lane spacing, and how long that vehicle takes to fly them.
 
-Bands hold equal shares of the area; there are `survey.pieces` of them, else three per vehicle that can
-fly the survey (enough for the solver to even out unequal vehicles), never narrower than the widest lane
-spacing (each vehicle then flies at least one row in each).
+Split by time, not area: unless the file sets `survey.pieces`, there is one band per vehicle that can fly
+the survey, cut where the vehicles' time shares fall. For a makespan T each vehicle's band is as deep
+across the sweep as it can fly, in its own seconds, in T less its transit to the band; the least T whose
+bands reach across the area gives the cuts (bisection, as the bench's lower bound shares the area), each
+then snapped to a whole number of its vehicle's lanes and evened out on the exact patterns. Every band is
+still offered to every vehicle that can fly it; the solve decides. With `survey.pieces` the bands hold
+equal shares of the area, none narrower than the widest lane spacing.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from missions.model import Area, Footprint, Mission, Survey
 from missions.survey.camera import lane_spacing, photo_distance
 from missions.survey.geometry import from_lane_frame, region, to_lane_frame
 from missions.survey.lanes import Pattern, Row, band_rows, pattern
+from missions.survey.timesplit import TimeSplit
 
 PIECES_PER_VEHICLE = 3
 MAX_PIECES = 60
@@ -37,6 +42,7 @@ class Flyer:
     footprint: Footprint
     speed: float
     kind: str
+    start: tuple[float, float] | None = None  # E/N where it starts (the time split counts its transit)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -44,8 +50,10 @@ class PieceShape:
     index: int  # from 1, in sweep order
     y0: float  # the band, lane frame
     y1: float
-    point: tuple[float, float]  # E/N where the planner has the piece: between where its pattern starts and ends
+    point: tuple[float, float]  # E/N where the planner has the piece: where its own vehicle's pattern starts
     area: float  # m² to cover
+    back: bool = False  # flown alone, its rows go from y1 to y0 (the end nearer its vehicle's start)
+    flip: bool = False  # and its first lane runs -x
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -83,7 +91,8 @@ def flyers_of(mission: Mission, survey: Survey) -> tuple[Flyer, ...]:
     for name, v in mission.vehicles.items():
         fp = v.sensors.get(survey.service)
         if v.services.get(survey.service, 0) > 0 and fp is not None and (v.kind != "rover" or area.ground):
-            out.append(Flyer(name=name, footprint=fp, speed=v.speed, kind=v.kind))
+            start = mission.map.points.get(v.start)
+            out.append(Flyer(name=name, footprint=fp, speed=v.speed, kind=v.kind, start=start))
     return tuple(out)
 
 
@@ -117,25 +126,43 @@ def layout_of(mission: Mission, task: str) -> Layout:
 def _layout(task: str, survey: Survey, area: Area, flyers: tuple[Flyer, ...]) -> Layout:
     shape = to_lane_frame(region(area), survey.angle)
     holes = unary_union([Polygon(h) for h in shape.interiors]) if shape.interiors else None
-    widest = max(lane_spacing(f.footprint, survey.side) for f in flyers)
-    bands = _bands(shape, survey.pieces or PIECES_PER_VEHICLE * len(flyers), widest)
+    if survey.pieces is not None:
+        widest = max(lane_spacing(f.footprint, survey.side) for f in flyers)
+        owned: list[tuple[tuple[float, float], Flyer | None]] = [
+            (b, None) for b in _bands(shape, survey.pieces, widest)
+        ]
+    else:
+        owned = list(TimeSplit(shape, holes, survey, flyers).best_bands())
     pieces, rows, seconds = [], {}, {}
-    for k, (y0, y1) in enumerate(bands, start=1):
+    for k, ((y0, y1), owner) in enumerate(owned, start=1):
         part = shape.intersection(box(shape.bounds[0] - 1, y0, shape.bounds[2] + 1, y1))
-        ends = []
         for f in flyers:
             rows[(k, f.name)] = band_rows(shape, holes, y0, y1, lane_spacing(f.footprint, survey.side))
             trigger = photo_distance(f.footprint, survey.front)
-            flown = pattern(rows[(k, f.name)], trigger, survey.turnaround, survey.angle)
-            seconds[(k, f.name)] = flown.length / f.speed
-            centre = part.centroid
-            ends.append(flown.path[0] if flown.path else from_lane_frame(centre.x, centre.y, survey.angle))
-            ends.append(flown.path[-1] if flown.path else ends[-1])
-        # travel is counted to and from one point a piece: the mean of where the vehicles' patterns start
-        # and end (an estimate within half a pattern's span of each vehicle's real way in and out)
-        point = (sum(e for e, _ in ends) / len(ends), sum(n for _, n in ends) / len(ends))
-        pieces.append(PieceShape(index=k, y0=y0, y1=y1, point=point, area=part.area))
+            seconds[(k, f.name)] = pattern(rows[(k, f.name)], trigger, survey.turnaround, survey.angle).length / f.speed
+        back, flip, point = _entry(rows, k, owner or flyers[0], survey, part)
+        pieces.append(PieceShape(index=k, y0=y0, y1=y1, point=point, area=part.area, back=back, flip=flip))
     return Layout(task=task, survey=survey, area=area, flyers=flyers, pieces=tuple(pieces), rows=rows, seconds=seconds)
+
+
+def _entry(rows, k: int, f: Flyer, survey: Survey, part) -> tuple[bool, bool, tuple[float, float]]:
+    """Which way the piece is flown alone (rows reversed?, first lane flipped?) and where that starts: the
+    corner of its vehicle's pattern nearest that vehicle's start (its real way in)."""
+    mine = rows[(k, f.name)]
+    if not mine:
+        c = part.centroid
+        return False, False, from_lane_frame(c.x, c.y, survey.angle)
+    trigger = photo_distance(f.footprint, survey.front)
+    best = None
+    for back in (False, True):
+        for flip in (False, True):
+            ordered = tuple(reversed(mine)) if back else mine
+            start = pattern(ordered[:1], trigger, survey.turnaround, survey.angle, flip).path[0]
+            d = math.dist(start, f.start) if f.start is not None else 0.0
+            if best is None or d < best[0] - 1e-9:
+                best = (d, back, flip, start)
+    assert best is not None
+    return best[1], best[2], best[3]
 
 
 def _bands(shape: Polygon, wanted: int, widest: float) -> list[tuple[float, float]]:
