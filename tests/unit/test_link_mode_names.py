@@ -16,7 +16,7 @@ QUICK = ProtocolTimeouts(ack_timeout=0.6, retries=2)  # long enough for the 1 Hz
 
 def stubborn(vehicle: StubPeer, mode: int) -> StubPeer:
     """A vehicle in `mode` that hears every mode change and stays there (as a refused switch without an ack)."""
-    vehicle.sim.mode = mode
+    vehicle.sim.parts.modes.mode = mode
     orig = vehicle.receive
 
     def deaf(msg, now):
