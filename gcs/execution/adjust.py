@@ -8,10 +8,12 @@ transitions count as fired in the new plan, and who holds while a whole new miss
 from __future__ import annotations
 
 from collections.abc import Callable, Collection, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
-from gcs.execution.active import ActivePlan, first_difference
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from gcs.execution.active import ActivePlan, digest, first_difference
 from gcs.execution.firing import EPS
 from gcs.execution.monitor import Progress
 from gcs.execution.records import PlanRecord
@@ -20,8 +22,10 @@ from missions.model import Mission
 from missions.net import ids
 from missions.repair import Failure, RepairResult
 from missions.schedule import Schedule
+from vehicles.items import MissionItem
 
 DEFAULT_REACTION = {"copter": "BRAKE", "rover": "HOLD"}
+WAIT = mavlink.MAV_CMD_NAV_LOITER_TIME  # a task's wait for its duration (vehicles.builder)
 
 
 class Adopt(Protocol):
@@ -89,9 +93,17 @@ def adopt(
             continue
         if declared is not None and v not in declared:
             outside.append(v)
-        resume, fired = resume_point(old, new, v, p, visited)
+        inside = carry_on(old, new, v, p, now)
+        if inside is not None:
+            # inside a task that carries on: the vehicle resumes at the item it is on, the wait shortened to
+            # what is left of it, instead of going back to the hold before the task and doing it again
+            resume, items = inside
+            new = with_items(new, v, items)
+            fired = new.passed(v, resume)
+        else:
+            resume, fired = resume_point(old, new, v, p, visited)
+            items = new.items[v]
         fired_for[v] = fired
-        items = new.items[v]
         same_length = len(items) == len(old.items.get(v, ()))
         rng = first_difference(old.items[v], items) if same_length else None
         if rng is not None:
@@ -186,6 +198,61 @@ def resume_point(
         t = steps[k][0]
         return holds[t], tuple(ts[: k - 1])
     return holds[steps[1][0]], ()
+
+
+def carry_on(
+    old: ActivePlan, new: ActivePlan, v: str, progress: Progress, now: float
+) -> tuple[int, tuple[MissionItem, ...]] | None:
+    """Where a vehicle inside a running task resumes in the new plan, and its new items; None when it is not
+    inside one, or the new plan does not keep that task for it in the same items.
+
+    The item it is on keeps its offset from the task's first item; a wait it is in keeps only what is left
+    of the task's time since the task began (the firmware restarts an item made current or rewritten).
+    """
+    seq = progress.current.get(v, 0)
+    items = old.items.get(v, ())
+    if not 0 < seq < len(items) or items[seq].ref is None:
+        return None
+    ref = items[seq].ref
+    place = old.net.place(ref) if ids.is_place(ref) and ref in old.net.places else None
+    if place is None or place.kind != "task" or place.task not in progress.running or place.task in progress.done:
+        return None
+    if not carried_on(old, new, place.task, v):
+        return None  # the repair does the task again (another recipe, time or crew): from its hold
+    first_old = next(i for i, it in enumerate(items) if it.ref == ref)
+    first_new = next((i for i, it in enumerate(new.items[v]) if it.ref == ref), None)
+    if first_new is None:
+        return None
+    at = first_new + seq - first_old
+    mine = list(new.items[v])
+    if at >= len(mine) or mine[at].ref != ref or mine[at].command != items[seq].command:
+        return None
+    if mine[at].command == WAIT and mine[at].param1 is not None:
+        left = max(0.0, mine[at].param1 - (now - progress.running[place.task]))
+        mine[at] = replace(mine[at], param1=round(left, 1))
+    return at, tuple(mine)
+
+
+def carried_on(old: ActivePlan, new: ActivePlan, task: str, v: str) -> bool:
+    """Whether the new plan keeps the task as it runs: same recipe and start, `v` still in its crew."""
+    try:
+        before, after = old.fleet.schedule.task(task), new.fleet.schedule.task(task)
+    except KeyError:
+        return False
+    return (
+        before.recipe == after.recipe
+        and abs(before.start - after.start) <= EPS
+        and v in before.agents
+        and v in after.agents
+    )
+
+
+def with_items(plan: ActivePlan, v: str, items: tuple[MissionItem, ...]) -> ActivePlan:
+    """The plan with vehicle `v`'s items replaced (and its digest with them)."""
+    if items == plan.items[v]:
+        return plan
+    fleet = replace(plan.fleet, items={**plan.items, v: items})
+    return replace(plan, fleet=fleet, digests={**plan.digests, v: digest(items)})
 
 
 def reaction(mission: Mission, v: str) -> str:
