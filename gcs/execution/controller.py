@@ -153,6 +153,16 @@ class Controller:
             consumed=consumed,
         )
 
+    def unmeasured(self) -> list[str]:
+        """Vehicles in the mission whose battery the plan tracks and which have not reported it yet: a repair
+        planned now would take the mission file's full battery for them."""
+        out = []
+        for v, veh in self.mission.vehicles.items():
+            gone = v in self.progress.lost or v in self.stops.aborted
+            if "battery" in veh.consumables and v not in self.progress.battery and not gone:
+                out.append(v)
+        return out
+
     # -- start ------------------------------------------------------------------------------------
 
     def start(self, now: float, onboard: Mapping[str, str | None] | None = None) -> list[Action]:

@@ -19,6 +19,8 @@ from missions.planner import PlannerConfig
 from missions.repair import RepairPolicy
 
 STALE_APPROVAL_S = 1.0  # mission seconds an approval may take before the approved repair is solved again
+MEASURE_WAIT_S = 5.0  # wall seconds a repair waits for the batteries not reported yet (SYS_STATUS comes at 1 Hz)
+MEASURE_POLL_S = 0.05
 
 
 class RepairLoop:
@@ -69,10 +71,33 @@ class RepairLoop:
             policy=self.policy,
         )
 
+    async def _measured(self, ctrl: Controller, req: RequestRepair) -> repairing.ExecutionState:
+        """The state the repair starts from, once every vehicle's battery is measured: a vehicle not heard of yet
+        would be planned with the mission file's full battery (a copter at 96 % given 100 units). Waits at most
+        MEASURE_WAIT_S wall seconds, then plans with what is known and says which batteries it did not know."""
+        if not ctrl.unmeasured():
+            return req.state
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + MEASURE_WAIT_S
+        while ctrl.unmeasured() and loop.time() < deadline:
+            await asyncio.sleep(MEASURE_POLL_S)
+        missing = ctrl.unmeasured()
+        if missing:
+            self.record(
+                Warned(
+                    time=self.now(),
+                    detail=f"repair {req.event}: no battery reported within {MEASURE_WAIT_S:g} s; planned with the "
+                    "mission file's battery for these vehicles",
+                    vehicles=missing,
+                )
+            )
+        return ctrl.execution_state(self.now())
+
     async def repair(self, req: RequestRepair) -> None:
         ctrl = self._ctrl()
+        state = await self._measured(ctrl, req)
         try:
-            result = await self._solve_repair(ctrl, req.failure, req.state)
+            result = await self._solve_repair(ctrl, req.failure, state)
         except ElaiaError as e:
             self.dispatch(ctrl.repairs.repair_failed(req.event, f"{e.title}: {e}", self.now()))
             return
