@@ -99,6 +99,9 @@ class Listener:
             if msg.battery_remaining >= 0:
                 out.append(BatteryLevel(vehicle=v, remaining=float(msg.battery_remaining)))
             return out
+        if kind == "BATTERY_STATUS" and msg.id == 0 and msg.battery_remaining >= 0:
+            # PX4 streams it beside SYS_STATUS; the first battery is the one SYS_STATUS speaks of
+            return [BatteryLevel(vehicle=v, remaining=float(msg.battery_remaining))]
         if kind == "GLOBAL_POSITION_INT":
             e, n = to_local(self.origin.lat, self.origin.lon, msg.lat / 1e7, msg.lon / 1e7)
             return [PositionFix(vehicle=v, east=e, north=n)]

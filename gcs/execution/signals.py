@@ -78,7 +78,7 @@ class StatusText:
 
 @dataclass(frozen=True, kw_only=True)
 class BatteryLevel:
-    """SYS_STATUS battery_remaining, percent."""
+    """SYS_STATUS (or BATTERY_STATUS, battery 0) battery_remaining, percent."""
 
     vehicle: str
     remaining: float

@@ -4,10 +4,14 @@ not heard of yet when its partner's battery fails is waited for, so that it is n
 from __future__ import annotations
 
 import asyncio
+from types import SimpleNamespace
 
 import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.execution.controller import Controller
+from gcs.execution.fleetlinks import FleetLinks
+from gcs.execution.listening import Listener
 from gcs.execution.monitor import remaining_consumption
 from gcs.execution.repair_loop import RepairLoop
 from gcs.execution.signals import BatteryLevel, Record, RequestRepair
@@ -15,6 +19,8 @@ from gcs.fleetplan import prepare
 from missions.loader.read import load_mission
 from missions.planner import PlannerConfig, plan
 from missions.repair import RepairPolicy
+from vehicles.link import Received
+from vehicles.link.registry import Registry
 
 CONFIG = PlannerConfig(workers=1, seed=0)
 
@@ -96,3 +102,23 @@ def test_a_repair_waits_for_the_partner_s_battery_and_gives_it_no_more_than_it_h
     out = ctrl.observe(BatteryLevel(vehicle="b", remaining=70.0), 3.0)
     assert not [a for a in out if isinstance(a, Record) and a.kind == "event"], out
     assert not [a for a in actions if isinstance(a, Record) and a.kind == "warning"]
+
+
+def test_battery_status_is_a_battery_level_as_sys_status_is(fleet):
+    """PX4 streams BATTERY_STATUS beside SYS_STATUS: the controller sees either (battery 0, -1 is unknown)."""
+    mav = mavlink.MAVLink(None, srcSystem=2, srcComponent=1)
+    registry = Registry()
+    beat = mav.heartbeat_encode(mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4, 0, 0, 0)
+    beat.pack(mav)
+    registry.receive(beat, 0.0)
+    listener = Listener(FleetLinks(fleet.mission), lambda obs: None)
+
+    def seen(remaining: int, battery: int = 0) -> list:
+        msg = mav.battery_status_encode(battery, 0, 0, 2500, [3800] * 10, -1, -1, -1, remaining)
+        msg.pack(mav)
+        return listener.observations(
+            "b", SimpleNamespace(registry=registry), Received(sysid=2, compid=1, msg=msg, time=1.0)
+        )
+
+    assert seen(64) == [BatteryLevel(vehicle="b", remaining=64.0)]
+    assert seen(-1) == [] and seen(50, battery=1) == []
