@@ -211,13 +211,14 @@ def carry_on(
     """
     seq = progress.current.get(v, 0)
     items = old.items.get(v, ())
-    if not 0 < seq < len(items) or items[seq].ref is None:
+    ref = items[seq].ref if 0 < seq < len(items) else None
+    if ref is None or not ids.is_place(ref) or ref not in old.net.places:
         return None
-    ref = items[seq].ref
-    place = old.net.place(ref) if ids.is_place(ref) and ref in old.net.places else None
-    if place is None or place.kind != "task" or place.task not in progress.running or place.task in progress.done:
+    place = old.net.place(ref)
+    task = place.task
+    if place.kind != "task" or task is None or task not in progress.running or task in progress.done:
         return None
-    if not carried_on(old, new, place.task, v):
+    if not carried_on(old, new, task, v):
         return None  # the repair does the task again (another recipe, time or crew): from its hold
     first_old = next(i for i, it in enumerate(items) if it.ref == ref)
     first_new = next((i for i, it in enumerate(new.items[v]) if it.ref == ref), None)
@@ -227,8 +228,9 @@ def carry_on(
     mine = list(new.items[v])
     if at >= len(mine) or mine[at].ref != ref or mine[at].command != items[seq].command:
         return None
-    if mine[at].command == WAIT and mine[at].param1 is not None:
-        left = max(0.0, mine[at].param1 - (now - progress.running[place.task]))
+    wait = mine[at].param1
+    if mine[at].command == WAIT and wait is not None:
+        left = max(0.0, wait - (now - progress.running[task]))
         mine[at] = replace(mine[at], param1=round(left, 1))
     return at, tuple(mine)
 
