@@ -9,6 +9,7 @@ from types import SimpleNamespace
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from gcs.execution import repair_loop
 from gcs.execution.controller import Controller
 from gcs.execution.fleetlinks import FleetLinks
 from gcs.execution.listening import Listener
@@ -122,3 +123,23 @@ def test_battery_status_is_a_battery_level_as_sys_status_is(fleet):
 
     assert seen(64) == [BatteryLevel(vehicle="b", remaining=64.0)]
     assert seen(-1) == [] and seen(50, battery=1) == []
+
+
+def test_a_battery_that_never_comes_delays_the_repair_a_bounded_time_and_says_so(fleet, monkeypatch):
+    monkeypatch.setattr(repair_loop, "MEASURE_WAIT_S", 0.3)
+    ctrl = Controller(fleet)
+    req = low_battery_of_a(ctrl)
+    actions: list = []
+    loop = RepairLoop(
+        CONFIG,
+        RepairPolicy(),
+        controller=lambda: ctrl,
+        dispatch=actions.extend,
+        record=actions.append,
+        now=lambda: 2.0,
+        approve=None,
+    )
+    asyncio.run(asyncio.wait_for(loop.repair(req), 60))  # b never reports: the repair is not held for ever
+    (warning,) = [a for a in actions if isinstance(a, Record) and a.kind == "warning"]
+    assert warning.vehicles == ["b"] and "no battery reported" in warning.detail
+    assert ctrl.plan.version == 2, "planned anyway, with what is known"
