@@ -48,7 +48,7 @@ tasks:
 async def with_camera(v: SitlVehicle) -> None:
     """CAM1_TYPE 1 (servo) set, read back, and the vehicle rebooted so that its camera backend exists."""
     async with open_link(v.url) as link:
-        await link.wait_ready(v.sysid, timeout=READY)
+        await link.vehicles.wait_ready(v.sysid, timeout=READY)
 
         async def set_param() -> None:
             async with contextlib.aclosing(link.events()) as stream:
@@ -66,7 +66,7 @@ async def with_camera(v: SitlVehicle) -> None:
         await asyncio.wait_for(set_param(), 30)
         await link.command(v.sysid, C.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1, 0, 0, 0, 0, 0, 0)
         await asyncio.sleep(2)  # the reboot: then the vehicle is back and ready
-        await link.wait_ready(v.sysid, timeout=READY)
+        await link.vehicles.wait_ready(v.sysid, timeout=READY)
 
 
 def test_a_copter_re_uploaded_inside_its_photo_takes_the_photo_once(netns, tmp_path: Path):
