@@ -1,9 +1,11 @@
-"""The operator console: a thin Textual app that shows ConsoleState snapshots and calls a ConsoleBackend."""
+"""The operator console: a thin Textual app that shows ConsoleState snapshots and calls a ConsoleBackend.
+
+One event loop: the backend's jobs (links, telemetry, the run) are this app's workers; the backend hands
+each new state to `_publish`, shown once per turn of the loop (a newer state replaces one not yet shown)."""
 
 from __future__ import annotations
 
-import threading
-from collections.abc import Awaitable, Callable, Iterable
+from collections.abc import Awaitable, Callable, Coroutine, Iterable
 from typing import Any, ClassVar
 
 from textual.app import App, ComposeResult, SystemCommand
@@ -13,16 +15,18 @@ from textual.screen import Screen
 from textual.widgets import Footer, TabbedContent, TabPane
 
 from gcs.console.event_log import EventLog
-from gcs.console.fault_screen import FaultScreen
 from gcs.console.fleet_table import FleetTable
 from gcs.console.help_screen import HelpScreen
 from gcs.console.items_view import ItemsView
 from gcs.console.map_view import MapView
 from gcs.console.messages_view import MessagesView
+from gcs.console.mission_keys import MissionKeys
 from gcs.console.model import ConsoleBackend, ConsoleState, EventRow, Severity
+from gcs.console.ports import Handlers, Ports
+from gcs.console.proposal_card import ProposalCard
 from gcs.console.recent_events import RecentEvents
-from gcs.console.repair_actions import RepairActions
-from gcs.console.safety_actions import SafetyActions
+from gcs.console.repair_keys import RepairKeys
+from gcs.console.safety_keys import SafetyKeys
 from gcs.console.status_bar import StatusBar
 from gcs.console.team_plan import TeamPlanView
 from gcs.console.timeline import Timeline
@@ -45,17 +49,17 @@ TABS = (
 ACTIONS: tuple[tuple[str, str, str, str], ...] = (
     ("p", "plan", "Plan", "Plan the mission"),
     ("u", "upload", "Upload", "Upload every vehicle's items"),
-    ("s", "start", "Start", "Start the mission"),
+    ("s", "start", "Start", "Start the mission (asks first)"),
     ("z", "pause", "", "Pause the mission"),
     ("r", "resume", "", "Resume the mission"),
     ("h", "hold", "", "Hold the selected vehicle (the mission's reaction mode)"),
-    ("H", "hold_all", "", "Hold every vehicle"),
+    ("H", "hold_all", "", "Hold every vehicle (asks first)"),
     ("t", "rtl", "", "RTL the selected vehicle"),
-    ("T", "rtl_all", "", "RTL every vehicle"),
+    ("T", "rtl_all", "", "RTL every vehicle (asks first)"),
     ("l", "land", "", "Land the selected vehicle (a rover holds, then disarms)"),
-    ("L", "land_all", "", "Land every vehicle (rovers hold, then disarm)"),
+    ("L", "land_all", "", "Land every vehicle (rovers hold, then disarm; asks first)"),
     ("d", "disarm", "", "Disarm the selected vehicle (refused while a copter flies)"),
-    ("D", "disarm_all", "", "Disarm every vehicle (not the copters flying)"),
+    ("D", "disarm_all", "", "Disarm every vehicle (not the copters flying; asks first)"),
     ("K", "force_disarm", "", "Force-disarm the selected vehicle, even flying (asks first: D to confirm)"),
     ("n", "replan", "", "Replan the remaining mission"),
     ("a", "approve", "", "Approve the oldest pending repair"),
@@ -67,17 +71,24 @@ ACTIONS: tuple[tuple[str, str, str, str], ...] = (
 )
 
 
+OWN = ("help", "quit")  # actions of the app itself; every other one is a key handler's (`action_do`)
+
+
 def _key_label(key: str) -> str:
     return {"question_mark": "?"}.get(key, key)
 
 
-class ConsoleApp(SafetyActions, RepairActions, App[None]):
-    """Routes: backend → `state` → widgets (attributes down); widget messages → backend actions (up)."""
+class ConsoleApp(App[None]):
+    """Routes: backend → `state` → widgets (attributes down); keys and widget messages → the key handlers
+    (mission, safety, repair), each given the app's narrow ports, which call the backend (up)."""
 
     CSS_PATH = "app.tcss"
     TITLE = "Elaia GCS"
     BINDINGS: ClassVar = [
-        *(Binding(k, a, short or desc, show=bool(short)) for k, a, short, desc in ACTIONS),
+        *(
+            Binding(k, a if a in OWN else f"do('{a}')", short or desc, show=bool(short))
+            for k, a, short, desc in ACTIONS
+        ),
         *(Binding(str(i + 1), f"tab('{tid}')", name, show=False) for i, (tid, name) in enumerate(TABS)),
     ]
 
@@ -91,8 +102,26 @@ class ConsoleApp(SafetyActions, RepairActions, App[None]):
         self._notes: list[tuple[int, EventRow]] = []  # the app's own lines, after that many backend events
         self._tree_key: tuple[Any, ...] | None = None
         self._tree: TreeNode | None = None
-        self._loop_thread = threading.get_ident()
+        self._pending: ConsoleState | None = None  # published, not shown yet
         self._recent = RecentEvents(id="recent")
+        ports = Ports(
+            backend=backend,
+            act=self._act,
+            note=self.note,
+            ask=self.push_screen,
+            state=lambda: self.state,
+            selected=lambda: self.selected,
+            work=lambda coro, name: self.run_worker(coro, name=name, group=name),
+            exit=self.exit,
+        )
+        self.safety = SafetyKeys(ports)
+        self.repairs = RepairKeys(ports)
+        self.mission_keys = MissionKeys(
+            ports,
+            upload_reset=lambda: self.query_one(UploadPanel).reset(),
+            upload_progress=lambda v, done, total: self.query_one(UploadPanel).progress(v, done, total),
+        )
+        self.handlers: Handlers = {**self.mission_keys.handlers(), **self.safety.handlers(), **self.repairs.handlers()}
 
     # --- layout -----------------------------------------------------------------------------------
 
@@ -118,27 +147,37 @@ class ConsoleApp(SafetyActions, RepairActions, App[None]):
         yield Footer()
 
     def on_mount(self) -> None:
-        self._loop_thread = threading.get_ident()
-        first = self.backend.connect(self._publish)
+        first = self.backend.connect(self._publish, self._start_job)
         self.query_one(ItemsView).origin = first.mission.origin
         self.sub_title = first.mission.name
         self.state = first
         if self.plan_on_start:
-            self.action_plan()
+            self.handlers["plan"]()
+
+    async def on_unmount(self) -> None:
+        # however the app ends (quit, an error, a test leaving run_test), the backend lets go of the links
+        await self.backend.close()
 
     def on_resize(self) -> None:
         # a tall terminal keeps the latest events in view whatever tab is shown
         self._recent.display = self.size.height >= ROOMY_HEIGHT
 
+    def _start_job(self, coro: Coroutine[Any, Any, Any], name: str) -> Any:
+        """The backend's jobs (links, telemetry, the run) as workers of this app, on its loop."""
+        return self.run_worker(coro, name=name, group="backend", exit_on_error=False)
+
     def _publish(self, state: ConsoleState) -> None:
-        """The backend's sink: a new snapshot (accepted from any thread, applied on the loop)."""
-        if threading.get_ident() == self._loop_thread:
+        """The backend's sink: the state is shown on the next turn of the loop, the latest one only."""
+        if self._pending is None:
+            self.call_next(self._show_published)
+        self._pending = state
+
+    def _show_published(self) -> None:
+        state, self._pending = self._pending, None
+        if state is not None:
             self.state = state
-        else:
-            self.call_from_thread(setattr, self, "state", state)
 
     # --- state down -------------------------------------------------------------------------------
-
     def watch_state(self, old: ConsoleState | None, state: ConsoleState | None) -> None:
         if state is None:
             return
@@ -213,12 +252,20 @@ class ConsoleApp(SafetyActions, RepairActions, App[None]):
         )
         self.query_one(EventLog).events = self.query_one(RecentEvents).events = self.events()
 
-    # --- messages up ------------------------------------------------------------------------------
-
     def on_fleet_table_vehicle_selected(self, message: FleetTable.VehicleSelected) -> None:
         self.selected = message.name
 
-    # --- actions ----------------------------------------------------------------------------------
+    def on_proposal_card_decided(self, message: ProposalCard.Decided) -> None:
+        self.repairs.decided(message.proposal, message.approve)
+
+    # --- keys -------------------------------------------------------------------------------------
+
+    def action_do(self, action: str) -> None:
+        """A key of ACTIONS: its handler (mission, safety or repair keys)."""
+        self.handlers[action]()
+
+    async def action_quit(self) -> None:
+        await self.safety.quit()
 
     def _act(self, label: str, call: Callable[..., Awaitable[None]], *args: Any) -> None:
         """Run a backend action in a worker, once at a time per action; failures go to the log."""
@@ -234,49 +281,6 @@ class ConsoleApp(SafetyActions, RepairActions, App[None]):
             self.note(label, f"{e.title}: {e}", "error")
             self.notify(str(e), title=f"{label}: {e.title}", severity="error")
 
-    def action_plan(self) -> None:
-        self._act("plan", self.backend.plan)
-
-    def action_replan(self) -> None:
-        self._act("replan", self.backend.replan)
-
-    def action_upload(self) -> None:
-        panel = self.query_one(UploadPanel)
-        panel.reset()
-
-        def progress(vehicle: str, done: int, total: int) -> None:
-            if threading.get_ident() == self._loop_thread:
-                panel.progress(vehicle, done, total)
-            else:
-                self.call_from_thread(panel.progress, vehicle, done, total)
-
-        self._act("upload", self.backend.upload, progress)
-
-    def action_start(self) -> None:
-        self._act("start", self.backend.start)
-
-    def action_pause(self) -> None:
-        self._act("pause", self.backend.pause)
-
-    def action_resume(self) -> None:
-        self._act("resume", self.backend.resume)
-
-    def action_fault(self) -> None:
-        faults = self.backend.faults()
-        if not faults:
-            self.note("fault", "no simulated fleet here: faults are injected in `gcs demo`", "warning")
-            return
-        injected = self.state.faults_injected if self.state is not None else ()
-        if set(faults) <= set(injected):
-            self.note("fault", "every fault of the demo has been injected already", "warning")
-            return
-
-        def chosen(name: str | None) -> None:
-            if name:
-                self._act(f"fault {name}", self.backend.inject_fault, name)
-
-        self.push_screen(FaultScreen(faults, injected), chosen)
-
     def action_help(self) -> None:
         keys = [(_key_label(k), d) for k, _a, _s, d in ACTIONS]
         keys += [(str(i + 1), f"Show the {name} tab") for i, (_tid, name) in enumerate(TABS)]
@@ -290,9 +294,9 @@ class ConsoleApp(SafetyActions, RepairActions, App[None]):
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
         yield from super().get_system_commands(screen)
         for key, action, _short, desc in ACTIONS:
-            if action in ("help", "quit"):
+            if action in OWN:
                 continue
-            yield SystemCommand(desc, f"key {_key_label(key)}", getattr(self, f"action_{action}"))
+            yield SystemCommand(desc, f"key {_key_label(key)}", self.handlers[action])
         injected = self.state.faults_injected if self.state is not None else ()
         for name in (f for f in self.backend.faults() if f not in injected):
             yield SystemCommand(

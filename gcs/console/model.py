@@ -1,7 +1,7 @@
 """What the console shows, as one frozen snapshot, and the backend Protocol it drives (no Textual here).
 
-The execution controller owns a `ConsoleState` and publishes a new one whenever something changes;
-the app only displays snapshots and calls `ConsoleBackend` actions. Times in `ConsoleState` are
+The backend owns a `ConsoleState` (its `StateStore`) and publishes a new one whenever something changes;
+the app only displays snapshots and calls `ConsoleBackend` actions, all on one event loop. Times in `ConsoleState` are
 mission seconds (the Schedule's clock); heartbeat ages are computed by whoever builds the rows.
 """
 
@@ -14,6 +14,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal, Protocol, runtime_checkable
 
+from gcs.console.jobs import Start
 from missions.errors import ElaiaError
 from missions.model import Mission
 from missions.schedule import Schedule
@@ -350,8 +351,9 @@ class ConsoleBackend(Protocol):
     they report through published states (events, activity) and raise ConsoleActionError
     (ActionUnavailable for what the backend does not offer) or another ElaiaError on failure."""
 
-    def connect(self, publish: Publish) -> ConsoleState:
-        """Called once by the app: returns the first state; later states go to `publish`, on the loop."""
+    def connect(self, publish: Publish, start: Start | None = None) -> ConsoleState:
+        """Called once, on the loop: returns the first state; later states go to `publish`. `start` starts
+        the backend's long jobs (the app's `run_worker`; asyncio tasks without it)."""
         ...
 
     def faults(self) -> tuple[str, ...]:

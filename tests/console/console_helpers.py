@@ -247,7 +247,7 @@ class RecordingBackend:
         self.closed = False
         self.holding: tuple[str, ...] | None = None  # what reject() says is left holding
 
-    def connect(self, publish: Publish) -> ConsoleState:
+    def connect(self, publish: Publish, start=None) -> ConsoleState:
         self.publish = publish
         return self.state
 
@@ -347,3 +347,14 @@ def log_text(app) -> str:
 async def app_until(app, pilot, pred, what: str, timeout: float = 40.0) -> None:
     """`until` for a console test: the app runs meanwhile, and a failure shows the end of its log."""
     await until(pred, timeout, what, pause=pilot.pause, step=0.05, context=lambda: "log:\n" + log_text(app)[-3000:])
+
+
+async def confirmed(app, pilot, key: str) -> None:
+    """Press a key that asks first (s, H, T, L, D), see the question, and press it again to go ahead."""
+    from gcs.console.choice_screen import ChoiceScreen
+
+    await pilot.press(key)
+    await pilot.pause()
+    assert isinstance(app.screen, ChoiceScreen), f"{key} did not ask first"
+    await pilot.press(key)
+    await pilot.pause()

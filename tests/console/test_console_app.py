@@ -19,7 +19,7 @@ from gcs.console.timeline import Timeline
 from gcs.console.upload_panel import UploadPanel
 from missions import parse_mission
 from missions.planner import PlannerConfig
-from tests.console.console_helpers import PAPER, RecordingBackend, fixed_state, paper, screen_text
+from tests.console.console_helpers import PAPER, RecordingBackend, confirmed, fixed_state, paper, screen_text
 
 CONFIG = PlannerConfig(workers=1, seed=0, time_limit=20)
 
@@ -99,7 +99,7 @@ async def test_replan_is_hinted_and_logged():
 async def test_fleet_actions_without_a_fleet_are_logged_not_crashing():
     app = ConsoleApp(PlanOnlyBackend(paper(), CONFIG))
     async with app.run_test(size=(80, 24)) as pilot:
-        for key in "suzrhHtTaxf":
+        for key in ("s", "s", "u", "z", "r", "h", "H", "H", "t", "T", "T", "a", "x", "f"):  # s, H, T ask first
             await pilot.press(key)
             await settle(app, pilot)
         log = events_text(app)
@@ -183,7 +183,7 @@ async def test_vehicle_and_fleet_actions_target_the_selection_or_everyone():
     backend = RecordingBackend(fixed_state(), faults=("camera-loss", "link-loss"))
     app = ConsoleApp(backend)
     async with app.run_test(size=(120, 40)) as pilot:
-        for key in ("p", "u", "s", "z", "r", "h", "H", "t", "T", "n", "m"):
+        for key in ("p", "u", "s", "s", "z", "r", "h", "H", "H", "t", "T", "T", "n", "m"):  # s, H, T: asked, again
             await pilot.press(key)
             await settle(app, pilot)
         await pilot.press("f")
@@ -213,7 +213,7 @@ async def test_a_refused_action_is_an_error_line():
     backend = RecordingBackend(initial_state(paper()), fail=frozenset({"start"}))
     app = ConsoleApp(backend)
     async with app.run_test(size=(80, 24)) as pilot:
-        await pilot.press("s")
+        await confirmed(app, pilot, "s")
         await settle(app, pilot)
         rows = app.query_one(EventLog).events
         assert rows[-1].severity == "error" and "refused by the test backend" in rows[-1].text
@@ -227,10 +227,10 @@ async def test_command_palette_offers_every_action_and_the_faults():
         for title in (
             "Plan the mission",
             "Upload every vehicle's items",
-            "Start the mission",
+            "Start the mission (asks first)",
             "Pause the mission",
             "Resume the mission",
-            "Hold every vehicle",
+            "Hold every vehicle (asks first)",
             "RTL the selected vehicle",
             "Replan the remaining mission",
             "Approve the oldest pending repair",

@@ -27,7 +27,7 @@ from gcs.execution.monitor import MonitorConfig
 from missions.loader import load_mission
 from missions.planner import PlannerConfig
 from sitl_stub.fleet import StubFleet
-from tests.console.console_helpers import PAPER, log_text, screen_text
+from tests.console.console_helpers import PAPER, confirmed, log_text, screen_text
 from tests.console.console_helpers import app_until as until
 from tests.integration.conftest import mission_on_free_port
 
@@ -87,7 +87,7 @@ async def test_plan_upload_start_then_a_blocked_road_is_diagnosed_and_the_approv
 
                 hold = min(backend.runner.controller.plan.holds["c"].values())
                 assert app.state.current_item.get("c", 0) <= hold
-                await pilot.press("s")
+                await confirmed(app, pilot, "s")
                 # c, released from its first synchronisation, drives to the ford: its current item advances
                 await until(
                     app,
@@ -154,7 +154,7 @@ async def test_gcs_demo_console_plans_at_once_offers_the_papers_faults_replans_w
             await until(app, pilot, lambda: all(r.health == "ok" for r in app.state.vehicles), "the stub fleet heard")
             assert backend.faults() == tuple(f.label for f in FAULTS)
             assert "optimal" in log_text(app) or "feasible" in log_text(app)
-            await pilot.press("s")  # uploads first, then starts
+            await confirmed(app, pilot, "s")  # uploads first, then starts
             await until(app, pilot, lambda: app.state.now is not None and app.state.now > 10, "the demo running")
             await pilot.press("n")
             await until(app, pilot, lambda: "plan v2 (operator replan)" in log_text(app), "the rest re-planned")
@@ -162,7 +162,7 @@ async def test_gcs_demo_console_plans_at_once_offers_the_papers_faults_replans_w
             await pilot.press("q")  # vehicles are armed: the console asks first
             await pilot.pause()
             await pilot.press("s")  # make them safe and quit
-            await until(app, pilot, lambda: backend._closed and not app.is_running, "quit", timeout=30)
+            await until(app, pilot, lambda: backend.closed and not app.is_running, "quit", timeout=30)
             assert any("leave (the console quits)" in e.text for e in backend.state.events)
         stub = backend.fault_source.stub
     assert stub._thread is None and not our_threads()
@@ -232,7 +232,7 @@ async def test_upload_with_no_vehicle_answering_is_a_clear_error_not_a_hang(tmp_
         await pilot.press("z")
         await until(app, pilot, lambda: "no mission is running" in log_text(app), "pause refused")
         await pilot.press("q")
-        await until(app, pilot, lambda: backend._closed, "closed")
+        await until(app, pilot, lambda: backend.closed, "closed")
     assert not our_threads()
 
 

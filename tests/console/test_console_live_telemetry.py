@@ -13,7 +13,7 @@ from missions.loader import load_mission
 from missions.planner import PlannerConfig
 from sitl_stub.fleet import StubFleet
 from tests.console.console_helpers import app_until as until
-from tests.console.console_helpers import log_text, screen_text
+from tests.console.console_helpers import confirmed, log_text, screen_text
 from tests.integration.conftest import mission_on_free_port
 from vehicles.link import ProtocolTimeouts
 
@@ -59,7 +59,7 @@ async def test_the_fleet_table_fills_in_from_the_vehicles_telemetry(tmp_path, si
                     row = next(line.split() for line in text.splitlines() if line.split()[:1] == [name])
                     assert "3D" in row and "10" in row and "—" not in row[row.index("3D") - 3 : row.index("3D")], row
                 await pilot.press("q")
-                await until(app, pilot, lambda: backend._closed, "closed", timeout=20)
+                await until(app, pilot, lambda: backend.closed, "closed", timeout=20)
         finally:
             backend.shutdown()
 
@@ -89,7 +89,7 @@ async def test_a_vehicle_that_refuses_to_arm_says_why_in_the_log_and_the_message
                 assert all(r.gps_fix == "no fix" for r in app.state.vehicles if r.gps_fix is not None)
                 await pilot.press("p")
                 await until(app, pilot, lambda: app.state.schedule is not None, "a plan")
-                await pilot.press("s")  # uploads, then starts: arming is refused
+                await confirmed(app, pilot, "s")  # uploads, then starts: arming is refused
                 await until(app, pilot, lambda: "could not start" in log_text(app), "the failed start", timeout=60)
                 failed = next(e for e in app.events() if "could not start" in e.text)
                 assert failed.severity == "error" and "refused to arm" in failed.text
@@ -101,6 +101,6 @@ async def test_a_vehicle_that_refuses_to_arm_says_why_in_the_log_and_the_message
                 assert any(m.text == "Arm: Need Position Estimate" for m in app.query_one(MessagesView).messages)
                 assert "CRITICAL  Arm: Need Position Estimate" in text
                 await pilot.press("q")
-                await until(app, pilot, lambda: backend._closed, "closed", timeout=20)
+                await until(app, pilot, lambda: backend.closed, "closed", timeout=20)
         finally:
             backend.shutdown()

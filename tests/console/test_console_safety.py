@@ -17,6 +17,7 @@ from missions.planner import PlannerConfig
 from sitl_stub.fleet import StubFleet
 from tests.console.console_helpers import (
     RecordingBackend,
+    confirmed,
     fixed_state,
     log_text,
     paper,
@@ -38,16 +39,16 @@ async def test_land_and_disarm_keys_target_the_selection_or_everyone_and_are_in_
     backend = RecordingBackend(fixed_state())
     app = ConsoleApp(backend)
     async with app.run_test(size=(80, 24)) as pilot:
-        for key in ("l", "L", "d", "D"):
+        for key in ("l", "L", "L", "d", "D", "D"):  # L and D ask first; the same key again goes ahead
             await pilot.press(key)
             await settle(app, pilot)
         assert backend.calls == [("land", "a"), ("land", None), ("disarm", "a"), ("disarm", None)]
         titles = {c.title for c in app.get_system_commands(app.screen)}
         assert {
             "Land the selected vehicle (a rover holds, then disarms)",
-            "Disarm every vehicle (not the copters flying)",
+            "Disarm every vehicle (not the copters flying; asks first)",
             "Hold the selected vehicle (the mission's reaction mode)",
-            "RTL every vehicle",
+            "RTL every vehicle (asks first)",
         } <= titles
         await pilot.press("question_mark")
         await pilot.pause()
@@ -147,12 +148,12 @@ async def test_on_stub_vehicles_the_safety_keys_work_running_and_after_the_missi
                     "every vehicle heard",
                 )
                 # before any plan or upload: the keys answer for each vehicle, not "not available"
-                await pilot.press("H")
+                await confirmed(app, pilot, "H")
                 await until(app, pilot, lambda: "hold (console):" in log_text(app), "hold before the start")
                 assert "nothing to do: not armed" in log_text(app) and "not available" not in log_text(app)
                 await pilot.press("p")
                 await until(app, pilot, lambda: app.state.schedule is not None, "a plan")
-                await pilot.press("s")  # uploads, then starts
+                await confirmed(app, pilot, "s")  # uploads, then starts
                 await until(
                     app,
                     pilot,
@@ -182,7 +183,9 @@ async def test_on_stub_vehicles_the_safety_keys_work_running_and_after_the_missi
                 await until(app, pilot, lambda: "a skipped" in log_text(app), "the pause")
                 assert "MAV_RESULT_FAILED" not in log_text(app)
                 await pilot.press("r")
-                await pilot.press("L")  # land everyone: copters LAND, rovers hold and disarm; the mission ends
+                await confirmed(
+                    app, pilot, "L"
+                )  # land everyone: copters LAND, rovers hold and disarm; the mission ends
                 await until(app, pilot, lambda: "mission aborted" in log_text(app), "the mission ended")
                 await until(
                     app, pilot, lambda: not stub.state(3).armed and not stub.state(4).armed, "the rovers disarmed"
@@ -190,7 +193,7 @@ async def test_on_stub_vehicles_the_safety_keys_work_running_and_after_the_missi
                 assert stub.state(3).mode_name == "HOLD"
                 # after the mission ended, the keys still act on the vehicles
                 before = log_text(app).count("rtl (console):")
-                await pilot.press("T")
+                await confirmed(app, pilot, "T")
                 await until(app, pilot, lambda: log_text(app).count("rtl (console):") > before, "RTL after the end")
                 assert "no mission is running" not in log_text(app)
                 if any(r.armed for r in app.state.vehicles):
@@ -200,7 +203,7 @@ async def test_on_stub_vehicles_the_safety_keys_work_running_and_after_the_missi
                     await pilot.press("s")
                 else:
                     await pilot.press("q")
-                await until(app, pilot, lambda: backend._closed, "closed", timeout=30)
+                await until(app, pilot, lambda: backend.closed, "closed", timeout=30)
         finally:
             backend.shutdown()
         copters = [stub.state(s) for s in (1, 2)]

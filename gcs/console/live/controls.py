@@ -1,118 +1,63 @@
-"""The console's operator controls on a live fleet: pause, resume, hold / RTL / land / disarm, leave, faults."""
+"""The operator's controls on a live fleet: pause and resume the run; hold / RTL / land / disarm, through
+the runner while one runs (the plan stops counting on those vehicles), straight over the links otherwise;
+and leaving, which makes every armed vehicle safe before the console quits."""
 
 from __future__ import annotations
 
-import asyncio
-from collections.abc import Callable, Mapping
-from dataclasses import replace
-from typing import Any
-
-from gcs.console.live.stage import Stage
+from gcs.console.live.fleet_links import FleetLinks
+from gcs.console.live.mission_run import MissionRun
 from gcs.console.live.wording import record_line
-from gcs.console.model import ActionUnavailable, ConsoleActionError
+from gcs.console.model import ConsoleActionError
+from gcs.console.state_store import StateStore
 from gcs.execution.records import SafetyDone
-from gcs.execution.runner import Runner
 from gcs.safety import SafetyCommand, SafetyReport
-from gcs.safety_link import FleetSafety
 
 
 class Controls:
-    """Mixed into LiveBackend: the operator's keys while a mission runs or the links are open."""
+    """The keys that act on vehicles; holds no state of its own, only its ports (the run, the links, the log)."""
 
-    def _live_runner(self) -> Runner:
-        if self.phase != Stage.RUNNING or self.runner is None or self.runner.snapshot() is None:
-            raise ActionUnavailable("no mission is running (s starts one)")
-        return self.runner
-
-    async def _operator(self, call: Callable[[Runner], None]) -> None:
-        runner = self._live_runner()
-
-        async def on_loop() -> None:
-            try:
-                call(runner)
-            except KeyError as e:
-                raise ConsoleActionError(str(e)) from None
-
-        await self._on_runner(on_loop())
+    def __init__(self, store: StateStore, run: MissionRun, links: FleetLinks) -> None:
+        self.store, self.run, self.links = store, run, links
 
     async def pause(self) -> None:
-        await self._operator(lambda r: r.pause(None))
+        runner = self.run.live_runner()
+        try:
+            runner.pause(None)
+        except KeyError as e:
+            raise ConsoleActionError(str(e)) from None
 
     async def resume(self) -> None:
-        def carry_on(r: Runner) -> None:
-            paused = sorted(r.snapshot().paused)
-            if not paused:
-                raise ConsoleActionError("nothing is paused")
-            r.resume(paused)
-
-        await self._operator(carry_on)
-
-    async def _safety(self, command: SafetyCommand, vehicle: str | None, *, force: bool = False) -> None:
-        """Hold / RTL / land / disarm through the runner while one runs (the plan stops counting on those
-        vehicles), straight over the links otherwise: before an upload, after an abort, a failure or the end."""
-        if self._loop is None or self._closed:
-            raise ConsoleActionError("the console is closing")
-        await asyncio.to_thread(self._links_ready.wait, 10.0)
-        if not self.links:
-            raise ConsoleActionError("no link is open (see the log)")
-
-        async def on_loop() -> tuple[SafetyReport, bool]:
-            runner, task = self.runner, self._task
-            if runner is not None and task is not None and not task.done():
-                return await runner.safety_command(command, vehicle, force=force, why="console"), True
-            return await self._fleet_safety().command(command, vehicle, force=force, why="console"), False
-
+        runner = self.run.live_runner()
+        paused = sorted(runner.snapshot().paused)
+        if not paused:
+            raise ConsoleActionError("nothing is paused")
         try:
-            report, recorded = await self._on_runner(on_loop())
+            runner.resume(paused)
+        except KeyError as e:
+            raise ConsoleActionError(str(e)) from None
+
+    async def safety(self, command: SafetyCommand, vehicle: str | None, *, force: bool = False) -> None:
+        """`command` for `vehicle` (None: every vehicle); the runner's safety record is logged from its record."""
+        await self.links.ready()
+        runner = self.run.active()
+        try:
+            if runner is not None:
+                await runner.safety_command(command, vehicle, force=force, why="console")
+                return
+            report = await self.links.safety().command(command, vehicle, force=force, why="console")
         except KeyError as e:
             raise ConsoleActionError(str(e.args[0])) from None
-        if not recorded:  # the runner's safety record is logged from its record
-            line = record_line(SafetyDone.of(0.0, report.to_json()))
-            self._log(*line)
-
-    def _fleet_safety(self) -> FleetSafety:
-        def teams() -> Mapping[str, Any]:
-            h = self._state.hierarchy
-            return getattr(h, "subteams", {}) if h is not None else {}
-
-        return FleetSafety(self._state.mission, self.links, subteams=teams)
-
-    async def hold(self, vehicle: str | None) -> None:
-        await self._safety("hold", vehicle)
-
-    async def rtl(self, vehicle: str | None) -> None:
-        await self._safety("rtl", vehicle)
-
-    async def land(self, vehicle: str | None) -> None:
-        await self._safety("land", vehicle)
-
-    async def disarm(self, vehicle: str | None, *, force: bool = False) -> None:
-        await self._safety("disarm", vehicle, force=force)
+        self._said(report)
 
     async def leave(self) -> None:
         """Before quitting: stop the run (it commands nothing more), then make every armed vehicle safe."""
-        if self._loop is None or self._closed:
-            return
+        await self.run.drop()
+        safety = self.links.safety()
+        armed = safety.armed()
+        if armed:
+            self._said(await safety.leave(armed, "the console quits"))
 
-        async def on_loop() -> SafetyReport | None:
-            await self._drop_run()
-            safety = self._fleet_safety()
-            armed = safety.armed()
-            return await safety.leave(armed, "the console quits") if armed else None
-
-        report = await self._on_runner(on_loop())
-        if report is not None:
-            self._log(*record_line(SafetyDone.of(0.0, report.to_json())))
-
-    def faults(self) -> tuple[str, ...]:
-        return self.fault_source.names() if self.fault_source is not None else ()
-
-    async def inject_fault(self, name: str) -> None:
-        if self.fault_source is None:
-            raise ActionUnavailable("no simulated fleet here: faults are injected in `gcs demo`")
-        try:
-            text = await asyncio.to_thread(self.fault_source.inject, name, self._state)
-        except ValueError as e:  # the stub's own refusals (StubConfigError)
-            raise ConsoleActionError(f"fault {name}: {e}") from None
-        injected = self.fault_source.injected()
-        self._update(lambda s: replace(s, faults_injected=injected).log("fault", text, "warning"))
+    def _said(self, report: SafetyReport) -> None:
+        line = record_line(SafetyDone.of(0.0, report.to_json()))
+        if line is not None:
+            self.store.log(*line)
