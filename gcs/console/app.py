@@ -174,7 +174,7 @@ class ConsoleApp(App[None]):
 
     def _show_published(self) -> None:
         state, self._pending = self._pending, None
-        if state is not None:
+        if state is not None and self.is_running:  # not once the app is closing (its widgets are going)
             self.state = state
 
     # --- state down -------------------------------------------------------------------------------

@@ -94,7 +94,11 @@ class ItemsView(Vertical):
     def show(
         self, vehicle: str | None, items: tuple[MissionItem, ...], current: int | None, *, items_from: int = 0
     ) -> None:
-        """Set all three at once, redrawing once; `items_from`: the first plan item the vehicle is sent."""
+        """Set all three at once, redrawing once (not at all when nothing changed: a redraw lays the screen out
+        again, on the one loop); `items_from`: the first plan item the vehicle is sent."""
+        shown = (self.vehicle, self.items, self.current, self.items_from)
+        if shown == (vehicle, items, current, items_from) and self.is_mounted and self.query_one(DataTable).columns:
+            return
         self.items_from = items_from
         with self.app.batch_update():
             self.set_reactive(ItemsView.vehicle, vehicle)

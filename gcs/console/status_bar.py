@@ -37,6 +37,7 @@ class StatusBar(Horizontal):
     """
 
     state: reactive[ConsoleState | None] = reactive(None)
+    _text: str | None = None
 
     def compose(self) -> ComposeResult:
         yield Static("", id="status-text")
@@ -45,7 +46,11 @@ class StatusBar(Horizontal):
     def watch_state(self, state: ConsoleState | None) -> None:
         if not self.is_mounted or state is None:
             return
-        self.query_one("#status-text", Static).update(status_text(state))
+        text = status_text(state)
+        if text != self._text:
+            self._text = text
+            # one line of a fixed width (1fr of a height-1 bar): no layout of the screen again, on the one loop
+            self.query_one("#status-text", Static).update(text, layout=False)
         self.set_class(bool(state.activity), "-busy")
 
     def on_mount(self) -> None:

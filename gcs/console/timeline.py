@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from rich.text import Text
 from textual.reactive import reactive
 from textual.widget import Widget
@@ -89,7 +91,17 @@ class Timeline(Widget):
 
     DEFAULT_CSS = "Timeline { height: auto; }"
 
-    state: reactive[ConsoleState | None] = reactive(None, layout=True)
+    state: reactive[ConsoleState | None] = reactive(None)
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._lines = 0  # the height last drawn: a new layout (costly, on the one loop) only when it changes
+
+    def watch_state(self, state: ConsoleState | None) -> None:
+        lines = len(self.render().plain.splitlines())
+        if lines != self._lines:
+            self._lines = lines
+            self.refresh(layout=True)
 
     def render(self) -> Text:
         if self.state is None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import io
 import json
 import os
@@ -344,9 +345,25 @@ def log_text(app) -> str:
     return "\n".join(f"{e.kind}: {e.text}" for e in app.events())
 
 
+def _context(app) -> str:
+    """The end of the log and what the fleet table says of each vehicle, for a failure message."""
+    rows = app.state.vehicles if app.state is not None else ()
+    fleet = "; ".join(
+        f"{r.name} {r.mode} {'armed' if r.armed else 'disarmed'} item {r.current_item} alt {r.altitude} "
+        f"heard {r.heartbeat_age}"
+        for r in rows
+    )
+    return f"fleet: {fleet}\nlog:\n" + log_text(app)[-3000:]
+
+
 async def app_until(app, pilot, pred, what: str, timeout: float = 40.0) -> None:
-    """`until` for a console test: the app runs meanwhile, and a failure shows the end of its log."""
-    await until(pred, timeout, what, pause=pilot.pause, step=0.05, context=lambda: "log:\n" + log_text(app)[-3000:])
+    """`until` for a console test: the app runs meanwhile, and a failure shows the end of its log.
+
+    It polls with plain sleeps, then lets the screen catch up once: a pilot pause walks every widget, and on
+    the one loop the console shares with the run, pausing every 50 ms slowed the run itself (the mission
+    clock of a live test read telemetry late)."""
+    await until(pred, timeout, what, pause=asyncio.sleep, step=0.05, context=lambda: _context(app))
+    await pilot.pause()
 
 
 async def confirmed(app, pilot, key: str) -> None:
