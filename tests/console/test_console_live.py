@@ -66,7 +66,12 @@ async def test_plan_upload_start_then_a_blocked_road_is_diagnosed_and_the_approv
                 await pilot.press("p")
                 await until(app, pilot, lambda: app.state.schedule is not None, "a plan")
                 await pilot.press("u")
-                await until(app, pilot, lambda: backend.phase == "on_board", "the plan on board")
+                await until(
+                    app,
+                    pilot,
+                    lambda: backend.phase == "on_board" and "press s to start" in log_text(app),
+                    "the plan on board, and shown",
+                )
                 items = app.state.items
                 assert {v: (u.done, u.total) for v, u in app.state.uploads.items()} == {
                     v: (len(its), len(its)) for v, its in items.items()
@@ -107,7 +112,9 @@ async def test_plan_upload_start_then_a_blocked_road_is_diagnosed_and_the_approv
                 )
                 await until(app, pilot, lambda: bool(app.state.pending()), "a repair proposal")
                 proposal = app.state.pending()[0]
-                assert "d" in proposal.vehicles_changed and "d goes by bridge" in proposal.summary, proposal.summary
+                assert "d" in proposal.vehicles_changed and "d goes by bridge" in proposal.summary, (
+                    f"{proposal.summary}\n{log_text(app)}"
+                )
                 assert proposal.objective_before is not None and proposal.objective_after is not None
                 assert ("ford", "ridge") in app.state.blocked
                 assert any(e.kind == "event" and "d: road_blocked ford–ridge" in e.text for e in app.state.events)

@@ -38,6 +38,10 @@ __all__ = ["LiveBackend", "Stage"]
 
 log = logging.getLogger(__name__)
 
+# at most one state shown per this many wall seconds: each costs the screen a redraw on the loop the run
+# shares, and at --time-scale 20 a copter armed on the ground disarms itself 0.5 wall s after arming
+SHOW_EVERY_S = 0.25
+
 
 class LiveBackend:
     """A ConsoleBackend over the mission's links: `plan` (planning), `upload` (a Runner that waits with its
@@ -60,7 +64,7 @@ class LiveBackend:
         auto_repair: bool = False,
         signing_key: SigningKey | None = None,
     ) -> None:
-        self.store = store = StateStore(replace(initial_state(mission), auto_repair=auto_repair))
+        self.store = store = StateStore(replace(initial_state(mission), auto_repair=auto_repair), every=SHOW_EVERY_S)
         self.planning = Planning(store, planner_config)
         self.config = RunConfig(
             time_scale=time_scale,
