@@ -184,16 +184,10 @@ class ConsoleApp(App[None]):
         if self.selected is None or state.vehicle(self.selected) is None:
             self.selected = state.vehicles[0].name if state.vehicles else None
         self.query_one(FleetTable).rows_data = state.vehicles
-        self.query_one(Timeline).state = state
-        self.query_one(MapView).state = state
-        team = self.query_one(TeamPlanView)
-        team.team_plan = state.hierarchy
-        team.root = self._team_tree(state)
-        self._show_items()
+        self._show_tab(state)
         log = self.query_one(EventLog)
         log.events = self.query_one(RecentEvents).events = self.events()
         log.proposals = state.proposals
-        self.query_one(MessagesView).messages = state.messages
         self.query_one(StatusBar).state = state
         panel = self.query_one(UploadPanel)
         for vehicle, up in state.uploads.items():  # uploads the backend starts itself (e.g. after a repair)
@@ -206,6 +200,27 @@ class ConsoleApp(App[None]):
                     title="repair proposed",
                     timeout=10,
                 )
+
+    def _show_tab(self, state: ConsoleState) -> None:
+        """The state to the view of the tab shown only (the others get it when shown): a hidden view's
+        change still lays the whole screen out, on the loop the run shares. The event log always gets it."""
+        tab = self.query_one(TabbedContent).active
+        if tab == "tab-timeline":
+            self.query_one(Timeline).state = state
+        elif tab == "tab-map":
+            self.query_one(MapView).state = state
+        elif tab == "tab-team":
+            team = self.query_one(TeamPlanView)
+            team.team_plan = state.hierarchy
+            team.root = self._team_tree(state)
+        elif tab == "tab-items":
+            self._show_items()
+        elif tab == "tab-messages":
+            self.query_one(MessagesView).messages = state.messages
+
+    def on_tabbed_content_tab_activated(self, _event: TabbedContent.TabActivated) -> None:
+        if self.state is not None:
+            self._show_tab(self.state)
 
     def _team_tree(self, state: ConsoleState) -> TreeNode | None:
         key = (id(state.hierarchy), id(state.schedule), state.marking)

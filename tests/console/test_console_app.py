@@ -62,6 +62,8 @@ async def test_plan_fills_the_timeline_team_plan_and_items():
         assert app.state.schedule is not None and app.state.schedule.status in ("optimal", "feasible")
         text = screen_text(app)
         assert "[scout" in text and "[stereo" in text, text
+        await pilot.press("3")  # a view gets the state when its tab is shown
+        await pilot.pause()
         team = app.query_one(TeamPlanView)
         assert team.root is not None and team.root.label.startswith("A ")
         assert {n.label.split()[0] for n in team.root.walk()} >= {"A", "AA", "AB"}
