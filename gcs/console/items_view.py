@@ -42,6 +42,9 @@ def item_cells(item: MissionItem, origin: Origin | None, current: bool, *, sent:
     (PX4's mission has no home item) dimmed and said so."""
     name = item.command_name.removeprefix("MAV_CMD_").removeprefix("NAV_")
     east = north = "—"
+    lat: str | Text
+    lon: str | Text
+    alt: str | Text
     if located(item):
         lat, lon, alt = f"{item.x:.7f}", f"{item.y:.7f}", f"{item.z:g}"
         if origin is not None:

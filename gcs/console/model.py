@@ -24,6 +24,7 @@ from vehicles.items import MissionItem
 from vehicles.link.registry import StatusText, VehicleState
 
 Severity = Literal["info", "warning", "error"]
+ProposalStatus = Literal["pending", "approved", "rejected"]
 Health = Literal["ok", "late", "lost", "none"]
 
 HEARTBEAT_LATE = 2.0  # s without a heartbeat before a vehicle is shown as late (1 Hz heartbeats)
@@ -218,7 +219,7 @@ class RepairProposal:
     vehicles_changed: tuple[str, ...] = ()
     objective_before: float | None = None
     objective_after: float | None = None
-    status: Literal["pending", "approved", "rejected"] = "pending"
+    status: ProposalStatus = "pending"
 
 
 @dataclass(frozen=True, kw_only=True)

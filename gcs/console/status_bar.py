@@ -37,7 +37,7 @@ class StatusBar(Horizontal):
     """
 
     state: reactive[ConsoleState | None] = reactive(None)
-    _text: str | None = None
+    _text: Text | None = None
 
     def compose(self) -> ComposeResult:
         yield Static("", id="status-text")

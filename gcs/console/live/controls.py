@@ -28,7 +28,8 @@ class Controls:
 
     async def resume(self) -> None:
         runner = self.run.live_runner()
-        paused = sorted(runner.snapshot().paused)
+        snap = runner.snapshot()
+        paused = sorted(snap.paused) if snap is not None else []
         if not paused:
             raise ConsoleActionError("nothing is paused")
         try:

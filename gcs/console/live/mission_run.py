@@ -27,16 +27,6 @@ MOVES: dict[Stage, frozenset[Stage]] = {
     Stage.FINISHED: frozenset({Stage.UPLOADING, Stage.IDLE}),
 }
 
-_FORGOTTEN = {
-    "uploads": {},
-    "proposals": (),
-    "late_tasks": frozenset(),
-    "done_tasks": frozenset(),
-    "blocked": (),
-    "now": None,
-    "current_item": {},
-}
-
 
 class MissionRun:
     """Owns the current Runner, its job, the start gate and the stage; the Runner's ports come from outside."""
@@ -210,7 +200,18 @@ class MissionRun:
             await self.drop()
             self._runner = None
             self._enter(Stage.IDLE)
-            self.store.update(lambda s: replace(s, **_FORGOTTEN))
+            self.store.update(
+                lambda s: replace(
+                    s,
+                    uploads={},
+                    proposals=(),
+                    late_tasks=frozenset(),
+                    done_tasks=frozenset(),
+                    blocked=(),
+                    now=None,
+                    current_item={},
+                )
+            )
 
     async def wait_finished(self, timeout: float | None = None) -> str:
         """The status the run ended with (complete, aborted, failed); for scripts and `gcs demo --headless`."""

@@ -7,7 +7,7 @@ from dataclasses import replace
 from typing import Any
 
 from gcs.console.live.wording import record_line
-from gcs.console.model import ConsoleState, EventRow, RepairProposal, UploadProgress
+from gcs.console.model import ConsoleState, EventRow, ProposalStatus, RepairProposal, UploadProgress
 from gcs.console.state_store import StateStore
 from gcs.execution.records import (
     Approved,
@@ -77,9 +77,10 @@ def _applied(s: ConsoleState, record: Record) -> ConsoleState:
         case Detected(what="late", task=task) if task:
             s = replace(s, late_tasks=s.late_tasks | {task})
         case Detected(what="road_blocked", road=road) if road and tuple(road) not in s.blocked:
-            s = replace(s, blocked=(*s.blocked, tuple(road)))
+            s = replace(s, blocked=(*s.blocked, (road[0], road[1])))
         case Approved(id=rid) | Rejected(id=rid):
-            pid, status = f"r{rid}", record.kind
+            pid = f"r{rid}"
+            status: ProposalStatus = "approved" if isinstance(record, Approved) else "rejected"
             s = replace(s, proposals=tuple(replace(p, status=status) if p.id == pid else p for p in s.proposals))
     if isinstance(record, RepairRequested | ReplanRequested):
         return replace(s, activity="repairing…" if isinstance(record, RepairRequested) else "re-planning…")
