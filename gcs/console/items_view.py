@@ -42,6 +42,9 @@ def item_cells(item: MissionItem, origin: Origin | None, current: bool, *, sent:
     (PX4's mission has no home item) dimmed and said so."""
     name = item.command_name.removeprefix("MAV_CMD_").removeprefix("NAV_")
     east = north = "—"
+    lat: str | Text
+    lon: str | Text
+    alt: str | Text
     if located(item):
         lat, lon, alt = f"{item.x:.7f}", f"{item.y:.7f}", f"{item.z:g}"
         if origin is not None:
@@ -94,7 +97,11 @@ class ItemsView(Vertical):
     def show(
         self, vehicle: str | None, items: tuple[MissionItem, ...], current: int | None, *, items_from: int = 0
     ) -> None:
-        """Set all three at once, redrawing once; `items_from`: the first plan item the vehicle is sent."""
+        """Set all three at once, redrawing once (not at all when nothing changed: a redraw lays the screen out
+        again, on the one loop); `items_from`: the first plan item the vehicle is sent."""
+        shown = (self.vehicle, self.items, self.current, self.items_from)
+        if shown == (vehicle, items, current, items_from) and self.is_mounted and self.query_one(DataTable).columns:
+            return
         self.items_from = items_from
         with self.app.batch_update():
             self.set_reactive(ItemsView.vehicle, vehicle)
