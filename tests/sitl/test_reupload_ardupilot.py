@@ -64,7 +64,7 @@ async def with_camera(v: SitlVehicle) -> None:
                         return
 
         await asyncio.wait_for(set_param(), 30)
-        await link.command(v.sysid, C.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1, 0, 0, 0, 0, 0, 0)
+        await link.command.send(v.sysid, C.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1, 0, 0, 0, 0, 0, 0)
         await asyncio.sleep(2)  # the reboot: then the vehicle is back and ready
         await link.vehicles.wait_ready(v.sysid, timeout=READY)
 
