@@ -16,6 +16,7 @@ from vehicles.link import commands as cmd
 from vehicles.link import mission as proto
 from vehicles.link.command_calls import CommandCalls
 from vehicles.link.errors import CommandRejected, LinkError, MissionRejected, VerifyFailed
+from vehicles.link.jump import Jump
 from vehicles.link.operations import Operations, ProgressCallback
 from vehicles.link.protocol import ProtocolTimeouts
 from vehicles.link.waits import Vehicles
@@ -214,8 +215,17 @@ class MissionCalls:
         if not fw.set_current_command:
             await self.set_current(sysid, seq)
             return
+        state = self._vehicles.registry.get(sysid)
+        op = Jump(
+            seq,
+            target=self._vehicles.target(sysid),
+            timeouts=self._timeouts,
+            offset=fw.seq_offset,
+            before=state.current_seq if state is not None else None,
+            reason_wait=fw.reason_wait,
+        )
         try:
-            await self._command.send(sysid, mavlink.MAV_CMD_DO_SET_MISSION_CURRENT, seq - fw.seq_offset, 0)
+            await self._ops.run(sysid, op, lock="command")  # a retry never rewinds a vehicle gone past seq
         except CommandRejected as e:
             if e.result != "MAV_RESULT_UNSUPPORTED":
                 raise

@@ -1,5 +1,6 @@
 """Uploading a list to a vehicle (MISSION_COUNT or MISSION_WRITE_PARTIAL_LIST, then the items it asks for), GCS
-side, as a sans-IO state machine; a lost final ACK is settled by reading the list back.
+side, as a sans-IO state machine; a lost final ACK, or an error ACK after every item went out, is settled by
+reading the list back.
 """
 
 from __future__ import annotations
@@ -124,6 +125,7 @@ class Upload:
         self.last = self.first + self.count - 1
         self.end = Ending(self.name)
         self._confirm: Download | None = None
+        self._after_error: int | None = None  # an error ACK after every item went out: settled by a read-back
         self._asked: set[int] = set()
         self._last_sent: int | None = None
         self._retry = Retrier(retries=timeouts.retries)
@@ -157,6 +159,16 @@ class Upload:
             return False
         return holds(self.firmware, self.items, got)
 
+    def _read_back(self, now: float) -> Step:
+        """Settle the upload by what the vehicle holds: a lost final ACK, or an error ACK after the last item."""
+        self._confirm = Download(
+            target=self.target,
+            timeouts=self.timeouts,
+            mission_type=self.mission_type,
+            expected=None if self.partial else self.count,
+        )
+        return self._confirmed(self._confirm.start(now), now)
+
     def _confirmed(self, step: Step, now: float) -> Step:
         """Relay the read-back's messages; turn its outcome into ours."""
         out = Step(send=step.send)
@@ -165,12 +177,16 @@ class Upload:
                 self._confirm = None
                 if self.holds_items(ev.value):
                     return out + self._finish(now, confirmed=True)
+                if self._after_error is not None:
+                    return out + self._rejected(self._after_error)  # a real refusal: the list is not on board
                 return out + self.end.timed_out(
                     f"vehicle {self.target.system}: no MISSION_ACK after the "
                     "last item, and the mission read back is not the one sent"
                 )
             if isinstance(ev, Failed):
                 self._confirm = None
+                if self._after_error is not None:
+                    return out + self._rejected(self._after_error)
                 return out + self.end.timed_out(
                     f"vehicle {self.target.system}: no MISSION_ACK after the "
                     f"last item, and reading the mission back failed: {ev.message}"
@@ -190,9 +206,13 @@ class Upload:
         kind = msg.get_type()
         if self._confirm is not None:
             if kind in _REQUESTS and msg.seq in self._wire:
-                self._confirm = None  # still receiving after all: carry on with the upload
-            elif kind == "MISSION_ACK" and msg.type == ACCEPTED:
+                # Still receiving after all, or a copy of a request answered before: send the item and read
+                # on (a vehicle still receiving refuses the read, DENIED below; one done answers it).
+                return Step(send=(self._wire[msg.seq],))
+            if kind == "MISSION_ACK" and msg.type == ACCEPTED:
                 return self._finish(now)
+            elif kind == "MISSION_ACK" and msg.type not in (ACCEPTED, mavlink.MAV_MISSION_DENIED):
+                return NOTHING  # the answer to a copy of the last item after the list was stored: not the read's
             elif kind == "MISSION_ACK" and msg.type == mavlink.MAV_MISSION_DENIED:
                 # ArduPilot refuses reading while it is still receiving: it never got the last item.
                 self._confirm = None
@@ -224,6 +244,12 @@ class Upload:
             if msg.type == mavlink.MAV_MISSION_INVALID_SEQUENCE:
                 # ArduPilot's answer to a duplicate or out-of-order item: it keeps receiving.
                 return NOTHING
+            if msg.type == mavlink.MAV_MISSION_ERROR and self.last in self._asked and self._after_error is None:
+                # Every item went out: the vehicle may have stored the list, lost its ACCEPTED and refused a
+                # copy of the last item with the generic error (ArduRover: no upload runs). The list it holds
+                # decides (issue 24, 5); a result naming what is wrong with an item is a refusal at once.
+                self._after_error = msg.type
+                return self._read_back(now)
             # ArduPilot queues its reason ("Only 650 items are supported") and sends it just after
             # the ACK: wait a moment for it before failing.
             # PX4 sends its "IGN MISSION_ITEM: Invalid item" with its telemetry, later (firmware.reason_wait)
@@ -261,13 +287,7 @@ class Upload:
             return NOTHING
         final = self._last_sent == self.last
         if final and self._retry.used >= self.FINAL_RESENDS:
-            self._confirm = Download(
-                target=self.target,
-                timeouts=self.timeouts,
-                mission_type=self.mission_type,
-                expected=None if self.partial else self.count,
-            )
-            return self._confirmed(self._confirm.start(now), now)
+            return self._read_back(now)
         mid = self._last_sent is not None and not final
         if not self._retry.spend(self.timeouts.item_retries if mid else None):
             if self._last_sent is None:
