@@ -8,6 +8,7 @@ from collections.abc import Callable, Mapping
 
 from missions.model import Mission
 from vehicles.link import Link, LinkError, ProtocolTimeouts, SigningKey, SigningState, open_link
+from vehicles.link.signing_times import kept_times
 
 
 def tlog_path(tlog_dir: str | None, url: str) -> str | None:
@@ -30,6 +31,7 @@ async def open_fleet_links(
     timeouts: ProtocolTimeouts | None = None,
     tlog_dir: str | None = None,
     signing_key: SigningKey | None = None,
+    signing_times: str | None = None,
     given: Mapping[str, Link] | None = None,
     on_error: Callable[[str, Exception], None] | None = None,
     on_open: Callable[[str], None] | None = None,
@@ -38,8 +40,11 @@ async def open_fleet_links(
     """URL -> open link for every URL of `mission`, closed with `stack`; `given` links (already open, the
     caller closes them) are used as they are. A link that cannot open raises, or with `on_error` is reported
     there and left out (the console shows it and carries on). `connect_wait`: seconds a tcp link retries a
-    vehicle not listening yet (booting), as `--wait` gives it."""
+    vehicle not listening yet (booting), as `--wait` gives it. `signing_times`: the file the signing
+    timestamps are restored from, saved to every SAVE_EVERY seconds and when `stack` closes."""
     signing = SigningState(signing_key) if signing_key is not None else None
+    if signing is not None and signing_times:
+        await stack.enter_async_context(kept_times(signing, signing_times))  # before any frame is checked
     links: dict[str, Link] = {}
     for url in fleet_urls(mission):
         if given and url in given:

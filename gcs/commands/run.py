@@ -121,6 +121,16 @@ def _refused_files(args: argparse.Namespace, journal_path: Path) -> str | None:
     return None
 
 
+def journal_of(args: argparse.Namespace) -> Path:
+    """The run's journal: --journal, else <mission>.journal.sqlite here."""
+    return Path(args.journal or f"{Path(args.file).stem}.journal.sqlite")
+
+
+def signing_times_path(args: argparse.Namespace) -> str:
+    """Where a signed run keeps its signing timestamps across restarts: beside its journal."""
+    return f"{journal_of(args)}.signing.json"
+
+
 def run_config(args: argparse.Namespace, signing_key) -> RunConfig:
     """The run's configuration from `gcs run`'s options."""
     from gcs.execution.controller import ControlConfig
@@ -140,6 +150,7 @@ def run_config(args: argparse.Namespace, signing_key) -> RunConfig:
         timeouts=ProtocolTimeouts(arm_timeout=args.arm_timeout),
         repair_policy=PAPER if args.repair_policy == "paper" else RepairPolicy(),
         signing_key=signing_key,
+        signing_times=signing_times_path(args) if signing_key is not None else None,
         control=ControlConfig(
             monitor=MonitorConfig(
                 heartbeat_timeout=args.heartbeat_timeout, grace=args.grace, late_after=args.late_after
@@ -159,7 +170,7 @@ def run(args: argparse.Namespace) -> int:
     from gcs.signing import signing_key_from
     from gcs.stdin_operator import Operator, reads_stdin, safety_lines
 
-    journal_path = Path(args.journal or f"{Path(args.file).stem}.journal.sqlite")
+    journal_path = journal_of(args)
     refused = _refused_options(args)
     if refused is None:
         signing_key = signing_key_from(args)  # an unreadable key fails here, before anything is planned or sent

@@ -25,6 +25,7 @@ class RunConfig:
     verify: bool = True  # read every upload back
     repair_policy: RepairPolicy = field(default_factory=RepairPolicy)
     signing_key: SigningKey | None = None  # MAVLink 2 signing on every link (one stream table for all)
+    signing_times: str | None = None  # the file the signing timestamps are kept in across restarts
 
 
 class RunError(ElaiaError):

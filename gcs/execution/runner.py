@@ -168,6 +168,7 @@ class Runner:
                     timeouts=self.config.timeouts,
                     tlog_dir=self.config.tlog_dir,
                     signing_key=self.config.signing_key,
+                    signing_times=self.config.signing_times,
                     given=self.given_links,
                     connect_wait=self.config.wait,
                 )

@@ -86,6 +86,8 @@ def load_signing_key(
 
 SIGNING_EPOCH = 1420070400  # 2015-01-01 00:00:00 UTC in Unix seconds: the signing timestamps' origin
 NEW_STREAM_WINDOW = 60 * 100_000  # a stream not seen before may be at most one minute behind us (10 µs units)
+AHEAD_MOST = 60 * 100_000  # a frame may be at most one minute ahead of our clock: one stamped a day ahead must
+# not become the fleet's clock (after it, every frame of the real day would be an old new stream)
 SIGNATURE_LEN = 13  # link id (1), timestamp (6), signature (6)
 IFLAG_SIGNED = 0x01
 
@@ -101,6 +103,7 @@ class Rejection(enum.Enum):
     BAD_SIGNATURE = "signature rejected"
     REPLAY = "replayed (timestamp not newer than the last of its stream)"
     TOO_OLD = "too old (a new stream more than a minute behind)"
+    AHEAD = "stamped more than a minute ahead of our clock"
     UNSIGNED = "unsigned"
 
 
@@ -174,6 +177,8 @@ class SigningState:
         if not hmac.compare_digest(expected, frame[-6:]):
             return Rejection.BAD_SIGNATURE
         ts = int.from_bytes(frame[-12:-6], "little")
+        if ts > timestamp_of(self._wall()) + AHEAD_MOST:
+            return Rejection.AHEAD  # refused, not followed: neither its stream nor our clock moves
         stream = (frame[-13], sysid, compid)
         last = self._streams.get(stream)
         if last is not None:
@@ -199,6 +204,27 @@ class SigningState:
     def rejections(self, sysid: int) -> dict[Rejection, RejectCount]:
         """The refused frames of one sysid, by reason."""
         return {why: c for (s, why), c in self.rejected.items() if s == sysid}
+
+    def times(self) -> tuple[int, dict[tuple[int, int, int], int]]:
+        """Our timestamp and each stream's last (link id, sysid, compid) -> timestamp: what a restart must keep."""
+        return self._last, dict(self._streams)
+
+    def restore(self, ours: int, streams: Mapping[tuple[int, int, int], int]) -> int:
+        """Carry on from saved `times()`: a restarted GCS refuses what it refused before it stopped. A saved
+        timestamp more than AHEAD_MOST ahead of the clock is dropped (it came from a forged clock); returns
+        how many were."""
+        bound = timestamp_of(self._wall()) + AHEAD_MOST
+        dropped = 0
+        for stream, ts in streams.items():
+            if ts > bound:
+                dropped += 1
+            elif ts > self._streams.get(stream, -1):
+                self._streams[stream] = ts
+        if ours > bound:
+            dropped += 1
+        elif ours > self._last:
+            self._last = ours
+        return dropped
 
     def streams(self) -> int:
         """How many (link id, sysid, compid) streams are tracked."""

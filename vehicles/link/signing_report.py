@@ -31,6 +31,8 @@ def signing_problem(signing: SigningState, sysid: int, *, since: int = 0) -> Sig
             what = "failed the MAVLink 2 signature check (is the signing key the vehicle's?)"
         elif why is Rejection.REPLAY:
             what = "were replays (no newer than the last frame of their stream, from any address)"
+        elif why is Rejection.AHEAD:
+            what = "were stamped more than a minute ahead of our clock (refused, not followed)"
         else:
             what = "were a new stream more than a minute behind our clock (replays, or a vehicle whose clock is behind)"
         return SignatureRejected(
