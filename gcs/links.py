@@ -24,6 +24,11 @@ def fleet_urls(mission: Mission) -> list[str]:
     return sorted({v.link for v in mission.vehicles.values()})
 
 
+def served(mission: Mission, url: str) -> set[int]:
+    """The sysids a link to `url` speaks to: the mission's vehicles on it (any other sysid costs one warning)."""
+    return {v.sysid for v in mission.vehicles.values() if v.link == url}
+
+
 async def open_fleet_links(
     stack: contextlib.AsyncExitStack,
     mission: Mission,
@@ -53,7 +58,12 @@ async def open_fleet_links(
         try:
             links[url] = await stack.enter_async_context(
                 open_link(
-                    url, timeouts=timeouts, tlog=tlog_path(tlog_dir, url), signing=signing, connect_wait=connect_wait
+                    url,
+                    timeouts=timeouts,
+                    tlog=tlog_path(tlog_dir, url),
+                    signing=signing,
+                    connect_wait=connect_wait,
+                    serve=served(mission, url),
                 )
             )
         except (LinkError, OSError) as e:

@@ -237,7 +237,8 @@ async def test_signed_gcs_frames_replayed_to_the_stub_from_a_new_socket_are_refu
         wall_clock=stub_clock,
     ).run_in_thread() as fleet:
         stub = fleet.address()
-        async with open_link(f"udpout://127.0.0.1:{stub[1]}", signing_key=KEY) as link:
+        # time passes for both sides (the GCS refuses a vehicle stamped more than a minute ahead of it)
+        async with open_link(f"udpout://127.0.0.1:{stub[1]}", signing_key=KEY, wall_clock=stub_clock) as link:
             await link.vehicles.wait(1, timeout=30)
             frames: list[bytes] = []
             send = link.transport.send

@@ -22,7 +22,7 @@ import asyncio
 import contextlib
 import logging
 import time
-from collections.abc import AsyncIterator, Callable, Hashable
+from collections.abc import AsyncIterator, Callable, Collection, Hashable
 from typing import Any
 
 from vehicles.link.codec import GCS_COMPID, GCS_SYSID, Decoder, Encoder
@@ -67,9 +67,12 @@ class Link:
         heartbeat_interval: float | None = 1.0,
         wall_clock: Callable[[], float] = time.time,
         clock: Callable[[], float] = time.monotonic,
+        serve: Collection[int] | None = None,
     ) -> None:
         """`signing`: a signing state shared with other links (one stream table for all: a frame replayed
-        onto another link is refused too); else one is made for `signing_key` (None: no signing)."""
+        onto another link is refused too); else one is made for `signing_key` (None: no signing). `serve`: the
+        sysids spoken to (a mission's); any other sysid's frames are dropped and it is sent nothing (None:
+        every sysid that heartbeats is served)."""
         self._transport_factory = transport_factory
         self.timeouts = timeouts or ProtocolTimeouts()
         self.sysid, self.compid = sysid, compid
@@ -91,9 +94,15 @@ class Link:
         self.transport: Transport | None = None
         self.subscribers = Subscribers()
         self.registry = Registry(own_sysid=sysid)
-        self.peers = Peers(clock=clock, publish=self.subscribers.publish)
+        self.peers = Peers(clock=clock, publish=self.subscribers.publish, serve=serve)
         self.streams = Streams(send=self.send, clock=clock, registry=self.registry, interval=heartbeat_interval)
-        self.vehicles = Vehicles(registry=self.registry, clock=clock, url=lambda: self.url, signing=self.signing)
+        self.vehicles = Vehicles(
+            registry=self.registry,
+            clock=clock,
+            url=lambda: self.url,
+            signing=self.signing,
+            strangers=lambda: (s.sysid for s in self.peers.strangers()),
+        )
         self.operations = Operations(
             send=self.send, subscribers=self.subscribers, clock=clock, closed=self._closed, signing=self.signing
         )
@@ -272,9 +281,11 @@ async def open_link(
     heartbeat_interval: float | None = 1.0,
     wall_clock: Callable[[], float] = time.time,
     connect_wait: float | None = None,
+    serve: Collection[int] | None = None,
 ) -> AsyncIterator[Link]:
     """Open a link on a URL (udpin://, udpout://, tcp://, tcpin://, serial://, or pymavlink's forms) and close
-    it on exit; `connect_wait`: seconds a tcp:// link retries a vehicle not listening yet (not booted)."""
+    it on exit; `connect_wait`: seconds a tcp:// link retries a vehicle not listening yet (not booted); `serve`:
+    the sysids spoken to (see `Link`)."""
     link = Link(
         lambda receiver: open_transport(url, receiver, connect_wait=connect_wait),
         timeouts=timeouts,
@@ -286,6 +297,7 @@ async def open_link(
         compid=compid,
         heartbeat_interval=heartbeat_interval,
         wall_clock=wall_clock,
+        serve=serve,
     )
     await link.open()
     try:

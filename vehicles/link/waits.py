@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -23,10 +23,17 @@ class Vehicles:
     The link calls `changed()` whenever the registry does."""
 
     def __init__(
-        self, *, registry: Registry, clock: Callable[[], float], url: Callable[[], str], signing: SigningState
+        self,
+        *,
+        registry: Registry,
+        clock: Callable[[], float],
+        url: Callable[[], str],
+        signing: SigningState,
+        strangers: Callable[[], Iterable[int]] = tuple,
     ) -> None:
+        """`strangers`: the sysids heard that the link does not serve (named when the one waited for is not)."""
         self.registry = registry
-        self._clock, self._url, self._signing = clock, url, signing
+        self._clock, self._url, self._signing, self._strangers = clock, url, signing, strangers
         self._changed = asyncio.Event()
 
     def changed(self) -> None:
@@ -68,6 +75,7 @@ class Vehicles:
                     sysid=sysid,
                 )
             others = [v.sysid for v in self.registry.vehicles() if v.mav_type != mavlink.MAV_TYPE_GCS]
+            others = sorted({*others, *self._strangers()})
             heard = (
                 f"; vehicle{'s' if len(others) > 1 else ''} {', '.join(map(str, others))} "
                 f"heartbeat{'' if len(others) > 1 else 's'} on this link: is sysid {sysid} right?"
