@@ -28,7 +28,8 @@ def reads_stdin() -> bool:
 
 HELP = (
     "commands: hold|rtl|land|disarm [NAME|SUBTEAM|all] [force]  (disarm force: even a flying copter); "
-    "resume [NAME|all]; conflicts; accept NAME (another address claiming NAME's sysid is really NAME); help"
+    "resume [NAME|all]; conflicts; accept NAME [HOST:PORT] (the address claiming NAME's sysid, or the one given, "
+    "is really NAME); help"
 )
 
 
@@ -92,7 +93,7 @@ class Operator:
             except KeyError as e:
                 print(f"gcs run: resume: {e.args[0]}", file=sys.stderr, flush=True)
             return
-        if words[0] in ("accept", "conflicts") and len(words) <= 2:
+        if words[0] in ("accept", "conflicts") and len(words) <= 3:
             self._peers(words)
             return
         parsed = parse_command(text)
@@ -115,11 +116,11 @@ class Operator:
             if not found:
                 print("gcs run: no address claims a vehicle of the fleet", file=sys.stderr, flush=True)
             return
-        if len(words) != 2:
-            print("gcs run: accept NAME: which vehicle?", file=sys.stderr, flush=True)
+        if len(words) not in (2, 3):
+            print("gcs run: accept NAME [HOST:PORT]: which vehicle?", file=sys.stderr, flush=True)
             return
         try:
-            said = runner.accept_peer(words[1])
+            said = runner.accept_peer(words[1], words[2] if len(words) == 3 else None)
         except (KeyError, LinkError) as e:
             said = f"accept: {e.args[0] if isinstance(e, KeyError) else e}"
         print(f"gcs run: {said}", file=sys.stderr, flush=True)

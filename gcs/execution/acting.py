@@ -9,6 +9,7 @@ import time
 from collections.abc import Awaitable, Callable, Coroutine, Sequence
 from typing import Any
 
+from gcs.execution.claims import ClaimHold
 from gcs.execution.controller import Controller
 from gcs.execution.fleetlinks import FleetLinks
 from gcs.execution.recorder import Recorder
@@ -95,6 +96,7 @@ class VehicleActions:
         self.feed, self.dispatch, self.leave, self.live, self.now = feed, dispatch, leave, live, now
         self.verify, self.upload_progress = verify, upload_progress
         self.onboard: dict[str, str] = {}
+        self.claims = ClaimHold(fleet, record=recorder.record, now=now)
         self.upload_errors: dict[str, str] = {}  # vehicle -> why its last upload failed
 
     @property
@@ -141,6 +143,8 @@ class VehicleActions:
         elif isinstance(a, PauseVehicle):
             await (link.mission.resume(sysid) if a.resume else link.mission.pause(sysid))
         elif isinstance(a, Upload):
+            if not self.live():  # a first upload: to the vehicle, not to whichever address claimed its sysid first
+                await self.claims.settled(v)
             started = time.perf_counter()
             ok, error = True, None
             progress = None

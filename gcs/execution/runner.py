@@ -329,9 +329,10 @@ class Runner:
         """(vehicle, what) for every vehicle another address claims: its frames are ignored until accepted."""
         return self.fleet_links.conflicts()
 
-    def accept_peer(self, name: str) -> str:
+    def accept_peer(self, name: str, address: str | None = None) -> str:
         """The operator's word that vehicle `name` really is at the address now claiming its sysid (a
-        reboot on a new UDP port); KeyError for an unknown vehicle, LinkError when no other address claims it."""
-        rec = self.fleet_links.accept_peer(name, self.now())
+        reboot on a new UDP port), or at `address` (HOST:PORT); KeyError for an unknown vehicle or a bad
+        address, LinkError when no other address claims it."""
+        rec = self.fleet_links.accept_peer(name, self.now(), address)
         self.recorder.emit(rec)
-        return f"{name} (sysid {rec.sysid}) is now heard at {rec.new or 'the address claiming it'}"
+        return f"{name} (sysid {rec.sysid}) is now heard at {rec.new or address or 'the address claiming it'}"

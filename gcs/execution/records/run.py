@@ -140,6 +140,18 @@ class PeerAccepted(Record, kind="peer_accepted"):
 
 
 @dataclass(frozen=True, kw_only=True)
+class PeerConflicted(Record, kind="peer_conflict"):
+    """Two addresses claim a vehicle's sysid before its first upload: nothing is uploaded to it until the
+    operator says which one is the vehicle (`accept NAME` for the claimant, `accept NAME HOST:PORT`)."""
+
+    vehicle: str
+    sysid: int
+    bound: str
+    claimant: str
+    detail: str
+
+
+@dataclass(frozen=True, kw_only=True)
 class RunFinished(Record, kind="finished"):
     """The last record of a run: complete, aborted, failed, interrupted or start_failed."""
 
