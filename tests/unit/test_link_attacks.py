@@ -10,6 +10,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from vehicles.firmware import ARDUPILOT, holds
 from vehicles.link import mission as proto
+from vehicles.link.peers import STRANGERS_KEPT, Peers
 from vehicles.link.protocol import Done
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -89,3 +90,37 @@ def test_an_error_ack_for_a_last_item_the_vehicle_did_not_store_is_still_a_rejec
     assert not isinstance(failed, Done)
     assert failed.result == "MAV_MISSION_ERROR" and "rejected the mission at item 5" in failed.message
     assert len(vehicle.stored()) != len(items)  # the read-back showed the list is not on board
+
+
+def beat():
+    msg = mavlink.MAVLink_heartbeat_message(
+        mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 3, 3
+    )
+    msg._signed = False
+    msg.get_srcSystem = lambda: sysid
+    return msg
+
+
+def test_sysids_not_served_are_kept_in_a_bounded_table_until_the_operator_accepts_one():
+    peers = Peers(clock=lambda: 0.0, publish=lambda ev: None, serve={1})
+    assert peers.admit(beat(), 1, ("127.0.0.1", 1), 0.0)
+    for sysid in range(2, 255):
+        assert not peers.admit(beat(), sysid, ("127.0.0.1", 9), 0.0)
+    assert len(peers.strangers()) == STRANGERS_KEPT and peers.strangers_dropped == 253
+    assert peers.bound() == {1: ("127.0.0.1", 1)} and peers.addresses == (("127.0.0.1", 1),)
+    peers.accept(7)  # the operator: sysid 7 is one of ours after all
+    assert 7 not in {s.sysid for s in peers.strangers()}
+    assert peers.admit(beat(), 7, ("127.0.0.1", 9), 1.0) and peers.address(7) == ("127.0.0.1", 9)
+
+
+def test_an_address_the_operator_refused_is_ignored_without_raising_the_conflict_again():
+    peers = Peers(clock=lambda: 0.0, publish=lambda ev: None)
+    impostor, real = ("127.0.0.1", 5), ("127.0.0.1", 6)
+    peers.admit(beat(), 1, impostor, 0.0)  # first come: bound
+    assert not peers.admit(beat(), 1, real, 0.1)
+    assert [c.claimant for c in peers.conflicts()] == [real]
+    peers.accept(1, real)  # the operator names the real one
+    assert peers.address(1) == real and peers.conflicts() == ()
+    assert not peers.admit(beat(), 1, impostor, 0.2)  # still ignored...
+    assert peers.conflicts() == ()  # ...and no new conflict to resolve
+    assert peers.admit(beat(), 1, real, 0.3)
