@@ -93,12 +93,10 @@ def test_an_error_ack_for_a_last_item_the_vehicle_did_not_store_is_still_a_rejec
 
 
 def beat():
-    msg = mavlink.MAVLink_heartbeat_message(
+    """A rover's heartbeat (the sysid it claims is given to `admit` beside it)."""
+    return mavlink.MAVLink_heartbeat_message(
         mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 3, 3
     )
-    msg._signed = False
-    msg.get_srcSystem = lambda: sysid
-    return msg
 
 
 def test_sysids_not_served_are_kept_in_a_bounded_table_until_the_operator_accepts_one():
