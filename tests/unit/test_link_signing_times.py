@@ -5,6 +5,7 @@ the replays it refused before."""
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 
 import pytest
@@ -84,3 +85,26 @@ async def test_the_timestamps_are_saved_while_the_run_goes_on_and_on_exit(tmp_pa
         assert json.loads(path.read_text())["streams"] == [[0, 1, 1, timestamp_of(T0)]]
         decoder.feed(signed_at(T0 + 1, mode=2), datagram=True)
     assert json.loads(path.read_text())["streams"] == [[0, 1, 1, timestamp_of(T0 + 1)]]  # saved on exit
+
+
+async def test_the_run_s_links_restore_and_keep_the_timestamps_beside_its_journal(tmp_path):
+    from gcs.commands.run import signing_times_path
+    from gcs.links import open_fleet_links
+    from missions import load_mission
+    from tests.conftest import EXAMPLES
+    from tests.harness import free_port
+
+    port = free_port()
+    path = tmp_path / "paper.yaml"
+    path.write_text((EXAMPLES / "paper.yaml").read_text().replace("14550", str(port)).replace("14560", str(port)))
+    times = tmp_path / "j.sqlite.signing.json"
+    assert signing_times_path(type("Args", (), {"journal": str(tmp_path / "j.sqlite"), "file": "x"})()) == str(times)
+    saved = timestamp_of(T0)
+    times.write_text(json.dumps({"timestamp": saved, "streams": [[0, 1, 1, saved]]}))
+    async with contextlib.AsyncExitStack() as stack:
+        links = await open_fleet_links(stack, load_mission(path), signing_key=KEY, signing_times=str(times))
+        signing = next(iter(links.values())).signing
+        assert signing.times()[1] == {(0, 1, 1): saved}  # restored before any frame is checked
+        signing.next_timestamp()
+    body = json.loads(times.read_text())  # saved when the run's links close
+    assert body["streams"] == [[0, 1, 1, saved]] and body["timestamp"] > saved
