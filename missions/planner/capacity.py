@@ -115,12 +115,12 @@ def _redundant(model: PlanModel) -> None:
     """
     services = sorted({s for v in model.mission.vehicles.values() for s in v.services})
     for s in services:
-        _group_cumulative(model, (s,))
-    _group_cumulative(model, tuple(services))
+        group_cumulative(model, (s,))
+    group_cumulative(model, tuple(services))
 
 
-def _group_cumulative(model: PlanModel, group: tuple[str, ...]) -> None:
-    """Units of `group` the whole fleet can lend at once; adds the cumulative when it can bind."""
+def group_capacity(model: PlanModel, group: tuple[str, ...]) -> int:
+    """Units of `group` the whole fleet can lend at once (a colour bounds the units it covers)."""
     cap = 0
     for v in model.mission.vehicles.values():
         mine = sum(v.services.get(s, 0) for s in group)
@@ -129,6 +129,12 @@ def _group_cumulative(model: PlanModel, group: tuple[str, ...]) -> None:
             [mine] + [c.capacity + sum(v.services.get(s, 0) for s in group if not c.covers(s)) for c in v.colours]
         )
         cap += bound
+    return cap
+
+
+def group_cumulative(model: PlanModel, group: tuple[str, ...]) -> None:
+    """The cumulative of `group`'s units against what the fleet can lend at once, when it can bind."""
+    cap = group_capacity(model, group)
     ivs, ds, peak = [], [], 0
     for tv in model.tv.values():
         most = 0

@@ -20,6 +20,7 @@ from missions.errors import PlanningError
 from missions.model import Mission, Task, time_grid_ms
 from missions.planner.capacity import add_capacities, upper_bound
 from missions.planner.config import MAX_STEPS, SCALE, Boundary, Perturbation, PlannerConfig
+from missions.planner.implied import add_implied
 from missions.planner.travel_pairs import TravelPairs, add_arrivals
 from missions.schedule import ScheduledTask
 from missions.travel import TravelModel, down_steps, up_steps
@@ -86,6 +87,9 @@ class PlanModel:
         self._precedence()
         self._goals()
         self.makespan = self.m.new_int_var(0, self.horizon, "makespan")
+        self.implied_constraints: list[int] = []  # indices of what implied.py adds (the re-solve drops them)
+        if config.implied and not explain:
+            add_implied(self)
         # on a 1/SCALE grid of objective units: the time term per step is w.time × step seconds, so
         # both terms are counted in step/d and 1000/d units, d = gcd(step, 1000) (1 s grid: as ever)
         d = math.gcd(self.step, 1000)

@@ -18,6 +18,7 @@ from missions.planner.explain import explain_infeasibility, static_conflicts
 from missions.planner.extract import extract, scheduled
 from missions.planner.greedy import greedy_start
 from missions.planner.hints import hint_tasks
+from missions.planner.implied import relabel
 from missions.planner.model import PlanModel
 from missions.planner.solver import canonical, new_solver, portfolio
 from missions.schedule import Schedule, ScheduledTask
@@ -95,7 +96,7 @@ def build(
     if hint is None and not model.boundary.fixed:
         hint = greedy_start(model)
     if hint is not None:
-        hint_tasks(model, hint.tasks)
+        hint_tasks(model, relabel(model, hint).tasks)  # into the vehicles' order symmetry breaking keeps
     return model
 
 

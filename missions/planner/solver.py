@@ -53,6 +53,10 @@ def canonical(model: PlanModel, solver: cp.CpSolver, config: PlannerConfig, seco
     false); so does one whose optimum is not proven in the time limit.
     """
     m = model.m.clone()
+    for i in model.implied_constraints:
+        # without the implied constraints and symmetry breaking: the plan the model itself gives
+        c = m.proto.constraints[i]
+        c.copy_from(type(c)())
     obj = m.proto.objective
     value = round(solver.objective_value / (obj.scaling_factor or 1.0) - obj.offset)
     fix = m.proto.constraints.add()
