@@ -29,8 +29,10 @@ class PlannerConfig:
     workers: int = 2
     seed: int = 0
     redundant: bool = True  # per-service and fleet-wide cumulatives (they matter on MSPSP)
-    # shared-provider service pairs, energetic makespan bounds, symmetry breaking (implied.py)
-    implied: bool = True
+    implied: bool = True  # shared-provider service-pair cumulatives and energetic makespan bounds (implied.py)
+    # lex symmetry breaking among interchangeable vehicles (implied.py): off, it slowed MSPSP proofs
+    # (docs/benchmarks-planner.md)
+    symmetry: bool = False
     explain: bool = True  # on infeasibility, find which constraints conflict
     on_solution: Callable[[float, float], None] | None = None  # (seconds, objective) per improvement
     lazy_pairs: int = 5_000  # travel pairs beyond which they enter the model only when a solution breaks them

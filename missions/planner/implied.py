@@ -3,7 +3,8 @@ bounds, and symmetry breaking among interchangeable vehicles (issue 26, after Yo
 
 The cumulatives and the bounds are implied by the vehicles' capacities (no plan is lost); symmetry
 breaking drops plans, but only ones that swap two interchangeable vehicles of a kept plan, so every
-objective value stays reachable. `implied_constraints` records what it adds, so the reproducible
+objective value stays reachable; it is off unless `PlannerConfig(symmetry=True)` (it slowed the
+MSPSP proofs, see docs/benchmarks-planner.md). `implied_constraints` records what it adds, so the reproducible
 re-solve can search the model without them (its plan is then the one the model alone gives).
 """
 
@@ -41,7 +42,7 @@ def add_implied(model: PlanModel) -> None:
     services = sorted({s for v in model.mission.vehicles.values() for s in v.services})
     for g in [(s,) for s in services] + groups + [tuple(services)]:
         energy_bound(model, g)
-    if not light:
+    if model.config.symmetry and not light:
         break_symmetries(model)
     model.implied_constraints.extend(range(first, len(model.m.proto.constraints)))
 
@@ -138,7 +139,9 @@ def break_symmetries(model: PlanModel) -> None:
 
 
 def relabel(model: PlanModel, plan: Schedule) -> Schedule:
-    """The plan with interchangeable vehicles swapped into the order `break_symmetries` keeps."""
+    """The plan with interchangeable vehicles swapped into the order `break_symmetries` keeps (if on)."""
+    if not model.config.symmetry:
+        return plan
     tasks = list(plan.tasks)
     by_task = {t.task: i for i, t in enumerate(tasks)}
     order = list(model.tv)

@@ -18,7 +18,8 @@ ONE = (Colour(name="one", capacity=1, uses=None),)
 
 
 def _config(implied: bool) -> PlannerConfig:
-    return PlannerConfig(time_limit=30.0, workers=1, seed=0, explain=False, implied=implied)
+    """One worker; `implied` switches the implied constraints and symmetry breaking on together."""
+    return PlannerConfig(time_limit=30.0, workers=1, seed=0, explain=False, implied=implied, symmetry=implied)
 
 
 def _vehicle(name: str, skills: tuple[str, ...], sysid: int) -> Vehicle:
@@ -149,3 +150,31 @@ def test_relabel_sorts_interchangeable_vehicles_and_keeps_the_plan() -> None:
     out = relabel(model, hint)
     assert [next(iter(t.agents)) for t in out.tasks] == ["r0", "r1", "r2"]  # t0 by the first vehicle, ...
     assert [(t.task, t.start, t.end) for t in out.tasks] == [(t.task, t.start, t.end) for t in tasks]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_reproducible_plan_is_the_one_the_model_alone_gives(seed: int) -> None:
+    # two workers: the re-solve drops what implied.py added, so the plan is as without it
+    m = _random_mission(seed)
+    two = {
+        imp: plan(m, PlannerConfig(time_limit=30.0, workers=2, seed=0, explain=False, implied=imp, symmetry=imp))
+        for imp in (False, True)
+    }
+    assert two[True].stats["reproducible"] and two[False].stats["reproducible"]
+    assert two[True].tasks == two[False].tasks
+
+
+def test_explaining_models_get_no_symmetry_breaking() -> None:
+    # the explainer relaxes constraints one by one: vehicles interchangeable in the whole model
+    # may not be in a relaxed one, so nothing is added there
+    m = _mission([("a",)] * 3, [({"a": 1}, 2, ())])
+    assert PlanModel(m, _config(True), None, explain=True).implied_constraints == []
+    assert PlanModel(m, _config(True), None, explain=False).implied_constraints
+
+
+def test_symmetry_breaking_is_off_by_default() -> None:
+    m = _mission([("a",)] * 3, [({"a": 1}, 2, ()), ({"a": 1}, 3, ())])
+    on = PlanModel(m, _config(True), None, explain=False)
+    off = PlanModel(m, PlannerConfig(workers=1, explain=False), None, explain=False)
+    assert not any("lex" in v.name for v in off.m.proto.variables)
+    assert any("lex" in v.name for v in on.m.proto.variables)
