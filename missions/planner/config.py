@@ -29,9 +29,11 @@ class PlannerConfig:
     workers: int = 2
     seed: int = 0
     redundant: bool = True  # per-service and fleet-wide cumulatives (they matter on MSPSP)
-    implied: bool = True  # shared-provider service-pair cumulatives and energetic makespan bounds (implied.py)
-    # lex symmetry breaking among interchangeable vehicles (implied.py): off, it slowed MSPSP proofs
-    # (docs/benchmarks-planner.md)
+    # shared-provider service-pair cumulatives and energetic makespan bounds (implied.py); off: on
+    # MSPSP they proved no more optima and slowed some proofs (docs/benchmarks-planner.md)
+    implied: bool = False
+    # lex symmetry breaking among interchangeable vehicles (implied.py; with `implied` only): off, it
+    # slowed MSPSP proofs (docs/benchmarks-planner.md)
     symmetry: bool = False
     explain: bool = True  # on infeasibility, find which constraints conflict
     on_solution: Callable[[float, float], None] | None = None  # (seconds, objective) per improvement

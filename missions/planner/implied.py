@@ -3,8 +3,9 @@ bounds, and symmetry breaking among interchangeable vehicles (issue 26, after Yo
 
 The cumulatives and the bounds are implied by the vehicles' capacities (no plan is lost); symmetry
 breaking drops plans, but only ones that swap two interchangeable vehicles of a kept plan, so every
-objective value stays reachable; it is off unless `PlannerConfig(symmetry=True)` (it slowed the
-MSPSP proofs, see docs/benchmarks-planner.md). `implied_constraints` records what it adds, so the reproducible
+objective value stays reachable. All of it is opt-in (`PlannerConfig(implied=True, symmetry=True)`):
+measured on MSPSP it proved no more optima, and symmetry breaking slowed proofs against the planner's
+start-time search (docs/benchmarks-planner.md). `implied_constraints` records what it adds, so the reproducible
 re-solve can search the model without them (its plan is then the one the model alone gives).
 """
 
@@ -140,7 +141,7 @@ def break_symmetries(model: PlanModel) -> None:
 
 def relabel(model: PlanModel, plan: Schedule) -> Schedule:
     """The plan with interchangeable vehicles swapped into the order `break_symmetries` keeps (if on)."""
-    if not model.config.symmetry:
+    if not (model.config.implied and model.config.symmetry):
         return plan
     tasks = list(plan.tasks)
     by_task = {t.task: i for i, t in enumerate(tasks)}

@@ -172,9 +172,11 @@ def test_explaining_models_get_no_symmetry_breaking() -> None:
     assert PlanModel(m, _config(True), None, explain=False).implied_constraints
 
 
-def test_symmetry_breaking_is_off_by_default() -> None:
+def test_implied_constraints_and_symmetry_breaking_are_opt_in() -> None:
     m = _mission([("a",)] * 3, [({"a": 1}, 2, ()), ({"a": 1}, 3, ())])
     on = PlanModel(m, _config(True), None, explain=False)
+    implied_only = PlanModel(m, PlannerConfig(workers=1, explain=False, implied=True), None, explain=False)
     off = PlanModel(m, PlannerConfig(workers=1, explain=False), None, explain=False)
-    assert not any("lex" in v.name for v in off.m.proto.variables)
+    assert off.implied_constraints == [] and implied_only.implied_constraints
+    assert not any("lex" in v.name for v in implied_only.m.proto.variables)
     assert any("lex" in v.name for v in on.m.proto.variables)
