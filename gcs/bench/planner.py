@@ -73,6 +73,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", metavar="FILE", help="also write every figure as JSON to FILE")
     p.add_argument("--quick", action="store_true", help="a few instances of each set (a smoke run)")
     p.add_argument(
+        "--implied",
+        action="store_true",
+        help="add the planner's opt-in service-pair cumulatives and energetic bounds (PlannerConfig.implied)",
+    )
+    p.add_argument(
+        "--symmetry",
+        action="store_true",
+        help="with --implied: also break symmetries among interchangeable vehicles (PlannerConfig.symmetry)",
+    )
+    p.add_argument(
         "--data",
         metavar="DIR",
         help="benchmark data folder (default ../shared/bench beside the repo, or $ELAIA_BENCH_DATA)",
@@ -253,7 +263,14 @@ def _summary_table(summary: list[dict[str, object]]) -> str:
 def run(args: argparse.Namespace) -> int:
     suites = SUITES if args.suite == "all" else (args.suite,)
     limit = args.time_limit if args.time_limit is not None else (10.0 if args.quick else 60.0)
-    config = PlannerConfig(time_limit=limit, workers=args.workers, seed=args.seed, explain=False)
+    config = PlannerConfig(
+        time_limit=limit,
+        workers=args.workers,
+        seed=args.seed,
+        explain=False,
+        implied=args.implied,
+        symmetry=args.symmetry,
+    )
     root = data_dir(args.data) if {"psplib", "mspsp"} & set(suites) else None
     cases: list[Case] = []
     for suite in suites:
