@@ -59,7 +59,7 @@ def service_groups(model: PlanModel) -> list[tuple[str, ...]]:
     services = sorted({s for v in vehicles for s in v.services})
     if len(services) > MAX_GROUP_SERVICES:
         return []
-    out = []
+    out: list[tuple[str, ...]] = []
     for i, a in enumerate(services):
         for b in services[i + 1 :]:
             if group_capacity(model, (a, b)) < group_capacity(model, (a,)) + group_capacity(model, (b,)):
