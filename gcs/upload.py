@@ -8,7 +8,9 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
+from gcs.failsafe import FailsafeReport
 from gcs.links import tlog_path
+from gcs.preflight import failsafes
 from missions.model import Mission
 from vehicles.firmware import differences, stated_mismatch
 from vehicles.items import MissionItem
@@ -33,6 +35,7 @@ class UploadResult:
     error: str | None = None  # the operator's words, e.g. "vehicle stopped answering: …"
     fence: int = 0  # geofence items uploaded and verified with the mission (mission type 1)
     rally: int = 0  # rally points (mission type 2)
+    failsafe: FailsafeReport | None = None  # what it will do if this GCS is lost (read once it holds its mission)
 
     @property
     def ok(self) -> bool:
@@ -119,6 +122,7 @@ async def _upload_link(
                             wait,
                             progress,
                             mission.vehicles[name].firmware,
+                            mission.vehicles[name].kind,
                         )
                         for name in names
                     )
@@ -143,6 +147,7 @@ async def _upload_one(
     wait: float,
     progress: ProgressFn | None,
     firmware: str | None = None,
+    kind: str = "copter",
 ) -> UploadResult:
     def report(phase: str):
         return (lambda ev: progress(name, phase, ev.done, ev.total)) if progress else None
@@ -163,6 +168,8 @@ async def _upload_one(
                 stage = what
                 await link.mission.upload(sysid, more, progress=report(what), mission_type=more[0].mission_type)
                 await link.mission.verify(sysid, more)
+        stage = ""
+        checked = await failsafes(link, sysid, name, kind)  # the pre-flight check, where the fences are
     except LinkError as e:
         error = f"{e.title}: {e}"
         if stage:
@@ -189,6 +196,7 @@ async def _upload_one(
         error=_conflict(link, sysid, "") or None,
         fence=len(extra[0]),
         rally=len(extra[1]),
+        failsafe=checked,
     )
 
 

@@ -133,7 +133,10 @@ def _print_dry_run(mission, fleet, names: list[str], *, as_json: bool) -> None:
 
 def _result_json(r) -> dict:
     keys = ("vehicle", "sysid", "link", "items", "seconds", "verified", "ok", "error", "fence", "rally")
-    return {k: getattr(r, k) for k in keys}
+    out = {k: getattr(r, k) for k in keys}
+    fs = r.failsafe
+    out["failsafe"] = None if fs is None else {"line": fs.line, "warning": fs.warning, "params": fs.params}
+    return out
 
 
 def item_json(it: MissionItem) -> dict:
@@ -172,4 +175,7 @@ def format_results(results) -> str:
     for r in results:
         if r.error:
             lines.append(f"{r.vehicle}: {r.error}")
+    for r in results:  # the pre-flight check: what each vehicle does if this GCS is lost
+        if r.failsafe is not None:
+            lines.append(("warning: " if r.failsafe.warning else "") + r.failsafe.line)
     return "\n".join(lines)

@@ -246,6 +246,7 @@ class Runner:
         await dispatcher.drain()
         if not resume:
             await start.upload_fences()
+            await start.check_failsafes()
         if self.before_start is not None and not resume:
             await self.before_start()
         if resume:

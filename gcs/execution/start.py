@@ -15,11 +15,12 @@ from gcs.execution.controller import Controller
 from gcs.execution.fleetlinks import FleetLinks
 from gcs.execution.journal import Journal
 from gcs.execution.leave import Safekeeping
-from gcs.execution.records import Branches, Contingencies, FenceUploaded, NotStarted, Started, Warned
+from gcs.execution.records import Branches, Contingencies, Failsafes, FenceUploaded, NotStarted, Started, Warned
 from gcs.execution.repairing import apply_failure
 from gcs.execution.runconfig import RunConfig, RunError
 from gcs.execution.signals import Action, Heartbeat, Observation, Record
 from gcs.fleetplan import FleetPlan, prepare
+from gcs.preflight import failsafes
 from missions.branches import branch_plans
 from missions.errors import ElaiaError
 from missions.net.hierarchy import team_plan
@@ -194,6 +195,16 @@ class StartSequence:
                         time=self.clock.now(), vehicle=v, what=what, items=len(items), ok=error is None, error=error
                     )
                 )
+
+        await asyncio.gather(*(one(v) for v in self.mission.vehicles))
+
+    async def check_failsafes(self) -> None:
+        """The pre-flight check, with the fences: one record per vehicle saying what it will do if this GCS is
+        lost (a warning when nothing, or when its parameters could not be read)."""
+
+        async def one(v: str) -> None:
+            r = await failsafes(self.links.link(v), self.links.sysid[v], v, self.mission.vehicles[v].kind)
+            self.record(Failsafes(time=self.clock.now(), vehicle=v, line=r.line, warning=r.warning, params=r.params))
 
         await asyncio.gather(*(one(v) for v in self.mission.vehicles))
 

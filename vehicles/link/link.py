@@ -3,6 +3,7 @@ MAVSDK's `System` does:
 
 - `link.mission`: upload, write_partial, download, verify, mismatch, clear, start, pause, resume, set_current, jump
 - `link.command`: send (a COMMAND_LONG), arm, disarm, set_mode
+- `link.params`: read, get, set, list (the PARAM protocol)
 - `link.vehicles`: wait, wait_ready, wait_until, firmware, target
 - `link.peers`: bound, conflicts, accept (who may speak for a vehicle)
 - `link.registry`: what each vehicle has said (heartbeat, position, texts...)
@@ -30,6 +31,7 @@ from vehicles.link.command_calls import CommandCalls
 from vehicles.link.events import Received
 from vehicles.link.mission_calls import MissionCalls
 from vehicles.link.operations import Operations
+from vehicles.link.param_calls import ParamCalls
 from vehicles.link.peers import Peers
 from vehicles.link.protocol import ProtocolTimeouts
 from vehicles.link.registry import Registry, VehicleAppeared
@@ -98,6 +100,7 @@ class Link:
             send=self.send, subscribers=self.subscribers, clock=clock, closed=self._closed, signing=self.signing
         )
         self.command = CommandCalls(operations=self.operations, vehicles=self.vehicles, timeouts=self.timeouts)
+        self.params = ParamCalls(operations=self.operations, vehicles=self.vehicles, timeouts=self.timeouts)
         self.mission = MissionCalls(
             operations=self.operations,
             vehicles=self.vehicles,

@@ -126,6 +126,16 @@ class Warned(Record, kind="warning"):
 
 
 @dataclass(frozen=True, kw_only=True)
+class Failsafes(Record, kind="failsafe"):
+    """The pre-flight check: what the vehicle will do if this GCS is lost (`line`), a warning when nothing."""
+
+    vehicle: str
+    line: str
+    warning: bool
+    params: dict[str, float | None]
+
+
+@dataclass(frozen=True, kw_only=True)
 class TimeLimit(Record, kind="time_limit"):
     seconds: float
 
