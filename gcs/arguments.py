@@ -52,3 +52,26 @@ def add_signing_argument(p: argparse.ArgumentParser) -> None:
         help="MAVLink 2 signing key file (64 hex digits, or a passphrase hashed with SHA-256 as "
         f"MAVProxy does, or the 32 bytes); else ${SIGNING_ENV}; else no signing",
     )
+
+
+def add_out_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--out",
+        action="append",
+        default=[],
+        metavar="URL",
+        help="forward every vehicle's traffic to another GCS on URL and its commands back, as MAVProxy's --out "
+        "(e.g. udpout:127.0.0.1:14560 for QGroundControl; repeatable)",
+    )
+
+
+def out_urls(args: argparse.Namespace) -> tuple[str, ...]:
+    """The --out URLs in the URL form; UsageError naming the flag for a bad one."""
+    from elaia.link_strings import canonical_link
+    from gcs.usage import UsageError
+    from missions.loader import link_problem
+
+    problems = [f"--out {u}: {why}" for u in args.out if (why := link_problem(u))]
+    if problems:
+        raise UsageError("\n".join(problems))
+    return tuple(canonical_link(u) for u in args.out)

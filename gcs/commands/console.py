@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from gcs.arguments import add_link_argument, add_signing_argument, add_solver_arguments
+from gcs.arguments import add_link_argument, add_out_argument, add_signing_argument, add_solver_arguments, out_urls
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -30,6 +30,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--auto-repair", action="store_true", help="adopt repairs at once instead of asking")
     add_signing_argument(p)
+    add_out_argument(p)
     add_link_argument(p)
     add_solver_arguments(p)
 
@@ -39,6 +40,7 @@ def run(args: argparse.Namespace) -> int:
     from gcs.signing import signing_key_from
 
     mission = load_file(args)  # a bad file (or plan) is reported before the screen is taken over
+    outs = out_urls(args)
     signing_key = None if args.offline else signing_key_from(args)  # and so is an unreadable key
     saved = plan_for(mission, args.plan) if isinstance(args.plan, str) else None
     if not (sys.stdin.isatty() and sys.stdout.isatty()):  # Textual would wait for a terminal that never comes
@@ -61,6 +63,7 @@ def run(args: argparse.Namespace) -> int:
             planner_config=config_from(args),
             auto_repair=args.auto_repair,
             signing_key=signing_key,
+            outs=outs,
         )
     if saved is not None:
         backend.use_plan(saved, args.plan)

@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from gcs.arguments import add_signing_argument
+from gcs.arguments import add_out_argument, add_signing_argument, out_urls
 from gcs.demo_fault_list import FAULTS
 
 if TYPE_CHECKING:  # the console, the stub and the solver are imported only when the demo runs
@@ -95,6 +95,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "$ELAIA_ARDUPILOT_SITL) instead of the stub, in a private network namespace",
     )
     add_signing_argument(p)  # the stub fleet is given the same key: both sides sign
+    add_out_argument(p)
 
 
 # -- the command ---------------------------------------------------------------------------------------
@@ -126,6 +127,7 @@ def demo_backend(
     auto_repair: bool = True,
     tlog_dir: str | None = None,
     signing_key: SigningKey | None = None,
+    outs: tuple[str, ...] = (),
 ) -> Iterator[LiveBackend]:
     """A stub fleet in a thread for the demo mission (on a free port) and a LiveBackend on it; both are
     stopped on exit. The backend's `fault_source` is the DemoFaults (its `stub` the fleet). With
@@ -157,6 +159,7 @@ def demo_backend(
                 auto_repair=auto_repair,
                 tlog_dir=tlog_dir,
                 signing_key=signing_key,
+                outs=outs,
             )
             yield backend
         finally:
@@ -186,6 +189,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"gcs demo: cannot make --tlog {args.tlog}: {e.strerror}", file=sys.stderr)
             return 2
     saved = plan_for(load_mission(DEMO_MISSION), args.plan) if args.plan else None  # before any vehicle starts
+    outs = out_urls(args)
+    if outs and (args.px4 or args.ardupilot):
+        print("gcs demo: --out is for the stub fleet (SITL runs in a private network namespace)", file=sys.stderr)
+        return 2
     if args.px4:
         if args.fault or args.plan or args.signing_key or args.ardupilot:
             print(
@@ -211,6 +218,7 @@ def run(args: argparse.Namespace) -> int:
         auto_repair=args.headless or not args.ask,
         tlog_dir=args.tlog,
         signing_key=signing_key,
+        outs=outs,
     ) as backend:
         return _play(backend, args, saved)
 

@@ -13,7 +13,14 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from gcs.arguments import add_link_argument, add_plan_argument, add_signing_argument, add_solver_arguments
+from gcs.arguments import (
+    add_link_argument,
+    add_out_argument,
+    add_plan_argument,
+    add_signing_argument,
+    add_solver_arguments,
+    out_urls,
+)
 
 # what a run needs is imported when it runs: `gcs run --help` and its argument errors load no solver or link
 if TYPE_CHECKING:
@@ -87,6 +94,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tlog", metavar="DIR", help="record a .tlog per link in DIR (made if missing)")
     add_signing_argument(p)
     add_link_argument(p)
+    add_out_argument(p)
+    p.add_argument(
+        "--reupload",
+        action="store_true",
+        help="--resume even though another GCS (through --out) changed a vehicle's mission: the resume reads "
+        "it back and uploads the plan's mission again",
+    )
     p.add_argument("--no-verify", action="store_true", help="do not read uploads back")
     p.add_argument(
         "--repair-policy",
@@ -140,6 +154,7 @@ def run_config(args: argparse.Namespace, signing_key) -> RunConfig:
         timeouts=ProtocolTimeouts(arm_timeout=args.arm_timeout),
         repair_policy=PAPER if args.repair_policy == "paper" else RepairPolicy(),
         signing_key=signing_key,
+        outs=out_urls(args),
         control=ControlConfig(
             monitor=MonitorConfig(
                 heartbeat_timeout=args.heartbeat_timeout, grace=args.grace, late_after=args.late_after
@@ -151,6 +166,7 @@ def run_config(args: argparse.Namespace, signing_key) -> RunConfig:
 
 def run(args: argparse.Namespace) -> int:
     from gcs.execution.journal import Binding, Journal, JournalRefused
+    from gcs.execution.outs import changed_since_upload
     from gcs.execution.records import Record
     from gcs.execution.runner import Runner
     from gcs.execution.signals import RunStatus
@@ -160,6 +176,7 @@ def run(args: argparse.Namespace) -> int:
     from gcs.stdin_operator import Operator, reads_stdin, safety_lines
 
     journal_path = Path(args.journal or f"{Path(args.file).stem}.journal.sqlite")
+    out_urls(args)  # a bad --out is named before anything is planned or sent
     refused = _refused_options(args)
     if refused is None:
         signing_key = signing_key_from(args)  # an unreadable key fails here, before anything is planned or sent
@@ -213,6 +230,15 @@ def run(args: argparse.Namespace) -> int:
         )
         journal.close()
         return 0
+    if point is not None and not args.reupload and (changed := changed_since_upload(journal)):
+        print(
+            "gcs run: not resuming: another GCS changed the mission on board since this GCS uploaded it ("
+            + "; ".join(f"{v}: {what}" for v, what in changed.items())
+            + "); pass --reupload to upload the plan's mission again, or fly it from that GCS",
+            file=sys.stderr,
+        )
+        journal.close()
+        return 2
     try:
         if point is not None:
             try:

@@ -25,6 +25,7 @@ class RunConfig:
     verify: bool = True  # read every upload back
     repair_policy: RepairPolicy = field(default_factory=RepairPolicy)
     signing_key: SigningKey | None = None  # MAVLink 2 signing on every link (one stream table for all)
+    outs: tuple[str, ...] = ()  # --out URLs: other ground stations every vehicle's traffic is forwarded to
 
 
 class RunError(ElaiaError):

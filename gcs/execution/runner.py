@@ -20,6 +20,7 @@ from gcs.execution.fleetlinks import FleetLinks
 from gcs.execution.journal import Journal
 from gcs.execution.leave import Safekeeping
 from gcs.execution.listening import Listener, component_services
+from gcs.execution.outs import open_outs
 from gcs.execution.recorder import Recorder
 from gcs.execution.records import RunFinished, RunResumed, TimeLimit
 from gcs.execution.repair_loop import RepairLoop
@@ -28,6 +29,7 @@ from gcs.execution.signals import ActionFailed, Observation, Outcome, Record, Ru
 from gcs.execution.snapshot import RunSnapshot
 from gcs.execution.start import StartSequence
 from gcs.fleetplan import FleetPlan
+from gcs.forwarding import Forwarding
 from gcs.links import open_fleet_links
 from gcs.safety import SafetyCommand, SafetyReport
 from missions.errors import ElaiaError
@@ -75,6 +77,7 @@ class Runner:
         self.live = False  # observations reach the controller once every vehicle is started
         self.interrupted: str | None = None
         self._body: asyncio.Task[RunStatus] | None = None
+        self.forwarding: Forwarding | None = None  # the --out links, while the run has its links open
         self.clock = RunClock(clock, wall, config.time_scale)
         self.fleet_links = FleetLinks(mission)
         self.recorder = Recorder(emit, journal, lambda: self.controller)
@@ -175,6 +178,18 @@ class Runner:
                 self.recorder.record(RunFinished(time=self.now(), status=RunStatus.START_FAILED, why=str(e)))
                 raise RunError(str(e)) from e
             self.fleet_links.links.update(opened)  # updated in place: FleetSafety holds this dict
+            try:
+                self.forwarding = await open_outs(
+                    stack,
+                    self.config.outs,
+                    self.fleet_links,
+                    record=self.recorder.record,
+                    now=self.now,
+                    onboard=self.actions.onboard,
+                )
+            except (LinkError, OSError) as e:
+                self.recorder.record(RunFinished(time=self.now(), status=RunStatus.START_FAILED, why=f"--out: {e}"))
+                raise RunError(f"--out: {e}") from e
             self._body = loop.create_task(self._body_run(resume))
             if self.interrupted is not None:
                 self._body.cancel()

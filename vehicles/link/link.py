@@ -91,6 +91,8 @@ class Link:
         self._tlog: TlogWriter | None = None
         self._tasks: list[asyncio.Task] = []
         self.transport: Transport | None = None
+        # called with every decoded frame a vehicle sends, whoever it is for (`gcs run --out` forwards them)
+        self.taps: list[Callable[[Any], None]] = []
         self.subscribers = Subscribers()
         self.registry = Registry(own_sysid=sysid)
         self.peers = Peers(clock=clock, publish=self.subscribers.publish)
@@ -217,6 +219,8 @@ class Link:
     def _receive(self, msg, peer: Hashable, now: float) -> None:
         if self._tlog is not None:
             self._tlog.write(bytes(msg.get_msgbuf()), self._wall())
+        for tap in self.taps:
+            tap(msg)
         sysid = msg.get_srcSystem()
         if (
             sysid == self.sysid

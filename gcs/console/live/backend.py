@@ -63,7 +63,9 @@ class LiveBackend(Watching, Proposals, Controls, PlanOnlyBackend):
         on_record: Callable[[dict[str, Any]], None] | None = None,
         auto_repair: bool = False,
         signing_key: SigningKey | None = None,
+        outs: tuple[str, ...] = (),
     ) -> None:
+        """`outs`: --out URLs, other ground stations the run forwards every vehicle's traffic to."""
         super().__init__(mission, planner_config)
         self._state = replace(self._state, auto_repair=auto_repair)
         self.mission_path = str(mission_path)
@@ -76,6 +78,7 @@ class LiveBackend(Watching, Proposals, Controls, PlanOnlyBackend):
             max_seconds=max_seconds,
             control=ControlConfig(monitor=monitor or MonitorConfig(), approve=True),
             signing_key=signing_key,
+            outs=outs,
         )
         self.fault_source = faults
         self.on_record = on_record

@@ -136,6 +136,17 @@ class Failsafes(Record, kind="failsafe"):
 
 
 @dataclass(frozen=True, kw_only=True)
+class MissionChangedElsewhere(Record, kind="mission_changed"):
+    """Another GCS (through `--out`) touched the vehicle's mission: what is on board may not be the plan's."""
+
+    vehicle: str
+    by: int  # that GCS's sysid
+    out: str  # the --out URL it came through
+    what: str
+    written: bool  # the vehicle accepted a new list (or cleared its own)
+
+
+@dataclass(frozen=True, kw_only=True)
 class TimeLimit(Record, kind="time_limit"):
     seconds: float
 
