@@ -17,8 +17,10 @@ from gcs.execution.records import (
     Continued,
     Diagnosed,
     EventRecord,
+    Failsafes,
     FenceUploaded,
     Fired,
+    MissionChangedElsewhere,
     NotStarted,
     OperatorCommand,
     Paused,
@@ -184,6 +186,10 @@ def record_line(r: Record) -> tuple[str, str, Severity] | None:
             return "action", f"{r.vehicle}: {r.action} failed: {r.error}", "error"
         case TimeLimit():
             return "run", f"time limit of {r.seconds} s reached: aborting", "error"
+        case Failsafes():
+            return "preflight", r.line, "warning" if r.warning else "info"
+        case MissionChangedElsewhere():
+            return "mission", f"{r.vehicle}: mission changed by GCS {r.by} ({r.out}): {r.what}", "warning"
     fields = ", ".join(f"{k} {v}" for k, v in r.data.items())
     return r.kind, fields, "info"
 
