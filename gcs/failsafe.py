@@ -8,17 +8,17 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-# the parameters read before start, per firmware (ArduPilot's names for copters and rovers alike)
+# the parameters read before start, per firmware and kind: a name the vehicle lacks costs three asks
 ARDUPILOT = (
     "FS_GCS_ENABLE",
     "FS_GCS_TIMEOUT",
-    "FS_ACTION",
     "FS_THR_ENABLE",
     "FENCE_ENABLE",
     "FENCE_ACTION",
     "BATT_FS_LOW_ACT",
     "RTL_ALT",
 )
+ARDUROVER = ("FS_GCS_ENABLE", "FS_GCS_TIMEOUT", "FS_ACTION", "FENCE_ENABLE", "FENCE_ACTION", "BATT_FS_LOW_ACT")
 PX4 = ("NAV_DLL_ACT", "COM_DL_LOSS_T", "GF_ACTION", "COM_LOW_BAT_ACT", "NAV_RCL_ACT")
 
 # ArduCopter's values (parameter docs, 4.5-4.7)
@@ -109,6 +109,6 @@ def report(vehicle: str, firmware: str, kind: str, params: Mapping[str, float | 
     return FailsafeReport(vehicle=vehicle, gcs_loss=loss, line=line, warning=warning, params=dict(params))
 
 
-def names(firmware: str) -> tuple[str, ...]:
-    """The parameters `report` reads for a vehicle of `firmware`."""
-    return PX4 if firmware == "PX4" else ARDUPILOT
+def names(firmware: str, kind: str) -> tuple[str, ...]:
+    """The parameters `report` reads for a vehicle of `firmware` and `kind`."""
+    return PX4 if firmware == "PX4" else ARDUROVER if kind == "rover" else ARDUPILOT

@@ -3,6 +3,7 @@ parameter read, set and listed; what the copter will do if this GCS is lost, sai
 
 from __future__ import annotations
 
+import time
 from dataclasses import replace
 
 import pytest
@@ -24,14 +25,18 @@ def test_params_and_the_gcs_loss_line_of_arducopter(netns):
             out = {"rtl_alt": await link.params.get(v.sysid, "RTL_ALT")}
             out["set_on"] = await link.params.set(v.sysid, "FS_GCS_ENABLE", 1)
             out["timeout"] = await link.params.set(v.sysid, "FS_GCS_TIMEOUT", 7)
+            t = time.perf_counter()
             out["on"] = await failsafes(link, v.sysid, "a", "copter")
+            out["check_s"] = time.perf_counter() - t
             out["set_off"] = await link.params.set(v.sysid, "FS_GCS_ENABLE", 0)
             out["off"] = await failsafes(link, v.sysid, "a", "copter")
             try:
                 await link.params.get(v.sysid, "NO_SUCH_PARAM")
             except CommandRejected as e:
                 out["missing"] = str(e)
+            t = time.perf_counter()
             out["all"] = await link.params.list(v.sysid)
+            out["list_s"] = time.perf_counter() - t
             return out
 
     out = beside_sitl(netns, [v], body, timeout=150)
@@ -44,4 +49,4 @@ def test_params_and_the_gcs_loss_line_of_arducopter(netns):
     assert out["missing"] == f"vehicle {v.sysid} has no parameter NO_SUCH_PARAM"
     every = out["all"]
     assert len(every) > 500 and every["RTL_ALT"].value == 1500 and every["FS_GCS_ENABLE"].value == 0
-    print(out["on"].line, "|", len(every), "parameters")
+    print(out["on"].line, f"| check {out['check_s']:.3f} s | {len(every)} parameters listed in {out['list_s']:.2f} s")

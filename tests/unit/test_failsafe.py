@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from gcs.failsafe import ARDUPILOT, PX4, names, report
+from gcs.failsafe import ARDUPILOT, ARDUROVER, PX4, names, report
 from gcs.param_file import read_param_file
 from gcs.usage import UsageError
 
@@ -25,7 +25,8 @@ def test_ardurover_says_fs_action_and_px4_its_own_names():
     p = report("x", "PX4", "copter", {"NAV_DLL_ACT": 2, "COM_DL_LOSS_T": 10, "GF_ACTION": 5, "NAV_RCL_ACT": 3})
     assert p.line.startswith("x: GCS loss → return after 10 s; RC loss → land; fence → land; low battery → unknown")
     assert report("x", "PX4", "copter", {"NAV_DLL_ACT": 0}).warning
-    assert names("PX4") == PX4 and names("ArduPilot") == ARDUPILOT
+    assert names("PX4", "copter") == PX4 and names("ArduPilot", "copter") == ARDUPILOT
+    assert names("ArduPilot", "rover") == ARDUROVER
 
 
 def test_unread_parameters_are_unknown_and_a_warning():
