@@ -25,6 +25,13 @@ class _Capture:
         pass
 
 
+def _parser():
+    """pymavlink's parser of the other station's frames: no key, so a signed frame is read, not checked."""
+    parser = mavlink.MAVLink(_Capture())
+    parser.robust_parsing = True
+    return parser
+
+
 class Forwarding:
     """The out links of a run. Its ports: the fleet's links by sysid (where a frame for that vehicle goes)
     and `changed`, told of each mission change by the other station with the out URL it came through."""
@@ -45,9 +52,7 @@ class Forwarding:
 
     async def open(self) -> Forwarding:
         for url in self.urls:
-            parser = mavlink.MAVLink(_Capture())
-            parser.robust_parsing = True
-            self._parsers[url] = parser
+            self._parsers[url] = _parser()
             self.outs[url] = await open_transport(url, partial(self._from_out, url))
         for link in {id(lk): lk for lk in self.links.values()}.values():
             link.taps.append(self._from_vehicle)
@@ -71,9 +76,9 @@ class Forwarding:
     def _from_out(self, url: str, data: bytes, peer) -> None:
         try:
             msgs = self._parsers[url].parse_buffer(data) or []
-        except (mavlink.MAVError, ValueError, IndexError, TypeError) as e:  # pymavlink raises on some bad frames
-            del e
-            self._parsers[url].buf = bytearray()
+        except (mavlink.MAVError, ValueError, IndexError, TypeError):
+            # pymavlink raises on some malformed frames even in robust mode: a fresh parser, the datagram dropped
+            self._parsers[url] = _parser()
             return
         for msg in msgs:
             if msg.get_type() == "BAD_DATA" or isinstance(msg, mavlink.MAVLink_unknown):

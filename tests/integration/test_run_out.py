@@ -63,6 +63,9 @@ def test_a_second_gcs_through_out_hears_the_fleet_commands_it_and_its_mission_ch
                     for s in (1, 2, 3, 4)
                 }
                 run.wait_for(lambda r: r.get("type") == "started" and r.get("vehicle") == "a")
+                other.port.sendto(
+                    b"\xfd\x09garbage" * 40, next(iter(other.clients))
+                )  # noise first: dropped, nothing else
                 # a command of the second GCS reaches the vehicle it targets and its answer comes back
                 other.mav.param_request_read_send(3, 1, b"MAV_SYSID", -1)
                 answer = hear(other, "PARAM_VALUE", lambda m: m.get_srcSystem() == 3)
