@@ -113,6 +113,13 @@ def test_the_bundled_copter_and_rover_mission_uploads_and_flies_to_its_end_on_si
         # on a clean-clone CI run); a task cut short would be seconds short
         assert end["time"] - start["time"] >= t["end"] - t["start"] - 1.0, task
     assert {r["vehicle"] for r in lines if r["type"] == "started"} == {"a", "c"}
+    # the pre-flight check read each vehicle's own failsafe parameters (none of them unknown) before the start
+    checks = {r["vehicle"]: r for r in lines if r["type"] == "failsafe"}
+    assert set(checks) == {"a", "c"} and all("unknown" not in r["line"] for r in checks.values()), checks
+    assert checks["a"]["line"].startswith("a: GCS loss → ") and "RTL at " in checks["a"]["line"]
+    assert [ln for ln in up.stdout.splitlines() if "GCS loss" in ln] == [
+        r["line"] if not r["warning"] else "warning: " + r["line"] for r in checks.values()
+    ]
     # the copter landed and disarmed by itself; the GCS disarmed the rover, which stays armed in AUTO
     assert [r["vehicle"] for r in lines if r["type"] == "disarmed"] == ["c"]
     copter = vehicles[0]
