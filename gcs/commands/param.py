@@ -35,7 +35,7 @@ def _number(text: str) -> float:
     return value
 
 
-def _shown(value: float) -> str:
+def _shown(value: int | float) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
@@ -90,20 +90,19 @@ async def _run(args, url: str, sysid: int, saved: dict[str, float] | None, value
 
 def _diff(args, saved: dict[str, float], onboard: dict[str, int | float]) -> int:
     """Print each parameter whose value differs (and those only one side has); exit 1 when any does, as diff."""
-    rows = []
+    rows: list[tuple[str, float, int | float | None]] = []  # name, the file's value, the vehicle's (None: lacks it)
     for name, want in saved.items():
         have = onboard.get(name)
-        if have is None:
-            rows.append({"name": name, "file": want, "vehicle": None})
-        elif not math.isclose(float(have), want, rel_tol=1e-6, abs_tol=1e-6):
-            rows.append({"name": name, "file": want, "vehicle": have})
+        if have is None or not math.isclose(float(have), want, rel_tol=1e-6, abs_tol=1e-6):
+            rows.append((name, want, have))
     only_vehicle = sorted(set(onboard) - set(saved))
     if args.json:
-        print(json.dumps({"differ": rows, "only_on_vehicle": only_vehicle}, indent=2))
+        differ = [{"name": n, "file": f, "vehicle": v} for n, f, v in rows]
+        print(json.dumps({"differ": differ, "only_on_vehicle": only_vehicle}, indent=2))
     else:
-        for r in rows:
-            have = "(not on the vehicle)" if r["vehicle"] is None else _shown(r["vehicle"])
-            print(f"{r['name']:<16} vehicle {have:<12} file {_shown(r['file'])}")
+        for name, want, have in rows:
+            shown = "(not on the vehicle)" if have is None else _shown(have)
+            print(f"{name:<16} vehicle {shown:<12} file {_shown(want)}")
         same = len(saved) - len(rows)
         print(
             f"{len(rows)} of {len(saved)} parameters in {args.name} differ ({same} the same); "
