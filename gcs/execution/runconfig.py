@@ -26,6 +26,7 @@ class RunConfig:
     repair_policy: RepairPolicy = field(default_factory=RepairPolicy)
     signing_key: SigningKey | None = None  # MAVLink 2 signing on every link (one stream table for all)
     signing_times: str | None = None  # the file the signing timestamps are kept in across restarts
+    outs: tuple[str, ...] = ()  # --out URLs: other ground stations every vehicle's traffic is forwarded to
 
 
 class RunError(ElaiaError):

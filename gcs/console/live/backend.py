@@ -63,7 +63,9 @@ class LiveBackend:
         on_record: Callable[[dict[str, Any]], None] | None = None,
         auto_repair: bool = False,
         signing_key: SigningKey | None = None,
+        outs: tuple[str, ...] = (),
     ) -> None:
+        """`outs`: --out URLs, other ground stations the run forwards every vehicle's traffic to."""
         self.store = store = StateStore(replace(initial_state(mission), auto_repair=auto_repair), every=SHOW_EVERY_S)
         self.planning = Planning(store, planner_config)
         self.config = RunConfig(
@@ -75,6 +77,7 @@ class LiveBackend:
             max_seconds=max_seconds,
             control=ControlConfig(monitor=monitor or MonitorConfig(), approve=True),
             signing_key=signing_key,
+            outs=outs,
         )
         self.fault_source = faults
         self.jobs = Jobs(lambda name, e: store.log(name, f"stopped by an error of the GCS: {e!r}", "error"))

@@ -126,6 +126,27 @@ class Warned(Record, kind="warning"):
 
 
 @dataclass(frozen=True, kw_only=True)
+class Failsafes(Record, kind="failsafe"):
+    """The pre-flight check: what the vehicle will do if this GCS is lost (`line`), a warning when nothing."""
+
+    vehicle: str
+    line: str
+    warning: bool
+    params: dict[str, float | None]
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionChangedElsewhere(Record, kind="mission_changed"):
+    """Another GCS (through `--out`) touched the vehicle's mission: what is on board may not be the plan's."""
+
+    vehicle: str
+    by: int  # that GCS's sysid
+    out: str  # the --out URL it came through
+    what: str
+    written: bool  # the vehicle accepted a new list (or cleared its own)
+
+
+@dataclass(frozen=True, kw_only=True)
 class TimeLimit(Record, kind="time_limit"):
     seconds: float
 
