@@ -143,7 +143,12 @@ def demo_backend(
         path = demo_mission(Path(tmp))
         mission = load_mission(path)
         stub = StubFleet.from_mission_file(
-            path, speedup=speed, signing_key=signing_key.secret if signing_key else None
+            path,
+            speedup=speed,
+            signing_key=signing_key.secret if signing_key else None,
+            # with --out another GCS of any sysid commands the vehicles too, as ArduPilot lets it by default
+            # (MAV_OPTIONS 0); without, they obey this GCS only
+            **({"gcs_sysids": None} if outs else {}),
         ).run_in_thread()
         backend = None
         try:

@@ -21,7 +21,7 @@ def test_param_get_set_and_diff_against_a_saved_file(tmp_path):
     with StubFleet.from_mission_file(path, speedup=10).run_in_thread() as fleet:
         got = gcs("param", "get", str(path), "b", "RTL_ALT")
         changed = gcs("param", "set", str(path), "b", "WPNAV_SPEED", "650", "--json")
-        cruise = fleet.vehicles[2].cruise  # read after the set's PARAM_VALUE: the stub's loop is idle on it
+        cruise = fleet.vehicles[2].parts.body.cruise  # read after the set's PARAM_VALUE: the stub's loop is idle on it
         diff = gcs("param", "diff", str(path), "b", str(saved))
         missing = gcs("param", "get", str(path), "b", "FS_GCS_ENABLE")
         kept = gcs("param", "set", str(path), "b", "RTL_ALT", "2000")

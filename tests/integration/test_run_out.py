@@ -55,7 +55,7 @@ def test_a_second_gcs_through_out_hears_the_fleet_commands_it_and_its_mission_ch
     port = free_port()
     other = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=OTHER, dialect="ardupilotmega")
     try:
-        with StubFleet.from_mission_file(path, speedup=20).run_in_thread() as fleet:
+        with StubFleet.from_mission_file(path, speedup=20, gcs_sysids=(255, OTHER)).run_in_thread() as fleet:
             run = GcsRun(path, tmp_path, "--out", f"udpout:127.0.0.1:{port}")
             try:
                 heard = {

@@ -21,10 +21,10 @@ def test_read_set_and_list_complete_under_loss_duplicates_and_reordering(seed):
     v = StubPeer()
     got = run_ok(ReadParams(["RTL_ALT", "wpnav_speed", "FS_GCS_ENABLE"], target=TARGET), v, seed, **LOSSY)
     assert got["RTL_ALT"].value == 1500 and got["RTL_ALT"].type == INT16
-    assert got["WPNAV_SPEED"].value == pytest.approx(v.sim.cruise * 100)
+    assert got["WPNAV_SPEED"].value == pytest.approx(v.sim.parts.body.cruise * 100)
     assert got["FS_GCS_ENABLE"] is None  # the stub has none: ArduPilot does not answer for it either
     done = run_ok(SetParam("WPNAV_SPEED", 700, mavlink.MAV_PARAM_TYPE_REAL32, target=TARGET), v, seed, **LOSSY)
-    assert done.value == 700 and v.sim.cruise == pytest.approx(7.0)
+    assert done.value == 700 and v.sim.parts.body.cruise == pytest.approx(7.0)
     every = run_ok(ListParams(target=TARGET), v, seed, **LOSSY)
     assert len(every) == len(v.sim.params.params) and every["WPNAV_SPEED"].value == 700
 
