@@ -4,13 +4,12 @@ names (a task starting, a vehicle on the road), never on a timer a slow vehicle 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, Protocol
 
 from gcs.demo_fault_list import FAULTS
 from missions.model import Mission
 from missions.net import ids
 from sitl_stub import faults as F
-from sitl_stub.fleet import StubFleet
 from vehicles.geo import to_local
 
 WAYPOINT = 16  # MAV_CMD_NAV_WAYPOINT
@@ -19,13 +18,19 @@ WAYPOINT = 16  # MAV_CMD_NAV_WAYPOINT
 ROAD = ("ford", "ridge")
 
 
+class Injector(Protocol):
+    """What the demo needs of the stub fleet (`sitl_stub.fleet.StubFleet`): a fault injected into a vehicle."""
+
+    def inject(self, vehicle: str, fault: F.Fault, /) -> None: ...
+
+
 class DemoFaults:
     """The paper's faults injected into the stub fleet (a console FaultSource); `scheduled` are injected
     by themselves at their moment (headless). A slowdown or a blocked way lasts until the GCS notices."""
 
     who = "the stub"
 
-    def __init__(self, stub: StubFleet | None, mission: Mission, *, scheduled: Sequence[str] = ()) -> None:
+    def __init__(self, stub: Injector | None, mission: Mission, *, scheduled: Sequence[str] = ()) -> None:
         self.stub, self.mission = stub, mission
         self.scheduled = [f for f in FAULTS if f.key in scheduled]
         self.lift: dict[tuple[str, str], Callable[[], None]] = {}  # (event kind, vehicle) -> undo, once noticed
@@ -49,22 +54,24 @@ class DemoFaults:
         return text
 
     def _inject(self, key: str, state) -> str:
+        stub = self.stub
+        assert stub is not None, "without a stub fleet a subclass injects (ArduPilotFaults)"
         schedule = state.schedule
         if key == "ir-camera":
             v = self._stereo_copter(schedule)
-            self.stub.inject(v, F.PayloadFailure(service="cam_ir"))
+            stub.inject(v, F.PayloadFailure(service="cam_ir"))
             return f"{v}: IR camera fails (its payload heartbeat goes CRITICAL)"
         if key == "slow-rover":
             v = self._aligning_rover(schedule)
-            self.stub.inject(v, F.Slow(factor=0.25))
-            self.lift[("late", v)] = lambda: self.stub.inject(v, F.Slow(factor=1.0))
+            stub.inject(v, F.Slow(factor=0.25))
+            self.lift[("late", v)] = lambda: stub.inject(v, F.Slow(factor=1.0))
             return f"{v}: drives at a quarter of its speed"
         if key == "lost-link":
             v = self._busiest_copter(schedule, state)
-            self.stub.inject(v, F.LinkLoss(duration=10_000))
+            stub.inject(v, F.LinkLoss(duration=10_000))
             return f"{v}: radio link lost (it flies on, silent)"
         v, seq = self._rover_on_road(state)
-        self.stub.inject(v, F.BlockedWay(seq=seq, short_m=15))  # lifted by the rover's next mission
+        stub.inject(v, F.BlockedWay(seq=seq, short_m=15))  # lifted by the rover's next mission
         return f"{v}: the road {ROAD[0]}–{ROAD[1]} is blocked before item {seq}"
 
     def on_record(self, record: dict[str, Any], state) -> str | None:

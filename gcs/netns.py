@@ -77,6 +77,7 @@ class NetNamespace:
             text=True,
             cwd=Path(__file__).resolve().parents[1],
         )
+        assert self._holder.stdout is not None  # piped
         line = self._holder.stdout.readline()
         if line.strip() != "ready":
             self._holder.kill()
@@ -103,6 +104,7 @@ class NetNamespace:
     def close(self) -> None:
         os.close(self._fd)
         if self._holder.poll() is None:
+            assert self._holder.stdin is not None  # piped
             self._holder.stdin.close()
             try:
                 self._holder.wait(timeout=5)

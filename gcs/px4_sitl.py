@@ -80,9 +80,10 @@ class Px4Fleet:
     def __init__(self, vehicles: Sequence[Px4Vehicle], *, seconds: float = 600.0, home: Path | None = None) -> None:
         self.vehicles = {v.name: v for v in vehicles}
         self.seconds = seconds
-        self.home = home or find_px4()
-        if self.home is None:
+        found = home or find_px4()
+        if found is None:
             raise SitlError(px4_unavailable() or "no PX4 SITL")
+        self.home: Path = found
         self.procs: dict[str, subprocess.Popen] = {}
         self._timer: threading.Timer | None = None
         self._dir = tempfile.TemporaryDirectory(prefix="elaia-px4-")

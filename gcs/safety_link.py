@@ -123,11 +123,13 @@ class FleetSafety:
         if d.skip is not None:
             return Outcome(vehicle=d.vehicle, command=d.command, ok=not d.refused, done=d.skip)
         link = self._link(d.vehicle)
+        assert link is not None, "decide() skips a vehicle not heard on a link"
         sysid = self.mission.vehicles[d.vehicle].sysid
         done: list[str] = []
         for step in d.steps:
             try:
                 if step.action == "mode":
+                    assert step.mode is not None  # a mode step names its mode
                     await link.command.set_mode(sysid, step.mode)
                     done.append(f"mode {step.mode}")
                 else:

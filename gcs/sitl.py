@@ -128,9 +128,10 @@ class SitlFleet:
     ) -> None:
         self.vehicles = {v.name: v for v in vehicles}
         self.speedup, self.wipe = speedup, wipe
-        self.binaries = binaries or find_sitl()
-        if self.binaries is None:
+        found = binaries or find_sitl()
+        if found is None:
             raise SitlError(sitl_unavailable() or "no SITL binaries")
+        self.binaries: Path = found
         self.procs: dict[str, subprocess.Popen] = {}
         self._dir = tempfile.TemporaryDirectory(prefix="elaia-sitl-")
 
@@ -265,7 +266,8 @@ class Companion:
         return self
 
     def _mav(self, sysid: int, compid: int):
-        sock = self._sock
+        assert self._sock is not None, "start() connects before the thread runs"
+        sock: socket.socket = self._sock
 
         class _Out:
             def write(self, b: bytes) -> None:
@@ -275,6 +277,7 @@ class Companion:
         return self._m.MAVLink(_Out(), srcSystem=sysid, srcComponent=compid)
 
     def _run(self) -> None:
+        assert self._sock is not None, "start() connects before the thread runs"
         comps = {c: self._mav(self.vehicle.sysid, c) for c in self.types}
         world = self._mav(self.ENVIRONMENT, self._m.MAV_COMP_ID_MISSIONPLANNER)
         parser = self._m.MAVLink(None)

@@ -46,6 +46,8 @@ class Operator:
         self.eof = not reading
 
     def _reader(self, loop: asyncio.AbstractEventLoop) -> None:
+        queue = self._lines
+        assert queue is not None, "serve() makes the queue before it starts the reader"
         buf = b""
         while True:
             try:
@@ -53,12 +55,12 @@ class Operator:
             except OSError:
                 chunk = b""
             if not chunk:
-                loop.call_soon_threadsafe(self._lines.put_nowait, None)
+                loop.call_soon_threadsafe(queue.put_nowait, None)
                 return
             buf += chunk
             *lines, buf = buf.split(b"\n")
             for ln in lines:
-                loop.call_soon_threadsafe(self._lines.put_nowait, ln.decode("utf-8", "replace"))
+                loop.call_soon_threadsafe(queue.put_nowait, ln.decode("utf-8", "replace"))
 
     async def serve(self) -> None:
         loop = asyncio.get_running_loop()
@@ -82,6 +84,7 @@ class Operator:
             print(f"gcs run: {HELP}", file=sys.stderr, flush=True)
             return
         runner = self.runner
+        assert runner is not None, "gcs run gives the operator its runner before it serves stdin"
         words = word.split()
         if words[0] == "resume" and len(words) <= 2:
             who = None if len(words) == 1 or words[1] == "all" else words[1]
@@ -118,6 +121,7 @@ class Operator:
         if len(words) != 2:
             print("gcs run: accept NAME: which vehicle?", file=sys.stderr, flush=True)
             return
+        assert runner is not None, "gcs run gives the operator its runner before it serves stdin"
         try:
             said = runner.accept_peer(words[1])
         except (KeyError, LinkError) as e:

@@ -72,6 +72,7 @@ def branch(
         where = locate(mission, schedule, v, tau, at_point={}, positions={})
         point = where.point
         if point is None:
+            assert where.xy is not None  # locate gives a point or a position
             alt_mission, point = add_point(alt_mission, v, where, tau)
             places.append(
                 f"{v} between {where.segment[0]} and {where.segment[1]}"

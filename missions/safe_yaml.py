@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import re
 from types import GeneratorType
-from typing import Any
+from typing import Any, NoReturn
 
 import yaml
 
@@ -165,7 +165,7 @@ class _Builder:
         self.root: Any = _NO_KEY
         self.documents = 0
 
-    def fail(self, line: int | None, message: str, path: str = "") -> None:
+    def fail(self, line: int | None, message: str, path: str = "") -> NoReturn:
         raise YamlProblem(Problem(path=path, line=line, message=message))
 
     def build(self) -> tuple[Any, dict[str, int]]:
@@ -279,7 +279,8 @@ class _Builder:
             tag = self.loader.resolve(yaml.ScalarNode, text, ev.implicit)
         if tag == _MERGE and as_key:
             self.fail(line, "merge keys ('<<:') are not supported in a mission file; write the keys out", where)
-        node = yaml.ScalarNode(tag, text, ev.start_mark, ev.end_mark, ev.style)
+        # types-PyYAML types an event's marks as either Mark class but a node's as the pure-Python one only
+        node = yaml.ScalarNode(tag, text, ev.start_mark, ev.end_mark, ev.style)  # type: ignore[arg-type]
         constructors = self.loader.yaml_constructors
         if tag not in constructors:
             if ev.tag in (None, "!"):  # resolved, not written: YAML 1.1's '<<' and '='

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from typing import cast
 
 import networkx as nx
 
@@ -14,6 +15,11 @@ from missions.fence import LocalZone, fence_path, leg_problem, local_zones, poin
 from missions.model import FenceZone, Mission, Vehicle
 
 ROUTE_POINTS = 300  # map points beyond which a copter blocked by its fence is not routed around (n² legs)
+
+
+def _shortest_from(g: nx.Graph[str], a: str) -> tuple[dict[str, float], dict[str, list[str]]]:
+    """Dijkstra's lengths and paths from a (cast: the stub does not overload on a missing target)."""
+    return cast(tuple[dict[str, float], dict[str, list[str]]], nx.single_source_dijkstra(g, a, weight="length"))
 
 
 @dataclass(frozen=True)
@@ -37,7 +43,7 @@ class TravelModel:
         # per geofence (vehicles may have their own): its zones in metres, its graphs and searches
         self._zones: dict[tuple[FenceZone, ...], tuple[LocalZone, ...]] = {}
         self._fenced: dict[tuple[tuple[FenceZone, ...], str, str], tuple[dict[str, float], dict[str, list[str]]]] = {}
-        self._graphs: dict[tuple[tuple[FenceZone, ...], str], nx.Graph] = {}
+        self._graphs: dict[tuple[tuple[FenceZone, ...], str], nx.Graph[str]] = {}
         self._clear: dict[tuple[tuple[FenceZone, ...], str, str], bool] = {}  # is the straight leg a-b clear
 
     def _fence(self, vehicle: Vehicle) -> tuple[FenceZone, ...]:
@@ -50,14 +56,14 @@ class TravelModel:
             self._zones[fence] = local_zones(self.mission.origin, fence, fence_path(vehicle))
         return self._zones[fence]
 
-    def _fenced_graph(self, vehicle: Vehicle) -> nx.Graph:
+    def _fenced_graph(self, vehicle: Vehicle) -> nx.Graph[str]:
         """The legs this vehicle's fence allows: a rover's open roads, a copter's straight lines between
         map points (none past ROUTE_POINTS points: then only direct legs are flown)."""
         fence = self._fence(vehicle)
         key = (fence, vehicle.kind)
         if key not in self._graphs:
             zones, pts = self.zones(vehicle), self.mission.map.points
-            g = nx.Graph()
+            g: nx.Graph[str] = nx.Graph()
             if vehicle.kind == "copter":
                 names = [n for n, p in pts.items() if point_problem(zones, p) is None]
                 if len(names) <= ROUTE_POINTS:
@@ -76,7 +82,7 @@ class TravelModel:
         key = (self._fence(vehicle), vehicle.kind, a)
         if key not in self._fenced:
             g = self._fenced_graph(vehicle)
-            self._fenced[key] = nx.single_source_dijkstra(g, a, weight="length") if a in g else ({a: 0.0}, {a: [a]})
+            self._fenced[key] = _shortest_from(g, a) if a in g else ({a: 0.0}, {a: [a]})
         return self._fenced[key]
 
     def _ways(self, vehicle: Vehicle, a: str, b: str) -> tuple[dict[str, float], dict[str, list[str]]] | None:
@@ -109,11 +115,11 @@ class TravelModel:
         return f"the fence closes every road from {a} to {b}"
 
     @cached_property
-    def roads(self) -> nx.Graph:
+    def roads(self) -> nx.Graph[str]:
         """The undirected road graph without blocked roads, weighted by length (road points only)."""
         m = self.mission.map
         closed = {frozenset(b) for b in m.blocked}
-        g = nx.Graph()
+        g: nx.Graph[str] = nx.Graph()
         for r in m.roads:
             if frozenset((r.a, r.b)) in closed:
                 continue
@@ -126,7 +132,7 @@ class TravelModel:
         """Shortest road lengths and paths from `a` to every point it reaches (searched once)."""
         if a not in self._from:
             if a in self.roads:
-                self._from[a] = nx.single_source_dijkstra(self.roads, a, weight="length")
+                self._from[a] = _shortest_from(self.roads, a)
             else:
                 self._from[a] = ({a: 0.0}, {a: [a]})
         return self._from[a]

@@ -63,6 +63,16 @@ class AutoCommands:
         self.nav_said = False
         self.nav_target: Position | None = None
 
+    def _target(self) -> Position:
+        """The running nav command's target: start_nav sets it for every command that moves."""
+        assert self.nav_target is not None, "a nav command that moves has a target from its start"
+        return self.nav_target
+
+    def _since(self, timer: float | None) -> float:
+        """Seconds since a command's timer: set when its wait starts, before it is verified."""
+        assert timer is not None, "a command's wait is verified only once it started"
+        return self.clock.sim_t - timer
+
     def _say_start(self, i: int, it: Item, out: list[Out]) -> None:
         name = storage.mission_text(it.command)
         if name is not None:
@@ -97,9 +107,9 @@ class AutoCommands:
         cmd = it.command
         done = False
         if cmd == C.MAV_CMD_NAV_TAKEOFF:
-            done = self.body.pos.alt >= self.nav_target.alt - 0.01
+            done = self.body.pos.alt >= self._target().alt - 0.01
         elif cmd == C.MAV_CMD_NAV_DELAY:
-            done = self.clock.sim_t - self.nav_timer > max(0.0, it.param1) - 1e-9
+            done = self._since(self.nav_timer) > max(0.0, it.param1) - 1e-9
         elif cmd in (C.MAV_CMD_NAV_LAND, C.MAV_CMD_NAV_LOITER_UNLIM):
             return False  # a copter's landing ends in disarming; an unlimited loiter never ends
         elif cmd == C.MAV_CMD_NAV_RETURN_TO_LAUNCH:
@@ -112,7 +122,7 @@ class AutoCommands:
                 hold = max(0.0, it.param1) * 2 * math.pi * radius / max(self.body.speed, 0.1)
             else:
                 hold = self.kind.hold_seconds(it.param1)
-            done = self.clock.sim_t - self.nav_timer >= hold - 1e-9
+            done = self._since(self.nav_timer) >= hold - 1e-9
             if done:
                 for sev, t in self.kind.done_texts(cmd, seq):
                     self.voice.narrate(out, sev, t)
@@ -147,12 +157,12 @@ class AutoCommands:
         """Whether a DO or condition command is done (then it is reported reached)."""
         cmd = it.command
         if cmd == C.MAV_CMD_CONDITION_DELAY:
-            done = self.clock.sim_t - self.do_timer > max(0.0, it.param1) - 1e-9
+            done = self._since(self.do_timer) > max(0.0, it.param1) - 1e-9
         elif cmd == C.MAV_CMD_CONDITION_DISTANCE:
             target = self.nav_target
             done = target is None or horizontal_distance(self.body.pos, target) < it.param1
         elif cmd == C.MAV_CMD_CONDITION_YAW:
-            done = self.clock.sim_t - self.do_timer >= 1.0  # the turn itself is not simulated
+            done = self._since(self.do_timer) >= 1.0  # the turn itself is not simulated
         elif cmd in self.kind.do_known:
             done = True
         else:
@@ -168,16 +178,16 @@ class AutoCommands:
         if cmd == C.MAV_CMD_NAV_DELAY:
             return False
         if cmd == C.MAV_CMD_NAV_TAKEOFF:
-            return not self.body.goto(self.nav_target, h)
+            return not self.body.goto(self._target(), h)
         if cmd == C.MAV_CMD_NAV_LAND:
             if self.nav_phase == "go":
-                if self.body.goto(replace(self.nav_target, alt=self.body.pos.alt), h):
+                if self.body.goto(replace(self._target(), alt=self.body.pos.alt), h):
                     self.nav_phase = "descend"
                 return True
             return self.land(h, out)
         if self.nav_phase != "go":
             return False
-        target = self.nav_target
+        target = self._target()
         short = self.faults.blocked.get(seq, 0.0)
         arrived = self.body.goto(target, h, short)
         if short:

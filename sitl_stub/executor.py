@@ -175,7 +175,7 @@ class MissionExecutor:
             if not self.advance_nav(1 if self.nav_idx is None else self.nav_idx + 1, out):
                 self.complete_run(out)
                 return
-        elif self.auto.verify_nav(self.nav_idx, self.nav_item, out):
+        elif self.auto.verify_nav(self.nav_idx, _loaded(self.nav_item), out):
             self._reached_slot = self.nav_idx
             self.nav_loaded = False
             if not self.advance_nav(self.nav_idx + 1, out):
@@ -183,9 +183,9 @@ class MissionExecutor:
                 return
         if not self.do_loaded:
             self._advance_do(out)
-        elif self.do_item.command in storage.SELF_VERIFIED:
+        elif _loaded(self.do_item).command in storage.SELF_VERIFIED:
             self.do_loaded = False  # AP_Mission's own: done, and no MISSION_ITEM_REACHED
-        elif self.auto.verify_do(self.do_item, out):
+        elif self.auto.verify_do(_loaded(self.do_item), out):
             self._reached_slot = self.do_idx
             self.do_loaded = False
 
@@ -214,7 +214,8 @@ class MissionExecutor:
         """The nav commands from the current one on, as AP_Mission_ChangeDetector watches them."""
         if self.nav_idx is None:
             return ()
-        out, idx = [], self.nav_idx
+        out: list[Item] = []
+        idx = self.nav_idx
         while len(out) < CHANGE_WINDOW:
             nxt = self._next_cmd(idx, increment=False)
             while nxt is not None and not is_nav(nxt[1].command):
@@ -239,6 +240,7 @@ class MissionExecutor:
         if self.nav_item.command not in WP_LIKE:
             return
         idx = self.nav_idx
+        assert idx is not None  # the window, taken at this index, is not empty
         if idx == 0 or idx >= self.store.count(MISSION):
             self.voice.narrate(out, C.MAV_SEVERITY_CRITICAL, "Auto mission changed but failed to restart command")
             return
@@ -310,3 +312,9 @@ class MissionExecutor:
         self.auto.list_changed()
         # AP_Mission keeps its place (nav index, state) through uploads: a stopped mission
         # resumes at the same index of the new list; a running one is handled by the change check.
+
+
+def _loaded(item: Item | None) -> Item:
+    """The item of a loaded command (loading one sets it)."""
+    assert item is not None, "a command is loaded with its item"
+    return item

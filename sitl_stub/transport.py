@@ -359,6 +359,7 @@ class UdpEndpoint(Endpoint, asyncio.DatagramProtocol):
         self._feed((addr[0], addr[1]), data, datagram=True)
 
     def _admit(self, msg: mavlink.MAVLink_message, peer: object) -> bool:
+        assert isinstance(peer, tuple)  # datagram_received feeds the sender's (host, port)
         return self.bindings.admit(msg.get_srcSystem(), peer)
 
     def error_received(self, exc: Exception) -> None:

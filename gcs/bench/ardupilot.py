@@ -276,17 +276,17 @@ def report(fig: ArduPilotFigures) -> list[str]:
         cells = [f"{c} {' '.join(_ms(t) for t in r.seconds.get(c, []))}" for c in r.order]
         lines.append(f"    round {i} ({' > '.join(r.order)}): " + "; ".join(cells) + " ms")
         lines += [f"      {c}: {why}" for c, why in r.errors.items()]
-    for s in fig.start:
+    for run in fig.start:
         lines.append(
-            f"  gcs run to AUTO and armed ({s.scenario}, --speedup/--time-scale {s.speedup:g}): "
-            + (f"{s.all_auto_armed_s:.2f} s" if s.all_auto_armed_s is not None else "NOT REACHED")
-            + (f"  [{s.error}]" if s.error else "")
+            f"  gcs run to AUTO and armed ({run.scenario}, --speedup/--time-scale {run.speedup:g}): "
+            + (f"{run.all_auto_armed_s:.2f} s" if run.all_auto_armed_s is not None else "NOT REACHED")
+            + (f"  [{run.error}]" if run.error else "")
         )
         lines.append(
-            f"    links open {s.links_open_s} s (interpreter, imports, planning; planning alone "
-            f"{s.planning_s} s), plan record {s.plan_record_s} s, all started {s.all_started_s} s"
+            f"    links open {run.links_open_s} s (interpreter, imports, planning; planning alone "
+            f"{run.planning_s} s), plan record {run.plan_record_s} s, all started {run.all_started_s} s"
         )
-        for vs in s.vehicles:
+        for vs in run.vehicles:
             lines.append(f"    {vs.vehicle} ({vs.kind}): " + _steps(vs))
     lines += [f"  note: {n}" for n in fig.notes]
     return lines
@@ -296,7 +296,8 @@ def _steps(vs: VehicleStart) -> str:
     a = vs.at
 
     def span(x: str, y: str) -> str:
-        return f"{a[y] - a[x]:.2f}" if a.get(x) is not None and a.get(y) is not None else "-"
+        ax, ay = a.get(x), a.get(y)
+        return f"{ay - ax:.2f}" if ax is not None and ay is not None else "-"
 
     return (
         f"heartbeat {a.get('heartbeat')}  ready {a.get('ready')}  upload {span('upload_start', 'upload_done')} s"

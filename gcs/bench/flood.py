@@ -24,6 +24,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from vehicles.link import open_link
 from vehicles.link.codec import Encoder
+from vehicles.link.transport import UdpTransport
 
 
 @dataclass
@@ -75,16 +76,19 @@ def _peer_entries(link) -> int:
 
 async def flood(datagrams: int, window: float) -> FloodFigures:
     async with open_link("udpin://127.0.0.1:0") as link:  # heartbeats at 1 Hz, the default
-        gcs = link.transport.local_address
+        transport = link.transport
+        assert isinstance(transport, UdpTransport) and transport._udp is not None  # udpin:// opened its socket
+        gcs = transport.local_address
+        assert gcs is not None
         sent = [0]
-        udp = link.transport._udp
+        udp = transport._udp
         sendto = udp.sendto
 
         def counting(data, addr=None):
             sent[0] += 1
             return sendto(data, addr)
 
-        udp.sendto = counting
+        udp.sendto = counting  # type: ignore[method-assign]  # the bench counts what the link sends, at the socket
         vehicle = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         vehicle.bind(("127.0.0.1", 0))
         vehicle.setblocking(False)

@@ -16,7 +16,9 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass
+from functools import partial
 from pathlib import Path
+from typing import Any
 
 from gcs.bench import data_dir
 from missions.benchmarks import BenchmarkDataError, generated, mspsp, psplib
@@ -109,7 +111,7 @@ def psplib_cases(root: Path, quick: bool) -> Iterator[Case]:
             suite="psplib",
             set=row["set"],
             name=path.stem,
-            build=lambda p=path: psplib.load(p),
+            build=partial(psplib.load, path),
             reference=_number(row["makespan"]),
             reference_proven=row["status"] == "optimal",
         )
@@ -128,7 +130,7 @@ def mspsp_cases(root: Path, quick: bool) -> Iterator[Case]:
             suite="mspsp",
             set=row["subset"],
             name=path.stem,
-            build=lambda p=path: mspsp.load(p),
+            build=partial(mspsp.load, path),
             reference=_number(row["makespan"]),
             reference_proven=row["optimal"] == "1",
         )
@@ -136,14 +138,15 @@ def mspsp_cases(root: Path, quick: bool) -> Iterator[Case]:
 
 def generated_cases(quick: bool) -> Iterator[Case]:
     for spec in generated.suite(seed=1, quick=quick):
-        yield Case(suite="generated", set="generated", name=spec.name, build=lambda s=spec: generated.generate(s))
+        yield Case(suite="generated", set="generated", name=spec.name, build=partial(generated.generate, spec))
 
 
 def solve(case: Case, config: PlannerConfig) -> Result:
     """Convert and plan one instance; a solver that finds nothing in time is a result, not an error."""
     mission = case.build()
     started = time.perf_counter()
-    common = dict(
+    result = partial(
+        Result,
         suite=case.suite,
         set=case.set,
         instance=case.name,
@@ -154,8 +157,7 @@ def solve(case: Case, config: PlannerConfig) -> Result:
     try:
         s = plan(mission, config)
     except PlanningError as e:
-        return Result(
-            **common,
+        return result(
             status=e.status,
             objective=None,
             bound=None,
@@ -167,8 +169,7 @@ def solve(case: Case, config: PlannerConfig) -> Result:
         )
     objective = round(s.objective, 6)
     at_ref = None if case.reference is None else abs(objective - case.reference) < 1e-6
-    return Result(
-        **common,
+    return result(
         status=s.status,
         objective=objective,
         bound=round(s.stats["best_bound"], 6),
@@ -205,7 +206,7 @@ def _row(r: Result) -> str:
     )
 
 
-def summarise(results: list[Result]) -> list[dict[str, object]]:
+def summarise(results: list[Result]) -> list[dict[str, Any]]:
     """Per set: count, at reference, proven, median/max time, median first-solution time."""
     out = []
     for key in dict.fromkeys((r.suite, r.set) for r in results):
@@ -229,7 +230,7 @@ def summarise(results: list[Result]) -> list[dict[str, object]]:
     return out
 
 
-def _summary_table(summary: list[dict[str, object]]) -> str:
+def _summary_table(summary: list[dict[str, Any]]) -> str:
     fmt = "{:<10} {:<8} {:>4} {:>7} {:>12} {:>7} {:>9} {:>9} {:>11}"
     lines = [fmt.format("suite", "set", "n", "solved", "at reference", "proven", "median s", "max s", "median 1st s")]
     for s in summary:
@@ -258,8 +259,10 @@ def run(args: argparse.Namespace) -> int:
     cases: list[Case] = []
     for suite in suites:
         if suite == "psplib":
+            assert root is not None  # data_dir was found above for this suite
             cases += psplib_cases(root, args.quick)
         elif suite == "mspsp":
+            assert root is not None  # data_dir was found above for this suite
             cases += mspsp_cases(root, args.quick)
         else:
             cases += generated_cases(args.quick)

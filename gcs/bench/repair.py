@@ -205,6 +205,7 @@ def inject(mission: Mission, schedule: Schedule, rng: random.Random, kind: str) 
     earlier = max(0.0, when - rng.uniform(30.0, 120.0))
     where = locate(mission, schedule, v, earlier, at_point={}, positions={})
     xy = where.xy if where.point is None else mission.map.points[where.point]
+    assert xy is not None  # locate gives a point or a position
     base = state_at(schedule, when)
     state = ExecutionState(now=when, done=base.done, running=base.running - {task.task}, positions={v: xy})
     return Failure(kind="late", vehicle=v, task=task.task), state

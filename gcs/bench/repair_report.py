@@ -4,7 +4,9 @@ failure (tasks moved, start shifts, vehicles re-uploaded, items rewritten), the 
 from __future__ import annotations
 
 import statistics
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any, TypedDict
 
 from gcs.fleetplan import prepare
 from missions.errors import ElaiaError
@@ -64,9 +66,22 @@ def _rewritten(old: tuple[MissionItem, ...], new: tuple[MissionItem, ...]) -> in
     return max(len(old), len(new)) - min(1, len(old), len(new)) - same
 
 
+class Stability(TypedDict, total=False):
+    """What `stability` measures; uploads and items only where the repaired plan projects."""
+
+    moved_tasks: int
+    shift_s: float
+    uploads: int
+    items: int
+
+
 def stability(
-    before: Schedule, before_items: dict, r: RepairResult, lost: str | None, done: frozenset[str]
-) -> dict[str, object]:
+    before: Schedule,
+    before_items: Mapping[str, tuple[MissionItem, ...]],
+    r: RepairResult,
+    lost: str | None,
+    done: frozenset[str],
+) -> Stability:
     """Distance from the plan before the failure to the repaired one (Fox et al. 2006)."""
     old = {t.task: t for t in before.tasks if t.task not in done}
     new = {t.task: t for t in r.schedule.tasks if t.task not in done}
@@ -76,13 +91,13 @@ def stability(
         if set(old[n].agents if n in old else ()) - {lost} != set(new[n].agents if n in new else ()) - {lost}
     )
     shift = sum(abs(new[n].start - old[n].start) for n in set(old) & set(new))
-    out: dict[str, object] = {"moved_tasks": moved, "shift_s": round(shift, 1)}
+    out: Stability = {"moved_tasks": moved, "shift_s": round(shift, 1)}
     try:
         after = prepare(r.mission, r.schedule).items
     except ElaiaError:
         return out
     counts = {v: _rewritten(before_items.get(v, ()), items) for v, items in after.items() if v != lost}
-    out.update(uploads=sum(1 for n in counts.values() if n), items=sum(counts.values()))
+    out["uploads"], out["items"] = sum(1 for n in counts.values() if n), sum(counts.values())
     return out
 
 
@@ -109,7 +124,7 @@ def _median(xs: list) -> float | None:
     return statistics.median(xs) if xs else None
 
 
-def summarise(cases: list[Case], rivals: list[str]) -> list[dict[str, object]]:
+def summarise(cases: list[Case], rivals: list[str]) -> list[dict[str, Any]]:
     """Per size and rival: medians, the share within 2 % of the best, and the time ratio to `warm`."""
     out = []
     for size in dict.fromkeys(c.size for c in cases):
@@ -145,7 +160,7 @@ def summarise(cases: list[Case], rivals: list[str]) -> list[dict[str, object]]:
     return out
 
 
-def summary_table(summary: list[dict[str, object]]) -> str:
+def summary_table(summary: list[dict[str, Any]]) -> str:
     """The summary as a markdown table (what docs/benchmarks.md quotes)."""
     lines = [
         "| tasks | rival | solved | first s | final s | warm ÷ this | ≤ 2 % of best | gap median / max "
@@ -153,7 +168,7 @@ def summary_table(summary: list[dict[str, object]]) -> str:
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
 
-    def pct(x: object) -> str:
+    def pct(x: float | None) -> str:
         return "-" if x is None else f"{100 * x:+.1f} %"
 
     for s in summary:

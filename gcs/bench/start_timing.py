@@ -219,8 +219,8 @@ def measure_start(scenario: str, speedup: float, *, planning: bool = True) -> St
                         firsts.append(first)
             if firsts:
                 out.links_open_s = round(min(firsts) - start_wall, 3)
-            autos = [vs.at.get("auto_armed") for vs in out.vehicles]
-            if all(a is not None for a in autos):
+            autos = [a for vs in out.vehicles if (a := vs.at.get("auto_armed")) is not None]
+            if len(autos) == len(out.vehicles):
                 out.all_auto_armed_s = max(autos)
             elif out.error is None:
                 out.error = "not every vehicle showed AUTO and armed in its heartbeat"

@@ -11,7 +11,7 @@ import os
 import signal
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from gcs.arguments import add_link_argument, add_plan_argument, add_signing_argument, add_solver_arguments
 
@@ -220,6 +220,7 @@ def run(args: argparse.Namespace) -> int:
             except JournalRefused as e:
                 print(f"gcs run: {e}", file=sys.stderr)
                 return 2
+        assert fleet is not None  # planned above, or on --resume the journal's plan (open_for_resume has one)
         operator = Operator(reads_stdin(), approve=args.approve)
         runner = Runner(
             mission,
@@ -252,7 +253,8 @@ def resumable_fleet(mission: Mission, point: ResumePoint) -> FleetPlan:
     try:
         m = mission
         for f in point.plan.failures:
-            m = apply_failure(m, Failure(**{k: tuple(v) if k == "road" else v for k, v in f.items()}))
+            fields: dict[str, Any] = {k: tuple(v) if k == "road" else v for k, v in f.items()}  # Failure checks them
+            m = apply_failure(m, Failure(**fields))
         return prepare(m, point.plan.schedule)
     except (KeyError, TypeError, ValueError, ElaiaError) as e:
         raise JournalRefused(

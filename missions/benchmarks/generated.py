@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import random
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import networkx as nx
@@ -69,11 +70,11 @@ def _map(rng: random.Random, n_points: int) -> Map:
         points[f"p{i}"] = (round(rng.uniform(-_SIDE / 2, _SIDE / 2), 1), round(rng.uniform(-_SIDE / 2, _SIDE / 2), 1))
     names = list(points)
     dist = {(a, b): math.dist(points[a], points[b]) for a in names for b in names}
-    g = nx.Graph()
+    g: nx.Graph[str] = nx.Graph()
     for a in names:  # each point to its three nearest neighbours, then a spanning tree for connectivity
         for b in sorted((b for b in names if b != a), key=lambda b: dist[a, b])[:3]:
             g.add_edge(a, b, weight=dist[a, b])
-    complete = nx.Graph()
+    complete: nx.Graph[str] = nx.Graph()
     complete.add_weighted_edges_from((a, b, dist[a, b]) for a in names for b in names if a < b)
     for a, b in nx.minimum_spanning_edges(complete, data=False):
         g.add_edge(a, b, weight=dist[a, b])
@@ -232,7 +233,7 @@ def _staff(
     return staff, ready
 
 
-def _recipes(kind: str, options: list) -> list[Recipe]:
+def _recipes(kind: str, options: Sequence[tuple[dict[str, int], tuple[int, int], float]]) -> list[Recipe]:
     """The recipes of a task of this kind, consuming what their services use."""
     recipes = []
     for k, (rneeds, (lo, hi), cost) in enumerate(options):

@@ -57,17 +57,24 @@ def _ints(line: str) -> list[int]:
     return [int(x) for x in line.split()]
 
 
+def _header_count(pattern: str, header: str, line: str) -> int:
+    """The count a header line states; raises BenchmarkDataError when the line is missing."""
+    m = re.search(pattern, header)
+    if not m:
+        raise BenchmarkDataError(f"no '{line}' line")
+    return int(m.group(1))
+
+
 def parse_mm(text: str, name: str = "psplib") -> MmInstance:
     """Parse the PSPLIB multi-mode format; raises BenchmarkDataError on malformed text."""
     lines = text.splitlines()
     try:
         header = "\n".join(lines)
-        m = re.search(r"jobs \(incl\. supersource/sink \)\s*:\s*(\d+)", header)
-        if not m:
-            raise BenchmarkDataError("no 'jobs (incl. supersource/sink )' line")
-        njobs = int(m.group(1))
-        nren = int(re.search(r"-\s*renewable\s*:\s*(\d+)", header).group(1))
-        nnon = int(re.search(r"-\s*nonrenewable\s*:\s*(\d+)", header).group(1))
+        njobs = _header_count(
+            r"jobs \(incl\. supersource/sink \)\s*:\s*(\d+)", header, "jobs (incl. supersource/sink )"
+        )
+        nren = _header_count(r"-\s*renewable\s*:\s*(\d+)", header, "- renewable")
+        nnon = _header_count(r"-\s*nonrenewable\s*:\s*(\d+)", header, "- nonrenewable")
         successors: dict[int, tuple[int, ...]] = {}
         nmodes: dict[int, int] = {}
         for line in _section(lines, "PRECEDENCE RELATIONS")[1:]:

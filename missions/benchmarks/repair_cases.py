@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import random
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 from missions.errors import PlanningError
@@ -33,7 +34,7 @@ from missions.model import (
     Window,
 )
 from missions.planner import PlannerConfig, objective_value, plan
-from missions.schedule import Schedule, ScheduledTask, TravelLeg
+from missions.schedule import Schedule, ScheduledTask, Status, TravelLeg
 from missions.travel import TravelModel
 
 # kind -> recipes (needs, duration range, cost, reward); the first is the witness's
@@ -211,7 +212,9 @@ def _jobs(rng: random.Random, regions: int, n_tasks: int) -> list[tuple[str, int
     return jobs
 
 
-def _recipes(kind: str, options: list, optional: bool) -> tuple[Recipe, ...]:
+def _recipes(
+    kind: str, options: Sequence[tuple[dict[str, int], tuple[int, int], float, float]], optional: bool
+) -> tuple[Recipe, ...]:
     """The recipes of a job of this kind; an optional one pays three times the reward."""
     return tuple(
         Recipe(
@@ -283,6 +286,7 @@ def _move(
         if pos[vn] != at:
             route = travel.route(vehicles[vn], pos[vn], at)
             secs = travel.seconds(vehicles[vn], pos[vn], at)
+            assert route is not None and secs is not None, f"{vn} cannot reach {at}: the generator's map is connected"
             legs.append(
                 TravelLeg(
                     agent=vn, origin=pos[vn], to=at, start=free[vn], end=round(free[vn] + secs, 3), path=route.path
@@ -319,7 +323,7 @@ def first_plan(case: RepairCase, config: PlannerConfig) -> Schedule:
     m, witness = case.mission, case.witness
     regions = sorted({v.start for v in m.vehicles.values()})
     parts: dict[str, tuple[Mission, Schedule]] = {}
-    statuses = set()
+    statuses: set[str] = set()  # the regions' solve statuses, or 'witness' where a solve failed
     for depot in regions:
         prefix = depot[:-1]  # "r3d" -> "r3"
         team = {n: v for n, v in m.vehicles.items() if v.start == depot}
@@ -371,7 +375,7 @@ def first_plan(case: RepairCase, config: PlannerConfig) -> Schedule:
     tasks = sorted((t for _, p in parts.values() for t in p.tasks), key=lambda e: (e.start, e.end, e.task))
     legs = [leg for _, p in parts.values() for leg in p.travel]
     makespan = max(e.end for e in tasks)
-    status = "optimal" if statuses == {"optimal"} else "feasible"
+    status: Status = "optimal" if statuses == {"optimal"} else "feasible"
     return Schedule(
         mission=m.name,
         status=status,

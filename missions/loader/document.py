@@ -51,8 +51,8 @@ def read_document(rd: Reader, raw: Any, source: str) -> Mission | None:
     origin = read_origin(rd, data.get("origin"))
     weights = read_weights(rd, data.get("weights"))
     mmap = read_map(rd, data.get("map"), origin)
-    rd.raw_vehicles = data.get("vehicles") if isinstance(data.get("vehicles"), dict) else {}
-    rd.raw_tasks = data.get("tasks") if isinstance(data.get("tasks"), dict) else {}
+    rd.raw_vehicles = raw_vehicles if isinstance(raw_vehicles := data.get("vehicles"), dict) else {}
+    rd.raw_tasks = raw_tasks if isinstance(raw_tasks := data.get("tasks"), dict) else {}
     vehicles = read_vehicles(rd, data.get("vehicles"), mmap, origin)
     areas = read_areas(rd, data.get("areas"), origin)
     tasks = read_tasks(rd, data.get("tasks"), mmap, vehicles, areas)
@@ -115,7 +115,7 @@ def _surveys(rd: Reader, mission: Mission) -> Mission:
 def _sizes(rd: Reader, data: dict[str, Any]) -> bool:
     """Whether every section keeps its size limit (`missions.limits`), each one past it a problem."""
     L = rd.limits
-    mmap = data.get("map") if isinstance(data.get("map"), dict) else {}
+    mmap = raw_map if isinstance(raw_map := data.get("map"), dict) else {}
     sections = [
         (data.get("vehicles"), "vehicles", L.vehicles, "vehicles"),
         (data.get("tasks"), "tasks", L.tasks, "tasks"),

@@ -20,12 +20,11 @@ def read_events(rd: Reader, raw: Any, tasks: dict[str, Task], vehicles: dict[str
         rd.err("events", f"expected a list of events, got {type_name(raw)}")
         return ()
     out = []
-    offered = {
-        s
-        for v in rd.raw_vehicles.values()
-        if isinstance(v, dict)
-        for s in (v.get("services") if isinstance(v.get("services"), dict) else {})
-    }
+    offered: set[str] = set()
+    for v in rd.raw_vehicles.values():
+        services = v.get("services") if isinstance(v, dict) else None
+        if isinstance(services, dict):
+            offered.update(services)
     for i, eraw in enumerate(raw):
         p = f"events[{i}]"
         e = rd.mapping(eraw, p)

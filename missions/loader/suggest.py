@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Collection, Iterable
 
 
-def did_you_mean(word: str, options: set[str] | list[str]) -> str:
+def did_you_mean(word: str, options: Collection[str]) -> str:
     """The closest option as " (did you mean 'x'?)", else nothing."""
     import difflib  # only when a name is wrong
 

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 from missions.loader.areas import read_survey
 from missions.loader.reader import Reader, show, type_name
 from missions.loader.suggest import did_you_mean
-from missions.model import Area, Goal, Map, Recipe, Task, Vehicle, Window
+from missions.model import Area, Goal, GoalOp, Map, Recipe, Task, Vehicle, Window
 
 TASK_KEYS = {"at", "after", "max_latency", "window", "optional", "recipes", "survey"}
 RECIPE_KEYS = {"name", "needs", "duration", "reward", "cost", "consumes"}
@@ -145,7 +145,7 @@ def read_goals(rd: Reader, raw: Any, tasks: dict[str, Task]) -> dict[str, Goal]:
             if g:
                 rd.err(p, "expected exactly one of 'all' or 'any'")
             continue
-        op = ops[0]
+        op = cast(GoalOp, ops[0])  # one of the two, filtered above
         children = rd.name_list(g[op], f"{p}.{op}")
         if not children:
             rd.err(f"{p}.{op}", "a goal needs at least one child (a goal or a task)")

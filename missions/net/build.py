@@ -48,7 +48,7 @@ def build_net(
     choices: dict[str, tuple[str, ...]] = {}
     for event, alt in (branches or {}).items():
         choices[event] = _add_branch(event, alt, schedule, mission, vehicles, main, places, transitions, arcs)
-    initial = {main[v][0][0].pid: frozenset({v}) for v in vehicles}
+    initial = {segs_of(main[v][0])[0].pid: frozenset({v}) for v in vehicles}
     return make_net(
         places=places, transitions=transitions, arcs=arcs, initial=initial, mission=schedule.mission, choices=choices
     )

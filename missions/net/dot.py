@@ -31,9 +31,9 @@ def net_dot(net: PlanNet) -> str:
         extra = f", color={'orange' if info.branch else 'black'}"
         lines.append(f"  {_q(p)} [shape=ellipse, style={style}{fill}{extra}, label={_q(label)}, tooltip={_q(p)}];")
     for t in net.transitions:
-        info = net.transition(t)
-        label = f"{t} @{info.time:g}"
-        colour = "orange" if info.branch else "black"
+        tinfo = net.transition(t)
+        label = f"{t} @{tinfo.time:g}"
+        colour = "orange" if tinfo.branch else "black"
         lines.append(
             f"  {_q(t)} [shape=box, style=filled, fillcolor={colour}, fontcolor=white, height=0.2, label={_q(label)}];"
         )

@@ -11,7 +11,7 @@ from missions.net import ids
 from missions.net.petri import PlaceInfo, TransitionInfo
 from missions.net.timeline import Lanes, Seg, Step, entry_of, exit_of, step_end
 
-Change = tuple[str, Step, Step]  # vehicle v leaves the places of one step for those of the next
+Change = tuple[str, list[Seg], list[Seg]]  # vehicle v leaves the places of one step's exit for the next's entry
 
 
 def changes_of(v: str, steps: list[Step]) -> list[Change]:
@@ -117,7 +117,7 @@ def _group(changes: list[Change], branch: str | None) -> dict[tuple, list[Change
 
 def _cycle(groups: dict[tuple, list[Change]]) -> dict | None:
     """A cycle among the would-be transitions (zero-length places between them): its groups and places."""
-    g = nx.DiGraph()
+    g: nx.DiGraph[tuple] = nx.DiGraph()
     takes: dict[str, list[tuple]] = {}
     for key, group in groups.items():
         g.add_node(key)

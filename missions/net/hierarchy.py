@@ -97,7 +97,7 @@ class TeamPlan:
     def tasks_under(self, nid: str) -> tuple[str, ...]:
         """The tasks among a node's leaves, in time order."""
         leaves = sorted((n for n in self.walk(nid) if not self.tree.out_degree(n)), key=lambda n: _order(self.node(n)))
-        return tuple(dict.fromkeys(self.node(n).task for n in leaves if self.node(n).task))
+        return tuple(dict.fromkeys(t for n in leaves if (t := self.node(n).task)))
 
     def leaf_of(self, place: str) -> str:
         if place not in self.tree or self.tree.out_degree(place):
@@ -133,7 +133,7 @@ def team_plan(net: PlanNet, reduction: ReductionResult | None = None) -> TeamPla
                 out += absorbed(c)
         return out
 
-    g = nx.DiGraph()
+    g: nx.DiGraph[str] = nx.DiGraph()
     spans: dict[str, tuple[float, float, frozenset[str]]] = {}
 
     def build(nid: str, depth: int) -> tuple[float, float, frozenset[str]]:
@@ -232,7 +232,7 @@ def agenticity_hierarchy(plan: TeamPlan, marking: Marking) -> nx.DiGraph:
     Nodes have `kind` ("team" or "agent") and `members`; edges go from a subteam to each agent,
     elementary or composite, directly under it. A vehicle in two active subteams has two parents.
     """
-    h = nx.DiGraph()
+    h: nx.DiGraph[str] = nx.DiGraph()
     for place, colours in sorted(marking.items()):
         if not colours:
             continue
@@ -264,7 +264,7 @@ def _add(h: nx.DiGraph, plan: TeamPlan, name: str) -> None:
 def agenticity(h: nx.DiGraph, agent: str, subteam: str) -> int:
     """The agenticity of `agent` with regard to `subteam`: its depth under it (0 for the subteam itself)."""
     try:
-        return nx.shortest_path_length(h, subteam, agent)
+        return int(nx.shortest_path_length(h, subteam, agent))  # unweighted: a count of edges
     except (nx.NetworkXNoPath, nx.NodeNotFound):
         raise NetError(f"{agent} is not under {subteam} in this organisation") from None
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NoReturn
 
 from missions.errors import NetError
 from missions.net import ids
@@ -85,7 +85,7 @@ class _Parser:
     def __init__(self, text: str) -> None:
         self.text, self.i = text, 0
 
-    def fail(self, why: str) -> None:
+    def fail(self, why: str) -> NoReturn:
         raise PlaceNameError(f"{why} at position {self.i} in {self.text!r}")
 
     def skip(self) -> None:

@@ -117,19 +117,19 @@ def make_net(
     choices: Mapping[str, tuple[str, ...]] | None = None,
 ) -> PlanNet:
     """Assemble and freeze a net; arcs are (source, target, colours) between a place and a transition."""
-    g = nx.DiGraph()
+    g: nx.DiGraph[str] = nx.DiGraph()
     for pid, info in places.items():
         g.add_node(pid, info=info)
-    for tid, info in transitions.items():
+    for tid, tinfo in transitions.items():
         if tid in places:
             raise NetError(f"id {tid!r} names both a place and a transition")
-        g.add_node(tid, info=info)
-    for src, dst, colours in arcs:
+        g.add_node(tid, info=tinfo)
+    for src, dst, arc_colours in arcs:
         if src not in g or dst not in g:
             raise NetError(f"arc {src} -> {dst} between unknown nodes")
         if (src in places) == (dst in places):
             raise NetError(f"arc {src} -> {dst} must join a place and a transition")
-        g.add_edge(src, dst, colours=frozenset(colours))
+        g.add_edge(src, dst, colours=frozenset(arc_colours))
     colours = tuple(sorted({c for cs in initial.values() for c in cs}))
     return PlanNet(
         graph=nx.freeze(g), colours=colours, initial=dict(initial), mission=mission, choices=dict(choices or {})

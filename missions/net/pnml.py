@@ -41,14 +41,14 @@ def to_pnml(net: PlanNet, *, name: str | None = None) -> str:
         if tokens:
             ET.SubElement(ts, q("tokens"), colours=" ".join(sorted(tokens)))
     for t in net.transitions:
-        info = net.transition(t)
+        tinfo = net.transition(t)
         el = ET.SubElement(page, q("transition"), id=ids[t])
-        _text(el, "name", f"{t} @{info.time:g}s")
+        _text(el, "name", f"{t} @{tinfo.time:g}s")
         _position(el, pos[t])
         ts = _tool(el)
-        attrs = {"ref": t, "time": f"{info.time:g}", "guard": " ".join(sorted(info.agents))}
-        if info.branch:
-            attrs["branch"] = info.branch
+        attrs = {"ref": t, "time": f"{tinfo.time:g}", "guard": " ".join(sorted(tinfo.agents))}
+        if tinfo.branch:
+            attrs["branch"] = tinfo.branch
         ET.SubElement(ts, q("transition"), attrib=attrs)
     for k, (src, dst, data) in enumerate(sorted(net.graph.edges(data=True)), start=1):
         el = ET.SubElement(page, q("arc"), id=f"arc.{k}", source=ids[src], target=ids[dst])

@@ -53,10 +53,9 @@ def project(plan: TeamPlan, agent: str) -> AgentPlan:
         keep = {n for n in plan.walk() if agent in plan.node(n).agents}
     elif agent in plan.subteams:
         members, composite = plan.subteams[agent], True
-        own = [n for n in plan.walk() if plan.node(n).subteam == agent]
         keep = set()
-        for n in own:
-            keep |= {n, *plan.ancestors(n), *plan.walk(n)}
+        for nid in (n for n in plan.walk() if plan.node(n).subteam == agent):
+            keep |= {nid, *plan.ancestors(nid), *plan.walk(nid)}
     else:
         known = ", ".join([*plan.net.colours, *sorted(plan.subteams)])
         raise NetError(f"no agent {agent!r} in this plan (vehicles and subteams: {known})")

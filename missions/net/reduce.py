@@ -22,6 +22,7 @@ What none of them reduces is abbreviated as a named `block` and reported.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 from missions.errors import NetError
 from missions.net import ids
@@ -128,7 +129,7 @@ def _choice(w: Work, n: int) -> Reduction | None:
     )
 
 
-def _courses(w: Work, n: int) -> bool | None:
+def _courses(w: Work, n: int) -> Literal[True] | None:
     """The two courses of a predicted event, each reduced on its own to one place, so that choice applies.
 
     The alternative course is what the event's transitions produce; the main course what the main

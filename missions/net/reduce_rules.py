@@ -4,6 +4,7 @@ agent transfer (closed regions, split when large), and the irreducible block."""
 from __future__ import annotations
 
 import itertools
+from typing import Literal
 
 import networkx as nx
 
@@ -117,7 +118,7 @@ def closed_region(w: Work, tin: str, tout: str, limit: int | None = None) -> tup
     return places, inner
 
 
-def region(w: Work, n: int) -> bool | None:
+def region(w: Work, n: int) -> Literal[True] | None:
     """The smallest closed region with inner transitions: a transfer if an agent changes subteam in it."""
     best: tuple[tuple[int, bool], str, str, set[str], set[str]] | None = None
     # late entries first and near exits first find small regions early, which bound the search
@@ -165,7 +166,7 @@ def _split(w: Work, places: set[str], inner: set[str]) -> tuple[set[str], set[st
     dendrogram nests in the next, so the parts unfold into a hierarchy. Returns the region's
     remaining places (parts and loose places) and inner transitions.
     """
-    g = nx.Graph()
+    g: nx.Graph[str] = nx.Graph()
     g.add_nodes_from(sorted(places))
     for t in sorted(inner):
         touched = sorted(w.pre[t] | w.post[t])

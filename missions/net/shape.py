@@ -57,7 +57,7 @@ def plan_shape(plan: TeamPlan) -> PlanShape:
         team_children=g.out_degree(team),
         team_vehicles=len(plan.node(team).agents),
         most_direct_tasks=max(map(direct, inner)),
-        tasks=sum(1 for n in leaves if plan.node(n).task and n == ids.place(plan.node(n).task)),
+        tasks=sum(1 for n in leaves if (t := plan.node(n).task) and n == ids.place(t)),
         fleet=fleet,
         small_share=len(small) / len(leaves) if leaves else 0.0,
     )

@@ -74,6 +74,7 @@ def check_travel(
     needed: list[tuple[str, str, float, ScheduledTask]] = []  # (from, to, free from, the task at `to`)
     here, free = v.start, 0.0
     for st in located:
+        assert st.at is not None  # located is filtered on tasks with a point
         if st.at != here:
             needed.append((here, st.at, free, st))
             here, free = st.at, st.end
@@ -107,6 +108,7 @@ def _pair_times(mission: Mission, v: Vehicle, located: Sequence[ScheduledTask], 
         for b in located[i + 1 :]:
             if a.at == b.at:
                 continue
+            assert a.at is not None and b.at is not None  # located tasks have a point
             tt = travel_seconds(mission, v, a.at, b.at)
             if tt is None:
                 bad.append(

@@ -76,8 +76,12 @@ def _start(
     ]
     if running:
         first = min(running, key=lambda t: t.start)
+        assert first.at is not None  # running is filtered on tasks with a point
         return first.at, min(ready, first.start)
-    return (where.point if where.point is not None else point), ready
+    if where.point is not None:
+        return where.point, ready
+    assert point is not None  # attempt adds a point for a vehicle between two
+    return point, ready
 
 
 def attempt(

@@ -27,7 +27,7 @@ def nearest_lenders(ctx: Context, scope: frozenset[str], others: frozenset[str],
         return frozenset()
     m = ctx.repaired
     needed = {s for t in scope for r in m.tasks[t].recipes for s in r.needs}
-    sites = [m.map.points[m.tasks[t].at] for t in scope if m.tasks[t].at in m.map.points]
+    sites = [m.map.points[at] for t in scope if (at := m.tasks[t].at) is not None and at in m.map.points]
     ranked = []
     for v in sorted(others):
         if not needed & {s for s, u in m.vehicles[v].services.items() if u}:
@@ -36,5 +36,6 @@ def nearest_lenders(ctx: Context, scope: frozenset[str], others: frozenset[str],
             ctx.mission, ctx.schedule, v, ctx.state.now, at_point=ctx.state.at_point, positions=ctx.state.positions
         )
         xy = m.map.points[where.point] if where.point is not None else where.xy
+        assert xy is not None  # a vehicle not at a named point is located by its position
         ranked.append((min((math.dist(xy, p) for p in sites), default=0.0), v))
     return frozenset(v for _, v in sorted(ranked)[:n])

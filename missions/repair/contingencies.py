@@ -34,6 +34,7 @@ def contingencies(
                 else sorted({v for t in schedule.tasks for v, u in t.agents.items() if u.get(ev.affects_service)})
             )
         else:
+            assert ev.affects_vehicle is not None  # skipped above when it names neither a service nor a vehicle
             users = [ev.affects_vehicle]
         firsts: list[tuple[float, str]] = []
         for v in users:

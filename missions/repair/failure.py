@@ -45,6 +45,7 @@ def apply_failure(mission: Mission, failure: Failure) -> Mission:
     a blocked road is closed. The lost vehicle stays listed: executed tasks still name it."""
     _validate(mission, failure)
     if failure.kind == "vehicle_lost":
+        assert failure.vehicle is not None  # _validate: the failure names its vehicle
         v = mission.vehicles[failure.vehicle]
         return replace(mission, vehicles={**mission.vehicles, v.name: replace(v, services={})})
     if failure.kind == "service_lost":
@@ -56,6 +57,7 @@ def apply_failure(mission: Mission, failure: Failure) -> Mission:
             )
         return replace(mission, vehicles=vehicles)
     if failure.kind == "road_blocked":
+        assert failure.road is not None  # _validate: the failure names its road
         a, b = failure.road
         if any({x, y} == {a, b} for x, y in mission.map.blocked):
             return mission
@@ -101,6 +103,7 @@ def context_of(mission: Mission, schedule: Schedule, failure: Failure, state: Ex
     if failure.kind == "vehicle_lost":
         hit = {t.task for t in unfinished if v in t.agents}
     elif failure.kind == "service_lost":
+        assert failure.service is not None  # _validate: the failure names its service
         hit = {
             t.task
             for t in unfinished
@@ -112,12 +115,14 @@ def context_of(mission: Mission, schedule: Schedule, failure: Failure, state: Ex
         # nothing failed: the tasks the operator named locate the repair; a running task carries on
         hit = {t.task for t in unfinished if t.task in failure.scope and t.task not in state.running}
     elif failure.kind == "battery_low":
+        assert v is not None  # _validate: the failure names its vehicle
         tracked = set(mission.vehicles[v].consumables)
         hit = {t.task for t in unfinished if v in t.agents and tracked & set(consumes(mission, t))}
     # a task that should have begun and has not is as good as failed
     hit |= {t.task for t in unfinished if t.task not in state.running and t.start < state.now - EPS}
     blocked: list[TravelLeg] = []
     if failure.kind == "road_blocked":
+        assert failure.road is not None  # _validate: the failure names its road
         pair = set(failure.road)
         for leg in schedule.travel:
             if (
@@ -190,5 +195,5 @@ def node_scope(
     """A team-plan node's unfinished tasks and its usable vehicles (the whole team at the root)."""
     if nid == team.root:
         return ctx.resolvable, everyone
-    under = {team.node(n).task for n in team.walk(nid) if team.node(n).task and n == ids.place(team.node(n).task)}
+    under = {t for n in team.walk(nid) if (t := team.node(n).task) and n == ids.place(t)}
     return frozenset(under) & ctx.resolvable, frozenset(team.node(nid).agents) & everyone

@@ -64,6 +64,7 @@ def past_legs(legs: list[TravelLeg], where: Where, point: str | None, now: float
     """The legs a vehicle has driven by `now`, the one it is on cut where it is."""
     started = [leg for leg in legs if leg.start < now - EPS]
     if where.segment is not None:
+        assert point is not None  # a vehicle between two points is given a point of its own
         a, b = where.segment
         for i in range(len(started) - 1, -1, -1):
             path = started[i].path

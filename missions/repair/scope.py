@@ -182,4 +182,4 @@ def _try_wider(
     status, outcome, secs = attempt(ctx, scope, crew, limited, hint=adopted[3].schedule, release=release)
     better = outcome is not None and relative(current, outcome.schedule.objective) > policy.adopt_if_better
     widened.append((nid, status, round(secs, 4), None if outcome is None else outcome.schedule.objective, better))
-    return ((nid, scope, crew, outcome) if better else adopted), secs
+    return ((nid, scope, crew, outcome) if outcome is not None and better else adopted), secs

@@ -121,6 +121,7 @@ def _along(mission: Mission, leg: TravelLeg, now: float, kind: str) -> Where:
 
 def back_off(mission: Mission, where: Where, metres: float, kind: str) -> Where:
     """Where the vehicle was `metres` earlier along its segment (at its start at the most)."""
+    assert where.segment is not None, "only a vehicle between two points backs off"
     a, b = where.segment
     length = _segment_length(mission, a, b, kind)
     f = where.fraction - (metres / length if length > 0 else 1.0)
@@ -135,6 +136,7 @@ def add_point(mission: Mission, vehicle: str, where: Where, now: float) -> tuple
 
     A rover on a blocked segment is joined only to the point it came from: it has to turn back.
     """
+    assert where.xy is not None, "a vehicle at a named point needs no new one"
     name = ids.here(vehicle, now)
     while name in mission.map.points:
         name += "'"

@@ -15,6 +15,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from typing import cast
 
 from shapely.geometry import LineString, MultiPolygon, Point, Polygon, box
 from shapely.geometry.base import BaseGeometry
@@ -157,7 +158,7 @@ def _shorter_arc(ring, a: tuple[float, float], b: tuple[float, float]) -> list[t
     arc = inner if hi - lo <= total - (hi - lo) else outer
     if da > db:
         arc = list(reversed(arc))
-    return [a, *arc, b]
+    return [a, *cast(list[tuple[float, float]], arc), b]  # shapely types coords as tuple[float, ...]: the ring is 2-D
 
 
 def pattern(rows: tuple[Row, ...], trigger: float, turnaround: float, heading: float, flip: bool = False) -> Pattern:

@@ -53,7 +53,7 @@ class TimeSplit:
         self.from_lo = self._side_of_starts()
         # each vehicle's seconds to the nearer end of the row at each depth, turn included: where a band
         # starting there is entered (the nearest point of the band would be too kind to far bands)
-        ends = []
+        ends: list[tuple[tuple[float, float], tuple[float, float]] | None] = []  # None: the row misses the area
         for y, line in zip(self.ys, chords, strict=True):
             if line.is_empty:
                 ends.append(None)

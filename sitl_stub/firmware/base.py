@@ -20,13 +20,23 @@ Handler = Callable[["Parts", list[float], list["Out"]], int]
 
 
 class Firmware(Protocol):
-    """One autopilot firmware as a GCS sees it."""
+    """One autopilot firmware as a GCS sees it (read-only attributes: firmwares are frozen values)."""
 
-    name: str  # ardupilot | px4
-    autopilot: int  # HEARTBEAT autopilot (MAV_AUTOPILOT_*)
-    mission: MissionRules  # how its mission protocol numbers, stores and refuses items
-    narrates: bool  # says how the mission goes in ArduPilot's words ("Mission: 3 WP", "Reached command #3")
-    auto_options: int  # ArduCopter's AUTO_OPTIONS its copters boot with (PX4: arm and take off in AUTO)
+    # ardupilot | px4
+    @property
+    def name(self) -> str: ...
+    # HEARTBEAT autopilot (MAV_AUTOPILOT_*)
+    @property
+    def autopilot(self) -> int: ...
+    # how its mission protocol numbers, stores and refuses items
+    @property
+    def mission(self) -> MissionRules: ...
+    # says how the mission goes in ArduPilot's words ("Mission: 3 WP", "Reached command #3")
+    @property
+    def narrates(self) -> bool: ...
+    # ArduCopter's AUTO_OPTIONS its copters boot with (PX4: arm and take off in AUTO)
+    @property
+    def auto_options(self) -> int: ...
 
     def modes(self, kind: Kind) -> Mapping[str, int]:
         """custom_mode of each mode the vehicle's rules name (AUTO, LOITER, RTL, …), and its own names."""

@@ -56,7 +56,7 @@ def test_mspsp_instance_reaches_the_published_optimum(bench: Path) -> None:
 def test_malformed_files_give_a_clear_error(tmp_path: Path) -> None:
     bad = tmp_path / "bad.mm"
     bad.write_text("jobs (incl. supersource/sink ):  4\nnothing else\n")
-    with pytest.raises(BenchmarkDataError, match="bad"):
+    with pytest.raises(BenchmarkDataError, match=r"bad: no '- renewable' line"):  # the line it lacks is named
         psplib.load(bad)
     with pytest.raises(BenchmarkDataError, match="missing or malformed field"):
         mspsp.parse_dzn("nActs = 3;", name="x")

@@ -190,12 +190,13 @@ def loads_plan(text: str, source: str = "<plan>") -> PlanFile:
     mission = _need(doc, "mission", dict, source, "plan")
     raw_items = _need(mission, "items", list, source, "mission")
     home_raw = mission.get("plannedHomePosition")
-    home = None
+    home: tuple[float, float, float] | None = None
     if home_raw is not None:
         if not (isinstance(home_raw, list) and len(home_raw) == 3):
             raise ItemsFileError(source, "mission.plannedHomePosition: expected [lat, lon, alt]")
         h = [_param(v, source, "mission.plannedHomePosition") for v in home_raw]
-        home = tuple(0.0 if v is None else v for v in h)
+        lat, lon, alt = (0.0 if v is None else v for v in h)
+        home = (lat, lon, alt)
     items: list[MissionItem] = []
     paths: list[str] = []
     for i, raw in enumerate(raw_items):
@@ -275,6 +276,12 @@ def _numbers(raw: Any, n: int, source: str, where: str) -> list[float]:
     return [float(v) for v in out if v is not None]
 
 
+def _pair(xs: list[float]) -> tuple[float, float]:
+    """A (lat, lon) vertex of the two numbers `_numbers` checked."""
+    x, y = xs
+    return x, y
+
+
 def _fence(doc: dict[str, Any], source: str) -> tuple[FenceZone, ...]:
     """The geoFence's polygons and circles (absent: none)."""
     fence = doc.get("geoFence") or {}
@@ -284,7 +291,7 @@ def _fence(doc: dict[str, Any], source: str) -> tuple[FenceZone, ...]:
     for i, raw in enumerate(fence.get("polygons") or []):
         where = f"geoFence.polygons[{i}]"
         ring = _need(raw, "polygon", list, source, where)
-        vertices = tuple(tuple(_numbers(v, 2, source, f"{where}.polygon[{j}]")) for j, v in enumerate(ring))
+        vertices = tuple(_pair(_numbers(v, 2, source, f"{where}.polygon[{j}]")) for j, v in enumerate(ring))
         out.append(FenceZone(inclusion=bool(raw.get("inclusion", True)), polygon=vertices))
     for i, raw in enumerate(fence.get("circles") or []):
         where = f"geoFence.circles[{i}]"

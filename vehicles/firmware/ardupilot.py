@@ -290,8 +290,8 @@ class ArduPilot:
             return replace(out, frame=frame, x=x / 1e7, y=y / 1e7, z=_f32(centimetres * _f32(0.01)))
         # no position: frame 0 (MAV_FRAME_GLOBAL) and zeros, but for the values some keep in x and y
         keep = _XY.get(item.command)
-        x, y = (keep[0](x), keep[1](y)) if keep else (0.0, 0.0)
-        return replace(out, frame=C.MAV_FRAME_GLOBAL, x=x / 1e7, y=y / 1e7, z=0.0)
+        kx, ky = (keep[0](x), keep[1](y)) if keep else (0.0, 0.0)
+        return replace(out, frame=C.MAV_FRAME_GLOBAL, x=kx / 1e7, y=ky / 1e7, z=0.0)
 
     def mode_name(self, kind: str, custom_mode: int) -> str:
         return self.modes.get(kind, {}).get(custom_mode, f"MODE({custom_mode})")

@@ -55,20 +55,35 @@ STREAMS: Mapping[int, float] = {
 
 
 class Firmware(Protocol):
-    """An autopilot firmware as the GCS sees it."""
+    """An autopilot firmware as the GCS sees it (read-only attributes: firmwares are frozen values)."""
 
-    name: str
-    home_at_item0: bool  # the vehicle keeps its home in mission item 0, whatever was uploaded there
+    @property
+    def name(self) -> str: ...
+    # the vehicle keeps its home in mission item 0, whatever was uploaded there
+    @property
+    def home_at_item0(self) -> bool: ...
     # the plan's first items the vehicle is not sent (PX4: 1, its item 0 is the plan's home): the vehicle's
     # item k is the plan's k + seq_offset; the link translates both ways, so the GCS speaks plan numbers
-    seq_offset: int
-    partial_writes: bool  # takes MISSION_WRITE_PARTIAL_LIST (else a changed mission goes up whole)
+    @property
+    def seq_offset(self) -> int: ...
+    # takes MISSION_WRITE_PARTIAL_LIST (else a changed mission goes up whole)
+    @property
+    def partial_writes(self) -> bool: ...
     # answers MAV_CMD_DO_SET_MISSION_CURRENT (else the current item is set with MISSION_SET_CURRENT at once)
-    set_current_command: bool
-    booting_states: frozenset[int]  # HEARTBEAT system_status values that mean "not ready for a mission yet"
-    reason_wait: float  # seconds a refusing MISSION_ACK waits for the STATUSTEXT saying why
-    mission_reasons: tuple[str, ...]  # how its mission protocol's STATUSTEXTs begin (empty: any warning)
-    streams: Mapping[int, float]  # message id -> Hz to ask for with MAV_CMD_SET_MESSAGE_INTERVAL
+    @property
+    def set_current_command(self) -> bool: ...
+    # HEARTBEAT system_status values that mean "not ready for a mission yet"
+    @property
+    def booting_states(self) -> frozenset[int]: ...
+    # seconds a refusing MISSION_ACK waits for the STATUSTEXT saying why
+    @property
+    def reason_wait(self) -> float: ...
+    # how its mission protocol's STATUSTEXTs begin (empty: any warning)
+    @property
+    def mission_reasons(self) -> tuple[str, ...]: ...
+    # message id -> Hz to ask for with MAV_CMD_SET_MESSAGE_INTERVAL
+    @property
+    def streams(self) -> Mapping[int, float]: ...
 
     def refusal(self, item: MissionItem) -> str | None:
         """Why the firmware would refuse the item whatever its values (a command it has not), else None."""

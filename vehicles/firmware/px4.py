@@ -24,6 +24,7 @@ import math
 import struct
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from typing import overload
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -160,6 +161,10 @@ _RELATIVE = frozenset({C.MAV_FRAME_GLOBAL_RELATIVE_ALT, C.MAV_FRAME_GLOBAL_RELAT
 INSTEAD = {C.MAV_CMD_DO_SET_SERVO: "DO_SET_ACTUATOR", C.MAV_CMD_DO_SET_RELAY: "DO_SET_ACTUATOR"}
 
 
+@overload
+def _f32(v: float) -> float: ...
+@overload
+def _f32(v: None) -> None: ...
 def _f32(v: float | None) -> float | None:
     return None if v is None else struct.unpack("<f", struct.pack("<f", v))[0]
 
