@@ -28,73 +28,30 @@ WP_LIKE = frozenset(
 
 
 class Kind(Protocol):
-    """Modes, arming, take-off and landing, failsafe and end of mission of one kind of vehicle.
+    """Modes, arming, take-off and landing, failsafe and end of mission of one kind of vehicle."""
 
-    Its attributes are read-only properties: a kind is a frozen value.
-    """
-
-    @property
-    def name(self) -> str: ...
-    @property
-    def mav_type(self) -> int: ...
-    # leaves the ground: altitude, take-off, landing
-    @property
-    def flies(self) -> bool: ...
-    # WPNAV_SPEED / WP_SPEED, m/s
-    @property
-    def default_speed(self) -> float: ...
-    # battery % per second while moving
-    @property
-    def drain(self) -> float: ...
-    # ArduPilot's mode numbers, by name
-    @property
-    def modes(self) -> Mapping[str, int]: ...
-    # modes that need a position estimate
-    @property
-    def needs_position(self) -> frozenset[str]: ...
-    # nav commands its mode_auto runs
-    @property
-    def nav_supported(self) -> frozenset[int]: ...
-    # DO commands its verify_command knows
-    @property
-    def do_known(self) -> frozenset[int]: ...
-    # where the battery failsafe sends it
-    @property
-    def failsafe_mode(self) -> str: ...
-    # streams its data groups unasked once booted (Rover's SR0_* are 1 Hz)
-    @property
-    def boot_streams(self) -> bool: ...
-    # the custom_mode its heartbeat shows while it boots (None: its mode)
-    @property
-    def booting_mode(self) -> int | None: ...
-    # its heartbeat's system_status while it boots
-    @property
-    def booting_status(self) -> int: ...
-    @property
-    def arm_text(self) -> str: ...
-    @property
-    def disarm_text(self) -> str: ...
-    # repeated while it cannot arm for want of a position
-    @property
-    def prearm_text(self) -> str | None: ...
-    # disarms itself after DISARM_DELAY armed on the ground
-    @property
-    def auto_disarms(self) -> bool: ...
-    # MISSION_START lets it take off without the pilot's throttle (Copter's auto_armed)
-    @property
-    def start_arms_auto(self) -> bool: ...
-    # disarms when its mission ends on the ground
-    @property
-    def disarms_at_end(self) -> bool: ...
-    # said when its mission ends
-    @property
-    def end_text(self) -> str | None: ...
-    # its mission starts again from the first command on disarming
-    @property
-    def rewinds_on_disarm(self) -> bool: ...
-    # the parameters a GCS can read (params.ParamTable)
-    @property
-    def params(self) -> tuple[Param, ...]: ...
+    name: str
+    mav_type: int
+    flies: bool  # leaves the ground: altitude, take-off, landing
+    default_speed: float  # WPNAV_SPEED / WP_SPEED, m/s
+    drain: float  # battery % per second while moving
+    modes: Mapping[str, int]  # ArduPilot's mode numbers, by name
+    needs_position: frozenset[str]  # modes that need a position estimate
+    nav_supported: frozenset[int]  # nav commands its mode_auto runs
+    do_known: frozenset[int]  # DO commands its verify_command knows
+    failsafe_mode: str  # where the battery failsafe sends it
+    boot_streams: bool  # streams its data groups unasked once booted (Rover's SR0_* are 1 Hz)
+    booting_mode: int | None  # the custom_mode its heartbeat shows while it boots (None: its mode)
+    booting_status: int  # its heartbeat's system_status while it boots
+    arm_text: str
+    disarm_text: str
+    prearm_text: str | None  # repeated while it cannot arm for want of a position
+    auto_disarms: bool  # disarms itself after DISARM_DELAY armed on the ground
+    start_arms_auto: bool  # MISSION_START lets it take off without the pilot's throttle (Copter's auto_armed)
+    disarms_at_end: bool  # disarms when its mission ends on the ground
+    end_text: str | None  # said when its mission ends
+    rewinds_on_disarm: bool  # its mission starts again from the first command on disarming
+    params: tuple[Param, ...]  # the parameters a GCS can read (params.ParamTable)
 
     def hold_seconds(self, p1: float) -> float:
         """A waypoint's or loiter's delay as its mode_auto reads param1."""

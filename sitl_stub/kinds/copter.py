@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from sitl_stub.kinds.base import WP_LIKE
+from sitl_stub.kinds.base import WP_LIKE, Kind
 from sitl_stub.kinematics import horizontal_distance
 from sitl_stub.params import COPTER as COPTER_PARAMS
 from sitl_stub.params import Param
@@ -37,7 +37,7 @@ RTL_ALT_M = 15.0
 
 
 @dataclass(frozen=True)
-class Copter:
+class Copter(Kind):  # subclassed: a frozen dataclass does not match the plain protocol attributes structurally
     """A multicopter (MAV_TYPE_QUADROTOR) on ArduCopter's rules."""
 
     name: str = "copter"

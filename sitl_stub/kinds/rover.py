@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from sitl_stub.kinds.base import WP_LIKE
+from sitl_stub.kinds.base import WP_LIKE, Kind
 from sitl_stub.kinematics import horizontal_distance
 from sitl_stub.params import ROVER as ROVER_PARAMS
 from sitl_stub.params import Param
@@ -35,7 +35,7 @@ ROVER_INITIALISING = 16  # the mode a rover's heartbeat shows while it boots
 
 
 @dataclass(frozen=True)
-class Rover:
+class Rover(Kind):  # subclassed: a frozen dataclass does not match the plain protocol attributes structurally
     """A ground rover (MAV_TYPE_GROUND_ROVER) on ArduRover's rules."""
 
     name: str = "rover"
