@@ -130,8 +130,9 @@ class VehicleActions:
         v = a.vehicle
         link = self.fleet.link(v)
         sysid = self.fleet.sysid[v]
-        if v in self.controller.progress.lost and not isinstance(a, SetMode):
-            return
+        ctrl = self.controller
+        if v in ctrl.progress.lost and (not isinstance(a, SetMode) or ctrl.unreachable(v)):
+            return  # a SetMode goes to a lost vehicle only if it hears (left AUTO by itself, heard again)
         if isinstance(a, SetCurrent):
             await link.jump(sysid, a.seq)  # acknowledged (see Link.jump)
             self.feed(CurrentSet(vehicle=v, seq=a.seq))

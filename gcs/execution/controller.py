@@ -293,6 +293,11 @@ class Controller:
         if last > 0 and on_last and END not in self.visited.get(v, []):
             self.visited.setdefault(v, []).extend([items[last].wire_xy(), END])
 
+    def unreachable(self, v: str) -> bool:
+        """Diagnosed lost and still silent (a killed vehicle): nothing is sent to it, not even an RTL; one
+        lost by leaving AUTO, or heard again, still hears the GCS."""
+        return v in self.progress.lost and self.monitor.silent(v, self.wall)
+
     def recompute_running(self) -> None:
         self.progress.running = running(self.plan, self.progress)
 

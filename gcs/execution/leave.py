@@ -54,7 +54,12 @@ class Safekeeping:
         ground is disarmed, a rover holds and is disarmed): no vehicle is left armed without a mission running.
         Reported as a `safety` record; bounded by LEAVE_S."""
         if names is None:
-            names = [n for n in self.mission.vehicles if self.fleet.armed(n) or n in self.arm_sent]
+            ctrl = self.controller()
+            names = [
+                n
+                for n in self.mission.vehicles
+                if (self.fleet.armed(n) or n in self.arm_sent) and not (ctrl is not None and ctrl.unreachable(n))
+            ]
         if not names:
             return None
         try:

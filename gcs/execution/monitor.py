@@ -178,8 +178,10 @@ class Monitor:
     def tick(self, now: float, wall: float, plan: ActivePlan, progress: Progress) -> list[Detection]:
         out: list[Detection] = []
         timeout = self.config.heartbeat_timeout
+        gone: set[str] = set()  # lost in this tick: progress.lost is the controller's, updated after it
         for v, last in self.heard.items():
             if wall - last > timeout and v not in progress.lost:
+                gone.add(v)
                 out += self._once(
                     ("lost", v),
                     Detection(
@@ -189,7 +191,9 @@ class Monitor:
                     ),
                 )
         for (v, s), last in self.components.items():
-            if wall - last > timeout and v not in progress.lost and wall - self.heard.get(v, wall) <= timeout:
+            # a vehicle's own silence comes before its components': when the autopilot stopped too (killed,
+            # out of range), what is gone is the vehicle (a `vehicle_lost` once its own time-out passes)
+            if wall - last > timeout and v not in progress.lost and v not in gone and not self.silent(v, wall):
                 out += self._once(
                     ("service", v, s),
                     Detection(
