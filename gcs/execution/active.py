@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from gcs.execution.evidence import photo_tasks
 from gcs.fleetplan import FleetPlan
 from missions.net import ids
 from missions.net.hierarchy import TeamPlan, team_plan
@@ -45,6 +46,8 @@ class ActivePlan:
     holds: Mapping[str, Mapping[str, int]]  # vehicle -> transition -> seq of its hold item
     routes: Mapping[str, tuple[str, ...]]  # vehicle -> p, t, p, ... (main course)
     digests: Mapping[str, str]
+    # task -> vehicle -> camera service, for the tasks done only once the vehicles' photos are reported
+    photos: Mapping[str, Mapping[str, str]] = field(default_factory=dict)
 
     @property
     def net(self) -> PlanNet:
@@ -124,6 +127,7 @@ def activate(fleet: FleetPlan, version: int) -> ActivePlan:
         holds=holds,
         routes=routes,
         digests={v: digest(items) for v, items in fleet.items.items()},
+        photos=photo_tasks(fleet),
     )
 
 

@@ -20,12 +20,21 @@ from dataclasses import dataclass, field, fields
 from gcs.execution.active import ActivePlan, activate, without_waypoints_of_the_moment
 from gcs.execution.adjust import adopt, plan_record, reaction, resume_point
 from gcs.execution.diagnosis import point_of
+from gcs.execution.evidence import photo_of, proven
 from gcs.execution.firing import END, complete, fire_ready, running
 from gcs.execution.monitor import Monitor, MonitorConfig, Progress
 from gcs.execution.operator import OperatorCommands
 from gcs.execution.phase import Course, Phase
 from gcs.execution.reacting import Reactions
-from gcs.execution.records import AdoptedPlan, Notice, RunFinished, SendFailed, UploadSkipped, Warned
+from gcs.execution.records import (
+    AdoptedPlan,
+    Notice,
+    PhotoRecord,
+    RunFinished,
+    SendFailed,
+    UploadSkipped,
+    Warned,
+)
 from gcs.execution.repair_lifecycle import RepairLifecycle
 from gcs.execution.repairing import ExecutionState, Failure, Pending, RepairResult
 from gcs.execution.signals import (
@@ -40,6 +49,7 @@ from gcs.execution.signals import (
     ModeCommanded,
     Observation,
     Outcome,
+    PhotoTaken,
     PositionFix,
     RunStatus,
     SensorsHealth,
@@ -227,6 +237,8 @@ class Controller:
                         p.current[v] = seq + 1 if seq + 1 < len(items) else seq
                     if seq == len(items) - 1:
                         self.visited[v].append(END)  # marks the vehicle's last item as reached
+            case PhotoTaken(vehicle=v, message=msg):
+                out.append(self._photo(v, msg, now))
             case PositionFix(vehicle=v, east=e, north=n):
                 p.positions[v] = (e, n)
             case BatteryLevel(vehicle=v, remaining=pct):
@@ -293,6 +305,20 @@ class Controller:
         if last > 0 and on_last and END not in self.visited.get(v, []):
             self.visited.setdefault(v, []).extend([items[last].wire_xy(), END])
 
+    def _photo(self, v: str, message: str, now: float) -> PhotoRecord:
+        """A photo is the evidence of the task that awaits it; that task is done once every photo it needs came
+        (before its end fired: done as the end fires; after: done now)."""
+        p = self.progress
+        task = photo_of(self.plan.photos, p, v)
+        if task is not None:
+            p.photos.setdefault(task, set()).add(v)
+        done = task is not None and task in p.unproven and proven(self.plan.photos, p, task)
+        if done:
+            assert task is not None
+            p.unproven.pop(task)
+            p.done.add(task)
+        return PhotoRecord(time=now, vehicle=v, message=message, task=task, done=done)
+
     def unreachable(self, v: str) -> bool:
         """Diagnosed lost and still silent (a killed vehicle): nothing is sent to it, not even an RTL; one
         lost by leaving AUTO, or heard again, still hears the GCS."""
@@ -350,6 +376,8 @@ class Controller:
         p.fired = dict(adj.fired)
         self.recompute_running()
         self.stops.halted.clear()
+        # a task whose photo never came is not done: the new plan has it again, or dropped it
+        p.unproven.clear()
         self.monitor.forget("window")
         base = plan_record(self.plan, now, why)
         rec = AdoptedPlan(

@@ -8,6 +8,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, MutableMapping, Sequence
 
 from gcs.execution.active import ActivePlan
+from gcs.execution.evidence import proven
 from gcs.execution.monitor import Progress
 from gcs.execution.records import Fired
 from gcs.execution.signals import Action, SetCurrent
@@ -77,8 +78,11 @@ def _fire(
     finished = sorted(plan.tasks_in(net.pre(t)))
     started = sorted(plan.tasks_in(net.post(t)))
     for task in finished:
-        p.done.add(task)
         p.running.pop(task, None)
+        if proven(plan.photos, p, task):
+            p.done.add(task)
+        else:  # its photos have not come: done when they do (the controller), else a service_lost (the monitor)
+            p.unproven[task] = now
     for task in started:
         p.running.setdefault(task, now)
     out: list[Action] = [
@@ -118,6 +122,11 @@ def complete(
     abort of everyone left is never "complete"."""
     if aborted and all(v in aborted or v in p.lost for v in plan.net.colours):
         return False
+    for task in p.unproven:
+        # a task whose photo is awaited is not done yet: it will be, or it is a service_lost
+        if any(v not in p.lost and v not in aborted and v not in p.photos.get(task, ()) for v in plan.photos[task]):
+            return False
+
     for v in plan.net.colours:
         if v in p.lost or v in aborted:
             continue

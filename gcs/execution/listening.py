@@ -7,6 +7,7 @@ from collections.abc import Callable, Mapping
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from gcs.execution.evidence import PHOTO_MESSAGES
 from gcs.execution.fleetlinks import FleetLinks
 from gcs.execution.signals import (
     BatteryLevel,
@@ -16,6 +17,7 @@ from gcs.execution.signals import (
     MissionCurrent,
     Observation,
     Outcome,
+    PhotoTaken,
     PositionFix,
     SensorsHealth,
     StatusText,
@@ -79,6 +81,12 @@ class Listener:
             if service is None:
                 return []
             return [ComponentStatus(vehicle=v, service=service, ok=msg.system_status not in BAD_STATES, wall=r.time)]
+        if kind in PHOTO_MESSAGES:
+            # ArduPilot's CAMERA_FEEDBACK and PX4's CAMERA_TRIGGER come from the autopilot, a MAVLink camera's
+            # CAMERA_IMAGE_CAPTURED from its component (a failed capture says capture_result 0: no picture)
+            if kind == "CAMERA_IMAGE_CAPTURED" and msg.capture_result != 1:
+                return []
+            return [PhotoTaken(vehicle=v, message=kind, service=self.payloads[v].get(r.compid))]
         if r.compid != state.compid:
             return []
         if kind == "MISSION_CURRENT":

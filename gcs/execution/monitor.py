@@ -78,6 +78,9 @@ class Progress:
     expected: dict[str, str] = field(default_factory=dict)  # vehicle -> the mode the GCS keeps it in
     battery: dict[str, float] = field(default_factory=dict)
     positions: dict[str, tuple[float, float]] = field(default_factory=dict)
+    photos: dict[str, set[str]] = field(default_factory=dict)  # task -> vehicles whose photo for it came
+    # task -> mission time its end fired while a photo it needs had not come (gcs.execution.evidence)
+    unproven: dict[str, float] = field(default_factory=dict)
 
 
 class Monitor:
@@ -204,6 +207,35 @@ class Monitor:
                     ),
                 )
         out += self._windows(now, plan, progress)
+        out += self._evidence(now, plan, progress)
+        return out
+
+    def _evidence(self, now: float, plan: ActivePlan, progress: Progress) -> list[Detection]:
+        """A task ended without a photo it needs, and its window (or, without one, `grace` after its end) is
+        over: the camera did not work (CAM1_TYPE unset, a camera that took nothing), a `service_lost`."""
+        out: list[Detection] = []
+        g = self.config.grace
+        for task, ended in sorted(progress.unproven.items()):
+            spec = plan.fleet.mission.tasks.get(task)
+            w = spec.window.end if spec is not None else None
+            deadline = max(ended, w[1]) if w is not None else ended
+            if now <= deadline + g:
+                continue
+            got = progress.photos.get(task, set())
+            for v, service in sorted(plan.photos.get(task, {}).items()):
+                if v in got or v in progress.lost:
+                    continue
+                out += self._once(
+                    ("evidence", task, v),
+                    Detection(
+                        kind=DetectionKind.SERVICE_LOST,
+                        vehicle=v,
+                        service=service,
+                        task=task,
+                        detail=f"no photo from {v} for {task} by {deadline + g:g} s (now {now:.0f} s): no "
+                        "CAMERA_FEEDBACK, CAMERA_TRIGGER or CAMERA_IMAGE_CAPTURED",
+                    ),
+                )
         return out
 
     def _windows(self, now: float, plan: ActivePlan, progress: Progress) -> list[Detection]:

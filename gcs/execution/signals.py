@@ -117,8 +117,19 @@ class CurrentSet:
     seq: int
 
 
+@dataclass(frozen=True, kw_only=True)
+class PhotoTaken:
+    """A camera of the vehicle reports a picture taken (CAMERA_FEEDBACK, CAMERA_TRIGGER, CAMERA_IMAGE_CAPTURED):
+    the evidence a photo task is done (gcs.execution.evidence)."""
+
+    vehicle: str
+    message: str
+    service: str | None = None  # the camera component's service, when a component sent it
+
+
 Observation = (
     Heartbeat
+    | PhotoTaken
     | MissionCurrent
     | ModeCommanded
     | ItemReached

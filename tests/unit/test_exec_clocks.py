@@ -11,6 +11,7 @@ from __future__ import annotations
 import pytest
 
 from gcs.execution.controller import ControlConfig, Controller
+from gcs.execution.evidence import shoots
 from gcs.execution.monitor import MonitorConfig
 from gcs.execution.signals import (
     CurrentSet,
@@ -18,6 +19,7 @@ from gcs.execution.signals import (
     ItemReached,
     MissionCurrent,
     ModeCommanded,
+    PhotoTaken,
     Record,
     RequestRepair,
     SetCurrent,
@@ -89,6 +91,9 @@ class Fleet:
                 self.apply(self.ctrl.observe(ItemReached(vehicle=v, seq=len(items) - 1), now, wall(now)), now)
                 continue
             self.at[v] = nxt
+            if any(shoots(it) for it in items[seq:nxt]):  # its camera reports the picture, as the stub's does
+                photo = PhotoTaken(vehicle=v, message="CAMERA_IMAGE_CAPTURED")
+                self.apply(self.ctrl.observe(photo, now, wall(now)), now)
             self.apply(self.ctrl.observe(MissionCurrent(vehicle=v, seq=nxt), now, wall(now)), now)
 
     def run(self, until: float, start: float = 0.0, dt: float = 5.0) -> None:

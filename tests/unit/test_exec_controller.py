@@ -7,6 +7,7 @@ from dataclasses import replace
 import pytest
 
 from gcs.execution.controller import ControlConfig, Controller
+from gcs.execution.evidence import shoots
 from gcs.execution.monitor import MonitorConfig
 from gcs.execution.repairing import RepairResult
 from gcs.execution.resume import restore, saved_state
@@ -20,6 +21,7 @@ from gcs.execution.signals import (
     MissionCurrent,
     ModeCommanded,
     PauseVehicle,
+    PhotoTaken,
     Record,
     RequestRepair,
     SetCurrent,
@@ -49,8 +51,9 @@ def records(actions, kind):
 class Walker:
     """Vehicles that obey SetCurrent at once and drive to their next hold instantly (the plan's logic only)."""
 
-    def __init__(self, ctrl: Controller, beats: bool = False) -> None:
+    def __init__(self, ctrl: Controller, beats: bool = False, blind: frozenset[str] = frozenset()) -> None:
         self.ctrl, self.beats = ctrl, beats
+        self.blind = blind  # vehicles whose camera takes no picture (ArduPilot with CAM1_TYPE 0)
         self.at = {v: 0 for v in ctrl.plan.items}
         self.log: list = []
 
@@ -77,6 +80,8 @@ class Walker:
                 out += self.ctrl.observe(ItemReached(vehicle=v, seq=len(items) - 1), now)
                 continue
             self.at[v] = nxt
+            if v not in self.blind and any(shoots(it) for it in items[seq:nxt]):  # reported, as the stub's
+                out += self.ctrl.observe(PhotoTaken(vehicle=v, message="CAMERA_IMAGE_CAPTURED"), now)
             out += self.ctrl.observe(MissionCurrent(vehicle=v, seq=nxt), now)
         self.apply(out)
         return out
@@ -581,3 +586,58 @@ def test_a_mission_ends_as_ardupilot_says_it(paper_plan):
     w.run(400.0)
     assert not [r for r in w.log if isinstance(r, Record) and r.kind == "event"]
     assert kinds(w.log, Finished)[0].status == "complete" and w.at == last
+
+
+# -- evidence of work (issue 23, finding 2) ---------------------------------------------------------------
+
+
+def test_a_photo_task_is_done_by_its_vehicle_s_photo_report_and_the_report_is_a_record(paper_plan):
+    ctrl = Controller(paper_plan)
+    assert ctrl.plan.photos["scout"] == {"a": "cam_ir"}
+    w = Walker(ctrl)
+    w.run(400.0)
+    photos = records(w.log, "photo")
+    assert {(r.data["vehicle"], r.data["task"]) for r in photos} >= {("a", "scout"), ("a", "stereo")}
+    assert ctrl.phase == "done" and {"scout", "stereo"} <= ctrl.progress.done
+
+
+def test_a_photo_task_without_its_photo_is_not_done_and_is_a_service_lost_after_its_window(paper_plan):
+    # a's camera takes nothing (ArduPilot without a camera backend): today's GCS counted scout done
+    ctrl = Controller(paper_plan)
+    w = Walker(ctrl, blind=frozenset({"a"}))
+    ended = None
+    now = 0.0
+    while now <= 400.0 and ctrl.phase == "executing":
+        w.step(now)
+        w.apply(ctrl.tick(now, wall=now))
+        if ended is None and "scout" in ctrl.progress.unproven:
+            ended = now
+            assert "scout" not in ctrl.progress.done and "scout" not in ctrl.progress.running
+        now += 1.0
+    assert ended is not None, "scout's end fired"
+    ev = records(w.log, "event")[0]
+    assert (ev.data["kind"], ev.vehicle, ev.data["service"], ev.data["task"]) == (
+        "service_lost",
+        "a",
+        "cam_ir",
+        "scout",
+    )
+    assert "no photo from a for scout" in ev.data["detail"]
+    assert ev.time == pytest.approx(ended + ctrl.config.monitor.grace + 1.0, abs=1.0)
+    req = kinds(w.log, RequestRepair)[0]
+    assert (req.failure.kind, req.failure.task) == ("service_lost", "scout") and "scout" not in req.state.done
+    assert not records(w.log, "finished")
+
+
+def test_a_photo_reported_after_its_task_ended_but_in_time_makes_it_done(paper_plan):
+    ctrl = Controller(paper_plan)
+    w = Walker(ctrl, blind=frozenset({"a"}))
+    now = 0.0
+    while "scout" not in ctrl.progress.unproven:
+        w.step(now)
+        w.apply(ctrl.tick(now, wall=now))
+        now += 1.0
+    out = ctrl.observe(PhotoTaken(vehicle="a", message="CAMERA_FEEDBACK"), now)
+    assert [(r.data["task"], r.data["done"]) for r in records(out, "photo")] == [("scout", True)]
+    assert "scout" in ctrl.progress.done and not ctrl.progress.unproven
+    assert not records(ctrl.tick(now + 60.0, wall=now + 60.0), "event")

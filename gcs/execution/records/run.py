@@ -110,6 +110,17 @@ class Fired(Record, kind="firing"):
 
 
 @dataclass(frozen=True, kw_only=True)
+class PhotoRecord(Record, kind="photo"):
+    """A vehicle's own report of a picture: the task it is evidence for (None: no task awaited one), and
+    whether that task is done with it."""
+
+    vehicle: str
+    message: str
+    task: str | None
+    done: bool
+
+
+@dataclass(frozen=True, kw_only=True)
 class SendFailed(Record, kind="action_failed"):
     """An action sent to a vehicle failed on the wire."""
 

@@ -1,0 +1,79 @@
+"""Evidence of work (issue 23, finding 2): a task whose items take pictures is done when its vehicles' cameras
+say they took them (ArduPilot's CAMERA_FEEDBACK, PX4's CAMERA_TRIGGER, a MAVLink camera's
+CAMERA_IMAGE_CAPTURED), not when its end transition fires. Pure: which tasks need it, whose photo it is.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from gcs.fleetplan import FleetPlan
+from vehicles.items import MissionItem
+
+if TYPE_CHECKING:  # the monitor's Progress; the plan index (gcs.execution.active) imports this module
+    from gcs.execution.monitor import Progress
+
+# the messages a camera's picture is reported by, whichever sends it (autopilot or camera component)
+PHOTO_MESSAGES = frozenset({"CAMERA_FEEDBACK", "CAMERA_TRIGGER", "CAMERA_IMAGE_CAPTURED"})
+
+
+def shoots(it: MissionItem) -> bool:
+    """The item takes a picture: DO_DIGICAM_CONTROL with shooting_cmd 1 (param5, kept in x), IMAGE_START_CAPTURE,
+    or DO_SET_CAM_TRIGG_DIST that starts distance triggering or shoots at once (param1 > 0 or param3 = 1)."""
+    c = it.command
+    if c == mavlink.MAV_CMD_DO_DIGICAM_CONTROL:
+        return it.x == 1
+    if c == mavlink.MAV_CMD_IMAGE_START_CAPTURE:
+        return True
+    if c == mavlink.MAV_CMD_DO_SET_CAM_TRIGG_DIST:
+        return (it.param1 or 0.0) > 0 or it.param3 == 1
+    return False
+
+
+def photo_tasks(fleet: FleetPlan) -> dict[str, dict[str, str]]:
+    """task -> vehicle -> the camera service whose photos are the task's evidence, for every task some vehicle's
+    items take a picture in."""
+    net, schedule = fleet.net, fleet.schedule
+    out: dict[str, dict[str, str]] = {}
+    for v, items in fleet.items.items():
+        for it in items:
+            if not (shoots(it) and it.ref and it.ref in net.graph):
+                continue
+            task = net.place(it.ref).task
+            if not task:
+                continue
+            try:
+                needs = schedule.task(task).agents.get(v, {})
+            except KeyError:
+                continue
+            has = fleet.mission.vehicles[v].services if v in fleet.mission.vehicles else {}
+            out.setdefault(task, {})[v] = _camera(needs, has)
+    return out
+
+
+def _camera(needs: Mapping[str, int], has: Mapping[str, int]) -> str:
+    """The camera the task uses: a camera its recipe needs, else the vehicle's first (a place the projection
+    shares between tasks), else "camera"."""
+    for pool in (needs, has):
+        cams = sorted(s for s in pool if s.startswith("cam"))
+        if cams:
+            return cams[0]
+    return "camera"
+
+
+def photo_of(plan_photos: Mapping[str, Mapping[str, str]], p: Progress, vehicle: str) -> str | None:
+    """The task a vehicle's photo is evidence for: one it is in (running) that wants its photo, else one whose
+    end has fired while its photo was awaited (a report that came late); None if no task wants it."""
+    for pool in (p.running, p.unproven):
+        for task in sorted(pool):
+            if vehicle in plan_photos.get(task, {}) and vehicle not in p.photos.get(task, set()):
+                return task
+    return None
+
+
+def proven(plan_photos: Mapping[str, Mapping[str, str]], p: Progress, task: str) -> bool:
+    """Every vehicle whose items shoot in the task has reported a photo (a task without a camera: always)."""
+    return set(plan_photos.get(task, {})) <= p.photos.get(task, set())
