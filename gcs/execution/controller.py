@@ -17,6 +17,8 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
 from gcs.execution.active import ActivePlan, activate, without_waypoints_of_the_moment
 from gcs.execution.adjust import adopt, plan_record, reaction, resume_point
 from gcs.execution.diagnosis import point_of
@@ -60,12 +62,22 @@ from gcs.execution.stops import Stops
 from gcs.fleetplan import FleetPlan, prepare
 from missions.model import Mission
 from missions.schedule import Schedule
+from vehicles.items import MissionItem
 
 
 @dataclass(frozen=True, kw_only=True)
 class ControlConfig:
     monitor: MonitorConfig = field(default_factory=MonitorConfig)
     approve: bool = False  # a repair waits for approve() instead of being adopted at once
+
+
+def next_nav(items: Sequence[MissionItem], seq: int) -> int:
+    """The item a vehicle executes once item `seq` is reached: the next NAV command (DO and CONDITION items
+    between are run as it starts); the last item if none follows."""
+    for it in items[seq + 1 :]:
+        if it.command < mavlink.MAV_CMD_NAV_LAST:
+            return it.seq
+    return seq + 1 if seq + 1 < len(items) else seq
 
 
 class Controller:
@@ -234,7 +246,9 @@ class Controller:
                 if 0 <= seq < len(items):
                     self.visited.setdefault(v, []).append(items[seq].wire_xy())
                     if seq >= p.current.get(v, 0):
-                        p.current[v] = seq + 1 if seq + 1 < len(items) else seq
+                        # the vehicle is on the next NAV item at once: the firmware runs the DO items before it
+                        # as it starts it, reporting neither (MISSION_CURRENT names it, up to a second later)
+                        p.current[v] = next_nav(items, seq)
                     if seq == len(items) - 1:
                         self.visited[v].append(END)  # marks the vehicle's last item as reached
             case PhotoTaken(vehicle=v, message=msg):
