@@ -26,6 +26,8 @@ from missions.net.hierarchy import team_plan
 from vehicles.firmware import stated_mismatch
 from vehicles.link import CommandRejected, LinkError
 
+READY_S = 120.0  # wall seconds every vehicle gets to have a position estimate before any is started
+
 
 class StartSequence:
     """How a run begins. It owns the fleet plan it starts from (a resume's is the journal's), what a resume
@@ -196,6 +198,23 @@ class StartSequence:
                 )
 
         await asyncio.gather(*(one(v) for v in self.mission.vehicles))
+
+    async def ready_to_start(self, skip: set[str] | None = None, timeout: float = READY_S) -> None:
+        """Hold every vehicle on the ground until all have a position estimate (a 3D GPS fix and a position
+        that is not ArduPilot's 0, 0): a PX4 quad takes off as it arms, and would hover at its first hold
+        while an ArduPilot vehicle waits for its estimate. RunError (nothing armed) if one has none in time."""
+
+        def ready(v: str) -> bool:
+            st = self.links.state(v)
+            if st is None:
+                return False
+            return st.gps is not None and st.gps.fix_type >= 3 and st.position is not None and st.position.fixed
+
+        names = [v for v in self.mission.vehicles if v not in (skip or ())]
+        results = await asyncio.gather(*(self.links.link(v).wait_until(lambda v=v: ready(v), timeout) for v in names))
+        late = [v for v, ok in zip(names, results, strict=True) if not ok]
+        if late:
+            raise RunError(f"no position estimate after {timeout:g} s: {', '.join(late)}; no vehicle started")
 
     async def start_vehicles(self, ctrl: Controller, resume: bool, skip: set[str] | None = None) -> None:
         """Start every vehicle its firmware's way (mode, arming, mission start), but those in `skip`; if any

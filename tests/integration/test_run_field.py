@@ -9,9 +9,13 @@ import pytest
 from pymavlink import mavutil
 
 from sitl_stub import faults as F
+from sitl_stub.fleet import StubFleet
+from sitl_stub.missionfile import load_vehicles
+from tests.harness import free_port
 from tests.integration.conftest import mission_on_free_port
-from tests.integration.test_run_cases import SYSID, Gcs, firing_started, stub
+from tests.integration.test_run_cases import SCALE, SYSID, Gcs, firing_started, stub
 
+ARM = mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 
 
@@ -54,3 +58,50 @@ def test_a_vehicle_silent_with_its_cameras_is_one_vehicle_lost_and_nothing_is_se
     # housekeeping of the link, no action of the mission's (no mission write, set-current, mode, arm)
     streams = mavutil.mavlink.MAV_CMD_SET_MESSAGE_INTERVAL
     assert not [s for s in sent if s != ("COMMAND_LONG", streams)], sent
+
+
+TWO = """
+mission: two-copters
+origin: {lat: 43.5650, lon: 1.4740, alt: 0}
+map:
+  points: {base: [0, 0], hill: [60, 40], ridge: [40, 80]}
+  roads: [[base, hill], [base, ridge], [hill, ridge]]
+vehicles:
+  a: {kind: copter, sysid: 1, link: "udpin://127.0.0.1:PORT_A", start: base, speed: 8, services: {fly: 1}}
+  b: {kind: copter, sysid: 2, link: "udpin://127.0.0.1:PORT_B", start: base, speed: 8, services: {fly: 1}}
+goals:
+  g: {all: [look, meet]}
+tasks:
+  look:
+    at: hill
+    recipes: [{name: look, needs: {fly: 1}, duration: [5, 5], reward: 5, cost: 1}]
+  meet:
+    at: ridge
+    after: [look]
+    recipes: [{name: meet, needs: {fly: 2}, duration: [5, 5], reward: 5, cost: 1}]
+"""
+
+
+def test_no_vehicle_is_armed_before_every_vehicle_has_a_position_estimate(tmp_path):
+    path = tmp_path / "two.yaml"
+    path.write_text(TWO.replace("PORT_A", str(free_port())).replace("PORT_B", str(free_port())))
+    specs = {s.sysid: s for s in load_vehicles(path)}
+    # b has no position estimate for 100 simulated seconds (5 wall seconds at 20x), a has one at once
+    with (
+        StubFleet([specs[1]], speedup=SCALE, ready_after=0.5),
+        StubFleet([specs[2]], speedup=SCALE, ready_after=100.0),
+    ):
+        gcs = Gcs(path, tmp_path)
+        assert gcs.finish() == 0, gcs.stderr()
+    assert gcs.of("finished")[-1]["status"] == "complete", gcs.lines()[-5:]
+    arms, fixes = {}, {}
+    for f in gcs.tlog.glob("*.tlog"):
+        log = mavutil.mavlink_connection(str(f), dialect="ardupilotmega")
+        while (m := log.recv_match(type=["COMMAND_LONG", "GPS_RAW_INT"])) is not None:
+            if m.get_type() == "GPS_RAW_INT" and m.fix_type >= 3:
+                fixes.setdefault(m.get_srcSystem(), m._timestamp)
+            elif m.get_type() == "COMMAND_LONG" and m.command == ARM and m.param1 == 1:
+                arms.setdefault(m.target_system, m._timestamp)
+    assert set(arms) == {1, 2} and set(fixes) == {1, 2}, (arms, fixes)
+    # today's GCS armed a (a quad that takes off and hovers at its first hold) seconds before b could fly
+    assert min(arms.values()) >= max(fixes.values()), (arms, fixes)
