@@ -259,6 +259,7 @@ class Runner:
             dispatch(start.restored)
         gated = await start.gate(ctrl, resume)
         if not resume:
+            await start.check_cameras(ctrl)
             await start.ready_to_start(skip=set(gated))
         await start.start_vehicles(ctrl, resume, skip=set(gated))
         if not resume or start.restart_clock:

@@ -7,7 +7,7 @@ import asyncio
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-from gcs.execution import repairing, resume
+from gcs.execution import preflight, repairing, resume
 from gcs.execution.acting import VehicleActions
 from gcs.execution.active import digest
 from gcs.execution.clock import RunClock
@@ -198,6 +198,10 @@ class StartSequence:
                 )
 
         await asyncio.gather(*(one(v) for v in self.mission.vehicles))
+
+    async def check_cameras(self, ctrl: Controller) -> None:
+        """Pre-flight: a warning for each vehicle that may take none of the pictures its tasks need."""
+        self.dispatch(await preflight.cameras(self.links, ctrl.plan.photos, self.clock.now))
 
     async def ready_to_start(self, skip: set[str] | None = None, timeout: float = READY_S) -> None:
         """Hold every vehicle on the ground until all have a position estimate (a 3D GPS fix and a position

@@ -32,6 +32,7 @@ def test_photo_tasks_are_done_by_the_vehicles_own_camera_messages(tmp_path):
     assert photos and {r["message"] for r in photos} == {"CAMERA_IMAGE_CAPTURED"}
     assert {r["task"] for r in photos} <= set(finished["done"])
     assert {"scout", "stereo"} <= {r["task"] for r in photos}
+    assert not [w for w in gcs.of("warning") if "picture" in w["detail"]], "the cameras were heard before the start"
     for n in SYSID:
         assert len([r for r in gcs.of("photo") if r["vehicle"] == n]) == images[n], n
 
