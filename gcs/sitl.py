@@ -34,6 +34,9 @@ from missions.model import Mission
 from vehicles.geo import to_latlon
 
 BINARIES = {"copter": ("arducopter", "+", "copter.parm"), "rover": ("ardurover", "rover", "rover.parm")}
+# parameters ArduPilot reads only at boot, that SITL ignores in a --defaults file: set, then a reboot
+REBOOT_PARAMS = frozenset({"CAM1_TYPE"})
+CAMERA_PARAMS = {"CAM1_TYPE": 1.0}  # a servo-triggered camera: DO_DIGICAM_CONTROL shoots, CAMERA_FEEDBACK says so
 BASE_PORT = 5760
 _ENV = "ELAIA_ARDUPILOT_SITL"
 
@@ -102,7 +105,11 @@ def vehicles_for(mission: Mission, params: Mapping[str, Mapping[str, float]] | N
                 lat=lat,
                 lon=lon,
                 alt=mission.origin.alt,
-                params=dict((params or {}).get(name, {})),
+                # a vehicle the mission gives a camera has one on SITL too (its photos are the evidence)
+                params={
+                    **(CAMERA_PARAMS if any(s.startswith("cam") for s in v.services) else {}),
+                    **(params or {}).get(name, {}),
+                },
             )
         )
     return out
@@ -146,13 +153,20 @@ class SitlFleet:
         deadline = time.monotonic() + timeout
         for v in self.vehicles.values():
             self._wait_port(v, deadline)
+        for v in self.vehicles.values():
+            boot = {k: val for k, val in v.params.items() if k in REBOOT_PARAMS}
+            if boot:
+                set_and_reboot(v, boot, timeout=timeout)
+                self._wait_port(v, time.monotonic() + timeout)
 
     def _launch(self, v: SitlVehicle) -> None:
         binary, model, defaults = BINARIES[v.kind]
         cwd = Path(self._dir.name) / v.name
         cwd.mkdir(exist_ok=True)
         own = cwd / "elaia.parm"
-        own.write_text("".join(f"{k} {val:g}\n" for k, val in {"MAV_SYSID": v.sysid, **v.params}.items()))
+        # not the boot-time ones: a value equal to the file's default is not saved, and lost at the reboot
+        at_boot = {k: val for k, val in v.params.items() if k not in REBOOT_PARAMS}
+        own.write_text("".join(f"{k} {val:g}\n" for k, val in {"MAV_SYSID": v.sysid, **at_boot}.items()))
         args = [
             str(self.binaries / binary),
             "--model",
@@ -167,7 +181,7 @@ class SitlFleet:
             f"{self.binaries / defaults},{own}",
             "--sim-address=127.0.0.1",
         ]
-        if self.wipe:
+        if self.wipe and not REBOOT_PARAMS & set(v.params):  # a reboot runs the same command: -w would wipe them
             args.insert(1, "-w")
         log = open(cwd / "sitl.log", "wb")  # noqa: SIM115 (the process owns it; closed in stop)
         self.procs[v.name] = subprocess.Popen(
@@ -223,6 +237,62 @@ class SitlFleet:
 
     def __exit__(self, *exc) -> None:
         self.stop()
+
+
+def set_and_reboot(v: SitlVehicle, params: Mapping[str, float], *, timeout: float = 30.0) -> None:
+    """Set parameters ArduPilot reads only at boot (each echoed by PARAM_VALUE), then reboot the instance;
+    returns once the instance has closed the connection to restart."""
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    deadline = time.monotonic() + timeout
+    with socket.create_connection(("127.0.0.1", v.port), timeout=1.0) as sock:
+        sock.settimeout(0.2)
+
+        class _Out:
+            def write(self, b: bytes) -> None:
+                sock.sendall(b)
+
+        mav = mavlink.MAVLink(_Out(), srcSystem=255, srcComponent=mavlink.MAV_COMP_ID_MISSIONPLANNER)
+        parser = mavlink.MAVLink(None)
+        parser.robust_parsing = True
+
+        def read(until: float, pred) -> bool:
+            while time.monotonic() < until:
+                try:
+                    data = sock.recv(4096)
+                except TimeoutError:
+                    continue
+                if any(pred(msg) for msg in parser.parse_buffer(data) or []):
+                    return True
+            return False
+
+        # booted first (a parameter set while it boots was not kept over the reboot on 4.7 SITL)
+        if not read(deadline, lambda m: m.get_type() == "HEARTBEAT" and m.system_status == mavlink.MAV_STATE_STANDBY):
+            raise SitlError(f"{v.name}: not booted within {timeout:g} s")
+        left = dict(params)
+        while left:
+            if time.monotonic() > deadline:
+                raise SitlError(f"{v.name}: parameters {sorted(left)} not set within {timeout:g} s")
+            for name, value in left.items():
+                mav.param_set_send(v.sysid, 1, name.encode(), float(value), mavlink.MAV_PARAM_TYPE_REAL32)
+
+            def echoed(msg) -> bool:
+                if msg.get_type() == "PARAM_VALUE" and left.get(msg.param_id) == msg.param_value:
+                    left.pop(msg.param_id)
+                return not left
+
+            read(time.monotonic() + 1.0, echoed)
+        read(time.monotonic() + 1.0, lambda m: False)  # the parameter written to storage before the reboot
+        mav.command_long_send(v.sysid, 1, mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 0, 1, 0, 0, 0, 0, 0, 0)
+        while time.monotonic() < deadline:
+            try:
+                if not sock.recv(4096):
+                    return  # closed: the instance restarts
+            except TimeoutError:
+                continue
+            except OSError:
+                return
+    raise SitlError(f"{v.name}: no reboot within {timeout:g} s")
 
 
 class Companion:
