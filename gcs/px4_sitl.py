@@ -18,8 +18,8 @@ import signal
 import subprocess
 import tempfile
 import threading
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from gcs.netns import SitlError, _die_with_parent, only_loopback
@@ -27,6 +27,8 @@ from gcs.sitl import sitl_unavailable
 
 AIRFRAMES = {"copter": 10040, "rover": 10045}  # SIH quadrotor, SIH Ackermann rover
 GCS_URL = "udpin://127.0.0.1:14550"
+# PX4's camera trigger (time based on command, MAVLink interface): a DO_DIGICAM_CONTROL shoots, CAMERA_TRIGGER says so
+CAMERA_PARAMS = {"TRIG_MODE": 1.0, "TRIG_INTERFACE": 3.0}
 _ENV = "ELAIA_PX4_SITL"
 _CLONE_NEWNS = 0x00020000
 _MS_BIND, _MS_REC, _MS_PRIVATE = 0x1000, 0x4000, 0x40000
@@ -60,6 +62,8 @@ class Px4Vehicle:
     name: str
     kind: str  # copter | rover
     instance: int
+    # set at boot (rcS reads PX4_PARAM_*): a camera triggered over MAVLink, so a photo item gives CAMERA_TRIGGER
+    params: Mapping[str, float] = field(default_factory=lambda: dict(CAMERA_PARAMS))
 
     @property
     def sysid(self) -> int:
@@ -115,6 +119,7 @@ class Px4Fleet:
             **os.environ,
             "PX4_SYS_AUTOSTART": str(v.airframe),
             "PX4_SIMULATOR": "sihsim",
+            **{f"PX4_PARAM_{k}": f"{val:g}" for k, val in v.params.items()},
             "PATH": f"{work / 'bin'}:{os.environ.get('PATH', '')}",
         }
         log = open(Path(self._dir.name) / f"{v.name}.log", "wb")  # noqa: SIM115 (the process owns it)
