@@ -31,8 +31,9 @@ def shoots(it: MissionItem) -> bool:
 
 
 def photo_tasks(fleet: FleetPlan) -> dict[str, dict[str, str]]:
-    """task -> vehicle -> the camera service whose photos are the task's evidence, for every task some vehicle's
-    items take a picture in."""
+    """task -> vehicle -> the camera service whose photos are the task's evidence: for every task whose recipe
+    uses a camera of the vehicle (a `cam*` service) and whose place in its items takes a picture. A place the
+    projection shares with a task of no camera (a radio relay beside a stereo picture) asks for none."""
     net, schedule = fleet.net, fleet.schedule
     out: dict[str, dict[str, str]] = {}
     for v, items in fleet.items.items():
@@ -46,19 +47,10 @@ def photo_tasks(fleet: FleetPlan) -> dict[str, dict[str, str]]:
                 needs = schedule.task(task).agents.get(v, {})
             except KeyError:
                 continue
-            has = fleet.mission.vehicles[v].services if v in fleet.mission.vehicles else {}
-            out.setdefault(task, {})[v] = _camera(needs, has)
+            cams = sorted(s for s in needs if s.startswith("cam"))
+            if cams:
+                out.setdefault(task, {})[v] = cams[0]
     return out
-
-
-def _camera(needs: Mapping[str, int], has: Mapping[str, int]) -> str:
-    """The camera the task uses: a camera its recipe needs, else the vehicle's first (a place the projection
-    shares between tasks), else "camera"."""
-    for pool in (needs, has):
-        cams = sorted(s for s in pool if s.startswith("cam"))
-        if cams:
-            return cams[0]
-    return "camera"
 
 
 def photo_of(plan_photos: Mapping[str, Mapping[str, str]], p: Progress, vehicle: str) -> str | None:
