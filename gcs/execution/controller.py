@@ -17,15 +17,26 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
 from gcs.execution.active import ActivePlan, activate, without_waypoints_of_the_moment
 from gcs.execution.adjust import adopt, plan_record, reaction, resume_point
 from gcs.execution.diagnosis import point_of
+from gcs.execution.evidence import photo_of, proven
 from gcs.execution.firing import END, complete, fire_ready, running
 from gcs.execution.monitor import Monitor, MonitorConfig, Progress
 from gcs.execution.operator import OperatorCommands
 from gcs.execution.phase import Course, Phase
 from gcs.execution.reacting import Reactions
-from gcs.execution.records import AdoptedPlan, Notice, RunFinished, SendFailed, UploadSkipped, Warned
+from gcs.execution.records import (
+    AdoptedPlan,
+    Notice,
+    PhotoRecord,
+    RunFinished,
+    SendFailed,
+    UploadSkipped,
+    Warned,
+)
 from gcs.execution.repair_lifecycle import RepairLifecycle
 from gcs.execution.repairing import ExecutionState, Failure, Pending, RepairResult
 from gcs.execution.signals import (
@@ -40,6 +51,7 @@ from gcs.execution.signals import (
     ModeCommanded,
     Observation,
     Outcome,
+    PhotoTaken,
     PositionFix,
     RunStatus,
     SensorsHealth,
@@ -50,12 +62,22 @@ from gcs.execution.stops import Stops
 from gcs.fleetplan import FleetPlan, prepare
 from missions.model import Mission
 from missions.schedule import Schedule
+from vehicles.items import MissionItem
 
 
 @dataclass(frozen=True, kw_only=True)
 class ControlConfig:
     monitor: MonitorConfig = field(default_factory=MonitorConfig)
     approve: bool = False  # a repair waits for approve() instead of being adopted at once
+
+
+def next_nav(items: Sequence[MissionItem], seq: int) -> int:
+    """The item a vehicle executes once item `seq` is reached: the next NAV command (DO and CONDITION items
+    between are run as it starts); the last item if none follows."""
+    for it in items[seq + 1 :]:
+        if it.command < mavlink.MAV_CMD_NAV_LAST:
+            return it.seq
+    return seq + 1 if seq + 1 < len(items) else seq
 
 
 class Controller:
@@ -234,9 +256,13 @@ class Controller:
                 if 0 <= seq < len(items):
                     self.visited.setdefault(v, []).append(items[seq].wire_xy())
                     if seq >= p.current.get(v, 0):
-                        p.current[v] = seq + 1 if seq + 1 < len(items) else seq
+                        # the vehicle is on the next NAV item at once: the firmware runs the DO items before it
+                        # as it starts it, reporting neither (MISSION_CURRENT names it, up to a second later)
+                        p.current[v] = next_nav(items, seq)
                     if seq == len(items) - 1:
                         self.visited[v].append(END)  # marks the vehicle's last item as reached
+            case PhotoTaken(vehicle=v, message=msg):
+                out.append(self._photo(v, msg, now))
             case PositionFix(vehicle=v, east=e, north=n):
                 p.positions[v] = (e, n)
             case BatteryLevel(vehicle=v, remaining=pct):
@@ -303,6 +329,25 @@ class Controller:
         if last > 0 and on_last and END not in self.visited.get(v, []):
             self.visited.setdefault(v, []).extend([items[last].wire_xy(), END])
 
+    def _photo(self, v: str, message: str, now: float) -> PhotoRecord:
+        """A photo is the evidence of the task that awaits it; that task is done once every photo it needs came
+        (before its end fired: done as the end fires; after: done now)."""
+        p = self.progress
+        task = photo_of(self.plan.photos, p, v)
+        if task is not None:
+            p.photos.setdefault(task, set()).add(v)
+        done = task is not None and task in p.unproven and proven(self.plan.photos, p, task)
+        if done:
+            assert task is not None
+            p.unproven.pop(task)
+            p.done.add(task)
+        return PhotoRecord(time=now, vehicle=v, message=message, task=task, done=done)
+
+    def unreachable(self, v: str) -> bool:
+        """Diagnosed lost and still silent (a killed vehicle): nothing is sent to it, not even an RTL; one
+        lost by leaving AUTO, or heard again, still hears the GCS."""
+        return v in self.progress.lost and self.monitor.silent(v, self.wall)
+
     def recompute_running(self) -> None:
         self.progress.running = running(self.plan, self.progress)
 
@@ -355,6 +400,8 @@ class Controller:
         p.fired = dict(adj.fired)
         self.recompute_running()
         self.stops.halted.clear()
+        # a task whose photo never came is not done: the new plan has it again, or dropped it
+        p.unproven.clear()
         self.monitor.forget("window")
         base = plan_record(self.plan, now, why)
         rec = AdoptedPlan(
