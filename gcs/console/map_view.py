@@ -1,6 +1,7 @@
 """The map as a character canvas, north up: points, roads (blocked ones as x), the vehicles where they are,
 their homes (⌂) and the tracks of their live positions (•), the geofence (+ inclusion, # exclusion) and rally
-points (⊕), with a scale bar and a north arrow."""
+points (⊕), the survey areas (* outline, ~ holes) with each vehicle's lanes in its colour and the photos
+taken (◦), with a scale bar and a north arrow."""
 
 from __future__ import annotations
 
@@ -13,12 +14,15 @@ from textual.reactive import reactive
 from textual.widget import Widget
 
 from gcs.console.model import ConsoleState, planned_position
+from gcs.console.survey_layers import SurveyLayers, lane_char, piece_points, survey_layers
 from gcs.views.gantt import nice_step
 from missions.fence import LocalZone, local_zones, to_local
 from missions.model import Mission
 
 TRACK, HOME, NORTH = "•", "⌂", "↑N"
 KEEP_IN, KEEP_OUT, RALLY = "+", "#", "⊕"
+AREA, HOLE, PHOTO = "*", "~", "◦"
+LANES = ("─", "│", "╱", "╲")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -144,7 +148,8 @@ def draw_map(state: ConsoleState, width: int, height: int, selected: str | None 
     m = state.mission.map
     marks = markers(state)
     outlines, rally = fence_outlines(state.mission), rally_spots(state.mission)
-    legend = _legend(marks, bool(outlines), bool(rally))
+    survey = survey_layers(state)
+    legend = _legend(marks, bool(outlines), bool(rally), bool(survey))
     bar_room = max(0, width // 3)
     two_lines = bar_room + 2 + len(legend) > width and height >= 6
     rows = height - (2 if two_lines else 1)
@@ -157,18 +162,21 @@ def draw_map(state: ConsoleState, width: int, height: int, selected: str | None 
         *(p for track in tracks for p in track),
         *(p for _, ring in outlines for p in ring),
         *rally,
+        *survey.points(),
     ]
     if not spots:
         return Text("the mission has no map", style="dim")
     xs, ys = [p[0] for p in spots], [p[1] for p in spots]
     x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)
-    label_room = max((len(n) for n in m.points), default=0) + 2
+    pieces = piece_points(state.mission)
+    named = {n: p for n, p in m.points.items() if n not in pieces}
+    label_room = max((len(n) for n in named), default=0) + 2
     margin = 3  # room west of the westmost point for vehicles gathered there
     usable = max(2, width - label_room - margin)
     scale = max((x1 - x0) / (usable - 1), (y1 - y0) / max(1, rows - 1) / 2, 1e-6)
     canvas = _Canvas(rows=rows, width=width, x0=x0, y1=y1, scale=scale, margin=margin)
-    _draw_ground(canvas, state, outlines, tracks)
-    _draw_points(canvas, m.points)
+    _draw_ground(canvas, state, outlines, tracks, survey)
+    _draw_points(canvas, named)
     for p in rally:
         canvas.put(*canvas.cell(*p), RALLY, "bold yellow")
     for h in home_at:
@@ -187,17 +195,19 @@ def draw_map(state: ConsoleState, width: int, height: int, selected: str | None 
     return out
 
 
-def _legend(marks, fenced: bool, rally: bool) -> str:
+def _legend(marks, fenced: bool, rally: bool, survey: bool) -> str:
     # a vehicle whose one-letter name is its symbol needs no key
     named = " ".join(f"{k.symbol}={k.name}" for k in marks if k.symbol.lower() != k.name.lower())
     extra = (f" {KEEP_IN}{KEEP_OUT} fence" if fenced else "") + (f" {RALLY} rally" if rally else "")
+    extra += f" {AREA} area {HOLE} hole {LANES[0]} lanes {PHOTO} photo" if survey else ""
     return f"o point · road x blocked {TRACK} track {HOME} home{extra}  A live, a planned" + (
         f": {named}" if named else ""
     )
 
 
-def _draw_ground(canvas: _Canvas, state: ConsoleState, outlines, tracks) -> None:
-    """Roads (blocked ones as x), fence outlines, then the tracks driven over them."""
+def _draw_ground(canvas: _Canvas, state: ConsoleState, outlines, tracks, survey: SurveyLayers) -> None:
+    """Roads (blocked ones as x), fence outlines, survey areas and lanes, then the tracks driven over them and
+    the photos taken."""
     m = state.mission.map
     blocked = {frozenset(b) for b in (*m.blocked, *state.blocked)}
     for road in m.roads:
@@ -208,11 +218,23 @@ def _draw_ground(canvas: _Canvas, state: ConsoleState, outlines, tracks) -> None
     for inclusion, ring in outlines:
         for a, b in zip(ring, [*ring[1:], ring[0]], strict=True):
             canvas.line(a, b, KEEP_IN if inclusion else KEEP_OUT, "green" if inclusion else "bold red", ends=True)
+    for v in survey.vehicles:  # under the outlines, so that an area's edge stays whole
+        for a, b in v.lanes:
+            canvas.line(a, b, lane_char(a, b), v.colour, ends=True)
+    for ring, ch, st in (
+        *((r, AREA, "bold blue") for r in survey.outlines),
+        *((r, HOLE, "blue") for r in survey.holes),
+    ):
+        for a, b in zip(ring, [*ring[1:], ring[0]], strict=True):
+            canvas.line(a, b, ch, st, ends=True)
     for track in tracks:  # where the vehicles went, over the roads they drove
         for a, b in itertools.pairwise(track):
             canvas.line(a, b, TRACK, "green", ends=True)
         if len(track) == 1:
             canvas.put(*canvas.cell(*track[0]), TRACK, "green")
+    for v in survey.vehicles:
+        for p in v.photos:
+            canvas.put(*canvas.cell(*p), PHOTO, f"bold {v.colour}")
 
 
 def _draw_points(canvas: _Canvas, points) -> None:
@@ -227,7 +249,7 @@ def _draw_points(canvas: _Canvas, points) -> None:
             if (
                 0 <= r < canvas.rows
                 and 0 <= col < canvas.width
-                and grid[r][col] in (" ", "·", "x", TRACK, KEEP_IN, KEEP_OUT)
+                and grid[r][col] in (" ", "·", "x", TRACK, KEEP_IN, KEEP_OUT, AREA, HOLE, PHOTO, *LANES)
             ):
                 canvas.put(r, col, ch, "cyan")
 

@@ -33,6 +33,7 @@ MESSAGES_KEPT = 500  # vehicle messages (STATUSTEXT) the console keeps
 REPEAT_S = 10.0  # wall seconds in which a vehicle's same text again is counted rather than shown again
 TRACK_POINTS = 400  # live positions kept per vehicle for its track on the map
 TRACK_STEP = 2.0  # metres a vehicle moves before its track gets a new point
+PHOTOS_KEPT = 5000  # photo positions kept per vehicle for the map
 
 
 class ConsoleActionError(ElaiaError):
@@ -254,6 +255,8 @@ class ConsoleState:
     activity: str | None = None  # what the backend is busy with ("solving…"), shown with a progress bar
     messages: tuple[VehicleMessage, ...] = ()  # the last MESSAGES_KEPT vehicle messages, oldest first
     tracks: dict[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)  # live positions, oldest first
+    # vehicle -> where its camera took photos (CAMERA_FEEDBACK / CAMERA_TRIGGER), E/N metres, oldest first
+    photos: dict[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)
     faults_injected: tuple[str, ...] = ()  # the simulated fleet's faults injected already (offered no more)
     # (vehicle, severity, text) -> (wall time it was last shown, repeats since, its clock then): see `heard`
     repeats: dict[tuple[str, str, str], tuple[float, int, str]] = field(default_factory=dict)
@@ -307,6 +310,16 @@ class ConsoleState:
             if not track or math.dist(track[-1], r.position) >= TRACK_STEP:
                 tracks[r.name] = (*track, r.position)[-TRACK_POINTS:]
         return replace(self, vehicles=tuple(rows), tracks=tracks)
+
+    def with_photos(self, taken: Mapping[str, Sequence[tuple[float, float]]]) -> ConsoleState:
+        """A copy with these photo positions added to their vehicles' (the last PHOTOS_KEPT of each)."""
+        if not any(taken.values()):
+            return self
+        photos = dict(self.photos)
+        for name, spots in taken.items():
+            if spots:
+                photos[name] = (*photos.get(name, ()), *spots)[-PHOTOS_KEPT:]
+        return replace(self, photos=photos)
 
 
 def initial_state(mission: Mission) -> ConsoleState:

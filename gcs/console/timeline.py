@@ -1,4 +1,5 @@
-"""The plan timeline: a character Gantt chart per vehicle of tasks and travel, with the now-line."""
+"""The plan timeline: a character Gantt chart per vehicle of tasks and travel, with the now-line; under it each
+survey task over the span of its pieces (T#k)."""
 
 from __future__ import annotations
 
@@ -9,9 +10,11 @@ from textual.reactive import reactive
 from textual.widget import Widget
 
 from gcs.console.model import ConsoleState
-from gcs.views.gantt import gantt_rows, horizon, nice_step
+from gcs.console.survey_layers import survey_spans
+from gcs.views.gantt import Bar, gantt_rows, horizon, nice_step, pack_lanes
 
 LABEL = 6  # columns for the vehicle name
+SURVEY_ROW = "survey"  # the label of the rows of survey tasks, under the vehicles'
 
 
 def draw_timeline(state: ConsoleState, width: int) -> Text:
@@ -29,35 +32,57 @@ def draw_timeline(state: ConsoleState, width: int) -> Text:
 
     now_col = col(state.now) if state.now is not None else None
     out.append_text(_axis(end, cols, col))
-    for row in gantt_rows(schedule, state.mission):
-        for i, lane in enumerate(row.lanes):
-            chars = [" "] * cols
-            styles: list[str] = [""] * cols
-            for bar in lane:
-                a, b = col(bar.start), max(col(bar.start) + 1, col(bar.end))
-                if bar.kind == "travel":
-                    for c in range(a, min(b, cols)):
-                        if chars[c] == " ":
-                            chars[c], styles[c] = "·", "dim"
-                    continue
-                late = bar.task in state.late_tasks
-                done = bar.task in state.done_tasks
-                text = _fit(bar.label, b - a, "!" if late else None)
-                style = "bold white on red" if late else ("reverse dim" if done else "reverse")
-                for k, ch in enumerate(text):
-                    if a + k < cols:
-                        chars[a + k], styles[a + k] = ch, style
-            if now_col is not None:
-                styles[now_col] = "bold yellow"
-                if chars[now_col] in (" ", "·"):
-                    chars[now_col] = "│"
-            out.append("\n" + (row.vehicle if i == 0 else "").ljust(LABEL)[:LABEL], style="bold" if i == 0 else "")
-            for ch, st in zip(chars, styles, strict=True):
-                out.append(ch, style=st or None)
-    legend = "[task]  ··· travel  !late!"
+    rows = [(row.vehicle, row.lanes) for row in gantt_rows(schedule, state.mission)]
+    spans = survey_spans(state)
+    if spans:  # each survey task over its pieces, which the vehicles' rows show one by one
+        bars = [
+            Bar(
+                kind="task",
+                label=f"{s.task} ({_pieces(s)}: {', '.join(s.vehicles)})",
+                start=s.start,
+                end=s.end,
+                task=s.task,
+            )
+            for s in spans
+        ]
+        rows.append((SURVEY_ROW, pack_lanes(bars)))
+    late = state.late_tasks | {s.task for s in spans if s.late}
+    done = state.done_tasks | {s.task for s in spans if s.done}
+    for name, lanes in rows:
+        for i, lane in enumerate(lanes):
+            out.append("\n" + (name if i == 0 else "").ljust(LABEL)[:LABEL], style="bold" if i == 0 else "")
+            out.append_text(_lane(lane, cols, col, now_col, late, done))
+    legend = "[task]  ··· travel  !late!" + (f"  {SURVEY_ROW}: a survey over its pieces T#k" if spans else "")
     if state.now is not None:
         legend += f"  │ now {state.now:.0f} s"
     out.append("\n" + " " * LABEL + legend, style="dim")
+    return out
+
+
+def _lane(lane, cols: int, col, now_col: int | None, late: frozenset[str], done: frozenset[str]) -> Text:
+    """One lane of bars as `cols` cells: tasks as [name], travel as ·, the now-line across."""
+    chars = [" "] * cols
+    styles: list[str] = [""] * cols
+    for bar in lane:
+        a, b = col(bar.start), max(col(bar.start) + 1, col(bar.end))
+        if bar.kind == "travel":
+            for c in range(a, min(b, cols)):
+                if chars[c] == " ":
+                    chars[c], styles[c] = "·", "dim"
+            continue
+        is_late = bar.task in late
+        text = _fit(bar.label, b - a, "!" if is_late else None)
+        style = "bold white on red" if is_late else ("reverse dim" if bar.task in done else "reverse")
+        for k, ch in enumerate(text):
+            if a + k < cols:
+                chars[a + k], styles[a + k] = ch, style
+    if now_col is not None:
+        styles[now_col] = "bold yellow"
+        if chars[now_col] in (" ", "·"):
+            chars[now_col] = "│"
+    out = Text()
+    for ch, st in zip(chars, styles, strict=True):
+        out.append(ch, style=st or None)
     return out
 
 
@@ -72,6 +97,10 @@ def _axis(end: float, cols: int, col) -> Text:
             line[c : c + len(label)] = label
         t += step
     return Text("s".ljust(LABEL) + "".join(line), style="dim")
+
+
+def _pieces(span) -> str:
+    return "1 piece" if len(span.pieces) == 1 else f"{len(span.pieces)} pieces"
 
 
 def _fit(name: str, n: int, mark: str | None) -> str:

@@ -50,11 +50,12 @@ def gantt_rows(schedule: Schedule, mission: Mission | None = None) -> tuple[Gant
             for leg in schedule.travel
             if leg.agent == v
         ]
-        rows.append(GanttRow(vehicle=v, lanes=_lanes(bars)))
+        rows.append(GanttRow(vehicle=v, lanes=pack_lanes(bars)))
     return tuple(rows)
 
 
-def _lanes(bars: list[Bar]) -> tuple[tuple[Bar, ...], ...]:
+def pack_lanes(bars: list[Bar]) -> tuple[tuple[Bar, ...], ...]:
+    """The bars in as few lanes as none overlap in."""
     # greedy interval colouring: tasks first so that travel never pushes a task to a second lane
     lanes: list[list[Bar]] = []
     for bar in sorted(bars, key=lambda b: (b.kind != "task", b.start, b.end, b.label)):

@@ -1,15 +1,17 @@
 """What the console shows of a live fleet: the link registries and the runner's snapshot, read every
-REFRESH_S (and after every record) into the ConsoleState."""
+REFRESH_S (and after every record) into the ConsoleState, with the photos the links report in between."""
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import replace
 from typing import Any
 
 from gcs.console.model import VehicleMessage, VehicleRow, vehicle_messages
+from gcs.console.photos import PHOTO_FRAMES, photo_spot
 from gcs.console.state_store import StateStore
 from gcs.execution.runner import Runner
 from missions.errors import ElaiaError
@@ -19,7 +21,8 @@ REFRESH_S = 0.5  # the fleet table, items and marking are read this often (and a
 
 
 class Telemetry:
-    """Reads the fleet into the store; owns which STATUSTEXTs of each link it has shown already."""
+    """Reads the fleet into the store; owns which STATUSTEXTs of each link it has shown already and the photos
+    heard since the last read."""
 
     def __init__(
         self,
@@ -32,11 +35,28 @@ class Telemetry:
         self.store, self.links, self.runner, self.injected = store, links, runner, injected
         self.time_scale = time_scale
         self._texts_seen: dict[str, int] = {}  # link URL -> the registry's STATUSTEXTs already shown
+        self._photos: dict[str, list[tuple[float, float]]] = {}  # vehicle -> photos not yet in the state
 
     async def forever(self) -> None:
-        while True:
-            self.refresh()
-            await asyncio.sleep(REFRESH_S)
+        async with asyncio.TaskGroup() as group:  # cancelling the job cancels the link watchers with it
+            for url, link in self.links.items():
+                group.create_task(self.photos(url, link))
+            while True:
+                self.refresh()
+                await asyncio.sleep(REFRESH_S)
+
+    async def photos(self, url: str, link: Link) -> None:
+        """Keep the photos the link's vehicles report (CAMERA_FEEDBACK, CAMERA_TRIGGER) for the next read."""
+        mission = self.store.state.mission
+        names = {v.sysid: n for n, v in mission.vehicles.items() if v.link == url}
+        async with contextlib.aclosing(link.events()) as stream:
+            async for ev in stream:
+                msg = getattr(ev, "msg", None)
+                if msg is None or msg.get_type() not in PHOTO_FRAMES or ev.sysid not in names:
+                    continue
+                spot = photo_spot(msg, mission.origin, link.registry.get(ev.sysid))
+                if spot is not None:
+                    self._photos.setdefault(names[ev.sysid], []).append(spot)
 
     def refresh(self) -> None:
         """Read the link registries and the runner's snapshot."""
@@ -63,7 +83,8 @@ class Telemetry:
                 except ElaiaError:
                     team = None
                 changes.update(schedule=plan.fleet.schedule, net=plan.net, hierarchy=team, items=dict(plan.items))
-        self.store.update(lambda s: replace(s.with_vehicles(rows).heard(heard), **changes))
+        taken, self._photos = self._photos, {}
+        self.store.update(lambda s: replace(s.with_vehicles(rows).heard(heard).with_photos(taken), **changes))
 
     def _messages(self, runner: Runner | None) -> list[VehicleMessage]:
         """The STATUSTEXTs heard since the last read: the messages pane and the log."""
