@@ -38,17 +38,22 @@ class Telemetry:
         self._photos: dict[str, list[tuple[float, float]]] = {}  # vehicle -> photos not yet in the state
 
     async def forever(self) -> None:
-        async with asyncio.TaskGroup() as group:  # cancelling the job cancels the link watchers with it
-            for url, link in self.links.items():
-                group.create_task(self.photos(url, link))
+        # only the links of vehicles with a survey sensor are watched: a subscriber makes the link publish every
+        # frame, and each one wakes the watcher on the loop the screen and the run share
+        cameras = {v.link for v in self.store.state.mission.vehicles.values() if v.sensors}
+        watchers = [asyncio.create_task(self.photos(url, link)) for url, link in self.links.items() if url in cameras]
+        try:
             while True:
                 self.refresh()
                 await asyncio.sleep(REFRESH_S)
+        finally:  # the job cancelled, or a read that failed (its error as before): the watchers go with it
+            for w in watchers:
+                w.cancel()
 
     async def photos(self, url: str, link: Link) -> None:
         """Keep the photos the link's vehicles report (CAMERA_FEEDBACK, CAMERA_TRIGGER) for the next read."""
         mission = self.store.state.mission
-        names = {v.sysid: n for n, v in mission.vehicles.items() if v.link == url}
+        names = {v.sysid: n for n, v in mission.vehicles.items() if v.link == url and v.sensors}
         async with contextlib.aclosing(link.events()) as stream:
             async for ev in stream:
                 msg = getattr(ev, "msg", None)
