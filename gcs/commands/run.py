@@ -35,7 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=1.0,
         metavar="K",
         help="mission seconds per wall second (for a stub fleet run with --speedup K): it scales the "
-        "plan's times, windows and latencies, never the link's time-outs",
+        "plan's times, windows, latencies and the heartbeat time-out",
     )
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--approve", action="store_true", help="ask on stdin before adopting each repair")
@@ -47,9 +47,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=float,
         default=5.0,
         metavar="S",
-        help="wall seconds without a heartbeat before a vehicle is lost (default 5; the link's clock, "
-        "not scaled by --time-scale: 100 mission seconds at 20x); a vehicle not heard for 2 wall "
-        "seconds (or S, if less) gets no transition fired until it is heard again or lost",
+        help="mission seconds without a heartbeat before a vehicle is lost (default 5), never fewer "
+        "than 1 wall second (20 mission seconds at --time-scale 20); a vehicle not heard for 2 wall "
+        "seconds (or the time-out, if less) gets no transition fired until it is heard again or lost",
     )
     p.add_argument(
         "--grace",

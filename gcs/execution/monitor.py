@@ -1,10 +1,13 @@
 """The monitor: turns observations and the passing of time into detections (sans-IO, no clock of its own).
 
-Two clocks, never mixed: link time-outs (heartbeats, payload components, `silent_after`) are wall seconds,
-as the link is (a 5 s time-out is 5 s of radio silence whatever --time-scale is: 100 mission seconds at
-20×); windows, latencies, `grace` and `late_after` are mission seconds, as the plan is.
+One clock for the plan: windows, latencies, `grace`, `late_after` and the heartbeat time-out are mission
+seconds (a vehicle, real SITL with --speedup or the stub, beats once a simulated second, so a 5 s time-out
+is five missed heartbeats at every --time-scale). The link keeps one wall rule: no vehicle is lost on less
+than `link_floor` wall seconds of silence (a loaded GCS may not read its sockets for that long), so above
+--time-scale heartbeat_timeout/link_floor (5 by default) loss comes at link_floor × time-scale mission
+seconds. `silent_after` (no transition fires for a vehicle not heard that long) stays wall seconds.
 
-What it watches: heartbeats (link lost after `heartbeat_timeout` wall seconds; a vehicle that leaves
+What it watches: heartbeats (link lost after `heartbeat_timeout` mission seconds; a vehicle that leaves
 AUTO by itself, as ArduPilot does for a fence breach or a failsafe), payload components (their heartbeat
 critical, or silent as long), blocked ways reported by STATUSTEXT, the battery against
 what the rest of the plan consumes, and time-outs (the paper's way to find unidentified events): a
@@ -29,13 +32,19 @@ BLOCKED = re.compile(r"way blocked.*#(\d+)", re.IGNORECASE)
 
 @dataclass(frozen=True, kw_only=True)
 class MonitorConfig:
-    heartbeat_timeout: float = 5.0  # wall seconds without a heartbeat: the link is lost
+    heartbeat_timeout: float = 5.0  # mission seconds without a heartbeat: the link is lost
+    link_floor: float = 1.0  # but never on fewer wall seconds than this
+    time_scale: float = 1.0  # mission seconds per wall second (the run sets it from its own)
     # wall seconds without a heartbeat after which no transition fires for the vehicle (it may be gone:
     # its partners wait until it is heard again or declared lost); at most heartbeat_timeout
     silent_after: float = 2.0
     grace: float = 2.0  # mission seconds past a window before it counts as missed
     late_after: float | None = None  # also late: not at a task's start this long after its planned time
     # (on the initial plan only; after a repair, windows and latencies)
+
+    def link_timeout(self) -> float:
+        """Wall seconds of silence after which a vehicle (or a payload component) is lost."""
+        return max(self.heartbeat_timeout / self.time_scale, self.link_floor)
 
 
 class DetectionKind(StrEnum):
@@ -107,7 +116,7 @@ class Monitor:
         last = self.heard.get(vehicle)
         if last is None or wall is None:
             return False
-        return wall - last > min(self.config.silent_after, self.config.heartbeat_timeout)
+        return wall - last > min(self.config.silent_after, self.config.link_timeout())
 
     def observe(self, obs, plan: ActivePlan, progress: Progress) -> list[Detection]:
         match obs:
@@ -177,7 +186,7 @@ class Monitor:
 
     def tick(self, now: float, wall: float, plan: ActivePlan, progress: Progress) -> list[Detection]:
         out: list[Detection] = []
-        timeout = self.config.heartbeat_timeout
+        timeout, scale = self.config.link_timeout(), self.config.time_scale
         for v, last in self.heard.items():
             if wall - last > timeout and v not in progress.lost:
                 out += self._once(
@@ -185,7 +194,8 @@ class Monitor:
                     Detection(
                         kind=DetectionKind.VEHICLE_LOST,
                         vehicle=v,
-                        detail=f"no heartbeat for {wall - last:.1f} s (wall clock; time-out {timeout:g} s)",
+                        detail=f"no heartbeat for {(wall - last) * scale:.1f} mission s ({wall - last:.1f} s wall clock; "
+                        f"time-out {timeout * scale:g} mission s)",
                     ),
                 )
         for (v, s), last in self.components.items():
@@ -196,7 +206,7 @@ class Monitor:
                         kind=DetectionKind.SERVICE_LOST,
                         vehicle=v,
                         service=s,
-                        detail=f"{s} component silent {wall - last:.1f} s (wall clock)",
+                        detail=f"{s} component silent {(wall - last) * scale:.1f} mission s ({wall - last:.1f} s wall clock)",
                     ),
                 )
         out += self._windows(now, plan, progress)

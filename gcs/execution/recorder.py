@@ -31,9 +31,14 @@ class Recorder:
     `emit`, the journal (or None) and the `controller` whose plan and state it journals."""
 
     def __init__(
-        self, emit: Callable[[Record], None], journal: Journal | None, controller: Callable[[], Controller | None]
+        self,
+        emit: Callable[[Record], None],
+        journal: Journal | None,
+        controller: Callable[[], Controller | None],
+        ended: Callable[[float], None] = lambda t: None,
     ) -> None:
-        self.emit, self.journal, self.controller = emit, journal, controller
+        """`ended(time)` is told when the controller's finished record comes (the run's clock stops there)."""
+        self.emit, self.journal, self.controller, self.ended = emit, journal, controller, ended
         self.journaling = False
         self.final: RunFinished | None = None
 
@@ -47,6 +52,7 @@ class Recorder:
         for a in actions:
             if isinstance(a, RunFinished) and self.final is None:
                 self.final = a
+                self.ended(a.time)
         records = [a for a in actions if isinstance(a, Record) and not isinstance(a, RunFinished)]
         for r in records:
             self._journal(r)

@@ -12,6 +12,7 @@ import asyncio
 import contextlib
 import time
 from collections.abc import Awaitable, Callable, Mapping
+from dataclasses import replace
 
 from gcs.execution.acting import Dispatcher, VehicleActions
 from gcs.execution.clock import RunClock
@@ -67,6 +68,9 @@ class Runner:
         `upload_progress(vehicle, acknowledged, total)` during every upload; `before_start` is awaited once
         the first plan is on board, before any vehicle is armed (the console's start key). `clock` is the
         mission clock's source (seconds), `wall` the links' monotonic clock that time-outs are counted in."""
+        # the monitor counts the heartbeat time-out in mission seconds: it needs the run's scale
+        monitor = replace(config.control.monitor, time_scale=config.time_scale)
+        config = replace(config, control=replace(config.control, monitor=monitor))
         self.mission, self.config, self.journal = mission, config, journal
         self.given_links = dict(links or {})
         self.before_start = before_start
@@ -77,7 +81,7 @@ class Runner:
         self._body: asyncio.Task[RunStatus] | None = None
         self.clock = RunClock(clock, wall, config.time_scale)
         self.fleet_links = FleetLinks(mission)
-        self.recorder = Recorder(emit, journal, lambda: self.controller)
+        self.recorder = Recorder(emit, journal, lambda: self.controller, ended=self.clock.stop)
         self.dispatcher = Dispatcher(self.recorder, repair=lambda req: self.repairs.repair(req))
         dispatch, record, now = self.dispatcher.dispatch, self.recorder.record, self.now
         self.keeper = Safekeeping(
@@ -222,6 +226,7 @@ class Runner:
         final = self.recorder.final
         if final is None or final.status != status:
             final = RunFinished(time=self.now(), status=status, why=why or None)
+        self.clock.stop(final.time)
         self.recorder.record(final)
 
     async def _body_run(self, resume: bool) -> RunStatus:

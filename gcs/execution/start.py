@@ -106,7 +106,7 @@ class StartSequence:
         if self.journal is None:
             raise RunError("--resume needs a journal")
         info = self.journal.run_info()
-        self.clock.epoch = info["epoch"]
+        self.clock.restore(info["epoch"])
         if not info.get("clock", True):
             # the crashed run never set mission time 0 (it died before every vehicle was at its start):
             # its epoch is only when it began, so the clock starts afresh, as for a fresh run

@@ -1,9 +1,10 @@
 """Time-outs in one clock: link time-outs are wall seconds, windows mission seconds, and no transition
 fires for a vehicle that is lost or silent (pure: the controller fed observations, mission and wall times).
 
-The fleet here runs at 20 mission seconds per wall second (`--time-scale 20`), as in issue 11: a 5 s
-heartbeat time-out is 100 mission seconds, long enough for the plan to reach a synchronisation with
-the silent vehicle.
+The fleet here runs at 20 mission seconds per wall second (`--time-scale 20`), as in issue 11, with a
+monitor left at time scale 1: its 5 s heartbeat time-out is 100 mission seconds, long enough for the plan
+to reach a synchronisation with the silent vehicle. The run sets the monitor's scale (issue 22): the
+time-out is then mission seconds, floored at `link_floor` wall seconds.
 """
 
 from __future__ import annotations
@@ -194,6 +195,9 @@ def test_the_runner_on_injected_clocks_and_its_frozen_snapshot(paper_plan):
     )
     assert runner.snapshot() is None  # no controller before the run
     t["clock"] += 2.0
+    assert runner.now() == 0.0  # before the departure: mission time 0
+    runner.clock.start()
+    t["clock"] += 2.0
     assert runner.now() == pytest.approx(2.0 * SCALE)  # mission seconds from the injected clock
     runner.controller = ctrl = controller(paper_plan)
     snap = runner.snapshot()
@@ -202,3 +206,53 @@ def test_the_runner_on_injected_clocks_and_its_frozen_snapshot(paper_plan):
     ctrl.stops.paused.add("a")
     assert "a" not in snap.current and not snap.paused, "a snapshot does not follow the controller"
     assert runner.snapshot().current["a"] == 7 and runner.snapshot().paused == {"a"}
+
+
+@pytest.mark.parametrize(
+    ("scale", "quiet", "lost"),
+    [(1.0, 4.9, 5.1), (2.0, 2.4, 2.6), (5.0, 0.95, 1.05), (20.0, 0.95, 1.05)],  # wall s: not lost, lost
+)
+def test_the_heartbeat_time_out_is_mission_seconds_floored_at_one_wall_second(paper_plan, scale, quiet, lost):
+    def lost_at(wall: float) -> bool:
+        ctrl = controller(paper_plan, heartbeat_timeout=5.0, time_scale=scale)
+        for v in "abcd":
+            ctrl.observe(Heartbeat(vehicle=v, wall=0.0), 0.0, 0.0)
+        ctrl.observe(Heartbeat(vehicle="a", wall=wall), wall * scale, wall)
+        recs = ctrl.tick(wall * scale, wall)
+        return any(isinstance(r, Record) and r.data.get("kind") == "vehicle_lost" for r in recs)
+
+    # 5 mission seconds: 5 wall s at 1x, 2.5 at 2x, 1 at 5x; at 20x 0.25 wall s, floored at 1 wall s
+    assert not lost_at(quiet) and lost_at(lost)
+
+
+def test_the_mission_clock_is_zero_until_the_departure_and_stops_at_the_end():
+    from gcs.execution.clock import RunClock
+
+    t = {"clock": 100.0}
+    clock = RunClock(lambda: t["clock"], lambda: 0.0, 20.0)
+    t["clock"] += 3.0
+    assert clock.now() == 0.0, "the start sequence is at mission time 0"
+    clock.start()
+    t["clock"] += 2.0
+    assert clock.now() == pytest.approx(40.0)
+    clock.stop(41.0)
+    t["clock"] += 10.0
+    assert clock.now() == 41.0, "the clock stays at the completion"
+    clock.stop(99.0)
+    assert clock.now() == 41.0, "stopped once"
+
+
+def test_the_runner_s_clock_stops_at_the_controller_s_finished_record(paper_plan):
+    from gcs.execution.records import RunFinished
+    from gcs.execution.runner import RunConfig, Runner
+    from gcs.execution.signals import RunStatus
+
+    t = {"clock": 1000.0}
+    runner = Runner(paper_plan.mission, paper_plan, RunConfig(time_scale=SCALE), emit=lambda r: None,
+                    clock=lambda: t["clock"], wall=lambda: 0.0)  # fmt: skip
+    runner.clock.start()
+    t["clock"] += 10.0
+    done = runner.now()
+    runner.recorder.take([RunFinished(time=done, status=RunStatus.COMPLETE, version=1, done=[])])
+    t["clock"] += 30.0
+    assert runner.now() == done == pytest.approx(200.0), "mission time runs on after the completion"
