@@ -9,6 +9,7 @@ import stat
 import sys
 import threading
 
+from gcs.execution.guided import GotoError, GotoTarget, parse_alt, parse_point
 from gcs.execution.records import Record, Rejected, SafetyDone
 from gcs.execution.runner import Runner
 from gcs.safety import Outcome as SafetyOutcome
@@ -28,7 +29,7 @@ def reads_stdin() -> bool:
 
 HELP = (
     "commands: hold|rtl|land|disarm [NAME|SUBTEAM|all] [force]  (disarm force: even a flying copter); "
-    "resume [NAME|all]; conflicts; accept NAME [HOST:PORT] (the address claiming NAME's sysid, or the one given, "
+    "resume [NAME|all]; goto NAME POINT|LAT,LON|EAST,NORTHm [ALT]; alt NAME ALT (metres above home); conflicts; accept NAME [HOST:PORT] (the address claiming NAME's sysid, or the one given, "
     "is really NAME); help"
 )
 
@@ -93,6 +94,9 @@ class Operator:
             except KeyError as e:
                 print(f"gcs run: resume: {e.args[0]}", file=sys.stderr, flush=True)
             return
+        if words[0] in ("goto", "alt"):
+            await self._goto(text.split())
+            return
         if words[0] in ("accept", "conflicts") and len(words) <= 3:
             self._peers(words)
             return
@@ -105,6 +109,38 @@ class Operator:
             await runner.safety_command(command, who, force=force, why="operator (stdin)")
         except KeyError as e:
             print(f"gcs run: {command}: {e.args[0]}", file=sys.stderr, flush=True)
+
+    async def _goto(self, words: list[str]) -> None:
+        """`goto NAME POINT [ALT]`, `alt NAME ALT`: the vehicle guided there, the plan holding it."""
+        runner, verb = self.runner, words[0].lower()
+        usage = "goto NAME POINT|LAT,LON|EAST,NORTHm [ALT]" if verb == "goto" else "alt NAME ALT"
+        if len(words) not in ((3, 4) if verb == "goto" else (3,)):
+            print(f"gcs run: {usage}", file=sys.stderr, flush=True)
+            return
+        try:
+            if runner is None or runner.controller is None:
+                raise KeyError("no mission is running yet")
+            mission = runner.mission
+            if verb == "goto":
+                lat, lon = parse_point(mission, words[2])
+                alt = parse_alt(words[3]) if len(words) == 4 else None
+                target = GotoTarget(lat=lat, lon=lon, alt=alt)
+            else:
+                target = GotoTarget(alt=parse_alt(words[2]))
+            rec = await runner.goto(words[1], target)
+        except KeyError as e:
+            print(f"gcs run: {verb}: {e.args[0]}", file=sys.stderr, flush=True)
+            return
+        except GotoError as e:
+            print(f"gcs run: {verb}: {e}", file=sys.stderr, flush=True)
+            return
+        said = "on its way" if rec.ok else f"refused: {rec.error}"
+        print(
+            f"gcs run: {rec.vehicle} to {rec.lat:.6f},{rec.lon:.6f} at {rec.alt:g} m: {said}; the plan holds it "
+            f"('resume {rec.vehicle}' gives it back)",
+            file=sys.stderr,
+            flush=True,
+        )
 
     def _peers(self, words: list[str]) -> None:
         """`conflicts`: the vehicles another address claims; `accept NAME`: that address is really NAME."""

@@ -16,6 +16,7 @@ from textual.widgets import Footer, TabbedContent, TabPane
 
 from gcs.console.event_log import EventLog
 from gcs.console.fleet_table import FleetTable
+from gcs.console.guide_keys import GuideKeys
 from gcs.console.help_screen import HelpScreen
 from gcs.console.items_view import ItemsView
 from gcs.console.map_view import MapView
@@ -61,6 +62,8 @@ ACTIONS: tuple[tuple[str, str, str, str], ...] = (
     ("d", "disarm", "", "Disarm the selected vehicle (refused while a copter flies)"),
     ("D", "disarm_all", "", "Disarm every vehicle (not the copters flying; asks first)"),
     ("K", "force_disarm", "", "Force-disarm the selected vehicle, even flying (asks first: D to confirm)"),
+    ("g", "goto", "", "Guide the selected vehicle to a point or an altitude (the plan holds it)"),
+    ("c", "claims", "", "Answer a sysid claimed by two addresses: which is the vehicle"),
     ("n", "replan", "", "Replan the remaining mission"),
     ("a", "approve", "", "Approve the oldest pending repair"),
     ("x", "reject", "", "Reject the oldest pending repair"),
@@ -121,7 +124,13 @@ class ConsoleApp(App[None]):
             upload_reset=lambda: self.query_one(UploadPanel).reset(),
             upload_progress=lambda v, done, total: self.query_one(UploadPanel).progress(v, done, total),
         )
-        self.handlers: Handlers = {**self.mission_keys.handlers(), **self.safety.handlers(), **self.repairs.handlers()}
+        self.guide = GuideKeys(ports)
+        self.handlers: Handlers = {
+            **self.mission_keys.handlers(),
+            **self.safety.handlers(),
+            **self.repairs.handlers(),
+            **self.guide.handlers(),
+        }
 
     # --- layout -----------------------------------------------------------------------------------
 

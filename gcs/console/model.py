@@ -12,7 +12,7 @@ import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Literal, Protocol, runtime_checkable
 
 from gcs.console.jobs import Start
 from missions.errors import ElaiaError
@@ -22,6 +22,9 @@ from vehicles.firmware import BY_NAME, firmware_of
 from vehicles.geo import to_local
 from vehicles.items import MissionItem
 from vehicles.link.registry import StatusText, VehicleState
+
+if TYPE_CHECKING:
+    from gcs.execution.guided import GotoTarget
 
 Severity = Literal["info", "warning", "error"]
 ProposalStatus = Literal["pending", "approved", "rejected"]
@@ -373,6 +376,9 @@ class ConsoleBackend(Protocol):
     # refused for a flying copter unless forced (ArduPilot's 21196: it disarms in flight, and falls)
     async def disarm(self, vehicle: str | None, *, force: bool = False) -> None: ...
     async def leave(self) -> None: ...  # make every armed vehicle safe before quitting (gcs.safety.leaving_steps)
+    async def goto(self, vehicle: str, target: GotoTarget) -> None: ...  # guided, the plan holding it
+    def claimants(self) -> list[tuple[str, str, str]]: ...  # (vehicle, bound address, claimant) held for the operator
+    async def accept_peer(self, vehicle: str, address: str | None) -> None: ...  # the answer: which address it is
     async def replan(self) -> None: ...
     async def approve(self, proposal: str) -> None: ...
     async def reject(self, proposal: str) -> tuple[str, ...] | None: ...  # the vehicles left holding

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 from gcs.console.jobs import Start
 from gcs.console.model import ConsoleState, Publish, UploadCallback, initial_state
@@ -11,6 +12,9 @@ from gcs.console.state_store import StateStore
 from missions.model import Mission
 from missions.planner import PlannerConfig
 from missions.schedule import Schedule
+
+if TYPE_CHECKING:
+    from gcs.execution.guided import GotoTarget
 
 _NO_FLEET = "needs a live fleet; this console has none (gcs console plans only, for now)"
 
@@ -75,6 +79,15 @@ class PlanOnlyBackend:
 
     async def leave(self) -> None:
         return None  # no fleet: nothing to make safe
+
+    async def goto(self, vehicle: str, target: GotoTarget) -> None:
+        self._unavailable("go to")
+
+    def claimants(self) -> list[tuple[str, str, str]]:
+        return []
+
+    async def accept_peer(self, vehicle: str, address: str | None) -> None:
+        self._unavailable("accept")
 
     async def approve(self, proposal: str) -> None:
         self._unavailable(f"approve {proposal}")

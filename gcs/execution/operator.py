@@ -92,7 +92,7 @@ class OperatorCommands:
                 p.expected[v] = modes[v]  # the heartbeat showing it is no surprise (not "left AUTO by itself")
             else:
                 p.expected.pop(v, None)
-            if command == "hold":
+            if command in ("hold", "goto"):  # a go-to is a hold the operator steers (gcs.execution.guided)
                 self.stops.paused.add(v)
                 self.stops.held.add(v)
             else:

@@ -18,11 +18,12 @@ from gcs.execution.acting import Dispatcher, VehicleActions
 from gcs.execution.clock import RunClock
 from gcs.execution.controller import Controller
 from gcs.execution.fleetlinks import FleetLinks
+from gcs.execution.guided import GotoTarget, Guiding
 from gcs.execution.journal import Journal
 from gcs.execution.leave import Safekeeping
 from gcs.execution.listening import Listener, component_services
 from gcs.execution.recorder import Recorder
-from gcs.execution.records import RunFinished, RunResumed, TimeLimit
+from gcs.execution.records import GuidedGoto, RunFinished, RunResumed, TimeLimit
 from gcs.execution.repair_loop import RepairLoop
 from gcs.execution.runconfig import Approver, RunConfig, RunError
 from gcs.execution.signals import ActionFailed, Observation, Outcome, Record, RunStatus
@@ -34,6 +35,7 @@ from gcs.safety import SafetyCommand, SafetyReport
 from missions.errors import ElaiaError
 from missions.model import Mission
 from vehicles.link import Link, LinkError
+from vehicles.link.peers import address_text
 
 TICK_S = 0.05  # wall seconds between controller ticks
 
@@ -113,6 +115,16 @@ class Runner:
             record=record,
             now=now,
             approve=approve,
+        )
+        self.guiding = Guiding(
+            self.fleet_links,
+            controller=lambda: self.controller,
+            live=lambda: self.live,
+            dispatch=dispatch,
+            record=record,
+            now=now,
+            replan=self.replan,
+            spawn=self.dispatcher.spawn,
         )
         self.starter = StartSequence(
             fleet,
@@ -311,6 +323,11 @@ class Runner:
         (gcs.execution.leave.Safekeeping.command); KeyError for an unknown name."""
         return await self.keeper.command(command, who, force=force, why=why)
 
+    async def goto(self, name: str, target: GotoTarget) -> GuidedGoto:
+        """Guide vehicle `name` to `target` (gcs.execution.guided.Guiding.goto): the plan holds it and a repair
+        is proposed; KeyError for an unknown vehicle, GotoError for a target it cannot take."""
+        return await self.guiding.goto(name, target)
+
     def _controller(self) -> Controller:
         ctrl = self.controller
         if ctrl is None:
@@ -333,6 +350,15 @@ class Runner:
     def conflicts(self) -> list[tuple[str, str]]:
         """(vehicle, what) for every vehicle another address claims: its frames are ignored until accepted."""
         return self.fleet_links.conflicts()
+
+    def claimants(self) -> list[tuple[str, str, str]]:
+        """(vehicle, its bound address, the other address claiming it) for every vehicle held in a conflict."""
+        out = []
+        for v in self.mission.vehicles:
+            c = self.fleet_links.conflict(v) if self.mission.vehicles[v].link in self.fleet_links.links else None
+            if c is not None:
+                out.append((v, address_text(c.bound), address_text(c.claimant)))
+        return out
 
     def accept_peer(self, name: str, address: str | None = None) -> str:
         """The operator's word that vehicle `name` really is at the address now claiming its sysid (a

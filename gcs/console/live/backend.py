@@ -27,6 +27,7 @@ from gcs.console.model import ConsoleState, Publish, UploadCallback, initial_sta
 from gcs.console.planning import Planning
 from gcs.console.state_store import StateStore
 from gcs.execution.controller import ControlConfig
+from gcs.execution.guided import GotoTarget
 from gcs.execution.monitor import MonitorConfig
 from gcs.execution.runner import RunConfig, Runner
 from missions.model import Mission
@@ -214,6 +215,15 @@ class LiveBackend:
 
     async def disarm(self, vehicle: str | None, *, force: bool = False) -> None:
         await self.controls.safety("disarm", vehicle, force=force)
+
+    async def goto(self, vehicle: str, target: GotoTarget) -> None:
+        await self.controls.goto(vehicle, target)
+
+    def claimants(self) -> list[tuple[str, str, str]]:
+        return self.controls.claimants()
+
+    async def accept_peer(self, vehicle: str, address: str | None) -> None:
+        await self.controls.accept_peer(vehicle, address)
 
     async def leave(self) -> None:
         if not self._closed:

@@ -9,8 +9,10 @@ from gcs.console.live.mission_run import MissionRun
 from gcs.console.live.wording import record_line
 from gcs.console.model import ConsoleActionError
 from gcs.console.state_store import StateStore
+from gcs.execution.guided import GotoError, GotoTarget
 from gcs.execution.records import SafetyDone
 from gcs.safety import SafetyCommand, SafetyReport
+from vehicles.link import LinkError
 
 
 class Controls:
@@ -49,6 +51,32 @@ class Controls:
         except KeyError as e:
             raise ConsoleActionError(str(e.args[0])) from None
         self._said(report)
+
+    async def goto(self, vehicle: str, target: GotoTarget) -> None:
+        """Guide one vehicle (gcs.execution.guided) while the mission runs; its record says how it went."""
+        runner = self.run.live_runner()
+        try:
+            await runner.goto(vehicle, target)
+        except KeyError as e:
+            raise ConsoleActionError(str(e.args[0])) from None
+        except GotoError as e:
+            raise ConsoleActionError(str(e)) from None
+
+    def claimants(self) -> list[tuple[str, str, str]]:
+        """(vehicle, bound address, claimant) of every vehicle whose first upload waits for the operator."""
+        runner = self.run.active()
+        return runner.claimants() if runner is not None else []
+
+    async def accept_peer(self, vehicle: str, address: str | None) -> None:
+        """The operator's answer to a conflict: the same runner call as `gcs run`'s `accept NAME [HOST:PORT]`."""
+        runner = self.run.active()
+        if runner is None:
+            raise ConsoleActionError("no run: no conflict to answer")
+        try:
+            said = runner.accept_peer(vehicle, address)
+        except (KeyError, LinkError) as e:
+            raise ConsoleActionError(str(e.args[0]) if isinstance(e, KeyError) else str(e)) from None
+        self.store.log("accept", said)
 
     async def leave(self) -> None:
         """Before quitting: stop the run (it commands nothing more), then make every armed vehicle safe."""

@@ -31,6 +31,20 @@ class OperatorCommand(Record, kind="operator"):
 
 
 @dataclass(frozen=True, kw_only=True)
+class GuidedGoto(Record, kind="goto"):
+    """The operator's go-to for one vehicle (gcs.execution.guided): where (alt metres above home), how it
+    was sent, and whether the vehicle took it."""
+
+    vehicle: str
+    lat: float
+    lon: float
+    alt: float
+    how: str
+    ok: bool
+    error: str | None = field(default=None, metadata=OMIT)
+
+
+@dataclass(frozen=True, kw_only=True)
 class Aborted(Record, kind="abort"):
     vehicles: list[str]
     mode: str | None
