@@ -247,6 +247,7 @@ class RecordingBackend:
         self.publish: Publish | None = None
         self.closed = False
         self.holding: tuple[str, ...] | None = None  # what reject() says is left holding
+        self.claims: list[tuple[str, str, str]] = []  # what claimants() says: (vehicle, bound, claimant)
 
     def connect(self, publish: Publish, start=None) -> ConsoleState:
         self.publish = publish
@@ -291,6 +292,15 @@ class RecordingBackend:
 
     async def leave(self) -> None:
         await self._record("leave")
+
+    async def goto(self, vehicle: str, target) -> None:
+        await self._record("goto", vehicle, target)
+
+    def claimants(self) -> list[tuple[str, str, str]]:
+        return list(self.claims)
+
+    async def accept_peer(self, vehicle: str, address: str | None) -> None:
+        await self._record("accept", vehicle, address)
 
     async def replan(self) -> None:
         await self._record("replan")
