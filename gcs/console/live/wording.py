@@ -19,6 +19,7 @@ from gcs.execution.records import (
     EventRecord,
     FenceUploaded,
     Fired,
+    GuidedGoto,
     NotStarted,
     OperatorCommand,
     Paused,
@@ -167,6 +168,14 @@ def record_line(r: Record) -> tuple[str, str, Severity] | None:
             return "safety", text if outs else f"{r.command}: no vehicle", "error" if bad else "info"
         case OperatorCommand():
             return None  # the safety record that follows says what was done
+        case GuidedGoto():
+            said = "on its way" if r.ok else f"refused: {r.error}"
+            where = f"{r.lat:.6f},{r.lon:.6f} at {r.alt:g} m"
+            return (
+                "action",
+                f"go to {r.vehicle}: {where}: {said}; the plan holds it (r gives it back)",
+                ("info" if r.ok else "error"),
+            )
         case NotStarted():
             return "start", f"{r.vehicle} not started: {r.why}", "error"
         case Aborted():
