@@ -15,8 +15,7 @@ from missions.loader import load_mission
 from missions.planner import PlannerConfig
 from sitl_stub.fleet import StubFleet
 from tests.conftest import until
-from tests.console.console_helpers import RecordingBackend, fixed_state, log_text, screen_text
-from tests.console.console_helpers import app_until
+from tests.console.console_helpers import RecordingBackend, app_until, fixed_state, log_text, screen_text
 from tests.integration.conftest import mission_on_free_port
 from tests.integration.test_run_impostor import Impostor
 from vehicles.geo import to_latlon

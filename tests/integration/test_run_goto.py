@@ -58,3 +58,27 @@ def test_goto_a_map_point_then_an_altitude_holds_the_copter_and_proposes_a_repai
     assert [r for r in run.of("goto")] == [went, climbed], "the refused targets sent nothing"
     err = run.stderr()
     assert "not a point: 'nowhere'" in err and "c is a rover" in err and "Traceback" not in err, err
+
+
+def test_a_px4_go_to_is_a_do_reposition_and_the_stub_s_refusal_is_recorded(tmp_path):
+    """PX4 takes MAV_CMD_DO_REPOSITION; the stub's PX4 mode has no handler for it (its common one needs a
+    GUIDED mode PX4 lacks): the refusal is the record's, the plan holds the copter all the same."""
+    from sitl_stub.fleet import StubFleet
+    from tests.harness import free_port
+    from tests.integration.test_stub_px4_run import MISSION
+
+    path = tmp_path / "mixed.yaml"
+    path.write_text(MISSION.replace("URL", f"udpin://127.0.0.1:{free_port()}"))
+    with StubFleet.from_mission_file(path, speedup=20, ready_after=0.5):
+        run = Run(path, tmp_path)
+        run.wait_for(lambda r: r["type"] == "firing" and "photo" in r["started"])
+        run.say("goto q goal 12")
+        went = run.wait_for(lambda r: r["type"] == "goto" and r["vehicle"] == "q")
+        held = run.wait_for(lambda r: r["type"] == "operator" and r["command"] == "goto")
+        run.say("rtl all")
+        run.wait_for(lambda r: r["type"] == "finished")
+        run.finish()
+    assert went["how"] == "MAV_CMD_DO_REPOSITION" and not went["ok"], went
+    assert "DO_REPOSITION" in went["error"] or "192" in went["error"], went
+    assert held["vehicles"] == ["q"] and held["modes"] == {"q": "LOITER"}, held
+    assert "Traceback" not in run.stderr()
