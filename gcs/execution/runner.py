@@ -12,17 +12,19 @@ import asyncio
 import contextlib
 import time
 from collections.abc import Awaitable, Callable, Mapping
+from dataclasses import replace
 
 from gcs.execution.acting import Dispatcher, VehicleActions
 from gcs.execution.clock import RunClock
 from gcs.execution.controller import Controller
 from gcs.execution.fleetlinks import FleetLinks
+from gcs.execution.guided import GotoTarget, Guiding
 from gcs.execution.journal import Journal
 from gcs.execution.leave import Safekeeping
 from gcs.execution.listening import Listener, component_services
 from gcs.execution.outs import open_outs
 from gcs.execution.recorder import Recorder
-from gcs.execution.records import RunFinished, RunResumed, TimeLimit
+from gcs.execution.records import GuidedGoto, RunFinished, RunResumed, TimeLimit
 from gcs.execution.repair_loop import RepairLoop
 from gcs.execution.runconfig import Approver, RunConfig, RunError
 from gcs.execution.signals import ActionFailed, Observation, Outcome, Record, RunStatus
@@ -35,6 +37,7 @@ from gcs.safety import SafetyCommand, SafetyReport
 from missions.errors import ElaiaError
 from missions.model import Mission
 from vehicles.link import Link, LinkError
+from vehicles.link.peers import address_text
 
 TICK_S = 0.05  # wall seconds between controller ticks
 
@@ -69,6 +72,9 @@ class Runner:
         `upload_progress(vehicle, acknowledged, total)` during every upload; `before_start` is awaited once
         the first plan is on board, before any vehicle is armed (the console's start key). `clock` is the
         mission clock's source (seconds), `wall` the links' monotonic clock that time-outs are counted in."""
+        # the monitor counts the heartbeat time-out in mission seconds: it needs the run's scale
+        monitor = replace(config.control.monitor, time_scale=config.time_scale)
+        config = replace(config, control=replace(config.control, monitor=monitor))
         self.mission, self.config, self.journal = mission, config, journal
         self.given_links = dict(links or {})
         self.before_start = before_start
@@ -80,7 +86,7 @@ class Runner:
         self.forwarding: Forwarding | None = None  # the --out links, while the run has its links open
         self.clock = RunClock(clock, wall, config.time_scale)
         self.fleet_links = FleetLinks(mission)
-        self.recorder = Recorder(emit, journal, lambda: self.controller)
+        self.recorder = Recorder(emit, journal, lambda: self.controller, ended=self.clock.stop)
         self.dispatcher = Dispatcher(self.recorder, repair=lambda req: self.repairs.repair(req))
         dispatch, record, now = self.dispatcher.dispatch, self.recorder.record, self.now
         self.keeper = Safekeeping(
@@ -112,6 +118,16 @@ class Runner:
             record=record,
             now=now,
             approve=approve,
+        )
+        self.guiding = Guiding(
+            self.fleet_links,
+            controller=lambda: self.controller,
+            live=lambda: self.live,
+            dispatch=dispatch,
+            record=record,
+            now=now,
+            replan=self.replan,
+            spawn=self.dispatcher.spawn,
         )
         self.starter = StartSequence(
             fleet,
@@ -237,6 +253,7 @@ class Runner:
         final = self.recorder.final
         if final is None or final.status != status:
             final = RunFinished(time=self.now(), status=status, why=why or None)
+        self.clock.stop(final.time)
         self.recorder.record(final)
 
     async def _body_run(self, resume: bool) -> RunStatus:
@@ -325,6 +342,11 @@ class Runner:
         (gcs.execution.leave.Safekeeping.command); KeyError for an unknown name."""
         return await self.keeper.command(command, who, force=force, why=why)
 
+    async def goto(self, name: str, target: GotoTarget) -> GuidedGoto:
+        """Guide vehicle `name` to `target` (gcs.execution.guided.Guiding.goto): the plan holds it and a repair
+        is proposed; KeyError for an unknown vehicle, GotoError for a target it cannot take."""
+        return await self.guiding.goto(name, target)
+
     def _controller(self) -> Controller:
         ctrl = self.controller
         if ctrl is None:
@@ -347,6 +369,15 @@ class Runner:
     def conflicts(self) -> list[tuple[str, str]]:
         """(vehicle, what) for every vehicle another address claims: its frames are ignored until accepted."""
         return self.fleet_links.conflicts()
+
+    def claimants(self) -> list[tuple[str, str, str]]:
+        """(vehicle, its bound address, the other address claiming it) for every vehicle held in a conflict."""
+        out = []
+        for v in self.mission.vehicles:
+            c = self.fleet_links.conflict(v) if self.mission.vehicles[v].link in self.fleet_links.links else None
+            if c is not None:
+                out.append((v, address_text(c.bound), address_text(c.claimant)))
+        return out
 
     def accept_peer(self, name: str, address: str | None = None) -> str:
         """The operator's word that vehicle `name` really is at the address now claiming its sysid (a
