@@ -133,6 +133,9 @@ class Reader:
                 path, f"expected {'a whole number' if integer else 'a number'}, got {type_name(x)} {show(x)}{hint}"
             )
             return None
+        if isinstance(x, int) and not _fits_float(x):
+            self.err(path, "an integer too large to be a number (beyond 1.8e+308)")
+            return None
         if integer and not float(x).is_integer():
             self.err(path, f"expected a whole number, got {x!r}")
             return None
@@ -226,3 +229,12 @@ class Reader:
             self.err(path, f"unknown point '{name}'{did_you_mean(name, points.keys())}; map.points has {some(points)}")
             return None
         return name
+
+
+def _fits_float(x: int) -> bool:
+    """Whether an integer converts to a float (YAML reads a 401-digit literal as a Python int)."""
+    try:
+        float(x)
+    except OverflowError:
+        return False
+    return True

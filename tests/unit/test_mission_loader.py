@@ -86,6 +86,14 @@ def test_wrong_type():
     assert msg == "m.yaml:12: vehicles.a.speed: expected a number, got text 'fast'"
 
 
+def test_an_integer_too_large_for_a_float_is_a_problem_with_its_line_not_an_overflow():
+    big = "1" + "0" * 400  # YAML reads 401 digits as a Python int; float() of it overflows
+    (msg,) = problems(GOOD.replace("speed: 10", f"speed: {big}"))
+    assert msg == "m.yaml:12: vehicles.a.speed: an integer too large to be a number (beyond 1.8e+308)"
+    (msg,) = problems(GOOD.replace("ridge: [100, 0]", f"ridge: [100, -{big}]"))
+    assert msg == "m.yaml:4: map.points.ridge[1]: an integer too large to be a number (beyond 1.8e+308)"
+
+
 def test_unknown_task_in_after_and_in_goal_reported_together():
     msgs = problems(GOOD.replace("after: [look]", "after: [lok]").replace("all: [look, back]", "all: [look, bak]"))
     assert "m.yaml:20: tasks.back.after[0]: unknown task 'lok' (did you mean 'look'?)" in msgs
