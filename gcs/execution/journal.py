@@ -5,11 +5,16 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
+import os
 import sqlite3
+import stat
 from dataclasses import dataclass
 from pathlib import Path
+from time import time as wall_time
 from typing import Any
 
+from gcs.execution.monitor import DetectionKind
 from gcs.execution.records import Record, from_json
 from missions.errors import ElaiaError
 from missions.model import Mission
@@ -35,6 +40,7 @@ TABLES = frozenset({"run", "plans", "firings", "events", "uploads", "state"})
 APPLICATION_ID = 0x454C4A31  # "ELJ1"
 SCHEMA_VERSION = 2  # 2: the run is bound to its mission file's digest and fleet, and knows if its clock started
 SQLITE_HEADER = b"SQLite format 3\x00"
+FUTURE_SLACK = 300.0  # s: a mission clock that started later than this ahead of the wall clock is damage, not skew
 
 
 class JournalError(ElaiaError):
@@ -229,10 +235,38 @@ class Journal:
         return [tuple(r) for r in self.db.execute("SELECT version, transition, time FROM firings ORDER BY rowid")]
 
 
+def refuse_special(path: Path) -> bool:
+    """Refuse a journal path that is a symlink or not a regular file (a FIFO hung `--resume` in its
+    open); checked with lstat, so nothing is opened. Whether the file exists."""
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return False
+    except OSError as e:
+        raise JournalRefused(f"cannot read journal {path}: {e.strerror}") from None
+    if stat.S_ISLNK(st.st_mode):
+        # written through, a link puts the run where the operator did not name it
+        raise JournalRefused(f"{path} is a symbolic link (to {os.readlink(path)}); name the journal file itself")
+    if not stat.S_ISREG(st.st_mode):
+        raise JournalRefused(f"{path} is not a regular file ({_file_kind(st.st_mode)}); a journal is a plain file")
+    return True
+
+
+def _file_kind(mode: int) -> str:
+    kinds = (
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISSOCK, "a socket"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+    )
+    return next((name for test, name in kinds if test(mode)), "a special file")
+
+
 def _refuse_foreign(path: Path) -> None:
     """Never write into a file that is not a journal: another program's SQLite database, or not SQLite."""
     try:
-        if not path.exists() or path.stat().st_size == 0:
+        if not refuse_special(path) or path.stat().st_size == 0:
             return
         with path.open("rb") as f:
             head = f.read(len(SQLITE_HEADER))
@@ -276,9 +310,72 @@ def _loads(text: Any, what: str, path: Path) -> Any:
         raise JournalRefused(f"{path}: {what} is malformed JSON ({e}); the journal is damaged") from None
 
 
+def _is_int(x: Any) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def _names(x: Any) -> bool:
+    return isinstance(x, list) and all(isinstance(n, str) for n in x)
+
+
+def _failure_problem(f: Any) -> str | None:
+    if not isinstance(f, dict) or not isinstance(f.get("kind"), str):
+        return "its failure is not an object with a kind"
+    if f["kind"] not in {k.value for k in DetectionKind}:
+        return f"its failure kind {f['kind']!r} is unknown"
+    if set(f) - {"kind", "vehicle", "service", "task", "road"}:
+        return f"its failure has unknown fields {sorted(set(f) - {'kind', 'vehicle', 'service', 'task', 'road'})}"
+    if any(k in f and not isinstance(f[k], str) for k in ("vehicle", "service", "task")):
+        return "its failure's vehicle, service or task is not a name"
+    if "road" in f and not (_names(f["road"]) and len(f["road"]) == 2):
+        return "its failure's road is not two point names"
+    return None
+
+
+# Each field of the saved state (resume.saved_state) and whether a value of it is well-typed: a journal
+# whose state passed the file checks but held a wrong type crashed `--resume` 88 datagrams into the run.
+_STATE_FIELDS: dict[str, Any] = {
+    "version": _is_int,
+    "fired": lambda x: (
+        isinstance(x, dict)
+        and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in x.values())
+    ),
+    "done": _names,
+    "lost": _names,
+    "halted": _names,
+    "held": _names,
+    "aborted": _names,
+    "current": lambda x: isinstance(x, dict) and all(_is_int(v) and v >= 0 for v in x.values()),
+    "events": lambda x: _is_int(x) and x >= 0,
+    "visited": lambda x: (
+        isinstance(x, dict)
+        and all(
+            isinstance(xs, list) and all(isinstance(p, list) and len(p) == 2 and all(map(_is_int, p)) for p in xs)
+            for xs in x.values()
+        )
+    ),
+}
+
+
+def state_problem(state: dict[str, Any]) -> str | None:
+    """What is wrong with a saved state's fields (None if each has its type), in a few words."""
+    for key, ok in _STATE_FIELDS.items():
+        if key in state and not ok(state[key]):
+            return f"{key} is {type(state[key]).__name__} {str(state[key])[:40]!r}, not of its type"
+    pending = state.get("pending")
+    if pending is not None:
+        if not isinstance(pending, dict) or not _is_int(pending.get("event")):
+            return "pending is not an object with an event number"
+        bad = _failure_problem(pending.get("failure"))
+        if bad:
+            return f"pending: {bad}"
+    return None
+
+
 def check_resumable(path: Path, binding: Binding) -> ResumePoint:
     """See Journal.open_for_resume. Reads only; every refusal is one line naming the journal. Over 80 lines:
     the refusals in the order a journal is read (file, schema, binding, run, plan), each next to its check."""
+    refuse_special(path)
     try:
         with path.open("rb") as f:
             head = f.read(len(SQLITE_HEADER))
@@ -352,6 +449,9 @@ def check_resumable(path: Path, binding: Binding) -> ResumePoint:
     state = _loads(state_row[0], "the saved state", path) if state_row else {}
     if not isinstance(state, dict):
         raise JournalRefused(f"{path}: the saved state is not a JSON object; the journal is damaged")
+    bad = state_problem(state)
+    if bad:
+        raise JournalRefused(f"{path}: the saved state is damaged ({bad}); nothing was sent")
     if "version" in state and state["version"] not in versions:
         raise JournalRefused(
             f"{path}: the saved state is of plan version {state['version']!r}, which the journal "
@@ -361,6 +461,14 @@ def check_resumable(path: Path, binding: Binding) -> ResumePoint:
     if unknown:
         raise JournalRefused(
             f"{path}: plan version {version} names vehicles not in the fleet: {', '.join(sorted(unknown))}"
+        )
+    # an epoch of inf put "time": -Infinity in every record; one a day ahead held every firing for a day
+    if not math.isfinite(epoch):
+        raise JournalRefused(f"{path}: the run's epoch is {epoch!r}, not a time; the journal is damaged")
+    if epoch > wall_time() + FUTURE_SLACK:
+        raise JournalRefused(
+            f"{path}: the run's epoch is {epoch - wall_time():,.0f} s in the future (a clock set wrong, "
+            f"or a damaged journal); nothing was sent"
         )
     info = {"mission": mission, "epoch": float(epoch), "time_scale": float(time_scale), "status": status}
     return ResumePoint(

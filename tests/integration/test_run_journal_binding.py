@@ -8,6 +8,7 @@ resume of a run that died before the mission clock started starts the clock afre
 
 from __future__ import annotations
 
+import os
 import sqlite3
 import time
 from pathlib import Path
@@ -97,7 +98,32 @@ def _old_schema(p: Path) -> None:
     _sql(p, "PRAGMA user_version = 0")
 
 
+def _fifo(p: Path) -> None:
+    p.unlink()
+    os.mkfifo(p)  # opened for reading, a FIFO with no writer blocks for ever
+
+
+def _symlink_to_empty(p: Path) -> None:
+    p.unlink()
+    (p.parent / "empty").touch()
+    p.symlink_to(p.parent / "empty")
+
+
 CASES = {
+    "a FIFO": (_fifo, "is not a regular file (a FIFO); a journal is a plain file"),
+    "a symlink": (_symlink_to_empty, "is a symbolic link (to "),
+    "an infinite epoch": (lambda p: _sql(p, "UPDATE run SET epoch = 1e999"), "the run's epoch is inf, not a time"),
+    "an epoch a day ahead": (lambda p: _sql(p, "UPDATE run SET epoch = epoch + 86400"), "s in the future"),
+    "a wrong-typed state field": (
+        lambda p: _sql(p, """UPDATE state SET data = json_set(data, '$.current', json('{"a": "7"}'))"""),
+        "the saved state is damaged (current is dict",
+    ),
+    "a wrong-typed pending repair": (
+        lambda p: _sql(
+            p, """UPDATE state SET data = json_set(data, '$.pending', json('{"event": 1, "failure": 3}'))"""
+        ),
+        "the saved state is damaged (pending: its failure is not an object with a kind)",
+    ),
     "another mission": (None, "is the journal of another mission file"),
     "another fleet": (None, "its fleet was a:1, b:2, c:3, d:4, this one is a:1, c:3"),
     "damaged pages": (_damage_pages, "is damaged"),
@@ -219,3 +245,19 @@ def test_a_resume_before_the_mission_clock_started_starts_it_afresh(tmp_path):
     with sqlite3.connect(tmp_path / "journal.sqlite") as db:
         assert db.execute("SELECT clock FROM run").fetchone() == (1,)
     db.close()
+
+
+def test_a_fresh_run_refuses_a_symlink_or_a_fifo_as_its_journal(tmp_path):
+    from gcs.execution.journal import JournalRefused
+
+    empty = tmp_path / "empty"
+    empty.touch()
+    link = tmp_path / "link.sqlite"
+    link.symlink_to(empty)
+    with pytest.raises(JournalRefused, match="is a symbolic link"):
+        Journal(link)
+    assert empty.stat().st_size == 0  # not written through
+    fifo = tmp_path / "fifo.sqlite"
+    os.mkfifo(fifo)
+    with pytest.raises(JournalRefused, match="a FIFO"):
+        Journal(fifo)
