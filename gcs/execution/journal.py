@@ -101,6 +101,9 @@ class Journal:
     def __init__(self, path: str | Path, *, binding: Binding | None = None) -> None:
         self.path = Path(path)
         self.binding = binding
+        # why the journal stopped being written (a full disk, a file-size limit, an I/O error); from then
+        # on every write is skipped, so that a run carries on (and can still stop cleanly) without it
+        self.stopped: str | None = None
         _refuse_foreign(self.path)
         try:
             self.db = sqlite3.connect(self.path, isolation_level=None)
@@ -131,35 +134,48 @@ class Journal:
     def begin(self, mission: str, epoch: float, time_scale: float) -> None:
         """A fresh run: forget any previous run in this file; the run is bound to `self.binding`."""
         b = self.binding or Binding(mission_digest="", fleet={})
-        with self.db:
-            for table in sorted(TABLES):
-                self.db.execute(f"DELETE FROM {table}")
-            self.db.execute(
+        self._write(
+            *[(f"DELETE FROM {table}", ()) for table in sorted(TABLES)],
+            (
                 "INSERT INTO run (id, mission, epoch, time_scale, mission_digest, fleet) VALUES (1, ?, ?, ?, ?, ?)",
                 (mission, epoch, time_scale, b.mission_digest, json.dumps(b.fleet, sort_keys=True)),
-            )
+            ),
+        )
+
+    def _write(self, *statements: tuple[str, tuple]) -> None:
+        """Run `statements` in one transaction; a failure stops the journal (see `stopped`), never the run."""
+        if self.stopped is not None:
+            return
+        try:
+            with self.db:
+                for sql, params in statements:
+                    self.db.execute(sql, params)
+        except (sqlite3.Error, OSError) as e:
+            self.stopped = f"{type(e).__name__}: {e}"
 
     def set_epoch(self, epoch: float) -> None:
         """The wall-clock time (seconds since 1970) of mission time 0: the mission clock has started."""
-        self.db.execute("UPDATE run SET epoch = ?, clock = 1 WHERE id = 1", (epoch,))
+        self._write(("UPDATE run SET epoch = ?, clock = 1 WHERE id = 1", (epoch,)))
 
     def plan(
         self, version: int, time: float, why: str, schedule: Schedule, failures: list[dict], digests: dict[str, str]
     ) -> None:
-        self.db.execute(
-            "INSERT OR REPLACE INTO plans VALUES (?, ?, ?, ?, ?, ?)",
-            (version, time, why, schedule.to_json(), json.dumps(failures), json.dumps(digests)),
+        self._write(
+            (
+                "INSERT OR REPLACE INTO plans VALUES (?, ?, ?, ?, ?, ?)",
+                (version, time, why, schedule.to_json(), json.dumps(failures), json.dumps(digests)),
+            )
         )
 
     def firing(self, version: int, transition: str, time: float) -> None:
-        self.db.execute("INSERT INTO firings VALUES (?, ?, ?)", (version, transition, time))
+        self._write(("INSERT INTO firings VALUES (?, ?, ?)", (version, transition, time)))
 
     def record(self, r: Record) -> None:
         """One record of the run, as its JSON line has it (read back by `records`)."""
         self.event(r.time, r.kind, r.data)
 
     def event(self, time: float, kind: str, data: dict) -> None:
-        self.db.execute("INSERT INTO events (time, kind, data) VALUES (?, ?, ?)", (time, kind, json.dumps(data)))
+        self._write(("INSERT INTO events (time, kind, data) VALUES (?, ?, ?)", (time, kind, json.dumps(data))))
 
     def upload(
         self,
@@ -173,17 +189,19 @@ class Journal:
         ok: bool,
         error: str | None = None,
     ) -> None:
-        self.db.execute(
-            "INSERT INTO uploads (time, version, vehicle, partial, items, digest, ok, error) "
-            "VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-            (time, version, vehicle, int(partial), items, digest, int(ok), error),
+        self._write(
+            (
+                "INSERT INTO uploads (time, version, vehicle, partial, items, digest, ok, error) "
+                "VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                (time, version, vehicle, int(partial), items, digest, int(ok), error),
+            )
         )
 
     def save_state(self, data: dict) -> None:
-        self.db.execute("INSERT OR REPLACE INTO state (id, data) VALUES (1, ?)", (json.dumps(data),))
+        self._write(("INSERT OR REPLACE INTO state (id, data) VALUES (1, ?)", (json.dumps(data),)))
 
     def finish(self, status: str) -> None:
-        self.db.execute("UPDATE run SET status = ? WHERE id = 1", (status,))
+        self._write(("UPDATE run SET status = ? WHERE id = 1", (status,)))
 
     # -- reading --------------------------------------------------------------------------------
 

@@ -14,6 +14,7 @@ from gcs.execution.records import (
     ApprovalNeeded,
     EventRecord,
     Fired,
+    JournalStopped,
     OperatorCommand,
     PlanRecord,
     RepairRequested,
@@ -36,9 +37,11 @@ class Recorder:
         self.emit, self.journal, self.controller = emit, journal, controller
         self.journaling = False
         self.final: RunFinished | None = None
+        self.said_stopped = False  # whether the journal's stop was said (once)
 
     def record(self, r: Record) -> None:
         self._journal(r)
+        self._say_stopped(r.time)
         self.emit(r)
 
     def take(self, actions: Sequence[Action]) -> list[Action]:
@@ -52,6 +55,8 @@ class Recorder:
             self._journal(r)
         if any(isinstance(r, SAVED_AFTER) for r in records):
             self.save_state()
+        if records:
+            self._say_stopped(records[0].time)
         for r in records:
             self.emit(r)
         return [a for a in actions if not isinstance(a, Record)]
@@ -73,6 +78,22 @@ class Recorder:
             )
             self.save_state()
         self.journal.record(r)
+
+    def _say_stopped(self, now: float) -> None:
+        """The journal's stop as a record, once, before the record whose write found it (or the next one)."""
+        j = self.journal
+        if j is None or j.stopped is None or self.said_stopped:
+            return
+        self.said_stopped = True
+        self.emit(
+            JournalStopped(
+                time=now,
+                path=str(j.path),
+                error=j.stopped,
+                detail="the run carries on without its journal: nothing more is written, and a --resume "
+                "after a crash would start from the last state written",
+            )
+        )
 
     def save_state(self) -> None:
         ctrl = self.controller()

@@ -126,6 +126,15 @@ class Warned(Record, kind="warning"):
 
 
 @dataclass(frozen=True, kw_only=True)
+class JournalStopped(Record, kind="journal_stopped"):
+    """The journal could not be written (a full disk, a file-size limit): the run carries on without it."""
+
+    path: str
+    error: str
+    detail: str
+
+
+@dataclass(frozen=True, kw_only=True)
 class TimeLimit(Record, kind="time_limit"):
     seconds: float
 
