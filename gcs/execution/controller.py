@@ -21,7 +21,7 @@ from gcs.execution.active import ActivePlan, activate, without_waypoints_of_the_
 from gcs.execution.adjust import adopt, plan_record, reaction, resume_point
 from gcs.execution.diagnosis import point_of
 from gcs.execution.firing import END, complete, fire_ready, running
-from gcs.execution.monitor import Monitor, MonitorConfig, Progress
+from gcs.execution.monitor import Detection, Monitor, MonitorConfig, Progress
 from gcs.execution.operator import OperatorCommands
 from gcs.execution.phase import Course, Phase
 from gcs.execution.reacting import Reactions
@@ -224,6 +224,9 @@ class Controller:
                     self._ended(v)
                 if mode == "AUTO" and v not in p.expected and v not in self.stops.paused and self.phase != Phase.DONE:
                     p.expected[v] = "AUTO"  # flying its plan: from now on, leaving AUTO unasked is an event
+                if armed is False:
+                    for det in self._disarmed_mid_mission(v):
+                        out += self.reactions.detected(det, now)
             case ModeCommanded(vehicle=v, mode=mode):
                 p.expected[v] = mode  # what the vehicle's heartbeat should show from now on
             case CurrentSet(vehicle=v, seq=seq):
@@ -292,6 +295,22 @@ class Controller:
             return v in p.lost or self.monitor.silent(v, self.wall) or self.stops.stopped(v)
 
         return fire_ready(self.plan, p, self.mission, now, stopped=stopped, commanded=self.commanded)
+
+    def _disarmed_mid_mission(self, v: str) -> list[Detection]:
+        """A vehicle disarmed (by itself: a failsafe, a slow link's arming check) while it should fly its mission,
+        off its last item: it no longer flies the plan, an event (it had been silence until --max-seconds)."""
+        p, items = self.progress, self.plan.items.get(v, ())
+        if (
+            not items
+            or self.phase == Phase.DONE
+            or p.expected.get(v) != "AUTO"  # the operator's hold, disarm or RTL: asked for, no surprise
+            or v in p.lost
+            or v in self.stops.paused
+            or v in self.stops.aborted
+            or END in self.visited.get(v, [])  # disarmed at its last item: its mission is over
+        ):
+            return []
+        return self.monitor.disarmed(v, f"disarmed by itself at item {p.current.get(v, 0)} of {len(items) - 1}")
 
     def _ended(self, v: str) -> None:
         """The vehicle says its mission is over: if it was on its last item, mark that item reached."""

@@ -118,7 +118,8 @@ class Monitor:
                     self.reported.discard(("lost", v))
                     return [Detection(kind=DetectionKind.VEHICLE_BACK, vehicle=v, detail="heartbeat again")]
                 before, self.modes[v] = self.modes.get(v), mode
-                if mode and before == "AUTO" and mode != "AUTO" and progress.expected.get(v) == "AUTO":
+                lost = v in progress.lost  # e.g. just now, as it disarmed: one event, not two
+                if mode and before == "AUTO" and mode != "AUTO" and progress.expected.get(v) == "AUTO" and not lost:
                     return self._left_auto(v, mode, plan, progress)
             case ComponentStatus(vehicle=v, service=s, ok=ok, wall=w):
                 self.components[(v, s)] = w
@@ -159,6 +160,11 @@ class Monitor:
                         ),
                     )
         return []
+
+    def disarmed(self, v: str, detail: str) -> list[Detection]:
+        """A vehicle disarmed while it flies its mission (the controller knows when it should): lost to the plan."""
+        said = f" (it said: {self.said[v]!r})" if v in self.said else ""
+        return self._once(("disarmed", v), Detection(kind=DetectionKind.VEHICLE_LOST, vehicle=v, detail=detail + said))
 
     def _left_auto(self, v: str, mode: str, plan: ActivePlan, progress: Progress) -> list[Detection]:
         """A vehicle left AUTO without the GCS asking: it no longer flies its plan. A rover stopped on a

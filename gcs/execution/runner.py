@@ -74,6 +74,7 @@ class Runner:
         self.controller: Controller | None = None
         self.live = False  # observations reach the controller once every vehicle is started
         self.interrupted: str | None = None
+        self.timed_out: str | None = None  # why the start was given up at --max-seconds
         self._body: asyncio.Task[RunStatus] | None = None
         self.clock = RunClock(clock, wall, config.time_scale)
         self.fleet_links = FleetLinks(mission)
@@ -178,21 +179,31 @@ class Runner:
             self._body = loop.create_task(self._body_run(resume))
             if self.interrupted is not None:
                 self._body.cancel()
+            limit = self.config.max_seconds
+            # the ticker holds --max-seconds once the mission clock runs; this, during the start (a start
+            # waiting on a vehicle ran 61 s under a 10 s limit)
+            timer = None if limit is None else loop.call_later(max(0.0, limit - self.clock.walled()), self._start_limit)
             try:
                 status = await self._body
                 final = self.recorder.final
                 why = (final.why or "") if final is not None else ""
             except asyncio.CancelledError:
-                if self.interrupted is None:  # run() itself was cancelled
+                if self.timed_out is None and self.interrupted is None:  # run() itself was cancelled
                     await self.dispatcher.stop()
                     raise
-                status, why = RunStatus.INTERRUPTED, self.interrupted
+                status, why = (
+                    (RunStatus.ABORTED, self.timed_out)
+                    if self.timed_out is not None
+                    else (RunStatus.INTERRUPTED, self.interrupted or "")
+                )
             except RunError as e:
                 status, why, error = (RunStatus.FAILED if self.live else RunStatus.START_FAILED), str(e), e
             except ElaiaError as e:
                 status, why, error = RunStatus.FAILED, f"{e.title}: {e}", e
             except Exception as e:  # a bug of the GCS's own: the fleet is made safe all the same, then it is raised
                 status, why, error = RunStatus.FAILED, f"internal error: {type(e).__name__}: {e}", e
+            if timer is not None:
+                timer.cancel()
             await self.dispatcher.stop()
             await self._end(status, why)
         if self.journal and self.recorder.journaling:  # a run that never began (no vehicle heard) leaves it as it was
@@ -200,6 +211,15 @@ class Runner:
         if error is not None:
             raise error
         return status
+
+    def _start_limit(self) -> None:
+        """--max-seconds reached before the mission clock started: the start is given up (made safe, aborted)."""
+        limit = self.config.max_seconds
+        if self.live or limit is None or self._body is None or self._body.done() or self.interrupted is not None:
+            return
+        self.timed_out = f"--max-seconds {limit:g} reached during the start sequence"
+        self.recorder.record(TimeLimit(time=self.now(), seconds=limit))
+        self._body.cancel()
 
     def interrupt(self, why: str = "interrupted") -> None:
         """Stop the run now (SIGINT, SIGTERM): armed vehicles are made safe, then `run()` returns interrupted."""

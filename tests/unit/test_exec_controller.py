@@ -581,3 +581,31 @@ def test_a_mission_ends_as_ardupilot_says_it(paper_plan):
     w.run(400.0)
     assert not [r for r in w.log if isinstance(r, Record) and r.kind == "event"]
     assert kinds(w.log, Finished)[0].status == "complete" and w.at == last
+
+
+def test_a_vehicle_disarmed_by_itself_mid_mission_is_lost_to_the_plan_once_and_repaired(paper_plan):
+    # issue 24, item 7: a copter that disarmed itself right after arming had been silence until --max-seconds
+    ctrl = Controller(paper_plan)
+    w = Walker(ctrl)
+    w.run(10.0)
+    for v in "abcd":
+        w.apply(ctrl.observe(Heartbeat(vehicle=v, wall=10.0, mode="AUTO", armed=True), 10.0))
+    assert ctrl.plan.items["a"] and w.at["a"] < len(ctrl.plan.items["a"]) - 1
+    out = ctrl.observe(Heartbeat(vehicle="a", wall=12.0, mode="AUTO", armed=False), 12.0)
+    (ev,) = records(out, "event")
+    assert (ev.data["kind"], ev.data["vehicle"]) == ("vehicle_lost", "a")
+    assert ev.data["detail"].startswith(f"disarmed by itself at item {w.at['a']} of ")
+    assert kinds(out, RequestRepair)[0].failure.vehicle == "a"
+    assert "a" in ctrl.progress.lost
+    # still heard disarmed, or leaving AUTO as it disarms: the same event, not another
+    assert not records(ctrl.observe(Heartbeat(vehicle="a", wall=13.0, mode="LAND", armed=False), 13.0), "event")
+
+
+def test_an_operators_disarm_is_no_event(paper_plan):
+    ctrl = Controller(paper_plan)
+    w = Walker(ctrl)
+    w.run(10.0)
+    for v in "abcd":
+        w.apply(ctrl.observe(Heartbeat(vehicle=v, wall=10.0, mode="AUTO", armed=True), 10.0))
+    w.apply(ctrl.operator.operator_safety(["c"], "disarm", {}, 20.0))
+    assert not records(ctrl.observe(Heartbeat(vehicle="c", wall=21.0, mode="AUTO", armed=False), 21.0), "event")
