@@ -102,7 +102,8 @@ def _unary_colour(
             lit = m.new_bool_var(f"col[{vname},{colour.name},{iv.name}]")
             m.add(sum(covered) == lit)
         ivs.append(
-            m.new_optional_interval_var(iv.start_expr(), iv.size_expr(), iv.end_expr(), lit, f"{iv.name}@{vname}")
+            # ortools' stub types IntervalVar.*_expr() as object; at run time they are LinearExpr
+            m.new_optional_interval_var(iv.start_expr(), iv.size_expr(), iv.end_expr(), lit, f"{iv.name}@{vname}")  # type: ignore[arg-type]
         )
     if len(ivs) > 1:
         m.add_no_overlap(ivs)

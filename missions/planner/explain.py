@@ -63,6 +63,7 @@ def static_conflicts(
                         f"{n}: {why}"
                         for n, v in mission.vehicles.items()
                         if v.services.get(s, 0)
+                        and t.at is not None
                         and (why := travel.blocked(v, boundary.vehicle_at.get(n, (v.start, 0.0))[0], t.at))
                     ]
                     short.append(

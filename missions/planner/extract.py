@@ -124,6 +124,7 @@ def _legs(model: PlanModel, tasks: list[ScheduledTask]) -> tuple[TravelLeg, ...]
         )
         mine = [t for t in tasks if vname in t.agents and t.at is not None and t.task not in past]
         for t in mine:  # already sorted by start
+            assert t.at is not None  # mine holds located tasks only
             if where is None:
                 where = t.at
             if t.at != where:

@@ -100,7 +100,9 @@ def build(
     return model
 
 
-def _lazy_rounds(model: PlanModel, solver: cp.CpSolver, progress: _Progress, status: int, deadline: float) -> int:
+def _lazy_rounds(
+    model: PlanModel, solver: cp.CpSolver, progress: _Progress, status: cp.CpSolverStatus, deadline: float
+) -> cp.CpSolverStatus:
     """Lazy travel: while the solution breaks pairs not in the model yet, add them and restart from the best plan.
 
     Solves until `deadline` (perf_counter); returns the last solve's status.
@@ -132,7 +134,7 @@ def _lazy_rounds(model: PlanModel, solver: cp.CpSolver, progress: _Progress, sta
 def _outcome(
     model: PlanModel,
     solver: cp.CpSolver,
-    status: int,
+    status: cp.CpSolverStatus,
     progress: _Progress,
     config: PlannerConfig,
     started: float,

@@ -27,6 +27,7 @@ def add_arrivals(model: PlanModel, located: list[TaskVars]) -> None:
         for vname, x in tv.in_task.items():
             v = model.mission.vehicles[vname]
             where, ready = model.start_of(vname)
+            assert tv.task.at is not None  # located: every task here has a point
             tt = 0.0 if where is None else model.travel.seconds(v, where, tv.task.at)
             if tt is None:
                 m.add(x == 0)
@@ -102,6 +103,7 @@ class TravelPairs:
         # generated missions this cuts the travel constraints several-fold.
         groups: dict[tuple[int, int], list[str]] = {}
         not_a, not_b = self._out[a.task.name], self._out[b.task.name]
+        assert a.task.at is not None and b.task.at is not None  # only located tasks pair up
         for vname in shared:
             ab, ba = self.steps(vname, a.task.at, b.task.at), self.steps(vname, b.task.at, a.task.at)
             if ab is None or ba is None:
@@ -158,6 +160,7 @@ class TravelPairs:
                     if pair in self.added:
                         continue
                     out.add(pair)
+                    assert a.at is not None and b.at is not None  # mine holds located tasks only
                     tt = self.steps(vname, a.at, b.at)
                     broken = broken or tt is None or b.start < a.end + tt  # sorted by start: a first
         # every pair each vehicle does in a broken solution, not only the broken ones: the

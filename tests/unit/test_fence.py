@@ -4,6 +4,7 @@ inside their fence (round a zone, or not at all, said so), and the items they be
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import pytest
 
@@ -262,3 +263,16 @@ def test_a_saved_plan_that_flies_through_a_zone_no_longer_fits_the_file():
         ("travel[0].path", "a: the leg base-ridge crosses exclusion circle geofence[0]")
     ]
     assert check_plan(fenced, plan(fenced, PlannerConfig(workers=1, seed=0))) == ()
+
+
+def test_an_unplaced_task_no_vehicle_may_serve_is_explained_not_a_traceback_under_a_fence():
+    """The report asked the fence why a vehicle cannot reach a task with no point (KeyError: None)."""
+    fenced = BASE + f"geofence:\n  - {{circle: {{center: {ll(200, 0)}, radius: 60}}, inclusion: false}}\n"
+    m = parse_mission(fenced.replace("{at: ridge, recipes:", "{recipes:"))
+    t = m.tasks["t"]
+    only_b = replace(t, recipes=tuple(replace(r, vehicle="b") for r in t.recipes))  # as a survey piece is
+    with pytest.raises(PlanningError) as e:
+        plan(replace(m, tasks={"t": only_b}), PlannerConfig(workers=1, seed=0))
+    assert e.value.conflicts == (
+        "task 't' is required and no recipe of it can be served: recipe 'r' needs fly 1 needed, 0 can get there",
+    )
