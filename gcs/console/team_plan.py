@@ -58,7 +58,7 @@ class TeamPlanView(Horizontal):
             return
         tree.root.set_label(node_label(root))
         tree.root.data = root
-        found: list[TextualNode] = []
+        found: list[TextualNode[TreeNode]] = []
 
         def add(parent: TextualNode, n: TreeNode) -> None:
             for c in n.children:
@@ -71,7 +71,7 @@ class TeamPlanView(Horizontal):
         tree.root.expand()
         if found:
             tree.move_cursor(found[0])
-        self._show(found[0].data if found else root)
+        self._show((found[0].data if found else None) or root)  # every node added carries its TreeNode
 
     def on_mount(self) -> None:
         self.watch_root(self.root)

@@ -45,7 +45,7 @@ class Telemetry:
         for name, v in mission.vehicles.items():
             link = self.links.get(v.link)
             st = link.registry.get(v.sysid) if link is not None else None
-            if st is None:
+            if link is None or st is None:
                 rows.append(replace(VehicleRow.planned(mission, name), link_up=None if link is None else True))
             else:
                 up = link.transport is not None and not link.transport.closed
