@@ -50,7 +50,7 @@ def crc16(data: bytes, crc_extra: int) -> int:
 class _Plan:
     """How to pack and parse one message type with a single struct call."""
 
-    cls: type
+    cls: type[mavlink.MAVLink_message]
     msgid: int
     crc_extra: int
     unpacker: struct.Struct
@@ -186,6 +186,7 @@ class Encoder:
     def encode(self, msg) -> bytes:
         """The frame for `msg` (sequence number and signature applied)."""
         signing = self._signing
+        plan: _Plan | None
         if type(msg) is Prepacked:
             plan, payload = _PLANS[msg.msgid], msg.payload
         else:
@@ -254,7 +255,7 @@ class Decoder:
         self._signing = _state_for(key, signing, allow_unsigned=allow_unsigned, wall_time=wall_time, link_id=0)
         st = self._signing
         self._verifying = st is not None and st.enabled  # signatures are checked, not only parsed
-        self._strict = self._verifying and not (allow_unsigned or st.allow_unsigned)  # unsigned refused
+        self._strict = self._verifying and not (allow_unsigned or st is None or st.allow_unsigned)  # unsigned refused
         self.stats = DecodeStats()
 
     def feed(self, data: bytes, *, datagram: bool = False, peer: Hashable | None = None) -> list:
@@ -262,7 +263,7 @@ class Decoder:
 
         `peer` (where the bytes came from) is only used to name the sender of refused frames.
         """
-        out = []
+        out: list = []
         pending = self._mav.buf_len()
         if datagram and pending:
             # A frame cut short in the previous datagram never continues in this one.
@@ -314,6 +315,7 @@ class Decoder:
             return True
         if why is None:
             return True
+        assert st is not None  # a frame is refused only with signing on (_strict implies it)
         st.reject(sysid, why, peer)
         self._count(why.value.split(" (")[0])
         return False

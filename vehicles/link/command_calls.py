@@ -48,12 +48,13 @@ class CommandCalls:
         """Switch to a mode by the firmware's name, the GCS's (ArduPilot's) name for its role, or custom_mode
         number; confirmed by heartbeat."""
         target = self._vehicles.target(sysid)
-        state = self._vehicles.registry.get(sysid)
+        state = self._vehicles.registry.known(sysid)  # target() found it
         fw, kind = state.firmware, state.kind
 
         def name_of(number: int) -> str:
             return fw.mode_name(kind, number)
 
+        number: int | None
         if isinstance(mode, int):
             number, label = mode, name_of(mode)
         else:

@@ -14,6 +14,7 @@ from vehicles.link.protocol import (
     NOTHING,
     Ending,
     Failed,
+    Progress,
     ProtocolTimeouts,
     Retrier,
     Step,
@@ -123,6 +124,7 @@ class Command:
         return self._refusal(now) if self.reason else NOTHING
 
     def _refusal(self, now: float) -> Step:
+        assert self._refused is not None  # called once a refusing ack came
         return self._refused.end(self.end, f"vehicle {self.target.system} refused {self.name}", self.reason)
 
     def tick(self, now: float) -> Step:
@@ -192,6 +194,7 @@ class Arm:
                     reason=self.reason,
                 )
             else:
+                assert not isinstance(ev, Progress)  # a Command reports only its end
                 out += self.end.report(ev)
         return out
 
@@ -285,6 +288,7 @@ class SetMode:
         return NOTHING
 
     def _refusal(self) -> Step:
+        assert self._refused is not None  # called once a refusing ack came
         return self._refused.end(self.end, f"vehicle {self.target.system} refused mode {self.label}", self.reason)
 
     def tick(self, now: float) -> Step:

@@ -29,7 +29,7 @@ class OperationEvent:
 
 
 def _raise_for(failure: Failed, sysid: int) -> None:
-    kw = {"origin": failure.op, "sysid": sysid, "result": failure.result}
+    kw: dict[str, Any] = {"origin": failure.op, "sysid": sysid, "result": failure.result}
     if failure.kind == "timeout":
         raise TransferTimeout(failure.message, **kw)
     if failure.kind == "invalid":

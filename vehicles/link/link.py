@@ -259,7 +259,7 @@ class Link:
             return
         state = self.registry.get(sysid)
         off = state.firmware.seq_offset if state is not None else 0
-        if not off or msg.get_srcComponent() != state.compid:
+        if state is None or not off or msg.get_srcComponent() != state.compid:
             return
         if msg.seq != _NO_ITEM:
             msg.seq += off

@@ -131,15 +131,15 @@ class Ending:
         return self.report(Done(op=self.op, value=value), send=send)
 
     def refused(self, message: str, *, result: str | None, reason: str | None = None) -> Step:
-        return self.report(Failed(op=self.op, kind="rejected", message=message, result=result, reason=reason))
+        return self.report(Failed(op=self.op, kind=FailedKind.REJECTED, message=message, result=result, reason=reason))
 
     def timed_out(self, message: str, *, reason: str | None = None) -> Step:
-        return self.report(Failed(op=self.op, kind="timeout", message=message, reason=reason))
+        return self.report(Failed(op=self.op, kind=FailedKind.TIMEOUT, message=message, reason=reason))
 
     def invalid(self, message: str) -> Step:
         """End because the vehicle sent what no mission can be (an item beyond MISSION_ITEM_INT, a count
         beyond what a read-back takes)."""
-        return self.report(Failed(op=self.op, kind="invalid", message=message))
+        return self.report(Failed(op=self.op, kind=FailedKind.INVALID, message=message))
 
 
 def enum_name(enum: str, value: int) -> str:

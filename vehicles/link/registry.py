@@ -239,6 +239,10 @@ class Registry:
     def get(self, sysid: int) -> VehicleState | None:
         return self._states.get(sysid)
 
+    def known(self, sysid: int) -> VehicleState:
+        """A vehicle heard already (KeyError if not): the registry forgets no vehicle it heard."""
+        return self._states[sysid]
+
     def vehicles(self) -> tuple[VehicleState, ...]:
         return tuple(self._states[s] for s in sorted(self._states))
 

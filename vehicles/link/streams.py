@@ -34,6 +34,7 @@ class Streams:
 
     async def heartbeats(self) -> None:
         """Send our heartbeat forever, asking quiet vehicles for their streams again."""
+        assert self.interval  # the link starts this task only with an interval
         msg = mavlink.MAVLink_heartbeat_message(
             mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3
         )

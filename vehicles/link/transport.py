@@ -95,7 +95,7 @@ class Transport:
 class _Datagrams(asyncio.DatagramProtocol):
     def __init__(self, owner: UdpTransport) -> None:
         self.owner = owner
-        self.datagram_received = owner._received  # one call less per datagram: this is the upload's hot path
+        self.datagram_received = owner._received  # type: ignore[method-assign]  # one call less per datagram: this is the upload's hot path
 
     def error_received(self, exc: Exception) -> None:
         # ICMP port unreachable when the peer is not up yet: harmless for MAVLink, keep listening.
@@ -146,6 +146,7 @@ class UdpTransport(Transport):
         if self._connected:
             udp.sendto(data)
         elif peer is not None:
+            assert isinstance(peer, tuple)  # a UDP peer is the (host, port) a datagram came from
             udp.sendto(data, peer)
 
     def close(self) -> None:
@@ -313,6 +314,7 @@ class SerialTransport(Transport):
         asyncio.get_running_loop().add_reader(fd, self._readable)
 
     def _readable(self) -> None:
+        assert self._fd is not None  # the loop watches the port only while it is open
         try:
             data = os.read(self._fd, 65536)
         except BlockingIOError:
@@ -329,6 +331,7 @@ class SerialTransport(Transport):
         self._flush()
 
     def _flush(self) -> None:
+        assert self._fd is not None  # send() and the writer callback flush only an open port
         loop = asyncio.get_running_loop()
         try:
             while self._pending:

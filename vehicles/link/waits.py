@@ -87,16 +87,16 @@ class Vehicles:
                 origin="wait_vehicle",
                 sysid=sysid,
             )
-        return self.registry.get(sysid)
+        return self.registry.known(sysid)
 
     async def wait_ready(self, sysid: int, timeout: float = 30.0) -> VehicleState:
         """Wait for a vehicle's heartbeat and for it to leave BOOT/CALIBRATING (VehicleNotFound after `timeout`)."""
         deadline = self._clock() + timeout
         state = await self.wait(sysid, timeout)
-        if not await self.wait_until(lambda: not self.registry.get(sysid).booting, deadline - self._clock()):
+        if not await self.wait_until(lambda: not self.registry.known(sysid).booting, deadline - self._clock()):
             raise VehicleNotFound(
                 f"vehicle {sysid} on {self._url()} still booting after {timeout:g} s "
-                f"(system_status {self.registry.get(sysid).system_status})",
+                f"(system_status {self.registry.known(sysid).system_status})",
                 origin="wait_ready",
                 sysid=sysid,
             )

@@ -109,6 +109,7 @@ class Download:
     def _too_many(self) -> str | None:
         """Why the vehicle's count is not read (None: it is)."""
         who = f"vehicle {self.target.system}"
+        assert self.count is not None  # asked once MISSION_COUNT came
         if self.expected is not None and self.count > self.expected:
             return f"{who} holds {self.count} items, {self.expected} were uploaded (none read back)"
         if self.count > READ_BACK_MOST:

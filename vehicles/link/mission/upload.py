@@ -230,7 +230,7 @@ class Upload:
             # After the last item the vehicle stores the mission before acking: allow it the ack time.
             wait = self.timeouts.ack_timeout if msg.seq == self.last else self.timeouts.item_timeout
             self._retry.arm(now, wait)
-            events = ()
+            events: tuple[Progress, ...] = ()
             if msg.seq not in self._asked:
                 self._asked.add(msg.seq)
                 events = (Progress(op=self.name, done=len(self._asked), total=self.count),)
