@@ -26,6 +26,7 @@ from gcs.execution.signals import (
     SetCurrent,
     SetMode,
     Upload,
+    VehicleAction,
 )
 from vehicles.link import LinkError
 
@@ -36,7 +37,7 @@ class Dispatcher:
 
     def __init__(self, recorder: Recorder, *, repair: Callable[[RequestRepair], Coroutine[Any, Any, None]]) -> None:
         self.recorder, self.repair = recorder, repair
-        self.queues: dict[str, asyncio.Queue[Action]] = {}
+        self.queues: dict[str, asyncio.Queue[VehicleAction]] = {}
         self.tasks: list[asyncio.Task[Any]] = []
         self.finished: asyncio.Future[str] | None = None
         self.stopping = False  # no repair is started from now on
@@ -105,7 +106,7 @@ class VehicleActions:
         assert ctrl is not None, "a vehicle action before the controller"
         return ctrl
 
-    async def worker(self, v: str, q: asyncio.Queue[Action]) -> None:
+    async def worker(self, v: str, q: asyncio.Queue[VehicleAction]) -> None:
         while True:
             action = await q.get()
             try:
@@ -117,7 +118,7 @@ class VehicleActions:
             finally:
                 q.task_done()
 
-    async def _upload_lost(self, v: str, q: asyncio.Queue[Action], a: Upload, e: LinkError) -> None:
+    async def _upload_lost(self, v: str, q: asyncio.Queue[VehicleAction], a: Upload, e: LinkError) -> None:
         """A mid-mission upload failed: what the vehicle holds is not the plan's, so the release and the AUTO
         queued after the upload must not go out; the vehicle leaves the plan (an event: the repair plans
         without it) and is made safe."""
@@ -128,7 +129,7 @@ class VehicleActions:
         self.dispatch(self.controller.operator.out_of_plan(v, why, self.now()))
         await self.leave(f"{v}: its mission on board is not the plan's", [v])
 
-    async def execute(self, a: Action) -> None:
+    async def execute(self, a: VehicleAction) -> None:
         v = a.vehicle
         link = self.fleet.link(v)
         sysid = self.fleet.sysid[v]

@@ -134,6 +134,7 @@ def adopt(
                 and t not in fired_for[v]
                 and v not in p.lost
                 and v not in uploads
+                and hold is not None
                 and current.get(v) == hold
             ):
                 commanded[v] = (hold + 1, current[v])
@@ -164,7 +165,7 @@ def resume_point(
     reached (a rover goes back to the junction rather than across country).
     """
     net, done = new.net, progress.done
-    steps: list[tuple[str | None, list[str]]] = [(None, [])]
+    steps: list[tuple[str, list[str]]] = [("", [])]  # the places before the first transition (its name unread)
     for n in new.routes[v]:
         if ids.is_transition(n):
             steps.append((n, []))

@@ -99,7 +99,7 @@ def diagnose(plan: ActivePlan, progress: Progress, det: Detection) -> Diagnosis:
     if det.kind == DetectionKind.VEHICLE_LOST:
         direct = [st.task for st in mine]
     elif det.kind == DetectionKind.SERVICE_LOST:
-        direct = [st.task for st in mine if det.service in st.agents[v]]
+        direct = [st.task for st in mine if v and det.service in st.agents[v]]
     elif det.kind == DetectionKind.LATE and det.task:
         direct = [det.task]
     elif det.kind in (DetectionKind.ROAD_BLOCKED, DetectionKind.BATTERY_LOW):
@@ -109,7 +109,7 @@ def diagnose(plan: ActivePlan, progress: Progress, det: Detection) -> Diagnosis:
     else:
         direct = sorted(here)
     direct = sorted(dict.fromkeys(direct), key=lambda t: schedule.task(t).start)
-    task_of = {p: net.place(p).task for p in net.places if net.place(p).task}
+    task_of = {p: task for p in net.places if (task := net.place(p).task)}
     down: set[str] = set()
     for t in direct:
         # through the net (shared vehicles, synchronisation) and through precedence / latency
@@ -136,7 +136,7 @@ def diagnose(plan: ActivePlan, progress: Progress, det: Detection) -> Diagnosis:
         e, n = progress.positions.get(u, (None, None))
         where[u] = {
             "places": sorted(places[u]),
-            "point": point_of(plan, e, n) if e is not None else None,
+            "point": point_of(plan, e, n) if e is not None and n is not None else None,
             "east": None if e is None else round(e, 1),
             "north": None if n is None else round(n, 1),
         }

@@ -81,7 +81,7 @@ class Safekeeping:
         if ctrl is not None and not (self.live() and not ctrl.course.ended):
             ctrl = None  # the mission is not running: nothing for the plan to stop counting on
         if ctrl is not None:
-            modes = {d.vehicle: s.mode for d in decisions for s in d.steps if s.action == "mode"}
+            modes = {d.vehicle: s.mode for d in decisions for s in d.steps if s.action == "mode" and s.mode is not None}
             acted = [d.vehicle for d in decisions if d.steps]
             if acted:
                 self.dispatch(ctrl.operator.operator_safety(acted, command, modes, self.now()))

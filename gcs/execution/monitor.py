@@ -88,7 +88,7 @@ class Monitor:
         self.heard: dict[str, float] = {}
         self.components: dict[tuple[str, str], float] = {}
         self.reported: set[tuple] = set()
-        self.modes: dict[str, str] = {}  # the mode of each vehicle's last heartbeat
+        self.modes: dict[str, str | None] = {}  # the mode of each vehicle's last heartbeat
         self.said: dict[str, str] = {}  # the last STATUSTEXT of each vehicle
         self.left_auto: dict[str, int] = {}
 
@@ -279,9 +279,9 @@ def _ended_at(plan: ActivePlan, progress: Progress, task: str) -> float | None:
 def road_of(plan: ActivePlan, vehicle: str, seq: int) -> tuple[str, str] | None:
     """The road (two point names) a vehicle drives to reach item `seq` of its transit."""
     items = plan.items.get(vehicle, ())
-    if not 0 <= seq < len(items) or not items[seq].ref or not ids.is_place(items[seq].ref):
+    ref = items[seq].ref if 0 <= seq < len(items) else None
+    if not ref or not ids.is_place(ref):
         return None
-    ref = items[seq].ref
     if ref not in plan.net.graph:
         return None
     path = plan.net.place(ref).path

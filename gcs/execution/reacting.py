@@ -93,7 +93,7 @@ class Reactions:
             )
         ]
         key = f"{diag.event_name}@{det.vehicle}"  # missions.repair.contingencies: per vehicle, then per event
-        key = key if key in self.contingencies else diag.event_name
+        key = key if key in self.contingencies or diag.event_name is None else diag.event_name
         if diag.event_class == "identified" and key in self.contingencies:
             result = self.contingencies[key]
             stale = stale_contingency(result, plan.fleet.schedule, p.done, now)

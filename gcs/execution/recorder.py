@@ -19,7 +19,7 @@ from gcs.execution.records import (
     RepairRequested,
     RunFinished,
 )
-from gcs.execution.signals import Action, Record
+from gcs.execution.signals import Action, Finished, Record, RequestRepair, VehicleAction
 
 # the records after which the controller's state is saved for a resume
 SAVED_AFTER = (Fired, PlanRecord, EventRecord, RepairRequested, ApprovalNeeded, OperatorCommand, Aborted)
@@ -41,7 +41,7 @@ class Recorder:
         self._journal(r)
         self.emit(r)
 
-    def take(self, actions: Sequence[Action]) -> list[Action]:
+    def take(self, actions: Sequence[Action]) -> list[VehicleAction | RequestRepair | Finished]:
         """Journal and say the records among `actions` (the controller's finished record is kept for the
         end); returns the others, in order."""
         for a in actions:

@@ -3,8 +3,9 @@ the repair the controller is waiting for."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from missions.repair import (
     ExecutionState,
@@ -26,6 +27,7 @@ __all__ = [
     "RepairResult",
     "apply_failure",
     "contingencies",
+    "failure_from_json",
     "repair",
     "replan_from_scratch",
 ]
@@ -40,3 +42,9 @@ class Pending:
     diagnosis: Diagnosis
     scratch: bool = False
     result: RepairResult | None = None
+
+
+def failure_from_json(d: Mapping[str, Any]) -> Failure:
+    """A Failure as the journal wrote it: its JSON lists (road, scope) back to tuples."""
+    kw: dict[str, Any] = {k: tuple(x) if k in ("road", "scope") else x for k, x in d.items()}
+    return Failure(**kw)

@@ -14,7 +14,7 @@ from gcs.execution.diagnosis import diagnose
 from gcs.execution.monitor import Detection, DetectionKind
 from gcs.execution.phase import Phase
 from gcs.execution.records import RepairRequested
-from gcs.execution.repairing import ExecutionState, Failure, Pending
+from gcs.execution.repairing import ExecutionState, Pending, failure_from_json
 from gcs.execution.signals import Action, RequestRepair, SetCurrent
 
 if TYPE_CHECKING:
@@ -110,7 +110,7 @@ def restore(
     stops.aborted.clear()
     stops.aborted |= aborted
     if pending:
-        failure = Failure(**{k: tuple(x) if k == "road" else x for k, x in pending["failure"].items()})
+        failure = failure_from_json(pending["failure"])
         det = Detection(
             kind=DetectionKind(failure.kind),
             vehicle=failure.vehicle,

@@ -196,4 +196,5 @@ class RunStatus(StrEnum):
 
 
 # Record: a line for the journal and the output (gcs.execution.records, one class per kind)
-Action = SetCurrent | SetMode | PauseVehicle | Upload | RequestRepair | Record | Finished
+VehicleAction = SetCurrent | SetMode | PauseVehicle | Upload  # what a vehicle's worker queue carries
+Action = VehicleAction | RequestRepair | Record | Finished

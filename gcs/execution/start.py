@@ -116,7 +116,7 @@ class StartSequence:
         mission = self.mission
         failures = []
         for f in last.failures:
-            failure = repairing.Failure(**{k: tuple(v) if k == "road" else v for k, v in f.items()})
+            failure = repairing.failure_from_json(f)
             failures.append(failure)
             mission = apply_failure(mission, failure)
         fleet = prepare(mission, last.schedule)
@@ -161,7 +161,7 @@ class StartSequence:
             if wrong is not None:
                 raise RunError(f"firmware: {wrong}")
             # MISSION_CURRENT tells where a resumed vehicle is; wait for one briefly
-            await link.vehicles.wait_until(lambda: link.registry.get(self.sysid[n]).current_seq is not None, 2.0)
+            await link.vehicles.wait_until(lambda: link.registry.known(self.sysid[n]).current_seq is not None, 2.0)
 
         results = await asyncio.gather(*(one(n) for n in self.mission.vehicles), return_exceptions=True)
         missing = [
@@ -218,6 +218,7 @@ class StartSequence:
                     raise RunError(f"not started: {', '.join(failed)} could not start")
                 try:
                     if step.action == "mode":
+                        assert step.mode is not None  # a mode step names its mode
                         await link.command.set_mode(sysid, step.mode)
                     elif step.action == "arm":
                         self.keeper.arm_sent.add(n)
