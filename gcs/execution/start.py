@@ -7,7 +7,7 @@ import asyncio
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-from gcs.execution import repairing, resume
+from gcs.execution import preflight, repairing, resume
 from gcs.execution.acting import VehicleActions
 from gcs.execution.active import digest
 from gcs.execution.clock import RunClock
@@ -15,16 +15,19 @@ from gcs.execution.controller import Controller
 from gcs.execution.fleetlinks import FleetLinks
 from gcs.execution.journal import Journal
 from gcs.execution.leave import Safekeeping
-from gcs.execution.records import Branches, Contingencies, FenceUploaded, NotStarted, Started, Warned
+from gcs.execution.records import Branches, Contingencies, Failsafes, FenceUploaded, NotStarted, Started, Warned
 from gcs.execution.repairing import apply_failure
 from gcs.execution.runconfig import RunConfig, RunError
 from gcs.execution.signals import Action, Heartbeat, Observation, Record
 from gcs.fleetplan import FleetPlan, prepare
+from gcs.preflight import failsafes
 from missions.branches import branch_plans
 from missions.errors import ElaiaError
 from missions.net.hierarchy import team_plan
 from vehicles.firmware import stated_mismatch
 from vehicles.link import CommandRejected, LinkError
+
+READY_S = 120.0  # wall seconds every vehicle gets to have a position estimate before any is started
 
 
 class StartSequence:
@@ -196,6 +199,37 @@ class StartSequence:
                 )
 
         await asyncio.gather(*(one(v) for v in self.mission.vehicles))
+
+    async def check_failsafes(self) -> None:
+        """The pre-flight check, with the fences: one record per vehicle saying what it will do if this GCS is
+        lost (a warning when nothing, or when its parameters could not be read)."""
+
+        async def one(v: str) -> None:
+            r = await failsafes(self.links.link(v), self.links.sysid[v], v, self.mission.vehicles[v].kind)
+            self.record(Failsafes(time=self.clock.now(), vehicle=v, line=r.line, warning=r.warning, params=r.params))
+
+        await asyncio.gather(*(one(v) for v in self.mission.vehicles))
+
+    async def check_cameras(self, ctrl: Controller) -> None:
+        """Pre-flight: a warning for each vehicle that may take none of the pictures its tasks need."""
+        self.dispatch(await preflight.cameras(self.links, ctrl.plan.photos, self.clock.now))
+
+    async def ready_to_start(self, skip: set[str] | None = None, timeout: float = READY_S) -> None:
+        """Hold every vehicle on the ground until all have a position estimate (a 3D GPS fix and a position
+        that is not ArduPilot's 0, 0): a PX4 quad takes off as it arms, and would hover at its first hold
+        while an ArduPilot vehicle waits for its estimate. RunError (nothing armed) if one has none in time."""
+
+        def ready(v: str) -> bool:
+            st = self.links.state(v)
+            if st is None:
+                return False
+            return st.gps is not None and st.gps.fix_type >= 3 and st.position is not None and st.position.fixed
+
+        names = [v for v in self.mission.vehicles if v not in (skip or ())]
+        results = await asyncio.gather(*(self.links.link(v).vehicles.wait_until(lambda v=v: ready(v), timeout) for v in names))
+        late = [v for v, ok in zip(names, results, strict=True) if not ok]
+        if late:
+            raise RunError(f"no position estimate after {timeout:g} s: {', '.join(late)}; no vehicle started")
 
     async def start_vehicles(self, ctrl: Controller, resume: bool, skip: set[str] | None = None) -> None:
         """Start every vehicle its firmware's way (mode, arming, mission start), but those in `skip`; if any

@@ -110,6 +110,17 @@ class Fired(Record, kind="firing"):
 
 
 @dataclass(frozen=True, kw_only=True)
+class PhotoRecord(Record, kind="photo"):
+    """A vehicle's own report of a picture: the task it is evidence for (None: no task awaited one), and
+    whether that task is done with it."""
+
+    vehicle: str
+    message: str
+    task: str | None
+    done: bool
+
+
+@dataclass(frozen=True, kw_only=True)
 class SendFailed(Record, kind="action_failed"):
     """An action sent to a vehicle failed on the wire."""
 
@@ -123,6 +134,27 @@ class Warned(Record, kind="warning"):
     vehicle: str | None = field(default=None, metadata=OMIT)
     detail: str
     vehicles: list[str] | None = field(default=None, metadata=OMIT)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Failsafes(Record, kind="failsafe"):
+    """The pre-flight check: what the vehicle will do if this GCS is lost (`line`), a warning when nothing."""
+
+    vehicle: str
+    line: str
+    warning: bool
+    params: dict[str, float | None]
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionChangedElsewhere(Record, kind="mission_changed"):
+    """Another GCS (through `--out`) touched the vehicle's mission: what is on board may not be the plan's."""
+
+    vehicle: str
+    by: int  # that GCS's sysid
+    out: str  # the --out URL it came through
+    what: str
+    written: bool  # the vehicle accepted a new list (or cleared its own)
 
 
 @dataclass(frozen=True, kw_only=True)
