@@ -23,7 +23,7 @@ import asyncio
 import contextlib
 import logging
 import time
-from collections.abc import AsyncIterator, Callable, Collection, Hashable
+from collections.abc import AsyncGenerator, AsyncIterator, Callable, Collection, Hashable
 from typing import Any
 
 from vehicles.link.codec import GCS_COMPID, GCS_SYSID, Decoder, Encoder
@@ -188,7 +188,7 @@ class Link:
             else:
                 self.operations.tick(self.now())
 
-    def events(self, maxsize: int = 10000) -> AsyncIterator[Any]:
+    def events(self, maxsize: int = 10000) -> AsyncGenerator[Any, None]:
         """Every Received message, registry event and OperationEvent from now on (for the monitor).
 
         Use as `async with contextlib.aclosing(link.events()) as stream: async for ev in stream:`

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import asyncio
-from collections.abc import AsyncIterator
+from collections.abc import AsyncGenerator
 from typing import Any
 
 
@@ -25,7 +25,7 @@ class Subscribers:
             else:
                 self.dropped += 1
 
-    async def stream(self, maxsize: int = 10000) -> AsyncIterator[Any]:
+    async def stream(self, maxsize: int = 10000) -> AsyncGenerator[Any, None]:
         """Everything published from now on; leaving the loop (under `contextlib.aclosing`) unsubscribes."""
         queue: asyncio.Queue = asyncio.Queue(maxsize)
         self._queues.add(queue)
