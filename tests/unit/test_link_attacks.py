@@ -32,7 +32,7 @@ async def test_a_release_whose_ack_was_lost_is_not_resent_to_a_vehicle_that_move
         if is_release(msg) and watching:
             releases.append(msg.param1)
             if len(releases) == 1:
-                rover.sim.set_current(7, [])  # the vehicle moved on from 5 before the retry
+                rover.sim.parts.mission.set_current(7, [])  # the vehicle moved on from 5 before the retry
                 return [m for m in out if m.get_type() != "COMMAND_ACK"]
         return out
 
