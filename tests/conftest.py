@@ -25,6 +25,7 @@ LONGEST_FIRST = (
     "tests/console/test_console_live.py",
     "tests/sitl/test_stub_matches_ardupilot.py",
     "tests/sitl/test_stub_matches_px4.py",
+    "tests/unit/test_types.py",  # mypy over the whole tree, 30-60 s from a cold cache
 )
 
 
