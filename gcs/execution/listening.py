@@ -50,8 +50,14 @@ class Listener:
     """Each open link's frames as the controller's observations, for the mission's vehicles only. It owns
     the payload components' names; its ports: the fleet's links and `feed`."""
 
-    def __init__(self, fleet: FleetLinks, feed: Callable[[Observation], None]) -> None:
-        self.fleet, self.feed = fleet, feed
+    def __init__(
+        self,
+        fleet: FleetLinks,
+        feed: Callable[[Observation], None],
+        watch: Callable[[str, str, object], None] | None = None,
+    ) -> None:
+        # watch: the autopilot's frames as they come (vehicle, type, message), for the surveys' progress
+        self.fleet, self.feed, self.watch = fleet, feed, watch
         mission = fleet.mission
         self.origin = mission.origin
         self.payloads = {n: component_services(v.services) for n, v in mission.vehicles.items()}
@@ -81,6 +87,8 @@ class Listener:
             return [ComponentStatus(vehicle=v, service=service, ok=msg.system_status not in BAD_STATES, wall=r.time)]
         if r.compid != state.compid:
             return []
+        if self.watch is not None:
+            self.watch(v, kind, msg)
         if kind == "MISSION_CURRENT":
             done = getattr(msg, "mission_state", 0) == mavlink.MISSION_STATE_COMPLETE
             return [MissionCurrent(vehicle=v, seq=msg.seq, complete=done)]

@@ -27,11 +27,14 @@ from gcs.execution.runconfig import Approver, RunConfig, RunError
 from gcs.execution.signals import ActionFailed, Observation, Outcome, Record, RunStatus
 from gcs.execution.snapshot import RunSnapshot
 from gcs.execution.start import StartSequence
+from gcs.execution.survey_progress import SurveyProgress
 from gcs.fleetplan import FleetPlan
 from gcs.links import open_fleet_links
 from gcs.safety import SafetyCommand, SafetyReport
 from missions.errors import ElaiaError
 from missions.model import Mission
+from missions.schedule import Schedule
+from vehicles.items import MissionItem
 from vehicles.link import Link, LinkError
 
 TICK_S = 0.05  # wall seconds between controller ticks
@@ -100,7 +103,8 @@ class Runner:
             verify=config.verify,
             upload_progress=upload_progress,
         )
-        self.listener = Listener(self.fleet_links, self._feed)
+        self.survey = SurveyProgress(mission, self._survey_plan, record, now)
+        self.listener = Listener(self.fleet_links, self._feed, watch=self.survey.saw if self.survey.active else None)
         self.repairs = RepairLoop(
             config.planner,
             config.repair_policy,
@@ -218,6 +222,8 @@ class Runner:
             )
         else:
             await self.keeper.leave(f"{status}: {why}" if why else status)
+        for rec in self.survey.report() if self.controller is not None else ():
+            self.recorder.record(rec)
         final = self.recorder.final
         if final is None or final.status != status:
             final = RunFinished(time=self.now(), status=status, why=why or None)
@@ -274,6 +280,13 @@ class Runner:
         dispatcher.spawn(self._ticker())
         assert dispatcher.finished is not None
         return RunStatus(await dispatcher.finished)
+
+    def _survey_plan(self) -> tuple[Schedule, Mapping[str, tuple[MissionItem, ...]]] | None:
+        """The schedule and items being executed, for the survey's progress."""
+        if self.controller is None:
+            return None
+        plan = self.controller.plan
+        return plan.fleet.schedule, plan.items
 
     def _feed(self, obs: Observation) -> None:
         if self.controller is None or not (self.live or isinstance(obs, ActionFailed)):

@@ -1,0 +1,36 @@
+"""`gcs run` of the bundled survey on stub vehicles over UDP: the lanes flown come from MISSION_ITEM_REACHED,
+the photos from the stub's CAMERA_FEEDBACK, and their footprints cover the areas less holes."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from tests import harness
+from tests.integration.conftest import mission_on_free_port
+from tests.integration.test_run_cases import Gcs, stub
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(150)]
+
+
+def test_the_survey_is_flown_and_its_photos_counted_from_camera_feedback_cover_the_field(tmp_path):
+    path, _ = mission_on_free_port(tmp_path, "survey.yaml")
+    with stub(path) as fleet:
+        gcs = Gcs(path, tmp_path, "--max-seconds", "120")
+        assert gcs.finish(120) == 0, gcs.stderr()
+        taken = {v: fleet.state(s).images for v, s in {"a": 1, "b": 2, "c": 3}.items()}
+    planned = json.loads(harness.gcs("plan", str(path), "--json", "--workers", "1").stdout)
+    plan = {s["task"]: s for s in planned["surveys"]}
+    reported = {r["task"]: r for r in gcs.of("survey")}
+    assert set(reported) == {"map_field", "sweep_road"}
+    for task, r in reported.items():
+        lanes = sum(len(run["lanes"]) for run in plan[task]["runs"])
+        assert r["flown"] == r["lanes"] == lanes, r
+        assert r["covered"] >= 0.995, (task, r["covered"])
+    field = reported["map_field"]["photos"]
+    # every photo the stub copters took was reported and counted (none lost on the link, none invented)
+    assert {v: len(p) for v, p in field.items()} == {"a": taken["a"], "b": taken["b"]}, taken
+    assert len(reported["sweep_road"]["photos"]["c"]) == taken["c"]
+    assert len(gcs.of("survey_lane")) == sum(r["lanes"] for r in reported.values())
+    assert gcs.of("finished")[-1]["status"] == "complete"
