@@ -20,6 +20,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from elaia.errors import ElaiaError
 from missions.model import FenceZone, RallyPoint
 from vehicles.files.qgc_plan import MULTIROTOR_TYPES
+from vehicles.files.qgc_survey import QgcSurvey
 from vehicles.geo import to_local
 from vehicles.items import MissionItem
 
@@ -27,6 +28,7 @@ C = mavlink
 DEFAULT_LINK = "udpin://0.0.0.0:14550"
 ROVER_TYPES = frozenset({C.MAV_TYPE_GROUND_ROVER, C.MAV_TYPE_SURFACE_BOAT})
 KIND_SERVICE = {"copter": "fly", "rover": "drive"}
+SURVEY_SERVICE = "cam"  # the camera a QGC survey's footprint is given to
 # located items the route visits, and which param holds the time spent there (seconds)
 _VISITED = {
     C.MAV_CMD_NAV_WAYPOINT: "param1",
@@ -62,6 +64,7 @@ class Source:
     speed: float | None = None
     geofence: tuple[FenceZone, ...] = ()
     rally: tuple[RallyPoint, ...] = ()
+    surveys: tuple[QgcSurvey, ...] = ()  # QGC survey items: each an area and a survey task, not its items
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -127,7 +130,27 @@ def mission_document(src: Source, opts: Options = Options()) -> Imported:
     tasks: dict[str, Any] = {}
     notes: list[str] = []
     altitude = speed = None
+    areas: dict[str, Any] = {}
+    surveyed = {s.first: s for s in src.surveys}
+    inside = {seq for s in src.surveys for seq in range(s.first, s.last + 1)}
     for it, where in zip(src.items, src.where, strict=True):
+        if it.seq in surveyed:
+            s = surveyed[it.seq]
+            name = f"survey{len(areas) + 1}"
+            areas[name] = {"polygon": [[_round(c) for c in to_local(lat0, lon0, a, b)] for a, b in s.polygon]}
+            if kind == "rover":
+                areas[name]["ground"] = True
+            if altitude is None and s.altitude > 0:
+                altitude = s.altitude
+            task = {"survey": {"area": name, "service": SURVEY_SERVICE, "overlap": {"side": 0, "front": 0}}}
+            task["survey"] |= {"angle": s.angle, "turnaround": s.turnaround}
+            if tasks:
+                task["after"] = [next(reversed(tasks))]
+            task["recipes"] = [{"name": "survey", "needs": {service: 1, SURVEY_SERVICE: 1}}]
+            tasks[name] = task
+            footprint = [s.spacing, s.trigger]  # no overlap: the lanes and photos at QGC's distances
+        if it.seq in inside:
+            continue
         entry = C.enums["MAV_CMD"].get(it.command)
         if entry is None:
             raise MissionImportError(f"{src.source}: {where}: unknown MAVLink command {it.command}")
@@ -151,7 +174,7 @@ def mission_document(src: Source, opts: Options = Options()) -> Imported:
         hold = max(0.0, float((getattr(it, param) if param else None) or 0.0))
         east, north = to_local(lat0, lon0, it.x, it.y)
         here = [_round(east), _round(north)]
-        if tasks and points[last := next(reversed(tasks))] == here:  # the same place again: one task, held longer
+        if tasks and points.get(last := next(reversed(tasks))) == here:  # the same place again: one task, held longer
             recipe = tasks[last]["recipes"][0]
             recipe["duration"] = [recipe["duration"][0] + hold] * 2
             continue
@@ -173,14 +196,17 @@ def mission_document(src: Source, opts: Options = Options()) -> Imported:
         **({"firmware": src.firmware} if src.firmware else {}),
         "start": "home",
         "speed": opts.speed or speed or src.speed or opts.default_speed,
-        "services": {service: 1},
+        "services": {service: 1, **({SURVEY_SERVICE: 1} if areas else {})},
     }
+    if areas:
+        vehicle["sensors"] = {SURVEY_SERVICE: {"footprint": footprint}}
     if kind == "copter" and altitude is not None and altitude > 0:
         vehicle["altitude"] = _round(altitude)
     doc: dict[str, Any] = {
         "mission": src.name,
         "origin": {"lat": lat0, "lon": lon0, "alt": alt0},
         "map": {"points": points},
+        **({"areas": areas} if areas else {}),
         "vehicles": {opts.vehicle: vehicle},
         "goals": {"route": {"all": list(tasks)}},
         "tasks": tasks,

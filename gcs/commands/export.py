@@ -111,7 +111,8 @@ def write_wpl(x: ExportInput, out: Path) -> list[Path]:
 
 def write_qgc_plan(x: ExportInput, out: Path) -> list[Path]:
     """One QGroundControl `.plan` file per vehicle, with its firmware and vehicle type, its planned home and
-    speed (hoverSpeed for a copter), its geofence and rally points."""
+    speed (hoverSpeed for a copter), its geofence and rally points; its survey runs as QGC survey items."""
+    from gcs.survey_export import qgc_surveys
     from vehicles.files.qgc_plan import PlanFile, write_plan
     from vehicles.from_plan import fleet_items
     from vehicles.kinds import kind_of
@@ -119,13 +120,15 @@ def write_qgc_plan(x: ExportInput, out: Path) -> list[Path]:
     items = fleet_items(x.net, x.mission, x.schedule)
     written = []
     for name, v in x.mission.vehicles.items():
+        taken = _as_taken(x, name, items[name])
         plan = PlanFile.from_mission_items(
-            _as_taken(x, name, items[name]),
+            taken,
             vehicle_type=kind_of(v.kind).mav_type,
             firmware_type=autopilot_of(x, name),
             speed=v.speed,
             geofence=x.mission.fence_of(name),
             rally=x.mission.rally_of(name),
+            surveys=qgc_surveys(x.mission, x.schedule, name, taken),
         )
         written.append(write_plan(out / f"{x.stem}.{name}.plan", plan))
     return written

@@ -77,6 +77,7 @@ def _source(path: Path, args: argparse.Namespace):
             speed=plan.speed,
             geofence=plan.geofence,
             rally=plan.rally,
+            surveys=plan.surveys,
         )
     if head.startswith("QGC WPL"):
         items = loads_wpl(text, str(path))

@@ -22,6 +22,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from missions.model import FenceZone, RallyPoint
 from vehicles.files.errors import ItemsFileError
+from vehicles.files.qgc_survey import QgcSurvey, read_survey, survey_json
 from vehicles.firmware.ardupilot import ARDUPILOT
 from vehicles.items import GLOBAL_FRAMES, MissionItem
 
@@ -64,6 +65,7 @@ class PlanFile:
     geofence: tuple[FenceZone, ...] = ()  # QGC's geoFence: polygons and circles
     rally: tuple[RallyPoint, ...] = ()  # QGC's rallyPoints (alt above home)
     paths: tuple[str, ...] = ()  # read from a file: each item's JSON key path in it, for messages
+    surveys: tuple[QgcSurvey, ...] = ()  # stretches of the items written (and read) as QGC's survey item
 
     @property
     def multirotor(self) -> bool:
@@ -128,7 +130,14 @@ def _item_json(it: MissionItem, jump_id: int) -> dict[str, Any]:
 
 def dumps_plan(plan: PlanFile) -> str:
     """The JSON text of a `.plan` file."""
-    items = [_item_json(it, i) for i, it in enumerate(plan.items, start=1)]
+    simple = [_item_json(it, i) for i, it in enumerate(plan.items, start=1)]
+    items: list[dict[str, Any]] = []
+    i = 1
+    for s in sorted(plan.surveys, key=lambda s: s.first):  # a survey's stretch becomes one complex item
+        items += simple[i - 1 : s.first - 1]
+        items.append(survey_json(s, simple[s.first - 1 : s.last]))
+        i = s.last + 1
+    items += simple[i - 1 :]
     mission: dict[str, Any] = {
         "cruiseSpeed": plan.cruise_speed if plan.cruise_speed is not None else QGC_CRUISE_SPEED,
         "firmwareType": plan.firmware_type,
@@ -198,13 +207,19 @@ def loads_plan(text: str, source: str = "<plan>") -> PlanFile:
         home = tuple(0.0 if v is None else v for v in h)
     items: list[MissionItem] = []
     paths: list[str] = []
+    surveys: list[QgcSurvey] = []
     for i, raw in enumerate(raw_items):
+        first = len(items) + 1
         for where, simple in _simple_items(raw, f"mission.items[{i}]", source):
             items.append(_simple_item(simple, len(items) + 1, where, source))
             paths.append(where)
+        if raw.get("type") == "ComplexItem":
+            s = read_survey(raw, first, len(items) + 1 - first, source, f"mission.items[{i}]")
+            surveys += [s] if s is not None else []
     return PlanFile(
         items=tuple(items),
         paths=tuple(paths),
+        surveys=tuple(surveys),
         home=home,
         geofence=_fence(doc, source),
         rally=_rally(doc, source),
