@@ -32,6 +32,8 @@ def _examples() -> Path:
 
 
 DEMO_MISSION = _examples() / "paper-faults.yaml"
+SURVEY_MISSION = _examples() / "survey.yaml"  # --survey: two copters map a field with a pond, a rover its road
+SURVEY_SPEED = 10.0  # the 405 s survey plan in about 40 s
 BUNDLED_LINK = "127.0.0.1:14550"  # every vehicle's link in the bundled file; the demo moves it to a free port
 DEMO_SPEED = 2.5  # mission seconds per wall second: the 273 s plan plays in about two minutes
 LATE_AFTER = 12.0  # mission seconds behind the initial plan before a vehicle is late (the slow rover)
@@ -59,6 +61,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="NAME",
         help="with --headless: inject this fault at its moment in the paper "
         f"({', '.join(f.key for f in FAULTS)}); may be repeated",
+    )
+    p.add_argument(
+        "--survey",
+        action="store_true",
+        help="the survey instead of the paper: two copters map a field round a pond, the rover sweeps the "
+        f"road, all meet (missions/examples/survey.yaml; default speed {SURVEY_SPEED:g}); the photos are "
+        "counted from the vehicles' CAMERA_FEEDBACK and the coverage said at the end (no faults yet)",
     )
     p.add_argument(
         "--ask",
@@ -107,10 +116,10 @@ def free_udp_port() -> int:
         return s.getsockname()[1]
 
 
-def demo_mission(folder: Path) -> Path:
-    """A copy of the bundled paper-faults mission whose vehicles talk to the GCS on a free local port."""
-    text = DEMO_MISSION.read_text(encoding="utf-8").replace(BUNDLED_LINK, f"127.0.0.1:{free_udp_port()}")
-    path = folder / DEMO_MISSION.name
+def demo_mission(folder: Path, source: Path = DEMO_MISSION) -> Path:
+    """A copy of a bundled mission (the paper-faults one) whose vehicles talk to the GCS on a free local port."""
+    text = source.read_text(encoding="utf-8").replace(BUNDLED_LINK, f"127.0.0.1:{free_udp_port()}")
+    path = folder / source.name
     path.write_text(text, encoding="utf-8")
     return path
 
@@ -126,6 +135,7 @@ def demo_backend(
     auto_repair: bool = True,
     tlog_dir: str | None = None,
     signing_key: SigningKey | None = None,
+    source: Path = DEMO_MISSION,
 ) -> Iterator[LiveBackend]:
     """A stub fleet in a thread for the demo mission (on a free port) and a LiveBackend on it; both are
     stopped on exit. The backend's `fault_source` is the DemoFaults (its `stub` the fleet). With
@@ -138,7 +148,7 @@ def demo_backend(
     from sitl_stub.fleet import StubFleet
 
     with tempfile.TemporaryDirectory(prefix="elaia-demo-") as tmp:
-        path = demo_mission(Path(tmp))
+        path = demo_mission(Path(tmp), source)
         mission = load_mission(path)
         stub = StubFleet.from_mission_file(
             path, speedup=speed, signing_key=signing_key.secret if signing_key else None
@@ -170,6 +180,14 @@ def run(args: argparse.Namespace) -> int:
     from gcs.signing import signing_key_from
     from missions.loader import load_mission
 
+    if args.survey:
+        if args.fault or args.plan or args.px4 or args.ardupilot:
+            print(
+                "gcs demo --survey: --fault, --plan, --px4 and --ardupilot are for the paper mission", file=sys.stderr
+            )
+            return 2
+        if args.speed == DEMO_SPEED:
+            args.speed = SURVEY_SPEED
     if not args.speed > 0:
         print("gcs demo: --speed must be > 0", file=sys.stderr)
         return 2
@@ -211,6 +229,7 @@ def run(args: argparse.Namespace) -> int:
         auto_repair=args.headless or not args.ask,
         tlog_dir=args.tlog,
         signing_key=signing_key,
+        source=SURVEY_MISSION if args.survey else DEMO_MISSION,
     ) as backend:
         return _play(backend, args, saved)
 

@@ -11,7 +11,7 @@ from tests import harness
 from tests.integration.conftest import mission_on_free_port
 from tests.integration.test_run_cases import Gcs, stub
 
-pytestmark = [pytest.mark.slow, pytest.mark.timeout(150)]
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(240)]
 
 
 def test_the_survey_is_flown_and_its_photos_counted_from_camera_feedback_cover_the_field(tmp_path):
@@ -34,3 +34,14 @@ def test_the_survey_is_flown_and_its_photos_counted_from_camera_feedback_cover_t
     assert len(reported["sweep_road"]["photos"]["c"]) == taken["c"]
     assert len(gcs.of("survey_lane")) == sum(r["lanes"] for r in reported.values())
     assert gcs.of("finished")[-1]["status"] == "complete"
+
+
+def test_the_survey_demo_runs_headless_to_its_end_with_the_field_covered_from_the_photos_reported():
+    r = harness.gcs("demo", "--survey", "--headless", "--speed", "10", "--max-seconds", "150", timeout=200)
+    assert r.returncode == 0, r.stderr[-2000:]
+    lines = [json.loads(ln) for ln in r.stdout.splitlines() if ln.startswith("{")]
+    reported = {x["task"]: x for x in lines if x["type"] == "survey"}
+    assert set(reported) == {"map_field", "sweep_road"}
+    assert all(x["flown"] == x["lanes"] and x["covered"] >= 0.995 for x in reported.values()), reported
+    assert set(reported["map_field"]["photos"]) == {"a", "b"}
+    assert lines[-1]["type"] == "finished" and lines[-1]["status"] == "complete"
