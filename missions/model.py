@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 from missions.errors import Problem
 
@@ -112,6 +112,9 @@ class Survey:
     angle: float = 0.0  # lane heading, degrees clockwise from north (as QGC's grid angle)
     pieces: int | None = None  # how many pieces the area is cut into; None: from the fleet
     turnaround: float = 10.0  # metres flown past each lane end, outside the area
+    # the vehicles (missions.survey.pieces.Flyer) its pieces were cut for, set as the mission is expanded: a
+    # repair's mission, with a vehicle lost or left out, still lays the pieces out as they were cut
+    fleet: tuple[Any, ...] = ()
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -18,6 +18,7 @@ from missions.model import Mission
 from missions.schedule import Schedule
 from missions.survey.coverage import covered_fraction
 from missions.survey.pieces import layout_of
+from missions.survey.runs import survey_plans
 from vehicles.geo import to_latlon, to_local
 from vehicles.items import MissionItem
 
@@ -38,9 +39,9 @@ class Photo:
 
 @dataclass(kw_only=True)
 class SurveyState:
-    """One survey task: the lanes of every plan version seen, those flown, and the photos on it."""
+    """One survey task: the lanes flown and those of the plan being executed, and the photos on them."""
 
-    lanes: dict[Lane, str] = field(default_factory=dict)  # lane -> vehicle that flies it in the latest plan
+    lanes: dict[Lane, str] = field(default_factory=dict)  # lanes flown, and the latest plan's -> their vehicle
     flown: set[Lane] = field(default_factory=set)
     photos: list[Photo] = field(default_factory=list)
 
@@ -88,11 +89,13 @@ class SurveyProgress:
         schedule, items = got
         if schedule is not self._seen:
             self._seen = schedule
-            for s in schedule.surveys:
+            # a repaired schedule may come without its surveys worked out: they follow from its tasks
+            surveys = schedule.surveys or survey_plans(self.mission, schedule.tasks)
+            for s in surveys:
                 state = self.surveys.setdefault(s.task, SurveyState())
-                for run in s.runs:
-                    for lane in run.lanes:
-                        state.lanes[lane] = run.vehicle
+                # the lanes flown stay; those not flown are the new plan's (a lost vehicle's go to others)
+                kept = {lane: who for lane, who in state.lanes.items() if lane in state.flown}
+                state.lanes = kept | {lane: run.vehicle for run in s.runs for lane in run.lanes if lane not in kept}
         return items
 
     def _reached(self, vehicle: str, seq: int) -> None:

@@ -50,6 +50,8 @@ def expand_surveys(mission: Mission) -> tuple[Mission, list[tuple[str, str]]]:
         return mission, problems
     staged = replace(mission, surveys=surveys)
     layouts = {n: layout_of(staged, n) for n in surveys}
+    surveys = {n: replace(t, survey=replace(t.survey, fleet=layouts[n].flyers)) for n, t in surveys.items()}
+    staged = replace(staged, surveys=surveys)
     pieces = {n: [piece_name(n, p.index) for p in lay.pieces] for n, lay in layouts.items()}
     taken = set(mission.map.points) | set(mission.tasks) | set(mission.goals)
     for n, names in pieces.items():

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 from shapely.geometry import Polygon, box
@@ -116,10 +116,12 @@ def size_problems(area: Area, survey: Survey, flyers: tuple[Flyer, ...]) -> list
 
 
 def layout_of(mission: Mission, task: str) -> Layout:
-    """The layout of survey task `task` of the mission (worked out once per survey and fleet)."""
+    """The layout of survey task `task` of the mission (worked out once per survey and fleet): once expanded,
+    for the fleet its pieces were cut for (`Survey.fleet`), whatever vehicles the mission still has."""
     t = mission.surveys[task]
     assert t.survey is not None
-    return _layout(task, t.survey, mission.areas[t.survey.area], flyers_of(mission, t.survey))
+    flyers = t.survey.fleet or flyers_of(mission, t.survey)
+    return _layout(task, replace(t.survey, fleet=()), mission.areas[t.survey.area], flyers)
 
 
 @lru_cache(maxsize=64)

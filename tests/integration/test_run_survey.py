@@ -7,9 +7,10 @@ import json
 
 import pytest
 
+from sitl_stub import faults as F
 from tests import harness
 from tests.integration.conftest import mission_on_free_port
-from tests.integration.test_run_cases import Gcs, stub
+from tests.integration.test_run_cases import SYSID, Gcs, stub
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(240)]
 
@@ -45,3 +46,24 @@ def test_the_survey_demo_runs_headless_to_its_end_with_the_field_covered_from_th
     assert all(x["flown"] == x["lanes"] and x["covered"] >= 0.995 for x in reported.values()), reported
     assert set(reported["map_field"]["photos"]) == {"a", "b"}
     assert lines[-1]["type"] == "finished" and lines[-1]["status"] == "complete"
+
+
+def test_a_copter_lost_mid_survey_leaves_its_piece_to_the_other_and_the_field_stays_covered(tmp_path):
+    path, _ = mission_on_free_port(tmp_path, "survey-faults.yaml")
+    with stub(path) as fleet:
+        gcs = Gcs(path, tmp_path, "--max-seconds", "200")
+        first = gcs.wait_for(lambda r: r["type"] == "survey_lane" and r["task"] == "map_field")
+        lost = first["vehicle"]
+        fleet.inject(SYSID[lost], F.LinkLoss(duration=10_000))
+        gcs.finish(200)
+    other = ({"a", "b"} - {lost}).pop()
+    repair = gcs.of("repair")
+    assert repair and repair[0]["seconds"] <= 1.0, repair
+    assert lost not in repair[0]["changed_vehicles"]
+    reported = {r["task"]: r for r in gcs.of("survey")}
+    field = reported["map_field"]
+    assert field["covered"] >= 0.995, field
+    # the lanes the lost copter had not flown were the other's in the repaired plan, and it flew them
+    assert field["flown"] == field["lanes"], field
+    assert set(field["photos"]) == {"a", "b"} and len(field["photos"][other]) > len(field["photos"][lost])
+    assert gcs.of("finished")[-1]["status"] == "complete"
