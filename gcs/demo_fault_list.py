@@ -23,6 +23,10 @@ def _first_start(r: dict[str, Any]) -> bool:
     return r.get("type") == "started"
 
 
+def _first_lane(r: dict[str, Any]) -> bool:
+    return r.get("type") == "survey_lane"
+
+
 # -- the paper's faults, on the stub ------------------------------------------------------------------
 FAULTS: tuple[DemoFault, ...] = (
     DemoFault(key="ir-camera", label="IR camera fails on the stereo copter", when=_firing_starts("stereo")),
@@ -30,3 +34,8 @@ FAULTS: tuple[DemoFault, ...] = (
     DemoFault(key="lost-link", label="copter loses its radio link", when=_firing_starts("align")),
     DemoFault(key="blocked-road", label="road ford–ridge blocked in front of a rover", when=_first_start),
 )
+# -- the survey's (gcs demo --survey) ------------------------------------------------------------------
+SURVEY_FAULTS: tuple[DemoFault, ...] = (
+    DemoFault(key="copter-lost", label="a copter lost after its first survey lane", when=_first_lane),
+)
+ALL_FAULTS = FAULTS + SURVEY_FAULTS

@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from gcs.demo_fault_list import FAULTS
+from gcs.demo_fault_list import FAULTS, SURVEY_FAULTS
 from missions.model import Mission
 from missions.net import ids
 from sitl_stub import faults as F
@@ -27,19 +27,22 @@ class DemoFaults:
 
     def __init__(self, stub: StubFleet | None, mission: Mission, *, scheduled: Sequence[str] = ()) -> None:
         self.stub, self.mission = stub, mission
-        self.scheduled = [f for f in FAULTS if f.key in scheduled]
+        # a survey mission has the survey's faults, any other the paper's
+        self.faults = SURVEY_FAULTS if mission.surveys else FAULTS
+        self.scheduled = [f for f in self.faults if f.key in scheduled]
+        self.surveying: str | None = None  # the vehicle of the last survey lane flown
         self.lift: dict[tuple[str, str], Callable[[], None]] = {}  # (event kind, vehicle) -> undo, once noticed
         self.done: list[str] = []  # the keys of the faults injected, each once
 
     def names(self) -> tuple[str, ...]:
-        return tuple(f.label for f in FAULTS)
+        return tuple(f.label for f in self.faults)
 
     def injected(self) -> tuple[str, ...]:
         """The faults injected already (the console's menu marks them and offers them no more)."""
-        return tuple(f.label for f in FAULTS if f.key in self.done)
+        return tuple(f.label for f in self.faults if f.key in self.done)
 
     def inject(self, name: str, state) -> str:
-        fault = next((f for f in FAULTS if name in (f.key, f.label)), None)
+        fault = next((f for f in self.faults if name in (f.key, f.label)), None)
         if fault is None:
             raise F.StubConfigError(f"no demo fault {name!r}")
         if fault.key in self.done:
@@ -59,6 +62,12 @@ class DemoFaults:
             self.stub.inject(v, F.Slow(factor=0.25))
             self.lift[("late", v)] = lambda: self.stub.inject(v, F.Slow(factor=1.0))
             return f"{v}: drives at a quarter of its speed"
+        if key == "copter-lost":
+            v = self.surveying if self.surveying and self._kind(self.surveying) == "copter" else None
+            if v is None:
+                raise F.StubConfigError("no copter has flown a survey lane yet")
+            self.stub.inject(v, F.LinkLoss(duration=10_000))
+            return f"{v}: lost mid-survey (its link cut for good)"
         if key == "lost-link":
             v = self._busiest_copter(schedule, state)
             self.stub.inject(v, F.LinkLoss(duration=10_000))
@@ -69,6 +78,8 @@ class DemoFaults:
 
     def on_record(self, record: dict[str, Any], state) -> str | None:
         notes = []
+        if record.get("type") == "survey_lane":
+            self.surveying = str(record.get("vehicle"))
         if record.get("type") == "event":
             undo = self.lift.pop((str(record.get("kind")), str(record.get("vehicle"))), None)
             if undo is not None:

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from gcs.arguments import add_signing_argument
-from gcs.demo_fault_list import FAULTS
+from gcs.demo_fault_list import ALL_FAULTS, FAULTS, SURVEY_FAULTS
 
 if TYPE_CHECKING:  # the console, the stub and the solver are imported only when the demo runs
     from gcs.console.live import LiveBackend
@@ -33,6 +33,7 @@ def _examples() -> Path:
 
 DEMO_MISSION = _examples() / "paper-faults.yaml"
 SURVEY_MISSION = _examples() / "survey.yaml"  # --survey: two copters map a field with a pond, a rover its road
+SURVEY_FAULT_MISSION = _examples() / "survey-faults.yaml"  # the same, the others able to meet without a copter
 SURVEY_SPEED = 10.0  # the 405 s survey plan in about 40 s
 BUNDLED_LINK = "127.0.0.1:14550"  # every vehicle's link in the bundled file; the demo moves it to a free port
 DEMO_SPEED = 2.5  # mission seconds per wall second: the 273 s plan plays in about two minutes
@@ -57,17 +58,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--fault",
         action="append",
         default=[],
-        choices=[f.key for f in FAULTS],
+        choices=[f.key for f in ALL_FAULTS],
         metavar="NAME",
         help="with --headless: inject this fault at its moment in the paper "
-        f"({', '.join(f.key for f in FAULTS)}); may be repeated",
+        f"({', '.join(f.key for f in FAULTS)}) or, with --survey, in the survey "
+        f"({', '.join(f.key for f in SURVEY_FAULTS)}); may be repeated",
     )
     p.add_argument(
         "--survey",
         action="store_true",
         help="the survey instead of the paper: two copters map a field round a pond, the rover sweeps the "
         f"road, all meet (missions/examples/survey.yaml; default speed {SURVEY_SPEED:g}); the photos are "
-        "counted from the vehicles' CAMERA_FEEDBACK and the coverage said at the end (no faults yet)",
+        "counted from the vehicles' CAMERA_FEEDBACK and the coverage said at the end; --fault copter-lost "
+        "cuts a copter's link after its first lane and the other re-flies its piece",
     )
     p.add_argument(
         "--ask",
@@ -180,14 +183,19 @@ def run(args: argparse.Namespace) -> int:
     from gcs.signing import signing_key_from
     from missions.loader import load_mission
 
+    survey_keys = {f.key for f in SURVEY_FAULTS}
     if args.survey:
-        if args.fault or args.plan or args.px4 or args.ardupilot:
+        if set(args.fault) - survey_keys or args.plan or args.px4 or args.ardupilot:
             print(
-                "gcs demo --survey: --fault, --plan, --px4 and --ardupilot are for the paper mission", file=sys.stderr
+                "gcs demo --survey: --plan, --px4, --ardupilot and the paper's faults are for the paper mission",
+                file=sys.stderr,
             )
             return 2
         if args.speed == DEMO_SPEED:
             args.speed = SURVEY_SPEED
+    elif set(args.fault) & survey_keys:
+        print("gcs demo: --fault copter-lost is for --survey", file=sys.stderr)
+        return 2
     if not args.speed > 0:
         print("gcs demo: --speed must be > 0", file=sys.stderr)
         return 2
@@ -229,7 +237,7 @@ def run(args: argparse.Namespace) -> int:
         auto_repair=args.headless or not args.ask,
         tlog_dir=args.tlog,
         signing_key=signing_key,
-        source=SURVEY_MISSION if args.survey else DEMO_MISSION,
+        source=(SURVEY_FAULT_MISSION if args.fault else SURVEY_MISSION) if args.survey else DEMO_MISSION,
     ) as backend:
         return _play(backend, args, saved)
 

@@ -4,6 +4,7 @@ the photos from the stub's CAMERA_FEEDBACK, and their footprints cover the areas
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -67,3 +68,24 @@ def test_a_copter_lost_mid_survey_leaves_its_piece_to_the_other_and_the_field_st
     assert field["flown"] == field["lanes"], field
     assert set(field["photos"]) == {"a", "b"} and len(field["photos"][other]) > len(field["photos"][lost])
     assert gcs.of("finished")[-1]["status"] == "complete"
+
+
+def test_the_survey_demo_s_copter_lost_fault_is_repaired_and_the_field_still_covered():
+    r = harness.gcs(
+        "demo", "--survey", "--headless", "--fault", "copter-lost", "--speed", "10", "--max-seconds", "150", timeout=200
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    lost = re.search(r"injected: (\w+): lost mid-survey", r.stderr)
+    assert lost, r.stderr[-2000:]
+    other = ({"a", "b"} - {lost.group(1)}).pop()
+    lines = [json.loads(ln) for ln in r.stdout.splitlines() if ln.startswith("{")]
+    (repair,) = [x for x in lines if x["type"] == "repair"]
+    assert repair["seconds"] <= 1.0 and set(repair["changed_vehicles"]) == {other, "c"}, repair
+    field = next(x for x in lines if x["type"] == "survey" and x["task"] == "map_field")
+    assert field["flown"] == field["lanes"] and field["covered"] >= 0.995, field
+    assert lines[-1]["type"] == "finished" and lines[-1]["status"] == "complete"
+
+
+def test_the_survey_fault_is_refused_without_survey_and_the_paper_s_with_it():
+    assert harness.gcs("demo", "--headless", "--fault", "copter-lost").returncode == 2
+    assert harness.gcs("demo", "--survey", "--headless", "--fault", "ir-camera").returncode == 2
