@@ -70,10 +70,11 @@ class DemoFaults:
             self.lift[("late", v)] = lambda: stub.inject(v, F.Slow(factor=1.0))
             return f"{v}: drives at a quarter of its speed"
         if key == "copter-lost":
-            v = self.surveying if self.surveying and self._kind(self.surveying) == "copter" else None
-            if v is None:
+            flying = self.surveying if self.surveying and self._kind(self.surveying) == "copter" else None
+            if flying is None:
                 raise F.StubConfigError("no copter has flown a survey lane yet")
-            self.stub.inject(v, F.LinkLoss(duration=10_000))
+            stub.inject(flying, F.LinkLoss(duration=10_000))
+            v = flying
             return f"{v}: lost mid-survey (its link cut for good)"
         if key == "lost-link":
             v = self._busiest_copter(schedule, state)

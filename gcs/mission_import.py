@@ -142,12 +142,19 @@ def mission_document(src: Source, opts: Options = Options()) -> Imported:
                 areas[name]["ground"] = True
             if altitude is None and s.altitude > 0:
                 altitude = s.altitude
-            task = {"survey": {"area": name, "service": SURVEY_SERVICE, "overlap": {"side": 0, "front": 0}}}
-            task["survey"] |= {"angle": s.angle, "turnaround": s.turnaround}
+            surveyed_task: dict[str, Any] = {
+                "survey": {
+                    "area": name,
+                    "service": SURVEY_SERVICE,
+                    "overlap": {"side": 0, "front": 0},
+                    "angle": s.angle,
+                    "turnaround": s.turnaround,
+                }
+            }
             if tasks:
-                task["after"] = [next(reversed(tasks))]
-            task["recipes"] = [{"name": "survey", "needs": {service: 1, SURVEY_SERVICE: 1}}]
-            tasks[name] = task
+                surveyed_task["after"] = [next(reversed(tasks))]
+            surveyed_task["recipes"] = [{"name": "survey", "needs": {service: 1, SURVEY_SERVICE: 1}}]
+            tasks[name] = surveyed_task
             footprint = [s.spacing, s.trigger]  # no overlap: the lanes and photos at QGC's distances
         if it.seq in inside:
             continue

@@ -18,11 +18,17 @@ import math
 from dataclasses import replace
 
 from missions.model import Goal, Map, Mission, Recipe, Road, Task, Window
-from missions.survey.pieces import Layout, flyers_of, layout_of, size_problems
+from missions.survey.pieces import Flyer, Layout, flyers_of, layout_of, size_problems
 
 
 def piece_name(task: str, k: int) -> str:
     return f"{task}#{k}"
+
+
+def _with_fleet(task: Task, flyers: tuple[Flyer, ...]) -> Task:
+    """The survey task remembering the fleet its pieces were cut for (a repair without one keeps the cut)."""
+    assert task.survey is not None  # only survey tasks come here
+    return replace(task, survey=replace(task.survey, fleet=flyers))
 
 
 def expand_surveys(mission: Mission) -> tuple[Mission, list[tuple[str, str]]]:
@@ -50,7 +56,7 @@ def expand_surveys(mission: Mission) -> tuple[Mission, list[tuple[str, str]]]:
         return mission, problems
     staged = replace(mission, surveys=surveys)
     layouts = {n: layout_of(staged, n) for n in surveys}
-    surveys = {n: replace(t, survey=replace(t.survey, fleet=layouts[n].flyers)) for n, t in surveys.items()}
+    surveys = {n: _with_fleet(t, layouts[n].flyers) for n, t in surveys.items()}
     staged = replace(staged, surveys=surveys)
     pieces = {n: [piece_name(n, p.index) for p in lay.pieces] for n, lay in layouts.items()}
     taken = set(mission.map.points) | set(mission.tasks) | set(mission.goals)
