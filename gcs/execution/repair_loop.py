@@ -101,6 +101,9 @@ class RepairLoop:
         except ElaiaError as e:
             self.dispatch(ctrl.repairs.repair_failed(req.event, f"{e.title}: {e}", self.now()))
             return
+        except Exception as e:  # a bug in the solve must not kill the run's task silently
+            self.dispatch(ctrl.repairs.repair_failed(req.event, f"repair raised {type(e).__name__}: {e}", self.now()))
+            return
         self.dispatch(ctrl.repairs.repaired(req.event, result, self.now()))
         if ctrl.phase == Phase.APPROVAL:
             proposed = self.now()

@@ -143,3 +143,30 @@ def test_a_battery_that_never_comes_delays_the_repair_a_bounded_time_and_says_so
     (warning,) = [a for a in actions if isinstance(a, Record) and a.kind == "warning"]
     assert warning.vehicles == ["b"] and "no battery reported" in warning.detail
     assert ctrl.plan.version == 2, "planned anyway, with what is known"
+
+
+def test_a_repair_that_raises_is_reported_as_repair_failed(fleet, monkeypatch):
+    """A bug in the solve (an IndexError) becomes a `repair_failed` record and the from-scratch retry, not a
+    task that dies silently with the run left repairing."""
+    ctrl = Controller(fleet)
+    req = low_battery_of_a(ctrl)
+    ctrl.observe(BatteryLevel(vehicle="b", remaining=70.0), 1.5)
+
+    def broken(*args, **kwargs):
+        raise IndexError("list index out of range")
+
+    monkeypatch.setattr(repair_loop.repairing, "repair", broken)
+    actions: list = []
+    loop = RepairLoop(
+        CONFIG,
+        RepairPolicy(),
+        controller=lambda: ctrl,
+        dispatch=actions.extend,
+        record=actions.append,
+        now=lambda: 2.0,
+        approve=None,
+    )
+    asyncio.run(asyncio.wait_for(loop.repair(req), 60))
+    failed = [a for a in actions if isinstance(a, Record) and a.kind == "repair_failed"]
+    assert len(failed) == 1 and "IndexError" in failed[0].error, actions
+    assert [a for a in actions if isinstance(a, RequestRepair) and a.event == req.event], actions  # from scratch next
