@@ -44,6 +44,7 @@ from gcs.execution.records import (
     UploadSkipped,
     Warned,
 )
+from gcs.execution.records.survey import SurveyLaneFlown, SurveyReported
 from missions.net import ids
 from missions.repair import RepairResult
 from missions.schedule import Schedule
@@ -197,6 +198,16 @@ def record_line(r: Record) -> tuple[str, str, Severity] | None:
             return "run", f"time limit of {r.seconds} s reached: aborting", "error"
         case Failsafes():
             return "preflight", r.line, "warning" if r.warning else "info"
+        case SurveyLaneFlown():
+            return "survey", f"{r.task}: {r.vehicle} flew a lane ({r.photos} photos); {r.flown}/{r.lanes} lanes", "info"
+        case SurveyReported():
+            # counts, not the photos' coordinates (the journal keeps those; the map draws them)
+            shots = ", ".join(f"{v} {len(p)}" for v, p in sorted(r.photos.items())) or "none"
+            return (
+                "survey",
+                f"{r.task}: {r.flown}/{r.lanes} lanes flown, photos {shots}, covered {100 * r.covered:.1f} %",
+                "info",
+            )
         case MissionChangedElsewhere():
             return "mission", f"{r.vehicle}: mission changed by GCS {r.by} ({r.out}): {r.what}", "warning"
     fields = ", ".join(f"{k} {v}" for k, v in r.data.items())
