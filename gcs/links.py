@@ -7,7 +7,9 @@ import contextlib
 from collections.abc import Callable, Mapping
 
 from missions.model import Mission
+from vehicles.firmware.base import STREAMS
 from vehicles.link import Link, LinkError, ProtocolTimeouts, SigningKey, SigningState, open_link
+from vehicles.link.profiles import budget, telemetry_profile
 from vehicles.link.signing_times import kept_times
 
 
@@ -27,6 +29,22 @@ def fleet_urls(mission: Mission) -> list[str]:
 def served(mission: Mission, url: str) -> set[int]:
     """The sysids a link to `url` speaks to: the mission's vehicles on it (any other sysid costs one warning)."""
     return {v.sysid for v in mission.vehicles.values() if v.link == url}
+
+
+def profile_name(mission: Mission, url: str) -> str | None:
+    """The telemetry profile the mission names for the link to `url` (None: the default, lan)."""
+    return mission.telemetry.get(url)
+
+
+def telemetry_warnings(mission: Mission, *, signed: bool = False) -> list[str]:
+    """A warning per link whose fleet needs more telemetry than its profile's budget carries."""
+    out = []
+    for url in fleet_urls(mission):
+        # every firmware asks the monitor's STREAMS on the lan profile (vehicles.firmware.base)
+        found = budget(telemetry_profile(profile_name(mission, url)), len(served(mission, url)), STREAMS, signed=signed)
+        if (text := found.warning(url)) is not None:
+            out.append(text)
+    return out
 
 
 async def open_fleet_links(
@@ -64,6 +82,7 @@ async def open_fleet_links(
                     signing=signing,
                     connect_wait=connect_wait,
                     serve=served(mission, url),
+                    profile=profile_name(mission, url),
                 )
             )
         except (LinkError, OSError) as e:

@@ -108,7 +108,13 @@ async def _upload_link(
         # a tcp vehicle not booted yet is not listening: keep connecting for the whole --wait
         serve = {mission.vehicles[n].sysid for n in names}  # another sysid heard is named, never served
         async with open_link(
-            url, timeouts=timeouts, signing=signing, tlog=tlog, connect_wait=wait, serve=serve
+            url,
+            timeouts=timeouts,
+            signing=signing,
+            tlog=tlog,
+            connect_wait=wait,
+            serve=serve,
+            profile=mission.telemetry.get(url),
         ) as link:
             # what is left of it for the heartbeats, and at least one and a half heartbeat periods after connecting
             wait = max(1.5, round(wait - (time.monotonic() - opened), 1))

@@ -222,6 +222,7 @@ class Mission:
     geofence: tuple[FenceZone, ...] = ()  # every vehicle's, unless it has its own
     rally: tuple[RallyPoint, ...] = ()
     areas: dict[str, Area] = field(default_factory=dict)
+    telemetry: dict[str, str] = field(default_factory=dict)  # link -> telemetry profile name; absent: lan
     # the survey tasks as the file writes them; `tasks` holds their pieces in their place (missions.survey)
     surveys: dict[str, Task] = field(default_factory=dict)
 

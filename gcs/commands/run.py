@@ -182,6 +182,7 @@ def run(args: argparse.Namespace) -> int:
     from gcs.execution.runner import Runner
     from gcs.execution.signals import RunStatus
     from gcs.fleetplan import prepare
+    from gcs.links import telemetry_warnings
     from gcs.planning import load_file, plan_or_solve
     from gcs.signing import signing_key_from
     from gcs.stdin_operator import Operator, reads_stdin, safety_lines
@@ -202,6 +203,8 @@ def run(args: argparse.Namespace) -> int:
         mission, schedule = plan_or_solve(args)
         fleet = prepare(mission, schedule)
     config = run_config(args, signing_key)
+    for text in telemetry_warnings(mission, signed=signing_key is not None):
+        print(f"gcs run: warning: {text}", file=sys.stderr)
     try:
         out = open(args.events, "a", encoding="utf-8") if args.events else None  # noqa: SIM115 (closed below)
     except OSError as e:

@@ -50,6 +50,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from gcs.fleetplan import prepare
+    from gcs.links import telemetry_warnings
     from gcs.planning import plan_or_solve
     from gcs.signing import signing_key_from
     from gcs.upload import ProgressBars, upload_fleet
@@ -61,6 +62,8 @@ def run(args: argparse.Namespace) -> int:
         if n not in mission.vehicles:
             print(f"gcs: no vehicle {n!r} in {args.file}; it has {', '.join(mission.vehicles)}")
             return 2
+    for text in telemetry_warnings(mission, signed=signing_key_from(args) is not None):
+        print(f"gcs upload: warning: {text}", file=sys.stderr)
     if args.dry_run:
         _print_dry_run(mission, fleet, names, as_json=args.json)
         return 0

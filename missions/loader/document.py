@@ -14,6 +14,7 @@ from missions.loader.events import read_commands, read_events, read_reactions
 from missions.loader.places import read_geofence, read_map, read_rally
 from missions.loader.reader import Reader, show
 from missions.loader.tasks import read_goals, read_tasks
+from missions.loader.telemetry import read_telemetry
 from missions.loader.vehicles import read_vehicles
 from missions.model import Goal, Mission, Origin, Task, Weights, time_grid_ms, whole_ms
 from missions.survey import expand_surveys
@@ -33,6 +34,7 @@ TOP_KEYS = {
     "geofence",
     "rally",
     "areas",
+    "telemetry",
 }
 MAX_RESOLUTION = 3600.0  # seconds: a coarser time grid is surely a mistake
 MAX_GOAL_DEPTH = 100  # goals under goals
@@ -62,6 +64,7 @@ def read_document(rd: Reader, raw: Any, source: str) -> Mission | None:
     commands = read_commands(rd, data.get("commands"))
     geofence = read_geofence(rd, data.get("geofence"), "geofence", origin, mmap)
     rally = read_rally(rd, data.get("rally"), "rally", origin, mmap)
+    telemetry = read_telemetry(rd, data.get("telemetry"), vehicles)
     check_precedence_cycles(rd, tasks)
     check_goal_cycles(rd, goals)
     resolution = _resolution(rd, data.get("resolution"), tasks) if "resolution" in data else None
@@ -81,6 +84,7 @@ def read_document(rd: Reader, raw: Any, source: str) -> Mission | None:
         geofence=geofence,
         rally=rally,
         areas=areas,
+        telemetry=telemetry,
     )
     rd.partial = mission  # what did validate: the further checks see it even when others failed
     if rd.problems:

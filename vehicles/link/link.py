@@ -33,6 +33,7 @@ from vehicles.link.mission_calls import MissionCalls
 from vehicles.link.operations import Operations
 from vehicles.link.param_calls import ParamCalls
 from vehicles.link.peers import Peers
+from vehicles.link.profiles import TelemetryProfile
 from vehicles.link.protocol import ProtocolTimeouts
 from vehicles.link.registry import Registry, VehicleAppeared
 from vehicles.link.signing import SigningKey, SigningState
@@ -70,11 +71,13 @@ class Link:
         wall_clock: Callable[[], float] = time.time,
         clock: Callable[[], float] = time.monotonic,
         serve: Collection[int] | None = None,
+        profile: TelemetryProfile | str | None = None,
     ) -> None:
         """`signing`: a signing state shared with other links (one stream table for all: a frame replayed
         onto another link is refused too); else one is made for `signing_key` (None: no signing). `serve`: the
         sysids spoken to (a mission's); any other sysid's frames are dropped and it is sent nothing (None:
-        every sysid that heartbeats is served)."""
+        every sysid that heartbeats is served). `profile`: the telemetry profile (`vehicles.link.profiles`; None:
+        `lan`, today's rates)."""
         self._transport_factory = transport_factory
         self.timeouts = timeouts or ProtocolTimeouts()
         self.sysid, self.compid = sysid, compid
@@ -99,7 +102,9 @@ class Link:
         self.subscribers = Subscribers()
         self.registry = Registry(own_sysid=sysid)
         self.peers = Peers(clock=clock, publish=self.subscribers.publish, serve=serve)
-        self.streams = Streams(send=self.send, clock=clock, registry=self.registry, interval=heartbeat_interval)
+        self.streams = Streams(
+            send=self.send, clock=clock, registry=self.registry, interval=heartbeat_interval, profile=profile
+        )
         self.vehicles = Vehicles(
             registry=self.registry,
             clock=clock,
@@ -247,6 +252,8 @@ class Link:
             for ev in events:
                 if isinstance(ev, VehicleAppeared):
                     self.streams.ask(ev.state, now)
+        if self.streams.profile.quiet and (state := self.registry.get(sysid)) is not None:
+            self.streams.heard(state, msg.get_msgId(), now)
         compid = msg.get_srcComponent()
         if self.subscribers:  # no event objects per message when nobody listens (the upload hot path)
             self.subscribers.publish(Received(sysid=sysid, compid=compid, msg=msg, time=now))
@@ -289,10 +296,11 @@ async def open_link(
     wall_clock: Callable[[], float] = time.time,
     connect_wait: float | None = None,
     serve: Collection[int] | None = None,
+    profile: TelemetryProfile | str | None = None,
 ) -> AsyncIterator[Link]:
     """Open a link on a URL (udpin://, udpout://, tcp://, tcpin://, serial://, or pymavlink's forms) and close
     it on exit; `connect_wait`: seconds a tcp:// link retries a vehicle not listening yet (not booted); `serve`:
-    the sysids spoken to (see `Link`)."""
+    the sysids spoken to, `profile`: the telemetry profile (see `Link`)."""
     link = Link(
         lambda receiver: open_transport(url, receiver, connect_wait=connect_wait),
         timeouts=timeouts,
@@ -305,6 +313,7 @@ async def open_link(
         heartbeat_interval=heartbeat_interval,
         wall_clock=wall_clock,
         serve=serve,
+        profile=profile,
     )
     await link.open()
     try:

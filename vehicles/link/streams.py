@@ -1,5 +1,6 @@
 """What keeps a link's vehicles talking: the GCS heartbeat, and the telemetry streams asked for again when a
-vehicle falls quiet (a reboot, or requests lost on the way)."""
+vehicle falls quiet (a reboot, or requests lost on the way); on a profile link (`vehicles.link.profiles`) the
+profile's rates, and the streams nobody asked for turned off."""
 
 from __future__ import annotations
 
@@ -9,16 +10,19 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from vehicles.link.profiles import UNASKED, TelemetryProfile, telemetry_profile
 from vehicles.link.registry import Registry, VehicleState
 
 STREAMS_STALE = 3.0  # seconds without a position before the telemetry streams are asked for again
+OFF_AGAIN = 3.0  # seconds before an unasked stream still heard is turned off again (the command was lost)
+_OFF = -1  # MAV_CMD_SET_MESSAGE_INTERVAL's interval that stops a message
 
 
 class Streams:
     """The GCS heartbeat every `interval` seconds and each vehicle's telemetry requests (`link.streams`).
 
     Its ports: `send` (a message, to one sysid or None for every vehicle), the `clock`, the `registry` it
-    reads the vehicles' positions and firmware from."""
+    reads the vehicles' positions and firmware from; `profile`: the link's telemetry profile."""
 
     def __init__(
         self,
@@ -27,10 +31,14 @@ class Streams:
         clock: Callable[[], float],
         registry: Registry,
         interval: float | None,
+        profile: TelemetryProfile | str | None = None,
     ) -> None:
         self._send, self._clock, self._registry = send, clock, registry
         self.interval = interval  # None or 0: no heartbeat (tests that drive the link by hand)
+        self.profile = telemetry_profile(profile)
         self._asked: dict[int, float] = {}  # sysid -> when its streams were last asked for
+        self._off: dict[tuple[int, int], float] = {}  # (sysid, msgid) -> when it was last turned off
+        self.turned_off = 0  # SET_MESSAGE_INTERVAL -1 commands sent
 
     async def heartbeats(self) -> None:
         """Send our heartbeat forever, asking quiet vehicles for their streams again."""
@@ -50,20 +58,36 @@ class Streams:
     def ask(self, state: VehicleState, now: float) -> None:
         """Ask a vehicle for the telemetry the monitor reads (MAV_CMD_SET_MESSAGE_INTERVAL, no wait for acks)."""
         self._asked[state.sysid] = now
-        for msgid, hz in state.firmware.streams.items():
-            self._send(
-                mavlink.MAVLink_command_long_message(
-                    state.sysid,
-                    state.compid,
-                    mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
-                    0,
-                    msgid,
-                    1e6 / hz,
-                    0,
-                    0,
-                    0,
-                    0,
-                    0,
-                ),
+        for msgid, hz in self.profile.streams(state.firmware.streams).items():
+            self._interval(state, msgid, 1e6 / hz)
+
+    def heard(self, state: VehicleState, msgid: int, now: float) -> None:
+        """A vehicle sent `msgid`: on a quiet profile, turn off a stream it sends unasked (again if still heard)."""
+        if not self.profile.quiet or msgid not in UNASKED:
+            return
+        if msgid in self.profile.streams(state.firmware.streams):
+            return
+        key = (state.sysid, msgid)
+        if now - self._off.get(key, -1e9) < OFF_AGAIN:
+            return  # its command may be on the way, or the firmware sends one more before it stops
+        self._off[key] = now
+        self.turned_off += 1
+        self._interval(state, msgid, _OFF)
+
+    def _interval(self, state: VehicleState, msgid: int, interval_us: float) -> None:
+        self._send(
+            mavlink.MAVLink_command_long_message(
                 state.sysid,
-            )
+                state.compid,
+                mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                0,
+                msgid,
+                interval_us,
+                0,
+                0,
+                0,
+                0,
+                0,
+            ),
+            state.sysid,
+        )
