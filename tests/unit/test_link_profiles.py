@@ -47,10 +47,10 @@ def test_a_budget_says_how_many_vehicles_fit_and_warns_past_them(name):
 def test_sik_costs_a_vehicle_less_than_today_and_lan_is_today():
     lan, sik = telemetry_profile("lan"), telemetry_profile("sik")
     assert telemetry_profile(None) is lan and lan.streams(STREAMS) is STREAMS and lan.fits(STREAMS) is None
-    # today, full payloads (extensions too): heartbeat 21, position 4 x 40, SYS_STATUS 55, MISSION_CURRENT 18,
-    # GPS_RAW_INT 64, home 0.2 x 72
-    assert lan.vehicle_bytes(STREAMS) == pytest.approx(21 + 160 + 55 + 18 + 64 + 0.2 * 72)
-    assert sik.vehicle_bytes(STREAMS) < 0.6 * lan.vehicle_bytes(STREAMS)
+    # today, full payloads (extensions too): position 4 x 40, SYS_STATUS 55, MISSION_CURRENT 18, GPS_RAW_INT 64,
+    # home 0.2 x 72; and what no interval stops: heartbeat 21, STATUSTEXT 66, PARAM_VALUE 0.25 x 37, TIMESYNC 0.1 x 28
+    assert lan.vehicle_bytes(STREAMS) == pytest.approx(160 + 55 + 18 + 64 + 0.2 * 72 + 21 + 66 + 0.25 * 37 + 2.8)
+    assert sik.vehicle_bytes(STREAMS) < 0.7 * lan.vehicle_bytes(STREAMS)
     assert math.floor(sik.budget / sik.vehicle_bytes(STREAMS)) == sik.fits(STREAMS)
 
 

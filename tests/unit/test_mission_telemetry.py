@@ -65,3 +65,13 @@ def test_gcs_upload_warns_when_the_fleet_on_a_link_exceeds_its_budget(tmp_path):
     r = gcs("upload", str(path), "--dry-run", "--workers", "1")
     assert r.returncode == 0, r.stderr
     assert f"gcs upload: warning: link {A}: {fits + 2} vehicles need" in r.stderr
+
+
+def test_gcs_run_warns_before_it_opens_a_link(tmp_path):
+    fits = telemetry_profile("low").fits(STREAMS)
+    path = tmp_path / "m.yaml"
+    path.write_text(fleet(fits + 1, "telemetry: low"))
+    # an events file it cannot write stops the run after the warning and before any link is opened
+    r = gcs("run", str(path), "--workers", "1", "--events", str(tmp_path / "no" / "events.jsonl"))
+    assert r.returncode == 2, r.stderr
+    assert f"gcs run: warning: link {A}: {fits + 1} vehicles need" in r.stderr and "cannot write events" in r.stderr

@@ -11,7 +11,6 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 _CRC = 2  # MAVLink 2: header (with its start byte), payload, CRC, and the signature when signed
-HEARTBEAT_HZ = 1.0  # every vehicle's own heartbeat, which no profile turns off
 
 # What a profile link turns off when a vehicle sends it unasked: periodic telemetry nothing in the GCS
 # reads (ArduPilot's SRx_ stream groups, PX4's default stream set). Replies and events (acks, mission and
@@ -69,6 +68,16 @@ UNASKED = frozenset(
     )
 )
 
+# What a vehicle sends that no message interval stops, and which every profile counts: its texts, the
+# parameters it changes itself and its time-sync requests, at the rates ArduRover 4.7 SITL sends them on
+# the ground (STATUSTEXT 0.7-0.95 Hz, PARAM_VALUE 0.25 Hz, TIMESYNC 0.1 Hz; tests/sitl/test_budget_ardupilot.py).
+UNSTOPPABLE: Mapping[int, float] = {
+    mavlink.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
+    mavlink.MAVLINK_MSG_ID_STATUSTEXT: 1.0,
+    mavlink.MAVLINK_MSG_ID_PARAM_VALUE: 0.25,
+    mavlink.MAVLINK_MSG_ID_TIMESYNC: 0.1,
+}
+
 _G = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 _S = mavlink.MAVLINK_MSG_ID_SYS_STATUS
 _M = mavlink.MAVLINK_MSG_ID_MISSION_CURRENT
@@ -92,9 +101,9 @@ class TelemetryProfile:
         return firmware_streams if self.rates is None else self.rates
 
     def vehicle_bytes(self, firmware_streams: Mapping[int, float], *, signed: bool = False) -> float:
-        """Bytes per second one vehicle sends on this profile: its heartbeat and the streams asked for."""
-        heartbeat = HEARTBEAT_HZ * frame_bytes(mavlink.MAVLINK_MSG_ID_HEARTBEAT, signed=signed)
-        return heartbeat + sum(hz * frame_bytes(m, signed=signed) for m, hz in self.streams(firmware_streams).items())
+        """Bytes per second one vehicle sends on this profile, at most: the streams asked for and UNSTOPPABLE."""
+        rates = {**UNSTOPPABLE, **self.streams(firmware_streams)}
+        return sum(hz * frame_bytes(m, signed=signed) for m, hz in rates.items())
 
     def fits(self, firmware_streams: Mapping[int, float], *, signed: bool = False) -> int | None:
         """How many vehicles the budget carries (None: no budget)."""
