@@ -52,7 +52,7 @@ def test_sik_keeps_ardurover_and_arducopter_within_their_share_of_a_sik_radio(ne
         print(f"Ardu{v.kind}'s texts on sik: {texts}")
         assert got.hz(v.sysid, "GLOBAL_POSITION_INT") == pytest.approx(2.0, rel=0.25), got.table(v.sysid)
         assert lan.hz(v.sysid, "GLOBAL_POSITION_INT") == pytest.approx(4.0, rel=0.25), lan.table(v.sysid)
-        unasked = {k for k in got.kinds[v.sysid] if getattr(mavlink, f"MAVLINK_MSG_ID_{k}") in UNASKED}
+        unasked = {k for k in got.kinds[v.sysid] if getattr(mavlink, f"MAVLINK_MSG_ID_{k}", None) in UNASKED}
         assert unasked == set(), got.table(v.sysid)  # every default stream the firmware sent is off
         assert got.rate(v.sysid) <= share, got.table(v.sysid)
         assert got.rate(v.sysid) < lan.rate(v.sysid)

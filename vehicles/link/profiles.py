@@ -13,11 +13,13 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 _CRC = 2  # MAVLink 2: header (with its start byte), payload, CRC, and the signature when signed
 
 # What a profile link turns off when a vehicle sends it unasked: periodic telemetry nothing in the GCS
-# reads (ArduPilot's SRx_ stream groups, PX4's default stream set). Replies and events (acks, mission and
-# parameter protocol, STATUSTEXT, camera feedback, MISSION_ITEM_REACHED) are never streams to turn off.
+# reads: what ArduRover and ArduCopter 4.7 SITL stream by default (their SRx_ groups, measured), and PX4's
+# "normal" mode streams (src/modules/mavlink/mavlink_main.cpp, streams_mode_normal). Replies and events (acks,
+# mission and parameter protocol, STATUSTEXT, camera messages, MISSION_ITEM_REACHED) are never turned off.
 UNASKED = frozenset(
     getattr(mavlink, f"MAVLINK_MSG_ID_{name}")
     for name in (
+        "ADSB_VEHICLE",
         "AHRS",
         "AHRS2",
         "AHRS3",
@@ -26,26 +28,45 @@ UNASKED = frozenset(
         "ATTITUDE_QUATERNION",
         "ATTITUDE_TARGET",
         "BATTERY_STATUS",
+        "DEBUG",
+        "DEBUG_FLOAT_ARRAY",
+        "DEBUG_VECT",
         "DISTANCE_SENSOR",
+        "EFI_STATUS",
         "EKF_STATUS_REPORT",
         "ESC_TELEMETRY_1_TO_4",
         "ESTIMATOR_STATUS",
         "EXTENDED_SYS_STATE",
         "FENCE_STATUS",
         "GIMBAL_DEVICE_ATTITUDE_STATUS",
+        "GIMBAL_DEVICE_SET_ATTITUDE",
+        "GIMBAL_MANAGER_SET_PITCHYAW",
+        "GIMBAL_MANAGER_STATUS",
+        "GLOBAL_POSITION_SENSOR",
         "GPS2_RAW",
+        "GPS_STATUS",
         "HIGHRES_IMU",
         "HWSTATUS",
+        "HYGROMETER_SENSOR",
         "LOCAL_POSITION_NED",
         "MCU_STATUS",
         "MEMINFO",
+        "MOUNT_ORIENTATION",
+        "NAMED_VALUE_FLOAT",
         "NAV_CONTROLLER_OUTPUT",
+        "OBSTACLE_DISTANCE",
         "ODOMETRY",
+        "OPEN_DRONE_ID_ARM_STATUS",
+        "OPEN_DRONE_ID_LOCATION",
+        "OPEN_DRONE_ID_SYSTEM",
+        "ORBIT_EXECUTION_STATUS",
+        "PING",
         "POSITION_TARGET_GLOBAL_INT",
         "POSITION_TARGET_LOCAL_NED",
         "POWER_STATUS",
         "RANGEFINDER",
         "RAW_IMU",
+        "RAW_RPM",
         "RC_CHANNELS",
         "RC_CHANNELS_RAW",
         "RC_CHANNELS_SCALED",
@@ -65,6 +86,7 @@ UNASKED = frozenset(
         "VFR_HUD",
         "VIBRATION",
         "WIND",
+        "WIND_COV",
     )
 )
 
