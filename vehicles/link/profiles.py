@@ -213,7 +213,9 @@ class Budget:
         )
 
 
-def budget(profile: TelemetryProfile, vehicles: int, firmware_streams: Mapping[int, float], *, signed: bool = False):
+def budget(
+    profile: TelemetryProfile, vehicles: int, firmware_streams: Mapping[int, float], *, signed: bool = False
+) -> Budget:
     """The `Budget` of `vehicles` vehicles on `profile`."""
     return Budget(
         profile=profile,
