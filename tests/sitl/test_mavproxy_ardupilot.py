@@ -64,9 +64,9 @@ class MavProxy:
         if self.proc.poll() is None:
             self.say("exit")
             try:
-                self.proc.wait(15)
+                self.proc.wait(5)
             except subprocess.TimeoutExpired:
-                self.proc.kill()
+                self.proc.kill()  # it may not take `exit` while it reads parameters, nor SIGTERM
                 self.proc.wait(10)
 
 
@@ -93,8 +93,16 @@ def test_mavproxy_loads_an_export_and_arducopter_flies_it_to_its_last_item(netns
             mp = MavProxy(copter.url.replace("://", ":"), tmp_path)
             try:
                 mp.expect(r"online system 1", 60)
-                mp.say(f"wp load {waypoints}")
-                mp.expect(r"Got MISSION_ACK: TYPE_MISSION: ACCEPTED", 60)
+                ack = "NO_SPACE"
+                deadline = time.monotonic() + 60  # booting, ArduCopter refuses a mission ("Only 0 items")
+                while ack == "NO_SPACE" and time.monotonic() < deadline:
+                    since = len(mp.lines)
+                    mp.say(f"wp load {waypoints}")
+                    _, m = mp.expect(r"Got MISSION_ACK: TYPE_MISSION: (\w+)", 30, since)
+                    ack = m.group(1)
+                    if ack == "NO_SPACE":
+                        time.sleep(1)
+                assert ack == "ACCEPTED", mp.lines[-20:]
                 mp.say("mode guided")
                 mp.expect(r"^GUIDED>|Mode GUIDED", 30)
                 armed = None
