@@ -7,10 +7,6 @@ is flown and the copter disarms on the ground."""
 from __future__ import annotations
 
 import re
-import shutil
-import subprocess
-import sys
-import threading
 import time
 from pathlib import Path
 
@@ -19,55 +15,12 @@ import pytest
 from gcs.sitl import SitlFleet, vehicles_for
 from missions.loader import load_mission
 from tests.harness import gcs
+from tests.mavproxy import MAVPROXY, MavProxy
 from tests.sitl.conftest import SPEEDUP, in_netns
 
 pytestmark = pytest.mark.timeout(300)
 PLAN = Path(__file__).parents[1] / "integration" / "data" / "qgc_field.plan"
-MAVPROXY = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent)) or shutil.which("mavproxy.py")
 LOITER_UNLIM, LAND = 17, 21
-
-
-class MavProxy:
-    """`mavproxy.py --master=URL` as a subprocess: commands on its stdin, its console lines read back."""
-
-    def __init__(self, master: str, state_dir: Path) -> None:
-        cmd = [MAVPROXY, f"--master={master}", f"--state-basedir={state_dir}", "--nowait"]
-        self.proc = subprocess.Popen(
-            cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1
-        )
-        self.lines: list[str] = []
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self) -> None:
-        assert self.proc.stdout is not None
-        for line in self.proc.stdout:
-            self.lines.append(line.rstrip("\n"))
-
-    def say(self, command: str) -> None:
-        assert self.proc.stdin is not None
-        self.proc.stdin.write(command + "\n")
-        self.proc.stdin.flush()
-
-    def expect(self, pattern: str, timeout: float, since: int = 0) -> tuple[int, re.Match]:
-        """The index and match of the first line from `since` on matching `pattern`; AssertionError on time-out."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            for i in range(since, len(self.lines)):
-                m = re.search(pattern, self.lines[i])
-                if m:
-                    return i, m
-            time.sleep(0.05)
-        raise AssertionError(f"no {pattern!r} from MAVProxy within {timeout} s; last: {self.lines[-15:]}")
-
-    def close(self) -> None:
-        if self.proc.poll() is None:
-            self.say("exit")
-            try:
-                self.proc.wait(5)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()  # it may not take `exit` while it reads parameters, nor SIGTERM
-                self.proc.wait(10)
 
 
 def commands_of(waypoints: Path) -> list[int]:
@@ -90,7 +43,7 @@ def test_mavproxy_loads_an_export_and_arducopter_flies_it_to_its_last_item(netns
 
     def body() -> tuple[list[str], list[int]]:
         with SitlFleet([copter], speedup=SPEEDUP):
-            mp = MavProxy(copter.url.replace("://", ":"), tmp_path)
+            mp = MavProxy(f"--master={copter.url.replace('://', ':')}", state_dir=tmp_path)
             try:
                 mp.expect(r"online system 1", 60)
                 ack = "NO_SPACE"
