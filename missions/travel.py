@@ -5,8 +5,10 @@ one is closed for it)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from itertools import pairwise
 from typing import cast
 
 import networkx as nx
@@ -145,6 +147,10 @@ class TravelModel:
         if ways is not None:
             lengths, paths = ways
             return Route(path=tuple(paths[b]), length=lengths[b]) if b in lengths else None
+        return self.open_route(vehicle, a, b)
+
+    def open_route(self, vehicle: Vehicle, a: str, b: str) -> Route | None:
+        """The way from a to b with no fence: a copter's straight line, a rover's shortest open roads."""
         if vehicle.kind == "copter":
             return Route(path=(a, b), length=self.mission.map.distance(a, b))
         lengths, paths = self._roads_from(a)
@@ -152,18 +158,21 @@ class TravelModel:
             return None
         return Route(path=tuple(paths[b]), length=lengths[b])
 
+    def open_seconds(self, vehicle: Vehicle, a: str, b: str) -> float | None:
+        """Travel time with no fence at the vehicle's speed, or None when no open road joins a to b."""
+        way = self.open_route(vehicle, a, b)
+        return None if way is None else way.length / vehicle.speed
+
+    def path_metres(self, vehicle: Vehicle, path: Sequence[str]) -> float:
+        """Length of a given path: straight lines for a copter; for a rover each open road's length."""
+        if vehicle.kind == "copter":
+            return sum(self.mission.map.distance(a, b) for a, b in pairwise(path))
+        return sum(self.roads[a][b]["length"] for a, b in pairwise(path))
+
     def seconds(self, vehicle: Vehicle, a: str, b: str) -> float | None:
         """Travel time in seconds at the vehicle's speed, or None when unreachable."""
-        if a == b:
-            return 0.0
-        ways = self._ways(vehicle, a, b)
-        if ways is not None:
-            length = ways[0].get(b)
-            return None if length is None else length / vehicle.speed
-        if vehicle.kind == "copter":
-            return self.mission.map.distance(a, b) / vehicle.speed
-        length = self._roads_from(a)[0].get(b)
-        return None if length is None else length / vehicle.speed
+        way = self.route(vehicle, a, b)
+        return None if way is None else way.length / vehicle.speed
 
     def whole_seconds(self, vehicle: Vehicle, a: str, b: str) -> int | None:
         """Travel time rounded up to whole seconds."""

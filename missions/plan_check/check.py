@@ -39,6 +39,7 @@ from missions.model import Mission
 from missions.plan_check.travel import check_travel
 from missions.plan_check.words import EPS, TRAVEL_EPS, near, num, span
 from missions.schedule import Schedule, ScheduledTask, TravelLeg
+from missions.travel import TravelModel
 
 PLANNED = ("optimal", "feasible")
 
@@ -237,6 +238,7 @@ def _vehicles(
             )
             continue
         legs_of.setdefault(leg.agent, []).append((k, leg))
+    travel = TravelModel(mission)
     for vname, v in mission.vehicles.items():
         mine = [st for st in known if vname in st.agents]
         for service, have in v.services.items():
@@ -271,6 +273,7 @@ def _vehicles(
             sorted(mine, key=lambda st: (st.start, st.end, st.task)),
             sorted(legs_of.get(vname, []), key=lambda kl: (kl[1].start, kl[1].end)),
             where,
+            travel,
         )
     return bad
 

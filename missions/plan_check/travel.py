@@ -3,8 +3,6 @@ path (points, fence, open roads) and times."""
 
 from __future__ import annotations
 
-import heapq
-import math
 from collections.abc import Sequence
 from itertools import pairwise
 
@@ -13,50 +11,7 @@ from missions.fence import LocalZone, fence_path, leg_problem, local_zones
 from missions.model import Mission, Vehicle
 from missions.plan_check.words import EPS, TRAVEL_EPS, near, num
 from missions.schedule import ScheduledTask, TravelLeg
-
-
-def path_metres(mission: Mission, v: Vehicle, path: Sequence[str]) -> float:
-    """Length of a path: straight lines for a copter; for a rover each road's length."""
-    total = 0.0
-    for a, b in pairwise(path):
-        length = None
-        for r in mission.map.roads if v.kind == "rover" else ():
-            if {r.a, r.b} == {a, b}:
-                here = r.length if r.length is not None else mission.map.distance(a, b)
-                length = here if length is None else min(length, here)
-        total += length if length is not None else mission.map.distance(a, b)
-    return total
-
-
-def shortest_road_seconds(mission: Mission, v: Vehicle, a: str, b: str) -> float | None:
-    if a == b:
-        return 0.0
-    closed = {frozenset(x) for x in mission.map.blocked}
-    adj: dict[str, list[tuple[str, float]]] = {}
-    for r in mission.map.roads:
-        if frozenset((r.a, r.b)) in closed:
-            continue
-        length = r.length if r.length is not None else mission.map.distance(r.a, r.b)
-        adj.setdefault(r.a, []).append((r.b, length))
-        adj.setdefault(r.b, []).append((r.a, length))
-    best, heap = {a: 0.0}, [(0.0, a)]
-    while heap:
-        d, p = heapq.heappop(heap)
-        if p == b:
-            return d / v.speed
-        if d > best.get(p, math.inf):
-            continue
-        for q, w in adj.get(p, ()):
-            if d + w < best.get(q, math.inf):
-                best[q] = d + w
-                heapq.heappush(heap, (d + w, q))
-    return None
-
-
-def travel_seconds(mission: Mission, v: Vehicle, a: str, b: str) -> float | None:
-    if v.kind == "copter":
-        return mission.map.distance(a, b) / v.speed
-    return shortest_road_seconds(mission, v, a, b)
+from missions.travel import TravelModel
 
 
 def check_travel(
@@ -65,6 +20,7 @@ def check_travel(
     mine: Sequence[ScheduledTask],
     legs: Sequence[tuple[int, TravelLeg]],
     where: dict[str, str],
+    travel: TravelModel,
 ) -> list[Problem]:
     """A vehicle's legs against the moves its located tasks need, in time order from its start."""
     bad: list[Problem] = []
@@ -80,7 +36,7 @@ def check_travel(
             here, free = st.at, st.end
         else:
             free = max(free, st.end)
-    bad += _pair_times(mission, v, located, where)
+    bad += _pair_times(v, located, where, travel)
     have = [(leg.origin, leg.to) for _, leg in legs]
     want = [(a, b) for a, b, _, _ in needed]
     if have != want:
@@ -97,11 +53,13 @@ def check_travel(
     roads = {frozenset((r.a, r.b)) for r in mission.map.roads} - closed
     zones = local_zones(mission.origin, mission.fence_of(v.name), fence_path(v))
     for (k, leg), (_, _, free, st) in zip(legs, needed, strict=True):
-        bad += _leg(mission, v, k, leg, free, st, zones, roads, closed)
+        bad += _leg(mission, v, k, leg, free, st, zones, roads, closed, travel)
     return bad
 
 
-def _pair_times(mission: Mission, v: Vehicle, located: Sequence[ScheduledTask], where: dict[str, str]) -> list[Problem]:
+def _pair_times(
+    v: Vehicle, located: Sequence[ScheduledTask], where: dict[str, str], travel: TravelModel
+) -> list[Problem]:
     """Each two located tasks of the vehicle at different points: a way between them, and time to take it."""
     bad: list[Problem] = []
     for i, a in enumerate(located):
@@ -109,7 +67,7 @@ def _pair_times(mission: Mission, v: Vehicle, located: Sequence[ScheduledTask], 
             if a.at == b.at:
                 continue
             assert a.at is not None and b.at is not None  # located tasks have a point
-            tt = travel_seconds(mission, v, a.at, b.at)
+            tt = travel.open_seconds(v, a.at, b.at)
             if tt is None:
                 bad.append(
                     Problem(
@@ -139,6 +97,7 @@ def _leg(
     zones: Sequence[LocalZone],
     roads: set[frozenset[str]],
     closed: set[frozenset[str]],
+    travel: TravelModel,
 ) -> list[Problem]:
     """One leg of the plan against the move it stands for: its path, the fence, the roads, its times."""
     bad: list[Problem] = []
@@ -169,7 +128,7 @@ def _leg(
             why = "blocked" if frozenset((a, b)) in closed else "not a road"
             bad.append(Problem(path=f"{at}.path", message=f"{v.name} drives {a}-{b}, {why} in the file"))
             return bad
-    secs = path_metres(mission, v, path) / v.speed
+    secs = travel.path_metres(v, path) / v.speed
     if leg.end - leg.start < secs - TRAVEL_EPS:
         bad.append(
             Problem(
