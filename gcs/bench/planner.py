@@ -14,7 +14,7 @@ import platform
 import statistics
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import asdict, dataclass
 from functools import partial
 from pathlib import Path
@@ -106,16 +106,21 @@ def _number(text: str) -> float | None:
         return None
 
 
+def _sample(rows: Iterable[dict[str, str]], key: str, quick: bool) -> Iterator[dict[str, str]]:
+    """The rows, or when quick the first QUICK_COUNT of each set (named in column `key`; 2 if not listed)."""
+    taken: dict[str, int] = {}
+    for row in rows:
+        if quick and taken.get(row[key], 0) >= QUICK_COUNT.get(row[key], 2):
+            continue
+        taken[row[key]] = taken.get(row[key], 0) + 1
+        yield row
+
+
 def psplib_cases(root: Path, quick: bool) -> Iterator[Case]:
     """The MRCPSP sample (j10, j20, j30) with optima.csv's reference makespans."""
     base = root / "psplib"
-    taken: dict[str, int] = {}
-    for row in _rows(base / "optima.csv"):
-        if row["set"] not in PSPLIB_SETS:
-            continue
-        if quick and taken.get(row["set"], 0) >= QUICK_COUNT[row["set"]]:
-            continue
-        taken[row["set"]] = taken.get(row["set"], 0) + 1
+    rows = (row for row in _rows(base / "optima.csv") if row["set"] in PSPLIB_SETS)
+    for row in _sample(rows, "set", quick):
         path = base / row["file"]
         yield Case(
             suite="psplib",
@@ -130,11 +135,7 @@ def psplib_cases(root: Path, quick: bool) -> Iterator[Case]:
 def mspsp_cases(root: Path, quick: bool) -> Iterator[Case]:
     """The MSPSP sample with the published optima of results_index.csv."""
     base = root / "mspsp"
-    taken: dict[str, int] = {}
-    for row in _rows(base / "results_index.csv"):
-        if quick and taken.get(row["subset"], 0) >= QUICK_COUNT.get(row["subset"], 2):
-            continue
-        taken[row["subset"]] = taken.get(row["subset"], 0) + 1
+    for row in _sample(_rows(base / "results_index.csv"), "subset", quick):
         path = base / row["file"]
         yield Case(
             suite="mspsp",

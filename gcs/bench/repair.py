@@ -113,50 +113,28 @@ def _solver_arguments(p) -> None:
     )
 
 
+# RepairPolicy's fields as options: (field, type, metavar, what it does); the default is the policy's own
+_POLICY_OPTIONS = (
+    ("widen_levels", int, "N", "levels a poor local repair may widen"),
+    ("widen_if_worse", float, "F", "widen when worse than the plan before the failure by more than F"),
+    ("adopt_if_better", float, "F", "adopt the wider plan when better by more than F"),
+    ("widen_time_limit", float, "S", "solver limit per wider scope"),
+    ("widen_max_share", float, "F", "never widen into a scope of more than F of the fleet"),
+    ("borrow", int, "N", "then borrow up to N vehicles of other subteams for a still poor repair"),
+)
+
+
 def _policy_arguments(p) -> None:
     d = RepairPolicy()
-    p.add_argument(
-        "--widen-levels",
-        type=int,
-        default=d.widen_levels,
-        metavar="N",
-        help=f"levels a poor local repair may widen (default {d.widen_levels})",
-    )
-    p.add_argument(
-        "--widen-if-worse",
-        type=float,
-        default=d.widen_if_worse,
-        metavar="F",
-        help=f"widen when worse than the plan before the failure by more than F (default {d.widen_if_worse:g})",
-    )
-    p.add_argument(
-        "--adopt-if-better",
-        type=float,
-        default=d.adopt_if_better,
-        metavar="F",
-        help=f"adopt the wider plan when better by more than F (default {d.adopt_if_better:g})",
-    )
-    p.add_argument(
-        "--widen-time-limit",
-        type=float,
-        default=d.widen_time_limit,
-        metavar="S",
-        help=f"solver limit per wider scope (default {d.widen_time_limit:g})",
-    )
-    p.add_argument(
-        "--widen-max-share",
-        type=float,
-        default=d.widen_max_share,
-        metavar="F",
-        help=f"never widen into a scope of more than F of the fleet (default {d.widen_max_share:g})",
-    )
-    p.add_argument(
-        "--borrow",
-        type=int,
-        default=d.borrow,
-        metavar="N",
-        help=f"then borrow up to N vehicles of other subteams for a still poor repair (default {d.borrow})",
-    )
+    for name, kind, metavar, what in _POLICY_OPTIONS:
+        default = getattr(d, name)
+        p.add_argument(
+            "--" + name.replace("_", "-"),
+            type=kind,
+            default=default,
+            metavar=metavar,
+            help=f"{what} (default {default:g})",
+        )
     p.add_argument("--json", metavar="FILE", help="also write every figure as JSON to FILE")
 
 
