@@ -13,7 +13,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from missions.benchmarks import BenchmarkDataError
+from missions.benchmarks import BenchmarkDataError, read_instance
 from missions.model import Colour, Map, Mission, Origin, Recipe, Task, Vehicle, Weights
 
 DEPOT = "depot"
@@ -107,9 +107,5 @@ def to_mission(inst: MspspInstance) -> Mission:
 
 def load(path: str | Path) -> Mission:
     """Read a `.dzn` file and convert it; raises BenchmarkDataError on unreadable or malformed files."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="ascii", errors="replace")
-    except OSError as e:
-        raise BenchmarkDataError(f"{p}: {e.strerror}") from None
-    return to_mission(parse_dzn(text, name=p.stem))
+    name, text = read_instance(path)
+    return to_mission(parse_dzn(text, name=name))

@@ -15,7 +15,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from missions.benchmarks import BenchmarkDataError
+from missions.benchmarks import BenchmarkDataError, read_instance
 from missions.model import Map, Mission, Origin, Recipe, Task, Vehicle, Weights
 
 PLANT = "plant"
@@ -167,9 +167,5 @@ def to_mission(inst: MmInstance) -> Mission:
 
 def load(path: str | Path) -> Mission:
     """Read a `.mm` file and convert it; raises BenchmarkDataError on unreadable or malformed files."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="ascii", errors="replace")
-    except OSError as e:
-        raise BenchmarkDataError(f"{p}: {e.strerror}") from None
-    return to_mission(parse_mm(text, name=p.stem))
+    name, text = read_instance(path)
+    return to_mission(parse_mm(text, name=name))
