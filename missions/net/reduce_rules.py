@@ -4,6 +4,7 @@ agent transfer (closed regions, split when large), and the irreducible block."""
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from typing import Literal
 
 import networkx as nx
@@ -48,26 +49,33 @@ def team_of(w: Work, candidates: list[str]) -> str:
 
 
 def arrival(w: Work, n: int) -> Reduction | None:
-    for t in sorted(w.pre):
-        ins = w.pre[t]
-        loners = sorted((p for p in ins if not w.pin(p) and w.pout(p) == {t}), key=lambda p: place_key(w, p))
-        teams = [p for p in ins if w.pin(p)]
-        if loners and teams:
-            team = team_of(w, teams)
-            rid = w.abbreviate("arr", [team, *loners], w.pin(team), w.pout(team), set())
-            return Reduction(step=n, rule="arr", place=rid, children=(team, *loners), absorbed=())
-    return None
+    """Places nothing feeds (agents on their own so far) joining a team's activity."""
+    return _join(w, n, "arr", w.pre, w.pin, w.pout)
 
 
 def withdrawal(w: Work, n: int) -> Reduction | None:
-    for t in sorted(w.post):
-        outs = w.post[t]
-        done = sorted((p for p in outs if not w.pout(p) and w.pin(p) == {t}), key=lambda p: place_key(w, p))
-        teams = [p for p in outs if w.pout(p)]
-        if done and teams:
+    """Places nothing follows (agents done) leaving a team's activity."""
+    return _join(w, n, "wdr", w.post, w.pout, w.pin)
+
+
+def _join(
+    w: Work,
+    n: int,
+    rule: str,
+    arcs: dict[str, set[str]],
+    outer: Callable[[str], set[str]],
+    inner: Callable[[str], set[str]],
+) -> Reduction | None:
+    """Arrival read forwards, withdrawal backwards: at a transition's `arcs` side, the places with
+    nothing on their `outer` side and only that transition on their `inner` side join a team's place."""
+    for t in sorted(arcs):
+        places = arcs[t]
+        alone = sorted((p for p in places if not outer(p) and inner(p) == {t}), key=lambda p: place_key(w, p))
+        teams = [p for p in places if outer(p)]
+        if alone and teams:
             team = team_of(w, teams)
-            rid = w.abbreviate("wdr", [team, *done], w.pin(team), w.pout(team), set())
-            return Reduction(step=n, rule="wdr", place=rid, children=(team, *done), absorbed=())
+            rid = w.abbreviate(rule, [team, *alone], w.pin(team), w.pout(team), set())
+            return Reduction(step=n, rule=rule, place=rid, children=(team, *alone), absorbed=())
     return None
 
 
