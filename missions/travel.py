@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from itertools import pairwise
-from typing import cast
+from typing import Protocol, cast
 
 import networkx as nx
 
@@ -46,14 +46,19 @@ class TravelModel:
         self._zones: dict[tuple[FenceZone, ...], tuple[LocalZone, ...]] = {}
         self._fenced: dict[tuple[tuple[FenceZone, ...], str, str], tuple[dict[str, float], dict[str, list[str]]]] = {}
         self._graphs: dict[tuple[tuple[FenceZone, ...], str], nx.Graph[str]] = {}
-        self._clear: dict[tuple[tuple[FenceZone, ...], str, str], bool] = {}  # is the straight leg a-b clear
+        self._flight, self._drive = _Flight(self), _Drive(self)
 
-    def _fence(self, vehicle: Vehicle) -> tuple[FenceZone, ...]:
+    def _way(self, vehicle: Vehicle) -> _Way:
+        """How this vehicle's kind travels: the one place a copter and a rover differ here."""
+        return self._flight if vehicle.kind == "copter" else self._drive
+
+    def fence(self, vehicle: Vehicle) -> tuple[FenceZone, ...]:
+        """The zones that bind the vehicle: its own geofence, else the mission's."""
         return self.mission.geofence if vehicle.geofence is None else vehicle.geofence
 
     def zones(self, vehicle: Vehicle) -> tuple[LocalZone, ...]:
         """The vehicle's geofence in metres, labelled with its key path in the file."""
-        fence = self._fence(vehicle)
+        fence = self.fence(vehicle)
         if fence not in self._zones:
             self._zones[fence] = local_zones(self.mission.origin, fence, fence_path(vehicle))
         return self._zones[fence]
@@ -61,27 +66,14 @@ class TravelModel:
     def _fenced_graph(self, vehicle: Vehicle) -> nx.Graph[str]:
         """The legs this vehicle's fence allows: a rover's open roads, a copter's straight lines between
         map points (none past ROUTE_POINTS points: then only direct legs are flown)."""
-        fence = self._fence(vehicle)
+        fence = self.fence(vehicle)
         key = (fence, vehicle.kind)
         if key not in self._graphs:
-            zones, pts = self.zones(vehicle), self.mission.map.points
-            g: nx.Graph[str] = nx.Graph()
-            if vehicle.kind == "copter":
-                names = [n for n, p in pts.items() if point_problem(zones, p) is None]
-                if len(names) <= ROUTE_POINTS:
-                    for i, a in enumerate(names):
-                        for b in names[i + 1 :]:
-                            if leg_problem(zones, pts[a], pts[b]) is None:
-                                g.add_edge(a, b, length=self.mission.map.distance(a, b))
-            else:
-                for a, b, data in self.roads.edges(data=True):
-                    if leg_problem(zones, pts[a], pts[b]) is None:
-                        g.add_edge(a, b, length=data["length"])
-            self._graphs[key] = g
+            self._graphs[key] = self._way(vehicle).fenced_graph(self.zones(vehicle))
         return self._graphs[key]
 
     def _fenced_from(self, vehicle: Vehicle, a: str) -> tuple[dict[str, float], dict[str, list[str]]]:
-        key = (self._fence(vehicle), vehicle.kind, a)
+        key = (self.fence(vehicle), vehicle.kind, a)
         if key not in self._fenced:
             g = self._fenced_graph(vehicle)
             self._fenced[key] = _shortest_from(g, a) if a in g else ({a: 0.0}, {a: [a]})
@@ -89,32 +81,20 @@ class TravelModel:
 
     def _ways(self, vehicle: Vehicle, a: str, b: str) -> tuple[dict[str, float], dict[str, list[str]]] | None:
         """Lengths and paths from a when the vehicle's fence matters for a→b; None when it does not."""
-        if not self._fence(vehicle):
+        if not self.fence(vehicle) or not self._way(vehicle).fence_matters(vehicle, a, b):
             return None
-        if vehicle.kind == "copter":
-            key = (self._fence(vehicle), a, b)
-            if key not in self._clear:
-                pts = self.mission.map.points
-                self._clear[key] = leg_problem(self.zones(vehicle), pts[a], pts[b]) is None
-            if self._clear[key]:
-                return None  # the straight line is clear
         return self._fenced_from(vehicle, a)
 
     def blocked(self, vehicle: Vehicle, a: str | None, b: str) -> str | None:
         """Why the fence keeps this vehicle from getting from a to b (for the infeasibility report), or None."""
-        if a is None or not self._fence(vehicle) or self.seconds(vehicle, a, b) is not None:
+        if a is None or not self.fence(vehicle) or self.seconds(vehicle, a, b) is not None:
             return None
         zones, pts = self.zones(vehicle), self.mission.map.points
         for name in (b, a):
             why = point_problem(zones, pts[name])
             if why is not None:
                 return f"{name} is {why}"
-        if vehicle.kind == "copter":
-            return (
-                f"the straight line {a}-{b} {leg_problem(zones, pts[a], pts[b])}, and no way around it through "
-                f"the map's points"
-            )
-        return f"the fence closes every road from {a} to {b}"
+        return self._way(vehicle).cut_off(zones, a, b)
 
     @cached_property
     def roads(self) -> nx.Graph[str]:
@@ -130,7 +110,7 @@ class TravelModel:
                 g.add_edge(r.a, r.b, length=length)
         return g
 
-    def _roads_from(self, a: str) -> tuple[dict[str, float], dict[str, list[str]]]:
+    def roads_from(self, a: str) -> tuple[dict[str, float], dict[str, list[str]]]:
         """Shortest road lengths and paths from `a` to every point it reaches (searched once)."""
         if a not in self._from:
             if a in self.roads:
@@ -151,12 +131,7 @@ class TravelModel:
 
     def open_route(self, vehicle: Vehicle, a: str, b: str) -> Route | None:
         """The way from a to b with no fence: a copter's straight line, a rover's shortest open roads."""
-        if vehicle.kind == "copter":
-            return Route(path=(a, b), length=self.mission.map.distance(a, b))
-        lengths, paths = self._roads_from(a)
-        if b not in lengths:
-            return None
-        return Route(path=tuple(paths[b]), length=lengths[b])
+        return self._way(vehicle).open_route(a, b)
 
     def open_seconds(self, vehicle: Vehicle, a: str, b: str) -> float | None:
         """Travel time with no fence at the vehicle's speed, or None when no open road joins a to b."""
@@ -165,9 +140,7 @@ class TravelModel:
 
     def path_metres(self, vehicle: Vehicle, path: Sequence[str]) -> float:
         """Length of a given path: straight lines for a copter; for a rover each open road's length."""
-        if vehicle.kind == "copter":
-            return sum(self.mission.map.distance(a, b) for a, b in pairwise(path))
-        return sum(self.roads[a][b]["length"] for a, b in pairwise(path))
+        return self._way(vehicle).path_metres(path)
 
     def seconds(self, vehicle: Vehicle, a: str, b: str) -> float | None:
         """Travel time in seconds at the vehicle's speed, or None when unreachable."""
@@ -182,6 +155,101 @@ class TravelModel:
         """Travel time rounded up to the planner's time grid (steps of `step_ms` milliseconds)."""
         s = self.seconds(vehicle, a, b)
         return None if s is None else up_steps(s, step_ms)
+
+
+class _Way(Protocol):
+    """How a kind of vehicle travels, for a TravelModel."""
+
+    def fenced_graph(self, zones: Sequence[LocalZone]) -> nx.Graph[str]:
+        """The legs a fence of these zones allows this kind."""
+        ...
+
+    def fence_matters(self, vehicle: Vehicle, a: str, b: str) -> bool:
+        """Whether a->b must be searched in the fenced graph rather than taken as with no fence."""
+        ...
+
+    def open_route(self, a: str, b: str) -> Route | None:
+        """The way from a to b with no fence, or None."""
+        ...
+
+    def path_metres(self, path: Sequence[str]) -> float:
+        """Length of a given path."""
+        ...
+
+    def cut_off(self, zones: Sequence[LocalZone], a: str, b: str) -> str:
+        """Why the fence leaves no way from a to b (both points inside it)."""
+        ...
+
+
+class _Flight:
+    """A copter flies straight lines; kept out of a zone, around it through the map's points."""
+
+    def __init__(self, model: TravelModel) -> None:
+        self.model = model
+        self._clear: dict[tuple[tuple[FenceZone, ...], str, str], bool] = {}  # is the straight leg a-b clear
+
+    def fenced_graph(self, zones: Sequence[LocalZone]) -> nx.Graph[str]:
+        """Straight lines between the map's points inside the fence (none past ROUTE_POINTS points)."""
+        m = self.model.mission.map
+        g: nx.Graph[str] = nx.Graph()
+        names = [n for n, p in m.points.items() if point_problem(zones, p) is None]
+        if len(names) <= ROUTE_POINTS:
+            for i, a in enumerate(names):
+                for b in names[i + 1 :]:
+                    if leg_problem(zones, m.points[a], m.points[b]) is None:
+                        g.add_edge(a, b, length=m.distance(a, b))
+        return g
+
+    def fence_matters(self, vehicle: Vehicle, a: str, b: str) -> bool:
+        key = (self.model.fence(vehicle), a, b)
+        if key not in self._clear:
+            pts = self.model.mission.map.points
+            self._clear[key] = leg_problem(self.model.zones(vehicle), pts[a], pts[b]) is None
+        return not self._clear[key]  # a clear straight line is flown as it is
+
+    def open_route(self, a: str, b: str) -> Route | None:
+        return Route(path=(a, b), length=self.model.mission.map.distance(a, b))
+
+    def path_metres(self, path: Sequence[str]) -> float:
+        return sum(self.model.mission.map.distance(a, b) for a, b in pairwise(path))
+
+    def cut_off(self, zones: Sequence[LocalZone], a: str, b: str) -> str:
+        pts = self.model.mission.map.points
+        return (
+            f"the straight line {a}-{b} {leg_problem(zones, pts[a], pts[b])}, and no way around it through "
+            f"the map's points"
+        )
+
+
+class _Drive:
+    """A rover drives the shortest open roads; a road that crosses its fence is closed for it."""
+
+    def __init__(self, model: TravelModel) -> None:
+        self.model = model
+
+    def fenced_graph(self, zones: Sequence[LocalZone]) -> nx.Graph[str]:
+        """The open roads that keep clear of the fence."""
+        pts = self.model.mission.map.points
+        g: nx.Graph[str] = nx.Graph()
+        for a, b, data in self.model.roads.edges(data=True):
+            if leg_problem(zones, pts[a], pts[b]) is None:
+                g.add_edge(a, b, length=data["length"])
+        return g
+
+    def fence_matters(self, vehicle: Vehicle, a: str, b: str) -> bool:
+        return True  # any road of the way may cross it
+
+    def open_route(self, a: str, b: str) -> Route | None:
+        lengths, paths = self.model.roads_from(a)
+        if b not in lengths:
+            return None
+        return Route(path=tuple(paths[b]), length=lengths[b])
+
+    def path_metres(self, path: Sequence[str]) -> float:
+        return sum(self.model.roads[a][b]["length"] for a, b in pairwise(path))
+
+    def cut_off(self, zones: Sequence[LocalZone], a: str, b: str) -> str:
+        return f"the fence closes every road from {a} to {b}"
 
 
 def up_steps(seconds: float, step_ms: int) -> int:
