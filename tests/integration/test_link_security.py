@@ -18,6 +18,7 @@ from sitl_stub.transport import Encoder as StubEncoder
 from sitl_stub.vehicle import VehicleSpec
 from tests.conftest import until
 from tests.harness import free_port
+from tests.link_frames import heartbeat
 from vehicles.items import MissionItem
 from vehicles.link import ProtocolTimeouts, SignatureRejected, SigningKey, UnsignedFrames, open_link
 from vehicles.link.codec import Decoder
@@ -63,17 +64,6 @@ class RawSocket:
 
     def close(self) -> None:
         self.sock.close()
-
-
-def heartbeat(mode: int = 0) -> mavlink.MAVLink_heartbeat_message:
-    return mavlink.MAVLink_heartbeat_message(
-        mavlink.MAV_TYPE_QUADROTOR,
-        mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
-        mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-        mode,
-        mavlink.MAV_STATE_STANDBY,
-        3,
-    )
 
 
 # -- peer binding ------------------------------------------------------------------------------------------

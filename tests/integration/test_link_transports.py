@@ -11,6 +11,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from tests.conftest import until
+from tests.link_frames import heartbeat as vehicle_heartbeat
 from vehicles.link import LinkError, SigningKey, open_link
 from vehicles.link.codec import Decoder, Encoder
 
@@ -19,16 +20,7 @@ KEY = SigningKey.parse("elaia test passphrase")
 
 
 def heartbeat(enc: Encoder, mode: int = 0) -> bytes:
-    return enc.encode(
-        mavlink.MAVLink_heartbeat_message(
-            mavlink.MAV_TYPE_GROUND_ROVER,
-            mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
-            mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-            mode,
-            mavlink.MAV_STATE_STANDBY,
-            3,
-        )
-    )
+    return enc.encode(vehicle_heartbeat(mode, mavlink.MAV_TYPE_GROUND_ROVER))
 
 
 def udp_socket() -> socket.socket:

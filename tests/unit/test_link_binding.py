@@ -8,6 +8,7 @@ from collections.abc import Hashable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from tests.link_frames import heartbeat as vehicle_heartbeat
 from vehicles.link import PeerConflict, PeerMoved, SigningKey, SigningState
 from vehicles.link.codec import Decoder, Encoder
 from vehicles.link.link import Link
@@ -45,16 +46,7 @@ class Clock:
 
 
 def heartbeat(enc: Encoder, mode: int) -> bytes:
-    return enc.encode(
-        mavlink.MAVLink_heartbeat_message(
-            mavlink.MAV_TYPE_QUADROTOR,
-            mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
-            mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-            mode,
-            mavlink.MAV_STATE_STANDBY,
-            3,
-        )
-    )
+    return enc.encode(vehicle_heartbeat(mode))
 
 
 def udpin_link(clock: Clock, key: SigningKey | None = None) -> tuple[Link, FakeUdpin]:

@@ -7,6 +7,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from tests.link_frames import heartbeat as vehicle_heartbeat
 from vehicles.items import MissionItem
 from vehicles.link.codec import Decoder, Encoder
 from vehicles.link.link import Link
@@ -18,16 +19,7 @@ VEHICLE = Encoder(sysid=1, compid=1)
 
 
 def heartbeat(mode: int = 4, enc: Encoder = VEHICLE) -> bytes:
-    return enc.encode(
-        mavlink.MAVLink_heartbeat_message(
-            mavlink.MAV_TYPE_QUADROTOR,
-            mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
-            mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-            mode,
-            mavlink.MAV_STATE_STANDBY,
-            3,
-        )
-    )
+    return enc.encode(vehicle_heartbeat(mode))
 
 
 def position(lat: float, enc: Encoder = VEHICLE) -> bytes:

@@ -10,6 +10,7 @@ import asyncio
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from tests.link_frames import heartbeat
 from vehicles.link import SignatureRejected, SigningKey, SigningState, UnsignedFrames
 from vehicles.link.codec import Decoder, Encoder
 from vehicles.link.link import Link
@@ -28,17 +29,6 @@ class Clock:
 
     def __call__(self) -> float:
         return self.t
-
-
-def heartbeat(mode: int = 0) -> mavlink.MAVLink_heartbeat_message:
-    return mavlink.MAVLink_heartbeat_message(
-        mavlink.MAV_TYPE_QUADROTOR,
-        mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
-        mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-        mode,
-        mavlink.MAV_STATE_STANDBY,
-        3,
-    )
 
 
 def stamp(frame: bytes) -> int:
