@@ -7,10 +7,9 @@ import textwrap
 import pytest
 
 from missions import PlanningError, parse_mission
-from missions.planner import PlannerConfig, plan
+from missions.planner import plan
 from tests.plan_checker import check
-
-CFG = PlannerConfig(time_limit=10, workers=1, seed=0)
+from tests.planning import CFG, checked_plan
 
 HEAD = """
 mission: t
@@ -24,9 +23,7 @@ map:
 
 def solve(body: str, head: str = HEAD):
     mission = parse_mission(textwrap.dedent(head) + textwrap.dedent(body))
-    s = plan(mission, CFG)
-    assert check(mission, s) == []
-    return mission, s
+    return mission, checked_plan(mission)
 
 
 def test_recipe_chosen_by_what_the_fleet_offers():

@@ -12,9 +12,7 @@ import pytest
 
 from missions import PlanningError, parse_mission
 from missions.planner import PlannerConfig, plan
-from tests.plan_checker import check
-
-CFG = PlannerConfig(time_limit=10, workers=1, seed=0)
+from tests.planning import checked_plan
 
 HEAD = """\
 mission: g
@@ -41,9 +39,7 @@ tasks:
 
 def solve(text: str):
     m = parse_mission(text, source="m.yaml")
-    s = plan(m, CFG)
-    assert check(m, s) == []
-    return m, s
+    return m, checked_plan(m)
 
 
 def test_any_schedules_only_the_task_the_objective_prefers():

@@ -12,10 +12,9 @@ import pytest
 
 from missions import MissionFileError, parse_mission
 from missions.model import time_grid_ms
-from missions.planner import PlannerConfig, plan
+from missions.planner import plan
 from tests.plan_checker import check
-
-CFG = PlannerConfig(time_limit=10, workers=1, seed=0)
+from tests.planning import CFG, checked_plan
 
 HEAD = """\
 mission: t
@@ -34,9 +33,7 @@ def mission(body: str, head: str = HEAD, source: str = "m.yaml"):
 
 def solve(body: str, head: str = HEAD):
     m = mission(body, head)
-    s = plan(m, CFG)
-    assert check(m, s) == []
-    return m, s
+    return m, checked_plan(m)
 
 
 def test_a_fractional_duration_is_planned_as_written():
