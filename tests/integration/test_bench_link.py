@@ -3,36 +3,29 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
+
+from tests.harness import gcs
 
 pytestmark = pytest.mark.slow
 
 
 def test_bench_link_small_run_measures_everything(tmp_path):
     out = tmp_path / "link.json"
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "gcs.cli",
-            "bench",
-            "link",
-            "--items",
-            "20",
-            "--vehicles",
-            "3",
-            "--repeats",
-            "2",
-            "--loss",
-            "0.2",
-            "--json",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
+    r = gcs(
+        "bench",
+        "link",
+        "--items",
+        "20",
+        "--vehicles",
+        "3",
+        "--repeats",
+        "2",
+        "--loss",
+        "0.2",
+        "--json",
+        str(out),
         timeout=240,
     )
     assert r.returncode == 0, r.stdout + r.stderr[-2000:]

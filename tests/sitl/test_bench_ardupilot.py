@@ -13,6 +13,7 @@ import pytest
 
 from gcs.bench.ardupilot import EXIT_UNAVAILABLE, ORDERS
 from gcs.sitl import sitl_unavailable
+from tests.harness import gcs
 
 _WHY_NOT = sitl_unavailable()
 
@@ -21,27 +22,20 @@ def test_bench_link_ardupilot_small_run(tmp_path):
     if _WHY_NOT:
         pytest.skip(f"ArduPilot SITL unavailable: {_WHY_NOT}")
     out = tmp_path / "ardupilot.json"
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "gcs.cli",
-            "bench",
-            "link",
-            "--ardupilot",
-            "--speedup",
-            "10",
-            "--rounds",
-            "3",
-            "--repeats",
-            "3",
-            "--start-scenarios",
-            "cold",
-            "--json",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
+    r = gcs(
+        "bench",
+        "link",
+        "--ardupilot",
+        "--speedup",
+        "10",
+        "--rounds",
+        "3",
+        "--repeats",
+        "3",
+        "--start-scenarios",
+        "cold",
+        "--json",
+        str(out),
         timeout=90,
     )
     assert r.returncode == 0, r.stdout + r.stderr[-2000:]

@@ -4,12 +4,11 @@ both clients' 100-item uploads to PX4 SITL are timed and read back by our link."
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
 from gcs.px4_sitl import px4_unavailable
+from tests.harness import gcs
 
 _WHY_NOT = px4_unavailable()
 
@@ -18,25 +17,7 @@ def test_bench_link_px4_small_run(tmp_path):
     if _WHY_NOT:
         pytest.skip(f"PX4 SITL unavailable: {_WHY_NOT}")
     out = tmp_path / "px4.json"
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "gcs.cli",
-            "bench",
-            "link",
-            "--px4",
-            "--rounds",
-            "2",
-            "--repeats",
-            "2",
-            "--json",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    r = gcs("bench", "link", "--px4", "--rounds", "2", "--repeats", "2", "--json", str(out), timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr[-2000:]
     fig = json.loads(out.read_text())
     assert fig["all_verified"] and not fig["errors"] and fig["items"] == 100
