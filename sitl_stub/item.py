@@ -80,29 +80,16 @@ class Item:
 
     def to_message(self, target_system: int, target_component: int, *, legacy: bool = False) -> mavlink.MAVLink_message:
         """MISSION_ITEM_INT (or MISSION_ITEM when answering a legacy MISSION_REQUEST)."""
+        message: type[mavlink.MAVLink_message] = mavlink.MAVLink_mission_item_int_message
+        x: float = self.x
+        y: float = self.y
         if legacy:
+            message = mavlink.MAVLink_mission_item_message
             if self.command in XY_NOT_POSITION:
                 x, y = float(self.x), float(self.y)
             else:  # int32 degE7 times 1.0e-7f, in float arithmetic
                 x, y = f32(f32(self.x) * f32(1e-7)), f32(f32(self.y) * f32(1e-7))
-            return mavlink.MAVLink_mission_item_message(
-                target_system,
-                target_component,
-                self.seq,
-                self.frame,
-                self.command,
-                self.current,
-                self.autocontinue,
-                self.param1,
-                self.param2,
-                self.param3,
-                self.param4,
-                x,
-                y,
-                self.z,
-                self.mission_type,
-            )
-        return mavlink.MAVLink_mission_item_int_message(
+        return message(
             target_system,
             target_component,
             self.seq,
@@ -114,8 +101,8 @@ class Item:
             self.param2,
             self.param3,
             self.param4,
-            self.x,
-            self.y,
+            x,
+            y,
             self.z,
             self.mission_type,
         )
