@@ -62,21 +62,7 @@ class Item:
             if isinstance(got, int):
                 raise ValueError(f"MISSION_ITEM refused with MAV_MISSION_RESULT {got}")
             return got
-        return cls(
-            seq=msg.seq,
-            frame=msg.frame,
-            command=msg.command,
-            current=msg.current,
-            autocontinue=msg.autocontinue,
-            param1=msg.param1,
-            param2=msg.param2,
-            param3=msg.param3,
-            param4=msg.param4,
-            x=msg.x,
-            y=msg.y,
-            z=msg.z,
-            mission_type=msg.mission_type,
-        )
+        return _item(msg, msg.x, msg.y)
 
     def to_message(self, target_system: int, target_component: int, *, legacy: bool = False) -> mavlink.MAVLink_message:
         """MISSION_ITEM_INT (or MISSION_ITEM when answering a legacy MISSION_REQUEST)."""
@@ -125,6 +111,11 @@ def from_legacy(msg: mavlink.MAVLink_message) -> Item | int:
             return mavlink.MAV_MISSION_INVALID_PARAM6_Y
         xi = c_int(f32(f32(x) * f32(1e7)), 32, signed=True)
         yi = c_int(f32(f32(y) * f32(1e7)), 32, signed=True)
+    return _item(msg, xi, yi)
+
+
+def _item(msg: mavlink.MAVLink_message, x: int, y: int) -> Item:
+    """The item a MISSION_ITEM(_INT) carries, its x and y (degE7 or plain numbers) as given."""
     return Item(
         seq=msg.seq,
         frame=msg.frame,
@@ -135,8 +126,8 @@ def from_legacy(msg: mavlink.MAVLink_message) -> Item | int:
         param2=msg.param2,
         param3=msg.param3,
         param4=msg.param4,
-        x=xi,
-        y=yi,
+        x=x,
+        y=y,
         z=msg.z,
         mission_type=msg.mission_type,
     )
