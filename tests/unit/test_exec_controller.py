@@ -30,6 +30,7 @@ from gcs.execution.signals import (
     Upload,
 )
 from gcs.fleetplan import prepare
+from missions.model import Mission
 from missions.planner import PlannerConfig, plan
 
 HOLD = 17  # MAV_CMD_NAV_LOITER_UNLIM
@@ -328,7 +329,9 @@ def test_a_blocked_way_names_the_road(paper_plan):
     assert {m.vehicle: m.mode for m in kinds(out, SetMode)} == {"c": "HOLD"}
 
 
-def test_a_vehicle_missing_the_latest_start_is_late(paper_plan):
+def _scout_due_by_60_without_a(paper_plan) -> tuple[Mission, Controller, Walker]:
+    """The paper mission with scout to start by 60 s, and its plan walked to 40 s without a (which never gets to
+    the hill)."""
     mission = paper_plan.mission
     tight = replace(
         mission,
@@ -340,6 +343,11 @@ def test_a_vehicle_missing_the_latest_start_is_late(paper_plan):
     ctrl = Controller(prepare(tight, paper_plan.schedule))
     w = Walker(ctrl)
     w.run(40.0, skip={"a"})  # a never gets to the hill
+    return tight, ctrl, w
+
+
+def test_a_vehicle_missing_the_latest_start_is_late(paper_plan):
+    _, ctrl, w = _scout_due_by_60_without_a(paper_plan)
     w.apply(ctrl.tick(61.0, 61.0))
     assert not records(w.log, "event"), "within the grace"
     out = ctrl.tick(63.0, 63.0)
@@ -348,17 +356,7 @@ def test_a_vehicle_missing_the_latest_start_is_late(paper_plan):
 
 
 def test_a_lateness_queued_behind_a_repair_is_checked_again_on_the_new_plan_not_replayed(paper_plan):
-    mission = paper_plan.mission
-    tight = replace(
-        mission,
-        tasks={
-            **mission.tasks,
-            "scout": replace(mission.tasks["scout"], window=replace(mission.tasks["scout"].window, start=(0, 60))),
-        },
-    )
-    ctrl = Controller(prepare(tight, paper_plan.schedule))
-    w = Walker(ctrl)
-    w.run(40.0, skip={"a"})  # a never gets to the hill
+    tight, ctrl, w = _scout_due_by_60_without_a(paper_plan)
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=41.0), 41.0))
     assert ctrl.phase == "repairing"
     queued = records(ctrl.tick(63.0, 63.0), "event")
