@@ -58,6 +58,19 @@ def fleet(tmp_path_factory):
     return fleet
 
 
+def loop_at_2s(ctrl: Controller, actions: list) -> RepairLoop:
+    """The run's repair loop at 2 s, no operator to approve; what it dispatches and records gathered in `actions`."""
+    return RepairLoop(
+        CONFIG,
+        RepairPolicy(),
+        controller=lambda: ctrl,
+        dispatch=actions.extend,
+        record=actions.append,
+        now=lambda: 2.0,
+        approve=None,
+    )
+
+
 def low_battery_of_a(ctrl: Controller) -> RequestRepair:
     out = ctrl.observe(BatteryLevel(vehicle="a", remaining=30.0), 1.0)  # 30 left, its plan needs 40
     (req,) = [a for a in out if isinstance(a, RequestRepair)]
@@ -79,15 +92,7 @@ def test_a_repair_waits_for_the_partner_s_battery_and_gives_it_no_more_than_it_h
     req = low_battery_of_a(ctrl)
     assert "b" in ctrl.unmeasured()
     actions: list = []
-    loop = RepairLoop(
-        CONFIG,
-        RepairPolicy(),
-        controller=lambda: ctrl,
-        dispatch=actions.extend,
-        record=actions.append,
-        now=lambda: 2.0,
-        approve=None,
-    )
+    loop = loop_at_2s(ctrl, actions)
 
     async def run() -> None:
         repair = asyncio.create_task(loop.repair(req))
@@ -130,15 +135,7 @@ def test_a_battery_that_never_comes_delays_the_repair_a_bounded_time_and_says_so
     ctrl = Controller(fleet)
     req = low_battery_of_a(ctrl)
     actions: list = []
-    loop = RepairLoop(
-        CONFIG,
-        RepairPolicy(),
-        controller=lambda: ctrl,
-        dispatch=actions.extend,
-        record=actions.append,
-        now=lambda: 2.0,
-        approve=None,
-    )
+    loop = loop_at_2s(ctrl, actions)
     asyncio.run(asyncio.wait_for(loop.repair(req), 60))  # b never reports: the repair is not held for ever
     (warning,) = [a for a in actions if isinstance(a, Record) and a.kind == "warning"]
     assert warning.vehicles == ["b"] and "no battery reported" in warning.detail
