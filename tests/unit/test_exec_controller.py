@@ -214,11 +214,24 @@ def eo_instead(schedule, now):
     return replace(schedule, tasks=tuple(tasks), travel=legs, makespan=schedule.makespan + dt)
 
 
-def test_a_repair_is_adopted_and_only_the_changed_vehicles_are_uploaded(paper_plan):
-    ctrl = Controller(paper_plan)
+def b_camera_lost(paper_plan, config: ControlConfig | None = None) -> tuple[Controller, Walker]:
+    """The paper plan walked to 155 s (a and b in stereo), then b's IR camera lost at 160 s."""
+    ctrl = Controller(paper_plan, config=config)
     w = Walker(ctrl)
     w.run(155.0)
     w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
+    return ctrl, w
+
+
+def eo_repair_at_162(ctrl: Controller, paper_plan) -> list:
+    """The repair that gives b's stereo to an EO recipe from 165 s, arriving at 162 s: what the controller does."""
+    return ctrl.repairs.repaired(
+        1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0
+    )
+
+
+def test_a_repair_is_adopted_and_only_the_changed_vehicles_are_uploaded(paper_plan):
+    ctrl, w = b_camera_lost(paper_plan)
     result = paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission)
     out = ctrl.repairs.repaired(1, result, 162.0)
     w.apply(out)
@@ -239,10 +252,7 @@ def test_a_repair_is_adopted_and_only_the_changed_vehicles_are_uploaded(paper_pl
 
 
 def test_partial_write_when_the_mission_keeps_its_length(paper_plan):
-    ctrl = Controller(paper_plan)
-    w = Walker(ctrl)
-    w.run(155.0)
-    w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
+    ctrl, _ = b_camera_lost(paper_plan)
     # stereo shorter: only the LOITER_TIME of the stereo work changes
     s = paper_plan.schedule
     tasks = tuple(replace(t, end=t.end - 5) if t.task == "stereo" else t for t in s.tasks)
@@ -253,13 +263,8 @@ def test_partial_write_when_the_mission_keeps_its_length(paper_plan):
 
 
 def test_approval_mode_waits_for_the_operator(paper_plan):
-    ctrl = Controller(paper_plan, config=ControlConfig(approve=True))
-    w = Walker(ctrl)
-    w.run(155.0)
-    w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    out = ctrl.repairs.repaired(
-        1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0
-    )
+    ctrl, _ = b_camera_lost(paper_plan, ControlConfig(approve=True))
+    out = eo_repair_at_162(ctrl, paper_plan)
     assert records(out, "approval_needed") and not kinds(out, Upload)
     assert ctrl.phase == "approval"
     out = ctrl.repairs.approve(170.0)
@@ -267,10 +272,7 @@ def test_approval_mode_waits_for_the_operator(paper_plan):
 
 
 def test_a_failed_local_repair_asks_for_a_replan_from_scratch_then_holds_everyone(paper_plan):
-    ctrl = Controller(paper_plan)
-    w = Walker(ctrl)
-    w.run(155.0)
-    w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
+    ctrl, _ = b_camera_lost(paper_plan)
     out = ctrl.repairs.repair_failed(1, "infeasible", 161.0)
     assert kinds(out, RequestRepair)
     out = ctrl.repairs.repair_failed(1, "still infeasible", 162.0)
@@ -280,29 +282,19 @@ def test_a_failed_local_repair_asks_for_a_replan_from_scratch_then_holds_everyon
 
 @pytest.mark.parametrize("approve", [False, True])
 def test_a_repair_that_comes_back_after_the_operator_took_everyone_out_is_ignored(paper_plan, approve):
-    ctrl = Controller(paper_plan, config=ControlConfig(approve=approve))
-    w = Walker(ctrl)
-    w.run(155.0)
-    w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
+    ctrl, _ = b_camera_lost(paper_plan, ControlConfig(approve=approve))
     assert ctrl.phase == "repairing"
     assert kinds(ctrl.operator.abort(None, 161.0), Finished)[0].status == "aborted"
     version = ctrl.plan.version
-    out = ctrl.repairs.repaired(
-        1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0
-    )
+    out = eo_repair_at_162(ctrl, paper_plan)
     assert [r.kind for r in kinds(out, Record)] == ["repair_ignored"] and not kinds(out, Upload)
     assert ctrl.phase == "aborted" and ctrl.plan.version == version
     assert ctrl.repairs.repair_failed(1, "infeasible", 163.0) == []
 
 
 def test_a_late_approval_solved_again_is_proposed_again(paper_plan):
-    ctrl = Controller(paper_plan, config=ControlConfig(approve=True))
-    w = Walker(ctrl)
-    w.run(155.0)
-    w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    ctrl.repairs.repaired(
-        1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0
-    )
+    ctrl, _ = b_camera_lost(paper_plan, ControlConfig(approve=True))
+    eo_repair_at_162(ctrl, paper_plan)
     assert ctrl.phase == "approval"
     again = ctrl.repairs.repaired(
         1, paper_repair(schedule=eo_instead(paper_plan.schedule, 200.0), mission=paper_plan.mission), 199.0
@@ -463,10 +455,7 @@ def test_an_identified_event_switches_to_its_contingency_when_it_still_fits():
 
 
 def test_restore_after_a_crash_releases_a_vehicle_left_holding_and_retries_a_pending_repair(paper_plan):
-    ctrl = Controller(paper_plan)
-    w = Walker(ctrl)
-    w.run(155.0)
-    w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
+    ctrl, _ = b_camera_lost(paper_plan)
     saved = saved_state(ctrl)
     assert saved["pending"]["failure"] == {
         "kind": "service_lost",

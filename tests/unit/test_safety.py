@@ -7,7 +7,6 @@ import pytest
 from gcs.execution.controller import ControlConfig, Controller
 from gcs.execution.resume import restore, saved_state
 from gcs.execution.signals import (
-    ComponentStatus,
     Finished,
     Heartbeat,
     PauseVehicle,
@@ -17,7 +16,7 @@ from gcs.execution.signals import (
 from gcs.fleetplan import prepare
 from gcs.safety import VehicleView, decide, hold_mode, leaving_steps, parse_command
 from missions.planner import PlannerConfig, plan
-from tests.unit.test_exec_controller import Walker, eo_instead, paper_repair
+from tests.unit.test_exec_controller import Walker, b_camera_lost, eo_repair_at_162
 
 COPTER_MODES = frozenset({"BRAKE", "LOITER", "RTL", "LAND"})
 ROVER_MODES = frozenset({"HOLD", "RTL", "LOITER"})
@@ -121,13 +120,8 @@ def recs(actions, kind):
 
 
 def test_a_rejected_repair_keeps_the_halted_vehicles_holding_instead_of_rtl(paper_plan):
-    ctrl = Controller(paper_plan, config=ControlConfig(approve=True))
-    w = Walker(ctrl)
-    w.run(155.0)
-    w.apply(ctrl.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    ctrl.repairs.repaired(
-        1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0
-    )
+    ctrl, _ = b_camera_lost(paper_plan, ControlConfig(approve=True))
+    eo_repair_at_162(ctrl, paper_plan)
     halted = sorted(ctrl.stops.halted)
     assert halted
     out = ctrl.repairs.reject(170.0)
@@ -136,13 +130,8 @@ def test_a_rejected_repair_keeps_the_halted_vehicles_holding_instead_of_rtl(pape
     assert rej["holding"] == halted and set(rej["modes"].values()) == {"BRAKE"}
     assert ctrl.stops.halted == set(halted) and not ctrl.stops.aborted and ctrl.phase == "executing"
     # nobody left to ask: as before, they are aborted
-    ctrl2 = Controller(paper_plan, config=ControlConfig(approve=True))
-    w2 = Walker(ctrl2)
-    w2.run(155.0)
-    w2.apply(ctrl2.observe(ComponentStatus(vehicle="b", service="cam_ir", ok=False, wall=1.0), 160.0))
-    ctrl2.repairs.repaired(
-        1, paper_repair(schedule=eo_instead(paper_plan.schedule, 165.0), mission=paper_plan.mission), 162.0
-    )
+    ctrl2, _ = b_camera_lost(paper_plan, ControlConfig(approve=True))
+    eo_repair_at_162(ctrl2, paper_plan)
     out = ctrl2.repairs.reject(170.0, abort=True)
     assert {a.mode for a in out if isinstance(a, SetMode)} == {"RTL"}
 
