@@ -61,8 +61,11 @@ class ClientError(Exception):
     """A peer client (mavsdk, pymavlink) failed: reported in the figures, the benchmark goes on."""
 
 
-async def upload_mavsdk(url: str, items: list[MissionItem], n: int, *, connection: str | None = None) -> list[float]:
-    """mavsdk's mission_raw: one warm-up upload, n timed; `connection` a mavsdk URL (default: TCP to `url`)."""
+async def upload_mavsdk(
+    url: str, items: list[MissionItem], n: int, *, connection: str | None = None, connect_s: float = CONNECT_S
+) -> list[float]:
+    """mavsdk's mission_raw: one warm-up upload, n timed; `connection` a mavsdk URL (default: TCP to `url`),
+    heard within `connect_s` wall seconds."""
     from mavsdk import ComponentType, Configuration
     from mavsdk.asyncio import Mavsdk
     from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
@@ -73,7 +76,7 @@ async def upload_mavsdk(url: str, items: list[MissionItem], n: int, *, connectio
         # mavsdk's TCP client (tcp:// is deprecated)
         connection = connection or f"tcpout://{url.split('://', 1)[1]}"
         await sdk.add_any_connection(connection)
-        system = await sdk.first_autopilot(timeout_s=CONNECT_S)
+        system = await sdk.first_autopilot(timeout_s=connect_s)
         if system is None:
             raise ClientError(f"mavsdk heard no autopilot on {connection}")
         raw = MissionRawAsync(system)

@@ -188,27 +188,12 @@ def mavsdk_raw_items(items: list[MissionItem]) -> list:
     return out
 
 
-async def _mavsdk_single(port: int, items: list[MissionItem], repeats: int, warm_up: bool = False) -> list[float]:
-    from mavsdk import ComponentType, Configuration
-    from mavsdk.asyncio import Mavsdk
-    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+async def _mavsdk_single(port: int, items: list[MissionItem], repeats: int) -> list[float]:
+    """mavsdk's mission_raw against the stub on `port`: one warm-up upload, `repeats` timed."""
+    from gcs.bench.clients import upload_mavsdk  # clients imports this module
 
-    raw_items = mavsdk_raw_items(items)
-    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    await sdk.add_any_connection(f"udpout://127.0.0.1:{port}")
-    try:
-        system = await sdk.first_autopilot(timeout_s=20.0)
-        raw = MissionRawAsync(system)
-        if warm_up:
-            await raw.upload_mission(raw_items)
-        times = []
-        for _ in range(repeats):
-            t = time.perf_counter()
-            await raw.upload_mission(raw_items)
-            times.append(time.perf_counter() - t)
-        return times
-    finally:
-        sdk.destroy()
+    url = f"udpout://127.0.0.1:{port}"  # the stub binds the port; mavsdk sends to it
+    return await upload_mavsdk(url, items, repeats, connection=url, connect_s=20.0)
 
 
 def _free_port() -> int:
@@ -276,7 +261,7 @@ def measure(args: argparse.Namespace) -> Figures:
                 if not mavsdk_ok:
                     continue
                 try:
-                    theirs = asyncio.run(_mavsdk_single(port, items, n, warm_up=True))
+                    theirs = asyncio.run(_mavsdk_single(port, items, n))
                 except Exception as e:  # mavsdk is a peer we measure, not part of the GCS: report and go on
                     fig.notes.append(f"mavsdk run failed: {type(e).__name__}: {str(e)[:200]}")
                     mavsdk_ok = False
