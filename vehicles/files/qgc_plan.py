@@ -24,20 +24,9 @@ from missions.model import FenceZone, RallyPoint
 from vehicles.files.errors import ItemsFileError
 from vehicles.firmware.ardupilot import ARDUPILOT
 from vehicles.items import GLOBAL_FRAMES, MissionItem
+from vehicles.kinds.copter import MULTIROTOR_TYPES
 
 # QGroundControl flies a multirotor's mission at the plan's hoverSpeed, anything else at its cruiseSpeed.
-MULTIROTOR_TYPES = frozenset(
-    {
-        mavlink.MAV_TYPE_QUADROTOR,
-        mavlink.MAV_TYPE_COAXIAL,
-        mavlink.MAV_TYPE_HELICOPTER,
-        mavlink.MAV_TYPE_HEXAROTOR,
-        mavlink.MAV_TYPE_OCTOROTOR,
-        mavlink.MAV_TYPE_TRICOPTER,
-        mavlink.MAV_TYPE_DODECAROTOR,
-        mavlink.MAV_TYPE_DECAROTOR,
-    }
-)
 QGC_CRUISE_SPEED, QGC_HOVER_SPEED = 15, 5  # what QGroundControl writes where it has no figure
 
 # QGC's AltitudeMode values for the frames it knows (QGroundControlQmlGlobal::AltMode).

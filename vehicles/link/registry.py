@@ -10,21 +10,10 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from vehicles.firmware import Firmware, firmware_of
 from vehicles.geo import to_local
+from vehicles.kinds.copter import MULTIROTOR_TYPES
 from vehicles.link.protocol import enum_name
 from vehicles.link.statustext import ChunkedTexts
 
-_COPTER_TYPES = frozenset(
-    {
-        mavlink.MAV_TYPE_QUADROTOR,
-        mavlink.MAV_TYPE_COAXIAL,
-        mavlink.MAV_TYPE_HELICOPTER,
-        mavlink.MAV_TYPE_HEXAROTOR,
-        mavlink.MAV_TYPE_OCTOROTOR,
-        mavlink.MAV_TYPE_TRICOPTER,
-        mavlink.MAV_TYPE_DODECAROTOR,
-        mavlink.MAV_TYPE_DECAROTOR,
-    }
-)
 _ROVER_TYPES = frozenset({mavlink.MAV_TYPE_GROUND_ROVER, mavlink.MAV_TYPE_SURFACE_BOAT})
 _TELEMETRY = frozenset(
     {"GLOBAL_POSITION_INT", "SYS_STATUS", "MISSION_CURRENT", "MISSION_ITEM_REACHED", "GPS_RAW_INT", "HOME_POSITION"}
@@ -46,7 +35,7 @@ _PLANE_TYPES = frozenset({mavlink.MAV_TYPE_FIXED_WING})
 
 def kind_of(mav_type: int) -> str:
     """copter, rover, plane or unknown, from a HEARTBEAT's MAV_TYPE."""
-    if mav_type in _COPTER_TYPES:
+    if mav_type in MULTIROTOR_TYPES:
         return "copter"
     if mav_type in _ROVER_TYPES:
         return "rover"
