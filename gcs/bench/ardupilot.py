@@ -23,34 +23,30 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import json
 import os
 import statistics
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 from gcs.bench.clients import (
     CONNECT_S,
     SYSID,
     ardupilot_items,
     client_error,
-    quiet_mavsdk,
     upload_mavsdk,
     upload_ours,
     upload_pymavlink,
     verify_upload,
 )
 from gcs.bench.link import LAT, LON
+from gcs.bench.sitl_bench import measure_and_report, outside_netns
 from gcs.bench.start_timing import StartRun, VehicleStart, measure_start
-from gcs.netns import SitlError, enter_reexec_namespace, only_loopback, reexec_in_private_netns
 from gcs.sitl import SitlFleet, SitlVehicle, find_sitl, sitl_unavailable
-from missions.errors import ElaiaError
 from vehicles.items import MissionItem
 from vehicles.link import MissionRejected, open_link
 
-EXIT_UNAVAILABLE = 4  # no SITL here (no binaries, no private network namespace)
 CLIENTS = ("ours", "mavsdk", "pymavlink")
 # every order of the three in turn; the first three put each client first, second and third once
 ORDERS = (
@@ -312,15 +308,12 @@ def run(args: argparse.Namespace) -> int:
     if args.speedup <= 0:
         print("gcs bench link --ardupilot: --speedup must be > 0", file=sys.stderr)
         return 2
-    if not enter_reexec_namespace():
-        why = sitl_unavailable()
-        if why is not None:
-            print(f"gcs bench link --ardupilot: ArduPilot SITL is unavailable here: {why}", file=sys.stderr)
-            return EXIT_UNAVAILABLE
-        return reexec_in_private_netns(_argv(args))
-    if find_sitl() is None or not only_loopback():
-        print("gcs bench link --ardupilot: no SITL binaries, or not in a private network namespace", file=sys.stderr)
-        return EXIT_UNAVAILABLE
+    title = "gcs bench link --ardupilot"
+    refused = outside_netns(
+        title, "ArduPilot SITL", sitl_unavailable, find_sitl, "no SITL binaries", lambda: _argv(args)
+    )
+    if refused is not None:
+        return refused
     clients = [c for c in CLIENTS if not getattr(args, f"no_{c}", False)]
     rounds = args.rounds if args.rounds is not None else len(ORDERS)
     rounds = max(1, min(rounds, args.repeats))
@@ -332,21 +325,20 @@ def run(args: argparse.Namespace) -> int:
         load_before=list(os.getloadavg()),
     )
     say = lambda line: print(line, file=sys.stderr, flush=True)  # noqa: E731
-    try:
-        if "mavsdk" in clients:
-            quiet_mavsdk()
+
+    def measure() -> None:
         measure_uploads(fig, clients, progress=say)
         if not args.no_start:
             for scenario in (args.start_scenarios or "cold,warm").split(","):
                 say(f"  gcs run to AUTO ({scenario}) …")
                 fig.start.append(measure_start(scenario.strip(), args.speedup))
-    except (SitlError, ElaiaError) as e:
-        print(f"gcs bench link --ardupilot: {e.title}: {e}", file=sys.stderr)
-        return 1
-    fig.load_after = list(os.getloadavg())
-    for line in report(fig):
-        print(line, flush=True)
-    if args.json:
-        with open(args.json, "w", encoding="utf-8") as f:
-            json.dump({**asdict(fig), "all_verified": fig.all_verified, "all_started": fig.all_started}, f, indent=2)
-    return 0 if fig.all_verified and fig.all_started else 1
+
+    return measure_and_report(
+        title,
+        fig,
+        clients,
+        measure,
+        report,
+        args.json,
+        lambda: {"all_verified": fig.all_verified, "all_started": fig.all_started},
+    )

@@ -12,19 +12,17 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import json
 import os
 import statistics
 import sys
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
-from gcs.bench.clients import ClientError, quiet_mavsdk, upload_mavsdk, upload_ours, verify_upload
-from gcs.netns import SitlError, enter_reexec_namespace, only_loopback, reexec_in_private_netns
+from gcs.bench.clients import ClientError, upload_mavsdk, upload_ours, verify_upload
+from gcs.bench.sitl_bench import measure_and_report, outside_netns
 from gcs.px4_sitl import GCS_URL, Px4Fleet, Px4Vehicle, find_px4, px4_unavailable
 from missions.errors import ElaiaError
 from vehicles.items import MissionItem
 
-EXIT_UNAVAILABLE = 4
 SIH_HOME = (47.397742, 8.545594)
 CLIENTS = ("ours", "mavsdk")
 
@@ -125,18 +123,10 @@ def _argv(args: argparse.Namespace) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     """`gcs bench link --px4`: re-exec in a private network namespace if need be, then measure."""
-    if not enter_reexec_namespace():
-        why = px4_unavailable()
-        if why is not None:
-            print(f"gcs bench link --px4: PX4 SITL is unavailable here: {why}", file=sys.stderr)
-            return EXIT_UNAVAILABLE
-        return reexec_in_private_netns(_argv(args))
-    if find_px4() is None or not only_loopback():
-        print(
-            "gcs bench link --px4: no PX4 SITL, or not in a private network namespace",
-            file=sys.stderr,
-        )
-        return EXIT_UNAVAILABLE
+    title = "gcs bench link --px4"
+    refused = outside_netns(title, "PX4 SITL", px4_unavailable, find_px4, "no PX4 SITL", lambda: _argv(args))
+    if refused is not None:
+        return refused
     clients = [c for c in CLIENTS if not (c == "mavsdk" and args.no_mavsdk)]
     rounds = max(1, min(args.rounds if args.rounds is not None else 4, args.repeats))
     fig = Px4Figures(
@@ -146,17 +136,12 @@ def run(args: argparse.Namespace) -> int:
         load_before=list(os.getloadavg()),
     )
     say = lambda line: print(line, file=sys.stderr, flush=True)  # noqa: E731
-    try:
-        if "mavsdk" in clients:
-            quiet_mavsdk()
-        measure(fig, clients, say)
-    except (SitlError, ElaiaError) as e:
-        print(f"gcs bench link --px4: {e.title}: {e}", file=sys.stderr)
-        return 1
-    fig.load_after = list(os.getloadavg())
-    for line in report(fig):
-        print(line, flush=True)
-    if args.json:
-        with open(args.json, "w", encoding="utf-8") as f:
-            json.dump({**asdict(fig), "all_verified": fig.all_verified}, f, indent=2)
-    return 0 if fig.all_verified else 1
+    return measure_and_report(
+        title,
+        fig,
+        clients,
+        lambda: measure(fig, clients, say),
+        report,
+        args.json,
+        lambda: {"all_verified": fig.all_verified},
+    )

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from gcs.bench.ardupilot import EXIT_UNAVAILABLE, ORDERS
+from gcs.bench.ardupilot import ORDERS
+from gcs.bench.sitl_bench import EXIT_UNAVAILABLE
 from gcs.sitl import sitl_unavailable
 from tests.harness import gcs
 
