@@ -14,7 +14,7 @@ import platform
 import statistics
 import sys
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Collection, Iterable, Iterator
 from dataclasses import asdict, dataclass
 from functools import partial
 from pathlib import Path
@@ -118,32 +118,38 @@ def _sample(rows: Iterable[dict[str, str]], key: str, quick: bool) -> Iterator[d
 
 def psplib_cases(root: Path, quick: bool) -> Iterator[Case]:
     """The MRCPSP sample (j10, j20, j30) with optima.csv's reference makespans."""
-    base = root / "psplib"
-    rows = (row for row in _rows(base / "optima.csv") if row["set"] in PSPLIB_SETS)
-    for row in _sample(rows, "set", quick):
-        path = base / row["file"]
-        yield Case(
-            suite="psplib",
-            set=row["set"],
-            name=path.stem,
-            build=partial(psplib.load, path),
-            reference=_number(row["makespan"]),
-            reference_proven=row["status"] == "optimal",
-        )
+    return _published(root, "psplib", "optima.csv", "set", psplib.load, ("status", "optimal"), PSPLIB_SETS, quick=quick)
 
 
 def mspsp_cases(root: Path, quick: bool) -> Iterator[Case]:
     """The MSPSP sample with the published optima of results_index.csv."""
-    base = root / "mspsp"
-    for row in _sample(_rows(base / "results_index.csv"), "subset", quick):
+    return _published(root, "mspsp", "results_index.csv", "subset", mspsp.load, ("optimal", "1"), quick=quick)
+
+
+def _published(
+    root: Path,
+    suite: str,
+    index: str,
+    set_key: str,
+    load: Callable[[Path], Mission],
+    proven: tuple[str, str],
+    sets: Collection[str] | None = None,
+    *,
+    quick: bool,
+) -> Iterator[Case]:
+    """The instances a suite's `index` CSV lists (of `sets` only, when given), with its reference makespans;
+    proven optimal where column `proven[0]` reads `proven[1]`."""
+    base = root / suite
+    rows = (row for row in _rows(base / index) if sets is None or row[set_key] in sets)
+    for row in _sample(rows, set_key, quick):
         path = base / row["file"]
         yield Case(
-            suite="mspsp",
-            set=row["subset"],
+            suite=suite,
+            set=row[set_key],
             name=path.stem,
-            build=partial(mspsp.load, path),
+            build=partial(load, path),
             reference=_number(row["makespan"]),
-            reference_proven=row["optimal"] == "1",
+            reference_proven=row[proven[0]] == proven[1],
         )
 
 
