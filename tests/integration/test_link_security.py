@@ -9,6 +9,7 @@ import asyncio
 import contextlib
 import socket
 import time
+from typing import Any
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -36,6 +37,11 @@ def items(n: int, alt: float = 20.0) -> list[MissionItem]:
 
 def copter(sysid: int = 1) -> VehicleSpec:
     return VehicleSpec(kind="copter", sysid=sysid, lat=LAT, lon=LON, alt=150.0)
+
+
+def copter_fleet(url: str, *, sysid: int = 1, **options: Any) -> StubFleet:
+    """One stub copter on `url`, booted and ready at once."""
+    return StubFleet([copter(sysid)], link=url, ready_after=0.0, boot_time=0.0, **options)
 
 
 class RawSocket:
@@ -72,9 +78,7 @@ class RawSocket:
 async def test_an_impostor_vehicle_gets_no_reply_and_the_upload_reaches_the_real_vehicle():
     async with open_link("udpin://127.0.0.1:0", heartbeat_interval=0.2) as link:
         gcs = link.transport.local_address
-        with StubFleet(
-            [copter()], link=f"udpin://127.0.0.1:{gcs[1]}", ready_after=0.0, boot_time=0.0
-        ).run_in_thread() as fleet:
+        with copter_fleet(f"udpin://127.0.0.1:{gcs[1]}").run_in_thread() as fleet:
             await link.vehicles.wait(1, timeout=30)
             impostor, fake = RawSocket(), StubEncoder(1, 1)
 
@@ -105,7 +109,7 @@ async def test_an_impostor_vehicle_gets_no_reply_and_the_upload_reaches_the_real
 async def test_frames_claiming_to_be_the_gcs_do_not_touch_the_stub_mission(scheme):
     gcs_port = free_port() if scheme == "udpin" else 0
     stub_url = f"udpin://127.0.0.1:{gcs_port}" if scheme == "udpin" else "udpout://127.0.0.1:0"
-    with StubFleet([copter()], link=stub_url, ready_after=0.0, boot_time=0.0).run_in_thread() as fleet:
+    with copter_fleet(stub_url).run_in_thread() as fleet:
         stub = fleet.address()
         gcs_url = f"udpin://127.0.0.1:{gcs_port}" if scheme == "udpin" else f"udpout://127.0.0.1:{stub[1]}"
         async with open_link(gcs_url) as link:  # heartbeats every second: the GCS stays bound
@@ -130,9 +134,7 @@ async def test_frames_claiming_to_be_the_gcs_do_not_touch_the_stub_mission(schem
 async def test_twenty_thousand_new_source_ports_leave_no_peer_and_raise_no_heartbeats():
     async with open_link("udpin://127.0.0.1:0", heartbeat_interval=0.2) as link:
         gcs = link.transport.local_address
-        with StubFleet(
-            [copter()], link=f"udpin://127.0.0.1:{gcs[1]}", ready_after=0.0, boot_time=0.0
-        ).run_in_thread() as fleet:
+        with copter_fleet(f"udpin://127.0.0.1:{gcs[1]}").run_in_thread() as fleet:
             await link.vehicles.wait(1, timeout=30)
             stub = fleet.address()
             spoof_vehicle, spoof_gcs = StubEncoder(1, 1), StubEncoder(255, 190)
@@ -182,9 +184,7 @@ async def test_signed_vehicle_frames_replayed_from_a_new_socket_are_refused_by_t
     clock = WallClock()
     async with open_link("udpin://127.0.0.1:0", signing_key=KEY, wall_clock=clock) as link:
         gcs = link.transport.local_address
-        with StubFleet(
-            [copter()], link=f"udpin://127.0.0.1:{gcs[1]}", ready_after=0.0, boot_time=0.0, signing_key=KEY.secret
-        ).run_in_thread():
+        with copter_fleet(f"udpin://127.0.0.1:{gcs[1]}", signing_key=KEY.secret).run_in_thread():
             captured: list[bytes] = []
             async with contextlib.aclosing(link.events()) as events:
                 async for ev in events:
@@ -263,9 +263,7 @@ async def test_signed_upload_works_when_one_side_has_been_up_for_90_seconds(aged
     url = f"udpin://127.0.0.1:{port}"
     mission = items(5)
     if aged == "stub":
-        fleet = StubFleet(
-            [copter()], link=url, ready_after=0.0, boot_time=0.0, signing_key=KEY.secret, wall_clock=clock
-        ).run_in_thread()
+        fleet = copter_fleet(url, signing_key=KEY.secret, wall_clock=clock).run_in_thread()
         try:
             await until(lambda: fleet.stats["sent"] >= 2, what="the stub signing frames")
             clock.offset = 0.0  # 90 s later, the GCS comes up
@@ -277,15 +275,11 @@ async def test_signed_upload_works_when_one_side_has_been_up_for_90_seconds(aged
             fleet.close()
         return
     async with open_link(url, signing_key=KEY, wall_clock=clock) as link:
-        with StubFleet(
-            [copter(2)], link=url, ready_after=0.0, boot_time=0.0, signing_key=KEY.secret, wall_clock=clock
-        ).run_in_thread():
+        with copter_fleet(url, sysid=2, signing_key=KEY.secret, wall_clock=clock).run_in_thread():
             await link.vehicles.wait(2, timeout=30)
             await link.mission.upload(2, mission)  # the GCS signs "90 s ago", to a stub that shares that past
         clock.offset = 0.0  # 90 s later, a vehicle the GCS has never met
-        with StubFleet(
-            [copter(1)], link=url, ready_after=0.0, boot_time=0.0, signing_key=KEY.secret
-        ).run_in_thread() as fleet:
+        with copter_fleet(url, sysid=1, signing_key=KEY.secret).run_in_thread() as fleet:
             await link.vehicles.wait(1, timeout=30)
             await link.mission.upload(1, mission)
             await link.mission.verify(1, mission)
@@ -310,9 +304,7 @@ async def test_a_wrong_key_a_missing_key_and_an_unsigned_vehicle_are_named():
     # the vehicle signs, the GCS has no key: it hears the vehicle, the vehicle ignores it
     async with open_link("udpin://127.0.0.1:0", timeouts=quick) as link:
         port = link.transport.local_address[1]
-        with StubFleet(
-            [copter()], link=f"udpin://127.0.0.1:{port}", ready_after=0.0, boot_time=0.0, signing_key=KEY.secret
-        ).run_in_thread():
+        with copter_fleet(f"udpin://127.0.0.1:{port}", signing_key=KEY.secret).run_in_thread():
             await link.vehicles.wait(1, timeout=30)
             with pytest.raises(UnsignedFrames, match="unsigned frames to a signed vehicle: vehicle 1 signs") as info:
                 await link.mission.upload(1, items(3))
