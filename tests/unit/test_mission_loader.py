@@ -40,6 +40,7 @@ goals:
 
 
 def problems(text: str) -> list[str]:
+    """The lines of the error that refuses the file `text` (a test fails when it loads)."""
     with pytest.raises(MissionFileError) as e:
         parse_mission(text, source="m.yaml")
     return str(e.value).splitlines()

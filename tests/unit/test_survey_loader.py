@@ -5,10 +5,11 @@ from __future__ import annotations
 import pytest
 
 from gcs.cli import main
-from missions import MissionFileError, load_mission, parse_mission
+from missions import load_mission, parse_mission
 from missions.loader.places import latlon
 from missions.model import Origin
 from tests.conftest import EXAMPLES
+from tests.unit.test_mission_loader import problems
 
 FILE = """\
 mission: m
@@ -40,12 +41,6 @@ tasks:
     survey: {area: field, service: cam_eo, overlap: {side: 0.2, front: 0.3}, angle: 0}
     recipes: [{name: eo, needs: {cam_eo: 1}}]
 """
-
-
-def problems(text: str) -> list[str]:
-    with pytest.raises(MissionFileError) as e:
-        parse_mission(text, source="m.yaml")
-    return str(e.value).splitlines()
 
 
 def test_a_survey_task_becomes_its_pieces_with_one_recipe_per_vehicle():
