@@ -15,6 +15,7 @@ import pytest
 
 from missions import load_mission
 from sitl_stub.fleet import StubFleet
+from tests.harness import gcs
 from tests.integration.conftest import mission_on_free_port
 from vehicles.firmware import BY_NAME, firmware_of
 from vehicles.items import MissionItem, wire_differences
@@ -37,12 +38,7 @@ def fenced_mission(tmp_path: Path) -> tuple[Path, int]:
 
 
 def export(path: Path, fmt: str, out: Path) -> None:
-    r = subprocess.run(
-        [sys.executable, "-m", "gcs.cli", "export", str(path), "--format", fmt, "--out", str(out), *QUIET],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    r = gcs("export", str(path), "--format", fmt, "--out", str(out), *QUIET, timeout=120)
     assert r.returncode == 0, r.stderr
 
 

@@ -8,11 +8,11 @@ import json
 import os
 import socket
 import subprocess
-import sys
 
 import pytest
 
 from sitl_stub.fleet import StubFleet
+from tests import harness
 from tests.conftest import until
 from tests.harness import free_port
 from tests.integration.conftest import mission_on_free_port
@@ -24,7 +24,7 @@ pytestmark = pytest.mark.slow
 
 
 def gcs(*args: str) -> subprocess.CompletedProcess:
-    r = subprocess.run([sys.executable, "-m", "gcs.cli", *args], capture_output=True, text=True, timeout=120)
+    r = harness.gcs(*args, timeout=120)
     assert "Traceback" not in r.stderr, r.stderr
     return r
 

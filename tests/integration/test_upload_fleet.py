@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import subprocess
-import sys
 
 import pytest
 
@@ -14,6 +12,7 @@ from missions import load_mission
 from missions.planner import PlannerConfig, plan
 from sitl_stub import faults as F
 from sitl_stub.fleet import StubFleet
+from tests.harness import gcs
 from tests.integration.conftest import mission_on_free_port
 from vehicles.firmware import ARDUPILOT
 from vehicles.link import ProtocolTimeouts
@@ -36,12 +35,7 @@ def _same_on_vehicle(items, stored) -> bool:
 def test_gcs_upload_cli_uploads_and_verifies_every_vehicle(paper_on_port):
     path, _ = paper_on_port
     with StubFleet.from_mission_file(path, speedup=10).run_in_thread() as fleet:
-        r = subprocess.run(
-            [sys.executable, "-m", "gcs.cli", "upload", str(path), "--workers", "1"],
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
+        r = gcs("upload", str(path), "--workers", "1", timeout=120)
         assert r.returncode == 0, r.stdout + r.stderr
         assert "Traceback" not in r.stderr
         lines = [ln.split() for ln in r.stdout.splitlines()[2:6]]
@@ -60,12 +54,7 @@ def test_a_vehicle_that_never_appears_fails_alone(tmp_path):
         stub_file.read_text().replace("\ngoals:", "\n" + extra.replace("PORT", str(port)) + "\ngoals:", 1)
     )
     with StubFleet.from_mission_file(stub_file, speedup=10).run_in_thread():
-        r = subprocess.run(
-            [sys.executable, "-m", "gcs.cli", "upload", str(gcs_file), "--workers", "1", "--wait", "3"],
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
+        r = gcs("upload", str(gcs_file), "--workers", "1", "--wait", "3", timeout=120)
     assert r.returncode == 1
     assert "e: vehicle not found: no heartbeat from vehicle 9" in r.stdout
     rows = {ln.split()[0]: ln.split()[-1] for ln in r.stdout.splitlines()[2:7]}
@@ -120,12 +109,7 @@ def test_a_vehicle_whose_heartbeat_is_not_the_firmware_its_file_states_is_not_up
     )
     assert load_mission(gcs_file).vehicles["a"].firmware == "px4"
     with StubFleet.from_mission_file(stub_file, speedup=10).run_in_thread() as fleet:
-        r = subprocess.run(
-            [sys.executable, "-m", "gcs.cli", "upload", str(gcs_file), "--workers", "1"],
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
+        r = gcs("upload", str(gcs_file), "--workers", "1", timeout=120)
         assert len(fleet.state(1).mission) <= 1  # nothing went to a (a stub's empty mission is its home)
     assert r.returncode == 1, r.stdout + r.stderr
     rows = {ln.split()[0]: ln.split()[-1] for ln in r.stdout.splitlines()[2:6]}

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -16,6 +15,7 @@ from missions.errors import PlanningError
 from missions.limits import LIMITS, Limits
 from missions.model import Recipe
 from missions.planner import PlannerConfig, plan
+from tests.harness import gcs
 from tests.unit.test_mission_loader import GOOD
 from vehicles.checks import CHECKS
 
@@ -34,12 +34,7 @@ def refused(text: str | bytes, tmp_path: Path, **kw) -> list[str]:
 
 
 def gcs_plan(path: Path, *extra: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "gcs.cli", "plan", str(path), "--workers", "1", "--time-limit", "5", *extra],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    return gcs("plan", str(path), "--workers", "1", "--time-limit", "5", *extra, timeout=120)
 
 
 # --- bytes that are not UTF-8 text --------------------------------------------------------------

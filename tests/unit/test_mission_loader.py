@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import textwrap
 
 import pytest
 
 from missions import MissionFileError, parse_mission
 from tests.conftest import EXAMPLES
+from tests.harness import gcs
 
 GOOD = """\
 mission: m
@@ -209,12 +208,7 @@ def test_cli_exit_codes_and_no_traceback(tmp_path, body, code):
     f = tmp_path / "m.yaml"
     if text is not None:
         f.write_text(text)
-    r = subprocess.run(
-        [sys.executable, "-m", "gcs.cli", "plan", str(f), "--time-limit", "5", "--workers", "1"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    r = gcs("plan", str(f), "--time-limit", "5", "--workers", "1", timeout=120)
     assert r.returncode == code, r.stderr
     assert "Traceback" not in r.stderr
     if code == 2 and body == "BAD":

@@ -4,8 +4,6 @@ is refused with the reason; a bound is never rounded the wrong way."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import textwrap
 
 import pytest
@@ -13,6 +11,7 @@ import pytest
 from missions import MissionFileError, parse_mission
 from missions.model import time_grid_ms
 from missions.planner import plan
+from tests.harness import gcs
 from tests.plan_checker import check
 from tests.planning import CFG, checked_plan
 
@@ -101,12 +100,7 @@ def test_the_plan_json_carries_milliseconds(tmp_path):
     """),
         encoding="utf-8",
     )
-    out = subprocess.run(
-        [sys.executable, "-m", "gcs.cli", "plan", str(f), "--json", "--workers", "1", "--quiet"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    out = gcs("plan", str(f), "--json", "--workers", "1", "--quiet", timeout=60)
     assert out.returncode == 0, out.stderr
     d = json.loads(out.stdout)
     times = {t["task"]: (t["start"], t["end"]) for t in d["tasks"]}
