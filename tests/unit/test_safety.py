@@ -22,30 +22,23 @@ COPTER_MODES = frozenset({"BRAKE", "LOITER", "RTL", "LAND"})
 ROVER_MODES = frozenset({"HOLD", "RTL", "LOITER"})
 
 
+# each kind's vehicle as the tests meet it: heard, armed, in AUTO; a copter flying at 30 m
+_OF_KIND = {
+    "copter": {"name": "a", "altitude": 30.0, "modes": COPTER_MODES},
+    "rover": {"name": "c", "altitude": 0.0, "modes": ROVER_MODES},
+}
+
+
+def view(kind: str, **kw) -> VehicleView:
+    return VehicleView(**{"kind": kind, "heard": True, "armed": True, "mode": "AUTO", **_OF_KIND[kind], **kw})
+
+
 def copter(**kw) -> VehicleView:
-    base = {
-        "name": "a",
-        "kind": "copter",
-        "heard": True,
-        "armed": True,
-        "mode": "AUTO",
-        "altitude": 30.0,
-        "modes": COPTER_MODES,
-    }
-    return VehicleView(**{**base, **kw})
+    return view("copter", **kw)
 
 
 def rover(**kw) -> VehicleView:
-    base = {
-        "name": "c",
-        "kind": "rover",
-        "heard": True,
-        "armed": True,
-        "mode": "AUTO",
-        "altitude": 0.0,
-        "modes": ROVER_MODES,
-    }
-    return VehicleView(**{**base, **kw})
+    return view("rover", **kw)
 
 
 def modes(d) -> list[str]:
