@@ -4,18 +4,16 @@ is refused with the reason; a bound is never rounded the wrong way."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import textwrap
 
 import pytest
 
 from missions import MissionFileError, parse_mission
 from missions.model import time_grid_ms
-from missions.planner import PlannerConfig, plan
+from missions.planner import plan
+from tests.harness import gcs
 from tests.plan_checker import check
-
-CFG = PlannerConfig(time_limit=10, workers=1, seed=0)
+from tests.planning import CFG, checked_plan
 
 HEAD = """\
 mission: t
@@ -34,9 +32,7 @@ def mission(body: str, head: str = HEAD, source: str = "m.yaml"):
 
 def solve(body: str, head: str = HEAD):
     m = mission(body, head)
-    s = plan(m, CFG)
-    assert check(m, s) == []
-    return m, s
+    return m, checked_plan(m)
 
 
 def test_a_fractional_duration_is_planned_as_written():
@@ -104,12 +100,7 @@ def test_the_plan_json_carries_milliseconds(tmp_path):
     """),
         encoding="utf-8",
     )
-    out = subprocess.run(
-        [sys.executable, "-m", "gcs.cli", "plan", str(f), "--json", "--workers", "1", "--quiet"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    out = gcs("plan", str(f), "--json", "--workers", "1", "--quiet", timeout=60)
     assert out.returncode == 0, out.stderr
     d = json.loads(out.stdout)
     times = {t["task"]: (t["start"], t["end"]) for t in d["tasks"]}
