@@ -15,14 +15,15 @@ from gcs.execution.records import (
     EventRecord,
     Fired,
     OperatorCommand,
+    PhotoRecord,
     PlanRecord,
     RepairRequested,
     RunFinished,
 )
 from gcs.execution.signals import Action, Record
 
-# the records after which the controller's state is saved for a resume
-SAVED_AFTER = (Fired, PlanRecord, EventRecord, RepairRequested, ApprovalNeeded, OperatorCommand, Aborted)
+# the records after which the controller's state is saved for a resume (a photo: its task may be done by it)
+SAVED_AFTER = (Fired, PlanRecord, EventRecord, RepairRequested, ApprovalNeeded, OperatorCommand, Aborted, PhotoRecord)
 
 
 class Recorder:

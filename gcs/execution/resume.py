@@ -57,6 +57,9 @@ def saved_state(ctrl: Controller) -> dict:
         "version": ctrl.plan.version,
         "fired": p.fired,
         "done": sorted(p.done),
+        # a photo task's evidence: photos come for tasks not yet ended, and tasks ended wait for theirs
+        "photos": {t: sorted(vs) for t, vs in p.photos.items()},
+        "unproven": dict(p.unproven),
         "lost": sorted(p.lost),
         "current": p.current,
         "events": ctrl.reactions.events,
@@ -80,6 +83,8 @@ def restore(
     now: float = 0.0,
     held: Iterable[str] = (),
     aborted: Iterable[str] = (),
+    photos: Mapping[str, Iterable[str]] | None = None,
+    unproven: Mapping[str, float] | None = None,
 ) -> list[Action]:
     """Carry on from a journal: transitions fired, tasks done, each vehicle's current item.
 
@@ -90,6 +95,8 @@ def restore(
     held, aborted = set(held), set(aborted)
     p.fired = {t: w for t, w in fired.items() if t in ctrl.plan.net.graph}
     p.done = set(done)
+    p.photos = {t: set(vs) for t, vs in (photos or {}).items()}
+    p.unproven = dict(unproven or {})
     p.current = dict(current)
     p.lost = set(lost)
     ctrl.recompute_running()

@@ -152,6 +152,8 @@ class StartSequence:
             aborted=state.get("aborted", ()),
             pending=state.get("pending"),
             now=self.clock.now(),
+            photos=state.get("photos"),
+            unproven=state.get("unproven"),
         )
         self.fleet = fleet
         return ctrl, onboard
@@ -226,7 +228,9 @@ class StartSequence:
             return st.gps is not None and st.gps.fix_type >= 3 and st.position is not None and st.position.fixed
 
         names = [v for v in self.mission.vehicles if v not in (skip or ())]
-        results = await asyncio.gather(*(self.links.link(v).vehicles.wait_until(lambda v=v: ready(v), timeout) for v in names))
+        results = await asyncio.gather(
+            *(self.links.link(v).vehicles.wait_until(lambda v=v: ready(v), timeout) for v in names)
+        )
         late = [v for v, ok in zip(names, results, strict=True) if not ok]
         if late:
             raise RunError(f"no position estimate after {timeout:g} s: {', '.join(late)}; no vehicle started")

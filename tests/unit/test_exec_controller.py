@@ -641,3 +641,35 @@ def test_a_photo_reported_after_its_task_ended_but_in_time_makes_it_done(paper_p
     assert [(r.data["task"], r.data["done"]) for r in records(out, "photo")] == [("scout", True)]
     assert "scout" in ctrl.progress.done and not ctrl.progress.unproven
     assert not records(ctrl.tick(now + 60.0, wall=now + 60.0), "event")
+
+
+def test_a_photo_that_makes_its_task_done_is_in_the_journal_s_state_and_a_resume_keeps_the_evidence(
+    paper_plan, tmp_path
+):
+    # issue 23, finding 7: the `resumed` record said `done: []`; the state was saved on firings only, and
+    # without the photos, so a task made done by its photo (after its end fired) was lost by a resume
+    from gcs.execution.journal import Journal
+    from gcs.execution.recorder import Recorder
+
+    ctrl = Controller(paper_plan)
+    journal = Journal(tmp_path / "j.db")
+    journal.begin("m.yaml", 0.0, 1.0)
+    rec = Recorder(lambda r: None, journal, lambda: ctrl)
+    rec.journaling = True
+    w = Walker(ctrl, blind=frozenset({"a"}))
+    now = 0.0
+    while "scout" not in ctrl.progress.unproven:
+        rec.take(w.step(now))  # the walker applies the actions; the recorder journals the records among them
+        w.apply(rec.take(ctrl.tick(now, wall=now)))
+        now += 1.0
+    state = journal.state()
+    assert "scout" in state["unproven"] and "scout" not in state["done"]
+    rec.take(ctrl.observe(PhotoTaken(vehicle="a", message="CAMERA_FEEDBACK"), now))
+    state = journal.state()
+    assert "scout" in state["done"] and not state["unproven"]
+    # a task ended without its photo is still awaited after a resume (its photo makes it done then)
+    again = Controller(paper_plan)
+    restore(again, fired=state["fired"], done=[], current=state["current"], unproven={"scout": now})
+    out = again.observe(PhotoTaken(vehicle="a", message="CAMERA_FEEDBACK"), now + 1)
+    assert [(r.data["task"], r.data["done"]) for r in records(out, "photo")] == [("scout", True)]
+    assert "scout" in again.progress.done
