@@ -65,9 +65,17 @@ def static_conflicts(
                         if v.services.get(s, 0)
                         and (why := travel.blocked(v, boundary.vehicle_at.get(n, (v.start, 0.0))[0], t.at))
                     ]
+                    roadless = [
+                        why
+                        for n, v in mission.vehicles.items()
+                        if v.services.get(s, 0)
+                        and r.open_to(n)
+                        and (why := _no_road(travel, n, v, boundary.vehicle_at.get(n, (v.start, 0.0))[0], t.at))
+                    ]
                     short.append(
                         f"{s} {need} needed, {have} can get there"
                         + (f" (geofence: {'; '.join(fenced)})" if fenced else "")
+                        + (f" ({'; '.join(roadless)})" if roadless else "")
                     )
             if not short:
                 break
@@ -79,3 +87,16 @@ def static_conflicts(
 
 def _can_reach(travel: TravelModel, v: Vehicle, where: str | None, to: str) -> bool:
     return where is None or travel.seconds(v, where, to) is not None
+
+
+def _no_road(travel: TravelModel, name: str, v: Vehicle, where: str | None, to: str | None) -> str | None:
+    """Why a rover's roads do not take it from `where` to `to` (None: they do, or it flies)."""
+    if v.kind != "rover" or where is None or to is None or travel.seconds(v, where, to) is not None:
+        return None
+    if to not in travel.roads:
+        if any(to in (road.a, road.b) for road in travel.mission.map.roads):
+            return f"every road to {to} is blocked for rover {name}"
+        return f"no road reaches {to} for rover {name}"
+    if where not in travel.roads:
+        return f"no road leaves {where}, where rover {name} starts"
+    return f"no open road from {where} to {to} for rover {name}"

@@ -383,3 +383,28 @@ def test_figure_2_agent_respects_its_colours():
         for t in x1:
             if t is not e:
                 assert t.end <= e.start or t.start >= e.end, (e, t)
+
+
+@pytest.mark.parametrize(
+    ("roads", "said"),
+    [
+        ("[[base, p], [p, q]]", "no road reaches far for rover r"),
+        ("[[base, p], [p, q], [q, far]]\n  blocked: [[q, far]]", "every road to far is blocked for rover r"),
+        ("[[p, q], [q, far]]", "no road leaves base, where rover r starts"),
+    ],
+)
+def test_a_point_no_road_reaches_is_named_with_the_rover(roads, said):
+    # issue 23, finding 7: the report said only "x 1 needed, 0 can get there", nothing of roads
+    head = textwrap.dedent(HEAD).replace("  roads: [[base, p], [p, q], [base, q, 400], [q, far]]", f"  roads: {roads}")
+    mission = parse_mission(
+        head
+        + textwrap.dedent("""
+    vehicles:
+      r: {kind: rover, sysid: 1, start: base, speed: 4, services: {x: 1}}
+    tasks:
+      t: {at: far, recipes: [{name: r, needs: {x: 1}, duration: 5}]}
+    """)
+    )
+    with pytest.raises(PlanningError) as e:
+        plan(mission, CFG)
+    assert "x 1 needed, 0 can get there" in str(e.value) and said in str(e.value)
