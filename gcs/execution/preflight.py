@@ -6,15 +6,46 @@ tasks would end as `service_lost` (gcs.execution.evidence)."""
 from __future__ import annotations
 
 import asyncio
+import math
 from collections.abc import Callable, Mapping
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gcs.execution.fleetlinks import FleetLinks
 from gcs.execution.records import Warned
+from missions.model import Mission
+from vehicles.geo import to_local
 
 CAMERA_PARAM = {mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA: "CAM1_TYPE", mavlink.MAV_AUTOPILOT_PX4: "TRIG_MODE"}
 HEARD_S = 2.0  # wall seconds a camera component gets to be heard (it beats at 1 Hz)
+# metres a vehicle may stand from its start point unsaid: GPS wander on the ground (a few metres) passes, a
+# vehicle set down at the wrong place does not (its first leg and the plan's times are wrong)
+START_BOUND = {"copter": 10.0, "rover": 10.0}
+COMPASS = ("north", "north-east", "east", "south-east", "south", "south-west", "west", "north-west")
+
+
+def away_from_start(mission: Mission, positions: Mapping[str, tuple[float, float]], now: float) -> list[Warned]:
+    """A warning for each vehicle whose reported position (lat, lon) is beyond its kind's bound from its start
+    point in the mission file: how far and which way."""
+    out = []
+    for v, (lat, lon) in sorted(positions.items()):
+        vehicle = mission.vehicles[v]
+        east, north = to_local(mission.origin.lat, mission.origin.lon, lat, lon)
+        se, sn = mission.map.points[vehicle.start]
+        de, dn = east - se, north - sn
+        far, bound = math.hypot(de, dn), START_BOUND[vehicle.kind]
+        if far <= bound:
+            continue
+        way = COMPASS[round(math.degrees(math.atan2(de, dn)) / 45.0) % 8]
+        out.append(
+            Warned(
+                time=now,
+                vehicle=v,
+                detail=f"{v} is {far:.0f} m {way} of its start point {vehicle.start} (more than {bound:g} m for a "
+                f"{vehicle.kind}): its first leg and the plan's times start from {vehicle.start}",
+            )
+        )
+    return out
 
 
 async def cameras(links: FleetLinks, photos: Mapping[str, Mapping[str, str]], now: Callable[[], float]) -> list[Warned]:

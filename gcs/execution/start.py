@@ -234,6 +234,8 @@ class StartSequence:
         late = [v for v, ok in zip(names, results, strict=True) if not ok]
         if late:
             raise RunError(f"no position estimate after {timeout:g} s: {', '.join(late)}; no vehicle started")
+        where = {v: (p.lat, p.lon) for v in names if (st := self.links.state(v)) and (p := st.position) is not None}
+        self.dispatch(preflight.away_from_start(self.mission, where, self.clock.now()))
 
     async def start_vehicles(self, ctrl: Controller, resume: bool, skip: set[str] | None = None) -> None:
         """Start every vehicle its firmware's way (mode, arming, mission start), but those in `skip`; if any

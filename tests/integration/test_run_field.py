@@ -4,6 +4,7 @@ camera messages, and a vehicle gone silent with its camera components diagnosed 
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import pytest
 from pymavlink import mavutil
@@ -14,6 +15,7 @@ from sitl_stub.missionfile import load_vehicles
 from tests.harness import free_port
 from tests.integration.conftest import mission_on_free_port
 from tests.integration.test_run_cases import SCALE, SYSID, Gcs, firing_started, stub
+from vehicles.geo import to_latlon
 
 ARM = mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
@@ -106,3 +108,19 @@ def test_no_vehicle_is_armed_before_every_vehicle_has_a_position_estimate(tmp_pa
     assert set(arms) == {1, 2} and set(fixes) == {1, 2}, (arms, fixes)
     # today's GCS armed a (a quad that takes off and hovers at its first hold) seconds before b could fly
     assert min(arms.values()) >= max(fixes.values()), (arms, fixes)
+
+
+def test_a_vehicle_set_down_40_m_from_its_start_point_is_warned_how_far_and_which_way(tmp_path):
+    # issue 23, finding 7: a vehicle 40 m from its start point got no warning
+    path = tmp_path / "two.yaml"
+    path.write_text(TWO.replace("PORT_A", str(free_port())).replace("PORT_B", str(free_port())))
+    specs = {s.sysid: s for s in load_vehicles(path)}
+    lat, lon = to_latlon(43.5650, 1.4740, 0.0, 40.0)  # b stands 40 m north of base
+    with StubFleet([specs[1], replace(specs[2], lat=lat, lon=lon)], speedup=SCALE, ready_after=0.5):
+        gcs = Gcs(path, tmp_path)
+        assert gcs.finish() == 0, gcs.stderr()
+    warned = [w for w in gcs.of("warning") if "start point" in w["detail"]]
+    assert [w.get("vehicle") for w in warned] == ["b"], warned
+    assert warned[0]["detail"].startswith("b is 40 m north of its start point base (more than 10 m for a copter)")
+    started = next(r for r in gcs.lines() if r["type"] == "started")
+    assert warned[0]["time"] <= started["time"], "said before the start"
