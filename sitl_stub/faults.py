@@ -9,6 +9,7 @@ other simulated duration). A scenario file looks like::
       - {at: 60, vehicle: c, kind: payload_failure, service: marker, mode: silent}
       - {at: 10, vehicle: 2, kind: blocked_way, seq: 3, short_m: 15}
       - {at: 0, vehicle: a, kind: mission_denied}
+      - {at: 0, vehicle: b, kind: battery_unreported}
 """
 
 from __future__ import annotations
@@ -71,6 +72,21 @@ class BatteryDrain:
 
 
 @dataclass(frozen=True, kw_only=True)
+class BatteryCharge:
+    """The battery's charge is set to `level` percent now (a part-charged pack)."""
+
+    level: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class BatteryUnreported:
+    """SYS_STATUS says the battery's remaining charge is unknown (-1, as a firmware does before its monitor
+    has a reading); `on` False reports it again."""
+
+    on: bool = True
+
+
+@dataclass(frozen=True, kw_only=True)
 class BlockedWay:
     """The way to mission item `seq` is blocked: the vehicle stops `short_m` before it, until a mission
     list is uploaded (or cleared) once it has stopped there: that is the way round."""
@@ -108,6 +124,8 @@ Fault = (
     | Slow
     | PayloadFailure
     | BatteryDrain
+    | BatteryCharge
+    | BatteryUnreported
     | BlockedWay
     | Reboot
     | MissionDenied
@@ -121,6 +139,8 @@ KINDS: dict[str, type] = {
     "slow": Slow,
     "payload_failure": PayloadFailure,
     "battery_drain": BatteryDrain,
+    "battery_charge": BatteryCharge,
+    "battery_unreported": BatteryUnreported,
     "blocked_way": BlockedWay,
     "reboot": Reboot,
     "mission_denied": MissionDenied,
@@ -180,6 +200,8 @@ def _check(fault: Fault, where: str) -> None:
             number("factor", 0)
         case BatteryDrain():
             number("rate", 0)
+        case BatteryCharge():
+            number("level", 0, 100)
         case BlockedWay():
             number("seq", 1)
             number("short_m", 0)
@@ -188,7 +210,7 @@ def _check(fault: Fault, where: str) -> None:
         case ArmRefused():
             if not isinstance(fault.reason, str):
                 raise StubConfigError(f"{where}: reason must be a text, got {fault.reason!r}")
-        case MissionDenied():
+        case MissionDenied() | BatteryUnreported():
             if not isinstance(fault.on, bool):
                 raise StubConfigError(f"{where}: on must be true or false, got {fault.on!r}")
         case PayloadFailure():
@@ -240,3 +262,4 @@ class FaultState:
     blocked: dict[int, float] = field(default_factory=dict)
     deny_uploads: bool = False
     arm_refused: str = ""  # why arming is refused ("" when it is not)
+    battery_unreported: bool = False

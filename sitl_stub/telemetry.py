@@ -47,7 +47,7 @@ def sys_status(v: Parts) -> mavlink.MAVLink_message:
         200,
         round(volts * 1000),
         round(amps * 100),
-        round(v.battery.level),
+        -1 if v.faults.battery_unreported else round(v.battery.level),
         0,
         0,
         0,

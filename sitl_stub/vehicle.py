@@ -251,6 +251,10 @@ class SimVehicle:
                 fs.speed_factor = k
             case F.BatteryDrain(rate=r):
                 fs.drain = r
+            case F.BatteryCharge(level=level):
+                self.parts.battery.level = float(level)
+            case F.BatteryUnreported(on=on):
+                fs.battery_unreported = on
             case F.BlockedWay(seq=s, short_m=m):
                 fs.blocked[s] = m
                 self.parts.mission.auto.blocked_said.discard(s)

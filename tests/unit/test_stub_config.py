@@ -118,6 +118,10 @@ def test_fault_scenarios_parse_and_reject_bad_entries():
     )
     assert [g.at for g in got] == [1.0, 5.0] and got[0].vehicle is None
     assert got[1].fault == F.PayloadFailure(service="marker", mode="silent")
+    battery = F.parse_scenario(
+        {"faults": [{"kind": "battery_unreported"}, {"at": 2, "kind": "battery_charge", "level": 30}]}
+    )
+    assert [g.fault for g in battery] == [F.BatteryUnreported(on=True), F.BatteryCharge(level=30)]
     for entry, msg in (
         ({"kind": "meteor"}, "unknown kind"),
         ({"kind": "packet_loss", "rate": 2}, "rate"),
@@ -125,6 +129,8 @@ def test_fault_scenarios_parse_and_reject_bad_entries():
         ({"kind": "slow"}, "factor"),
         ({"kind": "reboot", "at": -1}, "at must be"),
         ({"kind": "payload_failure", "mode": "smoke"}, "mode"),
+        ({"kind": "battery_charge", "level": 120}, "level must be in"),
+        ({"kind": "battery_unreported", "on": "yes"}, "on must be true or false"),
     ):
         with pytest.raises(F.StubConfigError, match=msg):
             F.parse_scenario({"faults": [entry]})
