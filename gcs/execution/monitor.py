@@ -255,18 +255,25 @@ class Monitor:
             if not missing:
                 continue
             for task in sorted(starting):
-                latest = latest_start(plan, progress, task)
+                latest, who = latest_start(plan, progress, task), missing[0]
                 # the soft time-out is on the plan the vehicles set out with: a repaired plan's times start
                 # from where the vehicles were when the repair began, so only hard bounds count after one
                 if self.config.late_after is not None and plan.version == 1:
-                    planned = net.transition(t).time + self.config.late_after - g
-                    latest = planned if latest is None else min(latest, planned)
+                    # from when each vehicle was sent on: a release the GCS gave late (a synchronisation
+                    # waiting for another vehicle, a busy loop on a loaded machine) is not its own lateness
+                    bound = {
+                        v: net.transition(t).time + self.config.late_after - g + released_late(plan, progress, v)
+                        for v in missing
+                    }
+                    first = min(missing, key=lambda v: bound[v])
+                    if latest is None or bound[first] < latest:
+                        latest, who = bound[first], first
                 if latest is not None and now > latest + g:
                     out += self._once(
                         ("window", task, "start"),
                         Detection(
                             kind=DetectionKind.LATE,
-                            vehicle=missing[0],
+                            vehicle=who,
                             task=task,
                             detail=f"{', '.join(missing)} not at the start of {task} by {latest:g} s (now {now:.0f} s)",
                         ),
@@ -284,6 +291,14 @@ class Monitor:
                         ),
                     )
         return out
+
+
+def released_late(plan: ActivePlan, progress: Progress, vehicle: str) -> float:
+    """How much later than planned the vehicle's last fired transition released it (0 if on time or early)."""
+    fired = [t for t in plan.transitions_of(vehicle) if t in progress.fired]
+    if not fired:
+        return 0.0
+    return max(0.0, progress.fired[fired[-1]] - plan.net.transition(fired[-1]).time)
 
 
 def latest_start(plan: ActivePlan, progress: Progress, task: str) -> float | None:

@@ -51,7 +51,9 @@ async def test_plan_upload_start_then_a_blocked_road_is_diagnosed_and_the_approv
             mission,
             time_scale=SCALE,
             planner_config=CONFIG,
-            monitor=MonitorConfig(late_after=12.0),
+            # no --late-after: the blocked road is found when d reaches it, whatever the machine's speed; a
+            # late_after of 12 mission s (0.6 wall s at 20x) found c or d "late" first on a loaded machine
+            monitor=MonitorConfig(late_after=None),
             faults=DemoFaults(stub, mission),
         )
         app = ConsoleApp(backend)

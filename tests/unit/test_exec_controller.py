@@ -673,3 +673,32 @@ def test_a_photo_that_makes_its_task_done_is_in_the_journal_s_state_and_a_resume
     out = again.observe(PhotoTaken(vehicle="a", message="CAMERA_FEEDBACK"), now + 1)
     assert [(r.data["task"], r.data["done"]) for r in records(out, "photo")] == [("scout", True)]
     assert "scout" in again.progress.done
+
+
+def _released_late(paper_plan, arrive: float) -> tuple[Controller, list, float]:
+    """Every vehicle released from its start 30 s late (the GCS busy); each reaches its next hold at `arrive`.
+    Returns the controller, the late events up to 120 s (before its next task) and scout's planned start."""
+    ctrl = Controller(paper_plan, config=ControlConfig(monitor=MonitorConfig(late_after=12.0)))
+    w = Walker(ctrl)
+    w.step(30.0)  # at their first holds 30 s after the plan's 0: the start transitions fire then
+    assert all(w == 30.0 for t, w in ctrl.progress.fired.items()) and ctrl.progress.fired
+    t = next(t for t in ctrl.plan.transitions_of("a") if "scout" in ctrl.plan.tasks_in(ctrl.plan.net.post(t)))
+    now = 31.0
+    while now <= 120.0:
+        if now == arrive:
+            w.step(now)
+        w.apply(ctrl.tick(now, wall=now))
+        now += 1.0
+    return ctrl, [r for r in records(w.log, "event") if r.data["kind"] == "late"], ctrl.plan.net.transition(t).time
+
+
+def test_late_after_counts_from_the_vehicle_s_own_release_not_the_plan_s_clock(paper_plan):
+    # issue 23, finding 9: a release the GCS gave late (a loaded machine, 0.6 wall s at 20x) made a vehicle
+    # on time for its own leg "late" by --late-after, so that a test's first diagnosis depended on the machine
+    ctrl, late, scout = _released_late(paper_plan, arrive=30.0 + 49.0 + 5.0)
+    assert scout == 49.0 and not late, [r.data["detail"] for r in late]
+    # a vehicle late on its own leg still is: scout's start released 30 s late, a not there 12 s after that
+    ctrl, late, _ = _released_late(paper_plan, arrive=-1.0)
+    first = late[0]
+    assert (first.vehicle, first.data["task"]) == ("a", "scout"), first.data
+    assert first.time == pytest.approx(30.0 + scout + 12.0 + ctrl.config.monitor.grace, abs=1.5)
