@@ -48,6 +48,9 @@ def component_services(services: Mapping[str, int]) -> dict[int, str]:
     return out
 
 
+SAME_PICTURE_S = 0.5  # an autopilot's and its camera's reports of one picture come within this (vehicle time)
+
+
 class Listener:
     """Each open link's frames as the controller's observations, for the mission's vehicles only. It owns
     the payload components' names; its ports: the fleet's links and `feed`."""
@@ -63,6 +66,8 @@ class Listener:
         mission = fleet.mission
         self.origin = mission.origin
         self.payloads = {n: component_services(v.services) for n, v in mission.vehicles.items()}
+        # vehicle -> (from its autopilot, its boot time in s) of the last picture reported
+        self._shots: dict[str, tuple[bool, float]] = {}
 
     async def listen(self, url: str, link: Link) -> None:
         async for item in link.events():
@@ -73,6 +78,16 @@ class Listener:
                 continue
             for obs in self.observations(name, link, item):
                 self.feed(obs)
+
+    def _same_picture(self, v: str, kind: str, msg) -> bool:
+        """A picture the vehicle already reported the other way: an autopilot that triggers a MAVLink camera
+        says CAMERA_FEEDBACK (or CAMERA_TRIGGER) and the camera CAMERA_IMAGE_CAPTURED, for one picture.
+        Told apart by the vehicle's own boot time (within SAME_PICTURE_S), never by our clock."""
+        autopilot = kind != "CAMERA_IMAGE_CAPTURED"
+        at = msg.time_usec / 1e6 if autopilot else msg.time_boot_ms / 1e3
+        last = self._shots.get(v)
+        self._shots[v] = (autopilot, at)
+        return last is not None and last[0] != autopilot and abs(at - last[1]) <= SAME_PICTURE_S
 
     def observations(self, v: str, link: Link, r: Received) -> list[Observation]:
         msg, kind = r.msg, r.msg.get_type()
@@ -91,6 +106,8 @@ class Listener:
             # ArduPilot's CAMERA_FEEDBACK and PX4's CAMERA_TRIGGER come from the autopilot, a MAVLink camera's
             # CAMERA_IMAGE_CAPTURED from its component (a failed capture says capture_result 0: no picture)
             if kind == "CAMERA_IMAGE_CAPTURED" and msg.capture_result != 1:
+                return []
+            if self._same_picture(v, kind, msg):
                 return []
             return [PhotoTaken(vehicle=v, message=kind, service=self.payloads[v].get(r.compid))]
         if r.compid != state.compid:

@@ -71,7 +71,7 @@ class ArduPilot:
         # altitudes in m), attitude (yaw: the heading), flags PHOTO; time in µs (of the boot: no GPS epoch)
         pos = v.body.pos
         return mavlink.MAVLink_camera_feedback_message(
-            round(v.clock.sim_t * 1e6),
+            round((v.clock.sim_t - v.clock.boot_t) * 1e6),
             0,
             0,
             index,

@@ -239,7 +239,7 @@ class PX4:
 
     def picture_report(self, v: Parts, index: int) -> mavlink.MAVLink_message:
         # PX4's camera_trigger: CAMERA_TRIGGER with its sequence, which counts from 0 (not compared with SITL)
-        return mavlink.MAVLink_camera_trigger_message(round(v.clock.sim_t * 1e6), index - 1)
+        return mavlink.MAVLink_camera_trigger_message(round((v.clock.sim_t - v.clock.boot_t) * 1e6), index - 1)
 
     def current_index(self, v: Parts) -> int | None:
         m = v.mission
