@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import os
+import socket
 import termios
 import tty
 from collections.abc import Callable, Hashable
@@ -21,6 +22,9 @@ from elaia.link_strings import FORMS, canonical_link
 from vehicles.link.errors import BadLinkURL, LinkClosed, LinkError
 
 Receiver = Callable[[bytes, Hashable], None]
+# Bytes read at once: a whole UDP datagram (65,507 at most on IPv4), hundreds of MAVLink frames on a stream.
+# asyncio reads 256 KiB by default, and allocating that for every read costs more than the read itself.
+READ = 65535
 SCHEMES = ("udpin", "udpout", "tcp", "tcpin", "serial")
 
 
@@ -127,6 +131,9 @@ class UdpTransport(Transport):
                 )
         except OSError as e:
             raise LinkError(f"cannot open {self.url}: {e.strerror or e}", origin="open") from None
+        # the size asyncio's datagram transport asks recvfrom for (no public knob): READ, not 256 KiB
+        if hasattr(self._udp, "max_size"):
+            self._udp.max_size = READ
 
     @property
     def local_address(self) -> tuple | None:
@@ -154,19 +161,75 @@ class UdpTransport(Transport):
             self._udp.close()
 
 
+class _StreamBytes(asyncio.BufferedProtocol):
+    """One TCP connection, read into one buffer of READ bytes and each read handed to the link in the callback
+    that read it. A StreamReader puts a task wake-up (a turn of the loop) between the socket and our reply, and
+    asyncio's plain protocols read into a new 256 KiB object each time (tens of microseconds of allocation);
+    ArduPilot SITL takes the next item in the loop it asked in only when the reply comes within about 0.1 ms
+    (docs/benchmarks.md)."""
+
+    def __init__(self, owner: _Stream) -> None:
+        self.owner = owner
+        self.conn: asyncio.Transport | None = None
+        self._buf = bytearray(READ)
+        self._view = memoryview(self._buf)
+
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        assert isinstance(transport, asyncio.Transport)
+        self.conn = transport
+        self.owner._attach(self)
+
+    def get_buffer(self, sizehint: int) -> memoryview:
+        return self._view
+
+    def buffer_updated(self, nbytes: int) -> None:
+        self.owner._receiver(bytes(self._view[:nbytes]), self.owner.PEER)
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        self.owner._lost(self, exc)
+
+
 class _Stream(Transport):
-    """A TCP stream, its one peer the connection of the moment (what is sent while there is none is dropped)."""
+    """A TCP stream, its one peer the connection of the moment (what is sent while there is none is dropped).
+    asyncio turns Nagle off (TCP_NODELAY) on every TCP socket it makes: each frame leaves in its own segment."""
 
     PEER = "tcp"
-    _writer: asyncio.StreamWriter | None = None
+
+    def __init__(self, url: LinkURL, receiver: Receiver) -> None:
+        super().__init__(url, receiver)
+        self._conn: _StreamBytes | None = None
+        self.connects = 0
 
     @property
     def peers(self) -> tuple[Hashable, ...]:
         return (self.PEER,)
 
+    @property
+    def socket(self) -> socket.socket | None:
+        """The connection's socket (None while there is none)."""
+        return self._conn.conn.get_extra_info("socket") if self._conn is not None and self._conn.conn else None
+
     def send(self, data: bytes, peer: Hashable | None = None) -> None:
-        if self._writer is not None and not self.closed:
-            self._writer.write(data)
+        conn = self._conn.conn if self._conn is not None else None
+        if conn is not None and not self.closed:
+            conn.write(data)
+
+    def _attach(self, conn: _StreamBytes) -> None:
+        if self._conn is not None and self._conn.conn is not None:
+            self._conn.conn.close()  # a vehicle that connects again replaces its old connection
+        self._conn = conn
+        self.connects += 1
+
+    def _lost(self, conn: _StreamBytes, exc: Exception | None) -> None:
+        if conn is not self._conn:
+            return  # a connection replaced by a newer one
+        self._conn = None
+        self.error = str(exc) if exc is not None else "the vehicle closed the connection"
+
+    def close(self) -> None:
+        super().close()
+        if self._conn is not None and self._conn.conn is not None:
+            self._conn.conn.close()
 
 
 class TcpTransport(_Stream):
@@ -183,54 +246,44 @@ class TcpTransport(_Stream):
 
     def __init__(self, url: LinkURL, receiver: Receiver, connect_wait: float | None = None) -> None:
         super().__init__(url, receiver)
-        self._writer: asyncio.StreamWriter | None = None
-        self._reader_task: asyncio.Task | None = None
-        self.connects = 0
+        self._reconnect_task: asyncio.Task | None = None
         self.connect_wait = self.CONNECT_WAIT if connect_wait is None else connect_wait
 
-    async def _connect(self) -> asyncio.StreamReader:
-        reader, self._writer = await asyncio.open_connection(self.url.host, self.url.port)
-        self.connects += 1
-        return reader
+    async def _connect(self) -> None:
+        await asyncio.get_running_loop().create_connection(lambda: _StreamBytes(self), self.url.host, self.url.port)
 
     async def open(self) -> None:
         loop = asyncio.get_running_loop()
         deadline = loop.time() + self.connect_wait
         while True:
             try:
-                reader = await self._connect()
-                break
+                await self._connect()
+                return
             except OSError as e:
                 if loop.time() >= deadline:
                     raise LinkError(
                         f"cannot connect to {self.url} within {self.connect_wait:g} s: {e.strerror or e}", origin="open"
                     ) from None
                 await asyncio.sleep(0.2)
-        self._reader_task = loop.create_task(self._read(reader))
 
-    async def _read(self, reader: asyncio.StreamReader) -> None:
-        while True:
+    def _lost(self, conn: _StreamBytes, exc: Exception | None) -> None:
+        super()._lost(conn, exc)
+        if not self.closed and self._conn is None:
+            self._reconnect_task = asyncio.get_running_loop().create_task(self._reconnect())
+
+    async def _reconnect(self) -> None:
+        while True:  # until connected, or close() cancels this task
+            await asyncio.sleep(self.RECONNECT_EVERY)
             try:
-                while data := await reader.read(65536):
-                    self._receiver(data, self.PEER)
-                self.error = "the vehicle closed the connection"
-            except OSError as e:
-                self.error = str(e)
-            self._writer = None
-            while True:  # until close() cancels this task
-                await asyncio.sleep(self.RECONNECT_EVERY)
-                try:
-                    reader = await self._connect()
-                    break
-                except OSError:
-                    continue
+                await self._connect()
+                return
+            except OSError:
+                continue
 
     def close(self) -> None:
         super().close()
-        if self._reader_task is not None:
-            self._reader_task.cancel()
-        if self._writer is not None:
-            self._writer.close()
+        if self._reconnect_task is not None:
+            self._reconnect_task.cancel()
 
 
 class TcpServerTransport(_Stream):
@@ -242,28 +295,14 @@ class TcpServerTransport(_Stream):
     def __init__(self, url: LinkURL, receiver: Receiver) -> None:
         super().__init__(url, receiver)
         self._server: asyncio.Server | None = None
-        self._writer: asyncio.StreamWriter | None = None
-        self.connects = 0
 
     async def open(self) -> None:
         try:
-            self._server = await asyncio.start_server(self._client, self.url.host, self.url.port)
+            self._server = await asyncio.get_running_loop().create_server(
+                lambda: _StreamBytes(self), self.url.host, self.url.port
+            )
         except OSError as e:
             raise LinkError(f"cannot listen on {self.url}: {e.strerror or e}", origin="open") from None
-
-    async def _client(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
-        if self._writer is not None:
-            self._writer.close()  # a vehicle that connects again replaces its old connection
-        self._writer = writer
-        self.connects += 1
-        try:
-            while data := await reader.read(65536):
-                self._receiver(data, self.PEER)
-        except OSError as e:
-            self.error = str(e)
-        if self._writer is writer:
-            self._writer = None
-        writer.close()
 
     @property
     def local_address(self) -> tuple | None:
@@ -271,8 +310,6 @@ class TcpServerTransport(_Stream):
 
     def close(self) -> None:
         super().close()
-        if self._writer is not None:
-            self._writer.close()
         if self._server is not None:
             self._server.close()
 
