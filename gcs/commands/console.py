@@ -48,14 +48,13 @@ def run(args: argparse.Namespace) -> int:
         return 2
     # Textual is imported here, not at module level: `gcs plan` and friends must start fast
     from gcs.console.app import ConsoleApp
+    from gcs.console.live import LiveBackend
+    from gcs.console.plan_only import PlanOnlyBackend
 
+    backend: PlanOnlyBackend | LiveBackend
     if args.offline:
-        from gcs.console.plan_only import PlanOnlyBackend
-
         backend = PlanOnlyBackend(mission, config_from(args))
     else:
-        from gcs.console.live import LiveBackend
-
         backend = LiveBackend(
             args.file,
             mission,

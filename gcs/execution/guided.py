@@ -11,8 +11,9 @@ sea level (home's plus the relative one)."""
 from __future__ import annotations
 
 import math
-from collections.abc import Awaitable, Callable
+from collections.abc import Callable, Coroutine
 from dataclasses import dataclass
+from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -90,8 +91,8 @@ class Guiding:
         dispatch: Callable[[list[Action]], None],
         record: Callable[[Record], None],
         now: Callable[[], float],
-        replan: Callable[[str, str], Awaitable[bool]],
-        spawn: Callable[[Awaitable[bool]], None],
+        replan: Callable[[str, str], Coroutine[Any, Any, bool]],
+        spawn: Callable[[Coroutine[Any, Any, bool]], None],
     ) -> None:
         self.fleet, self.controller, self.live = fleet, controller, live
         self.dispatch, self.record, self.now = dispatch, record, now

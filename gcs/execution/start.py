@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 from collections.abc import Callable, Mapping, Sequence
+from functools import partial
 from typing import Any
 
 from gcs.execution import preflight, repairing, resume
@@ -119,7 +120,7 @@ class StartSequence:
         mission = self.mission
         failures = []
         for f in last.failures:
-            failure = repairing.Failure(**{k: tuple(v) if k == "road" else v for k, v in f.items()})
+            failure = repairing.failure_from_json(f)
             failures.append(failure)
             mission = apply_failure(mission, failure)
         fleet = prepare(mission, last.schedule)
@@ -164,7 +165,7 @@ class StartSequence:
             if wrong is not None:
                 raise RunError(f"firmware: {wrong}")
             # MISSION_CURRENT tells where a resumed vehicle is; wait for one briefly
-            await link.vehicles.wait_until(lambda: link.registry.get(self.sysid[n]).current_seq is not None, 2.0)
+            await link.vehicles.wait_until(lambda: link.registry.known(self.sysid[n]).current_seq is not None, 2.0)
 
         results = await asyncio.gather(*(one(n) for n in self.mission.vehicles), return_exceptions=True)
         missing = [
@@ -227,7 +228,7 @@ class StartSequence:
 
         names = [v for v in self.mission.vehicles if v not in (skip or ())]
         results = await asyncio.gather(
-            *(self.links.link(v).vehicles.wait_until(lambda v=v: ready(v), timeout) for v in names)
+            *(self.links.link(v).vehicles.wait_until(partial(ready, v), timeout) for v in names)
         )
         late = [v for v, ok in zip(names, results, strict=True) if not ok]
         if late:
@@ -254,6 +255,7 @@ class StartSequence:
                     raise RunError(f"not started: {', '.join(failed)} could not start")
                 try:
                     if step.action == "mode":
+                        assert step.mode is not None  # a mode step names its mode
                         await link.command.set_mode(sysid, step.mode)
                     elif step.action == "arm":
                         self.keeper.arm_sent.add(n)
