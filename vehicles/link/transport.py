@@ -22,9 +22,7 @@ from elaia.link_strings import FORMS, canonical_link
 from vehicles.link.errors import BadLinkURL, LinkClosed, LinkError
 
 Receiver = Callable[[bytes, Hashable], None]
-# Bytes read at once: a whole UDP datagram (65,507 at most on IPv4), hundreds of MAVLink frames on a stream.
-# asyncio reads 256 KiB by default, and allocating that for every read costs more than the read itself.
-READ = 65535
+READ = 65535  # the buffer a stream is read into: hundreds of MAVLink frames at once
 SCHEMES = ("udpin", "udpout", "tcp", "tcpin", "serial")
 
 
@@ -131,9 +129,6 @@ class UdpTransport(Transport):
                 )
         except OSError as e:
             raise LinkError(f"cannot open {self.url}: {e.strerror or e}", origin="open") from None
-        # the size asyncio's datagram transport asks recvfrom for (no public knob): READ, not 256 KiB
-        if hasattr(self._udp, "max_size"):
-            self._udp.max_size = READ
 
     @property
     def local_address(self) -> tuple | None:
@@ -163,11 +158,10 @@ class UdpTransport(Transport):
 
 
 class _StreamBytes(asyncio.BufferedProtocol):
-    """One TCP connection, read into one buffer of READ bytes and each read handed to the link in the callback
-    that read it. A StreamReader puts a task wake-up (a turn of the loop) between the socket and our reply, and
-    asyncio's plain protocols read into a new 256 KiB object each time (tens of microseconds of allocation);
-    ArduPilot SITL takes the next item in the loop it asked in only when the reply comes within about 0.1 ms
-    (docs/benchmarks.md)."""
+    """One TCP connection, read into one reused buffer and each read handed to the link in the callback that read
+    it. A StreamReader puts a task wake-up (a second turn of the loop) between the socket and our reply, and
+    ArduPilot SITL takes the next item in the loop pass that asked for it only when the reply is back within
+    about 0.1 ms (docs/benchmarks.md, "Link: where a round trip's time goes")."""
 
     def __init__(self, owner: _Stream) -> None:
         self.owner = owner
