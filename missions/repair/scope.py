@@ -161,7 +161,42 @@ def _widen(
         tried.add((scope, crew))
         adopted, secs = _try_wider(ctx, nid, scope, crew, release, adopted, config, policy, left, widened)
         total += secs
+    adopted, total = _whole_team_last(ctx, team, adopted, tried, everyone, before, config, policy, total, widened)
     return adopted, widened, total
+
+
+def _whole_team_last(
+    ctx: Context,
+    team: TeamPlan,
+    adopted: Adopted,
+    tried: set[tuple[frozenset[str], frozenset[str]]],
+    everyone: frozenset[str],
+    before: float,
+    config: PlannerConfig,
+    policy: RepairPolicy,
+    total: float,
+    widened: list[tuple[str, str, float, float | None, bool]],
+) -> tuple[Adopted, float]:
+    """A repair still poor after every bounded widening: the whole team, warm-started from it, in the time left.
+
+    The subtrees and lenders tried so far are bounded to keep the repair local; when they still
+    lose more than `whole_team_if_worse` against the plan before the failure, the failure is too
+    large for them (generated 100 tasks, a copter lost: 262 with the lenders' subteams, 241.5 whole team).
+    """
+    current = adopted[3].schedule.objective
+    left = config.time_limit - total
+    scope, crew = node_scope(ctx, team, team.root, everyone)
+    if (
+        policy.whole_team_if_worse is None
+        or left <= 0
+        or relative(current, before) <= policy.whole_team_if_worse
+        or (scope, crew) in tried
+    ):
+        return adopted, total
+    tried.add((scope, crew))
+    wide = replace(policy, widen_time_limit=left)
+    adopted, secs = _try_wider(ctx, team.root, scope, crew, True, adopted, config, wide, left, widened)
+    return adopted, total + secs
 
 
 def _try_wider(

@@ -78,9 +78,10 @@ class RepairPolicy:
     widen_max_share: float = 0.5
     borrow: int = 3  # then, if still poor: the scope with up to this many vehicles lent by other subteams
     borrow_teams: bool = True  # and then with the lenders' subteams and their tasks as well
+    whole_team_if_worse: float | None = 0.2  # and last, the whole team in the time left (None: never)
 
 
-PAPER = RepairPolicy(widen_levels=0, borrow=0, borrow_teams=False)  # climb only when a scope finds no repair
+PAPER = RepairPolicy(widen_levels=0, borrow=0, borrow_teams=False, whole_team_if_worse=None)  # climb only when a scope finds no repair
 
 
 def state_at(schedule: Schedule, now: float) -> ExecutionState:
