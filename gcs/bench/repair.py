@@ -157,6 +157,14 @@ def _policy_arguments(p) -> None:
         metavar="N",
         help=f"then borrow up to N vehicles of other subteams for a still poor repair (default {d.borrow})",
     )
+    p.add_argument(
+        "--whole-team-if-worse",
+        type=float,
+        default=d.whole_team_if_worse,
+        metavar="F",
+        help="last, the whole team in the time left for a repair still worse than the plan before by more than F "
+        f"(default {d.whole_team_if_worse:g}; a negative F: never)",
+    )
     p.add_argument("--json", metavar="FILE", help="also write every figure as JSON to FILE")
 
 
@@ -224,6 +232,7 @@ def _policy(args: argparse.Namespace) -> RepairPolicy:
         widen_time_limit=args.widen_time_limit,
         widen_max_share=args.widen_max_share,
         borrow=args.borrow,
+        whole_team_if_worse=None if args.whole_team_if_worse < 0 else args.whole_team_if_worse,
     )
 
 

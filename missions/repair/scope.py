@@ -7,7 +7,7 @@ tasks with that node's vehicles (minus the failed vehicle) while everything else
 entry, and climbs one level whenever that is infeasible or finds nothing in time; the whole team
 comes last. After a success, `RepairPolicy` may also try the parents of a repair that lost much
 against the plan (up to half the fleet), then borrow vehicles of other subteams, adopting a wider
-plan only when it is clearly better. Semantics chosen here:
+plan only when it is clearly better; a repair still poor after that tries the whole team last. Semantics chosen here:
 
 - tasks in `done` keep their entries; a running task the failure does not hit keeps its entry
   (it carries on); a running task the failure hits is restarted from `now` (any recipe, any

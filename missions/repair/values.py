@@ -68,7 +68,9 @@ class RepairPolicy:
     for an agent): the nearest that offer a service the scope needs, their own tasks kept fixed;
     and if that is still poor, with the lenders' subteams, their tasks free to move as well
     (`borrow_teams`; generated 100 tasks, a copter lost: 332 alone, 332 with lenders, 262 with
-    their subteams, 254 from scratch over the whole team).
+    their subteams, 254 from scratch over the whole team). A repair still worse than the plan before
+    by more than `whole_team_if_worse` after all that tries the whole team, warm-started from it, in
+    the time left (`widen_max_share` aside): the failure was too large for any bounded scope.
     """
 
     widen_levels: int = 2
@@ -81,7 +83,8 @@ class RepairPolicy:
     whole_team_if_worse: float | None = 0.2  # and last, the whole team in the time left (None: never)
 
 
-PAPER = RepairPolicy(widen_levels=0, borrow=0, borrow_teams=False, whole_team_if_worse=None)  # climb only when a scope finds no repair
+# climb only when a scope finds no repair
+PAPER = RepairPolicy(widen_levels=0, borrow=0, borrow_teams=False, whole_team_if_worse=None)
 
 
 def state_at(schedule: Schedule, now: float) -> ExecutionState:

@@ -137,3 +137,25 @@ def test_a_still_poor_repair_borrows_the_nearest_vehicles_of_other_subteams_thei
     assert set(joined.scope_tasks) > set(paper.scope_tasks)
     assert set(joined.changed_vehicles) <= set(joined.scope_vehicles)
     assert check(restored(joined, m), joined.schedule) == []
+
+
+def test_a_repair_still_poor_after_the_bounded_widening_tries_the_whole_team_last(case):
+    m, s, team = case
+    failure, state = Failure(kind="vehicle_lost", vehicle="r0uav1"), state_at(s, NOW)
+    paper = repair(m, s, team, failure, state, CONFIG, PAPER)
+    # no parents, no lenders: only the last step can widen
+    bare = RepairPolicy(widen_levels=0, borrow=0, borrow_teams=False, widen_time_limit=60.0)
+    # a threshold below any loss and always adopted: how the whole team is tried is what is under test
+    whole = repair(m, s, team, failure, state, CONFIG, replace(bare, whole_team_if_worse=-1.0, adopt_if_better=-1.0))
+    assert len(whole.widened) == 1 and whole.widened[0][0] == team.root and whole.widened[0][4], whole.widened
+    assert whole.node == team.root and whole.level == 0
+    assert set(whole.scope_vehicles) == set(m.vehicles) - {"r0uav1"}
+    assert whole.schedule.objective <= paper.schedule.objective + 1e-6
+    assert set(whole.changed_vehicles) <= set(whole.scope_vehicles)
+    assert check(restored(whole, m), whole.schedule) == []
+    # a repair that loses less than the threshold, or the rule switched off: the whole team is not tried
+    assert paper.schedule.objective - s.objective < 10.0 * max(1.0, abs(s.objective))
+    for off in (replace(bare, whole_team_if_worse=10.0), replace(bare, whole_team_if_worse=None)):
+        kept = repair(m, s, team, failure, state, CONFIG, off)
+        assert kept.widened == () and kept.node == paper.node
+        assert kept.schedule.tasks == paper.schedule.tasks
