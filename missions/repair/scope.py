@@ -181,7 +181,7 @@ def _whole_team_last(
 
     The subtrees and lenders tried so far are bounded to keep the repair local; when they still
     lose more than `whole_team_if_worse` against the plan before the failure, the failure is too
-    large for them (generated 100 tasks, a copter lost: 262 with the lenders' subteams, 241.5 whole team).
+    large for them (generated 100 tasks, a copter lost: 262 with the lenders' subteams, 252.5 with the whole team).
     """
     current = adopted[3].schedule.objective
     left = config.time_limit - total
