@@ -135,6 +135,15 @@ def _policy_arguments(p) -> None:
             metavar=metavar,
             help=f"{what} (default {default:g})",
         )
+    whole = d.whole_team_if_worse
+    p.add_argument(
+        "--whole-team-if-worse",
+        type=float,
+        default=-1.0 if whole is None else whole,
+        metavar="F",
+        help="last, the whole team in the time left for a repair still worse than the plan before by more than F "
+        f"(default {'never' if whole is None else f'{whole:g}'}; a negative F: never)",
+    )
     p.add_argument("--json", metavar="FILE", help="also write every figure as JSON to FILE")
 
 
@@ -202,6 +211,7 @@ def _policy(args: argparse.Namespace) -> RepairPolicy:
         widen_time_limit=args.widen_time_limit,
         widen_max_share=args.widen_max_share,
         borrow=args.borrow,
+        whole_team_if_worse=None if args.whole_team_if_worse < 0 else args.whole_team_if_worse,
     )
 
 
