@@ -102,6 +102,8 @@ class Listener:
             if service is None:
                 return []
             return [ComponentStatus(vehicle=v, service=service, ok=msg.system_status not in BAD_STATES, wall=r.time)]
+        if self.watch is not None and r.compid == state.compid:
+            self.watch(v, kind, msg)  # the surveys' progress: lanes reached, the autopilot's photos
         if kind in PHOTO_MESSAGES:
             # ArduPilot's CAMERA_FEEDBACK and PX4's CAMERA_TRIGGER come from the autopilot, a MAVLink camera's
             # CAMERA_IMAGE_CAPTURED from its component (a failed capture says capture_result 0: no picture)
@@ -112,8 +114,6 @@ class Listener:
             return [PhotoTaken(vehicle=v, message=kind, service=self.payloads[v].get(r.compid))]
         if r.compid != state.compid:
             return []
-        if self.watch is not None:
-            self.watch(v, kind, msg)
         if kind == "MISSION_CURRENT":
             done = getattr(msg, "mission_state", 0) == mavlink.MISSION_STATE_COMPLETE
             return [MissionCurrent(vehicle=v, seq=msg.seq, complete=done)]
