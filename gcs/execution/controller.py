@@ -105,6 +105,9 @@ class Controller:
         self.stops = Stops()
         self.failures: list[Failure] = list(failures)  # what each plan version since the first repaired
         self.on_last: set[str] = set()  # vehicles that have reported their last item as current
+        # vehicles heard armed: only armed -> disarmed is a vehicle disarming itself (ArduRover sits in AUTO,
+        # disarmed, between the start sequence's mode change and its arming)
+        self.armed_seen: set[str] = set()
         self.visited: dict[str, list[tuple[int, int]]] = {}  # wire x/y of the items each vehicle reached
         self.sensors: dict[str, bool] = {}
         self.commanded: dict[str, tuple[int, int]] = {}  # vehicle -> (seq made current, seq before), until seen
@@ -246,7 +249,9 @@ class Controller:
                     self._ended(v)
                 if mode == "AUTO" and v not in p.expected and v not in self.stops.paused and self.phase != Phase.DONE:
                     p.expected[v] = "AUTO"  # flying its plan: from now on, leaving AUTO unasked is an event
-                if armed is False:
+                if armed:
+                    self.armed_seen.add(v)
+                if armed is False and v in self.armed_seen:
                     for det in self._disarmed_mid_mission(v):
                         out += self.reactions.detected(det, now)
             case ModeCommanded(vehicle=v, mode=mode):

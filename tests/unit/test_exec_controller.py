@@ -648,6 +648,15 @@ def test_a_vehicle_disarmed_by_itself_mid_mission_is_lost_to_the_plan_once_and_r
     assert not records(ctrl.observe(Heartbeat(vehicle="a", wall=13.0, mode="LAND", armed=False), 13.0), "event")
 
 
+def test_a_vehicle_in_auto_not_yet_armed_is_no_event(paper_plan):
+    # ArduRover SITL reports AUTO, disarmed, between the start sequence's mode change and its arming: not a
+    # vehicle that disarmed itself (the mixed PX4 + ArduRover SITL run lost its rover to this at 0.002 s)
+    ctrl = Controller(paper_plan)
+    Walker(ctrl).run(1.0)
+    assert not records(ctrl.observe(Heartbeat(vehicle="c", wall=1.0, mode="AUTO", armed=False), 1.0), "event")
+    assert "c" not in ctrl.progress.lost
+
+
 def test_an_operators_disarm_is_no_event(paper_plan):
     ctrl = Controller(paper_plan)
     w = Walker(ctrl)
