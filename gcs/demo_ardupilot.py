@@ -110,7 +110,7 @@ def ardupilot_backend(
             for v in vehicles:
                 companions[v.name] = Companion(
                     v, payload_components(mission.vehicles[v.name].services), speedup=speed
-                ).start()
+                ).start(timeout=60.0)  # after a reboot for CAM1_TYPE the second serial port comes late
             if on_ready is not None:
                 on_ready(
                     ", ".join(

@@ -268,7 +268,15 @@ def set_and_reboot(v: SitlVehicle, params: Mapping[str, float], *, timeout: floa
             return False
 
         # booted first (a parameter set while it boots was not kept over the reboot on 4.7 SITL)
-        if not read(deadline, lambda m: m.get_type() == "HEARTBEAT" and m.system_status == mavlink.MAV_STATE_STANDBY):
+        def booted(m) -> bool:
+            # out of BOOT (STANDBY, or CRITICAL: a rover whose EKF has no GPS lock yet says so, disarmed)
+            return (
+                m.get_type() == "HEARTBEAT"
+                and m.get_srcSystem() == v.sysid
+                and m.system_status not in (mavlink.MAV_STATE_UNINIT, mavlink.MAV_STATE_BOOT)
+            )
+
+        if not read(deadline, booted):
             raise SitlError(f"{v.name}: not booted within {timeout:g} s")
         left = dict(params)
         while left:

@@ -19,6 +19,7 @@ class RunConfig:
     control: ControlConfig = field(default_factory=ControlConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     wait: float = 15.0  # seconds for every vehicle's first heartbeat
+    ready: float = 120.0  # wall seconds every vehicle gets to have a position estimate before any is started
     timeouts: ProtocolTimeouts | None = None
     tlog_dir: str | None = None
     max_seconds: float | None = None  # wall seconds before the run aborts everyone

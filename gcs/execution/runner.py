@@ -323,7 +323,7 @@ class Runner:
         gated = await start.gate(ctrl, resume)
         if not resume:
             await start.check_cameras(ctrl)
-            await start.ready_to_start(skip=set(gated))
+            await start.ready_to_start(skip=set(gated), timeout=self.config.ready)
         await start.start_vehicles(ctrl, resume, skip=set(gated))
         if not resume or start.restart_clock:
             await start.ready_at_start(ctrl, skip=set(gated))

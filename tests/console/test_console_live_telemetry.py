@@ -66,13 +66,18 @@ async def test_the_fleet_table_fills_in_from_the_vehicles_telemetry(tmp_path, si
 
 @pytest.mark.slow
 @pytest.mark.timeout(120)
-async def test_a_vehicle_that_refuses_to_arm_says_why_in_the_log_and_the_messages_tab(tmp_path):
+async def test_a_fleet_with_no_position_estimate_is_not_started_and_says_why_in_the_log_and_the_messages_tab(tmp_path):
     path, _ = mission_on_free_port(tmp_path, "paper.yaml")
     mission = load_mission(path)
     # no position estimate ever: ArduPilot's copter refuses to arm ("Need Position Estimate") and nags
     with StubFleet.from_mission_file(path, speedup=SCALE, ready_after=1e6).run_in_thread():
         backend = LiveBackend(
-            path, mission, time_scale=SCALE, planner_config=CONFIG, timeouts=ProtocolTimeouts(arm_timeout=3.0)
+            path,
+            mission,
+            time_scale=SCALE,
+            planner_config=CONFIG,
+            timeouts=ProtocolTimeouts(arm_timeout=3.0),
+            ready=5.0,
         )
         app = ConsoleApp(backend)
         try:
@@ -89,17 +94,17 @@ async def test_a_vehicle_that_refuses_to_arm_says_why_in_the_log_and_the_message
                 assert all(r.gps_fix == "no fix" for r in app.state.vehicles if r.gps_fix is not None)
                 await pilot.press("p")
                 await until(app, pilot, lambda: app.state.schedule is not None, "a plan")
-                await confirmed(app, pilot, "s")  # uploads, then starts: arming is refused
-                await until(app, pilot, lambda: "could not start" in log_text(app), "the failed start", timeout=60)
-                failed = next(e for e in app.events() if "could not start" in e.text)
-                assert failed.severity == "error" and "refused to arm" in failed.text
-                assert "Arm: Need Position Estimate" in failed.text  # the reason, with the refusal
-                assert any(m.text == "Arm: Need Position Estimate" for m in app.state.messages)
+                # uploads, then holds every vehicle on the ground for a position estimate: none comes, so
+                # nothing is armed and the start fails saying why (a PX4 quad would otherwise take off alone)
+                await confirmed(app, pilot, "s")
+                await until(app, pilot, lambda: "no position estimate" in log_text(app), "the failed start", timeout=60)
+                failed = next(e for e in app.events() if "no position estimate" in e.text)
+                assert failed.severity == "error" and "no vehicle started" in failed.text
                 await pilot.press("6")
                 await pilot.pause()
                 text = screen_text(app)
-                assert any(m.text == "Arm: Need Position Estimate" for m in app.query_one(MessagesView).messages)
-                assert "CRITICAL  Arm: Need Position Estimate" in text
+                assert any(m.text == "PreArm: Need Position Estimate" for m in app.query_one(MessagesView).messages)
+                assert "CRITICAL  PreArm: Need Position Estimate" in text
                 await pilot.press("q")
                 await until(app, pilot, lambda: backend.closed, "closed", timeout=20)
         finally:

@@ -107,14 +107,20 @@ def test_gcs_upload_verifies_a_copter_and_a_rover_with_their_fence_and_rally_poi
     assert "Traceback" not in r.stderr
 
 
+def errors(stdout: str) -> list[str]:
+    """`gcs upload`'s lines but the pre-flight warnings (what each vehicle does if this GCS is lost)."""
+    return [ln for ln in stdout.splitlines() if not ln.startswith("warning: ")]
+
+
 def test_gcs_upload_with_one_vehicle_down_names_it_and_still_verifies_the_other(netns, tmp_path):
     r = gcs_upload(netns, write_mission(tmp_path), ["a"])  # the rover's SITL is not running
     assert r.returncode == 1, r.stdout + r.stderr
     table = rows(r.stdout)
     assert table["a"][3] == "yes" and table["c"][3] == "NO" and table["c"][2] == "-"
     rover = next(v for v in sitl_vehicles() if v.name == "c")
-    assert f"c: link error: cannot connect to {rover.url}" in r.stdout.splitlines()[-1]
-    assert [ln for ln in r.stdout.splitlines() if ln.startswith(("a:", "c:"))] == [r.stdout.splitlines()[-1]]
+    said = errors(r.stdout)
+    assert f"c: link error: cannot connect to {rover.url}" in said[-1]
+    assert [ln for ln in said if ln.startswith(("a:", "c:"))] == [said[-1]]
     assert "Traceback" not in r.stderr
 
 
@@ -133,7 +139,7 @@ def test_gcs_upload_of_a_mission_arducopter_refuses_says_which_item_why_and_what
     ).stdout
     jump = next(ln.split() for ln in dry.splitlines() if "DO_JUMP" in ln)  # seq, command, ..., serves
     seq, serves = jump[0], jump[-1]
-    assert r.stdout.splitlines()[-1] == (
+    assert errors(r.stdout)[-1] == (
         f"a: mission rejected: vehicle 11 rejected the mission at item {seq} (DO_JUMP, serves {serves}): "
         f"MAV_MISSION_ERROR; the vehicle now holds {seq} items: items 1-{int(seq) - 1} of this mission "
         "(do not fly it)"

@@ -118,7 +118,8 @@ def test_the_contingencies_are_solved_off_the_runs_loop_and_as_they_are_inline(p
     during = [t for t in ticks if began < t < ended]
     # the loop went on while CP-SAT solved: no gap between its beats near the length of the solve
     gaps = [b - a for a, b in zip([began, *during], [*during, ended], strict=True)]
-    assert ended - began > 0.05 and max(gaps) < (ended - began) / 2, (ended - began, max(gaps), len(during))
+    # (inline, the loop beats not at all while it solves: no beat in between, one gap as long as the solve)
+    assert len(during) >= 3 and max(gaps) < (ended - began) / 2, (ended - began, max(gaps), len(during))
     inline = repairing.contingencies(paper_plan.mission, paper_plan.schedule, team_plan(paper_plan.net), CFG)
     assert set(ctrl.reactions.contingencies) == set(inline) != set()
     for k, result in inline.items():
