@@ -158,7 +158,7 @@ class SitlFleet:
             boot = {k: val for k, val in v.params.items() if k in REBOOT_PARAMS}
             if boot:
                 set_and_reboot(v, boot, timeout=timeout)
-                self._wait_rebooted(v, time.monotonic() + 2 * timeout)
+                self._wait_port(v, time.monotonic() + timeout)
 
     def _launch(self, v: SitlVehicle) -> None:
         binary, model, defaults = BINARIES[v.kind]
@@ -205,20 +205,6 @@ class SitlFleet:
                 if time.monotonic() > deadline:
                     raise SitlError(f"{v.name}: SITL not listening on {v.port}: {self.log_tail(v.name)}") from None
                 time.sleep(0.1)
-
-    def _wait_rebooted(self, v: SitlVehicle, deadline: float) -> None:
-        """A rebooted instance up to its second serial port (a companion's): a client is held on the first
-        port meanwhile, since SITL's boot waits for one there before it opens the others."""
-        self._wait_port(v, deadline)
-        with socket.create_connection(("127.0.0.1", v.port), timeout=1.0):
-            while True:
-                try:
-                    with socket.create_connection(("127.0.0.1", v.port + 2), timeout=0.5):
-                        return
-                except OSError:
-                    if time.monotonic() > deadline:
-                        raise SitlError(f"{v.name}: no second serial port {v.port + 2} after the reboot") from None
-                    time.sleep(0.2)
 
     def log_tail(self, name: str, lines: int = 15) -> str:
         path = Path(self._dir.name) / name / "sitl.log"
